@@ -1,0 +1,20 @@
+"""Applications of the lifting scheme: distances, compression, denoising, noise, baselines.
+
+Each module is a plain library on ``(..., N, 4)`` quaternion arrays (time on
+axis -2), usable from a notebook without any graph.
+"""
+
+from mocapflow.analysis.baselines import (butterworth_euler, dwt_euler_compress, dwt_euler_denoise,
+                                          tangent_lowpass)
+from mocapflow.analysis.compression import Compressed, compress, decode, decompress, encode
+from mocapflow.analysis.denoising import denoise, threshold_details, universal_threshold_deg
+from mocapflow.analysis.distance import distance, signal_distance, sum_distance
+from mocapflow.analysis.noise import add_euler_noise
+
+__all__ = [
+    "distance", "signal_distance", "sum_distance",
+    "Compressed", "compress", "decompress", "encode", "decode",
+    "denoise", "threshold_details", "universal_threshold_deg",
+    "add_euler_noise",
+    "dwt_euler_denoise", "dwt_euler_compress", "butterworth_euler", "tangent_lowpass",
+]

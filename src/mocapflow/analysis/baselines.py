@@ -1,0 +1,158 @@
+"""What a researcher would do instead: classical filters and wavelets on Euler angles,
+and a rotation-correct low-pass.
+
+- :func:`dwt_euler_denoise` / :func:`dwt_euler_compress`: a PyWavelets DWT
+  (``wavedec``/``waverec``, ``mode="symmetric"``) of each unwrapped Euler angle
+  (degrees) separately. Paper level ``ℓ`` maps to the DWT detail ``cD_{J-ℓ}``
+  (``J = ⌈log2 N⌉``), so level 8 of a 512-sample signal is ``cD_1``, the finest.
+- :func:`butterworth_euler`: a zero-phase Butterworth low-pass
+  (``scipy.signal.butter`` + ``sosfiltfilt``) on each unwrapped Euler angle; the
+  forward–backward pass doubles the order (``order=2`` gives the usual
+  "4th-order zero-lag" filter of biomechanics).
+- :func:`tangent_lowpass`: a rotation-correct low-pass after Lee & Shin (2002):
+  the signal is expressed in the tangent space around a running chordal mean
+  ``m_i`` (window of one cut-off period), ``v_i = log(m_i⁻¹ q_i)`` is low-passed
+  like the Euler angles, and ``q'_i = m_i exp(v'_i)``. It does not depend on a
+  choice of Euler axes and does not break at gimbal lock or ±180° wraps.
+
+Euler-angle methods unwrap each angle in time first (``numpy.unwrap``); they still
+break where a Tait–Bryan sequence nears gimbal lock (middle angle ±90°), where the
+first and third angles jump.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable, NamedTuple
+
+import numpy as np
+import pywt
+from numpy.typing import ArrayLike, NDArray
+from scipy.ndimage import uniform_filter1d
+from scipy.signal import butter, sosfiltfilt
+
+from mocapflow.errors import ParameterError
+from mocapflow.lifting import _check_signal, top_level
+from mocapflow.quaternion import (_conj, _exp, _log, _mul, _normalize, _positive_w, from_euler,
+                                  make_continuous, to_euler)
+
+__all__ = ["EulerCompression", "dwt_euler_denoise", "dwt_euler_compress", "butterworth_euler",
+           "tangent_lowpass", "unwrapped_euler_deg"]
+
+
+class EulerCompression(NamedTuple):
+    """Result of :func:`dwt_euler_compress`: the reconstruction ``(..., N, 4)`` and the
+    number of scalar DWT coefficients kept and in all (over the 3 angles), per signal."""
+
+    signal: NDArray[np.float64]
+    kept: int
+    total: int
+
+
+def unwrapped_euler_deg(q: ArrayLike, sequence: str) -> NDArray[np.float64]:
+    """Euler angles ``(..., N, 3)`` in degrees, each unwrapped along time."""
+    return np.rad2deg(np.unwrap(to_euler(_check_signal(q), sequence), axis=-2))
+
+
+def _depths(n: int, levels: Iterable[int]) -> list[int]:
+    top = top_level(n)
+    levels = sorted(set(int(lv) for lv in levels))
+    if not levels or min(levels) < 0 or max(levels) >= top:
+        raise ParameterError(f"a signal of {n} samples has detail levels {top - 1} … 0; got {levels}")
+    return [top - lv for lv in levels]
+
+
+def _wavedec(angles: NDArray, wavelet: str, depth: int) -> list[NDArray]:
+    try:
+        w = pywt.Wavelet(wavelet)
+    except ValueError as exc:
+        raise ParameterError(f"unknown wavelet {wavelet!r}: {exc}") from None
+    return pywt.wavedec(angles, w, mode="symmetric", level=depth, axis=-2)
+
+
+def _waverec(coeffs: list[NDArray], wavelet: str, n: int) -> NDArray:
+    return pywt.waverec(coeffs, wavelet, mode="symmetric", axis=-2)[..., :n, :]
+
+
+def dwt_euler_denoise(q: ArrayLike, sequence: str, threshold_deg: float = 2.0,
+                      levels: Iterable[int] = (6, 7, 8), wavelet: str = "db4",
+                      mode: str = "hard") -> NDArray[np.float64]:
+    """Threshold the DWT details (in degrees) of the named levels of each Euler angle.
+
+    The same ``threshold_deg`` applies to coefficients of angles in degrees; with an
+    orthogonal wavelet, white noise of σ degrees has coefficients of σ degrees.
+    """
+    arr = _check_signal(q)
+    if mode not in ("hard", "soft"):
+        raise ParameterError(f"mode must be 'hard' or 'soft', got {mode!r}")
+    if not np.isfinite(threshold_deg) or threshold_deg < 0:
+        raise ParameterError(f"threshold_deg must be ≥ 0, got {threshold_deg!r}")
+    n = arr.shape[-2]
+    depths = _depths(n, levels)
+    coeffs = _wavedec(unwrapped_euler_deg(arr, sequence), wavelet, max(depths))
+    for k in depths:  # coeffs[-k] is cD_k
+        coeffs[-k] = pywt.threshold(coeffs[-k], threshold_deg, mode=mode)
+    return make_continuous(from_euler(_waverec(coeffs, wavelet, n), sequence, degrees=True))
+
+
+def dwt_euler_compress(q: ArrayLike, sequence: str, drop_levels: Iterable[int] | None = (8,),
+                       keep: int | None = None, wavelet: str = "db4",
+                       depth: int | None = None) -> EulerCompression:
+    """Discard DWT details of each Euler angle: whole levels, and/or keep the ``keep``
+    largest detail coefficients (by magnitude, over the 3 angles) per signal.
+
+    ``depth`` is the number of DWT levels (default: as many as pywt allows for the
+    wavelet, at least the dropped levels).
+    """
+    arr = _check_signal(q)
+    n = arr.shape[-2]
+    drop_depths = _depths(n, drop_levels) if drop_levels else []
+    max_depth = max(1, pywt.dwt_max_level(n, pywt.Wavelet(wavelet).dec_len)) if wavelet in pywt.wavelist() \
+        else 1
+    depth = max([depth or max_depth, *drop_depths])
+    coeffs = _wavedec(unwrapped_euler_deg(arr, sequence), wavelet, depth)
+    for k in drop_depths:
+        coeffs[-k] = np.zeros_like(coeffs[-k])
+    details = coeffs[1:]
+    total = coeffs[0].shape[-2] * 3 + sum(c.shape[-2] * 3 for c in details)
+    if keep is not None:
+        if isinstance(keep, bool) or not isinstance(keep, (int, np.integer)) or keep < 0:
+            raise ParameterError(f"keep must be an integer ≥ 0, got {keep!r}")
+        flat = np.concatenate([c.reshape(c.shape[:-2] + (-1,)) for c in details], axis=-1)
+        rank = np.argsort(np.argsort(-np.abs(flat), axis=-1, kind="stable"), axis=-1, kind="stable")
+        flat = np.where((rank < keep) & (flat != 0), flat, 0.0)
+        bounds = np.cumsum([0] + [c.shape[-2] * 3 for c in details])
+        details = [flat[..., a:b].reshape(c.shape) for c, a, b in zip(details, bounds[:-1], bounds[1:])]
+    kept_details = sum(np.count_nonzero(c, axis=(-2, -1)) for c in details)
+    kept = coeffs[0].shape[-2] * 3 + int(np.max(kept_details))
+    rec = _waverec([coeffs[0], *details], wavelet, n)
+    return EulerCompression(make_continuous(from_euler(rec, sequence, degrees=True)), kept, total)
+
+
+def _lowpass(x: NDArray, cutoff_hz: float, rate_hz: float, order: int) -> NDArray:
+    if not (np.isfinite(rate_hz) and rate_hz > 0):
+        raise ParameterError(f"rate_hz must be > 0, got {rate_hz!r}")
+    if not (np.isfinite(cutoff_hz) and 0 < cutoff_hz < rate_hz / 2):
+        raise ParameterError(f"cutoff_hz must be in (0, {rate_hz / 2}) (below Nyquist), got {cutoff_hz!r}")
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= 8:
+        raise ParameterError(f"order must be an integer from 1 to 8, got {order!r}")
+    sos = butter(order, cutoff_hz, btype="low", fs=rate_hz, output="sos")
+    if x.shape[-2] <= 3 * (2 * len(sos) + 1):
+        raise ParameterError(f"the signal ({x.shape[-2]} samples) is too short for a zero-phase "
+                             f"filter of order {order}")
+    return sosfiltfilt(sos, x, axis=-2)
+
+
+def butterworth_euler(q: ArrayLike, cutoff_hz: float, rate_hz: float, sequence: str,
+                      order: int = 2) -> NDArray[np.float64]:
+    """Zero-phase Butterworth low-pass of each unwrapped Euler angle."""
+    angles = unwrapped_euler_deg(q, sequence)
+    return make_continuous(from_euler(_lowpass(angles, cutoff_hz, rate_hz, order), sequence, degrees=True))
+
+
+def tangent_lowpass(q: ArrayLike, cutoff_hz: float, rate_hz: float, order: int = 2) -> NDArray[np.float64]:
+    """Rotation-correct zero-phase low-pass in the tangent space around a running mean."""
+    arr = make_continuous(_check_signal(q))
+    window = max(1, int(round(rate_hz / cutoff_hz))) if cutoff_hz > 0 and rate_hz > 0 else 1
+    mean = _normalize(uniform_filter1d(arr, size=window, axis=-2, mode="nearest"))
+    v = _log(_positive_w(_mul(_conj(mean), arr)))
+    return make_continuous(_mul(mean, _exp(_lowpass(v, cutoff_hz, rate_hz, order))))

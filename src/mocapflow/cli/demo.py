@@ -1,0 +1,62 @@
+"""``mocapflow demo``: the SQUAD lifting scheme on a synthetic knee-like signal, printed.
+
+It decomposes a smooth 512-sample orientation signal, checks the round trip,
+denoises a noisy copy and compresses the clean one, and prints every figure with
+the settings that produced it. It needs no data files.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from mocapflow import analysis as A
+from mocapflow import lifting as L
+from mocapflow import quaternion as Q
+
+
+def synthetic_knee(n: int = 512, rate_hz: float = 100.0) -> np.ndarray:
+    """A smooth gait-like knee orientation ``(n, 4)``: flexion 5–60° at 1 Hz plus small
+    ab/adduction and rotation, Euler sequence ``"ZXY"``."""
+    t = np.arange(n) / rate_hz
+    flexion = 32.5 - 27.5 * np.cos(2 * np.pi * t) + 8 * np.sin(4 * np.pi * t)
+    angles = np.stack([flexion, 4 * np.sin(2 * np.pi * t + 0.5), 6 * np.sin(2 * np.pi * t - 0.3)], axis=-1)
+    return Q.from_euler(angles, "ZXY", degrees=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    q = synthetic_knee(args.length)
+    dec = L.forward(q)
+    rec = L.inverse(dec)
+    print(f"Signal: synthetic knee, {args.length} samples at 100 Hz, Euler ZXY.")
+    print(f"Forward transform: levels {dec.levels[0]}…{dec.levels[-1]}, "
+          f"details per level {[dec.details[lv].shape[-2] for lv in dec.levels]}, coarse {dec.coarse.shape[-2]}.")
+    print(f"Round trip: max error {np.max(A.distance(q, rec)):.2e} rad.")
+    top = dec.top_level
+    levels = [lv for lv in (top - 3, top - 2, top - 1) if lv >= 0]
+    print(f"\nDenoising (hard threshold {args.threshold}° on levels {levels}), seed {args.seed}:")
+    print(f"{'sigma [deg]':>12} {'noisy sum_dq':>13} {'denoised sum_dq':>16} {'D_eq10 noisy':>13} {'D_eq10 den.':>12}")
+    for sigma in (0.5, 2.0, 5.0):
+        noisy = A.add_euler_noise(q, sigma, "ZXY", seed=args.seed)
+        den = A.denoise(noisy, args.threshold, levels)
+        print(f"{sigma:12.1f} {A.sum_distance(q, noisy):13.3f} {A.sum_distance(q, den):16.3f} "
+              f"{A.signal_distance(q, noisy):13.2e} {A.signal_distance(q, den):12.2e}")
+    print("\nCompression (details of whole levels dropped; bytes at 0.01° precision, zlib):")
+    print(f"{'dropped':>10} {'kept share':>11} {'bytes':>6} {'sum_dq':>9} {'D_eq10':>9}")
+    for k in range(1, 4):
+        drop = levels[-k:]
+        c = A.compress(q, drop)
+        out = A.decompress(c)
+        print(f"{','.join(map(str, drop)):>10} {float(c.kept_share):11.3f} {len(A.encode(c)):6d} "
+              f"{A.sum_distance(q, out):9.4f} {A.signal_distance(q, out):9.2e}")
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="run the lifting scheme on a synthetic signal and print what it did",
+                       description=__doc__)
+    p.add_argument("--length", type=int, default=512, help="number of samples (default 512)")
+    p.add_argument("--threshold", type=float, default=2.0, help="denoising threshold angle, degrees")
+    p.add_argument("--seed", type=int, default=0, help="noise seed")
+    p.set_defaults(func=run)

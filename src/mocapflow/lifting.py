@@ -1,0 +1,319 @@
+"""The SQUAD quaternion lifting scheme: a multiresolution transform of orientations.
+
+Conventions follow ``docs/lifting.md`` of the project's shared documents exactly:
+
+- Input ``q`` of shape ``(..., N, 4)``, scalar first, time on axis ``-2``, any
+  ``N ≥ 1``; leading axes are transformed independently. It is first made
+  hemisphere-continuous.
+- One forward step splits ``x`` into evens ``e_k = x_{2k}`` (``m = ⌈n/2⌉``) and odds
+  ``o_k = x_{2k+1}``; predicts ``p_k = squad(e_k, e_{k+1}, s_k, s_{k+1}, ½)`` with
+  ``s_k`` the control point of ``e_k`` among the evens; stores the detail
+  ``d_k = o_k p_k⁻¹`` with ``w ≥ 0``; updates ``e'_k = d_k^{½} e_k`` (the last even
+  passes unchanged when ``n`` is odd).
+- Beyond the ends the evens are extended geodesically:
+  ``e_{-1} = e_0 e_1⁻¹ e_0``, ``e_m = e_{m-1} e_{m-2}⁻¹ e_{m-1}``,
+  ``e_{m+1} = e_m e_{m-1}⁻¹ e_m`` (each ``w ≥ 0``); a single even is its own extension.
+- A signal of length ``n`` sits at level ``J = ⌈log2 n⌉``; the first step yields the
+  details of level ``J-1`` (the finest), the next of ``J-2``, and so on.
+- ``update="symmetric"`` (an option beyond the paper) uses both neighbouring
+  details, ``e'_k = d_k^{¼} d_{k-1}^{¼} e_k``, the quaternion form of CDF 5/3.
+
+At ``t = ½`` every slerp is a normalised sum and ``d^{½} = (1 + d)/|1 + d|`` for
+``w ≥ 0``, so prediction and update need no trigonometry; only the control
+points use ``log``/``exp``. The results equal the general formulas to rounding.
+
+PyWavelets cannot host this transform (no lifting, no quaternions, no odd-length
+rule of our own), hence this module.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mocapflow.atomic import atomic_write
+from mocapflow.errors import FormatError, ParameterError
+from mocapflow.quaternion import (_conj, _control, _geodesic_extrapolate, _half_slerp, _mul,
+                                  _normalize, _positive_w, check_unit, identity, make_continuous)
+
+__all__ = ["UPDATES", "Decomposition", "forward", "inverse", "forward_step", "inverse_step",
+           "max_levels", "top_level", "predict"]
+
+UPDATES = ("paper", "symmetric")
+"""The update rules offered: the paper's one-sided ``"paper"`` (default) and ``"symmetric"``."""
+
+_NPZ_FORMAT = "mocapflow-lifting"
+_NPZ_VERSION = 1
+
+
+def top_level(n: int) -> int:
+    """Resolution level ``J = ⌈log2 n⌉`` of a signal of ``n`` samples (0 for ``n = 1``)."""
+    return 0 if n <= 1 else math.ceil(math.log2(n))
+
+
+def max_levels(n: int) -> int:
+    """How many forward steps a signal of ``n`` samples allows (until one sample is left)."""
+    steps = 0
+    while n > 1:
+        n = (n + 1) // 2
+        steps += 1
+    return steps
+
+
+# ---------------------------------------------------------------- one step
+def _sqrt_positive(d: NDArray) -> NDArray:
+    """``d^{½}`` for ``w ≥ 0``: ``(1 + d)/|1 + d|``."""
+    return _normalize(d + identity())
+
+
+def _extend(e: NDArray) -> NDArray:
+    """``[e_{-1}, e_0 … e_{m-1}, e_m, e_{m+1}]`` by geodesic extrapolation, shape ``(..., m+3, 4)``."""
+    if e.shape[-2] == 1:
+        return np.concatenate([e, e, e, e], axis=-2)
+    before = _geodesic_extrapolate(e[..., :1, :], e[..., 1:2, :])
+    after1 = _geodesic_extrapolate(e[..., -1:, :], e[..., -2:-1, :])
+    after2 = _geodesic_extrapolate(after1, e[..., -1:, :])
+    return np.concatenate([before, e, after1, after2], axis=-2)
+
+
+def predict(evens: NDArray, count: int) -> NDArray:
+    """Squad predictions ``p_0 … p_{count-1}`` of the odds lying between the evens.
+
+    ``p_k = squad(e_k, e_{k+1}, s_k, s_{k+1}, ½)``; ``count`` is ``m`` or ``m - 1``.
+    """
+    ext = _extend(evens)
+    m = evens.shape[-2]
+    # control points s_0 … s_m from the extended evens' neighbours
+    s = _control(ext[..., 0:m + 1, :], ext[..., 1:m + 2, :], ext[..., 2:m + 3, :])
+    keys = _half_slerp(ext[..., 1:count + 1, :], ext[..., 2:count + 2, :])
+    ctrl = _half_slerp(s[..., :count, :], s[..., 1:count + 1, :])
+    return _half_slerp(keys, ctrl)  # 2t(1-t) = ½ at t = ½
+
+
+def _update_factors(d: NDArray, m: int, update: str) -> NDArray:
+    """The left factor applied to each of the ``m`` evens by the update, shape ``(..., m, 4)``."""
+    pad = identity(d.shape[:-2] + (m - d.shape[-2],))
+    if update == "paper":
+        return np.concatenate([_sqrt_positive(d), pad], axis=-2)
+    quarter = _sqrt_positive(_sqrt_positive(d))  # d^{¼}
+    right = np.concatenate([quarter, pad], axis=-2)                        # d_k^{¼}
+    left = np.concatenate([identity(d.shape[:-2] + (1,)), quarter], axis=-2)[..., :m, :]  # d_{k-1}^{¼}
+    return _mul(right, left)
+
+
+def _check_update(update: str) -> str:
+    if update not in UPDATES:
+        raise ParameterError(f"update must be one of {UPDATES}, got {update!r}")
+    return update
+
+
+def forward_step(x: ArrayLike, update: str = "paper") -> tuple[NDArray, NDArray]:
+    """One lifting step on ``x`` ``(..., n, 4)``, ``n ≥ 2``: returns ``(coarse, detail)``.
+
+    ``coarse`` has ``⌈n/2⌉`` samples, ``detail`` ``⌊n/2⌋`` (``w ≥ 0``). ``x`` should be
+    hemisphere-continuous (:func:`forward` makes it so).
+    """
+    arr = check_unit(x)
+    _check_update(update)
+    if arr.ndim < 2 or arr.shape[-2] < 2:
+        raise ParameterError(f"a lifting step needs at least 2 samples on axis -2, got shape {arr.shape}")
+    return _forward_step(arr, update)
+
+
+def _forward_step(x: NDArray, update: str) -> tuple[NDArray, NDArray]:
+    e, o = x[..., 0::2, :], x[..., 1::2, :]
+    p = predict(e, o.shape[-2])
+    d = _positive_w(_mul(o, _conj(p)))
+    coarse = _mul(_update_factors(d, e.shape[-2], update), e)
+    return coarse, d
+
+
+def inverse_step(coarse: ArrayLike, detail: ArrayLike, update: str = "paper") -> NDArray:
+    """Undo one lifting step: ``(..., m, 4)`` coarse and ``(..., m or m-1, 4)`` details → ``x``."""
+    c = check_unit(coarse, "coarse")
+    d = check_unit(detail, "detail")
+    _check_update(update)
+    m, k = c.shape[-2], d.shape[-2]
+    if k not in (m, m - 1) or c.shape[:-2] != d.shape[:-2]:
+        raise ParameterError(f"detail of shape {d.shape} does not fit coarse of shape {c.shape}: "
+                             "expected as many or one fewer samples and the same leading axes")
+    return _inverse_step(c, _positive_w(d), update)
+
+
+def _inverse_step(c: NDArray, d: NDArray, update: str) -> NDArray:
+    m, k = c.shape[-2], d.shape[-2]
+    e = _mul(_conj(_update_factors(d, m, update)), c)
+    o = _mul(d, predict(e, k))
+    x = np.empty(c.shape[:-2] + (m + k, 4))
+    x[..., 0::2, :] = e
+    x[..., 1::2, :] = o
+    return x
+
+
+# ---------------------------------------------------------------- the decomposition
+@dataclass(frozen=True, eq=False)
+class Decomposition:
+    """A signal after ``L`` lifting steps.
+
+    Attributes
+    ----------
+    coarse : ndarray, shape (..., m_L, 4)
+        The coarse approximation left after the last step.
+    details : dict[int, ndarray]
+        Details per level number (``J-1`` the finest … ``J-L``), each ``(..., k, 4)``, ``w ≥ 0``.
+    length : int
+        The original number of samples ``N``.
+    update : str
+        The update rule used (``"paper"`` or ``"symmetric"``).
+    """
+
+    coarse: NDArray[np.float64]
+    details: dict[int, NDArray[np.float64]] = field(default_factory=dict)
+    length: int = 1
+    update: str = "paper"
+
+    @property
+    def top_level(self) -> int:
+        """``J = ⌈log2 N⌉``, the level of the original signal."""
+        return top_level(self.length)
+
+    @property
+    def levels(self) -> list[int]:
+        """Level numbers that hold details, finest first."""
+        return sorted(self.details, reverse=True)
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        return self.coarse.shape[:-2]
+
+    @property
+    def n_details(self) -> int:
+        """Number of detail quaternions per batch signal."""
+        return sum(d.shape[-2] for d in self.details.values())
+
+    def with_details(self, details: dict[int, NDArray]) -> "Decomposition":
+        """A copy with some levels' details replaced (shapes must match)."""
+        new = dict(self.details)
+        for level, arr in details.items():
+            if level not in new or np.shape(arr) != new[level].shape:
+                raise ParameterError(f"level {level} details must have shape "
+                                     f"{new.get(level, np.empty(0)).shape}, got {np.shape(arr)}")
+            new[level] = np.asarray(arr, dtype=np.float64)
+        return replace(self, details=new)
+
+    def zeroed(self, levels: "list[int] | tuple[int, ...]") -> "Decomposition":
+        """A copy with the details of ``levels`` set to the identity ``[1, 0, 0, 0]``."""
+        unknown = sorted(set(levels) - set(self.details))
+        if unknown:
+            raise ParameterError(f"levels {unknown} are not in this decomposition; it has {self.levels}")
+        return self.with_details({lv: identity(self.details[lv].shape[:-1]) for lv in levels})
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write to ``.npz`` losslessly (float64 arrays plus a JSON header), atomically."""
+        meta = {"format": _NPZ_FORMAT, "version": _NPZ_VERSION, "length": self.length,
+                "update": self.update, "levels": self.levels}
+        arrays = {f"detail_{lv}": d for lv, d in self.details.items()}
+        with atomic_write(path, "wb") as fh:
+            np.savez(fh, coarse=self.coarse, meta=np.array(json.dumps(meta)), **arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "Decomposition":
+        """Read a decomposition written by :meth:`save`; :class:`FormatError` if it is not one."""
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                if meta.get("format") != _NPZ_FORMAT:
+                    raise FormatError("not a mocapflow lifting decomposition", str(path))
+                if meta.get("version") != _NPZ_VERSION:
+                    raise FormatError(f"unsupported decomposition version {meta.get('version')!r}", str(path))
+                details = {int(lv): z[f"detail_{lv}"] for lv in meta["levels"]}
+                return cls(coarse=z["coarse"], details=details, length=int(meta["length"]),
+                           update=str(meta["update"]))
+        except FormatError:
+            raise
+        except (OSError, ValueError, KeyError, json.JSONDecodeError) as exc:
+            raise FormatError(f"cannot read decomposition: {exc}", str(path)) from None
+
+
+def _check_signal(q: ArrayLike) -> NDArray:
+    arr = np.asarray(q, dtype=np.float64) if not isinstance(q, np.ndarray) else q
+    if arr.ndim < 2 or arr.shape[-1] != 4:
+        raise ParameterError(f"q must have shape (..., N, 4) with time on axis -2, got shape {np.shape(q)}")
+    if arr.shape[-2] < 1:
+        raise ParameterError("q must hold at least one sample")
+    return check_unit(arr)
+
+
+def forward(q: ArrayLike, levels: int | None = None, update: str = "paper") -> Decomposition:
+    """Forward SQUAD lifting transform.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., N, 4)
+        Unit quaternions, time on axis -2, ``N ≥ 1``.
+    levels : int, optional
+        Number of steps; ``None`` goes as deep as the length allows
+        (``max_levels(N) = ⌈log2 N⌉``, leaving one coarse sample).
+    update : {"paper", "symmetric"}
+        The update rule.
+
+    Returns
+    -------
+    Decomposition
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapflow import quaternion as Q, lifting as L
+    >>> q = Q.from_euler(np.c_[np.linspace(0, 1, 512), np.zeros((512, 2))], "ZXY")
+    >>> dec = L.forward(q)
+    >>> dec.levels[:3], dec.details[8].shape
+    ([8, 7, 6], (256, 4))
+    >>> bool(np.allclose(np.abs(np.sum(L.inverse(dec) * q, axis=-1)), 1))
+    True
+    """
+    arr = _check_signal(q)
+    _check_update(update)
+    n = arr.shape[-2]
+    deepest = max_levels(n)
+    if levels is None:
+        levels = deepest
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 0 <= levels <= deepest:
+        raise ParameterError(f"levels must be an integer from 0 to {deepest} for a signal of {n} samples "
+                             f"(or None for all), got {levels!r}")
+    x = make_continuous(arr)
+    details: dict[int, NDArray] = {}
+    level = top_level(n)
+    for _ in range(int(levels)):
+        x, d = _forward_step(x, update)
+        level -= 1
+        details[level] = d
+    return Decomposition(coarse=x, details=details, length=n, update=update)
+
+
+def inverse(decomposition: Decomposition) -> NDArray[np.float64]:
+    """Inverse transform: the signal ``(..., N, 4)``, hemisphere-continuous.
+
+    Exact up to the sign of each quaternion (≤ 1e-12 rad in float64).
+    """
+    if not isinstance(decomposition, Decomposition):
+        raise ParameterError(f"expected a Decomposition, got {type(decomposition).__name__}")
+    dec = decomposition
+    _check_update(dec.update)
+    x = check_unit(dec.coarse, "coarse")
+    for level in sorted(dec.details):
+        d = check_unit(dec.details[level], f"details[{level}]")
+        m, k = x.shape[-2], d.shape[-2]
+        if k not in (m, m - 1) or x.shape[:-2] != d.shape[:-2]:
+            raise ParameterError(f"details of level {level} (shape {d.shape}) do not fit the coarse "
+                                 f"signal of shape {x.shape}")
+        x = _inverse_step(x, _positive_w(d), dec.update)
+    if x.shape[-2] != dec.length:
+        raise ParameterError(f"decomposition reconstructs {x.shape[-2]} samples but records length "
+                             f"{dec.length}")
+    return make_continuous(x)
