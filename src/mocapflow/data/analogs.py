@@ -1,0 +1,77 @@
+"""Analogs: named scalar channels (forces, EMG...) at their own rate."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mocapflow.data.channel import ScalarChannel
+from mocapflow.data.registry import register_type
+from mocapflow.errors import ParameterError
+
+__all__ = ["Analogs"]
+
+
+@register_type("mocapflow.Analogs", "Named analog channels (N, C) at one rate, scaled to physical units")
+class Analogs:
+    """Analog signals sampled at ``rate`` Hz.
+
+    Parameters
+    ----------
+    labels : list of str, length C
+    values : array_like, shape (N, C)
+        Physical values (offsets and scales already applied).
+    rate : float
+        Hz (may differ from the point rate, not necessarily an integer multiple).
+    start : float, default 0
+        Time of the first sample (s).
+    units : list of str, optional
+    """
+
+    def __init__(self, labels, values, rate: float, start: float = 0.0, units=None,
+                 descriptions=None) -> None:
+        labels = [str(x) for x in labels]
+        values = np.asarray(values, dtype=np.float64)
+        if values.ndim != 2 or values.shape[1] != len(labels):
+            raise ParameterError(f"analog values must have shape (N, {len(labels)}); got {values.shape}")
+        rate = float(rate)
+        if not np.isfinite(rate) or rate <= 0:
+            raise ParameterError(f"rate must be a positive number of Hz; got {rate}")
+        self.labels = labels
+        self.values = values
+        self.rate = rate
+        self.start = float(start)
+        self.units = [str(u) for u in units] if units is not None else [""] * len(labels)
+        if len(self.units) != len(labels):
+            raise ParameterError(f"units must name one unit per channel ({len(labels)}); got {len(self.units)}")
+        self.descriptions = list(descriptions) if descriptions is not None else [""] * len(labels)
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.values.shape[0])
+
+    def __len__(self) -> int:
+        return self.n_samples
+
+    @property
+    def n_channels(self) -> int:
+        return len(self.labels)
+
+    @property
+    def times(self) -> np.ndarray:
+        return self.start + np.arange(self.n_samples) / self.rate
+
+    def index(self, label: str | int) -> int:
+        if isinstance(label, (int, np.integer)):
+            return int(label)
+        try:
+            return self.labels.index(label)
+        except ValueError:
+            raise ParameterError(f"unknown analog channel {label!r}; channels: {self.labels}") from None
+
+    def __getitem__(self, label: str | int) -> ScalarChannel:
+        i = self.index(label)
+        return ScalarChannel(self.values[:, i], rate=self.rate, start=self.start, name=self.labels[i],
+                             unit=self.units[i])
+
+    def __repr__(self) -> str:
+        return f"Analogs({self.n_channels} channels, {self.n_samples} samples @ {self.rate:g} Hz)"

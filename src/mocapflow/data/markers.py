@@ -1,0 +1,97 @@
+"""Markers: labelled 3-D points over time, NaN where a marker is missing."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mocapflow.data.channel import VectorChannel
+from mocapflow.data.registry import register_type
+from mocapflow.errors import ParameterError
+
+__all__ = ["Markers"]
+
+
+@register_type("mocapflow.Markers", "Labelled 3-D marker trajectories (N, M, 3), NaN where missing")
+class Markers:
+    """Marker trajectories.
+
+    Parameters
+    ----------
+    labels : list of str, length M
+        Marker labels as in the file (duplicates allowed; ``Subject:`` prefixes kept).
+    positions : array_like, shape (N, M, 3)
+        Positions in ``unit``; NaN where a marker is missing.
+    rate : float
+        Hz.
+    start : float, default 0
+        Time of the first frame (s).
+    unit : str, optional
+    residuals : array_like, shape (N, M), optional
+        Reconstruction residuals (``unit``); negative or NaN where invalid.
+    descriptions : list of str, optional
+    """
+
+    def __init__(self, labels, positions, rate: float, start: float = 0.0, unit: str = "",
+                 residuals=None, descriptions=None) -> None:
+        positions = np.asarray(positions, dtype=np.float64)
+        labels = [str(x) for x in labels]
+        if positions.ndim != 3 or positions.shape[2] != 3 or positions.shape[1] != len(labels):
+            raise ParameterError(f"positions must have shape (N, {len(labels)}, 3); got {positions.shape}")
+        rate = float(rate)
+        if not np.isfinite(rate) or rate <= 0:
+            raise ParameterError(f"rate must be a positive number of Hz; got {rate}")
+        self.labels = labels
+        self.positions = positions
+        self.rate = rate
+        self.start = float(start)
+        self.unit = str(unit)
+        self.residuals = None if residuals is None else np.asarray(residuals, dtype=np.float64)
+        if self.residuals is not None and self.residuals.shape != positions.shape[:2]:
+            raise ParameterError(f"residuals must have shape {positions.shape[:2]}; got {self.residuals.shape}")
+        self.descriptions = list(descriptions) if descriptions is not None else [""] * len(labels)
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.positions.shape[0])
+
+    def __len__(self) -> int:
+        return self.n_frames
+
+    @property
+    def n_markers(self) -> int:
+        return len(self.labels)
+
+    @property
+    def times(self) -> np.ndarray:
+        return self.start + np.arange(self.n_frames) / self.rate
+
+    @property
+    def duration(self) -> float:
+        return (self.n_frames - 1) / self.rate if self.n_frames else 0.0
+
+    @property
+    def nan_fraction(self) -> float:
+        """Share of (frame, marker) samples that are missing."""
+        if self.positions.size == 0:
+            return 0.0
+        return float(np.isnan(self.positions).any(axis=2).mean())
+
+    def index(self, label: str | int) -> int:
+        if isinstance(label, (int, np.integer)):
+            if not 0 <= int(label) < self.n_markers:
+                raise ParameterError(f"marker index {label} out of range 0..{self.n_markers - 1}")
+            return int(label)
+        try:
+            return self.labels.index(label)
+        except ValueError:
+            raise ParameterError(f"unknown marker {label!r}; markers: {self.labels}") from None
+
+    def __getitem__(self, label: str | int) -> VectorChannel:
+        """One marker's trajectory as a :class:`VectorChannel` (a view)."""
+        i = self.index(label)
+        return VectorChannel(self.positions[:, i], rate=self.rate, start=self.start,
+                             name=self.labels[i], unit=self.unit)
+
+    def __repr__(self) -> str:
+        return (f"Markers({self.n_markers} markers, {self.n_frames} frames @ {self.rate:g} Hz, "
+                f"unit={self.unit!r}, {100 * self.nan_fraction:.1f}% missing)")

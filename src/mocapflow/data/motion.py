@@ -1,0 +1,208 @@
+"""Motion: a skeleton animated by per-joint rotations and joint translations.
+
+Storage is one ``(J, N, 4)`` float64 array of local joint rotations (unit
+quaternions ``[w, x, y, z]``, time on axis -2), so that 31 joints x 10 000 frames
+is one 10 MB block; :meth:`Motion.channel` gives a :class:`QuaternionChannel`
+view of one joint without copying.
+
+Translations: ``translations`` maps a joint index to an ``(N, 3)`` array of its
+local position, which replaces the joint's rest offset (BVH position channels;
+the root's is the root translation).
+
+Forward kinematics (:meth:`Motion.world_positions`)::
+
+    R_j = R_parent(j) * q_j                      (world rotation)
+    p_j = p_parent(j) + rotate(R_parent(j), t_j)  (t_j = translation or offset)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mocapflow.data.channel import QuaternionChannel, VectorChannel, _q, _rotate
+from mocapflow.data.registry import register_type
+from mocapflow.data.skeleton import Skeleton
+from mocapflow.errors import ParameterError
+
+__all__ = ["Motion"]
+
+
+@register_type("mocapflow.Motion", "A skeleton animated by per-joint rotations and a root translation")
+class Motion:
+    """A skeleton plus local joint rotations over time.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    rotations : array_like, shape (J, N, 4)
+        Local rotation of each joint relative to its parent, scalar first.
+    rate : float
+        Frames per second (Hz).
+    start : float, default 0
+        Time of the first frame (s).
+    translations : dict of int -> array (N, 3), optional
+        Local positions replacing the rest offsets (the root translation at least,
+        for a moving root).
+    name : str, optional
+    """
+
+    def __init__(self, skeleton: Skeleton, rotations, rate: float, start: float = 0.0,
+                 translations: dict | None = None, name: str = "") -> None:
+        if not isinstance(skeleton, Skeleton):
+            raise ParameterError(f"skeleton must be a Skeleton; got {type(skeleton).__name__}")
+        rotations = np.asarray(rotations, dtype=np.float64)
+        j = len(skeleton)
+        if rotations.ndim != 3 or rotations.shape[0] != j or rotations.shape[2] != 4:
+            raise ParameterError(f"rotations must have shape ({j}, N, 4); got {rotations.shape}")
+        rate = float(rate)
+        if not np.isfinite(rate) or rate <= 0:
+            raise ParameterError(f"rate must be a positive number of Hz; got {rate}")
+        n = rotations.shape[1]
+        self.skeleton = skeleton
+        self.rotations = rotations
+        self.rate = rate
+        self.start = float(start)
+        self.name = name
+        self.translations: dict[int, np.ndarray] = {}
+        for k, v in (translations or {}).items():
+            idx = skeleton.index(k)
+            v = np.asarray(v, dtype=np.float64)
+            if v.shape != (n, 3):
+                raise ParameterError(f"translation of joint {skeleton.names[idx]!r} must have shape "
+                                     f"({n}, 3); got {v.shape}")
+            self.translations[idx] = v
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def n_frames(self) -> int:
+        return int(self.rotations.shape[1])
+
+    def __len__(self) -> int:
+        return self.n_frames
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.skeleton)
+
+    @property
+    def times(self) -> np.ndarray:
+        return self.start + np.arange(self.n_frames) / self.rate
+
+    @property
+    def duration(self) -> float:
+        return (self.n_frames - 1) / self.rate if self.n_frames else 0.0
+
+    def __repr__(self) -> str:
+        return (f"Motion({self.n_joints} joints, {self.n_frames} frames @ {self.rate:g} Hz, "
+                f"start={self.start:g} s)")
+
+    def channel(self, joint: str | int) -> QuaternionChannel:
+        """The local rotation of ``joint`` as a :class:`QuaternionChannel` (a view, no copy)."""
+        i = self.skeleton.index(joint)
+        return QuaternionChannel(self.rotations[i], rate=self.rate, start=self.start,
+                                 name=self.skeleton.names[i], unit="quaternion")
+
+    def channels(self) -> dict[str, QuaternionChannel]:
+        return {n: self.channel(i) for i, n in enumerate(self.skeleton.names)}
+
+    def translation(self, joint: str | int) -> VectorChannel:
+        """Local translation of ``joint`` (its offset repeated if it has no translation channels)."""
+        i = self.skeleton.index(joint)
+        v = self.translations.get(i)
+        if v is None:
+            v = np.broadcast_to(self.skeleton.offsets[i], (self.n_frames, 3)).copy()
+        return VectorChannel(v, rate=self.rate, start=self.start, name=self.skeleton.names[i],
+                             unit=self.skeleton.unit)
+
+    @property
+    def root_translation(self) -> VectorChannel:
+        """Translation of the first root joint, shape (N, 3)."""
+        return self.translation(self.skeleton.roots[0])
+
+    # ------------------------------------------------------------------ Euler
+    def euler(self, joint: str | int, degrees: bool = False, unwrap: bool = True) -> np.ndarray:
+        """Euler angles (N, 3) of ``joint`` in its own intrinsic order (``skeleton.orders``).
+
+        Angles are in that order's axis sequence (for ``"ZXY"``: z, x, y). With
+        ``unwrap`` the first and third angles are unwrapped over time (no 2 pi jumps).
+        """
+        i = self.skeleton.index(joint)
+        seq = self.skeleton.orders[i]
+        q = self.rotations[i]
+        out = np.full((self.n_frames, 3), np.nan)
+        good = ~np.isnan(q).any(axis=-1)
+        if good.any():
+            ang = np.asarray(_q().to_euler(q[good], seq, degrees=False), dtype=np.float64)
+            if unwrap and ang.shape[0] > 1:
+                ang[:, 0] = np.unwrap(ang[:, 0])
+                ang[:, 2] = np.unwrap(ang[:, 2])
+            out[good] = ang
+        return np.degrees(out) if degrees else out
+
+    def set_euler(self, joint: str | int, angles, degrees: bool = False) -> None:
+        """Set ``joint``'s rotations from Euler angles (N, 3) in its own order."""
+        i = self.skeleton.index(joint)
+        angles = np.asarray(angles, dtype=np.float64)
+        if angles.shape != (self.n_frames, 3):
+            raise ParameterError(f"angles must have shape ({self.n_frames}, 3); got {angles.shape}")
+        q = np.full((self.n_frames, 4), np.nan)
+        good = ~np.isnan(angles).any(axis=-1)
+        if good.any():
+            q[good] = _q().from_euler(angles[good], self.skeleton.orders[i], degrees=degrees)
+        self.rotations[i] = q
+
+    @classmethod
+    def from_euler(cls, skeleton: Skeleton, angles, rate: float, degrees: bool = False,
+                   **kwargs) -> "Motion":
+        """Build from Euler angles (J, N, 3), each joint in its own order."""
+        angles = np.asarray(angles, dtype=np.float64)
+        j = len(skeleton)
+        if angles.ndim != 3 or angles.shape[0] != j or angles.shape[2] != 3:
+            raise ParameterError(f"angles must have shape ({j}, N, 3); got {angles.shape}")
+        rot = np.empty(angles.shape[:2] + (4,))
+        Q = _q()
+        for i, seq in enumerate(skeleton.orders):
+            rot[i] = Q.from_euler(angles[i], seq, degrees=degrees)
+        return cls(skeleton, rot, rate, **kwargs)
+
+    # ------------------------------------------------------------------ kinematics
+    def world_transforms(self) -> tuple[np.ndarray, np.ndarray]:
+        """World rotations (N, J, 4) and positions (N, J, 3) of every joint."""
+        Q = _q()
+        sk = self.skeleton
+        n, j = self.n_frames, len(sk)
+        rot = np.empty((n, j, 4))
+        pos = np.empty((n, j, 3))
+        for i in range(j):
+            p = int(sk.parents[i])
+            local_t = self.translations.get(i)
+            if local_t is None:
+                local_t = np.broadcast_to(sk.offsets[i], (n, 3))
+            if p < 0:
+                rot[:, i] = self.rotations[i]
+                pos[:, i] = local_t
+            else:
+                rot[:, i] = Q.multiply(rot[:, p], self.rotations[i])
+                pos[:, i] = pos[:, p] + _rotate(rot[:, p], local_t)
+        return rot, pos
+
+    def world_positions(self) -> np.ndarray:
+        """Joint world positions (N, J, 3) by forward kinematics."""
+        return self.world_transforms()[1]
+
+    def end_site_positions(self) -> np.ndarray:
+        """World positions (N, E, 3) of the skeleton's end sites."""
+        rot, pos = self.world_transforms()
+        sites = self.skeleton.end_sites
+        out = np.empty((self.n_frames, len(sites), 3))
+        for k, s in enumerate(sites):
+            out[:, k] = pos[:, s.parent] + _rotate(rot[:, s.parent], np.asarray(s.offset, float))
+        return out
+
+    # ------------------------------------------------------------------ editing
+    def slice_frames(self, first: int, stop: int | None = None) -> "Motion":
+        """Frames ``first:stop`` as a new motion (start time shifted accordingly)."""
+        sl = slice(first, stop)
+        return Motion(self.skeleton, self.rotations[:, sl].copy(), self.rate,
+                      start=self.start + (range(self.n_frames)[sl].start if self.n_frames else 0) / self.rate,
+                      translations={k: v[sl].copy() for k, v in self.translations.items()}, name=self.name)

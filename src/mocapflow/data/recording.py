@@ -1,0 +1,104 @@
+"""Recording: what one file holds (motion, markers, analogs, events, metadata), loaded lazily.
+
+A recording opened lazily (``mocapflow.io.read(path, lazy=True)`` or
+``mocapflow.io.open(path)``) has its ``metadata`` (the file's header: format,
+rate, frame count, joint or marker names...) at once; the samples are parsed on
+the first access to ``motion``, ``markers``, ``analogs`` or ``events``, by a
+picklable ``loader`` (so an unloaded recording can be shipped to a worker).
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any, Callable
+
+from mocapflow.data.registry import register_type
+
+__all__ = ["Recording"]
+
+_PARTS = ("motion", "markers", "analogs", "events")
+
+
+@register_type("mocapflow.Recording", "What a file holds: motion, markers, analogs, events and metadata")
+class Recording:
+    """A recording.
+
+    Parameters
+    ----------
+    motion : Motion, optional
+    markers : Markers, optional
+    analogs : Analogs, optional
+    events : Events, optional
+    metadata : dict, optional
+        At least ``format`` and ``path`` for a recording read from a file; readers add
+        ``rate`` (Hz), ``n_frames``, ``unit``, ``first_frame`` and format-specific keys.
+    loader : callable, optional
+        ``loader() -> dict`` with any of the four parts; called once, on first access.
+    """
+
+    def __init__(self, motion=None, markers=None, analogs=None, events=None,
+                 metadata: dict | None = None, loader: Callable[[], dict] | None = None) -> None:
+        from mocapflow.data.events import Events
+
+        self._parts: dict[str, Any] = {"motion": motion, "markers": markers, "analogs": analogs,
+                                       "events": events if events is not None else Events()}
+        self.metadata: dict[str, Any] = dict(metadata or {})
+        self._loader = loader
+        self._lock = threading.Lock()
+
+    def __getstate__(self):
+        d = dict(self.__dict__)
+        d.pop("_lock", None)
+        return d
+
+    def __setstate__(self, d):
+        self.__dict__.update(d)
+        self._lock = threading.Lock()
+
+    @property
+    def loaded(self) -> bool:
+        """False until a lazy recording's samples have been parsed."""
+        return self._loader is None
+
+    def load(self) -> "Recording":
+        """Parse the samples now (no-op when already loaded); returns ``self``."""
+        if self._loader is None:
+            return self
+        with self._lock:
+            if self._loader is not None:
+                parts = self._loader()
+                for k in _PARTS:
+                    if parts.get(k) is not None:
+                        self._parts[k] = parts[k]
+                self.metadata.update(parts.get("metadata", {}))
+                self._loader = None
+        return self
+
+    def _get(self, name: str):
+        self.load()
+        return self._parts[name]
+
+    motion = property(lambda self: self._get("motion"), doc="The :class:`Motion`, or ``None``.")
+    markers = property(lambda self: self._get("markers"), doc="The :class:`Markers`, or ``None``.")
+    analogs = property(lambda self: self._get("analogs"), doc="The :class:`Analogs`, or ``None``.")
+    events = property(lambda self: self._get("events"), doc="The :class:`Events` (possibly empty).")
+
+    @property
+    def format(self) -> str:
+        return str(self.metadata.get("format", ""))
+
+    @property
+    def path(self) -> str:
+        return str(self.metadata.get("path", ""))
+
+    @property
+    def rate(self) -> float | None:
+        return self.metadata.get("rate")
+
+    @property
+    def n_frames(self) -> int | None:
+        return self.metadata.get("n_frames")
+
+    def __repr__(self) -> str:
+        have = ", ".join(k for k in _PARTS if self._parts.get(k) is not None) if self.loaded else "not loaded"
+        return f"Recording(format={self.format!r}, path={self.path!r}, {have})"

@@ -1,0 +1,200 @@
+"""Readers and writers of motion files behind one registry.
+
+``read(path_or_url)`` picks the format by the file's extension and confirms it
+by content (the first bytes); a file whose extension is unknown is identified by
+content alone. ``write(recording, path)`` picks the writer by extension. Plug-ins
+add formats with :func:`register_format`.
+
+A lazy read (``read(path, lazy=True)`` or :func:`open`) parses only the header
+and returns a :class:`~mocapflow.data.Recording` whose samples are parsed on
+first access. Remote URLs (any fsspec protocol) are first copied to a local
+cache (:mod:`mocapflow.io.sources`).
+
+Readers never modify the file they read; writers write to a temporary file
+beside the target and rename it (:mod:`mocapflow.atomic`).
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from mocapflow.data.recording import Recording
+from mocapflow.errors import FormatError, ParameterError
+from mocapflow.io.bvh import FormatWarning
+
+__all__ = ["Format", "register_format", "formats", "find_format", "read", "open", "open_header",
+           "write", "FormatWarning"]
+
+
+@dataclass(frozen=True)
+class Format:
+    """A file format.
+
+    Parameters
+    ----------
+    name : str
+        Short id (``"bvh"``, ``"c3d"``).
+    extensions : tuple of str
+        Lower-case extensions with the dot (``(".bvh",)``).
+    reader : callable ``(path, **opts) -> Recording``, optional
+    writer : callable ``(recording, path, **opts) -> None``, optional
+    header : callable ``(path) -> dict``, optional
+        Reads the metadata without the samples (for lazy reads and :class:`Dataset`).
+    sniff : callable ``(head: bytes) -> bool``, optional
+        Confirms the format from the file's first 4096 bytes.
+    description : str
+    """
+
+    name: str
+    extensions: tuple[str, ...]
+    reader: Callable | None = None
+    writer: Callable | None = None
+    header: Callable | None = None
+    sniff: Callable[[bytes], bool] | None = None
+    description: str = ""
+    origin: str = field(default="mocapflow", compare=False)
+
+
+_FORMATS: dict[str, Format] = {}
+
+
+def register_format(fmt: Format, *, replace: bool = False) -> Format:
+    """Register ``fmt``; a name already taken raises unless ``replace``."""
+    if not isinstance(fmt, Format):
+        raise ParameterError(f"register_format expects a Format; got {type(fmt).__name__}")
+    if fmt.name in _FORMATS and not replace and _FORMATS[fmt.name] != fmt:
+        raise ParameterError(f"format {fmt.name!r} is already registered (by {_FORMATS[fmt.name].origin})")
+    _FORMATS[fmt.name] = fmt
+    return fmt
+
+
+def formats() -> list[Format]:
+    """The registered formats."""
+    _ensure_builtin()
+    return list(_FORMATS.values())
+
+
+def _head(path: Path, size: int = 4096) -> bytes:
+    try:
+        with path.open("rb") as fh:
+            return fh.read(size)
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", str(path)) from None
+
+
+def find_format(path, format: str | None = None, *, for_writing: bool = False) -> Format:
+    """The format of ``path``: by name, else by extension confirmed by content, else by content."""
+    _ensure_builtin()
+    path = Path(path)
+    if format is not None:
+        try:
+            return _FORMATS[format.lower()]
+        except KeyError:
+            raise ParameterError(f"unknown format {format!r}; known: {sorted(_FORMATS)}") from None
+    ext = path.suffix.lower()
+    by_ext = [f for f in _FORMATS.values() if ext in f.extensions]
+    if for_writing:
+        by_ext = [f for f in by_ext if f.writer is not None]
+        if not by_ext:
+            raise ParameterError(f"no writer for extension {ext!r}; writable: "
+                                 f"{sorted(e for f in _FORMATS.values() if f.writer for e in f.extensions)}")
+        return by_ext[0]
+    head = _head(path)
+    if not head:
+        raise FormatError("file is empty (0 bytes)", str(path), offset=0)
+    for f in by_ext:
+        if f.sniff is None or f.sniff(head):
+            return f
+    for f in _FORMATS.values():
+        if f.sniff is not None and f.sniff(head):
+            return f
+    if by_ext:
+        raise FormatError(f"has the extension {ext!r} but its content is not {by_ext[0].name.upper()} "
+                          f"(starts with {head[:16]!r})", str(path), offset=0)
+    raise FormatError(f"unknown format (extension {ext!r}, starts with {head[:16]!r})", str(path), offset=0)
+
+
+def _load_parts(fmt_name: str, path: str, opts: dict) -> dict:
+    rec = _FORMATS[fmt_name].reader(path, **opts)
+    return {"motion": rec.motion, "markers": rec.markers, "analogs": rec.analogs,
+            "events": rec.events, "metadata": rec.metadata}
+
+
+def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_dir=None,
+         **opts) -> Recording:
+    """Read a motion file (local path or fsspec URL) into a :class:`Recording`.
+
+    Parameters
+    ----------
+    path_or_url : str or path-like
+    format : str, optional
+        Force a format by name instead of detecting it.
+    lazy : bool
+        Read only the header now; parse the samples on first access.
+    cache_dir : path, optional
+        Cache folder for remote URLs (see :func:`mocapflow.io.sources.fetch`).
+    **opts
+        Passed to the format's reader.
+    """
+    from mocapflow.io.sources import fetch
+
+    local = fetch(path_or_url, cache_dir=cache_dir)
+    fmt = find_format(local, format)
+    if fmt.reader is None:
+        raise ParameterError(f"format {fmt.name!r} has no reader")
+    if lazy and fmt.header is not None:
+        meta = dict(fmt.header(str(local)))
+        meta.setdefault("format", fmt.name)
+        meta["path"] = str(local)
+        if str(path_or_url) != str(local):
+            meta["url"] = str(path_or_url)
+        return Recording(metadata=meta, loader=functools.partial(_load_parts, fmt.name, str(local), opts))
+    rec = fmt.reader(str(local), **opts)
+    if str(path_or_url) != str(local):
+        rec.metadata["url"] = str(path_or_url)
+    return rec
+
+
+def open(path_or_url, format: str | None = None, **opts) -> Recording:  # noqa: A001
+    """Lazy :func:`read`: the header now, the samples on first access."""
+    return read(path_or_url, format, lazy=True, **opts)
+
+
+def open_header(path_or_url, format: str | None = None) -> dict:
+    """The metadata of a file without its samples."""
+    return read(path_or_url, format, lazy=True).metadata
+
+
+def write(recording, path, format: str | None = None, **opts) -> None:
+    """Write ``recording`` to ``path`` (format from the extension or ``format``), atomically."""
+    fmt = find_format(path, format, for_writing=True)
+    if fmt.writer is None:
+        raise ParameterError(f"format {fmt.name!r} has no writer")
+    fmt.writer(recording, str(path), **opts)
+
+
+_BUILTIN_DONE = False
+
+
+def _ensure_builtin() -> None:
+    global _BUILTIN_DONE
+    if _BUILTIN_DONE:
+        return
+    _BUILTIN_DONE = True
+    from mocapflow.io import bvh
+
+    register_format(Format("bvh", (".bvh",), bvh.read_bvh, bvh.write_bvh, bvh.read_bvh_header,
+                           bvh.sniff_bvh, "Biovision hierarchy: skeleton + joint rotations"))
+    for modname in ("c3d", "opensim", "amc", "csv"):
+        try:
+            mod = importlib.import_module(f"mocapflow.io.{modname}")
+        except ModuleNotFoundError as exc:  # pragma: no cover - an optional module absent
+            if exc.name != f"mocapflow.io.{modname}":
+                raise
+            continue
+        for f in getattr(mod, "FORMATS", ()):
+            register_format(f)
