@@ -1,0 +1,7 @@
+"""``python -m mocapflow.cli``: the same as the ``mocapflow`` console script."""
+
+import sys
+
+from mocapflow.cli import main
+
+sys.exit(main())

@@ -1,0 +1,74 @@
+"""Run events: one stream per run, read by the CLI progress display, the server and tests.
+
+Kinds, in the order a job meets them: ``queued`` (the run accepted the job),
+``started``, ``progress`` (``data = {"value", "max"}``), ``log``
+(``data = {"level", "message"}``), then one of ``finished``, ``cached`` (the
+result came from the cache, the node did not run), ``failed``
+(``data = {"error", "traceback"}``), ``skipped`` (an upstream job of the same
+item failed) or ``cancelled``. Run-level events have ``node = None``:
+``run-started`` and ``run-finished`` (``data = {"status"}``).
+``item`` is the item index in the stream, ``None`` for once-only jobs.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any, Callable, Iterator, NamedTuple
+
+__all__ = ["RunEvent", "EventStream", "KINDS"]
+
+KINDS = ("run-started", "queued", "started", "progress", "log", "finished", "cached", "failed",
+         "skipped", "cancelled", "run-finished")
+
+
+class RunEvent(NamedTuple):
+    """One event: ``kind``, ``run_id``, ``node`` (its path, ``group/inner``), ``item``, ``time``, ``data``."""
+
+    kind: str
+    run_id: str
+    node: str | None = None
+    item: int | None = None
+    time: float = 0.0
+    data: dict | None = None
+
+
+class EventStream:
+    """The events of one run, kept in order and pushed to subscribers.
+
+    Subscribers are called in the thread that emits (the scheduler or a
+    worker), so they must be quick and thread-safe. ``keep=False`` only
+    forwards, for very long runs.
+    """
+
+    def __init__(self, run_id: str, keep: bool = True) -> None:
+        self.run_id = run_id
+        self.keep = keep
+        self._events: list[RunEvent] = []
+        self._subscribers: list[Callable[[RunEvent], Any]] = []
+        self._lock = threading.Lock()
+
+    def subscribe(self, callback: Callable[[RunEvent], Any]) -> None:
+        self._subscribers.append(callback)
+
+    def emit(self, kind: str, node: str | None = None, item: int | None = None,
+             data: dict | None = None) -> None:
+        event = RunEvent(kind, self.run_id, node, item, time.time(), data)
+        if self.keep:
+            self._events.append(event)
+        for callback in self._subscribers:
+            callback(event)
+
+    def __iter__(self) -> Iterator[RunEvent]:
+        return iter(list(self._events))
+
+    def __len__(self) -> int:
+        return len(self._events)
+
+    def of(self, kind: str) -> list[RunEvent]:
+        """The kept events of one kind."""
+        return [e for e in self._events if e.kind == kind]
+
+    def nodes(self, kind: str) -> set[str]:
+        """The nodes that had at least one event of ``kind`` (``"finished"`` = the nodes that ran)."""
+        return {e.node for e in self._events if e.kind == kind and e.node is not None}

@@ -1,0 +1,221 @@
+"""The graph file format, shared by the editor, the CLI and the Python API.
+
+::
+
+    {"format": "mocapflow-graph", "version": 1, "name": "...",
+     "generator": {"app": "mocapflow", "version": "0.1.0"},
+     "nodes": {"read": {"type": "mocapflow.io.read", "type_version": 1, "origin": "mocapflow",
+                        "settings": {"path": "a.c3d"}, "label": "Trial", "ui": {"pos": [120, 80]}},
+               "filt": {"group": {"nodes": {...}, "edges": [...],
+                                  "inputs": {"signal": [{"node": "bw", "pin": "x"}]},
+                                  "outputs": {"out": {"node": "bw", "pin": "y"}}}}},
+     "edges": [{"from": {"node": "read", "pin": "out"}, "to": {"node": "filt", "pin": "signal"}}],
+     "annotations": [{"text": "...", "ui": {...}}]}
+
+Nodes are keyed by string id, settings and pins by name, groups inline under
+``"group"``; editor state lives under ``ui``; unknown keys are kept. Output is
+canonical (sorted keys, indent 2, edges sorted, trailing newline) so diffs stay
+readable, and written atomically. Loading migrates older format versions and
+older node-type versions (``NodeSpec.migrate``), refuses a newer format, and
+keeps a node of an unknown type as a placeholder with its settings, pins and origin.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Callable
+
+from mocapflow import __version__
+from mocapflow.atomic import atomic_write
+from mocapflow.errors import GraphError
+from mocapflow.flow.catalog import Catalog, default_catalog
+from mocapflow.flow.graph import Edge, Graph, Group, Node, Problem
+
+__all__ = ["FORMAT", "VERSION", "to_dict", "from_dict", "dumps", "loads", "save", "load"]
+
+FORMAT = "mocapflow-graph"
+VERSION = 1
+MIGRATIONS: dict[int, Callable[[dict], dict]] = {}
+"""``MIGRATIONS[n]`` turns a version-``n`` document into version ``n + 1``."""
+
+_TOP_KEYS = {"format", "version", "name", "generator", "nodes", "edges", "annotations"}
+_NODE_KEYS = {"type", "type_version", "origin", "settings", "label", "ui", "group"}
+
+
+def _ref(node: str, pin: str) -> dict:
+    return {"node": node, "pin": pin}
+
+
+def _graph_body(graph: Graph) -> dict:
+    nodes = {}
+    for node_id, n in graph.nodes.items():
+        if isinstance(n, Group):
+            entry = {"group": {**_graph_body(n.graph),
+                               "inputs": {k: [_ref(*t) for t in v] for k, v in n.inputs.items()},
+                               "outputs": {k: _ref(*v) for k, v in n.outputs.items()}}}
+        else:
+            entry = {"type": n.type, "type_version": n.type_version, "origin": n.origin,
+                     "settings": dict(n.settings)}
+        entry |= ({"label": n.label} if n.label else {}) | ({"ui": n.ui} if n.ui else {}) | n.extra
+        nodes[node_id] = entry
+    edges = sorted(graph.edges, key=lambda e: (e.dst, e.dst_pin, e.src, e.src_pin))
+    return {"nodes": nodes, "edges": [{"from": _ref(e.src, e.src_pin), "to": _ref(e.dst, e.dst_pin)} for e in edges]}
+
+
+def to_dict(graph: Graph) -> dict:
+    """The JSON document of ``graph``."""
+    return {**graph.extra, "format": FORMAT, "version": VERSION, "name": graph.name,
+            "generator": {"app": "mocapflow", "version": __version__},
+            **_graph_body(graph), "annotations": list(graph.annotations)}
+
+
+def dumps(graph: Graph) -> str:
+    """Canonical pretty JSON text of ``graph`` (sorted keys, indent 2, trailing newline)."""
+    return json.dumps(to_dict(graph), sort_keys=True, indent=2, ensure_ascii=False) + "\n"
+
+
+def save(graph: Graph, path: str | os.PathLike) -> None:
+    """Write ``graph`` to ``path`` atomically."""
+    text = dumps(graph)
+    with atomic_write(path, "w") as fh:
+        fh.write(text)
+
+
+class _Reader:
+    """Builds a graph from a document, collecting every problem instead of stopping at the first."""
+
+    def __init__(self, catalog: Catalog) -> None:
+        self.catalog = catalog
+        self.problems: list[Problem] = []
+
+    def bad(self, node: str | None, pin: str | None, message: str) -> None:
+        self.problems.append(Problem(node, pin, message))
+
+    def ref(self, value: Any, where: str) -> tuple[str, str] | None:
+        if isinstance(value, dict) and isinstance(value.get("node"), str) and isinstance(value.get("pin"), str):
+            return value["node"], value["pin"]
+        self.bad(None, None, f"{where}: expected {{\"node\": ID, \"pin\": NAME}}, got {value!r}")
+        return None
+
+    def graph(self, body: dict, prefix: str, name: str = "") -> Graph:
+        graph = Graph(name, self.catalog)
+        nodes = body.get("nodes", {})
+        if not isinstance(nodes, dict):
+            self.bad(prefix.rstrip("/") or None, None, f"'nodes' must be an object keyed by node id, got {type(nodes).__name__}")
+            nodes = {}
+        for node_id, entry in nodes.items():
+            item = self.group(node_id, entry, prefix) if isinstance(entry, dict) and "group" in entry \
+                else self.node(node_id, entry, prefix)
+            if item is not None:
+                graph.nodes[node_id] = item
+        edges = body.get("edges", [])
+        if not isinstance(edges, list):
+            self.bad(prefix.rstrip("/") or None, None, "'edges' must be a list")
+            edges = []
+        for i, e in enumerate(edges):
+            src = self.ref(e.get("from") if isinstance(e, dict) else None, f"{prefix}edge {i} 'from'")
+            dst = self.ref(e.get("to") if isinstance(e, dict) else None, f"{prefix}edge {i} 'to'")
+            if src and dst:
+                graph.edges.append(Edge(*src, *dst))
+        return graph
+
+    def node(self, node_id: str, entry: Any, prefix: str) -> Node | None:
+        path = prefix + node_id
+        if not isinstance(entry, dict) or not isinstance(entry.get("type"), str):
+            self.bad(path, None, "a node needs a string 'type'")
+            return None
+        settings = entry.get("settings", {})
+        if not isinstance(settings, dict):
+            self.bad(path, None, "'settings' must be an object keyed by setting name")
+            settings = {}
+        saved_version = entry.get("type_version", 1)
+        if not isinstance(saved_version, int):
+            self.bad(path, None, f"'type_version' must be an int, got {saved_version!r}")
+            saved_version = 1
+        spec = self.catalog.get(entry["type"])
+        extra = {k: v for k, v in entry.items() if k not in _NODE_KEYS}
+        node = Node(node_id, entry["type"], dict(settings), spec, entry.get("label", ""), entry.get("ui", {}),
+                    saved_version, entry.get("origin", ""), extra)
+        if spec is not None:
+            if saved_version > spec.version:
+                self.bad(path, None, f"saved by version {saved_version} of node type {spec.id!r}; "
+                                     f"this installation has version {spec.version}")
+            else:
+                node.settings = spec.default_settings() | spec.migrate(settings, saved_version)
+                node.type_version, node.origin = spec.version, spec.origin
+        return node
+
+    def group(self, node_id: str, entry: dict, prefix: str) -> Group | None:
+        path = prefix + node_id
+        body = entry["group"]
+        if not isinstance(body, dict):
+            self.bad(path, None, "'group' must be an object")
+            return None
+        group = Group(node_id, self.graph(body, path + "/"), label=entry.get("label", ""), ui=entry.get("ui", {}),
+                      extra={k: v for k, v in entry.items() if k not in _NODE_KEYS})
+        for name, targets in (body.get("inputs") or {}).items():
+            refs = [self.ref(t, f"group {path} input {name!r}") for t in (targets if isinstance(targets, list) else [targets])]
+            group.inputs[name] = [r for r in refs if r]
+        for name, source in (body.get("outputs") or {}).items():
+            ref = self.ref(source, f"group {path} output {name!r}")
+            if ref:
+                group.outputs[name] = ref
+        return group
+
+
+def _migrate(doc: dict) -> dict:
+    version = doc.get("version")
+    if not isinstance(version, int) or version < 1:
+        raise GraphError(f"'version' must be a positive int, got {version!r}")
+    if version > VERSION:
+        raise GraphError(f"this graph was saved in format version {version}, newer than this mocapflow "
+                         f"reads ({VERSION}); upgrade mocapflow")
+    while doc["version"] < VERSION:
+        doc = MIGRATIONS[doc["version"]](doc)
+    return doc
+
+
+def from_dict(doc: Any, catalog: Catalog | None = None, *, validate: bool = True) -> Graph:
+    """A graph from its JSON document.
+
+    With ``validate`` (the default) every problem except unknown node types
+    (placeholders) raises one :class:`GraphError` listing them all.
+    """
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
+        raise GraphError(f"not a mocapflow graph: expected \"format\": \"{FORMAT}\", got {found!r}")
+    doc = _migrate(doc)
+    reader = _Reader(catalog if catalog is not None else default_catalog)
+    graph = reader.graph(doc, "", doc.get("name", ""))
+    graph.annotations = list(doc.get("annotations", []))
+    graph.extra = {k: v for k, v in doc.items() if k not in _TOP_KEYS}
+    problems = reader.problems
+    if validate:
+        problems = problems + [p for p in graph.validate() if not p.message.startswith("unknown node type")
+                               and p not in problems]
+    if problems:
+        raise GraphError(f"invalid graph: {len(problems)} problem(s)", problems)
+    return graph
+
+
+def loads(text: str, catalog: Catalog | None = None, *, validate: bool = True) -> Graph:
+    """A graph from JSON text; :class:`GraphError` for malformed JSON or an invalid graph."""
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise GraphError(f"malformed JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}") from None
+    return from_dict(doc, catalog, validate=validate)
+
+
+def load(path: str | os.PathLike, catalog: Catalog | None = None, *, validate: bool = True) -> Graph:
+    """Read a graph file (see :func:`loads`); the file is only read."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GraphError(f"cannot read graph file {path}: {exc}") from None
+    try:
+        return loads(text, catalog, validate=validate)
+    except GraphError as exc:
+        raise GraphError(f"{path}: {exc.message}", exc.problems) from None

@@ -1,0 +1,148 @@
+"""The Python API for running graphs: :func:`run`, :func:`start`, :func:`cancel`.
+
+::
+
+    result = run(graph, executor="threads")       # blocks; returns a RunResult
+    handle = start(graph, executor="dask")        # runs in a background thread
+    cancel(handle.id)                             # cooperative, per run
+    handle.wait().outputs["mean1.out"]            # one value per item
+"""
+
+from __future__ import annotations
+
+import threading
+import uuid
+from typing import Any, Callable, Iterable
+
+from mocapflow.flow.cache import MemoryCache, NoCache
+from mocapflow.flow.context import CancelToken
+from mocapflow.flow.events import EventStream, RunEvent
+from mocapflow.flow.execute import RunResult, Scheduler
+from mocapflow.flow.executors import Executor, make_executor
+from mocapflow.flow.graph import Graph
+from mocapflow.flow.plan import Plan, make_plan
+
+__all__ = ["Run", "run", "start", "cancel", "active_runs", "default_cache"]
+
+default_cache = MemoryCache()
+"""The cache that runs share unless given another (``cache=False`` switches caching off)."""
+
+_active: dict[str, "Run"] = {}
+_lock = threading.Lock()
+
+
+class Run:
+    """One run of a graph: its ``id``, ``events`` and, once over, its :class:`RunResult`."""
+
+    def __init__(self, plan: Plan, executor: Executor, cache: Any, *, window: int | None,
+                 stop_on_error: bool, on_event: Callable[[RunEvent], Any] | None, keep_events: bool) -> None:
+        self.id = uuid.uuid4().hex[:12]
+        self.plan = plan
+        self.token = CancelToken()
+        self.events = EventStream(self.id, keep=keep_events)
+        if on_event is not None:
+            self.events.subscribe(on_event)
+        self._scheduler = Scheduler(plan, executor, self.events, self.token, cache, window=window,
+                                    stop_on_error=stop_on_error)
+        self._thread: threading.Thread | None = None
+        self.result: RunResult | None = None
+
+    def execute(self) -> RunResult:
+        """Run in the calling thread."""
+        with _lock:
+            _active[self.id] = self
+        self.events.emit("run-started")
+        try:
+            status = self._scheduler.run()
+        finally:
+            with _lock:
+                _active.pop(self.id, None)
+        s = self._scheduler
+        outputs = {}
+        for step in self.plan.steps:
+            for pos in step.results:
+                value = s.results.get((step.index, pos), {} if step.stream_out else None)
+                outputs[f"{step.path}.{step.spec.outputs[pos].name}"] = \
+                    [value[i] for i in sorted(value)] if step.stream_out else value
+        self.events.emit("run-finished", data={"status": status})
+        self.result = RunResult(self.id, status, outputs, self.events, list(s.failures), s.items)
+        return self.result
+
+    def cancel(self) -> None:
+        self.token.cancel()
+
+    def wait(self, timeout: float | None = None) -> RunResult | None:
+        """Wait for a started run; its result, or ``None`` if ``timeout`` passed first."""
+        if self._thread is not None:
+            self._thread.join(timeout)
+        return self.result
+
+
+def _prepare(graph: Graph, executor: str | Executor, workers: int | None, scheduler: Any, cache: Any,
+             targets: Iterable[str] | None, window: int | None, stop_on_error: bool,
+             on_event: Callable | None, keep_events: bool) -> Run:
+    plan = make_plan(graph, targets)
+    store = NoCache() if cache is False else default_cache if cache is None or cache is True else cache
+    return Run(plan, make_executor(executor, workers=workers, scheduler=scheduler), store, window=window,
+               stop_on_error=stop_on_error, on_event=on_event, keep_events=keep_events)
+
+
+def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | None = None,
+        scheduler: Any = None, cache: Any = None, targets: Iterable[str] | None = None,
+        window: int | None = None, stop_on_error: bool = False,
+        on_event: Callable[[RunEvent], Any] | None = None, keep_events: bool = True) -> RunResult:
+    """Run ``graph`` and wait for it.
+
+    Parameters
+    ----------
+    executor : {"threads", "inline", "processes", "dask"} or Executor
+        Where jobs run (default: a thread pool sized to the CPUs).
+    workers : int, optional
+        Pool size; ``scheduler`` a Dask scheduler address or ``Client``.
+    cache : MemoryCache, False or None
+        The store (default :data:`default_cache`; ``False``: no caching).
+    targets : node paths, optional
+        Run only what these nodes need.
+    window : int, optional
+        Items in flight at once (default ``max(4, 2 * workers)``).
+    stop_on_error : bool
+        Cancel the rest of the run at the first failure.
+    on_event : callable, optional
+        Called with each :class:`RunEvent` as it happens.
+
+    Raises
+    ------
+    GraphError
+        If the graph is invalid (nothing runs).
+    """
+    return _prepare(graph, executor, workers, scheduler, cache, targets, window, stop_on_error, on_event,
+                    keep_events).execute()
+
+
+def start(graph: Graph, executor: str | Executor = "threads", **options: Any) -> Run:
+    """Like :func:`run` but returns a :class:`Run` at once, running in a background thread."""
+    handle = _prepare(graph, executor, options.pop("workers", None), options.pop("scheduler", None),
+                      options.pop("cache", None), options.pop("targets", None), options.pop("window", None),
+                      options.pop("stop_on_error", False), options.pop("on_event", None),
+                      options.pop("keep_events", True))
+    if options:
+        raise TypeError(f"unknown run options {sorted(options)}")
+    handle._thread = threading.Thread(target=handle.execute, name=f"mocapflow-run-{handle.id}", daemon=True)
+    with _lock:
+        _active[handle.id] = handle
+    handle._thread.start()
+    return handle
+
+
+def cancel(run_id: str) -> bool:
+    """Ask run ``run_id`` to stop; whether such a run was active."""
+    with _lock:
+        handle = _active.get(run_id)
+    if handle is not None:
+        handle.cancel()
+    return handle is not None
+
+
+def active_runs() -> list[str]:
+    with _lock:
+        return list(_active)

@@ -1,0 +1,154 @@
+"""Pin types: the one place that decides which value may flow into which pin.
+
+Types are Python classes. A pin of type ``dst`` accepts an output of type
+``src`` when :func:`is_assignable` says so:
+
+* ``dst`` is ``Any`` (accepts everything) or ``src`` is ``Any`` (a dynamic
+  output, checked by the node that receives it);
+* both are classes and ``issubclass(src, dst)`` (``Angle`` into ``Signal``);
+* ``dst`` is a union (``A | B``, ``Optional[A]``) and ``src`` fits one member;
+  ``src`` is a union and every member fits ``dst``;
+* both are ``list[...]`` (or ``tuple[...]``, ``dict[...]``) with the same origin
+  and assignable arguments; a bare ``list`` accepts any ``list[T]``.
+
+Types are named for the JSON format and the web catalog by
+:func:`type_name`: the data-type registry name when the class is registered
+(``"mocapflow.Channel"``), ``"Any"``, ``"builtins.float"`` for built-ins,
+``"module.Qualname"`` otherwise; unions as ``"A | B"``, containers as
+``"list[A]"``. :func:`type_from_name` reverses it without importing anything.
+"""
+
+from __future__ import annotations
+
+import builtins
+import sys
+import types as _pytypes
+import typing
+from typing import Any
+
+from mocapflow.data.registry import types as registry
+from mocapflow.errors import ParameterError
+
+__all__ = ["is_assignable", "type_name", "type_from_name", "union_members"]
+
+_CONTAINERS = {list: "list", tuple: "tuple", dict: "dict", set: "set", frozenset: "frozenset"}
+
+
+def union_members(tp: Any) -> tuple | None:
+    """The members of a union type (``A | B`` or ``typing.Union``), else ``None``."""
+    origin = typing.get_origin(tp)
+    if origin is typing.Union or origin is _pytypes.UnionType:
+        return typing.get_args(tp)
+    return None
+
+
+def _strip(tp: Any) -> Any:
+    """Drop ``Annotated`` metadata."""
+    while typing.get_origin(tp) is typing.Annotated:
+        tp = typing.get_args(tp)[0]
+    return tp
+
+
+def is_assignable(src: Any, dst: Any) -> bool:
+    """Whether a value of type ``src`` may be connected to a pin of type ``dst``.
+
+    Examples
+    --------
+    >>> is_assignable(bool, int), is_assignable(int, float), is_assignable(int, int | str)
+    (True, False, True)
+    >>> is_assignable(list[bool], list[int]), is_assignable(list[int], list)
+    (True, True)
+    """
+    src, dst = _strip(src), _strip(dst)
+    if dst is Any or src is Any or src is dst:
+        return True
+    members = union_members(src)
+    if members is not None:
+        return all(is_assignable(m, dst) for m in members)
+    members = union_members(dst)
+    if members is not None:
+        return any(is_assignable(src, m) for m in members)
+    s_origin, d_origin = typing.get_origin(src), typing.get_origin(dst)
+    if d_origin is not None or s_origin is not None:
+        s_base, d_base = s_origin or src, d_origin or dst
+        if not (isinstance(s_base, type) and isinstance(d_base, type) and issubclass(s_base, d_base)):
+            return False
+        if d_origin is None:  # bare list accepts list[T]
+            return True
+        s_args, d_args = typing.get_args(src), typing.get_args(dst)
+        if s_origin is None or len(s_args) != len(d_args):
+            return False
+        return all(is_assignable(s, d) for s, d in zip(s_args, d_args))
+    return isinstance(src, type) and isinstance(dst, type) and issubclass(src, dst)
+
+
+def type_name(tp: Any) -> str:
+    """The stable name of a pin type, for JSON files and the editor's catalog."""
+    tp = _strip(tp)
+    if tp is Any:
+        return "Any"
+    if tp is None or tp is type(None):
+        return "None"
+    members = union_members(tp)
+    if members is not None:
+        return " | ".join(type_name(m) for m in members)
+    origin = typing.get_origin(tp)
+    if origin is not None:
+        base = _CONTAINERS.get(origin) or type_name(origin)
+        return f"{base}[{', '.join(type_name(a) for a in typing.get_args(tp))}]"
+    entry = registry.of(tp) if isinstance(tp, type) else None
+    if entry is not None and entry.cls is tp:
+        return entry.name
+    if isinstance(tp, type):
+        if tp in _CONTAINERS:
+            return _CONTAINERS[tp]
+        return f"{tp.__module__}.{tp.__qualname__}"
+    raise ParameterError(f"cannot name pin type {tp!r}: expected a class, Any, a union or a container")
+
+
+def _split_top(text: str, sep: str) -> list[str]:
+    """Split ``text`` on ``sep`` outside square brackets."""
+    parts, depth, start = [], 0, 0
+    for i, ch in enumerate(text):
+        depth += (ch == "[") - (ch == "]")
+        if depth == 0 and text.startswith(sep, i):
+            parts.append(text[start:i])
+            start = i + len(sep)
+    parts.append(text[start:])
+    return [p.strip() for p in parts]
+
+
+def type_from_name(name: str) -> Any:
+    """The type named ``name`` (inverse of :func:`type_name`).
+
+    Only registered types, built-ins and classes of already imported modules
+    resolve; nothing is imported. :class:`ParameterError` if unknown.
+    """
+    name = name.strip()
+    parts = _split_top(name, "|")
+    if len(parts) > 1:
+        return typing.Union[tuple(type_from_name(p) for p in parts)]
+    if name == "Any":
+        return Any
+    if name == "None":
+        return type(None)
+    if name.endswith("]") and "[" in name:
+        head, args = name[:-1].split("[", 1)
+        origin = next((c for c, n in _CONTAINERS.items() if n == head), None) or type_from_name(head)
+        resolved = tuple(type_from_name(a) for a in _split_top(args, ","))
+        return origin[resolved if len(resolved) > 1 else resolved[0]]
+    if name in registry:
+        return registry.by_name(name).cls
+    for cls, short in _CONTAINERS.items():
+        if name == short:
+            return cls
+    module, _, qualname = name.rpartition(".")
+    if module == "builtins" and isinstance(getattr(builtins, qualname, None), type):
+        return getattr(builtins, qualname)
+    obj: Any = sys.modules.get(module)
+    for part in qualname.split(".") if obj is not None else ():
+        obj = getattr(obj, part, None)
+    if isinstance(obj, type):
+        return obj
+    raise ParameterError(f"unknown pin type {name!r}: not a registered data type, a built-in "
+                         "or a class of an imported module")

@@ -1,0 +1,147 @@
+"""Test-only data types and nodes for the flow tests and ``mocapflow run --import flow_nodes``."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated, Iterator, Literal, NamedTuple
+
+import numpy as np
+
+from mocapflow.data.registry import register_type, types
+from mocapflow.flow import JobContext, Range, node
+
+if "test.Signal" not in types:
+    @register_type("test.Signal", "a test signal")
+    class Signal:
+        def __init__(self, data):
+            self.data = np.asarray(data, dtype=float)
+
+    @register_type("test.Angle", "a test angle signal")
+    class Angle(Signal):
+        pass
+else:
+    Signal, Angle = types.by_name("test.Signal").cls, types.by_name("test.Angle").cls
+
+RUNS: list[str] = []
+"""Names of the nodes that ran in this process (inline and threads only)."""
+
+
+@node("test.count", category="sources")
+def count(n: Annotated[int, Range(0, 10_000)] = 3, start: int = 0) -> Iterator[int]:
+    """Emit start, start+1, ... (n items)."""
+    yield from range(start, start + n)
+
+
+@node("test.ramp")
+def ramp(k: int, length: Annotated[int, Range(1, 1000)] = 4) -> np.ndarray:
+    """An array k, k+1, ... of ``length`` values."""
+    RUNS.append("ramp")
+    return np.arange(k, k + length, dtype=float)
+
+
+@node("test.scale", category="maths")
+def scale(x: np.ndarray, factor: Annotated[float, Range(-100, 100)] = 2.0) -> np.ndarray:
+    """Multiply by ``factor``."""
+    RUNS.append("scale")
+    return x * factor
+
+
+@node("test.offset", category="maths")
+def offset(x: np.ndarray, by: float = 1.0) -> np.ndarray:
+    RUNS.append("offset")
+    return x + by
+
+
+class Stats(NamedTuple):
+    mean: float
+    peak: float
+
+
+@node("test.stats", category="analysis")
+def stats(x: np.ndarray) -> Stats:
+    RUNS.append("stats")
+    return Stats(float(np.mean(x)), float(np.max(x)))
+
+
+@node("test.add", category="maths")
+def add(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
+    """a + b (b optional)."""
+    return a if b is None else a + b
+
+
+@node("test.constant", category="sources")
+def constant(value: float = 10.0) -> np.ndarray:
+    RUNS.append("constant")
+    return np.array([value])
+
+
+@node("test.fail_on", category="test")
+def fail_on(k: int, bad: int = 1) -> int:
+    """Raise on item value ``bad``."""
+    if k == bad:
+        raise ValueError(f"bad item {k}")
+    return k * 10
+
+
+@node("test.slow", category="test")
+def slow(k: int, ctx: JobContext, seconds: float = 30.0) -> int:
+    """Sleep cooperatively, reporting progress; return early when cancelled."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < seconds:
+        if ctx.cancelled:
+            return -1
+        ctx.progress(time.monotonic() - t0, seconds)
+        time.sleep(0.01)
+    return k
+
+
+@node("test.chatty", category="test")
+def chatty(k: int, ctx: JobContext) -> int:
+    ctx.log.info("working on %d", k)
+    return k
+
+
+@node("test.make_signal")
+def make_signal(k: int, mode: Literal["signal", "angle"] = "signal") -> Signal:
+    return (Angle if mode == "angle" else Signal)([k])
+
+
+@node("test.make_angle")
+def make_angle(k: int) -> Angle:
+    return Angle([k])
+
+
+@node("test.use_angle")
+def use_angle(a: Angle) -> float:
+    return float(a.data[0])
+
+
+@node("test.files", category="sources")
+class Files:
+    """One item per file matching ``pattern`` in ``folder``, sorted."""
+
+    def __init__(self, folder: Path = Path("."), pattern: str = "*.npy") -> None:
+        self.folder, self.pattern = folder, pattern
+
+    def items(self) -> Iterator[Path]:
+        return iter(sorted(self.folder.glob(self.pattern)))
+
+
+@node("test.load_npy", category="io")
+def load_npy(path: Path) -> np.ndarray:
+    return np.load(path)
+
+
+@node("test.total", category="sinks")
+class Total:
+    """Sum the means of all items, in item order; also the list of them."""
+
+    def __init__(self, scale: float = 1.0) -> None:
+        self.scale, self.seen = scale, []
+
+    def collect(self, x: float) -> None:
+        self.seen.append(x)
+
+    def result(self) -> list:
+        return [v * self.scale for v in self.seen]
