@@ -24,7 +24,7 @@ Scheduler state (only the scheduler's thread touches it; a job is ``(step, item)
 
     values[job]    -> tuple of output values (kept while the item is in flight)
     keys[job]      -> cache key
-    waiting[job]   -> number of inputs not yet resolved (+1 for END on a sink's result)
+    waiting[job]   -> number of inputs not yet resolved (+1 on a sink's result: the stream's end)
     broken[job]    -> Failure of a failed, skipped or cancelled job
     running[id]    -> (job, key) of a submitted job
     open_items[i]  -> per-item jobs of item i not yet resolved
@@ -46,9 +46,6 @@ from mocapflow.flow.executors import Executor, JobCall, Outcome
 from mocapflow.flow.plan import Plan, Step
 
 __all__ = ["Failure", "RunResult", "Scheduler"]
-
-_END = "end"
-
 
 @dataclass(frozen=True)
 class Failure:
@@ -124,6 +121,7 @@ class Scheduler:
         self.pending_once = 0
         self.stopping = False
         self.exhausted = False
+        self.ended = False
         self.next_id = 0
 
     # ---- the loop ----------------------------------------------------------------------------
@@ -156,8 +154,8 @@ class Scheduler:
 
     def _all_done(self) -> bool:
         if self.exhausted and not self.open_items and not self.running:
-            if _END not in self.broken:  # the stream has ended: sinks may give their results
-                self.broken[_END] = None
+            if not self.ended:  # the stream has ended: sinks may give their results
+                self.ended = True
                 for s in self.steps:
                     if s.kind == "sink":
                         self._decrement((s.index, None))
@@ -227,21 +225,20 @@ class Scheduler:
 
     def _init_waiting(self, step: Step, item: int | None) -> int:
         job = (step.index, item)
+        finalize = step.kind == "sink" and item is None
         count = 0
-        for _, src, _ in step.inputs:
+        for _, src, _ in (() if finalize and step.per_item else step.inputs):
             dep = self._dep(src, item)
             if dep in self.broken:
                 self.waiting[job] = 0
                 self._skip(job, self.broken[dep])
                 return -1
             count += dep not in self.values
-        if step.kind == "sink" and item is None:
-            count += 1
-        self.waiting[job] = count
-        return count
+        self.waiting[job] = count + finalize
+        return self.waiting[job]
 
     def _init_once_jobs(self) -> None:
-        once = [s for s in self.steps if not s.per_item and s.kind != "source"]
+        once = [s for s in self.steps if s.kind == "sink" or (not s.per_item and s.kind != "source")]
         self.pending_once = len(once)
         for s in [s for s in once if self._init_waiting(s, None) == 0]:
             self._fire((s.index, None))
@@ -254,7 +251,7 @@ class Scheduler:
             self._resolve(job, failure=Failure(step.path, item, "cancelled"), kind="cancelled")
             return
         kwargs, in_keys = {}, []
-        for pin, src, pos in step.inputs:
+        for pin, src, pos in (() if step.kind == "sink" and item is None and step.per_item else step.inputs):
             dep = self._dep(src, item)
             kwargs[pin] = self.values[dep][pos]
             in_keys.append(f"{self.keys[dep]}:{pos}")
@@ -359,6 +356,8 @@ class Scheduler:
             self.broken.pop((s.index, item), None)
 
     def _store_results(self, step: Step, item: int | None, values: Any) -> None:
+        if step.kind == "sink" and item is not None:  # a collect step; the result comes at the end
+            return
         for pos in step.results:
             if step.stream_out:
                 self.results.setdefault((step.index, pos), {})[item] = values[pos]
