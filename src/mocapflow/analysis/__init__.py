@@ -9,12 +9,13 @@ from mocapflow.analysis.baselines import (butterworth_euler, dwt_euler_compress,
 from mocapflow.analysis.compression import Compressed, compress, decode, decompress, encode
 from mocapflow.analysis.denoising import denoise, threshold_details, universal_threshold_deg
 from mocapflow.analysis.distance import distance, signal_distance, sum_distance
+from mocapflow.analysis.figures import plot_curves, plot_euler
 from mocapflow.analysis.noise import add_euler_noise
 
 __all__ = [
     "distance", "signal_distance", "sum_distance",
     "Compressed", "compress", "decompress", "encode", "decode",
     "denoise", "threshold_details", "universal_threshold_deg",
-    "add_euler_noise",
+    "add_euler_noise", "plot_euler", "plot_curves",
     "dwt_euler_denoise", "dwt_euler_compress", "butterworth_euler", "tangent_lowpass",
 ]
