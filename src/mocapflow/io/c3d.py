@@ -1,0 +1,337 @@
+"""C3D read and write through ezc3d.
+
+Reading gives :class:`~mocapflow.data.Markers` (NaN where the residual word is
+negative, and where a coordinate is the Cortex 9999999 missing value),
+:class:`~mocapflow.data.Analogs` with ANALOG:OFFSET, SCALE and GEN_SCALE applied
+(ezc3d applies them: ``(raw - OFFSET) * SCALE * GEN_SCALE``), and
+:class:`~mocapflow.data.Events` from EVENT:TIMES, whose (minutes, seconds) pairs
+are added (``60 * minutes + seconds``). Labels continue in LABELS2, LABELS3...;
+prefixes such as ``Subject:`` are kept. Times: the first frame of the file is
+at ``first_frame / rate`` seconds (``first_frame`` 0-based, from the header), the
+time base of EVENT:TIMES, so events and samples align.
+
+Intel and DEC files (integer or float) decode to identical values. SGI/MIPS
+(big-endian) files, which ezc3d 1.7 refuses, raise a :class:`FormatError` naming
+the processor byte. Any error of ezc3d becomes a :class:`FormatError` naming the
+file. A header that lies (more frames than the file holds) gives a
+:class:`FormatWarning` and the frames present; a header announcing points that
+no parameter describes is a :class:`FormatError`.
+
+Writing builds a new file through ezc3d (POINT, ANALOG and EVENT groups; missing
+markers written as residual -1), atomically.
+"""
+
+from __future__ import annotations
+
+import struct
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from mocapflow.atomic import atomic_path
+from mocapflow.data.analogs import Analogs
+from mocapflow.data.events import Event, Events
+from mocapflow.data.markers import Markers
+from mocapflow.data.recording import Recording
+from mocapflow.errors import FormatError, ParameterError
+from mocapflow.io.bvh import FormatWarning
+
+__all__ = ["read_c3d", "read_c3d_header", "write_c3d", "sniff_c3d", "FORMATS"]
+
+_PROCESSORS = {84: "Intel", 85: "DEC", 86: "MIPS"}
+
+
+def sniff_c3d(head: bytes) -> bool:
+    """C3D: byte 1 of the header is 0x50."""
+    return len(head) >= 2 and head[1] == 0x50
+
+
+def _raw_header(path: str) -> dict:
+    """Parse the 512-byte header and the processor byte, without ezc3d."""
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        with p.open("rb") as fh:
+            head = fh.read(512)
+            if len(head) < 512:
+                raise FormatError(f"file too short for a C3D header ({len(head)} of 512 bytes)", path,
+                                  offset=len(head))
+            if head[1] != 0x50:
+                raise FormatError(f"not a C3D file: byte 1 is 0x{head[1]:02x}, expected 0x50", path, offset=1)
+            block = head[0]
+            if block < 2:
+                raise FormatError(f"parameter section pointer {block} (byte 0) must be at least 2", path, offset=0)
+            pstart = (block - 1) * 512
+            fh.seek(pstart)
+            pblock = fh.read(4)
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", path) from None
+    if len(pblock) < 4:
+        raise FormatError(f"parameter section at byte {pstart} lies beyond the end of the file ({size} bytes)",
+                          path, offset=pstart)
+    proc = pblock[3]
+    name = _PROCESSORS.get(proc)
+    if name is None:
+        raise FormatError(f"unknown processor type byte {proc} (expected 84 Intel, 85 DEC or 86 MIPS)",
+                          path, offset=pstart + 3)
+    endian = ">" if name == "MIPS" else "<"
+    words = struct.unpack(endian + "256H", head)
+    rate_bytes = head[20:24]
+    if name == "DEC":
+        rate = struct.unpack("<f", rate_bytes[2:4] + rate_bytes[0:2])[0] / 4.0
+    else:
+        rate = struct.unpack(endian + "f", rate_bytes)[0]
+    return {"processor": name, "parameter_offset": pstart, "points": words[1],
+            "analog_per_frame": words[2], "first_frame": words[3], "last_frame": words[4],
+            "rate": float(rate), "size": size}
+
+
+def _value(params, group: str, name: str, default=None):
+    try:
+        return params[group][name]["value"]
+    except (KeyError, TypeError):
+        return default
+
+
+def _labels(params, group: str, n: int) -> list[str]:
+    out = _list(_value(params, group, "LABELS"))
+    k = 2
+    while _value(params, group, f"LABELS{k}") is not None:
+        out.extend(_value(params, group, f"LABELS{k}"))
+        k += 1
+    out = [str(x).strip() for x in out[:n]]
+    while len(out) < n:
+        out.append(f"{group.lower()}{len(out) + 1}")
+    return out
+
+
+def _list(v) -> list:
+    if v is None:
+        return []
+    return list(np.asarray(v).reshape(-1)) if isinstance(v, np.ndarray) else list(v)
+
+
+def _scalar(v, default):
+    if v is None:
+        return default
+    arr = np.asarray(v).reshape(-1)
+    return arr[0].item() if arr.size else default
+
+
+def _events(params) -> Events:
+    times = _value(params, "EVENT", "TIMES")
+    used = int(_scalar(_value(params, "EVENT", "USED"), 0) or 0)
+    if times is None or used == 0:
+        return Events()
+    t = np.asarray(times, dtype=np.float64)
+    if t.ndim == 2 and t.shape[0] == 2:
+        secs = 60.0 * t[0] + t[1]
+    else:
+        t = t.reshape(-1, 2)
+        secs = 60.0 * t[:, 0] + t[:, 1]
+    labels = _list(_value(params, "EVENT", "LABELS"))
+    contexts = _list(_value(params, "EVENT", "CONTEXTS"))
+    icons = np.asarray(_list(_value(params, "EVENT", "ICON_IDS")), dtype=float).reshape(-1)
+    out = []
+    for i in range(min(used, secs.size)):
+        out.append(Event(float(secs[i]), str(labels[i]).strip() if i < len(labels) else "",
+                         str(contexts[i]).strip() if i < len(contexts) else "",
+                         int(icons[i]) if i < icons.size else 0))
+    return Events(out)
+
+
+def _check_parameter_chain(path: str, raw: dict) -> None:
+    """Walk the parameter entries' next-offsets; a negative one sends some readers into
+    a long scan (ezc3d takes ~20 s on c3d.org sample18), so refuse it here."""
+    endian = ">" if raw["processor"] == "MIPS" else "<"
+    with open(path, "rb") as fh:
+        fh.seek(raw["parameter_offset"])
+        nblocks = fh.read(3)[2:3]
+        fh.seek(raw["parameter_offset"])
+        sec = fh.read(512 * max(nblocks[0] if nblocks else 1, 1) + 65536)
+    pos = 4
+    for _ in range(100000):
+        if pos + 2 > len(sec):
+            return  # beyond what we read: leave it to ezc3d
+        nchar = struct.unpack("b", sec[pos:pos + 1])[0]
+        if nchar == 0:
+            return
+        off_pos = pos + 2 + abs(nchar)
+        if off_pos + 2 > len(sec):
+            return
+        off = struct.unpack(endian + "h", sec[off_pos:off_pos + 2])[0]
+        if off == 0:
+            return
+        if off < 0:
+            raise FormatError(f"corrupt parameter section: entry {sec[pos + 2:off_pos]!r} points backwards "
+                              f"(next-offset {off})", path, offset=raw["parameter_offset"] + off_pos)
+        pos = off_pos + off
+
+
+def _open_ezc3d(path: str, raw: dict):
+    import ezc3d
+
+    if raw["processor"] == "MIPS":
+        raise FormatError("SGI/MIPS (big-endian) C3D files are not supported by ezc3d; convert the file "
+                          "to Intel or DEC format first", path, offset=raw["parameter_offset"] + 3)
+    _check_parameter_chain(path, raw)
+    try:
+        return ezc3d.c3d(str(path))
+    except (RuntimeError, OSError, ValueError, IndexError, TypeError, MemoryError) as exc:
+        msg = str(exc).split(": iostream error")[0].split(". If you want")[0]
+        raise FormatError(f"ezc3d cannot read the file: {msg}", path, offset=raw["parameter_offset"]) from None
+
+
+def read_c3d_header(path) -> dict:
+    """Metadata from the C3D header block (no parameters, no samples)."""
+    path = str(path)
+    raw = _raw_header(path)
+    frames = max(raw["last_frame"] - raw["first_frame"] + 1, 0) if raw["last_frame"] else 0
+    return {"format": "c3d", "path": path, "rate": raw["rate"], "n_frames": frames,
+            "n_markers": raw["points"], "first_frame": max(raw["first_frame"] - 1, 0),
+            "processor": raw["processor"],
+            "duration": (frames - 1) / raw["rate"] if frames and raw["rate"] > 0 else 0.0}
+
+
+def read_c3d(path, **opts) -> Recording:
+    """Read a C3D file: markers, analogs, events and metadata."""
+    if opts:
+        raise ParameterError(f"read_c3d takes no options; got {sorted(opts)}")
+    path = str(path)
+    raw = _raw_header(path)
+    c = _open_ezc3d(path, raw)
+    params = c["parameters"]
+    pts = np.asarray(c["data"]["points"], dtype=np.float64)
+    n_pts, n_frames = pts.shape[1], pts.shape[2]
+    if n_pts == 0 and raw["points"] > 0:
+        raise FormatError(f"the header announces {raw['points']} points but no POINT parameters describe "
+                          f"them (no POINT:USED/LABELS)", path, offset=raw["parameter_offset"])
+    header_frames = raw["last_frame"] - raw["first_frame"] + 1 if raw["last_frame"] >= raw["first_frame"] > 0 else 0
+    if n_pts and header_frames > n_frames:
+        warnings.warn(FormatWarning(f"{path}: the header claims frames {raw['first_frame']}-{raw['last_frame']} "
+                                    f"({header_frames}) but the file holds {n_frames}; using the frames present"),
+                      stacklevel=2)
+    rate = float(_scalar(_value(params, "POINT", "RATE"), 0.0) or 0.0) or raw["rate"]
+    first = int(c["header"]["points"]["first_frame"])
+    start = first / rate if rate > 0 else 0.0
+    units = _list(_value(params, "POINT", "UNITS"))
+    unit = str(units[0]).strip() if len(units) else ""
+    meta = {"format": "c3d", "path": path, "processor": raw["processor"], "rate": rate,
+            "n_frames": n_frames, "first_frame": first, "start": start, "unit": unit,
+            "n_markers": n_pts, "duration": (n_frames - 1) / rate if n_frames and rate > 0 else 0.0}
+    if len(units) > 1:
+        meta["point_units"] = [str(u).strip() for u in units]
+    manu = _value(params, "MANUFACTURER", "COMPANY")
+    if manu:
+        meta["manufacturer"] = str(manu[0]).strip()
+    markers = None
+    if n_pts:
+        xyz = np.transpose(pts[:3], (2, 1, 0)).copy()  # (N, M, 3)
+        res = np.asarray(c["data"]["meta_points"]["residuals"], dtype=np.float64)[0].T.copy()  # (N, M)
+        missing = (res < 0) | np.isnan(xyz).any(axis=2) | (np.abs(xyz) >= 9999999).any(axis=2)
+        xyz[missing] = np.nan
+        res[missing] = -1.0
+        labels = _labels(params, "POINT", n_pts)
+        descr = _list(_value(params, "POINT", "DESCRIPTIONS"))[:n_pts]
+        descr = [str(d).strip() for d in descr] + [""] * (n_pts - len(descr))
+        if rate <= 0:
+            raise FormatError("POINT:RATE is missing or zero", path, offset=raw["parameter_offset"])
+        markers = Markers(labels, xyz, rate, start=start, unit=unit, residuals=res, descriptions=descr)
+        meta["markers"] = labels
+        meta["nan_fraction"] = markers.nan_fraction
+    an = np.asarray(c["data"]["analogs"], dtype=np.float64)
+    analogs = None
+    if an.size and an.shape[1]:
+        arate = float(_scalar(_value(params, "ANALOG", "RATE"), 0.0) or 0.0)
+        if arate <= 0:
+            arate = rate * (raw["analog_per_frame"] / max(an.shape[1], 1)) if rate else 0.0
+        alabels = _labels(params, "ANALOG", an.shape[1])
+        aunits = _list(_value(params, "ANALOG", "UNITS"))
+        aunits = [str(u).strip() for u in aunits[:an.shape[1]]] + [""] * (an.shape[1] - len(aunits[:an.shape[1]]))
+        if arate > 0:
+            analogs = Analogs(alabels, an[0].T.copy(), arate, start=start, units=aunits)
+            meta["analog_rate"] = arate
+            meta["analog_labels"] = alabels
+    events = _events(params)
+    meta["n_events"] = len(events)
+    return Recording(markers=markers, analogs=analogs, events=events, metadata=meta)
+
+
+def write_c3d(recording, path, **opts) -> None:
+    """Write markers, analogs and events to a C3D file through ezc3d, atomically.
+
+    Missing marker samples (NaN) are written as zeros with residual -1, the
+    convention that readers map back to NaN.
+    """
+    import ezc3d
+
+    if opts:
+        raise ParameterError(f"write_c3d takes no options; got {sorted(opts)}")
+    markers = getattr(recording, "markers", None)
+    analogs = getattr(recording, "analogs", None)
+    events = getattr(recording, "events", None)
+    if markers is None and analogs is None:
+        raise ParameterError("write_c3d needs a Recording with markers or analogs")
+    c = ezc3d.c3d()
+    if markers is not None:
+        rate, n = markers.rate, markers.n_frames
+        pos = np.transpose(markers.positions, (2, 1, 0))  # (3, M, N)
+        missing = np.isnan(pos).any(axis=0)
+        data = np.ones((4, markers.n_markers, n))
+        data[:3] = np.where(missing[None], 0.0, pos)
+        res = np.zeros((1, markers.n_markers, n))
+        if markers.residuals is not None:
+            res[0] = np.nan_to_num(markers.residuals.T, nan=-1.0)
+        res[0][missing] = -1.0
+        c["parameters"]["POINT"]["RATE"]["value"] = np.array([rate])
+        c["parameters"]["POINT"]["LABELS"]["value"] = list(markers.labels)
+        c["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = [d or "" for d in markers.descriptions]
+        c["data"]["points"] = data
+        c["data"]["meta_points"] = {"residuals": res, "camera_masks": np.zeros((7, markers.n_markers, n), bool)}
+        if markers.unit:
+            c.add_parameter("POINT", "UNITS", [markers.unit])
+        start = markers.start
+    else:
+        rate = analogs.rate
+        n = int(round(analogs.n_samples * rate / analogs.rate))
+        c["parameters"]["POINT"]["RATE"]["value"] = np.array([rate])
+        c["data"]["points"] = np.zeros((4, 0, n))
+        start = analogs.start
+    if analogs is not None:
+        ratio = analogs.rate / rate
+        if abs(ratio - round(ratio)) > 1e-9 or analogs.n_samples != round(ratio) * n:
+            raise ParameterError(f"C3D needs analogs at a whole multiple of the point rate with "
+                                 f"{round(ratio)} x {n} samples; got {analogs.n_samples} at {analogs.rate} Hz")
+        c["parameters"]["ANALOG"]["RATE"]["value"] = np.array([analogs.rate])
+        c["parameters"]["ANALOG"]["LABELS"]["value"] = list(analogs.labels)
+        c["parameters"]["ANALOG"]["UNITS"]["value"] = list(analogs.units)
+        c["parameters"]["ANALOG"]["SCALE"]["value"] = np.ones(analogs.n_channels)
+        c["parameters"]["ANALOG"]["OFFSET"]["value"] = np.zeros(analogs.n_channels, int)
+        c["parameters"]["ANALOG"]["GEN_SCALE"]["value"] = np.array([1.0])
+        c["data"]["analogs"] = analogs.values.T[None].copy()
+    if events is not None:
+        for e in events:
+            minutes = float(np.floor(e.time / 60.0))
+            c.add_event([minutes, e.time - 60.0 * minutes], context=e.context, label=e.label, icon_id=e.icon)
+    first = int(round(start * rate))
+    if first > 0:
+        c["header"]["points"]["first_frame"] = first
+    with atomic_path(path, suffix=".c3d") as tmp:
+        try:
+            c.write(str(tmp))
+        except (RuntimeError, ValueError, TypeError) as exc:
+            raise FormatError(f"ezc3d cannot write the file: {exc}", str(path)) from None
+
+
+def _formats():
+    from mocapflow.io import Format
+
+    return [Format("c3d", (".c3d",), read_c3d, write_c3d, read_c3d_header, sniff_c3d,
+                   "C3D biomechanics file: markers, analogs, events (through ezc3d)")]
+
+
+def __getattr__(name):
+    if name == "FORMATS":
+        return _formats()
+    raise AttributeError(name)
