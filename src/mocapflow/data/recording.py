@@ -16,7 +16,7 @@ from mocapflow.data.registry import register_type
 
 __all__ = ["Recording"]
 
-_PARTS = ("motion", "markers", "analogs", "events")
+_PARTS = ("motion", "markers", "analogs", "events", "channels")
 
 
 @register_type("mocapflow.Recording", "What a file holds: motion, markers, analogs, events and metadata")
@@ -29,6 +29,8 @@ class Recording:
     markers : Markers, optional
     analogs : Analogs, optional
     events : Events, optional
+    channels : dict of str -> Channel, optional
+        Named channels of a table-like file (OpenSim MOT/STO, CSV).
     metadata : dict, optional
         At least ``format`` and ``path`` for a recording read from a file; readers add
         ``rate`` (Hz), ``n_frames``, ``unit``, ``first_frame`` and format-specific keys.
@@ -37,11 +39,13 @@ class Recording:
     """
 
     def __init__(self, motion=None, markers=None, analogs=None, events=None,
-                 metadata: dict | None = None, loader: Callable[[], dict] | None = None) -> None:
+                 metadata: dict | None = None, loader: Callable[[], dict] | None = None,
+                 channels: dict | None = None) -> None:
         from mocapflow.data.events import Events
 
         self._parts: dict[str, Any] = {"motion": motion, "markers": markers, "analogs": analogs,
-                                       "events": events if events is not None else Events()}
+                                       "events": events if events is not None else Events(),
+                                       "channels": dict(channels) if channels else {}}
         self.metadata: dict[str, Any] = dict(metadata or {})
         self._loader = loader
         self._lock = threading.Lock()
@@ -82,6 +86,7 @@ class Recording:
     markers = property(lambda self: self._get("markers"), doc="The :class:`Markers`, or ``None``.")
     analogs = property(lambda self: self._get("analogs"), doc="The :class:`Analogs`, or ``None``.")
     events = property(lambda self: self._get("events"), doc="The :class:`Events` (possibly empty).")
+    channels = property(lambda self: self._get("channels"), doc="Named channels (dict, possibly empty).")
 
     @property
     def format(self) -> str:
@@ -100,5 +105,5 @@ class Recording:
         return self.metadata.get("n_frames")
 
     def __repr__(self) -> str:
-        have = ", ".join(k for k in _PARTS if self._parts.get(k) is not None) if self.loaded else "not loaded"
+        have = ", ".join(k for k in _PARTS if self._parts.get(k)) if self.loaded else "not loaded"
         return f"Recording(format={self.format!r}, path={self.path!r}, {have})"

@@ -121,7 +121,7 @@ def find_format(path, format: str | None = None, *, for_writing: bool = False) -
 def _load_parts(fmt_name: str, path: str, opts: dict) -> dict:
     rec = _FORMATS[fmt_name].reader(path, **opts)
     return {"motion": rec.motion, "markers": rec.markers, "analogs": rec.analogs,
-            "events": rec.events, "metadata": rec.metadata}
+            "events": rec.events, "channels": rec.channels, "metadata": rec.metadata}
 
 
 def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_dir=None,

@@ -1,0 +1,118 @@
+"""Shared helpers for delimited text tables (TRC, MOT/STO, CSV)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mocapflow.data.channel import ScalarChannel
+from mocapflow.errors import FormatError
+
+
+def read_lines(path) -> list[str]:
+    """The file's lines (any line ending), decoded as UTF-8 or Latin-1."""
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read()
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", str(path)) from None
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        text = raw.decode("latin-1")
+    return text.splitlines()
+
+
+def guess_delimiter(line: str) -> str | None:
+    """Tab, comma or ``None`` (any whitespace)."""
+    if "\t" in line:
+        return "\t"
+    if "," in line:
+        return ","
+    return None
+
+
+def split(line: str, delim: str | None) -> list[str]:
+    return line.split() if delim is None else line.split(delim)
+
+
+def is_blank(line: str, delim: str | None) -> bool:
+    return not line.strip() or (delim is not None and not line.replace(delim, "").strip())
+
+
+def parse_rows(lines: list[str], first_line: int, ncols: int, delim: str | None, path: str,
+               pad: bool = True) -> np.ndarray:
+    """Parse data lines into an (R, ncols) float array; blank fields are NaN.
+
+    ``first_line`` is the 1-based number of ``lines[0]``. Rows with fewer fields
+    are padded with NaN when ``pad`` (ragged TRC); extra fields must be blank.
+    """
+    rows = []
+    numbers = []
+    for k, line in enumerate(lines):
+        if is_blank(line, delim):
+            continue
+        f = split(line, delim)
+        if len(f) < ncols:
+            if not pad:
+                raise FormatError(f"expected {ncols} values, found {len(f)} (truncated?)", path,
+                                  line=first_line + k)
+            f = f + [""] * (ncols - len(f))
+        elif len(f) > ncols:
+            if any(x.strip() for x in f[ncols:]):
+                raise FormatError(f"expected {ncols} values, found {len([x for x in f if x.strip()])}",
+                                  path, line=first_line + k)
+            f = f[:ncols]
+        rows.append(f)
+        numbers.append(first_line + k)
+    if not rows:
+        return np.zeros((0, ncols))
+    flat = [x if x.strip() else "nan" for r in rows for x in r]
+    try:
+        return np.array(flat, dtype=np.float64).reshape(len(rows), ncols)
+    except ValueError:
+        for r, ln in zip(rows, numbers):
+            for x in r:
+                try:
+                    float(x if x.strip() else "nan")
+                except ValueError:
+                    raise FormatError(f"not a number: {x.strip()[:30]!r}", path, line=ln) from None
+        raise  # pragma: no cover
+
+
+def time_axis(t: np.ndarray) -> dict:
+    """Uniform ``rate``/``start`` when the times are evenly spaced to 10 % of a step
+    (files round their time column), else explicit ``times``."""
+    n = t.size
+    if n >= 2 and np.all(np.diff(t) > 0):
+        dt = (t[-1] - t[0]) / (n - 1)
+        grid = t[0] + dt * np.arange(n)
+        if np.max(np.abs(t - grid)) <= 0.1 * dt:
+            rate = 1.0 / dt
+            if abs(rate - round(rate)) < 1e-6 * rate:
+                rate = float(round(rate))
+            return {"rate": rate, "start": float(t[0])}
+    if n == 1:
+        return {"rate": 1.0, "start": float(t[0])}
+    return {"times": t}
+
+
+def channels_from_columns(labels, values, time_kw, units=None) -> dict:
+    units = units or [""] * len(labels)
+    return {lab: ScalarChannel(values[:, i], name=lab, unit=units[i], **time_kw)
+            for i, lab in enumerate(labels)}
+
+
+def unique(labels: list[str]) -> list[str]:
+    """Labels made unique by ``#2``, ``#3`` suffixes (for dict keys)."""
+    seen: dict[str, int] = {}
+    out = []
+    for lab in labels:
+        if lab in seen:
+            seen[lab] += 1
+            out.append(f"{lab}#{seen[lab]}")
+        else:
+            seen[lab] = 1
+            out.append(lab)
+    return out

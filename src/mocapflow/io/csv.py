@@ -1,0 +1,176 @@
+"""CSV read and write: a time column plus named columns, and Vicon Nexus exports.
+
+Plain CSV
+    The first line holds the column names; the time column is the first column
+    named ``time``, ``t``, ``Time`` or ``time (s)`` (else the first column).
+    Every other column becomes a :class:`ScalarChannel` in
+    ``recording.channels`` (uniform when the times are evenly spaced). Blank
+    fields and ``nan`` are NaN. Comma, semicolon or tab delimited.
+Vicon Nexus ``Trajectories`` export
+    ``Trajectories`` / rate / marker names (``Subject:Marker``, every third
+    column) / ``Frame,Sub Frame,X,Y,Z...`` / units, then rows: read as
+    :class:`Markers`, blank fields NaN.
+Writing
+    Channels (or markers, as ``label_X``, ``label_Y``, ``label_Z`` columns)
+    with a ``time`` column; NaN written as empty fields.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mocapflow.atomic import atomic_write
+from mocapflow.data.markers import Markers
+from mocapflow.data.recording import Recording
+from mocapflow.errors import FormatError, ParameterError
+from mocapflow.io._table import channels_from_columns, parse_rows, read_lines, split, time_axis, unique
+
+__all__ = ["read_csv", "write_csv", "read_csv_header"]
+
+_TIME_NAMES = ("time", "t", "time (s)", "time_s", "times", "time(s)")
+
+
+def _delim(line: str) -> str:
+    counts = {d: line.count(d) for d in (",", ";", "\t")}
+    return max(counts, key=counts.get) if max(counts.values()) else ","
+
+
+def _is_nexus(lines: list[str]) -> bool:
+    return bool(lines) and lines[0].split(",")[0].strip() in ("Trajectories", "Model Outputs")
+
+
+def _nexus(lines: list[str], path: str, header_only: bool = False):
+    if len(lines) < 5:
+        raise FormatError(f"truncated Vicon CSV header: {len(lines)} lines, 5 needed", path, line=len(lines))
+    try:
+        rate = float(lines[1].split(",")[0])
+    except ValueError:
+        raise FormatError(f"expected the rate on line 2, found {lines[1][:30]!r}", path, line=2) from None
+    names_f = lines[2].split(",")
+    cols_f = lines[3].split(",")
+    if len(cols_f) < 2 or cols_f[0].strip() != "Frame":
+        raise FormatError(f"expected 'Frame,Sub Frame,...' on line 4, found {lines[3][:30]!r}", path, line=4)
+    names = [n.strip() for n in names_f[2:] if n.strip()]
+    units = [u.strip() for u in lines[4].split(",")[2:] if u.strip()]
+    unit = units[0] if units else ""
+    meta = {"format": "csv", "flavour": "vicon-nexus", "path": path, "rate": rate, "n_markers": len(names),
+            "markers": names, "unit": unit}
+    if header_only:
+        meta["n_frames"] = None
+        return meta, None
+    ncols = 2 + 3 * len(names)
+    body = lines[5:]
+    end = next((k for k, ln in enumerate(body) if not ln.strip()), len(body))  # a blank line ends the block
+    data = parse_rows(body[:end], 6, ncols, ",", path)
+    if data.shape[0] == 0:
+        raise FormatError("no data rows", path, line=6)
+    first = int(data[0, 0]) if np.isfinite(data[0, 0]) else 1
+    start = (first - 1) / rate
+    markers = Markers(names, data[:, 2:].reshape(-1, len(names), 3), rate, start=start, unit=unit)
+    meta.update(n_frames=markers.n_frames, first_frame=first - 1, duration=markers.duration,
+                nan_fraction=markers.nan_fraction)
+    return meta, markers
+
+
+def _plain(lines: list[str], path: str, header_only: bool = False):
+    k0 = next((k for k, ln in enumerate(lines) if ln.strip()), None)
+    if k0 is None:
+        raise FormatError("file is empty", path, line=1)
+    delim = _delim(lines[k0])
+    labels = [x.strip().strip('"') for x in split(lines[k0], delim)]
+    while labels and not labels[-1]:
+        labels.pop()
+    if not labels:
+        raise FormatError("no column names", path, line=k0 + 1)
+    low = [x.lower() for x in labels]
+    ti = next((i for i, x in enumerate(low) if x in _TIME_NAMES), 0)
+    meta = {"format": "csv", "flavour": "table", "path": path, "columns": [x for i, x in enumerate(labels) if i != ti],
+            "time_column": labels[ti], "delimiter": delim}
+    if header_only:
+        meta["n_frames"] = None
+        return meta, None
+    data = parse_rows(lines[k0 + 1:], k0 + 2, len(labels), delim, path, pad=False)
+    if data.shape[0] == 0:
+        raise FormatError("no data rows", path, line=k0 + 2)
+    t = data[:, ti]
+    if np.isnan(t).any() or (t.size > 1 and np.any(np.diff(t) <= 0)):
+        bad = int(np.argmax(np.isnan(t) | np.r_[False, np.diff(t) <= 0]))
+        raise FormatError(f"the time column {labels[ti]!r} must increase strictly", path, line=k0 + 2 + bad)
+    kw = time_axis(t)
+    others = [i for i in range(len(labels)) if i != ti]
+    chans = channels_from_columns(unique([labels[i] for i in others]), data[:, others], kw)
+    meta.update(n_frames=data.shape[0], rate=kw.get("rate"), start=float(t[0]), duration=float(t[-1] - t[0]))
+    return meta, chans
+
+
+def read_csv_header(path) -> dict:
+    path = str(path)
+    with open(path, "rb") as fh:
+        lines = [fh.readline().decode("utf-8", "replace").rstrip("\r\n") for _ in range(5)]
+    if _is_nexus(lines):
+        return _nexus(lines, path, header_only=True)[0]
+    return _plain(lines, path, header_only=True)[0]
+
+
+def read_csv(path, **opts) -> Recording:
+    """Read a CSV table (channels) or a Vicon Nexus trajectories export (markers)."""
+    if opts:
+        raise ParameterError(f"read_csv takes no options; got {sorted(opts)}")
+    path = str(path)
+    lines = read_lines(path)
+    if _is_nexus(lines):
+        meta, markers = _nexus(lines, path)
+        return Recording(markers=markers, metadata=meta)
+    meta, chans = _plain(lines, path)
+    return Recording(channels=chans, metadata=meta)
+
+
+def _cell(x: float) -> str:
+    return "" if not np.isfinite(x) else repr(float(x))
+
+
+def write_csv(recording, path, **opts) -> None:
+    """Write channels (or markers) with a leading ``time`` column, atomically."""
+    if opts:
+        raise ParameterError(f"write_csv takes no options; got {sorted(opts)}")
+    chans = getattr(recording, "channels", None) or (recording if isinstance(recording, dict) else None)
+    markers = getattr(recording, "markers", None)
+    if chans:
+        items = list(chans.items())
+        times = items[0][1].times
+        cols, names = [], []
+        for lab, ch in items:
+            if len(ch) != times.size or not np.allclose(ch.times, times, rtol=0, atol=1e-12):
+                raise ParameterError(f"channel {lab!r} is not on the time axis of {items[0][0]!r}")
+            v = ch.values.reshape(len(ch), -1)
+            if v.shape[1] == 1:
+                names.append(lab)
+            else:
+                names += [f"{lab}_{k}" for k in ("XYZ" if v.shape[1] == 3 else range(v.shape[1]))]
+            cols.append(v)
+        values = np.column_stack([times] + cols)
+    elif markers is not None:
+        names = [f"{lab}_{a}" for lab in markers.labels for a in "XYZ"]
+        values = np.column_stack([markers.times, markers.positions.reshape(markers.n_frames, -1)])
+    else:
+        raise ParameterError("write_csv needs a Recording with channels or markers (or a dict of channels)")
+    for n in names:
+        if "," in n or '"' in n:
+            raise ParameterError(f"column name {n!r} contains a comma or a quote")
+    out = [",".join(["time"] + names)]
+    out += [",".join(_cell(x) for x in row) for row in values]
+    with atomic_write(path, "w", newline="\n") as fh:
+        fh.write("\n".join(out) + "\n")
+
+
+def _formats():
+    from mocapflow.io import Format
+
+    return [Format("csv", (".csv",), read_csv, write_csv, read_csv_header, None,
+                   "CSV table (time + named columns) or Vicon Nexus trajectories export")]
+
+
+def __getattr__(name):
+    if name == "FORMATS":
+        return _formats()
+    raise AttributeError(name)
