@@ -96,12 +96,14 @@ def dwt_euler_denoise(q: ArrayLike, sequence: str, threshold_deg: float = 2.0,
 
 def dwt_euler_compress(q: ArrayLike, sequence: str, drop_levels: Iterable[int] | None = (8,),
                        keep: int | None = None, wavelet: str = "db4",
-                       depth: int | None = None) -> EulerCompression:
+                       depth: int | None = None, budget: int | None = None) -> EulerCompression:
     """Discard DWT details of each Euler angle: whole levels, and/or keep the ``keep``
     largest detail coefficients (by magnitude, over the 3 angles) per signal.
 
-    ``depth`` is the number of DWT levels (default: as many as pywt allows for the
-    wavelet, at least the dropped levels).
+    ``budget``, instead of ``keep``, is the number of scalar coefficients to keep in
+    all, the approximation's included (for a comparison at equal size). ``depth`` is
+    the number of DWT levels (default: as many as pywt allows for the wavelet, at
+    least the dropped levels).
     """
     arr = _check_signal(q)
     n = arr.shape[-2]
@@ -114,6 +116,10 @@ def dwt_euler_compress(q: ArrayLike, sequence: str, drop_levels: Iterable[int] |
         coeffs[-k] = np.zeros_like(coeffs[-k])
     details = coeffs[1:]
     total = coeffs[0].shape[-2] * 3 + sum(c.shape[-2] * 3 for c in details)
+    if budget is not None:
+        if keep is not None:
+            raise ParameterError("give keep or budget, not both")
+        keep = max(0, int(budget) - coeffs[0].shape[-2] * 3)
     if keep is not None:
         if isinstance(keep, bool) or not isinstance(keep, (int, np.integer)) or keep < 0:
             raise ParameterError(f"keep must be an integer ≥ 0, got {keep!r}")

@@ -1,0 +1,164 @@
+"""Results tables: rows of named scalar values, written as CSV, JSON lines or Parquet.
+
+A :class:`Table` is what measuring nodes emit (one row per joint, per noise seed,
+per method...) and what the results sink appends to a file. It is deliberately
+small: ordered columns, rows as dicts, grouping with mean and standard deviation
+for reports. Parquet goes through pyarrow when it is installed.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+from mocapflow.atomic import atomic_path, atomic_write
+from mocapflow.data.registry import register_type
+from mocapflow.errors import FormatError, ParameterError
+
+__all__ = ["Table", "TABLE_FORMATS"]
+
+TABLE_FORMATS = (".csv", ".jsonl", ".parquet")
+
+
+def _scalar(value: Any) -> Any:
+    """A JSON/CSV-friendly scalar: numpy scalars become Python ones."""
+    if hasattr(value, "item") and getattr(value, "shape", None) == ():
+        value = value.item()
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    raise ParameterError(f"table cells must be scalars (number, text, bool or None), got {type(value).__name__}")
+
+
+@register_type("mocapflow.Table", "Rows of named results (numbers and text), e.g. one per joint or seed")
+class Table:
+    """Rows with named columns, in insertion order.
+
+    Parameters
+    ----------
+    rows : iterable of mapping
+        Each row maps column names to scalars; missing cells are ``None``.
+    """
+
+    def __init__(self, rows: Iterable[Mapping[str, Any]] = ()) -> None:
+        self.rows: list[dict[str, Any]] = []
+        self.columns: list[str] = []
+        self.extend(rows)
+
+    def extend(self, rows: Iterable[Mapping[str, Any]]) -> "Table":
+        for row in rows:
+            if not isinstance(row, Mapping):
+                raise ParameterError(f"a table row must be a mapping of column -> value, got {type(row).__name__}")
+            clean = {str(k): _scalar(v) for k, v in row.items()}
+            for k in clean:
+                if k not in self.columns:
+                    self.columns.append(k)
+            self.rows.append(clean)
+        return self
+
+    def with_columns(self, **values: Any) -> "Table":
+        """A copy with constant columns added in front (e.g. the sweep's parameters)."""
+        return Table({**{k: _scalar(v) for k, v in values.items()}, **row} for row in self.rows)
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def __iter__(self):
+        return iter(self.rows)
+
+    def __repr__(self) -> str:
+        return f"Table({len(self)} rows, columns={self.columns})"
+
+    def column(self, name: str) -> list[Any]:
+        if name not in self.columns:
+            raise ParameterError(f"no column {name!r}; columns are {self.columns}")
+        return [row.get(name) for row in self.rows]
+
+    def where(self, **equal: Any) -> "Table":
+        """The rows whose columns equal the given values."""
+        return Table(r for r in self.rows if all(r.get(k) == v for k, v in equal.items()))
+
+    def group_stats(self, by: Sequence[str], values: Sequence[str]) -> "Table":
+        """One row per distinct ``by`` combination (first-seen order) with
+        ``<v>_mean``, ``<v>_sd`` (sample sd, ``n - 1``) and ``n`` for each value column."""
+        groups: dict[tuple, list[dict]] = {}
+        for row in self.rows:
+            groups.setdefault(tuple(row.get(k) for k in by), []).append(row)
+        out = []
+        for key, rows in groups.items():
+            res = dict(zip(by, key))
+            for v in values:
+                xs = [float(r[v]) for r in rows if r.get(v) is not None]
+                mean = sum(xs) / len(xs) if xs else math.nan
+                sd = math.sqrt(sum((x - mean) ** 2 for x in xs) / (len(xs) - 1)) if len(xs) > 1 else 0.0
+                res[f"{v}_mean"], res[f"{v}_sd"] = mean, sd
+            res["n"] = len(rows)
+            out.append(res)
+        return Table(out)
+
+    # ------------------------------------------------------------------ files
+    def to_csv_text(self) -> str:
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=self.columns, lineterminator="\n")
+        writer.writeheader()
+        for row in self.rows:
+            writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in self.columns})
+        return buf.getvalue()
+
+    def write(self, path: str | os.PathLike) -> Path:
+        """Write to ``.csv``, ``.jsonl`` or ``.parquet`` (by suffix), atomically."""
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix not in TABLE_FORMATS:
+            raise ParameterError(f"results file must end in one of {TABLE_FORMATS}, got {p.name!r}")
+        if suffix == ".csv":
+            with atomic_write(p, "w", newline="") as fh:
+                fh.write(self.to_csv_text())
+        elif suffix == ".jsonl":
+            with atomic_write(p, "w") as fh:
+                for row in self.rows:
+                    fh.write(json.dumps(row, allow_nan=True) + "\n")
+        else:
+            try:
+                import pyarrow as pa
+                import pyarrow.parquet as pq
+            except ImportError:  # pragma: no cover - pyarrow is in the test extras
+                raise ParameterError("writing Parquet needs pyarrow: pip install pyarrow") from None
+            data = {c: [r.get(c) for r in self.rows] for c in self.columns}
+            with atomic_path(p) as tmp:
+                pq.write_table(pa.table(data), tmp)
+        return p
+
+    @classmethod
+    def read(cls, path: str | os.PathLike) -> "Table":
+        """Read a table written by :meth:`write` (CSV numbers come back as floats or ints)."""
+        p = Path(path)
+        suffix = p.suffix.lower()
+        try:
+            if suffix == ".csv":
+                with open(p, newline="", encoding="utf-8") as fh:
+                    return cls({k: _parse_cell(v) for k, v in row.items()} for row in csv.DictReader(fh))
+            if suffix == ".jsonl":
+                with open(p, encoding="utf-8") as fh:
+                    return cls(json.loads(line) for line in fh if line.strip())
+            if suffix == ".parquet":
+                import pyarrow.parquet as pq
+                return cls(pq.read_table(p).to_pylist())
+        except (OSError, ValueError, csv.Error) as exc:
+            raise FormatError(f"cannot read table: {exc}", str(p)) from None
+        raise ParameterError(f"results file must end in one of {TABLE_FORMATS}, got {p.name!r}")
+
+
+def _parse_cell(text: str) -> Any:
+    if text == "":
+        return None
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return {"True": True, "False": False}.get(text, text)

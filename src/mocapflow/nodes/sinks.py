@@ -1,0 +1,125 @@
+"""Sink nodes: where data leave a graph (files, tables, figures, memory)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+from mocapflow import io
+from mocapflow.analysis.figures import plot_euler
+from mocapflow.data.motion import Motion
+from mocapflow.data.params import Params
+from mocapflow.data.recording import Recording
+from mocapflow.data.table import Table
+from mocapflow.errors import ParameterError
+from mocapflow.flow import Doc, JobContext, node
+
+
+def _item_path(pattern: str, item: int | None, name: str = "") -> Path:
+    """``pattern`` with ``{item}`` and ``{name}`` filled in."""
+    if not pattern:
+        raise ParameterError("set the output 'path'")
+    try:
+        return Path(pattern.format(item=0 if item is None else item, name=name or "motion"))
+    except (KeyError, IndexError, ValueError) as exc:
+        raise ParameterError(f"path pattern {pattern!r} may use only {{item}} and {{name}}: {exc}") from None
+
+
+@node("mocapflow.sink.write", category="sinks", title="Write recording")
+class WriteRecording:
+    """Write each item (a recording or a motion) to a file; the format follows the extension
+    (BVH, C3D, TRC, MOT, CSV). ``{item}`` and ``{name}`` in the path number or name the files.
+    Files are written atomically. The result lists the paths written."""
+
+    def __init__(self, path: Annotated[str, Doc("e.g. out/{name}_{item}.bvh")] = "out/{name}_{item}.bvh"):
+        self.pattern = path
+        self.written: list[str] = []
+
+    def collect(self, data: Recording | Motion, ctx: JobContext) -> None:
+        recording = data if isinstance(data, Recording) else Recording(motion=data, metadata={"name": data.name})
+        name = Path(str(recording.metadata.get("path", ""))).stem or recording.metadata.get("name", "")
+        path = _item_path(self.pattern, ctx.item, name.replace(" ", "_"))
+        io.write(recording, path)
+        self.written.append(str(path))
+
+    def result(self) -> list:
+        return self.written
+
+
+@node("mocapflow.sink.table", category="sinks", title="Results table")
+class ResultsTable:
+    """Append every item's rows (and a sweep's parameters, as columns) to one table, written at
+    the end of the stream as CSV, JSON lines or Parquet (by the file's extension), atomically."""
+
+    def __init__(self, path: Annotated[str, Doc("a .csv, .jsonl or .parquet file; empty: memory only")]
+                 = "results.csv"):
+        self.path = path
+        self.table = Table()
+
+    def collect(self, rows: Table, params: Params | None = None) -> None:
+        self.table.extend(rows.with_columns(**params).rows if params else rows.rows)
+
+    def result(self) -> Table:
+        if self.path:
+            self.table.write(self.path)
+        return self.table
+
+
+@node("mocapflow.sink.figure", category="sinks", title="Euler-angle figure")
+class EulerFigure:
+    """Plot one joint's Euler angles (degrees, in the joint's own order) over time (seconds), up to
+    three motions overlaid, as in the paper's Figures 3 and 5. Writes PNG or SVG (by extension)
+    for the items listed; ``{item}`` in the path numbers them."""
+
+    def __init__(self, path: Annotated[str, Doc("a .png or .svg file; may contain {item}")] = "figure.png",
+                 joint: Annotated[str, Doc("joint name; empty = the first")] = "",
+                 labels: Annotated[str, Doc("comma-separated legend labels for a, b, c")] = "a,b,c",
+                 title: str = "",
+                 items: Annotated[str, Doc("which items to draw: 'first', 'all', or numbers '0,3'")] = "first"):
+        self.path, self.joint, self.title = path, joint, title
+        self.labels = [t.strip() for t in labels.split(",")]
+        self.items = items.strip()
+        self.written: list[str] = []
+
+    def _wanted(self, item: int | None) -> bool:
+        i = 0 if item is None else item
+        if self.items == "all":
+            return True
+        if self.items == "first":
+            return i == 0
+        try:
+            return i in {int(t) for t in self.items.split(",") if t.strip()}
+        except ValueError:
+            raise ParameterError(f"Euler-angle figure: items must be 'first', 'all' or numbers, got "
+                                 f"{self.items!r}") from None
+
+    def collect(self, a: Motion, ctx: JobContext, b: Motion | None = None, c: Motion | None = None) -> None:
+        if not self._wanted(ctx.item):
+            return
+        j = a.skeleton.index(self.joint or 0)
+        signals = {}
+        for k, m in enumerate((a, b, c)):
+            if m is not None:
+                label = self.labels[k] if k < len(self.labels) and self.labels[k] else f"signal {k + 1}"
+                signals[label] = m.rotations[m.skeleton.index(a.skeleton.names[j])]
+        title = self.title or f"{a.skeleton.names[j]} ({a.skeleton.orders[j]})"
+        path = _item_path(self.path, ctx.item, a.name)
+        plot_euler(signals, a.rate, a.skeleton.orders[j], path, title=title, start_s=a.start)
+        self.written.append(str(path))
+
+    def result(self) -> list:
+        return self.written
+
+
+@node("mocapflow.sink.collect", category="sinks", title="Collect")
+class Collect:
+    """Keep every item's value in memory; the result is the list (for the Python API)."""
+
+    def __init__(self) -> None:
+        self.values: list = []
+
+    def collect(self, value: Any) -> None:
+        self.values.append(value)
+
+    def result(self) -> list:
+        return self.values

@@ -1,0 +1,124 @@
+"""Denoising nodes: the lifting-scheme threshold (eq. 8) and the classical baselines."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, NamedTuple
+
+import numpy as np
+
+from mocapflow import analysis as A
+from mocapflow.data.motion import Motion
+from mocapflow.data.params import Params, merged
+from mocapflow.errors import ParameterError
+from mocapflow.flow import Doc, Range, node
+from mocapflow.nodes._common import parse_levels, per_order, with_rotations
+
+
+@node("mocapflow.denoise.lifting", category="denoise", title="Lifting denoise")
+def denoise(motion: Motion, params: Params | None = None,
+            threshold: Literal["fixed", "universal", "level"] = "fixed",
+            threshold_deg: Annotated[float, Range(0, 179), Doc("φ_t in degrees (α = φ_t/360), for 'fixed'")] = 2.0,
+            levels: Annotated[str, Doc("levels to threshold, e.g. 6,7,8 (8 = finest of 512 samples)")] = "6,7,8",
+            mode: Literal["hard", "soft"] = "hard",
+            update: Literal["paper", "symmetric"] = "paper",
+            shifts: Annotated[int, Range(1, 64), Doc("cycle spinning: average over this many shifts")] = 1
+            ) -> Motion:
+    """Threshold the lifting details of every joint (eq. 8: a detail survives if its rotation angle
+    exceeds φ_t), hard or soft, with a fixed angle or one chosen from the data ('universal' from
+    the finest level, 'level' per level), optionally translation-invariant (cycle spinning).
+    A sweep's ``threshold_deg`` replaces the setting."""
+    s = merged(params, threshold_deg=threshold_deg)
+    value = float(s["threshold_deg"]) if threshold == "fixed" else threshold
+    out = A.denoise(motion.rotations, value, parse_levels(levels), mode=mode, update=update, shifts=shifts)
+    return with_rotations(motion, out, " denoised")
+
+
+@node("mocapflow.denoise.dwt_euler", category="denoise", title="DWT denoise (Euler)")
+def dwt_euler(motion: Motion, params: Params | None = None,
+              threshold_deg: Annotated[float, Range(0, 179)] = 2.0,
+              levels: Annotated[str, Doc("levels to threshold, numbered as for lifting")] = "6,7,8",
+              wavelet: Annotated[str, Doc("a PyWavelets name: db4, sym8, haar...")] = "db4",
+              mode: Literal["hard", "soft"] = "hard") -> Motion:
+    """Baseline: PyWavelets DWT of each unwrapped Euler angle (degrees), details thresholded."""
+    s = merged(params, threshold_deg=threshold_deg)
+    out = per_order(motion, lambda q, seq: A.dwt_euler_denoise(q, seq, float(s["threshold_deg"]),
+                                                               parse_levels(levels), wavelet, mode))
+    return with_rotations(motion, out, " dwt")
+
+
+@node("mocapflow.denoise.butterworth", category="denoise", title="Butterworth (Euler)")
+def butterworth(motion: Motion, params: Params | None = None,
+                cutoff_hz: Annotated[float, Range(0.01, None)] = 6.0,
+                order: Annotated[int, Range(1, 8), Doc("per pass; zero-phase doubles it")] = 2) -> Motion:
+    """Baseline: zero-phase Butterworth low-pass of each unwrapped Euler angle, as biomechanists do."""
+    s = merged(params, cutoff_hz=cutoff_hz)
+    out = per_order(motion, lambda q, seq: A.butterworth_euler(q, float(s["cutoff_hz"]), motion.rate, seq, order))
+    return with_rotations(motion, out, " butterworth")
+
+
+class BestCutoff(NamedTuple):
+    motion: Motion
+    cutoff_hz: float
+
+
+@node("mocapflow.denoise.butterworth_best", category="denoise", title="Butterworth, best cut-off (Euler)")
+def butterworth_best(motion: Motion, reference: Motion,
+                     lo_hz: Annotated[float, Range(0.01, None)] = 4.0,
+                     hi_hz: Annotated[float, Range(0.01, None)] = 12.0,
+                     step_hz: Annotated[float, Range(0.01, None)] = 1.0,
+                     order: Annotated[int, Range(1, 8)] = 2) -> BestCutoff:
+    """Baseline with an oracle: the Euler-angle Butterworth whose cut-off in ``lo_hz … hi_hz`` brings
+    the signal closest (eq. 10, all joints) to the clean ``reference``; an upper bound on what a
+    tuned filter can do. ``cutoff_hz`` is the chosen frequency."""
+    if hi_hz < lo_hz:
+        raise ParameterError(f"hi_hz ({hi_hz}) must not be below lo_hz ({lo_hz})")
+    best = None
+    for f in np.arange(lo_hz, hi_hz + step_hz / 2, step_hz):
+        out = per_order(motion, lambda q, seq: A.butterworth_euler(q, float(f), motion.rate, seq, order))
+        score = float(np.sum(A.signal_distance(reference.rotations, out)))
+        if best is None or score < best[0]:
+            best = (score, float(f), out)
+    return BestCutoff(with_rotations(motion, best[2], f" butterworth {best[1]:g} Hz"), best[1])
+
+
+@node("mocapflow.denoise.tangent", category="denoise", title="Tangent-space low-pass")
+def tangent(motion: Motion, params: Params | None = None,
+            cutoff_hz: Annotated[float, Range(0.01, None)] = 6.0,
+            order: Annotated[int, Range(1, 8)] = 2) -> Motion:
+    """Rotation-correct baseline (after Lee & Shin 2002): Butterworth low-pass in the tangent
+    space around a running mean; no Euler axes, no gimbal lock."""
+    s = merged(params, cutoff_hz=cutoff_hz)
+    out = A.tangent_lowpass(motion.rotations, float(s["cutoff_hz"]), motion.rate, order)
+    return with_rotations(motion, out, " tangent")
+
+
+class DwtCompressOutputs(NamedTuple):
+    motion: Motion
+    kept: int
+    kept_share: float
+
+
+@node("mocapflow.compress.dwt_euler", category="lifting", title="DWT compress (Euler)")
+def dwt_compress(motion: Motion, budget: int | None = None,
+                 drop_levels: Annotated[str, Doc("levels whose details are all discarded")] = "8",
+                 keep: Annotated[int, Range(0, None), Doc("scalar detail coefficients kept per joint; 0 = all")]
+                 = 0,
+                 wavelet: str = "db4") -> DwtCompressOutputs:
+    """Baseline: discard DWT details of the unwrapped Euler angles (3 real signals per joint).
+
+    ``budget`` (e.g. from Compress) is the number of scalar coefficients to keep per joint in
+    all, approximation included, so that both methods keep as many numbers."""
+    kept = {}
+
+    def run(q, seq):
+        out = A.dwt_euler_compress(q, seq, parse_levels(drop_levels) or None,
+                                   None if budget is not None else keep or None, wavelet, budget=budget)
+        kept[seq] = (out.kept, out.total)
+        return out.signal
+
+    rotations = per_order(motion, run)
+    n_kept = max(k for k, _ in kept.values())
+    return DwtCompressOutputs(with_rotations(motion, rotations, " dwt"), n_kept,
+                              n_kept / max(t for _, t in kept.values()))
+
+

@@ -1,0 +1,77 @@
+"""Source nodes: files, datasets, parameter sweeps and synthetic signals."""
+
+from __future__ import annotations
+
+import glob as globlib
+from pathlib import Path
+from typing import Annotated, Iterator
+
+import numpy as np
+
+from mocapflow import io
+from mocapflow.data.motion import Motion
+from mocapflow.data.params import Params, parse_sweep
+from mocapflow.data.recording import Recording
+from mocapflow.data.skeleton import Skeleton
+from mocapflow.errors import ParameterError
+from mocapflow.flow import Doc, Range, node
+from mocapflow.quaternion import from_euler
+
+
+@node("mocapflow.io.read", category="sources", title="Read file")
+def read_file(path: Annotated[Path, Doc("a motion file: BVH, C3D, ASF/AMC, TRC, MOT/STO, CSV, or a URL")]
+              = Path("")) -> Recording:
+    """Read one recording (format from the extension, confirmed by content).
+
+    The output is a single value that every item of a stream shares.
+    """
+    if not str(path):
+        raise ParameterError("Read file: set 'path' to a motion file")
+    return io.read(path)
+
+
+@node("mocapflow.io.folder", category="sources", title="Dataset folder")
+def dataset(pattern: Annotated[str, Doc("a folder, or a glob such as data/**/*.bvh")] = "",
+            lazy: Annotated[bool, Doc("read headers now and samples when a node needs them")] = True
+            ) -> Iterator[Recording]:
+    """Emit the recordings under a folder or glob, one item per file, in sorted order.
+
+    Files of unknown formats are skipped; with ``lazy`` each file's samples are parsed
+    only when a downstream node first touches them.
+    """
+    if not pattern:
+        raise ParameterError("Dataset folder: set 'pattern' to a folder or a glob")
+    base = Path(pattern)
+    paths = sorted(p for p in base.rglob("*") if p.is_file()) if base.is_dir() \
+        else sorted(Path(p) for p in globlib.glob(pattern, recursive=True) if Path(p).is_file())
+    known = {ext for fmt in io.formats() for ext in fmt.extensions}
+    files = [p for p in paths if p.suffix.lower() in known]
+    if not files:
+        raise ParameterError(f"Dataset folder: no motion files match {pattern!r}")
+    for p in files:
+        yield io.read(p, lazy=lazy)
+
+
+@node("mocapflow.sweep", category="sources", title="Parameter sweep")
+def sweep(values: Annotated[str, Doc("clauses name=v1,v2 or name=start:stop[:step], separated by ';'")]
+          = "sigma_deg=0.5,2,5; seed=0:20") -> Iterator[Params]:
+    """Emit every combination of parameter values, one item each (the first clause varies slowest).
+
+    Nodes with a ``params`` pin take the entries whose names match their settings;
+    the results table adds every entry as a column.
+    """
+    yield from parse_sweep(values)
+
+
+@node("mocapflow.synthetic.knee", category="sources", title="Synthetic knee")
+def synthetic_knee(frames: Annotated[int, Range(16, 1_000_000)] = 512,
+                   rate_hz: Annotated[float, Range(1, 10_000)] = 100.0,
+                   stride_hz: Annotated[float, Range(0.1, 10)] = 1.0) -> Motion:
+    """A one-joint motion ("knee", Euler order ZXY) that looks like gait: flexion 5–60° at the
+    stride frequency with a second harmonic, plus small ab/adduction and rotation."""
+    t = np.arange(frames) / rate_hz
+    w = 2 * np.pi * stride_hz
+    angles = np.stack([32.5 - 27.5 * np.cos(w * t) + 8 * np.sin(2 * w * t), 4 * np.sin(w * t + 0.5),
+                       6 * np.sin(w * t - 0.3)], axis=-1)
+    skeleton = Skeleton(["knee"], [-1], np.zeros((1, 3)), ["ZXY"])
+    return Motion(skeleton, from_euler(angles, "ZXY", degrees=True)[None], rate_hz, name="synthetic knee")
