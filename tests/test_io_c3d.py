@@ -73,7 +73,9 @@ def test_mips_files_raise_clear_format_error(shared_data, name):
     with pytest.raises(FormatError, match="SGI/MIPS") as info:
         mio.read(shared_data / "c3d" / "c3dorg_sample01" / name)
     assert info.value.offset == 515 and name in info.value.path
-    assert mio.open_header(shared_data / "c3d" / "c3dorg_sample01" / name)["processor"] == "MIPS"
+    # the header (parsed without ezc3d) still gives the MANIFEST's figures
+    h = mio.open_header(shared_data / "c3d" / "c3dorg_sample01" / name)
+    assert (h["processor"], h["n_markers"], h["n_frames"], h["rate"]) == ("MIPS", 26, 450, 50.0)
 
 
 def test_analog_offsets_and_scales_applied(shared_data):

@@ -105,5 +105,6 @@ class Recording:
         return self.metadata.get("n_frames")
 
     def __repr__(self) -> str:
-        have = ", ".join(k for k in _PARTS if self._parts.get(k)) if self.loaded else "not loaded"
+        have = ", ".join(k for k in _PARTS if (self._parts.get(k) if k in ("channels", "events")
+                                               else self._parts.get(k) is not None)) if self.loaded else "not loaded"
         return f"Recording(format={self.format!r}, path={self.path!r}, {have})"

@@ -27,7 +27,15 @@ from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io.bvh import FormatWarning
 
 __all__ = ["Format", "register_format", "formats", "find_format", "read", "open", "open_header",
-           "write", "FormatWarning"]
+           "write", "FormatWarning", "Dataset"]
+
+
+def __getattr__(name):
+    if name == "Dataset":
+        from mocapflow.io.dataset import Dataset
+
+        return Dataset
+    raise AttributeError(name)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,53 @@
+"""``mocapflow info FILE``."""
+
+from __future__ import annotations
+
+import pytest
+
+from mocapflow import samples
+from mocapflow.cli import main
+
+
+def test_info_bvh(capsys):
+    assert main(["info", str(samples.path("bvh/cmu_12_01_walk.bvh"))]) == 0
+    out = capsys.readouterr().out
+    assert "Format:    BVH" in out and "Frames:    524" in out and "Rate:      120 Hz" in out
+    assert "Joints:    31 (7 end sites" in out and "LeftLeg" in out and "Duration:  4.358 s" in out
+    assert "Gaps:      0.0%" in out
+
+
+def test_info_c3d_with_events(shared_data, capsys):
+    assert main(["info", str(shared_data / "c3d" / "vicon_FunctionalWalk.c3d")]) == 0
+    out = capsys.readouterr().out
+    assert "Markers:   146 (mm)" in out and "Analogs:   36 channels @ 1080 Hz" in out
+    assert "Events:    11" in out and "Gaps:      26.1%" in out and "first frame 479" in out
+
+
+@pytest.mark.parametrize("name,expect", [("c3d/c3dorg_Eb015pi.c3d", "Markers:   26"),
+                                         ("amc/cmu_02_01.amc", "Frames:    343"),
+                                         ("amc/cmu_02.asf", "Joints:    31"),
+                                         ("opensim/pyomeca_markers.trc", "Warning:   NumFrames=652"),
+                                         ("opensim/pyomeca_inverse_kin.mot", "Channels:  25 @ 100 Hz")])
+def test_info_samples(capsys, name, expect):
+    assert main(["info", str(samples.path(name))]) == 0
+    assert expect in capsys.readouterr().out
+
+
+def test_info_csv(shared_data, capsys):
+    assert main(["info", str(shared_data / "csv" / "vicon_nexus_markers.csv")]) == 0
+    assert "Markers:   51 (mm)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("rel,match", [("edge/c3d/Empty.c3d", "empty"),
+                                       ("edge/c3d/sample18_bad_parameter_section.c3d", "byte 5782"),
+                                       ("edge/trc/Truncated.trc", "line 2"),
+                                       ("c3d/c3dorg_sample01/Eb015si.c3d", "SGI/MIPS")])
+def test_info_bad_file_one_line_exit_2(shared_data, capsys, rel, match):
+    assert main(["info", str(shared_data / rel)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("mocapflow info: error:") and match in err[0]
+
+
+def test_info_missing_file(tmp_path, capsys):
+    assert main(["info", str(tmp_path / "nope.bvh")]) == 2
+    assert "no such file" in capsys.readouterr().err
