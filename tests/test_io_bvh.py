@@ -303,3 +303,11 @@ def test_lazy_read_parses_samples_on_first_access(shared_data, monkeypatch):
     _ = rec.motion
     assert calls == [1]
     assert rec2.motion.n_frames == 524
+
+
+@given(order=st.sampled_from(ORDERS), seed=st.integers(0, 2**32 - 1))
+def test_fast_euler_matches_quaternion_module(order, seed):
+    ang = np.random.default_rng(seed).uniform(-360, 360, (20, 3))
+    a = bvhmod.euler_intrinsic_to_quaternion(ang, order)
+    b = Q.from_euler(ang, order, degrees=True)
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", a, b)), 1, atol=1e-13)
