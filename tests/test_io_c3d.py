@@ -211,3 +211,22 @@ def test_lazy_c3d(shared_data, monkeypatch):
     rec = mio.open(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
     assert rec.metadata["n_frames"] == 293 and rec.metadata["n_markers"] == 97 and calls == []
     assert rec.markers.n_markers == 97 and calls == [1]
+
+
+def test_more_than_65535_frames_and_non_ascii_path(tmp_path):
+    """The header saturates at 65535 frames: the writer records LONG_FRAMES/ACTUAL_END_FIELD and the
+    reader decodes every frame (ezc3d alone stops at 65535)."""
+    n = 70000
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(-500, 500, (n, 2, 3))
+    pos[66000, 1] = np.nan
+    an = Analogs(["Fz"], rng.normal(size=(2 * n, 1)), 2000.0, units=["N"])
+    out = tmp_path / "essai é long.c3d"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mio.write(Recording(markers=Markers(["A", "B"], pos, 1000.0, unit="mm"), analogs=an), out)
+        back = mio.read(out)
+    assert back.markers.n_frames == n and back.analogs.n_samples == 2 * n
+    assert np.isnan(back.markers.positions[66000, 1]).all() and not np.isnan(back.markers.positions[66000, 0]).any()
+    np.testing.assert_allclose(back.markers.positions, pos, rtol=1e-6, atol=1e-4)
+    np.testing.assert_allclose(back.analogs.values, an.values, rtol=1e-6, atol=1e-6)

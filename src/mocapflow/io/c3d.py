@@ -183,6 +183,40 @@ def _open_ezc3d(path: str, raw: dict):
         raise FormatError(f"ezc3d cannot read the file: {msg}", path, offset=raw["parameter_offset"]) from None
 
 
+def _long_frame_count(params) -> int | None:
+    """The true frame count of a file longer than 65535 frames (the header saturates):
+    POINT:LONG_FRAMES, or TRIAL:ACTUAL_END_FIELD - ACTUAL_START_FIELD + 1 (two uint16 words each)."""
+    lf = _value(params, "POINT", "LONG_FRAMES")
+    if lf is not None and np.asarray(lf).size:
+        return int(round(float(np.asarray(lf).reshape(-1)[0])))
+    end = _value(params, "TRIAL", "ACTUAL_END_FIELD")
+    start = _value(params, "TRIAL", "ACTUAL_START_FIELD")
+    if end is not None and np.asarray(end).size >= 2:
+        e = np.asarray(end).reshape(-1).astype(np.int64) & 0xFFFF
+        st = np.asarray(start).reshape(-1).astype(np.int64) & 0xFFFF if start is not None else np.array([1, 0])
+        return int(e[0] + 65536 * e[1] - (st[0] + 65536 * st[1]) + 1)
+    return None
+
+
+def _decode_long_float(path: str, params, n_pts: int, n_frames: int, raw: dict):
+    """Points, residuals and raw analogs of an Intel float file, read with numpy past frame 65535."""
+    start_block = int(_scalar(_value(params, "POINT", "DATA_START"), 0))
+    scale = abs(float(_scalar(_value(params, "POINT", "SCALE"), -1.0)))
+    n_an = raw["analog_per_frame"]
+    per = 4 * n_pts + n_an
+    offset = (start_block - 1) * 512
+    data = np.fromfile(path, dtype="<f4", count=per * n_frames, offset=offset)
+    if data.size < per * n_frames:
+        raise FormatError(f"the file announces {n_frames} frames but holds {data.size // per}", path,
+                          offset=offset + data.size * 4)
+    data = data.reshape(n_frames, per).astype(np.float64)
+    pts = data[:, :4 * n_pts].reshape(n_frames, n_pts, 4)
+    word = pts[..., 3]
+    res = np.where(word < 0, -1.0, (word.astype(np.int64) & 0xFF) * scale)
+    xyz = pts[..., :3].copy()
+    return xyz, res, data[:, 4 * n_pts:]
+
+
 def read_c3d_header(path) -> dict:
     """Metadata from the C3D header block (no parameters, no samples)."""
     path = str(path)
@@ -212,6 +246,17 @@ def read_c3d(path, **opts) -> Recording:
         warnings.warn(FormatWarning(f"{path}: the header claims frames {raw['first_frame']}-{raw['last_frame']} "
                                     f"({header_frames}) but the file holds {n_frames}; using the frames present"),
                       stacklevel=2)
+    long_frames = _long_frame_count(params)
+    long_data = None
+    if n_pts and long_frames is not None and long_frames > n_frames >= 65535:
+        scale = float(_scalar(_value(params, "POINT", "SCALE"), 1.0))
+        if raw["processor"] == "Intel" and scale < 0:
+            long_data = _decode_long_float(path, params, n_pts, long_frames, raw)
+            n_frames = long_frames
+        else:
+            warnings.warn(FormatWarning(f"{path}: the file holds {long_frames} frames but only {n_frames} "
+                                        f"can be read (frames past 65535 are decoded for Intel float files "
+                                        f"only)"), stacklevel=2)
     rate = float(_scalar(_value(params, "POINT", "RATE"), 0.0) or 0.0) or raw["rate"]
     first = int(c["header"]["points"]["first_frame"])
     start = first / rate if rate > 0 else 0.0
@@ -227,8 +272,11 @@ def read_c3d(path, **opts) -> Recording:
         meta["manufacturer"] = str(manu[0]).strip()
     markers = None
     if n_pts:
-        xyz = np.transpose(pts[:3], (2, 1, 0)).copy()  # (N, M, 3)
-        res = np.asarray(c["data"]["meta_points"]["residuals"], dtype=np.float64)[0].T.copy()  # (N, M)
+        if long_data is not None:
+            xyz, res = long_data[0], long_data[1]
+        else:
+            xyz = np.transpose(pts[:3], (2, 1, 0)).copy()  # (N, M, 3)
+            res = np.asarray(c["data"]["meta_points"]["residuals"], dtype=np.float64)[0].T.copy()  # (N, M)
         missing = (res < 0) | np.isnan(xyz).any(axis=2) | (np.abs(xyz) >= 9999999).any(axis=2)
         xyz[missing] = np.nan
         res[missing] = -1.0
@@ -241,6 +289,15 @@ def read_c3d(path, **opts) -> Recording:
         meta["markers"] = labels
         meta["nan_fraction"] = markers.nan_fraction
     an = np.asarray(c["data"]["analogs"], dtype=np.float64)
+    if long_data is not None and long_data[2].shape[1]:
+        per_frame = long_data[2].shape[1]
+        n_ch = an.shape[1]
+        rawa = long_data[2].reshape(-1, per_frame // max(n_ch, 1), n_ch).reshape(-1, n_ch) if n_ch else None
+        if rawa is not None:
+            off = np.asarray(_list(_value(params, "ANALOG", "OFFSET")) or [0] * n_ch, float)[:n_ch]
+            sc = np.asarray(_list(_value(params, "ANALOG", "SCALE")) or [1.0] * n_ch, float)[:n_ch]
+            gen = float(_scalar(_value(params, "ANALOG", "GEN_SCALE"), 1.0)) or 1.0
+            an = ((rawa - off) * sc * gen).T[None]
     analogs = None
     if an.size and an.shape[1]:
         arate = float(_scalar(_value(params, "ANALOG", "RATE"), 0.0) or 0.0)
@@ -317,6 +374,11 @@ def write_c3d(recording, path, **opts) -> None:
     first = int(round(start * rate))
     if first > 0:
         c["header"]["points"]["first_frame"] = first
+    if n > 65535:  # the header and POINT:FRAMES saturate: record the true count as Vicon does
+        c.add_parameter("POINT", "LONG_FRAMES", np.array([float(n)]))
+        c.add_parameter("TRIAL", "ACTUAL_START_FIELD", [(first + 1) & 0xFFFF, (first + 1) >> 16])
+        end = first + n
+        c.add_parameter("TRIAL", "ACTUAL_END_FIELD", [end & 0xFFFF, end >> 16])
     with atomic_path(path, suffix=".c3d") as tmp:
         try:
             c.write(str(tmp))
