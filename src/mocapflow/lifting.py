@@ -41,11 +41,24 @@ from mocapflow.errors import FormatError, ParameterError
 from mocapflow.quaternion import (_conj, _control, _geodesic_extrapolate, _half_slerp, _mul,
                                   _normalize, _positive_w, check_unit, identity, make_continuous)
 
+try:  # the compiled kernel (native/, built by maturin); the numpy code below is the reference
+    from mocapflow import _native
+except ImportError:  # pragma: no cover - only when the extension was not built
+    _native = None
+
 __all__ = ["UPDATES", "Decomposition", "forward", "inverse", "forward_step", "inverse_step",
            "max_levels", "top_level", "predict"]
 
 UPDATES = ("paper", "symmetric")
 """The update rules offered: the paper's one-sided ``"paper"`` (default) and ``"symmetric"``."""
+
+BACKENDS = ("auto", "native", "numpy")
+"""Implementations of :func:`forward` / :func:`inverse`: ``"native"`` is the compiled Rust
+kernel (parallel over the batch, GIL released), ``"numpy"`` the readable reference in this
+module, ``"auto"`` (default) the kernel when it is importable, else numpy. Both give the
+same results to 1e-12. The kernel uses all cores unless the environment variable
+``MOCAPFLOW_THREADS`` (read at each call) sets a number of threads (``1``: the calling
+thread only)."""
 
 _NPZ_FORMAT = "mocapflow-lifting"
 _NPZ_VERSION = 1
@@ -249,7 +262,8 @@ def _check_signal(q: ArrayLike) -> NDArray:
     return check_unit(arr)
 
 
-def forward(q: ArrayLike, levels: int | None = None, update: str = "paper") -> Decomposition:
+def forward(q: ArrayLike, levels: int | None = None, update: str = "paper",
+            backend: str = "auto") -> Decomposition:
     """Forward SQUAD lifting transform.
 
     Parameters
@@ -261,6 +275,8 @@ def forward(q: ArrayLike, levels: int | None = None, update: str = "paper") -> D
         (``max_levels(N) = ⌈log2 N⌉``, leaving one coarse sample).
     update : {"paper", "symmetric"}
         The update rule.
+    backend : {"auto", "native", "numpy"}
+        Implementation (see :data:`BACKENDS`); the results agree to 1e-12.
 
     Returns
     -------
@@ -286,6 +302,8 @@ def forward(q: ArrayLike, levels: int | None = None, update: str = "paper") -> D
     if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 0 <= levels <= deepest:
         raise ParameterError(f"levels must be an integer from 0 to {deepest} for a signal of {n} samples "
                              f"(or None for all), got {levels!r}")
+    if _use_native(backend):
+        return _forward_native(arr, int(levels), update)
     x = make_continuous(arr)
     details: dict[int, NDArray] = {}
     level = top_level(n)
@@ -296,15 +314,18 @@ def forward(q: ArrayLike, levels: int | None = None, update: str = "paper") -> D
     return Decomposition(coarse=x, details=details, length=n, update=update)
 
 
-def inverse(decomposition: Decomposition) -> NDArray[np.float64]:
+def inverse(decomposition: Decomposition, backend: str = "auto") -> NDArray[np.float64]:
     """Inverse transform: the signal ``(..., N, 4)``, hemisphere-continuous.
 
-    Exact up to the sign of each quaternion (≤ 1e-12 rad in float64).
+    Exact up to the sign of each quaternion (≤ 1e-12 rad in float64). ``backend`` as
+    in :func:`forward`.
     """
     if not isinstance(decomposition, Decomposition):
         raise ParameterError(f"expected a Decomposition, got {type(decomposition).__name__}")
     dec = decomposition
     _check_update(dec.update)
+    if _use_native(backend):
+        return _inverse_native(dec)
     x = check_unit(dec.coarse, "coarse")
     for level in sorted(dec.details):
         d = check_unit(dec.details[level], f"details[{level}]")
@@ -317,3 +338,67 @@ def inverse(decomposition: Decomposition) -> NDArray[np.float64]:
         raise ParameterError(f"decomposition reconstructs {x.shape[-2]} samples but records length "
                              f"{dec.length}")
     return make_continuous(x)
+
+
+# ---------------------------------------------------------------- the native kernel
+def _use_native(backend: str) -> bool:
+    if backend not in BACKENDS:
+        raise ParameterError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "native" and _native is None:
+        raise ParameterError("backend='native' needs the compiled extension mocapflow._native, "
+                             "which is not built; reinstall with `pip install -e .`")
+    return backend != "numpy" and _native is not None
+
+
+def _threads() -> int:
+    """Kernel threads from ``MOCAPFLOW_THREADS`` (0 or unset: all cores)."""
+    try:
+        return max(0, int(os.environ.get("MOCAPFLOW_THREADS", "0") or 0))
+    except ValueError:
+        raise ParameterError("MOCAPFLOW_THREADS must be a whole number of threads, got "
+                             f"{os.environ['MOCAPFLOW_THREADS']!r}") from None
+
+
+def _lengths(n: int, levels: int) -> list[int]:
+    """Coarse lengths ``n_0 = N, n_1 … n_L`` after each step."""
+    out = [n]
+    for _ in range(levels):
+        out.append((out[-1] + 1) // 2)
+    return out
+
+
+def _forward_native(arr: NDArray, levels: int, update: str) -> Decomposition:
+    """:func:`forward` on checked input through the kernel. The kernel returns the packed
+    layout ``[coarse | details of the deepest step | … | finest details]`` per signal;
+    the decomposition's arrays are views into it (no copy)."""
+    n, batch = arr.shape[-2], arr.shape[:-2]
+    flat = np.ascontiguousarray(arr.reshape((-1, n, 4)), dtype=np.float64)
+    packed = _native.forward(flat, levels, update == "symmetric", _threads()).reshape(batch + (n, 4))
+    lens = _lengths(n, levels)
+    top = top_level(n)
+    details = {top - 1 - i: packed[..., lens[i + 1]:lens[i], :] for i in range(levels)}
+    return Decomposition(coarse=packed[..., :lens[-1], :], details=details, length=n, update=update)
+
+
+def _inverse_native(dec: Decomposition) -> NDArray[np.float64]:
+    """:func:`inverse` through the kernel, with the same checks as the reference path."""
+    x = check_unit(dec.coarse, "coarse")
+    parts, shape = [x], x.shape
+    for level in sorted(dec.details):
+        d = check_unit(dec.details[level], f"details[{level}]")
+        m, k = shape[-2], d.shape[-2]
+        if k not in (m, m - 1) or shape[:-2] != d.shape[:-2]:
+            raise ParameterError(f"details of level {level} (shape {d.shape}) do not fit the coarse "
+                                 f"signal of shape {shape}")
+        if k == 0:  # a step from one sample to one: not a layout the kernel produces
+            return inverse(dec, backend="numpy")
+        parts.append(d)
+        shape = d.shape[:-2] + (m + k, 4)
+    if shape[-2] != dec.length:
+        raise ParameterError(f"decomposition reconstructs {shape[-2]} samples but records length "
+                             f"{dec.length}")
+    n, batch = shape[-2], shape[:-2]
+    packed = np.concatenate(parts, axis=-2) if len(parts) > 1 else np.array(x, dtype=np.float64)
+    flat = np.ascontiguousarray(packed.reshape((-1, n, 4)), dtype=np.float64)
+    out = _native.inverse(flat, len(parts) - 1, dec.update == "symmetric", _threads())
+    return out.reshape(batch + (n, 4))
