@@ -149,8 +149,8 @@ EDGE_READS = {
 }
 EDGE_ERRORS = {
     "Empty.c3d": "empty",
-    "badParameterOffset.c3d": "ezc3d cannot read",
-    "mocap36_optitrack_labels_bug.c3d": "ezc3d cannot read",
+    "badParameterOffset.c3d": "LABELS.*overruns the next entry",  # found before ezc3d is called
+    "mocap36_optitrack_labels_bug.c3d": "LABELS.*overruns the next entry",  # the missing description byte
     "sample18_bad_parameter_section.c3d": "corrupt parameter section",  # refused before ezc3d's 20 s scan
     "sample13_Dance_phoenix.c3d": "OFFSET",
     "sample06_MACsample_sgi_odd_groups.c3d": "SGI/MIPS",

@@ -141,32 +141,74 @@ def _events(params) -> Events:
     return Events(out)
 
 
-def _check_parameter_chain(path: str, raw: dict) -> None:
-    """Walk the parameter entries' next-offsets; a negative one sends some readers into
-    a long scan (ezc3d takes ~20 s on c3d.org sample18), so refuse it here."""
+def _scan_parameters(path: str, raw: dict) -> dict:
+    """Walk the parameter section without decoding values; return ``{(group, name): type}``.
+
+    Refuses what sends ezc3d into a long scan or a crash: a next-entry offset that
+    points backwards (c3d.org sample18: ~20 s in ezc3d), names that are not ASCII,
+    unknown value types, and analog data without ANALOG:SCALE/OFFSET (ezc3d 1.7
+    segfaults on those).
+    """
     endian = ">" if raw["processor"] == "MIPS" else "<"
+    base = raw["parameter_offset"]
     with open(path, "rb") as fh:
-        fh.seek(raw["parameter_offset"])
-        nblocks = fh.read(3)[2:3]
-        fh.seek(raw["parameter_offset"])
-        sec = fh.read(512 * max(nblocks[0] if nblocks else 1, 1) + 65536)
+        fh.seek(base)
+        sec = fh.read(512 * 255 + 65536)
+    groups: dict[int, str] = {}
+    params: dict[tuple[int, str], int] = {}
     pos = 4
     for _ in range(100000):
         if pos + 2 > len(sec):
-            return  # beyond what we read: leave it to ezc3d
+            break
         nchar = struct.unpack("b", sec[pos:pos + 1])[0]
-        if nchar == 0:
-            return
+        gid = struct.unpack("b", sec[pos + 1:pos + 2])[0]
+        if nchar == 0 or gid == 0:
+            break
+        name_b = sec[pos + 2:pos + 2 + abs(nchar)]
         off_pos = pos + 2 + abs(nchar)
         if off_pos + 2 > len(sec):
-            return
+            raise FormatError("parameter section ends inside an entry", path, offset=base + pos)
+        try:
+            name = name_b.decode("ascii")
+        except UnicodeDecodeError:
+            raise FormatError(f"parameter name {name_b!r} is not ASCII (corrupt parameter section)", path,
+                              offset=base + pos + 2) from None
+        if not name.strip() or any(ord(ch) < 32 for ch in name):
+            raise FormatError(f"parameter name {name_b!r} is not printable (corrupt parameter section)",
+                              path, offset=base + pos + 2)
         off = struct.unpack(endian + "h", sec[off_pos:off_pos + 2])[0]
+        if gid < 0:
+            groups[-gid] = name.upper()
+        else:
+            if off_pos + 4 > len(sec):
+                break
+            ptype = struct.unpack("b", sec[off_pos + 2:off_pos + 3])[0]
+            if ptype not in (-1, 1, 2, 4):
+                raise FormatError(f"parameter {name!r} has unknown type {ptype}", path, offset=base + off_pos + 2)
+            ndim = sec[off_pos + 3]
+            if ndim > 7:
+                raise FormatError(f"parameter {name!r} has {ndim} dimensions (at most 7)", path,
+                                  offset=base + off_pos + 3)
+            dims = list(sec[off_pos + 4:off_pos + 4 + ndim])
+            size = abs(ptype) * int(np.prod(dims)) if ndim else abs(ptype)
+            content_end = off_pos + 4 + ndim + size + 1
+            if off > 0 and content_end > off_pos + off:
+                raise FormatError(f"parameter {name!r} ({'x'.join(map(str, dims)) or 'scalar'} of {abs(ptype)}-byte "
+                                  f"values) overruns the next entry", path, offset=base + off_pos + 3)
+            params[(gid, name.upper())] = ptype
         if off == 0:
-            return
+            break
         if off < 0:
-            raise FormatError(f"corrupt parameter section: entry {sec[pos + 2:off_pos]!r} points backwards "
-                              f"(next-offset {off})", path, offset=raw["parameter_offset"] + off_pos)
+            raise FormatError(f"corrupt parameter section: entry {name_b!r} points backwards "
+                              f"(next-offset {off})", path, offset=base + off_pos)
         pos = off_pos + off
+    found = {(groups.get(g, f"#{g}"), n): t for (g, n), t in params.items()}
+    if raw["analog_per_frame"] > 0 and any(k[0] == "ANALOG" for k in found):
+        for need in ("SCALE", "OFFSET"):
+            if ("ANALOG", need) not in found:
+                raise FormatError(f"analog data without ANALOG:{need} (required by the C3D standard)", path,
+                                  offset=base)
+    return found
 
 
 def _open_ezc3d(path: str, raw: dict):
@@ -175,7 +217,7 @@ def _open_ezc3d(path: str, raw: dict):
     if raw["processor"] == "MIPS":
         raise FormatError("SGI/MIPS (big-endian) C3D files are not supported by ezc3d; convert the file "
                           "to Intel or DEC format first", path, offset=raw["parameter_offset"] + 3)
-    _check_parameter_chain(path, raw)
+    _scan_parameters(path, raw)
     try:
         return ezc3d.c3d(str(path))
     except (RuntimeError, OSError, ValueError, IndexError, TypeError, MemoryError) as exc:
