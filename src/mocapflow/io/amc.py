@@ -55,11 +55,23 @@ class ASFSkeleton:
         return self.units.get("angle", "deg").lower().startswith("deg")
 
 
-def _nums(tokens, path, line, what):
+def _nums(tokens, path, line, what, count=None):
+    if count is not None and len(tokens) < count:
+        raise FormatError(f"{what}: expected {count} numbers, found {len(tokens)}", path, line=line)
     try:
         return [float(x) for x in tokens]
     except ValueError:
         raise FormatError(f"{what}: expected numbers, found {' '.join(tokens)[:40]!r}", path, line=line) from None
+
+
+_AXIS_ORDERS = {a + b + c for a in "XYZ" for b in "XYZ" for c in "XYZ" if len({a, b, c}) == 3}
+
+
+def _order(tok: str, path, line) -> str:
+    o = tok.upper()
+    if o not in _AXIS_ORDERS:
+        raise FormatError(f"axis order must be a permutation of XYZ, found {tok!r}", path, line=line)
+    return o
 
 
 def parse_asf(lines: list[str], path: str) -> ASFSkeleton:
@@ -92,11 +104,11 @@ def parse_asf(lines: list[str], path: str) -> ASFSkeleton:
             if key == "order":
                 asf.root_order = [x.upper() for x in t[1:]]
             elif key == "axis":
-                asf.root_axis = t[1].upper() if len(t) > 1 else "XYZ"
+                asf.root_axis = _order(t[1], path, k) if len(t) > 1 else "XYZ"
             elif key == "position":
-                asf.root_position = np.array(_nums(t[1:4], path, k, "root position"))
+                asf.root_position = np.array(_nums(t[1:4], path, k, "root position", 3))
             elif key == "orientation":
-                asf.root_orientation = np.array(_nums(t[1:4], path, k, "root orientation"))
+                asf.root_orientation = np.array(_nums(t[1:4], path, k, "root orientation", 3))
         elif section == "bonedata":
             if key == "begin":
                 bone = {"dof": [], "axis": np.zeros(3), "axis_order": "XYZ", "direction": np.zeros(3),
@@ -116,12 +128,12 @@ def parse_asf(lines: list[str], path: str) -> ASFSkeleton:
             elif key == "name":
                 bone["name"] = t[1] if len(t) > 1 else ""
             elif key == "direction":
-                bone["direction"] = np.array(_nums(t[1:4], path, k, "direction"))
+                bone["direction"] = np.array(_nums(t[1:4], path, k, "direction", 3))
             elif key == "length":
-                bone["length"] = _nums(t[1:2], path, k, "length")[0]
+                bone["length"] = _nums(t[1:2], path, k, "length", 1)[0]
             elif key == "axis":
-                bone["axis"] = np.array(_nums(t[1:4], path, k, "axis"))
-                bone["axis_order"] = t[4].upper() if len(t) > 4 else "XYZ"
+                bone["axis"] = np.array(_nums(t[1:4], path, k, "axis", 3))
+                bone["axis_order"] = _order(t[4], path, k) if len(t) > 4 else "XYZ"
             elif key == "dof":
                 bone["dof"] = [x.lower() for x in t[1:]]
                 for d in bone["dof"]:
