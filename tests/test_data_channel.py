@@ -221,3 +221,14 @@ def test_slerp_properties(angles, frac):
     assert ang(q[i], m) + ang(m, q[i + 1]) == pytest.approx(ang(q[i], q[i + 1]), abs=1e-6)
     s = c.at(c.times[i] + frac / 10, "squad")
     assert np.linalg.norm(s) == pytest.approx(1, abs=1e-9)
+
+
+@given(values=hnp.arrays(np.float64, st.integers(2, 40), elements=st.floats(-1e3, 1e3)),
+       rate=st.floats(1, 1000), start=st.floats(-5, 5), k=st.integers(1, 4))
+def test_resample_same_rate_and_decimation_properties(values, rate, start, k):
+    c = ScalarChannel(values, rate=rate, start=start)
+    same = c.resample(rate)
+    assert len(same) == len(c) and not np.isnan(same.values).any()
+    np.testing.assert_allclose(same.values, values, rtol=1e-9, atol=1e-6)
+    sub = c[::k]
+    np.testing.assert_allclose(sub.at(sub.times), values[::k], rtol=1e-9, atol=1e-6)

@@ -96,3 +96,16 @@ def test_fk_on_real_walk_keeps_bone_lengths(shared_data):
     e = m.euler(knee, degrees=True)
     assert np.ptp(e, axis=0).max() > 30
     np.testing.assert_allclose(m.end_site_positions().shape, (524, 7, 3))
+
+
+def test_motion_resample(shared_data):
+    from mocapflow.io import read
+
+    m = read(shared_data / "bvh" / "cmu_12_01_walk.bvh").motion
+    half = m.resample(m.rate / 2)  # Frame Time .0083333: the rate is 120.0005 Hz
+    assert half.n_frames == 262
+    np.testing.assert_allclose(np.abs(np.einsum("jni,jni->jn", half.rotations, m.rotations[:, ::2])), 1,
+                               atol=1e-12)
+    np.testing.assert_allclose(half.translations[0], m.translations[0][::2], atol=1e-9)
+    up = m.resample(240.0, "squad")
+    assert up.n_frames in (1046, 1047) and np.isfinite(up.rotations).all()

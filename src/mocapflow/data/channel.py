@@ -333,6 +333,8 @@ class Channel:
             raise ParameterError(f"end ({t1} s) must not precede start ({t0} s)")
         n = int(np.floor((t1 - t0) * rate + 1e-9)) + 1
         t = t0 + np.arange(n) / rate
+        if end is None and start is None:
+            t = np.clip(t, self.start, self.end)  # rounding must not push the last time past the end
         values = self.at(t, interpolation=interpolation, extrapolation="nan")
         return self._like(values, rate=rate, start=t0)
 

@@ -199,6 +199,19 @@ class Motion:
             out[:, k] = pos[:, s.parent] + _rotate(rot[:, s.parent], np.asarray(s.offset, float))
         return out
 
+    def resample(self, rate: float, interpolation: str = "slerp") -> "Motion":
+        """The motion at ``rate`` Hz over the same span: rotations by ``interpolation``
+        (``slerp``, ``squad``, ``nearest``...), translations linearly."""
+        rate = float(rate)
+        if not np.isfinite(rate) or rate <= 0:
+            raise ParameterError(f"rate must be a positive number of Hz; got {rate}")
+        if self.n_frames < 2:
+            raise ParameterError("cannot resample a motion of fewer than 2 frames")
+        rots = np.stack([self.channel(i).resample(rate, interpolation).values for i in range(self.n_joints)])
+        trans = {k: VectorChannel(v, rate=self.rate, start=self.start).resample(rate).values
+                 for k, v in self.translations.items()}
+        return Motion(self.skeleton, rots, rate, start=self.start, translations=trans, name=self.name)
+
     # ------------------------------------------------------------------ editing
     def slice_frames(self, first: int, stop: int | None = None) -> "Motion":
         """Frames ``first:stop`` as a new motion (start time shifted accordingly)."""

@@ -24,7 +24,7 @@ from typing import Callable
 
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
-from mocapflow.io.bvh import FormatWarning
+from mocapflow.io._common import FormatWarning
 
 __all__ = ["Format", "register_format", "formats", "find_format", "read", "open", "open_header",
            "write", "FormatWarning", "Dataset"]

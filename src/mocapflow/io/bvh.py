@@ -34,12 +34,9 @@ from mocapflow.data.motion import Motion
 from mocapflow.data.recording import Recording
 from mocapflow.data.skeleton import EndSite, Skeleton
 from mocapflow.errors import FormatError, ParameterError
+from mocapflow.io._common import FormatWarning
 
 __all__ = ["read_bvh", "read_bvh_header", "write_bvh", "parse_bvh", "FormatWarning", "sniff_bvh"]
-
-
-class FormatWarning(UserWarning):
-    """A file was read with a quirk handled (frame-count mismatch, short data...)."""
 
 
 _NUM = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?(?:nan|inf)", re.I)

@@ -35,7 +35,7 @@ from mocapflow.data.events import Event, Events
 from mocapflow.data.markers import Markers
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
-from mocapflow.io.bvh import FormatWarning
+from mocapflow.io._common import FormatWarning
 
 __all__ = ["read_c3d", "read_c3d_header", "write_c3d", "sniff_c3d", "FORMATS"]
 

@@ -28,7 +28,7 @@ from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io._table import (channels_from_columns, guess_delimiter, is_blank, parse_rows, read_lines,
                                  split, time_axis, unique)
-from mocapflow.io.bvh import FormatWarning
+from mocapflow.io._common import FormatWarning
 
 __all__ = ["read_trc", "write_trc", "read_trc_header", "read_mot", "write_mot", "read_mot_header"]
 
