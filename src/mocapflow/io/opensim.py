@@ -26,7 +26,7 @@ from mocapflow.atomic import atomic_write
 from mocapflow.data.markers import Markers
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
-from mocapflow.io._table import (channels_from_columns, guess_delimiter, is_blank, parse_rows, read_lines,
+from mocapflow.io._table import (channels_from_columns, guess_delimiter, parse_rows, read_lines,
                                  split, time_axis, unique)
 from mocapflow.io._common import FormatWarning
 
