@@ -232,3 +232,13 @@ def test_resample_same_rate_and_decimation_properties(values, rate, start, k):
     np.testing.assert_allclose(same.values, values, rtol=1e-9, atol=1e-6)
     sub = c[::k]
     np.testing.assert_allclose(sub.at(sub.times), values[::k], rtol=1e-9, atol=1e-6)
+
+
+def test_cubic_and_gap_filling_use_time_not_index():
+    t = np.array([0.0, 1.0, 3.0, 4.0, 7.0, 8.0])
+    c = ScalarChannel(t ** 2, times=t)
+    np.testing.assert_allclose(c.at([2.0, 5.5], "cubic"), [4.0, 30.25], atol=1e-9)
+    g = ScalarChannel(np.where(t == 3.0, np.nan, t ** 2), times=t).fill_gaps("cubic")
+    assert g.values[2] == pytest.approx(9.0)
+    lin = ScalarChannel(np.where(t == 4.0, np.nan, 2 * t), times=t).fill_gaps("linear")
+    assert lin.values[3] == pytest.approx(8.0)

@@ -301,23 +301,21 @@ class Channel:
         raise ParameterError(f"interpolation {interpolation!r} is not available for {type(self).__name__}")
 
     def _cubic(self, pos: np.ndarray) -> np.ndarray:
+        """Not-a-knot cubic spline through the valid samples, in time (not in index)."""
         from scipy.interpolate import CubicSpline
 
         n = len(self)
         v = self.values.reshape(n, -1)
         good = ~np.isnan(v).any(axis=1)
-        idx = np.arange(n, dtype=np.float64)
+        times = self.times
+        i = np.clip(np.floor(pos).astype(np.intp), 0, n - 2)
+        t = times[i] + (pos - i) * (times[i + 1] - times[i])
         out = np.full((pos.size, v.shape[1]), np.nan)
-        if good.sum() >= 2:
-            if good.sum() == 2:
-                spline = None
-                gi = idx[good]
-                gv = v[good]
-                ff = ((pos - gi[0]) / (gi[1] - gi[0]))[:, None]
-                out = gv[0] + ff * (gv[1] - gv[0])
-            else:
-                spline = CubicSpline(idx[good], v[good], axis=0)
-                out = spline(pos)
+        if good.sum() == 2:
+            gt, gv = times[good], v[good]
+            out = gv[0] + ((t - gt[0]) / (gt[1] - gt[0]))[:, None] * (gv[1] - gv[0])
+        elif good.sum() > 2:
+            out = CubicSpline(times[good], v[good], axis=0)(t)
         return out.reshape((pos.size,) + self.values.shape[1:])
 
     # ------------------------------------------------------------------ new channels
@@ -387,10 +385,11 @@ class Channel:
                     fill[a:b] = False
         if not fill.any():
             return self.copy()
-        # compact channel over valid samples, evaluated at the gap positions (index space)
-        compact = self._like(self.values[good_idx], times=good_idx.astype(np.float64))
+        # a channel of the valid samples only, evaluated at the times of the gaps
+        times = self.times
+        compact = self._like(self.values[good_idx], times=times[good_idx])
         new = self.values.copy()
-        new[fill] = compact.at(np.flatnonzero(fill).astype(np.float64), interpolation=method)
+        new[fill] = compact.at(times[fill], interpolation=method)
         if self.uniform:
             return self._like(new, rate=self._rate, start=self._start)
         return self._like(new, times=self._times.copy())
