@@ -230,3 +230,16 @@ def test_more_than_65535_frames_and_non_ascii_path(tmp_path):
     assert np.isnan(back.markers.positions[66000, 1]).all() and not np.isnan(back.markers.positions[66000, 0]).any()
     np.testing.assert_allclose(back.markers.positions, pos, rtol=1e-6, atol=1e-4)
     np.testing.assert_allclose(back.analogs.values, an.values, rtol=1e-6, atol=1e-6)
+
+
+def test_write_bare_markers_and_descriptions(tmp_path):
+    m = Markers(["A", "B"], np.zeros((3, 2, 3)), 50.0, unit="mm", descriptions=["left", ""])
+    mio.write(m, tmp_path / "m.c3d")
+    import ezc3d
+    c = ezc3d.c3d(str(tmp_path / "m.c3d"))
+    assert c["parameters"]["POINT"]["DESCRIPTIONS"]["value"] == ["left", "B"]
+    assert c["parameters"]["POINT"]["RATE"]["value"][0] == 50
+    back = mio.read(tmp_path / "m.c3d").markers
+    np.testing.assert_array_equal(back.positions, 0.0)  # zeros with a valid residual are not missing
+    mio.write(m, tmp_path / "m.csv")
+    assert (tmp_path / "m.csv").read_text().splitlines()[0] == "time,A_X,A_Y,A_Z,B_X,B_Y,B_Z"

@@ -367,6 +367,8 @@ def write_c3d(recording, path, **opts) -> None:
 
     if opts:
         raise ParameterError(f"write_c3d takes no options; got {sorted(opts)}")
+    if isinstance(recording, Markers):
+        recording = Recording(markers=recording)
     markers = getattr(recording, "markers", None)
     analogs = getattr(recording, "analogs", None)
     events = getattr(recording, "events", None)
@@ -385,7 +387,9 @@ def write_c3d(recording, path, **opts) -> None:
         res[0][missing] = -1.0
         c["parameters"]["POINT"]["RATE"]["value"] = np.array([rate])
         c["parameters"]["POINT"]["LABELS"]["value"] = list(markers.labels)
-        c["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = [d or "" for d in markers.descriptions]
+        # never empty: Vicon software crashes on empty POINT:DESCRIPTIONS (BTK wiki)
+        c["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = [d or lab for d, lab in
+                                                              zip(markers.descriptions, markers.labels)]
         c["data"]["points"] = data
         c["data"]["meta_points"] = {"residuals": res, "camera_masks": np.zeros((7, markers.n_markers, n), bool)}
         if markers.unit:

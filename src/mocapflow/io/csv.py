@@ -133,6 +133,8 @@ def write_csv(recording, path, **opts) -> None:
     """Write channels (or markers) with a leading ``time`` column, atomically."""
     if opts:
         raise ParameterError(f"write_csv takes no options; got {sorted(opts)}")
+    if isinstance(recording, Markers):
+        recording = Recording(markers=recording)
     chans = getattr(recording, "channels", None) or (recording if isinstance(recording, dict) else None)
     markers = getattr(recording, "markers", None)
     if chans:
