@@ -387,9 +387,13 @@ def write_c3d(recording, path, **opts) -> None:
         res[0][missing] = -1.0
         c["parameters"]["POINT"]["RATE"]["value"] = np.array([rate])
         c["parameters"]["POINT"]["LABELS"]["value"] = list(markers.labels)
-        # never empty: Vicon software crashes on empty POINT:DESCRIPTIONS (BTK wiki)
-        c["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = [d or lab for d, lab in
-                                                              zip(markers.descriptions, markers.labels)]
+        # never empty, as Vicon software crashes on empty POINT:DESCRIPTIONS (BTK wiki); but past
+        # 255 points ezc3d 1.7 writes non-empty DESCRIPTIONS that it cannot read back, so leave them
+        if markers.n_markers <= 255:
+            c["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = [d or lab for d, lab in
+                                                                  zip(markers.descriptions, markers.labels)]
+        else:
+            c["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = [""] * markers.n_markers
         c["data"]["points"] = data
         c["data"]["meta_points"] = {"residuals": res, "camera_masks": np.zeros((7, markers.n_markers, n), bool)}
         if markers.unit:
