@@ -134,3 +134,12 @@ def test_bad_asf(tmp_path, shared_data):
     p.write_text(text[:600])
     with pytest.raises(FormatError):
         mio.read(p)
+
+
+def test_amc_to_bvh_conversion_keeps_positions(shared_data, tmp_path):
+    m = mio.read(shared_data / "amc" / "cmu_02_01.amc").motion
+    mio.write(m, tmp_path / "converted.bvh")
+    b = mio.read(tmp_path / "converted.bvh").motion
+    assert b.skeleton.names == m.skeleton.names and b.n_frames == 343
+    np.testing.assert_allclose(b.world_positions(), m.world_positions(), atol=1e-9)
+    np.testing.assert_allclose(b.end_site_positions(), m.end_site_positions(), atol=1e-9)
