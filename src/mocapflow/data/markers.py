@@ -92,6 +92,27 @@ class Markers:
         return VectorChannel(self.positions[:, i], rate=self.rate, start=self.start,
                              name=self.labels[i], unit=self.unit)
 
+    def _with(self, positions, rate=None, start=None) -> "Markers":
+        return Markers(self.labels, positions, self.rate if rate is None else rate,
+                       self.start if start is None else start, self.unit, descriptions=self.descriptions)
+
+    def fill_gaps(self, method: str = "cubic", max_gap: float | None = None) -> "Markers":
+        """Each marker's interior gaps filled (see :meth:`Channel.fill_gaps`); leading and
+        trailing gaps, and gaps longer than ``max_gap`` seconds, stay NaN."""
+        out = np.stack([self[i].fill_gaps(method, max_gap).values for i in range(self.n_markers)], axis=1) \
+            if self.n_markers else self.positions.copy()
+        return self._with(out)
+
+    def resample(self, rate: float, method: str = "linear") -> "Markers":
+        """Every marker at ``rate`` Hz over the same span (NaN gaps stay NaN)."""
+        if self.n_frames < 2:
+            from mocapflow.errors import ParameterError as _PE
+            raise _PE("cannot resample fewer than 2 frames")
+        cols = [self[i].resample(rate, method).values for i in range(self.n_markers)]
+        n = cols[0].shape[0] if cols else int(np.floor(self.duration * rate + 1e-9)) + 1
+        out = np.stack(cols, axis=1) if cols else np.zeros((n, 0, 3))
+        return self._with(out, rate=float(rate))
+
     def __repr__(self) -> str:
         return (f"Markers({self.n_markers} markers, {self.n_frames} frames @ {self.rate:g} Hz, "
                 f"unit={self.unit!r}, {100 * self.nan_fraction:.1f}% missing)")
