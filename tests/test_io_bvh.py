@@ -200,7 +200,7 @@ def test_glued_numbers_and_exponents(tmp_path):
     np.testing.assert_allclose(m.euler(1, degrees=True)[1], [8, 9, 10], atol=1e-12)
 
 
-@pytest.mark.parametrize("spelling", ["End Site", "End site", "end site", "END SITE", "End Site toe_end"])
+@pytest.mark.parametrize("spelling", ["End Site", "End site", "end site", "END SITE", "End Site toe_end", "EndSite"])
 def test_end_site_spellings(tmp_path, spelling):
     m = mio.read(write(tmp_path, (HEAD + ROWS).replace("End Site", spelling))).motion
     assert len(m.skeleton.end_sites) == 1 and m.skeleton.end_sites[0].offset == (0, -2, 0)

@@ -106,8 +106,7 @@ class Markers:
     def resample(self, rate: float, method: str = "linear") -> "Markers":
         """Every marker at ``rate`` Hz over the same span (NaN gaps stay NaN)."""
         if self.n_frames < 2:
-            from mocapflow.errors import ParameterError as _PE
-            raise _PE("cannot resample fewer than 2 frames")
+            raise ParameterError("cannot resample fewer than 2 frames")
         cols = [self[i].resample(rate, method).values for i in range(self.n_markers)]
         n = cols[0].shape[0] if cols else int(np.floor(self.duration * rate + 1e-9)) + 1
         out = np.stack(cols, axis=1) if cols else np.zeros((n, 0, 3))

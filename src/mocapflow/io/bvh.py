@@ -153,7 +153,10 @@ def _parse_header(text: str, path: str) -> _Header:
             pending = ("joint", len(h.names) - 1, lineno)
             if brace:
                 open_brace()
-        elif up == "END":
+        elif up in ("END", "ENDSITE", "ENDSITE{"):
+            if up.startswith("ENDSITE"):  # "EndSite" written without a space
+                parts = ["End", "Site" + up[7:]] + parts[1:]
+                s = "End Site" + s[7:]
             if len(parts) < 2 or parts[1].upper().rstrip("{") != "SITE":
                 raise err(f"expected 'End Site', found {s[:40]!r}")
             if not stack or stack[-1][0] != "joint":
