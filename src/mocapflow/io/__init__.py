@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -71,9 +72,14 @@ _FORMATS: dict[str, Format] = {}
 
 
 def register_format(fmt: Format, *, replace: bool = False) -> Format:
-    """Register ``fmt``; a name already taken raises unless ``replace``."""
+    """Register ``fmt``; a name already taken raises unless ``replace``.
+
+    For an extension claimed by several formats, the first registered whose ``sniff``
+    accepts the file's content is used.
+    """
     if not isinstance(fmt, Format):
         raise ParameterError(f"register_format expects a Format; got {type(fmt).__name__}")
+    _ensure_builtin()
     if fmt.name in _FORMATS and not replace and _FORMATS[fmt.name] != fmt:
         raise ParameterError(f"format {fmt.name!r} is already registered (by {_FORMATS[fmt.name].origin})")
     _FORMATS[fmt.name] = fmt
@@ -186,23 +192,29 @@ def write(recording, path, format: str | None = None, **opts) -> None:
 
 
 _BUILTIN_DONE = False
+_BUILTIN_LOCK = threading.Lock()
 
 
 def _ensure_builtin() -> None:
+    """Register the built-in formats once (thread-safe; modules imported on first use)."""
     global _BUILTIN_DONE
     if _BUILTIN_DONE:
         return
-    _BUILTIN_DONE = True
-    from mocapflow.io import bvh
+    with _BUILTIN_LOCK:
+        if _BUILTIN_DONE:
+            return
+        from mocapflow.io import bvh
 
-    register_format(Format("bvh", (".bvh",), bvh.read_bvh, bvh.write_bvh, bvh.read_bvh_header,
-                           bvh.sniff_bvh, "Biovision hierarchy: skeleton + joint rotations"))
-    for modname in ("c3d", "opensim", "amc", "csv"):
-        try:
-            mod = importlib.import_module(f"mocapflow.io.{modname}")
-        except ModuleNotFoundError as exc:  # pragma: no cover - an optional module absent
-            if exc.name != f"mocapflow.io.{modname}":
-                raise
-            continue
-        for f in getattr(mod, "FORMATS", ()):
-            register_format(f)
+        builtin = [Format("bvh", (".bvh",), bvh.read_bvh, bvh.write_bvh, bvh.read_bvh_header,
+                          bvh.sniff_bvh, "Biovision hierarchy: skeleton + joint rotations")]
+        for modname in ("c3d", "opensim", "amc", "csv"):
+            try:
+                mod = importlib.import_module(f"mocapflow.io.{modname}")
+            except ModuleNotFoundError as exc:  # pragma: no cover - an optional module absent
+                if exc.name != f"mocapflow.io.{modname}":
+                    raise
+                continue
+            builtin.extend(getattr(mod, "FORMATS", ()))
+        for f in builtin:  # a plug-in that registered the same name first keeps it
+            _FORMATS.setdefault(f.name, f)
+        _BUILTIN_DONE = True
