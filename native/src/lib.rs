@@ -112,9 +112,10 @@ fn geodesic_extrapolate(edge: Q, inner: Q) -> Q {
     positive_w(mul(mul(edge, conj(inner)), edge))
 }
 
-/// `atan(t)/t = Σ (-1)^k t^{2k}/(2k+1)` for `t² < LOG_SERIES_MAX` (error < 1e-19).
-const LOG_SERIES_MAX: f64 = 0.01;
-const ATAN_OVER_T: [f64; 10] = [
+/// `atan(t)/t = Σ (-1)^k t^{2k}/(2k+1)` for `t² < LOG_SERIES_MAX` (truncation error
+/// below `0.0625^14/29 ≈ 5e-19`); beyond, `atan2`.
+const LOG_SERIES_MAX: f64 = 0.0625;
+const ATAN_OVER_T: [f64; 14] = [
     1.0,
     -1.0 / 3.0,
     1.0 / 5.0,
@@ -125,6 +126,10 @@ const ATAN_OVER_T: [f64; 10] = [
     -1.0 / 15.0,
     1.0 / 17.0,
     -1.0 / 19.0,
+    1.0 / 21.0,
+    -1.0 / 23.0,
+    1.0 / 25.0,
+    -1.0 / 27.0,
 ];
 
 #[inline(always)]
@@ -185,24 +190,13 @@ const SINC: [f64; 10] = [
     -1.0 / 121645100408832000.0,
 ];
 
-/// `exp(v) = [cos |v|, sin |v| v/|v|]`.
+/// `exp(v) = [cos |v|, sin |v| v/|v|]` for `|v|² ≤ EXP_SERIES_MAX`: the control points'
+/// tangents are `-(P_k - P_{k-1})/4` with `|P| ≤ π/2`, so `|v| ≤ π/4`.
 #[inline(always)]
 fn exp3(v: V) -> Q {
     let t2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    let (c, s) = if t2 <= EXP_SERIES_MAX {
-        (horner(&COS, t2), horner(&SINC, t2))
-    } else {
-        let t = t2.sqrt();
-        let (sn, cs) = t.sin_cos();
-        (cs, sn / t)
-    };
+    let (c, s) = (horner(&COS, t2), horner(&SINC, t2));
     [c, s * v[0], s * v[1], s * v[2]]
-}
-
-/// The log of the relative rotation between neighbours: `log(pos(a⁻¹ b))`.
-#[inline(always)]
-fn pair_log(a: Q, b: Q) -> V {
-    log_positive(positive_w(mul_conj_left(a, b)))
 }
 
 /// Control point `s = cur exp(-(log(cur⁻¹ nxt) + log(cur⁻¹ prev))/4)` from the pair
@@ -249,7 +243,9 @@ const BLOCK: usize = 64;
 
 /// `squad(e0, e1, s0, s1, ½) = slerp(slerp(e0, e1, ½), slerp(s0, s1, ½), ½)`.
 /// The two inner normalisations are independent, and the outer normalised sum only
-/// needs their ratio: `a/|a| ± b/|b| ∝ a|b| ± b|a|`.
+/// needs their ratio: `a/|a| ± b/|b| ∝ a|b| ± b|a|`. (The kernel runs the same
+/// arithmetic over a block in [`predictions`]; the tests compare this with [`predict`].)
+#[cfg(test)]
 #[inline(always)]
 fn predict_fast(e0: Q, e1: Q, s0: Q, s1: Q) -> Q {
     let a = if dot(e0, e1) < 0.0 {
@@ -289,65 +285,199 @@ fn apply_inv_sqrt(d: Q, e: Q) -> Q {
     scale(mul(conj(h), e), inv)
 }
 
-/// Pair logs `pl[i] = P(i0 + i)` and control points `sc[i] = s_{i0+1+i}` of the
-/// extended evens `ev[0..len]` (`ev[i] = E(i0 + i)`).
-#[inline(always)]
-fn logs_and_controls(ev: &[Q], pl: &mut [V], sc: &mut [Q], len: usize) {
-    for i in 0..len - 1 {
-        pl[i] = pair_log(ev[i], ev[i + 1]);
+/// Capacity of the block buffers: a block holds at most `2·BLOCK - 1` evens plus
+/// three extended ones.
+const CAP: usize = 2 * BLOCK + 3;
+
+/// Quaternions of a block in structure-of-arrays form (one array per component), so
+/// that the block loops below vectorise across samples (SSE2, or AVX2 when the CPU
+/// has it: see [`forward_signal`]). Without FMA contraction both give the same bits.
+#[derive(Clone, Copy)]
+struct Soa {
+    c: [[f64; CAP]; 4],
+}
+
+impl Soa {
+    const fn new() -> Self {
+        Soa { c: [[0.0; CAP]; 4] }
     }
-    for i in 0..len - 2 {
-        sc[i] = control(ev[i + 1], pl[i], pl[i + 1]);
+    #[inline(always)]
+    fn get(&self, i: usize) -> Q {
+        [self.c[0][i], self.c[1][i], self.c[2][i], self.c[3][i]]
+    }
+    #[inline(always)]
+    fn set(&mut self, i: usize, q: Q) {
+        self.c[0][i] = q[0];
+        self.c[1][i] = q[1];
+        self.c[2][i] = q[2];
+        self.c[3][i] = q[3];
+    }
+}
+
+/// Per-signal work space of the block loops (about 25 kB, reused by every step).
+struct Work {
+    ev: Soa,           // extended evens E(j0-1 … j1+1)
+    pl: [[f64; CAP]; 3], // pair logs P(j0-1 … j1)
+    sc: Soa,           // control points s_{j0} … s_{j1}
+    a: Soa,            // odds (forward) / details (inverse)
+    b: Soa,            // coarse (forward) / odds (inverse)
+    d: Soa,            // details (forward)
+    q: Soa,            // quarter roots of the details (symmetric update), shifted by one
+    t: Soa,            // normalised-sum halves of the predictions
+    na: [f64; CAP],
+    nb: [f64; CAP],
+}
+
+impl Work {
+    fn new() -> Box<Self> {
+        Box::new(Work { ev: Soa::new(), pl: [[0.0; CAP]; 3], sc: Soa::new(), a: Soa::new(), b: Soa::new(),
+                        d: Soa::new(), q: Soa::new(), t: Soa::new(), na: [0.0; CAP], nb: [0.0; CAP] })
+    }
+}
+
+/// Pair logs `pl[i] = P(·)` of neighbours `ev[i], ev[i+1]` for `i < n`. The vector loop
+/// uses the `atan(t)/t` series; the few pairs outside its range are redone with `atan2`.
+#[inline(always)]
+fn pair_logs(ev: &Soa, pl: &mut [[f64; CAP]; 3], n: usize) {
+    assert!(n < CAP);
+    let mut far = false;
+    for i in 0..n {
+        let r = positive_w(mul_conj_left(ev.get(i), ev.get(i + 1)));
+        let s2 = r[1] * r[1] + r[2] * r[2] + r[3] * r[3];
+        let inv_w = 1.0 / r[0];
+        let f = horner(&ATAN_OVER_T, s2 * inv_w * inv_w) * inv_w;
+        far |= !(s2 < LOG_SERIES_MAX * (r[0] * r[0]));
+        pl[0][i] = f * r[1];
+        pl[1][i] = f * r[2];
+        pl[2][i] = f * r[3];
+    }
+    if far {
+        for i in 0..n {
+            let r = positive_w(mul_conj_left(ev.get(i), ev.get(i + 1)));
+            let s2 = r[1] * r[1] + r[2] * r[2] + r[3] * r[3];
+            if !(s2 < LOG_SERIES_MAX * (r[0] * r[0])) {
+                let v = log_positive(r);
+                pl[0][i] = v[0];
+                pl[1][i] = v[1];
+                pl[2][i] = v[2];
+            }
+        }
+    }
+}
+
+/// Control points `sc[i] = s(ev[i+1])` from the pair logs on either side, `i < n`.
+#[inline(always)]
+fn controls(ev: &Soa, pl: &[[f64; CAP]; 3], sc: &mut Soa, n: usize) {
+    assert!(n + 1 < CAP);
+    for i in 0..n {
+        let prev = [pl[0][i], pl[1][i], pl[2][i]];
+        let next = [pl[0][i + 1], pl[1][i + 1], pl[2][i + 1]];
+        sc.set(i, control(ev.get(i + 1), prev, next));
+    }
+}
+
+#[inline(always)]
+fn signed_sum(a: Q, b: Q) -> Q {
+    if dot(a, b) < 0.0 {
+        [a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]]
+    } else {
+        [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
+    }
+}
+
+/// Predictions `p[i] = squad(ev[i+1], ev[i+2], sc[i], sc[i+1], ½)` for `i < n`, as
+/// [`predict_fast`] computes them, in two short loops (which vectorise better).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn predictions(ev: &Soa, sc: &Soa, p: &mut Soa, t: &mut Soa, na: &mut [f64; CAP], nb: &mut [f64; CAP], n: usize) {
+    assert!(n + 2 < CAP);
+    for i in 0..n {
+        let a = signed_sum(ev.get(i + 1), ev.get(i + 2));
+        let b = signed_sum(sc.get(i), sc.get(i + 1));
+        na[i] = dot(a, a).sqrt();
+        nb[i] = dot(b, b).sqrt();
+        p.set(i, a);
+        t.set(i, b);
+    }
+    for i in 0..n {
+        let (a, b) = (p.get(i), t.get(i));
+        let sb = if dot(a, b) < 0.0 { -na[i] } else { na[i] };
+        let nbi = nb[i];
+        p.set(i, normalize([
+            a[0] * nbi + b[0] * sb,
+            a[1] * nbi + b[1] * sb,
+            a[2] * nbi + b[2] * sb,
+            a[3] * nbi + b[3] * sb,
+        ]));
+    }
+}
+
+/// Fill `ev[i] = E(first + i)` for `i < len`: the evens of `x` (at `x[stride·j]`) and
+/// their geodesic extensions `before = E(-1)`, `after = (E(m), E(m+1))`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn load_evens(ev: &mut Soa, x: &[Q], stride: usize, m: usize, first: isize, len: usize, before: Q, after: (Q, Q)) {
+    for i in 0..len {
+        let j = first + i as isize;
+        let e = if j < 0 {
+            before
+        } else if (j as usize) < m {
+            x[stride * j as usize]
+        } else if j as usize == m {
+            after.0
+        } else {
+            after.1
+        };
+        ev.set(i, e);
     }
 }
 
 /// One forward step on `x[0..n]` (hemisphere-continuous), `n ≥ 2`: leaves the coarse
 /// signal in `x[0..m]` and the details in `x[m..n]`. `scratch` holds `⌊n/2⌋` quaternions.
-fn forward_step(x: &mut [Q], n: usize, symmetric: bool, scratch: &mut [Q]) {
+#[inline(always)]
+fn forward_step(x: &mut [Q], n: usize, symmetric: bool, scratch: &mut [Q], w: &mut Work) {
     let m = n.div_ceil(2);
     let k = n / 2;
     let (before, after1, after2) = extensions(x, m, 2);
-    let mut ev = [IDENTITY; 2 * BLOCK + 3];
-    let mut pl = [[0.0; 3]; 2 * BLOCK + 2];
-    let mut sc = [IDENTITY; 2 * BLOCK + 1];
     let mut q_prev = IDENTITY; // d_{j-1}^{¼} (symmetric)
     let mut j0 = 0;
     while j0 < m {
         let j1 = (j0 + BLOCK).min(m); // evens j0..j1 are updated here
-        // ev[i] = E(j0 - 1 + i) for i in 0..j1-j0+3 (read before x[j0..j1] is overwritten)
-        let len = j1 - j0 + 3;
-        for (i, slot) in ev[..len].iter_mut().enumerate() {
-            let j = j0 + i; // E index + 1
-            *slot = if j == 0 {
-                before
-            } else if j <= m {
-                x[2 * (j - 1)]
-            } else if j == m + 1 {
-                after1
-            } else {
-                after2
-            };
-        }
-        logs_and_controls(&ev, &mut pl, &mut sc, len); // sc[i] = s_{j0+i}
+        let len = j1 - j0 + 3; // E(j0-1 … j1+1), read before x[j0..j1] is overwritten
+        load_evens(&mut w.ev, x, 2, m, j0 as isize - 1, len, before, (after1, after2));
+        pair_logs(&w.ev, &mut w.pl, len - 1);
+        controls(&w.ev, &w.pl, &mut w.sc, len - 2); // sc[i] = s_{j0+i}
         let jo = j1.min(k);
-        for j in j0..jo {
-            let i = j - j0;
-            let e = ev[i + 1];
-            let p = predict_fast(e, ev[i + 2], sc[i], sc[i + 1]);
-            let d = positive_w(mul(x[2 * j + 1], conj(p)));
-            scratch[j] = d;
-            x[j] = if symmetric {
-                let q = sqrt_positive(sqrt_positive(d));
-                let f = if j == 0 { q } else { mul(q, q_prev) };
-                q_prev = q;
-                mul(f, e)
+        let no = jo - j0;
+        for i in 0..no {
+            w.a.set(i, x[2 * (j0 + i) + 1]);
+        }
+        assert!(no + 2 < CAP);
+        predictions(&w.ev, &w.sc, &mut w.b, &mut w.t, &mut w.na, &mut w.nb, no);
+        for i in 0..no {
+            let e = w.ev.get(i + 1);
+            let d = positive_w(mul(w.a.get(i), conj(w.b.get(i))));
+            w.d.set(i, d);
+            if symmetric {
+                w.q.set(i + 1, sqrt_positive(sqrt_positive(d)));
             } else {
-                apply_sqrt(d, e)
-            };
+                w.b.set(i, apply_sqrt(d, e));
+            }
+        }
+        if symmetric {
+            w.q.set(0, q_prev);
+            for i in 0..no {
+                w.b.set(i, mul(mul(w.q.get(i + 1), w.q.get(i)), w.ev.get(i + 1)));
+            }
+            q_prev = w.q.get(no);
+        }
+        for i in 0..no {
+            x[j0 + i] = w.b.get(i);
+            scratch[j0 + i] = w.d.get(i);
         }
         if jo < j1 {
             // the last even of an odd-length signal has no detail
-            let e = ev[jo - j0 + 1];
+            let e = w.ev.get(no + 1);
             x[jo] = if symmetric { mul(q_prev, e) } else { e };
         }
         j0 = j1;
@@ -357,7 +487,8 @@ fn forward_step(x: &mut [Q], n: usize, symmetric: bool, scratch: &mut [Q]) {
 
 /// Undo one step in place: `x[0..m]` holds the coarse signal; `d` the `k` details
 /// (`k = m` or `m - 1`). Leaves the `m + k` samples in `x[0..m+k]`.
-fn inverse_step(x: &mut [Q], m: usize, d: &[Q], symmetric: bool) {
+#[inline(always)]
+fn inverse_step(x: &mut [Q], m: usize, d: &[Q], symmetric: bool, w: &mut Work) {
     let k = d.len();
     // 1. undo the update: e_j = f_j* c_j
     if symmetric {
@@ -365,7 +496,7 @@ fn inverse_step(x: &mut [Q], m: usize, d: &[Q], symmetric: bool) {
         for j in 0..m {
             let f = if j < k {
                 let q = sqrt_positive(sqrt_positive(positive_w(d[j])));
-                let f = if j == 0 { q } else { mul(q, q_prev) };
+                let f = mul(q, q_prev);
                 q_prev = q;
                 f
             } else {
@@ -381,36 +512,29 @@ fn inverse_step(x: &mut [Q], m: usize, d: &[Q], symmetric: bool) {
     // 2. predict from the evens and merge, block by block from the end backwards
     //    (x[2j], x[2j+1] of a block are written after x[j0-1] … x[j1] have been read)
     let (before, after1, after2) = extensions(x, m, 1);
-    let mut ev = [IDENTITY; 2 * BLOCK + 3];
-    let mut pl = [[0.0; 3]; 2 * BLOCK + 2];
-    let mut sc = [IDENTITY; 2 * BLOCK + 1];
     let mut j1 = m;
     while j1 > 0 {
         // the first block (j0 = 0) takes the remainder: a block starting at j0 = 1
         // would overwrite x[2] before the next one reads it
         let j0 = if j1 < 2 * BLOCK { 0 } else { j1 - BLOCK };
         let len = j1 - j0 + 3;
-        for (i, slot) in ev[..len].iter_mut().enumerate() {
-            let j = j0 + i; // E index + 1
-            *slot = if j == 0 {
-                before
-            } else if j <= m {
-                x[j - 1]
-            } else if j == m + 1 {
-                after1
-            } else {
-                after2
-            };
+        load_evens(&mut w.ev, x, 1, m, j0 as isize - 1, len, before, (after1, after2));
+        pair_logs(&w.ev, &mut w.pl, len - 1);
+        controls(&w.ev, &w.pl, &mut w.sc, len - 2);
+        let no = j1.min(k).saturating_sub(j0);
+        for i in 0..no {
+            w.a.set(i, positive_w(d[j0 + i]));
         }
-        logs_and_controls(&ev, &mut pl, &mut sc, len);
-        for j in (j0..j1).rev() {
-            let i = j - j0;
-            let e = ev[i + 1];
-            if j < k {
-                let p = predict_fast(e, ev[i + 2], sc[i], sc[i + 1]);
-                x[2 * j + 1] = mul(positive_w(d[j]), p);
+        assert!(no + 2 < CAP);
+        predictions(&w.ev, &w.sc, &mut w.b, &mut w.t, &mut w.na, &mut w.nb, no);
+        for i in 0..no {
+            w.b.set(i, mul(w.a.get(i), w.b.get(i)));
+        }
+        for i in 0..j1 - j0 {
+            x[2 * (j0 + i)] = w.ev.get(i + 1);
+            if i < no {
+                x[2 * (j0 + i) + 1] = w.b.get(i);
             }
-            x[2 * j] = e;
         }
         j1 = j0;
     }
@@ -426,6 +550,18 @@ fn make_continuous(x: &mut [Q]) {
     }
 }
 
+/// `out = input` made hemisphere-continuous (as [`make_continuous`] does in place).
+#[inline(always)]
+fn continuous_copy(input: &[Q], out: &mut [Q]) {
+    let mut sign = 1.0;
+    for i in 0..input.len() {
+        if i > 0 && dot(input[i], input[i - 1]) < 0.0 {
+            sign = -sign;
+        }
+        out[i] = scale(input[i], sign);
+    }
+}
+
 /// Lengths `n_0 = N, n_1 … n_L` of the coarse signal after each step.
 fn lengths(n: usize, levels: usize) -> Vec<usize> {
     let mut out = vec![n];
@@ -435,24 +571,73 @@ fn lengths(n: usize, levels: usize) -> Vec<usize> {
     out
 }
 
-fn forward_signal(input: &[Q], out: &mut [Q], levels: usize, symmetric: bool, scratch: &mut [Q]) {
-    out.copy_from_slice(input);
-    make_continuous(out);
+#[inline(always)]
+fn forward_signal_body(input: &[Q], out: &mut [Q], levels: usize, symmetric: bool, scratch: &mut [Q]) {
+    continuous_copy(input, out);
+    let mut w = Work::new();
     let mut n = out.len();
     for _ in 0..levels {
-        forward_step(out, n, symmetric, scratch);
+        forward_step(out, n, symmetric, scratch, &mut w);
         n = n.div_ceil(2);
     }
 }
 
-fn inverse_signal(packed: &[Q], out: &mut [Q], lens: &[usize], symmetric: bool) {
+#[inline(always)]
+fn inverse_signal_body(packed: &[Q], out: &mut [Q], lens: &[usize], symmetric: bool) {
     let levels = lens.len() - 1;
     let coarse = lens[levels];
     out[..coarse].copy_from_slice(&packed[..coarse]);
+    let mut w = Work::new();
     for i in (0..levels).rev() {
-        inverse_step(out, lens[i + 1], &packed[lens[i + 1]..lens[i]], symmetric);
+        inverse_step(out, lens[i + 1], &packed[lens[i + 1]..lens[i]], symmetric, &mut w);
     }
     make_continuous(out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn forward_signal_avx2(input: &[Q], out: &mut [Q], levels: usize, symmetric: bool, scratch: &mut [Q]) {
+    forward_signal_body(input, out, levels, symmetric, scratch)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn inverse_signal_avx2(packed: &[Q], out: &mut [Q], lens: &[usize], symmetric: bool) {
+    inverse_signal_body(packed, out, lens, symmetric)
+}
+
+/// Whether to run the AVX2 build of the kernel (`MOCAPFLOW_NO_AVX2` set: never). The
+/// two builds give identical results (no FMA contraction either way).
+fn use_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        static CHOICE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *CHOICE.get_or_init(|| std::env::var_os("MOCAPFLOW_NO_AVX2").is_none() && is_x86_feature_detected!("avx2"))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Forward transform of one signal into its packed decomposition.
+fn forward_signal(input: &[Q], out: &mut [Q], levels: usize, symmetric: bool, scratch: &mut [Q]) {
+    #[cfg(target_arch = "x86_64")]
+    if use_avx2() {
+        // SAFETY: the CPU has AVX2 (checked at run time).
+        return unsafe { forward_signal_avx2(input, out, levels, symmetric, scratch) };
+    }
+    forward_signal_body(input, out, levels, symmetric, scratch)
+}
+
+/// Inverse transform of one packed decomposition (`lens`: coarse lengths per step).
+fn inverse_signal(packed: &[Q], out: &mut [Q], lens: &[usize], symmetric: bool) {
+    #[cfg(target_arch = "x86_64")]
+    if use_avx2() {
+        // SAFETY: the CPU has AVX2 (checked at run time).
+        return unsafe { inverse_signal_avx2(packed, out, lens, symmetric) };
+    }
+    inverse_signal_body(packed, out, lens, symmetric)
 }
 
 // ---------------------------------------------------------------- batch driver

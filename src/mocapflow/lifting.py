@@ -398,7 +398,26 @@ def _inverse_native(dec: Decomposition) -> NDArray[np.float64]:
         raise ParameterError(f"decomposition reconstructs {shape[-2]} samples but records length "
                              f"{dec.length}")
     n, batch = shape[-2], shape[:-2]
-    packed = np.concatenate(parts, axis=-2) if len(parts) > 1 else np.array(x, dtype=np.float64)
-    flat = np.ascontiguousarray(packed.reshape((-1, n, 4)), dtype=np.float64)
+    flat = _packed_buffer(parts, n, batch)
+    if flat is None:
+        packed = np.concatenate(parts, axis=-2) if len(parts) > 1 else np.array(x, dtype=np.float64)
+        flat = np.ascontiguousarray(packed.reshape((-1, n, 4)), dtype=np.float64)
     out = _native.inverse(flat, len(parts) - 1, dec.update == "symmetric", _threads())
     return out.reshape(batch + (n, 4))
+
+
+def _packed_buffer(parts: list[NDArray], n: int, batch: tuple[int, ...]) -> NDArray | None:
+    """The kernel's packed array when ``parts`` (coarse, then details coarsest first) are
+    still the views :func:`_forward_native` made of it, in order; else ``None`` (copy)."""
+    owner = parts[0].base
+    if (not isinstance(owner, np.ndarray) or owner.dtype != np.float64 or not owner.flags.c_contiguous
+            or owner.shape != (math.prod(batch), n, 4)):
+        return None
+    strides = owner.reshape(batch + (n, 4)).strides
+    start, offset = owner.__array_interface__["data"][0], 0
+    for part in parts:
+        if (part.base is not owner or part.strides != strides
+                or part.__array_interface__["data"][0] != start + offset * owner.strides[1]):
+            return None
+        offset += part.shape[-2]
+    return owner if offset == n else None

@@ -1,0 +1,178 @@
+"""The native lifting kernel: speed beside PyWavelets and the numpy reference, scaling, memory.
+
+All figures are measured in the same run, through the public API
+(``mocapflow.lifting.forward`` + ``inverse``, input checks included):
+
+1. Forward + inverse, full depth, on a 31-joint x 4096-frame batch of smooth
+   orientations, one kernel thread (``MOCAPFLOW_THREADS=1``), in quaternions per
+   second, beside PyWavelets ``wavedec`` + ``waverec`` (``db4``, 8 levels) of the same
+   batch's 4 components (target ratio >= 1.0) and beside the numpy reference
+   (``backend="numpy"``, target >= 20x).
+2. All cores (``MOCAPFLOW_THREADS`` unset) against one thread (target >= 1.8x on 2 cores).
+3. One joint at 2^10 ... 2^20 frames: time per sample, largest over smallest
+   (target <= 1.5), through the API and for the kernel call alone.
+4. Peak extra memory of ``forward`` and of ``inverse`` (their outputs included) against
+   3x the input size. tracemalloc cannot see the kernel's Rust allocations, so each
+   figure is taken in a fresh subprocess from ``/proc/self/status``: the peak resident
+   size ``VmHWM`` (reset through ``/proc/self/clear_refs`` just before the call) minus
+   ``VmRSS`` just before the call.
+
+Run: ``.venv/bin/python benchmarks/bench_native.py``
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pywt
+
+from mocapflow import _native
+from mocapflow import lifting as L
+from mocapflow import quaternion as Q
+
+JOINTS, FRAMES, REPEATS = 31, 4096, 7
+
+
+def best_of(fn, repeats=REPEATS):
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def batch(joints=JOINTS, frames=FRAMES, seed=0):
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 30 * frames / FRAMES, frames)[None, :, None]
+    angles = rng.uniform(0.2, 1.0, (joints, 1, 3)) * np.sin(2 * np.pi * rng.uniform(0.3, 2, (joints, 1, 3)) * t)
+    return Q.from_euler(angles, "ZXY")
+
+
+def with_threads(threads):
+    if threads is None:
+        os.environ.pop("MOCAPFLOW_THREADS", None)
+    else:
+        os.environ["MOCAPFLOW_THREADS"] = str(threads)
+
+
+def verdict(ok):
+    return "target holds" if ok else "TARGET MISSED"
+
+
+def lifting(q, backend="native"):
+    L.inverse(L.forward(q, backend=backend), backend=backend)
+
+
+def speed():
+    q = batch()
+    n = q.shape[0] * q.shape[1]
+
+    def wavelets():
+        pywt.waverec(pywt.wavedec(q, "db4", level=8, axis=-2), "db4", axis=-2)
+
+    with_threads(1)
+    lifting(q)
+    wavelets()
+    t_one = best_of(lambda: lifting(q))
+    t_pywt = best_of(wavelets)
+    t_numpy = best_of(lambda: lifting(q, "numpy"), 3)
+    with_threads(None)
+    lifting(q)
+    t_all = best_of(lambda: lifting(q))
+    with_threads(1)
+    t_one = min(t_one, best_of(lambda: lifting(q)))  # interleaved, against drifting load
+    t_pywt = min(t_pywt, best_of(wavelets))
+    with_threads(None)
+
+    rate = lambda t: n / t / 1e6  # noqa: E731
+    print(f"batch {JOINTS} joints x {FRAMES} frames = {n} quaternions, full depth "
+          f"({L.max_levels(FRAMES)} levels), best of {REPEATS}; {_native.max_threads()} cores")
+    print(f"  native, 1 thread          {t_one * 1e3:8.2f} ms {rate(t_one):8.2f} M quaternions/s")
+    print(f"  native, all cores         {t_all * 1e3:8.2f} ms {rate(t_all):8.2f} M quaternions/s")
+    print(f"  numpy reference           {t_numpy * 1e3:8.2f} ms {rate(t_numpy):8.2f} M quaternions/s")
+    print(f"  PyWavelets db4, 8 levels  {t_pywt * 1e3:8.2f} ms {rate(t_pywt):8.2f} M quaternions/s (4 components)")
+    r_pywt, r_numpy, r_cores = t_pywt / t_one, t_numpy / t_one, t_one / t_all
+    print(f"native 1 thread / PyWavelets (quaternions/s): {r_pywt:6.2f}  (target >= 1.0: {verdict(r_pywt >= 1.0)})")
+    print(f"native 1 thread / numpy reference:            {r_numpy:6.1f}  (target >= 20: {verdict(r_numpy >= 20)})")
+    print(f"native all cores / 1 thread:                  {r_cores:6.2f}  (target >= 1.8: {verdict(r_cores >= 1.8)})")
+
+
+def scaling():
+    print("one joint, forward+inverse full depth, time per sample (ns):")
+    rows = []
+    for p in range(10, 21):
+        n = 1 << p
+        q = batch(1, n, seed=p)[0]
+        flat = q[None]
+        levels = L.max_levels(n)
+        repeats = max(3, min(200, (1 << 22) // n))
+        lifting(q)
+        t_api = best_of(lambda: lifting(q), repeats) / n
+        t_kernel = best_of(lambda: _native.inverse(_native.forward(flat, levels), levels), repeats) / n
+        rows.append((t_api, t_kernel))
+        print(f"  2^{p:<2d} = {n:8d} frames: API {t_api * 1e9:7.1f}   kernel alone {t_kernel * 1e9:7.1f}")
+    for name, col in (("API", 0), ("kernel alone", 1)):
+        per = [r[col] for r in rows]
+        ratio = max(per) / min(per)
+        print(f"per-sample time, largest / smallest ({name}): {ratio:5.2f}  "
+              f"(target <= 1.5: {verdict(ratio <= 1.5)})")
+
+
+_PROBE = r"""
+import json, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from bench_native import batch
+from mocapflow import lifting as L
+
+def status(key):
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith(key + ":"):
+                return int(line.split()[1]) * 1024
+    raise KeyError(key)
+
+def peak_extra(fn):
+    with open("/proc/self/clear_refs", "w") as fh:
+        fh.write("5")                     # reset VmHWM to the current RSS
+    before = status("VmRSS")
+    out = fn()
+    return status("VmHWM") - before, out
+
+joints, frames = int(sys.argv[2]), int(sys.argv[3])
+q = np.ascontiguousarray(batch(joints, frames))
+L.inverse(L.forward(q[:, :100]))          # warm up: imports, thread pool
+extra_fwd, dec = peak_extra(lambda: L.forward(q))
+extra_inv, back = peak_extra(lambda: L.inverse(dec))
+print(json.dumps({"input": q.nbytes, "forward": extra_fwd, "inverse": extra_inv}))
+"""
+
+
+def memory():
+    print("peak extra memory (outputs included) in a fresh process, against 3x the input:")
+    here = os.path.dirname(os.path.abspath(__file__))
+    for joints, frames in ((JOINTS, FRAMES), (JOINTS, 1 << 16), (1, 1 << 22)):
+        res = subprocess.run([sys.executable, "-c", _PROBE, here, str(joints), str(frames)],
+                             capture_output=True, text=True, check=True)
+        m = json.loads(res.stdout)
+        size = m["input"]
+        for step in ("forward", "inverse"):
+            ratio = m[step] / size
+            print(f"  {joints} x {frames} ({size / 2**20:6.1f} MiB) {step:8s}: {m[step] / 2**20:7.1f} MiB = "
+                  f"{ratio:4.2f}x input  (target < 3: {verdict(ratio < 3)})")
+
+
+def main() -> None:
+    speed()
+    scaling()
+    memory()
+
+
+if __name__ == "__main__":
+    main()
