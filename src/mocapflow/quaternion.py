@@ -348,15 +348,26 @@ def from_euler(angles: ArrayLike, seq: str, degrees: bool = False) -> Quat:
     """Quaternions from Euler angles ``(..., 3)`` in sequence ``seq`` (scipy names).
 
     ``angles[..., k]`` is the angle about axis ``seq[k]``. A BVH channel order
-    ``Zrotation Xrotation Yrotation`` is the intrinsic sequence ``"ZXY"``.
+    ``Zrotation Xrotation Yrotation`` is the intrinsic sequence ``"ZXY"``. Computed
+    as the product of the three elementary rotations (intrinsic ``q_1 q_2 q_3``,
+    extrinsic ``q_3 q_2 q_1``), which equals scipy's ``Rotation.from_euler`` and is
+    several times faster on long arrays.
     """
     seq = _check_sequence(seq)
     arr = _as_array(angles, "angles", last=3)
     if not np.all(np.isfinite(arr)):
         idx = np.unravel_index(int(np.argmax(~np.isfinite(arr).all(axis=-1))), arr.shape[:-1])
         raise ParameterError(f"Euler angles must be finite; {_sample(idx)} is not")
-    r = Rotation.from_euler(seq, arr.reshape(-1, 3), degrees=degrees)
-    return _from_rotation(r, arr.shape[:-1])
+    half = (np.deg2rad(arr) if degrees else arr) / 2.0
+    factors = []
+    for k, axis in enumerate(seq.lower()):
+        q = np.zeros(arr.shape[:-1] + (4,))
+        q[..., 0] = np.cos(half[..., k])
+        q[..., 1 + "xyz".index(axis)] = np.sin(half[..., k])
+        factors.append(q)
+    if seq.islower():
+        factors.reverse()
+    return _mul(_mul(factors[0], factors[1]), factors[2])
 
 
 def to_euler(q: ArrayLike, seq: str, degrees: bool = False) -> NDArray[np.float64]:
