@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import glob as globlib
+from importlib import resources
 from pathlib import Path
 from typing import Annotated, Iterator
 
@@ -18,29 +19,45 @@ from mocapflow.flow import Doc, Range, node
 from mocapflow.quaternion import from_euler
 
 
+SAMPLE_PREFIX = "sample:"
+"""Paths starting with this name the recordings bundled with mocapflow (``sample:bvh/cmu_12_01_walk.bvh``),
+so that graphs run wherever mocapflow is installed."""
+
+
+def resolve(path: str | Path) -> str:
+    """``path`` with a leading ``sample:`` replaced by the folder of the bundled samples."""
+    text = str(path)
+    if text.startswith(SAMPLE_PREFIX):
+        return str(Path(str(resources.files("mocapflow.samples"))) / text[len(SAMPLE_PREFIX):])
+    return text
+
+
 @node("mocapflow.io.read", category="sources", title="Read file")
 def read_file(path: Annotated[Path, Doc("a motion file: BVH, C3D, ASF/AMC, TRC, MOT/STO, CSV, or a URL")]
               = Path("")) -> Recording:
     """Read one recording (format from the extension, confirmed by content).
 
-    The output is a single value that every item of a stream shares.
+    ``sample:bvh/cmu_12_01_walk.bvh`` names a bundled sample. The output is a single
+    value that every item of a stream shares.
     """
-    if not str(path):
+    if str(path) in ("", "."):
         raise ParameterError("Read file: set 'path' to a motion file")
-    return io.read(path)
+    return io.read(resolve(path))
 
 
 @node("mocapflow.io.folder", category="sources", title="Dataset folder")
 def dataset(pattern: Annotated[str, Doc("a folder, or a glob such as data/**/*.bvh")] = "",
             lazy: Annotated[bool, Doc("read headers now and samples when a node needs them")] = True
             ) -> Iterator[Recording]:
-    """Emit the recordings under a folder or glob, one item per file, in sorted order.
+    """Emit the recordings under a folder or glob, one item per file, in sorted order
+    (``sample:bvh/*.bvh``: the bundled BVH files).
 
     Files of unknown formats are skipped; with ``lazy`` each file's samples are parsed
     only when a downstream node first touches them.
     """
     if not pattern:
         raise ParameterError("Dataset folder: set 'pattern' to a folder or a glob")
+    pattern = resolve(pattern)
     base = Path(pattern)
     paths = sorted(p for p in base.rglob("*") if p.is_file()) if base.is_dir() \
         else sorted(Path(p) for p in globlib.glob(pattern, recursive=True) if Path(p).is_file())
