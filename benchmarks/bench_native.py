@@ -35,7 +35,7 @@ from mocapflow import _native
 from mocapflow import lifting as L
 from mocapflow import quaternion as Q
 
-JOINTS, FRAMES, REPEATS = 31, 4096, 7
+JOINTS, FRAMES, REPEATS = 31, 4096, 15
 
 
 def best_of(fn, repeats=REPEATS):
@@ -72,35 +72,50 @@ def lifting(q, backend="native"):
 def speed():
     q = batch()
     n = q.shape[0] * q.shape[1]
+    flat, levels = np.ascontiguousarray(q), L.max_levels(FRAMES)
+
+    def api(threads):
+        def run():
+            with_threads(threads)
+            lifting(q)
+        return run
+
+    def kernel(threads):
+        return lambda: _native.inverse(_native.forward(flat, levels, False, threads), levels, False, threads)
 
     def wavelets():
         pywt.waverec(pywt.wavedec(q, "db4", level=8, axis=-2), "db4", axis=-2)
 
-    with_threads(1)
-    lifting(q)
-    wavelets()
-    t_one = best_of(lambda: lifting(q))
-    t_pywt = best_of(wavelets)
+    contenders = {"one": api(1), "all": api(None), "pywt": wavelets, "k_one": kernel(1), "k_all": kernel(0)}
+    best = {name: float("inf") for name in contenders}
+    for fn in contenders.values():
+        fn()  # warm up
+    # interleaved rounds, best of each: the machine is shared, so the load drifts
+    for _ in range(REPEATS):
+        for name, fn in contenders.items():
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    with_threads(None)
     t_numpy = best_of(lambda: lifting(q, "numpy"), 3)
-    with_threads(None)
-    lifting(q)
-    t_all = best_of(lambda: lifting(q))
-    with_threads(1)
-    t_one = min(t_one, best_of(lambda: lifting(q)))  # interleaved, against drifting load
-    t_pywt = min(t_pywt, best_of(wavelets))
-    with_threads(None)
+    t_one, t_all, t_pywt, k_one, k_all = (best[k] for k in ("one", "all", "pywt", "k_one", "k_all"))
 
     rate = lambda t: n / t / 1e6  # noqa: E731
     print(f"batch {JOINTS} joints x {FRAMES} frames = {n} quaternions, full depth "
-          f"({L.max_levels(FRAMES)} levels), best of {REPEATS}; {_native.max_threads()} cores")
+          f"({levels} levels), best of {REPEATS} interleaved rounds; {_native.max_threads()} cores")
     print(f"  native, 1 thread          {t_one * 1e3:8.2f} ms {rate(t_one):8.2f} M quaternions/s")
     print(f"  native, all cores         {t_all * 1e3:8.2f} ms {rate(t_all):8.2f} M quaternions/s")
     print(f"  numpy reference           {t_numpy * 1e3:8.2f} ms {rate(t_numpy):8.2f} M quaternions/s")
     print(f"  PyWavelets db4, 8 levels  {t_pywt * 1e3:8.2f} ms {rate(t_pywt):8.2f} M quaternions/s (4 components)")
+    print(f"  kernel alone, 1 thread    {k_one * 1e3:8.2f} ms {rate(k_one):8.2f} M quaternions/s "
+          "(no input checks, no reshaping)")
+    print(f"  kernel alone, all cores   {k_all * 1e3:8.2f} ms {rate(k_all):8.2f} M quaternions/s")
     r_pywt, r_numpy, r_cores = t_pywt / t_one, t_numpy / t_one, t_one / t_all
     print(f"native 1 thread / PyWavelets (quaternions/s): {r_pywt:6.2f}  (target >= 1.0: {verdict(r_pywt >= 1.0)})")
     print(f"native 1 thread / numpy reference:            {r_numpy:6.1f}  (target >= 20: {verdict(r_numpy >= 20)})")
     print(f"native all cores / 1 thread:                  {r_cores:6.2f}  (target >= 1.8: {verdict(r_cores >= 1.8)})")
+    print(f"  (kernel alone: 1 thread / PyWavelets {t_pywt / k_one:.2f}, all cores / 1 thread {k_one / k_all:.2f}; "
+          "the API adds the input checks of lifting.py, which run on one core)")
 
 
 def scaling():
@@ -169,6 +184,7 @@ def memory():
 
 
 def main() -> None:
+    print("load average at start (the machine is shared): %.2f %.2f %.2f" % os.getloadavg())
     speed()
     scaling()
     memory()

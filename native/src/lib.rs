@@ -143,26 +143,6 @@ fn horner<const K: usize>(c: &[f64; K], x: f64) -> f64 {
     acc
 }
 
-/// `log(q) = θ n` for `q = [cos θ, sin θ n]` with `w ≥ 0` (so `θ ∈ [0, π/2]`).
-/// `θ/|v| = atan(|v|/w)/|v| = atan(t)/t / w` with `t = |v|/w`.
-#[inline(always)]
-fn log_positive(q: Q) -> V {
-    let s2 = q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
-    let w = q[0];
-    let f = if s2 < LOG_SERIES_MAX * (w * w) {
-        let inv_w = 1.0 / w;
-        horner(&ATAN_OVER_T, s2 * inv_w * inv_w) * inv_w
-    } else {
-        let s = s2.sqrt();
-        if s > 0.0 {
-            s.atan2(w) / s
-        } else {
-            0.0
-        }
-    };
-    [f * q[1], f * q[2], f * q[3]]
-}
-
 /// `cos x` and `sin x / x` as polynomials in `x²` (Taylor), for `x² ≤ EXP_SERIES_MAX`.
 const EXP_SERIES_MAX: f64 = 0.62; // (π/4)² = 0.617: the tangents of control points stay below
 const COS: [f64; 10] = [
@@ -335,8 +315,10 @@ impl Work {
     }
 }
 
-/// Pair logs `pl[i] = P(·)` of neighbours `ev[i], ev[i+1]` for `i < n`. The vector loop
-/// uses the `atan(t)/t` series; the few pairs outside its range are redone with `atan2`.
+/// Pair logs `pl[i] = log(pos(ev[i]⁻¹ ev[i+1]))` for `i < n`: `log(q) = θ n` with
+/// `θ/|v| = atan(|v|/w)/|v| = (atan(t)/t)/w`, `t = |v|/w`. The vector loop uses the
+/// `atan(t)/t` series; pairs outside its range (`t² ≥ LOG_SERIES_MAX`, including
+/// `w = 0`) are redone with `atan2(|v|, w)/|v|`, as numpy's `_log` computes it.
 #[inline(always)]
 fn pair_logs(ev: &Soa, pl: &mut [[f64; CAP]; 3], n: usize) {
     assert!(n < CAP);
@@ -356,7 +338,9 @@ fn pair_logs(ev: &Soa, pl: &mut [[f64; CAP]; 3], n: usize) {
             let r = positive_w(mul_conj_left(ev.get(i), ev.get(i + 1)));
             let s2 = r[1] * r[1] + r[2] * r[2] + r[3] * r[3];
             if !(s2 < LOG_SERIES_MAX * (r[0] * r[0])) {
-                let v = log_positive(r);
+                let s = s2.sqrt();
+                let f = if s > 0.0 { s.atan2(r[0]) / s } else { 0.0 };
+                let v = [f * r[1], f * r[2], f * r[3]];
                 pl[0][i] = v[0];
                 pl[1][i] = v[1];
                 pl[2][i] = v[2];
@@ -505,8 +489,18 @@ fn inverse_step(x: &mut [Q], m: usize, d: &[Q], symmetric: bool, w: &mut Work) {
             x[j] = mul(conj(f), x[j]);
         }
     } else {
-        for j in 0..k {
-            x[j] = apply_inv_sqrt(positive_w(d[j]), x[j]);
+        for j0 in (0..k).step_by(BLOCK) {
+            let n = (k - j0).min(BLOCK);
+            for i in 0..n {
+                w.a.set(i, positive_w(d[j0 + i]));
+                w.b.set(i, x[j0 + i]);
+            }
+            for i in 0..n {
+                w.b.set(i, apply_inv_sqrt(w.a.get(i), w.b.get(i)));
+            }
+            for i in 0..n {
+                x[j0 + i] = w.b.get(i);
+            }
         }
     }
     // 2. predict from the evens and merge, block by block from the end backwards
