@@ -153,7 +153,7 @@ class Scheduler:
         return "failed" if self.failures else "finished"
 
     def _all_done(self) -> bool:
-        if self.exhausted and not self.open_items and not self.running:
+        if (self.exhausted or self.stopping) and not self.open_items and not self.running:
             if not self.ended:  # the stream has ended: sinks may give their results
                 self.ended = True
                 for s in self.steps:
@@ -226,15 +226,16 @@ class Scheduler:
     def _init_waiting(self, step: Step, item: int | None) -> int:
         job = (step.index, item)
         finalize = step.kind == "sink" and item is None
-        count = 0
+        deps = set()  # one upstream job may feed several pins: it resolves once
         for _, src, _ in (() if finalize and step.per_item else step.inputs):
             dep = self._dep(src, item)
             if dep in self.broken:
                 self.waiting[job] = 0
                 self._skip(job, self.broken[dep])
                 return -1
-            count += dep not in self.values
-        self.waiting[job] = count + finalize
+            if dep not in self.values:
+                deps.add(dep)
+        self.waiting[job] = len(deps) + finalize
         return self.waiting[job]
 
     def _init_once_jobs(self) -> None:
@@ -280,6 +281,9 @@ class Scheduler:
         step = self.steps[job[0]]
         for kind, data in outcome.events:
             self.emit(kind, step.path, job[1], data)
+        if self.token.cancelled:  # what a job returns after noticing cancellation is not a result
+            self._resolve(job, failure=Failure(step.path, job[1], "cancelled"), kind="cancelled")
+            return
         if outcome.error is not None:
             self._fail(step, job[1], None, outcome.error, outcome.traceback)
             return

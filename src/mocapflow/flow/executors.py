@@ -136,6 +136,9 @@ class ThreadExecutor(Executor):
     def _work(self) -> None:
         get, deliver, emit, token = self._queue.get, self._deliver, self._emit, self._token
         while (call := get()) is not None:
+            if token.cancelled:
+                deliver(Outcome(call.job_id, error="cancelled"))
+                continue
             emit("started", call.node, call.item)
             deliver(execute_call(call, emit, token))
 

@@ -431,20 +431,18 @@ def _flat_problems(flat: FlatGraph) -> list[Problem]:
 
 
 def _cycle_nodes(nodes: Iterable[str], edges: list[Edge]) -> list[str]:
-    """The nodes left after repeatedly removing nodes without inputs (empty for a DAG)."""
-    indeg = {n: 0 for n in nodes}
-    out: dict[str, list[str]] = {}
-    for e in edges:
-        if e.src in indeg and e.dst in indeg:
-            indeg[e.dst] += 1
-            out.setdefault(e.src, []).append(e.dst)
-    stack = [n for n, d in indeg.items() if d == 0]
-    while stack:
-        for nxt in out.get(stack.pop(), ()):
-            indeg[nxt] -= 1
-            if indeg[nxt] == 0:
-                stack.append(nxt)
-    return sorted(n for n, d in indeg.items() if d > 0)
+    """The nodes on cycles (empty for a DAG): what is left after peeling off, repeatedly,
+    nodes without inputs and nodes without outputs."""
+    left = set(nodes)
+    pairs = [(e.src, e.dst) for e in edges if e.src in left and e.dst in left]
+    while True:
+        has_in = {d for s, d in pairs}
+        has_out = {s for s, d in pairs}
+        keep = left & has_in & has_out
+        if keep == left:
+            return sorted(left)
+        left = keep
+        pairs = [(s, d) for s, d in pairs if s in left and d in left]
 
 
 def topological_order(nodes: Iterable[str], edges: list[Edge]) -> list[str]:

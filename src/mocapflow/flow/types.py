@@ -5,7 +5,8 @@ Types are Python classes. A pin of type ``dst`` accepts an output of type
 
 * ``dst`` is ``Any`` (accepts everything) or ``src`` is ``Any`` (a dynamic
   output, checked by the node that receives it);
-* both are classes and ``issubclass(src, dst)`` (``Angle`` into ``Signal``);
+* both are classes and ``issubclass(src, dst)`` (``Angle`` into ``Signal``),
+  or ``int`` into ``float`` and ``int``/``float`` into ``complex`` (PEP 484's numeric tower);
 * ``dst`` is a union (``A | B``, ``Optional[A]``) and ``src`` fits one member;
   ``src`` is a union and every member fits ``dst``;
 * both are ``list[...]`` (or ``tuple[...]``, ``dict[...]``) with the same origin
@@ -31,6 +32,7 @@ from mocapflow.errors import ParameterError
 
 __all__ = ["is_assignable", "type_name", "type_from_name", "union_members"]
 
+_NUMERIC_TOWER = {float: (int,), complex: (int, float)}
 _CONTAINERS = {list: "list", tuple: "tuple", dict: "dict", set: "set", frozenset: "frozenset"}
 
 
@@ -54,7 +56,7 @@ def is_assignable(src: Any, dst: Any) -> bool:
 
     Examples
     --------
-    >>> is_assignable(bool, int), is_assignable(int, float), is_assignable(int, int | str)
+    >>> is_assignable(bool, int), is_assignable(float, int), is_assignable(int, int | str)
     (True, False, True)
     >>> is_assignable(list[bool], list[int]), is_assignable(list[int], list)
     (True, True)
@@ -79,6 +81,8 @@ def is_assignable(src: Any, dst: Any) -> bool:
         if s_origin is None or len(s_args) != len(d_args):
             return False
         return all(is_assignable(s, d) for s, d in zip(s_args, d_args))
+    if dst in _NUMERIC_TOWER and isinstance(src, type) and any(issubclass(src, t) for t in _NUMERIC_TOWER[dst]):
+        return True
     return isinstance(src, type) and isinstance(dst, type) and issubclass(src, dst)
 
 
