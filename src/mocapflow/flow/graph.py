@@ -174,6 +174,16 @@ class Graph:
             raise GraphError(f"no node {node_id!r} to set")
         self._apply_settings(node, settings)
 
+    def node_at(self, path: str) -> Node | Group:
+        """The node or group at ``path`` (``"group/inner/node"``); :class:`GraphError` if none."""
+        graph, item = self, None
+        for part in path.split("/"):
+            item = graph.nodes.get(part) if graph is not None else None
+            if item is None:
+                raise GraphError(f"no node {path!r}")
+            graph = item.graph if isinstance(item, Group) else None
+        return item
+
     def remove(self, node_id: str) -> None:
         """Remove a node or group and its edges."""
         if node_id not in self.nodes:

@@ -1,0 +1,176 @@
+"""``mocapflow run``: run a saved graph file and print or save its results.
+
+::
+
+    mocapflow run GRAPH.json [--set NODE.SETTING=VALUE ...] [--executor threads|inline|processes|dask]
+                  [--scheduler ADDRESS] [--workers N] [--no-cache] [--stop-on-error]
+                  [--import MODULE_OR_FILE.py ...] [--output results.json]
+
+The built-in nodes (``mocapflow.nodes``) are loaded; ``--import`` adds a module
+of your own nodes, by dotted name or as a ``.py`` file. ``--set`` changes a
+setting for this run only (``group/node.setting=value`` inside groups); the
+graph file is never written. A progress bar shows on a terminal, plain lines
+otherwise. Exit codes: 0 success, 1 a node failed or the run was cancelled,
+2 invalid graph or arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+import time
+from typing import Any
+
+from mocapflow.atomic import atomic_write
+from mocapflow.errors import GraphError, ParameterError
+from mocapflow.flow import Failure, Graph, Node, RunEvent, default_catalog, load, start
+from mocapflow.flow.graph import Problem
+
+_DONE = ("finished", "cached", "failed", "skipped", "cancelled")
+
+
+def apply_settings(graph: Graph, assignments: list[str]) -> None:
+    """Apply ``NODE.SETTING=VALUE`` assignments; :class:`GraphError` listing every bad one."""
+    problems = []
+    for text in assignments:
+        target, eq, value = text.partition("=")
+        path, dot, name = target.rpartition(".")
+        if not eq or not dot:
+            problems.append(Problem(None, None, f"--set {text!r}: expected NODE.SETTING=VALUE"))
+            continue
+        try:
+            node = graph.node_at(path)
+            if not isinstance(node, Node) or node.spec is None:
+                what = "a group" if not isinstance(node, Node) else f"of unknown type {node.type!r}"
+                problems.append(Problem(path, name, f"--set: the node is {what}"))
+                continue
+            setting = node.spec.setting(name)
+            if setting is None:
+                problems.append(Problem(path, name, f"--set: no such setting (settings: "
+                                                    f"{[s.name for s in node.spec.settings]})"))
+                continue
+            parsed = setting.parse(value)
+            bad = setting.problems(parsed)
+            if bad:
+                problems += [Problem(path, name, f"--set: {m}") for m in bad]
+            else:
+                node.settings[name] = parsed
+        except (GraphError, ParameterError) as exc:
+            problems.append(Problem(path, name, str(exc)))
+    if problems:
+        raise GraphError("invalid --set", problems)
+
+
+def to_json(value: Any) -> Any:
+    """A JSON-able form of a result value (arrays as lists, failures as objects)."""
+    if isinstance(value, Failure):
+        return {"failed": value.error, "node": value.node, "item": value.item}
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [to_json(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): to_json(v) for k, v in value.items()}
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    return repr(value)
+
+
+class Progress:
+    """Counts finished jobs from the event stream; draws a rich bar on a terminal, plain lines otherwise."""
+
+    def __init__(self, tty: bool) -> None:
+        self.tty = tty
+        self.counts = dict.fromkeys(_DONE, 0)
+        self.lock = threading.Lock()
+        self.last = 0.0
+        self.bar = self.task = None
+        if tty:
+            from rich.progress import BarColumn, Progress as Bar, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+            self.bar = Bar(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
+                           transient=True)
+            self.task = self.bar.add_task("running", total=None)
+            self.bar.start()
+
+    def summary(self) -> str:
+        c = self.counts
+        return (f"{c['finished']} jobs done, {c['cached']} cached, {c['failed']} failed, "
+                f"{c['skipped']} skipped, {c['cancelled']} cancelled")
+
+    def __call__(self, event: RunEvent) -> None:
+        if event.kind not in _DONE:
+            return
+        with self.lock:
+            self.counts[event.kind] += 1
+            if event.kind == "failed":
+                where = event.node + ("" if event.item is None else f" item {event.item}")
+                self._print(f"failed: {where}: {event.data['error']}")
+            if self.bar is not None:
+                self.bar.update(self.task, description=self.summary())
+            elif time.monotonic() - self.last > 1.0:
+                self.last = time.monotonic()
+                print(self.summary(), flush=True)
+
+    def _print(self, text: str) -> None:
+        (self.bar.console.print if self.bar is not None else print)(text)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def run(args: argparse.Namespace) -> int:
+    default_catalog.load_builtin()
+    for module in args.imports:
+        default_catalog.load_module(module)
+    graph = load(args.graph)
+    apply_settings(graph, args.set)
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"--workers must be at least 1, got {args.workers}")
+    progress = Progress(sys.stdout.isatty())
+    handle = start(graph, args.executor, workers=args.workers, scheduler=args.scheduler,
+                   cache=False if args.no_cache else None, stop_on_error=args.stop_on_error,
+                   on_event=progress, keep_events=False)
+    try:
+        while handle.wait(0.2) is None:
+            pass
+    except KeyboardInterrupt:
+        handle.cancel()
+        handle.wait()
+    finally:
+        progress.close()
+    result = handle.result
+    print(f"{result.status}: {result.items} items; {progress.summary()}")
+    for name, value in result.outputs.items():
+        shown = to_json(value)
+        text = json.dumps(shown)
+        print(f"  {name} = {text if len(text) <= 200 else text[:197] + '...'}")
+    if args.output:
+        with atomic_write(args.output, "w") as fh:
+            json.dump({"status": result.status, "items": result.items, "outputs": to_json(result.outputs),
+                       "failures": [to_json(f) | {"traceback": f.traceback} for f in result.failures]},
+                      fh, indent=2, sort_keys=True)
+            fh.write("\n")
+    return 0 if result.status == "finished" else 1
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run a saved data-flow graph",
+                       description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("graph", metavar="GRAPH.json", help="the graph file (only read)")
+    p.add_argument("--set", action="append", default=[], metavar="NODE.SETTING=VALUE",
+                   help="change a setting for this run (repeatable; group/node.setting inside groups)")
+    p.add_argument("--executor", default="threads", choices=["inline", "threads", "processes", "dask"],
+                   help="where jobs run (default: threads, one per CPU)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask); "
+                                                          "without it a local cluster is started")
+    p.add_argument("--workers", type=int, help="threads, processes or local Dask workers (default: CPUs)")
+    p.add_argument("--no-cache", action="store_true", help="switch result caching off")
+    p.add_argument("--stop-on-error", action="store_true", help="cancel the run at the first failure")
+    p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
+                   help="import a module of your own nodes (dotted name or .py file; repeatable)")
+    p.add_argument("--output", metavar="RESULTS.json", help="write the results as JSON")
+    p.set_defaults(func=run)

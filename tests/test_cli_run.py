@@ -1,0 +1,139 @@
+"""``mocapflow run``: the CLI runs saved graphs like the Python API, and refuses bad ones with exit 2."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import flow_nodes as fn
+from mocapflow.flow import Graph, run, save
+
+NODES = str(Path(fn.__file__).resolve())
+
+
+def mocapflow(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    return subprocess.run([sys.executable, "-m", "mocapflow.cli", "run", *args, "--import", NODES],
+                          capture_output=True, text=True, cwd=cwd, env=env, timeout=120)
+
+
+def pipeline() -> Graph:
+    g = Graph("cli")
+    g.add(fn.count, "src", {"n": 4})
+    g.add(fn.ramp, "r", {"length": 3})
+    g.add(fn.scale, "s", {"factor": 2.5})
+    g.add(fn.stats, "st")
+    g.add(fn.Total, "tot")
+    g.connect("src", "r.k")
+    g.connect("r", "s.x")
+    g.connect("s", "st.x")
+    g.connect("st.mean", "tot.x")
+    return g
+
+
+def test_saved_graph_runs_the_same_in_the_cli(tmp_path):
+    g = pipeline()
+    expected = run(g, "inline", cache=False)
+    path = tmp_path / "g.json"
+    save(g, path)
+    before = path.read_bytes()
+    proc = mocapflow(str(path), "--output", str(tmp_path / "out.json"), "--executor", "threads", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "finished: 4 items" in proc.stdout
+    results = json.loads((tmp_path / "out.json").read_text())
+    assert results["status"] == "finished" and results["items"] == 4
+    assert results["outputs"] == {"st.peak": expected["st.peak"], "tot.result": expected["tot.result"]}
+    assert path.read_bytes() == before
+
+
+def test_group_saved_and_reloaded_runs_like_the_flat_graph(tmp_path):
+    flat = run(pipeline(), "inline", cache=False)
+    g = pipeline()
+    g.group(["r", "s"], "prep")
+    save(g, tmp_path / "grouped.json")
+    proc = mocapflow("grouped.json", "--output", "out.json", "--executor", "processes", "--workers", "2",
+                     cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "out.json").read_text())["outputs"]["tot.result"] == flat["tot.result"]
+
+
+def test_set_changes_a_setting_for_the_run_only(tmp_path):
+    save(pipeline(), tmp_path / "g.json")
+    before = (tmp_path / "g.json").read_bytes()
+    proc = mocapflow("g.json", "--set", "s.factor=1", "--set", "src.n=2", "--output", "o.json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "o.json").read_text())["outputs"]["tot.result"] == [1.0, 2.0]
+    assert (tmp_path / "g.json").read_bytes() == before
+    bad = mocapflow("g.json", "--set", "s.factor=big", "--set", "s.nope=1", "--set", "ghost.x=1", cwd=tmp_path)
+    assert bad.returncode == 2
+    assert "node 's' pin 'factor'" in bad.stderr and "node 's' pin 'nope'" in bad.stderr
+    assert "no node 'ghost'" in bad.stderr
+
+
+def test_a_failing_node_exits_1_and_names_node_and_item(tmp_path):
+    g = Graph()
+    g.add(fn.count, "src", {"n": 3})
+    g.add(fn.fail_on, "f", {"bad": 1})
+    g.connect("src", "f.k")
+    save(g, tmp_path / "g.json")
+    proc = mocapflow("g.json", "--output", "o.json", "--executor", "inline", cwd=tmp_path)
+    assert proc.returncode == 1
+    assert "failed: f item 1: ValueError: bad item 1" in proc.stdout
+    out = json.loads((tmp_path / "o.json").read_text())
+    assert out["outputs"]["f.out"][0] == 0 and out["outputs"]["f.out"][1]["failed"].startswith("ValueError")
+
+
+def _bad_documents() -> dict[str, tuple[str, list[str]]]:
+    good = json.loads(_text(pipeline()))
+    wrong_pin = json.loads(json.dumps(good))
+    wrong_pin["edges"][0]["to"]["pin"] = "kk"
+    cycle = json.loads(json.dumps(good))
+    cycle["nodes"]["a"] = {"type": "test.add", "settings": {}}
+    cycle["edges"] += [{"from": {"node": "s", "pin": "out"}, "to": {"node": "a", "pin": "a"}},
+                       {"from": {"node": "a", "pin": "out"}, "to": {"node": "a", "pin": "b"}}]
+    mismatch = json.loads(json.dumps(good))
+    mismatch["edges"].append({"from": {"node": "st", "pin": "peak"}, "to": {"node": "s", "pin": "x"}})
+    mismatch["edges"] = [e for e in mismatch["edges"] if e["from"]["node"] != "r"]
+    settings = json.loads(json.dumps(good))
+    settings["nodes"]["s"]["settings"]["factor"] = "two"
+    settings["nodes"]["r"]["settings"]["length"] = 5000
+    return {
+        "malformed": ('{"format": "mocapflow-graph",', ["malformed JSON"]),
+        "future": (json.dumps(good | {"version": 7}), ["format version 7"]),
+        "wrong_pin": (json.dumps(wrong_pin), ["node 'r' pin 'kk': no such input pin",
+                                              "node 'r' pin 'k': required input is not connected"]),
+        "cycle": (json.dumps(cycle), ["cycle through nodes ['a']"]),
+        "mismatch": (json.dumps(mismatch), ["node 's' pin 'x': type mismatch: st.peak gives builtins.float"]),
+        "settings": (json.dumps(settings), ["node 's' pin 'factor'", "expected float",
+                                            "node 'r' pin 'length'", "above the maximum 1000"]),
+    }
+
+
+def _text(g: Graph) -> str:
+    from mocapflow.flow import dumps
+    return dumps(g)
+
+
+@pytest.mark.parametrize("case", sorted(_bad_documents()))
+def test_bad_graph_files_exit_2_and_stay_untouched(tmp_path, case):
+    text, expected = _bad_documents()[case]
+    path = tmp_path / "bad.json"
+    path.write_text(text)
+    stat = path.stat()
+    proc = mocapflow(str(path), cwd=tmp_path)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    for fragment in expected:
+        assert fragment in proc.stderr
+    assert path.read_text() == text and path.stat().st_mtime_ns == stat.st_mtime_ns
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.json"]
+
+
+def test_bad_arguments_exit_2(tmp_path):
+    save(pipeline(), tmp_path / "g.json")
+    assert mocapflow("g.json", "--scheduler", "tcp://x:1", cwd=tmp_path).returncode == 2
+    assert mocapflow("missing.json", cwd=tmp_path).returncode == 2
