@@ -18,12 +18,10 @@ from mocapflow.errors import ParameterError
 
 
 def synthetic_knee(n: int = 512, rate_hz: float = 100.0) -> np.ndarray:
-    """A smooth gait-like knee orientation ``(n, 4)``: flexion 5–60° at 1 Hz plus small
-    ab/adduction and rotation, Euler sequence ``"ZXY"``."""
-    t = np.arange(n) / rate_hz
-    flexion = 32.5 - 27.5 * np.cos(2 * np.pi * t) + 8 * np.sin(4 * np.pi * t)
-    angles = np.stack([flexion, 4 * np.sin(2 * np.pi * t + 0.5), 6 * np.sin(2 * np.pi * t - 0.3)], axis=-1)
-    return Q.from_euler(angles, "ZXY", degrees=True)
+    """The *Synthetic knee* source node's signal, ``(n, 4)``."""
+    from mocapflow.nodes.sources import synthetic_knee as node
+
+    return node(frames=n, rate_hz=rate_hz).rotations[0]
 
 
 def run(args: argparse.Namespace) -> int:

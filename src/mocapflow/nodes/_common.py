@@ -6,14 +6,26 @@ import numpy as np
 
 from mocapflow.data.motion import Motion
 from mocapflow.errors import ParameterError
+from mocapflow.lifting import top_level
 
 
-def parse_levels(text: str, what: str = "levels") -> list[int]:
-    """``"6,7,8"`` → ``[6, 7, 8]``; an empty text is an empty list."""
+def parse_levels(text: str, what: str = "levels", frames: int | None = None) -> list[int]:
+    """``"6,7,8"`` → ``[6, 7, 8]``; an empty text is an empty list.
+
+    Negative numbers count from the finest level of a signal of ``frames`` samples:
+    ``-1`` is level ``J-1`` (``J = ⌈log2 frames⌉``), ``-3,-2,-1`` the three finest, so
+    one graph suits recordings of any length.
+    """
     try:
-        return sorted({int(t) for t in str(text).replace(" ", "").split(",") if t})
+        levels = {int(t) for t in str(text).replace(" ", "").split(",") if t}
     except ValueError:
-        raise ParameterError(f"{what} must be comma-separated level numbers such as '6,7,8', got {text!r}") from None
+        raise ParameterError(f"{what} must be comma-separated level numbers such as '6,7,8' or "
+                             f"'-3,-2,-1' (the three finest), got {text!r}") from None
+    if any(lv < 0 for lv in levels):
+        if frames is None:
+            raise ParameterError(f"{what}: relative levels {sorted(levels)} need the signal's length")
+        levels = {lv + top_level(frames) if lv < 0 else lv for lv in levels}
+    return sorted(levels)
 
 
 def with_rotations(motion: Motion, rotations: np.ndarray, suffix: str = "") -> Motion:

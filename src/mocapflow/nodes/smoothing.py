@@ -18,7 +18,8 @@ from mocapflow.nodes._common import parse_levels, per_order, with_rotations
 def denoise(motion: Motion, params: Params | None = None,
             threshold: Literal["fixed", "universal", "level"] = "fixed",
             threshold_deg: Annotated[float, Range(0, 179), Doc("φ_t in degrees (α = φ_t/360), for 'fixed'")] = 2.0,
-            levels: Annotated[str, Doc("levels to threshold, e.g. 6,7,8 (8 = finest of 512 samples)")] = "6,7,8",
+            levels: Annotated[str, Doc("levels to threshold, e.g. 6,7,8 (8 = finest of 512 samples), "
+                                       "or -3,-2,-1 (the three finest of any length)")] = "6,7,8",
             mode: Literal["hard", "soft"] = "hard",
             update: Literal["paper", "symmetric"] = "paper",
             shifts: Annotated[int, Range(1, 64), Doc("cycle spinning: average over this many shifts")] = 1
@@ -29,20 +30,22 @@ def denoise(motion: Motion, params: Params | None = None,
     A sweep's ``threshold_deg`` replaces the setting."""
     s = merged(params, threshold_deg=threshold_deg)
     value = float(s["threshold_deg"]) if threshold == "fixed" else threshold
-    out = A.denoise(motion.rotations, value, parse_levels(levels), mode=mode, update=update, shifts=shifts)
+    out = A.denoise(motion.rotations, value, parse_levels(levels, frames=motion.n_frames), mode=mode,
+                    update=update, shifts=shifts)
     return with_rotations(motion, out, " denoised")
 
 
 @node("mocapflow.denoise.dwt_euler", category="denoise", title="DWT denoise (Euler)")
 def dwt_euler(motion: Motion, params: Params | None = None,
               threshold_deg: Annotated[float, Range(0, 179)] = 2.0,
-              levels: Annotated[str, Doc("levels to threshold, numbered as for lifting")] = "6,7,8",
+              levels: Annotated[str, Doc("levels to threshold, numbered as for lifting (-1 = finest)")] = "6,7,8",
               wavelet: Annotated[str, Doc("a PyWavelets name: db4, sym8, haar...")] = "db4",
               mode: Literal["hard", "soft"] = "hard") -> Motion:
     """Baseline: PyWavelets DWT of each unwrapped Euler angle (degrees), details thresholded."""
     s = merged(params, threshold_deg=threshold_deg)
     out = per_order(motion, lambda q, seq: A.dwt_euler_denoise(q, seq, float(s["threshold_deg"]),
-                                                               parse_levels(levels), wavelet, mode))
+                                                               parse_levels(levels, frames=motion.n_frames),
+                                                               wavelet, mode))
     return with_rotations(motion, out, " dwt")
 
 

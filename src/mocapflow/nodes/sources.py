@@ -84,8 +84,8 @@ def sweep(values: Annotated[str, Doc("clauses name=v1,v2 or name=start:stop[:ste
 def synthetic_knee(frames: Annotated[int, Range(16, 1_000_000)] = 512,
                    rate_hz: Annotated[float, Range(1, 10_000)] = 100.0,
                    stride_hz: Annotated[float, Range(0.1, 10)] = 1.0) -> Motion:
-    """A one-joint motion ("knee", Euler order ZXY) that looks like gait: flexion 5–60° at the
-    stride frequency with a second harmonic, plus small ab/adduction and rotation."""
+    """A one-joint motion ("knee", Euler order ZXY) that looks like gait: flexion between about 1°
+    and 63° at the stride frequency (with a second harmonic), plus small ab/adduction and rotation."""
     t = np.arange(frames) / rate_hz
     w = 2 * np.pi * stride_hz
     angles = np.stack([32.5 - 27.5 * np.cos(w * t) + 8 * np.sin(2 * w * t), 4 * np.sin(w * t + 0.5),

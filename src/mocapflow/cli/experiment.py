@@ -1,0 +1,41 @@
+"""``mocapflow experiment paper``: reproduce the paper's Tables 1 and 2 (and more) and write a report."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from mocapflow.errors import ParameterError
+
+DEFAULT_SHARED = Path("../shared/data")
+
+
+def run(args: argparse.Namespace) -> int:
+    import mocapflow.nodes  # noqa: F401  (registers the node types the graphs use)
+    from mocapflow.experiments.paper import run_paper
+
+    data = list(args.data or [])
+    if not data and DEFAULT_SHARED.is_dir():
+        data = [DEFAULT_SHARED]
+    for d in data:
+        if not Path(d).is_dir():
+            raise ParameterError(f"--data {d}: not a folder")
+    if args.seeds < 2:
+        raise ParameterError(f"--seeds must be at least 2 (for a standard deviation), got {args.seeds}")
+    report = run_paper(args.out, data=data, seeds=args.seeds, executor=args.executor)
+    print(f"Report written to {report}")
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("experiment", help="reproduce the paper's experiments and write a report",
+                       description=__doc__)
+    p.add_argument("name", choices=["paper"], help="which experiment (paper: section 2.5 and beyond)")
+    p.add_argument("--data", action="append", type=Path, metavar="PATH",
+                   help="a folder of further recordings for the all-joints protocol (repeatable; "
+                        f"default: {DEFAULT_SHARED} when it exists)")
+    p.add_argument("--out", type=Path, default=Path("out/paper"), help="output folder (default out/paper)")
+    p.add_argument("--seeds", type=int, default=20, help="noise seeds per Table 1 row (default 20)")
+    p.add_argument("--executor", choices=["inline", "threads", "processes"], default="threads",
+                   help="how the graphs run (default threads)")
+    p.set_defaults(func=run)

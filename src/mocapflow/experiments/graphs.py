@@ -1,0 +1,307 @@
+"""The graphs of the paper's experiments (section 2.5), built in code and saved as JSON.
+
+Every experiment is an ordinary graph of built-in nodes, so it runs the same from
+``mocapflow run``, the Python API and the editor. The data each uses:
+
+- *knee*: one joint of one recording, a fixed number of frames, optionally resampled
+  first (``resample_hz``), as :func:`knee_chain` states;
+- *dataset*: every joint of every recording matching a glob.
+
+``python -m mocapflow.experiments.graphs DIR`` writes the example graphs (on the
+bundled CMU walk) to ``DIR``; the test suite checks that ``examples/graphs`` matches.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from mocapflow.flow import Graph, save
+
+__all__ = ["KneeData", "PAPER_KNEE", "knee_chain", "denoising_graph", "compression_graph",
+           "rate_distortion_graph", "threshold_sweep_graph", "all_joints_graph", "EXAMPLES"]
+
+
+@dataclass(frozen=True)
+class KneeData:
+    """Which samples an experiment uses: ``frames`` frames of ``joint`` of ``path`` from frame
+    ``first`` (0-based), after resampling the joint to ``resample_hz`` (0: the file's rate)."""
+
+    path: str
+    joint: str
+    first: int
+    frames: int = 512
+    resample_hz: float = 0.0
+    label: str = ""
+
+    def describe(self) -> str:
+        rate = f"resampled to {self.resample_hz:g} Hz (squad), " if self.resample_hz else ""
+        return (f"`{Path(self.path).name}`, joint `{self.joint}`, {rate}samples {self.first}–"
+                f"{self.first + self.frames - 1} ({self.frames} samples)")
+
+
+PAPER_KNEE = KneeData("sample:bvh/cmu_12_01_walk.bvh", "LeftLeg", first=1, label="CMU 12_01 walk, 120 Hz")
+"""The paper's test data, as close as public data allow: the left knee of a walk, 512 samples.
+Frame 0 of the CMU conversions is a T-pose, hence frames 1–512."""
+
+def _connect(g: Graph, *pairs: tuple[str, str]) -> None:
+    for src, dst in pairs:
+        g.connect(src, dst)
+
+
+def knee_chain(g: Graph, data: KneeData) -> str:
+    """Add read → motion → joint → (resample) → frames; return the id of the clean motion node."""
+    g.add("mocapflow.io.read", "read", {"path": data.path})
+    g.add("mocapflow.select.motion", "motion")
+    g.add("mocapflow.select.joints", "joint", {"joints": data.joint})
+    _connect(g, ("read.out", "motion.recording"), ("motion.out", "joint.motion"))
+    last = "joint"
+    if data.resample_hz:
+        g.add("mocapflow.convert.resample", "resample", {"rate_hz": data.resample_hz, "interpolation": "squad"})
+        g.connect("joint.out", "resample.motion")
+        last = "resample"
+    g.add("mocapflow.select.frames", "clean", {"first": data.first, "count": data.frames})
+    g.connect(f"{last}.out", "clean.motion")
+    return "clean"
+
+
+def _merge(g: Graph, tables: list[str], sink: str) -> None:
+    """Merge the ``tables`` (node.pin outputs) into ``sink``'s ``rows`` through chained Merge nodes."""
+    pins = "abcdefgh"
+    level, k = list(tables), 0
+    while len(level) > 1:
+        nxt = []
+        for start in range(0, len(level), len(pins)):
+            k += 1
+            mid = f"merge{k}"
+            g.add("mocapflow.measure.merge", mid)
+            for pin, src in zip(pins, level[start:start + len(pins)]):
+                g.connect(src, f"{mid}.{pin}")
+            nxt.append(f"{mid}.out")
+        level = nxt
+    g.connect(level[0], f"{sink}.rows")
+
+
+# (id, node type, settings, label); the id is what settings overrides name
+DENOISERS = [
+    ("hard", "mocapflow.denoise.lifting", {"mode": "hard"}, "lifting hard (eq. 8, paper)"),
+    ("soft", "mocapflow.denoise.lifting", {"mode": "soft"}, "lifting soft"),
+    ("universal", "mocapflow.denoise.lifting", {"mode": "soft", "threshold": "universal"},
+     "lifting soft, universal threshold"),
+    ("levelwise", "mocapflow.denoise.lifting", {"mode": "soft", "threshold": "level"},
+     "lifting soft, per-level threshold"),
+    ("spin", "mocapflow.denoise.lifting", {"mode": "hard", "shifts": 8}, "lifting hard, cycle spinning x8"),
+    ("symmetric", "mocapflow.denoise.lifting", {"mode": "hard", "update": "symmetric"},
+     "lifting hard, symmetric update"),
+    ("dwt", "mocapflow.denoise.dwt_euler", {"mode": "hard", "wavelet": "db4"}, "DWT db4 on Euler, hard"),
+    ("butter6", "mocapflow.denoise.butterworth", {"cutoff_hz": 6.0}, "Butterworth 6 Hz on Euler"),
+    ("tangent6", "mocapflow.denoise.tangent", {"cutoff_hz": 6.0}, "tangent-space low-pass 6 Hz"),
+]
+"""The denoisers compared: the paper's method, our variants and the classical baselines."""
+
+THRESHOLDED = {"hard", "soft", "spin", "symmetric", "dwt"}
+"""Denoisers that take the experiment's threshold angle."""
+LEVELLED = THRESHOLDED | {"universal", "levelwise"}
+"""Denoisers that take the experiment's list of levels."""
+
+
+def denoising_graph(data: KneeData, sweep: str = "sigma_deg=2; seed=0:20", threshold_deg: float = 2.0,
+                    levels: str = "6,7,8", results: str = "table1.csv", oracle: bool = True,
+                    figure: str = "") -> Graph:
+    """Table 1: noise (σ and seed from the sweep) → every denoiser → distance to the clean signal.
+
+    Rows: one per item of the sweep, method and joint. ``oracle`` adds the Butterworth whose
+    cut-off (4–12 Hz) is best on the clean signal; ``figure`` (a .png path) draws the first
+    item: clean vs. noisy vs. the paper's method.
+    """
+    g = Graph("paper-table1-denoising")
+    clean = knee_chain(g, data)
+    g.add("mocapflow.sweep", "sweep", {"values": sweep})
+    g.add("mocapflow.noise.euler", "noise")
+    _connect(g, (f"{clean}.out", "noise.motion"), ("sweep.out", "noise.params"))
+    tables = []
+
+    def measure(estimate: str, label: str, mid: str) -> None:
+        g.add("mocapflow.measure.distance", mid, {"label": label})
+        _connect(g, (f"{clean}.out", f"{mid}.reference"), (estimate, f"{mid}.estimate"),
+                 ("sweep.out", f"{mid}.params"))
+        tables.append(f"{mid}.out")
+
+    measure("noise.out", "noisy (no denoising)", "d_noisy")
+    for nid, ntype, settings, label in DENOISERS:
+        s = dict(settings)
+        if nid in THRESHOLDED:
+            s["threshold_deg"] = threshold_deg
+        if nid in LEVELLED:
+            s["levels"] = levels
+        g.add(ntype, nid, s)
+        _connect(g, ("noise.out", f"{nid}.motion"), ("sweep.out", f"{nid}.params"))
+        measure(f"{nid}.out", label, f"d_{nid}")
+    if oracle:
+        g.add("mocapflow.denoise.butterworth_best", "butter_best", {"lo_hz": 4.0, "hi_hz": 12.0})
+        _connect(g, ("noise.out", "butter_best.motion"), (f"{clean}.out", "butter_best.reference"))
+        measure("butter_best.motion", "Butterworth best 4-12 Hz on Euler (oracle)", "d_butter_best")
+    g.add("mocapflow.sink.table", "table", {"path": results})
+    _merge(g, tables, "table")
+    if figure:
+        g.add("mocapflow.sink.figure", "figure", {"path": figure, "labels": "original,noisy,lifting hard",
+                                                  "title": ""})
+        _connect(g, (f"{clean}.out", "figure.a"), ("noise.out", "figure.b"), ("hard.out", "figure.c"))
+    return g
+
+
+DROPS = ("8", "7,8", "6,7,8")
+"""Table 2: the levels whose details are removed."""
+
+
+def compression_graph(data: KneeData, drops: tuple[str, ...] = DROPS, precision_deg: float = 0.01,
+                      results: str = "table2.csv", figure: str = "") -> Graph:
+    """Table 2: for each set of dropped levels, the lifting compression (distance, bytes, share
+    kept) beside DWT on Euler angles with the same levels dropped and with the same number of
+    coefficients kept (the largest)."""
+    g = Graph("paper-table2-compression")
+    clean = knee_chain(g, data)
+    tables = []
+    for k, drop in enumerate(drops, 1):
+        c, dl, db = f"compress{k}", f"dwt_levels{k}", f"dwt_budget{k}"
+        g.add("mocapflow.lifting.compress", c, {"drop_levels": drop, "precision_deg": precision_deg})
+        g.add("mocapflow.measure.compression", f"q_{c}", {"label": f"lifting, drop {drop}"})
+        _connect(g, (f"{clean}.out", f"{c}.motion"), (f"{clean}.out", f"q_{c}.reference"),
+                 (f"{c}.compressed", f"q_{c}.compressed"))
+        g.add("mocapflow.compress.dwt_euler", dl, {"drop_levels": drop})
+        g.add("mocapflow.compress.dwt_euler", db, {"drop_levels": ""})
+        g.connect(f"{clean}.out", f"{dl}.motion")
+        _connect(g, (f"{clean}.out", f"{db}.motion"), (f"{c}.budget", f"{db}.budget"))
+        for node, label in ((dl, f"DWT db4 on Euler, drop {drop}"),
+                            (db, f"DWT db4 on Euler, as many coefficients as drop {drop}")):
+            g.add("mocapflow.measure.distance", f"d_{node}", {"label": label})
+            _connect(g, (f"{clean}.out", f"d_{node}.reference"), (f"{node}.motion", f"d_{node}.estimate"),
+                     (f"{node}.kept", f"d_{node}.kept"))
+        tables += [f"q_{c}.out", f"d_{dl}.out", f"d_{db}.out"]
+        if figure and k == len(drops):
+            g.add("mocapflow.lifting.decompress", "decompressed")
+            g.connect(f"{c}.compressed", "decompressed.compressed")
+            g.add("mocapflow.sink.figure", "figure", {"path": figure, "labels": f"original,drop {drop}",
+                                                      "title": ""})
+            _connect(g, (f"{clean}.out", "figure.a"), ("decompressed.out", "figure.b"))
+    g.add("mocapflow.sink.table", "table", {"path": results})
+    _merge(g, tables, "table")
+    return g
+
+
+KEEPS = "keep=4,8,16,24,32,48,64,96,128,192,256,320,384,448,511"
+
+
+def rate_distortion_graph(data: KneeData, keeps: str = KEEPS, precision_deg: float = 0.01,
+                          results: str = "rate_distortion.csv") -> Graph:
+    """Rate–distortion: keep the k largest details (k from the sweep), both update rules, bytes of
+    the encoded stream against distance; DWT on Euler with as many coefficients beside it."""
+    g = Graph("rate-distortion")
+    clean = knee_chain(g, data)
+    g.add("mocapflow.sweep", "sweep", {"values": keeps})
+    tables = []
+    for update in ("paper", "symmetric"):
+        c = f"compress_{update}"
+        g.add("mocapflow.lifting.compress", c, {"drop_levels": "", "precision_deg": precision_deg,
+                                                "update": update})
+        g.add("mocapflow.measure.compression", f"q_{update}", {"label": f"lifting ({update} update), k largest"})
+        _connect(g, (f"{clean}.out", f"{c}.motion"), ("sweep.out", f"{c}.params"),
+                 (f"{clean}.out", f"q_{update}.reference"), (f"{c}.compressed", f"q_{update}.compressed"),
+                 ("sweep.out", f"q_{update}.params"))
+        tables.append(f"q_{update}.out")
+    g.add("mocapflow.compress.dwt_euler", "dwt", {"drop_levels": ""})
+    g.add("mocapflow.measure.distance", "d_dwt", {"label": "DWT db4 on Euler, as many coefficients"})
+    _connect(g, (f"{clean}.out", "dwt.motion"), ("compress_paper.budget", "dwt.budget"),
+             (f"{clean}.out", "d_dwt.reference"), ("dwt.motion", "d_dwt.estimate"), ("dwt.kept", "d_dwt.kept"),
+             ("sweep.out", "d_dwt.params"))
+    tables.append("d_dwt.out")
+    g.add("mocapflow.sink.table", "table", {"path": results})
+    _merge(g, tables, "table")
+    return g
+
+
+THRESHOLDS = "sigma_deg=0.5,2,5; threshold_deg=0.25,0.5,1,1.5,2,3,4,5,6,8,10; seed=0:10"
+
+
+def threshold_sweep_graph(data: KneeData, sweep: str = THRESHOLDS, levels: str = "6,7,8",
+                          results: str = "threshold_sweep.csv") -> Graph:
+    """The best threshold angle per noise level: hard and soft lifting, and DWT on Euler."""
+    g = Graph("threshold-sweep")
+    clean = knee_chain(g, data)
+    g.add("mocapflow.sweep", "sweep", {"values": sweep})
+    g.add("mocapflow.noise.euler", "noise")
+    _connect(g, (f"{clean}.out", "noise.motion"), ("sweep.out", "noise.params"))
+    tables = []
+    for nid, ntype, settings, label in [("hard", "mocapflow.denoise.lifting", {"mode": "hard"}, "lifting hard"),
+                                        ("soft", "mocapflow.denoise.lifting", {"mode": "soft"}, "lifting soft"),
+                                        ("dwt", "mocapflow.denoise.dwt_euler", {"mode": "hard"}, "DWT Euler hard"),
+                                        ("dwt_soft", "mocapflow.denoise.dwt_euler", {"mode": "soft"},
+                                         "DWT Euler soft")]:
+        g.add(ntype, nid, {**settings, "levels": levels})
+        g.add("mocapflow.measure.distance", f"d_{nid}", {"label": label})
+        _connect(g, ("noise.out", f"{nid}.motion"), ("sweep.out", f"{nid}.params"),
+                 (f"{clean}.out", f"d_{nid}.reference"), (f"{nid}.out", f"d_{nid}.estimate"),
+                 ("sweep.out", f"d_{nid}.params"))
+        tables.append(f"d_{nid}.out")
+    g.add("mocapflow.sink.table", "table", {"path": results})
+    _merge(g, tables, "table")
+    return g
+
+
+def all_joints_graph(pattern: str, sigma_deg: float = 2.0, seed: int = 0, threshold_deg: float = 2.0,
+                     first: int = 1, frames: int = 512, results: str = "all_joints.csv") -> Graph:
+    """The Table 1 protocol on every joint of every recording matching ``pattern`` (up to
+    ``frames`` frames from ``first``), one noise level and seed per run; the three finest
+    levels are thresholded whatever the length (levels 6, 7, 8 of 512 samples)."""
+    g = Graph("all-joints-denoising")
+    g.add("mocapflow.io.folder", "dataset", {"pattern": pattern})
+    g.add("mocapflow.select.motion", "motion")
+    g.add("mocapflow.select.frames", "clean", {"first": first, "count": frames, "shorter": True})
+    g.add("mocapflow.noise.euler", "noise", {"sigma_deg": sigma_deg, "seed": seed})
+    _connect(g, ("dataset.out", "motion.recording"), ("motion.out", "clean.motion"), ("clean.out", "noise.motion"))
+    tables = []
+    g.add("mocapflow.measure.distance", "d_noisy", {"label": "noisy (no denoising)"})
+    _connect(g, ("clean.out", "d_noisy.reference"), ("noise.out", "d_noisy.estimate"))
+    tables.append("d_noisy.out")
+    for nid, ntype, settings, label in DENOISERS:
+        if nid == "levelwise":
+            continue
+        s = dict(settings)
+        if nid in THRESHOLDED:
+            s["threshold_deg"] = threshold_deg
+        if nid in LEVELLED:
+            s["levels"] = "-3,-2,-1"
+        g.add(ntype, nid, s)
+        g.add("mocapflow.measure.distance", f"d_{nid}", {"label": label})
+        _connect(g, ("noise.out", f"{nid}.motion"), ("clean.out", f"d_{nid}.reference"),
+                 (f"{nid}.out", f"d_{nid}.estimate"))
+        tables.append(f"d_{nid}.out")
+    g.add("mocapflow.sink.table", "table", {"path": results})
+    _merge(g, tables, "table")
+    return g
+
+
+def EXAMPLES() -> dict[str, Graph]:
+    """The example graphs on the bundled samples, by file name."""
+    return {
+        "table1_denoising.json": denoising_graph(PAPER_KNEE, results="table1.csv", figure="figure5a.png"),
+        "table2_compression.json": compression_graph(PAPER_KNEE, results="table2.csv", figure="figure5b.png"),
+        "rate_distortion.json": rate_distortion_graph(PAPER_KNEE),
+        "threshold_sweep.json": threshold_sweep_graph(PAPER_KNEE),
+        "all_joints.json": all_joints_graph("sample:bvh/*.bvh"),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    import mocapflow.nodes  # noqa: F401  (registers the node types)
+
+    out = Path((argv or sys.argv[1:] or ["examples/graphs"])[0])
+    for name, graph in EXAMPLES().items():
+        save(graph, out / name)
+        print(out / name)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
