@@ -1,0 +1,78 @@
+"""The Dask executor maps a graph over a folder of files on a LocalCluster, like the thread executor."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flow_nodes as fn
+from mocapflow.flow import DaskExecutor, Graph, run, save
+
+distributed = pytest.importorskip("distributed")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as local, distributed.Client(local) as client:
+        yield local, client
+
+
+@pytest.fixture
+def folder(tmp_path):
+    rng = np.random.default_rng(7)
+    for i in range(6):
+        np.save(tmp_path / f"trial{i:02d}.npy", rng.normal(i, 1.0, size=100))
+    return tmp_path
+
+
+def folder_graph(folder: Path) -> Graph:
+    g = Graph()
+    g.add(fn.Files, "files", {"folder": str(folder), "pattern": "*.npy"})
+    g.add(fn.load_npy, "load")
+    g.add(fn.scale, "s", {"factor": 2.0})
+    g.add(fn.stats, "st")
+    g.add(fn.fail_on, "f", {"bad": 3})
+    g.add(fn.Total, "tot")
+    g.connect("files", "load.path")
+    g.connect("load", "s.x")
+    g.connect("s", "st.x")
+    g.connect("st.mean", "tot.x")
+    g.add(fn.count, "idx", {"n": 6})
+    g.connect("idx", "f.k")
+    return g
+
+
+def test_dask_collects_the_same_results_as_threads(cluster, folder):
+    _, client = cluster
+    g = folder_graph(folder)
+    threads = run(g, "threads", cache=False)
+    dask = run(g, DaskExecutor(client), cache=False)
+    assert dask.items == threads.items == 6
+    assert dask["tot.result"] == threads["tot.result"]
+    assert dask["st.peak"] == threads["st.peak"]
+    assert [str(f) for f in dask.failures] == [str(f) for f in threads.failures] == [
+        "node 'f' item 3: ValueError: bad item 3"]
+    assert "Traceback" in dask.failures[0].traceback
+    expected = [2 * float(np.mean(np.load(p))) for p in sorted(folder.glob("*.npy"))]
+    assert np.allclose(dask["tot.result"], expected)
+
+
+def test_cli_runs_on_a_dask_scheduler(cluster, folder, tmp_path_factory):
+    local, _ = cluster
+    out = tmp_path_factory.mktemp("cli")
+    save(folder_graph(folder), out / "g.json")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    proc = subprocess.run([sys.executable, "-m", "mocapflow.cli", "run", "g.json", "--executor", "dask",
+                           "--scheduler", local.scheduler_address, "--import", fn.__file__,
+                           "--output", "o.json"], cwd=out, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, proc.stderr          # item 3 of 'f' fails on purpose
+    result = json.loads((out / "o.json").read_text())
+    threads = run(folder_graph(folder), "threads", cache=False)
+    assert result["outputs"]["tot.result"] == threads["tot.result"]
