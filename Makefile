@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml $(wildcard native/Cargo.toml native/Cargo.lock native/s
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/mocapflow demo
+	$(VENV)/bin/mocapflow experiment paper --out out/paper
 
 test: $(STAMP)
 	$(PY) -m pytest
