@@ -20,7 +20,7 @@ distributed = pytest.importorskip("distributed")
 @pytest.fixture(scope="module")
 def cluster():
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as local, distributed.Client(local) as client:
+                                  dashboard_address=":0") as local, distributed.Client(local) as client:
         yield local, client
 
 
@@ -76,3 +76,13 @@ def test_cli_runs_on_a_dask_scheduler(cluster, folder, tmp_path_factory):
     result = json.loads((out / "o.json").read_text())
     threads = run(folder_graph(folder), "threads", cache=False)
     assert result["outputs"]["tot.result"] == threads["tot.result"]
+
+
+def test_dask_executor_starts_its_own_local_cluster():
+    g = Graph()
+    g.add(fn.count, "src", {"n": 3})
+    g.add(fn.chatty, "talk")
+    g.connect("src", "talk.k")
+    result = run(g, "dask", workers=2, cache=False)
+    assert result["talk.out"] == [0, 1, 2]
+    assert sorted(e.data["message"] for e in result.events.of("log")) == [f"working on {k}" for k in range(3)]

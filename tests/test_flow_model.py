@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
-from typing import Annotated, Any, Iterator, Literal, NamedTuple
+from typing import Annotated, Any
 
 import numpy as np
 import pytest
@@ -12,7 +11,7 @@ from hypothesis import given, strategies as st
 
 import flow_nodes as fn
 from mocapflow.errors import GraphError, ParameterError
-from mocapflow.flow import (Catalog, Choices, Graph, JobContext, Range, dumps, is_assignable, load, loads, node,
+from mocapflow.flow import (Catalog, Choices, Graph, Range, dumps, is_assignable, load, loads, node,
                             save, type_from_name, type_name)
 from mocapflow.flow.catalog import default_catalog
 

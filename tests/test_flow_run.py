@@ -10,7 +10,7 @@ from hypothesis import given, settings, strategies as st
 
 import flow_nodes as fn
 from mocapflow.errors import GraphError
-from mocapflow.flow import Failure, Graph, MemoryCache, cancel, dumps, loads, run, start
+from mocapflow.flow import Graph, MemoryCache, cancel, dumps, loads, run, start
 
 
 def pipeline(n: int = 5) -> Graph:
@@ -204,13 +204,11 @@ def test_execution_order_respects_edges(width, items, rnd):
         if rnd.random() < 0.5:
             g.connect(f"n{rnd.randrange(i)}", f"n{i}.b")
     result = run(g, "threads", cache=False, workers=2)
-    finished = {(e.node, e.item): n for n, e in enumerate(result.events.of("finished"))}
-    started = {(e.node, e.item): n for n, e in enumerate(result.events) if e.kind == "started"}
+    events = list(result.events)
+    position = {(e.kind, e.node, e.item): n for n, e in enumerate(events)}
     for e in g.edges:
         for item in range(items):
-            if e.src != "src":
-                assert finished[(e.src, item)] < len(result.events.of("finished"))
-            assert (e.dst, item) in started
+            assert position[("finished", e.src, item)] < position[("started", e.dst, item)]
     inline = run(g, "inline", cache=False)
     for name, values in inline.outputs.items():
         assert [v.tolist() for v in values] == [v.tolist() for v in result[name]]

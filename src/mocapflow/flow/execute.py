@@ -33,6 +33,7 @@ Scheduler state (only the scheduler's thread touches it; a job is ``(step, item)
 
 from __future__ import annotations
 
+import logging
 import queue
 import time
 import traceback
@@ -46,6 +47,8 @@ from mocapflow.flow.executors import Executor, JobCall, Outcome
 from mocapflow.flow.plan import Plan, Step
 
 __all__ = ["Failure", "RunResult", "Scheduler"]
+
+log = logging.getLogger("mocapflow.flow.execute")
 
 @dataclass(frozen=True)
 class Failure:
@@ -86,7 +89,7 @@ class RunResult:
         return self.status == "finished"
 
     def ran(self) -> set[str]:
-        """Nodes that ran at least once (not from the cache)."""
+        """Nodes that ran at least once (not from the cache); sources and sinks always run."""
         return self.events.nodes("finished") | self.events.nodes("failed")
 
     def cached(self) -> set[str]:
@@ -128,6 +131,8 @@ class Scheduler:
     def run(self) -> str:
         """Run to the end; returns the status: ``finished``, ``failed`` or ``cancelled``."""
         self.executor.start(self.done.put, self.emit, self.token)
+        log.debug("run %s: %d steps on %s, window %d", self.stream.run_id, len(self.steps), self.executor.name,
+                  self.window)
         cancelled_at = None
         try:
             self._open_sources_and_sinks()
@@ -148,6 +153,8 @@ class Scheduler:
                 self._handle(outcome)
         finally:
             self.executor.shutdown(cancel=self.token.cancelled)
+        log.debug("run %s: %d items, %d failures%s", self.stream.run_id, self.items, len(self.failures),
+                  ", cancelled" if self.token.cancelled else "")
         if self.token.cancelled:
             return "cancelled"
         return "failed" if self.failures else "finished"

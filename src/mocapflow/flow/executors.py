@@ -13,6 +13,9 @@ an executor only runs a :class:`JobCall` somewhere and hands back an
 * :class:`DaskExecutor` — ``dask.distributed``: jobs are submitted to a cluster
   (an address, an existing ``Client``, or a ``LocalCluster`` it starts), so the
   same graph is mapped over the items of a dataset on many machines.
+
+With the last two, ``started`` means "sent to a worker", and a job's progress
+and log events arrive with its result.
 """
 
 from __future__ import annotations
@@ -220,7 +223,7 @@ class DaskExecutor(_FutureExecutor):
             return
         if self.scheduler is None:
             self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                         dashboard_address=None)
+                                         dashboard_address=":0")
         self._client, self._own = Client(self._cluster or self.scheduler), True
 
     def submit(self, call: JobCall) -> None:

@@ -193,8 +193,7 @@ def from_dict(doc: Any, catalog: Catalog | None = None, *, validate: bool = True
     graph.extra = {k: v for k, v in doc.items() if k not in _TOP_KEYS}
     problems = reader.problems
     if validate:
-        problems = problems + [p for p in graph.validate() if not p.message.startswith("unknown node type")
-                               and p not in problems]
+        problems = problems + [p for p in graph.validate() if p.code != "missing-type" and p not in problems]
     if problems:
         raise GraphError(f"invalid graph: {len(problems)} problem(s)", problems)
     return graph

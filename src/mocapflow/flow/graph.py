@@ -33,11 +33,13 @@ _ID = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
 
 @dataclass(frozen=True)
 class Problem:
-    """One thing wrong with a graph: the ``node`` (path), the ``pin`` or setting, and the ``message``."""
+    """One thing wrong with a graph: the ``node`` (path), the ``pin`` or setting, the ``message``;
+    ``code`` is ``"missing-type"`` for a node whose type is not installed (a placeholder)."""
 
     node: str | None
     pin: str | None
     message: str
+    code: str = ""
 
     def __str__(self) -> str:
         where = [f"node {self.node!r}"] if self.node else []
@@ -401,7 +403,7 @@ def _level_problems(graph: Graph, prefix: str) -> list[Problem]:
         if node.spec is None:
             origin = f" (from {node.origin})" if node.origin else ""
             problems.append(Problem(path, None, f"unknown node type {node.type!r}{origin}: "
-                                                "is its plug-in installed and imported?"))
+                                                "is its plug-in installed and imported?", "missing-type"))
             continue
         for name, value in node.settings.items():
             problems += [Problem(path, name, m) for m in _setting_problems(node, name, value)]

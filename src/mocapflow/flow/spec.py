@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Literal
 
 from mocapflow.errors import ParameterError
-from mocapflow.flow.types import type_name, union_members
+from mocapflow.flow.types import type_name
 
 __all__ = ["Range", "Choices", "Doc", "PinSpec", "SettingSpec", "NodeSpec", "node", "spec_of"]
 
