@@ -219,7 +219,7 @@ fn extensions(x: &[Q], m: usize, stride: usize) -> (Q, Q, Q) {
 /// in short independent loops (so the CPU overlaps their latencies) into small
 /// stack buffers; one pair log and one control point per block boundary are
 /// recomputed (identically).
-const BLOCK: usize = 64;
+const BLOCK: usize = 128;
 
 /// `squad(e0, e1, s0, s1, ½) = slerp(slerp(e0, e1, ½), slerp(s0, s1, ½), ½)`.
 /// The two inner normalisations are independent, and the outer normalised sum only
