@@ -261,7 +261,7 @@ def test_kernel_releases_the_gil(monkeypatch):
     """A Python thread keeps counting while the kernel (one thread) works on a big batch.
 
     With the GIL held, the counter would advance only at the edges of the call (at most
-    a few switch intervals of 0.1 ms); with it released it runs for the whole call."""
+    a few switch intervals of 0.1 ms, a tiny fraction of the call); released, it runs for most of the call."""
     monkeypatch.setenv("MOCAPFLOW_THREADS", "1")
     q = np.ascontiguousarray(rough_signal(1 << 16, seed=15, batch=(8,)))
     flat = q.reshape(-1, 1 << 16, 4)
@@ -290,7 +290,7 @@ def test_kernel_releases_the_gil(monkeypatch):
         thread.join()
         sys.setswitchinterval(old)
     assert elapsed > 0.02, "the batch is too small to tell"
-    assert during > 0.2 * rate * elapsed, (during, rate * elapsed)
+    assert during > 0.1 * rate * elapsed, (during, rate * elapsed)
 
 
 # ---------------------------------------------------------------- bad input

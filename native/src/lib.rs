@@ -826,7 +826,7 @@ mod tests {
     fn round_trip_every_length() {
         let mut seed = 7u64;
         for symmetric in [false, true] {
-            for n in 1..300usize {
+            for n in (1..300usize).chain([511, 512, 513, 1000, 1023, 1025, 4097]) {
                 let x: Vec<Q> = (0..n).map(|_| rand_unit(&mut seed)).collect();
                 let mut cont = x.clone();
                 make_continuous(&mut cont);
