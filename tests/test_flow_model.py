@@ -264,7 +264,8 @@ def test_load_migrates_old_node_versions():
     ("{not json", "malformed JSON at line 1"),
     ('{"format": "other"}', "not a mocapflow graph"),
     ('{"format": "mocapflow-graph", "version": 99}', "format version 99, newer"),
-    ('{"format": "mocapflow-graph", "version": 1, "nodes": []}', "'nodes' must be an object"),
+    ('{"format": "mocapflow-graph", "version": 1, "nodes": []}', "'nodes' must be a JSON object"),
+    ('{"format": "mocapflow-graph", "version": 1, "nodes": {"a/b": {"type": "x"}}}', "node 'a/b': invalid node id"),
 ])
 def test_bad_documents_are_graph_errors(text, message):
     with pytest.raises(GraphError, match=message):
@@ -311,3 +312,25 @@ def test_json_round_trip_is_identity(g):
     text = dumps(g)
     assert dumps(loads(text)) == text
     assert loads(text).validate() == []
+
+
+json_values = st.recursive(st.none() | st.booleans() | st.integers(-3, 3) | st.text(max_size=4),
+                           lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=5), inner,
+                                                                                       max_size=3), max_leaves=12)
+
+
+@given(st.fixed_dictionaries({"format": st.just("mocapflow-graph"), "version": st.just(1)},
+                             optional={"nodes": st.dictionaries(st.sampled_from(["a", "b", "s"]), json_values
+                                                                | st.fixed_dictionaries({"type": st.sampled_from(
+                                                                    ["test.scale", "x.y"])},
+                                                                    optional={"settings": json_values,
+                                                                              "ui": json_values,
+                                                                              "label": json_values,
+                                                                              "group": json_values})),
+                                       "edges": json_values, "annotations": json_values, "name": json_values}))
+def test_garbage_documents_give_graph_errors_only(doc):
+    try:
+        graph = loads(json.dumps(doc))
+    except GraphError:
+        return
+    assert dumps(loads(dumps(graph))) == dumps(graph)

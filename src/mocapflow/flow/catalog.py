@@ -73,10 +73,11 @@ class Catalog:
         return [s.to_dict() for s in self]
 
     def load_builtin(self) -> bool:
-        """Import the built-in node library (``mocapflow.nodes``) if it is installed.
+        """Import the built-in node library (``mocapflow.nodes``) if it is installed, then the
+        installed plug-ins (:func:`mocapflow.plugins.load`; a broken one is recorded, not raised).
 
-        Returns whether it was found. Only the library's own absence is ignored;
-        an import error inside it propagates.
+        Returns whether the library was found. Only the library's own absence is
+        ignored; an import error inside it propagates.
         """
         try:
             importlib.import_module(BUILTIN_MODULE)
@@ -84,6 +85,9 @@ class Catalog:
             if exc.name not in (BUILTIN_MODULE, "mocapflow"):
                 raise
             return False
+        from mocapflow.plugins import load as load_plugins
+
+        load_plugins()
         return True
 
     def load_module(self, name: str) -> None:

@@ -31,7 +31,7 @@ from mocapflow import __version__
 from mocapflow.atomic import atomic_write
 from mocapflow.errors import GraphError
 from mocapflow.flow.catalog import Catalog, default_catalog
-from mocapflow.flow.graph import Edge, Graph, Group, Node, Problem
+from mocapflow.flow.graph import Edge, Graph, Group, Node, Problem, is_valid_id
 
 __all__ = ["FORMAT", "VERSION", "to_dict", "from_dict", "dumps", "loads", "save", "load"]
 
@@ -40,6 +40,7 @@ VERSION = 1
 MIGRATIONS: dict[int, Callable[[dict], dict]] = {}
 """``MIGRATIONS[n]`` turns a version-``n`` document into version ``n + 1``."""
 
+_JSON_KIND = {dict: "object", list: "array", str: "string", int: "integer"}
 _TOP_KEYS = {"format", "version", "name", "generator", "nodes", "edges", "annotations"}
 _NODE_KEYS = {"type", "type_version", "origin", "settings", "label", "ui", "group"}
 
@@ -93,6 +94,14 @@ class _Reader:
     def bad(self, node: str | None, pin: str | None, message: str) -> None:
         self.problems.append(Problem(node, pin, message))
 
+    def field(self, entry: dict, key: str, kind: type, default: Any, path: str | None) -> Any:
+        """``entry[key]`` if it has the expected JSON kind, else ``default`` and a problem."""
+        value = entry.get(key, default)
+        if not isinstance(value, kind):
+            self.bad(path, None, f"{key!r} must be a JSON {_JSON_KIND[kind]}, got {type(value).__name__}")
+            return default
+        return value
+
     def ref(self, value: Any, where: str) -> tuple[str, str] | None:
         if isinstance(value, dict) and isinstance(value.get("node"), str) and isinstance(value.get("pin"), str):
             return value["node"], value["pin"]
@@ -101,20 +110,17 @@ class _Reader:
 
     def graph(self, body: dict, prefix: str, name: str = "") -> Graph:
         graph = Graph(name, self.catalog)
-        nodes = body.get("nodes", {})
-        if not isinstance(nodes, dict):
-            self.bad(prefix.rstrip("/") or None, None, f"'nodes' must be an object keyed by node id, got {type(nodes).__name__}")
-            nodes = {}
+        where = prefix.rstrip("/") or None
+        nodes = self.field(body, "nodes", dict, {}, where)
         for node_id, entry in nodes.items():
+            if not is_valid_id(node_id):
+                self.bad(prefix + node_id, None, "invalid node id: use letters, digits, '_' and '-'")
+                continue
             item = self.group(node_id, entry, prefix) if isinstance(entry, dict) and "group" in entry \
                 else self.node(node_id, entry, prefix)
             if item is not None:
                 graph.nodes[node_id] = item
-        edges = body.get("edges", [])
-        if not isinstance(edges, list):
-            self.bad(prefix.rstrip("/") or None, None, "'edges' must be a list")
-            edges = []
-        for i, e in enumerate(edges):
+        for i, e in enumerate(self.field(body, "edges", list, [], where)):
             src = self.ref(e.get("from") if isinstance(e, dict) else None, f"{prefix}edge {i} 'from'")
             dst = self.ref(e.get("to") if isinstance(e, dict) else None, f"{prefix}edge {i} 'to'")
             if src and dst:
@@ -126,18 +132,13 @@ class _Reader:
         if not isinstance(entry, dict) or not isinstance(entry.get("type"), str):
             self.bad(path, None, "a node needs a string 'type'")
             return None
-        settings = entry.get("settings", {})
-        if not isinstance(settings, dict):
-            self.bad(path, None, "'settings' must be an object keyed by setting name")
-            settings = {}
-        saved_version = entry.get("type_version", 1)
-        if not isinstance(saved_version, int):
-            self.bad(path, None, f"'type_version' must be an int, got {saved_version!r}")
-            saved_version = 1
+        settings = self.field(entry, "settings", dict, {}, path)
+        saved_version = self.field(entry, "type_version", int, 1, path)
         spec = self.catalog.get(entry["type"])
         extra = {k: v for k, v in entry.items() if k not in _NODE_KEYS}
-        node = Node(node_id, entry["type"], dict(settings), spec, entry.get("label", ""), entry.get("ui", {}),
-                    saved_version, entry.get("origin", ""), extra)
+        node = Node(node_id, entry["type"], dict(settings), spec, self.field(entry, "label", str, "", path),
+                    self.field(entry, "ui", dict, {}, path), saved_version,
+                    self.field(entry, "origin", str, "", path), extra)
         if spec is not None:
             if saved_version > spec.version:
                 self.bad(path, None, f"saved by version {saved_version} of node type {spec.id!r}; "
@@ -149,16 +150,16 @@ class _Reader:
 
     def group(self, node_id: str, entry: dict, prefix: str) -> Group | None:
         path = prefix + node_id
-        body = entry["group"]
-        if not isinstance(body, dict):
-            self.bad(path, None, "'group' must be an object")
+        body = self.field(entry, "group", dict, None, path)
+        if body is None:
             return None
-        group = Group(node_id, self.graph(body, path + "/"), label=entry.get("label", ""), ui=entry.get("ui", {}),
+        group = Group(node_id, self.graph(body, path + "/"), label=self.field(entry, "label", str, "", path),
+                      ui=self.field(entry, "ui", dict, {}, path),
                       extra={k: v for k, v in entry.items() if k not in _NODE_KEYS})
-        for name, targets in (body.get("inputs") or {}).items():
+        for name, targets in self.field(body, "inputs", dict, {}, path).items():
             refs = [self.ref(t, f"group {path} input {name!r}") for t in (targets if isinstance(targets, list) else [targets])]
             group.inputs[name] = [r for r in refs if r]
-        for name, source in (body.get("outputs") or {}).items():
+        for name, source in self.field(body, "outputs", dict, {}, path).items():
             ref = self.ref(source, f"group {path} output {name!r}")
             if ref:
                 group.outputs[name] = ref
@@ -188,8 +189,8 @@ def from_dict(doc: Any, catalog: Catalog | None = None, *, validate: bool = True
         raise GraphError(f"not a mocapflow graph: expected \"format\": \"{FORMAT}\", got {found!r}")
     doc = _migrate(doc)
     reader = _Reader(catalog if catalog is not None else default_catalog)
-    graph = reader.graph(doc, "", doc.get("name", ""))
-    graph.annotations = list(doc.get("annotations", []))
+    graph = reader.graph(doc, "", reader.field(doc, "name", str, "", None))
+    graph.annotations = list(reader.field(doc, "annotations", list, [], None))
     graph.extra = {k: v for k, v in doc.items() if k not in _TOP_KEYS}
     problems = reader.problems
     if validate:

@@ -31,6 +31,12 @@ __all__ = ["Problem", "Node", "Group", "Edge", "Graph", "FlatGraph"]
 _ID = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
 
 
+def is_valid_id(node_id: object) -> bool:
+    """Node ids are letters, digits, ``_`` and ``-``, not starting with a digit or ``-``
+    (``/`` separates group paths and ``.`` pins)."""
+    return isinstance(node_id, str) and bool(_ID.match(node_id))
+
+
 @dataclass(frozen=True)
 class Problem:
     """One thing wrong with a graph: the ``node`` (path), the ``pin`` or setting, the ``message``;
@@ -145,7 +151,7 @@ class Graph:
         return next(f"{base}{i}" for i in itertools.count(1) if f"{base}{i}" not in self.nodes)
 
     def _check_id(self, node_id: str) -> None:
-        if not _ID.match(node_id):
+        if not is_valid_id(node_id):
             raise GraphError(f"invalid node id {node_id!r}: use letters, digits, '_' and '-'")
         if node_id in self.nodes:
             raise GraphError(f"node id {node_id!r} is already used")
