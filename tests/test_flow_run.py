@@ -139,6 +139,20 @@ def test_cancellation_is_per_run_and_within_a_second():
     assert not cancel("no-such-run")
 
 
+@pytest.mark.parametrize("executor", ["inline", "processes"])
+def test_cancellation_reaches_inline_and_process_jobs(executor):
+    g = Graph()
+    g.add(fn.count, "src", {"n": 4})
+    g.add(fn.slow, "slow", {"seconds": 30.0})
+    g.connect("src", "slow.k")
+    handle = start(g, executor, cache=False, workers=2)
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    handle.cancel()
+    result = handle.wait(5)
+    assert result is not None and result.status == "cancelled" and time.monotonic() - t0 < 1.0
+
+
 def test_events_and_node_logs_reach_the_stream():
     g = Graph()
     g.add(fn.count, "src", {"n": 2})

@@ -13,8 +13,9 @@ A node function asks for the context by annotating a parameter with
         return x
 
 In threads and inline the events reach the run's stream at once; in worker
-processes and on Dask they are buffered and delivered with the job's result,
-and ``cancelled`` only sees cancellation requested before the job started.
+processes and on Dask they are buffered and delivered with the job's result.
+``cancelled`` works inline, in threads and in worker processes; on Dask a
+cancelled run stops submitting and lets running tasks end.
 """
 
 from __future__ import annotations

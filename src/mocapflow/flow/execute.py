@@ -138,8 +138,9 @@ class Scheduler:
             self._open_sources_and_sinks()
             self._init_once_jobs()
             while True:
-                if self.token.cancelled and not self.stopping:
+                if self.token.cancelled and cancelled_at is None:
                     self.stopping, cancelled_at = True, time.monotonic()
+                    self.executor.cancel()
                 self._admit()
                 if self._all_done():
                     break

@@ -9,7 +9,8 @@ an executor only runs a :class:`JobCall` somewhere and hands back an
 * :class:`ThreadExecutor` — a pool of threads sized to ``os.cpu_count()`` (the
   default: numpy and native code release the GIL); jobs see the live context;
 * :class:`ProcessExecutor` — a ``concurrent.futures`` process pool; node
-  functions must be importable, context events are buffered per job;
+  functions must be importable, context events are buffered per job, and
+  ``ctx.cancelled`` works through a shared ``multiprocessing.Event``;
 * :class:`DaskExecutor` — ``dask.distributed``: jobs are submitted to a cluster
   (an address, an existing ``Client``, or a ``LocalCluster`` it starts), so the
   same graph is mapped over the items of a dataset on many machines.
@@ -21,6 +22,7 @@ and log events arrive with its result.
 from __future__ import annotations
 
 import concurrent.futures
+import multiprocessing
 import os
 import queue
 import threading
@@ -88,8 +90,24 @@ def execute_call(call: JobCall, emit: Callable | None = None, token: CancelToken
     return Outcome(call.job_id, values, events=buffered)
 
 
+_worker_token: CancelToken | None = None
+"""In a process-pool worker: the run's cancellation flag, shared with the parent."""
+
+
+class _SharedToken(CancelToken):
+    """A :class:`CancelToken` over a ``multiprocessing.Event``, visible across processes."""
+
+    def __init__(self, event: Any) -> None:
+        self._event = event
+
+
+def _init_worker(event: Any) -> None:
+    global _worker_token
+    _worker_token = _SharedToken(event)
+
+
 def _remote(call: JobCall) -> Outcome:
-    return execute_call(call)
+    return execute_call(call, token=_worker_token)
 
 
 class Executor:
@@ -104,6 +122,9 @@ class Executor:
 
     def submit(self, call: JobCall) -> None:
         raise NotImplementedError
+
+    def cancel(self) -> None:
+        """The run was cancelled: tell running jobs where the token cannot reach them."""
 
     def shutdown(self, cancel: bool = False) -> None:
         """Stop the workers; with ``cancel`` do not wait for running jobs."""
@@ -185,7 +206,13 @@ class ProcessExecutor(_FutureExecutor):
 
     def start(self, deliver, emit, token) -> None:
         super().start(deliver, emit, token)
-        self._pool = concurrent.futures.ProcessPoolExecutor(self.workers)
+        context = multiprocessing.get_context()
+        self._cancelled = context.Event()
+        self._pool = concurrent.futures.ProcessPoolExecutor(self.workers, mp_context=context,
+                                                            initializer=_init_worker, initargs=(self._cancelled,))
+
+    def cancel(self) -> None:
+        self._cancelled.set()
 
     def submit(self, call: JobCall) -> None:
         self._track(call, self._pool.submit(_remote, call))
