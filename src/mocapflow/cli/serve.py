@@ -1,0 +1,98 @@
+"""``mocapflow serve``: the web workbench (editor and API) on a loopback port.
+
+::
+
+    mocapflow serve [--workspace DIR] [--host 127.0.0.1] [--port N] [--no-browser] [--token T]
+                    [--allow-remote]
+
+Prints ``mocapflow workbench: http://127.0.0.1:PORT/?token=TOKEN`` and opens
+it in the browser unless ``--no-browser``. ``--port 0`` (the default is
+8765) takes a free port. Without ``--workspace`` the default workspace is used
+(``$MOCAPFLOW_WORKSPACE`` or ``~/.local/share/mocapflow/workspace``, created
+with the example graphs). The server runs in the workspace folder, so relative
+paths in node settings (results files, figures) land there. A host that is not
+loopback is refused unless ``--allow-remote`` (see ``docs/security.md``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ipaddress
+import os
+import secrets
+import socket
+import sys
+import threading
+import webbrowser
+from pathlib import Path
+
+from mocapflow.errors import ParameterError
+from mocapflow.server.security import LOOPBACK
+
+DEFAULT_PORT = 8765
+
+
+def is_loopback(host: str) -> bool:
+    if host in LOOPBACK:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def bind(host: str, port: int) -> socket.socket:
+    """A listening socket on ``host:port`` (``port`` 0: a free one); :class:`ParameterError` if impossible."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise ParameterError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
+    sock.listen(128)
+    return sock
+
+
+def serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from mocapflow.server import create_app
+    from mocapflow.server.workspace import prepare
+
+    if not is_loopback(args.host):
+        if not args.allow_remote:
+            raise ParameterError(f"--host {args.host} is not a loopback address; anyone who can reach it and "
+                                 "learns the token can run graphs as you. Add --allow-remote to do it anyway")
+        print(f"mocapflow serve: warning: listening on {args.host}, reachable from other machines "
+              "(no TLS: the token travels in clear)", file=sys.stderr, flush=True)
+    if args.token is not None and len(args.token) < 8:
+        raise ParameterError("--token must have at least 8 characters")
+    token = args.token or secrets.token_urlsafe(24)
+    workspace = prepare(Path(args.workspace) if args.workspace else None)
+    sock = bind(args.host, args.port)
+    port = sock.getsockname()[1]
+    app = create_app(workspace, token, args.host, port)
+    os.chdir(workspace)
+    shown = f"[{args.host}]" if ":" in args.host else args.host
+    url = f"http://{shown}:{port}/?token={token}"
+    print(f"mocapflow workbench: {url}", flush=True)
+    print(f"workspace: {workspace}", flush=True)
+    if not args.no_browser:
+        threading.Thread(target=webbrowser.open, args=(url,), daemon=True).start()
+    config = uvicorn.Config(app, log_level="warning", timeout_graceful_shutdown=3)
+    uvicorn.Server(config).run(sockets=[sock])
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("serve", help="start the web workbench (graph editor and visualisers)",
+                       description=__doc__.split("\n\n")[0])
+    p.add_argument("--workspace", metavar="DIR", help="the folder of graphs and data (default: the default workspace)")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port (default {DEFAULT_PORT}; 0: a free port)")
+    p.add_argument("--no-browser", action="store_true", help="do not open the browser")
+    p.add_argument("--token", help="the access token (default: a random one)")
+    p.add_argument("--allow-remote", action="store_true", help="allow a --host that is not loopback")
+    p.set_defaults(func=serve)

@@ -1,0 +1,55 @@
+"""Catalog routes: node types, data types and the assignability table the editor uses while dragging."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, Request
+
+from mocapflow.data.registry import types as registry
+from mocapflow.flow import Catalog, is_assignable, type_from_name, type_name
+from mocapflow.server.errors import ApiError
+from mocapflow.server.security import read_json
+
+__all__ = ["router", "catalog_dict", "assignable_pairs"]
+
+router = APIRouter()
+
+
+def catalog_dict(catalog: Catalog) -> dict:
+    """``{"nodes", "types", "categories"}`` of ``GET /api/catalog``."""
+    nodes = catalog.describe()
+    return {"nodes": nodes,
+            "types": [{"name": t.name, "parent": t.parent, "description": t.description, "origin": t.origin}
+                      for t in registry],
+            "categories": sorted({n["category"] for n in nodes})}
+
+
+def assignable_pairs(catalog: Catalog) -> dict[str, list[str]]:
+    """For every pin type of the catalog, the pin types it may be connected to (by ``is_assignable``)."""
+    pins: dict[str, Any] = {}
+    for spec in catalog:
+        for pin in (*spec.inputs, *spec.outputs):
+            pins.setdefault(type_name(pin.type), pin.type)
+    return {src: sorted(dst for dst, d in pins.items() if is_assignable(s, d)) for src, s in sorted(pins.items())}
+
+
+@router.get("/api/catalog")
+def get_catalog(request: Request) -> dict:
+    return catalog_dict(request.app.state.catalog)
+
+
+@router.get("/api/types/assignable")
+def get_assignable(request: Request) -> dict:
+    state = request.app.state
+    if state.assignable is None:
+        state.assignable = assignable_pairs(state.catalog)
+    return {"pairs": state.assignable}
+
+
+@router.post("/api/types/assignable")
+async def post_assignable(request: Request) -> dict:
+    body = read_json(await request.body())
+    if not isinstance(body, dict) or not isinstance(body.get("src"), str) or not isinstance(body.get("dst"), str):
+        raise ApiError(400, 'expected {"src": TYPE NAME, "dst": TYPE NAME}')
+    return {"ok": is_assignable(type_from_name(body["src"]), type_from_name(body["dst"]))}

@@ -1,0 +1,103 @@
+"""Run routes: start, status, cancel, events over a WebSocket, results and previews."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+
+from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect
+
+from mocapflow.errors import GraphError
+from mocapflow.server.api_graphs import parse_graph
+from mocapflow.server.errors import ApiError
+from mocapflow.server.previews import MAX_POINTS, jsonable, preview, summary
+from mocapflow.server.runs import RunRecord
+from mocapflow.server.security import read_json
+
+__all__ = ["router"]
+
+router = APIRouter()
+
+
+def _record(request: Request, run_id: str) -> RunRecord:
+    return request.app.state.runs.get(run_id)
+
+
+@router.post("/api/runs")
+async def start_run(request: Request) -> dict:
+    body = read_json(await request.body())
+    if not isinstance(body, dict) or "graph" not in body:
+        raise ApiError(400, 'expected {"graph": GRAPH DOCUMENT, "executor": "threads"}')
+    graph, problems = parse_graph(body["graph"])
+    if problems:
+        raise GraphError(f"the graph has {len(problems)} problem(s); it cannot run", problems)
+    record = request.app.state.runs.start(graph, body.get("executor", "threads"))
+    return {"run_id": record.id}
+
+
+@router.get("/api/runs/{run_id}")
+def get_run(request: Request, run_id: str) -> dict:
+    return _record(request, run_id).to_dict()
+
+
+@router.post("/api/runs/{run_id}/cancel")
+def cancel_run(request: Request, run_id: str) -> dict:
+    record = _record(request, run_id)
+    if record.run is not None:
+        record.run.cancel()
+    return {"ok": True}
+
+
+@router.get("/api/runs/{run_id}/results")
+def get_results(request: Request, run_id: str) -> dict:
+    record = _record(request, run_id)
+    result = record.result()
+    streams = record.streams()
+    return {"run_id": run_id, "status": result.status,
+            "outputs": {name: summary(value, streams.get(name, False)) for name, value in result.outputs.items()},
+            "failures": [{"node": f.node, "item": f.item, "error": f.error} for f in result.failures]}
+
+
+@router.get("/api/runs/{run_id}/preview")
+def get_preview(request: Request, run_id: str, output: str, item: int = 0, max_points: int = 2000) -> dict:
+    record = _record(request, run_id)
+    result = record.result()
+    if output not in result.outputs:
+        raise ApiError(404, f"run {run_id} has no output {output!r} (outputs: {sorted(result.outputs)})")
+    if not 2 <= max_points <= MAX_POINTS:
+        raise ApiError(400, f"max_points must be between 2 and {MAX_POINTS}, got {max_points}")
+    value = result.outputs[output]
+    if record.streams().get(output, False):
+        if not 0 <= item < len(value):
+            raise ApiError(404, f"output {output!r} has {len(value)} item(s); no item {item}")
+        value = value[item]
+    return preview(value, max_points)
+
+
+@router.websocket("/api/runs/{run_id}/events")
+async def run_events(websocket: WebSocket, run_id: str) -> None:
+    """Every event of the run from its start, then the live ones; closes after ``run-finished``."""
+    await websocket.accept()
+    try:
+        record = websocket.app.state.runs.get(run_id)
+    except ApiError as exc:
+        await websocket.close(code=4404, reason=exc.message[:120])
+        return
+    flag = asyncio.Event()
+    record.listen(flag)
+    sent = 0
+    try:
+        while True:
+            flag.clear()
+            events, done = record.since(sent)
+            for event in events:
+                await websocket.send_text(json.dumps(jsonable(event)))
+            sent += len(events)
+            if done:
+                break
+            await flag.wait()
+        await websocket.close()
+    except WebSocketDisconnect:
+        pass
+    finally:
+        record.unlisten(flag)

@@ -1,0 +1,124 @@
+"""Previews: result values reduced to what a visualiser draws, as JSON-able dicts.
+
+:func:`preview` dispatches on the value's type (``docs/web-api.md``, "Runs"):
+a ``Motion`` gives Euler angles in degrees per joint (in the joint's own order)
+and forward-kinematics positions; a channel gives time series; ``Markers``
+give positions; a ``Table`` gives columns and rows; a ``Recording`` previews
+its motion, else its markers; anything else is text. Long signals are
+downsampled to at most ``max_points`` samples (evenly spaced, first and last kept).
+NaN and infinities become ``null``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from mocapflow.data.channel import Channel, QuaternionChannel
+from mocapflow.data.markers import Markers
+from mocapflow.data.motion import Motion
+from mocapflow.data.recording import Recording
+from mocapflow.data.table import Table
+from mocapflow.errors import ParameterError
+from mocapflow.flow import Failure, type_name
+
+__all__ = ["preview", "summary", "jsonable", "MAX_POINTS"]
+
+MAX_POINTS = 200_000
+"""The largest ``max_points`` a client may ask for."""
+
+TEXT_LIMIT = 10_000
+
+
+def jsonable(value: Any) -> Any:
+    """Arrays and numpy scalars as lists and numbers; NaN/inf as ``None``; dict keys as text."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind == "f":
+            return np.where(np.isfinite(value), value, None).tolist()
+        return value.tolist()
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    return repr(value)
+
+
+def frames(n: int, max_points: int) -> np.ndarray:
+    """At most ``max_points`` evenly spaced indices of ``range(n)``, first and last included."""
+    if n <= max_points:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, max(2, max_points)).round().astype(np.intp))
+
+
+def _motion(m: Motion, max_points: int) -> dict:
+    idx = frames(m.n_frames, max_points)
+    sk = m.skeleton
+    return {"kind": "motion", "name": m.name, "rate": m.rate, "start": m.start, "frames": m.n_frames,
+            "t": jsonable(m.times[idx]), "joints": list(sk.names), "parents": sk.parents.tolist(),
+            "orders": list(sk.orders),
+            "euler_deg": {name: jsonable(m.euler(i, degrees=True)[idx]) for i, name in enumerate(sk.names)},
+            "positions": jsonable(m.world_positions()[idx]), "unit": sk.unit}
+
+
+def _channel(c: Channel, max_points: int) -> dict:
+    idx = frames(len(c), max_points)
+    name = c.name or "value"
+    unit = c.unit
+    if isinstance(c, QuaternionChannel):
+        values, unit = c.euler("ZXY", degrees=True), "deg"
+        series = {f"{name}.{axis}": values[idx, k] for k, axis in enumerate("zxy")}
+    else:
+        flat = c.values.reshape(len(c), -1)
+        axes = "xyz" if flat.shape[1] == 3 else [str(k) for k in range(flat.shape[1])]
+        series = {name: flat[idx, 0]} if c.values.ndim == 1 else \
+            {f"{name}.{axes[k]}": flat[idx, k] for k in range(flat.shape[1])}
+    return {"kind": "channels", "t": jsonable(c.times[idx]), "series": jsonable(series), "unit": unit,
+            "samples": len(c)}
+
+
+def _markers(mk: Markers, max_points: int) -> dict:
+    idx = frames(mk.n_frames, max_points)
+    return {"kind": "markers", "rate": mk.rate, "start": mk.start, "frames": mk.n_frames,
+            "t": jsonable(mk.times[idx]), "labels": list(mk.labels), "positions": jsonable(mk.positions[idx]),
+            "unit": mk.unit}
+
+
+def _table(t: Table) -> dict:
+    return {"kind": "table", "columns": list(t.columns),
+            "rows": [[jsonable(row.get(c)) for c in t.columns] for row in t.rows]}
+
+
+def preview(value: Any, max_points: int = 2000) -> dict:
+    """The visualiser data of one result value."""
+    if isinstance(value, Recording):
+        value = value.motion if value.motion is not None else value.markers if value.markers is not None \
+            else value
+    if isinstance(value, Motion):
+        return _motion(value, max_points)
+    if isinstance(value, Channel):
+        return _channel(value, max_points)
+    if isinstance(value, Markers):
+        return _markers(value, max_points)
+    if isinstance(value, Table):
+        return _table(value)
+    text = str(value) if isinstance(value, Failure) else repr(value)
+    return {"kind": "text", "text": text[:TEXT_LIMIT]}
+
+
+def summary(value: Any, stream: bool) -> dict:
+    """``{"type", "summary", "items"}`` of an output: its type name, a one-line repr and the item count."""
+    first = (value[0] if value else None) if stream else value
+    try:
+        name = type_name(type(first)) if first is not None else "None"
+    except ParameterError:
+        name = type(first).__qualname__
+    text = (repr(first).splitlines() or [""])[0][:200] if first is not None else "no items" if stream else "None"
+    return {"type": name, "summary": text, "items": len(value) if stream else None}

@@ -1,0 +1,138 @@
+"""The run registry: runs started from the editor, their buffered events, and the results of recent runs.
+
+Runs execute in the flow engine's background thread (:func:`mocapflow.flow.start`),
+never on the event loop. Each run's events are kept as JSON-able dicts from its
+start, so a WebSocket that joins late still gets all of them, then the live
+ones. At most ``max_active`` runs execute at once (a further start is 429); the
+records (with their :class:`~mocapflow.flow.RunResult`) of the last ``keep``
+finished runs stay in memory for results and previews.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+from collections import OrderedDict
+from typing import Any
+
+from mocapflow.flow import Graph, Run, RunEvent, RunResult, start
+from mocapflow.server.errors import ApiError
+
+__all__ = ["RunRecord", "RunRegistry", "event_dict", "EXECUTORS"]
+
+EXECUTORS = ("threads", "inline", "processes")
+"""Executors the editor may ask for (Dask needs a cluster address; use the CLI for it)."""
+
+
+def event_dict(event: RunEvent) -> dict:
+    """A run event as the JSON object the WebSocket sends."""
+    return {"kind": event.kind, "run_id": event.run_id, "node": event.node, "item": event.item,
+            "time": event.time, "data": event.data}
+
+
+class RunRecord:
+    """One run: its events so far (dicts) and the listeners waiting for more."""
+
+    def __init__(self) -> None:
+        self.run: Run | None = None
+        self.events: list[dict] = []
+        self.finished = False
+        self.final_status = "running"
+        self._lock = threading.Lock()
+        self._listeners: set[tuple[asyncio.AbstractEventLoop, asyncio.Event]] = set()
+
+    @property
+    def id(self) -> str:
+        assert self.run is not None
+        return self.run.id
+
+    @property
+    def status(self) -> str:
+        """``running``, then the run's final status (``finished``, ``failed``, ``cancelled``)."""
+        return self.final_status
+
+    def on_event(self, event: RunEvent) -> None:
+        """Subscriber of the run's event stream (called in the engine's threads)."""
+        with self._lock:
+            self.events.append(event_dict(event))
+            if event.kind == "run-finished":
+                self.finished, self.final_status = True, (event.data or {}).get("status", "failed")
+            listeners = list(self._listeners)
+        for loop, flag in listeners:
+            loop.call_soon_threadsafe(flag.set)
+
+    def since(self, index: int) -> tuple[list[dict], bool]:
+        """The events from ``index`` on, and whether the run has ended."""
+        with self._lock:
+            return self.events[index:], self.finished
+
+    def to_dict(self) -> dict[str, Any]:
+        events, _ = self.since(0)
+        return {"run_id": self.id, "status": self.status, "events": events}
+
+    def result(self) -> RunResult:
+        """The run's result; 409 while it is still running."""
+        result = self.run.wait(1.0) if self.finished and self.run is not None else None
+        if result is None:
+            raise ApiError(409, f"run {self.id} is still running")
+        return result
+
+    def streams(self) -> dict[str, bool]:
+        """For each output ``"node.pin"``, whether it holds one value per item (a list) or one value."""
+        assert self.run is not None
+        return {f"{step.path}.{step.spec.outputs[pos].name}": step.stream_out
+                for step in self.run.plan.steps for pos in step.results}
+
+    def listen(self, flag: asyncio.Event) -> None:
+        with self._lock:
+            self._listeners.add((asyncio.get_running_loop(), flag))
+
+    def unlisten(self, flag: asyncio.Event) -> None:
+        with self._lock:
+            self._listeners = {(loop, f) for loop, f in self._listeners if f is not flag}
+
+
+class RunRegistry:
+    """Starts runs and finds them by id; bounded in concurrency and in memory."""
+
+    def __init__(self, max_active: int = 4, keep: int = 8) -> None:
+        self.max_active = max_active
+        self.keep = keep
+        self._runs: OrderedDict[str, RunRecord] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def start(self, graph: Graph, executor: str = "threads") -> RunRecord:
+        """Start ``graph`` (already validated); 429 when ``max_active`` runs are executing."""
+        if executor not in EXECUTORS:
+            raise ApiError(400, f"executor must be one of {list(EXECUTORS)}, got {executor!r}")
+        with self._lock:
+            active = sum(not r.finished for r in self._runs.values())
+            if active >= self.max_active:
+                raise ApiError(429, f"{active} runs are executing (at most {self.max_active}); "
+                                    "wait for one to finish or cancel one")
+            record = RunRecord()
+            record.run = start(graph, executor, on_event=record.on_event)
+            self._runs[record.id] = record
+            self._forget_old()
+        return record
+
+    def _forget_old(self) -> None:
+        done = [rid for rid, r in self._runs.items() if r.finished]
+        for rid in done[:max(0, len(done) - self.keep)]:
+            del self._runs[rid]
+
+    def get(self, run_id: str) -> RunRecord:
+        """The record of ``run_id``; 404 if unknown or forgotten."""
+        with self._lock:
+            record = self._runs.get(run_id)
+        if record is None:
+            raise ApiError(404, f"no run {run_id!r} (unknown, or older than the last {self.keep} runs)")
+        return record
+
+    def cancel_all(self) -> None:
+        with self._lock:
+            records = list(self._runs.values())
+        for r in records:
+            if r.run is not None and not r.finished:
+                r.run.cancel()
+

@@ -1,0 +1,143 @@
+"""Request checks: token, Host and Origin (DNS rebinding), body size, and workspace path confinement.
+
+:class:`Guard` is a pure ASGI middleware, so it covers HTTP and WebSocket
+requests alike, before any route runs. :func:`confine` turns a
+workspace-relative path from a request into a real path inside the workspace
+or refuses it.
+"""
+
+from __future__ import annotations
+
+import json
+import secrets
+from pathlib import Path, PurePosixPath
+from typing import Any, Awaitable, Callable
+from urllib.parse import parse_qs
+
+from mocapflow.server.errors import ApiError, error_response
+
+__all__ = ["Guard", "confine", "read_json", "allowed_hosts", "MAX_BODY", "LOOPBACK"]
+
+MAX_BODY = 10 * 1024 * 1024
+"""The largest request body accepted (bytes); beyond it, 413."""
+
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+
+Scope = dict[str, Any]
+ASGIApp = Callable[[Scope, Callable, Callable], Awaitable[None]]
+
+
+def allowed_hosts(host: str, port: int) -> set[str]:
+    """The ``Host`` header values of the served address: the bind host and, for loopback, its other names."""
+    names = {host} | (set(LOOPBACK) if host in LOOPBACK else set())
+    return {f"[{n}]:{port}" if ":" in n else f"{n}:{port}" for n in names}
+
+
+class _TooLarge(Exception):
+    pass
+
+
+class Guard:
+    """Refuse requests that fail a check, before the application sees them.
+
+    * ``Host`` not one of ``hosts`` → 403; an ``Origin`` header that is not
+      ``http://`` + one of them → 403 (both also for WebSockets);
+    * a path under ``/api`` without ``token`` (``Authorization: Bearer`` or
+      ``?token=``) → 401;
+    * a body above ``max_body`` bytes → 413 (by ``Content-Length`` or while reading).
+    """
+
+    def __init__(self, app: ASGIApp, token: str, hosts: set[str], max_body: int = MAX_BODY) -> None:
+        self.app = app
+        self.token = token.encode()
+        self.hosts = hosts
+        self.origins = {f"http://{h}" for h in hosts}
+        self.max_body = max_body
+
+    def refusal(self, scope: Scope) -> tuple[int, str] | None:
+        """``(status, message)`` if the request must be refused, else ``None``."""
+        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope.get("headers", [])}
+        if headers.get("host") not in self.hosts:
+            return 403, f"Host {headers.get('host')!r} is not the served address"
+        if "origin" in headers and headers["origin"] not in self.origins:
+            return 403, f"Origin {headers['origin']!r} is not the served origin"
+        if scope["path"] == "/api" or scope["path"].startswith("/api/"):
+            auth = headers.get("authorization", "")
+            given = auth[7:].strip() if auth.lower().startswith("bearer ") else \
+                (parse_qs(scope.get("query_string", b"").decode("latin-1")).get("token") or [""])[0]
+            if not secrets.compare_digest(given.encode(), self.token):
+                return 401, "missing or wrong token" if given else "missing token"
+        if scope["type"] == "http":
+            length = headers.get("content-length", "0")
+            if not length.isdigit():
+                return 400, "bad Content-Length"
+            if int(length) > self.max_body:
+                return 413, f"request body above {self.max_body} bytes"
+        return None
+
+    async def __call__(self, scope: Scope, receive: Callable, send: Callable) -> None:
+        if scope["type"] not in ("http", "websocket"):
+            await self.app(scope, receive, send)
+            return
+        refused = self.refusal(scope)
+        if refused is not None:
+            if scope["type"] == "websocket":
+                await send({"type": "websocket.close", "code": 1008, "reason": refused[1]})
+            else:
+                await error_response(*refused)(scope, receive, send)
+            return
+        if scope["type"] == "websocket":
+            await self.app(scope, receive, send)
+            return
+        await self._bounded(scope, receive, send)
+
+    async def _bounded(self, scope: Scope, receive: Callable, send: Callable) -> None:
+        """Run the app, counting body bytes as it reads them (for chunked bodies)."""
+        seen = 0
+        started = False
+
+        async def counting_receive() -> dict:
+            nonlocal seen
+            message = await receive()
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.max_body:
+                    raise _TooLarge()
+            return message
+
+        async def tracking_send(message: dict) -> None:
+            nonlocal started
+            started = started or message["type"] == "http.response.start"
+            await send(message)
+
+        try:
+            await self.app(scope, counting_receive, tracking_send)
+        except _TooLarge:
+            if not started:
+                await error_response(413, f"request body above {self.max_body} bytes")(scope, receive, send)
+
+
+def confine(root: Path, rel: str) -> Path:
+    """The real path of workspace-relative ``rel`` under ``root``.
+
+    Refuses (403) absolute paths, ``..`` parts, backslashes, NUL, and paths
+    whose resolution (symlinks followed) leaves ``root``. The result may not exist.
+    """
+    if not isinstance(rel, str) or "\x00" in rel or "\\" in rel:
+        raise ApiError(403, f"bad path {rel!r}")
+    pure = PurePosixPath(rel)
+    if pure.is_absolute() or ".." in pure.parts or (pure.parts and ":" in pure.parts[0]):
+        raise ApiError(403, f"path {rel!r} must be relative to the workspace, without '..'")
+    base = root.resolve()
+    target = (base / pure).resolve()
+    if not target.is_relative_to(base):
+        raise ApiError(403, f"path {rel!r} leaves the workspace")
+    return target
+
+
+def read_json(body: bytes) -> Any:
+    """The JSON document of a request body; 400 if it is not UTF-8 JSON."""
+    try:
+        return json.loads(body.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ApiError(400, f"malformed JSON body: {exc}") from None
