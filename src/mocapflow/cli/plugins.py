@@ -1,0 +1,37 @@
+"""``mocapflow plugins``: the installed plug-ins, their versions, what each registered, and failures."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def run(args: argparse.Namespace) -> int:
+    from mocapflow.flow import default_catalog
+    from mocapflow.plugins import plugins
+
+    default_catalog.load_builtin()
+    found = plugins()
+    if args.json:
+        print(json.dumps([p.to_dict() for p in found], indent=2))
+        return 0 if all(p.ok for p in found) else 1
+    if not found:
+        print("No plug-ins installed (entry point group 'mocapflow.plugins').")
+        return 0
+    for p in found:
+        state = "ok" if p.ok else "FAILED"
+        print(f"{p.name}  {p.distribution or '?'} {p.version or ''}  [{state}]  ({p.value})")
+        for kind, ids in sorted(p.registered.items()):
+            print(f"    {kind}s: {', '.join(ids)}")
+        if not p.ok:
+            print(f"    error: {p.error}")
+            if args.verbose:
+                print("    " + p.traceback.rstrip().replace("\n", "\n    "))
+    return 0 if all(p.ok for p in found) else 1
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("plugins", help="list installed plug-ins and what they registered", description=__doc__)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("-v", "--verbose", action="store_true", help="show the traceback of failed plug-ins")
+    p.set_defaults(func=run)
