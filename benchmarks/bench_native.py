@@ -15,7 +15,10 @@ All figures are measured in the same run, through the public API
    3x the input size. tracemalloc cannot see the kernel's Rust allocations, so each
    figure is taken in a fresh subprocess from ``/proc/self/status``: the peak resident
    size ``VmHWM`` (reset through ``/proc/self/clear_refs`` just before the call) minus
-   ``VmRSS`` just before the call.
+   ``VmRSS`` just before the call, after ``malloc_trim(0)`` has returned freed heap
+   memory to the system (else a reused free block would not show). Small inputs can
+   still be undercounted (memory already resident is reused); the large ones are the
+   meaningful figures.
 
 Run: ``.venv/bin/python benchmarks/bench_native.py``
 """
@@ -140,7 +143,7 @@ def scaling():
 
 
 _PROBE = r"""
-import json, sys
+import ctypes, json, sys
 import numpy as np
 sys.path.insert(0, sys.argv[1])
 from bench_native import batch
@@ -154,6 +157,7 @@ def status(key):
     raise KeyError(key)
 
 def peak_extra(fn):
+    ctypes.CDLL("libc.so.6").malloc_trim(0)  # give freed heap back, so reuse cannot hide growth
     with open("/proc/self/clear_refs", "w") as fh:
         fh.write("5")                     # reset VmHWM to the current RSS
     before = status("VmRSS")

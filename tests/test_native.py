@@ -323,6 +323,18 @@ def test_bad_input_raises(backend):
         L.inverse(good, backend=backend)
 
 
+def test_bad_value_written_into_a_kernel_decomposition():
+    """The inverse's one-pass check of the kernel's packed array still names the level."""
+    dec = L.forward(rough_signal(64, seed=17, batch=(2,)))
+    dec.details[4][1, 3, 2] = np.nan                           # a view into the packed array
+    with pytest.raises(ParameterError, match=r"details\[4\]"):
+        L.inverse(dec)
+    dec = L.forward(rough_signal(64, seed=17, batch=(2,)))
+    dec.coarse[0, 0] *= 2
+    with pytest.raises(ParameterError, match="coarse"):
+        L.inverse(dec)
+
+
 def test_bad_backend_and_threads(monkeypatch):
     q = rough_signal(8)
     with pytest.raises(ParameterError):

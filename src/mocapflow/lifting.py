@@ -382,6 +382,11 @@ def _forward_native(arr: NDArray, levels: int, update: str) -> Decomposition:
 
 def _inverse_native(dec: Decomposition) -> NDArray[np.float64]:
     """:func:`inverse` through the kernel, with the same checks as the reference path."""
+    packed = _checked_packed(dec)
+    if packed is not None:  # still the kernel's own layout: one check, no copy
+        owner, n, batch = packed
+        out = _native.inverse(owner, len(dec.details), dec.update == "symmetric", _threads())
+        return out.reshape(batch + (n, 4))
     x = check_unit(dec.coarse, "coarse")
     parts, shape = [x], x.shape
     for level in sorted(dec.details):
@@ -421,3 +426,27 @@ def _packed_buffer(parts: list[NDArray], n: int, batch: tuple[int, ...]) -> NDAr
             return None
         offset += part.shape[-2]
     return owner if offset == n else None
+
+
+def _checked_packed(dec: Decomposition) -> tuple[NDArray, int, tuple[int, ...]] | None:
+    """``(packed array, N, batch shape)`` when ``dec`` still holds views of the kernel's
+    packed array, with consistent shapes and unit quaternions throughout (checked in one
+    pass over the packed array); ``None`` otherwise, and the per-level checks of
+    :func:`_inverse_native` take over (and name the offending level)."""
+    parts = [dec.coarse] + [dec.details[level] for level in sorted(dec.details)]
+    if not all(isinstance(p, np.ndarray) and p.ndim >= 2 and p.shape[-1] == 4 for p in parts):
+        return None
+    batch, n = parts[0].shape[:-2], parts[0].shape[-2]
+    for d in parts[1:]:
+        k = d.shape[-2]
+        if d.shape[:-2] != batch or k == 0 or k not in (n, n - 1):
+            return None
+        n += k
+    owner = _packed_buffer(parts, n, batch) if n == dec.length else None
+    if owner is None:
+        return None
+    try:
+        check_unit(owner)
+    except ParameterError:
+        return None
+    return owner, n, batch
