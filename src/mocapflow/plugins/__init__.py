@@ -59,12 +59,11 @@ class Visualiser:
 
 @dataclass(frozen=True)
 class Service:
-    """A long-lived component: ``factory(**context)`` returns an object with ``start()`` and
-    ``stop()``, started with the server (``scope="server"``) or around each run (``"run"``)."""
+    """A long-lived component: ``factory(workspace=Path)`` returns an object with ``start()`` and
+    ``stop()``, which the server calls when it starts and stops."""
 
     name: str
     factory: Callable[..., Any]
-    scope: str = "server"
     description: str = ""
     origin: str = ""
 
@@ -157,12 +156,11 @@ class PluginRegistry:
         self._add(_VISUALISERS, "visualiser", name,
                   Visualiser(name, tuple(types), path.resolve(), title or name, self.origin))
 
-    def add_service(self, name: str, factory: Callable[..., Any], scope: str = "server",
-                    description: str = "") -> None:
-        """Register a service started with the server or with each run."""
-        if scope not in ("server", "run"):
-            raise ParameterError(f"service scope must be 'server' or 'run', got {scope!r}")
-        self._add(_SERVICES, "service", name, Service(name, factory, scope, description, self.origin))
+    def add_service(self, name: str, factory: Callable[..., Any], description: str = "") -> None:
+        """Register a service that the server starts and stops with itself."""
+        if not callable(factory):
+            raise ParameterError(f"service {name!r}: factory must be callable, got {factory!r}")
+        self._add(_SERVICES, "service", name, Service(name, factory, description, self.origin))
 
     def _add(self, table: dict, kind: str, name: str, entry: Any) -> None:
         old = table.get(name)
