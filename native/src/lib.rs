@@ -24,7 +24,16 @@
 //! pair of neighbours costs one `log` and each control point one `exp`. `exp`
 //! of the tangent `v` (|v| ≤ π/4 by construction) is `[cos|v|, sinc|v| v]`, both
 //! even functions evaluated as polynomials in `|v|²` (no square root, no libm);
-//! `log` of a small relative rotation is `atan(t)/t` as a polynomial in `t²`.
+//! `log` of a small relative rotation is `atan(t)/t` as a polynomial in `t²`
+//! (`atan2` beyond `t = ¼`). Each step runs over blocks of 128 odds: the block's
+//! evens, pair logs, control points and predictions are computed in short loops
+//! over structure-of-arrays buffers, which the compiler vectorises; the whole
+//! kernel is also built for AVX2 and that build is used when the CPU has it.
+//!
+//! Threads: `threads = 0` uses rayon's global pool (all cores), `1` the calling
+//! thread only, `n` a pool of `n` workers; one signal is one task. The GIL is
+//! released while the kernel runs. Inputs are *not* checked for unit norm here:
+//! `mocapflow.lifting` checks them before calling the kernel.
 
 use numpy::{PyArray3, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
