@@ -159,7 +159,7 @@ def run(args: argparse.Namespace) -> int:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run a saved data-flow graph",
-                       description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description="Run a saved data-flow graph file; print or save its results.")
     p.add_argument("graph", metavar="GRAPH.json", help="the graph file (only read)")
     p.add_argument("--set", action="append", default=[], metavar="NODE.SETTING=VALUE",
                    help="change a setting for this run (repeatable; group/node.setting inside groups)")
