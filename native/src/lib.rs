@@ -154,7 +154,6 @@ fn horner<const K: usize>(c: &[f64; K], x: f64) -> f64 {
 
 /// `cos x` and `sin x / x` as polynomials in `x²` (Taylor), for `x² ≤ EXP_SERIES_MAX`.
 #[cfg_attr(not(test), allow(dead_code))] // the bound the series are tested to
-#[cfg_attr(not(test), allow(dead_code))]
 const EXP_SERIES_MAX: f64 = 0.62; // (π/4)² = 0.617: the tangents of control points stay below
 const COS: [f64; 10] = [
     1.0,
