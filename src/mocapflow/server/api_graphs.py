@@ -43,7 +43,8 @@ def parse_graph(doc: Any) -> tuple[Graph, list]:
 
 
 def _relative(root: Path, path: Path) -> str:
-    return path.relative_to(root).as_posix()
+    """The workspace-relative POSIX path of ``path`` (``""`` for the root)."""
+    return "" if path == root else path.relative_to(root).as_posix()
 
 
 def _graph_name(path: Path) -> str | None:

@@ -85,6 +85,7 @@ async def run_events(websocket: WebSocket, run_id: str) -> None:
         return
     flag = asyncio.Event()
     record.listen(flag)
+    incoming = asyncio.ensure_future(websocket.receive())  # notices a client that goes away
     sent = 0
     try:
         while True:
@@ -94,10 +95,17 @@ async def run_events(websocket: WebSocket, run_id: str) -> None:
                 await websocket.send_text(json.dumps(jsonable(event)))
             sent += len(events)
             if done:
-                break
-            await flag.wait()
-        await websocket.close()
-    except WebSocketDisconnect:
-        pass
+                await websocket.close()
+                return
+            waiting = asyncio.ensure_future(flag.wait())
+            await asyncio.wait({waiting, incoming}, return_when=asyncio.FIRST_COMPLETED)
+            waiting.cancel()
+            if incoming.done():
+                if incoming.result()["type"] == "websocket.disconnect":
+                    return
+                incoming = asyncio.ensure_future(websocket.receive())  # messages from the client are ignored
+    except (WebSocketDisconnect, RuntimeError):
+        return  # the client went away while we were sending
     finally:
+        incoming.cancel()
         record.unlisten(flag)

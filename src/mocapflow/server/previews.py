@@ -58,6 +58,14 @@ def frames(n: int, max_points: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, max(2, max_points)).round().astype(np.intp))
 
 
+def _frames_of(m: Motion, idx: np.ndarray) -> Motion:
+    """The frames ``idx`` of ``m`` (for forward kinematics on the preview frames only)."""
+    if len(idx) == m.n_frames:
+        return m
+    return Motion(m.skeleton, m.rotations[:, idx], m.rate, m.start,
+                  translations={k: v[idx] for k, v in m.translations.items()}, name=m.name)
+
+
 def _motion(m: Motion, max_points: int) -> dict:
     idx = frames(m.n_frames, max_points)
     sk = m.skeleton
@@ -65,7 +73,7 @@ def _motion(m: Motion, max_points: int) -> dict:
             "t": jsonable(m.times[idx]), "joints": list(sk.names), "parents": sk.parents.tolist(),
             "orders": list(sk.orders),
             "euler_deg": {name: jsonable(m.euler(i, degrees=True)[idx]) for i, name in enumerate(sk.names)},
-            "positions": jsonable(m.world_positions()[idx]), "unit": sk.unit}
+            "positions": jsonable(_frames_of(m, idx).world_positions()), "unit": sk.unit}
 
 
 def _channel(c: Channel, max_points: int) -> dict:

@@ -111,7 +111,7 @@ class RunRegistry:
                 raise ApiError(429, f"{active} runs are executing (at most {self.max_active}); "
                                     "wait for one to finish or cancel one")
             record = RunRecord()
-            record.run = start(graph, executor, on_event=record.on_event)
+            record.run = start(graph, executor, on_event=record.on_event, keep_events=False)
             self._runs[record.id] = record
             self._forget_old()
         return record

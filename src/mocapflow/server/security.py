@@ -33,10 +33,6 @@ def allowed_hosts(host: str, port: int) -> set[str]:
     return {f"[{n}]:{port}" if ":" in n else f"{n}:{port}" for n in names}
 
 
-class _TooLarge(Exception):
-    pass
-
-
 class Guard:
     """Refuse requests that fail a check, before the application sees them.
 
@@ -92,29 +88,28 @@ class Guard:
         await self._bounded(scope, receive, send)
 
     async def _bounded(self, scope: Scope, receive: Callable, send: Callable) -> None:
-        """Run the app, counting body bytes as it reads them (for chunked bodies)."""
-        seen = 0
-        started = False
-
-        async def counting_receive() -> dict:
-            nonlocal seen
+        """Read the whole body (at most ``max_body`` bytes, also when chunked), then run the app on it."""
+        chunks, size, more = [], 0, True
+        while more:
             message = await receive()
-            if message["type"] == "http.request":
-                seen += len(message.get("body", b""))
-                if seen > self.max_body:
-                    raise _TooLarge()
-            return message
-
-        async def tracking_send(message: dict) -> None:
-            nonlocal started
-            started = started or message["type"] == "http.response.start"
-            await send(message)
-
-        try:
-            await self.app(scope, counting_receive, tracking_send)
-        except _TooLarge:
-            if not started:
+            if message["type"] != "http.request":
+                return  # the client went away
+            chunks.append(message.get("body", b""))
+            size += len(chunks[-1])
+            if size > self.max_body:
                 await error_response(413, f"request body above {self.max_body} bytes")(scope, receive, send)
+                return
+            more = message.get("more_body", False)
+        replayed = False
+
+        async def replay() -> dict:
+            nonlocal replayed
+            if replayed:
+                return await receive()
+            replayed = True
+            return {"type": "http.request", "body": b"".join(chunks), "more_body": False}
+
+        await self.app(scope, replay, send)
 
 
 def confine(root: Path, rel: str) -> Path:
