@@ -1,0 +1,120 @@
+import { createContext, memo, useContext } from "react";
+import { Handle, Position, type NodeProps, type Node } from "@xyflow/react";
+import type { NodeEntry, Pin, Assignable } from "./doc";
+import { isAssignable } from "./doc";
+import { shortType, typeColor } from "./colors";
+import { useNodeRunState } from "./runStore";
+
+export interface Connecting { dir: "out" | "in"; type: string; node: string; pin: string }
+
+export interface EditorCtx {
+  connecting: Connecting | null;
+  assignable: Assignable;
+  prefix: string; // "" at the root, "group1/" inside group1
+  connected: Set<string>; // "node.pin" of connected inputs at this level
+  onPinClick: (node: string, pin: string, dir: "in" | "out", ev: React.MouseEvent) => void;
+  onShowError: (path: string) => void;
+  onOpenGroup: (id: string) => void;
+}
+export const EditorContext = createContext<EditorCtx>(null as unknown as EditorCtx);
+
+export interface NodeData extends Record<string, unknown> {
+  entry: NodeEntry;
+  title: string;
+  typeId: string;
+  kind: string;
+  inputs: Pin[];
+  outputs: Pin[];
+  summary: string;
+  problems: string[];
+  boundary?: "inputs" | "outputs";
+}
+export type FlowNode = Node<NodeData, "mf">;
+
+function compat(ctx: EditorCtx, nodeId: string, pin: Pin, dir: "in" | "out"): "" | " compatible" | " incompatible" {
+  const c = ctx.connecting;
+  if (!c) return "";
+  if (c.dir === dir) return c.node === nodeId && c.pin === pin.name ? "" : " incompatible";
+  if (c.node === nodeId) return " incompatible";
+  const ok = dir === "in"
+    ? isAssignable(ctx.assignable, c.type, pin.type) && !ctx.connected.has(`${nodeId}.${pin.name}`)
+    : isAssignable(ctx.assignable, pin.type, c.type) && !ctx.connected.has(`${c.node}.${c.pin}`);
+  return ok ? " compatible" : " incompatible";
+}
+
+const STATE_LABEL: Record<string, string> = {
+  queued: "queued", running: "running", cached: "cached", done: "done", failed: "failed", skipped: "skipped", cancelled: "cancelled",
+};
+
+function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
+  const ctx = useContext(EditorContext);
+  const run = useNodeRunState(ctx.prefix + id);
+  const isGroup = !!data.entry.group;
+  const boundary = data.boundary;
+  const rows = Math.max(data.inputs.length, data.outputs.length);
+  return (
+    <div
+      className={`mf-node kind-${data.kind}${isGroup ? " is-group" : ""}${boundary ? " boundary" : ""}${selected ? " selected" : ""}${run ? " st-" + run.state : ""}${data.problems.length ? " has-problems" : ""}`}
+      data-testid={`node-${id}`}
+      data-type={data.typeId}
+      onDoubleClick={isGroup ? (e) => { e.stopPropagation(); ctx.onOpenGroup(id); } : undefined}
+    >
+      <div className="mf-node-title">
+        <span className="mf-node-name" data-testid={`node-title-${id}`}>{data.title}</span>
+        {run && (
+          <span
+            className={`mf-badge st-${run.state}`}
+            data-testid={`state-${id}`}
+            data-state={run.state}
+            title={run.error ? "click for the error" : run.state}
+            onClick={run.state === "failed" ? (e) => { e.stopPropagation(); ctx.onShowError(ctx.prefix + id); } : undefined}
+          >
+            {STATE_LABEL[run.state]}
+            {run.state === "running" && run.progress !== null ? ` ${Math.round(run.progress * 100)}%` : ""}
+          </span>
+        )}
+      </div>
+      {run?.state === "running" && run.progress !== null && (
+        <div className="mf-progress"><div style={{ width: `${Math.round(run.progress * 100)}%` }} /></div>
+      )}
+      <div className="mf-pins" style={{ height: rows * 20 + 4 }}>
+        {data.inputs.map((p, i) => (
+          <div key={"i" + p.name} className="mf-pin in" style={{ top: i * 20 + 2 }} title={shortType(p.type)}>
+            <Handle
+              type="target"
+              position={Position.Left}
+              id={p.name}
+              isConnectable={!boundary}
+              className={"mf-handle" + compat(ctx, id, p, "in")}
+              style={{ background: typeColor(p.type), top: 10 }}
+              data-testid={`handle-${id}-in-${p.name}`}
+              data-pintype={p.type}
+              onClick={(e) => ctx.onPinClick(id, p.name, "in", e)}
+            />
+            <span className={p.optional ? "opt" : ""}>{p.name}</span>
+          </div>
+        ))}
+        {data.outputs.map((p, i) => (
+          <div key={"o" + p.name} className="mf-pin out" style={{ top: i * 20 + 2 }} title={shortType(p.type)}>
+            <span>{p.name}</span>
+            <Handle
+              type="source"
+              position={Position.Right}
+              id={p.name}
+              isConnectable={!boundary}
+              className={"mf-handle" + compat(ctx, id, p, "out")}
+              style={{ background: typeColor(p.type), top: 10 }}
+              data-testid={`handle-${id}-out-${p.name}`}
+              data-pintype={p.type}
+              onClick={(e) => ctx.onPinClick(id, p.name, "out", e)}
+            />
+          </div>
+        ))}
+      </div>
+      {data.summary && <div className="mf-node-summary" data-testid={`summary-${id}`}>{data.summary}</div>}
+      {data.problems.length > 0 && <div className="mf-node-problems" title={data.problems.join("\n")}>⚠ {data.problems[0]}</div>}
+    </div>
+  );
+}
+
+export const NodeView = memo(NodeViewImpl);

@@ -1,0 +1,104 @@
+// The HTTP/WebSocket client of the workbench API (docs/web-api.md).
+
+export interface PinSpec { name: string; type: string; optional: boolean; doc: string }
+export interface SettingSpec {
+  name: string;
+  kind: "float" | "int" | "bool" | "str" | "enum" | "path";
+  default: unknown;
+  min: number | null;
+  max: number | null;
+  choices: string[] | null;
+  doc: string;
+}
+export interface NodeSpec {
+  id: string; version: number; title: string; category: string; doc: string;
+  kind: "function" | "source" | "sink";
+  inputs: PinSpec[]; outputs: PinSpec[]; settings: SettingSpec[]; origin: string;
+}
+export interface Catalog {
+  nodes: NodeSpec[];
+  types: { name: string; parent: string | null; description: string }[];
+  categories: string[];
+}
+export interface Problem { node: string | null; pin: string | null; message: string }
+export interface RunEvent {
+  kind: string; run_id: string; node: string | null; item: number | null; time: number;
+  data: Record<string, any> | null;
+}
+export interface GraphEntry { path: string; name: string; modified: number }
+export interface FileEntry { name: string; path: string; dir: boolean; size: number }
+
+const TOKEN_KEY = "mocapflow.token";
+
+/** Read ``?token=`` once, keep it in sessionStorage and take it out of the address bar. */
+export function initToken(): string {
+  const url = new URL(window.location.href);
+  const fromUrl = url.searchParams.get("token");
+  if (fromUrl) {
+    sessionStorage.setItem(TOKEN_KEY, fromUrl);
+    url.searchParams.delete("token");
+    window.history.replaceState(null, "", url.pathname + url.search + url.hash);
+  }
+  return sessionStorage.getItem(TOKEN_KEY) ?? "";
+}
+
+export function token(): string {
+  return sessionStorage.getItem(TOKEN_KEY) ?? "";
+}
+
+export class ApiError extends Error {
+  status: number;
+  problems: Problem[];
+  constructor(status: number, message: string, problems: Problem[] = []) {
+    super(message);
+    this.status = status;
+    this.problems = problems;
+  }
+}
+
+async function request<T>(method: string, path: string, body?: unknown): Promise<T> {
+  const headers: Record<string, string> = { Authorization: `Bearer ${token()}` };
+  if (body !== undefined) headers["Content-Type"] = "application/json";
+  const res = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
+  const text = await res.text();
+  let data: any = null;
+  try { data = text ? JSON.parse(text) : null; } catch { data = null; }
+  if (!res.ok) {
+    const msg = (data && data.error) || `${method} ${path}: HTTP ${res.status}`;
+    throw new ApiError(res.status, msg, (data && data.problems) || []);
+  }
+  return data as T;
+}
+
+const enc = (p: string) => p.split("/").map(encodeURIComponent).join("/");
+
+export const api = {
+  catalog: () => request<Catalog>("GET", "/api/catalog"),
+  assignable: () => request<{ pairs: Record<string, string[]> }>("GET", "/api/types/assignable"),
+  graphs: () => request<{ graphs: GraphEntry[] }>("GET", "/api/graphs"),
+  graph: (path: string) => request<any>("GET", `/api/graphs/${enc(path)}`),
+  saveGraph: (path: string, doc: unknown) =>
+    request<{ path: string; problems: Problem[] }>("PUT", `/api/graphs/${enc(path)}`, doc),
+  validate: (doc: unknown) => request<{ problems: Problem[] }>("POST", "/api/graphs/validate", doc),
+  startRun: (doc: unknown) => request<{ run_id: string }>("POST", "/api/runs", { graph: doc, executor: "threads" }),
+  run: (id: string) => request<{ run_id: string; status: string; events: RunEvent[] }>("GET", `/api/runs/${id}`),
+  cancel: (id: string) => request<{ ok: boolean }>("POST", `/api/runs/${id}/cancel`),
+  results: (id: string) =>
+    request<{ outputs: Record<string, { type: string; summary: string; items: number }> }>("GET", `/api/runs/${id}/results`),
+  preview: (id: string, output: string, item = 0, maxPoints = 2000) =>
+    request<any>("GET", `/api/runs/${id}/preview?output=${encodeURIComponent(output)}&item=${item}&max_points=${maxPoints}`),
+  files: (dir: string) => request<{ path: string; entries: FileEntry[] }>("GET", `/api/files?path=${encodeURIComponent(dir)}`),
+};
+
+/** Subscribe to the events of a run; returns a function that closes the socket. */
+export function runEvents(runId: string, onEvent: (e: RunEvent) => void, onClose: () => void): () => void {
+  const proto = window.location.protocol === "https:" ? "wss" : "ws";
+  const ws = new WebSocket(`${proto}://${window.location.host}/api/runs/${runId}/events?token=${encodeURIComponent(token())}`);
+  let closed = false;
+  ws.onmessage = (m) => {
+    try { onEvent(JSON.parse(m.data)); } catch { /* ignore a malformed frame */ }
+  };
+  ws.onclose = () => { if (!closed) { closed = true; onClose(); } };
+  ws.onerror = () => { /* onclose follows */ };
+  return () => { closed = true; ws.close(); };
+}
