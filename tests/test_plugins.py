@@ -125,3 +125,21 @@ def test_broken_and_conflicting_plugins_are_reported_and_the_rest_works(tmp_path
                           env={**__import__("os").environ, "PYTHONPATH": env_path})
     assert proc.returncode == 1
     assert "broken_register" in proc.stdout and "FAILED" in proc.stdout and "[ok]" in proc.stdout
+
+
+def test_saved_graph_records_plugins_and_names_them_when_missing(tmp_path):
+    from mocapflow.flow import dumps, loads
+    from mocapflow.flow.catalog import Catalog
+
+    g = Graph("uses gait")
+    g.add("mocapflow.synthetic.knee", "knee")
+    g.add("gait.parameters", "params")
+    doc = json.loads(dumps(g))
+    assert doc["plugins"] == {"mocapflow-gait": "0.1.0"}
+    # opened where the plug-in is absent: the node is a placeholder that says what to install
+    bare = Catalog()
+    bare.register(default_catalog["mocapflow.synthetic.knee"])
+    missing = loads(dumps(g), catalog=bare, validate=False)
+    problems = [p for p in missing.validate() if p.node == "params"]
+    assert problems and "mocapflow-gait 0.1.0" in problems[0].message
+    assert json.loads(dumps(missing))["plugins"] == {"mocapflow-gait": "0.1.0"}   # kept on save

@@ -65,11 +65,32 @@ def _graph_body(graph: Graph) -> dict:
     return {"nodes": nodes, "edges": [{"from": _ref(e.src, e.src_pin), "to": _ref(e.dst, e.dst_pin)} for e in edges]}
 
 
+def _origins(graph: Graph) -> set[str]:
+    """Origins of every node, groups included."""
+    out: set[str] = set()
+    for n in graph.nodes.values():
+        out |= _origins(n.graph) if isinstance(n, Group) else {n.origin}
+    return out
+
+
+def _plugins(graph: Graph) -> dict:
+    """``{distribution: version}`` of the plug-ins whose nodes the graph uses: the loaded
+    version, else the one recorded when the file was read (its plug-in is missing now)."""
+    from mocapflow.plugins import distribution_versions
+
+    loaded, recorded = distribution_versions(), graph.extra.get("plugins") or {}
+    return {o: loaded.get(o, recorded.get(o, "")) for o in sorted(_origins(graph))
+            if o in loaded or o in recorded}
+
+
 def to_dict(graph: Graph) -> dict:
-    """The JSON document of ``graph``."""
-    return {**graph.extra, "format": FORMAT, "version": VERSION, "name": graph.name,
-            "generator": {"app": "mocapflow", "version": __version__},
-            **_graph_body(graph), "annotations": list(graph.annotations)}
+    """The JSON document of ``graph``; ``plugins`` records the plug-ins its nodes come from."""
+    doc = {**graph.extra, "format": FORMAT, "version": VERSION, "name": graph.name,
+           "generator": {"app": "mocapflow", "version": __version__},
+           **_graph_body(graph), "annotations": list(graph.annotations)}
+    doc.pop("plugins", None)
+    plugins = _plugins(graph)
+    return doc | ({"plugins": plugins} if plugins else {})
 
 
 def dumps(graph: Graph) -> str:

@@ -319,7 +319,7 @@ class Graph:
 
     def validate(self) -> list[Problem]:
         """Every problem of the graph, per node and pin; empty when it can run."""
-        problems = _level_problems(self, "")
+        problems = _level_problems(self, "", self.extra.get("plugins"))
         flat = self.flatten()
         problems += _flat_problems(flat)
         return problems
@@ -392,8 +392,9 @@ def _flatten_into(graph: Graph, prefix: str, nodes: dict, edges: list) -> None:
             edges.extend(Edge(*s, *d) for d in _resolve(graph, prefix, e.dst, e.dst_pin, "in"))
 
 
-def _level_problems(graph: Graph, prefix: str) -> list[Problem]:
-    """Problems visible at one level: node types, settings, pin names and types of edges, group pins."""
+def _level_problems(graph: Graph, prefix: str, plugins: dict | None = None) -> list[Problem]:
+    """Problems visible at one level: node types, settings, pin names and types of edges, group pins.
+    ``plugins`` (distribution → version, as the file recorded them) names what a missing node needs."""
     problems: list[Problem] = []
     for node_id, node in graph.nodes.items():
         path = prefix + node_id
@@ -404,10 +405,11 @@ def _level_problems(graph: Graph, prefix: str) -> list[Problem]:
             for name, (n, p) in node.outputs.items():
                 if node.graph.pin_type(n, p, "out") is None:
                     problems.append(Problem(path, name, f"exposed output points to missing inner pin {n}.{p}"))
-            problems += _level_problems(node.graph, path + "/")
+            problems += _level_problems(node.graph, path + "/", plugins)
             continue
         if node.spec is None:
-            origin = f" (from {node.origin})" if node.origin else ""
+            version = (plugins or {}).get(node.origin, "")
+            origin = f" (from {node.origin} {version})".replace(" )", ")") if node.origin else ""
             problems.append(Problem(path, None, f"unknown node type {node.type!r}{origin}: "
                                                 "is its plug-in installed and imported?", "missing-type"))
             continue
