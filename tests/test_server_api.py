@@ -355,6 +355,17 @@ def test_file_browser_stays_in_the_workspace(client, outside):
     assert all("secret" not in g["path"] for g in client.get("/api/graphs", headers=AUTH).json()["graphs"])
 
 
+def test_odd_files_are_refused_or_skipped(client, workspace):
+    (workspace / "graphs" / "broken.json").symlink_to(workspace / "nowhere.json")
+    (workspace / "graphs" / "loop.json").symlink_to(workspace / "graphs" / "loop.json")
+    names = {e["name"] for e in client.get("/api/files", params={"path": "graphs"}, headers=AUTH).json()["entries"]}
+    assert "broken.json" not in names and "loop.json" not in names
+    assert client.get("/api/graphs", headers=AUTH).status_code == 200
+    assert client.get("/api/graphs/graphs/loop.json", headers=AUTH).status_code in (403, 404)
+    refused(client.put("/api/graphs/data/README.md/x.json", json=knee_graph(), headers=AUTH), 409)
+    refused(client.put("/api/graphs/graphs", json=knee_graph(), headers=AUTH), 400)
+
+
 def test_body_limits_and_malformed_json(client, workspace):
     big = b'{"x": "' + b"a" * (11 * 1024 * 1024) + b'"}'
     refused(client.put("/api/graphs/graphs/big.json", content=big, headers=AUTH), 413)
@@ -373,13 +384,22 @@ def test_body_limits_and_malformed_json(client, workspace):
 def test_unknown_routes_and_methods_are_json_4xx(client):
     refused(client.get("/api/nothing", headers=AUTH), 404)
     refused(client.delete("/api/catalog", headers=AUTH), 405)
+
+
+def test_editor_files_or_the_not_built_page(client, tmp_path, monkeypatch):
+    from mocapflow.server import static
+
+    monkeypatch.setattr(static, "STATIC", tmp_path / "static")
+    page = client.get("/")
+    assert page.status_code == 200 and "not built" in page.text and "npm run build" in page.text
+    refused(client.get("/assets/index.js"), 404)
+    (tmp_path / "static" / "assets").mkdir(parents=True)
+    (tmp_path / "static" / "index.html").write_text("<!doctype html><title>editor</title>")
+    (tmp_path / "static" / "assets" / "index.js").write_text("console.log(1)")
+    (tmp_path / "secret.txt").write_text("secret")
+    page = client.get("/", params={"token": TOKEN})
+    assert page.status_code == 200 and "editor" in page.text and page.headers["content-type"].startswith("text/html")
+    script = client.get("/assets/index.js")
+    assert script.status_code == 200 and "javascript" in script.headers["content-type"]
+    assert client.get("/%2e%2e/secret.txt").status_code in (403, 404)
     refused(client.get("/assets/missing.js"), 404)
-
-
-def test_not_built_page_says_how_to_build(client):
-    from mocapflow.server.static import STATIC
-
-    if (STATIC / "index.html").is_file():
-        pytest.skip("the editor is built")
-    page = client.get("/").text
-    assert "not built" in page and "npm run build" in page

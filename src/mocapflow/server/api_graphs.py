@@ -70,9 +70,11 @@ def list_graphs(root: Path) -> list[dict]:
             if seen > MAX_LISTED:
                 return found
             path = Path(folder) / name
-            if not path.resolve().is_relative_to(root):
+            try:
+                inside = path.resolve().is_relative_to(root)
+            except (OSError, RuntimeError):  # a symlink loop
                 continue
-            title = _graph_name(path)
+            title = _graph_name(path) if inside else None
             if title is not None:
                 found.append({"path": _relative(root, path), "name": title, "modified": path.stat().st_mtime})
     return found
@@ -111,8 +113,11 @@ async def put_graph(request: Request, path: str) -> dict:
     graph, problems = parse_graph(read_json(await request.body()))
     if target.is_dir():
         raise ApiError(400, f"{path!r} is a folder")
-    with atomic_write(target) as fh:
-        fh.write(dumps(graph))
+    try:
+        with atomic_write(target) as fh:
+            fh.write(dumps(graph))
+    except OSError as exc:
+        raise ApiError(409, f"cannot write {path!r}: {exc.strerror or exc}") from None
     return {"path": _relative(request.app.state.workspace, target), "problems": problem_dicts(problems)}
 
 
@@ -124,9 +129,13 @@ def get_files(request: Request, path: str = "") -> dict:
         raise ApiError(404, f"no folder {path!r} in the workspace")
     entries = []
     for child in sorted(folder.iterdir(), key=lambda p: p.name):
-        if child.name.startswith(".") or not child.resolve().is_relative_to(root):
+        try:
+            if child.name.startswith(".") or not child.resolve().is_relative_to(root):
+                continue
+            is_dir = child.is_dir()
+            size = None if is_dir else child.stat().st_size
+        except (OSError, RuntimeError):  # a broken link or a loop
             continue
-        is_dir = child.is_dir()
         entries.append({"name": child.name, "path": _relative(root, folder / child.name), "dir": is_dir,
-                        "size": None if is_dir else child.stat().st_size})
+                        "size": size})
     return {"path": _relative(root, folder), "entries": entries}

@@ -10,7 +10,7 @@ from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect
 from mocapflow.errors import GraphError
 from mocapflow.server.api_graphs import parse_graph
 from mocapflow.server.errors import ApiError
-from mocapflow.server.previews import MAX_POINTS, jsonable, preview, summary
+from mocapflow.server.previews import MAX_POINTS, preview, summary
 from mocapflow.server.runs import RunRecord
 from mocapflow.server.security import read_json
 
@@ -92,7 +92,7 @@ async def run_events(websocket: WebSocket, run_id: str) -> None:
             flag.clear()
             events, done = record.since(sent)
             for event in events:
-                await websocket.send_text(json.dumps(jsonable(event)))
+                await websocket.send_text(json.dumps(event))
             sent += len(events)
             if done:
                 await websocket.close()

@@ -17,6 +17,7 @@ from typing import Any
 
 from mocapflow.flow import Graph, Run, RunEvent, RunResult, start
 from mocapflow.server.errors import ApiError
+from mocapflow.server.previews import jsonable
 
 __all__ = ["RunRecord", "RunRegistry", "event_dict", "EXECUTORS"]
 
@@ -27,7 +28,7 @@ EXECUTORS = ("threads", "inline", "processes")
 def event_dict(event: RunEvent) -> dict:
     """A run event as the JSON object the WebSocket sends."""
     return {"kind": event.kind, "run_id": event.run_id, "node": event.node, "item": event.item,
-            "time": event.time, "data": event.data}
+            "time": event.time, "data": jsonable(event.data)}
 
 
 class RunRecord:

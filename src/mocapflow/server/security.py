@@ -124,7 +124,10 @@ def confine(root: Path, rel: str) -> Path:
     if pure.is_absolute() or ".." in pure.parts or (pure.parts and ":" in pure.parts[0]):
         raise ApiError(403, f"path {rel!r} must be relative to the workspace, without '..'")
     base = root.resolve()
-    target = (base / pure).resolve()
+    try:
+        target = (base / pure).resolve()
+    except (OSError, RuntimeError):  # a symlink loop
+        raise ApiError(403, f"path {rel!r} cannot be resolved") from None
     if not target.is_relative_to(base):
         raise ApiError(403, f"path {rel!r} leaves the workspace")
     return target
