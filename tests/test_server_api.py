@@ -227,6 +227,13 @@ def test_run_events_results_and_previews(client):
     table = client.get(f"/api/runs/{run_id}/preview", params={"output": "dist.out"}, headers=AUTH).json()
     assert table["kind"] == "table" and table["rows"] and len(table["rows"][0]) == len(table["columns"])
 
+    consumed = client.get(f"/api/runs/{run_id}/preview", params={"output": "knee.out", "max_points": 100},
+                          headers=AUTH).json()  # an output another node consumes: recomputed from the cache
+    assert consumed["kind"] == "motion" and consumed["euler_deg"] == motion["euler_deg"]
+    noisy = client.get(f"/api/runs/{run_id}/preview", params={"output": "noisy.out", "max_points": 100},
+                       headers=AUTH).json()
+    assert noisy["kind"] == "motion" and noisy["euler_deg"] != motion["euler_deg"]
+    refused(client.get(f"/api/runs/{run_id}/preview", params={"output": "knee.nope"}, headers=AUTH), 404)
     refused(client.get(f"/api/runs/{run_id}/preview", params={"output": "nope.out"}, headers=AUTH), 404)
     refused(client.get(f"/api/runs/{run_id}/preview", params={"output": "sel.out", "max_points": 1},
                        headers=AUTH), 400)

@@ -60,14 +60,10 @@ def get_results(request: Request, run_id: str) -> dict:
 
 @router.get("/api/runs/{run_id}/preview")
 def get_preview(request: Request, run_id: str, output: str, item: int = 0, max_points: int = 2000) -> dict:
-    record = _record(request, run_id)
-    result = record.result()
-    if output not in result.outputs:
-        raise ApiError(404, f"run {run_id} has no output {output!r} (outputs: {sorted(result.outputs)})")
     if not 2 <= max_points <= MAX_POINTS:
         raise ApiError(400, f"max_points must be between 2 and {MAX_POINTS}, got {max_points}")
-    value = result.outputs[output]
-    if record.streams().get(output, False):
+    value, stream = _record(request, run_id).value(output)
+    if stream:
         if not 0 <= item < len(value):
             raise ApiError(404, f"output {output!r} has {len(value)} item(s); no item {item}")
         value = value[item]

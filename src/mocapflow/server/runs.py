@@ -5,7 +5,9 @@ never on the event loop. Each run's events are kept as JSON-able dicts from its
 start, so a WebSocket that joins late still gets all of them, then the live
 ones. At most ``max_active`` runs execute at once (a further start is 429); the
 records (with their :class:`~mocapflow.flow.RunResult`) of the last ``keep``
-finished runs stay in memory for results and previews.
+finished runs stay in memory for results and previews. An output that another
+node consumes is not among a run's results; :meth:`RunRecord.value` gets it by
+re-running the graph culled to its node, which the engine's cache makes cheap.
 """
 
 from __future__ import annotations
@@ -21,6 +23,9 @@ from mocapflow.server.previews import jsonable
 
 __all__ = ["RunRecord", "RunRegistry", "event_dict", "EXECUTORS"]
 
+PREVIEW_TIMEOUT = 60.0
+"""Seconds a preview of a consumed output may take to recompute."""
+
 EXECUTORS = ("threads", "inline", "processes")
 """Executors the editor may ask for (Dask needs a cluster address; use the CLI for it)."""
 
@@ -34,12 +39,15 @@ def event_dict(event: RunEvent) -> dict:
 class RunRecord:
     """One run: its events so far (dicts) and the listeners waiting for more."""
 
-    def __init__(self) -> None:
+    def __init__(self, graph: Graph) -> None:
+        self.graph = graph
         self.run: Run | None = None
         self.events: list[dict] = []
         self.finished = False
         self.final_status = "running"
         self._lock = threading.Lock()
+        self._extra: dict[str, tuple[Any, bool]] = {}
+        self._extra_lock = threading.Lock()
         self._listeners: set[tuple[asyncio.AbstractEventLoop, asyncio.Event]] = set()
 
     @property
@@ -79,10 +87,32 @@ class RunRecord:
         return result
 
     def streams(self) -> dict[str, bool]:
-        """For each output ``"node.pin"``, whether it holds one value per item (a list) or one value."""
+        """For each result ``"node.pin"``, whether it holds one value per item (a list) or one value."""
         assert self.run is not None
-        return {f"{step.path}.{step.spec.outputs[pos].name}": step.stream_out
-                for step in self.run.plan.steps for pos in step.results}
+        return _streams(self.run)
+
+    def value(self, output: str) -> tuple[Any, bool]:
+        """The value of output ``"node.pin"`` (a list for per-item outputs) and whether it is per item.
+
+        Results come from the run; another output of the run's graph from a run
+        culled to its node (results from the cache), done once; 404 for no such output.
+        """
+        result = self.result()
+        if output in result.outputs:
+            return result.outputs[output], self.streams()[output]
+        assert self.run is not None
+        path, _, pin = output.rpartition(".")
+        if not any(s.path == path and s.spec.output(pin) is not None for s in self.run.plan.steps):
+            raise ApiError(404, f"run {self.id} has no output {output!r}")
+        with self._extra_lock:
+            if output not in self._extra:
+                sub = start(self.graph, "threads", targets=[path], keep_events=False)
+                outcome = sub.wait(PREVIEW_TIMEOUT)
+                if outcome is None:
+                    sub.cancel()
+                    raise ApiError(409, f"computing {output!r} took more than {PREVIEW_TIMEOUT:g} s")
+                self._extra[output] = outcome.outputs[output], _streams(sub)[output]
+            return self._extra[output]
 
     def listen(self, flag: asyncio.Event) -> None:
         with self._lock:
@@ -91,6 +121,11 @@ class RunRecord:
     def unlisten(self, flag: asyncio.Event) -> None:
         with self._lock:
             self._listeners = {(loop, f) for loop, f in self._listeners if f is not flag}
+
+
+def _streams(run: Run) -> dict[str, bool]:
+    return {f"{step.path}.{step.spec.outputs[pos].name}": step.stream_out
+            for step in run.plan.steps for pos in step.results}
 
 
 class RunRegistry:
@@ -111,7 +146,7 @@ class RunRegistry:
             if active >= self.max_active:
                 raise ApiError(429, f"{active} runs are executing (at most {self.max_active}); "
                                     "wait for one to finish or cancel one")
-            record = RunRecord()
+            record = RunRecord(graph)
             record.run = start(graph, executor, on_event=record.on_event, keep_events=False)
             self._runs[record.id] = record
             self._forget_old()
