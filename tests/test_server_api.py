@@ -76,6 +76,13 @@ def knee_graph(frames: int = 200) -> dict:
     return json.loads(dumps(g))
 
 
+def grouped_graph() -> dict:
+    """The knee graph with the noise node inside a group exposing its output as ``noisy``."""
+    g = from_dict(knee_graph())
+    g.group(["noisy"], id="grp")
+    return json.loads(dumps(g))
+
+
 def wait_graph(seconds: float = 10.0) -> dict:
     g = Graph("wait")
     g.add("tests.server.wait", "w", {"seconds": seconds})
@@ -240,6 +247,17 @@ def test_run_events_results_and_previews(client):
     refused(client.get(f"/api/runs/{run_id}/preview", params={"output": "sel.out", "max_points": "x"},
                        headers=AUTH), 400)
     refused(client.get("/api/runs/ffffffffffff/results", headers=AUTH), 404)
+
+
+def test_previews_through_groups(client):
+    doc = grouped_graph()
+    (exposed,) = doc["nodes"]["grp"]["group"]["outputs"]
+    run_id = start(client, doc)
+    assert events_of(client, run_id)[-1]["data"] == {"status": "finished"}
+    via_group = client.get(f"/api/runs/{run_id}/preview", params={"output": f"grp.{exposed}"}, headers=AUTH)
+    inner = client.get(f"/api/runs/{run_id}/preview", params={"output": "grp/noisy.out"}, headers=AUTH)
+    assert via_group.status_code == 200 and via_group.json() == inner.json() and inner.json()["kind"] == "motion"
+    refused(client.get(f"/api/runs/{run_id}/preview", params={"output": "grp.nope"}, headers=AUTH), 404)
 
 
 def test_example_graph_runs_with_a_table_result(client, workspace):

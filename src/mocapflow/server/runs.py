@@ -17,7 +17,8 @@ import threading
 from collections import OrderedDict
 from typing import Any
 
-from mocapflow.flow import Graph, Run, RunEvent, RunResult, start
+from mocapflow.errors import GraphError
+from mocapflow.flow import Graph, Group, Run, RunEvent, RunResult, start
 from mocapflow.server.errors import ApiError
 from mocapflow.server.previews import jsonable
 
@@ -98,6 +99,7 @@ class RunRecord:
         culled to its node (results from the cache), done once; 404 for no such output.
         """
         result = self.result()
+        output = self._inner(output)
         if output in result.outputs:
             return result.outputs[output], self.streams()[output]
         assert self.run is not None
@@ -113,6 +115,19 @@ class RunRecord:
                     raise ApiError(409, f"computing {output!r} took more than {PREVIEW_TIMEOUT:g} s")
                 self._extra[output] = outcome.outputs[output], _streams(sub)[output]
             return self._extra[output]
+
+    def _inner(self, output: str) -> str:
+        """``"node.pin"`` with an exposed output of a group replaced by the inner pin behind it."""
+        path, _, pin = output.rpartition(".")
+        try:
+            group = self.graph.node_at(path) if path else None
+        except GraphError:
+            return output
+        while isinstance(group, Group) and pin in group.outputs:
+            inner, pin = group.outputs[pin]
+            path = f"{path}/{inner}"
+            group = group.graph.nodes.get(inner)
+        return f"{path}.{pin}"
 
     def listen(self, flag: asyncio.Event) -> None:
         with self._lock:
