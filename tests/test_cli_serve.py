@@ -34,8 +34,11 @@ def server(tmp_path):
             raise
 
 
-def get(url: str, token: str | None = None) -> tuple[int, dict]:
-    request = urllib.request.Request(url, headers={"Authorization": f"Bearer {token}"} if token else {})
+def get(url: str, token: str | None = None, body: dict | None = None) -> tuple[int, dict]:
+    """GET (or POST ``body``) over real HTTP; the status and the JSON answer."""
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    data = None if body is None else json.dumps(body).encode()
+    request = urllib.request.Request(url, data=data, headers=headers)
     deadline = time.monotonic() + 5
     while True:
         try:
@@ -58,6 +61,28 @@ def test_serve_prints_its_url_and_requires_the_token(server):
     status, body = get(f"{base}/api/graphs", token)
     assert "graphs/table2_compression.json" in {g["path"] for g in body["graphs"]}
     assert (workspace / "data" / "README.md").is_file()
+
+
+def test_run_events_over_a_real_websocket(server):
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    base, token, _ = server
+    graph = {"format": "mocapflow-graph", "version": 1,
+             "nodes": {"knee": {"type": "mocapflow.synthetic.knee", "settings": {"frames": 64}}}, "edges": []}
+    status, body = get(f"{base}/api/runs", token, {"graph": graph})
+    assert status == 200
+    ws_url = f"ws{base[4:]}/api/runs/{body['run_id']}/events?token={token}"
+    with connect(ws_url, open_timeout=5) as ws:
+        events = [json.loads(ws.recv(timeout=10))]
+        while events[-1]["kind"] != "run-finished":
+            events.append(json.loads(ws.recv(timeout=10)))
+    assert events[0]["kind"] == "run-started" and events[-1]["data"] == {"status": "finished"}
+    for url, headers in [(ws_url, {"Origin": "http://evil.example"}), (ws_url.replace(token, "wrong"), {})]:
+        with pytest.raises(InvalidStatus) as info:
+            with connect(url, additional_headers=headers, open_timeout=5):
+                pass
+        assert info.value.response.status_code == 403
 
 
 def test_serve_refuses_a_remote_host_without_allow_remote(tmp_path):
