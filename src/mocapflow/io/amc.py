@@ -55,13 +55,16 @@ class ASFSkeleton:
         return self.units.get("angle", "deg").lower().startswith("deg")
 
 
-def _nums(tokens, path, line, what, count=None):
+def _nums(tokens, path, line, what, count=None, allow_nan=False):
     if count is not None and len(tokens) < count:
         raise FormatError(f"{what}: expected {count} numbers, found {len(tokens)}", path, line=line)
     try:
-        return [float(x) for x in tokens]
+        vals = [float(x) for x in tokens]
     except ValueError:
         raise FormatError(f"{what}: expected numbers, found {' '.join(tokens)[:40]!r}", path, line=line) from None
+    if not all(np.isfinite(v) or (allow_nan and np.isnan(v)) for v in vals):
+        raise FormatError(f"{what}: expected finite numbers, found {' '.join(tokens)[:40]!r}", path, line=line)
+    return vals
 
 
 _AXIS_ORDERS = {a + b + c for a in "XYZ" for b in "XYZ" for c in "XYZ" if len({a, b, c}) == 3}
@@ -99,6 +102,8 @@ def parse_asf(lines: list[str], path: str) -> ASFSkeleton:
         key = t[0].lower()
         if section == "units":
             if len(t) >= 2:
+                if key == "length":
+                    _nums(t[1:2], path, k, "units length", 1)
                 asf.units[key] = t[1]
         elif section == "root":
             if key == "order":
@@ -266,7 +271,7 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
             raise FormatError(f"unknown bone {name!r} (not in {asf_path.name})", path, line=k)
         if name in current:
             raise FormatError(f"bone {name!r} twice in frame {frames[-1]}", path, line=k)
-        nums = _nums(t[1:], path, k, f"bone {name!r}")
+        nums = _nums(t[1:], path, k, f"bone {name!r}", allow_nan=True)
         if len(nums) != len(dofs[name]):
             raise FormatError(f"bone {name!r} has {len(dofs[name])} dofs, found {len(nums)} values",
                               path, line=k)

@@ -141,13 +141,19 @@ def _events(params) -> Events:
     return Events(out)
 
 
+_SCALARS = [("POINT", "USED"), ("POINT", "SCALE"), ("POINT", "RATE"), ("POINT", "FRAMES"), ("POINT", "DATA_START"),
+            ("ANALOG", "USED"), ("ANALOG", "GEN_SCALE"), ("ANALOG", "RATE"), ("FORCE_PLATFORM", "USED")]
+
+
 def _scan_parameters(path: str, raw: dict) -> dict:
-    """Walk the parameter section without decoding values; return ``{(group, name): type}``.
+    """Walk the parameter section without decoding values; return ``{(group, name): (type, count)}``.
 
     Refuses what sends ezc3d into a long scan or a crash: a next-entry offset that
     points backwards (c3d.org sample18: ~20 s in ezc3d), names that are not ASCII,
-    unknown value types, and analog data without ANALOG:SCALE/OFFSET (ezc3d 1.7
-    segfaults on those).
+    unknown value types, negative description lengths, character parameters
+    without dimensions, text or empty values of the parameters ezc3d reads as a
+    number, and analog data without ANALOG:SCALE/OFFSET (ezc3d 1.7 segfaults on
+    those).
     """
     endian = ">" if raw["processor"] == "MIPS" else "<"
     base = raw["parameter_offset"]
@@ -179,6 +185,9 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         off = struct.unpack(endian + "h", sec[off_pos:off_pos + 2])[0]
         if gid < 0:
             groups[-gid] = name.upper()
+            if off_pos + 3 <= len(sec) and struct.unpack("b", sec[off_pos + 2:off_pos + 3])[0] < 0:
+                raise FormatError(f"corrupt parameter section: group {name!r} has a negative description "
+                                  f"length", path, offset=base + off_pos + 2)
         else:
             if off_pos + 4 > len(sec):
                 break
@@ -189,13 +198,20 @@ def _scan_parameters(path: str, raw: dict) -> dict:
             if ndim > 7:
                 raise FormatError(f"parameter {name!r} has {ndim} dimensions (at most 7)", path,
                                   offset=base + off_pos + 3)
+            if ptype == -1 and ndim == 0:  # ezc3d 1.7 reads dims[0] of a character parameter: segfault
+                raise FormatError(f"corrupt parameter section: character parameter {name!r} has no dimensions",
+                                  path, offset=base + off_pos + 3)
             dims = list(sec[off_pos + 4:off_pos + 4 + ndim])
-            size = abs(ptype) * int(np.prod(dims)) if ndim else abs(ptype)
+            count = int(np.prod(dims)) if ndim else 1
+            size = abs(ptype) * count
             content_end = off_pos + 4 + ndim + size + 1
             if off > 0 and content_end > off_pos + off:
                 raise FormatError(f"parameter {name!r} ({'x'.join(map(str, dims)) or 'scalar'} of {abs(ptype)}-byte "
                                   f"values) overruns the next entry", path, offset=base + off_pos + 3)
-            params[(gid, name.upper())] = ptype
+            if content_end <= len(sec) and struct.unpack("b", sec[content_end - 1:content_end])[0] < 0:
+                raise FormatError(f"corrupt parameter section: parameter {name!r} has a negative description "
+                                  f"length", path, offset=base + content_end - 1)
+            params[(gid, name.upper())] = (ptype, count)
         if off == 0:
             break
         if off < 0:
@@ -203,6 +219,10 @@ def _scan_parameters(path: str, raw: dict) -> dict:
                               f"(next-offset {off})", path, offset=base + off_pos)
         pos = off_pos + off
     found = {(groups.get(g, f"#{g}"), n): t for (g, n), t in params.items()}
+    for key in _SCALARS:  # ezc3d 1.7 reads the first value of these without a check: segfault when empty
+        if key in found and (found[key][0] == -1 or found[key][1] == 0):
+            raise FormatError(f"parameter {key[0]}:{key[1]} is {'text' if found[key][0] == -1 else 'empty'}, "
+                              f"expected a number", path, offset=base)
     if raw["analog_per_frame"] > 0 and any(k[0] == "ANALOG" for k in found):
         for need in ("SCALE", "OFFSET"):
             if ("ANALOG", need) not in found:
