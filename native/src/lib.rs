@@ -35,7 +35,7 @@
 //! released while the kernel runs. Inputs are *not* checked for unit norm here:
 //! `mocapflow.lifting` checks them before calling the kernel.
 
-use numpy::{PyArray3, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
@@ -645,14 +645,35 @@ fn inverse_signal(packed: &[Q], out: &mut [Q], lens: &[usize], symmetric: bool) 
 }
 
 // ---------------------------------------------------------------- batch driver
+/// A zeroed buffer of `len` quaternions. Large buffers come straight from the system
+/// (`calloc` maps fresh zero pages), and on Linux are marked for transparent huge
+/// pages, so that first touching them costs one page fault per 2 MiB instead of one
+/// per 4 KiB (which otherwise dominates the cost of long signals).
+fn alloc_quats(len: usize) -> Vec<Q> {
+    let v = vec![[0.0f64; 4]; len];
+    advise_huge_pages(v.as_ptr() as usize, len * std::mem::size_of::<Q>());
+    v
+}
+
+#[allow(unused_variables)]
+fn advise_huge_pages(start: usize, bytes: usize) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let first = (start + HUGE - 1) & !(HUGE - 1);
+        let end = (start + bytes) & !(HUGE - 1);
+        if end > first {
+            // SAFETY: advice only, on whole pages inside an allocation we own.
+            unsafe {
+                libc::madvise(first as *mut libc::c_void, end - first, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+}
+
 fn as_quats(s: &[f64]) -> &[Q] {
     // SAFETY: [f64; 4] has the alignment of f64 and no padding; len is a multiple of 4.
     unsafe { std::slice::from_raw_parts(s.as_ptr() as *const Q, s.len() / 4) }
-}
-
-fn as_quats_mut(s: &mut [f64]) -> &mut [Q] {
-    // SAFETY: as above.
-    unsafe { std::slice::from_raw_parts_mut(s.as_mut_ptr() as *mut Q, s.len() / 4) }
 }
 
 /// Run `f(signal_in, signal_out, scratch)` over the batch: sequentially for
@@ -667,7 +688,7 @@ where
     }
     let b = input.len() / n;
     if threads == 1 || b <= 1 {
-        let mut scratch = vec![IDENTITY; scratch_len];
+        let mut scratch = alloc_quats(scratch_len);
         for (i, o) in input.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
             f(i, o, &mut scratch);
         }
@@ -677,7 +698,7 @@ where
         input
             .par_chunks_exact(n)
             .zip(out.par_chunks_exact_mut(n))
-            .for_each_init(|| vec![IDENTITY; scratch_len], |scratch, (i, o)| f(i, o, scratch));
+            .for_each_init(|| alloc_quats(scratch_len), |scratch, (i, o)| f(i, o, scratch));
     };
     if threads == 0 {
         job();
@@ -725,19 +746,22 @@ fn forward<'py>(
         return Err(PyValueError::new_err(format!("levels must be at most {} for {n} samples", max_steps(n))));
     }
     let input = q.as_slice().map_err(|_| PyValueError::new_err("q must be C-contiguous"))?;
-    // SAFETY: every element is written below before the array is returned.
-    let out = unsafe { PyArray3::<f64>::new(py, [b, n, 4], false) };
-    {
-        let mut rw = out.readwrite();
-        let out_s = rw.as_slice_mut().map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let res = py.detach(|| {
-            run_batch(as_quats(input), as_quats_mut(out_s), n, n / 2, threads, |i, o, s| {
-                forward_signal(i, o, levels, symmetric, s)
-            })
-        });
-        res.map_err(PyValueError::new_err)?;
-    }
-    Ok(out)
+    let mut out = alloc_quats(b * n);
+    py.detach(|| {
+        run_batch(as_quats(input), &mut out, n, n / 2, threads, |i, o, s| forward_signal(i, o, levels, symmetric, s))
+    })
+    .map_err(PyValueError::new_err)?;
+    into_array(py, out, b, n)
+}
+
+/// Hand the kernel's output to numpy (no copy) as a `(B, N, 4)` array.
+fn into_array(py: Python<'_>, out: Vec<Q>, b: usize, n: usize) -> PyResult<Bound<'_, PyArray3<f64>>> {
+    let mut out = std::mem::ManuallyDrop::new(out);
+    let (ptr, len, cap) = (out.as_mut_ptr() as *mut f64, out.len(), out.capacity());
+    // SAFETY: [f64; 4] is four f64 without padding, with the alignment of f64, and
+    // the allocation is handed over whole (same allocator, 4x the length).
+    let flat = unsafe { Vec::from_raw_parts(ptr, len * 4, cap * 4) };
+    PyArray1::from_vec(py, flat).reshape([b, n, 4])
 }
 
 /// Inverse of [`forward`]: from a packed `(B, N, 4)` decomposition of `levels` steps
@@ -757,19 +781,10 @@ fn inverse<'py>(
     }
     let input = packed.as_slice().map_err(|_| PyValueError::new_err("packed must be C-contiguous"))?;
     let lens = lengths(n, levels);
-    // SAFETY: every element is written below before the array is returned.
-    let out = unsafe { PyArray3::<f64>::new(py, [b, n, 4], false) };
-    {
-        let mut rw = out.readwrite();
-        let out_s = rw.as_slice_mut().map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let res = py.detach(|| {
-            run_batch(as_quats(input), as_quats_mut(out_s), n, 0, threads, |i, o, _| {
-                inverse_signal(i, o, &lens, symmetric)
-            })
-        });
-        res.map_err(PyValueError::new_err)?;
-    }
-    Ok(out)
+    let mut out = alloc_quats(b * n);
+    py.detach(|| run_batch(as_quats(input), &mut out, n, 0, threads, |i, o, _| inverse_signal(i, o, &lens, symmetric)))
+        .map_err(PyValueError::new_err)?;
+    into_array(py, out, b, n)
 }
 
 /// Number of workers in rayon's global pool (what `threads=0` uses).

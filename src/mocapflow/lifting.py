@@ -416,16 +416,16 @@ def _packed_buffer(parts: list[NDArray], n: int, batch: tuple[int, ...]) -> NDAr
     still the views :func:`_forward_native` made of it, in order; else ``None`` (copy)."""
     owner = parts[0].base
     if (not isinstance(owner, np.ndarray) or owner.dtype != np.float64 or not owner.flags.c_contiguous
-            or owner.shape != (math.prod(batch), n, 4)):
+            or owner.size != math.prod(batch) * n * 4):
         return None
     strides = owner.reshape(batch + (n, 4)).strides
     start, offset = owner.__array_interface__["data"][0], 0
     for part in parts:
         if (part.base is not owner or part.strides != strides
-                or part.__array_interface__["data"][0] != start + offset * owner.strides[1]):
+                or part.__array_interface__["data"][0] != start + offset * 32):
             return None
         offset += part.shape[-2]
-    return owner if offset == n else None
+    return owner.reshape((math.prod(batch), n, 4)) if offset == n else None
 
 
 def _checked_packed(dec: Decomposition) -> tuple[NDArray, int, tuple[int, ...]] | None:
