@@ -14,7 +14,7 @@ import {
 import { NodeView, EditorContext, type FlowNode, type NodeData, type Connecting, type EditorCtx } from "./NodeView";
 import { Palette, QuickAdd, SettingsPanel, OpenDialog, PromptDialog, DND_TYPE } from "./Panels";
 import { ViewPanel, type ViewSpec, type ViewSource, makePlot } from "./Views";
-import { runStore } from "./runStore";
+import { runStore, timeCursor } from "./runStore";
 import { typeColor } from "./colors";
 
 const nodeTypes = { mf: NodeView };
@@ -71,6 +71,8 @@ function Editor() {
   const closeWs = useRef<(() => void) | null>(null);
 
   const specs: SpecMap = useMemo(() => new Map((catalog?.nodes ?? []).map((s) => [s.id, s])), [catalog]);
+  const specsRef = useRef(specs);
+  specsRef.current = specs;
   const doc = hist.present;
   const level: Level = getLevel(doc, levelPath) ?? doc;
   const dirty = doc !== savedDoc;
@@ -109,7 +111,7 @@ function Editor() {
 
   // ---- loading ---------------------------------------------------------------------------------
   const openDoc = useCallback((raw: any, path: string | null) => {
-    const d = layoutAll(raw as GraphDoc);
+    const d = layoutAll(raw as GraphDoc, specsRef.current);
     setHist({ past: [], present: d, future: [], coalesce: null, at: 0 });
     setSavedDoc(d);
     setFilePath(path);
@@ -117,7 +119,7 @@ function Editor() {
     setProblems([]);
     selectedRef.current = new Set();
     if (path) localStorage.setItem(LAST_KEY, path);
-    setTimeout(() => rf.fitView({ padding: 0.15, maxZoom: 1.2 }), 60);
+    setTimeout(() => (Object.keys(d.nodes).length ? rf.fitView({ padding: 0.15, maxZoom: 1.2 }) : rf.setViewport({ x: 0, y: 0, zoom: 1 })), 60);
   }, [rf]);
 
   const openPath = useCallback(async (path: string) => {
@@ -137,6 +139,7 @@ function Editor() {
         const [cat, asg] = await Promise.all([api.catalog(), api.assignable()]);
         setCatalog(cat);
         setAssignable(asg.pairs);
+        specsRef.current = new Map(cat.nodes.map((s) => [s.id, s]));
       } catch (e: any) {
         setStatus(e instanceof ApiError && e.status === 401 ? "not authorised: open the URL with ?token= that 'mocapflow serve' printed" : `cannot reach the server: ${e.message}`);
         return;
@@ -238,7 +241,16 @@ function Editor() {
       for (const [name, s] of Object.entries(g.outputs ?? {}) as [string, Ref][])
         edges.push({ id: `out:${s.node}.${s.pin}->${name}`, source: s.node, sourceHandle: s.pin, target: BOUNDARY_OUT, targetHandle: name, style: { strokeDasharray: "4 3" }, deletable: false, selectable: false });
     }
-    setRfNodes(nodes);
+    setRfNodes((prev) => {
+      // keep what React Flow measured, or it hides the node until it measures it again
+      const before = new Map(prev.map((n) => [n.id, n]));
+      return nodes.map((n) => {
+        const o = before.get(n.id);
+        if (!o) return n;
+        if (o.data === n.data && o.position.x === n.position.x && o.position.y === n.position.y && !!o.selected === !!n.selected && !o.dragging) return o;
+        return o.measured ? { ...n, measured: o.measured } : n;
+      });
+    });
     setRfEdges((old) => {
       const sel = new Set(old.filter((e) => e.selected).map((e) => e.id));
       return edges.map((e) => (sel.has(e.id) ? { ...e, selected: true } : e));
@@ -550,7 +562,7 @@ function Editor() {
 
   // test and benchmark hooks
   useEffect(() => {
-    (window as any).__mocapflow = { getDoc: () => docRef.current, openDoc, rf, makePlot, runStore };
+    (window as any).__mocapflow = { getDoc: () => docRef.current, openDoc, rf, makePlot, runStore, timeCursor };
   }, [openDoc, rf]);
 
   // ---- drop and double click on the canvas ----------------------------------------------------------------
@@ -610,6 +622,7 @@ function Editor() {
             {dirty && <span className="dirty" data-testid="dirty-marker">●</span>}
             {doc.name || "untitled"} <span className="muted">{filePath ?? "(unsaved)"}</span>
           </span>
+          <button data-testid="btn-new" onClick={() => { openDoc(emptyDoc(), null); localStorage.removeItem(LAST_KEY); }}>New</button>
           <button data-testid="btn-open" onClick={() => setDialog("open")}>Open</button>
           <button data-testid="btn-save" onClick={save}>Save</button>
           <button data-testid="btn-saveas" onClick={() => setDialog("saveas")}>Save as</button>
@@ -633,8 +646,8 @@ function Editor() {
               const r = restore;
               setRestore(null);
               if (r.path && r.path !== filePath) {
-                api.graph(r.path).then((d) => { openDoc(d, r.path); commit(() => layoutAll(r.doc)); }).catch(() => { openDoc(emptyDoc(), null); commit(() => layoutAll(r.doc)); });
-              } else commit(() => layoutAll(r.doc));
+                api.graph(r.path).then((d) => { openDoc(d, r.path); commit(() => layoutAll(r.doc, specsRef.current)); }).catch(() => { openDoc(emptyDoc(), null); commit(() => layoutAll(r.doc, specsRef.current)); });
+              } else commit(() => layoutAll(r.doc, specsRef.current));
             }}>Restore</button>
             <button data-testid="restore-no" onClick={() => { setRestore(null); localStorage.removeItem(AUTOSAVE_KEY); }}>Discard</button>
           </div>

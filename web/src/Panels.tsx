@@ -207,7 +207,7 @@ export function FileBrowser({ initial, onPick, onClose }: { initial: string; onP
   const [entries, setEntries] = useState<FileEntry[]>([]);
   const [err, setErr] = useState("");
   useEffect(() => {
-    api.files(dir || ".").then((r) => { setEntries(r.entries); setErr(""); }).catch((e) => { setErr(String(e.message)); setEntries([]); });
+    api.files(dir).then((r) => { setEntries(r.entries); setErr(""); }).catch((e) => { setErr(String(e.message)); setEntries([]); });
   }, [dir]);
   return (
     <div className="modal-back" onMouseDown={onClose}>

@@ -139,7 +139,7 @@ export function posOf(entry: NodeEntry): [number, number] | null {
 }
 
 /** Positions for nodes that have none: layered by the longest path from a source. */
-export function autoLayout(level: Level): Record<string, [number, number]> {
+export function autoLayout(level: Level, heightOf: (id: string, e: NodeEntry) => number = () => 100): Record<string, [number, number]> {
   const ids = Object.keys(level.nodes);
   const missing = ids.filter((id) => !posOf(level.nodes[id]));
   const out: Record<string, [number, number]> = {};
@@ -157,11 +157,12 @@ export function autoLayout(level: Level): Record<string, [number, number]> {
     visiting.delete(id);
     return (depth[id] = v);
   };
-  const rows: Record<number, number> = {};
+  const colY: Record<number, number> = {};
   for (const id of ids) {
     const k = d(id);
-    const row = (rows[k] = (rows[k] ?? -1) + 1);
-    if (!posOf(level.nodes[id])) out[id] = [40 + k * 280, 40 + row * 130];
+    const y = colY[k] ?? 40;
+    colY[k] = y + heightOf(id, level.nodes[id]) + 30;
+    if (!posOf(level.nodes[id])) out[id] = [40 + k * 280, y];
   }
   return out;
 }
@@ -177,9 +178,14 @@ export function withPositions(level: Level, pos: Record<string, [number, number]
 }
 
 /** Give every node of every level a position (on load, so the file keeps the layout once saved). */
-export function layoutAll(doc: GraphDoc): GraphDoc {
+export function layoutAll(doc: GraphDoc, specs?: SpecMap): GraphDoc {
   const rec = (level: Level): Level => {
-    let l = withPositions(level, autoLayout(level));
+    const h = (id: string, e: NodeEntry) => {
+      if (!specs) return 100;
+      const p = pinsOf(e, specs, id, level);
+      return 48 + 20 * Math.max(p.inputs.length, p.outputs.length, 1);
+    };
+    let l = withPositions(level, autoLayout(level, h));
     let changed = l !== level;
     const nodes = { ...l.nodes };
     for (const [id, e] of Object.entries(l.nodes)) {

@@ -1,0 +1,367 @@
+"""The browser editor against a real ``mocapflow serve``, driven by Playwright in Debian's chromium.
+
+One server and one browser page for the module; the tests run in order and build on
+each other like a user's session: open the workspace, build a graph by dragging nodes,
+connect, change settings, group, save, reload, run, view the results.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = "/usr/bin/chromium"
+if not Path(CHROMIUM).exists():
+    pytest.skip(f"{CHROMIUM} is absent (apt-get install chromium): the browser tests need it", allow_module_level=True)
+sync_api = pytest.importorskip("playwright.sync_api")
+
+ROOT = Path(__file__).resolve().parents[1]
+STATIC_INDEX = ROOT / "src" / "mocapflow" / "server" / "static" / "index.html"
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+URL_LINE = re.compile(r"mocapflow workbench: (http://127\.0\.0\.1:\d+)/\?token=(\S+)")
+SAMPLE = "sample:bvh/cmu_12_01_walk.bvh"
+
+pytestmark = pytest.mark.timeout(300)
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    if not STATIC_INDEX.is_file():
+        pytest.fail(f"the editor is not built ({STATIC_INDEX} missing): run 'make web'")
+    workspace = tmp_path_factory.mktemp("workspace")
+    proc = subprocess.Popen([sys.executable, "-m", "mocapflow", "serve", "--no-browser", "--port", "0",
+                             "--workspace", str(workspace)], cwd=workspace,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 60
+    base = token = None
+    lines = []
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            if proc.poll() is not None:
+                break
+            continue
+        lines.append(line)
+        m = URL_LINE.search(line)
+        if m:
+            base, token = m.group(1), m.group(2)
+            break
+    if base is None:
+        proc.kill()
+        pytest.fail("mocapflow serve printed no URL:\n" + "".join(lines))
+    yield base, token, workspace
+    proc.terminate()
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+@pytest.fixture(scope="module")
+def page(server):
+    base, token, _ = server
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        context = browser.new_context(viewport={"width": 1500, "height": 950})
+        pg = context.new_page()
+        errors: list[str] = []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.set_default_timeout(15000)
+        pg.goto(f"{base}/?token={token}")
+        pg.errors = errors  # type: ignore[attr-defined]
+        yield pg
+        context.close()
+        browser.close()
+
+
+def doc(page) -> dict:
+    return page.evaluate("() => window.__mocapflow.getDoc()")
+
+
+def center(locator) -> tuple[float, float]:
+    box = locator.bounding_box()
+    assert box, "element not visible"
+    return box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+
+
+def drag_node(page, type_id: str, x: float, y: float) -> None:
+    """Drag a palette entry onto the canvas at (x, y) relative to the canvas."""
+    page.get_by_test_id("palette-search").fill("")
+    page.get_by_test_id(f"palette-item-{type_id}").drag_to(page.locator(".react-flow__pane"), target_position={"x": x, "y": y})
+
+
+def drag_connection(page, src, dst, check=None) -> None:
+    """Drag from handle ``src`` to handle ``dst`` with the mouse; ``check()`` runs mid-drag."""
+    x0, y0 = center(src)
+    x1, y1 = center(dst)
+    page.mouse.move(x0, y0)
+    page.mouse.down()
+    page.mouse.move((x0 + x1) / 2, (y0 + y1) / 2, steps=5)
+    page.mouse.move(x1, y1, steps=5)
+    if check:
+        check()
+    page.mouse.up()
+
+
+def edges_of(d: dict) -> set[tuple[str, str, str, str]]:
+    return {(e["from"]["node"], e["from"]["pin"], e["to"]["node"], e["to"]["pin"]) for e in d["edges"]}
+
+
+def canvas_ink(page, selector: str) -> float:
+    """The share of pixels of the canvases under ``selector`` that differ from their most common colour."""
+    return page.evaluate("""(sel) => {
+        let best = 0;
+        for (const c of document.querySelectorAll(sel)) {
+            if (!c.width || !c.height) continue;
+            const off = document.createElement('canvas');
+            off.width = c.width; off.height = c.height;
+            const ctx = off.getContext('2d');
+            ctx.drawImage(c, 0, 0);
+            const d = ctx.getImageData(0, 0, c.width, c.height).data;
+            const counts = new Map();
+            for (let i = 0; i < d.length; i += 16) {
+                const k = (d[i] << 16) | (d[i + 1] << 8) | d[i + 2] | (d[i + 3] === 0 ? 1 << 24 : 0);
+                counts.set(k, (counts.get(k) || 0) + 1);
+            }
+            const n = d.length / 16;
+            const top = Math.max(...counts.values());
+            best = Math.max(best, 1 - top / n);
+        }
+        return best;
+    }""", selector)
+
+
+# ---- the tests, in the order of a session -----------------------------------------------------
+
+def test_opens_the_default_workspace_and_a_graph(page):
+    page.wait_for_selector(".react-flow__node")
+    assert page.locator(".react-flow__node").count() > 5
+    assert page.get_by_test_id("palette").locator(".palette-item").count() > 20
+    # the token left the address bar but stays in the session
+    assert "token=" not in page.url
+    page.get_by_test_id("btn-open").click()
+    dialog = page.get_by_test_id("open-dialog")
+    dialog.locator(".file-row").first.wait_for()
+    paths = [t.get_attribute("data-testid") for t in dialog.locator(".file-row").all()]
+    assert any("table1_denoising" in p for p in paths), paths
+    dialog.get_by_test_id("graph-graphs/table2_compression.json").click()
+    page.wait_for_function("() => window.__mocapflow.getDoc().name.includes('table2')")
+    assert page.locator(".react-flow__node").count() > 5
+    # the palette search narrows the list
+    page.get_by_test_id("palette-search").fill("butterworth")
+    assert page.get_by_test_id("palette-item-mocapflow.denoise.butterworth").is_visible()
+    assert page.get_by_test_id("palette-item-mocapflow.io.read").count() == 0
+    page.get_by_test_id("palette-search").fill("")
+
+
+def test_drag_nodes_from_the_palette(page):
+    page.get_by_test_id("btn-new").click()
+    page.wait_for_function("() => Object.keys(window.__mocapflow.getDoc().nodes).length === 0")
+    drag_node(page, "mocapflow.io.read", 120, 120)
+    drag_node(page, "mocapflow.select.motion", 360, 120)
+    drag_node(page, "mocapflow.noise.euler", 600, 120)
+    drag_node(page, "mocapflow.denoise.butterworth", 600, 300)
+    for node_id in ("read1", "motion1", "euler1", "butterworth1"):
+        page.get_by_test_id(f"node-{node_id}").wait_for()
+    d = doc(page)
+    assert set(d["nodes"]) == {"read1", "motion1", "euler1", "butterworth1"}
+    assert d["nodes"]["euler1"]["type"] == "mocapflow.noise.euler"
+    x, y = d["nodes"]["read1"]["ui"]["pos"]
+    assert abs(x - d["nodes"]["motion1"]["ui"]["pos"][0]) > 100  # dropped where the mouse was
+    assert page.get_by_test_id("dirty-marker").is_visible()
+    # double-click on the canvas: search and add there
+    page.locator(".react-flow__pane").dblclick(position={"x": 300, "y": 420})
+    page.get_by_test_id("quick-add-search").fill("results table")
+    page.get_by_test_id("quick-add-item-mocapflow.sink.table").click()
+    page.wait_for_function("() => Object.values(window.__mocapflow.getDoc().nodes).some(n => n.type === 'mocapflow.sink.table')")
+
+
+def test_connect_compatible_pins_and_refuse_incompatible(page):
+    out = page.get_by_test_id("handle-read1-out-out")
+    drag_connection(page, out, page.get_by_test_id("handle-motion1-in-recording"))
+    drag_connection(page, page.get_by_test_id("handle-motion1-out-out"), page.get_by_test_id("handle-euler1-in-motion"))
+    page.wait_for_function("() => window.__mocapflow.getDoc().edges.length === 2")
+
+    def highlighted():
+        # while dragging a Motion output, Motion inputs glow and a Table input is dimmed
+        assert "compatible" in page.get_by_test_id("handle-butterworth1-in-motion").get_attribute("class").split()
+        assert "incompatible" in page.get_by_test_id("handle-table1-in-rows").get_attribute("class").split()
+    drag_connection(page, page.get_by_test_id("handle-euler1-out-out"), page.get_by_test_id("handle-butterworth1-in-motion"), highlighted)
+    page.wait_for_function("() => window.__mocapflow.getDoc().edges.length === 3")
+    # a Recording into a Motion input is refused
+    drag_connection(page, out, page.get_by_test_id("handle-butterworth1-in-params"))
+    drag_connection(page, page.get_by_test_id("handle-motion1-out-out"), page.get_by_test_id("handle-table1-in-rows"))
+    page.wait_for_timeout(200)
+    d = doc(page)
+    assert edges_of(d) == {("read1", "out", "motion1", "recording"), ("motion1", "out", "euler1", "motion"),
+                           ("euler1", "out", "butterworth1", "motion")}
+    # one edge per input: a second edge into the same input is refused
+    drag_connection(page, page.get_by_test_id("handle-motion1-out-out"), page.get_by_test_id("handle-butterworth1-in-motion"))
+    page.wait_for_timeout(200)
+    assert len(doc(page)["edges"]) == 3
+    # the table sink is not needed: delete it
+    page.get_by_test_id("node-table1").click()
+    page.keyboard.press("Delete")
+    page.wait_for_function("() => !('table1' in window.__mocapflow.getDoc().nodes)")
+
+
+def test_change_settings_with_validation(page):
+    page.get_by_test_id("node-read1").click()
+    page.get_by_test_id("settings-panel").wait_for()
+    page.get_by_test_id("setting-path").fill(SAMPLE)
+    page.get_by_test_id("node-euler1").click()
+    sigma = page.get_by_test_id("setting-sigma_deg")
+    sigma.fill("500")
+    assert "≤ 90" in page.get_by_test_id("error-sigma_deg").inner_text()
+    assert page.get_by_test_id("invalid-count").is_visible()
+    sigma.fill("3")
+    assert page.get_by_test_id("error-sigma_deg").count() == 0
+    page.get_by_test_id("node-butterworth1").click()
+    page.get_by_test_id("setting-cutoff_hz").fill("5")
+    page.get_by_test_id("setting-order").fill("4")
+    d = doc(page)
+    assert d["nodes"]["read1"]["settings"]["path"] == SAMPLE
+    assert d["nodes"]["euler1"]["settings"]["sigma_deg"] == 3
+    assert d["nodes"]["butterworth1"]["settings"] == {"cutoff_hz": 5, "order": 4}
+    assert "cutoff_hz=5" in page.get_by_test_id("summary-butterworth1").inner_text()
+    # a setting edit is one undo step (keystrokes are coalesced)
+    page.locator(".react-flow__pane").click(position={"x": 50, "y": 500})
+    page.keyboard.press("Control+z")
+    page.wait_for_function("() => window.__mocapflow.getDoc().nodes.butterworth1.settings.order === 2")
+    page.keyboard.press("Control+Shift+z")
+    page.wait_for_function("() => window.__mocapflow.getDoc().nodes.butterworth1.settings.order === 4")
+
+
+def test_group_open_rename_undo(page):
+    page.get_by_test_id("node-euler1").click()
+    page.get_by_test_id("node-butterworth1").click(modifiers=["Control"])
+    page.get_by_test_id("btn-group").click()
+    page.wait_for_function("() => 'group1' in window.__mocapflow.getDoc().nodes")
+    d = doc(page)
+    g = d["nodes"]["group1"]["group"]
+    assert set(g["nodes"]) == {"euler1", "butterworth1"}
+    assert g["inputs"] == {"motion": [{"node": "euler1", "pin": "motion"}]}
+    assert g["edges"] == [{"from": {"node": "euler1", "pin": "out"}, "to": {"node": "butterworth1", "pin": "motion"}}]
+    assert ("motion1", "out", "group1", "motion") in edges_of(d)
+    # the group shows its exposed pins; its output is not connected outside, so only the input
+    page.get_by_test_id("handle-group1-in-motion").wait_for()
+    # undo and redo the grouping as single steps
+    page.keyboard.press("Control+z")
+    page.wait_for_function("() => !('group1' in window.__mocapflow.getDoc().nodes)")
+    page.get_by_test_id("node-euler1").wait_for()
+    page.keyboard.press("Control+Shift+z")
+    page.wait_for_function("() => 'group1' in window.__mocapflow.getDoc().nodes")
+    # expose the filtered output: group it again with an outside consumer (a positions node)
+    drag_node(page, "mocapflow.kinematics.positions", 900, 300)
+    page.get_by_test_id("node-positions1").wait_for()
+    # open the group, connect inside, come back
+    page.get_by_test_id("node-group1").dblclick()
+    page.get_by_test_id("crumb-1").wait_for()
+    page.get_by_test_id("node-euler1").wait_for()
+    page.get_by_test_id("node-__inputs__").wait_for()
+    page.get_by_test_id("crumb-0").click()
+    page.get_by_test_id("node-group1").wait_for()
+    # rename
+    page.get_by_test_id("node-group1").click()
+    page.get_by_test_id("node-label").fill("Noise and filter")
+    page.wait_for_function("() => document.querySelector('[data-testid=node-title-group1]')?.textContent === 'Noise and filter'", timeout=3000)
+    # ungroup and group again with the positions node outside: the output becomes a pin
+    page.get_by_test_id("ungroup-btn").click()
+    page.wait_for_function("() => !('group1' in window.__mocapflow.getDoc().nodes)")
+    drag_connection(page, page.get_by_test_id("handle-butterworth1-out-out"), page.get_by_test_id("handle-positions1-in-motion"))
+    page.wait_for_function("() => window.__mocapflow.getDoc().edges.length === 4")
+    page.locator(".react-flow__pane").click(position={"x": 50, "y": 500})
+    page.get_by_test_id("node-euler1").click()
+    page.get_by_test_id("node-butterworth1").click(modifiers=["Control"])
+    page.keyboard.press("Control+g")
+    page.wait_for_function("() => 'group1' in window.__mocapflow.getDoc().nodes")
+    d = doc(page)
+    assert d["nodes"]["group1"]["group"]["outputs"] == {"out": {"node": "butterworth1", "pin": "out"}}, (edges_of(d), d["nodes"]["group1"])
+    assert ("group1", "out", "positions1", "motion") in edges_of(d)
+    page.get_by_test_id("node-group1").click()
+    page.get_by_test_id("node-label").fill("Noise and filter")
+
+
+def test_copy_paste_delete(page):
+    page.get_by_test_id("node-positions1").click()
+    page.keyboard.press("Control+c")
+    page.keyboard.press("Control+v")
+    page.wait_for_function("() => 'positions2' in window.__mocapflow.getDoc().nodes")
+    page.keyboard.press("Delete")
+    page.wait_for_function("() => !('positions2' in window.__mocapflow.getDoc().nodes)")
+    assert "positions1" in doc(page)["nodes"]
+
+
+def test_save_and_reload_keeps_the_graph(page, server):
+    _, _, workspace = server
+    before = doc(page)
+    page.get_by_test_id("btn-saveas").click()
+    page.get_by_test_id("prompt-input").fill("graphs/e2e_walk.json")
+    page.get_by_test_id("prompt-ok").click()
+    page.wait_for_function("() => !document.querySelector('[data-testid=dirty-marker]')")
+    saved = json.loads((workspace / "graphs" / "e2e_walk.json").read_text())
+    assert saved["format"] == "mocapflow-graph"
+    assert set(saved["nodes"]) == set(before["nodes"])
+    assert saved["nodes"]["group1"]["label"] == "Noise and filter"
+    page.reload()
+    page.get_by_test_id("node-group1").wait_for()
+    after = doc(page)
+    assert set(after["nodes"]) == set(before["nodes"])
+    assert edges_of(after) == edges_of(before)
+    assert after["nodes"]["group1"]["group"]["nodes"]["euler1"]["settings"]["sigma_deg"] == 3
+    assert after["nodes"]["read1"]["ui"]["pos"] == before["nodes"]["read1"]["ui"]["pos"]
+    assert page.get_by_test_id("dirty-marker").count() == 0
+    assert "e2e_walk" in page.get_by_test_id("graph-title").get_attribute("title")
+
+
+def test_autosave_offers_restore_after_reload(page):
+    page.get_by_test_id("node-read1").click()
+    page.get_by_test_id("node-label").fill("Walk")
+    page.wait_for_timeout(400)  # the autosave is debounced
+    page.reload()
+    page.get_by_test_id("restore-banner").wait_for()
+    page.get_by_test_id("restore-yes").click()
+    page.wait_for_function("() => window.__mocapflow.getDoc().nodes.read1.label === 'Walk'")
+    assert page.get_by_test_id("dirty-marker").is_visible()
+    page.get_by_test_id("btn-save").click()
+    page.wait_for_function("() => !document.querySelector('[data-testid=dirty-marker]')")
+
+
+def test_run_reaches_done(page):
+    page.get_by_test_id("btn-run").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=run-status]')?.dataset.status === 'finished'", timeout=90000)
+    for node_id in ("read1", "motion1", "group1", "positions1"):
+        assert page.get_by_test_id(f"state-{node_id}").get_attribute("data-state") in ("done", "cached"), node_id
+    assert page.get_by_test_id("log-panel").inner_text().count("run finished") == 1
+
+
+def test_time_plot_and_3d_player_draw(page):
+    page.get_by_test_id("handle-group1-out-out").click()
+    page.get_by_test_id("view-plot").wait_for()
+    page.wait_for_selector("[data-testid=view-plot] canvas")
+    page.wait_for_timeout(300)
+    assert canvas_ink(page, "[data-testid=view-plot] canvas") > 0.01
+    # overlay the noise-free motion: shift+click adds it to the plot
+    page.get_by_test_id("handle-motion1-out-out").click(modifiers=["Shift"])
+    page.wait_for_function("() => document.querySelectorAll('[data-testid=view-plot] .u-legend .u-series').length >= 7")
+    # the 3D player of the same signals
+    page.get_by_test_id("open-player").click()
+    page.wait_for_selector("[data-testid=player-canvas]")
+    page.wait_for_timeout(500)
+    assert canvas_ink(page, "[data-testid=player-canvas]") > 0.002
+    # scrubbing moves the shared time cursor
+    page.get_by_test_id("player-scrub").fill("1.5")
+    assert abs(page.evaluate("() => window.__mocapflow.timeCursor.get()") - 1.5) < 0.05
+    shot = os.environ.get("MOCAPFLOW_WORKBENCH_SCREENSHOT")
+    if shot:
+        page.get_by_test_id("node-group1").click()
+        page.screenshot(path=shot)
+    assert not page.errors, page.errors  # type: ignore[attr-defined]
