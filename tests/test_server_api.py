@@ -9,6 +9,7 @@ import warnings
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 warnings.filterwarnings("ignore", message=".*httpx.*")
 from starlette.testclient import TestClient  # noqa: E402
@@ -428,3 +429,49 @@ def test_editor_files_or_the_not_built_page(client, tmp_path, monkeypatch):
     assert script.status_code == 200 and "javascript" in script.headers["content-type"]
     assert client.get("/%2e%2e/secret.txt").status_code in (403, 404)
     refused(client.get("/assets/missing.js"), 404)
+
+
+# ---- fuzz: no document makes the server fail -------------------------------------------------------
+_scalars = st.none() | st.booleans() | st.integers(-3, 10**6) | st.floats() | st.text(max_size=8)
+_json = st.recursive(_scalars, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=6), inner,
+                                                                                           max_size=3), max_leaves=8)
+_ids = st.sampled_from(["knee", "sel", "g", "x/y", "", "a.b"])
+_ref = st.fixed_dictionaries({"node": _ids, "pin": st.sampled_from(["out", "motion", "x", ""])}) | _json
+_node = st.fixed_dictionaries({"type": st.sampled_from(["mocapflow.synthetic.knee", "mocapflow.select.frames",
+                                                         "nope.x"]) | _json},
+                              optional={"settings": st.dictionaries(st.sampled_from(["frames", "count", "q"]), _json,
+                                                                    max_size=2) | _json,
+                                        "type_version": _json, "ui": _json,
+                                        "group": st.fixed_dictionaries({}, optional={"nodes": _json, "inputs": _json,
+                                                                                     "outputs": _json})})
+_doc = st.fixed_dictionaries({"format": st.just("mocapflow-graph"), "version": st.just(1) | _json},
+                             optional={"nodes": st.dictionaries(_ids, _node, max_size=3) | _json,
+                                       "edges": st.lists(st.fixed_dictionaries({"from": _ref, "to": _ref}) | _json,
+                                                         max_size=3) | _json,
+                                       "annotations": _json, "name": _json})
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(doc=_doc)
+def test_no_graph_document_gives_a_500(client, doc):
+    text = json.dumps(doc)  # NaN and Infinity included, as Python's json reads them
+    for response in (client.post("/api/graphs/validate", content=text, headers=AUTH),
+                     client.put("/api/graphs/graphs/fuzz.json", content=text, headers=AUTH),
+                     client.post("/api/runs", content=f'{{"graph": {text}, "executor": "inline"}}', headers=AUTH)):
+        assert response.status_code in (200, 400, 429), response.text
+        if response.status_code != 200:
+            refused(response, response.status_code)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(path=st.text(st.sampled_from("ab./\\:~%\x00 é") , max_size=12))
+def test_no_path_gives_a_500_or_leaves_the_workspace(client, workspace, path):
+    from urllib.parse import quote
+
+    for response in (client.get("/api/files", params={"path": path}, headers=AUTH),
+                     client.get(f"/api/graphs/{quote(path, safe='')}.json", headers=AUTH),
+                     client.put(f"/api/graphs/{quote(path, safe='')}.json", json=wait_graph(), headers=AUTH)):
+        assert response.status_code in (200, 400, 403, 404, 409), response.text
+        if response.status_code != 200:
+            refused(response, response.status_code)
+    assert not any(p.name.endswith(".json") for p in workspace.parent.iterdir())
