@@ -3,8 +3,9 @@
 :func:`preview` dispatches on the value's type (``docs/web-api.md``, "Runs"):
 a ``Motion`` gives Euler angles in degrees per joint (in the joint's own order)
 and forward-kinematics positions; a channel gives time series; ``Markers``
-give positions; a ``Table`` gives columns and rows; a ``Recording`` previews
-its motion, else its markers; anything else is text. Long signals are
+give positions; ``Analogs`` give one series per channel; a ``Table`` gives
+columns and rows; a ``Recording`` previews its motion, else its markers, else its
+analogs; anything else is text. Long signals are
 downsampled to at most ``max_points`` samples (evenly spaced, first and last kept).
 NaN and infinities become ``null``.
 """
@@ -16,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from mocapflow.data.analogs import Analogs
 from mocapflow.data.channel import Channel, QuaternionChannel
 from mocapflow.data.markers import Markers
 from mocapflow.data.motion import Motion
@@ -92,6 +94,14 @@ def _channel(c: Channel, max_points: int) -> dict:
             "samples": len(c)}
 
 
+def _analogs(a: Analogs, max_points: int) -> dict:
+    idx = frames(a.n_samples, max_points)
+    t = a.start + idx / a.rate
+    return {"kind": "channels", "t": jsonable(t), "series": {label: jsonable(a.values[idx, k])
+                                                            for k, label in enumerate(a.labels)},
+            "unit": a.units[0] if len(set(a.units)) == 1 else "", "samples": a.n_samples}
+
+
 def _markers(mk: Markers, max_points: int) -> dict:
     idx = frames(mk.n_frames, max_points)
     return {"kind": "markers", "rate": mk.rate, "start": mk.start, "frames": mk.n_frames,
@@ -107,14 +117,15 @@ def _table(t: Table) -> dict:
 def preview(value: Any, max_points: int = 2000) -> dict:
     """The visualiser data of one result value."""
     if isinstance(value, Recording):
-        value = value.motion if value.motion is not None else value.markers if value.markers is not None \
-            else value
+        value = next((part for part in (value.motion, value.markers, value.analogs) if part is not None), value)
     if isinstance(value, Motion):
         return _motion(value, max_points)
     if isinstance(value, Channel):
         return _channel(value, max_points)
     if isinstance(value, Markers):
         return _markers(value, max_points)
+    if isinstance(value, Analogs):
+        return _analogs(value, max_points)
     if isinstance(value, Table):
         return _table(value)
     text = str(value) if isinstance(value, Failure) else repr(value)

@@ -1,0 +1,85 @@
+"""Previews for the visualisers: each data type's shape, downsampling, NaN as null, JSON-safety."""
+
+from __future__ import annotations
+
+import json
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mocapflow import io
+from mocapflow.data.analogs import Analogs
+from mocapflow.data.channel import QuaternionChannel, ScalarChannel, VectorChannel
+from mocapflow.data.markers import Markers
+from mocapflow.data.table import Table
+from mocapflow.flow import Failure
+from mocapflow.server.previews import frames, preview, summary
+
+SAMPLES = Path(str(resources.files("mocapflow.samples")))
+
+
+def dumped(value, max_points: int = 2000) -> dict:
+    """The preview, through strict JSON (no NaN allowed) and back."""
+    return json.loads(json.dumps(preview(value, max_points), allow_nan=False))
+
+
+@pytest.mark.parametrize("n, m", [(1, 10), (10, 10), (11, 10), (100_000, 2000), (5, 2)])
+def test_frames_keep_first_and_last_and_stay_under_the_limit(n, m):
+    idx = frames(n, m)
+    assert idx[0] == 0 and idx[-1] == n - 1 and len(idx) <= max(m, 1) and np.all(np.diff(idx) > 0)
+
+
+def test_motion_from_a_bvh_file():
+    rec = io.read(SAMPLES / "bvh" / "cmu_12_01_walk.bvh")
+    p = dumped(rec, 100)
+    m = rec.motion
+    assert p["kind"] == "motion" and p["frames"] == m.n_frames and len(p["t"]) == 100
+    assert p["joints"] == m.skeleton.names and p["parents"] == m.skeleton.parents.tolist()
+    joint = m.skeleton.names[1]
+    idx = frames(m.n_frames, 100)
+    np.testing.assert_allclose(np.array(p["euler_deg"][joint]), m.euler(joint, degrees=True)[idx])
+    np.testing.assert_allclose(np.array(p["positions"]), m.world_positions()[idx])
+
+
+def test_channels():
+    q = QuaternionChannel(np.tile([1.0, 0, 0, 0], (50, 1)), rate=10, name="knee")
+    p = dumped(q)
+    assert p["kind"] == "channels" and p["unit"] == "deg" and list(p["series"]) == ["knee.z", "knee.x", "knee.y"]
+    assert p["t"][:2] == [0.0, 0.1] and p["series"]["knee.z"][0] == 0.0
+    values = np.arange(30.0)
+    values[3] = np.nan
+    s = dumped(ScalarChannel(values, rate=100, name="emg", unit="mV"), max_points=10)
+    assert s["series"]["emg"][0] == 0.0 and len(s["t"]) == 10 and s["unit"] == "mV" and s["samples"] == 30
+    full = dumped(ScalarChannel(values, rate=100), max_points=100)
+    assert full["series"]["value"][3] is None
+    v = dumped(VectorChannel(np.ones((4, 3)), times=[0, 1, 2.5, 3], name="pos"))
+    assert sorted(v["series"]) == ["pos.x", "pos.y", "pos.z"] and v["t"] == [0, 1, 2.5, 3]
+
+
+def test_markers_and_analogs():
+    pos = np.random.default_rng(0).normal(size=(20, 2, 3))
+    pos[0, 1] = np.nan
+    p = dumped(Markers(["A", "B"], pos, rate=50, unit="mm"), max_points=5)
+    assert p["kind"] == "markers" and p["labels"] == ["A", "B"] and p["frames"] == 20 and len(p["positions"]) == 5
+    assert p["positions"][0][1] == [None, None, None] and p["rate"] == 50
+    a = dumped(Analogs(["Fz", "Fx"], np.ones((1000, 2)), rate=1000, units=["N", "N"]), max_points=100)
+    assert a["kind"] == "channels" and sorted(a["series"]) == ["Fx", "Fz"] and a["unit"] == "N" and len(a["t"]) == 100
+
+
+def test_a_c3d_recording_previews_its_markers():
+    p = dumped(io.read(SAMPLES / "c3d" / "c3dorg_Eb015pi.c3d"), 50)
+    assert p["kind"] == "markers" and p["labels"] and len(p["positions"]) <= 50
+
+
+def test_tables_text_and_summaries():
+    t = Table([{"a": np.float64(1.5), "b": "x"}, {"a": float("nan"), "c": np.int64(3)}])
+    assert dumped(t) == {"kind": "table", "columns": ["a", "b", "c"], "rows": [[1.5, "x", None], [None, None, 3]]}
+    assert dumped(42) == {"kind": "text", "text": "42"}
+    failure = Failure("n", 2, "ValueError: bad")
+    assert dumped(failure) == {"kind": "text", "text": "node 'n' item 2: ValueError: bad"}
+    assert dumped("x" * 20_000)["text"].startswith("'xxx") and len(dumped("x" * 20_000)["text"]) == 10_000
+    assert summary(t, stream=False) == {"type": "mocapflow.Table", "summary": repr(t), "items": None}
+    assert summary([1.0, 2.0], stream=True) == {"type": "builtins.float", "summary": "1.0", "items": 2}
+    assert summary([], stream=True)["items"] == 0
