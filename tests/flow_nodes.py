@@ -145,3 +145,58 @@ class Total:
 
     def result(self) -> list:
         return [v * self.scale for v in self.seen]
+
+
+# ---- faults (tests/test_flow_faults.py) ------------------------------------------------------
+def _kill_this_worker() -> None:
+    """SIGKILL the current process, which must be a worker process (never the test run itself)."""
+    import multiprocessing
+    import os
+    import signal
+
+    if multiprocessing.parent_process() is None:
+        raise RuntimeError("refusing to kill the main process: use the process or Dask executor")
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+@node("test.hang", category="test")
+def hang(k: int, bad: int = 1, seconds: float = 30.0) -> int:
+    """Sleep ``seconds`` (not cooperatively) on item value ``bad``; else return k."""
+    if k == bad:
+        time.sleep(seconds)
+    return k
+
+
+@node("test.wrong_type", category="test")
+def wrong_type(k: int, bad: int = 1) -> int:
+    """Return a str instead of the declared int on item value ``bad``."""
+    return f"{k}" if k == bad else k  # type: ignore[return-value]
+
+
+@node("test.save_item", category="test")
+def save_item(k: int, folder: Path = Path("."), die_on: int = -1, always: bool = False) -> Path:
+    """Write ``item<k>.npy`` (1000 values) atomically into ``folder``; on item value ``die_on``
+    kill the worker process halfway through the write: on the first attempt only (a marker
+    file in ``folder`` remembers it) or, with ``always``, on every attempt."""
+    from mocapflow.atomic import atomic_path
+
+    data = np.arange(1000, dtype=float) + k
+    target = folder / f"item{k}.npy"
+    with atomic_path(target) as tmp:
+        raw = data.tobytes()
+        with open(tmp, "wb") as fh:
+            fh.write(raw[: len(raw) // 2])
+            fh.flush()
+            if k == die_on:
+                marker = folder / f".attempted-{k}"
+                if always or not marker.exists():
+                    marker.touch()
+                    _kill_this_worker()
+            fh.write(raw[len(raw) // 2:])
+    return target
+
+
+@node("test.load_raw", category="test")
+def load_raw(path: Path) -> float:
+    """The mean of the values in a file written by ``test.save_item``."""
+    return float(np.mean(np.fromfile(path)))

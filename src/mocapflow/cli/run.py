@@ -4,6 +4,7 @@
 
     mocapflow run GRAPH.json [--set NODE.SETTING=VALUE ...] [--executor threads|inline|processes|dask]
                   [--scheduler ADDRESS] [--workers N] [--no-cache] [--stop-on-error]
+                  [--timeout NODE=SECONDS ...] [--retries N]
                   [--import MODULE_OR_FILE.py ...] [--output results.json]
 
 The built-in nodes (``mocapflow.nodes``) are loaded; ``--import`` adds a module
@@ -61,6 +62,35 @@ def apply_settings(graph: Graph, assignments: list[str]) -> None:
             problems.append(Problem(path, name, str(exc)))
     if problems:
         raise GraphError("invalid --set", problems)
+
+
+def apply_timeouts(graph: Graph, assignments: list[str]) -> None:
+    """Apply ``NODE=SECONDS`` time limits; :class:`GraphError` listing every bad one."""
+    from mocapflow.flow.graph import timeout_problem
+
+    problems = []
+    for text in assignments:
+        path, eq, value = text.rpartition("=")
+        try:
+            seconds = float(value)
+        except ValueError:
+            seconds = None
+        if not eq or not path or seconds is None:
+            problems.append(Problem(None, None, f"--timeout {text!r}: expected NODE=SECONDS"))
+            continue
+        try:
+            node = graph.node_at(path)
+        except GraphError as exc:
+            problems.append(Problem(path, None, f"--timeout: {exc}"))
+            continue
+        if not isinstance(node, Node):
+            problems.append(Problem(path, None, "--timeout: the node is a group; give one of its nodes"))
+        elif timeout_problem(seconds):
+            problems.append(Problem(path, None, f"--timeout: {timeout_problem(seconds)}"))
+        else:
+            node.timeout_s = seconds
+    if problems:
+        raise GraphError("invalid --timeout", problems)
 
 
 def to_json(value: Any) -> Any:
@@ -128,12 +158,15 @@ def run(args: argparse.Namespace) -> int:
         default_catalog.load_module(module)
     graph = load(args.graph)
     apply_settings(graph, args.set)
+    apply_timeouts(graph, args.timeout)
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers must be at least 1, got {args.workers}")
+    if args.retries is not None and args.retries < 0:
+        raise ParameterError(f"--retries must be at least 0, got {args.retries}")
     progress = Progress(sys.stdout.isatty())
     handle = start(graph, args.executor, workers=args.workers, scheduler=args.scheduler,
                    cache=False if args.no_cache else None, stop_on_error=args.stop_on_error,
-                   on_event=progress, keep_events=False)
+                   on_event=progress, keep_events=False, retries=args.retries)
     try:
         while handle.wait(0.2) is None:
             pass
@@ -170,6 +203,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, help="threads, processes or local Dask workers (default: CPUs)")
     p.add_argument("--no-cache", action="store_true", help="switch result caching off")
     p.add_argument("--stop-on-error", action="store_true", help="cancel the run at the first failure")
+    p.add_argument("--timeout", action="append", default=[], metavar="NODE=SECONDS",
+                   help="fail a job of NODE that runs longer than SECONDS (repeatable; group/node inside groups)")
+    p.add_argument("--retries", type=int, metavar="N",
+                   help="run a job whose worker process died again up to N times (processes, dask; default 1)")
     p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
                    help="import a module of your own nodes (dotted name or .py file; repeatable)")
     p.add_argument("--output", metavar="RESULTS.json", help="write the results as JSON")

@@ -33,10 +33,10 @@ from mocapflow.flow.fileformat import dumps, load, loads, save
 from mocapflow.flow.graph import Edge, Graph, Group, Node, Problem
 from mocapflow.flow.run import Run, active_runs, cancel, run, start
 from mocapflow.flow.spec import Choices, Doc, NodeSpec, PinSpec, Range, SettingSpec, node
-from mocapflow.flow.types import is_assignable, type_from_name, type_name
+from mocapflow.flow.types import is_assignable, type_from_name, type_name, value_fits
 
 __all__ = ["MemoryCache", "NoCache", "Catalog", "default_catalog", "CancelToken", "JobContext", "EventStream",
            "RunEvent", "Failure", "RunResult", "DaskExecutor", "Executor", "InlineExecutor", "ProcessExecutor",
            "ThreadExecutor", "make_executor", "dumps", "load", "loads", "save", "Edge", "Graph", "Group", "Node",
            "Problem", "Run", "active_runs", "cancel", "run", "start", "Choices", "Doc", "NodeSpec", "PinSpec",
-           "Range", "SettingSpec", "node", "is_assignable", "type_from_name", "type_name"]
+           "Range", "SettingSpec", "node", "is_assignable", "type_from_name", "type_name", "value_fits"]

@@ -19,6 +19,26 @@ Semantics
   starting jobs at once; running jobs see ``ctx.cancelled``. After ``grace``
   seconds the scheduler stops waiting for them.
 
+Faults (what each executor does is in :mod:`mocapflow.flow.executors`):
+
+* a node that raises: its job is ``failed`` with the exception and traceback;
+* a node that hangs: a node's ``timeout_s`` (graph data, see
+  :mod:`mocapflow.flow.graph`) travels with each of its jobs
+  (``JobCall.timeout``); a job past it is ``failed`` with ``"timed out after N s"``,
+  which the executor enforces (the scheduler calls ``executor.poll()`` about
+  every 50 ms while the run has timed jobs) and a late result is dropped;
+* a node that returns the wrong type: every value leaving through an output pin
+  with a declared type other than ``Any`` is checked
+  (:func:`~mocapflow.flow.types.value_fits`, cached per value class and pin);
+  a mismatch fails the job: ``"TypeError: returned X, expected Y for pin P"``;
+  a sink's ``result`` is checked the same way, a source's items are not;
+* a worker process that dies: the executor runs the job again up to
+  ``retries`` times (run option; default 1 on processes and Dask), then it is
+  ``failed`` with ``"worker process died (signal 9)"``.
+
+In every case the job's item has its downstream ``skipped`` and every other item
+and branch goes on; results are only ever whole values, never partial ones.
+
 Scheduler state (only the scheduler's thread touches it; a job is ``(step, item)``,
 ``item is None`` for a once-only job)::
 
@@ -27,6 +47,7 @@ Scheduler state (only the scheduler's thread touches it; a job is ``(step, item)
     waiting[job]   -> number of inputs not yet resolved (+1 on a sink's result: the stream's end)
     broken[job]    -> Failure of a failed, skipped or cancelled job
     running[id]    -> (job, key) of a submitted job
+    type_ok[(step, pos)][cls] -> whether a value of class cls fits that output pin (memo)
     open_items[i]  -> per-item jobs of item i not yet resolved
     sink_buffer[s] -> per-item inputs waiting for their turn to be collected
 """
@@ -45,6 +66,7 @@ from mocapflow.flow.context import CancelToken, JobContext
 from mocapflow.flow.events import EventStream
 from mocapflow.flow.executors import Executor, JobCall, Outcome
 from mocapflow.flow.plan import Plan, Step
+from mocapflow.flow.types import type_name, value_fits
 
 __all__ = ["Failure", "RunResult", "Scheduler"]
 
@@ -97,13 +119,24 @@ class RunResult:
         return self.events.nodes("cached")
 
 
+def _name(tp: Any) -> str:
+    try:
+        return "None" if tp is type(None) else type_name(tp)
+    except Exception:  # noqa: BLE001 - a type without a stable name
+        return getattr(tp, "__qualname__", repr(tp))
+
+
 class Scheduler:
     """Runs one plan once. Create, then call :meth:`run` (in any one thread)."""
 
     def __init__(self, plan: Plan, executor: Executor, stream: EventStream, token: CancelToken,
                  cache: Any, *, window: int | None = None, stop_on_error: bool = False,
-                 grace: float = 0.5) -> None:
+                 grace: float = 0.5, retries: int | None = None) -> None:
         self.plan, self.steps, self.executor = plan, plan.steps, executor
+        if retries is not None:
+            executor.retries = retries
+        self.timed = any(s.timeout is not None for s in plan.steps)
+        self.type_ok: dict[tuple[int, int], dict[type, bool]] = {}
         self.stream, self.emit, self.token, self.cache = stream, stream.emit, token, cache
         self.window = window or max(4, 2 * executor.workers)
         self.stop_on_error, self.grace = stop_on_error, grace
@@ -144,6 +177,8 @@ class Scheduler:
                 self._admit()
                 if self._all_done():
                     break
+                if self.timed:
+                    self.executor.poll()
                 try:
                     outcome = self.done.get(timeout=0.05)
                 except queue.Empty:
@@ -279,7 +314,7 @@ class Scheduler:
         self.running[job_id] = (job, key)
         self.emit("queued", step.path, item)
         self.executor.submit(JobCall(job_id, step.path, item, step.spec.impl, kwargs | self.settings[step_i],
-                                     len(step.spec.outputs), step.spec.context_param))
+                                     len(step.spec.outputs), step.spec.context_param, step.timeout))
 
     def _handle(self, outcome: Outcome) -> None:
         entry = self.running.pop(outcome.job_id, None)
@@ -295,6 +330,11 @@ class Scheduler:
         if outcome.error is not None:
             self._fail(step, job[1], None, outcome.error, outcome.traceback)
             return
+        if step.checks:
+            wrong = self._wrong_type(step, outcome.values)
+            if wrong:
+                self._fail(step, job[1], None, wrong)
+                return
         self.emit("finished", step.path, job[1])
         if self.cache.enabled:
             self.cache.put(key, outcome.values)
@@ -304,6 +344,7 @@ class Scheduler:
               tb: str = "") -> None:
         if exc is not None:
             error, tb = f"{type(exc).__name__}: {exc}", "".join(traceback.format_exception(exc))
+        tb = tb or ""
         failure = Failure(step.path, item, error, tb)
         self.failures.append(failure)
         self.emit("failed", step.path, item, {"error": error, "traceback": tb})
@@ -311,6 +352,20 @@ class Scheduler:
             self.stopping = True
         if step.kind != "source":
             self._resolve((step.index, item), failure=failure, kind=None)
+
+    def _wrong_type(self, step: Step, values: tuple) -> str | None:
+        """Why ``values`` do not fit ``step``'s declared output types, or ``None``."""
+        for pos, pin, tp in step.checks:
+            cls = type(values[pos])
+            memo = self.type_ok.get((step.index, pos))
+            if memo is None:
+                memo = self.type_ok[(step.index, pos)] = {}
+            ok = memo.get(cls)
+            if ok is None:
+                ok = memo[cls] = value_fits(cls, tp)
+            if not ok:
+                return f"TypeError: returned {_name(cls)}, expected {_name(tp)} for pin {pin!r}"
+        return None
 
     def _skip(self, job: tuple, cause: Failure) -> None:
         step = self.steps[job[0]]
@@ -387,6 +442,10 @@ class Scheduler:
                 out = (sink.result(),) if step.spec.outputs else ()
             except Exception as exc:  # noqa: BLE001
                 self._fail(step, None, exc)
+                return
+            wrong = self._wrong_type(step, out) if step.checks else None
+            if wrong:
+                self._fail(step, None, None, wrong)
                 return
             self.emit("finished", step.path, None)
             self._resolve((step.index, None), out, key=key)

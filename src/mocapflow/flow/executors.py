@@ -8,7 +8,7 @@ an executor only runs a :class:`JobCall` somewhere and hands back an
 * :class:`InlineExecutor` — in the scheduler's thread, one job at a time (tests, debugging);
 * :class:`ThreadExecutor` — a pool of threads sized to ``os.cpu_count()`` (the
   default: numpy and native code release the GIL); jobs see the live context;
-* :class:`ProcessExecutor` — a ``concurrent.futures`` process pool; node
+* :class:`ProcessExecutor` — a pool of worker processes; node
   functions must be importable, context events are buffered per job, and
   ``ctx.cancelled`` works through a shared ``multiprocessing.Event``;
 * :class:`DaskExecutor` — ``dask.distributed``: jobs are submitted to a cluster
@@ -17,15 +17,45 @@ an executor only runs a :class:`JobCall` somewhere and hands back an
 
 With the last two, ``started`` means "sent to a worker", and a job's progress
 and log events arrive with its result.
+
+Faults
+------
+* **A node raises**: the outcome carries the error and traceback (every executor).
+* **A node hangs**: a :class:`JobCall` with a ``timeout`` (the node's
+  ``timeout_s``) that runs longer is delivered as failed, ``"timed out after N s"``,
+  counted from when the job started on a worker. Inline, such a job runs in a
+  helper thread that the scheduler waits for at most that long. In threads a
+  hung Python thread cannot be killed: the pool abandons it (its result and
+  events are dropped, it is never joined) and starts a replacement thread.
+  The process executor kills the worker process running it (``SIGKILL``) and
+  starts a new one. Dask cancels the future (the timeout counts from submission
+  there, as the client does not see a task start; Dask cannot interrupt a
+  running task, so its worker thread stays busy until the function returns).
+  A timed-out job is not retried.
+* **A worker process dies** (killed, crashed; process and Dask executors): the
+  job it was running is resubmitted up to ``retries`` times (default 1; a
+  ``log`` event at level ``WARNING`` says so), then delivered as failed,
+  ``"worker process died (signal 9)"``. The process executor runs its own pool
+  (one pipe per worker process, no ``concurrent.futures``), so it knows which
+  job each worker runs: a death costs that job an attempt and no other job is
+  lost or re-run. On Dask the scheduler reschedules the tasks of a dead worker
+  itself (``distributed.scheduler.allowed-failures``, set to ``retries`` on
+  the ``LocalCluster`` this executor starts) and reports ``KilledWorker`` beyond
+  that, which becomes ``"worker process died (KilledWorker: ...)"``.
+
+Threads and processes enforce timeouts from :meth:`Executor.poll`, which the
+scheduler calls about every 50 ms while a run has timed jobs.
 """
 
 from __future__ import annotations
 
-import concurrent.futures
+import collections
 import multiprocessing
+import multiprocessing.connection
 import os
 import queue
 import threading
+import time
 import traceback
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -48,6 +78,8 @@ class JobCall:
     kwargs: dict
     n_outputs: int
     context_param: str | None = None
+    timeout: float | None = None
+    """Seconds the job may run once started (``None``: no limit)."""
 
 
 @dataclass
@@ -60,6 +92,17 @@ class Outcome:
     error: str | None = None
     traceback: str | None = None
     events: list = field(default_factory=list)
+
+
+def timed_out(call: JobCall) -> Outcome:
+    """The outcome of a job that ran longer than its timeout."""
+    return Outcome(call.job_id, error=f"timed out after {call.timeout:g} s")
+
+
+def _died(exitcode: int | None) -> str:
+    if exitcode is not None and exitcode < 0:
+        return f"worker process died (signal {-exitcode})"
+    return f"worker process died (exit code {exitcode})"
 
 
 def _as_outputs(result: Any, n: int, node: str) -> tuple:
@@ -111,17 +154,24 @@ def _remote(call: JobCall) -> Outcome:
 
 
 class Executor:
-    """The strategy interface. ``live`` executors pass the run's context to jobs directly."""
+    """The strategy interface. ``live`` executors pass the run's context to jobs directly.
+
+    ``retries``: how many times a job whose worker process died is run again
+    (the scheduler sets it from the run's ``retries`` option)."""
 
     name = "executor"
     live = True
     workers = 1
+    retries = 0
 
     def start(self, deliver: Callable[[Outcome], None], emit: Callable, token: CancelToken) -> None:
         self._deliver, self._emit, self._token = deliver, emit, token
 
     def submit(self, call: JobCall) -> None:
         raise NotImplementedError
+
+    def poll(self) -> None:
+        """Called by the scheduler about every 50 ms while jobs with a timeout run: enforce them."""
 
     def cancel(self) -> None:
         """The run was cancelled: tell running jobs where the token cannot reach them."""
@@ -130,18 +180,45 @@ class Executor:
         """Stop the workers; with ``cancel`` do not wait for running jobs."""
 
 
+def _muted(emit: Callable, dropped: set, job_id: int) -> Callable:
+    """``emit`` that stops forwarding once ``job_id`` is in ``dropped`` (an abandoned job)."""
+    def guarded(*args: Any) -> None:
+        if job_id not in dropped:
+            emit(*args)
+    return guarded
+
+
 class InlineExecutor(Executor):
-    """Runs each job at once in the scheduler's thread."""
+    """Runs each job at once in the scheduler's thread (a job with a timeout in a helper thread)."""
 
     name = "inline"
 
+    def __init__(self) -> None:
+        self._abandoned: set[int] = set()
+
     def submit(self, call: JobCall) -> None:
         self._emit("started", call.node, call.item)
-        self._deliver(execute_call(call, self._emit, self._token))
+        if call.timeout is None:
+            self._deliver(execute_call(call, self._emit, self._token))
+            return
+        box: list[Outcome] = []
+        emit = _muted(self._emit, self._abandoned, call.job_id)
+        helper = threading.Thread(target=lambda: box.append(execute_call(call, emit, self._token)),
+                                  name=f"mocapflow-inline-{call.node}", daemon=True)
+        helper.start()
+        helper.join(call.timeout)
+        if box:
+            self._deliver(box[0])
+        else:  # abandoned: the thread goes on, its result is dropped
+            self._abandoned.add(call.job_id)
+            self._deliver(timed_out(call))
 
 
 class ThreadExecutor(Executor):
-    """A pool of ``workers`` threads (default ``os.cpu_count()``) fed by one queue."""
+    """A pool of ``workers`` threads (default ``os.cpu_count()``) fed by one queue.
+
+    A job that outlives its timeout is abandoned with its thread (which is never
+    joined and exits when the job returns) and a new thread takes its place."""
 
     name = "threads"
 
@@ -149,13 +226,20 @@ class ThreadExecutor(Executor):
         self.workers = workers or os.cpu_count() or 1
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._threads: list[threading.Thread] = []
+        self._timed: dict[int, tuple[float, JobCall, threading.Thread]] = {}
+        self._abandoned: set[int] = set()
+        self._lock = threading.Lock()
+        self._spawned = 0
 
     def start(self, deliver, emit, token) -> None:
         super().start(deliver, emit, token)
-        self._threads = [threading.Thread(target=self._work, name=f"mocapflow-worker-{i}", daemon=True)
-                         for i in range(self.workers)]
-        for t in self._threads:
-            t.start()
+        self._threads = [self._spawn() for _ in range(self.workers)]
+
+    def _spawn(self) -> threading.Thread:
+        thread = threading.Thread(target=self._work, name=f"mocapflow-worker-{self._spawned}", daemon=True)
+        self._spawned += 1
+        thread.start()
+        return thread
 
     def _work(self) -> None:
         get, deliver, emit, token = self._queue.get, self._deliver, self._emit, self._token
@@ -164,7 +248,30 @@ class ThreadExecutor(Executor):
                 deliver(Outcome(call.job_id, error="cancelled"))
                 continue
             emit("started", call.node, call.item)
-            deliver(execute_call(call, emit, token))
+            if call.timeout is None:
+                deliver(execute_call(call, emit, token))
+                continue
+            with self._lock:
+                self._timed[call.job_id] = (time.monotonic() + call.timeout, call, threading.current_thread())
+            outcome = execute_call(call, _muted(emit, self._abandoned, call.job_id), token)
+            with self._lock:
+                if self._timed.pop(call.job_id, None) is None:  # timed out: abandoned and replaced
+                    return
+            deliver(outcome)
+
+    def poll(self) -> None:
+        if not self._timed:
+            return
+        now = time.monotonic()
+        with self._lock:
+            expired = [(job_id, entry) for job_id, entry in self._timed.items() if entry[0] <= now]
+            for job_id, _ in expired:
+                del self._timed[job_id]
+                self._abandoned.add(job_id)
+        for _, (_, call, thread) in expired:
+            self._threads.remove(thread)
+            self._threads.append(self._spawn())
+            self._deliver(timed_out(call))
 
     def submit(self, call: JobCall) -> None:
         self._queue.put(call)
@@ -177,51 +284,218 @@ class ThreadExecutor(Executor):
                 t.join()
 
 
-class _FutureExecutor(Executor):
-    """Shared by the process and Dask executors: jobs become futures, results come back buffered."""
+class _Worker:
+    """One worker process of :class:`ProcessExecutor` and the job it runs."""
 
-    live = False
+    __slots__ = ("process", "conn", "job", "deadline", "dead")
 
-    def _track(self, call: JobCall, future: Any) -> None:
-        self._emit("started", call.node, call.item)
-        future.add_done_callback(lambda f: self._deliver(self._outcome(call, f)))
-
-    @staticmethod
-    def _outcome(call: JobCall, future: Any) -> Outcome:
-        try:
-            return future.result()
-        except BaseException as exc:  # the worker died or the job could not be sent
-            return Outcome(call.job_id, error=f"{type(exc).__name__}: {exc}",
-                           traceback="".join(traceback.format_exception(exc)))
+    def __init__(self, context: Any, event: Any) -> None:
+        self.conn, child = context.Pipe()
+        self.process = context.Process(target=_worker_main, args=(child, event), daemon=True,
+                                       name="mocapflow-process-worker")
+        self.process.start()
+        child.close()
+        self.job: list | None = None  # [call, attempt]
+        self.deadline: float | None = None
+        self.dead = False
 
 
-class ProcessExecutor(_FutureExecutor):
-    """A process pool of ``workers`` processes (default ``os.cpu_count()``)."""
+def _worker_main(conn: Any, event: Any) -> None:
+    """A worker process: run the calls received on ``conn`` until ``None`` or the pipe closes."""
+    _init_worker(event)
+    try:
+        while (call := conn.recv()) is not None:
+            outcome = _remote(call)
+            try:
+                conn.send(outcome)
+            except Exception as exc:  # noqa: BLE001 - a result that cannot be pickled
+                conn.send(Outcome(call.job_id, error=f"cannot send the result back: {type(exc).__name__}: {exc}",
+                                  events=outcome.events))
+    except (EOFError, OSError, KeyboardInterrupt):
+        pass
+
+
+class ProcessExecutor(Executor):
+    """A pool of ``workers`` processes (default ``os.cpu_count()``), one pipe each.
+
+    A dispatcher thread sends each job to an idle worker and waits for results,
+    worker deaths and timeouts at once: a job whose worker died is resubmitted
+    (``retries``, default 1) or failed with the reason; a job past its timeout
+    gets its worker killed; a dead or killed worker is replaced at once."""
 
     name = "processes"
+    live = False
+    retries = 1
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or os.cpu_count() or 1
-        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+        self._thread: threading.Thread | None = None
 
     def start(self, deliver, emit, token) -> None:
         super().start(deliver, emit, token)
-        context = multiprocessing.get_context()
-        self._cancelled = context.Event()
-        self._pool = concurrent.futures.ProcessPoolExecutor(self.workers, mp_context=context,
-                                                            initializer=_init_worker, initargs=(self._cancelled,))
+        self._context = multiprocessing.get_context()
+        self._cancelled = self._context.Event()
+        self._pending: collections.deque = collections.deque()
+        self._lock = threading.Lock()
+        self._wake_r, self._wake_w = os.pipe()
+        self._stopping = self._abort = False
+        self._pool = [_Worker(self._context, self._cancelled) for _ in range(self.workers)]
+        self.replaced = 0
+        self._thread = threading.Thread(target=self._dispatch, name="mocapflow-process-dispatcher", daemon=True)
+        self._thread.start()
+
+    def _wake(self) -> None:
+        try:
+            os.write(self._wake_w, b"x")
+        except OSError:
+            pass
+
+    def submit(self, call: JobCall) -> None:
+        with self._lock:
+            self._pending.append([call, 0])
+        self._wake()
 
     def cancel(self) -> None:
         self._cancelled.set()
 
-    def submit(self, call: JobCall) -> None:
-        self._track(call, self._pool.submit(_remote, call))
+    # ---- the dispatcher thread: owns the pool ------------------------------------------------
+    def _dispatch(self) -> None:
+        try:
+            while True:
+                self._assign()
+                busy = [w for w in self._pool if w.job is not None]
+                with self._lock:
+                    if self._abort or (self._stopping and not busy and not self._pending):
+                        return
+                deadlines = [w.deadline for w in busy if w.deadline is not None]
+                wait_for = None if not deadlines else max(0.0, min(deadlines) - time.monotonic())
+                ready = multiprocessing.connection.wait(
+                    [self._wake_r] + [w.conn for w in busy] + [w.process.sentinel for w in busy], wait_for)
+                if self._wake_r in ready:
+                    os.read(self._wake_r, 4096)
+                for w in busy:
+                    if w.conn in ready:
+                        try:
+                            outcome = w.conn.recv()
+                        except (EOFError, OSError):
+                            self._lost(w)
+                            continue
+                        w.job, w.deadline = None, None
+                        self._deliver(outcome)
+                for w in busy:
+                    if not w.dead and w.job is not None and w.process.sentinel in ready:
+                        self._lost(w)
+                now = time.monotonic()
+                for w in busy:
+                    if not w.dead and w.job is not None and w.deadline is not None and w.deadline <= now:
+                        call = w.job[0]
+                        w.job = None
+                        self._kill(w)
+                        self._deliver(timed_out(call))
+        except BaseException as exc:  # noqa: BLE001 - never leave the scheduler waiting
+            error = f"process executor failed: {type(exc).__name__}: {exc}"
+            for w in self._pool:
+                if w.job is not None:
+                    self._deliver(Outcome(w.job[0].job_id, error=error))
+            with self._lock:
+                pending, self._pending = list(self._pending), collections.deque()
+            for call, _ in pending:
+                self._deliver(Outcome(call.job_id, error=error))
+
+    def _assign(self) -> None:
+        for w in self._pool:
+            if w.job is not None:
+                continue
+            with self._lock:
+                if not self._pending or self._abort:
+                    return
+                job = self._pending.popleft()
+            call = job[0]
+            if self._cancelled.is_set():
+                self._deliver(Outcome(call.job_id, error="cancelled"))
+                continue
+            try:
+                w.conn.send(call)
+            except (BrokenPipeError, EOFError, ConnectionError):  # died while idle: replace, try again
+                with self._lock:
+                    self._pending.appendleft(job)
+                self._kill(w)
+                continue
+            except Exception as exc:  # noqa: BLE001 - the call cannot be pickled
+                self._deliver(Outcome(call.job_id, error=f"cannot send the job to a worker process: "
+                                                         f"{type(exc).__name__}: {exc}",
+                                      traceback=traceback.format_exc()))
+                continue
+            if job[1] == 0:
+                self._emit("started", call.node, call.item)
+            w.job = job
+            w.deadline = None if call.timeout is None else time.monotonic() + call.timeout
+
+    def _replace(self, w: _Worker) -> None:
+        w.dead = True
+        w.conn.close()
+        if not self._stopping or self._pending:
+            self._pool[self._pool.index(w)] = _Worker(self._context, self._cancelled)
+            self.replaced += 1
+        else:
+            self._pool.remove(w)
+
+    def _kill(self, w: _Worker) -> None:
+        if w.process.is_alive():
+            w.process.kill()
+        w.process.join(5)
+        self._replace(w)
+
+    def _lost(self, w: _Worker) -> None:
+        """Worker ``w`` died: retry its job or fail it with the reason."""
+        w.process.join(5)
+        reason = _died(w.process.exitcode)
+        job = w.job
+        w.job = w.deadline = None
+        self._replace(w)
+        if job is None:
+            return
+        call, attempt = job
+        if attempt < self.retries and not self._cancelled.is_set():
+            job[1] += 1
+            self._emit("log", call.node, call.item,
+                       {"level": "WARNING", "message": f"{reason}; running the job again "
+                                                       f"(attempt {attempt + 2} of {self.retries + 1})"})
+            with self._lock:
+                self._pending.appendleft(job)
+        else:
+            self._deliver(Outcome(call.job_id, error=reason if attempt == 0 else
+                                  f"{reason} on each of {attempt + 1} attempts"))
 
     def shutdown(self, cancel: bool = False) -> None:
-        self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
+        if self._thread is None:
+            return
+        with self._lock:
+            self._stopping = True
+            self._abort = cancel
+        self._wake()
+        self._thread.join(None if not cancel else 5)
+        for w in list(self._pool):
+            if not w.dead:
+                try:
+                    if cancel:
+                        w.process.kill()
+                    else:
+                        w.conn.send(None)
+                except OSError:
+                    pass
+        for w in list(self._pool):
+            w.process.join(None if not cancel else 1)
+            if w.process.is_alive():
+                w.process.kill()
+                w.process.join(1)
+            w.conn.close()
+        os.close(self._wake_r)
+        os.close(self._wake_w)
+        self._thread = None
 
 
-class DaskExecutor(_FutureExecutor):
+class DaskExecutor(Executor):
     """Runs jobs on a ``dask.distributed`` cluster.
 
     Parameters
@@ -235,13 +509,18 @@ class DaskExecutor(_FutureExecutor):
     """
 
     name = "dask"
+    live = False
+    retries = 1
 
     def __init__(self, scheduler: Any = None, workers: int | None = None) -> None:
         self.scheduler = scheduler
         self.workers = workers or os.cpu_count() or 1
         self._client = self._cluster = None
+        self._timed: dict[int, tuple[float, JobCall, Any]] = {}
+        self._lock = threading.Lock()
 
     def start(self, deliver, emit, token) -> None:
+        import dask
         from distributed import Client, LocalCluster
 
         super().start(deliver, emit, token)
@@ -249,12 +528,47 @@ class DaskExecutor(_FutureExecutor):
             self._client, self._own = self.scheduler, False
             return
         if self.scheduler is None:
-            self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                         dashboard_address=":0")
+            with dask.config.set({"distributed.scheduler.allowed-failures": self.retries}):
+                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                             dashboard_address=":0")
         self._client, self._own = Client(self._cluster or self.scheduler), True
 
     def submit(self, call: JobCall) -> None:
-        self._track(call, self._client.submit(_remote, call, pure=False, key=f"{call.node}-{call.item}-{call.job_id}"))
+        self._emit("started", call.node, call.item)
+        future = self._client.submit(_remote, call, pure=False, key=f"{call.node}-{call.item}-{call.job_id}")
+        if call.timeout is not None:
+            with self._lock:
+                self._timed[call.job_id] = (time.monotonic() + call.timeout, call, future)
+        future.add_done_callback(lambda f: self._done(call, f))
+
+    def _done(self, call: JobCall, future: Any) -> None:
+        if call.timeout is not None:
+            with self._lock:
+                if self._timed.pop(call.job_id, None) is None:  # timed out and cancelled
+                    return
+        self._deliver(self._outcome(call, future))
+
+    @staticmethod
+    def _outcome(call: JobCall, future: Any) -> Outcome:
+        try:
+            return future.result()
+        except BaseException as exc:  # the worker died or the job could not be sent
+            error = f"{type(exc).__name__}: {exc}"
+            if type(exc).__name__ == "KilledWorker":
+                error = f"worker process died ({error})"
+            return Outcome(call.job_id, error=error, traceback="".join(traceback.format_exception(exc)))
+
+    def poll(self) -> None:
+        if not self._timed:
+            return
+        now = time.monotonic()
+        with self._lock:
+            expired = [(job_id, entry) for job_id, entry in self._timed.items() if entry[0] <= now]
+            for job_id, _ in expired:
+                del self._timed[job_id]
+        for _, (_, call, future) in expired:
+            future.cancel()
+            self._deliver(timed_out(call))
 
     def shutdown(self, cancel: bool = False) -> None:
         if self._own:

@@ -5,7 +5,8 @@
     {"format": "mocapflow-graph", "version": 1, "name": "...",
      "generator": {"app": "mocapflow", "version": "0.1.0"},
      "nodes": {"read": {"type": "mocapflow.io.read", "type_version": 1, "origin": "mocapflow",
-                        "settings": {"path": "a.c3d"}, "label": "Trial", "ui": {"pos": [120, 80]}},
+                        "settings": {"path": "a.c3d"}, "timeout_s": 600,
+                        "label": "Trial", "ui": {"pos": [120, 80]}},
                "filt": {"group": {"nodes": {...}, "edges": [...],
                                   "inputs": {"signal": [{"node": "bw", "pin": "x"}]},
                                   "outputs": {"out": {"node": "bw", "pin": "y"}}}}},
@@ -15,7 +16,9 @@
 Nodes are keyed by string id, settings and pins by name, groups inline under
 ``"group"``; editor state lives under ``ui``; unknown keys are kept. Output is
 canonical (sorted keys, indent 2, edges sorted, trailing newline) so diffs stay
-readable, and written atomically. Loading migrates older format versions and
+readable, and written atomically. ``"timeout_s"`` (optional, next to
+``"settings"``) limits how long one job of the node may run (see
+:mod:`mocapflow.flow.graph`). Loading migrates older format versions and
 older node-type versions (``NodeSpec.migrate``), refuses a newer format, and
 keeps a node of an unknown type as a placeholder with its settings, pins and origin.
 """
@@ -31,7 +34,7 @@ from mocapflow import __version__
 from mocapflow.atomic import atomic_write
 from mocapflow.errors import GraphError
 from mocapflow.flow.catalog import Catalog, default_catalog
-from mocapflow.flow.graph import Edge, Graph, Group, Node, Problem, is_valid_id
+from mocapflow.flow.graph import Edge, Graph, Group, Node, Problem, is_valid_id, timeout_problem
 
 __all__ = ["FORMAT", "VERSION", "to_dict", "from_dict", "dumps", "loads", "save", "load"]
 
@@ -42,7 +45,7 @@ MIGRATIONS: dict[int, Callable[[dict], dict]] = {}
 
 _JSON_KIND = {dict: "object", list: "array", str: "string", int: "integer"}
 _TOP_KEYS = {"format", "version", "name", "generator", "nodes", "edges", "annotations"}
-_NODE_KEYS = {"type", "type_version", "origin", "settings", "label", "ui", "group"}
+_NODE_KEYS = {"type", "type_version", "origin", "settings", "timeout_s", "label", "ui", "group"}
 
 
 def _ref(node: str, pin: str) -> dict:
@@ -58,7 +61,7 @@ def _graph_body(graph: Graph) -> dict:
                                "outputs": {k: _ref(*v) for k, v in n.outputs.items()}}}
         else:
             entry = {"type": n.type, "type_version": n.type_version, "origin": n.origin,
-                     "settings": dict(n.settings)}
+                     "settings": dict(n.settings)} | ({} if n.timeout_s is None else {"timeout_s": n.timeout_s})
         entry |= ({"label": n.label} if n.label else {}) | ({"ui": n.ui} if n.ui else {}) | n.extra
         nodes[node_id] = entry
     edges = sorted(graph.edges, key=lambda e: (e.dst, e.dst_pin, e.src, e.src_pin))
@@ -160,6 +163,11 @@ class _Reader:
         node = Node(node_id, entry["type"], dict(settings), spec, self.field(entry, "label", str, "", path),
                     self.field(entry, "ui", dict, {}, path), saved_version,
                     self.field(entry, "origin", str, "", path), extra)
+        timeout = entry.get("timeout_s")
+        if timeout_problem(timeout):
+            self.bad(path, None, timeout_problem(timeout))
+        else:
+            node.timeout_s = timeout
         if spec is not None:
             if saved_version > spec.version:
                 self.bad(path, None, f"saved by version {saved_version} of node type {spec.id!r}; "

@@ -12,6 +12,13 @@ why; :meth:`Graph.validate` lists every remaining problem (unknown node types,
 settings, pin names, types, missing required inputs, cycles) as :class:`Problem` s.
 A node whose type is not in the catalog is kept as a *missing* placeholder
 (``spec is None``) with its settings and pins, so that nothing is lost.
+
+Besides its settings, a node may carry ``timeout_s`` (seconds, ``None`` for no
+limit): a job of that node running longer is reported ``failed`` ("timed out
+after N s") and its item's downstream ``skipped``. It belongs to the graph, not
+to the node type, so any node can be given one without changing its code
+(``g.add(fn, "n", timeout_s=5)``, ``node.timeout_s = 5``, ``"timeout_s"`` next
+to ``"settings"`` in the file, ``mocapflow run --timeout n=5``).
 """
 
 from __future__ import annotations
@@ -82,6 +89,8 @@ class Node:
     type_version: int = 1
     origin: str = ""
     extra: dict = field(default_factory=dict)
+    timeout_s: float | None = None
+    """Seconds a job of this node may run before it is reported failed; ``None``: no limit."""
 
     def input_type(self, pin: str) -> Any | None:
         """The type of input ``pin``, ``None`` if there is no such pin."""
@@ -157,13 +166,18 @@ class Graph:
             raise GraphError(f"node id {node_id!r} is already used")
 
     def add(self, type: Any, id: str | None = None, settings: dict | None = None, *,
-            label: str = "", ui: dict | None = None) -> Node:
-        """Add a node of ``type`` (an id, a spec or a decorated function/class); returns it."""
+            label: str = "", ui: dict | None = None, timeout_s: float | None = None) -> Node:
+        """Add a node of ``type`` (an id, a spec or a decorated function/class); returns it.
+
+        ``timeout_s``: seconds a job of this node may run (default: no limit)."""
         spec = self.catalog[type] if isinstance(type, str) else spec_of(type)
         node_id = id or self._new_id(spec.id.rsplit(".", 1)[-1])
         self._check_id(node_id)
+        problem = timeout_problem(timeout_s)
+        if problem:
+            raise GraphError(f"node {node_id!r}: {problem}", [Problem(node_id, None, problem)])
         node = Node(node_id, spec.id, spec.default_settings(), spec, label, dict(ui or {}), spec.version,
-                    spec.origin)
+                    spec.origin, timeout_s=timeout_s)
         self._apply_settings(node, settings or {})
         self.nodes[node_id] = node
         return node
@@ -359,6 +373,15 @@ def _downstream(edges: Iterable[Edge], start: str) -> set[str]:
     return seen
 
 
+def timeout_problem(value: Any) -> str | None:
+    """Why ``value`` is not a valid ``timeout_s`` (a positive number of seconds or ``None``), else ``None``."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 or value == float("inf"):
+        return f"timeout_s must be a positive number of seconds, got {value!r}"
+    return None
+
+
 def _setting_problems(node: Node, name: str, value: Any) -> list[str]:
     if node.spec is None:
         return []
@@ -415,6 +438,8 @@ def _level_problems(graph: Graph, prefix: str, plugins: dict | None = None) -> l
             continue
         for name, value in node.settings.items():
             problems += [Problem(path, name, m) for m in _setting_problems(node, name, value)]
+        if node.timeout_s is not None and timeout_problem(node.timeout_s):
+            problems.append(Problem(path, None, timeout_problem(node.timeout_s)))
     for e in graph.edges:
         if e.src not in graph.nodes or e.dst not in graph.nodes:
             missing = e.src if e.src not in graph.nodes else e.dst

@@ -8,13 +8,16 @@ rest topologically. Each :class:`Step` says how its node fires:
   per-item input); otherwise it fires once and its outputs broadcast;
 * ``per_item``: it has one job per item (a function or sink with a per-item input);
 * ``results``: the output positions that nothing consumes; their values are the
-  run's results (with a sink's ``result``).
+  run's results (with a sink's ``result``);
+* ``timeout``: the node's ``timeout_s`` (seconds a job may run, ``None``: no limit);
+* ``checks``: ``(position, pin, type)`` of the outputs with a declared type
+  other than ``Any``, which the scheduler checks what the node returns against.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Iterable
+from typing import Any, Iterable
 
 from mocapflow.errors import GraphError
 from mocapflow.flow.cache import static_key
@@ -39,6 +42,8 @@ class Step:
     key: str
     results: tuple[int, ...] = ()
     consumers: list[int] = field(default_factory=list)
+    timeout: float | None = None
+    checks: tuple[tuple[int, str, Any], ...] = ()
 
     @property
     def kind(self) -> str:
@@ -105,7 +110,8 @@ def make_plan(graph: Graph, targets: Iterable[str] | None = None) -> Plan:
                                                 "which exists only when the stream has ended"))
         step = Step(i, path, spec, dict(node.settings), tuple(feeds), spec.kind == "source" or
                     (streamed and spec.kind == "function"), streamed and spec.kind != "source",
-                    static_key(spec.id, spec.version, node.settings))
+                    static_key(spec.id, spec.version, node.settings), timeout=node.timeout_s,
+                    checks=tuple((pos, p.name, p.type) for pos, p in enumerate(spec.outputs) if p.type is not Any))
         for _, src, _ in feeds:
             steps[src].consumers.append(i)
         steps.append(step)

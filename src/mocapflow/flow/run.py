@@ -6,6 +6,9 @@
     handle = start(graph, executor="dask")        # runs in a background thread
     cancel(handle.id)                             # cooperative, per run
     handle.wait().outputs["mean1.out"]            # one value per item
+    run(graph, executor="processes", retries=2)   # a job whose worker process died runs again, twice at most
+
+A node's time limit is graph data (``graph.add(fn, "n", timeout_s=5)``), not a run option.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import threading
 import uuid
 from typing import Any, Callable, Iterable
 
+from mocapflow.errors import ParameterError
 from mocapflow.flow.cache import MemoryCache, NoCache
 from mocapflow.flow.context import CancelToken
 from mocapflow.flow.events import EventStream, RunEvent
@@ -35,7 +39,8 @@ class Run:
     """One run of a graph: its ``id``, ``events`` and, once over, its :class:`RunResult`."""
 
     def __init__(self, plan: Plan, executor: Executor, cache: Any, *, window: int | None,
-                 stop_on_error: bool, on_event: Callable[[RunEvent], Any] | None, keep_events: bool) -> None:
+                 stop_on_error: bool, on_event: Callable[[RunEvent], Any] | None, keep_events: bool,
+                 retries: int | None = None) -> None:
         self.id = uuid.uuid4().hex[:12]
         self.plan = plan
         self.token = CancelToken()
@@ -43,7 +48,7 @@ class Run:
         if on_event is not None:
             self.events.subscribe(on_event)
         self._scheduler = Scheduler(plan, executor, self.events, self.token, cache, window=window,
-                                    stop_on_error=stop_on_error)
+                                    stop_on_error=stop_on_error, retries=retries)
         self._thread: threading.Thread | None = None
         self.result: RunResult | None = None
 
@@ -80,17 +85,20 @@ class Run:
 
 def _prepare(graph: Graph, executor: str | Executor, workers: int | None, scheduler: Any, cache: Any,
              targets: Iterable[str] | None, window: int | None, stop_on_error: bool,
-             on_event: Callable | None, keep_events: bool) -> Run:
+             on_event: Callable | None, keep_events: bool, retries: int | None = None) -> Run:
+    if retries is not None and (isinstance(retries, bool) or not isinstance(retries, int) or retries < 0):
+        raise ParameterError(f"retries must be a whole number of at least 0, got {retries!r}")
     plan = make_plan(graph, targets)
     store = NoCache() if cache is False else default_cache if cache is None or cache is True else cache
     return Run(plan, make_executor(executor, workers=workers, scheduler=scheduler), store, window=window,
-               stop_on_error=stop_on_error, on_event=on_event, keep_events=keep_events)
+               stop_on_error=stop_on_error, on_event=on_event, keep_events=keep_events, retries=retries)
 
 
 def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | None = None,
         scheduler: Any = None, cache: Any = None, targets: Iterable[str] | None = None,
         window: int | None = None, stop_on_error: bool = False,
-        on_event: Callable[[RunEvent], Any] | None = None, keep_events: bool = True) -> RunResult:
+        on_event: Callable[[RunEvent], Any] | None = None, keep_events: bool = True,
+        retries: int | None = None) -> RunResult:
     """Run ``graph`` and wait for it.
 
     Parameters
@@ -109,6 +117,11 @@ def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | No
         Cancel the rest of the run at the first failure.
     on_event : callable, optional
         Called with each :class:`RunEvent` as it happens.
+    retries : int, optional
+        How many times a job whose worker process died (process and Dask
+        executors) runs again before it is reported failed (default 1 there).
+        A node that raises or times out is not retried. Per-node time limits
+        are part of the graph: ``Node.timeout_s`` (see :mod:`mocapflow.flow.graph`).
 
     Raises
     ------
@@ -116,7 +129,7 @@ def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | No
         If the graph is invalid (nothing runs).
     """
     return _prepare(graph, executor, workers, scheduler, cache, targets, window, stop_on_error, on_event,
-                    keep_events).execute()
+                    keep_events, retries).execute()
 
 
 def start(graph: Graph, executor: str | Executor = "threads", **options: Any) -> Run:
@@ -124,7 +137,7 @@ def start(graph: Graph, executor: str | Executor = "threads", **options: Any) ->
     handle = _prepare(graph, executor, options.pop("workers", None), options.pop("scheduler", None),
                       options.pop("cache", None), options.pop("targets", None), options.pop("window", None),
                       options.pop("stop_on_error", False), options.pop("on_event", None),
-                      options.pop("keep_events", True))
+                      options.pop("keep_events", True), options.pop("retries", None))
     if options:
         raise TypeError(f"unknown run options {sorted(options)}")
     handle._thread = threading.Thread(target=handle.execute, name=f"mocapflow-run-{handle.id}", daemon=True)

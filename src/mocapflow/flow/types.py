@@ -22,6 +22,7 @@ Types are named for the JSON format and the web catalog by
 from __future__ import annotations
 
 import builtins
+import numbers
 import sys
 import types as _pytypes
 import typing
@@ -30,7 +31,7 @@ from typing import Any
 from mocapflow.data.registry import types as registry
 from mocapflow.errors import ParameterError
 
-__all__ = ["is_assignable", "type_name", "type_from_name", "union_members"]
+__all__ = ["is_assignable", "value_fits", "type_name", "type_from_name", "union_members"]
 
 _NUMERIC_TOWER = {float: (int,), complex: (int, float)}
 _CONTAINERS = {list: "list", tuple: "tuple", dict: "dict", set: "set", frozenset: "frozenset"}
@@ -84,6 +85,34 @@ def is_assignable(src: Any, dst: Any) -> bool:
     if dst in _NUMERIC_TOWER and isinstance(src, type) and any(issubclass(src, t) for t in _NUMERIC_TOWER[dst]):
         return True
     return isinstance(src, type) and isinstance(dst, type) and issubclass(src, dst)
+
+
+_NUMBER_ABCS = {int: numbers.Integral, float: numbers.Real, complex: numbers.Complex}
+
+
+def value_fits(cls: type, tp: Any) -> bool:
+    """Whether a value of class ``cls`` may leave through an output pin of type ``tp`` (run-time check).
+
+    Examples
+    --------
+    >>> value_fits(int, float), value_fits(str, int), value_fits(list, list[float]), value_fits(type(None), int | None)
+    (True, False, True, True)
+    """
+    tp = _strip(tp)
+    if tp is Any or cls is tp:
+        return True
+    members = union_members(tp)
+    if members is not None:
+        return any(value_fits(cls, m) for m in members)
+    origin = typing.get_origin(tp)
+    if origin is not None:  # list[float]: the container only
+        return not isinstance(origin, type) or issubclass(cls, origin)
+    if not isinstance(tp, type):  # a TypeVar, a NewType...: not checked
+        return True
+    number = _NUMBER_ABCS.get(tp)
+    if number is not None and issubclass(cls, number):
+        return True
+    return is_assignable(cls, tp)
 
 
 def type_name(tp: Any) -> str:
