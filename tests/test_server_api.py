@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import time
 import warnings
 from pathlib import Path
@@ -15,7 +14,7 @@ warnings.filterwarnings("ignore", message=".*httpx.*")
 from starlette.testclient import TestClient  # noqa: E402
 from starlette.websockets import WebSocketDisconnect  # noqa: E402
 
-from mocapflow.flow import Graph, JobContext, default_catalog, dumps, is_assignable, node, type_from_name  # noqa: E402
+from mocapflow.flow import Graph, JobContext, dumps, is_assignable, node, type_from_name  # noqa: E402
 from mocapflow.flow.fileformat import from_dict  # noqa: E402
 from mocapflow.server import create_app  # noqa: E402
 from mocapflow.server.workspace import populate  # noqa: E402
