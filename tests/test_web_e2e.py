@@ -351,7 +351,7 @@ def test_time_plot_and_3d_player_draw(page):
     assert canvas_ink(page, "[data-testid=view-plot] canvas") > 0.01
     # overlay the noise-free motion: shift+click adds it to the plot
     page.get_by_test_id("handle-motion1-out-out").click(modifiers=["Shift"])
-    page.wait_for_function("() => document.querySelectorAll('[data-testid=view-plot] .u-legend .u-series').length >= 7")
+    page.wait_for_function("() => document.querySelectorAll('[data-testid=view-plot] .u-legend .u-series').length >= 6")
     # the 3D player of the same signals
     page.get_by_test_id("open-player").click()
     page.wait_for_selector("[data-testid=player-canvas]")

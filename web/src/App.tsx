@@ -404,7 +404,14 @@ function Editor() {
 
   // ---- save / open -----------------------------------------------------------------------------------
   const saveTo = useCallback(async (path: string) => {
-    const d = docRef.current;
+    let d = docRef.current;
+    if (!d.name || d.name === "untitled") {
+      // a new graph takes its file's name
+      const name = (path.split("/").pop() || "graph").replace(/\.json$/, "");
+      d = { ...d, name };
+      docRef.current = d;
+      setHist((h) => ({ ...h, past: [...h.past, h.present], present: d, future: [] }));
+    }
     try {
       const r = await api.saveGraph(path, d);
       setSavedDoc(d);
@@ -723,7 +730,7 @@ function Editor() {
             {selEntry && selSpec?.kind === "sink" && run && <button data-testid="view-sink" onClick={() => viewSink(selId!)}>View this sink</button>}
           </div>
         </div>
-        <div className="bottom">
+        <div className="mf-bottom">
           <div className="views" data-testid="views">
             {views.length === 0 && <div className="muted pad">After a run, click an output pin (or double-click a sink) to view it; shift+click adds it to the last plot.</div>}
             {views.map((v) => (

@@ -117,7 +117,7 @@ export function makePlot(el: HTMLElement, labels: string[], data: uPlot.AlignedD
     ],
     series: [{ label: "t" }, ...labels.map((l, i) => ({ label: l, stroke: seriesColor(i), width: 1, spanGaps: true }))],
     cursor: { drag: { x: true, y: false } },
-    legend: { show: true },
+    legend: { show: true, live: false },
     plugins: [wheelZoomPlugin()],
     hooks: {
       setCursor: [(u) => {
@@ -175,12 +175,12 @@ function TimePlot({ viewId, previews, sources }: { viewId: string; previews: any
   useEffect(() => {
     if (!el.current || !series.length) return;
     const w = Math.max(300, el.current.clientWidth || 500);
-    const h = Math.max(150, (el.current.parentElement?.clientHeight || 260) - 70);
+    const h = Math.max(120, (el.current.parentElement?.clientHeight || 260) - 34 - 16 * Math.ceil(series.length / 3));
     const unit = previews.find((p) => p?.kind === "channels")?.unit ?? (previews.some((p) => p?.kind === "markers") ? "" : "deg");
     const u = makePlot(el.current, series.map((s) => s.label), align(series), w, h, viewId, unit);
     const ro = new ResizeObserver(() => {
       if (!el.current) return;
-      u.setSize({ width: Math.max(300, el.current.clientWidth), height: Math.max(150, (el.current.parentElement?.clientHeight || 260) - 70) });
+      u.setSize({ width: Math.max(300, el.current.clientWidth), height: Math.max(120, (el.current.parentElement?.clientHeight || 260) - 34 - 16 * Math.ceil(series.length / 3)) });
     });
     ro.observe(el.current.parentElement!);
     return () => { ro.disconnect(); u.destroy(); };
