@@ -232,7 +232,7 @@ def test_run_events_results_and_previews(client):
     assert len(chan["series"]) == 3 and all(len(v) == 300 for v in chan["series"].values())
 
     table = client.get(f"/api/runs/{run_id}/preview", params={"output": "dist.out"}, headers=AUTH).json()
-    assert table["kind"] == "table" and table["rows"] and len(table["rows"][0]) == len(table["columns"])
+    assert table["kind"] == "table" and table["rows"] and list(table["rows"][0]) == table["columns"]
 
     consumed = client.get(f"/api/runs/{run_id}/preview", params={"output": "knee.out", "max_points": 100},
                           headers=AUTH).json()  # an output another node consumes: recomputed from the cache

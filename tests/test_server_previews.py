@@ -12,6 +12,7 @@ import pytest
 from mocapflow import io
 from mocapflow.data.analogs import Analogs
 from mocapflow.data.channel import QuaternionChannel, ScalarChannel, VectorChannel
+from mocapflow.data.events import Event, Events
 from mocapflow.data.markers import Markers
 from mocapflow.data.table import Table
 from mocapflow.flow import Failure
@@ -75,7 +76,12 @@ def test_a_c3d_recording_previews_its_markers():
 
 def test_tables_text_and_summaries():
     t = Table([{"a": np.float64(1.5), "b": "x"}, {"a": float("nan"), "c": np.int64(3)}])
-    assert dumped(t) == {"kind": "table", "columns": ["a", "b", "c"], "rows": [[1.5, "x", None], [None, None, 3]]}
+    assert dumped(t) == {"kind": "table", "columns": ["a", "b", "c"],
+                         "rows": [{"a": 1.5, "b": "x", "c": None}, {"a": None, "b": None, "c": 3}]}
+    events = Events([Event(1.5, "Foot Off", "Right"), Event(0.5, "Foot Strike", "Left")])
+    assert dumped(events) == {"kind": "table", "columns": ["time_s", "side", "event"],
+                              "rows": [{"time_s": 0.5, "side": "Left", "event": "Foot Strike"},
+                                       {"time_s": 1.5, "side": "Right", "event": "Foot Off"}]}
     assert dumped(42) == {"kind": "text", "text": "42"}
     failure = Failure("n", 2, "ValueError: bad")
     assert dumped(failure) == {"kind": "text", "text": "node 'n' item 2: ValueError: bad"}

@@ -9,6 +9,7 @@ from fastapi import APIRouter, Request
 from mocapflow.data.registry import types as registry
 from mocapflow.flow import Catalog, is_assignable, type_from_name, type_name
 from mocapflow.server.errors import ApiError
+from mocapflow.server.plugins import visualiser_dicts
 from mocapflow.server.security import read_json
 
 __all__ = ["router", "catalog_dict", "assignable_pairs"]
@@ -17,12 +18,12 @@ router = APIRouter()
 
 
 def catalog_dict(catalog: Catalog) -> dict:
-    """``{"nodes", "types", "categories"}`` of ``GET /api/catalog``."""
+    """``{"nodes", "types", "categories", "visualisers"}`` of ``GET /api/catalog``."""
     nodes = catalog.describe()
     return {"nodes": nodes,
             "types": [{"name": t.name, "parent": t.parent, "description": t.description, "origin": t.origin}
                       for t in registry],
-            "categories": sorted({n["category"] for n in nodes})}
+            "categories": sorted({n["category"] for n in nodes}), "visualisers": visualiser_dicts()}
 
 
 def assignable_pairs(catalog: Catalog) -> dict[str, list[str]]:

@@ -13,8 +13,9 @@ from starlette.exceptions import HTTPException
 from mocapflow import __version__
 from mocapflow.errors import GraphError, MocapflowError
 from mocapflow.flow import default_catalog
-from mocapflow.server import api_catalog, api_graphs, api_runs, static
+from mocapflow.server import api_catalog, api_graphs, api_runs, plugins, static
 from mocapflow.server.errors import ApiError, error_response
+from mocapflow.server.plugins import Services
 from mocapflow.server.runs import RunRegistry
 from mocapflow.server.security import Guard, allowed_hosts
 
@@ -56,11 +57,16 @@ def create_app(workspace: Path, token: str, host: str = "127.0.0.1", port: int =
     """
     default_catalog.load_builtin()
     runs = RunRegistry(max_active=max_runs, keep=keep_runs)
+    services = Services(Path(workspace).resolve())
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        yield
-        runs.cancel_all()
+        services.start()
+        try:
+            yield
+        finally:
+            runs.cancel_all()
+            services.stop()
 
     api = FastAPI(title="mocapflow workbench", version=__version__, docs_url=None, redoc_url=None,
                   openapi_url=None, lifespan=lifespan)
@@ -69,6 +75,6 @@ def create_app(workspace: Path, token: str, host: str = "127.0.0.1", port: int =
     api.state.assignable = None
     api.state.runs = runs
     _add_error_handlers(api)
-    for module in (api_catalog, api_graphs, api_runs, static):
+    for module in (api_catalog, api_graphs, api_runs, plugins, static):
         api.include_router(module.router)
     return Guard(api, token, allowed_hosts(host, port))

@@ -4,8 +4,8 @@
 a ``Motion`` gives Euler angles in degrees per joint (in the joint's own order)
 and forward-kinematics positions; a channel gives time series; ``Markers``
 give positions; ``Analogs`` give one series per channel; a ``Table`` gives
-columns and rows; a ``Recording`` previews its motion, else its markers, else its
-analogs; anything else is text. Long signals are
+columns and rows (objects keyed by column, every column present); a ``Recording`` previews its motion, else its markers, else its
+analogs; ``Events`` give a table of ``time_s, side, event``; anything else is text. Long signals are
 downsampled to at most ``max_points`` samples (evenly spaced, first and last kept).
 NaN and infinities become ``null``.
 """
@@ -19,6 +19,7 @@ import numpy as np
 
 from mocapflow.data.analogs import Analogs
 from mocapflow.data.channel import Channel, QuaternionChannel
+from mocapflow.data.events import Events
 from mocapflow.data.markers import Markers
 from mocapflow.data.motion import Motion
 from mocapflow.data.recording import Recording
@@ -109,9 +110,9 @@ def _markers(mk: Markers, max_points: int) -> dict:
             "unit": mk.unit}
 
 
-def _table(t: Table) -> dict:
-    return {"kind": "table", "columns": list(t.columns),
-            "rows": [[jsonable(row.get(c)) for c in t.columns] for row in t.rows]}
+def _table(columns: list[str], rows: list[dict]) -> dict:
+    return {"kind": "table", "columns": columns,
+            "rows": [{c: jsonable(row.get(c)) for c in columns} for row in rows]}
 
 
 def preview(value: Any, max_points: int = 2000) -> dict:
@@ -127,7 +128,10 @@ def preview(value: Any, max_points: int = 2000) -> dict:
     if isinstance(value, Analogs):
         return _analogs(value, max_points)
     if isinstance(value, Table):
-        return _table(value)
+        return _table(list(value.columns), value.rows)
+    if isinstance(value, Events):
+        return _table(["time_s", "side", "event"],
+                      [{"time_s": e.time, "side": e.context, "event": e.label} for e in value])
     text = str(value) if isinstance(value, Failure) else repr(value)
     return {"kind": "text", "text": text[:TEXT_LIMIT]}
 

@@ -1,0 +1,71 @@
+"""Plug-ins in the workbench: visualiser modules served and listed in the catalog; services started and stopped."""
+
+from __future__ import annotations
+
+import warnings
+
+import pytest
+
+warnings.filterwarnings("ignore", message=".*httpx.*")
+from starlette.testclient import TestClient  # noqa: E402
+
+from mocapflow import plugins  # noqa: E402
+from mocapflow.server import create_app  # noqa: E402
+
+TOKEN = "plugin-test-token"
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+
+
+class Recorder:
+    """A service that notes its calls in ``log``."""
+
+    log: list = []
+
+    def __init__(self, workspace):
+        self.workspace = workspace
+
+    def start(self):
+        Recorder.log.append(("start", self.workspace))
+
+    def stop(self):
+        Recorder.log.append(("stop", self.workspace))
+
+
+def broken(workspace):
+    raise RuntimeError("cannot start")
+
+
+@pytest.fixture
+def fake_plugin(tmp_path, monkeypatch):
+    web = tmp_path / "plugin" / "web"
+    web.mkdir(parents=True)
+    (web / "view.js").write_text("export function render(el, preview) {}\n")
+    (tmp_path / "plugin" / "secret.py").write_text("SECRET = 1\n")
+    monkeypatch.setitem(plugins._VISUALISERS, "test.view",
+                        plugins.Visualiser("test.view", ("mocapflow.Table",), web / "view.js", "Test view", "test-plugin"))
+    monkeypatch.setitem(plugins._SERVICES, "test.recorder", plugins.Service("test.recorder", Recorder, "", "test-plugin"))
+    monkeypatch.setitem(plugins._SERVICES, "test.broken", plugins.Service("test.broken", broken, "", "test-plugin"))
+    Recorder.log = []
+    return tmp_path
+
+
+def test_visualisers_are_listed_and_served(fake_plugin, tmp_path):
+    with TestClient(create_app(tmp_path, TOKEN, "127.0.0.1", 8765), base_url="http://127.0.0.1:8765") as client:
+        listed = {v["name"]: v for v in client.get("/api/catalog", headers=AUTH).json()["visualisers"]}
+        view = listed["test.view"]
+        assert view == {"name": "test.view", "title": "Test view", "types": ["mocapflow.Table"],
+                        "origin": "test-plugin", "module": "/plugins/test-plugin/view.js"}
+        module = client.get(view["module"])  # an ES module import carries no token
+        assert module.status_code == 200 and "javascript" in module.headers["content-type"]
+        assert "render" in module.text
+        for url in ("/plugins/test-plugin/%2e%2e/secret.py", "/plugins/test-plugin/nope.js", "/plugins/nobody/view.js"):
+            r = client.get(url)
+            assert r.status_code in (403, 404) and "SECRET" not in r.text
+        assert client.get(view["module"], headers={"Host": "evil.example"}).status_code == 403
+
+
+def test_services_start_and_stop_with_the_server(fake_plugin, tmp_path):
+    with TestClient(create_app(tmp_path, TOKEN, "127.0.0.1", 8765), base_url="http://127.0.0.1:8765") as client:
+        assert Recorder.log == [("start", tmp_path.resolve())]  # the broken one is logged, the server goes on
+        assert client.get("/api/catalog", headers=AUTH).status_code == 200
+    assert Recorder.log == [("start", tmp_path.resolve()), ("stop", tmp_path.resolve())]
