@@ -274,7 +274,11 @@ function Player3D({ viewId, previews, sources }: { viewId: string; previews: any
     const w = Math.max(300, el.clientWidth || 400), h = Math.max(180, el.clientHeight || 240);
     const { lo, hi } = bounds(tracks);
     const center = new THREE.Vector3((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2);
-    const size = Math.max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-3);
+    const extent = Math.max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-3);
+    // the figure's own size (first frame), so that a long walk does not shrink it to a dot
+    const f0 = bounds(tracks.map((tr) => ({ ...tr, frames: tr.frames.slice(0, 1) })));
+    const figure = Math.max(f0.hi[0] - f0.lo[0], f0.hi[1] - f0.lo[1], f0.hi[2] - f0.lo[2], 1e-3);
+    const size = Math.min(extent, Math.max(figure * 2.2, extent * 0.45));
     let renderer: THREE.WebGLRenderer | null = null;
     try {
       renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
@@ -289,13 +293,13 @@ function Player3D({ viewId, previews, sources }: { viewId: string; previews: any
       renderer.domElement.setAttribute("data-testid", "player-canvas");
       el.appendChild(renderer.domElement);
       const scene = new THREE.Scene();
-      const camera = new THREE.PerspectiveCamera(45, w / h, size / 100, size * 100);
+      const camera = new THREE.PerspectiveCamera(45, w / h, size / 100, extent * 100);
       if (zUp) camera.up.set(0, 0, 1);
       camera.position.copy(center).add(zUp ? new THREE.Vector3(size * 1.2, -size * 1.6, size * 0.6) : new THREE.Vector3(size * 1.2, size * 0.6, size * 1.6));
       const controls = new OrbitControls(camera, renderer.domElement);
       controls.target.copy(center);
       controls.update();
-      const grid = new THREE.GridHelper(size * 2, 20, 0x555555, 0x2a2a2a);
+      const grid = new THREE.GridHelper(extent * 1.5, 20, 0x555555, 0x2a2a2a);
       if (zUp) grid.rotation.x = Math.PI / 2;
       grid.position.set(center.x, zUp ? center.y : lo[1], zUp ? lo[2] : center.z);
       scene.add(grid);
@@ -303,7 +307,7 @@ function Player3D({ viewId, previews, sources }: { viewId: string; previews: any
         const nj = tr.frames[0]?.length ?? 0;
         const pts = new THREE.BufferGeometry();
         pts.setAttribute("position", new THREE.BufferAttribute(new Float32Array(nj * 3), 3));
-        const points = new THREE.Points(pts, new THREE.PointsMaterial({ color: tr.color, size: size / 60 }));
+        const points = new THREE.Points(pts, new THREE.PointsMaterial({ color: tr.color, size: figure / 25 }));
         const lines = new THREE.BufferGeometry();
         lines.setAttribute("position", new THREE.BufferAttribute(new Float32Array(tr.bones.length * 6), 3));
         const seg = new THREE.LineSegments(lines, new THREE.LineBasicMaterial({ color: tr.color }));
