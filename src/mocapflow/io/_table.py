@@ -88,7 +88,7 @@ def time_axis(t: np.ndarray) -> dict:
     if n >= 2 and np.all(np.diff(t) > 0):
         dt = (t[-1] - t[0]) / (n - 1)
         grid = t[0] + dt * np.arange(n)
-        if np.max(np.abs(t - grid)) <= 0.1 * dt:
+        if np.max(np.abs(t - grid)) <= 0.1 * dt and np.isfinite(1.0 / dt):
             rate = 1.0 / dt
             if abs(rate - round(rate)) < 1e-6 * rate:
                 rate = float(round(rate))

@@ -241,6 +241,7 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
     lines = read_lines(path)
     degrees = skel.degrees
     frames: list[int] = []
+    frame_lines: list[int] = []
     values: dict[str, list] = {n: [] for n in sk.names}
     dofs = {n: skel.bones[n]["dof"] for n in sk.names[1:]}
     dofs["root"] = [x.lower() for x in skel.root_order]
@@ -261,6 +262,7 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
             if current is not None:
                 _close_frame(values, current, dofs)
             frames.append(int(t[0]))
+            frame_lines.append(k)
             current = set()
             frame_line = k
             continue
@@ -282,7 +284,7 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
     _close_frame(values, current, dofs)
     if frames != list(range(frames[0], frames[0] + len(frames))):
         bad = next(i for i in range(1, len(frames)) if frames[i] != frames[i - 1] + 1)
-        raise FormatError(f"frame numbers jump from {frames[bad - 1]} to {frames[bad]}", path)
+        raise FormatError(f"frame numbers jump from {frames[bad - 1]} to {frames[bad]}", path, line=frame_lines[bad])
     n = len(frames)
     rot = np.empty((len(sk), n, 4))
     trans = np.zeros((n, 3))

@@ -250,7 +250,7 @@ def _parse_header(text: str, path: str) -> _Header:
                     raise ValueError
             else:
                 h.frame_time = float(m.group(1))
-                if not (np.isfinite(h.frame_time) and h.frame_time > 0):
+                if not (np.isfinite(h.frame_time) and h.frame_time > 0 and np.isfinite(1.0 / h.frame_time)):
                     raise ValueError
         except ValueError:
             raise FormatError(f"bad value {m.group(1)!r} in {line.strip()[:40]!r}", path, line=lineno) from None

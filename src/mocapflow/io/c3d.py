@@ -321,6 +321,8 @@ def read_c3d(path, **opts) -> Recording:
                                         f"only)"), stacklevel=2)
     rate = float(_scalar(_value(params, "POINT", "RATE"), 0.0) or 0.0) or raw["rate"]
     first = int(c["header"]["points"]["first_frame"])
+    if not np.isfinite(rate):  # a damaged POINT:RATE or header rate: as if missing
+        rate = 0.0
     start = first / rate if rate > 0 else 0.0
     units = _list(_value(params, "POINT", "UNITS"))
     unit = str(units[0]).strip() if len(units) else ""
@@ -346,7 +348,7 @@ def read_c3d(path, **opts) -> Recording:
         descr = _list(_value(params, "POINT", "DESCRIPTIONS"))[:n_pts]
         descr = [str(d).strip() for d in descr] + [""] * (n_pts - len(descr))
         if rate <= 0:
-            raise FormatError("POINT:RATE is missing or zero", path, offset=raw["parameter_offset"])
+            raise FormatError("POINT:RATE is missing, zero or not a finite number", path, offset=raw["parameter_offset"])
         markers = Markers(labels, xyz, rate, start=start, unit=unit, residuals=res, descriptions=descr)
         meta["markers"] = labels
         meta["nan_fraction"] = markers.nan_fraction
@@ -363,12 +365,12 @@ def read_c3d(path, **opts) -> Recording:
     analogs = None
     if an.size and an.shape[1]:
         arate = float(_scalar(_value(params, "ANALOG", "RATE"), 0.0) or 0.0)
-        if arate <= 0:
+        if not (np.isfinite(arate) and arate > 0):
             arate = rate * (raw["analog_per_frame"] / max(an.shape[1], 1)) if rate else 0.0
         alabels = _labels(params, "ANALOG", an.shape[1])
         aunits = _list(_value(params, "ANALOG", "UNITS"))
         aunits = [str(u).strip() for u in aunits[:an.shape[1]]] + [""] * (an.shape[1] - len(aunits[:an.shape[1]]))
-        if arate > 0:
+        if np.isfinite(arate) and arate > 0:
             analogs = Analogs(alabels, an[0].T.copy(), arate, start=start, units=aunits)
             meta["analog_rate"] = arate
             meta["analog_labels"] = alabels

@@ -46,6 +46,8 @@ def _nexus(lines: list[str], path: str, header_only: bool = False):
         rate = float(lines[1].split(",")[0])
     except ValueError:
         raise FormatError(f"expected the rate on line 2, found {lines[1][:30]!r}", path, line=2) from None
+    if not (np.isfinite(rate) and rate > 0 and np.isfinite(1.0 / rate)):
+        raise FormatError(f"the rate on line 2 must be a positive number, found {lines[1][:30]!r}", path, line=2)
     names_f = lines[2].split(",")
     cols_f = lines[3].split(",")
     if len(cols_f) < 2 or cols_f[0].strip() != "Frame":
@@ -93,8 +95,8 @@ def _plain(lines: list[str], path: str, header_only: bool = False):
     if data.shape[0] == 0:
         raise FormatError("no data rows", path, line=k0 + 2)
     t = data[:, ti]
-    if np.isnan(t).any() or (t.size > 1 and np.any(np.diff(t) <= 0)):
-        bad = int(np.argmax(np.isnan(t) | np.r_[False, np.diff(t) <= 0]))
+    if not np.isfinite(t).all() or (t.size > 1 and np.any(np.diff(t) <= 0)):
+        bad = int(np.argmax(~np.isfinite(t) | np.r_[False, np.diff(t) <= 0]))
         raise FormatError(f"the time column {labels[ti]!r} must increase strictly", path, line=k0 + 2 + bad)
     kw = time_axis(t)
     others = [i for i in range(len(labels)) if i != ti]

@@ -60,7 +60,7 @@ def _trc_header(lines: list[str], path: str) -> dict:
         nm_declared = int(float(info["NumMarkers"]))
     except ValueError:
         raise FormatError("TRC header values are not numbers", path, line=3) from None
-    if not (np.isfinite(rate) and rate > 0):
+    if not (np.isfinite(rate) and rate > 0 and np.isfinite(1.0 / rate)):
         raise FormatError(f"DataRate must be positive, found {info['DataRate']!r}", path, line=3)
     names_line = split(lines[3], delim)
     if len(names_line) < 2 or names_line[0].strip() not in ("Frame#", "Frame"):
@@ -226,8 +226,8 @@ def read_mot(path, **opts) -> Recording:
         warnings.warn(FormatWarning(f"{path}: nRows={meta['declared_frames']} but {data.shape[0]} data rows; "
                                     f"using the {data.shape[0]} rows present"), stacklevel=2)
     t = data[:, 0]
-    if np.isnan(t).any() or (t.size > 1 and np.any(np.diff(t) <= 0)):
-        bad = int(np.argmax(np.isnan(t) | np.r_[False, np.diff(t) <= 0]))
+    if not np.isfinite(t).all() or (t.size > 1 and np.any(np.diff(t) <= 0)):
+        bad = int(np.argmax(~np.isfinite(t) | np.r_[False, np.diff(t) <= 0]))
         raise FormatError("the time column must increase strictly", path, line=k + 2 + bad)
     kw = time_axis(t)
     units = _units(labels, meta["in_degrees"], meta["name"])
