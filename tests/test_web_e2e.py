@@ -216,6 +216,12 @@ def test_connect_compatible_pins_and_refuse_incompatible(page):
 def test_change_settings_with_validation(page):
     page.get_by_test_id("node-read1").click()
     page.get_by_test_id("settings-panel").wait_for()
+    # the workspace file browser fills a path setting
+    page.get_by_test_id("browse-path").click()
+    page.get_by_test_id("file-browser").wait_for()
+    page.get_by_test_id("file-data").click()
+    page.get_by_test_id("file-data/README.md").click()
+    page.wait_for_function("() => window.__mocapflow.getDoc().nodes.read1.settings.path === 'data/README.md'")
     page.get_by_test_id("setting-path").fill(SAMPLE)
     page.get_by_test_id("node-euler1").click()
     sigma = page.get_by_test_id("setting-sigma_deg")
@@ -364,4 +370,23 @@ def test_time_plot_and_3d_player_draw(page):
     if shot:
         page.get_by_test_id("node-group1").click()
         page.screenshot(path=shot)
+    assert not page.errors, page.errors  # type: ignore[attr-defined]
+
+
+def test_a_failing_node_shows_its_error_and_traceback(page):
+    page.get_by_test_id("close-view").first.click()
+    page.get_by_test_id("node-read1").click()
+    page.get_by_test_id("setting-path").fill("data/missing.bvh")
+    page.get_by_test_id("btn-run").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=state-read1]')?.dataset.state === 'failed'", timeout=60000)
+    page.wait_for_function("() => document.querySelector('[data-testid=run-status]')?.dataset.status !== 'running'", timeout=60000)
+    assert page.get_by_test_id("state-motion1").get_attribute("data-state") in ("skipped", "cancelled")
+    assert page.get_by_test_id("log-failure").count() >= 1
+    page.get_by_test_id("state-read1").click()
+    dialog = page.get_by_test_id("error-dialog")
+    dialog.wait_for()
+    assert "missing" in dialog.inner_text()
+    assert "Traceback" in page.get_by_test_id("error-traceback").inner_text() or page.get_by_test_id("error-traceback").inner_text().strip()
+    page.keyboard.press("Escape")
+    dialog.locator("button").click()
     assert not page.errors, page.errors  # type: ignore[attr-defined]

@@ -278,7 +278,7 @@ function Player3D({ viewId, previews, sources }: { viewId: string; previews: any
     // the figure's own size (first frame), so that a long walk does not shrink it to a dot
     const f0 = bounds(tracks.map((tr) => ({ ...tr, frames: tr.frames.slice(0, 1) })));
     const figure = Math.max(f0.hi[0] - f0.lo[0], f0.hi[1] - f0.lo[1], f0.hi[2] - f0.lo[2], 1e-3);
-    const size = Math.min(extent, Math.max(figure * 2.2, extent * 0.45));
+    const size = Math.min(extent, Math.max(figure * 1.3, extent * 0.15));
     let renderer: THREE.WebGLRenderer | null = null;
     try {
       renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
