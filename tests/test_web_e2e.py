@@ -390,3 +390,24 @@ def test_a_failing_node_shows_its_error_and_traceback(page):
     page.keyboard.press("Escape")
     dialog.locator("button").click()
     assert not page.errors, page.errors  # type: ignore[attr-defined]
+
+
+HEAVY = {"format": "mocapflow-graph", "version": 1, "name": "heavy", "annotations": [], "nodes": {
+    "src": {"type": "mocapflow.synthetic.knee", "settings": {"frames": 1000000}, "ui": {"pos": [0, 0]}},
+    "noise": {"type": "mocapflow.noise.euler", "settings": {}, "ui": {"pos": [260, 0]}},
+    "lift": {"type": "mocapflow.denoise.lifting", "settings": {"shifts": 16}, "ui": {"pos": [520, 0]}},
+    "bw": {"type": "mocapflow.denoise.butterworth", "settings": {}, "ui": {"pos": [780, 0]}}},
+    "edges": [{"from": {"node": "src", "pin": "out"}, "to": {"node": "noise", "pin": "motion"}},
+              {"from": {"node": "noise", "pin": "out"}, "to": {"node": "lift", "pin": "motion"}},
+              {"from": {"node": "lift", "pin": "out"}, "to": {"node": "bw", "pin": "motion"}}]}
+
+
+def test_cancel_a_run(page):
+    page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", HEAVY)
+    page.get_by_test_id("node-lift").wait_for()
+    page.get_by_test_id("btn-run").click()
+    page.wait_for_function("() => ['running', 'done'].includes(document.querySelector('[data-testid=state-src]')?.dataset.state)")
+    page.get_by_test_id("btn-cancel").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=run-status]')?.dataset.status === 'cancelled'", timeout=60000)
+    assert page.get_by_test_id("state-bw").get_attribute("data-state") in ("cancelled", "skipped")
+    assert "run cancelled" in page.get_by_test_id("log-panel").inner_text()

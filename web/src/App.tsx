@@ -461,6 +461,10 @@ function Editor() {
       setStatus(`cannot run: ${e.message}`);
       return;
     }
+    const leaves: string[] = [];
+    const walk = (l: Level, pre: string) => { for (const [k, e] of Object.entries(l.nodes)) { if (e.group) walk(e.group, pre + k + "/"); else leaves.push(pre + k); } };
+    walk(docRef.current, "");
+    runStore.plan(leaves);
     setRun({ id, status: "running" });
     setStatus(`run ${id} started`);
     let seen = 0, done = false;

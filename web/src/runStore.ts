@@ -62,7 +62,14 @@ class RunStore {
   }
 
   /** Mark every node still queued or running as cancelled (the run ended without telling). */
+  private planned: string[] = [];
+  /** The leaf node paths of the graph being run (those never reached are marked when it ends). */
+  plan(paths: string[]) { this.planned = paths; }
+
   settle(status: string) {
+    if (status === "cancelled" || status === "failed") {
+      for (const p of this.planned) if (!this.states.has(p)) this.states.set(p, { state: status === "failed" ? "skipped" : "cancelled", progress: null, items: 0 });
+    }
     for (const [node, s] of this.states) {
       if (s.state === "queued" || s.state === "running") this.states.set(node, { ...s, state: status === "failed" ? "skipped" : "cancelled", progress: null });
     }
