@@ -1,5 +1,5 @@
 // Visualisers: time plots (uPlot), a 3D player (three.js), tables and text, sharing one time cursor.
-import { useEffect, useMemo, useRef, useState } from "react";
+import { Component, useEffect, useMemo, useRef, useState, type ReactNode } from "react";
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
 import * as THREE from "three";
@@ -425,6 +425,13 @@ function TableView({ pv }: { pv: any }) {
   );
 }
 
+/** A visualiser that throws shows its error instead of taking the editor down. */
+class ViewBoundary extends Component<{ children: ReactNode }, { error: string | null }> {
+  state = { error: null as string | null };
+  static getDerivedStateFromError(e: unknown) { return { error: String((e as Error)?.message ?? e) }; }
+  render() { return this.state.error ? <div className="field-error">cannot show this: {this.state.error}</div> : this.props.children; }
+}
+
 export function ViewPanel(props: { view: ViewSpec; runId: string | null; items: Record<string, number>; onClose: () => void; onKind: (k: ViewSpec["kind"]) => void; onOpenAs: (k: ViewSpec["kind"]) => void; onItem: (i: number) => void; active: boolean; onActivate: () => void }) {
   const { view, runId } = props;
   const { data, err } = usePreviews(runId, view.sources);
@@ -444,14 +451,14 @@ export function ViewPanel(props: { view: ViewSpec; runId: string | null; items: 
         {spatial && kind !== "plot" && <button className="small" data-testid="open-plot" onClick={() => props.onOpenAs("plot")}>plot</button>}
         <button className="small" data-testid="close-view" onClick={props.onClose}>×</button>
       </div>
-      <div className="view-body">
+      <div className="view-body"><ViewBoundary>
         {err && <div className="field-error">{err}</div>}
         {!err && !first && <div className="muted">loading…</div>}
         {first && kind === "plot" && <TimePlot viewId={view.id} previews={data} sources={view.sources} />}
         {first && kind === "player" && <Player3D viewId={view.id} previews={data} sources={view.sources} />}
         {first && kind === "table" && <TableView pv={first} />}
         {first && kind === "text" && <pre className="text-view">{data.map((d) => d?.text ?? JSON.stringify(d).slice(0, 4000)).join("\n\n")}</pre>}
-      </div>
+      </ViewBoundary></div>
     </div>
   );
 }
