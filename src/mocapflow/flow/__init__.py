@@ -20,6 +20,14 @@ a failing item marks its node and item and the rest goes on unless
 ``stop_on_error``; cancellation is per run id, cooperative, effective within a
 second for jobs that check ``ctx.cancelled``. Executors (inline, threads —
 the default, processes, Dask) are strategies under one scheduler.
+
+Faults: a node may be given a time limit in the graph (``timeout_s``, next to
+its settings; ``g.add(fn, "n", timeout_s=5)``, ``mocapflow run --timeout n=5``);
+what a node returns is checked against its declared output types; a job whose
+worker process died runs again (``run(..., retries=1)``, the default on
+processes and Dask). Each ends as a ``failed`` job of one item, with the reason,
+and the rest of the run goes on (details in :mod:`mocapflow.flow.execute` and
+:mod:`mocapflow.flow.executors`).
 """
 
 from mocapflow.flow.cache import MemoryCache, NoCache

@@ -43,11 +43,11 @@ Scheduler state (only the scheduler's thread touches it; a job is ``(step, item)
 ``item is None`` for a once-only job)::
 
     values[job]    -> tuple of output values (kept while the item is in flight)
-    keys[job]      -> cache key
+    keys[job]      -> cache key (None when the run has no cache)
     waiting[job]   -> number of inputs not yet resolved (+1 on a sink's result: the stream's end)
     broken[job]    -> Failure of a failed, skipped or cancelled job
     running[id]    -> (job, key) of a submitted job
-    type_ok[(step, pos)][cls] -> whether a value of class cls fits that output pin (memo)
+    checks[step]   -> (position, pin, type, {value class: fits}) per type-checked output
     open_items[i]  -> per-item jobs of item i not yet resolved
     sink_buffer[s] -> per-item inputs waiting for their turn to be collected
 """
@@ -136,7 +136,8 @@ class Scheduler:
         if retries is not None:
             executor.retries = retries
         self.timed = any(s.timeout is not None for s in plan.steps)
-        self.type_ok: dict[tuple[int, int], dict[type, bool]] = {}
+        self.keyed = bool(cache.enabled)  # keys are only for the cache: not computed without one
+        self.checks = [tuple((pos, pin, tp, {}) for pos, pin, tp in s.checks) for s in plan.steps]
         self.stream, self.emit, self.token, self.cache = stream, stream.emit, token, cache
         self.window = window or max(4, 2 * executor.workers)
         self.stop_on_error, self.grace = stop_on_error, grace
@@ -254,7 +255,7 @@ class Scheduler:
             self.open_items[item] = len(self.per_item)
             for (s, _), value in zip(self.sources, values):
                 self.values[(s.index, item)] = (value,)
-                self.keys[(s.index, item)] = item_key(s.key, item, value)
+                self.keys[(s.index, item)] = item_key(s.key, item, value) if self.keyed else None
                 self.emit("finished", s.path, item)
                 self._store_results(s, item, (value,))
             ready = [s for s in self.per_item if self._init_waiting(s, item) == 0]
@@ -294,12 +295,13 @@ class Scheduler:
         if self.stopping:
             self._resolve(job, failure=Failure(step.path, item, "cancelled"), kind="cancelled")
             return
-        kwargs, in_keys = {}, []
+        kwargs, in_keys, keyed = {}, [], self.keyed
         for pin, src, pos in (() if step.kind == "sink" and item is None and step.per_item else step.inputs):
             dep = self._dep(src, item)
             kwargs[pin] = self.values[dep][pos]
-            in_keys.append(f"{self.keys[dep]}:{pos}")
-        key = job_key(step.key, tuple(in_keys))
+            if keyed:
+                in_keys.append(f"{self.keys[dep]}:{pos}")
+        key = job_key(step.key, tuple(in_keys)) if keyed else None
         if step.kind == "sink":
             self._collect_in_order(step, item, kwargs, key)
             return
@@ -330,7 +332,7 @@ class Scheduler:
         if outcome.error is not None:
             self._fail(step, job[1], None, outcome.error, outcome.traceback)
             return
-        if step.checks:
+        if self.checks[job[0]]:
             wrong = self._wrong_type(step, outcome.values)
             if wrong:
                 self._fail(step, job[1], None, wrong)
@@ -355,11 +357,8 @@ class Scheduler:
 
     def _wrong_type(self, step: Step, values: tuple) -> str | None:
         """Why ``values`` do not fit ``step``'s declared output types, or ``None``."""
-        for pos, pin, tp in step.checks:
+        for pos, pin, tp, memo in self.checks[step.index]:
             cls = type(values[pos])
-            memo = self.type_ok.get((step.index, pos))
-            if memo is None:
-                memo = self.type_ok[(step.index, pos)] = {}
             ok = memo.get(cls)
             if ok is None:
                 ok = memo[cls] = value_fits(cls, tp)
