@@ -90,6 +90,7 @@ def _worker(mem_mb: int, timeout: float, listing: str) -> None:  # pragma: no co
             while ctx is not None:
                 mem = mem or isinstance(ctx, MemoryError)
                 ctx = ctx.__context__
+            mem = mem or "bad_alloc" in str(exc)  # ezc3d's std::bad_alloc under the address-space limit
             rec["outcome"] = "memory" if mem else "format_error"
             rec["msg"] = str(exc)[-300:]
             if exc.line is None and exc.offset is None:

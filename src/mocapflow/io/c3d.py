@@ -142,7 +142,8 @@ def _events(params) -> Events:
 
 
 _SCALARS = [("POINT", "USED"), ("POINT", "SCALE"), ("POINT", "RATE"), ("POINT", "FRAMES"), ("POINT", "DATA_START"),
-            ("ANALOG", "USED"), ("ANALOG", "GEN_SCALE"), ("ANALOG", "RATE"), ("FORCE_PLATFORM", "USED")]
+            ("ANALOG", "USED"), ("ANALOG", "GEN_SCALE"), ("ANALOG", "RATE"), ("FORCE_PLATFORM", "USED"),
+            ("ROTATION", "USED"), ("ROTATION", "DATA_START"), ("ROTATION", "RATIO"), ("ROTATION", "RATE")]
 
 
 def _scan_parameters(path: str, raw: dict) -> dict:
@@ -150,7 +151,8 @@ def _scan_parameters(path: str, raw: dict) -> dict:
 
     Refuses what sends ezc3d into a long scan or a crash: a next-entry offset that
     points backwards (c3d.org sample18: ~20 s in ezc3d), names that are not ASCII,
-    unknown value types, negative description lengths, character parameters
+    unknown value types, a section cut by the end of the file, negative
+    description lengths, character parameters
     without dimensions, text or empty values of the parameters ezc3d reads as a
     number, and analog data without ANALOG:SCALE/OFFSET (ezc3d 1.7 segfaults on
     those).
@@ -160,11 +162,18 @@ def _scan_parameters(path: str, raw: dict) -> dict:
     with open(path, "rb") as fh:
         fh.seek(base)
         sec = fh.read(512 * 255 + 65536)
+    at_eof = len(sec) < 512 * 255 + 65536
+
+    def truncated(at: int) -> FormatError:  # ezc3d reads on past the end and allocates what it finds: GBs
+        return FormatError("the file ends inside the parameter section (truncated file?)", path, offset=base + at)
+
     groups: dict[int, str] = {}
     params: dict[tuple[int, str], int] = {}
     pos = 4
     for _ in range(100000):
         if pos + 2 > len(sec):
+            if at_eof:
+                raise truncated(pos)
             break
         nchar = struct.unpack("b", sec[pos:pos + 1])[0]
         gid = struct.unpack("b", sec[pos + 1:pos + 2])[0]
@@ -185,11 +194,15 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         off = struct.unpack(endian + "h", sec[off_pos:off_pos + 2])[0]
         if gid < 0:
             groups[-gid] = name.upper()
+            if off_pos + 3 > len(sec) and at_eof:
+                raise truncated(off_pos)
             if off_pos + 3 <= len(sec) and struct.unpack("b", sec[off_pos + 2:off_pos + 3])[0] < 0:
                 raise FormatError(f"corrupt parameter section: group {name!r} has a negative description "
                                   f"length", path, offset=base + off_pos + 2)
         else:
             if off_pos + 4 > len(sec):
+                if at_eof:
+                    raise truncated(off_pos)
                 break
             ptype = struct.unpack("b", sec[off_pos + 2:off_pos + 3])[0]
             if ptype not in (-1, 1, 2, 4):
@@ -208,6 +221,8 @@ def _scan_parameters(path: str, raw: dict) -> dict:
             if off > 0 and content_end > off_pos + off:
                 raise FormatError(f"parameter {name!r} ({'x'.join(map(str, dims)) or 'scalar'} of {abs(ptype)}-byte "
                                   f"values) overruns the next entry", path, offset=base + off_pos + 3)
+            if content_end > len(sec) and at_eof:
+                raise truncated(off_pos)
             if content_end <= len(sec) and struct.unpack("b", sec[content_end - 1:content_end])[0] < 0:
                 raise FormatError(f"corrupt parameter section: parameter {name!r} has a negative description "
                                   f"length", path, offset=base + content_end - 1)
