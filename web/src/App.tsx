@@ -687,6 +687,12 @@ function Editor() {
                 onConnectEnd={onConnectEnd}
                 isValidConnection={isValidConnection}
                 onNodeDoubleClick={onNodeDoubleClick}
+                onMove={(_, vp) => {
+                  // far out, pin names and summaries are unreadable: drop them (cheaper panning)
+                  const far = vp.zoom < 0.45;
+                  const el = wrapper.current;
+                  if (el && el.classList.contains("far") !== far) el.classList.toggle("far", far);
+                }}
                 deleteKeyCode={null}
                 selectionKeyCode="Shift"
                 multiSelectionKeyCode={["Meta", "Control"]}
