@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test bench clean web
+.PHONY: run test bench clean fuzz web
 
 $(STAMP): pyproject.toml examples/plugins/mocapflow-gait/pyproject.toml $(wildcard native/Cargo.toml native/Cargo.lock native/src/*.rs)
 	$(PYTHON) -m venv $(VENV)
@@ -38,3 +38,13 @@ web/node_modules/.package-lock.json: web/package-lock.json
 
 $(WEB_INDEX): web/node_modules/.package-lock.json $(shell find web/src -type f 2>/dev/null) web/index.html web/package.json web/vite.config.ts
 	cd web && npm run build
+
+# make fuzz: the long fuzz runs (FUZZ_SECONDS each, default 10 min): atheris on the BVH and C3D
+# readers, then the mutation campaign over every real file; findings land in fuzz/findings/
+FUZZ_SECONDS ?= 600
+fuzz: $(STAMP)
+	$(PY) -m pip install -q atheris
+	mkdir -p fuzz/findings/work-bvh fuzz/findings/work-c3d
+	$(PY) fuzz/fuzz_bvh.py fuzz/findings/work-bvh tests/corpus/bvh -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=1024 -timeout=5 -artifact_prefix=fuzz/findings/bvh- -print_final_stats=1
+	$(PY) fuzz/fuzz_c3d.py fuzz/findings/work-c3d tests/corpus/c3d -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=1024 -timeout=5 -artifact_prefix=fuzz/findings/c3d- -print_final_stats=1
+	$(PY) fuzz/campaign.py --seconds $(FUZZ_SECONDS) --findings fuzz/findings

@@ -119,7 +119,7 @@ def _scalar(v, default):
     return arr[0].item() if arr.size else default
 
 
-def _events(params) -> Events:
+def _events(params, path: str = "") -> Events:
     times = _value(params, "EVENT", "TIMES")
     used = int(_scalar(_value(params, "EVENT", "USED"), 0) or 0)
     if times is None or used == 0:
@@ -135,9 +135,12 @@ def _events(params) -> Events:
     icons = np.asarray(_list(_value(params, "EVENT", "ICON_IDS")), dtype=float).reshape(-1)
     out = []
     for i in range(min(used, secs.size)):
+        if not np.isfinite(secs[i]):  # a damaged time: the event is dropped
+            warnings.warn(FormatWarning(f"{path}: event {i + 1} has no finite time; dropped"), stacklevel=3)
+            continue
         out.append(Event(float(secs[i]), str(labels[i]).strip() if i < len(labels) else "",
                          str(contexts[i]).strip() if i < len(contexts) else "",
-                         int(icons[i]) if i < icons.size else 0))
+                         int(icons[i]) if i < icons.size and np.isfinite(icons[i]) else 0))
     return Events(out)
 
 
@@ -389,7 +392,12 @@ def read_c3d(path, **opts) -> Recording:
             analogs = Analogs(alabels, an[0].T.copy(), arate, start=start, units=aunits)
             meta["analog_rate"] = arate
             meta["analog_labels"] = alabels
-    events = _events(params)
+    try:
+        events = _events(params, path)
+    except (ValueError, TypeError, OverflowError) as exc:  # EVENT:TIMES of an odd size or text, huge ICON_IDS
+        warnings.warn(FormatWarning(f"{path}: the EVENT parameters cannot be decoded ({exc}); no events read"),
+                      stacklevel=2)
+        events = Events()
     meta["n_events"] = len(events)
     return Recording(markers=markers, analogs=analogs, events=events, metadata=meta)
 
