@@ -304,6 +304,13 @@ def test_copy_paste_delete(page):
     page.keyboard.press("Delete")
     page.wait_for_function("() => !('positions2' in window.__mocapflow.getDoc().nodes)")
     assert "positions1" in doc(page)["nodes"]
+    # an edge: select it and delete it, then undo
+    page.locator(".react-flow__pane").click(position={"x": 50, "y": 500})
+    page.get_by_test_id("rf__edge-read1.out->motion1.recording").click(force=True)
+    page.keyboard.press("Delete")
+    page.wait_for_function("() => window.__mocapflow.getDoc().edges.length === 2")
+    page.keyboard.press("Control+z")
+    page.wait_for_function("() => window.__mocapflow.getDoc().edges.length === 3")
 
 
 def test_save_and_reload_keeps_the_graph(page, server):

@@ -56,7 +56,7 @@ function Editor() {
   const [results, setResults] = useState<Record<string, { type: string; summary: string; items: number }>>({});
   const [views, setViews] = useState<ViewSpec[]>([]);
   const [activeView, setActiveView] = useState<string | null>(null);
-  const [dialog, setDialog] = useState<null | "open" | "saveas">(null);
+  const [dialog, setDialog] = useState<null | "open" | "saveas" | "rename">(null);
   const [quick, setQuick] = useState<null | { x: number; y: number; fx: number; fy: number }>(null);
   const [errorPath, setErrorPath] = useState<string | null>(null);
   const [restore, setRestore] = useState<null | { path: string | null; doc: GraphDoc; time: number }>(null);
@@ -257,7 +257,8 @@ function Editor() {
     });
   }, [level, levelPath, prefix, specs, problems, doc]);
 
-  const connected = useMemo(() => new Set(level.edges.map((e) => `${e.to.node}.${e.to.pin}`)), [level]);
+  const levelEdges = level.edges;
+  const connected = useMemo(() => new Set(levelEdges.map((e) => `${e.to.node}.${e.to.pin}`)), [levelEdges]);
 
   // ---- flow callbacks ------------------------------------------------------------------------------
   const onNodesChange = useCallback((changes: NodeChange<FlowNode>[]) => {
@@ -531,7 +532,7 @@ function Editor() {
     if (srcs.length) openView(srcs, false);
   }, [level, specs, openView, outputAddress, labelOf]);
 
-  const onPinClick = useCallback((node: string, pin: string, dir: "in" | "out", ev: React.MouseEvent) => {
+  const pinClick = (node: string, pin: string, dir: "in" | "out", ev: React.MouseEvent) => {
     if (node.startsWith("__")) return;
     ev.stopPropagation();
     if (dir === "out") openView([{ output: outputAddress(node, pin), label: labelOf(node, pin), item: 0 }], ev.shiftKey);
@@ -539,7 +540,11 @@ function Editor() {
       const e = level.edges.find((x) => x.to.node === node && x.to.pin === pin);
       if (e) openView([{ output: outputAddress(e.from.node, e.from.pin), label: labelOf(e.from.node, e.from.pin), item: 0 }], ev.shiftKey);
     }
-  }, [openView, outputAddress, labelOf, level]);
+  };
+  // stable for the nodes' context (a new function would re-render every node)
+  const pinClickRef = useRef(pinClick);
+  pinClickRef.current = pinClick;
+  const onPinClick = useCallback((node: string, pin: string, dir: "in" | "out", ev: React.MouseEvent) => pinClickRef.current(node, pin, dir, ev), []);
 
   const onNodeDoubleClick = useCallback((_: unknown, n: FlowNode) => {
     const e = level.nodes[n.id];
@@ -622,6 +627,7 @@ function Editor() {
   });
 
   const running = run?.status === "running";
+  const discardOk = () => !dirty || window.confirm("Discard the unsaved changes to this graph?");
   const errState = errorPath ? runStore.get(errorPath) : undefined;
 
   return (
@@ -629,12 +635,12 @@ function Editor() {
       <div className="app">
         <div className="toolbar" data-testid="toolbar">
           <span className="brand">mocapflow</span>
-          <span className="graph-title" data-testid="graph-title" title={filePath ?? "not saved yet"}>
+          <span className="graph-title" data-testid="graph-title" title={filePath ?? "not saved yet"} onDoubleClick={() => setDialog("rename")}>
             {dirty && <span className="dirty" data-testid="dirty-marker">●</span>}
             {doc.name || "untitled"} <span className="muted">{filePath ?? "(unsaved)"}</span>
           </span>
-          <button data-testid="btn-new" onClick={() => { openDoc(emptyDoc(), null); localStorage.removeItem(LAST_KEY); }}>New</button>
-          <button data-testid="btn-open" onClick={() => setDialog("open")}>Open</button>
+          <button data-testid="btn-new" onClick={() => { if (discardOk()) { openDoc(emptyDoc(), null); localStorage.removeItem(LAST_KEY); } }}>New</button>
+          <button data-testid="btn-open" onClick={() => { if (discardOk()) setDialog("open"); }}>Open</button>
           <button data-testid="btn-save" onClick={save}>Save</button>
           <button data-testid="btn-saveas" onClick={() => setDialog("saveas")}>Save as</button>
           <span className="sep" />
@@ -775,6 +781,14 @@ function Editor() {
             initial={filePath ?? `graphs/${(doc.name || "untitled").replace(/[^A-Za-z0-9_-]+/g, "_")}.json`}
             onClose={() => setDialog(null)}
             onOk={(p) => { setDialog(null); saveTo(p.endsWith(".json") ? p : p + ".json"); }}
+          />
+        )}
+        {dialog === "rename" && (
+          <PromptDialog
+            title="Graph name"
+            initial={doc.name}
+            onClose={() => setDialog(null)}
+            onOk={(v) => { setDialog(null); if (v && v !== doc.name) commit((d) => ({ ...d, name: v })); }}
           />
         )}
         {errorPath && (
