@@ -241,6 +241,10 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         if key in found and (found[key][0] == -1 or found[key][1] == 0):
             raise FormatError(f"parameter {key[0]}:{key[1]} is {'text' if found[key][0] == -1 else 'empty'}, "
                               f"expected a number", path, offset=base)
+    if ("POINT", "FRAMES") not in found and raw["last_frame"] < raw["first_frame"]:
+        # ezc3d 1.7 then counts last - first + 1 frames in an unsigned integer and allocates for them
+        raise FormatError(f"the header's last frame {raw['last_frame']} precedes its first frame "
+                          f"{raw['first_frame']} and no POINT:FRAMES gives the count", path, offset=6)
     if raw["analog_per_frame"] > 0 and any(k[0] == "ANALOG" for k in found):
         for need in ("SCALE", "OFFSET"):
             if ("ANALOG", need) not in found:
