@@ -399,6 +399,32 @@ def test_a_failing_node_shows_its_error_and_traceback(page):
     assert not page.errors, page.errors  # type: ignore[attr-defined]
 
 
+GAIT = {"format": "mocapflow-graph", "version": 1, "name": "gait", "annotations": [], "nodes": {
+    "read": {"type": "mocapflow.io.read", "settings": {"path": SAMPLE}, "ui": {"pos": [0, 0]}},
+    "motion": {"type": "mocapflow.select.motion", "settings": {}, "ui": {"pos": [260, 0]}},
+    "events": {"type": "gait.detect_events", "settings": {}, "ui": {"pos": [520, 0]}}},
+    "edges": [{"from": {"node": "read", "pin": "out"}, "to": {"node": "motion", "pin": "recording"}},
+              {"from": {"node": "motion", "pin": "out"}, "to": {"node": "events", "pin": "motion"}}]}
+
+
+def test_plugin_visualiser(page):
+    catalog_vis = page.evaluate("""async () => (await (await fetch('/api/catalog', {headers: {Authorization:
+        'Bearer ' + sessionStorage.getItem('mocapflow.token')}})).json()).visualisers || []""")
+    if not any("gait.GaitEvents" in v["types"] for v in catalog_vis):
+        pytest.skip("the mocapflow-gait plug-in (its visualiser) is not installed")
+    page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", GAIT)
+    page.get_by_test_id("node-events").wait_for()
+    page.get_by_test_id("btn-run").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=state-events]')?.dataset.state === 'done'"
+                           " && document.querySelector('[data-testid=run-status]')?.dataset.status === 'finished'", timeout=60000)
+    page.get_by_test_id("handle-events-out-out").click()
+    page.wait_for_selector("[data-testid=gait-events-canvas]")
+    assert canvas_ink(page, "[data-testid=gait-events-canvas]") > 0.005
+    page.get_by_test_id("as-table").click()
+    page.get_by_test_id("view-table-data").wait_for()
+    assert "Foot" in page.get_by_test_id("view-table-data").inner_text()
+
+
 HEAVY = {"format": "mocapflow-graph", "version": 1, "name": "heavy", "annotations": [], "nodes": {
     "src": {"type": "mocapflow.synthetic.knee", "settings": {"frames": 1000000}, "ui": {"pos": [0, 0]}},
     "noise": {"type": "mocapflow.noise.euler", "settings": {}, "ui": {"pos": [260, 0]}},

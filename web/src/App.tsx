@@ -526,19 +526,19 @@ function Editor() {
     const spec = e?.type ? specs.get(e.type) : undefined;
     if (!e || !spec) return;
     const direct = spec.outputs.filter((o) => o.type !== "list" && o.type !== "Any");
-    if (direct.length) { openView([{ output: outputAddress(id, direct[0].name), label: labelOf(id, direct[0].name), item: 0 }], false); return; }
+    if (direct.length) { openView([{ output: outputAddress(id, direct[0].name), label: labelOf(id, direct[0].name), item: 0, type: direct[0].type }], false); return; }
     const srcs = spec.inputs.map((inp) => l.edges.find((x) => x.to.node === id && x.to.pin === inp.name)).filter(Boolean)
-      .map((x) => ({ output: outputAddress(x!.from.node, x!.from.pin), label: labelOf(x!.from.node, x!.from.pin), item: 0 }));
+      .map((x) => ({ output: outputAddress(x!.from.node, x!.from.pin), label: labelOf(x!.from.node, x!.from.pin), item: 0, type: pinType(x!.from.node, x!.from.pin, "out") ?? undefined }));
     if (srcs.length) openView(srcs, false);
-  }, [level, specs, openView, outputAddress, labelOf]);
+  }, [level, specs, openView, outputAddress, labelOf, pinType]);
 
   const pinClick = (node: string, pin: string, dir: "in" | "out", ev: React.MouseEvent) => {
     if (node.startsWith("__")) return;
     ev.stopPropagation();
-    if (dir === "out") openView([{ output: outputAddress(node, pin), label: labelOf(node, pin), item: 0 }], ev.shiftKey);
+    if (dir === "out") openView([{ output: outputAddress(node, pin), label: labelOf(node, pin), item: 0, type: pinType(node, pin, "out") ?? undefined }], ev.shiftKey);
     else {
       const e = level.edges.find((x) => x.to.node === node && x.to.pin === pin);
-      if (e) openView([{ output: outputAddress(e.from.node, e.from.pin), label: labelOf(e.from.node, e.from.pin), item: 0 }], ev.shiftKey);
+      if (e) openView([{ output: outputAddress(e.from.node, e.from.pin), label: labelOf(e.from.node, e.from.pin), item: 0, type: pinType(e.from.node, e.from.pin, "out") ?? undefined }], ev.shiftKey);
     }
   };
   // stable for the nodes' context (a new function would re-render every node)
@@ -736,7 +736,7 @@ function Editor() {
                 }, `label:${prefix}${selId}`)}
                 onOpenGroup={() => setLevelPath((p) => [...p, selId])}
                 onUngroup={() => ungroupSelected(selId)}
-                onView={(pin, overlay) => openView([{ output: outputAddress(selId, pin), label: labelOf(selId, pin), item: 0 }], overlay)}
+                onView={(pin, overlay) => openView([{ output: outputAddress(selId, pin), label: labelOf(selId, pin), item: 0, type: selPins.outputs.find((p) => p.name === pin)?.type }], overlay)}
               />
             ) : (
               <div className="settings muted" data-testid="settings-empty">
@@ -754,6 +754,8 @@ function Editor() {
                 key={v.id}
                 view={v}
                 runId={run?.id ?? null}
+                runStatus={run?.status ?? ""}
+                visualisers={catalog?.visualisers ?? []}
                 items={items}
                 active={v.id === activeView}
                 onActivate={() => setActiveView(v.id)}

@@ -4,12 +4,12 @@ import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
-import { api } from "./api";
+import { api, type Visualiser } from "./api";
 import { seriesColor } from "./colors";
 import { timeCursor } from "./runStore";
 
-export interface ViewSource { output: string; label: string; item: number }
-export interface ViewSpec { id: string; kind: "plot" | "player" | "table" | "text" | "auto"; sources: ViewSource[] }
+export interface ViewSource { output: string; label: string; item: number; type?: string }
+export interface ViewSpec { id: string; kind: "plot" | "player" | "table" | "text" | "auto" | `plugin:${string}`; sources: ViewSource[] }
 
 const previewCache = new Map<string, Promise<any>>();
 export function fetchPreview(runId: string, s: ViewSource): Promise<any> {
@@ -146,19 +146,20 @@ export function makePlot(el: HTMLElement, labels: string[], data: uPlot.AlignedD
   return u;
 }
 
-function usePreviews(runId: string | null, sources: ViewSource[]) {
+function usePreviews(runId: string | null, sources: ViewSource[], runStatus: string) {
   const [data, setData] = useState<(any | null)[]>([]);
   const [err, setErr] = useState("");
   const key = sources.map((s) => `${s.output}#${s.item}`).join(",");
   useEffect(() => {
     if (!runId) return;
+    if (runStatus === "running") { setErr("waiting for the run to end…"); return; }
     let live = true;
     Promise.all(sources.map((s) => fetchPreview(runId, s)))
       .then((r) => { if (live) { setData(r); setErr(""); } })
       .catch((e) => { if (live) setErr(String(e.message || e)); });
     return () => { live = false; };
     // eslint-disable-next-line react-hooks/exhaustive-deps
-  }, [runId, key]);
+  }, [runId, key, runStatus]);
   return { data, err };
 }
 
@@ -409,20 +410,41 @@ function Player3D({ viewId, previews, sources }: { viewId: string; previews: any
 }
 
 function TableView({ pv }: { pv: any }) {
-  const rows: any[][] = pv.rows ?? [];
+  const rows: any[] = pv.rows ?? [];
   return (
     <div className="table-wrap" data-testid="view-table-data">
       <table>
         <thead><tr>{(pv.columns ?? []).map((c: string) => <th key={c}>{c}</th>)}</tr></thead>
         <tbody>
           {rows.slice(0, 1000).map((r, i) => (
-            <tr key={i}>{(Array.isArray(r) ? r : Object.values(r)).map((v, k) => <td key={k}>{typeof v === "number" ? (Number.isInteger(v) ? v : v.toPrecision(5)) : String(v)}</td>)}</tr>
+            <tr key={i}>{(Array.isArray(r) ? r : (pv.columns ?? Object.keys(r)).map((c: string) => (r as any)[c])).map((v: any, k: number) => <td key={k}>{v === null || v === undefined ? "" : typeof v === "number" ? (Number.isInteger(v) ? v : v.toPrecision(5)) : String(v)}</td>)}</tr>
           ))}
         </tbody>
       </table>
       {rows.length > 1000 && <div className="muted">{rows.length - 1000} more rows</div>}
     </div>
   );
+}
+
+/** A plug-in visualiser: an ES module served by the server, exporting render(element, preview, context). */
+function PluginView({ vis, preview, viewId }: { vis: Visualiser; preview: any; viewId: string }) {
+  const el = useRef<HTMLDivElement>(null);
+  const [err, setErr] = useState("");
+  useEffect(() => {
+    let live = true;
+    import(/* @vite-ignore */ vis.module)
+      .then((mod) => {
+        if (!live || !el.current) return;
+        const t = Array.isArray(preview?.t) ? preview.t : null;
+        mod.render(el.current, preview, {
+          start: t ? t[0] : undefined, end: t ? t[t.length - 1] : undefined,
+          time: timeCursor.get(), setTime: (x: number) => timeCursor.set(x, viewId),
+        });
+      })
+      .catch((e) => live && setErr(`visualiser ${vis.name}: ${e?.message ?? e}`));
+    return () => { live = false; };
+  }, [vis, preview, viewId]);
+  return <>{err && <div className="field-error">{err}</div>}<div ref={el} className="plugin-view" data-testid={`plugin-${vis.name}`} /></>;
 }
 
 /** A visualiser that throws shows its error instead of taking the editor down. */
@@ -432,12 +454,16 @@ class ViewBoundary extends Component<{ children: ReactNode }, { error: string | 
   render() { return this.state.error ? <div className="field-error">cannot show this: {this.state.error}</div> : this.props.children; }
 }
 
-export function ViewPanel(props: { view: ViewSpec; runId: string | null; items: Record<string, number>; onClose: () => void; onKind: (k: ViewSpec["kind"]) => void; onOpenAs: (k: ViewSpec["kind"]) => void; onItem: (i: number) => void; active: boolean; onActivate: () => void }) {
+export function ViewPanel(props: { view: ViewSpec; runId: string | null; runStatus: string; visualisers: Visualiser[]; items: Record<string, number>; onClose: () => void; onKind: (k: ViewSpec["kind"]) => void; onOpenAs: (k: ViewSpec["kind"]) => void; onItem: (i: number) => void; active: boolean; onActivate: () => void }) {
   const { view, runId } = props;
-  const { data, err } = usePreviews(runId, view.sources);
+  const { data, err } = usePreviews(runId, view.sources, props.runStatus);
   const first = data[0];
+  const srcType = view.sources[0]?.type ?? "";
+  const offered = props.visualisers.filter((v) => v.types.includes(srcType));
   let kind = view.kind;
+  if (kind === "auto" && offered.length) kind = `plugin:${offered[0].name}`;
   if (kind === "auto" && first) kind = first.kind === "table" ? "table" : first.kind === "text" ? "text" : first.kind === "markers" ? "player" : "plot";
+  const plugin = kind.startsWith("plugin:") ? props.visualisers.find((v) => `plugin:${v.name}` === kind) : undefined;
   const spatial = data.some((p) => p?.kind === "motion" || p?.kind === "markers");
   const nItems = Math.max(...view.sources.map((s) => props.items[s.output] ?? 1), 1);
   return (
@@ -447,6 +473,8 @@ export function ViewPanel(props: { view: ViewSpec; runId: string | null; items: 
         {nItems > 1 && (
           <label className="small-text">item <input className="item-input" type="number" min={0} max={nItems - 1} value={view.sources[0]?.item ?? 0} onChange={(e) => props.onItem(Number(e.target.value))} /> / {nItems}</label>
         )}
+        {offered.map((v) => kind !== `plugin:${v.name}` && <button key={v.name} className="small" data-testid={`vis-${v.name}`} onClick={() => props.onKind(`plugin:${v.name}`)}>{v.title || v.name}</button>)}
+        {offered.length > 0 && first?.kind === "table" && kind !== "table" && <button className="small" data-testid="as-table" onClick={() => props.onKind("table")}>table</button>}
         {spatial && kind !== "player" && <button className="small" data-testid="open-player" onClick={() => props.onOpenAs("player")}>3D</button>}
         {spatial && kind !== "plot" && <button className="small" data-testid="open-plot" onClick={() => props.onOpenAs("plot")}>plot</button>}
         <button className="small" data-testid="close-view" onClick={props.onClose}>×</button>
@@ -457,6 +485,7 @@ export function ViewPanel(props: { view: ViewSpec; runId: string | null; items: 
         {first && kind === "plot" && <TimePlot viewId={view.id} previews={data} sources={view.sources} />}
         {first && kind === "player" && <Player3D viewId={view.id} previews={data} sources={view.sources} />}
         {first && kind === "table" && <TableView pv={first} />}
+        {first && plugin && <PluginView vis={plugin} preview={first} viewId={view.id} />}
         {first && kind === "text" && <pre className="text-view">{data.map((d) => d?.text ?? JSON.stringify(d).slice(0, 4000)).join("\n\n")}</pre>}
       </ViewBoundary></div>
     </div>

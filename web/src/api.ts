@@ -15,8 +15,10 @@ export interface NodeSpec {
   kind: "function" | "source" | "sink";
   inputs: PinSpec[]; outputs: PinSpec[]; settings: SettingSpec[]; origin: string;
 }
+export interface Visualiser { name: string; title: string; types: string[]; origin: string; module: string }
 export interface Catalog {
   nodes: NodeSpec[];
+  visualisers?: Visualiser[];
   types: { name: string; parent: string | null; description: string }[];
   categories: string[];
 }
