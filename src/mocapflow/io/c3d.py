@@ -150,7 +150,7 @@ _SCALARS = [("POINT", "USED"), ("POINT", "SCALE"), ("POINT", "RATE"), ("POINT", 
 
 
 def _scan_parameters(path: str, raw: dict) -> dict:
-    """Walk the parameter section without decoding values; return ``{(group, name): (type, count)}``.
+    """Walk the parameter section; return ``{(group, name): (type, count, position of the values)}``.
 
     Refuses what sends ezc3d into a long scan or a crash: a next-entry offset that
     points backwards (c3d.org sample18: ~20 s in ezc3d), names that are not ASCII,
@@ -229,7 +229,7 @@ def _scan_parameters(path: str, raw: dict) -> dict:
             if content_end <= len(sec) and struct.unpack("b", sec[content_end - 1:content_end])[0] < 0:
                 raise FormatError(f"corrupt parameter section: parameter {name!r} has a negative description "
                                   f"length", path, offset=base + content_end - 1)
-            params[(gid, name.upper())] = (ptype, count)
+            params[(gid, name.upper())] = (ptype, count, off_pos + 4 + ndim)
         if off == 0:
             break
         if off < 0:
@@ -245,7 +245,12 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         # ezc3d 1.7 then counts last - first + 1 frames in an unsigned integer and allocates for them
         raise FormatError(f"the header's last frame {raw['last_frame']} precedes its first frame "
                           f"{raw['first_frame']} and no POINT:FRAMES gives the count", path, offset=6)
-    if raw["analog_per_frame"] > 0 and any(k[0] == "ANALOG" for k in found):
+    analog_used = 0
+    if ("ANALOG", "USED") in found:  # ezc3d takes the analog count from ANALOG:USED, not from the header
+        ptype, count, at = found[("ANALOG", "USED")]
+        if at + ptype <= len(sec):
+            analog_used = struct.unpack(endian + {1: "b", 2: "h", 4: "f"}[ptype], sec[at:at + ptype])[0]
+    if (raw["analog_per_frame"] > 0 or analog_used != 0) and any(k[0] == "ANALOG" for k in found):
         for need in ("SCALE", "OFFSET"):
             if ("ANALOG", need) not in found:
                 raise FormatError(f"analog data without ANALOG:{need} (required by the C3D standard)", path,
