@@ -73,7 +73,10 @@ def serve(args: argparse.Namespace) -> int:
     workspace = prepare(Path(args.workspace) if args.workspace else None)
     sock = bind(args.host, args.port)
     port = sock.getsockname()[1]
-    app = create_app(workspace, token, args.host, port)
+    if args.max_runs < 1:
+        raise ParameterError(f"--max-runs must be at least 1, got {args.max_runs}")
+    app = create_app(workspace, token, args.host, port, max_runs=args.max_runs,
+                     keep_runs=max(8, 2 * args.max_runs))
     os.chdir(workspace)
     shown = f"[{args.host}]" if ":" in args.host else args.host
     url = f"http://{shown}:{port}/?token={token}"
@@ -95,4 +98,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-browser", action="store_true", help="do not open the browser")
     p.add_argument("--token", help="the access token (default: a random one)")
     p.add_argument("--allow-remote", action="store_true", help="allow a --host that is not loopback")
+    p.add_argument("--max-runs", type=int, default=4,
+                   help="runs executing at once (default 4; a further start is refused with 429)")
     p.set_defaults(func=serve)

@@ -201,7 +201,7 @@ class Scheduler:
             if not self.ended:  # the stream has ended: sinks may give their results
                 self.ended = True
                 for s in self.steps:
-                    if s.kind == "sink":
+                    if s.kind == "sink" and (s.index, None) in self.waiting:  # not skipped already
                         self._decrement((s.index, None))
             return not self.running and self.pending_once == 0
         return False

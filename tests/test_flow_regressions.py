@@ -1,0 +1,33 @@
+"""Engine bugs found by using it, kept as tests."""
+
+from __future__ import annotations
+
+import mocapflow.nodes  # noqa: F401
+from mocapflow.flow import Graph, run
+
+
+def test_a_sink_skipped_by_an_upstream_failure_ends_the_run():
+    # 256 frames have no level 8: the denoiser fails, the distance and the sink are skipped,
+    # and the run must still end (it used to wait for the skipped sink forever)
+    g = Graph()
+    g.add("mocapflow.synthetic.knee", "k", {"frames": 256})
+    g.add("mocapflow.denoise.lifting", "den", {"levels": "6,7,8"})
+    g.add("mocapflow.measure.distance", "d")
+    g.add("mocapflow.sink.table", "t", {"path": ""})
+    for a, b in [("k.out", "den.motion"), ("k.out", "d.reference"), ("den.out", "d.estimate"), ("d.out", "t.rows")]:
+        g.connect(a, b)
+    for executor in ("inline", "threads"):
+        result = run(g, executor=executor)
+        assert result.status == "failed"
+        assert [f.node for f in result.failures] == ["den"] and "levels" in result.failures[0].error
+
+
+def test_one_upstream_node_feeding_two_pins_of_one_node():
+    g = Graph()
+    g.add("mocapflow.synthetic.knee", "k", {"frames": 64})
+    g.add("mocapflow.measure.distance", "d")
+    g.add("mocapflow.sink.table", "t", {"path": ""})
+    for a, b in [("k.out", "d.reference"), ("k.out", "d.estimate"), ("d.out", "t.rows")]:
+        g.connect(a, b)
+    result = run(g, executor="inline")
+    assert result.status == "finished" and result["t.result"].rows[0]["sum_dq"] == 0.0
