@@ -179,6 +179,16 @@ function Editor() {
     return () => clearTimeout(t);
   }, [doc, dirty, filePath, restore]);
 
+  // live validation of the open graph (the server's validate(), debounced)
+  useEffect(() => {
+    if (!catalog || Object.keys(doc.nodes).length === 0) return;
+    let live = true;
+    const t = setTimeout(() => {
+      api.validate(doc).then((r) => { if (live) setProblems(r.problems ?? []); }).catch(() => {});
+    }, 600);
+    return () => { live = false; clearTimeout(t); };
+  }, [doc, catalog]);
+
   useEffect(() => {
     document.title = `${dirty ? "● " : ""}${doc.name || filePath || "untitled"} — mocapflow`;
   }, [dirty, doc.name, filePath]);

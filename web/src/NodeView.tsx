@@ -71,6 +71,8 @@ function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
           >
             {STATE_LABEL[run.state]}
             {run.state === "running" && run.progress !== null ? ` ${Math.round(run.progress * 100)}%` : ""}
+            {run.items > 1 && (run.state === "running" || run.state === "queued") ? ` ${run.ended}/${run.items}` : ""}
+            {run.items > 1 && run.state !== "running" && run.state !== "queued" ? ` ×${run.items}` : ""}
           </span>
         )}
       </div>

@@ -9,6 +9,7 @@ export interface NodeRunState {
   error?: string;
   traceback?: string;
   items: number; // items seen
+  ended: number; // items ended (finished, cached, failed, skipped, cancelled)
 }
 
 const END: Record<string, NodeStateName> = { finished: "done", cached: "cached", failed: "failed", skipped: "skipped", cancelled: "cancelled" };
@@ -58,7 +59,8 @@ class RunStore {
     else if (kinds.includes("skipped")) state = "skipped";
     else return;
     const err = this.errors.get(node);
-    this.states.set(node, { state, progress: state === "running" ? this.progress.get(node) ?? null : null, items: kinds.length, ...(err ? err : {}) });
+    const ended = kinds.filter((k) => k in END).length;
+    this.states.set(node, { state, progress: state === "running" ? this.progress.get(node) ?? null : null, items: kinds.length, ended, ...(err ? err : {}) });
   }
 
   /** Mark every node still queued or running as cancelled (the run ended without telling). */
@@ -68,7 +70,7 @@ class RunStore {
 
   settle(status: string) {
     if (status === "cancelled" || status === "failed") {
-      for (const p of this.planned) if (!this.states.has(p)) this.states.set(p, { state: status === "failed" ? "skipped" : "cancelled", progress: null, items: 0 });
+      for (const p of this.planned) if (!this.states.has(p)) this.states.set(p, { state: status === "failed" ? "skipped" : "cancelled", progress: null, items: 0, ended: 0 });
     }
     for (const [node, s] of this.states) {
       if (s.state === "queued" || s.state === "running") this.states.set(node, { ...s, state: status === "failed" ? "skipped" : "cancelled", progress: null });
@@ -87,7 +89,7 @@ class RunStore {
     let state: NodeStateName = order.find(has) ?? "done";
     if (state === "cached" && !inner.every((s) => s.state === "cached")) state = "done";
     if ((state === "skipped" || state === "cached") && has("done")) state = "done";
-    return { state, progress: null, items: inner.length };
+    return { state, progress: null, items: inner.length, ended: inner.filter((s) => s.state !== "running" && s.state !== "queued").length };
   }
 
   all(): Map<string, NodeRunState> { return this.states; }
@@ -104,7 +106,7 @@ function snapshot(path: string): NodeRunState | undefined {
   const c = cache.get(path);
   if (c && c.version === v) return c.value;
   let value = runStore.get(path);
-  if (c && value && c.value && value.state === c.value.state && value.progress === c.value.progress && value.items === c.value.items && value.error === c.value.error) value = c.value;
+  if (c && value && c.value && value.state === c.value.state && value.progress === c.value.progress && value.items === c.value.items && value.ended === c.value.ended && value.error === c.value.error) value = c.value;
   cache.set(path, { version: v, value });
   return value;
 }
