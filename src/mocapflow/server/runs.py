@@ -5,7 +5,8 @@ never on the event loop. Each run's events are kept as JSON-able dicts from its
 start, so a WebSocket that joins late still gets all of them, then the live
 ones. At most ``max_active`` runs execute at once (a further start is 429); the
 records (with their :class:`~mocapflow.flow.RunResult`) of the last ``keep``
-finished runs stay in memory for results and previews. An output that another
+finished runs, and of any that ended in the last ``grace`` seconds (at most
+``cap``), stay in memory for results and previews. An output that another
 node consumes is not among a run's results; :meth:`RunRecord.value` gets it by
 re-running the graph culled to its node, which the engine's cache makes cheap.
 """
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import asyncio
 import threading
+import time
 from collections import OrderedDict
 from typing import Any
 
@@ -45,6 +47,7 @@ class RunRecord:
         self.run: Run | None = None
         self.events: list[dict] = []
         self.finished = False
+        self.finished_at = 0.0
         self.final_status = "running"
         self._lock = threading.Lock()
         self._extra: dict[str, tuple[Any, bool]] = {}
@@ -67,6 +70,7 @@ class RunRecord:
             self.events.append(event_dict(event))
             if event.kind == "run-finished":
                 self.finished, self.final_status = True, (event.data or {}).get("status", "failed")
+                self.finished_at = time.monotonic()
             listeners = list(self._listeners)
         for loop, flag in listeners:
             loop.call_soon_threadsafe(flag.set)
@@ -146,9 +150,11 @@ def _streams(run: Run) -> dict[str, bool]:
 class RunRegistry:
     """Starts runs and finds them by id; bounded in concurrency and in memory."""
 
-    def __init__(self, max_active: int = 4, keep: int = 8) -> None:
+    def __init__(self, max_active: int = 4, keep: int = 8, grace: float = 30.0, cap: int = 2000) -> None:
         self.max_active = max_active
         self.keep = keep
+        self.grace = grace
+        self.cap = cap
         self._runs: OrderedDict[str, RunRecord] = OrderedDict()
         self._lock = threading.Lock()
 
@@ -168,9 +174,13 @@ class RunRegistry:
         return record
 
     def _forget_old(self) -> None:
+        """Forget finished runs beyond the last ``keep``, unless they ended less than ``grace``
+        seconds ago (so a client can still fetch what it just ran), and never keep more than ``cap``."""
         done = [rid for rid, r in self._runs.items() if r.finished]
-        for rid in done[:max(0, len(done) - self.keep)]:
-            del self._runs[rid]
+        now = time.monotonic()
+        for i, rid in enumerate(done[:max(0, len(done) - self.keep)]):
+            if now - self._runs[rid].finished_at > self.grace or len(done) - i > self.cap:
+                del self._runs[rid]
 
     def get(self, run_id: str) -> RunRecord:
         """The record of ``run_id``; 404 if unknown or forgotten."""
