@@ -1,6 +1,6 @@
 """A load generator for a real ``mocapflow serve``: concurrent runs, WebSocket clients and API
 requests for a fixed time, on loopback. Used by ``tests/test_server_load.py`` (short) and
-``benchmarks/load_server.py`` (60 s).
+``benchmarks/bench_server_load.py`` (60 s).
 
 Every run started is followed over a WebSocket; the generator checks that each run's events
 arrive complete (``run-started`` first, ``run-finished`` last, one per run) and in time order.

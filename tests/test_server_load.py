@@ -1,5 +1,5 @@
 """The server under load: concurrent runs, WebSocket clients and API requests against a real
-``mocapflow serve`` on loopback (a short run here; ``benchmarks/load_server.py`` runs 60 s)."""
+``mocapflow serve`` on loopback (a short run here; ``benchmarks/bench_server_load.py`` runs 60 s)."""
 
 from __future__ import annotations
 

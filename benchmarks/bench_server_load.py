@@ -2,7 +2,7 @@
 60 s (``--seconds`` to change), printing requests per second, latency percentiles, run and event
 counts, errors and the server's memory.
 
-Run: ``.venv/bin/python benchmarks/load_server.py [--seconds 60]``
+Run: ``.venv/bin/python benchmarks/bench_server_load.py [--seconds 60]``
 """
 
 from __future__ import annotations
