@@ -143,3 +143,17 @@ def test_saved_graph_records_plugins_and_names_them_when_missing(tmp_path):
     problems = [p for p in missing.validate() if p.node == "params"]
     assert problems and "mocapflow-gait 0.1.0" in problems[0].message
     assert json.loads(dumps(missing))["plugins"] == {"mocapflow-gait": "0.1.0"}   # kept on save
+
+
+def test_zeni_events_agree_with_the_labelled_events_of_a_vicon_trial(shared_data):
+    # vicon_PiG_Motion3_FF.c3d carries events labelled in Vicon Nexus: the markers-only method
+    # must find each of them (same foot, same kind) within 80 ms
+    from mocapflow_gait import detect_from_markers
+
+    rec = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
+    found = detect_from_markers(rec.markers, "LPSI+RPSI", "LHEE", "LTOE", "RHEE", "RTOE", up="z")
+    labelled = rec.events
+    assert len(found) >= 10
+    for e in found:
+        same = labelled.select(e.label, e.context).times
+        assert same.size and abs(same - e.time).min() < 0.08, (e.time, e.context, e.label)

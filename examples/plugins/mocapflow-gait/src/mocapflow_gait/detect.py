@@ -85,14 +85,15 @@ def detect_from_motion(motion: Motion, left_heel: str = "LeftFoot", left_toe: st
 
 def detect_from_markers(markers: Markers, sacrum: str, left_heel: str, left_toe: str, right_heel: str,
                         right_toe: str, up: str = "z", min_interval_s: float = 0.5) -> GaitEvents:
-    """Events from markers (e.g. SACR, LHEE, LTOE, RHEE, RTOE of Plug-in Gait; ``up`` is
-    usually ``"z"`` in C3D). Frames with a missing marker are interpolated linearly."""
+    """Events from markers (Plug-in Gait: LHEE, LTOE, RHEE, RTOE; ``up`` is usually ``"z"`` in
+    C3D). A label ``"A+B"`` stands for the midpoint of markers A and B (``"LPSI+RPSI"`` for
+    the sacrum). Frames with a missing marker are interpolated linearly."""
     if up not in _AXES:
         raise ParameterError(f"up must be one of {list(_AXES)}, got {up!r}")
     filled = markers.fill_gaps("linear")
 
     def p(label: str) -> np.ndarray:
-        return filled.positions[:, filled.index(label)]
+        return np.mean([filled.positions[:, filled.index(part.strip())] for part in label.split("+")], axis=0)
 
     return _detect(p(sacrum), {"Left": p(left_heel), "Right": p(right_heel)},
                    {"Left": p(left_toe), "Right": p(right_toe)}, filled.times, filled.rate, _AXES[up],

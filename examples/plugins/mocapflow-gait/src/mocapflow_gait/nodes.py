@@ -29,12 +29,14 @@ def detect_events(motion: Motion, left_heel: str = "LeftFoot", left_toe: str = "
 
 
 @node("gait.detect_events_markers", category="gait", title="Gait events (markers)", register=False)
-def detect_events_markers(markers: Markers, sacrum: str = "SACR", left_heel: str = "LHEE",
+def detect_events_markers(markers: Markers,
+                          sacrum: Annotated[str, Doc("a marker, or A+B for the midpoint of two")] = "LPSI+RPSI",
+                          left_heel: str = "LHEE",
                           left_toe: str = "LTOE", right_heel: str = "RHEE", right_toe: str = "RTOE",
                           up: Literal["x", "y", "z"] = "z",
                           min_interval_s: Annotated[float, Range(0.05, 5)] = 0.5) -> GaitEvents:
     """Heel strikes and toe offs from heel, toe and sacrum markers (Zeni et al. 2008); marker
-    names default to Plug-in Gait's."""
+    names default to Plug-in Gait's (the sacrum as the midpoint of LPSI and RPSI)."""
     return detect_from_markers(markers, sacrum, left_heel, left_toe, right_heel, right_toe, up, min_interval_s)
 
 
