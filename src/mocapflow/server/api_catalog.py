@@ -6,6 +6,7 @@ from typing import Any
 
 from fastapi import APIRouter, Request
 
+from mocapflow import plugins
 from mocapflow.data.registry import types as registry
 from mocapflow.flow import Catalog, is_assignable, type_from_name, type_name
 from mocapflow.server.errors import ApiError
@@ -18,12 +19,14 @@ router = APIRouter()
 
 
 def catalog_dict(catalog: Catalog) -> dict:
-    """``{"nodes", "types", "categories", "visualisers"}`` of ``GET /api/catalog``."""
+    """``{"nodes", "types", "categories", "visualisers", "plugins"}`` of ``GET /api/catalog``
+    (``plugins``: each installed plug-in, what it registered and its error if it failed)."""
     nodes = catalog.describe()
     return {"nodes": nodes,
             "types": [{"name": t.name, "parent": t.parent, "description": t.description, "origin": t.origin}
                       for t in registry],
-            "categories": sorted({n["category"] for n in nodes}), "visualisers": visualiser_dicts()}
+            "categories": sorted({n["category"] for n in nodes}), "visualisers": visualiser_dicts(),
+            "plugins": [p.to_dict() for p in plugins.plugins()]}
 
 
 def assignable_pairs(catalog: Catalog) -> dict[str, list[str]]:
