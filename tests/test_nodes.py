@@ -234,3 +234,66 @@ def test_table_group_stats():
     s = t.group_stats(["g"], ["v"])
     assert s.rows[0] == {"g": "a", "v_mean": 2.0, "v_sd": pytest.approx(2 ** 0.5), "n": 2}
     assert s.rows[1]["v_sd"] == 0.0
+
+
+# ---------------------------------------------------------------- every node on a real recording
+def _inputs(walk, knee, tmp_path):
+    """A value for every pin type the library uses, from the bundled CMU walk."""
+    from mocapflow.data.channel import QuaternionChannel, VectorChannel
+    from mocapflow.data.events import Events
+    from mocapflow.data.markers import Markers
+    from mocapflow.data.recording import Recording
+    from mocapflow.data.wavelets import CompressedMotion, LiftedMotion
+
+    ch = knee.channel(0)
+    return {Motion: knee, Recording: walk, QuaternionChannel: ch,
+            VectorChannel: convert.to_euler(ch, "ZYX"), Table: measures.distance(knee, knee),
+            LiftedMotion: lifting.forward(knee), CompressedMotion: lifting.compress(knee).compressed,
+            Markers: measures.joint_positions(walk.motion), Events: Events([(0.5, "Foot Strike", "Left")]),
+            Params: Params(sigma_deg=1.0), int: 300, float: 1.0}
+
+
+def _value_for(tp, values):
+    for cls in [tp, *typing.get_args(tp)]:
+        if cls in values:
+            return values[cls]
+    if tp is typing.Any:
+        return values[Motion]
+    raise KeyError(tp)
+
+
+@pytest.mark.parametrize("spec", [s for s in BUILTIN if s.kind != "source"], ids=lambda s: s.id)
+def test_every_processor_and_sink_runs_on_the_walk(spec, walk, knee, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    values = _inputs(walk, knee, tmp_path)
+    kwargs = {p.name: _value_for(p.type, values) for p in spec.inputs if not p.optional}
+    if spec.id == "mocapflow.select.markers":
+        kwargs["recording"] = io.read(samples.path("c3d/c3dorg_Eb015pi.c3d"))
+    if spec.id in ("mocapflow.denoise.butterworth_best",):
+        kwargs["reference"] = knee
+    settings = spec.default_settings()
+    if spec.kind == "sink":
+        sink = spec.impl(**settings)
+        from mocapflow.flow import JobContext
+        ctx = {spec.context_param: JobContext(spec.id, 0, lambda *a: None)} if spec.context_param else {}
+        sink.collect(**kwargs, **ctx)
+        out = sink.result()
+        assert out is not None
+    else:
+        if spec.id == "mocapflow.io.read":
+            settings["path"] = Path("sample:bvh/cmu_12_01_walk.bvh")
+        out = spec.impl(**kwargs, **settings)
+        outs = out if isinstance(out, tuple) else (out,)
+        assert len(outs) == len(spec.outputs)
+        for pin, value in zip(spec.outputs, outs):
+            from mocapflow.flow import is_assignable
+            assert is_assignable(type(value), pin.type), (pin.name, type(value))
+
+
+@pytest.mark.parametrize("spec", [s for s in BUILTIN if s.kind == "source"], ids=lambda s: s.id)
+def test_every_source_emits(spec):
+    settings = spec.default_settings()
+    if spec.id == "mocapflow.io.folder":
+        settings["pattern"] = "sample:bvh/*.bvh"
+    items = list(spec.impl(**settings))
+    assert items and all(item is not None for item in items)
