@@ -115,12 +115,12 @@ def _leftovers(folder: Path, target: Path) -> list[str]:
 
 @pytest.mark.parametrize("mode,name", [("bytes", "data.bin"), ("graph", "big.mocapflow.json"),
                                        ("bvh", "take.bvh")])
-def test_sigkill_during_save_leaves_old_or_new_version(tmp_path, shared_data, mode, name):
+def test_sigkill_during_save_leaves_old_or_new_version(tmp_path, mode, name):
     folder = tmp_path / "out"
     folder.mkdir()
     target = folder / name
     extra = {"graph": str(REPO / "examples" / "graphs" / "all_joints.json"),
-             "bvh": str(shared_data / "bvh" / "cmu_12_01_walk.bvh")}.get(mode, "")
+             "bvh": str(REPO / "src" / "mocapflow" / "samples" / "bvh" / "cmu_12_01_walk.bvh")}.get(mode, "")
     rng = random.Random(f"kill-{mode}")
     version, with_tmp, periods = 0, 0, []
     for rnd in range(KILLS):

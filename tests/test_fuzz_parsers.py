@@ -498,9 +498,17 @@ MUTATED_FORMATS = ["bvh", "trc", "mot", "csv", "amc", "asf", "c3d"]
 
 
 @pytest.mark.parametrize("fmt", MUTATED_FORMATS)
-def test_mutated_real_files(tmp_path, shared_data, fmt):
-    """N mutations of the real files of ``fmt``, read out of process: a Recording or a FormatError."""
-    seeds = campaign.seeds(shared_data)[fmt]
+def test_mutated_real_files(tmp_path, fmt):
+    """N mutations of the real files of ``fmt``, read out of process: a Recording or a FormatError.
+
+    Seeds: ``../shared/data`` when present, and the bundled samples (no CSV among them: without the
+    shared data, the bundled TRC written as CSV).
+    """
+    seeds = campaign.seeds().get(fmt, [])
+    if not seeds and fmt == "csv":
+        seeds = [tmp_path / "markers.csv"]
+        mio.write(mio.read(REPO / "src" / "mocapflow" / "samples" / "opensim" / "pyomeca_markers.trc"), seeds[0])
+    assert seeds, f"no {fmt} file to mutate"
     rng = random.Random(f"{FUZZ_SEED}-{fmt}")
     n = N_MUTATIONS * (2 if fmt == "c3d" else 1)
     cache = {p: campaign.seed_bytes(p) for p in seeds}

@@ -196,7 +196,7 @@ def _scan_parameters(path: str, raw: dict) -> dict:
                               path, offset=base + pos + 2)
         off = struct.unpack(endian + "h", sec[off_pos:off_pos + 2])[0]
         if gid < 0:
-            groups[-gid] = name.upper()
+            groups[-gid] = name  # exact case: ezc3d looks names up case-sensitively
             if off_pos + 3 > len(sec) and at_eof:
                 raise truncated(off_pos)
             if off_pos + 3 <= len(sec) and struct.unpack("b", sec[off_pos + 2:off_pos + 3])[0] < 0:
@@ -229,7 +229,7 @@ def _scan_parameters(path: str, raw: dict) -> dict:
             if content_end <= len(sec) and struct.unpack("b", sec[content_end - 1:content_end])[0] < 0:
                 raise FormatError(f"corrupt parameter section: parameter {name!r} has a negative description "
                                   f"length", path, offset=base + content_end - 1)
-            params[(gid, name.upper())] = (ptype, count, off_pos + 4 + ndim)
+            params[(gid, name)] = (ptype, count, off_pos + 4 + ndim)
         if off == 0:
             break
         if off < 0:
