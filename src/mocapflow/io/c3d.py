@@ -245,11 +245,27 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         # ezc3d 1.7 then counts last - first + 1 frames in an unsigned integer and allocates for them
         raise FormatError(f"the header's last frame {raw['last_frame']} precedes its first frame "
                           f"{raw['first_frame']} and no POINT:FRAMES gives the count", path, offset=6)
-    analog_used = 0
-    if ("ANALOG", "USED") in found:  # ezc3d takes the analog count from ANALOG:USED, not from the header
-        ptype, count, at = found[("ANALOG", "USED")]
-        if at + ptype <= len(sec):
-            analog_used = struct.unpack(endian + {1: "b", 2: "h", 4: "f"}[ptype], sec[at:at + ptype])[0]
+
+    def first(key, default=0):
+        """The first value of a numeric parameter (integers as unsigned 16-bit, as C3D counts are)."""
+        if key not in found:
+            return default
+        ptype, count, at = found[key]
+        if ptype == -1 or count == 0 or at + ptype > len(sec):
+            return default
+        v = struct.unpack(endian + {1: "B", 2: "H", 4: "f"}[ptype], sec[at:at + ptype])[0]
+        return v if np.isfinite(v) else default
+
+    # ezc3d takes the counts from POINT:USED, POINT:FRAMES and ANALOG:USED, not from the header
+    points = int(first(("POINT", "USED"), raw["points"]))
+    frames = int(first(("POINT", "FRAMES"), raw["last_frame"] - raw["first_frame"] + 1))
+    start = int(first(("POINT", "DATA_START"), 1))
+    declared = 2 * frames * (4 * points + raw["analog_per_frame"])  # bytes, at 2 bytes a value at least
+    held = max(raw["size"] - (max(start, 1) - 1) * 512, 0)
+    if frames * points > 2_000_000 and declared > 2 * held:  # ezc3d builds ~260 bytes a point sample
+        raise FormatError(f"the parameters declare {frames} frames of {points} points ({declared} bytes of data "
+                          f"at least) but the file holds {held} bytes after the data start", path, offset=base)
+    analog_used = first(("ANALOG", "USED"))
     if (raw["analog_per_frame"] > 0 or analog_used != 0) and any(k[0] == "ANALOG" for k in found):
         for need in ("SCALE", "OFFSET"):
             if ("ANALOG", need) not in found:
