@@ -260,7 +260,7 @@ def test_dask_faults(dask_client, tmp_path):
     raising.connect("src", "f.k")
     raising.connect("src", "w.k")
     result = run(raising, dask, cache=False)
-    assert [str(f) for f in result.failures] == [
+    assert sorted(str(f) for f in result.failures) == [
         "node 'f' item 2: ValueError: bad item 2",
         "node 'w' item 3: TypeError: returned builtins.str, expected builtins.int for pin 'out'"]
     assert result["f.out"][:2] == [0, 10] and result["w.out"][:3] == [0, 1, 2]

@@ -25,8 +25,9 @@ Faults (what each executor does is in :mod:`mocapflow.flow.executors`):
 * a node that hangs: a node's ``timeout_s`` (graph data, see
   :mod:`mocapflow.flow.graph`) travels with each of its jobs
   (``JobCall.timeout``); a job past it is ``failed`` with ``"timed out after N s"``,
-  which the executor enforces (the scheduler calls ``executor.poll()`` about
-  every 50 ms while the run has timed jobs) and a late result is dropped;
+  which the executor enforces (the scheduler calls ``executor.poll()`` after each
+  outcome and at least every 50 ms while the run has timed jobs, or always if
+  ``executor.needs_poll``) and a late result is dropped;
 * a node that returns the wrong type: every value leaving through an output pin
   with a declared type other than ``Any`` is checked
   (:func:`~mocapflow.flow.types.value_fits`, cached per value class and pin);
@@ -135,7 +136,7 @@ class Scheduler:
         self.plan, self.steps, self.executor = plan, plan.steps, executor
         if retries is not None:
             executor.retries = retries
-        self.timed = any(s.timeout is not None for s in plan.steps)
+        self.timed = any(s.timeout is not None for s in plan.steps) or getattr(executor, "needs_poll", False)
         self.keyed = bool(cache.enabled)  # keys are only for the cache: not computed without one
         self.checks = [tuple((pos, pin, tp, {}) for pos, pin, tp in s.checks) for s in plan.steps]
         self.stream, self.emit, self.token, self.cache = stream, stream.emit, token, cache

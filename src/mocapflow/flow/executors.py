@@ -28,9 +28,11 @@ Faults
   hung Python thread cannot be killed: the pool abandons it (its result and
   events are dropped, it is never joined) and starts a replacement thread.
   The process executor kills the worker process running it (``SIGKILL``) and
-  starts a new one. Dask cancels the future (the timeout counts from submission
-  there, as the client does not see a task start; Dask cannot interrupt a
-  running task, so its worker thread stays busy until the function returns).
+  starts a new one. Dask counts the time from when the scheduler shows the task
+  on a worker (polled every 50 ms), cancels the future and, as Dask cannot
+  interrupt a running task, ends the worker process running it (its nanny
+  starts a new one; tasks the scheduler had just given that worker are
+  rescheduled, their clocks started again).
   A timed-out job is not retried.
 * **A worker process dies** (killed, crashed; process and Dask executors): the
   job it was running is resubmitted up to ``retries`` times (default 1; a
@@ -41,10 +43,13 @@ Faults
   lost or re-run. On Dask the scheduler reschedules the tasks of a dead worker
   itself (``distributed.scheduler.allowed-failures``, set to ``retries`` on
   the ``LocalCluster`` this executor starts) and reports ``KilledWorker`` beyond
-  that, which becomes ``"worker process died (KilledWorker: ...)"``.
+  that, which becomes ``"worker process died (KilledWorker: ...)"``. As the
+  executor sends no more jobs than the cluster has threads, a worker holds only
+  the task it runs, and its death makes no other task a suspect.
 
-Threads and processes enforce timeouts from :meth:`Executor.poll`, which the
-scheduler calls about every 50 ms while a run has timed jobs.
+Threads and Dask enforce timeouts from :meth:`Executor.poll`, which the
+scheduler calls about every 50 ms while a run has timed jobs (and always for
+an executor with ``needs_poll``, as Dask, which sends waiting jobs from it).
 """
 
 from __future__ import annotations
@@ -163,6 +168,7 @@ class Executor:
     live = True
     workers = 1
     retries = 0
+    needs_poll = False
 
     def start(self, deliver: Callable[[Outcome], None], emit: Callable, token: CancelToken) -> None:
         self._deliver, self._emit, self._token = deliver, emit, token
@@ -495,6 +501,11 @@ class ProcessExecutor(Executor):
         self._thread = None
 
 
+def _exit_worker() -> None:
+    """Run on a Dask worker (in its event loop, beside a hung task): end the worker process."""
+    os._exit(1)
+
+
 class DaskExecutor(Executor):
     """Runs jobs on a ``dask.distributed`` cluster.
 
@@ -506,47 +517,76 @@ class DaskExecutor(Executor):
         for the run and closed after it.
     workers : int, optional
         Size of that local cluster (default ``os.cpu_count()``).
+
+    At most :attr:`capacity` jobs (the cluster's worker threads when the run
+    starts) are on the cluster at once, the others wait here: each worker holds
+    only the task it runs, so a worker's death or a timeout touches that task only.
     """
 
     name = "dask"
     live = False
     retries = 1
+    needs_poll = True
+    capacity = 1
 
     def __init__(self, scheduler: Any = None, workers: int | None = None) -> None:
         self.scheduler = scheduler
         self.workers = workers or os.cpu_count() or 1
         self._client = self._cluster = None
-        self._timed: dict[int, tuple[float, JobCall, Any]] = {}
+        self._timed: dict[int, list] = {}
         self._lock = threading.Lock()
+        self._next_poll = 0.0
+        self._pending: collections.deque = collections.deque()
+        self._outstanding = 0
 
     def start(self, deliver, emit, token) -> None:
         import dask
         from distributed import Client, LocalCluster
 
         super().start(deliver, emit, token)
+        self._pending, self._outstanding, self._timed = collections.deque(), 0, {}
         if isinstance(self.scheduler, Client):
             self._client, self._own = self.scheduler, False
-            return
-        if self.scheduler is None:
-            with dask.config.set({"distributed.scheduler.allowed-failures": self.retries}):
-                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                             dashboard_address=":0")
-        self._client, self._own = Client(self._cluster or self.scheduler), True
+        else:
+            if self.scheduler is None:
+                with dask.config.set({"distributed.scheduler.allowed-failures": self.retries}):
+                    self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                                 dashboard_address=":0")
+            self._client, self._own = Client(self._cluster or self.scheduler), True
+        self.capacity = max(1, sum(self._client.nthreads().values()))
 
     def submit(self, call: JobCall) -> None:
-        self._emit("started", call.node, call.item)
-        future = self._client.submit(_remote, call, pure=False, key=f"{call.node}-{call.item}-{call.job_id}")
-        if call.timeout is not None:
+        with self._lock:
+            self._pending.append(call)
+        self._refill()
+
+    def _refill(self) -> None:
+        """Send waiting jobs while fewer than :attr:`capacity` are on the cluster (scheduler's thread)."""
+        while True:
             with self._lock:
-                self._timed[call.job_id] = (time.monotonic() + call.timeout, call, future)
-        future.add_done_callback(lambda f: self._done(call, f))
+                if not self._pending or self._outstanding >= self.capacity:
+                    return
+                call = self._pending.popleft()
+                self._outstanding += 1
+            self._emit("started", call.node, call.item)
+            future = self._client.submit(_remote, call, pure=False, key=f"{call.node}-{call.item}-{call.job_id}")
+            if call.timeout is not None:
+                with self._lock:
+                    self._timed[call.job_id] = [call, future, None, None]  # deadline, worker: see poll
+            future.add_done_callback(lambda f, call=call: self._done(call, f))
 
     def _done(self, call: JobCall, future: Any) -> None:
-        if call.timeout is not None:
-            with self._lock:
-                if self._timed.pop(call.job_id, None) is None:  # timed out and cancelled
-                    return
+        with self._lock:
+            self._outstanding -= 1
+            if call.timeout is not None and self._timed.pop(call.job_id, None) is None:
+                return  # timed out and cancelled: already delivered
         self._deliver(self._outcome(call, future))
+
+    def cancel(self) -> None:
+        with self._lock:
+            waiting, self._pending = list(self._pending), collections.deque()
+        for call in waiting:
+            self._deliver(Outcome(call.job_id, error="cancelled"))
 
     @staticmethod
     def _outcome(call: JobCall, future: Any) -> Outcome:
@@ -559,15 +599,34 @@ class DaskExecutor(Executor):
             return Outcome(call.job_id, error=error, traceback="".join(traceback.format_exception(exc)))
 
     def poll(self) -> None:
-        if not self._timed:
-            return
+        """Send waiting jobs; start a timed job's clock when the scheduler shows it on a worker (at
+        most every 50 ms; again if it moves to another worker); past its limit cancel it and end
+        that worker."""
+        self._refill()
         now = time.monotonic()
+        if not self._timed or now < self._next_poll:
+            return
+        self._next_poll = now + 0.05
+        try:
+            running = {key: worker for worker, keys in self._client.processing().items() for key in keys}
+        except Exception:  # noqa: BLE001 - the scheduler is unreachable this time
+            return
+        expired = []
         with self._lock:
-            expired = [(job_id, entry) for job_id, entry in self._timed.items() if entry[0] <= now]
-            for job_id, _ in expired:
-                del self._timed[job_id]
-        for _, (_, call, future) in expired:
+            for job_id, entry in list(self._timed.items()):
+                call, future, deadline, worker = entry
+                where = running.get(future.key)
+                if where != worker:  # started, moved (its worker died) or back in the queue
+                    entry[2], entry[3] = (None if where is None else now + call.timeout), where
+                elif deadline is not None and deadline <= now:
+                    del self._timed[job_id]
+                    expired.append((call, future, worker))
+        for call, future, worker in expired:
             future.cancel()
+            try:  # Dask cannot stop a running task: end its worker process (a nanny restarts it)
+                self._client.run(_exit_worker, workers=[worker], wait=False)
+            except Exception:  # noqa: BLE001
+                pass
             self._deliver(timed_out(call))
 
     def shutdown(self, cancel: bool = False) -> None:
