@@ -106,6 +106,10 @@ def drag_connection(page, src, dst, check=None) -> None:
     page.mouse.down()
     page.mouse.move((x0 + x1) / 2, (y0 + y1) / 2, steps=5)
     page.mouse.move(x1, y1, steps=5)
+    # let the editor see the pointer over the target before letting go (slow machines)
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+    page.mouse.move(x1 + 1, y1, steps=1)
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
     if check:
         check()
     page.mouse.up()
