@@ -381,6 +381,12 @@ def test_time_plot_and_3d_player_draw(page):
     if shot:
         page.get_by_test_id("node-group1").click()
         page.screenshot(path=shot)
+    # markers (joint positions from FK) open in the player by themselves
+    page.get_by_test_id("close-view").first.click()
+    page.get_by_test_id("handle-positions1-out-out").click()
+    page.wait_for_function("() => document.querySelectorAll('[data-testid=player-canvas]').length === 2")
+    page.wait_for_timeout(300)
+    assert canvas_ink(page, "[data-testid=player-canvas]") > 0.002
     assert not page.errors, page.errors  # type: ignore[attr-defined]
 
 

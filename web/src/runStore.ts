@@ -89,7 +89,7 @@ class RunStore {
     let state: NodeStateName = order.find(has) ?? "done";
     if (state === "cached" && !inner.every((s) => s.state === "cached")) state = "done";
     if ((state === "skipped" || state === "cached") && has("done")) state = "done";
-    return { state, progress: null, items: inner.length, ended: inner.filter((s) => s.state !== "running" && s.state !== "queued").length };
+    return { state, progress: null, items: Math.max(...inner.map((s) => s.items)), ended: Math.min(...inner.map((s) => s.ended)) };
   }
 
   all(): Map<string, NodeRunState> { return this.states; }
