@@ -11,9 +11,6 @@ import argparse
 
 import numpy as np
 
-from mocapflow import analysis as A
-from mocapflow import lifting as L
-from mocapflow import quaternion as Q
 from mocapflow.errors import ParameterError
 
 
@@ -25,6 +22,9 @@ def synthetic_knee(n: int = 512, rate_hz: float = 100.0) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
+    from mocapflow import analysis as A
+    from mocapflow import lifting as L
+
     if args.length < 16:
         raise ParameterError(f"--length must be at least 16 samples (three detail levels), got {args.length}")
     q = synthetic_knee(args.length)

@@ -27,12 +27,13 @@ import webbrowser
 from pathlib import Path
 
 from mocapflow.errors import ParameterError
-from mocapflow.server.security import LOOPBACK
 
 DEFAULT_PORT = 8765
 
 
 def is_loopback(host: str) -> bool:
+    from mocapflow.server.security import LOOPBACK
+
     if host in LOOPBACK:
         return True
     try:
