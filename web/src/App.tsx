@@ -672,9 +672,11 @@ function Editor() {
             <button data-testid="restore-yes" onClick={() => {
               const r = restore;
               setRestore(null);
-              if (r.path && r.path !== filePath) {
-                api.graph(r.path).then((d) => { openDoc(d, r.path); commit(() => layoutAll(r.doc, specsRef.current)); }).catch(() => { openDoc(emptyDoc(), null); commit(() => layoutAll(r.doc, specsRef.current)); });
-              } else commit(() => layoutAll(r.doc, specsRef.current));
+              const put = () => commit(() => layoutAll(r.doc, specsRef.current));
+              const untitled = () => { openDoc(emptyDoc(), null); put(); };
+              if (r.path && r.path !== filePath) api.graph(r.path).then((d) => { openDoc(d, r.path); put(); }).catch(untitled);
+              else if (!r.path) untitled(); // never on top of another file
+              else put();
             }}>Restore</button>
             <button data-testid="restore-no" onClick={() => { setRestore(null); localStorage.removeItem(AUTOSAVE_KEY); }}>Discard</button>
           </div>
