@@ -103,8 +103,9 @@ PLOT_JS = """async (n) => {
   const t = new Float64Array(n), a = new Float64Array(n), b = new Float64Array(n), c = new Float64Array(n);
   for (let i = 0; i < n; i++) { t[i] = i / 100; a[i] = Math.sin(i / 50) * 40; b[i] = Math.cos(i / 70) * 30 + Math.sin(i / 3); c[i] = (i % 1000) / 20; }
   const data = [Array.from(t), Array.from(a), Array.from(b), Array.from(c)];
+  const { makePlot } = await window.__mocapflow.views();
   const t0 = performance.now();
-  const u = window.__mocapflow.makePlot(el, ['a', 'b', 'c'], data, 1000, 360, 'bench');
+  const u = makePlot(el, ['a', 'b', 'c'], data, 1000, 360, 'bench');
   const t1 = performance.now();
   await new Promise(r => requestAnimationFrame(r));
   const t2 = performance.now();

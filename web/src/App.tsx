@@ -1,4 +1,4 @@
-import { useCallback, useEffect, useMemo, useRef, useState } from "react";
+import { lazy, Suspense, useCallback, useEffect, useMemo, useRef, useState } from "react";
 import {
   ReactFlow, ReactFlowProvider, Background, Controls, MiniMap, useReactFlow,
   applyNodeChanges, applyEdgeChanges,
@@ -13,7 +13,10 @@ import {
 } from "./doc";
 import { NodeView, EditorContext, type FlowNode, type NodeData, type Connecting, type EditorCtx } from "./NodeView";
 import { Palette, QuickAdd, SettingsPanel, OpenDialog, PromptDialog, DND_TYPE } from "./Panels";
-import { ViewPanel, type ViewSpec, type ViewSource, makePlot } from "./Views";
+import type { ViewSpec, ViewSource } from "./Views";
+
+// the visualisers (uPlot, three.js) load on first use, so the editor starts faster
+const ViewPanel = lazy(() => import("./Views").then((m) => ({ default: m.ViewPanel })));
 import { runStore, timeCursor } from "./runStore";
 import { typeColor } from "./colors";
 
@@ -588,7 +591,7 @@ function Editor() {
 
   // test and benchmark hooks
   useEffect(() => {
-    (window as any).__mocapflow = { getDoc: () => docRef.current, openDoc, rf, makePlot, runStore, timeCursor };
+    (window as any).__mocapflow = { getDoc: () => docRef.current, openDoc, rf, views: () => import("./Views"), runStore, timeCursor };
   }, [openDoc, rf]);
 
   // ---- drop and double click on the canvas ----------------------------------------------------------------
@@ -761,6 +764,7 @@ function Editor() {
         <div className="mf-bottom">
           <div className="views" data-testid="views">
             {views.length === 0 && <div className="muted pad">After a run, click an output pin (or double-click a sink) to view it; shift+click adds it to the last plot.</div>}
+            <Suspense fallback={<div className="muted pad">loading the visualisers…</div>}>
             {views.map((v) => (
               <ViewPanel
                 key={v.id}
@@ -777,6 +781,7 @@ function Editor() {
                 onItem={(i) => setViews((vs) => vs.map((x) => (x.id === v.id ? { ...x, sources: x.sources.map((s) => ({ ...s, item: i })) } : x)))}
               />
             ))}
+            </Suspense>
           </div>
           <div className="log" data-testid="log-panel">
             <div className="log-title">Log</div>
