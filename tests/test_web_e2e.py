@@ -277,7 +277,19 @@ def test_group_open_rename_undo(page):
     page.get_by_test_id("crumb-1").wait_for()
     page.get_by_test_id("node-euler1").wait_for()
     page.get_by_test_id("node-__inputs__").wait_for()
+    page.wait_for_timeout(300)  # the view fits the group's graph
+    # expose a new input (the filter's params) and a new output (the noisy motion) from inside
+    drag_connection(page, page.get_by_test_id("handle-__inputs__-out-__new__"), page.get_by_test_id("handle-butterworth1-in-params"))
+    page.wait_for_function("() => 'params' in window.__mocapflow.getDoc().nodes.group1.group.inputs")
+    drag_connection(page, page.get_by_test_id("handle-euler1-out-out"), page.get_by_test_id("handle-__outputs__-in-__new__"))
+    page.wait_for_function("() => 'out' in window.__mocapflow.getDoc().nodes.group1.group.outputs")
+    assert doc(page)["nodes"]["group1"]["group"]["outputs"]["out"] == {"node": "euler1", "pin": "out"}
+    # and take the input back: select its dashed edge, delete
+    page.get_by_test_id("rf__edge-in:params->butterworth1.params").click(force=True)
+    page.keyboard.press("Delete")
+    page.wait_for_function("() => !('params' in window.__mocapflow.getDoc().nodes.group1.group.inputs)")
     page.get_by_test_id("crumb-0").click()
+    page.get_by_test_id("handle-group1-out-out").wait_for()
     page.get_by_test_id("node-group1").wait_for()
     # rename
     page.get_by_test_id("node-group1").click()

@@ -7,7 +7,7 @@ import {
 import "@xyflow/react/dist/style.css";
 import { api, initToken, runEvents, ApiError, type Catalog, type NodeSpec, type Problem, type RunEvent } from "./api";
 import {
-  type GraphDoc, type Level, type SpecMap, type Assignable, type NodeEntry, type Ref,
+  type GraphDoc, type Level, type SpecMap, type Assignable, type NodeEntry, type Ref, type GroupBody,
   emptyDoc, getLevel, setLevel, pinsOf, isAssignable, newId, posOf, layoutAll, withPositions,
   removeNodes, removeEdges, edgeKey, groupNodes, ungroup, extract, paste, nodeTitle, settingError,
 } from "./doc";
@@ -25,6 +25,7 @@ const AUTOSAVE_KEY = "mocapflow.autosave";
 const LAST_KEY = "mocapflow.lastPath";
 const CLIP_KEY = "mocapflow.clipboard";
 const BOUNDARY_IN = "__inputs__", BOUNDARY_OUT = "__outputs__";
+const NEW_PIN = "__new__"; // the boundary handle that exposes a new group pin
 
 interface History { past: GraphDoc[]; present: GraphDoc; future: GraphDoc[]; coalesce: string | null; at: number }
 interface LogLine { kind: string; node: string | null; item: number | null; text: string; traceback?: string; time: number }
@@ -111,6 +112,15 @@ function Editor() {
       setLevelPath(p);
     }
   }, [doc, levelPath]);
+
+  // entering or leaving a group shows all of that level
+  const levelKey = levelPath.join("/");
+  const firstLevel = useRef(true);
+  useEffect(() => {
+    if (firstLevel.current) { firstLevel.current = false; return; }
+    const t = setTimeout(() => rf.fitView({ padding: 0.2, maxZoom: 1.2 }), 80);
+    return () => clearTimeout(t);
+  }, [levelKey, rf]);
 
   // ---- loading ---------------------------------------------------------------------------------
   const openDoc = useCallback((raw: any, path: string | null) => {
@@ -246,13 +256,14 @@ function Editor() {
       const mk = (id: string, b: "inputs" | "outputs", x: number): FlowNode => ({
         id, type: "mf", position: { x, y: minY }, draggable: false, deletable: false, selectable: false,
         data: { entry: {}, title: b === "inputs" ? "group inputs" : "group outputs", typeId: "boundary", kind: "boundary",
-          inputs: b === "outputs" ? gp.outputs : [], outputs: b === "inputs" ? gp.inputs : [], summary: "", problems: [], boundary: b },
+          inputs: b === "outputs" ? [...gp.outputs, { name: NEW_PIN, type: "Any" }] : [],
+          outputs: b === "inputs" ? [...gp.inputs, { name: NEW_PIN, type: "Any" }] : [], summary: "", problems: [], boundary: b },
       });
       nodes.push(mk(BOUNDARY_IN, "inputs", minX - 240), mk(BOUNDARY_OUT, "outputs", maxX + 300));
       for (const [name, targets] of Object.entries(g.inputs ?? {}) as [string, Ref[]][])
-        for (const t of targets) edges.push({ id: `in:${name}->${t.node}.${t.pin}`, source: BOUNDARY_IN, sourceHandle: name, target: t.node, targetHandle: t.pin, style: { strokeDasharray: "4 3" }, deletable: false, selectable: false });
+        for (const t of targets) edges.push({ id: `in:${name}->${t.node}.${t.pin}`, source: BOUNDARY_IN, sourceHandle: name, target: t.node, targetHandle: t.pin, style: { strokeDasharray: "4 3" } });
       for (const [name, s] of Object.entries(g.outputs ?? {}) as [string, Ref][])
-        edges.push({ id: `out:${s.node}.${s.pin}->${name}`, source: s.node, sourceHandle: s.pin, target: BOUNDARY_OUT, targetHandle: name, style: { strokeDasharray: "4 3" }, deletable: false, selectable: false });
+        edges.push({ id: `out:${s.node}.${s.pin}->${name}`, source: s.node, sourceHandle: s.pin, target: BOUNDARY_OUT, targetHandle: name, style: { strokeDasharray: "4 3" } });
     }
     setRfNodes((prev) => {
       // keep what React Flow measured, or it hides the node until it measures it again
@@ -301,6 +312,15 @@ function Editor() {
   }, [editLevel]);
 
   const pinType = useCallback((node: string, pin: string, dir: "in" | "out"): string | null => {
+    const path = levelPathRef.current;
+    if ((node === BOUNDARY_IN && dir === "out") || (node === BOUNDARY_OUT && dir === "in")) {
+      if (pin === NEW_PIN) return "Any";
+      const parent = getLevel(docRef.current, path.slice(0, -1));
+      const g = parent?.nodes[path[path.length - 1]];
+      if (!g) return null;
+      const pins = pinsOf(g, specs);
+      return (node === BOUNDARY_IN ? pins.inputs : pins.outputs).find((p) => p.name === pin)?.type ?? null;
+    }
     const l = getLevel(docRef.current, levelPathRef.current);
     const e = l?.nodes[node];
     if (!e || !l) return null;
@@ -310,10 +330,15 @@ function Editor() {
 
   const isValidConnection = useCallback((c: Connection | Edge) => {
     if (!c.source || !c.target || !c.sourceHandle || !c.targetHandle) return false;
-    if (c.source === c.target || c.source.startsWith("__") || c.target.startsWith("__")) return false;
+    if (c.source === c.target || c.source === BOUNDARY_OUT || c.target === BOUNDARY_IN) return false;
+    if (c.source === BOUNDARY_IN && c.target === BOUNDARY_OUT) return false;
     const l = getLevel(docRef.current, levelPathRef.current);
     if (!l) return false;
-    if (l.edges.some((e) => e.to.node === c.target && e.to.pin === c.targetHandle)) return false; // one edge per input
+    const gb = l as Partial<GroupBody>;
+    if (c.target === BOUNDARY_OUT) return c.targetHandle === NEW_PIN; // each exposed output has one source
+    // one edge per input (an exposed group input feeding it counts)
+    if (l.edges.some((e) => e.to.node === c.target && e.to.pin === c.targetHandle)) return false;
+    if (Object.values(gb.inputs ?? {}).some((ts) => ts.some((t) => t.node === c.target && t.pin === c.targetHandle))) return false;
     const st = pinType(c.source, c.sourceHandle, "out"), dt = pinType(c.target, c.targetHandle, "in");
     if (!st || !dt || !isAssignable(assignable, st, dt)) return false;
     // no cycles
@@ -332,6 +357,23 @@ function Editor() {
 
   const onConnect = useCallback((c: Connection) => {
     if (!isValidConnection(c)) { setStatus("that connection is refused: the types do not match"); return; }
+    if (c.source === BOUNDARY_IN || c.target === BOUNDARY_OUT) {
+      // expose a pin of the open group
+      editLevel((l) => {
+        const g = l as GroupBody;
+        const inputs = { ...(g.inputs ?? {}) }, outputs = { ...(g.outputs ?? {}) };
+        const unique = (base: string, taken: Record<string, unknown>) => { if (!(base in taken)) return base; for (let i = 2; ; i++) if (!(`${base}${i}` in taken)) return `${base}${i}`; };
+        if (c.source === BOUNDARY_IN) {
+          const name = c.sourceHandle === NEW_PIN ? unique(c.targetHandle!, inputs) : c.sourceHandle!;
+          inputs[name] = [...(inputs[name] ?? []), { node: c.target, pin: c.targetHandle! }];
+        } else {
+          const name = unique(c.sourceHandle!, outputs);
+          outputs[name] = { node: c.source, pin: c.sourceHandle! };
+        }
+        return { ...l, inputs, outputs } as Level;
+      });
+      return;
+    }
     editLevel((l) => ({ ...l, edges: [...l.edges, { from: { node: c.source, pin: c.sourceHandle! }, to: { node: c.target, pin: c.targetHandle! } }] }));
   }, [editLevel, isValidConnection]);
 
@@ -369,12 +411,38 @@ function Editor() {
 
   const deleteSelected = useCallback(() => {
     const ids = new Set(selectedNodeIds());
-    const edges = new Set(rfEdges.filter((e) => e.selected && !e.id.startsWith("in:") && !e.id.startsWith("out:")).map((e) => e.id));
-    if (!ids.size && !edges.size) return;
-    editLevel((l) => removeEdges(removeNodes(l, ids), edges));
+    const sel = rfEdges.filter((e) => e.selected);
+    const edges = new Set(sel.filter((e) => !e.id.startsWith("in:") && !e.id.startsWith("out:")).map((e) => e.id));
+    const boundary = sel.filter((e) => e.id.startsWith("in:") || e.id.startsWith("out:"));
+    if (!ids.size && !edges.size && !boundary.length) return;
+    const path = levelPathRef.current;
+    commit((d) => {
+      const l = getLevel(d, path);
+      if (!l) return d;
+      let inner = removeEdges(removeNodes(l, ids), edges) as GroupBody;
+      if (boundary.length && path.length) {
+        const inputs = { ...(inner.inputs ?? {}) }, outputs = { ...(inner.outputs ?? {}) };
+        for (const e of boundary) {
+          if (e.id.startsWith("in:")) inputs[e.sourceHandle!] = (inputs[e.sourceHandle!] ?? []).filter((t) => !(t.node === e.target && t.pin === e.targetHandle));
+          else delete outputs[e.targetHandle!];
+        }
+        for (const k of Object.keys(inputs)) if (!inputs[k].length) delete inputs[k];
+        inner = { ...inner, inputs, outputs };
+      }
+      let next = setLevel(d, path, inner);
+      if (path.length) {
+        // a group pin that is gone takes its outside edges with it
+        const g = inner as GroupBody;
+        const gid = path[path.length - 1];
+        const parent = getLevel(next, path.slice(0, -1))!;
+        const edgesOut = parent.edges.filter((e) => !(e.to.node === gid && !(e.to.pin in (g.inputs ?? {}))) && !(e.from.node === gid && !(e.from.pin in (g.outputs ?? {}))));
+        if (edgesOut.length !== parent.edges.length) next = setLevel(next, path.slice(0, -1), { ...parent, edges: edgesOut });
+      }
+      return next;
+    });
     selectedRef.current = new Set();
     setSelectedIds([]);
-  }, [selectedNodeIds, rfEdges, editLevel]);
+  }, [selectedNodeIds, rfEdges, commit]);
 
   const groupSelected = useCallback(() => {
     const ids = new Set(selectedNodeIds());

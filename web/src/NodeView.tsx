@@ -86,24 +86,24 @@ function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
               type="target"
               position={Position.Left}
               id={p.name}
-              isConnectable={!boundary}
+              isConnectable
               className={"mf-handle" + compat(ctx, id, p, "in")}
               style={{ background: typeColor(p.type), top: 10 }}
               data-testid={`handle-${id}-in-${p.name}`}
               data-pintype={p.type}
               onClick={(e) => ctx.onPinClick(id, p.name, "in", e)}
             />
-            <span className={p.optional ? "opt" : ""}>{p.name}</span>
+            <span className={p.optional ? "opt" : ""}>{p.name === "__new__" ? "+ expose" : p.name}</span>
           </div>
         ))}
         {data.outputs.map((p, i) => (
           <div key={"o" + p.name} className="mf-pin out" style={{ top: i * 20 + 2 }} title={shortType(p.type)}>
-            <span>{p.name}</span>
+            <span>{p.name === "__new__" ? "expose +" : p.name}</span>
             <Handle
               type="source"
               position={Position.Right}
               id={p.name}
-              isConnectable={!boundary}
+              isConnectable
               className={"mf-handle" + compat(ctx, id, p, "out")}
               style={{ background: typeColor(p.type), top: 10 }}
               data-testid={`handle-${id}-out-${p.name}`}
