@@ -246,14 +246,14 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         raise FormatError(f"the header's last frame {raw['last_frame']} precedes its first frame "
                           f"{raw['first_frame']} and no POINT:FRAMES gives the count", path, offset=6)
 
-    def first(key, default=0):
-        """The first value of a numeric parameter (integers as unsigned 16-bit, as C3D counts are)."""
+    def first(key, default=0, signed=False):
+        """The first value of a numeric parameter (integers unsigned, as C3D counts are, unless ``signed``)."""
         if key not in found:
             return default
         ptype, count, at = found[key]
         if ptype == -1 or count == 0 or at + ptype > len(sec):
             return default
-        v = struct.unpack(endian + {1: "B", 2: "H", 4: "f"}[ptype], sec[at:at + ptype])[0]
+        v = struct.unpack(endian + {1: "bB", 2: "hH", 4: "ff"}[ptype][0 if signed else 1], sec[at:at + ptype])[0]
         return v if np.isfinite(v) else default
 
     # ezc3d takes the counts from POINT:USED, POINT:FRAMES and ANALOG:USED, not from the header
@@ -265,6 +265,8 @@ def _scan_parameters(path: str, raw: dict) -> dict:
     if frames * points > 2_000_000 and declared > 2 * held:  # ezc3d builds ~260 bytes a point sample
         raise FormatError(f"the parameters declare {frames} frames of {points} points ({declared} bytes of data "
                           f"at least) but the file holds {held} bytes after the data start", path, offset=base)
+    if first(("ROTATION", "RATIO"), signed=True) < 0:  # ezc3d 1.7: a negative ratio is a huge vector
+        raise FormatError("ROTATION:RATIO is negative", path, offset=base)
     analog_used = first(("ANALOG", "USED"))
     if (raw["analog_per_frame"] > 0 or analog_used != 0) and any(k[0] == "ANALOG" for k in found):
         for need in ("SCALE", "OFFSET"):
