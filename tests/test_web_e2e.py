@@ -320,6 +320,15 @@ def test_copy_paste_delete(page):
     page.keyboard.press("Delete")
     page.wait_for_function("() => !('positions2' in window.__mocapflow.getDoc().nodes)")
     assert "positions1" in doc(page)["nodes"]
+    # select all, copy, paste: the whole graph twice, then undo the paste in one step
+    page.locator(".react-flow__pane").click(position={"x": 50, "y": 500})
+    page.keyboard.press("Control+a")
+    page.keyboard.press("Control+c")
+    page.keyboard.press("Control+v")
+    page.wait_for_function("() => Object.keys(window.__mocapflow.getDoc().nodes).length === 8")
+    assert "group2" in doc(page)["nodes"]
+    page.keyboard.press("Control+z")
+    page.wait_for_function("() => Object.keys(window.__mocapflow.getDoc().nodes).length === 4")
     # an edge: select it and delete it, then undo
     page.locator(".react-flow__pane").click(position={"x": 50, "y": 500})
     page.get_by_test_id("rf__edge-read1.out->motion1.recording").click(force=True)

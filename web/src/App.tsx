@@ -649,6 +649,15 @@ function Editor() {
       else if (mod && k === "v") { e.preventDefault(); pasteClip(); }
       else if (mod && k === "x") { e.preventDefault(); copy(); deleteSelected(); }
       else if (mod && k === "s") { e.preventDefault(); save(); }
+      else if (mod && k === "a") {
+        e.preventDefault();
+        setRfNodes((ns) => {
+          const next = ns.map((n) => ({ ...n, selected: !n.id.startsWith("__") }));
+          selectedRef.current = new Set(next.filter((n) => n.selected).map((n) => n.id));
+          setSelectedIds([...selectedRef.current]);
+          return next;
+        });
+      }
       else if (mod && k === "g") { e.preventDefault(); if (e.shiftKey) ungroupSelected(); else groupSelected(); }
       else if (k === "delete" || k === "backspace") { e.preventDefault(); deleteSelected(); }
       else if (k === "escape") { setQuick(null); }
