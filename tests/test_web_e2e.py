@@ -390,6 +390,11 @@ def test_time_plot_and_3d_player_draw(page):
     # overlay the noise-free motion: shift+click adds it to the plot
     page.get_by_test_id("handle-motion1-out-out").click(modifiers=["Shift"])
     page.wait_for_function("() => document.querySelectorAll('[data-testid=view-plot] .u-legend .u-series').length >= 6")
+    # quaternion components instead of Euler angles: 4 per motion
+    page.get_by_test_id("plot-mode").select_option("quat")
+    page.wait_for_function("() => [...document.querySelectorAll('[data-testid=view-plot] .u-legend .u-series')].filter(e => / qw$/.test(e.textContent)).length === 2")
+    assert canvas_ink(page, "[data-testid=view-plot] canvas") > 0.01
+    page.get_by_test_id("plot-mode").select_option("deg")
     # the 3D player of the same signals
     page.get_by_test_id("open-player").click()
     page.wait_for_selector("[data-testid=player-canvas]")

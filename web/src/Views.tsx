@@ -37,13 +37,47 @@ export function timesOf(pv: any, n: number): number[] {
 
 interface Series { label: string; t: number[]; v: (number | null)[] }
 
-/** The signals of a preview: Euler angles of one joint, or channel series. */
-function seriesOf(pv: any, label: string, joint: string): Series[] {
+type Quat = [number, number, number, number];
+const qmul = (a: Quat, b: Quat): Quat => [
+  a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+  a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+  a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+  a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+];
+
+/** Quaternions [w, x, y, z] of Euler angles in degrees (intrinsic order such as "ZXY"; lower case: extrinsic),
+ * each on the hemisphere of the one before. */
+export function eulerToQuat(rows: (number | null)[][], order: string): (Quat | null)[] {
+  const intrinsic = order === order.toUpperCase();
+  const axes = order.toLowerCase();
+  let prev: Quat | null = null;
+  return rows.map((r) => {
+    if (!r || r.some((v) => v === null || !Number.isFinite(v as number))) return null;
+    const parts = [0, 1, 2].map((k): Quat => {
+      const h = ((r[k] as number) * Math.PI) / 360;
+      const q: Quat = [Math.cos(h), 0, 0, 0];
+      q[1 + "xyz".indexOf(axes[k])] = Math.sin(h);
+      return q;
+    });
+    let q = intrinsic ? qmul(qmul(parts[0], parts[1]), parts[2]) : qmul(qmul(parts[2], parts[1]), parts[0]);
+    if (prev && q[0] * prev[0] + q[1] * prev[1] + q[2] * prev[2] + q[3] * prev[3] < 0) q = [-q[0], -q[1], -q[2], -q[3]];
+    prev = q;
+    return q;
+  });
+}
+
+/** The signals of a preview: Euler angles (or quaternion components) of one joint, or channel series. */
+function seriesOf(pv: any, label: string, joint: string, quat = false): Series[] {
   if (pv.kind === "motion") {
     const rows: number[][] | undefined = pv.euler_deg?.[joint];
     if (!rows) return [];
     const t = timesOf(pv, rows.length);
-    const axes = (pv.orders?.[pv.joints.indexOf(joint)] as string | undefined)?.toLowerCase() || "zxy";
+    const order = (pv.orders?.[pv.joints.indexOf(joint)] as string | undefined) || "ZXY";
+    if (quat) {
+      const qs = eulerToQuat(rows, order);
+      return [0, 1, 2, 3].map((k) => ({ label: `${label} ${joint} q${"wxyz"[k]}`, t, v: qs.map((q) => (q ? q[k] : null)) }));
+    }
+    const axes = order.toLowerCase();
     return [0, 1, 2].map((k) => ({ label: `${label} ${joint} ${axes[k] ?? k}`, t, v: rows.map((r) => r[k]) }));
   }
   if (pv.kind === "channels") {
@@ -170,14 +204,15 @@ function TimePlot({ viewId, previews, sources }: { viewId: string; previews: any
     return [...s];
   }, [previews]);
   const [joint, setJoint] = useState<string>("");
+  const [quat, setQuat] = useState(false);
   useEffect(() => { if (!joints.includes(joint) && joints.length) setJoint(pickJoint(previews, joints)); }, [joints, joint, previews]);
   const el = useRef<HTMLDivElement>(null);
-  const series = useMemo(() => previews.flatMap((p, i) => (p ? seriesOf(p, sources[i]?.label ?? `s${i}`, joint) : [])), [previews, sources, joint]);
+  const series = useMemo(() => previews.flatMap((p, i) => (p ? seriesOf(p, sources[i]?.label ?? `s${i}`, joint, quat) : [])), [previews, sources, joint, quat]);
   useEffect(() => {
     if (!el.current || !series.length) return;
     const w = Math.max(300, el.current.clientWidth || 500);
     const h = Math.max(120, (el.current.parentElement?.clientHeight || 260) - 34 - 16 * Math.ceil(series.length / 3));
-    const unit = previews.find((p) => p?.kind === "channels")?.unit ?? (previews.some((p) => p?.kind === "markers") ? "" : "deg");
+    const unit = quat ? "quaternion" : previews.find((p) => p?.kind === "channels")?.unit ?? (previews.some((p) => p?.kind === "markers") ? "" : "deg");
     const u = makePlot(el.current, series.map((s) => s.label), align(series), w, h, viewId, unit);
     const ro = new ResizeObserver(() => {
       if (!el.current) return;
@@ -185,12 +220,18 @@ function TimePlot({ viewId, previews, sources }: { viewId: string; previews: any
     });
     ro.observe(el.current.parentElement!);
     return () => { ro.disconnect(); u.destroy(); };
-  }, [series, viewId, previews]);
+  }, [series, viewId, previews, quat]);
   return (
     <div className="plot-wrap">
       {joints.length > 0 && (
         <select className="small" data-testid="plot-joint" value={joint} onChange={(e) => setJoint(e.target.value)}>
           {joints.map((j) => <option key={j}>{j}</option>)}
+        </select>
+      )}
+      {joints.length > 0 && (
+        <select className="small" data-testid="plot-mode" value={quat ? "quat" : "deg"} onChange={(e) => setQuat(e.target.value === "quat")}>
+          <option value="deg">Euler angles (°)</option>
+          <option value="quat">quaternion</option>
         </select>
       )}
       <span className="muted small-text"> drag: zoom · wheel: zoom · shift+drag: pan · double-click: reset</span>
