@@ -406,6 +406,7 @@ def test_time_plot_and_3d_player_draw(page):
     shot = os.environ.get("MOCAPFLOW_WORKBENCH_SCREENSHOT")
     if shot:
         page.get_by_test_id("node-group1").click()
+        page.wait_for_timeout(800)
         page.screenshot(path=shot)
     # markers (joint positions from FK) open in the player by themselves
     page.get_by_test_id("close-view").first.click()

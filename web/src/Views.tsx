@@ -211,18 +211,19 @@ function TimePlot({ viewId, previews, sources }: { viewId: string; previews: any
   useEffect(() => {
     if (!el.current || !series.length) return;
     const w = Math.max(300, el.current.clientWidth || 500);
-    const h = Math.max(120, (el.current.parentElement?.clientHeight || 260) - 34 - 16 * Math.ceil(series.length / 3));
+    const h = Math.max(120, (el.current.parentElement?.clientHeight || 260) - 40 - 17 * Math.ceil(series.length / 2));
     const unit = quat ? "quaternion" : previews.find((p) => p?.kind === "channels")?.unit ?? (previews.some((p) => p?.kind === "markers") ? "" : "deg");
     const u = makePlot(el.current, series.map((s) => s.label), align(series), w, h, viewId, unit);
     const ro = new ResizeObserver(() => {
       if (!el.current) return;
-      u.setSize({ width: Math.max(300, el.current.clientWidth), height: Math.max(120, (el.current.parentElement?.clientHeight || 260) - 34 - 16 * Math.ceil(series.length / 3)) });
+      u.setSize({ width: Math.max(300, el.current.clientWidth), height: Math.max(120, (el.current.parentElement?.clientHeight || 260) - 40 - 17 * Math.ceil(series.length / 2)) });
     });
     ro.observe(el.current.parentElement!);
     return () => { ro.disconnect(); u.destroy(); };
   }, [series, viewId, previews, quat]);
   return (
     <div className="plot-wrap">
+      <div className="plot-head">
       {joints.length > 0 && (
         <select className="small" data-testid="plot-joint" value={joint} onChange={(e) => setJoint(e.target.value)}>
           {joints.map((j) => <option key={j}>{j}</option>)}
@@ -234,7 +235,8 @@ function TimePlot({ viewId, previews, sources }: { viewId: string; previews: any
           <option value="quat">quaternion</option>
         </select>
       )}
-      <span className="muted small-text"> drag: zoom · wheel: zoom · shift+drag: pan · double-click: reset</span>
+      <span className="muted small-text" title="drag: zoom · wheel: zoom · shift+drag: pan · double-click: reset"> zoom: drag or wheel · pan: shift+drag</span>
+      </div>
       <div ref={el} className="plot" data-testid="plot" />
       {!series.length && <div className="muted">nothing to plot</div>}
     </div>
