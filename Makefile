@@ -1,5 +1,6 @@
 # Two commands do everything on a fresh machine:
-#   make run   - set up .venv and run the main job on bundled sample data
+#   make run   - set up .venv, run the paper's experiments on the bundled recordings, then start
+#                the workbench (its URL with the token is printed; Ctrl+C stops it)
 #   make test  - set up .venv and run the whole test suite
 PYTHON ?= python3
 VENV   := .venv
@@ -17,6 +18,7 @@ $(STAMP): pyproject.toml examples/plugins/mocapflow-gait/pyproject.toml $(wildca
 
 run: $(STAMP) web
 	$(VENV)/bin/mocapflow experiment paper --out out/paper
+	$(VENV)/bin/mocapflow serve
 
 test: $(STAMP) web
 	$(PY) -m pytest
