@@ -253,21 +253,30 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         ptype, count, at = found[key]
         if ptype == -1 or count == 0 or at + ptype > len(sec):
             return default
-        v = struct.unpack(endian + {1: "bB", 2: "hH", 4: "ff"}[ptype][0 if signed else 1], sec[at:at + ptype])[0]
+        b = sec[at:at + ptype]
+        if ptype == 4 and raw["processor"] == "DEC":
+            v = struct.unpack("<f", b[2:4] + b[0:2])[0] / 4.0
+        else:
+            v = struct.unpack(endian + {1: "bB", 2: "hH", 4: "ff"}[ptype][0 if signed else 1], b)[0]
         return v if np.isfinite(v) else default
 
     # ezc3d takes the counts from POINT:USED, POINT:FRAMES and ANALOG:USED, not from the header
     points = int(first(("POINT", "USED"), raw["points"]))
     frames = int(first(("POINT", "FRAMES"), raw["last_frame"] - raw["first_frame"] + 1))
     start = int(first(("POINT", "DATA_START"), 1))
-    declared = 2 * frames * (4 * points + raw["analog_per_frame"])  # bytes, at 2 bytes a value at least
+    analog_used = first(("ANALOG", "USED"))
+    point_rate, analog_rate = first(("POINT", "RATE"), raw["rate"]), first(("ANALOG", "RATE"))
+    per_frame = (analog_rate / point_rate * analog_used if point_rate > 0 and analog_rate > 0
+                 else raw["analog_per_frame"])  # analog samples a frame, as ezc3d counts them
+    samples = frames * (points + per_frame)
+    declared = int(2 * frames * (4 * points + per_frame))  # bytes, at 2 bytes a value at least
     held = max(raw["size"] - (max(start, 1) - 1) * 512, 0)
-    if frames * points > 2_000_000 and declared > 2 * held:  # ezc3d builds ~260 bytes a point sample
-        raise FormatError(f"the parameters declare {frames} frames of {points} points ({declared} bytes of data "
-                          f"at least) but the file holds {held} bytes after the data start", path, offset=base)
+    if samples > 2_000_000 and declared > 2 * held:  # ezc3d builds ~260 bytes a point sample
+        raise FormatError(f"the parameters declare {frames} frames of {points} points and {per_frame:g} analog "
+                          f"samples a frame ({declared} bytes of data at least) but the file holds {held} bytes "
+                          f"after the data start", path, offset=base)
     if first(("ROTATION", "RATIO"), signed=True) < 0:  # ezc3d 1.7: a negative ratio is a huge vector
         raise FormatError("ROTATION:RATIO is negative", path, offset=base)
-    analog_used = first(("ANALOG", "USED"))
     if (raw["analog_per_frame"] > 0 or analog_used != 0) and any(k[0] == "ANALOG" for k in found):
         for need in ("SCALE", "OFFSET"):
             if ("ANALOG", need) not in found:
