@@ -277,6 +277,8 @@ def _scan_parameters(path: str, raw: dict) -> dict:
                           f"after the data start", path, offset=base)
     if first(("ROTATION", "RATIO"), signed=True) < 0:  # ezc3d 1.7: a negative ratio is a huge vector
         raise FormatError("ROTATION:RATIO is negative", path, offset=base)
+    if first(("ROTATION", "DATA_START"), 1, signed=True) < 1:  # ezc3d 1.7 seeks before the file: segfault
+        raise FormatError("ROTATION:DATA_START must be a block number of at least 1", path, offset=base)
     if (raw["analog_per_frame"] > 0 or analog_used != 0) and any(k[0] == "ANALOG" for k in found):
         for need in ("SCALE", "OFFSET"):
             if ("ANALOG", need) not in found:
