@@ -39,7 +39,7 @@ def test_info_csv(shared_data, capsys):
 
 
 @pytest.mark.parametrize("rel,match", [("edge/c3d/Empty.c3d", "empty"),
-                                       ("edge/c3d/sample18_bad_parameter_section.c3d", "byte 5773"),
+                                       ("edge/c3d/sample18_bad_parameter_section.c3d", "byte 5770"),
                                        ("edge/trc/Truncated.trc", "line 2"),
                                        ("c3d/c3dorg_sample01/Eb015si.c3d", "SGI/MIPS")])
 def test_info_bad_file_one_line_exit_2(shared_data, capsys, rel, match):

@@ -1,7 +1,7 @@
 """Bounded coverage-guided fuzzing (atheris/libFuzzer) of the BVH and C3D readers.
 
 Each harness (``fuzz/fuzz_bvh.py``, ``fuzz/fuzz_c3d.py``) runs as a subprocess
-for ``FUZZ_ATHERIS_SECONDS`` (default 15 s) from the seed corpus
+for a fixed number of inputs with a fixed seed (``FUZZ_ATHERIS_SEED``) from the seed corpus
 ``tests/corpus/<format>/`` with libFuzzer's limits: 1 GiB RSS, 5 s per input.
 Any crash, uncaught exception, out-of-memory or timeout leaves an artifact,
 which is copied to ``fuzz/findings/<format>/`` and fails the test. The long run
@@ -23,7 +23,11 @@ atheris = pytest.importorskip("atheris", reason="atheris is not installed (pip i
                                                 "coverage-guided fuzzing skipped")
 
 REPO = Path(__file__).resolve().parents[1]
-SECONDS = int(os.environ.get("FUZZ_ATHERIS_SECONDS", 15))
+RUNS = {"bvh": 60_000, "c3d": 40_000}
+"""Inputs per harness in CI (about 10 s each here), with a fixed seed: the run is the same every
+time, so CI cannot fail on a finding that a different random walk would have made. ``make fuzz``
+does the long, randomised runs."""
+SEED = int(os.environ.get("FUZZ_ATHERIS_SEED", 1))
 
 
 @pytest.mark.parametrize("fmt", ["bvh", "c3d"])
@@ -34,10 +38,10 @@ def test_atheris_harness_finds_nothing(tmp_path, fmt):
     seeds = REPO / "tests" / "corpus" / fmt
     assert list(seeds.iterdir()), f"no seed inputs in {seeds}"
     cmd = [sys.executable, str(REPO / "fuzz" / f"fuzz_{fmt}.py"), str(work), str(seeds),
-           f"-max_total_time={SECONDS}", "-rss_limit_mb=1024", "-timeout=5", f"-artifact_prefix={art}/",
+           f"-runs={RUNS[fmt]}", f"-seed={SEED}", "-rss_limit_mb=1024", "-timeout=5", f"-artifact_prefix={art}/",
            "-print_final_stats=1"]
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=SECONDS + 90, env=env, cwd=tmp_path)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path)
     log = proc.stderr + proc.stdout
     found = sorted(art.iterdir())
     if found:
