@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from mocapflow.data.channel import VectorChannel
+from mocapflow.data.frames import Frames
 from mocapflow.data.registry import register_type
 from mocapflow.errors import ParameterError
 
@@ -12,7 +13,7 @@ __all__ = ["Markers"]
 
 
 @register_type("mocapflow.Markers", "Labelled 3-D marker trajectories (N, M, 3), NaN where missing")
-class Markers:
+class Markers(Frames):
     """Marker trajectories.
 
     Parameters
@@ -54,20 +55,9 @@ class Markers:
     def n_frames(self) -> int:
         return int(self.positions.shape[0])
 
-    def __len__(self) -> int:
-        return self.n_frames
-
     @property
     def n_markers(self) -> int:
         return len(self.labels)
-
-    @property
-    def times(self) -> np.ndarray:
-        return self.start + np.arange(self.n_frames) / self.rate
-
-    @property
-    def duration(self) -> float:
-        return (self.n_frames - 1) / self.rate if self.n_frames else 0.0
 
     @property
     def nan_fraction(self) -> float:

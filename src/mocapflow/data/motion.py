@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from mocapflow.data.channel import QuaternionChannel, VectorChannel, _q, _rotate
+from mocapflow.data.frames import Frames
 from mocapflow.data.registry import register_type
 from mocapflow.data.skeleton import Skeleton
 from mocapflow.errors import ParameterError
@@ -28,7 +29,7 @@ __all__ = ["Motion"]
 
 
 @register_type("mocapflow.Motion", "A skeleton animated by per-joint rotations and a root translation")
-class Motion:
+class Motion(Frames):
     """A skeleton plus local joint rotations over time.
 
     Parameters
@@ -77,20 +78,9 @@ class Motion:
     def n_frames(self) -> int:
         return int(self.rotations.shape[1])
 
-    def __len__(self) -> int:
-        return self.n_frames
-
     @property
     def n_joints(self) -> int:
         return len(self.skeleton)
-
-    @property
-    def times(self) -> np.ndarray:
-        return self.start + np.arange(self.n_frames) / self.rate
-
-    @property
-    def duration(self) -> float:
-        return (self.n_frames - 1) / self.rate if self.n_frames else 0.0
 
     def __repr__(self) -> str:
         return (f"Motion({self.n_joints} joints, {self.n_frames} frames @ {self.rate:g} Hz, "
