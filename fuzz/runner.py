@@ -110,6 +110,21 @@ def _worker(mem_mb: int, timeout: float, listing: str) -> None:  # pragma: no co
         out.flush()
 
 
+def _take_lines(buf: str, start: int, results: dict, current):
+    """Consume the complete JSON lines of ``buf`` from a worker: a ``begin`` line marks the input
+    it is on (``current``), a result line stores its outcome. Returns the rest and ``current``."""
+    *lines, rest = buf.split("\n")
+    for line in lines:
+        msg = json.loads(line)
+        k = start + msg["i"]
+        if msg.get("begin"):
+            current = k
+        else:
+            results[k] = msg
+            current = None
+    return rest, current
+
+
 def read_many(items, *, mem_mb: int = 1024, timeout: float = 5.0, hard_timeout: float = 15.0,
               python: str | None = None) -> list[dict]:
     """Read every ``(format_or_None, path)`` of ``items`` in worker subprocesses.
@@ -142,16 +157,7 @@ def read_many(items, *, mem_mb: int = 1024, timeout: float = 5.0, hard_timeout: 
                 chunk = os.read(fd, 65536).decode()
                 if not chunk:
                     break
-                buf += chunk
-                *lines, buf = buf.split("\n")
-                for line in lines:
-                    msg = json.loads(line)
-                    k = start + msg["i"]
-                    if msg.get("begin"):
-                        current = k
-                    else:
-                        results[k] = msg
-                        current = None
+                buf, current = _take_lines(buf + chunk, start, results, current)
                 last = time.monotonic()
             elif current is not None and time.monotonic() - last > hard_timeout:
                 proc.kill()
@@ -161,16 +167,7 @@ def read_many(items, *, mem_mb: int = 1024, timeout: float = 5.0, hard_timeout: 
                 # drain whatever is left
                 rest = proc.stdout.read()
                 if rest:
-                    buf += rest
-                    *lines, buf = buf.split("\n")
-                    for line in lines:
-                        msg = json.loads(line)
-                        k = start + msg["i"]
-                        if msg.get("begin"):
-                            current = k
-                        else:
-                            results[k] = msg
-                            current = None
+                    buf, current = _take_lines(buf + rest, start, results, current)
                 break
         rc = proc.wait()
         os.unlink(lf.name)
