@@ -20,9 +20,7 @@ Run: ``.venv/bin/python benchmarks/bench_web.py`` (needs ``/usr/bin/chromium``, 
 from __future__ import annotations
 
 import json
-import re
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -30,10 +28,12 @@ import urllib.request
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+from serving import served  # noqa: E402
+
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-URL_LINE = re.compile(r"mocapflow workbench: (http://127\.0\.0\.1:\d+)/\?token=(\S+)")
 
 
 def big_graph(n_chains: int = 30, chain: int = 10) -> dict:
@@ -55,22 +55,6 @@ def big_graph(n_chains: int = 30, chain: int = 10) -> dict:
             prev = nid
     return {"format": "mocapflow-graph", "version": 1, "name": "bench-300", "nodes": nodes, "edges": edges,
             "annotations": []}
-
-
-def start_server(workspace: Path):
-    proc = subprocess.Popen([sys.executable, "-m", "mocapflow", "serve", "--no-browser", "--port", "0",
-                             "--workspace", str(workspace)], cwd=workspace,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        m = URL_LINE.search(line or "")
-        if m:
-            return proc, m.group(1), m.group(2)
-        if not line and proc.poll() is not None:
-            break
-    proc.kill()
-    raise SystemExit("mocapflow serve printed no URL")
 
 
 def put(base: str, token: str, path: str, doc: dict) -> dict:
@@ -124,8 +108,7 @@ def main() -> int:
         print("bench_web: the editor is not built (make web); skipped")
         return 0
     with tempfile.TemporaryDirectory() as tmp:
-        proc, base, token = start_server(Path(tmp))
-        try:
+        with served(Path(tmp) / "workspace") as (_, base, token):
             doc = big_graph()
             assert len(doc["nodes"]) == 300
             put(base, token, "graphs/bench300.json", doc)
@@ -152,9 +135,6 @@ def main() -> int:
                 plots = [page.evaluate(PLOT_JS, 100_000) for _ in range(5)]
                 ctx.close()
                 browser.close()
-        finally:
-            proc.terminate()
-            proc.wait(10)
     frames.sort()
     p95 = frames[int(0.95 * (len(frames) - 1))]
     build = statistics.median(x[0] for x in plots)

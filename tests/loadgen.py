@@ -10,9 +10,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import re
-import subprocess
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,8 +17,7 @@ from pathlib import Path
 import httpx
 import websockets
 
-URL_LINE = re.compile(r"mocapflow workbench: (http://[^/]+)/\?token=(\S+)")
-
+from serving import served
 
 def small_graph(seed: int) -> dict:
     """A graph that runs in tens of milliseconds: a noisy synthetic knee, denoised, measured."""
@@ -61,22 +57,6 @@ class Stats:
                 f"{self.runs_complete} seen complete by all their WebSocket clients; {self.ws_messages} WebSocket events; "
                 f"errors {len(self.errors)}; server RSS {self.rss_start_mb:.0f} → {self.rss_end_mb:.0f} MB "
                 f"(peak {self.rss_peak_mb:.0f} MB)")
-
-
-def start_server(workspace: Path, max_runs: int) -> tuple[subprocess.Popen, str, str]:
-    proc = subprocess.Popen([sys.executable, "-m", "mocapflow", "serve", "--no-browser", "--port", "0",
-                             "--workspace", str(workspace), "--max-runs", str(max_runs)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        m = URL_LINE.search(line or "")
-        if m:
-            return proc, m.group(1), m.group(2)
-        if proc.poll() is not None:
-            raise RuntimeError(f"server exited: {proc.stderr.read()}")
-    proc.kill()
-    raise RuntimeError("server did not print its URL within 60 s")
 
 
 def rss_mb(pid: int) -> tuple[float, float]:
@@ -166,12 +146,5 @@ async def _load(base: str, token: str, seconds: float, runs: int, ws_clients: in
 def run_load(workspace: Path, seconds: float = 60.0, runs: int = 20, ws_clients: int = 50,
              browsers: int = 4) -> Stats:
     """Start a real server on loopback, load it for ``seconds``, stop it; return the figures."""
-    proc, base, token = start_server(workspace, max_runs=runs)
-    try:
+    with served(workspace, "--max-runs", str(runs)) as (proc, base, token):
         return asyncio.run(_load(base, token, seconds, runs, ws_clients, browsers, proc.pid))
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()

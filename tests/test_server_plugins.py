@@ -75,29 +75,18 @@ def test_a_broken_plugin_is_reported_and_the_server_serves(tmp_path):
     """A real ``mocapflow serve`` with a plug-in that fails to import: it starts, lists the
     failure in the catalog, and everything else (the gait plug-in's nodes included) works."""
     import json
-    import os
-    import re
-    import subprocess
-    import sys
     import urllib.request
+
+    from serving import served
 
     info = tmp_path / "site" / "broken_viz-0.1.dist-info"
     info.mkdir(parents=True)
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken_viz\nVersion: 0.1\n")
     (info / "entry_points.txt").write_text("[mocapflow.plugins]\nbroken_viz = broken_viz_mod:register\n")
     (tmp_path / "site" / "broken_viz_mod.py").write_text("raise ImportError('broken on purpose')\n")
-    env = {**os.environ, "PYTHONPATH": str(tmp_path / "site")}
-    proc = subprocess.Popen([sys.executable, "-m", "mocapflow", "serve", "--no-browser", "--port", "0",
-                             "--workspace", str(tmp_path / "ws")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env)
-    try:
-        m = re.search(r"(http://[^/]+)/\?token=(\S+)", proc.stdout.readline())
-        assert m, proc.stderr.read()
-        req = urllib.request.Request(m.group(1) + "/api/catalog", headers={"Authorization": f"Bearer {m.group(2)}"})
+    with served(tmp_path / "ws", env={"PYTHONPATH": str(tmp_path / "site")}) as (_, base, token):
+        req = urllib.request.Request(base + "/api/catalog", headers={"Authorization": f"Bearer {token}"})
         catalog = json.load(urllib.request.urlopen(req, timeout=30))
-    finally:
-        proc.terminate()
-        proc.wait(10)
     listed = {p["distribution"]: p for p in catalog["plugins"]}
     assert "broken on purpose" in listed["broken_viz"]["error"]
     assert listed["mocapflow-gait"]["error"] == ""

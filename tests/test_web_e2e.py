@@ -9,13 +9,10 @@ from __future__ import annotations
 
 import json
 import os
-import re
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
+from serving import served
 
 CHROMIUM = "/usr/bin/chromium"
 if not Path(CHROMIUM).exists():
@@ -26,7 +23,6 @@ ROOT = Path(__file__).resolve().parents[1]
 STATIC_INDEX = ROOT / "src" / "mocapflow" / "server" / "static" / "index.html"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-URL_LINE = re.compile(r"mocapflow workbench: (http://127\.0\.0\.1:\d+)/\?token=(\S+)")
 SAMPLE = "sample:bvh/cmu_12_01_walk.bvh"
 
 pytestmark = pytest.mark.timeout(300)
@@ -37,32 +33,11 @@ def server(tmp_path_factory):
     if not STATIC_INDEX.is_file():
         pytest.fail(f"the editor is not built ({STATIC_INDEX} missing): run 'make web'")
     workspace = tmp_path_factory.mktemp("workspace")
-    proc = subprocess.Popen([sys.executable, "-m", "mocapflow", "serve", "--no-browser", "--port", "0",
-                             "--workspace", str(workspace)], cwd=workspace,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    deadline = time.monotonic() + 60
-    base = token = None
-    lines = []
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        if not line:
-            if proc.poll() is not None:
-                break
-            continue
-        lines.append(line)
-        m = URL_LINE.search(line)
-        if m:
-            base, token = m.group(1), m.group(2)
-            break
-    if base is None:
-        proc.kill()
-        pytest.fail("mocapflow serve printed no URL:\n" + "".join(lines))
-    yield base, token, workspace
-    proc.terminate()
     try:
-        proc.wait(10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
+        with served(workspace) as (_, base, token):
+            yield base, token, workspace
+    except RuntimeError as exc:
+        pytest.fail(str(exc))
 
 
 @pytest.fixture(scope="module")
