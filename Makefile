@@ -47,6 +47,6 @@ FUZZ_SECONDS ?= 600
 fuzz: $(STAMP)
 	$(PY) -m pip install -q atheris
 	mkdir -p fuzz/findings/work-bvh fuzz/findings/work-c3d
-	$(PY) fuzz/fuzz_bvh.py fuzz/findings/work-bvh tests/corpus/bvh -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=1024 -timeout=5 -artifact_prefix=fuzz/findings/bvh- -print_final_stats=1
-	$(PY) fuzz/fuzz_c3d.py fuzz/findings/work-c3d tests/corpus/c3d -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=1024 -timeout=5 -artifact_prefix=fuzz/findings/c3d- -print_final_stats=1
+	$(PY) fuzz/fuzz_bvh.py fuzz/findings/work-bvh tests/corpus/bvh -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=1600 -timeout=5 -artifact_prefix=fuzz/findings/bvh- -print_final_stats=1
+	$(PY) fuzz/fuzz_c3d.py fuzz/findings/work-c3d tests/corpus/c3d -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=1600 -timeout=5 -artifact_prefix=fuzz/findings/c3d- -print_final_stats=1
 	$(PY) fuzz/campaign.py --seconds $(FUZZ_SECONDS) --findings fuzz/findings

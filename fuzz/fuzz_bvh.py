@@ -1,6 +1,6 @@
 """Coverage-guided fuzzing of the BVH reader with atheris (libFuzzer).
 
-    python fuzz/fuzz_bvh.py WORK_DIR tests/corpus/bvh -max_total_time=600 -rss_limit_mb=1024 -timeout=5
+    python fuzz/fuzz_bvh.py WORK_DIR tests/corpus/bvh -max_total_time=600 -rss_limit_mb=1600 -timeout=5
 
 The input bytes are decoded as the reader does (UTF-8 with a BOM stripped, else
 Latin-1) and parsed in memory by :func:`mocapflow.io.bvh.parse_bvh`. A

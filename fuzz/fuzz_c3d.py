@@ -1,6 +1,6 @@
 """Coverage-guided fuzzing of the C3D reader (pre-checks + ezc3d) with atheris (libFuzzer).
 
-    python fuzz/fuzz_c3d.py WORK_DIR tests/corpus/c3d -max_total_time=600 -rss_limit_mb=1024 -timeout=5
+    python fuzz/fuzz_c3d.py WORK_DIR tests/corpus/c3d -max_total_time=600 -rss_limit_mb=1600 -timeout=5
 
 ezc3d reads only from a path, so each input is written to one temporary file
 (in ``/dev/shm`` when it exists) and read with :func:`mocapflow.io.c3d.read_c3d`.

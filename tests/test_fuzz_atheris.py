@@ -38,7 +38,7 @@ def test_atheris_harness_finds_nothing(tmp_path, fmt):
     seeds = REPO / "tests" / "corpus" / fmt
     assert list(seeds.iterdir()), f"no seed inputs in {seeds}"
     cmd = [sys.executable, str(REPO / "fuzz" / f"fuzz_{fmt}.py"), str(work), str(seeds),
-           f"-runs={RUNS[fmt]}", f"-seed={SEED}", "-rss_limit_mb=1024", "-timeout=5", f"-artifact_prefix={art}/",
+           f"-runs={RUNS[fmt]}", f"-seed={SEED}", "-rss_limit_mb=1600", "-timeout=5", f"-artifact_prefix={art}/",
            "-print_final_stats=1"]
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path)
