@@ -1,7 +1,10 @@
 """The native lifting kernel: speed beside PyWavelets and the numpy reference, scaling, memory.
 
 All figures are measured in the same run, through the public API
-(``mocapflow.lifting.forward`` + ``inverse``, input checks included):
+(``mocapflow.lifting.forward`` + ``inverse``, input checks included), and for the kernel
+call alone (``mocapflow._native``, the same work without the Python around it). The
+machine is shared and its speed drifts, so contenders run in interleaved rounds and each
+keeps its best round:
 
 1. Forward + inverse, full depth, on a 31-joint x 4096-frame batch of smooth
    orientations, one kernel thread (``MOCAPFLOW_THREADS=1``), in quaternions per
@@ -10,7 +13,8 @@ All figures are measured in the same run, through the public API
    (``backend="numpy"``, target >= 20x).
 2. All cores (``MOCAPFLOW_THREADS`` unset) against one thread (target >= 1.8x on 2 cores).
 3. One joint at 2^10 ... 2^20 frames: time per sample, largest over smallest
-   (target <= 1.5), through the API and for the kernel call alone.
+   (target <= 1.5), through the API and for the kernel call alone; each figure is a loop
+   of about 2^20 samples' worth of calls.
 4. Peak extra memory of ``forward`` and of ``inverse`` (their outputs included) against
    3x the input size. tracemalloc cannot see the kernel's Rust allocations, so each
    figure is taken in a fresh subprocess from ``/proc/self/status``: the peak resident
@@ -19,6 +23,9 @@ All figures are measured in the same run, through the public API
    memory to the system (else a reused free block would not show). Small inputs can
    still be undercounted (memory already resident is reused); the large ones are the
    meaningful figures.
+
+numpy's OpenBLAS threads are limited to one (before numpy is imported): after a BLAS
+call they spin for a while, on the core the kernel's second thread needs.
 
 Run: ``.venv/bin/python benchmarks/bench_native.py``
 """
@@ -31,14 +38,17 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-import pywt
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from mocapflow import _native
-from mocapflow import lifting as L
-from mocapflow import quaternion as Q
+import numpy as np  # noqa: E402
+import pywt  # noqa: E402
 
-JOINTS, FRAMES, REPEATS = 31, 4096, 15
+from mocapflow import _native  # noqa: E402
+from mocapflow import lifting as L  # noqa: E402
+from mocapflow import quaternion as Q  # noqa: E402
+
+JOINTS, FRAMES, REPEATS = 31, 4096, 30
+TOL = Q.UNIT_TOLERANCE
 
 
 def best_of(fn, repeats=REPEATS):
@@ -84,7 +94,7 @@ def speed():
         return run
 
     def kernel(threads):
-        return lambda: _native.inverse(_native.forward(flat, levels, False, threads), levels, False, threads)
+        return lambda: _native.inverse(_native.forward(flat, levels, False, threads, TOL), levels, False, threads, TOL)
 
     def wavelets():
         pywt.waverec(pywt.wavedec(q, "db4", level=8, axis=-2), "db4", axis=-2)
@@ -105,38 +115,51 @@ def speed():
 
     rate = lambda t: n / t / 1e6  # noqa: E731
     print(f"batch {JOINTS} joints x {FRAMES} frames = {n} quaternions, full depth "
-          f"({levels} levels), best of {REPEATS} interleaved rounds; {_native.max_threads()} cores")
+          f"({levels} levels), best of {REPEATS} interleaved rounds; {_native.max_threads()} cores, "
+          f"kernel built for {_native.simd_level()}")
     print(f"  native, 1 thread          {t_one * 1e3:8.2f} ms {rate(t_one):8.2f} M quaternions/s")
     print(f"  native, all cores         {t_all * 1e3:8.2f} ms {rate(t_all):8.2f} M quaternions/s")
     print(f"  numpy reference           {t_numpy * 1e3:8.2f} ms {rate(t_numpy):8.2f} M quaternions/s")
     print(f"  PyWavelets db4, 8 levels  {t_pywt * 1e3:8.2f} ms {rate(t_pywt):8.2f} M quaternions/s (4 components)")
     print(f"  kernel alone, 1 thread    {k_one * 1e3:8.2f} ms {rate(k_one):8.2f} M quaternions/s "
-          "(no input checks, no reshaping)")
+          "(unit checks included)")
     print(f"  kernel alone, all cores   {k_all * 1e3:8.2f} ms {rate(k_all):8.2f} M quaternions/s")
     r_pywt, r_numpy, r_cores = t_pywt / t_one, t_numpy / t_one, t_one / t_all
     print(f"native 1 thread / PyWavelets (quaternions/s): {r_pywt:6.2f}  (target >= 1.0: {verdict(r_pywt >= 1.0)})")
     print(f"native 1 thread / numpy reference:            {r_numpy:6.1f}  (target >= 20: {verdict(r_numpy >= 20)})")
     print(f"native all cores / 1 thread:                  {r_cores:6.2f}  (target >= 1.8: {verdict(r_cores >= 1.8)})")
-    print(f"  (kernel alone: 1 thread / PyWavelets {t_pywt / k_one:.2f}, all cores / 1 thread {k_one / k_all:.2f}; "
-          "the API adds the input checks of lifting.py, which run on one core)")
+    print(f"  (kernel alone: 1 thread / PyWavelets {t_pywt / k_one:.2f}, all cores / 1 thread {k_one / k_all:.2f})")
 
 
-def scaling():
-    print("one joint, forward+inverse full depth, time per sample (ns):")
-    rows = []
+def scaling(rounds=7):
+    print("one joint, forward+inverse full depth, time per sample (ns), "
+          f"best of {rounds} interleaved rounds:")
+    cases = []
     for p in range(10, 21):
         n = 1 << p
         q = batch(1, n, seed=p)[0]
-        flat = q[None]
-        levels = L.max_levels(n)
-        repeats = max(3, min(200, (1 << 22) // n))
-        lifting(q)
-        t_api = best_of(lambda: lifting(q), repeats) / n
-        t_kernel = best_of(lambda: _native.inverse(_native.forward(flat, levels), levels), repeats) / n
-        rows.append((t_api, t_kernel))
-        print(f"  2^{p:<2d} = {n:8d} frames: API {t_api * 1e9:7.1f}   kernel alone {t_kernel * 1e9:7.1f}")
+        flat, levels, calls = np.ascontiguousarray(q[None]), L.max_levels(n), max(1, (1 << 20) // n)
+
+        def api(q=q, calls=calls):
+            for _ in range(calls):
+                lifting(q)
+
+        def kernel(flat=flat, levels=levels, calls=calls):
+            for _ in range(calls):
+                _native.inverse(_native.forward(flat, levels, False, 0, TOL), levels, False, 0, TOL)
+        api()
+        cases.append((p, n * calls, api, kernel))
+    best = {(p, col): float("inf") for p, *_ in cases for col in (0, 1)}
+    for _ in range(rounds):
+        for p, samples, api, kernel in cases:
+            for col, fn in enumerate((api, kernel)):
+                t0 = time.perf_counter()
+                fn()
+                best[p, col] = min(best[p, col], (time.perf_counter() - t0) / samples)
+    for p, *_ in cases:
+        print(f"  2^{p:<2d} = {1 << p:8d} frames: API {best[p, 0] * 1e9:7.1f}   kernel alone {best[p, 1] * 1e9:7.1f}")
     for name, col in (("API", 0), ("kernel alone", 1)):
-        per = [r[col] for r in rows]
+        per = [best[p, col] for p, *_ in cases]
         ratio = max(per) / min(per)
         print(f"per-sample time, largest / smallest ({name}): {ratio:5.2f}  "
               f"(target <= 1.5: {verdict(ratio <= 1.5)})")

@@ -232,6 +232,50 @@ def test_synthetic_mocap_batch():
     assert rotation_error(back, q) <= TOL
 
 
+@pytest.mark.parametrize("update", UPDATES)
+@pytest.mark.parametrize("n", [2047, 2048, 2049, 4097, 6001, 20_000])
+def test_long_signals_stream_through_the_steps(n, update):
+    """Beyond the kernel's window (about 2k samples) all steps run together over several
+    rounds; the results must not change, at full and partial depth."""
+    q = np.concatenate([smooth_signal(n, seed=n, batch=(2,)), rough_signal(n, seed=n, batch=(1,))])
+    for levels in (None, 1, 3):
+        nat, back = assert_agree(q, levels, update)
+        assert rotation_error(back, q) <= TOL
+
+
+def test_simd_builds_give_the_same_bits():
+    """The baseline, AVX2 and AVX-512 builds of the kernel agree bit for bit."""
+    import hashlib
+    import subprocess
+    script = (
+        "import hashlib, numpy as np; from mocapflow import _native, quaternion as Q\n"
+        "q = np.ascontiguousarray(Q.normalize(np.random.default_rng(0).normal(size=(3, 5000, 4))))\n"
+        "p = _native.forward(q, 13, True, 1, 1e-6); b = _native.inverse(p, 13, True, 1, 1e-6)\n"
+        "print(_native.simd_level(), hashlib.sha256(p.tobytes() + b.tobytes()).hexdigest())\n")
+    seen = {}
+    for cap in ("sse2", "avx2", "avx512"):
+        env = dict(os.environ, MOCAPFLOW_SIMD=cap)
+        level, digest = subprocess.run([sys.executable, "-c", script], env=env, check=True,
+                                       capture_output=True, text=True).stdout.split()
+        seen[level] = digest
+    assert "sse2" in seen and len(set(seen.values())) == 1, seen
+    assert hashlib.sha256(b"").hexdigest() not in seen.values()
+
+
+def test_a_bad_sample_far_into_a_long_signal_is_found():
+    q = smooth_signal(10_000, seed=20, batch=(3,))
+    bad = q.copy()
+    bad[2, 9_000] *= 1.01
+    with pytest.raises(ParameterError, match=r"\(2, 9000\)"):
+        L.forward(bad)
+    dec = L.forward(q)
+    dec.details[13][1, 4_000, 0] = np.nan                       # the finest level, deep inside
+    with pytest.raises(ParameterError, match=r"details\[13\]"):
+        L.inverse(dec)
+    assert _native.forward(np.ascontiguousarray(bad), 3, False, 0, 1e-6) is None
+    assert _native.forward(np.ascontiguousarray(bad), 3, False, 0) is not None   # tol = inf: NaN only
+
+
 def test_round_trip_long_signal():
     q = rough_signal(100_003, seed=12)
     for update in UPDATES:
@@ -247,7 +291,7 @@ def test_default_backend_is_native():
 def test_thread_counts_give_identical_results(monkeypatch):
     q = rough_signal(1000, seed=14, batch=(17,))
     results = []
-    for threads in ("1", "2", "0"):
+    for threads in ("1", "2", "0", "3", "2"):
         monkeypatch.setenv("MOCAPFLOW_THREADS", threads)
         dec = L.forward(q, update="symmetric")
         results.append((dec, L.inverse(dec)))

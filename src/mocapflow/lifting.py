@@ -38,8 +38,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from mocapflow.atomic import atomic_write
 from mocapflow.errors import FormatError, ParameterError
-from mocapflow.quaternion import (_conj, _control, _geodesic_extrapolate, _half_slerp, _mul,
-                                  _normalize, _positive_w, check_unit, identity, make_continuous)
+from mocapflow.quaternion import (UNIT_TOLERANCE, _conj, _control, _geodesic_extrapolate, _half_slerp,
+                                  _mul, _normalize, _positive_w, check_unit, identity, make_continuous)
 
 try:  # the compiled kernel (native/, built by maturin); the numpy code below is the reference
     from mocapflow import _native
@@ -47,7 +47,7 @@ except ImportError:  # pragma: no cover - only when the extension was not built
     _native = None
 
 __all__ = ["UPDATES", "Decomposition", "forward", "inverse", "forward_step", "inverse_step",
-           "max_levels", "top_level", "predict"]
+           "max_levels", "top_level", "predict", "check_signal"]
 
 UPDATES = ("paper", "symmetric")
 """The update rules offered: the paper's one-sided ``"paper"`` (default) and ``"symmetric"``."""
@@ -189,6 +189,9 @@ class Decomposition:
     details: dict[int, NDArray[np.float64]] = field(default_factory=dict)
     length: int = 1
     update: str = "paper"
+    # the kernel's packed array (B, N, 4) this decomposition views, with the views it
+    # handed out: (packed, coarse, ((level, details), ...)); set by the kernel's forward
+    _packed: tuple | None = field(default=None, init=False, repr=False)
 
     @property
     def top_level(self) -> int:
@@ -253,13 +256,24 @@ class Decomposition:
             raise FormatError(f"cannot read decomposition: {exc}", str(path)) from None
 
 
-def _check_signal(q: ArrayLike) -> NDArray:
-    arr = np.asarray(q, dtype=np.float64) if not isinstance(q, np.ndarray) else q
+def _check_shape(q: ArrayLike) -> NDArray:
+    """``q`` as a float64 array of shape ``(..., N, 4)``, ``N ≥ 1`` (its norms are checked
+    by the kernel as it reads them, or by :func:`check_unit` on the numpy path)."""
+    try:
+        arr = np.asarray(q, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"q must be an array of quaternions: {exc}") from None
     if arr.ndim < 2 or arr.shape[-1] != 4:
         raise ParameterError(f"q must have shape (..., N, 4) with time on axis -2, got shape {np.shape(q)}")
     if arr.shape[-2] < 1:
         raise ParameterError("q must hold at least one sample")
-    return check_unit(arr)
+    return arr
+
+
+def check_signal(q: ArrayLike) -> NDArray:
+    """``q`` as a float64 ``(..., N, 4)`` array of unit quaternions, ``N ≥ 1``, or
+    :class:`ParameterError` naming what is wrong."""
+    return check_unit(_check_shape(q))
 
 
 def forward(q: ArrayLike, levels: int | None = None, update: str = "paper",
@@ -293,7 +307,7 @@ def forward(q: ArrayLike, levels: int | None = None, update: str = "paper",
     >>> bool(np.allclose(np.abs(np.sum(L.inverse(dec) * q, axis=-1)), 1))
     True
     """
-    arr = _check_signal(q)
+    arr = _check_shape(q)
     _check_update(update)
     n = arr.shape[-2]
     deepest = max_levels(n)
@@ -304,7 +318,7 @@ def forward(q: ArrayLike, levels: int | None = None, update: str = "paper",
                              f"(or None for all), got {levels!r}")
     if _use_native(backend):
         return _forward_native(arr, int(levels), update)
-    x = make_continuous(arr)
+    x = make_continuous(check_unit(arr))
     details: dict[int, NDArray] = {}
     level = top_level(n)
     for _ in range(int(levels)):
@@ -368,85 +382,75 @@ def _lengths(n: int, levels: int) -> list[int]:
 
 
 def _forward_native(arr: NDArray, levels: int, update: str) -> Decomposition:
-    """:func:`forward` on checked input through the kernel. The kernel returns the packed
-    layout ``[coarse | details of the deepest step | … | finest details]`` per signal;
-    the decomposition's arrays are views into it (no copy)."""
+    """:func:`forward` through the kernel, which also checks the norms. It returns the
+    packed layout ``[coarse | details of the deepest step | … | finest details]`` per
+    signal; the decomposition's arrays are views into it (no copy)."""
     n, batch = arr.shape[-2], arr.shape[:-2]
-    flat = np.ascontiguousarray(arr.reshape((-1, n, 4)), dtype=np.float64)
-    packed = _native.forward(flat, levels, update == "symmetric", _threads()).reshape(batch + (n, 4))
+    flat = np.ascontiguousarray(arr.reshape((-1, n, 4)))
+    packed = _native.forward(flat, levels, update == "symmetric", _threads(), UNIT_TOLERANCE)
+    if packed is None:  # some sample is not unit: name it
+        check_unit(arr)
+        raise ParameterError(f"q must hold unit quaternions [w, x, y, z] (norm within {UNIT_TOLERANCE})")
+    view = packed.reshape(batch + (n, 4))
     lens = _lengths(n, levels)
     top = top_level(n)
-    details = {top - 1 - i: packed[..., lens[i + 1]:lens[i], :] for i in range(levels)}
-    return Decomposition(coarse=packed[..., :lens[-1], :], details=details, length=n, update=update)
+    details = {top - 1 - i: view[..., lens[i + 1]:lens[i], :] for i in range(levels)}
+    dec = Decomposition(coarse=view[..., :lens[-1], :], details=details, length=n, update=update)
+    object.__setattr__(dec, "_packed", (packed, dec.coarse, tuple(details.items())))
+    return dec
 
 
 def _inverse_native(dec: Decomposition) -> NDArray[np.float64]:
-    """:func:`inverse` through the kernel, with the same checks as the reference path."""
-    packed = _checked_packed(dec)
-    if packed is not None:  # still the kernel's own layout: one check, no copy
-        owner, n, batch = packed
-        out = _native.inverse(owner, len(dec.details), dec.update == "symmetric", _threads())
-        return out.reshape(batch + (n, 4))
-    x = check_unit(dec.coarse, "coarse")
-    parts, shape = [x], x.shape
-    for level in sorted(dec.details):
-        d = check_unit(dec.details[level], f"details[{level}]")
-        m, k = shape[-2], d.shape[-2]
-        if k not in (m, m - 1) or shape[:-2] != d.shape[:-2]:
-            raise ParameterError(f"details of level {level} (shape {d.shape}) do not fit the coarse "
-                                 f"signal of shape {shape}")
-        if k == 0:  # a step from one sample to one: not a layout the kernel produces
-            return inverse(dec, backend="numpy")
-        parts.append(d)
-        shape = d.shape[:-2] + (m + k, 4)
-    if shape[-2] != dec.length:
-        raise ParameterError(f"decomposition reconstructs {shape[-2]} samples but records length "
-                             f"{dec.length}")
-    n, batch = shape[-2], shape[:-2]
-    flat = _packed_buffer(parts, n, batch)
+    """:func:`inverse` through the kernel, with the checks of the reference path: shapes
+    here, norms in the kernel (and, when one fails, :func:`_check_parts` names it)."""
+    flat = _kernel_layout(dec)
     if flat is None:
-        packed = np.concatenate(parts, axis=-2) if len(parts) > 1 else np.array(x, dtype=np.float64)
-        flat = np.ascontiguousarray(packed.reshape((-1, n, 4)), dtype=np.float64)
-    out = _native.inverse(flat, len(parts) - 1, dec.update == "symmetric", _threads())
-    return out.reshape(batch + (n, 4))
+        parts = [_as_part(dec.coarse, "coarse")] + [_as_part(dec.details[lv], f"details[{lv}]")
+                                                     for lv in sorted(dec.details)]
+        batch, n = parts[0].shape[:-2], parts[0].shape[-2]
+        for level, d in zip(sorted(dec.details), parts[1:]):
+            k = d.shape[-2]
+            if k not in (n, n - 1) or d.shape[:-2] != batch:
+                raise ParameterError(f"details of level {level} (shape {d.shape}) do not fit the coarse "
+                                     f"signal of shape {batch + (n, 4)}")
+            if k == 0:  # a step from one sample to one: not a layout the kernel produces
+                return inverse(dec, backend="numpy")
+            n += k
+        if n != dec.length:
+            raise ParameterError(f"decomposition reconstructs {n} samples but records length {dec.length}")
+        # edited or loaded: gather the parts into the kernel's layout
+        flat = np.concatenate(parts, axis=-2).reshape((-1, n, 4))
+    out = _native.inverse(flat, len(dec.details), dec.update == "symmetric", _threads(), UNIT_TOLERANCE)
+    if out is None:
+        _check_parts(dec)
+        raise ParameterError(f"decomposition must hold unit quaternions (norm within {UNIT_TOLERANCE})")
+    return out.reshape(dec.coarse.shape[:-2] + (dec.length, 4))
 
 
-def _packed_buffer(parts: list[NDArray], n: int, batch: tuple[int, ...]) -> NDArray | None:
-    """The kernel's packed array when ``parts`` (coarse, then details coarsest first) are
-    still the views :func:`_forward_native` made of it, in order; else ``None`` (copy)."""
-    owner = parts[0].base
-    if (not isinstance(owner, np.ndarray) or owner.dtype != np.float64 or not owner.flags.c_contiguous
-            or owner.size != math.prod(batch) * n * 4):
+def _kernel_layout(dec: Decomposition) -> NDArray | None:
+    """The kernel's packed array ``(B, N, 4)`` when ``dec`` still holds exactly the views
+    :func:`_forward_native` made of it (their values may have been edited in place: the
+    kernel checks them), else ``None``."""
+    if dec._packed is None:
         return None
-    strides = owner.reshape(batch + (n, 4)).strides
-    start, offset = owner.__array_interface__["data"][0], 0
-    for part in parts:
-        if (part.base is not owner or part.strides != strides
-                or part.__array_interface__["data"][0] != start + offset * 32):
-            return None
-        offset += part.shape[-2]
-    return owner.reshape((math.prod(batch), n, 4)) if offset == n else None
+    packed, coarse, details = dec._packed
+    if dec.coarse is not coarse or len(dec.details) != len(details):
+        return None
+    if any(dec.details.get(level) is not d for level, d in details):
+        return None
+    return packed
 
 
-def _checked_packed(dec: Decomposition) -> tuple[NDArray, int, tuple[int, ...]] | None:
-    """``(packed array, N, batch shape)`` when ``dec`` still holds views of the kernel's
-    packed array, with consistent shapes and unit quaternions throughout (checked in one
-    pass over the packed array); ``None`` otherwise, and the per-level checks of
-    :func:`_inverse_native` take over (and name the offending level)."""
-    parts = [dec.coarse] + [dec.details[level] for level in sorted(dec.details)]
-    if not all(isinstance(p, np.ndarray) and p.ndim >= 2 and p.shape[-1] == 4 for p in parts):
-        return None
-    batch, n = parts[0].shape[:-2], parts[0].shape[-2]
-    for d in parts[1:]:
-        k = d.shape[-2]
-        if d.shape[:-2] != batch or k == 0 or k not in (n, n - 1):
-            return None
-        n += k
-    owner = _packed_buffer(parts, n, batch) if n == dec.length else None
-    if owner is None:
-        return None
-    try:
-        check_unit(owner)
-    except ParameterError:
-        return None
-    return owner, n, batch
+def _as_part(x: ArrayLike, name: str) -> NDArray:
+    """A decomposition's array as float64 ``(..., n, 4)``."""
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim < 2 or arr.shape[-1] != 4:
+        raise ParameterError(f"{name} must have shape (..., n, 4), got shape {arr.shape}")
+    return arr
+
+
+def _check_parts(dec: Decomposition) -> None:
+    """Raise :class:`ParameterError` naming the first quaternion of ``dec`` that is not unit."""
+    check_unit(dec.coarse, "coarse")
+    for level in sorted(dec.details):
+        check_unit(dec.details[level], f"details[{level}]")

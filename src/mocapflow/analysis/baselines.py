@@ -31,7 +31,7 @@ from scipy.ndimage import uniform_filter1d
 from scipy.signal import butter, sosfiltfilt
 
 from mocapflow.errors import ParameterError
-from mocapflow.lifting import _check_signal, top_level
+from mocapflow.lifting import check_signal, top_level
 from mocapflow.quaternion import (_conj, _exp, _log, _mul, _normalize, _positive_w, from_euler,
                                   make_continuous, to_euler)
 
@@ -50,7 +50,7 @@ class EulerCompression(NamedTuple):
 
 def unwrapped_euler_deg(q: ArrayLike, sequence: str) -> NDArray[np.float64]:
     """Euler angles ``(..., N, 3)`` in degrees, each unwrapped along time."""
-    return np.rad2deg(np.unwrap(to_euler(_check_signal(q), sequence), axis=-2))
+    return np.rad2deg(np.unwrap(to_euler(check_signal(q), sequence), axis=-2))
 
 
 def _depths(n: int, levels: Iterable[int]) -> list[int]:
@@ -81,7 +81,7 @@ def dwt_euler_denoise(q: ArrayLike, sequence: str, threshold_deg: float = 2.0,
     The same ``threshold_deg`` applies to coefficients of angles in degrees; with an
     orthogonal wavelet, white noise of σ degrees has coefficients of σ degrees.
     """
-    arr = _check_signal(q)
+    arr = check_signal(q)
     if mode not in ("hard", "soft"):
         raise ParameterError(f"mode must be 'hard' or 'soft', got {mode!r}")
     if not np.isfinite(threshold_deg) or threshold_deg < 0:
@@ -105,7 +105,7 @@ def dwt_euler_compress(q: ArrayLike, sequence: str, drop_levels: Iterable[int] |
     the number of DWT levels (default: as many as pywt allows for the wavelet, at
     least the dropped levels).
     """
-    arr = _check_signal(q)
+    arr = check_signal(q)
     n = arr.shape[-2]
     drop_depths = _depths(n, drop_levels) if drop_levels else []
     max_depth = max(1, pywt.dwt_max_level(n, pywt.Wavelet(wavelet).dec_len)) if wavelet in pywt.wavelist() \
@@ -157,7 +157,7 @@ def butterworth_euler(q: ArrayLike, cutoff_hz: float, rate_hz: float, sequence: 
 
 def tangent_lowpass(q: ArrayLike, cutoff_hz: float, rate_hz: float, order: int = 2) -> NDArray[np.float64]:
     """Rotation-correct zero-phase low-pass in the tangent space around a running mean."""
-    arr = make_continuous(_check_signal(q))
+    arr = make_continuous(check_signal(q))
     window = max(1, int(round(rate_hz / cutoff_hz))) if cutoff_hz > 0 and rate_hz > 0 else 1
     mean = _normalize(uniform_filter1d(arr, size=window, axis=-2, mode="nearest"))
     v = _log(_positive_w(_mul(_conj(mean), arr)))

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mocapflow.errors import FormatError, ParameterError
-from mocapflow.lifting import Decomposition, _check_signal, forward, inverse
+from mocapflow.lifting import Decomposition, check_signal, forward, inverse
 from mocapflow.quaternion import _exp, _log, _positive_w, identity
 
 __all__ = ["Compressed", "compress", "decompress", "encode", "decode", "CODECS"]
@@ -98,7 +98,7 @@ def compress(q: ArrayLike, drop_levels: Iterable[int] | None = (8,), keep: int |
         Depth of the transform (default: as deep as the length allows).
     update : {"paper", "symmetric"}
     """
-    dec = forward(_check_signal(q), levels=levels, update=update)
+    dec = forward(check_signal(q), levels=levels, update=update)
     drop = sorted(set(int(lv) for lv in (drop_levels or ())))
     unknown = sorted(set(drop) - set(dec.details))
     if unknown:

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mocapflow.errors import ParameterError
-from mocapflow.lifting import Decomposition, _check_signal, forward, inverse, top_level
+from mocapflow.lifting import Decomposition, check_signal, forward, inverse, top_level
 from mocapflow.quaternion import _normalize, _pow, _positive_w, identity
 
 __all__ = ["MODES", "threshold_details", "universal_threshold_deg", "denoise", "detail_angles"]
@@ -139,7 +139,7 @@ def denoise(q: ArrayLike, threshold_deg: float | str = 2.0, levels: Iterable[int
     ndarray, shape (..., N, 4)
         The denoised signal, hemisphere-continuous, aligned in sign with ``q``.
     """
-    arr = _check_signal(q)
+    arr = check_signal(q)
     if mode not in MODES:
         raise ParameterError(f"mode must be one of {MODES}, got {mode!r}")
     if isinstance(threshold_deg, str):
