@@ -15,7 +15,11 @@ keeps its best round:
 3. One joint at 2^10 ... 2^20 frames: time per sample, largest over smallest
    (target <= 1.5), through the API and for the kernel call alone; each figure is a loop
    of about 2^20 samples' worth of calls.
-4. Peak extra memory of ``forward`` and of ``inverse`` (their outputs included) against
+4. Interpolation between samples (``QuaternionChannel.at``, ``slerp`` and ``squad``):
+   resampling the batch from 120 Hz to 100 Hz, the kernel against the numpy reference
+   (``mocapflow.quaternion.interpolate`` and ``control_points``, ``backend=...``), and
+   through ``QuaternionChannel.at`` (no target in the issue: figures only).
+5. Peak extra memory of ``forward`` and of ``inverse`` (their outputs included) against
    3x the input size. tracemalloc cannot see the kernel's Rust allocations, so each
    figure is taken in a fresh subprocess from ``/proc/self/status``: the peak resident
    size ``VmHWM`` (reset through ``/proc/self/clear_refs`` just before the call) minus
@@ -165,6 +169,46 @@ def scaling(rounds=7):
               f"(target <= 1.5: {verdict(ratio <= 1.5)})")
 
 
+def interpolation(rate_in=120.0, rate_out=100.0):
+    from mocapflow.data.channel import QuaternionChannel
+    q = batch()
+    pos = np.arange(0, (FRAMES - 1) / rate_in, 1 / rate_out) * rate_in
+    i = np.minimum(pos.astype(np.int64), FRAMES - 2)
+    t = pos - i
+    cont = [Q.make_continuous(x) for x in q]
+    ctrl = [Q.control_points(x, backend="numpy") for x in cont]
+    m = JOINTS * len(pos)
+
+    def resample(backend, squad):
+        for x, s in zip(cont, ctrl):
+            Q.interpolate(x, i, t, s if squad else None, backend=backend)
+
+    def channels(squad):
+        for x in q:
+            QuaternionChannel(x, rate=rate_in).at(pos / rate_in, "squad" if squad else "slerp")
+    contenders = {
+        "slerp native": lambda: resample("native", False), "slerp numpy": lambda: resample("numpy", False),
+        "squad native": lambda: resample("native", True), "squad numpy": lambda: resample("numpy", True),
+        "controls native": lambda: Q.control_points(q, backend="native"),
+        "controls numpy": lambda: Q.control_points(q, backend="numpy"),
+        "Channel.at slerp": lambda: channels(False), "Channel.at squad": lambda: channels(True)}
+    best = {k: float("inf") for k in contenders}
+    for _ in range(5):
+        for k, fn in contenders.items():
+            t0 = time.perf_counter()
+            fn()
+            best[k] = min(best[k], time.perf_counter() - t0)
+    print(f"interpolation, {JOINTS} joints x {FRAMES} frames at {rate_in:g} Hz resampled to {rate_out:g} Hz "
+          f"({m} samples), best of 5:")
+    for what in ("slerp", "squad"):
+        nat, ref = best[f"{what} native"], best[f"{what} numpy"]
+        print(f"  {what}: kernel {nat * 1e9 / m:6.1f} ns/sample, numpy {ref * 1e9 / m:6.1f} ns/sample "
+              f"({ref / nat:5.1f}x); QuaternionChannel.at {best[f'Channel.at {what}'] * 1e9 / m:6.1f} ns/sample")
+    nat, ref = best["controls native"], best["controls numpy"]
+    print(f"  control points: kernel {nat * 1e9 / q[..., 0].size:6.1f} ns/sample, numpy "
+          f"{ref * 1e9 / q[..., 0].size:6.1f} ns/sample ({ref / nat:5.1f}x)")
+
+
 _PROBE = r"""
 import ctypes, json, sys
 import numpy as np
@@ -214,6 +258,7 @@ def main() -> None:
     print("load average at start (the machine is shared): %.2f %.2f %.2f" % os.getloadavg())
     speed()
     scaling()
+    interpolation()
     memory()
 
 

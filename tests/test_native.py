@@ -399,3 +399,59 @@ def test_kernel_checks_its_own_arguments():
         _native.inverse(np.zeros((8, 4)), 1)
     with pytest.raises((ValueError, TypeError)):
         _native.forward(np.zeros((2, 8, 4), dtype=np.float32), 1)
+
+
+# ---------------------------------------------------------------- interpolation between samples
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 128, 129, 300, 5000])
+def test_control_points_agree(n):
+    for q in (smooth_signal(n, seed=n, batch=(2,)), rough_signal(n, seed=n + 1, batch=(3, 2))):
+        q = Q.make_continuous(q)
+        nat = Q.control_points(q, backend="native")
+        ref = Q.control_points(q, backend="numpy")
+        assert nat.shape == ref.shape == q.shape
+        assert np.max(np.abs(nat - ref)) <= TOL
+
+
+@pytest.mark.parametrize("controls", [False, True])
+def test_interpolate_agrees(controls):
+    rng = np.random.default_rng(21)
+    for values in (Q.make_continuous(smooth_signal(500, seed=22)), Q.make_continuous(rough_signal(500, seed=23))):
+        s = Q.control_points(values, backend="numpy") if controls else None
+        i = rng.integers(0, 499, 4000)
+        t = np.concatenate([rng.uniform(0, 1, 3996), [0.0, 1.0, 1e-12, 1 - 1e-12]])
+        nat = Q.interpolate(values, i, t, s, backend="native")
+        ref = Q.interpolate(values, i, t, s, backend="numpy")
+        assert nat.shape == (4000, 4)
+        assert np.max(np.abs(nat - ref)) <= TOL
+        assert rotation_error(Q.interpolate(values, i[:50], np.zeros(50), s), values[i[:50]]) <= TOL
+        assert rotation_error(Q.interpolate(values, i[:50], np.ones(50), s), values[i[:50] + 1]) <= TOL
+
+
+def test_interpolate_half_turn_neighbours():
+    """Neighbours 180° apart (w = 0 relative rotation) and antipodal copies (shorter arc)."""
+    a = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0], [-1.0, 0, 0, 0]])
+    t = np.array([0.25, 0.5, 0.75])
+    for i in ([0, 0, 0], [1, 1, 1]):
+        i = np.array(i)
+        assert np.max(np.abs(Q.interpolate(a, i, t, backend="native")
+                             - Q.interpolate(a, i, t, backend="numpy"))) <= TOL
+
+
+@pytest.mark.parametrize("backend", ["native", "numpy"])
+def test_interpolate_bad_input(backend):
+    v = smooth_signal(10, seed=24)
+    with pytest.raises(ParameterError):
+        Q.interpolate(v, np.array([9]), np.array([0.5]), backend=backend)      # no sample 10
+    with pytest.raises(ParameterError):
+        Q.interpolate(v, np.array([-1]), np.array([0.5]), backend=backend)
+    with pytest.raises(ParameterError):
+        Q.interpolate(v, np.array([0, 1]), np.array([0.5]), backend=backend)   # lengths differ
+    with pytest.raises(ParameterError):
+        Q.interpolate(v, np.array([0.5]), np.array([0.5]), backend=backend)    # not an index
+    bad = v.copy()
+    bad[4] *= 1.1
+    with pytest.raises(ParameterError, match="sample 4 "):
+        Q.interpolate(bad, np.array([1, 3]), np.array([0.5, 0.5]), backend=backend)
+    assert Q.interpolate(bad, np.array([1]), np.array([0.5]), backend=backend).shape == (1, 4)  # 4 unused
+    with pytest.raises(ParameterError, match="sample 4"):
+        Q.control_points(bad, backend=backend)

@@ -71,12 +71,18 @@ impl Work {
         })
     }
 
+    /// Control points `sc[i] = s(ev[i+1])` for `i < len - 2`, from the `len` samples in `ev`.
+    #[inline(always)]
+    pub fn control_block(&mut self, len: usize) {
+        pair_logs(&self.ev, &mut self.pl, len - 1);
+        controls(&self.ev, &self.pl, &mut self.sc, len - 2);
+    }
+
     /// Pair logs, control points and predictions of a block whose `len = no_evens + 3`
     /// extended evens are in `ev`: leaves `p_{j0+i}` in `b` for `i < no` (odds).
     #[inline(always)]
     pub fn predict_block(&mut self, len: usize, no: usize) {
-        pair_logs(&self.ev, &mut self.pl, len - 1);
-        controls(&self.ev, &self.pl, &mut self.sc, len - 2);
+        self.control_block(len);
         predictions(&self.ev, &self.sc, &mut self.b, &mut self.t, &mut self.na, &mut self.nb, no);
     }
 }

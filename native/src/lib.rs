@@ -16,6 +16,7 @@
 //! `n_0 = N`, `n_{i+1} = ⌈n_i / 2⌉`: the details of step `i` occupy `[n_{i+1}, n_i)`.
 //!
 //! Modules: [`algebra`] (quaternions at `t = ½`, the `log`/`exp` series),
+//! [`interpolation`] (`slerp`/`squad` at any `t` and control points, for channels),
 //! [`block`] (the vectorised loops of one block of a step), [`window`] (a step's
 //! streaming input), [`analysis`] and [`synthesis`] (the forward and inverse
 //! transform of one signal, all steps at once, in cache); this file holds the batch driver and the Python functions.
@@ -39,13 +40,14 @@ mod algebra;
 mod analysis;
 mod block;
 mod continuity;
+mod interpolation;
 mod prefetch;
 mod synthesis;
 mod window;
 
 use algebra::*;
 use block::{Work, BLOCK};
-use numpy::{PyArray3, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayMethods};
+use numpy::{PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -163,34 +165,49 @@ fn simd() -> Simd {
     })
 }
 
-/// `forward_body` / `inverse_body` compiled for each instruction set and dispatched.
+/// A function compiled for each instruction set, the best one chosen at run time.
 macro_rules! dispatched {
-    ($name:ident, $body:ident) => {
-        fn $name(input: &[Q], out: &mut [Q], lens: &[usize], symmetric: bool, tol: f64, s: &mut Scratch) -> bool {
+    ($(#[$m:meta])* fn $name:ident($($arg:ident: $ty:ty),*) -> $ret:ty = $body:path;) => {
+        $(#[$m])*
+        fn $name($($arg: $ty),*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx2")]
-                unsafe fn avx2(input: &[Q], out: &mut [Q], lens: &[usize], symmetric: bool, tol: f64, s: &mut Scratch) -> bool {
-                    $body(input, out, lens, symmetric, tol, s)
+                unsafe fn avx2($($arg: $ty),*) -> $ret {
+                    $body($($arg),*)
                 }
                 #[target_feature(enable = "avx2,avx512f,avx512dq,avx512vl")]
-                unsafe fn avx512(input: &[Q], out: &mut [Q], lens: &[usize], symmetric: bool, tol: f64, s: &mut Scratch) -> bool {
-                    $body(input, out, lens, symmetric, tol, s)
+                unsafe fn avx512($($arg: $ty),*) -> $ret {
+                    $body($($arg),*)
                 }
                 match simd() {
                     // SAFETY: the CPU has these instructions (checked at run time by `simd`).
-                    Simd::Avx512 => return unsafe { avx512(input, out, lens, symmetric, tol, s) },
-                    Simd::Avx2 => return unsafe { avx2(input, out, lens, symmetric, tol, s) },
+                    Simd::Avx512 => return unsafe { avx512($($arg),*) },
+                    Simd::Avx2 => return unsafe { avx2($($arg),*) },
                     Simd::Sse2 => {}
                 }
             }
-            $body(input, out, lens, symmetric, tol, s)
+            $body($($arg),*)
         }
     };
 }
 
-dispatched!(forward_signal, forward_body);
-dispatched!(inverse_signal, inverse_body);
+dispatched! {
+    fn forward_signal(input: &[Q], out: &mut [Q], lens: &[usize], symmetric: bool, tol: f64, s: &mut Scratch) -> bool = forward_body;
+}
+dispatched! {
+    fn inverse_signal(input: &[Q], out: &mut [Q], lens: &[usize], symmetric: bool, tol: f64, s: &mut Scratch) -> bool = inverse_body;
+}
+dispatched! {
+    /// Control points of one signal; whether every sample is unit.
+    fn control_signal(input: &[Q], out: &mut [Q], tol: f64, s: &mut Scratch) -> bool = control_body;
+}
+
+#[inline(always)]
+fn control_body(input: &[Q], out: &mut [Q], tol: f64, s: &mut Scratch) -> bool {
+    interpolation::control_points(input, out, &mut s.work);
+    continuity::all_unit(input, tol)
+}
 
 // ---------------------------------------------------------------- batch driver
 fn as_quats(s: &[f64]) -> &[Q] {
@@ -332,6 +349,78 @@ fn inverse<'py>(
     transform(py, packed, "packed", levels, symmetric, threads, tol, inverse_signal)
 }
 
+/// Squad control points of each signal of a C-contiguous `(B, N, 4)` float64 array of unit
+/// quaternions, as `mocapflow.quaternion.control_points`; `None` if some quaternion is
+/// not unit (to `tol`). `threads` as in [`forward`].
+#[pyfunction]
+#[pyo3(signature = (q, threads = 0, tol = f64::INFINITY))]
+fn control_points<'py>(
+    py: Python<'py>,
+    q: PyReadonlyArray3<'py, f64>,
+    threads: usize,
+    tol: f64,
+) -> PyResult<Option<Bound<'py, PyArray3<f64>>>> {
+    let (b, n) = check_args(q.shape(), "q", 0)?;
+    let input = q.as_slice().map_err(|_| PyValueError::new_err("q must be C-contiguous"))?;
+    // SAFETY: as in `transform`: every element is written before anything reads it.
+    let out_array = unsafe { PyArray3::<f64>::new(py, [b, n, 4], false) };
+    let out = unsafe { out_array.as_slice_mut() }.map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let unit = py
+        .detach(|| run_batch(as_quats(input), as_quats_mut(out), n, threads, |i, o, s| control_signal(i, o, tol, s)))
+        .map_err(PyValueError::new_err)?;
+    Ok(unit.then_some(out_array))
+}
+
+/// `slerp(values[i], values[i+1], t)` for each `(i, t)` of `index` and `t` (`(M,)`), or
+/// with `controls` (the signal's control points, `(N, 4)`) `squad(values[i],
+/// values[i+1], controls[i], controls[i+1], t)`: a `(M, 4)` array, or `None` if a
+/// quaternion used is not unit (to `tol`). Every `i` must be in `0 ..= N - 2`.
+#[pyfunction]
+#[pyo3(signature = (values, index, t, controls = None, tol = f64::INFINITY))]
+fn interpolate<'py>(
+    py: Python<'py>,
+    values: PyReadonlyArray2<'py, f64>,
+    index: PyReadonlyArray1<'py, i64>,
+    t: PyReadonlyArray1<'py, f64>,
+    controls: Option<PyReadonlyArray2<'py, f64>>,
+    tol: f64,
+) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+    let n = values.shape()[0];
+    if values.shape()[1] != 4 || controls.as_ref().is_some_and(|c| c.shape() != values.shape()) {
+        return Err(PyValueError::new_err("values (and controls) must have shape (N, 4)"));
+    }
+    let contiguous = |e| PyValueError::new_err(format!("{e}: arrays must be C-contiguous"));
+    let v = as_quats(values.as_slice().map_err(contiguous)?);
+    let c = controls.as_ref().map(|c| c.as_slice().map(as_quats)).transpose().map_err(contiguous)?;
+    let (index, t) = (index.as_slice().map_err(contiguous)?, t.as_slice().map_err(contiguous)?);
+    if index.len() != t.len() {
+        return Err(PyValueError::new_err("index and t must have the same length"));
+    }
+    if let Some(bad) = index.iter().find(|&&i| i < 0 || i as usize + 1 >= n) {
+        return Err(PyValueError::new_err(format!("index {bad} is outside 0..={} for {n} samples", n as i64 - 2)));
+    }
+    // SAFETY: as in `transform`: every element is written before anything reads it.
+    let out_array = unsafe { PyArray2::<f64>::new(py, [index.len(), 4], false) };
+    let out = as_quats_mut(unsafe { out_array.as_slice_mut() }.map_err(|e| PyValueError::new_err(e.to_string()))?);
+    let unit = py.detach(|| {
+        let mut unit = true;
+        for ((o, &i), &t) in out.iter_mut().zip(index).zip(t) {
+            let i = i as usize;
+            let (a, b) = (v[i], v[i + 1]);
+            unit &= !not_unit(a, tol) && !not_unit(b, tol);
+            *o = match c {
+                None => interpolation::slerp(a, b, t),
+                Some(c) => {
+                    unit &= !not_unit(c[i], tol) && !not_unit(c[i + 1], tol);
+                    interpolation::squad(a, b, c[i], c[i + 1], t)
+                }
+            };
+        }
+        unit
+    });
+    Ok(unit.then_some(out_array))
+}
+
 /// Number of workers in rayon's global pool (what `threads=0` uses).
 #[pyfunction]
 fn max_threads() -> usize {
@@ -352,6 +441,8 @@ fn simd_level() -> &'static str {
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(forward, m)?)?;
     m.add_function(wrap_pyfunction!(inverse, m)?)?;
+    m.add_function(wrap_pyfunction!(control_points, m)?)?;
+    m.add_function(wrap_pyfunction!(interpolate, m)?)?;
     m.add_function(wrap_pyfunction!(max_threads, m)?)?;
     m.add_function(wrap_pyfunction!(simd_level, m)?)?;
     Ok(())

@@ -41,24 +41,13 @@ from mocapflow.errors import FormatError, ParameterError
 from mocapflow.quaternion import (UNIT_TOLERANCE, _conj, _control, _geodesic_extrapolate, _half_slerp,
                                   _mul, _normalize, _positive_w, check_unit, identity, make_continuous)
 
-try:  # the compiled kernel (native/, built by maturin); the numpy code below is the reference
-    from mocapflow import _native
-except ImportError:  # pragma: no cover - only when the extension was not built
-    _native = None
+from mocapflow.native import BACKENDS, kernel as _native, threads as _threads, use_native as _use_native
 
 __all__ = ["UPDATES", "Decomposition", "forward", "inverse", "forward_step", "inverse_step",
-           "max_levels", "top_level", "predict", "check_signal"]
+           "max_levels", "top_level", "predict", "check_signal", "BACKENDS"]
 
 UPDATES = ("paper", "symmetric")
 """The update rules offered: the paper's one-sided ``"paper"`` (default) and ``"symmetric"``."""
-
-BACKENDS = ("auto", "native", "numpy")
-"""Implementations of :func:`forward` / :func:`inverse`: ``"native"`` is the compiled Rust
-kernel (parallel over the batch, GIL released), ``"numpy"`` the readable reference in this
-module, ``"auto"`` (default) the kernel when it is importable, else numpy. Both give the
-same results to 1e-12. The kernel uses all cores unless the environment variable
-``MOCAPFLOW_THREADS`` (read at each call) sets a number of threads (``1``: the calling
-thread only)."""
 
 _NPZ_FORMAT = "mocapflow-lifting"
 _NPZ_VERSION = 1
@@ -290,7 +279,7 @@ def forward(q: ArrayLike, levels: int | None = None, update: str = "paper",
     update : {"paper", "symmetric"}
         The update rule.
     backend : {"auto", "native", "numpy"}
-        Implementation (see :data:`BACKENDS`); the results agree to 1e-12.
+        Implementation (see :mod:`mocapflow.native`); the results agree to 1e-12.
 
     Returns
     -------
@@ -355,24 +344,6 @@ def inverse(decomposition: Decomposition, backend: str = "auto") -> NDArray[np.f
 
 
 # ---------------------------------------------------------------- the native kernel
-def _use_native(backend: str) -> bool:
-    if backend not in BACKENDS:
-        raise ParameterError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    if backend == "native" and _native is None:
-        raise ParameterError("backend='native' needs the compiled extension mocapflow._native, "
-                             "which is not built; reinstall with `pip install -e .`")
-    return backend != "numpy" and _native is not None
-
-
-def _threads() -> int:
-    """Kernel threads from ``MOCAPFLOW_THREADS`` (0 or unset: all cores)."""
-    try:
-        return max(0, int(os.environ.get("MOCAPFLOW_THREADS", "0") or 0))
-    except ValueError:
-        raise ParameterError("MOCAPFLOW_THREADS must be a whole number of threads, got "
-                             f"{os.environ['MOCAPFLOW_THREADS']!r}") from None
-
-
 def _lengths(n: int, levels: int) -> list[int]:
     """Coarse lengths ``n_0 = N, n_1 … n_L`` after each step."""
     out = [n]

@@ -41,12 +41,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from mocapflow import native
 from mocapflow.errors import ParameterError
 
 __all__ = [
     "UNIT_TOLERANCE", "identity", "multiply", "conjugate", "inverse", "normalize",
     "canonicalize", "dot", "exp", "log", "power", "angle", "slerp", "squad",
-    "control_points", "make_continuous", "rotate", "from_euler", "to_euler",
+    "control_points", "interpolate", "make_continuous", "rotate", "from_euler", "to_euler",
     "from_matrix", "to_matrix", "from_rotvec", "to_rotvec", "check_unit",
 ]
 
@@ -283,22 +284,66 @@ def squad(q0: ArrayLike, q1: ArrayLike, s0: ArrayLike, s1: ArrayLike, t: ArrayLi
                   check_unit(s1, "s1"), t)
 
 
-def control_points(q: ArrayLike) -> Quat:
+def control_points(q: ArrayLike, backend: str = "auto") -> Quat:
     """Squad control points of a signal ``q`` of shape ``(..., N, 4)`` along axis ``-2`` (eq. 7).
 
     Interior samples use their two neighbours. Beyond each end the signal is
     extended by geodesic extrapolation (``q_{-1} = q_0 q_1⁻¹ q_0``), which makes
     the control point of an end sample the sample itself. ``N = 1`` returns ``q``.
+    ``backend`` as in :mod:`mocapflow.native`.
     """
-    arr = check_unit(q)
+    arr = _as_array(q, "q")
     if arr.ndim < 2:
         raise ParameterError(f"q must have shape (..., N, 4), got shape {arr.shape}")
+    if native.use_native(backend) and arr.shape[-2] >= 2:
+        flat = np.ascontiguousarray(arr.reshape((-1,) + arr.shape[-2:]))
+        out = native.kernel.control_points(flat, native.threads(), UNIT_TOLERANCE)
+        if out is not None:
+            return out.reshape(arr.shape)
+    arr = check_unit(arr)  # names the sample the kernel refused
     if arr.shape[-2] < 2:
         return arr.copy()
     first = _geodesic_extrapolate(arr[..., :1, :], arr[..., 1:2, :])
     last = _geodesic_extrapolate(arr[..., -1:, :], arr[..., -2:-1, :])
     ext = np.concatenate([first, arr, last], axis=-2)
     return _control(ext[..., :-2, :], ext[..., 1:-1, :], ext[..., 2:, :])
+
+
+def interpolate(values: ArrayLike, index: ArrayLike, t: ArrayLike, controls: ArrayLike | None = None,
+                backend: str = "auto") -> Quat:
+    """Between samples of a signal: ``slerp(values[i], values[i+1], t)`` for each pair of
+    ``index`` and ``t`` (``(M,)``), or, given the signal's ``controls`` (its
+    :func:`control_points`), ``squad(values[i], values[i+1], controls[i], controls[i+1], t)``.
+
+    ``values`` is ``(N, 4)``, every ``index`` in ``0 … N-2``; returns ``(M, 4)``.
+    ``backend`` as in :mod:`mocapflow.native`.
+    """
+    v = _as_array(values, "values")
+    c = None if controls is None else _as_array(controls, "controls")
+    i = np.asarray(index)
+    tt = np.asarray(t, dtype=np.float64)
+    n = v.shape[0] if v.ndim == 2 else 0
+    if v.ndim != 2 or (c is not None and c.shape != v.shape):
+        raise ParameterError(f"values (and controls) must have shape (N, 4), got {v.shape}"
+                             + ("" if c is None else f" and {c.shape}"))
+    if i.ndim != 1 or tt.shape != i.shape or not np.issubdtype(i.dtype, np.integer):
+        raise ParameterError(f"index must be integers of shape (M,) and t the same shape, got "
+                             f"{i.shape} {i.dtype} and {tt.shape}")
+    if i.size and (i.min() < 0 or i.max() > n - 2):
+        raise ParameterError(f"index must lie in 0…{n - 2} for {n} samples, got {i.min()}…{i.max()}")
+    if native.use_native(backend):
+        out = native.kernel.interpolate(np.ascontiguousarray(v), np.ascontiguousarray(i, dtype=np.int64),
+                                        np.ascontiguousarray(tt),
+                                        None if c is None else np.ascontiguousarray(c), UNIT_TOLERANCE)
+        if out is not None:
+            return out
+    used = np.zeros((n, 1), dtype=bool)
+    used[i] = used[i + 1] = True
+    check_unit(np.where(used, v, identity()), "values")  # the samples used must be unit
+    if c is None:
+        return _slerp(v[i], v[i + 1], tt)
+    check_unit(np.where(used, c, identity()), "controls")
+    return _squad(v[i], v[i + 1], c[i], c[i + 1], tt)
 
 
 def make_continuous(q: ArrayLike) -> Quat:

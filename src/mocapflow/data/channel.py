@@ -457,14 +457,10 @@ class QuaternionChannel(Channel):
 
     def _evaluate_special(self, pos, i, f, interpolation):
         Q = _q()
-        v = _nan_to_identity(self._continuous())
-        a, b = v[i], v[i + 1]
-        if interpolation == "slerp":
-            out = Q.slerp(a, b, f[:, 0])
-        else:  # squad
-            s = _nan_to_identity(_control_points_nan(self._continuous()))
-            out = Q.squad(a, b, s[i], s[i + 1], f[:, 0])
-        return np.array(out, dtype=np.float64)
+        continuous = self._continuous()
+        v = _nan_to_identity(continuous)
+        s = _nan_to_identity(_control_points_nan(continuous)) if interpolation == "squad" else None
+        return Q.interpolate(v, i, f[:, 0], controls=s)
 
     def _extrapolate(self, i, j, f):
         Q = _q()
@@ -508,7 +504,6 @@ def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 def _control_points_nan(v: np.ndarray) -> np.ndarray:
     """SQUAD control points, computed per NaN-free run of samples."""
     Q = _q()
-    n = v.shape[0]
     bad = np.isnan(v).any(axis=1)
     s = np.full_like(v, np.nan)
     for a, b in _runs(~bad):
