@@ -10,7 +10,7 @@ from hypothesis import given, strategies as st
 from hypothesis.extra import numpy as hnp
 
 from mocapflow import quaternion as Q
-from mocapflow.data import Channel, QuaternionChannel, ScalarChannel, VectorChannel, types
+from mocapflow.data import QuaternionChannel, ScalarChannel, VectorChannel, types
 from mocapflow.errors import ParameterError
 
 

@@ -413,7 +413,6 @@ def asf_amc_text(draw):
     nb = draw(st.integers(1, 6))
     bones = draw(st.lists(st.from_regex(r"[a-z][a-z0-9_]{0,8}", fullmatch=True).filter(lambda s: s != "root"),
                           min_size=nb, max_size=nb, unique=True))
-    parents = ["root"] + [None] * 0
     par = {b: ("root" if i == 0 else draw(st.sampled_from(["root"] + bones[:i]))) for i, b in enumerate(bones)}
     dofs = {b: draw(st.lists(st.sampled_from(["rx", "ry", "rz"]), max_size=3, unique=True)) for b in bones}
     asf = [":version 1.10", ":name gen", ":units", "  mass 1.0",

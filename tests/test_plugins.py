@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from mocapflow import io, plugins, samples
+from mocapflow import io, plugins
 from mocapflow.data.registry import types
 from mocapflow.flow import Graph, default_catalog, save
 

@@ -365,7 +365,7 @@ def _why_text(t1_stats: Table, t2_rows: Table) -> str:
 
 
 def _report(v: dict) -> str:
-    primary, variant, seeds = v["primary"], v["variant"], v["seeds"]
+    primary, variant = v["primary"], v["variant"]
     return "\n".join([
         "# The SQUAD quaternion lifting scheme on real recordings", "",
         "Produced by `mocapflow experiment paper` in "

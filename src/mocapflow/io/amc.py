@@ -246,7 +246,6 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
     dofs = {n: skel.bones[n]["dof"] for n in sk.names[1:]}
     dofs["root"] = [x.lower() for x in skel.root_order]
     current: set[str] | None = None
-    frame_line = 0
     for k, raw in enumerate(lines, start=1):
         s = raw.strip()
         if not s or s.startswith("#"):
@@ -264,7 +263,6 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
             frames.append(int(t[0]))
             frame_lines.append(k)
             current = set()
-            frame_line = k
             continue
         if current is None:
             raise FormatError(f"bone data {s[:30]!r} before the first frame number", path, line=k)

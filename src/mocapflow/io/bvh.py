@@ -78,7 +78,6 @@ def _parse_header(text: str, path: str) -> _Header:
     lineno = 0
     stack: list[tuple[str, int, int]] = []   # (kind, joint index or -1 for end site, line)
     pending: tuple[str, int, int] | None = None
-    end_pending: tuple[int, int, str] | None = None
     end_offset: list[float] | None = None
     seen_hierarchy = False
     n = len(text)
@@ -377,7 +376,6 @@ def parse_bvh(text: str, path: str = "<string>", *, header_only: bool = False):
         by_order.setdefault(o, []).append(i)
     for o, idx in by_order.items():
         a = angles[idx]
-        good = np.isfinite(a).all(axis=-1)
         rot[idx] = euler_intrinsic_to_quaternion(a, o)  # NaN angles give NaN quaternions
     translations = {}
     for i in range(j):
