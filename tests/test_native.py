@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from mocapflow import lifting as L
 from mocapflow import quaternion as Q
@@ -455,3 +457,19 @@ def test_interpolate_bad_input(backend):
     assert Q.interpolate(bad, np.array([1]), np.array([0.5]), backend=backend).shape == (1, 4)  # 4 unused
     with pytest.raises(ParameterError, match="sample 4"):
         Q.control_points(bad, backend=backend)
+
+
+@given(st.integers(2, 400), st.integers(0, 2 ** 16), st.sampled_from(["smooth", "rough"]),
+       st.booleans(), st.integers(1, 300))
+def test_interpolation_agrees_for_any_signal(n, seed, kind, squad, m):
+    """Property: kernel and numpy agree on slerp/squad between the samples of any signal,
+    at any fractions (ends included), and on its control points."""
+    values = (smooth_signal if kind == "smooth" else rough_signal)(n, seed=seed)
+    rng = np.random.default_rng(seed)
+    i = rng.integers(0, n - 1, m)
+    t = np.where(rng.random(m) < 0.1, rng.integers(0, 2, m).astype(float), rng.uniform(0, 1, m))
+    s_nat, s_ref = Q.control_points(values, backend="native"), Q.control_points(values, backend="numpy")
+    assert np.max(np.abs(s_nat - s_ref)) <= TOL
+    s = s_ref if squad else None
+    diff = Q.interpolate(values, i, t, s, backend="native") - Q.interpolate(values, i, t, s, backend="numpy")
+    assert np.max(np.abs(diff)) <= TOL
