@@ -381,6 +381,23 @@ def test_bad_value_written_into_a_kernel_decomposition():
         L.inverse(dec)
 
 
+def test_copies_of_a_kernel_decomposition_are_independent():
+    """A pickled or deep-copied decomposition owns its arrays: edits to it are what its
+    inverse sees, and the original is untouched."""
+    import copy
+    import pickle
+    q = smooth_signal(300, seed=25, batch=(2,))
+    dec = L.forward(q)
+    for other in (pickle.loads(pickle.dumps(dec)), copy.deepcopy(dec)):
+        assert other._packed is None
+        other.details[8][...] = [1.0, 0.0, 0.0, 0.0]        # zero the finest level in place
+        assert np.max(np.abs(L.inverse(other) - L.inverse(other, backend="numpy"))) <= TOL
+        assert rotation_error(L.inverse(other), q) > 1e-6
+    assert rotation_error(L.inverse(dec), q) <= TOL
+    assert copy.copy(dec)._packed is None
+    assert len(pickle.dumps(dec)) < 1.3 * q.nbytes            # the data once, not twice
+
+
 def test_bad_backend_and_threads(monkeypatch):
     q = rough_signal(8)
     with pytest.raises(ParameterError):

@@ -182,6 +182,10 @@ class Decomposition:
     # handed out: (packed, coarse, ((level, details), ...)); set by the kernel's forward
     _packed: tuple | None = field(default=None, init=False, repr=False)
 
+    def __getstate__(self) -> dict:
+        # copies (pickle, copy, deepcopy) hold their own arrays, not views of the kernel's
+        return {**self.__dict__, "_packed": None}
+
     @property
     def top_level(self) -> int:
         """``J = ⌈log2 N⌉``, the level of the original signal."""
@@ -405,7 +409,7 @@ def _kernel_layout(dec: Decomposition) -> NDArray | None:
     if dec._packed is None:
         return None
     packed, coarse, details = dec._packed
-    if dec.coarse is not coarse or len(dec.details) != len(details):
+    if dec.coarse is not coarse or coarse.base is not packed or len(dec.details) != len(details):
         return None
     if any(dec.details.get(level) is not d for level, d in details):
         return None
