@@ -246,10 +246,7 @@ pub fn exp3(v: V) -> Q {
 /// logs `next = log(pos(cur⁻¹ nxt))` and `prev = log(pos(prev⁻¹ cur)) = -log(pos(cur⁻¹ prev))`.
 #[inline(always)]
 pub fn control(cur: Q, prev: V, next: V) -> Q {
-    mul(
-        cur,
-        exp3([-0.25 * (next[0] - prev[0]), -0.25 * (next[1] - prev[1]), -0.25 * (next[2] - prev[2])]),
-    )
+    mul(cur, exp3([-0.25 * (next[0] - prev[0]), -0.25 * (next[1] - prev[1]), -0.25 * (next[2] - prev[2])]))
 }
 
 #[cfg(test)]

@@ -12,8 +12,8 @@
 use crate::algebra::*;
 use crate::block::{Work, BLOCK};
 use crate::continuity::{all_unit, Continuity};
-use crate::window::Window;
 use crate::prefetch::{prefetch, prefetch_write};
+use crate::window::Window;
 use crate::{Scratch, FEED};
 
 /// One step's progress: evens `0 .. done` have been lifted.
@@ -36,7 +36,15 @@ impl Step {
     /// handed to `emit` in order, a block at a time); waits for a whole block unless the input is complete.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn run(&mut self, win: &mut Window, details: &mut [Q], room: usize, symmetric: bool, w: &mut Work, mut emit: impl FnMut(&[Q])) {
+    fn run(
+        &mut self,
+        win: &mut Window,
+        details: &mut [Q],
+        room: usize,
+        symmetric: bool,
+        w: &mut Work,
+        mut emit: impl FnMut(&[Q]),
+    ) {
         let (m, k) = (self.m, self.k);
         let avail = win.avail();
         let complete = avail == self.n;
@@ -50,7 +58,8 @@ impl Step {
             self.before = if m == 1 { win.at(0) } else { geodesic_extrapolate(win.at(0), win.at(2)) };
         }
         if complete {
-            self.after = if m == 1 { (win.at(0), win.at(0)) } else { extensions_after(win.at(2 * m - 4), win.at(2 * m - 2)) };
+            self.after =
+                if m == 1 { (win.at(0), win.at(0)) } else { extensions_after(win.at(2 * m - 4), win.at(2 * m - 2)) };
         }
         let mut j0 = self.done;
         while j0 < j1max {

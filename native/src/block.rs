@@ -51,7 +51,7 @@ pub struct Work {
     pub t: Soa,              // the control points' halves of the predictions
     pub na: [f64; CAP],
     pub nb: [f64; CAP],
-    pub out: [Q; 2 * CAP],   // the block's output samples, in order
+    pub out: [Q; 2 * CAP], // the block's output samples, in order
 }
 
 impl Work {
@@ -145,7 +145,10 @@ fn predictions(ev: &Soa, sc: &Soa, p: &mut Soa, t: &mut Soa, na: &mut [f64; CAP]
         let (a, b) = (p.get(i), t.get(i));
         let sb = if dot(a, b) < 0.0 { -na[i] } else { na[i] };
         let nbi = nb[i];
-        p.set(i, normalize([a[0] * nbi + b[0] * sb, a[1] * nbi + b[1] * sb, a[2] * nbi + b[2] * sb, a[3] * nbi + b[3] * sb]));
+        p.set(
+            i,
+            normalize([a[0] * nbi + b[0] * sb, a[1] * nbi + b[1] * sb, a[2] * nbi + b[2] * sb, a[3] * nbi + b[3] * sb]),
+        );
     }
 }
 

@@ -44,7 +44,16 @@ pub fn control_points(x: &[Q], out: &mut [Q], w: &mut Work) {
         let len = j1 - j0 + 2; // E(j0-1 … j1)
         for i in 0..len {
             let j = j0 + i; // E(j - 1)
-            w.ev.set(i, if j == 0 { first } else if j - 1 < n { x[j - 1] } else { last });
+            w.ev.set(
+                i,
+                if j == 0 {
+                    first
+                } else if j - 1 < n {
+                    x[j - 1]
+                } else {
+                    last
+                },
+            );
         }
         w.control_block(len);
         for (i, o) in out[j0..j1].iter_mut().enumerate() {

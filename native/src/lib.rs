@@ -16,10 +16,12 @@
 //! `n_0 = N`, `n_{i+1} = ⌈n_i / 2⌉`: the details of step `i` occupy `[n_{i+1}, n_i)`.
 //!
 //! Modules: [`algebra`] (quaternions at `t = ½`, the `log`/`exp` series),
-//! [`interpolation`] (`slerp`/`squad` at any `t` and control points, for channels),
 //! [`block`] (the vectorised loops of one block of a step), [`window`] (a step's
-//! streaming input), [`analysis`] and [`synthesis`] (the forward and inverse
-//! transform of one signal, all steps at once, in cache); this file holds the batch driver and the Python functions.
+//! streaming input), [`continuity`] (hemisphere continuity and the unit check on the
+//! fly), [`analysis`] and [`synthesis`] (the forward and inverse transform of one
+//! signal, all steps at once, in cache), [`prefetch`] (hints for the long arrays),
+//! [`interpolation`] (`slerp`/`squad` at any `t` and control points, for channels);
+//! this file holds the batch driver and the Python functions.
 //!
 //! Cost (the "note on cost" of lifting.md). At `t = ½` every slerp is a normalised
 //! sum and `d^{½} = (1 + d)/|1 + d|`: no trigonometry. Only control points need
@@ -28,11 +30,12 @@
 //! best the CPU has is used (`MOCAPFLOW_SIMD=sse2|avx2|avx512` caps it). Without FMA
 //! contraction all three give the same bits.
 //!
-//! Threads: `threads = 0` uses rayon's global pool (all cores), `1` the calling thread
-//! only, `n` a pool of `n` workers; one signal is one task. The GIL is released while
-//! the kernel runs. The kernel checks that every input quaternion is unit (to `tol`,
-//! as `mocapflow.quaternion.check_unit` does) while it reads it, and returns `None`
-//! if one is not; the Python side then names the offending sample.
+//! Threads: `threads = 0` uses all cores (rayon's global pool), `1` the calling thread
+//! only, `n` that many; the calling thread and the pool's workers take the signals one
+//! at a time. The GIL is released while the kernel runs. The kernel checks that every
+//! input quaternion is unit (to `tol`, as `mocapflow.quaternion.check_unit` does) while
+//! it reads it, and returns `None` if one is not; the Python side then names the
+//! offending sample.
 
 #![allow(clippy::needless_range_loop)] // the block loops index several arrays in step
 
@@ -47,7 +50,9 @@ mod window;
 
 use algebra::*;
 use block::{Work, BLOCK};
-use numpy::{PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use numpy::{
+    PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -57,8 +62,8 @@ use window::Window;
 /// Input samples a step's window holds beyond what it keeps between rounds.
 const CHUNK: usize = 2048;
 
-/// Input samples fed per round (at most): small bursts of reading, each prefetched
-/// while the round before it computes.
+/// Input samples fed per round (at most): the reading comes in small bursts, and the
+/// next one is prefetched while a round computes.
 const FEED: usize = 256;
 
 thread_local! {
@@ -152,7 +157,10 @@ fn simd() -> Simd {
             if is_x86_feature_detected!("avx2") {
                 best = Simd::Avx2;
             }
-            if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512dq") && is_x86_feature_detected!("avx512vl") {
+            if is_x86_feature_detected!("avx512f")
+                && is_x86_feature_detected!("avx512dq")
+                && is_x86_feature_detected!("avx512vl")
+            {
                 best = Simd::Avx512;
             }
         }
@@ -310,7 +318,9 @@ fn transform<'py>(
     let out_array = unsafe { PyArray3::<f64>::new(py, [b, n, 4], false) };
     let out = unsafe { out_array.as_slice_mut() }.map_err(|e| PyValueError::new_err(e.to_string()))?;
     let unit = py
-        .detach(|| run_batch(as_quats(input), as_quats_mut(out), n, threads, |i, o, s| signal(i, o, &lens, symmetric, tol, s)))
+        .detach(|| {
+            run_batch(as_quats(input), as_quats_mut(out), n, threads, |i, o, s| signal(i, o, &lens, symmetric, tol, s))
+        })
         .map_err(PyValueError::new_err)?;
     Ok(unit.then_some(out_array))
 }
@@ -493,7 +503,8 @@ mod tests {
         let mut seed = 7u64;
         for symmetric in [false, true] {
             for n in (1..300usize).chain([511, 512, 513, 1000, 1023, 1025, 2047, 2049, 4097, 9000]) {
-                let x: Vec<Q> = if n % 2 == 0 { signal(n, &mut seed) } else { (0..n).map(|_| rand_unit(&mut seed)).collect() };
+                let x: Vec<Q> =
+                    if n % 2 == 0 { signal(n, &mut seed) } else { (0..n).map(|_| rand_unit(&mut seed)).collect() };
                 let mut cont = vec![IDENTITY; n];
                 assert!(continuous_copy(&x, &mut cont, 1e-6));
                 let deepest = max_steps(n);
@@ -510,7 +521,11 @@ mod tests {
                     let (back, ok) = run(inverse_signal, &packed, &lens, symmetric, CHUNK);
                     assert!(ok);
                     for chunk in [4 * BLOCK, 1000] {
-                        assert_eq!(run(inverse_signal, &packed, &lens, symmetric, chunk).0, back, "n={n} chunk={chunk}");
+                        assert_eq!(
+                            run(inverse_signal, &packed, &lens, symmetric, chunk).0,
+                            back,
+                            "n={n} chunk={chunk}"
+                        );
                     }
                     for i in 0..n {
                         assert!(angle_between(back[i], cont[i]) < 1e-12, "n={n} levels={levels} i={i}");
@@ -539,4 +554,3 @@ mod tests {
         }
     }
 }
-

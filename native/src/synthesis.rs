@@ -10,8 +10,8 @@
 use crate::algebra::*;
 use crate::block::{Work, BLOCK};
 use crate::continuity::{all_unit, Continuity};
-use crate::window::Window;
 use crate::prefetch::{prefetch, prefetch_write};
+use crate::window::Window;
 use crate::Scratch;
 
 /// One step's progress: evens `0 .. done` have been rebuilt and merged.
@@ -56,7 +56,16 @@ impl Step {
     /// coarse input is complete. Clears `*unit` if a detail is not unit (to `tol`).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn run(&mut self, win: &mut Window, d: &[Q], room: usize, tol: f64, unit: &mut bool, w: &mut Work, mut emit: impl FnMut(&[Q])) {
+    fn run(
+        &mut self,
+        win: &mut Window,
+        d: &[Q],
+        room: usize,
+        tol: f64,
+        unit: &mut bool,
+        w: &mut Work,
+        mut emit: impl FnMut(&[Q]),
+    ) {
         let (m, k) = (self.m, self.k);
         let avail = win.avail();
         let complete = avail == m;
@@ -156,8 +165,7 @@ impl Step {
 pub fn inverse_signal(packed: &[Q], out: &mut [Q], lens: &[usize], symmetric: bool, tol: f64, s: &mut Scratch) -> bool {
     let levels = lens.len() - 1;
     let top = lens[levels];
-    let mut steps: Vec<Step> =
-        (0..levels).map(|i| Step::new(lens[i + 1], lens[i] - lens[i + 1], symmetric)).collect();
+    let mut steps: Vec<Step> = (0..levels).map(|i| Step::new(lens[i + 1], lens[i] - lens[i + 1], symmetric)).collect();
     let (work, windows) = s.prepare(levels);
     let (mut fed, mut unit, mut continuity, mut pos) = (0, true, Continuity::new(), 0);
     while steps[0].done < steps[0].m {
