@@ -206,7 +206,6 @@ pub fn atan_ratio_wide(s2: f64, w: f64) -> f64 {
 }
 
 /// `cos x` and `sin x / x` as polynomials in `x²` (Taylor), for `x² ≤ EXP_SERIES_MAX`.
-#[cfg_attr(not(test), allow(dead_code))] // the bound the series are tested to
 pub const EXP_SERIES_MAX: f64 = 0.62; // (π/4)² = 0.617: the tangents of control points stay below
 const COS: [f64; 10] = [
     1.0,
@@ -237,9 +236,14 @@ const SINC: [f64; 10] = [
 /// tangents are `-(P_k - P_{k-1})/4` with `|P| ≤ π/2`, so `|v| ≤ π/4`.
 #[inline(always)]
 pub fn exp3(v: V) -> Q {
-    let t2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    let (c, s) = (horner(&COS, t2), horner(&SINC, t2));
+    let (c, s) = cos_sinc(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
     [c, s * v[0], s * v[1], s * v[2]]
+}
+
+/// `(cos x, sin x / x)` from `x² ≤ EXP_SERIES_MAX`.
+#[inline(always)]
+pub fn cos_sinc(x2: f64) -> (f64, f64) {
+    (horner(&COS, x2), horner(&SINC, x2))
 }
 
 /// Control point `s = cur exp(-(log(cur⁻¹ nxt) + log(cur⁻¹ prev))/4)` from the pair

@@ -23,7 +23,7 @@ pub struct Soa {
 }
 
 impl Soa {
-    const fn new() -> Self {
+    pub const fn new() -> Self {
         Soa { c: [[0.0; CAP]; 4] }
     }
     #[inline(always)]

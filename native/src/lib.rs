@@ -211,6 +211,18 @@ dispatched! {
     fn control_signal(input: &[Q], out: &mut [Q], tol: f64, s: &mut Scratch) -> bool = control_body;
 }
 
+dispatched! {
+    /// `slerp`/`squad` between samples; whether every quaternion used is unit.
+    fn interpolate_samples(v: &[Q], c: Option<&[Q]>, index: &[usize], t: &[f64], out: &mut [Q], tol: f64, w: &mut interpolation::Queries) -> bool = interpolation::interpolate;
+}
+
+/// The checked `i64` indices as `usize` (same size and alignment on 64-bit targets).
+fn as_indices(index: &[i64]) -> &[usize] {
+    const { assert!(std::mem::size_of::<usize>() == std::mem::size_of::<i64>()) };
+    // SAFETY: every index was checked to be ≥ 0, and usize has the layout of i64 here.
+    unsafe { std::slice::from_raw_parts(index.as_ptr() as *const usize, index.len()) }
+}
+
 #[inline(always)]
 fn control_body(input: &[Q], out: &mut [Q], tol: f64, s: &mut Scratch) -> bool {
     interpolation::control_points(input, out, &mut s.work);
@@ -412,22 +424,8 @@ fn interpolate<'py>(
     // SAFETY: as in `transform`: every element is written before anything reads it.
     let out_array = unsafe { PyArray2::<f64>::new(py, [index.len(), 4], false) };
     let out = as_quats_mut(unsafe { out_array.as_slice_mut() }.map_err(|e| PyValueError::new_err(e.to_string()))?);
-    let unit = py.detach(|| {
-        let mut unit = true;
-        for ((o, &i), &t) in out.iter_mut().zip(index).zip(t) {
-            let i = i as usize;
-            let (a, b) = (v[i], v[i + 1]);
-            unit &= !not_unit(a, tol) && !not_unit(b, tol);
-            *o = match c {
-                None => interpolation::slerp(a, b, t),
-                Some(c) => {
-                    unit &= !not_unit(c[i], tol) && !not_unit(c[i + 1], tol);
-                    interpolation::squad(a, b, c[i], c[i + 1], t)
-                }
-            };
-        }
-        unit
-    });
+    let index: &[usize] = as_indices(index);
+    let unit = py.detach(|| interpolate_samples(v, c, index, t, out, tol, &mut interpolation::Queries::new()));
     Ok(unit.then_some(out_array))
 }
 

@@ -457,9 +457,13 @@ class QuaternionChannel(Channel):
 
     def _evaluate_special(self, pos, i, f, interpolation):
         Q = _q()
-        continuous = self._continuous()
-        v = _nan_to_identity(continuous)
-        s = _nan_to_identity(_control_points_nan(continuous)) if interpolation == "squad" else None
+        if np.isnan(self.values).any():  # gaps: each run of samples on its own
+            continuous = self._continuous()
+            v = _nan_to_identity(continuous)
+            s = _nan_to_identity(_control_points_nan(continuous)) if interpolation == "squad" else None
+        else:
+            v = Q.make_continuous(self.values)
+            s = Q.control_points(v) if interpolation == "squad" else None
         return Q.interpolate(v, i, f[:, 0], controls=s)
 
     def _extrapolate(self, i, j, f):
