@@ -42,6 +42,25 @@ def test_motion_from_a_bvh_file():
     idx = frames(m.n_frames, 100)
     np.testing.assert_allclose(np.array(p["euler_deg"][joint]), m.euler(joint, degrees=True)[idx])
     np.testing.assert_allclose(np.array(p["positions"]), m.world_positions()[idx])
+    # the stored quaternions themselves at the preview frames, one (frames, 4) array per joint
+    assert list(p["quat"]) == m.skeleton.names
+    for i, name in enumerate(m.skeleton.names):
+        q = np.array(p["quat"][name])
+        assert q.shape == (len(idx), 4) == (len(p["euler_deg"][name]), 4)
+        np.testing.assert_array_equal(q, m.rotations[i, idx])
+
+
+def test_motion_quaternions_keep_the_stored_sign_and_nan_as_null():
+    rec = io.read(SAMPLES / "bvh" / "cmu_12_01_walk.bvh")
+    m = rec.motion
+    m.rotations[0, 1:] *= -1       # stored on the other hemisphere from frame 1 on
+    m.rotations[1, 3] = np.nan     # a gap
+    p = dumped(m)
+    hips = np.array(p["quat"][m.skeleton.names[0]])
+    np.testing.assert_array_equal(hips, m.rotations[0])
+    assert hips[0, 0] > 0 and hips[1, 0] < 0
+    assert p["quat"][m.skeleton.names[1]][3] == [None, None, None, None]
+    np.testing.assert_array_equal(np.array(p["quat"][m.skeleton.names[1]][4]), m.rotations[1, 4])
 
 
 def test_channels():
@@ -49,6 +68,21 @@ def test_channels():
     p = dumped(q)
     assert p["kind"] == "channels" and p["unit"] == "deg" and list(p["series"]) == ["knee.z", "knee.x", "knee.y"]
     assert p["t"][:2] == [0.0, 0.1] and p["series"]["knee.z"][0] == 0.0
+    # its four quaternion components besides the Euler series, signs as stored, NaN as null
+    values = QuaternionChannel.from_euler(np.linspace([0.0, 10, 5], [300.0, -40, 20], 101), "ZXY",
+                                          degrees=True, rate=10, name="hip").values
+    values[40:] *= -1
+    values[7] = np.nan
+    qc = QuaternionChannel(values, rate=10, name="hip")
+    p = dumped(qc, max_points=11)
+    idx = frames(101, 11)
+    assert list(p["quat_series"]) == ["hip.w", "hip.x", "hip.y", "hip.z"] and list(p["series"]) == ["hip.z", "hip.x", "hip.y"]
+    for k, axis in enumerate("wxyz"):
+        assert len(p["quat_series"][f"hip.{axis}"]) == len(p["t"]) == len(p["series"]["hip.z"]) == 11
+        np.testing.assert_array_equal(np.array(p["quat_series"][f"hip.{axis}"], dtype=float), values[idx, k])
+    full = dumped(qc)
+    assert all(full["quat_series"][f"hip.{axis}"][7] is None for axis in "wxyz")
+    assert full["quat_series"]["hip.w"][39] > 0 > full["quat_series"]["hip.w"][40]
     values = np.arange(30.0)
     values[3] = np.nan
     s = dumped(ScalarChannel(values, rate=100, name="emg", unit="mV"), max_points=10)
@@ -57,6 +91,7 @@ def test_channels():
     assert full["series"]["value"][3] is None
     v = dumped(VectorChannel(np.ones((4, 3)), times=[0, 1, 2.5, 3], name="pos"))
     assert sorted(v["series"]) == ["pos.x", "pos.y", "pos.z"] and v["t"] == [0, 1, 2.5, 3]
+    assert "quat_series" not in v and "quat_series" not in s
 
 
 def test_markers_and_analogs():

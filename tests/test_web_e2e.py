@@ -11,6 +11,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 from serving import served
 
@@ -408,6 +409,113 @@ def test_a_failing_node_shows_its_error_and_traceback(page):
     assert "Traceback" in page.get_by_test_id("error-traceback").inner_text() or page.get_by_test_id("error-traceback").inner_text().strip()
     page.keyboard.press("Escape")
     dialog.locator("button").click()
+    assert not page.errors, page.errors  # type: ignore[attr-defined]
+
+
+# The root turns about Z through 180 degrees, so the BVH reader stores the later frames on the
+# other hemisphere than a continuous conversion of the (unwrapped) Euler angles would give.
+FLIP_BVH = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Knee
+  {
+    OFFSET 0 -1 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 -1 0
+    }
+  }
+}
+MOTION
+Frames: 6
+Frame Time: 0.1
+0 0 0 0 0 0 0 0 0
+0 0 0 60 10 0 20 0 0
+0 0 0 120 20 0 40 0 0
+0 0 0 170 10 0 60 0 0
+0 0 0 -170 0 0 80 0 0
+0 0 0 -120 -10 0 100 0 0
+"""
+
+FLIP = {"format": "mocapflow-graph", "version": 1, "name": "flip", "annotations": [], "nodes": {
+    "read": {"type": "mocapflow.io.read", "settings": {"path": "data/flip.bvh"}, "ui": {"pos": [0, 0]}},
+    "motion": {"type": "mocapflow.select.motion", "settings": {}, "ui": {"pos": [260, 0]}},
+    "chan": {"type": "mocapflow.convert.joint_channel", "settings": {"joint": "Hips"}, "ui": {"pos": [520, 0]}}},
+    "edges": [{"from": {"node": "read", "pin": "out"}, "to": {"node": "motion", "pin": "recording"}},
+              {"from": {"node": "motion", "pin": "out"}, "to": {"node": "chan", "pin": "motion"}}]}
+
+
+def plotted(page, view: str) -> dict:
+    """The labels and values of the time plot of view ``view``, as handed to uPlot."""
+    return page.evaluate("""async (id) => {
+        const u = (await window.__mocapflow.views()).plotOf(id);
+        return u ? {labels: u.series.slice(1).map(s => s.label), data: u.data.slice(1).map(v => Array.from(v))} : null;
+    }""", view)
+
+
+def open_plot(page, handle: str, last_label: str) -> tuple[str, object]:
+    """Open the plot of an output; ``(view id, view locator)`` once its last series is ``last_label``."""
+    before = page.locator("[data-testid=view-plot]").count()
+    page.get_by_test_id(handle).click()
+    page.wait_for_function("(n) => document.querySelectorAll('[data-testid=view-plot]').length > n", arg=before)
+    view_id = page.locator("[data-testid=view-plot]").last.get_attribute("data-view")
+    view = page.locator(f"[data-view={view_id}]")
+    wait_labels(page, view_id, last_label)
+    return view_id, view
+
+
+def wait_labels(page, view_id: str, last_label: str) -> None:
+    page.wait_for_function("""([id, end]) => { const s = [...document.querySelectorAll(`[data-view=${id}] .u-legend .u-series`)];
+        return s.length > 1 && s[s.length - 1].textContent.trim().endsWith(end); }""", arg=[view_id, last_label])
+
+
+def test_quaternion_plots_show_the_stored_quaternions(page, server):
+    from mocapflow import io
+    _, _, workspace = server
+    path = workspace / "data" / "flip.bvh"
+    path.write_text(FLIP_BVH)
+    m = io.read(path).motion
+    stored = m.rotations[0]
+    assert stored[-1, 3] < -0.8  # stored as read, z < 0, where a continuous conversion gives z > 0
+    while page.get_by_test_id("close-view").count():
+        page.get_by_test_id("close-view").first.click()
+    page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", FLIP)
+    page.get_by_test_id("node-chan").wait_for()
+    page.get_by_test_id("btn-run").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=state-chan]')?.dataset.state === 'done'"
+                           " && document.querySelector('[data-testid=run-status]')?.dataset.status === 'finished'", timeout=60000)
+
+    # a motion: Euler angles first (as before), then the stored quaternions from the server
+    view_id, view = open_plot(page, "handle-motion-out-out", "y")
+    view.get_by_test_id("plot-joint").select_option("Hips")
+    wait_labels(page, view_id, "Hips y")
+    euler = plotted(page, view_id)
+    assert [lab.split()[-2:] for lab in euler["labels"]] == [["Hips", "z"], ["Hips", "x"], ["Hips", "y"]]
+    np.testing.assert_allclose(np.array(euler["data"], dtype=float).T, m.euler("Hips", degrees=True), atol=1e-9)
+    view.get_by_test_id("plot-mode").select_option("quat")
+    wait_labels(page, view_id, "Hips qz")
+    quat = plotted(page, view_id)
+    assert [lab.split()[-2:] for lab in quat["labels"]] == [["Hips", f"q{c}"] for c in "wxyz"]
+    q = np.array(quat["data"], dtype=float).T
+    np.testing.assert_allclose(q, stored, rtol=0, atol=1e-12)
+    assert q[-1, 3] < -0.8 and q[-1, 0] > 0  # the sign as stored, not the Euler-derived hemisphere
+    assert canvas_ink(page, f"[data-view={view_id}] canvas") > 0.01
+    view.get_by_test_id("plot-mode").select_option("deg")
+    wait_labels(page, view_id, "Hips y")
+    assert plotted(page, view_id) == euler
+
+    # a quaternion channel: its ZXY Euler series, and its components with the same select
+    chan_id, chan = open_plot(page, "handle-chan-out-out", "Hips.y")
+    assert [lab.split()[-1] for lab in plotted(page, chan_id)["labels"]] == ["Hips.z", "Hips.x", "Hips.y"]
+    chan.get_by_test_id("plot-mode").select_option("quat")
+    wait_labels(page, chan_id, "Hips.z")
+    comps = plotted(page, chan_id)
+    assert [lab.split()[-1] for lab in comps["labels"]] == ["Hips.w", "Hips.x", "Hips.y", "Hips.z"]
+    np.testing.assert_allclose(np.array(comps["data"], dtype=float).T, stored, rtol=0, atol=1e-12)
+    assert canvas_ink(page, f"[data-view={chan_id}] canvas") > 0.01
     assert not page.errors, page.errors  # type: ignore[attr-defined]
 
 

@@ -37,51 +37,25 @@ export function timesOf(pv: any, n: number): number[] {
 
 interface Series { label: string; t: number[]; v: (number | null)[] }
 
-type Quat = [number, number, number, number];
-const qmul = (a: Quat, b: Quat): Quat => [
-  a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-  a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-  a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-  a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
-];
-
-/** Quaternions [w, x, y, z] of Euler angles in degrees (intrinsic order such as "ZXY"; lower case: extrinsic),
- * each on the hemisphere of the one before. */
-export function eulerToQuat(rows: (number | null)[][], order: string): (Quat | null)[] {
-  const intrinsic = order === order.toUpperCase();
-  const axes = order.toLowerCase();
-  let prev: Quat | null = null;
-  return rows.map((r) => {
-    if (!r || r.some((v) => v === null || !Number.isFinite(v as number))) return null;
-    const parts = [0, 1, 2].map((k): Quat => {
-      const h = ((r[k] as number) * Math.PI) / 360;
-      const q: Quat = [Math.cos(h), 0, 0, 0];
-      q[1 + "xyz".indexOf(axes[k])] = Math.sin(h);
-      return q;
-    });
-    let q = intrinsic ? qmul(qmul(parts[0], parts[1]), parts[2]) : qmul(qmul(parts[2], parts[1]), parts[0]);
-    if (prev && q[0] * prev[0] + q[1] * prev[1] + q[2] * prev[2] + q[3] * prev[3] < 0) q = [-q[0], -q[1], -q[2], -q[3]];
-    prev = q;
-    return q;
-  });
-}
-
-/** The signals of a preview: Euler angles (or quaternion components) of one joint, or channel series. */
+/** The signals of a preview: Euler angles (or the stored quaternion components, as the server sent them)
+ * of one joint, or channel series (a quaternion channel's components in quaternion mode). */
 function seriesOf(pv: any, label: string, joint: string, quat = false): Series[] {
   if (pv.kind === "motion") {
+    if (quat) {
+      const qs: ((number | null)[] | null)[] | undefined = pv.quat?.[joint];
+      if (!qs) return [];
+      const t = timesOf(pv, qs.length);
+      return [0, 1, 2, 3].map((k) => ({ label: `${label} ${joint} q${"wxyz"[k]}`, t, v: qs.map((q) => q?.[k] ?? null) }));
+    }
     const rows: number[][] | undefined = pv.euler_deg?.[joint];
     if (!rows) return [];
     const t = timesOf(pv, rows.length);
     const order = (pv.orders?.[pv.joints.indexOf(joint)] as string | undefined) || "ZXY";
-    if (quat) {
-      const qs = eulerToQuat(rows, order);
-      return [0, 1, 2, 3].map((k) => ({ label: `${label} ${joint} q${"wxyz"[k]}`, t, v: qs.map((q) => (q ? q[k] : null)) }));
-    }
     const axes = order.toLowerCase();
     return [0, 1, 2].map((k) => ({ label: `${label} ${joint} ${axes[k] ?? k}`, t, v: rows.map((r) => r[k]) }));
   }
   if (pv.kind === "channels") {
-    return Object.entries(pv.series as Record<string, any[]>).map(([name, v]) => {
+    return Object.entries((quat && pv.quat_series ? pv.quat_series : pv.series) as Record<string, any[]>).map(([name, v]) => {
       const vals = v.map((x) => (Array.isArray(x) ? x[0] : x));
       return { label: `${label} ${name}`, t: pv.t, v: vals };
     });
@@ -197,12 +171,18 @@ function usePreviews(runId: string | null, sources: ViewSource[], runStatus: str
   return { data, err };
 }
 
+/** The uPlot of each time plot on screen, by view id (for the browser tests). */
+const plots = new Map<string, uPlot>();
+export function plotOf(viewId: string): uPlot | undefined { return plots.get(viewId); }
+
 function TimePlot({ viewId, previews, sources }: { viewId: string; previews: any[]; sources: ViewSource[] }) {
   const joints = useMemo(() => {
     const s = new Set<string>();
     for (const p of previews) if (p?.kind === "motion") for (const j of p.joints ?? []) if (p.euler_deg?.[j]) s.add(j);
     return [...s];
   }, [previews]);
+  // Euler angles or quaternions: motions, and channels of quaternions
+  const modes = joints.length > 0 || previews.some((p) => p?.kind === "channels" && p.quat_series);
   const [joint, setJoint] = useState<string>("");
   const [quat, setQuat] = useState(false);
   useEffect(() => { if (!joints.includes(joint) && joints.length) setJoint(pickJoint(previews, joints)); }, [joints, joint, previews]);
@@ -214,12 +194,13 @@ function TimePlot({ viewId, previews, sources }: { viewId: string; previews: any
     const h = Math.max(120, (el.current.parentElement?.clientHeight || 260) - 40 - 17 * Math.ceil(series.length / 2));
     const unit = quat ? "quaternion" : previews.find((p) => p?.kind === "channels")?.unit ?? (previews.some((p) => p?.kind === "markers") ? "" : "deg");
     const u = makePlot(el.current, series.map((s) => s.label), align(series), w, h, viewId, unit);
+    plots.set(viewId, u);
     const ro = new ResizeObserver(() => {
       if (!el.current) return;
       u.setSize({ width: Math.max(300, el.current.clientWidth), height: Math.max(120, (el.current.parentElement?.clientHeight || 260) - 40 - 17 * Math.ceil(series.length / 2)) });
     });
     ro.observe(el.current.parentElement!);
-    return () => { ro.disconnect(); u.destroy(); };
+    return () => { ro.disconnect(); u.destroy(); if (plots.get(viewId) === u) plots.delete(viewId); };
   }, [series, viewId, previews, quat]);
   return (
     <div className="plot-wrap">
@@ -229,7 +210,7 @@ function TimePlot({ viewId, previews, sources }: { viewId: string; previews: any
           {joints.map((j) => <option key={j}>{j}</option>)}
         </select>
       )}
-      {joints.length > 0 && (
+      {modes && (
         <select className="small" data-testid="plot-mode" value={quat ? "quat" : "deg"} onChange={(e) => setQuat(e.target.value === "quat")}>
           <option value="deg">Euler angles (°)</option>
           <option value="quat">quaternion</option>

@@ -1,8 +1,10 @@
 """Previews: result values reduced to what a visualiser draws, as JSON-able dicts.
 
 :func:`preview` dispatches on the value's type (``docs/web-api.md``, "Runs"):
-a ``Motion`` gives Euler angles in degrees per joint (in the joint's own order)
-and forward-kinematics positions; a channel gives time series; ``Markers``
+a ``Motion`` gives Euler angles in degrees per joint (in the joint's own order),
+its stored quaternions ``[w, x, y, z]`` per joint (sign as stored) and
+forward-kinematics positions; a channel gives time series (a quaternion channel
+its ZXY Euler angles and, apart, its stored quaternion components); ``Markers``
 give positions; ``Analogs`` give one series per channel; a ``Table`` gives
 columns and rows (objects keyed by column, every column present); a ``Recording`` previews its motion, else its markers, else its
 analogs; ``Events`` give a table of ``time_s, side, event``; anything else is text. Long signals are
@@ -76,6 +78,7 @@ def _motion(m: Motion, max_points: int) -> dict:
             "t": jsonable(m.times[idx]), "joints": list(sk.names), "parents": sk.parents.tolist(),
             "orders": list(sk.orders),
             "euler_deg": {name: jsonable(m.euler(i, degrees=True)[idx]) for i, name in enumerate(sk.names)},
+            "quat": {name: jsonable(m.rotations[i, idx]) for i, name in enumerate(sk.names)},
             "positions": jsonable(_frames_of(m, idx).world_positions()), "unit": sk.unit}
 
 
@@ -83,16 +86,18 @@ def _channel(c: Channel, max_points: int) -> dict:
     idx = frames(len(c), max_points)
     name = c.name or "value"
     unit = c.unit
+    extra = {}
     if isinstance(c, QuaternionChannel):
         values, unit = c.euler("ZXY", degrees=True), "deg"
         series = {f"{name}.{axis}": values[idx, k] for k, axis in enumerate("zxy")}
+        extra["quat_series"] = jsonable({f"{name}.{axis}": c.values[idx, k] for k, axis in enumerate("wxyz")})
     else:
         flat = c.values.reshape(len(c), -1)
         axes = "xyz" if flat.shape[1] == 3 else [str(k) for k in range(flat.shape[1])]
         series = {name: flat[idx, 0]} if c.values.ndim == 1 else \
             {f"{name}.{axes[k]}": flat[idx, k] for k in range(flat.shape[1])}
     return {"kind": "channels", "t": jsonable(c.times[idx]), "series": jsonable(series), "unit": unit,
-            "samples": len(c)}
+            "samples": len(c), **extra}
 
 
 def _analogs(a: Analogs, max_points: int) -> dict:
