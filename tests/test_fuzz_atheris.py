@@ -24,9 +24,10 @@ atheris = pytest.importorskip("atheris", reason="atheris is not installed (pip i
 
 REPO = Path(__file__).resolve().parents[1]
 RUNS = {"bvh": 60_000, "c3d": 40_000}
-"""Inputs per harness in CI (about 10 s each here), with a fixed seed: the run is the same every
-time, so CI cannot fail on a finding that a different random walk would have made. ``make fuzz``
-does the long, randomised runs."""
+"""Inputs per harness in CI (about 10 s each here), with a fixed seed. The walk is not quite the
+same every time (libFuzzer's coverage feedback varies a little from run to run), so a run can meet
+an input no earlier run met; it then fails with that input kept in ``fuzz/findings/``: a real
+bug to fix and add to ``tests/corpus/regressions/``. ``make fuzz`` does the long runs."""
 SEED = int(os.environ.get("FUZZ_ATHERIS_SEED", 1))
 
 

@@ -157,8 +157,8 @@ def _scan_parameters(path: str, raw: dict) -> dict:
     unknown value types, a section cut by the end of the file, negative
     description lengths, character parameters
     without dimensions, text or empty values of the parameters ezc3d reads as a
-    number, and analog data without ANALOG:SCALE/OFFSET (ezc3d 1.7 segfaults on
-    those).
+    number, and analog data without ANALOG:SCALE/OFFSET or with fewer of their
+    values than ANALOG:USED channels (ezc3d 1.7 segfaults on those).
     """
     endian = ">" if raw["processor"] == "MIPS" else "<"
     base = raw["parameter_offset"]
@@ -284,6 +284,10 @@ def _scan_parameters(path: str, raw: dict) -> dict:
             if ("ANALOG", need) not in found:
                 raise FormatError(f"analog data without ANALOG:{need} (required by the C3D standard)", path,
                                   offset=base)
+            held = found[("ANALOG", need)][1]
+            if held < analog_used:  # ezc3d 1.7 reads one value per channel without a check: segfault
+                raise FormatError(f"ANALOG:{need} holds {held} values for {analog_used:g} analog channels "
+                                  "(ANALOG:USED)", path, offset=base + found[("ANALOG", need)][2])
     return found
 
 
