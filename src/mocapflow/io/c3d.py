@@ -157,8 +157,8 @@ def _scan_parameters(path: str, raw: dict) -> dict:
     unknown value types, a section cut by the end of the file, negative
     description lengths, character parameters
     without dimensions, text or empty values of the parameters ezc3d reads as a
-    number, and analog data without ANALOG:SCALE/OFFSET or with fewer of their
-    values than ANALOG:USED channels (ezc3d 1.7 segfaults on those).
+    number, a negative ROTATION:RATE, and analog data without ANALOG:SCALE/OFFSET or
+    with fewer of their values than ANALOG:USED channels (ezc3d 1.7 segfaults on those).
     """
     endian = ">" if raw["processor"] == "MIPS" else "<"
     base = raw["parameter_offset"]
@@ -277,6 +277,8 @@ def _scan_parameters(path: str, raw: dict) -> dict:
                           f"after the data start", path, offset=base)
     if first(("ROTATION", "RATIO"), signed=True) < 0:  # ezc3d 1.7: a negative ratio is a huge vector
         raise FormatError("ROTATION:RATIO is negative", path, offset=base)
+    if first(("ROTATION", "RATE")) < 0:  # ezc3d 1.7's rotation reader then segfaults
+        raise FormatError("ROTATION:RATE is negative", path, offset=base + found[("ROTATION", "RATE")][2])
     if first(("ROTATION", "DATA_START"), 1, signed=True) < 1:  # ezc3d 1.7 seeks before the file: segfault
         raise FormatError("ROTATION:DATA_START must be a block number of at least 1", path, offset=base)
     if (raw["analog_per_frame"] > 0 or analog_used != 0) and any(k[0] == "ANALOG" for k in found):
