@@ -12,6 +12,9 @@ keeps its best round:
    batch's 4 components (target ratio >= 1.0) and beside the numpy reference
    (``backend="numpy"``, target >= 20x).
 2. All cores (``MOCAPFLOW_THREADS`` unset) against one thread (target >= 1.8x on 2 cores).
+   Beside it, what the machine gives at that moment: two independent one-thread kernel
+   processes at once against one alone (the cores of a shared host are not always all
+   ours; when that figure is low, so is any parallel speed-up).
 3. One joint at 2^10 ... 2^20 frames: time per sample, largest over smallest
    (target <= 1.5), through the API and for the kernel call alone; each figure is a loop
    of about 2^20 samples' worth of calls.
@@ -51,7 +54,7 @@ from mocapflow import _native  # noqa: E402
 from mocapflow import lifting as L  # noqa: E402
 from mocapflow import quaternion as Q  # noqa: E402
 
-JOINTS, FRAMES, REPEATS = 31, 4096, 30
+JOINTS, FRAMES, REPEATS = 31, 4096, 60
 TOL = Q.UNIT_TOLERANCE
 
 
@@ -132,7 +135,37 @@ def speed():
     print(f"native 1 thread / PyWavelets (quaternions/s): {r_pywt:6.2f}  (target >= 1.0: {verdict(r_pywt >= 1.0)})")
     print(f"native 1 thread / numpy reference:            {r_numpy:6.1f}  (target >= 20: {verdict(r_numpy >= 20)})")
     print(f"native all cores / 1 thread:                  {r_cores:6.2f}  (target >= 1.8: {verdict(r_cores >= 1.8)})")
+    print(f"  (the machine now: two one-thread processes together do {machine_capacity():.2f}x the work of one alone)")
     print(f"  (kernel alone: 1 thread / PyWavelets {t_pywt / k_one:.2f}, all cores / 1 thread {k_one / k_all:.2f})")
+
+
+_SOLO = r"""
+import sys, time
+sys.path.insert(0, sys.argv[1])
+from bench_native import batch, TOL
+from mocapflow import _native
+q = batch()
+levels, best, end = 12, float("inf"), time.time() + float(sys.argv[2])
+while time.time() < end:
+    t0 = time.perf_counter()
+    _native.inverse(_native.forward(q, levels, False, 1, TOL), levels, False, 1, TOL)
+    best = min(best, time.perf_counter() - t0)
+print(best)
+"""
+
+
+def machine_capacity(seconds=3.0):
+    """Throughput of two independent one-thread kernel processes running together, against one
+    running alone (2.0: both cores fully ours)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    cmd = [sys.executable, "-c", _SOLO, here, str(seconds)]
+
+    def run(k):
+        procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True) for _ in range(k)]
+        return [float(p.communicate()[0]) for p in procs]
+    solo = run(1)[0]
+    pair = run(2)
+    return sum(solo / t for t in pair)
 
 
 def scaling(rounds=7):
