@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +13,8 @@ import mocapflow.io as mio
 from mocapflow.data import Analogs, Event, Events, Markers, Recording
 from mocapflow.errors import FormatError
 from mocapflow.io import FormatWarning
+
+REPO = Path(__file__).resolve().parents[1]
 
 # file, markers, frames, rate, analog channels, analog rate, NaN %   (MANIFEST.md)
 REAL = [
@@ -243,3 +246,57 @@ def test_write_bare_markers_and_descriptions(tmp_path):
     np.testing.assert_array_equal(back.positions, 0.0)  # zeros with a valid residual are not missing
     mio.write(m, tmp_path / "m.csv")
     assert (tmp_path / "m.csv").read_text().splitlines()[0] == "time,A_X,A_Y,A_Z,B_X,B_Y,B_Z"
+
+
+
+ROTATION_CASES = [  # ({ROTATION parameter or "header rate": stored value}, None: reads or fails cleanly / error text)
+    ({"RATE": 100.0}, None), ({"RATE": 0.0}, None), ({"RATE": 1e30}, None), ({"USED": 30000}, None),
+    ({"RATE": float("nan")}, "RATE is nan"), ({"RATE": float("inf")}, "RATE is inf"),
+    ({"RATE": -100.0}, "RATE is -100"), ({"USED": -1}, "USED is -1"), ({"DATA_START": 0}, "DATA_START is 0"),
+    ({"DATA_START": -3}, "DATA_START is -3"), ({"header rate": 0.0}, "needs a positive frame rate"),
+    ({"header rate": float("nan")}, "needs a positive frame rate"), ({"RATE": 1e9, "USED": 10}, "declares"),
+]
+
+
+def test_rotation_groups_ezc3d_would_misread_are_refused(tmp_path):
+    """ROTATION values that ezc3d 1.7 casts to sizes unchecked (a fuzzer found a NaN RATE to segfault it)
+    are a FormatError at the value's byte; sane ones read. Read out of process: a regression crashes."""
+    import gzip
+    import re
+    import struct
+    import sys
+
+    from mocapflow.io.c3d import _raw_header, _scan_parameters
+
+    sys.path.insert(0, str(REPO / "fuzz"))
+    import runner
+
+    crash = gzip.decompress((REPO / "tests/corpus/regressions/c3d/atheris-d8ed810fd6ae.c3d.gz").read_bytes())
+    probe = tmp_path / "probe.c3d"
+    probe.write_bytes(crash)
+    (found_crash,) = runner.read_many([("c3d", probe)])
+    assert found_crash["outcome"] == "format_error" and "ROTATION:RATE is nan" in found_crash["msg"], found_crash
+    at_rate = int(re.search(r"byte (\d+)", found_crash["msg"]).group(1))
+    sane = bytearray(crash)
+    sane[at_rate:at_rate + 4] = struct.pack("<f", 100.0)
+    probe.write_bytes(sane)
+    raw = _raw_header(str(probe))
+    found = _scan_parameters(str(probe), raw)
+    assert raw["parameter_offset"] + found[("ROTATION", "RATE")][2] == at_rate
+    items = []
+    for k, (patches, _) in enumerate(ROTATION_CASES):
+        data = bytearray(sane)
+        for name, value in patches.items():
+            if name == "header rate":
+                data[20:24] = struct.pack("<f", value)
+            else:
+                ptype, _, at = found[("ROTATION", name)]
+                at += raw["parameter_offset"]
+                data[at:at + ptype] = struct.pack({2: "<h", 4: "<f"}[ptype], value)
+        path = tmp_path / f"rotation{k}.c3d"
+        path.write_bytes(bytes(data))
+        items.append(("c3d", path))
+    for (patches, want), r in zip(ROTATION_CASES, runner.read_many(items)):
+        assert r["outcome"] in runner.GOOD, (patches, r)
+        if want is not None:
+            assert r["outcome"] == "format_error" and want in r["msg"], (patches, r)

@@ -157,8 +157,9 @@ def _scan_parameters(path: str, raw: dict) -> dict:
     unknown value types, a section cut by the end of the file, negative
     description lengths, character parameters
     without dimensions, text or empty values of the parameters ezc3d reads as a
-    number, a negative ROTATION:RATE, and analog data without ANALOG:SCALE/OFFSET or
-    with fewer of their values than ANALOG:USED channels (ezc3d 1.7 segfaults on those).
+    number, a ROTATION group ezc3d would misread (:func:`_check_rotation_group`), and analog
+    data without ANALOG:SCALE/OFFSET or with fewer of their values than ANALOG:USED channels
+    (ezc3d 1.7 segfaults on those).
     """
     endian = ">" if raw["processor"] == "MIPS" else "<"
     base = raw["parameter_offset"]
@@ -246,19 +247,23 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         raise FormatError(f"the header's last frame {raw['last_frame']} precedes its first frame "
                           f"{raw['first_frame']} and no POINT:FRAMES gives the count", path, offset=6)
 
-    def first(key, default=0, signed=False):
-        """The first value of a numeric parameter (integers unsigned, as C3D counts are, unless ``signed``)."""
+    def stored(key, signed=False):
+        """The first value of a numeric parameter as stored, NaN and inf included (integers unsigned, as
+        C3D counts are, unless ``signed``); None when the parameter is absent, text or empty."""
         if key not in found:
-            return default
+            return None
         ptype, count, at = found[key]
         if ptype == -1 or count == 0 or at + ptype > len(sec):
-            return default
+            return None
         b = sec[at:at + ptype]
         if ptype == 4 and raw["processor"] == "DEC":
-            v = struct.unpack("<f", b[2:4] + b[0:2])[0] / 4.0
-        else:
-            v = struct.unpack(endian + {1: "bB", 2: "hH", 4: "ff"}[ptype][0 if signed else 1], b)[0]
-        return v if np.isfinite(v) else default
+            return struct.unpack("<f", b[2:4] + b[0:2])[0] / 4.0
+        return struct.unpack(endian + {1: "bB", 2: "hH", 4: "ff"}[ptype][0 if signed else 1], b)[0]
+
+    def first(key, default=0, signed=False):
+        """:func:`stored`, or ``default`` when that is None, NaN or infinite."""
+        v = stored(key, signed)
+        return v if v is not None and np.isfinite(v) else default
 
     # ezc3d takes the counts from POINT:USED, POINT:FRAMES and ANALOG:USED, not from the header
     points = int(first(("POINT", "USED"), raw["points"]))
@@ -275,12 +280,7 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         raise FormatError(f"the parameters declare {frames} frames of {points} points and {per_frame:g} analog "
                           f"samples a frame ({declared} bytes of data at least) but the file holds {held} bytes "
                           f"after the data start", path, offset=base)
-    if first(("ROTATION", "RATIO"), signed=True) < 0:  # ezc3d 1.7: a negative ratio is a huge vector
-        raise FormatError("ROTATION:RATIO is negative", path, offset=base)
-    if first(("ROTATION", "RATE")) < 0:  # ezc3d 1.7's rotation reader then segfaults
-        raise FormatError("ROTATION:RATE is negative", path, offset=base + found[("ROTATION", "RATE")][2])
-    if first(("ROTATION", "DATA_START"), 1, signed=True) < 1:  # ezc3d 1.7 seeks before the file: segfault
-        raise FormatError("ROTATION:DATA_START must be a block number of at least 1", path, offset=base)
+    _check_rotation_group(path, raw, found, stored, frames, base)
     if (raw["analog_per_frame"] > 0 or analog_used != 0) and any(k[0] == "ANALOG" for k in found):
         for need in ("SCALE", "OFFSET"):
             if ("ANALOG", need) not in found:
@@ -291,6 +291,41 @@ def _scan_parameters(path: str, raw: dict) -> dict:
                 raise FormatError(f"ANALOG:{need} holds {held} values for {analog_used:g} analog channels "
                                   "(ANALOG:USED)", path, offset=base + found[("ANALOG", need)][2])
     return found
+
+
+def _check_rotation_group(path: str, raw: dict, found: dict, stored, frames: int, base: int) -> None:
+    """Refuse a ROTATION group from which ezc3d 1.7 would read out of bounds or allocate without end.
+
+    ezc3d reads ``USED`` rotations of 17 floats in ``frames * ratio`` subframes, with
+    ``ratio = RATIO`` or, without RATIO, ``size_t(RATE / header frame rate)``, and casts
+    USED and that ratio to unsigned sizes unchecked: a negative, NaN or infinite value
+    there becomes a huge count (a segfault or gigabytes). Each must be finite and
+    non-negative, the header rate positive when it divides RATE, and the data they
+    declare must fit the file.
+    """
+    if not any(group == "ROTATION" for group, _ in found):
+        return
+
+    def refuse(key, why):
+        raise FormatError(f"ROTATION:{key} {why}", path, offset=base + found[("ROTATION", key)][2])
+
+    for key in ("USED", "RATIO", "RATE"):
+        v = stored(("ROTATION", key), signed=True)
+        if v is not None and not (np.isfinite(v) and v >= 0):
+            refuse(key, f"is {v:g}, expected a finite number >= 0")
+    start = stored(("ROTATION", "DATA_START"), signed=True)
+    if start is not None and start < 1:  # ezc3d 1.7 seeks before the file: segfault
+        refuse("DATA_START", f"is {start}, expected a block number of at least 1")
+    ratio = stored(("ROTATION", "RATIO"), signed=True)
+    if ratio is None:
+        rate = stored(("ROTATION", "RATE")) or 0.0
+        if rate > 0 and not (np.isfinite(raw["rate"]) and raw["rate"] > 0):
+            refuse("RATE", f"({rate:g} Hz) needs a positive frame rate in the header, which gives {raw['rate']:g}")
+        ratio = rate / raw["rate"] if rate > 0 else 0.0
+    declared = 68 * max(frames, 0) * ratio * (stored(("ROTATION", "USED")) or 0)  # bytes: 17 floats a rotation
+    if declared > 64 * 2**20 and declared > 2 * raw["size"]:
+        raise FormatError(f"the ROTATION group declares {declared:.3g} bytes of rotations but the file holds "
+                          f"{raw['size']} bytes", path, offset=base)
 
 
 def _open_ezc3d(path: str, raw: dict):
