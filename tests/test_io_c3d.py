@@ -249,8 +249,11 @@ def test_write_bare_markers_and_descriptions(tmp_path):
 
 
 
-ROTATION_CASES = [  # ({ROTATION parameter or "header rate": stored value}, None: reads or fails cleanly / error text)
-    ({"RATE": 100.0}, None), ({"RATE": 0.0}, None), ({"RATE": 1e30}, None), ({"USED": 30000}, None),
+ROTATION_CASES = [  # ({ROTATION parameter, "header rate" or "file size": value}, None: reads / the error's text)
+    ({"USED": 2, "file size": 2560 + 68 * 2 * 10}, None),  # 10 frames of 2 rotations from block 6
+    ({"USED": 2, "file size": 2560 + 68 * 2 * 10 - 68}, "declares"),
+    ({"RATE": 100.0}, None), ({"RATE": 0.0}, None), ({"RATE": 1e30}, None), ({"USED": 30000}, "declares"),
+    ({"USED": 22528, "DATA_START": 6}, "declares"),
     ({"RATE": float("nan")}, "RATE is nan"), ({"RATE": float("inf")}, "RATE is inf"),
     ({"RATE": -100.0}, "RATE is -100"), ({"USED": -1}, "USED is -1"), ({"DATA_START": 0}, "DATA_START is 0"),
     ({"DATA_START": -3}, "DATA_START is -3"), ({"header rate": 0.0}, "needs a positive frame rate"),
@@ -289,6 +292,8 @@ def test_rotation_groups_ezc3d_would_misread_are_refused(tmp_path):
         for name, value in patches.items():
             if name == "header rate":
                 data[20:24] = struct.pack("<f", value)
+            elif name == "file size":
+                data.extend(bytes(value - len(data)))
             else:
                 ptype, _, at = found[("ROTATION", name)]
                 at += raw["parameter_offset"]
@@ -298,5 +303,7 @@ def test_rotation_groups_ezc3d_would_misread_are_refused(tmp_path):
         items.append(("c3d", path))
     for (patches, want), r in zip(ROTATION_CASES, runner.read_many(items)):
         assert r["outcome"] in runner.GOOD, (patches, r)
-        if want is not None:
+        if want is None:
+            assert r["outcome"] == "ok", (patches, r)
+        else:
             assert r["outcome"] == "format_error" and want in r["msg"], (patches, r)

@@ -300,8 +300,8 @@ def _check_rotation_group(path: str, raw: dict, found: dict, stored, frames: int
     ``ratio = RATIO`` or, without RATIO, ``size_t(RATE / header frame rate)``, and casts
     USED and that ratio to unsigned sizes unchecked: a negative, NaN or infinite value
     there becomes a huge count (a segfault or gigabytes). Each must be finite and
-    non-negative, the header rate positive when it divides RATE, and the data they
-    declare must fit the file.
+    non-negative, the header rate positive when it divides RATE, and the rotations they
+    declare must lie within the file (ezc3d segfaults on the subframes it did not read).
     """
     if not any(group == "ROTATION" for group, _ in found):
         return
@@ -322,10 +322,13 @@ def _check_rotation_group(path: str, raw: dict, found: dict, stored, frames: int
         if rate > 0 and not (np.isfinite(raw["rate"]) and raw["rate"] > 0):
             refuse("RATE", f"({rate:g} Hz) needs a positive frame rate in the header, which gives {raw['rate']:g}")
         ratio = rate / raw["rate"] if rate > 0 else 0.0
-    declared = 68 * max(frames, 0) * ratio * (stored(("ROTATION", "USED")) or 0)  # bytes: 17 floats a rotation
-    if declared > 64 * 2**20 and declared > 2 * raw["size"]:
-        raise FormatError(f"the ROTATION group declares {declared:.3g} bytes of rotations but the file holds "
-                          f"{raw['size']} bytes", path, offset=base)
+    used, subframes = stored(("ROTATION", "USED")) or 0, max(frames, 0) * int(ratio)
+    if start is not None and used * subframes > 0:  # (without DATA_START ezc3d raises an error of its own)
+        end = (start - 1) * 512 + 68 * used * subframes  # 17 floats a rotation
+        if end > raw["size"]:  # ezc3d stops at the end of the file, then indexes the subframes it skipped
+            raise FormatError(f"the ROTATION group declares {used} rotations in {subframes} subframes from block "
+                              f"{start}, up to byte {end}, but the file ends at byte {raw['size']} "
+                              "(truncated file?)", path, offset=base + found[("ROTATION", "USED")][2])
 
 
 def _open_ezc3d(path: str, raw: dict):
