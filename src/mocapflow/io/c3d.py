@@ -25,7 +25,9 @@ from __future__ import annotations
 
 import struct
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -331,7 +333,23 @@ def _check_rotation_group(path: str, raw: dict, found: dict, stored, frames: int
                               "(truncated file?)", path, offset=base + found[("ROTATION", "USED")][2])
 
 
-def _open_ezc3d(path: str, raw: dict):
+class _Ezc3dRead(NamedTuple):
+    """What the reader takes from ezc3d."""
+
+    parameters: Mapping  # ezc3d's {group: {name: {"value": ...}}}
+    points: np.ndarray  # (4, M, N): x, y, z, 1
+    residuals: np.ndarray  # (1, M, N)
+    analogs: np.ndarray  # (1, C, S), offsets and scales applied
+    first_frame: int  # 0-based, from the header
+
+
+def _open_ezc3d(path: str, raw: dict) -> _Ezc3dRead:
+    """Read the file with ezc3d's core (``ezc3d.ezc3d.c3d``) after the pre-checks of the parameters.
+
+    Not through ``ezc3d.c3d``: that wrapper also copies out rotations and camera masks,
+    which mocapflow does not use, and its rotation copy indexes subframes unchecked
+    (the fuzzers found three segfaults there).
+    """
     import ezc3d
 
     if raw["processor"] == "MIPS":
@@ -339,7 +357,9 @@ def _open_ezc3d(path: str, raw: dict):
                           "to Intel or DEC format first", path, offset=raw["parameter_offset"] + 3)
     _scan_parameters(path, raw)
     try:
-        return ezc3d.c3d(str(path))
+        core = ezc3d.ezc3d.c3d(str(path))
+        return _Ezc3dRead(ezc3d.c3d.Parameters(core.parameters()), core.get_points(), core.get_point_residuals(),
+                          core.get_analogs(), int(core.header().firstFrame()))
     except (RuntimeError, OSError, ValueError, IndexError, TypeError, MemoryError) as exc:
         msg = str(exc).split(": iostream error")[0].split(". If you want")[0]
         raise FormatError(f"ezc3d cannot read the file: {msg}", path, offset=raw["parameter_offset"]) from None
@@ -397,8 +417,8 @@ def read_c3d(path, **opts) -> Recording:
     path = str(path)
     raw = _raw_header(path)
     c = _open_ezc3d(path, raw)
-    params = c["parameters"]
-    pts = np.asarray(c["data"]["points"], dtype=np.float64)
+    params = c.parameters
+    pts = np.asarray(c.points, dtype=np.float64)
     n_pts, n_frames = pts.shape[1], pts.shape[2]
     if n_pts == 0 and raw["points"] > 0:
         raise FormatError(f"the header announces {raw['points']} points but no POINT parameters describe "
@@ -420,7 +440,7 @@ def read_c3d(path, **opts) -> Recording:
                                         f"can be read (frames past 65535 are decoded for Intel float files "
                                         f"only)"), stacklevel=2)
     rate = float(_scalar(_value(params, "POINT", "RATE"), 0.0) or 0.0) or raw["rate"]
-    first = int(c["header"]["points"]["first_frame"])
+    first = c.first_frame
     if not np.isfinite(rate):  # a damaged POINT:RATE or header rate: as if missing
         rate = 0.0
     start = first / rate if rate > 0 else 0.0
@@ -440,7 +460,7 @@ def read_c3d(path, **opts) -> Recording:
             xyz, res = long_data[0], long_data[1]
         else:
             xyz = np.transpose(pts[:3], (2, 1, 0)).copy()  # (N, M, 3)
-            res = np.asarray(c["data"]["meta_points"]["residuals"], dtype=np.float64)[0].T.copy()  # (N, M)
+            res = np.asarray(c.residuals, dtype=np.float64)[0].T.copy()  # (N, M)
         missing = (res < 0) | np.isnan(xyz).any(axis=2) | (np.abs(xyz) >= 9999999).any(axis=2)
         xyz[missing] = np.nan
         res[missing] = -1.0
@@ -452,7 +472,7 @@ def read_c3d(path, **opts) -> Recording:
         markers = Markers(labels, xyz, rate, start=start, unit=unit, residuals=res, descriptions=descr)
         meta["markers"] = labels
         meta["nan_fraction"] = markers.nan_fraction
-    an = np.asarray(c["data"]["analogs"], dtype=np.float64)
+    an = np.asarray(c.analogs, dtype=np.float64)
     if long_data is not None and long_data[2].shape[1]:
         per_frame = long_data[2].shape[1]
         n_ch = an.shape[1]
