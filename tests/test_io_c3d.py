@@ -307,3 +307,18 @@ def test_rotation_groups_ezc3d_would_misread_are_refused(tmp_path):
             assert r["outcome"] == "ok", (patches, r)
         else:
             assert r["outcome"] == "format_error" and want in r["msg"], (patches, r)
+
+
+def test_analog_subframes_the_file_cannot_hold_are_refused(tmp_path, shared_data):
+    """Header word 10 (analog subframes a frame) at 65535 with no analog data: ezc3d 1.7 built 1.8 GB of
+    empty subframes for a 630-byte file (a fuzzer finding). Refused before ezc3d (the real value reads:
+    test_real_files)."""
+    import struct
+
+    src = (shared_data / "c3d" / "c3dorg_sample01" / "Eb015pi.c3d").read_bytes()
+    assert struct.unpack("<H", src[18:20])[0] == 4  # 200 Hz analogs at 50 Hz frames
+    bad = tmp_path / "subframes.c3d"
+    bad.write_bytes(src[:18] + struct.pack("<H", 65535) + src[20:])
+    with pytest.raises(FormatError, match="65535 analog samples a frame") as info:
+        mio.read(bad)
+    assert info.value.offset is not None

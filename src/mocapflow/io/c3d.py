@@ -85,7 +85,7 @@ def _raw_header(path: str) -> dict:
     else:
         rate = struct.unpack(endian + "f", rate_bytes)[0]
     return {"processor": name, "parameter_offset": pstart, "points": words[1],
-            "analog_per_frame": words[2], "first_frame": words[3], "last_frame": words[4],
+            "analog_per_frame": words[2], "analog_subframes": words[9], "first_frame": words[3], "last_frame": words[4],
             "rate": float(rate), "size": size}
 
 
@@ -275,13 +275,15 @@ def _scan_parameters(path: str, raw: dict) -> dict:
     point_rate, analog_rate = first(("POINT", "RATE"), raw["rate"]), first(("ANALOG", "RATE"))
     per_frame = (analog_rate / point_rate * analog_used if point_rate > 0 and analog_rate > 0
                  else raw["analog_per_frame"])  # analog samples a frame, as ezc3d counts them
+    # ezc3d also builds an analog subframe object for each of header word 10's subframes, channels or not
+    per_frame = max(per_frame, raw["analog_subframes"])
     samples = frames * (points + per_frame)
     declared = int(2 * frames * (4 * points + per_frame))  # bytes, at 2 bytes a value at least
     held = max(raw["size"] - (max(start, 1) - 1) * 512, 0)
     if samples > 2_000_000 and declared > 2 * held:  # ezc3d builds ~260 bytes a point sample
-        raise FormatError(f"the parameters declare {frames} frames of {points} points and {per_frame:g} analog "
-                          f"samples a frame ({declared} bytes of data at least) but the file holds {held} bytes "
-                          f"after the data start", path, offset=base)
+        raise FormatError(f"the header and parameters declare {frames} frames of {points} points and {per_frame:g} "
+                          f"analog samples a frame ({declared} bytes of data at least) but the file holds {held} "
+                          f"bytes after the data start", path, offset=base)
     _check_rotation_group(path, raw, found, stored, frames, base)
     if (raw["analog_per_frame"] > 0 or analog_used != 0) and any(k[0] == "ANALOG" for k in found):
         for need in ("SCALE", "OFFSET"):
