@@ -244,10 +244,6 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         if key in found and (found[key][0] == -1 or found[key][1] == 0):
             raise FormatError(f"parameter {key[0]}:{key[1]} is {'text' if found[key][0] == -1 else 'empty'}, "
                               f"expected a number", path, offset=base)
-    if ("POINT", "FRAMES") not in found and raw["last_frame"] < raw["first_frame"]:
-        # ezc3d 1.7 then counts last - first + 1 frames in an unsigned integer and allocates for them
-        raise FormatError(f"the header's last frame {raw['last_frame']} precedes its first frame "
-                          f"{raw['first_frame']} and no POINT:FRAMES gives the count", path, offset=6)
 
     def stored(key, signed=False):
         """The first value of a numeric parameter as stored, NaN and inf included (integers unsigned, as
@@ -267,9 +263,14 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         v = stored(key, signed)
         return v if v is not None and np.isfinite(v) else default
 
-    # ezc3d takes the counts from POINT:USED, POINT:FRAMES and ANALOG:USED, not from the header
+    # ezc3d takes the counts from POINT:USED, POINT:FRAMES and ANALOG:USED, not from the header, except
+    # that a POINT:FRAMES of 0 (or none) means the header's last - first + 1, counted 0-based and unsigned
     points = int(first(("POINT", "USED"), raw["points"]))
-    frames = int(first(("POINT", "FRAMES"), raw["last_frame"] - raw["first_frame"] + 1))
+    first0, last0 = max(raw["first_frame"] - 1, 0), max(raw["last_frame"] - 1, 0)
+    frames = int(first(("POINT", "FRAMES"), 0)) or last0 - first0 + 1
+    if frames < 0:  # ezc3d 1.7 would allocate for 2^64 - |frames| frames
+        raise FormatError(f"the header's last frame {raw['last_frame']} precedes its first frame "
+                          f"{raw['first_frame']} and POINT:FRAMES, absent or 0, gives no count", path, offset=6)
     start = int(first(("POINT", "DATA_START"), 1))
     analog_used = first(("ANALOG", "USED"))
     point_rate, analog_rate = first(("POINT", "RATE"), raw["rate"]), first(("ANALOG", "RATE"))
