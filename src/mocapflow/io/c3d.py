@@ -15,7 +15,8 @@ Intel and DEC files (integer or float) decode to identical values. SGI/MIPS
 the processor byte. Any error of ezc3d becomes a :class:`FormatError` naming the
 file. A header that lies (more frames than the file holds) gives a
 :class:`FormatWarning` and the frames present; a header announcing points that
-no parameter describes is a :class:`FormatError`.
+no parameter describes is a :class:`FormatError`. Rotation data (the ROTATION group,
+an extension some exporters write) is checked but not read.
 
 Writing builds a new file through ezc3d (POINT, ANALOG and EVENT groups; missing
 markers written as residual -1), atomically.
