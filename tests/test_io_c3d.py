@@ -322,3 +322,18 @@ def test_analog_subframes_the_file_cannot_hold_are_refused(tmp_path, shared_data
     with pytest.raises(FormatError, match="65535 analog samples a frame") as info:
         mio.read(bad)
     assert info.value.offset is not None
+
+
+def test_header_data_start_block_0_is_refused(tmp_path, shared_data):
+    """ezc3d reads the samples from the header's data start block (word 9), whatever POINT:DATA_START says:
+    at 0 it read zeros for every marker of a real file, and, with the header's last frame at 65535, frames
+    without end (2.8 GB for a 629-byte file, a fuzzer finding)."""
+    import struct
+
+    src = (shared_data / "c3d" / "c3dorg_sample01" / "Eb015pi.c3d").read_bytes()
+    assert struct.unpack("<H", src[16:18])[0] == 11
+    bad = tmp_path / "start0.c3d"
+    bad.write_bytes(src[:16] + struct.pack("<H", 0) + src[18:])
+    with pytest.raises(FormatError, match=r"data start block \(word 9\) is 0") as info:
+        mio.read(bad)
+    assert info.value.offset == 16

@@ -87,7 +87,7 @@ def _raw_header(path: str) -> dict:
         rate = struct.unpack(endian + "f", rate_bytes)[0]
     return {"processor": name, "parameter_offset": pstart, "points": words[1],
             "analog_per_frame": words[2], "analog_subframes": words[9], "first_frame": words[3], "last_frame": words[4],
-            "rate": float(rate), "size": size}
+            "data_start": words[8], "rate": float(rate), "size": size}
 
 
 def _value(params, group: str, name: str, default=None):
@@ -272,7 +272,6 @@ def _scan_parameters(path: str, raw: dict) -> dict:
     if frames < 0:  # ezc3d 1.7 would allocate for 2^64 - |frames| frames
         raise FormatError(f"the header's last frame {raw['last_frame']} precedes its first frame "
                           f"{raw['first_frame']} and POINT:FRAMES, absent or 0, gives no count", path, offset=6)
-    start = int(first(("POINT", "DATA_START"), 1))
     analog_used = first(("ANALOG", "USED"))
     point_rate, analog_rate = first(("POINT", "RATE"), raw["rate"]), first(("ANALOG", "RATE"))
     per_frame = (analog_rate / point_rate * analog_used if point_rate > 0 and analog_rate > 0
@@ -281,7 +280,10 @@ def _scan_parameters(path: str, raw: dict) -> dict:
     per_frame = max(per_frame, raw["analog_subframes"])
     samples = frames * (points + per_frame)
     declared = int(2 * frames * (4 * points + per_frame))  # bytes, at 2 bytes a value at least
-    held = max(raw["size"] - (max(start, 1) - 1) * 512, 0)
+    if raw["data_start"] < 1 and samples > 0:  # ezc3d reads from the header's block, not POINT:DATA_START
+        # (block 0 is before the file: zeros, or frames without end when the header's last frame is 65535)
+        raise FormatError("the header's data start block (word 9) is 0", path, offset=16)
+    held = max(raw["size"] - (raw["data_start"] - 1) * 512, 0)
     if samples > 2_000_000 and declared > 2 * held:  # ezc3d builds ~260 bytes a point sample
         raise FormatError(f"the header and parameters declare {frames} frames of {points} points and {per_frame:g} "
                           f"analog samples a frame ({declared} bytes of data at least) but the file holds {held} "
