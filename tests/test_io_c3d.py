@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import gzip
 import hashlib
+import re
+import struct
+import sys
 import warnings
 from pathlib import Path
 
@@ -248,7 +252,6 @@ def test_write_bare_markers_and_descriptions(tmp_path):
     assert (tmp_path / "m.csv").read_text().splitlines()[0] == "time,A_X,A_Y,A_Z,B_X,B_Y,B_Z"
 
 
-
 ROTATION_CASES = [  # ({ROTATION parameter, "header rate" or "file size": value}, None: reads / the error's text)
     ({"USED": 2, "file size": 2560 + 68 * 2 * 10}, None),  # 10 frames of 2 rotations from block 6
     ({"USED": 2, "file size": 2560 + 68 * 2 * 10 - 68}, "declares"),
@@ -264,11 +267,6 @@ ROTATION_CASES = [  # ({ROTATION parameter, "header rate" or "file size": value}
 def test_rotation_groups_ezc3d_would_misread_are_refused(tmp_path):
     """ROTATION values that ezc3d 1.7 casts to sizes unchecked (a fuzzer found a NaN RATE to segfault it)
     are a FormatError at the value's byte; sane ones read. Read out of process: a regression crashes."""
-    import gzip
-    import re
-    import struct
-    import sys
-
     from mocapflow.io.c3d import _raw_header, _scan_parameters
 
     sys.path.insert(0, str(REPO / "fuzz"))
@@ -313,8 +311,6 @@ def test_analog_subframes_the_file_cannot_hold_are_refused(tmp_path, shared_data
     """Header word 10 (analog subframes a frame) at 65535 with no analog data: ezc3d 1.7 built 1.8 GB of
     empty subframes for a 630-byte file (a fuzzer finding). Refused before ezc3d (the real value reads:
     test_real_files)."""
-    import struct
-
     src = (shared_data / "c3d" / "c3dorg_sample01" / "Eb015pi.c3d").read_bytes()
     assert struct.unpack("<H", src[18:20])[0] == 4  # 200 Hz analogs at 50 Hz frames
     bad = tmp_path / "subframes.c3d"
@@ -328,8 +324,6 @@ def test_header_data_start_block_0_is_refused(tmp_path, shared_data):
     """ezc3d reads the samples from the header's data start block (word 9), whatever POINT:DATA_START says:
     at 0 it read zeros for every marker of a real file, and, with the header's last frame at 65535, frames
     without end (2.8 GB for a 629-byte file, a fuzzer finding)."""
-    import struct
-
     src = (shared_data / "c3d" / "c3dorg_sample01" / "Eb015pi.c3d").read_bytes()
     assert struct.unpack("<H", src[16:18])[0] == 11
     bad = tmp_path / "start0.c3d"
