@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mocapflow.data.axes import check_up_axis, reorientation
 from mocapflow.data.channel import VectorChannel
 from mocapflow.data.frames import Frames
 from mocapflow.data.registry import register_type
@@ -30,10 +31,12 @@ class Markers(Frames):
     residuals : array_like, shape (N, M), optional
         Reconstruction residuals (``unit``); negative or NaN where invalid.
     descriptions : list of str, optional
+    up_axis : {"x", "y", "z"}, optional
+        The lab frame's vertical axis (:mod:`mocapflow.data.axes`); ``None`` when unknown.
     """
 
     def __init__(self, labels, positions, rate: float, start: float = 0.0, unit: str = "",
-                 residuals=None, descriptions=None) -> None:
+                 residuals=None, descriptions=None, up_axis: str | None = None) -> None:
         positions = np.asarray(positions, dtype=np.float64)
         labels = [str(x) for x in labels]
         if positions.ndim != 3 or positions.shape[2] != 3 or positions.shape[1] != len(labels):
@@ -50,6 +53,7 @@ class Markers(Frames):
         if self.residuals is not None and self.residuals.shape != positions.shape[:2]:
             raise ParameterError(f"residuals must have shape {positions.shape[:2]}; got {self.residuals.shape}")
         self.descriptions = list(descriptions) if descriptions is not None else [""] * len(labels)
+        self.up_axis = None if up_axis is None else check_up_axis(up_axis)
 
     @property
     def n_frames(self) -> int:
@@ -82,9 +86,20 @@ class Markers(Frames):
         return VectorChannel(self.positions[:, i], rate=self.rate, start=self.start,
                              name=self.labels[i], unit=self.unit)
 
-    def _with(self, positions, rate=None, start=None) -> "Markers":
+    def _with(self, positions, rate=None, start=None, up_axis=None) -> "Markers":
         return Markers(self.labels, positions, self.rate if rate is None else rate,
-                       self.start if start is None else start, self.unit, descriptions=self.descriptions)
+                       self.start if start is None else start, self.unit, descriptions=self.descriptions,
+                       up_axis=up_axis or self.up_axis)
+
+    def reoriented(self, up: str = "z") -> "Markers":
+        """The markers in a lab frame whose vertical axis is ``up`` (a 90-degree rotation,
+        :func:`mocapflow.data.axes.reorientation`; a copy when already so). Residuals are dropped."""
+        up = check_up_axis(up)
+        if self.up_axis is None:
+            raise ParameterError("the markers' up axis is unknown; set markers.up_axis first "
+                                 "(mocapflow.data.axes.detect_up_axis can tell it from the data)")
+        rotated = self.positions @ reorientation(self.up_axis, up).T
+        return self._with(rotated, up_axis=up)
 
     def fill_gaps(self, method: str = "cubic", max_gap: float | None = None) -> "Markers":
         """Each marker's interior gaps filled (see :meth:`Channel.fill_gaps`); leading and
@@ -104,4 +119,4 @@ class Markers(Frames):
 
     def __repr__(self) -> str:
         return (f"Markers({self.n_markers} markers, {self.n_frames} frames @ {self.rate:g} Hz, "
-                f"unit={self.unit!r}, {100 * self.nan_fraction:.1f}% missing)")
+                f"unit={self.unit!r}, up={self.up_axis or '?'}, {100 * self.nan_fraction:.1f}% missing)")

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mocapflow.data.axes import check_up_axis, reorientation, reorientation_quaternion
 from mocapflow.data.channel import QuaternionChannel, VectorChannel, _q, _rotate
 from mocapflow.data.frames import Frames
 from mocapflow.data.registry import register_type
@@ -45,10 +46,12 @@ class Motion(Frames):
         Local positions replacing the rest offsets (the root translation at least,
         for a moving root).
     name : str, optional
+    up_axis : {"x", "y", "z"}, optional
+        The vertical axis of the world frame (:mod:`mocapflow.data.axes`); ``None`` when unknown.
     """
 
     def __init__(self, skeleton: Skeleton, rotations, rate: float, start: float = 0.0,
-                 translations: dict | None = None, name: str = "") -> None:
+                 translations: dict | None = None, name: str = "", up_axis: str | None = None) -> None:
         if not isinstance(skeleton, Skeleton):
             raise ParameterError(f"skeleton must be a Skeleton; got {type(skeleton).__name__}")
         rotations = np.asarray(rotations, dtype=np.float64)
@@ -64,6 +67,7 @@ class Motion(Frames):
         self.rate = rate
         self.start = float(start)
         self.name = name
+        self.up_axis = None if up_axis is None else check_up_axis(up_axis)
         self.translations: dict[int, np.ndarray] = {}
         for k, v in (translations or {}).items():
             idx = skeleton.index(k)
@@ -84,7 +88,7 @@ class Motion(Frames):
 
     def __repr__(self) -> str:
         return (f"Motion({self.n_joints} joints, {self.n_frames} frames @ {self.rate:g} Hz, "
-                f"start={self.start:g} s)")
+                f"start={self.start:g} s, up={self.up_axis or '?'})")
 
     def channel(self, joint: str | int) -> QuaternionChannel:
         """The local rotation of ``joint`` as a :class:`QuaternionChannel` (a view, no copy)."""
@@ -200,7 +204,8 @@ class Motion(Frames):
         rots = np.stack([self.channel(i).resample(rate, interpolation).values for i in range(self.n_joints)])
         trans = {k: VectorChannel(v, rate=self.rate, start=self.start).resample(rate).values
                  for k, v in self.translations.items()}
-        return Motion(self.skeleton, rots, rate, start=self.start, translations=trans, name=self.name)
+        return Motion(self.skeleton, rots, rate, start=self.start, translations=trans, name=self.name,
+                      up_axis=self.up_axis)
 
     # ------------------------------------------------------------------ editing
     def slice_frames(self, first: int, stop: int | None = None) -> "Motion":
@@ -208,4 +213,29 @@ class Motion(Frames):
         sl = slice(first, stop)
         return Motion(self.skeleton, self.rotations[:, sl].copy(), self.rate,
                       start=self.start + (range(self.n_frames)[sl].start if self.n_frames else 0) / self.rate,
-                      translations={k: v[sl].copy() for k, v in self.translations.items()}, name=self.name)
+                      translations={k: v[sl].copy() for k, v in self.translations.items()}, name=self.name,
+                      up_axis=self.up_axis)
+
+    def reoriented(self, up: str = "z") -> "Motion":
+        """The motion in a world frame whose vertical axis is ``up``.
+
+        Each root's rotation is pre-multiplied by the 90-degree turn of
+        :func:`mocapflow.data.axes.reorientation_quaternion` and its translation (or
+        offset) rotated with it, so every world position ``p`` becomes ``R @ p``; the
+        local rotations of the other joints, and the skeleton, are unchanged.
+        """
+        up = check_up_axis(up)
+        if self.up_axis is None:
+            raise ParameterError("the motion's up axis is unknown; set motion.up_axis first")
+        turn = reorientation_quaternion(self.up_axis, up)
+        R = reorientation(self.up_axis, up)
+        rotations = self.rotations.copy()
+        translations = {k: v.copy() for k, v in self.translations.items()}
+        for r in self.skeleton.roots:
+            rotations[r] = _q().multiply(turn, rotations[r])
+            local = translations.get(r)
+            if local is None:
+                local = np.broadcast_to(self.skeleton.offsets[r], (self.n_frames, 3))
+            translations[r] = local @ R.T
+        return Motion(self.skeleton, rotations, self.rate, start=self.start, translations=translations,
+                      name=self.name, up_axis=up)

@@ -9,6 +9,7 @@ picklable ``loader`` (so an unloaded recording can be shipped to a worker).
 
 from __future__ import annotations
 
+import copy
 import threading
 from typing import Any, Callable
 
@@ -33,7 +34,9 @@ class Recording:
         Named channels of a table-like file (OpenSim MOT/STO, CSV).
     metadata : dict, optional
         At least ``format`` and ``path`` for a recording read from a file; readers add
-        ``rate`` (Hz), ``n_frames``, ``unit``, ``first_frame`` and format-specific keys.
+        ``rate`` (Hz), ``n_frames``, ``unit``, ``first_frame``, ``up_axis`` with
+        ``up_axis_source`` (one of :data:`mocapflow.data.axes.UP_AXIS_SOURCES`) and
+        format-specific keys.
     loader : callable, optional
         ``loader() -> dict`` with any of the four parts; called once, on first access.
     """
@@ -87,6 +90,38 @@ class Recording:
     analogs = property(lambda self: self._get("analogs"), doc="The :class:`Analogs`, or ``None``.")
     events = property(lambda self: self._get("events"), doc="The :class:`Events` (possibly empty).")
     channels = property(lambda self: self._get("channels"), doc="Named channels (dict, possibly empty).")
+
+    @property
+    def up_axis(self) -> str | None:
+        """The lab frame's vertical axis, ``"x"``, ``"y"`` or ``"z"`` (``metadata["up_axis"]``; a lazy
+        recording whose header does not tell is loaded), else that of its motion or markers."""
+        if "up_axis" not in self.metadata:
+            self.load()
+        if "up_axis" in self.metadata:
+            return self.metadata["up_axis"]
+        part = self._parts["motion"] or self._parts["markers"]
+        return getattr(part, "up_axis", None)
+
+    def reoriented(self, up: str = "z") -> "Recording":
+        """The recording in a lab frame whose vertical axis is ``up``: motion and markers turned
+        (:meth:`Motion.reoriented`, :meth:`Markers.reoriented`); analogs, events and channels (model
+        outputs are in segment or joint frames) as they are. ``metadata["up_axis_source"]`` keeps
+        where the original axis came from and ``metadata["reoriented_from"]`` names it."""
+        from mocapflow.data.axes import check_up_axis
+
+        up = check_up_axis(up)
+        current = self.up_axis
+        parts = {k: self._parts[k] for k in _PARTS}
+        for k in ("motion", "markers"):
+            if parts[k] is not None:
+                if parts[k].up_axis is None and current is not None:
+                    parts[k] = copy.copy(parts[k])
+                    parts[k].up_axis = current
+                parts[k] = parts[k].reoriented(up)
+        meta = dict(self.metadata, up_axis=up)
+        if current is not None and current != up:
+            meta["reoriented_from"] = current
+        return Recording(metadata=meta, **parts)
 
     @property
     def format(self) -> str:

@@ -23,7 +23,7 @@ __all__ = ["LiftedMotion", "CompressedMotion"]
 
 def _with_rotations(template: Motion, rotations: np.ndarray, suffix: str) -> Motion:
     return Motion(template.skeleton, rotations, template.rate, start=template.start,
-                  translations=template.translations, name=f"{template.name}{suffix}")
+                  translations=template.translations, name=f"{template.name}{suffix}", up_axis=template.up_axis)
 
 
 @register_type("mocapflow.LiftedMotion", "Every joint of a motion after the SQUAD lifting transform")

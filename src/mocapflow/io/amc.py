@@ -206,14 +206,14 @@ def read_asf(path, **opts) -> Recording:
     path = str(path)
     asf = parse_asf(read_lines(path), path)
     sk = _skeleton(asf)
-    motion = Motion(sk, np.zeros((len(sk), 0, 4)), rate)
+    motion = Motion(sk, np.zeros((len(sk), 0, 4)), rate, up_axis="y")
     return Recording(motion=motion, metadata=_meta_asf(asf, sk, path, "asf"))
 
 
 def _meta_asf(asf, sk, path, fmt):
     return {"format": fmt, "path": path, "n_joints": len(sk), "n_bones": len(asf.bones), "joints": sk.names,
             "length_scale": float(asf.units.get("length", 1.0)), "angle_unit": asf.units.get("angle", "deg"),
-            "n_frames": 0, "rate": None}
+            "n_frames": 0, "rate": None, "up_axis": "y", "up_axis_source": "convention"}
 
 
 def _find_asf(amc: Path) -> Path:
@@ -305,7 +305,7 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
         else:
             rot[i] = _bone_rotation(axis, order, ang, degrees)
     motion = Motion(sk, rot, rate, start=(frames[0] - 1) / rate,
-                    translations={0: trans + skel.root_position}, name=Path(path).stem)
+                    translations={0: trans + skel.root_position}, name=Path(path).stem, up_axis="y")
     meta = _meta_asf(skel, sk, path, "amc")
     meta.update(asf=str(asf_path), n_frames=n, rate=rate, first_frame=frames[0] - 1,
                 duration=motion.duration)
@@ -332,7 +332,8 @@ def read_amc_header(path) -> dict:
                 if first is None:
                     first = int(s)
     return {"format": "amc", "path": path, "n_frames": n, "rate": 120.0,
-            "first_frame": (first or 1) - 1, "duration": (n - 1) / 120.0 if n else 0.0}
+            "first_frame": (first or 1) - 1, "duration": (n - 1) / 120.0 if n else 0.0,
+            "up_axis": "y", "up_axis_source": "convention"}
 
 
 def sniff_asf(head: bytes) -> bool:

@@ -355,7 +355,7 @@ def parse_bvh(text: str, path: str = "<string>", *, header_only: bool = False):
     meta = {"format": "bvh", "path": path, "rate": rate, "frame_time": h.frame_time,
             "n_frames": h.frames, "declared_frames": h.frames, "n_joints": len(h.names),
             "joints": list(h.names), "n_channels": nch, "n_end_sites": len(h.end_sites),
-            "rotation_orders": orders}
+            "rotation_orders": orders, "up_axis": "y", "up_axis_source": "convention"}
     if header_only:
         return skeleton, None, meta
     data = text[h.data_pos:]
@@ -384,7 +384,7 @@ def parse_bvh(text: str, path: str = "<string>", *, header_only: bool = False):
             for ax, c in pos_cols[i].items():
                 t[:, ax] = values[:, c]
             translations[i] = t
-    motion = Motion(skeleton, rot, rate, translations=translations, name=Path(path).stem)
+    motion = Motion(skeleton, rot, rate, translations=translations, name=Path(path).stem, up_axis="y")
     return skeleton, motion, meta
 
 

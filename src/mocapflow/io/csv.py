@@ -5,11 +5,13 @@ Plain CSV
     named ``time``, ``t``, ``Time`` or ``time (s)`` (else the first column).
     Every other column becomes a :class:`ScalarChannel` in
     ``recording.channels`` (uniform when the times are evenly spaced). Blank
-    fields and ``nan`` are NaN. Comma, semicolon or tab delimited.
+    fields and ``nan`` are NaN. Comma, semicolon or tab delimited. Nothing in
+    such a table is spatial: its up axis is the default ``"y"``.
 Vicon Nexus ``Trajectories`` export
     ``Trajectories`` / rate / marker names (``Subject:Marker``, every third
     column) / ``Frame,Sub Frame,X,Y,Z...`` / units, then rows: read as
-    :class:`Markers`, blank fields NaN.
+    :class:`Markers`, blank fields NaN; the up axis is detected from the markers
+    (:func:`mocapflow.data.axes.detect_up_axis`): the export does not name it.
 Writing
     Channels (or markers, as ``label_X``, ``label_Y``, ``label_Z`` columns)
     with a ``time`` column; NaN written as empty fields.
@@ -20,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from mocapflow.atomic import atomic_write
+from mocapflow.data.axes import detect_up_axis
 from mocapflow.data.markers import Markers
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
@@ -68,9 +71,14 @@ def _nexus(lines: list[str], path: str, header_only: bool = False):
         raise FormatError("no data rows", path, line=6)
     first = int(data[0, 0]) if np.isfinite(data[0, 0]) else 1
     start = (first - 1) / rate
-    markers = Markers(names, data[:, 2:].reshape(-1, len(names), 3), rate, start=start, unit=unit)
+    positions = data[:, 2:].reshape(-1, len(names), 3)
+    try:  # the export says nothing of its lab frame
+        up, source = detect_up_axis(positions), "data"
+    except ParameterError:  # no frame with two markers: Nexus' default lab frame
+        up, source = "z", "default"
+    markers = Markers(names, positions, rate, start=start, unit=unit, up_axis=up)
     meta.update(n_frames=markers.n_frames, first_frame=first - 1, duration=markers.duration,
-                nan_fraction=markers.nan_fraction)
+                nan_fraction=markers.nan_fraction, up_axis=up, up_axis_source=source)
     return meta, markers
 
 
@@ -87,7 +95,7 @@ def _plain(lines: list[str], path: str, header_only: bool = False):
     low = [x.lower() for x in labels]
     ti = next((i for i, x in enumerate(low) if x in _TIME_NAMES), 0)
     meta = {"format": "csv", "flavour": "table", "path": path, "columns": [x for i, x in enumerate(labels) if i != ti],
-            "time_column": labels[ti], "delimiter": delim}
+            "time_column": labels[ti], "delimiter": delim, "up_axis": "y", "up_axis_source": "default"}
     if header_only:
         meta["n_frames"] = None
         return meta, None

@@ -31,7 +31,7 @@ def parse_levels(text: str, what: str = "levels", frames: int | None = None) -> 
 def with_rotations(motion: Motion, rotations: np.ndarray, suffix: str = "") -> Motion:
     """``motion`` with new local rotations ``(J, N, 4)`` (same skeleton, timing, translations)."""
     return Motion(motion.skeleton, rotations, motion.rate, start=motion.start,
-                  translations=motion.translations, name=f"{motion.name}{suffix}")
+                  translations=motion.translations, name=f"{motion.name}{suffix}", up_axis=motion.up_axis)
 
 
 def per_order(motion: Motion, fn) -> np.ndarray:

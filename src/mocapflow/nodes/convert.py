@@ -66,4 +66,4 @@ def resample(motion: Motion, rate_hz: Annotated[float, Range(0.1, 100_000)] = 10
     translations = {j: VectorChannel(v, rate=motion.rate, start=motion.start).resample(rate_hz, "linear").values
                     for j, v in motion.translations.items()}
     return Motion(motion.skeleton, rotations, rate_hz, start=motion.start, translations=translations,
-                  name=motion.name)
+                  name=motion.name, up_axis=motion.up_axis)

@@ -95,4 +95,4 @@ def joint_positions(motion: Motion) -> Markers:
     """Forward kinematics: the world position of every joint over time, as labelled markers
     (in the skeleton's length unit)."""
     return Markers(motion.skeleton.names, motion.world_positions(), motion.rate, start=motion.start,
-                   unit=motion.skeleton.unit)
+                   unit=motion.skeleton.unit, up_axis=motion.up_axis)

@@ -40,7 +40,7 @@ def markers_of(recording: Recording,
     return Markers([markers.labels[i] for i in idx], markers.positions[:, idx], markers.rate,
                    start=markers.start, unit=markers.unit,
                    residuals=None if markers.residuals is None else markers.residuals[:, idx],
-                   descriptions=[markers.descriptions[i] for i in idx])
+                   descriptions=[markers.descriptions[i] for i in idx], up_axis=markers.up_axis)
 
 
 @node("mocapflow.select.joints", category="select", title="Select joints")
@@ -72,7 +72,7 @@ def select_joints(motion: Motion,
                    unit=sk.unit)
     return Motion(sub, motion.rotations[idx], motion.rate, start=motion.start,
                   translations={pos[i]: v for i, v in motion.translations.items() if i in pos},
-                  name=motion.name)
+                  name=motion.name, up_axis=motion.up_axis)
 
 
 @node("mocapflow.select.frames", category="select", title="Select frames")

@@ -68,7 +68,7 @@ def _frames_of(m: Motion, idx: np.ndarray) -> Motion:
     if len(idx) == m.n_frames:
         return m
     return Motion(m.skeleton, m.rotations[:, idx], m.rate, m.start,
-                  translations={k: v[idx] for k, v in m.translations.items()}, name=m.name)
+                  translations={k: v[idx] for k, v in m.translations.items()}, name=m.name, up_axis=m.up_axis)
 
 
 def _motion(m: Motion, max_points: int) -> dict:

@@ -1,0 +1,113 @@
+"""The vertical axis of a lab frame: naming it, detecting it from data, turning one lab frame into another.
+
+Labs disagree on which axis points up: Vicon and most C3D files are Z-up, OpenSim
+(TRC, MOT/STO), BVH and ASF/AMC are Y-up, BTS and some Qualisys set-ups are Y-up
+too. The up axis is one of ``"x"``, ``"y"``, ``"z"`` (:data:`UP_AXES`), always the
+positive direction of that axis.
+
+Detection (:func:`detect_up_axis`) uses two facts about people who stand or walk:
+per frame, the body spreads further along the vertical (feet to head, 1-2 m; feet
+to pelvis for a lower-limb marker set) than across (shoulder width); and over the
+trial the body's centre travels along the floor, not up. So the up axis is the
+axis of largest median per-frame extent among the axes along which the centre
+travels less than the body spreads. A walk or a run has a large per-frame extent
+along the progression axis too (a stride), but there the centre travels metres.
+
+Reorientation (:func:`reorientation`) is the proper rotation by 90 degrees about
+``src x dst`` that takes the ``src`` axis onto the ``dst`` axis, the one OpenSim's
+examples use to turn Vicon's Z-up files into its Y-up frame::
+
+    y -> z :  (x, y, z) -> (x, -z, y)
+    z -> y :  (x, y, z) -> (x, z, -y)
+
+>>> reorientation("y", "z") @ [0.0, 1.0, 0.0]
+array([0., 0., 1.])
+>>> detect_up_axis([[[0, 0, 0], [0.3, 0.1, 1.7], [0.2, 0.4, 0.9]]])
+'z'
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from mocapflow.errors import ParameterError
+
+__all__ = ["UP_AXES", "UP_AXIS_SOURCES", "check_up_axis", "detect_up_axis", "reorientation",
+           "reorientation_quaternion"]
+
+UP_AXES = ("x", "y", "z")
+#: Where a recording's ``metadata["up_axis"]`` came from: the file says it, the format's
+#: convention, detection from the samples, or a default for data with nothing to detect from.
+UP_AXIS_SOURCES = ("file", "convention", "data", "default")
+
+
+def check_up_axis(up) -> str:
+    """``up`` as a lower-case axis name; :class:`ParameterError` unless it is x, y or z.
+
+    >>> check_up_axis("Z")
+    'z'
+    """
+    name = str(up).strip().lower() if isinstance(up, str) else None
+    if name not in UP_AXES:
+        raise ParameterError(f"up axis must be one of {list(UP_AXES)}; got {up!r}")
+    return name
+
+
+def detect_up_axis(points, default: str | None = None) -> str:
+    """The vertical axis of a standing, walking or moving person.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, K, 3) or (K, 3)
+        Marker or joint positions over N frames, NaN where missing.
+    default : str, optional
+        Returned when nothing can be told (fewer than two finite points in every
+        frame); without it that raises :class:`ParameterError`.
+
+    Returns
+    -------
+    str
+        ``"x"``, ``"y"`` or ``"z"``.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim == 2:
+        p = p[None]
+    if p.ndim != 3 or p.shape[-1] != 3:
+        raise ParameterError(f"points must have shape (N, K, 3); got {p.shape}")
+    finite = np.isfinite(p).all(axis=-1)  # (N, K)
+    frames = finite.sum(axis=1) >= 2
+    if not frames.any():
+        if default is not None:
+            return check_up_axis(default)
+        raise ParameterError("cannot detect the up axis: no frame has two points")
+    q = np.where(finite[frames, :, None], p[frames], np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns inside a frame
+        extent = np.nanmedian(np.nanmax(q, axis=1) - np.nanmin(q, axis=1), axis=0)  # (3,)
+        centre = np.nanmedian(q, axis=1)  # (N', 3)
+        travel = np.nanpercentile(centre, 95, axis=0) - np.nanpercentile(centre, 5, axis=0)
+    still = extent > travel
+    score = np.where(still, extent, -np.inf) if still.any() else extent
+    return UP_AXES[int(np.argmax(score))]
+
+
+def reorientation(src: str, dst: str) -> np.ndarray:
+    """The (3, 3) rotation matrix ``R`` taking lab frame ``src``-up to ``dst``-up (``p' = R @ p``)."""
+    a, b = UP_AXES.index(check_up_axis(src)), UP_AXES.index(check_up_axis(dst))
+    if a == b:
+        return np.eye(3)
+    ea, eb = np.eye(3)[a], np.eye(3)[b]
+    k = np.cross(ea, eb)  # unit: the axes are orthogonal
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + K + K @ K  # Rodrigues at 90 degrees
+
+
+def reorientation_quaternion(src: str, dst: str) -> np.ndarray:
+    """:func:`reorientation` as a unit quaternion ``[w, x, y, z]``, shape (4,)."""
+    a, b = UP_AXES.index(check_up_axis(src)), UP_AXES.index(check_up_axis(dst))
+    if a == b:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    k = np.cross(np.eye(3)[a], np.eye(3)[b])
+    return np.concatenate([[np.sqrt(0.5)], np.sqrt(0.5) * k])
