@@ -117,3 +117,22 @@ def test_recording_up_axis_and_reoriented(tmp_path):
     hand = Recording(markers=Markers(["a"], np.zeros((2, 1, 3)), 10.0, up_axis="x"))
     assert hand.up_axis == "x"
     assert Recording().up_axis is None
+
+
+def test_detect_up_axis_counts_the_largest_subject_only():
+    person = _walker("z", n=60) * [1, 1, 0.6]  # a person seated (1 m tall) on a chair that rolls 4 m
+    box = np.zeros((60, 4, 3))
+    box[..., 1] = np.linspace(-1.4, 1.4, 4)  # a long box beside: 2.8 m wide, on a table
+    box[..., 2] = 0.8
+    pos = np.concatenate([box, person], axis=1)
+    labels = [f"box:c{i}" for i in range(4)] + [f"Subject:m{i}" for i in range(12)]
+    assert detect_up_axis(pos) == "y"  # fooled by the box
+    assert detect_up_axis(pos, labels) == "z"
+    with pytest.raises(ParameterError, match="labels"):
+        detect_up_axis(pos, labels[:3])
+
+
+def test_nexus_csv_up_axis_detected(shared_data):
+    rec = io.read(shared_data / "csv" / "vicon_nexus_markers.csv")  # a seated box lift, Vicon Z-up
+    assert rec.up_axis == "z" and rec.metadata["up_axis_source"] == "data"
+    assert rec.markers.up_axis == "z"

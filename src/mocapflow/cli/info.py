@@ -1,7 +1,8 @@
 """``mocapflow info FILE``: a readable summary of a motion file.
 
 Prints the format, duration, rate, frame count, joints or markers, analog
-channels, events and the share of missing samples. A file that cannot be read
+channels, events, the share of missing samples and the vertical axis with where
+it came from. A file that cannot be read
 gives one line on stderr and exit code 2 (through the CLI frame).
 """
 
@@ -11,6 +12,10 @@ import argparse
 import warnings
 
 import numpy as np
+
+
+_SOURCES = {"file": "from the file", "convention": "the format's convention", "data": "detected from the data",
+            "default": "default: nothing in the file to tell"}
 
 
 def _names(names, limit=8) -> str:
@@ -65,6 +70,8 @@ def summarize(rec) -> list[str]:
                    + (" (stored in degrees)" if md.get("in_degrees") else ""))
         out.append(f"           {_names(ch)}")
         out.append(f"Gaps:      {100 * nan:.1f}% of channel samples missing")
+    if rec.up_axis:
+        out.append(f"Up axis:   {rec.up_axis.upper()} ({_SOURCES.get(md.get('up_axis_source'), 'source unknown')})")
     ev = rec.events
     if len(ev):
         labels = sorted({f"{e.context} {e.label}".strip() for e in ev})

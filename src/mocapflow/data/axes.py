@@ -55,13 +55,17 @@ def check_up_axis(up) -> str:
     return name
 
 
-def detect_up_axis(points, default: str | None = None) -> str:
+def detect_up_axis(points, labels=None, default: str | None = None) -> str:
     """The vertical axis of a standing, walking or moving person.
 
     Parameters
     ----------
     points : array_like, shape (N, K, 3) or (K, 3)
         Marker or joint positions over N frames, NaN where missing.
+    labels : sequence of str, length K, optional
+        Marker labels. Where some carry a ``Subject:`` prefix (Vicon's), only the
+        markers of the subject with the most markers count: objects such as a box
+        or a walkway are subjects of their own and would widen the horizontal spread.
     default : str, optional
         Returned when nothing can be told (fewer than two finite points in every
         frame); without it that raises :class:`ParameterError`.
@@ -76,6 +80,8 @@ def detect_up_axis(points, default: str | None = None) -> str:
         p = p[None]
     if p.ndim != 3 or p.shape[-1] != 3:
         raise ParameterError(f"points must have shape (N, K, 3); got {p.shape}")
+    if labels is not None:
+        p = p[:, _largest_subject(labels, p.shape[1])]
     finite = np.isfinite(p).all(axis=-1)  # (N, K)
     frames = finite.sum(axis=1) >= 2
     if not frames.any():
@@ -91,6 +97,19 @@ def detect_up_axis(points, default: str | None = None) -> str:
     still = extent > travel
     score = np.where(still, extent, -np.inf) if still.any() else extent
     return UP_AXES[int(np.argmax(score))]
+
+
+def _largest_subject(labels, k: int) -> np.ndarray:
+    """Indices of the markers whose ``Subject:`` prefix is the most common (all when none has one)."""
+    labels = [str(x) for x in labels]
+    if len(labels) != k:
+        raise ParameterError(f"labels must name the {k} points; got {len(labels)}")
+    subjects = [lab.rsplit(":", 1)[0] if ":" in lab else None for lab in labels]
+    named = [s for s in subjects if s is not None]
+    if not named:
+        return np.arange(k)
+    top = max(dict.fromkeys(named), key=named.count)
+    return np.array([i for i, s in enumerate(subjects) if s == top])
 
 
 def reorientation(src: str, dst: str) -> np.ndarray:

@@ -73,7 +73,7 @@ def _nexus(lines: list[str], path: str, header_only: bool = False):
     start = (first - 1) / rate
     positions = data[:, 2:].reshape(-1, len(names), 3)
     try:  # the export says nothing of its lab frame
-        up, source = detect_up_axis(positions), "data"
+        up, source = detect_up_axis(positions, names), "data"
     except ParameterError:  # no frame with two markers: Nexus' default lab frame
         up, source = "z", "default"
     markers = Markers(names, positions, rate, start=start, unit=unit, up_axis=up)
