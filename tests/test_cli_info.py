@@ -14,6 +14,7 @@ def test_info_bvh(capsys):
     assert "Format:    BVH" in out and "Frames:    524" in out and "Rate:      120 Hz" in out
     assert "Joints:    31 (7 end sites" in out and "LeftLeg" in out and "Duration:  4.358 s" in out
     assert "Gaps:      0.0%" in out
+    assert "Up axis:   Y (the format's convention)" in out
 
 
 def test_info_c3d_with_events(shared_data, capsys):
@@ -35,7 +36,8 @@ def test_info_samples(capsys, name, expect):
 
 def test_info_csv(shared_data, capsys):
     assert main(["info", str(shared_data / "csv" / "vicon_nexus_markers.csv")]) == 0
-    assert "Markers:   51 (mm)" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "Markers:   51 (mm)" in out and "Up axis:   Z (detected from the data)" in out
 
 
 @pytest.mark.parametrize("rel,match", [("edge/c3d/Empty.c3d", "empty"),

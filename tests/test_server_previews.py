@@ -100,6 +100,10 @@ def test_markers_and_analogs():
     p = dumped(Markers(["A", "B"], pos, rate=50, unit="mm"), max_points=5)
     assert p["kind"] == "markers" and p["labels"] == ["A", "B"] and p["frames"] == 20 and len(p["positions"]) == 5
     assert p["positions"][0][1] == [None, None, None] and p["rate"] == 50
+    assert dumped(Markers(["A", "B"], pos, rate=50, up_axis="x"))["up"] == "x"
+    standing = np.zeros((3, 3, 3))
+    standing[:, 1:, 1] = [0.9, 1.7]  # feet, pelvis and head along Y: detected when the markers do not say
+    assert dumped(Markers(["feet", "pelvis", "head"], standing, rate=50))["up"] == "y"
     a = dumped(Analogs(["Fz", "Fx"], np.ones((1000, 2)), rate=1000, units=["N", "N"]), max_points=100)
     assert a["kind"] == "channels" and sorted(a["series"]) == ["Fx", "Fz"] and a["unit"] == "N" and len(a["t"]) == 100
 
@@ -107,6 +111,7 @@ def test_markers_and_analogs():
 def test_a_c3d_recording_previews_its_markers():
     p = dumped(io.read(SAMPLES / "c3d" / "c3dorg_Eb015pi.c3d"), 50)
     assert p["kind"] == "markers" and p["labels"] and len(p["positions"]) <= 50
+    assert p["up"] == "z"  # POINT:Y_SCREEN +Z
 
 
 def test_tables_text_and_summaries():

@@ -545,6 +545,58 @@ def test_plugin_visualiser(page):
     assert "Foot" in page.get_by_test_id("view-table-data").inner_text()
 
 
+SAMPLE_C3D = "sample:c3d/c3dorg_Eb015pi.c3d"  # c3d.org's gait trial, POINT:Y_SCREEN +Z
+UPRIGHT = {"format": "mocapflow-graph", "version": 1, "name": "upright", "annotations": [], "nodes": {
+    "trc": {"type": "mocapflow.io.read", "settings": {"path": "data/walk_yup.trc"}, "ui": {"pos": [0, 0]}},
+    "c3d": {"type": "mocapflow.io.read", "settings": {"path": SAMPLE_C3D}, "ui": {"pos": [0, 160]}}},
+    "edges": []}
+
+
+def ink_box(page, selector: str, colour: str) -> dict:
+    """Width and height (pixels) of what the canvas under ``selector`` draws in ``colour`` (#rrggbb)."""
+    return page.evaluate("""([sel, hex]) => {
+        const c = document.querySelector(sel);
+        const off = document.createElement('canvas');
+        off.width = c.width; off.height = c.height;
+        const ctx = off.getContext('2d');
+        ctx.drawImage(c, 0, 0);
+        const d = ctx.getImageData(0, 0, c.width, c.height).data;
+        const want = [1, 3, 5].map(k => parseInt(hex.slice(k, k + 2), 16));
+        let x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity, n = 0;
+        for (let y = 0; y < c.height; y++) for (let x = 0; x < c.width; x++) {
+            const i = 4 * (y * c.width + x);
+            if (Math.abs(d[i] - want[0]) + Math.abs(d[i + 1] - want[1]) + Math.abs(d[i + 2] - want[2]) > 60) continue;
+            n++; x0 = Math.min(x0, x); x1 = Math.max(x1, x); y0 = Math.min(y0, y); y1 = Math.max(y1, y);
+        }
+        return {pixels: n, width: x1 - x0 + 1, height: y1 - y0 + 1};
+    }""", [selector, colour])
+
+
+def test_player_stands_a_y_up_trc_and_a_z_up_c3d_upright(page, server, shared_data):
+    """OpenSim's Y-up walk and c3d.org's Z-up walk overlaid in one player: each stands upright."""
+    import shutil
+    _, _, workspace = server
+    shutil.copy(shared_data / "opensim" / "gait2354_subject01_walk1.trc", workspace / "data" / "walk_yup.trc")
+    while page.get_by_test_id("close-view").count():
+        page.get_by_test_id("close-view").first.click()
+    page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", UPRIGHT)
+    page.get_by_test_id("node-c3d").wait_for()
+    page.get_by_test_id("btn-run").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=run-status]')?.dataset.status === 'finished'",
+                           timeout=60000)
+    page.get_by_test_id("handle-trc-out-out").click()  # a recording of markers opens the player
+    page.wait_for_selector("[data-testid=player-canvas]")
+    page.get_by_test_id("handle-c3d-out-out").click(modifiers=["Shift"])  # overlaid on the same scene
+    page.wait_for_function("() => document.querySelector('[data-testid=player-host]')?.dataset.up === 'y,z'")
+    page.wait_for_timeout(500)
+    canvas = "[data-testid=player-canvas]"
+    for colour, what in (("#4f9dff", "the Y-up TRC"), ("#ff6b6b", "the Z-up C3D")):  # series colours 1 and 2
+        box = ink_box(page, canvas, colour)
+        assert box["pixels"] > 20, (what, box)
+        assert box["height"] > 1.2 * box["width"], f"{what} is not drawn upright: {box}"
+    assert not page.errors, page.errors  # type: ignore[attr-defined]
+
+
 HEAVY = {"format": "mocapflow-graph", "version": 1, "name": "heavy", "annotations": [], "nodes": {
     "src": {"type": "mocapflow.synthetic.knee", "settings": {"frames": 1000000}, "ui": {"pos": [0, 0]}},
     "noise": {"type": "mocapflow.noise.euler", "settings": {}, "ui": {"pos": [260, 0]}},

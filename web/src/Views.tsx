@@ -243,18 +243,34 @@ function pickJoint(previews: any[], joints: string[]): string {
   return best;
 }
 
-interface Track { times: number[]; frames: (number[] | null)[][]; bones: [number, number][]; color: string; label: string }
+/** A skeleton or marker set in the player: positions already turned into the scene's Y-up frame. */
+interface Track { times: number[]; frames: (number[] | null)[][]; bones: [number, number][]; color: string; label: string; up: string }
+
+/** The 90-degree turn from a lab frame whose vertical is `up` to the scene's Y-up frame (as
+ * `mocapflow.data.axes.reorientation(up, "y")`): Z-up (x, y, z) -> (x, z, -y), X-up -> (-y, x, z). */
+function toSceneUp(up: string): (p: number[]) => number[] {
+  if (up === "z") return (p) => [p[0], p[2], -p[1]];
+  if (up === "x") return (p) => [-p[1], p[0], p[2]];
+  return (p) => p;
+}
+
+function sceneFrames(frames: (number[] | null)[][], up: string): (number[] | null)[][] {
+  if (up === "y") return frames;
+  const turn = toSceneUp(up);
+  return frames.map((fr) => fr.map((p) => (p && p[0] !== null && p[1] !== null && p[2] !== null ? turn(p) : null)));
+}
 
 function tracksOf(previews: any[], sources: ViewSource[]): Track[] {
   const out: Track[] = [];
   previews.forEach((p, i) => {
     if (!p) return;
+    const up = p.up === "x" || p.up === "z" ? p.up : "y";
     if (p.kind === "motion" && Array.isArray(p.positions)) {
       const bones: [number, number][] = [];
       (p.parents ?? []).forEach((par: number | null, j: number) => { if (par !== null && par !== undefined && par >= 0) bones.push([par, j]); });
-      out.push({ times: timesOf(p, p.positions.length), frames: p.positions, bones, color: seriesColor(i), label: sources[i]?.label ?? "" });
+      out.push({ times: timesOf(p, p.positions.length), frames: sceneFrames(p.positions, up), bones, color: seriesColor(i), label: sources[i]?.label ?? "", up });
     } else if (p.kind === "markers" && Array.isArray(p.positions)) {
-      out.push({ times: timesOf(p, p.positions.length), frames: p.positions, bones: [], color: seriesColor(i), label: sources[i]?.label ?? "" });
+      out.push({ times: timesOf(p, p.positions.length), frames: sceneFrames(p.positions, up), bones: [], color: seriesColor(i), label: sources[i]?.label ?? "", up });
     }
   });
   return out;
@@ -291,7 +307,6 @@ function Player3D({ viewId, previews, sources }: { viewId: string; previews: any
   const t0 = tracks.length ? Math.min(...tracks.map((x) => x.times[0] ?? 0)) : 0;
   const t1 = tracks.length ? Math.max(...tracks.map((x) => x.times[x.times.length - 1] ?? 0)) : 1;
   const drawRef = useRef<(t: number) => void>(() => {});
-  const zUp = previews.some((p) => p?.kind === "markers") && !previews.some((p) => p?.kind === "motion");
 
   useEffect(() => {
     const el = host.current;
@@ -319,14 +334,12 @@ function Player3D({ viewId, previews, sources }: { viewId: string; previews: any
       el.appendChild(renderer.domElement);
       const scene = new THREE.Scene();
       const camera = new THREE.PerspectiveCamera(45, w / h, size / 100, extent * 100);
-      if (zUp) camera.up.set(0, 0, 1);
-      camera.position.copy(center).add(zUp ? new THREE.Vector3(size * 1.2, -size * 1.6, size * 0.6) : new THREE.Vector3(size * 1.2, size * 0.6, size * 1.6));
+      camera.position.copy(center).add(new THREE.Vector3(size * 1.2, size * 0.6, size * 1.6));
       const controls = new OrbitControls(camera, renderer.domElement);
       controls.target.copy(center);
       controls.update();
       const grid = new THREE.GridHelper(extent * 1.5, 20, 0x555555, 0x2a2a2a);
-      if (zUp) grid.rotation.x = Math.PI / 2;
-      grid.position.set(center.x, zUp ? center.y : lo[1], zUp ? lo[2] : center.z);
+      grid.position.set(center.x, lo[1], center.z);
       scene.add(grid);
       const objs = tracks.map((tr) => {
         const nj = tr.frames[0]?.length ?? 0;
@@ -375,7 +388,7 @@ function Player3D({ viewId, previews, sources }: { viewId: string; previews: any
     canvas.setAttribute("data-testid", "player-canvas");
     el.appendChild(canvas);
     const ctx = canvas.getContext("2d")!;
-    const ax = 0, ay = zUp ? 2 : 1;
+    const ax = 0, ay = 1;
     const sc = Math.min(w, h) * 0.8 / size;
     const px = (p: number[]) => [w / 2 + (p[ax] - center.getComponent(ax)) * sc, h / 2 - (p[ay] - center.getComponent(ay)) * sc];
     const draw = (time: number) => {
@@ -394,7 +407,7 @@ function Player3D({ viewId, previews, sources }: { viewId: string; previews: any
     drawRef.current = draw;
     draw(t0);
     return () => { el.innerHTML = ""; };
-  }, [tracks, zUp, t0, t1]);
+  }, [tracks, t0, t1]);
 
   useEffect(() => timeCursor.subscribe((time, src) => { setT(time); if (src !== viewId) drawRef.current(time); }), [viewId]);
 
@@ -418,7 +431,8 @@ function Player3D({ viewId, previews, sources }: { viewId: string; previews: any
   if (!tracks.length) return <div className="muted">no skeleton or markers to show</div>;
   return (
     <div className="player">
-      <div className="player-host" ref={host} data-testid="player-host" data-mode={mode} />
+      <div className="player-host" ref={host} data-testid="player-host" data-mode={mode} data-up={tracks.map((tr) => tr.up).join(",")}
+        title={`vertical axis of each track: ${tracks.map((tr) => `${tr.label || "track"} ${tr.up.toUpperCase()}`).join(", ")}`} />
       <div className="player-controls">
         <button data-testid="player-play" onClick={() => setPlaying((p) => !p)}>{playing ? "❚❚" : "▶"}</button>
         <input type="range" data-testid="player-scrub" min={t0} max={t1} step={(t1 - t0) / 1000 || 0.01} value={Math.min(Math.max(t, t0), t1)}

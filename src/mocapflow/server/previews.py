@@ -3,23 +3,28 @@
 :func:`preview` dispatches on the value's type (``docs/web-api.md``, "Runs"):
 a ``Motion`` gives Euler angles in degrees per joint (in the joint's own order),
 its stored quaternions ``[w, x, y, z]`` per joint (sign as stored) and
-forward-kinematics positions; a channel gives time series (a quaternion channel
-its ZXY Euler angles and, apart, its stored quaternion components); ``Markers``
-give positions; ``Analogs`` give one series per channel; a ``Table`` gives
-columns and rows (objects keyed by column, every column present); a ``Recording`` previews its motion, else its markers, else its
-analogs; ``Events`` give a table of ``time_s, side, event``; anything else is text. Long signals are
-downsampled to at most ``max_points`` samples (evenly spaced, first and last kept).
+forward-kinematics positions with their vertical axis ``up`` (the motion's, else
+Y); a channel gives time series (a quaternion channel its ZXY Euler angles and,
+apart, its stored quaternion components); ``Markers`` give positions and ``up``
+(theirs, else detected from the positions); ``Analogs`` give one series per
+channel; a ``Table`` gives columns and rows (objects keyed by column, every column
+present); a ``Recording`` previews its motion, else its markers, else its analogs,
+with the recording's up axis; ``Events`` give a table of ``time_s, side, event``;
+anything else is text. Long signals are downsampled to at most ``max_points``
+samples (evenly spaced, first and last kept).
 NaN and infinities become ``null``.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any
 
 import numpy as np
 
 from mocapflow.data.analogs import Analogs
+from mocapflow.data.axes import detect_up_axis
 from mocapflow.data.channel import Channel, QuaternionChannel
 from mocapflow.data.events import Events
 from mocapflow.data.markers import Markers
@@ -79,7 +84,8 @@ def _motion(m: Motion, max_points: int) -> dict:
             "orders": list(sk.orders),
             "euler_deg": {name: jsonable(m.euler(i, degrees=True)[idx]) for i, name in enumerate(sk.names)},
             "quat": {name: jsonable(m.rotations[i, idx]) for i, name in enumerate(sk.names)},
-            "positions": jsonable(_frames_of(m, idx).world_positions()), "unit": sk.unit}
+            "positions": jsonable(_frames_of(m, idx).world_positions()), "unit": sk.unit,
+            "up": m.up_axis or "y"}
 
 
 def _channel(c: Channel, max_points: int) -> dict:
@@ -110,9 +116,10 @@ def _analogs(a: Analogs, max_points: int) -> dict:
 
 def _markers(mk: Markers, max_points: int) -> dict:
     idx = frames(mk.n_frames, max_points)
+    positions = mk.positions[idx]
     return {"kind": "markers", "rate": mk.rate, "start": mk.start, "frames": mk.n_frames,
-            "t": jsonable(mk.times[idx]), "labels": list(mk.labels), "positions": jsonable(mk.positions[idx]),
-            "unit": mk.unit}
+            "t": jsonable(mk.times[idx]), "labels": list(mk.labels), "positions": jsonable(positions),
+            "unit": mk.unit, "up": mk.up_axis or detect_up_axis(positions, mk.labels, default="z")}
 
 
 def _table(columns: list[str], rows: list[dict]) -> dict:
@@ -123,7 +130,11 @@ def _table(columns: list[str], rows: list[dict]) -> dict:
 def preview(value: Any, max_points: int = 2000) -> dict:
     """The visualiser data of one result value."""
     if isinstance(value, Recording):
-        value = next((part for part in (value.motion, value.markers, value.analogs) if part is not None), value)
+        rec = value
+        value = next((part for part in (rec.motion, rec.markers, rec.analogs) if part is not None), rec)
+        if isinstance(value, (Motion, Markers)) and value.up_axis is None and rec.up_axis is not None:
+            value = copy.copy(value)
+            value.up_axis = rec.up_axis
     if isinstance(value, Motion):
         return _motion(value, max_points)
     if isinstance(value, Channel):
