@@ -38,6 +38,7 @@ def test_catalog_has_the_library():
                    "mocapflow.noise.euler", "mocapflow.select.joints", "mocapflow.select.markers",
                    "mocapflow.select.frames", "mocapflow.select.time", "mocapflow.convert.resample",
                    "mocapflow.convert.to_euler", "mocapflow.convert.from_euler", "mocapflow.convert.continuity",
+                   "mocapflow.convert.reorient",
                    "mocapflow.lifting.forward", "mocapflow.lifting.inverse", "mocapflow.lifting.compress",
                    "mocapflow.lifting.decompress", "mocapflow.denoise.lifting", "mocapflow.denoise.dwt_euler",
                    "mocapflow.denoise.butterworth", "mocapflow.denoise.tangent", "mocapflow.measure.distance",
@@ -132,6 +133,14 @@ def test_euler_round_trip_and_resample(knee):
     # resampling at the same instants returns the samples
     same = convert.resample(knee, knee.rate)
     assert np.max(A.distance(same.rotations, knee.rotations)) < 1e-9
+    assert r.up_axis == knee.up_axis == "y"
+
+
+def test_reorient_turns_the_lab_frame(walk):
+    z = convert.reorient(walk, "z")
+    assert z.up_axis == "z" and z.motion.up_axis == "z" and walk.up_axis == "y"
+    np.testing.assert_allclose(z.motion.world_positions()[:, :, 2], walk.motion.world_positions()[:, :, 1],
+                               atol=1e-9)
 
 
 def test_lifting_nodes_round_trip_and_compress(knee):

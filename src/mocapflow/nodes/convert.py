@@ -1,4 +1,4 @@
-"""Conversion nodes: channels of a joint, Euler angles ↔ quaternions, continuity, resampling."""
+"""Conversion nodes: channels of a joint, Euler angles ↔ quaternions, continuity, resampling, lab frames."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import numpy as np
 
 from mocapflow.data.channel import QuaternionChannel, VectorChannel
 from mocapflow.data.motion import Motion
+from mocapflow.data.recording import Recording
 from mocapflow.flow import Doc, Range, node
 from mocapflow.nodes._common import with_rotations
 from mocapflow.quaternion import make_continuous
@@ -67,3 +68,12 @@ def resample(motion: Motion, rate_hz: Annotated[float, Range(0.1, 100_000)] = 10
                     for j, v in motion.translations.items()}
     return Motion(motion.skeleton, rotations, rate_hz, start=motion.start, translations=translations,
                   name=motion.name, up_axis=motion.up_axis)
+
+
+@node("mocapflow.convert.reorient", category="convert", title="Reorient lab frame")
+def reorient(recording: Recording,
+             up: Annotated[Literal["x", "y", "z"], Doc("the vertical axis of the new lab frame")] = "z"
+             ) -> Recording:
+    """The recording's motion and markers in a lab frame whose vertical axis is ``up`` (a 90° turn
+    from the recording's own up axis; e.g. an OpenSim Y-up TRC into Vicon's Z-up frame)."""
+    return recording.reoriented(up)
