@@ -20,18 +20,19 @@ from mocapflow.io import FormatWarning
 
 REPO = Path(__file__).resolve().parents[1]
 
-# file, markers, frames, rate, analog channels, analog rate, NaN %   (MANIFEST.md)
+# file, points (MANIFEST.md), markers (the points not typed as model outputs), frames, rate, analog channels,
+# analog rate, NaN % of the marker samples
 REAL = [
-    ("c3d/c3dorg_sample01/Eb015pi.c3d", 26, 450, 50, 16, 200, 1.9),
-    ("c3d/c3dorg_sample01/Eb015pr.c3d", 26, 450, 50, 16, 200, 1.9),
-    ("c3d/c3dorg_sample01/Eb015vi.c3d", 26, 450, 50, 16, 200, 1.9),
-    ("c3d/c3dorg_sample01/Eb015vr.c3d", 26, 450, 50, 16, 200, 1.9),
-    ("c3d/vicon_FunctionalWalk.c3d", 146, 438, 120, 36, 1080, 26.1),
-    ("c3d/qualisys_gait.c3d", 55, 340, 200, 69, 2000, None),
-    ("c3d/motion_analysis_Gait.c3d", 33, 487, 100, 28, 1000, 60.2),
-    ("c3d/vicon_PiG_Motion3_FF.c3d", 97, 293, 100, 34, 1000, 15.6),
-    ("c3d/coda_ADemo1_pc_integer.c3d", 24, 512, 200, 16, 400, 0.7),
-    ("c3d/coda_ADemo1_pc_float.c3d", 24, 512, 200, 16, 400, 0.7),
+    ("c3d/c3dorg_sample01/Eb015pi.c3d", 26, 26, 450, 50, 16, 200, 1.9),
+    ("c3d/c3dorg_sample01/Eb015pr.c3d", 26, 26, 450, 50, 16, 200, 1.9),
+    ("c3d/c3dorg_sample01/Eb015vi.c3d", 26, 26, 450, 50, 16, 200, 1.9),
+    ("c3d/c3dorg_sample01/Eb015vr.c3d", 26, 26, 450, 50, 16, 200, 1.9),
+    ("c3d/vicon_FunctionalWalk.c3d", 146, 110, 438, 120, 36, 1080, 29.1),
+    ("c3d/qualisys_gait.c3d", 55, 55, 340, 200, 69, 2000, None),
+    ("c3d/motion_analysis_Gait.c3d", 33, 33, 487, 100, 28, 1000, 60.2),
+    ("c3d/vicon_PiG_Motion3_FF.c3d", 97, 61, 293, 100, 34, 1000, 11.4),
+    ("c3d/coda_ADemo1_pc_integer.c3d", 24, 24, 512, 200, 16, 400, 0.7),
+    ("c3d/coda_ADemo1_pc_float.c3d", 24, 24, 512, 200, 16, 400, 0.7),
 ]
 
 
@@ -39,8 +40,9 @@ def md5(p):
     return hashlib.md5(p.read_bytes()).hexdigest()
 
 
-@pytest.mark.parametrize("rel,n_markers,frames,rate,n_analog,analog_rate,nan_pct", REAL, ids=[r[0] for r in REAL])
-def test_real_files(shared_data, rel, n_markers, frames, rate, n_analog, analog_rate, nan_pct):
+@pytest.mark.parametrize("rel,n_points,n_markers,frames,rate,n_analog,analog_rate,nan_pct", REAL,
+                         ids=[r[0] for r in REAL])
+def test_real_files(shared_data, rel, n_points, n_markers, frames, rate, n_analog, analog_rate, nan_pct):
     path = shared_data / rel
     before = md5(path)
     with warnings.catch_warnings():
@@ -49,6 +51,8 @@ def test_real_files(shared_data, rel, n_markers, frames, rate, n_analog, analog_
     m, a = rec.markers, rec.analogs
     assert rec.format == "c3d"
     assert (m.n_markers, m.n_frames, m.rate) == (n_markers, frames, rate)
+    assert rec.metadata["n_points"] == n_points and len(rec.channels) == n_points - n_markers
+    assert rec.metadata["n_markers"] == n_markers and rec.metadata["markers"] == m.labels
     assert (a.n_channels, a.rate) == (n_analog, analog_rate)
     assert a.n_samples == frames * analog_rate // rate
     if nan_pct is not None:
@@ -57,7 +61,10 @@ def test_real_files(shared_data, rel, n_markers, frames, rate, n_analog, analog_
     assert np.array_equal(np.isnan(m.positions).any(axis=2), m.residuals < 0)
     assert md5(path) == before
     h = mio.open_header(path)
-    assert (h["n_frames"], h["n_markers"], h["rate"]) == (frames, n_markers, rate)
+    assert (h["n_frames"], h["n_points"], h["n_markers"], h["rate"]) == (frames, n_points, n_markers, rate)
+    assert h.get("model_outputs") == rec.metadata.get("model_outputs")
+    if h.get("up_axis_source") == "file":  # the header tells what the full read tells, without ezc3d
+        assert (h["up_axis"], h["y_screen"]) == (rec.metadata["up_axis"], rec.metadata["y_screen"])
 
 
 def test_intel_and_dec_decode_identically(shared_data):
@@ -147,7 +154,7 @@ def test_roundtrip_many_labels_prefix_and_nan(tmp_path):
 EDGE_READS = {
     # file: (markers, frames, rate, warns)
     "optotrak_header_frames_mismatch.c3d": (54, 29, 30, True),   # header claims 1149 frames: warning, 29 read
-    "parameterOverflow.c3d": (142, 101, 100, False),
+    "parameterOverflow.c3d": (106, 101, 100, False),               # + 36 model outputs (142 points)
     "qualisys_duplicate_labels.c3d": (48, 1050, 100, False),       # duplicate labels kept as in the file
     "read_NOTworking2.c3d": (23, 670, 25, False),
     "sample08_TESTDPI_extra_blocks.c3d": (26, 450, 50, False),    # header pointers followed
@@ -216,8 +223,9 @@ def test_lazy_c3d(shared_data, monkeypatch):
     real = c3dmod._open_ezc3d
     monkeypatch.setattr(c3dmod, "_open_ezc3d", lambda *a, **k: calls.append(1) or real(*a, **k))
     rec = mio.open(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
-    assert rec.metadata["n_frames"] == 293 and rec.metadata["n_markers"] == 97 and calls == []
-    assert rec.markers.n_markers == 97 and calls == [1]
+    assert rec.metadata["n_frames"] == 293 and rec.metadata["n_points"] == 97 and calls == []
+    assert rec.metadata["n_markers"] == 61 and rec.up_axis == "z" and calls == []  # from the parameters
+    assert rec.markers.n_markers == 61 and len(rec.channels) == 36 and calls == [1]
 
 
 def test_more_than_65535_frames_and_non_ascii_path(tmp_path):
@@ -283,7 +291,7 @@ def test_rotation_groups_ezc3d_would_misread_are_refused(tmp_path):
     probe.write_bytes(sane)
     raw = _raw_header(str(probe))
     found = _scan_parameters(str(probe), raw)
-    assert raw["parameter_offset"] + found[("ROTATION", "RATE")][2] == at_rate
+    assert raw["parameter_offset"] + found[("ROTATION", "RATE")].at == at_rate
     items = []
     for k, (patches, _) in enumerate(ROTATION_CASES):
         data = bytearray(sane)
@@ -293,7 +301,7 @@ def test_rotation_groups_ezc3d_would_misread_are_refused(tmp_path):
             elif name == "file size":
                 data.extend(bytes(value - len(data)))
             else:
-                ptype, _, at = found[("ROTATION", name)]
+                ptype, at = found[("ROTATION", name)].type, found[("ROTATION", name)].at
                 at += raw["parameter_offset"]
                 data[at:at + ptype] = struct.pack({2: "<h", 4: "<f"}[ptype], value)
         path = tmp_path / f"rotation{k}.c3d"
@@ -331,3 +339,325 @@ def test_header_data_start_block_0_is_refused(tmp_path, shared_data):
     with pytest.raises(FormatError, match=r"data start block \(word 9\) is 0") as info:
         mio.read(bad)
     assert info.value.offset == 16
+
+
+# ------------------------------------------------------------------ the up axis
+# file: (POINT:Y_SCREEN, POINT:X_SCREEN, up axis, its source). Without Y_SCREEN the axis is detected from
+# the markers: CODA and Optotrak (NDI's frame has X up) and BTS (Y up) files say nothing.
+UP = {
+    "c3d/c3dorg_sample01/Eb015pi.c3d": ("+Z", "+Y", "z", "file"),
+    "c3d/c3dorg_sample01/Eb015pr.c3d": ("+Z", "+Y", "z", "file"),
+    "c3d/c3dorg_sample01/Eb015vi.c3d": ("+Z", "+Y", "z", "file"),
+    "c3d/c3dorg_sample01/Eb015vr.c3d": ("+Z", "+Y", "z", "file"),
+    "c3d/coda_ADemo1_pc_integer.c3d": (None, None, "z", "data"),
+    "c3d/coda_ADemo1_pc_float.c3d": (None, None, "z", "data"),
+    "c3d/motion_analysis_Gait.c3d": ("+Z", "+Y", "z", "file"),
+    "c3d/qualisys_gait.c3d": ("-Z", "-X", "z", "file"),
+    "c3d/vicon_FunctionalWalk.c3d": ("+Z", "+X", "z", "file"),
+    "c3d/vicon_PiG_Motion3_FF.c3d": ("+Z", "+X", "z", "file"),
+    "edge/c3d/optotrak_header_frames_mismatch.c3d": (None, None, "x", "data"),
+    "edge/c3d/parameterOverflow.c3d": ("+Z", "+X", "z", "file"),
+    "edge/c3d/qualisys_duplicate_labels.c3d": ("+Z", "+X", "z", "file"),
+    "edge/c3d/read_NOTworking2.c3d": ("+Z", "+X", "z", "file"),
+    "edge/c3d/sample08_TESTDPI_extra_blocks.c3d": ("+Z", "+Y", "z", "file"),
+    "edge/c3d/sample21_wrong_rates.c3d": ("+Z", "+Y", "z", "file"),
+    "edge/c3d/sample28_bts_dynamic_missing_params.c3d": (None, None, "y", "data"),
+}
+
+
+def _quiet_read(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FormatWarning)  # the Optotrak header lies about its frames
+        return mio.read(path)
+
+
+@pytest.mark.parametrize("rel", sorted(UP))
+def test_up_axis_of_real_files(shared_data, rel):
+    y_screen, x_screen, up, source = UP[rel]
+    rec = _quiet_read(shared_data / rel)
+    md = rec.metadata
+    assert (md.get("y_screen"), md.get("x_screen"), md["up_axis"], md["up_axis_source"]) == UP[rel]
+    assert rec.markers.up_axis == up and rec.up_axis == up
+    h = mio.open_header(shared_data / rel)
+    if source == "file":
+        assert (h["up_axis"], h["up_axis_source"], h["y_screen"], h["x_screen"]) == (up, "file", y_screen, x_screen)
+    else:  # the header cannot tell: a lazy recording loads to answer
+        assert "up_axis" not in h and "y_screen" not in h
+        lazy = mio.open(shared_data / rel)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FormatWarning)
+            assert lazy.up_axis == up and lazy.loaded
+
+
+def test_header_of_mips_files_names_the_up_axis(shared_data):
+    """ezc3d refuses SGI/MIPS files, but their (big-endian) parameters say Z up."""
+    h = mio.open_header(shared_data / "c3d" / "c3dorg_sample01" / "Eb015si.c3d")
+    assert (h["up_axis"], h["up_axis_source"], h["y_screen"], h["x_screen"]) == ("z", "file", "+Z", "+Y")
+
+
+# the unlabelled static points *1 (y -2422, z -430 mm) and *2 of the Plug-in Gait trial stretch the median
+# per-frame extent along its walk (Y) to 3265 mm, beyond the 3233 mm that the centre travels, so Y wins
+_PIG_DETECTION = pytest.mark.xfail(strict=True, reason="detect_up_axis gives 'y' (static unlabelled points)")
+
+
+@pytest.mark.parametrize("rel", [pytest.param(r, marks=_PIG_DETECTION) if "PiG" in r else r
+                                 for r in sorted(r for r, v in UP.items() if v[0])])
+def test_detection_agrees_with_y_screen(shared_data, rel):
+    from mocapflow.data.axes import detect_up_axis
+
+    pos = _quiet_read(shared_data / rel).markers.positions
+    if not np.nanmax(np.abs(pos)) > 0:
+        pytest.skip("every marker sample is 0 (parameterOverflow.c3d holds no point data): nothing to detect")
+    assert detect_up_axis(pos) == UP[rel][2]
+
+
+def test_y_up_corpus_files_with_and_without_y_screen():
+    said = mio.read(REPO / "tests/corpus/c3d/yup_screen_model_outputs.c3d")
+    assert (said.up_axis, said.metadata["up_axis_source"], said.metadata["y_screen"]) == ("y", "file", "+Y")
+    assert said.markers.up_axis == "y"
+    silent = mio.read(REPO / "tests/corpus/c3d/yup_no_screen.c3d")
+    assert (silent.up_axis, silent.metadata["up_axis_source"]) == ("y", "data")
+    assert "y_screen" not in silent.metadata and "up_axis" not in mio.open_header(silent.path)
+
+
+def _with_parameters(tmp_path, name, src, **params):
+    """A copy of the C3D ``src`` with POINT parameters added or replaced (through ezc3d)."""
+    import ezc3d
+
+    c = ezc3d.c3d(str(src))
+    for key, value in params.items():
+        c.add_parameter("POINT", key, value)
+    out = tmp_path / name
+    c.write(str(out))
+    return out
+
+
+@pytest.mark.parametrize("y,x", [(["up"], ["+X"]), (["+Z"], ["-Z"]), (["+Q"], None)])
+def test_y_screen_that_names_no_axis_warns_and_detects(tmp_path, y, x):
+    params = {"Y_SCREEN": y} | ({"X_SCREEN": x} if x else {})
+    path = _with_parameters(tmp_path, "screen.c3d", REPO / "tests/corpus/c3d/yup_no_screen.c3d", **params)
+    with pytest.warns(FormatWarning, match="Y_SCREEN"):
+        rec = mio.read(path)
+    assert (rec.up_axis, rec.metadata["up_axis_source"], rec.metadata["y_screen"]) == ("y", "data", y[0])
+    assert "up_axis" not in mio.open_header(path)
+
+
+def test_file_without_points_is_z_up_by_convention(tmp_path):
+    out = tmp_path / "analogs.c3d"
+    mio.write(Recording(analogs=Analogs(["Fz"], np.zeros((10, 1)), 100.0, units=["N"])), out)
+    rec = mio.read(out)
+    assert rec.markers is None and (rec.up_axis, rec.metadata["up_axis_source"]) == ("z", "convention")
+    h = mio.open_header(out)
+    assert (h["up_axis"], h["up_axis_source"]) == ("z", "convention")
+
+
+def test_header_survives_damaged_parameters_without_ezc3d(shared_data, tmp_path, monkeypatch):
+    """read_c3d_header walks the parameters in Python only: on a damaged file it gives the header's figures
+    or a FormatError, never another error, and leaves out what it cannot tell."""
+    import random
+
+    from mocapflow.io import c3d as c3dmod
+
+    sys.path.insert(0, str(REPO / "fuzz"))
+    import mutations
+
+    monkeypatch.setattr(c3dmod, "_open_ezc3d", lambda *a: pytest.fail("the header called ezc3d"))
+    h = c3dmod.read_c3d_header(shared_data / "edge" / "c3d" / "sample18_bad_parameter_section.c3d")
+    assert h["n_points"] == 45 and "up_axis" not in h  # the parameter walk refuses the section
+    rng = random.Random(13)
+    src = (shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d").read_bytes()[:16384]
+    told = 0
+    for k in range(300):
+        data = [mutations.c3d_param_bytes, mutations.c3d_param_entry, mutations.c3d_header_word][k % 3](src, rng)
+        path = tmp_path / f"{k}.c3d"
+        path.write_bytes(data)
+        try:
+            h = c3dmod.read_c3d_header(path)
+        except FormatError as exc:
+            assert exc.offset is not None
+            continue
+        assert 0 <= h["n_markers"] <= h["n_points"]
+        told += h.get("up_axis_source") == "file"
+    assert told > 100
+
+
+# ------------------------------------------------------------------ model outputs
+PIG_GROUPS = {"angles": 12, "forces": 10, "moments": 8, "powers": 6}
+PIG_UNITS = {"angles": "deg", "forces": "N", "moments": "Nmm", "powers": "W"}
+
+
+@pytest.mark.parametrize("rel,n_markers", [("c3d/vicon_PiG_Motion3_FF.c3d", 61), ("c3d/vicon_FunctionalWalk.c3d", 110),
+                                           ("edge/c3d/parameterOverflow.c3d", 106)])
+def test_model_outputs_are_channels_not_markers(shared_data, rel, n_markers):
+    import ezc3d
+
+    from mocapflow.data.channel import VectorChannel
+
+    path = shared_data / rel
+    rec = mio.read(path)
+    groups = rec.metadata["model_outputs"]
+    assert {k: len(v) for k, v in groups.items()} == PIG_GROUPS  # SCALAR_UNITS without SCALARS: no kind
+    outputs = [name for names in groups.values() for name in names]
+    assert set(rec.channels) == set(outputs) and len(outputs) == 36
+    assert rec.markers.n_markers == n_markers and not set(outputs) & set(rec.markers.labels)
+    for kind, names in groups.items():
+        for name in names:
+            ch = rec.channels[name]
+            assert isinstance(ch, VectorChannel) and ch.name == name and ch.unit == PIG_UNITS[kind]
+            assert (ch.rate, ch.start, ch.values.shape) == (rec.markers.rate, rec.markers.start,
+                                                            (rec.markers.n_frames, 3))
+    # the values are the points as stored, not converted; NaN where the residual is negative
+    c = ezc3d.c3d(str(path))
+    labels = [x.strip() for x in c["parameters"]["POINT"]["LABELS"]["value"]]
+    pts, res = c["data"]["points"], c["data"]["meta_points"]["residuals"][0]
+    for name in outputs:
+        i = labels.index(name)
+        ok = res[i] >= 0
+        np.testing.assert_array_equal(rec.channels[name].values[ok], pts[:3, i, ok].T)
+        assert np.isnan(rec.channels[name].values[~ok]).all()
+    if "PiG" in rel:
+        assert groups["angles"][:2] == ["LHipAnglesV", "LKneeAnglesV"]
+        assert rec.markers.labels[:4] == ["LASI", "RASI", "LPSI", "RPSI"] and "PELO" in rec.markers.labels
+        knee = rec.channels["LKneeAnglesV"].values[:, 0]
+        assert -10 < np.nanmin(knee) and np.nanmax(knee) < 80  # flexion in degrees
+        assert np.isnan(rec.channels["RGroundReactionForce"].values).any(axis=1).sum() == 225
+    if "FunctionalWalk" in rel:
+        assert {"LeftHipCenter", "RightHipCenterScore"} <= set(rec.markers.labels)  # virtual points stay markers
+
+
+def test_model_output_groups_of_the_corpus_file():
+    """A label a group lists that is no point is ignored; POINT:REACTIONS (BTK's Reaction type) is read."""
+    path = REPO / "tests/corpus/c3d/yup_screen_model_outputs.c3d"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rec = mio.read(path)
+    assert rec.metadata["model_outputs"] == {"angles": ["LKneeAngles"], "moments": ["LKneeMoment"],
+                                             "reactions": ["LGroundReaction"]}
+    assert rec.markers.labels == ["HEAD", "LASI", "RASI", "LANK", "RANK"]
+    assert {k: c.unit for k, c in rec.channels.items()} == {"LKneeAngles": "deg", "LKneeMoment": "Nmm",
+                                                             "LGroundReaction": "N"}
+    knee = rec.channels["LKneeAngles"].values
+    assert np.isnan(knee[3]).all() and not np.isnan(np.delete(knee, 3, axis=0)).any()
+    np.testing.assert_allclose(knee[:, 2], np.where(np.arange(20) == 3, np.nan, 2.5))
+    h = mio.open_header(path)
+    assert (h["n_points"], h["n_markers"], h["model_outputs"]) == (8, 5, rec.metadata["model_outputs"])
+
+
+def test_duplicate_labels_and_type_groups(tmp_path):
+    """Of duplicate labels the first is the output (as BTK's FindPoint); POINT:TYPE_GROUPS adds the groups
+    it declares, but never a standard parameter such as LABELS."""
+    src = REPO / "tests/corpus/c3d/yup_screen_model_outputs.c3d"
+    labels = ["HEAD", "LASI", "LASI", "LANK", "RANK", "LKneeAngles", "PELO", "LGroundReaction"]
+    path = _with_parameters(tmp_path, "dup.c3d", src, LABELS=labels, ANGLES=["LASI"],
+                            TYPE_GROUPS=["ANGLES", "ANGLE", "BONES", "BONE", "LABELS", "LABEL"],
+                            BONES=["PELO"], BONE_UNITS=["mm"])
+    rec = mio.read(path)
+    assert rec.metadata["model_outputs"] == {"angles": ["LASI"], "reactions": ["LGroundReaction"],
+                                             "bones": ["PELO"]}
+    assert rec.markers.labels == ["HEAD", "LASI", "LANK", "RANK", "LKneeAngles"]  # the second LASI
+    np.testing.assert_allclose(rec.channels["LASI"].values[0], [60.0, 950.0, -120.0], atol=1e-3)
+    assert rec.channels["PELO"].unit == "mm"
+    assert mio.open_header(path)["model_outputs"] == rec.metadata["model_outputs"]
+
+
+# ------------------------------------------------------------------ writing them back
+def test_roundtrip_plug_in_gait(shared_data, tmp_path):
+    a = mio.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
+    out = tmp_path / "pig.c3d"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mio.write(a, out)
+        b = mio.read(out)
+    assert b.markers.labels == a.markers.labels and b.markers.n_markers == 61
+    np.testing.assert_array_equal(np.isnan(b.markers.positions), np.isnan(a.markers.positions))
+    np.testing.assert_allclose(b.markers.positions, a.markers.positions, rtol=1e-6, atol=1e-4)
+    assert b.metadata["model_outputs"] == a.metadata["model_outputs"] and list(b.channels) == list(a.channels)
+    for name, ch in a.channels.items():
+        back = b.channels[name]
+        assert back.unit == ch.unit and (back.rate, back.start) == (ch.rate, ch.start)
+        np.testing.assert_array_equal(np.isnan(back.values), np.isnan(ch.values))
+        np.testing.assert_allclose(back.values, ch.values.astype(np.float32), rtol=1e-7, atol=1e-6)
+    assert (b.up_axis, b.metadata["up_axis_source"], b.metadata["y_screen"], b.metadata["x_screen"]) == \
+        ("z", "file", "+Z", "+X")
+    assert b.metadata["n_points"] == 97
+    import ezc3d
+    point = ezc3d.c3d(str(out))["parameters"]["POINT"]
+    assert point["TYPE_GROUPS"]["value"] == ["ANGLES", "ANGLE", "FORCES", "FORCE", "MOMENTS", "MOMENT",
+                                             "POWERS", "POWER"]
+    assert [point[f"{k}_UNITS"]["value"] for k in ("ANGLE", "FORCE", "MOMENT", "POWER")] == \
+        [["deg"], ["N"], ["Nmm"], ["W"]]
+
+
+def test_write_y_screen_from_the_up_axis(shared_data, tmp_path):
+    pos = np.array([[[0.0, 0.0, 0.0], [100.0, 1700.0, 50.0]]] * 3)
+    for up, screens in (("y", ("+Y", "+X")), ("x", ("+X", "+Y")), ("z", ("+Z", "+X"))):
+        out = tmp_path / f"{up}.c3d"
+        mio.write(Markers(["A", "B"], pos, 100.0, unit="mm", up_axis=up), out)
+        back = mio.read(out)
+        assert (back.up_axis, back.metadata["up_axis_source"]) == (up, "file")
+        assert (back.metadata["y_screen"], back.metadata["x_screen"]) == screens
+    out = tmp_path / "unknown.c3d"
+    mio.write(Markers(["A", "B"], pos, 100.0), out)
+    assert "y_screen" not in mio.read(out).metadata  # nothing to say: not written
+    # a file's own values are kept while they name the axis (Qualisys: -Z, -X); the markers' axis wins
+    q = mio.read(shared_data / "c3d" / "qualisys_gait.c3d")
+    mio.write(q, tmp_path / "q.c3d")
+    assert (mio.read(tmp_path / "q.c3d").metadata["y_screen"], mio.read(tmp_path / "q.c3d").metadata["x_screen"]) == \
+        ("-Z", "-X")
+    mio.write(Recording(markers=q.markers.reoriented("y"), metadata=q.metadata), tmp_path / "qy.c3d")
+    back = mio.read(tmp_path / "qy.c3d")
+    assert (back.up_axis, back.metadata["y_screen"], back.metadata["x_screen"]) == ("y", "+Y", "-X")
+
+
+def test_write_vector_channels_on_the_point_time_axis(tmp_path):
+    """Channels not named in metadata["model_outputs"]: 3-vector channels on the markers' time axis are
+    written in the kind their unit says, others are not written."""
+    from mocapflow.data.channel import Channel, VectorChannel
+
+    rng = np.random.default_rng(5)
+    m = Markers(["A"], rng.normal(size=(6, 1, 3)), 50.0, start=0.2, unit="mm", up_axis="z")
+    knee = rng.normal(size=(6, 3))
+    knee[2] = np.nan
+    chans = {"Knee": VectorChannel(knee, rate=50.0, start=0.2, unit="deg"),
+             "Hip": VectorChannel(rng.normal(size=(6, 3)), rate=50.0, start=0.2, unit="Nmm"),
+             "COM": VectorChannel(rng.normal(size=(6, 3)), rate=50.0, start=0.2, unit="mm"),
+             "slow": VectorChannel(rng.normal(size=(3, 3)), rate=25.0, start=0.2, unit="deg"),
+             "flat": Channel(rng.normal(size=6), rate=50.0, start=0.2, unit="V")}
+    out = tmp_path / "chans.c3d"
+    mio.write(Recording(markers=m, channels=chans), out)
+    back = mio.read(out)
+    assert back.metadata["model_outputs"] == {"angles": ["Knee"], "moments": ["Hip"], "scalars": ["COM"]}
+    assert back.markers.labels == ["A"] and set(back.channels) == {"Knee", "Hip", "COM"}
+    np.testing.assert_allclose(back.channels["Knee"].values, knee, rtol=1e-6)
+    assert back.channels["COM"].unit == "mm" and back.channels["Knee"].start == pytest.approx(0.2)
+
+
+def test_write_refuses_outputs_it_cannot_write(tmp_path):
+    from mocapflow.data.channel import VectorChannel
+    from mocapflow.errors import ParameterError
+
+    m = Markers(["A"], np.zeros((4, 1, 3)), 100.0)
+    v = VectorChannel(np.zeros((4, 3)), rate=100.0, unit="deg")
+    cases = [({"K": VectorChannel(np.zeros((5, 3)), rate=100.0)}, {"angles": ["K"]}, "time axis"),
+             ({"K": v, "L": VectorChannel(np.zeros((4, 3)), rate=100.0, unit="rad")}, {"angles": ["K", "L"]},
+              "one unit"),
+             ({"A": v}, {}, "label of a marker"),
+             ({"K": v}, {"labels": ["K"]}, "cannot name a POINT parameter"),
+             ({"K": v}, {"x screen": ["K"]}, "cannot name a POINT parameter")]
+    for channels, listed, match in cases:
+        with pytest.raises(ParameterError, match=match):
+            mio.write(Recording(markers=m, channels=channels, metadata={"model_outputs": listed}),
+                      tmp_path / "bad.c3d")
+    assert not (tmp_path / "bad.c3d").exists()
+
+
+def test_write_more_than_255_outputs_continues_the_group(tmp_path):
+    from mocapflow.data.channel import VectorChannel
+
+    m = Markers(["A"], np.zeros((3, 1, 3)), 100.0)
+    chans = {f"Angle{i}": VectorChannel(np.full((3, 3), float(i)), rate=100.0, unit="deg") for i in range(300)}
+    out = tmp_path / "many.c3d"
+    mio.write(Recording(markers=m, channels=chans), out)
+    back = mio.read(out)
+    assert back.metadata["model_outputs"] == {"angles": list(chans)} and back.markers.labels == ["A"]
+    np.testing.assert_array_equal(back.channels["Angle299"].values, 299.0)

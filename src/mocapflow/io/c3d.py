@@ -10,6 +10,27 @@ prefixes such as ``Subject:`` are kept. Times: the first frame of the file is
 at ``first_frame / rate`` seconds (``first_frame`` 0-based, from the header), the
 time base of EVENT:TIMES, so events and samples align.
 
+Model outputs. Points listed in POINT:ANGLES, FORCES, MOMENTS, POWERS, SCALARS or
+REACTIONS (the types of BTK, written by Vicon Nexus' Plug-in Gait), or in another
+group POINT:TYPE_GROUPS declares, are not markers: each becomes a
+:class:`~mocapflow.data.channel.VectorChannel` of ``recording.channels`` keyed by its
+label, ``(N, 3)``, NaN where the residual is negative, in the unit of ANGLE_UNITS,
+FORCE_UNITS... as stored (never converted), and ``metadata["model_outputs"]`` lists
+them by kind (``{"angles": [...], "forces": [...]}``). The other points (labelled,
+unlabelled ``*N``, model-built virtual points) are the markers, which
+``metadata["markers"]`` and ``n_markers`` count; ``n_points`` counts all.
+
+Up axis. POINT:Y_SCREEN (``"+Z"`` Vicon, ``"+Y"`` BTS, ``"-Z"`` some Qualisys files:
+the axis counts, not its sign) gives ``metadata["up_axis"]`` with
+``up_axis_source = "file"``, the raw values kept as ``y_screen`` and ``x_screen``. A
+file that does not say (or whose Y_SCREEN names no axis, or the axis of X_SCREEN:
+a :class:`FormatWarning`) has its axis detected from the markers
+(:func:`~mocapflow.data.axes.detect_up_axis`, source ``"data"``); without markers to
+detect from, ``"z"``, the C3D convention (source ``"convention"``). The markers
+carry the same ``up_axis``. :func:`read_c3d_header` walks the parameter section in
+Python (no ezc3d, no samples) for the up axis, the model outputs and the marker
+count, and leaves the up axis out when the file does not name it.
+
 Intel and DEC files (integer or float) decode to identical values. SGI/MIPS
 (big-endian) files, which ezc3d 1.7 refuses, raise a :class:`FormatError` naming
 the processor byte. Any error of ezc3d becomes a :class:`FormatError` naming the
@@ -19,11 +40,14 @@ no parameter describes is a :class:`FormatError`. Rotation data (the ROTATION gr
 an extension some exporters write) is checked but not read.
 
 Writing builds a new file through ezc3d (POINT, ANALOG and EVENT groups; missing
-markers written as residual -1), atomically.
+markers written as residual -1), atomically: the markers, then the model outputs
+as points in their groups with their units and POINT:TYPE_GROUPS, and POINT:Y_SCREEN
+and X_SCREEN from the up axis.
 """
 
 from __future__ import annotations
 
+import re
 import struct
 import warnings
 from collections.abc import Mapping
@@ -34,6 +58,8 @@ import numpy as np
 
 from mocapflow.atomic import atomic_path
 from mocapflow.data.analogs import Analogs
+from mocapflow.data.axes import detect_up_axis
+from mocapflow.data.channel import VectorChannel
 from mocapflow.data.events import Event, Events
 from mocapflow.data.markers import Markers
 from mocapflow.data.recording import Recording
@@ -97,16 +123,27 @@ def _value(params, group: str, name: str, default=None):
         return default
 
 
-def _labels(params, group: str, n: int) -> list[str]:
-    out = _list(_value(params, group, "LABELS"))
+def _continued(params, group: str, name: str) -> list:
+    """The values of ``group:name`` followed by those of ``name2``, ``name3``... (how C3D continues
+    a list past 255 entries, as in POINT:LABELS2)."""
+    out = _list(_value(params, group, name))
     k = 2
-    while _value(params, group, f"LABELS{k}") is not None:
-        out.extend(_value(params, group, f"LABELS{k}"))
+    while _value(params, group, f"{name}{k}") is not None:
+        out.extend(_list(_value(params, group, f"{name}{k}")))
         k += 1
-    out = [str(x).strip() for x in out[:n]]
+    return out
+
+
+def _labels(params, group: str, n: int) -> list[str]:
+    out = [str(x).strip() for x in _continued(params, group, "LABELS")[:n]]
     while len(out) < n:
         out.append(f"{group.lower()}{len(out) + 1}")
     return out
+
+
+def _text(v) -> str:
+    """A text value as a clean string (NUL padding and surrounding blanks removed)."""
+    return str(v).replace("\x00", "").strip()
 
 
 def _list(v) -> list:
@@ -120,6 +157,81 @@ def _scalar(v, default):
         return default
     arr = np.asarray(v).reshape(-1)
     return arr[0].item() if arr.size else default
+
+
+# The groups of POINT that type points as model outputs (BTK's Angle, Force, Moment, Power, Scalar,
+# Reaction): the group parameter listing the labels, and the stem of its unit parameter.
+_OUTPUT_GROUPS = (("ANGLES", "ANGLE"), ("FORCES", "FORCE"), ("MOMENTS", "MOMENT"), ("POWERS", "POWER"),
+                  ("SCALARS", "SCALAR"), ("REACTIONS", "REACTION"))
+_NOT_OUTPUT_GROUPS = ("LABELS", "DESCRIPTIONS", "UNITS")  # never a list of model outputs
+_POINT_STANDARD = {"USED", "SCALE", "RATE", "DATA_START", "FRAMES", "LONG_FRAMES", "X_SCREEN", "Y_SCREEN",
+                   "TYPE_GROUPS", "MOVIE_DELAY", "MOVIE_ID"}
+
+
+def _output_groups(params) -> list[tuple[str, str]]:
+    """(group parameter, unit stem) pairs: :data:`_OUTPUT_GROUPS`, then the other pairs that
+    POINT:TYPE_GROUPS (Vicon: ``ANGLES, ANGLE, POWERS, POWER, ...``) declares."""
+    pairs = list(_OUTPUT_GROUPS)
+    declared = [_text(x).upper() for x in _list(_value(params, "POINT", "TYPE_GROUPS"))]
+    for group, stem in zip(declared[0::2], declared[1::2]):
+        if (group and stem and group not in dict(pairs) and not group.startswith(_NOT_OUTPUT_GROUPS)
+                and _value(params, "POINT", group) is not None):
+            pairs.append((group, stem))
+    return pairs
+
+
+def _model_outputs(params, labels: list[str]) -> tuple[dict, dict, dict]:
+    """Which points are model outputs: ``({kind: [labels]}, {kind: unit}, {point index: kind})``.
+
+    ``kind`` is the group parameter in lower case (``"angles"``, ``"forces"``...), in the
+    order of :func:`_output_groups`, with the labels in the group's order; the unit is the
+    first value of ``<STEM>_UNITS`` (``""`` when absent). A listed label that is no point
+    is ignored; of duplicate point labels the first is the output (as BTK's ``FindPoint``);
+    a label listed in two groups belongs to the first.
+    """
+    first: dict[str, int] = {}
+    for i, label in enumerate(labels):
+        first.setdefault(label, i)
+    groups: dict[str, list[str]] = {}
+    units: dict[str, str] = {}
+    kind_of: dict[int, str] = {}
+    for group, stem in _output_groups(params):
+        kind = group.lower()
+        for label in (_text(x) for x in _continued(params, "POINT", group)):
+            i = first.get(label)
+            if i is None or i in kind_of:
+                continue
+            kind_of[i] = kind
+            groups.setdefault(kind, []).append(label)
+        if kind in groups:
+            unit = _list(_value(params, "POINT", f"{stem}_UNITS"))
+            units[kind] = _text(unit[0]) if unit else ""
+    return groups, units, kind_of
+
+
+def _screen_axis(value) -> str | None:
+    """The axis a POINT:X_SCREEN / Y_SCREEN value names (``"+Z"``, ``"-Y"``... -> ``"z"``, ``"y"``),
+    or None when it names none."""
+    v = _list(value)
+    name = _text(v[0]).upper() if len(v) else ""
+    if len(name) == 2 and name[0] in "+-":
+        name = name[1]
+    return name.lower() if name in ("X", "Y", "Z") else None
+
+
+def _file_up_axis(params) -> dict:
+    """Metadata from POINT:Y_SCREEN and X_SCREEN: their raw values (``y_screen``, ``x_screen``)
+    when present, and ``up_axis`` with ``up_axis_source = "file"`` when Y_SCREEN names an axis
+    that X_SCREEN does not also name."""
+    meta = {}
+    for name in ("Y_SCREEN", "X_SCREEN"):
+        v = _list(_value(params, "POINT", name))
+        if v:
+            meta[name.lower()] = _text(v[0])
+    up = _screen_axis(_value(params, "POINT", "Y_SCREEN"))
+    if up is not None and up != _screen_axis(_value(params, "POINT", "X_SCREEN")):
+        meta.update(up_axis=up, up_axis_source="file")
+    return meta
 
 
 def _events(params, path: str = "") -> Events:
@@ -152,17 +264,23 @@ _SCALARS = [("POINT", "USED"), ("POINT", "SCALE"), ("POINT", "RATE"), ("POINT", 
             ("ROTATION", "USED"), ("ROTATION", "DATA_START"), ("ROTATION", "RATIO"), ("ROTATION", "RATE")]
 
 
-def _scan_parameters(path: str, raw: dict) -> dict:
-    """Walk the parameter section; return ``{(group, name): (type, count, position of the values)}``.
+class _Entry(NamedTuple):
+    """One parameter as :func:`_walk_parameters` finds it."""
 
-    Refuses what sends ezc3d into a long scan or a crash: a next-entry offset that
-    points backwards (c3d.org sample18: ~20 s in ezc3d), names that are not ASCII,
-    unknown value types, a section cut by the end of the file, negative
-    description lengths, character parameters
-    without dimensions, text or empty values of the parameters ezc3d reads as a
-    number, a ROTATION group ezc3d would misread (:func:`_check_rotation_group`), and analog
-    data without ANALOG:SCALE/OFFSET or with fewer of their values than ANALOG:USED channels
-    (ezc3d 1.7 segfaults on those).
+    type: int  # -1 text, 1 byte, 2 int16, 4 float
+    count: int  # values (the product of the dimensions; 1 for a scalar)
+    at: int  # position of the first value in the section
+    dims: tuple  # the dimensions as stored (for text: characters, then strings)
+
+
+def _walk_parameters(path: str, raw: dict) -> tuple[dict, bytes]:
+    """Walk the parameter section without ezc3d: ``({(group, name): _Entry}, section bytes)``.
+
+    Refuses, as a :class:`FormatError` at the byte, a section whose structure is broken: a
+    next-entry offset that points backwards (c3d.org sample18: ~20 s in ezc3d), names
+    that are not ASCII, unknown value types, a section cut by the end of the file,
+    negative description lengths, character parameters without dimensions, values
+    that overrun the next entry. Reads at most 255 blocks and 64 KiB past them.
     """
     endian = ">" if raw["processor"] == "MIPS" else "<"
     base = raw["parameter_offset"]
@@ -233,14 +351,28 @@ def _scan_parameters(path: str, raw: dict) -> dict:
             if content_end <= len(sec) and struct.unpack("b", sec[content_end - 1:content_end])[0] < 0:
                 raise FormatError(f"corrupt parameter section: parameter {name!r} has a negative description "
                                   f"length", path, offset=base + content_end - 1)
-            params[(gid, name)] = (ptype, count, off_pos + 4 + ndim)
+            params[(gid, name)] = _Entry(ptype, count, off_pos + 4 + ndim, tuple(dims))
         if off == 0:
             break
         if off < 0:
             raise FormatError(f"corrupt parameter section: entry {name_b!r} points backwards "
                               f"(next-offset {off})", path, offset=base + off_pos)
         pos = off_pos + off
-    found = {(groups.get(g, f"#{g}"), n): t for (g, n), t in params.items()}
+    return {(groups.get(g, f"#{g}"), n): t for (g, n), t in params.items()}, sec
+
+
+def _scan_parameters(path: str, raw: dict) -> dict:
+    """:func:`_walk_parameters`, then refuse what else sends ezc3d into a crash or gigabytes.
+
+    That is: text or empty values of the parameters ezc3d reads as a number, more data
+    declared than the file holds, a ROTATION group ezc3d would misread
+    (:func:`_check_rotation_group`), and analog data without ANALOG:SCALE/OFFSET or with
+    fewer of their values than ANALOG:USED channels (ezc3d 1.7 segfaults on those).
+    Returns ``{(group, name): _Entry}``.
+    """
+    endian = ">" if raw["processor"] == "MIPS" else "<"
+    base = raw["parameter_offset"]
+    found, sec = _walk_parameters(path, raw)
     for key in _SCALARS:  # ezc3d 1.7 reads the first value of these without a check: segfault when empty
         if key in found and (found[key][0] == -1 or found[key][1] == 0):
             raise FormatError(f"parameter {key[0]}:{key[1]} is {'text' if found[key][0] == -1 else 'empty'}, "
@@ -251,7 +383,7 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         C3D counts are, unless ``signed``); None when the parameter is absent, text or empty."""
         if key not in found:
             return None
-        ptype, count, at = found[key]
+        ptype, count, at, _ = found[key]
         if ptype == -1 or count == 0 or at + ptype > len(sec):
             return None
         b = sec[at:at + ptype]
@@ -405,15 +537,71 @@ def _decode_long_float(path: str, params, n_pts: int, n_frames: int, raw: dict):
     return xyz, res, data[:, 4 * n_pts:]
 
 
+def _point_parameters(path: str, raw: dict) -> dict | None:
+    """The POINT group read without ezc3d, as ``{"POINT": {name: {"value": [...]}}}`` (text as
+    strings, numbers as they are stored), or None when the parameter section is broken."""
+    try:
+        found, sec = _walk_parameters(path, raw)
+    except FormatError:
+        return None
+    endian = ">" if raw["processor"] == "MIPS" else "<"
+    point = {}
+    for (group, name), e in found.items():
+        size = abs(e.type) * e.count
+        b = sec[e.at:e.at + size]
+        if group != "POINT" or len(b) < size:
+            continue
+        if e.type == -1:
+            width = e.dims[0] if e.dims else 0
+            value = [_text(b[i:i + width].decode("latin-1")) for i in range(0, size, width)] if width else []
+        elif e.type == 4 and raw["processor"] == "DEC":
+            value = [struct.unpack("<f", b[i + 2:i + 4] + b[i:i + 2])[0] / 4.0 for i in range(0, size, 4)]
+        else:
+            code = {1: "b", 2: "h", 4: "f"}[e.type]
+            value = list(struct.unpack(f"{endian}{e.count}{code}", b))
+        point[name] = {"value": value}
+    return {"POINT": point}
+
+
 def read_c3d_header(path) -> dict:
-    """Metadata from the C3D header block (no parameters, no samples)."""
+    """Metadata from the C3D header block and the POINT parameters, without samples or ezc3d.
+
+    Gives ``n_points`` (header word 2), ``n_markers`` and ``model_outputs`` (the points
+    the POINT groups type as model outputs do not count as markers) and, when
+    POINT:Y_SCREEN names the vertical axis, ``up_axis`` with ``up_axis_source = "file"``
+    (a file without points: ``"z"``, the C3D convention). When the parameter section is
+    broken (the full read will say how) or the file does not name its up axis, those keys
+    are left out and ``n_markers`` counts every point.
+    """
     path = str(path)
     raw = _raw_header(path)
     frames = max(raw["last_frame"] - raw["first_frame"] + 1, 0) if raw["last_frame"] else 0
-    return {"format": "c3d", "path": path, "rate": raw["rate"], "n_frames": frames,
-            "n_markers": raw["points"], "first_frame": max(raw["first_frame"] - 1, 0),
+    meta = {"format": "c3d", "path": path, "rate": raw["rate"], "n_frames": frames,
+            "n_points": raw["points"], "n_markers": raw["points"], "first_frame": max(raw["first_frame"] - 1, 0),
             "processor": raw["processor"],
             "duration": (frames - 1) / raw["rate"] if frames and raw["rate"] > 0 else 0.0}
+    params = _point_parameters(path, raw)
+    if params is None:
+        return meta
+    groups, _, kind_of = _model_outputs(params, _labels(params, "POINT", raw["points"]))
+    meta["n_markers"] = raw["points"] - len(kind_of)
+    if groups:
+        meta["model_outputs"] = groups
+    meta.update(_file_up_axis(params))
+    used = _list(_value(params, "POINT", "USED"))
+    if "up_axis" not in meta and raw["points"] == 0 and (not used or used[0] == 0):
+        meta.update(up_axis="z", up_axis_source="convention")
+    return meta
+
+
+def _detected_up_axis(positions: np.ndarray) -> dict:
+    """``up_axis`` and ``up_axis_source`` for markers ``(N, M, 3)`` whose file does not name the
+    vertical: :func:`~mocapflow.data.axes.detect_up_axis` (``"data"``), or ``"z"`` by the
+    C3D convention when no frame has two markers (``"convention"``)."""
+    try:
+        return {"up_axis": detect_up_axis(positions), "up_axis_source": "data"}
+    except ParameterError:
+        return {"up_axis": "z", "up_axis_source": "convention"}
 
 
 def read_c3d(path, **opts) -> Recording:
@@ -454,13 +642,19 @@ def read_c3d(path, **opts) -> Recording:
     unit = str(units[0]).strip() if len(units) else ""
     meta = {"format": "c3d", "path": path, "processor": raw["processor"], "rate": rate,
             "n_frames": n_frames, "first_frame": first, "start": start, "unit": unit,
-            "n_markers": n_pts, "duration": (n_frames - 1) / rate if n_frames and rate > 0 else 0.0}
+            "n_points": n_pts, "n_markers": 0, "duration": (n_frames - 1) / rate if n_frames and rate > 0 else 0.0}
     if len(units) > 1:
         meta["point_units"] = [str(u).strip() for u in units]
     manu = _value(params, "MANUFACTURER", "COMPANY")
     if manu:
         meta["manufacturer"] = str(manu[0]).strip()
+    meta.update(_file_up_axis(params))
+    if "y_screen" in meta and "up_axis" not in meta:
+        warnings.warn(FormatWarning(f"{path}: POINT:Y_SCREEN {meta['y_screen']!r} (X_SCREEN "
+                                    f"{meta.get('x_screen')!r}) names no vertical axis; detecting it from the "
+                                    f"markers"), stacklevel=2)
     markers = None
+    channels = {}
     if n_pts:
         if long_data is not None:
             xyz, res = long_data[0], long_data[1]
@@ -475,9 +669,24 @@ def read_c3d(path, **opts) -> Recording:
         descr = [str(d).strip() for d in descr] + [""] * (n_pts - len(descr))
         if rate <= 0:
             raise FormatError("POINT:RATE is missing, zero or not a finite number", path, offset=raw["parameter_offset"])
-        markers = Markers(labels, xyz, rate, start=start, unit=unit, residuals=res, descriptions=descr)
-        meta["markers"] = labels
-        meta["nan_fraction"] = markers.nan_fraction
+        groups, out_units, kind_of = _model_outputs(params, labels)
+        for i, kind in sorted(kind_of.items()):
+            channels[labels[i]] = VectorChannel(xyz[:, i], rate=rate, start=start, name=labels[i],
+                                                unit=out_units[kind])
+        if groups:
+            meta["model_outputs"] = groups
+        keep = [i for i in range(n_pts) if i not in kind_of]
+        if keep:
+            if "up_axis" not in meta:
+                meta.update(_detected_up_axis(xyz[:, keep]))
+            markers = Markers([labels[i] for i in keep], xyz[:, keep], rate, start=start, unit=unit,
+                              residuals=res[:, keep], descriptions=[descr[i] for i in keep],
+                              up_axis=meta["up_axis"])
+            meta["markers"] = markers.labels
+            meta["n_markers"] = markers.n_markers
+            meta["nan_fraction"] = markers.nan_fraction
+    if "up_axis" not in meta:  # no markers to detect it from: the C3D convention (c3d.org, Vicon)
+        meta.update(up_axis="z", up_axis_source="convention")
     an = np.asarray(c.analogs, dtype=np.float64)
     if long_data is not None and long_data[2].shape[1]:
         per_frame = long_data[2].shape[1]
@@ -507,14 +716,103 @@ def read_c3d(path, **opts) -> Recording:
                       stacklevel=2)
         events = Events()
     meta["n_events"] = len(events)
-    return Recording(markers=markers, analogs=analogs, events=events, metadata=meta)
+    return Recording(markers=markers, analogs=analogs, events=events, metadata=meta, channels=channels)
+
+
+_UNIT_KINDS = {"deg": "angles", "rad": "angles", "N": "forces", "N/kg": "forces", "Nmm": "moments",
+               "N.mm": "moments", "Nm": "moments", "N.m": "moments", "Nmm/kg": "moments", "Nm/kg": "moments",
+               "W": "powers", "W/kg": "powers"}
+
+
+def _points_to_write(recording, markers, rate: float, start: float, n: int):
+    """The points of a C3D to write: markers first, then the model outputs (in the order of the channels).
+
+    The outputs are the :class:`VectorChannel` s of ``recording.channels`` sampled on the
+    point time axis (``rate``, ``start``, ``n``): those named in ``metadata["model_outputs"]``
+    in their kind, in its order (a :class:`ParameterError` when one is off the axis), then
+    the others in the kind their unit says (:data:`_UNIT_KINDS`; ``"scalars"`` otherwise).
+    Returns ``(labels, descriptions, positions (N, M, 3), residuals (N, M), {kind: [labels]},
+    {kind: unit})``.
+    """
+    labels = list(markers.labels) if markers is not None else []
+    descr = [d or lab for d, lab in zip(markers.descriptions, labels)] if markers is not None else []
+    pos = [markers.positions] if markers is not None else []
+    res = [np.zeros((n, len(labels))) if markers is None or markers.residuals is None
+           else np.nan_to_num(markers.residuals, nan=-1.0)]
+    channels = dict(getattr(recording, "channels", None) or {})
+    listed = (getattr(recording, "metadata", None) or {}).get("model_outputs") or {}
+
+    def on_axis(ch) -> bool:
+        return (isinstance(ch, VectorChannel) and ch.uniform and len(ch) == n and abs(ch.rate - rate) <= 1e-9 * rate
+                and abs(ch.start - start) <= 0.5 / rate)
+
+    chosen: list[tuple[str, str]] = []  # (kind, name)
+    for kind, names in listed.items():
+        for name in names:
+            if name in channels:
+                if not on_axis(channels[name]):
+                    raise ParameterError(f"model output {name!r} ({kind}) is not a 3-vector channel of {n} samples "
+                                         f"at {rate:g} Hz from {start:g} s, the markers' time axis")
+                chosen.append((str(kind), name))
+    taken = {name for _, name in chosen}
+    chosen += [(_UNIT_KINDS.get(ch.unit.strip(), "scalars"), name) for name, ch in channels.items()
+               if name not in taken and on_axis(ch)]
+    groups: dict[str, list[str]] = {}
+    units: dict[str, str] = {}
+    clash = set(labels)
+    for kind, name in chosen:
+        ch = channels[name]
+        if name in clash:
+            raise ParameterError(f"channel {name!r} has the label of a marker (or of another output); C3D "
+                                 "would read one for the other")
+        if units.setdefault(kind, ch.unit) != ch.unit:
+            raise ParameterError(f"C3D keeps one unit for the {kind}: {groups[kind][0]!r} is in "
+                                 f"{units[kind]!r}, {name!r} in {ch.unit!r}")
+        clash.add(name)
+        groups.setdefault(kind, []).append(name)
+    order = list(channels)
+    for name in sorted((name for _, name in chosen), key=order.index):  # points in the channels' order
+        labels.append(name)
+        descr.append(name)
+        pos.append(channels[name].values[:, None])
+        res.append(np.zeros((n, 1)))
+    positions = np.concatenate(pos, axis=1) if pos else np.zeros((n, 0, 3))
+    residuals = np.concatenate(res, axis=1)
+    residuals[np.isnan(positions).any(axis=2)] = -1.0
+    return labels, descr, positions, residuals, groups, units
+
+
+def _screen_values(recording, markers) -> tuple[str, str] | None:
+    """POINT:Y_SCREEN and X_SCREEN for the up axis of ``markers`` (else ``metadata["up_axis"]``):
+    the values read from the file when they still name that axis, else ``"+<UP>"`` with
+    ``"+X"`` across (``"+Y"`` when X is up); None when the up axis is unknown."""
+    meta = getattr(recording, "metadata", None) or {}
+    up = getattr(markers, "up_axis", None) or meta.get("up_axis")
+    if up not in ("x", "y", "z"):
+        return None
+    y = meta.get("y_screen")
+    y = y if _screen_axis([y]) == up else f"+{up.upper()}"
+    x = meta.get("x_screen")
+    if _screen_axis([x]) in (None, up):
+        x = "+Y" if up == "x" else "+X"
+    return y, x
+
+
+def _chunks(values: list, size: int = 255):
+    """``values`` in runs of ``size`` (C3D parameter dimensions are single bytes)."""
+    return [values[i:i + size] for i in range(0, len(values), size)]
 
 
 def write_c3d(recording, path, **opts) -> None:
-    """Write markers, analogs and events to a C3D file through ezc3d, atomically.
+    """Write markers, model outputs, analogs and events to a C3D file through ezc3d, atomically.
 
     Missing marker samples (NaN) are written as zeros with residual -1, the
-    convention that readers map back to NaN.
+    convention that readers map back to NaN. Model outputs (3-vector channels on the
+    markers' time axis, see :func:`_points_to_write`) are written as points after the
+    markers and listed in POINT:ANGLES, FORCES, MOMENTS, POWERS, SCALARS... with
+    their units in ANGLE_UNITS, FORCE_UNITS... and the pairs in TYPE_GROUPS, as Vicon
+    Nexus and BTK write them. The up axis (``markers.up_axis``, else
+    ``metadata["up_axis"]``) becomes POINT:Y_SCREEN and X_SCREEN.
     """
     import ezc3d
 
@@ -529,35 +827,46 @@ def write_c3d(recording, path, **opts) -> None:
         raise ParameterError("write_c3d needs a Recording with markers or analogs")
     c = ezc3d.c3d()
     if markers is not None:
-        rate, n = markers.rate, markers.n_frames
-        pos = np.transpose(markers.positions, (2, 1, 0))  # (3, M, N)
+        rate, n, start = markers.rate, markers.n_frames, markers.start
+    else:
+        rate, n, start = analogs.rate, analogs.n_samples, analogs.start
+    labels, descr, positions, residuals, groups, units = _points_to_write(recording, markers, rate, start, n)
+    c["parameters"]["POINT"]["RATE"]["value"] = np.array([rate])
+    if labels:
+        pos = np.transpose(positions, (2, 1, 0))  # (3, M, N)
         missing = np.isnan(pos).any(axis=0)
-        data = np.ones((4, markers.n_markers, n))
+        data = np.ones((4, len(labels), n))
         data[:3] = np.where(missing[None], 0.0, pos)
-        res = np.zeros((1, markers.n_markers, n))
-        if markers.residuals is not None:
-            res[0] = np.nan_to_num(markers.residuals.T, nan=-1.0)
-        res[0][missing] = -1.0
-        c["parameters"]["POINT"]["RATE"]["value"] = np.array([rate])
-        c["parameters"]["POINT"]["LABELS"]["value"] = list(markers.labels)
+        c["parameters"]["POINT"]["LABELS"]["value"] = labels
         # never empty, as Vicon software crashes on empty POINT:DESCRIPTIONS (BTK wiki); but past
         # 255 points ezc3d 1.7 writes non-empty DESCRIPTIONS that it cannot read back, so leave them
-        if markers.n_markers <= 255:
-            c["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = [d or lab for d, lab in
-                                                                  zip(markers.descriptions, markers.labels)]
-        else:
-            c["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = [""] * markers.n_markers
+        c["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = descr if len(labels) <= 255 else [""] * len(labels)
         c["data"]["points"] = data
-        c["data"]["meta_points"] = {"residuals": res, "camera_masks": np.zeros((7, markers.n_markers, n), bool)}
-        if markers.unit:
-            c.add_parameter("POINT", "UNITS", [markers.unit])
-        start = markers.start
+        c["data"]["meta_points"] = {"residuals": residuals.T[None].copy(),
+                                    "camera_masks": np.zeros((7, len(labels), n), bool)}
     else:
-        rate = analogs.rate
-        n = int(round(analogs.n_samples * rate / analogs.rate))
-        c["parameters"]["POINT"]["RATE"]["value"] = np.array([rate])
         c["data"]["points"] = np.zeros((4, 0, n))
-        start = analogs.start
+    if markers is not None and markers.unit:
+        c.add_parameter("POINT", "UNITS", [markers.unit])
+    stems = dict(_OUTPUT_GROUPS)
+    type_groups = []
+    for kind, names in groups.items():
+        group = kind.upper()
+        if not re.fullmatch(r"[A-Z][A-Z0-9_]*", group) or group in _POINT_STANDARD or \
+                group.startswith(_NOT_OUTPUT_GROUPS):
+            raise ParameterError(f"model output kind {kind!r} cannot name a POINT parameter (letters, digits, _; "
+                                 f"not one of {sorted(_POINT_STANDARD)})")
+        stem = stems.get(group, group[:-1] if group.endswith("S") and len(group) > 1 else group)
+        for k, chunk in enumerate(_chunks(names)):
+            c.add_parameter("POINT", group if k == 0 else f"{group}{k + 1}", chunk)
+        c.add_parameter("POINT", f"{stem}_UNITS", [units[kind] or " "])
+        type_groups += [group, stem]
+    if type_groups:
+        c.add_parameter("POINT", "TYPE_GROUPS", type_groups)
+    screens = _screen_values(recording, markers)
+    if screens is not None:
+        c.add_parameter("POINT", "Y_SCREEN", [screens[0]])
+        c.add_parameter("POINT", "X_SCREEN", [screens[1]])
     if analogs is not None:
         ratio = analogs.rate / rate
         if abs(ratio - round(ratio)) > 1e-9 or analogs.n_samples != round(ratio) * n:
