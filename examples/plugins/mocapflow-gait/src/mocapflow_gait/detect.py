@@ -1,34 +1,84 @@
-"""Gait event detection from kinematics, after Zeni et al. (2008).
+"""Gait events (foot strike, foot off) from kinematics, after Zeni et al. (2008).
 
 Zeni J. A., Richards J. G., Higginson J. S. (2008). Two simple methods for
 determining gait events during treadmill and overground walking using kinematic
-data. *Gait & Posture* 27(4), 710–714. doi:10.1016/j.gaitpost.2007.07.007
+data. *Gait & Posture* 27(4), 710-714. doi:10.1016/j.gaitpost.2007.07.007
 
-The "coordinate" method: along the direction of progression, the heel's position
-relative to the sacrum (here the pelvis/root) peaks at heel strike and the toe's
-position relative to the sacrum reaches its minimum at toe off. Progression is
-the horizontal direction of the root's overall displacement. An extremum counts
-only if it stands out by ``prominence`` (a share of the signal's range: standing
-still at the start or end of a trial gives shallow ones) and is at least
-``min_interval_s`` from a larger one (scipy's ``find_peaks``).
+Hreljac A., Marshall R. N. (2000). Algorithms to determine event times during
+normal walking using kinematic data. *Journal of Biomechanics* 33(6), 783-786.
+doi:10.1016/S0021-9290(00)00014-2
+
+The *coordinate* method (``method="zeni"``): along the direction of progression
+``d`` (a unit horizontal vector), the heel's position relative to the sacrum,
+``h(t) = (heel(t) - sacrum(t)) . d``, peaks at foot strike and the toe's,
+``o(t) = (toe(t) - sacrum(t)) . d``, reaches its minimum at foot off.
+
+``method="refined"`` (the default) keeps Zeni's foot offs and his peaks of ``h``
+as the step-by-step *windows* of the strikes, and times each strike at the heel's
+largest vertical deceleration (the maximum of the second derivative of its height,
+low-passed at :data:`STRIKE_CUTOFF_HZ`) in the :data:`STRIKE_WINDOW_S` after the
+peak of ``h``, the heel-strike rule of Hreljac and Marshall. The heel is still
+swinging forward of the body when ``h`` peaks: on the force-plate strikes of the
+real Vicon trials Zeni's strike comes 40-70 ms early, the deceleration peak within
+a frame or two (``docs/gait-events.md``).
+
+Conventions
+-----------
+- ``d`` is the principal horizontal direction of the sacrum's path (the first
+  right singular vector of its centred horizontal positions: a least-squares
+  line), signed so that the sacrum moves along ``+d`` on average (the slope of a
+  least-squares fit of its position along ``d`` against time). First and last
+  samples play no special part, so gaps at the ends of a trial do not matter.
+- Interior gaps up to :data:`MAX_GAP_S` are filled (cubic, per marker); frames
+  where a marker is still missing split the trial into spans, and each span is
+  searched on its own: nothing is extrapolated, and leading and trailing gaps
+  are trimmed.
+- An extremum counts when it is at least ``min_interval_s`` from a larger one and
+  stands out by ``prominence`` (a share of the signal's 2-98 percentile range).
+  Scipy's prominence of an extremum next to the end of a span looks only at the
+  samples left there; here, an extremum whose one side falls without a larger
+  sample to the end of its span, and whose other side does not, is judged on that
+  other side alone, and counts only if at least :data:`EDGE_FRAMES` samples
+  separate it from the end. So the strike just after a trial starts, or the foot
+  off just before it stops, is found; a trend that runs into the end is no
+  extremum at all.
+- A refined strike whose window is cut by the end of a span before the heel's
+  deceleration peaks is dropped: the strike lies after the data.
+- The root must travel along ``d`` at least half the leg's length (the median
+  height of the sacrum over the heels), or the trial is refused as a treadmill
+  or standing trial, which the coordinate method needs a known direction for.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import find_peaks
+from scipy.signal import butter, filtfilt, find_peaks, peak_prominences
 
+from mocapflow.data.axes import check_up_axis
 from mocapflow.data.events import Event, Events
 from mocapflow.data.markers import Markers
 from mocapflow.data.motion import Motion
 from mocapflow.data.table import Table
 from mocapflow.errors import ParameterError
+from mocapflow_gait.markersets import resolve_roles, role_positions
 
-__all__ = ["GaitEvents", "detect_from_motion", "detect_from_markers", "gait_parameters", "FOOT_STRIKE",
-           "FOOT_OFF"]
+__all__ = ["GaitEvents", "detect_from_motion", "detect_from_markers", "gait_parameters",
+           "progression_direction", "FOOT_STRIKE", "FOOT_OFF", "METHODS"]
 
 FOOT_STRIKE, FOOT_OFF = "Foot Strike", "Foot Off"
+METHODS = ("refined", "zeni")
 _AXES = {"x": 0, "y": 1, "z": 2}
+
+#: Interior gaps up to this long (s) are filled before detection.
+MAX_GAP_S = 0.1
+#: Low-pass cut-off (Hz, 2nd-order Butterworth, zero lag) of the heel height before differentiating.
+STRIKE_CUTOFF_HZ = 15.0
+#: How long after Zeni's strike (s) the heel's deceleration peak is looked for.
+STRIKE_WINDOW_S = 0.2
+#: Samples that must separate an extremum judged on one side from the end of its span.
+EDGE_FRAMES = 2
+#: Spans shorter than this (s) are not searched.
+MIN_SPAN_S = 0.2
 
 
 class GaitEvents(Events):
@@ -39,65 +89,238 @@ class GaitEvents(Events):
         return Table({"time_s": e.time, "side": e.context, "event": e.label} for e in self)
 
 
-def _progression(root: np.ndarray, up: int) -> np.ndarray:
-    """Unit horizontal direction of the root's displacement over the trial."""
-    d = root[-1] - root[0]
-    d[up] = 0.0
-    norm = np.linalg.norm(d)
-    if not np.isfinite(norm) or norm < 1e-9:
+def progression_direction(root, up: str, times=None) -> np.ndarray:
+    """The unit horizontal direction in which the root (sacrum, pelvis) travels.
+
+    Parameters
+    ----------
+    root : array_like, shape (N, 3)
+        Root positions, NaN where missing.
+    up : {"x", "y", "z"}
+        The vertical axis; the direction has no component along it.
+    times : array_like, shape (N,), optional
+        Sample times (s); the sample index when omitted.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        ``d``: the principal direction of the horizontal path (a least-squares
+        line through it), signed so that the root's position along ``d`` grows
+        with time in a least-squares sense.
+
+    Raises
+    ------
+    ParameterError
+        When fewer than two samples are finite or the path has no horizontal
+        extent.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 2, 5)
+    >>> path = np.c_[-1.3 * t, 0.02 * np.sin(9 * t), 0.9 + 0.0 * t]
+    >>> progression_direction(path, "z", t).round(3)
+    array([-1., -0.,  0.])
+    """
+    p = np.asarray(root, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ParameterError(f"root must have shape (N, 3); got {p.shape}")
+    t = np.arange(len(p), dtype=np.float64) if times is None else np.asarray(times, dtype=np.float64)
+    ok = np.isfinite(p).all(axis=1)
+    if ok.sum() < 2:
+        raise ParameterError("gait events: the root has fewer than two samples")
+    h = p[ok].copy()
+    h[:, _AXES[check_up_axis(up)]] = 0.0
+    h -= h.mean(axis=0)
+    _, s, vt = np.linalg.svd(h, full_matrices=False)
+    if not s[0] > 0:
         raise ParameterError("gait events: the root does not travel (treadmill or standing trial); "
                              "Zeni's coordinate method needs overground walking")
-    return d / norm
+    d = vt[0]
+    tc = t[ok] - t[ok].mean()
+    if float(tc @ (h @ d)) < 0:
+        d = -d
+    return d + 0.0  # no negative zeros
 
 
-def _detect(root, heels: dict, toes: dict, times: np.ndarray, rate: float, up: int,
-            min_interval_s: float, prominence: float = 0.25) -> GaitEvents:
-    direction = _progression(root, up)
+def _spans(ok: np.ndarray, min_len: int) -> list[tuple[int, int]]:
+    """Half-open runs ``[a, b)`` of True at least ``min_len`` long."""
+    edges = np.flatnonzero(np.diff(np.r_[0, ok.astype(np.int8), 0]))
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2]) if b - a >= min_len]
+
+
+def _lowpass(x: np.ndarray, rate: float, cutoff: float) -> np.ndarray:
+    """Zero-lag 2nd-order Butterworth low-pass along axis 0 (unchanged when it cannot apply)."""
+    if cutoff >= 0.8 * rate / 2 or len(x) <= 9:
+        return x
+    b, a = butter(2, cutoff / (rate / 2))
+    return filtfilt(b, a, x, axis=0)
+
+
+def _subframe(y: np.ndarray, i: int) -> float:
+    """Index of the extremum of the parabola through ``y[i-1:i+2]`` (``i`` at an end: ``i``)."""
+    if 0 < i < len(y) - 1:
+        den = y[i - 1] - 2 * y[i] + y[i + 1]
+        if den != 0:
+            return i + float(np.clip(0.5 * (y[i - 1] - y[i + 1]) / den, -0.5, 0.5))
+    return float(i)
+
+
+def _peaks(x: np.ndarray, min_prominence: float, distance: int) -> np.ndarray:
+    """Maxima of ``x`` standing out by ``min_prominence``, one-sided next to the ends (module doc)."""
+    peaks = find_peaks(x)[0]
+    if not peaks.size:
+        return peaks
+    prom, left, right = peak_prominences(x, peaks)
+    keep = []
+    for k, p in enumerate(peaks):
+        cut_left = left[k] == 0 and not (x[:p] > x[p]).any()
+        cut_right = right[k] == len(x) - 1 and not (x[p + 1:] > x[p]).any()
+        if cut_left != cut_right:
+            if min(p, len(x) - 1 - p) < EDGE_FRAMES:
+                continue
+            prom[k] = x[p] - (x[right[k]] if cut_left else x[left[k]])
+        if prom[k] >= min_prominence:
+            keep.append(k)
+    peaks, heights = peaks[keep], x[peaks[keep]]
+    chosen: list[int] = []
+    for k in np.argsort(-heights, kind="stable"):  # larger first, as find_peaks's distance rule
+        if all(abs(peaks[k] - peaks[j]) >= distance for j in chosen):
+            chosen.append(int(k))
+    return np.sort(peaks[chosen])
+
+
+def _range(x: np.ndarray) -> float:
+    finite = x[np.isfinite(x)]
+    return float(np.subtract(*np.percentile(finite, [98, 2]))) if finite.size else 0.0
+
+
+def _strike(height: np.ndarray, start: int, rate: float) -> float | None:
+    """Sub-frame index of the heel's largest vertical deceleration in the window after ``start``."""
+    acc = np.gradient(np.gradient(_lowpass(height, rate, STRIKE_CUTOFF_HZ)))
+    stop = start + max(3, int(round(STRIKE_WINDOW_S * rate)))
+    cut = stop > len(height)
+    w = acc[start:min(stop, len(height))]
+    inner = find_peaks(w)[0]
+    if not inner.size:
+        return None if cut else float(start)
+    k = int(inner[np.argmax(w[inner])])
+    if cut and k >= len(w) - EDGE_FRAMES:
+        return None
+    return start + _subframe(w, k)
+
+
+def _detect(root: np.ndarray, heels: dict, toes: dict, times: np.ndarray, rate: float, up: int,
+            min_interval_s: float, method: str = "refined", prominence: float = 0.25) -> GaitEvents:
+    if method not in METHODS:
+        raise ParameterError(f"method must be one of {list(METHODS)}; got {method!r}")
+    direction = progression_direction(root, "xyz"[up], times)
+    along = root @ direction
+    leg = np.nanmedian(np.concatenate([root[:, up] - f[:, up] for f in heels.values()]))
+    travel = _range(along)
+    if not travel >= 0.5 * leg:
+        raise ParameterError("gait events: the root does not travel (treadmill or standing trial: "
+                             f"{travel:.3g} along the walk, less than half the leg's {leg:.3g}); "
+                             "Zeni's coordinate method needs overground walking")
     distance = max(1, int(round(min_interval_s * rate)))
+    min_len = max(3, int(round(MIN_SPAN_S * rate)))
     events = []
     for side in heels:
         heel = (heels[side] - root) @ direction
         toe = (toes[side] - root) @ direction
-        for i in find_peaks(heel, distance=distance, prominence=prominence * np.ptp(heel))[0]:
-            events.append(Event(float(times[i]), FOOT_STRIKE, side, 1))
-        for i in find_peaks(-toe, distance=distance, prominence=prominence * np.ptp(toe))[0]:
-            events.append(Event(float(times[i]), FOOT_OFF, side, 2))
+        for a, b in _spans(np.isfinite(heel), min_len):
+            seg = heel[a:b]
+            for i in _peaks(seg, prominence * _range(heel), distance):
+                if method == "zeni":
+                    t = a + _subframe(seg, int(i))
+                else:
+                    k = _strike(heels[side][a:b, up], int(i), rate)
+                    if k is None:
+                        continue
+                    t = a + k
+                events.append(Event(float(np.interp(t, np.arange(len(times)), times)), FOOT_STRIKE, side, 1))
+        for a, b in _spans(np.isfinite(toe), min_len):
+            seg = -toe[a:b]
+            for i in _peaks(seg, prominence * _range(toe), distance):
+                t = a + _subframe(seg, int(i))
+                events.append(Event(float(np.interp(t, np.arange(len(times)), times)), FOOT_OFF, side, 2))
     return GaitEvents(events)
 
 
+def _up(up: str, known: str | None, what: str) -> int:
+    """The index of the vertical axis: ``up``, or for ``"auto"`` the data's own ``known`` axis."""
+    if up == "auto":
+        if known is None:
+            raise ParameterError(f"gait events: the {what} do not say which axis is up ({what}.up_axis is "
+                                 "None); pass up='x', 'y' or 'z' (mocapflow.data.axes.detect_up_axis can "
+                                 "tell it from the data)")
+        up = known
+    if not isinstance(up, str) or up.strip().lower() not in _AXES:
+        raise ParameterError(f"up must be 'auto' or one of {list(_AXES)}, got {up!r}")
+    return _AXES[check_up_axis(up)]
+
+
 def detect_from_motion(motion: Motion, left_heel: str = "LeftFoot", left_toe: str = "LeftToeBase",
-                       right_heel: str = "RightFoot", right_toe: str = "RightToeBase", up: str = "y",
-                       min_interval_s: float = 0.5) -> GaitEvents:
+                       right_heel: str = "RightFoot", right_toe: str = "RightToeBase", up: str = "auto",
+                       min_interval_s: float = 0.5, method: str = "refined") -> GaitEvents:
     """Events from a skeleton motion: joint world positions by forward kinematics.
 
     The ankle joint stands for the heel marker, the toe joint for the toe marker,
-    the root for the sacrum. ``up`` is the vertical axis of the file (``"y"`` for BVH).
+    the root for the sacrum. ``up`` is the vertical axis; ``"auto"`` takes the
+    motion's own (``motion.up_axis``), or ``"y"`` (BVH's convention) when it is unknown.
+    ``method`` is ``"refined"`` or ``"zeni"`` (module docstring).
     """
-    if up not in _AXES:
-        raise ParameterError(f"up must be one of {list(_AXES)}, got {up!r}")
+    axis = _up(up, motion.up_axis or "y", "motion")
     pos = motion.world_positions()                       # (N, J, 3)
     idx = motion.skeleton.index
     root = pos[:, motion.skeleton.roots[0]]
     heels = {"Left": pos[:, idx(left_heel)], "Right": pos[:, idx(right_heel)]}
     toes = {"Left": pos[:, idx(left_toe)], "Right": pos[:, idx(right_toe)]}
-    return _detect(root, heels, toes, motion.times, motion.rate, _AXES[up], min_interval_s)
+    return _detect(root, heels, toes, motion.times, motion.rate, axis, min_interval_s, method)
 
 
-def detect_from_markers(markers: Markers, sacrum: str, left_heel: str, left_toe: str, right_heel: str,
-                        right_toe: str, up: str = "z", min_interval_s: float = 0.5) -> GaitEvents:
-    """Events from markers (Plug-in Gait: LHEE, LTOE, RHEE, RTOE; ``up`` is usually ``"z"`` in
-    C3D). A label ``"A+B"`` stands for the midpoint of markers A and B (``"LPSI+RPSI"`` for
-    the sacrum). Frames with a missing marker are interpolated linearly."""
-    if up not in _AXES:
-        raise ParameterError(f"up must be one of {list(_AXES)}, got {up!r}")
-    filled = markers.fill_gaps("linear")
+def detect_from_markers(markers: Markers, sacrum: str | None = None, left_heel: str | None = None,
+                        left_toe: str | None = None, right_heel: str | None = None,
+                        right_toe: str | None = None, up: str = "auto", min_interval_s: float = 0.5,
+                        method: str = "refined") -> GaitEvents:
+    """Events from heel, toe and sacrum markers.
 
-    def p(label: str) -> np.ndarray:
-        return np.mean([filled.positions[:, filled.index(part.strip())] for part in label.split("+")], axis=0)
+    Parameters
+    ----------
+    markers : Markers
+        Positions in any unit, NaN (or exactly ``(0, 0, 0)``) where missing.
+    sacrum, left_heel, left_toe, right_heel, right_toe : str, optional
+        Marker labels; ``"A+B"`` is the midpoint of A and B (``"LPSI+RPSI"``). None
+        or ``"auto"`` chooses from the file's labels by the alias tables of
+        :mod:`mocapflow_gait.markersets` (``SACR``, else the midpoint of
+        ``LPSI``/``RPSI``, else the pelvis markers; ``LHEE``, ``L.Heel``, ``L_FCC``...).
+    up : {"auto", "x", "y", "z"}
+        The vertical axis; ``"auto"`` takes the recording's own (``markers.up_axis``).
+    min_interval_s : float
+        Shortest time (s) between two strikes (or two offs) of one foot.
+    method : {"refined", "zeni"}
+        See the module docstring.
 
-    return _detect(p(sacrum), {"Left": p(left_heel), "Right": p(right_heel)},
-                   {"Left": p(left_toe), "Right": p(right_toe)}, filled.times, filled.rate, _AXES[up],
-                   min_interval_s)
+    Returns
+    -------
+    GaitEvents
+
+    Raises
+    ------
+    ParameterError
+        When a role has no marker (naming the roles, the labels tried and the
+        file's labels), when the up axis is unknown, or when the sacrum does not
+        travel.
+    """
+    axis = _up(up, markers.up_axis, "markers")
+    roles = resolve_roles(markers, sacrum=sacrum, left_heel=left_heel, left_toe=left_toe,
+                          right_heel=right_heel, right_toe=right_toe)
+    pos = {role: role_positions(markers, expr) for role, expr in roles.items()}
+    filled = Markers(list(pos), np.stack(list(pos.values()), axis=1), markers.rate,
+                     start=markers.start).fill_gaps("cubic", max_gap=MAX_GAP_S)
+    p = {role: filled.positions[:, k] for k, role in enumerate(pos)}
+    return _detect(p["sacrum"], {"Left": p["left_heel"], "Right": p["right_heel"]},
+                   {"Left": p["left_toe"], "Right": p["right_toe"]}, filled.times, filled.rate, axis,
+                   min_interval_s, method)
 
 
 def gait_parameters(events: Events) -> Table:

@@ -15,29 +15,40 @@ from mocapflow.data.table import Table
 from mocapflow.flow import Doc, Range, node
 from mocapflow_gait.detect import GaitEvents, detect_from_markers, detect_from_motion, gait_parameters
 
+_METHOD = "refined: strikes at the heel's deceleration peak after Zeni's; zeni: Zeni's coordinate method"
+
 
 @node("gait.detect_events", category="gait", title="Gait events (skeleton)", register=False)
 def detect_events(motion: Motion, left_heel: str = "LeftFoot", left_toe: str = "LeftToeBase",
                   right_heel: str = "RightFoot", right_toe: str = "RightToeBase",
-                  up: Literal["x", "y", "z"] = "y",
-                  min_interval_s: Annotated[float, Range(0.05, 5), Doc("shortest time between two strikes")] = 0.5
-                  ) -> GaitEvents:
+                  up: Annotated[Literal["auto", "x", "y", "z"], Doc("vertical axis; auto: the motion's own, "
+                                                                    "else y")] = "auto",
+                  min_interval_s: Annotated[float, Range(0.05, 5), Doc("shortest time between two strikes")] = 0.5,
+                  method: Annotated[Literal["refined", "zeni"], Doc(_METHOD)] = "refined") -> GaitEvents:
     """Heel strikes and toe offs of an overground walk (Zeni et al. 2008, coordinate method): the
-    ankle's forward position relative to the root peaks at heel strike, the toe's is lowest at
-    toe off. Joint names default to the CMU skeleton's."""
-    return detect_from_motion(motion, left_heel, left_toe, right_heel, right_toe, up, min_interval_s)
+    ankle's forward position relative to the root peaks just before heel strike, the toe's is lowest
+    at toe off. Joint names default to the CMU skeleton's."""
+    return detect_from_motion(motion, left_heel=left_heel, left_toe=left_toe, right_heel=right_heel,
+                              right_toe=right_toe, up=up, min_interval_s=min_interval_s, method=method)
 
 
 @node("gait.detect_events_markers", category="gait", title="Gait events (markers)", register=False)
 def detect_events_markers(markers: Markers,
-                          sacrum: Annotated[str, Doc("a marker, or A+B for the midpoint of two")] = "LPSI+RPSI",
-                          left_heel: str = "LHEE",
-                          left_toe: str = "LTOE", right_heel: str = "RHEE", right_toe: str = "RTOE",
-                          up: Literal["x", "y", "z"] = "z",
-                          min_interval_s: Annotated[float, Range(0.05, 5)] = 0.5) -> GaitEvents:
-    """Heel strikes and toe offs from heel, toe and sacrum markers (Zeni et al. 2008); marker
-    names default to Plug-in Gait's (the sacrum as the midpoint of LPSI and RPSI)."""
-    return detect_from_markers(markers, sacrum, left_heel, left_toe, right_heel, right_toe, up, min_interval_s)
+                          sacrum: Annotated[str, Doc("a marker, A+B for the midpoint of two, or auto: SACR, "
+                                                     "else LPSI+RPSI, else the pelvis markers")] = "auto",
+                          left_heel: Annotated[str, Doc("auto: LHEE, L.Heel, L_FCC...")] = "auto",
+                          left_toe: Annotated[str, Doc("auto: LTOE, L.Toe, L_FM2...")] = "auto",
+                          right_heel: str = "auto", right_toe: str = "auto",
+                          up: Annotated[Literal["auto", "x", "y", "z"],
+                                        Doc("vertical axis; auto: the recording's own")] = "auto",
+                          min_interval_s: Annotated[float, Range(0.05, 5)] = 0.5,
+                          method: Annotated[Literal["refined", "zeni"], Doc(_METHOD)] = "refined") -> GaitEvents:
+    """Heel strikes and toe offs from heel, toe and sacrum markers (Zeni et al. 2008, strikes timed by
+    the heel's deceleration). Markers default to what the file has (Plug-in Gait, Helen Hayes, CODA,
+    Qualisys, BTS names); gaps at the ends of the trial are trimmed."""
+    return detect_from_markers(markers, sacrum=sacrum, left_heel=left_heel, left_toe=left_toe,
+                               right_heel=right_heel, right_toe=right_toe, up=up, min_interval_s=min_interval_s,
+                               method=method)
 
 
 @node("gait.parameters", category="gait", title="Gait parameters", register=False)
