@@ -405,10 +405,10 @@ _PIG_DETECTION = pytest.mark.xfail(strict=True, reason="detect_up_axis gives 'y'
 def test_detection_agrees_with_y_screen(shared_data, rel):
     from mocapflow.data.axes import detect_up_axis
 
-    pos = _quiet_read(shared_data / rel).markers.positions
-    if not np.nanmax(np.abs(pos)) > 0:
+    markers = _quiet_read(shared_data / rel).markers
+    if not np.nanmax(np.abs(markers.positions)) > 0:
         pytest.skip("every marker sample is 0 (parameterOverflow.c3d holds no point data): nothing to detect")
-    assert detect_up_axis(pos) == UP[rel][2]
+    assert detect_up_axis(markers.positions, markers.labels) == UP[rel][2]
 
 
 def test_y_up_corpus_files_with_and_without_y_screen():

@@ -594,12 +594,12 @@ def read_c3d_header(path) -> dict:
     return meta
 
 
-def _detected_up_axis(positions: np.ndarray) -> dict:
+def _detected_up_axis(positions: np.ndarray, labels: list[str]) -> dict:
     """``up_axis`` and ``up_axis_source`` for markers ``(N, M, 3)`` whose file does not name the
     vertical: :func:`~mocapflow.data.axes.detect_up_axis` (``"data"``), or ``"z"`` by the
     C3D convention when no frame has two markers (``"convention"``)."""
     try:
-        return {"up_axis": detect_up_axis(positions), "up_axis_source": "data"}
+        return {"up_axis": detect_up_axis(positions, labels), "up_axis_source": "data"}
     except ParameterError:
         return {"up_axis": "z", "up_axis_source": "convention"}
 
@@ -678,7 +678,7 @@ def read_c3d(path, **opts) -> Recording:
         keep = [i for i in range(n_pts) if i not in kind_of]
         if keep:
             if "up_axis" not in meta:
-                meta.update(_detected_up_axis(xyz[:, keep]))
+                meta.update(_detected_up_axis(xyz[:, keep], [labels[i] for i in keep]))
             markers = Markers([labels[i] for i in keep], xyz[:, keep], rate, start=start, unit=unit,
                               residuals=res[:, keep], descriptions=[descr[i] for i in keep],
                               up_axis=meta["up_axis"])
