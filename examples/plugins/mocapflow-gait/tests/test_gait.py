@@ -1,4 +1,4 @@
-"""The gait plug-in on its own: detection on a real walk, the event file format, the nodes."""
+"""The gait plug-in on its own: detection on a skeleton walk, the event file format, the nodes."""
 
 from __future__ import annotations
 
@@ -82,3 +82,10 @@ def test_nodes_have_specs_and_run(walk):
     table = nodes.events_table(ev)
     assert table.columns == ["time_s", "side", "event"] and len(table) == len(ev)
     assert len(nodes.parameters(ev)) == 2
+
+
+def test_the_skeleton_detector_takes_the_motions_up_axis(walk):
+    assert walk.up_axis == "y"
+    z_up = walk.reoriented("z")
+    np.testing.assert_allclose(detect_from_motion(z_up).times, detect_from_motion(walk).times, atol=1e-9)
+    np.testing.assert_allclose(detect_from_motion(z_up, up="z").times, detect_from_motion(walk).times, atol=1e-9)

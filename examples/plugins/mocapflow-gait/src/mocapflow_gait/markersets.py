@@ -4,8 +4,11 @@ Labs name the same landmarks differently. :data:`MARKER_SETS` lists, per marker
 set, the labels that can play each *role* the gait detector needs (``sacrum``,
 ``left_heel``, ``left_toe``, ``right_heel``, ``right_toe``). A label ``"A+B"``
 stands for the midpoint of markers A and B (``"A+B+C+D"`` for the centroid of
-four), which is how a sacrum is made from the two posterior iliac spines, or from
-the four pelvis markers when the file has no sacral marker.
+four), which is how a sacrum is made when the file has no sacral marker: the
+midpoint of the two posterior iliac spines, else the centroid of the four pelvis
+markers (or of the three the file has), else the midpoint of the anterior spines.
+Any point fixed to the pelvis serves Zeni's method: it shifts the heel's and toe's
+positions by a nearly constant amount, not their extrema in time.
 
 Labels match whatever the case, a ``Subject:`` prefix and the separators ``.``,
 ``_``, ``-`` and spaces (``"Helen:L.Heel"`` matches ``"L.HEEL"`` and ``"l heel"``).
@@ -41,37 +44,45 @@ ROLES = ("sacrum", "left_heel", "left_toe", "right_heel", "right_toe")
 #: A later candidate wins only if it covers more than this share's inverse more frames.
 COVERAGE_SHARE = 0.9
 
+
+
+def _pelvis(lasi: str, rasi: str, lpsi: str, rpsi: str) -> list[str]:
+    """The spines' midpoint, then the centroid of all four pelvis markers, then of any three."""
+    four = [lasi, rasi, lpsi, rpsi]
+    return [f"{lpsi}+{rpsi}", "+".join(four)] + ["+".join(four[:k] + four[k + 1:]) for k in range(4)] + \
+        [f"{lasi}+{rasi}"]
+
+
 #: Candidate labels per marker set and role, best first. ``{s}`` is the side letter
 #: (``L``/``R``), ``{side}`` the side word (``Left``/``Right``).
 MARKER_SETS: dict[str, dict[str, list[str]]] = {
     "Vicon Plug-in Gait": {
-        "sacrum": ["SACR", "LPSI+RPSI", "LASI+RASI+LPSI+RPSI"],
+        "sacrum": ["SACR"] + _pelvis("LASI", "RASI", "LPSI", "RPSI"),
         "heel": ["{s}HEE"],
         "toe": ["{s}TOE"],
     },
     "Helen Hayes (Motion Analysis)": {
-        "sacrum": ["VSAC", "V.Sacral", "LASI+RASI"],
+        "sacrum": ["VSAC", "V.Sacral"],
         "heel": ["{s}HEE", "{s}HEEL"],
         "toe": ["{s}TOE"],
     },
     "OpenSim gait2354 / CODA": {
-        "sacrum": ["V.Sacral", "L.PSIS+R.PSIS", "L.ASIS+R.ASIS+L.PSIS+R.PSIS", "L.Sac.Wand+R.Sac.Wand",
-                   "L.ASIS+R.ASIS"],
+        "sacrum": ["V.Sacral"] + _pelvis("L.ASIS", "R.ASIS", "L.PSIS", "R.PSIS") + ["L.Sac.Wand+R.Sac.Wand"],
         "heel": ["{s}.Heel"],
         "toe": ["{s}.Toe", "{s}.Toe.Tip", "{s}.Toe.Med+{s}.Toe.Lat", "{s}.MT2", "{s}.MT5"],
     },
     "Qualisys (CAST, Visual3D names)": {
-        "sacrum": ["SACRUM", "L_IPS+R_IPS", "L_IAS+R_IAS+L_IPS+R_IPS", "L_IAS+R_IAS"],
+        "sacrum": ["SACRUM"] + _pelvis("L_IAS", "R_IAS", "L_IPS", "R_IPS"),
         "heel": ["{s}_FCC", "{s}_HEEL"],
         "toe": ["{s}_FM2", "{s}_FM1+{s}_FM5", "{s}_TOE", "{s}_FM1"],
     },
     "BTS (Davis protocol)": {
-        "sacrum": ["sacrum", "l psis+r psis", "l asis+r asis"],
+        "sacrum": ["sacrum"] + _pelvis("l asis", "r asis", "l psis", "r psis"),
         "heel": ["{s} heel"],
         "toe": ["{s} met", "{s} toe"],
     },
     "Full words": {
-        "sacrum": ["Sacrum", "LeftPSIS+RightPSIS", "LeftASIS+RightASIS"],
+        "sacrum": ["Sacrum"] + _pelvis("LeftASIS", "RightASIS", "LeftPSIS", "RightPSIS"),
         "heel": ["{side}Heel"],
         "toe": ["{side}Toe"],
     },
@@ -118,13 +129,14 @@ def candidates(role: str) -> list[str]:
 
 
 def _sacrum_rank(expr: str) -> int:
-    """Sacral markers first, then the posterior iliac spines, the four pelvis markers, the rest."""
+    """Sacral markers first, then the posterior iliac spines, the pelvis markers (four, then
+    three), the rest (the anterior spines, wands)."""
     parts = [normalise_label(p) for p in expr.split("+")]
     if len(parts) == 1:
         return 0
     if len(parts) == 2 and all(re.search(r"ps[il]|ips", p) for p in parts):
         return 1
-    return 2 if len(parts) >= 3 else 3
+    return 6 - len(parts) if len(parts) >= 3 else 4
 
 
 def _index(markers: Markers) -> dict[str, list[int]]:
@@ -221,7 +233,9 @@ def resolve_roles(markers: Markers, **given: str | None) -> dict[str, str]:
             why = (f"; {', '.join(empty)} {'is' if len(empty) == 1 else 'are'} in the file but "
                    f"{'has' if len(empty) == 1 else 'have'} no sample (NaN or (0, 0, 0) throughout)"
                    if empty else "")
-            problems.append(f"{role.replace('_', ' ')} (tried {', '.join(tried)}{why})")
+            shown = [c for c in tried if c.count("+") != 2]
+            three = ", or any three of each set's four pelvis markers" if len(shown) < len(tried) else ""
+            problems.append(f"{role.replace('_', ' ')} (tried {', '.join(shown)}{three}{why})")
             continue
         chosen = next(c for c, n in zip(tried, cover) if n >= COVERAGE_SHARE * best)
         out[role] = "+".join(markers.labels[i] for i in _columns(markers, chosen, keys, present))

@@ -1,0 +1,272 @@
+"""Detected gait events against the events stored in real C3D files: the figures of docs/gait-events.md.
+
+For every C3D file under ``--data`` that mocapflow reads and that stores foot
+strikes or foot offs (the EVENT group), this detects the events from the markers
+(markers, up axis and sacrum as :func:`mocapflow_gait.detect_from_markers` chooses
+them), with the refined method and with Zeni's plain coordinate method, and
+pairs each stored event with the nearest detected event of the same kind and foot
+(:func:`mocapflow_gait.evaluation.compare`). It writes to ``--out``:
+
+- ``gait-events.csv``: one row per file, method and stored event (stored time,
+  the force plate's contact or release time when a plate confirms the event,
+  detected time, error in frames and ms; empty detected time when missed) and
+  one per extra event;
+- ``gait-events-results.md``: the tables of ``docs/gait-events.md`` (per file,
+  then per event);
+- ``gait-events.png`` (or ``--figure``): detected against stored events, and the errors.
+
+Run from the repository (this regenerates ``docs/gait-events.png``)::
+
+    .venv/bin/python examples/plugins/mocapflow-gait/evaluate_events.py --data ../shared/data \
+        --out /tmp/gait-events --figure docs/gait-events.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io as _io
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from mocapflow import io
+from mocapflow.atomic import atomic_path, atomic_write
+from mocapflow.errors import MocapflowError
+from mocapflow_gait import detect_from_markers
+from mocapflow_gait.detect import METHODS
+from mocapflow_gait.evaluation import Comparison, compare, foot_events
+from mocapflow_gait.markersets import resolve_roles
+
+TOLERANCE_FRAMES = 3.0
+MEAN_MS = 20.0
+#: Vertical force (in the channel's unit, N for the files here) above which a plate is loaded.
+PLATE_THRESHOLD = 20.0
+#: A stored event is "on a plate" when a plate is loaded or unloaded this close to it (s).
+PLATE_WINDOW_S = 0.03
+
+
+def plate_contacts(recording) -> dict[str, np.ndarray]:
+    """Times (s) at which a force plate's vertical force rises above (``"Foot Strike"``) or
+    falls below (``"Foot Off"``) :data:`PLATE_THRESHOLD` over its resting value, from analog
+    channels named ``Fz1``, ``PF1Fz``, ``FP1_FZ``... (none when the file has no such channel)."""
+    out = {"Foot Strike": [], "Foot Off": []}
+    a = recording.analogs
+    for k, label in enumerate(a.labels if a is not None else []):
+        if not re.fullmatch(r"FZ\d+|PF\d+FZ|FP\d+FZ", re.sub(r"[^A-Z0-9]", "", label.upper())):
+            continue
+        fz = a.values[:, k] - np.median(a.values[: max(10, len(a.values) // 50), k])
+        loaded = np.abs(fz) > PLATE_THRESHOLD
+        change = np.flatnonzero(np.diff(loaded.astype(np.int8)))
+        for i in change:
+            out["Foot Strike" if loaded[i + 1] else "Foot Off"].append(a.start + (i + 1) / a.rate)
+    return {k: np.array(sorted(v)) for k, v in out.items()}
+
+
+def _on_plate(plates: dict, label: str, t: float) -> float | None:
+    near = plates[label][np.abs(plates[label] - t) <= PLATE_WINDOW_S] if plates[label].size else []
+    return float(near[np.argmin(np.abs(near - t))]) if len(near) else None
+
+
+def evaluate(data: Path) -> list[dict]:
+    """One entry per C3D file with stored foot events: its roles, up axis, rate and a
+    :class:`Comparison` per method (or the error that stopped detection)."""
+    out = []
+    for path in sorted(data.rglob("*")):
+        if path.suffix.lower() != ".c3d":
+            continue
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                rec = io.read(path)
+        except MocapflowError:
+            continue  # unreadable files are the C3D reader's business, not this evaluation's
+        stored = foot_events(rec.events)
+        if not len(stored) or rec.markers is None:
+            continue
+        m = rec.markers
+        entry = {"file": path.relative_to(data).as_posix(), "rate": m.rate, "up": m.up_axis,
+                 "up_source": rec.metadata.get("up_axis_source", ""), "stored": stored, "results": {},
+                 "plates": plate_contacts(rec)}
+        try:
+            entry["roles"] = resolve_roles(m)
+            for method in METHODS:
+                entry["results"][method] = compare(detect_from_markers(m, method=method), stored, m.rate)
+        except MocapflowError as exc:
+            seen = (np.isfinite(m.positions).all(axis=2) & (m.positions != 0).any(axis=2)).any()
+            entry["error"] = str(exc) if seen else "no marker has a sample: every marker is (0, 0, 0) or NaN " \
+                                                   "in every frame"
+        out.append(entry)
+    return out
+
+
+def _fmt(x: float | None, digits: int = 1) -> str:
+    return "" if x is None or not np.isfinite(x) else f"{x:+.{digits}f}" if digits else f"{x:.0f}"
+
+
+def markdown(entries: list[dict]) -> str:
+    """The per-file summary table and the per-event table (refined method)."""
+    lines = ["| file | rate (Hz) | up | markers (sacrum; heels; toes) | method | stored | found within "
+             f"{TOLERANCE_FRAMES:g} frames | missed | extra | mean abs error (frames / ms) | largest (frames) "
+             "| mean signed (ms) | target met |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for e in entries:
+        if "error" in e:
+            lines.append(f"| `{e['file']}` | {e['rate']:g} | {e['up']} | — | — | {len(e['stored'])} | 0 | "
+                         f"{len(e['stored'])} | — | — | — | — | no: {e['error'][:120]} |")
+            continue
+        r = e["roles"]
+        roles = f"{r['sacrum']}; {r['left_heel']}, {r['right_heel']}; {r['left_toe']}, {r['right_toe']}"
+        for method, c in e["results"].items():
+            s = c.summary(TOLERANCE_FRAMES)
+            lines.append(f"| `{e['file']}` | {e['rate']:g} | {e['up']} ({e['up_source']}) | {roles} | {method} | "
+                         f"{s['stored']} | {s['found']} | {s['missed']} | {s['extra']} | "
+                         f"{s['mean_abs_frames']:.2f} / {s['mean_abs_ms']:.1f} | {s['max_abs_frames']:.1f} | "
+                         f"{s['mean_signed_ms']:+.1f} | {'yes' if c.meets(TOLERANCE_FRAMES, MEAN_MS) else 'no'} |")
+    lines += ["", "Against the force plates themselves (stored events that a plate confirms; error = detected − "
+              "plate time):", "", "| method | events | mean abs error (ms) | largest (frames) |", "|---|---|---|---|"]
+    for method in METHODS:
+        frames, ms = [], []
+        for e in entries:
+            for m in e.get("results", {}).get(method, Comparison(1.0)).matches:
+                plate = _on_plate(e["plates"], m.label, m.stored)
+                if plate is not None and m.detected is not None:
+                    frames.append((m.detected - plate) * e["rate"])
+                    ms.append(1000 * (m.detected - plate))
+        if frames:
+            lines.append(f"| {method} | {len(frames)} | {np.mean(np.abs(ms)):.1f} | {np.max(np.abs(frames)):.2f} |")
+    lines += ["", "Per stored event (refined method; zeni in brackets), errors = detected − stored; "
+              f"force plate: a plate loaded or unloaded within {1000 * PLATE_WINDOW_S:.0f} ms of the stored event:",
+              "", "| file | event | side | stored (s) | force plate (s) | detected (s) | error (frames) | error (ms) |",
+              "|---|---|---|---|---|---|---|---|"]
+    for e in entries:
+        if "error" in e:
+            continue
+        ref, zen = e["results"]["refined"], e["results"]["zeni"]
+        for a, b in zip(ref.matches, zen.matches):
+            fa = None if a.error_s is None else a.error_s * e["rate"]
+            fb = None if b.error_s is None else b.error_s * e["rate"]
+            ma = None if a.error_s is None else 1000 * a.error_s
+            mb = None if b.error_s is None else 1000 * b.error_s
+            det = "missed" if a.detected is None else f"{a.detected:.3f}"
+            plate = _on_plate(e["plates"], a.label, a.stored)
+            lines.append(f"| `{e['file']}` | {a.label} | {a.side} | {a.stored:.3f} | "
+                         f"{'' if plate is None else f'{plate:.3f}'} | {det} | "
+                         f"{_fmt(fa)} ({_fmt(fb) or 'missed'}) | {_fmt(ma)} ({_fmt(mb) or 'missed'}) |")
+        for x in ref.extra:
+            lines.append(f"| `{e['file']}` | extra {x.label} | {x.context} | — | — | {x.time:.3f} | — | — |")
+    return "\n".join(lines) + "\n"
+
+
+def rows(entries: list[dict]) -> list[dict]:
+    """Flat rows for the CSV file."""
+    out = []
+    for e in entries:
+        for method, c in e.get("results", {}).items():
+            for m in c.matches:
+                plate = _on_plate(e["plates"], m.label, m.stored)
+                out.append({"file": e["file"], "rate_hz": e["rate"], "method": method, "event": m.label,
+                            "side": m.side, "stored_s": f"{m.stored:.4f}",
+                            "plate_s": "" if plate is None else f"{plate:.4f}",
+                            "detected_s": "" if m.detected is None else f"{m.detected:.4f}",
+                            "error_frames": "" if m.error_s is None else f"{m.error_s * e['rate']:.2f}",
+                            "error_ms": "" if m.error_s is None else f"{1000 * m.error_s:.1f}"})
+            for x in c.extra:
+                out.append({"file": e["file"], "rate_hz": e["rate"], "method": method, "event": "extra " + x.label,
+                            "side": x.context, "stored_s": "", "plate_s": "", "detected_s": f"{x.time:.4f}",
+                            "error_frames": "",
+                            "error_ms": ""})
+    return out
+
+
+def figure(entries: list[dict], path: Path) -> None:
+    """Top: per file, stored events (ticks) and detected ones (dots) on the trial's time line.
+    Bottom: detected minus stored (ms) per stored event, both methods, with the ±3-frame band."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    good = [e for e in entries if "error" not in e]
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6.4), gridspec_kw={"height_ratios": [1, 1.2]})
+    lanes = [(k, s) for k in ("Foot Strike", "Foot Off") for s in ("Left", "Right")]
+    colours = {"Left": "tab:red", "Right": "tab:green"}
+    yticks, ylabels = [], []
+    for n, e in enumerate(good):
+        base = n * (len(lanes) + 1.5)
+        t0 = e["stored"].times.min() - 0.3
+        ref, zen = e["results"]["refined"], e["results"]["zeni"]
+        for j, (kind, side) in enumerate(lanes):
+            y = base + j
+
+            def times(c: Comparison, which: str) -> list[float]:
+                return [getattr(m, which) - t0 for m in c.matches
+                        if m.label == kind and m.side == side and getattr(m, which) is not None]
+
+            top.plot(times(ref, "stored"), [y] * len(times(ref, "stored")), "|", color="k", ms=11, mew=1.5)
+            top.plot(times(zen, "detected"), [y] * len(times(zen, "detected")), "x", color="0.55", ms=4)
+            top.plot(times(ref, "detected"), [y] * len(times(ref, "detected")), "o", color=colours[side], ms=4,
+                     mfc="none" if kind == "Foot Off" else colours[side])
+            yticks.append(y)
+            ylabels.append(f"{kind.split()[1].lower()} {side[0]}")
+        top.text(0.005, base - 0.8, f"{e['file']} ({e['rate']:g} Hz)", fontsize=7, va="bottom",
+                 transform=top.get_yaxis_transform())
+    top.set_yticks(yticks, ylabels, fontsize=6)
+    top.set_ylim(len(good) * (len(lanes) + 1.5) - 1.2, -1.6)
+    top.set_xlabel("time from 0.3 s before the first stored event (s)", fontsize=8)
+    top.set_title("stored events (black ticks), detected: refined (dots: strikes, rings: offs), zeni (grey x)",
+                  fontsize=9)
+    x = 0
+    ticks, labels = [], []
+    for e in good:
+        rate = e["rate"]
+        ref, zen = e["results"]["refined"], e["results"]["zeni"]
+        xs = np.arange(x, x + len(ref.matches))
+        bottom.fill_between([x - 0.5, x + len(ref.matches) - 0.5], -1000 * TOLERANCE_FRAMES / rate,
+                            1000 * TOLERANCE_FRAMES / rate, color="0.9", lw=0)
+        for method, c, style in (("zeni", zen, dict(color="0.55", marker="x", ls="none")),
+                                 ("refined", ref, dict(color="tab:blue", marker="o", ls="none", ms=4))):
+            err = [np.nan if m.error_s is None else 1000 * m.error_s for m in c.matches]
+            bottom.plot(xs, err, label=method if x == 0 else None, **style)
+        ticks.append(x + (len(ref.matches) - 1) / 2)
+        labels.append(f"{Path(e['file']).stem}\n{rate:g} Hz")
+        x += len(ref.matches) + 2
+    bottom.axhline(0, color="k", lw=0.6)
+    bottom.set_xticks(ticks, labels, fontsize=7)
+    bottom.set_ylabel("detected − stored (ms)")
+    bottom.set_title(f"error per stored event (grey band: ±{TOLERANCE_FRAMES:g} frames of the file)", fontsize=9)
+    bottom.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=90)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--data", type=Path, required=True, help="folder searched for *.c3d files")
+    parser.add_argument("--out", type=Path, required=True, help="folder for the CSV, the tables and the figure")
+    parser.add_argument("--figure", type=Path, help="where the figure goes (default: OUT/gait-events.png)")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    entries = evaluate(args.data)
+    table = markdown(entries)
+    with atomic_write(args.out / "gait-events-results.md") as fh:
+        fh.write(table)
+    buf = _io.StringIO()
+    fields = ["file", "rate_hz", "method", "event", "side", "stored_s", "plate_s", "detected_s", "error_frames",
+              "error_ms"]
+    writer = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows(entries))
+    with atomic_write(args.out / "gait-events.csv") as fh:
+        fh.write(buf.getvalue())
+    figure(entries, args.figure or args.out / "gait-events.png")
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
