@@ -20,8 +20,10 @@ def test_info_bvh(capsys):
 def test_info_c3d_with_events(shared_data, capsys):
     assert main(["info", str(shared_data / "c3d" / "vicon_FunctionalWalk.c3d")]) == 0
     out = capsys.readouterr().out
-    assert "Markers:   146 (mm)" in out and "Analogs:   36 channels @ 1080 Hz" in out
-    assert "Events:    11" in out and "Gaps:      26.1%" in out and "first frame 479" in out
+    assert "Markers:   110 (mm)" in out and "Analogs:   36 channels @ 1080 Hz" in out
+    assert "Events:    11" in out and "Gaps:      29.1%" in out and "first frame 479" in out
+    assert "Up axis:   Z (from the file)" in out
+    assert "Outputs:   12 angles (deg), 10 forces (N), 8 moments (Nmm), 6 powers (W)" in out
 
 
 @pytest.mark.parametrize("name,expect", [("c3d/c3dorg_Eb015pi.c3d", "Markers:   26"),

@@ -122,7 +122,8 @@ def test_recording_up_axis_and_reoriented(tmp_path):
 def test_detect_up_axis_counts_the_largest_subject_only():
     person = _walker("z", n=60) * [1, 1, 0.6]  # a person seated (1 m tall) on a chair that rolls 4 m
     box = np.zeros((60, 4, 3))
-    box[..., 1] = np.linspace(-1.4, 1.4, 4)  # a long box beside: 2.8 m wide, on a table
+    box[..., 1] = np.linspace(-1.4, 1.4, 4)  # a long box beside, 2.8 m wide, rolled along on a table
+    box[..., 0] = np.linspace(0, 4, 60)[:, None]
     box[..., 2] = 0.8
     pos = np.concatenate([box, person], axis=1)
     labels = [f"box:c{i}" for i in range(4)] + [f"Subject:m{i}" for i in range(12)]
@@ -136,3 +137,12 @@ def test_nexus_csv_up_axis_detected(shared_data):
     rec = io.read(shared_data / "csv" / "vicon_nexus_markers.csv")  # a seated box lift, Vicon Z-up
     assert rec.up_axis == "z" and rec.metadata["up_axis_source"] == "data"
     assert rec.markers.up_axis == "z"
+
+
+def test_detect_up_axis_ignores_lab_fixtures():
+    pos = _walker("z")
+    fixtures = np.broadcast_to([[0.9, -2.4, -0.4], [4.5, 2.6, -0.4]], (pos.shape[0], 2, 3))  # static walkway markers
+    assert detect_up_axis(np.concatenate([fixtures, pos], axis=1)) == "z"
+    with pytest.raises(ParameterError, match="distinct"):
+        detect_up_axis(np.zeros((4, 5, 3)))  # a file whose points are all zero
+    assert detect_up_axis(np.zeros((4, 5, 3)), default="y") == "y"

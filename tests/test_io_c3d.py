@@ -15,7 +15,7 @@ import pytest
 
 import mocapflow.io as mio
 from mocapflow.data import Analogs, Event, Events, Markers, Recording
-from mocapflow.errors import FormatError
+from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io import FormatWarning
 
 REPO = Path(__file__).resolve().parents[1]
@@ -395,19 +395,16 @@ def test_header_of_mips_files_names_the_up_axis(shared_data):
     assert (h["up_axis"], h["up_axis_source"], h["y_screen"], h["x_screen"]) == ("z", "file", "+Z", "+Y")
 
 
-# the unlabelled static points *1 (y -2422, z -430 mm) and *2 of the Plug-in Gait trial stretch the median
-# per-frame extent along its walk (Y) to 3265 mm, beyond the 3233 mm that the centre travels, so Y wins
-_PIG_DETECTION = pytest.mark.xfail(strict=True, reason="detect_up_axis gives 'y' (static unlabelled points)")
-
-
-@pytest.mark.parametrize("rel", [pytest.param(r, marks=_PIG_DETECTION) if "PiG" in r else r
-                                 for r in sorted(r for r, v in UP.items() if v[0])])
+@pytest.mark.parametrize("rel", sorted(r for r, v in UP.items() if v[0]))
 def test_detection_agrees_with_y_screen(shared_data, rel):
     from mocapflow.data.axes import detect_up_axis
 
     markers = _quiet_read(shared_data / rel).markers
-    if not np.nanmax(np.abs(markers.positions)) > 0:
-        pytest.skip("every marker sample is 0 (parameterOverflow.c3d holds no point data): nothing to detect")
+    if not np.nanmax(np.abs(markers.positions)) > 0:  # parameterOverflow.c3d holds no point data
+        with pytest.raises(ParameterError, match="cannot detect"):
+            detect_up_axis(markers.positions, markers.labels)
+        return
+    # the Plug-in Gait trial's unlabelled static points *1 and *2 (a walkway's) do not count
     assert detect_up_axis(markers.positions, markers.labels) == UP[rel][2]
 
 
@@ -634,7 +631,6 @@ def test_write_vector_channels_on_the_point_time_axis(tmp_path):
 
 def test_write_refuses_outputs_it_cannot_write(tmp_path):
     from mocapflow.data.channel import VectorChannel
-    from mocapflow.errors import ParameterError
 
     m = Markers(["A"], np.zeros((4, 1, 3)), 100.0)
     v = VectorChannel(np.zeros((4, 3)), rate=100.0, unit="deg")

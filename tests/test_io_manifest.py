@@ -74,13 +74,15 @@ def test_file_matches_manifest(shared_data, name, fmt, parsed):
             assert knee.group(1) in m.skeleton.names
     elif fmt == "C3D":
         mk, an = rec.markers, rec.analogs
-        assert mk.n_markers == num(r"(\d+) points", parsed)
+        outputs = [c.values[:, None] for c in rec.channels.values()]  # model outputs stored as points
+        assert mk.n_markers + len(outputs) == rec.metadata["n_points"] == num(r"(\d+) points", parsed)
         assert mk.n_frames == num(r"(\d+) frames @", parsed)
         assert mk.rate == num(r"frames @ ([\d.]+) Hz", parsed)
         assert an.n_channels == num(r"(\d+) analog ch", parsed)
         assert an.rate == num(r"analog ch @ ([\d.]+) Hz", parsed)
         if "NaN point samples" in parsed:
-            assert 100 * mk.nan_fraction == pytest.approx(num(r"([\d.]+)% NaN", parsed), abs=0.06)
+            points = np.concatenate([mk.positions] + outputs, axis=1)
+            assert 100 * np.isnan(points).any(axis=2).mean() == pytest.approx(num(r"([\d.]+)% NaN", parsed), abs=0.06)
     elif fmt == "ASF":
         assert rec.metadata["n_bones"] == num(r"(\d+) bones", parsed)
         assert rec.metadata["length_scale"] == num(r"'length': '([\d.]+)'", parsed)

@@ -1,8 +1,8 @@
 """``mocapflow info FILE``: a readable summary of a motion file.
 
 Prints the format, duration, rate, frame count, joints or markers, analog
-channels, events, the share of missing samples and the vertical axis with where
-it came from. A file that cannot be read
+channels, model outputs stored as points, events, the share of missing samples
+and the vertical axis with where it came from. A file that cannot be read
 gives one line on stderr and exit code 2 (through the CLI frame).
 """
 
@@ -70,6 +70,11 @@ def summarize(rec) -> list[str]:
                    + (" (stored in degrees)" if md.get("in_degrees") else ""))
         out.append(f"           {_names(ch)}")
         out.append(f"Gaps:      {100 * nan:.1f}% of channel samples missing")
+    groups = md.get("model_outputs") or {}
+    if groups:
+        kinds = [f"{len(names)} {kind}" + (f" ({ch[names[0]].unit})" if names[0] in ch and ch[names[0]].unit else "")
+                 for kind, names in groups.items() if names]
+        out.append(f"Outputs:   {', '.join(kinds)} (model outputs, as channels)")
     if rec.up_axis:
         out.append(f"Up axis:   {rec.up_axis.upper()} ({_SOURCES.get(md.get('up_axis_source'), 'source unknown')})")
     ev = rec.events

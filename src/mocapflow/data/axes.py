@@ -67,8 +67,9 @@ def detect_up_axis(points, labels=None, default: str | None = None) -> str:
         markers of the subject with the most markers count: objects such as a box
         or a walkway are subjects of their own and would widen the horizontal spread.
     default : str, optional
-        Returned when nothing can be told (fewer than two finite points in every
-        frame); without it that raises :class:`ParameterError`.
+        Returned when nothing can be told (fewer than two moving points with finite
+        samples in a frame, or no spread at all); without it that raises
+        :class:`ParameterError`.
 
     Returns
     -------
@@ -82,21 +83,35 @@ def detect_up_axis(points, labels=None, default: str | None = None) -> str:
         raise ParameterError(f"points must have shape (N, K, 3); got {p.shape}")
     if labels is not None:
         p = p[:, _largest_subject(labels, p.shape[1])]
+    p = p[:, _moving(p)]
     finite = np.isfinite(p).all(axis=-1)  # (N, K)
     frames = finite.sum(axis=1) >= 2
-    if not frames.any():
-        if default is not None:
-            return check_up_axis(default)
-        raise ParameterError("cannot detect the up axis: no frame has two points")
     q = np.where(finite[frames, :, None], p[frames], np.nan)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns inside a frame
-        extent = np.nanmedian(np.nanmax(q, axis=1) - np.nanmin(q, axis=1), axis=0)  # (3,)
+        extent = np.nanmedian(np.nanmax(q, axis=1) - np.nanmin(q, axis=1), axis=0) if frames.any() \
+            else np.zeros(3)  # (3,)
+        if not np.nanmax(extent) > 0:
+            if default is not None:
+                return check_up_axis(default)
+            raise ParameterError("cannot detect the up axis: no frame has two distinct points")
         centre = np.nanmedian(q, axis=1)  # (N', 3)
         travel = np.nanpercentile(centre, 95, axis=0) - np.nanpercentile(centre, 5, axis=0)
     still = extent > travel
     score = np.where(still, extent, -np.inf) if still.any() else extent
     return UP_AXES[int(np.argmax(score))]
+
+
+def _moving(p: np.ndarray) -> np.ndarray:
+    """Indices of the points that move over the trial: a point whose range is under 1 % of the
+    widest-ranging point's is a lab fixture (a walkway or force-plate marker), not the body.
+    All points when fewer than two move (a static trial)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # points never seen
+        span = np.nanmax(np.nanmax(p, axis=0) - np.nanmin(p, axis=0), axis=-1)  # (K,)
+    span = np.where(np.isfinite(span), span, -1.0)
+    keep = np.flatnonzero(span >= 0.01 * span.max()) if span.size and span.max() > 0 else np.arange(p.shape[1])
+    return keep if keep.size >= 2 else np.arange(p.shape[1])
 
 
 def _largest_subject(labels, k: int) -> np.ndarray:
