@@ -19,8 +19,8 @@ largest vertical deceleration (the maximum of the second derivative of its heigh
 low-passed at :data:`STRIKE_CUTOFF_HZ`) in the :data:`STRIKE_WINDOW_S` after the
 peak of ``h``, the heel-strike rule of Hreljac and Marshall. The heel is still
 swinging forward of the body when ``h`` peaks: on the force-plate strikes of the
-real Vicon trials Zeni's strike comes 40-70 ms early, the deceleration peak within
-a frame or two (``docs/gait-events.md``).
+real Vicon trials Zeni's strike comes 50-70 ms early, the deceleration peak within
+a frame of the plate (``docs/gait-events.md``).
 
 Conventions
 -----------
@@ -118,8 +118,8 @@ def progression_direction(root, up: str, times=None) -> np.ndarray:
     --------
     >>> t = np.linspace(0, 2, 5)
     >>> path = np.c_[-1.3 * t, 0.02 * np.sin(9 * t), 0.9 + 0.0 * t]
-    >>> progression_direction(path, "z", t).round(3)
-    array([-1., -0.,  0.])
+    >>> progression_direction(path, "z", t).round(2)
+    array([-1.,  0.,  0.])
     """
     p = np.asarray(root, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3:
@@ -195,7 +195,11 @@ def _range(x: np.ndarray) -> float:
 
 
 def _strike(height: np.ndarray, start: int, rate: float) -> float | None:
-    """Sub-frame index of the heel's largest vertical deceleration in the window after ``start``."""
+    """Sub-frame index of the heel's largest vertical deceleration in the window after ``start``.
+
+    None when the end of the data cuts the window before the deceleration peaks;
+    ``start`` (Zeni's time) when a whole window holds no peak of the deceleration.
+    """
     acc = np.gradient(np.gradient(_lowpass(height, rate, STRIKE_CUTOFF_HZ)))
     stop = start + max(3, int(round(STRIKE_WINDOW_S * rate)))
     cut = stop > len(height)
