@@ -146,12 +146,13 @@ def test_saved_graph_records_plugins_and_names_them_when_missing(tmp_path):
 
 
 def test_zeni_events_agree_with_the_labelled_events_of_a_vicon_trial(shared_data):
-    # vicon_PiG_Motion3_FF.c3d carries events labelled in Vicon Nexus: the markers-only method
-    # must find each of them (same foot, same kind) within 80 ms
+    # vicon_PiG_Motion3_FF.c3d carries events labelled in Vicon Nexus: the markers-only method, with
+    # the markers and the up axis it finds in the file by itself, must find each of them (same foot,
+    # same kind) within 80 ms (the plug-in's own tests hold it to 3 frames)
     from mocapflow_gait import detect_from_markers
 
     rec = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
-    found = detect_from_markers(rec.markers, "LPSI+RPSI", "LHEE", "LTOE", "RHEE", "RTOE", up="z")
+    found = detect_from_markers(rec.markers)
     labelled = rec.events
     assert len(found) >= 10
     for e in found:
