@@ -146,3 +146,17 @@ def test_detect_up_axis_ignores_lab_fixtures():
     with pytest.raises(ParameterError, match="distinct"):
         detect_up_axis(np.zeros((4, 5, 3)))  # a file whose points are all zero
     assert detect_up_axis(np.zeros((4, 5, 3)), default="y") == "y"
+
+
+def test_read_with_the_users_up_axis(tmp_path):
+    path = samples.path("opensim/pyomeca_markers.trc")  # a Vicon (Z-up) lab's markers written as a TRC
+    with pytest.warns(io.FormatWarning, match="Y-up by convention, but these markers stand along Z"):
+        rec = io.read(path)
+    assert rec.up_axis == "y" and rec.metadata["up_axis_source"] == "convention"
+    told = io.read(path, up_axis="z")
+    assert (told.up_axis, told.metadata["up_axis_source"], told.markers.up_axis) == ("z", "user", "z")
+    assert np.array_equal(told.markers.positions, rec.markers.positions, equal_nan=True)  # nothing rotated
+    lazy = io.open(path, up_axis="Z")
+    assert lazy.up_axis == "z" and not lazy.loaded and lazy.markers.up_axis == "z"
+    with pytest.raises(ParameterError, match="up axis"):
+        io.read(path, up_axis="down")

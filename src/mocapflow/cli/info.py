@@ -15,7 +15,7 @@ import numpy as np
 
 
 _SOURCES = {"file": "from the file", "convention": "the format's convention", "data": "detected from the data",
-            "default": "default: nothing in the file to tell"}
+            "default": "default: nothing in the file to tell", "user": "as given"}
 
 
 def _names(names, limit=8) -> str:

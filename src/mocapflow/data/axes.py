@@ -39,8 +39,9 @@ __all__ = ["UP_AXES", "UP_AXIS_SOURCES", "check_up_axis", "detect_up_axis", "reo
 
 UP_AXES = ("x", "y", "z")
 #: Where a recording's ``metadata["up_axis"]`` came from: the file says it, the format's
-#: convention, detection from the samples, or a default for data with nothing to detect from.
-UP_AXIS_SOURCES = ("file", "convention", "data", "default")
+#: convention, detection from the samples, a default for data with nothing to detect from, or
+#: the user (``mocapflow.io.read(path, up_axis=...)``).
+UP_AXIS_SOURCES = ("file", "convention", "data", "default", "user")
 
 
 def check_up_axis(up) -> str:

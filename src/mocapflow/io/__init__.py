@@ -10,6 +10,10 @@ and returns a :class:`~mocapflow.data.Recording` whose samples are parsed on
 first access. Remote URLs (any fsspec protocol) are first copied to a local
 cache (:mod:`mocapflow.io.sources`).
 
+Every recording read says which way is up (``Recording.up_axis``, and where that
+came from in ``metadata["up_axis_source"]``); ``read(path, up_axis="z")`` overrides
+it for a file written in another lab frame than its format's convention.
+
 Readers never modify the file they read; writers write to a temporary file
 beside the target and rename it (:mod:`mocapflow.atomic`).
 """
@@ -19,10 +23,12 @@ from __future__ import annotations
 import functools
 import importlib
 import threading
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from mocapflow.data.axes import check_up_axis, detect_up_axis
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io._common import FormatWarning
@@ -132,14 +138,38 @@ def find_format(path, format: str | None = None, *, for_writing: bool = False) -
     raise FormatError(f"unknown format (extension {ext!r}, starts with {head[:16]!r})", str(path), offset=0)
 
 
-def _load_parts(fmt_name: str, path: str, opts: dict) -> dict:
-    rec = _FORMATS[fmt_name].reader(path, **opts)
+def _load_parts(fmt_name: str, path: str, opts: dict, up_axis: str | None = None) -> dict:
+    rec = _settle_up_axis(_FORMATS[fmt_name].reader(path, **opts), up_axis)
     return {"motion": rec.motion, "markers": rec.markers, "analogs": rec.analogs,
             "events": rec.events, "channels": rec.channels, "metadata": rec.metadata}
 
 
+def _settle_up_axis(rec: Recording, up_axis: str | None) -> Recording:
+    """The user's ``up_axis`` on the recording and its parts (source ``"user"``); without one, a
+    :class:`FormatWarning` when the markers stand along another axis than the format's convention
+    says (a TRC written in a Z-up lab: OpenSim would draw it lying too)."""
+    markers = rec.markers
+    if up_axis is not None:
+        rec.metadata.update(up_axis=up_axis, up_axis_source="user")
+        for part in (rec.motion, markers):
+            if part is not None:
+                part.up_axis = up_axis
+    elif rec.metadata.get("up_axis_source") == "convention" and markers is not None and markers.n_frames:
+        try:
+            seen = detect_up_axis(markers.positions, markers.labels)
+        except ParameterError:
+            return rec
+        said = rec.metadata.get("up_axis")
+        if said is not None and seen != said:
+            warnings.warn(FormatWarning(
+                f"{rec.path}: {rec.format.upper()} files are {said.upper()}-up by convention, but these markers "
+                f"stand along {seen.upper()} like a person's; if the file was written in a {seen.upper()}-up lab, "
+                f"read it with up_axis={seen!r}"), stacklevel=3)
+    return rec
+
+
 def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_dir=None,
-         **opts) -> Recording:
+         up_axis: str | None = None, **opts) -> Recording:
     """Read a motion file (local path or fsspec URL) into a :class:`Recording`.
 
     Parameters
@@ -151,11 +181,16 @@ def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_di
         Read only the header now; parse the samples on first access.
     cache_dir : path, optional
         Cache folder for remote URLs (see :func:`mocapflow.io.sources.fetch`).
+    up_axis : {"x", "y", "z"}, optional
+        The lab frame's vertical axis when you know better than the file (source ``"user"``):
+        it replaces what the reader took from the file, the format's convention or the data.
+        Nothing is rotated (for that, :meth:`Recording.reoriented`).
     **opts
         Passed to the format's reader.
     """
     from mocapflow.io.sources import fetch
 
+    up_axis = None if up_axis is None else check_up_axis(up_axis)
     local = fetch(path_or_url, cache_dir=cache_dir)
     fmt = find_format(local, format)
     if fmt.reader is None:
@@ -166,8 +201,10 @@ def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_di
         meta["path"] = str(local)
         if str(path_or_url) != str(local):
             meta["url"] = str(path_or_url)
-        return Recording(metadata=meta, loader=functools.partial(_load_parts, fmt.name, str(local), opts))
-    rec = fmt.reader(str(local), **opts)
+        if up_axis is not None:
+            meta.update(up_axis=up_axis, up_axis_source="user")
+        return Recording(metadata=meta, loader=functools.partial(_load_parts, fmt.name, str(local), opts, up_axis))
+    rec = _settle_up_axis(fmt.reader(str(local), **opts), up_axis)
     if str(path_or_url) != str(local):
         rec.metadata["url"] = str(path_or_url)
     return rec

@@ -5,7 +5,7 @@ from __future__ import annotations
 import glob as globlib
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Iterator
+from typing import Annotated, Iterator, Literal
 
 import numpy as np
 
@@ -34,15 +34,19 @@ def resolve(path: str | Path) -> str:
 
 @node("mocapflow.io.read", category="sources", title="Read file")
 def read_file(path: Annotated[Path, Doc("a motion file: BVH, C3D, ASF/AMC, TRC, MOT/STO, CSV, or a URL")]
-              = Path("")) -> Recording:
+              = Path(""),
+              up_axis: Annotated[Literal["auto", "x", "y", "z"],
+                                 Doc("the lab's vertical axis; auto: as the file, its format or its data say")]
+              = "auto") -> Recording:
     """Read one recording (format from the extension, confirmed by content).
 
     ``sample:bvh/cmu_12_01_walk.bvh`` names a bundled sample. The output is a single
-    value that every item of a stream shares.
+    value that every item of a stream shares. Set ``up_axis`` for a file written in
+    another lab frame than its format's convention (nothing is rotated).
     """
     if str(path) in ("", "."):
         raise ParameterError("Read file: set 'path' to a motion file")
-    return io.read(resolve(path))
+    return io.read(resolve(path), up_axis=None if up_axis == "auto" else up_axis)
 
 
 @node("mocapflow.io.folder", category="sources", title="Dataset folder")
