@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 
 from mocapflow import io, samples
 from mocapflow.data import Markers, Motion, Recording, Skeleton
-from mocapflow.data.axes import UP_AXES, check_up_axis, detect_up_axis, reorientation, reorientation_quaternion
+from mocapflow.data.axes import (UP_AXES, check_up_axis, contradicted, detect_up_axis, reorientation,
+                                 reorientation_quaternion)
 from mocapflow.errors import ParameterError
 from mocapflow.quaternion import rotate
 
@@ -160,3 +161,11 @@ def test_read_with_the_users_up_axis(tmp_path):
     assert lazy.up_axis == "z" and not lazy.loaded and lazy.markers.up_axis == "z"
     with pytest.raises(ParameterError, match="up axis"):
         io.read(path, up_axis="down")
+
+
+def test_contradicted_only_when_clear():
+    pos = _walker("z")
+    assert contradicted(pos, "y") == "z" and contradicted(pos, "z") is None
+    assert contradicted(pos[:, :4], "y") is None  # four markers decide nothing
+    crouch = pos * [1, 1, 0.2]  # as wide as tall: no clear vertical
+    assert contradicted(crouch, "y") is None

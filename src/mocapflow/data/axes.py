@@ -34,7 +34,7 @@ import numpy as np
 
 from mocapflow.errors import ParameterError
 
-__all__ = ["UP_AXES", "UP_AXIS_SOURCES", "check_up_axis", "detect_up_axis", "reorientation",
+__all__ = ["UP_AXES", "UP_AXIS_SOURCES", "check_up_axis", "detect_up_axis", "contradicted", "reorientation",
            "reorientation_quaternion"]
 
 UP_AXES = ("x", "y", "z")
@@ -77,6 +77,34 @@ def detect_up_axis(points, labels=None, default: str | None = None) -> str:
     str
         ``"x"``, ``"y"`` or ``"z"``.
     """
+    extent, travel, _ = _spread(points, labels)
+    if not np.nanmax(extent) > 0:
+        if default is not None:
+            return check_up_axis(default)
+        raise ParameterError("cannot detect the up axis: no frame has two distinct points")
+    return UP_AXES[_vertical(extent, travel)]
+
+
+def contradicted(points, up: str, labels=None, *, min_points: int = 6, ratio: float = 1.3) -> str | None:
+    """The axis a person's markers clearly stand along, when it is not ``up``; else None.
+
+    Clearly: at least ``min_points`` moving markers, and a per-frame spread along the
+    detected axis of at least ``ratio`` times that along ``up`` (a few markers, or a
+    crouching subject, decide nothing). For a file whose format's convention names an
+    axis that its data deny (a TRC written in a Z-up lab).
+    """
+    up = check_up_axis(up)
+    extent, travel, n = _spread(points, labels)
+    if n < min_points or not np.nanmax(extent) > 0:
+        return None
+    seen = _vertical(extent, travel)
+    a = UP_AXES.index(up)
+    return UP_AXES[seen] if seen != a and extent[seen] >= ratio * extent[a] else None
+
+
+def _spread(points, labels) -> tuple[np.ndarray, np.ndarray, int]:
+    """Median per-frame extent (3,) of the moving points, the travel (3,) of their centre
+    (5-95 percentile range) and how many points count."""
     p = np.asarray(points, dtype=np.float64)
     if p.ndim == 2:
         p = p[None]
@@ -87,20 +115,21 @@ def detect_up_axis(points, labels=None, default: str | None = None) -> str:
     p = p[:, _moving(p)]
     finite = np.isfinite(p).all(axis=-1)  # (N, K)
     frames = finite.sum(axis=1) >= 2
+    if not frames.any():
+        return np.zeros(3), np.zeros(3), 0
     q = np.where(finite[frames, :, None], p[frames], np.nan)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns inside a frame
-        extent = np.nanmedian(np.nanmax(q, axis=1) - np.nanmin(q, axis=1), axis=0) if frames.any() \
-            else np.zeros(3)  # (3,)
-        if not np.nanmax(extent) > 0:
-            if default is not None:
-                return check_up_axis(default)
-            raise ParameterError("cannot detect the up axis: no frame has two distinct points")
+        extent = np.nanmedian(np.nanmax(q, axis=1) - np.nanmin(q, axis=1), axis=0)
         centre = np.nanmedian(q, axis=1)  # (N', 3)
         travel = np.nanpercentile(centre, 95, axis=0) - np.nanpercentile(centre, 5, axis=0)
+    return extent, travel, int(finite.any(axis=0).sum())
+
+
+def _vertical(extent: np.ndarray, travel: np.ndarray) -> int:
+    """The index of the axis of largest extent among those the centre travels less along."""
     still = extent > travel
-    score = np.where(still, extent, -np.inf) if still.any() else extent
-    return UP_AXES[int(np.argmax(score))]
+    return int(np.argmax(np.where(still, extent, -np.inf) if still.any() else extent))
 
 
 def _moving(p: np.ndarray) -> np.ndarray:

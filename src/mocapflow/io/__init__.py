@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from mocapflow.data.axes import check_up_axis, detect_up_axis
+from mocapflow.data.axes import check_up_axis, contradicted
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io._common import FormatWarning
@@ -155,12 +155,9 @@ def _settle_up_axis(rec: Recording, up_axis: str | None) -> Recording:
             if part is not None:
                 part.up_axis = up_axis
     elif rec.metadata.get("up_axis_source") == "convention" and markers is not None and markers.n_frames:
-        try:
-            seen = detect_up_axis(markers.positions, markers.labels)
-        except ParameterError:
-            return rec
         said = rec.metadata.get("up_axis")
-        if said is not None and seen != said:
+        seen = contradicted(markers.positions, said, markers.labels) if said else None
+        if seen is not None:
             warnings.warn(FormatWarning(
                 f"{rec.path}: {rec.format.upper()} files are {said.upper()}-up by convention, but these markers "
                 f"stand along {seen.upper()} like a person's; if the file was written in a {seen.upper()}-up lab, "
