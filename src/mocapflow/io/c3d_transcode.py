@@ -1,0 +1,440 @@
+"""Transcode the C3D files that ezc3d 1.7 refuses, and BTK/Mokka reads, into files ezc3d reads.
+
+mocapflow reads C3D through ezc3d. ezc3d 1.7 refuses files that BTK/Mokka
+(``Code/IO/btkC3DFileIO.cpp``) and the other peer readers open; this module writes
+such a file again, as a file ezc3d reads with the same figures, in a temporary
+folder (:func:`transcoded`) or where asked (:func:`transcode`). The reader then
+reads the copy through its usual path, with all its checks.
+
+What is transcoded, and how:
+
+- **SGI/MIPS (big-endian) files**, a processor type of the standard that ezc3d 1.7
+  does not support: the header (its words, the float scale and rate, the header
+  event times), every parameter value by its type, and the data section (int16
+  or float32 by the sign of the point scale) are byte-swapped into an Intel file.
+  Reading the c3d.org trial in both orders (``Eb015si``/``Eb015sr`` and
+  ``Eb015pi``/``Eb015pr``) gives identical values. No warning: the file is standard.
+- **Intel and DEC files whose parameter section ezc3d refuses** ("format is not
+  standard", "OFFSET parameter is not an INT"), repaired as BTK reads them, with a
+  :class:`~mocapflow.io._common.FormatWarning` listing each repair; the processor
+  (and so the data section) is kept. The repairs that make a file need this are
+  those of :func:`~mocapflow.io.c3d_parameters.read_section` (a missing
+  description-length byte, values overrunning the next entry, unused bytes between
+  entries), numbers stored with the type ezc3d does not take for POINT:USED, FRAMES,
+  RATE, SCALE and ANALOG:USED, RATE, GEN_SCALE, SCALE, OFFSET (converted; a float
+  ANALOG:OFFSET is rounded to an integer), and a header that announces points which
+  no POINT:USED describes (POINT:USED, SCALE, RATE and FRAMES taken from the header,
+  as BTK reads the header).
+
+In a transcoded file, as in BTK, the header is the authority for the point scale,
+the frame count and the data block: POINT:SCALE, FRAMES and DATA_START are set
+from it (with a warning when they disagreed), and analog data without ANALOG:OFFSET
+or SCALE (or with fewer values than channels) get BTK's 0 and 1. The ROTATION
+group, which mocapflow does not read, is left out, and parameters without values
+get the dimensions ``(0,)`` (ezc3d loops over the dimensions of an empty text
+parameter: seven of them, one 0, hang it). A file that no repair above
+makes readable is not transcoded: a broken MIPS file is a
+:class:`~mocapflow.errors.FormatError` at the byte, a broken Intel or DEC file is
+left to the reader's own checks.
+
+Sizes: the header and at most :data:`~mocapflow.io.c3d_parameters.MAX_SECTION_BYTES`
+of parameters are read; the data are streamed in 1 MiB chunks from the header's data
+block to the end of the file, so a copy is never larger than the file plus a few
+parameter blocks.
+
+Why by hand: no library converts C3D processor types or repairs a parameter
+section (ezc3d refuses these files whole, py-c3d reads MIPS but not the repaired
+quirks, BTK has no Python 3 package); the data are moved with numpy.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mocapflow.atomic import atomic_path
+from mocapflow.errors import FormatError
+from mocapflow.io._common import FormatWarning
+from mocapflow.io.c3d_parameters import (MAX_SECTION_BYTES, PROCESSORS, Group, Parameter, Section, decode_numbers,
+                                         encode_numbers, find, read_section, write_section)
+
+__all__ = ["transcoded", "transcode", "Plan", "plan"]
+
+_CHUNK = 1 << 20  # bytes of data moved at a time (a multiple of 4)
+
+# Header layout (byte ranges of the 512-byte header block): 16-bit words, 32-bit floats, and bytes.
+_HEADER_FLOATS = ((12, 16), (20, 24), (304, 376))  # point scale, frame rate, 18 header event times
+_HEADER_BYTES = ((0, 2), (376, 394), (396, 468))  # parameter block and key, event flags, event labels
+_HEADER_WORDS = ((2, 12), (16, 20), (24, 304), (394, 396), (468, 512))
+
+# Parameters ezc3d 1.7 reads as integers or as floats (and refuses when stored as the other).
+_WANTS_INT = {"POINT": r"USED|FRAMES", "ANALOG": r"USED|OFFSET\d*"}
+_WANTS_FLOAT = {"POINT": r"RATE|SCALE\d*", "ANALOG": r"RATE|GEN_SCALE|SCALE\d*"}
+
+
+@dataclass
+class _Header:
+    """The header fields a transcoding needs."""
+
+    block: bytes  # the 512 bytes as stored
+    processor: str
+    points: int
+    analog_per_frame: int
+    first_frame: int
+    last_frame: int
+    scale: float
+    data_start: int  # block number, 1-based
+    rate: float
+
+
+@dataclass
+class Plan:
+    """What :func:`transcode` writes for a file: the header, the parameter section and where the data go.
+
+    ``repairs`` are the sentences of the warning (empty for a clean MIPS file);
+    ``data_from`` and ``data_block`` the byte offset of the data in the source and
+    the block they start at in the copy; ``swap`` the bytes of a data value to
+    reverse (0: copied as stored).
+    """
+
+    processor: str  # of the source
+    header: bytes
+    section: bytes
+    repairs: list
+    data_from: int
+    data_block: int
+    swap: int
+    parameter_offset: int  # in the source
+
+    def source_offset(self, offset: int | None) -> int | None:
+        """The byte of the source that ``offset`` of the copy comes from (a parameter: the section start)."""
+        if offset is None or offset < 512:
+            return offset
+        if offset < (self.data_block - 1) * 512:
+            return self.parameter_offset
+        return offset - (self.data_block - 1) * 512 + self.data_from
+
+
+def _read_header(path: str, fh) -> _Header:
+    head = fh.read(512)
+    if len(head) < 512:
+        raise FormatError(f"file too short for a C3D header ({len(head)} of 512 bytes)", path, offset=len(head))
+    if head[1] != 0x50:
+        raise FormatError(f"not a C3D file: byte 1 is 0x{head[1]:02x}, expected 0x50", path, offset=1)
+    if head[0] < 2:
+        raise FormatError(f"parameter section pointer {head[0]} (byte 0) must be at least 2", path, offset=0)
+    base = (head[0] - 1) * 512
+    fh.seek(base)
+    four = fh.read(4)
+    if len(four) < 4:
+        raise FormatError(f"parameter section at byte {base} lies beyond the end of the file", path, offset=base)
+    processor = PROCESSORS.get(four[3])
+    if processor is None:
+        raise FormatError(f"unknown processor type byte {four[3]} (expected 84 Intel, 85 DEC or 86 MIPS)", path,
+                          offset=base + 3)
+    words = decode_numbers(head[:24], 2, processor).astype(np.int64) & 0xFFFF
+    scale, rate = (float(decode_numbers(head[a:b], 4, processor)[0]) for a, b in _HEADER_FLOATS[:2])
+    return _Header(head, processor, int(words[1]), int(words[2]), int(words[3]), int(words[4]), scale,
+                   int(words[8]), rate)
+
+
+def _intel_header(h: _Header) -> bytearray:
+    """The header block in little-endian order (a MIPS header swapped; others as stored)."""
+    out = bytearray(h.block)
+    if h.processor == "MIPS":
+        for a, b in _HEADER_WORDS:
+            out[a:b] = np.frombuffer(h.block[a:b], ">u2").astype("<u2").tobytes()
+        for a, b in _HEADER_FLOATS:
+            out[a:b] = np.frombuffer(h.block[a:b], ">f4").astype("<f4").tobytes()
+    return out
+
+
+def _first(p) -> float | None:
+    """The first value of a numeric parameter, or None (absent, text, empty)."""
+    if p is None or p.type == -1 or not len(p.values):
+        return None
+    return float(p.values[0])
+
+
+def _group_id(section: Section, group: str) -> int:
+    """The id of ``group``, added at the end when the file has none."""
+    for e in section.entries:
+        if isinstance(e, Group) and e.name == group:
+            return e.id
+    used = {e.id for e in section.entries if isinstance(e, Group)}
+    new = next((i for i in range(1, 128) if i not in used), None)
+    if new is None:
+        raise FormatError(f"no group id is left for a {group} group")
+    section.entries.append(Group(new, group))
+    return new
+
+
+def _put(section: Section, group: str, name: str, type_: int, values, dims: tuple = ()) -> None:
+    """Set ``group:name`` to ``values`` (replacing it in place, or appended)."""
+    arr = np.asarray(values).reshape(-1)
+    p = find(section, group, name)
+    if p is None:
+        section.entries.append(Parameter(_group_id(section, group), name, type_, dims, arr))
+    else:
+        p.type, p.dims, p.values = type_, dims, arr
+
+
+def _numeric_types(section: Section) -> list[str]:
+    """Convert the parameters ezc3d reads as int (float) that are stored as float (int); the repairs."""
+    repairs = []
+    names = {e.id: e.name for e in section.entries if isinstance(e, Group)}
+    for p in section.entries:
+        if not isinstance(p, Parameter) or p.type == -1:
+            continue
+        group = names.get(p.group_id)
+        label = f"{group}:{p.name}"
+        if p.type == 4 and re.fullmatch(_WANTS_INT.get(group, "(?!)"), p.name):
+            v = np.asarray(p.values, dtype=np.float64)
+            if not np.all(np.isfinite(v)) or np.any(np.abs(v) > 32767):
+                raise FormatError(f"{label} is stored as floats that are not 16-bit integers ({v[:4]}...)")
+            r = np.rint(v)
+            how = "rounded" if np.any(r != v) else "converted"
+            p.type, p.values = 2, r.astype(np.int16)
+            repairs.append(f"{label} is stored as floats (ezc3d needs integers): {how} to integers")
+        elif p.type in (1, 2) and re.fullmatch(_WANTS_FLOAT.get(group, "(?!)"), p.name):
+            p.type, p.values = 4, np.asarray(p.values, dtype=np.float32)
+            repairs.append(f"{label} is stored as integers (ezc3d needs floats): converted to floats")
+    return repairs
+
+
+def _empty_dims(section: Section) -> None:
+    """Give the parameters without values the dimensions ``(0,)``: ezc3d 1.7 loops over the dimensions of
+    text before it finds a zero among them (7 dimensions of 50 and a 0 took it minutes)."""
+    for p in section.entries:
+        if isinstance(p, Parameter) and p.count == 0:
+            p.dims = (0,)
+            p.values = b"" if p.type == -1 else np.zeros(0, dtype=np.asarray(p.values).dtype)
+
+
+def _point_from_header(section: Section, h: _Header) -> list[str]:
+    """POINT:USED (and SCALE, RATE, FRAMES if absent) from a header announcing points no POINT:USED describes."""
+    used = find(section, "POINT", "USED")
+    if h.points == 0 or (_first(used) or 0) > 0:
+        return []
+    _put(section, "POINT", "USED", 2, [h.points])
+    taken = ["USED"]
+    for name, type_, value in (("SCALE", 4, h.scale), ("RATE", 4, h.rate)):
+        if _first(find(section, "POINT", name)) is None:
+            _put(section, "POINT", name, type_, [value])
+            taken.append(name)
+    if _first(find(section, "POINT", "FRAMES")) is None and h.last_frame >= h.first_frame >= 1:
+        _put(section, "POINT", "FRAMES", 2, [h.last_frame - h.first_frame + 1])
+        taken.append("FRAMES")
+    why = "is 0" if used is not None else "is missing"
+    return [f"the header announces {h.points} points but POINT:USED {why}: POINT:{', '.join(taken)} taken from "
+            "the header, as BTK reads it"]
+
+
+def _header_authority(section: Section, h: _Header) -> tuple[float, list[str]]:
+    """Set POINT:SCALE and FRAMES from the header (BTK's authority); the scale and the notes.
+
+    POINT:DATA_START is added or reset to 0, to be set once the copy's data block is known."""
+    notes = []
+    p = find(section, "POINT", "SCALE")
+    stored = _first(p)
+    scale = h.scale if np.isfinite(h.scale) and h.scale != 0 else stored
+    if scale is None or not np.isfinite(scale) or scale == 0:
+        raise FormatError(f"neither the header ({h.scale:g}) nor POINT:SCALE gives a point scale")
+    if stored is None:
+        notes.append(f"POINT:SCALE is missing: the header's {scale:g} is used")
+    elif np.float32(stored) != np.float32(scale):
+        notes.append(f"POINT:SCALE {stored:g} differs from the header's {scale:g}: the header's is used, as BTK "
+                     "does")
+    _put(section, "POINT", "SCALE", 4, [scale])
+    frames = _first(find(section, "POINT", "FRAMES"))
+    if h.last_frame >= h.first_frame >= 1 and h.last_frame < 65535:
+        count = h.last_frame - h.first_frame + 1
+        if frames is not None and frames != count and 0 < frames < 32767:
+            notes.append(f"POINT:FRAMES {frames:g} differs from the header's {count} frames ({h.first_frame}-"
+                         f"{h.last_frame}): the header's count is used, as BTK does")
+            _put(section, "POINT", "FRAMES", 2, [count])
+    start = _first(find(section, "POINT", "DATA_START"))
+    if start is not None and int(start) & 0xFFFF != h.data_start:
+        notes.append(f"POINT:DATA_START {start:g} differs from the header's data block {h.data_start}: the header's "
+                     "is used, as BTK and ezc3d do")
+    _put(section, "POINT", "DATA_START", 2, [0])
+    return scale, notes
+
+
+def _analog_defaults(section: Section, h: _Header) -> list[str]:
+    """ANALOG:OFFSET and SCALE completed with BTK's 0 and 1 for the channels that have none."""
+    used = _first(find(section, "ANALOG", "USED"))
+    used = int(used) if used is not None and np.isfinite(used) else 0
+    if used <= 0 or used > 255 or (h.analog_per_frame == 0 and find(section, "ANALOG", "RATE") is None):
+        return []
+    notes = []
+    for name, type_, default in (("OFFSET", 2, 0), ("SCALE", 4, 1.0)):
+        p = find(section, "ANALOG", name)
+        if find(section, "ANALOG", f"{name}2") is not None or (p is not None and p.type == -1):
+            continue
+        have = np.asarray(p.values if p is not None else [], dtype=np.float64)
+        if have.size >= used:
+            continue
+        values = np.concatenate([have, np.full(used - have.size, default, dtype=np.float64)])
+        _put(section, "ANALOG", name, type_, values, (used,))
+        notes.append(f"ANALOG:{name} {'is missing' if p is None else f'holds {have.size} values'} for {used} "
+                     f"channels: {default:g} for the others, as BTK reads them")
+    return notes
+
+
+def plan(path) -> Plan | None:
+    """Decide how to transcode ``path``: a :class:`Plan`, or None when ezc3d reads the file as it is.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A C3D file.
+
+    Returns
+    -------
+    Plan or None
+        None for an Intel or DEC file that needs no repair, or whose parameter
+        section no repair makes readable (the reader's checks then say why).
+
+    Raises
+    ------
+    FormatError
+        For a file that is not C3D, and for a MIPS file that cannot be transcoded
+        (at the byte of the source).
+    """
+    path = str(path)
+    try:
+        size = os.path.getsize(path)
+        with open(path, "rb") as fh:
+            h = _read_header(path, fh)
+            base = (h.block[0] - 1) * 512
+            fh.seek(base)
+            sec = fh.read(MAX_SECTION_BYTES)
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", path) from None
+    mips = h.processor == "MIPS"
+    try:
+        section = read_section(sec, h.processor, path, base, len(sec) < MAX_SECTION_BYTES)
+        needed = list(section.repairs)
+        needed += _numeric_types(section)
+        needed += _point_from_header(section, h)
+        if not (mips or needed):
+            return None
+        data_from = (h.data_start - 1) * 512
+        if h.data_start < 1 or data_from < base + section.end:
+            raise FormatError(f"the header's data block {h.data_start} (word 9) does not follow the parameter "
+                              f"section, which ends at byte {base + section.end}", path, offset=16)
+        section.entries = [e for e in section.entries if not _in_rotation(e, section)]
+        _empty_dims(section)
+        out_processor = "Intel" if mips else h.processor
+        scale, notes = _header_authority(section, h)
+        notes += section.notes
+        notes += _analog_defaults(section, h)
+        blocks = len(write_section(section.entries, out_processor)) // 512  # DATA_START's value does not change it
+        data_block = max(h.data_start, 2 + blocks) if data_from <= size else 2 + blocks
+        find(section, "POINT", "DATA_START").values = np.array([data_block], np.uint16).astype(np.int16)
+        body = write_section(section.entries, out_processor)
+    except FormatError as exc:
+        if not mips:
+            return None
+        raise FormatError(exc.message, path, offset=exc.offset if exc.offset is not None else base) from None
+    head = _intel_header(h)
+    head[0] = 2
+    head[16:18] = encode_numbers(np.array([data_block], np.uint16).astype(np.int16), 2, out_processor)
+    head[12:16] = encode_numbers([scale], 4, out_processor)
+    return Plan(h.processor, bytes(head), body, needed + notes, min(data_from, size), data_block,
+                (4 if scale < 0 else 2) if mips else 0, base)
+
+
+def _in_rotation(e, section: Section) -> bool:
+    """Whether entry ``e`` is the ROTATION group or one of its parameters."""
+    ids = {g.id for g in section.entries if isinstance(g, Group) and g.name == "ROTATION"}
+    return (isinstance(e, Group) and e.id in ids) or (isinstance(e, Parameter) and e.group_id in ids)
+
+
+def _write(src: str, p: Plan, fh) -> None:
+    """Write the copy that ``p`` describes to the open binary file ``fh``."""
+    fh.write(p.header)
+    fh.write(p.section)
+    fh.write(b"\x00" * ((p.data_block - 1) * 512 - 512 - len(p.section)))
+    with open(src, "rb") as s:
+        s.seek(p.data_from)
+        while chunk := s.read(_CHUNK):
+            if p.swap:
+                whole = len(chunk) - len(chunk) % p.swap
+                kind = "u2" if p.swap == 2 else "u4"
+                fh.write(np.frombuffer(chunk[:whole], ">" + kind).astype("<" + kind).tobytes())
+                fh.write(chunk[whole:])
+            else:
+                fh.write(chunk)
+
+
+def transcode(src, dst) -> list[str]:
+    """Write ``src`` to ``dst`` as a C3D file that ezc3d reads, atomically.
+
+    Parameters
+    ----------
+    src : str or os.PathLike
+        A C3D file.
+    dst : str or os.PathLike
+        Where to write the copy (a file ezc3d reads as it is is copied unchanged).
+
+    Returns
+    -------
+    list of str
+        The repairs made (see the module docstring); empty for a clean MIPS file and
+        for a file copied unchanged.
+    """
+    src = str(src)
+    p = plan(src)
+    with atomic_path(dst, suffix=".c3d") as tmp, open(tmp, "wb") as fh:
+        if p is None:
+            with open(src, "rb") as s:
+                while chunk := s.read(_CHUNK):
+                    fh.write(chunk)
+            return []
+        _write(src, p, fh)
+    return list(p.repairs)
+
+
+@contextmanager
+def transcoded(path) -> Iterator[str]:
+    """The path of a file ezc3d reads for ``path``: ``path`` itself, or a temporary transcoded copy.
+
+    For a copy, warns (:class:`~mocapflow.io._common.FormatWarning`) with the repairs
+    made, if any, and turns a :class:`~mocapflow.errors.FormatError` raised about the
+    copy inside the ``with`` block into one about ``path`` (at the source's byte).
+
+    Examples
+    --------
+    >>> with transcoded("Eb015si.c3d") as readable:      # doctest: +SKIP
+    ...     core = ezc3d.ezc3d.c3d(readable)
+    """
+    path = str(path)
+    p = plan(path)
+    if p is None:
+        yield path
+        return
+    if p.repairs:
+        warnings.warn(FormatWarning(f"{path}: repaired as BTK/Mokka reads it: " + "; ".join(p.repairs)),
+                      stacklevel=3)
+    with tempfile.TemporaryDirectory(prefix="mocapflow-c3d-") as folder:
+        copy = str(Path(folder) / Path(path).name)
+        with open(copy, "wb") as fh:
+            _write(path, p, fh)
+        try:
+            yield copy
+        except FormatError as exc:
+            if exc.path != copy:
+                raise
+            what = "byte-swapped from SGI/MIPS order" if p.processor == "MIPS" else "with its parameters repaired"
+            raise FormatError(f"{exc.message.replace(copy, path)} (in the file {what})", path,
+                              offset=p.source_offset(exc.offset)) from None

@@ -1,0 +1,341 @@
+"""C3D files that ezc3d 1.7 refuses but a peer reader (BTK/Mokka, py-c3d) reads.
+
+The figures are those of BTK's own tests (BTKCore ``Testing/C++/C3DFileReaderTest.h``)
+where it has them. Until the hook in ``mocapflow.io.c3d._open_ezc3d`` lands, the
+files are read by transcoding them (:func:`mocapflow.io.c3d_transcode.transcode`) and
+reading the copy with :func:`mocapflow.io.c3d.read_c3d`; the end-to-end tests through
+:func:`mocapflow.io.read` are marked xfail until then.
+"""
+
+from __future__ import annotations
+
+import gzip
+import random
+import re
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mocapflow.io as mio
+from mocapflow.errors import FormatError
+from mocapflow.io._common import FormatWarning
+from mocapflow.io.c3d import read_c3d
+from mocapflow.io.c3d_parameters import Parameter, decode_numbers, encode_numbers, find, read_section, write_section
+from mocapflow.io.c3d_transcode import plan, transcode, transcoded
+
+REPO = Path(__file__).resolve().parents[1]
+SAMPLE01 = ("c3d", "c3dorg_sample01")
+HOOK = pytest.mark.xfail(reason="hook not applied", strict=False)
+
+# file under shared/data/edge/c3d: peer readers, (points, frames, point rate, analog channels, analog rate,
+# first labels), what the warning must say
+PEER_READS = {
+    "sample06_MACsample_sgi_odd_groups.c3d": (
+        "BTK/Mokka", (33, 180, 60.0, 16, 1020.0, ["RSHO", "RHIP", "RTHI"]),
+        r"POINT:SCALE 0\.0215.* differs from the header's 0\.0551.*ANALOG:OFFSET is missing for 16 channels"),
+    "sample20_phasespace_no_parameters.c3d": (
+        "BTK/Mokka, py-c3d", (40, 701, 30.0, 0, None, ["point1", "point2", "point3"]),
+        r"header announces 40 points but POINT:USED is missing"),
+    "sample13_Dance_phoenix.c3d": (
+        "BTK/Mokka, py-c3d", (40, 499, 65.0533447265625, 8, 65.0533447265625, ["Channel101", "Channel102"]),
+        r"ANALOG:OFFSET is stored as floats.*POINT:FRAMES 500 differs from the header's 499"),
+    "badParameterOffset.c3d": (
+        "BTK/Mokka", (41, 111, 250.0, 0, None, ["Point    1", "Point    2"]),
+        r"POINT:LABELS has no description-length byte.*ANALOG:UNITS .*overruns the next entry"),
+    "mocap36_optitrack_labels_bug.c3d": (
+        "BTK/Mokka", (36, 1380, 100.0, 0, None, ["Skeleton_Hip2", "Skeleton_Hip1"]),
+        r"POINT:LABELS has no description-length byte"),
+}
+
+
+def _via_copy(src: Path, tmp_path: Path):
+    """(recording read from the transcoded copy, repairs, FormatWarnings of the read)."""
+    copy = tmp_path / src.name
+    repairs = transcode(src, copy)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rec = read_c3d(copy)
+    return rec, repairs, [w for w in caught if issubclass(w.category, FormatWarning)]
+
+
+def _assert_same_recording(a, b):
+    assert a.markers.labels == b.markers.labels
+    np.testing.assert_array_equal(a.markers.positions, b.markers.positions)
+    np.testing.assert_array_equal(a.markers.residuals, b.markers.residuals)
+    assert (a.markers.rate, a.markers.start, a.markers.unit, a.markers.up_axis) == \
+        (b.markers.rate, b.markers.start, b.markers.unit, b.markers.up_axis)
+    assert (a.analogs.labels, a.analogs.units, a.analogs.rate) == (b.analogs.labels, b.analogs.units, b.analogs.rate)
+    np.testing.assert_array_equal(a.analogs.values, b.analogs.values)
+    assert [(e.time, e.label) for e in a.events] == [(e.time, e.label) for e in b.events]
+    skip = {"path", "processor"}
+    assert {k: v for k, v in a.metadata.items() if k not in skip} == \
+        {k: v for k, v in b.metadata.items() if k not in skip}
+
+
+# ------------------------------------------------------------------ SGI/MIPS
+
+
+@pytest.mark.parametrize("mips,intel", [("Eb015si", "Eb015pi"), ("Eb015sr", "Eb015pr")])
+def test_mips_trial_decodes_as_its_intel_twin(shared_data, tmp_path, mips, intel):
+    """c3d.org sample01: the same trial stored big-endian and little-endian gives identical values."""
+    d = shared_data.joinpath(*SAMPLE01)
+    rec, repairs, warned = _via_copy(d / f"{mips}.c3d", tmp_path)
+    assert repairs == [] and warned == []  # a MIPS file is standard: nothing to announce
+    assert rec.metadata["processor"] == "Intel"  # the copy; the hook keeps the source's "MIPS"
+    _assert_same_recording(rec, mio.read(d / f"{intel}.c3d"))
+
+
+@pytest.mark.parametrize("name", ["Eb015si", "Eb015sr"])
+def test_mips_trial_gives_btk_figures(shared_data, tmp_path, name):
+    """BTK C3DFileReaderTest Sample01_Eb015si / Eb015sr (positions and analogs; frame k is row k)."""
+    rec, _, _ = _via_copy(shared_data.joinpath(*SAMPLE01, f"{name}.c3d"), tmp_path)
+    m, a = rec.markers, rec.analogs
+    assert (m.rate, m.n_markers, a.rate, a.n_channels, m.labels[0]) == (50.0, 26, 200.0, 16, "RFT1")
+    assert m.positions[8, 0, 0] == pytest.approx(250.4166, abs=1e-4)
+    np.testing.assert_allclose(m.positions[16, 17], [285.0, 222.4166, 564.4166], atol=1e-4)
+    np.testing.assert_allclose(a.values[:2, 0], [-26.6599, -25.8], atol=1e-3)
+
+
+def test_mips_header_block_is_swapped_word_by_word(shared_data):
+    """The copy's header equals the Intel twin's except word 152, which the c3d.org files leave unused."""
+    d = shared_data.joinpath(*SAMPLE01)
+    p = plan(d / "Eb015si.c3d")
+    intel = (d / "Eb015pi.c3d").read_bytes()[:512]
+    words, twin = np.frombuffer(p.header, "<u2"), np.frombuffer(intel, "<u2")
+    assert list(np.nonzero(words != twin)[0]) == [151]
+    assert decode_numbers(p.header[12:16], 4, "Intel")[0] == np.float32(1 / 12)  # point scale 0.0833
+    assert p.swap == 2 and p.data_block == 11 and p.processor == "MIPS"
+    assert plan(d / "Eb015sr.c3d").swap == 4  # float storage: 4-byte values
+
+
+def test_broken_mips_file_is_a_format_error_at_the_source_byte(shared_data, tmp_path):
+    src = (shared_data.joinpath(*SAMPLE01, "Eb015si.c3d")).read_bytes()
+    cut = tmp_path / "cut.c3d"
+    cut.write_bytes(src[:512 + 700])
+    with pytest.raises(FormatError, match="ends inside the parameter section") as info:
+        plan(cut)
+    assert info.value.path == str(cut) and 512 <= info.value.offset < 512 + 700
+    late = bytearray(src)
+    late[16:18] = (3).to_bytes(2, "big")  # data block 3, inside the parameter section (BTK: "Bad data first block")
+    (tmp_path / "late.c3d").write_bytes(bytes(late))
+    with pytest.raises(FormatError, match="does not follow the parameter section") as info:
+        plan(tmp_path / "late.c3d")
+    assert info.value.offset == 16
+
+
+def test_errors_about_the_copy_name_the_source(shared_data):
+    """A FormatError raised about the temporary copy comes out naming the source, at the source's byte."""
+    src = shared_data.joinpath(*SAMPLE01, "Eb015si.c3d")
+    for at, expected in ((16, 16), (600, 512), (10 * 512 + 8, 10 * 512 + 8)):
+        with pytest.raises(FormatError) as info:
+            with transcoded(src) as copy:
+                assert copy != str(src) and Path(copy).stat().st_size == src.stat().st_size
+                raise FormatError(f"bad thing in {copy}", copy, offset=at)
+        assert info.value.path == str(src) and info.value.offset == expected
+        assert str(src) in info.value.message and "byte-swapped from SGI/MIPS" in info.value.message
+    assert not Path(copy).exists()  # the temporary folder is gone
+    with pytest.raises(ValueError):  # other errors pass unchanged
+        with transcoded(src):
+            raise ValueError("not ours")
+
+
+# ------------------------------------------------------------------ parameter quirks that BTK reads
+
+
+@pytest.mark.parametrize("name", sorted(PEER_READS))
+def test_files_a_peer_reads_read_with_its_figures(shared_data, tmp_path, name):
+    _, (points, frames, rate, channels, arate, labels), said = PEER_READS[name]
+    rec, repairs, warned = _via_copy(shared_data / "edge" / "c3d" / name, tmp_path)
+    assert re.search(said, "; ".join(repairs)), repairs
+    assert warned == []  # the copy itself is clean
+    m = rec.markers
+    assert (m.n_markers, m.n_frames, m.rate) == (points, frames, rate)
+    assert m.labels[:len(labels)] == labels
+    if channels:
+        assert (rec.analogs.n_channels, rec.analogs.rate, rec.analogs.n_samples) == \
+            (channels, arate, frames * round(arate / rate))
+    else:
+        assert rec.analogs is None
+
+
+def test_bad_parameter_offset_values_match_btk(shared_data, tmp_path):
+    """BTK C3DFileReaderTest BadParameterOffset: frames 1-111 at 250 Hz, labels and three coordinates."""
+    rec, _, _ = _via_copy(shared_data / "edge" / "c3d" / "badParameterOffset.c3d", tmp_path)
+    m = rec.markers
+    assert (m.labels[0], m.labels[40], rec.metadata["first_frame"], len(rec.events)) == ("Point    1", "Point   41", 0, 0)
+    assert m.positions[0, 0, 0] == pytest.approx(168.093002, abs=1e-5)
+    assert m.positions[10, 29, 1] == pytest.approx(731.903015, abs=1e-5)
+    assert np.isnan(m.positions[110, 40]).all()  # BTK's 0 with residual -1: missing
+
+
+def test_sgi_odd_groups_use_the_header_scale(shared_data, tmp_path):
+    """MACsample: the header's point scale (BTK's choice) puts the shoulder marker at a standing height;
+    POINT:SCALE would put it at 0.58 m."""
+    rec, _, _ = _via_copy(shared_data / "edge" / "c3d" / "sample06_MACsample_sgi_odd_groups.c3d", tmp_path)
+    m = rec.markers
+    assert m.labels[0] == "RSHO" and 1400 < np.nanmax(m.positions[:, 0, 2]) < 1600 and m.unit == "mm"
+    assert (rec.metadata["up_axis"], rec.metadata["up_axis_source"]) == ("z", "file")
+    assert rec.analogs.labels[:3] == ["F1X", "F1Y", "F1Z"]
+
+
+def test_sample18_stays_refused(shared_data):
+    """c3d.org sample18 (a garbage group after the events): BTK ("Bad data first block"), py-c3d and ezc3d all
+    refuse it; no repair applies, so the reader's own check refuses it at the byte."""
+    path = shared_data / "edge" / "c3d" / "sample18_bad_parameter_section.c3d"
+    assert plan(path) is None
+    with pytest.raises(FormatError, match="corrupt parameter section") as info:
+        mio.read(path)
+    assert info.value.path == str(path) and info.value.offset is not None
+
+
+def test_files_ezc3d_reads_are_not_transcoded(shared_data):
+    """Every other real C3D file, the bundled samples and the corpus files go to ezc3d as they are."""
+    refused = {"Eb015si.c3d", "Eb015sr.c3d", *PEER_READS}
+    paths = [p for p in sorted(shared_data.rglob("*.c3d")) if p.name not in refused and p.stat().st_size >= 512]
+    paths += sorted((REPO / "src" / "mocapflow" / "samples").rglob("*.c3d"))
+    paths += sorted((REPO / "tests" / "corpus" / "c3d").glob("*.c3d"))
+    assert len(paths) > 20
+    for p in paths:
+        if p.name == "sample18_bad_parameter_section.c3d":
+            continue
+        assert plan(p) is None, p
+
+
+@pytest.mark.parametrize("name", ["Eb015vi", "Eb015vr"])
+def test_dec_file_with_float_analog_offset_keeps_its_processor(shared_data, tmp_path, name):
+    """sample13's quirk (ANALOG:OFFSET stored as floats) on the DEC files: repaired in DEC order, the data
+    copied as stored; the values are those of the untouched file."""
+    src = shared_data.joinpath(*SAMPLE01, f"{name}.c3d")
+    data = src.read_bytes()
+    base = (data[0] - 1) * 512
+    section = read_section(data[base:base + 512 * data[base + 2]], "DEC", str(src), base, False)
+    offset = find(section, "ANALOG", "OFFSET")
+    offset.type, offset.values = 4, offset.values.astype(np.float32)
+    body = write_section(section.entries, "DEC")
+    start = (int(decode_numbers(data[16:18], 2, "DEC")[0]) - 1) * 512
+    assert base + len(body) <= start
+    quirky = tmp_path / f"{name}_float_offset.c3d"
+    quirky.write_bytes(data[:base] + body + b"\x00" * (start - base - len(body)) + data[start:])
+    rec, repairs, _ = _via_copy(quirky, tmp_path / "copy")
+    assert repairs == ["ANALOG:OFFSET is stored as floats (ezc3d needs integers): converted to integers"]
+    assert (tmp_path / "copy" / quirky.name).read_bytes()[base + 3] == 85  # still DEC
+    _assert_same_recording(rec, mio.read(src))
+
+
+# ------------------------------------------------------------------ the parameter section codec
+
+
+@pytest.mark.parametrize("name", ["Eb015pi", "Eb015vr", "Eb015si", "Eb015sr"])
+def test_parameter_section_round_trip(shared_data, name):
+    """read_section then write_section (little-endian) then read_section gives the same entries."""
+    src = shared_data.joinpath(*SAMPLE01, f"{name}.c3d")
+    data = src.read_bytes()
+    processor = {84: "Intel", 85: "DEC", 86: "MIPS"}[data[515]]
+    first = read_section(data[512:512 * 10], processor, str(src), 512, False)
+    assert first.repairs == [] and first.notes == []
+    out = "DEC" if processor == "DEC" else "Intel"
+    again = read_section(write_section(first.entries, out), out, "copy", 0, True)
+    assert again.repairs == [] and len(again.entries) == len(first.entries) > 40
+    for a, b in zip(first.entries, again.entries):
+        va, vb = getattr(a, "values", None), getattr(b, "values", None)
+        assert type(a) is type(b) and (a.name, a.locked, a.description) == (b.name, b.locked, b.description)
+        if isinstance(a, Parameter):
+            assert (a.group_id, a.type, a.dims) == (b.group_id, b.type, b.dims)
+            assert va == vb if a.type == -1 else np.array_equal(va, vb)
+
+
+def test_number_codecs_round_trip():
+    values = np.array([0.0, 1.0, -0.0833333, 250.41667, 1e-3, -1e6], dtype=np.float32)
+    for processor in ("Intel", "DEC", "MIPS"):
+        for t, v in ((4, values), (2, np.array([0, -1, 2048, -32768, 32767])), (1, np.array([0, -1, 127, -128]))):
+            np.testing.assert_array_equal(decode_numbers(encode_numbers(v, t, processor), t, processor), v)
+    assert encode_numbers([1.0], 4, "DEC") == bytes([0x80, 0x40, 0, 0])  # VAX F-float 1.0
+    assert encode_numbers([1.0], 4, "MIPS") == bytes([0x3F, 0x80, 0, 0])
+
+
+def test_empty_text_parameters_get_no_dimensions(tmp_path, shared_data):
+    """A text parameter with seven dimensions, one of them 0 (a fuzzer's find on parameterOverflow.c3d, which
+    hung ezc3d), and without its description byte: the copy gives it the dimensions (0,)."""
+    crash = gzip.decompress((REPO / "tests/corpus/regressions/c3d/parameterOverflow-70ac89f822eb.c3d.gz")
+                            .read_bytes())
+    (tmp_path / "hang.c3d").write_bytes(crash)
+    repairs = transcode(tmp_path / "hang.c3d", tmp_path / "copy.c3d")
+    assert any("VERSION_LABEL has no description-length byte" in r for r in repairs)
+    copy = (tmp_path / "copy.c3d").read_bytes()
+    section = read_section(copy[512:512 * (copy[514] + 1)], "DEC", "copy", 512, False)
+    assert find(section, "MANUFACTURER", "VERSION_LABEL").dims == (0,)
+    sys.path.insert(0, str(REPO / "fuzz"))
+    import runner
+
+    (result,) = runner.read_many([("c3d", tmp_path / "copy.c3d")])
+    assert result["outcome"] == "ok" and result["seconds"] < 5.0, result
+
+
+# ------------------------------------------------------------------ damaged inputs
+
+
+def test_mutated_files_transcode_safely(shared_data, tmp_path):
+    """Mutations of the MIPS and quirky files: transcoding answers with a copy no larger than the file and a
+    few parameter blocks, or a FormatError naming the file; the copies read (out of process, as ezc3d is
+    native code) to a Recording or a FormatError within 5 s."""
+    sys.path.insert(0, str(REPO / "fuzz"))
+    import mutations
+    import runner
+
+    seeds = [shared_data.joinpath(*SAMPLE01, "Eb015si.c3d"), shared_data.joinpath(*SAMPLE01, "Eb015sr.c3d")]
+    seeds += [shared_data / "edge" / "c3d" / n for n in sorted(PEER_READS)]
+    cache = {p: p.read_bytes() for p in seeds}
+    rng = random.Random("c3d-peers-20261217")
+    copies, errors = [], 0
+    t0 = time.monotonic()
+    for k in range(240):
+        src = seeds[k % len(seeds)]
+        data, _ = mutations.mutate(cache[src], rng, binary=True)
+        p = tmp_path / f"{k}_{src.name}"
+        p.write_bytes(data)
+        out = tmp_path / f"{k}_copy.c3d"
+        try:
+            transcode(p, out)
+        except FormatError as exc:
+            errors += 1
+            assert exc.path == str(p) and exc.offset is not None, exc
+            continue
+        assert out.stat().st_size <= len(data) + 8 * 512
+        copies.append(("c3d", out))
+    assert time.monotonic() - t0 < 60
+    results = runner.read_many(copies)
+    bad = [r for r in results if r["outcome"] not in runner.GOOD or r["seconds"] > 5.0]
+    assert not bad, bad[:5]
+    assert errors > 0 and sum(r["outcome"] == "ok" for r in results) > 0
+
+
+# ------------------------------------------------------------------ end to end, through mocapflow.io.read
+
+
+@HOOK
+@pytest.mark.parametrize("mips,intel", [("Eb015si", "Eb015pi"), ("Eb015sr", "Eb015pr")])
+def test_read_mips_file(shared_data, mips, intel):
+    d = shared_data.joinpath(*SAMPLE01)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rec = mio.read(d / f"{mips}.c3d")
+    assert rec.metadata["processor"] == "MIPS" and rec.metadata["path"] == str(d / f"{mips}.c3d")
+    _assert_same_recording(rec, mio.read(d / f"{intel}.c3d"))
+
+
+@HOOK
+@pytest.mark.parametrize("name", sorted(PEER_READS))
+def test_read_files_a_peer_reads(shared_data, name):
+    _, (points, frames, rate, channels, _, labels), said = PEER_READS[name]
+    path = shared_data / "edge" / "c3d" / name
+    with pytest.warns(FormatWarning, match="repaired as BTK/Mokka reads it") as caught:
+        rec = mio.read(path)
+    assert any(re.search(said, str(w.message)) and str(path) in str(w.message) for w in caught)
+    m = rec.markers
+    assert (m.n_markers, m.n_frames, m.rate, m.labels[:len(labels)]) == (points, frames, rate, labels)
+    assert (rec.analogs.n_channels if rec.analogs is not None else 0) == channels
+    assert rec.metadata["path"] == str(path)
