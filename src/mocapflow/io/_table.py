@@ -47,7 +47,14 @@ def parse_rows(lines: list[str], first_line: int, ncols: int, delim: str | None,
 
     ``first_line`` is the 1-based number of ``lines[0]``. Rows with fewer fields
     are padded with NaN when ``pad`` (ragged TRC); extra fields must be blank.
+    Blank lines are skipped.
     """
+    return parse_numbered_rows(lines, first_line, ncols, delim, path, pad)[0]
+
+
+def parse_numbered_rows(lines: list[str], first_line: int, ncols: int, delim: str | None, path: str,
+                        pad: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`parse_rows` and the 1-based line number of each row, shape (R,)."""
     rows = []
     numbers = []
     for k, line in enumerate(lines):
@@ -67,10 +74,10 @@ def parse_rows(lines: list[str], first_line: int, ncols: int, delim: str | None,
         rows.append(f)
         numbers.append(first_line + k)
     if not rows:
-        return np.zeros((0, ncols))
+        return np.zeros((0, ncols)), np.zeros(0, dtype=np.int64)
     flat = [x if x.strip() else "nan" for r in rows for x in r]
     try:
-        return np.array(flat, dtype=np.float64).reshape(len(rows), ncols)
+        return np.array(flat, dtype=np.float64).reshape(len(rows), ncols), np.array(numbers)
     except ValueError:
         for r, ln in zip(rows, numbers):
             for x in r:
