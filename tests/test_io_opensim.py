@@ -430,3 +430,17 @@ def test_trc_rows_keep_their_width_for_opensim(tmp_path):
     assert [len(_opensim_tokens(r)) for r in rows] == [8, 8]
     back = mio.read(tmp_path / "g.trc").markers
     np.testing.assert_array_equal(back.positions, pos)
+
+
+def test_layouts_named_and_ncolumns_checked_where_opensim_uses_it(tmp_path):
+    assert _quiet("storage_v1_spaces.sto").metadata["layout"] == "storage"
+    assert _quiet("opensense_orientations.sto").metadata["layout"] == "adapter"
+    p = tmp_path / "c.sto"
+    p.write_text("states\nnRows=1\nnColumns=4\nendheader\ntime\ta\tb\tc\td\n0\t1\t2\t3\t4\n")
+    with pytest.warns(FormatWarning, match="nColumns=4 but the labels name 5 columns"):
+        rec = mio.read(p)
+    assert list(rec.channels) == ["a", "b", "c", "d"]  # Storage would read 3 values a row: the labels win
+    p.write_text("states\nnRows=1\nnColumns=40\nDataType=double\nversion=3\nendheader\ntime\ta\n0\t1\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the STOFileAdapter ignores a stale nColumns (OpenSim copies it along)
+        assert mio.read(p).channels["a"].values.tolist() == [1.0]

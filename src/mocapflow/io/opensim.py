@@ -44,8 +44,10 @@ MOT / STO columns
     A label line without tabs but with commas is comma-separated (other tools'
     exports). Empty labels are dropped (both OpenSim readers do); blank fields
     are NaN (OpenSim's ``IO::stod`` makes them NaN); blank lines between rows
-    are skipped. Fewer rows than ``nRows``, or a ``nColumns`` that disagrees
-    with the labels: :class:`FormatWarning`, and what the rows and labels hold.
+    are skipped. ``metadata["layout"]`` says which: ``"storage"``, ``"adapter"``
+    or ``"comma"``. Fewer rows than ``nRows``, or (``Storage`` layout, which
+    reads by it) a ``nColumns`` that disagrees with the labels:
+    :class:`FormatWarning`, and what the rows and labels hold.
 MOT / STO values
     ``DataType`` (``metadata["data_type"]``, default ``double``) says what a cell
     holds: ``double`` columns become :class:`ScalarChannel`\\ s; the others are
@@ -339,8 +341,10 @@ def _mot_header(lines: list[str], path: str) -> tuple[dict, int]:
         raise FormatError("no column labels after 'endheader'", path, line=len(lines))
     label_line = lines[k]
     first_row = next((ln for ln in lines[k + 1:] if ln.strip()), None)
+    layout = "storage" if storage else "adapter"
     if "\t" not in label_line and "," in label_line and data_type == "double":
         delim: str | None = ","
+        layout = "comma"
         labels = [x.strip() for x in label_line.split(",")]
         while labels and not labels[-1]:
             labels.pop()
@@ -357,7 +361,8 @@ def _mot_header(lines: list[str], path: str) -> tuple[dict, int]:
         raise FormatError(f"the first column must be 'time', found {labels[:1]!r}", path, line=k + 1)
     meta = {"format": "mot", "path": path, "name": name or "", "columns": labels[1:], "in_degrees": in_deg,
             "header": info, "description": description, "data_type": data_type, "version": version,
-            "delimiter": delim, "declared_frames": n_rows, "declared_columns": n_cols, "n_frames": n_rows, **_UP}
+            "delimiter": delim, "layout": layout, "declared_frames": n_rows, "declared_columns": n_cols,
+            "n_frames": n_rows, **_UP}
     return meta, k
 
 
@@ -502,7 +507,7 @@ def read_mot(path, **opts) -> Recording:
     elif meta["declared_frames"] is not None and t.size != meta["declared_frames"]:
         warnings.warn(FormatWarning(f"{path}: nRows={meta['declared_frames']} but {t.size} data rows; "
                                     f"using the {t.size} rows present"), stacklevel=2)
-    if meta["declared_columns"] is not None and meta["declared_columns"] != 1 + len(labels):
+    if meta["layout"] == "storage" and meta["declared_columns"] not in (None, 1 + len(labels)):
         warnings.warn(FormatWarning(f"{path}: nColumns={meta['declared_columns']} but the labels name "
                                     f"{1 + len(labels)} columns (time included); reading {1 + len(labels)}"),
                       stacklevel=2)
