@@ -70,10 +70,11 @@ __all__ = ["transcoded", "transcode", "Plan", "plan"]
 
 _CHUNK = 1 << 20  # bytes of data moved at a time (a multiple of 4)
 
-# Header layout (byte ranges of the 512-byte header block): 16-bit words, 32-bit floats, and bytes.
+# Header layout (byte ranges of the 512-byte header block): 32-bit floats and 16-bit words; the other
+# bytes (0-1: parameter block and key, 376-393: event display flags, 396-467: event labels) are bytes.
 _HEADER_FLOATS = ((12, 16), (20, 24), (304, 376))  # point scale, frame rate, 18 header event times
-_HEADER_BYTES = ((0, 2), (376, 394), (396, 468))  # parameter block and key, event flags, event labels
 _HEADER_WORDS = ((2, 12), (16, 20), (24, 304), (394, 396), (468, 512))
+_INT16_MAX = 32767  # counts written as 16-bit parameters (ezc3d reads them signed)
 
 # Parameters ezc3d 1.7 reads as integers or as floats (and refuses when stored as the other).
 _WANTS_INT = {"POINT": r"USED|FRAMES", "ANALOG": r"USED|OFFSET\d*"}
@@ -224,14 +225,17 @@ def _point_from_header(section: Section, h: _Header) -> list[str]:
     used = find(section, "POINT", "USED")
     if h.points == 0 or (_first(used) or 0) > 0:
         return []
+    if h.points > _INT16_MAX:
+        raise FormatError(f"the header announces {h.points} points, more than POINT:USED can hold", offset=2)
     _put(section, "POINT", "USED", 2, [h.points])
     taken = ["USED"]
     for name, type_, value in (("SCALE", 4, h.scale), ("RATE", 4, h.rate)):
         if _first(find(section, "POINT", name)) is None:
             _put(section, "POINT", name, type_, [value])
             taken.append(name)
-    if _first(find(section, "POINT", "FRAMES")) is None and h.last_frame >= h.first_frame >= 1:
-        _put(section, "POINT", "FRAMES", 2, [h.last_frame - h.first_frame + 1])
+    count = h.last_frame - h.first_frame + 1
+    if _first(find(section, "POINT", "FRAMES")) is None and h.first_frame >= 1 and 0 < count <= _INT16_MAX:
+        _put(section, "POINT", "FRAMES", 2, [count])  # (else ezc3d counts the header's frames)
         taken.append("FRAMES")
     why = "is 0" if used is not None else "is missing"
     return [f"the header announces {h.points} points but POINT:USED {why}: POINT:{', '.join(taken)} taken from "
@@ -255,14 +259,14 @@ def _header_authority(section: Section, h: _Header) -> tuple[float, list[str]]:
                      "does")
     _put(section, "POINT", "SCALE", 4, [scale])
     frames = _first(find(section, "POINT", "FRAMES"))
-    if h.last_frame >= h.first_frame >= 1 and h.last_frame < 65535:
-        count = h.last_frame - h.first_frame + 1
-        if frames is not None and frames != count and 0 < frames < 32767:
+    count = h.last_frame - h.first_frame + 1
+    if h.first_frame >= 1 and 0 < count <= _INT16_MAX:
+        if frames is not None and frames != count and 0 < frames < _INT16_MAX:
             notes.append(f"POINT:FRAMES {frames:g} differs from the header's {count} frames ({h.first_frame}-"
                          f"{h.last_frame}): the header's count is used, as BTK does")
             _put(section, "POINT", "FRAMES", 2, [count])
     start = _first(find(section, "POINT", "DATA_START"))
-    if start is not None and int(start) & 0xFFFF != h.data_start:
+    if start is not None and not (np.isfinite(start) and int(start) & 0xFFFF == h.data_start):
         notes.append(f"POINT:DATA_START {start:g} differs from the header's data block {h.data_start}: the header's "
                      "is used, as BTK and ezc3d do")
     _put(section, "POINT", "DATA_START", 2, [0])
