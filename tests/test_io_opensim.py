@@ -444,3 +444,15 @@ def test_layouts_named_and_ncolumns_checked_where_opensim_uses_it(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the STOFileAdapter ignores a stale nColumns (OpenSim copies it along)
         assert mio.read(p).channels["a"].values.tolist() == [1.0]
+
+
+def test_storage_row_with_a_blank_field_keeps_its_columns(tmp_path):
+    p = tmp_path / "b.mot"
+    p.write_text("ik\nversion=1\nnRows=2\nnColumns=3\ninDegrees=yes\nendheader\ntime\ta\tb\n0\t\t2\n0.01\t3\t4\t\n")
+    rec = mio.read(p)
+    np.testing.assert_array_equal(rec.channels["a"].values, [np.nan, 3])
+    np.testing.assert_array_equal(rec.channels["b"].values, [2, 4])
+    p.write_text("ik\nversion=1\nnRows=2\nnColumns=3\nendheader\ntime\ta\tb\n0\t1\n")
+    with pytest.raises(FormatError, match="expected 3 values, found 2") as info:
+        mio.read(p)
+    assert info.value.line == 7

@@ -38,7 +38,8 @@ MOT / STO columns
     1 with a row or column count (``nRows``/``nColumns``, ``datarows``/
     ``datacolumns``) is a ``Storage`` table: labels and values are separated by
     runs of whitespace (a label line split on tabs is used instead when only it
-    matches the rows, so a label may hold a space). Otherwise (``version=2``/
+    matches the rows, so a label may hold a space; a row whose tab-separated
+    fields match the labels only with its blank fields keeps them as NaN). Otherwise (``version=2``/
     ``3``, or no count) columns are separated by tabs, each field trimmed, so
     labels may hold spaces; a label line without tabs is split on whitespace.
     A label line without tabs but with commas is comma-separated (other tools'
@@ -438,6 +439,20 @@ def _is_number(x: str) -> bool:
     return True
 
 
+def _blank_fields_as_nan(line: str, ncols: int) -> str:
+    """A ``Storage`` row whose tab-separated fields, blanks included, are ``ncols``: blanks as ``nan``.
+
+    Split on whitespace, as ``Storage`` reads, a blank field would shift the
+    values after it; a row of the right width between tabs keeps its columns.
+    """
+    if "\t" not in line or len(line.split()) == ncols:
+        return line
+    fields = line.rstrip("\t").split("\t")
+    if len(fields) != ncols:
+        return line
+    return "\t".join(f if f.strip() else "nan" for f in fields)
+
+
 def _unique_times(t: np.ndarray, numbers: np.ndarray, path: str) -> np.ndarray:
     """Rows to keep: the last of each run of one repeated time; an error if time goes back or is not finite."""
     bad = ~np.isfinite(t)
@@ -497,8 +512,10 @@ def read_mot(path, **opts) -> Recording:
     labels = meta["columns"]
     dtype = meta["data_type"]
     if dtype == "double":
-        data, numbers = parse_numbered_rows(lines[k + 1:], k + 2, 1 + len(labels), meta["delimiter"], path,
-                                            pad=False)
+        body = lines[k + 1:]
+        if meta["layout"] == "storage":
+            body = [_blank_fields_as_nan(line, 1 + len(labels)) for line in body]
+        data, numbers = parse_numbered_rows(body, k + 2, 1 + len(labels), meta["delimiter"], path, pad=False)
         t, values = data[:, 0], data[:, 1:]
     else:
         t, values, numbers = _packed_rows(lines[k + 1:], k + 2, len(labels), dtype, meta["delimiter"], path)
