@@ -169,3 +169,10 @@ def test_contradicted_only_when_clear():
     assert contradicted(pos[:, :4], "y") is None  # four markers decide nothing
     crouch = pos * [1, 1, 0.2]  # as wide as tall: no clear vertical
     assert contradicted(crouch, "y") is None
+
+
+@given(st.integers(0, 3), st.integers(0, 4), st.sampled_from([np.nan, 0.0, 1.0]))
+def test_detection_never_fails_on_empty_or_degenerate_points(n, k, fill):
+    pts = np.full((n, k, 3), fill)
+    assert detect_up_axis(pts, default="z") in UP_AXES
+    assert contradicted(pts, "y") is None

@@ -136,6 +136,8 @@ def _moving(p: np.ndarray) -> np.ndarray:
     """Indices of the points that move over the trial: a point whose range is under 1 % of the
     widest-ranging point's is a lab fixture (a walkway or force-plate marker), not the body.
     All points when fewer than two move (a static trial)."""
+    if p.shape[0] == 0:
+        return np.arange(p.shape[1])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # points never seen
         span = np.nanmax(np.nanmax(p, axis=0) - np.nanmin(p, axis=0), axis=-1)  # (K,)
