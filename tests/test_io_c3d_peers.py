@@ -203,6 +203,8 @@ def test_files_ezc3d_reads_are_not_transcoded(shared_data):
         if p.name == "sample18_bad_parameter_section.c3d":
             continue
         assert plan(p) is None, p
+    with transcoded(paths[0]) as readable:  # no copy: the file itself
+        assert readable == str(paths[0])
 
 
 @pytest.mark.parametrize("name", ["Eb015vi", "Eb015vr"])
@@ -257,7 +259,7 @@ def test_number_codecs_round_trip():
     assert encode_numbers([1.0], 4, "MIPS") == bytes([0x3F, 0x80, 0, 0])
 
 
-def test_empty_text_parameters_get_no_dimensions(tmp_path, shared_data):
+def test_empty_text_parameters_get_no_dimensions(tmp_path):
     """A text parameter with seven dimensions, one of them 0 (a fuzzer's find on parameterOverflow.c3d, which
     hung ezc3d), and without its description byte: the copy gives it the dimensions (0,)."""
     crash = gzip.decompress((REPO / "tests/corpus/regressions/c3d/parameterOverflow-70ac89f822eb.c3d.gz")
