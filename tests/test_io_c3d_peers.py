@@ -261,7 +261,8 @@ def test_number_codecs_round_trip():
 
 def test_empty_text_parameters_get_no_dimensions(tmp_path):
     """A text parameter with seven dimensions, one of them 0 (a fuzzer's find on parameterOverflow.c3d, which
-    hung ezc3d), and without its description byte: the copy gives it the dimensions (0,)."""
+    hung ezc3d), and without its description byte: the copy gives it the dimensions (0,). The same parameter
+    in a standard section is a repair of its own."""
     crash = gzip.decompress((REPO / "tests/corpus/regressions/c3d/parameterOverflow-70ac89f822eb.c3d.gz")
                             .read_bytes())
     (tmp_path / "hang.c3d").write_bytes(crash)
@@ -270,11 +271,23 @@ def test_empty_text_parameters_get_no_dimensions(tmp_path):
     copy = (tmp_path / "copy.c3d").read_bytes()
     section = read_section(copy[512:512 * (copy[514] + 1)], "DEC", "copy", 512, False)
     assert find(section, "MANUFACTURER", "VERSION_LABEL").dims == (0,)
+    # the same parameter in a file whose section is otherwise standard (ezc3d hangs on it as well)
+    src = REPO / "src" / "mocapflow" / "samples" / "c3d" / "c3dorg_Eb015pi.c3d"
+    data = src.read_bytes()
+    section = read_section(data[512:512 * 10], "Intel", str(src), 512, False)
+    section.entries.append(Parameter(find(section, "POINT", "USED").group_id, "ODD", -1, (5, 53, 46, 50, 46, 57, 0),
+                                     b""))
+    body = write_section(section.entries, "Intel")
+    assert len(body) <= 9 * 512
+    (tmp_path / "odd.c3d").write_bytes(data[:512] + body + b"\x00" * (9 * 512 - len(body)) + data[10 * 512:])
+    assert transcode(tmp_path / "odd.c3d", tmp_path / "odd_copy.c3d") == [
+        "text parameter POINT:ODD has no values but dimensions 5x53x46x50x46x57x0 (ezc3d loops over them): written "
+        "without dimensions"]
     sys.path.insert(0, str(REPO / "fuzz"))
     import runner
 
-    (result,) = runner.read_many([("c3d", tmp_path / "copy.c3d")])
-    assert result["outcome"] == "ok" and result["seconds"] < 5.0, result
+    results = runner.read_many([("c3d", tmp_path / "copy.c3d"), ("c3d", tmp_path / "odd_copy.c3d")])
+    assert all(r["outcome"] == "ok" and r["seconds"] < 5.0 for r in results), results
 
 
 # ------------------------------------------------------------------ damaged inputs

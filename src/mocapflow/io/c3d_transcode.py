@@ -20,19 +20,19 @@ What is transcoded, and how:
   (and so the data section) is kept. The repairs that make a file need this are
   those of :func:`~mocapflow.io.c3d_parameters.read_section` (a missing
   description-length byte, values overrunning the next entry, unused bytes between
-  entries), numbers stored with the type ezc3d does not take for POINT:USED, FRAMES,
-  RATE, SCALE and ANALOG:USED, RATE, GEN_SCALE, SCALE, OFFSET (converted; a float
-  ANALOG:OFFSET is rounded to an integer), and a header that announces points which
-  no POINT:USED describes (POINT:USED, SCALE, RATE and FRAMES taken from the header,
-  as BTK reads the header).
+  entries), text parameters without values whose dimensions hang ezc3d (seven of
+  them, one 0: written without dimensions), numbers stored with the type ezc3d does
+  not take for POINT:USED, FRAMES, RATE, SCALE and ANALOG:USED, RATE, GEN_SCALE,
+  SCALE, OFFSET (converted; a float ANALOG:OFFSET is rounded to an integer), and a
+  header that announces points which no POINT:USED describes (POINT:USED, SCALE,
+  RATE and FRAMES taken from the header, as BTK reads the header).
 
 In a transcoded file, as in BTK, the header is the authority for the point scale,
 the frame count and the data block: POINT:SCALE, FRAMES and DATA_START are set
 from it (with a warning when they disagreed), and analog data without ANALOG:OFFSET
 or SCALE (or with fewer values than channels) get BTK's 0 and 1. The ROTATION
-group, which mocapflow does not read, is left out, and parameters without values
-get the dimensions ``(0,)`` (ezc3d loops over the dimensions of an empty text
-parameter: seven of them, one 0, hang it). A file that no repair above
+group, which mocapflow does not read, is left out, and every parameter without
+values gets the dimensions ``(0,)``. A file that no repair above
 makes readable is not transcoded: a broken MIPS file is a
 :class:`~mocapflow.errors.FormatError` at the byte, a broken Intel or DEC file is
 left to the reader's own checks.
@@ -211,13 +211,23 @@ def _numeric_types(section: Section) -> list[str]:
     return repairs
 
 
-def _empty_dims(section: Section) -> None:
-    """Give the parameters without values the dimensions ``(0,)``: ezc3d 1.7 loops over the dimensions of
-    text before it finds a zero among them (7 dimensions of 50 and a 0 took it minutes)."""
+def _empty_dims(section: Section) -> list[str]:
+    """Give the parameters without values the dimensions ``(0,)``; the repairs that ezc3d needs.
+
+    ezc3d 1.7 loops over the dimensions of a text parameter before it finds a zero among
+    them: seven dimensions of about 50 and a 0 hang it. Such a parameter is a repair
+    (more than 65535 iterations); the others are changed silently.
+    """
+    repairs = []
+    names = {e.id: e.name for e in section.entries if isinstance(e, Group)}
     for p in section.entries:
-        if isinstance(p, Parameter) and p.count == 0:
+        if isinstance(p, Parameter) and p.count == 0 and p.dims != (0,):
+            if p.type == -1 and np.prod([d for d in p.dims if d], dtype=np.float64) > 65535:
+                repairs.append(f"text parameter {names.get(p.group_id)}:{p.name} has no values but dimensions "
+                               f"{'x'.join(map(str, p.dims))} (ezc3d loops over them): written without dimensions")
             p.dims = (0,)
             p.values = b"" if p.type == -1 else np.zeros(0, dtype=np.asarray(p.values).dtype)
+    return repairs
 
 
 def _point_from_header(section: Section, h: _Header) -> list[str]:
@@ -328,6 +338,7 @@ def plan(path) -> Plan | None:
     try:
         section = read_section(sec, h.processor, path, base, len(sec) < MAX_SECTION_BYTES)
         needed = list(section.repairs)
+        needed += _empty_dims(section)
         needed += _numeric_types(section)
         needed += _point_from_header(section, h)
         if not (mips or needed):
@@ -337,7 +348,6 @@ def plan(path) -> Plan | None:
             raise FormatError(f"the header's data block {h.data_start} (word 9) does not follow the parameter "
                               f"section, which ends at byte {base + section.end}", path, offset=16)
         section.entries = [e for e in section.entries if not _in_rotation(e, section)]
-        _empty_dims(section)
         out_processor = "Intel" if mips else h.processor
         scale, notes = _header_authority(section, h)
         notes += section.notes
