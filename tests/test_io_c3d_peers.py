@@ -166,7 +166,8 @@ def test_bad_parameter_offset_values_match_btk(shared_data, tmp_path):
     """BTK C3DFileReaderTest BadParameterOffset: frames 1-111 at 250 Hz, labels and three coordinates."""
     rec, _, _ = _via_copy(shared_data / "edge" / "c3d" / "badParameterOffset.c3d", tmp_path)
     m = rec.markers
-    assert (m.labels[0], m.labels[40], rec.metadata["first_frame"], len(rec.events)) == ("Point    1", "Point   41", 0, 0)
+    assert (m.labels[0], m.labels[40]) == ("Point    1", "Point   41")
+    assert (rec.metadata["first_frame"], len(rec.events)) == (0, 0)
     assert m.positions[0, 0, 0] == pytest.approx(168.093002, abs=1e-5)
     assert m.positions[10, 29, 1] == pytest.approx(731.903015, abs=1e-5)
     assert np.isnan(m.positions[110, 40]).all()  # BTK's 0 with residual -1: missing

@@ -15,7 +15,9 @@ repair in words:
 - unused bytes between an entry and the next (ezc3d 1.7 refuses them as "format is
   not standard"): skipped, as the offsets say.
 
-Everything else that is broken in the chain (a backwards or zero group id, names
+Parameters of a group id that no group has are dropped, as BTK drops them (a note,
+not a repair: ezc3d reads them into a group without a name). Everything else that
+is broken in the chain (a group id of 0 or -128, names
 that are not printable ASCII, unknown value types, more than 7 dimensions, text
 without dimensions, description lengths above 127, entries cut by the end of the
 file) is a :class:`~mocapflow.errors.FormatError` at the byte, as in
