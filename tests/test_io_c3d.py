@@ -83,12 +83,16 @@ def test_intel_and_dec_decode_identically(shared_data):
 
 
 @pytest.mark.parametrize("name", ["Eb015si.c3d", "Eb015sr.c3d"])
-def test_mips_files_raise_clear_format_error(shared_data, name):
-    with pytest.raises(FormatError, match="SGI/MIPS") as info:
-        mio.read(shared_data / "c3d" / "c3dorg_sample01" / name)
-    assert info.value.offset == 515 and name in info.value.path
-    # the header (parsed without ezc3d) still gives the MANIFEST's figures
-    h = mio.open_header(shared_data / "c3d" / "c3dorg_sample01" / name)
+def test_mips_files_read(shared_data, name):
+    """ezc3d 1.7 refuses SGI/MIPS files; they read from a byte-swapped copy (equal to their Intel twins:
+    tests/test_io_c3d_peers.py), and the header (parsed without ezc3d) gives the same figures."""
+    path = shared_data / "c3d" / "c3dorg_sample01" / name
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rec = mio.read(path)
+    m = rec.markers
+    assert (rec.metadata["processor"], m.n_markers, m.n_frames, m.rate) == ("MIPS", 26, 450, 50.0)
+    h = mio.open_header(path)
     assert (h["processor"], h["n_markers"], h["n_frames"], h["rate"]) == ("MIPS", 26, 450, 50.0)
 
 
@@ -160,15 +164,16 @@ EDGE_READS = {
     "sample08_TESTDPI_extra_blocks.c3d": (26, 450, 50, False),    # header pointers followed
     "sample21_wrong_rates.c3d": (14, 574, 60, False),              # the stated (wrong) rates are all we know
     "sample28_bts_dynamic_missing_params.c3d": (34, 296, 100, False),
+    # ezc3d refuses these; read from a repaired copy as BTK/Mokka reads them (tests/test_io_c3d_peers.py)
+    "badParameterOffset.c3d": (41, 111, 250, True),                # POINT:LABELS without its description byte
+    "mocap36_optitrack_labels_bug.c3d": (36, 1380, 100, True),     # the same
+    "sample13_Dance_phoenix.c3d": (40, 499, 65.0533447265625, True),  # ANALOG:OFFSET stored as floats
+    "sample06_MACsample_sgi_odd_groups.c3d": (33, 180, 60, True),  # SGI/MIPS, POINT:SCALE unlike the header's
+    "sample20_phasespace_no_parameters.c3d": (40, 701, 30, True),  # points from the header
 }
 EDGE_ERRORS = {
     "Empty.c3d": "empty",
-    "badParameterOffset.c3d": "LABELS.*overruns the next entry",  # found before ezc3d is called
-    "mocap36_optitrack_labels_bug.c3d": "LABELS.*overruns the next entry",  # the missing description byte
     "sample18_bad_parameter_section.c3d": "corrupt parameter section",  # refused before ezc3d's 20 s scan
-    "sample13_Dance_phoenix.c3d": "OFFSET",
-    "sample06_MACsample_sgi_odd_groups.c3d": "SGI/MIPS",
-    "sample20_phasespace_no_parameters.c3d": "no POINT parameters",
 }
 
 
@@ -390,7 +395,7 @@ def test_up_axis_of_real_files(shared_data, rel):
 
 
 def test_header_of_mips_files_names_the_up_axis(shared_data):
-    """ezc3d refuses SGI/MIPS files, but their (big-endian) parameters say Z up."""
+    """The (big-endian) parameters of SGI/MIPS files say Z up, read without ezc3d."""
     h = mio.open_header(shared_data / "c3d" / "c3dorg_sample01" / "Eb015si.c3d")
     assert (h["up_axis"], h["up_axis_source"], h["y_screen"], h["x_screen"]) == ("z", "file", "+Z", "+Y")
 

@@ -29,7 +29,6 @@ from mocapflow.io.c3d_transcode import plan, transcode, transcoded
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE01 = ("c3d", "c3dorg_sample01")
-HOOK = pytest.mark.xfail(reason="hook not applied", strict=False)
 
 # file under shared/data/edge/c3d: peer readers, (points, frames, point rate, analog channels, analog rate,
 # first labels), what the warning must say
@@ -332,7 +331,6 @@ def test_mutated_files_transcode_safely(shared_data, tmp_path):
 # ------------------------------------------------------------------ end to end, through mocapflow.io.read
 
 
-@HOOK
 @pytest.mark.parametrize("mips,intel", [("Eb015si", "Eb015pi"), ("Eb015sr", "Eb015pr")])
 def test_read_mips_file(shared_data, mips, intel):
     d = shared_data.joinpath(*SAMPLE01)
@@ -343,7 +341,6 @@ def test_read_mips_file(shared_data, mips, intel):
     _assert_same_recording(rec, mio.read(d / f"{intel}.c3d"))
 
 
-@HOOK
 @pytest.mark.parametrize("name", sorted(PEER_READS))
 def test_read_files_a_peer_reads(shared_data, name):
     _, (points, frames, rate, channels, _, labels), said = PEER_READS[name]

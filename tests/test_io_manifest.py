@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 import mocapflow.io as mio
-from mocapflow.errors import FormatError
 
 SHARED = Path(os.environ.get("MOCAPFLOW_SHARED_DATA", Path(__file__).resolve().parents[1].parent / "shared" / "data"))
 
@@ -50,14 +49,6 @@ def test_manifest_has_rows(shared_data):
 @pytest.mark.parametrize("name,fmt,parsed", ROWS, ids=[r[0] for r in ROWS])
 def test_file_matches_manifest(shared_data, name, fmt, parsed):
     path = shared_data / name
-    if fmt == "C3D" and "REFUSES" in parsed:  # SGI/MIPS: a clear FormatError; the header still reads
-        with pytest.raises(FormatError, match="SGI/MIPS"):
-            mio.read(path)
-        h = mio.open_header(path)
-        assert h["n_markers"] == num(r"(\d+) points", parsed)
-        assert h["n_frames"] == num(r"(\d+) frames @", parsed)
-        assert h["rate"] == num(r"frames @ ([\d.]+) Hz", parsed)
-        return
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the clean recordings read without any warning
         rec = mio.read(path)

@@ -31,12 +31,13 @@ carry the same ``up_axis``. :func:`read_c3d_header` walks the parameter section 
 Python (no ezc3d, no samples) for the up axis, the model outputs and the marker
 count, and leaves the up axis out when the file does not name it.
 
-Intel and DEC files (integer or float) decode to identical values. SGI/MIPS
-(big-endian) files, which ezc3d 1.7 refuses, raise a :class:`FormatError` naming
-the processor byte. Any error of ezc3d becomes a :class:`FormatError` naming the
+Intel, DEC and SGI/MIPS files (integer or float) decode to identical values. Files
+that ezc3d 1.7 refuses but BTK/Mokka reads (SGI/MIPS, a header announcing points
+that no POINT:USED describes, and the parameter quirks :mod:`mocapflow.io.c3d_transcode`
+lists) are read from a transcoded temporary copy, with a :class:`FormatWarning`
+naming each repair. Any error of ezc3d becomes a :class:`FormatError` naming the
 file. A header that lies (more frames than the file holds) gives a
-:class:`FormatWarning` and the frames present; a header announcing points that
-no parameter describes is a :class:`FormatError`. Rotation data (the ROTATION group,
+:class:`FormatWarning` and the frames present. Rotation data (the ROTATION group,
 an extension some exporters write) is checked but not read.
 
 Writing builds a new file through ezc3d (POINT, ANALOG and EVENT groups; missing
@@ -486,21 +487,26 @@ def _open_ezc3d(path: str, raw: dict) -> _Ezc3dRead:
 
     Not through ``ezc3d.c3d``: that wrapper also copies out rotations and camera masks,
     which mocapflow does not use, and its rotation copy indexes subframes unchecked
-    (the fuzzers found three segfaults there).
+    (the fuzzers found three segfaults there). A file ezc3d 1.7 refuses but BTK reads
+    (SGI/MIPS, parameter quirks) is read from the copy
+    :func:`~mocapflow.io.c3d_transcode.transcoded` makes; errors name ``path``.
     """
     import ezc3d
 
-    if raw["processor"] == "MIPS":
-        raise FormatError("SGI/MIPS (big-endian) C3D files are not supported by ezc3d; convert the file "
-                          "to Intel or DEC format first", path, offset=raw["parameter_offset"] + 3)
-    _scan_parameters(path, raw)
-    try:
-        core = ezc3d.ezc3d.c3d(str(path))
-        return _Ezc3dRead(ezc3d.c3d.Parameters(core.parameters()), core.get_points(), core.get_point_residuals(),
-                          core.get_analogs(), int(core.header().firstFrame()))
-    except (RuntimeError, OSError, ValueError, IndexError, TypeError, MemoryError) as exc:
-        msg = str(exc).split(": iostream error")[0].split(". If you want")[0]
-        raise FormatError(f"ezc3d cannot read the file: {msg}", path, offset=raw["parameter_offset"]) from None
+    from mocapflow.io.c3d_transcode import transcoded
+
+    with transcoded(path) as readable:  # SGI/MIPS, and parameter quirks BTK reads: an Intel/DEC copy
+        if readable != path:
+            raw = _raw_header(readable)
+        _scan_parameters(readable, raw)
+        try:
+            core = ezc3d.ezc3d.c3d(readable)
+            return _Ezc3dRead(ezc3d.c3d.Parameters(core.parameters()), core.get_points(),
+                              core.get_point_residuals(), core.get_analogs(), int(core.header().firstFrame()))
+        except (RuntimeError, OSError, ValueError, IndexError, TypeError, MemoryError) as exc:
+            msg = str(exc).split(": iostream error")[0].split(". If you want")[0]
+            raise FormatError(f"ezc3d cannot read the file: {msg}", readable,
+                              offset=raw["parameter_offset"]) from None
 
 
 def _long_frame_count(params) -> int | None:
