@@ -4,6 +4,9 @@ Each module is a plain library on ``(..., N, 4)`` quaternion arrays (time on
 axis -2), usable from a notebook without any graph.
 """
 
+from mocapflow.analysis.auto_baselines import (butterworth_oracle, butterworth_winter, residual_cutoff,
+                                               savgol_so3, savgol_so3_auto)
+from mocapflow.analysis.auto_denoise import AutoChoice, auto_denoise, noise_gains
 from mocapflow.analysis.baselines import (butterworth_euler, dwt_euler_compress, dwt_euler_denoise,
                                           tangent_lowpass)
 from mocapflow.analysis.compression import Compressed, compress, decode, decompress, encode
@@ -18,4 +21,6 @@ __all__ = [
     "denoise", "threshold_details", "universal_threshold_deg",
     "add_euler_noise", "plot_euler", "plot_curves",
     "dwt_euler_denoise", "dwt_euler_compress", "butterworth_euler", "tangent_lowpass",
+    "auto_denoise", "AutoChoice", "noise_gains",
+    "butterworth_winter", "residual_cutoff", "savgol_so3", "savgol_so3_auto", "butterworth_oracle",
 ]

@@ -1,0 +1,324 @@
+"""Automatic denoising: lifting details shrunk with thresholds chosen from the noisy signal alone.
+
+:func:`auto_denoise` is given nothing but unit quaternions (no noise level, no
+clean signal, no sample rate) and chooses every parameter of the lifting-scheme
+denoiser itself. The method is wavelet shrinkage (Donoho & Johnstone 1995) moved
+to the SQUAD lifting scheme, whose details are rotations: their rotation vectors
+are the natural magnitudes.
+
+Method
+------
+For a signal ``q`` ``(..., N, 4)`` (every leading signal handled on its own):
+
+1. **Decomposition.** ``q`` is lifted with the symmetric update (CDF 5/3-like,
+   ``update="symmetric"``) to the depth ``L`` at which the coarsest level still
+   holds at least ``min_details`` details (a level with fewer gives Stein's
+   estimate too little to average). Each detail ``d`` becomes the 3-vector
+   ``x = log d`` (half the detail's rotation vector, radians; ``|x| = φ/2``).
+2. **Noise scale.** The noise per tangent component, ``σ₁``, is estimated from
+   the finest level by the median absolute deviation adapted to 3-vectors:
+   ``σ₁ = median |x| / 1.5382`` (the median of the χ distribution with 3 degrees
+   of freedom). The lifting scheme is not orthogonal, so white noise does not
+   keep its size from level to level: ``σ_j = σ₁ g_j / g₁``, with gains ``g_j``
+   (the RMS tangent component of level ``j``'s details per unit RMS input)
+   measured once by sending white rotation noise through this very transform
+   (:func:`noise_gains`; fixed seed, cached).
+3. **Block soft thresholding.** Each detail vector is shrunk towards the
+   identity as a block (Cai 1999): ``x' = x max(0, 1 − λ_j/|x|)``, the
+   quaternion form of which is ``d^{max(0, 1 − λ_j/|x|)}``. Within a level the
+   threshold ``λ_j`` minimises Stein's unbiased risk estimate for block soft
+   thresholding of ``n`` vectors of dimension ``k = 3`` with noise ``σ`` per
+   component (SureShrink, Donoho & Johnstone 1995):
+
+   ``SURE(λ) = −n k σ² + Σ min(|x|, λ)² + 2σ² Σ_{|x|>λ} (k − (k−1) λ/|x|)``,
+
+   searched exactly over ``λ ∈ {0} ∪ {|x_i|}``. ``λ_j = 0`` (details kept
+   untouched) is a possible outcome, so the depth that matters is chosen by
+   the same estimate: levels that hold signal get little or no shrinkage.
+   Stein's estimate is pooled over all the shifts of step 4 (one threshold per
+   level and signal), which makes it steadier.
+4. **Translation invariance.** Cycle spinning (Coifman & Donoho 1995) for a
+   signal that is not periodic: the signal without its first ``s`` samples,
+   ``s = 0 … shifts − 1``, is decomposed, shrunk and reconstructed, and each
+   sample's estimates are averaged (chordal mean: sum of sign-aligned
+   quaternions, normalised). Every output is a unit quaternion.
+
+No parameter depends on a recording: ``shifts``, ``min_details`` and the
+update rule are rules of the method, the same for every signal.
+
+Why not simpler: a fixed rule (always the four finest levels, one threshold per
+level from the level's own details) shrinks the signal where a level holds
+motion and fails badly on joints that move little; Euler-angle filters
+(:mod:`mocapflow.analysis.auto_baselines`) need a sample rate and break near
+gimbal lock. Butterworth filtering with the cut-off from Winter's residual
+analysis (Winter, *Biomechanics and Motor Control of Human Movement*, 4th ed.
+2009, §3.4) and Savitzky–Golay filtering on SO(3) (Jongeneel & Saccon, IROS
+2022) are the automatic baselines; a rotation-correct tangent-space filter after
+Lee & Shin (2002) is in :mod:`mocapflow.analysis.baselines`.
+
+References
+----------
+- D. L. Donoho, I. M. Johnstone, "Adapting to unknown smoothness via wavelet
+  shrinkage", *J. Amer. Statist. Assoc.* 90 (1995) 1200–1224 (SureShrink).
+- T. T. Cai, "Adaptive wavelet estimation: a block thresholding and oracle
+  inequality approach", *Ann. Statist.* 27 (1999) 898–924.
+- R. R. Coifman, D. L. Donoho, "Translation-invariant de-noising", in
+  *Wavelets and Statistics*, Springer (1995) 125–150.
+- C. M. Stein, "Estimation of the mean of a multivariate normal distribution",
+  *Ann. Statist.* 9 (1981) 1135–1151.
+- J. Lee, S. Y. Shin, "General construction of time-domain filters for
+  orientation data", *IEEE TVCG* 8 (2002) 119–128.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mocapflow.errors import ParameterError
+from mocapflow.lifting import UPDATES, check_signal, forward, inverse, top_level
+from mocapflow.quaternion import _exp, _log, _normalize, make_continuous
+
+__all__ = ["AutoChoice", "auto_denoise", "noise_gains", "sure_block_threshold"]
+
+_CHI3_MEDIAN = 1.5381722544550522  # median of the chi distribution, 3 degrees of freedom
+_GAIN_LENGTH = 4096
+_GAIN_SIGMA = 1e-3  # radians per tangent component: small enough for the transform to act linearly
+
+
+class AutoChoice(NamedTuple):
+    """What :func:`auto_denoise` chose.
+
+    Attributes
+    ----------
+    levels : list of int
+        Level numbers decomposed (finest first, numbered as in :mod:`mocapflow.lifting`).
+    thresholds_deg : ndarray, shape (..., len(levels))
+        Threshold per signal and level, as a rotation angle in degrees (``2 λ_j``);
+        0 where the level is kept as it is.
+    noise_deg : ndarray, shape (...)
+        Estimated noise per rotation-vector component at the finest level, degrees (``2 σ₁``).
+    update : str
+        The lifting update rule.
+    shifts : int
+        Number of shifts averaged (cycle spinning).
+    """
+
+    levels: list[int]
+    thresholds_deg: NDArray[np.float64]
+    noise_deg: NDArray[np.float64]
+    update: str
+    shifts: int
+
+
+@lru_cache(maxsize=8)
+def _gains(update: str, depth: int) -> tuple[float, ...]:
+    rng = np.random.default_rng(20260101)
+    v = rng.normal(0.0, _GAIN_SIGMA, size=(8, _GAIN_LENGTH, 3))
+    dec = forward(_exp(v), levels=depth, update=update)
+    top = top_level(_GAIN_LENGTH)
+    out = []
+    for k in range(1, depth + 1):
+        x = _log(dec.details[top - k])
+        # leave out the boundary details, which the geodesic extension makes larger
+        x = x[:, 2:-2] if x.shape[1] > 8 else x
+        out.append(float(np.sqrt(np.mean(x ** 2))) / _GAIN_SIGMA)
+    return tuple(out)
+
+
+def noise_gains(update: str = "symmetric", depth: int = 10) -> NDArray[np.float64]:
+    """Per-level noise gains of the lifting transform, finest level first.
+
+    White rotation noise (``exp`` of Gaussian tangent vectors of ``σ`` per
+    component, around the identity) is sent through the transform; entry ``k - 1``
+    is the RMS tangent component of the details ``k`` steps down, divided by ``σ``.
+    Deterministic (fixed seed) and cached.
+
+    Parameters
+    ----------
+    update : {"paper", "symmetric"}
+        The lifting update rule.
+    depth : int
+        Number of levels, 1 to 11.
+
+    Returns
+    -------
+    ndarray, shape (depth,)
+
+    Examples
+    --------
+    >>> g = noise_gains("symmetric", 3)
+    >>> g.shape, bool(1.0 < g[0] < 1.4), bool(np.all(np.diff(g) < 0))
+    ((3,), True, True)
+    """
+    if update not in UPDATES:
+        raise ParameterError(f"update must be one of {UPDATES}, got {update!r}")
+    if isinstance(depth, bool) or not isinstance(depth, (int, np.integer)) or not 1 <= depth <= 11:
+        raise ParameterError(f"depth must be an integer from 1 to 11, got {depth!r}")
+    return np.array(_gains(update, int(depth)))
+
+
+def sure_block_threshold(norms: ArrayLike, sigma: ArrayLike, *, dim: int = 3) -> NDArray[np.float64]:
+    """The threshold minimising Stein's unbiased risk of block soft thresholding.
+
+    For ``n`` blocks of dimension ``k = dim`` with norms ``|x_i|`` and noise ``σ`` per
+    component, ``SURE(λ) = −n k σ² + Σ min(|x|, λ)² + 2σ² Σ_{|x|>λ} (k − (k−1) λ/|x|)``
+    is minimised over ``λ ∈ {0} ∪ {|x_i|}``.
+
+    Parameters
+    ----------
+    norms : array_like, shape (..., n)
+        Block norms ``|x_i|`` (any unit), on the last axis.
+    sigma : array_like, shape (...)
+        Noise per component, same unit, ``≥ 0``.
+    dim : int, keyword-only
+        Block dimension ``k ≥ 1``.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        The threshold ``λ``, in the unit of ``norms``.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> noise = np.linalg.norm(rng.normal(size=(2000, 3)), axis=-1)   # pure noise, σ = 1
+    >>> bool(sure_block_threshold(noise, 1.0) > 2.0)                  # shrinks (nearly) all of it
+    True
+    >>> float(sure_block_threshold(np.full(100, 50.0), 1.0))          # strong signal: kept
+    0.0
+    """
+    r = np.asarray(norms, dtype=np.float64)
+    s = np.asarray(sigma, dtype=np.float64)
+    if r.ndim < 1 or r.shape[-1] < 1:
+        raise ParameterError(f"norms must have at least one block on the last axis, got shape {r.shape}")
+    if not np.all(np.isfinite(r)) or np.any(r < 0):
+        raise ParameterError("norms must be finite and ≥ 0")
+    if not np.all(np.isfinite(s)) or np.any(s < 0):
+        raise ParameterError(f"sigma must be finite and ≥ 0, got {sigma!r}")
+    if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 1:
+        raise ParameterError(f"dim must be an integer ≥ 1, got {dim!r}")
+    n = r.shape[-1]
+    var = np.broadcast_to(s, r.shape[:-1])[..., None] ** 2
+    srt = np.sort(r, axis=-1)
+    with np.errstate(divide="ignore"):
+        inv = np.where(srt > 0, 1.0 / np.where(srt > 0, srt, 1.0), 0.0)
+    # candidate λ = srt[i]: blocks 0..i are zeroed (|x| ≤ λ), the others shrink
+    below = np.cumsum(srt ** 2, axis=-1)                       # Σ_{≤λ} |x|²
+    above = n - 1 - np.arange(n)                               # count |x| > λ
+    inv_above = np.cumsum(inv[..., ::-1], axis=-1)[..., ::-1] - inv  # Σ_{>λ} 1/|x|
+    risk = below + above * srt ** 2 + 2 * var * (above * dim - (dim - 1) * srt * inv_above)
+    risk0 = 2 * var[..., 0] * n * dim                          # λ = 0 (up to the common −n k σ²)
+    best = np.argmin(risk, axis=-1)
+    lam = np.take_along_axis(srt, best[..., None], axis=-1)[..., 0]
+    return np.where(np.min(risk, axis=-1) < risk0, lam, 0.0)
+
+
+def _check_int(value, name: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ParameterError(f"{name} must be an integer ≥ {low}, got {value!r}")
+    return int(value)
+
+
+def _depth(n: int, min_details: int) -> int:
+    """Steps until the next level would hold fewer than ``min_details`` details."""
+    depth = 0
+    while n // 2 >= min_details and depth < 11:
+        n = (n + 1) // 2
+        depth += 1
+    return depth
+
+
+def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", min_details: int = 16,
+                 return_choice: bool = False) -> NDArray[np.float64] | tuple[NDArray[np.float64], AutoChoice]:
+    """Denoise orientation signals with levels and thresholds chosen from the data alone.
+
+    The method (SURE block soft thresholding of the lifting details, noise from the
+    finest level carried to the others by the transform's own gains, cycle spinning)
+    is written down in the module docstring.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., N, 4)
+        Unit quaternions ``[w, x, y, z]``, time on axis -2; leading axes (joints)
+        are denoised independently. Signals shorter than ``2 min_details``
+        samples are returned unchanged (hemisphere-continuous).
+    shifts : int, keyword-only
+        Shifts averaged for translation invariance, ``≥ 1`` (capped so that every
+        shifted signal keeps at least ``2 min_details`` samples).
+    update : {"symmetric", "paper"}, keyword-only
+        The lifting update rule.
+    min_details : int, keyword-only
+        The coarsest level decomposed holds at least this many details, ``≥ 4``.
+    return_choice : bool, keyword-only
+        Also return the :class:`AutoChoice` made.
+
+    Returns
+    -------
+    ndarray, shape (..., N, 4)
+        The denoised unit quaternions, hemisphere-continuous and on the sign of ``q``.
+    AutoChoice
+        Only with ``return_choice=True``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapflow import quaternion as Q, analysis as A
+    >>> t = np.linspace(0, 4, 480)
+    >>> clean = Q.from_euler(np.c_[0.6 * np.sin(2 * np.pi * t), 0.2 * np.cos(np.pi * t), 0 * t], "ZXY")
+    >>> noisy = A.add_euler_noise(clean, 2.0, "ZXY", seed=1)
+    >>> out, choice = A.auto_denoise(noisy, return_choice=True)
+    >>> bool(A.sum_distance(clean, out) < 0.4 * A.sum_distance(clean, noisy))
+    True
+    >>> choice.levels[:3], round(float(choice.noise_deg), 0)
+    ([8, 7, 6], 3.0)
+    """
+    arr = make_continuous(check_signal(q))
+    shifts = _check_int(shifts, "shifts", 1)
+    min_details = _check_int(min_details, "min_details", 4)
+    if update not in UPDATES:
+        raise ParameterError(f"update must be one of {UPDATES}, got {update!r}")
+    if not isinstance(return_choice, (bool, np.bool_)):
+        raise ParameterError(f"return_choice must be True or False, got {return_choice!r}")
+    n, batch = arr.shape[-2], arr.shape[:-2]
+    top = top_level(n)
+    shifts = max(1, min(shifts, n - 2 * min_details + 1))
+    depth = _depth(n - shifts + 1, min_details)
+    if depth == 0:
+        choice = AutoChoice([], np.zeros(batch + (0,)), np.zeros(batch), update, 1)
+        return (arr.copy(), choice) if return_choice else arr.copy()
+    gains = noise_gains(update, depth)
+    decs = [forward(arr[..., s:, :], levels=depth, update=update) for s in range(shifts)]
+    # per shift and depth k (1 = finest): the detail tangent vectors and their norms
+    vecs = [[_log(dec.details[top_level(n - s) - k]) for k in range(1, depth + 1)]
+            for s, dec in zip(range(shifts), decs)]
+    norms = [[np.linalg.norm(x, axis=-1) for x in per] for per in vecs]
+    sigma1 = np.median(norms[0][0], axis=-1) / _CHI3_MEDIAN
+    lams = []
+    for k in range(depth):
+        pooled = np.concatenate([nr[k] for nr in norms], axis=-1)
+        lams.append(sure_block_threshold(pooled, sigma1 * gains[k] / gains[0]))
+    lam = np.stack(lams, axis=-1)  # (..., depth)
+    total = np.zeros_like(arr)
+    for s, dec in enumerate(decs):
+        new = {}
+        for k in range(depth):
+            x, r = vecs[s][k], norms[s][k]
+            lk = lam[..., k][..., None]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                scale = np.where(r > lk, 1.0 - lk / np.where(r > 0, r, 1.0), 0.0)
+            new[top_level(n - s) - (k + 1)] = _exp(scale[..., None] * x)
+        part = inverse(dec.with_details(new))
+        ref = arr[..., s:, :] if s == 0 else total[..., s:, :]
+        sign = np.where(np.einsum("...i,...i->...", part, ref) < 0, -1.0, 1.0)[..., None]
+        total[..., s:, :] += sign * part
+    out = _normalize(total)
+    out = np.where((np.einsum("...i,...i->...", out, arr) < 0)[..., None], -out, out)
+    if not return_choice:
+        return out
+    choice = AutoChoice([top - k for k in range(1, depth + 1)], np.rad2deg(2.0 * lam),
+                        np.rad2deg(2.0 * sigma1), update, shifts)
+    return out, choice

@@ -1,0 +1,190 @@
+"""The report's section "Automatic denoising": automatic methods against the oracle Butterworth.
+
+Protocol (:func:`measure`): every joint that moves (its clean rotation strays more
+than ``MIN_MOTION_DEG`` from its mean) of every walking recording found (bundled
+and under ``--data``), frames 1 … 512 (frame 0 of the CMU files is a T-pose), Euler
+noise of σ = 0.5 / 2 / 5° in each joint's own order (section 2.5), several seeds.
+Each method's Σ d_q to the clean signal is divided by that of the **oracle**
+Butterworth (one cut-off per joint, 2–20 Hz, chosen with the clean signal;
+:func:`mocapflow.analysis.butterworth_oracle`). Methods:
+
+- ``auto_denoise``: :func:`mocapflow.analysis.auto_denoise` (told nothing);
+- ``Winter Butterworth``: :func:`mocapflow.analysis.butterworth_winter` (told the rate);
+- ``Savitzky-Golay SO(3)``: :func:`mocapflow.analysis.savgol_so3_auto` (told the rate);
+- ``lifting, fixed rule``: :func:`mocapflow.analysis.denoise` on the four finest
+  levels, per-level thresholds, soft, symmetric update, 16 shifts (the rule the
+  issue started from).
+
+:func:`section` runs it and returns the Markdown; it also writes
+``auto_denoising_runs.csv``, ``auto_denoising.csv`` and ``auto_denoising.png``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
+
+from mocapflow import analysis as A
+from mocapflow.data.table import Table
+from mocapflow.lifting import top_level
+from mocapflow.quaternion import _normalize
+
+__all__ = ["METHODS", "MIN_MOTION_DEG", "walking_recordings", "measure", "summarise", "section"]
+
+SIGMAS = (0.5, 2.0, 5.0)
+MIN_MOTION_DEG = 2.0
+FRAMES = 512
+ORACLE = "oracle Butterworth"
+METHODS = ("auto_denoise", "Winter Butterworth", "Savitzky-Golay SO(3)", "lifting, fixed rule")
+_WALKS = ("cmu_12_01", "cmu_131_01", "cmu_131_02", "cmu_02_01", "cmu_02_02", "cmu_07_01", "Meredith")
+
+
+def walking_recordings(data: Iterable[str | Path] = ()) -> list[Path]:
+    """Walking recordings (BVH and AMC) bundled and under each folder of ``data``, one per file name.
+
+    A recording counts as walking when its file name names one of the walks listed in
+    ``_WALKS``; ``edge`` folders (format edge cases) are skipped.
+    """
+    from mocapflow.nodes.sources import resolve
+    roots = [Path(resolve("sample:bvh")).parent] + [Path(d) for d in data]
+    found: dict[str, Path] = {}
+    for root in roots:
+        for p in sorted(list(root.rglob("*.bvh")) + list(root.rglob("*.amc"))):
+            if "edge" in p.relative_to(root).parts or not any(w in p.name for w in _WALKS):
+                continue
+            found.setdefault(p.name, p)
+    return list(found.values())
+
+
+def _load(path: Path):
+    from mocapflow import io
+    motion = io.read(path).motion
+    rot = motion.rotations[:, 1:1 + FRAMES]
+    mean = _normalize(np.sum(rot, axis=-2, keepdims=True))
+    stray = 2 * np.rad2deg(np.max(A.distance(rot, mean), axis=-1))
+    keep = np.nonzero(stray > MIN_MOTION_DEG)[0]
+    return motion, rot[keep], [motion.skeleton.names[j] for j in keep], \
+        [motion.skeleton.orders[j] for j in keep], motion.rotations.shape[0] - keep.size
+
+
+def _per_order(q: np.ndarray, orders: list[str], fn: Callable) -> np.ndarray:
+    out = np.empty_like(q)
+    for seq in sorted(set(orders)):
+        idx = [i for i, o in enumerate(orders) if o == seq]
+        out[idx] = fn(q[idx], seq)
+    return out
+
+
+def measure(files: Iterable[Path], *, sigmas=SIGMAS, seeds: int = 4,
+            log: Callable[[str], None] = print) -> Table:
+    """One row per recording, joint, σ, seed and method: ``sum_dq`` and its ratio to the oracle."""
+    rows = Table()
+    for path in files:
+        motion, clean, names, orders, dropped = _load(Path(path))
+        rate, n = motion.rate, clean.shape[-2]
+        log(f"  auto denoising: {path.name}: {len(names)} moving joints ({dropped} still), {n} frames")
+        for sigma in sigmas:
+            for seed in range(seeds):
+                noisy = np.empty_like(clean)
+                for j, seq in enumerate(orders):
+                    noisy[j] = A.add_euler_noise(clean[j], sigma, seq, seed=seed * 1000 + j)
+                oracle = np.empty_like(clean)
+                cut = np.zeros(len(names))
+                for seq in sorted(set(orders)):
+                    idx = [i for i, o in enumerate(orders) if o == seq]
+                    oracle[idx], cut[idx] = A.butterworth_oracle(noisy[idx], clean[idx], rate_hz=rate, sequence=seq)
+                top = top_level(n)
+                results = {
+                    ORACLE: oracle,
+                    "auto_denoise": A.auto_denoise(noisy),
+                    "Winter Butterworth": _per_order(noisy, orders, lambda q, s: A.butterworth_winter(
+                        q, rate_hz=rate, sequence=s)),
+                    "Savitzky-Golay SO(3)": A.savgol_so3_auto(noisy, rate_hz=rate),
+                    "lifting, fixed rule": A.denoise(noisy, "level", range(top - 4, top), mode="soft",
+                                                     update="symmetric", shifts=16),
+                    "noisy": noisy,
+                }
+                dist = {m: A.sum_distance(clean, r) for m, r in results.items()}
+                for j, name in enumerate(names):
+                    for m, d in dist.items():
+                        rows.extend([dict(recording=Path(path).stem, joint=name, sigma_deg=sigma, seed=seed,
+                                         method=m, sum_dq=float(d[j]), ratio=float(d[j] / dist[ORACLE][j]),
+                                         oracle_cutoff_hz=float(cut[j]))])
+    return rows
+
+
+def summarise(rows: Table) -> Table:
+    """Per method and σ (and over all σ): median, 90th percentile and worst of the per-case
+    ratio to the oracle (a case: recording × joint × σ, averaged over seeds), and the share of
+    cases no worse than Winter's Butterworth."""
+    cases: dict = {}
+    for r in rows:
+        cases.setdefault((r["method"], r["sigma_deg"], r["recording"], r["joint"]), []).append(r["sum_dq"])
+    mean = {k: float(np.mean(v)) for k, v in cases.items()}
+    out = Table()
+    for m in (*METHODS, "noisy"):
+        for sigma in (*sorted({k[1] for k in mean}), "all"):
+            keys = [k for k in mean if k[0] == m and (sigma == "all" or k[1] == sigma)]
+            if not keys:
+                continue
+            ratio = np.array([mean[k] / mean[(ORACLE, *k[1:])] for k in keys])
+            winter = np.array([mean[k] <= mean[("Winter Butterworth", *k[1:])] * (1 + 1e-9) for k in keys])
+            out.extend([dict(method=m, sigma_deg=sigma, cases=len(keys), median=float(np.median(ratio)),
+                            p90=float(np.percentile(ratio, 90)), worst=float(np.max(ratio)),
+                            no_worse_than_winter=float(np.mean(winter)))])
+    return out
+
+
+def _figure(rows: Table, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    cases: dict = {}
+    for r in rows:
+        cases.setdefault((r["method"], r["sigma_deg"], r["recording"], r["joint"]), []).append(r["sum_dq"])
+    mean = {k: float(np.mean(v)) for k, v in cases.items()}
+    sigmas = sorted({k[1] for k in mean})
+    fig, axes = plt.subplots(1, len(sigmas), figsize=(4 * len(sigmas), 3.6), sharey=True)
+    for ax, sigma in zip(np.atleast_1d(axes), sigmas):
+        data = [[mean[k] / mean[(ORACLE, *k[1:])] for k in mean if k[0] == m and k[1] == sigma] for m in METHODS]
+        ax.boxplot(data, whis=(0, 100))
+        ax.set_xticks(range(1, len(METHODS) + 1), [m.replace(" ", "\n", 1) for m in METHODS], fontsize=7)
+        ax.axhline(1.0, color="k", lw=0.8, ls="--")
+        ax.set_yscale("log")
+        ax.set_title(f"σ = {sigma:g}°")
+    np.atleast_1d(axes)[0].set_ylabel("Σd_q / oracle Butterworth")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def section(out: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4,
+            log: Callable[[str], None] = print) -> str:
+    """Run :func:`measure` on :func:`walking_recordings`, write CSV and figure into ``out``,
+    return the section's Markdown (without its heading)."""
+    out = Path(out)
+    files = walking_recordings(data)
+    rows = measure(files, seeds=seeds, log=log)
+    rows.write(out / "auto_denoising_runs.csv")
+    summary = summarise(rows)
+    summary.write(out / "auto_denoising.csv")
+    _figure(rows, out / "auto_denoising.png")
+    table = [[r["method"], f"{r['sigma_deg']:g}" if r["sigma_deg"] != "all" else "all", r["cases"],
+              f"{r['median']:.3f}", f"{r['p90']:.3f}", f"{r['worst']:.3f}",
+              f"{100 * r['no_worse_than_winter']:.0f}%"] for r in summary]
+    header = ["method", "σ [°]", "cases", "median ratio", "90th pct", "worst", "no worse than Winter"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in table]
+    recs = sorted(set(rows.column("recording")))
+    return "\n".join([
+        f"Recordings ({len(recs)}): {', '.join(f'`{r}`' for r in recs)}; every joint whose clean rotation strays "
+        f"more than {MIN_MOTION_DEG:g}° from its mean; frames 1–{FRAMES}; Euler noise σ = 0.5 / 2 / 5°, "
+        f"{seeds} seeds. A *case* is a recording × joint × σ (Σd_q averaged over seeds); *ratio* is a method's "
+        "Σd_q over that of the **oracle** Butterworth (one cut-off per joint, 2–20 Hz, chosen with the clean "
+        "signal: not available in practice). `auto_denoise` is told nothing; Winter's Butterworth (cut-off per "
+        "Euler angle by residual analysis) and Savitzky–Golay on SO(3) (window from residual analysis) are told "
+        "the sample rate; the fixed rule is the lifting denoiser on the four finest levels with per-level "
+        "thresholds. ![automatic denoising](auto_denoising.png)", "",
+        "\n".join(lines)])
