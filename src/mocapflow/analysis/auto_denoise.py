@@ -86,6 +86,7 @@ __all__ = ["AutoChoice", "auto_denoise", "noise_gains", "sure_block_threshold"]
 
 _CHI3_MEDIAN = 1.5381722544550522  # median of the chi distribution, 3 degrees of freedom
 _GAIN_LENGTH = 4096
+_POOL = 1024  # details per level that Stein's estimate pools (over shifts)
 _GAIN_SIGMA = 1e-3  # radians per tangent component: small enough for the transform to act linearly
 
 
@@ -217,6 +218,12 @@ def sure_block_threshold(norms: ArrayLike, sigma: ArrayLike, *, dim: int = 3) ->
     return np.where(np.min(risk, axis=-1) < risk0, lam, 0.0)
 
 
+def _half_angles(d: NDArray) -> tuple[NDArray, NDArray]:
+    """``(θ, sin θ)`` of details ``d = [cos θ, sin θ n]`` with ``w ≥ 0``: ``θ = |log d|``."""
+    sin_theta = np.sqrt(np.einsum("...i,...i->...", d[..., 1:], d[..., 1:]))
+    return np.arctan2(sin_theta, d[..., 0]), sin_theta
+
+
 def _check_int(value, name: str, low: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
         raise ParameterError(f"{name} must be an integer ≥ {low}, got {value!r}")
@@ -245,7 +252,7 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
     q : array_like, shape (..., N, 4)
         Unit quaternions ``[w, x, y, z]``, time on axis -2; leading axes (joints)
         are denoised independently. Signals shorter than ``2 min_details``
-        samples are returned unchanged (hemisphere-continuous).
+        samples are returned unchanged.
     shifts : int, keyword-only
         Shifts averaged for translation invariance, ``≥ 1`` (capped so that every
         shifted signal keeps at least ``2 min_details`` samples).
@@ -259,7 +266,7 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
     Returns
     -------
     ndarray, shape (..., N, 4)
-        The denoised unit quaternions, hemisphere-continuous and on the sign of ``q``.
+        The denoised unit quaternions, each on the hemisphere of its sample of ``q``.
     AutoChoice
         Only with ``return_choice=True``.
 
@@ -276,7 +283,8 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
     >>> choice.levels[:3], round(float(choice.noise_deg), 0)
     ([8, 7, 6], 3.0)
     """
-    arr = make_continuous(check_signal(q))
+    given = check_signal(q)
+    arr = make_continuous(given)
     shifts = _check_int(shifts, "shifts", 1)
     min_details = _check_int(min_details, "min_details", 4)
     if update not in UPDATES:
@@ -289,34 +297,39 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
     depth = _depth(n - shifts + 1, min_details)
     if depth == 0:
         choice = AutoChoice([], np.zeros(batch + (0,)), np.zeros(batch), update, 1)
-        return (arr.copy(), choice) if return_choice else arr.copy()
+        return (given.copy(), choice) if return_choice else given.copy()
     gains = noise_gains(update, depth)
     decs = [forward(arr[..., s:, :], levels=depth, update=update) for s in range(shifts)]
-    # per shift and depth k (1 = finest): the detail tangent vectors and their norms
-    vecs = [[_log(dec.details[top_level(n - s) - k]) for k in range(1, depth + 1)]
-            for s, dec in zip(range(shifts), decs)]
-    norms = [[np.linalg.norm(x, axis=-1) for x in per] for per in vecs]
-    sigma1 = np.median(norms[0][0], axis=-1) / _CHI3_MEDIAN
+    # per shift and depth k (1 = finest): each detail's |log d| = half its rotation angle
+    halves = [[_half_angles(dec.details[top_level(n - s) - k]) for k in range(1, depth + 1)]
+              for s, dec in enumerate(decs)]
+    sigma1 = np.median(halves[0][0][0], axis=-1) / _CHI3_MEDIAN
     lams = []
     for k in range(depth):
-        pooled = np.concatenate([nr[k] for nr in norms], axis=-1)
+        # Stein's estimate pooled over enough shifts to see about _POOL details per level
+        pool = max(1, min(shifts, -(-_POOL // halves[0][k][0].shape[-1])))
+        pooled = np.concatenate([h[k][0] for h in halves[:pool]], axis=-1)
         lams.append(sure_block_threshold(pooled, sigma1 * gains[k] / gains[0]))
     lam = np.stack(lams, axis=-1)  # (..., depth)
     total = np.zeros_like(arr)
     for s, dec in enumerate(decs):
         new = {}
         for k in range(depth):
-            x, r = vecs[s][k], norms[s][k]
-            lk = lam[..., k][..., None]
+            theta, sin_theta = halves[s][k]
+            d = dec.details[top_level(n - s) - (k + 1)]
+            shrunk = np.maximum(theta - lam[..., k][..., None], 0.0)
             with np.errstate(divide="ignore", invalid="ignore"):
-                scale = np.where(r > lk, 1.0 - lk / np.where(r > 0, r, 1.0), 0.0)
-            new[top_level(n - s) - (k + 1)] = _exp(scale[..., None] * x)
+                factor = np.where(sin_theta > 0, np.sin(shrunk) / np.where(sin_theta > 0, sin_theta, 1.0), 0.0)
+            out_d = np.empty_like(d)
+            out_d[..., 0] = np.cos(shrunk)
+            out_d[..., 1:] = d[..., 1:] * factor[..., None]
+            new[top_level(n - s) - (k + 1)] = out_d
         part = inverse(dec.with_details(new))
         ref = arr[..., s:, :] if s == 0 else total[..., s:, :]
         sign = np.where(np.einsum("...i,...i->...", part, ref) < 0, -1.0, 1.0)[..., None]
         total[..., s:, :] += sign * part
     out = _normalize(total)
-    out = np.where((np.einsum("...i,...i->...", out, arr) < 0)[..., None], -out, out)
+    out = np.where((np.einsum("...i,...i->...", out, given) < 0)[..., None], -out, out)
     if not return_choice:
         return out
     choice = AutoChoice([top - k for k in range(1, depth + 1)], np.rad2deg(2.0 * lam),

@@ -9,6 +9,7 @@ import numpy as np
 from mocapflow import analysis as A
 from mocapflow.data.motion import Motion
 from mocapflow.data.params import Params, merged
+from mocapflow.data.table import Table
 from mocapflow.errors import ParameterError
 from mocapflow.flow import Doc, Range, node
 from mocapflow.nodes._common import parse_levels, per_order, with_rotations
@@ -93,6 +94,50 @@ def tangent(motion: Motion, params: Params | None = None,
     s = merged(params, cutoff_hz=cutoff_hz)
     out = A.tangent_lowpass(motion.rotations, float(s["cutoff_hz"]), motion.rate, order)
     return with_rotations(motion, out, " tangent")
+
+
+class AutoDenoiseOutputs(NamedTuple):
+    motion: Motion
+    choice: Table
+
+
+@node("mocapflow.denoise.auto", category="denoise", title="Automatic denoise (lifting)")
+def auto(motion: Motion,
+         shifts: Annotated[int, Range(1, 64), Doc("cycle spinning: average over this many shifts")] = 16,
+         update: Literal["symmetric", "paper"] = "symmetric") -> AutoDenoiseOutputs:
+    """Denoise every joint with levels and thresholds chosen from the data alone: lifting
+    details shrunk as blocks with per-level thresholds by Stein's unbiased risk estimate, the
+    noise scale from the finest level carried to the others by the transform's own gains,
+    cycle spinning. Needs no noise level, no clean signal and no sample rate. ``choice`` has
+    one row per joint and level: the threshold chosen (degrees) and the noise estimated."""
+    out, choice = A.auto_denoise(motion.rotations, shifts=shifts, update=update, return_choice=True)
+    rows = Table([dict(joint=name, level=int(level), threshold_deg=float(choice.thresholds_deg[j, i]),
+                       noise_deg=float(choice.noise_deg[j]), update=choice.update, shifts=choice.shifts)
+                  for j, name in enumerate(motion.skeleton.names) for i, level in enumerate(choice.levels)])
+    return AutoDenoiseOutputs(with_rotations(motion, out, " auto-denoised"), rows)
+
+
+@node("mocapflow.denoise.butterworth_winter", category="denoise", title="Butterworth, Winter's cut-off (Euler)")
+def butterworth_winter(motion: Motion) -> Motion:
+    """Automatic baseline: zero-phase Butterworth (2nd order per pass) of each unwrapped Euler
+    angle, each angle's cut-off from Winter's residual analysis."""
+    out = per_order(motion, lambda q, seq: A.butterworth_winter(q, rate_hz=motion.rate, sequence=seq))
+    return with_rotations(motion, out, " butterworth (Winter)")
+
+
+@node("mocapflow.denoise.savgol_so3", category="denoise", title="Savitzky-Golay on SO(3)")
+def savgol_so3(motion: Motion,
+               order: Annotated[int, Range(0, 6), Doc("degree of the local polynomial")] = 2,
+               window: Annotated[int, Range(0, None), Doc("odd window length in samples; 0 = chosen per "
+                                                          "joint by residual analysis")] = 0) -> Motion:
+    """Savitzky-Golay filtering on SO(3) (Jongeneel & Saccon 2022): a polynomial fitted in local
+    coordinates around each sample. With ``window`` 0 each joint's window comes from Winter's
+    residual analysis of its dominant tangent component (automatic baseline)."""
+    if window:
+        out = A.savgol_so3(motion.rotations, window=window, order=order)
+    else:
+        out = A.savgol_so3_auto(motion.rotations, rate_hz=motion.rate, order=order)
+    return with_rotations(motion, out, " savitzky-golay")
 
 
 class DwtCompressOutputs(NamedTuple):
