@@ -9,6 +9,14 @@ Every experiment is an ordinary graph of built-in nodes, so it runs the same fro
 
 ``python -m mocapflow.experiments.graphs DIR`` writes the example graphs (on the
 bundled CMU walk) to ``DIR``; the test suite checks that ``examples/graphs`` matches.
+
+Each measuring node writes its ``label`` setting in the ``method`` column of its
+rows; the label is for display only. Code that picks rows out of a result (the
+report in :mod:`mocapflow.experiments.paper`) joins on the id of the node that
+measured them: :func:`measuring_nodes` maps a graph's labels to those ids, and
+:data:`NOISY`, :func:`distance_id`, :func:`quality_id` and
+:func:`compression_measures` name the ids, so renaming a label changes the text
+of a report and nothing else.
 """
 
 from __future__ import annotations
@@ -17,10 +25,12 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from mocapflow.errors import ParameterError
 from mocapflow.flow import Graph, save
 
 __all__ = ["KneeData", "PAPER_KNEE", "knee_chain", "denoising_graph", "compression_graph",
-           "rate_distortion_graph", "threshold_sweep_graph", "all_joints_graph", "EXAMPLES"]
+           "rate_distortion_graph", "threshold_sweep_graph", "all_joints_graph", "EXAMPLES",
+           "MEASURES", "NOISY", "distance_id", "quality_id", "compression_measures", "measuring_nodes"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +54,57 @@ class KneeData:
 PAPER_KNEE = KneeData("sample:bvh/cmu_12_01_walk.bvh", "LeftLeg", first=1, label="CMU 12_01 walk, 120 Hz")
 """The paper's test data, as close as public data allow: the left knee of a walk, 512 samples.
 Frame 0 of the CMU conversions is a T-pose, hence frames 1–512."""
+
+# ---------------------------------------------------------------- the measuring nodes' ids
+MEASURES = ("mocapflow.measure.distance", "mocapflow.measure.compression")
+"""The node types that measure: each writes its ``label`` setting in its rows' ``method`` column."""
+
+
+def distance_id(node: str) -> str:
+    """The id of the Distance node that measures the output of node ``node`` against the clean signal."""
+    return f"d_{node}"
+
+
+def quality_id(compression: str) -> str:
+    """The id of the Compression quality node that measures the compression ``compression``."""
+    return f"q_{compression}"
+
+
+NOISY = distance_id("noisy")
+"""The id of the Distance node that measures the noisy signal (denoising graphs)."""
+
+
+def _compression_nodes(k: int) -> tuple[str, str, str]:
+    """The ids of the ``k``-th (from 1) set of dropped levels' nodes in :func:`compression_graph`:
+    lifting compression, DWT on Euler with the same levels dropped, DWT with as many coefficients."""
+    return f"compress{k}", f"dwt_levels{k}", f"dwt_budget{k}"
+
+
+def compression_measures(drop: str, drops: tuple[str, ...] | None = None) -> tuple[str, str, str]:
+    """The ids of the nodes that measure, in a :func:`compression_graph` over ``drops`` (default
+    :data:`DROPS`), the lifting compression that drops levels ``drop``, DWT on Euler with the same
+    levels dropped and DWT on Euler with as many coefficients kept."""
+    drops = DROPS if drops is None else drops
+    c, dl, db = _compression_nodes(drops.index(drop) + 1)
+    return quality_id(c), distance_id(dl), distance_id(db)
+
+
+def measuring_nodes(*graphs: Graph) -> dict[str, str]:
+    """Which node wrote each ``method`` label of the rows of ``graphs``: label -> node id.
+
+    The graphs are built alike (e.g. one per noise level), so that their rows can be pooled: a
+    label that two different nodes write would make rows ambiguous and is refused.
+    """
+    nodes: dict[str, str] = {}
+    for g in graphs:
+        for nid, node in g.nodes.items():
+            if node.type in MEASURES:
+                label = node.settings.get("label", "")
+                if nodes.setdefault(label, nid) != nid:
+                    raise ParameterError(f"graph {g.name!r}: nodes {nodes[label]!r} and {nid!r} both write "
+                                         f"the method label {label!r}; their rows could not be told apart")
+    return nodes
+
 
 def _connect(g: Graph, *pairs: tuple[str, str]) -> None:
     for src, dst in pairs:
@@ -128,7 +189,7 @@ def denoising_graph(data: KneeData, sweep: str = "sigma_deg=2; seed=0:20", thres
                  ("sweep.out", f"{mid}.params"))
         tables.append(f"{mid}.out")
 
-    measure("noise.out", "noisy (no denoising)", "d_noisy")
+    measure("noise.out", "noisy (no denoising)", NOISY)
     for nid, ntype, settings, label in DENOISERS:
         s = dict(settings)
         if nid in THRESHOLDED:
@@ -137,11 +198,11 @@ def denoising_graph(data: KneeData, sweep: str = "sigma_deg=2; seed=0:20", thres
             s["levels"] = levels
         g.add(ntype, nid, s)
         _connect(g, ("noise.out", f"{nid}.motion"), ("sweep.out", f"{nid}.params"))
-        measure(f"{nid}.out", label, f"d_{nid}")
+        measure(f"{nid}.out", label, distance_id(nid))
     if oracle:
         g.add("mocapflow.denoise.butterworth_best", "butter_best", {"lo_hz": 4.0, "hi_hz": 12.0})
         _connect(g, ("noise.out", "butter_best.motion"), (f"{clean}.out", "butter_best.reference"))
-        measure("butter_best.motion", "Butterworth best 4-12 Hz on Euler (oracle)", "d_butter_best")
+        measure("butter_best.motion", "Butterworth best 4-12 Hz on Euler (oracle)", distance_id("butter_best"))
     g.add("mocapflow.sink.table", "table", {"path": results})
     _merge(g, tables, "table")
     if figure:
@@ -164,21 +225,23 @@ def compression_graph(data: KneeData, drops: tuple[str, ...] = DROPS, precision_
     clean = knee_chain(g, data)
     tables = []
     for k, drop in enumerate(drops, 1):
-        c, dl, db = f"compress{k}", f"dwt_levels{k}", f"dwt_budget{k}"
+        c, dl, db = _compression_nodes(k)
+        q = quality_id(c)
         g.add("mocapflow.lifting.compress", c, {"drop_levels": drop, "precision_deg": precision_deg})
-        g.add("mocapflow.measure.compression", f"q_{c}", {"label": f"lifting, drop {drop}"})
-        _connect(g, (f"{clean}.out", f"{c}.motion"), (f"{clean}.out", f"q_{c}.reference"),
-                 (f"{c}.compressed", f"q_{c}.compressed"))
+        g.add("mocapflow.measure.compression", q, {"label": f"lifting, drop {drop}"})
+        _connect(g, (f"{clean}.out", f"{c}.motion"), (f"{clean}.out", f"{q}.reference"),
+                 (f"{c}.compressed", f"{q}.compressed"))
         g.add("mocapflow.compress.dwt_euler", dl, {"drop_levels": drop})
         g.add("mocapflow.compress.dwt_euler", db, {"drop_levels": ""})
         g.connect(f"{clean}.out", f"{dl}.motion")
         _connect(g, (f"{clean}.out", f"{db}.motion"), (f"{c}.budget", f"{db}.budget"))
         for node, label in ((dl, f"DWT db4 on Euler, drop {drop}"),
                             (db, f"DWT db4 on Euler, as many coefficients as drop {drop}")):
-            g.add("mocapflow.measure.distance", f"d_{node}", {"label": label})
-            _connect(g, (f"{clean}.out", f"d_{node}.reference"), (f"{node}.motion", f"d_{node}.estimate"),
-                     (f"{node}.kept", f"d_{node}.kept"))
-        tables += [f"q_{c}.out", f"d_{dl}.out", f"d_{db}.out"]
+            d = distance_id(node)
+            g.add("mocapflow.measure.distance", d, {"label": label})
+            _connect(g, (f"{clean}.out", f"{d}.reference"), (f"{node}.motion", f"{d}.estimate"),
+                     (f"{node}.kept", f"{d}.kept"))
+        tables += [f"{q}.out", f"{distance_id(dl)}.out", f"{distance_id(db)}.out"]
         if figure and k == len(drops):
             g.add("mocapflow.lifting.decompress", "decompressed")
             g.connect(f"{c}.compressed", "decompressed.compressed")
@@ -202,20 +265,21 @@ def rate_distortion_graph(data: KneeData, keeps: str = KEEPS, precision_deg: flo
     g.add("mocapflow.sweep", "sweep", {"values": keeps})
     tables = []
     for update in ("paper", "symmetric"):
-        c = f"compress_{update}"
+        c, q = f"compress_{update}", quality_id(update)
         g.add("mocapflow.lifting.compress", c, {"drop_levels": "", "precision_deg": precision_deg,
                                                 "update": update})
-        g.add("mocapflow.measure.compression", f"q_{update}", {"label": f"lifting ({update} update), k largest"})
+        g.add("mocapflow.measure.compression", q, {"label": f"lifting ({update} update), k largest"})
         _connect(g, (f"{clean}.out", f"{c}.motion"), ("sweep.out", f"{c}.params"),
-                 (f"{clean}.out", f"q_{update}.reference"), (f"{c}.compressed", f"q_{update}.compressed"),
-                 ("sweep.out", f"q_{update}.params"))
-        tables.append(f"q_{update}.out")
+                 (f"{clean}.out", f"{q}.reference"), (f"{c}.compressed", f"{q}.compressed"),
+                 ("sweep.out", f"{q}.params"))
+        tables.append(f"{q}.out")
+    d = distance_id("dwt")
     g.add("mocapflow.compress.dwt_euler", "dwt", {"drop_levels": ""})
-    g.add("mocapflow.measure.distance", "d_dwt", {"label": "DWT db4 on Euler, as many coefficients"})
+    g.add("mocapflow.measure.distance", d, {"label": "DWT db4 on Euler, as many coefficients"})
     _connect(g, (f"{clean}.out", "dwt.motion"), ("compress_paper.budget", "dwt.budget"),
-             (f"{clean}.out", "d_dwt.reference"), ("dwt.motion", "d_dwt.estimate"), ("dwt.kept", "d_dwt.kept"),
-             ("sweep.out", "d_dwt.params"))
-    tables.append("d_dwt.out")
+             (f"{clean}.out", f"{d}.reference"), ("dwt.motion", f"{d}.estimate"), ("dwt.kept", f"{d}.kept"),
+             ("sweep.out", f"{d}.params"))
+    tables.append(f"{d}.out")
     g.add("mocapflow.sink.table", "table", {"path": results})
     _merge(g, tables, "table")
     return g
@@ -238,12 +302,13 @@ def threshold_sweep_graph(data: KneeData, sweep: str = THRESHOLDS, levels: str =
                                         ("dwt", "mocapflow.denoise.dwt_euler", {"mode": "hard"}, "DWT Euler hard"),
                                         ("dwt_soft", "mocapflow.denoise.dwt_euler", {"mode": "soft"},
                                          "DWT Euler soft")]:
+        d = distance_id(nid)
         g.add(ntype, nid, {**settings, "levels": levels})
-        g.add("mocapflow.measure.distance", f"d_{nid}", {"label": label})
+        g.add("mocapflow.measure.distance", d, {"label": label})
         _connect(g, ("noise.out", f"{nid}.motion"), ("sweep.out", f"{nid}.params"),
-                 (f"{clean}.out", f"d_{nid}.reference"), (f"{nid}.out", f"d_{nid}.estimate"),
-                 ("sweep.out", f"d_{nid}.params"))
-        tables.append(f"d_{nid}.out")
+                 (f"{clean}.out", f"{d}.reference"), (f"{nid}.out", f"{d}.estimate"),
+                 ("sweep.out", f"{d}.params"))
+        tables.append(f"{d}.out")
     g.add("mocapflow.sink.table", "table", {"path": results})
     _merge(g, tables, "table")
     return g
@@ -261,9 +326,9 @@ def all_joints_graph(pattern: str, sigma_deg: float = 2.0, seed: int = 0, thresh
     g.add("mocapflow.noise.euler", "noise", {"sigma_deg": sigma_deg, "seed": seed})
     _connect(g, ("dataset.out", "motion.recording"), ("motion.out", "clean.motion"), ("clean.out", "noise.motion"))
     tables = []
-    g.add("mocapflow.measure.distance", "d_noisy", {"label": "noisy (no denoising)"})
-    _connect(g, ("clean.out", "d_noisy.reference"), ("noise.out", "d_noisy.estimate"))
-    tables.append("d_noisy.out")
+    g.add("mocapflow.measure.distance", NOISY, {"label": "noisy (no denoising)"})
+    _connect(g, ("clean.out", f"{NOISY}.reference"), ("noise.out", f"{NOISY}.estimate"))
+    tables.append(f"{NOISY}.out")
     for nid, ntype, settings, label in DENOISERS:
         if nid == "levelwise":
             continue
@@ -272,11 +337,11 @@ def all_joints_graph(pattern: str, sigma_deg: float = 2.0, seed: int = 0, thresh
             s["threshold_deg"] = threshold_deg
         if nid in LEVELLED:
             s["levels"] = "-3,-2,-1"
+        d = distance_id(nid)
         g.add(ntype, nid, s)
-        g.add("mocapflow.measure.distance", f"d_{nid}", {"label": label})
-        _connect(g, ("noise.out", f"{nid}.motion"), ("clean.out", f"d_{nid}.reference"),
-                 (f"{nid}.out", f"d_{nid}.estimate"))
-        tables.append(f"d_{nid}.out")
+        g.add("mocapflow.measure.distance", d, {"label": label})
+        _connect(g, ("noise.out", f"{nid}.motion"), ("clean.out", f"{d}.reference"), (f"{nid}.out", f"{d}.estimate"))
+        tables.append(f"{d}.out")
     g.add("mocapflow.sink.table", "table", {"path": results})
     _merge(g, tables, "table")
     return g

@@ -14,6 +14,10 @@ collects their result tables and writes, into one folder:
 
 Distances are reported as ``D_eq10`` (eq. 10, mean squared half-angle, rad²) and
 ``sum_dq`` (Σ d_q, rad), never one for the other.
+
+Rows are picked out by the id of the node that measured them (``G.NOISY``,
+``G.distance_id("hard")``, ...), found through :func:`~mocapflow.experiments.graphs.measuring_nodes`
+of the graphs that ran; the ``method`` labels are only displayed.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -88,27 +92,44 @@ def _md_table(header: list[str], rows: list[list]) -> str:
     return "\n".join(lines)
 
 
+def _by_node(rows: Iterable[dict], nodes: dict[str, str]) -> dict[str, dict]:
+    """``rows`` by the id of the node that measured them (``nodes``: label -> id, from
+    :func:`~mocapflow.experiments.graphs.measuring_nodes`), one row per node."""
+    by: dict[str, dict] = {}
+    for r in rows:
+        if by.setdefault(nodes[r["method"]], r) is not r:
+            raise MocapflowError(f"several rows measured by node {nodes[r['method']]!r}: the report expects one")
+    return by
+
+
+def _lifting_denoisers() -> set[str]:
+    """The ids of the nodes that measure the lifting denoisers (the paper's method and our variants)."""
+    return {G.distance_id(nid) for nid, ntype, *_ in G.DENOISERS if ntype == "mocapflow.denoise.lifting"}
+
+
 # ---------------------------------------------------------------- the experiments
-def _table1(exp: Experiment, data: G.KneeData, tag: str, figure: bool) -> Table:
-    rows = Table()
+def _table1(exp: Experiment, data: G.KneeData, tag: str, figure: bool) -> tuple[Table, dict[str, str]]:
+    """The rows of Table 1's graphs (one per noise level) and their measuring nodes (label -> id)."""
+    rows, graphs = Table(), []
     for sigma, threshold, levels, _ in PAPER_TABLE1:
         fig = str(exp.out / "figure5a_denoising.png") if figure and sigma == 2.0 else ""
         g = G.denoising_graph(data, sweep=f"sigma_deg={sigma:g}; seed=0:{exp.seeds}", threshold_deg=threshold,
                               levels=levels, results="", figure=fig)
         rows.extend(exp.run(g, f"table1_{tag}_sigma{sigma:g}").with_columns(threshold_deg=threshold,
                                                                              levels=levels).rows)
+        graphs.append(g)
     rows.write(exp.out / f"table1_{tag}_runs.csv")
-    return rows
+    return rows, G.measuring_nodes(*graphs)
 
 
-def _table1_report(rows: Table, data: G.KneeData, seeds: int) -> tuple[str, Table]:
+def _table1_report(rows: Table, nodes: dict[str, str], data: G.KneeData, seeds: int) -> tuple[str, Table]:
     stats = rows.group_stats(["sigma_deg", "threshold_deg", "levels", "method"], ["sum_dq", "D_eq10"])
     paper_rows, detail = [], []
     for sigma, threshold, levels, paper in PAPER_TABLE1:
         s = stats.where(sigma_deg=sigma)
-        by = {r["method"]: r for r in s}
-        noisy, hard = by["noisy (no denoising)"], by["lifting hard (eq. 8, paper)"]
-        best = min((r for r in s if r["method"] != "noisy (no denoising)"), key=lambda r: r["sum_dq_mean"])
+        by = _by_node(s, nodes)
+        noisy, hard = by[G.NOISY], by[G.distance_id("hard")]
+        best = min((r for r in s if nodes[r["method"]] != G.NOISY), key=lambda r: r["sum_dq_mean"])
         paper_rows.append([f"{sigma:g}", f"{threshold:g}", levels.replace(",", ", "), f"{paper:g}",
                            _pm(noisy["sum_dq_mean"], noisy["sum_dq_sd"]), _pm(hard["sum_dq_mean"], hard["sum_dq_sd"]),
                            _pm(hard["D_eq10_mean"], hard["D_eq10_sd"]),
@@ -127,20 +148,19 @@ def _table1_report(rows: Table, data: G.KneeData, seeds: int) -> tuple[str, Tabl
     return "\n".join(text), stats
 
 
-def _table2(exp: Experiment, data: G.KneeData, tag: str, figure: bool) -> Table:
+def _table2(exp: Experiment, data: G.KneeData, tag: str, figure: bool) -> tuple[Table, dict[str, str]]:
+    """The rows of Table 2's graph and its measuring nodes (label -> id)."""
     g = G.compression_graph(data, results="", figure=str(exp.out / "figure5b_compression.png") if figure else "")
     rows = exp.run(g, f"table2_{tag}")
     rows.write(exp.out / f"table2_{tag}.csv")
-    return rows
+    return rows, G.measuring_nodes(g)
 
 
-def _table2_report(rows: Table, data: G.KneeData) -> str:
-    by = {r["method"]: r for r in rows}
+def _table2_report(rows: Table, nodes: dict[str, str], data: G.KneeData) -> str:
+    by = _by_node(rows, nodes)
     paper_rows = []
     for drop, paper in PAPER_TABLE2:
-        q = by[f"lifting, drop {drop}"]
-        same = by[f"DWT db4 on Euler, drop {drop}"]
-        budget = by[f"DWT db4 on Euler, as many coefficients as drop {drop}"]
+        q, same, budget = (by[nid] for nid in G.compression_measures(drop))
         paper_rows.append([drop.replace(",", ", "), f"{paper:g}", _num(q["sum_dq_exact"], 3),
                            _num(q["D_eq10_exact"], 3), _num(q["sum_dq"], 3), f"{q['kept_share']:.3f}",
                            f"{q['kept']}", f"{q['nbytes']}", f"{_num(budget['sum_dq'], 3)} ({budget['kept']})",
@@ -155,7 +175,9 @@ def _table2_report(rows: Table, data: G.KneeData) -> str:
 
 
 def _rate_distortion(exp: Experiment, data: G.KneeData) -> str:
-    rows = exp.run(G.rate_distortion_graph(data, results=""), "rate_distortion")
+    g = G.rate_distortion_graph(data, results="")
+    rows = exp.run(g, "rate_distortion")
+    nodes = G.measuring_nodes(g)
     rows.write(exp.out / "rate_distortion.csv")
     curves, xs, counts, kxs = {}, {}, {}, {}
     for method in dict.fromkeys(rows.column("method")):
@@ -169,9 +191,9 @@ def _rate_distortion(exp: Experiment, data: G.KneeData) -> str:
                   "D_eq10 [rad²]", "Rate–distortion, k largest details kept", logx=True, logy=True)
     A.plot_curves(kxs, counts, exp.out / "coefficients_distortion.png", "scalar coefficients kept",
                   "D_eq10 [rad²]", "Distortion against coefficients kept", logx=True, logy=True)
-    paper = rows.where(method="lifting (paper update), k largest")
-    sym = {r["keep"]: r for r in rows.where(method="lifting (symmetric update), k largest")}
-    dwt = {r["keep"]: r for r in rows.where(method="DWT db4 on Euler, as many coefficients")}
+    paper = [r for r in rows if nodes[r["method"]] == G.quality_id("paper")]
+    sym, dwt = ({r["keep"]: r for r in rows if nodes[r["method"]] == nid}
+                for nid in (G.quality_id("symmetric"), G.distance_id("dwt")))
     table = [[r["keep"], r["kept"], r["nbytes"], f"{r['bytes_per_s']:.0f}", _num(r["D_eq10"]),
               _num(sym[r["keep"]]["D_eq10"]), _num(dwt[r["keep"]]["D_eq10"])] for r in paper]
     return "\n".join([
@@ -211,19 +233,22 @@ def _dataset_patterns(exp: Experiment) -> list[str]:
     return [str(p) for p in patterns.values()]
 
 
-def _all_joints(exp: Experiment) -> tuple[str, Table]:
+def _all_joints(exp: Experiment) -> tuple[str, Table, dict[str, str]]:
+    """The report's text, the rows of every recording and noise level, and their measuring nodes."""
     files = _dataset_patterns(exp)
-    rows = Table()
+    rows, graphs = Table(), []
     for sigma in SIGMAS:
         for f in files:
             g = G.all_joints_graph(f, sigma_deg=sigma, seed=0, results="")
             rows.extend(exp.run(g, f"all_joints_{Path(f).stem}_sigma{sigma:g}").with_columns(sigma_deg=sigma).rows)
+            graphs.append(g)
     rows.write(exp.out / "all_joints.csv")
+    nodes = G.measuring_nodes(*graphs)
     noisy = {(r["sigma_deg"], r["recording"], r["joint"]): r["sum_dq"]
-             for r in rows.where(method="noisy (no denoising)")}
+             for r in rows if nodes[r["method"]] == G.NOISY}
     summary = []
     for sigma in SIGMAS:
-        sel = [r for r in rows if r["sigma_deg"] == sigma and r["method"] != "noisy (no denoising)"]
+        sel = [r for r in rows if r["sigma_deg"] == sigma and nodes[r["method"]] != G.NOISY]
         methods = list(dict.fromkeys(r["method"] for r in sel))
         wins = {m: 0 for m in methods}
         by_joint: dict = {}
@@ -241,17 +266,18 @@ def _all_joints(exp: Experiment) -> tuple[str, Table]:
                       "shorter clips shift accordingly).", "",
                       _md_table(["σ [°]", "method", "median sum_dq / noisy", "90th percentile", "joints won"],
                                 summary)])
-    return text, rows
+    return text, rows, nodes
 
 
-def _gimbal_case(exp: Experiment, rows: Table, files: list[str]) -> str:
+def _gimbal_case(exp: Experiment, rows: Table, nodes: dict[str, str], files: list[str]) -> str:
     """Find the joint where Euler-angle filtering does worst against the tangent-space filter."""
     sigma = 0.5
+    euler, tangent = G.distance_id("butter6"), G.distance_id("tangent6")
     by = {}
     for r in rows:
-        if r["sigma_deg"] == sigma and r["method"] in ("Butterworth 6 Hz on Euler", "tangent-space low-pass 6 Hz"):
-            by.setdefault((r["recording"], r["joint"]), {})[r["method"]] = r["sum_dq"]
-    ratio = {k: v["Butterworth 6 Hz on Euler"] / v["tangent-space low-pass 6 Hz"] for k, v in by.items() if len(v) == 2}
+        if r["sigma_deg"] == sigma and nodes[r["method"]] in (euler, tangent):
+            by.setdefault((r["recording"], r["joint"]), {})[nodes[r["method"]]] = r["sum_dq"]
+    ratio = {k: v[euler] / v[tangent] for k, v in by.items() if len(v) == 2}
     (rec, joint), worst = max(ratio.items(), key=lambda kv: kv[1])
     from mocapflow import io
     path = next(f for f in files if Path(f).stem == rec)
@@ -299,53 +325,55 @@ def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = Non
     primary, variant = G.PAPER_KNEE, KNEE_100HZ
     log(f"Experiments of the paper, results in {exp.out}/")
     _figure3(exp, primary)
-    t1_rows = _table1(exp, primary, "cmu12_120hz", figure=True)
-    t1_text, t1_stats = _table1_report(t1_rows, primary, seeds)
+    t1_rows, t1_nodes = _table1(exp, primary, "cmu12_120hz", figure=True)
+    t1_text, t1_stats = _table1_report(t1_rows, t1_nodes, primary, seeds)
     t1_stats.write(exp.out / "table1_cmu12_120hz.csv")
-    t1b_rows = _table1(exp, variant, "cmu131_100hz", figure=False)
-    t1b_text, t1b_stats = _table1_report(t1b_rows, variant, seeds)
+    t1b_rows, t1b_nodes = _table1(exp, variant, "cmu131_100hz", figure=False)
+    t1b_text, t1b_stats = _table1_report(t1b_rows, t1b_nodes, variant, seeds)
     t1b_stats.write(exp.out / "table1_cmu131_100hz.csv")
-    t2_rows = _table2(exp, primary, "cmu12_120hz", figure=True)
-    t2_text = _table2_report(t2_rows, primary)
-    t2b_text = _table2_report(_table2(exp, variant, "cmu131_100hz", figure=False), variant)
+    t2_rows, t2_nodes = _table2(exp, primary, "cmu12_120hz", figure=True)
+    t2_text = _table2_report(t2_rows, t2_nodes, primary)
+    t2b_text = _table2_report(*_table2(exp, variant, "cmu131_100hz", figure=False), variant)
     rd_text = _rate_distortion(exp, primary)
     ts_text = _threshold_sweep(exp, primary)
-    aj_text, aj_rows = _all_joints(exp)
-    gimbal_text = _gimbal_case(exp, aj_rows, _dataset_patterns(exp))
+    aj_text, aj_rows, aj_nodes = _all_joints(exp)
+    gimbal_text = _gimbal_case(exp, aj_rows, aj_nodes, _dataset_patterns(exp))
     elapsed = time.perf_counter() - t0
     report = exp.out / "report.md"
     report.write_text(_report(dict(
         primary=primary, variant=variant, seeds=seeds, elapsed=elapsed, t1_text=t1_text, t1_stats=t1_stats,
-        t1b_text=t1b_text, t1b_stats=t1b_stats, t2_text=t2_text, t2b_text=t2b_text, rd_text=rd_text,
-        ts_text=ts_text, aj_text=aj_text, gimbal_text=gimbal_text, why_text=_why_text(t1_stats, t2_rows))),
+        t1b_text=t1b_text, t1b_stats=t1b_stats, t1_nodes=t1_nodes, t1b_nodes=t1b_nodes, t2_text=t2_text,
+        t2b_text=t2b_text, rd_text=rd_text, ts_text=ts_text, aj_text=aj_text, gimbal_text=gimbal_text,
+        why_text=_why_text(t1_stats, t1_nodes, t2_rows, t2_nodes))),
         encoding="utf-8")
     log(f"Done in {elapsed:.0f} s. Report: {report}")
     return report
 
 
-def _verdicts(stats: Table) -> list[str]:
-    lines = []
+def _verdicts(stats: Table, nodes: dict[str, str]) -> list[str]:
+    lines, lifting = [], _lifting_denoisers()
     for sigma, *_ in PAPER_TABLE1:
         s = sorted(stats.where(sigma_deg=sigma), key=lambda r: r["sum_dq_mean"])
         best = s[0]
-        lift = [r for r in s if r["method"].startswith("lifting")][0]
-        noisy = next(r for r in s if r["method"] == "noisy (no denoising)")
+        lift = next(r for r in s if nodes[r["method"]] in lifting)
+        noisy = next(r for r in s if nodes[r["method"]] == G.NOISY)
         lines.append(f"- σ = {sigma:g}°: **{best['method']}** wins (sum_dq {_num(best['sum_dq_mean'])} rad, "
                      f"{best['sum_dq_mean'] / noisy['sum_dq_mean']:.2f}× the noisy signal); the best lifting "
                      f"variant is *{lift['method']}* ({lift['sum_dq_mean'] / noisy['sum_dq_mean']:.2f}×).")
     return lines
 
 
-def _why_text(t1_stats: Table, t2_rows: Table) -> str:
+def _why_text(t1_stats: Table, t1_nodes: dict[str, str], t2_rows: Table, t2_nodes: dict[str, str]) -> str:
     """The comparison with the paper's numbers, computed from ours."""
     ratios, d_eq10, gains = [], [], []
     for sigma, _, _, paper in PAPER_TABLE1:
-        hard = t1_stats.where(sigma_deg=sigma, method="lifting hard (eq. 8, paper)").rows[0]
-        noisy = t1_stats.where(sigma_deg=sigma, method="noisy (no denoising)").rows[0]
+        by = _by_node(t1_stats.where(sigma_deg=sigma), t1_nodes)
+        hard, noisy = by[G.distance_id("hard")], by[G.NOISY]
         ratios.append(hard["sum_dq_mean"] / paper)
         d_eq10.append(hard["D_eq10_mean"])
         gains.append(1 - hard["sum_dq_mean"] / noisy["sum_dq_mean"])
-    exact = [t2_rows.where(method=f"lifting, drop {drop}").rows[0]["sum_dq_exact"] for drop, _ in PAPER_TABLE2]
+    t2 = _by_node(t2_rows, t2_nodes)
+    exact = [t2[G.compression_measures(drop)[0]]["sum_dq_exact"] for drop, _ in PAPER_TABLE2]
     paper2 = [p for _, p in PAPER_TABLE2]
     return (
         "The paper's recording (a 26-year-old man's left knee, 100 Hz, its own capture system) is not public, so "
@@ -385,8 +413,8 @@ def _report(v: dict) -> str:
         "channel order (ZYX for both files), converted back to quaternions (section 2.5).", "",
         "## Table 1: noise reduction", "",
         v["t1_text"], "", "![Figure 5a: denoising at σ = 2°, seed 0](figure5a_denoising.png)", "",
-        "### Which method wins", "", *_verdicts(v["t1_stats"]), "",
-        "### The same on the 100 Hz variant", "", v["t1b_text"], "", *_verdicts(v["t1b_stats"]), "",
+        "### Which method wins", "", *_verdicts(v["t1_stats"], v["t1_nodes"]), "",
+        "### The same on the 100 Hz variant", "", v["t1b_text"], "", *_verdicts(v["t1b_stats"], v["t1b_nodes"]), "",
         "## Table 2: compression", "", v["t2_text"], "",
         "![Figure 5b: decompression after removing levels 6, 7, 8](figure5b_compression.png)", "",
         "### The same on the 100 Hz variant", "", v["t2b_text"], "",
