@@ -11,6 +11,7 @@ import pytest
 
 import mocapflow.nodes  # noqa: F401
 from mocapflow.data.table import Table
+from mocapflow.errors import MocapflowError
 from mocapflow.experiments import graphs as G
 from mocapflow.experiments.paper import PAPER_TABLE1, run_paper
 from mocapflow.flow import dumps, load, run
@@ -46,6 +47,42 @@ def test_denoising_graph_rows(tmp_path):
     noisy = table.where(method="noisy (no denoising)", seed=0).rows[0]["sum_dq"]
     butter = table.where(method="Butterworth 6 Hz on Euler", seed=0).rows[0]["sum_dq"]
     assert butter < 0.6 * noisy
+
+
+def test_measuring_nodes_name_the_node_behind_each_label():
+    g = G.denoising_graph(G.PAPER_KNEE, sweep="sigma_deg=2; seed=0:2", results="")
+    nodes = G.measuring_nodes(g)
+    assert nodes["noisy (no denoising)"] == G.NOISY and nodes["lifting hard (eq. 8, paper)"] == G.distance_id("hard")
+    assert len(nodes) == len(G.DENOISERS) + 2
+    c = G.compression_graph(G.PAPER_KNEE, results="")
+    assert [G.measuring_nodes(c)[f"lifting, drop {d}"] for d in G.DROPS] == \
+        [G.compression_measures(d)[0] for d in G.DROPS]
+    g.set(G.distance_id("soft"), label="noisy (no denoising)")
+    with pytest.raises(MocapflowError, match="both write the method label"):
+        G.measuring_nodes(g)
+
+
+def test_renaming_display_labels_leaves_the_report_computable(tmp_path, monkeypatch):
+    """The report joins rows on node ids: with every measuring node's label renamed, it is still
+    written, and shows the new labels only."""
+    old = set(G.measuring_nodes(G.denoising_graph(G.PAPER_KNEE), G.all_joints_graph("sample:bvh/*.bvh")))
+
+    def relabelled(build):
+        def build_relabelled(*args, **kwargs):
+            g = build(*args, **kwargs)
+            for label, nid in G.measuring_nodes(g).items():
+                g.set(nid, label=label.replace(" ", "_"))
+            return g
+        return build_relabelled
+
+    for name in ("denoising_graph", "compression_graph", "rate_distortion_graph", "threshold_sweep_graph",
+                 "all_joints_graph"):
+        monkeypatch.setattr(G, name, relabelled(getattr(G, name)))
+    text = run_paper(tmp_path, seeds=2, log=lambda s: None).read_text()
+    assert "lifting_hard_(eq._8,_paper)" in text and "tangent-space_low-pass_6_Hz" in text
+    assert [label for label in old if label in text] == []
+    t1 = Table.read(tmp_path / "table1_cmu12_120hz.csv")
+    assert "noisy_(no_denoising)" in t1.column("method")
 
 
 @pytest.fixture(scope="module")
