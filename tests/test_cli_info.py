@@ -36,6 +36,13 @@ def test_info_samples(capsys, name, expect):
     assert expect in capsys.readouterr().out
 
 
+def test_info_sgi_mips_c3d(shared_data, capsys):
+    # ezc3d refuses big-endian files; mocapflow reads them (BTK does) through an Intel copy
+    assert main(["info", str(shared_data / "c3d" / "c3dorg_sample01" / "Eb015si.c3d")]) == 0
+    out = capsys.readouterr().out
+    assert "Processor: MIPS" in out and "Markers:   26 (mm)" in out and "Up axis:   Z (from the file)" in out
+
+
 def test_info_csv(shared_data, capsys):
     assert main(["info", str(shared_data / "csv" / "vicon_nexus_markers.csv")]) == 0
     out = capsys.readouterr().out
@@ -45,7 +52,7 @@ def test_info_csv(shared_data, capsys):
 @pytest.mark.parametrize("rel,match", [("edge/c3d/Empty.c3d", "empty"),
                                        ("edge/c3d/sample18_bad_parameter_section.c3d", "byte 5770"),
                                        ("edge/trc/Truncated.trc", "line 2"),
-                                       ("c3d/c3dorg_sample01/Eb015si.c3d", "SGI/MIPS")])
+                                       ("edge/trc/Empty.trc", "empty")])
 def test_info_bad_file_one_line_exit_2(shared_data, capsys, rel, match):
     assert main(["info", str(shared_data / rel)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
