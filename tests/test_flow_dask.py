@@ -86,3 +86,25 @@ def test_dask_executor_starts_its_own_local_cluster():
     result = run(g, "dask", workers=2, cache=False)
     assert result["talk.out"] == [0, 1, 2]
     assert sorted(e.data["message"] for e in result.events.of("log")) == [f"working on {k}" for k in range(3)]
+
+
+def test_lazy_recordings_of_a_dataset_load_on_the_workers(cluster):
+    # the readers travel with each lazy recording: a worker's empty format table is not asked (it was:
+    # KeyError 'bvh' on every item)
+    import mocapflow.nodes  # noqa: F401  (the built-in node library)
+
+    _, client = cluster
+    g = Graph()
+    g.add("mocapflow.io.folder", "ds", {"pattern": "sample:bvh/*.bvh", "lazy": True})
+    g.add("mocapflow.select.motion", "m")
+    g.add("mocapflow.kinematics.positions", "fk")
+    g.add("mocapflow.sink.collect", "c")
+    g.connect("ds", "m.recording")
+    g.connect("m", "fk.motion")
+    g.connect("fk", "c.value")
+    inline = run(g, "inline", cache=False)
+    dask = run(g, DaskExecutor(client), cache=False)
+    assert dask.failures == inline.failures == []
+    assert [(m.n_frames, m.up_axis) for m in dask["c.result"]] == [(524, "y"), (1247, "y")]
+    for a, b in zip(dask["c.result"], inline["c.result"]):
+        np.testing.assert_array_equal(a.positions, b.positions)

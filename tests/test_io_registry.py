@@ -139,3 +139,16 @@ def test_atomic_writers_keep_old_file_on_failure(tmp_path):
     with pytest.raises(ParameterError):
         mio.write(Recording(), p)
     assert p.read_text() == "old" and [x.name for x in tmp_path.iterdir()] == ["x.bvh"]
+
+
+def test_a_lazy_recording_loads_in_a_fresh_process():
+    # what a Dask worker does: unpickle a lazy recording in a process whose format table is empty
+    import subprocess
+    import sys
+
+    lazy = mio.open(samples.path("bvh/cmu_12_01_walk.bvh"), up_axis="z")
+    code = ("import pickle, sys; rec = pickle.loads(sys.stdin.buffer.read()); "
+            "print(rec.motion.n_frames, rec.motion.up_axis)")
+    out = subprocess.run([sys.executable, "-c", code], input=pickle.dumps(lazy), capture_output=True, timeout=120)
+    assert out.returncode == 0, out.stderr.decode()
+    assert out.stdout.decode().split() == ["524", "z"]

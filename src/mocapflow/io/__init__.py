@@ -138,8 +138,10 @@ def find_format(path, format: str | None = None, *, for_writing: bool = False) -
     raise FormatError(f"unknown format (extension {ext!r}, starts with {head[:16]!r})", str(path), offset=0)
 
 
-def _load_parts(fmt_name: str, path: str, opts: dict, up_axis: str | None = None) -> dict:
-    rec = _settle_up_axis(_FORMATS[fmt_name].reader(path, **opts), up_axis)
+def _load_parts(fmt: Format, path: str, opts: dict, up_axis: str | None = None) -> dict:
+    """The parts of a lazy recording, read by ``fmt`` itself (not looked up by name: a Dask
+    worker or a fresh process that unpickles the recording has no format table filled)."""
+    rec = _settle_up_axis(fmt.reader(path, **opts), up_axis)
     return {"motion": rec.motion, "markers": rec.markers, "analogs": rec.analogs,
             "events": rec.events, "channels": rec.channels, "metadata": rec.metadata}
 
@@ -200,7 +202,7 @@ def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_di
             meta["url"] = str(path_or_url)
         if up_axis is not None:
             meta.update(up_axis=up_axis, up_axis_source="user")
-        return Recording(metadata=meta, loader=functools.partial(_load_parts, fmt.name, str(local), opts, up_axis))
+        return Recording(metadata=meta, loader=functools.partial(_load_parts, fmt, str(local), opts, up_axis))
     rec = _settle_up_axis(fmt.reader(str(local), **opts), up_axis)
     if str(path_or_url) != str(local):
         rec.metadata["url"] = str(path_or_url)
