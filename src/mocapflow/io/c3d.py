@@ -32,13 +32,16 @@ Python (no ezc3d, no samples) for the up axis, the model outputs and the marker
 count, and leaves the up axis out when the file does not name it.
 
 Intel, DEC and SGI/MIPS files (integer or float) decode to identical values. Files
-that ezc3d 1.7 refuses but BTK/Mokka reads (SGI/MIPS, a header announcing points
-that no POINT:USED describes, and the parameter quirks :mod:`mocapflow.io.c3d_transcode`
-lists) are read from a transcoded temporary copy, with a :class:`FormatWarning`
-naming each repair. Any error of ezc3d becomes a :class:`FormatError` naming the
-file. A header that lies (more frames than the file holds) gives a
-:class:`FormatWarning` and the frames present. Rotation data (the ROTATION group,
-an extension some exporters write) is checked but not read.
+that ezc3d 1.7 refuses, misreads or hangs on but BTK/Mokka reads (SGI/MIPS, a header
+announcing points that no POINT:USED describes, parameters that lay a data frame out
+otherwise than the header, analog data without ANALOG:OFFSET/SCALE, and the other
+quirks :mod:`mocapflow.io.c3d_transcode` lists) are read from a transcoded temporary
+copy, as BTK reads them, with a :class:`FormatWarning` naming each repair; what no
+repair fixes and would hang, crash or misalign ezc3d is a :class:`FormatError` at the
+byte. Any error of ezc3d becomes a :class:`FormatError` naming the file. A header
+that lies (more frames than the file holds) gives a :class:`FormatWarning` and the
+frames present. Rotation data (the ROTATION group, an extension some exporters
+write) is checked but not read.
 
 Writing builds a new file through ezc3d (POINT, ANALOG and EVENT groups; missing
 markers written as residual -1), atomically: the markers, then the model outputs
@@ -66,6 +69,7 @@ from mocapflow.data.markers import Markers
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io._common import FormatWarning
+from mocapflow.io.c3d_transcode import btk_frame, ezc3d_frame, ezc3d_loops, transcoded
 
 __all__ = ["read_c3d", "read_c3d_header", "write_c3d", "sniff_c3d", "FORMATS"]
 
@@ -107,14 +111,13 @@ def _raw_header(path: str) -> dict:
                           path, offset=pstart + 3)
     endian = ">" if name == "MIPS" else "<"
     words = struct.unpack(endian + "256H", head)
-    rate_bytes = head[20:24]
-    if name == "DEC":
-        rate = struct.unpack("<f", rate_bytes[2:4] + rate_bytes[0:2])[0] / 4.0
-    else:
-        rate = struct.unpack(endian + "f", rate_bytes)[0]
+
+    def real(b: bytes) -> float:
+        return struct.unpack("<f", b[2:4] + b[0:2])[0] / 4.0 if name == "DEC" else struct.unpack(endian + "f", b)[0]
+
     return {"processor": name, "parameter_offset": pstart, "points": words[1],
             "analog_per_frame": words[2], "analog_subframes": words[9], "first_frame": words[3], "last_frame": words[4],
-            "data_start": words[8], "rate": float(rate), "size": size}
+            "data_start": words[8], "rate": float(real(head[20:24])), "scale": float(real(head[12:16])), "size": size}
 
 
 def _value(params, group: str, name: str, default=None):
@@ -363,17 +366,29 @@ def _walk_parameters(path: str, raw: dict) -> tuple[dict, bytes]:
 
 
 def _scan_parameters(path: str, raw: dict) -> dict:
-    """:func:`_walk_parameters`, then refuse what else sends ezc3d into a crash or gigabytes.
+    """:func:`_walk_parameters`, then refuse what else sends ezc3d into a crash, a hang, gigabytes or a misreading.
 
-    That is: text or empty values of the parameters ezc3d reads as a number, more data
-    declared than the file holds, a ROTATION group ezc3d would misread
-    (:func:`_check_rotation_group`), and analog data without ANALOG:SCALE/OFFSET or with
-    fewer of their values than ANALOG:USED channels (ezc3d 1.7 segfaults on those).
-    Returns ``{(group, name): _Entry}``.
+    That is: parameters without values over whose dimensions ezc3d loops more than
+    65535 times (:func:`~mocapflow.io.c3d_transcode.ezc3d_loops`: a hang), text or empty
+    values of the parameters ezc3d reads as a number, parameters that lay out a data
+    frame otherwise than the header (:func:`~mocapflow.io.c3d_transcode.ezc3d_frame`
+    against :func:`~mocapflow.io.c3d_transcode.btk_frame`: ezc3d would read every frame
+    shifted), more data declared than the file holds, a ROTATION group ezc3d would
+    misread (:func:`_check_rotation_group`), and analog data without ANALOG:SCALE/OFFSET
+    or with fewer of their values (continued in SCALE2, OFFSET2...) than ANALOG:USED
+    channels (ezc3d 1.7 segfaults on those). The transcoder repairs the parameters that
+    hang ezc3d, the frame layouts and the missing analog values in its copies (and
+    leaves the ROTATION group out), as BTK reads them: a file that reaches these checks
+    with one of those is a file it could not repair. Returns ``{(group, name): _Entry}``.
     """
     endian = ">" if raw["processor"] == "MIPS" else "<"
     base = raw["parameter_offset"]
     found, sec = _walk_parameters(path, raw)
+    for (group, name), e in found.items():
+        loops = ezc3d_loops(e.dims)
+        if e.count == 0 and loops > 65535:
+            raise FormatError(f"parameter {group}:{name} has no values but dimensions {'x'.join(map(str, e.dims))}, "
+                              f"over which ezc3d 1.7 loops {loops} times", path, offset=base + e.at - len(e.dims))
     for key in _SCALARS:  # ezc3d 1.7 reads the first value of these without a check: segfault when empty
         if key in found and (found[key][0] == -1 or found[key][1] == 0):
             raise FormatError(f"parameter {key[0]}:{key[1]} is {'text' if found[key][0] == -1 else 'empty'}, "
@@ -397,6 +412,16 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         v = stored(key, signed)
         return v if v is not None and np.isfinite(v) else default
 
+    if np.isfinite(raw["scale"]) and raw["scale"] != 0:  # (BTK refuses a scale of 0)
+        want = btk_frame(raw["points"], raw["analog_per_frame"], raw["analog_subframes"], raw["scale"])
+        have = ezc3d_frame(stored(("POINT", "USED"), True), stored(("POINT", "RATE")), stored(("POINT", "SCALE")),
+                           stored(("ANALOG", "USED"), True), stored(("ANALOG", "RATE")), raw["rate"],
+                           raw["analog_subframes"])
+        if not have.agrees(want):
+            at = 2 if have.points != want.points else 12 if have.floats != want.floats else 4
+            raise FormatError(f"the header lays out each frame as {want.describe()} but the parameters as "
+                              f"{have.describe()} (ezc3d would read every frame shifted), and no repair applies",
+                              path, offset=at)
     # ezc3d takes the counts from POINT:USED, POINT:FRAMES and ANALOG:USED, not from the header, except
     # that a POINT:FRAMES of 0 (or none) means the header's last - first + 1, counted 0-based and unsigned
     points = int(first(("POINT", "USED"), raw["points"]))
@@ -427,7 +452,9 @@ def _scan_parameters(path: str, raw: dict) -> dict:
             if ("ANALOG", need) not in found:
                 raise FormatError(f"analog data without ANALOG:{need} (required by the C3D standard)", path,
                                   offset=base)
-            held = found[("ANALOG", need)][1]
+            held, k = found[("ANALOG", need)][1], 2
+            while ("ANALOG", f"{need}{k}") in found:  # SCALE2, SCALE3...: ezc3d reads on in them
+                held, k = held + found[("ANALOG", f"{need}{k}")][1], k + 1
             if held < analog_used:  # ezc3d 1.7 reads one value per channel without a check: segfault
                 raise FormatError(f"ANALOG:{need} holds {held} values for {analog_used:g} analog channels "
                                   "(ANALOG:USED)", path, offset=base + found[("ANALOG", need)][2])
@@ -487,15 +514,14 @@ def _open_ezc3d(path: str, raw: dict) -> _Ezc3dRead:
 
     Not through ``ezc3d.c3d``: that wrapper also copies out rotations and camera masks,
     which mocapflow does not use, and its rotation copy indexes subframes unchecked
-    (the fuzzers found three segfaults there). A file ezc3d 1.7 refuses but BTK reads
-    (SGI/MIPS, parameter quirks) is read from the copy
-    :func:`~mocapflow.io.c3d_transcode.transcoded` makes; errors name ``path``.
+    (the fuzzers found three segfaults there). A file ezc3d 1.7 refuses or misreads but
+    BTK reads (SGI/MIPS, parameter quirks, frames the parameters lay out otherwise than
+    the header) is read from the copy :func:`~mocapflow.io.c3d_transcode.transcoded`
+    makes; errors name ``path``.
     """
     import ezc3d
 
-    from mocapflow.io.c3d_transcode import transcoded
-
-    with transcoded(path) as readable:  # SGI/MIPS, and parameter quirks BTK reads: an Intel/DEC copy
+    with transcoded(path) as readable:  # what ezc3d refuses or misreads and BTK reads: an Intel/DEC copy
         if readable != path:
             raw = _raw_header(readable)
         _scan_parameters(readable, raw)

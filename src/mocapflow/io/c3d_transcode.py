@@ -1,10 +1,11 @@
-"""Transcode the C3D files that ezc3d 1.7 refuses, and BTK/Mokka reads, into files ezc3d reads.
+"""Transcode the C3D files that ezc3d 1.7 refuses, misreads or hangs on, and BTK reads, into files ezc3d reads.
 
 mocapflow reads C3D through ezc3d. ezc3d 1.7 refuses files that BTK/Mokka
-(``Code/IO/btkC3DFileIO.cpp``) and the other peer readers open; this module writes
-such a file again, as a file ezc3d reads with the same figures, in a temporary
-folder (:func:`transcoded`) or where asked (:func:`transcode`). The reader then
-reads the copy through its usual path, with all its checks.
+(``Code/IO/btkC3DFileIO.cpp``) and the other peer readers open, and reads others
+otherwise than they do; this module writes such a file again, as a file ezc3d reads
+with BTK's figures, in a temporary folder (:func:`transcoded`) or where asked
+(:func:`transcode`). The reader then reads the copy through its usual path, with all
+its checks.
 
 What is transcoded, and how:
 
@@ -14,28 +15,42 @@ What is transcoded, and how:
   or float32 by the sign of the point scale) are byte-swapped into an Intel file.
   Reading the c3d.org trial in both orders (``Eb015si``/``Eb015sr`` and
   ``Eb015pi``/``Eb015pr``) gives identical values. No warning: the file is standard.
-- **Intel and DEC files whose parameter section ezc3d refuses** ("format is not
-  standard", "OFFSET parameter is not an INT"), repaired as BTK reads them, with a
-  :class:`~mocapflow.io._common.FormatWarning` listing each repair; the processor
-  (and so the data section) is kept. The repairs that make a file need this are
-  those of :func:`~mocapflow.io.c3d_parameters.read_section` (a missing
-  description-length byte, values overrunning the next entry, unused bytes between
-  entries), text parameters without values whose dimensions hang ezc3d (seven of
-  them, one 0: written without dimensions), numbers stored with the type ezc3d does
-  not take for POINT:USED, FRAMES, RATE, SCALE and ANALOG:USED, RATE, GEN_SCALE,
-  SCALE, OFFSET (converted; a float ANALOG:OFFSET is rounded to an integer), and a
-  header that announces points which no POINT:USED describes (POINT:USED, SCALE,
-  RATE and FRAMES taken from the header, as BTK reads the header).
+- **Intel and DEC files that ezc3d refuses, misreads or hangs on**, repaired as BTK
+  reads them, with a :class:`~mocapflow.io._common.FormatWarning` listing each
+  repair; the processor (and so the data section) is kept. The repairs that make a
+  file need this are:
+
+  - those of :func:`~mocapflow.io.c3d_parameters.read_section` (a missing
+    description-length byte, values overrunning the next entry, unused bytes between
+    entries: "format is not standard");
+  - parameters without values over whose dimensions ezc3d loops more than 65535
+    times (:func:`ezc3d_loops`; seven dimensions of about 50 ending in 0 hang it), text
+    or numbers: written without dimensions (BTK reads them empty);
+  - numbers stored with the type ezc3d does not take for POINT:USED, FRAMES, RATE,
+    SCALE and ANALOG:USED, RATE, GEN_SCALE, SCALE, OFFSET ("OFFSET parameter is not an
+    INT"): converted (a float ANALOG:OFFSET is rounded to an integer);
+  - a header that announces points which no POINT:USED describes: POINT:USED, SCALE,
+    RATE and FRAMES taken from the header;
+  - parameters that lay a data frame out otherwise than the header (:class:`Frame`):
+    BTK reads the frames as the header lays them out (words 2, 3 and 10, the sign of
+    the scale: :func:`btk_frame`), ezc3d as the parameters do (POINT:USED, the sign of
+    POINT:SCALE, ANALOG:USED and ``int(ANALOG:RATE / POINT:RATE)``: :func:`ezc3d_frame`),
+    so where they differ ezc3d reads every frame shifted, without an error (c3d.org
+    sample28, a BTS file without ANALOG:RATE: frames of 136 values instead of 142).
+    POINT:USED, POINT:SCALE, ANALOG:USED and ANALOG:RATE are set to the header's layout;
+  - analog data without ANALOG:OFFSET or SCALE, or with fewer values than channels
+    (ezc3d 1.7 segfaults): completed with BTK's 0 and 1 (continued in OFFSET2,
+    SCALE2... past 255).
 
 In a transcoded file, as in BTK, the header is the authority for the point scale,
-the frame count and the data block: POINT:SCALE, FRAMES and DATA_START are set
-from it (with a warning when they disagreed), and analog data without ANALOG:OFFSET
-or SCALE (or with fewer values than channels) get BTK's 0 and 1. The ROTATION
+the frame count, the data block and the frame layout: POINT:SCALE, FRAMES and
+DATA_START are set from it (with a warning when they disagreed), and header words 3
+and 10 are written as BTK reads them (whole samples of each channel). The ROTATION
 group, which mocapflow does not read, is left out, and every parameter without
-values gets the dimensions ``(0,)``. A file that no repair above
-makes readable is not transcoded: a broken MIPS file is a
-:class:`~mocapflow.errors.FormatError` at the byte, a broken Intel or DEC file is
-left to the reader's own checks.
+values gets the dimensions ``(0,)``. A file that no repair above makes readable is
+not transcoded: a broken MIPS file is a :class:`~mocapflow.errors.FormatError` at the
+byte, a broken Intel or DEC file is left to the reader's own checks (which refuse, at
+the byte, what would hang, crash or misalign ezc3d).
 
 Sizes: the header and at most :data:`~mocapflow.io.c3d_parameters.MAX_SECTION_BYTES`
 of parameters are read; the data are streamed in 1 MiB chunks from the header's data
@@ -43,8 +58,8 @@ block to the end of the file, so a copy is never larger than the file plus a few
 parameter blocks.
 
 Why by hand: no library converts C3D processor types or repairs a parameter
-section (ezc3d refuses these files whole, py-c3d reads MIPS but not the repaired
-quirks, BTK has no Python 3 package); the data are moved with numpy.
+section (ezc3d refuses these files whole or misreads them, py-c3d reads MIPS but not
+the repaired quirks, BTK has no Python 3 package); the data are moved with numpy.
 """
 
 from __future__ import annotations
@@ -57,6 +72,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -66,7 +82,7 @@ from mocapflow.io._common import FormatWarning
 from mocapflow.io.c3d_parameters import (MAX_SECTION_BYTES, PROCESSORS, Group, Parameter, Section, decode_numbers,
                                          encode_numbers, find, read_section, write_section)
 
-__all__ = ["transcoded", "transcode", "Plan", "plan"]
+__all__ = ["transcoded", "transcode", "Plan", "plan", "Frame", "btk_frame", "ezc3d_frame", "ezc3d_loops"]
 
 _CHUNK = 1 << 20  # bytes of data moved at a time (a multiple of 4)
 
@@ -93,6 +109,7 @@ class _Header:
     last_frame: int
     scale: float
     data_start: int  # block number, 1-based
+    subframes: int  # word 10: samples of each analog channel a frame
     rate: float
 
 
@@ -144,7 +161,7 @@ def _read_header(path: str, fh) -> _Header:
     words = decode_numbers(head[:24], 2, processor).astype(np.int64) & 0xFFFF
     scale, rate = (float(decode_numbers(head[a:b], 4, processor)[0]) for a, b in _HEADER_FLOATS[:2])
     return _Header(head, processor, int(words[1]), int(words[2]), int(words[3]), int(words[4]), scale,
-                   int(words[8]), rate)
+                   int(words[8]), int(words[9]), rate)
 
 
 def _intel_header(h: _Header) -> bytearray:
@@ -211,20 +228,38 @@ def _numeric_types(section: Section) -> list[str]:
     return repairs
 
 
+def ezc3d_loops(dims: tuple) -> int:
+    """How many times ezc3d 1.7 loops to read the values of a parameter of dimensions ``dims``.
+
+    It reads a parameter recursively, one loop per dimension, before it finds a zero
+    among them: ``d0 + d0*d1 + ... + d0*...*dk`` up to the first ``dk`` of 0. Seven
+    dimensions of about 50 and a 0, with no value to read, take it hours.
+    """
+    total, run = 0, 1
+    for d in dims:
+        run *= int(d)
+        if run == 0:
+            break
+        total += run
+    return total
+
+
 def _empty_dims(section: Section) -> list[str]:
     """Give the parameters without values the dimensions ``(0,)``; the repairs that ezc3d needs.
 
-    ezc3d 1.7 loops over the dimensions of a text parameter before it finds a zero among
-    them: seven dimensions of about 50 and a 0 hang it. Such a parameter is a repair
-    (more than 65535 iterations); the others are changed silently.
+    A parameter (text or numbers) over whose dimensions ezc3d loops more than 65535
+    times (:func:`ezc3d_loops`) is a repair; the others are changed silently.
     """
     repairs = []
     names = {e.id: e.name for e in section.entries if isinstance(e, Group)}
     for p in section.entries:
         if isinstance(p, Parameter) and p.count == 0 and p.dims != (0,):
-            if p.type == -1 and np.prod([d for d in p.dims if d], dtype=np.float64) > 65535:
-                repairs.append(f"text parameter {names.get(p.group_id)}:{p.name} has no values but dimensions "
-                               f"{'x'.join(map(str, p.dims))} (ezc3d loops over them): written without dimensions")
+            loops = ezc3d_loops(p.dims)
+            if loops > 65535:
+                kind = "text parameter" if p.type == -1 else "parameter"
+                repairs.append(f"{kind} {names.get(p.group_id)}:{p.name} has no values but dimensions "
+                               f"{'x'.join(map(str, p.dims))} (ezc3d loops {loops} times over them): written "
+                               "without dimensions")
             p.dims = (0,)
             p.values = b"" if p.type == -1 else np.zeros(0, dtype=np.asarray(p.values).dtype)
     return repairs
@@ -283,24 +318,207 @@ def _header_authority(section: Section, h: _Header) -> tuple[float, list[str]]:
     return scale, notes
 
 
-def _analog_defaults(section: Section, h: _Header) -> list[str]:
-    """ANALOG:OFFSET and SCALE completed with BTK's 0 and 1 for the channels that have none."""
+class Frame(NamedTuple):
+    """How a frame of the data section is laid out, as one reader takes it.
+
+    ``points`` of 4 values (x, y, z, residual word), then ``channels`` analog values
+    ``subframes`` times; ``floats``: 4-byte floats, else 2-byte integers.
+    ``subframes`` is -1 when the reader's count is undefined (a rate that is NaN or
+    negative).
+    """
+
+    points: int
+    channels: int
+    subframes: int
+    floats: bool
+
+    @property
+    def analog(self) -> int:
+        """Analog values a frame (0 when the count is undefined)."""
+        return self.channels * max(self.subframes, 0)
+
+    @property
+    def empty(self) -> bool:
+        """Whether a frame holds no analog value (no channel, or 0 samples of each)."""
+        return self.channels == 0 or self.subframes == 0
+
+    def agrees(self, other: "Frame") -> bool:
+        """Whether ``other`` puts the same values in the same places."""
+        if (self.points, self.floats) != (other.points, other.floats):
+            return False
+        return (self.empty and other.empty) or (self.channels, self.subframes) == (other.channels, other.subframes)
+
+    def describe(self) -> str:
+        """The layout in words, as the warnings give it."""
+        samples = (f"{self.subframes} sample{'s' if self.subframes != 1 else ''}" if self.subframes >= 0
+                   else "an undefined number of samples")
+        return (f"{self.points} points and {self.channels} analog channels of {samples}, in "
+                f"{'floats' if self.floats else 'integers'}")
+
+
+def btk_frame(points: int, analog_per_frame: int, subframes: int, scale: float) -> Frame:
+    """The frame that BTK reads, from the header alone.
+
+    Parameters
+    ----------
+    points, analog_per_frame, subframes : int
+        Header words 2, 3 and 10 (points, analog samples a frame, samples of each
+        channel a frame; 0 samples read as 1).
+    scale : float
+        The header's point scale (words 7-8): negative for floats.
+    """
+    sub = subframes or 1
+    return Frame(points, analog_per_frame // sub, sub, scale < 0)
+
+
+def ezc3d_frame(point_used, point_rate, point_scale, analog_used, analog_rate, header_rate: float,
+                header_subframes: int) -> Frame:
+    """The frame that ezc3d 1.7 reads, from the parameters (its ``c3d::updateHeader``).
+
+    The parameters are their first values, None when absent. ezc3d takes the points
+    from POINT:USED, the channels from ANALOG:USED, the storage from the sign of
+    POINT:SCALE (absent: -1, floats) and the samples a frame from
+    ``int(ANALOG:RATE / point rate)`` (point rate: POINT:RATE, or the header's when it is
+    0 and there are points); below 1 Hz it keeps header word 10.
+    """
+    def count(v) -> int:  # (a count stored as a float that is no number matches no header word: -1)
+        return 0 if v is None else int(v) if np.isfinite(v) else -1
+
+    points = count(point_used)
+    rate = float(point_rate or 0.0)
+    if rate == 0 and points:
+        rate = header_rate
+    if not np.isfinite(rate) or rate <= -1:  # a size_t of NaN or of a negative number: undefined
+        sub = -1
+    elif rate < 1:
+        sub = header_subframes
+    else:
+        q = float(analog_rate or 0.0) / rate
+        sub = int(q) if np.isfinite(q) and 0 <= q < 2 ** 31 else -1
+    return Frame(points, count(analog_used), sub, point_scale is None or point_scale < 0)
+
+
+def _ezc3d_frame_of(section: Section, h: _Header, subframes: int) -> Frame:
+    """:func:`ezc3d_frame` for the parameters of ``section`` and the header ``h`` (word 10 ``subframes``)."""
+    def get(group, name):
+        return _first(find(section, group, name))
+    return ezc3d_frame(get("POINT", "USED"), get("POINT", "RATE"), get("POINT", "SCALE"), get("ANALOG", "USED"),
+                       get("ANALOG", "RATE"), h.rate, subframes)
+
+
+def _analog_rate(point_rate: float, subframes: int) -> np.float32:
+    """The float32 ANALOG:RATE closest to ``point_rate * subframes`` from which ezc3d counts ``subframes``."""
+    rate = np.float32(point_rate * subframes)
+    while int(float(rate) / float(point_rate)) < subframes:
+        rate = np.nextafter(rate, np.float32(np.inf))
+    return rate
+
+
+def _frame_layout(section: Section, h: _Header) -> list[str]:
+    """Make the parameters lay out a data frame as the header does, as BTK reads the data; the repairs.
+
+    BTK reads a frame as the header lays it out (:func:`btk_frame`), ezc3d as the
+    parameters do (:func:`ezc3d_frame`); where they differ ezc3d reads every frame
+    shifted. POINT:USED, POINT:SCALE, ANALOG:USED and ANALOG:RATE (and POINT:RATE when
+    it is not a number) are set so that ezc3d reads the header's layout, in a copy whose
+    header words 3 and 10 say it plainly (:func:`plan`).
+    """
+    want = btk_frame(h.points, h.analog_per_frame, h.subframes, h.scale)
+    if not (np.isfinite(h.scale) and h.scale != 0):  # BTK refuses the file ("Incorrect 3D scale factor")
+        return []
+    have = _ezc3d_frame_of(section, h, h.subframes)
+    if have.agrees(want):
+        return []
+    if want.points > _INT16_MAX or want.channels > _INT16_MAX:
+        raise FormatError(f"the header lays out {want.describe()}, more than POINT:USED and ANALOG:USED can hold",
+                          offset=2)
+    changes = []
+
+    def put(group, name, type_, value, shown):
+        _put(section, group, name, type_, [value])
+        changes.append(f"{group}:{name} {shown}")
+
+    if have.points != want.points:
+        put("POINT", "USED", 2, want.points, f"{want.points}")
+    if have.floats != want.floats:
+        put("POINT", "SCALE", 4, h.scale, f"{h.scale:g}")
+    if want.empty:
+        if not have.empty:
+            put("ANALOG", "USED", 2, 0, "0")
+    elif (have.channels, have.subframes) != (want.channels, want.subframes):
+        if have.channels != want.channels:
+            put("ANALOG", "USED", 2, want.channels, f"{want.channels}")
+        rate = _first(find(section, "POINT", "RATE")) or 0.0
+        if rate == 0 and want.points:
+            rate = h.rate
+        if not np.isfinite(rate) or rate <= -1:
+            if not (np.isfinite(h.rate) and h.rate >= 1):
+                raise FormatError(f"neither POINT:RATE ({rate:g}) nor the header ({h.rate:g} Hz) gives a point rate "
+                                  "to lay the analog samples out by", offset=20)
+            rate = h.rate
+            put("POINT", "RATE", 4, rate, f"{rate:g} (the header's)")
+        if rate >= 1:
+            analog = _analog_rate(rate, want.subframes)
+        else:  # ezc3d keeps the copy's word 10; the rate is for the reader
+            analog = np.float32((rate if rate > 0 else h.rate) * want.subframes)
+        stored = _first(find(section, "ANALOG", "RATE"))
+        if np.isfinite(analog) and analog > 0 and (stored is None or np.float32(stored) != analog):
+            put("ANALOG", "RATE", 4, analog, f"{float(analog):g} (the point rate x {want.subframes})")
+    if not _ezc3d_frame_of(section, h, want.subframes).agrees(want):
+        raise FormatError(f"no repair of the parameters lays the frames out as the header does ({want.describe()})",
+                          offset=4)
+    return [f"the header lays out each frame as {want.describe()} (words 2, 3 and 10, the sign of the scale) but "
+            f"the parameters as {have.describe()}, so ezc3d would read every frame shifted: "
+            f"{', '.join(changes)}, as BTK reads the data"]
+
+
+def _continued(section: Section, group: str, name: str) -> list:
+    """The parameters ``name``, ``name2``, ``name3``... of ``group`` that exist, in order (as ezc3d and BTK
+    read a list continued past 255 values)."""
+    out, p, k = [], find(section, group, name), 2
+    while p is not None:
+        out.append(p)
+        p, k = find(section, group, f"{name}{k}"), k + 1
+    return out
+
+
+def _analog_defaults(section: Section) -> list[str]:
+    """ANALOG:OFFSET and SCALE completed with BTK's 0 and 1 for the channels that have none; the repairs.
+
+    ezc3d 1.7 reads one value a channel of ANALOG:USED without a check (a segfault
+    when they are fewer); BTK takes 0 and 1 for the missing ones. The values go on in
+    OFFSET2, SCALE2... past 255.
+    """
     used = _first(find(section, "ANALOG", "USED"))
     used = int(used) if used is not None and np.isfinite(used) else 0
-    if used <= 0 or used > 255 or (h.analog_per_frame == 0 and find(section, "ANALOG", "RATE") is None):
+    if used <= 0:
         return []
     notes = []
     for name, type_, default in (("OFFSET", 2, 0), ("SCALE", 4, 1.0)):
-        p = find(section, "ANALOG", name)
-        if find(section, "ANALOG", f"{name}2") is not None or (p is not None and p.type == -1):
+        parts = _continued(section, "ANALOG", name)
+        if any(p.type == -1 for p in parts):  # text: ezc3d's own error says so
             continue
-        have = np.asarray(p.values if p is not None else [], dtype=np.float64)
-        if have.size >= used:
+        have = sum(p.count for p in parts)
+        if have >= used:
             continue
-        values = np.concatenate([have, np.full(used - have.size, default, dtype=np.float64)])
-        _put(section, "ANALOG", name, type_, values, (used,))
-        notes.append(f"ANALOG:{name} {'is missing' if p is None else f'holds {have.size} values'} for {used} "
-                     f"channels: {default:g} for the others, as BTK reads them")
+        missing = used - have
+        if parts and parts[-1].count < 255:  # the last part takes what it can hold
+            last = parts[-1]
+            more = min(255 - last.count, missing)
+            vals = np.asarray(last.values).reshape(-1)
+            last.values = np.concatenate([vals, np.full(more, default, dtype=vals.dtype)])
+            last.dims = (last.values.size,)
+            missing -= more
+        k = len(parts)
+        while missing > 0:
+            more = min(255, missing)
+            _put(section, "ANALOG", name if k == 0 else f"{name}{k + 1}", type_, np.full(more, default), (more,))
+            missing -= more
+            k += 1
+        what = "is missing" if not parts else f"holds {have} values"
+        others = "each" if not parts else f"the other {used - have}"
+        notes.append(f"ANALOG:{name} {what} for {used} channels (ezc3d reads one a channel): {default:g} for "
+                     f"{others}, as BTK reads them")
     return notes
 
 
@@ -341,6 +559,8 @@ def plan(path) -> Plan | None:
         needed += _empty_dims(section)
         needed += _numeric_types(section)
         needed += _point_from_header(section, h)
+        needed += _frame_layout(section, h)
+        needed += _analog_defaults(section)
         if not (mips or needed):
             return None
         data_from = (h.data_start - 1) * 512
@@ -351,7 +571,6 @@ def plan(path) -> Plan | None:
         out_processor = "Intel" if mips else h.processor
         scale, notes = _header_authority(section, h)
         notes += section.notes
-        notes += _analog_defaults(section, h)
         blocks = len(write_section(section.entries, out_processor)) // 512  # DATA_START's value does not change it
         data_block = max(h.data_start, 2 + blocks) if data_from <= size else 2 + blocks
         find(section, "POINT", "DATA_START").values = np.array([data_block], np.uint16).astype(np.int16)
@@ -364,6 +583,10 @@ def plan(path) -> Plan | None:
     head[0] = 2
     head[16:18] = encode_numbers(np.array([data_block], np.uint16).astype(np.int16), 2, out_processor)
     head[12:16] = encode_numbers([scale], 4, out_processor)
+    frame = btk_frame(h.points, h.analog_per_frame, h.subframes, scale)
+    if frame.channels:  # words 3 and 10 as BTK reads them (ezc3d keeps word 10 below a point rate of 1 Hz)
+        words = np.array([frame.analog, frame.subframes], np.uint16).astype(np.int16)
+        head[4:6], head[18:20] = (encode_numbers(words[k:k + 1], 2, out_processor) for k in (0, 1))
     return Plan(h.processor, bytes(head), body, needed + notes, min(data_from, size), data_block,
                 (4 if scale < 0 else 2) if mips else 0, base)
 
