@@ -163,13 +163,13 @@ EDGE_READS = {
     "read_NOTworking2.c3d": (23, 670, 25, False),
     "sample08_TESTDPI_extra_blocks.c3d": (26, 450, 50, False),    # header pointers followed
     "sample21_wrong_rates.c3d": (14, 574, 60, False),              # the stated (wrong) rates are all we know
-    "sample28_bts_dynamic_missing_params.c3d": (34, 296, 100, False),
-    # ezc3d refuses these; read from a repaired copy as BTK/Mokka reads them (tests/test_io_c3d_peers.py)
+    # ezc3d refuses (or misreads) these; read from a repaired copy as BTK/Mokka reads them (test_io_c3d_peers.py)
     "badParameterOffset.c3d": (41, 111, 250, True),                # POINT:LABELS without its description byte
     "mocap36_optitrack_labels_bug.c3d": (36, 1380, 100, True),     # the same
     "sample13_Dance_phoenix.c3d": (40, 499, 65.0533447265625, True),  # ANALOG:OFFSET stored as floats
     "sample06_MACsample_sgi_odd_groups.c3d": (33, 180, 60, True),  # SGI/MIPS, POINT:SCALE unlike the header's
     "sample20_phasespace_no_parameters.c3d": (40, 701, 30, True),  # points from the header
+    "sample28_bts_dynamic_missing_params.c3d": (34, 296, 100, True),  # ezc3d misreads it: the header's frame layout
 }
 EDGE_ERRORS = {
     "Empty.c3d": "empty",

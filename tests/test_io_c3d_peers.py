@@ -1,10 +1,11 @@
-"""C3D files that ezc3d 1.7 refuses but a peer reader (BTK/Mokka, py-c3d) reads.
+"""C3D files that ezc3d 1.7 refuses, misreads or hangs on, and that a peer reader (BTK/Mokka, py-c3d) reads.
 
-The figures are those of BTK's own tests (BTKCore ``Testing/C++/C3DFileReaderTest.h``)
-where it has them. Until the hook in ``mocapflow.io.c3d._open_ezc3d`` lands, the
-files are read by transcoding them (:func:`mocapflow.io.c3d_transcode.transcode`) and
-reading the copy with :func:`mocapflow.io.c3d.read_c3d`; the end-to-end tests through
-:func:`mocapflow.io.read` are marked xfail until then.
+mocapflow reads them from the copy :mod:`mocapflow.io.c3d_transcode` makes. The
+figures are those of BTK's own tests (BTKCore ``Testing/C++/C3DFileReaderTest.h``)
+where it has them, else of py-c3d (``c3d`` 0.6.0, ``c3d.Reader``, run by hand) and of
+BTK's reader as its code reads (``Code/IO/btkC3DFileIO.cpp``). Small files are derived
+in ``tmp_path`` from the bundled ``c3dorg_Eb015pi.c3d`` (Intel) and the shared DEC twins.
+Native code that may hang or crash runs out of process (``fuzz/runner.py``).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ SAMPLE01 = ("c3d", "c3dorg_sample01")
 PEER_READS = {
     "sample06_MACsample_sgi_odd_groups.c3d": (
         "BTK/Mokka", (33, 180, 60.0, 16, 1020.0, ["RSHO", "RHIP", "RTHI"]),
-        r"POINT:SCALE 0\.0215.* differs from the header's 0\.0551.*ANALOG:OFFSET is missing for 16 channels"),
+        r"ANALOG:OFFSET is missing for 16 channels.*POINT:SCALE 0\.0215.* differs from the header's 0\.0551"),
     "sample20_phasespace_no_parameters.c3d": (
         "BTK/Mokka, py-c3d", (40, 701, 30.0, 0, None, ["point1", "point2", "point3"]),
         r"header announces 40 points but POINT:USED is missing"),
@@ -48,6 +49,9 @@ PEER_READS = {
     "mocap36_optitrack_labels_bug.c3d": (
         "BTK/Mokka", (36, 1380, 100.0, 0, None, ["Skeleton_Hip2", "Skeleton_Hip1"]),
         r"POINT:LABELS has no description-length byte"),
+    "sample28_bts_dynamic_missing_params.c3d": (  # ezc3d reads it, but every frame shifted
+        "BTK/Mokka, py-c3d", (34, 296, 100.0, 6, 100.0, ["r should", "r asis", "r thigh"]),
+        r"6 analog channels of 1 sample.*6 analog channels of 0 samples.*every frame shifted: ANALOG:RATE 100"),
 }
 
 
@@ -73,6 +77,48 @@ def _assert_same_recording(a, b):
     skip = {"path", "processor"}
     assert {k: v for k, v in a.metadata.items() if k not in skip} == \
         {k: v for k, v in b.metadata.items() if k not in skip}
+
+
+BUNDLED = REPO / "src" / "mocapflow" / "samples" / "c3d" / "c3dorg_Eb015pi.c3d"  # Intel integer, 26 points, 16 channels
+
+
+def _derive(src: Path, dst: Path, edit=None, words=None, floats=None) -> Path:
+    """Write ``src`` to ``dst`` with its parameter section changed by ``edit(section)``, header words
+    (``{1-based word: value}``) and header floats (``{byte: value}``) set; the data as stored."""
+    data = src.read_bytes()
+    base = (data[0] - 1) * 512
+    processor = {84: "Intel", 85: "DEC"}[data[base + 3]]
+    start = (int(decode_numbers(data[16:18], 2, processor)[0]) - 1) * 512
+    section = read_section(data[base:start], processor, str(src), base, False)
+    if edit is not None:
+        edit(section)
+    body = write_section(section.entries, processor)
+    assert base + len(body) <= start
+    head = bytearray(data[:512])
+    for word, value in (words or {}).items():
+        head[2 * word - 2:2 * word] = encode_numbers([value], 2, processor)
+    for at, value in (floats or {}).items():
+        head[at:at + 4] = encode_numbers([value], 4, processor)
+    dst.write_bytes(bytes(head) + data[512:base] + body + b"\x00" * (start - base - len(body)) + data[start:])
+    return dst
+
+
+def _set(section, group: str, name: str, values, type_: int | None = None) -> None:
+    """Give ``group:name`` the numbers ``values`` (of its own type unless ``type_``), one dimension."""
+    p = find(section, group, name)
+    p.type = type_ or p.type
+    p.values = np.asarray(values, dtype={1: np.int8, 2: np.int16, 4: np.float32}[p.type])
+    p.dims = (p.values.size,) if p.values.size != 1 else ()
+
+
+def _drop(section, group: str, name: str) -> None:
+    section.entries.remove(find(section, group, name))
+
+
+def _add_empty(section, type_: int, dims: tuple) -> None:
+    """Append POINT:ODD, a parameter of ``type_`` without values, of dimensions ``dims``."""
+    values = b"" if type_ == -1 else np.zeros(0, dtype={1: np.int8, 2: np.int16, 4: np.float32}[type_])
+    section.entries.append(Parameter(find(section, "POINT", "USED").group_id, "ODD", type_, dims, values))
 
 
 # ------------------------------------------------------------------ SGI/MIPS
@@ -281,13 +327,160 @@ def test_empty_text_parameters_get_no_dimensions(tmp_path):
     assert len(body) <= 9 * 512
     (tmp_path / "odd.c3d").write_bytes(data[:512] + body + b"\x00" * (9 * 512 - len(body)) + data[10 * 512:])
     assert transcode(tmp_path / "odd.c3d", tmp_path / "odd_copy.c3d") == [
-        "text parameter POINT:ODD has no values but dimensions 5x53x46x50x46x57x0 (ezc3d loops over them): written "
-        "without dimensions"]
+        "text parameter POINT:ODD has no values but dimensions 5x53x46x50x46x57x0 (ezc3d loops 1626767960 times over "
+        "them): written without dimensions"]
     sys.path.insert(0, str(REPO / "fuzz"))
     import runner
 
     results = runner.read_many([("c3d", tmp_path / "copy.c3d"), ("c3d", tmp_path / "odd_copy.c3d")])
     assert all(r["outcome"] == "ok" and r["seconds"] < 5.0 for r in results), results
+
+
+# ------------------------------------------------------------------ frames laid out otherwise than the header
+
+
+def test_bts_sample28_reads_with_the_header_frame_layout(shared_data):
+    """c3d.org sample28 (BTS): the header lays out 6 analog samples a frame (word 3, one of each of the 6
+    channels ANALOG:USED and LABELS name) but ANALOG:RATE is missing, so ezc3d reads frames of 4 x 34 values,
+    each frame after the first shifted by 6 more, and its markers jump by metres. With the header's layout, as
+    BTK reads it, the walking subject's pelvis markers move less than 30 mm a frame at 100 Hz. BTK's test
+    (``Sample28_dynamic``) only reads the file; the values are those of py-c3d, which lays frames out as BTK."""
+    import ezc3d
+
+    path = shared_data / "edge" / "c3d" / "sample28_bts_dynamic_missing_params.c3d"
+    core = ezc3d.ezc3d.c3d(str(path))  # what ezc3d reads by itself
+    raw = np.asarray(core.get_points())[:3, 1, :5].T
+    assert np.asarray(core.get_analogs()).shape[1] == 0 and np.nanmax(np.abs(np.diff(raw, axis=0))) > 1000
+    with pytest.warns(FormatWarning, match=r"every frame shifted: ANALOG:RATE 100 \(the point rate x 1\)"):
+        rec = mio.read(path)
+    m, a = rec.markers, rec.analogs
+    assert (m.n_markers, m.n_frames, m.rate, m.labels[:2]) == (34, 296, 100.0, ["r should", "r asis"])
+    assert (a.labels, a.rate, a.n_samples) == (["Fx1", "Fy1", "Fz1", "Px1", "Py1", "Mz1"], 100.0, 296)
+    pelvis = [1, 23, 24, 25, 29, 30]
+    assert [m.labels[i] for i in pelvis] == ["r asis", "sacrum", "r asis", "r hip", "l asis", "l hip"]
+    steps = np.linalg.norm(np.diff(m.positions[:, pelvis], axis=0), axis=2)  # mm a frame, NaN across gaps
+    assert np.nanmax(steps) < 30.0 and np.isfinite(steps).sum(axis=0).min() > 120
+    x = m.positions[:, pelvis, 0]
+    assert (np.nanmax(x, axis=0) - np.nanmin(x, axis=0)).min() > 1800  # each walks along X
+    np.testing.assert_allclose(m.positions[50, 1], [-509.18066, 901.92981, 319.21405], atol=1e-4)
+    np.testing.assert_allclose(m.positions[150, 23], [807.96484, 953.67969, 193.81386], atol=1e-4)
+    np.testing.assert_allclose(a.values.min(axis=0), [-130.61523, -32.95898, -731.25391, -14.47531, -42.47839,
+                                                      -1245.22961], atol=1e-4)
+    np.testing.assert_allclose(a.values.max(axis=0), [146.48438, 31.12793, 0.0, 161.08844, 0.0, 1994.43335],
+                               atol=1e-4)
+    assert 100 * m.nan_fraction == pytest.approx(35.49, abs=0.01)
+
+
+# edit of the bundled Eb015pi (26 points, 16 channels of 4 samples at 50 Hz), what the warning says
+LAYOUTS = {
+    "analog rate missing": (lambda s: _drop(s, "ANALOG", "RATE"),
+                            r"16 analog channels of 0 samples.*ANALOG:RATE 200 \(the point rate x 4\)"),
+    "analog rate 199.9 Hz": (lambda s: _set(s, "ANALOG", "RATE", [199.9]),
+                             r"16 analog channels of 3 samples.*ANALOG:RATE 200 "),
+    "8 channels used": (lambda s: _set(s, "ANALOG", "USED", [8]), r"as 26 points and 8 analog.*ANALOG:USED 16,"),
+    "20 points used": (lambda s: _set(s, "POINT", "USED", [20]), r"the parameters as 20 points.*POINT:USED 26,"),
+    "float scale": (lambda s: _set(s, "POINT", "SCALE", [-1 / 12]), r"4 samples, in floats, so.*POINT:SCALE 0\.0833"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(LAYOUTS))
+def test_parameters_that_lay_frames_out_otherwise_follow_the_header(tmp_path, name):
+    """Whenever the parameters lay a frame out otherwise than the header (points, channels, samples a frame,
+    storage), the frames are read as the header lays them out, as BTK reads them, with a warning: here the values
+    of the untouched file."""
+    edit, said = LAYOUTS[name]
+    quirky = _derive(BUNDLED, tmp_path / "quirky.c3d", edit)
+    with pytest.warns(FormatWarning, match=said):
+        rec = mio.read(quirky)
+    _assert_same_recording(rec, mio.read(BUNDLED))
+
+
+def test_frames_no_repair_lays_out_are_refused(tmp_path):
+    """POINT:RATE and the header's rate NaN, with analog data: ezc3d's count of samples a frame is undefined and
+    no rate can fix it; refused before ezc3d, at header word 3."""
+    quirky = _derive(BUNDLED, tmp_path / "nan.c3d", lambda s: _set(s, "POINT", "RATE", [np.nan]),
+                     floats={20: np.nan})
+    assert plan(quirky) is None
+    with pytest.raises(FormatError, match="ezc3d would read every frame shifted") as info:
+        mio.read(quirky)
+    assert info.value.path == str(quirky) and info.value.offset == 4
+
+
+# ------------------------------------------------------------------ parameters without values that hang ezc3d
+
+
+def test_parameters_without_values_that_hang_ezc3d_are_repaired(tmp_path):
+    """A parameter without values, of seven dimensions ending in 0 (text, as a fuzzer found, or numbers), hangs
+    ezc3d 1.7, which loops over the dimensions; BTK reads it empty. In a standard file it is a repair of its own,
+    and the file reads (out of process) within 5 s. Dimensions whose 0 comes early cost ezc3d 5 loops: no repair."""
+    dims = (5, 53, 46, 50, 46, 57, 0)
+    paths = []
+    for type_ in (-1, 1, 2, 4):
+        p = _derive(BUNDLED, tmp_path / f"odd{type_}.c3d", lambda s, t=type_: _add_empty(s, t, dims))
+        kind = "text parameter" if type_ == -1 else "parameter"
+        assert plan(p).repairs == [f"{kind} POINT:ODD has no values but dimensions 5x53x46x50x46x57x0 (ezc3d loops "
+                                   "1626767960 times over them): written without dimensions"]
+        paths.append(p)
+    early = _derive(BUNDLED, tmp_path / "early.c3d", lambda s: _add_empty(s, -1, (5, 0, 46, 50, 46, 57, 50)))
+    assert plan(early) is None
+    sys.path.insert(0, str(REPO / "fuzz"))
+    import runner
+
+    results = runner.read_many([("c3d", p) for p in paths + [early]])
+    assert all(r["outcome"] == "ok" and r["seconds"] < 5.0 for r in results), results
+
+
+def test_hanging_parameter_in_a_file_no_copy_repairs_is_refused_at_its_byte(tmp_path):
+    """The same parameter in a file the transcoder cannot repair (POINT:USED stored as the float 1e6, no 16-bit
+    integer): refused before ezc3d at the byte of its dimensions, out of process within 5 s."""
+    def edit(section):
+        _add_empty(section, 2, (50, 53, 46, 50, 46, 57, 0))
+        _set(section, "POINT", "USED", [1e6], type_=4)
+
+    p = _derive(BUNDLED, tmp_path / "broken.c3d", edit)
+    assert plan(p) is None
+    dims_at = p.read_bytes().index(b"ODD") + 3 + 2 + 2  # name, next-entry offset, type and dimension count
+    sys.path.insert(0, str(REPO / "fuzz"))
+    import runner
+
+    [r] = runner.read_many([("c3d", p)])
+    assert r["outcome"] == "format_error" and r["seconds"] < 5.0, r
+    assert f"byte {dims_at}: parameter POINT:ODD has no values" in r["msg"], r
+
+
+# ------------------------------------------------------------------ analog data without ANALOG:OFFSET or SCALE
+
+
+@pytest.mark.parametrize("name", ["c3dorg_Eb015pi", "Eb015vi"])
+def test_analog_data_without_offset_or_scale_read_with_btk_defaults(request, tmp_path, name):
+    """Intel and DEC files without ANALOG:OFFSET and with ANALOG:SCALE for 10 of 16 channels (ezc3d 1.7
+    segfaults on them): BTK reads them with offsets 0 and scales 1; so does mocapflow, with a warning. The analog
+    values follow from the untouched file's: ``(raw - 0) * SCALE * GEN_SCALE``, SCALE 1 past channel 10."""
+    if name == "Eb015vi":
+        src = request.getfixturevalue("shared_data").joinpath(*SAMPLE01, f"{name}.c3d")
+    else:
+        src = BUNDLED
+
+    def edit(section):
+        _drop(section, "ANALOG", "OFFSET")
+        _set(section, "ANALOG", "SCALE", find(section, "ANALOG", "SCALE").values[:10])
+
+    data = src.read_bytes()
+    processor = {84: "Intel", 85: "DEC"}[data[515]]
+    section = read_section(data[512:512 * 10], processor, str(src), 512, False)
+    offset, scale = (find(section, "ANALOG", n).values.astype(np.float64)[:16] for n in ("OFFSET", "SCALE"))
+    gen = float(find(section, "ANALOG", "GEN_SCALE").values[0])
+    quirky = _derive(src, tmp_path / f"{name}_no_offset.c3d", edit)
+    with pytest.warns(FormatWarning, match=r"ANALOG:OFFSET is missing for 16 channels \(ezc3d reads one a channel\): "
+                                           r"0 for each.*ANALOG:SCALE holds 10 values for 16 channels.*1 for the "
+                                           r"other 6, as BTK reads them"):
+        rec = mio.read(quirky)
+    before = mio.read(src)
+    raw = before.analogs.values / (scale * gen) + offset  # (N, 16) as stored
+    expected = raw * np.where(np.arange(16) < 10, scale, 1.0) * gen
+    np.testing.assert_allclose(rec.analogs.values, expected, rtol=1e-9, atol=1e-6)
+    assert rec.analogs.labels == before.analogs.labels
+    np.testing.assert_array_equal(rec.markers.positions, before.markers.positions)
 
 
 # ------------------------------------------------------------------ damaged inputs
