@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from mocapflow import analysis as A, io, quaternion as Q
-from mocapflow.analysis.auto_denoise import sure_block_threshold
+from mocapflow.analysis.auto_denoising import sure_block_threshold
 from mocapflow.errors import ParameterError
 from mocapflow.nodes import smoothing
 from mocapflow.nodes.sources import resolve
@@ -63,8 +63,8 @@ def test_reduces_known_noise(sigma):
     assert A.sum_distance(clean, out) < 0.35 * A.sum_distance(clean, noisy)
     # Euler noise of σ per angle: rotation-vector components of about 1.2–1.3 σ
     assert 1.0 * sigma < float(choice.noise_deg) < 1.6 * sigma
-    assert choice.levels == [8, 7, 6, 5]
-    assert choice.update == "symmetric" and choice.shifts == 16
+    assert choice.levels == [8, 7, 6, 5, 4]  # 465-sample windows: the coarsest holds 15 details
+    assert choice.update == "symmetric" and choice.shifts == 16 and choice.garrote.all()
     assert np.all(choice.thresholds_deg >= 0)
 
 
@@ -95,7 +95,7 @@ def test_sign_follows_input():
 
 
 def test_short_signal_returned_unchanged():
-    q = _synthetic(20)
+    q = _synthetic(15)  # fewer than 2 min_details = 16 samples
     out, choice = A.auto_denoise(q, return_choice=True)
     assert np.array_equal(out, q)
     assert choice.levels == [] and choice.thresholds_deg.shape == (0,)

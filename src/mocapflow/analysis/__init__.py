@@ -6,7 +6,7 @@ axis -2), usable from a notebook without any graph.
 
 from mocapflow.analysis.auto_baselines import (butterworth_oracle, butterworth_winter, residual_cutoff,
                                                savgol_so3, savgol_so3_auto)
-from mocapflow.analysis.auto_denoise import AutoChoice, auto_denoise, noise_gains
+from mocapflow.analysis.auto_denoising import AutoChoice, auto_denoise, noise_gains
 from mocapflow.analysis.baselines import (butterworth_euler, dwt_euler_compress, dwt_euler_denoise,
                                           tangent_lowpass)
 from mocapflow.analysis.compression import Compressed, compress, decode, decompress, encode

@@ -148,13 +148,13 @@ def butterworth_winter(q: ArrayLike, *, rate_hz: float, sequence: str) -> NDArra
     """
     rate = _check_rate(rate_hz)
     angles = unwrapped_euler_deg(q, sequence)
-    cut = residual_cutoff(angles, rate_hz=rate)
-    out = np.empty_like(angles)
-    for f in np.unique(cut):
-        mask = cut == f  # (..., 3): filter the signals that chose this cut-off together
-        idx = np.nonzero(mask)
-        sel = angles[idx[:-1] + (slice(None), idx[-1])]  # (k, N)
-        out[idx[:-1] + (slice(None), idx[-1])] = _filtfilt(sel[..., None], float(f), rate)[..., 0]
+    cut = residual_cutoff(angles, rate_hz=rate)                 # (..., 3)
+    series = np.moveaxis(angles, -1, 0)[..., None]               # (3, ..., N, 1)
+    filtered = np.empty_like(series)
+    for f in np.unique(cut):  # the angles that chose this cut-off, filtered together
+        mask = np.moveaxis(cut, -1, 0) == f                      # (3, ...)
+        filtered[mask] = _filtfilt(series[mask], float(f), rate)
+    out = np.moveaxis(filtered[..., 0], 0, -1)
     return make_continuous(from_euler(out, sequence, degrees=True))
 
 

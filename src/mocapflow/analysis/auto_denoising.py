@@ -82,7 +82,7 @@ from mocapflow.errors import ParameterError
 from mocapflow.lifting import UPDATES, check_signal, forward, inverse, top_level
 from mocapflow.quaternion import _exp, _log, _normalize, make_continuous
 
-__all__ = ["AutoChoice", "auto_denoise", "noise_gains", "sure_block_threshold"]
+__all__ = ["SHRINKAGES", "AutoChoice", "auto_denoise", "noise_gains", "sure_block_threshold"]
 
 _CHI3_MEDIAN = 1.5381722544550522  # median of the chi distribution, 3 degrees of freedom
 _GAIN_LENGTH = 4096
@@ -102,6 +102,8 @@ class AutoChoice(NamedTuple):
         0 where the level is kept as it is.
     noise_deg : ndarray, shape (...)
         Estimated noise per rotation-vector component at the finest level, degrees (``2 σ₁``).
+    garrote : ndarray of bool, shape (..., len(levels))
+        Where the level was shrunk by the garrote rule (else soft thresholding).
     update : str
         The lifting update rule.
     shifts : int
@@ -111,6 +113,7 @@ class AutoChoice(NamedTuple):
     levels: list[int]
     thresholds_deg: NDArray[np.float64]
     noise_deg: NDArray[np.float64]
+    garrote: NDArray[np.bool_]
     update: str
     shifts: int
 
@@ -162,12 +165,39 @@ def noise_gains(update: str = "symmetric", depth: int = 10) -> NDArray[np.float6
     return np.array(_gains(update, int(depth)))
 
 
-def sure_block_threshold(norms: ArrayLike, sigma: ArrayLike, *, dim: int = 3) -> NDArray[np.float64]:
-    """The threshold minimising Stein's unbiased risk of block soft thresholding.
+SHRINKAGES = ("soft", "garrote")
+"""Block shrinkage rules: ``x (1 − λ/|x|)₊`` (soft) and ``x (1 − λ²/|x|²)₊`` (non-negative garrote)."""
+
+
+def _sure_curve(srt: NDArray, var: NDArray, dim: int, rule: str) -> NDArray:
+    """Stein's risk (plus ``n k σ²``) for ``λ = srt[..., i]``, each ``i``; ``srt`` sorted ascending."""
+    n = srt.shape[-1]
+    below = np.cumsum(srt ** 2, axis=-1)                       # Σ_{|x|≤λ} |x|²
+    above = n - 1 - np.arange(n)                               # #{|x| > λ}
+    with np.errstate(divide="ignore"):
+        pw = 1 if rule == "soft" else 2
+        inv = np.where(srt > 0, 1.0 / np.where(srt > 0, srt, 1.0) ** pw, 0.0)
+    inv_above = np.cumsum(inv[..., ::-1], axis=-1)[..., ::-1] - inv  # Σ_{|x|>λ} |x|^-pw
+    if rule == "soft":   # |f(x) − x| = λ, div f = k − (k−1) λ/|x|
+        return below + above * srt ** 2 + 2 * var * (above * dim - (dim - 1) * srt * inv_above)
+    # garrote: |f(x) − x| = λ²/|x|, div f = k − (k−2) λ²/|x|²
+    return below + srt ** 4 * inv_above + 2 * var * (above * dim - (dim - 2) * srt ** 2 * inv_above)
+
+
+def sure_block_threshold(norms: ArrayLike, sigma: ArrayLike, *, dim: int = 3, rule: str = "soft",
+                         return_risk: bool = False) -> NDArray[np.float64] | tuple[NDArray, NDArray]:
+    """The threshold minimising Stein's unbiased risk estimate of block shrinkage.
 
     For ``n`` blocks of dimension ``k = dim`` with norms ``|x_i|`` and noise ``σ`` per
-    component, ``SURE(λ) = −n k σ² + Σ min(|x|, λ)² + 2σ² Σ_{|x|>λ} (k − (k−1) λ/|x|)``
-    is minimised over ``λ ∈ {0} ∪ {|x_i|}``.
+    component, block soft thresholding ``x (1 − λ/|x|)₊`` has
+
+    ``SURE(λ) = −n k σ² + Σ min(|x|, λ)² + 2σ² Σ_{|x|>λ} (k − (k−1) λ/|x|)``
+
+    and the block non-negative garrote ``x (1 − λ²/|x|²)₊`` has
+
+    ``SURE(λ) = −n k σ² + Σ_{|x|≤λ} |x|² + Σ_{|x|>λ} (λ⁴/|x|² + 2σ² (k − (k−2) λ²/|x|²))``.
+
+    Either is minimised exactly over ``λ ∈ {0} ∪ {|x_i|}``.
 
     Parameters
     ----------
@@ -177,11 +207,17 @@ def sure_block_threshold(norms: ArrayLike, sigma: ArrayLike, *, dim: int = 3) ->
         Noise per component, same unit, ``≥ 0``.
     dim : int, keyword-only
         Block dimension ``k ≥ 1``.
+    rule : {"soft", "garrote"}, keyword-only
+        The shrinkage rule.
+    return_risk : bool, keyword-only
+        Also return the minimal risk estimate (same unit squared).
 
     Returns
     -------
     ndarray, shape (...)
         The threshold ``λ``, in the unit of ``norms``.
+    ndarray, shape (...)
+        Only with ``return_risk``: ``SURE(λ)``.
 
     Examples
     --------
@@ -202,20 +238,19 @@ def sure_block_threshold(norms: ArrayLike, sigma: ArrayLike, *, dim: int = 3) ->
         raise ParameterError(f"sigma must be finite and ≥ 0, got {sigma!r}")
     if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 1:
         raise ParameterError(f"dim must be an integer ≥ 1, got {dim!r}")
+    if rule not in SHRINKAGES:
+        raise ParameterError(f"rule must be one of {SHRINKAGES}, got {rule!r}")
     n = r.shape[-1]
     var = np.broadcast_to(s, r.shape[:-1])[..., None] ** 2
     srt = np.sort(r, axis=-1)
-    with np.errstate(divide="ignore"):
-        inv = np.where(srt > 0, 1.0 / np.where(srt > 0, srt, 1.0), 0.0)
-    # candidate λ = srt[i]: blocks 0..i are zeroed (|x| ≤ λ), the others shrink
-    below = np.cumsum(srt ** 2, axis=-1)                       # Σ_{≤λ} |x|²
-    above = n - 1 - np.arange(n)                               # count |x| > λ
-    inv_above = np.cumsum(inv[..., ::-1], axis=-1)[..., ::-1] - inv  # Σ_{>λ} 1/|x|
-    risk = below + above * srt ** 2 + 2 * var * (above * dim - (dim - 1) * srt * inv_above)
-    risk0 = 2 * var[..., 0] * n * dim                          # λ = 0 (up to the common −n k σ²)
+    risk = _sure_curve(srt, var, dim, rule)
+    risk0 = 2 * var[..., 0] * n * dim                          # λ = 0: nothing shrunk
     best = np.argmin(risk, axis=-1)
-    lam = np.take_along_axis(srt, best[..., None], axis=-1)[..., 0]
-    return np.where(np.min(risk, axis=-1) < risk0, lam, 0.0)
+    low = np.take_along_axis(risk, best[..., None], axis=-1)[..., 0]
+    lam = np.where(low < risk0, np.take_along_axis(srt, best[..., None], axis=-1)[..., 0], 0.0)
+    if return_risk:
+        return lam, np.minimum(low, risk0) - n * dim * var[..., 0]
+    return lam
 
 
 def _half_angles(d: NDArray) -> tuple[NDArray, NDArray]:
@@ -239,8 +274,8 @@ def _depth(n: int, min_details: int) -> int:
     return depth
 
 
-def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", min_details: int = 16,
-                 return_choice: bool = False) -> NDArray[np.float64] | tuple[NDArray[np.float64], AutoChoice]:
+def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", min_details: int = 8,
+                 shrinkage: str = "garrote", return_choice: bool = False) -> NDArray[np.float64] | tuple[NDArray[np.float64], AutoChoice]:
     """Denoise orientation signals with levels and thresholds chosen from the data alone.
 
     The method (SURE block soft thresholding of the lifting details, noise from the
@@ -260,6 +295,9 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
         The lifting update rule.
     min_details : int, keyword-only
         The coarsest level decomposed holds at least this many details, ``≥ 4``.
+    shrinkage : {"soft", "garrote", "auto"}, keyword-only
+        Block shrinkage rule (:data:`SHRINKAGES`); ``"auto"`` takes, per level and
+        signal, the rule whose Stein estimate is lower.
     return_choice : bool, keyword-only
         Also return the :class:`AutoChoice` made.
 
@@ -289,49 +327,58 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
     min_details = _check_int(min_details, "min_details", 4)
     if update not in UPDATES:
         raise ParameterError(f"update must be one of {UPDATES}, got {update!r}")
+    if shrinkage not in (*SHRINKAGES, "auto"):
+        raise ParameterError(f"shrinkage must be one of {(*SHRINKAGES, 'auto')}, got {shrinkage!r}")
     if not isinstance(return_choice, (bool, np.bool_)):
         raise ParameterError(f"return_choice must be True or False, got {return_choice!r}")
     n, batch = arr.shape[-2], arr.shape[:-2]
     top = top_level(n)
     shifts = max(1, min(shifts, n - 2 * min_details + 1))
-    depth = _depth(n - shifts + 1, min_details)
+    width = n - shifts + 1  # every shifted window has this many samples
+    depth = _depth(width, min_details)
     if depth == 0:
-        choice = AutoChoice([], np.zeros(batch + (0,)), np.zeros(batch), update, 1)
+        choice = AutoChoice([], np.zeros(batch + (0,)), np.zeros(batch), np.zeros(batch + (0,), bool), update, 1)
         return (given.copy(), choice) if return_choice else given.copy()
     gains = noise_gains(update, depth)
-    decs = [forward(arr[..., s:, :], levels=depth, update=update) for s in range(shifts)]
-    # per shift and depth k (1 = finest): each detail's |log d| = half its rotation angle
-    halves = [[_half_angles(dec.details[top_level(n - s) - k]) for k in range(1, depth + 1)]
-              for s, dec in enumerate(decs)]
+    # all windows x_s = q[s : s + width], s = 0 … shifts-1, in one batch: one kernel call each way
+    windows = np.stack([arr[..., s:s + width, :] for s in range(shifts)])  # (shifts, ..., width, 4)
+    dec = forward(windows, levels=depth, update=update)
+    wtop = top_level(width)
+    details = [dec.details[wtop - k] for k in range(1, depth + 1)]  # views into the kernel's array
+    halves = [_half_angles(d) for d in details]  # (θ, sin θ), each (shifts, ..., k)
     sigma1 = np.median(halves[0][0][0], axis=-1) / _CHI3_MEDIAN
-    lams = []
+    lams, garrote = [], []
+    rules = SHRINKAGES if shrinkage == "auto" else (shrinkage,)
     for k in range(depth):
+        theta, sin_theta = halves[k]
         # Stein's estimate pooled over enough shifts to see about _POOL details per level
-        pool = max(1, min(shifts, -(-_POOL // halves[0][k][0].shape[-1])))
-        pooled = np.concatenate([h[k][0] for h in halves[:pool]], axis=-1)
-        lams.append(sure_block_threshold(pooled, sigma1 * gains[k] / gains[0]))
+        pool = max(1, min(shifts, -(-_POOL // theta.shape[-1])))
+        pooled = np.concatenate(list(theta[:pool]), axis=-1)
+        fits = [sure_block_threshold(pooled, sigma1 * gains[k] / gains[0], rule=r, return_risk=True)
+                for r in rules]
+        use_garrote = (fits[-1][1] < fits[0][1]) if len(fits) == 2 else np.full(sigma1.shape, rules[0] == "garrote")
+        lk, gk = np.where(use_garrote, fits[-1][0], fits[0][0]), use_garrote
+        lams.append(lk)
+        garrote.append(gk)
+        lk, gk = lk[..., None], gk[..., None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            safe = np.where(theta > 0, theta, 1.0)
+            shrunk = np.where(theta > lk, theta - np.where(gk, lk * lk / safe, lk), 0.0)
+            factor = np.where(sin_theta > 0, np.sin(shrunk) / np.where(sin_theta > 0, sin_theta, 1.0), 0.0)
+        d = details[k]
+        d[..., 1:] *= factor[..., None]   # in place: the decomposition keeps the kernel's layout
+        d[..., 0] = np.cos(shrunk)
     lam = np.stack(lams, axis=-1)  # (..., depth)
+    parts = inverse(dec)            # (shifts, ..., width, 4)
     total = np.zeros_like(arr)
-    for s, dec in enumerate(decs):
-        new = {}
-        for k in range(depth):
-            theta, sin_theta = halves[s][k]
-            d = dec.details[top_level(n - s) - (k + 1)]
-            shrunk = np.maximum(theta - lam[..., k][..., None], 0.0)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                factor = np.where(sin_theta > 0, np.sin(shrunk) / np.where(sin_theta > 0, sin_theta, 1.0), 0.0)
-            out_d = np.empty_like(d)
-            out_d[..., 0] = np.cos(shrunk)
-            out_d[..., 1:] = d[..., 1:] * factor[..., None]
-            new[top_level(n - s) - (k + 1)] = out_d
-        part = inverse(dec.with_details(new))
-        ref = arr[..., s:, :] if s == 0 else total[..., s:, :]
-        sign = np.where(np.einsum("...i,...i->...", part, ref) < 0, -1.0, 1.0)[..., None]
-        total[..., s:, :] += sign * part
+    # each estimate on the hemisphere of its noisy sample, so that the chordal mean never cancels
+    parts *= np.where(np.einsum("...i,...i->...", parts, windows) < 0, -1.0, 1.0)[..., None]
+    for s in range(shifts):
+        total[..., s:s + width, :] += parts[s]
     out = _normalize(total)
     out = np.where((np.einsum("...i,...i->...", out, given) < 0)[..., None], -out, out)
     if not return_choice:
         return out
     choice = AutoChoice([top - k for k in range(1, depth + 1)], np.rad2deg(2.0 * lam),
-                        np.rad2deg(2.0 * sigma1), update, shifts)
+                        np.rad2deg(2.0 * sigma1), np.stack(garrote, axis=-1), update, shifts)
     return out, choice

@@ -8,7 +8,7 @@ Each method's Σ d_q to the clean signal is divided by that of the **oracle**
 Butterworth (one cut-off per joint, 2–20 Hz, chosen with the clean signal;
 :func:`mocapflow.analysis.butterworth_oracle`). Methods:
 
-- ``auto_denoise``: :func:`mocapflow.analysis.auto_denoise` (told nothing);
+- ``auto_denoise``: :func:`mocapflow.analysis.auto_denoising` (told nothing);
 - ``Winter Butterworth``: :func:`mocapflow.analysis.butterworth_winter` (told the rate);
 - ``Savitzky-Golay SO(3)``: :func:`mocapflow.analysis.savgol_so3_auto` (told the rate);
 - ``lifting, fixed rule``: :func:`mocapflow.analysis.denoise` on the four finest
