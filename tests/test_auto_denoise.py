@@ -94,6 +94,12 @@ def test_sign_follows_input():
     assert np.all(np.sum(out * flipped, axis=-1) > 0)
 
 
+def test_still_joint_stays_still():
+    q = np.tile(Q.from_euler([0.3, -0.2, 0.1], "ZXY"), (100, 1))  # details exactly the identity
+    out = A.auto_denoise(q)
+    assert np.all(np.isfinite(out)) and float(np.max(A.distance(q, out))) < 1e-12
+
+
 def test_short_signal_returned_unchanged():
     q = _synthetic(15)  # fewer than 2 min_details = 16 samples
     out, choice = A.auto_denoise(q, return_choice=True)

@@ -13,8 +13,9 @@ For a signal ``q`` ``(..., N, 4)`` (every leading signal handled on its own):
 1. **Decomposition.** ``q`` is lifted with the symmetric update (CDF 5/3-like,
    ``update="symmetric"``) to the depth ``L`` at which the coarsest level still
    holds at least ``min_details`` details (a level with fewer gives Stein's
-   estimate too little to average). Each detail ``d`` becomes the 3-vector
-   ``x = log d`` (half the detail's rotation vector, radians; ``|x| = φ/2``).
+   estimate too little to average). Each detail ``d = [cos θ, sin θ n]``
+   (``w ≥ 0``) is the block ``x = log d = θ n``: half the detail's rotation
+   vector, radians, ``|x| = θ``.
 2. **Noise scale.** The noise per tangent component, ``σ₁``, is estimated from
    the finest level by the median absolute deviation adapted to 3-vectors:
    ``σ₁ = median |x| / 1.5382`` (the median of the χ distribution with 3 degrees
@@ -23,28 +24,41 @@ For a signal ``q`` ``(..., N, 4)`` (every leading signal handled on its own):
    (the RMS tangent component of level ``j``'s details per unit RMS input)
    measured once by sending white rotation noise through this very transform
    (:func:`noise_gains`; fixed seed, cached).
-3. **Block soft thresholding.** Each detail vector is shrunk towards the
-   identity as a block (Cai 1999): ``x' = x max(0, 1 − λ_j/|x|)``, the
-   quaternion form of which is ``d^{max(0, 1 − λ_j/|x|)}``. Within a level the
-   threshold ``λ_j`` minimises Stein's unbiased risk estimate for block soft
-   thresholding of ``n`` vectors of dimension ``k = 3`` with noise ``σ`` per
-   component (SureShrink, Donoho & Johnstone 1995):
+3. **Block shrinkage.** Each detail vector is shrunk towards the identity as a
+   block (Cai 1999), by the non-negative garrote ``x' = x (1 − λ_j²/|x|²)₊``
+   (default; Gao 1998) or by soft thresholding ``x' = x (1 − λ_j/|x|)₊``; in
+   quaternions ``d' = [cos θ', sin θ' n]`` with ``θ' = θ − λ²/θ`` (or ``θ − λ``)
+   where ``θ > λ``, the identity elsewhere. Within a level, ``λ_j`` minimises
+   Stein's unbiased risk estimate (Stein 1981; SureShrink, Donoho & Johnstone
+   1995) for ``n`` blocks of dimension ``k = 3`` with noise ``σ_j`` per
+   component; for soft thresholding
 
    ``SURE(λ) = −n k σ² + Σ min(|x|, λ)² + 2σ² Σ_{|x|>λ} (k − (k−1) λ/|x|)``,
 
-   searched exactly over ``λ ∈ {0} ∪ {|x_i|}``. ``λ_j = 0`` (details kept
-   untouched) is a possible outcome, so the depth that matters is chosen by
-   the same estimate: levels that hold signal get little or no shrinkage.
-   Stein's estimate is pooled over all the shifts of step 4 (one threshold per
-   level and signal), which makes it steadier.
+   for the garrote ``−n k σ² + Σ_{|x|≤λ} |x|² + Σ_{|x|>λ} (λ⁴/|x|² + 2σ² (k − (k−2) λ²/|x|²))``
+   (:func:`sure_block_threshold`), searched exactly over ``λ ∈ {0} ∪ {|x_i|}``.
+   ``λ_j = 0`` (the level kept as it is) is a possible outcome, so how deep the
+   shrinkage goes is decided by the same estimate: levels that hold motion get
+   little or none. The estimate pools the details of as many shifts (step 4)
+   as it takes to see about 1024 of them (all shifts for coarse levels).
 4. **Translation invariance.** Cycle spinning (Coifman & Donoho 1995) for a
    signal that is not periodic: the signal without its first ``s`` samples,
-   ``s = 0 … shifts − 1``, is decomposed, shrunk and reconstructed, and each
-   sample's estimates are averaged (chordal mean: sum of sign-aligned
-   quaternions, normalised). Every output is a unit quaternion.
+   ``s = 0 … S − 1`` (``S = shifts``), is decomposed, shrunk and
+   reconstructed; each window ends at the last sample and starts at another
+   position of the dyadic grid. Each sample's estimates (``S`` of them from
+   sample ``S − 1`` on) are averaged (chordal mean: their sum, each on its
+   noisy sample's hemisphere, normalised). Every output is a unit quaternion.
+   (Windows of equal length in one batch, a signal extended by reflection at
+   both ends, and a choice by Stein's estimate between block and per-component
+   shrinkage were all measured worse on walking joints.)
 
-No parameter depends on a recording: ``shifts``, ``min_details`` and the
-update rule are rules of the method, the same for every signal.
+No parameter depends on a recording: ``shifts``, ``min_details``, the
+shrinkage and the update rule are rules of the method, the same for every
+signal. Measured on walking joints (``mocapflow experiment paper``, section
+"Automatic denoising"): the symmetric update does far better than the paper's
+one-sided update, the garrote a little better than soft thresholding, and
+going deeper (``min_details`` 8 rather than 16) matters for joints that move
+slowly.
 
 Why not simpler: a fixed rule (always the four finest levels, one threshold per
 level from the level's own details) shrinks the signal where a level holds
@@ -60,6 +74,8 @@ References
 ----------
 - D. L. Donoho, I. M. Johnstone, "Adapting to unknown smoothness via wavelet
   shrinkage", *J. Amer. Statist. Assoc.* 90 (1995) 1200–1224 (SureShrink).
+- H.-Y. Gao, "Wavelet shrinkage denoising using the non-negative garrote",
+  *J. Comput. Graph. Statist.* 7 (1998) 469–488.
 - T. T. Cai, "Adaptive wavelet estimation: a block thresholding and oracle
   inequality approach", *Ann. Statist.* 27 (1999) 898–924.
 - R. R. Coifman, D. L. Donoho, "Translation-invariant de-noising", in
@@ -278,8 +294,9 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
                  shrinkage: str = "garrote", return_choice: bool = False) -> NDArray[np.float64] | tuple[NDArray[np.float64], AutoChoice]:
     """Denoise orientation signals with levels and thresholds chosen from the data alone.
 
-    The method (SURE block soft thresholding of the lifting details, noise from the
-    finest level carried to the others by the transform's own gains, cycle spinning)
+    The method (block shrinkage of the lifting details with per-level thresholds by
+    Stein's unbiased risk estimate, noise from the finest level carried to the others
+    by the transform's own gains, cycle spinning)
     is written down in the module docstring.
 
     Parameters
@@ -333,48 +350,54 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
         raise ParameterError(f"return_choice must be True or False, got {return_choice!r}")
     n, batch = arr.shape[-2], arr.shape[:-2]
     top = top_level(n)
-    shifts = max(1, min(shifts, n - 2 * min_details + 1))
-    width = n - shifts + 1  # every shifted window has this many samples
-    depth = _depth(width, min_details)
-    if depth == 0:
+    if n < 2 * min_details:
         choice = AutoChoice([], np.zeros(batch + (0,)), np.zeros(batch), np.zeros(batch + (0,), bool), update, 1)
         return (given.copy(), choice) if return_choice else given.copy()
+    shifts = max(1, min(shifts, n - 2 * min_details + 1))
+    depth = _depth(n - shifts + 1, min_details)
     gains = noise_gains(update, depth)
-    # all windows x_s = q[s : s + width], s = 0 … shifts-1, in one batch: one kernel call each way
-    windows = np.stack([arr[..., s:s + width, :] for s in range(shifts)])  # (shifts, ..., width, 4)
-    dec = forward(windows, levels=depth, update=update)
-    wtop = top_level(width)
-    details = [dec.details[wtop - k] for k in range(1, depth + 1)]  # views into the kernel's array
-    halves = [_half_angles(d) for d in details]  # (θ, sin θ), each (shifts, ..., k)
+    # the signal without its first s samples, s = 0 … shifts-1: every window ends at the
+    # last sample, each starts at another position of the dyadic grid
+    decs = [forward(arr[..., s:, :], levels=depth, update=update) for s in range(shifts)]
+    # details k steps down (k = 1 the finest), views into each kernel's array, and their (θ, sin θ)
+    details = [[dec.details[top_level(n - s) - k] for k in range(1, depth + 1)] for s, dec in enumerate(decs)]
+    halves = [[_half_angles(d) for d in per] for per in details]
     sigma1 = np.median(halves[0][0][0], axis=-1) / _CHI3_MEDIAN
     lams, garrote = [], []
     rules = SHRINKAGES if shrinkage == "auto" else (shrinkage,)
     for k in range(depth):
-        theta, sin_theta = halves[k]
         # Stein's estimate pooled over enough shifts to see about _POOL details per level
-        pool = max(1, min(shifts, -(-_POOL // theta.shape[-1])))
-        pooled = np.concatenate(list(theta[:pool]), axis=-1)
+        pool = max(1, min(shifts, -(-_POOL // halves[0][k][0].shape[-1])))
+        pooled = np.concatenate([h[k][0] for h in halves[:pool]], axis=-1)
         fits = [sure_block_threshold(pooled, sigma1 * gains[k] / gains[0], rule=r, return_risk=True)
                 for r in rules]
         use_garrote = (fits[-1][1] < fits[0][1]) if len(fits) == 2 else np.full(sigma1.shape, rules[0] == "garrote")
-        lk, gk = np.where(use_garrote, fits[-1][0], fits[0][0]), use_garrote
-        lams.append(lk)
-        garrote.append(gk)
-        lk, gk = lk[..., None], gk[..., None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            safe = np.where(theta > 0, theta, 1.0)
-            shrunk = np.where(theta > lk, theta - np.where(gk, lk * lk / safe, lk), 0.0)
-            factor = np.where(sin_theta > 0, np.sin(shrunk) / np.where(sin_theta > 0, sin_theta, 1.0), 0.0)
-        d = details[k]
-        d[..., 1:] *= factor[..., None]   # in place: the decomposition keeps the kernel's layout
-        d[..., 0] = np.cos(shrunk)
+        lams.append(np.where(use_garrote, fits[-1][0], fits[0][0]))
+        garrote.append(use_garrote)
     lam = np.stack(lams, axis=-1)  # (..., depth)
-    parts = inverse(dec)            # (shifts, ..., width, 4)
     total = np.zeros_like(arr)
-    # each estimate on the hemisphere of its noisy sample, so that the chordal mean never cancels
-    parts *= np.where(np.einsum("...i,...i->...", parts, windows) < 0, -1.0, 1.0)[..., None]
-    for s in range(shifts):
-        total[..., s:s + width, :] += parts[s]
+    power = [np.where(g, 2.0, 1.0)[..., None] for g in garrote]  # 2: garrote, 1: soft
+    for s, dec in enumerate(decs):
+        for k in range(depth):
+            if not np.any(lams[k]):
+                continue  # the level is kept as it is
+            theta, sin_theta = halves[s][k]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                # θ' = θ (1 − (λ/θ)^p)₊, and sin θ' / sin θ rescales the detail's vector part
+                lk = lams[k][..., None]
+                shrunk = np.where(theta > lk, theta * (1.0 - (lk / np.where(theta > 0, theta, 1.0)) ** power[k]),
+                                  0.0)
+                factor = np.sin(shrunk) / sin_theta
+            factor[~np.isfinite(factor)] = 0.0
+            d = details[s][k]
+            d[..., 1:] *= factor[..., None]   # in place: the decomposition keeps the kernel's layout
+            d[..., 0] = np.cos(shrunk)
+        part = inverse(dec)
+        # each estimate on the hemisphere of its noisy sample, so that the chordal mean never cancels
+        flip = np.einsum("...i,...i->...", part, arr[..., s:, :]) < 0
+        if np.any(flip):
+            part[flip] *= -1.0
+        total[..., s:, :] += part
     out = _normalize(total)
     out = np.where((np.einsum("...i,...i->...", out, given) < 0)[..., None], -out, out)
     if not return_choice:
