@@ -8,6 +8,7 @@ from hypothesis import given, settings, strategies as st
 
 from mocapflow import analysis as A, io, quaternion as Q
 from mocapflow.analysis.auto_denoising import sure_block_threshold
+from mocapflow.data.table import Table
 from mocapflow.errors import ParameterError
 from mocapflow.nodes import smoothing
 from mocapflow.nodes.sources import resolve
@@ -228,3 +229,29 @@ def test_nodes_on_a_whole_motion(walk):
     assert smoothing.butterworth_winter(motion).rotations.shape == motion.rotations.shape
     assert smoothing.savgol_so3(motion).rotations.shape == motion.rotations.shape
     assert smoothing.savgol_so3(motion, window=9).rotations.shape == motion.rotations.shape
+
+
+# ------------------------------------------------------------------ the report's section
+def test_report_section_measures_and_appends(tmp_path, monkeypatch):
+    from mocapflow.experiments import auto_denoising as E
+    files = E.walking_recordings()
+    assert {"cmu_12_01_walk.bvh", "cmu_02_01.amc"} <= {f.name for f in files}
+    one = next(f for f in files if f.name == "cmu_12_01_walk.bvh")
+    rows = E.measure([one], sigmas=(2.0,), seeds=1, log=lambda s: None)
+    methods = {r["method"] for r in rows}
+    assert {*E.METHODS, E.ORACLE, "noisy"} == methods
+    assert all(r["ratio"] == 1.0 for r in rows if r["method"] == E.ORACLE)
+    summary = E.summarise(rows)
+    auto = next(r for r in summary if r["method"] == "auto_denoise" and r["sigma_deg"] == "all")
+    assert 0.8 < auto["median"] < 1.2 and auto["worst"] >= auto["p90"] >= auto["median"]
+    winter = next(r for r in summary if r["method"] == "Winter Butterworth" and r["sigma_deg"] == "all")
+    assert winter["no_worse_than_winter"] == 1.0
+    monkeypatch.setattr(E, "measure", lambda files, seeds, log: rows)
+    report = tmp_path / "report.md"
+    report.write_text("# Report\n\n## Table 1: noise reduction\n", encoding="utf-8")
+    E.append_section(report, seeds=1, log=lambda s: None)
+    text = report.read_text(encoding="utf-8")
+    assert text.startswith("# Report\n\n## Table 1: noise reduction\n")
+    assert "## Automatic denoising" in text and "Targets for `auto_denoise`" in text
+    assert (tmp_path / "auto_denoising.png").stat().st_size > 10_000
+    assert len(list(Table.read(tmp_path / "auto_denoising_runs.csv"))) == len(rows)

@@ -27,11 +27,12 @@ from typing import Callable, Iterable
 import numpy as np
 
 from mocapflow import analysis as A
+from mocapflow.atomic import atomic_write
 from mocapflow.data.table import Table
 from mocapflow.lifting import top_level
 from mocapflow.quaternion import _normalize
 
-__all__ = ["METHODS", "MIN_MOTION_DEG", "walking_recordings", "measure", "summarise", "section"]
+__all__ = ["METHODS", "MIN_MOTION_DEG", "walking_recordings", "measure", "summarise", "section", "append_section"]
 
 SIGMAS = (0.5, 2.0, 5.0)
 MIN_MOTION_DEG = 2.0
@@ -187,4 +188,27 @@ def section(out: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4,
         "Euler angle by residual analysis) and Savitzky–Golay on SO(3) (window from residual analysis) are told "
         "the sample rate; the fixed rule is the lifting denoiser on the four finest levels with per-level "
         "thresholds. ![automatic denoising](auto_denoising.png)", "",
-        "\n".join(lines)])
+        "\n".join(lines), "", _verdict(summary)])
+
+
+def _verdict(summary: Table) -> str:
+    """The issue's targets against what was measured, over all σ."""
+    row = next(r for r in summary if r["method"] == "auto_denoise" and r["sigma_deg"] == "all")
+    checks = [(f"median {row['median']:.3f}", "≤ 1.0", row["median"] <= 1.0),
+              (f"worst {row['worst']:.3f}", "≤ 1.15", row["worst"] <= 1.15),
+              (f"no worse than Winter in {100 * row['no_worse_than_winter']:.0f}% of cases", "≥ 90%",
+               row["no_worse_than_winter"] >= 0.9)]
+    parts = [f"{got} (target {target}: {'met' if ok else '**missed**'})" for got, target, ok in checks]
+    return "Targets for `auto_denoise`, all σ together: " + "; ".join(parts) + "."
+
+
+def append_section(report: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4,
+                   log: Callable[[str], None] = print) -> Path:
+    """Append the section "Automatic denoising" to the report ``report`` (Markdown), writing its
+    CSV files and figure beside it; at most 4 seeds (the section's cost grows with them)."""
+    report = Path(report)
+    text = section(report.parent, data, seeds=max(1, min(seeds, 4)), log=log)
+    before = report.read_text(encoding="utf-8") if report.exists() else ""
+    with atomic_write(report) as fh:
+        fh.write(before + "\n## Automatic denoising\n\n" + text + "\n")
+    return report
