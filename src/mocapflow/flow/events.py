@@ -33,6 +33,10 @@ class RunEvent(NamedTuple):
     data: dict | None = None
 
 
+_new_event = tuple.__new__
+"""Builds a :class:`RunEvent` from all its fields at C speed (one is built per job state change)."""
+
+
 class EventStream:
     """The events of one run, kept in order and pushed to subscribers.
 
@@ -53,7 +57,7 @@ class EventStream:
 
     def emit(self, kind: str, node: str | None = None, item: int | None = None,
              data: dict | None = None) -> None:
-        event = RunEvent(kind, self.run_id, node, item, time.time(), data)
+        event = _new_event(RunEvent, (kind, self.run_id, node, item, time.time(), data))
         if self.keep:
             self._events.append(event)
         for callback in self._subscribers:

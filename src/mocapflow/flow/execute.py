@@ -40,17 +40,20 @@ Faults (what each executor does is in :mod:`mocapflow.flow.executors`):
 In every case the job's item has its downstream ``skipped`` and every other item
 and branch goes on; results are only ever whole values, never partial ones.
 
-Scheduler state (only the scheduler's thread touches it; a job is ``(step, item)``,
-``item is None`` for a once-only job)::
+Scheduler state (only the scheduler's thread touches it; a :class:`Job` is one firing of a
+step, for one item or once for the run, and holds its own state: inputs, count of inputs
+not yet resolved, and how it ended with what it left)::
 
-    values[job]    -> tuple of output values (kept while the item is in flight)
-    keys[job]      -> cache key (None when the run has no cache)
-    waiting[job]   -> number of inputs not yet resolved (+1 on a sink's result: the stream's end)
-    broken[job]    -> Failure of a failed, skipped or cancelled job
-    running[id]    -> (job, key) of a submitted job
-    checks[step]   -> (position, pin, type, {value class: fits}) per type-checked output
-    open_items[i]  -> per-item jobs of item i not yet resolved
-    sink_buffer[s] -> per-item inputs waiting for their turn to be collected
+    once[step]      -> Job of the step for the run (a once-only node, or a sink's result),
+                       None for a per-item function or a source
+    open[i]         -> _Item: the jobs of item i by step (None until counted in), and how many
+                       of its per-item jobs have not ended; gone with its values once none is left
+    running[id]     -> Job submitted to the executor as job ``id``
+    checks[step]    -> (position, pin, type, {value class: fits}) per type-checked output
+    sink_buffer[s]  -> per-item jobs of sink s with their inputs, waiting for their turn to be
+                       collected (None: a skipped item)
+    sink_next[s]    -> the next item that sink s collects
+    results[name]   -> the value of a result ``"node.pin"``; {item: value} for a per-item one
 """
 
 from __future__ import annotations
@@ -60,18 +63,32 @@ import queue
 import time
 import traceback
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
 from mocapflow.flow.cache import MISS, item_key, job_key
 from mocapflow.flow.context import CancelToken, JobContext
 from mocapflow.flow.events import EventStream
-from mocapflow.flow.executors import Executor, JobCall, Outcome
+from mocapflow.flow.executors import Executor, JobCall, Outcome, OutcomeKind
 from mocapflow.flow.plan import Plan, Step
 from mocapflow.flow.types import type_name, value_fits
 
-__all__ = ["Failure", "RunResult", "Scheduler"]
+__all__ = ["End", "Job", "Failure", "RunResult", "Scheduler"]
 
 log = logging.getLogger("mocapflow.flow.execute")
+
+
+class End(Enum):
+    """How a job ended; the value is the kind of the event that says so."""
+
+    FINISHED = "finished"
+    CACHED = "cached"
+    FAILED = "failed"
+    SKIPPED = "skipped"
+    """An input was not produced: an upstream job of the same item failed or was skipped."""
+    CANCELLED = "cancelled"
+    """The run was cancelled before the job ran, or while it ran, or upstream of it."""
+
 
 @dataclass(frozen=True)
 class Failure:
@@ -95,6 +112,8 @@ class RunResult:
     ``outputs`` maps ``"node.pin"`` (node path) of every unconnected output and
     sink result to a list with one value per item (per-item outputs) or a single
     value; a :class:`Failure` stands in for a value that was not produced.
+    ``per_item`` maps every output pin of the nodes the run planned, consumed or
+    not, to whether it holds one value per item (a list in ``outputs``).
     """
 
     run_id: str
@@ -103,6 +122,7 @@ class RunResult:
     events: EventStream
     failures: list[Failure] = field(default_factory=list)
     items: int = 0
+    per_item: dict[str, bool] = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> Any:
         return self.outputs[name]
@@ -127,34 +147,81 @@ def _name(tp: Any) -> str:
         return getattr(tp, "__qualname__", repr(tp))
 
 
+@dataclass(slots=True, eq=False)
+class Job:
+    """One firing of ``step``: for ``item``, or once for the run (``item is None``).
+
+    Parameters
+    ----------
+    step : Step
+        What fires.
+    item : int or None
+        The item index in the stream; ``None`` for a once-only job.
+    inputs : tuple of (pin, Job, position)
+        Where each input pin's value comes from: that output position of that job.
+    waiting : int
+        Inputs not yet resolved (+1 on a sink's result: the end of the stream); it fires at 0.
+    end : End or None
+        How it ended; ``None`` while it waits or runs.
+    values : tuple
+        Once it has ended with values: one per output pin (kept while its item is in flight).
+    key : str or None
+        Its cache key (``None`` when the run has no cache).
+    failure : Failure or None
+        Once it has failed, been skipped or cancelled: what stands for its values.
+    """
+
+    step: Step
+    item: int | None
+    inputs: tuple = ()
+    waiting: int = 0
+    end: End | None = None
+    values: tuple = ()
+    key: str | None = None
+    failure: Failure | None = None
+
+
+@dataclass(slots=True, eq=False)
+class _Item:
+    """An item in flight: its ``jobs`` by step index and how many per-item ones are ``left`` to end."""
+
+    jobs: list
+    left: int
+
+
+def _described(exc: BaseException) -> tuple[str, str]:
+    """The error and traceback of a :class:`Failure` for ``exc``."""
+    return f"{type(exc).__name__}: {exc}", "".join(traceback.format_exception(exc))
+
+
 class Scheduler:
     """Runs one plan once. Create, then call :meth:`run` (in any one thread)."""
 
     def __init__(self, plan: Plan, executor: Executor, stream: EventStream, token: CancelToken,
                  cache: Any, *, window: int | None = None, stop_on_error: bool = False,
                  grace: float = 0.5, retries: int | None = None) -> None:
-        self.plan, self.steps, self.executor = plan, plan.steps, executor
+        self.steps, self.executor = plan.steps, executor
         if retries is not None:
             executor.retries = retries
-        self.timed = any(s.timeout is not None for s in plan.steps) or getattr(executor, "needs_poll", False)
+        self.timed = any(s.timeout is not None for s in plan.steps) or executor.needs_poll
         self.keyed = bool(cache.enabled)  # keys are only for the cache: not computed without one
         self.checks = [tuple((pos, pin, tp, {}) for pos, pin, tp in s.checks) for s in plan.steps]
         self.stream, self.emit, self.token, self.cache = stream, stream.emit, token, cache
         self.window = window or max(4, 2 * executor.workers)
         self.stop_on_error, self.grace = stop_on_error, grace
-        self.values: dict = {}
-        self.keys: dict = {}
-        self.waiting: dict = {}
-        self.broken: dict = {}
-        self.running: dict = {}
-        self.open_items: dict[int, int] = {}
+        self.once: list[Job | None] = [None] * len(self.steps)
+        self.open: dict[int, _Item] = {}
+        self.running: dict[int, Job] = {}
         self.sink_buffer: dict[int, dict] = {}
         self.sink_next: dict[int, int] = {}
-        self.results: dict[tuple[int, int], Any] = {}
+        self.results: dict[str, Any] = {}
         self.failures: list[Failure] = []
         self.done: "queue.SimpleQueue[Outcome]" = queue.SimpleQueue()
         self.per_item = [s for s in self.steps if s.per_item]
         self.settings = [s.call_settings() for s in self.steps]
+        self.feeds = [tuple((pin, src, pos, self.steps[src].stream_out) for pin, src, pos in s.inputs)
+                      for s in self.steps]
+        self.named = [tuple((pos, f"{s.path}.{s.spec.outputs[pos].name}") for pos in s.results) for s in self.steps]
         self.items = 0
         self.pending_once = 0
         self.stopping = False
@@ -163,8 +230,8 @@ class Scheduler:
         self.next_id = 0
 
     # ---- the loop ----------------------------------------------------------------------------
-    def run(self) -> str:
-        """Run to the end; returns the status: ``finished``, ``failed`` or ``cancelled``."""
+    def run(self) -> RunResult:
+        """Run to the end; the result's status is ``finished``, ``failed`` or ``cancelled``."""
         self.executor.start(self.done.put, self.emit, self.token)
         log.debug("run %s: %d steps on %s, window %d", self.stream.run_id, len(self.steps), self.executor.name,
                   self.window)
@@ -193,23 +260,33 @@ class Scheduler:
             self.executor.shutdown(cancel=self.token.cancelled)
         log.debug("run %s: %d items, %d failures%s", self.stream.run_id, self.items, len(self.failures),
                   ", cancelled" if self.token.cancelled else "")
-        if self.token.cancelled:
-            return "cancelled"
-        return "failed" if self.failures else "finished"
+        status = "cancelled" if self.token.cancelled else "failed" if self.failures else "finished"
+        return RunResult(self.stream.run_id, status, self._outputs(), self.stream, list(self.failures), self.items,
+                         {f"{s.path}.{pin.name}": s.stream_out for s in self.steps for pin in s.spec.outputs})
+
+    def _outputs(self) -> dict[str, Any]:
+        """The run's results by ``"node.pin"``, per-item ones as lists in item order."""
+        outputs = {}
+        for step in self.steps:
+            for _, name in self.named[step.index]:
+                value = self.results.get(name, {} if step.stream_out else None)
+                outputs[name] = [value[i] for i in sorted(value)] if step.stream_out else value
+        return outputs
 
     def _all_done(self) -> bool:
-        if (self.exhausted or self.stopping) and not self.open_items and not self.running:
+        if (self.exhausted or self.stopping) and not self.open and not self.running:
             if not self.ended:  # the stream has ended: sinks may give their results
                 self.ended = True
                 for s in self.steps:
-                    if s.kind == "sink" and (s.index, None) in self.waiting:  # not skipped already
-                        self._decrement((s.index, None))
+                    job = self.once[s.index]
+                    if s.kind == "sink" and job.end is None:  # not skipped already
+                        self._decrement(job)
             return not self.running and self.pending_once == 0
         return False
 
     def _abandon_running(self) -> None:
-        for (job, _) in self.running.values():
-            self.emit("cancelled", self.steps[job[0]].path, job[1])
+        for job in self.running.values():
+            self.emit("cancelled", job.step.path, job.item)
         self.running.clear()
 
     # ---- sources, sinks, admission -----------------------------------------------------------
@@ -223,10 +300,7 @@ class Scheduler:
                     self.sinks[s.index] = s.spec.impl(**self.settings[s.index])
                     self.sink_buffer[s.index], self.sink_next[s.index] = {}, 0
             except Exception as exc:  # noqa: BLE001 - nothing can run without it
-                error = f"{type(exc).__name__}: {exc}"
-                tb = "".join(traceback.format_exception(exc))
-                self.failures.append(Failure(s.path, None, error, tb))
-                self.emit("failed", s.path, None, {"error": error, "traceback": tb})
+                self._record(s, None, *_described(exc))
                 self.exhausted = self.stopping = True
         if not self.sources:
             self.exhausted = True
@@ -239,7 +313,7 @@ class Scheduler:
         return fn(**kwargs, **(self.settings[step.index] if step.kind != "sink" else {}))
 
     def _admit(self) -> None:
-        while not self.exhausted and not self.stopping and len(self.open_items) < self.window:
+        while not self.exhausted and not self.stopping and len(self.open) < self.window:
             item = self.items
             values = []
             for s, it in self.sources:
@@ -248,113 +322,106 @@ class Scheduler:
                 except StopIteration:
                     self.exhausted = True
                 except Exception as exc:  # noqa: BLE001
-                    self._fail(s, item, exc)
+                    self._record(s, item, *_described(exc))
                     self.exhausted = True
             if self.exhausted:
                 return
             self.items += 1
-            self.open_items[item] = len(self.per_item)
+            jobs: list[Job | None] = [None] * len(self.steps)
+            self.open[item] = _Item(jobs, len(self.per_item))
             for (s, _), value in zip(self.sources, values):
-                self.values[(s.index, item)] = (value,)
-                self.keys[(s.index, item)] = item_key(s.key, item, value) if self.keyed else None
-                self.emit("finished", s.path, item)
-                self._store_results(s, item, (value,))
-            ready = [s for s in self.per_item if self._init_waiting(s, item) == 0]
-            for s in ready:
-                self._fire((s.index, item))
+                job = jobs[s.index] = Job(s, item, key=item_key(s.key, item, value) if self.keyed else None)
+                self._resolve(job, End.FINISHED, (value,))
+            ready = [job for job in [self._init_job(s, item, jobs) for s in self.per_item]
+                     if job.end is None and job.waiting == 0]
+            for job in ready:
+                self._fire(job)
             if not self.per_item:
                 self._item_done(item)
 
-    def _dep(self, src: int, item: int | None) -> tuple:
-        return (src, item if self.steps[src].stream_out else None)
-
-    def _init_waiting(self, step: Step, item: int | None) -> int:
-        job = (step.index, item)
+    def _init_job(self, step: Step, item: int | None, jobs: list) -> Job:
+        """The job of ``step`` for ``item`` (in ``jobs``, that item's) or once (``item is None``), counted in:
+        its inputs found, those not yet resolved counted, skipped at once if one of them broke."""
         finalize = step.kind == "sink" and item is None
-        deps = set()  # one upstream job may feed several pins: it resolves once
-        for _, src, _ in (() if finalize and step.per_item else step.inputs):
-            dep = self._dep(src, item)
-            if dep in self.broken:
-                self.waiting[job] = 0
-                self._skip(job, self.broken[dep])
-                return -1
-            if dep not in self.values:
-                deps.add(dep)
-        self.waiting[job] = len(deps) + finalize
-        return self.waiting[job]
+        inputs = tuple((pin, jobs[src] if streamed else self.once[src], pos)
+                       for pin, src, pos, streamed in (() if finalize and step.per_item else self.feeds[step.index]))
+        job = jobs[step.index] = Job(step, item, inputs)
+        pending = set()  # one upstream job may feed several pins: it resolves once
+        for _, dep, _ in inputs:
+            if dep.failure is not None:
+                self._skip(job, dep)
+                return job
+            if dep.end is None:
+                pending.add(dep)
+        job.waiting = len(pending) + finalize
+        return job
 
     def _init_once_jobs(self) -> None:
         once = [s for s in self.steps if s.kind == "sink" or (not s.per_item and s.kind != "source")]
         self.pending_once = len(once)
-        for s in [s for s in once if self._init_waiting(s, None) == 0]:
-            self._fire((s.index, None))
+        for job in [job for job in [self._init_job(s, None, self.once) for s in once] if job.waiting == 0]:
+            self._fire(job)
 
     # ---- firing and resolving ----------------------------------------------------------------
-    def _fire(self, job: tuple) -> None:
-        step_i, item = job
-        step = self.steps[step_i]
+    def _fire(self, job: Job) -> None:
+        step = job.step
         if self.stopping:
-            self._resolve(job, failure=Failure(step.path, item, "cancelled"), kind="cancelled")
+            self._resolve(job, End.CANCELLED, failure=Failure(step.path, job.item, "cancelled"))
             return
-        kwargs, in_keys, keyed = {}, [], self.keyed
-        for pin, src, pos in (() if step.kind == "sink" and item is None and step.per_item else step.inputs):
-            dep = self._dep(src, item)
-            kwargs[pin] = self.values[dep][pos]
-            if keyed:
-                in_keys.append(f"{self.keys[dep]}:{pos}")
-        key = job_key(step.key, tuple(in_keys)) if keyed else None
+        kwargs = {pin: dep.values[pos] for pin, dep, pos in job.inputs}
+        if self.keyed:
+            job.key = job_key(step.key, tuple(f"{dep.key}:{pos}" for _, dep, pos in job.inputs))
         if step.kind == "sink":
-            self._collect_in_order(step, item, kwargs, key)
+            self._collect_in_order(job, kwargs)
             return
-        if self.cache.enabled:
-            hit = self.cache.get(key)
+        if self.keyed:
+            hit = self.cache.get(job.key)
             if hit is not MISS:
-                self.emit("cached", step.path, item)
-                self._resolve(job, hit, key=key)
+                self._resolve(job, End.CACHED, hit)
                 return
         job_id = self.next_id
         self.next_id += 1
-        self.running[job_id] = (job, key)
-        self.emit("queued", step.path, item)
-        self.executor.submit(JobCall(job_id, step.path, item, step.spec.impl, kwargs | self.settings[step_i],
+        self.running[job_id] = job
+        self.emit("queued", step.path, job.item)
+        self.executor.submit(JobCall(job_id, step.path, job.item, step.spec.impl, kwargs | self.settings[step.index],
                                      len(step.spec.outputs), step.spec.context_param, step.timeout))
 
     def _handle(self, outcome: Outcome) -> None:
-        entry = self.running.pop(outcome.job_id, None)
-        if entry is None:  # abandoned after cancellation
+        job = self.running.pop(outcome.job_id, None)
+        if job is None:  # abandoned after cancellation
             return
-        job, key = entry
-        step = self.steps[job[0]]
+        step = job.step
         for kind, data in outcome.events:
-            self.emit(kind, step.path, job[1], data)
-        if self.token.cancelled:  # what a job returns after noticing cancellation is not a result
-            self._resolve(job, failure=Failure(step.path, job[1], "cancelled"), kind="cancelled")
+            self.emit(kind, step.path, job.item, data)
+        if self.token.cancelled or outcome.kind is OutcomeKind.CANCELLED:
+            # what a job returns after noticing cancellation is not a result
+            self._resolve(job, End.CANCELLED, failure=Failure(step.path, job.item, "cancelled"))
             return
-        if outcome.error is not None:
-            self._fail(step, job[1], None, outcome.error, outcome.traceback)
+        if outcome.kind is OutcomeKind.FAILED:
+            self._fail(job, outcome.error, outcome.traceback)
             return
-        if self.checks[job[0]]:
+        if self.checks[step.index]:
             wrong = self._wrong_type(step, outcome.values)
             if wrong:
-                self._fail(step, job[1], None, wrong)
+                self._fail(job, wrong)
                 return
-        self.emit("finished", step.path, job[1])
-        if self.cache.enabled:
-            self.cache.put(key, outcome.values)
-        self._resolve(job, outcome.values, key=key)
+        if self.keyed:
+            self.cache.put(job.key, outcome.values)
+        self._resolve(job, End.FINISHED, outcome.values)
 
-    def _fail(self, step: Step, item: int | None, exc: BaseException | None, error: str = "",
-              tb: str = "") -> None:
-        if exc is not None:
-            error, tb = f"{type(exc).__name__}: {exc}", "".join(traceback.format_exception(exc))
-        tb = tb or ""
+    def _record(self, step: Step, item: int | None, error: str, tb: str = "") -> Failure:
+        """Count a failure of ``step`` on ``item`` in the run and say so (``failed``); the run stops
+        with ``stop_on_error``."""
         failure = Failure(step.path, item, error, tb)
         self.failures.append(failure)
         self.emit("failed", step.path, item, {"error": error, "traceback": tb})
         if self.stop_on_error:
             self.stopping = True
-        if step.kind != "source":
-            self._resolve((step.index, item), failure=failure, kind=None)
+        return failure
+
+    def _fail(self, job: Job, error: str, tb: str = "") -> None:
+        """``job`` failed with ``error``: recorded, and the jobs that need it skipped."""
+        self._resolve(job, End.FAILED, failure=self._record(job.step, job.item, error, tb))
 
     def _wrong_type(self, step: Step, values: tuple) -> str | None:
         """Why ``values`` do not fit ``step``'s declared output types, or ``None``."""
@@ -367,90 +434,93 @@ class Scheduler:
                 return f"TypeError: returned {_name(cls)}, expected {_name(tp)} for pin {pin!r}"
         return None
 
-    def _skip(self, job: tuple, cause: Failure) -> None:
-        step = self.steps[job[0]]
-        kind = "cancelled" if cause.error == "cancelled" else "skipped"
-        self._resolve(job, failure=Failure(step.path, job[1], cause.error, cause.traceback,
-                                           cause.cause or cause.node), kind=kind)
+    def _skip(self, job: Job, cause: Job) -> None:
+        """``job`` cannot run: its input ``cause`` broke (cancelled, if ``cause`` was)."""
+        why = cause.failure
+        self._resolve(job, End.CANCELLED if cause.end is End.CANCELLED else End.SKIPPED,
+                      failure=Failure(job.step.path, job.item, why.error, why.traceback, why.cause or why.node))
 
-    def _resolve(self, job: tuple, values: tuple | None = None, *, key: str | None = None,
-                 failure: Failure | None = None, kind: str | None = None) -> None:
-        """Record a job's values or failure and pass it on to the jobs that wait for it."""
-        step_i, item = job
-        step = self.steps[step_i]
-        self.waiting.pop(job, None)
-        if failure is not None:
-            self.broken[job] = failure
-            if step.kind == "sink" and item is not None and item >= self.sink_next[step_i]:
-                self.sink_buffer[step_i][item] = None
-                self._drain_sink(step)
-            if kind is not None:
-                self.emit(kind, step.path, item, {"cause": failure.cause} if failure.cause else None)
-            self._store_results(step, item, [failure] * len(step.spec.outputs))
-        else:
-            self.values[job], self.keys[job] = values, key
+    def _resolve(self, job: Job, end: End, values: tuple = (), *, failure: Failure | None = None) -> None:
+        """``job`` ended as ``end``, with ``values`` or ``failure``: say so (unless it failed, already
+        said), record its results and pass it on to the jobs that wait for it."""
+        step, item = job.step, job.item
+        job.end = end
+        if failure is None:
+            self.emit(end.value, step.path, item)
+            job.values = values
             self._store_results(step, item, values)
-        for c in step.consumers:
-            consumer = self.steps[c]
-            if item is None and consumer.per_item:
-                targets = [(c, i) for i in self.open_items if (c, i) in self.waiting]
-            else:
-                targets = [(c, item)]
-            for target in targets:
-                if target not in self.waiting:
-                    continue
-                if failure is not None:
-                    self._skip(target, self.broken[job])
+        else:
+            job.failure = failure
+            if step.kind == "sink" and item is not None and item >= self.sink_next[step.index]:
+                self.sink_buffer[step.index][item] = None
+                self._drain_sink(step)
+            if end is not End.FAILED:
+                self.emit(end.value, step.path, item, {"cause": failure.cause} if failure.cause else None)
+            self._store_results(step, item, [failure] * len(step.spec.outputs))
+        if item is None:
+            targets = []
+            for c in step.consumers:
+                if self.steps[c].per_item:  # broadcast to the items in flight
+                    targets += [it.jobs[c] for it in self.open.values()]
                 else:
-                    self._decrement(target)
+                    targets.append(self.once[c])
+        elif step.stream_out:
+            jobs = self.open[item].jobs
+            targets = [jobs[c] for c in step.consumers]
+        else:  # a sink's collect job: its consumers wait for the sink's result
+            targets = ()
+        for target in targets:
+            if target is None or target.end is not None:  # not counted in yet, or skipped already
+                continue
+            if failure is not None:
+                self._skip(target, job)
+            else:
+                self._decrement(target)
         if item is None:
             self.pending_once -= 1
         elif step.per_item:
-            self.open_items[item] -= 1
-            if self.open_items[item] == 0:
+            entry = self.open[item]
+            entry.left -= 1
+            if entry.left == 0:
                 self._item_done(item)
 
-    def _decrement(self, job: tuple) -> None:
-        self.waiting[job] -= 1
-        if self.waiting[job] == 0:
+    def _decrement(self, job: Job) -> None:
+        job.waiting -= 1
+        if job.waiting == 0:
             self._fire(job)
 
     def _item_done(self, item: int) -> None:
-        del self.open_items[item]
-        for s in self.steps:
-            self.values.pop((s.index, item), None)
-            self.keys.pop((s.index, item), None)
-            self.broken.pop((s.index, item), None)
+        del self.open[item]
 
     def _store_results(self, step: Step, item: int | None, values: Any) -> None:
         if step.kind == "sink" and item is not None:  # a collect step; the result comes at the end
             return
-        for pos in step.results:
+        for pos, name in self.named[step.index]:
             if step.stream_out:
-                self.results.setdefault((step.index, pos), {})[item] = values[pos]
+                self.results.setdefault(name, {})[item] = values[pos]
             else:
-                self.results[(step.index, pos)] = values[pos]
+                self.results[name] = values[pos]
 
     # ---- sinks -------------------------------------------------------------------------------
-    def _collect_in_order(self, step: Step, item: int | None, kwargs: dict, key: str) -> None:
+    def _collect_in_order(self, job: Job, kwargs: dict) -> None:
         """Collect per-item inputs in item order; a sink's once job gives its result."""
-        sink = self.sinks.get(step.index)
-        if item is None:
+        step = job.step
+        if job.item is None:
+            sink = self.sinks.get(step.index)
             try:
                 if not step.per_item:
                     self._call_impl(step, kwargs, None, sink.collect)
                 out = (sink.result(),) if step.spec.outputs else ()
             except Exception as exc:  # noqa: BLE001
-                self._fail(step, None, exc)
+                self._fail(job, *_described(exc))
                 return
             wrong = self._wrong_type(step, out) if step.checks else None
             if wrong:
-                self._fail(step, None, None, wrong)
+                self._fail(job, wrong)
                 return
-            self.emit("finished", step.path, None)
-            self._resolve((step.index, None), out, key=key)
+            self._resolve(job, End.FINISHED, out)
             return
-        self.sink_buffer[step.index][item] = (kwargs, key)
+        self.sink_buffer[step.index][job.item] = (job, kwargs)
         self._drain_sink(step)
 
     def _drain_sink(self, step: Step) -> None:
@@ -461,10 +531,10 @@ class Scheduler:
             entry = buffer.pop(i)
             if entry is None:  # skipped item, already resolved
                 continue
+            job, kwargs = entry
             try:
-                self._call_impl(step, entry[0], i, sink.collect)
+                self._call_impl(step, kwargs, i, sink.collect)
             except Exception as exc:  # noqa: BLE001
-                self._fail(step, i, exc)
+                self._fail(job, *_described(exc))
                 continue
-            self.emit("finished", step.path, i)
-            self._resolve((step.index, i), (), key=entry[1])
+            self._resolve(job, End.FINISHED, ())

@@ -63,12 +63,13 @@ import threading
 import time
 import traceback
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any, Callable
 
 from mocapflow.errors import ParameterError
 from mocapflow.flow.context import CancelToken, JobContext
 
-__all__ = ["JobCall", "Outcome", "Executor", "InlineExecutor", "ThreadExecutor", "ProcessExecutor",
+__all__ = ["JobCall", "OutcomeKind", "Outcome", "Executor", "InlineExecutor", "ThreadExecutor", "ProcessExecutor",
            "DaskExecutor", "make_executor", "execute_call"]
 
 
@@ -87,21 +88,43 @@ class JobCall:
     """Seconds the job may run once started (``None``: no limit)."""
 
 
+class OutcomeKind(Enum):
+    """How a job ended on its executor."""
+
+    DONE = "done"
+    """It returned: the outcome has its ``values``."""
+    FAILED = "failed"
+    """It raised, timed out, lost its worker process or could not be sent: the outcome has the ``error``."""
+    CANCELLED = "cancelled"
+    """It never started: the run was cancelled first."""
+
+
 @dataclass
 class Outcome:
-    """What a job produced: ``values`` (one per output pin) or ``error`` and ``traceback``;
-    ``events`` buffered by a remote context as ``(kind, data)`` pairs."""
+    """What a job produced: ``values`` (one per output pin) or ``error`` and ``traceback``, as ``kind``
+    says; ``events`` buffered by a remote context as ``(kind, data)`` pairs."""
 
     job_id: int
-    values: tuple | None = None
-    error: str | None = None
-    traceback: str | None = None
+    kind: OutcomeKind
+    values: tuple = ()
+    error: str = ""
+    traceback: str = ""
     events: list = field(default_factory=list)
+
+    @classmethod
+    def failed(cls, job_id: int, error: str, traceback: str = "", events: list | None = None) -> "Outcome":
+        """A failed job's outcome, ``error`` saying why."""
+        return cls(job_id, OutcomeKind.FAILED, error=error, traceback=traceback, events=events or [])
+
+    @classmethod
+    def cancelled(cls, job_id: int) -> "Outcome":
+        """The outcome of a job that was not started because the run was cancelled."""
+        return cls(job_id, OutcomeKind.CANCELLED)
 
 
 def timed_out(call: JobCall) -> Outcome:
     """The outcome of a job that ran longer than its timeout."""
-    return Outcome(call.job_id, error=f"timed out after {call.timeout:g} s")
+    return Outcome.failed(call.job_id, f"timed out after {call.timeout:g} s")
 
 
 def _died(exitcode: int | None) -> str:
@@ -133,9 +156,8 @@ def execute_call(call: JobCall, emit: Callable | None = None, token: CancelToken
     try:
         values = _as_outputs(call.impl(**kwargs), call.n_outputs, call.node)
     except Exception as exc:  # noqa: BLE001 - a node's failure is data for the run
-        return Outcome(call.job_id, error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(),
-                       events=buffered)
-    return Outcome(call.job_id, values, events=buffered)
+        return Outcome.failed(call.job_id, f"{type(exc).__name__}: {exc}", traceback.format_exc(), buffered)
+    return Outcome(call.job_id, OutcomeKind.DONE, values, events=buffered)
 
 
 _worker_token: CancelToken | None = None
@@ -159,13 +181,12 @@ def _remote(call: JobCall) -> Outcome:
 
 
 class Executor:
-    """The strategy interface. ``live`` executors pass the run's context to jobs directly.
+    """The strategy interface.
 
     ``retries``: how many times a job whose worker process died is run again
     (the scheduler sets it from the run's ``retries`` option)."""
 
     name = "executor"
-    live = True
     workers = 1
     retries = 0
     needs_poll = False
@@ -220,6 +241,15 @@ class InlineExecutor(Executor):
             self._deliver(timed_out(call))
 
 
+@dataclass
+class _Running:
+    """A timed job on a thread of :class:`ThreadExecutor`: abandoned with its ``thread`` past ``deadline``."""
+
+    call: JobCall
+    deadline: float
+    thread: threading.Thread
+
+
 class ThreadExecutor(Executor):
     """A pool of ``workers`` threads (default ``os.cpu_count()``) fed by one queue.
 
@@ -232,7 +262,7 @@ class ThreadExecutor(Executor):
         self.workers = workers or os.cpu_count() or 1
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._threads: list[threading.Thread] = []
-        self._timed: dict[int, tuple[float, JobCall, threading.Thread]] = {}
+        self._timed: dict[int, _Running] = {}
         self._abandoned: set[int] = set()
         self._lock = threading.Lock()
         self._spawned = 0
@@ -251,14 +281,15 @@ class ThreadExecutor(Executor):
         get, deliver, emit, token = self._queue.get, self._deliver, self._emit, self._token
         while (call := get()) is not None:
             if token.cancelled:
-                deliver(Outcome(call.job_id, error="cancelled"))
+                deliver(Outcome.cancelled(call.job_id))
                 continue
             emit("started", call.node, call.item)
             if call.timeout is None:
                 deliver(execute_call(call, emit, token))
                 continue
             with self._lock:
-                self._timed[call.job_id] = (time.monotonic() + call.timeout, call, threading.current_thread())
+                self._timed[call.job_id] = _Running(call, time.monotonic() + call.timeout,
+                                                    threading.current_thread())
             outcome = execute_call(call, _muted(emit, self._abandoned, call.job_id), token)
             with self._lock:
                 if self._timed.pop(call.job_id, None) is None:  # timed out: abandoned and replaced
@@ -270,14 +301,14 @@ class ThreadExecutor(Executor):
             return
         now = time.monotonic()
         with self._lock:
-            expired = [(job_id, entry) for job_id, entry in self._timed.items() if entry[0] <= now]
-            for job_id, _ in expired:
-                del self._timed[job_id]
-                self._abandoned.add(job_id)
-        for _, (_, call, thread) in expired:
-            self._threads.remove(thread)
+            expired = [job for job in self._timed.values() if job.deadline <= now]
+            for job in expired:
+                del self._timed[job.call.job_id]
+                self._abandoned.add(job.call.job_id)
+        for job in expired:
+            self._threads.remove(job.thread)
             self._threads.append(self._spawn())
-            self._deliver(timed_out(call))
+            self._deliver(timed_out(job.call))
 
     def submit(self, call: JobCall) -> None:
         self._queue.put(call)
@@ -288,6 +319,15 @@ class ThreadExecutor(Executor):
         if not cancel:
             for t in self._threads:
                 t.join()
+
+
+@dataclass
+class _Attempt:
+    """A job of :class:`ProcessExecutor`, waiting or on a worker: ``attempt`` 0 is the first run,
+    1 the first rerun after its worker process died."""
+
+    call: JobCall
+    attempt: int = 0
 
 
 class _Worker:
@@ -301,7 +341,7 @@ class _Worker:
                                        name="mocapflow-process-worker")
         self.process.start()
         child.close()
-        self.job: list | None = None  # [call, attempt]
+        self.job: _Attempt | None = None
         self.deadline: float | None = None
         self.dead = False
 
@@ -315,8 +355,8 @@ def _worker_main(conn: Any, event: Any) -> None:
             try:
                 conn.send(outcome)
             except Exception as exc:  # noqa: BLE001 - a result that cannot be pickled
-                conn.send(Outcome(call.job_id, error=f"cannot send the result back: {type(exc).__name__}: {exc}",
-                                  events=outcome.events))
+                conn.send(Outcome.failed(call.job_id, f"cannot send the result back: {type(exc).__name__}: {exc}",
+                                         events=outcome.events))
     except (EOFError, OSError, KeyboardInterrupt):
         pass
 
@@ -330,7 +370,6 @@ class ProcessExecutor(Executor):
     gets its worker killed; a dead or killed worker is replaced at once."""
 
     name = "processes"
-    live = False
     retries = 1
 
     def __init__(self, workers: int | None = None) -> None:
@@ -341,7 +380,7 @@ class ProcessExecutor(Executor):
         super().start(deliver, emit, token)
         self._context = multiprocessing.get_context()
         self._cancelled = self._context.Event()
-        self._pending: collections.deque = collections.deque()
+        self._pending: collections.deque[_Attempt] = collections.deque()
         self._lock = threading.Lock()
         self._wake_r, self._wake_w = os.pipe()
         self._stopping = self._abort = False
@@ -358,7 +397,7 @@ class ProcessExecutor(Executor):
 
     def submit(self, call: JobCall) -> None:
         with self._lock:
-            self._pending.append([call, 0])
+            self._pending.append(_Attempt(call))
         self._wake()
 
     def cancel(self) -> None:
@@ -394,7 +433,7 @@ class ProcessExecutor(Executor):
                 now = time.monotonic()
                 for w in busy:
                     if not w.dead and w.job is not None and w.deadline is not None and w.deadline <= now:
-                        call = w.job[0]
+                        call = w.job.call
                         w.job = None
                         self._kill(w)
                         self._deliver(timed_out(call))
@@ -402,11 +441,11 @@ class ProcessExecutor(Executor):
             error = f"process executor failed: {type(exc).__name__}: {exc}"
             for w in self._pool:
                 if w.job is not None:
-                    self._deliver(Outcome(w.job[0].job_id, error=error))
+                    self._deliver(Outcome.failed(w.job.call.job_id, error))
             with self._lock:
                 pending, self._pending = list(self._pending), collections.deque()
-            for call, _ in pending:
-                self._deliver(Outcome(call.job_id, error=error))
+            for job in pending:
+                self._deliver(Outcome.failed(job.call.job_id, error))
 
     def _assign(self) -> None:
         for w in self._pool:
@@ -416,9 +455,9 @@ class ProcessExecutor(Executor):
                 if not self._pending or self._abort:
                     return
                 job = self._pending.popleft()
-            call = job[0]
+            call = job.call
             if self._cancelled.is_set():
-                self._deliver(Outcome(call.job_id, error="cancelled"))
+                self._deliver(Outcome.cancelled(call.job_id))
                 continue
             try:
                 w.conn.send(call)
@@ -428,11 +467,10 @@ class ProcessExecutor(Executor):
                 self._kill(w)
                 continue
             except Exception as exc:  # noqa: BLE001 - the call cannot be pickled
-                self._deliver(Outcome(call.job_id, error=f"cannot send the job to a worker process: "
-                                                         f"{type(exc).__name__}: {exc}",
-                                      traceback=traceback.format_exc()))
+                self._deliver(Outcome.failed(call.job_id, f"cannot send the job to a worker process: "
+                                                          f"{type(exc).__name__}: {exc}", traceback.format_exc()))
                 continue
-            if job[1] == 0:
+            if job.attempt == 0:
                 self._emit("started", call.node, call.item)
             w.job = job
             w.deadline = None if call.timeout is None else time.monotonic() + call.timeout
@@ -461,17 +499,17 @@ class ProcessExecutor(Executor):
         self._replace(w)
         if job is None:
             return
-        call, attempt = job
+        call, attempt = job.call, job.attempt
         if attempt < self.retries and not self._cancelled.is_set():
-            job[1] += 1
+            job.attempt += 1
             self._emit("log", call.node, call.item,
                        {"level": "WARNING", "message": f"{reason}; running the job again "
                                                        f"(attempt {attempt + 2} of {self.retries + 1})"})
             with self._lock:
                 self._pending.appendleft(job)
         else:
-            self._deliver(Outcome(call.job_id, error=reason if attempt == 0 else
-                                  f"{reason} on each of {attempt + 1} attempts"))
+            self._deliver(Outcome.failed(call.job_id, reason if attempt == 0 else
+                                         f"{reason} on each of {attempt + 1} attempts"))
 
     def shutdown(self, cancel: bool = False) -> None:
         if self._thread is None:
@@ -506,6 +544,17 @@ def _exit_worker() -> None:
     os._exit(1)
 
 
+@dataclass
+class _Placed:
+    """A timed job of :class:`DaskExecutor` on the cluster: its clock starts when the scheduler shows
+    it on a ``worker`` (``deadline`` is ``None`` until then) and starts again if it moves to another."""
+
+    call: JobCall
+    future: Any
+    deadline: float | None = None
+    worker: str | None = None
+
+
 class DaskExecutor(Executor):
     """Runs jobs on a ``dask.distributed`` cluster.
 
@@ -524,7 +573,6 @@ class DaskExecutor(Executor):
     """
 
     name = "dask"
-    live = False
     retries = 1
     needs_poll = True
     capacity = 1
@@ -533,7 +581,7 @@ class DaskExecutor(Executor):
         self.scheduler = scheduler
         self.workers = workers or os.cpu_count() or 1
         self._client = self._cluster = None
-        self._timed: dict[int, list] = {}
+        self._timed: dict[int, _Placed] = {}
         self._lock = threading.Lock()
         self._next_poll = 0.0
         self._pending: collections.deque = collections.deque()
@@ -572,7 +620,7 @@ class DaskExecutor(Executor):
             future = self._client.submit(_remote, call, pure=False, key=f"{call.node}-{call.item}-{call.job_id}")
             if call.timeout is not None:
                 with self._lock:
-                    self._timed[call.job_id] = [call, future, None, None]  # deadline, worker: see poll
+                    self._timed[call.job_id] = _Placed(call, future)
             future.add_done_callback(lambda f, call=call: self._done(call, f))
 
     def _done(self, call: JobCall, future: Any) -> None:
@@ -586,7 +634,7 @@ class DaskExecutor(Executor):
         with self._lock:
             waiting, self._pending = list(self._pending), collections.deque()
         for call in waiting:
-            self._deliver(Outcome(call.job_id, error="cancelled"))
+            self._deliver(Outcome.cancelled(call.job_id))
 
     @staticmethod
     def _outcome(call: JobCall, future: Any) -> Outcome:
@@ -596,7 +644,7 @@ class DaskExecutor(Executor):
             error = f"{type(exc).__name__}: {exc}"
             if type(exc).__name__ == "KilledWorker":
                 error = f"worker process died ({error})"
-            return Outcome(call.job_id, error=error, traceback="".join(traceback.format_exception(exc)))
+            return Outcome.failed(call.job_id, error, "".join(traceback.format_exception(exc)))
 
     def poll(self) -> None:
         """Send waiting jobs; start a timed job's clock when the scheduler shows it on a worker (at
@@ -613,21 +661,20 @@ class DaskExecutor(Executor):
             return
         expired = []
         with self._lock:
-            for job_id, entry in list(self._timed.items()):
-                call, future, deadline, worker = entry
-                where = running.get(future.key)
-                if where != worker:  # started, moved (its worker died) or back in the queue
-                    entry[2], entry[3] = (None if where is None else now + call.timeout), where
-                elif deadline is not None and deadline <= now:
-                    del self._timed[job_id]
-                    expired.append((call, future, worker))
-        for call, future, worker in expired:
-            future.cancel()
+            for job in list(self._timed.values()):
+                where = running.get(job.future.key)
+                if where != job.worker:  # started, moved (its worker died) or back in the queue
+                    job.deadline, job.worker = (None if where is None else now + job.call.timeout), where
+                elif job.deadline is not None and job.deadline <= now:
+                    del self._timed[job.call.job_id]
+                    expired.append(job)
+        for job in expired:
+            job.future.cancel()
             try:  # Dask cannot stop a running task: end its worker process (a nanny restarts it)
-                self._client.run(_exit_worker, workers=[worker], wait=False)
+                self._client.run(_exit_worker, workers=[job.worker], wait=False)
             except Exception:  # noqa: BLE001
                 pass
-            self._deliver(timed_out(call))
+            self._deliver(timed_out(job.call))
 
     def shutdown(self, cancel: bool = False) -> None:
         if self._own:

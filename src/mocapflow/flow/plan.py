@@ -44,10 +44,11 @@ class Step:
     consumers: list[int] = field(default_factory=list)
     timeout: float | None = None
     checks: tuple[tuple[int, str, Any], ...] = ()
+    kind: str = field(init=False)
+    """The node's kind (``source``, ``function``, ``sink``), its spec's."""
 
-    @property
-    def kind(self) -> str:
-        return self.spec.kind
+    def __post_init__(self) -> None:
+        self.kind = self.spec.kind
 
     def call_settings(self) -> dict:
         """Settings converted for the call (``Path``, enum members, floats)."""
@@ -59,10 +60,6 @@ class Plan:
     """Steps in topological order."""
 
     steps: list[Step]
-
-    @property
-    def sources(self) -> list[Step]:
-        return [s for s in self.steps if s.kind == "source"]
 
 
 def _needed(targets: Iterable[str], edges) -> set[str]:
@@ -105,7 +102,7 @@ def make_plan(graph: Graph, targets: Iterable[str] | None = None) -> Plan:
                         for e in edges if e.dst == path), key=lambda f: [p.name for p in spec.inputs].index(f[0]))
         streamed = any(steps[src].stream_out for _, src, _ in feeds)
         after_sink = [steps[src].path for _, src, _ in feeds if _after_sink(steps, src)]
-        if streamed and after_sink and spec.kind != "sink":
+        if streamed and after_sink:  # a per-item sink too: it would wait for the end of its own stream
             problems.append(Problem(path, None, f"a per-item node cannot use a sink's result ({after_sink[0]}), "
                                                 "which exists only when the stream has ended"))
         step = Step(i, path, spec, dict(node.settings), tuple(feeds), spec.kind == "source" or

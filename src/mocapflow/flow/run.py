@@ -42,7 +42,6 @@ class Run:
                  stop_on_error: bool, on_event: Callable[[RunEvent], Any] | None, keep_events: bool,
                  retries: int | None = None) -> None:
         self.id = uuid.uuid4().hex[:12]
-        self.plan = plan
         self.token = CancelToken()
         self.events = EventStream(self.id, keep=keep_events)
         if on_event is not None:
@@ -58,20 +57,13 @@ class Run:
             _active[self.id] = self
         self.events.emit("run-started")
         try:
-            status = self._scheduler.run()
+            result = self._scheduler.run()
         finally:
             with _lock:
                 _active.pop(self.id, None)
-        s = self._scheduler
-        outputs = {}
-        for step in self.plan.steps:
-            for pos in step.results:
-                value = s.results.get((step.index, pos), {} if step.stream_out else None)
-                outputs[f"{step.path}.{step.spec.outputs[pos].name}"] = \
-                    [value[i] for i in sorted(value)] if step.stream_out else value
-        self.events.emit("run-finished", data={"status": status})
-        self.result = RunResult(self.id, status, outputs, self.events, list(s.failures), s.items)
-        return self.result
+        self.events.emit("run-finished", data={"status": result.status})
+        self.result = result
+        return result
 
     def cancel(self) -> None:
         self.token.cancel()

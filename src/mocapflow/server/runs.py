@@ -92,9 +92,10 @@ class RunRecord:
         return result
 
     def streams(self) -> dict[str, bool]:
-        """For each result ``"node.pin"``, whether it holds one value per item (a list) or one value."""
-        assert self.run is not None
-        return _streams(self.run)
+        """For each result ``"node.pin"``, whether it holds one value per item (a list) or one value;
+        409 while the run is still running."""
+        result = self.result()
+        return {name: result.per_item[name] for name in result.outputs}
 
     def value(self, output: str) -> tuple[Any, bool]:
         """The value of output ``"node.pin"`` (a list for per-item outputs) and whether it is per item.
@@ -105,19 +106,17 @@ class RunRecord:
         result = self.result()
         output = self._inner(output)
         if output in result.outputs:
-            return result.outputs[output], self.streams()[output]
-        assert self.run is not None
-        path, _, pin = output.rpartition(".")
-        if not any(s.path == path and s.spec.output(pin) is not None for s in self.run.plan.steps):
+            return result.outputs[output], result.per_item[output]
+        if output not in result.per_item:
             raise ApiError(404, f"run {self.id} has no output {output!r}")
         with self._extra_lock:
             if output not in self._extra:
-                sub = start(self.graph, "threads", targets=[path], keep_events=False)
+                sub = start(self.graph, "threads", targets=[output.rpartition(".")[0]], keep_events=False)
                 outcome = sub.wait(PREVIEW_TIMEOUT)
                 if outcome is None:
                     sub.cancel()
                     raise ApiError(409, f"computing {output!r} took more than {PREVIEW_TIMEOUT:g} s")
-                self._extra[output] = outcome.outputs[output], _streams(sub)[output]
+                self._extra[output] = outcome.outputs[output], outcome.per_item[output]
             return self._extra[output]
 
     def _inner(self, output: str) -> str:
@@ -140,11 +139,6 @@ class RunRecord:
     def unlisten(self, flag: asyncio.Event) -> None:
         with self._lock:
             self._listeners = {(loop, f) for loop, f in self._listeners if f is not flag}
-
-
-def _streams(run: Run) -> dict[str, bool]:
-    return {f"{step.path}.{step.spec.outputs[pos].name}": step.stream_out
-            for step in run.plan.steps for pos in step.results}
 
 
 class RunRegistry:
