@@ -142,6 +142,7 @@ def _figure(rows: Table, path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FormatStrFormatter
     cases: dict = {}
     for r in rows:
         cases.setdefault((r["method"], r["sigma_deg"], r["recording"], r["joint"]), []).append(r["sum_dq"])
@@ -154,6 +155,9 @@ def _figure(rows: Table, path: Path) -> None:
         ax.set_xticks(range(1, len(METHODS) + 1), [m.replace(" ", "\n", 1) for m in METHODS], fontsize=7)
         ax.axhline(1.0, color="k", lw=0.8, ls="--")
         ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
+        ax.yaxis.set_minor_formatter(FormatStrFormatter("%g"))
+        ax.tick_params(axis="y", which="minor", labelsize=7)
         ax.set_title(f"σ = {sigma:g}°")
     np.atleast_1d(axes)[0].set_ylabel("Σd_q / oracle Butterworth")
     fig.tight_layout()
@@ -187,7 +191,8 @@ def section(out: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4,
         "signal: not available in practice). `auto_denoise` is told nothing; Winter's Butterworth (cut-off per "
         "Euler angle by residual analysis) and Savitzky–Golay on SO(3) (window from residual analysis) are told "
         "the sample rate; the fixed rule is the lifting denoiser on the four finest levels with per-level "
-        "thresholds. ![automatic denoising](auto_denoising.png)", "",
+        "thresholds. Figure: per-case ratios (boxes: quartiles and median; whiskers: the whole range). "
+        "![automatic denoising](auto_denoising.png)", "",
         "\n".join(lines), "", _verdict(summary)])
 
 

@@ -34,6 +34,7 @@ from mocapflow import analysis as A
 from mocapflow.data.table import Table
 from mocapflow.errors import MocapflowError
 from mocapflow.experiments import graphs as G
+from mocapflow.experiments.auto_denoising import append_section as append_auto_denoising
 from mocapflow.flow import Graph, run, save
 from mocapflow.nodes.sources import resolve
 
@@ -346,6 +347,7 @@ def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = Non
         t2b_text=t2b_text, rd_text=rd_text, ts_text=ts_text, aj_text=aj_text, gimbal_text=gimbal_text,
         why_text=_why_text(t1_stats, t1_nodes, t2_rows, t2_nodes))),
         encoding="utf-8")
+    append_auto_denoising(report, exp.data, seeds=seeds, log=log)
     log(f"Done in {elapsed:.0f} s. Report: {report}")
     return report
 

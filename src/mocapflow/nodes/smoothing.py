@@ -1,4 +1,5 @@
-"""Denoising nodes: the lifting-scheme threshold (eq. 8) and the classical baselines."""
+"""Denoising nodes: the lifting-scheme threshold (eq. 8), the automatic denoiser, and the classical
+and automatic baselines (Winter's Butterworth, Savitzky-Golay on SO(3))."""
 
 from __future__ import annotations
 
