@@ -12,6 +12,10 @@ trial the body's centre travels along the floor, not up. So the up axis is the
 axis of largest median per-frame extent among the axes along which the centre
 travels less than the body spreads. A walk or a run has a large per-frame extent
 along the progression axis too (a stride), but there the centre travels metres.
+Points that do not move over the trial (walkway or force-plate markers) and, in
+Vicon's ``Subject:Marker`` labels, the markers of other subjects (a box being
+lifted) do not count. No library detects a lab's vertical: this module is
+written by hand; the turns are plain 3x3 matrices and quaternions.
 
 Reorientation (:func:`reorientation`) is the proper rotation by 90 degrees about
 ``src x dst`` that takes the ``src`` axis onto the ``dst`` axis, the one OpenSim's
