@@ -255,7 +255,7 @@ class Scheduler:
                         self._abandon_running()
                         break
                     continue
-                self._handle(outcome)
+                self._handle_all(outcome)
         finally:
             self.executor.shutdown(cancel=self.token.cancelled)
         log.debug("run %s: %d items, %d failures%s", self.stream.run_id, self.items, len(self.failures),
@@ -343,17 +343,16 @@ class Scheduler:
         """The job of ``step`` for ``item`` (in ``jobs``, that item's) or once (``item is None``), counted in:
         its inputs found, those not yet resolved counted, skipped at once if one of them broke."""
         finalize = step.kind == "sink" and item is None
-        inputs = tuple((pin, jobs[src] if streamed else self.once[src], pos)
-                       for pin, src, pos, streamed in (() if finalize and step.per_item else self.feeds[step.index]))
+        once = self.once
+        inputs = tuple([(pin, jobs[src] if streamed else once[src], pos) for pin, src, pos, streamed
+                        in (() if finalize and step.per_item else self.feeds[step.index])])
         job = jobs[step.index] = Job(step, item, inputs)
-        pending = set()  # one upstream job may feed several pins: it resolves once
         for _, dep, _ in inputs:
             if dep.failure is not None:
                 self._skip(job, dep)
                 return job
-            if dep.end is None:
-                pending.add(dep)
-        job.waiting = len(pending) + finalize
+        # one upstream job may feed several pins: it resolves once
+        job.waiting = len({dep for _, dep, _ in inputs if dep.end is None}) + finalize
         return job
 
     def _init_once_jobs(self) -> None:
@@ -368,23 +367,38 @@ class Scheduler:
         if self.stopping:
             self._resolve(job, End.CANCELLED, failure=Failure(step.path, job.item, "cancelled"))
             return
-        kwargs = {pin: dep.values[pos] for pin, dep, pos in job.inputs}
         if self.keyed:
-            job.key = job_key(step.key, tuple(f"{dep.key}:{pos}" for _, dep, pos in job.inputs))
-        if step.kind == "sink":
-            self._collect_in_order(job, kwargs)
+            job.key = job_key(step.key, tuple([f"{dep.key}:{pos}" for _, dep, pos in job.inputs]))
+        if step.kind == "sink":  # its settings went to the sink object
+            self._collect_in_order(job, {pin: dep.values[pos] for pin, dep, pos in job.inputs})
             return
         if self.keyed:
             hit = self.cache.get(job.key)
             if hit is not MISS:
                 self._resolve(job, End.CACHED, hit)
                 return
+        kwargs = self.settings[step.index].copy()
+        for pin, dep, pos in job.inputs:
+            kwargs[pin] = dep.values[pos]
         job_id = self.next_id
         self.next_id += 1
         self.running[job_id] = job
         self.emit("queued", step.path, job.item)
-        self.executor.submit(JobCall(job_id, step.path, job.item, step.spec.impl, kwargs | self.settings[step.index],
-                                     len(step.spec.outputs), step.spec.context_param, step.timeout))
+        self.executor.submit(JobCall(job_id, step.path, job.item, step.spec.impl, kwargs, len(step.spec.outputs),
+                                     step.spec.context_param, step.timeout))
+
+    def _handle_all(self, outcome: Outcome) -> None:
+        """Handle ``outcome`` and every outcome already delivered after it; one at a time while
+        the run has timed jobs, so that the executor is polled after each."""
+        get = self.done.get_nowait
+        while True:
+            self._handle(outcome)
+            if self.timed:
+                return
+            try:
+                outcome = get()
+            except queue.Empty:
+                return
 
     def _handle(self, outcome: Outcome) -> None:
         job = self.running.pop(outcome.job_id, None)
