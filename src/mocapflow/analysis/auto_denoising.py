@@ -58,7 +58,10 @@ signal. Measured on walking joints (``mocapflow experiment paper``, section
 "Automatic denoising"): the symmetric update does far better than the paper's
 one-sided update, the garrote a little better than soft thresholding, and
 going deeper (``min_details`` 8 rather than 16) matters for joints that move
-slowly.
+slowly. Over 624 joint × σ cases (8 walking recordings, σ = 0.5 / 2 / 5°, 4
+seeds), Σd_q relative to the oracle Butterworth (cut-off chosen with the clean
+signal) is 0.99 median, 1.06 at the 90th percentile and 1.16 at worst, and no
+worse than Winter's Butterworth in 87% of the cases (Winter's: 1.13 median).
 
 Why not simpler: a fixed rule (always the four finest levels, one threshold per
 level from the level's own details) shrinks the signal where a level holds
