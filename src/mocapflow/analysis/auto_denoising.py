@@ -48,9 +48,12 @@ For a signal ``q`` ``(..., N, 4)`` (every leading signal handled on its own):
    position of the dyadic grid. Each sample's estimates (``S`` of them from
    sample ``S − 1`` on) are averaged (chordal mean: their sum, each on its
    noisy sample's hemisphere, normalised). Every output is a unit quaternion.
-   (Windows of equal length in one batch, a signal extended by reflection at
-   both ends, and a choice by Stein's estimate between block and per-component
-   shrinkage were all measured worse on walking joints.)
+   (Measured worse on walking joints, and so not used: windows of equal
+   length in one batch; a signal extended by reflection at both ends; a choice
+   by Stein's estimate between block and per-component shrinkage; blocks
+   whitened by per-component noise scales; SureShrink's hybrid rule, the
+   universal threshold on sparse levels, which helps the median and hurts the
+   worst case.)
 
 No parameter depends on a recording: ``shifts``, ``min_details``, the
 shrinkage and the update rule are rules of the method, the same for every
