@@ -382,19 +382,18 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
         garrote.append(use_garrote)
     lam = np.stack(lams, axis=-1)  # (..., depth)
     total = np.zeros_like(arr)
-    power = [np.where(g, 2.0, 1.0)[..., None] for g in garrote]  # 2: garrote, 1: soft
     for s, dec in enumerate(decs):
         for k in range(depth):
             if not np.any(lams[k]):
                 continue  # the level is kept as it is
             theta, sin_theta = halves[s][k]
             with np.errstate(divide="ignore", invalid="ignore"):
-                # θ' = θ (1 − (λ/θ)^p)₊, and sin θ' / sin θ rescales the detail's vector part
+                # θ' = θ (1 − (λ/θ)^p)₊ (p = 2: garrote, 1: soft); sin θ' / sin θ rescales the vector part
                 lk = lams[k][..., None]
-                shrunk = np.where(theta > lk, theta * (1.0 - (lk / np.where(theta > 0, theta, 1.0)) ** power[k]),
-                                  0.0)
-                factor = np.sin(shrunk) / sin_theta
-            factor[~np.isfinite(factor)] = 0.0
+                ratio = lk / theta
+                ratio = np.where(garrote[k][..., None], ratio * ratio, ratio)
+                shrunk = np.where(theta > lk, theta - theta * ratio, 0.0)
+                factor = np.where(shrunk > 0, np.sin(shrunk) / sin_theta, 0.0)
             d = details[s][k]
             d[..., 1:] *= factor[..., None]   # in place: the decomposition keeps the kernel's layout
             d[..., 0] = np.cos(shrunk)
