@@ -1,4 +1,5 @@
-"""Applications of the lifting scheme: distances, compression, denoising, noise, baselines.
+"""Applications of the lifting scheme: distances, compression, denoising (fixed and automatic), noise,
+baselines (classical and automatic).
 
 Each module is a plain library on ``(..., N, 4)`` quaternion arrays (time on
 axis -2), usable from a notebook without any graph.
