@@ -44,6 +44,8 @@ Scheduler state (only the scheduler's thread touches it; a :class:`Job` is one f
 step, for one item or once for the run, and holds its own state: inputs, count of inputs
 not yet resolved, and how it ended with what it left)::
 
+    sources         -> (step, iterator of its items) per source, pulled in step order
+    sinks[s]        -> the object of sink s that collects its items and gives its result
     once[step]      -> Job of the step for the run (a once-only node, or a sink's result),
                        None for a per-item function or a source
     open[i]         -> _Item: the jobs of item i by step (None until counted in), and how many
@@ -54,6 +56,12 @@ not yet resolved, and how it ended with what it left)::
                        collected (None: a skipped item)
     sink_next[s]    -> the next item that sink s collects
     results[name]   -> the value of a result ``"node.pin"``; {item: value} for a per-item one
+    done            -> the outcomes the executor delivered, not yet handled (any thread puts)
+    items, next_id  -> items admitted so far; the id of the next job submitted
+    pending_once    -> once-only jobs not yet ended
+    exhausted       -> the sources have no more items (or one failed)
+    stopping        -> no item is admitted and no job started any more (cancelled, stop_on_error)
+    ended           -> the end of the stream was passed to the sinks
 """
 
 from __future__ import annotations
@@ -209,6 +217,8 @@ class Scheduler:
         self.stream, self.emit, self.token, self.cache = stream, stream.emit, token, cache
         self.window = window or max(4, 2 * executor.workers)
         self.stop_on_error, self.grace = stop_on_error, grace
+        self.sources: list[tuple[Step, Any]] = []
+        self.sinks: dict[int, Any] = {}
         self.once: list[Job | None] = [None] * len(self.steps)
         self.open: dict[int, _Item] = {}
         self.running: dict[int, Job] = {}
@@ -291,7 +301,6 @@ class Scheduler:
 
     # ---- sources, sinks, admission -----------------------------------------------------------
     def _open_sources_and_sinks(self) -> None:
-        self.sources, self.sinks = [], {}
         for s in self.steps:
             try:
                 if s.kind == "source":

@@ -73,7 +73,7 @@ __all__ = ["JobCall", "OutcomeKind", "Outcome", "Executor", "InlineExecutor", "T
            "DaskExecutor", "make_executor", "execute_call"]
 
 
-@dataclass
+@dataclass(slots=True)
 class JobCall:
     """One firing of a node: call ``impl(**kwargs)`` for ``node`` (path) and ``item``."""
 
@@ -99,7 +99,7 @@ class OutcomeKind(Enum):
     """It never started: the run was cancelled first."""
 
 
-@dataclass
+@dataclass(slots=True)
 class Outcome:
     """What a job produced: ``values`` (one per output pin) or ``error`` and ``traceback``, as ``kind``
     says; ``events`` buffered by a remote context as ``(kind, data)`` pairs."""
@@ -228,20 +228,18 @@ class InlineExecutor(Executor):
         if call.timeout is None:
             self._deliver(execute_call(call, self._emit, self._token))
             return
-        box: list[Outcome] = []
+        result: queue.SimpleQueue[Outcome] = queue.SimpleQueue()
         emit = _muted(self._emit, self._abandoned, call.job_id)
-        helper = threading.Thread(target=lambda: box.append(execute_call(call, emit, self._token)),
-                                  name=f"mocapflow-inline-{call.node}", daemon=True)
-        helper.start()
-        helper.join(call.timeout)
-        if box:
-            self._deliver(box[0])
-        else:  # abandoned: the thread goes on, its result is dropped
+        threading.Thread(target=lambda: result.put(execute_call(call, emit, self._token)),
+                         name=f"mocapflow-inline-{call.node}", daemon=True).start()
+        try:
+            self._deliver(result.get(timeout=call.timeout))
+        except queue.Empty:  # abandoned: the thread goes on, its result is dropped
             self._abandoned.add(call.job_id)
             self._deliver(timed_out(call))
 
 
-@dataclass
+@dataclass(slots=True)
 class _Running:
     """A timed job on a thread of :class:`ThreadExecutor`: abandoned with its ``thread`` past ``deadline``."""
 
@@ -321,7 +319,7 @@ class ThreadExecutor(Executor):
                 t.join()
 
 
-@dataclass
+@dataclass(slots=True)
 class _Attempt:
     """A job of :class:`ProcessExecutor`, waiting or on a worker: ``attempt`` 0 is the first run,
     1 the first rerun after its worker process died."""
@@ -367,7 +365,7 @@ class ProcessExecutor(Executor):
     A dispatcher thread sends each job to an idle worker and waits for results,
     worker deaths and timeouts at once: a job whose worker died is resubmitted
     (``retries``, default 1) or failed with the reason; a job past its timeout
-    gets its worker killed; a dead or killed worker is replaced at once."""
+    gets its worker killed; a dead or killed worker is replaced at once (``replaced`` counts them)."""
 
     name = "processes"
     retries = 1
@@ -544,7 +542,7 @@ def _exit_worker() -> None:
     os._exit(1)
 
 
-@dataclass
+@dataclass(slots=True)
 class _Placed:
     """A timed job of :class:`DaskExecutor` on the cluster: its clock starts when the scheduler shows
     it on a ``worker`` (``deadline`` is ``None`` until then) and starts again if it moves to another."""
