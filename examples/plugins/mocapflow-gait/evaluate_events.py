@@ -27,17 +27,15 @@ import argparse
 import csv
 import io as _io
 import re
-import warnings
 from pathlib import Path
 
 import numpy as np
 
-from mocapflow import io
 from mocapflow.atomic import atomic_path, atomic_write
 from mocapflow.errors import MocapflowError
 from mocapflow_gait import detect_from_markers
 from mocapflow_gait.detect import METHODS
-from mocapflow_gait.evaluation import Comparison, compare, foot_events
+from mocapflow_gait.evaluation import Comparison, compare, foot_events, recordings_with_foot_events
 from mocapflow_gait.markersets import resolve_roles
 
 TOLERANCE_FRAMES = 3.0
@@ -74,20 +72,9 @@ def evaluate(data: Path) -> list[dict]:
     """One entry per C3D file with stored foot events: its roles, up axis, rate and a
     :class:`Comparison` per method (or the error that stopped detection)."""
     out = []
-    for path in sorted(data.rglob("*")):
-        if path.suffix.lower() != ".c3d":
-            continue
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                rec = io.read(path)
-        except MocapflowError:
-            continue  # unreadable files are the C3D reader's business, not this evaluation's
-        stored = foot_events(rec.events)
-        if not len(stored) or rec.markers is None:
-            continue
-        m = rec.markers
-        entry = {"file": path.relative_to(data).as_posix(), "rate": m.rate, "up": m.up_axis,
+    for name, rec in recordings_with_foot_events(data).items():
+        m, stored = rec.markers, foot_events(rec.events)
+        entry = {"file": name, "rate": m.rate, "up": m.up_axis,
                  "up_source": rec.metadata.get("up_axis_source", ""), "stored": stored, "results": {},
                  "plates": plate_contacts(rec)}
         try:

@@ -8,14 +8,12 @@ stored event. ``docs/gait-events.md`` has the figures and the two exceptions.
 
 from __future__ import annotations
 
-import warnings
 
 import pytest
 
-from mocapflow import io
-from mocapflow.errors import FormatError, ParameterError
+from mocapflow.errors import ParameterError
 from mocapflow_gait import detect_from_markers
-from mocapflow_gait.evaluation import compare, foot_events
+from mocapflow_gait.evaluation import compare, foot_events, recordings_with_foot_events
 from mocapflow_gait.markersets import resolve_roles
 
 #: Files that miss part of the target, with what they do meet and why.
@@ -28,25 +26,9 @@ NO_MARKERS = {"edge/c3d/parameterOverflow.c3d": "no sample"}   # every marker is
 KNOWN = {"c3d/vicon_PiG_Motion3_FF.c3d", "c3d/vicon_FunctionalWalk.c3d", "c3d/qualisys_gait.c3d"}
 
 
-def _with_stored_events(root):
-    out = {}
-    for path in sorted(root.rglob("*")):
-        if path.suffix.lower() != ".c3d":
-            continue
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                rec = io.read(path)
-        except FormatError:
-            continue
-        if len(foot_events(rec.events)) and rec.markers is not None:
-            out[path.relative_to(root).as_posix()] = rec
-    return out
-
-
 @pytest.fixture(scope="module")
 def recordings(shared_data):
-    return _with_stored_events(shared_data)
+    return recordings_with_foot_events(shared_data)
 
 
 def test_the_real_files_with_stored_events_are_all_checked(recordings):

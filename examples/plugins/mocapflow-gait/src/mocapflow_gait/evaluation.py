@@ -8,17 +8,23 @@ also ``"Heel Strike"``, ``"Toe Off"``, ``"Left Foot Strike"``, ``"IC"``...).
 same kind and foot (one to one, nearest pairs first, within ``window_s``) and
 reports the errors in seconds and frames, the stored events with no partner
 (missed) and the detected events with no partner between the first and last
-stored event (extra).
+stored event (extra). :func:`recordings_with_foot_events` finds the files to
+compare against.
 """
 
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from mocapflow import io
 from mocapflow.data.events import Event, Events
+from mocapflow.data.recording import Recording
+from mocapflow.errors import FormatError
 from mocapflow_gait.detect import FOOT_OFF, FOOT_STRIKE, GaitEvents
 
 __all__ = ["foot_events", "compare", "Comparison", "Match"]
@@ -109,6 +115,26 @@ class Comparison:
         ``mean_ms``, and no extra event inside the stored span."""
         s = self.summary(tolerance_frames)
         return s["found"] == s["stored"] and s["mean_abs_ms"] <= mean_ms and not s["extra"]
+
+
+def recordings_with_foot_events(root: str | Path) -> dict[str, Recording]:
+    """The C3D files under ``root`` that mocapflow reads and that store foot events beside markers,
+    keyed by their path relative to ``root`` (``"c3d/vicon_PiG_Motion3_FF.c3d"``), in sorted order.
+    Files that do not read are left out: they are the C3D reader's business, not an evaluation's."""
+    root = Path(root)
+    out = {}
+    for path in sorted(root.rglob("*")):
+        if path.suffix.lower() != ".c3d":
+            continue
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                rec = io.read(path)
+        except FormatError:
+            continue
+        if len(foot_events(rec.events)) and rec.markers is not None:
+            out[path.relative_to(root).as_posix()] = rec
+    return out
 
 
 def compare(detected: Events, stored: Events, rate: float, window_s: float = 0.25) -> Comparison:
