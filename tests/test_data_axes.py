@@ -118,6 +118,8 @@ def test_recording_up_axis_and_reoriented(tmp_path):
     hand = Recording(markers=Markers(["a"], np.zeros((2, 1, 3)), 10.0, up_axis="x"))
     assert hand.up_axis == "x"
     assert Recording().up_axis is None
+    empty = Motion(Skeleton(["root"], [-1], np.zeros((1, 3))), np.zeros((1, 0, 4)), 30.0, up_axis="y")
+    assert Recording(motion=empty).up_axis == "y"  # a motion of no frames still says its axis
 
 
 def test_detect_up_axis_counts_the_largest_subject_only():

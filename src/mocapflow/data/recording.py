@@ -99,7 +99,7 @@ class Recording:
             self.load()
         if "up_axis" in self.metadata:
             return self.metadata["up_axis"]
-        part = self._parts["motion"] or self._parts["markers"]
+        part = self._parts["motion"] if self._parts["motion"] is not None else self._parts["markers"]
         return getattr(part, "up_axis", None)
 
     def reoriented(self, up: str = "z") -> "Recording":
