@@ -73,5 +73,11 @@ class Analogs:
         return ScalarChannel(self.values[:, i], rate=self.rate, start=self.start, name=self.labels[i],
                              unit=self.units[i])
 
+    def _repr_html_(self) -> str:
+        """The notebook display: a summary and a small time plot (:func:`mocapflow.display.html`)."""
+        from mocapflow.display import html
+
+        return html(self)
+
     def __repr__(self) -> str:
         return f"Analogs({self.n_channels} channels, {self.n_samples} samples @ {self.rate:g} Hz)"

@@ -143,6 +143,12 @@ class Channel:
         return (f"{type(self).__name__}(name={self.name!r}, shape={self.values.shape}, {when}, "
                 f"unit={self.unit!r})")
 
+    def _repr_html_(self) -> str:
+        """The notebook display: a summary and a small time plot (:func:`mocapflow.display.html`)."""
+        from mocapflow.display import html
+
+        return html(self)
+
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented

@@ -117,6 +117,59 @@ class Markers(Frames):
         out = np.stack(cols, axis=1) if cols else np.zeros((n, 0, 3))
         return self._with(out, rate=float(rate))
 
+    def _repr_html_(self) -> str:
+        """The notebook display: a summary and a small time plot (:func:`mocapflow.display.html`)."""
+        from mocapflow.display import html
+
+        return html(self)
+
+    # ------------------------------------------------------------------ interop
+    def to_array(self) -> np.ndarray:
+        """A copy of the positions, shape ``(frames, markers, 3)`` in ``unit``, NaN where missing."""
+        return self.positions.copy()
+
+    @classmethod
+    def from_array(cls, positions, *, rate: float, labels=None, start: float = 0.0, unit: str = "",
+                   up_axis: str | None = None) -> "Markers":
+        """Markers from a ``(frames, markers, 3)`` array (NaN where missing), e.g. another tool's.
+
+        Parameters
+        ----------
+        positions : array_like, shape (N, M, 3)
+        rate : float
+            Hz.
+        labels : list of str, optional
+            One per marker (default ``"M0"``, ``"M1"``...).
+        start, unit, up_axis
+            As in :class:`Markers`.
+        """
+        positions = np.asarray(positions, dtype=np.float64)
+        if positions.ndim != 3 or positions.shape[2] != 3:
+            raise ParameterError(f"positions must have shape (frames, markers, 3); got {positions.shape}")
+        if labels is None:
+            labels = [f"M{i}" for i in range(positions.shape[1])]
+        labels = [str(x) for x in labels]
+        if len(labels) != positions.shape[1]:
+            raise ParameterError(f"labels must name the {positions.shape[1]} markers; got {len(labels)} labels")
+        if np.isinf(positions).any():
+            raise ParameterError("positions must be finite or NaN (missing); got infinite values")
+        return cls(labels, positions.copy(), rate, start, unit, up_axis=up_axis)
+
+    def to_xarray(self):
+        """The positions as an :class:`xarray.DataArray` with dims ``("time", "marker", "axis")``.
+
+        Coordinates: ``time`` (s), ``marker`` (labels), ``axis`` (``"x" "y" "z"``); attributes
+        ``rate`` (Hz), ``unit`` and ``up_axis`` (``""`` when unknown). Needs xarray (optional:
+        ``pip install "mocapflow[interop]"``); a :class:`ParameterError` says so when it is missing.
+        """
+        from mocapflow.display.optional import require
+
+        xr = require("xarray", "Markers.to_xarray")
+        return xr.DataArray(self.positions.copy(), dims=("time", "marker", "axis"),
+                            coords={"time": self.times, "marker": list(self.labels), "axis": ["x", "y", "z"]},
+                            attrs={"rate": self.rate, "unit": self.unit, "up_axis": self.up_axis or ""},
+                            name="positions")
+
     def __repr__(self) -> str:
         return (f"Markers({self.n_markers} markers, {self.n_frames} frames @ {self.rate:g} Hz, "
                 f"unit={self.unit!r}, up={self.up_axis or '?'}, {100 * self.nan_fraction:.1f}% missing)")

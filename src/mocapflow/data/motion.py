@@ -90,6 +90,12 @@ class Motion(Frames):
         return (f"Motion({self.n_joints} joints, {self.n_frames} frames @ {self.rate:g} Hz, "
                 f"start={self.start:g} s, up={self.up_axis or '?'})")
 
+    def _repr_html_(self) -> str:
+        """The notebook display: a summary and a small time plot (:func:`mocapflow.display.html`)."""
+        from mocapflow.display import html
+
+        return html(self)
+
     def channel(self, joint: str | int) -> QuaternionChannel:
         """The local rotation of ``joint`` as a :class:`QuaternionChannel` (a view, no copy)."""
         i = self.skeleton.index(joint)
@@ -158,6 +164,141 @@ class Motion(Frames):
         for i, seq in enumerate(skeleton.orders):
             rot[i] = Q.from_euler(angles[i], seq, degrees=degrees)
         return cls(skeleton, rot, rate, **kwargs)
+
+    # ------------------------------------------------------------------ interop
+    def to_dataframe(self, layout: str = "wide", rotations: str = "quaternion", degrees: bool = True):
+        """The motion as a :class:`pandas.DataFrame` (needs pandas: ``pip install "mocapflow[interop]"``).
+
+        Parameters
+        ----------
+        layout : {"wide", "long"}
+            ``"wide"``: one row per frame, columns ``frame``, ``time`` (s), then per joint
+            ``"<joint>.w" ".x" ".y" ".z"`` (quaternion) or ``"<joint>.<axis>"`` for each axis of its
+            Euler order (``"Hips.Z", "Hips.X", "Hips.Y"`` for ``"ZXY"``), then
+            ``"<joint>.tx" ".ty" ".tz"`` for each joint with a translation (skeleton unit).
+            ``"long"``: one row per frame and joint, columns ``frame``, ``time``, ``joint``, then
+            ``w x y z`` or ``order X Y Z`` (the angle about each axis in the joint's own order), and
+            ``tx ty tz`` (NaN for joints without a translation) when the motion has translations.
+        rotations : {"quaternion", "euler"}
+            Unit quaternions (scalar first) or intrinsic Euler angles in each joint's order
+            (:meth:`euler`, unwrapped over time).
+        degrees : bool, default True
+            Euler angles in degrees (else radians); ignored for quaternions.
+        """
+        if layout not in ("wide", "long"):
+            raise ParameterError(f"layout must be 'wide' or 'long'; got {layout!r}")
+        if rotations not in ("quaternion", "euler"):
+            raise ParameterError(f"rotations must be 'quaternion' or 'euler'; got {rotations!r}")
+        from mocapflow.display.optional import require
+
+        pd = require("pandas", "Motion.to_dataframe")
+        names, n, j = self.skeleton.names, self.n_frames, self.n_joints
+        if rotations == "quaternion":
+            per_joint = [self.rotations[i] for i in range(j)]
+            parts = [["w", "x", "y", "z"]] * j
+        else:
+            per_joint = [self.euler(i, degrees=degrees) for i in range(j)]
+            parts = [list(order) for order in self.skeleton.orders]
+        frames, times = np.arange(n), self.times
+        if layout == "wide":
+            data: dict[str, np.ndarray] = {"frame": frames, "time": times}
+            for i in range(j):
+                for k, part in enumerate(parts[i]):
+                    data[f"{names[i]}.{part}"] = per_joint[i][:, k]
+            for i in sorted(self.translations):
+                for k, axis in enumerate("xyz"):
+                    data[f"{names[i]}.t{axis}"] = self.translations[i][:, k]
+            return pd.DataFrame(data)
+        data = {"frame": np.tile(frames, j), "time": np.tile(times, j),
+                "joint": pd.Categorical(np.repeat(np.asarray(names, dtype=object), n), categories=names)}
+        values = np.concatenate(per_joint, axis=0) if j else np.zeros((0, 4 if rotations == "quaternion" else 3))
+        if rotations == "quaternion":
+            for k, part in enumerate("wxyz"):
+                data[part] = values[:, k]
+        else:
+            data["order"] = np.repeat(np.asarray(self.skeleton.orders, dtype=object), n)
+            for axis in "XYZ":   # each Tait-Bryan order names every axis once
+                data[axis] = np.concatenate([per_joint[i][:, parts[i].index(axis)] for i in range(j)]) \
+                    if j else np.zeros(0)
+        if self.translations:
+            t = np.full((j, n, 3), np.nan)
+            for i, v in self.translations.items():
+                t[i] = v
+            for k, axis in enumerate("xyz"):
+                data[f"t{axis}"] = t[:, :, k].reshape(-1)
+        return pd.DataFrame(data)
+
+    @classmethod
+    def from_arrays(cls, rotations, *, rate: float, skeleton: Skeleton | None = None, joints=None,
+                    parents=None, offsets=None, sequence: str | None = None, degrees: bool = False,
+                    scalar_first: bool = True, translations: dict | None = None, start: float = 0.0,
+                    name: str = "", up_axis: str | None = None, unit: str = "") -> "Motion":
+        """A motion from frame-major arrays, as other tools hold them.
+
+        Parameters
+        ----------
+        rotations : array_like, shape (N, J, 4) or (N, J, 3)
+            Local joint rotations per frame: unit quaternions (NaN rows for missing frames), or Euler
+            angles when ``sequence`` is given.
+        rate : float
+            Frames per second (Hz).
+        skeleton : Skeleton, optional
+            The joints; else one is built from ``joints``, ``parents`` and ``offsets``.
+        joints : list of str, optional
+            Joint names (default ``"J0"``, ``"J1"``...).
+        parents : array_like of int, shape (J,), optional
+            Parent index per joint, ``-1`` for a root (default: every joint a root).
+        offsets : array_like, shape (J, 3), optional
+            Rest offsets in the parent's frame (default zeros), in ``unit``.
+        sequence : str, optional
+            Intrinsic Euler sequence of ``rotations`` (scipy names, e.g. ``"ZXY"``); also the joints'
+            order of a skeleton built here.
+        degrees : bool, default False
+            Euler angles in degrees.
+        scalar_first : bool, default True
+            Quaternions ``[w, x, y, z]``; ``False`` for ``[x, y, z, w]`` (scipy's ``as_quat()``).
+        translations : dict of str or int -> array (N, 3), optional
+            Local joint positions replacing the rest offsets (the root translation at least).
+        start, name, up_axis
+            As in :class:`Motion`.
+        unit : str, optional
+            Length unit of a skeleton built here.
+        """
+        rot = np.asarray(rotations, dtype=np.float64)
+        width = 3 if sequence is not None else 4
+        if rot.ndim != 3 or rot.shape[2] != width:
+            what = "Euler angles (frames, joints, 3)" if width == 3 else "quaternions (frames, joints, 4)"
+            raise ParameterError(f"rotations must be {what}; got shape {rot.shape}")
+        n, j = rot.shape[:2]
+        if skeleton is None:
+            names = [f"J{i}" for i in range(j)] if joints is None else [str(x) for x in joints]
+            if len(names) != j:
+                raise ParameterError(f"joints must name the {j} joints of rotations; got {len(names)} names")
+            skeleton = Skeleton(names, np.full(j, -1) if parents is None else parents,
+                                np.zeros((j, 3)) if offsets is None else offsets,
+                                orders=[sequence.upper()] * j if sequence is not None else [], unit=unit)
+        elif joints is not None or parents is not None or offsets is not None:
+            raise ParameterError("give either skeleton or joints/parents/offsets, not both")
+        if len(skeleton) != j:
+            raise ParameterError(f"rotations hold {j} joints but the skeleton has {len(skeleton)}")
+        if sequence is not None:
+            q = np.full((n, j, 4), np.nan)
+            good = ~np.isnan(rot).any(axis=-1)
+            if np.isinf(rot).any():
+                raise ParameterError("Euler angles must be finite or NaN (missing)")
+            if good.any():
+                q[good] = _q().from_euler(rot[good], sequence.upper(), degrees=degrees)
+        else:
+            q = rot if scalar_first else rot[..., [3, 0, 1, 2]]
+            good = ~np.isnan(q).any(axis=-1)
+            norm = np.linalg.norm(q, axis=-1)
+            bad = good & ~(np.abs(norm - 1.0) <= 1e-6)
+            if bad.any():
+                f, i = (int(v[0]) for v in np.nonzero(bad))
+                raise ParameterError(f"rotations must be unit quaternions (or NaN rows); frame {f}, joint "
+                                     f"{skeleton.names[i]!r} has norm {norm[f, i]:.6g}")
+        return cls(skeleton, np.ascontiguousarray(q.transpose(1, 0, 2)), rate, start=start,
+                   translations=translations, name=name, up_axis=up_axis)
 
     # ------------------------------------------------------------------ kinematics
     def world_transforms(self) -> tuple[np.ndarray, np.ndarray]:

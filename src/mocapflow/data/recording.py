@@ -139,6 +139,12 @@ class Recording:
     def n_frames(self) -> int | None:
         return self.metadata.get("n_frames")
 
+    def _repr_html_(self) -> str:
+        """The notebook display: a summary and a small time plot (the samples are not read for it) (:func:`mocapflow.display.html`)."""
+        from mocapflow.display import html
+
+        return html(self)
+
     def __repr__(self) -> str:
         have = ", ".join(k for k in _PARTS if (self._parts.get(k) if k in ("channels", "events")
                                                else self._parts.get(k) is not None)) if self.loaded else "not loaded"

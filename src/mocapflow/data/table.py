@@ -18,6 +18,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 from mocapflow.atomic import atomic_path, atomic_write
 from mocapflow.data.registry import register_type
+from mocapflow.display.optional import require
 from mocapflow.errors import FormatError, ParameterError
 
 __all__ = ["Table", "TABLE_FORMATS"]
@@ -72,6 +73,41 @@ class Table:
 
     def __repr__(self) -> str:
         return f"Table({len(self)} rows, columns={self.columns})"
+
+    def _repr_html_(self) -> str:
+        """The notebook display: a summary and the rows (:func:`mocapflow.display.html`)."""
+        from mocapflow.display import html
+
+        return html(self)
+
+    # ------------------------------------------------------------------ interop
+    def to_pandas(self):
+        """The rows as a :class:`pandas.DataFrame`, columns in order (missing cells ``None``/NaN).
+
+        Needs pandas (``pip install "mocapflow[interop]"``).
+        """
+        pd = require("pandas", "Table.to_pandas")
+        return pd.DataFrame.from_records(self.rows, columns=self.columns)
+
+    def to_arrow(self):
+        """The rows as a :class:`pyarrow.Table` (one column per name, types inferred by pyarrow)."""
+        pa = require("pyarrow", "Table.to_arrow")
+        return pa.table({c: [r.get(c) for r in self.rows] for c in self.columns})
+
+    @classmethod
+    def from_pandas(cls, frame) -> "Table":
+        """A table from a :class:`pandas.DataFrame` (its index is dropped; NaN cells become ``None``).
+
+        Raises :class:`ParameterError` when ``frame`` is not a DataFrame or a cell is not a scalar.
+        """
+        pd = require("pandas", "Table.from_pandas")
+        if not isinstance(frame, pd.DataFrame):
+            raise ParameterError(f"Table.from_pandas needs a pandas DataFrame, got {type(frame).__name__}")
+        columns = [str(c) for c in frame.columns]
+        if len(set(columns)) != len(columns):
+            raise ParameterError(f"Table.from_pandas: column names must be unique, got {columns}")
+        cells = frame.astype(object).where(frame.notna(), None).itertuples(index=False, name=None)
+        return cls(dict(zip(columns, row)) for row in cells)
 
     def column(self, name: str) -> list[Any]:
         if name not in self.columns:
