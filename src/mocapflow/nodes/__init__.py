@@ -12,5 +12,5 @@ drives take an optional ``params`` pin (:class:`~mocapflow.data.params.Params`)
 whose entries replace settings of the same name.
 """
 
-from mocapflow.nodes import (convert, lifting, measures, noise, select, sinks, smoothing,  # noqa: F401
+from mocapflow.nodes import (codec, convert, lifting, measures, noise, select, sinks, smoothing,  # noqa: F401
                              sources)

@@ -1,0 +1,579 @@
+"""A motion codec with a guaranteed world-space error bound.
+
+:func:`encode_motion` turns a whole :class:`~mocapflow.data.Motion` (skeleton, rate,
+names, channel layout, every joint's rotation and translation track) into bytes;
+:func:`decode_motion` gives the motion back. Every joint position and every end site of
+the decoded motion, in world space after forward kinematics, lies within ``tolerance``
+(the skeleton's length unit) of the original on every frame. The encoder checks this
+on the decoded bytes before it returns and tightens its steps where needed.
+
+Method (``docs/codec.md`` has the details and the measurements)
+
+1. **Closed-loop SQUAD prediction.** Each track is coded coarse to fine as the
+   predict step of the SQUAD lifting scheme (:func:`mocapflow.lifting.predict`) *without
+   update*, run on the already *reconstructed* samples: the first sample is coded on its
+   own, then at each level the samples half-way between known ones are predicted by squad
+   from the four nearest known samples and only the residual rotation ``d = q p⁻¹`` is
+   quantised (its rotation vector ``2 log d``, each component to a multiple of the
+   joint's step ``Δ``). Since the prediction uses what the decoder will have, each
+   sample's error is its own quantisation error alone, ``≤ √3 Δ / 2`` radians, at every
+   level: no error accumulates through the levels. Translation tracks are coded the same
+   way with the 4-point cubic predictor ``(-1, 9, 9, -1)/16``.
+2. **Budgets from the hierarchy.** A rotation error ``e`` at joint ``j`` moves a
+   descendant point ``P`` by at most ``2 sin(e/2)·|P − p_j| ≤ e·lever_j`` (``lever_j``: the
+   largest distance from ``j`` to any descendant joint or end site over the clip); a
+   translation error moves the subtree by itself. Every point gets the sum of the bounds
+   of the joints above it. The tolerance is split so that the sum along every chain stays
+   within it: joint ``j`` gets ``tol · w_j / max_P Σ w``, the maximum over the points below
+   it of the weights along their chains (weight 1, or 1/100 for a track that never moves,
+   whose residuals are zero at any step).
+3. **Use the slack, then prove it.** That split is a worst case (all errors aligned);
+   the encoder then scales every step up by a common factor as long as forward kinematics
+   of the reconstruction stays within the tolerance on every frame (a bisection on the
+   factor), so the bound is met by measurement, not by the worst case. The stream written
+   is decoded again and checked; if it failed (it does not in practice), the steps are
+   tightened and it retries.
+4. **Entropy coding**: :mod:`mocapflow.analysis.codec_format` (zig-zag varints, LZMA2,
+   CRC-32, a JSON header with the skeleton).
+
+Steps are powers ``2^(-k/16)`` so the header stores small integers ``k``. Missing samples
+(NaN rotations or translations) are listed in the header as runs and come back as NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mocapflow.analysis import codec_format as fmt
+from mocapflow.data.motion import Motion
+from mocapflow.data.skeleton import EndSite, Skeleton
+from mocapflow.errors import FormatError, ParameterError
+from mocapflow.lifting import predict
+from mocapflow.quaternion import _conj, _exp, _log, _mul, _positive_w
+
+__all__ = ["encode_motion", "decode_motion", "read_header", "skeleton_height", "error_bound_report",
+           "max_world_error", "CODEC_NAME", "MAX_ANGLE_STEP"]
+
+CODEC_NAME = "mocapflow-motion"
+MAX_ANGLE_STEP = math.radians(0.5)
+"""Largest rotation error allowed on any track (rad), for joints whose rotation moves no point."""
+_GRID = 16          # steps are 2^(-k/_GRID)
+_STATIC_WEIGHT = 0.01
+_SAFETY = 1.0 - 1e-9
+
+
+# ---------------------------------------------------------------- geometry of the budget
+def skeleton_height(skeleton: Skeleton) -> float:
+    """The size of a skeleton: the largest side of its rest pose's bounding box, joints and end sites.
+
+    For a person standing or in a T-pose this is the height (or the arm span, about the same).
+    In the skeleton's length unit.
+    """
+    rest = skeleton.rest_positions()
+    pts = [rest] + [rest[[s.parent]] + np.asarray(s.offset, float)[None] for s in skeleton.end_sites]
+    pts = np.concatenate(pts)
+    return float(np.max(np.ptp(pts, axis=0))) if len(pts) else 0.0
+
+
+def _points(motion: Motion) -> tuple[NDArray, NDArray]:
+    """World positions of joints (N, J, 3) and end sites (N, E, 3), one forward kinematics."""
+    from mocapflow.data.channel import _rotate
+
+    rot, pos = motion.world_transforms()
+    sites = motion.skeleton.end_sites
+    ends = np.empty((motion.n_frames, len(sites), 3))
+    for k, s in enumerate(sites):
+        ends[:, k] = pos[:, s.parent] + _rotate(rot[:, s.parent], np.asarray(s.offset, float))
+    return pos, ends
+
+
+def max_world_error(a: Motion, b: Motion | tuple[NDArray, NDArray]) -> float:
+    """Largest distance over frames between the joints and end sites of ``a`` and ``b`` (length unit).
+
+    Samples missing (NaN) in both are skipped; NaN in one only counts as infinite error.
+    ``b`` may be the result of a previous ``_points`` call (positions, end sites).
+    """
+    pa, ea = _points(a)
+    pb, eb = b if isinstance(b, tuple) else _points(b)
+    worst = 0.0
+    for x, y in ((pa, pb), (ea, eb)):
+        if x.size == 0:
+            continue
+        d = np.linalg.norm(x - y, axis=-1)
+        both = np.isnan(x).any(-1) & np.isnan(y).any(-1)
+        d = np.where(both, 0.0, d)
+        if np.isnan(d).any():
+            return math.inf
+        worst = max(worst, float(d.max()))
+    return worst
+
+
+def _chains(sk: Skeleton, moving_t: list[int]):
+    """For every point (joints, then end sites): the rotation joints above it and the translation joints."""
+    tset = set(moving_t)
+    out = []
+    for i in range(len(sk)):
+        rot, tr = [], [i] if i in tset else []
+        p = int(sk.parents[i])
+        while p >= 0:
+            rot.append(p)
+            if p in tset:
+                tr.append(p)
+            p = int(sk.parents[p])
+        out.append((rot, tr))
+    for s in sk.end_sites:
+        rot, tr = out[s.parent]
+        out.append(([s.parent] + rot, tr))
+    return out
+
+
+def _levers(motion: Motion, pos: NDArray, ends: NDArray) -> NDArray:
+    """Largest distance over the clip from each joint to any of its descendant points (J,)."""
+    sk = motion.skeleton
+    j = len(sk)
+    lever = np.zeros(j)
+    pts = np.concatenate([pos, ends], axis=1)            # (N, J+E, 3)
+    owners = list(range(j)) + [s.parent for s in sk.end_sites]
+    for k, owner in enumerate(owners):
+        a = owner if k >= j else int(sk.parents[owner])  # a joint's own rotation does not move it
+        while a >= 0:
+            d = np.linalg.norm(pts[:, k] - pos[:, a], axis=-1)
+            d = d[np.isfinite(d)]
+            if d.size:
+                lever[a] = max(lever[a], float(d.max()))
+            a = int(sk.parents[a])
+    return lever
+
+
+def _static(track: NDArray, rotation: bool) -> bool:
+    """True when a (filled) track is the same on every frame."""
+    if track.shape[0] < 2:
+        return True
+    if rotation:
+        return bool(np.all(np.abs(np.abs(np.einsum("ni,i->n", track, track[0])) - 1.0) < 1e-15))
+    return bool(np.all(track == track[0]))
+
+
+def _budgets(motion: Motion, rot: NDArray, trans: dict[int, NDArray], tol: float, lever: NDArray,
+             weights: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, dict[int, float]]:
+    """Worst-case step sizes: rotation steps (J,) in radians and translation steps per joint (length).
+
+    ``weights`` (rotation (J,), translation (T,)) replace the default ones (1 for a moving
+    track, 1/100 for a static one).
+    """
+    sk = motion.skeleton
+    tj = sorted(trans)
+    if weights is None:
+        w_rot = np.array([_STATIC_WEIGHT if _static(rot[i], True) else 1.0 for i in range(len(sk))])
+        w_tr = {t: _STATIC_WEIGHT if _static(trans[t], False) else 1.0 for t in tj}
+    else:
+        w_rot = np.array(weights[0], dtype=np.float64)
+        w_tr = {t: float(w) for t, w in zip(tj, weights[1])}
+    w_rot[lever <= 0] = 0.0
+    share_r = np.zeros(len(sk))
+    share_t = {t: 0.0 for t in tj}
+    for rot_c, tr_c in _chains(sk, tj):
+        total = float(w_rot[rot_c].sum()) + sum(w_tr[t] for t in tr_c)
+        for a in rot_c:
+            share_r[a] = max(share_r[a], total)
+        for t in tr_c:
+            share_t[t] = max(share_t[t], total)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b = np.where(share_r > 0, tol * w_rot / np.where(share_r > 0, share_r, 1.0), 0.0)
+        angle = np.where(lever > 0, b / np.where(lever > 0, lever, 1.0), MAX_ANGLE_STEP)
+    angle = np.minimum(angle, MAX_ANGLE_STEP)
+    rsteps = 2.0 * angle / math.sqrt(3.0)
+    tsteps = {t: 2.0 * tol * w_tr[t] / max(share_t[t], w_tr[t]) / math.sqrt(3.0) for t in tj}
+    return rsteps, tsteps
+
+
+def _grid(step) -> NDArray[np.int64]:
+    """The exponent ``k`` of the largest grid step ``2^(-k/16)`` not above ``step``."""
+    k = np.ceil(-_GRID * np.log2(np.asarray(step, dtype=np.float64)) - 1e-9)
+    return np.clip(k, -1024, 4096).astype(np.int64)
+
+
+def _step(k) -> NDArray[np.float64]:
+    return np.exp2(-np.asarray(k, dtype=np.float64) / _GRID)
+
+
+# ---------------------------------------------------------------- the closed-loop predictive coder
+def _strides(n: int) -> list[int]:
+    """Coarse-to-fine strides: at stride ``s`` the samples ``s/2, 3s/2 …`` are coded."""
+    s = 1
+    while s < n:
+        s *= 2
+    out = []
+    while s > 1:
+        if s // 2 < n:
+            out.append(s)
+        s //= 2
+    return out
+
+
+def _cubic(e: NDArray, count: int) -> NDArray:
+    """4-point cubic predictions of the points half-way between ``e`` (..., m, 3), linear extension."""
+    m = e.shape[-2]
+    if m == 1:
+        return np.repeat(e, count, axis=-2)
+    before = 2 * e[..., :1, :] - e[..., 1:2, :]
+    after1 = 2 * e[..., -1:, :] - e[..., -2:-1, :]
+    after2 = 2 * after1 - e[..., -1:, :]
+    x = np.concatenate([before, e, after1, after2], axis=-2)
+    return (9.0 * (x[..., 1:count + 1, :] + x[..., 2:count + 2, :])
+            - x[..., 0:count, :] - x[..., 3:count + 3, :]) / 16.0
+
+
+def _code_rotations(q: NDArray, steps: NDArray) -> tuple[list[NDArray], NDArray]:
+    """Quantised residuals per level (first the (J, 1, 3) first samples) and the reconstruction (J, N, 4)."""
+    j, n, _ = q.shape
+    rec = np.empty_like(q)
+    out = []
+    if n == 0:
+        return out, rec
+    st = steps[:, None, None]
+    k = np.rint(2.0 * _log(_positive_w(q[:, :1])) / st)
+    out.append(k)
+    rec[:, :1] = _exp(k * st / 2.0)
+    for s in _strides(n):
+        h = s // 2
+        p = predict(rec[:, 0::s], len(range(h, n, s)))
+        d = _positive_w(_mul(q[:, h::s], _conj(p)))
+        k = np.rint(2.0 * _log(d) / st)
+        out.append(k)
+        rec[:, h::s] = _mul(_exp(k * st / 2.0), p)
+    return out, rec
+
+
+def _decode_rotations(levels: list[NDArray], steps: NDArray, n: int, j: int) -> NDArray:
+    rec = np.empty((j, n, 4))
+    if n == 0:
+        return rec
+    st = steps[:, None, None]
+    rec[:, :1] = _exp(levels[0] * st / 2.0)
+    for s, k in zip(_strides(n), levels[1:]):
+        h = s // 2
+        p = predict(rec[:, 0::s], k.shape[1])
+        rec[:, h::s] = _mul(_exp(k * st / 2.0), p)
+    return rec
+
+
+def _code_vectors(t: NDArray, steps: NDArray) -> tuple[list[NDArray], NDArray]:
+    """As :func:`_code_rotations` for translation tracks (T, N, 3) with steps (T,)."""
+    n = t.shape[1]
+    rec = np.empty_like(t)
+    out = []
+    if n == 0:
+        return out, rec
+    st = steps[:, None, None]
+    k = np.rint(t[:, :1] / st)
+    out.append(k)
+    rec[:, :1] = k * st
+    for s in _strides(n):
+        h = s // 2
+        p = _cubic(rec[:, 0::s], len(range(h, n, s)))
+        k = np.rint((t[:, h::s] - p) / st)
+        out.append(k)
+        rec[:, h::s] = p + k * st
+    return out, rec
+
+
+def _decode_vectors(levels: list[NDArray], steps: NDArray, n: int, count: int) -> NDArray:
+    rec = np.empty((count, n, 3))
+    if n == 0:
+        return rec
+    st = steps[:, None, None]
+    rec[:, :1] = levels[0] * st
+    for s, k in zip(_strides(n), levels[1:]):
+        h = s // 2
+        rec[:, h::s] = _cubic(rec[:, 0::s], k.shape[1]) + k * st
+    return rec
+
+
+def _level_sizes(n: int) -> list[int]:
+    return ([1] if n else []) + [len(range(s // 2, n, s)) for s in _strides(n)]
+
+
+def _flatten(levels: list[NDArray]) -> NDArray:
+    """Track-major layout: for each track and component, its values coarse to fine."""
+    if not levels:
+        return np.zeros(0, dtype=np.int64)
+    return np.concatenate(levels, axis=1).transpose(0, 2, 1).reshape(-1)
+
+
+def _unflatten(values: NDArray, tracks: int, n: int) -> list[NDArray]:
+    sizes = _level_sizes(n)
+    a = values.reshape(tracks, 3, n).transpose(0, 2, 1).astype(np.float64)
+    bounds = np.cumsum([0] + sizes)
+    return [a[:, lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]
+
+
+# ---------------------------------------------------------------- gaps
+def _runs(mask: NDArray) -> list[list[int]]:
+    """``[start, length]`` of each run of True in a 1-D mask."""
+    m = np.concatenate([[False], mask, [False]])
+    edges = np.flatnonzero(m[1:] != m[:-1])
+    return [[int(a), int(b - a)] for a, b in zip(edges[0::2], edges[1::2])]
+
+
+def _fill(track: NDArray, identity_value: NDArray) -> NDArray:
+    """NaN rows replaced by the last valid row (the next one at the start; ``identity_value`` if none)."""
+    bad = np.isnan(track).any(axis=-1)
+    if not bad.any():
+        return track
+    good = np.flatnonzero(~bad)
+    if good.size == 0:
+        return np.broadcast_to(identity_value, track.shape).copy()
+    idx = np.maximum.accumulate(np.where(bad, 0, np.arange(len(track))))
+    idx = np.where(np.arange(len(track)) < good[0], good[0], idx)
+    return track[idx]
+
+
+# ---------------------------------------------------------------- stream
+def _skeleton_dict(sk: Skeleton) -> dict:
+    return {"names": list(sk.names), "parents": [int(p) for p in sk.parents],
+            "offsets": np.asarray(sk.offsets, float).tolist(), "orders": list(sk.orders),
+            "channels": [list(c) for c in sk.channels],
+            "end_sites": [[int(s.parent), [float(v) for v in s.offset], s.name] for s in sk.end_sites],
+            "unit": sk.unit}
+
+
+def _skeleton_from(d: dict) -> Skeleton:
+    return Skeleton(d["names"], d["parents"], np.asarray(d["offsets"], dtype=np.float64).reshape(-1, 3),
+                    orders=d["orders"], channels=[tuple(c) for c in d["channels"]],
+                    end_sites=[EndSite(int(p), tuple(float(v) for v in off), str(name))
+                               for p, off, name in d["end_sites"]], unit=str(d["unit"]))
+
+
+def _value_count(h: dict) -> int:
+    n = int(h["n_frames"])
+    j = len(h["skeleton"]["names"])
+    t = len(h["translations"])
+    if n < 0 or n > 10 ** 9 or j > 10 ** 6:
+        raise ValueError(f"implausible sizes ({j} joints, {n} frames)")
+    return 3 * n * (j + t)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """What an encoding attempt needs: the filled tracks, the steps as grid exponents."""
+
+    rot: NDArray
+    trans: dict[int, NDArray]
+    krot: NDArray
+    ktr: NDArray
+
+
+def _reconstruct(plan: _Plan, n: int) -> tuple[list[NDArray], list[NDArray], NDArray, dict[int, NDArray]]:
+    lv_r, rec_r = _code_rotations(plan.rot, _step(plan.krot))
+    tj = sorted(plan.trans)
+    if tj:
+        lv_t, rec_t = _code_vectors(np.stack([plan.trans[t] for t in tj]), _step(plan.ktr))
+    else:
+        lv_t, rec_t = [], np.empty((0, n, 3))
+    return lv_r, lv_t, rec_r, {t: rec_t[i] for i, t in enumerate(tj)}
+
+
+def _restore_gaps(motion_rot: NDArray, trans: dict[int, NDArray], gaps: dict) -> None:
+    for jnt, start, length in gaps.get("rotation", []):
+        motion_rot[jnt, start:start + length] = np.nan
+    for jnt, start, length in gaps.get("translation", []):
+        trans[jnt][start:start + length] = np.nan
+
+
+def _check_tolerance(tolerance) -> float:
+    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float, np.floating, np.integer)):
+        raise ParameterError(f"tolerance must be a positive number (length unit of the skeleton); got {tolerance!r}")
+    tol = float(tolerance)
+    if not math.isfinite(tol) or tol <= 0:
+        raise ParameterError(f"tolerance must be a positive finite length; got {tolerance!r}")
+    return tol
+
+
+def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> bytes:
+    """Compress a motion so that every joint and end site stays within ``tolerance`` in world space.
+
+    Parameters
+    ----------
+    motion : Motion
+        Any skeleton, rate and channel layout; NaN samples are allowed (kept as gaps).
+    tolerance : float
+        Largest distance allowed between a decoded and an original joint position or end
+        site, on any frame, after forward kinematics, in the skeleton's length unit
+        (``skeleton_height(motion.skeleton) * 0.0005`` is 0.05 % of the skeleton's size).
+    search : bool, default True
+        Scale the worst-case steps up while the measured error allows (smaller streams,
+        slower encoding); ``False`` keeps the worst-case split.
+
+    Returns
+    -------
+    bytes
+        A stream in the layout of :mod:`mocapflow.analysis.codec_format`; its header records
+        the tolerance and the largest error measured on the decoded stream.
+
+    Raises
+    ------
+    ParameterError
+        For a tolerance that is not a positive length, or one too small for float64 to keep.
+    """
+    if not isinstance(motion, Motion):
+        raise ParameterError(f"encode_motion expects a Motion; got {type(motion).__name__}")
+    tol = _check_tolerance(tolerance)
+    sk = motion.skeleton
+    n, j = motion.n_frames, motion.n_joints
+    rot = np.array(motion.rotations, dtype=np.float64)
+    if np.isinf(rot).any():
+        raise ParameterError("rotations must be finite or NaN (a gap); found an infinite value")
+    norms = np.linalg.norm(rot, axis=-1)
+    ok = np.isfinite(norms)
+    if np.any(np.abs(norms[ok] - 1.0) > 1e-6):
+        raise ParameterError("rotations must be unit quaternions")
+    gaps: dict[str, list] = {"rotation": [], "translation": []}
+    ident = np.array([1.0, 0.0, 0.0, 0.0])
+    for i in range(j):
+        bad = ~ok[i]
+        if bad.any():
+            gaps["rotation"] += [[i] + r for r in _runs(bad)]
+            rot[i] = _fill(rot[i], ident)
+    rot /= np.linalg.norm(rot, axis=-1, keepdims=True)
+    trans = {}
+    for t, v in sorted(motion.translations.items()):
+        v = np.array(v, dtype=np.float64)
+        if np.isinf(v).any():
+            raise ParameterError(f"translation of joint {sk.names[t]!r} has an infinite value")
+        bad = np.isnan(v).any(axis=-1)
+        if bad.any():
+            gaps["translation"] += [[t] + r for r in _runs(bad)]
+            v = _fill(v, np.asarray(sk.offsets[t], float))
+        trans[t] = v
+    pos, ends = _points(motion)
+    lever = _levers(motion, pos, ends)
+    rsteps, tsteps = _budgets(motion, rot, trans, tol, lever)
+    tj = sorted(trans)
+    base_r = rsteps
+    base_t = np.array([tsteps[t] for t in tj], dtype=np.float64)
+    target = tol * _SAFETY
+
+    def attempt(scale: float):
+        plan = _Plan(rot, trans, _grid(base_r * scale), _grid(base_t * scale))
+        _, _, rec_r, rec_t = _reconstruct(plan, n)
+        _restore_gaps(rec_r, rec_t, gaps)
+        decoded = Motion(sk, rec_r, motion.rate, start=motion.start, translations=rec_t)
+        return plan, max_world_error(decoded, (pos, ends))
+
+    scale = 1.0
+    plan, err = attempt(scale)
+    tries = 0
+    while err > target:  # the worst-case split failed (rounding near float precision): tighten
+        tries += 1
+        if tries > 40:
+            raise ParameterError(f"cannot meet tolerance {tol:g}: float64 rounding of these values exceeds it")
+        scale /= 2.0
+        plan, err = attempt(scale)
+    if search and n > 1:
+        lo, hi = scale, scale * 64.0
+        best = (plan, err)
+        for _ in range(12):
+            mid = math.sqrt(lo * hi)
+            p_mid, e_mid = attempt(mid)
+            if e_mid <= target:
+                lo, best = mid, (p_mid, e_mid)
+            else:
+                hi = mid
+            if hi / lo < 1.03:
+                break
+        plan, err = best
+    while True:
+        data = _pack(motion, plan, gaps, tol, err)
+        real = max_world_error(decode_motion(data), (pos, ends))
+        if real <= target:
+            return data if real == err else _pack(motion, plan, gaps, tol, real)
+        tries += 1
+        if tries > 40:  # pragma: no cover - the decoder repeats the encoder's arithmetic exactly
+            raise ParameterError(f"cannot meet tolerance {tol:g} after {tries} attempts")
+        plan = _Plan(rot, trans, plan.krot + _GRID // 4, plan.ktr + _GRID // 4)
+
+
+def _pack(motion: Motion, plan: _Plan, gaps: dict, tol: float, err: float) -> bytes:
+    n = motion.n_frames
+    lv_r, lv_t, _, _ = _reconstruct(plan, n)
+    values = np.concatenate([_flatten(lv_r), _flatten(lv_t)]) if n else np.zeros(0, np.int64)
+    header = {
+        "codec": CODEC_NAME, "name": motion.name, "rate": motion.rate, "start": motion.start,
+        "up_axis": motion.up_axis, "n_frames": n, "tolerance": tol, "max_error": err,
+        "height": skeleton_height(motion.skeleton), "skeleton": _skeleton_dict(motion.skeleton),
+        "translations": sorted(plan.trans), "grid": _GRID,
+        "steps": {"rotation": plan.krot.tolist(), "translation": plan.ktr.tolist()},
+        "gaps": gaps,
+    }
+    return fmt.pack(header, values.astype(np.int64))
+
+
+def read_header(data) -> dict:
+    """The header of a compressed motion (skeleton, rate, frames, tolerance, measured error), checked.
+
+    Raises :class:`FormatError` for anything that is not an intact stream.
+    """
+    h = fmt.read_header(data)
+    if h.get("codec") != CODEC_NAME:
+        raise FormatError(f"not a {CODEC_NAME} stream (codec {h.get('codec')!r})", offset=fmt.PREFIX.size)
+    return h
+
+
+def decode_motion(data) -> Motion:
+    """The motion stored by :func:`encode_motion` (within its tolerance of the original).
+
+    Raises
+    ------
+    FormatError
+        For bytes that are not an intact stream of this codec (bad magic or version,
+        truncated, checksum mismatch, inconsistent header or payload).
+    """
+    h, values = fmt.unpack(data, _value_count)
+    try:
+        if h.get("codec") != CODEC_NAME or int(h.get("grid", 0)) != _GRID:
+            raise ValueError(f"codec {h.get('codec')!r} grid {h.get('grid')!r}")
+        sk = _skeleton_from(h["skeleton"])
+        n, j = int(h["n_frames"]), len(sk)
+        tj = [int(t) for t in h["translations"]]
+        if sorted(set(tj)) != tj or any(not 0 <= t < j for t in tj):
+            raise ValueError(f"translation joints {tj}")
+        krot = np.asarray(h["steps"]["rotation"], dtype=np.int64).reshape(-1)
+        ktr = np.asarray(h["steps"]["translation"], dtype=np.int64).reshape(-1)
+        if krot.shape != (j,) or ktr.shape != (len(tj),):
+            raise ValueError("step counts do not match the tracks")
+        nr = 3 * n * j
+        rot = _decode_rotations(_unflatten(values[:nr], j, n), _step(krot), n, j)
+        tr = _decode_vectors(_unflatten(values[nr:], len(tj), n), _step(ktr), n, len(tj))
+        trans = {t: tr[i] for i, t in enumerate(tj)}
+        gaps = h.get("gaps", {})
+        for key, limit in (("rotation", set(range(j))), ("translation", set(tj))):
+            for jnt, start, length in gaps.get(key, []):
+                if jnt not in limit or start < 0 or length < 1 or start + length > n:
+                    raise ValueError(f"gap {[jnt, start, length]} outside the {key} tracks")
+        _restore_gaps(rot, trans, gaps)
+        return Motion(sk, rot, float(h["rate"]), start=float(h["start"]), translations=trans,
+                      name=str(h.get("name", "")), up_axis=h.get("up_axis"))
+    except FormatError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, ParameterError) as exc:
+        raise FormatError(f"corrupt compressed motion header: {exc}", offset=fmt.PREFIX.size) from None
+
+
+def error_bound_report(original: Motion, data: bytes) -> dict:
+    """Measured quality of a stream against its original: ``max``, ``p99`` world error, ``tolerance``.
+
+    The errors are per (frame, point) distances over joints and end sites (length unit).
+    """
+    dec = decode_motion(data)
+    pa, ea = _points(original)
+    pb, eb = _points(dec)
+    d = np.concatenate([np.linalg.norm(pa - pb, axis=-1).reshape(-1), np.linalg.norm(ea - eb, axis=-1).reshape(-1)])
+    d = d[np.isfinite(d)]
+    h = read_header(data)
+    return {"max": float(d.max()) if d.size else 0.0, "p99": float(np.percentile(d, 99)) if d.size else 0.0,
+            "tolerance": float(h["tolerance"])}

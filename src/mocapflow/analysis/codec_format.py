@@ -1,0 +1,172 @@
+"""The byte layout of a compressed motion (``.mfc``): framing, checksum, header and integer stream.
+
+A stream is, in order (all integers little-endian)::
+
+    offset  size  field
+    0       4     magic  b"MFMC"
+    4       1     format version (VERSION)
+    5       4     h: length of the compressed header (bytes)
+    9       4     p: length of the compressed payload (bytes)
+    13      4     CRC-32 (zlib.crc32) of the h + p bytes that follow
+    17      h     header: UTF-8 JSON, raw DEFLATE (zlib, wbits -15)
+    17+h    p     payload: raw LZMA2 (no container) of the integer stream
+                  (end of stream: nothing may follow)
+
+The integer stream is the concatenation of every track's quantised values (the order is
+fixed by :mod:`mocapflow.analysis.codec`, counts follow from the header), each value
+zig-zag mapped (``0, -1, 1, -2 … → 0, 1, 2, 3 …``) and written as an unsigned LEB128
+varint (7 bits a byte, high bit set on all bytes but a value's last).
+
+Every corruption is caught before any value is used: a wrong magic, version or length
+and any flipped bit (the CRC covers header and payload) raise :class:`FormatError`
+with the byte offset; so do a header that is not the JSON the decoder expects and a
+payload that holds more or fewer values than the header announces. The payload is
+inflated with a size limit derived from the header (at most 10 bytes a value), so a
+forged stream cannot make the decoder allocate without bound.
+
+Standard-library codecs only (zlib, lzma): every Python has them, and LZMA2 over this
+layout was measured within a few percent of the values' zeroth-order entropy per
+track (see ``docs/codec.md``); a hand-written arithmetic coder in Python would decode
+orders of magnitude slower than the numpy varint reader here.
+"""
+
+from __future__ import annotations
+
+import json
+import lzma
+import struct
+import zlib
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mocapflow.errors import FormatError, ParameterError
+
+__all__ = ["MAGIC", "VERSION", "PREFIX", "pack", "unpack", "read_header", "zigzag_varint", "varint_zigzag",
+           "sniff"]
+
+MAGIC = b"MFMC"
+VERSION = 1
+PREFIX = struct.Struct("<4sBIII")
+"""magic, version, header length, payload length, CRC-32."""
+_FILTERS = [{"id": lzma.FILTER_LZMA2, "preset": 9 | lzma.PRESET_EXTREME}]
+
+
+def sniff(head: bytes) -> bool:
+    """True when ``head`` starts like a compressed motion stream."""
+    return bytes(head[:4]) == MAGIC
+
+
+def zigzag_varint(values: NDArray) -> bytes:
+    """Zig-zag + LEB128 bytes of an integer array (any shape, flattened), vectorised."""
+    v = np.asarray(values, dtype=np.int64).reshape(-1)
+    if v.size and (int(v.max()) >= 2 ** 62 or int(v.min()) <= -2 ** 62):
+        raise ParameterError("a quantised value does not fit 63 bits: the tolerance is too small for these data")
+    u = ((v << 1) ^ (v >> 63)).astype(np.uint64)
+    # bytes per value: 1 + number of extra 7-bit groups
+    nbytes = np.ones(u.shape, dtype=np.int64)
+    rest = u >> np.uint64(7)
+    while rest.any():
+        nz = rest != 0
+        nbytes += nz
+        rest = rest >> np.uint64(7)
+    total = int(nbytes.sum())
+    out = np.empty(total, dtype=np.uint8)
+    starts = np.concatenate([[0], np.cumsum(nbytes)[:-1]]).astype(np.int64)
+    cur = u.copy()
+    for k in range(int(nbytes.max()) if nbytes.size else 0):
+        live = nbytes > k
+        idx = starts[live] + k
+        chunk = (cur[live] & np.uint64(0x7F)).astype(np.uint8)
+        more = nbytes[live] > k + 1
+        out[idx] = chunk | (more.astype(np.uint8) << 7)
+        cur[live] = cur[live] >> np.uint64(7)
+    return out.tobytes()
+
+
+def varint_zigzag(data: bytes, count: int, offset: int = 0) -> NDArray[np.int64]:
+    """Read exactly ``count`` values written by :func:`zigzag_varint`; any other length is a FormatError."""
+    b = np.frombuffer(data, dtype=np.uint8)
+    last = (b & 0x80) == 0
+    n = int(np.count_nonzero(last))
+    if n != count or (b.size and not last[-1]):
+        raise FormatError(f"corrupt payload: {n} values where the header announces {count}", offset=offset)
+    if count == 0:
+        return np.zeros(0, dtype=np.int64)
+    ends = np.flatnonzero(last)
+    starts = np.concatenate([[0], ends[:-1] + 1])
+    length = ends - starts + 1
+    if int(length.max()) > 9:
+        raise FormatError("corrupt payload: a value longer than 63 bits", offset=offset)
+    shift = (np.arange(b.size) - np.repeat(starts, length)) * 7
+    parts = (b & 0x7F).astype(np.uint64) << shift.astype(np.uint64)
+    u = np.bitwise_or.reduceat(parts, starts).astype(np.int64)
+    return (u >> 1) ^ -(u & 1)
+
+
+def pack(header: dict, values: NDArray) -> bytes:
+    """The stream of ``header`` (JSON-able dict) and the integer ``values`` (flattened)."""
+    text = json.dumps(header, separators=(",", ":"), allow_nan=False).encode()
+    comp = zlib.compressobj(9, zlib.DEFLATED, -15)
+    hbytes = comp.compress(text) + comp.flush()
+    payload = lzma.compress(zigzag_varint(values), format=lzma.FORMAT_RAW, filters=_FILTERS)
+    crc = zlib.crc32(payload, zlib.crc32(hbytes))
+    return PREFIX.pack(MAGIC, VERSION, len(hbytes), len(payload), crc) + hbytes + payload
+
+
+def _frame(data) -> tuple[dict, bytes, int]:
+    """Check the framing and CRC; return the header, the compressed payload and its offset."""
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise FormatError(f"a compressed motion is bytes, got {type(data).__name__}")
+    data = bytes(data)
+    if len(data) < PREFIX.size:
+        raise FormatError(f"truncated compressed motion: {len(data)} bytes, the fixed prefix alone has "
+                          f"{PREFIX.size}", offset=len(data))
+    magic, version, hlen, plen, crc = PREFIX.unpack_from(data)
+    if magic != MAGIC:
+        raise FormatError(f"not a mocapflow compressed motion (magic {magic!r}, expected {MAGIC!r})", offset=0)
+    if version != VERSION:
+        raise FormatError(f"unsupported compressed motion version {version} (this mocapflow reads {VERSION})",
+                          offset=4)
+    end = PREFIX.size + hlen + plen
+    if len(data) != end:
+        what = "truncated" if len(data) < end else f"{len(data) - end} bytes of trailing garbage in"
+        raise FormatError(f"{what} compressed motion: the prefix announces {end} bytes, found {len(data)}",
+                          offset=min(len(data), end))
+    body = data[PREFIX.size:]
+    if zlib.crc32(body) != crc:
+        raise FormatError("corrupt compressed motion: checksum mismatch (CRC-32 of header and payload)",
+                          offset=13)
+    try:
+        text = zlib.decompress(body[:hlen], -15)
+        header = json.loads(text)
+    except (zlib.error, ValueError, UnicodeDecodeError) as exc:
+        raise FormatError(f"corrupt compressed motion header: {exc}", offset=PREFIX.size) from None
+    if not isinstance(header, dict):
+        raise FormatError("corrupt compressed motion header: not a JSON object", offset=PREFIX.size)
+    return header, body[hlen:], PREFIX.size + hlen
+
+
+def read_header(data) -> dict:
+    """The header of a stream (framing and checksum verified, payload not decoded)."""
+    return _frame(data)[0]
+
+
+def unpack(data, count_of) -> tuple[dict, NDArray[np.int64]]:
+    """Header and integer values of a stream; ``count_of(header)`` says how many values it must hold."""
+    header, payload, offset = _frame(data)
+    try:
+        count = int(count_of(header))
+    except FormatError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, ParameterError) as exc:
+        raise FormatError(f"corrupt compressed motion header: {exc}", offset=PREFIX.size) from None
+    limit = 10 * count + 1
+    try:
+        dec = lzma.LZMADecompressor(format=lzma.FORMAT_RAW, filters=_FILTERS)
+        raw = dec.decompress(payload, max_length=limit)
+        if not dec.eof and len(raw) >= limit:
+            raise FormatError(f"corrupt payload: more than {limit - 1} bytes for {count} values", offset=offset)
+    except lzma.LZMAError as exc:
+        raise FormatError(f"corrupt payload: {exc}", offset=offset) from None
+    return header, varint_zigzag(raw, count, offset)
