@@ -17,7 +17,7 @@ import sys
 from mocapflow import __version__
 from mocapflow.errors import FormatError, GraphError, MocapflowError, ParameterError
 
-COMMANDS = ["demo", "info", "experiment", "run", "serve", "plugins"]
+COMMANDS = ["demo", "info", "experiment", "run", "serve", "plugins", "compress"]
 """Sub-command modules, in the order ``--help`` lists them."""
 
 
