@@ -17,10 +17,33 @@ html(self)``); what is shown is decided here, one concept per module:
 >>> from mocapflow.display import html
 >>> "<table" in html(ScalarChannel(np.sin(np.arange(50) / 5), rate=100, name="s"))
 True
+
+Graphs and run results (``mocapflow.flow``) are shown through IPython's own registry of formatters
+(:func:`register_ipython`, called when this package is imported inside a running IPython, which the
+data layer does): the same HTML as a ``_repr_html_`` method would give.
 """
 
 from __future__ import annotations
 
 from mocapflow.display.render import html, png, summary_text
 
-__all__ = ["html", "png", "summary_text"]
+__all__ = ["html", "png", "summary_text", "register_ipython"]
+
+
+def register_ipython() -> bool:
+    """Register :func:`html` as the ``text/html`` formatter of :class:`~mocapflow.flow.graph.Graph` and
+    :class:`~mocapflow.flow.execute.RunResult` in the running IPython shell; ``False`` outside IPython."""
+    import sys
+
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None and hasattr(ipython, "get_ipython") else None
+    if shell is None:
+        return False
+    formatter = shell.display_formatter.formatters["text/html"]
+    for name in ("mocapflow.flow.graph.Graph", "mocapflow.flow.execute.RunResult"):
+        module, _, cls = name.rpartition(".")
+        formatter.for_type_by_name(module, cls, html)
+    return True
+
+
+register_ipython()

@@ -1,0 +1,76 @@
+"""The example notebooks (examples/notebooks) run top to bottom without an error, show rich output, and
+are stored without outputs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+nbformat = pytest.importorskip("nbformat")
+nbclient = pytest.importorskip("nbclient")
+
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "examples" / "notebooks").glob("*.ipynb"))
+
+
+def _outputs(nb, mime: str) -> list[str]:
+    return [o["data"][mime] for c in nb.cells if c.cell_type == "code" for o in c.outputs
+            if mime in o.get("data", {})]
+
+
+def test_the_three_notebooks_are_there():
+    assert [p.name for p in NOTEBOOKS] == ["01_read_look_filter.ipynb", "02_compression_denoising.ipynb",
+                                           "03_graph_from_python.ipynb"]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_stored_without_outputs(path):
+    nb = nbformat.read(path, as_version=4)
+    nbformat.validate(nb)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert code and all(c.outputs == [] and c.execution_count is None for c in code)
+
+
+@pytest.fixture(scope="module")
+def executed(tmp_path_factory) -> dict[str, object]:
+    """Each notebook run by nbclient in a fresh kernel, from an empty folder (so that nothing is written
+    into the repository); a cell that raises fails the run (CellExecutionError)."""
+    out = {}
+    for path in NOTEBOOKS:
+        nb = nbformat.read(path, as_version=4)
+        cwd = tmp_path_factory.mktemp(path.stem)
+        nbclient.NotebookClient(nb, timeout=120, kernel_name="python3",
+                                resources={"metadata": {"path": str(cwd)}}).execute()
+        assert not list(cwd.iterdir()), "a notebook wrote into its working folder"
+        out[path.stem] = nb
+    return out
+
+
+def test_read_look_filter(executed):
+    nb = executed["01_read_look_filter"]
+    html = _outputs(nb, "text/html")
+    assert any("Recording · c3d · c3dorg_Eb015pi.c3d" in h for h in html)
+    assert any("Motion · cmu_12_01_walk · 31 joints × 524 frames" in h for h in html)
+    assert sum("data:image/png;base64," in h for h in html) >= 5          # the inline plots
+    assert len(_outputs(nb, "image/png")) == 1                             # the comparison figure
+    assert any("lifting, automatic" in h for h in html)
+
+
+def test_compression_denoising(executed):
+    nb = executed["02_compression_denoising"]
+    assert len(_outputs(nb, "image/png")) == 4
+    stdout = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+    assert "perfect reconstruction: " in stdout
+    error = float(stdout.split("perfect reconstruction: ")[1].split()[0])
+    assert error < 1e-12
+    assert any("Table · 3 rows" in h for h in _outputs(nb, "text/html"))
+
+
+def test_graph_from_python(executed):
+    nb = executed["03_graph_from_python"]
+    html = _outputs(nb, "text/html")
+    assert any("Graph · knee denoising · 10 nodes, 12 edges" in h and "<svg" in h for h in html)
+    assert any("· finished" in h for h in html)
+    assert any("lifting soft" in h and "butterworth 6 Hz" in h for h in html)
+    stdout = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+    assert "knee_denoising.json 10 nodes, 12 edges" in stdout and "mocapflow serve --workspace" in stdout
