@@ -89,13 +89,35 @@ def summarize(rec) -> list[str]:
     return out
 
 
+def _is_mfc(args: argparse.Namespace) -> bool:
+    from mocapflow.io.mfc import sniff_mfc
+
+    if args.format not in (None, "mfc"):
+        return False
+    try:
+        with open(args.file, "rb") as fh:
+            return sniff_mfc(fh.read(4))
+    except OSError:
+        return False
+
+
+def _read_mfc(path):
+    from mocapflow.io.mfc import read_mfc
+
+    return read_mfc(path)
+
+
 def run(args: argparse.Namespace) -> int:
     from mocapflow import io as mio
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        rec = mio.read(args.file, format=args.format)
+        rec = mio.read(args.file, format=args.format) if not _is_mfc(args) else _read_mfc(args.file)
         lines = summarize(rec)
+        if rec.format == "mfc":  # a compressed motion: its stream header (mocapflow.io.mfc)
+            from mocapflow.io.mfc import header_lines
+
+            lines += header_lines(rec.metadata)
     for line in lines:
         print(line)
     for w in caught:
