@@ -458,8 +458,10 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     base_t = np.array([tsteps[t] for t in tj], dtype=np.float64)
     target = tol * _SAFETY
 
+    cap = 2.0 * MAX_ANGLE_STEP / math.sqrt(3.0)
+
     def attempt(scale: float):
-        plan = _Plan(rot, trans, _grid(base_r * scale), _grid(base_t * scale))
+        plan = _Plan(rot, trans, _grid(np.minimum(base_r * scale, cap)), _grid(base_t * scale))
         _, _, rec_r, rec_t = _reconstruct(plan, n)
         _restore_gaps(rec_r, rec_t, gaps)
         decoded = Motion(sk, rec_r, motion.rate, start=motion.start, translations=rec_t)

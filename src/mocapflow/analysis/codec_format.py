@@ -9,7 +9,7 @@ A stream is, in order (all integers little-endian)::
     9       4     p: length of the compressed payload (bytes)
     13      4     CRC-32 (zlib.crc32) of the h + p bytes that follow
     17      h     header: UTF-8 JSON, raw DEFLATE (zlib, wbits -15)
-    17+h    p     payload: raw LZMA2 (no container) of the integer stream
+    17+h    p     payload: raw LZMA2 (no container; preset 9e, 1 MiB window) of the integer stream
                   (end of stream: nothing may follow)
 
 The integer stream is the concatenation of every track's quantised values (the order is
@@ -49,7 +49,9 @@ MAGIC = b"MFMC"
 VERSION = 1
 PREFIX = struct.Struct("<4sBIII")
 """magic, version, header length, payload length, CRC-32."""
-_FILTERS = [{"id": lzma.FILTER_LZMA2, "preset": 9 | lzma.PRESET_EXTREME}]
+_FILTERS = [{"id": lzma.FILTER_LZMA2, "preset": 9 | lzma.PRESET_EXTREME, "dict_size": 1 << 20}]
+"""LZMA2 at its strongest preset but a 1 MiB window (part of the format: the decoder uses the same
+filter chain); encoding then needs tens of MB of memory, not preset 9's 674 MiB."""
 
 
 def sniff(head: bytes) -> bool:

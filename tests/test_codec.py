@@ -1,0 +1,343 @@
+"""The error-bounded motion codec: round trips within tolerance, the stream format, corrupt streams."""
+
+from __future__ import annotations
+
+import struct
+import zlib
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings, strategies as st
+
+from mocapflow import io as mio, samples
+from mocapflow.analysis import decode_motion, encode_motion
+from mocapflow.analysis import codec_format as cf
+from mocapflow.analysis.codec import (MAX_ANGLE_STEP, _strides, error_bound_report, max_world_error, read_header,
+                                      skeleton_height)
+from mocapflow.data.motion import Motion
+from mocapflow.data.skeleton import EndSite, Skeleton
+from mocapflow.errors import FormatError, ParameterError
+from mocapflow.io.bvh import read_bvh, write_bvh
+
+
+def _motion(name: str) -> Motion:
+    return mio.read(str(samples.path(name))).motion
+
+
+@pytest.fixture(scope="module")
+def walk():
+    m = _motion("bvh/cmu_12_01_walk.bvh")
+    tol = 0.0005 * skeleton_height(m.skeleton)
+    return m, tol, encode_motion(m, tolerance=tol)
+
+
+def _check_round_trip(m: Motion, tol: float, data: bytes) -> Motion:
+    d = decode_motion(data)
+    err = max_world_error(m, d)
+    assert err <= tol
+    h = read_header(data)
+    assert h["tolerance"] == tol and h["max_error"] == pytest.approx(err, rel=1e-9, abs=1e-300)
+    assert d.skeleton == m.skeleton and d.skeleton.names == m.skeleton.names
+    assert d.skeleton.orders == m.skeleton.orders and d.skeleton.channels == m.skeleton.channels
+    assert [(s.parent, s.offset, s.name) for s in d.skeleton.end_sites] == \
+        [(s.parent, s.offset, s.name) for s in m.skeleton.end_sites]
+    assert np.array_equal(d.skeleton.offsets, m.skeleton.offsets)
+    assert (d.rate, d.start, d.n_frames, d.up_axis, d.name) == (m.rate, m.start, m.n_frames, m.up_axis, m.name)
+    assert sorted(d.translations) == sorted(m.translations)
+    return d
+
+
+def test_walk_round_trip_within_tolerance(walk):
+    m, tol, data = walk
+    d = _check_round_trip(m, tol, data)
+    assert data[:4] == b"MFMC" and data[4] == cf.VERSION
+    raw = m.n_frames * (16 * m.n_joints + 12)
+    assert len(data) < raw / 8  # far smaller than float32 quaternions
+    # the bound holds on every frame of every joint and end site, and it is used (not a loose worst case)
+    pa, pb = m.world_positions(), d.world_positions()
+    assert np.linalg.norm(pa - pb, axis=-1).max() <= tol
+    assert np.linalg.norm(m.end_site_positions() - d.end_site_positions(), axis=-1).max() <= tol
+    assert max_world_error(m, d) > 0.5 * tol
+
+
+def test_report(walk):
+    m, tol, data = walk
+    r = error_bound_report(m, data)
+    assert r["tolerance"] == tol and 0 < r["p99"] <= r["max"] <= tol
+
+
+@pytest.mark.parametrize("name,share", [("amc/cmu_02_01.amc", 0.0005), ("bvh/cmu_131_02_start_walk_stop.bvh", 0.002)])
+def test_bundled_round_trip(name, share):
+    m = _motion(name)
+    tol = share * skeleton_height(m.skeleton)
+    _check_round_trip(m, tol, encode_motion(m, tolerance=tol))
+
+
+@pytest.mark.parametrize("name", ["bvh/cmu_131_01_start_walk_stop.bvh", "edge/bvh/mocapbank_tabs_zxy_30fps.bvh",
+                                  "edge/bvh/pybvh_mixed_rotation_orders.bvh", "edge/bvh/pybvh_rotation_first_root.bvh",
+                                  "edge/bvh/pybvh_full_precision_frame_time.bvh"])
+def test_shared_round_trip(shared_data, name):
+    m = mio.read(str(shared_data / name)).motion
+    tol = 0.0005 * skeleton_height(m.skeleton)
+    _check_round_trip(m, tol, encode_motion(m, tolerance=tol))
+
+
+def test_decoded_motion_writes_a_bvh_that_reads_back(walk, tmp_path):
+    m, tol, data = walk
+    path = tmp_path / "walk.bvh"
+    write_bvh(decode_motion(data), path)
+    back = read_bvh(path).motion
+    assert back.skeleton.names == m.skeleton.names and back.n_frames == m.n_frames
+    assert back.rate == pytest.approx(m.rate)
+    assert max_world_error(m, back) <= tol * (1 + 1e-6)
+
+
+def test_amc_decoded_writes_bvh(tmp_path):
+    m = _motion("amc/cmu_02_01.amc")
+    tol = 0.001 * skeleton_height(m.skeleton)
+    path = tmp_path / "amc.bvh"
+    write_bvh(decode_motion(encode_motion(m, tolerance=tol)), path)
+    assert max_world_error(m, read_bvh(path).motion) <= tol * (1 + 1e-6)
+
+
+def test_looser_tolerance_gives_fewer_bytes(walk):
+    m, tol, data = walk
+    loose = encode_motion(m, tolerance=10 * tol)
+    assert len(loose) < 0.75 * len(data)
+    assert max_world_error(m, decode_motion(loose)) <= 10 * tol
+
+
+def test_worst_case_split_alone_is_within_tolerance(walk):
+    m, tol, data = walk
+    plain = encode_motion(m, tolerance=tol, search=False)
+    err = max_world_error(m, decode_motion(plain))
+    assert err <= tol and len(plain) > len(data)
+
+
+def test_strides_cover_every_sample_once():
+    for n in range(1, 70):
+        idx = [0] + [i for s in _strides(n) for i in range(s // 2, n, s)]
+        assert sorted(idx) == list(range(n))
+
+
+# ---------------------------------------------------------------- random motions
+def _chain_skeleton(parents: list[int], offsets, sites: bool) -> Skeleton:
+    j = len(parents)
+    leaves = [i for i in range(j) if i not in parents[1:] or all(p != i for p in parents)]
+    end_sites = [EndSite(i, (0.0, 1.0, 0.5), f"e{i}") for i in leaves] if sites else []
+    return Skeleton([f"j{i}" for i in range(j)], parents, offsets, orders=["ZXY"] * j, end_sites=end_sites)
+
+
+@st.composite
+def motions(draw):
+    j = draw(st.integers(1, 6))
+    parents = [-1] + [draw(st.integers(0, i - 1)) for i in range(1, j)]
+    offsets = np.array(draw(st.lists(st.lists(st.floats(-20, 20), min_size=3, max_size=3), min_size=j, max_size=j)))
+    n = draw(st.integers(0, 40))
+    seed = draw(st.integers(0, 2 ** 32 - 1))
+    rng = np.random.default_rng(seed)
+    smooth = draw(st.booleans())
+    if smooth:  # a random walk of rotation vectors: mocap-like
+        v = np.cumsum(rng.normal(0, 0.05, (j, n, 3)), axis=1) + rng.normal(0, 1, (j, 1, 3))
+    else:       # anything, including 180-degree flips between frames
+        v = rng.normal(0, 2, (j, n, 3))
+    from mocapflow.quaternion import from_rotvec
+
+    rot = from_rotvec(v) if n else np.zeros((j, 0, 4))
+    if draw(st.booleans()) and n:
+        rot = -rot  # the other hemisphere: the same rotations
+    trans = {0: np.cumsum(rng.normal(0, 1, (n, 3)), axis=0) * draw(st.sampled_from([0.0, 1.0, 100.0]))}
+    if j > 1 and draw(st.booleans()):
+        trans[j - 1] = rng.normal(0, 1, (n, 3))
+    sk = _chain_skeleton(parents, offsets, draw(st.booleans()))
+    return Motion(sk, rot, draw(st.sampled_from([24.0, 30.0, 120.0, 59.94])), start=draw(st.floats(-5, 5)),
+                  translations=trans, name="random")
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(m=motions(), share=st.sampled_from([1e-5, 1e-3, 0.05]))
+def test_random_motions_round_trip_within_tolerance(m, share):
+    height = skeleton_height(m.skeleton)
+    tol = share * max(height, 1.0)
+    data = encode_motion(m, tolerance=tol)
+    d = decode_motion(data)
+    assert max_world_error(m, d) <= tol
+    assert d.n_frames == m.n_frames and d.skeleton == m.skeleton
+    # a joint whose rotation moves no point still stays within the angle cap
+    if m.n_frames:
+        from mocapflow.analysis.distance import distance
+
+        assert np.max(2 * distance(m.rotations, d.rotations)) <= MAX_ANGLE_STEP * 1.0001
+
+
+def test_gaps_come_back_as_gaps():
+    m = _motion("bvh/cmu_12_01_walk.bvh").slice_frames(0, 100)
+    m.rotations[3, 10:20] = np.nan
+    m.rotations[0, 0] = np.nan
+    m.translations[0][50:55] = np.nan
+    tol = 0.001 * skeleton_height(m.skeleton)
+    d = decode_motion(encode_motion(m, tolerance=tol))
+    assert np.array_equal(np.isnan(d.rotations), np.isnan(m.rotations))
+    assert np.array_equal(np.isnan(d.translations[0]), np.isnan(m.translations[0]))
+    assert max_world_error(m, d) <= tol
+
+
+def test_static_and_empty_motions():
+    m = _motion("bvh/cmu_12_01_walk.bvh")
+    still = Motion(m.skeleton, np.repeat(m.rotations[:, 5:6], 30, axis=1), m.rate,
+                   translations={0: np.repeat(m.translations[0][5:6], 30, axis=0)})
+    data = encode_motion(still, tolerance=0.01)
+    assert max_world_error(still, decode_motion(data)) <= 0.01
+    assert len(data) < 1500  # the skeleton is most of it
+    empty = m.slice_frames(0, 0)
+    d = decode_motion(encode_motion(empty, tolerance=0.01))
+    assert d.n_frames == 0 and d.skeleton == m.skeleton
+
+
+@pytest.mark.parametrize("bad", [0, -1.0, float("nan"), float("inf"), True, "1", None])
+def test_bad_tolerance(walk, bad):
+    with pytest.raises(ParameterError, match="tolerance"):
+        encode_motion(walk[0], tolerance=bad)
+
+
+def test_bad_motion():
+    m = _motion("bvh/cmu_12_01_walk.bvh").slice_frames(0, 10)
+    with pytest.raises(ParameterError, match="Motion"):
+        encode_motion(m.rotations, tolerance=1.0)
+    m.rotations[2, 3] *= 2.0
+    with pytest.raises(ParameterError, match="unit"):
+        encode_motion(m, tolerance=1.0)
+
+
+# ---------------------------------------------------------------- stream format and corruption
+@given(st.lists(st.integers(-2 ** 62 + 1, 2 ** 62 - 1), max_size=300))
+@settings(max_examples=60, deadline=None)
+def test_varints_round_trip(values):
+    v = np.array(values, dtype=np.int64)
+    assert np.array_equal(cf.varint_zigzag(cf.zigzag_varint(v), len(values)), v)
+
+
+def test_prefix_layout(walk):
+    data = walk[2]
+    magic, version, hlen, plen, crc = struct.unpack_from("<4sBIII", data)
+    assert (magic, version) == (b"MFMC", 1) and 17 + hlen + plen == len(data)
+    assert crc == zlib.crc32(data[17:])
+    header = read_header(data)
+    assert header["codec"] == "mocapflow-motion" and header["n_frames"] == 524
+    assert header["skeleton"]["names"][0] == "Hips"
+
+
+@pytest.fixture(scope="module")
+def small():
+    m = _motion("bvh/cmu_12_01_walk.bvh").slice_frames(0, 40)
+    return m, encode_motion(m, tolerance=0.05)
+
+
+def test_every_truncation_is_a_format_error(small):
+    data = small[1]
+    for cut in range(len(data)):
+        with pytest.raises(FormatError):
+            decode_motion(data[:cut])
+    with pytest.raises(FormatError, match="trailing"):
+        decode_motion(data + b"\0")
+
+
+def test_every_bit_flip_is_a_format_error(small):
+    data = bytearray(small[1])
+    for i in range(len(data)):
+        for bit in (0, 7):
+            bad = bytearray(data)
+            bad[i] ^= 1 << bit
+            with pytest.raises(FormatError):
+                decode_motion(bytes(bad))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.data())
+def test_fuzzed_streams_never_crash_nor_decode_silently(small, data):
+    m, stream = small
+    buf = bytearray(stream)
+    for _ in range(data.draw(st.integers(1, 4))):
+        i = data.draw(st.integers(0, len(buf) - 1))
+        buf[i] = data.draw(st.integers(0, 255))
+    if data.draw(st.booleans()):
+        buf = buf[:data.draw(st.integers(0, len(buf)))]
+    if bytes(buf) == stream:
+        assert max_world_error(m, decode_motion(bytes(buf))) <= 0.05
+        return
+    with pytest.raises(FormatError):
+        decode_motion(bytes(buf))
+
+
+def _repack(stream: bytes, edit) -> bytes:
+    """A stream whose header was edited and whose checksum was recomputed (a forged, 'valid' stream)."""
+    header, values = cf.unpack(stream, lambda h: 3 * h["n_frames"] * (len(h["skeleton"]["names"])
+                                                                       + len(h["translations"])))
+    edit(header)
+    return cf.pack(header, values)
+
+
+@pytest.mark.parametrize("edit", [
+    lambda h: h.update(n_frames=h["n_frames"] + 1),
+    lambda h: h.update(n_frames=-3),
+    lambda h: h.update(n_frames=10 ** 12),
+    lambda h: h.update(translations=[0, 0]),
+    lambda h: h.update(translations=[]),
+    lambda h: h["steps"].update(rotation=h["steps"]["rotation"][:-1]),
+    lambda h: h["skeleton"].update(parents=[5] + h["skeleton"]["parents"][1:]),
+    lambda h: h["skeleton"].update(orders=["ABC"] * len(h["skeleton"]["orders"])),
+    lambda h: h.update(gaps={"rotation": [[0, 30, 99]]}),
+    lambda h: h.update(rate=-1),
+    lambda h: h.update(codec="other"),
+    lambda h: h.pop("skeleton"),
+])
+def test_forged_headers_are_format_errors(small, edit):
+    with pytest.raises(FormatError):
+        decode_motion(_repack(small[1], edit))
+
+
+def test_not_a_stream():
+    for junk in (b"", b"MFMC", b"HIERARCHY\nROOT x", bytes(64)):
+        with pytest.raises(FormatError):
+            decode_motion(junk)
+    with pytest.raises(FormatError, match="bytes"):
+        decode_motion("MFMC")
+
+
+def test_other_version_is_refused(small):
+    bad = bytearray(small[1])
+    bad[4] = 2
+    with pytest.raises(FormatError, match="version 2"):
+        decode_motion(bytes(bad))
+
+
+# ---------------------------------------------------------------- file format, nodes
+def test_mfc_file_reads_as_a_recording(walk, tmp_path):
+    from mocapflow.io import mfc
+
+    m, tol, data = walk
+    path = tmp_path / "walk.mfc"
+    path.write_bytes(data)
+    meta = mfc.read_mfc_header(path)
+    assert meta["format"] == "mfc" and meta["n_frames"] == 524 and meta["tolerance"] == tol
+    assert meta["nbytes"] == len(data) and meta["joints"][0] == "Hips"
+    rec = mfc.read_mfc(path)
+    assert max_world_error(m, rec.motion) <= tol
+    assert [f.name for f in mfc.FORMATS] == ["mfc"] and mfc.FORMATS[0].sniff(data[:4096])
+    assert "Tolerance:" in mfc.header_lines(meta)[1]
+    path.write_bytes(data[:-1])
+    with pytest.raises(FormatError, match="walk.mfc"):
+        mfc.read_mfc(path)
+
+
+def test_nodes(walk):
+    from mocapflow.nodes.codec import decode, encode
+
+    m, tol, data = walk
+    out = encode(m, tolerance=tol)
+    assert out.data == data and out.nbytes == len(data) and out.max_error <= tol
+    assert encode(m).nbytes == len(data)  # the default share is 0.05 % of the skeleton height
+    assert max_world_error(m, decode(out.data)) <= tol
+    with pytest.raises(ParameterError):
+        encode(m, tolerance=0.0, tolerance_share=0.0)
+    assert encode.spec.title == "Encode motion" and decode.spec.title == "Decode motion"
