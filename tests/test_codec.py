@@ -330,14 +330,15 @@ def test_mfc_file_reads_as_a_recording(walk, tmp_path):
         mfc.read_mfc(path)
 
 
-def test_nodes(walk):
+def test_nodes(small):
     from mocapflow.nodes.codec import decode, encode
 
-    m, tol, data = walk
-    out = encode(m, tolerance=tol)
-    assert out.data == data and out.nbytes == len(data) and out.max_error <= tol
-    assert encode(m).nbytes == len(data)  # the default share is 0.05 % of the skeleton height
-    assert max_world_error(m, decode(out.data)) <= tol
+    m, data = small
+    out = encode(m, tolerance=0.05)
+    assert out.data == data and out.nbytes == len(data) and out.max_error <= 0.05
+    share = encode(m, tolerance_share=0.002)
+    assert read_header(share.data)["tolerance"] == pytest.approx(0.002 * skeleton_height(m.skeleton))
+    assert max_world_error(m, decode(out.data)) <= 0.05
     with pytest.raises(ParameterError):
         encode(m, tolerance=0.0, tolerance_share=0.0)
     assert encode.spec.title == "Encode motion" and decode.spec.title == "Decode motion"

@@ -80,7 +80,8 @@ def skeleton_height(skeleton: Skeleton) -> float:
 
 
 def _points(motion: Motion) -> tuple[NDArray, NDArray]:
-    """World positions of joints (N, J, 3) and end sites (N, E, 3), one forward kinematics."""
+    """World positions of joints (N, J, 3) and end sites (N, E, 3): one forward kinematics
+    (:meth:`Motion.world_transforms`) for both."""
     from mocapflow.data.channel import _rotate
 
     rot, pos = motion.world_transforms()
