@@ -1,0 +1,191 @@
+"""The error-bounded motion codec on every BVH and ASF/AMC clip available, beside its baselines.
+
+Run: ``.venv/bin/python benchmarks/bench_codec.py`` (bundled samples plus ../shared/data, or
+``$MOCAPFLOW_SHARED_DATA``; ``--quick`` for the bundled clips only). One core: numpy's
+thread pools are limited to one thread before numpy loads.
+
+For each clip, at a tolerance of 0.05 % of the skeleton's height (the largest side of the
+rest pose's bounding box):
+
+* the stream's size in bytes per joint per second (``B/j/s``, all of it: prefix, header with
+  the skeleton, payload) and its payload alone (``pay``); the ratio against float32 local
+  quaternions plus a float32 root translation (``16 J + 12`` bytes a frame);
+* the world-space error of every joint and end site on every frame: max and 99th percentile,
+  as a share of the tolerance;
+* encode and decode speed (frames/s; decode also in joint-frames/s, the best of 3 runs);
+* baselines: ``gzip -9`` and ``xz -9`` of the file's text (lossless), and the paper's scheme
+  (:mod:`mocapflow.analysis.compression`: the finest lifting level of every joint dropped,
+  0.01° quantisation, lzma; root translation as float32 through lzma), with its world error;
+* the same clip resampled to 24 FPS (slerp) and coded at the same tolerance, since ACL's
+  published figure is for clips at 24 FPS.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "MOCAPFLOW_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import gzip  # noqa: E402
+import hashlib  # noqa: E402
+import lzma  # noqa: E402
+import struct  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = Path(os.environ.get("MOCAPFLOW_SHARED_DATA", REPO.parent / "shared" / "data"))
+SHARE = 0.0005
+ACL = ("ACL (published; CMU, 2534 clips at 24 FPS): 19.8:1 against 40 bytes per bone and sample, max error "
+       "0.07 cm in object space = about 48 bytes per bone per second")
+
+
+def clips() -> list[Path]:
+    """Every BVH and AMC file, bundled and shared, once each (by content)."""
+    from mocapflow import samples
+
+    found = [samples.path(n) for n in samples.names() if n.endswith((".bvh", ".amc"))]
+    if "--quick" not in sys.argv and DATA.exists():
+        found += sorted(p for p in DATA.rglob("*") if p.suffix.lower() in (".bvh", ".amc"))
+    seen, out = set(), []
+    for p in found:
+        digest = hashlib.md5(p.read_bytes()).hexdigest()
+        if digest not in seen:
+            seen.add(digest)
+            out.append(p)
+    return out
+
+
+def text_bytes(path: Path) -> bytes:
+    """The clip's text as stored: the BVH, or the AMC with its ASF."""
+    data = path.read_bytes()
+    if path.suffix.lower() == ".amc":
+        from mocapflow.io.amc import _find_asf
+
+        data = _find_asf(path).read_bytes() + data
+    return data
+
+
+def world_errors(a, b) -> np.ndarray:
+    """Distances (frames x points) between the joints and end sites of two motions."""
+    from mocapflow.analysis.codec import _points
+
+    pa, ea = _points(a)
+    pb, eb = _points(b)
+    d = np.concatenate([np.linalg.norm(pa - pb, axis=-1), np.linalg.norm(ea - eb, axis=-1)], axis=1)
+    return d[np.isfinite(d)]
+
+
+def drop_levels_baseline(motion) -> tuple[int, float]:
+    """The paper's scheme: bytes and world max error with the finest level of every joint dropped."""
+    from mocapflow.analysis import compression as C
+    from mocapflow.data.motion import Motion
+    from mocapflow.lifting import top_level
+
+    n = motion.n_frames
+    if n < 4:
+        return 0, float("nan")
+    c = C.compress(motion.rotations, drop_levels=[top_level(n) - 1])
+    data = C.encode(c, precision_deg=0.01, codec="lzma")
+    rot = C.decompress(data)
+    root = motion.skeleton.roots[0]
+    t = motion.translations.get(root)
+    nbytes = len(data) + (len(lzma.compress(t.astype(np.float32).tobytes(), preset=9)) if t is not None else 0)
+    trans = dict(motion.translations)
+    if t is not None:
+        trans[root] = t.astype(np.float32).astype(np.float64)
+    back = Motion(motion.skeleton, rot, motion.rate, translations=trans)
+    return nbytes, float(world_errors(motion, back).max())
+
+
+def measure(path: Path) -> dict:
+    from mocapflow import io as mio
+    from mocapflow.analysis.codec import decode_motion, encode_motion, read_header, skeleton_height
+    from mocapflow.analysis.codec_format import PREFIX
+
+    m = mio.read(str(path)).motion
+    j, n = m.n_joints, m.n_frames
+    seconds = n / m.rate
+    tol = SHARE * skeleton_height(m.skeleton)
+    t0 = time.perf_counter()
+    data = encode_motion(m, tolerance=tol)
+    t_enc = time.perf_counter() - t0
+    t_dec = min(_timed(decode_motion, data) for _ in range(3))
+    d = world_errors(m, decode_motion(data))
+    hlen = struct.unpack_from("<I", data, 5)[0]
+    payload = len(data) - PREFIX.size - hlen
+    text = text_bytes(path)
+    drop_bytes, drop_err = drop_levels_baseline(m)
+    row = {"name": path.name, "joints": j, "frames": n, "rate": m.rate, "seconds": seconds, "tol": tol,
+           "bytes": len(data), "header": PREFIX.size + hlen, "bjs": len(data) / j / seconds,
+           "pay_bjs": payload / j / seconds, "ratio": n * (16 * j + 12) / len(data),
+           "max": float(d.max()) / tol, "p99": float(np.percentile(d, 99)) / tol, "claimed": read_header(data)["max_error"],
+           "enc_fps": n / t_enc, "dec_fps": n / t_dec, "dec_jfps": n * j / t_dec,
+           "gzip_bjs": len(gzip.compress(text, 9)) / j / seconds,
+           "xz_bjs": len(lzma.compress(text, preset=9 | lzma.PRESET_EXTREME)) / j / seconds,
+           "drop_bjs": drop_bytes / j / seconds, "drop_err": drop_err / tol, "real": seconds >= 1.0}
+    if m.rate > 24.5 and n >= 48:
+        m24 = m.resample(24.0)
+        d24 = encode_motion(m24, tolerance=tol)
+        row["bjs24"] = len(d24) / j / (m24.n_frames / 24.0)
+        row["max24"] = float(world_errors(m24, decode_motion(d24)).max()) / tol
+    return row
+
+
+def _timed(fn, *args) -> float:
+    t = time.perf_counter()
+    fn(*args)
+    return time.perf_counter() - t
+
+
+def main() -> int:
+    rows = []
+    print(f"Codec at tolerance {SHARE * 100:g}% of the skeleton height; sizes in bytes per joint per second "
+          f"(B/j/s); errors as a share of the tolerance")
+    head = (f"{'clip':42s} {'J':>3s} {'frames':>6s} {'Hz':>5s} {'B/j/s':>7s} {'pay':>6s} {'ratio':>6s} "
+            f"{'max':>5s} {'p99':>5s} {'enc f/s':>8s} {'dec f/s':>8s} {'dec jf/s':>9s} {'gzip':>7s} {'xz':>7s} "
+            f"{'drop':>6s} {'dropErr':>8s} {'@24Hz':>6s}")
+    print(head)
+    for path in clips():
+        r = measure(path)
+        rows.append(r)
+        print(f"{r['name'][:42]:42s} {r['joints']:3d} {r['frames']:6d} {r['rate']:5.0f} {r['bjs']:7.1f} "
+              f"{r['pay_bjs']:6.1f} {r['ratio']:6.1f} {r['max']:5.3f} {r['p99']:5.3f} {r['enc_fps']:8.0f} "
+              f"{r['dec_fps']:8.0f} {r['dec_jfps']:9.0f} {r['gzip_bjs']:7.1f} {r['xz_bjs']:7.1f} "
+              f"{r['drop_bjs']:6.1f} {r['drop_err']:8.1f} {r.get('bjs24', float('nan')):6.1f}", flush=True)
+    real = [r for r in rows if r["real"]]
+
+    def med(key, rs=rows):
+        vals = [r[key] for r in rs if key in r and np.isfinite(r[key])]
+        return float(np.median(vals)) if vals else float("nan")
+
+    print()
+    print(f"clips: {len(rows)} ({len(real)} of at least 1 s; the others are parser fixtures of 3-75 frames)")
+    print(f"median B/j/s, all clips: {med('bjs'):.1f}  (clips >= 1 s: {med('bjs', real):.1f}; payload only, "
+          f"without the skeleton: {med('pay_bjs', real):.1f}); target <= 24")
+    print(f"median at 24 FPS (resampled, same tolerance), clips >= 1 s: {med('bjs24', real):.1f} B/j/s")
+    print(f"median ratio against float32 quaternions + root translation: {med('ratio', real):.1f}:1 (clips >= 1 s)")
+    worst = max(r["max"] for r in rows)
+    worst24 = max([r["max24"] for r in rows if "max24" in r] or [0.0])
+    over = sum(r["max"] > 1.0 for r in rows) + sum(r.get("max24", 0.0) > 1.0 for r in rows)
+    print(f"over tolerance: {over} clips; worst max error {worst:.4f} of the tolerance (24 FPS: {worst24:.4f}); "
+          f"median p99 {med('p99'):.3f}")
+    print(f"decode joint-frames/s on one core: median {med('dec_jfps', real):.0f}, slowest "
+          f"{min(r['dec_jfps'] for r in real):.0f} (clips >= 1 s); target >= 100000")
+    print(f"encode frames/s: median {med('enc_fps', real):.0f}")
+    print(f"baselines, median B/j/s (clips >= 1 s): gzip -9 of the text {med('gzip_bjs', real):.1f}, xz -9 "
+          f"{med('xz_bjs', real):.1f} (both lossless); paper's drop-levels (finest level, 0.01 deg, lzma) "
+          f"{med('drop_bjs', real):.1f} with max world error {med('drop_err', real):.1f}x the tolerance")
+    print(ACL)
+    print("Error measures differ: ACL measures each bone's error on virtual vertices at a fixed distance from it, "
+          "in object space (the bone's error with its parents'), at 24 FPS; this codec bounds the distance of every "
+          "joint and end site in world space (root motion included) on every frame of the clip's own rate.")
+    return 0 if over == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
