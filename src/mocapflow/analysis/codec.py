@@ -30,9 +30,10 @@ Method (``docs/codec.md`` has the details and the measurements)
 3. **Use the slack, then prove it.** That split is a worst case (all errors aligned);
    the encoder then scales every step up by a common factor as long as forward kinematics
    of the reconstruction stays within the tolerance on every frame (a bisection on the
-   factor), so the bound is met by measurement, not by the worst case. The stream written
-   is decoded again and checked; if it failed (it does not in practice), the steps are
-   tightened and it retries.
+   factor), then each track's step by the slack left at the points it moves (a limb whose
+   points are well within the tolerance while another's are at it), so the bound is met
+   by measurement, not by the worst case. The stream written is decoded again and
+   checked; if it failed (it does not in practice), the steps are tightened and it retries.
 4. **Entropy coding**: :mod:`mocapflow.analysis.codec_format` (zig-zag varints, LZMA2,
    CRC-32, a JSON header with the skeleton).
 
@@ -386,6 +387,31 @@ def _restore_gaps(motion_rot: NDArray, trans: dict[int, NDArray], gaps: dict) ->
         trans[jnt][start:start + length] = np.nan
 
 
+def _affected(sk: Skeleton, tj: list[int]) -> tuple[list[NDArray], list[NDArray]]:
+    """Indices of the points (joints, then end sites) each rotation track and each translation track moves."""
+    j = len(sk)
+    below = [{i} for i in range(j)]                       # each joint's subtree, itself included
+    for i in range(j - 1, -1, -1):
+        p = int(sk.parents[i])
+        if p >= 0:
+            below[p] |= below[i]
+    sites = [[j + k for k, s in enumerate(sk.end_sites) if s.parent in below[i]] for i in range(j)]
+    rot = [np.array(sorted(below[i] - {i}) + sites[i], dtype=np.intp) for i in range(j)]
+    tr = [np.array(sorted(below[t]) + sites[t], dtype=np.intp) for t in tj]
+    return rot, tr
+
+
+def _point_errors(a: Motion, b: tuple[NDArray, NDArray]) -> NDArray:
+    """Largest error over frames of each point (joints, then end sites), (J + E,); NaN in one only is inf."""
+    pa, ea = _points(a)
+    x = np.concatenate([pa, ea], axis=1)
+    y = np.concatenate(b, axis=1)
+    d = np.linalg.norm(x - y, axis=-1)
+    both = np.isnan(x).any(-1) & np.isnan(y).any(-1)
+    d = np.where(both, 0.0, np.where(np.isnan(d), np.inf, d))
+    return d.max(axis=0) if d.shape[0] else np.zeros(d.shape[1])
+
+
 def _check_tolerance(tolerance) -> float:
     if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float, np.floating, np.integer)):
         raise ParameterError(f"tolerance must be a positive number (length unit of the skeleton); got {tolerance!r}")
@@ -460,36 +486,57 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     target = tol * _SAFETY
 
     cap = 2.0 * MAX_ANGLE_STEP / math.sqrt(3.0)
+    affected_r, affected_t = _affected(sk, tj)
 
-    def attempt(scale: float):
-        plan = _Plan(rot, trans, _grid(np.minimum(base_r * scale, cap)), _grid(base_t * scale))
+    def attempt(r_steps: NDArray, t_steps: NDArray):
+        plan = _Plan(rot, trans, _grid(np.minimum(r_steps, cap)), _grid(t_steps))
         _, _, rec_r, rec_t = _reconstruct(plan, n)
         _restore_gaps(rec_r, rec_t, gaps)
         decoded = Motion(sk, rec_r, motion.rate, start=motion.start, translations=rec_t)
-        return plan, max_world_error(decoded, (pos, ends))
+        per_point = _point_errors(decoded, (pos, ends))
+        return plan, per_point, float(per_point.max(initial=0.0))
 
     scale = 1.0
-    plan, err = attempt(scale)
+    plan, per_point, err = attempt(base_r, base_t)
     tries = 0
     while err > target:  # the worst-case split failed (rounding near float precision): tighten
         tries += 1
         if tries > 40:
             raise ParameterError(f"cannot meet tolerance {tol:g}: float64 rounding of these values exceeds it")
         scale /= 2.0
-        plan, err = attempt(scale)
+        plan, per_point, err = attempt(base_r * scale, base_t * scale)
     if search and n > 1:
+        # 1. one factor for every step, by bisection
         lo, hi = scale, scale * 64.0
-        best = (plan, err)
+        best = (plan, per_point, err, base_r * scale, base_t * scale)
         for _ in range(12):
             mid = math.sqrt(lo * hi)
-            p_mid, e_mid = attempt(mid)
+            p_mid, pp_mid, e_mid = attempt(base_r * mid, base_t * mid)
             if e_mid <= target:
-                lo, best = mid, (p_mid, e_mid)
+                lo, best = mid, (p_mid, pp_mid, e_mid, base_r * mid, base_t * mid)
             else:
                 hi = mid
             if hi / lo < 1.03:
                 break
-        plan, err = best
+        # 2. each track by the slack of the points it moves: a limb whose points are well within the
+        # tolerance while another limb's are at it gets larger steps
+        alpha = 0.5
+        for _ in range(8):
+            plan, per_point, err, cur_r, cur_t = best
+            ratio = target / np.maximum(per_point, target * 1e-6)
+            slack_r = np.array([ratio[a].min() if a.size else 1.0 for a in affected_r])
+            slack_t = np.array([ratio[a].min() if a.size else 1.0 for a in affected_t])
+            if max(slack_r.max(initial=1.0), slack_t.max(initial=1.0)) < 1.02:
+                break
+            new_r, new_t = cur_r * slack_r ** alpha, cur_t * slack_t ** alpha
+            p_new, pp_new, e_new = attempt(new_r, new_t)
+            if e_new <= target:
+                best = (p_new, pp_new, e_new, new_r, new_t)
+            else:
+                alpha /= 2.0
+                if alpha < 0.06:
+                    break
+        plan, err = best[0], best[2]
     while True:
         data = _pack(motion, plan, gaps, tol, err)
         real = max_world_error(decode_motion(data), (pos, ends))
