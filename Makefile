@@ -7,12 +7,12 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test bench clean fuzz web
+.PHONY: run test bench clean fuzz web wheel docs
 
 $(STAMP): pyproject.toml examples/plugins/mocapflow-gait/pyproject.toml $(wildcard native/Cargo.toml native/Cargo.lock native/src/*.rs)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e ".[test]"
+	$(PY) -m pip install -q -e ".[test,docs]"
 	$(PY) -m pip install -q -e examples/plugins/mocapflow-gait
 	touch $(STAMP)
 
@@ -27,7 +27,20 @@ bench: $(STAMP) web
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
 
 clean:
-	rm -rf $(VENV) .pytest_cache .hypothesis
+	rm -rf $(VENV) .pytest_cache .hypothesis dist build/docs
+
+# make wheel: the binary wheel in dist/ (the Rust kernel compiled, the web editor inside), built by
+# maturin; --compatibility pypi tags it manylinux_2_X after maturin's own auditwheel check of the
+# glibc symbols the kernel needs (an error if it could not be). tests/test_wheel.py installs it
+# (MOCAPFLOW_WHEEL=dist/...whl) or builds its own the same way.
+wheel: $(STAMP) web
+	$(VENV)/bin/maturin build --release --compatibility pypi -i $(PY) --out dist
+
+# make docs: the API reference and the docs/*.md pages with the example notebooks (executed) as HTML in
+# build/docs (git-ignored), Sphinx warnings as errors; tests/test_docs.py builds it the same way.
+DOCS_OUT ?= build/docs
+docs: $(STAMP)
+	$(PY) docs/api/build.py $(DOCS_OUT)
 
 # The browser editor (web/, Vite) built into the server package: npm ci when the lock file
 # changed, a build when its sources changed (the build output is not committed).

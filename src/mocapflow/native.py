@@ -19,6 +19,11 @@ try:  # built by maturin with the package
     from mocapflow import _native as kernel
 except ImportError:  # pragma: no cover - only when the extension was not built
     kernel = None
+    # installed without a Rust toolchain (build_backend/mocapflow_build.py) or never built: say so once
+    import warnings
+
+    warnings.warn("mocapflow._native (the Rust kernel) is not built: the numpy reference is used (same "
+                  "results, slower); install Rust and reinstall mocapflow to build it", RuntimeWarning, stacklevel=2)
 
 BACKENDS = ("auto", "native", "numpy")
 """The values of a ``backend`` argument."""

@@ -1,0 +1,130 @@
+"""The wheel installs and runs without a Rust toolchain, and a source install without one falls back.
+
+What is honest and what is fast here:
+
+- the wheel is the one ``make wheel`` builds (``$MOCAPFLOW_WHEEL``), else built once for this module
+  by maturin into a temporary folder (cargo reuses ``native/target``, the git-ignored build cache
+  that ``pip install -e .`` fills anyway, so a rebuild compiles only the kernel crate);
+- the virtual environment is new (``python -m venv``, no system site packages) on the interpreter the
+  test venv was made from, which has no mocapflow; the wheel's dependencies come from the package
+  index through pip's cache (binary wheels only, no compiler needed), once for the module;
+- every command runs with a ``PATH`` from which each folder holding ``cargo`` or ``rustc`` is removed
+  (checked), from an empty working folder, so ``import mocapflow`` can only find the installed copy;
+- the fallback installs a copy of the sources (the repository is never built in) with the same
+  ``PATH``: the build backend must pick setuptools and the package must warn and run on numpy.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SAMPLE = "c3d/c3dorg_Eb015pi.c3d"
+
+
+def _no_rust_path(extra: Path) -> str:
+    keep = [p for p in os.environ.get("PATH", "/usr/bin:/bin").split(os.pathsep)
+            if p and not any((Path(p) / tool).exists() for tool in ("cargo", "rustc"))]
+    path = os.pathsep.join([str(extra), *keep])
+    assert shutil.which("cargo", path=path) is None and shutil.which("rustc", path=path) is None
+    return path
+
+
+class Env:
+    """A fresh venv and the environment its commands run in."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.bin = root / "venv" / "bin"
+        self.cwd = root / "work"
+        self.cwd.mkdir()
+        self.env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV", "CARGO",
+                                                                                "RUSTUP", "MOCAPFLOW"))}
+        self.env.update(PATH=_no_rust_path(self.bin), PIP_DISABLE_PIP_VERSION_CHECK="1", PYTHONNOUSERSITE="1",
+                        HOME=os.environ.get("HOME", str(root)), MPLBACKEND="Agg")
+
+    def run(self, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+        out = subprocess.run(list(args), cwd=self.cwd, env=self.env, capture_output=True, text=True, timeout=timeout)
+        assert out.returncode == 0, f"{' '.join(args)} failed ({out.returncode}):\n{out.stdout[-3000:]}\n" \
+                                    f"{out.stderr[-3000:]}"
+        return out
+
+    def python(self, code: str) -> subprocess.CompletedProcess:
+        return self.run(str(self.bin / "python"), "-c", code)
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    given = os.environ.get("MOCAPFLOW_WHEEL")
+    if given:
+        return Path(given)
+    out = tmp_path_factory.mktemp("wheel")
+    subprocess.run([sys.executable, "-m", "maturin", "build", "--release", "--compatibility", "pypi",
+                    "-i", sys.executable, "--out", str(out)], cwd=REPO, check=True, capture_output=True,
+                   timeout=1200)
+    (found,) = out.glob("mocapflow-*.whl")
+    return found
+
+
+@pytest.fixture(scope="module")
+def venv(tmp_path_factory, wheel) -> Env:
+    env = Env(tmp_path_factory.mktemp("fresh"))
+    base = getattr(sys, "_base_executable", sys.executable)
+    subprocess.run([base, "-m", "venv", str(env.root / "venv")], check=True, timeout=300)
+    env.run(str(env.bin / "python"), "-m", "pip", "install", "-q", "--no-compile", "--only-binary", ":all:",
+            str(wheel))
+    return env
+
+
+def test_the_wheel_is_a_binary_wheel_for_manylinux(wheel):
+    name = wheel.name
+    assert name.startswith("mocapflow-0.1.0-cp3") and "manylinux_2_" in name and name.endswith("_x86_64.whl")
+
+
+def test_installed_wheel_runs_without_cargo(venv, wheel):
+    venv.run(str(venv.bin / "python"), "-m", "pip", "install", "-q", "--force-reinstall", "--no-deps", str(wheel))
+    where = venv.python("import mocapflow, mocapflow.native as n; assert n.kernel is not None, 'no kernel'; "
+                        "print(mocapflow.__file__)").stdout.strip()
+    assert where.startswith(str(venv.root / "venv")), where
+    demo = venv.run(str(venv.bin / "mocapflow"), "demo").stdout
+    assert "Compression" in demo
+    sample = venv.python(f"from mocapflow import samples; print(samples.path({SAMPLE!r}))").stdout.strip()
+    info = venv.run(str(venv.bin / "mocapflow"), "info", sample).stdout
+    assert "Markers:   26 (mm)" in info and "Up axis:   Z (from the file)" in info
+    shown = venv.python("from mocapflow import io, samples; from mocapflow.display import html, summary_text\n"
+                        f"rec = io.read(samples.path({SAMPLE!r}))\n"
+                        "h = rec._repr_html_(); assert 'data:image/png;base64,' in h\n"
+                        "print(summary_text(rec.markers).splitlines()[0])").stdout
+    assert "Markers · 26 markers × 450 frames" in shown
+    editor = venv.python("import mocapflow.server, pathlib; "
+                         "print((pathlib.Path(mocapflow.server.__file__).parent / 'static' / 'index.html').is_file())")
+    assert editor.stdout.strip() == str((REPO / "src/mocapflow/server/static/index.html").is_file())
+
+
+def _source_copy(dest: Path) -> Path:
+    """The files a source install reads, copied (no build output, no kernel built in place)."""
+    skip = shutil.ignore_patterns("_native*.so", "__pycache__", "*.pyc", "target", "*.egg-info")
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
+        shutil.copy2(REPO / name, dest / name)
+    for name in ("build_backend", "src", "native"):
+        shutil.copytree(REPO / name, dest / name, ignore=skip)
+    return dest
+
+
+def test_source_install_without_rust_falls_back_to_numpy(venv, tmp_path):
+    src = _source_copy(tmp_path)
+    out = venv.run(str(venv.bin / "python"), "-m", "pip", "install", "-v", "--force-reinstall", "--no-deps", str(src))
+    assert "no Rust toolchain (cargo) on PATH" in out.stdout + out.stderr
+    check = venv.python("import warnings; warnings.simplefilter('always')\n"
+                        "import mocapflow.native as n, mocapflow.lifting as L, numpy as np\n"
+                        "assert n.kernel is None\n"
+                        "q = np.tile([1.0, 0, 0, 0], (64, 1)); assert np.allclose(L.inverse(L.forward(q)), q)\n"
+                        "print(L.forward.__module__)")
+    assert "mocapflow._native (the Rust kernel) is not built: the numpy reference is used" in check.stderr
+    assert "Compression" in venv.run(str(venv.bin / "mocapflow"), "demo").stdout
