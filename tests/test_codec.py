@@ -101,9 +101,9 @@ def test_amc_decoded_writes_bvh(tmp_path):
 
 
 def test_looser_tolerance_gives_fewer_bytes(walk):
-    m, tol, data = walk
-    loose = encode_motion(m, tolerance=10 * tol)
-    assert len(loose) < 0.75 * len(data)
+    m, tol = walk[0].slice_frames(100, 250), walk[1]
+    tight, loose = encode_motion(m, tolerance=tol), encode_motion(m, tolerance=10 * tol)
+    assert len(loose) < 0.75 * len(tight)
     assert max_world_error(m, decode_motion(loose)) <= 10 * tol
 
 

@@ -34,7 +34,11 @@ Method (``docs/codec.md`` has the details and the measurements)
    points are well within the tolerance while another's are at it), so the bound is met
    by measurement, not by the worst case. The stream written is decoded again and
    checked; if it failed (it does not in practice), the steps are tightened and it retries.
-4. **Entropy coding**: :mod:`mocapflow.analysis.codec_format` (zig-zag varints, LZMA2,
+4. **Residuals the points do not need.** On the two finest levels, greedily from the
+   leaves up, a track keeps its prediction alone (its residual is coded as zero) at every
+   frame where all points still stay within the tolerance without it, and the joint's
+   rotation within :data:`MAX_ANGLE_STEP` (7-10 % smaller streams on the CMU walks).
+5. **Entropy coding**: :mod:`mocapflow.analysis.codec_format` (zig-zag varints, LZMA2,
    CRC-32, a JSON header with the skeleton).
 
 Steps are powers ``2^(-k/16)`` so the header stores small integers ``k``. Missing samples
@@ -61,10 +65,13 @@ __all__ = ["encode_motion", "decode_motion", "read_header", "skeleton_height", "
 
 CODEC_NAME = "mocapflow-motion"
 MAX_ANGLE_STEP = math.radians(0.5)
-"""Largest rotation error allowed on any track (rad), for joints whose rotation moves no point."""
+"""Largest local rotation error of any joint (rad): the only bound for a joint whose rotation moves no
+point (a leaf without end site), and a cap on every other's."""
 _GRID = 16          # steps are 2^(-k/_GRID)
 _STATIC_WEIGHT = 0.01
 _SAFETY = 1.0 - 1e-9
+ZERO_LEVELS = 2
+ZERO_FACTORS = (1.0,)
 
 
 # ---------------------------------------------------------------- geometry of the budget
@@ -370,13 +377,53 @@ class _Plan:
     ktr: NDArray
 
 
-def _reconstruct(plan: _Plan, n: int) -> tuple[list[NDArray], list[NDArray], NDArray, dict[int, NDArray]]:
-    lv_r, rec_r = _code_rotations(plan.rot, _step(plan.krot))
+def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
+                 ) -> tuple[list[NDArray], list[NDArray], NDArray, dict[int, NDArray]]:
+    """Code every track level by level: the quantised values (rotation, translation) and the reconstruction.
+
+    ``zero(frames, predicted rotations (J, k, 4), predicted translations (T, k, 3), coded
+    rotations, coded translations, rotation values (J, k, 3)) -> (mask (J, k), mask (T, k))``,
+    called on the ``zero_levels`` finest levels, says which tracks may keep their prediction
+    alone at which frames: their residuals are coded as zero (the decoder's ``exp(0) p`` is
+    ``p`` exactly, so nothing changes for it).
+    """
     tj = sorted(plan.trans)
-    if tj:
-        lv_t, rec_t = _code_vectors(np.stack([plan.trans[t] for t in tj]), _step(plan.ktr))
-    else:
-        lv_t, rec_t = [], np.empty((0, n, 3))
+    rot = plan.rot
+    tr = np.stack([plan.trans[t] for t in tj]) if tj else np.empty((0, n, 3))
+    if zero is None:
+        lv_r, rec_r = _code_rotations(rot, _step(plan.krot))
+        lv_t, rec_t = _code_vectors(tr, _step(plan.ktr)) if tj else ([], tr)
+        return lv_r, lv_t, rec_r, {t: rec_t[i] for i, t in enumerate(tj)}
+    sr = _step(plan.krot)[:, None, None]
+    stt = _step(plan.ktr)[:, None, None]
+    rec_r, rec_t = np.empty_like(rot), np.empty_like(tr)
+    lv_r, lv_t = [], []
+    if n:
+        k = np.rint(2.0 * _log(_positive_w(rot[:, :1])) / sr)
+        kt = np.rint(tr[:, :1] / stt)
+        lv_r.append(k)
+        lv_t.append(kt)
+        rec_r[:, :1] = _exp(k * sr / 2.0)
+        rec_t[:, :1] = kt * stt
+    strides = _strides(n)
+    for li, s in enumerate(strides):
+        h = s // 2
+        count = len(range(h, n, s))
+        p = predict(rec_r[:, 0::s], count)
+        k = np.rint(2.0 * _log(_positive_w(_mul(rot[:, h::s], _conj(p)))) / sr)
+        pt = _cubic(rec_t[:, 0::s], count) if tj else np.empty((0, count, 3))
+        kt = np.rint((tr[:, h::s] - pt) / stt)
+        coded_r, coded_t = _mul(_exp(k * sr / 2.0), p), pt + kt * stt
+        if li >= len(strides) - zero_levels:
+            mask_r, mask_t = zero(np.arange(h, n, s), p, pt, coded_r, coded_t, k)
+            k[mask_r] = 0.0
+            kt[mask_t] = 0.0
+            coded_r[mask_r] = p[mask_r]
+            coded_t[mask_t] = pt[mask_t]
+        lv_r.append(k)
+        lv_t.append(kt)
+        rec_r[:, h::s] = coded_r
+        rec_t[:, h::s] = coded_t
     return lv_r, lv_t, rec_r, {t: rec_t[i] for i, t in enumerate(tj)}
 
 
@@ -488,13 +535,57 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     cap = 2.0 * MAX_ANGLE_STEP / math.sqrt(3.0)
     affected_r, affected_t = _affected(sk, tj)
 
-    def attempt(r_steps: NDArray, t_steps: NDArray):
+    gap_frames = np.zeros(n, dtype=bool)
+    for key in ("rotation", "translation"):
+        for _, start, length in gaps[key]:
+            gap_frames[start:start + length] = True
+
+    def zero_where_within(frames, p, pt, coded_r, coded_t, k):
+        """Greedy, leaves first: a track keeps its prediction alone at the frames where every point
+        stays within the tolerance (and the joint's rotation within MAX_ANGLE_STEP) without its residual."""
+        y = np.concatenate([pos[frames], ends[frames]], axis=1)
+        cur_r, cur_t = coded_r.copy(), coded_t.copy()
+        mask_r = np.zeros(k.shape[:2], dtype=bool)
+        mask_t = np.zeros(coded_t.shape[:2], dtype=bool)
+        ok_frames = ~gap_frames[frames]
+
+        def within(sub, r, t):
+            pose = Motion(sk, r, motion.rate, translations={tr_j: t[i] for i, tr_j in enumerate(tj)})
+            x = np.concatenate(_points(pose), axis=1)
+            return np.linalg.norm(x - y[sub], axis=-1).max(axis=1, initial=0.0) <= target
+
+        small = np.linalg.norm(k, axis=-1) * rstep_now[0][:, None] <= MAX_ANGLE_STEP
+        for jnt in range(len(sk) - 1, -1, -1):
+            if not affected_r[jnt].size:
+                continue
+            sub = np.flatnonzero(ok_frames & small[jnt] & np.any(k[jnt] != 0, axis=-1))
+            if sub.size:
+                trial = cur_r[:, sub].copy()
+                trial[jnt] = p[jnt, sub]
+                good = sub[within(sub, trial, cur_t[:, sub])]
+                cur_r[jnt, good] = p[jnt, good]
+                mask_r[jnt, good] = True
+        for i in range(len(tj)):
+            sub = np.flatnonzero(ok_frames & np.any(cur_t[i] != pt[i], axis=-1))
+            if sub.size:
+                trial = cur_t[:, sub].copy()
+                trial[i] = pt[i, sub]
+                good = sub[within(sub, cur_r[:, sub], trial)]
+                cur_t[i, good] = pt[i, good]
+                mask_t[i, good] = True
+        return mask_r, mask_t
+
+    rstep_now = [None]
+
+    def attempt(r_steps: NDArray, t_steps: NDArray, zero: bool = False):
         plan = _Plan(rot, trans, _grid(np.minimum(r_steps, cap)), _grid(t_steps))
-        _, _, rec_r, rec_t = _reconstruct(plan, n)
+        rstep_now[0] = _step(plan.krot)
+        levels = _reconstruct(plan, n, zero_where_within if zero else None, ZERO_LEVELS)
+        rec_r, rec_t = levels[2], levels[3]
         _restore_gaps(rec_r, rec_t, gaps)
         decoded = Motion(sk, rec_r, motion.rate, start=motion.start, translations=rec_t)
         per_point = _point_errors(decoded, (pos, ends))
-        return plan, per_point, float(per_point.max(initial=0.0))
+        return (plan, levels[:2]), per_point, float(per_point.max(initial=0.0))
 
     scale = 1.0
     plan, per_point, err = attempt(base_r, base_t)
@@ -536,6 +627,14 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
                 alpha /= 2.0
                 if alpha < 0.06:
                     break
+        # 3. finest levels: tracks whose residual the points do not need are coded as zero; a bit
+        # smaller steps leave more room for that, the smallest stream wins
+        candidates = [(len(_pack(motion, best[0], gaps, tol, best[2])), best)]
+        for factor in ZERO_FACTORS:
+            c_plan, c_pp, c_err = attempt(best[3] * factor, best[4] * factor, zero=True)
+            if c_err <= target:
+                candidates.append((len(_pack(motion, c_plan, gaps, tol, c_err)), (c_plan, c_pp, c_err)))
+        best = min(candidates, key=lambda c: c[0])[1]
         plan, err = best[0], best[2]
     while True:
         data = _pack(motion, plan, gaps, tol, err)
@@ -545,12 +644,12 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
         tries += 1
         if tries > 40:  # pragma: no cover - the decoder repeats the encoder's arithmetic exactly
             raise ParameterError(f"cannot meet tolerance {tol:g} after {tries} attempts")
-        plan = _Plan(rot, trans, plan.krot + _GRID // 4, plan.ktr + _GRID // 4)
+        plan, _, err = attempt(_step(plan[0].krot + _GRID // 4), _step(plan[0].ktr + _GRID // 4))
 
 
-def _pack(motion: Motion, plan: _Plan, gaps: dict, tol: float, err: float) -> bytes:
+def _pack(motion: Motion, coded: tuple[_Plan, tuple[list, list]], gaps: dict, tol: float, err: float) -> bytes:
     n = motion.n_frames
-    lv_r, lv_t, _, _ = _reconstruct(plan, n)
+    plan, (lv_r, lv_t) = coded
     values = np.concatenate([_flatten(lv_r), _flatten(lv_t)]) if n else np.zeros(0, np.int64)
     header = {
         "codec": CODEC_NAME, "name": motion.name, "rate": motion.rate, "start": motion.start,
