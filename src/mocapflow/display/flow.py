@@ -96,8 +96,10 @@ def graph_svg(graph, *, states: dict[str, str] | None = None) -> str:
     height = 16 + max((len(v) for v in columns.values()), default=0) * (bh + gy) - gy
     fill = {"finished": "#d9f2dc", "cached": "#dde8f7", "failed": "#f8d7d7", "skipped": "#eeeeee",
             "cancelled": "#f7ecd0"}
-    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{max(height, 20)}" '
-           f'font-family="system-ui,sans-serif" font-size="10" style="display:block;margin-top:6px">']
+    height = max(height, 20)
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {width} {height}" width="{width}" '
+           f'height="{height}" font-family="system-ui,sans-serif" font-size="10" '
+           f'style="display:block;margin-top:6px;max-width:100%;height:auto">']
     for e in graph.edges:
         if e.src in pos and e.dst in pos:
             (x1, y1), (x2, y2) = pos[e.src], pos[e.dst]
