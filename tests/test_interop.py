@@ -44,6 +44,21 @@ def test_table_to_pandas_and_arrow_keep_columns_order_and_cells():
     assert back.columns == t.columns and back.rows[0]["n"] == 3 and back.rows[1]["d"] is None
 
 
+_ROWS = st.lists(st.fixed_dictionaries({"n": st.none() | st.integers(-2**40, 2**40),
+                                         "x": st.none() | st.floats(allow_nan=False, allow_infinity=False),
+                                         "s": st.text(max_size=5)}), max_size=8)
+
+
+@given(_ROWS)
+def test_table_round_trips_through_pandas_and_arrow(rows):
+    t = Table(rows)
+    assert t.to_arrow().to_pylist() == t.rows
+    back = Table.from_pandas(t.to_pandas())
+    assert back.columns == t.columns and len(back) == len(t)
+    for got, want in zip(back.rows, t.rows):
+        assert got == want                       # ints with missing cells come back as equal floats
+
+
 def test_table_from_pandas_refuses_bad_input():
     with pytest.raises(ParameterError, match="needs a pandas DataFrame, got list"):
         Table.from_pandas([1, 2])
