@@ -129,3 +129,33 @@ def test_tables_text_and_summaries():
     assert summary(t, stream=False) == {"type": "mocapflow.Table", "summary": repr(t), "items": None}
     assert summary([1.0, 2.0], stream=True) == {"type": "builtins.float", "summary": "1.0", "items": 2}
     assert summary([], stream=True)["items"] == 0
+
+
+def test_a_mot_recording_previews_its_channels_with_units(shared_data):
+    rec = io.read(shared_data / "opensim" / "gait2354_subject01_walk1_ik.mot")
+    p = dumped(rec, max_points=50)
+    assert p["kind"] == "channels" and len(p["t"]) == 50 and p["samples"] == 73
+    assert list(p["series"])[:3] == ["pelvis_tilt", "pelvis_list", "pelvis_rotation"]
+    assert "knee_angle_r" in p["series"] and p["units"]["knee_angle_r"] == "deg"
+    knee = np.asarray(rec.channels["knee_angle_r"].values)
+    assert p["series"]["knee_angle_r"][0] == pytest.approx(knee[0]) and p["series"]["knee_angle_r"][-1] == pytest.approx(knee[-1])
+
+
+def test_model_outputs_ride_along_with_the_markers(shared_data):
+    rec = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
+    p = dumped(rec, max_points=40)
+    assert p["kind"] == "markers" and p["labels"]
+    ch = p["channels"]
+    assert ch["kind"] == "channels" and len(ch["t"]) == len(p["t"])
+    assert {"LKneeAngles.x", "LKneeAngles.y", "LKneeAngles.z"} <= set(ch["series"]) or any("KneeAngles" in k for k in ch["series"])
+    assert not set(p["labels"]) & {k.rsplit(".", 1)[0] for k in ch["series"]}  # model outputs are not drawn as markers
+
+
+def test_figure_files_preview_inline(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "f.png").write_bytes(b"\x89PNG\r\n\x1a\nfake")
+    p = dumped(["f.png", "missing.png"])
+    assert p["kind"] == "image" and p["mime"] == "image/png" and p["path"] == "f.png"
+    assert dumped("f.png")["kind"] == "image"
+    assert dumped(["missing.png"])["kind"] == "text"
+    assert dumped(["f.png", 3])["kind"] == "text"  # not a list of paths

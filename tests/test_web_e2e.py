@@ -407,8 +407,11 @@ def test_a_failing_node_shows_its_error_and_traceback(page):
     dialog.wait_for()
     assert "missing" in dialog.inner_text()
     assert "Traceback" in page.get_by_test_id("error-traceback").inner_text() or page.get_by_test_id("error-traceback").inner_text().strip()
-    page.keyboard.press("Escape")
-    dialog.locator("button").click()
+    page.keyboard.press("Escape")  # Esc closes it
+    dialog.wait_for(state="detached")
+    page.get_by_test_id("state-read1").click()
+    dialog.locator("button").click()  # and so does its button
+    dialog.wait_for(state="detached")
     assert not page.errors, page.errors  # type: ignore[attr-defined]
 
 
@@ -616,3 +619,11 @@ def test_cancel_a_run(page):
     page.wait_for_function("() => document.querySelector('[data-testid=run-status]')?.dataset.status === 'cancelled'", timeout=60000)
     assert page.get_by_test_id("state-bw").get_attribute("data-state") in ("cancelled", "skipped")
     assert "run cancelled" in page.get_by_test_id("log-panel").inner_text()
+    # the words of the run in flight give way to how it ended
+    assert page.get_by_test_id("status").inner_text() == "run cancelled"
+    # what finished before the cancel can still be looked at
+    if page.get_by_test_id("state-src").get_attribute("data-state") == "done":
+        page.get_by_test_id("handle-src-out-out").click()
+        page.wait_for_selector("[data-testid=view-plot] canvas", timeout=60000)
+        page.wait_for_timeout(300)
+        assert canvas_ink(page, "[data-testid=view-plot] canvas") > 0.01

@@ -1,9 +1,9 @@
-import { createContext, memo, useContext } from "react";
+import { createContext, memo, useContext, useEffect, useState } from "react";
 import { Handle, Position, type NodeProps, type Node } from "@xyflow/react";
 import type { NodeEntry, Pin, Assignable } from "./doc";
 import { isAssignable } from "./doc";
 import { shortType, typeColor } from "./colors";
-import { useNodeRunState } from "./runStore";
+import { badgeText, useNodeRunState } from "./runStore";
 
 export interface Connecting { dir: "out" | "in"; type: string; node: string; pin: string }
 
@@ -15,6 +15,7 @@ export interface EditorCtx {
   onPinClick: (node: string, pin: string, dir: "in" | "out", ev: React.MouseEvent) => void;
   onShowError: (path: string) => void;
   onOpenGroup: (id: string) => void;
+  onNoteText: (index: number, text: string) => void;
 }
 export const EditorContext = createContext<EditorCtx>(null as unknown as EditorCtx);
 
@@ -30,6 +31,10 @@ export interface NodeData extends Record<string, unknown> {
   boundary?: "inputs" | "outputs";
 }
 export type FlowNode = Node<NodeData, "mf">;
+/** A comment on the canvas: the document's annotation ``index``. */
+export interface NoteData extends Record<string, unknown> { index: number; text: string; color: string }
+export type NoteNode = Node<NoteData, "note">;
+export type CanvasNode = FlowNode | NoteNode;
 
 function compat(ctx: EditorCtx, nodeId: string, pin: Pin, dir: "in" | "out"): "" | " compatible" | " incompatible" {
   const c = ctx.connecting;
@@ -42,9 +47,6 @@ function compat(ctx: EditorCtx, nodeId: string, pin: Pin, dir: "in" | "out"): ""
   return ok ? " compatible" : " incompatible";
 }
 
-const STATE_LABEL: Record<string, string> = {
-  queued: "queued", running: "running", cached: "cached", done: "done", failed: "failed", skipped: "skipped", cancelled: "cancelled",
-};
 
 function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
   const ctx = useContext(EditorContext);
@@ -66,13 +68,13 @@ function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
             className={`mf-badge st-${run.state}`}
             data-testid={`state-${id}`}
             data-state={run.state}
+            data-done={run.done}
+            data-cancelled={run.cancelled}
+            data-total={run.total ?? ""}
             title={run.error ? "click for the error" : run.state}
             onClick={run.state === "failed" ? (e) => { e.stopPropagation(); ctx.onShowError(ctx.prefix + id); } : undefined}
           >
-            {STATE_LABEL[run.state]}
-            {run.state === "running" && run.progress !== null ? ` ${Math.round(run.progress * 100)}%` : ""}
-            {run.items > 1 && (run.state === "running" || run.state === "queued") ? ` ${run.ended}/${run.items}` : ""}
-            {run.items > 1 && run.state !== "running" && run.state !== "queued" ? ` ×${run.items}` : ""}
+            {badgeText(run)}
           </span>
         )}
       </div>
@@ -93,12 +95,12 @@ function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
               data-pintype={p.type}
               onClick={(e) => ctx.onPinClick(id, p.name, "in", e)}
             />
-            <span className={p.optional ? "opt" : ""}>{p.name === "__new__" ? "+ expose" : p.name}</span>
+            <span className={p.optional ? "opt" : ""}>{p.isNew ? "+ expose" : p.name}</span>
           </div>
         ))}
         {data.outputs.map((p, i) => (
           <div key={"o" + p.name} className="mf-pin out" style={{ top: i * 20 + 2 }} title={shortType(p.type)}>
-            <span>{p.name === "__new__" ? "expose +" : p.name}</span>
+            <span>{p.isNew ? "expose +" : p.name}</span>
             <Handle
               type="source"
               position={Position.Right}
@@ -120,3 +122,25 @@ function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
 }
 
 export const NodeView = memo(NodeViewImpl);
+
+function NoteViewImpl({ data, selected }: NodeProps<NoteNode>) {
+  const ctx = useContext(EditorContext);
+  const [editing, setEditing] = useState(!data.text);
+  const [text, setText] = useState(data.text);
+  useEffect(() => setText(data.text), [data.text]);
+  return (
+    <div className={"mf-note" + (selected ? " selected" : "")} data-testid={`note-${data.index}`} style={data.color ? { borderColor: data.color } : undefined}
+      onDoubleClick={(e) => { e.stopPropagation(); setEditing(true); }}>
+      {editing ? (
+        <textarea className="nodrag" data-testid={`note-text-${data.index}`} autoFocus value={text} placeholder="a comment…"
+          onChange={(e) => setText(e.target.value)}
+          onBlur={() => { setEditing(false); if (text !== data.text) ctx.onNoteText(data.index, text); }}
+          onKeyDown={(e) => { e.stopPropagation(); if (e.key === "Escape" || (e.key === "Enter" && (e.ctrlKey || e.metaKey))) (e.target as HTMLTextAreaElement).blur(); }} />
+      ) : (
+        <div className="mf-note-text">{data.text || <span className="muted">double-click to write</span>}</div>
+      )}
+    </div>
+  );
+}
+
+export const NoteView = memo(NoteViewImpl);

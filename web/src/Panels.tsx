@@ -3,20 +3,45 @@ import { api, type FileEntry, type GraphEntry, type NodeSpec, type SettingSpec }
 import type { NodeEntry, Pin } from "./doc";
 import { settingError } from "./doc";
 import { shortType, typeColor } from "./colors";
+import { Modal } from "./components/Dialogs";
 
 export const DND_TYPE = "application/x-mocapflow-node";
 
-function matches(spec: NodeSpec, q: string): boolean {
-  if (!q) return true;
-  const s = `${spec.title} ${spec.id} ${spec.category} ${spec.doc}`.toLowerCase();
-  return q.toLowerCase().split(/\s+/).every((w) => s.includes(w));
+// words people search with that the titles do not use
+const SYNONYMS: Record<string, string[]> = {
+  filter: ["filter", "low-pass", "lowpass", "butterworth", "smooth", "denois"],
+  smooth: ["smooth", "low-pass", "filter", "denois"],
+  load: ["load", "read", "open"], open: ["open", "read", "load"], import: ["import", "read"],
+  save: ["save", "write", "export"], export: ["export", "write", "save"],
+  plot: ["plot", "figure"], angle: ["angle", "euler", "rotation"],
+};
+
+/** How well ``spec`` matches the query ``q`` (every word in its title, category, id or doc; synonyms count): 0 = not at all. */
+export function matchScore(spec: NodeSpec, q: string): number {
+  const words = q.toLowerCase().split(/\s+/).filter(Boolean);
+  if (!words.length) return 1;
+  const title = `${spec.title} ${spec.category}`.toLowerCase();
+  const rest = `${spec.id} ${spec.doc}`.toLowerCase();
+  let score = 0;
+  for (const w of words) {
+    const alts = SYNONYMS[w] ?? [w];
+    if (alts.some((a) => title.includes(a))) score += title.startsWith(w) ? 3 : 2;
+    else if (alts.some((a) => rest.includes(a))) score += 1;
+    else return 0;
+  }
+  return score;
+}
+
+/** The specs matching ``q``, best first (then in catalog order). */
+export function searchSpecs(specs: NodeSpec[], q: string): NodeSpec[] {
+  return specs.map((s, i) => ({ s, i, k: matchScore(s, q) })).filter((x) => x.k > 0).sort((a, b) => b.k - a.k || a.i - b.i).map((x) => x.s);
 }
 
 export function Palette({ specs, onAdd }: { specs: NodeSpec[]; onAdd: (type: string) => void }) {
   const [q, setQ] = useState("");
   const byCat = useMemo(() => {
     const m = new Map<string, NodeSpec[]>();
-    for (const s of specs) if (matches(s, q)) {
+    for (const s of searchSpecs(specs, q)) {
       if (!m.has(s.category)) m.set(s.category, []);
       m.get(s.category)!.push(s);
     }
@@ -55,15 +80,16 @@ export function Palette({ specs, onAdd }: { specs: NodeSpec[]; onAdd: (type: str
   );
 }
 
-/** The search popup opened by a double click on the canvas. */
-export function QuickAdd({ specs, x, y, onPick, onClose }: { specs: NodeSpec[]; x: number; y: number; onPick: (type: string) => void; onClose: () => void }) {
+/** The search popup opened by a double click on the canvas (or a wire dropped there: ``title`` says what fits). */
+export function QuickAdd({ specs, x, y, title, onPick, onClose }: { specs: NodeSpec[]; x: number; y: number; title?: string; onPick: (type: string) => void; onClose: () => void }) {
   const [q, setQ] = useState("");
   const [sel, setSel] = useState(0);
-  const list = useMemo(() => specs.filter((s) => matches(s, q)).slice(0, 12), [specs, q]);
+  const list = useMemo(() => searchSpecs(specs, q).slice(0, 12), [specs, q]);
   const ref = useRef<HTMLInputElement>(null);
   useEffect(() => { ref.current?.focus(); }, []);
   return (
     <div className="quick-add" style={{ left: x, top: y }} data-testid="quick-add" onMouseDown={(e) => e.stopPropagation()}>
+      {title && <div className="muted small-text" data-testid="quick-add-title">{title}</div>}
       <input
         ref={ref}
         data-testid="quick-add-search"
@@ -83,6 +109,7 @@ export function QuickAdd({ specs, x, y, onPick, onClose }: { specs: NodeSpec[]; 
           {s.title} <span className="muted">{s.category}</span>
         </div>
       ))}
+      {list.length === 0 && <div className="muted" data-testid="quick-add-none">no node {specs.length ? "matches" : "fits"}</div>}
     </div>
   );
 }
@@ -210,9 +237,7 @@ export function FileBrowser({ initial, onPick, onClose }: { initial: string; onP
     api.files(dir).then((r) => { setEntries(r.entries); setErr(""); }).catch((e) => { setErr(String(e.message)); setEntries([]); });
   }, [dir]);
   return (
-    <div className="modal-back" onMouseDown={onClose}>
-      <div className="modal" data-testid="file-browser" onMouseDown={(e) => e.stopPropagation()}>
-        <div className="modal-title">Workspace: /{dir}</div>
+    <Modal testid="file-browser" title={`Workspace: /${dir}`} onClose={onClose}>
         {err && <div className="field-error">{err}</div>}
         <div className="file-list">
           {dir && <div className="file-row dir" onClick={() => setDir(parentDir(dir))}>..</div>}
@@ -227,8 +252,7 @@ export function FileBrowser({ initial, onPick, onClose }: { initial: string; onP
           <button onClick={() => onPick(dir || ".")}>Choose this folder</button>
           <button onClick={onClose}>Cancel</button>
         </div>
-      </div>
-    </div>
+    </Modal>
   );
 }
 
@@ -237,9 +261,7 @@ export function OpenDialog({ onOpen, onClose }: { onOpen: (p: string) => void; o
   const [err, setErr] = useState("");
   useEffect(() => { api.graphs().then((r) => setGraphs(r.graphs)).catch((e) => setErr(e.message)); }, []);
   return (
-    <div className="modal-back" onMouseDown={onClose}>
-      <div className="modal" data-testid="open-dialog" onMouseDown={(e) => e.stopPropagation()}>
-        <div className="modal-title">Open a graph</div>
+    <Modal testid="open-dialog" title="Open a graph" onClose={onClose}>
         {err && <div className="field-error">{err}</div>}
         {!graphs && !err && <div className="muted">loading…</div>}
         <div className="file-list">
@@ -251,24 +273,20 @@ export function OpenDialog({ onOpen, onClose }: { onOpen: (p: string) => void; o
           {graphs && graphs.length === 0 && <div className="muted">no graphs in the workspace</div>}
         </div>
         <div className="row"><button onClick={onClose}>Cancel</button></div>
-      </div>
-    </div>
+    </Modal>
   );
 }
 
 export function PromptDialog({ title, initial, onOk, onClose }: { title: string; initial: string; onOk: (v: string) => void; onClose: () => void }) {
   const [v, setV] = useState(initial);
   return (
-    <div className="modal-back" onMouseDown={onClose}>
-      <div className="modal" data-testid="prompt-dialog" onMouseDown={(e) => e.stopPropagation()}>
-        <div className="modal-title">{title}</div>
+    <Modal testid="prompt-dialog" title={title} onClose={onClose}>
         <input autoFocus data-testid="prompt-input" value={v} onChange={(e) => setV(e.target.value)}
-          onKeyDown={(e) => { if (e.key === "Enter") onOk(v); if (e.key === "Escape") onClose(); e.stopPropagation(); }} />
+          onKeyDown={(e) => { if (e.key === "Enter") onOk(v); if (e.key !== "Escape") e.stopPropagation(); }} />
         <div className="row">
           <button data-testid="prompt-ok" onClick={() => onOk(v)}>OK</button>
           <button onClick={onClose}>Cancel</button>
         </div>
-      </div>
-    </div>
+    </Modal>
   );
 }

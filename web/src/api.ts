@@ -1,4 +1,5 @@
 // The HTTP/WebSocket client of the workbench API (docs/web-api.md).
+import type { Preview } from "./preview";
 
 export interface PinSpec { name: string; type: string; optional: boolean; doc: string }
 export interface SettingSpec {
@@ -23,10 +24,23 @@ export interface Catalog {
   categories: string[];
 }
 export interface Problem { node: string | null; pin: string | null; message: string }
+/** The ``data`` of a run event, by kind (``mocapflow.flow.events``). */
+export interface RunEventData {
+  status?: string; // run-finished
+  error?: string; traceback?: string; cause?: string; // failed, skipped, cancelled
+  value?: number; max?: number; // progress
+  level?: string; message?: string; // log
+}
 export interface RunEvent {
   kind: string; run_id: string; node: string | null; item: number | null; time: number;
-  data: Record<string, any> | null;
+  data: RunEventData | null;
 }
+/** One run of the server's recent runs (GET /api/runs). */
+export interface RunSummary {
+  run_id: string; status: string; name: string; started: number; ended: number | null;
+  jobs: Record<string, number>; items: number;
+}
+export interface OutputSummary { type: string; summary: string; items: number | null }
 export interface GraphEntry { path: string; name: string; modified: number }
 export interface FileEntry { name: string; path: string; dir: boolean; size: number }
 
@@ -63,11 +77,11 @@ async function request<T>(method: string, path: string, body?: unknown): Promise
   if (body !== undefined) headers["Content-Type"] = "application/json";
   const res = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
   const text = await res.text();
-  let data: any = null;
+  let data: unknown = null;
   try { data = text ? JSON.parse(text) : null; } catch { data = null; }
   if (!res.ok) {
-    const msg = (data && data.error) || `${method} ${path}: HTTP ${res.status}`;
-    throw new ApiError(res.status, msg, (data && data.problems) || []);
+    const body = (data ?? {}) as { error?: string; problems?: Problem[] };
+    throw new ApiError(res.status, body.error || `${method} ${path}: HTTP ${res.status}`, body.problems || []);
   }
   return data as T;
 }
@@ -78,17 +92,19 @@ export const api = {
   catalog: () => request<Catalog>("GET", "/api/catalog"),
   assignable: () => request<{ pairs: Record<string, string[]> }>("GET", "/api/types/assignable"),
   graphs: () => request<{ graphs: GraphEntry[] }>("GET", "/api/graphs"),
-  graph: (path: string) => request<any>("GET", `/api/graphs/${enc(path)}`),
+  graph: (path: string) => request<unknown>("GET", `/api/graphs/${enc(path)}`),
   saveGraph: (path: string, doc: unknown) =>
     request<{ path: string; problems: Problem[] }>("PUT", `/api/graphs/${enc(path)}`, doc),
   validate: (doc: unknown) => request<{ problems: Problem[] }>("POST", "/api/graphs/validate", doc),
-  startRun: (doc: unknown) => request<{ run_id: string }>("POST", "/api/runs", { graph: doc, executor: "threads" }),
+  startRun: (doc: unknown, targets?: string[]) =>
+    request<{ run_id: string }>("POST", "/api/runs", { graph: doc, executor: "threads", ...(targets ? { targets } : {}) }),
+  runs: () => request<{ runs: RunSummary[] }>("GET", "/api/runs"),
   run: (id: string) => request<{ run_id: string; status: string; events: RunEvent[] }>("GET", `/api/runs/${id}`),
   cancel: (id: string) => request<{ ok: boolean }>("POST", `/api/runs/${id}/cancel`),
   results: (id: string) =>
-    request<{ outputs: Record<string, { type: string; summary: string; items: number }> }>("GET", `/api/runs/${id}/results`),
+    request<{ status: string; outputs: Record<string, OutputSummary> }>("GET", `/api/runs/${id}/results`),
   preview: (id: string, output: string, item = 0, maxPoints = 2000) =>
-    request<any>("GET", `/api/runs/${id}/preview?output=${encodeURIComponent(output)}&item=${item}&max_points=${maxPoints}`),
+    request<Preview>("GET", `/api/runs/${id}/preview?output=${encodeURIComponent(output)}&item=${item}&max_points=${maxPoints}`),
   files: (dir: string) => request<{ path: string; entries: FileEntry[] }>("GET", `/api/files?path=${encodeURIComponent(dir)}`),
 };
 

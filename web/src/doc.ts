@@ -30,7 +30,7 @@ export interface GraphDoc extends Level {
   annotations: unknown[];
   [k: string]: unknown;
 }
-export interface Pin { name: string; type: string; optional?: boolean }
+export interface Pin { name: string; type: string; optional?: boolean; isNew?: boolean } // isNew: "expose a new group pin"
 
 export type SpecMap = Map<string, NodeSpec>;
 

@@ -1,80 +1,152 @@
-// Per-node run state, kept outside React so that one event re-renders only its node.
+// Per-node run state, kept outside React so that one event re-renders only its node, and the run's
+// overall progress. Counts are honest: an item total is only given once it is known (a stream's
+// length is known when the run has ended; a once-only node has one job), cancelled jobs are counted
+// apart from finished ones, and a node that finished some items before a cancel says so.
 import { useSyncExternalStore } from "react";
 import type { RunEvent } from "./api";
 
 export type NodeStateName = "queued" | "running" | "cached" | "done" | "failed" | "skipped" | "cancelled";
 export interface NodeRunState {
   state: NodeStateName;
-  progress: number | null; // 0..1 while running
+  progress: number | null; // 0..1 of the running job, when it reports progress
   error?: string;
   traceback?: string;
-  items: number; // items seen
-  ended: number; // items ended (finished, cached, failed, skipped, cancelled)
+  perItem: boolean; // the node fires once per item of a stream
+  done: number; // jobs finished or taken from the cache
+  cached: number;
+  failed: number;
+  skipped: number;
+  cancelled: number;
+  active: number; // queued or running now
+  total: number | null; // jobs it will have in all, when known
 }
 
-const END: Record<string, NodeStateName> = { finished: "done", cached: "cached", failed: "failed", skipped: "skipped", cancelled: "cancelled" };
+export interface RunProgress {
+  status: string; // "", "running", then the final status
+  started: number | null; // seconds (epoch) of run-started
+  ended: number | null;
+  items: number; // items admitted from the sources so far
+  itemsThrough: number; // items every per-item node has ended
+  streamed: boolean;
+  jobsEnded: number;
+  jobsTotal: number | null; // known for a run without a stream, and once a run has ended
+  fraction: number | null; // 0..1 when the total is known
+}
+
+const END = new Set(["finished", "cached", "failed", "skipped", "cancelled"]);
+type Kind = string;
 
 class RunStore {
-  private perItem = new Map<string, Map<string, string>>(); // node -> item -> kind
+  private perItem = new Map<string, Map<string, Kind>>(); // node -> item -> last kind
+  private counts = new Map<string, Map<Kind, number>>(); // node -> kind -> items whose last kind it is
+  private streamed = new Set<string>(); // nodes with per-item jobs
   private states = new Map<string, NodeRunState>();
   private progress = new Map<string, number>();
   private errors = new Map<string, { error: string; traceback: string }>();
   private listeners = new Set<() => void>();
   private version = 0;
+  private planned: string[] = [];
+  private run: RunProgress = RunStore.idle();
+
+  private static idle(): RunProgress {
+    return { status: "", started: null, ended: null, items: 0, itemsThrough: 0, streamed: false, jobsEnded: 0, jobsTotal: null, fraction: null };
+  }
 
   reset() {
-    this.perItem.clear(); this.states.clear(); this.progress.clear(); this.errors.clear();
+    this.perItem.clear(); this.counts.clear(); this.streamed.clear(); this.states.clear(); this.progress.clear(); this.errors.clear();
+    this.run = RunStore.idle();
     this.bump();
   }
+
+  /** The leaf node paths of the graph being run (for the totals, and those never reached when it ends). */
+  plan(paths: string[]) { this.planned = paths; this.run = { ...this.run, status: "running", started: Date.now() / 1000 }; this.overall(); this.bump(); }
 
   private bump() { this.version++; for (const l of this.listeners) l(); }
 
   apply(e: RunEvent) {
+    if (e.kind === "run-started") { this.run = { ...this.run, status: "running", started: e.time }; this.bump(); return; }
+    if (e.kind === "run-finished") return; // settle() ends it
     if (!e.node) return;
-    const item = String(e.item ?? "-");
-    let m = this.perItem.get(e.node);
-    if (!m) this.perItem.set(e.node, (m = new Map()));
+    if (e.kind === "log") return;
     if (e.kind === "progress") {
       const v = Number(e.data?.value ?? 0), mx = Number(e.data?.max ?? 0);
       if (mx > 0) this.progress.set(e.node, Math.max(0, Math.min(1, v / mx)));
-    } else if (e.kind === "log") {
-      return;
     } else {
-      m.set(item, e.kind);
+      this.setKind(e.node, String(e.item ?? "-"), e.kind);
+      if (e.item !== null && e.item !== undefined) this.streamed.add(e.node);
+      if (e.item !== null && e.item !== undefined && e.item + 1 > this.run.items) this.run = { ...this.run, items: e.item + 1, streamed: true };
       if (e.kind === "failed") this.errors.set(e.node, { error: String(e.data?.error ?? "failed"), traceback: String(e.data?.traceback ?? "") });
+      if (END.has(e.kind)) this.progress.delete(e.node);
     }
     this.recompute(e.node);
+    this.overall();
     this.bump();
   }
 
-  private recompute(node: string) {
-    const kinds = [...(this.perItem.get(node)?.values() ?? [])];
-    let state: NodeStateName;
-    if (kinds.includes("failed")) state = "failed";
-    else if (kinds.includes("started")) state = "running";
-    else if (kinds.includes("queued")) state = "queued";
-    else if (kinds.includes("cancelled")) state = "cancelled";
-    else if (kinds.length && kinds.every((k) => k === "cached")) state = "cached";
-    else if (kinds.includes("finished") || kinds.includes("cached")) state = "done";
-    else if (kinds.includes("skipped")) state = "skipped";
-    else return;
-    const err = this.errors.get(node);
-    const ended = kinds.filter((k) => k in END).length;
-    this.states.set(node, { state, progress: state === "running" ? this.progress.get(node) ?? null : null, items: kinds.length, ended, ...(err ? err : {}) });
+  private setKind(node: string, item: string, kind: Kind) {
+    let m = this.perItem.get(node), c = this.counts.get(node);
+    if (!m) this.perItem.set(node, (m = new Map()));
+    if (!c) this.counts.set(node, (c = new Map()));
+    const old = m.get(item);
+    if (old !== undefined) c.set(old, (c.get(old) ?? 1) - 1);
+    m.set(item, kind);
+    c.set(kind, (c.get(kind) ?? 0) + 1);
   }
 
-  /** Mark every node still queued or running as cancelled (the run ended without telling). */
-  private planned: string[] = [];
-  /** The leaf node paths of the graph being run (those never reached are marked when it ends). */
-  plan(paths: string[]) { this.planned = paths; }
+  private recompute(node: string, ended = false) {
+    const c = this.counts.get(node);
+    const perItem = this.streamed.has(node);
+    const n = (k: Kind) => c?.get(k) ?? 0;
+    const finished = n("finished"), cached = n("cached"), failed = n("failed"), skipped = n("skipped"), cancelled = n("cancelled");
+    const running = n("started"), queued = n("queued");
+    const done = finished + cached;
+    let state: NodeStateName;
+    if (failed) state = "failed";
+    else if (running) state = "running";
+    else if (queued) state = "queued";
+    else if (done && done === cached) state = "cached";
+    else if (done) state = "done";
+    else if (cancelled) state = "cancelled";
+    else if (skipped) state = "skipped";
+    else return;
+    const total = !perItem ? 1 : ended || this.run.ended !== null ? this.run.items : null;
+    const err = this.errors.get(node);
+    this.states.set(node, {
+      state, progress: state === "running" ? this.progress.get(node) ?? null : null, perItem,
+      done, cached, failed, skipped, cancelled, active: running + queued, total, ...(err ?? {}),
+    });
+  }
 
-  settle(status: string) {
+  private overall() {
+    let ended = 0, through = Infinity, any = false;
+    for (const s of this.states.values()) {
+      ended += s.done + s.failed + s.skipped + s.cancelled;
+      if (s.perItem) { any = true; through = Math.min(through, s.done + s.failed + s.skipped + s.cancelled); }
+    }
+    const r = this.run;
+    const finishedRun = r.ended !== null;
+    let total: number | null = null;
+    if (!r.streamed) total = this.planned.length || null;
+    else if (finishedRun) total = ended;
+    const fraction = finishedRun ? 1 : total ? Math.min(1, ended / total) : null;
+    this.run = { ...r, jobsEnded: ended, jobsTotal: total, fraction, itemsThrough: any ? through : 0 };
+  }
+
+  /** The run ended with ``status``: totals become known; what never ran is cancelled (or skipped after a failure). */
+  settle(status: string, time = Date.now() / 1000) {
+    this.run = { ...this.run, status, ended: time };
+    const never: NodeStateName = status === "failed" ? "skipped" : "cancelled";
     if (status === "cancelled" || status === "failed") {
-      for (const p of this.planned) if (!this.states.has(p)) this.states.set(p, { state: status === "failed" ? "skipped" : "cancelled", progress: null, items: 0, ended: 0 });
+      for (const p of this.planned) if (!this.states.has(p))
+        this.states.set(p, { state: never, progress: null, perItem: false, done: 0, cached: 0, failed: 0, skipped: never === "skipped" ? 1 : 0,
+          cancelled: never === "cancelled" ? 1 : 0, active: 0, total: null });
     }
-    for (const [node, s] of this.states) {
-      if (s.state === "queued" || s.state === "running") this.states.set(node, { ...s, state: status === "failed" ? "skipped" : "cancelled", progress: null });
+    for (const node of this.perItem.keys()) {
+      const m = this.perItem.get(node)!;
+      for (const [k, kind] of m) if (kind === "queued" || kind === "started") this.setKind(node, k, never);
+      this.recompute(node, true);
     }
+    this.overall();
     this.bump();
   }
 
@@ -84,14 +156,19 @@ class RunStore {
     if (s) return s;
     const inner = [...this.states.entries()].filter(([k]) => k.startsWith(path + "/")).map(([, v]) => v);
     if (!inner.length) return undefined;
-    const order: NodeStateName[] = ["failed", "running", "queued", "cancelled", "skipped", "done", "cached"];
-    const has = (n: NodeStateName) => inner.some((s) => s.state === n);
+    const order: NodeStateName[] = ["failed", "running", "queued", "done", "cached", "cancelled", "skipped"];
+    const has = (n: NodeStateName) => inner.some((x) => x.state === n);
     let state: NodeStateName = order.find(has) ?? "done";
-    if (state === "cached" && !inner.every((s) => s.state === "cached")) state = "done";
-    if ((state === "skipped" || state === "cached") && has("done")) state = "done";
-    return { state, progress: null, items: Math.max(...inner.map((s) => s.items)), ended: Math.min(...inner.map((s) => s.ended)) };
+    if (state === "cached" && !inner.every((x) => x.state === "cached")) state = "done";
+    const min = (f: (x: NodeRunState) => number) => Math.min(...inner.map(f));
+    const totals = inner.map((x) => x.total);
+    return { state, progress: null, perItem: inner.some((x) => x.perItem), done: min((x) => x.done), cached: min((x) => x.cached),
+      failed: Math.max(...inner.map((x) => x.failed)), skipped: Math.max(...inner.map((x) => x.skipped)),
+      cancelled: Math.max(...inner.map((x) => x.cancelled)), active: Math.max(...inner.map((x) => x.active)),
+      total: totals.every((t) => t !== null) ? Math.max(...(totals as number[])) : null };
   }
 
+  overallProgress(): RunProgress { return this.run; }
   all(): Map<string, NodeRunState> { return this.states; }
 
   subscribe = (l: () => void) => { this.listeners.add(l); return () => { this.listeners.delete(l); }; };
@@ -100,19 +177,39 @@ class RunStore {
 
 export const runStore = new RunStore();
 
+const same = (a: NodeRunState, b: NodeRunState) =>
+  a.state === b.state && a.progress === b.progress && a.done === b.done && a.cancelled === b.cancelled && a.failed === b.failed
+  && a.skipped === b.skipped && a.active === b.active && a.total === b.total && a.error === b.error;
+
 const cache = new Map<string, { version: number; value: NodeRunState | undefined }>();
 function snapshot(path: string): NodeRunState | undefined {
   const v = runStore.getVersion();
   const c = cache.get(path);
   if (c && c.version === v) return c.value;
   let value = runStore.get(path);
-  if (c && value && c.value && value.state === c.value.state && value.progress === c.value.progress && value.items === c.value.items && value.ended === c.value.ended && value.error === c.value.error) value = c.value;
+  if (c && value && c.value && same(value, c.value)) value = c.value;
   cache.set(path, { version: v, value });
   return value;
 }
 
 export function useNodeRunState(path: string): NodeRunState | undefined {
   return useSyncExternalStore(runStore.subscribe, () => snapshot(path));
+}
+
+export function useRunProgress(): RunProgress {
+  return useSyncExternalStore(runStore.subscribe, () => runStore.overallProgress());
+}
+
+/** The text of a node's badge: its state and honest counts. */
+export function badgeText(s: NodeRunState): string {
+  let out: string = s.state;
+  if (s.state === "running" && s.progress !== null) out += ` ${Math.round(s.progress * 100)}%`;
+  if (s.perItem) {
+    out += s.total !== null ? ` ${s.done}/${s.total}` : ` ${s.done} done`;
+    if (s.cancelled && s.state !== "cancelled") out += ` · ${s.cancelled} cancelled`;
+    if (s.failed > 1) out += ` · ${s.failed} failed`;
+  }
+  return out;
 }
 
 // The shared time cursor of all visualisers (seconds), as a tiny pub-sub.

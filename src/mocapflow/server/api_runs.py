@@ -31,8 +31,23 @@ async def start_run(request: Request) -> dict:
     graph, problems = parse_graph(body["graph"])
     if problems:
         raise GraphError(f"the graph has {len(problems)} problem(s); it cannot run", problems)
-    record = request.app.state.runs.start(graph, body.get("executor", "threads"))
+    targets = body.get("targets")
+    if targets is not None:
+        if not isinstance(targets, list) or not targets or not all(isinstance(t, str) for t in targets):
+            raise ApiError(400, '"targets" must be a non-empty list of node paths ("node" or "group/node")')
+        for t in targets:
+            try:
+                graph.node_at(t)
+            except GraphError as exc:
+                raise ApiError(400, f"{exc} to run up to") from None
+    record = request.app.state.runs.start(graph, body.get("executor", "threads"), targets)
     return {"run_id": record.id}
+
+
+@router.get("/api/runs")
+def list_runs(request: Request) -> dict:
+    """The runs the server keeps, newest first, with how each went (the editor's run history)."""
+    return {"runs": request.app.state.runs.recent()}
 
 
 @router.get("/api/runs/{run_id}")

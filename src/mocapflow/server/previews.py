@@ -9,16 +9,21 @@ apart, its stored quaternion components); ``Markers`` give positions and ``up``
 (theirs, else detected from the positions); ``Analogs`` give one series per
 channel; a ``Table`` gives columns and rows (objects keyed by column, every column
 present); a ``Recording`` previews its motion, else its markers, else its analogs,
-with the recording's up axis; ``Events`` give a table of ``time_s, side, event``;
-anything else is text. Long signals are downsampled to at most ``max_points``
+with the recording's up axis, and its named channels (an OpenSim MOT/STO's coordinates,
+a C3D's model outputs) as a ``channels`` preview (alone, or under ``channels`` of its
+markers' preview); ``Events`` give a table of ``time_s, side, event``; figure files a
+sink wrote (a path, or a list of paths, of PNG/SVG/JPEG files inside the server's
+folder) give an ``image``; anything else is text. Long signals are downsampled to at most ``max_points``
 samples (evenly spaced, first and last kept).
 NaN and infinities become ``null``.
 """
 
 from __future__ import annotations
 
+import base64
 import copy
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -114,6 +119,55 @@ def _analogs(a: Analogs, max_points: int) -> dict:
             "unit": a.units[0] if len(set(a.units)) == 1 else "", "samples": a.n_samples}
 
 
+def _recording_channels(channels: dict, max_points: int) -> dict | None:
+    """The channels of a recording on one time axis per channel, as one ``channels`` preview with
+    ``units`` per series; ``None`` when it has none with samples."""
+    series: dict[str, Any] = {}
+    units: dict[str, str] = {}
+    t: Any = None
+    samples = 0
+    for name, ch in channels.items():
+        if not isinstance(ch, Channel) or not len(ch):
+            continue
+        if not ch.name:
+            ch = copy.copy(ch)
+            ch.name = str(name)
+        one = _channel(ch, max_points)
+        if t is None:
+            t, samples = one["t"], one["samples"]
+        elif len(one["t"]) != len(t):
+            continue  # another time axis: only those on the first one's are drawn together
+        for key, values in one["series"].items():
+            series[key] = values
+            units[key] = one["unit"] or ""
+    if t is None:
+        return None
+    common = set(units.values())
+    return {"kind": "channels", "t": t, "series": series, "unit": common.pop() if len(common) == 1 else "",
+            "units": units, "samples": samples}
+
+
+IMAGE_TYPES = {".png": "image/png", ".svg": "image/svg+xml", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
+IMAGE_LIMIT = 10_000_000
+"""The largest figure file (bytes) a preview sends inline."""
+
+
+def _image(value: Any) -> dict | None:
+    """An ``image`` preview of the first figure file named by ``value`` (a path or a list of paths) that
+    exists inside the server's folder (the workspace); ``None`` if ``value`` names none."""
+    paths = value if isinstance(value, (list, tuple)) else [value]
+    if not paths or not all(isinstance(p, (str, Path)) and Path(p).suffix.lower() in IMAGE_TYPES for p in paths):
+        return None
+    root = Path.cwd().resolve()
+    for p in paths:
+        full = (root / p).resolve()
+        if full.is_relative_to(root) and full.is_file() and full.stat().st_size <= IMAGE_LIMIT:
+            more = f"{len(paths)} figures; the first shown" if len(paths) > 1 else ""
+            return {"kind": "image", "mime": IMAGE_TYPES[full.suffix.lower()], "path": str(p),
+                    "data": base64.b64encode(full.read_bytes()).decode("ascii"), "text": more}
+    return None
+
+
 def _markers(mk: Markers, max_points: int) -> dict:
     idx = frames(mk.n_frames, max_points)
     positions = mk.positions[idx]
@@ -135,6 +189,11 @@ def preview(value: Any, max_points: int = 2000) -> dict:
         if isinstance(value, (Motion, Markers)) and value.up_axis is None and rec.up_axis is not None:
             value = copy.copy(value)
             value.up_axis = rec.up_axis
+        channels = _recording_channels(rec.channels, max_points) if rec.channels else None
+        if value is rec and channels is not None:
+            return channels
+        if isinstance(value, Markers) and channels is not None:
+            return {**_markers(value, max_points), "channels": channels}
     if isinstance(value, Motion):
         return _motion(value, max_points)
     if isinstance(value, Channel):
@@ -148,6 +207,9 @@ def preview(value: Any, max_points: int = 2000) -> dict:
     if isinstance(value, Events):
         return _table(["time_s", "side", "event"],
                       [{"time_s": e.time, "side": e.context, "event": e.label} for e in value])
+    image = _image(value)
+    if image is not None:
+        return image
     text = str(value) if isinstance(value, Failure) else repr(value)
     return {"kind": "text", "text": text[:TEXT_LIMIT]}
 

@@ -1,0 +1,397 @@
+"""The editor as a daily tool (issue 17) at a laptop's 1280x720, against a real ``mocapflow serve`` in
+Debian's chromium: the layout, the shortcut help, search, the context menu, comments, wire-drop search,
+wiring words, run up to a node, honest progress, the run history, and views of MOT channels and figures.
+
+Each test starts from a fresh page of one module-wide server and browser; the graphs are set with
+``window.__mocapflow.openDoc`` so that each test stands on its own.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+from test_web_e2e import ARGS, CHROMIUM, STATIC_INDEX, canvas_ink, center, doc, drag_connection, sync_api  # noqa: F401
+from serving import served
+
+pytestmark = pytest.mark.timeout(300)
+W, H = 1280, 720
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    if not STATIC_INDEX.is_file():
+        pytest.fail(f"the editor is not built ({STATIC_INDEX} missing): run 'make web'")
+    workspace = tmp_path_factory.mktemp("workspace")
+    with served(workspace) as (_, base, token):
+        yield base, token, workspace
+
+
+@pytest.fixture(scope="module")
+def browser(server):
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(server, browser):
+    base, token, _ = server
+    context = browser.new_context(viewport={"width": W, "height": H})
+    pg = context.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.set_default_timeout(15000)
+    pg.requests = []  # type: ignore[attr-defined]
+    pg.on("request", lambda r: pg.requests.append((r.method, r.url)))  # type: ignore[attr-defined]
+    pg.goto(f"{base}/?token={token}")
+    pg.wait_for_selector(".react-flow__node")
+    yield pg
+    assert not errors, errors
+    context.close()
+
+
+def open_graph(page, graph: dict) -> None:
+    page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", graph)
+    page.wait_for_function("(n) => document.querySelectorAll('.react-flow__node').length >= n", arg=len(graph["nodes"]))
+    page.wait_for_timeout(150)
+
+
+def run_and_wait(page, button: str = "btn-run") -> None:
+    page.get_by_test_id(button).click()
+    page.wait_for_function("() => ['finished', 'failed', 'cancelled'].includes(document.querySelector('[data-testid=run-status]')?.dataset.status)",
+                           timeout=90000)
+
+
+def edges_of(d: dict) -> set[tuple[str, str, str, str]]:
+    return {(e["from"]["node"], e["from"]["pin"], e["to"]["node"], e["to"]["pin"]) for e in d["edges"]}
+
+
+def node_(type_id: str, x: float, y: float, **settings) -> dict:
+    return {"type": type_id, "settings": settings, "ui": {"pos": [x, y]}}
+
+
+def wire(a: str, ap: str, b: str, bp: str) -> dict:
+    return {"from": {"node": a, "pin": ap}, "to": {"node": b, "pin": bp}}
+
+
+CHAIN = {"format": "mocapflow-graph", "version": 1, "name": "chain", "annotations": [], "nodes": {
+    "src": node_("mocapflow.synthetic.knee", 0, 0, frames=256),
+    "noise": node_("mocapflow.noise.euler", 300, 0),
+    "bw": node_("mocapflow.denoise.butterworth", 600, 0),
+    "pos": node_("mocapflow.kinematics.positions", 600, 200)},
+    "edges": [wire("src", "out", "noise", "motion"), wire("noise", "out", "bw", "motion"), wire("noise", "out", "pos", "motion")]}
+
+
+# ---- the layout -----------------------------------------------------------------------------------------
+
+def test_1280x720_has_no_horizontal_overflow_and_every_toolbar_control_on_screen(page):
+    page.wait_for_timeout(300)
+    assert page.evaluate("() => document.documentElement.scrollWidth") <= W
+    assert page.evaluate("() => document.body.scrollWidth") <= W
+    controls = page.get_by_test_id("toolbar").locator("button, .run-status, [data-testid=status]")
+    assert controls.count() >= 14
+    for i in range(controls.count()):
+        box = controls.nth(i).bounding_box()
+        assert box, f"toolbar control {i} is not shown"
+        assert box["x"] >= 0 and box["x"] + box["width"] <= W + 0.5 and box["y"] + box["height"] <= H, (i, box)
+    # the canvas keeps most of the screen: no minimap by default, and room for the graph
+    canvas = page.get_by_test_id("canvas").bounding_box()
+    assert canvas["width"] > 700 and canvas["height"] > 250, canvas
+    assert page.locator(".react-flow__minimap").count() == 0
+    page.get_by_test_id("toggle-minimap").click()
+    page.locator(".react-flow__minimap").wait_for()
+    # a run's status and the progress stay on screen too
+    open_graph(page, CHAIN)
+    run_and_wait(page)
+    for tid in ("run-status", "run-progress", "status", "btn-cancel"):
+        box = page.get_by_test_id(tid).bounding_box()
+        assert box and box["x"] + box["width"] <= W + 0.5 and box["y"] + box["height"] <= H, (tid, box)
+    assert page.evaluate("() => document.documentElement.scrollWidth") <= W
+
+
+def test_panels_resize_collapse_and_are_remembered(page):
+    side = page.locator(".side-col")
+    w0 = side.bounding_box()["width"]
+    x, y = center(page.get_by_test_id("split-side"))
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x - 120, y, steps=6)
+    page.mouse.up()
+    w1 = side.bounding_box()["width"]
+    assert abs(w1 - (w0 + 120)) < 8, (w0, w1)
+    bottom = page.locator(".bottom-wrap")
+    h0 = bottom.bounding_box()["height"]
+    x, y = center(page.get_by_test_id("split-bottom"))
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x, y + 80, steps=6)
+    page.mouse.up()
+    h1 = bottom.bounding_box()["height"]
+    assert abs(h1 - (h0 - 80)) < 8, (h0, h1)
+    canvas_w = page.get_by_test_id("canvas").bounding_box()["width"]
+    page.get_by_test_id("toggle-side").click()
+    page.wait_for_timeout(100)
+    assert page.get_by_test_id("canvas").bounding_box()["width"] > canvas_w + w1 - 10
+    page.reload()
+    page.wait_for_selector(".react-flow__node")
+    assert page.locator(".side-col").bounding_box()["width"] < 2  # still collapsed
+    page.get_by_test_id("toggle-side").click()
+    assert abs(page.locator(".side-col").bounding_box()["width"] - w1) < 3
+    assert abs(page.locator(".bottom-wrap").bounding_box()["height"] - h1) < 3
+    page.evaluate("() => localStorage.removeItem('mocapflow.layout')")
+
+
+def test_each_api_get_is_sent_once_on_load(page):
+    gets = [u.split("/api/", 1)[1].split("?")[0] for m, u in page.requests if m == "GET" and "/api/" in u]  # type: ignore[attr-defined]
+    for what in ("catalog", "types/assignable"):
+        assert gets.count(what) == 1, gets
+    graph_gets = [g for g in gets if g.startswith("graphs/")]
+    assert len(graph_gets) == len(set(graph_gets)), gets
+
+
+# ---- habits -------------------------------------------------------------------------------------------
+
+def test_shortcut_help_lists_every_shortcut_and_esc_closes_it(page):
+    page.locator(".react-flow__pane").click(position={"x": 30, "y": 30})
+    page.keyboard.press("?")
+    dialog = page.get_by_test_id("help-dialog")
+    dialog.wait_for()
+    text = dialog.inner_text()
+    for keys in ("Ctrl+Z", "Ctrl+C", "Ctrl+V", "Ctrl+S", "Ctrl+G", "Ctrl+Shift+G", "Delete", "Ctrl+Enter", "Ctrl+Shift+Enter", "Shift+A", "Esc", "?"):
+        assert keys in text, keys
+    assert dialog.locator("[data-testid^=shortcut-]").count() >= 17
+    page.keyboard.press("Escape")
+    dialog.wait_for(state="detached")
+    page.get_by_test_id("btn-help").click()
+    page.get_by_test_id("help-dialog").wait_for()
+    page.keyboard.press("Escape")
+    page.get_by_test_id("help-dialog").wait_for(state="detached")
+
+
+def test_palette_search_matches_titles_and_categories(page):
+    search = page.get_by_test_id("palette-search")
+    search.fill("filter")
+    for type_id in ("mocapflow.denoise.butterworth", "mocapflow.denoise.tangent"):
+        assert page.get_by_test_id(f"palette-item-{type_id}").is_visible(), type_id
+    assert page.get_by_test_id("palette-item-mocapflow.io.read").count() == 0
+    search.fill("sinks")  # a category
+    assert page.get_by_test_id("palette-item-mocapflow.sink.table").is_visible()
+    assert page.get_by_test_id("palette-item-mocapflow.denoise.butterworth").count() == 0
+    search.fill("")
+
+
+def test_context_menus_of_canvas_node_and_wire(page):
+    open_graph(page, CHAIN)
+    page.locator(".react-flow__pane").click(button="right", position={"x": 500, "y": 300})
+    menu = page.get_by_test_id("context-menu")
+    menu.wait_for()
+    assert {"Add node…", "Add comment", "Paste", "Fit to screen"} <= {t.split("\n")[0].strip() for t in menu.locator(".context-item").all_inner_texts()} | \
+        {t.strip() for t in menu.locator(".context-item").all_inner_texts()} or "Add comment" in menu.inner_text()
+    page.keyboard.press("Escape")
+    menu.wait_for(state="detached")
+    # a node's menu deletes it
+    page.get_by_test_id("node-pos").click(button="right")
+    page.get_by_test_id("ctx-delete").click()
+    page.wait_for_function("() => !('pos' in window.__mocapflow.getDoc().nodes)")
+    # a wire's menu deletes it
+    page.get_by_test_id("rf__edge-noise.out->bw.motion").click(button="right", force=True)
+    page.get_by_test_id("ctx-delete").click()
+    page.wait_for_function("() => window.__mocapflow.getDoc().edges.length === 1")
+    assert edges_of(doc(page)) == {("src", "out", "noise", "motion")}
+
+
+def test_comments_are_the_documents_annotations(page):
+    open_graph(page, CHAIN)
+    page.locator(".react-flow__pane").click(button="right", position={"x": 420, "y": 260})
+    page.get_by_test_id("ctx-add-comment").click()
+    area = page.get_by_test_id("note-text-0")
+    area.wait_for()
+    area.fill("Butterworth at 6 Hz, as in the paper")
+    page.locator(".react-flow__pane").click(position={"x": 40, "y": 40})
+    page.wait_for_function("() => window.__mocapflow.getDoc().annotations.length === 1")
+    a = doc(page)["annotations"][0]
+    assert a["text"] == "Butterworth at 6 Hz, as in the paper"
+    assert isinstance(a["ui"]["pos"], list) and len(a["ui"]["pos"]) == 2
+    assert "Butterworth at 6 Hz" in page.get_by_test_id("note-0").inner_text()
+    # Ctrl+Z takes it back, and a saved file keeps it
+    page.keyboard.press("Control+z")
+    page.wait_for_function("() => window.__mocapflow.getDoc().annotations.length === 1 && window.__mocapflow.getDoc().annotations[0].text === ''")
+    page.keyboard.press("Control+Shift+z")
+    page.wait_for_function("() => window.__mocapflow.getDoc().annotations[0]?.text.startsWith('Butterworth')")
+    page.get_by_test_id("note-0").click()
+    page.keyboard.press("Delete")
+    page.wait_for_function("() => window.__mocapflow.getDoc().annotations.length === 0")
+
+
+def test_a_wire_dropped_on_the_canvas_searches_for_nodes_that_fit(page):
+    open_graph(page, CHAIN)
+    x0, y0 = center(page.get_by_test_id("handle-bw-out-out"))
+    box = page.get_by_test_id("canvas").bounding_box()
+    x1, y1 = box["x"] + box["width"] * 0.4, box["y"] + box["height"] - 30  # below the nodes, clear of the controls
+    assert page.evaluate("([x, y]) => document.elementFromPoint(x, y).classList.contains('react-flow__pane')", [x1, y1])
+    page.mouse.move(x0, y0)
+    page.mouse.down()
+    page.mouse.move(x1, y1, steps=8)
+    page.mouse.up()
+    quick = page.get_by_test_id("quick-add")
+    quick.wait_for()
+    assert "Motion" in page.get_by_test_id("quick-add-title").inner_text()
+    page.get_by_test_id("quick-add-search").fill("")
+    items = [t.get_attribute("data-testid") for t in quick.locator(".quick-add-item").all()]
+    assert items and not any(i.endswith(("mocapflow.io.read", "mocapflow.sweep", "mocapflow.measure.merge")) for i in items), items
+    page.get_by_test_id("quick-add-search").fill("joint positions")
+    page.get_by_test_id("quick-add-item-mocapflow.kinematics.positions").click()
+    page.wait_for_function("() => 'positions1' in window.__mocapflow.getDoc().nodes")
+    assert ("bw", "out", "positions1", "motion") in edges_of(doc(page))
+
+
+def test_wiring_into_an_occupied_input_says_so(page):
+    open_graph(page, CHAIN)
+    drag_connection(page, page.get_by_test_id("handle-src-out-out"), page.get_by_test_id("handle-bw-in-motion"))
+    page.wait_for_timeout(200)
+    status = page.get_by_test_id("status").inner_text()
+    assert "already connected" in status and "types do not match" not in status, status
+    assert len(doc(page)["edges"]) == 3
+
+
+def test_run_up_to_the_selected_node_and_the_run_history(page):
+    open_graph(page, CHAIN)
+    page.get_by_test_id("node-noise").click()
+    run_and_wait(page, "btn-run-selected")
+    assert page.get_by_test_id("run-status").get_attribute("data-status") == "finished"
+    for n in ("src", "noise"):
+        assert page.get_by_test_id(f"state-{n}").get_attribute("data-state") in ("done", "cached"), n
+    assert page.get_by_test_id("state-bw").count() == 0 and page.get_by_test_id("state-pos").count() == 0  # not needed, not run
+    assert page.get_by_test_id("status").inner_text() == "run finished"  # no stale "running…"
+    # the right-click menu runs up to a node too
+    page.get_by_test_id("node-bw").click(button="right")
+    page.get_by_test_id("ctx-run-to").click()
+    page.wait_for_function("() => ['done', 'cached'].includes(document.querySelector('[data-testid=state-bw]')?.dataset.state)"
+                           " && document.querySelector('[data-testid=run-status]')?.dataset.status === 'finished'", timeout=60000)
+    page.get_by_test_id("tab-runs").click()
+    hist = page.get_by_test_id("run-history")
+    page.wait_for_function("() => document.querySelectorAll('[data-testid=run-history] .history-row').length >= 2")
+    first = hist.locator(".history-row").first.inner_text()
+    assert "finished" in first and "chain" in first, first
+
+
+def test_progress_counts_are_honest(page):
+    """The run store, fed the events of a cancelled stream: no total before the stream's end, cancelled
+    jobs apart from finished ones, and a node that finished some items says so."""
+    res = page.evaluate("""() => {
+        const s = window.__mocapflow.runStore;
+        s.reset(); s.plan(['a', 'b', 'c']);
+        const ev = (kind, node, item) => s.apply({kind, run_id: 'r', node, item, time: 100 + (item ?? 0), data: null});
+        ev('run-started', null, null);
+        for (let i = 0; i < 7; i++) { ev('finished', 'a', i); ev('queued', 'b', i); ev('started', 'b', i); }
+        for (let i = 0; i < 5; i++) ev('finished', 'b', i);
+        const mid = {b: {...s.get('b')}, run: {...s.overallProgress()}};
+        s.settle('cancelled', 110);
+        return {mid, b: s.get('b'), c: s.get('c'), run: s.overallProgress()};
+    }""")
+    assert res["mid"]["b"]["state"] == "running" and res["mid"]["b"]["done"] == 5 and res["mid"]["b"]["total"] is None
+    assert res["mid"]["run"]["fraction"] is None and res["mid"]["run"]["items"] == 7
+    assert res["b"]["state"] == "done" and res["b"]["done"] == 5 and res["b"]["cancelled"] == 2 and res["b"]["total"] == 7
+    assert res["c"]["state"] == "cancelled"
+    assert res["run"]["fraction"] == 1 and res["run"]["ended"] == 110
+    # and what a badge says about it
+    open_graph(page, {"format": "mocapflow-graph", "version": 1, "name": "p", "annotations": [], "edges": [],
+                      "nodes": {"b": node_("mocapflow.noise.euler", 0, 0)}})
+    page.evaluate("""() => { const s = window.__mocapflow.runStore; s.reset(); s.plan(['b']);
+        for (let i = 0; i < 7; i++) s.apply({kind: 'started', run_id: 'r', node: 'b', item: i, time: 1, data: null});
+        for (let i = 0; i < 5; i++) s.apply({kind: 'finished', run_id: 'r', node: 'b', item: i, time: 2, data: null}); }""")
+    assert page.get_by_test_id("state-b").inner_text().strip() == "running 5 done"
+    page.evaluate("() => window.__mocapflow.runStore.settle('cancelled', 3)")
+    page.wait_for_function("() => document.querySelector('[data-testid=state-b]')?.textContent.includes('cancelled')")
+    assert page.get_by_test_id("state-b").inner_text().strip() == "done 5/7 · 2 cancelled"
+
+
+def test_a_real_run_shows_overall_progress_with_elapsed_time(page):
+    open_graph(page, CHAIN)
+    run_and_wait(page)
+    bar = page.get_by_test_id("run-progress")
+    assert bar.get_attribute("data-fraction") == "1"
+    text = page.get_by_test_id("run-progress-text").inner_text()
+    assert text.startswith("4/4 nodes · ") and text.endswith(" s"), text
+    assert page.get_by_test_id("state-bw").get_attribute("data-total") == "1"
+
+
+def test_a_failed_run_says_cannot_run_once_and_esc_closes_the_error(page):
+    bad = json.loads(json.dumps(CHAIN))
+    bad["nodes"]["noise"]["settings"]["sigma_deg"] = 500
+    open_graph(page, bad)
+    page.get_by_test_id("btn-run").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=status]')?.textContent.includes('cannot run')")
+    status = page.get_by_test_id("status").inner_text()
+    assert status.count("cannot run") == 1, status
+    # a runtime failure: the error dialog closes with Esc
+    open_graph(page, {"format": "mocapflow-graph", "version": 1, "name": "f", "annotations": [], "edges": [],
+                      "nodes": {"read": node_("mocapflow.io.read", 0, 0, path="data/missing.bvh")}})
+    run_and_wait(page)
+    page.get_by_test_id("state-read").click()
+    page.get_by_test_id("error-dialog").wait_for()
+    page.keyboard.press("Escape")
+    page.get_by_test_id("error-dialog").wait_for(state="detached")
+
+
+def test_closing_with_unsaved_edits_asks_first(page):
+    open_graph(page, CHAIN)
+    page.get_by_test_id("node-bw").click()
+    page.get_by_test_id("setting-order").fill("3")
+    seen: list[str] = []
+
+    def on_dialog(d):
+        seen.append(d.type)
+        d.accept()
+    page.on("dialog", on_dialog)
+    page.reload()
+    page.wait_for_selector(".react-flow__node")
+    assert "beforeunload" in seen
+    page.evaluate("() => localStorage.removeItem('mocapflow.autosave')")
+
+
+# ---- views --------------------------------------------------------------------------------------------
+
+def plotted_labels(page, view_id: str) -> list[str]:
+    return page.evaluate("""async (id) => { const u = (await window.__mocapflow.views()).plotOf(id);
+        return u ? u.series.slice(1).map(s => s.label) : null; }""", view_id)
+
+
+def test_mot_channels_plot_and_are_chosen_with_a_search(page, server, shared_data):
+    _, _, workspace = server
+    (workspace / "data").mkdir(exist_ok=True)
+    shutil.copy(shared_data / "opensim" / "gait2354_subject01_walk1_ik.mot", workspace / "data" / "ik.mot")
+    open_graph(page, {"format": "mocapflow-graph", "version": 1, "name": "ik", "annotations": [], "edges": [],
+                      "nodes": {"ik": node_("mocapflow.io.read", 0, 0, path="data/ik.mot")}})
+    run_and_wait(page)
+    page.get_by_test_id("handle-ik-out-out").click()
+    page.wait_for_selector("[data-testid=view-plot] canvas")
+    view_id = page.locator("[data-testid=view-plot]").last.get_attribute("data-view")
+    page.wait_for_function("async (id) => ((await window.__mocapflow.views()).plotOf(id)?.series.length ?? 0) > 1", arg=view_id)
+    labels = plotted_labels(page, view_id)
+    assert len(labels) == 6 and labels[0].endswith("pelvis_tilt"), labels
+    assert canvas_ink(page, f"[data-view={view_id}] canvas") > 0.01
+    page.get_by_test_id("plot-pick").click()
+    page.get_by_test_id("plot-pick-search").fill("knee")
+    assert page.get_by_test_id("plot-pick-pop").locator(".picker-item").count() == 2
+    page.get_by_test_id("plot-pick-item-knee_angle_r").locator("input").check()
+    page.wait_for_function("async (id) => (await window.__mocapflow.views()).plotOf(id)?.series.some(s => s.label?.endsWith('knee_angle_r'))", arg=view_id)
+    assert len(plotted_labels(page, view_id)) == 7
+    assert page.evaluate("async (id) => (await window.__mocapflow.views()).plotOf(id).axes[1].label", view_id).startswith("deg")
+
+
+def test_a_figure_sink_shows_its_png_inline(page):
+    open_graph(page, {"format": "mocapflow-graph", "version": 1, "name": "fig", "annotations": [],
+                      "nodes": {"src": node_("mocapflow.synthetic.knee", 0, 0, frames=128),
+                                "fig": node_("mocapflow.sink.figure", 300, 0, path="figs/knee.png")},
+                      "edges": [wire("src", "out", "fig", "a")]})
+    run_and_wait(page)
+    assert page.get_by_test_id("run-status").get_attribute("data-status") == "finished"
+    page.get_by_test_id("node-fig").dblclick()
+    img = page.get_by_test_id("view-image-img")
+    img.wait_for()
+    page.wait_for_function("() => document.querySelector('[data-testid=view-image-img]')?.naturalWidth > 100")
+    assert "figs/knee.png" in page.get_by_test_id("image-view").inner_text()

@@ -1,0 +1,112 @@
+// Edits on the selection of the level on screen: add, delete, group/ungroup, clipboard, comments.
+import { useCallback, useRef } from "react";
+import type { NodeSpec } from "../api";
+import { type GraphDoc, type GroupBody, type Level, type SpecMap, extract, getLevel, groupNodes, newId, paste, setLevel, ungroup } from "../doc";
+import { type FlowEdgeData, prunedGroupEdges, removeFromLevel } from "../connect";
+import type { DocHistory } from "./useHistory";
+import { type Annotation, annotationsOf } from "./useFlowProjection";
+
+const CLIP_KEY = "mocapflow.clipboard";
+
+export interface Selection { nodes: string[]; notes: number[]; wires: FlowEdgeData[] }
+
+export function newEntry(spec: NodeSpec, x: number, y: number) {
+  const settings: Record<string, unknown> = {};
+  for (const s of spec.settings) settings[s.name] = s.default;
+  return { type: spec.id, type_version: spec.version, origin: spec.origin, settings, ui: { pos: [Math.round(x), Math.round(y)] as [number, number] } };
+}
+
+export function useEditing(hist: DocHistory, levelPath: string[], specs: SpecMap, setStatus: (s: string) => void, select: (ids: string[]) => void) {
+  const { commit, editLevel, docRef } = hist;
+  const pasteCount = useRef(0);
+  const level = (): Level | null => getLevel(docRef.current, levelPath);
+
+  /** Add a node of ``type`` at (x, y) of the canvas; its id. */
+  const addNode = useCallback((type: string, x: number, y: number, then?: (l: Level, id: string) => Level): string | null => {
+    const spec = specs.get(type);
+    const l = getLevel(docRef.current, levelPath);
+    if (!spec || !l) return null;
+    const id = newId(type.split(".").pop() || "node", l.nodes);
+    editLevel(levelPath, (lv) => {
+      const added = { ...lv, nodes: { ...lv.nodes, [id]: newEntry(spec, x, y) } };
+      return then ? then(added, id) : added;
+    });
+    select([id]);
+    return id;
+  }, [specs, docRef, levelPath, editLevel, select]);
+
+  const remove = useCallback((sel: Selection) => {
+    const ids = new Set(sel.nodes);
+    if (!ids.size && !sel.wires.length && !sel.notes.length) return;
+    const path = levelPath;
+    commit((d) => {
+      const l = getLevel(d, path);
+      if (!l) return d;
+      const inner = removeFromLevel(l, ids, sel.wires);
+      let next = setLevel(d, path, inner);
+      if (path.length) {
+        // a group pin that is gone takes its outside edges with it
+        const parent = getLevel(next, path.slice(0, -1))!;
+        const pruned = prunedGroupEdges(parent, path[path.length - 1], inner as GroupBody);
+        if (pruned !== parent) next = setLevel(next, path.slice(0, -1), pruned);
+      }
+      if (sel.notes.length && !path.length) {
+        const drop = new Set(sel.notes);
+        next = { ...next, annotations: annotationsOf(next).filter((_, i) => !drop.has(i)) };
+      }
+      return next;
+    });
+    select([]);
+  }, [levelPath, commit, select]);
+
+  const group = useCallback((nodes: string[]) => {
+    const ids = new Set(nodes);
+    if (!ids.size) { setStatus("select the nodes to group first"); return; }
+    let gid = "";
+    editLevel(levelPath, (l) => { const r = groupNodes(l, ids); gid = r.id; return r.level; });
+    select([gid]);
+    setStatus(`grouped ${ids.size} nodes`);
+  }, [editLevel, levelPath, select, setStatus]);
+
+  const ungroupIds = useCallback((nodes: string[]) => {
+    const l = level();
+    const ids = nodes.filter((id) => l?.nodes[id]?.group);
+    if (!ids.length) { setStatus("select a group to ungroup"); return; }
+    const all: string[] = [];
+    editLevel(levelPath, (lv) => { let cur = lv; for (const id of ids) { const r = ungroup(cur, id); cur = r.level; all.push(...r.ids); } return cur; });
+    select(all);
+    // eslint-disable-next-line react-hooks/exhaustive-deps
+  }, [editLevel, levelPath, select, setStatus, docRef]);
+
+  const copy = useCallback((nodes: string[]) => {
+    const l = level();
+    if (!nodes.length || !l) return;
+    localStorage.setItem(CLIP_KEY, JSON.stringify(extract(l, new Set(nodes))));
+    pasteCount.current = 0;
+    setStatus(`copied ${nodes.length} node(s)`);
+    // eslint-disable-next-line react-hooks/exhaustive-deps
+  }, [docRef, levelPath, setStatus]);
+
+  const pasteClip = useCallback(() => {
+    const raw = localStorage.getItem(CLIP_KEY);
+    if (!raw) return;
+    let clip: Level;
+    try { clip = JSON.parse(raw) as Level; } catch { return; }
+    pasteCount.current += 1;
+    const off = 40 * pasteCount.current;
+    let ids: string[] = [];
+    editLevel(levelPath, (l) => { const r = paste(l, clip, [off, off]); ids = r.ids; return r.level; });
+    select(ids);
+  }, [editLevel, levelPath, select]);
+
+  /** A comment (an annotation of the document) at (x, y); comments live at the top level. */
+  const addNote = useCallback((x: number, y: number, text = "") => {
+    if (levelPath.length) { setStatus("comments go on the top level of the graph"); return; }
+    commit((d: GraphDoc) => ({ ...d, annotations: [...annotationsOf(d), { text, ui: { pos: [Math.round(x), Math.round(y)] } } as Annotation] }));
+  }, [commit, levelPath, setStatus]);
+  const editNote = useCallback((index: number, patch: Partial<Annotation>) => {
+    commit((d) => ({ ...d, annotations: annotationsOf(d).map((a, i) => (i === index ? { ...a, ...patch, ui: { ...(a.ui ?? {}), ...(patch.ui ?? {}) } } : a)) }));
+  }, [commit]);
+
+  return { addNode, remove, group, ungroupIds, copy, pasteClip, addNote, editNote };
+}

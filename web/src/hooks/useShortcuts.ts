@@ -1,0 +1,61 @@
+// The editor's keyboard shortcuts: one table, used by the key handler and by the help (?) dialog.
+import { useEffect, useRef } from "react";
+
+export type Action =
+  | "undo" | "redo" | "copy" | "paste" | "cut" | "save" | "selectAll" | "group" | "ungroup" | "delete"
+  | "escape" | "help" | "run" | "runSelected" | "comment" | "fit" | "search";
+
+export interface Shortcut { keys: string; action: Action; what: string; match: (e: KeyboardEvent) => boolean }
+
+const mod = (e: KeyboardEvent) => e.ctrlKey || e.metaKey;
+const key = (e: KeyboardEvent) => e.key.toLowerCase();
+
+export const SHORTCUTS: Shortcut[] = [
+  { keys: "Ctrl+Z", action: "undo", what: "undo", match: (e) => mod(e) && key(e) === "z" && !e.shiftKey },
+  { keys: "Ctrl+Shift+Z / Ctrl+Y", action: "redo", what: "redo", match: (e) => mod(e) && ((key(e) === "z" && e.shiftKey) || key(e) === "y") },
+  { keys: "Ctrl+C", action: "copy", what: "copy the selected nodes", match: (e) => mod(e) && key(e) === "c" },
+  { keys: "Ctrl+V", action: "paste", what: "paste", match: (e) => mod(e) && key(e) === "v" },
+  { keys: "Ctrl+X", action: "cut", what: "cut the selected nodes", match: (e) => mod(e) && key(e) === "x" },
+  { keys: "Ctrl+S", action: "save", what: "save the graph", match: (e) => mod(e) && key(e) === "s" },
+  { keys: "Ctrl+A", action: "selectAll", what: "select every node of this level", match: (e) => mod(e) && key(e) === "a" },
+  { keys: "Ctrl+G", action: "group", what: "group the selected nodes", match: (e) => mod(e) && key(e) === "g" && !e.shiftKey },
+  { keys: "Ctrl+Shift+G", action: "ungroup", what: "ungroup the selected groups", match: (e) => mod(e) && key(e) === "g" && e.shiftKey },
+  { keys: "Delete / Backspace", action: "delete", what: "delete the selected nodes, wires and comments", match: (e) => !mod(e) && (key(e) === "delete" || key(e) === "backspace") },
+  { keys: "Ctrl+Enter", action: "run", what: "run the graph", match: (e) => mod(e) && key(e) === "enter" && !e.shiftKey },
+  { keys: "Ctrl+Shift+Enter", action: "runSelected", what: "run up to the selected nodes", match: (e) => mod(e) && key(e) === "enter" && e.shiftKey },
+  { keys: "C", action: "comment", what: "add a comment at the middle of the canvas", match: (e) => !mod(e) && !e.altKey && e.key === "c" },
+  { keys: "F", action: "fit", what: "fit the graph on screen", match: (e) => !mod(e) && !e.altKey && e.key === "f" },
+  { keys: "Shift+A", action: "search", what: "search for a node to add", match: (e) => !mod(e) && e.shiftKey && key(e) === "a" },
+  { keys: "?", action: "help", what: "show this list", match: (e) => e.key === "?" },
+  { keys: "Esc", action: "escape", what: "close the open dialog, menu or search", match: (e) => key(e) === "escape" },
+];
+
+/** Pointer habits that are not keys, listed in the help as well. */
+export const GESTURES: [string, string][] = [
+  ["double-click the canvas", "search for a node to add there"],
+  ["drop a wire on empty canvas", "search for a node that fits the wire, connected"],
+  ["right-click", "the menu of the canvas, a node or a wire"],
+  ["click an output pin (after a run)", "view it; Shift+click adds it to the last plot"],
+  ["double-click a group / a sink", "open the group / view the sink"],
+  ["Shift+drag", "select with a box; Ctrl+click adds to the selection"],
+];
+
+/** Call ``handlers[action]`` on its shortcut (not while typing in a field, except Esc). */
+export function useShortcuts(handlers: Partial<Record<Action, () => void>>) {
+  const ref = useRef(handlers);
+  ref.current = handlers;
+  useEffect(() => {
+    const onKey = (e: KeyboardEvent) => {
+      const t = e.target as HTMLElement | null;
+      const typing = !!t && (t.tagName === "INPUT" || t.tagName === "TEXTAREA" || t.tagName === "SELECT" || t.isContentEditable);
+      const s = SHORTCUTS.find((x) => x.match(e));
+      if (!s || (typing && s.action !== "escape")) return;
+      const h = ref.current[s.action];
+      if (!h) return;
+      if (s.action !== "escape") e.preventDefault();
+      h();
+    };
+    window.addEventListener("keydown", onKey);
+    return () => window.removeEventListener("keydown", onKey);
+  }, []);
+}

@@ -1,0 +1,230 @@
+// The 3D player (three.js; a 2D front view where WebGL is missing): skeletons and marker sets, each
+// turned so that its own up axis points up, on the shared time cursor. Missing markers are not drawn.
+import { useEffect, useMemo, useRef, useState } from "react";
+import * as THREE from "three";
+import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
+import { seriesColor } from "../colors";
+import { timeCursor } from "../runStore";
+import { type Preview, type ViewSource, type Vec3, timesOf } from "../preview";
+
+type P3 = [number, number, number];
+/** A skeleton or marker set in the player: positions already turned into the scene's Y-up frame. */
+interface Track { times: number[]; frames: (P3 | null)[][]; bones: [number, number][]; color: string; label: string; up: string }
+
+/** The 90-degree turn from a lab frame whose vertical is `up` to the scene's Y-up frame (as
+ * `mocapflow.data.axes.reorientation(up, "y")`): Z-up (x, y, z) -> (x, z, -y), X-up -> (-y, x, z). */
+function toSceneUp(up: string): (p: P3) => P3 {
+  if (up === "z") return (p) => [p[0], p[2], -p[1]];
+  if (up === "x") return (p) => [-p[1], p[0], p[2]];
+  return (p) => p;
+}
+
+/** Positions in the scene's frame; a marker with any missing coordinate is null (not drawn). */
+function sceneFrames(frames: (Vec3 | null)[][], up: string): (P3 | null)[][] {
+  const turn = toSceneUp(up);
+  return frames.map((fr) => fr.map((p) => (p && p[0] !== null && p[1] !== null && p[2] !== null ? turn(p as P3) : null)));
+}
+
+function tracksOf(previews: (Preview | null)[], sources: ViewSource[]): Track[] {
+  const out: Track[] = [];
+  previews.forEach((p, i) => {
+    if (!p || (p.kind !== "motion" && p.kind !== "markers")) return;
+    const up = p.up === "x" || p.up === "z" ? p.up : "y";
+    if (p.kind === "motion" && Array.isArray(p.positions)) {
+      const bones: [number, number][] = [];
+      (p.parents ?? []).forEach((par, j) => { if (par !== null && par !== undefined && par >= 0) bones.push([par, j]); });
+      out.push({ times: timesOf(p, p.positions.length), frames: sceneFrames(p.positions, up), bones, color: seriesColor(i), label: sources[i]?.label ?? "", up });
+    } else if (p.kind === "markers" && Array.isArray(p.positions)) {
+      out.push({ times: timesOf(p, p.positions.length), frames: sceneFrames(p.positions, up), bones: [], color: seriesColor(i), label: sources[i]?.label ?? "", up });
+    }
+  });
+  return out;
+}
+
+function frameAt(times: number[], t: number): number {
+  let lo = 0, hi = times.length - 1;
+  if (hi <= 0 || t <= times[0]) return 0;
+  if (t >= times[hi]) return hi;
+  while (hi - lo > 1) { const m = (lo + hi) >> 1; if (times[m] <= t) lo = m; else hi = m; }
+  return lo;
+}
+
+function bounds(tracks: Track[]) {
+  const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+  for (const tr of tracks) {
+    const stepF = Math.max(1, Math.floor(tr.frames.length / 50));
+    for (let f = 0; f < tr.frames.length; f += stepF) for (const p of tr.frames[f]) {
+      if (!p || p.some((x) => x === null || !Number.isFinite(x))) continue;
+      for (let k = 0; k < 3; k++) { lo[k] = Math.min(lo[k], p[k]); hi[k] = Math.max(hi[k], p[k]); }
+    }
+  }
+  if (!Number.isFinite(lo[0])) return { lo: [-1, -1, -1], hi: [1, 1, 1] };
+  return { lo, hi };
+}
+
+export function Player3D({ viewId, previews, sources }: { viewId: string; previews: (Preview | null)[]; sources: ViewSource[] }) {
+  const tracks = useMemo(() => tracksOf(previews, sources), [previews, sources]);
+  const host = useRef<HTMLDivElement>(null);
+  const [playing, setPlaying] = useState(false);
+  const [speed, setSpeed] = useState(1);
+  const [t, setT] = useState(timeCursor.get());
+  const [mode, setMode] = useState("");
+  const t0 = tracks.length ? Math.min(...tracks.map((x) => x.times[0] ?? 0)) : 0;
+  const t1 = tracks.length ? Math.max(...tracks.map((x) => x.times[x.times.length - 1] ?? 0)) : 1;
+  const drawRef = useRef<(t: number) => void>(() => {});
+
+  useEffect(() => {
+    const el = host.current;
+    if (!el || !tracks.length) return;
+    const w = Math.max(300, el.clientWidth || 400), h = Math.max(180, el.clientHeight || 240);
+    const { lo, hi } = bounds(tracks);
+    const center = new THREE.Vector3((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2);
+    const extent = Math.max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-3);
+    // the figure's own size (first frame), so that a long walk does not shrink it to a dot
+    const f0 = bounds(tracks.map((tr) => ({ ...tr, frames: tr.frames.slice(0, 1) })));
+    const figure = Math.max(f0.hi[0] - f0.lo[0], f0.hi[1] - f0.lo[1], f0.hi[2] - f0.lo[2], 1e-3);
+    const size = Math.min(extent, Math.max(figure * 1.3, extent * 0.15));
+    let renderer: THREE.WebGLRenderer | null = null;
+    try {
+      renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    } catch {
+      renderer = null;
+    }
+    if (renderer) {
+      setMode("webgl");
+      renderer.setPixelRatio(1);
+      renderer.setSize(w, h);
+      renderer.setClearColor(0x15181d);
+      renderer.domElement.setAttribute("data-testid", "player-canvas");
+      el.appendChild(renderer.domElement);
+      const scene = new THREE.Scene();
+      const camera = new THREE.PerspectiveCamera(45, w / h, size / 100, extent * 100);
+      camera.position.copy(center).add(new THREE.Vector3(size * 1.2, size * 0.6, size * 1.6));
+      const controls = new OrbitControls(camera, renderer.domElement);
+      controls.target.copy(center);
+      controls.update();
+      const grid = new THREE.GridHelper(extent * 1.5, 20, 0x555555, 0x2a2a2a);
+      grid.position.set(center.x, lo[1], center.z);
+      scene.add(grid);
+      const objs = tracks.map((tr) => {
+        const nj = tr.frames[0]?.length ?? 0;
+        const pts = new THREE.BufferGeometry();
+        pts.setAttribute("position", new THREE.BufferAttribute(new Float32Array(nj * 3), 3));
+        const points = new THREE.Points(pts, new THREE.PointsMaterial({ color: tr.color, size: figure / 25 }));
+        const lines = new THREE.BufferGeometry();
+        lines.setAttribute("position", new THREE.BufferAttribute(new Float32Array(tr.bones.length * 6), 3));
+        const seg = new THREE.LineSegments(lines, new THREE.LineBasicMaterial({ color: tr.color }));
+        // missing markers are NaN (not drawn): no bounding sphere to cull by, so never culled
+        points.frustumCulled = false;
+        seg.frustumCulled = false;
+        scene.add(points, seg);
+        return { tr, pts, lines };
+      });
+      let lastT = timeCursor.get();
+      const draw = (time: number) => {
+        lastT = time;
+        for (const { tr, pts, lines } of objs) {
+          const fr = tr.frames[frameAt(tr.times, time)] ?? [];
+          const pa = pts.getAttribute("position") as THREE.BufferAttribute;
+          // a missing marker is put out of sight (NaN is not drawn), not left where it last was
+          for (let j = 0; j < pa.count; j++) { const p = fr[j]; if (p) pa.setXYZ(j, p[0], p[1], p[2]); else pa.setXYZ(j, NaN, NaN, NaN); }
+          pa.needsUpdate = true;
+          const la = lines.getAttribute("position") as THREE.BufferAttribute;
+          tr.bones.forEach(([a, b], k) => {
+            const pa_ = fr[a], pb = fr[b];
+            if (!pa_ || !pb) { la.setXYZ(2 * k, NaN, NaN, NaN); la.setXYZ(2 * k + 1, NaN, NaN, NaN); return; }
+            la.setXYZ(2 * k, pa_[0], pa_[1], pa_[2]); la.setXYZ(2 * k + 1, pb[0], pb[1], pb[2]);
+          });
+          la.needsUpdate = true;
+        }
+        renderer!.render(scene, camera);
+      };
+      drawRef.current = draw;
+      controls.addEventListener("change", () => draw(lastT));
+      draw(timeCursor.get() < t0 || timeCursor.get() > t1 ? t0 : timeCursor.get());
+      const ro = new ResizeObserver(() => {
+        const W = Math.max(300, el.clientWidth), H = Math.max(180, el.clientHeight);
+        renderer!.setSize(W, H); camera.aspect = W / H; camera.updateProjectionMatrix(); draw(lastT);
+      });
+      ro.observe(el);
+      return () => { ro.disconnect(); controls.dispose(); renderer!.dispose(); renderer!.forceContextLoss?.(); el.innerHTML = ""; };
+    }
+    // no WebGL here: a 2D front view on a canvas
+    setMode("2d");
+    const canvas = document.createElement("canvas");
+    canvas.width = w; canvas.height = h;
+    canvas.setAttribute("data-testid", "player-canvas");
+    el.appendChild(canvas);
+    const ctx = canvas.getContext("2d")!;
+    const ax = 0, ay = 1;
+    const sc = Math.min(w, h) * 0.8 / size;
+    const px = (p: number[]) => [w / 2 + (p[ax] - center.getComponent(ax)) * sc, h / 2 - (p[ay] - center.getComponent(ay)) * sc];
+    const draw = (time: number) => {
+      ctx.fillStyle = "#15181d"; ctx.fillRect(0, 0, w, h);
+      for (const tr of tracks) {
+        const fr = tr.frames[frameAt(tr.times, time)] ?? [];
+        ctx.strokeStyle = tr.color; ctx.fillStyle = tr.color; ctx.lineWidth = 2;
+        for (const [a, b] of tr.bones) {
+          if (!fr[a] || !fr[b]) continue;
+          const [x0, y0] = px(fr[a]!), [x1, y1] = px(fr[b]!);
+          ctx.beginPath(); ctx.moveTo(x0, y0); ctx.lineTo(x1, y1); ctx.stroke();
+        }
+        for (const p of fr) { if (!p) continue; const [x, y] = px(p); ctx.fillRect(x - 2, y - 2, 4, 4); }
+      }
+    };
+    drawRef.current = draw;
+    draw(t0);
+    return () => { el.innerHTML = ""; };
+  }, [tracks, t0, t1]);
+
+  useEffect(() => timeCursor.subscribe((time, src) => { setT(time); if (src !== viewId) drawRef.current(time); }), [viewId]);
+
+  useEffect(() => {
+    if (!playing) return;
+    let raf = 0, last = performance.now();
+    let time = timeCursor.get();
+    if (time < t0 || time >= t1) time = t0;
+    const step = (now: number) => {
+      time += ((now - last) / 1000) * speed;
+      last = now;
+      if (time > t1) time = t0;
+      timeCursor.set(time, viewId);
+      drawRef.current(time);
+      raf = requestAnimationFrame(step);
+    };
+    raf = requestAnimationFrame(step);
+    return () => cancelAnimationFrame(raf);
+  }, [playing, speed, t0, t1, viewId]);
+
+  if (!tracks.length) return <div className="muted" data-testid="player-empty">{emptyReason(previews)}</div>;
+  return (
+    <div className="player">
+      <div className="player-host" ref={host} data-testid="player-host" data-mode={mode} data-up={tracks.map((tr) => tr.up).join(",")}
+        title={`vertical axis of each track: ${tracks.map((tr) => `${tr.label || "track"} ${tr.up.toUpperCase()}`).join(", ")}`} />
+      <div className="player-controls">
+        <button data-testid="player-play" onClick={() => setPlaying((p) => !p)}>{playing ? "❚❚" : "▶"}</button>
+        <input type="range" data-testid="player-scrub" min={t0} max={t1} step={(t1 - t0) / 1000 || 0.01} value={Math.min(Math.max(t, t0), t1)}
+          onChange={(e) => { const v = Number(e.target.value); timeCursor.set(v, viewId); drawRef.current(v); setT(v); }} />
+        <span className="mono small-text">{t.toFixed(2)} s</span>
+        <select className="small" data-testid="player-speed" value={speed} onChange={(e) => setSpeed(Number(e.target.value))}>
+          {[0.1, 0.25, 0.5, 1, 2, 4].map((s) => <option key={s} value={s}>{s}×</option>)}
+        </select>
+        {tracks.map((tr) => <span key={tr.label} className="legend-chip" style={{ borderColor: tr.color }}>{tr.label}</span>)}
+        {tracks.every((tr) => noPointsAt(tr, frameAt(tr.times, t))) && <span className="muted small-text" data-testid="player-no-points">no marker is present at this frame</span>}
+      </div>
+    </div>
+  );
+}
+
+/** Why the player has nothing to draw, in words. */
+export function emptyReason(previews: (Preview | null)[]): string {
+  const p = previews.find((x) => x);
+  if (!p) return "nothing to draw yet";
+  if (p.kind === "motion" && p.joints.length < 2) return `nothing to draw: this motion has ${p.joints.length} joint(s), no skeleton to show (plot it instead)`;
+  if ((p.kind === "motion" || p.kind === "markers") && !p.positions.length) return "nothing to draw: no frames";
+  if (p.kind === "channels") return "nothing to draw in 3D: these are signals over time (plot them instead)";
+  return `nothing to draw in 3D: a ${p.kind} has no positions`;
+}
+
+/** The frames of ``tracks`` where not a single point is present (drawn as an empty scene, with a note). */
+export function noPointsAt(tr: Track, frame: number): boolean { return !(tr.frames[frame] ?? []).some((p) => p); }
