@@ -19,8 +19,7 @@ import time
 from collections import OrderedDict
 from typing import Any
 
-from mocapflow.errors import GraphError
-from mocapflow.flow import Graph, Group, Run, RunEvent, RunResult, start
+from mocapflow.flow import Graph, Run, RunEvent, RunResult, start
 from mocapflow.server.errors import ApiError
 from mocapflow.server.previews import jsonable
 
@@ -28,6 +27,9 @@ __all__ = ["RunRecord", "RunRegistry", "event_dict", "EXECUTORS"]
 
 PREVIEW_TIMEOUT = 60.0
 """Seconds a preview of a consumed output may take to recompute."""
+
+ENDS = ("finished", "cached", "failed", "skipped", "cancelled")
+"""The event kinds that end a job, counted per run."""
 
 EXECUTORS = ("threads", "inline", "processes")
 """Executors the editor may ask for (Dask needs a cluster address; use the CLI for it)."""
@@ -46,6 +48,10 @@ class RunRecord:
         self.graph = graph
         self.run: Run | None = None
         self.events: list[dict] = []
+        self.started = time.time()
+        self.ended: float | None = None
+        self.jobs: dict[str, int] = dict.fromkeys(ENDS, 0)
+        self.items = 0
         self.finished = False
         self.finished_at = 0.0
         self.final_status = "running"
@@ -68,7 +74,12 @@ class RunRecord:
         """Subscriber of the run's event stream (called in the engine's threads)."""
         with self._lock:
             self.events.append(event_dict(event))
+            if event.kind in self.jobs:
+                self.jobs[event.kind] += 1
+            if event.item is not None and event.item >= self.items:
+                self.items = event.item + 1
             if event.kind == "run-finished":
+                self.ended = event.time
                 self.finished, self.final_status = True, (event.data or {}).get("status", "failed")
                 self.finished_at = time.monotonic()
             listeners = list(self._listeners)
@@ -79,6 +90,18 @@ class RunRecord:
         """The events from ``index`` on, and whether the run has ended."""
         with self._lock:
             return self.events[index:], self.finished
+
+    def summary(self) -> dict[str, Any]:
+        """``{"run_id", "status", "name", "started", "ended", "jobs", "items"}``: how the run went so far.
+
+        ``started``/``ended`` are epoch seconds (``ended`` is ``None`` while running); ``jobs``
+        counts the jobs that ended, by how (``finished``, ``cached``, ``failed``, ``skipped``,
+        ``cancelled``: cancelled jobs apart from finished ones); ``items`` is the number of items
+        the sources gave so far (the stream's length once the run has ended).
+        """
+        with self._lock:
+            return {"run_id": self.id, "status": self.status, "name": self.graph.name, "started": self.started,
+                    "ended": self.ended, "jobs": dict(self.jobs), "items": self.items}
 
     def to_dict(self) -> dict[str, Any]:
         events, _ = self.since(0)
@@ -104,7 +127,7 @@ class RunRecord:
         culled to its node (results from the cache), done once; 404 for no such output.
         """
         result = self.result()
-        output = self._inner(output)
+        output = self.graph.source_of(output)
         if output in result.outputs:
             return result.outputs[output], result.per_item[output]
         if output not in result.per_item:
@@ -118,19 +141,6 @@ class RunRecord:
                     raise ApiError(409, f"computing {output!r} took more than {PREVIEW_TIMEOUT:g} s")
                 self._extra[output] = outcome.outputs[output], outcome.per_item[output]
             return self._extra[output]
-
-    def _inner(self, output: str) -> str:
-        """``"node.pin"`` with an exposed output of a group replaced by the inner pin behind it."""
-        path, _, pin = output.rpartition(".")
-        try:
-            group = self.graph.node_at(path) if path else None
-        except GraphError:
-            return output
-        while isinstance(group, Group) and pin in group.outputs:
-            inner, pin = group.outputs[pin]
-            path = f"{path}/{inner}"
-            group = group.graph.nodes.get(inner)
-        return f"{path}.{pin}"
 
     def listen(self, flag: asyncio.Event) -> None:
         with self._lock:
@@ -152,8 +162,9 @@ class RunRegistry:
         self._runs: OrderedDict[str, RunRecord] = OrderedDict()
         self._lock = threading.Lock()
 
-    def start(self, graph: Graph, executor: str = "threads") -> RunRecord:
-        """Start ``graph`` (already validated); 429 when ``max_active`` runs are executing."""
+    def start(self, graph: Graph, executor: str = "threads", targets: list[str] | None = None) -> RunRecord:
+        """Start ``graph`` (already validated), only what the node paths ``targets`` need if given;
+        429 when ``max_active`` runs are executing."""
         if executor not in EXECUTORS:
             raise ApiError(400, f"executor must be one of {list(EXECUTORS)}, got {executor!r}")
         with self._lock:
@@ -162,7 +173,8 @@ class RunRegistry:
                 raise ApiError(429, f"{active} runs are executing (at most {self.max_active}); "
                                     "wait for one to finish or cancel one")
             record = RunRecord(graph)
-            record.run = start(graph, executor, on_event=record.on_event, keep_events=False)
+            record.run = start(graph, executor, on_event=record.on_event, keep_events=False,
+                               **({"targets": list(targets)} if targets else {}))
             self._runs[record.id] = record
             self._forget_old()
         return record
@@ -183,6 +195,12 @@ class RunRegistry:
         if record is None:
             raise ApiError(404, f"no run {run_id!r} (unknown, or older than the last {self.keep} runs)")
         return record
+
+    def recent(self) -> list[dict[str, Any]]:
+        """The summaries of the runs kept, newest first."""
+        with self._lock:
+            records = list(self._runs.values())
+        return [r.summary() for r in reversed(records)]
 
     def cancel_all(self) -> None:
         with self._lock:
