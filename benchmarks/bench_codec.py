@@ -12,7 +12,8 @@ rest pose's bounding box):
   quaternions plus a float32 root translation (``16 J + 12`` bytes a frame);
 * the world-space error of every joint and end site on every frame: max and 99th percentile,
   as a share of the tolerance;
-* encode and decode speed (frames/s; decode also in joint-frames/s, the best of 3 runs);
+* encode and decode speed in CPU time of this one-thread process (frames/s; decode also in
+  joint-frames/s, the best of 5 runs);
 * baselines: ``gzip -9`` and ``xz -9`` of the file's text (lossless), and the paper's scheme
   (:mod:`mocapflow.analysis.compression`: the finest lifting level of every joint dropped,
   0.01° quantisation, lzma; root translation as float32 through lzma), with its world error;
@@ -111,10 +112,10 @@ def measure(path: Path) -> dict:
     j, n = m.n_joints, m.n_frames
     seconds = n / m.rate
     tol = SHARE * skeleton_height(m.skeleton)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     data = encode_motion(m, tolerance=tol)
-    t_enc = time.perf_counter() - t0
-    t_dec = min(_timed(decode_motion, data) for _ in range(3))
+    t_enc = time.process_time() - t0
+    t_dec = min(_timed(decode_motion, data) for _ in range(5))
     d = world_errors(m, decode_motion(data))
     hlen = struct.unpack_from("<I", data, 5)[0]
     payload = len(data) - PREFIX.size - hlen
@@ -137,9 +138,10 @@ def measure(path: Path) -> dict:
 
 
 def _timed(fn, *args) -> float:
-    t = time.perf_counter()
+    """CPU seconds of one call (this process, one thread: the machine may be shared)."""
+    t = time.process_time()
     fn(*args)
-    return time.perf_counter() - t
+    return time.process_time() - t
 
 
 def main() -> int:
@@ -172,7 +174,7 @@ def main() -> int:
     worst = max(r["max"] for r in rows)
     worst24 = max([r["max24"] for r in rows if "max24" in r] or [0.0])
     over = sum(r["max"] > 1.0 for r in rows) + sum(r.get("max24", 0.0) > 1.0 for r in rows)
-    print(f"over tolerance: {over} clips; worst max error {worst:.4f} of the tolerance (24 FPS: {worst24:.4f}); "
+    print(f"over tolerance: {over} clips; worst max error {worst:.6f} of the tolerance (24 FPS: {worst24:.6f}); "
           f"median p99 {med('p99'):.3f}")
     print(f"decode joint-frames/s on one core: median {med('dec_jfps', real):.0f}, slowest "
           f"{min(r['dec_jfps'] for r in real):.0f} (clips >= 1 s); target >= 100000")

@@ -554,7 +554,8 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
             x = np.concatenate(_points(pose), axis=1)
             return np.linalg.norm(x - y[sub], axis=-1).max(axis=1, initial=0.0) <= target
 
-        small = np.linalg.norm(k, axis=-1) * rstep_now[0][:, None] <= MAX_ANGLE_STEP
+        # the rotation error of keeping the prediction is |2 log d| <= (|k| + sqrt(3)/2) step
+        small = (np.linalg.norm(k, axis=-1) + 0.87) * rstep_now[0][:, None] <= MAX_ANGLE_STEP
         for jnt in range(len(sk) - 1, -1, -1):
             if not affected_r[jnt].size:
                 continue
