@@ -160,3 +160,20 @@ def test_graph_and_run_result_display(tmp_path):
     out = run_html(result)
     assert f"Run {result.run_id} · finished" in out
     assert "Motion" in _row(out, "noise.out")
+
+
+def test_run_result_display_names_failures():
+    from mocapflow.display.flow import node_states, run_html
+    from mocapflow.flow import Graph, run
+    from mocapflow.nodes import select, sources
+
+    g = Graph("broken")
+    g.add(sources.synthetic_knee, "knee", {"frames": 32})
+    g.add(select.select_joints, "pick", {"joints": "NoSuchJoint"})
+    g.connect("knee.out", "pick.motion")
+    result = run(g, executor="inline")
+    assert not result.ok and result.failures
+    assert node_states(result)["pick"]["failed"] == 1
+    out = run_html(result)
+    assert _row(out, "failures") == str(len(result.failures))
+    assert "NoSuchJoint" in out and "not produced" in _row(out, "pick.out")
