@@ -3,7 +3,7 @@
 The data classes only hook in (``def _repr_html_(self): from mocapflow.display import html; return
 html(self)``); what is shown is decided here, one concept per module:
 
-- :mod:`mocapflow.display.summary`: the facts about an object, as ``(title, rows, note)``
+- :mod:`mocapflow.display.summary`: the facts about an object, as a ``Summary`` (title, labelled rows, names)
   (sizes, rate, duration, up axis, gaps, joints or labels);
 - :mod:`mocapflow.display.figures`: a small static time plot (matplotlib, Agg canvas, PNG),
   for objects that are time series;
