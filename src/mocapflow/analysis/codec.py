@@ -37,7 +37,7 @@ Method (``docs/codec.md`` has the details and the measurements)
 4. **Residuals the points do not need.** On the two finest levels, greedily from the
    leaves up, a track keeps its prediction alone (its residual is coded as zero) at every
    frame where all points still stay within the tolerance without it, and the joint's
-   rotation within :data:`MAX_ANGLE_STEP` (7-10 % smaller streams on the CMU walks).
+   rotation within :data:`MAX_ANGLE_STEP` (5-20 % smaller streams at 120 Hz).
 5. **Entropy coding**: :mod:`mocapflow.analysis.codec_format` (zig-zag varints, LZMA2,
    CRC-32, a JSON header with the skeleton).
 
@@ -70,8 +70,7 @@ point (a leaf without end site), and a cap on every other's."""
 _GRID = 16          # steps are 2^(-k/_GRID)
 _STATIC_WEIGHT = 0.01
 _SAFETY = 1.0 - 1e-9
-ZERO_LEVELS = 2
-ZERO_FACTORS = (1.0,)
+_ZERO_LEVELS = 2  # measured: 1 level gains 7-9 %, 2 levels 1-10 % more, 3 levels nothing more
 
 
 # ---------------------------------------------------------------- geometry of the budget
@@ -480,8 +479,9 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
         site, on any frame, after forward kinematics, in the skeleton's length unit
         (``skeleton_height(motion.skeleton) * 0.0005`` is 0.05 % of the skeleton's size).
     search : bool, default True
-        Scale the worst-case steps up while the measured error allows (smaller streams,
-        slower encoding); ``False`` keeps the worst-case split.
+        Scale the worst-case steps up while the measured error allows and drop the residuals
+        the points do not need (smaller streams, slower encoding); ``False`` keeps the
+        worst-case split.
 
     Returns
     -------
@@ -581,7 +581,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     def attempt(r_steps: NDArray, t_steps: NDArray, zero: bool = False):
         plan = _Plan(rot, trans, _grid(np.minimum(r_steps, cap)), _grid(t_steps))
         rstep_now[0] = _step(plan.krot)
-        levels = _reconstruct(plan, n, zero_where_within if zero else None, ZERO_LEVELS)
+        levels = _reconstruct(plan, n, zero_where_within if zero else None, _ZERO_LEVELS)
         rec_r, rec_t = levels[2], levels[3]
         _restore_gaps(rec_r, rec_t, gaps)
         decoded = Motion(sk, rec_r, motion.rate, start=motion.start, translations=rec_t)
@@ -628,14 +628,12 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
                 alpha /= 2.0
                 if alpha < 0.06:
                     break
-        # 3. finest levels: tracks whose residual the points do not need are coded as zero; a bit
-        # smaller steps leave more room for that, the smallest stream wins
-        candidates = [(len(_pack(motion, best[0], gaps, tol, best[2])), best)]
-        for factor in ZERO_FACTORS:
-            c_plan, c_pp, c_err = attempt(best[3] * factor, best[4] * factor, zero=True)
-            if c_err <= target:
-                candidates.append((len(_pack(motion, c_plan, gaps, tol, c_err)), (c_plan, c_pp, c_err)))
-        best = min(candidates, key=lambda c: c[0])[1]
+        # 3. on the finest levels, tracks whose residual the points do not need are coded as zero
+        # (kept when the stream is smaller; measured: smaller steps first do not pay)
+        z_plan, z_pp, z_err = attempt(best[3], best[4], zero=True)
+        if z_err <= target and len(_pack(motion, z_plan, gaps, tol, z_err)) < len(_pack(motion, best[0], gaps, tol,
+                                                                                      best[2])):
+            best = (z_plan, z_pp, z_err)
         plan, err = best[0], best[2]
     while True:
         data = _pack(motion, plan, gaps, tol, err)
