@@ -18,7 +18,6 @@ from typing import Any, Iterable, Mapping, Sequence
 
 from mocapflow.atomic import atomic_path, atomic_write
 from mocapflow.data.registry import register_type
-from mocapflow.display.optional import require
 from mocapflow.errors import FormatError, ParameterError
 
 __all__ = ["Table", "TABLE_FORMATS"]
@@ -86,11 +85,15 @@ class Table:
 
         Needs pandas (``pip install "mocapflow[interop]"``).
         """
+        from mocapflow.display.optional import require
+
         pd = require("pandas", "Table.to_pandas")
         return pd.DataFrame.from_records(self.rows, columns=self.columns)
 
     def to_arrow(self):
         """The rows as a :class:`pyarrow.Table` (one column per name, types inferred by pyarrow)."""
+        from mocapflow.display.optional import require
+
         pa = require("pyarrow", "Table.to_arrow")
         return pa.table({c: [r.get(c) for r in self.rows] for c in self.columns})
 
@@ -100,6 +103,8 @@ class Table:
 
         Raises :class:`ParameterError` when ``frame`` is not a DataFrame or a cell is not a scalar.
         """
+        from mocapflow.display.optional import require
+
         pd = require("pandas", "Table.from_pandas")
         if not isinstance(frame, pd.DataFrame):
             raise ParameterError(f"Table.from_pandas needs a pandas DataFrame, got {type(frame).__name__}")

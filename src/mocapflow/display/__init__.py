@@ -18,9 +18,10 @@ html(self)``); what is shown is decided here, one concept per module:
 >>> "<table" in html(ScalarChannel(np.sin(np.arange(50) / 5), rate=100, name="s"))
 True
 
-Graphs and run results (``mocapflow.flow``) are shown through IPython's own registry of formatters
-(:func:`register_ipython`, called when this package is imported inside a running IPython, which the
-data layer does): the same HTML as a ``_repr_html_`` method would give.
+Graphs and run results (``mocapflow.flow``) can also be shown through IPython's own registry of
+formatters: ``%load_ext mocapflow.display`` in a notebook (or :func:`register_ipython`) registers
+:func:`html` for them, the same HTML as a ``_repr_html_`` method gives; importing this package inside
+a running IPython does it too.
 """
 
 from __future__ import annotations
@@ -44,6 +45,11 @@ def register_ipython() -> bool:
         module, _, cls = name.rpartition(".")
         formatter.for_type_by_name(module, cls, html)
     return True
+
+
+def load_ipython_extension(ipython) -> None:
+    """``%load_ext mocapflow.display``: register the formatters of :func:`register_ipython`."""
+    register_ipython()
 
 
 register_ipython()
