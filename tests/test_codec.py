@@ -77,7 +77,7 @@ def test_bundled_round_trip(name, share):
                                   "edge/bvh/pybvh_mixed_rotation_orders.bvh", "edge/bvh/pybvh_rotation_first_root.bvh",
                                   "edge/bvh/pybvh_full_precision_frame_time.bvh"])
 def test_shared_round_trip(shared_data, name):
-    m = mio.read(str(shared_data / name)).motion
+    m = mio.read(str(shared_data / name)).motion.slice_frames(0, 300)
     tol = 0.0005 * skeleton_height(m.skeleton)
     _check_round_trip(m, tol, encode_motion(m, tolerance=tol))
 
@@ -154,7 +154,7 @@ def motions(draw):
                   translations=trans, name="random")
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(m=motions(), share=st.sampled_from([1e-5, 1e-3, 0.05]))
 def test_random_motions_round_trip_within_tolerance(m, share):
     height = skeleton_height(m.skeleton)

@@ -599,7 +599,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
         plan, per_point, err = attempt(base_r * scale, base_t * scale)
     if search and n > 1:
         # 1. one factor for every step, by bisection
-        lo, hi = scale, scale * 64.0
+        lo, hi = scale, scale * 16.0   # the worst case is about 3 times too cautious on real clips
         best = (plan, per_point, err, base_r * scale, base_t * scale)
         for _ in range(12):
             mid = math.sqrt(lo * hi)
@@ -608,12 +608,12 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
                 lo, best = mid, (p_mid, pp_mid, e_mid, base_r * mid, base_t * mid)
             else:
                 hi = mid
-            if hi / lo < 1.03:
+            if hi / lo < 1.05:  # about the grid's 2^(1/16)
                 break
         # 2. each track by the slack of the points it moves: a limb whose points are well within the
         # tolerance while another limb's are at it gets larger steps
         alpha = 0.5
-        for _ in range(8):
+        for _ in range(6):
             plan, per_point, err, cur_r, cur_t = best
             ratio = target / np.maximum(per_point, target * 1e-6)
             slack_r = np.array([ratio[a].min() if a.size else 1.0 for a in affected_r])
