@@ -50,6 +50,8 @@ def page(server):
         pg = context.new_page()
         errors: list[str] = []
         pg.on("pageerror", lambda e: errors.append(str(e)))
+        # leaving with unsaved edits asks first (beforeunload): the tests that reload say yes
+        pg.on("dialog", lambda d: d.accept() if d.type == "beforeunload" else d.dismiss())
         pg.set_default_timeout(15000)
         pg.goto(f"{base}/?token={token}")
         pg.errors = errors  # type: ignore[attr-defined]

@@ -43,6 +43,12 @@ def page(server, browser):
     pg = context.new_page()
     errors: list[str] = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.dialogs = []  # type: ignore[attr-defined]
+
+    def on_dialog(d):
+        pg.dialogs.append(d.type)  # type: ignore[attr-defined]
+        d.accept() if d.type == "beforeunload" else d.dismiss()
+    pg.on("dialog", on_dialog)
     pg.set_default_timeout(15000)
     pg.requests = []  # type: ignore[attr-defined]
     pg.on("request", lambda r: pg.requests.append((r.method, r.url)))  # type: ignore[attr-defined]
@@ -341,15 +347,11 @@ def test_closing_with_unsaved_edits_asks_first(page):
     open_graph(page, CHAIN)
     page.get_by_test_id("node-bw").click()
     page.get_by_test_id("setting-order").fill("3")
-    seen: list[str] = []
-
-    def on_dialog(d):
-        seen.append(d.type)
-        d.accept()
-    page.on("dialog", on_dialog)
+    page.wait_for_timeout(300)
+    assert page.dialogs == []  # type: ignore[attr-defined]
     page.reload()
     page.wait_for_selector(".react-flow__node")
-    assert "beforeunload" in seen
+    assert page.dialogs == ["beforeunload"]  # type: ignore[attr-defined]
     page.evaluate("() => localStorage.removeItem('mocapflow.autosave')")
 
 
@@ -395,3 +397,49 @@ def test_a_figure_sink_shows_its_png_inline(page):
     img.wait_for()
     page.wait_for_function("() => document.querySelector('[data-testid=view-image-img]')?.naturalWidth > 100")
     assert "figs/knee.png" in page.get_by_test_id("image-view").inner_text()
+
+
+def test_bypass_a_node_and_its_input_passes_through(page):
+    open_graph(page, CHAIN)
+    page.get_by_test_id("node-noise").click(button="right")
+    page.get_by_test_id("ctx-bypass").click()
+    page.get_by_test_id("bypassed-noise").wait_for()
+    assert doc(page)["nodes"]["noise"]["ui"]["bypass"] is True  # kept in the file
+    run_and_wait(page)
+    assert page.get_by_test_id("run-status").get_attribute("data-status") == "finished"
+    assert page.get_by_test_id("state-noise").count() == 0  # it did not run
+    for n in ("src", "bw", "pos"):
+        assert page.get_by_test_id(f"state-{n}").get_attribute("data-state") in ("done", "cached"), n
+    # Ctrl+B takes the bypass back; a source has nothing to pass through
+    page.get_by_test_id("node-noise").click()
+    page.keyboard.press("Control+b")
+    page.wait_for_function("() => !window.__mocapflow.getDoc().nodes.noise.ui.bypass")
+    page.get_by_test_id("node-src").click()
+    page.keyboard.press("Control+b")
+    page.get_by_test_id("btn-run").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=status]')?.textContent.includes('cannot be bypassed')")
+
+
+def test_joint_names_come_from_the_data_and_a_one_joint_player_says_why_it_is_empty(page):
+    open_graph(page, {"format": "mocapflow-graph", "version": 1, "name": "names", "annotations": [],
+                      "nodes": {"src": node_("mocapflow.synthetic.knee", 0, 0, frames=128),
+                                "chan": node_("mocapflow.convert.joint_channel", 300, 0)},
+                      "edges": [wire("src", "out", "chan", "motion")]})
+    page.get_by_test_id("node-chan").click()
+    assert page.get_by_test_id("pick-joint").count() == 0  # no run yet: free text only
+    run_and_wait(page)
+    page.get_by_test_id("node-src").click()
+    page.get_by_test_id("node-chan").click()
+    pick = page.get_by_test_id("pick-joint")
+    pick.wait_for()
+    assert [o for o in pick.locator("option").all_inner_texts() if o != "▾"] == ["knee"]
+    pick.select_option("knee")
+    page.wait_for_function("() => window.__mocapflow.getDoc().nodes.chan.settings.joint === 'knee'")
+    page.get_by_test_id("setting-joint").fill("free text stays allowed")
+    page.wait_for_function("() => window.__mocapflow.getDoc().nodes.chan.settings.joint === 'free text stays allowed'")
+    # the one-joint motion in the player: a note instead of an empty grid
+    page.get_by_test_id("handle-src-out-out").click()
+    page.get_by_test_id("open-player").click()
+    note = page.get_by_test_id("player-empty")
+    note.wait_for()
+    assert "1 joint (knee)" in note.inner_text() and "plot" in note.inner_text()

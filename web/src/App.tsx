@@ -3,13 +3,13 @@
 import { useCallback, useEffect, useMemo, useRef, useState } from "react";
 import {
   ReactFlow, ReactFlowProvider, Background, Controls, MiniMap, useReactFlow, applyNodeChanges, applyEdgeChanges,
-  type NodeChange, type EdgeChange, type Connection, type OnConnectStartParams,
+  type NodeChange, type EdgeChange,
 } from "@xyflow/react";
 import "@xyflow/react/dist/style.css";
-import type { NodeSpec } from "./api";
-import { type GraphDoc, type Level, getLevel, isAssignable, posOf, withPositions } from "./doc";
-import { type PinEnd, type FlowEdgeData, checkConnection, connect } from "./connect";
-import { NodeView, NoteView, EditorContext, type CanvasNode, type Connecting, type EditorCtx } from "./NodeView";
+import { type GraphDoc, getLevel, posOf, setLevel, withPositions } from "./doc";
+import { toggleBypass, withoutBypassed } from "./bypass";
+import type { FlowEdgeData } from "./connect";
+import { NodeView, NoteView, EditorContext, type CanvasNode, type EditorCtx } from "./NodeView";
 import { Palette, QuickAdd, OpenDialog, PromptDialog, DND_TYPE } from "./Panels";
 import { runStore, timeCursor } from "./runStore";
 import { useHistory } from "./hooks/useHistory";
@@ -20,6 +20,7 @@ import { useEditing } from "./hooks/useEditing";
 import { leavesOf, useRun } from "./hooks/useRun";
 import { useViews } from "./hooks/useViews";
 import { useShortcuts } from "./hooks/useShortcuts";
+import { useWiring } from "./hooks/useWiring";
 import { Toolbar } from "./components/Toolbar";
 import { Breadcrumb } from "./components/Breadcrumb";
 import { SidePanel } from "./components/SidePanel";
@@ -30,7 +31,6 @@ import { canvasMenu, edgeMenu, nodeMenu } from "./components/menus";
 
 const nodeTypes = { mf: NodeView, note: NoteView };
 
-interface Quick { x: number; y: number; fx: number; fy: number; wire: Connecting | null }
 type Dialog = null | "open" | "saveas" | "rename" | "help";
 
 function Editor() {
@@ -39,12 +39,7 @@ function Editor() {
   const [levelPath, setLevelPath] = useState<string[]>([]);
   const [selectedIds, setSelectedIds] = useState<string[]>([]);
   const selectedRef = useRef<Set<string>>(new Set());
-  const [connecting, setConnectingState] = useState<Connecting | null>(null);
-  // React Flow keeps the onConnectEnd of the moment a drag starts: the wire in flight is read from a ref
-  const connectingRef = useRef<Connecting | null>(null);
-  const setConnecting = useCallback((c: Connecting | null) => { connectingRef.current = c; setConnectingState(c); }, []);
   const [dialog, setDialog] = useState<Dialog>(null);
-  const [quick, setQuick] = useState<Quick | null>(null);
   const [menu, setMenu] = useState<null | { x: number; y: number; items: MenuItem[] }>(null);
   const [errorPath, setErrorPath] = useState<string | null>(null);
   const wrapper = useRef<HTMLDivElement>(null);
@@ -134,89 +129,31 @@ function Editor() {
     });
   }, [edit, endpointOf, hist, levelPath]);
 
-  // ---- wiring ------------------------------------------------------------------------------------
-  const pinEnd = useCallback((id: string | null | undefined, handle: string | null | undefined, dir: "in" | "out"): PinEnd | null => {
-    if (!id || !handle) return null;
-    const end = endpointOf(id);
-    const n = nodesRef.current.find((x) => x.id === id);
-    if (!end || !n || n.type !== "mf") return null;
-    const pin = (dir === "in" ? n.data.inputs : n.data.outputs).find((p) => p.name === handle);
-    return { end, pin: handle, isNew: !!pin?.isNew, type: pin?.type ?? null };
-  }, [endpointOf]);
-  const verdict = useCallback((c: Connection | FlowEdge) => {
-    const src = pinEnd(c.source, c.sourceHandle, "out"), dst = pinEnd(c.target, c.targetHandle, "in");
-    const l = getLevel(docRef.current, levelPath);
-    if (!src || !dst || !l) return { ok: false as const, message: "no such pin", src, dst };
-    return { ...checkConnection(l, src, dst, assignable), src, dst };
-  }, [pinEnd, docRef, levelPath, assignable]);
-  const isValidConnection = useCallback((c: Connection | FlowEdge) => verdict(c).ok, [verdict]);
-  const onConnect = useCallback((c: Connection) => {
-    const v = verdict(c);
-    if (!v.ok) { setStatus(`that connection is refused: ${"message" in v ? v.message : ""}`); return; }
-    hist.editLevel(levelPath, (l) => connect(l, v.src!, v.dst!));
-    setStatus("");
-  }, [verdict, hist, levelPath]);
-  const onConnectStart = useCallback((_: unknown, p: OnConnectStartParams) => {
-    const dir = p.handleType === "source" ? "out" : "in";
-    const e = pinEnd(p.nodeId, p.handleId, dir);
-    if (e?.type && p.nodeId && p.handleId) setConnecting({ dir, type: e.type, node: p.nodeId, pin: p.handleId });
-  }, [pinEnd, setConnecting]);
-  const onConnectEnd = useCallback((ev: MouseEvent | TouchEvent, state?: { isValid?: boolean | null; toHandle?: { nodeId: string; id?: string | null; type: string } | null }) => {
-    const c = connectingRef.current;
-    setConnecting(null);
-    if (!c) return;
-    const target = ev.target as Element | null;
-    const handle = target?.closest?.(".react-flow__handle");
-    if (state?.toHandle && !state.isValid) {
-      const th = state.toHandle;
-      const conn = c.dir === "out"
-        ? { source: c.node, sourceHandle: c.pin, target: th.nodeId, targetHandle: th.id ?? null }
-        : { source: th.nodeId, sourceHandle: th.id ?? null, target: c.node, targetHandle: c.pin };
-      const v = verdict(conn as Connection);
-      if (!v.ok && "message" in v) setStatus(`that connection is refused: ${v.message}`);
-      return;
-    }
-    if (handle) return;
-    // a wire dropped on empty canvas: search for a node that fits it
-    const pt = "changedTouches" in ev ? ev.changedTouches[0] : ev;
-    const under = document.elementFromPoint(pt.clientX, pt.clientY);
-    if (!under || !wrapper.current?.contains(under) || under.closest(".react-flow__node, .react-flow__controls, .react-flow__minimap")) return;
-    if (endpointOf(c.node)?.kind !== "node") return;
-    const box = wrapper.current!.getBoundingClientRect();
-    const fp = rf.screenToFlowPosition({ x: pt.clientX, y: pt.clientY });
-    setQuick({ x: pt.clientX - box.left, y: pt.clientY - box.top, fx: fp.x, fy: fp.y, wire: c });
-  }, [setConnecting, verdict, endpointOf, rf]);
-
-  /** The input (or output) of ``spec`` that a wire ``w`` fits, if any. */
-  const fitting = useCallback((spec: NodeSpec, w: Connecting) => (w.dir === "out"
-    ? spec.inputs.find((p) => isAssignable(assignable, w.type, p.type))
-    : spec.outputs.find((p) => isAssignable(assignable, p.type, w.type))), [assignable]);
-  const quickSpecs = useMemo(() => {
-    const all = catalog?.nodes ?? [];
-    const w = quick?.wire;
-    return w ? all.filter((s) => (w.dir === "out" ? s.kind !== "source" : s.kind !== "sink") && fitting(s, w)) : all;
-  }, [catalog, quick, fitting]);
-  const pickQuick = useCallback((type: string) => {
-    if (!quick) return;
-    const w = quick.wire, spec = specs.get(type);
-    setQuick(null);
-    if (!spec) return;
-    const pin = w ? fitting(spec, w) : undefined;
-    edit.addNode(type, quick.fx, quick.fy - (w ? 20 : 0), w && pin ? (l: Level, id: string) => {
-      const me: PinEnd = { end: { kind: "node", id }, pin: pin.name, isNew: false, type: pin.type };
-      const other: PinEnd = { end: { kind: "node", id: w.node }, pin: w.pin, isNew: false, type: w.type };
-      const [src, dst] = w.dir === "out" ? [other, me] : [me, other];
-      return checkConnection(l, src, dst, assignable).ok ? connect(l, src, dst) : l;
-    } : undefined);
-  }, [quick, specs, fitting, edit, assignable]);
+  const { quick, setQuick, connecting, isValidConnection, onConnect, onConnectStart, onConnectEnd, quickSpecs, pickQuick } = useWiring({
+    hist, docRef, levelPath, assignable, specs, catalog, nodesRef, endpointOf, wrapper, rf, setStatus, addNode: edit.addNode });
 
   // ---- running and viewing ----------------------------------------------------------------------
-  const startRun = useCallback(() => runs.start(docRef.current), [runs, docRef]);
+  /** Run the document as it runs (bypassed nodes taken out), all of it or up to the node paths ``targets``. */
+  const runDoc = useCallback((targets: string[] | null) => {
+    const { doc: d, error } = withoutBypassed(docRef.current, specs, assignable);
+    if (error) { setStatus(error); return; }
+    runs.start(d, targets);
+  }, [docRef, specs, assignable, runs]);
+  const startRun = useCallback(() => runDoc(null), [runDoc]);
+  const runTo = useCallback((ids: string[]) => runDoc(leavesOf(level, prefix, ids)), [runDoc, level, prefix]);
   const runSelected = useCallback(() => {
     const ids = selection().nodes;
     if (!ids.length) { setStatus("select the nodes to run up to first"); return; }
-    runs.start(docRef.current, leavesOf(level, prefix, ids));
-  }, [selection, runs, docRef, prefix, level]);
+    runTo(ids);
+  }, [selection, runTo]);
+  const bypass = useCallback((ids: string[]) => {
+    if (!ids.length) { setStatus("select the nodes to bypass first"); return; }
+    hist.commit((d) => {
+      let next = d;
+      for (const id of ids) { const l = toggleBypass(next, levelPath, id); if (l) next = setLevel(next, levelPath, l); }
+      return next;
+    });
+  }, [hist, levelPath]);
   const pinClick = useCallback((node: string, pin: string, dir: "in" | "out", ev: React.MouseEvent) => {
     if (endpointOf(node)?.kind !== "node") return;
     ev.stopPropagation();
@@ -259,7 +196,7 @@ function Editor() {
   }, [canvasPoint]);
   const menuCtx = {
     level, specs, selection, hasRun: !!run, running: runs.running, setQuick, canvasPoint, edit, views, select,
-    setLevelPath, runTo: (ids: string[]) => runs.start(docRef.current, leavesOf(level, prefix, ids)), fit: () => rf.fitView({ padding: 0.15, maxZoom: 1.2 }),
+    setLevelPath, runTo, bypass, fit: () => rf.fitView({ padding: 0.15, maxZoom: 1.2 }),
     toggleMinimap: () => toggle("minimap"), minimap: layout.minimap, deleteSelected,
   };
   const menuRef = useRef(menuCtx);
@@ -285,6 +222,7 @@ function Editor() {
     cut: () => { edit.copy(selection().nodes); deleteSelected(); }, save: () => (io.filePath ? void io.saveTo(io.filePath).then((p) => p && setProblems(p)) : setDialog("saveas")),
     selectAll, group: () => edit.group(selection().nodes), ungroup: () => edit.ungroupIds(selection().nodes), delete: deleteSelected,
     escape: closeAll, help: () => setDialog("help"), run: () => { if (!runs.running) startRun(); }, runSelected: () => { if (!runs.running) runSelected(); },
+    bypass: () => bypass(selection().nodes),
     comment: () => { const m = middle(); edit.addNote(m.fx, m.fy); }, fit: menuCtx.fit, search: () => setQuick({ ...middle(), wire: null }),
   });
 
@@ -367,7 +305,8 @@ function Editor() {
                 return { ...l, nodes: { ...l.nodes, [id]: n } };
               }, `label:${prefix}${id}`)}
               onOpenGroup={(id) => setLevelPath((p) => [...p, id])} onUngroup={(id) => edit.ungroupIds([id])}
-              onView={(id, pin, overlay) => views.open([views.sourceOf(id, pin)], overlay)} onViewSink={views.viewSink} />
+              onView={(id, pin, overlay) => views.open([views.sourceOf(id, pin)], overlay)} onViewSink={views.viewSink}
+              runId={run?.id ?? null} runStatus={run?.status ?? ""} sourceFeeding={views.sourceFeeding} />
           )}</div>
         </div>
         {L.bottomOpen && <Splitter dir="row" testid="split-bottom" start={L.bottom} sign={-1} onDrag={(v) => resize("bottom", v)} />}

@@ -56,13 +56,14 @@ function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
   const rows = Math.max(data.inputs.length, data.outputs.length);
   return (
     <div
-      className={`mf-node kind-${data.kind}${isGroup ? " is-group" : ""}${boundary ? " boundary" : ""}${selected ? " selected" : ""}${run ? " st-" + run.state : ""}${data.problems.length ? " has-problems" : ""}`}
+      className={`mf-node kind-${data.kind}${isGroup ? " is-group" : ""}${boundary ? " boundary" : ""}${selected ? " selected" : ""}${run ? " st-" + run.state : ""}${data.problems.length ? " has-problems" : ""}${data.entry.ui?.bypass === true ? " bypassed" : ""}`}
       data-testid={`node-${id}`}
       data-type={data.typeId}
       onDoubleClick={isGroup ? (e) => { e.stopPropagation(); ctx.onOpenGroup(id); } : undefined}
     >
       <div className="mf-node-title">
         <span className="mf-node-name" data-testid={`node-title-${id}`}>{data.title}</span>
+        {data.entry.ui?.bypass === true && <span className="mf-badge st-bypassed" data-testid={`bypassed-${id}`} title="bypassed: its input passes through (Ctrl+B)">bypassed</span>}
         {run && (
           <span
             className={`mf-badge st-${run.state}`}

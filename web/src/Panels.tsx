@@ -114,7 +114,10 @@ export function QuickAdd({ specs, x, y, title, onPick, onClose }: { specs: NodeS
   );
 }
 
-function SettingField({ spec, value, onChange, onBrowse }: { spec: SettingSpec; value: unknown; onChange: (v: unknown) => void; onBrowse: () => void }) {
+/** Settings that name joints, markers or channels of the data: they get the names of the upstream data as choices. */
+export const NAMES_SETTING = /^(joints?|markers?|labels?|channels?|segments?)$/;
+
+function SettingField({ spec, value, onChange, onBrowse, names }: { spec: SettingSpec; value: unknown; onChange: (v: unknown) => void; onBrowse: () => void; names?: string[] }) {
   const [text, setText] = useState(String(value ?? ""));
   useEffect(() => { setText(String(value ?? "")); }, [value]);
   const err = settingError(spec, value);
@@ -147,8 +150,24 @@ function SettingField({ spec, value, onChange, onBrowse }: { spec: SettingSpec; 
   } else {
     field = (
       <span className="path-field">
-        <input type="text" data-testid={tid} value={text} onChange={(e) => { setText(e.target.value); onChange(e.target.value); }} />
+        <input type="text" data-testid={tid} value={text} list={names?.length ? `names-${spec.name}` : undefined}
+          onChange={(e) => { setText(e.target.value); onChange(e.target.value); }} />
         {spec.kind === "path" && <button data-testid={`browse-${spec.name}`} onClick={onBrowse}>…</button>}
+        {names && names.length > 0 && (
+          <>
+            <datalist id={`names-${spec.name}`}>{names.map((n) => <option key={n} value={n} />)}</datalist>
+            <select className="name-pick" data-testid={`pick-${spec.name}`} value="" title="names in the data that comes in"
+              onChange={(e) => {
+                if (!e.target.value) return;
+                // a plural setting (comma-separated) adds the name; a singular one takes it
+                const next = spec.name.endsWith("s") && text.trim() ? `${text.replace(/,\s*$/, "")},${e.target.value}` : e.target.value;
+                setText(next); onChange(next);
+              }}>
+              <option value="">▾</option>
+              {names.map((n) => <option key={n} value={n}>{n}</option>)}
+            </select>
+          </>
+        )}
       </span>
     );
   }
@@ -165,6 +184,7 @@ function SettingField({ spec, value, onChange, onBrowse }: { spec: SettingSpec; 
 export function SettingsPanel(props: {
   id: string; entry: NodeEntry; spec: NodeSpec | undefined; inputs: Pin[]; outputs: Pin[];
   hasRun: boolean;
+  names?: string[]; // joint, marker or channel names of the data coming in (from the last run)
   onSetting: (name: string, v: unknown) => void; onLabel: (l: string) => void;
   onOpenGroup: () => void; onUngroup: () => void; onView: (pin: string, overlay: boolean) => void;
 }) {
@@ -195,6 +215,7 @@ export function SettingsPanel(props: {
           value={(entry.settings ?? {})[s.name] ?? s.default}
           onChange={(v) => props.onSetting(s.name, v)}
           onBrowse={() => setBrowse(s.name)}
+          names={s.kind === "str" && NAMES_SETTING.test(s.name) ? props.names : undefined}
         />
       ))}
       <div className="pins-list">

@@ -8,13 +8,15 @@ export interface LayoutState {
   palette: number; side: number; bottom: number; log: number; // pixels
   paletteOpen: boolean; sideOpen: boolean; bottomOpen: boolean; minimap: boolean;
 }
-const DEFAULTS: LayoutState = { palette: 200, side: 270, bottom: 260, log: 300, paletteOpen: true, sideOpen: true, bottomOpen: true, minimap: false };
+const DEFAULTS: LayoutState = { palette: 200, side: 270, bottom: 300, log: 300, paletteOpen: true, sideOpen: true, bottomOpen: true, minimap: false };
 const LIMITS: Record<"palette" | "side" | "bottom" | "log", [number, number]> = { palette: [140, 420], side: [200, 560], bottom: [120, 700], log: [160, 700] };
 
 function load(): LayoutState {
   try {
     const raw = JSON.parse(localStorage.getItem(LAYOUT_KEY) ?? "{}") as Partial<LayoutState>;
-    return { ...DEFAULTS, ...raw };
+    // the bottom panel takes a third of the window unless resized
+    const bottom = Math.round(Math.max(200, Math.min(DEFAULTS.bottom, window.innerHeight / 3)));
+    return { ...DEFAULTS, bottom, ...raw };
   } catch { return DEFAULTS; }
 }
 

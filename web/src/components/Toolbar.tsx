@@ -76,8 +76,8 @@ export function Toolbar(p: ToolbarProps) {
         <RunProgressBar />
       </span>
       {p.invalidSettings > 0 && <span className="field-error" data-testid="invalid-count">{p.invalidSettings} invalid setting(s)</span>}
-      <span className="status" data-testid="status" title={p.status}>{p.status}</span>
       <button data-testid="btn-help" className="help-btn" onClick={p.onHelp} title="shortcuts (?)">?</button>
+      <span className="status" data-testid="status" title={p.status}>{p.status}</span>
     </div>
   );
 }

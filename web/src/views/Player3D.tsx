@@ -30,6 +30,7 @@ function tracksOf(previews: (Preview | null)[], sources: ViewSource[]): Track[] 
   previews.forEach((p, i) => {
     if (!p || (p.kind !== "motion" && p.kind !== "markers")) return;
     const up = p.up === "x" || p.up === "z" ? p.up : "y";
+    if (p.kind === "motion" && p.joints.length < 2) return; // one joint: no skeleton to draw (the note says so)
     if (p.kind === "motion" && Array.isArray(p.positions)) {
       const bones: [number, number][] = [];
       (p.parents ?? []).forEach((par, j) => { if (par !== null && par !== undefined && par >= 0) bones.push([par, j]); });
@@ -220,7 +221,7 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
 export function emptyReason(previews: (Preview | null)[]): string {
   const p = previews.find((x) => x);
   if (!p) return "nothing to draw yet";
-  if (p.kind === "motion" && p.joints.length < 2) return `nothing to draw: this motion has ${p.joints.length} joint(s), no skeleton to show (plot it instead)`;
+  if (p.kind === "motion" && p.joints.length < 2) return `nothing to draw: this motion has ${p.joints.length} joint (${p.joints.join(", ")}), no skeleton to show; plot its angles instead`;
   if ((p.kind === "motion" || p.kind === "markers") && !p.positions.length) return "nothing to draw: no frames";
   if (p.kind === "channels") return "nothing to draw in 3D: these are signals over time (plot them instead)";
   return `nothing to draw in 3D: a ${p.kind} has no positions`;
