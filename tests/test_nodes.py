@@ -253,13 +253,15 @@ def _inputs(walk, knee, tmp_path):
     from mocapflow.data.markers import Markers
     from mocapflow.data.recording import Recording
     from mocapflow.data.wavelets import CompressedMotion, LiftedMotion
+    from mocapflow.analysis import encode_motion
 
     ch = knee.channel(0)
     return {Motion: knee, Recording: walk, QuaternionChannel: ch,
             VectorChannel: convert.to_euler(ch, "ZYX"), Table: measures.distance(knee, knee),
             LiftedMotion: lifting.forward(knee), CompressedMotion: lifting.compress(knee).compressed,
             Markers: measures.joint_positions(walk.motion), Events: Events([(0.5, "Foot Strike", "Left")]),
-            Params: Params(sigma_deg=1.0), int: 300, float: 1.0}
+            Params: Params(sigma_deg=1.0), int: 300, float: 1.0,
+            bytes: encode_motion(knee.slice_frames(0, 8), tolerance=1.0, search=False)}
 
 
 def _value_for(tp, values):

@@ -60,7 +60,7 @@ from mocapflow.errors import FormatError, ParameterError
 from mocapflow.lifting import predict
 from mocapflow.quaternion import _conj, _exp, _log, _mul, _positive_w
 
-__all__ = ["encode_motion", "decode_motion", "read_header", "skeleton_height", "error_bound_report",
+__all__ = ["encode_motion", "decode_motion", "read_header", "skeleton_height", "reference_length", "error_bound_report",
            "max_world_error", "CODEC_NAME", "MAX_ANGLE_STEP"]
 
 CODEC_NAME = "mocapflow-motion"
@@ -84,6 +84,19 @@ def skeleton_height(skeleton: Skeleton) -> float:
     pts = [rest] + [rest[[s.parent]] + np.asarray(s.offset, float)[None] for s in skeleton.end_sites]
     pts = np.concatenate(pts)
     return float(np.max(np.ptp(pts, axis=0))) if len(pts) else 0.0
+
+
+def reference_length(motion: Motion) -> float:
+    """The length a ``tolerance_share`` is a share of: :func:`skeleton_height`, or for a skeleton
+    without extent (one joint, no end site) the largest side of the box its joints sweep over the
+    clip, or 1 when nothing moves at all. In the skeleton's length unit."""
+    height = skeleton_height(motion.skeleton)
+    if height > 0:
+        return height
+    pos = motion.world_positions().reshape(-1, 3) if motion.n_frames else np.zeros((0, 3))
+    pos = pos[np.isfinite(pos).all(axis=1)]
+    span = float(np.max(np.ptp(pos, axis=0))) if len(pos) else 0.0
+    return span if span > 0 else 1.0
 
 
 def _points(motion: Motion) -> tuple[NDArray, NDArray]:

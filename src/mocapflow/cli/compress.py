@@ -118,7 +118,7 @@ def _write_bytes(path: Path, data: bytes) -> None:
 
 def run_compress(args: argparse.Namespace) -> int:
     from mocapflow import io as mio
-    from mocapflow.analysis.codec import encode_motion, read_header, skeleton_height
+    from mocapflow.analysis.codec import encode_motion, read_header, reference_length
 
     if args.tolerance is not None and args.tolerance_share is not None:
         raise ParameterError("give --tolerance or --tolerance-share, not both")
@@ -131,7 +131,7 @@ def run_compress(args: argparse.Namespace) -> int:
         motion = mio.read(str(src)).motion
         if motion is None or motion.n_frames == 0:
             raise FormatError("holds no motion frames to compress", str(src))
-        tol = tol_arg if tol_arg is not None else share * skeleton_height(motion.skeleton)
+        tol = tol_arg if tol_arg is not None else share * reference_length(motion)
         data = encode_motion(motion, tolerance=tol)
         _write_bytes(dst, data)
         h = read_header(data)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, NamedTuple
 
-from mocapflow.analysis.codec import decode_motion, encode_motion, read_header, skeleton_height
+from mocapflow.analysis.codec import decode_motion, encode_motion, read_header, reference_length
 from mocapflow.data.motion import Motion
 from mocapflow.errors import ParameterError
 from mocapflow.flow import Doc, Range, node
@@ -21,13 +21,14 @@ def encode(motion: Motion,
            tolerance: Annotated[float, Range(0, None), Doc("largest world-space error of any joint or end site, "
                                                            "skeleton length unit; 0 = use tolerance_share")] = 0.0,
            tolerance_share: Annotated[float, Range(0, 1), Doc("tolerance as a share of the skeleton height "
-                                                              "(0.0005 = 0.05 %)")] = 0.0005) -> EncodeOutputs:
+                                                              "(0.0005 = 0.05 %; of the joints' span for a "
+                                                              "single joint)")] = 0.0005) -> EncodeOutputs:
     """Compress a whole motion (skeleton, rate, every track) into a stream whose decoded joints and end
     sites stay within the tolerance of the original on every frame (checked by the encoder).
 
     ``nbytes`` is the stream's size, ``max_error`` the largest error measured on the decoded stream.
     """
-    tol = tolerance or tolerance_share * skeleton_height(motion.skeleton)
+    tol = tolerance or tolerance_share * reference_length(motion)
     if tol <= 0:
         raise ParameterError("set a positive tolerance or tolerance_share")
     data = encode_motion(motion, tolerance=tol)
