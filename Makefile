@@ -33,8 +33,16 @@ clean:
 # maturin; --compatibility pypi tags it manylinux_2_X after maturin's own auditwheel check of the
 # glibc symbols the kernel needs (an error if it could not be). tests/test_wheel.py installs it
 # (MOCAPFLOW_WHEEL=dist/...whl) or builds its own the same way.
+# make wheel ZIG=1: a manylinux2014 (glibc 2.17) wheel for older Linux, linked by zig (the ziglang
+# package from PyPI); a full kernel build, a few minutes.
 wheel: $(STAMP) web
+ifeq ($(ZIG),1)
+	$(PY) -m pip install -q ziglang
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(VENV)/bin/maturin build --release --zig --compatibility manylinux2014 \
+		-i $(PY) --out dist
+else
 	$(VENV)/bin/maturin build --release --compatibility pypi -i $(PY) --out dist
+endif
 
 # make docs: the API reference and the docs/*.md pages with the example notebooks (executed) as HTML in
 # build/docs (git-ignored), Sphinx warnings as errors; tests/test_docs.py builds it the same way.
