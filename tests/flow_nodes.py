@@ -8,9 +8,10 @@ from typing import Annotated, Iterator, Literal, NamedTuple
 
 import numpy as np
 
-from mocapflow.data.registry import register_type, types
+from mocapflow.data.registry import TypeRegistry, register_type
 from mocapflow.flow import JobContext, Range, node
 
+types = TypeRegistry()
 if "test.Signal" not in types:
     @register_type("test.Signal", "a test signal")
     class Signal:

@@ -10,7 +10,7 @@ from hypothesis import given, strategies as st
 from hypothesis.extra import numpy as hnp
 
 from mocapflow import quaternion as Q
-from mocapflow.data import QuaternionChannel, ScalarChannel, VectorChannel, types
+from mocapflow.data import QuaternionChannel, ScalarChannel, TypeRegistry, VectorChannel
 from mocapflow.errors import ParameterError
 
 
@@ -19,6 +19,7 @@ def ramp(n=5, rate=10.0):
 
 
 def test_registered_types_and_parents():
+    types = TypeRegistry()
     assert types.by_name("mocapflow.QuaternionChannel").parent == "mocapflow.Channel"
     assert types.by_name("mocapflow.VectorChannel").parent == "mocapflow.Channel"
     assert types.by_name("mocapflow.ScalarChannel").cls is ScalarChannel

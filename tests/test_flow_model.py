@@ -13,7 +13,7 @@ import flow_nodes as fn
 from mocapflow.errors import GraphError, ParameterError
 from mocapflow.flow import (Catalog, Choices, Graph, Range, dumps, is_assignable, load, loads, node,
                             save, type_from_name, type_name)
-from mocapflow.flow.catalog import default_catalog
+from mocapflow.registry import default_registry
 
 
 # ---- types ---------------------------------------------------------------------------------------
@@ -111,13 +111,10 @@ def test_catalog_duplicate_id_names_both_origins():
 
 
 def test_catalog_describe_is_json():
-    entry = next(d for d in default_catalog.describe() if d["id"] == "test.make_signal")
+    catalog = Catalog(default_registry())
+    entry = next(d for d in catalog.describe() if d["id"] == "test.make_signal")
     assert entry["outputs"][0]["type"] == "test.Signal"
-    json.dumps(default_catalog.describe())
-
-
-def test_load_builtin_tolerates_only_its_own_absence():
-    assert default_catalog.load_builtin() in (True, False)
+    json.dumps(catalog.describe())
 
 
 # ---- graphs --------------------------------------------------------------------------------------

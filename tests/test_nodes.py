@@ -15,11 +15,12 @@ from mocapflow.data.motion import Motion
 from mocapflow.data.params import Params, parse_sweep
 from mocapflow.data.table import Table
 from mocapflow.errors import ParameterError
-from mocapflow.flow import Graph, default_catalog, run
+from mocapflow.flow import Catalog, Graph, run
+from mocapflow.registry import default_registry
 from mocapflow.nodes import convert, lifting, measures, noise, select, smoothing, sources
 from mocapflow.nodes._common import parse_levels
 
-BUILTIN = [s for s in default_catalog if s.origin == "mocapflow"]
+BUILTIN = [s for s in Catalog(default_registry()) if s.origin == "mocapflow"]
 
 
 @pytest.fixture(scope="module")

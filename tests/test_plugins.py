@@ -11,9 +11,12 @@ from pathlib import Path
 
 import pytest
 
-from mocapflow import io, plugins
-from mocapflow.data.registry import types
-from mocapflow.flow import Graph, default_catalog, save
+from mocapflow import default_registry, io, open_registry, plugins
+from mocapflow.data.registry import TypeRegistry
+from mocapflow.flow import Catalog, Graph, save
+
+types = TypeRegistry(default_registry())
+catalog = Catalog(default_registry())
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -25,7 +28,6 @@ def loaded():
     except importlib.metadata.PackageNotFoundError:
         pytest.fail("the example plug-in is not installed: pip install -e examples/plugins/mocapflow-gait "
                     "(make test does it)")
-    default_catalog.load_builtin()
 
 
 def gait():
@@ -37,7 +39,7 @@ def test_gait_plugin_registers_its_types_nodes_format_and_visualiser():
     assert p.ok and p.version == "0.1.0"
     assert types.by_name("gait.GaitEvents").parent == "mocapflow.Events"
     assert types.by_name("gait.GaitEvents").origin == "mocapflow-gait"
-    spec = default_catalog["gait.detect_events"]
+    spec = catalog["gait.detect_events"]
     assert spec.origin == "mocapflow-gait" and spec.doc.startswith("Heel strikes")
     assert "gaitevents" in {f.name for f in io.formats()}
     vis = {v.name: v for v in plugins.visualisers()}["gait.events"]
@@ -99,7 +101,8 @@ def test_broken_and_conflicting_plugins_are_reported_and_the_rest_works(tmp_path
         def register(registry):
             raise RuntimeError("this plug-in is broken on purpose")
         """)
-    _fake_plugin(tmp_path, "conflicting", "conflicting_mod", """
+    # plug-ins load in entry-point name order, so this one comes after "gait" and is the second claimant
+    _fake_plugin(tmp_path, "later_conflicting", "conflicting_mod", """
         from mocapflow.flow import node
 
         @node("gait.detect_events", register=False)
@@ -112,13 +115,15 @@ def test_broken_and_conflicting_plugins_are_reported_and_the_rest_works(tmp_path
         """)
     monkeypatch.syspath_prepend(str(tmp_path))
     importlib.invalidate_caches()
-    found = {p.distribution: p for p in plugins.load(reload=True)}
+    registry = open_registry()
+    found = {p.distribution: p for p in plugins.plugins(registry)}
     assert "ModuleNotFoundError" in found["broken_import"].error
     assert "broken on purpose" in found["broken_register"].error
-    conflict = found["conflicting"].error
-    assert "gait.detect_events" in conflict and "mocapflow-gait" in conflict and "conflicting" in conflict
+    conflict = found["later_conflicting"].error
+    assert "gait.detect_events" in conflict and "mocapflow-gait" in conflict and "later_conflicting" in conflict
     assert found["mocapflow-gait"].ok
-    assert default_catalog["gait.detect_events"].origin == "mocapflow-gait"   # not replaced
+    assert Catalog(registry)["gait.detect_events"].origin == "mocapflow-gait"   # not replaced
+    assert "broken_register" not in {p.name for p in plugins.plugins()}   # the default registry was not touched
     # the CLI reports them and exits 1, listing everything else
     env_path = f"{tmp_path}"
     proc = subprocess.run([sys.executable, "-m", "mocapflow", "plugins"], capture_output=True, text=True,
@@ -129,7 +134,7 @@ def test_broken_and_conflicting_plugins_are_reported_and_the_rest_works(tmp_path
 
 def test_saved_graph_records_plugins_and_names_them_when_missing(tmp_path):
     from mocapflow.flow import dumps, loads
-    from mocapflow.flow.catalog import Catalog
+    from mocapflow.registry import Registry
 
     g = Graph("uses gait")
     g.add("mocapflow.synthetic.knee", "knee")
@@ -137,9 +142,9 @@ def test_saved_graph_records_plugins_and_names_them_when_missing(tmp_path):
     doc = json.loads(dumps(g))
     assert doc["plugins"] == {"mocapflow-gait": "0.1.0"}
     # opened where the plug-in is absent: the node is a placeholder that says what to install
-    bare = Catalog()
-    bare.register(default_catalog["mocapflow.synthetic.knee"])
-    missing = loads(dumps(g), catalog=bare, validate=False)
+    bare = Registry()
+    Catalog(bare).register(catalog["mocapflow.synthetic.knee"])
+    missing = loads(dumps(g), bare, validate=False)
     problems = [p for p in missing.validate() if p.node == "params"]
     assert problems and "mocapflow-gait 0.1.0" in problems[0].message
     assert json.loads(dumps(missing))["plugins"] == {"mocapflow-gait": "0.1.0"}   # kept on save

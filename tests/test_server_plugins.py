@@ -9,7 +9,7 @@ import pytest
 warnings.filterwarnings("ignore", message=".*httpx.*")
 from starlette.testclient import TestClient  # noqa: E402
 
-from mocapflow import plugins  # noqa: E402
+from mocapflow import open_registry, plugins  # noqa: E402
 from mocapflow.server import create_app  # noqa: E402
 
 TOKEN = "plugin-test-token"
@@ -41,16 +41,19 @@ def fake_plugin(tmp_path, monkeypatch):
     web.mkdir(parents=True)
     (web / "view.js").write_text("export function render(el, preview) {}\n")
     (tmp_path / "plugin" / "secret.py").write_text("SECRET = 1\n")
-    monkeypatch.setitem(plugins._VISUALISERS, "test.view",
-                        plugins.Visualiser("test.view", ("mocapflow.Table",), web / "view.js", "Test view", "test-plugin"))
-    monkeypatch.setitem(plugins._SERVICES, "test.recorder", plugins.Service("test.recorder", Recorder, "", "test-plugin"))
-    monkeypatch.setitem(plugins._SERVICES, "test.broken", plugins.Service("test.broken", broken, "", "test-plugin"))
+    registry = open_registry()
+    registry.register("visualiser", "test.view", plugins.Visualiser("test.view", ("mocapflow.Table",), web / "view.js",
+                                                                      "Test view", "test-plugin"), origin="test-plugin")
+    registry.register("service", "test.recorder", plugins.Service("test.recorder", Recorder, "", "test-plugin"),
+                      origin="test-plugin")
+    registry.register("service", "test.broken", plugins.Service("test.broken", broken, "", "test-plugin"),
+                      origin="test-plugin")
     Recorder.log = []
-    return tmp_path
+    return registry
 
 
 def test_visualisers_are_listed_and_served(fake_plugin, tmp_path):
-    with TestClient(create_app(tmp_path, TOKEN, "127.0.0.1", 8765), base_url="http://127.0.0.1:8765") as client:
+    with TestClient(create_app(tmp_path, TOKEN, "127.0.0.1", 8765, registry=fake_plugin), base_url="http://127.0.0.1:8765") as client:
         listed = {v["name"]: v for v in client.get("/api/catalog", headers=AUTH).json()["visualisers"]}
         view = listed["test.view"]
         assert view == {"name": "test.view", "title": "Test view", "types": ["mocapflow.Table"],
@@ -65,7 +68,7 @@ def test_visualisers_are_listed_and_served(fake_plugin, tmp_path):
 
 
 def test_services_start_and_stop_with_the_server(fake_plugin, tmp_path):
-    with TestClient(create_app(tmp_path, TOKEN, "127.0.0.1", 8765), base_url="http://127.0.0.1:8765") as client:
+    with TestClient(create_app(tmp_path, TOKEN, "127.0.0.1", 8765, registry=fake_plugin), base_url="http://127.0.0.1:8765") as client:
         assert Recorder.log == [("start", tmp_path.resolve())]  # the broken one is logged, the server goes on
         assert client.get("/api/catalog", headers=AUTH).status_code == 200
     assert Recorder.log == [("start", tmp_path.resolve()), ("stop", tmp_path.resolve())]

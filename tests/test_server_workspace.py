@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mocapflow.experiments.graphs import EXAMPLES
-from mocapflow.flow import default_catalog, dumps, load
+from mocapflow.flow import dumps, load
 from mocapflow.server.workspace import default_root, populate, prepare
 
 
@@ -21,7 +21,6 @@ def test_a_new_workspace_gets_the_examples(monkeypatch, tmp_path):
     monkeypatch.setenv("MOCAPFLOW_WORKSPACE", str(tmp_path / "new"))
     root = prepare(None)
     assert root == (tmp_path / "new").resolve()
-    default_catalog.load_builtin()
     for name, graph in EXAMPLES().items():
         assert (root / "graphs" / name).read_text() == dumps(graph)
         load(root / "graphs" / name)  # valid

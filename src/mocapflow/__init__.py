@@ -2,7 +2,35 @@
 
 Layers (each depends only on those listed before it):
 ``quaternion`` → ``lifting`` → ``analysis`` → ``data`` → ``io`` → ``flow`` →
-``nodes`` → ``plugins`` → ``server``/``cli``. See ``docs/architecture.md``.
+``nodes`` → ``plugins`` → ``session`` → ``server``/``cli``. See ``docs/architecture.md``.
+
+The process's default registry (:func:`mocapflow.registry.default_registry`) is made by
+:func:`mocapflow.session.registry_for`, installed here so that the lower layers never import it;
+:func:`open_registry` makes another one.
 """
 
+from mocapflow import registry as _registry
+
 __version__ = "0.1.0"
+
+
+def _registry_for(recipe):
+    from mocapflow.session import registry_for
+
+    return registry_for(recipe)
+
+
+_registry.install_builder(_registry_for)
+
+
+def open_registry(*, plugins=None, modules=()):
+    """A new, independent registry: built-ins, the named plug-ins (``None``: all) and node modules
+    (see :func:`mocapflow.session.open_registry`)."""
+    from mocapflow.session import open_registry as _open
+
+    return _open(plugins=plugins, modules=modules)
+
+
+def default_registry():
+    """The process's default registry (see :func:`mocapflow.registry.default_registry`)."""
+    return _registry.default_registry()

@@ -7,10 +7,8 @@ import json
 
 
 def run(args: argparse.Namespace) -> int:
-    from mocapflow.flow import default_catalog
     from mocapflow.plugins import plugins
 
-    default_catalog.load_builtin()
     found = plugins()
     if args.json:
         print(json.dumps([p.to_dict() for p in found], indent=2))

@@ -26,14 +26,16 @@ from typing import Any
 
 from mocapflow.atomic import atomic_write
 from mocapflow.errors import GraphError, ParameterError
-from mocapflow.flow import Failure, Graph, Node, RunEvent, default_catalog, load, start
+from mocapflow.flow import Catalog, Failure, Graph, Node, RunEvent, load, start
+from mocapflow.registry import default_registry
 from mocapflow.flow.graph import Problem
 
 _DONE = ("finished", "cached", "failed", "skipped", "cancelled")
 
 
 def apply_settings(graph: Graph, assignments: list[str]) -> None:
-    """Apply ``NODE.SETTING=VALUE`` assignments; :class:`GraphError` listing every bad one."""
+    """Apply ``NODE.SETTING=VALUE`` assignments (checked by :meth:`Graph.set`); :class:`GraphError`
+    listing every bad one."""
     problems = []
     for text in assignments:
         target, eq, value = text.partition("=")
@@ -42,24 +44,10 @@ def apply_settings(graph: Graph, assignments: list[str]) -> None:
             problems.append(Problem(None, None, f"--set {text!r}: expected NODE.SETTING=VALUE"))
             continue
         try:
-            node = graph.node_at(path)
-            if not isinstance(node, Node) or node.spec is None:
-                what = "a group" if not isinstance(node, Node) else f"of unknown type {node.type!r}"
-                problems.append(Problem(path, name, f"--set: the node is {what}"))
-                continue
-            setting = node.spec.setting(name)
-            if setting is None:
-                problems.append(Problem(path, name, f"--set: no such setting (settings: "
-                                                    f"{[s.name for s in node.spec.settings]})"))
-                continue
-            parsed = setting.parse(value)
-            bad = setting.problems(parsed)
-            if bad:
-                problems += [Problem(path, name, f"--set: {m}") for m in bad]
-            else:
-                node.settings[name] = parsed
-        except (GraphError, ParameterError) as exc:
-            problems.append(Problem(path, name, str(exc)))
+            graph.set_from_text(path, {name: value})
+        except GraphError as exc:
+            problems += [Problem(p.node, p.pin, f"--set: {p.message}") for p in exc.problems] or \
+                [Problem(path, name, f"--set: {exc}")]
     if problems:
         raise GraphError("invalid --set", problems)
 
@@ -153,9 +141,9 @@ class Progress:
 
 
 def run(args: argparse.Namespace) -> int:
-    default_catalog.load_builtin()
+    catalog = Catalog(default_registry())
     for module in args.imports:
-        default_catalog.load_module(module)
+        catalog.load_module(module)
     graph = load(args.graph)
     apply_settings(graph, args.set)
     apply_timeouts(graph, args.timeout)

@@ -31,7 +31,7 @@ and the rest of the run goes on (details in :mod:`mocapflow.flow.execute` and
 """
 
 from mocapflow.flow.cache import MemoryCache, NoCache
-from mocapflow.flow.catalog import Catalog, default_catalog
+from mocapflow.flow.catalog import Catalog
 from mocapflow.flow.context import CancelToken, JobContext
 from mocapflow.flow.events import EventStream, RunEvent
 from mocapflow.flow.execute import Failure, RunResult
@@ -43,7 +43,7 @@ from mocapflow.flow.run import Run, active_runs, cancel, run, start
 from mocapflow.flow.spec import Choices, Doc, NodeSpec, PinSpec, Range, SettingSpec, node
 from mocapflow.flow.types import is_assignable, type_from_name, type_name, value_fits
 
-__all__ = ["MemoryCache", "NoCache", "Catalog", "default_catalog", "CancelToken", "JobContext", "EventStream",
+__all__ = ["MemoryCache", "NoCache", "Catalog", "CancelToken", "JobContext", "EventStream",
            "RunEvent", "Failure", "RunResult", "DaskExecutor", "Executor", "InlineExecutor", "ProcessExecutor",
            "ThreadExecutor", "make_executor", "dumps", "load", "loads", "save", "Edge", "Graph", "Group", "Node",
            "Problem", "Run", "active_runs", "cancel", "run", "start", "Choices", "Doc", "NodeSpec", "PinSpec",

@@ -1,10 +1,10 @@
-"""The node catalog: node specs by stable id, for graphs, the CLI and the editor's palette.
+"""The node catalog: the node specs of one registry by stable id, for graphs, the CLI and the palette.
 
-:data:`default_catalog` is filled by ``@node`` (which registers as it
-decorates) when the modules that define nodes are imported: the built-in
-library ``mocapflow.nodes`` through :meth:`Catalog.load_builtin`, plug-ins
-through their own import, a researcher's file through :meth:`Catalog.load_module`
-(``mocapflow run --import``). Nothing is imported when this module is.
+A :class:`Catalog` is a view of the ``"node"`` table of a :class:`~mocapflow.registry.Registry`
+(the process's default unless one is given): ``@node`` registers into the default registry as
+it decorates, the top layer (``mocapflow.session``) fills other registries with the built-in
+library and the plug-ins, and :meth:`Catalog.load_module` adds a researcher's module
+(``mocapflow run --import``). The id rule (one origin per id) is the registry's.
 """
 
 from __future__ import annotations
@@ -17,93 +17,75 @@ from typing import Any, Iterator
 
 from mocapflow.errors import ParameterError
 from mocapflow.flow.spec import NodeSpec, spec_of
+from mocapflow.registry import Registry
 
-__all__ = ["Catalog", "default_catalog", "BUILTIN_MODULE"]
-
-BUILTIN_MODULE = "mocapflow.nodes"
+__all__ = ["Catalog", "specs_in"]
 
 
-def _where(spec: NodeSpec) -> str:
-    impl = spec.impl
-    name = f"{getattr(impl, '__module__', '?')}.{getattr(impl, '__qualname__', '?')}"
-    return f"{name} (from {spec.origin})"
+def specs_in(module: Any) -> list[NodeSpec]:
+    """The node specs a module defines (decorated functions and classes whose code is its own)."""
+    found = []
+    for obj in vars(module).values():
+        spec = getattr(obj, "spec", None)
+        if isinstance(spec, NodeSpec) and getattr(spec.impl, "__module__", None) == module.__name__:
+            found.append(spec)
+    return found
 
 
 class Catalog:
-    """A map from node-type id to :class:`NodeSpec`."""
+    """A map from node-type id to :class:`NodeSpec`, over ``registry`` (default: a new empty one).
 
-    def __init__(self) -> None:
-        self._specs: dict[str, NodeSpec] = {}
+    ``Catalog(registry)`` shares the registry's table; ``Catalog()`` is a private, empty catalog.
+    """
+
+    def __init__(self, registry: Registry | None = None) -> None:
+        self.registry = registry if registry is not None else Registry()
 
     def register(self, obj: Any) -> NodeSpec:
-        """Add a spec (or a decorated function/class).
+        """Add a spec (or a decorated function/class) under its origin.
 
-        Re-registering the same implementation (a module imported twice) replaces
-        it; another implementation under a taken id is a :class:`ParameterError`
-        naming both.
+        Re-registering the same implementation (a module imported twice) replaces it;
+        anything else under a taken id is a :class:`~mocapflow.registry.RegistryConflict` naming both.
         """
         spec = spec_of(obj)
-        old = self._specs.get(spec.id)
-        if old is not None and _where(old) != _where(spec):
-            raise ParameterError(f"node id {spec.id!r} is already registered by {_where(old)}; "
-                                 f"cannot register {_where(spec)}")
-        self._specs[spec.id] = spec
-        return spec
+        return self.registry.register("node", spec.id, spec, origin=spec.origin)
 
     def get(self, node_id: str) -> NodeSpec | None:
-        return self._specs.get(node_id)
+        return self.registry.get("node", node_id)
 
     def __getitem__(self, node_id: str) -> NodeSpec:
-        try:
-            return self._specs[node_id]
-        except KeyError:
-            raise ParameterError(f"unknown node type {node_id!r}") from None
+        spec = self.registry.get("node", node_id)
+        if spec is None:
+            raise ParameterError(f"unknown node type {node_id!r}")
+        return spec
 
     def __contains__(self, node_id: object) -> bool:
-        return node_id in self._specs
+        return isinstance(node_id, str) and self.registry.has("node", node_id)
 
     def __iter__(self) -> Iterator[NodeSpec]:
-        return iter(sorted(self._specs.values(), key=lambda s: s.id))
+        return iter(sorted(self.registry.objects("node"), key=lambda s: s.id))
 
     def __len__(self) -> int:
-        return len(self._specs)
+        return len(self.registry.entries("node"))
 
     def describe(self) -> list[dict]:
         """Every spec as a JSON-able dict, for the editor's palette."""
-        return [s.to_dict() for s in self]
+        return [s.to_dict(self.registry) for s in self]
 
-    def load_builtin(self) -> bool:
-        """Import the built-in node library (``mocapflow.nodes``) if it is installed, then the
-        installed plug-ins (:func:`mocapflow.plugins.load`; a broken one is recorded, not raised).
-
-        Returns whether the library was found. Only the library's own absence is
-        ignored; an import error inside it propagates.
-        """
-        try:
-            importlib.import_module(BUILTIN_MODULE)
-        except ModuleNotFoundError as exc:
-            if exc.name not in (BUILTIN_MODULE, "mocapflow"):
-                raise
-            return False
-        from mocapflow.plugins import load as load_plugins
-
-        load_plugins()
-        return True
-
-    def load_module(self, name: str) -> None:
-        """Import a module of nodes by dotted name, or a ``.py`` file by path."""
-        path = Path(name)
+    def load_module(self, name: str) -> list[NodeSpec]:
+        """Import a module of nodes by dotted name, or a ``.py`` file by path, and register its nodes."""
+        path, given = Path(name), name
         if name.endswith(".py"):
             if not path.is_file():
                 raise ParameterError(f"node module file not found: {name}")
-            sys.path.insert(0, str(path.resolve().parent))
-            importlib.import_module(path.stem)
-            return
+            folder = str(path.resolve().parent)
+            if folder not in sys.path:
+                sys.path.insert(0, folder)
+            name = path.stem
         try:
-            importlib.import_module(name)
+            module = importlib.import_module(name)
         except ModuleNotFoundError as exc:
             raise ParameterError(f"cannot import node module {name!r}: {exc}") from None
-
-
-default_catalog = Catalog()
-"""The process-wide catalog that ``@node`` registers into."""
+        specs = [self.register(spec) for spec in specs_in(module)]
+        self.registry.remember_module(str(path.resolve()) if given.endswith(".py") else given)
+        return specs

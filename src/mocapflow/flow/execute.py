@@ -208,7 +208,7 @@ class Scheduler:
     def __init__(self, plan: Plan, executor: Executor, stream: EventStream, token: CancelToken,
                  cache: Any, *, window: int | None = None, stop_on_error: bool = False,
                  grace: float = 0.5, retries: int | None = None) -> None:
-        self.steps, self.executor = plan.steps, executor
+        self.steps, self.executor, self.recipe = plan.steps, executor, plan.recipe
         if retries is not None:
             executor.retries = retries
         self.timed = any(s.timeout is not None for s in plan.steps) or executor.needs_poll
@@ -242,7 +242,7 @@ class Scheduler:
     # ---- the loop ----------------------------------------------------------------------------
     def run(self) -> RunResult:
         """Run to the end; the result's status is ``finished``, ``failed`` or ``cancelled``."""
-        self.executor.start(self.done.put, self.emit, self.token)
+        self.executor.start(self.done.put, self.emit, self.token, recipe=self.recipe)
         log.debug("run %s: %d steps on %s, window %d", self.stream.run_id, len(self.steps), self.executor.name,
                   self.window)
         cancelled_at = None

@@ -58,6 +58,7 @@ import collections
 import multiprocessing
 import multiprocessing.connection
 import os
+import pickle
 import queue
 import threading
 import time
@@ -68,6 +69,7 @@ from typing import Any, Callable
 
 from mocapflow.errors import ParameterError
 from mocapflow.flow.context import CancelToken, JobContext
+from mocapflow.registry import Recipe, adopt
 
 __all__ = ["JobCall", "OutcomeKind", "Outcome", "Executor", "InlineExecutor", "ThreadExecutor", "ProcessExecutor",
            "DaskExecutor", "make_executor", "execute_call"]
@@ -171,13 +173,27 @@ class _SharedToken(CancelToken):
         self._event = event
 
 
-def _init_worker(event: Any) -> None:
+def _init_worker(event: Any, recipe: Recipe | None) -> None:
+    """Set up a forked worker process: the run's cancellation flag, its registry, and the kernel on this
+    process's own thread (``MOCAPFLOW_THREADS=1``): the pool's processes are the parallelism, and the
+    kernel's rayon threads, if the parent had started them, do not survive a fork (a call would hang)."""
     global _worker_token
+    os.environ["MOCAPFLOW_THREADS"] = "1"
     _worker_token = _SharedToken(event)
+    adopt(recipe)
 
 
 def _remote(call: JobCall) -> Outcome:
     return execute_call(call, token=_worker_token)
+
+
+def _on_dask_worker(call: bytes, recipe: Recipe | None) -> Outcome:
+    """A job on a Dask worker, in the registry of the run's recipe (rebuilt once per worker and recipe).
+
+    The call arrives pickled, and is unpickled only once the registry is there: its node may come
+    from a plug-in or a module (``mocapflow run --import``) that the recipe imports."""
+    adopt(recipe)
+    return execute_call(pickle.loads(call))
 
 
 class Executor:
@@ -191,8 +207,11 @@ class Executor:
     retries = 0
     needs_poll = False
 
-    def start(self, deliver: Callable[[Outcome], None], emit: Callable, token: CancelToken) -> None:
-        self._deliver, self._emit, self._token = deliver, emit, token
+    def start(self, deliver: Callable[[Outcome], None], emit: Callable, token: CancelToken, *,
+              recipe: Recipe | None = None) -> None:
+        """Get ready for a run: ``deliver`` takes each :class:`Outcome`, ``emit`` the events, and worker
+        processes rebuild the run's registry from ``recipe``."""
+        self._deliver, self._emit, self._token, self._recipe = deliver, emit, token, recipe
 
     def submit(self, call: JobCall) -> None:
         raise NotImplementedError
@@ -265,8 +284,8 @@ class ThreadExecutor(Executor):
         self._lock = threading.Lock()
         self._spawned = 0
 
-    def start(self, deliver, emit, token) -> None:
-        super().start(deliver, emit, token)
+    def start(self, deliver, emit, token, *, recipe=None) -> None:
+        super().start(deliver, emit, token, recipe=recipe)
         self._threads = [self._spawn() for _ in range(self.workers)]
 
     def _spawn(self) -> threading.Thread:
@@ -333,9 +352,9 @@ class _Worker:
 
     __slots__ = ("process", "conn", "job", "deadline", "dead")
 
-    def __init__(self, context: Any, event: Any) -> None:
+    def __init__(self, context: Any, event: Any, recipe: Recipe | None) -> None:
         self.conn, child = context.Pipe()
-        self.process = context.Process(target=_worker_main, args=(child, event), daemon=True,
+        self.process = context.Process(target=_worker_main, args=(child, event, recipe), daemon=True,
                                        name="mocapflow-process-worker")
         self.process.start()
         child.close()
@@ -344,9 +363,9 @@ class _Worker:
         self.dead = False
 
 
-def _worker_main(conn: Any, event: Any) -> None:
+def _worker_main(conn: Any, event: Any, recipe: Recipe | None) -> None:
     """A worker process: run the calls received on ``conn`` until ``None`` or the pipe closes."""
-    _init_worker(event)
+    _init_worker(event, recipe)
     try:
         while (call := conn.recv()) is not None:
             outcome = _remote(call)
@@ -374,15 +393,15 @@ class ProcessExecutor(Executor):
         self.workers = workers or os.cpu_count() or 1
         self._thread: threading.Thread | None = None
 
-    def start(self, deliver, emit, token) -> None:
-        super().start(deliver, emit, token)
+    def start(self, deliver, emit, token, *, recipe=None) -> None:
+        super().start(deliver, emit, token, recipe=recipe)
         self._context = multiprocessing.get_context()
         self._cancelled = self._context.Event()
         self._pending: collections.deque[_Attempt] = collections.deque()
         self._lock = threading.Lock()
         self._wake_r, self._wake_w = os.pipe()
         self._stopping = self._abort = False
-        self._pool = [_Worker(self._context, self._cancelled) for _ in range(self.workers)]
+        self._pool = [_Worker(self._context, self._cancelled, self._recipe) for _ in range(self.workers)]
         self.replaced = 0
         self._thread = threading.Thread(target=self._dispatch, name="mocapflow-process-dispatcher", daemon=True)
         self._thread.start()
@@ -477,7 +496,7 @@ class ProcessExecutor(Executor):
         w.dead = True
         w.conn.close()
         if not self._stopping or self._pending:
-            self._pool[self._pool.index(w)] = _Worker(self._context, self._cancelled)
+            self._pool[self._pool.index(w)] = _Worker(self._context, self._cancelled, self._recipe)
             self.replaced += 1
         else:
             self._pool.remove(w)
@@ -585,11 +604,11 @@ class DaskExecutor(Executor):
         self._pending: collections.deque = collections.deque()
         self._outstanding = 0
 
-    def start(self, deliver, emit, token) -> None:
+    def start(self, deliver, emit, token, *, recipe=None) -> None:
         import dask
         from distributed import Client, LocalCluster
 
-        super().start(deliver, emit, token)
+        super().start(deliver, emit, token, recipe=recipe)
         self._pending, self._outstanding, self._timed = collections.deque(), 0, {}
         if isinstance(self.scheduler, Client):
             self._client, self._own = self.scheduler, False
@@ -615,7 +634,8 @@ class DaskExecutor(Executor):
                 call = self._pending.popleft()
                 self._outstanding += 1
             self._emit("started", call.node, call.item)
-            future = self._client.submit(_remote, call, pure=False, key=f"{call.node}-{call.item}-{call.job_id}")
+            future = self._client.submit(_on_dask_worker, pickle.dumps(call), self._recipe, pure=False,
+                                         key=f"{call.node}-{call.item}-{call.job_id}")
             if call.timeout is not None:
                 with self._lock:
                     self._timed[call.job_id] = _Placed(call, future)

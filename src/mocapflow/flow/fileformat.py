@@ -33,8 +33,8 @@ from typing import Any, Callable
 from mocapflow import __version__
 from mocapflow.atomic import atomic_write
 from mocapflow.errors import GraphError
-from mocapflow.flow.catalog import Catalog, default_catalog
 from mocapflow.flow.graph import Edge, Graph, Group, Node, Problem, is_valid_id, timeout_problem
+from mocapflow.registry import Registry, default_registry
 
 __all__ = ["FORMAT", "VERSION", "to_dict", "from_dict", "dumps", "loads", "save", "load"]
 
@@ -79,9 +79,7 @@ def _origins(graph: Graph) -> set[str]:
 def _plugins(graph: Graph) -> dict:
     """``{distribution: version}`` of the plug-ins whose nodes the graph uses: the loaded
     version, else the one recorded when the file was read (its plug-in is missing now)."""
-    from mocapflow.plugins import distribution_versions
-
-    loaded, recorded = distribution_versions(), graph.extra.get("plugins") or {}
+    loaded, recorded = graph.registry.distributions(), graph.extra.get("plugins") or {}
     return {o: loaded.get(o, recorded.get(o, "")) for o in sorted(_origins(graph))
             if o in loaded or o in recorded}
 
@@ -111,8 +109,8 @@ def save(graph: Graph, path: str | os.PathLike) -> None:
 class _Reader:
     """Builds a graph from a document, collecting every problem instead of stopping at the first."""
 
-    def __init__(self, catalog: Catalog) -> None:
-        self.catalog = catalog
+    def __init__(self, registry: Registry) -> None:
+        self.registry = registry
         self.problems: list[Problem] = []
 
     def bad(self, node: str | None, pin: str | None, message: str) -> None:
@@ -133,7 +131,7 @@ class _Reader:
         return None
 
     def graph(self, body: dict, prefix: str, name: str = "") -> Graph:
-        graph = Graph(name, self.catalog)
+        graph = Graph(name, self.registry)
         where = prefix.rstrip("/") or None
         nodes = self.field(body, "nodes", dict, {}, where)
         for node_id, entry in nodes.items():
@@ -158,7 +156,7 @@ class _Reader:
             return None
         settings = self.field(entry, "settings", dict, {}, path)
         saved_version = self.field(entry, "type_version", int, 1, path)
-        spec = self.catalog.get(entry["type"])
+        spec = self.registry.get("node", entry["type"])
         extra = {k: v for k, v in entry.items() if k not in _NODE_KEYS}
         node = Node(node_id, entry["type"], dict(settings), spec, self.field(entry, "label", str, "", path),
                     self.field(entry, "ui", dict, {}, path), saved_version,
@@ -207,7 +205,7 @@ def _migrate(doc: dict) -> dict:
     return doc
 
 
-def from_dict(doc: Any, catalog: Catalog | None = None, *, validate: bool = True) -> Graph:
+def from_dict(doc: Any, registry: Registry | None = None, *, validate: bool = True) -> Graph:
     """A graph from its JSON document.
 
     With ``validate`` (the default) every problem except unknown node types
@@ -217,7 +215,7 @@ def from_dict(doc: Any, catalog: Catalog | None = None, *, validate: bool = True
         found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
         raise GraphError(f"not a mocapflow graph: expected \"format\": \"{FORMAT}\", got {found!r}")
     doc = _migrate(doc)
-    reader = _Reader(catalog if catalog is not None else default_catalog)
+    reader = _Reader(registry if registry is not None else default_registry())
     graph = reader.graph(doc, "", reader.field(doc, "name", str, "", None))
     graph.annotations = list(reader.field(doc, "annotations", list, [], None))
     graph.extra = {k: v for k, v in doc.items() if k not in _TOP_KEYS}
@@ -229,22 +227,22 @@ def from_dict(doc: Any, catalog: Catalog | None = None, *, validate: bool = True
     return graph
 
 
-def loads(text: str, catalog: Catalog | None = None, *, validate: bool = True) -> Graph:
+def loads(text: str, registry: Registry | None = None, *, validate: bool = True) -> Graph:
     """A graph from JSON text; :class:`GraphError` for malformed JSON or an invalid graph."""
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise GraphError(f"malformed JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}") from None
-    return from_dict(doc, catalog, validate=validate)
+    return from_dict(doc, registry, validate=validate)
 
 
-def load(path: str | os.PathLike, catalog: Catalog | None = None, *, validate: bool = True) -> Graph:
+def load(path: str | os.PathLike, registry: Registry | None = None, *, validate: bool = True) -> Graph:
     """Read a graph file (see :func:`loads`); the file is only read."""
     try:
         text = Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise GraphError(f"cannot read graph file {path}: {exc}") from None
     try:
-        return loads(text, catalog, validate=validate)
+        return loads(text, registry, validate=validate)
     except GraphError as exc:
         raise GraphError(f"{path}: {exc.message}", exc.problems) from None

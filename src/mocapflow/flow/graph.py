@@ -29,9 +29,10 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable
 
 from mocapflow.errors import GraphError, ParameterError
-from mocapflow.flow.catalog import Catalog, default_catalog
+from mocapflow.flow.catalog import Catalog
 from mocapflow.flow.spec import NodeSpec, spec_of
 from mocapflow.flow.types import is_assignable, type_name
+from mocapflow.registry import Registry, default_registry
 
 __all__ = ["Problem", "Node", "Group", "Edge", "Graph", "FlatGraph"]
 
@@ -144,11 +145,13 @@ class FlatGraph:
 
 
 class Graph:
-    """A data-flow graph. ``catalog`` resolves node type ids (default: the default catalog)."""
+    """A data-flow graph. ``registry`` resolves node type ids and names types (default: the
+    process's default registry, :func:`mocapflow.registry.default_registry`)."""
 
-    def __init__(self, name: str = "", catalog: Catalog | None = None) -> None:
+    def __init__(self, name: str = "", registry: Registry | None = None) -> None:
         self.name = name
-        self.catalog = catalog if catalog is not None else default_catalog
+        self.registry = registry if registry is not None else default_registry()
+        self.catalog = Catalog(self.registry)
         self.nodes: dict[str, Node | Group] = {}
         self.edges: list[Edge] = []
         self.annotations: list[dict] = []
@@ -182,19 +185,41 @@ class Graph:
         self.nodes[node_id] = node
         return node
 
-    def _apply_settings(self, node: Node, settings: dict) -> None:
-        problems = [Problem(node.id, name, msg) for name, value in settings.items()
-                    for msg in _setting_problems(node, name, value)]
+    def _apply_settings(self, node: Node, settings: dict, path: str | None = None, *, text: bool = False) -> None:
+        """The one check of settings: every name and value, all problems in one :class:`GraphError`
+        (``text``: values are command-line text, parsed by each setting's kind first)."""
+        path = path or node.id
+        problems, parsed = [], {}
+        for name, value in settings.items():
+            setting = node.spec.setting(name) if node.spec is not None else None
+            try:
+                value = setting.parse(value) if text and setting is not None else value
+            except ParameterError as exc:
+                problems.append(Problem(path, name, str(exc)))
+                continue
+            found = _setting_problems(node, name, value)
+            problems += [Problem(path, name, msg) for msg in found]
+            parsed[name] = value
         if problems:
-            raise GraphError(f"invalid settings for node {node.id!r}", problems)
-        node.settings.update(settings)
+            raise GraphError(f"invalid settings for node {path!r}", problems)
+        node.settings.update(parsed)
 
     def set(self, node_id: str, **settings: Any) -> None:
-        """Change settings of node ``node_id``; :class:`GraphError` if a name or value is wrong."""
-        node = self.nodes.get(node_id)
-        if not isinstance(node, Node):
-            raise GraphError(f"no node {node_id!r} to set")
-        self._apply_settings(node, settings)
+        """Change settings of node ``node_id`` (a path into groups: ``"group/node"``); :class:`GraphError`
+        if the node, a name or a value is wrong."""
+        self._apply_settings(self._settable(node_id), settings, node_id)
+
+    def set_from_text(self, node_id: str, settings: dict[str, str]) -> None:
+        """:meth:`set` with values given as text (``mocapflow run --set``), parsed by each setting's kind."""
+        self._apply_settings(self._settable(node_id), settings, node_id, text=True)
+
+    def _settable(self, node_id: str) -> Node:
+        node = self.node_at(node_id)
+        if not isinstance(node, Node) or node.spec is None:
+            what = "a group" if not isinstance(node, Node) else f"of unknown type {node.type!r}"
+            raise GraphError(f"cannot set {node_id!r}: the node is {what}",
+                             [Problem(node_id, None, f"the node is {what}")])
+        return node
 
     def node_at(self, path: str) -> Node | Group:
         """The node or group at ``path`` (``"group/inner/node"``); :class:`GraphError` if none."""
@@ -205,6 +230,20 @@ class Graph:
                 raise GraphError(f"no node {path!r}")
             graph = item.graph if isinstance(item, Group) else None
         return item
+
+    def source_of(self, output: str) -> str:
+        """The flat address (``"group/inner.pin"``) of the pin that computes ``output`` (``"path.pin"``
+        at any level): an exposed output of a group is the inner pin behind it, at every depth.
+        Addresses that name no group output are returned as they are."""
+        path, _, pin = output.rpartition(".")
+        parent, _, node_id = path.rpartition("/")
+        try:
+            holder = self.node_at(parent) if parent else None
+        except GraphError:
+            return output
+        graph = holder.graph if isinstance(holder, Group) else self
+        found = _resolve(graph, f"{parent}/" if parent else "", node_id, pin, "out")
+        return f"{found[0][0]}.{found[0][1]}" if found else output
 
     def remove(self, node_id: str) -> None:
         """Remove a node or group and its edges."""
@@ -242,9 +281,9 @@ class Graph:
         dst_t = self.pin_type(edge.dst, edge.dst_pin, "in")
         if dst_t is None:
             return f"node {edge.dst!r} has no input pin {edge.dst_pin!r} (inputs: {_pin_names(self.nodes[edge.dst], 'in')})"
-        if not is_assignable(src_t, dst_t):
-            return (f"type mismatch: {edge.src}.{edge.src_pin} gives {type_name(src_t)}, "
-                    f"{edge.dst}.{edge.dst_pin} takes {type_name(dst_t)}")
+        mismatch = _type_mismatch(self, edge, src_t, dst_t)
+        if mismatch:
+            return mismatch
         if any(e.dst == edge.dst and e.dst_pin == edge.dst_pin for e in self.edges):
             return f"input {edge.dst}.{edge.dst_pin} is already connected"
         if edge.src == edge.dst or edge.src in _downstream(self.edges, edge.dst):
@@ -277,7 +316,7 @@ class Graph:
         group_id = id or self._new_id("group")
         if group_id not in members:
             self._check_id(group_id)
-        inner = Graph(catalog=self.catalog)
+        inner = Graph(registry=self.registry)
         inner.nodes = {n: self.nodes.pop(n) for n in members}
         group = Group(group_id, inner, label=label)
         outer: list[Edge] = []
@@ -415,6 +454,14 @@ def _flatten_into(graph: Graph, prefix: str, nodes: dict, edges: list) -> None:
             edges.extend(Edge(*s, *d) for d in _resolve(graph, prefix, e.dst, e.dst_pin, "in"))
 
 
+def _type_mismatch(graph: Graph, edge: Edge, src_t: Any, dst_t: Any) -> str | None:
+    """The one type rule of a connection (:func:`~mocapflow.flow.types.is_assignable`), as a message."""
+    if is_assignable(src_t, dst_t):
+        return None
+    return (f"type mismatch: {edge.src}.{edge.src_pin} gives {type_name(src_t, graph.registry)}, "
+            f"{edge.dst}.{edge.dst_pin} takes {type_name(dst_t, graph.registry)}")
+
+
 def _level_problems(graph: Graph, prefix: str, plugins: dict | None = None) -> list[Problem]:
     """Problems visible at one level: node types, settings, pin names and types of edges, group pins.
     ``plugins`` (distribution → version, as the file recorded them) names what a missing node needs."""
@@ -450,9 +497,9 @@ def _level_problems(graph: Graph, prefix: str, plugins: dict | None = None) -> l
             problems.append(Problem(prefix + e.src, e.src_pin, f"no such output pin (edge {e})"))
         if dst_t is None:
             problems.append(Problem(prefix + e.dst, e.dst_pin, f"no such input pin (edge {e})"))
-        if src_t is not None and dst_t is not None and not is_assignable(src_t, dst_t):
-            problems.append(Problem(prefix + e.dst, e.dst_pin, f"type mismatch: {e.src}.{e.src_pin} gives "
-                                    f"{type_name(src_t)}, this pin takes {type_name(dst_t)}"))
+        mismatch = None if src_t is None or dst_t is None else _type_mismatch(graph, e, src_t, dst_t)
+        if mismatch:
+            problems.append(Problem(prefix + e.dst, e.dst_pin, mismatch))
     return problems
 
 

@@ -19,6 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Iterable
 
+from mocapflow.registry import Recipe
+
 from mocapflow.errors import GraphError
 from mocapflow.flow.cache import static_key
 from mocapflow.flow.graph import Graph, Problem, topological_order
@@ -57,9 +59,11 @@ class Step:
 
 @dataclass
 class Plan:
-    """Steps in topological order."""
+    """Steps in topological order, and the recipe of the graph's registry that workers rebuild
+    (:func:`mocapflow.registry.adopt`; ``None``: the workers' own default registry)."""
 
     steps: list[Step]
+    recipe: Recipe | None = None
 
 
 def _needed(targets: Iterable[str], edges) -> set[str]:
@@ -118,7 +122,7 @@ def make_plan(graph: Graph, targets: Iterable[str] | None = None) -> Plan:
     for s in steps:
         s.results = tuple(pos for pos in range(len(s.spec.outputs)) if (s.index, pos) not in used)
         s.consumers = sorted(set(s.consumers))
-    return Plan(steps)
+    return Plan(steps, graph.registry.worker_recipe())
 
 
 def _after_sink(steps: list[Step], index: int) -> bool:

@@ -17,7 +17,7 @@ import threading
 import uuid
 from typing import Any, Callable, Iterable
 
-from mocapflow.errors import ParameterError
+from mocapflow.errors import MocapflowError, ParameterError
 from mocapflow.flow.cache import MemoryCache, NoCache
 from mocapflow.flow.context import CancelToken
 from mocapflow.flow.events import EventStream, RunEvent
@@ -50,6 +50,8 @@ class Run:
                                     stop_on_error=stop_on_error, retries=retries)
         self._thread: threading.Thread | None = None
         self.result: RunResult | None = None
+        self.error: BaseException | None = None
+        """What stopped the scheduler itself, if anything did (a bug, not a node's failure)."""
 
     def execute(self) -> RunResult:
         """Run in the calling thread."""
@@ -58,6 +60,10 @@ class Run:
         self.events.emit("run-started")
         try:
             result = self._scheduler.run()
+        except BaseException as exc:
+            self.error = exc
+            self.events.emit("run-finished", data={"status": "failed", "error": f"{type(exc).__name__}: {exc}"})
+            raise
         finally:
             with _lock:
                 _active.pop(self.id, None)
@@ -69,9 +75,13 @@ class Run:
         self.token.cancel()
 
     def wait(self, timeout: float | None = None) -> RunResult | None:
-        """Wait for a started run; its result, or ``None`` if ``timeout`` passed first."""
+        """Wait for a started run; its result, or ``None`` if ``timeout`` passed first.
+
+        :class:`~mocapflow.errors.MocapflowError` if the scheduler itself stopped on an error."""
         if self._thread is not None:
             self._thread.join(timeout)
+        if self.error is not None:
+            raise MocapflowError(f"run {self.id} stopped: {type(self.error).__name__}: {self.error}") from self.error
         return self.result
 
 

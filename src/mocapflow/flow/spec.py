@@ -2,7 +2,7 @@
 
 ``@node`` turns a typed function (or a class, for stateful sources and sinks)
 into a :class:`NodeSpec`, attaches it as ``obj.spec`` and registers it in the
-default catalog. The object itself is returned unchanged, so it stays callable
+default registry. The object itself is returned unchanged, so it stays callable
 from a notebook and picklable by reference (process pools, Dask).
 
 How parameters are read, in order:
@@ -45,6 +45,7 @@ from typing import Any, Callable, Literal
 
 from mocapflow.errors import ParameterError
 from mocapflow.flow.types import type_name
+from mocapflow.registry import Registry
 
 __all__ = ["Range", "Choices", "Doc", "PinSpec", "SettingSpec", "NodeSpec", "node", "spec_of"]
 
@@ -82,8 +83,9 @@ class PinSpec:
     optional: bool = False
     doc: str = ""
 
-    def to_dict(self) -> dict:
-        return {"name": self.name, "type": type_name(self.type), "optional": self.optional, "doc": self.doc}
+    def to_dict(self, registry: Registry | None = None) -> dict:
+        return {"name": self.name, "type": type_name(self.type, registry), "optional": self.optional,
+                "doc": self.doc}
 
 
 @dataclass(frozen=True)
@@ -191,11 +193,12 @@ class NodeSpec:
             return dict(settings)
         return dict(self.migrate_fn(dict(settings), from_version))
 
-    def to_dict(self) -> dict:
-        """The catalog entry the web editor shows (JSON-able)."""
+    def to_dict(self, registry: Registry | None = None) -> dict:
+        """The catalog entry the web editor shows (JSON-able; type names from ``registry``)."""
         return {"id": self.id, "version": self.version, "category": self.category, "title": self.title,
                 "doc": self.doc, "kind": self.kind, "origin": self.origin,
-                "inputs": [p.to_dict() for p in self.inputs], "outputs": [p.to_dict() for p in self.outputs],
+                "inputs": [p.to_dict(registry) for p in self.inputs],
+                "outputs": [p.to_dict(registry) for p in self.outputs],
                 "settings": [s.to_dict() for s in self.settings]}
 
 
@@ -340,7 +343,8 @@ def node(id: str | None = None, *, version: int = 1, category: str = "", title: 
     origin : str, optional
         The distribution or plug-in that provides the node (default: top-level package).
     register : bool
-        Register into :data:`mocapflow.flow.catalog.default_catalog` (default ``True``).
+        Register into the process's default registry (:func:`mocapflow.registry.default_registry`;
+        default ``True``).
 
     Examples
     --------
@@ -359,9 +363,9 @@ def node(id: str | None = None, *, version: int = 1, category: str = "", title: 
             raise ParameterError(f"node {node_id!r}: version must be a positive int, got {version!r}")
         obj.spec = _build(obj, node_id, version, category, title, migrate, origin)
         if register:
-            from mocapflow.flow.catalog import default_catalog
+            from mocapflow.registry import default_registry
 
-            default_catalog.register(obj.spec)
+            default_registry().register("node", node_id, obj.spec, origin=obj.spec.origin)
         return obj
 
     return decorate

@@ -28,8 +28,9 @@ import types as _pytypes
 import typing
 from typing import Any
 
-from mocapflow.data.registry import types as registry
+from mocapflow.data.registry import TypeRegistry
 from mocapflow.errors import ParameterError
+from mocapflow.registry import Registry
 
 __all__ = ["is_assignable", "value_fits", "type_name", "type_from_name", "union_members"]
 
@@ -115,8 +116,9 @@ def value_fits(cls: type, tp: Any) -> bool:
     return is_assignable(cls, tp)
 
 
-def type_name(tp: Any) -> str:
-    """The stable name of a pin type, for JSON files and the editor's catalog."""
+def type_name(tp: Any, registry: Registry | None = None) -> str:
+    """The stable name of a pin type, for JSON files and the editor's catalog (names of data types
+    from ``registry``, default: the process's default registry)."""
     tp = _strip(tp)
     if tp is Any:
         return "Any"
@@ -124,12 +126,12 @@ def type_name(tp: Any) -> str:
         return "None"
     members = union_members(tp)
     if members is not None:
-        return " | ".join(type_name(m) for m in members)
+        return " | ".join(type_name(m, registry) for m in members)
     origin = typing.get_origin(tp)
     if origin is not None:
-        base = _CONTAINERS.get(origin) or type_name(origin)
-        return f"{base}[{', '.join(type_name(a) for a in typing.get_args(tp))}]"
-    entry = registry.of(tp) if isinstance(tp, type) else None
+        base = _CONTAINERS.get(origin) or type_name(origin, registry)
+        return f"{base}[{', '.join(type_name(a, registry) for a in typing.get_args(tp))}]"
+    entry = TypeRegistry(registry).of(tp) if isinstance(tp, type) else None
     if entry is not None and entry.cls is tp:
         return entry.name
     if isinstance(tp, type):
@@ -151,8 +153,8 @@ def _split_top(text: str, sep: str) -> list[str]:
     return [p.strip() for p in parts]
 
 
-def type_from_name(name: str) -> Any:
-    """The type named ``name`` (inverse of :func:`type_name`).
+def type_from_name(name: str, registry: Registry | None = None) -> Any:
+    """The type named ``name`` (inverse of :func:`type_name`, data types looked up in ``registry``).
 
     Only registered types, built-ins and classes of already imported modules
     resolve; nothing is imported. :class:`ParameterError` if unknown.
@@ -160,18 +162,19 @@ def type_from_name(name: str) -> Any:
     name = name.strip()
     parts = _split_top(name, "|")
     if len(parts) > 1:
-        return typing.Union[tuple(type_from_name(p) for p in parts)]
+        return typing.Union[tuple(type_from_name(p, registry) for p in parts)]
     if name == "Any":
         return Any
     if name == "None":
         return type(None)
     if name.endswith("]") and "[" in name:
         head, args = name[:-1].split("[", 1)
-        origin = next((c for c, n in _CONTAINERS.items() if n == head), None) or type_from_name(head)
-        resolved = tuple(type_from_name(a) for a in _split_top(args, ","))
+        origin = next((c for c, n in _CONTAINERS.items() if n == head), None) or type_from_name(head, registry)
+        resolved = tuple(type_from_name(a, registry) for a in _split_top(args, ","))
         return origin[resolved if len(resolved) > 1 else resolved[0]]
-    if name in registry:
-        return registry.by_name(name).cls
+    types = TypeRegistry(registry)
+    if name in types:
+        return types.by_name(name).cls
     for cls, short in _CONTAINERS.items():
         if name == short:
             return cls

@@ -2,8 +2,9 @@
 
 ``read(path_or_url)`` picks the format by the file's extension and confirms it
 by content (the first bytes); a file whose extension is unknown is identified by
-content alone. ``write(recording, path)`` picks the writer by extension. Plug-ins
-add formats with :func:`register_format`.
+content alone. ``write(recording, path)`` picks the writer by extension. Formats
+live in a :class:`~mocapflow.registry.Registry` (the process's default unless one is
+passed); :func:`register_builtins` adds the built-in ones, plug-ins add theirs.
 
 A lazy read (``read(path, lazy=True)`` or :func:`open`) parses only the header
 and returns a :class:`~mocapflow.data.Recording` whose samples are parsed on
@@ -22,7 +23,6 @@ from __future__ import annotations
 
 import functools
 import importlib
-import threading
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,9 +32,10 @@ from mocapflow.data.axes import check_up_axis, contradicted
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io._common import FormatWarning
+from mocapflow.registry import Registry, default_registry
 
-__all__ = ["Format", "register_format", "formats", "find_format", "read", "open", "open_header",
-           "write", "FormatWarning", "Dataset"]
+__all__ = ["Format", "register_format", "register_builtins", "formats", "find_format", "read", "open",
+           "open_header", "write", "FormatWarning", "Dataset"]
 
 
 def __getattr__(name):
@@ -74,28 +75,22 @@ class Format:
     origin: str = field(default="mocapflow", compare=False)
 
 
-_FORMATS: dict[str, Format] = {}
+def register_format(fmt: Format, *, replace: bool = False, registry: Registry | None = None) -> Format:
+    """Register ``fmt`` (into the default registry unless ``registry`` is given).
 
-
-def register_format(fmt: Format, *, replace: bool = False) -> Format:
-    """Register ``fmt``; a name already taken raises unless ``replace``.
-
-    For an extension claimed by several formats, the first registered whose ``sniff``
-    accepts the file's content is used.
+    A name taken by another origin, or by other code of the same origin unless ``replace``,
+    raises :class:`~mocapflow.registry.RegistryConflict`. For an extension claimed by several
+    formats, the first registered whose ``sniff`` accepts the file's content is used.
     """
     if not isinstance(fmt, Format):
         raise ParameterError(f"register_format expects a Format; got {type(fmt).__name__}")
-    _ensure_builtin()
-    if fmt.name in _FORMATS and not replace and _FORMATS[fmt.name] != fmt:
-        raise ParameterError(f"format {fmt.name!r} is already registered (by {_FORMATS[fmt.name].origin})")
-    _FORMATS[fmt.name] = fmt
-    return fmt
+    reg = registry if registry is not None else default_registry()
+    return reg.register("format", fmt.name, fmt, origin=fmt.origin, replace=replace)
 
 
-def formats() -> list[Format]:
-    """The registered formats."""
-    _ensure_builtin()
-    return list(_FORMATS.values())
+def formats(registry: Registry | None = None) -> list[Format]:
+    """The formats of ``registry`` (default: the process's default registry), in registration order."""
+    return list((registry if registry is not None else default_registry()).objects("format"))
 
 
 def _head(path: Path, size: int = 4096) -> bytes:
@@ -106,22 +101,23 @@ def _head(path: Path, size: int = 4096) -> bytes:
         raise FormatError(f"cannot read: {exc.strerror or exc}", str(path)) from None
 
 
-def find_format(path, format: str | None = None, *, for_writing: bool = False) -> Format:
+def find_format(path, format: str | None = None, *, for_writing: bool = False,
+                registry: Registry | None = None) -> Format:
     """The format of ``path``: by name, else by extension confirmed by content, else by content."""
-    _ensure_builtin()
     path = Path(path)
+    known = formats(registry)
     if format is not None:
-        try:
-            return _FORMATS[format.lower()]
-        except KeyError:
-            raise ParameterError(f"unknown format {format!r}; known: {sorted(_FORMATS)}") from None
+        found = next((f for f in known if f.name == format.lower()), None)
+        if found is None:
+            raise ParameterError(f"unknown format {format!r}; known: {sorted(f.name for f in known)}")
+        return found
     ext = path.suffix.lower()
-    by_ext = [f for f in _FORMATS.values() if ext in f.extensions]
+    by_ext = [f for f in known if ext in f.extensions]
     if for_writing:
         by_ext = [f for f in by_ext if f.writer is not None]
         if not by_ext:
             raise ParameterError(f"no writer for extension {ext!r}; writable: "
-                                 f"{sorted(e for f in _FORMATS.values() if f.writer for e in f.extensions)}")
+                                 f"{sorted(e for f in known if f.writer for e in f.extensions)}")
         return by_ext[0]
     head = _head(path)
     if not head:
@@ -129,7 +125,7 @@ def find_format(path, format: str | None = None, *, for_writing: bool = False) -
     for f in by_ext:
         if f.sniff is None or f.sniff(head):
             return f
-    for f in _FORMATS.values():
+    for f in known:
         if f.sniff is not None and f.sniff(head):
             return f
     if by_ext:
@@ -168,7 +164,7 @@ def _settle_up_axis(rec: Recording, up_axis: str | None) -> Recording:
 
 
 def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_dir=None,
-         up_axis: str | None = None, **opts) -> Recording:
+         up_axis: str | None = None, registry: Registry | None = None, **opts) -> Recording:
     """Read a motion file (local path or fsspec URL) into a :class:`Recording`.
 
     Parameters
@@ -184,6 +180,8 @@ def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_di
         The lab frame's vertical axis when you know better than the file (source ``"user"``):
         it replaces what the reader took from the file, the format's convention or the data.
         Nothing is rotated (for that, :meth:`Recording.reoriented`).
+    registry : Registry, optional
+        Where to look formats up (default: the process's default registry, with every plug-in).
     **opts
         Passed to the format's reader.
     """
@@ -191,7 +189,7 @@ def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_di
 
     up_axis = None if up_axis is None else check_up_axis(up_axis)
     local = fetch(path_or_url, cache_dir=cache_dir)
-    fmt = find_format(local, format)
+    fmt = find_format(local, format, registry=registry)
     if fmt.reader is None:
         raise ParameterError(f"format {fmt.name!r} has no reader")
     if lazy and fmt.header is not None:
@@ -214,43 +212,25 @@ def open(path_or_url, format: str | None = None, **opts) -> Recording:  # noqa: 
     return read(path_or_url, format, lazy=True, **opts)
 
 
-def open_header(path_or_url, format: str | None = None) -> dict:
+def open_header(path_or_url, format: str | None = None, *, registry: Registry | None = None) -> dict:
     """The metadata of a file without its samples."""
-    return read(path_or_url, format, lazy=True).metadata
+    return read(path_or_url, format, lazy=True, registry=registry).metadata
 
 
-def write(recording, path, format: str | None = None, **opts) -> None:
+def write(recording, path, format: str | None = None, *, registry: Registry | None = None, **opts) -> None:
     """Write ``recording`` to ``path`` (format from the extension or ``format``), atomically."""
-    fmt = find_format(path, format, for_writing=True)
+    fmt = find_format(path, format, for_writing=True, registry=registry)
     if fmt.writer is None:
         raise ParameterError(f"format {fmt.name!r} has no writer")
     fmt.writer(recording, str(path), **opts)
 
 
-_BUILTIN_DONE = False
-_BUILTIN_LOCK = threading.Lock()
+BUILTIN_MODULES = ("bvh", "c3d", "opensim", "amc", "csv")
+"""The modules of :mod:`mocapflow.io` whose ``FORMATS`` are the built-in formats, in lookup order."""
 
 
-def _ensure_builtin() -> None:
-    """Register the built-in formats once (thread-safe; modules imported on first use)."""
-    global _BUILTIN_DONE
-    if _BUILTIN_DONE:
-        return
-    with _BUILTIN_LOCK:
-        if _BUILTIN_DONE:
-            return
-        from mocapflow.io import bvh
-
-        builtin = [Format("bvh", (".bvh",), bvh.read_bvh, bvh.write_bvh, bvh.read_bvh_header,
-                          bvh.sniff_bvh, "Biovision hierarchy: skeleton + joint rotations")]
-        for modname in ("c3d", "opensim", "amc", "csv"):
-            try:
-                mod = importlib.import_module(f"mocapflow.io.{modname}")
-            except ModuleNotFoundError as exc:  # pragma: no cover - an optional module absent
-                if exc.name != f"mocapflow.io.{modname}":
-                    raise
-                continue
-            builtin.extend(getattr(mod, "FORMATS", ()))
-        for f in builtin:  # a plug-in that registered the same name first keeps it
-            _FORMATS.setdefault(f.name, f)
-        _BUILTIN_DONE = True
+def register_builtins(registry: Registry) -> None:
+    """Register the built-in formats into ``registry`` (their modules imported on the way)."""
+    for modname in BUILTIN_MODULES:
+        for fmt in importlib.import_module(f"mocapflow.io.{modname}").FORMATS:
+            registry.register("format", fmt.name, fmt, origin="mocapflow")

@@ -533,3 +533,12 @@ def write_bvh(recording, path, precision: int = 15) -> None:
     text = format_bvh(motion, precision)
     with atomic_write(path, "w", newline="\n") as fh:
         fh.write(text)
+
+
+def __getattr__(name):
+    if name == "FORMATS":
+        from mocapflow.io import Format
+
+        return [Format("bvh", (".bvh",), read_bvh, write_bvh, read_bvh_header, sniff_bvh,
+                       "Biovision hierarchy: skeleton + joint rotations")]
+    raise AttributeError(name)

@@ -1,8 +1,9 @@
 """The built-in node library: thin wrappers over the library layers, one module per theme.
 
-Importing this package registers every node in
-:data:`mocapflow.flow.default_catalog` (``Catalog.load_builtin`` does it for the
-CLI and the server). Node ids are stable (``mocapflow.<theme>.<name>``): saved
+:func:`register_builtins` registers every node of the modules imported below into a
+registry (``mocapflow.session`` does it for every registry it makes; importing a module
+also registers its nodes into the default registry, as ``@node`` does). Node ids are
+stable (``mocapflow.<theme>.<name>``): saved
 graphs refer to them. Each node's docstring is what the editor shows.
 
 Most processors take and return a :class:`~mocapflow.data.Motion`: its joints
@@ -14,3 +15,17 @@ whose entries replace settings of the same name.
 
 from mocapflow.nodes import (codec, convert, lifting, measures, noise, select, sinks, smoothing,  # noqa: F401
                              sources)
+
+
+def register_builtins(registry) -> None:
+    """Register the nodes of every module of this package imported above into ``registry``
+    (a :class:`mocapflow.registry.Registry`), as origin ``"mocapflow"``."""
+    from types import ModuleType
+
+    from mocapflow.flow.catalog import Catalog, specs_in
+
+    catalog = Catalog(registry)
+    modules = [m for m in globals().values() if isinstance(m, ModuleType) and m.__name__.startswith(f"{__name__}.")]
+    for module in modules:
+        for spec in specs_in(module):
+            catalog.register(spec)

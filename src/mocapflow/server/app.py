@@ -12,7 +12,7 @@ from starlette.exceptions import HTTPException
 
 from mocapflow import __version__
 from mocapflow.errors import GraphError, MocapflowError
-from mocapflow.flow import default_catalog
+from mocapflow.registry import Registry, default_registry
 from mocapflow.server import api_catalog, api_graphs, api_runs, plugins, static
 from mocapflow.server.errors import ApiError, error_response
 from mocapflow.server.plugins import Services
@@ -49,15 +49,17 @@ def _add_error_handlers(app: FastAPI) -> None:
 
 
 def create_app(workspace: Path, token: str, host: str = "127.0.0.1", port: int = 8765, *,
-               max_runs: int = 4, keep_runs: int = 8) -> Guard:
+               max_runs: int = 4, keep_runs: int = 8, registry: Registry | None = None) -> Guard:
     """The workbench ASGI app serving ``workspace`` to clients holding ``token`` at ``http://host:port``.
 
     The returned app is the FastAPI application wrapped in the :class:`Guard`
-    (token, Host, Origin, body size); the FastAPI app is its ``.app``.
+    (token, Host, Origin, body size); the FastAPI app is its ``.app``. ``registry`` holds the
+    node types, data types, formats, visualisers and services it offers (default: the process's
+    default registry, with every installed plug-in).
     """
-    default_catalog.load_builtin()
+    registry = (registry if registry is not None else default_registry()).ensure_loaded()
     runs = RunRegistry(max_active=max_runs, keep=keep_runs)
-    services = Services(Path(workspace).resolve())
+    services = Services(Path(workspace).resolve(), registry)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -71,7 +73,7 @@ def create_app(workspace: Path, token: str, host: str = "127.0.0.1", port: int =
     api = FastAPI(title="mocapflow workbench", version=__version__, docs_url=None, redoc_url=None,
                   openapi_url=None, lifespan=lifespan)
     api.state.workspace = Path(workspace).resolve()
-    api.state.catalog = default_catalog
+    api.state.registry = registry
     api.state.assignable = None
     api.state.runs = runs
     _add_error_handlers(api)

@@ -13,10 +13,11 @@ import logging
 from pathlib import Path
 from typing import Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from fastapi.responses import FileResponse
 
 from mocapflow import plugins
+from mocapflow.registry import Registry
 from mocapflow.server.errors import ApiError
 from mocapflow.server.security import confine
 
@@ -27,22 +28,22 @@ log = logging.getLogger(__name__)
 router = APIRouter()
 
 
-def visualiser_dicts() -> list[dict]:
+def visualiser_dicts(registry: Registry) -> list[dict]:
     """``{"name", "title", "types", "module", "origin"}`` of every plug-in visualiser; ``module`` is its URL."""
     return [{"name": v.name, "title": v.title, "types": list(v.types), "origin": v.origin,
-             "module": f"/plugins/{v.origin}/{v.module.name}"} for v in plugins.visualisers()]
+             "module": f"/plugins/{v.origin}/{v.module.name}"} for v in plugins.visualisers(registry)]
 
 
-def _folder(origin: str) -> Path:
-    for v in plugins.visualisers():
+def _folder(registry: Registry, origin: str) -> Path:
+    for v in plugins.visualisers(registry):
         if v.origin == origin:
             return v.module.parent
     raise ApiError(404, f"no plug-in {origin!r} with a visualiser")
 
 
 @router.get("/plugins/{origin}/{path:path}", include_in_schema=False)
-def plugin_file(origin: str, path: str) -> FileResponse:
-    target = confine(_folder(origin), path)
+def plugin_file(request: Request, origin: str, path: str) -> FileResponse:
+    target = confine(_folder(request.app.state.registry, origin), path)
     if not target.is_file():
         raise ApiError(404, f"no file {path!r} in plug-in {origin!r}")
     return FileResponse(target, media_type="text/javascript" if target.suffix in (".js", ".mjs") else None,
@@ -52,12 +53,13 @@ def plugin_file(origin: str, path: str) -> FileResponse:
 class Services:
     """The plug-ins' services for one workspace: :meth:`start` them all, :meth:`stop` those that started."""
 
-    def __init__(self, workspace: Path) -> None:
+    def __init__(self, workspace: Path, registry: Registry) -> None:
         self.workspace = workspace
+        self.registry = registry
         self.running: list[tuple[str, Any]] = []
 
     def start(self) -> None:
-        for service in plugins.services():
+        for service in plugins.services(self.registry):
             try:
                 obj = service.factory(workspace=self.workspace)
                 obj.start()

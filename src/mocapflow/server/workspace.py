@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 from mocapflow.atomic import atomic_write
-from mocapflow.flow import default_catalog, save
+from mocapflow.flow import save
 
 __all__ = ["default_root", "populate", "prepare"]
 
@@ -39,7 +39,6 @@ def populate(root: Path) -> list[Path]:
     """Write the example graphs and the data README into ``root`` where missing; the files written."""
     from mocapflow.experiments.graphs import EXAMPLES
 
-    default_catalog.load_builtin()
     written = []
     for name, graph in EXAMPLES().items():
         target = root / "graphs" / name
