@@ -217,6 +217,14 @@ def test_varints_round_trip(values):
     assert np.array_equal(cf.varint_zigzag(cf.zigzag_varint(v), len(values)), v)
 
 
+@given(st.integers(0, 5), st.integers(0, 40), st.integers(0, 2 ** 32 - 1), st.floats(0, 1))
+@settings(max_examples=60, deadline=None)
+def test_value_streams_round_trip(tracks, n, seed, zeros):
+    rng = np.random.default_rng(seed)
+    v = rng.integers(-300, 300, (tracks, 3, n)) * (rng.random((tracks, 1, n)) > zeros)
+    assert np.array_equal(cf.decode_values(cf.encode_values(v), tracks, n), v)
+
+
 def test_prefix_layout(walk):
     data = walk[2]
     magic, version, hlen, plen, crc = struct.unpack_from("<4sBIII", data)
@@ -271,8 +279,8 @@ def test_fuzzed_streams_never_crash_nor_decode_silently(small, data):
 
 def _repack(stream: bytes, edit) -> bytes:
     """A stream whose header was edited and whose checksum was recomputed (a forged, 'valid' stream)."""
-    header, values = cf.unpack(stream, lambda h: 3 * h["n_frames"] * (len(h["skeleton"]["names"])
-                                                                       + len(h["translations"])))
+    header, values = cf.unpack(stream, lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
+                                                  h["n_frames"]))
     edit(header)
     return cf.pack(header, values)
 

@@ -38,8 +38,8 @@ Method (``docs/codec.md`` has the details and the measurements)
    leaves up, a track keeps its prediction alone (its residual is coded as zero) at every
    frame where all points still stay within the tolerance without it, and the joint's
    rotation within :data:`MAX_ANGLE_STEP` (5-20 % smaller streams at 120 Hz).
-5. **Entropy coding**: :mod:`mocapflow.analysis.codec_format` (zig-zag varints, LZMA2,
-   CRC-32, a JSON header with the skeleton).
+5. **Entropy coding**: :mod:`mocapflow.analysis.codec_format` (a significance map, zig-zag
+   varints of the non-zero samples, LZMA2, CRC-32, a JSON header with the skeleton).
 
 Steps are powers ``2^(-k/16)`` so the header stores small integers ``k``. Missing samples
 (NaN rotations or translations) are listed in the header as runs and come back as NaN.
@@ -319,16 +319,16 @@ def _level_sizes(n: int) -> list[int]:
     return ([1] if n else []) + [len(range(s // 2, n, s)) for s in _strides(n)]
 
 
-def _flatten(levels: list[NDArray]) -> NDArray:
-    """Track-major layout: for each track and component, its values coarse to fine."""
+def _flatten(levels: list[NDArray], tracks: int) -> NDArray:
+    """Track-major layout (tracks, 3, n): for each track and component, its values coarse to fine."""
     if not levels:
-        return np.zeros(0, dtype=np.int64)
-    return np.concatenate(levels, axis=1).transpose(0, 2, 1).reshape(-1)
+        return np.zeros((tracks, 3, 0), dtype=np.int64)
+    return np.concatenate(levels, axis=1).transpose(0, 2, 1).astype(np.int64)
 
 
-def _unflatten(values: NDArray, tracks: int, n: int) -> list[NDArray]:
+def _unflatten(values: NDArray, n: int) -> list[NDArray]:
     sizes = _level_sizes(n)
-    a = values.reshape(tracks, 3, n).transpose(0, 2, 1).astype(np.float64)
+    a = values.transpose(0, 2, 1).astype(np.float64)
     bounds = np.cumsum([0] + sizes)
     return [a[:, lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]
 
@@ -370,13 +370,14 @@ def _skeleton_from(d: dict) -> Skeleton:
                                for p, off, name in d["end_sites"]], unit=str(d["unit"]))
 
 
-def _value_count(h: dict) -> int:
+def _stream_shape(h: dict) -> tuple[int, int]:
+    """(tracks, frames) of the integer stream a header announces."""
     n = int(h["n_frames"])
     j = len(h["skeleton"]["names"])
     t = len(h["translations"])
-    if n < 0 or n > 10 ** 9 or j > 10 ** 6:
-        raise ValueError(f"implausible sizes ({j} joints, {n} frames)")
-    return 3 * n * (j + t)
+    if n < 0 or n > 10 ** 9 or j > 10 ** 6 or t > j:
+        raise ValueError(f"implausible sizes ({j} joints, {t} translation tracks, {n} frames)")
+    return j + t, n
 
 
 @dataclass(frozen=True)
@@ -662,7 +663,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
 def _pack(motion: Motion, coded: tuple[_Plan, tuple[list, list]], gaps: dict, tol: float, err: float) -> bytes:
     n = motion.n_frames
     plan, (lv_r, lv_t) = coded
-    values = np.concatenate([_flatten(lv_r), _flatten(lv_t)]) if n else np.zeros(0, np.int64)
+    values = np.concatenate([_flatten(lv_r, len(motion.skeleton)), _flatten(lv_t, len(plan.trans))])
     header = {
         "codec": CODEC_NAME, "name": motion.name, "rate": motion.rate, "start": motion.start,
         "up_axis": motion.up_axis, "n_frames": n, "tolerance": tol, "max_error": err,
@@ -671,7 +672,7 @@ def _pack(motion: Motion, coded: tuple[_Plan, tuple[list, list]], gaps: dict, to
         "steps": {"rotation": plan.krot.tolist(), "translation": plan.ktr.tolist()},
         "gaps": gaps,
     }
-    return fmt.pack(header, values.astype(np.int64))
+    return fmt.pack(header, values)
 
 
 def read_header(data) -> dict:
@@ -694,7 +695,7 @@ def decode_motion(data) -> Motion:
         For bytes that are not an intact stream of this codec (bad magic or version,
         truncated, checksum mismatch, inconsistent header or payload).
     """
-    h, values = fmt.unpack(data, _value_count)
+    h, values = fmt.unpack(data, _stream_shape)
     try:
         if h.get("codec") != CODEC_NAME or int(h.get("grid", 0)) != _GRID:
             raise ValueError(f"codec {h.get('codec')!r} grid {h.get('grid')!r}")
@@ -707,9 +708,8 @@ def decode_motion(data) -> Motion:
         ktr = np.asarray(h["steps"]["translation"], dtype=np.int64).reshape(-1)
         if krot.shape != (j,) or ktr.shape != (len(tj),):
             raise ValueError("step counts do not match the tracks")
-        nr = 3 * n * j
-        rot = _decode_rotations(_unflatten(values[:nr], j, n), _step(krot), n, j)
-        tr = _decode_vectors(_unflatten(values[nr:], len(tj), n), _step(ktr), n, len(tj))
+        rot = _decode_rotations(_unflatten(values[:j], n), _step(krot), n, j)
+        tr = _decode_vectors(_unflatten(values[j:], n), _step(ktr), n, len(tj))
         trans = {t: tr[i] for i, t in enumerate(tj)}
         gaps = h.get("gaps", {})
         for key, limit in (("rotation", set(range(j))), ("translation", set(tj))):
