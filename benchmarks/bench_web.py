@@ -5,7 +5,8 @@
    paint included), median of 3 loads (target: well under 2 s).
 2. Frame time while panning that graph with every node in view: 120 frames, each moving
    the viewport, timed by ``requestAnimationFrame`` (mean and 95th percentile; 16.7 ms is
-   60 frames per second).
+   60 frames per second), and as a ratio to the same pan of an empty canvas in the same
+   page (the peer: what the browser costs by itself on this machine at this moment).
 3. A uPlot time plot of 100,000 samples x 3 signals, built with the editor's own plot
    code: from the call to the next animation frame (the plot drawn), median of 5
    (target < 200 ms).
@@ -132,6 +133,10 @@ def main() -> int:
                 page.goto(f"{base}/?token={token}&graph=graphs/bench300.json")
                 page.wait_for_function("() => document.querySelectorAll('.react-flow__node').length >= 300", timeout=60000)
                 frames = page.evaluate(PAN_JS)[5:]
+                page.evaluate("() => window.__mocapflow.openDoc({format: 'mocapflow-graph', version: 1, name: 'empty',"
+                              " nodes: {}, edges: [], annotations: []}, null)")
+                page.wait_for_function("() => document.querySelectorAll('.react-flow__node').length === 0")
+                empty = page.evaluate(PAN_JS)[5:]
                 plots = [page.evaluate(PLOT_JS, 100_000) for _ in range(5)]
                 ctx.close()
                 browser.close()
@@ -144,7 +149,8 @@ def main() -> int:
           f"(runs {', '.join(f'{x * 1000:.0f}' for x in loads)} ms; in-page since navigation "
           f"{statistics.median(nav_loads) * 1000:.0f} ms)")
     print(f"  panning with 300 nodes in view: frame time mean {statistics.mean(frames):.1f} ms, "
-          f"p95 {p95:.1f} ms ({1000 / statistics.mean(frames):.0f} frames/s)")
+          f"p95 {p95:.1f} ms ({1000 / statistics.mean(frames):.0f} frames/s); "
+          f"{statistics.mean(frames) / statistics.mean(empty):.1f}x the empty canvas's {statistics.mean(empty):.1f} ms")
     print(f"  uPlot 100,000 samples x 3 signals: {drawn:.0f} ms to drawn (constructor {build:.0f} ms), "
           f"target < 200 ms: {'ok' if drawn < 200 else 'MISSED'}")
     return 0

@@ -279,7 +279,8 @@ function Editor() {
                   if (!el) return;
                   const far = vp.zoom < 0.45;
                   if (el.classList.contains("far") !== far) el.classList.toggle("far", far);
-                  el.style.setProperty("--hs", String(Math.min(3, Math.max(1, 0.8 / vp.zoom)).toFixed(2)));
+                  const hs = Math.min(3, Math.max(1, 0.8 / vp.zoom)).toFixed(1);
+                  if (el.style.getPropertyValue("--hs") !== hs) el.style.setProperty("--hs", hs); // restyles every pin: only on a change
                 }}
                 deleteKeyCode={null} selectionKeyCode="Shift" multiSelectionKeyCode={["Meta", "Control"]} zoomOnDoubleClick={false}
                 connectOnClick={false} minZoom={0.05} maxZoom={3} proOptions={{ hideAttribution: true }} colorMode="dark"
