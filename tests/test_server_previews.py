@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from mocapflow import io
 from mocapflow.data.analogs import Analogs
@@ -159,3 +160,31 @@ def test_figure_files_preview_inline(tmp_path, monkeypatch):
     assert dumped("f.png")["kind"] == "image"
     assert dumped(["missing.png"])["kind"] == "text"
     assert dumped(["f.png", 3])["kind"] == "text"  # not a list of paths
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(2, 3000), m=st.integers(2, 200), gaps=st.lists(st.integers(0, 2999), max_size=5))
+def test_gaps_stay_gaps_when_downsampled(n, m, gaps):
+    from mocapflow.server.previews import gapped
+    values = np.arange(n, dtype=float)[:, None] * np.ones((1, 2))
+    gaps = [g for g in gaps if g < n]
+    values[gaps, 1] = np.nan
+    idx = frames(n, m)
+    out = gapped(values, idx)
+    assert out.shape == (len(idx), 2)
+    np.testing.assert_array_equal(out[:, 0], idx)  # complete columns as sampled
+    starts = np.r_[0, idx[:-1] + 1]
+    for k, (a, b) in enumerate(zip(starts, idx)):
+        assert np.isnan(out[k, 1]) == any(a <= g <= b for g in gaps), (k, a, b, gaps)
+    if n <= m:
+        np.testing.assert_array_equal(np.isnan(out), np.isnan(values))
+
+
+def test_a_short_marker_gap_survives_downsampling():
+    pos = np.ones((10_000, 2, 3))
+    pos[5_003, 0, 2] = np.nan  # one missing coordinate of one frame
+    p = dumped(Markers(["A", "B"], pos, rate=100), max_points=100)
+    missing = [k for k, f in enumerate(p["positions"]) if f[0] == [None, None, None]]
+    assert len(missing) == 1 and all(f[1] == [1.0, 1.0, 1.0] for f in p["positions"])
+    ch = dumped(VectorChannel(pos[:, 0], rate=100, name="v"), max_points=100)
+    assert sum(x is None for x in ch["series"]["v.z"]) == 1 and None not in ch["series"]["v.x"]  # per component

@@ -13,8 +13,9 @@ with the recording's up axis, and its named channels (an OpenSim MOT/STO's coord
 a C3D's model outputs) as a ``channels`` preview (alone, or under ``channels`` of its
 markers' preview); ``Events`` give a table of ``time_s, side, event``; figure files a
 sink wrote (a path, or a list of paths, of PNG/SVG/JPEG files inside the server's
-folder) give an ``image``; anything else is text. Long signals are downsampled to at most ``max_points``
-samples (evenly spaced, first and last kept).
+folder) give an ``image``; anything else is text. Long signals are downsampled to at
+most ``max_points`` samples (evenly spaced, first and last kept); a channel's or a marker's gap stays a gap
+(a kept sample is missing if any sample it stands for is, see :func:`gapped`).
 NaN and infinities become ``null``.
 """
 
@@ -73,6 +74,24 @@ def frames(n: int, max_points: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, max(2, max_points)).round().astype(np.intp))
 
 
+def gapped(values: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``values[idx]`` (float, samples on axis 0), NaN where any sample the kept one stands for is NaN.
+
+    Sample ``idx[k]`` stands for those after ``idx[k - 1]`` up to itself, so a gap shorter than
+    the downsampling step still shows as a gap instead of vanishing between two kept samples.
+    """
+    out = values[idx].astype(np.float64, copy=True)
+    if len(idx) == len(values) or not len(idx):
+        return out
+    missing = np.isnan(values)
+    if missing.ndim > 2:  # a point is missing if any of its coordinates is
+        missing = missing.any(axis=tuple(range(2, missing.ndim)))
+    starts = np.r_[0, idx[:-1] + 1]
+    hit = np.logical_or.reduceat(missing, starts, axis=0)
+    out[hit] = np.nan
+    return out
+
+
 def _frames_of(m: Motion, idx: np.ndarray) -> Motion:
     """The frames ``idx`` of ``m`` (for forward kinematics on the preview frames only)."""
     if len(idx) == m.n_frames:
@@ -105,8 +124,9 @@ def _channel(c: Channel, max_points: int) -> dict:
     else:
         flat = c.values.reshape(len(c), -1)
         axes = "xyz" if flat.shape[1] == 3 else [str(k) for k in range(flat.shape[1])]
-        series = {name: flat[idx, 0]} if c.values.ndim == 1 else \
-            {f"{name}.{axes[k]}": flat[idx, k] for k in range(flat.shape[1])}
+        kept = gapped(flat, idx)
+        series = {name: kept[:, 0]} if c.values.ndim == 1 else \
+            {f"{name}.{axes[k]}": kept[:, k] for k in range(flat.shape[1])}
     return {"kind": "channels", "t": jsonable(c.times[idx]), "series": jsonable(series), "unit": unit,
             "samples": len(c), **extra}
 
@@ -170,7 +190,7 @@ def _image(value: Any) -> dict | None:
 
 def _markers(mk: Markers, max_points: int) -> dict:
     idx = frames(mk.n_frames, max_points)
-    positions = mk.positions[idx]
+    positions = gapped(mk.positions, idx)
     return {"kind": "markers", "rate": mk.rate, "start": mk.start, "frames": mk.n_frames,
             "t": jsonable(mk.times[idx]), "labels": list(mk.labels), "positions": jsonable(positions),
             "unit": mk.unit, "up": mk.up_axis or detect_up_axis(positions, mk.labels, default="z")}
