@@ -36,13 +36,16 @@ to the identity and to 180° rotations; scipy's ``Rotation`` has no ``log``,
 from __future__ import annotations
 
 import warnings
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from mocapflow import native
 from mocapflow.errors import ParameterError
+
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
 
 __all__ = [
     "UNIT_TOLERANCE", "identity", "multiply", "conjugate", "inverse", "normalize",
@@ -381,8 +384,15 @@ def _check_sequence(seq: str) -> str:
     return seq
 
 
+def _scipy_rotation() -> type[Rotation]:
+    """scipy's ``Rotation``, imported on first use (``scipy.spatial`` takes most of a second to import)."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation
+
+
 def _to_rotation(q: Quat) -> Rotation:
-    return Rotation.from_quat(q.reshape(-1, 4), scalar_first=True)
+    return _scipy_rotation().from_quat(q.reshape(-1, 4), scalar_first=True)
 
 
 def _from_rotation(r: Rotation, shape: tuple[int, ...]) -> Quat:
@@ -437,7 +447,7 @@ def from_matrix(m: ArrayLike) -> Quat:
         raise ParameterError(f"m must have shape (..., 3, 3), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ParameterError("rotation matrices must be finite")
-    r = Rotation.from_matrix(arr.reshape(-1, 3, 3))
+    r = _scipy_rotation().from_matrix(arr.reshape(-1, 3, 3))
     return _positive_w(_from_rotation(r, arr.shape[:-2]))
 
 

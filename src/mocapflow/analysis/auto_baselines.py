@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import butter, savgol_coeffs, sosfiltfilt
 
 from mocapflow.analysis.baselines import unwrapped_euler_deg
 from mocapflow.analysis.distance import sum_distance
@@ -63,6 +62,8 @@ def _check_rate(rate_hz) -> float:
 
 
 def _filtfilt(x: NDArray, cutoff_hz: float, rate_hz: float) -> NDArray:
+    from scipy.signal import butter, sosfiltfilt  # on first use: importing scipy.signal takes seconds
+
     sos = butter(_ORDER, cutoff_hz, btype="low", fs=rate_hz, output="sos")
     return sosfiltfilt(sos, x, axis=-2)
 
@@ -213,6 +214,8 @@ def savgol_so3(q: ArrayLike, *, window: int, order: int = 2) -> NDArray[np.float
     w = int(window)
     start = np.clip(np.arange(n) - w // 2, 0, n - w)
     pos = np.arange(n) - start
+    from scipy.signal import savgol_coeffs
+
     coeffs = np.stack([savgol_coeffs(w, order, pos=p, use="dot") for p in range(w)])  # (pos, w)
     idx = start[:, None] + np.arange(w)[None, :]                                          # (N, w)
     centre = arr[..., :, None, :]                                                          # (..., N, 1, 4)

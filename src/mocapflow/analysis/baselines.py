@@ -25,10 +25,7 @@ from __future__ import annotations
 from typing import Iterable, NamedTuple
 
 import numpy as np
-import pywt
 from numpy.typing import ArrayLike, NDArray
-from scipy.ndimage import uniform_filter1d
-from scipy.signal import butter, sosfiltfilt
 
 from mocapflow.errors import ParameterError
 from mocapflow.lifting import check_signal, top_level
@@ -62,6 +59,8 @@ def _depths(n: int, levels: Iterable[int]) -> list[int]:
 
 
 def _wavedec(angles: NDArray, wavelet: str, depth: int) -> list[NDArray]:
+    import pywt  # PyWavelets, scipy.signal and scipy.ndimage are imported on first use: seconds at start-up
+
     try:
         w = pywt.Wavelet(wavelet)
     except ValueError as exc:
@@ -70,6 +69,8 @@ def _wavedec(angles: NDArray, wavelet: str, depth: int) -> list[NDArray]:
 
 
 def _waverec(coeffs: list[NDArray], wavelet: str, n: int) -> NDArray:
+    import pywt
+
     return pywt.waverec(coeffs, wavelet, mode="symmetric", axis=-2)[..., :n, :]
 
 
@@ -81,6 +82,8 @@ def dwt_euler_denoise(q: ArrayLike, sequence: str, threshold_deg: float = 2.0,
     The same ``threshold_deg`` applies to coefficients of angles in degrees; with an
     orthogonal wavelet, white noise of σ degrees has coefficients of σ degrees.
     """
+    import pywt
+
     arr = check_signal(q)
     if mode not in ("hard", "soft"):
         raise ParameterError(f"mode must be 'hard' or 'soft', got {mode!r}")
@@ -105,6 +108,8 @@ def dwt_euler_compress(q: ArrayLike, sequence: str, drop_levels: Iterable[int] |
     the number of DWT levels (default: as many as pywt allows for the wavelet, at
     least the dropped levels).
     """
+    import pywt
+
     arr = check_signal(q)
     n = arr.shape[-2]
     drop_depths = _depths(n, drop_levels) if drop_levels else []
@@ -141,6 +146,8 @@ def _lowpass(x: NDArray, cutoff_hz: float, rate_hz: float, order: int) -> NDArra
         raise ParameterError(f"cutoff_hz must be in (0, {rate_hz / 2}) (below Nyquist), got {cutoff_hz!r}")
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= 8:
         raise ParameterError(f"order must be an integer from 1 to 8, got {order!r}")
+    from scipy.signal import butter, sosfiltfilt
+
     sos = butter(order, cutoff_hz, btype="low", fs=rate_hz, output="sos")
     if x.shape[-2] <= 3 * (2 * len(sos) + 1):
         raise ParameterError(f"the signal ({x.shape[-2]} samples) is too short for a zero-phase "
@@ -158,6 +165,8 @@ def butterworth_euler(q: ArrayLike, cutoff_hz: float, rate_hz: float, sequence: 
 def tangent_lowpass(q: ArrayLike, cutoff_hz: float, rate_hz: float, order: int = 2) -> NDArray[np.float64]:
     """Rotation-correct zero-phase low-pass in the tangent space around a running mean."""
     arr = make_continuous(check_signal(q))
+    from scipy.ndimage import uniform_filter1d
+
     window = max(1, int(round(rate_hz / cutoff_hz))) if cutoff_hz > 0 and rate_hz > 0 else 1
     mean = _normalize(uniform_filter1d(arr, size=window, axis=-2, mode="nearest"))
     v = _log(_positive_w(_mul(_conj(mean), arr)))

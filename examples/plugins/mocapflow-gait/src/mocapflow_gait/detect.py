@@ -52,7 +52,6 @@ Conventions
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import butter, filtfilt, find_peaks, peak_prominences
 
 from mocapflow.data.axes import check_up_axis
 from mocapflow.data.events import Event, Events
@@ -150,6 +149,8 @@ def _spans(ok: np.ndarray, min_len: int) -> list[tuple[int, int]]:
 
 def _lowpass(x: np.ndarray, rate: float, cutoff: float) -> np.ndarray:
     """Zero-lag 2nd-order Butterworth low-pass along axis 0 (unchanged when it cannot apply)."""
+    from scipy.signal import butter, filtfilt  # on first use: scipy.signal takes seconds to import
+
     if cutoff >= 0.8 * rate / 2 or len(x) <= 9:
         return x
     b, a = butter(2, cutoff / (rate / 2))
@@ -167,6 +168,8 @@ def _subframe(y: np.ndarray, i: int) -> float:
 
 def _peaks(x: np.ndarray, min_prominence: float, distance: int) -> np.ndarray:
     """Maxima of ``x`` standing out by ``min_prominence``, one-sided next to the ends (module doc)."""
+    from scipy.signal import find_peaks, peak_prominences
+
     peaks = find_peaks(x)[0]
     if not peaks.size:
         return peaks
@@ -200,6 +203,8 @@ def _strike(height: np.ndarray, start: int, rate: float) -> float | None:
     None when the end of the data cuts the window before the deceleration peaks;
     ``start`` (Zeni's time) when a whole window holds no peak of the deceleration.
     """
+    from scipy.signal import find_peaks
+
     acc = np.gradient(np.gradient(_lowpass(height, rate, STRIKE_CUTOFF_HZ)))
     stop = start + max(3, int(round(STRIKE_WINDOW_S * rate)))
     cut = stop > len(height)
