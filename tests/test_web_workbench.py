@@ -194,8 +194,8 @@ def test_context_menus_of_canvas_node_and_wire(page):
     page.locator(".react-flow__pane").click(button="right", position={"x": 500, "y": 300})
     menu = page.get_by_test_id("context-menu")
     menu.wait_for()
-    assert {"Add node…", "Add comment", "Paste", "Fit to screen"} <= {t.split("\n")[0].strip() for t in menu.locator(".context-item").all_inner_texts()} | \
-        {t.strip() for t in menu.locator(".context-item").all_inner_texts()} or "Add comment" in menu.inner_text()
+    ids = [e.get_attribute("data-testid") for e in menu.locator(".context-item").all()]
+    assert ids == ["ctx-add-node", "ctx-add-comment", "ctx-paste", "ctx-fit", "ctx-minimap"], ids
     page.keyboard.press("Escape")
     menu.wait_for(state="detached")
     # a node's menu deletes it
@@ -443,3 +443,35 @@ def test_joint_names_come_from_the_data_and_a_one_joint_player_says_why_it_is_em
     note = page.get_by_test_id("player-empty")
     note.wait_for()
     assert "1 joint (knee)" in note.inner_text() and "plot" in note.inner_text()
+
+
+def test_markers_are_chosen_with_a_search_and_four_views_fit(page, server, shared_data):
+    _, _, workspace = server
+    (workspace / "data").mkdir(exist_ok=True)
+    shutil.copy(shared_data / "opensim" / "gait2354_subject01_walk1.trc", workspace / "data" / "walk.trc")
+    open_graph(page, {"format": "mocapflow-graph", "version": 1, "name": "trc", "annotations": [], "edges": [],
+                      "nodes": {"trc": node_("mocapflow.io.read", 0, 0, path="data/walk.trc")}})
+    run_and_wait(page)
+    page.get_by_test_id("handle-trc-out-out").click()  # markers open in the player
+    page.get_by_test_id("open-plot").click()
+    page.wait_for_selector("[data-testid=view-plot] canvas")
+    view_id = page.locator("[data-testid=view-plot]").last.get_attribute("data-view")
+    page.wait_for_function("async (id) => ((await window.__mocapflow.views()).plotOf(id)?.series.length ?? 0) === 4", arg=view_id)
+    first = plotted_labels(page, view_id)
+    assert [lab.split()[-1] for lab in first] == ["x", "y", "z"]  # the first marker's coordinates
+    view = page.locator(f"[data-view={view_id}]")
+    view.get_by_test_id("plot-pick").click()
+    view.get_by_test_id("plot-pick-search").fill("heel")
+    heels = view.locator(".picker-item").all_inner_texts()
+    assert heels and all("heel" in h.lower() for h in heels), heels
+    view.locator(".picker-item input").first.check()
+    page.wait_for_function("async (id) => (await window.__mocapflow.views()).plotOf(id)?.series.length === 7", arg=view_id)
+    assert "heel" in " ".join(plotted_labels(page, view_id)[3:]).lower()
+    # four views side by side stay on screen at 1280x720
+    page.get_by_test_id("handle-trc-out-out").click()
+    page.get_by_test_id("handle-trc-out-out").click()
+    page.wait_for_function("() => document.querySelectorAll('.view').length === 4")
+    for i in range(4):
+        box = page.locator(".view").nth(i).bounding_box()
+        assert box["x"] >= 0 and box["x"] + box["width"] <= W + 0.5, (i, box)
+    assert page.evaluate("() => document.documentElement.scrollWidth") <= W
