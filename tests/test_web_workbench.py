@@ -475,3 +475,25 @@ def test_markers_are_chosen_with_a_search_and_four_views_fit(page, server, share
         box = page.locator(".view").nth(i).bounding_box()
         assert box["x"] >= 0 and box["x"] + box["width"] <= W + 0.5, (i, box)
     assert page.evaluate("() => document.documentElement.scrollWidth") <= W
+
+
+def test_a_stream_run_ends_with_known_totals_per_node_and_overall(page, server):
+    from test_web_e2e import FLIP_BVH
+    _, _, workspace = server
+    folder = workspace / "data" / "many"
+    folder.mkdir(parents=True, exist_ok=True)
+    for i in range(12):
+        (folder / f"t{i:02d}.bvh").write_text(FLIP_BVH)
+    open_graph(page, {"format": "mocapflow-graph", "version": 1, "name": "stream", "annotations": [],
+                      "nodes": {"files": node_("mocapflow.io.folder", 0, 0, pattern="data/many/*.bvh"),
+                                "motion": node_("mocapflow.select.motion", 300, 0),
+                                "noise": node_("mocapflow.noise.euler", 600, 0)},
+                      "edges": [wire("files", "out", "motion", "recording"), wire("motion", "out", "noise", "motion")]})
+    run_and_wait(page)
+    badge = page.get_by_test_id("state-noise")
+    assert badge.get_attribute("data-state") == "done"
+    assert (badge.get_attribute("data-done"), badge.get_attribute("data-total"), badge.get_attribute("data-cancelled")) == ("12", "12", "0")
+    assert badge.inner_text().strip() == "done 12/12"
+    assert page.get_by_test_id("run-progress-text").inner_text().startswith("12 of 12 item(s) through · ")
+    page.get_by_test_id("tab-runs").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=run-history] .history-row')?.textContent.includes('36 finished')")
