@@ -16,7 +16,7 @@ from mocapflow.analysis import codec_format
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
 
-__all__ = ["read_mfc", "read_mfc_header", "sniff_mfc", "header_lines", "FORMATS"]
+__all__ = ["read_mfc", "read_mfc_header", "sniff_mfc", "header_lines"]
 
 
 def sniff_mfc(head: bytes) -> bool:
