@@ -147,6 +147,8 @@ def motions(draw):
     if draw(st.booleans()) and n:
         rot = -rot  # the other hemisphere: the same rotations
     trans = {0: np.cumsum(rng.normal(0, 1, (n, 3)), axis=0) * draw(st.sampled_from([0.0, 1.0, 100.0]))}
+    if draw(st.booleans()):
+        trans = {}  # a root that stays at its offset
     if j > 1 and draw(st.booleans()):
         trans[j - 1] = rng.normal(0, 1, (n, 3))
     sk = _chain_skeleton(parents, offsets, draw(st.booleans()))
@@ -350,3 +352,23 @@ def test_nodes(small):
     with pytest.raises(ParameterError):
         encode(m, tolerance=0.0, tolerance_share=0.0)
     assert encode.spec.title == "Encode motion" and decode.spec.title == "Decode motion"
+
+
+def test_nodes_in_a_graph():
+    from mocapflow.flow import Graph, run
+    from mocapflow.nodes.sources import synthetic_knee
+
+    g = Graph()
+    g.add("mocapflow.synthetic.knee", "knee", {"frames": 64})
+    g.add("mocapflow.codec.encode", "enc", {"tolerance": 0.01})
+    g.add("mocapflow.codec.decode", "dec")
+    g.add("mocapflow.sink.collect", "keep")
+    for a, b in [("knee.out", "enc.motion"), ("enc.data", "dec.data"), ("dec.out", "keep.value")]:
+        g.connect(a, b)
+    result = run(g, executor="inline")
+    assert result.status == "finished", result.failures
+    back, original = result["keep.result"][0], synthetic_knee(frames=64)
+    assert back.n_frames == 64 and max_world_error(original, back) <= 0.01
+    from mocapflow.analysis.distance import distance
+
+    assert np.max(2 * distance(original.rotations, back.rotations)) <= MAX_ANGLE_STEP

@@ -319,10 +319,10 @@ def _level_sizes(n: int) -> list[int]:
     return ([1] if n else []) + [len(range(s // 2, n, s)) for s in _strides(n)]
 
 
-def _flatten(levels: list[NDArray], tracks: int) -> NDArray:
+def _flatten(levels: list[NDArray], tracks: int, n: int) -> NDArray:
     """Track-major layout (tracks, 3, n): for each track and component, its values coarse to fine."""
-    if not levels:
-        return np.zeros((tracks, 3, 0), dtype=np.int64)
+    if not levels or not tracks:
+        return np.zeros((tracks, 3, n), dtype=np.int64)
     return np.concatenate(levels, axis=1).transpose(0, 2, 1).astype(np.int64)
 
 
@@ -663,7 +663,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
 def _pack(motion: Motion, coded: tuple[_Plan, tuple[list, list]], gaps: dict, tol: float, err: float) -> bytes:
     n = motion.n_frames
     plan, (lv_r, lv_t) = coded
-    values = np.concatenate([_flatten(lv_r, len(motion.skeleton)), _flatten(lv_t, len(plan.trans))])
+    values = np.concatenate([_flatten(lv_r, len(motion.skeleton), n), _flatten(lv_t, len(plan.trans), n)])
     header = {
         "codec": CODEC_NAME, "name": motion.name, "rate": motion.rate, "start": motion.start,
         "up_axis": motion.up_axis, "n_frames": n, "tolerance": tol, "max_error": err,
