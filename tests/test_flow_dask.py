@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -108,3 +109,77 @@ def test_lazy_recordings_of_a_dataset_load_on_the_workers(cluster):
     assert [(m.n_frames, m.up_axis) for m in dask["c.result"]] == [(524, "y"), (1247, "y")]
     for a, b in zip(dask["c.result"], inline["c.result"]):
         np.testing.assert_array_equal(a.positions, b.positions)
+
+
+LAB_MODULE = '''
+from mocapflow.data import Motion
+from mocapflow.flow import node
+
+
+@node("lab.frames", register=False)
+def frames(motion: Motion, plus: float = 0.0) -> float:
+    """The motion's frame count + plus (a module on no worker's path: the run's recipe imports it)."""
+    return motion.n_frames + plus
+'''
+
+
+@pytest.fixture(scope="module")
+def real_cluster(tmp_path_factory):
+    """``dask scheduler`` and one ``dask worker`` started as their own processes on loopback, in a folder
+    of their own (nothing of the tests' path on theirs)."""
+    where = tmp_path_factory.mktemp("cluster")
+    address_file = where / "scheduler.json"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    scheduler = subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                  "--scheduler-file", str(address_file)], cwd=where, env=env,
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    worker = None
+    try:
+        for _ in range(300):
+            if address_file.exists() and address_file.stat().st_size:
+                break
+            time.sleep(0.1)
+        address = json.loads(address_file.read_text())["address"]
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                                   "--nworkers", "1", "--no-dashboard", "--host", "127.0.0.1"], cwd=where, env=env,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        with distributed.Client(address, timeout=60) as client:
+            client.wait_for_workers(1, timeout=120)
+        yield address
+    finally:
+        for proc in (worker, scheduler):
+            if proc is not None:
+                proc.terminate()
+                proc.wait(30)
+
+
+def test_the_cli_runs_a_plugin_node_and_an_imported_module_on_a_separate_cluster(real_cluster, tmp_path):
+    lab = tmp_path / "lab"
+    lab.mkdir()
+    (lab / "lab_frames_nodes.py").write_text(LAB_MODULE)
+    from mocapflow import open_registry
+    from mocapflow.flow import Catalog
+
+    registry = open_registry()
+    Catalog(registry).load_module(str(lab / "lab_frames_nodes.py"))
+    g = Graph("cluster", registry)
+    g.add("mocapflow.io.folder", "ds", {"pattern": "sample:bvh/cmu_12_*.bvh", "lazy": True})
+    g.add("mocapflow.select.motion", "m")
+    g.add("lab.frames", "n", {"plus": 0.5})
+    g.add("gait.detect_events", "ev")    # a plug-in node, on the worker too
+    g.add("mocapflow.sink.collect", "c")
+    g.add("mocapflow.sink.collect", "ce")
+    g.connect("ds", "m.recording")
+    g.connect("m", "n.motion")
+    g.connect("n", "c.value")
+    g.connect("m", "ev.motion")
+    g.connect("ev", "ce.value")
+    save(g, tmp_path / "g.json")
+    proc = subprocess.run([sys.executable, "-m", "mocapflow", "run", "g.json", "--executor", "dask",
+                           "--scheduler", real_cluster, "--import", str(lab / "lab_frames_nodes.py"),
+                           "--output", "o.json"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    outputs = json.loads((tmp_path / "o.json").read_text())["outputs"]
+    assert outputs["c.result"] == [524.5]
+    assert len(outputs["ce.result"]) == 1 and outputs["ce.result"][0].startswith("Events(")

@@ -132,6 +132,12 @@ class RunResult:
     items: int = 0
     per_item: dict[str, bool] = field(default_factory=dict)
 
+    def _repr_html_(self) -> str:
+        """Per-node states, outputs and failures, for a notebook (:mod:`mocapflow.display`)."""
+        from mocapflow.display import html
+
+        return html(self)
+
     def __getitem__(self, name: str) -> Any:
         return self.outputs[name]
 

@@ -383,6 +383,12 @@ class Graph:
         if problems:
             raise GraphError(f"the graph has {len(problems)} problem(s)", problems)
 
+    def _repr_html_(self) -> str:
+        """The graph drawn for a notebook (:mod:`mocapflow.display`)."""
+        from mocapflow.display import html
+
+        return html(self)
+
 
 # ---- pure helpers ----------------------------------------------------------------------------
 def _pin_names(node: Node | Group | None, side: str) -> list[str]:
