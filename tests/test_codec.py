@@ -131,7 +131,7 @@ def _chain_skeleton(parents: list[int], offsets, sites: bool) -> Skeleton:
 @st.composite
 def motions(draw):
     j = draw(st.integers(1, 6))
-    parents = [-1] + [draw(st.integers(0, i - 1)) for i in range(1, j)]
+    parents = [-1] + [draw(st.integers(-1, i - 1)) for i in range(1, j)]  # -1: several roots
     offsets = np.array(draw(st.lists(st.lists(st.floats(-20, 20), min_size=3, max_size=3), min_size=j, max_size=j)))
     n = draw(st.integers(0, 40))
     seed = draw(st.integers(0, 2 ** 32 - 1))
