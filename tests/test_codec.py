@@ -372,3 +372,41 @@ def test_nodes_in_a_graph():
     from mocapflow.analysis.distance import distance
 
     assert np.max(2 * distance(original.rotations, back.rotations)) <= MAX_ANGLE_STEP
+
+
+def _forge(header_text: bytes, raw: bytes) -> bytes:
+    """A stream of the given header text and raw integer stream, framed and checksummed as the encoder does."""
+    import lzma
+
+    comp = zlib.compressobj(9, zlib.DEFLATED, -15)
+    hbytes = comp.compress(header_text) + comp.flush()
+    payload = lzma.compress(raw, format=lzma.FORMAT_RAW, filters=cf._FILTERS)
+    crc = zlib.crc32(payload, zlib.crc32(hbytes))
+    return struct.pack("<4sBIII", b"MFMC", 1, len(hbytes), len(payload), crc) + hbytes + payload
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.data())
+def test_forged_bodies_with_a_valid_checksum_never_crash(small, data):
+    """Past the checksum (a forged stream): any header text or integer stream gives a FormatError or a
+    motion of the announced shape, never another exception."""
+    import json
+
+    stream = small[1]
+    header, values = cf.unpack(stream, lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
+                                                  h["n_frames"]))
+    text = bytearray(json.dumps(header).encode())
+    raw = bytearray(cf.encode_values(values))
+    target = data.draw(st.sampled_from(["header", "raw", "both"]))
+    for buf in ([text] if target == "header" else [raw] if target == "raw" else [text, raw]):
+        for _ in range(data.draw(st.integers(1, 3))):
+            i = data.draw(st.integers(0, len(buf) - 1))
+            buf[i] = data.draw(st.integers(0, 255))
+        if data.draw(st.booleans()):
+            del buf[data.draw(st.integers(0, len(buf) - 1)):]
+    try:
+        d = decode_motion(_forge(bytes(text), bytes(raw)))
+    except FormatError:
+        return
+    h = read_header(_forge(bytes(text), bytes(raw)))
+    assert d.n_frames == h["n_frames"] and d.n_joints == len(h["skeleton"]["names"])

@@ -60,13 +60,16 @@ from mocapflow.errors import FormatError, ParameterError
 from mocapflow.lifting import predict
 from mocapflow.quaternion import _conj, _exp, _log, _mul, _positive_w
 
-__all__ = ["encode_motion", "decode_motion", "read_header", "skeleton_height", "reference_length", "error_bound_report",
-           "max_world_error", "CODEC_NAME", "MAX_ANGLE_STEP"]
+__all__ = ["encode_motion", "decode_motion", "read_header", "skeleton_height", "reference_length",
+           "error_bound_report", "max_world_error", "CODEC_NAME", "MAX_ANGLE_STEP", "MAX_TRACK_SAMPLES"]
 
 CODEC_NAME = "mocapflow-motion"
 MAX_ANGLE_STEP = math.radians(0.5)
 """Largest local rotation error of any joint (rad): the only bound for a joint whose rotation moves no
 point (a leaf without end site), and a cap on every other's."""
+MAX_TRACK_SAMPLES = 2 * 10 ** 8
+"""The decoder refuses a header announcing more (tracks x frames; an hour of 100 joints at 120 Hz is
+4.3e7): a forged stream of a few kB that inflates to zeros cannot make it allocate without bound."""
 _GRID = 16          # steps are 2^(-k/_GRID)
 _STATIC_WEIGHT = 0.01
 _SAFETY = 1.0 - 1e-9
@@ -375,8 +378,9 @@ def _stream_shape(h: dict) -> tuple[int, int]:
     n = int(h["n_frames"])
     j = len(h["skeleton"]["names"])
     t = len(h["translations"])
-    if n < 0 or n > 10 ** 9 or j > 10 ** 6 or t > j:
-        raise ValueError(f"implausible sizes ({j} joints, {t} translation tracks, {n} frames)")
+    if n < 0 or t > j or (j + t) * n > MAX_TRACK_SAMPLES:
+        raise ValueError(f"implausible sizes ({j} joints, {t} translation tracks, {n} frames; at most "
+                         f"{MAX_TRACK_SAMPLES} track samples are decoded)")
     return j + t, n
 
 
@@ -513,6 +517,9 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     tol = _check_tolerance(tolerance)
     sk = motion.skeleton
     n, j = motion.n_frames, motion.n_joints
+    if (j + len(motion.translations)) * n > MAX_TRACK_SAMPLES:
+        raise ParameterError(f"{j} joints x {n} frames is more than one stream holds ({MAX_TRACK_SAMPLES} track "
+                             "samples): compress the motion in parts (Motion.slice_frames)")
     rot = np.array(motion.rotations, dtype=np.float64)
     if np.isinf(rot).any():
         raise ParameterError("rotations must be finite or NaN (a gap); found an infinite value")
@@ -721,7 +728,7 @@ def decode_motion(data) -> Motion:
                       name=str(h.get("name", "")), up_axis=h.get("up_axis"))
     except FormatError:
         raise
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError, ParameterError) as exc:
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError, ParameterError) as exc:
         raise FormatError(f"corrupt compressed motion header: {exc}", offset=fmt.PREFIX.size) from None
 
 

@@ -196,7 +196,7 @@ def unpack(data, shape_of) -> tuple[dict, NDArray[np.int64]]:
             raise ValueError(f"negative sizes ({tracks} tracks, {n} frames)")
     except FormatError:
         raise
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError, ParameterError) as exc:
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError, ParameterError) as exc:
         raise FormatError(f"corrupt compressed motion header: {exc}", offset=PREFIX.size) from None
     limit = (tracks * n + 7) // 8 + 30 * tracks * n + 1
     try:

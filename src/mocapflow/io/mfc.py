@@ -55,7 +55,7 @@ def read_mfc_header(path) -> dict:
         return _meta(read_header(data), str(path), len(data))
     except FormatError as exc:
         raise FormatError(exc.message, str(path), offset=exc.offset) from None
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
         raise FormatError(f"corrupt compressed motion header: {exc}", str(path), offset=codec_format.PREFIX.size
                           ) from None
 
