@@ -118,10 +118,10 @@ class RunStore {
   }
 
   private overall() {
-    let ended = 0, through = Infinity, any = false;
+    let ended = 0, through = Infinity, perItem = false;
     for (const s of this.states.values()) {
       ended += s.done + s.failed + s.skipped + s.cancelled;
-      if (s.perItem) { any = true; through = Math.min(through, s.done + s.failed + s.skipped + s.cancelled); }
+      if (s.perItem) { perItem = true; through = Math.min(through, s.done + s.failed + s.skipped + s.cancelled); }
     }
     const r = this.run;
     const finishedRun = r.ended !== null;
@@ -129,7 +129,7 @@ class RunStore {
     if (!r.streamed) total = this.planned.length || null;
     else if (finishedRun) total = ended;
     const fraction = finishedRun ? 1 : total ? Math.min(1, ended / total) : null;
-    this.run = { ...r, jobsEnded: ended, jobsTotal: total, fraction, itemsThrough: any ? through : 0 };
+    this.run = { ...r, jobsEnded: ended, jobsTotal: total, fraction, itemsThrough: perItem ? through : 0 };
   }
 
   /** The run ended with ``status``: totals become known; what never ran is cancelled (or skipped after a failure). */

@@ -55,8 +55,10 @@ export function useWiring(a: {
     if (!c) return;
     const target = ev.target as Element | null;
     const handle = target?.closest?.(".react-flow__handle");
-    if (state?.toHandle && !state.isValid) {
-      const th = state.toHandle;
+    // dropped on a pin that refused it: say why (from React Flow's state, or the pin under the pointer)
+    const el = handle as HTMLElement | null | undefined;
+    const th = state?.toHandle ?? (el?.dataset.nodeid ? { nodeId: el.dataset.nodeid, id: el.dataset.handleid ?? null, type: el.classList.contains("source") ? "source" : "target" } : null);
+    if (th && !state?.isValid && th.type === (c.dir === "out" ? "target" : "source")) {
       const conn = c.dir === "out"
         ? { source: c.node, sourceHandle: c.pin, target: th.nodeId, targetHandle: th.id ?? null }
         : { source: th.nodeId, sourceHandle: th.id ?? null, target: c.node, targetHandle: c.pin };
