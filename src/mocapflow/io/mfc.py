@@ -78,13 +78,13 @@ def header_lines(meta: dict) -> list[str]:
     """The compressed-stream lines ``mocapflow info`` prints for a ``.mfc`` file's metadata."""
     unit = f" {meta['unit']}" if meta.get("unit") else ""
     per = meta["nbytes"] / max(meta["n_joints"], 1) / max(meta["n_frames"] / meta["rate"], 1e-12)
+    tol = (f"Tolerance: {meta['tolerance']:.6g}{unit} (world space, joints and end sites); "
+           f"measured max error {meta['max_error']:.6g}{unit}")
+    if meta["skeleton_height"]:
+        tol += (f"; {100 * meta['tolerance'] / meta['skeleton_height']:.4g}% of the skeleton height "
+                f"{meta['skeleton_height']:.6g}{unit}")
     return [f"Codec:     {meta['codec']} stream version {meta['codec_version']}, {meta['nbytes']} bytes "
-            f"({per:.1f} bytes per joint per second)",
-            f"Tolerance: {meta['tolerance']:.6g}{unit} (world space, joints and end sites); "
-            f"measured max error {meta['max_error']:.6g}{unit}; "
-            f"{100 * meta['tolerance'] / meta['skeleton_height']:.4g}% of the skeleton height "
-            f"{meta['skeleton_height']:.6g}{unit}" if meta["skeleton_height"] else
-            f"Tolerance: {meta['tolerance']:.6g}{unit}; measured max error {meta['max_error']:.6g}{unit}"]
+            f"({per:.1f} bytes per joint per second)", tol]
 
 
 def _formats():
