@@ -282,6 +282,11 @@ def test_run_up_to_the_selected_node_and_the_run_history(page):
     page.wait_for_function("() => document.querySelectorAll('[data-testid=run-history] .history-row').length >= 2")
     first = hist.locator(".history-row").first.inner_text()
     assert "finished" in first and "chain" in first, first
+    # an earlier run can be looked at again: its states (bw did not run in it) and its results
+    hist.locator(".history-row").nth(1).click()
+    page.wait_for_function("() => !document.querySelector('[data-testid=state-bw]') && document.querySelector('[data-testid=state-noise]')")
+    page.get_by_test_id("handle-noise-out-out").click()
+    page.wait_for_selector("[data-testid=view-plot] canvas")
 
 
 def test_progress_counts_are_honest(page):
