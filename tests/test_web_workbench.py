@@ -195,7 +195,7 @@ def test_context_menus_of_canvas_node_and_wire(page):
     menu = page.get_by_test_id("context-menu")
     menu.wait_for()
     ids = [e.get_attribute("data-testid") for e in menu.locator(".context-item").all()]
-    assert ids == ["ctx-add-node", "ctx-add-comment", "ctx-paste", "ctx-fit", "ctx-minimap"], ids
+    assert ids == ["ctx-add-node", "ctx-add-comment", "ctx-add-frame", "ctx-paste", "ctx-fit", "ctx-minimap"], ids
     page.keyboard.press("Escape")
     menu.wait_for(state="detached")
     # a node's menu deletes it
@@ -502,3 +502,34 @@ def test_a_stream_run_ends_with_known_totals_per_node_and_overall(page, server):
     assert page.get_by_test_id("run-progress-text").inner_text().startswith("12 of 12 item(s) through · ")
     page.get_by_test_id("tab-runs").click()
     page.wait_for_function("() => document.querySelector('[data-testid=run-history] .history-row')?.textContent.includes('36 finished')")
+
+
+def test_coloured_frames_lie_behind_nodes_and_resize(page):
+    open_graph(page, CHAIN)
+    src = page.get_by_test_id("node-src").bounding_box()
+    pane = page.locator(".react-flow__pane").bounding_box()
+    page.locator(".react-flow__pane").click(button="right", position={"x": src["x"] - pane["x"] - 30, "y": src["y"] - pane["y"] - 30})
+    page.get_by_test_id("ctx-add-frame").click()
+    frame = page.get_by_test_id("note-0")
+    frame.wait_for()
+    a = doc(page)["annotations"][0]
+    assert a["ui"]["frame"] is True and a["ui"]["size"] == [420, 260]
+    box = frame.bounding_box()
+    assert box["width"] > 40 and box["height"] > 25
+    # the node inside the frame is still the one a click reaches
+    page.get_by_test_id("node-src").click()
+    page.get_by_test_id("settings-panel").wait_for()
+    # colour it from its menu
+    frame.click(button="right", position={"x": 5, "y": 5})
+    page.get_by_test_id("ctx-colour-green").click()
+    page.wait_for_function("() => window.__mocapflow.getDoc().annotations[0].ui.color === '#2ecc71'")
+    # resize it by its corner
+    frame.click(position={"x": 5, "y": 5})
+    corner = page.locator(".react-flow__resize-control.bottom.right").first
+    corner.wait_for()
+    x, y = center(corner)
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 60, y + 40, steps=6)
+    page.mouse.up()
+    page.wait_for_function("() => { const s = window.__mocapflow.getDoc().annotations[0].ui.size; return s[0] > 420 && s[1] > 260; }")

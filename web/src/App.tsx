@@ -165,6 +165,8 @@ function Editor() {
   const onPinClick = useCallback((node: string, pin: string, dir: "in" | "out", ev: React.MouseEvent) => pinClickRef.current(node, pin, dir, ev), []);
   const editNote = edit.editNote;
   const onNoteText = useCallback((i: number, text: string) => editNote(i, { text }), [editNote]);
+  const onNoteResize = useCallback((i: number, x: number, y: number, w: number, h: number) =>
+    editNote(i, { ui: { pos: [Math.round(x), Math.round(y)], size: [Math.round(w), Math.round(h)] } }), [editNote]);
   const onNodeDoubleClick = useCallback((_: unknown, n: CanvasNode) => {
     const e = level.nodes[n.id];
     if (!e || n.type !== "mf") return;
@@ -233,8 +235,8 @@ function Editor() {
 
   const ctx: EditorCtx = useMemo(() => ({
     connecting, assignable, prefix, connected: new Set(level.edges.map((e) => `${e.to.node}.${e.to.pin}`)), onPinClick,
-    onShowError: (p: string) => setErrorPath(p), onOpenGroup: (id: string) => setLevelPath((lp) => [...lp, id]), onNoteText,
-  }), [connecting, assignable, prefix, level.edges, onPinClick, onNoteText]);
+    onShowError: (p: string) => setErrorPath(p), onOpenGroup: (id: string) => setLevelPath((lp) => [...lp, id]), onNoteText, onNoteResize,
+  }), [connecting, assignable, prefix, level.edges, onPinClick, onNoteText, onNoteResize]);
 
   const save = () => (io.filePath ? void io.saveTo(io.filePath).then((p) => p && setProblems(p)) : setDialog("saveas"));
   const errState = errorPath ? runStore.get(errorPath) : undefined;

@@ -1,5 +1,5 @@
 import { createContext, memo, useContext, useEffect, useState } from "react";
-import { Handle, Position, type NodeProps, type Node } from "@xyflow/react";
+import { Handle, NodeResizer, Position, type NodeProps, type Node } from "@xyflow/react";
 import type { NodeEntry, Pin, Assignable } from "./doc";
 import { isAssignable } from "./doc";
 import { shortType, typeColor } from "./colors";
@@ -16,6 +16,7 @@ export interface EditorCtx {
   onShowError: (path: string) => void;
   onOpenGroup: (id: string) => void;
   onNoteText: (index: number, text: string) => void;
+  onNoteResize: (index: number, x: number, y: number, w: number, h: number) => void;
 }
 export const EditorContext = createContext<EditorCtx>(null as unknown as EditorCtx);
 
@@ -32,7 +33,7 @@ export interface NodeData extends Record<string, unknown> {
 }
 export type FlowNode = Node<NodeData, "mf">;
 /** A comment on the canvas: the document's annotation ``index``. */
-export interface NoteData extends Record<string, unknown> { index: number; text: string; color: string }
+export interface NoteData extends Record<string, unknown> { index: number; text: string; color: string; frame: boolean }
 export type NoteNode = Node<NoteData, "note">;
 export type CanvasNode = FlowNode | NoteNode;
 
@@ -129,9 +130,13 @@ function NoteViewImpl({ data, selected }: NodeProps<NoteNode>) {
   const [editing, setEditing] = useState(!data.text);
   const [text, setText] = useState(data.text);
   useEffect(() => setText(data.text), [data.text]);
+  const tint = data.color || (data.frame ? "#4f9dff" : "");
   return (
-    <div className={"mf-note" + (selected ? " selected" : "")} data-testid={`note-${data.index}`} style={data.color ? { borderColor: data.color } : undefined}
+    <div className={"mf-note" + (data.frame ? " frame" : "") + (selected ? " selected" : "")} data-testid={`note-${data.index}`}
+      style={tint ? { borderColor: tint, ...(data.frame ? { background: `${tint}1f` } : {}) } : undefined}
       onDoubleClick={(e) => { e.stopPropagation(); setEditing(true); }}>
+      {data.frame && <NodeResizer isVisible={!!selected} minWidth={160} minHeight={80} lineStyle={{ borderColor: tint }}
+        onResizeEnd={(_, p) => ctx.onNoteResize(data.index, p.x, p.y, p.width, p.height)} />}
       {editing ? (
         <textarea className="nodrag" data-testid={`note-text-${data.index}`} autoFocus value={text} placeholder="a comment…"
           onChange={(e) => setText(e.target.value)}

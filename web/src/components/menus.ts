@@ -12,7 +12,8 @@ export interface MenuCtx {
   setQuick: (q: Point & { wire: null }) => void;
   canvasPoint: (clientX: number, clientY: number) => Point;
   edit: {
-    addNote: (x: number, y: number) => void; pasteClip: () => void; copy: (ids: string[]) => void; group: (ids: string[]) => void;
+    addNote: (x: number, y: number, text?: string, frame?: boolean) => void;
+    editNote: (index: number, patch: { ui?: { color?: string } }) => void; pasteClip: () => void; copy: (ids: string[]) => void; group: (ids: string[]) => void;
     ungroupIds: (ids: string[]) => void; remove: (s: Selection) => void;
   };
   views: { open: (s: { output: string; label: string; item: number; type?: string }[], overlay: boolean) => void; sourceOf: (n: string, p: string) => { output: string; label: string; item: number; type?: string }; viewSink: (id: string) => void };
@@ -23,11 +24,14 @@ export interface MenuCtx {
   fit: () => void; toggleMinimap: () => void; deleteSelected: () => void;
 }
 
+const COLOURS: [string, string][] = [["yellow", "#e0c050"], ["blue", "#4f9dff"], ["green", "#2ecc71"], ["red", "#ff6b6b"], ["purple", "#b07cff"]];
+
 export function canvasMenu(c: MenuCtx, clientX: number, clientY: number): MenuItem[] {
   const p = c.canvasPoint(clientX, clientY);
   return [
     { label: "Add node…", testid: "add-node", hint: "Shift+A", onClick: () => c.setQuick({ ...p, wire: null }) },
     { label: "Add comment", testid: "add-comment", hint: "C", onClick: () => c.edit.addNote(p.fx, p.fy) },
+    { label: "Add frame", testid: "add-frame", onClick: () => c.edit.addNote(p.fx, p.fy, "", true) },
     { label: "Paste", testid: "paste", hint: "Ctrl+V", onClick: c.edit.pasteClip },
     { label: "Fit to screen", testid: "fit", hint: "F", onClick: c.fit },
     { label: c.minimap ? "Hide the minimap" : "Show the minimap", testid: "minimap", onClick: c.toggleMinimap },
@@ -35,7 +39,13 @@ export function canvasMenu(c: MenuCtx, clientX: number, clientY: number): MenuIt
 }
 
 export function nodeMenu(c: MenuCtx, n: CanvasNode): MenuItem[] {
-  if (n.type === "note") return [{ label: "Delete comment", testid: "delete", onClick: () => c.edit.remove({ nodes: [], notes: [n.data.index], wires: [] }) }];
+  if (n.type === "note") {
+    const i = n.data.index;
+    return [
+      ...COLOURS.map(([name, colour]) => ({ label: `Colour: ${name}`, testid: `colour-${name}`, onClick: () => c.edit.editNote(i, { ui: { color: colour } }) })),
+      { label: n.data.frame ? "Delete frame" : "Delete comment", testid: "delete", onClick: () => c.edit.remove({ nodes: [], notes: [i], wires: [] }) },
+    ];
+  }
   const entry = c.level.nodes[n.id];
   if (!entry) return [];
   const sel = c.selection().nodes;

@@ -100,9 +100,10 @@ export function useEditing(hist: DocHistory, levelPath: string[], specs: SpecMap
   }, [editLevel, levelPath, select]);
 
   /** A comment (an annotation of the document) at (x, y); comments live at the top level. */
-  const addNote = useCallback((x: number, y: number, text = "") => {
+  const addNote = useCallback((x: number, y: number, text = "", frame = false) => {
     if (levelPath.length) { setStatus("comments go on the top level of the graph"); return; }
-    commit((d: GraphDoc) => ({ ...d, annotations: [...annotationsOf(d), { text, ui: { pos: [Math.round(x), Math.round(y)] } } as Annotation] }));
+    const ui = { pos: [Math.round(x), Math.round(y)] as [number, number], ...(frame ? { frame: true, size: [420, 260], color: "#4f9dff" } : {}) };
+    commit((d: GraphDoc) => ({ ...d, annotations: [...annotationsOf(d), { text, ui } as Annotation] }));
   }, [commit, levelPath, setStatus]);
   const editNote = useCallback((index: number, patch: Partial<Annotation>) => {
     commit((d) => ({ ...d, annotations: annotationsOf(d).map((a, i) => (i === index ? { ...a, ...patch, ui: { ...(a.ui ?? {}), ...(patch.ui ?? {}) } } : a)) }));

@@ -13,7 +13,8 @@ export const BOUNDARY_ID: Record<Side, string> = { inputs: "__inputs__", outputs
 export const NEW_PIN = "__new__"; // the boundary handle that exposes a new group pin
 export type FlowEdge = Edge<FlowEdgeData>;
 
-export interface Annotation { text: string; ui?: { pos?: [number, number]; color?: string; [k: string]: unknown }; [k: string]: unknown }
+/** A comment (``ui.frame``: a coloured frame of ``ui.size`` behind nodes). */
+export interface Annotation { text: string; ui?: { pos?: [number, number]; color?: string; frame?: boolean; size?: [number, number]; [k: string]: unknown }; [k: string]: unknown }
 export const annotationsOf = (doc: GraphDoc): Annotation[] => (doc.annotations as Annotation[]) ?? [];
 export const noteId = (i: number) => `annotation#${i}`;
 
@@ -96,8 +97,12 @@ export function useFlowProjection(doc: GraphDoc, levelPath: string[], specs: Spe
     } else {
       annotationsOf(doc).forEach((a, i) => {
         const p = Array.isArray(a.ui?.pos) ? a.ui!.pos! : [0, 0];
+        const frame = a.ui?.frame === true;
+        const size = Array.isArray(a.ui?.size) && a.ui!.size.length === 2 ? a.ui!.size as [number, number] : null;
         const note: NoteNode = { id: noteId(i), type: "note", position: { x: p[0], y: p[1] }, selected: selected.current.has(noteId(i)),
-          data: { index: i, text: String(a.text ?? ""), color: typeof a.ui?.color === "string" ? a.ui.color : "" } };
+          // a frame lies behind the nodes it holds
+          ...(frame ? { zIndex: -1, style: { width: size?.[0] ?? 420, height: size?.[1] ?? 260 } } : {}),
+          data: { index: i, text: String(a.text ?? ""), color: typeof a.ui?.color === "string" ? a.ui.color : "", frame } };
         nodes.push(note);
       });
     }
