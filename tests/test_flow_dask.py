@@ -183,3 +183,54 @@ def test_the_cli_runs_a_plugin_node_and_an_imported_module_on_a_separate_cluster
     outputs = json.loads((tmp_path / "o.json").read_text())["outputs"]
     assert outputs["c.result"] == [524.5]
     assert len(outputs["ce.result"]) == 1 and outputs["ce.result"][0].startswith("Events(")
+
+
+def _started_on_the_cluster(client, handle, count=1, timeout=30.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if sum(len(keys) for keys in client.processing().values()) >= count:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_cancelling_a_run_stops_its_tasks_on_the_cluster(cluster):
+    from mocapflow.flow import start
+
+    _, client = cluster
+    g = Graph()
+    g.add(fn.count, "src", {"n": 6})
+    g.add(fn.slow, "slow", {"seconds": 60.0})     # cooperative: looks at ctx.cancelled
+    g.connect("src", "slow.k")
+    handle = start(g, DaskExecutor(client), cache=False)
+    assert _started_on_the_cluster(client, handle, 2)
+    t0 = time.monotonic()
+    handle.cancel()
+    result = handle.wait(10)
+    assert result is not None and result.status == "cancelled" and time.monotonic() - t0 < 3
+    deadline = time.monotonic() + 5
+    while any(client.processing().values()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(client.processing().values())     # nothing of the run is left running or queued
+
+
+def test_a_cancelled_task_that_does_not_listen_has_its_worker_ended(tmp_path):
+    from mocapflow.flow import start
+
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as lc, \
+            distributed.Client(lc) as client:
+        g = Graph()
+        g.add(fn.count, "src", {"n": 2, "start": 1})
+        g.add(fn.hang, "h", {"bad": 1, "seconds": 120.0})   # sleeps, never looks at ctx.cancelled
+        g.connect("src", "h.k")
+        handle = start(g, DaskExecutor(client), cache=False)
+        assert _started_on_the_cluster(client, handle)
+        before = set(client.scheduler_info()["workers"])
+        handle.cancel()
+        assert handle.wait(15).status == "cancelled"
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and (any(client.processing().values()) or
+                                               set(client.scheduler_info()["workers"]) == before):
+            time.sleep(0.1)
+        assert not any(client.processing().values())
+        assert set(client.scheduler_info()["workers"]) != before   # the nanny started a new worker process

@@ -187,13 +187,45 @@ def _remote(call: JobCall) -> Outcome:
     return execute_call(call, token=_worker_token)
 
 
-def _on_dask_worker(call: bytes, recipe: Recipe | None) -> Outcome:
+class _DaskEventToken(CancelToken):
+    """A run's cancellation flag on a Dask worker: the ``distributed.Event`` named after the run,
+    asked of the scheduler at most every 0.2 s (and never again once it is set)."""
+
+    def __init__(self, name: str) -> None:
+        self._name, self._set, self._next = name, False, 0.0
+
+    @property
+    def cancelled(self) -> bool:
+        if not self._set and time.monotonic() >= self._next:
+            from distributed import Event
+
+            self._next = time.monotonic() + 0.2
+            try:
+                self._set = Event(self._name).is_set()
+            except Exception:  # noqa: BLE001 - the scheduler is unreachable: not cancelled as far as we know
+                pass
+        return self._set
+
+
+class _AdoptRecipe:
+    """A Dask worker plug-in: the worker rebuilds the run's registry when it starts (or when the plug-in is
+    registered), not in its first job, whose time limit would count the imports."""
+
+    def __init__(self, recipe: Recipe | None) -> None:
+        self.recipe = recipe
+
+    def setup(self, worker: Any) -> None:
+        adopt(self.recipe)
+
+
+def _on_dask_worker(call: bytes, recipe: Recipe | None, cancel_event: str) -> Outcome:
     """A job on a Dask worker, in the registry of the run's recipe (rebuilt once per worker and recipe).
 
     The call arrives pickled, and is unpickled only once the registry is there: its node may come
-    from a plug-in or a module (``mocapflow run --import``) that the recipe imports."""
+    from a plug-in or a module (``mocapflow run --import``) that the recipe imports. Its context's
+    ``cancelled`` is the run's event on the scheduler."""
     adopt(recipe)
-    return execute_call(pickle.loads(call))
+    return execute_call(pickle.loads(call), token=_DaskEventToken(cancel_event))
 
 
 class Executor:
@@ -556,8 +588,15 @@ class ProcessExecutor(Executor):
         self._thread = None
 
 
-def _exit_worker() -> None:
-    """Run on a Dask worker (in its event loop, beside a hung task): end the worker process."""
+def _running_of(tag: str, dask_worker: Any = None) -> list[str]:
+    """Run on a Dask worker: the keys of run ``tag`` its threads are still executing (cancelled ones too:
+    the scheduler forgets a cancelled task at once, the thread running it goes on)."""
+    return [str(ts.key) for ts in dask_worker.state.executing if str(ts.key).startswith(tag)]
+
+
+async def _exit_worker() -> None:
+    """Run on a Dask worker, in its event loop (beside a hung task): end the worker process. A coroutine, as
+    ``Client.run(..., wait=False)`` takes only those."""
     os._exit(1)
 
 
@@ -587,12 +626,19 @@ class DaskExecutor(Executor):
     At most :attr:`capacity` jobs (the cluster's worker threads when the run
     starts) are on the cluster at once, the others wait here: each worker holds
     only the task it runs, so a worker's death or a timeout touches that task only.
+
+    Cancelling a run sets its ``distributed.Event`` (what ``ctx.cancelled`` asks on the
+    workers), cancels its futures on the cluster and delivers them as cancelled; a task
+    still running :attr:`grace` seconds later (one that never looks at ``ctx.cancelled``)
+    has its worker process ended, as Dask cannot stop a running task.
     """
 
     name = "dask"
     retries = 1
     needs_poll = True
     capacity = 1
+    grace = 1.0
+    """Seconds a cancelled task may go on running before its worker is ended."""
 
     def __init__(self, scheduler: Any = None, workers: int | None = None) -> None:
         self.scheduler = scheduler
@@ -603,13 +649,18 @@ class DaskExecutor(Executor):
         self._next_poll = 0.0
         self._pending: collections.deque = collections.deque()
         self._outstanding = 0
+        self._placed: dict[int, Any] = {}
+        self._placed_keys: set[str] = set()
+        self._cancelled_at: float | None = None
 
     def start(self, deliver, emit, token, *, recipe=None) -> None:
         import dask
         from distributed import Client, LocalCluster
 
         super().start(deliver, emit, token, recipe=recipe)
-        self._pending, self._outstanding, self._timed = collections.deque(), 0, {}
+        self._pending, self._outstanding, self._timed, self._placed = collections.deque(), 0, {}, {}
+        self._cancelled_at, self._placed_keys = None, set()
+        self._run_tag = f"mocapflow-{os.getpid()}-{id(self):x}-{time.monotonic_ns():x}"
         if isinstance(self.scheduler, Client):
             self._client, self._own = self.scheduler, False
         else:
@@ -619,6 +670,12 @@ class DaskExecutor(Executor):
                                                  dashboard_address=":0")
             self._client, self._own = Client(self._cluster or self.scheduler), True
         self.capacity = max(1, sum(self._client.nthreads().values()))
+        if recipe is not None:
+            from distributed.diagnostics.plugin import WorkerPlugin
+
+            # a WorkerPlugin subclass made here, so that importing this module does not import distributed
+            plugin = type("MocapflowRecipe", (_AdoptRecipe, WorkerPlugin), {})(recipe)
+            self._client.register_plugin(plugin, name=f"mocapflow-recipe-{hash(recipe) & 0xFFFFFFFF:08x}")
 
     def submit(self, call: JobCall) -> None:
         with self._lock:
@@ -634,8 +691,10 @@ class DaskExecutor(Executor):
                 call = self._pending.popleft()
                 self._outstanding += 1
             self._emit("started", call.node, call.item)
-            future = self._client.submit(_on_dask_worker, pickle.dumps(call), self._recipe, pure=False,
-                                         key=f"{call.node}-{call.item}-{call.job_id}")
+            future = self._client.submit(_on_dask_worker, pickle.dumps(call), self._recipe, self._run_tag,
+                                         pure=False, key=f"{self._run_tag}-{call.node}-{call.item}-{call.job_id}")
+            with self._lock:
+                self._placed[call.job_id] = future
             if call.timeout is not None:
                 with self._lock:
                     self._timed[call.job_id] = _Placed(call, future)
@@ -644,15 +703,48 @@ class DaskExecutor(Executor):
     def _done(self, call: JobCall, future: Any) -> None:
         with self._lock:
             self._outstanding -= 1
+            if self._placed.pop(call.job_id, None) is None:
+                return  # cancelled: already delivered
             if call.timeout is not None and self._timed.pop(call.job_id, None) is None:
                 return  # timed out and cancelled: already delivered
         self._deliver(self._outcome(call, future))
 
     def cancel(self) -> None:
+        """Cancel waiting jobs here and the run's jobs on the cluster (module docstring of this class)."""
+        from distributed import Event
+
         with self._lock:
             waiting, self._pending = list(self._pending), collections.deque()
-        for call in waiting:
-            self._deliver(Outcome.cancelled(call.job_id))
+            placed, self._placed = self._placed, {}
+            self._timed.clear()
+            self._cancelled_at = time.monotonic()
+        try:
+            Event(self._run_tag, client=self._client).set()
+        except Exception:  # noqa: BLE001 - the scheduler is gone: nothing runs there any more
+            pass
+        for future in placed.values():
+            future.cancel()
+        for job_id in [call.job_id for call in waiting] + list(placed):
+            self._deliver(Outcome.cancelled(job_id))
+        self._placed_keys = {future.key for future in placed.values()}
+
+    def _end_running(self) -> None:
+        """End the worker processes still running a cancelled task of this run, ``grace`` s after the cancel."""
+        deadline = (self._cancelled_at or 0.0) + self.grace
+        while self._placed_keys:
+            try:
+                busy = [w for w, keys in self._client.run(_running_of, self._run_tag).items() if keys]
+            except Exception:  # noqa: BLE001
+                return
+            if not busy:
+                return
+            if time.monotonic() >= deadline:
+                try:
+                    self._client.run(_exit_worker, workers=busy, wait=False)
+                except Exception:  # noqa: BLE001
+                    pass
+                return
+            time.sleep(0.05)
 
     @staticmethod
     def _outcome(call: JobCall, future: Any) -> Outcome:
@@ -695,6 +787,8 @@ class DaskExecutor(Executor):
             self._deliver(timed_out(job.call))
 
     def shutdown(self, cancel: bool = False) -> None:
+        if self._cancelled_at is not None:
+            self._end_running()
         if self._own:
             self._client.close()
             if self._cluster is not None:

@@ -225,7 +225,7 @@ def write(recording, path, format: str | None = None, *, registry: Registry | No
     fmt.writer(recording, str(path), **opts)
 
 
-BUILTIN_MODULES = ("bvh", "c3d", "opensim", "amc", "csv")
+BUILTIN_MODULES = ("bvh", "c3d", "opensim", "amc", "csv", "mfc")
 """The modules of :mod:`mocapflow.io` whose ``FORMATS`` are the built-in formats, in lookup order."""
 
 
