@@ -533,3 +533,16 @@ def test_coloured_frames_lie_behind_nodes_and_resize(page):
     page.mouse.move(x + 60, y + 40, steps=6)
     page.mouse.up()
     page.wait_for_function("() => { const s = window.__mocapflow.getDoc().annotations[0].ui.size; return s[0] > 420 && s[1] > 260; }")
+
+
+def test_pins_stay_grabbable_when_zoomed_out(page):
+    open_graph(page, CHAIN)
+    handle = page.get_by_test_id("handle-bw-in-motion")
+    page.evaluate("() => window.__mocapflow.rf.setViewport({x: 100, y: 100, zoom: 1})")
+    page.wait_for_timeout(200)
+    near = handle.bounding_box()
+    page.evaluate("() => window.__mocapflow.rf.setViewport({x: 100, y: 100, zoom: 0.3})")
+    page.wait_for_timeout(300)
+    far = handle.bounding_box()
+    assert near["width"] >= 10
+    assert far["width"] >= 8 and far["width"] > 2 * 0.3 * near["width"], (near, far)  # not shrunk with the zoom
