@@ -546,3 +546,23 @@ def test_pins_stay_grabbable_when_zoomed_out(page):
     far = handle.bounding_box()
     assert near["width"] >= 10
     assert far["width"] >= 8 and far["width"] > 2 * 0.3 * near["width"], (near, far)  # not shrunk with the zoom
+
+
+def test_mute_a_node_and_what_needs_it_does_not_run(page):
+    open_graph(page, CHAIN)
+    page.get_by_test_id("node-noise").click(button="right")
+    page.get_by_test_id("ctx-mute").click()
+    page.get_by_test_id("muted-noise").wait_for()
+    assert doc(page)["nodes"]["noise"]["ui"]["mute"] is True
+    run_and_wait(page)
+    assert page.get_by_test_id("run-status").get_attribute("data-status") == "finished"
+    assert page.get_by_test_id("state-src").get_attribute("data-state") in ("done", "cached")
+    for n in ("noise", "bw", "pos"):
+        assert page.get_by_test_id(f"state-{n}").count() == 0, n
+    page.get_by_test_id("node-noise").click()
+    page.keyboard.press("Control+m")
+    page.wait_for_function("() => !window.__mocapflow.getDoc().nodes.noise.ui.mute")
+    page.get_by_test_id("node-src").click()
+    page.keyboard.press("Control+m")
+    page.get_by_test_id("btn-run").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=status]')?.textContent.includes('nothing to run')")

@@ -7,7 +7,7 @@ import {
 } from "@xyflow/react";
 import "@xyflow/react/dist/style.css";
 import { type GraphDoc, getLevel, posOf, setLevel, withPositions } from "./doc";
-import { toggleBypass, withoutBypassed } from "./bypass";
+import { toggleBypass, toggleMute, unmutedTargets, withoutBypassed } from "./bypass";
 import type { FlowEdgeData } from "./connect";
 import { NodeView, NoteView, EditorContext, type CanvasNode, type EditorCtx } from "./NodeView";
 import { Palette, QuickAdd, OpenDialog, PromptDialog, DND_TYPE } from "./Panels";
@@ -137,7 +137,11 @@ function Editor() {
   const runDoc = useCallback((targets: string[] | null) => {
     const { doc: d, error } = withoutBypassed(docRef.current, specs, assignable);
     if (error) { setStatus(error); return; }
-    runs.start(d, targets);
+    const live = unmutedTargets(d, leavesOf);
+    if (live && !live.length) { setStatus("every node is muted or depends on a muted one: nothing to run"); return; }
+    const keep = live && targets ? targets.filter((t) => live.includes(t)) : live ?? targets;
+    if (keep && !keep.length) { setStatus("the selected nodes are muted or depend on a muted one"); return; }
+    runs.start(d, keep);
   }, [docRef, specs, assignable, runs]);
   const startRun = useCallback(() => runDoc(null), [runDoc]);
   const runTo = useCallback((ids: string[]) => runDoc(leavesOf(level, prefix, ids)), [runDoc, level, prefix]);
@@ -153,6 +157,11 @@ function Editor() {
       for (const id of ids) { const l = toggleBypass(next, levelPath, id); if (l) next = setLevel(next, levelPath, l); }
       return next;
     });
+  }, [hist, levelPath]);
+  const mute = useCallback((ids: string[]) => {
+    if (levelPath.length) { setStatus("muting works on the top level of the graph"); return; }
+    if (!ids.length) { setStatus("select the nodes to mute first"); return; }
+    hist.commit((d) => ids.reduce((cur, id) => toggleMute(cur, id) ?? cur, d));
   }, [hist, levelPath]);
   const pinClick = useCallback((node: string, pin: string, dir: "in" | "out", ev: React.MouseEvent) => {
     if (endpointOf(node)?.kind !== "node") return;
@@ -198,7 +207,7 @@ function Editor() {
   }, [canvasPoint]);
   const menuCtx = {
     level, specs, selection, hasRun: !!run, running: runs.running, setQuick, canvasPoint, edit, views, select,
-    setLevelPath, runTo, bypass, fit: () => rf.fitView({ padding: 0.15, maxZoom: 1.2 }),
+    setLevelPath, runTo, bypass, mute, fit: () => rf.fitView({ padding: 0.15, maxZoom: 1.2 }),
     toggleMinimap: () => toggle("minimap"), minimap: layout.minimap, deleteSelected,
   };
   const menuRef = useRef(menuCtx);
@@ -224,7 +233,7 @@ function Editor() {
     cut: () => { edit.copy(selection().nodes); deleteSelected(); }, save: () => (io.filePath ? void io.saveTo(io.filePath).then((p) => p && setProblems(p)) : setDialog("saveas")),
     selectAll, group: () => edit.group(selection().nodes), ungroup: () => edit.ungroupIds(selection().nodes), delete: deleteSelected,
     escape: closeAll, help: () => setDialog("help"), run: () => { if (!runs.running) startRun(); }, runSelected: () => { if (!runs.running) runSelected(); },
-    bypass: () => bypass(selection().nodes),
+    bypass: () => bypass(selection().nodes), mute: () => mute(selection().nodes),
     comment: () => { const m = middle(); edit.addNote(m.fx, m.fy); }, fit: menuCtx.fit, search: () => setQuick({ ...middle(), wire: null }),
   });
 

@@ -57,13 +57,14 @@ function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
   const rows = Math.max(data.inputs.length, data.outputs.length);
   return (
     <div
-      className={`mf-node kind-${data.kind}${isGroup ? " is-group" : ""}${boundary ? " boundary" : ""}${selected ? " selected" : ""}${run ? " st-" + run.state : ""}${data.problems.length ? " has-problems" : ""}${data.entry.ui?.bypass === true ? " bypassed" : ""}`}
+      className={`mf-node kind-${data.kind}${isGroup ? " is-group" : ""}${boundary ? " boundary" : ""}${selected ? " selected" : ""}${run ? " st-" + run.state : ""}${data.problems.length ? " has-problems" : ""}${data.entry.ui?.bypass === true ? " bypassed" : ""}${data.entry.ui?.mute === true ? " muted" : ""}`}
       data-testid={`node-${id}`}
       data-type={data.typeId}
       onDoubleClick={isGroup ? (e) => { e.stopPropagation(); ctx.onOpenGroup(id); } : undefined}
     >
       <div className="mf-node-title">
         <span className="mf-node-name" data-testid={`node-title-${id}`}>{data.title}</span>
+        {data.entry.ui?.mute === true && <span className="mf-badge st-muted" data-testid={`muted-${id}`} title="muted: it and what needs it do not run (Ctrl+M)">muted</span>}
         {data.entry.ui?.bypass === true && <span className="mf-badge st-bypassed" data-testid={`bypassed-${id}`} title="bypassed: its input passes through (Ctrl+B)">bypassed</span>}
         {run && (
           <span

@@ -54,3 +54,27 @@ export function toggleBypass(doc: GraphDoc, path: string[], id: string): Level |
   if (isBypassed(e)) delete ui.bypass; else ui.bypass = true;
   return { ...l, nodes: { ...l.nodes, [id]: { ...e, ui } } };
 }
+
+export const isMuted = (e: NodeEntry) => e.ui?.mute === true;
+
+/** The node paths to run when some top-level nodes are muted (`ui.mute`): every node but the muted ones
+ * and what depends on them; ``null`` when nothing is muted. */
+export function unmutedTargets(doc: GraphDoc, leaves: (level: Level, pre: string, ids?: string[]) => string[]): string[] | null {
+  const muted = Object.keys(doc.nodes).filter((id) => isMuted(doc.nodes[id]));
+  if (!muted.length) return null;
+  const off = new Set(muted);
+  for (let grew = true; grew;) {
+    grew = false;
+    for (const e of doc.edges) if (off.has(e.from.node) && !off.has(e.to.node)) { off.add(e.to.node); grew = true; }
+  }
+  return leaves(doc, "", Object.keys(doc.nodes).filter((id) => !off.has(id)));
+}
+
+/** The level with node ``id`` muted, or no longer (top level only). */
+export function toggleMute(doc: GraphDoc, id: string): GraphDoc | null {
+  const e = doc.nodes[id];
+  if (!e) return null;
+  const ui = { ...(e.ui ?? {}) };
+  if (isMuted(e)) delete ui.mute; else ui.mute = true;
+  return { ...doc, nodes: { ...doc.nodes, [id]: { ...e, ui } } };
+}

@@ -21,6 +21,7 @@ export interface MenuCtx {
   setLevelPath: (f: (p: string[]) => string[]) => void;
   runTo: (ids: string[]) => void;
   bypass: (ids: string[]) => void;
+  mute: (ids: string[]) => void;
   fit: () => void; toggleMinimap: () => void; deleteSelected: () => void;
 }
 
@@ -65,6 +66,7 @@ export function nodeMenu(c: MenuCtx, n: CanvasNode): MenuItem[] {
     items.push({ label: "Group", testid: "group", hint: "Ctrl+G", onClick: () => c.edit.group(ids) });
   }
   if (!entry.group) items.push({ label: entry.ui?.bypass === true ? "Stop bypassing" : "Bypass", testid: "bypass", hint: "Ctrl+B", onClick: () => c.bypass(ids) });
+  items.push({ label: entry.ui?.mute === true ? "Unmute" : "Mute", testid: "mute", hint: "Ctrl+M", onClick: () => c.mute(ids) });
   items.push({ label: "Copy", testid: "copy", hint: "Ctrl+C", onClick: () => c.edit.copy(ids) });
   items.push({ label: "Delete", testid: "delete", hint: "Delete", onClick: () => c.edit.remove({ nodes: ids, notes: [], wires: [] }) });
   return items;

@@ -3,7 +3,7 @@ import { useEffect, useRef } from "react";
 
 export type Action =
   | "undo" | "redo" | "copy" | "paste" | "cut" | "save" | "selectAll" | "group" | "ungroup" | "delete"
-  | "escape" | "help" | "run" | "runSelected" | "comment" | "fit" | "search" | "bypass";
+  | "escape" | "help" | "run" | "runSelected" | "comment" | "fit" | "search" | "bypass" | "mute";
 
 export interface Shortcut { keys: string; action: Action; what: string; match: (e: KeyboardEvent) => boolean }
 
@@ -22,6 +22,7 @@ export const SHORTCUTS: Shortcut[] = [
   { keys: "Ctrl+Shift+G", action: "ungroup", what: "ungroup the selected groups", match: (e) => mod(e) && key(e) === "g" && e.shiftKey },
   { keys: "Delete / Backspace", action: "delete", what: "delete the selected nodes, wires and comments", match: (e) => !mod(e) && (key(e) === "delete" || key(e) === "backspace") },
   { keys: "Ctrl+B", action: "bypass", what: "bypass the selected nodes (their input passes through), or no longer", match: (e) => mod(e) && key(e) === "b" },
+  { keys: "Ctrl+M", action: "mute", what: "mute the selected nodes (they and what needs them do not run), or no longer", match: (e) => mod(e) && key(e) === "m" },
   { keys: "Ctrl+Enter", action: "run", what: "run the graph", match: (e) => mod(e) && key(e) === "enter" && !e.shiftKey },
   { keys: "Ctrl+Shift+Enter", action: "runSelected", what: "run up to the selected nodes", match: (e) => mod(e) && key(e) === "enter" && e.shiftKey },
   { keys: "C", action: "comment", what: "add a comment at the middle of the canvas", match: (e) => !mod(e) && !e.altKey && e.key === "c" },
