@@ -566,3 +566,17 @@ def test_mute_a_node_and_what_needs_it_does_not_run(page):
     page.keyboard.press("Control+m")
     page.get_by_test_id("btn-run").click()
     page.wait_for_function("() => document.querySelector('[data-testid=status]')?.textContent.includes('nothing to run')")
+
+
+def test_a_new_user_opens_an_example_and_runs_it_at_1280x720(page):
+    page.get_by_test_id("btn-open").click()
+    page.get_by_test_id("graph-graphs/table1_denoising.json").click()
+    page.wait_for_function("() => window.__mocapflow.getDoc().name.includes('table1')")
+    page.get_by_test_id("btn-run").click()
+    page.get_by_test_id("run-progress").wait_for()
+    page.wait_for_function("() => document.querySelector('[data-testid=run-status]')?.dataset.status === 'finished'", timeout=240000)
+    assert page.get_by_test_id("run-progress").get_attribute("data-fraction") == "1"
+    states = page.evaluate("() => [...document.querySelectorAll('[data-testid^=state-]')].map(e => e.dataset.state)")
+    assert states and all(s in ("done", "cached") for s in states), states
+    assert page.get_by_test_id("status").inner_text() == "run finished"
+    assert page.evaluate("() => document.documentElement.scrollWidth") <= W
