@@ -57,6 +57,8 @@ class EventStream:
 
     def emit(self, kind: str, node: str | None = None, item: int | None = None,
              data: dict | None = None) -> None:
+        if not self.keep and not self._subscribers:  # nobody would see it: build nothing
+            return
         event = _new_event(RunEvent, (kind, self.run_id, node, item, time.time(), data))
         if self.keep:
             self._events.append(event)
