@@ -19,6 +19,7 @@ export function useDocumentIO(hist: DocHistory, setStatus: (s: string) => void, 
   const [savedDoc, setSavedDoc] = useState<GraphDoc>(hist.doc);
   const [filePath, setFilePath] = useState<string | null>(null);
   const [restore, setRestore] = useState<Restorable | null>(null);
+  const [loaded, setLoaded] = useState(false); // the first load has finished: the autosave may be written
   const specs: SpecMap = useMemo(() => new Map((catalog?.nodes ?? []).map((s) => [s.id, s])), [catalog]);
   const specsRef = useRef(specs);
   specsRef.current = specs;
@@ -66,11 +67,12 @@ export function useDocumentIO(hist: DocHistory, setStatus: (s: string) => void, 
       const saved = localStorage.getItem(AUTOSAVE_KEY);
       const params = new URLSearchParams(window.location.search);
       let target = params.get("graph") || localStorage.getItem(LAST_KEY);
+      let offer: Restorable | null = null;
       if (saved) {
         try {
           const a = JSON.parse(saved) as Restorable;
           if (a && isGraphDoc(a.doc)) {
-            setRestore(a);
+            offer = a;
             if (!params.get("graph")) target = a.path;
           }
         } catch { /* a broken autosave is ignored */ }
@@ -85,18 +87,21 @@ export function useDocumentIO(hist: DocHistory, setStatus: (s: string) => void, 
         try { openDoc(await api.graph(target), target); setStatus(`opened ${target}`); }
         catch { localStorage.removeItem(LAST_KEY); }
       }
+      // offered once the graph it belongs to is open, so that restoring never races the first load
+      if (offer) setRestore(offer);
+      setLoaded(true);
     })();
   }, [openDoc, setStatus]);
 
   // autosave of the open graph (a closed tab loses nothing)
   useEffect(() => {
-    if (restore) return; // do not overwrite what is offered for restoring
+    if (restore || !loaded) return; // do not overwrite what is offered for restoring, or read at the first load
     const t = setTimeout(() => {
       if (dirty) localStorage.setItem(AUTOSAVE_KEY, JSON.stringify({ path: filePath, doc, time: Date.now() }));
       else localStorage.removeItem(AUTOSAVE_KEY);
     }, 200);
     return () => clearTimeout(t);
-  }, [doc, dirty, filePath, restore]);
+  }, [doc, dirty, filePath, restore, loaded]);
 
   // closing the tab with unsaved edits asks first
   useEffect(() => {
