@@ -216,13 +216,25 @@ export function TimePlot({ viewId, previews, sources }: { viewId: string; previe
   const series = useMemo(() => previews.flatMap((p, i) => (p ? seriesOf(p, sources[i]?.label ?? `s${i}`, joint, quat, picked) : [])), [previews, sources, joint, quat, picked]);
   useEffect(() => {
     if (!el.current || !series.length) return;
-    const height = () => Math.max(120, (el.current?.parentElement?.clientHeight || 260) - 40 - 17 * Math.ceil(series.length / 2));
+    // the plot takes what the view leaves after its header and the legend (measured once drawn)
+    let legend = 17 * Math.ceil(series.length / 2);
+    const height = () => {
+      const wrap = el.current?.parentElement;
+      const head = wrap?.querySelector(".plot-head") as HTMLElement | null;
+      return Math.max(120, (wrap?.clientHeight || 260) - (head?.offsetHeight ?? 20) - legend - 8);
+    };
     const units = [...new Set(series.map((s) => s.unit).filter(Boolean))];
     const u = makePlot(el.current, series.map((s) => s.label), align(series), Math.max(300, el.current.clientWidth || 500), height(), viewId, units.join(", "));
     plots.set(viewId, u);
-    const ro = new ResizeObserver(() => { if (el.current) u.setSize({ width: Math.max(300, el.current.clientWidth), height: height() }); });
+    const fit = () => {
+      if (!el.current) return;
+      legend = (u.root.querySelector(".u-legend") as HTMLElement | null)?.offsetHeight ?? legend;
+      u.setSize({ width: Math.max(300, el.current.clientWidth), height: height() });
+    };
+    const raf = requestAnimationFrame(fit); // once laid out, the legend's height is known
+    const ro = new ResizeObserver(fit);
     ro.observe(el.current.parentElement!);
-    return () => { ro.disconnect(); u.destroy(); if (plots.get(viewId) === u) plots.delete(viewId); };
+    return () => { cancelAnimationFrame(raf); ro.disconnect(); u.destroy(); if (plots.get(viewId) === u) plots.delete(viewId); };
   }, [series, viewId]);
   return (
     <div className="plot-wrap">
