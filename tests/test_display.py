@@ -153,7 +153,7 @@ def test_graph_and_run_result_display(tmp_path):
     out = graph_html(g)
     assert "Graph · demo · 2 nodes, 1 edges" in out and "<svg" in out and "mocapflow.synthetic.knee" in out
     assert _row(out, "problems") == "none"
-    result = run(g, executor="inline")
+    result = run(g, executor="inline", cache=False)
     assert result.ok
     states = node_states(result)
     assert states["knee"]["finished"] == 1 and states["noise"]["finished"] == 1
@@ -171,7 +171,7 @@ def test_run_result_display_names_failures():
     g.add(sources.synthetic_knee, "knee", {"frames": 32})
     g.add(select.select_joints, "pick", {"joints": "NoSuchJoint"})
     g.connect("knee.out", "pick.motion")
-    result = run(g, executor="inline")
+    result = run(g, executor="inline", cache=False)
     assert not result.ok and result.failures
     assert node_states(result)["pick"]["failed"] == 1
     out = run_html(result)
