@@ -9,7 +9,6 @@ from pathlib import Path
 
 import pytest
 
-import mocapflow.nodes  # noqa: F401
 from mocapflow.data.table import Table
 from mocapflow.errors import MocapflowError
 from mocapflow.experiments import graphs as G

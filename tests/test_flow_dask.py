@@ -92,8 +92,6 @@ def test_dask_executor_starts_its_own_local_cluster():
 def test_lazy_recordings_of_a_dataset_load_on_the_workers(cluster):
     # the readers travel with each lazy recording: a worker's empty format table is not asked (it was:
     # KeyError 'bvh' on every item)
-    import mocapflow.nodes  # noqa: F401  (the built-in node library)
-
     _, client = cluster
     g = Graph()
     g.add("mocapflow.io.folder", "ds", {"pattern": "sample:bvh/*.bvh", "lazy": True})

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import mocapflow.nodes  # noqa: F401
 from mocapflow.flow import Graph, run
 
 

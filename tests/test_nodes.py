@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import mocapflow.nodes  # noqa: F401
 from mocapflow import analysis as A
 from mocapflow import io, samples
 from mocapflow.data.motion import Motion

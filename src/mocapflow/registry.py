@@ -101,9 +101,9 @@ class Registry:
         ``None`` for a registry filled by hand.
     """
 
-    loaders: list[Callable[["Registry"], None]] = field(default_factory=list)
+    loaders: list[Callable[["Registry"], None]] = field(default_factory=list, repr=False)
     recipe: Recipe | None = None
-    plugins: list[Any] = field(default_factory=list)
+    plugins: list[Any] = field(default_factory=list, repr=False)
     """Records of the plug-ins loaded into this registry (``mocapflow.plugins.Plugin``), failed ones too."""
 
     def __post_init__(self) -> None:

@@ -11,7 +11,6 @@ DEFAULT_SHARED = Path("../shared/data")
 
 
 def run(args: argparse.Namespace) -> int:
-    import mocapflow.nodes  # noqa: F401  (registers the node types the graphs use)
     from mocapflow.experiments.paper import run_paper
 
     data = list(args.data or [])

@@ -359,8 +359,6 @@ def EXAMPLES() -> dict[str, Graph]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import mocapflow.nodes  # noqa: F401  (registers the node types)
-
     out = Path((argv or sys.argv[1:] or ["examples/graphs"])[0])
     for name, graph in EXAMPLES().items():
         save(graph, out / name)
