@@ -227,3 +227,15 @@ def test_execution_order_respects_edges(width, items, rnd):
     for name, values in inline.outputs.items():
         assert [v.tolist() for v in values] == [v.tolist() for v in result[name]]
     assert np.all(np.isfinite(np.concatenate([v for vals in inline.outputs.values() for v in vals])))
+
+
+def test_the_item_count_is_announced_when_the_sources_know_it_and_when_the_stream_ends():
+    known = Graph()
+    known.add("mocapflow.sweep", "s", {"values": "seed=0:4; k=1,2"})
+    result = run(known, "inline", cache=False)
+    assert [e.data for e in result.events.of("items")] == [{"total": 8, "final": False}, {"total": 8, "final": True}]
+    streamed = Graph()  # a generator source cannot say up front: the count is unknown until the stream ends
+    streamed.add(fn.count, "src", {"n": 3})
+    result = run(streamed, "inline", cache=False)
+    assert [e.data for e in result.events.of("items")] == [{"total": None, "final": False},
+                                                           {"total": 3, "final": True}]

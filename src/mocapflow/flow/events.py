@@ -6,7 +6,10 @@ Kinds, in the order a job meets them: ``queued`` (the run accepted the job),
 result came from the cache, the node did not run), ``failed``
 (``data = {"error", "traceback"}``), ``skipped`` (an upstream job of the same
 item failed) or ``cancelled``. Run-level events have ``node = None``:
-``run-started`` and ``run-finished`` (``data = {"status"}``).
+``run-started``, ``items`` (``data = {"total", "final"}``: how many items the
+sources will emit, ``None`` if they cannot say; sent once the sources are open if
+they know, and again with ``final`` true when the stream has ended) and
+``run-finished`` (``data = {"status"}``).
 ``item`` is the item index in the stream, ``None`` for once-only jobs.
 """
 
@@ -18,7 +21,7 @@ from typing import Any, Callable, Iterator, NamedTuple
 
 __all__ = ["RunEvent", "EventStream", "KINDS"]
 
-KINDS = ("run-started", "queued", "started", "progress", "log", "finished", "cached", "failed",
+KINDS = ("run-started", "items", "queued", "started", "progress", "log", "finished", "cached", "failed",
          "skipped", "cancelled", "run-finished")
 
 

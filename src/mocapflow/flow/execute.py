@@ -67,6 +67,7 @@ not yet resolved, and how it ended with what it left)::
 from __future__ import annotations
 
 import logging
+import operator
 import queue
 import time
 import traceback
@@ -307,10 +308,13 @@ class Scheduler:
 
     # ---- sources, sinks, admission -----------------------------------------------------------
     def _open_sources_and_sinks(self) -> None:
+        totals: list[int] = []
         for s in self.steps:
             try:
                 if s.kind == "source":
-                    self.sources.append((s, iter(self._call_impl(s, {}, None, s.spec.impl))))
+                    items = self._call_impl(s, {}, None, s.spec.impl)
+                    totals.append(operator.length_hint(items, -1))
+                    self.sources.append((s, iter(items)))
                 elif s.kind == "sink":
                     self.sinks[s.index] = s.spec.impl(**self.settings[s.index])
                     self.sink_buffer[s.index], self.sink_next[s.index] = {}, 0
@@ -319,6 +323,8 @@ class Scheduler:
                 self.exhausted = self.stopping = True
         if not self.sources:
             self.exhausted = True
+        elif min(totals) >= 0 or max(totals) < 0:  # the shortest source is known, or none is
+            self.emit("items", None, None, {"total": min(totals) if min(totals) >= 0 else None, "final": False})
 
     def _call_impl(self, step: Step, kwargs: dict, item: int | None, fn: Any) -> Any:
         if step.spec.context_param is not None:
@@ -340,6 +346,7 @@ class Scheduler:
                     self._record(s, item, *_described(exc))
                     self.exhausted = True
             if self.exhausted:
+                self.emit("items", None, None, {"total": self.items, "final": True})
                 return
             self.items += 1
             jobs: list[Job | None] = [None] * len(self.steps)

@@ -81,7 +81,7 @@ def sweep(values: Annotated[str, Doc("clauses name=v1,v2 or name=start:stop[:ste
     Nodes with a ``params`` pin take the entries whose names match their settings;
     the results table adds every entry as a column.
     """
-    yield from parse_sweep(values)
+    return iter(parse_sweep(values))  # a list's iterator: the run knows the item count up front
 
 
 @node("mocapflow.synthetic.knee", category="sources", title="Synthetic knee")
