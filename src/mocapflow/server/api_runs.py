@@ -41,7 +41,7 @@ async def start_run(request: Request) -> dict:
             except GraphError as exc:
                 raise ApiError(400, f"{exc} to run up to") from None
     record = request.app.state.runs.start(graph, body.get("executor", "threads"), targets)
-    return {"run_id": record.id}
+    return {"run_id": record.id, "plan": record.plan}
 
 
 @router.get("/api/runs")

@@ -3,7 +3,9 @@
 Runs execute in the flow engine's background thread (:func:`mocapflow.flow.start`),
 never on the event loop. Each run's events are kept as JSON-able dicts from its
 start, so a WebSocket that joins late still gets all of them, then the live
-ones. At most ``max_active`` runs execute at once (a further start is 429); the
+ones. Each record knows its ``plan`` (which nodes fire per item, which once),
+so that with the engine's ``items`` event every node's total is known before
+the run ends. At most ``max_active`` runs execute at once (a further start is 429); the
 records (with their :class:`~mocapflow.flow.RunResult`) of the last ``keep``
 finished runs, and of any that ended in the last ``grace`` seconds (at most
 ``cap``), stay in memory for results and previews. An output that another
@@ -20,6 +22,7 @@ from collections import OrderedDict
 from typing import Any
 
 from mocapflow.flow import Graph, Run, RunEvent, RunResult, start
+from mocapflow.flow.plan import make_plan
 from mocapflow.server.errors import ApiError
 from mocapflow.server.previews import jsonable
 
@@ -41,6 +44,20 @@ def event_dict(event: RunEvent) -> dict:
             "time": event.time, "data": jsonable(event.data)}
 
 
+def plan_of(graph: Graph, targets: list[str] | None) -> dict[str, list[str]]:
+    """What will run, by how each node fires: ``{"per_item": [...], "once": [...], "results": [...]}``.
+
+    ``per_item`` are the node paths with one job per item (sources and nodes fed by a stream),
+    ``once`` those with one job for the run, ``results`` the per-item sinks, which have one more job
+    (their result) once the stream has ended. With the run's item total this gives every node's
+    job total before the run ends, which the editor's progress shows.
+    """
+    steps = make_plan(graph, targets).steps
+    return {"per_item": [s.path for s in steps if s.per_item or s.kind == "source"],
+            "once": [s.path for s in steps if not (s.per_item or s.kind == "source")],
+            "results": [s.path for s in steps if s.per_item and s.kind == "sink"]}
+
+
 class RunRecord:
     """One run: its events so far (dicts) and the listeners waiting for more."""
 
@@ -52,6 +69,9 @@ class RunRecord:
         self.ended: float | None = None
         self.jobs: dict[str, int] = dict.fromkeys(ENDS, 0)
         self.items = 0
+        self.total: int | None = None
+        self.total_final = False
+        self.plan: dict[str, list[str]] = {"per_item": [], "once": [], "results": []}
         self.finished = False
         self.finished_at = 0.0
         self.final_status = "running"
@@ -78,6 +98,12 @@ class RunRecord:
                 self.jobs[event.kind] += 1
             if event.item is not None and event.item >= self.items:
                 self.items = event.item + 1
+            if event.kind == "items":
+                data = event.data or {}
+                if data.get("final") or data.get("total") is not None:
+                    self.total, self.total_final = data.get("total"), bool(data.get("final"))
+                if self.total_final and self.total is not None:
+                    self.items = self.total
             if event.kind == "run-finished":
                 self.ended = event.time
                 self.finished, self.final_status = True, (event.data or {}).get("status", "failed")
@@ -92,20 +118,26 @@ class RunRecord:
             return self.events[index:], self.finished
 
     def summary(self) -> dict[str, Any]:
-        """``{"run_id", "status", "name", "started", "ended", "jobs", "items"}``: how the run went so far.
+        """``{"run_id", "status", "name", "started", "ended", "jobs", "items", "total", "total_final"}``:
+        how the run went so far.
 
         ``started``/``ended`` are epoch seconds (``ended`` is ``None`` while running); ``jobs``
         counts the jobs that ended, by how (``finished``, ``cached``, ``failed``, ``skipped``,
         ``cancelled``: cancelled jobs apart from finished ones); ``items`` is the number of items
-        the sources gave so far (the stream's length once the run has ended).
+        the sources gave so far (the stream's length once the stream has ended); ``total`` the
+        number of items the stream has in all, as soon as it is known (from the sources' ``items``
+        event when they know their count, e.g. a parameter sweep; else when the stream has ended),
+        ``None`` until then; ``total_final`` whether the stream has ended (``total`` is its length).
         """
         with self._lock:
             return {"run_id": self.id, "status": self.status, "name": self.graph.name, "started": self.started,
-                    "ended": self.ended, "jobs": dict(self.jobs), "items": self.items}
+                    "ended": self.ended, "jobs": dict(self.jobs), "items": self.items, "total": self.total,
+                    "total_final": self.total_final}
 
     def to_dict(self) -> dict[str, Any]:
+        """The summary with the run's ``plan`` and every event so far."""
         events, _ = self.since(0)
-        return {"run_id": self.id, "status": self.status, "events": events}
+        return {**self.summary(), "plan": self.plan, "events": events}
 
     def result(self) -> RunResult:
         """The run's result; 409 while it is still running."""
@@ -173,6 +205,7 @@ class RunRegistry:
                 raise ApiError(429, f"{active} runs are executing (at most {self.max_active}); "
                                     "wait for one to finish or cancel one")
             record = RunRecord(graph)
+            record.plan = plan_of(graph, list(targets) if targets else None)
             record.run = start(graph, executor, on_event=record.on_event, keep_events=False,
                                **({"targets": list(targets)} if targets else {}))
             self._runs[record.id] = record
