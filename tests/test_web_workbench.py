@@ -9,6 +9,7 @@ Each test starts from a fresh page of one module-wide server and browser; the gr
 from __future__ import annotations
 
 import json
+import re
 import shutil
 
 import pytest
@@ -580,3 +581,47 @@ def test_a_new_user_opens_an_example_and_runs_it_at_1280x720(page):
     assert states and all(s in ("done", "cached") for s in states), states
     assert page.get_by_test_id("status").inner_text() == "run finished"
     assert page.evaluate("() => document.documentElement.scrollWidth") <= W
+
+
+SWEEP = {"format": "mocapflow-graph", "version": 1, "name": "sweep", "annotations": [], "nodes": {
+    "sweep": node_("mocapflow.sweep", 0, 0, values="seed=0:40"),
+    "knee": node_("mocapflow.synthetic.knee", 0, 200, frames=65536),
+    "noise": node_("mocapflow.noise.euler", 300, 0, sigma_deg=2.0),
+    "auto": node_("mocapflow.denoise.auto", 600, 0)},
+    "edges": [wire("sweep", "out", "noise", "params"), wire("knee", "out", "noise", "motion"), wire("noise", "out", "auto", "motion")]}
+
+
+def test_a_sweep_shows_its_item_total_from_the_start_and_an_estimate(page):
+    """A sweep knows its 40 items: every count a node shows while running is out of 40, the overall bar gives
+    a share and an estimate before the stream ends; after a cancel, finished items are counted apart from
+    cancelled ones."""
+    open_graph(page, SWEEP)
+    page.evaluate("""() => { window.__badges = []; const seen = new Set();
+        new MutationObserver(() => { for (const id of ['noise', 'auto']) {
+            const b = document.querySelector(`[data-testid=state-${id}]`);
+            const t = b && `${id}: ${b.textContent}`; if (t && !seen.has(t)) { seen.add(t); window.__badges.push(t); } } })
+          .observe(document.body, {subtree: true, childList: true, characterData: true}); }""")
+    page.get_by_test_id("btn-run").click()
+    page.wait_for_function("() => Number(document.querySelector('[data-testid=state-auto]')?.dataset.done) >= 2", timeout=120000)
+    status = page.get_by_test_id("run-status").get_attribute("data-status")
+    text = page.get_by_test_id("run-progress-text").inner_text()
+    fraction = float(page.get_by_test_id("run-progress").get_attribute("data-fraction"))
+    badge = page.get_by_test_id("state-auto")
+    done = int(badge.get_attribute("data-done"))
+    page.get_by_test_id("btn-cancel").click()
+    assert status == "running"
+    assert badge.get_attribute("data-total") == "40" and 2 <= done < 40
+    m = re.fullmatch(r"(\d+) of 40 item\(s\) through · [\d.]+ s · (\d+)% · about (.+) left", text)
+    assert m, text
+    assert 2 <= int(m.group(1)) < 40 and 0 < fraction < 1 and int(m.group(2)) == int(fraction * 100)
+    # every count shown while it ran was out of the final total: never a growing one, never "n done"
+    badges = page.evaluate("() => window.__badges")
+    counted = [b for b in badges if re.search(r"\d", b.split(": ", 1)[1])]
+    assert counted and all(re.search(r" \d+/40( |$)", b) for b in counted), badges
+    page.wait_for_function("() => document.querySelector('[data-testid=run-status]')?.dataset.status === 'cancelled'", timeout=60000)
+    final = badge.inner_text().strip()
+    m = re.fullmatch(r"done (\d+)/40 · (\d+) cancelled", final)
+    assert m, final
+    assert int(m.group(1)) >= done and int(m.group(1)) + int(m.group(2)) <= 40
+    assert int(badge.get_attribute("data-cancelled")) == int(m.group(2)) >= 1
+    assert page.get_by_test_id("state-knee").inner_text().strip() == "done"  # a once-only node: one job, no count

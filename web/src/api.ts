@@ -27,6 +27,7 @@ export interface Problem { node: string | null; pin: string | null; message: str
 /** The ``data`` of a run event, by kind (``mocapflow.flow.events``). */
 export interface RunEventData {
   status?: string; // run-finished
+  total?: number | null; final?: boolean; // items
   error?: string; traceback?: string; cause?: string; // failed, skipped, cancelled
   value?: number; max?: number; // progress
   level?: string; message?: string; // log
@@ -39,7 +40,11 @@ export interface RunEvent {
 export interface RunSummary {
   run_id: string; status: string; name: string; started: number; ended: number | null;
   jobs: Record<string, number>; items: number;
+  total: number | null; // the stream's item count once known (before its end when the sources know it)
+  total_final: boolean;
 }
+/** What a run runs: node paths with one job per item, with one job, and per-item sinks (one more job: their result). */
+export interface RunPlan { per_item: string[]; once: string[]; results: string[] }
 export interface OutputSummary { type: string; summary: string; items: number | null }
 export interface GraphEntry { path: string; name: string; modified: number }
 export interface FileEntry { name: string; path: string; dir: boolean; size: number }
@@ -97,9 +102,9 @@ export const api = {
     request<{ path: string; problems: Problem[] }>("PUT", `/api/graphs/${enc(path)}`, doc),
   validate: (doc: unknown) => request<{ problems: Problem[] }>("POST", "/api/graphs/validate", doc),
   startRun: (doc: unknown, targets?: string[]) =>
-    request<{ run_id: string }>("POST", "/api/runs", { graph: doc, executor: "threads", ...(targets ? { targets } : {}) }),
+    request<{ run_id: string; plan: RunPlan }>("POST", "/api/runs", { graph: doc, executor: "threads", ...(targets ? { targets } : {}) }),
   runs: () => request<{ runs: RunSummary[] }>("GET", "/api/runs"),
-  run: (id: string) => request<{ run_id: string; status: string; events: RunEvent[] }>("GET", `/api/runs/${id}`),
+  run: (id: string) => request<RunSummary & { plan: RunPlan; events: RunEvent[] }>("GET", `/api/runs/${id}`),
   cancel: (id: string) => request<{ ok: boolean }>("POST", `/api/runs/${id}/cancel`),
   results: (id: string) =>
     request<{ status: string; outputs: Record<string, OutputSummary> }>("GET", `/api/runs/${id}/results`),

@@ -1,9 +1,11 @@
 // Per-node run state, kept outside React so that one event re-renders only its node, and the run's
-// overall progress. Counts are honest: an item total is only given once it is known (a stream's
-// length is known when the run has ended; a once-only node has one job), cancelled jobs are counted
-// apart from finished ones, and a node that finished some items before a cancel says so.
+// overall progress. Counts are honest: an item total is only given once it is known (from the run's
+// ``items`` event when the sources know their count, e.g. a sweep; else when the stream has ended; a
+// once-only node has one job), cancelled jobs are counted apart from finished ones, and a node that
+// finished some items before a cancel says so. The server's plan (which nodes fire per item, which
+// once) makes every node's and the run's job totals known as soon as the item total is.
 import { useSyncExternalStore } from "react";
-import type { RunEvent } from "./api";
+import type { RunEvent, RunPlan } from "./api";
 
 export type NodeStateName = "queued" | "running" | "cached" | "done" | "failed" | "skipped" | "cancelled";
 export interface NodeRunState {
@@ -12,13 +14,13 @@ export interface NodeRunState {
   error?: string;
   traceback?: string;
   perItem: boolean; // the node fires once per item of a stream
-  done: number; // jobs finished or taken from the cache
+  done: number; // jobs finished or taken from the cache (of the items, for a per-item node)
   cached: number;
   failed: number;
   skipped: number;
   cancelled: number;
   active: number; // queued or running now
-  total: number | null; // jobs it will have in all, when known
+  total: number | null; // jobs it will have in all (items, for a per-item node), when known
 }
 
 export interface RunProgress {
@@ -26,34 +28,42 @@ export interface RunProgress {
   started: number | null; // seconds (epoch) of run-started
   ended: number | null;
   items: number; // items admitted from the sources so far
+  itemsTotal: number | null; // items the stream has in all, once known (announced by the sources, or at its end)
+  itemsFinal: boolean; // the stream has ended: itemsTotal is its length
   itemsThrough: number; // items every per-item node has ended
   streamed: boolean;
   jobsEnded: number;
-  jobsTotal: number | null; // known for a run without a stream, and once a run has ended
+  jobsTotal: number | null; // known for a run without a stream, and once the item total is
   fraction: number | null; // 0..1 when the total is known
 }
 
 const END = new Set(["finished", "cached", "failed", "skipped", "cancelled"]);
+const ENDED = ["finished", "cached", "failed", "skipped", "cancelled"];
 type Kind = string;
+const ONCE = "-"; // the key of a node's once-only job (a once-only node, or a per-item sink's result)
 
 class RunStore {
-  private perItem = new Map<string, Map<string, Kind>>(); // node -> item -> last kind
-  private counts = new Map<string, Map<Kind, number>>(); // node -> kind -> items whose last kind it is
-  private streamed = new Set<string>(); // nodes with per-item jobs
+  private perItem = new Map<string, Map<string, Kind>>(); // node -> item (or ONCE) -> last kind
+  private counts = new Map<string, Map<Kind, number>>(); // node -> kind -> items (not ONCE) whose last kind it is
+  private streamed = new Set<string>(); // nodes with per-item jobs (seen, or from the plan)
+  private ended = new Map<string, number>(); // node -> its jobs that ended (ONCE included)
   private states = new Map<string, NodeRunState>();
   private progress = new Map<string, number>();
   private errors = new Map<string, { error: string; traceback: string }>();
   private listeners = new Set<() => void>();
   private version = 0;
   private planned: string[] = [];
+  private runPlan: RunPlan | null = null;
   private run: RunProgress = RunStore.idle();
 
   private static idle(): RunProgress {
-    return { status: "", started: null, ended: null, items: 0, itemsThrough: 0, streamed: false, jobsEnded: 0, jobsTotal: null, fraction: null };
+    return { status: "", started: null, ended: null, items: 0, itemsTotal: null, itemsFinal: false, itemsThrough: 0, streamed: false,
+      jobsEnded: 0, jobsTotal: null, fraction: null };
   }
 
   reset() {
-    this.perItem.clear(); this.counts.clear(); this.streamed.clear(); this.states.clear(); this.progress.clear(); this.errors.clear();
+    this.perItem.clear(); this.counts.clear(); this.streamed.clear(); this.ended.clear(); this.states.clear(); this.progress.clear(); this.errors.clear();
+    this.runPlan = null;
     this.run = RunStore.idle();
     this.bump();
   }
@@ -61,20 +71,44 @@ class RunStore {
   /** The leaf node paths of the graph being run (for the totals, and those never reached when it ends). */
   plan(paths: string[]) { this.planned = paths; this.run = { ...this.run, status: "running", started: Date.now() / 1000 }; this.overall(); this.bump(); }
 
+  /** The server's plan of the run: which nodes fire per item and which once (all of them, upstream of targets too). */
+  setPlan(p: RunPlan | null | undefined) {
+    if (!p) return;
+    this.runPlan = p;
+    this.planned = [...p.per_item, ...p.once];
+    for (const n of p.per_item) this.streamed.add(n);
+    if (p.per_item.length) this.run = { ...this.run, streamed: true };
+    for (const n of this.states.keys()) this.recompute(n);
+    this.overall();
+    this.bump();
+  }
+
   private bump() { this.version++; for (const l of this.listeners) l(); }
 
   apply(e: RunEvent) {
     if (e.kind === "run-started") { this.run = { ...this.run, status: "running", started: e.time }; this.bump(); return; }
     if (e.kind === "run-finished") return; // settle() ends it
+    if (e.kind === "items") {
+      const total = e.data?.total, final = e.data?.final === true;
+      if (final || (total !== null && total !== undefined)) {
+        this.run = { ...this.run, itemsTotal: typeof total === "number" ? total : null, itemsFinal: final,
+          ...(final && typeof total === "number" ? { items: Math.max(this.run.items, total) } : {}) };
+        for (const n of this.states.keys()) this.recompute(n);
+        this.overall();
+        this.bump();
+      }
+      return;
+    }
     if (!e.node) return;
     if (e.kind === "log") return;
     if (e.kind === "progress") {
       const v = Number(e.data?.value ?? 0), mx = Number(e.data?.max ?? 0);
       if (mx > 0) this.progress.set(e.node, Math.max(0, Math.min(1, v / mx)));
     } else {
-      this.setKind(e.node, String(e.item ?? "-"), e.kind);
-      if (e.item !== null && e.item !== undefined) this.streamed.add(e.node);
-      if (e.item !== null && e.item !== undefined && e.item + 1 > this.run.items) this.run = { ...this.run, items: e.item + 1, streamed: true };
+      const hasItem = e.item !== null && e.item !== undefined;
+      this.setKind(e.node, hasItem ? String(e.item) : ONCE, e.kind);
+      if (hasItem) this.streamed.add(e.node);
+      if (hasItem && e.item! + 1 > this.run.items) this.run = { ...this.run, items: e.item! + 1, streamed: true };
       if (e.kind === "failed") this.errors.set(e.node, { error: String(e.data?.error ?? "failed"), traceback: String(e.data?.traceback ?? "") });
       if (END.has(e.kind)) this.progress.delete(e.node);
     }
@@ -88,28 +122,39 @@ class RunStore {
     if (!m) this.perItem.set(node, (m = new Map()));
     if (!c) this.counts.set(node, (c = new Map()));
     const old = m.get(item);
-    if (old !== undefined) c.set(old, (c.get(old) ?? 1) - 1);
     m.set(item, kind);
+    const delta = (END.has(kind) ? 1 : 0) - (old !== undefined && END.has(old) ? 1 : 0);
+    if (delta) this.ended.set(node, (this.ended.get(node) ?? 0) + delta);
+    if (item === ONCE) return;
+    if (old !== undefined) c.set(old, (c.get(old) ?? 1) - 1);
     c.set(kind, (c.get(kind) ?? 0) + 1);
+  }
+
+  /** A per-item node's total: the stream's item count once known (or, when it has ended, the items admitted). */
+  private itemTotal(ended = false): number | null {
+    if (this.run.itemsTotal !== null) return this.run.itemsTotal;
+    return ended || this.run.ended !== null ? this.run.items : null;
   }
 
   private recompute(node: string, ended = false) {
     const c = this.counts.get(node);
+    const once = this.perItem.get(node)?.get(ONCE);
     const perItem = this.streamed.has(node);
-    const n = (k: Kind) => c?.get(k) ?? 0;
+    // a per-item node counts its items; a once-only node its one job
+    const n = (k: Kind) => (perItem ? c?.get(k) ?? 0 : once === k ? 1 : 0);
     const finished = n("finished"), cached = n("cached"), failed = n("failed"), skipped = n("skipped"), cancelled = n("cancelled");
-    const running = n("started"), queued = n("queued");
+    const running = n("started") + (perItem && once === "started" ? 1 : 0), queued = n("queued") + (perItem && once === "queued" ? 1 : 0);
     const done = finished + cached;
     let state: NodeStateName;
-    if (failed) state = "failed";
+    if (failed || (perItem && once === "failed")) state = "failed";
     else if (running) state = "running";
     else if (queued) state = "queued";
     else if (done && done === cached) state = "cached";
     else if (done) state = "done";
-    else if (cancelled) state = "cancelled";
-    else if (skipped) state = "skipped";
+    else if (cancelled || (perItem && once === "cancelled")) state = "cancelled";
+    else if (skipped || (perItem && once === "skipped")) state = "skipped";
     else return;
-    const total = !perItem ? 1 : ended || this.run.ended !== null ? this.run.items : null;
+    const total = !perItem ? 1 : this.itemTotal(ended);
     const err = this.errors.get(node);
     this.states.set(node, {
       state, progress: state === "running" ? this.progress.get(node) ?? null : null, perItem,
@@ -117,18 +162,41 @@ class RunStore {
     });
   }
 
+  /** Jobs of ``node`` that ended, its result job included. */
+  private endedJobs(node: string): number { return this.ended.get(node) ?? 0; }
+
   private overall() {
-    let ended = 0, through = Infinity, perItem = false;
-    for (const s of this.states.values()) {
-      ended += s.done + s.failed + s.skipped + s.cancelled;
-      if (s.perItem) { perItem = true; through = Math.min(through, s.done + s.failed + s.skipped + s.cancelled); }
-    }
     const r = this.run;
     const finishedRun = r.ended !== null;
-    let total: number | null = null;
-    if (!r.streamed) total = this.planned.length || null;
-    else if (finishedRun) total = ended;
-    const fraction = finishedRun ? 1 : total ? Math.min(1, ended / total) : null;
+    const plan = this.runPlan;
+    let ended = 0, total: number | null = null, through = Infinity, perItem = false;
+    if (plan) {
+      for (const n of [...plan.per_item, ...plan.once]) ended += this.endedJobs(n);
+      for (const n of plan.per_item) {
+        perItem = true;
+        const c = this.counts.get(n);
+        let k = 0;
+        for (const kind of ENDED) k += c?.get(kind) ?? 0;
+        through = Math.min(through, k);
+      }
+      const items = this.itemTotal();
+      if (!plan.per_item.length) total = plan.once.length;
+      else if (items !== null) total = plan.per_item.length * items + plan.results.length + plan.once.length;
+      if (finishedRun && total === null) total = ended;
+    } else {
+      for (const s of this.states.values()) {
+        ended += s.done + s.failed + s.skipped + s.cancelled;
+        if (s.perItem) { perItem = true; through = Math.min(through, s.done + s.failed + s.skipped + s.cancelled); }
+      }
+      if (!r.streamed) total = this.planned.length || null;
+      else if (finishedRun) total = ended;
+      else if (r.itemsTotal !== null) {
+        let nItem = 0, nOnce = 0;
+        for (const p of new Set([...this.planned, ...this.states.keys()])) (this.streamed.has(p) ? nItem++ : nOnce++);
+        total = nItem * r.itemsTotal + nOnce;
+      }
+    }
+    const fraction = finishedRun ? 1 : total ? Math.min(1, ended / total) : total === 0 ? 1 : null;
     this.run = { ...r, jobsEnded: ended, jobsTotal: total, fraction, itemsThrough: perItem ? through : 0 };
   }
 
@@ -138,8 +206,9 @@ class RunStore {
     const never: NodeStateName = status === "failed" ? "skipped" : "cancelled";
     if (status === "cancelled" || status === "failed") {
       for (const p of this.planned) if (!this.states.has(p))
-        this.states.set(p, { state: never, progress: null, perItem: false, done: 0, cached: 0, failed: 0, skipped: never === "skipped" ? 1 : 0,
-          cancelled: never === "cancelled" ? 1 : 0, active: 0, total: null });
+        this.states.set(p, { state: never, progress: null, perItem: this.streamed.has(p), done: 0, cached: 0, failed: 0,
+          skipped: never === "skipped" ? 1 : 0, cancelled: never === "cancelled" ? 1 : 0, active: 0,
+          total: this.streamed.has(p) ? this.itemTotal(true) : null });
     }
     for (const node of this.perItem.keys()) {
       const m = this.perItem.get(node)!;

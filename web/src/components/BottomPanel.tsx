@@ -19,7 +19,9 @@ export interface BottomProps {
 
 function counts(r: RunSummary): string {
   const j = r.jobs;
-  const parts = [`${j.finished ?? 0} finished`, j.cached ? `${j.cached} cached` : "", j.failed ? `${j.failed} failed` : "",
+  const items = r.total === null || r.total === undefined ? (r.items ? `${r.items}${r.ended ? "" : "+"} item(s)` : "")
+    : r.items >= r.total ? `${r.total} item(s)` : `${r.items} of ${r.total} item(s)`;
+  const parts = [items, `${j.finished ?? 0} finished`, j.cached ? `${j.cached} cached` : "", j.failed ? `${j.failed} failed` : "",
     j.cancelled ? `${j.cancelled} cancelled` : "", j.skipped ? `${j.skipped} skipped` : ""].filter(Boolean);
   return parts.join(", ");
 }

@@ -19,7 +19,8 @@ export function fmtSeconds(s: number): string {
   return m < 60 ? `${m} min ${Math.round(s % 60)} s` : `${Math.floor(m / 60)} h ${m % 60} min`;
 }
 
-/** The run's progress: a bar (striped while the total is unknown), elapsed time, and an estimate when one can be made. */
+/** The run's progress: a bar (striped while the total is unknown), the share done, elapsed time, and an
+ * estimate when one can be made (the item total known: announced by the sources, or the stream ended). */
 export function RunProgressBar() {
   const p = useRunProgress();
   const [now, setNow] = useState(Date.now() / 1000);
@@ -30,19 +31,24 @@ export function RunProgressBar() {
     return () => clearInterval(t);
   }, [live]);
   if (!p.status || p.started === null) return null;
-  const elapsed = (p.ended ?? now) - p.started;
-  let eta = "";
-  if (live && p.fraction !== null && p.fraction > 0.02) eta = ` · about ${fmtSeconds(elapsed * (1 - p.fraction) / p.fraction)} left`;
+  const elapsed = Math.max(0, (p.ended ?? now) - p.started);
+  let tail = "";
+  if (live && p.fraction !== null) {
+    tail = ` · ${Math.floor(p.fraction * 100)}%`;
+    tail += p.fraction > 0.02 ? ` · about ${fmtSeconds(elapsed * (1 - p.fraction) / p.fraction)} left` : " · estimating…";
+  } else if (live) tail = " · no estimate (item count unknown)";
   const counts = p.streamed
-    ? `${p.itemsThrough} of ${p.items}${live ? "+" : ""} item(s) through`
+    ? p.itemsTotal !== null
+      ? `${p.itemsThrough} of ${p.itemsTotal} item(s) through`
+      : `${p.itemsThrough} of ${p.items}${live ? "+" : ""} item(s) through`
     : `${p.jobsEnded}/${p.jobsTotal ?? "?"} nodes`;
   const title = live && p.fraction === null
-    ? "the number of items is known when the sources end: no estimate before that"
-    : "jobs ended of all jobs";
+    ? "the sources do not say how many items they have: the total, and an estimate, come when the stream ends"
+    : `${p.jobsEnded} of ${p.jobsTotal ?? "?"} jobs ended`;
   return (
-    <span className="run-progress" data-testid="run-progress" data-fraction={p.fraction ?? ""} title={title}>
+    <span className="run-progress" data-testid="run-progress" data-fraction={p.fraction ?? ""} data-total={p.itemsTotal ?? ""} title={title}>
       <span className={"bar" + (p.fraction === null ? " unknown" : "")}><span style={{ width: `${Math.round((p.fraction ?? 0) * 100)}%` }} /></span>
-      <span className="small-text" data-testid="run-progress-text">{counts} · {fmtSeconds(elapsed)}{eta}</span>
+      <span className="small-text" data-testid="run-progress-text">{counts} · {fmtSeconds(elapsed)}{tail}</span>
     </span>
   );
 }

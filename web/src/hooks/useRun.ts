@@ -1,7 +1,7 @@
 // Runs: start (all, or up to some nodes), cancel, events over the WebSocket with a polling fallback,
 // the log, the results of the last run and the server's recent runs (the run history).
 import { useCallback, useEffect, useRef, useState } from "react";
-import { api, runEvents, type OutputSummary, type Problem, type RunEvent, type RunSummary } from "../api";
+import { api, runEvents, type OutputSummary, type Problem, type RunEvent, type RunPlan, type RunSummary } from "../api";
 import type { GraphDoc, Level } from "../doc";
 import { runStore } from "../runStore";
 
@@ -60,9 +60,9 @@ export function useRun(setStatus: (s: string) => void, setProblems: (p: Problem[
     runStore.reset();
     setLogs([]);
     setResults({});
-    let id: string;
+    let id: string, plan: RunPlan;
     try {
-      id = (await api.startRun(doc, targets ?? undefined)).run_id;
+      ({ run_id: id, plan } = await api.startRun(doc, targets ?? undefined));
     } catch (e) {
       const err = e as Error & { problems?: Problem[] };
       const probs = err.problems ?? [];
@@ -74,6 +74,7 @@ export function useRun(setStatus: (s: string) => void, setProblems: (p: Problem[
       return;
     }
     runStore.plan(targets ?? leavesOf(doc));
+    runStore.setPlan(plan);
     setRun({ id, status: "running", targets });
     setStatus(targets ? `running up to ${targets.join(", ")}` : "running");
     let seen = 0, done = false;
@@ -104,7 +105,7 @@ export function useRun(setStatus: (s: string) => void, setProblems: (p: Problem[
     runStore.reset();
     setRun({ id: r.run_id, status: r.status, targets: null });
     setLogs([]);
-    api.run(r.run_id).then((x) => { for (const e of x.events) onEvent(e); }).catch((e) => setStatus(`run ${r.run_id}: ${e.message}`));
+    api.run(r.run_id).then((x) => { runStore.setPlan(x.plan); for (const e of x.events) onEvent(e); }).catch((e) => setStatus(`run ${r.run_id}: ${e.message}`));
   }, [onEvent, setStatus]);
 
   useEffect(() => () => closeWs.current?.(), []);
