@@ -7,7 +7,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test bench clean fuzz web wheel docs
+.PHONY: run test bench clean fuzz web widget wheel docs
 
 $(STAMP): pyproject.toml examples/plugins/mocapflow-gait/pyproject.toml $(wildcard native/Cargo.toml native/Cargo.lock native/src/*.rs)
 	$(PYTHON) -m venv $(VENV)
@@ -20,7 +20,7 @@ run: $(STAMP) web
 	$(VENV)/bin/mocapflow experiment paper --out out/paper
 	$(VENV)/bin/mocapflow serve
 
-test: $(STAMP) web
+test: $(STAMP) web widget
 	$(PY) -m pytest
 
 bench: $(STAMP) web
@@ -35,7 +35,7 @@ clean:
 # (MOCAPFLOW_WHEEL=dist/...whl) or builds its own the same way.
 # make wheel ZIG=1: a manylinux2014 (glibc 2.17) wheel for older Linux, linked by zig (the ziglang
 # package from PyPI); a full kernel build, a few minutes.
-wheel: $(STAMP) web
+wheel: $(STAMP) web widget
 ifeq ($(ZIG),1)
 	$(PY) -m pip install -q ziglang
 	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(VENV)/bin/maturin build --release --zig --compatibility manylinux2014 \
@@ -47,7 +47,7 @@ endif
 # make docs: the API reference and the docs/*.md pages with the example notebooks (executed) as HTML in
 # build/docs (git-ignored), Sphinx warnings as errors; tests/test_docs.py builds it the same way.
 DOCS_OUT ?= build/docs
-docs: $(STAMP)
+docs: $(STAMP) widget
 	$(PY) docs/api/build.py $(DOCS_OUT)
 
 # The browser editor (web/, Vite) built into the server package: npm ci when the lock file
@@ -59,8 +59,16 @@ web/node_modules/.package-lock.json: web/package-lock.json
 	cd web && npm ci --no-audit --no-fund
 	touch $@
 
-$(WEB_INDEX): web/node_modules/.package-lock.json $(shell find web/src -type f 2>/dev/null) web/index.html web/package.json web/vite.config.ts
+$(WEB_INDEX): web/node_modules/.package-lock.json $(filter-out web/src/widget/%,$(shell find web/src -type f 2>/dev/null)) web/index.html web/package.json web/vite.config.ts
 	cd web && npm run build
+
+# The notebook widget (mocapflow.show): web/src/widget/index.tsx and the editor's views it imports, built by
+# Vite as one ES module and its CSS into the display package (not committed either; in the wheel).
+WIDGET_JS := src/mocapflow/display/static/widget.js
+widget: $(WIDGET_JS)
+
+$(WIDGET_JS): web/node_modules/.package-lock.json $(shell find web/src -type f 2>/dev/null) web/package.json web/vite.widget.config.ts
+	cd web && npm run build:widget
 
 # make fuzz: the long fuzz runs (FUZZ_SECONDS each, default 10 min): atheris on the BVH and C3D
 # readers, then the mutation campaign over every real file; findings land in fuzz/findings/

@@ -34,3 +34,12 @@ def open_registry(*, plugins=None, modules=()):
 def default_registry():
     """The process's default registry (see :func:`mocapflow.registry.default_registry`)."""
     return _registry.default_registry()
+
+
+def show(obj, *, result=None, max_points: int = 1000, height: int = 360):
+    """An interactive notebook view of ``obj``: a motion, markers or recording in the workbench's 3D player
+    and time plot, a graph read-only with the states of a run (``result=``); see
+    :func:`mocapflow.display.widget.show`."""
+    from mocapflow.display.widget import show as _show
+
+    return _show(obj, result=result, max_points=max_points, height=height)

@@ -123,6 +123,12 @@ class Markers(Frames):
 
         return html(self)
 
+    def show(self, *, max_points: int = 1000, height: int = 360):
+        """An interactive notebook view: the 3D player and a time plot on one time cursor (:func:`mocapflow.show`)."""
+        from mocapflow.display.widget import show
+
+        return show(self, max_points=max_points, height=height)
+
     # ------------------------------------------------------------------ interop
     def to_array(self) -> np.ndarray:
         """A copy of the positions, shape ``(frames, markers, 3)`` in ``unit``, NaN where missing."""

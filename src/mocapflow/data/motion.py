@@ -96,6 +96,12 @@ class Motion(Frames):
 
         return html(self)
 
+    def show(self, *, max_points: int = 1000, height: int = 360):
+        """An interactive notebook view: the 3D player and a time plot on one time cursor (:func:`mocapflow.show`)."""
+        from mocapflow.display.widget import show
+
+        return show(self, max_points=max_points, height=height)
+
     def channel(self, joint: str | int) -> QuaternionChannel:
         """The local rotation of ``joint`` as a :class:`QuaternionChannel` (a view, no copy)."""
         i = self.skeleton.index(joint)

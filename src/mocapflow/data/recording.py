@@ -145,6 +145,13 @@ class Recording:
 
         return html(self)
 
+    def show(self, *, max_points: int = 1000, height: int = 360):
+        """An interactive notebook view: its motion or markers in the 3D player beside a time plot
+        (:func:`mocapflow.show`)."""
+        from mocapflow.display.widget import show
+
+        return show(self, max_points=max_points, height=height)
+
     def __repr__(self) -> str:
         have = ", ".join(k for k in _PARTS if (self._parts.get(k) if k in ("channels", "events")
                                                else self._parts.get(k) is not None)) if self.loaded else "not loaded"

@@ -1,0 +1,121 @@
+// The notebook widget of mocapflow.show (src/mocapflow/display/widget.py): an anywidget front-end module
+// (`export default { render }`) that draws with the workbench's own code. A motion, marker set or
+// recording opens the editor's 3D player and time plot (views/Player3D, views/TimePlot) side by side on
+// one time cursor (runStore's timeCursor, linked to the model's `time` both ways); a graph is drawn
+// read-only by the editor's React Flow projection and node view (hooks/useFlowProjection, NodeView),
+// with the per-node states of a run replayed into the editor's runStore. The payloads are the server's
+// previews (preview.ts), built by Python without a server. anywidget loads this module once per widget
+// (from a blob URL), so each widget has its own time cursor and run store.
+import { createRoot } from "react-dom/client";
+import { useEffect, useMemo, useState } from "react";
+import "../styles.css";
+import "./widget.css";
+import { timeCursor } from "../runStore";
+import type { Preview, ViewSource } from "../preview";
+import { Player3D } from "../views/Player3D";
+import { TimePlot } from "../views/TimePlot";
+import { ViewBoundary } from "../views/misc";
+import { GraphView, type GraphPayload } from "./GraphView";
+
+/** The part of anywidget's model this module uses. */
+export interface Model {
+  get(name: string): any; // eslint-disable-line @typescript-eslint/no-explicit-any
+  set(name: string, value: unknown): void;
+  save_changes(): void;
+  on(event: string, cb: () => void): void;
+  off(event: string, cb: () => void): void;
+}
+
+/** A model trait as React state. */
+function useTrait<T>(model: Model, name: string): T {
+  const [v, setV] = useState<T>(() => model.get(name));
+  useEffect(() => {
+    const cb = () => setV(model.get(name));
+    model.on(`change:${name}`, cb);
+    return () => model.off(`change:${name}`, cb);
+  }, [model, name]);
+  return v;
+}
+
+const FROM_PYTHON = "python";
+const SEND_MS = 100;
+
+/** The time cursor and the model's `time`: a move in the views is sent (at most every SEND_MS, the last
+ * one always), a value set from Python moves the views. */
+function useTimeLink(model: Model) {
+  useEffect(() => {
+    let timer: ReturnType<typeof setTimeout> | null = null;
+    let pending: number | null = null;
+    let sent: number | null = null;
+    let sending = false;
+    const send = () => {
+      timer = null;
+      if (pending === null) return;
+      sent = pending;
+      pending = null;
+      sending = true;
+      try { model.set("time", sent); model.save_changes(); } finally { sending = false; }
+    };
+    const unsub = timeCursor.subscribe((t, src) => {
+      if (src === FROM_PYTHON) return;
+      pending = t;
+      if (timer === null) timer = setTimeout(send, SEND_MS);
+    });
+    const onTime = () => {
+      const t = Number(model.get("time"));
+      if (sending || !Number.isFinite(t) || t === sent || t === timeCursor.get()) return;
+      timeCursor.set(t, FROM_PYTHON);
+    };
+    model.on("change:time", onTime);
+    return () => { unsub(); model.off("change:time", onTime); if (timer !== null) clearTimeout(timer); };
+  }, [model]);
+}
+
+function TimedView({ model }: { model: Model }) {
+  const previews = useTrait<Preview[]>(model, "previews");
+  const labels = useTrait<string[]>(model, "labels");
+  const views = useTrait<string[]>(model, "views");
+  const height = useTrait<number>(model, "height");
+  useTimeLink(model);
+  const sources = useMemo<ViewSource[]>(() => labels.map((label, i) => ({ output: `widget.${i}`, label, item: 0 })), [labels]);
+  const both = views.includes("player") && views.includes("plot");
+  return (
+    <div className="mfw-timed" data-testid="mfw-timed" style={{ height }}>
+      {views.includes("player") && (
+        <div className="mfw-pane" data-testid="mfw-player" style={{ flexBasis: both ? "50%" : "100%" }}>
+          <ViewBoundary><Player3D viewId="player" previews={previews} sources={sources} /></ViewBoundary>
+        </div>
+      )}
+      {views.includes("plot") && (
+        <div className="mfw-pane" data-testid="mfw-plot" style={{ flexBasis: both ? "50%" : "100%" }}>
+          <ViewBoundary><TimePlot viewId="plot" previews={previews} sources={sources} /></ViewBoundary>
+        </div>
+      )}
+    </div>
+  );
+}
+
+function GraphWidget({ model }: { model: Model }) {
+  const payload = useTrait<GraphPayload>(model, "graph");
+  const height = useTrait<number>(model, "height");
+  return <ViewBoundary><GraphView payload={payload} height={height} /></ViewBoundary>;
+}
+
+function WidgetApp({ model }: { model: Model }) {
+  const view = useTrait<string>(model, "view");
+  return view === "graph" ? <GraphWidget model={model} /> : <TimedView model={model} />;
+}
+
+function render({ model, el }: { model: Model; el: HTMLElement }) {
+  el.classList.add("mocapflow-widget");
+  // typing in a view's inputs (the plot's search) is not a notebook shortcut
+  const keys = (e: KeyboardEvent) => { if ((e.target as HTMLElement)?.closest?.("input, select, textarea")) e.stopPropagation(); };
+  el.addEventListener("keydown", keys);
+  const t = Number(model.get("time"));
+  if (Number.isFinite(t)) timeCursor.set(t, FROM_PYTHON);
+  const root = createRoot(el);
+  root.render(<WidgetApp model={model} />);
+  return () => { el.removeEventListener("keydown", keys); root.unmount(); };
+}
+
+export default { render };
