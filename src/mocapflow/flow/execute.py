@@ -12,6 +12,14 @@ Semantics
   a pipeline work on different items at the same time.
 * A sink's ``collect`` is called in the scheduler's thread, in item order; its
   ``result`` when the stream has ended.
+* Values stay where they were computed: on an executor whose outcomes hold
+  :class:`~mocapflow.flow.executors.Remote` values (Dask) they are passed on as
+  they are, and brought here (``executor.fetch``) only for a sink's inputs and the
+  run's results, which are not cached. An *eager* executor (Dask) is given a job
+  as soon as the jobs it takes its inputs from are given (unless it has a time
+  limit or is a sink): an item's chain waits on the cluster, not here.
+* ``keep_items=False`` keeps no per-item results (only sinks' results and
+  once-only values): the driver's memory does not grow with the item count.
 * A failing job marks its node and item (``failed`` event, a :class:`Failure`
   in the results); the jobs that need it are ``skipped``; other items and
   branches go on, unless ``stop_on_error``.
@@ -50,7 +58,8 @@ not yet resolved, and how it ended with what it left)::
                        None for a per-item function or a source
     open[i]         -> _Item: the jobs of item i by step (None until counted in), and how many
                        of its per-item jobs have not ended; gone with its values once none is left
-    running[id]     -> Job submitted to the executor as job ``id``
+    running[id]     -> Job submitted to the executor as job ``id`` (on an eager one, maybe before its
+                       inputs are done: ``Job.promised`` holds its values to come)
     checks[step]    -> (position, pin, type, {value class: fits}) per type-checked output
     sink_buffer[s]  -> per-item jobs of sink s with their inputs, waiting for their turn to be
                        collected (None: a skipped item)
@@ -78,9 +87,9 @@ from typing import Any
 from mocapflow.flow.cache import MISS, item_key, job_key
 from mocapflow.flow.context import CancelToken, JobContext
 from mocapflow.flow.events import EventStream
-from mocapflow.flow.executors import Executor, JobCall, Outcome, OutcomeKind
+from mocapflow.flow.executors import Executor, JobCall, Outcome, OutcomeKind, Remote, value_class
 from mocapflow.flow.plan import Plan, Step
-from mocapflow.flow.types import type_name, value_fits
+from mocapflow.flow.types import output_mismatch, value_fits
 
 __all__ = ["End", "Job", "Failure", "RunResult", "Scheduler"]
 
@@ -155,13 +164,6 @@ class RunResult:
         return self.events.nodes("cached")
 
 
-def _name(tp: Any) -> str:
-    try:
-        return "None" if tp is type(None) else type_name(tp)
-    except Exception:  # noqa: BLE001 - a type without a stable name
-        return getattr(tp, "__qualname__", repr(tp))
-
-
 @dataclass(slots=True, eq=False)
 class Job:
     """One firing of ``step``: for ``item``, or once for the run (``item is None``).
@@ -184,6 +186,11 @@ class Job:
         Its cache key (``None`` when the run has no cache).
     failure : Failure or None
         Once it has failed, been skipped or cancelled: what stands for its values.
+    job_id : int or None
+        Its id on the executor, once submitted.
+    promised : tuple
+        While it runs on an :attr:`~mocapflow.flow.executors.Executor.eager` executor: its values
+        to come, as :class:`~mocapflow.flow.executors.Remote` ones, which the jobs after it may take.
     """
 
     step: Step
@@ -194,6 +201,8 @@ class Job:
     values: tuple = ()
     key: str | None = None
     failure: Failure | None = None
+    job_id: int | None = None
+    promised: tuple = ()
 
 
 @dataclass(slots=True, eq=False)
@@ -214,7 +223,7 @@ class Scheduler:
 
     def __init__(self, plan: Plan, executor: Executor, stream: EventStream, token: CancelToken,
                  cache: Any, *, window: int | None = None, stop_on_error: bool = False,
-                 grace: float = 0.5, retries: int | None = None) -> None:
+                 grace: float = 0.5, retries: int | None = None, keep_items: bool = True) -> None:
         self.steps, self.executor, self.recipe = plan.steps, executor, plan.recipe
         if retries is not None:
             executor.retries = retries
@@ -222,8 +231,8 @@ class Scheduler:
         self.keyed = bool(cache.enabled)  # keys are only for the cache: not computed without one
         self.checks = [tuple((pos, pin, tp, {}) for pos, pin, tp in s.checks) for s in plan.steps]
         self.stream, self.emit, self.token, self.cache = stream, stream.emit, token, cache
-        self.window = window or max(4, 2 * executor.workers)
-        self.stop_on_error, self.grace = stop_on_error, grace
+        self.window = window  # None: sized to the executor's workers once it has started
+        self.stop_on_error, self.grace, self.keep_items = stop_on_error, grace, keep_items
         self.sources: list[tuple[Step, Any]] = []
         self.sinks: dict[int, Any] = {}
         self.once: list[Job | None] = [None] * len(self.steps)
@@ -235,6 +244,8 @@ class Scheduler:
         self.failures: list[Failure] = []
         self.done: "queue.SimpleQueue[Outcome]" = queue.SimpleQueue()
         self.per_item = [s for s in self.steps if s.per_item]
+        # the steps that may be submitted while their inputs still run (on an eager executor)
+        self.eager = [executor.eager and s.kind == "function" and s.timeout is None for s in plan.steps]
         self.settings = [s.call_settings() for s in self.steps]
         self.feeds = [tuple((pin, src, pos, self.steps[src].stream_out) for pin, src, pos in s.inputs)
                       for s in self.steps]
@@ -250,6 +261,7 @@ class Scheduler:
     def run(self) -> RunResult:
         """Run to the end; the result's status is ``finished``, ``failed`` or ``cancelled``."""
         self.executor.start(self.done.put, self.emit, self.token, recipe=self.recipe)
+        self.window = self.window or max(4, 2 * self.executor.workers)
         log.debug("run %s: %d steps on %s, window %d", self.stream.run_id, len(self.steps), self.executor.name,
                   self.window)
         cancelled_at = None
@@ -273,21 +285,37 @@ class Scheduler:
                         break
                     continue
                 self._handle_all(outcome)
+            outputs = self._outputs()  # before the executor goes: some may still be on its workers
         finally:
             self.executor.shutdown(cancel=self.token.cancelled)
         log.debug("run %s: %d items, %d failures%s", self.stream.run_id, self.items, len(self.failures),
                   ", cancelled" if self.token.cancelled else "")
         status = "cancelled" if self.token.cancelled else "failed" if self.failures else "finished"
-        return RunResult(self.stream.run_id, status, self._outputs(), self.stream, list(self.failures), self.items,
+        return RunResult(self.stream.run_id, status, outputs, self.stream, list(self.failures), self.items,
                          {f"{s.path}.{pin.name}": s.stream_out for s in self.steps for pin in s.spec.outputs})
 
     def _outputs(self) -> dict[str, Any]:
-        """The run's results by ``"node.pin"``, per-item ones as lists in item order."""
+        """The run's results by ``"node.pin"``, per-item ones as lists in item order, brought here
+        from the cluster (in one gather) if they are still there."""
         outputs = {}
         for step in self.steps:
             for _, name in self.named[step.index]:
                 value = self.results.get(name, {} if step.stream_out else None)
                 outputs[name] = [value[i] for i in sorted(value)] if step.stream_out else value
+        remote = [(name, i) for name, v in outputs.items() for i, x in
+                  (enumerate(v) if isinstance(v, list) else [(None, v)]) if type(x) is Remote]
+        if remote:
+            values = tuple(outputs[n] if i is None else outputs[n][i] for n, i in remote)
+            try:
+                got = self.executor.fetch(values)
+            except Exception as exc:  # noqa: BLE001 - lost on the cluster (cancelled, its worker gone)
+                error, tb = _described(exc)
+                got = tuple(Failure(n.rpartition(".")[0], i, error, tb) for n, i in remote)
+            for (name, i), value in zip(remote, got):
+                if i is None:
+                    outputs[name] = value
+                else:
+                    outputs[name][i] = value
         return outputs
 
     def _all_done(self) -> bool:
@@ -373,8 +401,10 @@ class Scheduler:
             if dep.failure is not None:
                 self._skip(job, dep)
                 return job
-        # one upstream job may feed several pins: it resolves once
-        job.waiting = len({dep for _, dep, _ in inputs if dep.end is None}) + finalize
+        # one upstream job may feed several pins: it resolves once; a running one may do on an eager executor
+        eager = self.eager[step.index]
+        job.waiting = len({dep for _, dep, _ in inputs if dep.end is None and not (eager and dep.promised)}) \
+            + finalize
         return job
 
     def _init_once_jobs(self) -> None:
@@ -391,8 +421,13 @@ class Scheduler:
             return
         if self.keyed:
             job.key = job_key(step.key, tuple([f"{dep.key}:{pos}" for _, dep, pos in job.inputs]))
-        if step.kind == "sink":  # its settings went to the sink object
-            self._collect_in_order(job, {pin: dep.values[pos] for pin, dep, pos in job.inputs})
+        if step.kind == "sink":  # its settings went to the sink object; its inputs are brought here
+            try:
+                values = self.executor.fetch(tuple([dep.values[pos] for _, dep, pos in job.inputs]))
+            except Exception as exc:  # noqa: BLE001 - the cluster lost them
+                self._fail(job, *_described(exc))
+                return
+            self._collect_in_order(job, {pin: value for (pin, _, _), value in zip(job.inputs, values)})
             return
         if self.keyed:
             hit = self.cache.get(job.key)
@@ -401,13 +436,19 @@ class Scheduler:
                 return
         kwargs = self.settings[step.index].copy()
         for pin, dep, pos in job.inputs:
-            kwargs[pin] = dep.values[pos]
-        job_id = self.next_id
+            kwargs[pin] = dep.values[pos] if dep.end is not None else dep.promised[pos]
+        job.job_id = job_id = self.next_id
         self.next_id += 1
         self.running[job_id] = job
         self.emit("queued", step.path, job.item)
-        self.executor.submit(JobCall(job_id, step.path, job.item, step.spec.impl, kwargs, len(step.spec.outputs),
-                                     step.spec.context_param, step.timeout))
+        promised = self.executor.submit(JobCall(job_id, step.path, job.item, step.spec.impl, kwargs,
+                                                len(step.spec.outputs), step.spec.context_param, step.timeout,
+                                                step.checks if self.executor.eager else ()))
+        if promised:  # the jobs that wait only for it may go to the executor now
+            job.promised = promised
+            for target in self._targets(job):
+                if target is not None and target.end is None and self.eager[target.step.index]:
+                    self._decrement(target)
 
     def _handle_all(self, outcome: Outcome) -> None:
         """Handle ``outcome`` and every outcome already delivered after it; one at a time while
@@ -423,6 +464,8 @@ class Scheduler:
                 return
 
     def _handle(self, outcome: Outcome) -> None:
+        if outcome.kind is OutcomeKind.SKIPPED:  # it stays running until the failure of its input is handled
+            return
         job = self.running.pop(outcome.job_id, None)
         if job is None:  # abandoned after cancellation
             return
@@ -441,7 +484,7 @@ class Scheduler:
             if wrong:
                 self._fail(job, wrong)
                 return
-        if self.keyed:
+        if self.keyed and not any(type(v) is Remote for v in outcome.values):  # values on a cluster stay there
             self.cache.put(job.key, outcome.values)
         self._resolve(job, End.FINISHED, outcome.values)
 
@@ -462,16 +505,18 @@ class Scheduler:
     def _wrong_type(self, step: Step, values: tuple) -> str | None:
         """Why ``values`` do not fit ``step``'s declared output types, or ``None``."""
         for pos, pin, tp, memo in self.checks[step.index]:
-            cls = type(values[pos])
+            cls = value_class(values[pos])
             ok = memo.get(cls)
             if ok is None:
                 ok = memo[cls] = value_fits(cls, tp)
             if not ok:
-                return f"TypeError: returned {_name(cls)}, expected {_name(tp)} for pin {pin!r}"
+                return output_mismatch(cls, tp, pin)
         return None
 
     def _skip(self, job: Job, cause: Job) -> None:
         """``job`` cannot run: its input ``cause`` broke (cancelled, if ``cause`` was)."""
+        if job.job_id is not None:  # submitted before its input broke (an eager executor): forget it
+            self.running.pop(job.job_id, None)
         why = cause.failure
         self._resolve(job, End.CANCELLED if cause.end is End.CANCELLED else End.SKIPPED,
                       failure=Failure(job.step.path, job.item, why.error, why.traceback, why.cause or why.node))
@@ -493,24 +538,12 @@ class Scheduler:
             if end is not End.FAILED:
                 self.emit(end.value, step.path, item, {"cause": failure.cause} if failure.cause else None)
             self._store_results(step, item, [failure] * len(step.spec.outputs))
-        if item is None:
-            targets = []
-            for c in step.consumers:
-                if self.steps[c].per_item:  # broadcast to the items in flight
-                    targets += [it.jobs[c] for it in self.open.values()]
-                else:
-                    targets.append(self.once[c])
-        elif step.stream_out:
-            jobs = self.open[item].jobs
-            targets = [jobs[c] for c in step.consumers]
-        else:  # a sink's collect job: its consumers wait for the sink's result
-            targets = ()
-        for target in targets:
+        for target in self._targets(job):
             if target is None or target.end is not None:  # not counted in yet, or skipped already
                 continue
             if failure is not None:
                 self._skip(target, job)
-            else:
+            elif not (job.promised and self.eager[target.step.index]):  # else counted when it was submitted
                 self._decrement(target)
         if item is None:
             self.pending_once -= 1
@@ -519,6 +552,22 @@ class Scheduler:
             entry.left -= 1
             if entry.left == 0:
                 self._item_done(item)
+
+    def _targets(self, job: Job) -> list:
+        """The jobs that take ``job``'s values (``None`` for one not counted in yet)."""
+        step = job.step
+        if job.item is None:
+            targets = []
+            for c in step.consumers:
+                if self.steps[c].per_item:  # broadcast to the items in flight
+                    targets += [it.jobs[c] for it in self.open.values()]
+                else:
+                    targets.append(self.once[c])
+            return targets
+        if step.stream_out:
+            jobs = self.open[job.item].jobs
+            return [jobs[c] for c in step.consumers]
+        return []  # a sink's collect job: its consumers wait for the sink's result
 
     def _decrement(self, job: Job) -> None:
         job.waiting -= 1
@@ -530,6 +579,8 @@ class Scheduler:
 
     def _store_results(self, step: Step, item: int | None, values: Any) -> None:
         if step.kind == "sink" and item is not None:  # a collect step; the result comes at the end
+            return
+        if item is not None and not self.keep_items:
             return
         for pos, name in self.named[step.index]:
             if step.stream_out:

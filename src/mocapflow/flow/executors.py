@@ -71,8 +71,8 @@ from mocapflow.errors import ParameterError
 from mocapflow.flow.context import CancelToken, JobContext
 from mocapflow.registry import Recipe, adopt
 
-__all__ = ["JobCall", "OutcomeKind", "Outcome", "Executor", "InlineExecutor", "ThreadExecutor", "ProcessExecutor",
-           "DaskExecutor", "make_executor", "execute_call"]
+__all__ = ["JobCall", "OutcomeKind", "Outcome", "Remote", "Executor", "InlineExecutor", "ThreadExecutor",
+           "ProcessExecutor", "DaskExecutor", "make_executor", "execute_call", "value_class"]
 
 
 @dataclass(slots=True)
@@ -88,6 +88,8 @@ class JobCall:
     context_param: str | None = None
     timeout: float | None = None
     """Seconds the job may run once started (``None``: no limit)."""
+    checks: tuple = ()
+    """``(position, pin, type)`` of the outputs whose values' types are checked (the step's ``checks``)."""
 
 
 class OutcomeKind(Enum):
@@ -99,6 +101,9 @@ class OutcomeKind(Enum):
     """It raised, timed out, lost its worker process or could not be sent: the outcome has the ``error``."""
     CANCELLED = "cancelled"
     """It never started: the run was cancelled first."""
+    SKIPPED = "skipped"
+    """It did not run, as an input of it failed (an :attr:`Executor.eager` one's: the scheduler, which
+    skips it when it handles that failure, ignores this outcome)."""
 
 
 @dataclass(slots=True)
@@ -122,6 +127,22 @@ class Outcome:
     def cancelled(cls, job_id: int) -> "Outcome":
         """The outcome of a job that was not started because the run was cancelled."""
         return cls(job_id, OutcomeKind.CANCELLED)
+
+
+@dataclass(frozen=True, slots=True)
+class Remote:
+    """An output value that stays on the cluster: output ``pos`` of the job whose Dask ``future`` it is,
+    of class ``cls``. The scheduler passes it on to the jobs that need it (Dask hands the value from
+    worker to worker) and asks :meth:`Executor.fetch` for it only where the driver needs the value."""
+
+    future: Any
+    pos: int
+    cls: type
+
+
+def value_class(value: Any) -> type:
+    """The class of ``value``, or of the value a :class:`Remote` stands for."""
+    return value.cls if type(value) is Remote else type(value)
 
 
 def timed_out(call: JobCall) -> Outcome:
@@ -218,14 +239,36 @@ class _AdoptRecipe:
         adopt(self.recipe)
 
 
-def _on_dask_worker(call: bytes, recipe: Recipe | None, cancel_event: str) -> Outcome:
+def _on_dask_worker(call: bytes, inputs: dict, recipe: Recipe | None, cancel_event: str) -> Outcome:
     """A job on a Dask worker, in the registry of the run's recipe (rebuilt once per worker and recipe).
 
     The call arrives pickled, and is unpickled only once the registry is there: its node may come
-    from a plug-in or a module (``mocapflow run --import``) that the recipe imports. Its context's
-    ``cancelled`` is the run's event on the scheduler."""
+    from a plug-in or a module (``mocapflow run --import``) that the recipe imports. ``inputs`` are
+    its inputs computed on the cluster, ``{pin: (outcome of the upstream job, output position)}``
+    (Dask brought them here as the upstream jobs' results). Its context's ``cancelled`` is the run's
+    event on the scheduler."""
     adopt(recipe)
-    return execute_call(pickle.loads(call), token=_DaskEventToken(cancel_event))
+    job = pickle.loads(call)
+    for pin, (upstream, pos) in inputs.items():
+        if upstream.kind is not OutcomeKind.DONE:  # the scheduler skips this job when it hears of that
+            return Outcome(job.job_id, OutcomeKind.SKIPPED)
+        job.kwargs[pin] = upstream.values[pos]
+    outcome = execute_call(job, token=_DaskEventToken(cancel_event))
+    if outcome.kind is OutcomeKind.DONE:  # checked here, so that the jobs after it never run on a wrong value
+        from mocapflow.flow.types import output_mismatch, value_fits
+
+        for pos, pin, tp in job.checks:
+            if not value_fits(type(outcome.values[pos]), tp):
+                return Outcome.failed(job.job_id, output_mismatch(type(outcome.values[pos]), tp, pin),
+                                      events=outcome.events)
+    return outcome
+
+
+def _status_of(outcome: Outcome) -> Outcome:
+    """Run on the worker that holds ``outcome``: all of it but its values, which stay there, and the
+    values' classes instead (the scheduler checks them against the node's declared output types)."""
+    return Outcome(outcome.job_id, outcome.kind, tuple(type(v) for v in outcome.values), outcome.error,
+                   outcome.traceback, outcome.events)
 
 
 class Executor:
@@ -238,15 +281,27 @@ class Executor:
     workers = 1
     retries = 0
     needs_poll = False
+    eager = False
+    """Whether the executor takes jobs whose inputs are still running on it (as :class:`Remote` values that
+    :meth:`submit` returned): it holds such a job until they are done, and runs it where they are."""
+    traffic: dict[str, int]
+    """Bytes of pickled jobs sent to workers (``"sent"``) and of results brought back (``"received"``) in the
+    last run; zero for the executors that run in this process."""
 
     def start(self, deliver: Callable[[Outcome], None], emit: Callable, token: CancelToken, *,
               recipe: Recipe | None = None) -> None:
         """Get ready for a run: ``deliver`` takes each :class:`Outcome`, ``emit`` the events, and worker
         processes rebuild the run's registry from ``recipe``."""
         self._deliver, self._emit, self._token, self._recipe = deliver, emit, token, recipe
+        self.traffic = {"sent": 0, "received": 0}
 
-    def submit(self, call: JobCall) -> None:
+    def submit(self, call: JobCall) -> tuple | None:
+        """Run ``call``; an :attr:`eager` executor returns its output values as promised :class:`Remote` ones."""
         raise NotImplementedError
+
+    def fetch(self, values: tuple) -> tuple:
+        """``values`` with each :class:`Remote` replaced by its value, brought here (the others as they are)."""
+        return values
 
     def poll(self) -> None:
         """Called by the scheduler about every 50 ms while jobs with a timeout run: enforce them."""
@@ -399,13 +454,14 @@ def _worker_main(conn: Any, event: Any, recipe: Recipe | None) -> None:
     """A worker process: run the calls received on ``conn`` until ``None`` or the pipe closes."""
     _init_worker(event, recipe)
     try:
-        while (call := conn.recv()) is not None:
+        while (call := pickle.loads(conn.recv_bytes())) is not None:
             outcome = _remote(call)
             try:
-                conn.send(outcome)
+                data = pickle.dumps(outcome, protocol=pickle.HIGHEST_PROTOCOL)
             except Exception as exc:  # noqa: BLE001 - a result that cannot be pickled
-                conn.send(Outcome.failed(call.job_id, f"cannot send the result back: {type(exc).__name__}: {exc}",
-                                         events=outcome.events))
+                data = pickle.dumps(Outcome.failed(call.job_id, f"cannot send the result back: "
+                                                                f"{type(exc).__name__}: {exc}", events=outcome.events))
+            conn.send_bytes(data)
     except (EOFError, OSError, KeyboardInterrupt):
         pass
 
@@ -470,10 +526,12 @@ class ProcessExecutor(Executor):
                 for w in busy:
                     if w.conn in ready:
                         try:
-                            outcome = w.conn.recv()
+                            data = w.conn.recv_bytes()
                         except (EOFError, OSError):
                             self._lost(w)
                             continue
+                        self.traffic["received"] += len(data)
+                        outcome = pickle.loads(data)
                         w.job, w.deadline = None, None
                         self._deliver(outcome)
                 for w in busy:
@@ -509,16 +567,19 @@ class ProcessExecutor(Executor):
                 self._deliver(Outcome.cancelled(call.job_id))
                 continue
             try:
-                w.conn.send(call)
+                data = pickle.dumps(call, protocol=pickle.HIGHEST_PROTOCOL)
+            except Exception as exc:  # noqa: BLE001 - the call cannot be pickled
+                self._deliver(Outcome.failed(call.job_id, f"cannot send the job to a worker process: "
+                                                          f"{type(exc).__name__}: {exc}", traceback.format_exc()))
+                continue
+            try:
+                w.conn.send_bytes(data)
             except (BrokenPipeError, EOFError, ConnectionError):  # died while idle: replace, try again
                 with self._lock:
                     self._pending.appendleft(job)
                 self._kill(w)
                 continue
-            except Exception as exc:  # noqa: BLE001 - the call cannot be pickled
-                self._deliver(Outcome.failed(call.job_id, f"cannot send the job to a worker process: "
-                                                          f"{type(exc).__name__}: {exc}", traceback.format_exc()))
-                continue
+            self.traffic["sent"] += len(data)
             if job.attempt == 0:
                 self._emit("started", call.node, call.item)
             w.job = job
@@ -574,7 +635,7 @@ class ProcessExecutor(Executor):
                     if cancel:
                         w.process.kill()
                     else:
-                        w.conn.send(None)
+                        w.conn.send_bytes(pickle.dumps(None))
                 except OSError:
                     pass
         for w in list(self._pool):
@@ -600,10 +661,25 @@ async def _exit_worker() -> None:
     os._exit(1)
 
 
+class _Slot:
+    """Where the Dask future of a job will be once it is sent (it may wait here first): what the
+    :class:`Remote` values promised for it point to."""
+
+    __slots__ = ("future",)
+
+    def __init__(self) -> None:
+        self.future: Any = None
+
+
+def _future_of(value: "Remote") -> Any:
+    """The Dask future holding ``value`` (``None``: its job has not been sent yet)."""
+    return value.future.future if type(value.future) is _Slot else value.future
+
+
 @dataclass(slots=True)
 class _Placed:
-    """A timed job of :class:`DaskExecutor` on the cluster: its clock starts when the scheduler shows
-    it on a ``worker`` (``deadline`` is ``None`` until then) and starts again if it moves to another."""
+    """A timed job of :class:`DaskExecutor` on the cluster: its clock starts when a worker shows it
+    executing (``deadline`` is ``None`` until then) and starts again if it moves to another."""
 
     call: JobCall
     future: Any
@@ -612,7 +688,7 @@ class _Placed:
 
 
 class DaskExecutor(Executor):
-    """Runs jobs on a ``dask.distributed`` cluster.
+    """Runs jobs on a ``dask.distributed`` cluster, the data staying there.
 
     Parameters
     ----------
@@ -621,21 +697,37 @@ class DaskExecutor(Executor):
         one a ``LocalCluster`` of ``workers`` single-threaded processes is started
         for the run and closed after it.
     workers : int, optional
-        Size of that local cluster (default ``os.cpu_count()``).
+        Size of that local cluster (default ``os.cpu_count()``); once started, the
+        cluster's worker threads (what the scheduler sizes its window by).
 
-    At most :attr:`capacity` jobs (the cluster's worker threads when the run
-    starts) are on the cluster at once, the others wait here: each worker holds
-    only the task it runs, so a worker's death or a timeout touches that task only.
+    Each job is one Dask task, and a second, tiny one on the same worker reports how
+    it went (:func:`_status_of`). Its output values stay on the worker as the task's
+    result: the outcome delivered here holds :class:`Remote` values, and the jobs that
+    use them get the task's future as input, so Dask moves the data from worker to
+    worker, or leaves it where it is. The executor is :attr:`eager`: the scheduler
+    submits a job as soon as its inputs are submitted (not finished), so that a whole
+    item's chain waits on the cluster and runs without a round trip through this
+    process between its stages. Only what :meth:`fetch` is asked for (the inputs of
+    sinks, the run's results) comes here.
+
+    Jobs whose inputs are all here (the first of each item's chain) go to the cluster
+    while fewer than :attr:`capacity` of them (the cluster's worker threads) are there,
+    the others wait here; a job that takes another's values goes as soon as that one
+    has gone. So a worker holds one such job at a time besides the chains that wait
+    for it, and a worker's death touches the job it runs, not a queue of innocent ones.
 
     Cancelling a run sets its ``distributed.Event`` (what ``ctx.cancelled`` asks on the
     workers), cancels its futures on the cluster and delivers them as cancelled; a task
     still running :attr:`grace` seconds later (one that never looks at ``ctx.cancelled``)
-    has its worker process ended, as Dask cannot stop a running task.
+    has its worker process ended, as Dask cannot stop a running task. A timed job's
+    clock starts when a worker executes it (asked of the workers every 50 ms while
+    timed jobs are out).
     """
 
     name = "dask"
     retries = 1
     needs_poll = True
+    eager = True
     capacity = 1
     grace = 1.0
     """Seconds a cancelled task may go on running before its worker is ended."""
@@ -647,19 +739,20 @@ class DaskExecutor(Executor):
         self._timed: dict[int, _Placed] = {}
         self._lock = threading.Lock()
         self._next_poll = 0.0
-        self._pending: collections.deque = collections.deque()
-        self._outstanding = 0
         self._placed: dict[int, Any] = {}
         self._placed_keys: set[str] = set()
         self._cancelled_at: float | None = None
+        self._pending: collections.deque = collections.deque()
+        self._held: list = []
+        self._outstanding = 0
 
     def start(self, deliver, emit, token, *, recipe=None) -> None:
         import dask
         from distributed import Client, LocalCluster
 
         super().start(deliver, emit, token, recipe=recipe)
-        self._pending, self._outstanding, self._timed, self._placed = collections.deque(), 0, {}, {}
-        self._cancelled_at, self._placed_keys = None, set()
+        self._timed, self._placed, self._cancelled_at, self._placed_keys = {}, {}, None, set()
+        self._pending, self._held, self._outstanding = collections.deque(), [], 0
         self._run_tag = f"mocapflow-{os.getpid()}-{id(self):x}-{time.monotonic_ns():x}"
         if isinstance(self.scheduler, Client):
             self._client, self._own = self.scheduler, False
@@ -669,7 +762,7 @@ class DaskExecutor(Executor):
                     self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
                                                  dashboard_address=":0")
             self._client, self._own = Client(self._cluster or self.scheduler), True
-        self.capacity = max(1, sum(self._client.nthreads().values()))
+        self.workers = self.capacity = max(1, sum(self._client.nthreads().values()))
         if recipe is not None:
             from distributed.diagnostics.plugin import WorkerPlugin
 
@@ -677,56 +770,100 @@ class DaskExecutor(Executor):
             plugin = type("MocapflowRecipe", (_AdoptRecipe, WorkerPlugin), {})(recipe)
             self._client.register_plugin(plugin, name=f"mocapflow-recipe-{hash(recipe) & 0xFFFFFFFF:08x}")
 
-    def submit(self, call: JobCall) -> None:
+    def submit(self, call: JobCall) -> tuple:
+        """Take ``call``; its output values as promised :class:`Remote` ones."""
+        slot = _Slot()
+        chained = any(type(v) is Remote for v in call.kwargs.values())
         with self._lock:
-            self._pending.append(call)
+            (self._held.append if chained else self._pending.append)((call, slot))
         self._refill()
+        return tuple(Remote(slot, pos, object) for pos in range(call.n_outputs))
 
     def _refill(self) -> None:
-        """Send waiting jobs while fewer than :attr:`capacity` are on the cluster (scheduler's thread)."""
+        """Send the first jobs of chains while fewer than :attr:`capacity` are on the cluster, and every held
+        job whose inputs' jobs have gone (scheduler's thread)."""
         while True:
             with self._lock:
                 if not self._pending or self._outstanding >= self.capacity:
-                    return
-                call = self._pending.popleft()
+                    break
+                call, slot = self._pending.popleft()
                 self._outstanding += 1
-            self._emit("started", call.node, call.item)
-            future = self._client.submit(_on_dask_worker, pickle.dumps(call), self._recipe, self._run_tag,
-                                         pure=False, key=f"{self._run_tag}-{call.node}-{call.item}-{call.job_id}")
+            self._send(call, slot, first=True)
+        while True:
             with self._lock:
-                self._placed[call.job_id] = future
-            if call.timeout is not None:
-                with self._lock:
-                    self._timed[call.job_id] = _Placed(call, future)
-            future.add_done_callback(lambda f, call=call: self._done(call, f))
+                ready, held = [], []
+                for entry in self._held:
+                    gone = all(_future_of(v) is not None for v in entry[0].kwargs.values() if type(v) is Remote)
+                    (ready if gone else held).append(entry)
+                self._held = held
+            if not ready:
+                return
+            for call, slot in ready:
+                self._send(call, slot, first=False)
 
-    def _done(self, call: JobCall, future: Any) -> None:
+    def _send(self, call: JobCall, slot: _Slot, *, first: bool) -> None:
+        self._emit("started", call.node, call.item)
+        kwargs, inputs = {}, {}
+        for pin, value in call.kwargs.items():
+            if type(value) is Remote:
+                inputs[pin] = (_future_of(value), value.pos)
+            else:
+                kwargs[pin] = value
+        call.kwargs = kwargs
+        data = pickle.dumps(call, protocol=pickle.HIGHEST_PROTOCOL)
+        self.traffic["sent"] += len(data)
+        key = f"{self._run_tag}-{call.node}-{call.item}-{call.job_id}"
+        future = self._client.submit(_on_dask_worker, data, inputs, self._recipe, self._run_tag, pure=False,
+                                     key=key)
+        status = self._client.submit(_status_of, future, pure=False, key=f"{key}-status")
+        slot.future = future
         with self._lock:
-            self._outstanding -= 1
+            self._placed[call.job_id] = (future, status)
+            if call.timeout is not None:
+                self._timed[call.job_id] = _Placed(call, future)
+        upstream = tuple(f for f, _ in inputs.values())
+        status.add_done_callback(lambda f, call=call, job=future: self._done(call, job, f, upstream, first))
+
+    def _done(self, call: JobCall, job: Any, status: Any, upstream: tuple, first: bool) -> None:
+        with self._lock:
+            self._outstanding -= first
             if self._placed.pop(call.job_id, None) is None:
                 return  # cancelled: already delivered
             if call.timeout is not None and self._timed.pop(call.job_id, None) is None:
                 return  # timed out and cancelled: already delivered
-        self._deliver(self._outcome(call, future))
+        self._deliver(self._outcome(call, job, status, upstream))
+
+    def fetch(self, values: tuple) -> tuple:
+        """Bring the :class:`Remote` ones among ``values`` here from the cluster, in one gather."""
+        remote = [v for v in values if type(v) is Remote]
+        if not remote:
+            return values
+        outcomes = dict(zip([v.future.key for v in remote], self._client.gather([v.future for v in remote])))
+        got = tuple(outcomes[v.future.key].values[v.pos] if type(v) is Remote else v for v in values)
+        self.traffic["received"] += sum(len(pickle.dumps(v, protocol=pickle.HIGHEST_PROTOCOL))
+                                        for v, r in zip(got, values) if type(r) is Remote)
+        return got
 
     def cancel(self) -> None:
-        """Cancel waiting jobs here and the run's jobs on the cluster (module docstring of this class)."""
+        """Cancel the run's jobs on the cluster (module docstring of this class)."""
         from distributed import Event
 
         with self._lock:
-            waiting, self._pending = list(self._pending), collections.deque()
             placed, self._placed = self._placed, {}
+            waiting = [call for call, _ in self._pending] + [call for call, _ in self._held]
+            self._pending, self._held = collections.deque(), []
             self._timed.clear()
             self._cancelled_at = time.monotonic()
         try:
             Event(self._run_tag, client=self._client).set()
         except Exception:  # noqa: BLE001 - the scheduler is gone: nothing runs there any more
             pass
-        for future in placed.values():
-            future.cancel()
+        for job, status in placed.values():
+            job.cancel()
+            status.cancel()
         for job_id in [call.job_id for call in waiting] + list(placed):
             self._deliver(Outcome.cancelled(job_id))
-        self._placed_keys = {future.key for future in placed.values()}
+        self._placed_keys = {job.key for job, _ in placed.values()}
 
     def _end_running(self) -> None:
         """End the worker processes still running a cancelled task of this run, ``grace`` s after the cancel."""
@@ -747,26 +884,32 @@ class DaskExecutor(Executor):
             time.sleep(0.05)
 
     @staticmethod
-    def _outcome(call: JobCall, future: Any) -> Outcome:
+    def _outcome(call: JobCall, job: Any, status: Any, upstream: tuple) -> Outcome:
+        """The job's outcome, its values left on the cluster as :class:`Remote` ones; skipped if what broke
+        was one of the ``upstream`` tasks it takes its inputs from (the scheduler hears of that one)."""
         try:
-            return future.result()
+            outcome = status.result()
+            outcome.values = tuple(Remote(job, pos, cls) for pos, cls in enumerate(outcome.values))
+            return outcome
         except BaseException as exc:  # the worker died or the job could not be sent
+            if getattr(exc, "task", job.key) != job.key or any(f.status in ("error", "cancelled") for f in upstream):
+                return Outcome(call.job_id, OutcomeKind.SKIPPED)
             error = f"{type(exc).__name__}: {exc}"
             if type(exc).__name__ == "KilledWorker":
                 error = f"worker process died ({error})"
             return Outcome.failed(call.job_id, error, "".join(traceback.format_exception(exc)))
 
     def poll(self) -> None:
-        """Send waiting jobs; start a timed job's clock when the scheduler shows it on a worker (at
-        most every 50 ms; again if it moves to another worker); past its limit cancel it and end
-        that worker."""
+        """Send waiting jobs; start a timed job's clock when a worker shows it executing (asked at most every
+        50 ms; again if it moves to another worker); past its limit cancel it and end that worker."""
         self._refill()
         now = time.monotonic()
         if not self._timed or now < self._next_poll:
             return
         self._next_poll = now + 0.05
         try:
-            running = {key: worker for worker, keys in self._client.processing().items() for key in keys}
+            running = {key: worker for worker, keys in self._client.run(_running_of, self._run_tag).items()
+                       for key in keys}
         except Exception:  # noqa: BLE001 - the scheduler is unreachable this time
             return
         expired = []

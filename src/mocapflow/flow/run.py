@@ -40,14 +40,14 @@ class Run:
 
     def __init__(self, plan: Plan, executor: Executor, cache: Any, *, window: int | None,
                  stop_on_error: bool, on_event: Callable[[RunEvent], Any] | None, keep_events: bool,
-                 retries: int | None = None) -> None:
+                 retries: int | None = None, keep_items: bool = True) -> None:
         self.id = uuid.uuid4().hex[:12]
         self.token = CancelToken()
         self.events = EventStream(self.id, keep=keep_events)
         if on_event is not None:
             self.events.subscribe(on_event)
         self._scheduler = Scheduler(plan, executor, self.events, self.token, cache, window=window,
-                                    stop_on_error=stop_on_error, retries=retries)
+                                    stop_on_error=stop_on_error, retries=retries, keep_items=keep_items)
         self._thread: threading.Thread | None = None
         self.result: RunResult | None = None
         self.error: BaseException | None = None
@@ -85,22 +85,24 @@ class Run:
         return self.result
 
 
-def _prepare(graph: Graph, executor: str | Executor, workers: int | None, scheduler: Any, cache: Any,
-             targets: Iterable[str] | None, window: int | None, stop_on_error: bool,
-             on_event: Callable | None, keep_events: bool, retries: int | None = None) -> Run:
+def _prepare(graph: Graph, executor: str | Executor, *, workers: int | None = None, scheduler: Any = None,
+             cache: Any = None, targets: Iterable[str] | None = None, window: int | None = None,
+             stop_on_error: bool = False, on_event: Callable | None = None, keep_events: bool = True,
+             retries: int | None = None, keep_items: bool = True) -> Run:
     if retries is not None and (isinstance(retries, bool) or not isinstance(retries, int) or retries < 0):
         raise ParameterError(f"retries must be a whole number of at least 0, got {retries!r}")
     plan = make_plan(graph, targets)
     store = NoCache() if cache is False else default_cache if cache is None or cache is True else cache
     return Run(plan, make_executor(executor, workers=workers, scheduler=scheduler), store, window=window,
-               stop_on_error=stop_on_error, on_event=on_event, keep_events=keep_events, retries=retries)
+               stop_on_error=stop_on_error, on_event=on_event, keep_events=keep_events, retries=retries,
+               keep_items=keep_items)
 
 
 def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | None = None,
         scheduler: Any = None, cache: Any = None, targets: Iterable[str] | None = None,
         window: int | None = None, stop_on_error: bool = False,
         on_event: Callable[[RunEvent], Any] | None = None, keep_events: bool = True,
-        retries: int | None = None) -> RunResult:
+        retries: int | None = None, keep_items: bool = True) -> RunResult:
     """Run ``graph`` and wait for it.
 
     Parameters
@@ -124,24 +126,28 @@ def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | No
         executors) runs again before it is reported failed (default 1 there).
         A node that raises or times out is not retried. Per-node time limits
         are part of the graph: ``Node.timeout_s`` (see :mod:`mocapflow.flow.graph`).
+    keep_items : bool
+        Keep the per-item values of the outputs nothing consumes as the run's results (default).
+        ``False`` keeps only sinks' results and once-only values, so that the memory of this
+        process does not grow with the number of items (a whole dataset through a results table).
 
     Raises
     ------
     GraphError
         If the graph is invalid (nothing runs).
     """
-    return _prepare(graph, executor, workers, scheduler, cache, targets, window, stop_on_error, on_event,
-                    keep_events, retries).execute()
+    return _prepare(graph, executor, workers=workers, scheduler=scheduler, cache=cache, targets=targets,
+                    window=window, stop_on_error=stop_on_error, on_event=on_event, keep_events=keep_events,
+                    retries=retries, keep_items=keep_items).execute()
 
 
 def start(graph: Graph, executor: str | Executor = "threads", **options: Any) -> Run:
     """Like :func:`run` but returns a :class:`Run` at once, running in a background thread."""
-    handle = _prepare(graph, executor, options.pop("workers", None), options.pop("scheduler", None),
-                      options.pop("cache", None), options.pop("targets", None), options.pop("window", None),
-                      options.pop("stop_on_error", False), options.pop("on_event", None),
-                      options.pop("keep_events", True), options.pop("retries", None))
-    if options:
-        raise TypeError(f"unknown run options {sorted(options)}")
+    known = {"workers", "scheduler", "cache", "targets", "window", "stop_on_error", "on_event", "keep_events",
+             "retries", "keep_items"}
+    if set(options) - known:
+        raise TypeError(f"unknown run options {sorted(set(options) - known)}")
+    handle = _prepare(graph, executor, **options)
     handle._thread = threading.Thread(target=handle.execute, name=f"mocapflow-run-{handle.id}", daemon=True)
     with _lock:
         _active[handle.id] = handle

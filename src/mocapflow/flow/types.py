@@ -116,6 +116,22 @@ def value_fits(cls: type, tp: Any) -> bool:
     return is_assignable(cls, tp)
 
 
+def output_mismatch(cls: type, tp: Any, pin: str) -> str:
+    """The failure of a job that returned a value of class ``cls`` for output ``pin`` of type ``tp``.
+
+    >>> output_mismatch(str, float, "out")
+    "TypeError: returned str, expected float for pin 'out'"
+    """
+    return f"TypeError: returned {_short_name(cls)}, expected {_short_name(tp)} for pin {pin!r}"
+
+
+def _short_name(tp: Any) -> str:
+    try:
+        return "None" if tp is type(None) else type_name(tp)
+    except Exception:  # noqa: BLE001 - a type without a stable name
+        return getattr(tp, "__qualname__", repr(tp))
+
+
 def type_name(tp: Any, registry: Registry | None = None) -> str:
     """The stable name of a pin type, for JSON files and the editor's catalog (names of data types
     from ``registry``, default: the process's default registry)."""
