@@ -276,7 +276,6 @@ def test_dask_faults(dask_client, tmp_path):
     always.mkdir()
     result = run(kill_graph(always, always=True, n=4), dask, cache=False)
     assert result.status == "failed"
-    print('FAILS', [str(f)[:300] for f in result.failures])
     (failure,) = result.failures
     assert (failure.node, failure.item) == ("save", 2)
     assert failure.error.startswith("worker process died (KilledWorker")
