@@ -180,6 +180,14 @@ CELLS = [
     "print('time from the browser:', round(w.time, 4))",
     "w.time = 2.5",
 ]
+GRAPH_CELLS = [
+    "import mocapflow\nfrom mocapflow.flow import Graph, run\ng = Graph(name='widget graph')\n"
+    "g.add('mocapflow.synthetic.knee', 'src', {'frames': 256})\ng.add('mocapflow.noise.euler', 'noise', {})\n"
+    "g.add('mocapflow.select.joints', 'pick', {'joints': 'NoSuchJoint'})\n"
+    "g.connect('src.out', 'noise.motion')\ng.connect('noise.out', 'pick.motion')\n"
+    "mocapflow.show(g, result=run(g), height=300)",
+]
+TITLES = {"src": "Synthetic knee", "noise": "Euler-angle noise", "pick": "Select joints"}
 
 
 def _free_port() -> int:
@@ -191,7 +199,7 @@ def _free_port() -> int:
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory):
     """A JupyterLab on a free loopback port with a temporary root, config, settings and runtime folders,
-    holding one notebook; ``(base URL, root)``."""
+    holding the test's notebooks; ``(base URL, root)``."""
     pytest.importorskip("jupyterlab")
     if not Path(CHROMIUM).exists():
         pytest.skip(f"{CHROMIUM} is absent (apt-get install chromium): the browser test needs it")
@@ -201,9 +209,10 @@ def lab(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("lab")
     root = tmp / "root"
     root.mkdir()
-    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c) for c in CELLS])
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-    nbformat.write(nb, root / "show.ipynb")
+    for name, cells in (("show.ipynb", CELLS), ("graph.ipynb", GRAPH_CELLS)):
+        nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c) for c in cells])
+        nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+        nbformat.write(nb, root / name)
     env = {**os.environ, "JUPYTER_CONFIG_DIR": str(tmp / "config"), "JUPYTER_RUNTIME_DIR": str(tmp / "runtime"),
            "JUPYTERLAB_SETTINGS_DIR": str(tmp / "settings"), "JUPYTERLAB_WORKSPACES_DIR": str(tmp / "workspaces"),
            "IPYTHONDIR": str(tmp / "ipython"), "JUPYTER_PLATFORM_DIRS": "1", "MPLBACKEND": "Agg"}
@@ -284,65 +293,118 @@ def _picture(page, selector: str) -> str:
     return page.evaluate("(sel) => document.querySelector(sel).toDataURL()", selector)
 
 
-RUN_CELL = """async (i) => {
-    const nb = window.jupyterapp.shell.currentWidget;
+NOTEBOOK = "(name) => [...(window.jupyterapp?.shell.widgets('main') ?? [])].find((w) => w.context?.path === name)"
+"""The notebook panel of a path."""
+RUN_CELL = f"""async ([name, i]) => {{
+    const nb = ({NOTEBOOK})(name);
+    window.jupyterapp.shell.activateById(nb.id);
     nb.content.activeCellIndex = i;
     await window.jupyterapp.commands.execute('notebook:run-cell');
-}"""
+}}"""
 
 
-@pytest.mark.timeout(120)
-def test_the_player_and_plot_in_jupyterlab(lab):
+@pytest.fixture
+def lab_page(lab):
+    """``open(notebook)``: a chromium page on that notebook in the JupyterLab, once its kernel is idle;
+    the page's uncaught errors are ``page.errors``."""
     sync_api = pytest.importorskip("playwright.sync_api")
-    base, root = lab
-    player = ".mocapflow-widget [data-testid=player-canvas]"
-    plot = ".mocapflow-widget [data-testid=mfw-plot] canvas"
-    clock = ".mocapflow-widget .player-controls .mono"
+    base, _ = lab
     with sync_api.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         page = browser.new_page(viewport={"width": 1400, "height": 900})
-        errors: list[str] = []
-        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.errors = []  # type: ignore[attr-defined]
+        page.on("pageerror", lambda e: page.errors.append(str(e)))  # type: ignore[attr-defined]
         page.set_default_timeout(30000)
+
+        def open_notebook(name: str):
+            page.goto(f"{base}/lab/tree/{name}?reset&token={TOKEN}")   # a fresh workspace: only this notebook
+            page.wait_for_function(f"(name) => ({NOTEBOOK})(name)?.sessionContext?.session?.kernel?.status === 'idle'",
+                                   arg=name)
+            page.run_cell = lambda i: page.evaluate(RUN_CELL, [name, i])  # type: ignore[attr-defined]
+            return page
+
         try:
-            page.goto(f"{base}/lab/tree/show.ipynb?token={TOKEN}")
-            page.wait_for_function("() => window.jupyterapp?.shell.currentWidget?.sessionContext?.session?.kernel")
-            page.wait_for_function("() => window.jupyterapp.shell.currentWidget.sessionContext.session.kernel.status === 'idle'")
-            page.evaluate(RUN_CELL, 0)
-            page.wait_for_selector(player)
-            page.wait_for_selector(plot)
-            # the skeleton is drawn (not a blank scene) and the plot has lines in the series colours
-            assert _wait_at_least(page, INK, player, 0.002) < 0.5                  # a figure, not noise
-            for colour in ("#4f9dff", "#ff6b6b", "#2ecc71"):                       # the three angles' lines
-                assert _wait_at_least(page, PIXELS_OF, [plot, colour], 200) < 20000
-            assert page.inner_text(clock).strip() == "0.00 s"
-            first = _picture(page, player)
-            # the cursor moved over the plot moves the player to another frame
-            over = page.locator(".mocapflow-widget [data-testid=mfw-plot] .u-over")
-            box = over.bounding_box()
-            page.mouse.move(box["x"] + box["width"] * 0.6, box["y"] + box["height"] / 2)
-            page.wait_for_function("(sel) => document.querySelector(sel).innerText.trim() !== '0.00 s'", arg=clock)
-            shown = float(page.inner_text(clock).split()[0])
-            assert 1.5 < shown < 3.5                                    # 60 % of 4.36 s, give or take the axes
-            page.wait_for_function("([sel, before]) => document.querySelector(sel).toDataURL() !== before",
-                                   arg=[player, first])
-            # the time reached Python (the kernel's widget), within the clock's rounding
-            page.mouse.move(0, 0)
-            page.evaluate(RUN_CELL, 1)
-            out = page.locator(".jp-Cell").nth(1).locator(".jp-OutputArea-output")
-            out.wait_for()
-            assert abs(float(out.inner_text().split(":")[1]) - shown) < 0.006
-            # a time set from Python moves the views
-            before = _picture(page, player)
-            page.evaluate(RUN_CELL, 2)
-            page.wait_for_function("(sel) => document.querySelector(sel).innerText.trim() === '2.50 s'", arg=clock)
-            scrub = page.locator(".mocapflow-widget [data-testid=player-scrub]")
-            assert float(scrub.input_value()) == pytest.approx(2.5, abs=0.01)   # the slider's step
-            page.wait_for_function("([sel, before]) => document.querySelector(sel).toDataURL() !== before",
-                                   arg=[player, before])
-            shot = os.environ.get("MOCAPFLOW_WIDGET_SCREENSHOT")
-            if shot:
-                page.locator(".jp-Cell").first.screenshot(path=shot)
-            assert not errors, errors
+            yield open_notebook
         finally:
             browser.close()
+
+
+@pytest.mark.timeout(120)
+def test_the_player_and_plot_in_jupyterlab(lab_page):
+    player = ".mocapflow-widget [data-testid=player-canvas]"
+    plot = ".mocapflow-widget [data-testid=mfw-plot] canvas"
+    clock = ".mocapflow-widget .player-controls .mono"
+    page = lab_page("show.ipynb")
+    page.run_cell(0)
+    page.wait_for_selector(player)
+    page.wait_for_selector(plot)
+    # the skeleton is drawn (not a blank scene) and the plot has lines in the series colours
+    assert _wait_at_least(page, INK, player, 0.002) < 0.5                  # a figure, not noise
+    for colour in ("#4f9dff", "#ff6b6b", "#2ecc71"):                       # the three angles' lines
+        assert _wait_at_least(page, PIXELS_OF, [plot, colour], 200) < 20000
+    assert page.inner_text(clock).strip() == "0.00 s"
+    first = _picture(page, player)
+    # the cursor moved over the plot moves the player to another frame
+    over = page.locator(".mocapflow-widget [data-testid=mfw-plot] .u-over")
+    box = over.bounding_box()
+    page.mouse.move(box["x"] + box["width"] * 0.6, box["y"] + box["height"] / 2)
+    page.wait_for_function("(sel) => document.querySelector(sel).innerText.trim() !== '0.00 s'", arg=clock)
+    shown = float(page.inner_text(clock).split()[0])
+    assert 1.5 < shown < 3.5                                    # 60 % of 4.36 s, give or take the axes
+    page.wait_for_function("([sel, before]) => document.querySelector(sel).toDataURL() !== before",
+                           arg=[player, first])
+    # the time reached Python (the kernel's widget), within the clock's rounding
+    page.mouse.move(0, 0)
+    page.run_cell(1)
+    out = page.locator(".jp-Cell").nth(1).locator(".jp-OutputArea-output")
+    out.wait_for()
+    assert abs(float(out.inner_text().split(":")[1]) - shown) < 0.006
+    # a time set from Python moves the views
+    before = _picture(page, player)
+    page.run_cell(2)
+    page.wait_for_function("(sel) => document.querySelector(sel).innerText.trim() === '2.50 s'", arg=clock)
+    scrub = page.locator(".mocapflow-widget [data-testid=player-scrub]")
+    assert float(scrub.input_value()) == pytest.approx(2.5, abs=0.01)   # the slider's step
+    page.wait_for_function("([sel, before]) => document.querySelector(sel).toDataURL() !== before",
+                           arg=[player, before])
+    shot = os.environ.get("MOCAPFLOW_WIDGET_SCREENSHOT")
+    if shot:
+        page.locator(".jp-Cell").first.screenshot(path=shot)
+    assert not page.errors, page.errors  # type: ignore[attr-defined]
+
+
+@pytest.mark.timeout(120)
+def test_a_graph_and_its_run_in_jupyterlab(lab_page):
+    page = lab_page("graph.ipynb")
+    page.run_cell(0)
+    w = page.locator(".mocapflow-widget [data-testid=mfw-graph]")
+    w.wait_for()
+    # the nodes with their titles, the two wires, the run's states as the workbench's badges
+    for node in TITLES:
+        w.get_by_test_id(f"node-{node}").wait_for()
+    page.wait_for_function("() => document.querySelectorAll('.mocapflow-widget .react-flow__edge').length === 2")
+    assert w.get_by_test_id("state-src").get_attribute("data-state") == "done"
+    assert w.get_by_test_id("state-noise").get_attribute("data-state") == "done"
+    assert w.get_by_test_id("state-pick").get_attribute("data-state") == "failed"
+    assert "failed" in w.get_by_test_id("mfw-run-status").inner_text()
+    titles = {n: w.get_by_test_id(f"node-title-{n}").inner_text() for n in ("src", "noise", "pick")}
+    assert titles == TITLES, titles
+    # read-only: a node dragged does not move from its place among the others (the view may pan)
+    def offset():
+        a, b = w.get_by_test_id("node-noise").bounding_box(), w.get_by_test_id("node-src").bounding_box()
+        return round(a["x"] - b["x"]), round(a["y"] - b["y"])
+
+    before = offset()
+    box = w.get_by_test_id("node-noise").bounding_box()
+    page.mouse.move(box["x"] + 30, box["y"] + 8)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 130, box["y"] + 80, steps=5)
+    page.mouse.up()
+    assert offset() == before
+    # the failure says why on a click of its badge
+    w.get_by_test_id("state-pick").click()
+    assert "NoSuchJoint" in w.get_by_test_id("mfw-error").inner_text()
+    shot = os.environ.get("MOCAPFLOW_WIDGET_GRAPH_SCREENSHOT")
+    if shot:
+        page.locator(".jp-Cell").first.screenshot(path=shot)
+    assert not page.errors, page.errors  # type: ignore[attr-defined]

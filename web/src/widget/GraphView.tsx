@@ -84,6 +84,8 @@ function Canvas({ payload, height }: { payload: GraphPayload; height: number }) 
             onNodesChange={(ch: NodeChange<CanvasNode>[]) => setRfNodes((ns) => applyNodeChanges(ch.filter((c) => c.type === "dimensions"), ns))}
             nodesDraggable={false} nodesConnectable={false} elementsSelectable={false} edgesFocusable={false}
             zoomOnScroll={false} preventScrolling={false} zoomOnDoubleClick={false} deleteKeyCode={null}
+            // a handler keeps the nodes under the pointer (badges click, groups open), though nothing is editable
+            onNodeClick={() => {}}
             minZoom={0.05} maxZoom={3} proOptions={{ hideAttribution: true }} colorMode="dark">
             <Background gap={20} />
             <Controls showInteractive={false} />
