@@ -120,7 +120,7 @@ def output_mismatch(cls: type, tp: Any, pin: str) -> str:
     """The failure of a job that returned a value of class ``cls`` for output ``pin`` of type ``tp``.
 
     >>> output_mismatch(str, float, "out")
-    "TypeError: returned str, expected float for pin 'out'"
+    "TypeError: returned builtins.str, expected builtins.float for pin 'out'"
     """
     return f"TypeError: returned {_short_name(cls)}, expected {_short_name(tp)} for pin {pin!r}"
 

@@ -8,8 +8,9 @@ passed); :func:`register_builtins` adds the built-in ones, plug-ins add theirs.
 
 A lazy read (``read(path, lazy=True)`` or :func:`open`) parses only the header
 and returns a :class:`~mocapflow.data.Recording` whose samples are parsed on
-first access. Remote URLs (any fsspec protocol) are first copied to a local
-cache (:mod:`mocapflow.io.sources`).
+first access. A :func:`reference` reads nothing at all until then: it names the
+file, and the process that first touches it (a worker) reads it. Remote URLs
+(any fsspec protocol) are first copied to a local cache (:mod:`mocapflow.io.sources`).
 
 Every recording read says which way is up (``Recording.up_axis``, and where that
 came from in ``metadata["up_axis_source"]``); ``read(path, up_axis="z")`` overrides
@@ -35,7 +36,7 @@ from mocapflow.io._common import FormatWarning
 from mocapflow.registry import Registry, default_registry
 
 __all__ = ["Format", "register_format", "register_builtins", "formats", "find_format", "read", "open",
-           "open_header", "write", "FormatWarning", "Dataset"]
+           "open_header", "reference", "write", "FormatWarning", "Dataset"]
 
 
 def __getattr__(name):
@@ -210,6 +211,38 @@ def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_di
 def open(path_or_url, format: str | None = None, **opts) -> Recording:  # noqa: A001
     """Lazy :func:`read`: the header now, the samples on first access."""
     return read(path_or_url, format, lazy=True, **opts)
+
+
+def reference(path_or_url, format: str | None = None, *, up_axis: str | None = None) -> Recording:
+    """A recording that only names its file: nothing is opened here; the header and samples are read
+    (a URL fetched) by the process that first touches them, as :func:`read` would.
+
+    What a dataset source emits, so that the reading happens on the worker that runs the first job
+    of the item. ``metadata`` has ``path`` or ``url``, ``name`` and, when the extension says it, ``format``.
+
+    >>> rec = reference("s3://lab/walks/trial01.c3d")
+    >>> rec.loaded, rec.metadata["format"], rec.metadata["name"]
+    (False, 'c3d', 'trial01')
+    """
+    from mocapflow.io.sources import is_url
+
+    text = str(path_or_url)
+    up_axis = None if up_axis is None else check_up_axis(up_axis)
+    suffix = Path(text.split("?", 1)[0]).suffix.lower()
+    meta = {"url" if is_url(text) else "path": text, "name": Path(text.split("?", 1)[0]).stem}
+    named = format or next((f.name for f in formats() if suffix in f.extensions), None)
+    if named is not None:
+        meta["format"] = named
+    if up_axis is not None:
+        meta.update(up_axis=up_axis, up_axis_source="user")
+    return Recording(metadata=meta, loader=functools.partial(_read_parts, text, format, up_axis))
+
+
+def _read_parts(path_or_url: str, format: str | None, up_axis: str | None) -> dict:
+    """The parts of a :func:`reference`, read where it is first touched (formats looked up by name there)."""
+    rec = read(path_or_url, format, up_axis=up_axis)
+    return {"motion": rec.motion, "markers": rec.markers, "analogs": rec.analogs, "events": rec.events,
+            "channels": rec.channels, "metadata": rec.metadata}
 
 
 def open_header(path_or_url, format: str | None = None, *, registry: Registry | None = None) -> dict:

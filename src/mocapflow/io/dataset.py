@@ -1,8 +1,9 @@
-"""Dataset: the recordings under a folder or glob, listed with their headers only.
+"""Dataset: the recordings under a folder or glob, local or on any fsspec store, listed with their headers only.
 
->>> from mocapflow.io.dataset import Dataset
+>>> from mocapflow.io.dataset import Dataset, find
 >>> ds = Dataset("/data/cmu/**/*.bvh")          # doctest: +SKIP
 >>> [e.metadata["n_frames"] for e in ds]        # headers only, no samples parsed  # doctest: +SKIP
+>>> find("https://lab.example.org/walks/")      # the motion files of a remote folder  # doctest: +SKIP
 
 Iterating gives lazy :class:`~mocapflow.data.Recording` objects (samples parsed on
 first access). Files whose header cannot be read are kept in ``errors`` (path ->
@@ -18,17 +19,63 @@ from pathlib import Path
 from mocapflow.data.recording import Recording
 from mocapflow.errors import MocapflowError, ParameterError
 
-__all__ = ["Dataset"]
+__all__ = ["Dataset", "find"]
 
 
-class Dataset:
-    """Recordings under ``root`` (a folder, searched recursively, or a glob pattern).
+def find(root, formats=None) -> list[str]:
+    """The motion files under ``root``, sorted: local paths, or URLs for an fsspec URL.
 
     Parameters
     ----------
     root : str or path
         A folder (every file of a known extension below it) or a glob such as
-        ``"data/**/*.c3d"``.
+        ``"data/**/*.c3d"``; either may be an fsspec URL (``"s3://lab/walks/**/*.c3d"``,
+        ``"https://host/data/"``: a folder there is listed recursively).
+    formats : list of str, optional
+        Keep only these formats (``["bvh", "c3d"]``).
+
+    Raises
+    ------
+    ParameterError
+        If ``root`` is neither a folder nor a glob, or its store cannot be listed.
+    """
+    from mocapflow import io as mio
+    from mocapflow.io.sources import is_url
+
+    known = {ext: f.name for f in mio.formats() for ext in f.extensions}
+    root_s = str(root)
+    glob = any(ch in root_s for ch in "*?[")
+    if is_url(root_s):
+        import fsspec
+
+        try:
+            fs, base = fsspec.core.url_to_fs(root_s)
+            listed = fs.glob(base) if glob else fs.find(base) if fs.isdir(base) else None
+        except (ImportError, ValueError, OSError) as exc:
+            raise ParameterError(f"cannot list {root_s!r}: {type(exc).__name__}: {exc}") from None
+        if listed is None:
+            raise ParameterError(f"dataset root {root_s!r} is neither a folder nor a glob pattern")
+        paths = [(fs.unstrip_protocol(p), p) for p in listed]
+    elif glob:
+        paths = [(p, p) for p in _glob.glob(root_s, recursive=True) if Path(p).is_file()]
+    else:
+        base = Path(root_s)
+        if not base.is_dir():
+            raise ParameterError(f"dataset root {root_s!r} is neither a folder nor a glob pattern")
+        paths = [(str(p), str(p)) for p in base.rglob("*") if p.is_file()]
+    wanted = None if formats is None else {f.lower() for f in formats}
+    return sorted(name for name, bare in paths if known.get(Path(bare.split("?", 1)[0]).suffix.lower())
+                  and (wanted is None or known[Path(bare.split("?", 1)[0]).suffix.lower()] in wanted))
+
+
+class Dataset:
+    """Recordings under ``root`` (a folder, searched recursively, or a glob pattern; local or a URL).
+
+    Parameters
+    ----------
+    root : str or path
+        A folder (every file of a known extension below it) or a glob such as
+        ``"data/**/*.c3d"``; see :func:`find`.
     formats : list of str, optional
         Keep only these formats (``["bvh", "c3d"]``).
     """
@@ -36,19 +83,8 @@ class Dataset:
     def __init__(self, root, formats=None) -> None:
         from mocapflow import io as mio
 
-        known = {ext: f.name for f in mio.formats() for ext in f.extensions}
         root_s = str(root)
-        if any(ch in root_s for ch in "*?["):
-            paths = [Path(p) for p in _glob.glob(root_s, recursive=True)]
-        else:
-            base = Path(root)
-            if not base.is_dir():
-                raise ParameterError(f"dataset root {root_s!r} is neither a folder nor a glob pattern")
-            paths = [p for p in base.rglob("*")]
-        paths = sorted(p for p in paths if p.is_file() and p.suffix.lower() in known)
-        if formats is not None:
-            wanted = {f.lower() for f in formats}
-            paths = [p for p in paths if known[p.suffix.lower()] in wanted]
+        paths = find(root, formats)
         self.root = root_s
         self.errors: dict[str, str] = {}
         self._items: list[Recording] = []

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import glob as globlib
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Iterator, Literal
@@ -49,28 +48,54 @@ def read_file(path: Annotated[Path, Doc("a motion file: BVH, C3D, ASF/AMC, TRC, 
     return io.read(resolve(path), up_axis=None if up_axis == "auto" else up_axis)
 
 
+class _Counted:
+    """An iterator that knows how many items it will give (``operator.length_hint``: the run announces
+    the count up front), and makes each only when asked."""
+
+    def __init__(self, items: Iterator, n: int) -> None:
+        self._items, self._n = items, n
+
+    def __iter__(self) -> "_Counted":
+        return self
+
+    def __next__(self):
+        value = next(self._items)
+        self._n -= 1
+        return value
+
+    def __length_hint__(self) -> int:
+        return self._n
+
+
 @node("mocapflow.io.folder", category="sources", title="Dataset folder")
-def dataset(pattern: Annotated[str, Doc("a folder, or a glob such as data/**/*.bvh")] = "",
-            lazy: Annotated[bool, Doc("read headers now and samples when a node needs them")] = True
+def dataset(pattern: Annotated[str, Doc("a folder or a glob such as data/**/*.bvh, local or a URL "
+                                        "(s3://bucket/walks/, https://host/data/*.c3d)")] = "",
+            lazy: Annotated[bool, Doc("read each file on the worker that first needs it (local files: their "
+                                      "headers now)")] = True
             ) -> Iterator[Recording]:
     """Emit the recordings under a folder or glob, one item per file, in sorted order
     (``sample:bvh/*.bvh``: the bundled BVH files).
 
-    Files of unknown formats are skipped; with ``lazy`` each file's samples are parsed
-    only when a downstream node first touches them.
+    Files of unknown formats are skipped. With ``lazy`` (default) each item is light: a local
+    file's header is read here and its samples by the first node that touches them, on
+    the worker that runs it; a remote file (any fsspec URL) is only named here
+    (:func:`mocapflow.io.reference`) and the worker fetches and reads it itself.
     """
+    from mocapflow.io.dataset import find
+    from mocapflow.io.sources import is_url
+
     if not pattern:
         raise ParameterError("Dataset folder: set 'pattern' to a folder or a glob")
     pattern = resolve(pattern)
-    base = Path(pattern)
-    paths = sorted(p for p in base.rglob("*") if p.is_file()) if base.is_dir() \
-        else sorted(Path(p) for p in globlib.glob(pattern, recursive=True) if Path(p).is_file())
-    known = {ext for fmt in io.formats() for ext in fmt.extensions}
-    files = [p for p in paths if p.suffix.lower() in known]
+    try:
+        files = find(pattern)
+    except ParameterError as exc:
+        raise ParameterError(f"Dataset folder: {exc}") from None
     if not files:
         raise ParameterError(f"Dataset folder: no motion files match {pattern!r}")
-    for p in files:
-        yield io.read(p, lazy=lazy)
+    if not lazy:
+        return _Counted((io.read(p) for p in files), len(files))
+    return _Counted((io.reference(p) if is_url(p) else io.open(p) for p in files), len(files))
 
 
 @node("mocapflow.sweep", category="sources", title="Parameter sweep")
