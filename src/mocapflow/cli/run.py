@@ -5,12 +5,15 @@
     mocapflow run GRAPH.json [--set NODE.SETTING=VALUE ...] [--executor threads|inline|processes|dask]
                   [--scheduler ADDRESS] [--workers N] [--no-cache] [--stop-on-error]
                   [--timeout NODE=SECONDS ...] [--retries N]
-                  [--import MODULE_OR_FILE.py ...] [--output results.json]
+                  [--import MODULE_OR_FILE.py ...] [--sinks-only] [--output results.json]
 
 The built-in nodes (``mocapflow.nodes``) are loaded; ``--import`` adds a module
 of your own nodes, by dotted name or as a ``.py`` file. ``--set`` changes a
 setting for this run only (``group/node.setting=value`` inside groups); the
-graph file is never written. A progress bar shows on a terminal, plain lines
+graph file is never written. ``--sinks-only`` keeps only the sinks' results (and
+once-only values), not every item's value of the outputs nothing consumes, so that
+a run over a whole dataset holds no more in memory at the end than at the start.
+A progress bar shows on a terminal, plain lines
 otherwise. Exit codes: 0 success, 1 a node failed or the run was cancelled,
 2 invalid graph or arguments.
 """
@@ -154,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress(sys.stdout.isatty())
     handle = start(graph, args.executor, workers=args.workers, scheduler=args.scheduler,
                    cache=False if args.no_cache else None, stop_on_error=args.stop_on_error,
-                   on_event=progress, keep_events=False, retries=args.retries)
+                   on_event=progress, keep_events=False, retries=args.retries, keep_items=not args.sinks_only)
     try:
         while handle.wait(0.2) is None:
             pass
@@ -197,5 +200,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="run a job whose worker process died again up to N times (processes, dask; default 1)")
     p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
                    help="import a module of your own nodes (dotted name or .py file; repeatable)")
+    p.add_argument("--sinks-only", action="store_true",
+                   help="keep only the sinks' results, not every item's values (flat memory over a dataset)")
     p.add_argument("--output", metavar="RESULTS.json", help="write the results as JSON")
     p.set_defaults(func=run)
