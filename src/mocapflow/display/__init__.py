@@ -11,6 +11,8 @@ html(self)``); what is shown is decided here, one concept per module:
   and the rows of a :class:`~mocapflow.data.table.Table`;
 - :mod:`mocapflow.display.flow`: graphs and run results (nodes, edges, per-node states,
   outputs, failures).
+- :mod:`mocapflow.display.widget`: :func:`show`, the interactive views (an anywidget of the workbench's
+  own 3D player, time plot and graph drawing; ``mocapflow.show`` is this function).
 
 >>> import numpy as np
 >>> from mocapflow.data import ScalarChannel
@@ -27,8 +29,9 @@ a running IPython does it too.
 from __future__ import annotations
 
 from mocapflow.display.render import html, png, summary_text
+from mocapflow.display.widget import show
 
-__all__ = ["html", "png", "summary_text", "register_ipython"]
+__all__ = ["html", "png", "summary_text", "register_ipython", "show"]
 
 
 def register_ipython() -> bool:
