@@ -105,6 +105,13 @@ def test_installed_wheel_runs_without_cargo(venv, wheel):
     editor = venv.python("import mocapflow.server, pathlib; "
                          "print((pathlib.Path(mocapflow.server.__file__).parent / 'static' / 'index.html').is_file())")
     assert editor.stdout.strip() == str((REPO / "src/mocapflow/server/static/index.html").is_file())
+    # the notebook widget's front end is in the wheel (when built); without anywidget, show() says what to install
+    widget = venv.python("import mocapflow, mocapflow.display.widget as w\nfrom mocapflow import io, samples\n"
+                         "print((w.STATIC / 'widget.js').is_file())\n"
+                         "try:\n    mocapflow.show(io.read(samples.path('bvh/cmu_12_01_walk.bvh')).motion)\n"
+                         "except mocapflow.errors.MocapflowError as e:\n    print(e)\n").stdout.splitlines()
+    assert widget[0] == str((REPO / "src/mocapflow/display/static/widget.js").is_file())
+    assert widget[1] == 'mocapflow.show needs anywidget: pip install "mocapflow[notebook]"'
 
 
 def _source_copy(dest: Path) -> Path:
