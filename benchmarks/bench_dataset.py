@@ -1,16 +1,27 @@
-"""A dataset on every executor (``python benchmarks/bench_scale.py [--items N] [--executors ...]``).
+"""A dataset on every executor (``python benchmarks/bench_dataset.py [--items 72 720] [--executors ...]``).
 
 The graph of the scale issue, ``Dataset folder -> Motion of recording -> Tangent-space low-pass ->
-Lifting denoise -> Distance -> Results table``, over a folder of ``N`` BVH clips (default 28: every
-BVH clip bundled and in ``../shared/data`` linked again under new names until there are N). Each
-executor runs in a fresh process, so each line's start-up, wall time and peak memory of the driver
-(``ru_maxrss``) are its own; the ratio is against inline in the same run. Dask runs on a
-``LocalCluster`` of one single-threaded worker process per core.
+Lifting denoise -> Distance -> Results table``, over a folder of ``N`` BVH clips (every BVH clip
+bundled and in ``../shared/data``, linked again under new names until there are N), on:
+
+* ``inline``, ``threads`` and ``processes`` (pools of one worker per CPU);
+* ``dask``: a ``LocalCluster`` of one single-threaded worker process per CPU, started by the run;
+* ``cluster``: ``dask scheduler`` and ``dask worker --nworkers CPUs --nthreads 1`` started here as
+  separate processes before the runs (on loopback), which the run joins with ``--scheduler``.
+
+Each run is a fresh process (``mocapflow.flow.run(..., keep_items=False)``, the results table kept),
+so each line's wall time, the driver's peak memory (``ru_maxrss``) and the bytes that went through
+the driver (pickled jobs sent, results received: ``Executor.traffic``) are its own. The speed-up is
+against inline at the same size in the same invocation; ``rows`` says whether the table is identical
+to inline's. The goal on 2 cores: processes and Dask at least 1.8 x inline, and the driver's memory
+the same for 72 and 720 items.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import hashlib
 import json
 import os
 import subprocess
@@ -31,64 +42,104 @@ def clips() -> list[Path]:
 
 
 def dataset(folder: Path, n: int) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
     found = clips()
     for i in range(n):
         src = found[i % len(found)]
         (folder / f"{i:04d}_{src.name}").symlink_to(src)
 
 
-def one(folder: str, executor: str) -> dict:
-    """Run the graph once on ``executor`` in this process; its wall time, rows and peak memory."""
+def one(folder: str, executor: str, scheduler: str | None) -> dict:
+    """Run the graph once in this process; its wall time, rows, traffic and peak memory."""
     import resource
 
-    from mocapflow.flow import Graph, run
+    from mocapflow.flow import Graph, make_executor, run
 
     t0 = time.perf_counter()
-    g = Graph("scale")
-    g.add("mocapflow.io.folder", "ds", {"pattern": f"{folder}/*.bvh", "lazy": True})
+    g = Graph("dataset")
+    g.add("mocapflow.io.folder", "ds", {"pattern": folder})
     g.add("mocapflow.select.motion", "m")
     g.add("mocapflow.denoise.tangent", "lp", {"cutoff_hz": 6.0})
-    g.add("mocapflow.denoise.lifting", "ld", {"threshold_deg": 1.0})
+    g.add("mocapflow.denoise.lifting", "ld", {"threshold_deg": 1.0, "levels": "-3,-2,-1"})
     g.add("mocapflow.measure.distance", "d", {"label": "lifting after low-pass"})
-    g.add("mocapflow.sink.table", "t", {"path": f"{folder}/rows-{executor}.csv"})
+    g.add("mocapflow.sink.table", "t", {"path": f"{folder}.{executor}.csv"})
     for a, b in [("ds", "m.recording"), ("m", "lp.motion"), ("lp", "ld.motion"), ("m", "d.reference"),
                  ("ld", "d.estimate"), ("d", "t.rows")]:
         g.connect(a, b)
-    result = run(g, executor, cache=False)
+    pool = make_executor("dask" if executor == "cluster" else executor, scheduler=scheduler)
+    result = run(g, pool, cache=False, keep_items=False)
     wall = time.perf_counter() - t0
-    return {"executor": executor, "wall_s": wall, "rows": len(result["t.result"]), "failures": len(result.failures),
+    rows = json.dumps([dict(r) for r in result["t.result"]], sort_keys=True, default=str)
+    return {"wall_s": wall, "rows": len(result["t.result"]), "failures": len(result.failures),
+            "digest": hashlib.sha256(rows.encode()).hexdigest()[:12], "sent": pool.traffic["sent"],
+            "received": pool.traffic["received"],
             "first_failure": str(result.failures[0]) if result.failures else "",
             "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
+@contextlib.contextmanager
+def separate_cluster(where: Path, workers: int):
+    """``dask scheduler`` and ``dask worker`` as their own processes on loopback; yields the address."""
+    address_file = where / "scheduler.json"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "cwd": where}
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                  "--port", "0", "--no-dashboard", "--scheduler-file", str(address_file)], **quiet)
+    worker = None
+    try:
+        while not (address_file.exists() and address_file.stat().st_size):
+            time.sleep(0.1)
+        address = json.loads(address_file.read_text())["address"]
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers",
+                                   str(workers), "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"], **quiet)
+        from distributed import Client
+
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(workers, timeout=120)
+        yield address
+    finally:
+        for proc in (worker, scheduler):
+            if proc is not None:
+                proc.terminate()
+                proc.wait(30)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--items", type=int, default=28)
-    parser.add_argument("--executors", nargs="+", default=["inline", "threads", "processes", "dask"])
-    parser.add_argument("--one", nargs=2, metavar=("FOLDER", "EXECUTOR"), help=argparse.SUPPRESS)
+    parser.add_argument("--items", type=int, nargs="+", default=[72, 720])
+    parser.add_argument("--executors", nargs="+", default=["inline", "threads", "processes", "dask", "cluster"])
+    parser.add_argument("--one", nargs=3, metavar=("FOLDER", "EXECUTOR", "SCHEDULER"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one:
-        print(json.dumps(one(*args.one)))
+        folder, executor, scheduler = args.one
+        print(json.dumps(one(folder, executor, None if scheduler == "-" else scheduler)))
         return
-    with tempfile.TemporaryDirectory() as tmp:
-        dataset(Path(tmp), args.items)
-        print(f"{args.items} BVH clips ({len(clips())} distinct), {os.cpu_count()} CPUs; each executor in its own "
-              "process, start-up included")
-        base = None
-        for executor in args.executors:
-            t0 = time.perf_counter()
-            out = subprocess.run([sys.executable, __file__, "--one", tmp, executor], capture_output=True, text=True)
-            total = time.perf_counter() - t0
-            if out.returncode:
-                print(f"  {executor:10s} failed: {out.stderr.strip().splitlines()[-1]}")
-                continue
-            r = json.loads(out.stdout.strip().splitlines()[-1])
-            base = base or r["wall_s"]
-            print(f"  {executor:10s} {r['wall_s']:7.2f} s run  {total:7.2f} s with start-up  "
-                  f"{base / r['wall_s']:5.2f} x inline  {r['rows']} rows  {r['failures']} failures  "
-                  f"driver peak {r['rss_mib']:.0f} MiB")
-            if r["first_failure"]:
-                print(f"             first failure: {r['first_failure'][:150]}")
+    cpus = os.cpu_count() or 1
+    with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
+        address = stack.enter_context(separate_cluster(Path(tmp), cpus)) if "cluster" in args.executors else "-"
+        print(f"BVH clips ({len(clips())} distinct), {cpus} CPUs; each run in its own process, start-up included "
+              f"in 'total'; 'through driver' = pickled jobs sent + results received")
+        print(f"{'items':>5s} {'executor':10s} {'run s':>7s} {'total s':>7s} {'speed-up':>8s} {'rows':>5s} "
+              f"{'same':>4s} {'fail':>4s} {'driver MiB':>10s} {'through driver':>14s}")
+        for n in args.items:
+            folder = Path(tmp) / f"clips{n}"
+            dataset(folder, n)
+            base = digest = None
+            for executor in args.executors:
+                t0 = time.perf_counter()
+                out = subprocess.run([sys.executable, __file__, "--one", str(folder), executor,
+                                      address if executor == "cluster" else "-"], capture_output=True, text=True)
+                total = time.perf_counter() - t0
+                if out.returncode:
+                    print(f"{n:5d} {executor:10s} failed: {out.stderr.strip().splitlines()[-1]}")
+                    continue
+                r = json.loads(out.stdout.strip().splitlines()[-1])
+                base, digest = base or r["wall_s"], digest or r["digest"]
+                moved = r["sent"] + r["received"]
+                print(f"{n:5d} {executor:10s} {r['wall_s']:7.2f} {total:7.2f} {base / r['wall_s']:7.2f}x "
+                      f"{r['rows']:5d} {'yes' if r['digest'] == digest else 'NO':>4s} {r['failures']:4d} "
+                      f"{r['rss_mib']:10.0f} {moved / 1e6:11.1f} MB")
+                if r["first_failure"]:
+                    print(f"      first failure: {r['first_failure'][:150]}")
 
 
 if __name__ == "__main__":

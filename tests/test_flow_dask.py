@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import flow_nodes as fn
+from mocapflow import samples
 from mocapflow.flow import DaskExecutor, Graph, run, save
 
 distributed = pytest.importorskip("distributed")
@@ -181,6 +182,25 @@ def test_the_cli_runs_a_plugin_node_and_an_imported_module_on_a_separate_cluster
     outputs = json.loads((tmp_path / "o.json").read_text())["outputs"]
     assert outputs["c.result"] == [524.5]
     assert len(outputs["ce.result"]) == 1 and outputs["ce.result"][0].startswith("Events(")
+
+
+def test_the_dataset_graph_gives_the_same_rows_on_a_separately_started_cluster(real_cluster, tmp_path):
+    """The scale issue's graph through ``mocapflow run --executor dask --scheduler``, against inline."""
+    from test_flow_scale import dataset_graph
+
+    data = tmp_path / "data"
+    data.mkdir()
+    for clip in sorted(Path(samples.path("bvh/cmu_12_01_walk.bvh")).parent.glob("*.bvh")):
+        (data / clip.name).symlink_to(clip)
+    run(dataset_graph(str(data), tmp_path / "inline.csv"), "inline", cache=False)
+    save(dataset_graph(str(data), tmp_path / "cluster.csv"), tmp_path / "g.json")
+    proc = subprocess.run([sys.executable, "-m", "mocapflow", "run", "g.json", "--executor", "dask",
+                           "--scheduler", real_cluster, "--sinks-only", "--no-cache"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "finished: 2 items" in proc.stdout
+    inline, cluster = (tmp_path / "inline.csv").read_text(), (tmp_path / "cluster.csv").read_text()
+    assert cluster == inline and len(inline.splitlines()) > 10
 
 
 def _started_on_the_cluster(client, handle, count=1, timeout=30.0):

@@ -228,14 +228,17 @@ class _DaskEventToken(CancelToken):
         return self._set
 
 
-class _AdoptRecipe:
-    """A Dask worker plug-in: the worker rebuilds the run's registry when it starts (or when the plug-in is
-    registered), not in its first job, whose time limit would count the imports."""
+class _WorkerSetup:
+    """A Dask worker plug-in, run when the worker starts (or when the plug-in is registered): the kernel on
+    each task's own thread (``MOCAPFLOW_THREADS=1``: the worker's threads and processes are the parallelism;
+    kernel threads besides them would compete for the same cores), and the run's registry rebuilt now, not
+    in its first job, whose time limit would count the imports."""
 
     def __init__(self, recipe: Recipe | None) -> None:
         self.recipe = recipe
 
     def setup(self, worker: Any) -> None:
+        os.environ["MOCAPFLOW_THREADS"] = "1"
         adopt(self.recipe)
 
 
@@ -763,12 +766,11 @@ class DaskExecutor(Executor):
                                                  dashboard_address=":0")
             self._client, self._own = Client(self._cluster or self.scheduler), True
         self.workers = self.capacity = max(1, sum(self._client.nthreads().values()))
-        if recipe is not None:
-            from distributed.diagnostics.plugin import WorkerPlugin
+        from distributed.diagnostics.plugin import WorkerPlugin
 
-            # a WorkerPlugin subclass made here, so that importing this module does not import distributed
-            plugin = type("MocapflowRecipe", (_AdoptRecipe, WorkerPlugin), {})(recipe)
-            self._client.register_plugin(plugin, name=f"mocapflow-recipe-{hash(recipe) & 0xFFFFFFFF:08x}")
+        # a WorkerPlugin subclass made here, so that importing this module does not import distributed
+        plugin = type("MocapflowWorkerSetup", (_WorkerSetup, WorkerPlugin), {})(recipe)
+        self._client.register_plugin(plugin, name=f"mocapflow-setup-{hash(recipe) & 0xFFFFFFFF:08x}")
 
     def submit(self, call: JobCall) -> tuple:
         """Take ``call``; its output values as promised :class:`Remote` ones."""
