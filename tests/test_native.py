@@ -490,3 +490,16 @@ def test_interpolation_agrees_for_any_signal(n, seed, kind, squad, m):
     s = s_ref if squad else None
     diff = Q.interpolate(values, i, t, s, backend="native") - Q.interpolate(values, i, t, s, backend="numpy")
     assert np.max(np.abs(diff)) <= TOL
+
+
+@given(st.lists(st.floats(allow_nan=False, width=64), max_size=200),
+       st.lists(st.sampled_from([" ", "\t", "\n", "\r\n", "  "]), min_size=1, max_size=5))
+def test_parse_numbers_gives_back_the_numbers_written(values, gaps):
+    text = "".join(f"{gaps[i % len(gaps)]}{v!r}" for i, v in enumerate(values)) + gaps[0]
+    got = _native.parse_numbers(text)
+    assert got.dtype == np.float64 and np.array_equal(got, np.array(values, dtype=np.float64))
+
+
+def test_parse_numbers_gives_none_at_a_glued_or_bad_token():
+    assert _native.parse_numbers("1 0.0-7.5 3") is None and _native.parse_numbers("1 2 x") is None
+    assert _native.parse_numbers("").shape == (0,)

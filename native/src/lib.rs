@@ -20,7 +20,8 @@
 //! streaming input), [`continuity`] (hemisphere continuity and the unit check on the
 //! fly), [`analysis`] and [`synthesis`] (the forward and inverse transform of one
 //! signal, all steps at once, in cache), [`prefetch`] (hints for the long arrays),
-//! [`interpolation`] (`slerp`/`squad` at any `t` and control points, for channels);
+//! [`interpolation`] (`slerp`/`squad` at any `t` and control points, for channels),
+//! [`text`] (the numbers of a text file's data block, for the BVH reader);
 //! this file holds the batch driver and the Python functions.
 //!
 //! Cost (the "note on cost" of lifting.md). At `t = ½` every slerp is a normalised
@@ -46,12 +47,13 @@ mod continuity;
 mod interpolation;
 mod prefetch;
 mod synthesis;
+mod text;
 mod window;
 
 use algebra::*;
 use block::{Work, BLOCK};
 use numpy::{
-    PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -429,6 +431,15 @@ fn interpolate<'py>(
     Ok(unit.then_some(out_array))
 }
 
+/// The whitespace-separated numbers of `text` as a 1-D float64 array, parsed without the GIL; `None` at the
+/// first token that is not a number (the caller falls back to its own tokenizer).
+#[pyfunction]
+fn parse_numbers<'py>(py: Python<'py>, text: &str) -> Option<Bound<'py, PyArray1<f64>>> {
+    let mut out = Vec::with_capacity(text.len() / 8);
+    let whole = py.detach(|| text::parse_numbers(text, &mut out));
+    whole.then(|| out.into_pyarray(py))
+}
+
 /// Number of workers in rayon's global pool (what `threads=0` uses).
 #[pyfunction]
 fn max_threads() -> usize {
@@ -451,6 +462,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(inverse, m)?)?;
     m.add_function(wrap_pyfunction!(control_points, m)?)?;
     m.add_function(wrap_pyfunction!(interpolate, m)?)?;
+    m.add_function(wrap_pyfunction!(parse_numbers, m)?)?;
     m.add_function(wrap_pyfunction!(max_threads, m)?)?;
     m.add_function(wrap_pyfunction!(simd_level, m)?)?;
     Ok(())

@@ -5,9 +5,10 @@ Reading
     to a 3-axis order with zero angles for the absent axes), position channels on
     any joint, ``End Site`` in any capitalisation (a name after it is kept),
     joint names with spaces or colons, several ROOTs, exponents, LF/CRLF/CR line
-    endings, tabs. The MOTION block is parsed by numpy in one call
-    (``np.fromstring``), falling back to a regex tokenizer that splits glued
-    numbers such as ``0.0-7.5``.
+    endings, tabs. The MOTION block is parsed in one call, by the Rust kernel
+    (``mocapflow._native.parse_numbers``, without the GIL: files read on threads
+    in parallel) or numpy (``np.fromstring``) without it, falling back to a regex
+    tokenizer that splits glued numbers such as ``0.0-7.5``.
 
     BVH rotation channels are intrinsic in the listed order: ``Zrotation
     Xrotation Yrotation`` is scipy's ``"ZXY"``. Position channels replace the
@@ -35,6 +36,7 @@ from mocapflow.data.recording import Recording
 from mocapflow.data.skeleton import EndSite, Skeleton
 from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io._common import FormatWarning
+from mocapflow.native import kernel
 
 __all__ = ["read_bvh", "read_bvh_header", "write_bvh", "parse_bvh", "FormatWarning", "sniff_bvh"]
 
@@ -282,12 +284,15 @@ def _parse_numbers(data: str, nch: int, first_line: int, path: str) -> np.ndarra
     if nch == 0:
         return np.zeros((rows, 0))
     values = None
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", DeprecationWarning)
-        try:
-            values = np.fromstring(data, dtype=np.float64, sep=" ")
-        except (DeprecationWarning, ValueError):
-            values = None
+    if kernel is not None:
+        values = kernel.parse_numbers(data)
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", DeprecationWarning)
+            try:
+                values = np.fromstring(data, dtype=np.float64, sep=" ")
+            except (DeprecationWarning, ValueError):
+                values = None
     if values is None or values.size != rows * nch:
         # glued numbers ("0.0-7.5") or bad tokens: the regex tokenizer
         if _NUM.sub(" ", data).split():
