@@ -9,9 +9,9 @@ bundled and in ``../shared/data``, linked again under new names until there are 
 * ``cluster``: ``dask scheduler`` and ``dask worker --nworkers CPUs --nthreads 1`` started here as
   separate processes before the runs (on loopback), which the run joins with ``--scheduler``.
 
-Each run is a fresh process (``mocapflow.flow.run(..., keep_items=False)``, the results table kept),
-so each line's wall time, the driver's peak memory (``ru_maxrss``) and the bytes that went through
-the driver (pickled jobs sent, results received: ``Executor.traffic``) are its own. The speed-up is
+Each run is a fresh process, which keeps what ``mocapflow run --sinks-only`` keeps (the results
+table; ``run(..., keep_items=False, keep_events=False)``), so each line's wall time, the driver's peak
+memory (``ru_maxrss``) and the bytes that went through the driver (pickled jobs sent, results received: ``Executor.traffic``) are its own. The speed-up is
 against inline at the same size in the same invocation; ``rows`` says whether the table is identical
 to inline's. The goal on 2 cores: processes and Dask at least 1.8 x inline, and the driver's memory
 the same for 72 and 720 items.
@@ -67,7 +67,7 @@ def one(folder: str, executor: str, scheduler: str | None) -> dict:
                  ("ld", "d.estimate"), ("d", "t.rows")]:
         g.connect(a, b)
     pool = make_executor("dask" if executor == "cluster" else executor, scheduler=scheduler)
-    result = run(g, pool, cache=False, keep_items=False)
+    result = run(g, pool, cache=False, keep_items=False, keep_events=False)
     wall = time.perf_counter() - t0
     rows = json.dumps([dict(r) for r in result["t.result"]], sort_keys=True, default=str)
     return {"wall_s": wall, "rows": len(result["t.result"]), "failures": len(result.failures),
