@@ -389,6 +389,11 @@ def test_a_graph_and_its_run_in_jupyterlab(lab_page):
     assert "failed" in w.get_by_test_id("mfw-run-status").inner_text()
     titles = {n: w.get_by_test_id(f"node-title-{n}").inner_text() for n in ("src", "noise", "pick")}
     assert titles == TITLES, titles
+    # once fitted into view, the failure says why on a click of its badge
+    page.wait_for_selector(".mocapflow-widget [data-testid=mfw-graph][data-fitted='/']")
+    w.get_by_test_id("state-pick").click()
+    assert "NoSuchJoint" in w.get_by_test_id("mfw-error").inner_text()
+
     # read-only: a node dragged does not move from its place among the others (the view may pan)
     def offset():
         a, b = w.get_by_test_id("node-noise").bounding_box(), w.get_by_test_id("node-src").bounding_box()
@@ -401,9 +406,6 @@ def test_a_graph_and_its_run_in_jupyterlab(lab_page):
     page.mouse.move(box["x"] + 130, box["y"] + 80, steps=5)
     page.mouse.up()
     assert offset() == before
-    # the failure says why on a click of its badge
-    w.get_by_test_id("state-pick").click()
-    assert "NoSuchJoint" in w.get_by_test_id("mfw-error").inner_text()
     shot = os.environ.get("MOCAPFLOW_WIDGET_GRAPH_SCREENSHOT")
     if shot:
         page.locator(".jp-Cell").first.screenshot(path=shot)

@@ -58,9 +58,12 @@ function Canvas({ payload, height }: { payload: GraphPayload; height: number }) 
   const selected = useRef(new Set<string>());
   const { rfNodes, setRfNodes, rfEdges, prefix } = useFlowProjection(doc, levelPath, specs, payload.problems, selected);
   const rf = useReactFlow<CanvasNode, FlowEdge>();
+  const [fitted, setFitted] = useState(""); // the level last fitted into view (data-fitted, for tests)
   useEffect(() => {
-    const t = setTimeout(() => rf.fitView({ padding: 0.15, maxZoom: 1.2 }), 60);
-    return () => clearTimeout(t);
+    let live = true;
+    const level = levelPath.join("/");
+    const t = setTimeout(() => { rf.fitView({ padding: 0.15, maxZoom: 1.2 }).then(() => { if (live) setFitted(level || "/"); }); }, 60);
+    return () => { live = false; clearTimeout(t); };
   }, [rf, levelPath, doc]);
   const ctx: EditorCtx = useMemo(() => ({
     connecting: null, assignable: {}, prefix, connected: new Set<string>(),
@@ -70,7 +73,7 @@ function Canvas({ payload, height }: { payload: GraphPayload; height: number }) 
   }), [prefix]);
   const run = payload.run;
   return (
-    <div className="mfw-graph" data-testid="mfw-graph" style={{ height }}>
+    <div className="mfw-graph" data-testid="mfw-graph" data-fitted={fitted} style={{ height }}>
       <div className="mfw-head">
         <Breadcrumb doc={doc} levelPath={levelPath} onGo={setLevelPath} />
         <span className="muted">{Object.keys(payload.doc.nodes).length} nodes · {payload.doc.edges.length} edges</span>
