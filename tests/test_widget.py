@@ -353,8 +353,12 @@ def test_the_player_and_plot_in_jupyterlab(lab_page):
     assert 1.5 < shown < 3.5                                    # 60 % of 4.36 s, give or take the axes
     page.wait_for_function("([sel, before]) => document.querySelector(sel).toDataURL() !== before",
                            arg=[player, first])
-    # the time reached Python (the kernel's widget), within the clock's rounding
+    # the time reached Python (the kernel's widget), within the clock's rounding: once sent, a cell reads it
     page.mouse.move(0, 0)
+    page.wait_for_function("""(shown) => {
+        const sent = Number(document.querySelector('.mocapflow-widget [data-testid=mfw-timed]').dataset.sentTime);
+        return Math.abs(sent - shown) < 0.006;
+    }""", arg=shown)
     page.run_cell(1)
     out = page.locator(".jp-Cell").nth(1).locator(".jp-OutputArea-output")
     out.wait_for()

@@ -7,7 +7,7 @@
 // previews (preview.ts), built by Python without a server. anywidget loads this module once per widget
 // (from a blob URL), so each widget has its own time cursor and run store.
 import { createRoot } from "react-dom/client";
-import { useEffect, useMemo, useState } from "react";
+import { useEffect, useMemo, useRef, useState } from "react";
 import "../styles.css";
 import "./widget.css";
 import { timeCursor } from "../runStore";
@@ -41,8 +41,8 @@ const FROM_PYTHON = "python";
 const SEND_MS = 100;
 
 /** The time cursor and the model's `time`: a move in the views is sent (at most every SEND_MS, the last
- * one always), a value set from Python moves the views. */
-function useTimeLink(model: Model) {
+ * one always; the value last sent is the `data-sent-time` of ``el``), a value set from Python moves the views. */
+function useTimeLink(model: Model, el: React.RefObject<HTMLElement>) {
   useEffect(() => {
     let timer: ReturnType<typeof setTimeout> | null = null;
     let pending: number | null = null;
@@ -55,6 +55,7 @@ function useTimeLink(model: Model) {
       pending = null;
       sending = true;
       try { model.set("time", sent); model.save_changes(); } finally { sending = false; }
+      if (el.current) el.current.dataset.sentTime = String(sent);
     };
     const unsub = timeCursor.subscribe((t, src) => {
       if (src === FROM_PYTHON) return;
@@ -68,7 +69,7 @@ function useTimeLink(model: Model) {
     };
     model.on("change:time", onTime);
     return () => { unsub(); model.off("change:time", onTime); if (timer !== null) clearTimeout(timer); };
-  }, [model]);
+  }, [model, el]);
 }
 
 function TimedView({ model }: { model: Model }) {
@@ -76,11 +77,12 @@ function TimedView({ model }: { model: Model }) {
   const labels = useTrait<string[]>(model, "labels");
   const views = useTrait<string[]>(model, "views");
   const height = useTrait<number>(model, "height");
-  useTimeLink(model);
+  const root = useRef<HTMLDivElement>(null);
+  useTimeLink(model, root);
   const sources = useMemo<ViewSource[]>(() => labels.map((label, i) => ({ output: `widget.${i}`, label, item: 0 })), [labels]);
   const both = views.includes("player") && views.includes("plot");
   return (
-    <div className="mfw-timed" data-testid="mfw-timed" style={{ height }}>
+    <div className="mfw-timed" data-testid="mfw-timed" ref={root} style={{ height }}>
       {views.includes("player") && (
         <div className="mfw-pane" data-testid="mfw-player" style={{ flexBasis: both ? "50%" : "100%" }}>
           <ViewBoundary><Player3D viewId="player" previews={previews} sources={sources} /></ViewBoundary>
