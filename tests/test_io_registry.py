@@ -100,6 +100,40 @@ def test_dataset_lists_headers_without_samples(shared_data):
     pickle.loads(pickle.dumps(walk))  # lazy recordings ship to workers
 
 
+def test_find_lists_a_folder_a_glob_or_a_file_here_or_on_a_store(tmp_path):
+    from mocapflow.io.dataset import find
+
+    walk = samples.path("bvh/cmu_12_01_walk.bvh").read_bytes()
+    (tmp_path / "sub").mkdir()
+    for name in ("a.bvh", "sub/b.bvh", "notes.txt"):
+        (tmp_path / name).write_bytes(walk)
+    assert find(tmp_path) == [str(tmp_path / "a.bvh"), str(tmp_path / "sub" / "b.bvh")]
+    assert find(f"{tmp_path}/*.bvh") == [str(tmp_path / "a.bvh")] == find(tmp_path / "a.bvh")
+    store = fsspec.filesystem("memory")
+    store.pipe({"/walks/one.bvh": walk, "/walks/deep/two.bvh": walk, "/walks/readme.md": b"#"})
+    try:
+        assert find("memory://walks/") == ["memory:///walks/deep/two.bvh", "memory:///walks/one.bvh"]
+        assert find("memory://walks/*.bvh") == ["memory:///walks/one.bvh"]
+        assert find("memory://walks/", formats=["c3d"]) == []
+        with pytest.raises(ParameterError, match="neither a folder, a file nor a glob"):
+            find("memory://nowhere")
+    finally:
+        store.rm("/walks", recursive=True)
+    with pytest.raises(ParameterError, match="neither a folder, a file nor a glob"):
+        find(tmp_path / "nothing-here")
+
+
+def test_a_reference_reads_nothing_until_touched_and_then_reads_like_read(tmp_path):
+    path = samples.path("bvh/cmu_12_01_walk.bvh")
+    ref = mio.reference(str(path))
+    assert not ref.loaded and ref.metadata == {"path": str(path), "name": "cmu_12_01_walk", "format": "bvh"}
+    shipped = pickle.loads(pickle.dumps(ref))  # what a worker receives
+    assert shipped.motion.n_frames == mio.read(path).motion.n_frames == 524
+    assert shipped.up_axis == "y" and shipped.metadata["n_frames"] == 524
+    with pytest.raises(FormatError):
+        mio.reference(str(tmp_path / "missing.bvh")).motion
+
+
 def test_samples():
     names = samples.names()
     assert "bvh/cmu_12_01_walk.bvh" in names

@@ -28,16 +28,16 @@ def find(root, formats=None) -> list[str]:
     Parameters
     ----------
     root : str or path
-        A folder (every file of a known extension below it) or a glob such as
-        ``"data/**/*.c3d"``; either may be an fsspec URL (``"s3://lab/walks/**/*.c3d"``,
-        ``"https://host/data/"``: a folder there is listed recursively).
+        A folder (every file of a known extension below it), a glob such as
+        ``"data/**/*.c3d"`` or one file; any of them may be an fsspec URL
+        (``"s3://lab/walks/**/*.c3d"``, ``"https://host/data/"``: a folder there is listed recursively).
     formats : list of str, optional
         Keep only these formats (``["bvh", "c3d"]``).
 
     Raises
     ------
     ParameterError
-        If ``root`` is neither a folder nor a glob, or its store cannot be listed.
+        If ``root`` is neither a folder, a file nor a glob, or its store cannot be listed.
     """
     from mocapflow import io as mio
     from mocapflow.io.sources import is_url
@@ -50,19 +50,23 @@ def find(root, formats=None) -> list[str]:
 
         try:
             fs, base = fsspec.core.url_to_fs(root_s)
-            listed = fs.glob(base) if glob else fs.find(base) if fs.isdir(base) else None
+            listed = fs.glob(base) if glob else fs.find(base) if fs.isdir(base) else [base] if fs.isfile(base) \
+                else None
         except (ImportError, ValueError, OSError) as exc:
             raise ParameterError(f"cannot list {root_s!r}: {type(exc).__name__}: {exc}") from None
         if listed is None:
-            raise ParameterError(f"dataset root {root_s!r} is neither a folder nor a glob pattern")
+            raise ParameterError(f"dataset root {root_s!r} is neither a folder, a file nor a glob pattern")
         paths = [(fs.unstrip_protocol(p), p) for p in listed]
     elif glob:
         paths = [(p, p) for p in _glob.glob(root_s, recursive=True) if Path(p).is_file()]
     else:
         base = Path(root_s)
-        if not base.is_dir():
-            raise ParameterError(f"dataset root {root_s!r} is neither a folder nor a glob pattern")
-        paths = [(str(p), str(p)) for p in base.rglob("*") if p.is_file()]
+        if base.is_file():
+            paths = [(root_s, root_s)]
+        elif base.is_dir():
+            paths = [(str(p), str(p)) for p in base.rglob("*") if p.is_file()]
+        else:
+            raise ParameterError(f"dataset root {root_s!r} is neither a folder, a file nor a glob pattern")
     wanted = None if formats is None else {f.lower() for f in formats}
     return sorted(name for name, bare in paths if known.get(Path(bare.split("?", 1)[0]).suffix.lower())
                   and (wanted is None or known[Path(bare.split("?", 1)[0]).suffix.lower()] in wanted))
