@@ -133,6 +133,20 @@ def test_a_graph_and_its_run():
 
 
 @needs_build
+def test_a_group_is_sent_whole_with_its_inner_states():
+    from mocapflow.flow import run
+
+    g = _graph()
+    g.group(["noise"], "grp", label="noisy knee")
+    result = run(g)
+    p = mocapflow.show(g, result=result).graph
+    assert set(p["doc"]["nodes"]) == {"src", "grp"} and set(p["doc"]["nodes"]["grp"]["group"]["nodes"]) == {"noise"}
+    assert sorted(p["leaves"]) == ["grp/noise", "src"]
+    assert set(p["run"]["states"]) == {"src", "grp/noise"}
+    assert {s["id"] for s in p["specs"]} == {"mocapflow.synthetic.knee", "mocapflow.noise.euler"}
+
+
+@needs_build
 def test_a_failed_node_says_why():
     from mocapflow.flow import run
 
@@ -185,9 +199,10 @@ GRAPH_CELLS = [
     "g.add('mocapflow.synthetic.knee', 'src', {'frames': 256})\ng.add('mocapflow.noise.euler', 'noise', {})\n"
     "g.add('mocapflow.select.joints', 'pick', {'joints': 'NoSuchJoint'})\n"
     "g.connect('src.out', 'noise.motion')\ng.connect('noise.out', 'pick.motion')\n"
+    "g.group(['noise'], 'grp', label='noisy knee')\n"
     "mocapflow.show(g, result=run(g), height=300)",
 ]
-TITLES = {"src": "Synthetic knee", "noise": "Euler-angle noise", "pick": "Select joints"}
+TITLES = {"src": "Synthetic knee", "grp": "noisy knee", "pick": "Select joints"}
 
 
 def _free_port() -> int:
@@ -388,10 +403,10 @@ def test_a_graph_and_its_run_in_jupyterlab(lab_page):
         w.get_by_test_id(f"node-{node}").wait_for()
     page.wait_for_function("() => document.querySelectorAll('.mocapflow-widget .react-flow__edge').length === 2")
     assert w.get_by_test_id("state-src").get_attribute("data-state") == "done"
-    assert w.get_by_test_id("state-noise").get_attribute("data-state") == "done"
+    assert w.get_by_test_id("state-grp").get_attribute("data-state") == "done"    # its inner nodes' summary
     assert w.get_by_test_id("state-pick").get_attribute("data-state") == "failed"
     assert "failed" in w.get_by_test_id("mfw-run-status").inner_text()
-    titles = {n: w.get_by_test_id(f"node-title-{n}").inner_text() for n in ("src", "noise", "pick")}
+    titles = {n: w.get_by_test_id(f"node-title-{n}").inner_text() for n in TITLES}
     assert titles == TITLES, titles
     # once fitted into view, the failure says why on a click of its badge
     page.wait_for_selector(".mocapflow-widget [data-testid=mfw-graph][data-fitted='/']")
@@ -400,16 +415,25 @@ def test_a_graph_and_its_run_in_jupyterlab(lab_page):
 
     # read-only: a node dragged does not move from its place among the others (the view may pan)
     def offset():
-        a, b = w.get_by_test_id("node-noise").bounding_box(), w.get_by_test_id("node-src").bounding_box()
+        a, b = w.get_by_test_id("node-grp").bounding_box(), w.get_by_test_id("node-src").bounding_box()
         return round(a["x"] - b["x"]), round(a["y"] - b["y"])
 
     before = offset()
-    box = w.get_by_test_id("node-noise").bounding_box()
+    box = w.get_by_test_id("node-grp").bounding_box()
     page.mouse.move(box["x"] + 30, box["y"] + 8)
     page.mouse.down()
     page.mouse.move(box["x"] + 130, box["y"] + 80, steps=5)
     page.mouse.up()
     assert offset() == before
+    # a double-click opens the group: its inner node with its own state, between the group's boundaries
+    w.get_by_test_id("node-grp").dblclick()
+    page.wait_for_selector(".mocapflow-widget [data-testid=mfw-graph][data-fitted='grp']")
+    assert w.get_by_test_id("node-title-noise").inner_text() == "Euler-angle noise"
+    assert w.get_by_test_id("state-noise").get_attribute("data-state") == "done"
+    assert w.get_by_test_id("node-__inputs__").count() == 1 and w.get_by_test_id("node-__outputs__").count() == 1
+    assert w.get_by_test_id("breadcrumb").inner_text() == "widget graph › noisy knee"
+    w.get_by_test_id("crumb-0").click()
+    w.get_by_test_id("node-pick").wait_for()
     shot = os.environ.get("MOCAPFLOW_WIDGET_GRAPH_SCREENSHOT")
     if shot:
         page.locator(".jp-Cell").first.screenshot(path=shot)
