@@ -137,3 +137,28 @@ def test_bad_arguments_exit_2(tmp_path):
     save(pipeline(), tmp_path / "g.json")
     assert mocapflow("g.json", "--scheduler", "tcp://x:1", cwd=tmp_path).returncode == 2
     assert mocapflow("missing.json", cwd=tmp_path).returncode == 2
+
+
+def test_progress_counts_against_the_announced_total():
+    from mocapflow.cli.run import Progress
+
+    g = Graph()
+    g.add(fn.count, "src", {"n": 6})
+    g.add(fn.ramp, "r")
+    g.add(fn.Total, "tot")
+    g.add(fn.stats, "st")
+    g.connect("src", "r.k")
+    g.connect("r", "st.x")
+    g.connect("st.mean", "tot.x")
+    plain = Progress(False, per_item=3, once=1)
+    seen = []
+    run(g, "inline", cache=False, on_event=lambda e: (plain(e), seen.append(plain.total)))
+    assert seen[1] is None and plain.total == 19  # a generator says how many only once it has ended
+    assert plain.line().startswith("19/19 jobs: 19 jobs done")
+    swept = Graph()
+    swept.add("mocapflow.sweep", "s", {"values": "seed=0:6"})
+    swept.add("mocapflow.sink.collect", "c")
+    swept.connect("s", "c.value")
+    counted = Progress(False, per_item=2, once=1)
+    run(swept, "inline", cache=False, on_event=counted)
+    assert counted.total == 13 and counted.line().startswith("13/13 jobs: 13 jobs done")

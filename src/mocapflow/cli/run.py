@@ -32,6 +32,7 @@ from mocapflow.errors import GraphError, ParameterError
 from mocapflow.flow import Catalog, Failure, Graph, Node, RunEvent, load, start
 from mocapflow.registry import default_registry
 from mocapflow.flow.graph import Problem
+from mocapflow.flow.plan import make_plan
 
 _DONE = ("finished", "cached", "failed", "skipped", "cancelled")
 
@@ -100,10 +101,16 @@ def to_json(value: Any) -> Any:
 
 
 class Progress:
-    """Counts finished jobs from the event stream; draws a rich bar on a terminal, plain lines otherwise."""
+    """Counts finished jobs from the event stream; draws a rich bar on a terminal, plain lines otherwise.
 
-    def __init__(self, tty: bool) -> None:
+    ``per_item`` and ``once``: the plan's jobs per item (sources included) and for the run; once the
+    sources announce how many items they hold (the ``items`` event), the bar has a total and the
+    lines say ``done/total``."""
+
+    def __init__(self, tty: bool, per_item: int = 0, once: int = 0) -> None:
         self.tty = tty
+        self.per_item, self.once = per_item, once
+        self.total: int | None = None
         self.counts = dict.fromkeys(_DONE, 0)
         self.lock = threading.Lock()
         self.last = 0.0
@@ -121,7 +128,19 @@ class Progress:
         return (f"{c['finished']} jobs done, {c['cached']} cached, {c['failed']} failed, "
                 f"{c['skipped']} skipped, {c['cancelled']} cancelled")
 
+    def line(self) -> str:
+        """The summary, after ``done/total jobs`` when the total is known."""
+        if self.total is None:
+            return self.summary()
+        return f"{sum(self.counts.values())}/{self.total} jobs: {self.summary()}"
+
     def __call__(self, event: RunEvent) -> None:
+        if event.kind == "items" and event.data["total"] is not None and self.per_item:
+            with self.lock:
+                self.total = event.data["total"] * self.per_item + self.once
+                if self.bar is not None:
+                    self.bar.update(self.task, total=self.total)
+            return
         if event.kind not in _DONE:
             return
         with self.lock:
@@ -130,10 +149,10 @@ class Progress:
                 where = event.node + ("" if event.item is None else f" item {event.item}")
                 self._print(f"failed: {where}: {event.data['error']}")
             if self.bar is not None:
-                self.bar.update(self.task, description=self.summary())
+                self.bar.update(self.task, description=self.summary(), completed=sum(self.counts.values()))
             elif time.monotonic() - self.last > 1.0:
                 self.last = time.monotonic()
-                print(self.summary(), flush=True)
+                print(self.line(), flush=True)
 
     def _print(self, text: str) -> None:
         (self.bar.console.print if self.bar is not None else print)(text)
@@ -154,7 +173,9 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--workers must be at least 1, got {args.workers}")
     if args.retries is not None and args.retries < 0:
         raise ParameterError(f"--retries must be at least 0, got {args.retries}")
-    progress = Progress(sys.stdout.isatty())
+    steps = make_plan(graph).steps
+    progress = Progress(sys.stdout.isatty(), per_item=sum(s.per_item or s.kind == "source" for s in steps),
+                        once=sum(s.kind == "sink" or (s.kind == "function" and not s.per_item) for s in steps))
     handle = start(graph, args.executor, workers=args.workers, scheduler=args.scheduler,
                    cache=False if args.no_cache else None, stop_on_error=args.stop_on_error,
                    on_event=progress, keep_events=False, retries=args.retries, keep_items=not args.sinks_only)
