@@ -150,15 +150,15 @@ def test_progress_counts_against_the_announced_total():
     g.connect("src", "r.k")
     g.connect("r", "st.x")
     g.connect("st.mean", "tot.x")
-    plain = Progress(False, per_item=3, once=1)
+    plain = Progress.of(g, False)
     seen = []
     run(g, "inline", cache=False, on_event=lambda e: (plain(e), seen.append(plain.total)))
-    assert seen[1] is None and plain.total == 19  # a generator says how many only once it has ended
-    assert plain.line().startswith("19/19 jobs: 19 jobs done")
+    assert seen[1] is None and plain.total == 25  # a generator says how many only once it has ended
+    assert plain.line().startswith("25/25 jobs: 25 jobs done")
     swept = Graph()
     swept.add("mocapflow.sweep", "s", {"values": "seed=0:6"})
     swept.add("mocapflow.sink.collect", "c")
     swept.connect("s", "c.value")
-    counted = Progress(False, per_item=2, once=1)
+    counted = Progress.of(swept, False)
     run(swept, "inline", cache=False, on_event=counted)
     assert counted.total == 13 and counted.line().startswith("13/13 jobs: 13 jobs done")

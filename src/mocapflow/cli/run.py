@@ -128,6 +128,14 @@ class Progress:
         return (f"{c['finished']} jobs done, {c['cached']} cached, {c['failed']} failed, "
                 f"{c['skipped']} skipped, {c['cancelled']} cancelled")
 
+    @classmethod
+    def of(cls, graph: Graph, tty: bool) -> "Progress":
+        """The progress of a run of ``graph``: its plan's jobs per item (sources and per-item steps, sinks'
+        collects included) and once (once-only functions and sinks' results)."""
+        steps = make_plan(graph).steps
+        return cls(tty, per_item=sum(s.per_item or s.kind == "source" for s in steps),
+                   once=sum(s.kind == "sink" or (s.kind == "function" and not s.per_item) for s in steps))
+
     def line(self) -> str:
         """The summary, after ``done/total jobs`` when the total is known."""
         if self.total is None:
@@ -173,9 +181,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--workers must be at least 1, got {args.workers}")
     if args.retries is not None and args.retries < 0:
         raise ParameterError(f"--retries must be at least 0, got {args.retries}")
-    steps = make_plan(graph).steps
-    progress = Progress(sys.stdout.isatty(), per_item=sum(s.per_item or s.kind == "source" for s in steps),
-                        once=sum(s.kind == "sink" or (s.kind == "function" and not s.per_item) for s in steps))
+    progress = Progress.of(graph, sys.stdout.isatty())
     handle = start(graph, args.executor, workers=args.workers, scheduler=args.scheduler,
                    cache=False if args.no_cache else None, stop_on_error=args.stop_on_error,
                    on_event=progress, keep_events=False, retries=args.retries, keep_items=not args.sinks_only)
