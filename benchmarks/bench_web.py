@@ -3,10 +3,13 @@
 1. Load and render a 300-node graph: from the page navigation to all 300 nodes in the
    DOM (the graph is opened with ``?graph=``; layout, React Flow's measuring and first
    paint included), median of 3 loads (target: well under 2 s).
-2. Frame time while panning that graph with every node in view: 120 frames, each moving
-   the viewport, timed by ``requestAnimationFrame`` (mean and 95th percentile; 16.7 ms is
-   60 frames per second), and as a ratio to the same pan of an empty canvas in the same
-   page (the peer: what the browser costs by itself on this machine at this moment).
+2. Panning and zooming that graph with every node in view (zoomed to fit): 90 frames each,
+   every frame moving (pan) or scaling (zoom, 0.7x to 1.3x) the viewport, timed by
+   ``requestAnimationFrame``; frames per second from the mean frame time (target >= 50),
+   with the 95th percentile frame time. The peers, measured in the same page and run:
+   the same pan and zoom of an empty canvas (what the editor costs without nodes) and a
+   blank page's animation frames (what the browser and machine can do at that moment).
+   Each is measured 3 times, interleaved; the median is printed with every run.
 3. A uPlot time plot of 100,000 samples x 3 signals, built with the editor's own plot
    code: from the call to the next animation frame (the plot drawn), median of 5
    (target < 200 ms).
@@ -15,12 +18,16 @@ Headless chromium here renders in software (``--disable-gpu``) on 2 shared cores
 figures are upper bounds for a desktop browser.
 
 Run: ``.venv/bin/python benchmarks/bench_web.py`` (needs ``/usr/bin/chromium``, the Python
-``playwright`` package and the built editor: ``make web``).
+``playwright`` package and the built editor: ``make web``). ``--src DIR`` serves the editor
+of another checkout's ``src`` (with its own ``make web``), to compare builds on the same graph,
+e.g. a ``git worktree`` of an older commit.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
 import statistics
 import sys
 import tempfile
@@ -65,21 +72,24 @@ def put(base: str, token: str, path: str, doc: dict) -> dict:
         return json.loads(r.read())
 
 
-PAN_JS = """async () => {
+MOVE_JS = """async ([kind, n]) => {
   const rf = window.__mocapflow.rf;
   rf.fitView({ padding: 0.02 });
   await new Promise(r => setTimeout(r, 300));
   const v = rf.getViewport();
   const times = [];
   let last = await new Promise(r => requestAnimationFrame(r));
-  for (let i = 0; i < 120; i++) {
-    rf.setViewport({ x: v.x + 40 * Math.sin(i / 10), y: v.y + 3 * i % 40, zoom: v.zoom });
+  for (let i = 0; i < n + 5; i++) {
+    if (kind === 'zoom') rf.setViewport({ x: v.x, y: v.y, zoom: v.zoom * (1 + 0.3 * Math.sin(i / 8)) });
+    else if (kind === 'pan') rf.setViewport({ x: v.x + 40 * Math.sin(i / 10), y: v.y + 3 * i % 40, zoom: v.zoom });
     const now = await new Promise(r => requestAnimationFrame(r));
     times.push(now - last);
     last = now;
   }
-  return times;
+  rf.setViewport(v);
+  return times.slice(5);
 }"""
+"""Frame times (ms) of ``n`` frames moving the viewport (``pan``, ``zoom``) or not at all (``idle``)."""
 
 PLOT_JS = """async (n) => {
   const el = document.createElement('div');
@@ -99,24 +109,39 @@ PLOT_JS = """async (n) => {
 }"""
 
 
-def main() -> int:
+def fps(frames: list[float]) -> float:
+    return 1000 / statistics.mean(frames)
+
+
+def p95(frames: list[float]) -> float:
+    return sorted(frames)[int(0.95 * (len(frames) - 1))]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--src", type=Path, help="serve the editor of this checkout's src folder (default: this one)")
+    parser.add_argument("--repeat", type=int, default=3, help="measurements of each figure (default 3; the median is printed)")
+    parser.add_argument("--frames", type=int, default=90, help="frames per pan or zoom measurement (default 90)")
+    args = parser.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
+    src = (args.src or ROOT / "src").resolve()
     if not Path(CHROMIUM).exists():
         print(f"bench_web: {CHROMIUM} is absent (apt-get install chromium); skipped")
         return 0
-    if not (ROOT / "src/mocapflow/server/static/index.html").is_file():
-        print("bench_web: the editor is not built (make web); skipped")
+    if not (src / "mocapflow/server/static/index.html").is_file():
+        print(f"bench_web: the editor in {src} is not built (make web); skipped")
         return 0
+    env = {"PYTHONPATH": os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")])} if args.src else None
+    moves: dict[str, list[list[float]]] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        with served(Path(tmp) / "workspace") as (_, base, token):
+        with served(Path(tmp) / "workspace", env=env) as (_, base, token):
             doc = big_graph()
             assert len(doc["nodes"]) == 300
             put(base, token, "graphs/bench300.json", doc)
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
                 loads, nav_loads = [], []
-                page = None
                 for _ in range(3):
                     ctx = browser.new_context(viewport={"width": 1600, "height": 1000})
                     page = ctx.new_page()
@@ -130,27 +155,53 @@ def main() -> int:
                     ctx.close()
                 ctx = browser.new_context(viewport={"width": 1600, "height": 1000})
                 page = ctx.new_page()
+                blank = ctx.new_page()
+                blank.set_content("<!doctype html><title>blank</title>")
                 page.goto(f"{base}/?token={token}&graph=graphs/bench300.json")
                 page.wait_for_function("() => document.querySelectorAll('.react-flow__node').length >= 300", timeout=60000)
-                frames = page.evaluate(PAN_JS)[5:]
-                page.evaluate("() => window.__mocapflow.openDoc({format: 'mocapflow-graph', version: 1, name: 'empty',"
-                              " nodes: {}, edges: [], annotations: []}, null)")
-                page.wait_for_function("() => document.querySelectorAll('.react-flow__node').length === 0")
-                empty = page.evaluate(PAN_JS)[5:]
+                page.bring_to_front()  # a page behind another gets one animation frame a second
+                big = page.evaluate("() => window.__mocapflow.getDoc()")
+                empty = {"format": "mocapflow-graph", "version": 1, "name": "empty", "nodes": {}, "edges": [], "annotations": []}
+                for _ in range(args.repeat):  # interleaved, so that each figure and its peers share the machine's moments
+                    for kind in ("pan", "zoom"):
+                        moves.setdefault(f"300 {kind}", []).append(page.evaluate(MOVE_JS, [kind, args.frames]))
+                    page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", empty)
+                    page.wait_for_function("() => document.querySelectorAll('.react-flow__node').length === 0")
+                    for kind in ("pan", "zoom"):
+                        moves.setdefault(f"empty {kind}", []).append(page.evaluate(MOVE_JS, [kind, args.frames]))
+                    page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", big)
+                    page.wait_for_function("() => document.querySelectorAll('.react-flow__node').length >= 300")
+                    page.wait_for_timeout(300)
+                    blank.bring_to_front()
+                    moves.setdefault("blank", []).append(blank.evaluate(
+                        "async (n) => { const t = []; let last = await new Promise(r => requestAnimationFrame(r));"
+                        " for (let i = 0; i < n; i++) { const now = await new Promise(r => requestAnimationFrame(r));"
+                        " t.push(now - last); last = now; } return t; }", args.frames))
+                    page.bring_to_front()
                 plots = [page.evaluate(PLOT_JS, 100_000) for _ in range(5)]
                 ctx.close()
                 browser.close()
-    frames.sort()
-    p95 = frames[int(0.95 * (len(frames) - 1))]
+
+    def median_fps(name: str) -> tuple[float, str]:
+        runs = [fps(f) for f in moves[name]]
+        return statistics.median(runs), ", ".join(f"{x:.0f}" for x in runs)
+
     build = statistics.median(x[0] for x in plots)
     drawn = statistics.median(x[1] for x in plots)
-    print("bench_web: the browser editor in headless chromium (software rendering, 2 shared cores)")
+    print("bench_web: the browser editor in headless chromium (software rendering, 2 shared cores)"
+          + (f", editor of {src}" if args.src else ""))
     print(f"  300-node graph, load and render: median {statistics.median(loads) * 1000:.0f} ms "
           f"(runs {', '.join(f'{x * 1000:.0f}' for x in loads)} ms; in-page since navigation "
           f"{statistics.median(nav_loads) * 1000:.0f} ms)")
-    print(f"  panning with 300 nodes in view: frame time mean {statistics.mean(frames):.1f} ms, "
-          f"p95 {p95:.1f} ms ({1000 / statistics.mean(frames):.0f} frames/s); "
-          f"{statistics.mean(frames) / statistics.mean(empty):.1f}x the empty canvas's {statistics.mean(empty):.1f} ms")
+    blank_fps, blank_runs = median_fps("blank")
+    print(f"  peer: a blank page's animation frames: median {blank_fps:.0f} frames/s (runs {blank_runs})")
+    for kind in ("pan", "zoom"):
+        big_fps, big_runs = median_fps(f"300 {kind}")
+        empty_fps, empty_runs = median_fps(f"empty {kind}")
+        frames = [t for f in moves[f"300 {kind}"] for t in f]
+        print(f"  {kind} with 300 nodes in view: median {big_fps:.0f} frames/s (runs {big_runs}; p95 frame "
+              f"{p95(frames):.1f} ms), target >= 50: {'ok' if big_fps >= 50 else 'MISSED'}; "
+              f"empty canvas {empty_fps:.0f} frames/s (runs {empty_runs}): {big_fps / empty_fps:.2f}x its rate")
     print(f"  uPlot 100,000 samples x 3 signals: {drawn:.0f} ms to drawn (constructor {build:.0f} ms), "
           f"target < 200 ms: {'ok' if drawn < 200 else 'MISSED'}")
     return 0

@@ -2,7 +2,7 @@
 // to the canvas and the panels. Each concern lives in its own hook or component.
 import { useCallback, useEffect, useMemo, useRef, useState } from "react";
 import {
-  ReactFlow, ReactFlowProvider, Background, Controls, MiniMap, useReactFlow, applyNodeChanges, applyEdgeChanges,
+  ReactFlow, ReactFlowProvider, Controls, MiniMap, useReactFlow, applyNodeChanges, applyEdgeChanges,
   type NodeChange, type EdgeChange,
 } from "@xyflow/react";
 import "@xyflow/react/dist/style.css";
@@ -22,6 +22,7 @@ import { useViews } from "./hooks/useViews";
 import { useShortcuts } from "./hooks/useShortcuts";
 import { useWiring } from "./hooks/useWiring";
 import { Toolbar } from "./components/Toolbar";
+import { Grid } from "./components/Grid";
 import { Breadcrumb } from "./components/Breadcrumb";
 import { SidePanel } from "./components/SidePanel";
 import { BottomPanel } from "./components/BottomPanel";
@@ -288,15 +289,16 @@ function Editor() {
                   // far out, pin names and summaries are unreadable: drop them (cheaper panning), and pins grow to stay grabbable
                   const el = wrapper.current;
                   if (!el) return;
-                  const far = vp.zoom < 0.45;
+                  const far = vp.zoom < 0.45, vfar = vp.zoom < 0.25; // at 0.25, 12 px text is 3 px: not drawn either
                   if (el.classList.contains("far") !== far) el.classList.toggle("far", far);
+                  if (el.classList.contains("vfar") !== vfar) el.classList.toggle("vfar", vfar);
                   const hs = Math.min(3, Math.max(1, 0.8 / vp.zoom)).toFixed(1);
                   if (el.style.getPropertyValue("--hs") !== hs) el.style.setProperty("--hs", hs); // restyles every pin: only on a change
                 }}
                 deleteKeyCode={null} selectionKeyCode="Shift" multiSelectionKeyCode={["Meta", "Control"]} zoomOnDoubleClick={false}
                 connectOnClick={false} minZoom={0.05} maxZoom={3} proOptions={{ hideAttribution: true }} colorMode="dark"
               >
-                <Background gap={20} />
+                <Grid />
                 <Controls />
                 {L.minimap && <MiniMap pannable zoomable />}
               </ReactFlow>

@@ -49,6 +49,9 @@ function compat(ctx: EditorCtx, nodeId: string, pin: Pin, dir: "in" | "out"): ""
 }
 
 
+/** ``text`` cut to ``n`` characters with an ellipsis: a node clips nothing (see styles.css), so long words are cut here. */
+export function shorten(text: string, n: number): string { return text.length > n ? text.slice(0, n - 1) + "…" : text; }
+
 function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
   const ctx = useContext(EditorContext);
   const run = useNodeRunState(ctx.prefix + id);
@@ -63,7 +66,7 @@ function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
       onDoubleClick={isGroup ? (e) => { e.stopPropagation(); ctx.onOpenGroup(id); } : undefined}
     >
       <div className="mf-node-title">
-        <span className="mf-node-name" data-testid={`node-title-${id}`}>{data.title}</span>
+        <span className="mf-node-name" data-testid={`node-title-${id}`} title={data.title.length > 28 ? data.title : undefined}>{shorten(data.title, 28)}</span>
         {data.entry.ui?.mute === true && <span className="mf-badge st-muted" data-testid={`muted-${id}`} title="muted: it and what needs it do not run (Ctrl+M)">muted</span>}
         {data.entry.ui?.bypass === true && <span className="mf-badge st-bypassed" data-testid={`bypassed-${id}`} title="bypassed: its input passes through (Ctrl+B)">bypassed</span>}
         {run && (
@@ -118,8 +121,8 @@ function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
           </div>
         ))}
       </div>
-      {data.summary && <div className="mf-node-summary" data-testid={`summary-${id}`}>{data.summary}</div>}
-      {data.problems.length > 0 && <div className="mf-node-problems" title={data.problems.join("\n")}>⚠ {data.problems[0]}</div>}
+      {data.summary && <div className="mf-node-summary" data-testid={`summary-${id}`} title={data.summary}>{shorten(data.summary, 36)}</div>}
+      {data.problems.length > 0 && <div className="mf-node-problems" title={data.problems.join("\n")}>⚠ {shorten(data.problems[0], 34)}</div>}
     </div>
   );
 }
