@@ -7,7 +7,8 @@ bundled and in ``../shared/data``, linked again under new names until there are 
 * ``inline``, ``threads`` and ``processes`` (pools of one worker per CPU);
 * ``dask``: a ``LocalCluster`` of one single-threaded worker process per CPU, started by the run;
 * ``cluster``: ``dask scheduler`` and ``dask worker --nworkers CPUs --nthreads 1`` started here as
-  separate processes before the runs (on loopback), which the run joins with ``--scheduler``.
+  separate processes before the runs (on loopback, with the worker setting of ``docs/cluster.md``),
+  which the run joins with ``--scheduler``.
 
 Each run is a fresh process, which keeps what ``mocapflow run --sinks-only`` keeps (the results
 table; ``run(..., keep_items=False, keep_events=False)``), so each line's wall time, the driver's peak
@@ -81,7 +82,12 @@ def one(folder: str, executor: str, scheduler: str | None) -> dict:
 def separate_cluster(where: Path, workers: int):
     """``dask scheduler`` and ``dask worker`` as their own processes on loopback; yields the address."""
     address_file = where / "scheduler.json"
-    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "cwd": where}
+    config = where / "dask-config"  # what docs/cluster.md tells a lab to give its workers
+    config.mkdir()
+    (config / "mocapflow.yaml").write_text("distributed:\n  nanny:\n    pre-spawn-environ:\n"
+                                           "      MALLOC_TRIM_THRESHOLD_: null\n")
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "cwd": where,
+             "env": dict(os.environ, DASK_CONFIG=str(config))}
     scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
                                   "--port", "0", "--no-dashboard", "--scheduler-file", str(address_file)], **quiet)
     worker = None

@@ -664,6 +664,14 @@ async def _exit_worker() -> None:
     os._exit(1)
 
 
+LOCAL_CLUSTER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+"""Dask settings of the ``LocalCluster`` a :class:`DaskExecutor` starts: the nanny does not set glibc's
+``MALLOC_TRIM_THRESHOLD_`` in its workers. Set, it turns off glibc's dynamic mmap threshold, so that every
+array over 128 kB is a fresh ``mmap`` and its pages fault in again: the nodes' numpy work ran twice as slow
+(measured: 2.0 s against 1.05 s for the same 20 clips). For a cluster started by hand, the same setting
+in a Dask configuration file does it (``docs/cluster.md``)."""
+
+
 class _Slot:
     """Where the Dask future of a job will be once it is sent (it may wait here first): what the
     :class:`Remote` values promised for it point to."""
@@ -761,7 +769,7 @@ class DaskExecutor(Executor):
             self._client, self._own = self.scheduler, False
         else:
             if self.scheduler is None:
-                with dask.config.set({"distributed.scheduler.allowed-failures": self.retries}):
+                with dask.config.set({"distributed.scheduler.allowed-failures": self.retries, **LOCAL_CLUSTER_CONFIG}):
                     self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
                                                  dashboard_address=":0")
             self._client, self._own = Client(self._cluster or self.scheduler), True
