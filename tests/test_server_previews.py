@@ -17,7 +17,7 @@ from mocapflow.data.events import Event, Events
 from mocapflow.data.markers import Markers
 from mocapflow.data.table import Table
 from mocapflow.flow import Failure
-from mocapflow.server.previews import frames, preview, summary
+from mocapflow.display.previews import frames, preview, summary
 
 SAMPLES = Path(str(resources.files("mocapflow.samples")))
 
@@ -165,7 +165,7 @@ def test_figure_files_preview_inline(tmp_path, monkeypatch):
 @settings(max_examples=60, deadline=None)
 @given(n=st.integers(2, 3000), m=st.integers(2, 200), gaps=st.lists(st.integers(0, 2999), max_size=5))
 def test_gaps_stay_gaps_when_downsampled(n, m, gaps):
-    from mocapflow.server.previews import gapped
+    from mocapflow.display.previews import gapped
     values = np.arange(n, dtype=float)[:, None] * np.ones((1, 2))
     gaps = [g for g in gaps if g < n]
     values[gaps, 1] = np.nan

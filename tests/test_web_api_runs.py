@@ -58,7 +58,7 @@ def test_a_figure_sink_previews_as_the_png_it_wrote(client, workspace):
 
 @pytest.mark.parametrize("where", ["../outside.png", "/tmp/mocapflow-not-in-workspace.png"])
 def test_figures_outside_the_workspace_are_not_sent(workspace, where):
-    from mocapflow.server.previews import preview
+    from mocapflow.display.previews import preview
     (workspace.parent / "outside.png").write_bytes(b"\x89PNG secret")
     assert preview([where])["kind"] == "text"
 

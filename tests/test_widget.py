@@ -62,7 +62,7 @@ def test_a_motion_sends_the_workbench_preview(motion):
     np.testing.assert_allclose(np.asarray(pv["positions"], dtype=float), motion.world_positions(), rtol=1e-5, atol=1e-4)
     assert pv["up"] == "y" and w.time == 0.0
     # the same payload as the server's preview, keys and all (the views render either)
-    from mocapflow.server.previews import preview
+    from mocapflow.display.previews import preview
 
     assert set(pv) == set(preview(motion, 2000))
     assert motion.show().previews[0]["frames"] == 524

@@ -11,6 +11,8 @@ html(self)``); what is shown is decided here, one concept per module:
   and the rows of a :class:`~mocapflow.data.table.Table`;
 - :mod:`mocapflow.display.flow`: graphs and run results (nodes, edges, per-node states,
   outputs, failures).
+- :mod:`mocapflow.display.previews`: values reduced to what the workbench's views draw, as JSON (what the
+  server sends the editor, and the widget sends its views);
 - :mod:`mocapflow.display.widget`: :func:`show`, the interactive views (an anywidget of the workbench's
   own 3D player, time plot and graph drawing; ``mocapflow.show`` is this function).
 

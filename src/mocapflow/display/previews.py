@@ -1,4 +1,5 @@
-"""Previews: result values reduced to what a visualiser draws, as JSON-able dicts.
+"""Previews: result values reduced to what a visualiser draws, as JSON-able dicts (the workbench's run
+previews and the notebook widget's payloads).
 
 :func:`preview` dispatches on the value's type (``docs/web-api.md``, "Runs"):
 a ``Motion`` gives Euler angles in degrees per joint (in the joint's own order),
@@ -12,8 +13,8 @@ present); a ``Recording`` previews its motion, else its markers, else its analog
 with the recording's up axis, and its named channels (an OpenSim MOT/STO's coordinates,
 a C3D's model outputs) as a ``channels`` preview (alone, or under ``channels`` of its
 markers' preview); ``Events`` give a table of ``time_s, side, event``; figure files a
-sink wrote (a path, or a list of paths, of PNG/SVG/JPEG files inside the server's
-folder) give an ``image``; anything else is text. Long signals are downsampled to at
+sink wrote (a path, or a list of paths, of PNG/SVG/JPEG files inside the current
+folder: the server's workspace) give an ``image``; anything else is text. Long signals are downsampled to at
 most ``max_points`` samples (evenly spaced, first and last kept); a channel's or a marker's gap stays a gap
 (a kept sample is missing if any sample it stands for is, see :func:`gapped`).
 NaN and infinities become ``null``.

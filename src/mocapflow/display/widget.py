@@ -18,10 +18,9 @@ needs). The state is plain traitlets synced over the Jupyter comm, so the payloa
 Python. It is an optional dependency (``pip install "mocapflow[notebook]"``); without it :func:`show`
 raises a one-line :class:`~mocapflow.errors.MocapflowError` and everything else works.
 
-What is sent is the workbench's own preview payload: :func:`mocapflow.server.previews.preview`, the
-function behind ``GET /api/runs/{id}/preview`` (``docs/web-api.md``), called here directly (no server
-runs; importing it imports the server package, about 0.7 s once). Long recordings are downsampled as the
-server does it (``max_points`` kept frames, gaps kept), and samples are rounded to 6 significant digits,
+What is sent is the workbench's own preview payload: :func:`mocapflow.display.previews.preview`, the
+function behind the server's ``GET /api/runs/{id}/preview`` (``docs/web-api.md``), called here directly
+(no server runs). Long recordings are downsampled as the server does it (``max_points`` kept frames, gaps kept), and samples are rounded to 6 significant digits,
 which halves the JSON for no visible difference. A graph sends its file-format document
 (:func:`mocapflow.flow.fileformat.to_dict`), the specs of the node types it uses (as ``GET /api/catalog``
 lists them), its problems and, after a run, for every node how many jobs ended in each state (one entry
@@ -102,7 +101,7 @@ def timed_payload(obj: Any, *, max_points: int = MAX_POINTS) -> dict:
     if not isinstance(obj, (Motion, Markers, Recording, Channel, Analogs)):
         raise ParameterError(f"mocapflow.show takes a Motion, Markers, Recording, channel, Analogs or Graph; "
                              f"got {type(obj).__name__}")
-    from mocapflow.server.previews import preview
+    from mocapflow.display.previews import preview
 
     pv = preview(obj, max_points)
     if pv["kind"] not in ("motion", "markers", "channels"):

@@ -10,7 +10,7 @@ from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect
 from mocapflow.errors import GraphError
 from mocapflow.server.api_graphs import parse_graph
 from mocapflow.server.errors import ApiError
-from mocapflow.server.previews import MAX_POINTS, preview, summary
+from mocapflow.display.previews import MAX_POINTS, preview, summary
 from mocapflow.server.runs import RunRecord
 from mocapflow.server.security import read_json
 

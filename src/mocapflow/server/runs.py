@@ -24,7 +24,7 @@ from typing import Any
 from mocapflow.flow import Graph, Run, RunEvent, RunResult, start
 from mocapflow.flow.plan import make_plan
 from mocapflow.server.errors import ApiError
-from mocapflow.server.previews import jsonable
+from mocapflow.display.previews import jsonable
 
 __all__ = ["RunRecord", "RunRegistry", "event_dict", "EXECUTORS"]
 
