@@ -147,3 +147,19 @@ def test_a_failure_on_the_cluster_skips_the_rest_of_its_chain(client):
     assert skipped == {("after_f", 1), ("after_w", 2)}
     assert not {(e.node, e.item) for e in result.events.of("finished")} & skipped
     assert [len(x) for x in result["after_w.out"] if not hasattr(x, "error")] == [4, 4, 4]
+
+
+def test_a_process_worker_is_sent_references_to_the_values_it_keeps():
+    g = Graph()
+    g.add(fn.count, "src", {"n": 4})
+    g.add(fn.ramp, "r", {"length": 1000})
+    g.add(fn.scale, "s")
+    g.add(fn.offset, "o")
+    g.add(fn.stats, "st")
+    for a, b in [("src", "r.k"), ("r", "s.x"), ("s", "o.x"), ("o", "st.x")]:
+        g.connect(a, b)
+    pool = ProcessExecutor(1)  # one worker: every job after the first of an item finds its input kept there
+    result = run(g, pool, cache=False)
+    assert result["st.mean"] == run(g, "inline", cache=False)["st.mean"]
+    # each 8 kB array comes back once (r, s, o of 4 items) and is never sent out again
+    assert pool.traffic["received"] > 3 * 4 * 8000 and pool.traffic["sent"] < 4 * 4 * 1500

@@ -55,6 +55,7 @@ an executor with ``needs_poll``, as Dask, which sends waiting jobs from it).
 from __future__ import annotations
 
 import collections
+import dataclasses
 import multiprocessing
 import multiprocessing.connection
 import os
@@ -437,10 +438,25 @@ class _Attempt:
     attempt: int = 0
 
 
-class _Worker:
-    """One worker process of :class:`ProcessExecutor` and the job it runs."""
+KEPT = 8
+"""Outcomes a process worker keeps the values of (its last ones that finished), so that the jobs after them
+that it runs are sent references to those values instead of the values."""
 
-    __slots__ = ("process", "conn", "job", "deadline", "dead")
+
+@dataclass(frozen=True, slots=True)
+class _Kept:
+    """In a call sent to a process worker: output ``pos`` of job ``job_id``, which that worker kept."""
+
+    job_id: int
+    pos: int
+
+
+class _Worker:
+    """One worker process of :class:`ProcessExecutor`, the job it runs, and a mirror of what it keeps:
+    ``kept`` (job id -> its values, the worker's last :data:`KEPT` finished jobs, oldest first) and
+    ``where`` (``id(value)`` -> ``(job id, position)`` of each of those values)."""
+
+    __slots__ = ("process", "conn", "job", "deadline", "dead", "kept", "where")
 
     def __init__(self, context: Any, event: Any, recipe: Recipe | None) -> None:
         self.conn, child = context.Pipe()
@@ -451,19 +467,46 @@ class _Worker:
         self.job: _Attempt | None = None
         self.deadline: float | None = None
         self.dead = False
+        self.kept: collections.OrderedDict[int, tuple] = collections.OrderedDict()
+        self.where: dict[int, tuple[int, int]] = {}
+
+    def keep(self, outcome: Outcome) -> None:
+        """Mirror what the worker does with a finished job's values: keep them, forget the oldest beyond
+        :data:`KEPT`."""
+        self.kept[outcome.job_id] = outcome.values
+        for pos, value in enumerate(outcome.values):
+            self.where[id(value)] = (outcome.job_id, pos)
+        if len(self.kept) > KEPT:
+            _, old = self.kept.popitem(last=False)
+            for value in old:
+                self.where.pop(id(value), None)
+
+    def refer(self, call: JobCall) -> JobCall:
+        """``call`` with the values this worker keeps replaced by references to them."""
+        if not any(id(v) in self.where for v in call.kwargs.values()):
+            return call
+        kwargs = {pin: _Kept(*self.where[id(v)]) if id(v) in self.where else v for pin, v in call.kwargs.items()}
+        return dataclasses.replace(call, kwargs=kwargs)
 
 
 def _worker_main(conn: Any, event: Any, recipe: Recipe | None) -> None:
     """A worker process: run the calls received on ``conn`` until ``None`` or the pipe closes."""
     _init_worker(event, recipe)
+    kept: collections.OrderedDict[int, tuple] = collections.OrderedDict()  # as _Worker.keep mirrors it
     try:
         while (call := pickle.loads(conn.recv_bytes())) is not None:
+            call.kwargs = {pin: kept[v.job_id][v.pos] if type(v) is _Kept else v for pin, v in call.kwargs.items()}
             outcome = _remote(call)
             try:
                 data = pickle.dumps(outcome, protocol=pickle.HIGHEST_PROTOCOL)
             except Exception as exc:  # noqa: BLE001 - a result that cannot be pickled
-                data = pickle.dumps(Outcome.failed(call.job_id, f"cannot send the result back: "
-                                                                f"{type(exc).__name__}: {exc}", events=outcome.events))
+                outcome = Outcome.failed(call.job_id, f"cannot send the result back: {type(exc).__name__}: {exc}",
+                                         events=outcome.events)
+                data = pickle.dumps(outcome)
+            if outcome.kind is OutcomeKind.DONE:
+                kept[call.job_id] = outcome.values
+                if len(kept) > KEPT:
+                    kept.popitem(last=False)
             conn.send_bytes(data)
     except (EOFError, OSError, KeyboardInterrupt):
         pass
@@ -471,6 +514,11 @@ def _worker_main(conn: Any, event: Any, recipe: Recipe | None) -> None:
 
 class ProcessExecutor(Executor):
     """A pool of ``workers`` processes (default ``os.cpu_count()``), one pipe each.
+
+    A worker keeps the values of its last :data:`KEPT` finished jobs (as it sends them back); a job that
+    takes some of them goes to that worker when it is idle, and is sent references instead of those
+    values, so an item's chain mostly stays on one worker and its data crosses the pipes once. A worker
+    that dies loses nothing the driver needs: the values came back with each outcome.
 
     A dispatcher thread sends each job to an idle worker and waits for results,
     worker deaths and timeouts at once: a job whose worker died is resubmitted
@@ -535,6 +583,8 @@ class ProcessExecutor(Executor):
                             continue
                         self.traffic["received"] += len(data)
                         outcome = pickle.loads(data)
+                        if outcome.kind is OutcomeKind.DONE:
+                            w.keep(outcome)
                         w.job, w.deadline = None, None
                         self._deliver(outcome)
                 for w in busy:
@@ -557,6 +607,15 @@ class ProcessExecutor(Executor):
             for job in pending:
                 self._deliver(Outcome.failed(job.call.job_id, error))
 
+    def _take(self, w: _Worker) -> _Attempt | None:
+        """The next job for idle worker ``w``: the first waiting one that takes values ``w`` keeps, else the
+        first waiting one (caller holds the lock)."""
+        for i, job in enumerate(self._pending):
+            if any(id(v) in w.where for v in job.call.kwargs.values()):
+                del self._pending[i]
+                return job
+        return self._pending.popleft()
+
     def _assign(self) -> None:
         for w in self._pool:
             if w.job is not None:
@@ -564,13 +623,13 @@ class ProcessExecutor(Executor):
             with self._lock:
                 if not self._pending or self._abort:
                     return
-                job = self._pending.popleft()
+                job = self._take(w)
             call = job.call
             if self._cancelled.is_set():
                 self._deliver(Outcome.cancelled(call.job_id))
                 continue
             try:
-                data = pickle.dumps(call, protocol=pickle.HIGHEST_PROTOCOL)
+                data = pickle.dumps(w.refer(call), protocol=pickle.HIGHEST_PROTOCOL)
             except Exception as exc:  # noqa: BLE001 - the call cannot be pickled
                 self._deliver(Outcome.failed(call.job_id, f"cannot send the job to a worker process: "
                                                           f"{type(exc).__name__}: {exc}", traceback.format_exc()))
