@@ -6,10 +6,13 @@ Semantics
   Streams of several sources are zipped by item index; the shortest ends the run.
 * A node fires once per set of inputs: once per item if any input is per item,
   else once for the run; single-valued inputs broadcast to every item.
-* At most ``window`` items are in flight (admitted but not finished), the
-  bounded queue between the sources and the rest of the graph; within that
-  window each job starts as soon as its own inputs are ready, so the stages of
-  a pipeline work on different items at the same time.
+* At most ``window`` items are in work (admitted, with a job other than a sink's
+  collect not ended), the bounded queue between the sources and the rest of the
+  graph; within that window each job starts as soon as its own inputs are ready,
+  so the stages of a pipeline work on different items at the same time. An item
+  that waits only for its turn at a sink (sinks collect in item order) leaves
+  the window, so one long item does not hold back the others; at most
+  ``HELD * window`` items are admitted in all.
 * A sink's ``collect`` is called in the scheduler's thread, in item order; its
   ``result`` when the stream has ended.
 * Values stay where they were computed: on an executor whose outcomes hold
@@ -57,7 +60,9 @@ not yet resolved, and how it ended with what it left)::
     once[step]      -> Job of the step for the run (a once-only node, or a sink's result),
                        None for a per-item function or a source
     open[i]         -> _Item: the jobs of item i by step (None until counted in), and how many
-                       of its per-item jobs have not ended; gone with its values once none is left
+                       of its per-item jobs have not ended (``left``; ``busy``: those that are not a
+                       sink's collect); gone with its values once none is left
+    in_work         -> items in open whose ``busy`` is not 0 (what the window bounds)
     running[id]     -> Job submitted to the executor as job ``id`` (on an eager one, maybe before its
                        inputs are done: ``Job.promised`` holds its values to come)
     checks[step]    -> (position, pin, type, {value class: fits}) per type-checked output
@@ -91,7 +96,11 @@ from mocapflow.flow.executors import Executor, JobCall, Outcome, OutcomeKind, Re
 from mocapflow.flow.plan import Plan, Step
 from mocapflow.flow.types import output_mismatch, value_fits
 
-__all__ = ["End", "Job", "Failure", "RunResult", "Scheduler"]
+__all__ = ["End", "Job", "Failure", "RunResult", "Scheduler", "HELD"]
+
+HELD = 8
+"""Items admitted at most, as a multiple of the window: those past the window wait only for their turn
+at a sink, holding what the sink will collect."""
 
 log = logging.getLogger("mocapflow.flow.execute")
 
@@ -207,10 +216,12 @@ class Job:
 
 @dataclass(slots=True, eq=False)
 class _Item:
-    """An item in flight: its ``jobs`` by step index and how many per-item ones are ``left`` to end."""
+    """An item in flight: its ``jobs`` by step index, how many per-item ones are ``left`` to end and how many
+    of those are ``busy`` ones (not a sink's collect)."""
 
     jobs: list
     left: int
+    busy: int
 
 
 def _described(exc: BaseException) -> tuple[str, str]:
@@ -244,6 +255,8 @@ class Scheduler:
         self.failures: list[Failure] = []
         self.done: "queue.SimpleQueue[Outcome]" = queue.SimpleQueue()
         self.per_item = [s for s in self.steps if s.per_item]
+        self.busy_steps = sum(s.kind != "sink" for s in self.per_item)
+        self.in_work = 0
         # the steps that may be submitted while their inputs still run (on an eager executor)
         self.eager = [executor.eager and s.kind == "function" and s.timeout is None for s in plan.steps]
         self.settings = [s.call_settings() for s in self.steps]
@@ -362,7 +375,8 @@ class Scheduler:
         return fn(**kwargs, **(self.settings[step.index] if step.kind != "sink" else {}))
 
     def _admit(self) -> None:
-        while not self.exhausted and not self.stopping and len(self.open) < self.window:
+        while (not self.exhausted and not self.stopping and self.in_work < self.window
+               and len(self.open) < HELD * self.window):
             item = self.items
             values = []
             for s, it in self.sources:
@@ -378,7 +392,8 @@ class Scheduler:
                 return
             self.items += 1
             jobs: list[Job | None] = [None] * len(self.steps)
-            self.open[item] = _Item(jobs, len(self.per_item))
+            self.open[item] = _Item(jobs, len(self.per_item), self.busy_steps)
+            self.in_work += self.busy_steps > 0
             for (s, _), value in zip(self.sources, values):
                 job = jobs[s.index] = Job(s, item, key=item_key(s.key, item, value) if self.keyed else None)
                 self._resolve(job, End.FINISHED, (value,))
@@ -550,6 +565,9 @@ class Scheduler:
         elif step.per_item:
             entry = self.open[item]
             entry.left -= 1
+            if step.kind != "sink":
+                entry.busy -= 1
+                self.in_work -= entry.busy == 0
             if entry.left == 0:
                 self._item_done(item)
 
