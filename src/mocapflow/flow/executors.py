@@ -13,7 +13,8 @@ an executor only runs a :class:`JobCall` somewhere and hands back an
   ``ctx.cancelled`` works through a shared ``multiprocessing.Event``;
 * :class:`DaskExecutor` — ``dask.distributed``: jobs are submitted to a cluster
   (an address, an existing ``Client``, or a ``LocalCluster`` it starts), so the
-  same graph is mapped over the items of a dataset on many machines.
+  same graph is mapped over the items of a dataset on many machines; the values
+  stay on the workers (:class:`Remote`), the driver fetches only what it needs.
 
 With the last two, ``started`` means "sent to a worker", and a job's progress
 and log events arrive with its result.
@@ -44,8 +45,9 @@ Faults
   itself (``distributed.scheduler.allowed-failures``, set to ``retries`` on
   the ``LocalCluster`` this executor starts) and reports ``KilledWorker`` beyond
   that, which becomes ``"worker process died (KilledWorker: ...)"``. As the
-  executor sends no more jobs than the cluster has threads, a worker holds only
-  the task it runs, and its death makes no other task a suspect.
+  executor sends no more first jobs of items' chains than the cluster has
+  threads (the rest of a chain waits on the cluster for its input), a worker
+  holds one task to run at a time, and its death makes no other task a suspect.
 
 Threads and Dask enforce timeouts from :meth:`Executor.poll`, which the
 scheduler calls about every 50 ms while a run has timed jobs (and always for
