@@ -174,21 +174,9 @@ def test_a_node_module_imported_for_a_run_works_on_dask_workers(tmp_path):
 
 def test_the_dataset_graph_gives_the_same_rows_on_every_executor(tmp_path):
     pytest.importorskip("distributed")
-    g = Graph("dataset")
-    g.add("mocapflow.io.folder", "ds", {"pattern": "sample:bvh/*.bvh", "lazy": True})
-    g.add("mocapflow.select.motion", "m")
-    g.add("mocapflow.select.frames", "f", {"count": 512})
-    g.add("mocapflow.denoise.tangent", "lp", {"cutoff_hz": 6.0})
-    g.add("mocapflow.denoise.lifting", "ld", {"threshold_deg": 1.0})
-    g.add("mocapflow.measure.distance", "d", {"label": "lifting after low-pass"})
-    g.add("mocapflow.sink.table", "t", {"path": str(tmp_path / "rows.csv")})
-    g.connect("ds", "m.recording")
-    g.connect("m", "f.motion")
-    g.connect("f", "lp.motion")
-    g.connect("lp", "ld.motion")
-    g.connect("f", "d.reference")
-    g.connect("ld", "d.estimate")
-    g.connect("d", "t.rows")
+    from test_flow_scale import dataset_graph
+
+    g = dataset_graph("sample:bvh/*.bvh", tmp_path / "rows.csv")
     rows = {}
     for executor in ("inline", "threads", "processes", "dask"):
         result = run(g, executor, workers=2, cache=False)

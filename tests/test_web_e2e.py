@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pixels import CANVAS_INK
 from serving import served
 
 CHROMIUM = "/usr/bin/chromium"
@@ -99,26 +100,7 @@ def edges_of(d: dict) -> set[tuple[str, str, str, str]]:
 
 def canvas_ink(page, selector: str) -> float:
     """The share of pixels of the canvases under ``selector`` that differ from their most common colour."""
-    return page.evaluate("""(sel) => {
-        let best = 0;
-        for (const c of document.querySelectorAll(sel)) {
-            if (!c.width || !c.height) continue;
-            const off = document.createElement('canvas');
-            off.width = c.width; off.height = c.height;
-            const ctx = off.getContext('2d');
-            ctx.drawImage(c, 0, 0);
-            const d = ctx.getImageData(0, 0, c.width, c.height).data;
-            const counts = new Map();
-            for (let i = 0; i < d.length; i += 16) {
-                const k = (d[i] << 16) | (d[i + 1] << 8) | d[i + 2] | (d[i + 3] === 0 ? 1 << 24 : 0);
-                counts.set(k, (counts.get(k) || 0) + 1);
-            }
-            const n = d.length / 16;
-            const top = Math.max(...counts.values());
-            best = Math.max(best, 1 - top / n);
-        }
-        return best;
-    }""", selector)
+    return page.evaluate(CANVAS_INK, selector)
 
 
 # ---- the tests, in the order of a session -----------------------------------------------------

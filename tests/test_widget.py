@@ -29,6 +29,7 @@ from mocapflow import io, samples
 from mocapflow.data import Markers, ScalarChannel
 from mocapflow.display import widget as W
 from mocapflow.errors import MocapflowError, ParameterError
+from pixels import CANVAS_INK
 
 pytest.importorskip("anywidget")
 
@@ -263,24 +264,6 @@ def lab(tmp_path_factory):
         log.close()
 
 
-INK = """(sel) => {
-    const c = document.querySelector(sel);
-    if (!c || !c.width || !c.height) return 0;
-    const off = document.createElement('canvas');
-    off.width = c.width; off.height = c.height;
-    const ctx = off.getContext('2d');
-    ctx.drawImage(c, 0, 0);
-    const d = ctx.getImageData(0, 0, c.width, c.height).data;
-    const counts = new Map();
-    for (let i = 0; i < d.length; i += 16) {
-        const k = (d[i] << 16) | (d[i + 1] << 8) | d[i + 2] | (d[i + 3] === 0 ? 1 << 24 : 0);
-        counts.set(k, (counts.get(k) || 0) + 1);
-    }
-    return 1 - Math.max(...counts.values()) / (d.length / 16);
-}"""
-"""The share of pixels of the first canvas under a selector that differ from its most common colour (as
-``canvas_ink`` of tests/test_web_e2e.py)."""
-
 PIXELS_OF = """([sel, hex]) => {
     const c = document.querySelector(sel);
     if (!c || !c.width || !c.height) return 0;
@@ -354,7 +337,7 @@ def test_the_player_and_plot_in_jupyterlab(lab_page):
     page.wait_for_selector(player)
     page.wait_for_selector(plot)
     # the skeleton is drawn (not a blank scene) and the plot has lines in the series colours
-    assert _wait_at_least(page, INK, player, 0.002) < 0.5                  # a figure, not noise
+    assert _wait_at_least(page, CANVAS_INK, player, 0.002) < 0.5                  # a figure, not noise
     for colour in ("#4f9dff", "#ff6b6b", "#2ecc71"):                       # the three angles' lines
         assert _wait_at_least(page, PIXELS_OF, [plot, colour], 200) < 20000
     assert page.inner_text(clock).strip() == "0.00 s"

@@ -1,0 +1,24 @@
+"""Pixel checks run in the page by the browser tests (canvases drawn by three.js, uPlot, the editor)."""
+
+CANVAS_INK = """(sel) => {
+    let best = 0;
+    for (const c of document.querySelectorAll(sel)) {
+        if (!c.width || !c.height) continue;
+        const off = document.createElement('canvas');
+        off.width = c.width; off.height = c.height;
+        const ctx = off.getContext('2d');
+        ctx.drawImage(c, 0, 0);
+        const d = ctx.getImageData(0, 0, c.width, c.height).data;
+        const counts = new Map();
+        for (let i = 0; i < d.length; i += 16) {
+            const k = (d[i] << 16) | (d[i + 1] << 8) | d[i + 2] | (d[i + 3] === 0 ? 1 << 24 : 0);
+            counts.set(k, (counts.get(k) || 0) + 1);
+        }
+        const n = d.length / 16;
+        const top = Math.max(...counts.values());
+        best = Math.max(best, 1 - top / n);
+    }
+    return best;
+}"""
+"""JavaScript: the share of pixels of the canvases under a selector that differ from their most common
+colour (the largest share among them)."""
