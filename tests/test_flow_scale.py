@@ -14,7 +14,7 @@ import pytest
 
 import flow_nodes as fn
 from mocapflow import samples
-from mocapflow.flow import DaskExecutor, Graph, ProcessExecutor, run
+from mocapflow.flow import DaskExecutor, Graph, MemoryCache, ProcessExecutor, run
 
 distributed = pytest.importorskip("distributed")
 
@@ -56,18 +56,21 @@ def _rows(table) -> list:
     return [{k: v for k, v in row.items()} for row in table]
 
 
-def test_on_dask_only_what_the_sink_needs_comes_through_the_driver(client, clips, tmp_path):
+def test_only_what_the_sink_needs_comes_through_the_driver(client, clips, tmp_path):
     g = dataset_graph(str(clips), tmp_path / "rows.csv")
-    pool = ProcessExecutor(2)
+    unfused = ProcessExecutor(2)  # a run with a cache on processes: every value comes here to be cached
+    cached = run(g, unfused, cache=MemoryCache(), keep_items=False)
+    pool = ProcessExecutor(2)  # each item's chain is one call that gives back the rows
     local = run(g, pool, cache=False, keep_items=False)
     dask = DaskExecutor(client)
     remote = run(g, dask, cache=False, keep_items=False)
-    assert local.status == remote.status == "finished" and remote.items == 4
-    assert _rows(remote["t.result"]) == _rows(local["t.result"]) and len(remote["t.result"]) > 4
-    # through pipes, every motion goes to the driver and back at each stage; on Dask only the rows come back
-    assert pool.traffic["received"] > 4 * 1_000_000
-    assert dask.traffic["received"] < 50_000
-    assert dask.traffic["sent"] < 4 * 4 * 10_000  # 4 items x 4 jobs, each a few kB: references, not data
+    assert cached.status == local.status == remote.status == "finished" and remote.items == 4
+    assert _rows(remote["t.result"]) == _rows(local["t.result"]) == _rows(cached["t.result"])
+    assert len(remote["t.result"]) > 4
+    assert unfused.traffic["received"] > 4 * 1_000_000  # every motion, at each stage
+    for executor in (pool, dask):
+        assert executor.traffic["received"] < 50_000
+        assert executor.traffic["sent"] < 4 * 10_000  # 4 items, each a few kB: references, not data
 
 
 def test_a_dataset_on_an_http_store_is_fetched_by_the_workers_not_the_driver(clips, tmp_path, monkeypatch):
@@ -114,7 +117,7 @@ def test_keep_items_false_keeps_the_sinks_results_and_no_item_values():
 def test_an_items_chain_is_on_the_cluster_before_its_first_job_ends(client):
     g = Graph()
     g.add(fn.count, "src", {"n": 3})
-    g.add(fn.slow, "first", {"seconds": 0.4})
+    g.add(fn.slow, "first", {"seconds": 0.4}, timeout_s=30)  # a timed node: its chain is not fused
     g.add(fn.ramp, "second")
     g.add(fn.scale, "third")
     g.connect("src", "first.k")
@@ -159,7 +162,7 @@ def test_a_process_worker_is_sent_references_to_the_values_it_keeps():
     for a, b in [("src", "r.k"), ("r", "s.x"), ("s", "o.x"), ("o", "st.x")]:
         g.connect(a, b)
     pool = ProcessExecutor(1)  # one worker: every job after the first of an item finds its input kept there
-    result = run(g, pool, cache=False)
+    result = run(g, pool, cache=MemoryCache())  # with a cache on processes, the chain is not fused
     assert result["st.mean"] == run(g, "inline", cache=False)["st.mean"]
     # each 8 kB array comes back once (r, s, o of 4 items) and is never sent out again
     assert pool.traffic["received"] > 3 * 4 * 8000 and pool.traffic["sent"] < 4 * 4 * 1500

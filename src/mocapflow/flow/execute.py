@@ -21,6 +21,11 @@ Semantics
   run's results, which are not cached. An *eager* executor (Dask) is given a job
   as soon as the jobs it takes its inputs from are given (unless it has a time
   limit or is a sink): an item's chain waits on the cluster, not here.
+* On an executor that :attr:`~mocapflow.flow.executors.Executor.fuses` (processes, Dask), each item's
+  chains of per-item functions run as one call each (:mod:`mocapflow.flow.fusion`), which gives back
+  only the values used outside the chain; each of its nodes still has its own events, type checks and
+  failures. Not in a run with a cache on a non-eager executor (the cache needs every value here), nor
+  in one with fewer items than workers (the chain's branches would no longer run side by side).
 * ``keep_items=False`` keeps no per-item results (only sinks' results and
   once-only values): the driver's memory does not grow with the item count.
 * A failing job marks its node and item (``failed`` event, a :class:`Failure`
@@ -64,7 +69,9 @@ not yet resolved, and how it ended with what it left)::
                        sink's collect); gone with its values once none is left
     in_work         -> items in open whose ``busy`` is not 0 (what the window bounds)
     running[id]     -> Job submitted to the executor as job ``id`` (on an eager one, maybe before its
-                       inputs are done: ``Job.promised`` holds its values to come)
+                       inputs are done: ``Job.promised`` holds its values to come), or the _FusedJob of
+                       a group's members for an item (they are held, never fired on their own)
+    fused           -> per group that fuses in this run: its _FusedPlan (decided once sources are open)
     checks[step]    -> (position, pin, type, {value class: fits}) per type-checked output
     sink_buffer[s]  -> per-item jobs of sink s with their inputs, waiting for their turn to be
                        collected (None: a skipped item)
@@ -93,6 +100,7 @@ from mocapflow.flow.cache import MISS, item_key, job_key
 from mocapflow.flow.context import CancelToken, JobContext
 from mocapflow.flow.events import EventStream
 from mocapflow.flow.executors import Executor, JobCall, Outcome, OutcomeKind, Remote, value_class
+from mocapflow.flow.fusion import Fused, Group, groups
 from mocapflow.flow.plan import Plan, Step
 from mocapflow.flow.types import output_mismatch, value_fits
 
@@ -214,6 +222,27 @@ class Job:
     promised: tuple = ()
 
 
+@dataclass(frozen=True, slots=True)
+class _FusedPlan:
+    """How a :class:`~mocapflow.flow.fusion.Group` runs: the :class:`Fused` call (the same for every item),
+    the ``inputs`` it takes, ``(name in the call's kwargs, source step, position)``, and per member the
+    ``slots`` of its outputs among the call's values (``-1``: used only inside the group)."""
+
+    group: Group
+    fused: Fused
+    inputs: tuple[tuple[str, int, int], ...]
+    slots: tuple[tuple[int, ...], ...]
+
+
+@dataclass(slots=True, eq=False)
+class _FusedJob:
+    """A group's members for one item, submitted as one call."""
+
+    plan: _FusedPlan
+    item: int
+    jobs: list
+
+
 @dataclass(slots=True, eq=False)
 class _Item:
     """An item in flight: its ``jobs`` by step index, how many per-item ones are ``left`` to end and how many
@@ -257,6 +286,8 @@ class Scheduler:
         self.per_item = [s for s in self.steps if s.per_item]
         self.busy_steps = sum(s.kind != "sink" for s in self.per_item)
         self.in_work = 0
+        self.fused: list[_FusedPlan] = []
+        self.held = [False] * len(self.steps)  # members of a group that fuses: fired by their group
         # the steps that may be submitted while their inputs still run (on an eager executor)
         self.eager = [executor.eager and s.kind == "function" and s.timeout is None for s in plan.steps]
         self.settings = [s.call_settings() for s in self.steps]
@@ -279,7 +310,10 @@ class Scheduler:
                   self.window)
         cancelled_at = None
         try:
-            self._open_sources_and_sinks()
+            total = self._open_sources_and_sinks()
+            if self.executor.fuses and (self.executor.eager or not self.keyed) and \
+                    (total is None or total >= self.executor.workers):
+                self.fused = [self._fused_plan(g) for g in groups(self.steps)]
             self._init_once_jobs()
             while True:
                 if self.token.cancelled and cancelled_at is None:
@@ -344,11 +378,13 @@ class Scheduler:
 
     def _abandon_running(self) -> None:
         for job in self.running.values():
-            self.emit("cancelled", job.step.path, job.item)
+            for one in job.jobs if type(job) is _FusedJob else (job,):
+                self.emit("cancelled", one.step.path, one.item)
         self.running.clear()
 
     # ---- sources, sinks, admission -----------------------------------------------------------
-    def _open_sources_and_sinks(self) -> None:
+    def _open_sources_and_sinks(self) -> int | None:
+        """Open the sources and make the sinks; the number of items, if the sources know it."""
         totals: list[int] = []
         for s in self.steps:
             try:
@@ -364,8 +400,11 @@ class Scheduler:
                 self.exhausted = self.stopping = True
         if not self.sources:
             self.exhausted = True
-        elif min(totals) >= 0 or max(totals) < 0:  # the shortest source is known, or none is
-            self.emit("items", None, None, {"total": min(totals) if min(totals) >= 0 else None, "final": False})
+            return 0
+        total = min(totals) if min(totals) >= 0 else None
+        if total is not None or max(totals) < 0:  # the shortest source is known, or none is
+            self.emit("items", None, None, {"total": total, "final": False})
+        return total
 
     def _call_impl(self, step: Step, kwargs: dict, item: int | None, fn: Any) -> Any:
         if step.spec.context_param is not None:
@@ -401,6 +440,8 @@ class Scheduler:
                      if job.end is None and job.waiting == 0]
             for job in ready:
                 self._fire(job)
+            for plan in self.fused:
+                self._fire_fused(plan, item, jobs)
             if not self.per_item:
                 self._item_done(item)
 
@@ -419,7 +460,7 @@ class Scheduler:
         # one upstream job may feed several pins: it resolves once; a running one may do on an eager executor
         eager = self.eager[step.index]
         job.waiting = len({dep for _, dep, _ in inputs if dep.end is None and not (eager and dep.promised)}) \
-            + finalize
+            + finalize + self.held[step.index]
         return job
 
     def _init_once_jobs(self) -> None:
@@ -484,6 +525,9 @@ class Scheduler:
         job = self.running.pop(outcome.job_id, None)
         if job is None:  # abandoned after cancellation
             return
+        if type(job) is _FusedJob:
+            self._handle_fused(job, outcome)
+            return
         step = job.step
         for kind, data in outcome.events:
             self.emit(kind, step.path, job.item, data)
@@ -502,6 +546,85 @@ class Scheduler:
         if self.keyed and not any(type(v) is Remote for v in outcome.values):  # values on a cluster stay there
             self.cache.put(job.key, outcome.values)
         self._resolve(job, End.FINISHED, outcome.values)
+
+    # ---- fused groups (mocapflow.flow.fusion) ------------------------------------------------
+    def _fused_plan(self, group: Group) -> _FusedPlan:
+        """How ``group`` runs in this run; its members are held from now on."""
+        at = {index: k for k, index in enumerate(group.members)}
+        calls, feeds, inputs, wanted, slots = [], [], {}, [], []
+        for index in group.members:
+            step = self.steps[index]
+            self.held[index] = True
+            calls.append(JobCall(0, step.path, None, step.spec.impl, self.settings[index], len(step.spec.outputs),
+                                 step.spec.context_param, None, step.checks))
+            where = []
+            for pin, src, pos in step.inputs:
+                if src in at:
+                    where.append((pin, (at[src], pos)))
+                else:
+                    name = inputs.setdefault((src, pos), f"{src}:{pos}")
+                    where.append((pin, name))
+            feeds.append(tuple(where))
+            used = {pos for c in step.consumers if c not in at for _, src, pos in self.steps[c].inputs
+                    if src == index}
+            if self.keep_items:
+                used |= {pos for pos, _ in self.named[index]}
+            slots.append(tuple(len(wanted) + sorted(used).index(pos) if pos in used else -1
+                               for pos in range(len(step.spec.outputs))))
+            wanted += [(at[index], pos) for pos in sorted(used)]
+        return _FusedPlan(group, Fused(tuple(calls), tuple(feeds), tuple(wanted)),
+                          tuple((name, src, pos) for (src, pos), name in inputs.items()), tuple(slots))
+
+    def _fire_fused(self, plan: _FusedPlan, item: int, jobs: list) -> None:
+        """Submit the members of ``plan`` for ``item`` (in ``jobs``, its jobs) as one call."""
+        members = [jobs[index] for index in plan.group.members]
+        if self.stopping:
+            for job in members:
+                if job.end is None:
+                    self._resolve(job, End.CANCELLED, failure=Failure(job.step.path, item, "cancelled"))
+            return
+        if self.keyed:  # the jobs after them take their keys from these (nothing here is cached: an eager run)
+            for job in members:
+                job.key = job_key(job.step.key, tuple([f"{dep.key}:{pos}" for _, dep, pos in job.inputs]))
+        job_id = self.next_id
+        self.next_id += 1
+        self.running[job_id] = _FusedJob(plan, item, members)
+        for job in members:
+            self.emit("queued", job.step.path, item)
+        kwargs = {name: jobs[src].values[pos] for name, src, pos in plan.inputs}
+        self.executor.submit(JobCall(job_id, members[0].step.path, item, plan.fused, kwargs, len(plan.fused.wanted)))
+
+    def _handle_fused(self, fused: _FusedJob, outcome: Outcome) -> None:
+        """Each member of ``fused`` ended as its part of ``outcome`` says (in order, so one that failed has
+        skipped those after it that need it before their turn)."""
+        members, item = fused.jobs, fused.item
+        if self.token.cancelled or outcome.kind is OutcomeKind.CANCELLED:
+            for job in members:
+                if job.end is None:
+                    self._resolve(job, End.CANCELLED, failure=Failure(job.step.path, item, "cancelled"))
+            return
+        if outcome.kind is OutcomeKind.FAILED:  # the whole call: its worker died, it could not be sent
+            for kind, data in outcome.events:
+                self.emit(kind, members[0].step.path, item, data)
+            for job in members:
+                if job.end is None:
+                    self._fail(job, outcome.error, outcome.traceback)
+            return
+        for k, (job, end) in enumerate(zip(members, outcome.members)):
+            if job.end is not None:  # skipped: a member before it failed
+                continue
+            path = job.step.path
+            if k:
+                self.emit("started", path, item)
+            for kind, data in end.events:
+                self.emit(kind, path, item, data)
+            if end.kind is OutcomeKind.DONE:
+                self._resolve(job, End.FINISHED, tuple(None if at < 0 else outcome.values[at]
+                                                       for at in fused.plan.slots[k]))
+            elif end.kind is OutcomeKind.FAILED:
+                self._fail(job, end.error, end.traceback)
+            else:  # cancelled on the worker
+                self._resolve(job, End.CANCELLED, failure=Failure(path, item, "cancelled"))
 
     def _record(self, step: Step, item: int | None, error: str, tb: str = "") -> Failure:
         """Count a failure of ``step`` on ``item`` in the run and say so (``failed``); the run stops

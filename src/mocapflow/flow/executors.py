@@ -72,6 +72,7 @@ from typing import Any, Callable
 
 from mocapflow.errors import ParameterError
 from mocapflow.flow.context import CancelToken, JobContext
+from mocapflow.flow.fusion import Fused
 from mocapflow.registry import Recipe, adopt
 
 __all__ = ["JobCall", "OutcomeKind", "Outcome", "Remote", "Executor", "InlineExecutor", "ThreadExecutor",
@@ -112,7 +113,9 @@ class OutcomeKind(Enum):
 @dataclass(slots=True)
 class Outcome:
     """What a job produced: ``values`` (one per output pin) or ``error`` and ``traceback``, as ``kind``
-    says; ``events`` buffered by a remote context as ``(kind, data)`` pairs."""
+    says; ``events`` buffered by a remote context as ``(kind, data)`` pairs. A :class:`Fused` call's
+    outcome has ``members``: how each member ended (an outcome without values, in the group's order),
+    and as ``values`` the group's wanted ones (``None`` for a member that did not produce them)."""
 
     job_id: int
     kind: OutcomeKind
@@ -120,6 +123,7 @@ class Outcome:
     error: str = ""
     traceback: str = ""
     events: list = field(default_factory=list)
+    members: tuple = ()
 
     @classmethod
     def failed(cls, job_id: int, error: str, traceback: str = "", events: list | None = None) -> "Outcome":
@@ -171,6 +175,8 @@ def _as_outputs(result: Any, n: int, node: str) -> tuple:
 
 def execute_call(call: JobCall, emit: Callable | None = None, token: CancelToken | None = None) -> Outcome:
     """Run ``call``; never raises. Without ``emit`` the context's events are buffered in the outcome."""
+    if type(call.impl) is Fused:
+        return _execute_fused(call, emit, token)
     buffered: list = []
     kwargs = call.kwargs
     if call.context_param is not None:
@@ -184,6 +190,42 @@ def execute_call(call: JobCall, emit: Callable | None = None, token: CancelToken
     except Exception as exc:  # noqa: BLE001 - a node's failure is data for the run
         return Outcome.failed(call.job_id, f"{type(exc).__name__}: {exc}", traceback.format_exc(), buffered)
     return Outcome(call.job_id, OutcomeKind.DONE, values, events=buffered)
+
+
+def _checked(call: JobCall, outcome: Outcome) -> Outcome:
+    """``outcome``, failed if one of its values does not fit the type ``call.checks`` declares for it."""
+    if outcome.kind is OutcomeKind.DONE and call.checks:
+        from mocapflow.flow.types import output_mismatch, value_fits
+
+        for pos, pin, tp in call.checks:
+            if not value_fits(type(outcome.values[pos]), tp):
+                return Outcome.failed(call.job_id, output_mismatch(type(outcome.values[pos]), tp, pin),
+                                      events=outcome.events)
+    return outcome
+
+
+def _execute_fused(call: JobCall, emit: Callable | None, token: CancelToken | None) -> Outcome:
+    """Run the members of a :class:`Fused` call in order (see :mod:`mocapflow.flow.fusion`): a member whose
+    input was not produced is skipped, and once the run is cancelled the rest are."""
+    fused: Fused = call.impl
+    produced: list[tuple | None] = [None] * len(fused.calls)
+    ends = []
+    for i, (member, feeds) in enumerate(zip(fused.calls, fused.feeds)):
+        if token is not None and token.cancelled:
+            ends.append(Outcome.cancelled(call.job_id))
+            continue
+        if any(type(where) is not str and produced[where[0]] is None for _, where in feeds):
+            ends.append(Outcome(call.job_id, OutcomeKind.SKIPPED))
+            continue
+        kwargs = dict(member.kwargs)
+        for pin, where in feeds:
+            kwargs[pin] = call.kwargs[where] if type(where) is str else produced[where[0]][where[1]]
+        outcome = _checked(member, execute_call(dataclasses.replace(member, kwargs=kwargs), emit, token))
+        if outcome.kind is OutcomeKind.DONE:
+            produced[i], outcome.values = outcome.values, ()
+        ends.append(outcome)
+    values = tuple(None if produced[m] is None else produced[m][pos] for m, pos in fused.wanted)
+    return Outcome(call.job_id, OutcomeKind.DONE, values, members=tuple(ends))
 
 
 _worker_token: CancelToken | None = None
@@ -259,22 +301,15 @@ def _on_dask_worker(call: bytes, inputs: dict, recipe: Recipe | None, cancel_eve
         if upstream.kind is not OutcomeKind.DONE:  # the scheduler skips this job when it hears of that
             return Outcome(job.job_id, OutcomeKind.SKIPPED)
         job.kwargs[pin] = upstream.values[pos]
-    outcome = execute_call(job, token=_DaskEventToken(cancel_event))
-    if outcome.kind is OutcomeKind.DONE:  # checked here, so that the jobs after it never run on a wrong value
-        from mocapflow.flow.types import output_mismatch, value_fits
-
-        for pos, pin, tp in job.checks:
-            if not value_fits(type(outcome.values[pos]), tp):
-                return Outcome.failed(job.job_id, output_mismatch(type(outcome.values[pos]), tp, pin),
-                                      events=outcome.events)
-    return outcome
+    # checked here, so that the jobs after it never run on a wrong value
+    return _checked(job, execute_call(job, token=_DaskEventToken(cancel_event)))
 
 
 def _status_of(outcome: Outcome) -> Outcome:
     """Run on the worker that holds ``outcome``: all of it but its values, which stay there, and the
     values' classes instead (the scheduler checks them against the node's declared output types)."""
     return Outcome(outcome.job_id, outcome.kind, tuple(type(v) for v in outcome.values), outcome.error,
-                   outcome.traceback, outcome.events)
+                   outcome.traceback, outcome.events, outcome.members)
 
 
 class Executor:
@@ -290,6 +325,9 @@ class Executor:
     eager = False
     """Whether the executor takes jobs whose inputs are still running on it (as :class:`Remote` values that
     :meth:`submit` returned): it holds such a job until they are done, and runs it where they are."""
+    fuses = False
+    """Whether the scheduler gives it each item's chain as one call (:mod:`mocapflow.flow.fusion`): a job costs
+    a round trip to a worker there, and values passed between jobs cross it."""
     traffic: dict[str, int]
     """Bytes of pickled jobs sent to workers (``"sent"``) and of results brought back (``"received"``) in the
     last run; zero for the executors that run in this process."""
@@ -528,6 +566,7 @@ class ProcessExecutor(Executor):
     gets its worker killed; a dead or killed worker is replaced at once (``replaced`` counts them)."""
 
     name = "processes"
+    fuses = True
     retries = 1
 
     def __init__(self, workers: int | None = None) -> None:
@@ -797,6 +836,7 @@ class DaskExecutor(Executor):
     """
 
     name = "dask"
+    fuses = True
     retries = 1
     needs_poll = True
     eager = True
