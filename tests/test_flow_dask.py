@@ -195,7 +195,7 @@ def test_the_dataset_graph_gives_the_same_rows_on_a_separately_started_cluster(r
     run(dataset_graph(str(data), tmp_path / "inline.csv"), "inline", cache=False)
     save(dataset_graph(str(data), tmp_path / "cluster.csv"), tmp_path / "g.json")
     proc = subprocess.run([sys.executable, "-m", "mocapflow", "run", "g.json", "--executor", "dask",
-                           "--scheduler", real_cluster, "--sinks-only", "--no-cache"], cwd=tmp_path,
+                           "--scheduler", real_cluster, "--sinks-only"], cwd=tmp_path,
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "finished: 2 items" in proc.stdout

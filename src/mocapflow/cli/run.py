@@ -3,7 +3,7 @@
 ::
 
     mocapflow run GRAPH.json [--set NODE.SETTING=VALUE ...] [--executor threads|inline|processes|dask]
-                  [--scheduler ADDRESS] [--workers N] [--no-cache] [--stop-on-error]
+                  [--scheduler ADDRESS] [--workers N] [--stop-on-error]
                   [--timeout NODE=SECONDS ...] [--retries N]
                   [--import MODULE_OR_FILE.py ...] [--sinks-only] [--output results.json]
 
@@ -13,6 +13,9 @@ setting for this run only (``group/node.setting=value`` inside groups); the
 graph file is never written. ``--sinks-only`` keeps only the sinks' results (and
 once-only values), not every item's value of the outputs nothing consumes, so that
 a run over a whole dataset holds no more in memory at the end than at the start.
+Nothing is cached: a result cache lives in memory, and the run's process ends with
+the run (so on processes and Dask each item's chain runs as one call, see
+:mod:`mocapflow.flow.fusion`).
 A progress bar shows on a terminal, plain lines
 otherwise. Exit codes: 0 success, 1 a node failed or the run was cancelled,
 2 invalid graph or arguments.
@@ -183,7 +186,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--retries must be at least 0, got {args.retries}")
     progress = Progress.of(graph, sys.stdout.isatty())
     handle = start(graph, args.executor, workers=args.workers, scheduler=args.scheduler,
-                   cache=False if args.no_cache else None, stop_on_error=args.stop_on_error,
+                   cache=False, stop_on_error=args.stop_on_error,
                    on_event=progress, keep_events=False, retries=args.retries, keep_items=not args.sinks_only)
     try:
         while handle.wait(0.2) is None:
@@ -219,7 +222,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask); "
                                                           "without it a local cluster is started")
     p.add_argument("--workers", type=int, help="threads, processes or local Dask workers (default: CPUs)")
-    p.add_argument("--no-cache", action="store_true", help="switch result caching off")
     p.add_argument("--stop-on-error", action="store_true", help="cancel the run at the first failure")
     p.add_argument("--timeout", action="append", default=[], metavar="NODE=SECONDS",
                    help="fail a job of NODE that runs longer than SECONDS (repeatable; group/node inside groups)")

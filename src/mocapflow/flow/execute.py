@@ -225,13 +225,15 @@ class Job:
 @dataclass(frozen=True, slots=True)
 class _FusedPlan:
     """How a :class:`~mocapflow.flow.fusion.Group` runs: the :class:`Fused` call (the same for every item),
-    the ``inputs`` it takes, ``(name in the call's kwargs, source step, position)``, and per member the
-    ``slots`` of its outputs among the call's values (``-1``: used only inside the group)."""
+    the ``inputs`` it takes, ``(name in the call's kwargs, source step, position)``, per member the
+    ``slots`` of its outputs among the call's values (``-1``: used only inside the group), and whether
+    those values are all needed ``here`` (by sinks, as results: ``JobCall.here``)."""
 
     group: Group
     fused: Fused
     inputs: tuple[tuple[str, int, int], ...]
     slots: tuple[tuple[int, ...], ...]
+    here: bool
 
 
 @dataclass(slots=True, eq=False)
@@ -551,7 +553,7 @@ class Scheduler:
     def _fused_plan(self, group: Group) -> _FusedPlan:
         """How ``group`` runs in this run; its members are held from now on."""
         at = {index: k for k, index in enumerate(group.members)}
-        calls, feeds, inputs, wanted, slots = [], [], {}, [], []
+        calls, feeds, inputs, wanted, slots, here = [], [], {}, [], [], True
         for index in group.members:
             step = self.steps[index]
             self.held[index] = True
@@ -567,13 +569,14 @@ class Scheduler:
             feeds.append(tuple(where))
             used = {pos for c in step.consumers if c not in at for _, src, pos in self.steps[c].inputs
                     if src == index}
+            here = here and all(self.steps[c].kind == "sink" for c in step.consumers if c not in at)
             if self.keep_items:
                 used |= {pos for pos, _ in self.named[index]}
             slots.append(tuple(len(wanted) + sorted(used).index(pos) if pos in used else -1
                                for pos in range(len(step.spec.outputs))))
             wanted += [(at[index], pos) for pos in sorted(used)]
         return _FusedPlan(group, Fused(tuple(calls), tuple(feeds), tuple(wanted)),
-                          tuple((name, src, pos) for (src, pos), name in inputs.items()), tuple(slots))
+                          tuple((name, src, pos) for (src, pos), name in inputs.items()), tuple(slots), here)
 
     def _fire_fused(self, plan: _FusedPlan, item: int, jobs: list) -> None:
         """Submit the members of ``plan`` for ``item`` (in ``jobs``, its jobs) as one call."""
@@ -592,7 +595,8 @@ class Scheduler:
         for job in members:
             self.emit("queued", job.step.path, item)
         kwargs = {name: jobs[src].values[pos] for name, src, pos in plan.inputs}
-        self.executor.submit(JobCall(job_id, members[0].step.path, item, plan.fused, kwargs, len(plan.fused.wanted)))
+        self.executor.submit(JobCall(job_id, members[0].step.path, item, plan.fused, kwargs, len(plan.fused.wanted),
+                                     here=plan.here))
 
     def _handle_fused(self, fused: _FusedJob, outcome: Outcome) -> None:
         """Each member of ``fused`` ended as its part of ``outcome`` says (in order, so one that failed has

@@ -94,6 +94,9 @@ class JobCall:
     """Seconds the job may run once started (``None``: no limit)."""
     checks: tuple = ()
     """``(position, pin, type)`` of the outputs whose values' types are checked (the step's ``checks``)."""
+    here: bool = False
+    """Its values are all needed where the scheduler is (by sinks, as results): an executor that keeps values
+    on its workers brings them with the outcome instead."""
 
 
 class OutcomeKind(Enum):
@@ -819,7 +822,9 @@ class DaskExecutor(Executor):
     submits a job as soon as its inputs are submitted (not finished), so that a whole
     item's chain waits on the cluster and runs without a round trip through this
     process between its stages. Only what :meth:`fetch` is asked for (the inputs of
-    sinks, the run's results) comes here.
+    sinks, the run's results) comes here, and a job whose values are all needed here
+    (``JobCall.here``: an item's fused chain that ends in sinks) is a single task whose
+    result, with its values, is its outcome.
 
     Jobs whose inputs are all here (the first of each item's chain) go to the cluster
     while fewer than :attr:`capacity` of them (the cluster's worker threads) are there,
@@ -926,7 +931,7 @@ class DaskExecutor(Executor):
         key = f"{self._run_tag}-{call.node}-{call.item}-{call.job_id}"
         future = self._client.submit(_on_dask_worker, data, inputs, self._recipe, self._run_tag, pure=False,
                                      key=key)
-        status = self._client.submit(_status_of, future, pure=False, key=f"{key}-status")
+        status = future if call.here else self._client.submit(_status_of, future, pure=False, key=f"{key}-status")
         slot.future = future
         with self._lock:
             self._placed[call.job_id] = (future, status)
@@ -942,7 +947,12 @@ class DaskExecutor(Executor):
                 return  # cancelled: already delivered
             if call.timeout is not None and self._timed.pop(call.job_id, None) is None:
                 return  # timed out and cancelled: already delivered
-        self._deliver(self._outcome(call, job, status, upstream))
+        outcome = self._outcome(call, job, status, upstream)
+        if call.here and outcome.values:
+            size = len(pickle.dumps(outcome.values, protocol=pickle.HIGHEST_PROTOCOL))
+            with self._lock:
+                self.traffic["received"] += size
+        self._deliver(outcome)
 
     def fetch(self, values: tuple) -> tuple:
         """Bring the :class:`Remote` ones among ``values`` here from the cluster, in one gather."""
@@ -971,7 +981,8 @@ class DaskExecutor(Executor):
             pass
         for job, status in placed.values():
             job.cancel()
-            status.cancel()
+            if status is not job:
+                status.cancel()
         for job_id in [call.job_id for call in waiting] + list(placed):
             self._deliver(Outcome.cancelled(job_id))
         self._placed_keys = {job.key for job, _ in placed.values()}
@@ -1000,7 +1011,8 @@ class DaskExecutor(Executor):
         was one of the ``upstream`` tasks it takes its inputs from (the scheduler hears of that one)."""
         try:
             outcome = status.result()
-            outcome.values = tuple(Remote(job, pos, cls) for pos, cls in enumerate(outcome.values))
+            if status is not job:
+                outcome.values = tuple(Remote(job, pos, cls) for pos, cls in enumerate(outcome.values))
             return outcome
         except BaseException as exc:  # the worker died or the job could not be sent
             if getattr(exc, "task", job.key) != job.key or any(f.status in ("error", "cancelled") for f in upstream):

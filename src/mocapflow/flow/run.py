@@ -112,7 +112,9 @@ def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | No
     workers : int, optional
         Pool size; ``scheduler`` a Dask scheduler address or ``Client``.
     cache : MemoryCache, False or None
-        The store (default :data:`default_cache`; ``False``: no caching).
+        The store (default :data:`default_cache`; ``False``: no caching). With a cache, a run on
+        the processes executor does not fuse each item's chain into one call
+        (:mod:`mocapflow.flow.fusion`): pass ``False`` for a dataset.
     targets : node paths, optional
         Run only what these nodes need.
     window : int, optional
