@@ -12,10 +12,15 @@ bundled and in ``../shared/data``, linked again under new names until there are 
 
 Each run is a fresh process, which keeps what ``mocapflow run --sinks-only`` keeps (the results
 table; ``run(..., keep_items=False, keep_events=False)``), so each line's wall time, the driver's peak
-memory (``ru_maxrss``) and the bytes that went through the driver (pickled jobs sent, results received: ``Executor.traffic``) are its own. The speed-up is
-against inline at the same size in the same invocation; ``rows`` says whether the table is identical
-to inline's. The goal on 2 cores: processes and Dask at least 1.8 x inline, and the driver's memory
-the same for 72 and 720 items.
+memory (``ru_maxrss``) and the bytes that went through the driver (pickled jobs sent, results received:
+``Executor.traffic``) are its own; ``table MiB`` is what the results table itself holds (its rows'
+dicts, keys and values), which grows with the items by nature. ``--repeat R`` runs every executor R
+times, interleaved (inline, threads, ..., inline, threads, ...), and prints each one's fastest run and
+the spread of its runs (slowest / fastest), as a shared machine's timings vary by tens of percent
+from one minute to the next. The speed-up is of the fastest runs, against inline at the same size in
+the same invocation; ``same`` says whether the table is identical to inline's. The goal on 2 cores:
+processes and Dask at least 1.8 x inline, and the driver's memory, less the table, the same for 72
+and 720 items.
 """
 
 from __future__ import annotations
@@ -71,7 +76,10 @@ def one(folder: str, executor: str, scheduler: str | None) -> dict:
     result = run(g, pool, cache=False, keep_items=False, keep_events=False)
     wall = time.perf_counter() - t0
     rows = json.dumps([dict(r) for r in result["t.result"]], sort_keys=True, default=str)
+    table = sum(sys.getsizeof(r) + sum(sys.getsizeof(k) + sys.getsizeof(v) for k, v in r.items())
+                for r in result["t.result"].rows)
     return {"wall_s": wall, "rows": len(result["t.result"]), "failures": len(result.failures),
+            "table_mib": table / 2**20,
             "digest": hashlib.sha256(rows.encode()).hexdigest()[:12], "sent": pool.traffic["sent"],
             "received": pool.traffic["received"],
             "first_failure": str(result.failures[0]) if result.failures else "",
@@ -113,6 +121,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--items", type=int, nargs="+", default=[72, 720])
     parser.add_argument("--executors", nargs="+", default=["inline", "threads", "processes", "dask", "cluster"])
+    parser.add_argument("--repeat", type=int, default=1, help="runs of each executor, interleaved (default 1)")
     parser.add_argument("--one", nargs=3, metavar=("FOLDER", "EXECUTOR", "SCHEDULER"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one:
@@ -124,26 +133,34 @@ def main() -> None:
         address = stack.enter_context(separate_cluster(Path(tmp), cpus)) if "cluster" in args.executors else "-"
         print(f"BVH clips ({len(clips())} distinct), {cpus} CPUs; each run in its own process, start-up included "
               f"in 'total'; 'through driver' = pickled jobs sent + results received")
-        print(f"{'items':>5s} {'executor':10s} {'run s':>7s} {'total s':>7s} {'speed-up':>8s} {'rows':>5s} "
-              f"{'same':>4s} {'fail':>4s} {'driver MiB':>10s} {'through driver':>14s}")
+        print(f"{'items':>5s} {'executor':10s} {'run s':>7s} {'spread':>6s} {'total s':>7s} {'speed-up':>8s} "
+              f"{'rows':>5s} {'same':>4s} {'fail':>4s} {'driver MiB':>10s} {'table MiB':>9s} {'through driver':>14s}")
         for n in args.items:
             folder = Path(tmp) / f"clips{n}"
             dataset(folder, n)
+            runs: dict[str, list] = {e: [] for e in args.executors}
+            for _ in range(args.repeat):
+                for executor in args.executors:
+                    t0 = time.perf_counter()
+                    out = subprocess.run([sys.executable, __file__, "--one", str(folder), executor,
+                                          address if executor == "cluster" else "-"], capture_output=True, text=True)
+                    if out.returncode:
+                        print(f"{n:5d} {executor:10s} failed: {out.stderr.strip().splitlines()[-1]}")
+                        continue
+                    r = json.loads(out.stdout.strip().splitlines()[-1])
+                    runs[executor].append(r | {"total_s": time.perf_counter() - t0})
             base = digest = None
-            for executor in args.executors:
-                t0 = time.perf_counter()
-                out = subprocess.run([sys.executable, __file__, "--one", str(folder), executor,
-                                      address if executor == "cluster" else "-"], capture_output=True, text=True)
-                total = time.perf_counter() - t0
-                if out.returncode:
-                    print(f"{n:5d} {executor:10s} failed: {out.stderr.strip().splitlines()[-1]}")
+            for executor, done in runs.items():
+                if not done:
                     continue
-                r = json.loads(out.stdout.strip().splitlines()[-1])
+                r = min(done, key=lambda r: r["wall_s"])
                 base, digest = base or r["wall_s"], digest or r["digest"]
+                spread = max(d["wall_s"] for d in done) / r["wall_s"]
                 moved = r["sent"] + r["received"]
-                print(f"{n:5d} {executor:10s} {r['wall_s']:7.2f} {total:7.2f} {base / r['wall_s']:7.2f}x "
-                      f"{r['rows']:5d} {'yes' if r['digest'] == digest else 'NO':>4s} {r['failures']:4d} "
-                      f"{r['rss_mib']:10.0f} {moved / 1e6:11.1f} MB")
+                print(f"{n:5d} {executor:10s} {r['wall_s']:7.2f} {spread:6.2f} {r['total_s']:7.2f} "
+                      f"{base / r['wall_s']:7.2f}x {r['rows']:5d} "
+                      f"{'yes' if all(d['digest'] == digest for d in done) else 'NO':>4s} {r['failures']:4d} "
+                      f"{max(d['rss_mib'] for d in done):10.0f} {r['table_mib']:9.1f} {moved / 1e6:11.1f} MB")
                 if r["first_failure"]:
                     print(f"      first failure: {r['first_failure'][:150]}")
 
