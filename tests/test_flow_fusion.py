@@ -162,3 +162,17 @@ def test_cancelling_a_fused_run_ends_every_member_once():
         for item in admitted:
             ends = [e.kind for e in result.events if e.node == node and e.item == item and e.kind in _ENDS]
             assert ends == ["cancelled"], (node, item, ends)
+
+
+def test_what_a_member_logs_is_its_own_event():
+    g = Graph()
+    g.add(fn.count, "src", {"n": 3})
+    g.add(fn.fail_on, "first", {"bad": -1})
+    g.add(fn.chatty, "talks")  # the second member: its context's events come back with the call
+    g.connect("src", "first.k")
+    g.connect("first", "talks.k")
+    pool = Counting(2)
+    result = run(g, pool, cache=False)
+    assert result.status == "finished" and pool.calls == ["first"] * 3
+    logs = sorted((e.item, e.data["message"]) for e in result.events.of("log") if e.node == "talks")
+    assert logs == [(0, "working on 0"), (1, "working on 10"), (2, "working on 20")]
