@@ -2,8 +2,8 @@
 
 On an executor where each job costs a round trip (a pipe to a worker process, a task on a Dask
 cluster), a dataset's items are many chains of short jobs (20-40 ms each), and passing every value
-between them through the scheduler costs about as much as the work: pickling a whole motion out
-and in again at each stage. So on such an executor (:attr:`~mocapflow.flow.executors.Executor.fuses`)
+between them through the scheduler pickles a whole motion out and in again at each stage (275 MB
+through the pipes for 72 clips of the scale benchmark, 0.4 MB fused). So on such an executor (:attr:`~mocapflow.flow.executors.Executor.fuses`)
 the scheduler runs each *group* of an item as one call (:class:`Fused`) that gives back only the values
 that leave the group.
 
