@@ -176,3 +176,18 @@ def test_what_a_member_logs_is_its_own_event():
     assert result.status == "finished" and pool.calls == ["first"] * 3
     logs = sorted((e.item, e.data["message"]) for e in result.events.of("log") if e.node == "talks")
     assert logs == [(0, "working on 0"), (1, "working on 10"), (2, "working on 20")]
+
+
+@pytest.mark.parametrize("where", ["processes", "dask"])
+def test_a_node_after_the_group_takes_a_members_value_from_the_call(where, request):
+    g = chain(4)
+    g.add(fn.scale, "timed", {"factor": 3.0}, timeout_s=30)  # timed: a job of its own after the group
+    g.connect("s", "timed.x")
+    pool = CountingDask(request.getfixturevalue("client")) if where == "dask" else Counting(2)
+    result = run(g, pool, cache=False)
+    assert result.status == "finished"
+    assert sorted(pool.calls) == sorted(["r"] * 4 + ["timed"] * 4)
+    here = run(g, "inline", cache=False)
+    for item in range(4):
+        assert np.array_equal(result["timed.out"][item], here["timed.out"][item])
+    assert result["st.mean"] == here["st.mean"]
