@@ -9,7 +9,7 @@ from typing import Annotated, Iterator, Literal, NamedTuple
 import numpy as np
 
 from mocapflow.data.registry import TypeRegistry, register_type
-from mocapflow.flow import JobContext, Range, node
+from mocapflow.flow import Graph, JobContext, Range, node
 
 types = TypeRegistry()
 if "test.Signal" not in types:
@@ -201,3 +201,18 @@ def save_item(k: int, folder: Path = Path("."), die_on: int = -1, always: bool =
 def load_raw(path: Path) -> float:
     """The mean of the values in a file written by ``test.save_item``."""
     return float(np.mean(np.fromfile(path)))
+
+
+# ---- graphs ----------------------------------------------------------------------------------
+def chain_graph(n: int = 5) -> Graph:
+    """``n`` items through a chain of four per-item nodes, each passing on an 8 kB array:
+    ``src -> r (ramp of 1000) -> s (scale) -> o (offset) -> st (stats)``."""
+    g = Graph()
+    g.add(count, "src", {"n": n})
+    g.add(ramp, "r", {"length": 1000})
+    g.add(scale, "s")
+    g.add(offset, "o")
+    g.add(stats, "st")
+    for a, b in [("src", "r.k"), ("r", "s.x"), ("s", "o.x"), ("o", "st.x")]:
+        g.connect(a, b)
+    return g

@@ -48,18 +48,6 @@ def client():
         yield client
 
 
-def chain(n: int = 5) -> Graph:
-    g = Graph()
-    g.add(fn.count, "src", {"n": n})
-    g.add(fn.ramp, "r", {"length": 1000})
-    g.add(fn.scale, "s")
-    g.add(fn.offset, "o")
-    g.add(fn.stats, "st")
-    for a, b in [("src", "r.k"), ("r", "s.x"), ("s", "o.x"), ("o", "st.x")]:
-        g.connect(a, b)
-    return g
-
-
 def test_groups_are_the_chains_of_per_item_functions_that_start_at_sources():
     g = Graph()
     g.add(fn.count, "src", {"n": 3})
@@ -80,8 +68,8 @@ def test_groups_are_the_chains_of_per_item_functions_that_start_at_sources():
 
 def test_a_fused_chain_is_one_call_per_item_with_every_nodes_events_and_results():
     pool = Counting(2)
-    fused = run(chain(), pool, cache=False)
-    here = run(chain(), "inline", cache=False)
+    fused = run(fn.chain_graph(), pool, cache=False)
+    here = run(fn.chain_graph(), "inline", cache=False)
     assert fused.status == "finished" and pool.calls == ["r"] * 5
     for pin in ("st.mean", "st.peak"):
         assert fused[pin] == here[pin]
@@ -95,7 +83,7 @@ def test_a_fused_chain_is_one_call_per_item_with_every_nodes_events_and_results(
 
 def test_a_chain_is_not_fused_with_a_cache_or_with_fewer_items_than_workers():
     cached = Counting(2)
-    assert run(chain(3), cached, cache=MemoryCache()).status == "finished"
+    assert run(fn.chain_graph(3), cached, cache=MemoryCache()).status == "finished"
     assert sorted(cached.calls) == sorted(["r", "s", "o", "st"] * 3)  # each value comes here to be cached
     one = Graph()  # a source that says how many items it has: one
     one.add("mocapflow.io.folder", "ds", {"pattern": str(samples.path("bvh/cmu_12_01_walk.bvh"))})
@@ -137,9 +125,9 @@ def test_a_member_that_fails_skips_only_the_members_that_need_it(where, request)
 
 def test_dask_fuses_a_run_with_a_cache_since_it_caches_nothing_of_the_cluster(client):
     pool = CountingDask(client)
-    result = run(chain(4), pool, cache=MemoryCache())
+    result = run(fn.chain_graph(4), pool, cache=MemoryCache())
     assert result.status == "finished" and pool.calls == ["r"] * 4
-    assert result["st.mean"] == run(chain(4), "inline", cache=False)["st.mean"]
+    assert result["st.mean"] == run(fn.chain_graph(4), "inline", cache=False)["st.mean"]
 
 
 def test_cancelling_a_fused_run_ends_every_member_once():
@@ -180,7 +168,7 @@ def test_what_a_member_logs_is_its_own_event():
 
 @pytest.mark.parametrize("where", ["processes", "dask"])
 def test_a_node_after_the_group_takes_a_members_value_from_the_call(where, request):
-    g = chain(4)
+    g = fn.chain_graph(4)
     g.add(fn.scale, "timed", {"factor": 3.0}, timeout_s=30)  # timed: a job of its own after the group
     g.connect("s", "timed.x")
     pool = CountingDask(request.getfixturevalue("client")) if where == "dask" else Counting(2)

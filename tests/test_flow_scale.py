@@ -153,14 +153,7 @@ def test_a_failure_on_the_cluster_skips_the_rest_of_its_chain(client):
 
 
 def test_a_process_worker_is_sent_references_to_the_values_it_keeps():
-    g = Graph()
-    g.add(fn.count, "src", {"n": 4})
-    g.add(fn.ramp, "r", {"length": 1000})
-    g.add(fn.scale, "s")
-    g.add(fn.offset, "o")
-    g.add(fn.stats, "st")
-    for a, b in [("src", "r.k"), ("r", "s.x"), ("s", "o.x"), ("o", "st.x")]:
-        g.connect(a, b)
+    g = fn.chain_graph(4)
     pool = ProcessExecutor(1)  # one worker: every job after the first of an item finds its input kept there
     result = run(g, pool, cache=MemoryCache())  # with a cache on processes, the chain is not fused
     assert result["st.mean"] == run(g, "inline", cache=False)["st.mean"]
