@@ -549,6 +549,30 @@ def test_pins_stay_grabbable_when_zoomed_out(page):
     assert far["width"] >= 8 and far["width"] > 2 * 0.3 * near["width"], (near, far)  # not shrunk with the zoom
 
 
+GRID_PIXELS = """([x, y]) => {
+  const c = document.querySelector('[data-testid=canvas-grid]');
+  const d = c.getContext('2d').getImageData(x, y, 1, 1).data;
+  return [d[0], d[1], d[2], d[3], c.width, c.height, c.clientWidth];
+}"""
+
+
+def test_the_dot_grid_moves_and_scales_with_the_canvas(page):
+    open_graph(page, CHAIN)
+    page.evaluate("() => window.__mocapflow.rf.setViewport({x: 0, y: 0, zoom: 1})")
+    page.wait_for_timeout(100)
+    dot, gap = page.evaluate(GRID_PIXELS, [40, 60]), page.evaluate(GRID_PIXELS, [50, 70])
+    assert dot[:4] == [106, 114, 128, 255], dot  # a dot every 20 flow units, on the opaque pane colour
+    assert gap[3] == 255 and gap[:3] != dot[:3], gap
+    assert dot[4] == dot[6] and dot[5] > 100  # the bitmap is the pane's size, at one device pixel per pixel
+    page.evaluate("() => window.__mocapflow.rf.setViewport({x: 7, y: 3, zoom: 1})")
+    page.wait_for_timeout(100)
+    assert page.evaluate(GRID_PIXELS, [47, 63])[:3] == dot[:3]  # moved with the viewport
+    assert page.evaluate(GRID_PIXELS, [40, 60])[:3] != dot[:3]
+    page.evaluate("() => window.__mocapflow.rf.setViewport({x: 0, y: 0, zoom: 0.5})")  # 10 px apart: doubled to 20
+    page.wait_for_timeout(100)
+    assert page.evaluate(GRID_PIXELS, [40, 60])[:3] == dot[:3] and page.evaluate(GRID_PIXELS, [50, 60])[:3] != dot[:3]
+
+
 def test_mute_a_node_and_what_needs_it_does_not_run(page):
     open_graph(page, CHAIN)
     page.get_by_test_id("node-noise").click(button="right")
