@@ -90,6 +90,7 @@ def at_once(folders: list[Path]) -> dict:
     return {"wall_s": max(p["wall_s"] for p in parts), "rows": sum(p["rows"] for p in parts),
             "failures": sum(p["failures"] for p in parts), "digest": "-", "sent": 0, "received": 0,
             "first_failure": "", "rss_mib": max(p["rss_mib"] for p in parts),
+            "cpu_s": sum(p["cpu_s"] for p in parts),
             "table_mib": sum(p["table_mib"] for p in parts), "rate": sum(p["rate"] for p in parts)}
 
 
@@ -119,6 +120,7 @@ def one(folder: str, executor: str, scheduler: str | None) -> dict:
 
     result = run(g, pool, cache=False, keep_items=False, keep_events=False, on_event=on_event)
     wall = time.perf_counter() - t0
+    usage = resource.getrusage(resource.RUSAGE_SELF)
     half = len(collected) // 2
     rate = (len(collected) - 1 - half) / (collected[-1] - collected[half]) if len(collected) > 3 else 0.0
     rows = json.dumps([dict(r) for r in result["t.result"]], sort_keys=True, default=str)
@@ -129,7 +131,7 @@ def one(folder: str, executor: str, scheduler: str | None) -> dict:
             "digest": hashlib.sha256(rows.encode()).hexdigest()[:12], "sent": pool.traffic["sent"],
             "received": pool.traffic["received"],
             "first_failure": str(result.failures[0]) if result.failures else "",
-            "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+            "rss_mib": usage.ru_maxrss / 1024, "cpu_s": usage.ru_utime + usage.ru_stime}
 
 
 @contextlib.contextmanager
@@ -181,7 +183,7 @@ def main() -> None:
         print(f"BVH clips ({len(clips())} distinct), {cpus} CPUs; each run in its own process, start-up included "
               f"in 'total'; 'through driver' = pickled jobs sent + results received")
         print(f"{'items':>5s} {'executor':10s} {'run s':>7s} {'spread':>6s} {'total s':>7s} {'speed-up':>8s} "
-              f"{'items/s':>7s} {'x':>5s} {'rows':>5s} {'same':>4s} {'fail':>4s} {'driver MiB':>10s} {'table MiB':>9s} {'through driver':>14s}")
+              f"{'items/s':>7s} {'x':>5s} {'rows':>5s} {'same':>4s} {'fail':>4s} {'driver MiB':>10s} {'table MiB':>9s} {'through driver':>14s} {'driver CPU s':>12s}")
         for n in args.items:
             folder = Path(tmp) / f"clips{n}"
             dataset(folder, n)
@@ -219,7 +221,7 @@ def main() -> None:
                 print(f"{n:5d} {executor:10s} {r['wall_s']:7.2f} {spread:6.2f} {r['total_s']:7.2f} "
                       f"{base / r['wall_s']:7.2f}x {best_rate:7.1f} {best_rate / rate:4.2f}x {r['rows']:5d} "
                       f"{same(done, digest):>4s} {r['failures']:4d} "
-                      f"{max(d['rss_mib'] for d in done):10.0f} {r['table_mib']:9.1f} {moved / 1e6:11.1f} MB")
+                      f"{max(d['rss_mib'] for d in done):10.0f} {r['table_mib']:9.1f} {moved / 1e6:11.1f} MB {r['cpu_s']:12.1f}")
                 if r["first_failure"]:
                     print(f"      first failure: {r['first_failure'][:150]}")
 

@@ -196,7 +196,7 @@ def kill_graph(folder: Path, die_on: int = 2, always: bool = False, n: int = 5) 
 
 def _check_files(folder: Path, items) -> None:
     """Every target file is whole and right; nothing else but hidden temporaries and markers."""
-    assert sorted(p.name for p in folder.glob("item*")) == [f"item{k}.npy" for k in items]
+    assert sorted(p.name for p in folder.glob("item*")) == sorted(f"item{k}.npy" for k in items)
     for k in items:
         assert np.array_equal(np.fromfile(folder / f"item{k}.npy"), np.arange(1000, dtype=float) + k)
     assert all(p.name.startswith(".") for p in folder.iterdir() if not p.name.startswith("item"))
@@ -281,6 +281,17 @@ def test_dask_faults(dask_client, tmp_path):
     assert failure.error.startswith("worker process died (KilledWorker")
     assert result["tot.result"] == [_mean(k) for k in (0, 1, 3)]
     _check_files(always, (0, 1, 3))
+
+    batched = tmp_path / "batched"  # item 6 in a task of several: only it fails, the others go again alone
+    batched.mkdir()
+    result = run(kill_graph(batched, die_on=6, always=True, n=12), dask, cache=False)
+    (failure,) = result.failures
+    assert (failure.node, failure.item) == ("save", 6)
+    assert failure.error.startswith("worker process died (KilledWorker")
+    assert result["tot.result"] == [_mean(k) for k in range(12) if k != 6]
+    _check_files(batched, [k for k in range(12) if k != 6])
+    alone = {i for i, d in _events(result, "log", "save") if d["message"].endswith("in a task of its own")}
+    assert 6 in alone and len(alone) > 1, alone
 
     dask_client.wait_for_workers(2, timeout=30)
     t0 = time.monotonic()

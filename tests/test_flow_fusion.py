@@ -152,6 +152,59 @@ def test_cancelling_a_fused_run_ends_every_member_once():
             assert ends == ["cancelled"], (node, item, ends)
 
 
+class BatchingDask(DaskExecutor):
+    """A Dask executor that notes how many jobs each task of several held."""
+
+    def __init__(self, client) -> None:
+        super().__init__(client)
+        self.batches: list[int] = []
+
+    def _send_batch(self, taken):
+        self.batches.append(len(taken))
+        super()._send_batch(taken)
+
+
+def test_dask_sends_the_short_items_of_a_dataset_several_to_a_task(client):
+    pool = CountingDask(client)
+    with distributed.get_task_stream(client) as stream:
+        result = run(fn.chain_graph(40), pool, cache=False)
+    here = run(fn.chain_graph(40), "inline", cache=False)
+    assert result.status == "finished" and pool.calls == ["r"] * 40
+    assert result["st.mean"] == here["st.mean"] and result["st.peak"] == here["st.peak"]
+    sizes = [int(t["key"].rsplit("-", 1)[1]) if "-batch-" in t["key"] else 1 for t in stream.data]
+    assert sum(sizes) == 40 and len(sizes) <= 12 and max(sizes) == DaskExecutor.batch, sizes
+    for node in ("r", "s", "o", "st"):
+        for item in range(40):
+            kinds = [e.kind for e in result.events if e.node == node and e.item == item]
+            assert kinds == ["queued", "started", "finished"], (node, item, kinds)
+
+
+def test_cancelling_items_sent_several_to_a_task_ends_each_once(client):
+    g = Graph()
+    g.add(fn.count, "src", {"n": 200})
+    g.add(fn.slow, "slow", {"seconds": 0.03})
+    g.add(fn.fail_on, "next", {"bad": -1})
+    g.connect("src", "slow.k")
+    g.connect("slow", "next.k")
+    pool = BatchingDask(client)
+    handle = start(g, pool, cache=False)
+    deadline = time.monotonic() + 60
+    while not pool.batches and time.monotonic() < deadline:
+        time.sleep(0.02)
+    time.sleep(0.1)
+    handle.cancel()
+    result = handle.wait(30)
+    assert result.status == "cancelled" and pool.batches
+    admitted = {e.item for e in result.events if e.node == "slow"}
+    ended: dict[str, set] = {}
+    for node in ("slow", "next"):
+        for item in admitted:
+            ends = [e.kind for e in result.events if e.node == node and e.item == item and e.kind in _ENDS]
+            assert ends in (["finished"], ["cancelled"]), (node, item, ends)
+            ended.setdefault(ends[0], set()).add(item)
+    assert ended.get("finished") and ended.get("cancelled") and len(admitted) < 200
+
+
 def test_what_a_member_logs_is_its_own_event():
     g = Graph()
     g.add(fn.count, "src", {"n": 3})

@@ -307,7 +307,7 @@ class Scheduler:
     def run(self) -> RunResult:
         """Run to the end; the result's status is ``finished``, ``failed`` or ``cancelled``."""
         self.executor.start(self.done.put, self.emit, self.token, recipe=self.recipe)
-        self.window = self.window or max(4, 2 * self.executor.workers)
+        self.window = self.window or max(4, 2 * self.executor.workers * self.executor.batch)
         log.debug("run %s: %d steps on %s, window %d", self.stream.run_id, len(self.steps), self.executor.name,
                   self.window)
         cancelled_at = None

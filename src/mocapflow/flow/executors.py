@@ -45,9 +45,12 @@ Faults
   itself (``distributed.scheduler.allowed-failures``, set to ``retries`` on
   the ``LocalCluster`` this executor starts) and reports ``KilledWorker`` beyond
   that, which becomes ``"worker process died (KilledWorker: ...)"``. As the
-  executor sends no more first jobs of items' chains than the cluster has
-  threads (the rest of a chain waits on the cluster for its input), a worker
-  holds one task to run at a time, and its death makes no other task a suspect.
+  executor sends no more tasks of first jobs of items' chains than the cluster
+  has threads (the rest of a chain waits on the cluster for its input), a worker
+  holds one task to run at a time, and its death makes no other task a suspect;
+  a task of several short jobs (:attr:`DaskExecutor.batch`) that dies on each
+  attempt is split, its jobs sent again one per task, so only the one that
+  kills its worker fails.
 
 Threads and Dask enforce timeouts from :meth:`Executor.poll`, which the
 scheduler calls about every 50 ms while a run has timed jobs (and always for
@@ -308,6 +311,18 @@ def _on_dask_worker(call: bytes, inputs: dict, recipe: Recipe | None, cancel_eve
     return _checked(job, execute_call(job, token=_DaskEventToken(cancel_event)))
 
 
+def _on_dask_worker_batch(calls: list[bytes], recipe: Recipe | None, cancel_event: str) -> list[Outcome]:
+    """Several jobs, each with all its inputs in its call, as one task on a Dask worker (see
+    :attr:`DaskExecutor.batch`): their outcomes in order; once the run is cancelled the rest are."""
+    adopt(recipe)
+    token, outcomes = _DaskEventToken(cancel_event), []
+    for call in calls:
+        job = pickle.loads(call)
+        outcomes.append(Outcome.cancelled(job.job_id) if token.cancelled
+                        else _checked(job, execute_call(job, token=token)))
+    return outcomes
+
+
 def _status_of(outcome: Outcome) -> Outcome:
     """Run on the worker that holds ``outcome``: all of it but its values, which stay there, and the
     values' classes instead (the scheduler checks them against the node's declared output types)."""
@@ -328,6 +343,9 @@ class Executor:
     eager = False
     """Whether the executor takes jobs whose inputs are still running on it (as :class:`Remote` values that
     :meth:`submit` returned): it holds such a job until they are done, and runs it where they are."""
+    batch = 1
+    """Calls it may send to a worker as one task; the scheduler's default window holds enough items for two
+    such tasks per worker."""
     fuses = False
     """Whether the scheduler gives it each item's chain as one call (:mod:`mocapflow.flow.fusion`): a job costs
     a round trip to a worker there, and values passed between jobs cross it."""
@@ -829,8 +847,18 @@ class DaskExecutor(Executor):
     Jobs whose inputs are all here (the first of each item's chain) go to the cluster
     while fewer than :attr:`capacity` of them (the cluster's worker threads) are there,
     the others wait here; a job that takes another's values goes as soon as that one
-    has gone. So a worker holds one such job at a time besides the chains that wait
-    for it, and a worker's death touches the job it runs, not a queue of innocent ones.
+    has gone. So a worker holds one such task at a time besides the chains that wait
+    for it, and a worker's death touches the task it runs, not a queue of innocent ones.
+
+    Between two tasks on a worker the result goes to the scheduler and this process, and
+    the next task comes back: about 20 ms on a 2-core machine, against 50 ms of work for an
+    item of the scale benchmark. So first jobs that bring all their values here
+    (``JobCall.here``, no time limit: a dataset item's fused chain ending in sinks) go up
+    to :attr:`batch` in one task, as many as take about :attr:`task_s` seconds by the
+    time the earlier ones took (one alone until one has returned; fewer when few wait, so
+    that the last items spread over the workers). A task of several whose worker died
+    on each attempt is not failed as a whole: its jobs go again one per task, so that
+    only the one that kills its worker fails.
 
     Cancelling a run sets its ``distributed.Event`` (what ``ctx.cancelled`` asks on the
     workers), cancels its futures on the cluster and delivers them as cancelled; a task
@@ -846,6 +874,9 @@ class DaskExecutor(Executor):
     needs_poll = True
     eager = True
     capacity = 1
+    batch = 8
+    task_s = 0.4
+    """Seconds of work a task of several jobs is made to hold (see :attr:`batch`)."""
     grace = 1.0
     """Seconds a cancelled task may go on running before its worker is ended."""
 
@@ -862,6 +893,8 @@ class DaskExecutor(Executor):
         self._pending: collections.deque = collections.deque()
         self._held: list = []
         self._outstanding = 0
+        self._alone: set[int] = set()
+        self._per_call: float | None = None
 
     def start(self, deliver, emit, token, *, recipe=None) -> None:
         import dask
@@ -870,6 +903,7 @@ class DaskExecutor(Executor):
         super().start(deliver, emit, token, recipe=recipe)
         self._timed, self._placed, self._cancelled_at, self._placed_keys = {}, {}, None, set()
         self._pending, self._held, self._outstanding = collections.deque(), [], 0
+        self._alone, self._per_call = set(), None
         self._run_tag = f"mocapflow-{os.getpid()}-{id(self):x}-{time.monotonic_ns():x}"
         if isinstance(self.scheduler, Client):
             self._client, self._own = self.scheduler, False
@@ -896,15 +930,19 @@ class DaskExecutor(Executor):
         return tuple(Remote(slot, pos, object) for pos in range(call.n_outputs))
 
     def _refill(self) -> None:
-        """Send the first jobs of chains while fewer than :attr:`capacity` are on the cluster, and every held
-        job whose inputs' jobs have gone (scheduler's thread)."""
+        """Send the first jobs of chains while fewer than :attr:`capacity` tasks are on the cluster (several
+        in one task where they may: :meth:`_take`), and every held job whose inputs' jobs have gone
+        (scheduler's thread)."""
         while True:
             with self._lock:
                 if not self._pending or self._outstanding >= self.capacity:
                     break
-                call, slot = self._pending.popleft()
+                taken = self._take()
                 self._outstanding += 1
-            self._send(call, slot, first=True)
+            if len(taken) == 1:
+                self._send(*taken[0], first=True)
+            else:
+                self._send_batch(taken)
         while True:
             with self._lock:
                 ready, held = [], []
@@ -916,6 +954,23 @@ class DaskExecutor(Executor):
                 return
             for call, slot in ready:
                 self._send(call, slot, first=False)
+
+    def _batchable(self, call: JobCall) -> bool:
+        return call.here and call.timeout is None and call.job_id not in self._alone
+
+    def _take(self) -> list:
+        """The waiting first jobs the next task runs (under the lock): the first, and after it as many
+        :meth:`_batchable` ones as make :attr:`task_s` seconds at the time a job has taken so far (at most
+        :attr:`batch`, and no more than the waiting ones spread over the free worker threads)."""
+        taken = [self._pending.popleft()]
+        if self._per_call is None or not self._batchable(taken[0][0]):
+            return taken
+        free = self.capacity - self._outstanding
+        size = min(self.batch, max(1, round(self.task_s / max(self._per_call, 1e-3))),
+                   max(1, (len(self._pending) + 1) // free))
+        while len(taken) < size and self._pending and self._batchable(self._pending[0][0]):
+            taken.append(self._pending.popleft())
+        return taken
 
     def _send(self, call: JobCall, slot: _Slot, *, first: bool) -> None:
         self._emit("started", call.node, call.item)
@@ -937,10 +992,67 @@ class DaskExecutor(Executor):
             self._placed[call.job_id] = (future, status)
             if call.timeout is not None:
                 self._timed[call.job_id] = _Placed(call, future)
-        upstream = tuple(f for f, _ in inputs.values())
-        status.add_done_callback(lambda f, call=call, job=future: self._done(call, job, f, upstream, first))
+        upstream, sent = tuple(f for f, _ in inputs.values()), time.monotonic()
+        status.add_done_callback(lambda f, call=call, job=future: self._done(call, job, f, upstream, first, sent))
 
-    def _done(self, call: JobCall, job: Any, status: Any, upstream: tuple, first: bool) -> None:
+    def _send_batch(self, taken: list) -> None:
+        """Send the jobs of ``taken`` (``(call, slot)`` pairs, each with all its inputs here and its values
+        needed here, so no other job waits on its slot) as one task."""
+        calls = [call for call, _ in taken]
+        for call in calls:
+            self._emit("started", call.node, call.item)
+        data = [pickle.dumps(call, protocol=pickle.HIGHEST_PROTOCOL) for call in calls]
+        self.traffic["sent"] += sum(map(len, data))
+        key = f"{self._run_tag}-batch-{calls[0].job_id}-{len(calls)}"
+        future = self._client.submit(_on_dask_worker_batch, data, self._recipe, self._run_tag, pure=False, key=key)
+        with self._lock:
+            for call in calls:
+                self._placed[call.job_id] = (future, future)
+        sent = time.monotonic()
+        future.add_done_callback(lambda f: self._batch_done(taken, f, sent))
+
+    def _batch_done(self, taken: list, future: Any, sent: float) -> None:
+        """Deliver the outcomes of a task of several jobs; if its worker died on each attempt, put its jobs
+        back to go one per task."""
+        with self._lock:
+            self._outstanding -= 1
+            live = [(call, slot) for call, slot in taken if self._placed.pop(call.job_id, None) is not None]
+        if not live:
+            return  # cancelled: already delivered
+        try:
+            outcomes = future.result()
+        except BaseException as exc:  # the worker died on each attempt, or the task could not be sent
+            if type(exc).__name__ == "KilledWorker":
+                for call, _ in live:
+                    self._emit("log", call.node, call.item,
+                               {"level": "WARNING", "message": f"worker process died running a task of {len(taken)} "
+                                                               f"jobs ({exc}); running each in a task of its own"})
+                with self._lock:
+                    self._alone.update(call.job_id for call, _ in live)
+                    self._pending.extendleft(reversed(live))
+                return  # sent again from the scheduler's next poll
+            error = f"{type(exc).__name__}: {exc}"
+            for call, _ in live:
+                self._deliver(Outcome.failed(call.job_id, error, "".join(traceback.format_exception(exc))))
+            return
+        self._timed_call(time.monotonic() - sent, len(taken))
+        size = len(pickle.dumps(outcomes, protocol=pickle.HIGHEST_PROTOCOL))
+        with self._lock:
+            self.traffic["received"] += size
+        wanted = {call.job_id for call, _ in live}
+        for outcome in outcomes:
+            if outcome.job_id in wanted:
+                self._deliver(outcome)
+
+    def _timed_call(self, seconds: float, calls: int) -> None:
+        """Note that a task of ``calls`` first jobs took ``seconds`` from its sending to its result (the
+        running mean of a job's time, which sizes the next tasks)."""
+        per_call = seconds / calls
+        with self._lock:
+            self._per_call = per_call if self._per_call is None else 0.7 * self._per_call + 0.3 * per_call
+
+    def _done(self, call: JobCall, job: Any, status: Any, upstream: tuple, first: bool,
+              sent: float) -> None:
         with self._lock:
             self._outstanding -= first
             if self._placed.pop(call.job_id, None) is None:
@@ -948,6 +1060,8 @@ class DaskExecutor(Executor):
             if call.timeout is not None and self._timed.pop(call.job_id, None) is None:
                 return  # timed out and cancelled: already delivered
         outcome = self._outcome(call, job, status, upstream)
+        if first and call.here and call.timeout is None and outcome.kind is OutcomeKind.DONE:
+            self._timed_call(time.monotonic() - sent, 1)
         if call.here and outcome.values:
             size = len(pickle.dumps(outcome.values, protocol=pickle.HIGHEST_PROTOCOL))
             with self._lock:

@@ -118,7 +118,8 @@ def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | No
     targets : node paths, optional
         Run only what these nodes need.
     window : int, optional
-        Items in flight at once (default ``max(4, 2 * workers)``).
+        Items in flight at once (default ``max(4, 2 * workers * batch)``, where ``batch`` is how many
+        jobs the executor may send as one task: 8 on Dask, 1 elsewhere).
     stop_on_error : bool
         Cancel the rest of the run at the first failure.
     on_event : callable, optional
