@@ -14,20 +14,21 @@ bundled and in ``../shared/data``, linked again under new names until there are 
   worker); its wall time is the slowest part's. No executor can beat it by much: it has no
   scheduling, no pickling and no driver, only the machine's cores running side by side.
 
-Each run is a fresh process, which keeps what ``mocapflow run --sinks-only`` keeps (the results
-table; ``run(..., keep_items=False, keep_events=False)``), so each line's wall time, the driver's peak
-memory (``ru_maxrss``) and the bytes that went through the driver (pickled jobs sent, results received:
-``Executor.traffic``) are its own; ``items/s`` is the rate at which the table collected the second
-half of the items, once every worker has started and imported what the nodes need (the start-up,
-about 3 s here, mostly importing ``scipy.signal`` in each worker, is paid once per worker and bounds
-the speed-up of a short run); ``table MiB`` is what the results table itself holds (its rows'
-dicts, keys and values), which grows with the items by nature. ``--repeat R`` runs every executor R
-times, interleaved (inline, threads, ..., inline, threads, ...), and prints each one's fastest run and
-the spread of its runs (slowest / fastest), as a shared machine's timings vary by tens of percent
-from one minute to the next. The speed-up is of the fastest runs, against inline at the same size in
-the same invocation; ``same`` says whether the table is identical to inline's. The goal on 2 cores:
-processes and Dask at least 1.8 x inline, and the driver's memory, less the table, the same for 72
-and 720 items.
+Each run is a fresh process, which keeps what ``mocapflow run --sinks-only`` keeps (the results table;
+``run(..., keep_items=False, keep_events=False)``), so each line's wall time, the driver's peak memory
+(``ru_maxrss``), its CPU time (``driver CPU s``: the scheduler, pickling, and on a LocalCluster Dask's
+own scheduler too; for ``halves`` both processes') and the bytes that went through the driver (pickled
+jobs sent, results received: ``Executor.traffic``) are its own; ``items/s`` is the rate at which the
+table collected the second half of the items, once every worker has started and imported what the nodes
+need (the start-up, about 3 s here, mostly importing ``scipy.signal`` in each worker, is paid once per
+worker and bounds the speed-up of a short run); ``table MiB`` is what the results table itself holds
+(its rows' dicts, keys and values), which grows with the items by nature. ``--repeat R`` runs every
+executor R times, interleaved (inline, threads, ..., inline, threads, ...), and prints each one's
+fastest run and the spread of its runs (slowest / fastest), as a shared machine's timings vary by tens
+of percent from one minute to the next. The speed-up is of the fastest runs, against inline at the same
+size in the same invocation; ``same`` says whether the table is identical to inline's. The goal on 2
+cores: processes and Dask at least 1.8 x inline, and the driver's memory, less the table, the same for
+72 and 720 items.
 """
 
 from __future__ import annotations
@@ -221,7 +222,8 @@ def main() -> None:
                 print(f"{n:5d} {executor:10s} {r['wall_s']:7.2f} {spread:6.2f} {r['total_s']:7.2f} "
                       f"{base / r['wall_s']:7.2f}x {best_rate:7.1f} {best_rate / rate:4.2f}x {r['rows']:5d} "
                       f"{same(done, digest):>4s} {r['failures']:4d} "
-                      f"{max(d['rss_mib'] for d in done):10.0f} {r['table_mib']:9.1f} {moved / 1e6:11.1f} MB {r['cpu_s']:12.1f}")
+                      f"{max(d['rss_mib'] for d in done):10.0f} {r['table_mib']:9.1f} {moved / 1e6:11.1f} MB "
+                      f"{r['cpu_s']:12.1f}")
                 if r["first_failure"]:
                     print(f"      first failure: {r['first_failure'][:150]}")
 

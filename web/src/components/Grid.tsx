@@ -63,5 +63,8 @@ export function Grid() {
     const unsubscribe = store.subscribe((s, prev) => { if (s.transform !== prev.transform) redraw(); });
     return () => { observer.disconnect(); unsubscribe(); };
   }, [store]);
-  return <canvas ref={ref} className="react-flow__background react-flow__container mf-grid" data-testid="canvas-grid" aria-hidden />;
+  return (
+    <canvas ref={ref} className="react-flow__background react-flow__container mf-grid" data-testid="canvas-grid"
+      aria-hidden />
+  );
 }
