@@ -172,7 +172,8 @@ def test_dask_sends_the_short_items_of_a_dataset_several_to_a_task(client):
     assert result.status == "finished" and pool.calls == ["r"] * 40
     assert result["st.mean"] == here["st.mean"] and result["st.peak"] == here["st.peak"]
     sizes = [int(t["key"].rsplit("-", 1)[1]) if "-batch-" in t["key"] else 1 for t in stream.data]
-    assert sum(sizes) == 40 and len(sizes) <= 12 and max(sizes) == DaskExecutor.batch, sizes
+    # after the first, tasks of up to 8 (as many as make 0.4 s at the time a job took: a loaded machine makes fewer)
+    assert sum(sizes) == 40 and len(sizes) <= 20 and 1 < max(sizes) <= DaskExecutor.batch, sizes
     for node in ("r", "s", "o", "st"):
         for item in range(40):
             kinds = [e.kind for e in result.events if e.node == node and e.item == item]
