@@ -391,6 +391,10 @@ def test_a_graph_and_its_run_in_jupyterlab(lab_page):
     assert "failed" in w.get_by_test_id("mfw-run-status").inner_text()
     titles = {n: w.get_by_test_id(f"node-title-{n}").inner_text() for n in TITLES}
     assert titles == TITLES, titles
+    dots = w.get_by_test_id("canvas-grid").evaluate(  # the editor's dot grid, drawn into the pane's bitmap
+        "c => { const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let n = 0;"
+        " for (let i = 0; i < d.length; i += 4) n += d[i] === 106 && d[i + 1] === 114 && d[i + 2] === 128; return n; }")
+    assert dots > 100, dots
     # once fitted into view, the failure says why on a click of its badge
     page.wait_for_selector(".mocapflow-widget [data-testid=mfw-graph][data-fitted='/']")
     w.get_by_test_id("state-pick").click()

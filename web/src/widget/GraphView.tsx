@@ -3,13 +3,14 @@
 // double-click (breadcrumb to go back). After a run, each node's job counts are replayed into the
 // editor's run store, so the badges say what the workbench's say.
 import { useEffect, useMemo, useRef, useState } from "react";
-import { ReactFlow, ReactFlowProvider, Background, Controls, applyNodeChanges, useReactFlow, type NodeChange } from "@xyflow/react";
+import { ReactFlow, ReactFlowProvider, Controls, applyNodeChanges, useReactFlow, type NodeChange } from "@xyflow/react";
 import "@xyflow/react/dist/style.css";
 import type { NodeSpec, Problem, RunEvent } from "../api";
 import { type GraphDoc, type SpecMap, layoutAll } from "../doc";
 import { NodeView, NoteView, EditorContext, type CanvasNode, type EditorCtx } from "../NodeView";
 import { type FlowEdge, useFlowProjection } from "../hooks/useFlowProjection";
 import { Breadcrumb } from "../components/Breadcrumb";
+import { Grid } from "../components/Grid";
 import { runStore } from "../runStore";
 
 const ENDINGS = ["finished", "cached", "failed", "skipped", "cancelled"] as const;
@@ -90,7 +91,7 @@ function Canvas({ payload, height }: { payload: GraphPayload; height: number }) 
             // a handler keeps the nodes under the pointer (badges click, groups open), though nothing is editable
             onNodeClick={() => {}}
             minZoom={0.05} maxZoom={3} proOptions={{ hideAttribution: true }} colorMode="dark">
-            <Background gap={20} />
+            <Grid />
             <Controls showInteractive={false} />
           </ReactFlow>
         </EditorContext.Provider>
