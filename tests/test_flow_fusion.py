@@ -130,14 +130,19 @@ def test_dask_fuses_a_run_with_a_cache_since_it_caches_nothing_of_the_cluster(cl
     assert result["st.mean"] == run(fn.chain_graph(4), "inline", cache=False)["st.mean"]
 
 
-def test_cancelling_a_fused_run_ends_every_member_once():
+def slow_chain(n: int, seconds: float) -> Graph:
+    """``n`` items through ``slow`` (``seconds`` each, stopping when cancelled), then ``next``: one fused group."""
     g = Graph()
-    g.add(fn.count, "src", {"n": 6})
-    g.add(fn.slow, "slow", {"seconds": 30})
+    g.add(fn.count, "src", {"n": n})
+    g.add(fn.slow, "slow", {"seconds": seconds})
     g.add(fn.fail_on, "next", {"bad": -1})
     g.connect("src", "slow.k")
     g.connect("slow", "next.k")
-    handle = start(g, Counting(2), cache=False)
+    return g
+
+
+def test_cancelling_a_fused_run_ends_every_member_once():
+    handle = start(slow_chain(6, 30), Counting(2), cache=False)
     deadline = time.monotonic() + 30
     while not any(e.kind == "started" for e in handle.events) and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -181,14 +186,8 @@ def test_dask_sends_the_short_items_of_a_dataset_several_to_a_task(client):
 
 
 def test_cancelling_items_sent_several_to_a_task_ends_each_once(client):
-    g = Graph()
-    g.add(fn.count, "src", {"n": 200})
-    g.add(fn.slow, "slow", {"seconds": 0.03})
-    g.add(fn.fail_on, "next", {"bad": -1})
-    g.connect("src", "slow.k")
-    g.connect("slow", "next.k")
     pool = BatchingDask(client)
-    handle = start(g, pool, cache=False)
+    handle = start(slow_chain(200, 0.03), pool, cache=False)
     deadline = time.monotonic() + 60
     while not pool.batches and time.monotonic() < deadline:
         time.sleep(0.02)

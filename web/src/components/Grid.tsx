@@ -64,7 +64,7 @@ export function Grid() {
     return () => { observer.disconnect(); unsubscribe(); };
   }, [store]);
   return (
-    <canvas ref={ref} className="react-flow__background react-flow__container mf-grid" data-testid="canvas-grid"
+    <canvas ref={ref} className="react-flow__background react-flow__container" data-testid="canvas-grid"
       aria-hidden />
   );
 }
