@@ -306,6 +306,57 @@ def test_forged_headers_are_format_errors(small, edit):
         decode_motion(_repack(small[1], edit))
 
 
+def _forged_text(stream: bytes, edit) -> bytes:
+    """A stream whose header JSON was edited (NaN allowed, as a forger would write it), CRC recomputed."""
+    import json
+
+    header, values = cf.unpack(stream, lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
+                                                  h["n_frames"]))
+    edit(header)
+    return _forge(json.dumps(header).encode(), cf.encode_values(values))
+
+
+@pytest.mark.parametrize("edit,field", [
+    (lambda h: h.update(rate=0), "rate"),
+    (lambda h: h.update(rate=1e-310), "rate"),
+    (lambda h: h.update(start=float("inf")), "start"),
+    (lambda h: h["skeleton"]["offsets"][3].__setitem__(1, float("nan")), r"skeleton.offsets\[3\]\[1\]"),
+    (lambda h: h["skeleton"]["end_sites"][0].__setitem__(1, [0.0, float("nan"), 1.0]), "end_sites"),
+    (lambda h: h["skeleton"]["end_sites"][0].__setitem__(0, 9999), r"end_sites\[0\] parent joint"),
+    (lambda h: h["steps"]["rotation"].__setitem__(0, 10 ** 6), r"steps.rotation\[0\]"),
+    (lambda h: h["steps"]["rotation"].__setitem__(0, 2.5), r"steps.rotation\[0\]"),
+    (lambda h: h.update(tolerance=0), "tolerance"),
+    (lambda h: h.update(max_error=float("nan")), "max_error"),
+    (lambda h: h.update(up_axis="w"), "up_axis"),
+    (lambda h: h.update(n_frames=True), "n_frames"),
+    (lambda h: h.update(gaps={"rotation": [[0.5, 1, 2]]}), "gaps"),
+])
+def test_forged_header_fields_are_located_format_errors(walk, tmp_path, capsys, edit, field):
+    """Every field the decoder trusts is checked in one place (codec_format.check_header), named, at byte 17,
+    for the header alone, for the decoder and for ``mocapflow info`` (one line, exit 2)."""
+    from mocapflow.cli import main
+    from mocapflow.io.mfc import read_mfc_header
+
+    bad = _forged_text(walk[2], edit)
+    for call in (read_header, decode_motion):
+        with pytest.raises(FormatError, match=field) as info:
+            call(bad)
+        assert info.value.offset == cf.PREFIX.size
+    path = tmp_path / "forged.mfc"
+    path.write_bytes(bad)
+    with pytest.raises(FormatError, match="forged.mfc"):
+        read_mfc_header(path)
+    assert main(["info", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "forged.mfc" in err[0] and "byte 17" in err[0]
+
+
+def test_the_walk_header_passes_the_check(walk):
+    h = read_header(walk[2])
+    cf.check_header(h)
+    assert h["rate"] == pytest.approx(120, rel=1e-5) and len(h["skeleton"]["end_sites"]) == 7
+
+
 def test_not_a_stream():
     for junk in (b"", b"MFMC", b"HIERARCHY\nROOT x", bytes(64)):
         with pytest.raises(FormatError):

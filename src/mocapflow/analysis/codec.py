@@ -56,21 +56,19 @@ from numpy.typing import NDArray
 from mocapflow.analysis import codec_format as fmt
 from mocapflow.data.motion import Motion
 from mocapflow.data.skeleton import EndSite, Skeleton
-from mocapflow.errors import FormatError, ParameterError
+from mocapflow.errors import ParameterError
 from mocapflow.lifting import predict
 from mocapflow.quaternion import _conj, _exp, _log, _mul, _positive_w
 
 __all__ = ["encode_motion", "decode_motion", "read_header", "skeleton_height", "reference_length",
            "error_bound_report", "max_world_error", "CODEC_NAME", "MAX_ANGLE_STEP", "MAX_TRACK_SAMPLES"]
 
-CODEC_NAME = "mocapflow-motion"
+CODEC_NAME = fmt.CODEC_NAME
 MAX_ANGLE_STEP = math.radians(0.5)
 """Largest local rotation error of any joint (rad): the only bound for a joint whose rotation moves no
 point (a leaf without end site), and a cap on every other's."""
-MAX_TRACK_SAMPLES = 2 * 10 ** 8
-"""The decoder refuses a header announcing more (tracks x frames; an hour of 100 joints at 120 Hz is
-4.3e7): a forged stream of a few kB that inflates to zeros cannot make it allocate without bound."""
-_GRID = 16          # steps are 2^(-k/_GRID)
+MAX_TRACK_SAMPLES = fmt.MAX_TRACK_SAMPLES
+_GRID = fmt.GRID          # steps are 2^(-k/_GRID)
 _STATIC_WEIGHT = 0.01
 _SAFETY = 1.0 - 1e-9
 _ZERO_LEVELS = 2  # measured: 1 level gains 7-9 %, 2 levels 1-10 % more, 3 levels nothing more
@@ -218,7 +216,7 @@ def _budgets(motion: Motion, rot: NDArray, trans: dict[int, NDArray], tol: float
 def _grid(step) -> NDArray[np.int64]:
     """The exponent ``k`` of the largest grid step ``2^(-k/16)`` not above ``step``."""
     k = np.ceil(-_GRID * np.log2(np.asarray(step, dtype=np.float64)) - 1e-9)
-    return np.clip(k, -1024, 4096).astype(np.int64)
+    return np.clip(k, *fmt.STEP_EXPONENTS).astype(np.int64)
 
 
 def _step(k) -> NDArray[np.float64]:
@@ -374,14 +372,8 @@ def _skeleton_from(d: dict) -> Skeleton:
 
 
 def _stream_shape(h: dict) -> tuple[int, int]:
-    """(tracks, frames) of the integer stream a header announces."""
-    n = int(h["n_frames"])
-    j = len(h["skeleton"]["names"])
-    t = len(h["translations"])
-    if n < 0 or t > j or (j + t) * n > MAX_TRACK_SAMPLES:
-        raise ValueError(f"implausible sizes ({j} joints, {t} translation tracks, {n} frames; at most "
-                         f"{MAX_TRACK_SAMPLES} track samples are decoded)")
-    return j + t, n
+    """(tracks, frames) of the integer stream a header (checked by ``fmt.check_header``) announces."""
+    return len(h["skeleton"]["names"]) + len(h["translations"]), h["n_frames"]
 
 
 @dataclass(frozen=True)
@@ -687,10 +679,7 @@ def read_header(data) -> dict:
 
     Raises :class:`FormatError` for anything that is not an intact stream.
     """
-    h = fmt.read_header(data)
-    if h.get("codec") != CODEC_NAME:
-        raise FormatError(f"not a {CODEC_NAME} stream (codec {h.get('codec')!r})", offset=fmt.PREFIX.size)
-    return h
+    return fmt.read_header(data)
 
 
 def decode_motion(data) -> Motion:
@@ -702,34 +691,15 @@ def decode_motion(data) -> Motion:
         For bytes that are not an intact stream of this codec (bad magic or version,
         truncated, checksum mismatch, inconsistent header or payload).
     """
-    h, values = fmt.unpack(data, _stream_shape)
-    try:
-        if h.get("codec") != CODEC_NAME or int(h.get("grid", 0)) != _GRID:
-            raise ValueError(f"codec {h.get('codec')!r} grid {h.get('grid')!r}")
-        sk = _skeleton_from(h["skeleton"])
-        n, j = int(h["n_frames"]), len(sk)
-        tj = [int(t) for t in h["translations"]]
-        if sorted(set(tj)) != tj or any(not 0 <= t < j for t in tj):
-            raise ValueError(f"translation joints {tj}")
-        krot = np.asarray(h["steps"]["rotation"], dtype=np.int64).reshape(-1)
-        ktr = np.asarray(h["steps"]["translation"], dtype=np.int64).reshape(-1)
-        if krot.shape != (j,) or ktr.shape != (len(tj),):
-            raise ValueError("step counts do not match the tracks")
-        rot = _decode_rotations(_unflatten(values[:j], n), _step(krot), n, j)
-        tr = _decode_vectors(_unflatten(values[j:], n), _step(ktr), n, len(tj))
-        trans = {t: tr[i] for i, t in enumerate(tj)}
-        gaps = h.get("gaps", {})
-        for key, limit in (("rotation", set(range(j))), ("translation", set(tj))):
-            for jnt, start, length in gaps.get(key, []):
-                if jnt not in limit or start < 0 or length < 1 or start + length > n:
-                    raise ValueError(f"gap {[jnt, start, length]} outside the {key} tracks")
-        _restore_gaps(rot, trans, gaps)
-        return Motion(sk, rot, float(h["rate"]), start=float(h["start"]), translations=trans,
-                      name=str(h.get("name", "")), up_axis=h.get("up_axis"))
-    except FormatError:
-        raise
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError, ParameterError) as exc:
-        raise FormatError(f"corrupt compressed motion header: {exc}", offset=fmt.PREFIX.size) from None
+    h, values = fmt.unpack(data, _stream_shape)      # every header field checked there (fmt.check_header)
+    sk = _skeleton_from(h["skeleton"])
+    n, j, tj = h["n_frames"], len(sk), h["translations"]
+    rot = _decode_rotations(_unflatten(values[:j], n), _step(h["steps"]["rotation"]), n, j)
+    tr = _decode_vectors(_unflatten(values[j:], n), _step(h["steps"]["translation"]), n, len(tj))
+    trans = {t: tr[i] for i, t in enumerate(tj)}
+    _restore_gaps(rot, trans, h.get("gaps", {}))
+    return Motion(sk, rot, float(h["rate"]), start=float(h["start"]), translations=trans,
+                  name=str(h.get("name", "")), up_axis=h.get("up_axis"))
 
 
 def error_bound_report(original: Motion, data: bytes) -> dict:

@@ -24,7 +24,8 @@ the map keeps them out of the values (measured 4-6 % smaller than varints of eve
 
 Every corruption is caught before any value is used: a wrong magic, version or length
 and any flipped bit (the CRC covers header and payload) raise :class:`FormatError`
-with the byte offset; so do a header that is not the JSON the decoder expects and a
+with the byte offset; so do a header that is not the JSON the decoder expects (every field is
+checked in one place, :func:`check_header`) and a
 payload that holds more or fewer values than the header announces, set padding bits, or
 a significant sample whose values are all zero. The payload is inflated with a size
 limit derived from the header, so a
@@ -40,6 +41,7 @@ from __future__ import annotations
 
 import json
 import lzma
+import math
 import struct
 import zlib
 
@@ -48,13 +50,23 @@ from numpy.typing import NDArray
 
 from mocapflow.errors import FormatError, ParameterError
 
-__all__ = ["MAGIC", "VERSION", "PREFIX", "pack", "unpack", "read_header", "zigzag_varint", "varint_zigzag",
-           "encode_values", "decode_values", "sniff"]
+__all__ = ["MAGIC", "VERSION", "PREFIX", "CODEC_NAME", "GRID", "STEP_EXPONENTS", "MAX_TRACK_SAMPLES", "pack",
+           "unpack", "read_header", "check_header", "zigzag_varint", "varint_zigzag", "encode_values",
+           "decode_values", "sniff"]
 
 MAGIC = b"MFMC"
 VERSION = 1
 PREFIX = struct.Struct("<4sBIII")
 """magic, version, header length, payload length, CRC-32."""
+CODEC_NAME = "mocapflow-motion"
+GRID = 16
+"""Quantisation steps are ``2^(-k/GRID)``; the header stores the integers ``k``."""
+STEP_EXPONENTS = (-1024, 4096)
+"""The range of ``k`` (steps from 2^64 down to 2^-256): the encoder clips to it, the decoder refuses the rest."""
+MAX_TRACK_SAMPLES = 2 * 10 ** 8
+"""The decoder refuses a header announcing more (tracks x frames; an hour of 100 joints at 120 Hz is
+4.3e7): a forged stream of a few kB that inflates to zeros cannot make it allocate without bound."""
+_ORDERS = {a + b + c for a in "XYZ" for b in "XYZ" for c in "XYZ" if len({a, b, c}) == 3}
 _FILTERS = [{"id": lzma.FILTER_LZMA2, "preset": 9 | lzma.PRESET_EXTREME, "dict_size": 1 << 20}]
 """LZMA2 at its strongest preset but a 1 MiB window (part of the format: the decoder uses the same
 filter chain); encoding then needs tens of MB of memory, not preset 9's 674 MiB."""
@@ -148,6 +160,134 @@ def pack(header: dict, values: NDArray) -> bytes:
     crc = zlib.crc32(payload, zlib.crc32(hbytes))
     return PREFIX.pack(MAGIC, VERSION, len(hbytes), len(payload), crc) + hbytes + payload
 
+class _Bad(Exception):
+    """A header field that is not what the decoder expects (its dotted name and why)."""
+
+
+def _field(h: dict, key: str, where: str = ""):
+    if not isinstance(h, dict) or key not in h:
+        raise _Bad(f"{where}{key} is missing")
+    return h[key]
+
+
+def _int(v, name: str, lo: int, hi: int | None = None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < lo or (hi is not None and v > hi):
+        span = f"{lo}..{hi}" if hi is not None else f">= {lo}"
+        raise _Bad(f"{name} must be an integer {span}; got {v!r}")
+    return v
+
+
+def _real(v, name: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+            or (positive and v <= 0) or (nonnegative and v < 0):
+        need = "a positive" if positive else "a non-negative" if nonnegative else "a"
+        raise _Bad(f"{name} must be {need} finite number; got {v!r}")
+    return float(v)
+
+
+def _list(v, name: str, length: int | None = None) -> list:
+    if not isinstance(v, list) or (length is not None and len(v) != length):
+        raise _Bad(f"{name} must be a list" + (f" of {length}" if length is not None else "")
+                   + f"; got {type(v).__name__}" + (f" of {len(v)}" if isinstance(v, list) else ""))
+    return v
+
+
+def _str(v, name: str) -> str:
+    if not isinstance(v, str):
+        raise _Bad(f"{name} must be a string; got {v!r}")
+    return v
+
+
+def _vector(v, name: str) -> None:
+    for i, x in enumerate(_list(v, name, 3)):
+        _real(x, f"{name}[{i}]")
+
+
+def _skeleton(sk) -> int:
+    """Check ``skeleton`` (the rules of :class:`~mocapflow.data.Skeleton`, plus finite offsets); its joints."""
+    names = _list(_field(sk, "names", "skeleton."), "skeleton.names")
+    j = len(names)
+    for i, n in enumerate(names):
+        _str(n, f"skeleton.names[{i}]")
+    if j == 0 or len(set(names)) != j:
+        raise _Bad(f"skeleton.names must be one or more unique names; got {j} names, {len(set(names))} distinct")
+    for i, p in enumerate(_list(_field(sk, "parents", "skeleton."), "skeleton.parents", j)):
+        if p != -1:
+            _int(p, f"skeleton.parents[{i}] (-1 or an earlier joint)", 0, i - 1)
+    for i, off in enumerate(_list(_field(sk, "offsets", "skeleton."), "skeleton.offsets", j)):
+        _vector(off, f"skeleton.offsets[{i}]")
+    for i, o in enumerate(_list(_field(sk, "orders", "skeleton."), "skeleton.orders", j)):
+        if o not in _ORDERS:
+            raise _Bad(f"skeleton.orders[{i}] must be an Euler order such as 'ZXY'; got {o!r}")
+    channels = _list(_field(sk, "channels", "skeleton."), "skeleton.channels")
+    if channels:
+        for i, c in enumerate(_list(channels, "skeleton.channels", j)):
+            for k, name in enumerate(_list(c, f"skeleton.channels[{i}]")):
+                _str(name, f"skeleton.channels[{i}][{k}]")
+    for i, e in enumerate(_list(_field(sk, "end_sites", "skeleton."), "skeleton.end_sites")):
+        parent, offset, name = _list(e, f"skeleton.end_sites[{i}] ([parent, offset, name])", 3)
+        _int(parent, f"skeleton.end_sites[{i}] parent joint", 0, j - 1)
+        _vector(offset, f"skeleton.end_sites[{i}] offset")
+        _str(name, f"skeleton.end_sites[{i}] name")
+    _str(_field(sk, "unit", "skeleton."), "skeleton.unit")
+    return j
+
+
+def check_header(h) -> None:
+    """Check every field of a header that the decoder and :mod:`mocapflow.io.mfc` use (``docs/codec.md``).
+
+    Raises
+    ------
+    FormatError
+        Naming the first bad field (at the header's byte offset): a missing key, a wrong type, a
+        non-finite or out-of-range number (rate ≤ 0, a NaN offset, a step exponent outside
+        :data:`STEP_EXPONENTS`), an end site or track on a joint that does not exist, a gap outside
+        its track, or more than :data:`MAX_TRACK_SAMPLES` samples.
+    """
+    try:
+        if not isinstance(h, dict):
+            raise _Bad("not a JSON object")
+        if _field(h, "codec") != CODEC_NAME:
+            raise _Bad(f"codec {h['codec']!r} is not {CODEC_NAME!r}")
+        _int(_field(h, "grid"), "grid", GRID, GRID)
+        _str(h.get("name", ""), "name")
+        if h.get("up_axis") not in (None, "x", "y", "z"):
+            raise _Bad(f"up_axis must be 'x', 'y', 'z' or null; got {h['up_axis']!r}")
+        rate = _real(_field(h, "rate"), "rate (Hz)", positive=True)
+        if not math.isfinite(1.0 / rate):
+            raise _Bad(f"rate (Hz) {rate!r} is too small: its frame time overflows")
+        _real(_field(h, "start"), "start (s)")
+        _real(_field(h, "tolerance"), "tolerance", positive=True)
+        _real(_field(h, "max_error"), "max_error", nonnegative=True)
+        _real(_field(h, "height"), "height", nonnegative=True)
+        n = _int(_field(h, "n_frames"), "n_frames", 0)
+        j = _skeleton(_field(h, "skeleton"))
+        tj = _list(_field(h, "translations"), "translations")
+        for i, t in enumerate(tj):
+            _int(t, f"translations[{i}] (a joint)", 0, j - 1)
+        if sorted(set(tj)) != tj:
+            raise _Bad(f"translations must be sorted distinct joints; got {tj}")
+        if (j + len(tj)) * n > MAX_TRACK_SAMPLES:
+            raise _Bad(f"implausible sizes ({j} joints, {len(tj)} translation tracks, {n} frames; at most "
+                       f"{MAX_TRACK_SAMPLES} track samples are decoded)")
+        steps = _field(h, "steps")
+        for key, count in (("rotation", j), ("translation", len(tj))):
+            for i, k in enumerate(_list(_field(steps, key, "steps."), f"steps.{key}", count)):
+                _int(k, f"steps.{key}[{i}] (step exponent)", *STEP_EXPONENTS)
+        gaps = h.get("gaps", {})
+        if not isinstance(gaps, dict) or set(gaps) - {"rotation", "translation"}:
+            raise _Bad(f"gaps must map 'rotation' and 'translation' to runs; got {gaps!r:.80}")
+        for key, tracks in (("rotation", set(range(j))), ("translation", set(tj))):
+            for i, run in enumerate(_list(gaps.get(key, []), f"gaps.{key}")):
+                jnt, start, length = _list(run, f"gaps.{key}[{i}] ([joint, first frame, length])", 3)
+                _int(jnt, f"gaps.{key}[{i}] joint", 0, j - 1)
+                _int(start, f"gaps.{key}[{i}] first frame", 0)
+                _int(length, f"gaps.{key}[{i}] length", 1)
+                if jnt not in tracks or start + length > n:
+                    raise _Bad(f"gap {run} is outside the {key} tracks ({n} frames)")
+    except _Bad as exc:
+        raise FormatError(f"corrupt compressed motion header: {exc}", offset=PREFIX.size) from None
+
 
 def _frame(data) -> tuple[dict, bytes, int]:
     """Check the framing and CRC; return the header, the compressed payload and its offset."""
@@ -177,13 +317,12 @@ def _frame(data) -> tuple[dict, bytes, int]:
         header = json.loads(text)
     except (zlib.error, ValueError, UnicodeDecodeError) as exc:
         raise FormatError(f"corrupt compressed motion header: {exc}", offset=PREFIX.size) from None
-    if not isinstance(header, dict):
-        raise FormatError("corrupt compressed motion header: not a JSON object", offset=PREFIX.size)
+    check_header(header)
     return header, body[hlen:], PREFIX.size + hlen
 
 
 def read_header(data) -> dict:
-    """The header of a stream (framing and checksum verified, payload not decoded)."""
+    """The header of a stream (framing, checksum and every field verified, payload not decoded)."""
     return _frame(data)[0]
 
 

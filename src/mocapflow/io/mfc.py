@@ -47,17 +47,14 @@ def _meta(h: dict, path: str, size: int) -> dict:
 
 
 def read_mfc_header(path) -> dict:
-    """The metadata of a compressed motion file (checksum verified, samples not decoded)."""
+    """The metadata of a compressed motion file (checksum and header fields verified, samples not decoded)."""
     from mocapflow.analysis.codec import read_header
 
     data = _bytes(path)
     try:
         return _meta(read_header(data), str(path), len(data))
-    except FormatError as exc:
+    except FormatError as exc:  # every field _meta uses was checked (codec_format.check_header)
         raise FormatError(exc.message, str(path), offset=exc.offset) from None
-    except (KeyError, TypeError, ValueError, OverflowError) as exc:
-        raise FormatError(f"corrupt compressed motion header: {exc}", str(path), offset=codec_format.PREFIX.size
-                          ) from None
 
 
 def read_mfc(path, **opts) -> Recording:
