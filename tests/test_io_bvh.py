@@ -248,7 +248,7 @@ def test_several_roots(tmp_path):
 
 
 BAD = {
-    "truncated_row": (HEAD + ROWS[:-12], "expected 9 values.*truncated", 20),
+    "short_row": (HEAD + ROWS[:-12] + "\n", "expected 9 values.*truncated", 20),
     "truncated_header": (HEAD[:120], "ends inside the HIERARCHY", None),
     "missing_close_brace": (HEAD.replace("    }\n  }\n}", "    }\n}"), "brace is missing", 15),
     "missing_open_brace": (HEAD.replace("  JOINT Left Up Leg\n  {", "  JOINT Left Up Leg"), "expected '{'", 7),

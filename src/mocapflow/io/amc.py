@@ -17,12 +17,21 @@ AMC
     ``:FULLY-SPECIFIED``/``:DEGREES`` header, then frames: a frame number line and
     one line per bone. AMC stores no rate: ``rate=120`` (CMU) unless given. The
     ASF is found beside the AMC (``asf=`` overrides): ``<subject>.asf`` for
-    ``<subject>_<trial>.amc``, or the only ``.asf`` in the folder.
+    ``<subject>_<trial>.amc``, or the only ``.asf`` in the folder. A bone missing
+    from a frame is NaN in that frame; ``nan`` among its values too; ``inf`` (or a
+    value that overflows, ``1e400``) is a :class:`FormatError` with its line.
+Truncated AMC
+    A file cut mid-frame (its last frame lacks bones that every earlier frame has,
+    or the file ends inside a bone line that is short of values) is read without
+    that frame, with a :class:`FormatWarning` naming the file and the frame's line:
+    the frames before it are whole, and a half frame would read as a frame of
+    NaN joints.
 """
 
 from __future__ import annotations
 
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +41,8 @@ from mocapflow.data.motion import Motion
 from mocapflow.data.recording import Recording
 from mocapflow.data.skeleton import EndSite, Skeleton
 from mocapflow.errors import FormatError, ParameterError
-from mocapflow.io._table import read_lines
+from mocapflow.io._common import FormatWarning
+from mocapflow.io._table import read_lines, read_text_lines
 
 __all__ = ["read_asf", "read_amc", "parse_asf", "ASFSkeleton"]
 
@@ -238,7 +248,8 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
     asf_path = Path(asf) if asf is not None else _find_asf(Path(path))
     skel = parse_asf(read_lines(asf_path), str(asf_path))
     sk = _skeleton(skel)
-    lines = read_lines(path)
+    lines, cut = read_text_lines(path)
+    last = max((k for k, ln in enumerate(lines, start=1) if ln.strip()), default=0)
     degrees = skel.degrees
     frames: list[int] = []
     frame_lines: list[int] = []
@@ -246,6 +257,8 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
     dofs = {n: skel.bones[n]["dof"] for n in sk.names[1:]}
     dofs["root"] = [x.lower() for x in skel.root_order]
     current: set[str] | None = None
+    always: set[str] | None = None  # the bones with dofs that every finished frame holds
+    short_end = False               # the file ends inside a bone line short of values
     for k, raw in enumerate(lines, start=1):
         s = raw.strip()
         if not s or s.startswith("#"):
@@ -260,6 +273,8 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
         if len(t) == 1 and t[0].isdigit():
             if current is not None:
                 _close_frame(values, current, dofs)
+                held = {b for b in current if dofs[b]}
+                always = held if always is None else always & held
             frames.append(int(t[0]))
             frame_lines.append(k)
             current = set()
@@ -272,6 +287,9 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
         if name in current:
             raise FormatError(f"bone {name!r} twice in frame {frames[-1]}", path, line=k)
         nums = _nums(t[1:], path, k, f"bone {name!r}", allow_nan=True)
+        if cut and k == last and len(nums) < len(dofs[name]):
+            short_end = True
+            break
         if len(nums) != len(dofs[name]):
             raise FormatError(f"bone {name!r} has {len(dofs[name])} dofs, found {len(nums)} values",
                               path, line=k)
@@ -279,7 +297,24 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
         current.add(name)
     if current is None:
         raise FormatError("no frames in the AMC file", path, line=len(lines))
-    _close_frame(values, current, dofs)
+    missing = sorted((always or set()) - current)
+    if short_end or missing:
+        if short_end:
+            why = f"the file ends inside line {last}"
+        else:
+            shown = ", ".join(missing[:3]) + (", ..." if len(missing) > 3 else "")
+            why = f"{len(missing)} of the bones every other frame holds are missing: {shown}"
+        warnings.warn(FormatWarning(f"{path}, line {frame_lines[-1]}: the last frame ({frames[-1]}) is cut short "
+                                    f"({why}; truncated file?); it is dropped, {len(frames) - 1} frames read"),
+                      stacklevel=2)
+        for name in current:
+            values[name].pop()
+        frames.pop()
+        frame_lines.pop()
+        if not frames:
+            raise FormatError("no whole frame in the AMC file (truncated?)", path, line=last)
+    else:
+        _close_frame(values, current, dofs)
     if frames != list(range(frames[0], frames[0] + len(frames))):
         bad = next(i for i in range(1, len(frames)) if frames[i] != frames[i - 1] + 1)
         raise FormatError(f"frame numbers jump from {frames[bad - 1]} to {frames[bad]}", path, line=frame_lines[bad])

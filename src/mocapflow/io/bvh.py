@@ -17,7 +17,17 @@ Reading
 Frame-count mismatches
     When the data rows differ in number from ``Frames:``, a :class:`FormatWarning`
     is issued and the rows present are used. A row with the wrong number of
-    values (a truncated file, a bad token) is a :class:`FormatError` naming the line.
+    values (a bad token, a short row) is a :class:`FormatError` naming the line,
+    except the last row when the file ends inside it (no line break after it: the
+    file was cut mid-frame): that frame is dropped with a :class:`FormatWarning`
+    naming the line, as the table readers do (``io._table``).
+
+Values
+    An OFFSET must be finite and the ``Frame Time`` at most :data:`MAX_FRAME_TIME`
+    (a larger one is no capture's frame time; its rate would be near zero): both are
+    a :class:`FormatError` on their line. In the MOTION data ``nan`` is a gap (NaN
+    rotations, as other readers make them); an infinite value (``inf``, ``1e400``)
+    is a :class:`FormatError` naming its line and channel.
 """
 
 from __future__ import annotations
@@ -38,7 +48,10 @@ from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io._common import FormatWarning
 from mocapflow.native import kernel
 
-__all__ = ["read_bvh", "read_bvh_header", "write_bvh", "parse_bvh", "FormatWarning", "sniff_bvh"]
+__all__ = ["read_bvh", "read_bvh_header", "write_bvh", "parse_bvh", "FormatWarning", "sniff_bvh", "MAX_FRAME_TIME"]
+
+MAX_FRAME_TIME = 3600.0
+"""Largest ``Frame Time`` read (s): one frame an hour."""
 
 
 _NUM = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?(?:nan|inf)", re.I)
@@ -185,6 +198,8 @@ def _parse_header(text: str, path: str) -> _Header:
                 vals = []
             if len(parts) != 4 or len(vals) != 3:
                 raise err(f"OFFSET needs three numbers, found {s[6:].strip()[:40]!r}")
+            if not np.isfinite(vals).all():
+                raise err(f"OFFSET must be three finite numbers, found {s[6:].strip()[:40]!r}")
             if stack[-1][0] == "end":
                 end_offset = vals
             else:
@@ -253,6 +268,9 @@ def _parse_header(text: str, path: str) -> _Header:
                 h.frame_time = float(m.group(1))
                 if not (np.isfinite(h.frame_time) and h.frame_time > 0 and np.isfinite(1.0 / h.frame_time)):
                     raise ValueError
+                if h.frame_time > MAX_FRAME_TIME:
+                    raise FormatError(f"Frame Time {h.frame_time:g} s is more than {MAX_FRAME_TIME:g} s (one frame "
+                                      f"an hour): not a frame time", path, line=lineno)
         except ValueError:
             raise FormatError(f"bad value {m.group(1)!r} in {line.strip()[:40]!r}", path, line=lineno) from None
     h.data_line = lineno + 1
@@ -306,6 +324,34 @@ def _parse_numbers(data: str, nch: int, first_line: int, path: str) -> np.ndarra
         if any(c != nch for c in counts):
             raise _locate_bad_row(data, nch, first_line, path)
     return values.reshape(rows, nch)
+
+
+def _without_cut_last_row(data: str, nch: int, first_line: int, path: str) -> str:
+    """The MOTION data without its last row when the file ends inside it short of ``nch`` values (warned)."""
+    if not data or data.endswith("\n") or nch == 0:
+        return data
+    start = data.rfind("\n") + 1
+    found = len(_NUM.findall(data[start:]))
+    if not data[start:].strip() or found >= nch:
+        return data
+    line = first_line + data.count("\n", 0, start)
+    warnings.warn(FormatWarning(f"{path}, line {line}: the file ends inside this frame ({found} of {nch} values; "
+                                f"cut short?); the frame is dropped, the frames before it are read"), stacklevel=4)
+    return data[:start]
+
+
+def _check_finite(values: np.ndarray, data: str, h: _Header, path: str) -> None:
+    """An infinite value in the MOTION data is a FormatError naming its line and channel (NaN is a gap)."""
+    inf = np.isinf(values)
+    if not inf.any():
+        return
+    row, col = (int(x) for x in np.argwhere(inf)[0])
+    text = data.split("\n")
+    k = [i for i, ln in enumerate(text) if ln.strip()][row]
+    owner = next(i for i in range(len(h.channels)) if col < sum(len(c) for c in h.channels[:i + 1]))
+    channel = h.channels[owner][col - sum(len(c) for c in h.channels[:owner])]
+    raise FormatError(f"value {col + 1} of the frame ({h.names[owner]} {channel}) is infinite "
+                      f"({_NUM.findall(text[k])[col]!r}); a gap is nan", path, line=h.data_line + k)
 
 
 def euler_intrinsic_to_quaternion(angles_deg: np.ndarray, order: str) -> np.ndarray:
@@ -363,8 +409,9 @@ def parse_bvh(text: str, path: str = "<string>", *, header_only: bool = False):
             "rotation_orders": orders, "up_axis": "y", "up_axis_source": "convention"}
     if header_only:
         return skeleton, None, meta
-    data = text[h.data_pos:]
+    data = _without_cut_last_row(text[h.data_pos:], nch, h.data_line, path)
     values = _parse_numbers(data, nch, h.data_line, path)
+    _check_finite(values, data, h, path)
     rows = values.shape[0]
     if rows != h.frames:
         warnings.warn(FormatWarning(f"{path}: 'Frames: {h.frames}' but {rows} data rows; using the "

@@ -26,7 +26,8 @@ from mocapflow.data.axes import detect_up_axis
 from mocapflow.data.markers import Markers
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
-from mocapflow.io._table import channels_from_columns, parse_rows, read_lines, split, time_axis, unique
+from mocapflow.io._table import (channels_from_columns, parse_rows, read_text_lines, split, time_axis,
+                                 unique)
 
 __all__ = ["read_csv", "write_csv", "read_csv_header"]
 
@@ -42,7 +43,7 @@ def _is_nexus(lines: list[str]) -> bool:
     return bool(lines) and lines[0].split(",")[0].strip() in ("Trajectories", "Model Outputs")
 
 
-def _nexus(lines: list[str], path: str, header_only: bool = False):
+def _nexus(lines: list[str], path: str, header_only: bool = False, cut: bool = False):
     if len(lines) < 5:
         raise FormatError(f"truncated Vicon CSV header: {len(lines)} lines, 5 needed", path, line=len(lines))
     try:
@@ -66,7 +67,8 @@ def _nexus(lines: list[str], path: str, header_only: bool = False):
     ncols = 2 + 3 * len(names)
     body = lines[5:]
     end = next((k for k, ln in enumerate(body) if not ln.strip()), len(body))  # a blank line ends the block
-    data = parse_rows(body[:end], 6, ncols, ",", path)
+    columns = ["Frame", "Sub Frame"] + [f"{m}.{a}" for m in names for a in "XYZ"]
+    data = parse_rows(body[:end], 6, ncols, ",", path, columns=columns, cut=cut and end == len(body))
     if data.shape[0] == 0:
         raise FormatError("no data rows", path, line=6)
     first = int(data[0, 0]) if np.isfinite(data[0, 0]) else 1
@@ -82,7 +84,7 @@ def _nexus(lines: list[str], path: str, header_only: bool = False):
     return meta, markers
 
 
-def _plain(lines: list[str], path: str, header_only: bool = False):
+def _plain(lines: list[str], path: str, header_only: bool = False, cut: bool = False):
     k0 = next((k for k, ln in enumerate(lines) if ln.strip()), None)
     if k0 is None:
         raise FormatError("file is empty", path, line=1)
@@ -99,7 +101,7 @@ def _plain(lines: list[str], path: str, header_only: bool = False):
     if header_only:
         meta["n_frames"] = None
         return meta, None
-    data = parse_rows(lines[k0 + 1:], k0 + 2, len(labels), delim, path, pad=False)
+    data = parse_rows(lines[k0 + 1:], k0 + 2, len(labels), delim, path, pad=False, columns=labels, cut=cut)
     if data.shape[0] == 0:
         raise FormatError("no data rows", path, line=k0 + 2)
     t = data[:, ti]
@@ -127,11 +129,11 @@ def read_csv(path, **opts) -> Recording:
     if opts:
         raise ParameterError(f"read_csv takes no options; got {sorted(opts)}")
     path = str(path)
-    lines = read_lines(path)
+    lines, cut = read_text_lines(path)
     if _is_nexus(lines):
-        meta, markers = _nexus(lines, path)
+        meta, markers = _nexus(lines, path, cut=cut)
         return Recording(markers=markers, metadata=meta)
-    meta, chans = _plain(lines, path)
+    meta, chans = _plain(lines, path, cut=cut)
     return Recording(channels=chans, metadata=meta)
 
 

@@ -99,7 +99,7 @@ from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io._common import FormatWarning
 from mocapflow.io._table import (channels_from_columns, guess_delimiter, is_blank, parse_numbered_rows,
-                                 parse_rows, read_lines, split, time_axis, unique)
+                                 parse_rows, read_text_lines, split, time_axis, unique)
 
 __all__ = ["read_trc", "write_trc", "read_trc_header", "read_mot", "write_mot", "read_mot_header",
            "DATA_TYPES"]
@@ -172,7 +172,7 @@ def read_trc(path, **opts) -> Recording:
     if opts:
         raise ParameterError(f"read_trc takes no options; got {sorted(opts)}")
     path = str(path)
-    lines = read_lines(path)
+    lines, cut = read_text_lines(path)
     meta = _trc_header(lines, path)
     names = list(meta["markers"])
     delim = meta["delimiter"]
@@ -194,7 +194,8 @@ def read_trc(path, **opts) -> Recording:
     meta["markers"] = names
     meta["n_markers"] = n
     ncols = 2 + 3 * n
-    data = parse_rows(body, 6, ncols, delim, path)
+    columns = ["Frame#", "Time"] + [f"{m}.{a}" for m in names for a in "XYZ"]
+    data = parse_rows(body, 6, ncols, delim, path, columns=columns, cut=cut)
     if data.shape[0] != meta["declared_frames"]:
         warnings.warn(FormatWarning(f"{path}: NumFrames={meta['declared_frames']} but {data.shape[0]} data "
                                     f"rows; using the {data.shape[0]} rows present"), stacklevel=2)
@@ -507,7 +508,7 @@ def read_mot(path, **opts) -> Recording:
     if opts:
         raise ParameterError(f"read_mot takes no options; got {sorted(opts)}")
     path = str(path)
-    lines = read_lines(path)
+    lines, cut = read_text_lines(path)
     meta, k = _mot_header(lines, path)
     labels = meta["columns"]
     dtype = meta["data_type"]
@@ -515,7 +516,8 @@ def read_mot(path, **opts) -> Recording:
         body = lines[k + 1:]
         if meta["layout"] == "storage":
             body = [_blank_fields_as_nan(line, 1 + len(labels)) for line in body]
-        data, numbers = parse_numbered_rows(body, k + 2, 1 + len(labels), meta["delimiter"], path, pad=False)
+        data, numbers = parse_numbered_rows(body, k + 2, 1 + len(labels), meta["delimiter"], path, pad=False,
+                                            columns=["time"] + labels, cut=cut)
         t, values = data[:, 0], data[:, 1:]
     else:
         t, values, numbers = _packed_rows(lines[k + 1:], k + 2, len(labels), dtype, meta["delimiter"], path)
