@@ -12,6 +12,10 @@ Vicon Nexus ``Trajectories`` export
     column) / ``Frame,Sub Frame,X,Y,Z...`` / units, then rows: read as
     :class:`Markers`, blank fields NaN; the up axis is detected from the markers
     (:func:`mocapflow.data.axes.detect_up_axis`): the export does not name it.
+Bad values and cut files
+    As :mod:`mocapflow.io._table` says: an infinite value is a :class:`FormatError`
+    naming the line and column; a file that ends inside its last row (cut
+    mid-frame) reads without that row, with a :class:`FormatWarning` naming the line.
 Writing
     Channels (or markers, as ``label_X``, ``label_Y``, ``label_Z`` columns)
     with a ``time`` column; NaN written as empty fields.

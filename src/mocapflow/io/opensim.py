@@ -20,6 +20,9 @@ TRC
     (empty fields dropped; the header's NumMarkers may disagree: warning). Rows
     are split on the same delimiter: blank fields and short (ragged) rows are
     NaN. Fewer rows than NumFrames: :class:`FormatWarning` and the rows present.
+    A file that ends inside its last row (cut mid-frame) reads without that row,
+    with a warning naming the line; an infinite value is a :class:`FormatError`
+    naming the line and column (both as :mod:`mocapflow.io._table` says, for MOT too).
     A DataRate that disagrees with the Time column's step by over 1 %
     (a file resampled without its header) gives way to the Time column, which
     OpenSim uses, with a warning. The writer writes NaN as blank fields and
@@ -45,7 +48,8 @@ MOT / STO columns
     A label line without tabs but with commas is comma-separated (other tools'
     exports). Empty labels are dropped (both OpenSim readers do); blank fields
     are NaN (OpenSim's ``IO::stod`` makes them NaN); blank lines between rows
-    are skipped. ``metadata["layout"]`` says which: ``"storage"``, ``"adapter"``
+    are skipped; a short row is a :class:`FormatError`, unless the file ends
+    inside it (that row is dropped, with a warning). ``metadata["layout"]`` says which: ``"storage"``, ``"adapter"``
     or ``"comma"``. Fewer rows than ``nRows``, or (``Storage`` layout, which
     reads by it) a ``nColumns`` that disagrees with the labels:
     :class:`FormatWarning`, and what the rows and labels hold.
