@@ -213,7 +213,7 @@ def test_a_killed_process_worker_is_replaced_and_its_job_retried(tmp_path):
     assert result["tot.result"] == [_mean(k) for k in range(5)]
     _check_files(tmp_path, range(5))
     (warning,) = [d for i, d in _events(result, "log", "save") if i == 2]
-    assert warning["level"] == "WARNING" and "worker process died (signal 9)" in warning["message"]
+    assert warning["level"] == "warning" and "worker process died (signal 9)" in warning["message"]
     assert pool.replaced == 1
 
 

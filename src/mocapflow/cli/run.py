@@ -17,8 +17,13 @@ Nothing is cached: a result cache lives in memory, and the run's process ends wi
 the run (so on processes and Dask each item's chain runs as one call, see
 :mod:`mocapflow.flow.fusion`).
 A progress bar shows on a terminal, plain lines
-otherwise. Exit codes: 0 success, 1 a node failed or the run was cancelled,
-2 invalid graph or arguments.
+otherwise; each failure and each warning a node raised (a reader's ``FormatWarning``, once per item
+and message) is printed as it happens. A run goes on past a failed item (a file of a dataset that
+cannot be read), and at the end the summary lists every failed item with its file and error, then how
+the items ended (done, failed, skipped, cancelled: they add up to the items the sources emitted), the
+jobs, the warnings, and how many items each sink's result covers; the sinks' results are written also
+when some items failed or the run was cancelled (Ctrl-C). Exit codes: 0 success, 1 a node failed or
+the run was cancelled, 2 invalid graph or arguments.
 """
 
 from __future__ import annotations
@@ -91,7 +96,7 @@ def apply_timeouts(graph: Graph, assignments: list[str]) -> None:
 def to_json(value: Any) -> Any:
     """A JSON-able form of a result value (arrays as lists, failures as objects)."""
     if isinstance(value, Failure):
-        return {"failed": value.error, "node": value.node, "item": value.item}
+        return {"failed": value.error, "node": value.node, "item": value.item, "source": value.source}
     if hasattr(value, "tolist"):
         return value.tolist()
     if isinstance(value, (list, tuple)):
@@ -108,13 +113,16 @@ class Progress:
 
     ``per_item`` and ``once``: the plan's jobs per item (sources included) and for the run; once the
     sources announce how many items they hold (the ``items`` event), the bar has a total and the
-    lines say ``done/total``."""
+    lines say ``done/total``. Failures and warnings (``log`` events at level ``warning``) are printed
+    as they come; a warning once per item and message (a file's header read and its samples' read may
+    say the same), counted in ``warnings``."""
 
     def __init__(self, tty: bool, per_item: int = 0, once: int = 0) -> None:
         self.tty = tty
         self.per_item, self.once = per_item, once
         self.total: int | None = None
         self.counts = dict.fromkeys(_DONE, 0)
+        self.warned: set[tuple] = set()
         self.lock = threading.Lock()
         self.last = 0.0
         self.bar = self.task = None
@@ -152,18 +160,28 @@ class Progress:
                 if self.bar is not None:
                     self.bar.update(self.task, total=self.total)
             return
+        if event.kind == "log" and event.data.get("level") == "warning":
+            with self.lock:
+                if (event.item, event.data["message"]) not in self.warned:
+                    self.warned.add((event.item, event.data["message"]))
+                    self._print(f"warning: {_where(event.node, event.item)}: {event.data['message']}")
+            return
         if event.kind not in _DONE:
             return
         with self.lock:
             self.counts[event.kind] += 1
             if event.kind == "failed":
-                where = event.node + ("" if event.item is None else f" item {event.item}")
-                self._print(f"failed: {where}: {event.data['error']}")
+                self._print(f"failed: {_where(event.node, event.item, event.data.get('source'))}: "
+                            f"{event.data['error']}")
             if self.bar is not None:
                 self.bar.update(self.task, description=self.summary(), completed=sum(self.counts.values()))
             elif time.monotonic() - self.last > 1.0:
                 self.last = time.monotonic()
                 print(self.line(), flush=True)
+
+    @property
+    def warnings(self) -> int:
+        return len(self.warned)
 
     def _print(self, text: str) -> None:
         (self.bar.console.print if self.bar is not None else print)(text)
@@ -171,6 +189,24 @@ class Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.stop()
+
+
+def _where(node: str, item: int | None, source: str | None = None) -> str:
+    """``node item N (source)``, as the CLI names a job."""
+    return node + ("" if item is None else f" item {item}") + ("" if source is None else f" ({source})")
+
+
+def summary(result: Any, progress: Progress) -> list[str]:
+    """The lines said at the end of a run: each failure (one line), then how the items ended, the jobs
+    and the warnings, then how many items each sink's result covers."""
+    lines = [f"failed: {_where(f.node, f.item, f.source)}: {f.error.splitlines()[0] if f.error else ''}"
+             for f in result.failures]
+    ends = ", ".join(f"{result.item_counts[k]} {k}" for k in ("done", "failed", "skipped", "cancelled"))
+    warned = progress.warnings
+    lines.append(f"{result.status}: {result.items} items ({ends}); {progress.summary()}; "
+                 f"{warned} warning{'' if warned == 1 else 's'}")
+    lines += [f"  {sink} collected {n} of {result.items} items" for sink, n in result.collected.items()]
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:
@@ -197,14 +233,16 @@ def run(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     result = handle.result
-    print(f"{result.status}: {result.items} items; {progress.summary()}")
+    print("\n".join(summary(result, progress)))
     for name, value in result.outputs.items():
         shown = to_json(value)
         text = json.dumps(shown)
         print(f"  {name} = {text if len(text) <= 200 else text[:197] + '...'}")
     if args.output:
         with atomic_write(args.output, "w") as fh:
-            json.dump({"status": result.status, "items": result.items, "outputs": to_json(result.outputs),
+            json.dump({"status": result.status, "items": result.items, "item_counts": result.item_counts,
+                       "collected": result.collected, "warnings": progress.warnings,
+                       "outputs": to_json(result.outputs),
                        "failures": [to_json(f) | {"traceback": f.traceback} for f in result.failures]},
                       fh, indent=2, sort_keys=True)
             fh.write("\n")

@@ -1,4 +1,5 @@
-"""What a running job sees: :class:`JobContext` (progress, cancellation, log) and :class:`CancelToken`.
+"""What a running job sees: :class:`JobContext` (progress, cancellation, log), :class:`CancelToken`, and
+:func:`warnings_as_events`, which turns the warnings a job raises into its ``log`` events.
 
 A node function asks for the context by annotating a parameter with
 :class:`JobContext`::
@@ -16,15 +17,25 @@ In threads and inline the events reach the run's stream at once; in worker
 processes and on Dask they are buffered and delivered with the job's result.
 ``cancelled`` works inline, in threads and in worker processes; on Dask a
 cancelled run stops submitting and lets running tasks end.
+
+Every executor runs a job's function inside :func:`warnings_as_events`, and the scheduler its sources'
+reads and its sinks' calls: a ``warnings.warn`` there (a reader's ``FormatWarning``, a repair) is not
+printed but becomes a ``log`` event of the job's node and item, ``{"level": "warning", "message", "category"}``.
+``warnings.catch_warnings`` cannot do this in threads (it swaps the process's warning state, which the
+other threads share), so the capture is per thread: one filter that matches only in a capturing thread
+(``always``: a warning repeated on every file is reported on every file) and one ``showwarning`` that hands
+a capturing thread's warnings to its job, and the others' to the one it replaced.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
-from typing import Any, Callable
+import warnings
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator
 
-__all__ = ["CancelToken", "JobContext", "NodeLogger"]
+__all__ = ["CancelToken", "JobContext", "NodeLogger", "warnings_as_events"]
 
 
 class CancelToken:
@@ -54,7 +65,7 @@ class NodeLogger(logging.LoggerAdapter):
 
     def log(self, level: int, msg: Any, *args: Any, **kwargs: Any) -> None:
         self._emit("log", self.extra["node"], self.extra["item"],
-                   {"level": logging.getLevelName(level), "message": str(msg) % args if args else str(msg)})
+                   {"level": logging.getLevelName(level).lower(), "message": str(msg) % args if args else str(msg)})
         super().log(level, msg, *args, **kwargs)
 
 
@@ -62,13 +73,15 @@ class JobContext:
     """Passed to a node that asks for it: :meth:`progress`, :attr:`cancelled`, :attr:`log`.
 
     ``emit(kind, node, item, data)`` delivers an event; ``token`` is the run's
-    :class:`CancelToken` (``None`` where it cannot be shared, e.g. in another process).
+    :class:`CancelToken` (``None`` where it cannot be shared, e.g. in another process); ``source`` the
+    trial the item came from (a file's path or URL, or its name; ``None`` if unknown or once for the run).
     """
 
     def __init__(self, node: str, item: int | None, emit: Callable[..., None],
-                 token: CancelToken | None = None) -> None:
+                 token: CancelToken | None = None, source: str | None = None) -> None:
         self.node = node
         self.item = item
+        self.source = source
         self._emit = emit
         self._token = token
         self.log = NodeLogger(node, item, emit)
@@ -81,3 +94,61 @@ class JobContext:
     def progress(self, value: float, maximum: float | None = None) -> None:
         """Report progress ``value`` of ``maximum`` (``None``: unknown total)."""
         self._emit("progress", self.node, self.item, {"value": value, "max": maximum})
+
+
+_capture = threading.local()
+"""Per thread: ``emits``, the stack of the ``(emit, node, item)`` its warnings go to while it captures."""
+
+
+class _Capturing:
+    """The message pattern of the filter :func:`warnings_as_events` adds: matches any warning, but only in a
+    thread that captures (the warnings machinery calls ``match`` on a filter's message pattern)."""
+
+    def match(self, text: str) -> bool:
+        return bool(getattr(_capture, "emits", None))
+
+
+_FILTER = ("always", _Capturing(), Warning, None, 0)
+_lock = threading.Lock()
+_shown: list = []
+"""The ``showwarning`` that :func:`_show` replaced, for the warnings of threads that do not capture."""
+
+
+def _show(message: Any, category: type, filename: str, lineno: int, file: Any = None, line: Any = None) -> None:
+    emits = getattr(_capture, "emits", None)
+    if not emits:
+        _shown[-1](message, category, filename, lineno, file, line)
+        return
+    emit, node, item = emits[-1]
+    emit("log", node, item, {"level": "warning", "message": str(message), "category": category.__name__})
+
+
+def _install() -> None:
+    """Put the filter and :func:`_show` in place, unless they are (``catch_warnings`` blocks, e.g. pytest's
+    per test, restore the state they found: this runs again at every capture)."""
+    with _lock:
+        if _FILTER not in warnings.filters:
+            warnings.filters.insert(0, _FILTER)
+            warnings._filters_mutated()  # type: ignore[attr-defined]  # as warnings.filterwarnings does
+        if warnings.showwarning is not _show:
+            _shown[:] = [warnings.showwarning]
+            warnings.showwarning = _show
+
+
+@contextmanager
+def warnings_as_events(emit: Callable[..., None], node: str, item: int | None) -> Iterator[None]:
+    """Within, every warning raised in this thread becomes ``emit("log", node, item, {"level": "warning",
+    "message", "category"})`` (the warning's class name), and is not printed.
+
+    Code inside may still silence warnings with its own ``warnings.catch_warnings`` and
+    ``simplefilter("ignore")``; other threads' warnings are shown as before.
+    """
+    _install()
+    emits = getattr(_capture, "emits", None)
+    if emits is None:
+        emits = _capture.emits = []
+    emits.append((emit, node, item))
+    try:
+        yield
+    finally:
+        emits.pop()

@@ -2,15 +2,21 @@
 
 Kinds, in the order a job meets them: ``queued`` (the run accepted the job),
 ``started``, ``progress`` (``data = {"value", "max"}``), ``log``
-(``data = {"level", "message"}``), then one of ``finished``, ``cached`` (the
-result came from the cache, the node did not run), ``failed``
-(``data = {"error", "traceback"}``), ``skipped`` (an upstream job of the same
-item failed) or ``cancelled``. Run-level events have ``node = None``:
-``run-started``, ``items`` (``data = {"total", "final"}``: how many items the
-sources will emit, ``None`` if they cannot say; sent once the sources are open if
-they know, and again with ``final`` true when the stream has ended) and
-``run-finished`` (``data = {"status"}``).
-``item`` is the item index in the stream, ``None`` for once-only jobs.
+(``data = {"level", "message"}``, ``level`` in lower case: ``"info"``, ``"warning"``...; a Python
+warning raised by the job, e.g. a reader's ``FormatWarning``, is a ``log`` at level ``"warning"`` with
+``"category"``, the warning's class name: see :func:`~mocapflow.flow.context.warnings_as_events`),
+then one of ``finished``, ``cached`` (the result came from the cache, the node did not run), ``failed``
+(``data = {"error", "traceback", "source"}``: ``source`` is the trial the item came from, a file's
+path or name, ``None`` if unknown), ``skipped`` (an upstream job of the same item failed) or
+``cancelled`` (both with ``data = {"cause": node}`` when an upstream job broke).
+Run-level events have ``node = None``: ``run-started``, ``items`` (``data = {"total", "final"}``: how
+many items the sources will emit, ``None`` if they cannot say; sent once the sources are open if
+they know, and again with ``final`` true when the stream has ended: then every item emitted, failed
+ones included) and ``run-finished`` (``data = {"status", "items": {"total", "done", "failed",
+"skipped", "cancelled"}, "collected": {sink: items}}``: how the items ended, adding up to ``total``,
+and how many items each sink's result covers).
+``item`` is the item index in the stream, ``None`` for once-only jobs. ``docs/web-api.md`` gives
+the same contract to the workbench.
 """
 
 from __future__ import annotations

@@ -4,6 +4,13 @@ Semantics
 ---------
 * Sources emit streams of items, pulled lazily in the scheduler's thread.
   Streams of several sources are zipped by item index; the shortest ends the run.
+  A source whose iterator raises for one item (a file of a dataset that cannot be read) fails that
+  item on the source node, and the stream goes on if the iterator moved past it (its length hint went
+  down, as the *Dataset folder*'s does), else it ends there. Each item has a ``source``: the trial it
+  came from (a recording's path or URL, or a path the source gave; for a failed one, the path its error
+  names), in its jobs' context, its failures and the rows of a results table.
+* Warnings raised by a job's function, a source's read or a sink's call become ``log`` events of that
+  node and item (:func:`~mocapflow.flow.context.warnings_as_events`).
 * A node fires once per set of inputs: once per item if any input is per item,
   else once for the run; single-valued inputs broadcast to every item.
 * At most ``window`` items are in work (admitted, with a job other than a sink's
@@ -33,7 +40,14 @@ Semantics
   branches go on, unless ``stop_on_error``.
 * Cancellation (the run's :class:`CancelToken`) stops admitting items and
   starting jobs at once; running jobs see ``ctx.cancelled``. After ``grace``
-  seconds the scheduler stops waiting for them.
+  seconds the scheduler stops waiting for them: they and every job not ended are ``cancelled``.
+  What a job returns once the run is cancelled is kept only if the job could not notice it (its node
+  takes no context, nor does one it takes values from in a fused call): a value that reaches a
+  sink is collected.
+* Whatever ends the run, every sink gives its result from the items it collected (a results table
+  writes its file): after a failure, a cancel or ``stop_on_error`` too. ``RunResult.collected`` says how
+  many items each one's result covers, ``RunResult.item_counts`` how each item ended (they add up to
+  ``RunResult.items``, the items the sources emitted).
 
 Faults (what each executor does is in :mod:`mocapflow.flow.executors`):
 
@@ -64,9 +78,12 @@ not yet resolved, and how it ended with what it left)::
     sinks[s]        -> the object of sink s that collects its items and gives its result
     once[step]      -> Job of the step for the run (a once-only node, or a sink's result),
                        None for a per-item function or a source
-    open[i]         -> _Item: the jobs of item i by step (None until counted in), and how many
+    open[i]         -> _Item: the jobs of item i by step (None until counted in), how many
                        of its per-item jobs have not ended (``left``; ``busy``: those that are not a
-                       sink's collect); gone with its values once none is left
+                       sink's collect), its ``source`` and how it is ending so far (``state``); gone with
+                       its values once none is left, counted in item_counts
+    item_counts     -> items ended, by how: done, failed, skipped, cancelled
+    collected[s]    -> items sink s (its path) collected
     in_work         -> items in open whose ``busy`` is not 0 (what the window bounds)
     running[id]     -> Job submitted to the executor as job ``id`` (on an eager one, maybe before its
                        inputs are done: ``Job.promised`` holds its values to come), or the _FusedJob of
@@ -79,6 +96,7 @@ not yet resolved, and how it ended with what it left)::
     results[name]   -> the value of a result ``"node.pin"``; {item: value} for a per-item one
     done            -> the outcomes the executor delivered, not yet handled (any thread puts)
     items, next_id  -> items admitted so far; the id of the next job submitted
+    hints[k]        -> the length hint of source k's iterator before its last item (-1: it cannot say)
     pending_once    -> once-only jobs not yet ended
     exhausted       -> the sources have no more items (or one failed)
     stopping        -> no item is admitted and no job started any more (cancelled, stop_on_error)
@@ -89,6 +107,7 @@ from __future__ import annotations
 
 import logging
 import operator
+import os
 import queue
 import time
 import traceback
@@ -97,20 +116,41 @@ from enum import Enum
 from typing import Any
 
 from mocapflow.flow.cache import MISS, item_key, job_key
-from mocapflow.flow.context import CancelToken, JobContext
+from mocapflow.flow.context import CancelToken, JobContext, warnings_as_events
 from mocapflow.flow.events import EventStream
 from mocapflow.flow.executors import Executor, JobCall, Outcome, OutcomeKind, Remote, value_class
 from mocapflow.flow.fusion import Fused, Group, groups
 from mocapflow.flow.plan import Plan, Step
 from mocapflow.flow.types import output_mismatch, value_fits
 
-__all__ = ["End", "Job", "Failure", "RunResult", "Scheduler", "HELD"]
+__all__ = ["End", "Job", "Failure", "RunResult", "Scheduler", "HELD", "ITEM_ENDS", "item_source"]
 
 HELD = 8
 """Items admitted at most, as a multiple of the window: those past the window wait only for their turn
 at a sink, holding what the sink will collect."""
 
+ITEM_ENDS = ("done", "skipped", "cancelled", "failed")
+"""How an item ends, from the least to the most telling: its state is that of the job that ended worst."""
+
 log = logging.getLogger("mocapflow.flow.execute")
+
+
+def item_source(value: Any) -> str | None:
+    """The trial an item came from: a recording's ``metadata`` path, URL or name, or a path itself."""
+    meta = getattr(value, "metadata", None)
+    if isinstance(meta, dict):
+        for key in ("path", "url", "name"):
+            if meta.get(key):
+                return str(meta[key])
+    if isinstance(value, (str, os.PathLike)):
+        return os.fspath(value)
+    return None
+
+
+def _error_source(exc: BaseException) -> str | None:
+    """The file an error names (a :class:`~mocapflow.errors.FormatError`'s path, an ``OSError``'s)."""
+    path = getattr(exc, "path", None) or getattr(exc, "filename", None)
+    return None if path is None else os.fspath(path)
 
 
 class End(Enum):
@@ -125,6 +165,10 @@ class End(Enum):
     """The run was cancelled before the job ran, or while it ran, or upstream of it."""
 
 
+_RANK = {End.FINISHED: 0, End.CACHED: 0, End.SKIPPED: 1, End.CANCELLED: 2, End.FAILED: 3}
+"""The position in :data:`ITEM_ENDS` of the state an item is in once a job of it ended so."""
+
+
 @dataclass(frozen=True)
 class Failure:
     """Stands for a value that was not produced: ``node`` failed (or ``cause`` did upstream) on ``item``."""
@@ -134,9 +178,12 @@ class Failure:
     error: str
     traceback: str = ""
     cause: str | None = None
+    source: str | None = None
+    """The trial ``item`` came from (a file's path or name), if known."""
 
     def __str__(self) -> str:
-        where = f"node {self.node!r}" + ("" if self.item is None else f" item {self.item}")
+        where = f"node {self.node!r}" + ("" if self.item is None else f" item {self.item}") + \
+            ("" if self.source is None else f" ({self.source})")
         return f"{where}: {self.error}"
 
 
@@ -149,6 +196,10 @@ class RunResult:
     value; a :class:`Failure` stands in for a value that was not produced.
     ``per_item`` maps every output pin of the nodes the run planned, consumed or
     not, to whether it holds one value per item (a list in ``outputs``).
+    ``items`` is the number of items the sources emitted (failed ones included), ``item_counts``
+    how they ended (``done``, ``failed``: one of its jobs failed, else ``cancelled``, else ``skipped``:
+    a once-only input failed; they add up to ``items``), and ``collected`` how many items the result of
+    each sink that collects per item covers (also after a failure or a cancel).
     """
 
     run_id: str
@@ -158,6 +209,8 @@ class RunResult:
     failures: list[Failure] = field(default_factory=list)
     items: int = 0
     per_item: dict[str, bool] = field(default_factory=dict)
+    item_counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(ITEM_ENDS, 0))
+    collected: dict[str, int] = field(default_factory=dict)
 
     def _repr_html_(self) -> str:
         """Per-node states, outputs and failures, for a notebook (:mod:`mocapflow.display`)."""
@@ -248,11 +301,21 @@ class _FusedJob:
 @dataclass(slots=True, eq=False)
 class _Item:
     """An item in flight: its ``jobs`` by step index, how many per-item ones are ``left`` to end and how many
-    of those are ``busy`` ones (not a sink's collect)."""
+    of those are ``busy`` ones (not a sink's collect), its ``source`` and its ``state`` so far (a position
+    in :data:`ITEM_ENDS`)."""
 
     jobs: list
     left: int
     busy: int
+    source: str | None = None
+    state: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class _Raised:
+    """What a source's iterator raised instead of giving an item."""
+
+    error: Exception
 
 
 def _described(exc: BaseException) -> tuple[str, str]:
@@ -284,6 +347,9 @@ class Scheduler:
         self.sink_next: dict[int, int] = {}
         self.results: dict[str, Any] = {}
         self.failures: list[Failure] = []
+        self.item_counts = dict.fromkeys(ITEM_ENDS, 0)
+        self.collected: dict[str, int] = {}
+        self.hints: list[int] = []
         self.done: "queue.SimpleQueue[Outcome]" = queue.SimpleQueue()
         self.per_item = [s for s in self.steps if s.per_item]
         self.busy_steps = sum(s.kind != "sink" for s in self.per_item)
@@ -331,6 +397,7 @@ class Scheduler:
                 except queue.Empty:
                     if cancelled_at is not None and time.monotonic() - cancelled_at > self.grace:
                         self._abandon_running()
+                        self._all_done()  # the sinks give what they collected
                         break
                     continue
                 self._handle_all(outcome)
@@ -341,7 +408,8 @@ class Scheduler:
                   ", cancelled" if self.token.cancelled else "")
         status = "cancelled" if self.token.cancelled else "failed" if self.failures else "finished"
         return RunResult(self.stream.run_id, status, outputs, self.stream, list(self.failures), self.items,
-                         {f"{s.path}.{pin.name}": s.stream_out for s in self.steps for pin in s.spec.outputs})
+                         {f"{s.path}.{pin.name}": s.stream_out for s in self.steps for pin in s.spec.outputs},
+                         dict(self.item_counts), dict(self.collected))
 
     def _outputs(self) -> dict[str, Any]:
         """The run's results by ``"node.pin"``, per-item ones as lists in item order, brought here
@@ -379,10 +447,16 @@ class Scheduler:
         return False
 
     def _abandon_running(self) -> None:
-        for job in self.running.values():
-            for one in job.jobs if type(job) is _FusedJob else (job,):
-                self.emit("cancelled", one.step.path, one.item)
+        """Past the grace after a cancel: the running jobs are abandoned and, with every other job not ended,
+        ``cancelled``, so that each item ends and the sinks may give their results."""
+        running = list(self.running.values())
         self.running.clear()
+        jobs = [one for job in running for one in (job.jobs if type(job) is _FusedJob else (job,))]
+        jobs += [job for entry in list(self.open.values()) for job in entry.jobs if job is not None]
+        jobs += [job for job in self.once if job is not None and job.step.kind != "sink"]
+        for job in jobs:
+            if job.end is None:
+                self._resolve(job, End.CANCELLED, failure=Failure(job.step.path, job.item, "cancelled"))
 
     # ---- sources, sinks, admission -----------------------------------------------------------
     def _open_sources_and_sinks(self) -> int | None:
@@ -391,9 +465,9 @@ class Scheduler:
         for s in self.steps:
             try:
                 if s.kind == "source":
-                    items = self._call_impl(s, {}, None, s.spec.impl)
+                    items = iter(self._call_impl(s, {}, None, s.spec.impl))
                     totals.append(operator.length_hint(items, -1))
-                    self.sources.append((s, iter(items)))
+                    self.sources.append((s, items))
                 elif s.kind == "sink":
                     self.sinks[s.index] = s.spec.impl(**self.settings[s.index])
                     self.sink_buffer[s.index], self.sink_next[s.index] = {}, 0
@@ -403,49 +477,82 @@ class Scheduler:
         if not self.sources:
             self.exhausted = True
             return 0
+        self.hints = totals
         total = min(totals) if min(totals) >= 0 else None
         if total is not None or max(totals) < 0:  # the shortest source is known, or none is
             self.emit("items", None, None, {"total": total, "final": False})
         return total
 
     def _call_impl(self, step: Step, kwargs: dict, item: int | None, fn: Any) -> Any:
+        """Call a source's or a sink's ``fn`` here, its warnings as ``log`` events of ``step`` and ``item``."""
         if step.spec.context_param is not None:
-            kwargs = dict(kwargs, **{step.spec.context_param: JobContext(step.path, item, self.emit, self.token)})
-        if step.kind == "source" and isinstance(fn, type):
-            return fn(**self.settings[step.index]).items()
-        return fn(**kwargs, **(self.settings[step.index] if step.kind != "sink" else {}))
+            source = None if item is None else self.open[item].source
+            kwargs = dict(kwargs, **{step.spec.context_param: JobContext(step.path, item, self.emit, self.token,
+                                                                         source)})
+        with warnings_as_events(self.emit, step.path, item):
+            if step.kind == "source" and isinstance(fn, type):
+                return fn(**self.settings[step.index]).items()
+            return fn(**kwargs, **(self.settings[step.index] if step.kind != "sink" else {}))
+
+    def _next_values(self, item: int) -> list | None:
+        """The sources' next values for ``item`` (a :class:`_Raised` for a source that raised on it), or ``None``
+        once the stream has ended. A source that raised ends the stream after this item unless its
+        iterator moved past it (its length hint went down)."""
+        values, ends = [], False
+        for k, (s, it) in enumerate(self.sources):
+            before = self.hints[k]
+            try:
+                with warnings_as_events(self.emit, s.path, item):  # a header read's warnings
+                    values.append(next(it))
+            except StopIteration:
+                return None
+            except Exception as exc:  # noqa: BLE001 - this item fails on its source
+                values.append(_Raised(exc))
+                self.hints[k] = operator.length_hint(it, -1)
+                ends = ends or not 0 <= self.hints[k] < before
+                continue
+            if before >= 0:
+                self.hints[k] = before - 1
+        self.exhausted = ends
+        return values
 
     def _admit(self) -> None:
         while (not self.exhausted and not self.stopping and self.in_work < self.window
                and len(self.open) < HELD * self.window):
             item = self.items
-            values = []
-            for s, it in self.sources:
-                try:
-                    values.append(next(it))
-                except StopIteration:
-                    self.exhausted = True
-                except Exception as exc:  # noqa: BLE001
-                    self._record(s, item, *_described(exc))
-                    self.exhausted = True
+            values = self._next_values(item)
+            if values is None:
+                self.exhausted = True
+            else:
+                self._open_item(item, values)
             if self.exhausted:
                 self.emit("items", None, None, {"total": self.items, "final": True})
                 return
-            self.items += 1
-            jobs: list[Job | None] = [None] * len(self.steps)
-            self.open[item] = _Item(jobs, len(self.per_item), self.busy_steps)
-            self.in_work += self.busy_steps > 0
-            for (s, _), value in zip(self.sources, values):
-                job = jobs[s.index] = Job(s, item, key=item_key(s.key, item, value) if self.keyed else None)
-                self._resolve(job, End.FINISHED, (value,))
-            ready = [job for job in [self._init_job(s, item, jobs) for s in self.per_item]
-                     if job.end is None and job.waiting == 0]
-            for job in ready:
-                self._fire(job)
-            for plan in self.fused:
-                self._fire_fused(plan, item, jobs)
-            if not self.per_item:
-                self._item_done(item)
+
+    def _open_item(self, item: int, values: list) -> None:
+        """Count ``item`` in with the sources' ``values`` for it (a :class:`_Raised`: that source failed on it),
+        and fire its jobs that are ready."""
+        self.items += 1
+        jobs: list[Job | None] = [None] * len(self.steps)
+        source = next((name for name in (_error_source(v.error) if type(v) is _Raised else item_source(v)
+                                         for v in values) if name is not None), None)
+        self.open[item] = _Item(jobs, len(self.per_item), self.busy_steps, source)
+        self.in_work += self.busy_steps > 0
+        for (s, _), value in zip(self.sources, values):
+            if type(value) is _Raised:
+                job = jobs[s.index] = Job(s, item)
+                self._fail(job, *_described(value.error))
+                continue
+            job = jobs[s.index] = Job(s, item, key=item_key(s.key, item, value) if self.keyed else None)
+            self._resolve(job, End.FINISHED, (value,))
+        ready = [job for job in [self._init_job(s, item, jobs) for s in self.per_item]
+                 if job.end is None and job.waiting == 0]
+        for job in ready:
+            self._fire(job)
+        for plan in self.fused:
+            self._fire_fused(plan, item, jobs)
+        if not self.per_item:
+            self._item_done(item)
 
     def _init_job(self, step: Step, item: int | None, jobs: list) -> Job:
         """The job of ``step`` for ``item`` (in ``jobs``, that item's) or once (``item is None``), counted in:
@@ -474,7 +581,7 @@ class Scheduler:
     # ---- firing and resolving ----------------------------------------------------------------
     def _fire(self, job: Job) -> None:
         step = job.step
-        if self.stopping:
+        if self.stopping and step.kind != "sink":  # a sink still collects what reaches it, and gives its result
             self._resolve(job, End.CANCELLED, failure=Failure(step.path, job.item, "cancelled"))
             return
         if self.keyed:
@@ -501,7 +608,8 @@ class Scheduler:
         self.emit("queued", step.path, job.item)
         promised = self.executor.submit(JobCall(job_id, step.path, job.item, step.spec.impl, kwargs,
                                                 len(step.spec.outputs), step.spec.context_param, step.timeout,
-                                                step.checks if self.executor.eager else ()))
+                                                step.checks if self.executor.eager else (),
+                                                source=None if job.item is None else self.open[job.item].source))
         if promised:  # the jobs that wait only for it may go to the executor now
             job.promised = promised
             for target in self._targets(job):
@@ -533,8 +641,8 @@ class Scheduler:
         step = job.step
         for kind, data in outcome.events:
             self.emit(kind, step.path, job.item, data)
-        if self.token.cancelled or outcome.kind is OutcomeKind.CANCELLED:
-            # what a job returns after noticing cancellation is not a result
+        if outcome.kind is OutcomeKind.CANCELLED or (self.token.cancelled and step.spec.context_param is not None):
+            # what a job that may have noticed the cancellation returns is not a result
             self._resolve(job, End.CANCELLED, failure=Failure(step.path, job.item, "cancelled"))
             return
         if outcome.kind is OutcomeKind.FAILED:
@@ -579,8 +687,11 @@ class Scheduler:
                           tuple((name, src, pos) for (src, pos), name in inputs.items()), tuple(slots), here)
 
     def _fire_fused(self, plan: _FusedPlan, item: int, jobs: list) -> None:
-        """Submit the members of ``plan`` for ``item`` (in ``jobs``, its jobs) as one call."""
+        """Submit the members of ``plan`` for ``item`` (in ``jobs``, its jobs) as one call; those skipped
+        already (a source failed on the item) stay so, and the call lacks that source's value."""
         members = [jobs[index] for index in plan.group.members]
+        if all(job.end is not None for job in members):
+            return
         if self.stopping:
             for job in members:
                 if job.end is None:
@@ -593,16 +704,17 @@ class Scheduler:
         self.next_id += 1
         self.running[job_id] = _FusedJob(plan, item, members)
         for job in members:
-            self.emit("queued", job.step.path, item)
-        kwargs = {name: jobs[src].values[pos] for name, src, pos in plan.inputs}
+            if job.end is None:
+                self.emit("queued", job.step.path, item)
+        kwargs = {name: jobs[src].values[pos] for name, src, pos in plan.inputs if jobs[src].failure is None}
         self.executor.submit(JobCall(job_id, members[0].step.path, item, plan.fused, kwargs, len(plan.fused.wanted),
-                                     here=plan.here))
+                                     here=plan.here, source=self.open[item].source))
 
     def _handle_fused(self, fused: _FusedJob, outcome: Outcome) -> None:
         """Each member of ``fused`` ended as its part of ``outcome`` says (in order, so one that failed has
         skipped those after it that need it before their turn)."""
         members, item = fused.jobs, fused.item
-        if self.token.cancelled or outcome.kind is OutcomeKind.CANCELLED:
+        if outcome.kind is OutcomeKind.CANCELLED:
             for job in members:
                 if job.end is None:
                     self._resolve(job, End.CANCELLED, failure=Failure(job.step.path, item, "cancelled"))
@@ -614,6 +726,9 @@ class Scheduler:
                 if job.end is None:
                     self._fail(job, outcome.error, outcome.traceback)
             return
+        # after a cancel, a member's values are kept only if neither it nor a member it takes values from
+        # could notice it
+        noticed = [False] * len(members)
         for k, (job, end) in enumerate(zip(members, outcome.members)):
             if job.end is not None:  # skipped: a member before it failed
                 continue
@@ -622,7 +737,11 @@ class Scheduler:
                 self.emit("started", path, item)
             for kind, data in end.events:
                 self.emit(kind, path, item, data)
-            if end.kind is OutcomeKind.DONE:
+            noticed[k] = self.token.cancelled and (job.step.spec.context_param is not None or any(
+                type(where) is not str and noticed[where[0]] for _, where in fused.plan.fused.feeds[k]))
+            if end.kind is OutcomeKind.DONE and noticed[k]:
+                self._resolve(job, End.CANCELLED, failure=Failure(path, item, "cancelled"))
+            elif end.kind is OutcomeKind.DONE:
                 self._resolve(job, End.FINISHED, tuple(None if at < 0 else outcome.values[at]
                                                        for at in fused.plan.slots[k]))
             elif end.kind is OutcomeKind.FAILED:
@@ -633,9 +752,11 @@ class Scheduler:
     def _record(self, step: Step, item: int | None, error: str, tb: str = "") -> Failure:
         """Count a failure of ``step`` on ``item`` in the run and say so (``failed``); the run stops
         with ``stop_on_error``."""
-        failure = Failure(step.path, item, error, tb)
+        entry = None if item is None else self.open.get(item)
+        source = None if entry is None else entry.source
+        failure = Failure(step.path, item, error, tb, source=source)
         self.failures.append(failure)
-        self.emit("failed", step.path, item, {"error": error, "traceback": tb})
+        self.emit("failed", step.path, item, {"error": error, "traceback": tb, "source": source})
         if self.stop_on_error:
             self.stopping = True
         return failure
@@ -661,7 +782,8 @@ class Scheduler:
             self.running.pop(job.job_id, None)
         why = cause.failure
         self._resolve(job, End.CANCELLED if cause.end is End.CANCELLED else End.SKIPPED,
-                      failure=Failure(job.step.path, job.item, why.error, why.traceback, why.cause or why.node))
+                      failure=Failure(job.step.path, job.item, why.error, why.traceback, why.cause or why.node,
+                                      why.source))
 
     def _resolve(self, job: Job, end: End, values: tuple = (), *, failure: Failure | None = None) -> None:
         """``job`` ended as ``end``, with ``values`` or ``failure``: say so (unless it failed, already
@@ -689,8 +811,10 @@ class Scheduler:
                 self._decrement(target)
         if item is None:
             self.pending_once -= 1
-        elif step.per_item:
-            entry = self.open[item]
+            return
+        entry = self.open[item]
+        entry.state = max(entry.state, _RANK[end])
+        if step.per_item:
             entry.left -= 1
             if step.kind != "sink":
                 entry.busy -= 1
@@ -720,7 +844,7 @@ class Scheduler:
             self._fire(job)
 
     def _item_done(self, item: int) -> None:
-        del self.open[item]
+        self.item_counts[ITEM_ENDS[self.open.pop(item).state]] += 1
 
     def _store_results(self, step: Step, item: int | None, values: Any) -> None:
         if step.kind == "sink" and item is not None:  # a collect step; the result comes at the end
@@ -769,4 +893,5 @@ class Scheduler:
             except Exception as exc:  # noqa: BLE001
                 self._fail(job, *_described(exc))
                 continue
+            self.collected[step.path] = self.collected.get(step.path, 0) + 1
             self._resolve(job, End.FINISHED, ())

@@ -37,7 +37,7 @@ Faults
   A timed-out job is not retried.
 * **A worker process dies** (killed, crashed; process and Dask executors): the
   job it was running is resubmitted up to ``retries`` times (default 1; a
-  ``log`` event at level ``WARNING`` says so), then delivered as failed,
+  ``log`` event at level ``warning`` says so), then delivered as failed,
   ``"worker process died (signal 9)"``. The process executor runs its own pool
   (one pipe per worker process, no ``concurrent.futures``), so it knows which
   job each worker runs: a death costs that job an attempt and no other job is
@@ -74,7 +74,7 @@ from enum import Enum
 from typing import Any, Callable
 
 from mocapflow.errors import ParameterError
-from mocapflow.flow.context import CancelToken, JobContext
+from mocapflow.flow.context import CancelToken, JobContext, warnings_as_events
 from mocapflow.flow.fusion import Fused
 from mocapflow.registry import Recipe, adopt
 
@@ -100,6 +100,8 @@ class JobCall:
     here: bool = False
     """Its values are all needed where the scheduler is (by sinks, as results): an executor that keeps values
     on its workers brings them with the outcome instead."""
+    source: str | None = None
+    """The trial its item came from (a file's path or name), for its context (:attr:`JobContext.source`)."""
 
 
 class OutcomeKind(Enum):
@@ -180,19 +182,22 @@ def _as_outputs(result: Any, n: int, node: str) -> tuple:
 
 
 def execute_call(call: JobCall, emit: Callable | None = None, token: CancelToken | None = None) -> Outcome:
-    """Run ``call``; never raises. Without ``emit`` the context's events are buffered in the outcome."""
+    """Run ``call``; never raises. Without ``emit`` the context's events, and the ``log`` events of the
+    warnings it raises (:func:`~mocapflow.flow.context.warnings_as_events`), are buffered in the outcome."""
     if type(call.impl) is Fused:
         return _execute_fused(call, emit, token)
     buffered: list = []
+
+    def sink(kind, node, item, data):
+        buffered.append((kind, data))
+
     kwargs = call.kwargs
     if call.context_param is not None:
-        def sink(kind, node, item, data):
-            buffered.append((kind, data))
-
         kwargs = dict(kwargs)
-        kwargs[call.context_param] = JobContext(call.node, call.item, emit or sink, token)
+        kwargs[call.context_param] = JobContext(call.node, call.item, emit or sink, token, call.source)
     try:
-        values = _as_outputs(call.impl(**kwargs), call.n_outputs, call.node)
+        with warnings_as_events(emit or sink, call.node, call.item):
+            values = _as_outputs(call.impl(**kwargs), call.n_outputs, call.node)
     except Exception as exc:  # noqa: BLE001 - a node's failure is data for the run
         return Outcome.failed(call.job_id, f"{type(exc).__name__}: {exc}", traceback.format_exc(), buffered)
     return Outcome(call.job_id, OutcomeKind.DONE, values, events=buffered)
@@ -211,8 +216,9 @@ def _checked(call: JobCall, outcome: Outcome) -> Outcome:
 
 
 def _execute_fused(call: JobCall, emit: Callable | None, token: CancelToken | None) -> Outcome:
-    """Run the members of a :class:`Fused` call in order (see :mod:`mocapflow.flow.fusion`): a member whose
-    input was not produced is skipped, and once the run is cancelled the rest are."""
+    """Run the members of a :class:`Fused` call in order (see :mod:`mocapflow.flow.fusion`) for its item: a
+    member whose input was not produced (an earlier member's, or a source item missing from the call's
+    ``kwargs``: its source failed) is skipped, and once the run is cancelled the rest are."""
     fused: Fused = call.impl
     produced: list[tuple | None] = [None] * len(fused.calls)
     ends = []
@@ -220,13 +226,14 @@ def _execute_fused(call: JobCall, emit: Callable | None, token: CancelToken | No
         if token is not None and token.cancelled:
             ends.append(Outcome.cancelled(call.job_id))
             continue
-        if any(type(where) is not str and produced[where[0]] is None for _, where in feeds):
+        if any(where not in call.kwargs if type(where) is str else produced[where[0]] is None for _, where in feeds):
             ends.append(Outcome(call.job_id, OutcomeKind.SKIPPED))
             continue
         kwargs = dict(member.kwargs)
         for pin, where in feeds:
             kwargs[pin] = call.kwargs[where] if type(where) is str else produced[where[0]][where[1]]
-        outcome = _checked(member, execute_call(dataclasses.replace(member, kwargs=kwargs), emit, token))
+        outcome = _checked(member, execute_call(dataclasses.replace(member, item=call.item, kwargs=kwargs,
+                                                                    source=call.source), emit, token))
         if outcome.kind is OutcomeKind.DONE:
             produced[i], outcome.values = outcome.values, ()
         ends.append(outcome)
@@ -737,7 +744,7 @@ class ProcessExecutor(Executor):
         if attempt < self.retries and not self._cancelled.is_set():
             job.attempt += 1
             self._emit("log", call.node, call.item,
-                       {"level": "WARNING", "message": f"{reason}; running the job again "
+                       {"level": "warning", "message": f"{reason}; running the job again "
                                                        f"(attempt {attempt + 2} of {self.retries + 1})"})
             with self._lock:
                 self._pending.appendleft(job)
@@ -1025,7 +1032,7 @@ class DaskExecutor(Executor):
             if type(exc).__name__ == "KilledWorker":
                 for call, _ in live:
                     self._emit("log", call.node, call.item,
-                               {"level": "WARNING", "message": f"worker process died running a task of {len(taken)} "
+                               {"level": "warning", "message": f"worker process died running a task of {len(taken)} "
                                                                f"jobs ({exc}); running each in a task of its own"})
                 with self._lock:
                     self._alone.update(call.job_id for call, _ in live)

@@ -67,7 +67,9 @@ class Run:
         finally:
             with _lock:
                 _active.pop(self.id, None)
-        self.events.emit("run-finished", data={"status": result.status})
+        self.events.emit("run-finished", data={"status": result.status,
+                                               "items": {"total": result.items, **result.item_counts},
+                                               "collected": dict(result.collected)})
         self.result = result
         return result
 

@@ -49,15 +49,21 @@ class WriteRecording:
 @node("mocapflow.sink.table", category="sinks", title="Results table")
 class ResultsTable:
     """Append every item's rows (and a sweep's parameters, as columns) to one table, written at
-    the end of the stream as CSV, JSON lines or Parquet (by the file's extension), atomically."""
+    the end of the stream as CSV, JSON lines or Parquet (by the file's extension), atomically.
+    Rows of an item that came from a file (a dataset's) start with its ``source``, the file's path.
+    The table is written also when the run failed on some items or was cancelled: it holds the
+    items that reached it."""
 
     def __init__(self, path: Annotated[str, Doc("a .csv, .jsonl or .parquet file; empty: memory only")]
                  = "results.csv"):
         self.path = path
         self.table = Table()
 
-    def collect(self, rows: Table, params: Params | None = None) -> None:
-        self.table.extend(rows.with_columns(**params).rows if params else rows.rows)
+    def collect(self, rows: Table, ctx: JobContext, params: Params | None = None) -> None:
+        columns = dict(params or {})
+        if ctx.source is not None and "source" not in rows.columns and "source" not in columns:
+            columns = {"source": ctx.source, **columns}
+        self.table.extend(rows.with_columns(**columns).rows if columns else rows.rows)
 
     def result(self) -> Table:
         if self.path:

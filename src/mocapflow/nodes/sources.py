@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Iterator, Literal
+from typing import Annotated, Callable, Iterator, Literal
 
 import numpy as np
 
@@ -48,23 +48,26 @@ def read_file(path: Annotated[Path, Doc("a motion file: BVH, C3D, ASF/AMC, TRC, 
     return io.read(resolve(path), up_axis=None if up_axis == "auto" else up_axis)
 
 
-class _Counted:
-    """An iterator that knows how many items it will give (``operator.length_hint``: the run announces
-    the count up front), and makes each only when asked."""
+class _Files:
+    """The items of ``paths``, each made by ``make(path)`` only when asked, in order. One that cannot be
+    made raises for its item only: the next call goes on with the next path, and ``operator.length_hint``
+    (the paths left) tells the run so, as it tells the item count up front."""
 
-    def __init__(self, items: Iterator, n: int) -> None:
-        self._items, self._n = items, n
+    def __init__(self, paths: list[str], make: Callable[[str], Recording]) -> None:
+        self._paths, self._make, self._next = paths, make, 0
 
-    def __iter__(self) -> "_Counted":
+    def __iter__(self) -> "_Files":
         return self
 
-    def __next__(self):
-        value = next(self._items)
-        self._n -= 1
-        return value
+    def __next__(self) -> Recording:
+        if self._next >= len(self._paths):
+            raise StopIteration
+        path = self._paths[self._next]
+        self._next += 1
+        return self._make(path)
 
     def __length_hint__(self) -> int:
-        return self._n
+        return len(self._paths) - self._next
 
 
 @node("mocapflow.io.folder", category="sources", title="Dataset folder")
@@ -79,7 +82,9 @@ def dataset(pattern: Annotated[str, Doc("a folder or a glob such as data/**/*.bv
     Files of unknown formats are skipped. With ``lazy`` (default) each item is light: a local
     file's header is read here and its samples by the first node that touches them, on
     the worker that runs it; a remote file (any fsspec URL) is only named here
-    (:func:`mocapflow.io.reference`) and the worker fetches and reads it itself.
+    (:func:`mocapflow.io.reference`) and the worker fetches and reads it itself. A file that
+    cannot be read fails its own item (with the file's path) and the next file is read; each item's
+    rows in a results table say which file they came from (``source``).
     """
     from mocapflow.io.dataset import find
     from mocapflow.io.sources import is_url
@@ -94,8 +99,8 @@ def dataset(pattern: Annotated[str, Doc("a folder or a glob such as data/**/*.bv
     if not files:
         raise ParameterError(f"Dataset folder: no motion files match {pattern!r}")
     if not lazy:
-        return _Counted((io.read(p) for p in files), len(files))
-    return _Counted((io.reference(p) if is_url(p) else io.open(p) for p in files), len(files))
+        return _Files(files, io.read)
+    return _Files(files, lambda p: io.reference(p) if is_url(p) else io.open(p))
 
 
 @node("mocapflow.sweep", category="sources", title="Parameter sweep")
