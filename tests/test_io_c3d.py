@@ -295,7 +295,7 @@ def test_rotation_groups_ezc3d_would_misread_are_refused(tmp_path):
     sane[at_rate:at_rate + 4] = struct.pack("<f", 100.0)
     probe.write_bytes(sane)
     raw = _raw_header(str(probe))
-    found = _scan_parameters(str(probe), raw)
+    found, _ = _scan_parameters(str(probe), raw)
     assert raw["parameter_offset"] + found[("ROTATION", "RATE")].at == at_rate
     items = []
     for k, (patches, _) in enumerate(ROTATION_CASES):
@@ -320,17 +320,23 @@ def test_rotation_groups_ezc3d_would_misread_are_refused(tmp_path):
             assert r["outcome"] == "format_error" and want in r["msg"], (patches, r)
 
 
-def test_analog_subframes_the_file_cannot_hold_are_refused(tmp_path, shared_data):
+def test_analog_subframes_the_file_cannot_hold_follow_the_file_size(tmp_path, shared_data):
     """Header word 10 (analog subframes a frame) at 65535 with no analog data: ezc3d 1.7 built 1.8 GB of
-    empty subframes for a 630-byte file (a fuzzer finding). Refused before ezc3d (the real value reads:
-    test_real_files)."""
-    src = (shared_data / "c3d" / "c3dorg_sample01" / "Eb015pi.c3d").read_bytes()
+    empty subframes for a 630-byte file (a fuzzer finding, refused: tests/corpus/regressions/c3d). In a real
+    file the data section's length says which layout is right: the parameters' (16 channels of 4 samples,
+    450 frames of 336 bytes), so the file reads as before the damage, with a warning that says why."""
+    good = shared_data / "c3d" / "c3dorg_sample01" / "Eb015pi.c3d"
+    src = good.read_bytes()
     assert struct.unpack("<H", src[18:20])[0] == 4  # 200 Hz analogs at 50 Hz frames
     bad = tmp_path / "subframes.c3d"
     bad.write_bytes(src[:18] + struct.pack("<H", 65535) + src[20:])
-    with pytest.raises(FormatError, match="65535 analog samples a frame") as info:
-        mio.read(bad)
-    assert info.value.offset is not None
+    with pytest.warns(mio.FormatWarning, match=r"0 analog channels of 65535 samples.*16 analog channels of 4 "
+                                               r"samples.*450 frames of 336 bytes.*parameters' layout is read"):
+        rec = mio.read(bad)
+    ref = mio.read(good)
+    np.testing.assert_array_equal(rec.markers.positions, ref.markers.positions)
+    np.testing.assert_array_equal(rec.analogs.values, ref.analogs.values)
+    assert rec.analogs.rate == 200.0
 
 
 def test_header_data_start_block_0_is_refused(tmp_path, shared_data):

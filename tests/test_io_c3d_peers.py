@@ -379,15 +379,16 @@ LAYOUTS = {
                              r"16 analog channels of 3 samples.*ANALOG:RATE 200 "),
     "8 channels used": (lambda s: _set(s, "ANALOG", "USED", [8]), r"as 26 points and 8 analog.*ANALOG:USED 16,"),
     "20 points used": (lambda s: _set(s, "POINT", "USED", [20]), r"the parameters as 20 points.*POINT:USED 26,"),
-    "float scale": (lambda s: _set(s, "POINT", "SCALE", [-1 / 12]), r"4 samples, in floats, so.*POINT:SCALE 0\.0833"),
+    "float scale": (lambda s: _set(s, "POINT", "SCALE", [-1 / 12]), r"4 samples, in floats, and the data section's 151552 bytes hold 450 frames of 336 bytes \(the parameters' "
+                   r"layout needs 302400\), so.*POINT:SCALE 0\.0833"),
 }
 
 
 @pytest.mark.parametrize("name", sorted(LAYOUTS))
 def test_parameters_that_lay_frames_out_otherwise_follow_the_header(tmp_path, name):
     """Whenever the parameters lay a frame out otherwise than the header (points, channels, samples a frame,
-    storage), the frames are read as the header lays them out, as BTK reads them, with a warning: here the values
-    of the untouched file."""
+    storage) and the file's length supports the header's layout, the frames are read as the header lays them out,
+    as BTK reads them, with a warning: here the values of the untouched file."""
     edit, said = LAYOUTS[name]
     quirky = _derive(BUNDLED, tmp_path / "quirky.c3d", edit)
     with pytest.warns(FormatWarning, match=said):

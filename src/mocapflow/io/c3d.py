@@ -117,7 +117,22 @@ def _raw_header(path: str) -> dict:
 
     return {"processor": name, "parameter_offset": pstart, "points": words[1],
             "analog_per_frame": words[2], "analog_subframes": words[9], "first_frame": words[3], "last_frame": words[4],
-            "data_start": words[8], "rate": float(real(head[20:24])), "scale": float(real(head[12:16])), "size": size}
+            "data_start": words[8], "rate": float(real(head[20:24])), "scale": float(real(head[12:16])), "size": size,
+            "events": _header_events(head, words, real), "event_count": words[150]}
+
+
+_HEADER_EVENTS = 18  # the header's event block: words 153-188 times, bytes 376-393 display flags, 396-467 labels
+
+
+def _header_events(head: bytes, words: tuple, real) -> list[tuple[float, str, bool]]:
+    """The header's events (the first word 151 of the 18 slots) as ``(time s, label, displayed)``.
+
+    Labels are 4 characters when word 150 is 12345, else 2 (as BTK reads them).
+    """
+    width = 4 if words[149] == 12345 else 2
+    return [(float(real(head[304 + 4 * i:308 + 4 * i])),
+             head[396 + width * i:396 + width * (i + 1)].decode("latin-1").replace("\x00", "").strip(),
+             head[376 + i] != 0) for i in range(min(words[150], _HEADER_EVENTS))]
 
 
 def _value(params, group: str, name: str, default=None):
@@ -239,8 +254,14 @@ def _file_up_axis(params) -> dict:
 
 
 def _events(params, path: str = "") -> Events:
-    times = _value(params, "EVENT", "TIMES")
-    used = int(_scalar(_value(params, "EVENT", "USED"), 0) or 0)
+    """The events of the EVENT group (of EVENTS when there is no EVENT group, as BTK reads BKIN files)."""
+    group = "EVENT"
+    if _value(params, "EVENT", "USED") is None and _value(params, "EVENTS", "USED") is not None:
+        group = "EVENTS"
+        warnings.warn(FormatWarning(f"{path}: the events are in an EVENTS group, not EVENT; read from it, as BTK "
+                                    "reads them"), stacklevel=3)
+    times = _value(params, group, "TIMES")
+    used = int(_scalar(_value(params, group, "USED"), 0) or 0)
     if times is None or used == 0:
         return Events()
     t = np.asarray(times, dtype=np.float64)
@@ -249,9 +270,9 @@ def _events(params, path: str = "") -> Events:
     else:
         t = t.reshape(-1, 2)
         secs = 60.0 * t[:, 0] + t[:, 1]
-    labels = _list(_value(params, "EVENT", "LABELS"))
-    contexts = _list(_value(params, "EVENT", "CONTEXTS"))
-    icons = np.asarray(_list(_value(params, "EVENT", "ICON_IDS")), dtype=float).reshape(-1)
+    labels = _list(_value(params, group, "LABELS"))
+    contexts = _list(_value(params, group, "CONTEXTS"))
+    icons = np.asarray(_list(_value(params, group, "ICON_IDS")), dtype=float).reshape(-1)
     out = []
     for i in range(min(used, secs.size)):
         if not np.isfinite(secs[i]):  # a damaged time: the event is dropped
@@ -261,6 +282,28 @@ def _events(params, path: str = "") -> Events:
                          str(contexts[i]).strip() if i < len(contexts) else "",
                          int(icons[i]) if i < icons.size and np.isfinite(icons[i]) else 0))
     return Events(out)
+
+
+def _header_event_list(raw: dict, path: str) -> tuple[Events, list[dict]]:
+    """The events of the header's event block (:func:`_header_events`), for a file whose EVENT group has none.
+
+    Returns the :class:`Events` (label, time; no context) and, in the header's order,
+    ``{"time", "label", "displayed"}`` for ``metadata["header_events"]``. An event
+    without a finite time is dropped, and a count above 18 (the block's slots) read
+    as 18, each with a :class:`FormatWarning`.
+    """
+    if raw["event_count"] > _HEADER_EVENTS:
+        warnings.warn(FormatWarning(f"{path}: the header counts {raw['event_count']} events (word 151) but holds "
+                                    f"at most {_HEADER_EVENTS}; the {_HEADER_EVENTS} read"), stacklevel=3)
+    kept, listed = [], []
+    for i, (time, label, displayed) in enumerate(raw["events"]):
+        if not np.isfinite(time):
+            warnings.warn(FormatWarning(f"{path}: header event {i + 1} ({label!r}) has no finite time; dropped"),
+                          stacklevel=3)
+            continue
+        kept.append(Event(time, label))
+        listed.append({"time": time, "label": label, "displayed": displayed})
+    return Events(kept), listed
 
 
 _SCALARS = [("POINT", "USED"), ("POINT", "SCALE"), ("POINT", "RATE"), ("POINT", "FRAMES"), ("POINT", "DATA_START"),
@@ -379,7 +422,10 @@ def _scan_parameters(path: str, raw: dict) -> dict:
     channels (ezc3d 1.7 segfaults on those). The transcoder repairs the parameters that
     hang ezc3d, the frame layouts and the missing analog values in its copies (and
     leaves the ROTATION group out), as BTK reads them: a file that reaches these checks
-    with one of those is a file it could not repair. Returns ``{(group, name): _Entry}``.
+    with one of those is a file it could not repair. A POINT:SCALE of 0 or not a number
+    (every marker 0 or NaN; the transcoder takes the header's when it has one) is
+    refused too. Returns ``({(group, name): _Entry}, frames)``, ``frames`` the count
+    ezc3d reads the file for (POINT:FRAMES, else the header's).
     """
     endian = ">" if raw["processor"] == "MIPS" else "<"
     base = raw["parameter_offset"]
@@ -412,6 +458,12 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         v = stored(key, signed)
         return v if v is not None and np.isfinite(v) else default
 
+    point_scale = stored(("POINT", "SCALE"))
+    if point_scale is not None and not (np.isfinite(point_scale) and point_scale != 0) and \
+            (raw["points"] or first(("POINT", "USED"))):
+        raise FormatError(f"POINT:SCALE is {point_scale:g} (every marker would read "
+                          f"{'0' if point_scale == 0 else 'NaN'}) and the header's scale ({raw['scale']:g}) gives "
+                          "none to use instead", path, offset=base + found[("POINT", "SCALE")].at)
     if np.isfinite(raw["scale"]) and raw["scale"] != 0:  # (BTK refuses a scale of 0)
         want = btk_frame(raw["points"], raw["analog_per_frame"], raw["analog_subframes"], raw["scale"])
         have = ezc3d_frame(stored(("POINT", "USED"), True), stored(("POINT", "RATE")), stored(("POINT", "SCALE")),
@@ -458,7 +510,7 @@ def _scan_parameters(path: str, raw: dict) -> dict:
             if held < analog_used:  # ezc3d 1.7 reads one value per channel without a check: segfault
                 raise FormatError(f"ANALOG:{need} holds {held} values for {analog_used:g} analog channels "
                                   "(ANALOG:USED)", path, offset=base + found[("ANALOG", need)][2])
-    return found
+    return found, frames
 
 
 def _check_rotation_group(path: str, raw: dict, found: dict, stored, frames: int, base: int) -> None:
@@ -507,6 +559,7 @@ class _Ezc3dRead(NamedTuple):
     residuals: np.ndarray  # (1, M, N)
     analogs: np.ndarray  # (1, C, S), offsets and scales applied
     first_frame: int  # 0-based, from the header
+    frames_declared: int  # the frames the file declares (POINT:FRAMES, else the header's), as ezc3d counts them
 
 
 def _open_ezc3d(path: str, raw: dict) -> _Ezc3dRead:
@@ -524,11 +577,12 @@ def _open_ezc3d(path: str, raw: dict) -> _Ezc3dRead:
     with transcoded(path) as readable:  # what ezc3d refuses or misreads and BTK reads: an Intel/DEC copy
         if readable != path:
             raw = _raw_header(readable)
-        _scan_parameters(readable, raw)
+        _, frames = _scan_parameters(readable, raw)
         try:
             core = ezc3d.ezc3d.c3d(readable)
             return _Ezc3dRead(ezc3d.c3d.Parameters(core.parameters()), core.get_points(),
-                              core.get_point_residuals(), core.get_analogs(), int(core.header().firstFrame()))
+                              core.get_point_residuals(), core.get_analogs(), int(core.header().firstFrame()),
+                              frames)
         except (RuntimeError, OSError, ValueError, IndexError, TypeError, MemoryError) as exc:
             msg = str(exc).split(": iostream error")[0].split(". If you want")[0]
             raise FormatError(f"ezc3d cannot read the file: {msg}", readable,
@@ -636,6 +690,25 @@ def _detected_up_axis(positions: np.ndarray, labels: list[str]) -> dict:
         return {"up_axis": "z", "up_axis_source": "convention"}
 
 
+def _scaled_analogs(an: np.ndarray, params, path: str) -> np.ndarray | None:
+    """``an`` (ezc3d's ``(1, C, S)``, scaled by ANALOG:GEN_SCALE and SCALE), or None when ANALOG:GEN_SCALE is 0 or
+    not finite (every sample 0, inf or NaN), and with NaN for the channels whose ANALOG:SCALE is not finite; each
+    with a :class:`FormatWarning` naming the parameter."""
+    gen = float(_scalar(_value(params, "ANALOG", "GEN_SCALE"), 1.0))
+    if not (np.isfinite(gen) and gen != 0):
+        warnings.warn(FormatWarning(f"{path}: ANALOG:GEN_SCALE is {gen:g}, so every analog sample would be "
+                                    f"{'0' if gen == 0 else 'inf or NaN'}; the analogs are left out"), stacklevel=3)
+        return None
+    scales = np.asarray(_continued(params, "ANALOG", "SCALE")[:an.shape[1]], dtype=np.float64)
+    bad = np.flatnonzero(~np.isfinite(scales))
+    if bad.size:
+        warnings.warn(FormatWarning(f"{path}: ANALOG:SCALE is not finite for analog channel(s) "
+                                    f"{', '.join(str(i + 1) for i in bad)}; their samples are NaN"), stacklevel=3)
+        an = an.copy()
+        an[:, bad] = np.nan
+    return an
+
+
 def read_c3d(path, **opts) -> Recording:
     """Read a C3D file: markers, analogs, events and metadata."""
     if opts:
@@ -649,10 +722,13 @@ def read_c3d(path, **opts) -> Recording:
     if n_pts == 0 and raw["points"] > 0:
         raise FormatError(f"the header announces {raw['points']} points but no POINT parameters describe "
                           f"them (no POINT:USED/LABELS)", path, offset=raw["parameter_offset"])
-    header_frames = raw["last_frame"] - raw["first_frame"] + 1 if raw["last_frame"] >= raw["first_frame"] > 0 else 0
-    if n_pts and header_frames > n_frames:
-        warnings.warn(FormatWarning(f"{path}: the header claims frames {raw['first_frame']}-{raw['last_frame']} "
-                                    f"({header_frames}) but the file holds {n_frames}; using the frames present"),
+    if c.frames_declared > n_frames:
+        warnings.warn(FormatWarning(f"{path}: the file declares {c.frames_declared} frames (header frames "
+                                    f"{raw['first_frame']}-{raw['last_frame']}) but holds {n_frames}; cut short? "
+                                    "Using the frames present"), stacklevel=2)
+    if not (np.isfinite(raw["scale"]) and raw["scale"] != 0) and n_pts:
+        warnings.warn(FormatWarning(f"{path}: the header's point scale is {raw['scale']:g} (BTK refuses the file); "
+                                    f"POINT:SCALE {float(_scalar(_value(params, 'POINT', 'SCALE'), -1.0)):g} is used"),
                       stacklevel=2)
     long_frames = _long_frame_count(params)
     long_data = None
@@ -731,6 +807,8 @@ def read_c3d(path, **opts) -> Recording:
             an = ((rawa - off) * sc * gen).T[None]
     analogs = None
     if an.size and an.shape[1]:
+        an = _scaled_analogs(an, params, path)
+    if an is not None and an.size and an.shape[1]:
         arate = float(_scalar(_value(params, "ANALOG", "RATE"), 0.0) or 0.0)
         if not (np.isfinite(arate) and arate > 0):
             arate = rate * (raw["analog_per_frame"] / max(an.shape[1], 1)) if rate else 0.0
@@ -747,6 +825,8 @@ def read_c3d(path, **opts) -> Recording:
         warnings.warn(FormatWarning(f"{path}: the EVENT parameters cannot be decoded ({exc}); no events read"),
                       stacklevel=2)
         events = Events()
+    if not len(events) and raw["events"]:  # (Vicon writes its events in both places; older files in the header)
+        events, meta["header_events"] = _header_event_list(raw, path)
     meta["n_events"] = len(events)
     return Recording(markers=markers, analogs=analogs, events=events, metadata=meta, channels=channels)
 

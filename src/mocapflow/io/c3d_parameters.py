@@ -13,14 +13,21 @@ repair in words:
 - a parameter whose values overrun the next entry cannot be decoded (BTK keeps it
   without values): dropped;
 - unused bytes between an entry and the next (ezc3d 1.7 refuses them as "format is
-  not standard"): skipped, as the offsets say.
+  not standard"): skipped, as the offsets say;
+- a description of 128 to 255 bytes that fits its entry (c3d.org sample22,
+  BKINtechnologies' TRIAL:SESSION; ezc3d reads the length byte signed and refuses
+  it): read, and written back cut to 127 bytes;
+- a next-entry offset that points into the data section (c3d.org sample02's SGI
+  files, whose last offset is stored in the other byte order): the section ends
+  with that entry, as BTK stops there ("The next parameter is pointing in the Data
+  section").
 
 Parameters of a group id that no group has are dropped, as BTK drops them (a note,
 not a repair: ezc3d reads them into a group without a name). Everything else that
 is broken in the chain (a group id of 0 or -128, names
 that are not printable ASCII, unknown value types, more than 7 dimensions, text
-without dimensions, description lengths above 127, entries cut by the end of the
-file) is a :class:`~mocapflow.errors.FormatError` at the byte, as in
+without dimensions, descriptions that overrun their entry, entries cut by the end of
+the file) is a :class:`~mocapflow.errors.FormatError` at the byte, as in
 :func:`mocapflow.io.c3d._walk_parameters`. :func:`write_section` writes entries
 back as a standard section that ezc3d reads: exact offsets, the last entry's offset
 0, whole 512-byte blocks, in Intel or DEC order.
@@ -152,7 +159,8 @@ def _name(sec: bytes, at: int, n: int, path: str, base: int) -> str:
     return name
 
 
-def read_section(sec: bytes, processor: str, path: str, base: int, at_eof: bool) -> Section:
+def read_section(sec: bytes, processor: str, path: str, base: int, at_eof: bool,
+                 data_from: int | None = None) -> Section:
     """Walk a parameter section into entries, with BTK's repairs (see the module docstring).
 
     Parameters
@@ -168,6 +176,9 @@ def read_section(sec: bytes, processor: str, path: str, base: int, at_eof: bool)
         Byte offset of ``sec`` in the file, for errors.
     at_eof : bool
         Whether ``sec`` reaches the end of the file (else the chain may go on past it).
+    data_from : int, optional
+        Byte offset in the file of the data section (the header's data block): an
+        entry whose next-entry offset points there or beyond ends the section.
 
     Returns
     -------
@@ -185,6 +196,8 @@ def read_section(sec: bytes, processor: str, path: str, base: int, at_eof: bool)
     names: dict[int, str] = {}
     notes: list[tuple[int, str, str]] = []  # (group id, parameter, what was repaired), worded at the end
     gaps = 0
+    long_desc: list[str] = []  # entries whose description is longer than 127 bytes
+    into_data = None  # (entry, byte) when the chain points into the data section
     pos = 4
 
     def cut(at: int) -> FormatError:
@@ -211,12 +224,14 @@ def read_section(sec: bytes, processor: str, path: str, base: int, at_eof: bool)
                 raise cut(off_pos)
             dlen = sec[off_pos + 2]
             end = off_pos + 3 + dlen
-            if dlen > 127 or (nxt is not None and end > nxt):
+            if nxt is not None and end > nxt:
                 raise FormatError(f"corrupt parameter section: group {name!r} has a description of {dlen} bytes "
                                   "that does not fit its entry", path, offset=base + off_pos + 2)
             if end > len(sec):
                 raise cut(off_pos)
             names[-gid] = name
+            if dlen > 127:
+                long_desc.append(f"group {name}")
             out.entries.append(Group(-gid, name, nchar < 0, bytes(sec[off_pos + 3:end])))
         else:
             if off_pos + 4 > len(sec):
@@ -253,21 +268,32 @@ def read_section(sec: bytes, processor: str, path: str, base: int, at_eof: bool)
                     raise cut(vend)
                 dlen = sec[vend]
                 end = vend + 1 + dlen
-                if dlen > 127 or (nxt is not None and end > nxt):
+                if nxt is not None and end > nxt:
                     raise FormatError(f"corrupt parameter section: parameter {name!r} has a description of {dlen} "
                                       "bytes that does not fit its entry", path, offset=base + vend)
                 if end > len(sec):
                     raise cut(vend)
                 desc = bytes(sec[vend + 1:end])
+                if dlen > 127:
+                    long_desc.append(f"parameter {names.get(gid, f'(group {gid})')}:{name}")
             out.entries.append(Parameter(gid, name, ptype, dims, values, nchar < 0, desc))
         out.end = end
         if nxt is None:
+            break
+        if data_from is not None and base + nxt >= data_from:  # BTK stops there
+            into_data = (name, base + nxt)
             break
         gaps += nxt > end
         pos = nxt
     out.repairs = [f"parameter {names.get(g, f'(group {g})')}:{n} {what}" for g, n, what in notes]
     if gaps:
         out.repairs.append(f"{gaps} parameter entries are followed by unused bytes (ezc3d refuses them): skipped")
+    if long_desc:
+        out.repairs.append(f"{', '.join(long_desc)} {'has a description' if len(long_desc) == 1 else 'have descriptions'}"
+                           " of more than 127 bytes (ezc3d reads the length as negative): cut to 127 bytes")
+    if into_data is not None:
+        out.repairs.append(f"the entry {into_data[0]!r} points to byte {into_data[1]}, inside the data section (from "
+                           f"byte {data_from}): the parameter section ends there, as BTK reads it")
     orphans = sorted({e.name for e in out.entries if isinstance(e, Parameter) and e.group_id not in names})
     if orphans:  # ezc3d reads them into a group without name: no repair, but no group to write them in
         out.entries = [e for e in out.entries if not (isinstance(e, Parameter) and e.group_id not in names)]
@@ -279,14 +305,15 @@ def _entry_bytes(e, processor: str) -> tuple[bytes, bytes]:
     """(the bytes before the offset word, the bytes after it) of one entry."""
     name = e.name.encode("ascii")
     nchar = -len(name) if e.locked else len(name)
+    desc = e.description[:127]  # (ezc3d reads the length byte signed)
     if isinstance(e, Group):
-        return struct.pack("bb", nchar, -e.id) + name, bytes([len(e.description)]) + e.description
+        return struct.pack("bb", nchar, -e.id) + name, bytes([len(desc)]) + desc
     if e.type == -1:
         payload = bytes(e.values)
     else:
         payload = encode_numbers(e.values, e.type, processor)
     body = struct.pack("bB", e.type, len(e.dims)) + bytes(e.dims) + payload
-    return struct.pack("bb", nchar, e.group_id) + name, body + bytes([len(e.description)]) + e.description
+    return struct.pack("bb", nchar, e.group_id) + name, body + bytes([len(desc)]) + desc
 
 
 def write_section(entries: list, processor: str) -> bytes:
@@ -295,8 +322,8 @@ def write_section(entries: list, processor: str) -> bytes:
     Parameters
     ----------
     entries : list of Group and Parameter
-        In the order to write. Names of at most 127 ASCII characters, descriptions
-        of at most 127 bytes, values matching ``dims``.
+        In the order to write. Names of at most 127 ASCII characters, values
+        matching ``dims``; descriptions past 127 bytes are cut there.
     processor : str
         ``"Intel"`` or ``"DEC"`` (the processor byte and how numbers are written).
 

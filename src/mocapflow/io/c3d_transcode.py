@@ -82,7 +82,8 @@ from mocapflow.io._common import FormatWarning
 from mocapflow.io.c3d_parameters import (MAX_SECTION_BYTES, PROCESSORS, Group, Parameter, Section, decode_numbers,
                                          encode_numbers, find, read_section, write_section)
 
-__all__ = ["transcoded", "transcode", "Plan", "plan", "Frame", "btk_frame", "ezc3d_frame", "ezc3d_loops"]
+__all__ = ["transcoded", "transcode", "Plan", "plan", "Frame", "btk_frame", "ezc3d_frame", "fitting_layout",
+           "ezc3d_loops"]
 
 _CHUNK = 1 << 20  # bytes of data moved at a time (a multiple of 4)
 
@@ -287,19 +288,33 @@ def _point_from_header(section: Section, h: _Header) -> list[str]:
             "the header, as BTK reads it"]
 
 
-def _header_authority(section: Section, h: _Header) -> tuple[float, list[str]]:
+def _point_scale(section: Section, h: _Header) -> list[str]:
+    """The repair of a POINT:SCALE of 0 or not a number (ezc3d would give every marker as 0 or NaN) when the
+    header's scale is usable (:func:`_header_authority` then writes it)."""
+    stored = _first(find(section, "POINT", "SCALE"))
+    if stored is None or (np.isfinite(stored) and stored != 0) or not (np.isfinite(h.scale) and h.scale != 0):
+        return []
+    return [f"POINT:SCALE is {stored:g} (every marker would read {'0' if stored == 0 else 'NaN'}): the header's "
+            f"{h.scale:g} is used, as BTK does"]
+
+
+def _header_authority(section: Section, h: _Header, floats: bool | None = None) -> tuple[float, list[str]]:
     """Set POINT:SCALE and FRAMES from the header (BTK's authority); the scale and the notes.
 
-    POINT:DATA_START is added or reset to 0, to be set once the copy's data block is known."""
+    ``floats`` (when the data follow the parameters' layout, :func:`_frame_layout`)
+    gives the sign of the scale. POINT:DATA_START is added or reset to 0, to be set
+    once the copy's data block is known."""
     notes = []
     p = find(section, "POINT", "SCALE")
     stored = _first(p)
     scale = h.scale if np.isfinite(h.scale) and h.scale != 0 else stored
     if scale is None or not np.isfinite(scale) or scale == 0:
         raise FormatError(f"neither the header ({h.scale:g}) nor POINT:SCALE gives a point scale")
+    if floats is not None:
+        scale = -abs(scale) if floats else abs(scale)
     if stored is None:
         notes.append(f"POINT:SCALE is missing: the header's {scale:g} is used")
-    elif np.float32(stored) != np.float32(scale):
+    elif np.isfinite(stored) and stored != 0 and np.float32(stored) != np.float32(scale):  # (else: _point_scale)
         notes.append(f"POINT:SCALE {stored:g} differs from the header's {scale:g}: the header's is used, as BTK "
                      "does")
     _put(section, "POINT", "SCALE", 4, [scale])
@@ -336,6 +351,11 @@ class Frame(NamedTuple):
     def analog(self) -> int:
         """Analog values a frame (0 when the count is undefined)."""
         return self.channels * max(self.subframes, 0)
+
+    @property
+    def bytes(self) -> int:
+        """Bytes of one frame in the data section (0 when the count is undefined)."""
+        return (4 * self.points + self.analog) * (4 if self.floats else 2)
 
     @property
     def empty(self) -> bool:
@@ -414,21 +434,77 @@ def _analog_rate(point_rate: float, subframes: int) -> np.float32:
     return rate
 
 
-def _frame_layout(section: Section, h: _Header) -> list[str]:
-    """Make the parameters lay out a data frame as the header does, as BTK reads the data; the repairs.
+def fitting_layout(header: Frame, parameters: Frame, frames: int, held: int) -> Frame:
+    """Of two frame layouts, the one that the length of the data section supports.
+
+    Parameters
+    ----------
+    header, parameters : Frame
+        The layouts the header (:func:`btk_frame`) and the parameters
+        (:func:`ezc3d_frame`) give.
+    frames : int
+        The frames the file declares.
+    held : int
+        Bytes from the data block to the end of the file.
+
+    Returns
+    -------
+    Frame
+        The layout whose ``frames`` frames the file holds with the fewest bytes to
+        spare (files end at a 512-byte block, or hold more after the frames); the
+        header's, as BTK reads, when the file holds neither's (cut short) or both
+        equally, and when the parameters' count is undefined.
+    """
+    spare = {k: held - frames * f.bytes for k, f in (("header", header), ("parameters", parameters))
+             if f.subframes >= 0 and frames * f.bytes <= held}
+    if "parameters" in spare and spare["parameters"] < spare.get("header", held + 1):
+        return parameters
+    return header
+
+
+def _frames_declared(section: Section, h: _Header) -> int:
+    """The frame count of the data section: the header's (words 4 and 5), else POINT:FRAMES, else 0."""
+    count = h.last_frame - h.first_frame + 1
+    if h.first_frame >= 1 and count > 0:
+        return count
+    frames = _first(find(section, "POINT", "FRAMES"))
+    return int(frames) & 0xFFFF if frames is not None and np.isfinite(frames) else 0
+
+
+def _frame_layout(section: Section, h: _Header, held: int) -> tuple[list[str], Frame | None]:
+    """Make the header and the parameters lay a data frame out alike, as the file's length says; the repairs
+    and the layout the copy's header must give (None: the header's, unchanged).
 
     BTK reads a frame as the header lays it out (:func:`btk_frame`), ezc3d as the
-    parameters do (:func:`ezc3d_frame`); where they differ ezc3d reads every frame
-    shifted. POINT:USED, POINT:SCALE, ANALOG:USED and ANALOG:RATE (and POINT:RATE when
-    it is not a number) are set so that ezc3d reads the header's layout, in a copy whose
-    header words 3 and 10 say it plainly (:func:`plan`).
+    parameters do (:func:`ezc3d_frame`); where they differ one of them reads every frame
+    shifted. The layout whose frames fill the data section (``held`` bytes,
+    :func:`fitting_layout`) is the file's: never a repair against the file's size.
+    When it is the header's, POINT:USED, POINT:SCALE, ANALOG:USED and ANALOG:RATE (and
+    POINT:RATE when it is not a number) are set so that ezc3d reads it, in a copy whose
+    header words 3 and 10 say it plainly (:func:`plan`); when it is the parameters'
+    (c3d.org sample24, MotionMonitor: a header of 2 analog channels, parameters and
+    data of 16), the copy's header words 2, 3 and 10 and the sign of its scale are
+    written from the parameters.
     """
     want = btk_frame(h.points, h.analog_per_frame, h.subframes, h.scale)
     if not (np.isfinite(h.scale) and h.scale != 0):  # BTK refuses the file ("Incorrect 3D scale factor")
-        return []
+        return [], None
     have = _ezc3d_frame_of(section, h, h.subframes)
     if have.agrees(want):
-        return []
+        return [], None
+    frames = _frames_declared(section, h)
+
+    def size(mine: Frame, other: Frame) -> str:
+        whose = "the header's" if other is want else "the parameters'"
+        return (f"the data section's {held} bytes hold {frames} frames of {mine.bytes} bytes ({whose} layout "
+                f"needs {frames * other.bytes})")
+
+    if fitting_layout(want, have, frames, held) is have:
+        if have.points > _INT16_MAX or have.analog > 65535:
+            raise FormatError(f"the parameters lay out {have.describe()}, more than the header can hold", offset=2)
+        return [f"the header lays out each frame as {want.describe()} (words 2, 3 and 10, the sign of the scale) but "
+                f"the parameters as {have.describe()}, and {size(have, want)}: the "
+                "parameters' layout is read, and the header's words set to it"], have
     if want.points > _INT16_MAX or want.channels > _INT16_MAX:
         raise FormatError(f"the header lays out {want.describe()}, more than POINT:USED and ANALOG:USED can hold",
                           offset=2)
@@ -467,9 +543,11 @@ def _frame_layout(section: Section, h: _Header) -> list[str]:
     if not _ezc3d_frame_of(section, h, want.subframes).agrees(want):
         raise FormatError(f"no repair of the parameters lays the frames out as the header does ({want.describe()})",
                           offset=4)
+    fits = (f", and {size(want, have)}" if frames * want.bytes <= held
+            else f" (the data section's {held} bytes hold neither layout's {frames} frames: cut short?)")
     return [f"the header lays out each frame as {want.describe()} (words 2, 3 and 10, the sign of the scale) but "
-            f"the parameters as {have.describe()}, so ezc3d would read every frame shifted: "
-            f"{', '.join(changes)}, as BTK reads the data"]
+            f"the parameters as {have.describe()}{fits}, so ezc3d would read every frame shifted: "
+            f"{', '.join(changes)}, as BTK reads the data"], None
 
 
 def _continued(section: Section, group: str, name: str) -> list:
@@ -554,22 +632,25 @@ def plan(path) -> Plan | None:
         raise FormatError(f"cannot read: {exc.strerror or exc}", path) from None
     mips = h.processor == "MIPS"
     try:
-        section = read_section(sec, h.processor, path, base, len(sec) < MAX_SECTION_BYTES)
+        data_from = (h.data_start - 1) * 512
+        section = read_section(sec, h.processor, path, base, len(sec) < MAX_SECTION_BYTES,
+                               data_from if h.data_start >= 1 else None)
         needed = list(section.repairs)
         needed += _empty_dims(section)
         needed += _numeric_types(section)
         needed += _point_from_header(section, h)
-        needed += _frame_layout(section, h)
+        needed += _point_scale(section, h)
+        layout_repairs, layout = _frame_layout(section, h, max(size - data_from, 0))
+        needed += layout_repairs
         needed += _analog_defaults(section)
         if not (mips or needed):
             return None
-        data_from = (h.data_start - 1) * 512
         if h.data_start < 1 or data_from < base + section.end:
             raise FormatError(f"the header's data block {h.data_start} (word 9) does not follow the parameter "
                               f"section, which ends at byte {base + section.end}", path, offset=16)
         section.entries = [e for e in section.entries if not _in_rotation(e, section)]
         out_processor = "Intel" if mips else h.processor
-        scale, notes = _header_authority(section, h)
+        scale, notes = _header_authority(section, h, None if layout is None else layout.floats)
         notes += section.notes
         blocks = len(write_section(section.entries, out_processor)) // 512  # DATA_START's value does not change it
         data_block = max(h.data_start, 2 + blocks) if data_from <= size else 2 + blocks
@@ -583,7 +664,10 @@ def plan(path) -> Plan | None:
     head[0] = 2
     head[16:18] = encode_numbers(np.array([data_block], np.uint16).astype(np.int16), 2, out_processor)
     head[12:16] = encode_numbers([scale], 4, out_processor)
-    frame = btk_frame(h.points, h.analog_per_frame, h.subframes, scale)
+    frame = btk_frame(h.points, h.analog_per_frame, h.subframes, scale) if layout is None else layout
+    if layout is not None:  # the parameters' layout, which the data follow
+        head[2:4] = encode_numbers(np.array([layout.points], np.uint16).astype(np.int16), 2, out_processor)
+        head[4:6] = encode_numbers(np.array([layout.analog], np.uint16).astype(np.int16), 2, out_processor)
     if frame.channels:  # words 3 and 10 as BTK reads them (ezc3d keeps word 10 below a point rate of 1 Hz)
         words = np.array([frame.analog, frame.subframes], np.uint16).astype(np.int16)
         head[4:6], head[18:20] = (encode_numbers(words[k:k + 1], 2, out_processor) for k in (0, 1))
