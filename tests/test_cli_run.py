@@ -162,3 +162,32 @@ def test_progress_counts_against_the_announced_total():
     counted = Progress.of(swept, False)
     run(swept, "inline", cache=False, on_event=counted)
     assert counted.total == 13 and counted.line().startswith("13/13 jobs: 13 jobs done")
+
+
+@pytest.mark.parametrize("executor", ["inline", "threads", "processes"])
+def test_a_dataset_with_a_bad_file_exits_1_but_writes_the_rows_and_lists_the_failure(tmp_path, executor):
+    from mocapflow.data.table import Table
+    from test_flow_batch import GOOD, _cut, batch_graph, expected_rows, mutated_folder, rows_by_source
+
+    folder = mutated_folder(tmp_path)
+    _, message = _cut(folder, "c_cut.c3d")  # read with a warning: items a, b, c_cut, x (bad), z
+    save(batch_graph(folder, tmp_path / "rows.csv"), tmp_path / "g.json")
+    proc = mocapflow("g.json", "--executor", executor, "--workers", "2", "--output", "o.json", cwd=tmp_path)
+    assert proc.returncode == 1, proc.stderr
+    lines = proc.stdout.splitlines()
+    end = lines.index(next(line for line in lines if line.startswith("failed: 5 items")))
+    bad = f"failed: ds item 3 ({folder / 'x.c3d'}): FormatError: {folder / 'x.c3d'}, byte 0:"
+    assert lines[end - 1].startswith(bad)  # the summary lists the failed item, then the counts
+    assert lines[end] == ("failed: 5 items (4 done, 1 failed, 0 skipped, 0 cancelled); 21 jobs done, 0 cached, "
+                          "1 failed, 4 skipped, 0 cancelled; 1 warning")
+    assert "  tab collected 4 of 5 items" in lines
+    # the warning is printed once, on its node and item, and not again by Python
+    assert (proc.stdout + proc.stderr).count(message) == 1
+    assert f"warning: mk item 2: {message}" in lines
+    rows = rows_by_source(Table.read(tmp_path / "rows.csv"))
+    assert set(rows) == {str(folder / name) for name in [*GOOD, "c_cut.c3d"]}
+    assert {k: rows[k] for k in expected_rows(folder)} == expected_rows(folder)
+    out = json.loads((tmp_path / "o.json").read_text())
+    assert out["item_counts"] == {"done": 4, "failed": 1, "skipped": 0, "cancelled": 0} and out["items"] == 5
+    assert out["collected"] == {"tab": 4} and out["warnings"] == 1
+    assert [(f["node"], f["item"], f["source"]) for f in out["failures"]] == [("ds", 3, str(folder / "x.c3d"))]
