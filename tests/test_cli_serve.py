@@ -77,7 +77,7 @@ def test_run_events_over_a_real_websocket(server):
         events = [json.loads(ws.recv(timeout=10))]
         while events[-1]["kind"] != "run-finished":
             events.append(json.loads(ws.recv(timeout=10)))
-    assert events[0]["kind"] == "run-started" and events[-1]["data"] == {"status": "finished"}
+    assert events[0]["kind"] == "run-started" and events[-1]["data"]["status"] == "finished"
     for url, headers in [(ws_url, {"Origin": "http://evil.example"}), (ws_url.replace(token, "wrong"), {})]:
         with pytest.raises(InvalidStatus) as info:
             with connect(url, additional_headers=headers, open_timeout=5):

@@ -206,8 +206,9 @@ def test_malformed_graph_documents_are_400(client, doc):
 def test_run_events_results_and_previews(client):
     run_id = start(client, knee_graph(frames=300))
     events = events_of(client, run_id)
-    assert events[0]["kind"] == "run-started" and events[-1] == {**events[-1], "kind": "run-finished",
-                                                                  "data": {"status": "finished"}}
+    assert events[0]["kind"] == "run-started" and events[-1]["kind"] == "run-finished"
+    assert events[-1]["data"] == {"status": "finished", "collected": {},
+                                  "items": {"total": 0, "done": 0, "failed": 0, "skipped": 0, "cancelled": 0}}
     assert {e["node"] for e in events if e["kind"] in ("finished", "cached")} == {"knee", "sel", "chan", "noisy",
                                                                                    "dist"}
     assert events_of(client, run_id) == events  # a late joiner gets every event
@@ -253,7 +254,7 @@ def test_previews_through_groups(client):
     doc = grouped_graph()
     (exposed,) = doc["nodes"]["grp"]["group"]["outputs"]
     run_id = start(client, doc)
-    assert events_of(client, run_id)[-1]["data"] == {"status": "finished"}
+    assert events_of(client, run_id)[-1]["data"]["status"] == "finished"
     via_group = client.get(f"/api/runs/{run_id}/preview", params={"output": f"grp.{exposed}"}, headers=AUTH)
     inner = client.get(f"/api/runs/{run_id}/preview", params={"output": "grp/noisy.out"}, headers=AUTH)
     assert via_group.status_code == 200 and via_group.json() == inner.json() and inner.json()["kind"] == "motion"
@@ -263,7 +264,7 @@ def test_previews_through_groups(client):
 def test_example_graph_runs_with_a_table_result(client, workspace):
     doc = json.loads((workspace / "graphs/table2_compression.json").read_text())
     run_id = start(client, doc)
-    assert events_of(client, run_id)[-1]["data"] == {"status": "finished"}
+    assert events_of(client, run_id)[-1]["data"]["status"] == "finished"
     table = client.get(f"/api/runs/{run_id}/preview", params={"output": "table.result"}, headers=AUTH).json()
     assert table["kind"] == "table" and "method" in table["columns"] and len(table["rows"]) >= 3
     assert (workspace / "table2.csv").is_file()  # relative result paths land in the workspace
@@ -278,7 +279,7 @@ def test_cancel_and_the_limit_on_concurrent_runs(workspace):
         t0 = time.monotonic()
         assert client.post(f"/api/runs/{run_id}/cancel", headers=AUTH).json() == {"ok": True}
         events = events_of(client, run_id)
-        assert events[-1]["data"] == {"status": "cancelled"} and time.monotonic() - t0 < 5
+        assert events[-1]["data"]["status"] == "cancelled" and time.monotonic() - t0 < 5
         assert client.get(f"/api/runs/{run_id}", headers=AUTH).json()["status"] == "cancelled"
         start(client, wait_graph(0.01))  # a slot is free again
         refused(client.post("/api/runs/ffffffffffff/cancel", headers=AUTH), 404)
