@@ -407,6 +407,100 @@ def test_body_limits_and_malformed_json(client, workspace):
     refused(client.post("/api/graphs/validate", content=b"", headers=AUTH), 400)
 
 
+def _nested(depth: int) -> bytes:
+    return b"[" * depth + b"]" * depth
+
+
+def test_deeply_nested_json_is_400_everywhere(client):
+    """A body nested 10^5 deep (a RecursionError in Python's parser) or just past MAX_DEPTH is a 400."""
+    from mocapflow.server.security import MAX_DEPTH
+
+    for depth in (10 ** 5, MAX_DEPTH + 1):
+        body = _nested(depth)
+        graph_body = b'{"format": "mocapflow-graph", "version": 1, "annotations": ' + body + b"}"
+        for response in (client.post("/api/graphs/validate", content=graph_body, headers=AUTH),
+                         client.put("/api/graphs/graphs/deep.json", content=graph_body, headers=AUTH),
+                         client.post("/api/runs", content=b'{"graph": ' + graph_body + b"}", headers=AUTH),
+                         client.post("/api/types/assignable", content=body, headers=AUTH)):
+            assert f"nested deeper than {MAX_DEPTH} levels" in refused(response, 400)["error"]
+    # as deep as allowed: a graph whose annotation nests to the limit is saved and opened again
+    doc = knee_graph()
+    doc["annotations"] = [{"text": "deep", "ui": json.loads(_nested(MAX_DEPTH - 4))}]
+    assert client.put("/api/graphs/graphs/deep.json", json=doc, headers=AUTH).status_code == 200
+    assert client.get("/api/graphs/graphs/deep.json", headers=AUTH).json()["annotations"][0]["text"] == "deep"
+
+
+def test_a_bad_json_file_does_not_hide_the_other_graphs(client, workspace):
+    before = {g["path"] for g in client.get("/api/graphs", headers=AUTH).json()["graphs"]}
+    (workspace / "graphs" / "deep.json").write_bytes(_nested(10 ** 5))
+    (workspace / "graphs" / "broken.json").write_text('{"format": "mocapflow-graph", ')
+    (workspace / "data" / "other.json").write_text('{"not": "a graph"}')
+    r = client.get("/api/graphs", headers=AUTH)
+    assert r.status_code == 200
+    assert {g["path"] for g in r.json()["graphs"]} == before and len(before) >= 3
+    skipped = {s["path"]: s["reason"] for s in r.json()["skipped"]}
+    assert set(skipped) == {"graphs/deep.json", "graphs/broken.json"}
+    assert "nested deeper than 100 levels" in skipped["graphs/deep.json"]
+    assert skipped["graphs/broken.json"].startswith("malformed JSON")
+    refused(client.get("/api/graphs/graphs/deep.json", headers=AUTH), 400)
+
+
+def _points_graph(n: int) -> dict:
+    """The knee graph with one annotation holding ``n`` points: about 23 bytes a point sent compact,
+    66 saved (indented)."""
+    doc = knee_graph()
+    doc["annotations"] = [{"text": "trace", "ui": {"points": [[i, i + 0.5] for i in range(n)]}}]
+    return doc
+
+
+def test_what_is_saved_can_be_opened_again(client, workspace):
+    from mocapflow.server.security import MAX_BODY
+
+    big = json.dumps(_points_graph(400_000), separators=(",", ":")).encode()
+    assert len(big) < MAX_BODY < len(dumps(from_dict(json.loads(big), validate=False)).encode())
+    r = client.put("/api/graphs/graphs/big.json", content=big, headers=AUTH)
+    assert "above the 10.0 MiB a graph file may have; nothing was written" in refused(r, 413)["error"]
+    assert not (workspace / "graphs" / "big.json").exists()
+    assert not [p for p in (workspace / "graphs").iterdir() if p.name.startswith(".")]  # no temporary left
+    fits = _points_graph(100_000)
+    assert client.put("/api/graphs/graphs/fits.json", json=fits, headers=AUTH).status_code == 200
+    assert (workspace / "graphs" / "fits.json").stat().st_size <= MAX_BODY
+    assert client.get("/api/graphs/graphs/fits.json", headers=AUTH).json()["annotations"] == fits["annotations"]
+    assert "graphs/fits.json" in {g["path"] for g in client.get("/api/graphs", headers=AUTH).json()["graphs"]}
+    # a graph file made too large by other means is listed as skipped and refused with 413, not hidden
+    (workspace / "graphs" / "huge.json").write_bytes(b" " * (MAX_BODY + 1) + b"{}")
+    skipped = {s["path"]: s["reason"] for s in client.get("/api/graphs", headers=AUTH).json()["skipped"]}
+    assert skipped["graphs/huge.json"] == "10.0 MiB, above the 10.0 MiB a graph file may have"
+    refused(client.get("/api/graphs/graphs/huge.json", headers=AUTH), 413)
+
+
+def test_the_catalog_answers_while_a_body_is_being_parsed(client, monkeypatch):
+    """Graph bodies are parsed in worker threads: the catalog answers while a validation is held inside
+    the parser (waiting for states: the parser waits until the catalog has answered)."""
+    import threading
+
+    from mocapflow.server import api_graphs
+
+    parsing, answered = threading.Event(), threading.Event()
+    real = api_graphs.parse_graph
+
+    def held_parse(doc):
+        parsing.set()
+        assert answered.wait(60), "the catalog did not answer while a body was parsed"
+        return real(doc)
+
+    monkeypatch.setattr(api_graphs, "parse_graph", held_parse)
+    out = {}
+    t = threading.Thread(target=lambda: out.update(
+        r=client.post("/api/graphs/validate", json=knee_graph(), headers=AUTH)))
+    t.start()
+    assert parsing.wait(60)
+    assert client.get("/api/catalog", headers=AUTH).status_code == 200
+    answered.set()
+    t.join(60)
+    assert out["r"].status_code == 200 and out["r"].json() == {"problems": []}
+
+
 def test_unknown_routes_and_methods_are_json_4xx(client):
     refused(client.get("/api/nothing", headers=AUTH), 404)
     refused(client.delete("/api/catalog", headers=AUTH), 405)

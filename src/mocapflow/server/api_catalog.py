@@ -11,7 +11,7 @@ from mocapflow.flow import Catalog, is_assignable, type_from_name, type_name
 from mocapflow.registry import Registry
 from mocapflow.server.errors import ApiError
 from mocapflow.server.plugins import visualiser_dicts
-from mocapflow.server.security import read_json
+from mocapflow.server.security import request_json
 
 __all__ = ["router", "catalog_dict", "assignable_pairs"]
 
@@ -54,7 +54,7 @@ def get_assignable(request: Request) -> dict:
 
 @router.post("/api/types/assignable")
 async def post_assignable(request: Request) -> dict:
-    body = read_json(await request.body())
+    body = await request_json(request)
     if not isinstance(body, dict) or not isinstance(body.get("src"), str) or not isinstance(body.get("dst"), str):
         raise ApiError(400, 'expected {"src": TYPE NAME, "dst": TYPE NAME}')
     registry = request.app.state.registry

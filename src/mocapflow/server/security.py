@@ -14,12 +14,20 @@ from pathlib import Path, PurePosixPath
 from typing import Any, Awaitable, Callable
 from urllib.parse import parse_qs
 
+from starlette.concurrency import run_in_threadpool
+
 from mocapflow.server.errors import ApiError, error_response
 
-__all__ = ["Guard", "confine", "read_json", "allowed_hosts", "MAX_BODY", "LOOPBACK"]
+__all__ = ["Guard", "confine", "load_json", "read_json", "request_json", "allowed_hosts", "MAX_BODY", "MAX_DEPTH",
+           "LOOPBACK"]
 
 MAX_BODY = 10 * 1024 * 1024
-"""The largest request body accepted (bytes); beyond it, 413."""
+"""The largest request body accepted (bytes); beyond it, 413. Graph files the server saves and opens too."""
+
+MAX_DEPTH = 100
+"""The deepest nesting of arrays and objects a JSON document may have (a graph with 30 levels of groups
+nested in groups is about 90 deep); deeper is a 400. Python's parser and encoder recurse, so a body
+nested 10^5 deep would otherwise end in a ``RecursionError``."""
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
@@ -133,9 +141,48 @@ def confine(root: Path, rel: str) -> Path:
     return target
 
 
-def read_json(body: bytes) -> Any:
-    """The JSON document of a request body; 400 if it is not UTF-8 JSON."""
+def _too_deep(doc: Any, limit: int) -> bool:
+    """True when arrays and objects nest deeper than ``limit`` in ``doc`` (walked without recursion)."""
+    stack = [(doc, 1)]
+    while stack:
+        value, depth = stack.pop()
+        children = value.values() if isinstance(value, dict) else value
+        inner = [c for c in children if isinstance(c, (dict, list))]
+        if inner:
+            if depth >= limit:
+                return True
+            stack.extend((c, depth + 1) for c in inner)
+    return False
+
+
+def load_json(data: bytes) -> Any:
+    """The JSON document in ``data``; :class:`ValueError` saying why if it is not UTF-8 JSON nested at
+    most :data:`MAX_DEPTH` deep."""
     try:
-        return json.loads(body.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ApiError(400, f"malformed JSON body: {exc}") from None
+        doc = json.loads(data.decode("utf-8"))
+    except RecursionError:
+        raise ValueError(f"JSON nested deeper than {MAX_DEPTH} levels") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"not UTF-8: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"malformed JSON: {exc}") from None
+    if isinstance(doc, (dict, list)) and _too_deep(doc, MAX_DEPTH):
+        raise ValueError(f"JSON nested deeper than {MAX_DEPTH} levels")
+    return doc
+
+
+def read_json(body: bytes) -> Any:
+    """The JSON document of a request body; 400 if it is not UTF-8 JSON or nests deeper than :data:`MAX_DEPTH`."""
+    try:
+        return load_json(body)
+    except ValueError as exc:
+        raise ApiError(400, f"bad JSON body: {exc}") from None
+
+
+async def request_json(request) -> Any:
+    """:func:`read_json` of a request's body, parsed in a worker thread.
+
+    Parsing a body of up to :data:`MAX_BODY` bytes takes up to a second; on the event loop it would stop
+    every other request (``/api/catalog`` took 5.8 s beside such uploads).
+    """
+    return await run_in_threadpool(read_json, await request.body())
