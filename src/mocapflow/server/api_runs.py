@@ -6,13 +6,14 @@ import asyncio
 import json
 
 from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect
+from starlette.concurrency import run_in_threadpool
 
 from mocapflow.errors import GraphError
 from mocapflow.server.api_graphs import parse_graph
 from mocapflow.server.errors import ApiError
 from mocapflow.display.previews import MAX_POINTS, preview, summary
 from mocapflow.server.runs import RunRecord
-from mocapflow.server.security import read_json
+from mocapflow.server.security import request_json
 
 __all__ = ["router"]
 
@@ -25,10 +26,10 @@ def _record(request: Request, run_id: str) -> RunRecord:
 
 @router.post("/api/runs")
 async def start_run(request: Request) -> dict:
-    body = read_json(await request.body())
+    body = await request_json(request)
     if not isinstance(body, dict) or "graph" not in body:
         raise ApiError(400, 'expected {"graph": GRAPH DOCUMENT, "executor": "threads"}')
-    graph, problems = parse_graph(body["graph"])
+    graph, problems = await run_in_threadpool(parse_graph, body["graph"])
     if problems:
         raise GraphError(f"the graph has {len(problems)} problem(s); it cannot run", problems)
     targets = body.get("targets")
