@@ -60,7 +60,7 @@ def test_dask_collects_the_same_results_as_threads(cluster, folder):
     assert dask["tot.result"] == threads["tot.result"]
     assert dask["st.peak"] == threads["st.peak"]
     assert [str(f) for f in dask.failures] == [str(f) for f in threads.failures] == [
-        "node 'f' item 3: ValueError: bad item 3"]
+        f"node 'f' item 3 ({folder / 'trial03.npy'}): ValueError: bad item 3"]  # with the item's file
     assert "Traceback" in dask.failures[0].traceback
     expected = [2 * float(np.mean(np.load(p))) for p in sorted(folder.glob("*.npy"))]
     assert np.allclose(dask["tot.result"], expected)
