@@ -41,7 +41,7 @@ repair fixes and would hang, crash or misalign ezc3d is a :class:`FormatError` a
 byte. Any error of ezc3d becomes a :class:`FormatError` naming the file. A header
 that lies (more frames than the file holds) gives a :class:`FormatWarning` and the
 frames present. Rotation data (the ROTATION group, an extension some exporters
-write) is checked but not read.
+write) is checked but not read, with a :class:`FormatWarning` when the file holds some.
 
 Writing builds a new file through ezc3d (POINT, ANALOG and EVENT groups; missing
 markers written as residual -1), atomically: the markers, then the model outputs
@@ -828,6 +828,10 @@ def read_c3d(path, **opts) -> Recording:
     if not len(events) and raw["events"]:  # (Vicon writes its events in both places; older files in the header)
         events, meta["header_events"] = _header_event_list(raw, path)
     meta["n_events"] = len(events)
+    rotations = _scalar(_value(params, "ROTATION", "USED"), 0)
+    if rotations:  # (a transcoded copy has no ROTATION group: its warning says so)
+        warnings.warn(FormatWarning(f"{path}: the file holds {rotations:g} rotations (ROTATION group), which "
+                                    "mocapflow does not read"), stacklevel=2)
     return Recording(markers=markers, analogs=analogs, events=events, metadata=meta, channels=channels)
 
 

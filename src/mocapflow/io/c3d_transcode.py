@@ -648,10 +648,13 @@ def plan(path) -> Plan | None:
         if h.data_start < 1 or data_from < base + section.end:
             raise FormatError(f"the header's data block {h.data_start} (word 9) does not follow the parameter "
                               f"section, which ends at byte {base + section.end}", path, offset=16)
+        rotations = _first(find(section, "ROTATION", "USED"))
         section.entries = [e for e in section.entries if not _in_rotation(e, section)]
         out_processor = "Intel" if mips else h.processor
         scale, notes = _header_authority(section, h, None if layout is None else layout.floats)
         notes += section.notes
+        if rotations:
+            notes.append(f"the ROTATION group's {rotations:g} rotations are left out (mocapflow does not read them)")
         blocks = len(write_section(section.entries, out_processor)) // 512  # DATA_START's value does not change it
         data_block = max(h.data_start, 2 + blocks) if data_from <= size else 2 + blocks
         find(section, "POINT", "DATA_START").values = np.array([data_block], np.uint16).astype(np.int16)
