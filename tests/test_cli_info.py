@@ -62,3 +62,14 @@ def test_info_bad_file_one_line_exit_2(shared_data, capsys, rel, match):
 def test_info_missing_file(tmp_path, capsys):
     assert main(["info", str(tmp_path / "nope.bvh")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_info_warns_of_a_file_cut_mid_frame(shared_data, tmp_path, capsys):
+    """A Vicon CSV cut inside its last frame: read without it, and the warning names the line."""
+    raw = (shared_data / "csv" / "vicon_nexus_markers.csv").read_bytes().rstrip()
+    cut = tmp_path / "cut.csv"
+    cut.write_bytes(raw[:raw.rfind(b"\n") + 100])
+    assert main(["info", str(cut)]) == 0
+    out = capsys.readouterr().out
+    assert "Frames:    579" in out
+    assert "Warning:   line 585: the file ends inside this row (18 of 155 fields; cut short?)" in out

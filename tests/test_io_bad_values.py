@@ -102,7 +102,7 @@ def test_bvh_cut_mid_frame_drops_that_frame_with_a_warning(tmp_path):
     p.write_bytes(cut)
     line = cut.count(b"\n") + 1
     assert line == 711
-    with pytest.warns(FormatWarning, match=rf"cut.bvh, line {line}: the file ends inside this frame \(27 of 96") as rec:
+    with pytest.warns(FormatWarning, match=rf"cut.bvh: line {line}: the file ends inside this frame \(27 of 96") as rec:
         m = mio.read(p).motion
     assert any("Frames: 524" in str(w.message) for w in rec)
     good = mio.read(WALK_BVH).motion
@@ -155,7 +155,7 @@ def test_tables_cut_mid_row_drop_it_with_a_warning(shared_data, tmp_path, fmt, r
     p = tmp_path / src.name
     p.write_bytes(cut)
     last_line = cut.count(b"\n") + 1
-    with pytest.warns(FormatWarning, match=rf"{src.name}, line {last_line}: the file ends inside this row") as w:
+    with pytest.warns(FormatWarning, match=rf"{src.name}: line {last_line}: the file ends inside this row") as w:
         rec = mio.read(p)
     assert len(w) >= 1
     good = _read_quietly(src)
@@ -189,7 +189,7 @@ def test_plain_csv_cut_and_infinite(tmp_path):
     raw = src.read_bytes()
     body = raw.rstrip()
     (tmp_path / "cut.csv").write_bytes(body[:body.rfind(b"\n") + 30])
-    with pytest.warns(FormatWarning, match=r"cut.csv, line 89: the file ends inside this row"):
+    with pytest.warns(FormatWarning, match=r"cut.csv: line 89: the file ends inside this row"):
         rec = mio.read(tmp_path / "cut.csv")
     assert rec.metadata["n_frames"] == good.metadata["n_frames"] - 1 == 87
     lines = _lines(src)
@@ -216,7 +216,7 @@ def test_amc_cut_mid_frame_drops_that_frame_with_a_warning(amc_copy, where):
     if where == "mid_line":
         keep[-1] = keep[-1][:len(keep[-1]) // 2]          # and the file ends inside the 11th bone's line
     amc_copy.write_bytes("".join(keep).encode("latin-1"))
-    with pytest.warns(FormatWarning, match=rf"cmu_02_01.amc, line {frame + 1}: the last frame \(343\) is cut short"):
+    with pytest.warns(FormatWarning, match=rf"cmu_02_01.amc: line {frame + 1}: the last frame \(343\) is cut short"):
         m = mio.read(amc_copy).motion
     assert m.n_frames == 342
     np.testing.assert_array_equal(m.rotations, good.rotations[:, :342])

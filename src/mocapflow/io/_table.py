@@ -82,7 +82,7 @@ def _cut_last_row(lines: list[str], first_line: int, ncols: int, delim: str | No
         k -= 1
     if k < 0 or k != len(lines) - 1 or len(split(lines[k], delim)) >= ncols:
         return lines
-    warnings.warn(FormatWarning(f"{path}, line {first_line + k}: the file ends inside this row "
+    warnings.warn(FormatWarning(f"{path}: line {first_line + k}: the file ends inside this row "
                                 f"({len(split(lines[k], delim))} of {ncols} fields; cut short?); the row is "
                                 f"dropped, the rows before it are read"), stacklevel=4)
     return lines[:k]

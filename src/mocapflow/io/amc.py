@@ -304,7 +304,7 @@ def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
         else:
             shown = ", ".join(missing[:3]) + (", ..." if len(missing) > 3 else "")
             why = f"{len(missing)} of the bones every other frame holds are missing: {shown}"
-        warnings.warn(FormatWarning(f"{path}, line {frame_lines[-1]}: the last frame ({frames[-1]}) is cut short "
+        warnings.warn(FormatWarning(f"{path}: line {frame_lines[-1]}: the last frame ({frames[-1]}) is cut short "
                                     f"({why}; truncated file?); it is dropped, {len(frames) - 1} frames read"),
                       stacklevel=2)
         for name in current:

@@ -335,7 +335,7 @@ def _without_cut_last_row(data: str, nch: int, first_line: int, path: str) -> st
     if not data[start:].strip() or found >= nch:
         return data
     line = first_line + data.count("\n", 0, start)
-    warnings.warn(FormatWarning(f"{path}, line {line}: the file ends inside this frame ({found} of {nch} values; "
+    warnings.warn(FormatWarning(f"{path}: line {line}: the file ends inside this frame ({found} of {nch} values; "
                                 f"cut short?); the frame is dropped, the frames before it are read"), stacklevel=4)
     return data[:start]
 
