@@ -72,4 +72,4 @@ def test_info_warns_of_a_file_cut_mid_frame(shared_data, tmp_path, capsys):
     assert main(["info", str(cut)]) == 0
     out = capsys.readouterr().out
     assert "Frames:    579" in out
-    assert "Warning:   line 585: the file ends inside this row (18 of 155 fields; cut short?)" in out
+    assert "Warning:   line 585: the file ends inside this row (14 of 155 fields; cut short?)" in out
