@@ -89,7 +89,10 @@ def test_a_dataset_on_an_http_store_is_fetched_by_the_workers_not_the_driver(cli
         server.shutdown()
     here = run(dataset_graph(str(clips), tmp_path / "here.csv"), "inline", cache=False)
     assert remote.status == "finished" and remote.items == 4
-    assert _rows(remote["t.result"]) == _rows(here["t.result"])
+    # the same rows, each naming its trial where it was read: the URL there, the path here
+    assert {r["source"] for r in remote["t.result"]} == {url + p.name for p in clips.iterdir()}
+    assert [{**r, "source": r["source"].rpartition("/")[2]} for r in _rows(remote["t.result"])] == \
+        [{**r, "source": Path(r["source"]).name} for r in _rows(here["t.result"])]
     assert sorted(p.name for p in workers_cache.rglob("*.bvh")) == sorted(p.name for p in clips.iterdir())
     assert not driver_cache.exists()  # the driver listed the folder and read no file
 
