@@ -668,3 +668,75 @@ def test_write_more_than_255_outputs_continues_the_group(tmp_path):
     back = mio.read(out)
     assert back.metadata["model_outputs"] == {"angles": list(chans)} and back.markers.labels == ["A"]
     np.testing.assert_array_equal(back.channels["Angle299"].values, 299.0)
+
+
+# ------------------------------------------------------------------ header events, cut files (issue 29)
+
+@pytest.mark.parametrize("name", ["Eb015pi", "Eb015pr", "Eb015vi", "Eb015vr", "Eb015si", "Eb015sr"])
+def test_header_events_are_read_when_the_event_group_has_none(shared_data, name):
+    """The six encodings of c3d.org sample01 keep three events in the header's event block only (no EVENT group);
+    BTK and ezc3d read them: RIC at 2.72 s, RHS at 5.40 s, RTO at 7.32 s, all displayed."""
+    rec = mio.read(shared_data / "c3d" / "c3dorg_sample01" / f"{name}.c3d")
+    assert [(e.label, round(e.time, 6), e.context) for e in rec.events] == \
+        [("RIC", 2.72, ""), ("RHS", 5.4, ""), ("RTO", 7.32, "")]
+    assert [e["displayed"] for e in rec.metadata["header_events"]] == [True] * 3
+    assert rec.metadata["n_events"] == 3
+
+
+def test_header_events_defer_to_the_event_group(shared_data):
+    """Vicon writes its events in both places: the EVENT group's (with their contexts) are the ones read."""
+    rec = mio.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
+    assert len(rec.events) == 12 and "header_events" not in rec.metadata
+    assert {e.context for e in rec.events} == {"Left", "Right"}
+
+
+def test_a_header_event_without_a_finite_time_is_dropped_with_a_warning(shared_data, tmp_path):
+    src = bytearray((shared_data / "c3d" / "c3dorg_sample01" / "Eb015pr.c3d").read_bytes())
+    src[308:312] = struct.pack("<f", float("nan"))  # the second event's time
+    bad = tmp_path / "event_nan.c3d"
+    bad.write_bytes(bytes(src))
+    with pytest.warns(FormatWarning, match=r"header event 2 \('RHS'\) has no finite time; dropped"):
+        rec = mio.read(bad)
+    assert [e.label for e in rec.events] == ["RIC", "RTO"]
+
+
+def _cut(src: Path, dst: Path, frames: int, first_frame: int | None = None) -> Path:
+    """``src`` (an Intel file) cut after ``frames`` whole frames of the header's layout, plus half a frame."""
+    data = bytearray(src.read_bytes())
+    points, analog, first, last, start = (struct.unpack("<H", data[2 * w - 2:2 * w])[0] for w in (2, 3, 4, 5, 9))
+    size = (4 * points + analog) * (4 if struct.unpack("<f", data[12:16])[0] < 0 else 2)
+    if first_frame is not None:
+        data[6:8] = struct.pack("<H", first_frame)
+    dst.write_bytes(bytes(data[:(start - 1) * 512 + frames * size + size // 2]))
+    return dst
+
+
+@pytest.mark.parametrize("first_frame", [None, 0], ids=["as stored", "header first frame 0"])
+def test_a_cut_file_warns_with_the_frames_declared_and_present(shared_data, tmp_path, first_frame):
+    """A Qualisys walk cut to 136 of its 340 frames (as a BTS walk cut to 136 of 675 read "done" in the
+    workbench): a FormatWarning names the file and both counts, also when the header says first frame 0 (the
+    check was skipped), and the frames present are read as in the whole file."""
+    src = shared_data / "c3d" / "qualisys_gait.c3d"
+    cut = _cut(src, tmp_path / "cut.c3d", 136, first_frame)
+    with pytest.warns(FormatWarning, match=rf"{re.escape(str(cut))}: the file declares 340 frames .* but holds "
+                                           r"136; cut short\?") as caught:
+        rec = mio.read(cut)
+    assert all(issubclass(w.category, FormatWarning) for w in caught)
+    assert rec.markers.n_frames == 136 and rec.analogs.n_samples == 1360
+    whole = mio.read(src)
+    np.testing.assert_array_equal(rec.markers.positions, whole.markers.positions[:136])
+    np.testing.assert_array_equal(rec.analogs.values, whole.analogs.values[:1360])
+
+
+def test_a_cut_file_without_points_warns_too(tmp_path):
+    """An analog-only file (Kistler force plates, tests/corpus/c3d_public) cut to 1000 of its 3969 frames."""
+    src = REPO / "tests" / "corpus" / "c3d_public" / "ezc3d_Kistler.c3d"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FormatWarning)
+        whole = mio.read(src)
+    cut = _cut(src, tmp_path / "kistler_cut.c3d", 1000)
+    with pytest.warns(FormatWarning) as caught:  # (and the header's layout, which the file is cut short of)
+        rec = mio.read(cut)
+    assert any(re.search(r"declares 3969 frames .* but holds 1000", str(w.message)) for w in caught)
+    assert rec.markers is None and rec.analogs.n_samples == 10000
+    np.testing.assert_array_equal(rec.analogs.values, whole.analogs.values[:10000])

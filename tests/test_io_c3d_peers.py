@@ -546,3 +546,169 @@ def test_read_files_a_peer_reads(shared_data, name):
     assert (m.n_markers, m.n_frames, m.rate, m.labels[:len(labels)]) == (points, frames, rate, labels)
     assert (rec.analogs.n_channels if rec.analogs is not None else 0) == channels
     assert rec.metadata["path"] == str(path)
+
+
+# ------------------------------------------------------------------ the public C3D test files (tests/corpus/c3d_public)
+
+PUBLIC = REPO / "tests" / "corpus" / "c3d_public"
+
+
+def test_motion_monitor_reads_the_layout_its_length_holds():
+    """c3d.org sample24: the header lays out 2 analog channels a frame, the parameters 16; the data section's
+    483,840 bytes are 840 frames of the parameters' 576 (the header's would be 154,560). Read with 16 channels,
+    as ezc3d reads it: no marker sample missing, a median step of about a millimetre at 140 Hz (read with the
+    header's layout: 48 % NaN, steps of 39 m)."""
+    path = PUBLIC / "c3dorg_sample24_MotionMonitorC3D.c3d"
+    with pytest.warns(FormatWarning, match=r"2 analog channels of 7 samples.*16 analog channels of 7 samples.*"
+                                           r"483840 bytes hold 840 frames of 576 bytes \(the header's layout needs "
+                                           r"154560\): the parameters' layout is read"):
+        rec = mio.read(path)
+    m, a = rec.markers, rec.analogs
+    assert (m.n_markers, m.n_frames, m.rate, m.unit) == (8, 840, 140.0, "m")
+    assert m.nan_fraction == 0.0
+    assert 0.0005 < np.nanmedian(np.linalg.norm(np.diff(m.positions, axis=0), axis=2)) < 0.002
+    assert (a.n_channels, a.n_samples, a.rate) == (16, 5880, 980.0)
+    assert a.labels[:3] == ["A1", "A2", "A3"]
+
+
+def test_no_layout_is_chosen_against_the_file_size(shared_data, tmp_path):
+    """Every public C3D whose header and parameters lay a frame out otherwise is read from a copy whose layout,
+    times its frames, the copy's data section holds with less than a 512-byte block to spare; and ezc3d reads
+    exactly the declared frames from it."""
+    import ezc3d
+
+    from mocapflow.io.c3d_transcode import _read_header, btk_frame
+
+    files = sorted(PUBLIC.glob("*.[cC]3[dD]")) + sorted((shared_data / "c3d").rglob("*.c3d")) + \
+        sorted((shared_data / "edge" / "c3d").glob("*.c3d"))
+    checked = []
+    for src in files:
+        if src.stat().st_size == 0 or src.name.startswith("sample18"):
+            continue
+        p = plan(src)
+        if p is None or not any("lays out each frame" in r for r in p.repairs):
+            continue
+        copy = tmp_path / src.name
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FormatWarning)
+            transcode(src, copy)
+        with open(copy, "rb") as fh:
+            h = _read_header(str(copy), fh)
+        frame = btk_frame(h.points, h.analog_per_frame, h.subframes, h.scale)
+        frames = h.last_frame - h.first_frame + 1
+        spare = copy.stat().st_size - (h.data_start - 1) * 512 - frames * frame.bytes
+        assert 0 <= spare < 512, (src.name, spare)
+        assert ezc3d.ezc3d.c3d(str(copy)).header().nbFrames() == frames, src.name
+        checked.append(src.name)
+    assert {"c3dorg_sample24_MotionMonitorC3D.c3d", "c3dorg_sample28_type1.C3D", "btk_561xxa01_anonym.C3D",
+            "ezc3d_Kistler.c3d", "sample28_bts_dynamic_missing_params.c3d"} <= set(checked), checked
+
+
+def test_fitting_layout_prefers_what_the_data_holds():
+    from mocapflow.io.c3d_transcode import Frame, fitting_layout
+
+    header, params = Frame(8, 2, 7, True), Frame(8, 16, 7, True)  # 184 and 576 bytes a frame
+    assert fitting_layout(header, params, 840, 483840) is params
+    assert fitting_layout(header, params, 840, 154624) is header  # the parameters' frames do not fit
+    assert fitting_layout(header, params, 840, 100000) is header  # cut short: neither fits, BTK's
+    assert fitting_layout(header, Frame(8, 16, -1, True), 840, 483840) is header  # undefined count
+
+
+@pytest.mark.parametrize("encoding", ["int", "real"])
+def test_sgi_sample02_reads_with_btk_figures(encoding):
+    """c3d.org sample02's SGI files: the last parameter entry points into the data section (BTK stops there);
+    the figures of BTK's ``Sample02_sgi_int``/``Sample02_sgi_real``, and the values of the Intel twin."""
+    path = PUBLIC / f"c3dorg_sample02_sgi_{encoding}.c3d"
+    with pytest.warns(FormatWarning, match=r"entry 'LABELS' points to byte 21558, inside the data section \(from "
+                                           r"byte 6144\): the parameter section ends there"):
+        rec = mio.read(path)
+    m, a = rec.markers, rec.analogs
+    assert (m.rate, m.n_markers, m.n_frames, a.rate, a.n_channels, a.n_samples) == (50, 36, 89, 200, 16, 89 * 4)
+    assert m.labels[3] == "RSK1" and a.labels[2] == "FZ1"
+    want = {"int": (384.0944, 523.5606, 311.2683), "real": (384.0944, 523.8417, 311.2683)}[encoding]
+    np.testing.assert_allclose(m.positions[16, 3], want, atol=1e-4)
+    np.testing.assert_allclose(a.values[[15, 39], 2], [8.9280, 5.952], atol=1e-4)
+    twin = mio.read(PUBLIC / f"c3dorg_sample02_pc_{encoding}.c3d")
+    np.testing.assert_array_equal(m.positions, twin.markers.positions)
+    np.testing.assert_array_equal(a.values, twin.analogs.values)
+    assert [(e.time, e.label) for e in rec.events] == [(e.time, e.label) for e in twin.events]
+
+
+def test_bkin_sample22_reads_with_btk_figures():
+    """A 163-byte parameter description (ezc3d reads its length byte as -93 and refuses the file) and events in an
+    EVENTS group; BTK's ``Sample22_BKINtechnologies``: 2 events, STAY_CENTRE at 0 s and TARGET_ON at 1.614 s."""
+    path = PUBLIC / "c3dorg_sample22_BKINtechnologies.c3d"
+    with pytest.warns(FormatWarning) as caught:
+        rec = mio.read(path)
+    said = " ".join(str(w.message) for w in caught)
+    assert "EXPERIMENT:SESSION has a description of more than 127 bytes" in said
+    assert "events are in an EVENTS group" in said
+    assert [(e.label, round(e.time, 4)) for e in rec.events] == [("STAY_CENTRE", 0.0), ("TARGET_ON", 1.614)]
+    assert (rec.markers.n_markers, rec.markers.n_frames, rec.markers.rate) == (2, 5065, 1000.0)
+    assert (rec.analogs.n_channels, rec.analogs.n_samples) == (20, 5065)
+
+
+def test_long_descriptions_are_written_back_cut_to_127_bytes():
+    data = (PUBLIC / "c3dorg_sample22_BKINtechnologies.c3d").read_bytes()
+    section = read_section(data[512:31 * 512], "Intel", "bkin", 512, False)  # (30 blocks from block 2)
+    session = find(section, "EXPERIMENT", "SESSION")
+    assert len(session.description) == 163
+    again = read_section(write_section(section.entries, "Intel"), "Intel", "copy", 0, False)
+    assert find(again, "EXPERIMENT", "SESSION").description == session.description[:127]
+    assert not again.repairs
+
+
+# ------------------------------------------------------------------ absurd scales (issue 29, item 4)
+
+PR = ("c3d", "c3dorg_sample01", "Eb015pr.c3d")  # Intel float
+
+
+@pytest.mark.parametrize("value", [0.0, float("nan")])
+def test_a_bad_point_scale_takes_the_headers(tmp_path, value):
+    """POINT:SCALE 0 or NaN on an integer file: ezc3d gave every marker as 0 or NaN; the header's 1/12 is used,
+    as BTK does, with a warning naming POINT:SCALE: the values of the untouched file."""
+    bad = _derive(BUNDLED, tmp_path / "scale.c3d", lambda s: _set(s, "POINT", "SCALE", [value]))
+    with pytest.warns(FormatWarning, match=rf"POINT:SCALE is {value:g} \(every marker would read "
+                                           rf"{'0' if value == 0 else 'NaN'}\): the header's 0\.0833333 is used"):
+        rec = mio.read(bad)
+    _assert_same_recording(rec, mio.read(BUNDLED))
+
+
+@pytest.mark.parametrize("value", [0.0, float("nan")])
+def test_no_usable_point_scale_is_refused(tmp_path, value):
+    bad = _derive(BUNDLED, tmp_path / "scale.c3d", lambda s: _set(s, "POINT", "SCALE", [value]), floats={12: 0.0})
+    with pytest.raises(FormatError, match=rf"POINT:SCALE is {value:g} .*the header's scale \(0\) gives none") as info:
+        mio.read(bad)
+    assert info.value.path == str(bad) and info.value.offset is not None
+
+
+def test_a_header_scale_of_0_on_a_float_file_takes_point_scale(shared_data, tmp_path):
+    """BTK refuses the file and ezc3d read its frames shifted (marker values off by 3 m); POINT:SCALE is written
+    to the copy's header, with a warning naming the header's scale."""
+    src = shared_data.joinpath(*PR)
+    bad = _derive(src, tmp_path / "header0.c3d", floats={12: 0.0})
+    with pytest.warns(FormatWarning, match=r"header's point scale is 0 .*POINT:SCALE's -0\.0833333 is written"):
+        rec = mio.read(bad)
+    _assert_same_recording(rec, mio.read(src))
+
+
+@pytest.mark.parametrize("value", [float("inf"), float("nan"), 0.0])
+def test_analog_gen_scale_that_scales_nothing_leaves_the_analogs_out(tmp_path, value):
+    bad = _derive(BUNDLED, tmp_path / "gen.c3d", lambda s: _set(s, "ANALOG", "GEN_SCALE", [value]))
+    with pytest.warns(FormatWarning, match=rf"ANALOG:GEN_SCALE is {value:g}, so every analog sample would be"):
+        rec = mio.read(bad)
+    assert rec.analogs is None
+    np.testing.assert_array_equal(rec.markers.positions, mio.read(BUNDLED).markers.positions)
+
+
+def test_a_channel_without_a_finite_scale_reads_nan(tmp_path):
+    def edit(section):
+        p = find(section, "ANALOG", "SCALE")
+        p.values = np.where(np.arange(p.values.size) == 2, np.float32(np.inf), p.values).astype(np.float32)
+
+    bad = _derive(BUNDLED, tmp_path / "scale3.c3d", edit)
+    with pytest.warns(FormatWarning, match=r"ANALOG:SCALE is not finite for analog channel\(s\) 3; their samples"):
+        rec = mio.read(bad)
+    good = mio.read(BUNDLED).analogs.values
+    assert np.isnan(rec.analogs.values[:, 2]).all()
+    np.testing.assert_array_equal(np.delete(rec.analogs.values, 2, axis=1), np.delete(good, 2, axis=1))

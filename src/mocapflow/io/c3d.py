@@ -464,6 +464,9 @@ def _scan_parameters(path: str, raw: dict) -> dict:
         raise FormatError(f"POINT:SCALE is {point_scale:g} (every marker would read "
                           f"{'0' if point_scale == 0 else 'NaN'}) and the header's scale ({raw['scale']:g}) gives "
                           "none to use instead", path, offset=base + found[("POINT", "SCALE")].at)
+    if point_scale is None and not (np.isfinite(raw["scale"]) and raw["scale"] != 0) and raw["points"]:
+        raise FormatError(f"the header's point scale is {raw['scale']:g} and there is no POINT:SCALE to use instead",
+                          path, offset=12)
     if np.isfinite(raw["scale"]) and raw["scale"] != 0:  # (BTK refuses a scale of 0)
         want = btk_frame(raw["points"], raw["analog_per_frame"], raw["analog_subframes"], raw["scale"])
         have = ezc3d_frame(stored(("POINT", "USED"), True), stored(("POINT", "RATE")), stored(("POINT", "SCALE")),
@@ -726,10 +729,6 @@ def read_c3d(path, **opts) -> Recording:
         warnings.warn(FormatWarning(f"{path}: the file declares {c.frames_declared} frames (header frames "
                                     f"{raw['first_frame']}-{raw['last_frame']}) but holds {n_frames}; cut short? "
                                     "Using the frames present"), stacklevel=2)
-    if not (np.isfinite(raw["scale"]) and raw["scale"] != 0) and n_pts:
-        warnings.warn(FormatWarning(f"{path}: the header's point scale is {raw['scale']:g} (BTK refuses the file); "
-                                    f"POINT:SCALE {float(_scalar(_value(params, 'POINT', 'SCALE'), -1.0)):g} is used"),
-                      stacklevel=2)
     long_frames = _long_frame_count(params)
     long_data = None
     if n_pts and long_frames is not None and long_frames > n_frames >= 65535:

@@ -289,10 +289,21 @@ def _point_from_header(section: Section, h: _Header) -> list[str]:
 
 
 def _point_scale(section: Section, h: _Header) -> list[str]:
-    """The repair of a POINT:SCALE of 0 or not a number (ezc3d would give every marker as 0 or NaN) when the
-    header's scale is usable (:func:`_header_authority` then writes it)."""
+    """The repair of a point scale of 0 or not a number, in the header or in POINT:SCALE, when the other is usable
+    (:func:`_header_authority` then writes it in both); none when both are bad (the reader refuses the file).
+
+    A bad POINT:SCALE gives every marker as 0 or NaN in ezc3d; a bad header scale makes
+    BTK refuse the file ("Incorrect 3D scale factor") and ezc3d read a float file's
+    frames shifted.
+    """
     stored = _first(find(section, "POINT", "SCALE"))
-    if stored is None or (np.isfinite(stored) and stored != 0) or not (np.isfinite(h.scale) and h.scale != 0):
+    header_ok = bool(np.isfinite(h.scale) and h.scale != 0)
+    if stored is None or np.isfinite(stored) and stored != 0:
+        if header_ok or stored is None:
+            return []
+        return [f"the header's point scale is {h.scale:g} (BTK refuses such a file, ezc3d misreads a float one): "
+                f"POINT:SCALE's {stored:g} is written to the header"]
+    if not header_ok:
         return []
     return [f"POINT:SCALE is {stored:g} (every marker would read {'0' if stored == 0 else 'NaN'}): the header's "
             f"{h.scale:g} is used, as BTK does"]
