@@ -330,6 +330,7 @@ def _forged_text(stream: bytes, edit) -> bytes:
     (lambda h: h.update(up_axis="w"), "up_axis"),
     (lambda h: h.update(n_frames=True), "n_frames"),
     (lambda h: h.update(gaps={"rotation": [[0.5, 1, 2]]}), "gaps"),
+    (lambda h: h["skeleton"]["orders"].__setitem__(1, [0]), r"skeleton.orders\[1\]"),  # found by a header fuzz
 ])
 def test_forged_header_fields_are_located_format_errors(walk, tmp_path, capsys, edit, field):
     """Every field the decoder trusts is checked in one place (codec_format.check_header), named, at byte 17,

@@ -217,7 +217,7 @@ def _skeleton(sk) -> int:
     for i, off in enumerate(_list(_field(sk, "offsets", "skeleton."), "skeleton.offsets", j)):
         _vector(off, f"skeleton.offsets[{i}]")
     for i, o in enumerate(_list(_field(sk, "orders", "skeleton."), "skeleton.orders", j)):
-        if o not in _ORDERS:
+        if not isinstance(o, str) or o not in _ORDERS:
             raise _Bad(f"skeleton.orders[{i}] must be an Euler order such as 'ZXY'; got {o!r}")
     channels = _list(_field(sk, "channels", "skeleton."), "skeleton.channels")
     if channels:
