@@ -240,3 +240,22 @@ def test_amc_infinite_value_names_its_line(amc_copy):
     with pytest.raises(FormatError, match="finite") as info:
         mio.read(amc_copy)
     assert info.value.line == k + 1
+
+
+def test_packed_sto_cells_infinite_and_cut(tmp_path):
+    """OpenSense orientations (comma-packed Quaternion cells) follow the same rules as double columns."""
+    from pathlib import Path
+
+    src = Path(__file__).parent / "corpus" / "opensim" / "opensense_orientations.sto"
+    lines = _lines(src)
+    lines[8] = lines[8].replace("1.0302", "1e400")
+    with pytest.raises(FormatError, match=r"column 2 \('pelvis_imu'\) holds '1e400', which is infinite") as info:
+        mio.read(_write(tmp_path, "inf.sto", lines))
+    assert info.value.line == 9
+    raw = src.read_bytes()
+    (tmp_path / "cut.sto").write_bytes(raw[:raw.rstrip().rfind(b"\n") + 12])
+    with pytest.warns(FormatWarning, match=r"cut.sto: line 10: the file ends inside this row \(2 of 3 fields"):
+        rec = mio.read(tmp_path / "cut.sto")
+    good = mio.read(src)
+    assert rec.metadata["n_frames"] == good.metadata["n_frames"] - 1 == 3
+    np.testing.assert_array_equal(rec.channels["pelvis_imu"].values, good.channels["pelvis_imu"].values[:3])

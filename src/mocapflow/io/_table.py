@@ -75,7 +75,7 @@ def parse_rows(lines: list[str], first_line: int, ncols: int, delim: str | None,
     return parse_numbered_rows(lines, first_line, ncols, delim, path, pad, columns=columns, cut=cut)[0]
 
 
-def _cut_last_row(lines: list[str], first_line: int, ncols: int, delim: str | None, path: str) -> list[str]:
+def drop_cut_last_row(lines: list[str], first_line: int, ncols: int, delim: str | None, path: str) -> list[str]:
     """``lines`` without its last row when that row is short (the file ends inside it), with a warning."""
     k = len(lines) - 1
     while k >= 0 and is_blank(lines[k], delim):
@@ -93,7 +93,7 @@ def parse_numbered_rows(lines: list[str], first_line: int, ncols: int, delim: st
                         cut: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """:func:`parse_rows` and the 1-based line number of each row, shape (R,)."""
     if cut:
-        lines = _cut_last_row(lines, first_line, ncols, delim, path)
+        lines = drop_cut_last_row(lines, first_line, ncols, delim, path)
     rows = []
     numbers = []
     for k, line in enumerate(lines):

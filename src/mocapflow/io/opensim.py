@@ -102,7 +102,8 @@ from mocapflow.data.markers import Markers
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io._common import FormatWarning
-from mocapflow.io._table import (channels_from_columns, guess_delimiter, is_blank, parse_numbered_rows,
+from mocapflow.io._table import (channels_from_columns, drop_cut_last_row, guess_delimiter, is_blank,
+                                 parse_numbered_rows,
                                  parse_rows, read_text_lines, split, time_axis, unique)
 
 __all__ = ["read_trc", "write_trc", "read_trc_header", "read_mot", "write_mot", "read_mot_header",
@@ -401,11 +402,18 @@ def _units(labels: list[str], in_deg: bool, kind: str) -> list[str]:
     return ["m" if lab.endswith(("_tx", "_ty", "_tz")) else "deg" for lab in labels]
 
 
-def _packed_rows(lines: list[str], first_line: int, ncols: int, data_type: str, delim: str | None,
-                 path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rows of comma-packed cells: times (R,), values (R, ncols, *cell shape), line numbers (R,)."""
+def _packed_rows(lines: list[str], first_line: int, labels: list[str], data_type: str, delim: str | None,
+                 path: str, cut: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows of comma-packed cells: times (R,), values (R, ncols, *cell shape), line numbers (R,).
+
+    As :func:`~mocapflow.io._table.parse_numbered_rows`: an infinite value is a FormatError naming its
+    line and column, and a last row the file ends inside (``cut``) is dropped with a warning.
+    """
     shape = DATA_TYPES[data_type]
     m = int(np.prod(shape))
+    ncols = len(labels)
+    if cut:
+        lines = drop_cut_last_row(lines, first_line, ncols + 1, delim, path)
     times, values, numbers = [], [], []
     for k, line in enumerate(lines):
         if is_blank(line, delim):
@@ -429,6 +437,11 @@ def _packed_rows(lines: list[str], first_line: int, ncols: int, data_type: str, 
         except ValueError:
             bad = next(x for x in [f[0]] + row if not _is_number(x))
             raise FormatError(f"not a number: {bad.strip()[:30]!r}", path, line=ln) from None
+        if np.isinf(nums).any():
+            c = int(np.argmax(np.isinf(nums)))
+            where = "the time" if c == 0 else f"column {1 + (c - 1) // m + 1} ({labels[(c - 1) // m]!r})"
+            raise FormatError(f"{where} holds {([f[0]] + row)[c].strip()[:30]!r}, which is infinite in float64 "
+                              f"(a gap is a blank field or nan)", path, line=ln)
         times.append(nums[0])
         values.append(nums[1:])
         numbers.append(ln)
@@ -524,7 +537,7 @@ def read_mot(path, **opts) -> Recording:
                                             columns=["time"] + labels, cut=cut)
         t, values = data[:, 0], data[:, 1:]
     else:
-        t, values, numbers = _packed_rows(lines[k + 1:], k + 2, len(labels), dtype, meta["delimiter"], path)
+        t, values, numbers = _packed_rows(lines[k + 1:], k + 2, labels, dtype, meta["delimiter"], path, cut)
     if t.size == 0:
         warnings.warn(FormatWarning(f"{path}: no data rows; the channels have no samples"), stacklevel=2)
     elif meta["declared_frames"] is not None and t.size != meta["declared_frames"]:
