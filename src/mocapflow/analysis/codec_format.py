@@ -160,6 +160,7 @@ def pack(header: dict, values: NDArray) -> bytes:
     crc = zlib.crc32(payload, zlib.crc32(hbytes))
     return PREFIX.pack(MAGIC, VERSION, len(hbytes), len(payload), crc) + hbytes + payload
 
+
 class _Bad(Exception):
     """A header field that is not what the decoder expects (its dotted name and why)."""
 
