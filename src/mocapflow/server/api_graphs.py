@@ -12,7 +12,6 @@ written in worker threads, never on the event loop.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
