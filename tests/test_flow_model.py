@@ -259,6 +259,7 @@ def test_load_migrates_old_node_versions():
 
 @pytest.mark.parametrize("text, message", [
     ("{not json", "malformed JSON at line 1"),
+    ("[" * 10 ** 5 + "]" * 10 ** 5, "nested too deep"),
     ('{"format": "other"}', "not a mocapflow graph"),
     ('{"format": "mocapflow-graph", "version": 99}', "format version 99, newer"),
     ('{"format": "mocapflow-graph", "version": 1, "nodes": []}', "'nodes' must be a JSON object"),

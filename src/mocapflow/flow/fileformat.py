@@ -233,6 +233,8 @@ def loads(text: str, registry: Registry | None = None, *, validate: bool = True)
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise GraphError(f"malformed JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}") from None
+    except RecursionError:
+        raise GraphError("malformed JSON: nested too deep for Python's parser") from None
     return from_dict(doc, registry, validate=validate)
 
 
