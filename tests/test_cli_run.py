@@ -176,8 +176,8 @@ def test_a_dataset_with_a_bad_file_exits_1_but_writes_the_rows_and_lists_the_fai
     assert proc.returncode == 1, proc.stderr
     lines = proc.stdout.splitlines()
     end = lines.index(next(line for line in lines if line.startswith("failed: 5 items")))
-    bad = f"failed: ds item 3 ({folder / 'x.c3d'}): FormatError: {folder / 'x.c3d'}, byte 0:"
-    assert lines[end - 1].startswith(bad)  # the summary lists the failed item, then the counts
+    bad = f"  ds item 3 ({folder / 'x.c3d'}): FormatError: {folder / 'x.c3d'}, byte 0:"
+    assert lines[end - 2] == "1 failed:" and lines[end - 1].startswith(bad)  # the failed item, then the counts
     assert lines[end] == ("failed: 5 items (4 done, 1 failed, 0 skipped, 0 cancelled); 21 jobs done, 0 cached, "
                           "1 failed, 4 skipped, 0 cancelled; 1 warning")
     assert "  tab collected 4 of 5 items" in lines

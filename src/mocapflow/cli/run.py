@@ -199,8 +199,9 @@ def _where(node: str, item: int | None, source: str | None = None) -> str:
 def summary(result: Any, progress: Progress) -> list[str]:
     """The lines said at the end of a run: each failure (one line), then how the items ended, the jobs
     and the warnings, then how many items each sink's result covers."""
-    lines = [f"failed: {_where(f.node, f.item, f.source)}: {f.error.splitlines()[0] if f.error else ''}"
-             for f in result.failures]
+    lines = [f"{len(result.failures)} failed:"] if result.failures else []
+    lines += [f"  {_where(f.node, f.item, f.source)}: {f.error.splitlines()[0] if f.error else ''}"
+              for f in result.failures]
     ends = ", ".join(f"{result.item_counts[k]} {k}" for k in ("done", "failed", "skipped", "cancelled"))
     warned = progress.warnings
     lines.append(f"{result.status}: {result.items} items ({ends}); {progress.summary()}; "
@@ -227,9 +228,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         while handle.wait(0.2) is None:
             pass
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C cancels: the sinks still write what they collected
         handle.cancel()
-        handle.wait()
+        while handle.wait(0.2) is None:  # not one join(): an interrupted join may not wait again (3.11)
+            pass
     finally:
         progress.close()
     result = handle.result

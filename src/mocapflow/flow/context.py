@@ -126,6 +126,8 @@ def _show(message: Any, category: type, filename: str, lineno: int, file: Any = 
 def _install() -> None:
     """Put the filter and :func:`_show` in place, unless they are (``catch_warnings`` blocks, e.g. pytest's
     per test, restore the state they found: this runs again at every capture)."""
+    if warnings.showwarning is _show and _FILTER in warnings.filters:
+        return
     with _lock:
         if _FILTER not in warnings.filters:
             warnings.filters.insert(0, _FILTER)

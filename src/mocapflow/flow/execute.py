@@ -471,6 +471,8 @@ class Scheduler:
                 elif s.kind == "sink":
                     self.sinks[s.index] = s.spec.impl(**self.settings[s.index])
                     self.sink_buffer[s.index], self.sink_next[s.index] = {}, 0
+                    if s.per_item:
+                        self.collected[s.path] = 0
             except Exception as exc:  # noqa: BLE001 - nothing can run without it
                 self._record(s, None, *_described(exc))
                 self.exhausted = self.stopping = True
@@ -893,5 +895,5 @@ class Scheduler:
             except Exception as exc:  # noqa: BLE001
                 self._fail(job, *_described(exc))
                 continue
-            self.collected[step.path] = self.collected.get(step.path, 0) + 1
+            self.collected[step.path] += 1
             self._resolve(job, End.FINISHED, ())

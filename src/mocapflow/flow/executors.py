@@ -66,6 +66,7 @@ import multiprocessing.connection
 import os
 import pickle
 import queue
+import signal
 import threading
 import time
 import traceback
@@ -255,8 +256,11 @@ class _SharedToken(CancelToken):
 def _init_worker(event: Any, recipe: Recipe | None) -> None:
     """Set up a forked worker process: the run's cancellation flag, its registry, and the kernel on this
     process's own thread (``MOCAPFLOW_THREADS=1``): the pool's processes are the parallelism, and the
-    kernel's rayon threads, if the parent had started them, do not survive a fork (a call would hang)."""
+    kernel's rayon threads, if the parent had started them, do not survive a fork (a call would hang).
+    A Ctrl-C (``SIGINT`` to the terminal's process group) is left to the parent, which cancels the run
+    through that flag: a worker does not die of it in the middle of a job."""
     global _worker_token
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ["MOCAPFLOW_THREADS"] = "1"
     _worker_token = _SharedToken(event)
     adopt(recipe)
@@ -576,7 +580,7 @@ def _worker_main(conn: Any, event: Any, recipe: Recipe | None) -> None:
                 if len(kept) > KEPT:
                     kept.popitem(last=False)
             conn.send_bytes(data)
-    except (EOFError, OSError, KeyboardInterrupt):
+    except (EOFError, OSError):
         pass
 
 
@@ -732,7 +736,7 @@ class ProcessExecutor(Executor):
         self._replace(w)
 
     def _lost(self, w: _Worker) -> None:
-        """Worker ``w`` died: retry its job or fail it with the reason."""
+        """Worker ``w`` died: retry its job or fail it with the reason (its job is cancelled if the run is)."""
         w.process.join(5)
         reason = _died(w.process.exitcode)
         job = w.job
@@ -741,7 +745,9 @@ class ProcessExecutor(Executor):
         if job is None:
             return
         call, attempt = job.call, job.attempt
-        if attempt < self.retries and not self._cancelled.is_set():
+        if self._cancelled.is_set():  # ended with the run
+            self._deliver(Outcome.cancelled(call.job_id))
+        elif attempt < self.retries:
             job.attempt += 1
             self._emit("log", call.node, call.item,
                        {"level": "warning", "message": f"{reason}; running the job again "
