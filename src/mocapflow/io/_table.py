@@ -9,8 +9,8 @@ Values every table reader treats alike (:func:`parse_numbered_rows`):
 - the last row cut short by the end of the file (no line break after it: the file
   was cut mid-row) is dropped with a :class:`FormatWarning` naming the file and the
   line: the rows before it are whole, and its last value may be cut mid-number.
-  A short row elsewhere is what each reader says (TRC: ragged, NaN; MOT and plain
-  CSV: an error). A file cut exactly at a line end reads as the rows present (the
+  A short row elsewhere is what each reader says (TRC and Vicon CSV: ragged, NaN;
+  MOT/STO and plain CSV: an error). A file cut exactly at a line end reads as the rows present (the
   readers compare them with the declared count).
 """
 
