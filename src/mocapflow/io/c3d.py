@@ -603,6 +603,8 @@ def _long_frame_count(params) -> int | None:
     if end is not None and np.asarray(end).size >= 2:
         e = np.asarray(end).reshape(-1).astype(np.int64) & 0xFFFF
         st = np.asarray(start).reshape(-1).astype(np.int64) & 0xFFFF if start is not None else np.array([1, 0])
+        if st.size < 2:  # (a damaged ACTUAL_START_FIELD: from frame 1)
+            st = np.array([1, 0])
         return int(e[0] + 65536 * e[1] - (st[0] + 65536 * st[1]) + 1)
     return None
 
@@ -702,7 +704,10 @@ def _scaled_analogs(an: np.ndarray, params, path: str) -> np.ndarray | None:
         warnings.warn(FormatWarning(f"{path}: ANALOG:GEN_SCALE is {gen:g}, so every analog sample would be "
                                     f"{'0' if gen == 0 else 'inf or NaN'}; the analogs are left out"), stacklevel=3)
         return None
-    scales = np.asarray(_continued(params, "ANALOG", "SCALE")[:an.shape[1]], dtype=np.float64)
+    try:
+        scales = np.asarray(_continued(params, "ANALOG", "SCALE")[:an.shape[1]], dtype=np.float64)
+    except (TypeError, ValueError):  # (text: ezc3d read none of it)
+        scales = np.ones(0)
     bad = np.flatnonzero(~np.isfinite(scales))
     if bad.size:
         warnings.warn(FormatWarning(f"{path}: ANALOG:SCALE is not finite for analog channel(s) "
