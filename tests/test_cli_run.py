@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -191,3 +193,31 @@ def test_a_dataset_with_a_bad_file_exits_1_but_writes_the_rows_and_lists_the_fai
     assert out["item_counts"] == {"done": 4, "failed": 1, "skipped": 0, "cancelled": 0} and out["items"] == 5
     assert out["collected"] == {"tab": 4} and out["warnings"] == 1
     assert [(f["node"], f["item"], f["source"]) for f in out["failures"]] == [("ds", 3, str(folder / "x.c3d"))]
+
+
+def test_ctrl_c_cancels_and_the_table_keeps_the_finished_trials(tmp_path):
+    """A Ctrl-C reaches the whole process group (the workers too): the run is cancelled, not failed, and
+    the table written holds the trials done before it."""
+    from mocapflow.data.table import Table
+    from test_flow_batch import __file__ as batch_nodes, batch_graph, expected_rows, mutated_folder, rows_by_source
+
+    folder, flag = mutated_folder(tmp_path, bad=False), tmp_path / "holding"
+    g = batch_graph(folder, tmp_path / "rows.csv", gate=True)  # the third trial waits for the cancel
+    g.set("gate", flag=str(flag))
+    save(g, tmp_path / "g.json")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    proc = subprocess.Popen([sys.executable, "-m", "mocapflow.cli", "run", "g.json", "--executor", "processes",
+                             "--workers", "1", "--import", batch_nodes], cwd=tmp_path, env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not flag.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert flag.exists(), proc.communicate()
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    assert "cancelled: 3 items (2 done, 0 failed, 0 skipped, 1 cancelled)" in out, out + err
+    assert "  tab collected 2 of 3 items" in out.splitlines()
+    expected = expected_rows(folder)
+    assert rows_by_source(Table.read(tmp_path / "rows.csv")) == {
+        str(folder / name): expected[str(folder / name)] for name in ("a_coda.c3d", "b_gait.c3d")}

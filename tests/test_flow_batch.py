@@ -58,8 +58,11 @@ def batch_graph(folder: Path, table: Path | str = "", gate: bool = False) -> Gra
 
 
 @node("test.batch.held_from")
-def held_from(markers: Markers, ctx: JobContext, item: int = 2) -> Markers:
-    """The markers, at once for the items before ``item``; the others wait for the run's cancel."""
+def held_from(markers: Markers, ctx: JobContext, item: int = 2, flag: str = "") -> Markers:
+    """The markers, at once for the items before ``item``; the others wait for the run's cancel (having
+    created the file ``flag``, if given)."""
+    if ctx.item >= item and flag:
+        Path(flag).touch()
     while ctx.item >= item and not ctx.cancelled:
         time.sleep(0.01)
     return markers

@@ -82,14 +82,19 @@ class JobContext:
         self.node = node
         self.item = item
         self.source = source
+        self.noticed = False
+        """Whether :attr:`cancelled` was true when asked: what the job returns may be cut short."""
         self._emit = emit
         self._token = token
         self.log = NodeLogger(node, item, emit)
 
     @property
     def cancelled(self) -> bool:
-        """Whether the run was cancelled: a long job should check it and return early."""
-        return self._token is not None and self._token.cancelled
+        """Whether the run was cancelled: a long job should check it and return early (its result is then
+        not taken as one)."""
+        if self._token is not None and self._token.cancelled:
+            self.noticed = True
+        return self.noticed
 
     def progress(self, value: float, maximum: float | None = None) -> None:
         """Report progress ``value`` of ``maximum`` (``None``: unknown total)."""

@@ -41,9 +41,9 @@ Semantics
 * Cancellation (the run's :class:`CancelToken`) stops admitting items and
   starting jobs at once; running jobs see ``ctx.cancelled``. After ``grace``
   seconds the scheduler stops waiting for them: they and every job not ended are ``cancelled``.
-  What a job returns once the run is cancelled is kept only if the job could not notice it (its node
-  takes no context, nor does one it takes values from in a fused call): a value that reaches a
-  sink is collected.
+  What a job returns is kept unless it saw the run cancelled (``ctx.cancelled`` was true:
+  ``Outcome.noticed``), or, in a fused call, a member it takes values from did: a value that reaches
+  a sink is collected, also after the cancel.
 * Whatever ends the run, every sink gives its result from the items it collected (a results table
   writes its file): after a failure, a cancel or ``stop_on_error`` too. ``RunResult.collected`` says how
   many items each one's result covers, ``RunResult.item_counts`` how each item ended (they add up to
@@ -643,8 +643,8 @@ class Scheduler:
         step = job.step
         for kind, data in outcome.events:
             self.emit(kind, step.path, job.item, data)
-        if outcome.kind is OutcomeKind.CANCELLED or (self.token.cancelled and step.spec.context_param is not None):
-            # what a job that may have noticed the cancellation returns is not a result
+        if outcome.kind is OutcomeKind.CANCELLED or outcome.noticed:
+            # what a job returns once it has seen the run cancelled is not a result
             self._resolve(job, End.CANCELLED, failure=Failure(step.path, job.item, "cancelled"))
             return
         if outcome.kind is OutcomeKind.FAILED:
@@ -728,8 +728,7 @@ class Scheduler:
                 if job.end is None:
                     self._fail(job, outcome.error, outcome.traceback)
             return
-        # after a cancel, a member's values are kept only if neither it nor a member it takes values from
-        # could notice it
+        # a member's values are not results if it, or a member it takes values from, saw the run cancelled
         noticed = [False] * len(members)
         for k, (job, end) in enumerate(zip(members, outcome.members)):
             if job.end is not None:  # skipped: a member before it failed
@@ -739,8 +738,8 @@ class Scheduler:
                 self.emit("started", path, item)
             for kind, data in end.events:
                 self.emit(kind, path, item, data)
-            noticed[k] = self.token.cancelled and (job.step.spec.context_param is not None or any(
-                type(where) is not str and noticed[where[0]] for _, where in fused.plan.fused.feeds[k]))
+            noticed[k] = end.noticed or any(type(where) is not str and noticed[where[0]]
+                                            for _, where in fused.plan.fused.feeds[k])
             if end.kind is OutcomeKind.DONE and noticed[k]:
                 self._resolve(job, End.CANCELLED, failure=Failure(path, item, "cancelled"))
             elif end.kind is OutcomeKind.DONE:

@@ -133,6 +133,8 @@ class Outcome:
     traceback: str = ""
     events: list = field(default_factory=list)
     members: tuple = ()
+    noticed: bool = False
+    """Its job saw the run cancelled (its context's ``cancelled`` was true): its values may be cut short."""
 
     @classmethod
     def failed(cls, job_id: int, error: str, traceback: str = "", events: list | None = None) -> "Outcome":
@@ -192,16 +194,16 @@ def execute_call(call: JobCall, emit: Callable | None = None, token: CancelToken
     def sink(kind, node, item, data):
         buffered.append((kind, data))
 
-    kwargs = call.kwargs
+    kwargs, ctx = call.kwargs, None
     if call.context_param is not None:
         kwargs = dict(kwargs)
-        kwargs[call.context_param] = JobContext(call.node, call.item, emit or sink, token, call.source)
+        kwargs[call.context_param] = ctx = JobContext(call.node, call.item, emit or sink, token, call.source)
     try:
         with warnings_as_events(emit or sink, call.node, call.item):
             values = _as_outputs(call.impl(**kwargs), call.n_outputs, call.node)
     except Exception as exc:  # noqa: BLE001 - a node's failure is data for the run
         return Outcome.failed(call.job_id, f"{type(exc).__name__}: {exc}", traceback.format_exc(), buffered)
-    return Outcome(call.job_id, OutcomeKind.DONE, values, events=buffered)
+    return Outcome(call.job_id, OutcomeKind.DONE, values, events=buffered, noticed=ctx is not None and ctx.noticed)
 
 
 def _checked(call: JobCall, outcome: Outcome) -> Outcome:
@@ -338,7 +340,7 @@ def _status_of(outcome: Outcome) -> Outcome:
     """Run on the worker that holds ``outcome``: all of it but its values, which stay there, and the
     values' classes instead (the scheduler checks them against the node's declared output types)."""
     return Outcome(outcome.job_id, outcome.kind, tuple(type(v) for v in outcome.values), outcome.error,
-                   outcome.traceback, outcome.events, outcome.members)
+                   outcome.traceback, outcome.events, outcome.members, outcome.noticed)
 
 
 class Executor:
