@@ -22,3 +22,13 @@ CANVAS_INK = """(sel) => {
 }"""
 """JavaScript: the share of pixels of the canvases under a selector that differ from their most common
 colour (the largest share among them)."""
+
+
+def wait_ink(page, selector: str, above: float, timeout: float = 30000) -> float:
+    """Wait until the canvases under ``selector`` have drawn more than ``above`` ink; the share reached.
+
+    A canvas is drawn on an animation frame some time after it is shown (later on a loaded machine):
+    waiting for the ink, not for a fixed time, is what makes the checks hold there.
+    """
+    page.wait_for_function(f"(sel) => ({CANVAS_INK})(sel) > {above!r}", arg=selector, polling=100, timeout=timeout)
+    return page.evaluate(CANVAS_INK, selector)

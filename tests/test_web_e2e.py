@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pixels import CANVAS_INK
+from pixels import CANVAS_INK, wait_ink
 from serving import served
 
 CHROMIUM = "/usr/bin/chromium"
@@ -94,6 +94,18 @@ def drag_connection(page, src, dst, check=None) -> None:
     page.mouse.up()
 
 
+def fit_view(page) -> None:
+    """Fit the level on screen as the editor does when it opens one (the same call, so its own later fit
+    changes nothing), and wait until the fitted view is drawn: pins are then where they stay."""
+    page.evaluate("""() => new Promise(r => { window.__mocapflow.rf.fitView({padding: 0.2, maxZoom: 1.2});
+        requestAnimationFrame(() => requestAnimationFrame(r)); })""")
+
+
+def selected_on_canvas(page, node_id: str) -> None:
+    """Wait until ``node_id`` is on the canvas and drawn selected: what a key press then acts on."""
+    page.locator(f".react-flow__node.selected[data-id='{node_id}']").wait_for()
+
+
 def edges_of(d: dict) -> set[tuple[str, str, str, str]]:
     return {(e["from"]["node"], e["from"]["pin"], e["to"]["node"], e["to"]["pin"]) for e in d["edges"]}
 
@@ -163,13 +175,13 @@ def test_connect_compatible_pins_and_refuse_incompatible(page):
     # a Recording into a Motion input is refused
     drag_connection(page, out, page.get_by_test_id("handle-butterworth1-in-params"))
     drag_connection(page, page.get_by_test_id("handle-motion1-out-out"), page.get_by_test_id("handle-table1-in-rows"))
-    page.wait_for_timeout(200)
+    sync_api.expect(page.get_by_test_id("status")).to_contain_text("that connection is refused")
     d = doc(page)
     assert edges_of(d) == {("read1", "out", "motion1", "recording"), ("motion1", "out", "euler1", "motion"),
                            ("euler1", "out", "butterworth1", "motion")}
     # one edge per input: a second edge into the same input is refused
     drag_connection(page, page.get_by_test_id("handle-motion1-out-out"), page.get_by_test_id("handle-butterworth1-in-motion"))
-    page.wait_for_timeout(200)
+    sync_api.expect(page.get_by_test_id("status")).to_contain_text("is already connected")
     assert len(doc(page)["edges"]) == 3
     # the table sink is not needed: delete it
     page.get_by_test_id("node-table1").click()
@@ -237,7 +249,7 @@ def test_group_open_rename_undo(page):
     page.get_by_test_id("crumb-1").wait_for()
     page.get_by_test_id("node-euler1").wait_for()
     page.get_by_test_id("node-__inputs__").wait_for()
-    page.wait_for_timeout(300)  # the view fits the group's graph
+    fit_view(page)  # as the editor does on entering a level, so the pins stay put while dragging
     # expose a new input (the filter's params) and a new output (the noisy motion) from inside
     drag_connection(page, page.get_by_test_id("handle-__inputs__-out-__new__"), page.get_by_test_id("handle-butterworth1-in-params"))
     page.wait_for_function("() => 'params' in window.__mocapflow.getDoc().nodes.group1.group.inputs")
@@ -274,24 +286,30 @@ def test_group_open_rename_undo(page):
 
 def test_copy_paste_delete(page):
     page.get_by_test_id("node-positions1").click()
+    selected_on_canvas(page, "positions1")
     page.keyboard.press("Control+c")
     page.keyboard.press("Control+v")
-    page.wait_for_function("() => 'positions2' in window.__mocapflow.getDoc().nodes")
+    # the pasted node is in the document first and on the canvas (selected) a render later; Delete
+    # deletes what the canvas has selected, so it waits for that (on a loaded machine the gap is long)
+    selected_on_canvas(page, "positions2")
     page.keyboard.press("Delete")
     page.wait_for_function("() => !('positions2' in window.__mocapflow.getDoc().nodes)")
     assert "positions1" in doc(page)["nodes"]
     # select all, copy, paste: the whole graph twice, then undo the paste in one step
     page.locator(".react-flow__pane").click(position={"x": 50, "y": 500})
     page.keyboard.press("Control+a")
+    selected_on_canvas(page, "group1")
     page.keyboard.press("Control+c")
     page.keyboard.press("Control+v")
     page.wait_for_function("() => Object.keys(window.__mocapflow.getDoc().nodes).length === 8")
     assert "group2" in doc(page)["nodes"]
+    selected_on_canvas(page, "group2")
     page.keyboard.press("Control+z")
     page.wait_for_function("() => Object.keys(window.__mocapflow.getDoc().nodes).length === 4")
     # an edge: select it and delete it, then undo
     page.locator(".react-flow__pane").click(position={"x": 50, "y": 500})
     page.get_by_test_id("rf__edge-read1.out->motion1.recording").click(force=True)
+    page.locator("[data-testid='rf__edge-read1.out->motion1.recording'].selected").wait_for(state="attached")
     page.keyboard.press("Delete")
     page.wait_for_function("() => window.__mocapflow.getDoc().edges.length === 2")
     page.keyboard.press("Control+z")
@@ -323,7 +341,9 @@ def test_save_and_reload_keeps_the_graph(page, server):
 def test_autosave_offers_restore_after_reload(page):
     page.get_by_test_id("node-read1").click()
     page.get_by_test_id("node-label").fill("Walk")
-    page.wait_for_timeout(400)  # the autosave is debounced
+    # the autosave is debounced: wait until it holds the edit
+    page.wait_for_function("""() => JSON.parse(localStorage.getItem('mocapflow.autosave') || 'null')
+        ?.doc?.nodes?.read1?.label === 'Walk'""")
     page.reload()
     page.get_by_test_id("restore-banner").wait_for()
     page.get_by_test_id("restore-yes").click()
@@ -344,9 +364,7 @@ def test_run_reaches_done(page):
 def test_time_plot_and_3d_player_draw(page):
     page.get_by_test_id("handle-group1-out-out").click()
     page.get_by_test_id("view-plot").wait_for()
-    page.wait_for_selector("[data-testid=view-plot] canvas")
-    page.wait_for_timeout(300)
-    assert canvas_ink(page, "[data-testid=view-plot] canvas") > 0.01
+    assert wait_ink(page, "[data-testid=view-plot] canvas", 0.01) > 0.01
     # overlay the noise-free motion: shift+click adds it to the plot
     page.get_by_test_id("handle-motion1-out-out").click(modifiers=["Shift"])
     page.wait_for_function("() => document.querySelectorAll('[data-testid=view-plot] .u-legend .u-series').length >= 6")
@@ -357,9 +375,7 @@ def test_time_plot_and_3d_player_draw(page):
     page.get_by_test_id("plot-mode").select_option("deg")
     # the 3D player of the same signals
     page.get_by_test_id("open-player").click()
-    page.wait_for_selector("[data-testid=player-canvas]")
-    page.wait_for_timeout(500)
-    assert canvas_ink(page, "[data-testid=player-canvas]") > 0.002
+    assert wait_ink(page, "[data-testid=player-canvas]", 0.002) > 0.002
     # scrubbing moves the shared time cursor
     page.get_by_test_id("player-scrub").fill("1.5")
     assert abs(page.evaluate("() => window.__mocapflow.timeCursor.get()") - 1.5) < 0.05
@@ -372,8 +388,7 @@ def test_time_plot_and_3d_player_draw(page):
     page.get_by_test_id("close-view").first.click()
     page.get_by_test_id("handle-positions1-out-out").click()
     page.wait_for_function("() => document.querySelectorAll('[data-testid=player-canvas]').length === 2")
-    page.wait_for_timeout(300)
-    assert canvas_ink(page, "[data-testid=player-canvas]") > 0.002
+    assert wait_ink(page, "[data-testid=player-canvas]", 0.002) > 0.002
     assert not page.errors, page.errors  # type: ignore[attr-defined]
 
 
@@ -489,7 +504,7 @@ def test_quaternion_plots_show_the_stored_quaternions(page, server):
     q = np.array(quat["data"], dtype=float).T
     np.testing.assert_allclose(q, stored, rtol=0, atol=1e-12)
     assert q[-1, 3] < -0.8 and q[-1, 0] > 0  # the sign as stored, not the Euler-derived hemisphere
-    assert canvas_ink(page, f"[data-view={view_id}] canvas") > 0.01
+    assert wait_ink(page, f"[data-view={view_id}] canvas", 0.01) > 0.01
     view.get_by_test_id("plot-mode").select_option("deg")
     wait_labels(page, view_id, "Hips y")
     assert plotted(page, view_id) == euler
@@ -502,7 +517,7 @@ def test_quaternion_plots_show_the_stored_quaternions(page, server):
     comps = plotted(page, chan_id)
     assert [lab.split()[-1] for lab in comps["labels"]] == ["Hips.w", "Hips.x", "Hips.y", "Hips.z"]
     np.testing.assert_allclose(np.array(comps["data"], dtype=float).T, stored, rtol=0, atol=1e-12)
-    assert canvas_ink(page, f"[data-view={chan_id}] canvas") > 0.01
+    assert wait_ink(page, f"[data-view={chan_id}] canvas", 0.01) > 0.01
     assert not page.errors, page.errors  # type: ignore[attr-defined]
 
 
@@ -526,7 +541,7 @@ def test_plugin_visualiser(page):
                            " && document.querySelector('[data-testid=run-status]')?.dataset.status === 'finished'", timeout=60000)
     page.get_by_test_id("handle-events-out-out").click()
     page.wait_for_selector("[data-testid=gait-events-canvas]")
-    assert canvas_ink(page, "[data-testid=gait-events-canvas]") > 0.005
+    assert wait_ink(page, "[data-testid=gait-events-canvas]", 0.005) > 0.005
     page.get_by_test_id("as-table").click()
     page.get_by_test_id("view-table-data").wait_for()
     assert "Foot" in page.get_by_test_id("view-table-data").inner_text()
@@ -539,9 +554,7 @@ UPRIGHT = {"format": "mocapflow-graph", "version": 1, "name": "upright", "annota
     "edges": []}
 
 
-def ink_box(page, selector: str, colour: str) -> dict:
-    """Width and height (pixels) of what the canvas under ``selector`` draws in ``colour`` (#rrggbb)."""
-    return page.evaluate("""([sel, hex]) => {
+INK_BOX = """([sel, hex]) => {
         const c = document.querySelector(sel);
         const off = document.createElement('canvas');
         off.width = c.width; off.height = c.height;
@@ -556,7 +569,14 @@ def ink_box(page, selector: str, colour: str) -> dict:
             n++; x0 = Math.min(x0, x); x1 = Math.max(x1, x); y0 = Math.min(y0, y); y1 = Math.max(y1, y);
         }
         return {pixels: n, width: x1 - x0 + 1, height: y1 - y0 + 1};
-    }""", [selector, colour])
+    }"""
+"""JavaScript: ``([selector, "#rrggbb"])`` -> the pixels the canvas under ``selector`` draws in that colour,
+and the width and height (pixels) of their bounding box."""
+
+
+def ink_box(page, selector: str, colour: str) -> dict:
+    """Width and height (pixels) of what the canvas under ``selector`` draws in ``colour`` (#rrggbb)."""
+    return page.evaluate(INK_BOX, [selector, colour])
 
 
 def test_player_stands_a_y_up_trc_and_a_z_up_c3d_upright(page, server, shared_data):
@@ -575,9 +595,12 @@ def test_player_stands_a_y_up_trc_and_a_z_up_c3d_upright(page, server, shared_da
     page.wait_for_selector("[data-testid=player-canvas]")
     page.get_by_test_id("handle-c3d-out-out").click(modifiers=["Shift"])  # overlaid on the same scene
     page.wait_for_function("() => document.querySelector('[data-testid=player-host]')?.dataset.up === 'y,z'")
-    page.wait_for_timeout(500)
     canvas = "[data-testid=player-canvas]"
-    for colour, what in (("#4f9dff", "the Y-up TRC"), ("#ff6b6b", "the Z-up C3D")):  # series colours 1 and 2
+    series = (("#4f9dff", "the Y-up TRC"), ("#ff6b6b", "the Z-up C3D"))  # series colours 1 and 2
+    # both drawn (on an animation frame after the overlay, later on a loaded machine)
+    page.wait_for_function(f"([sel, colours]) => colours.every(c => ({INK_BOX})([sel, c]).pixels > 20)",
+                           arg=[canvas, [c for c, _ in series]], polling=200, timeout=30000)
+    for colour, what in series:
         box = ink_box(page, canvas, colour)
         assert box["pixels"] > 20, (what, box)
         assert box["height"] > 1.2 * box["width"], f"{what} is not drawn upright: {box}"
@@ -609,5 +632,4 @@ def test_cancel_a_run(page):
     if page.get_by_test_id("state-src").get_attribute("data-state") == "done":
         page.get_by_test_id("handle-src-out-out").click()
         page.wait_for_selector("[data-testid=view-plot] canvas", timeout=60000)
-        page.wait_for_timeout(300)
-        assert canvas_ink(page, "[data-testid=view-plot] canvas") > 0.01
+        assert wait_ink(page, "[data-testid=view-plot] canvas", 0.01) > 0.01
