@@ -98,7 +98,7 @@ not yet resolved, and how it ended with what it left)::
     items, next_id  -> items admitted so far; the id of the next job submitted
     hints[k]        -> the length hint of source k's iterator before its last item (-1: it cannot say)
     pending_once    -> once-only jobs not yet ended
-    exhausted       -> the sources have no more items (or one failed)
+    exhausted       -> the sources have no more items (or one failed to open, or raised and cannot go on)
     stopping        -> no item is admitted and no job started any more (cancelled, stop_on_error)
     ended           -> the end of the stream was passed to the sinks
 """
