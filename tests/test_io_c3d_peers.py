@@ -379,8 +379,9 @@ LAYOUTS = {
                              r"16 analog channels of 3 samples.*ANALOG:RATE 200 "),
     "8 channels used": (lambda s: _set(s, "ANALOG", "USED", [8]), r"as 26 points and 8 analog.*ANALOG:USED 16,"),
     "20 points used": (lambda s: _set(s, "POINT", "USED", [20]), r"the parameters as 20 points.*POINT:USED 26,"),
-    "float scale": (lambda s: _set(s, "POINT", "SCALE", [-1 / 12]), r"4 samples, in floats, and the data section's 151552 bytes hold 450 frames of 336 bytes \(the parameters' "
-                   r"layout needs 302400\), so.*POINT:SCALE 0\.0833"),
+    "float scale": (lambda s: _set(s, "POINT", "SCALE", [-1 / 12]),
+                    r"4 samples, in floats, and the data section's 151552 bytes hold 450 frames of 336 bytes "
+                    r"\(the parameters' layout needs 302400\), so.*POINT:SCALE 0\.0833"),
 }
 
 
@@ -601,7 +602,7 @@ def test_no_layout_is_chosen_against_the_file_size(shared_data, tmp_path):
         assert ezc3d.ezc3d.c3d(str(copy)).header().nbFrames() == frames, src.name
         checked.append(src.name)
     assert {"c3dorg_sample24_MotionMonitorC3D.c3d", "c3dorg_sample28_type1.C3D", "btk_561xxa01_anonym.C3D",
-            "ezc3d_Kistler.c3d", "sample28_bts_dynamic_missing_params.c3d"} <= set(checked), checked
+            "ezc3d_Kistler.c3d", "sample28_bts_dynamic_missing_params.c3d"} == set(checked), checked
 
 
 def test_fitting_layout_prefers_what_the_data_holds():

@@ -5,10 +5,15 @@ negative, and where a coordinate is the Cortex 9999999 missing value),
 :class:`~mocapflow.data.Analogs` with ANALOG:OFFSET, SCALE and GEN_SCALE applied
 (ezc3d applies them: ``(raw - OFFSET) * SCALE * GEN_SCALE``), and
 :class:`~mocapflow.data.Events` from EVENT:TIMES, whose (minutes, seconds) pairs
-are added (``60 * minutes + seconds``). Labels continue in LABELS2, LABELS3...;
-prefixes such as ``Subject:`` are kept. Times: the first frame of the file is
-at ``first_frame / rate`` seconds (``first_frame`` 0-based, from the header), the
-time base of EVENT:TIMES, so events and samples align.
+are added (``60 * minutes + seconds``) (an EVENTS group instead of EVENT, as BKIN
+writes it, is read with a :class:`FormatWarning`, as BTK reads it). A file whose
+EVENT group holds no event gives the events of the header's event block (words
+150-234: up to 18 times in seconds, 4-character labels, display flags, as BTK and
+ezc3d read them; the flags in ``metadata["header_events"]``). Labels continue in
+LABELS2, LABELS3...; prefixes such as ``Subject:`` are kept. Times: the first frame
+of the file is at ``first_frame / rate`` seconds (``first_frame`` 0-based, from the
+header), the time base of EVENT:TIMES and of the header's events, so events and
+samples align.
 
 Model outputs. Points listed in POINT:ANGLES, FORCES, MOMENTS, POWERS, SCALARS or
 REACTIONS (the types of BTK, written by Vicon Nexus' Plug-in Gait), or in another
@@ -38,9 +43,15 @@ otherwise than the header, analog data without ANALOG:OFFSET/SCALE, and the othe
 quirks :mod:`mocapflow.io.c3d_transcode` lists) are read from a transcoded temporary
 copy, as BTK reads them, with a :class:`FormatWarning` naming each repair; what no
 repair fixes and would hang, crash or misalign ezc3d is a :class:`FormatError` at the
-byte. Any error of ezc3d becomes a :class:`FormatError` naming the file. A header
-that lies (more frames than the file holds) gives a :class:`FormatWarning` and the
-frames present. Rotation data (the ROTATION group, an extension some exporters
+byte. Any error of ezc3d becomes a :class:`FormatError` naming the file. A file
+that holds fewer frames than it declares (POINT:FRAMES, else the header's; cut
+short, or a header that lies) gives a :class:`FormatWarning` naming the file and
+both counts, and the frames present. Scales that make every value 0, inf or NaN are
+never applied silently: a POINT:SCALE of 0 or NaN gives way to the header's scale
+and a header scale of 0 to POINT:SCALE (a warning each), and with neither the file
+is a :class:`FormatError`; an ANALOG:GEN_SCALE of 0 or not finite leaves the analogs
+out, and a channel whose ANALOG:SCALE is not finite reads NaN (a warning each).
+Rotation data (the ROTATION group, an extension some exporters
 write) is checked but not read, with a :class:`FormatWarning` when the file holds some.
 
 Writing builds a new file through ezc3d (POINT, ANALOG and EVENT groups; missing

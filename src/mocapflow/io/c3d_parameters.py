@@ -289,8 +289,9 @@ def read_section(sec: bytes, processor: str, path: str, base: int, at_eof: bool,
     if gaps:
         out.repairs.append(f"{gaps} parameter entries are followed by unused bytes (ezc3d refuses them): skipped")
     if long_desc:
-        out.repairs.append(f"{', '.join(long_desc)} {'has a description' if len(long_desc) == 1 else 'have descriptions'}"
-                           " of more than 127 bytes (ezc3d reads the length as negative): cut to 127 bytes")
+        has = "has a description" if len(long_desc) == 1 else "have descriptions"
+        out.repairs.append(f"{', '.join(long_desc)} {has} of more than 127 bytes (ezc3d reads the length as "
+                           "negative): cut to 127 bytes")
     if into_data is not None:
         out.repairs.append(f"the entry {into_data[0]!r} points to byte {into_data[1]}, inside the data section (from "
                            f"byte {data_from}): the parameter section ends there, as BTK reads it")

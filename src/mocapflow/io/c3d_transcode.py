@@ -35,19 +35,27 @@ What is transcoded, and how:
     BTK reads the frames as the header lays them out (words 2, 3 and 10, the sign of
     the scale: :func:`btk_frame`), ezc3d as the parameters do (POINT:USED, the sign of
     POINT:SCALE, ANALOG:USED and ``int(ANALOG:RATE / POINT:RATE)``: :func:`ezc3d_frame`),
-    so where they differ ezc3d reads every frame shifted, without an error (c3d.org
-    sample28, a BTS file without ANALOG:RATE: frames of 136 values instead of 142).
-    POINT:USED, POINT:SCALE, ANALOG:USED and ANALOG:RATE are set to the header's layout;
+    so where they differ one of them reads every frame shifted, without an error. The
+    length of the data section decides (:func:`fitting_layout`), never against it:
+    the header's layout (c3d.org sample28, a BTS file without ANALOG:RATE: frames of
+    136 values instead of 142) sets POINT:USED, POINT:SCALE, ANALOG:USED and
+    ANALOG:RATE; the parameters' (c3d.org sample24, MotionMonitor: a header of 2
+    analog channels for 16) sets the copy's header words 2, 3 and 10 and its scale's
+    sign;
+  - a point scale of 0 or NaN in POINT:SCALE (ezc3d gives every marker 0 or NaN) or
+    in the header (BTK refuses the file, ezc3d reads a float file's frames shifted),
+    when the other is usable: the usable one is written to both;
   - analog data without ANALOG:OFFSET or SCALE, or with fewer values than channels
     (ezc3d 1.7 segfaults): completed with BTK's 0 and 1 (continued in OFFSET2,
     SCALE2... past 255).
 
 In a transcoded file, as in BTK, the header is the authority for the point scale,
-the frame count, the data block and the frame layout: POINT:SCALE, FRAMES and
-DATA_START are set from it (with a warning when they disagreed), and header words 3
-and 10 are written as BTK reads them (whole samples of each channel). The ROTATION
-group, which mocapflow does not read, is left out, and every parameter without
-values gets the dimensions ``(0,)``. A file that no repair above makes readable is
+the frame count, the data block and (where the file's length agrees) the frame
+layout: POINT:SCALE, FRAMES and DATA_START are set from it (with a warning when they
+disagreed), and header words 3 and 10 are written as BTK reads them (whole samples of
+each channel). The ROTATION group, which mocapflow does not read, is left out (the
+warning says how many rotations), and every parameter without values gets the
+dimensions ``(0,)``. A file that no repair above makes readable is
 not transcoded: a broken MIPS file is a :class:`~mocapflow.errors.FormatError` at the
 byte, a broken Intel or DEC file is left to the reader's own checks (which refuse, at
 the byte, what would hang, crash or misalign ezc3d).
