@@ -122,7 +122,14 @@ _shown: list = []
 def _show(message: Any, category: type, filename: str, lineno: int, file: Any = None, line: Any = None) -> None:
     emits = getattr(_capture, "emits", None)
     if not emits:
-        _shown[-1](message, category, filename, lineno, file, line)
+        if getattr(_capture, "showing", False):  # the one replaced wraps this one and called it back
+            warnings._showwarning_orig(message, category, filename, lineno, file, line)  # type: ignore[attr-defined]
+            return
+        _capture.showing = True
+        try:
+            _shown[-1](message, category, filename, lineno, file, line)
+        finally:
+            _capture.showing = False
         return
     emit, node, item = emits[-1]
     emit("log", node, item, {"level": "warning", "message": str(message), "category": category.__name__})
