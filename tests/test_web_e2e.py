@@ -94,11 +94,17 @@ def drag_connection(page, src, dst, check=None) -> None:
     page.mouse.up()
 
 
-def fit_view(page) -> None:
-    """Fit the level on screen as the editor does when it opens one (the same call, so its own later fit
-    changes nothing), and wait until the fitted view is drawn: pins are then where they stay."""
-    page.evaluate("""() => new Promise(r => { window.__mocapflow.rf.fitView({padding: 0.2, maxZoom: 1.2});
-        requestAnimationFrame(() => requestAnimationFrame(r)); })""")
+def frames(page, n: int = 2) -> None:
+    """Wait until the page has drawn ``n`` more frames (what it was told to show is on screen)."""
+    page.evaluate("(n) => new Promise(r => { const f = (k) => k ? requestAnimationFrame(() => f(k - 1)) : r(); f(n); })", n)
+
+
+def fit_view(page, padding: float = 0.2) -> None:
+    """Fit the level on screen as the editor does when it shows one (the same call: padding 0.2 on entering a
+    group, 0.15 for an opened graph, so its own later fit changes nothing), and wait until the fitted view
+    is drawn: pins are then where they stay."""
+    page.evaluate("(p) => window.__mocapflow.rf.fitView({padding: p, maxZoom: 1.2})", padding)
+    frames(page)
 
 
 def selected_on_canvas(page, node_id: str) -> None:

@@ -13,7 +13,8 @@ import re
 import shutil
 
 import pytest
-from test_web_e2e import ARGS, CHROMIUM, STATIC_INDEX, canvas_ink, center, doc, drag_connection, sync_api  # noqa: F401
+from test_web_e2e import (ARGS, CHROMIUM, STATIC_INDEX, canvas_ink, center, doc, drag_connection, fit_view,  # noqa: F401
+                          frames, selected_on_canvas, sync_api)
 from serving import served
 
 pytestmark = pytest.mark.timeout(300)
@@ -61,9 +62,19 @@ def page(server, browser):
 
 
 def open_graph(page, graph: dict) -> None:
+    """Open ``graph`` and wait until its nodes are drawn and fitted on screen (as the editor fits an opened one)."""
     page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", graph)
-    page.wait_for_function("(n) => document.querySelectorAll('.react-flow__node').length >= n", arg=len(graph["nodes"]))
-    page.wait_for_timeout(150)
+    page.wait_for_function("""(n) => [...document.querySelectorAll('.react-flow__node')]
+        .filter(e => getComputedStyle(e).visibility !== 'hidden').length >= n""", arg=len(graph["nodes"]))
+    fit_view(page, padding=0.15)
+
+
+def set_viewport(page, x: float, y: float, zoom: float) -> None:
+    """Move the canvas's view to ``(x, y)`` at ``zoom`` and wait until the nodes are drawn there."""
+    page.evaluate("(v) => window.__mocapflow.rf.setViewport(v)", {"x": x, "y": y, "zoom": zoom})
+    page.wait_for_function("""([x, y, zoom]) => { const m = new DOMMatrix(getComputedStyle(
+        document.querySelector('.react-flow__viewport')).transform);
+        return Math.abs(m.a - zoom) < 1e-6 && Math.abs(m.e - x) < 1e-6 && Math.abs(m.f - y) < 1e-6; }""", arg=[x, y, zoom])
 
 
 def run_and_wait(page, button: str = "btn-run") -> None:
@@ -95,7 +106,7 @@ CHAIN = {"format": "mocapflow-graph", "version": 1, "name": "chain", "annotation
 # ---- the layout -----------------------------------------------------------------------------------------
 
 def test_1280x720_has_no_horizontal_overflow_and_every_toolbar_control_on_screen(page):
-    page.wait_for_timeout(300)
+    frames(page)
     assert page.evaluate("() => document.documentElement.scrollWidth") <= W
     assert page.evaluate("() => document.body.scrollWidth") <= W
     controls = page.get_by_test_id("toolbar").locator("button, .run-status, [data-testid=status]")
@@ -140,8 +151,8 @@ def test_panels_resize_collapse_and_are_remembered(page):
     assert abs(h1 - (h0 - 80)) < 8, (h0, h1)
     canvas_w = page.get_by_test_id("canvas").bounding_box()["width"]
     page.get_by_test_id("toggle-side").click()
-    page.wait_for_timeout(100)
-    assert page.get_by_test_id("canvas").bounding_box()["width"] > canvas_w + w1 - 10
+    page.wait_for_function("(w) => document.querySelector('[data-testid=canvas]').getBoundingClientRect().width > w",
+                           arg=canvas_w + w1 - 10)
     page.reload()
     page.wait_for_selector(".react-flow__node")
     assert page.locator(".side-col").bounding_box()["width"] < 2  # still collapsed
@@ -229,6 +240,7 @@ def test_comments_are_the_documents_annotations(page):
     page.keyboard.press("Control+Shift+z")
     page.wait_for_function("() => window.__mocapflow.getDoc().annotations[0]?.text.startsWith('Butterworth')")
     page.get_by_test_id("note-0").click()
+    selected_on_canvas(page, "annotation#0")
     page.keyboard.press("Delete")
     page.wait_for_function("() => window.__mocapflow.getDoc().annotations.length === 0")
 
@@ -258,7 +270,7 @@ def test_a_wire_dropped_on_the_canvas_searches_for_nodes_that_fit(page):
 def test_wiring_into_an_occupied_input_says_so(page):
     open_graph(page, CHAIN)
     drag_connection(page, page.get_by_test_id("handle-src-out-out"), page.get_by_test_id("handle-bw-in-motion"))
-    page.wait_for_timeout(200)
+    sync_api.expect(page.get_by_test_id("status")).to_contain_text("refused")
     status = page.get_by_test_id("status").inner_text()
     assert "already connected" in status and "types do not match" not in status, status
     assert len(doc(page)["edges"]) == 3
@@ -353,7 +365,7 @@ def test_closing_with_unsaved_edits_asks_first(page):
     open_graph(page, CHAIN)
     page.get_by_test_id("node-bw").click()
     page.get_by_test_id("setting-order").fill("3")
-    page.wait_for_timeout(300)
+    page.get_by_test_id("dirty-marker").wait_for()
     assert page.dialogs == []  # type: ignore[attr-defined]
     page.reload()
     page.wait_for_selector(".react-flow__node")
@@ -418,9 +430,11 @@ def test_bypass_a_node_and_its_input_passes_through(page):
         assert page.get_by_test_id(f"state-{n}").get_attribute("data-state") in ("done", "cached"), n
     # Ctrl+B takes the bypass back; a source has nothing to pass through
     page.get_by_test_id("node-noise").click()
+    selected_on_canvas(page, "noise")
     page.keyboard.press("Control+b")
     page.wait_for_function("() => !window.__mocapflow.getDoc().nodes.noise.ui.bypass")
     page.get_by_test_id("node-src").click()
+    selected_on_canvas(page, "src")
     page.keyboard.press("Control+b")
     page.get_by_test_id("btn-run").click()
     page.wait_for_function("() => document.querySelector('[data-testid=status]')?.textContent.includes('cannot be bypassed')")
@@ -539,11 +553,9 @@ def test_coloured_frames_lie_behind_nodes_and_resize(page):
 def test_pins_stay_grabbable_when_zoomed_out(page):
     open_graph(page, CHAIN)
     handle = page.get_by_test_id("handle-bw-in-motion")
-    page.evaluate("() => window.__mocapflow.rf.setViewport({x: 100, y: 100, zoom: 1})")
-    page.wait_for_timeout(200)
+    set_viewport(page, 100, 100, 1)
     near = handle.bounding_box()
-    page.evaluate("() => window.__mocapflow.rf.setViewport({x: 100, y: 100, zoom: 0.3})")
-    page.wait_for_timeout(300)
+    set_viewport(page, 100, 100, 0.3)
     far = handle.bounding_box()
     assert near["width"] >= 10
     assert far["width"] >= 8 and far["width"] > 2 * 0.3 * near["width"], (near, far)  # not shrunk with the zoom
@@ -558,18 +570,15 @@ GRID_PIXELS = """([x, y]) => {
 
 def test_the_dot_grid_moves_and_scales_with_the_canvas(page):
     open_graph(page, CHAIN)
-    page.evaluate("() => window.__mocapflow.rf.setViewport({x: 0, y: 0, zoom: 1})")
-    page.wait_for_timeout(100)
+    set_viewport(page, 0, 0, 1)  # the grid is redrawn as the view moves, before the nodes are
     dot, gap = page.evaluate(GRID_PIXELS, [40, 60]), page.evaluate(GRID_PIXELS, [50, 70])
     assert dot[:4] == [106, 114, 128, 255], dot  # a dot every 20 flow units, on the opaque pane colour
     assert gap[3] == 255 and gap[:3] != dot[:3], gap
     assert dot[4] == dot[6] and dot[5] > 100  # the bitmap is the pane's size, at one device pixel per pixel
-    page.evaluate("() => window.__mocapflow.rf.setViewport({x: 7, y: 3, zoom: 1})")
-    page.wait_for_timeout(100)
+    set_viewport(page, 7, 3, 1)
     assert page.evaluate(GRID_PIXELS, [47, 63])[:3] == dot[:3]  # moved with the viewport
     assert page.evaluate(GRID_PIXELS, [40, 60])[:3] != dot[:3]
-    page.evaluate("() => window.__mocapflow.rf.setViewport({x: 0, y: 0, zoom: 0.5})")  # 10 px apart: doubled to 20
-    page.wait_for_timeout(100)
+    set_viewport(page, 0, 0, 0.5)  # 10 px apart: doubled to 20
     assert page.evaluate(GRID_PIXELS, [40, 60])[:3] == dot[:3] and page.evaluate(GRID_PIXELS, [50, 60])[:3] != dot[:3]
 
 
@@ -585,9 +594,11 @@ def test_mute_a_node_and_what_needs_it_does_not_run(page):
     for n in ("noise", "bw", "pos"):
         assert page.get_by_test_id(f"state-{n}").count() == 0, n
     page.get_by_test_id("node-noise").click()
+    selected_on_canvas(page, "noise")
     page.keyboard.press("Control+m")
     page.wait_for_function("() => !window.__mocapflow.getDoc().nodes.noise.ui.mute")
     page.get_by_test_id("node-src").click()
+    selected_on_canvas(page, "src")
     page.keyboard.press("Control+m")
     page.get_by_test_id("btn-run").click()
     page.wait_for_function("() => document.querySelector('[data-testid=status]')?.textContent.includes('nothing to run')")
