@@ -9,6 +9,7 @@ import threading
 import time
 import warnings
 from pathlib import Path
+from typing import Iterator
 
 import pytest
 
@@ -163,8 +164,8 @@ def _cut(tmp_path: Path, name: str = "cut.c3d") -> tuple[Path, str]:
     return path, str(warning.message)
 
 
-@pytest.mark.parametrize("executor", EXECUTORS)
-def test_a_truncated_c3d_warns_on_the_read_node(tmp_path, executor):
+@pytest.mark.parametrize("executor", EXECUTORS + ["dask"])
+def test_a_truncated_c3d_warns_on_the_read_node(tmp_path, executor, request):
     path, message = _cut(tmp_path)
     g = Graph()
     g.add("mocapflow.io.read", "read", {"path": str(path)})
@@ -172,7 +173,7 @@ def test_a_truncated_c3d_warns_on_the_read_node(tmp_path, executor):
     g.connect("read", "mk.recording")
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # captured as an event, never shown
-        result = run(g, executor, cache=False, workers=2)
+        result = run(g, _executor(executor, request), cache=False, workers=2)
     assert result.ok
     logs = [(e.node, e.item, e.data) for e in result.events.of("log")]
     assert logs == [("read", None, {"level": "warning", "message": message, "category": "FormatWarning"})]
@@ -207,3 +208,27 @@ def test_each_thread_s_warnings_go_to_its_own_job():
     result = run(g, "threads", cache=False, workers=4)
     logs = sorted((e.item, e.data["message"], e.data["category"]) for e in result.events.of("log"))
     assert logs == [(k, f"item {k}", "UserWarning") for k in range(40)]
+
+
+@node("test.batch.noisy_source", category="sources")
+def noisy_source(n: int = 3) -> Iterator[int]:
+    """0, 1, ... n-1, warning when opened and when reading item 1 (as a dataset reads a header)."""
+    warnings.warn("opened", UserWarning, stacklevel=1)
+    return _noisy(n)
+
+
+def _noisy(n: int) -> Iterator[int]:
+    for k in range(n):
+        if k == 1:
+            warnings.warn("reading item 1", FormatWarning, stacklevel=1)
+        yield k
+
+
+def test_a_source_s_warnings_are_on_the_source_node():
+    g = Graph()
+    g.add(noisy_source, "src")
+    g.add(fn.fail_on, "f", {"bad": 99})
+    g.connect("src", "f.k")
+    result = run(g, "threads", cache=False)
+    assert [(e.node, e.item, e.data["message"], e.data["category"]) for e in result.events.of("log")] == [
+        ("src", None, "opened", "UserWarning"), ("src", 1, "reading item 1", "FormatWarning")]
