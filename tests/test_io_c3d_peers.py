@@ -24,7 +24,7 @@ import pytest
 import mocapflow.io as mio
 from mocapflow.errors import FormatError
 from mocapflow.io._common import FormatWarning
-from mocapflow.io.c3d import read_c3d
+from mocapflow.io.c3d import read_c3d, read_c3d_header
 from mocapflow.io.c3d_parameters import Parameter, decode_numbers, encode_numbers, find, read_section, write_section
 from mocapflow.io.c3d_transcode import plan, transcode, transcoded
 
@@ -633,6 +633,9 @@ def test_sgi_sample02_reads_with_btk_figures(encoding):
     np.testing.assert_array_equal(m.positions, twin.markers.positions)
     np.testing.assert_array_equal(a.values, twin.analogs.values)
     assert [(e.time, e.label) for e in rec.events] == [(e.time, e.label) for e in twin.events]
+    header = read_c3d_header(path)  # (without ezc3d: the walk stops where BTK stops)
+    assert (header["up_axis"], header["up_axis_source"], header["n_markers"]) == ("z", "file", 36) == \
+        (rec.up_axis, rec.metadata["up_axis_source"], 36)
 
 
 def test_bkin_sample22_reads_with_btk_figures():

@@ -331,14 +331,16 @@ class _Entry(NamedTuple):
     dims: tuple  # the dimensions as stored (for text: characters, then strings)
 
 
-def _walk_parameters(path: str, raw: dict) -> tuple[dict, bytes]:
+def _walk_parameters(path: str, raw: dict, stop_at_data: bool = False) -> tuple[dict, bytes]:
     """Walk the parameter section without ezc3d: ``({(group, name): _Entry}, section bytes)``.
 
     Refuses, as a :class:`FormatError` at the byte, a section whose structure is broken: a
     next-entry offset that points backwards (c3d.org sample18: ~20 s in ezc3d), names
     that are not ASCII, unknown value types, a section cut by the end of the file,
     negative description lengths, character parameters without dimensions, values
-    that overrun the next entry. Reads at most 255 blocks and 64 KiB past them.
+    that overrun the next entry. Reads at most 255 blocks and 64 KiB past them. With
+    ``stop_at_data`` (for the header alone; ezc3d would follow it) the section ends at
+    an entry pointing into the data section, as BTK reads it (c3d.org sample02's SGI files).
     """
     endian = ">" if raw["processor"] == "MIPS" else "<"
     base = raw["parameter_offset"]
@@ -415,6 +417,8 @@ def _walk_parameters(path: str, raw: dict) -> tuple[dict, bytes]:
         if off < 0:
             raise FormatError(f"corrupt parameter section: entry {name_b!r} points backwards "
                               f"(next-offset {off})", path, offset=base + off_pos)
+        if stop_at_data and raw["data_start"] >= 1 and base + off_pos + off >= (raw["data_start"] - 1) * 512:
+            break
         pos = off_pos + off
     return {(groups.get(g, f"#{g}"), n): t for (g, n), t in params.items()}, sec
 
@@ -643,7 +647,7 @@ def _point_parameters(path: str, raw: dict) -> dict | None:
     """The POINT group read without ezc3d, as ``{"POINT": {name: {"value": [...]}}}`` (text as
     strings, numbers as they are stored), or None when the parameter section is broken."""
     try:
-        found, sec = _walk_parameters(path, raw)
+        found, sec = _walk_parameters(path, raw, stop_at_data=True)
     except FormatError:
         return None
     endian = ">" if raw["processor"] == "MIPS" else "<"
