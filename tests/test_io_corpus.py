@@ -178,6 +178,6 @@ def test_public_c3d_gives_ezc3d_values(name, path):
 def test_the_public_c3d_corpus_is_there(shared_data):
     names = [n for n, _ in PUBLIC_C3D]
     assert len(names) >= 43
-    assert len([n for n in names if n.startswith("corpus/c3d_public/")]) >= 19
+    assert len([n for n in names if n.startswith("corpus/c3d_public/")]) >= 20
     for name in EZC3D_MISREADS:
         assert any(_key(n) == name for n in names), name
