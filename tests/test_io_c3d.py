@@ -250,6 +250,14 @@ def test_more_than_65535_frames_and_non_ascii_path(tmp_path):
     assert np.isnan(back.markers.positions[66000, 1]).all() and not np.isnan(back.markers.positions[66000, 0]).any()
     np.testing.assert_allclose(back.markers.positions, pos, rtol=1e-6, atol=1e-4)
     np.testing.assert_allclose(back.analogs.values, an.values, rtol=1e-6, atol=1e-6)
+    cut = tmp_path / "cut.c3d"
+    data = out.read_bytes()
+    start = (struct.unpack("<H", data[16:18])[0] - 1) * 512  # header word 9
+    cut.write_bytes(data[:start + 68000 * 40 + 20])  # frames of 2 points x 4 floats and 2 analog floats
+    with pytest.warns(FormatWarning, match=r"declares 70000 frames .* but holds 68000; cut short\?"):
+        short = mio.read(cut)
+    assert short.markers.n_frames == 68000 and short.analogs.n_samples == 2 * 68000
+    np.testing.assert_array_equal(short.markers.positions, back.markers.positions[:68000])
 
 
 def test_write_bare_markers_and_descriptions(tmp_path):

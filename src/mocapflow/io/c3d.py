@@ -625,7 +625,8 @@ def _long_frame_count(params) -> int | None:
 
 
 def _decode_long_float(path: str, params, n_pts: int, n_frames: int, raw: dict):
-    """Points, residuals and raw analogs of an Intel float file, read with numpy past frame 65535."""
+    """Points, residuals and raw analogs of an Intel float file, read with numpy past frame 65535 (the whole
+    frames present of the ``n_frames`` declared, with a :class:`FormatWarning` when they are fewer)."""
     start_block = int(_scalar(_value(params, "POINT", "DATA_START"), 0))
     scale = abs(float(_scalar(_value(params, "POINT", "SCALE"), -1.0)))
     n_an = raw["analog_per_frame"]
@@ -633,8 +634,11 @@ def _decode_long_float(path: str, params, n_pts: int, n_frames: int, raw: dict):
     offset = (start_block - 1) * 512
     data = np.fromfile(path, dtype="<f4", count=per * n_frames, offset=offset)
     if data.size < per * n_frames:
-        raise FormatError(f"the file announces {n_frames} frames but holds {data.size // per}", path,
-                          offset=offset + data.size * 4)
+        warnings.warn(FormatWarning(f"{path}: the file declares {n_frames} frames (POINT:LONG_FRAMES or "
+                                    f"TRIAL:ACTUAL_END_FIELD) but holds {data.size // per}; cut short? Using the "
+                                    "frames present"), stacklevel=3)
+        n_frames = data.size // per
+        data = data[:n_frames * per]
     data = data.reshape(n_frames, per).astype(np.float64)
     pts = data[:, :4 * n_pts].reshape(n_frames, n_pts, 4)
     word = pts[..., 3]
@@ -755,7 +759,7 @@ def read_c3d(path, **opts) -> Recording:
         scale = float(_scalar(_value(params, "POINT", "SCALE"), 1.0))
         if raw["processor"] == "Intel" and scale < 0:
             long_data = _decode_long_float(path, params, n_pts, long_frames, raw)
-            n_frames = long_frames
+            n_frames = long_data[0].shape[0]
         else:
             warnings.warn(FormatWarning(f"{path}: the file holds {long_frames} frames but only {n_frames} "
                                         f"can be read (frames past 65535 are decoded for Intel float files "
