@@ -195,7 +195,8 @@ def test_a_dataset_with_a_bad_file_exits_1_but_writes_the_rows_and_lists_the_fai
     assert [(f["node"], f["item"], f["source"]) for f in out["failures"]] == [("ds", 3, str(folder / "x.c3d"))]
 
 
-def test_ctrl_c_cancels_and_the_table_keeps_the_finished_trials(tmp_path):
+@pytest.mark.parametrize("executor", ["processes", "dask"])
+def test_ctrl_c_cancels_and_the_table_keeps_the_finished_trials(tmp_path, executor):
     """A Ctrl-C reaches the whole process group (the workers too): the run is cancelled, not failed, and
     the table written holds the trials done before it."""
     from mocapflow.data.table import Table
@@ -206,7 +207,7 @@ def test_ctrl_c_cancels_and_the_table_keeps_the_finished_trials(tmp_path):
     g.set("gate", flag=str(flag))
     save(g, tmp_path / "g.json")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
-    proc = subprocess.Popen([sys.executable, "-m", "mocapflow.cli", "run", "g.json", "--executor", "processes",
+    proc = subprocess.Popen([sys.executable, "-m", "mocapflow.cli", "run", "g.json", "--executor", executor,
                              "--workers", "1", "--import", batch_nodes], cwd=tmp_path, env=env, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.monotonic() + 120

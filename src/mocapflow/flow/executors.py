@@ -296,13 +296,17 @@ class _WorkerSetup:
     """A Dask worker plug-in, run when the worker starts (or when the plug-in is registered): the kernel on
     each task's own thread (``MOCAPFLOW_THREADS=1``: the worker's threads and processes are the parallelism;
     kernel threads besides them would compete for the same cores), and the run's registry rebuilt now, not
-    in its first job, whose time limit would count the imports."""
+    in its first job, whose time limit would count the imports. On the executor's own local cluster
+    (``local``) a Ctrl-C, which the terminal sends to the workers too, is left to the driver, which cancels
+    the run: the worker does not die of it in the middle of a task."""
 
-    def __init__(self, recipe: Recipe | None) -> None:
-        self.recipe = recipe
+    def __init__(self, recipe: Recipe | None, local: bool = False) -> None:
+        self.recipe, self.local = recipe, local
 
     def setup(self, worker: Any) -> None:
         os.environ["MOCAPFLOW_THREADS"] = "1"
+        if self.local and threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
         adopt(self.recipe)
 
 
@@ -932,7 +936,7 @@ class DaskExecutor(Executor):
         from distributed.diagnostics.plugin import WorkerPlugin
 
         # a WorkerPlugin subclass made here, so that importing this module does not import distributed
-        plugin = type("MocapflowWorkerSetup", (_WorkerSetup, WorkerPlugin), {})(recipe)
+        plugin = type("MocapflowWorkerSetup", (_WorkerSetup, WorkerPlugin), {})(recipe, self._cluster is not None)
         self._client.register_plugin(plugin, name=f"mocapflow-setup-{hash(recipe) & 0xFFFFFFFF:08x}")
 
     def submit(self, call: JobCall) -> tuple:
