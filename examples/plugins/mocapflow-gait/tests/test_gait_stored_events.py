@@ -24,6 +24,10 @@ EXCEPTIONS = {"c3d/qualisys_gait.c3d": {"tolerance_frames": 4.5}}
 #: Files whose stored events cannot be compared: the markers hold nothing to detect from.
 NO_MARKERS = {"edge/c3d/parameterOverflow.c3d": "no sample"}   # every marker is (0, 0, 0) in every frame
 KNOWN = {"c3d/vicon_PiG_Motion3_FF.c3d", "c3d/vicon_FunctionalWalk.c3d", "c3d/qualisys_gait.c3d"}
+#: c3d.org sample01 (six encodings, and TESTDPI, the same data): three right-foot events in the header's event
+#: block (RIC, RHS, RTO at 50 Hz); the left foot's are not stored, so the detected ones count as extra.
+RIGHT_FOOT_ONLY = {f"c3d/c3dorg_sample01/Eb015{k}.c3d" for k in ("pi", "pr", "vi", "vr", "si", "sr")} | \
+    {"edge/c3d/sample08_TESTDPI_extra_blocks.c3d"}
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +37,15 @@ def recordings(shared_data):
 
 def test_the_real_files_with_stored_events_are_all_checked(recordings):
     assert KNOWN <= set(recordings)
-    assert set(recordings) <= KNOWN | set(NO_MARKERS) | set(EXCEPTIONS)
+    assert set(recordings) <= KNOWN | set(NO_MARKERS) | set(EXCEPTIONS) | RIGHT_FOOT_ONLY
+
+
+@pytest.mark.parametrize("name", sorted(RIGHT_FOOT_ONLY))
+def test_the_header_events_of_sample01_are_found(recordings, name):
+    rec = recordings[name]
+    stored = foot_events(rec.events)
+    s = compare(detect_from_markers(rec.markers), stored, rec.markers.rate).summary(3.0)
+    assert s["stored"] == s["found"] == 3 and s["max_abs_frames"] <= 3.0, s
 
 
 @pytest.mark.parametrize("name", sorted(KNOWN))
