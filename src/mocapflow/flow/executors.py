@@ -52,6 +52,10 @@ Faults
   attempt is split, its jobs sent again one per task, so only the one that
   kills its worker fails.
 
+* **Ctrl-C** (``SIGINT``, which a terminal sends to the workers too): process workers and the workers
+  of the local cluster a Dask executor starts ignore it, and the driver cancels the run
+  (``mocapflow run``); a process worker that dies once the run is cancelled ends its job ``cancelled``.
+
 Threads and Dask enforce timeouts from :meth:`Executor.poll`, which the
 scheduler calls about every 50 ms while a run has timed jobs (and always for
 an executor with ``needs_poll``, as Dask, which sends waiting jobs from it).
