@@ -1,11 +1,14 @@
 """The run registry: runs started from the editor, their buffered events, and the results of recent runs.
 
 Runs execute in the flow engine's background thread (:func:`mocapflow.flow.start`),
-never on the event loop. Each run's events are kept as JSON-able dicts from its
-start, so a WebSocket that joins late still gets all of them, then the live
-ones. Each record knows its ``plan`` (which nodes fire per item, which once),
-so that with the engine's ``items`` event every node's total is known before
-the run ends. At most ``max_active`` runs execute at once (a further start is 429); the
+never on the event loop. Each run's state is aggregated as its events come
+(:class:`~mocapflow.server.tally.RunTally`: per node, counts of its jobs by state;
+per run, the items through), so a WebSocket that joins late gets the state, not
+every event since the start. The events themselves are kept as JSON-able dicts up
+to ``MAX_EVENTS``; after that only the *notes* (``failed``, ``log``, ``items`` and the
+run's own events, up to ``MAX_NOTES`` of failures and logs) are. Each record knows its
+``plan`` (which nodes fire per item, which once), so that with the engine's ``items``
+event every node's total is known before the run ends. At most ``max_active`` runs execute at once (a further start is 429); the
 records (with their :class:`~mocapflow.flow.RunResult`) of the last ``keep``
 finished runs, and of any that ended in the last ``grace`` seconds (at most
 ``cap``), stay in memory for results and previews. An output that another
@@ -24,6 +27,7 @@ from typing import Any
 from mocapflow.flow import Graph, Run, RunEvent, RunResult, start
 from mocapflow.flow.plan import make_plan
 from mocapflow.server.errors import ApiError
+from mocapflow.server.tally import RunTally
 from mocapflow.display.previews import jsonable
 
 __all__ = ["RunRecord", "RunRegistry", "event_dict", "EXECUTORS"]
@@ -36,6 +40,15 @@ ENDS = ("finished", "cached", "failed", "skipped", "cancelled")
 
 EXECUTORS = ("threads", "inline", "processes")
 """Executors the editor may ask for (Dask needs a cluster address; use the CLI for it)."""
+
+NOTES = ("run-started", "items", "failed", "log", "run-finished")
+"""The event kinds kept for the whole run (the others are in the run's aggregated state)."""
+
+MAX_EVENTS = 20_000
+"""Events a run keeps in full; later ones only if they are notes."""
+
+MAX_NOTES = 2_000
+"""``failed`` and ``log`` events a run keeps; later ones are only counted (``notes_dropped``)."""
 
 
 def event_dict(event: RunEvent) -> dict:
@@ -65,6 +78,10 @@ class RunRecord:
         self.graph = graph
         self.run: Run | None = None
         self.events: list[dict] = []
+        self.notes: list[dict] = []
+        self.notes_dropped = 0
+        self.count = 0
+        self.tally = RunTally([])
         self.started = time.time()
         self.ended: float | None = None
         self.jobs: dict[str, int] = dict.fromkeys(ENDS, 0)
@@ -90,36 +107,64 @@ class RunRecord:
         """``running``, then the run's final status (``finished``, ``failed``, ``cancelled``)."""
         return self.final_status
 
+    def set_plan(self, plan: dict[str, list[str]]) -> None:
+        """The run's plan (:func:`plan_of`), before its first event."""
+        self.plan = plan
+        self.tally = RunTally(plan["per_item"])
+
     def on_event(self, event: RunEvent) -> None:
         """Subscriber of the run's event stream (called in the engine's threads)."""
+        kind, note = event.kind, event.kind in NOTES
         with self._lock:
-            self.events.append(event_dict(event))
-            if event.kind in self.jobs:
-                self.jobs[event.kind] += 1
+            self.count += 1
+            keep = note and (kind not in ("failed", "log") or len(self.notes) < MAX_NOTES)
+            if keep or len(self.events) < MAX_EVENTS:
+                as_dict = event_dict(event)
+                self.events.append(as_dict)
+                if keep:
+                    self.notes.append(as_dict)
+            if note and not keep:
+                self.notes_dropped += 1
+            self.tally.add(kind, event.node, event.item, event.data)
+            if kind in self.jobs:
+                self.jobs[kind] += 1
             if event.item is not None and event.item >= self.items:
                 self.items = event.item + 1
-            if event.kind == "items":
+            if kind == "items":
                 data = event.data or {}
                 if data.get("final") or data.get("total") is not None:
                     self.total, self.total_final = data.get("total"), bool(data.get("final"))
                 if self.total_final and self.total is not None:
-                    self.items = self.total
+                    # an item whose source failed has its events but is not in the engine's count
+                    self.total = self.items = max(self.items, self.total)
             if event.kind == "run-finished":
                 self.ended = event.time
                 self.finished, self.final_status = True, (event.data or {}).get("status", "failed")
                 self.finished_at = time.monotonic()
             listeners = list(self._listeners)
         for loop, flag in listeners:
-            loop.call_soon_threadsafe(flag.set)
+            if not flag.is_set():  # one wake-up per wait, not one per event
+                loop.call_soon_threadsafe(flag.set)
 
     def since(self, index: int) -> tuple[list[dict], bool]:
-        """The events from ``index`` on, and whether the run has ended."""
+        """The events kept from ``index`` on, and whether the run has ended."""
         with self._lock:
             return self.events[index:], self.finished
 
+    def changes(self, version: int, note: int) -> tuple[dict[str, Any], list[dict], bool]:
+        """The run's state changed after tally version ``version`` (:meth:`state`, only the nodes that
+        changed), the notes from ``note`` on, and whether the run has ended."""
+        with self._lock:
+            return self._state(version), self.notes[note:], self.finished
+
+    def _state(self, since: int = 0) -> dict[str, Any]:
+        return {**self.tally.state(since), "status": self.final_status, "items": self.items, "total": self.total,
+                "total_final": self.total_final, "jobs": dict(self.jobs), "events": self.count,
+                "notes_dropped": self.notes_dropped}
+
     def summary(self) -> dict[str, Any]:
-        """``{"run_id", "status", "name", "started", "ended", "jobs", "items", "total", "total_final"}``:
-        how the run went so far.
+        """``{"run_id", "status", "name", "started", "ended", "jobs", "items", "total", "total_final",
+        "through", "events"}``: how the run went so far.
 
         ``started``/``ended`` are epoch seconds (``ended`` is ``None`` while running); ``jobs``
         counts the jobs that ended, by how (``finished``, ``cached``, ``failed``, ``skipped``,
@@ -127,17 +172,21 @@ class RunRecord:
         the sources gave so far (the stream's length once the stream has ended); ``total`` the
         number of items the stream has in all, as soon as it is known (from the sources' ``items``
         event when they know their count, e.g. a parameter sweep; else when the stream has ended),
-        ``None`` until then; ``total_final`` whether the stream has ended (``total`` is its length).
+        ``None`` until then; ``total_final`` whether the stream has ended (``total`` is its length; an
+        item whose source failed counts); ``through`` the items every per-item node is done with
+        (:mod:`mocapflow.server.tally`); ``events`` how many events the run has sent.
         """
         with self._lock:
             return {"run_id": self.id, "status": self.status, "name": self.graph.name, "started": self.started,
                     "ended": self.ended, "jobs": dict(self.jobs), "items": self.items, "total": self.total,
-                    "total_final": self.total_final}
+                    "total_final": self.total_final, "through": self.tally.through, "events": self.count}
 
     def to_dict(self) -> dict[str, Any]:
-        """The summary with the run's ``plan`` and every event so far."""
-        events, _ = self.since(0)
-        return {**self.summary(), "plan": self.plan, "events": events}
+        """The summary with the run's ``plan``, its aggregated ``state`` (:meth:`changes`), its ``notes``
+        and the events kept."""
+        with self._lock:
+            state, notes, events = self._state(), list(self.notes), list(self.events)
+        return {**self.summary(), "plan": self.plan, "state": state, "notes": notes, "events": events}
 
     def result(self) -> RunResult:
         """The run's result; 409 while it is still running."""
@@ -205,7 +254,7 @@ class RunRegistry:
                 raise ApiError(429, f"{active} runs are executing (at most {self.max_active}); "
                                     "wait for one to finish or cancel one")
             record = RunRecord(graph)
-            record.plan = plan_of(graph, list(targets) if targets else None)
+            record.set_plan(plan_of(graph, list(targets) if targets else None))
             record.run = start(graph, executor, on_event=record.on_event, keep_events=False,
                                **({"targets": list(targets)} if targets else {}))
             self._runs[record.id] = record
