@@ -12,6 +12,7 @@ import type { FlowEdgeData } from "./connect";
 import { NodeView, NoteView, EditorContext, type CanvasNode, type EditorCtx } from "./NodeView";
 import { Palette, QuickAdd, OpenDialog, PromptDialog, DND_TYPE } from "./Panels";
 import { runStore, timeCursor } from "./runStore";
+import { wsStats } from "./api";
 import { useHistory } from "./hooks/useHistory";
 import { useDocumentIO } from "./hooks/useDocumentIO";
 import { useValidation } from "./hooks/useValidation";
@@ -62,7 +63,7 @@ function Editor() {
   const edit = useEditing(hist, levelPath, specs, setStatus, select);
   const runs = useRun(setStatus, setProblems);
   const { run } = runs;
-  const views = useViews(docRef, levelPath, specs, !!run, setStatus, runs.results);
+  const views = useViews(docRef, levelPath, specs, !!run, setStatus, runs.results.outputs);
 
   // a level that no longer exists (after an undo) -> go up; entering or leaving a group shows all of it
   useEffect(() => {
@@ -183,7 +184,13 @@ function Editor() {
     if (e.group) setLevelPath((p) => [...p, n.id]);
     else if (specs.get(e.type ?? "")?.kind === "sink") views.viewSink(n.id);
   }, [level, specs, views]);
-  const items = useMemo(() => Object.fromEntries(Object.entries(runs.results).map(([k, v]) => [k, v.items ?? 1])), [runs.results]);
+  // how many items each output of the last run has: the run's item count for every per-item pin, consumed or not
+  const items = useMemo(() => {
+    const r = runs.results;
+    const out: Record<string, number> = Object.fromEntries(Object.entries(r.perItem).map(([k, p]) => [k, p ? r.items : 1]));
+    for (const [k, v] of Object.entries(r.outputs)) out[k] = v.items ?? 1;
+    return out;
+  }, [runs.results]);
 
   // ---- canvas gestures --------------------------------------------------------------------------
   const canvasPoint = useCallback((clientX: number, clientY: number) => {
@@ -240,7 +247,7 @@ function Editor() {
 
   // test and benchmark hooks
   useEffect(() => {
-    (window as unknown as { __mocapflow: unknown }).__mocapflow = { getDoc: () => docRef.current, openDoc: io.openDoc, rf, views: () => import("./Views"), runStore, timeCursor };
+    (window as unknown as { __mocapflow: unknown }).__mocapflow = { getDoc: () => docRef.current, openDoc: io.openDoc, rf, views: () => import("./Views"), runStore, timeCursor, wsStats };
   }, [io.openDoc, rf, docRef]);
 
   const ctx: EditorCtx = useMemo(() => ({

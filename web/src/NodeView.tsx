@@ -83,6 +83,12 @@ function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
             {badgeText(run)}
           </span>
         )}
+        {run && run.warnings > 0 && (
+          <span className="mf-badge st-warning" data-testid={`warnings-${id}`} data-count={run.warnings}
+            title={[...run.warningTexts, ...(run.warnings > run.warningTexts.length ? [`… ${run.warnings - run.warningTexts.length} more in the log`] : [])].join("\n")}>
+            ⚠ {run.warnings}
+          </span>
+        )}
       </div>
       {run?.state === "running" && run.progress !== null && (
         <div className="mf-progress"><div style={{ width: `${Math.round(run.progress * 100)}%` }} /></div>

@@ -56,13 +56,21 @@ export function ViewPanel(props: ViewPanelProps) {
   if (kind === "auto" && first) kind = autoKind(first);
   const plugin = kind.startsWith("plugin:") ? props.visualisers.find((v) => `plugin:${v.name}` === kind) : undefined;
   const spatial = data.some((p) => p?.kind === "motion" || p?.kind === "markers");
-  const nItems = Math.max(...view.sources.map((s) => props.items[s.output] ?? 1), 1);
+  const nItems = Math.max(...view.sources.map((s) => props.items[s.output] ?? 1), first?.items ?? 1, 1);
+  const item = view.sources[0]?.item ?? 0;
+  const go = (i: number) => props.onItem(Math.max(0, Math.min(nItems - 1, i)));
   return (
     <div className={"view" + (props.active ? " active" : "")} data-testid={`view-${kind}`} data-view={view.id} onMouseDown={props.onActivate}>
       <div className="view-head">
         <span className="view-title">{view.sources.map((s) => s.label).join(" vs ")}</span>
         {nItems > 1 && (
-          <label className="small-text">item <input className="item-input" type="number" min={0} max={nItems - 1} value={view.sources[0]?.item ?? 0} onChange={(e) => props.onItem(Number(e.target.value))} /> / {nItems}</label>
+          <span className="item-chooser small-text" data-testid="item-chooser">
+            <button className="small" data-testid="item-prev" disabled={item <= 0} onClick={() => go(item - 1)} title="the item before">‹</button>
+            <label>item <input className="item-input" data-testid="item-input" type="number" min={0} max={nItems - 1} value={item}
+              onChange={(e) => { const v = Number(e.target.value); if (Number.isInteger(v)) go(v); }} /> of {nItems}</label>
+            <button className="small" data-testid="item-next" disabled={item >= nItems - 1} onClick={() => go(item + 1)} title="the item after">›</button>
+            {first?.source && first.item === item && <span className="muted item-source" data-testid="item-source" title={first.source}>{first.source.split("/").pop()}</span>}
+          </span>
         )}
         {offered.map((v) => kind !== `plugin:${v.name}` && <button key={v.name} className="small" data-testid={`vis-${v.name}`} onClick={() => props.onKind(`plugin:${v.name}`)}>{v.title || v.name}</button>)}
         {offered.length > 0 && first?.kind === "table" && kind !== "table" && <button className="small" data-testid="as-table" onClick={() => props.onKind("table")}>table</button>}

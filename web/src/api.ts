@@ -30,7 +30,7 @@ export interface RunEventData {
   total?: number | null; final?: boolean; // items
   error?: string; traceback?: string; cause?: string; // failed, skipped, cancelled
   value?: number; max?: number; // progress
-  level?: string; message?: string; // log
+  level?: string; message?: string; category?: string; // log (a warning's category: FormatWarning, UserWarning...)
 }
 export interface RunEvent {
   kind: string; run_id: string; node: string | null; item: number | null; time: number;
@@ -42,6 +42,16 @@ export interface RunSummary {
   jobs: Record<string, number>; items: number;
   total: number | null; // the stream's item count once known (before its end when the sources know it)
   total_final: boolean;
+}
+/** One node's jobs in the server's aggregated run state: per-item jobs by their state now, its once-only job's state. */
+export interface NodeTally {
+  per_item: boolean; counts: Record<string, number>; once: string | null; progress: [number, number] | null; warnings: number;
+}
+/** The server's aggregated state of a run (``state`` of GET /api/runs/{id}, and of each batched WebSocket message). */
+export interface RunState {
+  version: number; through: number; status: string; items: number; total: number | null; total_final: boolean;
+  jobs: Record<string, number>; events: number; notes_dropped: number;
+  nodes: Record<string, NodeTally>; // all of them in GET /api/runs/{id}, those that changed in a batch
 }
 /** What a run runs: node paths with one job per item, with one job, and per-item sinks (one more job: their result). */
 export interface RunPlan { per_item: string[]; once: string[]; results: string[] }
@@ -104,22 +114,31 @@ export const api = {
   startRun: (doc: unknown, targets?: string[]) =>
     request<{ run_id: string; plan: RunPlan }>("POST", "/api/runs", { graph: doc, executor: "threads", ...(targets ? { targets } : {}) }),
   runs: () => request<{ runs: RunSummary[] }>("GET", "/api/runs"),
-  run: (id: string) => request<RunSummary & { plan: RunPlan; events: RunEvent[] }>("GET", `/api/runs/${id}`),
+  run: (id: string) => request<RunSummary & { plan: RunPlan; state: RunState; notes: RunEvent[]; events: RunEvent[] }>("GET", `/api/runs/${id}`),
   cancel: (id: string) => request<{ ok: boolean }>("POST", `/api/runs/${id}/cancel`),
   results: (id: string) =>
-    request<{ status: string; outputs: Record<string, OutputSummary> }>("GET", `/api/runs/${id}/results`),
+    request<{ status: string; items: number; outputs: Record<string, OutputSummary>; per_item: Record<string, boolean> }>("GET", `/api/runs/${id}/results`),
   preview: (id: string, output: string, item = 0, maxPoints = 2000) =>
     request<Preview>("GET", `/api/runs/${id}/preview?output=${encodeURIComponent(output)}&item=${item}&max_points=${maxPoints}`),
   files: (dir: string) => request<{ path: string; entries: FileEntry[] }>("GET", `/api/files?path=${encodeURIComponent(dir)}`),
 };
 
-/** Subscribe to the events of a run; returns a function that closes the socket. */
-export function runEvents(runId: string, onEvent: (e: RunEvent) => void, onClose: () => void): () => void {
+/** One message of a run's batched event stream: the state that changed and the new notes (failed, log, items, run events). */
+export interface RunBatch { state: RunState; events: RunEvent[] }
+
+/** WebSocket messages received by this page (for the benchmarks and tests). */
+export const wsStats = { messages: 0 };
+
+/** Subscribe to the batched events of a run (at most one message every ~100 ms); returns a function that closes the socket. */
+export function runEvents(runId: string, onBatch: (b: RunBatch) => void, onClose: () => void): () => void {
   const proto = window.location.protocol === "https:" ? "wss" : "ws";
-  const ws = new WebSocket(`${proto}://${window.location.host}/api/runs/${runId}/events?token=${encodeURIComponent(token())}`);
+  const ws = new WebSocket(`${proto}://${window.location.host}/api/runs/${runId}/events?batch=1&token=${encodeURIComponent(token())}`);
   let closed = false;
   ws.onmessage = (m) => {
-    try { onEvent(JSON.parse(m.data)); } catch { /* ignore a malformed frame */ }
+    wsStats.messages++;
+    let b: RunBatch;
+    try { b = JSON.parse(m.data); } catch { return; /* ignore a malformed frame */ }
+    onBatch(b);
   };
   ws.onclose = () => { if (!closed) { closed = true; onClose(); } };
   ws.onerror = () => { /* onclose follows */ };

@@ -29,7 +29,9 @@ export interface TablePreview { kind: "table"; columns: string[]; rows: Record<s
 export interface ImagePreview { kind: "image"; mime: string; data: string; path: string; text?: string }
 export interface TextPreview { kind: "text"; text: string }
 
-export type Preview = MotionPreview | ChannelsPreview | MarkersPreview | TablePreview | ImagePreview | TextPreview;
+/** What the preview of one item of a per-item output also says: which item, of how many, from which file when known. */
+export interface ItemInfo { item?: number; items?: number; source?: string | null }
+export type Preview = (MotionPreview | ChannelsPreview | MarkersPreview | TablePreview | ImagePreview | TextPreview) & ItemInfo;
 export type TimedPreview = MotionPreview | ChannelsPreview | MarkersPreview;
 
 /** Where a view's data comes from: an output of the last run (``node.pin``, a group's inner path) and an item. */

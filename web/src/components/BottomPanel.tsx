@@ -47,7 +47,7 @@ export function BottomPanel(p: BottomProps) {
           <a className={tab === "runs" ? "current" : ""} data-testid="tab-runs" onClick={() => { setTab("runs"); p.onHistory(); }}>Runs</a>
         </div>
         {tab === "log" && p.logs.map((l, i) => (
-          <div key={i} className={`log-line ${l.kind}`} data-testid={l.kind === "failed" ? "log-failure" : "log-line"}>
+          <div key={i} className={`log-line ${l.kind}`} data-testid={l.kind === "failed" ? "log-failure" : l.kind === "warning" ? "log-warning" : "log-line"}>
             <span className="muted">{l.node ?? ""}{l.item !== null && l.item !== undefined ? `[${l.item}]` : ""}</span> {l.text}
             {l.traceback && <details><summary>traceback</summary><pre>{l.traceback}</pre></details>}
           </div>

@@ -39,9 +39,10 @@ export function RunProgressBar() {
   } else if (live) tail = " · no estimate (item count unknown)";
   const counts = p.streamed
     ? p.itemsTotal !== null
-      ? `${p.itemsThrough} of ${p.itemsTotal} item(s) through`
+      ? `${p.itemsThrough} of ${Math.max(p.itemsTotal, p.items)} item(s) through`
       : `${p.itemsThrough} of ${p.items}${live ? "+" : ""} item(s) through`
     : `${p.jobsEnded}/${p.jobsTotal ?? "?"} nodes`;
+  const failed = p.streamed ? p.itemsFailed : 0;
   const title = live && p.fraction === null
     ? "the sources do not say how many items they have: the total, and an estimate, come when the stream ends"
     : `${p.jobsEnded} of ${p.jobsTotal ?? "?"} jobs ended`;
@@ -49,6 +50,7 @@ export function RunProgressBar() {
     <span className="run-progress" data-testid="run-progress" data-fraction={p.fraction ?? ""} data-total={p.itemsTotal ?? ""} title={title}>
       <span className={"bar" + (p.fraction === null ? " unknown" : "")}><span style={{ width: `${Math.round((p.fraction ?? 0) * 100)}%` }} /></span>
       <span className="small-text" data-testid="run-progress-text">{counts} · {fmtSeconds(elapsed)}{tail}</span>
+      {failed > 0 && <span className="small-text field-error" data-testid="run-failures" title="the log lists each failure with its item and error"> · {failed} failed</span>}
     </span>
   );
 }

@@ -7,7 +7,8 @@ import type { ImagePreview, Preview, TablePreview } from "../preview";
 export function TableView({ pv }: { pv: TablePreview }) {
   const rows = pv.rows ?? [];
   return (
-    <div className="table-wrap" data-testid="view-table-data">
+    <div className="table-wrap" data-testid="view-table-data" data-rows={rows.length}>
+      <div className="muted small-text" data-testid="table-rows">{rows.length} row(s)</div>
       <table>
         <thead><tr>{pv.columns.map((c) => <th key={c}>{c}</th>)}</tr></thead>
         <tbody>
