@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
             shown = page.evaluate("() => window.__shown")
             status_at = page.evaluate("() => window.__statusAt")
             run = get(base, token, "/api/runs")["runs"][0]
-            events = run.get("events") or len(get(base, token, f"/api/runs/{run['run_id']}")["events"])
+            events = run.get("event_count") or len(get(base, token, f"/api/runs/{run['run_id']}")["events"])
             browser.close()
     until = sampler.finished_at or t1
     lags = sorted(lag(sampler.samples, shown, until))

@@ -50,7 +50,7 @@ export interface NodeTally {
 /** The server's aggregated state of a run (``state`` of GET /api/runs/{id}, and of each batched WebSocket message). */
 export interface RunState {
   version: number; through: number; status: string; items: number; total: number | null; total_final: boolean;
-  jobs: Record<string, number>; events: number; notes_dropped: number;
+  jobs: Record<string, number>; event_count: number; notes_dropped: number;
   nodes: Record<string, NodeTally>; // all of them in GET /api/runs/{id}, those that changed in a batch
 }
 /** What a run runs: node paths with one job per item, with one job, and per-item sinks (one more job: their result). */

@@ -159,12 +159,12 @@ class RunRecord:
 
     def _state(self, since: int = 0) -> dict[str, Any]:
         return {**self.tally.state(since), "status": self.final_status, "items": self.items, "total": self.total,
-                "total_final": self.total_final, "jobs": dict(self.jobs), "events": self.count,
+                "total_final": self.total_final, "jobs": dict(self.jobs), "event_count": self.count,
                 "notes_dropped": self.notes_dropped}
 
     def summary(self) -> dict[str, Any]:
         """``{"run_id", "status", "name", "started", "ended", "jobs", "items", "total", "total_final",
-        "through", "events"}``: how the run went so far.
+        "through", "event_count"}``: how the run went so far.
 
         ``started``/``ended`` are epoch seconds (``ended`` is ``None`` while running); ``jobs``
         counts the jobs that ended, by how (``finished``, ``cached``, ``failed``, ``skipped``,
@@ -174,12 +174,12 @@ class RunRecord:
         event when they know their count, e.g. a parameter sweep; else when the stream has ended),
         ``None`` until then; ``total_final`` whether the stream has ended (``total`` is its length; an
         item whose source failed counts); ``through`` the items every per-item node is done with
-        (:mod:`mocapflow.server.tally`); ``events`` how many events the run has sent.
+        (:mod:`mocapflow.server.tally`); ``event_count`` how many events the run has sent.
         """
         with self._lock:
             return {"run_id": self.id, "status": self.status, "name": self.graph.name, "started": self.started,
                     "ended": self.ended, "jobs": dict(self.jobs), "items": self.items, "total": self.total,
-                    "total_final": self.total_final, "through": self.tally.through, "events": self.count}
+                    "total_final": self.total_final, "through": self.tally.through, "event_count": self.count}
 
     def to_dict(self) -> dict[str, Any]:
         """The summary with the run's ``plan``, its aggregated ``state`` (:meth:`changes`), its ``notes``
