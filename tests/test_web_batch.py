@@ -106,13 +106,17 @@ def api(base: str, path: str) -> dict:
         return json.loads(r.read())
 
 
+def center(locator) -> tuple[float, float]:
+    box = locator.bounding_box()
+    assert box, "element not visible"
+    return box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+
+
 def click(page, testid: str, double: bool = False) -> None:
     """Click the visible centre of the element, as a person does."""
     locator = page.get_by_test_id(testid)
     locator.wait_for()
-    box = locator.bounding_box()
-    assert box, f"{testid} is not visible"
-    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    x, y = center(locator)
     (page.mouse.dblclick if double else page.mouse.click)(x, y)
 
 
@@ -126,6 +130,12 @@ def wire(a: str, b: str) -> dict:
 
 
 def open_graph(page, name: str, nodes: dict, edges: list) -> None:
+    """Close the views the last test left, and open a new graph."""
+    while page.get_by_test_id("close-view").count():
+        n = page.get_by_test_id("close-view").count()
+        x, y = center(page.get_by_test_id("close-view").first)
+        page.mouse.click(x, y)
+        page.wait_for_function("(n) => document.querySelectorAll('[data-testid=close-view]').length < n", arg=n)
     d = {"format": "mocapflow-graph", "version": 1, "name": name, "annotations": [], "nodes": nodes, "edges": edges}
     page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", d)
     page.wait_for_function("(n) => window.__mocapflow.getDoc().name === n", arg=name)
@@ -133,12 +143,21 @@ def open_graph(page, name: str, nodes: dict, edges: list) -> None:
         page.get_by_test_id(f"node-{n}").wait_for()
 
 
+WATCH_STATUS = """() => {  // the status shown after this run was shown running (not the last run's)
+    window.__ended = window.__running = null; let running = false;
+    const seen = () => { const s = document.querySelector('[data-testid=run-status]')?.dataset.status;
+        if (s === 'running') running = window.__running = true; else if (running && s && !window.__ended) window.__ended = s; };
+    window.__watch?.disconnect();
+    window.__watch = new MutationObserver(seen);
+    window.__watch.observe(document.body, {subtree: true, childList: true, attributes: true}); }"""
+
+
 def run_to_end(page) -> str:
-    """Click Run and wait for the run to end; its status."""
+    """Click Run and wait for this run to end; its status."""
+    page.evaluate(WATCH_STATUS)
     click(page, "btn-run")
-    page.wait_for_function("() => ['finished', 'failed', 'cancelled'].includes("
-                           "document.querySelector('[data-testid=run-status]')?.dataset.status)", timeout=120000)
-    return page.get_by_test_id("run-status").get_attribute("data-status")
+    page.wait_for_function("() => window.__ended", timeout=120000)
+    return page.evaluate("() => window.__ended")
 
 
 def last_run(base: str) -> dict:
@@ -236,10 +255,12 @@ def test_after_cancel_the_finished_rows_stay_viewable_and_items_can_be_chosen(pa
         "table": node_("mocapflow.sink.table", 600, path=""),
         "trial": node_("tests.batch.row", 300, 200, seconds=0.05)},
         [wire("sweep.out", "rows.params"), wire("rows.out", "table.rows"), wire("sweep.out", "trial.params")])
+    page.evaluate(WATCH_STATUS)
     click(page, "btn-run")
-    page.wait_for_function("() => Number(document.querySelector('[data-testid=state-table]')?.dataset.done) >= 10", timeout=120000)
+    page.wait_for_function("() => window.__running && Number(document.querySelector('[data-testid=state-table]')?.dataset.done) >= 10",
+                           timeout=120000)
     click(page, "btn-cancel")
-    page.wait_for_function("() => document.querySelector('[data-testid=run-status]')?.dataset.status === 'cancelled'")
+    page.wait_for_function("() => window.__ended === 'cancelled'")
     run = last_run(base)
     kept = run["state"]["nodes"]["table"]["counts"]["finished"]
     assert 10 <= kept < 400
@@ -251,7 +272,9 @@ def test_after_cancel_the_finished_rows_stay_viewable_and_items_can_be_chosen(pa
     assert page.get_by_test_id("view-table-data").get_attribute("data-rows") == str(kept)
     assert page.get_by_test_id("table-rows").inner_text().strip() == f"{kept} row(s)"
     # a per-item output: an item chooser, each item with its source file
-    click(page, "close-view")
+    x, y = center(page.get_by_test_id("close-view"))
+    page.mouse.click(x, y)
+    page.get_by_test_id("view-table-data").wait_for(state="detached")
     click(page, "handle-trial-out-out")
     chooser = page.get_by_test_id("item-chooser")
     chooser.wait_for()
@@ -286,6 +309,7 @@ def test_a_long_run_reaches_the_page_coalesced_and_cancels_at_once(page, server)
             const s = document.querySelector('[data-testid=run-status]')?.dataset.status;
             window.__shown.push([Date.now() / 1000, m ? Number(m[1]) : -1, s]);
         }).observe(document.body, {subtree: true, childList: true, characterData: true, attributes: true}); }""")
+    page.evaluate(WATCH_STATUS)
     click(page, "btn-run")
     samples = []  # (epoch seconds, items through on the server)
     while True:
@@ -297,7 +321,7 @@ def test_a_long_run_reaches_the_page_coalesced_and_cancels_at_once(page, server)
     assert summary["status"] == "running", "the run ended before it could be cancelled"
     clicked = time.time()
     click(page, "btn-cancel")
-    page.wait_for_function("() => document.querySelector('[data-testid=run-status]')?.dataset.status === 'cancelled'")
+    page.wait_for_function("() => window.__ended === 'cancelled'")
     run = last_run(base)
     shown = page.evaluate("() => window.__shown")
     messages = page.evaluate("() => window.__mocapflow.wsStats.messages")
