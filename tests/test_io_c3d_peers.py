@@ -602,7 +602,8 @@ def test_no_layout_is_chosen_against_the_file_size(shared_data, tmp_path):
         assert ezc3d.ezc3d.c3d(str(copy)).header().nbFrames() == frames, src.name
         checked.append(src.name)
     assert {"c3dorg_sample24_MotionMonitorC3D.c3d", "c3dorg_sample28_type1.C3D", "btk_561xxa01_anonym.C3D",
-            "ezc3d_Kistler.c3d", "sample28_bts_dynamic_missing_params.c3d"} == set(checked), checked
+            "ezc3d_Kistler.c3d", "sample28_bts_dynamic_missing_params.c3d", "c3dorg_sample11_evart.c3d",
+            "c3dorg_sample27_kyowadengyo.c3d"} == set(checked), checked
 
 
 def test_fitting_layout_prefers_what_the_data_holds():
@@ -716,3 +717,40 @@ def test_a_channel_without_a_finite_scale_reads_nan(tmp_path):
     good = mio.read(BUNDLED).analogs.values
     assert np.isnan(rec.analogs.values[:, 2]).all()
     np.testing.assert_array_equal(np.delete(rec.analogs.values, 2, axis=1), np.delete(good, 2, axis=1))
+
+
+@pytest.mark.parametrize("name,header,params,frames,spare", [
+    ("c3dorg_sample11_evart.c3d", "28 analog channels of 17 samples", "28 analog channels of 16 samples", 243, 328),
+    ("c3dorg_sample27_kyowadengyo.c3d", "11 points and 24", "12 points and 24", 152, 320)])
+def test_the_header_layout_the_file_length_holds_is_read(name, header, params, frames, spare):
+    """c3d.org sample11 (EVaRT) and sample27 (Kyowa Dengyo): the header's layout fills the data section to the
+    last block, the parameters' does not (sample27: it needs more bytes than the file has); ezc3d reads the
+    parameters', every frame shifted (99th percentile of the marker steps: 2 m and 1.7 m a frame)."""
+    path = PUBLIC / name
+    from mocapflow.io.c3d_transcode import _read_header, btk_frame
+
+    with pytest.warns(FormatWarning, match=rf"lays out each frame as .*{header}.*the parameters as .*{params}"):
+        rec = mio.read(path)
+    assert rec.markers.n_frames == frames
+    steps = np.linalg.norm(np.diff(rec.markers.positions, axis=0), axis=2)
+    assert np.nanpercentile(steps, 99) < 100.0  # mm a frame
+    with open(path, "rb") as fh:
+        h = _read_header(str(path), fh)
+    held = path.stat().st_size - (h.data_start - 1) * 512
+    assert held - frames * btk_frame(h.points, h.analog_per_frame, h.subframes, h.scale).bytes == spare
+
+
+def test_a_point_frames_one_past_the_header_is_no_cut(recwarn):
+    """PhoeniX's corrected Dance1 (c3d.org sample13): header frames 2-499, POINT:FRAMES 499, 498 frames held.
+    The header's count is the one declared (as BTK counts): no warning that the file was cut."""
+    rec = mio.read(PUBLIC / "c3dorg_sample13_Dance1.c3d")
+    assert rec.markers.n_frames == 498 and rec.metadata["first_frame"] == 1
+    assert not [w for w in recwarn if issubclass(w.category, FormatWarning)]
+
+
+def test_a_file_whose_points_are_all_invalid_says_so():
+    """c3d.org sample16 (SIMI): every residual word is -1, so every point is invalid, as c3d.org's readme says."""
+    path = PUBLIC / "c3dorg_sample16_golf.c3d"
+    with pytest.warns(FormatWarning, match=r"every sample of the 21 markers is marked missing"):
+        rec = mio.read(path)
+    assert rec.markers.nan_fraction == 1.0 and rec.markers.n_frames == 137

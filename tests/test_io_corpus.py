@@ -11,7 +11,8 @@ Every public C3D file (``../shared/data`` and ``tests/corpus/c3d_public``, the t
 files of BTK and ezc3d) that ezc3d 1.7 reads must give ezc3d's values: frames,
 points (markers and model outputs), analog samples and header events; except the
 files of :data:`EZC3D_MISREADS`, where ezc3d reads every frame shifted or
-nothing, and mocapflow must then give smoother markers than ezc3d.
+nothing, and mocapflow must then give smoother markers than ezc3d (a 99th
+percentile of the frame-to-frame marker steps under a fifth of ezc3d's).
 """
 
 from __future__ import annotations
@@ -102,6 +103,10 @@ EZC3D_MISREADS = {
                                                         "6 analog values, every frame shifted",
     "c3d_public/c3dorg_sample28_type1.C3D": "the same BTS quirk (6 analog values a frame)",
     "c3d_public/btk_561xxa01_anonym.C3D": "the same quirk with 18 analog values a frame",
+    "c3d_public/c3dorg_sample11_evart.c3d": "the header's 17 analog samples a channel a frame, which the file's length "
+                                            "holds; ezc3d counts 16 from ANALOG:RATE",
+    "c3d_public/c3dorg_sample27_kyowadengyo.c3d": "the header's 11 points, which the file's length holds; ezc3d "
+                                                  "takes POINT:USED's 12 and stops at 145 of 152 frames",
     "edge/c3d/sample20_phasespace_no_parameters.c3d": "no POINT parameters: ezc3d reads 0 points, BTK the header's 40",
 }
 
@@ -146,8 +151,10 @@ def _all_points(rec, labels: list[str]) -> np.ndarray:
     return out
 
 
-def _median_step(xyz: np.ndarray) -> float:
-    return float(np.nanmedian(np.linalg.norm(np.diff(xyz, axis=0), axis=2)))
+def _large_step(xyz: np.ndarray) -> float:
+    """The 99th percentile of the frame-to-frame marker steps (a shifted read jumps by metres)."""
+    steps = np.linalg.norm(np.diff(xyz, axis=0), axis=2)
+    return float(np.percentile(steps[np.isfinite(steps)], 99))
 
 
 @pytest.mark.parametrize("name,path", PUBLIC_C3D, ids=[n for n, _ in PUBLIC_C3D])
@@ -159,13 +166,14 @@ def test_public_c3d_gives_ezc3d_values(name, path):
     if ez is None:  # (SGI/MIPS files, and the quirks ezc3d refuses: tests/test_io_c3d_peers.py has BTK's figures)
         return
     xyz, analogs, labels, events = ez
-    mine = _all_points(rec, labels) if labels else np.zeros((rec.metadata["n_frames"], 0, 3))
     if _key(name) in EZC3D_MISREADS:
+        mine = rec.markers.positions
         assert mine.shape != xyz.shape or not np.array_equal(mine, xyz, equal_nan=True), \
             f"{name} is listed as misread by ezc3d, but reads the same"
         if xyz.shape[1] and xyz.shape[0] > 1:
-            assert _median_step(mine) < 0.5 * _median_step(xyz), name
+            assert _large_step(mine) < 0.2 * _large_step(xyz), name
         return
+    mine = _all_points(rec, labels) if labels else np.zeros((rec.metadata["n_frames"], 0, 3))
     np.testing.assert_array_equal(mine, xyz, err_msg=name)
     if rec.analogs is None:
         assert analogs.size == 0, name
@@ -178,6 +186,6 @@ def test_public_c3d_gives_ezc3d_values(name, path):
 def test_the_public_c3d_corpus_is_there(shared_data):
     names = [n for n, _ in PUBLIC_C3D]
     assert len(names) >= 43
-    assert len([n for n in names if n.startswith("corpus/c3d_public/")]) >= 20
+    assert len([n for n in names if n.startswith("corpus/c3d_public/")]) >= 24
     for name in EZC3D_MISREADS:
         assert any(_key(n) == name for n in names), name

@@ -44,8 +44,8 @@ quirks :mod:`mocapflow.io.c3d_transcode` lists) are read from a transcoded tempo
 copy, as BTK reads them, with a :class:`FormatWarning` naming each repair; what no
 repair fixes and would hang, crash or misalign ezc3d is a :class:`FormatError` at the
 byte. Any error of ezc3d becomes a :class:`FormatError` naming the file. A file
-that holds fewer frames than it declares (POINT:FRAMES, else the header's; cut
-short, or a header that lies) gives a :class:`FormatWarning` naming the file and
+that holds fewer frames than it declares (the header's count, else POINT:FRAMES;
+cut short, or a header that lies) gives a :class:`FormatWarning` naming the file and
 both counts, and the frames present. Scales that make every value 0, inf or NaN are
 never applied silently: a POINT:SCALE of 0 or NaN gives way to the header's scale
 and a header scale of 0 to POINT:SCALE (a warning each), and with neither the file
@@ -577,7 +577,7 @@ class _Ezc3dRead(NamedTuple):
     residuals: np.ndarray  # (1, M, N)
     analogs: np.ndarray  # (1, C, S), offsets and scales applied
     first_frame: int  # 0-based, from the header
-    frames_declared: int  # the frames the file declares (POINT:FRAMES, else the header's), as ezc3d counts them
+    frames_declared: int  # the header's count (words 4-5), else POINT:FRAMES (when the header's first frame is 0)
 
 
 def _open_ezc3d(path: str, raw: dict) -> _Ezc3dRead:
@@ -596,6 +596,8 @@ def _open_ezc3d(path: str, raw: dict) -> _Ezc3dRead:
         if readable != path:
             raw = _raw_header(readable)
         _, frames = _scan_parameters(readable, raw)
+        if raw["last_frame"] >= raw["first_frame"] >= 1:  # (BTK's count; PhoeniX's POINT:FRAMES is one too many)
+            frames = raw["last_frame"] - raw["first_frame"] + 1
         try:
             core = ezc3d.ezc3d.c3d(readable)
             return _Ezc3dRead(ezc3d.c3d.Parameters(core.parameters()), core.get_points(),
@@ -816,6 +818,10 @@ def read_c3d(path, **opts) -> Recording:
             meta["markers"] = markers.labels
             meta["n_markers"] = markers.n_markers
             meta["nan_fraction"] = markers.nan_fraction
+            if markers.n_frames and markers.nan_fraction == 1.0:
+                warnings.warn(FormatWarning(f"{path}: every sample of the {markers.n_markers} markers is marked "
+                                            "missing (a negative residual word, or no coordinates): all NaN"),
+                              stacklevel=2)
     if "up_axis" not in meta:  # no markers to detect it from: the C3D convention (c3d.org, Vicon)
         meta.update(up_axis="z", up_axis_source="convention")
     an = np.asarray(c.analogs, dtype=np.float64)
