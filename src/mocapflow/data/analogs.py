@@ -73,6 +73,16 @@ class Analogs:
         return ScalarChannel(self.values[:, i], rate=self.rate, start=self.start, name=self.labels[i],
                              unit=self.units[i])
 
+    @property
+    def samples(self) -> np.ndarray:
+        """The values ``(N, C)``: what the filters of :mod:`mocapflow.analysis.filters` filter."""
+        return self.values
+
+    def with_samples(self, samples, rate: float | None = None) -> "Analogs":
+        """The same channels (labels, units, start) with new samples, at ``rate`` Hz if given."""
+        return Analogs(self.labels, samples, self.rate if rate is None else rate, start=self.start,
+                       units=self.units, descriptions=self.descriptions)
+
     def _repr_html_(self) -> str:
         """The notebook display: a summary and a small time plot (:func:`mocapflow.display.html`)."""
         from mocapflow.display import html

@@ -163,6 +163,19 @@ class Channel:
         """A new channel of the same type, name and unit."""
         return type(self)(values, rate=rate, start=start, times=times, name=self.name, unit=self.unit)
 
+    # ------------------------------------------------------------------ filters (mocapflow.analysis.filters)
+    @property
+    def samples(self) -> np.ndarray:
+        """The values, time on axis 0: what the filters of :mod:`mocapflow.analysis.filters` filter."""
+        return self.values
+
+    def with_samples(self, samples, rate: float | None = None) -> "Channel":
+        """The same channel (name, unit, start) with new samples, at ``rate`` Hz if given (uniform only)."""
+        if not self.uniform:
+            raise ParameterError(f"channel {self.name!r} has explicit times; resample it to a rate first "
+                                 "(channel.resample(rate))")
+        return self._like(samples, rate=self._rate if rate is None else rate, start=self._start)
+
     def copy(self) -> "Channel":
         if self.uniform:
             return self._like(self.values.copy(), rate=self._rate, start=self._start)
@@ -444,6 +457,12 @@ class QuaternionChannel(Channel):
     component_shape = (4,)
     interpolations = ("nearest", "linear", "cubic", "slerp", "squad")
     default_interpolation = "slerp"
+
+    @property
+    def samples(self) -> np.ndarray:
+        """Refused: rotations are not filtered component by component."""
+        raise ParameterError("a QuaternionChannel is not filtered component by component: smooth rotations "
+                             "with mocapflow.analysis.tangent_lowpass or auto_denoise")
 
     def _evaluate(self, pos, interpolation):
         out = super()._evaluate(pos, interpolation)

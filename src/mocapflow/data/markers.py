@@ -33,10 +33,15 @@ class Markers(Frames):
     descriptions : list of str, optional
     up_axis : {"x", "y", "z"}, optional
         The lab frame's vertical axis (:mod:`mocapflow.data.axes`); ``None`` when unknown.
+    filled : array_like of bool, shape (N, M), optional
+        True where a sample was filled rather than measured (:meth:`fill_gaps`).
+    fills : list of mocapflow.analysis.gapfill.Fill, optional
+        What filled them, gap by gap (:meth:`fills_table`).
     """
 
     def __init__(self, labels, positions, rate: float, start: float = 0.0, unit: str = "",
-                 residuals=None, descriptions=None, up_axis: str | None = None) -> None:
+                 residuals=None, descriptions=None, up_axis: str | None = None, filled=None,
+                 fills=None) -> None:
         positions = np.asarray(positions, dtype=np.float64)
         labels = [str(x) for x in labels]
         if positions.ndim != 3 or positions.shape[2] != 3 or positions.shape[1] != len(labels):
@@ -54,6 +59,10 @@ class Markers(Frames):
             raise ParameterError(f"residuals must have shape {positions.shape[:2]}; got {self.residuals.shape}")
         self.descriptions = list(descriptions) if descriptions is not None else [""] * len(labels)
         self.up_axis = None if up_axis is None else check_up_axis(up_axis)
+        self.filled = None if filled is None else np.asarray(filled, dtype=bool)
+        if self.filled is not None and self.filled.shape != positions.shape[:2]:
+            raise ParameterError(f"filled must have shape {positions.shape[:2]}; got {self.filled.shape}")
+        self.fills = list(fills or [])
 
     @property
     def n_frames(self) -> int:
@@ -87,9 +96,12 @@ class Markers(Frames):
                              name=self.labels[i], unit=self.unit)
 
     def _with(self, positions, rate=None, start=None, up_axis=None) -> "Markers":
+        """New positions, residuals dropped; the fill flags kept when the frames are the same."""
+        same_frames = rate is None and start is None
         return Markers(self.labels, positions, self.rate if rate is None else rate,
                        self.start if start is None else start, self.unit, descriptions=self.descriptions,
-                       up_axis=up_axis or self.up_axis)
+                       up_axis=up_axis or self.up_axis, filled=self.filled if same_frames else None,
+                       fills=self.fills if same_frames else None)
 
     def reoriented(self, up: str = "z") -> "Markers":
         """The markers in a lab frame whose vertical axis is ``up`` (a 90-degree rotation,
@@ -101,12 +113,65 @@ class Markers(Frames):
         rotated = self.positions @ reorientation(self.up_axis, up).T
         return self._with(rotated, up_axis=up)
 
-    def fill_gaps(self, method: str = "cubic", max_gap: float | None = None) -> "Markers":
-        """Each marker's interior gaps filled (see :meth:`Channel.fill_gaps`); leading and
-        trailing gaps, and gaps longer than ``max_gap`` seconds, stay NaN."""
+    def fill_gaps(self, method: str = "auto", max_gap: float | None = None, *, only=None, donor=None,
+                  cluster=None) -> "Markers":
+        """The markers with their interior gaps filled and flagged (:func:`mocapflow.analysis.gapfill.fill_gaps`).
+
+        ``method`` is one of ``"auto"``, ``"linear"``, ``"spline"``, ``"pattern"``, ``"rigid"``,
+        ``"pca"`` (see that module), or ``"cubic"``/``"nearest"``: each marker interpolated
+        alone over all its valid samples (:meth:`Channel.fill_gaps`). Leading and trailing
+        gaps, and gaps longer than ``max_gap`` seconds, stay NaN.
+        """
+        from mocapflow.analysis.gapfill import METHODS, fill_gaps
+
+        if method in METHODS:
+            return fill_gaps(self, method=method, max_gap=max_gap, only=only, donor=donor, cluster=cluster)
         out = np.stack([self[i].fill_gaps(method, max_gap).values for i in range(self.n_markers)], axis=1) \
             if self.n_markers else self.positions.copy()
-        return self._with(out)
+        mask = np.isnan(self.positions).any(axis=2) & ~np.isnan(out).any(axis=2)
+        return self.with_filled(out, mask, [])
+
+    def with_filled(self, positions, mask, fills) -> "Markers":
+        """These markers with ``positions`` where ``mask`` (N, M) says they were filled: the flags added
+        to :attr:`filled`, ``fills`` to :attr:`fills`, residuals 0 at the filled samples."""
+        mask = np.asarray(mask, dtype=bool)
+        filled = mask if self.filled is None else (self.filled | mask)
+        residuals = None
+        if self.residuals is not None or mask.any():
+            residuals = np.where(np.isnan(self.positions).any(axis=2), -1.0, 0.0) \
+                if self.residuals is None else self.residuals.copy()
+            residuals[mask] = 0.0
+        return Markers(self.labels, positions, self.rate, self.start, self.unit, residuals=residuals,
+                       descriptions=self.descriptions, up_axis=self.up_axis, filled=filled,
+                       fills=self.fills + list(fills))
+
+    def fills_table(self):
+        """The gaps met by :meth:`fill_gaps` as a :class:`~mocapflow.data.table.Table`: marker, first and
+        last frame, start time and duration (s), method (empty if left), estimated RMSE (``unit``),
+        the markers it was filled from, and why a gap was left."""
+        from mocapflow.data.table import Table
+
+        return Table({"marker": self.labels[f.marker], "first_frame": f.start, "last_frame": f.stop - 1,
+                      "start_s": self.start + f.start / self.rate, "duration_s": (f.stop - f.start) / self.rate,
+                      "method": f.method, "error": f.error,
+                      "from": " ".join(self.labels[d] for d in f.donors), "left_because": f.reason}
+                     for f in self.fills)
+
+    # ------------------------------------------------------------------ filters (mocapflow.analysis.filters)
+    @property
+    def samples(self) -> np.ndarray:
+        """The positions ``(N, M, 3)``: what the filters of :mod:`mocapflow.analysis.filters` filter."""
+        return self.positions
+
+    def with_samples(self, samples, rate: float | None = None) -> "Markers":
+        """These markers with new positions: at the same rate they keep residuals and fill flags; at
+        another ``rate`` (a resampling) those are dropped."""
+        if rate is None or float(rate) == self.rate:
+            return Markers(self.labels, samples, self.rate, self.start, self.unit, residuals=self.residuals,
+                           descriptions=self.descriptions, up_axis=self.up_axis, filled=self.filled,
+                           fills=self.fills)
+        return Markers(self.labels, samples, rate, self.start, self.unit, descriptions=self.descriptions,
+                       up_axis=self.up_axis)
 
     def resample(self, rate: float, method: str = "linear") -> "Markers":
         """Every marker at ``rate`` Hz over the same span (NaN gaps stay NaN)."""

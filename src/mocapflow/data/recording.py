@@ -14,6 +14,7 @@ import threading
 from typing import Any, Callable
 
 from mocapflow.data.registry import register_type
+from mocapflow.errors import ParameterError
 
 __all__ = ["Recording"]
 
@@ -122,6 +123,19 @@ class Recording:
         if current is not None and current != up:
             meta["reoriented_from"] = current
         return Recording(metadata=meta, **parts)
+
+    def replaced(self, **parts) -> "Recording":
+        """A loaded copy with some parts replaced (``markers=``, ``analogs=``, ``motion=``, ``events=``,
+        ``channels=``), the metadata kept.
+
+        >>> Recording(metadata={"path": "a.c3d"}).replaced(analogs=None).path
+        'a.c3d'
+        """
+        unknown = set(parts) - set(_PARTS)
+        if unknown:
+            raise ParameterError(f"a recording has no part {sorted(unknown)[0]!r}; parts: {list(_PARTS)}")
+        self.load()
+        return Recording(metadata=dict(self.metadata), **{k: parts.get(k, self._parts[k]) for k in _PARTS})
 
     @property
     def format(self) -> str:

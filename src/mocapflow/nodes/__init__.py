@@ -13,8 +13,8 @@ drives take an optional ``params`` pin (:class:`~mocapflow.data.params.Params`)
 whose entries replace settings of the same name.
 """
 
-from mocapflow.nodes import (codec, convert, lifting, measures, noise, select, sinks, smoothing,  # noqa: F401
-                             sources)
+from mocapflow.nodes import (codec, conditioning, convert, lifting, measures, noise, select, sinks,  # noqa: F401
+                             smoothing, sources)
 
 
 def register_builtins(registry) -> None:

@@ -7,6 +7,9 @@ from typing import Annotated, Any
 
 from mocapflow import io
 from mocapflow.analysis.figures import plot_euler
+from mocapflow.data.analogs import Analogs
+from mocapflow.data.channel import ScalarChannel, VectorChannel
+from mocapflow.data.markers import Markers
 from mocapflow.data.motion import Motion
 from mocapflow.data.params import Params
 from mocapflow.data.recording import Recording
@@ -27,16 +30,26 @@ def _item_path(pattern: str, item: int | None, name: str = "") -> Path:
 
 @node("mocapflow.sink.write", category="sinks", title="Write recording")
 class WriteRecording:
-    """Write each item (a recording or a motion) to a file; the format follows the extension
-    (BVH, C3D, TRC, MOT, CSV). ``{item}`` and ``{name}`` in the path number or name the files.
-    Files are written atomically. The result lists the paths written."""
+    """Write each item (a recording, a motion, markers, analogs or a channel) to a file; the format
+    follows the extension (BVH, C3D, TRC, MOT, CSV). ``{item}`` and ``{name}`` in the path number or
+    name the files. Files are written atomically. The result lists the paths written."""
 
     def __init__(self, path: Annotated[str, Doc("e.g. out/{name}_{item}.bvh")] = "out/{name}_{item}.bvh"):
         self.pattern = path
         self.written: list[str] = []
 
-    def collect(self, data: Recording | Motion, ctx: JobContext) -> None:
-        recording = data if isinstance(data, Recording) else Recording(motion=data, metadata={"name": data.name})
+    def collect(self, data: Recording | Motion | Markers | Analogs | VectorChannel | ScalarChannel,
+                ctx: JobContext) -> None:
+        if isinstance(data, Recording):
+            recording = data
+        elif isinstance(data, Motion):
+            recording = Recording(motion=data, metadata={"name": data.name})
+        elif isinstance(data, Markers):
+            recording = Recording(markers=data)
+        elif isinstance(data, Analogs):
+            recording = Recording(analogs=data)
+        else:
+            recording = Recording(channels={data.name or "value": data}, metadata={"name": data.name})
         name = Path(str(recording.metadata.get("path", ""))).stem or recording.metadata.get("name", "")
         path = _item_path(self.pattern, ctx.item, name.replace(" ", "_"))
         io.write(recording, path)

@@ -1,0 +1,469 @@
+"""Gap filling of marker trajectories: linear, spline, pattern, rigid body, low-rank (PCA), and ``auto``.
+
+:func:`fill_gaps` takes :class:`~mocapflow.data.Markers` and returns them filled, every filled
+sample flagged (``Markers.filled``) and every gap listed (``Markers.fills``, ``fills_table()``);
+:func:`fill_positions` does the same on a plain ``(N, M, 3)`` array (frames, markers, xyz; NaN
+where missing) at ``rate`` Hz. A gap is
+an interior run of missing frames of one marker, with a valid sample on each side; leading and
+trailing gaps are never filled (nothing on one side to anchor them). Methods, per gap
+``[a, b)`` of marker ``m``:
+
+- ``linear``: the straight line between ``p(a-1)`` and ``p(b)``.
+- ``spline``: a cubic spline through the valid samples of ``m`` around the gap (as many on
+  each side as the gap is long, at least 4).
+- ``pattern``: the donor marker's trajectory across the gap, ``p(t) = d(t) + o(t)``, the offset
+  ``o = p - d`` linear between its values at ``a-1`` and ``b`` (Vicon Nexus's pattern fill).
+  The donor is named, or the valid marker whose offset to ``m`` varies least.
+- ``rigid``: three or more markers moving rigidly with ``m``; at each gap frame the cluster's
+  least-squares rigid motion (Kabsch) from frame ``a-1`` carries ``p(a-1)``, the one from ``b``
+  carries ``p(b)``, and the two are blended linearly across the gap. The cluster is given or
+  found: the markers whose distance to ``m`` varies least (relative spread ≤ ``RIGID_SPREAD``).
+- ``pca``: low-rank reconstruction from the other markers (Federolf 2013; Gløersen & Federolf
+  2016, "PredictMissingMarkers"): positions relative to the predictors' centroid, standardised,
+  principal components of the frames where ``m`` and its predictors are all seen (predictors
+  weighted by their closeness to ``m``), the gap's coordinates from a least-squares fit of the
+  first components to the predictors seen there; then, as for the pattern fill, the fit's
+  residual at ``a-1`` and ``b`` is blended out across the gap so the fill joins the data.
+- ``auto``: per gap, each applicable method is tried on gaps of the same length cut into the
+  same marker's own valid frames nearest the gap (up to ``AUTO_TRIALS``), and the method with
+  the lowest root-mean-square error there fills the gap; that error is the fill's estimate.
+
+Every filled sample is flagged in the returned mask and every gap gets a :class:`Fill` record.
+No library offers these fills on a NaN-gapped marker array (scipy interpolates one signal;
+Kinetics Toolkit and pyomeca fill by interpolation only), hence this module; the linear
+algebra is numpy's (SVD, least squares).
+
+>>> import numpy as np
+>>> t = np.arange(100) / 100.0
+>>> m0 = np.stack([t, np.sin(2 * np.pi * t), 0 * t], axis=1)
+>>> pos = np.stack([m0, m0 + 1, m0 + [0, 0, 2], m0 + [3, 0, 0]], axis=1)   # four markers of one body
+>>> pos[40:60, 0] = np.nan
+>>> out, mask, fills = fill_positions(pos, rate=100.0, method="rigid")
+>>> float(np.abs(out[40:60, 0] - m0[40:60]).max()) < 1e-9, int(mask.sum()), fills[0].method
+(True, 20, 'rigid')
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Sequence
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from mocapflow.errors import ParameterError
+
+__all__ = ["Fill", "fill_gaps", "fill_positions", "gaps_of", "METHODS", "RIGID_SPREAD", "AUTO_TRIALS"]
+
+METHODS = ("linear", "spline", "pattern", "rigid", "pca", "auto")
+"""The gap-filling methods."""
+
+RIGID_SPREAD = 0.05
+"""Largest relative spread (standard deviation / mean) of a marker's distance to the missing
+one for it to count as moving rigidly with it."""
+
+AUTO_TRIALS = 5
+"""How many same-length test gaps ``auto`` cuts into the marker's own data per gap (shorter ones,
+down by thirds, when the marker is not seen long enough for two of the gap's length)."""
+
+AUTO_MARGIN = 0.5
+"""``auto`` takes a less preferred method only when its test error is lower than the preferred
+one's by more than this share: the test gaps are few and the motion changes along a trial."""
+
+SHORT_GAP_S = 0.15
+"""Gaps up to this long (s) prefer the spline, longer ones the low-rank fill (``PREFERENCE``)."""
+
+PREFERENCE = ("pca", "rigid", "pattern", "spline", "linear")
+"""The order in which ``auto`` prefers methods on long gaps (on short ones ``spline`` comes first)."""
+
+PCA_VARIANCE = 0.995
+"""Share of the variance kept by the principal components of a ``pca`` fill."""
+
+PCA_PREDICTORS = 12
+"""At most this many predictor markers (the closest seen) for a ``pca`` fill."""
+
+
+class Fill(NamedTuple):
+    """One filled (or left) gap: marker index, frames ``[start, stop)``, the method used (``""`` if
+    left unfilled), the estimated root-mean-square error (position units; NaN when unknown),
+    the markers it was filled from, and why it was left (``""`` when filled)."""
+
+    marker: int
+    start: int
+    stop: int
+    method: str
+    error: float
+    donors: tuple[int, ...] = ()
+    reason: str = ""
+
+
+def gaps_of(valid: np.ndarray) -> list[tuple[int, int]]:
+    """The interior gaps ``[start, stop)`` of a boolean validity column (leading and trailing
+    runs of False excluded).
+
+    >>> gaps_of(np.array([False, True, False, False, True, False]))
+    [(2, 4)]
+    """
+    v = np.asarray(valid, dtype=np.int8)
+    edges = np.flatnonzero(np.diff(np.concatenate(([1], v, [1]))))
+    runs = list(zip(edges[0::2].tolist(), edges[1::2].tolist()))
+    return [(a, b) for a, b in runs if a > 0 and b < v.size]
+
+
+# ------------------------------------------------------------------------------------- the methods
+def _linear(pos: np.ndarray, m: int, a: int, b: int) -> np.ndarray:
+    w = (np.arange(a, b) - (a - 1))[:, None] / (b - (a - 1))
+    return pos[a - 1, m] * (1 - w) + pos[b, m] * w
+
+
+def _spline(pos: np.ndarray, valid: np.ndarray, m: int, a: int, b: int) -> np.ndarray:
+    k = max(4, b - a)
+    before = np.flatnonzero(valid[max(0, a - 4 * k):a, m])[-k:] + max(0, a - 4 * k)
+    after = np.flatnonzero(valid[b:b + 4 * k, m])[:k] + b
+    idx = np.concatenate([before, after])
+    if idx.size < 4:
+        return _linear(pos, m, a, b)
+    return CubicSpline(idx, pos[idx, m], axis=0)(np.arange(a, b))
+
+
+def _blend_out(fit: np.ndarray, left: np.ndarray, right: np.ndarray, a: int, b: int) -> np.ndarray:
+    """``fit`` over ``[a-1, b]`` (gap plus its two anchors) corrected so that it meets the data
+    ``left`` at ``a-1`` and ``right`` at ``b``, the correction linear across the gap."""
+    w = (np.arange(a - 1, b + 1) - (a - 1))[:, None] / (b - (a - 1))
+    correction = (left - fit[0]) * (1 - w) + (right - fit[-1]) * w
+    return (fit + correction)[1:-1]
+
+
+def _pattern(pos: np.ndarray, m: int, d: int, a: int, b: int) -> np.ndarray:
+    return _blend_out(pos[a - 1:b + 1, d], pos[a - 1, m], pos[b, m], a, b)
+
+
+def _kabsch(ref: np.ndarray, cur: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rotation ``R`` and centroids with ``cur ≈ (ref - ref_c) @ R.T + cur_c``; ``ref``, ``cur``
+    ``(..., K, 3)``."""
+    ref_c, cur_c = ref.mean(axis=-2, keepdims=True), cur.mean(axis=-2, keepdims=True)
+    h = np.swapaxes(ref - ref_c, -1, -2) @ (cur - cur_c)
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2)))
+    fix = np.ones(h.shape[:-2] + (3,))
+    fix[..., 2] = d
+    rot = np.swapaxes(vt, -1, -2) @ (fix[..., :, None] * np.swapaxes(u, -1, -2))
+    return rot, ref_c, cur_c
+
+
+def _rigid(pos: np.ndarray, m: int, cluster: Sequence[int], a: int, b: int) -> np.ndarray:
+    c = list(cluster)
+    span = pos[a - 1:b + 1][:, c]  # (n+2, K, 3)
+    out = []
+    for anchor in (0, span.shape[0] - 1):
+        rot, ref_c, cur_c = _kabsch(np.broadcast_to(span[anchor], span.shape), span)
+        p = pos[a - 1 + anchor, m][None, None, :]
+        out.append(((p - ref_c) @ np.swapaxes(rot, -1, -2) + cur_c)[:, 0])
+    w = (np.arange(span.shape[0]) / (span.shape[0] - 1))[:, None]
+    return (out[0] * (1 - w) + out[1] * w)[1:-1]
+
+
+def _pca(pos: np.ndarray, valid: np.ndarray, m: int, predictors: Sequence[int], a: int,
+         b: int) -> np.ndarray | None:
+    p = list(predictors)
+    train = valid[:, m] & valid[:, p].all(axis=1)
+    train[a - 1:b + 1] = False
+    if train.sum() < max(10, 2 * len(p)):
+        return None
+    cols = p + [m]
+
+    def relative(frames):
+        x = pos[frames][:, cols]  # (T, K+1, 3)
+        return (x - x[:, :-1].mean(axis=1, keepdims=True)).reshape(x.shape[0], -1)
+
+    x_train = relative(train)
+    mean, std = x_train.mean(axis=0), x_train.std(axis=0)
+    std[std < 1e-9] = 1.0
+    dist = np.sqrt(np.nanmean(np.sum((pos[train][:, p] - pos[train][:, [m]]) ** 2, axis=2), axis=0))
+    weight = np.repeat(np.exp(-(dist / max(dist.mean(), 1e-12)) ** 2 / 2), 3)
+    weight = np.concatenate([weight / weight.max(), np.ones(3)])
+    z = (x_train - mean) / std * weight
+    _, s, vt = np.linalg.svd(z, full_matrices=False)
+    share = np.cumsum(s ** 2) / max(np.sum(s ** 2), 1e-300)
+    k = int(min(np.searchsorted(share, PCA_VARIANCE) + 1, 3 * len(p) - 1, vt.shape[0]))
+    basis = vt[:k]  # (k, 3(K+1))
+    span = np.arange(a - 1, b + 1)
+    x_gap = pos[span][:, cols]
+    centroid = x_gap[:, :-1].mean(axis=1, keepdims=True)
+    z_known = (((x_gap - centroid).reshape(span.size, -1) - mean) / std * weight)[:, :-3]
+    coef, *_ = np.linalg.lstsq(basis[:, :-3].T, z_known.T, rcond=None)  # (k, n)
+    z_target = (coef.T @ basis[:, -3:]) / weight[-3:]
+    fit = z_target * std[-3:] + mean[-3:] + centroid[:, 0]
+    return _blend_out(fit, pos[a - 1, m], pos[b, m], a, b)
+
+
+# ------------------------------------------------------------------------------------- choosing
+def _seen_over(valid: np.ndarray, a: int, b: int, exclude: int) -> np.ndarray:
+    """Markers seen on every frame of ``[a-1, b]``, ``exclude`` left out."""
+    seen = valid[a - 1:b + 1].all(axis=0)
+    seen[exclude] = False
+    return np.flatnonzero(seen)
+
+
+def _spread(pos: np.ndarray, valid: np.ndarray, m: int, others: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per marker of ``others``: relative spread of its distance to ``m`` and spread of its offset
+    to ``m`` (position units), over the frames where both are seen."""
+    rel, off = np.full(others.size, np.inf), np.full(others.size, np.inf)
+    for i, o in enumerate(others):
+        both = valid[:, m] & valid[:, o]
+        if both.sum() < 3:
+            continue
+        diff = pos[both, o] - pos[both, m]
+        dist = np.linalg.norm(diff, axis=1)
+        rel[i] = dist.std() / max(dist.mean(), 1e-12)
+        off[i] = np.sqrt(np.sum(diff.var(axis=0)))
+    return rel, off
+
+
+class _Context:
+    """What the methods of one marker's gaps share: candidate donors, cluster and predictors."""
+
+    def __init__(self, pos, valid, m, donor, cluster):
+        self.pos, self.valid, self.m = pos, valid, m
+        self.donor, self.cluster = donor, cluster
+        others = np.array([o for o in range(pos.shape[1]) if o != m and valid[:, o].any()], dtype=int)
+        self.rel, self.off = _spread(pos, valid, m, others)
+        self.others = others
+        self.order_pattern = others[np.argsort(self.off, kind="stable")]
+        self.order_rigid = others[np.argsort(self.rel, kind="stable")]
+        self.rel_of = dict(zip(others.tolist(), self.rel.tolist()))
+        mean_dist = {}
+        for o in others:
+            both = valid[:, m] & valid[:, o]
+            mean_dist[int(o)] = float(np.linalg.norm(pos[both, o] - pos[both, m], axis=1).mean()) \
+                if both.any() else np.inf
+        self.order_near = sorted(mean_dist, key=mean_dist.get)
+
+    def donors_for(self, method: str, a: int, b: int) -> tuple[int, ...] | None:
+        seen = set(_seen_over(self.valid, a, b, self.m).tolist())
+        if method == "pattern":
+            if self.donor is not None:
+                return (self.donor,) if self.donor in seen else None
+            pick = [int(o) for o in self.order_pattern if o in seen][:1]
+            return tuple(pick) or None
+        if method == "rigid":
+            if self.cluster is not None:
+                return tuple(self.cluster) if set(self.cluster) <= seen else None
+            pick = [int(o) for o in self.order_rigid if o in seen and self.rel_of[int(o)] <= RIGID_SPREAD][:4]
+            return tuple(pick) if len(pick) >= 3 else None
+        if method == "pca":
+            pick = [o for o in self.order_near if o in seen][:PCA_PREDICTORS]
+            return tuple(pick) if len(pick) >= 2 else None
+        return ()
+
+    def fill(self, method: str, a: int, b: int, donors: tuple[int, ...], pos=None, valid=None):
+        pos = self.pos if pos is None else pos
+        valid = self.valid if valid is None else valid
+        if method == "linear":
+            return _linear(pos, self.m, a, b)
+        if method == "spline":
+            return _spline(pos, valid, self.m, a, b)
+        if method == "pattern":
+            return _pattern(pos, self.m, donors[0], a, b)
+        if method == "rigid":
+            return _rigid(pos, self.m, donors, a, b)
+        return _pca(pos, valid, self.m, donors, a, b)
+
+
+def _trial_gaps(valid: np.ndarray, m: int, length: int, around: int, count: int) -> list[tuple[int, int]]:
+    """Up to ``count`` test gaps ``[s, s+length)`` in marker ``m``'s valid frames (with a valid
+    frame on each side), the nearest to frame ``around`` first, not overlapping each other."""
+    col = valid[:, m]
+    n = col.size
+    if n < length + 2:
+        return []
+    # s is a start when col[s-1 : s+length+1] is all valid
+    window = length + 2
+    csum = np.concatenate(([0], np.cumsum(col)))
+    full = (csum[window:] - csum[:-window]) == window  # full[i]: frames i..i+window-1 valid
+    starts = np.flatnonzero(full) + 1
+    if starts.size == 0:
+        return []
+    starts = starts[np.argsort(np.abs(starts - around), kind="stable")]
+    picked: list[int] = []
+    for s in starts.tolist():
+        if all(abs(s - q) >= window for q in picked):
+            picked.append(s)
+            if len(picked) == count:
+                break
+    return [(s, s + length) for s in picked]
+
+
+def _auto(ctx: _Context, a: int, b: int, short: bool) -> tuple[str, np.ndarray, float, tuple[int, ...]] | None:
+    preference = ("spline",) + tuple(k for k in PREFERENCE if k != "spline") if short else PREFERENCE
+    candidates = {}
+    for method in preference:
+        donors = ctx.donors_for(method, a, b)
+        if donors is not None:
+            candidates[method] = donors
+    length = b - a
+    trials = _trial_gaps(ctx.valid, ctx.m, length, (a + b) // 2, AUTO_TRIALS)
+    while len(trials) < 2 and length > 1:  # a short marker: test on shorter gaps than the real one
+        length = max(1, 2 * length // 3)
+        trials = _trial_gaps(ctx.valid, ctx.m, length, (a + b) // 2, AUTO_TRIALS)
+    scores = {}
+    for method, donors in candidates.items():
+        errs = []
+        for s, e in trials:
+            if donors and not ctx.valid[s - 1:e + 1, list(donors)].all():
+                continue
+            pos = ctx.pos.copy()
+            truth = pos[s:e, ctx.m].copy()
+            pos[s:e, ctx.m] = np.nan
+            valid = ctx.valid.copy()
+            valid[s:e, ctx.m] = False
+            got = ctx.fill(method, s, e, donors, pos, valid)
+            if got is not None:
+                errs.append(np.mean(np.sum((got - truth) ** 2, axis=1)))
+        if errs:
+            scores[method] = float(np.sqrt(np.mean(errs)))
+    # the most preferred method within AUTO_MARGIN of the lowest test error, then the others
+    low = min(scores.values(), default=np.inf)
+    ranked = sorted(scores, key=lambda k: (scores[k] > low * (1 + AUTO_MARGIN), preference.index(k)))
+    ranked += [k for k in candidates if k not in scores]  # untested, in preference order
+    for method in ranked:
+        got = ctx.fill(method, a, b, candidates[method])
+        if got is not None:
+            return method, got, scores.get(method, np.nan), candidates[method]
+    return None
+
+
+# ------------------------------------------------------------------------------------- the function
+def fill_gaps(markers, *, method: str = "auto", max_gap: float | None = None, only=None, donor=None,
+              cluster=None):
+    """Markers with their interior gaps filled, each filled sample flagged.
+
+    Parameters
+    ----------
+    markers : Markers
+    method, max_gap
+        As in :func:`fill_positions`.
+    only : sequence of str or int, optional
+        Fill only these markers (labels or indices; default all).
+    donor : str or int, optional
+        The donor marker of ``pattern``.
+    cluster : sequence of str or int, optional
+        The rigid cluster of ``rigid``.
+
+    Returns
+    -------
+    Markers
+        ``positions`` filled, ``filled`` (N, M) True where a sample was filled (added to any
+        earlier flags), ``fills`` the :class:`Fill` records (``fills_table()`` as a table),
+        residuals 0 where filled (C3D's mark of a computed sample).
+    """
+    pick = None if only is None else [markers.index(x) for x in only]
+    out, mask, fills = fill_positions(markers.positions, rate=markers.rate, method=method, max_gap=max_gap,
+                                      markers=pick, donor=None if donor is None else markers.index(donor),
+                                      cluster=None if cluster is None else [markers.index(c) for c in cluster])
+    return markers.with_filled(out, mask, fills)
+
+
+def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: float | None = None,
+                   markers: Sequence[int] | None = None, donor: int | None = None,
+                   cluster: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray, list[Fill]]:
+    """Fill the interior gaps of marker trajectories given as an array.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, M, 3)
+        NaN where a marker is missing.
+    rate : float
+        Hz (``max_gap`` is in seconds).
+    method : {"auto", "linear", "spline", "pattern", "rigid", "pca"}
+    max_gap : float, optional
+        Gaps longer than this (s) stay NaN (listed with the reason); ``None``: no limit.
+    markers : sequence of int, optional
+        Fill only these markers (default all).
+    donor : int, optional
+        The donor marker of ``pattern`` (default: chosen per gap).
+    cluster : sequence of int, optional
+        The rigid cluster of ``rigid`` (at least 3 markers; default: found per gap). A cluster
+        whose distances to the marker vary by more than ``RIGID_SPREAD`` is a ParameterError.
+
+    Returns
+    -------
+    filled : ndarray, shape (N, M, 3)
+    mask : ndarray of bool, shape (N, M)
+        True where a sample was filled.
+    fills : list of Fill
+        One per interior gap of the markers asked for, filled or not.
+    """
+    pos = np.array(positions, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[2] != 3:
+        raise ParameterError(f"positions must have shape (frames, markers, 3); got {pos.shape}")
+    if method not in METHODS:
+        raise ParameterError(f"method must be one of {list(METHODS)}; got {method!r}")
+    rate = float(rate)
+    if not np.isfinite(rate) or rate <= 0:
+        raise ParameterError(f"rate must be a positive number of Hz; got {rate}")
+    if max_gap is not None and (not np.isfinite(max_gap) or max_gap <= 0):
+        raise ParameterError(f"max_gap must be a positive number of seconds or None (no limit); got {max_gap}")
+    n, n_markers = pos.shape[:2]
+    valid = np.isfinite(pos).all(axis=2)
+    pos[~valid] = np.nan
+    todo = range(n_markers) if markers is None else [int(i) for i in markers]
+    for i in todo:
+        if not 0 <= i < n_markers:
+            raise ParameterError(f"marker index {i} out of range 0..{n_markers - 1}")
+    for name, idx in (("donor", [] if donor is None else [donor]), ("cluster", list(cluster or []))):
+        for i in idx:
+            if not 0 <= int(i) < n_markers:
+                raise ParameterError(f"{name} marker index {i} out of range 0..{n_markers - 1}")
+    if cluster is not None and len(set(cluster)) < 3:
+        raise ParameterError(f"a rigid cluster needs at least 3 markers; got {list(cluster)}")
+    if method in ("pattern", "rigid", "pca") and n_markers < 2:
+        raise ParameterError(f"method {method!r} fills from other markers; there is only one")
+    out = pos.copy()
+    mask = np.zeros((n, n_markers), dtype=bool)
+    fills: list[Fill] = []
+    for m in todo:
+        if not valid[:, m].any():
+            if markers is not None:
+                raise ParameterError(f"marker {m} has no valid sample to fill from")
+            fills.append(Fill(m, 0, n, "", np.nan, (), "no valid sample"))
+            continue
+        gaps = gaps_of(valid[:, m])
+        if not gaps:
+            continue
+        if cluster is not None:
+            if m in cluster:
+                raise ParameterError(f"marker {m} is in its own rigid cluster {list(cluster)}")
+            rel, _ = _spread(pos, valid, m, np.asarray(cluster, dtype=int))
+            if np.any(rel > RIGID_SPREAD):
+                worst = int(np.asarray(cluster)[np.argmax(rel)])
+                raise ParameterError(f"cluster {list(cluster)} is not rigid with marker {m}: the distance to "
+                                     f"marker {worst} varies by {100 * float(rel.max()):.1f} % "
+                                     f"(at most {100 * RIGID_SPREAD:.0f} %)")
+        ctx = _Context(pos, valid, m, donor, None if cluster is None else [int(c) for c in cluster])
+        for a, b in gaps:
+            if max_gap is not None and (b - a + 1) / rate > max_gap + 1e-12:
+                fills.append(Fill(m, a, b, "", np.nan, (), f"longer than max_gap ({max_gap:g} s)"))
+                continue
+            if method == "auto":
+                chosen = _auto(ctx, a, b, (b - a) / rate <= SHORT_GAP_S + 1e-12)
+                if chosen is None:
+                    fills.append(Fill(m, a, b, "", np.nan, (), "no method applies"))
+                    continue
+                used, values, error, donors = chosen
+            else:
+                donors = ctx.donors_for(method, a, b)
+                values = None if donors is None else ctx.fill(method, a, b, donors)
+                if values is None:
+                    fills.append(Fill(m, a, b, "", np.nan, (), _why_not(method)))
+                    continue
+                used, error = method, np.nan
+            out[a:b, m] = values
+            mask[a:b, m] = True
+            fills.append(Fill(m, a, b, used, float(error), tuple(int(d) for d in donors)))
+    return out, mask, fills
+
+
+def _why_not(method: str) -> str:
+    return {"pattern": "no donor marker seen across the gap",
+            "rigid": f"no 3 markers seen across the gap and rigid with it (spread ≤ {100 * RIGID_SPREAD:.0f} %)",
+            "pca": "too few predictor markers or frames seen with it"}.get(method, "cannot fill")
