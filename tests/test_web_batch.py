@@ -13,14 +13,11 @@ import shutil
 import threading
 import time
 import urllib.request
-import warnings
 from pathlib import Path
 
 import pytest
 
-from mocapflow.data.params import Params
-from mocapflow.data.table import Table
-from mocapflow.flow import JobContext, node
+from test_web_api_runs import trial_row  # noqa: F401  (tests.batch.row, in the server's catalog: this process's)
 
 CHROMIUM = "/usr/bin/chromium"
 if not Path(CHROMIUM).exists():
@@ -37,23 +34,6 @@ pytestmark = pytest.mark.timeout(300)
 
 TOKEN = "batch-test-token-0123"
 C3D = Path("/work/shared/data/c3d")
-
-
-@node("tests.batch.row", category="test", title="Trial row")
-def trial_row(params: Params, ctx: JobContext, fail: str = "", warn_every: int = 0, seconds: float = 0.0) -> Table:
-    """The results row of sweep item ``seed``, standing for the trial file ``trial_<seed>.c3d``: fails on
-    the seeds listed in ``fail`` (naming the file), warns on every ``warn_every``-th seed, and takes
-    ``seconds`` (returning early when the run is cancelled)."""
-    k = int(params["seed"])
-    trial = f"trial_{k:02d}.c3d"
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < seconds and not ctx.cancelled:
-        time.sleep(0.005)
-    if warn_every and k % warn_every == 0:
-        warnings.warn(f"{trial}: 3 frames repaired", UserWarning)
-    if str(k) in fail.split(","):
-        raise ValueError(f"{trial}: not a C3D file")
-    return Table([{"trial": trial, "seed": k, "source": trial}])
 
 
 # ---- the server, the page, and how a person acts on it ------------------------------------------

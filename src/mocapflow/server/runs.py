@@ -79,6 +79,7 @@ class RunRecord:
         self.run: Run | None = None
         self.events: list[dict] = []
         self.notes: list[dict] = []
+        self.notes_kept = 0  # failed and log events among the notes
         self.notes_dropped = 0
         self.count = 0
         self.tally = RunTally([])
@@ -117,7 +118,9 @@ class RunRecord:
         kind, note = event.kind, event.kind in NOTES
         with self._lock:
             self.count += 1
-            keep = note and (kind not in ("failed", "log") or len(self.notes) < MAX_NOTES)
+            counted = kind in ("failed", "log")
+            keep = note and (not counted or self.notes_kept < MAX_NOTES)
+            self.notes_kept += keep and counted
             if keep or len(self.events) < MAX_EVENTS:
                 as_dict = event_dict(event)
                 self.events.append(as_dict)
