@@ -290,11 +290,14 @@ def test_a_long_run_reaches_the_page_coalesced_and_cancels_at_once(page, server)
             window.__shown.push([Date.now() / 1000, m ? Number(m[1]) : -1, s]);
         }).observe(document.body, {subtree: true, childList: true, characterData: true, attributes: true}); }""")
     page.evaluate(WATCH_STATUS)
+    before = [r["run_id"] for r in api(base, "/api/runs")["runs"]]
     click(page, "btn-run")
     samples = []  # (epoch seconds, items through on the server)
     while True:
         t = time.time()
         summary = api(base, "/api/runs")["runs"][0]
+        if summary["run_id"] in before:  # the page has not started it yet
+            continue
         samples.append((t, summary["through"]))
         if summary["through"] >= 600 or summary["status"] != "running":
             break
