@@ -8,7 +8,7 @@ once the server has ended ``--cancel-at`` of the jobs (0: let it finish). Printe
 
 1. WebSocket messages the page received, and the run's events on the server;
 2. the lag of the progress the page shows behind the server's: the server's count of jobs that ended,
-   sampled every 50 ms over HTTP, against the time the page first showed at least as many
+   sampled every 50 ms over HTTP (at the middle of each request), against the time the page first showed at least as many
    (median, 95th percentile and worst, seconds);
 3. the time from the click on *Cancel* to the page showing "cancelled" (seconds), and from the
    click to the server's ``run-finished``.
@@ -75,8 +75,9 @@ class Sampler(threading.Thread):
 
     def run(self) -> None:
         while not self.stop.is_set():
-            t = time.time()
+            t0 = time.time()
             runs = get(self.base, self.token, "/api/runs")["runs"]
+            t = (t0 + time.time()) / 2  # when the server counted, about
             if runs:
                 r = runs[0]
                 self.samples.append((t, sum(r["jobs"].values())))
