@@ -164,6 +164,16 @@ def test_a_sweep_where_two_items_fail_lists_them_and_the_counts_add_up(page, ser
     assert len(failures) == 2 and "rows[7]" in failures[0] and "trial_07.c3d: not a C3D file" in failures[0], failures
     assert "rows[23]" in failures[1] and "trial_23.c3d" in failures[1], failures
     assert any(t.strip() == "rows 2 of 40 items failed" for t in page.get_by_test_id("log-line").all_inner_texts())
+    # the node's badge opens every failed item's error, and the first one's traceback
+    click(page, "state-rows")
+    dialog = page.get_by_test_id("error-dialog")
+    dialog.wait_for()
+    assert "rows failed on 2 items" in dialog.inner_text()
+    assert page.get_by_test_id("error-items").locator("li").all_inner_texts() == [
+        "item 7: ValueError: trial_07.c3d: not a C3D file", "item 23: ValueError: trial_23.c3d: not a C3D file"]
+    assert "Traceback" in page.get_by_test_id("error-traceback").inner_text()
+    page.keyboard.press("Escape")
+    dialog.wait_for(state="detached")
     # the warnings: a badge with their count and messages, and one log line each
     warn = page.get_by_test_id("warnings-rows")
     assert warn.inner_text().strip() == "⚠ 4" and warn.get_attribute("data-count") == "4"

@@ -349,7 +349,8 @@ function Editor() {
             onOk={(v) => { setDialog(null); if (v && v !== doc.name) hist.commit((d) => ({ ...d, name: v })); }} />
         )}
         {dialog === "help" && <HelpDialog onClose={() => setDialog(null)} />}
-        {errorPath && <ErrorDialog path={errorPath} error={errState?.error} traceback={errState?.traceback} onClose={() => setErrorPath(null)} />}
+        {errorPath && <ErrorDialog path={errorPath} error={errState?.error} traceback={errState?.traceback}
+          items={runs.logs.filter((l) => l.kind === "failed" && l.node === errorPath && l.item !== null)} onClose={() => setErrorPath(null)} />}
         {menu && <ContextMenu x={menu.x} y={menu.y} items={menu.items} onClose={() => setMenu(null)} />}
       </div>
     </EditorContext.Provider>

@@ -18,10 +18,19 @@ export function Modal({ testid, title, wide, onClose, children }: { testid: stri
   );
 }
 
-export function ErrorDialog({ path, error, traceback, onClose }: { path: string; error?: string; traceback?: string; onClose: () => void }) {
+/** A node's failure: its first error and traceback, and every failed item's error when several failed. */
+export function ErrorDialog({ path, error, traceback, items, onClose }: {
+  path: string; error?: string; traceback?: string; items?: { item: number | null; text: string }[]; onClose: () => void;
+}) {
+  const many = (items?.length ?? 0) > 1;
   return (
-    <Modal testid="error-dialog" title={`${path} failed`} wide onClose={onClose}>
-      <div className="field-error">{error}</div>
+    <Modal testid="error-dialog" title={many ? `${path} failed on ${items!.length} items` : `${path} failed`} wide onClose={onClose}>
+      {many ? (
+        <ul className="failed-items" data-testid="error-items">
+          {items!.map((f, i) => <li key={i} className="field-error">item {f.item}: {f.text}</li>)}
+        </ul>
+      ) : <div className="field-error">{error}</div>}
+      {many && <div className="muted small-text">the traceback of the first:</div>}
       <pre className="traceback" data-testid="error-traceback">{traceback}</pre>
       <div className="row"><button onClick={onClose}>Close</button></div>
     </Modal>
