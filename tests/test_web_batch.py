@@ -191,6 +191,17 @@ def test_a_sweep_where_two_items_fail_lists_them_and_the_counts_add_up(page, ser
     assert table.get_attribute("data-rows") == "38"
     text = table.inner_text()
     assert "trial_06.c3d" in text and "trial_08.c3d" in text and "trial_07.c3d" not in text
+    # looked at again from the run history, the run shows the same (from the server's state and notes)
+    page.evaluate("() => window.__mocapflow.runStore.reset()")
+    page.get_by_test_id("state-rows").wait_for(state="detached")
+    click(page, "tab-runs")
+    click(page, f"history-{run['run_id']}")
+    page.wait_for_function("() => document.querySelector('[data-testid=state-rows]')?.textContent === "
+                           "'failed 38/40 · 2 of 40 items failed'")
+    assert page.get_by_test_id("warnings-rows").get_attribute("data-count") == "4"
+    assert page.get_by_test_id("run-progress-text").inner_text().startswith("40 of 40 item(s) through · ")
+    click(page, "tab-log")
+    assert len(page.get_by_test_id("log-failure").all_inner_texts()) == 2
     assert not page.errors, page.errors  # type: ignore[attr-defined]
 
 
