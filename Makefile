@@ -20,8 +20,11 @@ run: $(STAMP) web
 	$(VENV)/bin/mocapflow experiment paper --out out/paper
 	$(VENV)/bin/mocapflow serve
 
+# The suite on TEST_WORKERS pytest-xdist workers (default: one per CPU); --dist loadgroup keeps the tests of
+# a module with a module-wide fixture (a server and browser, a Dask cluster, a wheel) on one worker, in order.
+TEST_WORKERS ?= auto
 test: $(STAMP) web widget
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup
 
 bench: $(STAMP) web
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done

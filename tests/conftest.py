@@ -1,4 +1,10 @@
-"""Shared fixtures: where the real recordings are, and hypothesis profiles."""
+"""Shared fixtures: where the real recordings are, and hypothesis profiles; how the tests share workers.
+
+``make test`` runs the suite on pytest-xdist workers with ``--dist loadgroup``: the tests of a module that
+uses a module-scoped fixture (a server and its browser page, a Dask cluster, a built wheel, executed
+notebooks) are one group, run by one worker in file order, so the fixture is made once and the browser
+tests that build on each other keep their order; every other test goes to whichever worker is free.
+"""
 
 from __future__ import annotations
 
@@ -24,3 +30,19 @@ def shared_data() -> Path:
     if not (SHARED_DATA / "MANIFEST.md").exists():
         pytest.skip(f"real recordings not found at {SHARED_DATA}")
     return SHARED_DATA
+
+
+def _uses_a_module_fixture(item: pytest.Item) -> bool:
+    info = getattr(item, "_fixtureinfo", None)
+    return bool(info) and any(d.scope in ("module", "class", "package") for defs in info.name2fixturedefs.values()
+                              for d in defs)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Put the tests of each module that uses a module-scoped fixture in one xdist group (its module's path)."""
+    grouped = {item.module.__name__ for item in items
+               if getattr(item, "module", None) is not None and _uses_a_module_fixture(item)}
+    for item in items:
+        module = getattr(item, "module", None)
+        if module is not None and module.__name__ in grouped and not item.get_closest_marker("xdist_group"):
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))

@@ -135,9 +135,10 @@ def real_cluster(tmp_path_factory):
                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     worker = None
     try:
-        for _ in range(300):
-            if address_file.exists() and address_file.stat().st_size:
-                break
+        deadline = time.monotonic() + 120  # the scheduler writes its address once it listens (slow on a loaded machine)
+        while not (address_file.exists() and address_file.stat().st_size):
+            if scheduler.poll() is not None or time.monotonic() > deadline:
+                pytest.fail(f"dask scheduler wrote no address (exit {scheduler.poll()})")
             time.sleep(0.1)
         address = json.loads(address_file.read_text())["address"]
         worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
