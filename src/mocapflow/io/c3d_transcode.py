@@ -306,7 +306,7 @@ def _point_scale(section: Section, h: _Header) -> list[str]:
     """
     stored = _first(find(section, "POINT", "SCALE"))
     header_ok = bool(np.isfinite(h.scale) and h.scale != 0)
-    if stored is None or np.isfinite(stored) and stored != 0:
+    if stored is None or (np.isfinite(stored) and stored != 0):
         if header_ok or stored is None:
             return []
         return [f"the header's point scale is {h.scale:g} (BTK refuses such a file, ezc3d misreads a float one): "
@@ -659,7 +659,7 @@ def plan(path) -> Plan | None:
         needed += _numeric_types(section)
         needed += _point_from_header(section, h)
         needed += _point_scale(section, h)
-        layout_repairs, layout = _frame_layout(section, h, max(size - data_from, 0))
+        layout_repairs, layout = _frame_layout(section, h, max(size - data_from, 0) if h.data_start >= 1 else 0)
         needed += layout_repairs
         needed += _analog_defaults(section)
         if not (mips or needed):
