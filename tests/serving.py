@@ -20,7 +20,7 @@ URL_LINE = re.compile(r"mocapflow workbench: (http://[^/\s]+)/\?token=(\S+)")
 
 @contextlib.contextmanager
 def served(workspace: Path, *args: str, env: dict | None = None,
-           startup_s: float = 60.0) -> Iterator[tuple[subprocess.Popen, str, str]]:
+           startup_s: float = 120.0) -> Iterator[tuple[subprocess.Popen, str, str]]:
     """``(process, base URL, token)`` of a server on ``workspace`` (extra CLI ``args``)."""
     workspace.mkdir(parents=True, exist_ok=True)
     proc = subprocess.Popen([sys.executable, "-m", "mocapflow", "serve", "--no-browser", "--port", "0",

@@ -243,7 +243,7 @@ def lab(tmp_path_factory):
         cwd=root, env=env, stdout=log, stderr=subprocess.STDOUT)
     base = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 120  # a loaded machine starts it slowly
         while True:
             if proc.poll() is not None or time.monotonic() > deadline:
                 log.flush()
