@@ -39,7 +39,8 @@ def executed(tmp_path_factory) -> dict[str, object]:
     for path in NOTEBOOKS:
         nb = nbformat.read(path, as_version=4)
         cwd = tmp_path_factory.mktemp(path.stem)
-        nbclient.NotebookClient(nb, timeout=120, kernel_name="python3",
+        # per cell and for the kernel's start: deadlines for a loaded machine, not expected times
+        nbclient.NotebookClient(nb, timeout=300, startup_timeout=180, kernel_name="python3",
                                 resources={"metadata": {"path": str(cwd)}}).execute()
         assert not list(cwd.iterdir()), "a notebook wrote into its working folder"
         out[path.stem] = nb
