@@ -826,6 +826,14 @@ class _Slot:
         self.future: Any = None
 
 
+def _cancel_futures(placed: Any) -> None:
+    """Cancel each ``(job, status)`` pair of Dask futures."""
+    for job, status in placed:
+        job.cancel()
+        if status is not job:
+            status.cancel()
+
+
 def _future_of(value: "Remote") -> Any:
     """The Dask future holding ``value`` (``None``: its job has not been sent yet)."""
     return value.future.future if type(value.future) is _Slot else value.future
@@ -884,9 +892,11 @@ class DaskExecutor(Executor):
     only the one that kills its worker fails.
 
     Cancelling a run sets its ``distributed.Event`` (what ``ctx.cancelled`` asks on the
-    workers), cancels its futures on the cluster and delivers them as cancelled; a task
-    still running :attr:`grace` seconds later (one that never looks at ``ctx.cancelled``)
-    has its worker process ended, as Dask cannot stop a running task. A timed job's
+    workers), cancels its futures on the cluster that have not started and delivers them as
+    cancelled; a task that has finished or runs delivers its outcome (the scheduler keeps the
+    values of the jobs that did not see the cancel). A task still running :attr:`grace`
+    seconds later (one that never looks at ``ctx.cancelled``) has its worker process ended,
+    as Dask cannot stop a running task. A timed job's
     clock starts when a worker executes it (asked of the workers every 50 ms while
     timed jobs are out).
     """
@@ -1106,23 +1116,29 @@ class DaskExecutor(Executor):
         """Cancel the run's jobs on the cluster (module docstring of this class)."""
         from distributed import Event
 
-        with self._lock:
-            placed, self._placed = self._placed, {}
+        try:
+            Event(self._run_tag, client=self._client).set()
+            executing = {key for keys in self._client.run(_running_of, self._run_tag).values() for key in keys}
+        except Exception:  # noqa: BLE001 - the scheduler is gone: nothing runs there any more
+            executing = set()
+        with self._lock:  # a task that has finished or runs delivers its outcome (what it did before the cancel)
+            placed = {job_id: p for job_id, p in self._placed.items() if job_id in self._timed
+                      or (p[1].status != "finished" and p[0].key not in executing)}
+            self._placed = {job_id: p for job_id, p in self._placed.items() if job_id not in placed}
             waiting = [call for call, _ in self._pending] + [call for call, _ in self._held]
             self._pending, self._held = collections.deque(), []
             self._timed.clear()
             self._cancelled_at = time.monotonic()
-        try:
-            Event(self._run_tag, client=self._client).set()
-        except Exception:  # noqa: BLE001 - the scheduler is gone: nothing runs there any more
-            pass
-        for job, status in placed.values():
-            job.cancel()
-            if status is not job:
-                status.cancel()
+        _cancel_futures(placed.values())
         for job_id in [call.job_id for call in waiting] + list(placed):
             self._deliver(Outcome.cancelled(job_id))
-        self._placed_keys = {job.key for job, _ in placed.values()}
+        self._placed_keys = {job.key for job, _ in placed.values()} | executing
+
+    def _forget(self) -> None:
+        """Cancel the futures still placed (tasks let run on after a cancel): the run needs them no more."""
+        with self._lock:
+            placed, self._placed = self._placed, {}
+        _cancel_futures(placed.values())
 
     def _end_running(self) -> None:
         """End the worker processes still running a cancelled task of this run, ``grace`` s after the cancel."""
@@ -1135,6 +1151,7 @@ class DaskExecutor(Executor):
             if not busy:
                 return
             if time.monotonic() >= deadline:
+                self._forget()  # else the cluster would run them again on another worker
                 try:
                     self._client.run(_exit_worker, workers=busy, wait=False)
                 except Exception:  # noqa: BLE001
@@ -1192,6 +1209,7 @@ class DaskExecutor(Executor):
     def shutdown(self, cancel: bool = False) -> None:
         if self._cancelled_at is not None:
             self._end_running()
+            self._forget()
         if self._own:
             self._client.close()
             if self._cluster is not None:
