@@ -182,6 +182,8 @@ def test_the_batched_stream_carries_the_state_and_the_notes_and_the_counts_add_u
     # the same as the engine's events say, counted one by one
     full = client.get(f"/api/runs/{run_id}", headers=AUTH).json()
     assert full["state"]["nodes"] == nodes and full["event_count"] == len(full["events"]) > len(batches)
+    light = client.get(f"/api/runs/{run_id}", params={"events": "false"}, headers=AUTH).json()
+    assert "events" not in light and light["state"] == full["state"] and light["notes"] == full["notes"]
     for node, tally in nodes.items():
         for kind in ("finished", "failed", "skipped"):
             assert tally["counts"][kind] == sum(e["kind"] == kind and e["node"] == node and e["item"] is not None

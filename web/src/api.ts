@@ -114,7 +114,7 @@ export const api = {
   startRun: (doc: unknown, targets?: string[]) =>
     request<{ run_id: string; plan: RunPlan }>("POST", "/api/runs", { graph: doc, executor: "threads", ...(targets ? { targets } : {}) }),
   runs: () => request<{ runs: RunSummary[] }>("GET", "/api/runs"),
-  run: (id: string) => request<RunSummary & { plan: RunPlan; state: RunState; notes: RunEvent[]; events: RunEvent[] }>("GET", `/api/runs/${id}`),
+  run: (id: string) => request<RunSummary & { plan: RunPlan; state: RunState; notes: RunEvent[] }>("GET", `/api/runs/${id}?events=false`),
   cancel: (id: string) => request<{ ok: boolean }>("POST", `/api/runs/${id}/cancel`),
   results: (id: string) =>
     request<{ status: string; items: number; outputs: Record<string, OutputSummary>; per_item: Record<string, boolean> }>("GET", `/api/runs/${id}/results`),

@@ -54,8 +54,9 @@ def list_runs(request: Request) -> dict:
 
 
 @router.get("/api/runs/{run_id}")
-def get_run(request: Request, run_id: str) -> dict:
-    return _record(request, run_id).to_dict()
+def get_run(request: Request, run_id: str, events: bool = True) -> dict:
+    """The run's summary, plan, state and notes, and (unless ``events=false``) the events kept."""
+    return _record(request, run_id).to_dict(events)
 
 
 @router.post("/api/runs/{run_id}/cancel")

@@ -184,12 +184,13 @@ class RunRecord:
                     "ended": self.ended, "jobs": dict(self.jobs), "items": self.items, "total": self.total,
                     "total_final": self.total_final, "through": self.tally.through, "event_count": self.count}
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, events: bool = True) -> dict[str, Any]:
         """The summary with the run's ``plan``, its aggregated ``state`` (:meth:`changes`), its ``notes``
-        and the events kept."""
+        and, with ``events``, the events kept."""
         with self._lock:
-            state, notes, events = self._state(), list(self.notes), list(self.events)
-        return {**self.summary(), "plan": self.plan, "state": state, "notes": notes, "events": events}
+            state, notes, kept = self._state(), list(self.notes), list(self.events) if events else None
+        return {**self.summary(), "plan": self.plan, "state": state, "notes": notes,
+                **({"events": kept} if events else {})}
 
     def result(self) -> RunResult:
         """The run's result; 409 while it is still running."""
