@@ -14,6 +14,14 @@ once the server has ended ``--cancel-at`` of the jobs (0: let it finish). Printe
    click to the server's ``run-finished``.
 
 Headless chromium renders in software (``--disable-gpu``) on 2 shared cores: upper bounds.
+
+Measured 2026-12-23 (load average 10-17 from other work), 2 000 items, 16 008 events:
+one message per event before the batched stream (16 008 messages, progress 6.8 s behind the
+server at the median and 13.7 s at the 95th percentile, the end shown 20.9 s after Run), and with
+it 20-57 messages, 0.05-0.10 s behind at the median, 0.11-0.32 s at the 95th percentile, worst
+0.40 s, the whole run shown done 2.8-6.8 s after Run; Cancel at half way: "cancelled" shown
+0.11-0.28 s after the click (the server ends 0.03-0.07 s after it). 20 000 items (160 008
+events): 505 messages, 0.05 s median, 0.11 s p95, 0.29 s worst.
 Run: ``.venv/bin/python benchmarks/bench_web_runs.py [--items 2000] [--cancel-at 0.5]``.
 """
 
