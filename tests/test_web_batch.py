@@ -33,7 +33,6 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-f
 pytestmark = pytest.mark.timeout(300)
 
 TOKEN = "batch-test-token-0123"
-C3D = Path("/work/shared/data/c3d")
 
 
 # ---- the server, the page, and how a person acts on it ------------------------------------------
@@ -205,19 +204,18 @@ def test_a_sweep_where_two_items_fail_lists_them_and_the_counts_add_up(page, ser
     assert not page.errors, page.errors  # type: ignore[attr-defined]
 
 
-def test_a_dataset_folder_goes_on_past_a_file_that_is_not_c3d(page, server, tmp_path):
+def test_a_dataset_folder_goes_on_past_a_file_that_is_not_c3d(page, server, tmp_path, shared_data):
     """Real C3D files, one of them cut short (a FormatWarning) and one that is not a C3D (a failure
     naming it): every file is tried, and the workbench shows both."""
     base, _ = server
-    if not C3D.is_dir():
-        pytest.skip(f"{C3D} is absent")
+    c3d = shared_data / "c3d"
     folder = tmp_path / "trials"
     folder.mkdir()
-    shutil.copy(C3D / "coda_ADemo1_pc_integer.c3d", folder / "a_coda.c3d")
+    shutil.copy(c3d / "coda_ADemo1_pc_integer.c3d", folder / "a_coda.c3d")
     (folder / "b_broken.c3d").write_bytes(b"this is not a C3D file\n" * 40)
-    whole = (C3D / "motion_analysis_Gait.c3d").read_bytes()
+    whole = (c3d / "motion_analysis_Gait.c3d").read_bytes()
     (folder / "c_gait_cut.c3d").write_bytes(whole[:int(len(whole) * 0.6)])
-    shutil.copy(C3D / "coda_ADemo1_pc_float.c3d", folder / "d_coda.c3d")
+    shutil.copy(c3d / "coda_ADemo1_pc_float.c3d", folder / "d_coda.c3d")
     open_graph(page, "dataset", {"files": node_("mocapflow.io.folder", 0, pattern=str(folder / "*.c3d")),
                                  "markers": node_("mocapflow.select.markers", 300)},
                [wire("files.out", "markers.recording")])
