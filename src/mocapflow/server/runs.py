@@ -1,4 +1,4 @@
-"""The run registry: runs started from the editor, their buffered events, and the results of recent runs.
+"""The run registry: runs started from the editor, their state and notes, and the results of recent runs.
 
 Runs execute in the flow engine's background thread (:func:`mocapflow.flow.start`),
 never on the event loop. Each run's state is aggregated as its events come
@@ -8,8 +8,8 @@ every event since the start. The events themselves are kept as JSON-able dicts u
 to ``MAX_EVENTS``; after that only the *notes* (``failed``, ``log``, ``items`` and the
 run's own events, up to ``MAX_NOTES`` of failures and logs) are. Each record knows its
 ``plan`` (which nodes fire per item, which once), so that with the engine's ``items``
-event every node's total is known before the run ends. At most ``max_active`` runs execute at once (a further start is 429); the
-records (with their :class:`~mocapflow.flow.RunResult`) of the last ``keep``
+event every node's total is known before the run ends. At most ``max_active`` runs
+execute at once (a further start is 429); the records (with their :class:`~mocapflow.flow.RunResult`) of the last ``keep``
 finished runs, and of any that ended in the last ``grace`` seconds (at most
 ``cap``), stay in memory for results and previews. An output that another
 node consumes is not among a run's results; :meth:`RunRecord.value` gets it by
