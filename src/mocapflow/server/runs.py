@@ -9,9 +9,9 @@ to ``MAX_EVENTS``; after that only the *notes* (``failed``, ``log``, ``items`` a
 run's own events, up to ``MAX_NOTES`` of failures and logs) are. Each record knows its
 ``plan`` (which nodes fire per item, which once), so that with the engine's ``items``
 event every node's total is known before the run ends. At most ``max_active`` runs
-execute at once (a further start is 429); the records (with their :class:`~mocapflow.flow.RunResult`) of the last ``keep``
-finished runs, and of any that ended in the last ``grace`` seconds (at most
-``cap``), stay in memory for results and previews. An output that another
+execute at once (a further start is 429); the records (with their
+:class:`~mocapflow.flow.RunResult`) of the last ``keep`` finished runs, and of any that
+ended in the last ``grace`` seconds (at most ``cap``), stay in memory for results and previews. An output that another
 node consumes is not among a run's results; :meth:`RunRecord.value` gets it by
 re-running the graph culled to its node, which the engine's cache makes cheap.
 """
