@@ -65,7 +65,7 @@ AUTO_TRIALS = 5
 """How many same-length test gaps ``auto`` cuts into the marker's own data per gap (shorter ones,
 down by thirds, when the marker is not seen long enough for two of the gap's length)."""
 
-AUTO_MARGIN = 0.5
+AUTO_MARGIN = 1.0
 """``auto`` takes a less preferred method only when its test error is lower than the preferred
 one's by more than this share: the test gaps are few and the motion changes along a trial."""
 
@@ -162,38 +162,52 @@ def _rigid(pos: np.ndarray, m: int, cluster: Sequence[int], a: int, b: int) -> n
     return (out[0] * (1 - w) + out[1] * w)[1:-1]
 
 
-def _pca(pos: np.ndarray, valid: np.ndarray, m: int, predictors: Sequence[int], a: int,
-         b: int) -> np.ndarray | None:
-    p = list(predictors)
-    train = valid[:, m] & valid[:, p].all(axis=1)
-    train[a - 1:b + 1] = False
-    if train.sum() < max(10, 2 * len(p)):
-        return None
-    cols = p + [m]
+class _LowRank:
+    """The ``pca`` model of one marker from one set of predictors: the sums over the training frames
+    (target and predictors all seen) of the standardisable positions relative to the predictors'
+    centroid, so that the model without any window of frames (a test gap, the gap's anchors) is a
+    downdate of those sums and one small eigendecomposition, not a new pass over the trial."""
 
-    def relative(frames):
-        x = pos[frames][:, cols]  # (T, K+1, 3)
+    def __init__(self, pos: np.ndarray, valid: np.ndarray, m: int, predictors: Sequence[int]) -> None:
+        self.pos, self.m, self.cols = pos, m, list(predictors) + [m]
+        self.train = valid[:, m] & valid[:, list(predictors)].all(axis=1)
+        self.rows = np.full((pos.shape[0], 3 * len(self.cols)), np.nan)
+        x = self.rows[self.train] = self.relative(np.flatnonzero(self.train))
+        self.count, self.s1, self.s2 = x.shape[0], x.sum(axis=0), x.T @ x
+        k = len(predictors)
+        d = self.pos[self.train][:, list(predictors)] - self.pos[self.train][:, [m]]
+        dist = np.sqrt(np.mean(np.sum(d ** 2, axis=2), axis=0)) if self.count else np.ones(k)
+        w = np.repeat(np.exp(-(dist / max(float(dist.mean()), 1e-12)) ** 2 / 2), 3)
+        self.weight = np.concatenate([w / max(float(w.max()), 1e-300), np.ones(3)])
+
+    def relative(self, frames: np.ndarray) -> np.ndarray:
+        x = self.pos[frames][:, self.cols]  # (T, K+1, 3)
         return (x - x[:, :-1].mean(axis=1, keepdims=True)).reshape(x.shape[0], -1)
 
-    x_train = relative(train)
-    mean, std = x_train.mean(axis=0), x_train.std(axis=0)
-    std[std < 1e-9] = 1.0
-    dist = np.sqrt(np.nanmean(np.sum((pos[train][:, p] - pos[train][:, [m]]) ** 2, axis=2), axis=0))
-    weight = np.repeat(np.exp(-(dist / max(dist.mean(), 1e-12)) ** 2 / 2), 3)
-    weight = np.concatenate([weight / weight.max(), np.ones(3)])
-    z = (x_train - mean) / std * weight
-    _, s, vt = np.linalg.svd(z, full_matrices=False)
-    share = np.cumsum(s ** 2) / max(np.sum(s ** 2), 1e-300)
-    k = int(min(np.searchsorted(share, PCA_VARIANCE) + 1, 3 * len(p) - 1, vt.shape[0]))
-    basis = vt[:k]  # (k, 3(K+1))
-    span = np.arange(a - 1, b + 1)
-    x_gap = pos[span][:, cols]
-    centroid = x_gap[:, :-1].mean(axis=1, keepdims=True)
-    z_known = (((x_gap - centroid).reshape(span.size, -1) - mean) / std * weight)[:, :-3]
-    coef, *_ = np.linalg.lstsq(basis[:, :-3].T, z_known.T, rcond=None)  # (k, n)
-    z_target = (coef.T @ basis[:, -3:]) / weight[-3:]
-    fit = z_target * std[-3:] + mean[-3:] + centroid[:, 0]
-    return _blend_out(fit, pos[a - 1, m], pos[b, m], a, b)
+    def fill(self, a: int, b: int, lo: int, hi: int) -> np.ndarray | None:
+        """The gap ``[a, b)`` filled by the model trained without frames ``[lo, hi)``."""
+        out = np.flatnonzero(self.train[lo:hi]) + lo
+        count = self.count - out.size
+        if count < max(10, 2 * len(self.cols)):
+            return None
+        x_out = self.rows[out]  # (as learnt: a test gap may be cut in pos now)
+        mean = (self.s1 - x_out.sum(axis=0)) / count
+        cov = (self.s2 - x_out.T @ x_out) / count - np.outer(mean, mean)
+        std = np.sqrt(np.clip(np.diag(cov), 0, None))
+        std[std < 1e-9] = 1.0
+        scale = self.weight / std
+        vals, vecs = np.linalg.eigh(cov * np.outer(scale, scale))
+        vals, vecs = np.clip(vals[::-1], 0, None), vecs[:, ::-1]
+        share = np.cumsum(vals) / max(float(vals.sum()), 1e-300)
+        k = int(min(np.searchsorted(share, PCA_VARIANCE) + 1, len(self.cols) * 3 - 4))
+        basis = vecs[:, :k]  # (D, k)
+        span = np.arange(a - 1, b + 1)
+        x_gap = self.pos[span][:, self.cols]
+        centroid = x_gap[:, :-1].mean(axis=1)
+        z_known = (((x_gap - centroid[:, None]).reshape(span.size, -1) - mean) * scale)[:, :-3]
+        coef, *_ = np.linalg.lstsq(basis[:-3], z_known.T, rcond=None)  # (k, n)
+        fit = (basis[-3:] @ coef).T / scale[-3:] + mean[-3:] + centroid
+        return _blend_out(fit, self.pos[a - 1, self.m], self.pos[b, self.m], a, b)
 
 
 # ------------------------------------------------------------------------------------- choosing
@@ -204,69 +218,78 @@ def _seen_over(valid: np.ndarray, a: int, b: int, exclude: int) -> np.ndarray:
     return np.flatnonzero(seen)
 
 
-def _spread(pos: np.ndarray, valid: np.ndarray, m: int, others: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per marker of ``others``: relative spread of its distance to ``m`` and spread of its offset
-    to ``m`` (position units), over the frames where both are seen."""
-    rel, off = np.full(others.size, np.inf), np.full(others.size, np.inf)
-    for i, o in enumerate(others):
-        both = valid[:, m] & valid[:, o]
-        if both.sum() < 3:
-            continue
-        diff = pos[both, o] - pos[both, m]
-        dist = np.linalg.norm(diff, axis=1)
-        rel[i] = dist.std() / max(dist.mean(), 1e-12)
-        off[i] = np.sqrt(np.sum(diff.var(axis=0)))
-    return rel, off
+def _spread(pos: np.ndarray, valid: np.ndarray, m: int, others: np.ndarray):
+    """Per marker of ``others`` over the frames where it and ``m`` are both seen: the relative spread
+    of its distance to ``m``, the spread of its offset to ``m`` and the mean distance (position units);
+    ``inf`` where they are seen together on fewer than 3 frames."""
+    both = (valid[:, [m]] & valid[:, others]).astype(np.float64)  # (N, K)
+    diff = np.nan_to_num(pos[:, others] - pos[:, [m]]) * both[..., None]
+    count = both.sum(axis=0)
+    c = np.maximum(count, 1.0)
+    dist = np.sqrt(np.einsum("nkc,nkc->nk", diff, diff))
+    mean = dist.sum(axis=0) / c
+    rel = np.sqrt(np.maximum((dist ** 2).sum(axis=0) / c - mean ** 2, 0.0)) / np.maximum(mean, 1e-12)
+    m1 = diff.sum(axis=0) / c[:, None]
+    off = np.sqrt(np.maximum(np.einsum("nkc,nkc->k", diff, diff) / c - np.sum(m1 ** 2, axis=1), 0.0))
+    few = count < 3
+    return (np.where(few, np.inf, rel), np.where(few, np.inf, off), np.where(few, np.inf, mean))
 
 
 class _Context:
-    """What the methods of one marker's gaps share: candidate donors, cluster and predictors."""
+    """What the methods of one marker's gaps share: the donors ranked for each method, and the
+    low-rank models by predictor set."""
 
     def __init__(self, pos, valid, m, donor, cluster):
         self.pos, self.valid, self.m = pos, valid, m
         self.donor, self.cluster = donor, cluster
-        others = np.array([o for o in range(pos.shape[1]) if o != m and valid[:, o].any()], dtype=int)
-        self.rel, self.off = _spread(pos, valid, m, others)
-        self.others = others
-        self.order_pattern = others[np.argsort(self.off, kind="stable")]
-        self.order_rigid = others[np.argsort(self.rel, kind="stable")]
-        self.rel_of = dict(zip(others.tolist(), self.rel.tolist()))
-        mean_dist = {}
-        for o in others:
-            both = valid[:, m] & valid[:, o]
-            mean_dist[int(o)] = float(np.linalg.norm(pos[both, o] - pos[both, m], axis=1).mean()) \
-                if both.any() else np.inf
-        self.order_near = sorted(mean_dist, key=mean_dist.get)
+        others = np.array([o for o in range(pos.shape[1]) if o != m], dtype=int)
+        rel, off, near = _spread(pos, valid, m, others) if others.size else (np.zeros(0),) * 3
+        keep = np.isfinite(near)
+        others, rel, off, near = others[keep], rel[keep], off[keep], near[keep]
+        self.order_pattern = others[np.argsort(off, kind="stable")].tolist()
+        self.order_rigid = [int(o) for o, r in zip(others[np.argsort(rel, kind="stable")],
+                                                   np.sort(rel, kind="stable")) if r <= RIGID_SPREAD]
+        self.order_near = others[np.argsort(near, kind="stable")].tolist()
+        self.models: dict[tuple[int, ...], _LowRank] = {}
 
     def donors_for(self, method: str, a: int, b: int) -> tuple[int, ...] | None:
-        seen = set(_seen_over(self.valid, a, b, self.m).tolist())
+        seen = self.valid[a - 1:b + 1].all(axis=0)
         if method == "pattern":
             if self.donor is not None:
-                return (self.donor,) if self.donor in seen else None
-            pick = [int(o) for o in self.order_pattern if o in seen][:1]
+                return (self.donor,) if seen[self.donor] else None
+            pick = [o for o in self.order_pattern if seen[o]][:1]
             return tuple(pick) or None
         if method == "rigid":
             if self.cluster is not None:
-                return tuple(self.cluster) if set(self.cluster) <= seen else None
-            pick = [int(o) for o in self.order_rigid if o in seen and self.rel_of[int(o)] <= RIGID_SPREAD][:4]
+                return tuple(self.cluster) if seen[list(self.cluster)].all() else None
+            pick = [o for o in self.order_rigid if seen[o]][:4]
             return tuple(pick) if len(pick) >= 3 else None
         if method == "pca":
-            pick = [o for o in self.order_near if o in seen][:PCA_PREDICTORS]
+            pick = [o for o in self.order_near if seen[o]][:PCA_PREDICTORS]
             return tuple(pick) if len(pick) >= 2 else None
         return ()
 
-    def fill(self, method: str, a: int, b: int, donors: tuple[int, ...], pos=None, valid=None):
-        pos = self.pos if pos is None else pos
-        valid = self.valid if valid is None else valid
+    def fill(self, method: str, a: int, b: int, donors: tuple[int, ...], exclude: tuple[int, int] | None = None):
+        """Marker ``m`` over ``[a, b)`` by ``method`` (``None`` if it cannot); ``exclude``: frames the
+        low-rank model must not learn from (default the gap and its anchors)."""
+        pos, m = self.pos, self.m
         if method == "linear":
-            return _linear(pos, self.m, a, b)
+            return _linear(pos, m, a, b)
         if method == "spline":
-            return _spline(pos, valid, self.m, a, b)
+            return _spline(pos, self.valid, m, a, b)
         if method == "pattern":
-            return _pattern(pos, self.m, donors[0], a, b)
+            return _pattern(pos, m, donors[0], a, b)
         if method == "rigid":
-            return _rigid(pos, self.m, donors, a, b)
-        return _pca(pos, valid, self.m, donors, a, b)
+            return _rigid(pos, m, donors, a, b)
+        lo, hi = exclude or (a - 1, b + 1)
+        return self.model(donors).fill(a, b, lo, hi)
+
+    def model(self, predictors: tuple[int, ...]) -> _LowRank:
+        """The low-rank model of ``m`` from ``predictors``, learnt on first use (before any test
+        gap is cut: a test leaves it out by a downdate)."""
+        if predictors not in self.models:
+            self.models[predictors] = _LowRank(self.pos, self.valid, self.m, predictors)
+        return self.models[predictors]
 
 
 def _trial_gaps(valid: np.ndarray, m: int, length: int, around: int, count: int) -> list[tuple[int, int]]:
@@ -306,17 +329,20 @@ def _auto(ctx: _Context, a: int, b: int, short: bool) -> tuple[str, np.ndarray, 
         length = max(1, 2 * length // 3)
         trials = _trial_gaps(ctx.valid, ctx.m, length, (a + b) // 2, AUTO_TRIALS)
     scores = {}
+    pos, valid, m = ctx.pos, ctx.valid, ctx.m
+    if "pca" in candidates:
+        ctx.model(candidates["pca"])  # learnt on the data as it is, before the test gaps are cut
     for method, donors in candidates.items():
         errs = []
         for s, e in trials:
-            if donors and not ctx.valid[s - 1:e + 1, list(donors)].all():
+            if donors and not valid[s - 1:e + 1, list(donors)].all():
                 continue
-            pos = ctx.pos.copy()
-            truth = pos[s:e, ctx.m].copy()
-            pos[s:e, ctx.m] = np.nan
-            valid = ctx.valid.copy()
-            valid[s:e, ctx.m] = False
-            got = ctx.fill(method, s, e, donors, pos, valid)
+            truth = pos[s:e, m].copy()
+            pos[s:e, m], valid[s:e, m] = np.nan, False  # cut the test gap, in place ...
+            try:
+                got = ctx.fill(method, s, e, donors, exclude=(s - 1, e + 1))
+            finally:
+                pos[s:e, m], valid[s:e, m] = truth, True  # ... and put it back
             if got is not None:
                 errs.append(np.mean(np.sum((got - truth) ** 2, axis=1)))
         if errs:
@@ -433,7 +459,7 @@ def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: flo
         if cluster is not None:
             if m in cluster:
                 raise ParameterError(f"marker {m} is in its own rigid cluster {list(cluster)}")
-            rel, _ = _spread(pos, valid, m, np.asarray(cluster, dtype=int))
+            rel, _, _ = _spread(pos, valid, m, np.asarray(cluster, dtype=int))
             if np.any(rel > RIGID_SPREAD):
                 worst = int(np.asarray(cluster)[np.argmax(rel)])
                 raise ParameterError(f"cluster {list(cluster)} is not rigid with marker {m}: the distance to "
