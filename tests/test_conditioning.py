@@ -269,3 +269,19 @@ def test_markers_wire_into_the_filters_and_rotations_do_not():
     g.connect("markers", "lowpass.signal")
     g.connect("read", "motion.recording")
     assert g.connection_problem(type(g.edges[0])("motion", "motion", "lowpass", "signal"))
+
+
+def test_the_fill_flags_survive_a_c3d_round_trip(pig, tmp_path):
+    rec, m = pig
+    cut = m.positions.copy()
+    s = complete_stretch(m, 60)
+    cut[s + 5:s + 25, 9] = np.nan
+    cut[s + 30:s + 33, 2] = np.nan
+    gappy = Markers(m.labels, cut, m.rate, m.start, m.unit, residuals=m.residuals, up_axis=m.up_axis)
+    filled = gappy.fill_gaps("auto")
+    io.write(rec.replaced(markers=filled), tmp_path / "walk.c3d")
+    back = io.read(tmp_path / "walk.c3d").markers
+    idx = [back.index(x) for x in m.labels]
+    assert back.filled is not None
+    np.testing.assert_array_equal(back.filled[:, idx], filled.filled)
+    assert io.read(rec.metadata["path"]).markers.filled is None  # a file never filled has no flags

@@ -814,7 +814,7 @@ def read_c3d(path, **opts) -> Recording:
                 meta.update(_detected_up_axis(xyz[:, keep], [labels[i] for i in keep]))
             markers = Markers([labels[i] for i in keep], xyz[:, keep], rate, start=start, unit=unit,
                               residuals=res[:, keep], descriptions=[descr[i] for i in keep],
-                              up_axis=meta["up_axis"])
+                              up_axis=meta["up_axis"], filled=_filled_mask(params, keep, xyz.shape[0], path))
             meta["markers"] = markers.labels
             meta["n_markers"] = markers.n_markers
             meta["nan_fraction"] = markers.nan_fraction
@@ -867,6 +867,52 @@ def read_c3d(path, **opts) -> Recording:
 _UNIT_KINDS = {"deg": "angles", "rad": "angles", "N": "forces", "N/kg": "forces", "Nmm": "moments",
                "N.mm": "moments", "Nm": "moments", "N.m": "moments", "Nmm/kg": "moments", "Nm/kg": "moments",
                "W": "powers", "W/kg": "powers"}
+
+
+FILLED_GROUP = "MOCAPFLOW"
+"""The parameter group that keeps which marker samples were filled (:meth:`Markers.fill_gaps`):
+``FILLED`` (continued as ``FILLED2``, ``FILLED3``... past 255 runs) holds ``(3, runs)`` REAL values,
+each run's point index (0-based, in POINT:LABELS order), first and last frame (0-based, inclusive).
+Other software ignores the group; the filled samples' residuals are 0 as well, C3D's mark of a
+computed sample (which many files also give every measured sample, hence this group)."""
+
+
+def _filled_runs(mask: np.ndarray) -> list[tuple[int, int, int]]:
+    """``(point, first, last)`` of the runs of True in each column of ``mask`` (N, M)."""
+    runs = []
+    for j in range(mask.shape[1]):
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], mask[:, j].astype(np.int8), [0]))))
+        runs += [(j, int(a), int(b) - 1) for a, b in zip(edges[0::2], edges[1::2])]
+    return runs
+
+
+def _filled_mask(params, keep: list[int], n: int, path) -> np.ndarray | None:
+    """The ``(N, len(keep))`` fill flags of the markers kept (point indices ``keep``), from
+    :data:`FILLED_GROUP`; ``None`` when the file has none. Runs off the data are a warning."""
+    chunks = [_value(params, FILLED_GROUP, "FILLED")]
+    k = 2
+    while _value(params, FILLED_GROUP, f"FILLED{k}") is not None:
+        chunks.append(_value(params, FILLED_GROUP, f"FILLED{k}"))
+        k += 1
+    if chunks[0] is None:
+        return None
+    column = {p: i for i, p in enumerate(keep)}
+    mask = np.zeros((n, len(keep)), dtype=bool)
+    bad = 0
+    for chunk in chunks:
+        runs = np.asarray(chunk, dtype=np.float64).reshape(3, -1) if np.size(chunk) % 3 == 0 else None
+        if runs is None:
+            bad += 1
+            continue
+        for p, a, b in runs.T:
+            if not (np.isfinite([p, a, b]).all() and 0 <= a <= b < n and int(p) in column):
+                bad += 1
+                continue
+            mask[int(a):int(b) + 1, column[int(p)]] = True
+    if bad:
+        warnings.warn(FormatWarning(f"{path}: {bad} run(s) of {FILLED_GROUP}:FILLED name no marker or frames of "
+                                    "the file; those flags are ignored"), stacklevel=3)
+    return mask
 
 
 def _points_to_write(recording, markers, rate: float, start: float, n: int):
@@ -952,7 +998,8 @@ def write_c3d(recording, path, **opts) -> None:
     """Write markers, model outputs, analogs and events to a C3D file through ezc3d, atomically.
 
     Missing marker samples (NaN) are written as zeros with residual -1, the
-    convention that readers map back to NaN. Model outputs (3-vector channels on the
+    convention that readers map back to NaN; filled ones (``markers.filled``) with
+    residual 0 and listed in the :data:`FILLED_GROUP` parameters, which reading restores. Model outputs (3-vector channels on the
     markers' time axis, see :func:`_points_to_write`) are written as points after the
     markers and listed in POINT:ANGLES, FORCES, MOMENTS, POWERS, SCALARS... with
     their units in ANGLE_UNITS, FORCE_UNITS... and the pairs in TYPE_GROUPS, as Vicon
@@ -993,6 +1040,10 @@ def write_c3d(recording, path, **opts) -> None:
         c["data"]["points"] = np.zeros((4, 0, n))
     if markers is not None and markers.unit:
         c.add_parameter("POINT", "UNITS", [markers.unit])
+    if markers is not None and markers.filled is not None and markers.filled.any():
+        for k, chunk in enumerate(_chunks(_filled_runs(markers.filled))):
+            c.add_parameter(FILLED_GROUP, "FILLED" if k == 0 else f"FILLED{k + 1}",
+                            np.asarray(chunk, dtype=np.float64).T.copy())
     stems = dict(_OUTPUT_GROUPS)
     type_groups = []
     for kind, names in groups.items():
