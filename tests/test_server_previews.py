@@ -188,3 +188,48 @@ def test_a_short_marker_gap_survives_downsampling():
     assert len(missing) == 1 and all(f[1] == [1.0, 1.0, 1.0] for f in p["positions"])
     ch = dumped(VectorChannel(pos[:, 0], rate=100, name="v"), max_points=100)
     assert sum(x is None for x in ch["series"]["v.z"]) == 1 and None not in ch["series"]["v.x"]  # per component
+
+
+def runs_as_mask(runs: list, n: int) -> np.ndarray:
+    """The (n, M) mask that a preview's ``filled`` runs describe."""
+    mask = np.zeros((n, len(runs)), dtype=bool)
+    for j, marker_runs in enumerate(runs):
+        for a, b in marker_runs:
+            assert 0 <= a <= b < n
+            mask[a:b + 1, j] = True
+    return mask
+
+
+@pytest.mark.shared_data
+def test_filled_samples_ride_along_as_runs_per_marker(shared_data, tmp_path):
+    from mocapflow.display.previews import frames as kept_frames
+    from mocapflow.display.widget import timed_payload
+
+    rec = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
+    assert dumped(rec)["filled"] is None  # never filled: nothing to draw otherwise
+    m = rec.markers
+    j = m.index("LHEE")
+    assert np.isfinite(m.positions[100:140, j]).all()
+    cut = m.positions.copy()
+    cut[100:140, j] = np.nan  # a 0.4 s heel gap
+    gappy = Markers(m.labels, cut, m.rate, m.start, m.unit, residuals=m.residuals, up_axis=m.up_axis)
+    filled = gappy.fill_gaps("auto")
+    assert filled.filled[100:140, j].all()
+    p = dumped(rec.replaced(markers=filled))  # 293 frames: all kept
+    assert p["kind"] == "markers" and len(p["filled"]) == len(p["labels"]) == m.n_markers
+    assert [100, 139] in p["filled"][p["labels"].index("LHEE")]
+    np.testing.assert_array_equal(runs_as_mask(p["filled"], len(p["positions"])), filled.filled)
+    # downsampled: a kept frame is filled if any frame it stands for is
+    small = dumped(filled, max_points=50)
+    idx = kept_frames(m.n_frames, 50)
+    want = np.array([filled.filled[a:b + 1].any(axis=0) for a, b in zip(np.r_[0, idx[:-1] + 1], idx)])
+    np.testing.assert_array_equal(runs_as_mask(small["filled"], len(idx)), want)
+    heel = small["filled"][j]
+    (a, b), = heel  # the kept frames that stand for frames 100 and 139 bound the run
+    assert idx[a - 1] < 100 <= idx[a] and idx[b - 1] < 139 <= idx[b]
+    # a C3D written after filling previews the same runs; the notebook widget sends them too
+    io.write(rec.replaced(markers=filled), tmp_path / "filled.c3d")
+    back = io.read(tmp_path / "filled.c3d")
+    assert dumped(back)["filled"] == p["filled"]
+    shown = timed_payload(filled, max_points=50)["previews"][0]
+    assert shown["filled"] == small["filled"]

@@ -93,6 +93,24 @@ def gapped(values: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return out
 
 
+def filled_runs(mask: np.ndarray, idx: np.ndarray) -> list[list[list[int]]]:
+    """Per marker, the runs ``[first, last]`` (inclusive, numbered as the kept samples ``idx``) of kept
+    samples that stand for a filled one.
+
+    ``mask`` is the (N, M) fill mask (True: filled); kept sample ``k`` stands for the samples after
+    ``idx[k - 1]`` up to ``idx[k]`` (as in :func:`gapped`), so a filled stretch shorter than the
+    downsampling step still shows.
+    """
+    kept = mask[idx] if len(idx) == len(mask) or not len(idx) else \
+        np.logical_or.reduceat(mask, np.r_[0, idx[:-1] + 1], axis=0)
+    edges = np.diff(np.pad(kept.T.astype(np.int8), ((0, 0), (1, 1))), axis=1)  # (M, K + 1): +1 rise, -1 fall
+    first, last = np.nonzero(edges == 1), np.nonzero(edges == -1)  # row-major: marker by marker, in time
+    runs: list[list[list[int]]] = [[] for _ in range(mask.shape[1])]
+    for j, a, b in zip(first[0].tolist(), first[1].tolist(), last[1].tolist()):
+        runs[j].append([a, b - 1])
+    return runs
+
+
 def _frames_of(m: Motion, idx: np.ndarray) -> Motion:
     """The frames ``idx`` of ``m`` (for forward kinematics on the preview frames only)."""
     if len(idx) == m.n_frames:
@@ -194,7 +212,8 @@ def _markers(mk: Markers, max_points: int) -> dict:
     positions = gapped(mk.positions, idx)
     return {"kind": "markers", "rate": mk.rate, "start": mk.start, "frames": mk.n_frames,
             "t": jsonable(mk.times[idx]), "labels": list(mk.labels), "positions": jsonable(positions),
-            "unit": mk.unit, "up": mk.up_axis or detect_up_axis(positions, mk.labels, default="z")}
+            "unit": mk.unit, "up": mk.up_axis or detect_up_axis(positions, mk.labels, default="z"),
+            "filled": None if mk.filled is None else filled_runs(mk.filled, idx)}
 
 
 def _table(columns: list[str], rows: list[dict]) -> dict:
