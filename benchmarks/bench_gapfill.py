@@ -8,7 +8,13 @@ of :mod:`mocapflow.analysis.gapfill`. A case's error is the RMSE over the remove
 and its maximum error. Prints the per-method medians by gap length, the issue's targets for
 ``auto`` against the cubic spline, and writes the per-case table (``--out``, CSV).
 
+``--speed``: 60 markers x 10 000 frames (a real walk's complete markers, mirrored to length, 200 gaps
+of 5-80 frames cut at random) filled by ``auto`` and low-passed, on one thread, each timed beside a
+peer in the same run: scipy's ``CubicSpline`` over each marker's valid samples (the plain interpolating
+fill) and scipy's ``sosfiltfilt`` over the whole array (no gaps kept).
+
     .venv/bin/python benchmarks/bench_gapfill.py [--data ../shared/data] [--positions 2] [--out gapfill.csv]
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_gapfill.py --speed
 """
 
 from __future__ import annotations
@@ -152,14 +158,65 @@ def run(data: Path, positions: int, out: Path | None) -> int:
     return 0
 
 
+def speed(data: Path, repeat: int = 3) -> int:
+    from scipy import signal
+    from scipy.interpolate import CubicSpline
+
+    from mocapflow.analysis.filters import lowpass
+
+    markers = io.read(data / "c3d" / "vicon_FunctionalWalk.c3d").markers
+    seen = np.isfinite(markers.positions).all(axis=2)
+    base = markers.positions[:, [i for i in range(markers.n_markers) if seen[:, i].mean() > 0.9][:60]]
+    reps = [base if k % 2 == 0 else base[::-1] for k in range(-(-10000 // base.shape[0]))]
+    pos = np.concatenate(reps)[:10000]
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        j, a = rng.integers(pos.shape[1]), rng.integers(10, pos.shape[0] - 100)
+        pos[a:a + rng.integers(5, 80), j] = np.nan
+    rate = markers.rate
+
+    def spline_peer():
+        out = pos.copy()
+        for j in range(pos.shape[1]):
+            ok = np.isfinite(pos[:, j]).all(axis=1)
+            idx = np.flatnonzero(ok)
+            inside = ~ok & (np.arange(pos.shape[0]) > idx[0]) & (np.arange(pos.shape[0]) < idx[-1])
+            out[inside, j] = CubicSpline(idx, pos[idx, j], axis=0)(np.flatnonzero(inside))
+        return out
+
+    sos = signal.butter(2, 6.0, fs=rate, output="sos")
+    complete = np.nan_to_num(pos)
+    runs = {"fill auto": lambda: fill_positions(pos, rate=rate),
+            "fill peer (CubicSpline per marker)": spline_peer,
+            "low-pass (NaN-aware)": lambda: lowpass(pos, rate=rate, cutoff_hz=6.0),
+            "low-pass peer (sosfiltfilt, no gaps)": lambda: signal.sosfiltfilt(sos, complete, axis=0)}
+    best = {}
+    for name, fn in runs.items():
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+        best[name] = min(times)
+    print(f"{pos.shape[1]} markers x {pos.shape[0]} frames, {int(np.isnan(pos).any(axis=2).sum())} missing samples; "
+          f"fastest of {repeat}")
+    for name, t in best.items():
+        print(f"  {name:38s} {t:7.3f} s")
+    print(f"  fill auto / peer: {best['fill auto'] / best['fill peer (CubicSpline per marker)']:.1f} x (goal: <= 1 s)")
+    print(f"  low-pass / peer: {best['low-pass (NaN-aware)'] / best['low-pass peer (sosfiltfilt, no gaps)']:.1f} x "
+          "(goal: <= 0.1 s)")
+    return 0
+
+
 def main(argv=None) -> int:
     here = Path(__file__).resolve().parents[1]
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=here.parent / "shared" / "data")
     parser.add_argument("--positions", type=int, default=2, help="gap places per case")
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--speed", action="store_true", help="time 60 markers x 10 000 frames against the peers")
     args = parser.parse_args(argv)
-    return run(args.data, args.positions, args.out)
+    return speed(args.data) if args.speed else run(args.data, args.positions, args.out)
 
 
 if __name__ == "__main__":

@@ -61,7 +61,7 @@ RIGID_SPREAD = 0.05
 """Largest relative spread (standard deviation / mean) of a marker's distance to the missing
 one for it to count as moving rigidly with it."""
 
-AUTO_TRIALS = 5
+AUTO_TRIALS = 3
 """How many same-length test gaps ``auto`` cuts into the marker's own data per gap (shorter ones,
 down by thirds, when the marker is not seen long enough for two of the gap's length)."""
 
@@ -170,13 +170,14 @@ class _LowRank:
 
     def __init__(self, pos: np.ndarray, valid: np.ndarray, m: int, predictors: Sequence[int]) -> None:
         self.pos, self.m, self.cols = pos, m, list(predictors) + [m]
-        self.train = valid[:, m] & valid[:, list(predictors)].all(axis=1)
-        self.rows = np.full((pos.shape[0], 3 * len(self.cols)), np.nan)
-        x = self.rows[self.train] = self.relative(np.flatnonzero(self.train))
+        train = valid[::_stride(pos.shape[0]), m] & valid[::_stride(pos.shape[0])][:, list(predictors)].all(axis=1)
+        self.frames = np.flatnonzero(train) * _stride(pos.shape[0])  # the training frames, increasing
+        x = self.rows = self.relative(self.frames)  # (T, 3(K+1)), kept as learnt
         self.count, self.s1, self.s2 = x.shape[0], x.sum(axis=0), x.T @ x
         k = len(predictors)
-        d = self.pos[self.train][:, list(predictors)] - self.pos[self.train][:, [m]]
-        dist = np.sqrt(np.mean(np.sum(d ** 2, axis=2), axis=0)) if self.count else np.ones(k)
+        rel = x.reshape(x.shape[0], k + 1, 3)
+        dist = np.sqrt(np.mean(np.sum((rel[:, :-1] - rel[:, -1:]) ** 2, axis=2), axis=0)) if self.count \
+            else np.ones(k)
         w = np.repeat(np.exp(-(dist / max(float(dist.mean()), 1e-12)) ** 2 / 2), 3)
         self.weight = np.concatenate([w / max(float(w.max()), 1e-300), np.ones(3)])
 
@@ -186,11 +187,11 @@ class _LowRank:
 
     def fill(self, a: int, b: int, lo: int, hi: int) -> np.ndarray | None:
         """The gap ``[a, b)`` filled by the model trained without frames ``[lo, hi)``."""
-        out = np.flatnonzero(self.train[lo:hi]) + lo
-        count = self.count - out.size
+        i, j = np.searchsorted(self.frames, [lo, hi])
+        count = self.count - (j - i)
         if count < max(10, 2 * len(self.cols)):
             return None
-        x_out = self.rows[out]  # (as learnt: a test gap may be cut in pos now)
+        x_out = self.rows[i:j]  # (as learnt: a test gap may be cut in pos now)
         mean = (self.s1 - x_out.sum(axis=0)) / count
         cov = (self.s2 - x_out.T @ x_out) / count - np.outer(mean, mean)
         std = np.sqrt(np.clip(np.diag(cov), 0, None))
@@ -218,10 +219,22 @@ def _seen_over(valid: np.ndarray, a: int, b: int, exclude: int) -> np.ndarray:
     return np.flatnonzero(seen)
 
 
+STAT_FRAMES = 2000
+"""Marker statistics (distance spreads, the low-rank models' sums) are taken over at most about this
+many frames, evenly spaced: enough for a trial's covariances, and a long trial costs no more."""
+
+
+def _stride(n: int) -> int:
+    return max(1, -(-n // STAT_FRAMES))
+
+
 def _spread(pos: np.ndarray, valid: np.ndarray, m: int, others: np.ndarray):
-    """Per marker of ``others`` over the frames where it and ``m`` are both seen: the relative spread
-    of its distance to ``m``, the spread of its offset to ``m`` and the mean distance (position units);
-    ``inf`` where they are seen together on fewer than 3 frames."""
+    """Per marker of ``others`` over the frames where it and ``m`` are both seen (every
+    :func:`_stride`-th): the relative spread of its distance to ``m``, the spread of its offset to
+    ``m`` and the mean distance (position units); ``inf`` where they are seen together on fewer
+    than 3 frames."""
+    step = _stride(pos.shape[0])
+    pos, valid = pos[::step], valid[::step]
     both = (valid[:, [m]] & valid[:, others]).astype(np.float64)  # (N, K)
     diff = np.nan_to_num(pos[:, others] - pos[:, [m]]) * both[..., None]
     count = both.sum(axis=0)
@@ -242,30 +255,37 @@ class _Context:
     def __init__(self, pos, valid, m, donor, cluster):
         self.pos, self.valid, self.m = pos, valid, m
         self.donor, self.cluster = donor, cluster
-        others = np.array([o for o in range(pos.shape[1]) if o != m], dtype=int)
-        rel, off, near = _spread(pos, valid, m, others) if others.size else (np.zeros(0),) * 3
-        keep = np.isfinite(near)
-        others, rel, off, near = others[keep], rel[keep], off[keep], near[keep]
-        self.order_pattern = others[np.argsort(off, kind="stable")].tolist()
-        self.order_rigid = [int(o) for o, r in zip(others[np.argsort(rel, kind="stable")],
-                                                   np.sort(rel, kind="stable")) if r <= RIGID_SPREAD]
-        self.order_near = others[np.argsort(near, kind="stable")].tolist()
         self.models: dict[tuple[int, ...], _LowRank] = {}
+        self._orders: tuple[list[int], list[int], list[int]] | None = None
+
+    def orders(self) -> tuple[list[int], list[int], list[int]]:
+        """The other markers ranked for ``pattern`` (steadiest offset first), ``rigid`` (steadiest
+        distance first, only those within RIGID_SPREAD) and ``pca`` (nearest first); computed once."""
+        if self._orders is None:
+            others = np.array([o for o in range(self.pos.shape[1]) if o != self.m], dtype=int)
+            rel, off, near = _spread(self.pos, self.valid, self.m, others) if others.size else (np.zeros(0),) * 3
+            keep = np.isfinite(near)
+            others, rel, off, near = others[keep], rel[keep], off[keep], near[keep]
+            by_rel = np.argsort(rel, kind="stable")
+            self._orders = (others[np.argsort(off, kind="stable")].tolist(),
+                            [int(others[i]) for i in by_rel if rel[i] <= RIGID_SPREAD],
+                            others[np.argsort(near, kind="stable")].tolist())
+        return self._orders
 
     def donors_for(self, method: str, a: int, b: int) -> tuple[int, ...] | None:
         seen = self.valid[a - 1:b + 1].all(axis=0)
         if method == "pattern":
             if self.donor is not None:
                 return (self.donor,) if seen[self.donor] else None
-            pick = [o for o in self.order_pattern if seen[o]][:1]
+            pick = [o for o in self.orders()[0] if seen[o]][:1]
             return tuple(pick) or None
         if method == "rigid":
             if self.cluster is not None:
                 return tuple(self.cluster) if seen[list(self.cluster)].all() else None
-            pick = [o for o in self.order_rigid if seen[o]][:4]
+            pick = [o for o in self.orders()[1] if seen[o]][:4]
             return tuple(pick) if len(pick) >= 3 else None
         if method == "pca":
-            pick = [o for o in self.order_near if seen[o]][:PCA_PREDICTORS]
+            pick = [o for o in self.orders()[2] if seen[o]][:PCA_PREDICTORS]
             return tuple(pick) if len(pick) >= 2 else None
         return ()
 
