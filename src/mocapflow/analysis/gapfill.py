@@ -182,7 +182,7 @@ class _LowRank:
         self.weight = np.concatenate([w / max(float(w.max()), 1e-300), np.ones(3)])
 
     def relative(self, frames: np.ndarray) -> np.ndarray:
-        x = self.pos[frames][:, self.cols]  # (T, K+1, 3)
+        x = self.pos[frames[:, None], self.cols]  # (T, K+1, 3)
         return (x - x[:, :-1].mean(axis=1, keepdims=True)).reshape(x.shape[0], -1)
 
     def fill(self, a: int, b: int, lo: int, hi: int) -> np.ndarray | None:
@@ -203,7 +203,7 @@ class _LowRank:
         k = int(min(np.searchsorted(share, PCA_VARIANCE) + 1, len(self.cols) * 3 - 4))
         basis = vecs[:, :k]  # (D, k)
         span = np.arange(a - 1, b + 1)
-        x_gap = self.pos[span][:, self.cols]
+        x_gap = self.pos[span[:, None], self.cols]
         centroid = x_gap[:, :-1].mean(axis=1)
         z_known = (((x_gap - centroid[:, None]).reshape(span.size, -1) - mean) * scale)[:, :-3]
         coef, *_ = np.linalg.lstsq(basis[:-3], z_known.T, rcond=None)  # (k, n)
