@@ -14,6 +14,7 @@ peer in the same run: scipy's ``CubicSpline`` over each marker's valid samples (
 fill) and scipy's ``sosfiltfilt`` over the whole array (no gaps kept).
 
     .venv/bin/python benchmarks/bench_gapfill.py [--data ../shared/data] [--positions 2] [--out gapfill.csv]
+    .venv/bin/python benchmarks/bench_gapfill.py tests/corpus/c3d_public/*.c3d     # held-out recordings
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_gapfill.py --speed
 """
 
@@ -84,15 +85,17 @@ def places(valid, chosen, length, positions, rng):
     return sorted(rng.choice(starts, size=min(positions, starts.size), replace=False).tolist())
 
 
-def run(data: Path, positions: int, out: Path | None) -> int:
+def run(data: Path, positions: int, out: Path | None, walks: list[Path] | None = None) -> int:
     rng = np.random.default_rng(20261223)
     rows = []
     clock = {m: 0.0 for m in METHODS}
-    for rel in WALKS:
-        path = data / rel
+    for path in walks or [data / rel for rel in WALKS]:
+        rel = path.name if walks else str(path.relative_to(data))
         if not path.exists():
             continue
         markers = io.read(path).markers
+        if markers is None:
+            continue
         keep = physical_markers(markers)
         pos = markers.positions[:, keep]
         labels = [markers.labels[i] for i in keep]
@@ -215,8 +218,9 @@ def main(argv=None) -> int:
     parser.add_argument("--positions", type=int, default=2, help="gap places per case")
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--speed", action="store_true", help="time 60 markers x 10 000 frames against the peers")
+    parser.add_argument("walks", nargs="*", type=Path, help="other recordings with markers (default: the shared walks)")
     args = parser.parse_args(argv)
-    return speed(args.data) if args.speed else run(args.data, args.positions, args.out)
+    return speed(args.data) if args.speed else run(args.data, args.positions, args.out, args.walks)
 
 
 if __name__ == "__main__":
