@@ -22,6 +22,9 @@ export interface ChannelsPreview extends Timed {
 export interface MarkersPreview extends Timed {
   kind: "markers"; rate: number; start: number; frames: number; unit: string; up: Axis;
   labels: string[]; positions: (Vec3 | null)[][]; // [frame][marker]
+  // gap-filled samples: per marker (labels order) its runs [first, last] of frames (indices into positions,
+  // inclusive); null when never filled (absent from older servers)
+  filled?: [number, number][][] | null;
   channels?: ChannelsPreview; // the recording's model outputs (angles, forces, ...), when it has some
 }
 export type Cell = number | string | boolean | null;

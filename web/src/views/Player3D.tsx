@@ -1,5 +1,6 @@
 // The 3D player (three.js; a 2D front view where WebGL is missing): skeletons and marker sets, each
-// turned so that its own up axis points up, on the shared time cursor. Missing markers are not drawn.
+// turned so that its own up axis points up, on the shared time cursor. Missing markers are not drawn; a
+// gap-filled one (the preview's `filled` runs) is drawn as a hollow white ring instead of a dot.
 import { useEffect, useMemo, useRef, useState } from "react";
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
@@ -9,7 +10,13 @@ import { type Preview, type ViewSource, type Vec3, timesOf } from "../preview";
 
 type P3 = [number, number, number];
 /** A skeleton or marker set in the player: positions already turned into the scene's Y-up frame. */
-interface Track { times: number[]; frames: (P3 | null)[][]; bones: [number, number][]; color: string; label: string; up: string }
+interface Track {
+  times: number[]; frames: (P3 | null)[][]; bones: [number, number][]; color: string; label: string; up: string;
+  filled: Uint8Array | null; // [frame * points + point]: 1 where the sample was gap-filled; null if none was
+}
+
+/** The colour of a filled marker's ring. */
+const FILLED = "#ffffff";
 
 /** The 90-degree turn from a lab frame whose vertical is `up` to the scene's Y-up frame (as
  * `mocapflow.data.axes.reorientation(up, "y")`): Z-up (x, y, z) -> (x, z, -y), X-up -> (-y, x, z). */
@@ -25,6 +32,31 @@ function sceneFrames(frames: (Vec3 | null)[][], up: string): (P3 | null)[][] {
   return frames.map((fr) => fr.map((p) => (p && p[0] !== null && p[1] !== null && p[2] !== null ? turn(p as P3) : null)));
 }
 
+/** The filled flags of a marker preview's ``runs`` as one flat array (frame-major), null when nothing was filled. */
+function filledFlags(runs: [number, number][][] | null | undefined, frames: number): Uint8Array | null {
+  if (!runs?.some((r) => r.length)) return null;
+  const n = runs.length, out = new Uint8Array(frames * n);
+  runs.forEach((rs, j) => { for (const [a, b] of rs) for (let f = Math.max(0, a); f <= Math.min(frames - 1, b); f++) out[f * n + j] = 1; });
+  return out;
+}
+
+/** The on-screen size (pixels) of a filled marker's ring. */
+const RING_PX = 12;
+
+/** A hollow ring on a transparent square, drawn at about its on-screen size (no mipmaps to grey it out):
+ * the sprite of a filled marker. */
+function ringTexture(): THREE.Texture {
+  const c = document.createElement("canvas");
+  c.width = c.height = 2 * RING_PX;
+  const g = c.getContext("2d")!;
+  g.strokeStyle = "#fff"; g.lineWidth = RING_PX / 3;
+  g.beginPath(); g.arc(RING_PX, RING_PX, RING_PX * 0.7, 0, 2 * Math.PI); g.stroke();
+  const tex = new THREE.CanvasTexture(c);
+  tex.generateMipmaps = false;
+  tex.minFilter = THREE.LinearFilter;
+  return tex;
+}
+
 function tracksOf(previews: (Preview | null)[], sources: ViewSource[]): Track[] {
   const out: Track[] = [];
   previews.forEach((p, i) => {
@@ -34,9 +66,10 @@ function tracksOf(previews: (Preview | null)[], sources: ViewSource[]): Track[] 
     if (p.kind === "motion" && Array.isArray(p.positions)) {
       const bones: [number, number][] = [];
       (p.parents ?? []).forEach((par, j) => { if (par !== null && par !== undefined && par >= 0) bones.push([par, j]); });
-      out.push({ times: timesOf(p, p.positions.length), frames: sceneFrames(p.positions, up), bones, color: seriesColor(i), label: sources[i]?.label ?? "", up });
+      out.push({ times: timesOf(p, p.positions.length), frames: sceneFrames(p.positions, up), bones, color: seriesColor(i), label: sources[i]?.label ?? "", up, filled: null });
     } else if (p.kind === "markers" && Array.isArray(p.positions)) {
-      out.push({ times: timesOf(p, p.positions.length), frames: sceneFrames(p.positions, up), bones: [], color: seriesColor(i), label: sources[i]?.label ?? "", up });
+      out.push({ times: timesOf(p, p.positions.length), frames: sceneFrames(p.positions, up), bones: [], color: seriesColor(i), label: sources[i]?.label ?? "", up,
+        filled: filledFlags(p.filled, p.positions.length) });
     }
   });
   return out;
@@ -107,36 +140,54 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
       const grid = new THREE.GridHelper(extent * 1.5, 20, 0x555555, 0x2a2a2a);
       grid.position.set(center.x, lo[1], center.z);
       scene.add(grid);
+      const ring = tracks.some((tr) => tr.filled) ? ringTexture() : null;
       const objs = tracks.map((tr) => {
         const nj = tr.frames[0]?.length ?? 0;
         const pts = new THREE.BufferGeometry();
         pts.setAttribute("position", new THREE.BufferAttribute(new Float32Array(nj * 3), 3));
         const points = new THREE.Points(pts, new THREE.PointsMaterial({ color: tr.color, size: figure / 25 }));
+        // the filled markers of the frame, as rings of a fixed size on screen (visible at any zoom)
+        const rings = new THREE.BufferGeometry();
+        rings.setAttribute("position", new THREE.BufferAttribute(new Float32Array(tr.filled ? nj * 3 : 0), 3));
+        const ringPts = new THREE.Points(rings, new THREE.PointsMaterial({ color: FILLED, size: RING_PX, sizeAttenuation: false, map: ring, alphaTest: 0.5, transparent: true }));
         const lines = new THREE.BufferGeometry();
         lines.setAttribute("position", new THREE.BufferAttribute(new Float32Array(tr.bones.length * 6), 3));
         const seg = new THREE.LineSegments(lines, new THREE.LineBasicMaterial({ color: tr.color }));
-        // missing markers are NaN (not drawn): no bounding sphere to cull by, so never culled
+        // each frame's present points are written first and only those drawn (draw ranges): bounds change
+        // every frame, so nothing is culled by them
         points.frustumCulled = false;
+        ringPts.frustumCulled = false;
         seg.frustumCulled = false;
-        scene.add(points, seg);
-        return { tr, pts, lines };
+        scene.add(points, ringPts, seg);
+        return { tr, pts, rings, lines };
       });
       let lastT = timeCursor.get();
       const draw = (time: number) => {
         lastT = time;
-        for (const { tr, pts, lines } of objs) {
-          const fr = tr.frames[frameAt(tr.times, time)] ?? [];
+        for (const { tr, pts, rings, lines } of objs) {
+          const f = frameAt(tr.times, time);
+          const fr = tr.frames[f] ?? [];
           const pa = pts.getAttribute("position") as THREE.BufferAttribute;
-          // a missing marker is put out of sight (NaN is not drawn), not left where it last was
-          for (let j = 0; j < pa.count; j++) { const p = fr[j]; if (p) pa.setXYZ(j, p[0], p[1], p[2]); else pa.setXYZ(j, NaN, NaN, NaN); }
-          pa.needsUpdate = true;
+          const ra = rings.getAttribute("position") as THREE.BufferAttribute;
+          // the present markers packed at the front of their buffer (dots, or rings where filled) and only
+          // those drawn: a missing one is not drawn at all (no NaN sent to the GPU, nothing left where it was)
+          const fl = tr.filled, base = f * pa.count;
+          let np = 0, nr = 0;
+          for (let j = 0; j < pa.count; j++) {
+            const p = fr[j];
+            if (!p) continue;
+            if (fl && fl[base + j]) ra.setXYZ(nr++, p[0], p[1], p[2]); else pa.setXYZ(np++, p[0], p[1], p[2]);
+          }
+          pts.setDrawRange(0, np); pa.needsUpdate = true;
+          rings.setDrawRange(0, nr); ra.needsUpdate = nr > 0;
           const la = lines.getAttribute("position") as THREE.BufferAttribute;
-          tr.bones.forEach(([a, b], k) => {
-            const pa_ = fr[a], pb = fr[b];
-            if (!pa_ || !pb) { la.setXYZ(2 * k, NaN, NaN, NaN); la.setXYZ(2 * k + 1, NaN, NaN, NaN); return; }
-            la.setXYZ(2 * k, pa_[0], pa_[1], pa_[2]); la.setXYZ(2 * k + 1, pb[0], pb[1], pb[2]);
-          });
-          la.needsUpdate = true;
+          let nb = 0;
+          for (let k = 0; k < tr.bones.length; k++) {
+            const pa_ = fr[tr.bones[k][0]], pb = fr[tr.bones[k][1]];
+            if (!pa_ || !pb) continue;
+            la.setXYZ(nb++, pa_[0], pa_[1], pa_[2]); la.setXYZ(nb++, pb[0], pb[1], pb[2]);
+          }
+          lines.setDrawRange(0, nb); la.needsUpdate = true;
         }
         renderer!.render(scene, camera);
       };
@@ -148,7 +199,7 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
         renderer!.setSize(W, H); camera.aspect = W / H; camera.updateProjectionMatrix(); draw(lastT);
       });
       ro.observe(el);
-      return () => { ro.disconnect(); controls.dispose(); renderer!.dispose(); renderer!.forceContextLoss?.(); el.innerHTML = ""; };
+      return () => { ro.disconnect(); controls.dispose(); ring?.dispose(); renderer!.dispose(); renderer!.forceContextLoss?.(); el.innerHTML = ""; };
     }
     // no WebGL here: a 2D front view on a canvas
     setMode("2d");
@@ -170,7 +221,13 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
           const [x0, y0] = px(fr[a]!), [x1, y1] = px(fr[b]!);
           ctx.beginPath(); ctx.moveTo(x0, y0); ctx.lineTo(x1, y1); ctx.stroke();
         }
-        for (const p of fr) { if (!p) continue; const [x, y] = px(p); ctx.fillRect(x - 2, y - 2, 4, 4); }
+        const f = frameAt(tr.times, time), fl = tr.filled;
+        fr.forEach((p, j) => {
+          if (!p) return;
+          const [x, y] = px(p);
+          if (fl && fl[f * fr.length + j]) { ctx.strokeStyle = FILLED; ctx.lineWidth = 1.5; ctx.strokeRect(x - 3, y - 3, 6, 6); ctx.strokeStyle = tr.color; }
+          else ctx.fillRect(x - 2, y - 2, 4, 4);
+        });
       }
     };
     drawRef.current = draw;
@@ -211,6 +268,8 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
           {[0.1, 0.25, 0.5, 1, 2, 4].map((s) => <option key={s} value={s}>{s}×</option>)}
         </select>
         {tracks.map((tr) => <span key={tr.label} className="legend-chip" style={{ borderColor: tr.color }}>{tr.label}</span>)}
+        {tracks.some((tr) => tr.filled) && <span className="legend-chip filled-key" data-testid="player-filled-key"
+          title="a gap-filled marker sample (Fill gaps) is drawn as a hollow ring; a missing one is not drawn"><i className="ring" />filled</span>}
         {tracks.every((tr) => noPointsAt(tr, frameAt(tr.times, t))) && <span className="muted small-text" data-testid="player-no-points">no marker is present at this frame</span>}
       </div>
     </div>

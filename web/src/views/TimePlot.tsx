@@ -1,6 +1,7 @@
 // Time plots (uPlot): a motion's Euler angles or stored quaternions per joint, the channels of a
 // recording (MOT/STO coordinates, model outputs, analogs) and marker coordinates, chosen with a search.
-// A missing sample is a gap in the line; the plot shares the time cursor.
+// A missing sample is a gap in the line; a gap-filled marker sample (the preview's `filled` runs) is drawn
+// dashed in a lighter shade of its line's colour, by a companion series; the plot shares the time cursor.
 import { useEffect, useMemo, useRef, useState } from "react";
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
@@ -8,7 +9,8 @@ import { seriesColor } from "../colors";
 import { timeCursor } from "../runStore";
 import { type ChannelsPreview, type MotionPreview, type Num, type Preview, type ViewSource, timesOf } from "../preview";
 
-export interface Series { label: string; t: number[]; v: (Num | undefined)[]; unit: string }
+/** A signal to plot; ``filled``: its gap-filled samples (the rest null), drawn apart in the filled style. */
+export interface Series { label: string; t: number[]; v: (Num | undefined)[]; unit: string; filled?: Num[] }
 
 /** The channel previews in ``p`` (a channels preview, or a marker set's model outputs). */
 function channelsIn(p: Preview): ChannelsPreview | null {
@@ -46,10 +48,46 @@ function seriesOf(pv: Preview, label: string, joint: string, quat: boolean, pick
     const t = timesOf(pv, pv.positions.length);
     pv.labels.forEach((m, j) => {
       if (!picked.has(m)) return;
-      for (let k = 0; k < 3; k++) out.push({ label: `${label} ${m} ${"xyz"[k]}`, t, v: pv.positions.map((f) => f?.[j]?.[k] ?? null), unit: pv.unit });
+      const runs = pv.filled?.[j];
+      for (let k = 0; k < 3; k++) {
+        const v = pv.positions.map((f) => f?.[j]?.[k] ?? null);
+        out.push({ label: `${label} ${m} ${"xyz"[k]}`, t, unit: pv.unit, ...(runs?.length ? splitFilled(v, runs) : { v }) });
+      }
     });
   }
   return out;
+}
+
+/** ``v`` split at the filled ``runs`` ([first, last] sample indices): ``v`` measured only, ``filled`` the
+ * filled samples and the measured sample on each side (so the two lines join), null elsewhere. */
+export function splitFilled(v: Num[], runs: [number, number][]): { v: Num[]; filled: Num[] } {
+  const measured = v.slice();
+  const filled: Num[] = new Array(v.length).fill(null);
+  for (const [a, b] of runs) {
+    for (let i = Math.max(0, a - 1); i <= Math.min(v.length - 1, b + 1); i++) filled[i] = v[i];
+    for (let i = Math.max(0, a); i <= Math.min(v.length - 1, b); i++) measured[i] = null;
+  }
+  return { v: measured, filled };
+}
+
+/** ``series`` and, after them, one companion per series with filled samples; ``filledOf[i]``: for a companion,
+ * the index of the series whose filled samples it draws. */
+function withFilled(series: Series[]): { all: Series[]; filledOf: (number | undefined)[] } {
+  const all: Series[] = [...series];
+  const filledOf: (number | undefined)[] = series.map(() => undefined);
+  series.forEach((s, i) => {
+    if (!s.filled) return;
+    all.push({ label: `${s.label} filled`, t: s.t, v: s.filled, unit: s.unit });
+    filledOf.push(i);
+  });
+  return { all, filledOf };
+}
+
+/** ``hex`` (#rrggbb) mixed with white: the lighter shade a line's filled samples are drawn in. */
+export function lighter(hex: string, f = 0.5): string {
+  const n = parseInt(hex.slice(1), 16);
+  const mix = (c: number) => Math.round(c + (255 - c) * f).toString(16).padStart(2, "0");
+  return `#${mix(n >> 16)}${mix((n >> 8) & 255)}${mix(n & 255)}`;
 }
 
 function motionSeries(pv: MotionPreview, label: string, joint: string, quat: boolean): Series[] {
@@ -111,9 +149,17 @@ function wheelZoomPlugin(): uPlot.Plugin {
   };
 }
 
-/** Build a uPlot time plot; exported for the benchmark. */
-export function makePlot(el: HTMLElement, labels: string[], data: uPlot.AlignedData, width: number, height: number, viewId: string, unit = "deg"): uPlot {
+/** Build a uPlot time plot; exported for the benchmark. ``filledOf[i]`` (when given) makes series ``i`` draw the
+ * filled samples of series ``filledOf[i]``: dashed, lighter, shown and hidden with it, one "filled" legend entry. */
+export function makePlot(el: HTMLElement, labels: string[], data: uPlot.AlignedData, width: number, height: number, viewId: string, unit = "deg",
+  filledOf: (number | undefined)[] = []): uPlot {
   let cursorT = timeCursor.get();
+  const line = (l: string, i: number): uPlot.Series => {
+    const base = filledOf[i];
+    if (base === undefined) return { label: l, stroke: seriesColor(i), width: 1, spanGaps: false };
+    return { label: l, stroke: lighter(seriesColor(base)), width: 1.5, dash: [5, 3], spanGaps: false, class: "mf-filled" };
+  };
+  const companions = filledOf.some((b) => b !== undefined);
   const opts: uPlot.Options = {
     width, height,
     pxAlign: false,
@@ -122,11 +168,18 @@ export function makePlot(el: HTMLElement, labels: string[], data: uPlot.AlignedD
       { stroke: "#aaa", grid: { stroke: "#333" }, label: "time (s)" },
       { stroke: "#aaa", grid: { stroke: "#333" }, label: unit },
     ],
-    series: [{ label: "t" }, ...labels.map((l, i) => ({ label: l, stroke: seriesColor(i), width: 1, spanGaps: false }))],
+    series: [{ label: "t" }, ...labels.map(line)],
     cursor: { drag: { x: true, y: false } },
     legend: { show: true, live: false },
     plugins: [wheelZoomPlugin()],
     hooks: {
+      // a companion is shown exactly when its series is (legend clicks, isolating with ctrl)
+      setSeries: companions ? [(u, i, o) => {
+        if (i === null || o.show === undefined) return;
+        const base = filledOf[i - 1];
+        if (base !== undefined) { if (u.series[i].show !== u.series[base + 1].show) u.setSeries(i, { show: u.series[base + 1].show }); return; }
+        filledOf.forEach((b, c) => { if (b === i - 1 && u.series[c + 1].show !== o.show) u.setSeries(c + 1, { show: o.show }); });
+      }] : [],
       setCursor: [(u) => {
         const i = u.cursor.idx;
         if (i !== null && i !== undefined && u.cursor.left !== undefined && u.cursor.left >= 0) {
@@ -147,10 +200,24 @@ export function makePlot(el: HTMLElement, labels: string[], data: uPlot.AlignedD
     },
   };
   const u = new uPlot(opts, data, el);
+  if (companions) u.root.querySelector(".u-legend tbody")?.appendChild(filledKey());
   const unsub = timeCursor.subscribe((t, src) => { if (src !== viewId) { cursorT = t; u.redraw(false, false); } });
   const destroy = u.destroy.bind(u);
   u.destroy = () => { unsub(); destroy(); };
   return u;
+}
+
+/** The legend entry of the filled style (the companions' own entries are hidden by their class). */
+function filledKey(): HTMLElement {
+  const row = document.createElement("tr");
+  row.className = "u-series mf-filled-key";
+  row.dataset.testid = "plot-filled-key";
+  row.title = "gap-filled samples (Fill gaps): dashed, in a lighter shade of the line's colour; a gap is left blank";
+  const th = row.appendChild(document.createElement("th"));
+  th.appendChild(document.createElement("div")).className = "u-marker";
+  th.appendChild(document.createElement("div")).className = "u-label";
+  (th.lastChild as HTMLElement).textContent = "filled";
+  return row;
 }
 
 /** The uPlot of each time plot on screen, by view id (for the browser tests). */
@@ -218,13 +285,14 @@ export function TimePlot({ viewId, previews, sources }: { viewId: string; previe
     if (!el.current || !series.length) return;
     // the plot takes what the view leaves after its header and the legend (measured once drawn)
     let legend = 17 * Math.ceil(series.length / 2);
+    const { all, filledOf } = withFilled(series);
     const height = () => {
       const wrap = el.current?.parentElement;
       const head = wrap?.querySelector(".plot-head") as HTMLElement | null;
       return Math.max(120, (wrap?.clientHeight || 260) - (head?.offsetHeight ?? 20) - legend - 8);
     };
     const units = [...new Set(series.map((s) => s.unit).filter(Boolean))];
-    const u = makePlot(el.current, series.map((s) => s.label), align(series), Math.max(300, el.current.clientWidth || 500), height(), viewId, units.join(", "));
+    const u = makePlot(el.current, all.map((s) => s.label), align(all), Math.max(300, el.current.clientWidth || 500), height(), viewId, units.join(", "), filledOf);
     plots.set(viewId, u);
     const fit = () => {
       if (!el.current) return;
