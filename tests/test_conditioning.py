@@ -285,3 +285,21 @@ def test_the_fill_flags_survive_a_c3d_round_trip(pig, tmp_path):
     assert back.filled is not None
     np.testing.assert_array_equal(back.filled[:, idx], filled.filled)
     assert io.read(rec.metadata["path"]).markers.filled is None  # a file never filled has no flags
+
+
+def test_the_example_conditioning_graph_runs_from_the_cli(tmp_path):
+    """``examples/graphs/condition_markers.json``: the bundled c3d.org walk filled, low-passed, its force
+    plates zeroed and brought to the marker rate, written as C3D with the gaps table."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    graph = Path(__file__).resolve().parents[1] / "examples" / "graphs" / "condition_markers.json"
+    proc = subprocess.run([sys.executable, "-m", "mocapflow", "run", str(graph)], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    out = io.read(tmp_path / "out" / "c3dorg_Eb015pi_conditioned.c3d")
+    assert out.analogs.rate == out.markers.rate == 50.0
+    assert out.markers.filled is not None and out.markers.filled.any()
+    rows = (tmp_path / "out" / "gaps.csv").read_text().splitlines()
+    assert len(rows) >= 2 and rows[1].split(",")[5] in ("pca", "rigid", "pattern", "spline", "linear")
