@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml examples/plugins/mocapflow-gait/pyproject.toml $(wildca
 	$(PY) -m pip install -q -e examples/plugins/mocapflow-gait
 	touch $(STAMP)
 
-run: $(STAMP) web
+run: $(STAMP) web widget
 	$(VENV)/bin/mocapflow experiment paper --out out/paper
 	$(VENV)/bin/mocapflow serve
 
