@@ -1,6 +1,6 @@
 # Two commands do everything on a fresh machine:
-#   make run   - set up .venv, run the paper's experiments on the bundled recordings, then start
-#                the workbench (its URL with the token is printed; Ctrl+C stops it)
+#   make run   - set up .venv and build the web editor and notebook widget, run the paper's experiments on the
+#                bundled recordings, then start the workbench (its URL with the token is printed; Ctrl+C stops it)
 #   make test  - set up .venv and run the whole test suite
 PYTHON ?= python3
 VENV   := .venv
