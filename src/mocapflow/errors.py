@@ -6,7 +6,7 @@ a caller (the CLI, the server, a notebook) can tell "bad input" from a bug.
 
 from __future__ import annotations
 
-__all__ = ["MocapflowError", "ParameterError", "FormatError", "GraphError"]
+__all__ = ["MocapflowError", "ParameterError", "UnknownNameError", "FormatError", "GraphError"]
 
 
 class MocapflowError(Exception):
@@ -15,6 +15,39 @@ class MocapflowError(Exception):
 
 class ParameterError(MocapflowError, ValueError):
     """A function was called with an impossible argument (shape, range, mode...)."""
+
+
+class UnknownNameError(ParameterError, KeyError):
+    """A name (marker, analog or recording channel) that is not there; the message names the close ones.
+
+    Parameters
+    ----------
+    what : str
+        What was looked up (``"marker"``, ``"channel"``).
+    name : str
+        The name asked for.
+    names : list of str
+        The names there are.
+
+    >>> raise UnknownNameError("channel", "LKneeAngle", ["LKneeAngles", "RKneeAngles", "LHipAngles"])
+    Traceback (most recent call last):
+    ...
+    mocapflow.errors.UnknownNameError: unknown channel 'LKneeAngle'; did you mean 'LKneeAngles', 'RKneeAngles'? \
+(3 channels)
+    """
+
+    def __init__(self, what: str, name: object, names: list[str]) -> None:
+        import difflib
+
+        self.name = name
+        self.close = difflib.get_close_matches(str(name), [str(n) for n in names], n=3)
+        hint = f"did you mean {', '.join(map(repr, self.close))}?" if self.close else \
+            f"{what}s: {', '.join(map(str, names[:20]))}{' ...' if len(names) > 20 else ''}"
+        self.message = f"unknown {what} {name!r}; {hint} ({len(names)} {what}s)"
+        super().__init__(self.message)
+
+    def __str__(self) -> str:   # KeyError's own str() would quote the message
+        return self.message
 
 
 class FormatError(MocapflowError):
