@@ -222,12 +222,13 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
           ctx.beginPath(); ctx.moveTo(x0, y0); ctx.lineTo(x1, y1); ctx.stroke();
         }
         const f = frameAt(tr.times, time), fl = tr.filled;
-        fr.forEach((p, j) => {
-          if (!p) return;
+        for (let j = 0; j < fr.length; j++) {
+          const p = fr[j];
+          if (!p) continue;
           const [x, y] = px(p);
           if (fl && fl[f * fr.length + j]) { ctx.strokeStyle = FILLED; ctx.lineWidth = 1.5; ctx.strokeRect(x - 3, y - 3, 6, 6); ctx.strokeStyle = tr.color; }
           else ctx.fillRect(x - 2, y - 2, 4, 4);
-        });
+        }
       }
     };
     drawRef.current = draw;

@@ -84,7 +84,7 @@ function withFilled(series: Series[]): { all: Series[]; filledOf: (number | unde
 }
 
 /** ``hex`` (#rrggbb) mixed with white: the lighter shade a line's filled samples are drawn in. */
-export function lighter(hex: string, f = 0.5): string {
+export function lighter(hex: string, f = 0.4): string {
   const n = parseInt(hex.slice(1), 16);
   const mix = (c: number) => Math.round(c + (255 - c) * f).toString(16).padStart(2, "0");
   return `#${mix(n >> 16)}${mix((n >> 8) & 255)}${mix(n & 255)}`;
