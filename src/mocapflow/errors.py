@@ -32,8 +32,8 @@ class UnknownNameError(ParameterError, KeyError):
     >>> raise UnknownNameError("channel", "LKneeAngle", ["LKneeAngles", "RKneeAngles", "LHipAngles"])
     Traceback (most recent call last):
     ...
-    mocapflow.errors.UnknownNameError: unknown channel 'LKneeAngle'; did you mean 'LKneeAngles', 'RKneeAngles'? \
-(3 channels)
+    mocapflow.errors.UnknownNameError: unknown channel 'LKneeAngle'; did you mean 'LKneeAngles', 'RKneeAngles', \
+'LHipAngles'? (3 channels)
     """
 
     def __init__(self, what: str, name: object, names: list[str]) -> None:
