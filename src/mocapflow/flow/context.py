@@ -123,7 +123,7 @@ def _show(message: Any, category: type, filename: str, lineno: int, file: Any = 
     emits = getattr(_capture, "emits", None)
     if not emits:
         if getattr(_capture, "showing", False):  # the one replaced wraps this one and called it back
-            warnings._showwarning_orig(message, category, filename, lineno, file, line)  # type: ignore[attr-defined]
+            _print_warning(message, category, filename, lineno, file, line)
             return
         _capture.showing = True
         try:
@@ -135,6 +135,28 @@ def _show(message: Any, category: type, filename: str, lineno: int, file: Any = 
     emit("log", node, item, {"level": "warning", "message": str(message), "category": category.__name__})
 
 
+def _print_warning(message: Any, category: type, filename: str, lineno: int, file: Any = None,
+                   line: Any = None) -> None:
+    """Python's own printing of a warning (``warnings._showwarning_orig``, private: its public
+    equivalent, ``formatwarning`` to standard error, where a Python lacks it)."""
+    orig = getattr(warnings, "_showwarning_orig", None)
+    if orig is not None:
+        orig(message, category, filename, lineno, file, line)
+        return
+    import sys
+
+    stream = file if file is not None else sys.stderr
+    if stream is not None:
+        try:
+            stream.write(warnings.formatwarning(message, category, filename, lineno, line))
+        except OSError:
+            pass
+
+
+class _Unused(Warning):
+    """Never raised: its filter is the public way to make the warnings machinery re-read its filters."""
+
+
 def _install() -> None:
     """Put the filter and :func:`_show` in place, unless they are (``catch_warnings`` blocks, e.g. pytest's
     per test, restore the state they found: this runs again at every capture)."""
@@ -143,7 +165,9 @@ def _install() -> None:
     with _lock:
         if _FILTER not in warnings.filters:
             warnings.filters.insert(0, _FILTER)
-            warnings._filters_mutated()  # type: ignore[attr-defined]  # as warnings.filterwarnings does
+            # the filters changed behind warnings' back: one public call makes it read them again (the
+            # private _filters_mutated, which filterwarnings calls, is gone in Python 3.14)
+            warnings.simplefilter("ignore", _Unused, append=True)
         if warnings.showwarning is not _show:
             _shown[:] = [warnings.showwarning]
             warnings.showwarning = _show
