@@ -60,7 +60,7 @@ function seriesOf(pv: Preview, label: string, joint: string, quat: boolean, pick
 
 /** ``v`` split at the filled ``runs`` ([first, last] sample indices): ``v`` measured only, ``filled`` the
  * filled samples and the measured sample on each side (so the two lines join), null elsewhere. */
-export function splitFilled(v: Num[], runs: [number, number][]): { v: Num[]; filled: Num[] } {
+function splitFilled(v: Num[], runs: [number, number][]): { v: Num[]; filled: Num[] } {
   const measured = v.slice();
   const filled: Num[] = new Array(v.length).fill(null);
   for (const [a, b] of runs) {
@@ -84,7 +84,7 @@ function withFilled(series: Series[]): { all: Series[]; filledOf: (number | unde
 }
 
 /** ``hex`` (#rrggbb) mixed with white: the lighter shade a line's filled samples are drawn in. */
-export function lighter(hex: string, f = 0.4): string {
+function lighter(hex: string, f = 0.4): string {
   const n = parseInt(hex.slice(1), 16);
   const mix = (c: number) => Math.round(c + (255 - c) * f).toString(16).padStart(2, "0");
   return `#${mix(n >> 16)}${mix((n >> 8) & 255)}${mix(n & 255)}`;
