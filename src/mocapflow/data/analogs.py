@@ -6,7 +6,7 @@ import numpy as np
 
 from mocapflow.data.channel import ScalarChannel
 from mocapflow.data.registry import register_type
-from mocapflow.errors import ParameterError
+from mocapflow.errors import ParameterError, UnknownNameError
 
 __all__ = ["Analogs"]
 
@@ -61,12 +61,14 @@ class Analogs:
         return self.start + np.arange(self.n_samples) / self.rate
 
     def index(self, label: str | int) -> int:
+        """The column of channel ``label`` (or an integer index); an unknown label raises
+        :class:`~mocapflow.errors.UnknownNameError` naming the close labels."""
         if isinstance(label, (int, np.integer)):
             return int(label)
         try:
             return self.labels.index(label)
         except ValueError:
-            raise ParameterError(f"unknown analog channel {label!r}; channels: {self.labels}") from None
+            raise UnknownNameError("analog channel", label, self.labels) from None
 
     def __getitem__(self, label: str | int) -> ScalarChannel:
         i = self.index(label)
@@ -82,6 +84,29 @@ class Analogs:
         """The same channels (labels, units, start) with new samples, at ``rate`` Hz if given."""
         return Analogs(self.labels, samples, self.rate if rate is None else rate, start=self.start,
                        units=self.units, descriptions=self.descriptions)
+
+    # ------------------------------------------------------------------ interop
+    def to_pandas(self):
+        """The values as a :class:`pandas.DataFrame` indexed by ``time`` (s), one column per label
+        (NaN kept); ``attrs``: ``rate`` (Hz) and ``units`` (label to unit). Needs pandas."""
+        from mocapflow.display.optional import require
+
+        pd = require("pandas", "Analogs.to_pandas")
+        frame = pd.DataFrame(self.values.copy(), columns=list(self.labels), index=pd.Index(self.times, name="time"))
+        frame.attrs.update(rate=self.rate, units=dict(zip(self.labels, self.units)))
+        return frame
+
+    def to_xarray(self):
+        """The values as an :class:`xarray.DataArray` with dims ``("time", "channel")``: coordinates
+        ``time`` (s), ``channel`` (labels) and ``unit`` (one per channel); ``attrs`` ``rate`` (Hz).
+        Needs xarray."""
+        from mocapflow.display.optional import require
+
+        xr = require("xarray", "Analogs.to_xarray")
+        return xr.DataArray(self.values.copy(), dims=("time", "channel"),
+                            coords={"time": self.times, "channel": list(self.labels),
+                                    "unit": ("channel", list(self.units))},
+                            attrs={"rate": self.rate}, name="analogs")
 
     def _repr_html_(self) -> str:
         """The notebook display: a summary and a small time plot (:func:`mocapflow.display.html`)."""

@@ -176,6 +176,45 @@ class Channel:
                                  "(channel.resample(rate))")
         return self._like(samples, rate=self._rate if rate is None else rate, start=self._start)
 
+    # ------------------------------------------------------------------ interop
+    def _components(self) -> list[str]:
+        """The names of the value components: ``x y z`` for vectors, ``w x y z`` for quaternions."""
+        return {(): [], (3,): ["x", "y", "z"], (4,): ["w", "x", "y", "z"]}.get(
+            self.values.shape[1:], [str(i) for i in range(int(np.prod(self.values.shape[1:])))])
+
+    def to_pandas(self):
+        """The samples as a :class:`pandas.DataFrame` indexed by ``time`` (s), NaN kept.
+
+        One column named after the channel (``"value"`` when unnamed) for a scalar channel, else
+        ``"<name>.x" ".y" ".z"`` (``.w`` first for a quaternion). ``attrs``: ``unit``, ``rate`` (Hz,
+        ``None`` for explicit times) and ``units`` (column to unit). Needs pandas
+        (``pip install "mocapflow[interop]"``).
+        """
+        from mocapflow.display.optional import require
+
+        pd = require("pandas", f"{type(self).__name__}.to_pandas")
+        name = self.name or "value"
+        parts = self._components()
+        columns = [f"{name}.{p}" for p in parts] if parts else [name]
+        frame = pd.DataFrame(self.values.reshape(len(self), -1).copy(), columns=columns,
+                             index=pd.Index(self.times, name="time"))
+        frame.attrs.update(unit=self.unit, rate=self.rate, units={c: self.unit for c in columns})
+        return frame
+
+    def to_xarray(self):
+        """The samples as an :class:`xarray.DataArray` with dims ``("time",)`` (scalar) or
+        ``("time", "component")`` (``x y z``, or ``w x y z`` for a quaternion); ``time`` in seconds,
+        NaN kept, ``attrs`` ``unit`` and (uniform sampling) ``rate`` (Hz). Needs xarray."""
+        from mocapflow.display.optional import require
+
+        xr = require("xarray", f"{type(self).__name__}.to_xarray")
+        parts = self._components()
+        dims = ("time", "component") if parts else ("time",)
+        coords = {"time": self.times, **({"component": parts} if parts else {})}
+        attrs = {"unit": self.unit, **({"rate": self.rate} if self.uniform else {})}
+        return xr.DataArray(self.values.reshape(len(self), *([len(parts)] if parts else [])).copy(), dims=dims,
+                            coords=coords, attrs=attrs, name=self.name or None)
+
     def copy(self) -> "Channel":
         if self.uniform:
             return self._like(self.values.copy(), rate=self._rate, start=self._start)

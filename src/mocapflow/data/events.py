@@ -58,5 +58,45 @@ class Events:
 
     __hash__ = None  # type: ignore[assignment]
 
+    # ------------------------------------------------------------------ interop
+    def to_pandas(self):
+        """The events as a :class:`pandas.DataFrame` indexed by ``time`` (s), in time order: columns
+        ``label``, ``context`` and ``icon``. Needs pandas (``pip install "mocapflow[interop]"``)."""
+        from mocapflow.display.optional import require
+
+        pd = require("pandas", f"{type(self).__name__}.to_pandas")
+        frame = pd.DataFrame({"label": [e.label for e in self], "context": [e.context for e in self],
+                              "icon": np.array([e.icon for e in self], dtype=np.int64)},
+                             index=pd.Index(self.times, name="time"))
+        frame.attrs["units"] = {"time": "s"}
+        return frame
+
+    def to_xarray(self):
+        """The events as an :class:`xarray.Dataset` along ``time`` (s): variables ``label``,
+        ``context`` and ``icon``. Needs xarray."""
+        from mocapflow.display.optional import require
+
+        xr = require("xarray", f"{type(self).__name__}.to_xarray")
+        ds = xr.Dataset({"label": ("time", [e.label for e in self]), "context": ("time", [e.context for e in self]),
+                         "icon": ("time", np.array([e.icon for e in self], dtype=np.int64))},
+                        coords={"time": self.times})
+        ds["time"].attrs["unit"] = "s"
+        return ds
+
+    def _repr_html_(self) -> str:
+        """The notebook display: a summary and the table of events (:func:`mocapflow.display.html`)."""
+        from mocapflow.display import html
+
+        return html(self)
+
     def __repr__(self) -> str:
-        return f"Events({len(self)})"
+        """``Events(3 from 0.5 to 1.2 s: Left Foot Strike ×2, Right Foot Off ×1)``."""
+        if not self.events:
+            return f"{type(self).__name__}(0)"
+        counts: dict[str, int] = {}
+        for e in self.events:
+            key = f"{e.context} {e.label}".strip() or "unlabelled"
+            counts[key] = counts.get(key, 0) + 1
+        kinds = ", ".join(f"{k} ×{v}" for k, v in sorted(counts.items()))
+        return (f"{type(self).__name__}({len(self)} from {self.events[0].time:.6g} to "
+                f"{self.events[-1].time:.6g} s: {kinds})")

@@ -8,7 +8,7 @@ from mocapflow.data.axes import check_up_axis, reorientation
 from mocapflow.data.channel import VectorChannel
 from mocapflow.data.frames import Frames
 from mocapflow.data.registry import register_type
-from mocapflow.errors import ParameterError
+from mocapflow.errors import ParameterError, UnknownNameError
 
 __all__ = ["Markers"]
 
@@ -80,6 +80,8 @@ class Markers(Frames):
         return float(np.isnan(self.positions).any(axis=2).mean())
 
     def index(self, label: str | int) -> int:
+        """The column of marker ``label`` (or a checked integer index); an unknown label raises
+        :class:`~mocapflow.errors.UnknownNameError` naming the close labels."""
         if isinstance(label, (int, np.integer)):
             if not 0 <= int(label) < self.n_markers:
                 raise ParameterError(f"marker index {label} out of range 0..{self.n_markers - 1}")
@@ -87,7 +89,7 @@ class Markers(Frames):
         try:
             return self.labels.index(label)
         except ValueError:
-            raise ParameterError(f"unknown marker {label!r}; markers: {self.labels}") from None
+            raise UnknownNameError("marker", label, self.labels) from None
 
     def __getitem__(self, label: str | int) -> VectorChannel:
         """One marker's trajectory as a :class:`VectorChannel` (a view)."""
@@ -229,17 +231,39 @@ class Markers(Frames):
     def to_xarray(self):
         """The positions as an :class:`xarray.DataArray` with dims ``("time", "marker", "axis")``.
 
-        Coordinates: ``time`` (s), ``marker`` (labels), ``axis`` (``"x" "y" "z"``); attributes
-        ``rate`` (Hz), ``unit`` and ``up_axis`` (``""`` when unknown). Needs xarray (optional:
-        ``pip install "mocapflow[interop]"``); a :class:`ParameterError` says so when it is missing.
+        Coordinates: ``time`` (s), ``marker`` (labels), ``axis`` (``"x" "y" "z"``), and ``filled``
+        (``("time", "marker")`` booleans, True where a sample was filled) when :attr:`filled` is set;
+        attributes ``rate`` (Hz), ``unit`` and ``up_axis`` (``""`` when unknown). NaN kept. Needs xarray
+        (optional: ``pip install "mocapflow[interop]"``); a :class:`ParameterError` says so when it is missing.
         """
         from mocapflow.display.optional import require
 
         xr = require("xarray", "Markers.to_xarray")
-        return xr.DataArray(self.positions.copy(), dims=("time", "marker", "axis"),
-                            coords={"time": self.times, "marker": list(self.labels), "axis": ["x", "y", "z"]},
+        coords = {"time": self.times, "marker": list(self.labels), "axis": ["x", "y", "z"]}
+        if self.filled is not None:
+            coords["filled"] = (("time", "marker"), self.filled.copy())
+        return xr.DataArray(self.positions.copy(), dims=("time", "marker", "axis"), coords=coords,
                             attrs={"rate": self.rate, "unit": self.unit, "up_axis": self.up_axis or ""},
                             name="positions")
+
+    def to_pandas(self):
+        """The positions as a :class:`pandas.DataFrame` indexed by ``time`` (s): columns
+        ``"<label>.x" ".y" ".z"`` per marker (NaN where missing), then a boolean ``"<label>.filled"``
+        per marker when :attr:`filled` is set. ``attrs``: ``rate`` (Hz), ``unit``, ``up_axis`` and
+        ``units`` (column to unit). Needs pandas (``pip install "mocapflow[interop]"``)."""
+        from mocapflow.display.optional import require
+
+        pd = require("pandas", "Markers.to_pandas")
+        columns = [f"{label}.{axis}" for label in self.labels for axis in "xyz"]
+        frame = pd.DataFrame(self.positions.reshape(self.n_frames, -1).copy(), columns=columns,
+                             index=pd.Index(self.times, name="time"))
+        if self.filled is not None:
+            flags = pd.DataFrame(self.filled.copy(), columns=[f"{label}.filled" for label in self.labels],
+                                 index=frame.index)
+            frame = pd.concat([frame, flags], axis=1)
+        frame.attrs.update(rate=self.rate, unit=self.unit, up_axis=self.up_axis or "",
+                           units={c: self.unit for c in columns})
+        return frame
 
     def __repr__(self) -> str:
         return (f"Markers({self.n_markers} markers, {self.n_frames} frames @ {self.rate:g} Hz, "

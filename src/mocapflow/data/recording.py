@@ -14,11 +14,25 @@ import threading
 from typing import Any, Callable
 
 from mocapflow.data.registry import register_type
-from mocapflow.errors import ParameterError
+from mocapflow.errors import ParameterError, UnknownNameError
 
-__all__ = ["Recording"]
+__all__ = ["Recording", "Channels"]
 
 _PARTS = ("motion", "markers", "analogs", "events", "channels")
+
+
+class Channels(dict):
+    """A recording's named channels (a dict): an unknown name raises
+    :class:`~mocapflow.errors.UnknownNameError` (a ``KeyError``) naming the close ones.
+
+    >>> Channels({"LKneeAngles": None})["LKneeAngle"]
+    Traceback (most recent call last):
+    ...
+    mocapflow.errors.UnknownNameError: unknown channel 'LKneeAngle'; did you mean 'LKneeAngles'? (1 channels)
+    """
+
+    def __missing__(self, name):
+        raise UnknownNameError("channel", name, list(self))
 
 
 @register_type("mocapflow.Recording", "What a file holds: motion, markers, analogs, events and metadata")
@@ -49,7 +63,7 @@ class Recording:
 
         self._parts: dict[str, Any] = {"motion": motion, "markers": markers, "analogs": analogs,
                                        "events": events if events is not None else Events(),
-                                       "channels": dict(channels) if channels else {}}
+                                       "channels": Channels(channels or {})}
         self.metadata: dict[str, Any] = dict(metadata or {})
         self._loader = loader
         self._lock = threading.Lock()
@@ -77,7 +91,7 @@ class Recording:
                 parts = self._loader()
                 for k in _PARTS:
                     if parts.get(k) is not None:
-                        self._parts[k] = parts[k]
+                        self._parts[k] = Channels(parts[k]) if k == "channels" else parts[k]
                 self.metadata.update(parts.get("metadata", {}))
                 self._loader = None
         return self
@@ -90,7 +104,7 @@ class Recording:
     markers = property(lambda self: self._get("markers"), doc="The :class:`Markers`, or ``None``.")
     analogs = property(lambda self: self._get("analogs"), doc="The :class:`Analogs`, or ``None``.")
     events = property(lambda self: self._get("events"), doc="The :class:`Events` (possibly empty).")
-    channels = property(lambda self: self._get("channels"), doc="Named channels (dict, possibly empty).")
+    channels = property(lambda self: self._get("channels"), doc="Named channels (a :class:`Channels` dict, possibly empty).")
 
     @property
     def up_axis(self) -> str | None:

@@ -111,6 +111,7 @@ def html(obj) -> str:
     """The notebook HTML of a recording, motion, markers, analogs, channel, events, table, graph or run
     result (the ``_repr_html_`` of those types). :class:`~mocapflow.errors.ParameterError` for anything
     else."""
+    from mocapflow.data.events import Events
     from mocapflow.data.table import Table
 
     kind = _flow_kind(obj)
@@ -121,6 +122,11 @@ def html(obj) -> str:
     s = summarize(obj)
     if isinstance(obj, Table):
         return summary_html(s, extra=table_rows_html(obj.columns, obj.rows))
+    if isinstance(obj, Events):
+        from mocapflow.display.previews import preview
+
+        table = preview(obj)     # the workbench's events table: time_s, side, event
+        return summary_html(s, extra=table_rows_html(table["columns"], table["rows"]))
     return summary_html(s, image=png(obj))
 
 

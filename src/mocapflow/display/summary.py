@@ -139,6 +139,9 @@ def _markers(mk) -> Summary:
         never = [mk.labels[i] for i in np.flatnonzero(seen == 0)]
         if never:
             s.rows.append(("never seen", ", ".join(never)))
+    if mk.filled is not None:
+        n, markers = int(mk.filled.sum()), int(mk.filled.any(axis=0).sum())
+        s.rows.append(("filled", f"{n} samples filled ({markers} markers)"))
     s.names.append(("labels", list(mk.labels)))
     return s
 

@@ -225,9 +225,10 @@ def show(obj: Any, *, result=None, max_points: int = MAX_POINTS, height: int = 3
 
     Parameters
     ----------
-    obj : Motion, Markers, Recording, Channel, Analogs or Graph
+    obj : Motion, Markers, Recording, Channel, Analogs, Events or Graph
         A motion or marker set (or a recording holding one) opens the 3D player beside a time plot on one
-        time cursor; a channel or analogs a time plot; a graph is drawn read-only (nodes, wires, titles).
+        time cursor; a channel or analogs a time plot; a graph is drawn read-only (nodes, wires, titles);
+        events (instants, nothing to play) their table of ``time_s, side, event`` with a summary.
     result : RunResult, optional, keyword-only
         For a graph: the result of a run of it, whose per-node states the nodes show.
     max_points : int, keyword-only
@@ -237,8 +238,9 @@ def show(obj: Any, *, result=None, max_points: int = MAX_POINTS, height: int = 3
 
     Returns
     -------
-    MocapflowWidget
-        An ``anywidget.AnyWidget``; ``widget.time`` is the time cursor (seconds), synced both ways.
+    MocapflowWidget or IPython.display.HTML
+        An ``anywidget.AnyWidget``; ``widget.time`` is the time cursor (seconds), synced both ways. For
+        events, an ``IPython.display.HTML`` of their table (:func:`mocapflow.display.html`).
 
     Raises
     ------
@@ -248,6 +250,7 @@ def show(obj: Any, *, result=None, max_points: int = MAX_POINTS, height: int = 3
     MocapflowError
         If anywidget is not installed (``pip install "mocapflow[notebook]"``).
     """
+    from mocapflow.data.events import Events
     from mocapflow.flow.execute import RunResult
     from mocapflow.flow.graph import Graph
 
@@ -255,6 +258,16 @@ def show(obj: Any, *, result=None, max_points: int = MAX_POINTS, height: int = 3
         raise ParameterError(f"height must be an integer number of pixels from 120 to 2000; got {height!r}")
     if isinstance(obj, RunResult):
         raise ParameterError("a RunResult does not hold its graph: mocapflow.show(graph, result=result)")
+    if isinstance(obj, Events):
+        if result is not None:
+            raise ParameterError("result= is for a graph's run; got events")
+        try:
+            from IPython.display import HTML
+        except ImportError:
+            raise MocapflowError('mocapflow.show needs IPython: pip install "mocapflow[notebook]"') from None
+        from mocapflow.display.render import html
+
+        return HTML(html(obj))
     if isinstance(obj, Graph):
         payload = {"view": "graph", "graph": graph_payload(obj, result=result)}
     else:
