@@ -191,3 +191,95 @@ def test_markers_from_array_bad_input():
     with pytest.raises(ParameterError, match="finite or NaN"):
         Markers.from_array(np.full((4, 2, 3), np.inf), rate=10)
     assert Markers.from_array(np.zeros((4, 2, 3)), rate=10).labels == ["M0", "M1"]
+
+
+# ------------------------------------------------------------------ channels, analogs, markers, events
+def test_markers_to_pandas_and_xarray_carry_time_units_nan_and_fill_flags():
+    xr = pytest.importorskip("xarray")
+    mk = mio.read(samples.path("c3d/c3dorg_Eb015pi.c3d")).markers
+    df = mk.to_pandas()
+    assert df.shape == (mk.n_frames, 3 * mk.n_markers) and df.index.name == "time"
+    np.testing.assert_allclose(df.index.to_numpy(), mk.start + np.arange(mk.n_frames) / 50.0)
+    assert list(df.columns[:3]) == ["RFT1.x", "RFT1.y", "RFT1.z"]
+    np.testing.assert_array_equal(df["LFT1.z"].to_numpy(), mk["LFT1"].values[:, 2])
+    assert np.isnan(df["LFT1.x"].iloc[0])                    # LFT1 is missing in the first frame
+    assert df.attrs["unit"] == "mm" and df.attrs["units"]["LTH2.y"] == "mm" and df.attrs["rate"] == 50.0
+    filled = mk.fill_gaps("linear")
+    assert filled.filled is not None and filled.filled.sum() > 0
+    fdf = filled.to_pandas()
+    assert fdf["LFT1.filled"].dtype == bool and fdf.shape[1] == 4 * mk.n_markers
+    np.testing.assert_array_equal(fdf[[f"{lab}.filled" for lab in mk.labels]].to_numpy(), filled.filled)
+    da = filled.to_xarray()
+    np.testing.assert_array_equal(da["filled"].to_numpy(), filled.filled)
+    assert da["filled"].dims == ("time", "marker")
+    assert "filled" not in mk.to_xarray().coords and isinstance(da, xr.DataArray)
+
+
+def test_analogs_to_pandas_and_xarray_keep_labels_units_and_times():
+    xr = pytest.importorskip("xarray")
+    an = mio.read(samples.path("c3d/c3dorg_Eb015pi.c3d")).analogs
+    df = an.to_pandas()
+    assert list(df.columns) == an.labels and df.shape == (1800, 16)
+    assert df.attrs["units"]["FZ1"] == "nt" and df.attrs["units"]["MX1"] == "ntmm" and df.attrs["rate"] == 200.0
+    np.testing.assert_allclose(df.index.to_numpy()[:3], an.start + np.array([0, 0.005, 0.01]))
+    assert df["FX1"].iloc[0] == pytest.approx(-26.66000044)
+    da = an.to_xarray()
+    assert isinstance(da, xr.DataArray) and da.dims == ("time", "channel")
+    assert da.sel(channel="MZ2")["unit"].item() == "ntmm"
+    np.testing.assert_array_equal(da.sel(channel="FZ2").to_numpy(), an["FZ2"].values)
+
+
+def test_channels_to_pandas_and_xarray_of_each_kind():
+    xr = pytest.importorskip("xarray")
+    from mocapflow.data import QuaternionChannel, VectorChannel
+
+    rec = mio.read(samples.path("opensim/pyomeca_inverse_kin.mot"))
+    c = rec.channels["thorax_tz"]
+    df = c.to_pandas()
+    assert list(df.columns) == ["thorax_tz"] and df.attrs["unit"] == "m" and df.attrs["rate"] == 100.0
+    assert df.index.name == "time" and df.index[0] == pytest.approx(1.56)
+    np.testing.assert_array_equal(df["thorax_tz"].to_numpy(), c.values)
+    da = c.to_xarray()
+    assert da.dims == ("time",) and da.name == "thorax_tz" and da.attrs == {"unit": "m", "rate": 100.0}
+    v = np.arange(12.0).reshape(4, 3)
+    v[1] = np.nan
+    vec = VectorChannel(v, times=[0.0, 0.1, 0.3, 0.7], name="LASI", unit="mm")
+    vdf = vec.to_pandas()
+    assert list(vdf.columns) == ["LASI.x", "LASI.y", "LASI.z"] and vdf.attrs["rate"] is None
+    assert vdf.index.tolist() == [0.0, 0.1, 0.3, 0.7] and np.isnan(vdf.iloc[1]).all()
+    vda = vec.to_xarray()
+    assert vda.dims == ("time", "component") and "rate" not in vda.attrs
+    assert vda.sel(component="z").to_numpy()[3] == 11.0
+    q = QuaternionChannel(np.tile([1.0, 0, 0, 0], (3, 1)), rate=10, name="hip")
+    assert list(q.to_pandas().columns) == ["hip.w", "hip.x", "hip.y", "hip.z"]
+    assert q.to_xarray()["component"].to_numpy().tolist() == ["w", "x", "y", "z"]
+
+
+def test_events_to_pandas_and_xarray(shared_data):
+    xr = pytest.importorskip("xarray")
+    ev = mio.read(shared_data / "c3d/vicon_PiG_Motion3_FF.c3d").events
+    df = ev.to_pandas()
+    assert len(df) == 12 and df.index.name == "time" and list(df.columns) == ["label", "context", "icon"]
+    assert df.index.is_monotonic_increasing and df.index[0] == pytest.approx(ev.times[0])
+    assert (df["context"] + " " + df["label"]).value_counts().to_dict() == {
+        "Left Foot Off": 3, "Left Foot Strike": 3, "Right Foot Off": 3, "Right Foot Strike": 3}
+    ds = ev.to_xarray()
+    assert isinstance(ds, xr.Dataset) and ds["time"].attrs["unit"] == "s"
+    np.testing.assert_array_equal(ds["time"].to_numpy(), ev.times)
+    assert ds["label"].to_numpy().tolist() == [e.label for e in ev]
+
+
+def test_unknown_names_are_key_and_parameter_errors_naming_the_close_ones(shared_data):
+    from mocapflow.errors import UnknownNameError
+
+    rec = mio.read(samples.path("opensim/pyomeca_inverse_kin.mot"))
+    with pytest.raises(KeyError) as info:
+        rec.channels["elbow_flexon"]
+    assert isinstance(info.value, ParameterError) and isinstance(info.value, UnknownNameError)
+    assert str(info.value).startswith("unknown channel 'elbow_flexon'; did you mean 'elbow_flexion'?")
+    assert rec.channels.get("elbow_flexon") is None and "elbow_flexion" in rec.channels
+    pig = mio.read(shared_data / "c3d/vicon_PiG_Motion3_FF.c3d")
+    with pytest.raises(UnknownNameError, match=r"unknown marker 'LKNEE'; did you mean 'LKNE'"):
+        pig.markers["LKNEE"]
+    with pytest.raises(KeyError, match=r"unknown analog channel 'Fz 1'; did you mean 'Fz1'"):
+        pig.analogs.index("Fz 1")
