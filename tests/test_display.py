@@ -177,3 +177,37 @@ def test_run_result_display_names_failures():
     out = run_html(result)
     assert _row(out, "failures") == str(len(result.failures))
     assert "NoSuchJoint" in out and "not produced" in _row(out, "pick.out")
+
+
+def test_events_display_their_table_and_a_useful_repr(shared_data):
+    ev = mio.read(shared_data / "c3d/vicon_PiG_Motion3_FF.c3d").events
+    assert repr(ev) == ("Events(12 from 7.31 to 10.14 s: Left Foot Off ×3, Left Foot Strike ×3, "
+                        "Right Foot Off ×3, Right Foot Strike ×3)")
+    out = ev._repr_html_()
+    assert "Events · 12" in out and _row(out, "Left Foot Strike") == "3"
+    assert "<th" in out and ">time_s<" in out and ">side<" in out and ">event<" in out
+    cells = re.findall(r"<tr><td[^>]*>([^<]*)</td><td[^>]*>([^<]*)</td><td[^>]*>([^<]*)</td></tr>", out)
+    assert len(cells) == 12 and cells[0] == (f"{ev[0].time:.6g}", ev[0].context, ev[0].label)
+    assert "data:image/png" not in out
+    assert repr(Events()) == "Events(0)"
+
+
+def test_show_events_gives_their_table():
+    pytest.importorskip("IPython")
+    import mocapflow
+
+    ev = Events([(1.5, "Foot Off", "Right"), (0.5, "Foot Strike", "Left")])
+    shown = mocapflow.show(ev)
+    assert shown.data == html(ev) and ">Foot Off<" in shown.data and ">Right<" in shown.data
+    with pytest.raises(ParameterError, match="result= is for a graph"):
+        mocapflow.show(ev, result=object())
+
+
+def test_markers_display_counts_filled_samples(c3d):
+    mk = c3d.markers
+    assert "filled" not in dict(summarize(mk).rows)
+    filled = mk.fill_gaps("linear")
+    n, markers = int(filled.filled.sum()), int(filled.filled.any(axis=0).sum())
+    assert n > 0 and n == int((np.isnan(mk.positions).any(axis=2) & ~np.isnan(filled.positions).any(axis=2)).sum())
+    assert dict(summarize(filled).rows)["filled"] == f"{n} samples filled ({markers} markers)"
+    assert _row(filled._repr_html_(), "filled") == f"{n} samples filled ({markers} markers)"
