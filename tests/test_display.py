@@ -209,5 +209,6 @@ def test_markers_display_counts_filled_samples(c3d):
     filled = mk.fill_gaps("linear")
     n, markers = int(filled.filled.sum()), int(filled.filled.any(axis=0).sum())
     assert n > 0 and n == int((np.isnan(mk.positions).any(axis=2) & ~np.isnan(filled.positions).any(axis=2)).sum())
-    assert dict(summarize(filled).rows)["filled"] == f"{n} samples filled ({markers} markers)"
-    assert _row(filled._repr_html_(), "filled") == f"{n} samples filled ({markers} markers)"
+    want = f"{n} samples filled ({markers} marker{'' if markers == 1 else 's'})"
+    assert (n, markers) == (12, 1) and dict(summarize(filled).rows)["filled"] == want
+    assert _row(filled._repr_html_(), "filled") == want

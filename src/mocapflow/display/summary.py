@@ -141,7 +141,7 @@ def _markers(mk) -> Summary:
             s.rows.append(("never seen", ", ".join(never)))
     if mk.filled is not None:
         n, markers = int(mk.filled.sum()), int(mk.filled.any(axis=0).sum())
-        s.rows.append(("filled", f"{n} samples filled ({markers} markers)"))
+        s.rows.append(("filled", f"{n} samples filled ({markers} marker{'' if markers == 1 else 's'})"))
     s.names.append(("labels", list(mk.labels)))
     return s
 
