@@ -25,8 +25,10 @@ trailing gaps are never filled (nothing on one side to anchor them). Methods, pe
   first components to the predictors seen there; then, as for the pattern fill, the fit's
   residual at ``a-1`` and ``b`` is blended out across the gap so the fill joins the data.
 - ``auto``: per gap, each applicable method is tried on gaps of the same length cut into the
-  same marker's own valid frames nearest the gap (up to ``AUTO_TRIALS``), and the method with
-  the lowest root-mean-square error there fills the gap; that error is the fill's estimate.
+  same marker's own valid frames nearest the gap (``AUTO_TRIALS`` of them); of the methods whose
+  root-mean-square error there is within ``1 + AUTO_MARGIN`` times the lowest, the first in
+  ``PREFERENCE`` fills the gap (``spline`` first on gaps up to ``SHORT_GAP_S``), and its test
+  error is the fill's estimate.
 
 Every filled sample is flagged in the returned mask and every gap gets a :class:`Fill` record.
 No library offers these fills on a NaN-gapped marker array (scipy interpolates one signal;
@@ -66,8 +68,8 @@ AUTO_TRIALS = 3
 down by thirds, when the marker is not seen long enough for two of the gap's length)."""
 
 AUTO_MARGIN = 1.0
-"""``auto`` takes a less preferred method only when its test error is lower than the preferred
-one's by more than this share: the test gaps are few and the motion changes along a trial."""
+"""``auto`` passes over a preferred method only when its test error is more than ``1 + AUTO_MARGIN``
+times the lowest: the test gaps are few and the motion changes along a trial (docs/gapfill.md)."""
 
 SHORT_GAP_S = 0.15
 """Gaps up to this long (s) prefer the spline, longer ones the low-rank fill (``PREFERENCE``)."""
