@@ -28,6 +28,11 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-f
 SAMPLE = "sample:bvh/cmu_12_01_walk.bvh"
 
 pytestmark = pytest.mark.timeout(300)
+LOADED_MS = 30000
+"""How long an action or a wait for a state may take (deadlines, not expected times: on a loaded machine the
+page can take seconds to draw what it was told to)."""
+FIRST_LOAD_MS = 90000
+"""How long the editor's first graph may take to appear after a (re)load: catalog, type table and graph."""
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +58,7 @@ def page(server):
         pg.on("pageerror", lambda e: errors.append(str(e)))
         # leaving with unsaved edits asks first (beforeunload): the tests that reload say yes
         pg.on("dialog", lambda d: d.accept() if d.type == "beforeunload" else d.dismiss())
-        pg.set_default_timeout(15000)
+        pg.set_default_timeout(LOADED_MS)
         pg.goto(f"{base}/?token={token}")
         pg.errors = errors  # type: ignore[attr-defined]
         yield pg
@@ -124,7 +129,7 @@ def canvas_ink(page, selector: str) -> float:
 # ---- the tests, in the order of a session -----------------------------------------------------
 
 def test_opens_the_default_workspace_and_a_graph(page):
-    page.wait_for_selector(".react-flow__node")
+    page.wait_for_selector(".react-flow__node", timeout=FIRST_LOAD_MS)
     assert page.locator(".react-flow__node").count() > 5
     assert page.get_by_test_id("palette").locator(".palette-item").count() > 20
     # the token left the address bar but stays in the session
@@ -334,7 +339,7 @@ def test_save_and_reload_keeps_the_graph(page, server):
     assert set(saved["nodes"]) == set(before["nodes"])
     assert saved["nodes"]["group1"]["label"] == "Noise and filter"
     page.reload()
-    page.get_by_test_id("node-group1").wait_for()
+    page.get_by_test_id("node-group1").wait_for(timeout=FIRST_LOAD_MS)
     after = doc(page)
     assert set(after["nodes"]) == set(before["nodes"])
     assert edges_of(after) == edges_of(before)
@@ -351,7 +356,7 @@ def test_autosave_offers_restore_after_reload(page):
     page.wait_for_function("""() => JSON.parse(localStorage.getItem('mocapflow.autosave') || 'null')
         ?.doc?.nodes?.read1?.label === 'Walk'""")
     page.reload()
-    page.get_by_test_id("restore-banner").wait_for()
+    page.get_by_test_id("restore-banner").wait_for(timeout=FIRST_LOAD_MS)
     page.get_by_test_id("restore-yes").click()
     page.wait_for_function("() => window.__mocapflow.getDoc().nodes.read1.label === 'Walk'")
     assert page.get_by_test_id("dirty-marker").is_visible()

@@ -13,8 +13,8 @@ import re
 import shutil
 
 import pytest
-from test_web_e2e import (ARGS, CHROMIUM, STATIC_INDEX, canvas_ink, center, doc, drag_connection, fit_view,  # noqa: F401
-                          frames, selected_on_canvas, sync_api)
+from test_web_e2e import (ARGS, CHROMIUM, FIRST_LOAD_MS, LOADED_MS, STATIC_INDEX, canvas_ink, center, doc,  # noqa: F401
+                          drag_connection, fit_view, frames, selected_on_canvas, sync_api)
 from serving import served
 
 pytestmark = pytest.mark.timeout(300)
@@ -51,11 +51,11 @@ def page(server, browser):
         pg.dialogs.append(d.type)  # type: ignore[attr-defined]
         d.accept() if d.type == "beforeunload" else d.dismiss()
     pg.on("dialog", on_dialog)
-    pg.set_default_timeout(15000)
+    pg.set_default_timeout(LOADED_MS)
     pg.requests = []  # type: ignore[attr-defined]
     pg.on("request", lambda r: pg.requests.append((r.method, r.url)))  # type: ignore[attr-defined]
     pg.goto(f"{base}/?token={token}")
-    pg.wait_for_selector(".react-flow__node")
+    pg.wait_for_selector(".react-flow__node", timeout=FIRST_LOAD_MS)
     yield pg
     assert not errors, errors
     context.close()
@@ -154,7 +154,7 @@ def test_panels_resize_collapse_and_are_remembered(page):
     page.wait_for_function("(w) => document.querySelector('[data-testid=canvas]').getBoundingClientRect().width > w",
                            arg=canvas_w + w1 - 10)
     page.reload()
-    page.wait_for_selector(".react-flow__node")
+    page.wait_for_selector(".react-flow__node", timeout=FIRST_LOAD_MS)
     assert page.locator(".side-col").bounding_box()["width"] < 2  # still collapsed
     page.get_by_test_id("toggle-side").click()
     assert abs(page.locator(".side-col").bounding_box()["width"] - w1) < 3
@@ -368,7 +368,7 @@ def test_closing_with_unsaved_edits_asks_first(page):
     page.get_by_test_id("dirty-marker").wait_for()
     assert page.dialogs == []  # type: ignore[attr-defined]
     page.reload()
-    page.wait_for_selector(".react-flow__node")
+    page.wait_for_selector(".react-flow__node", timeout=FIRST_LOAD_MS)
     assert page.dialogs == ["beforeunload"]  # type: ignore[attr-defined]
     page.evaluate("() => localStorage.removeItem('mocapflow.autosave')")
 
