@@ -67,3 +67,18 @@ def test_lazy_recording_loads_once():
     assert not rec.loaded and calls == [] and "not loaded" in repr(rec)
     assert rec.markers.n_frames == 20 and rec.n_frames == 20 and calls == [1]
     assert rec.motion is None and calls == [1]
+
+
+def test_recording_channels_keep_their_close_name_error_through_load_and_pickle():
+    from mocapflow.data import ScalarChannel
+    from mocapflow.errors import UnknownNameError
+
+    knee = ScalarChannel([1.0, 2.0], rate=10, name="LKneeAngles", unit="deg")
+    lazy = Recording(metadata={"path": "x.mot"}, loader=lambda: {"channels": {"LKneeAngles": knee}})
+    for rec in (lazy, pickle.loads(pickle.dumps(Recording(channels={"LKneeAngles": knee})))):
+        assert rec.channels["LKneeAngles"] is not None and rec.channels.get("LKneeAngle") is None
+        with pytest.raises(UnknownNameError, match=r"^unknown channel 'LKneeAngle'; did you mean 'LKneeAngles'\? "
+                                                   r"\(1 channel\)$"):
+            rec.channels["LKneeAngle"]
+    with pytest.raises(ParameterError, match=r"unknown marker 'B'; did you mean 'Subj:B'"):
+        walk_markers().index("B")

@@ -18,7 +18,8 @@ class ParameterError(MocapflowError, ValueError):
 
 
 class UnknownNameError(ParameterError, KeyError):
-    """A name (marker, analog or recording channel) that is not there; the message names the close ones.
+    """A name (marker, analog or recording channel) that is not there; the message names the close ones
+    (:func:`difflib.get_close_matches`, also on the names without their ``Subject:`` prefix).
 
     Parameters
     ----------
@@ -40,10 +41,14 @@ class UnknownNameError(ParameterError, KeyError):
         import difflib
 
         self.name = name
-        self.close = difflib.get_close_matches(str(name), [str(n) for n in names], n=3)
+        names = [str(n) for n in names]
+        self.close = difflib.get_close_matches(str(name), names, n=3)
+        bare = str(name).rsplit(":", 1)[-1]   # a Vicon "Subject:" prefix aside
+        self.close += [n for n in names if ":" in n and n not in self.close
+                       and difflib.get_close_matches(bare, [n.rsplit(":", 1)[-1]])][:3 - len(self.close)]
         hint = f"did you mean {', '.join(map(repr, self.close))}?" if self.close else \
             f"{what}s: {', '.join(map(str, names[:20]))}{' ...' if len(names) > 20 else ''}"
-        self.message = f"unknown {what} {name!r}; {hint} ({len(names)} {what}s)"
+        self.message = f"unknown {what} {name!r}; {hint} ({len(names)} {what}{'' if len(names) == 1 else 's'})"
         super().__init__(self.message)
 
     def __str__(self) -> str:   # KeyError's own str() would quote the message

@@ -28,7 +28,7 @@ class Channels(dict):
     >>> Channels({"LKneeAngles": None})["LKneeAngle"]
     Traceback (most recent call last):
     ...
-    mocapflow.errors.UnknownNameError: unknown channel 'LKneeAngle'; did you mean 'LKneeAngles'? (1 channels)
+    mocapflow.errors.UnknownNameError: unknown channel 'LKneeAngle'; did you mean 'LKneeAngles'? (1 channel)
     """
 
     def __missing__(self, name):
