@@ -99,7 +99,7 @@ def timed_payload(obj: Any, *, max_points: int = MAX_POINTS) -> dict:
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
         raise ParameterError(f"max_points must be an integer of at least 2; got {max_points!r}")
     if not isinstance(obj, (Motion, Markers, Recording, Channel, Analogs)):
-        raise ParameterError(f"mocapflow.show takes a Motion, Markers, Recording, channel, Analogs or Graph; "
+        raise ParameterError(f"mocapflow.show takes a Motion, Markers, Recording, channel, Analogs, Events or Graph; "
                              f"got {type(obj).__name__}")
     from mocapflow.display.previews import preview
 
