@@ -104,7 +104,8 @@ class Recording:
     markers = property(lambda self: self._get("markers"), doc="The :class:`Markers`, or ``None``.")
     analogs = property(lambda self: self._get("analogs"), doc="The :class:`Analogs`, or ``None``.")
     events = property(lambda self: self._get("events"), doc="The :class:`Events` (possibly empty).")
-    channels = property(lambda self: self._get("channels"), doc="Named channels (a :class:`Channels` dict, possibly empty).")
+    channels = property(lambda self: self._get("channels"),
+                        doc="Named channels (a :class:`Channels` dict, possibly empty).")
 
     @property
     def up_axis(self) -> str | None:
