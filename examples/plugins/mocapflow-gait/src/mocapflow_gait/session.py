@@ -1,0 +1,291 @@
+"""A session of walking trials analysed together: events, cycles, normalised curves, parameters.
+
+:func:`analyse` reads each trial (a C3D; or a TRC with the OpenSim IK MOT of the same
+stem beside it, ``walk1.mot`` or ``walk1_ik.mot``), takes its foot events (stored in
+the file, detected from the markers, or both), cuts cycles (:mod:`mocapflow_gait.cycles`),
+normalises every curve of :mod:`mocapflow_gait.variables` the file has to 101 samples
+per cycle (moments and powers divided by the body mass, from the C3D parameter
+``PROCESSING:Bodymass`` or ``body_mass=``), and computes the spatiotemporal parameters
+of each cycle (:mod:`mocapflow_gait.spatiotemporal`). A trial that cannot be analysed
+(unreadable, no events, no heel or sacrum marker for a step) is listed in ``excluded``
+with a one-line warning, and the others go on.
+"""
+
+from __future__ import annotations
+
+import glob
+import html
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from mocapflow import io
+from mocapflow.errors import MocapflowError, ParameterError
+from mocapflow_gait.cycles import PERCENT, find_cycles, missing_strikes, normalise
+from mocapflow_gait.detect import FOOT_OFF, FOOT_STRIKE, detect_from_markers, progression_direction
+from mocapflow_gait.evaluation import foot_events
+from mocapflow_gait.markersets import resolve_roles, role_positions
+from mocapflow_gait.spatiotemporal import UNITS, cycle_parameters, to_metres
+from mocapflow_gait.variables import opensim_variable, pig_variable
+
+__all__ = ["GaitSession", "analyse", "EVENT_SOURCES"]
+
+EVENT_SOURCES = ("auto", "stored", "detected", "both")
+_SIDE = {"Left": "L", "Right": "R"}
+_KIND = {FOOT_STRIKE: "strike", FOOT_OFF: "off"}
+_KINETIC_UNITS = {"Nmm": "N.mm/kg", "N.mm": "N.mm/kg", "Nm": "N.m/kg", "N.m": "N.m/kg", "W": "W/kg"}
+
+_COLUMNS = {
+    "events": ["trial", "side", "event", "time_s", "origin"],
+    "cycles": ["trial", "side", "cycle", "variable", "percent", "value", "unit"],
+    "spatiotemporal": ["trial", "side", "cycle", "parameter", "value", "unit"],
+    "summary": ["side", "parameter", "mean", "sd", "n", "unit"],
+    "excluded": ["trial", "side", "cycle", "reason"],
+}
+
+
+@dataclass
+class GaitSession:
+    """The tables of an analysed session (pandas DataFrames, columns as in the gait contract)."""
+
+    trials: list[str]
+    events: pd.DataFrame
+    cycles: pd.DataFrame
+    spatiotemporal: pd.DataFrame
+    summary: pd.DataFrame
+    excluded: pd.DataFrame
+    warnings: list[str] = field(default_factory=list)
+    body_mass: float | None = None
+
+    def to_pandas(self) -> dict[str, pd.DataFrame]:
+        """The tables by name: events, cycles, spatiotemporal, summary, excluded."""
+        return {k: getattr(self, k) for k in _COLUMNS}
+
+    def __repr__(self) -> str:
+        n = self.cycles.groupby(["trial", "side", "cycle"]).ngroups if len(self.cycles) else 0
+        return (f"GaitSession({len(self.trials)} trials, {n} cycles, {len(self.excluded)} excluded, "
+                f"{len(self.warnings)} warnings)")
+
+    def _repr_html_(self) -> str:
+        rows = []
+        for (side, par), g in self.summary.groupby(["side", "parameter"], sort=False):
+            r = g.iloc[0]
+            rows.append((par, side, f"{r['mean']:.3g} ± {r['sd']:.2g}", int(r["n"]), r["unit"]))
+        body = "".join(f"<tr><td>{html.escape(p)}</td><td>{s}</td><td>{v}</td><td>{n}</td><td>{html.escape(u)}"
+                       "</td></tr>" for p, s, v, n, u in sorted(rows))
+        warn = "".join(f"<li>{html.escape(w)}</li>" for w in self.warnings)
+        return (f"<div><b>{html.escape(repr(self))}</b>: {html.escape(', '.join(self.trials))}"
+                "<table><tr><th>parameter</th><th>side</th><th>mean ± SD</th><th>n</th><th>unit</th></tr>"
+                f"{body}</table>" + (f"<ul>{warn}</ul>" if warn else "") + "</div>")
+
+
+def _paths(trials) -> list[Path]:
+    if isinstance(trials, (str, Path)):
+        p = Path(trials)
+        if p.is_dir():
+            found = sorted(q for q in p.iterdir() if q.suffix.lower() in (".c3d", ".trc"))
+        elif p.exists():
+            found = [p]
+        else:
+            found = sorted(Path(q) for q in glob.glob(str(trials)))
+    else:
+        found = [Path(q) for q in trials]
+    return found
+
+
+def _mot_beside(trc: Path) -> Path | None:
+    for name in (trc.stem + ".mot", trc.stem + "_ik.mot"):
+        if (trc.parent / name).exists():
+            return trc.parent / name
+    return None
+
+
+def _body_mass(path: Path, rec) -> float | None:
+    """``PROCESSING:Bodymass`` (kg) of a C3D, None when absent or not positive."""
+    if rec.format != "c3d" or rec.metadata.get("processor") == "MIPS":
+        return None
+    try:
+        import ezc3d
+
+        value = ezc3d.c3d(str(path))["parameters"]["PROCESSING"]["Bodymass"]["value"]
+        mass = float(np.asarray(value).ravel()[0])
+    except (KeyError, IndexError, RuntimeError, ValueError):
+        return None
+    return mass if mass > 0 else None
+
+
+def _trial_events(rec, markers, source: str, name: str) -> tuple[list[dict], str | None]:
+    """Event rows of one trial and the origin to cut cycles from (None: no usable events)."""
+    rows = []
+    stored = foot_events(rec.events) if rec.events is not None else []
+    if len(stored) and source in ("auto", "stored", "both"):
+        rows += [dict(trial=name, side=_SIDE[e.context], event=_KIND[e.label], time_s=float(e.time),
+                      origin="stored") for e in stored]
+    if source == "detected" or source == "both" or (source == "auto" and not len(stored)):
+        if markers is None:
+            raise ParameterError(f"{name}: no markers to detect events from")
+        det = detect_from_markers(markers)
+        rows += [dict(trial=name, side=_SIDE[e.context], event=_KIND[e.label], time_s=float(e.time),
+                      origin="detected") for e in det]
+    use = "stored" if any(r["origin"] == "stored" for r in rows) else "detected"
+    if not any(r["origin"] == use and r["event"] == "strike" for r in rows):
+        return rows, None
+    return rows, use
+
+
+def _curves(rec, mot, mass: float | None, name: str, warn: list) -> list[tuple[str, str, np.ndarray, np.ndarray,
+                                                                             str, float]]:
+    """``(side, variable, times, values, unit, rate)`` of every curve the trial has."""
+    out = []
+    for ch_name, ch in (rec.channels or {}).items():
+        hit = pig_variable(ch_name)
+        if hit is None:
+            continue
+        side, base, comps = hit
+        v = np.asarray(ch.values, dtype=float)
+        unit = ch.unit or ""
+        if not base.endswith("Angles"):
+            if mass is None:
+                msg = f"{name}: {ch_name} left out: no body mass (PROCESSING:Bodymass or body_mass=)"
+                if msg not in warn:
+                    warn.append(msg)
+                continue
+            v, unit = v / mass, _KINETIC_UNITS.get(unit, f"{unit}/kg")
+        for k, plane in comps:
+            out.append((side, f"{base}.{plane}", ch.times, v[:, k], unit, ch.rate))
+    if mot is not None:
+        for ch_name, ch in mot.channels.items():
+            sides, var, sign = opensim_variable(ch_name)
+            for side in sides:
+                out.append((side, var, ch.times, sign * np.asarray(ch.values, float), ch.unit or "", ch.rate))
+    return out
+
+
+def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list) -> dict:
+    name = path.stem
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rec = io.read(path)
+        mot = None
+        if path.suffix.lower() == ".trc":
+            mp = _mot_beside(path)
+            mot = io.read(mp) if mp is not None else None
+            if mp is None:
+                warn.append(f"{name}: no OpenSim MOT ({path.stem}.mot or {path.stem}_ik.mot) beside the TRC: "
+                            "no curves")
+    markers = rec.markers
+    ev_rows, use = _trial_events(rec, markers, source, name)
+    if use is None:
+        raise ParameterError(f"{name}: no foot strikes ({'stored or detected' if source != 'stored' else 'stored'})")
+    ev = pd.DataFrame(ev_rows, columns=_COLUMNS["events"])
+    used = ev[ev.origin == use]
+    times = lambda side, kind: np.sort(used[(used.side == side) & (used.event == kind)].time_s.to_numpy())  # noqa: E731
+
+    # markers for the spatial parameters
+    geo = None
+    if markers is not None and markers.up_axis:
+        try:
+            roles = resolve_roles(markers)
+            pos = {r: role_positions(markers, e) for r, e in roles.items()}
+            up = "xyz".index(markers.up_axis)
+            fwd = progression_direction(pos["sacrum"], markers.up_axis, markers.times)
+            vert = np.eye(3)[up]
+            geo = dict(times=markers.times, forward=fwd, lateral=np.cross(vert, fwd),
+                       scale=to_metres(markers.unit), heel={"L": pos["left_heel"], "R": pos["right_heel"]})
+        except ParameterError as exc:
+            warn.append(f"{name}: no spatial parameters: {str(exc).splitlines()[0][:200]}")
+    elif markers is None:
+        warn.append(f"{name}: no markers: no spatial parameters")
+
+    mass = body_mass if body_mass is not None else _body_mass(path, rec)
+    curves = _curves(rec, mot, mass, name, warn)
+    strides = [d for s in "LR" for d in np.diff(times(s, "strike"))]
+    stride = float(np.median(strides)) if strides else float("nan")
+    span = (float(used.time_s.min()), float(used.time_s.max()))
+    cyc_rows, st_rows, ex_rows = [], [], []
+    for side, other in (("L", "R"), ("R", "L")):
+        strikes = times(side, "strike")
+        for t in missing_strikes(strikes, stride, *span):
+            warn.append(f"{name}: side {side}: no strike near {t:.2f} s where the cadence "
+                        f"({120 / stride:.0f} steps/min) predicts one")
+        kept, excluded = find_cycles(strikes, times(side, "off"))
+        ex_rows += [dict(trial=name, side=side, cycle=k, reason=r) for k, _, r in excluded]
+        for k, cyc in kept:
+            for s2, var, t, v, unit, rate in curves:
+                if s2 == side:
+                    cyc_rows.append(pd.DataFrame({"trial": name, "side": side, "cycle": k, "variable": var,
+                                                  "percent": PERCENT, "value": normalise(t, v, cyc, rate),
+                                                  "unit": unit}))
+            g = {} if geo is None else dict(times=geo["times"], heel=geo["heel"][side],
+                                            other_heel=geo["heel"][other], forward=geo["forward"],
+                                            lateral=geo["lateral"], scale=geo["scale"])
+            pars = cycle_parameters(cyc.start, cyc.end, cyc.foot_off, times(other, "strike"),
+                                    times(other, "off"), **g)
+            st_rows += [dict(trial=name, side=side, cycle=k, parameter=p, value=v, unit=UNITS[p])
+                        for p, v in pars.items()]
+    if not cyc_rows and not st_rows:
+        warn.append(f"{name}: no complete gait cycle on either side")
+    return dict(events=ev, cycles=cyc_rows, spatiotemporal=st_rows, excluded=ex_rows, mass=mass)
+
+
+def analyse(trials, *, events: str = "auto", body_mass: float | None = None, registry=None) -> GaitSession:
+    """Analyse a session of walking trials.
+
+    Parameters
+    ----------
+    trials : str, Path or list
+        A folder (its ``.c3d`` and ``.trc`` files), a glob, or a list of paths.
+    events : {"auto", "stored", "detected", "both"}
+        ``"auto"``: the file's stored foot events, detected ones when it has none;
+        ``"both"`` keeps both in ``events`` and cuts cycles from the stored ones.
+    body_mass : float, optional
+        kg, for the kinetics of files without ``PROCESSING:Bodymass``.
+    registry : mocapflow.registry.Registry, optional
+        Unused by the readers of this version (they use the default registry); accepted
+        for the contract's signature.
+
+    Raises
+    ------
+    ParameterError
+        When ``events`` is unknown, the session is empty, or no trial is usable.
+    """
+    del registry
+    if events not in EVENT_SOURCES:
+        raise ParameterError(f"events must be one of {list(EVENT_SOURCES)}; got {events!r}")
+    if body_mass is not None and not body_mass > 0:
+        raise ParameterError(f"body_mass must be positive (kg); got {body_mass!r}")
+    paths = _paths(trials)
+    if not paths:
+        raise ParameterError(f"gait session: no trial (C3D or TRC) in {trials!r}")
+    warn: list[str] = []
+    parts, names, masses = [], [], []
+    ex_rows: list[dict] = []
+    for path in paths:
+        names.append(path.stem)
+        try:
+            part = _analyse_trial(path, events, body_mass, warn)
+        except (MocapflowError, OSError) as exc:
+            reason = str(exc).splitlines()[0][:300]
+            warn.append(f"{path.stem}: left out: {reason}")
+            ex_rows.append(dict(trial=path.stem, side=None, cycle=np.nan, reason=reason))
+            continue
+        parts.append(part)
+        ex_rows += part["excluded"]
+        if part["mass"] is not None:
+            masses.append(part["mass"])
+    if not any(p["spatiotemporal"] for p in parts):
+        raise ParameterError("gait session: no usable trial: " + "; ".join(warn))
+    ev = pd.concat([p["events"] for p in parts], ignore_index=True)
+    cyc = [df for p in parts for df in p["cycles"]]
+    cycles = pd.concat(cyc, ignore_index=True) if cyc else pd.DataFrame(columns=_COLUMNS["cycles"])
+    st = pd.DataFrame([r for p in parts for r in p["spatiotemporal"]], columns=_COLUMNS["spatiotemporal"])
+    summary = (st.groupby(["side", "parameter"], sort=False)
+               .agg(mean=("value", "mean"), sd=("value", "std"), n=("value", "count"), unit=("unit", "first"))
+               .reset_index()[_COLUMNS["summary"]])
+    return GaitSession(trials=names, events=ev.sort_values(["trial", "time_s"], kind="stable", ignore_index=True),
+                       cycles=cycles, spatiotemporal=st, summary=summary,
+                       excluded=pd.DataFrame(ex_rows, columns=_COLUMNS["excluded"]), warnings=warn,
+                       body_mass=masses[0] if masses else body_mass)
