@@ -4,6 +4,12 @@ Each sub-command lives in its own module of this package, named in
 :data:`COMMANDS`, exposing ``add_parser(subparsers)`` that registers the
 sub-command and sets ``func`` (``args -> int`` exit code) as its default.
 
+Plug-ins add sub-commands through the entry-point group ``mocapflow.commands``
+(:data:`COMMAND_GROUP`): each entry point names a module with the same
+``add_parser(subparsers)``, registering a sub-command named as the entry point.
+A plug-in command that fails to load, or whose name a built-in already has, is
+skipped with one line on stderr; the other commands work.
+
 Exit codes: 0 success, 1 a job failed, 2 invalid input or arguments. Errors
 derived from :class:`mocapflow.errors.MocapflowError` print as one line on stderr.
 """
@@ -12,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata as metadata
 import sys
 
 from mocapflow import __version__
@@ -19,6 +26,21 @@ from mocapflow.errors import FormatError, GraphError, MocapflowError, ParameterE
 
 COMMANDS = ["demo", "info", "experiment", "run", "serve", "plugins", "compress"]
 """Sub-command modules, in the order ``--help`` lists them."""
+
+COMMAND_GROUP = "mocapflow.commands"
+"""Entry-point group of plug-ins' sub-command modules (listed after the built-in ones)."""
+
+
+def _add_plugin_commands(sub: argparse._SubParsersAction) -> None:
+    for ep in sorted(metadata.entry_points(group=COMMAND_GROUP), key=lambda e: e.name):
+        if ep.name in sub.choices:
+            print(f"mocapflow: plug-in command {ep.name!r} ({ep.value}) skipped: the name is taken", file=sys.stderr)
+            continue
+        try:
+            ep.load().add_parser(sub)
+        except Exception as exc:  # noqa: BLE001 - a broken plug-in must not break the CLI
+            print(f"mocapflow: plug-in command {ep.name!r} ({ep.value}) failed to load: "
+                  f"{type(exc).__name__}: {exc}", file=sys.stderr)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -28,6 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"mocapflow.cli.{name}").add_parser(sub)
+    _add_plugin_commands(sub)
     return parser
 
 
