@@ -10,8 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from mocapflow_gait.detect import GaitEvents, detect_from_markers, detect_from_motion, gait_parameters
+from mocapflow_gait.session import GaitSession, analyse
 
-__all__ = ["GaitEvents", "detect_from_motion", "detect_from_markers", "gait_parameters", "register"]
+__all__ = ["GaitEvents", "GaitSession", "analyse", "detect_from_motion", "detect_from_markers", "gait_parameters", "register"]
 __version__ = "0.1.0"
 
 

@@ -65,7 +65,7 @@ class GaitSession:
         return {k: getattr(self, k) for k in _COLUMNS}
 
     def __repr__(self) -> str:
-        n = self.cycles.groupby(["trial", "side", "cycle"]).ngroups if len(self.cycles) else 0
+        n = self.spatiotemporal.groupby(["trial", "side", "cycle"]).ngroups if len(self.spatiotemporal) else 0
         return (f"GaitSession({len(self.trials)} trials, {n} cycles, {len(self.excluded)} excluded, "
                 f"{len(self.warnings)} warnings)")
 
@@ -117,20 +117,36 @@ def _body_mass(path: Path, rec) -> float | None:
     return mass if mass > 0 else None
 
 
-def _trial_events(rec, markers, source: str, name: str) -> tuple[list[dict], str | None]:
-    """Event rows of one trial and the origin to cut cycles from (None: no usable events)."""
-    rows = []
-    stored = foot_events(rec.events) if rec.events is not None else []
-    if len(stored) and source in ("auto", "stored", "both"):
-        rows += [dict(trial=name, side=_SIDE[e.context], event=_KIND[e.label], time_s=float(e.time),
-                      origin="stored") for e in stored]
-    if source == "detected" or source == "both" or (source == "auto" and not len(stored)):
+def _has_cycle(events) -> bool:
+    """Whether some side has a strike, a foot off and another strike, in that order."""
+    for side in ("Left", "Right"):
+        strikes = np.sort(events.select(FOOT_STRIKE, side).times)
+        offs = events.select(FOOT_OFF, side).times
+        if any(((offs > a) & (offs < b)).any() for a, b in zip(strikes[:-1], strikes[1:])):
+            return True
+    return False
+
+
+def _rows(events, name: str, origin: str) -> list[dict]:
+    return [dict(trial=name, side=_SIDE[e.context], event=_KIND[e.label], time_s=float(e.time), origin=origin)
+            for e in events]
+
+
+def _trial_events(rec, markers, source: str, name: str, warn: list) -> tuple[list[dict], str | None]:
+    """Event rows of one trial and the origin to cut cycles from (None: no usable events).
+
+    ``"auto"`` takes the stored events when they hold a cycle, else detects (and keeps both).
+    """
+    stored = foot_events(rec.events) if rec.events is not None else foot_events([])
+    rows = _rows(stored, name, "stored") if source != "detected" else []
+    detect = source in ("detected", "both") or (source == "auto" and not _has_cycle(stored))
+    if source == "auto" and len(stored) and detect:
+        warn.append(f"{name}: the stored events ({len(stored)}) hold no complete cycle; detected events used")
+    if detect:
         if markers is None:
             raise ParameterError(f"{name}: no markers to detect events from")
-        det = detect_from_markers(markers)
-        rows += [dict(trial=name, side=_SIDE[e.context], event=_KIND[e.label], time_s=float(e.time),
-                      origin="detected") for e in det]
-    use = "stored" if any(r["origin"] == "stored" for r in rows) else "detected"
+        rows += _rows(detect_from_markers(markers), name, "detected")
+    use = "stored" if source in ("stored", "both") or (source == "auto" and not detect) else "detected"
     if not any(r["origin"] == use and r["event"] == "strike" for r in rows):
         return rows, None
     return rows, use
@@ -139,7 +155,7 @@ def _trial_events(rec, markers, source: str, name: str) -> tuple[list[dict], str
 def _curves(rec, mot, mass: float | None, name: str, warn: list) -> list[tuple[str, str, np.ndarray, np.ndarray,
                                                                              str, float]]:
     """``(side, variable, times, values, unit, rate)`` of every curve the trial has."""
-    out = []
+    out, no_mass = [], []
     for ch_name, ch in (rec.channels or {}).items():
         hit = pig_variable(ch_name)
         if hit is None:
@@ -149,13 +165,14 @@ def _curves(rec, mot, mass: float | None, name: str, warn: list) -> list[tuple[s
         unit = ch.unit or ""
         if not base.endswith("Angles"):
             if mass is None:
-                msg = f"{name}: {ch_name} left out: no body mass (PROCESSING:Bodymass or body_mass=)"
-                if msg not in warn:
-                    warn.append(msg)
+                no_mass.append(ch_name)
                 continue
             v, unit = v / mass, _KINETIC_UNITS.get(unit, f"{unit}/kg")
         for k, plane in comps:
             out.append((side, f"{base}.{plane}", ch.times, v[:, k], unit, ch.rate))
+    if no_mass:
+        warn.append(f"{name}: no body mass (PROCESSING:Bodymass, or body_mass=): {len(no_mass)} kinetic "
+                    f"channels left out ({', '.join(no_mass[:3])}...)")
     if mot is not None:
         for ch_name, ch in mot.channels.items():
             sides, var, sign = opensim_variable(ch_name)
@@ -177,7 +194,7 @@ def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list)
                 warn.append(f"{name}: no OpenSim MOT ({path.stem}.mot or {path.stem}_ik.mot) beside the TRC: "
                             "no curves")
     markers = rec.markers
-    ev_rows, use = _trial_events(rec, markers, source, name)
+    ev_rows, use = _trial_events(rec, markers, source, name, warn)
     if use is None:
         raise ParameterError(f"{name}: no foot strikes ({'stored or detected' if source != 'stored' else 'stored'})")
     ev = pd.DataFrame(ev_rows, columns=_COLUMNS["events"])
@@ -193,7 +210,8 @@ def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list)
             up = "xyz".index(markers.up_axis)
             fwd = progression_direction(pos["sacrum"], markers.up_axis, markers.times)
             vert = np.eye(3)[up]
-            geo = dict(times=markers.times, forward=fwd, lateral=np.cross(vert, fwd),
+            root = np.isfinite(pos["sacrum"]).all(axis=1)
+            geo = dict(times=markers.times, root_span=(float(markers.times[root][0]), float(markers.times[root][-1])), forward=fwd, lateral=np.cross(vert, fwd),
                        scale=to_metres(markers.unit), heel={"L": pos["left_heel"], "R": pos["right_heel"]})
         except ParameterError as exc:
             warn.append(f"{name}: no spatial parameters: {str(exc).splitlines()[0][:200]}")
@@ -204,7 +222,10 @@ def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list)
     curves = _curves(rec, mot, mass, name, warn)
     strides = [d for s in "LR" for d in np.diff(times(s, "strike"))]
     stride = float(np.median(strides)) if strides else float("nan")
+    # where strikes are due: between the stored events; where the sacrum is seen for detected ones
     span = (float(used.time_s.min()), float(used.time_s.max()))
+    if use == "detected" and geo is not None:
+        span = (geo["root_span"][0] + 0.1 * stride, geo["root_span"][1] - 0.1 * stride)
     cyc_rows, st_rows, ex_rows = [], [], []
     for side, other in (("L", "R"), ("R", "L")):
         strikes = times(side, "strike")

@@ -1,0 +1,161 @@
+"""A session of real walks analysed: events, cycles, normalised curves, spatiotemporal parameters."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from gait_synthetic import synthetic_walk
+
+from mocapflow import io
+from mocapflow.data.recording import Recording
+from mocapflow.errors import ParameterError
+from mocapflow_gait import analyse
+from mocapflow_gait.cycles import Cycle, find_cycles, normalise
+from mocapflow_gait.variables import GPS_VARIABLES, KINEMATIC_PANEL, pig_variable
+
+REPO_CORPUS = __import__("pathlib").Path(__file__).resolve().parents[4] / "tests" / "corpus" / "c3d_public"
+
+
+def _value(session, trial, side, parameter):
+    st = session.spatiotemporal
+    return st[(st.trial == trial) & (st.side == side) & (st.parameter == parameter)].value.to_numpy()
+
+
+@pytest.fixture(scope="module")
+def pig(shared_data):
+    return analyse([shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d"])
+
+
+def test_pig_walk_cycles_have_101_samples_and_a_knee_flexion_peak_in_swing(pig):
+    assert pig.trials == ["vicon_PiG_Motion3_FF"]
+    assert set(pig.events.origin) == {"stored"} and len(pig.events) == 12
+    c = pig.cycles
+    assert list(c.columns) == ["trial", "side", "cycle", "variable", "percent", "value", "unit"]
+    sizes = c.groupby(["trial", "side", "cycle", "variable"]).size()
+    assert (sizes == 101).all() and len(sizes) > 0
+    assert set(GPS_VARIABLES) <= set(c.variable)
+    for side in "LR":
+        knee = c[(c.side == side) & (c.variable == "KneeAngles.sagittal")]
+        for _, cyc in knee.groupby("cycle"):
+            peak = cyc.loc[cyc.value.idxmax()]
+            assert 60 <= peak.percent <= 85 and 50 <= peak.value <= 75, (side, peak.percent, peak.value)
+            assert cyc.unit.iloc[0] == "deg"
+
+
+def test_pig_kinetics_are_per_kilogram_from_the_file_body_mass(pig, shared_data):
+    assert pig.body_mass == pytest.approx(74.0)
+    c = pig.cycles
+    assert set(c[c.variable == "KneeMoment.sagittal"].unit) == {"N.mm/kg"}
+    assert set(c[c.variable == "AnklePower.sagittal"].unit) == {"W/kg"}
+    # the power is PiG's Z component divided by 74 kg, at the strike (0 %) of the first left cycle
+    rec = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
+    ch = rec.channels["LAnklePower"]
+    first = pig.events[(pig.events.side == "L") & (pig.events.event == "strike")].time_s.min()
+    expected = np.interp(first, ch.times, ch.values[:, 2]) / 74.0
+    row = c[(c.side == "L") & (c.variable == "AnklePower.sagittal") & (c.percent == 0)].iloc[0]
+    assert row.value == pytest.approx(expected, abs=1e-9)
+
+
+def test_pig_walk_spatiotemporal_parameters(pig):
+    st = pig.spatiotemporal
+    assert list(st.columns) == ["trial", "side", "cycle", "parameter", "value", "unit"]
+    # the ANALYSIS group of this file is empty (USED = 0): its values are checked against the events
+    # and against the walk itself: 111 steps/min, 1.24 m/s, 1.34 m strides, stance 60-61 %
+    for side in "LR":
+        assert _value(pig, "vicon_PiG_Motion3_FF", side, "cadence").mean() == pytest.approx(111.4, abs=0.5)
+        assert _value(pig, "vicon_PiG_Motion3_FF", side, "walking_speed").mean() == pytest.approx(1.24, abs=0.01)
+        assert _value(pig, "vicon_PiG_Motion3_FF", side, "stride_length").mean() == pytest.approx(1.34, abs=0.01)
+        stance = _value(pig, "vicon_PiG_Motion3_FF", side, "stance")
+        swing = _value(pig, "vicon_PiG_Motion3_FF", side, "swing")
+        assert np.allclose(stance + swing, 100) and (58 < stance).all() and (stance < 63).all()
+        dbl = _value(pig, "vicon_PiG_Motion3_FF", side, "double_support")
+        single = _value(pig, "vicon_PiG_Motion3_FF", side, "single_support")
+        assert np.allclose(dbl + single, stance)
+        assert (0.05 < _value(pig, "vicon_PiG_Motion3_FF", side, "step_width")).all()
+    s = pig.summary
+    assert list(s.columns) == ["side", "parameter", "mean", "sd", "n", "unit"]
+    row = s[(s.side == "L") & (s.parameter == "cadence")].iloc[0]
+    assert row.n == 2 and row.unit == "steps/min"
+    assert "<table>" in pig._repr_html_() and "cadence" in pig._repr_html_()
+
+
+def test_stored_stance_against_vicon_analysis_group():
+    """btk_Analysis.c3d stores Vicon's ANALYSIS values (stance % per side) beside its events."""
+    s = analyse([REPO_CORPUS / "btk_Analysis.c3d"])
+    assert _value(s, "btk_Analysis", "L", "stance")[0] == pytest.approx(72.26255798339844, abs=1e-3)
+    assert _value(s, "btk_Analysis", "R", "stance")[0] == pytest.approx(58.37328338623047, abs=1e-3)
+    assert any("no body mass" in w for w in s.warnings)
+
+
+def test_synthetic_walk_known_parameters(tmp_path):
+    markers, strikes = synthetic_walk(heading_deg=30.0)
+    path = tmp_path / "synthetic.c3d"
+    io.write(Recording(markers=markers), path)
+    s = analyse([path], events="detected")
+    for side in "LR":
+        assert _value(s, "synthetic", side, "stride_length") == pytest.approx(1.32, abs=0.01)
+        assert _value(s, "synthetic", side, "walking_speed") == pytest.approx(1.2, abs=0.01)
+        assert _value(s, "synthetic", side, "cadence") == pytest.approx(120 / 1.1, abs=1.0)
+        assert _value(s, "synthetic", side, "step_width") == pytest.approx(0.2, abs=0.005)
+        assert _value(s, "synthetic", side, "step_length") == pytest.approx(0.66, abs=0.01)
+        assert _value(s, "synthetic", side, "step_time") == pytest.approx(0.55, abs=0.02)
+
+
+def test_bts_walk_warns_of_the_right_strike_its_heel_marker_loses(shared_data):
+    s = analyse(shared_data / "edge" / "c3d" / "sample28_bts_dynamic_missing_params.c3d")
+    assert set(s.events.origin) == {"detected"}
+    missing = [w for w in s.warnings if "no strike near" in w]
+    assert len(missing) == 1 and "side R" in missing[0] and "sample28_bts_dynamic_missing_params" in missing[0]
+    assert "2.6" in missing[0]  # the right heel marker ends at 2.62 s, a stride after the strike at 1.72 s
+
+
+def test_header_events_without_a_cycle_fall_back_to_detection(shared_data):
+    s = analyse(sorted((shared_data / "c3d" / "c3dorg_sample01").glob("Eb015*.c3d")))
+    assert len(s.trials) == 6
+    assert all(any(t in w and "hold no complete cycle" in w for w in s.warnings) for t in s.trials)
+    with pytest.raises(ParameterError, match="no usable trial"):  # "stored" means stored
+        analyse([shared_data / "c3d" / "c3dorg_sample01" / "Eb015pi.c3d"], events="stored")
+
+
+def test_both_keeps_stored_and_detected_and_cuts_cycles_from_the_stored(shared_data, pig):
+    both = analyse([shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d"], events="both")
+    assert both.events.origin.value_counts().to_dict() == {"stored": 12, "detected": 12}
+    assert both.spatiotemporal.equals(pig.spatiotemporal)
+
+
+def test_bad_file_is_listed_and_the_others_analysed(shared_data):
+    s = analyse([REPO_CORPUS / "btk_MyCube.c3d", shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d"])
+    assert s.trials == ["btk_MyCube", "vicon_PiG_Motion3_FF"]
+    bad = s.excluded[s.excluded.trial == "btk_MyCube"]
+    assert len(bad) == 1 and np.isnan(bad.cycle.iloc[0])
+    assert any(w.startswith("btk_MyCube: left out:") for w in s.warnings)
+    assert set(s.spatiotemporal.trial) == {"vicon_PiG_Motion3_FF"}
+    with pytest.raises(ParameterError, match="no usable trial"):
+        analyse([REPO_CORPUS / "btk_MyCube.c3d"])
+    with pytest.raises(ParameterError, match="no trial"):
+        analyse([])
+
+
+def test_cycles_excluded_with_reasons():
+    kept, excluded = find_cycles([0.0, 1.0, 2.0, 3.6, 4.6], [0.6, 2.9, 4.2])
+    assert [k for k, _ in kept] == [0, 3]
+    reasons = dict((k, r) for k, _, r in excluded)
+    assert "no foot off" in reasons[1] and "+60 %" in reasons[2]
+
+
+def test_normalise_keeps_long_gaps_as_gaps():
+    t = np.arange(100) / 100.0
+    v = t.copy()
+    v[20:23] = np.nan   # 3 frames: bridged
+    v[50:54] = np.nan   # 4 frames: stays a gap
+    out = normalise(t, v, Cycle(0.0, 0.99, 0.6), 100.0)
+    assert out.shape == (101,)
+    pct = np.linspace(0, 0.99, 101)
+    assert np.allclose(out[(pct > 0.195) & (pct < 0.235)], pct[(pct > 0.195) & (pct < 0.235)])
+    assert np.isnan(out[(pct > 0.495) & (pct < 0.535)]).all()
+
+
+def test_variable_names():
+    assert pig_variable("LKneeAnglesV")[:2] == ("L", "KneeAngles")
+    assert KINEMATIC_PANEL[2] == ("Knee", ["KneeAngles.sagittal", "KneeAngles.frontal", "KneeAngles.transverse"])
+    assert len(GPS_VARIABLES) == 9
