@@ -159,3 +159,21 @@ def test_variable_names():
     assert pig_variable("LKneeAnglesV")[:2] == ("L", "KneeAngles")
     assert KINEMATIC_PANEL[2] == ("Knee", ["KneeAngles.sagittal", "KneeAngles.frontal", "KneeAngles.transverse"])
     assert len(GPS_VARIABLES) == 9
+
+
+def test_opensim_treadmill_walk_events_from_its_force_plates(shared_data):
+    s = analyse([shared_data / "opensim" / "gait2354_subject01_walk1.trc"])
+    ev = s.events
+    strikes = ev[ev.event == "strike"]
+    # 20 N crossings of ground_force_vy (right heel's plate) and 1_ground_force_vy (left's)
+    assert strikes[strikes.side == "R"].time_s.round(2).tolist() == [0.62, 1.85]
+    assert strikes[strikes.side == "L"].time_s.round(2).tolist() == [1.25, 2.46]
+    assert any("treadmill" in w for w in s.warnings)
+    assert np.isnan(_value(s, "gait2354_subject01_walk1", "R", "walking_speed")).all()
+    assert _value(s, "gait2354_subject01_walk1", "R", "cadence")[0] == pytest.approx(97.2, abs=0.1)
+    assert _value(s, "gait2354_subject01_walk1", "R", "step_width")[0] == pytest.approx(0.147, abs=0.005)
+    knee = s.cycles[(s.cycles.side == "R") & (s.cycles.variable == "KneeAngles.sagittal")]
+    assert len(knee) == 101
+    peak = knee.loc[knee.value.idxmax()]  # OpenSim's knee_angle_r is negative in flexion: sign turned
+    assert 60 <= peak.percent <= 85 and 60 <= peak.value <= 75
+    assert knee.value.isna().sum() == 21  # the IK MOT ends at 1.6 s, 0.25 s before the cycle does

@@ -61,7 +61,7 @@ from mocapflow.data.table import Table
 from mocapflow.errors import ParameterError
 from mocapflow_gait.markersets import resolve_roles, role_positions
 
-__all__ = ["GaitEvents", "detect_from_motion", "detect_from_markers", "gait_parameters",
+__all__ = ["GaitEvents", "detect_from_motion", "detect_from_markers", "detect_from_forces", "gait_parameters",
            "progression_direction", "FOOT_STRIKE", "FOOT_OFF", "METHODS"]
 
 FOOT_STRIKE, FOOT_OFF = "Foot Strike", "Foot Off"
@@ -330,6 +330,44 @@ def detect_from_markers(markers: Markers, sacrum: str | None = None, left_heel: 
     return _detect(p["sacrum"], {"Left": p["left_heel"], "Right": p["right_heel"]},
                    {"Left": p["left_toe"], "Right": p["right_toe"]}, filled.times, filled.rate, axis,
                    min_interval_s, method)
+
+
+def detect_from_forces(times, vertical: dict, threshold: float = 20.0, min_contact_s: float = 0.1) -> GaitEvents:
+    """Events where each foot's vertical ground reaction force crosses ``threshold``.
+
+    Parameters
+    ----------
+    times : array_like, shape (N,)
+        Sample times (s).
+    vertical : dict
+        ``"Left"``/``"Right"`` -> vertical force (N), shape (N,), of the plate that foot stands on.
+    threshold : float
+        Force (N) above which the foot is on the plate.
+    min_contact_s : float
+        Contacts shorter than this (s) are noise and left out.
+
+    Returns
+    -------
+    GaitEvents
+        A strike where the force rises through ``threshold``, a foot off where it falls
+        (linear interpolation between samples); a contact already under way at the first
+        sample has no strike, one still under way at the last has no foot off.
+    """
+    t = np.asarray(times, dtype=np.float64)
+    events = []
+    for side, force in vertical.items():
+        f = np.nan_to_num(np.asarray(force, dtype=np.float64)) - threshold
+        on = f > 0
+        edges = np.flatnonzero(np.diff(on.astype(np.int8)))
+        cross = [(float(t[i] + (t[i + 1] - t[i]) * f[i] / (f[i] - f[i + 1])), bool(on[i + 1])) for i in edges]
+        for k, (time, rising) in enumerate(cross):
+            nxt = cross[k + 1][0] if k + 1 < len(cross) else np.inf  # a contact cut by an end is no noise
+            prev = cross[k - 1][0] if k else -np.inf
+            if rising and nxt - time >= min_contact_s:
+                events.append(Event(time, FOOT_STRIKE, side, 1))
+            elif not rising and time - prev >= min_contact_s:
+                events.append(Event(time, FOOT_OFF, side, 2))
+    return GaitEvents(sorted(events, key=lambda e: e.time))
 
 
 def gait_parameters(events: Events) -> Table:

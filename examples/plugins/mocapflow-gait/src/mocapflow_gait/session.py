@@ -25,7 +25,8 @@ import pandas as pd
 from mocapflow import io
 from mocapflow.errors import MocapflowError, ParameterError
 from mocapflow_gait.cycles import PERCENT, find_cycles, missing_strikes, normalise
-from mocapflow_gait.detect import FOOT_OFF, FOOT_STRIKE, detect_from_markers, progression_direction
+from mocapflow_gait.detect import (FOOT_OFF, FOOT_STRIKE, detect_from_forces, detect_from_markers,
+                                  progression_direction)
 from mocapflow_gait.evaluation import foot_events
 from mocapflow_gait.markersets import resolve_roles, role_positions
 from mocapflow_gait.spatiotemporal import UNITS, cycle_parameters, to_metres
@@ -103,6 +104,38 @@ def _mot_beside(trc: Path) -> Path | None:
     return None
 
 
+def _force_events(grf, markers, name: str):
+    """Events from the force plates of an OpenSim GRF MOT, each plate given to the foot whose heel
+    is nearest its centre of pressure during contact (so no naming convention is assumed)."""
+    up = markers.up_axis
+    if up is None:
+        raise ParameterError(f"{name}: the markers do not say which axis is up; cannot read the force plates")
+    roles = resolve_roles(markers)
+    heels = {"Left": role_positions(markers, roles["left_heel"]), "Right": role_positions(markers, roles["right_heel"])}
+    scale = to_metres(markers.unit)
+    vertical = {}
+    for ch_name, ch in grf.channels.items():
+        if not ch_name.endswith(f"ground_force_v{up}"):
+            continue
+        prefix = ch_name[: -len(f"ground_force_v{up}")]
+        cop = np.stack([grf.channels[f"{prefix}ground_force_p{a}"].values for a in "xyz"], axis=1)
+        t = ch.times
+        on = np.asarray(ch.values) > 20.0
+        dist = {}
+        for side, h in heels.items():
+            hx = np.stack([np.interp(t[on], markers.times, h[:, k]) for k in range(3)], axis=1) * scale
+            d = np.linalg.norm((hx - cop[on])[:, [i for i in range(3) if "xyz"[i] != up]], axis=1)
+            dist[side] = float(np.nanmedian(d)) if d.size else np.inf
+        side = min(dist, key=dist.get)
+        if side in vertical or not np.isfinite(dist[side]):
+            raise ParameterError(f"{name}: the force plates do not give one plate per foot")
+        vertical[side] = (t, np.asarray(ch.values, dtype=float))
+    if len(vertical) < 2:
+        raise ParameterError(f"{name}: the GRF file has no vertical force (ground_force_v{up}) for both feet")
+    t = next(iter(vertical.values()))[0]
+    return detect_from_forces(t, {side: np.interp(t, tt, f) for side, (tt, f) in vertical.items()})
+
+
 def _body_mass(path: Path, rec) -> float | None:
     """``PROCESSING:Bodymass`` (kg) of a C3D, None when absent or not positive."""
     if rec.format != "c3d" or rec.metadata.get("processor") == "MIPS":
@@ -132,10 +165,12 @@ def _rows(events, name: str, origin: str) -> list[dict]:
             for e in events]
 
 
-def _trial_events(rec, markers, source: str, name: str, warn: list) -> tuple[list[dict], str | None]:
+def _trial_events(rec, markers, source: str, name: str, warn: list, grf=None) -> tuple[list[dict], str | None]:
     """Event rows of one trial and the origin to cut cycles from (None: no usable events).
 
     ``"auto"`` takes the stored events when they hold a cycle, else detects (and keeps both).
+    Detected events come from the force plates of ``grf`` (an OpenSim GRF MOT) when given,
+    else from the markers.
     """
     stored = foot_events(rec.events) if rec.events is not None else foot_events([])
     rows = _rows(stored, name, "stored") if source != "detected" else []
@@ -145,7 +180,8 @@ def _trial_events(rec, markers, source: str, name: str, warn: list) -> tuple[lis
     if detect:
         if markers is None:
             raise ParameterError(f"{name}: no markers to detect events from")
-        rows += _rows(detect_from_markers(markers), name, "detected")
+        found = _force_events(grf, markers, name) if grf is not None else detect_from_markers(markers)
+        rows += _rows(found, name, "detected")
     use = "stored" if source in ("stored", "both") or (source == "auto" and not detect) else "detected"
     if not any(r["origin"] == use and r["event"] == "strike" for r in rows):
         return rows, None
@@ -186,15 +222,17 @@ def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         rec = io.read(path)
-        mot = None
+        mot = grf = None
         if path.suffix.lower() == ".trc":
             mp = _mot_beside(path)
             mot = io.read(mp) if mp is not None else None
+            gp = path.parent / f"{path.stem}_grf.mot"
+            grf = io.read(gp) if gp.exists() else None
             if mp is None:
                 warn.append(f"{name}: no OpenSim MOT ({path.stem}.mot or {path.stem}_ik.mot) beside the TRC: "
                             "no curves")
     markers = rec.markers
-    ev_rows, use = _trial_events(rec, markers, source, name, warn)
+    ev_rows, use = _trial_events(rec, markers, source, name, warn, grf)
     if use is None:
         raise ParameterError(f"{name}: no foot strikes ({'stored or detected' if source != 'stored' else 'stored'})")
     ev = pd.DataFrame(ev_rows, columns=_COLUMNS["events"])
@@ -211,8 +249,16 @@ def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list)
             fwd = progression_direction(pos["sacrum"], markers.up_axis, markers.times)
             vert = np.eye(3)[up]
             root = np.isfinite(pos["sacrum"]).all(axis=1)
+            along = pos["sacrum"][root] @ fwd
+            leg = np.nanmedian(pos["sacrum"][:, up] - pos["left_heel"][:, up])
+            treadmill = not np.ptp(along) >= 0.5 * leg
+            if treadmill:  # the feet swing along the belt: their path relative to the sacrum gives it
+                rel = np.concatenate([pos[h] - pos["sacrum"] for h in ("left_heel", "right_heel")])
+                fwd = progression_direction(rel, markers.up_axis)
+                warn.append(f"{name}: the sacrum travels {np.ptp(along) * to_metres(markers.unit):.2f} m, less than "
+                            "half the leg: a treadmill trial, no stride length, step length or walking speed")
             geo = dict(times=markers.times, root_span=(float(markers.times[root][0]), float(markers.times[root][-1])), forward=fwd, lateral=np.cross(vert, fwd),
-                       scale=to_metres(markers.unit), heel={"L": pos["left_heel"], "R": pos["right_heel"]})
+                       scale=to_metres(markers.unit), treadmill=treadmill, heel={"L": pos["left_heel"], "R": pos["right_heel"]})
         except ParameterError as exc:
             warn.append(f"{name}: no spatial parameters: {str(exc).splitlines()[0][:200]}")
     elif markers is None:
@@ -245,6 +291,8 @@ def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list)
                                             lateral=geo["lateral"], scale=geo["scale"])
             pars = cycle_parameters(cyc.start, cyc.end, cyc.foot_off, times(other, "strike"),
                                     times(other, "off"), **g)
+            if geo is not None and geo["treadmill"]:
+                pars.update(stride_length=np.nan, walking_speed=np.nan, step_length=np.nan)
             st_rows += [dict(trial=name, side=side, cycle=k, parameter=p, value=v, unit=UNITS[p])
                         for p, v in pars.items()]
     if not cyc_rows and not st_rows:
