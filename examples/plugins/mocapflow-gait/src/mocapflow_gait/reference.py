@@ -84,7 +84,7 @@ class Reference:
         Cycles (of both sides) behind each variable.
     units : dict of str to str
     trials : list of str
-        The control trials it was built from.
+        The control trials it was built from (those with curves).
     """
 
     mean: dict[str, np.ndarray]
@@ -114,7 +114,8 @@ class Reference:
                 sq = np.nansum((values - m) ** 2, axis=0)
                 s = np.where(counts > 1, np.sqrt(sq / np.maximum(counts - 1, 1)), np.nan)
             mean[variable], sd[variable], n[variable] = m, s, int(len(values))
-        return cls(mean, sd, n, {k: str(v) for k, v in units.items()}, list(session.trials))
+        trials = [str(t) for t in dict.fromkeys(cycles["trial"])]
+        return cls(mean, sd, n, {k: str(v) for k, v in units.items()}, trials)
 
     def to_dict(self) -> dict:
         def listed(a: np.ndarray) -> list:

@@ -78,16 +78,30 @@ def _stats(curves: dict, variable: str, side: str) -> tuple[np.ndarray, np.ndarr
     return mean, sd, len(rows)
 
 
+def _compact(panel):
+    """A panel whose one-cell rows (a joint's power) join the row above as a fourth column."""
+    out = []
+    for title, row in panel:
+        cells = [v for v in row if v]
+        if out and len(cells) == 1 and row[0]:
+            prev_title, prev = out[-1]
+            out[-1] = (prev_title.split()[0], [*prev, row[0]])
+        else:
+            out.append((title, list(row)))
+    return out
+
+
 def _has_panel(curves: dict, panel) -> bool:
     return any(v in curves for _, row in panel for v in row if v)
 
 
 def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | None, foot_off: dict) -> None:
     """One axis per variable of ``panel`` (rows x 3 columns); empty cells stay blank."""
-    axes = fig.subplots(len(panel), 3, sharex=True, squeeze=False)
+    columns = max(len(row) for _, row in panel)
+    axes = fig.subplots(len(panel), columns, sharex=True, squeeze=False)
     x = np.arange(101)
     for r, (row_title, row) in enumerate(panel):
-        for c in range(3):
+        for c in range(columns):
             ax = axes[r, c]
             variable = row[c] if c < len(row) else None
             if not variable:
@@ -242,6 +256,8 @@ class _Content:
         self.curves = cycle_curves(cycles)
         self.units = {str(k): str(v) for k, v in cycles.groupby("variable", sort=False)["unit"].first().items()}
         self.counts = _cycle_counts(cycles)
+        found = _cycle_counts(session.spatiotemporal)
+        no_curves = [t for t in session.trials if t not in set(cycles["trial"])]
         self.foot_off = _foot_off(session)
         self.kinetics = _has_panel(self.curves, KINETIC_PANEL)
         self.scores = gait_scores(session, reference) if reference is not None else None
@@ -251,9 +267,11 @@ class _Content:
         body_mass = getattr(session, "body_mass", None)
         self.facts = [
             ("Trials", f"{len(session.trials)}: {', '.join(session.trials)}"),
-            ("Cycles", f"left {self.counts['L']}, right {self.counts['R']} (excluded {len(session.excluded)})"),
+            ("Cycles", f"left {found['L']}, right {found['R']}; with curves left {self.counts['L']}, right "
+                       f"{self.counts['R']}; excluded {len(session.excluded)}"),
+            *([("No curves in", ", ".join(no_curves))] if no_curves else []),
             ("Body mass", f"{body_mass:.1f} kg" if body_mass else "not given (kinetics not normalised)"),
-            ("Reference", f"{len(reference.trials)} trials, {max(reference.n_cycles.values())} cycles "
+            ("Reference", f"{len(reference.trials)} trials, {max(reference.n_cycles.values())} cycles, both sides "
                           f"({', '.join(reference.trials[:6])}{'...' if len(reference.trials) > 6 else ''})"
              if reference is not None else "none"),
             ("Created", datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC") + f" by mocapflow-gait {_version()}"),
@@ -311,7 +329,7 @@ def _html(content: _Content) -> str:
                  "<thead><tr><th></th><th></th></tr></thead>", "")]
     sections = [("Kinematics", lambda: _fig_html(content, KINEMATIC_PANEL, (10, 10.5)))]
     if content.kinetics:
-        sections.append(("Kinetics", lambda: _fig_html(content, KINETIC_PANEL, (10, 12.5))))
+        sections.append(("Kinetics", lambda: _fig_html(content, _compact(KINETIC_PANEL), (10, 8))))
     sections.append(("Spatiotemporal parameters", lambda: _table(
         ["Parameter", "Unit", "Left mean \u00b1 SD (n)", "Right mean \u00b1 SD (n)"],
         [list(r) for r in content.spatiotemporal], numeric_from=2)))
@@ -361,7 +379,7 @@ def _events_html(content: _Content) -> str:
     return _img(fig, "events") + _table(["Trial", "Stored events", "Detected events"], rows)
 
 
-def _pdf_text_page(pdf, title: str, lines: list[str]) -> None:
+def _text_pages(title: str, lines: list[str]):
     """Pages of wrapped text lines (excluded cycles, warnings), as many as they need."""
     import textwrap
 
@@ -371,7 +389,7 @@ def _pdf_text_page(pdf, title: str, lines: list[str]) -> None:
         fig = _figure(A4)
         fig.text(0.07, 0.95, title + (" (continued)" if start else ""), fontsize=13, weight="bold")
         fig.text(0.07, 0.92, "\n".join(wrapped[start:start + per_page]), fontsize=7.5, va="top", family="monospace")
-        pdf.savefig(fig)
+        yield fig
 
 
 def _pdf_table(ax, header, rows, widths=None) -> None:
@@ -390,8 +408,41 @@ def _pdf_table(ax, header, rows, widths=None) -> None:
             cell.set_text_props(weight="bold")
 
 
-def _header(fig, content: _Content, subtitle: str) -> None:
+def _header(fig, subtitle: str) -> None:
     fig.suptitle(f"Gait analysis report \u2014 {subtitle}", fontsize=12, weight="bold", x=0.02, ha="left")
+
+
+def _pdf_pages(content: _Content):
+    """The PDF's pages, as figures: kinematics, kinetics, tables and scores, events, excluded and warnings."""
+    fig = _figure(A4)
+    head, body = fig.subfigures(2, 1, height_ratios=[1.25, 10])
+    head.suptitle("Gait analysis report \u2014 kinematics", fontsize=12, weight="bold", x=0.02, ha="left")
+    head.text(0.02, 0.6, "\n".join(f"{k}: {v}" for k, v in content.facts[:-1]), fontsize=7, va="top")
+    content.panel(body, KINEMATIC_PANEL)
+    yield fig
+    if content.kinetics:
+        fig = _figure(A4)
+        _header(fig, "kinetics")
+        content.panel(fig, _compact(KINETIC_PANEL))
+        yield fig
+    fig = _figure(A4)
+    _header(fig, "spatiotemporal parameters" + (" and Gait Profile Score" if content.scores else ""))
+    top, bottom = fig.subfigures(2, 1, height_ratios=[1, 1.1])
+    _pdf_table(top.subplots(), ["Parameter", "Unit", "Left mean \u00b1 SD (n)", "Right mean \u00b1 SD (n)"],
+               [list(r) for r in content.spatiotemporal], widths=[0.25, 0.15, 0.3, 0.3])
+    if content.scores is not None:
+        _draw_scores(bottom, content.scores)
+    yield fig
+    fig = _figure((A4[0], min(A4[1], 0.9 + 1.3 * max(len(content.session.trials), 1))))
+    _header(fig, "events")
+    _draw_events(fig, content.session)
+    yield fig
+    lines = ["Excluded cycles:"] + ([f"  {t} \u00b7 {s} \u00b7 cycle {c}: {r}" for t, s, c, r in
+                                     _excluded_rows(content.excluded)] or ["  none"])
+    lines += ["", "Warnings:"] + ([f"  {w}" for w in content.warnings] or ["  none"])
+    if content.scores is not None and content.scores.left_out:
+        lines += ["", f"No reference for (no score): {', '.join(content.scores.left_out)}"]
+    yield from _text_pages("Excluded cycles and warnings", lines)
 
 
 def _pdf(content: _Content, path: Path) -> None:
@@ -399,35 +450,8 @@ def _pdf(content: _Content, path: Path) -> None:
 
     with atomic_path(path) as tmp, PdfPages(tmp, metadata={"Title": "Gait analysis report",
                                                            "Creator": f"mocapflow-gait {_version()}"}) as pdf:
-        fig = _figure(A4)
-        head, body = fig.subfigures(2, 1, height_ratios=[1.3, 10])
-        head.suptitle("Gait analysis report \u2014 kinematics", fontsize=12, weight="bold", x=0.02, ha="left")
-        head.text(0.02, 0.62, "\n".join(f"{k}: {v}" for k, v in content.facts[:4]), fontsize=7, va="top")
-        content.panel(body, KINEMATIC_PANEL)
-        pdf.savefig(fig)
-        if content.kinetics:
-            fig = _figure(A4)
-            _header(fig, content, "kinetics")
-            content.panel(fig, KINETIC_PANEL)
+        for fig in _pdf_pages(content):
             pdf.savefig(fig)
-        fig = _figure(A4)
-        _header(fig, content, "spatiotemporal parameters" + (" and Gait Profile Score" if content.scores else ""))
-        top, bottom = fig.subfigures(2, 1, height_ratios=[1, 1.1])
-        _pdf_table(top.subplots(), ["Parameter", "Unit", "Left mean \u00b1 SD (n)", "Right mean \u00b1 SD (n)"],
-                   [list(r) for r in content.spatiotemporal], widths=[0.25, 0.15, 0.3, 0.3])
-        if content.scores is not None:
-            _draw_scores(bottom, content.scores)
-        pdf.savefig(fig)
-        fig = _figure((A4[0], min(A4[1], 0.9 + 1.3 * max(len(content.session.trials), 1))))
-        _header(fig, content, "events")
-        _draw_events(fig, content.session)
-        pdf.savefig(fig)
-        lines = ["Excluded cycles:"] + ([f"  {t} \u00b7 {s} \u00b7 cycle {c}: {r}" for t, s, c, r in
-                                         _excluded_rows(content.excluded)] or ["  none"])
-        lines += ["", "Warnings:"] + ([f"  {w}" for w in content.warnings] or ["  none"])
-        if content.scores is not None and content.scores.left_out:
-            lines += ["", f"No reference for (no score): {', '.join(content.scores.left_out)}"]
-        _pdf_text_page(pdf, "Excluded cycles and warnings", lines)
 
 
 def _csv(frame: pd.DataFrame, path: Path) -> None:
