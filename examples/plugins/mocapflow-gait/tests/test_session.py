@@ -177,3 +177,12 @@ def test_opensim_treadmill_walk_events_from_its_force_plates(shared_data):
     peak = knee.loc[knee.value.idxmax()]  # OpenSim's knee_angle_r is negative in flexion: sign turned
     assert 60 <= peak.percent <= 85 and 60 <= peak.value <= 75
     assert knee.value.isna().sum() == 21  # the IK MOT ends at 1.6 s, 0.25 s before the cycle does
+
+
+def test_a_glob_of_trials_and_the_masses_they_state(shared_data):
+    s = analyse(str(shared_data / "c3d" / "vicon_*.c3d"))
+    assert s.trials == ["vicon_FunctionalWalk", "vicon_PiG_Motion3_FF"]
+    assert s.body_mass == pytest.approx(60.0)
+    assert any("body masses differ (60, 74 kg)" in w for w in s.warnings)
+    with pytest.raises(ParameterError, match="events must be one of"):
+        analyse(str(shared_data / "c3d" / "vicon_*.c3d"), events="plates")

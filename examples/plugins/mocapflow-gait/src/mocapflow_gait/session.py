@@ -217,17 +217,17 @@ def _curves(rec, mot, mass: float | None, name: str, warn: list) -> list[tuple[s
     return out
 
 
-def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list) -> dict:
+def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list, registry) -> dict:
     name = path.stem
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        rec = io.read(path)
+        rec = io.read(path, registry=registry)
         mot = grf = None
         if path.suffix.lower() == ".trc":
             mp = _mot_beside(path)
-            mot = io.read(mp) if mp is not None else None
+            mot = io.read(mp, registry=registry) if mp is not None else None
             gp = path.parent / f"{path.stem}_grf.mot"
-            grf = io.read(gp) if gp.exists() else None
+            grf = io.read(gp, registry=registry) if gp.exists() else None
             if mp is None:
                 warn.append(f"{name}: no OpenSim MOT ({path.stem}.mot or {path.stem}_ik.mot) beside the TRC: "
                             "no curves")
@@ -313,15 +313,13 @@ def analyse(trials, *, events: str = "auto", body_mass: float | None = None, reg
     body_mass : float, optional
         kg, for the kinetics of files without ``PROCESSING:Bodymass``.
     registry : mocapflow.registry.Registry, optional
-        Unused by the readers of this version (they use the default registry); accepted
-        for the contract's signature.
+        The registry whose formats read the files (the default one when None).
 
     Raises
     ------
     ParameterError
         When ``events`` is unknown, the session is empty, or no trial is usable.
     """
-    del registry
     if events not in EVENT_SOURCES:
         raise ParameterError(f"events must be one of {list(EVENT_SOURCES)}; got {events!r}")
     if body_mass is not None and not body_mass > 0:
@@ -335,9 +333,9 @@ def analyse(trials, *, events: str = "auto", body_mass: float | None = None, reg
     for path in paths:
         names.append(path.stem)
         try:
-            part = _analyse_trial(path, events, body_mass, warn)
+            part = _analyse_trial(path, events, body_mass, warn, registry)
         except (MocapflowError, OSError) as exc:
-            reason = str(exc).splitlines()[0][:300]
+            reason = str(exc).splitlines()[0].removeprefix(f"{path.stem}: ")[:300]
             warn.append(f"{path.stem}: left out: {reason}")
             ex_rows.append(dict(trial=path.stem, side=None, cycle=np.nan, reason=reason))
             continue
@@ -345,6 +343,9 @@ def analyse(trials, *, events: str = "auto", body_mass: float | None = None, reg
         ex_rows += part["excluded"]
         if part["mass"] is not None:
             masses.append(part["mass"])
+    if len(set(masses)) > 1:
+        warn.append(f"gait session: the trials' body masses differ ({', '.join(f'{m:g}' for m in masses)} kg): "
+                    "each trial's kinetics use its own; body_mass is the first")
     if not any(p["spatiotemporal"] for p in parts):
         raise ParameterError("gait session: no usable trial: " + "; ".join(warn))
     ev = pd.concat([p["events"] for p in parts], ignore_index=True)
