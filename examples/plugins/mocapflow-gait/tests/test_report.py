@@ -278,3 +278,29 @@ def test_cli_report_on_the_shared_walks(shared_data, tmp_path):
     assert ">Gait Profile Score</h2>" in text and "vicon_PiG_Motion3_FF" in text
     cycles = pd.read_csv(tmp_path / "report" / "cycles.csv")
     assert {"vicon_PiG_Motion3_FF"} <= set(cycles["trial"])
+    other = tmp_path / "other.json"
+    reference["variables"] = {"Foo.sagittal": reference["variables"]["KneeAngles.sagittal"]}
+    other.write_text(json.dumps(reference))
+    wrong = _cli("report", walks[0], "--reference", other, "--out", tmp_path / "wrong")
+    assert wrong.returncode == 2 and wrong.stderr.count("\n") == 1
+    assert "other.json: the reference has none of the session's variables" in wrong.stderr
+    assert not (tmp_path / "wrong").exists()
+
+
+def test_plugin_commands_are_added_and_a_broken_one_is_skipped(monkeypatch, capsys):
+    from importlib import metadata
+
+    import mocapflow.cli as cli
+
+    broken = metadata.EntryPoint("broken", "no_such_module_xyz", cli.COMMAND_GROUP)
+    taken = metadata.EntryPoint("run", "mocapflow_gait.cli", cli.COMMAND_GROUP)
+    gait = metadata.EntryPoint("gait", "mocapflow_gait.cli", cli.COMMAND_GROUP)
+    monkeypatch.setattr(cli.metadata, "entry_points", lambda group: [broken, taken, gait] if group == cli.COMMAND_GROUP
+                        else [])
+    parser = cli.build_parser()
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2
+    assert "'broken'" in err[0] and "failed to load" in err[0] and "ModuleNotFoundError" in err[0]
+    assert "'run'" in err[1] and "the name is taken" in err[1]
+    args = parser.parse_args(["gait", "report", "walks", "--out", "o"])
+    assert args.func.__module__ == "mocapflow_gait.cli" and args.session == ["walks"]

@@ -85,6 +85,8 @@ class Reference:
     units : dict of str to str
     trials : list of str
         The control trials it was built from (those with curves).
+    path : str
+        The file it was loaded from ("" when built here); errors name it.
     """
 
     mean: dict[str, np.ndarray]
@@ -92,6 +94,7 @@ class Reference:
     n_cycles: dict[str, int]
     units: dict[str, str]
     trials: list[str] = field(default_factory=list)
+    path: str = ""
 
     @property
     def variables(self) -> list[str]:
@@ -165,7 +168,7 @@ class Reference:
                 raise FormatError(f"variable {name!r}: mean and sd need {N_SAMPLES} values each, got "
                                   f"{m.size} and {s.size}", str(path))
             mean[name], sd[name], n[name], units[name] = m, s, count, str(entry.get("unit", ""))
-        return cls(mean, sd, n, units, [str(t) for t in doc.get("trials", [])])
+        return cls(mean, sd, n, units, [str(t) for t in doc.get("trials", [])], str(path))
 
 
 @dataclass
@@ -207,12 +210,13 @@ def gait_scores(session, reference: Reference) -> GaitScores:
     present = list(dict.fromkeys(cycles["variable"]))
     shared = [v for v in present if v in reference.mean]
     left_out = [v for v in present if v not in reference.mean]
+    where = f"{reference.path}: " if reference.path else ""
     if not shared:
-        raise ParameterError(f"the reference has none of the session's variables (it has "
+        raise ParameterError(f"{where}the reference has none of the session's variables (it has "
                              f"{', '.join(reference.variables[:4])}...)")
     lacking = [v for v in GPS_VARIABLES if v in present and v not in reference.mean]
     if lacking:
-        raise ParameterError(f"the reference lacks GPS variable(s) {', '.join(lacking)}: build it from trials "
+        raise ParameterError(f"{where}the reference lacks GPS variable(s) {', '.join(lacking)}: build it from trials "
                              f"with the same variables")
     units = cycles.groupby("variable", sort=False)["unit"].first().to_dict()
     rows = []

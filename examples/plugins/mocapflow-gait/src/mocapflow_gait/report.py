@@ -475,9 +475,9 @@ def write_report(session, out_dir: str | Path, reference: Reference | None = Non
     dict
         ``{"html", "pdf", "cycles", "spatiotemporal"}`` -> the paths written.
     """
+    content = _Content(session, reference)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    content = _Content(session, reference)
     paths = {"html": out / "report.html", "pdf": out / "report.pdf", "cycles": out / "cycles.csv",
              "spatiotemporal": out / "spatiotemporal.csv"}
     with atomic_write(paths["html"]) as fh:
