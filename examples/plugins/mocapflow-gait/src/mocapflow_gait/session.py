@@ -137,16 +137,27 @@ def _force_events(grf, markers, name: str):
 
 
 def _body_mass(path: Path, rec) -> float | None:
-    """``PROCESSING:Bodymass`` (kg) of a C3D, None when absent or not positive."""
-    if rec.format != "c3d" or rec.metadata.get("processor") == "MIPS":
+    """``PROCESSING:Bodymass`` (kg) of a C3D (mocapflow's own parameter reader), None when absent or
+    not positive."""
+    if rec.format != "c3d":
+        return None
+    from mocapflow.io.c3d_parameters import MAX_SECTION_BYTES, PROCESSORS, find, read_section
+
+    with open(path, "rb") as fh:
+        head = fh.read(1)
+        base = (head[0] - 1) * 512 if head else 0
+        fh.seek(base)
+        sec = fh.read(MAX_SECTION_BYTES) if head and head[0] >= 1 else b""
+    if len(sec) < 4 or sec[3] not in PROCESSORS:
         return None
     try:
-        import ezc3d
-
-        value = ezc3d.c3d(str(path))["parameters"]["PROCESSING"]["Bodymass"]["value"]
-        mass = float(np.asarray(value).ravel()[0])
-    except (KeyError, IndexError, RuntimeError, ValueError):
+        entry = find(read_section(sec, PROCESSORS[sec[3]], str(path), base, len(sec) < MAX_SECTION_BYTES),
+                     "PROCESSING", "Bodymass")
+    except MocapflowError:
         return None
+    if entry is None or entry.type == -1 or not entry.count:
+        return None
+    mass = float(np.asarray(entry.values).ravel()[0])
     return mass if mass > 0 else None
 
 
