@@ -228,6 +228,35 @@ def _curves(rec, mot, mass: float | None, name: str, warn: list) -> list[tuple[s
     return out
 
 
+def _geometry(markers, name: str, warn: list) -> dict | None:
+    """Heels, directions of walking and across it, metres per unit and the span where the sacrum
+    is seen; None (and a warning) without the markers. On a treadmill (the sacrum travels less than
+    half the leg) the direction is that of the heels' swing relative to the sacrum."""
+    if markers is None or not markers.up_axis:
+        warn.append(f"{name}: no markers{'' if markers is None else ' with a known up axis'}: "
+                    "no spatial parameters")
+        return None
+    try:
+        pos = {r: role_positions(markers, e) for r, e in resolve_roles(markers).items()}
+        fwd = progression_direction(pos["sacrum"], markers.up_axis, markers.times)
+    except ParameterError as exc:
+        warn.append(f"{name}: no spatial parameters: {str(exc).splitlines()[0][:200]}")
+        return None
+    up = "xyz".index(markers.up_axis)
+    seen = np.isfinite(pos["sacrum"]).all(axis=1)
+    travel = float(np.ptp(pos["sacrum"][seen] @ fwd))
+    treadmill = not travel >= 0.5 * np.nanmedian(pos["sacrum"][:, up] - pos["left_heel"][:, up])
+    if treadmill:
+        rel = np.concatenate([pos[h] - pos["sacrum"] for h in ("left_heel", "right_heel")])
+        fwd = progression_direction(rel, markers.up_axis)
+        warn.append(f"{name}: the sacrum travels {travel * to_metres(markers.unit):.2f} m, less than half the "
+                    "leg: a treadmill trial, no stride length, step length or walking speed")
+    return dict(times=markers.times, forward=fwd, lateral=np.cross(np.eye(3)[up], fwd),
+                scale=to_metres(markers.unit), treadmill=treadmill,
+                root_span=(float(markers.times[seen][0]), float(markers.times[seen][-1])),
+                heel={"L": pos["left_heel"], "R": pos["right_heel"]})
+
+
 def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list, registry) -> dict:
     name = path.stem
     with warnings.catch_warnings():
@@ -250,31 +279,7 @@ def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list,
     used = ev[ev.origin == use]
     times = lambda side, kind: np.sort(used[(used.side == side) & (used.event == kind)].time_s.to_numpy())  # noqa: E731
 
-    # markers for the spatial parameters
-    geo = None
-    if markers is not None and markers.up_axis:
-        try:
-            roles = resolve_roles(markers)
-            pos = {r: role_positions(markers, e) for r, e in roles.items()}
-            up = "xyz".index(markers.up_axis)
-            fwd = progression_direction(pos["sacrum"], markers.up_axis, markers.times)
-            vert = np.eye(3)[up]
-            root = np.isfinite(pos["sacrum"]).all(axis=1)
-            along = pos["sacrum"][root] @ fwd
-            leg = np.nanmedian(pos["sacrum"][:, up] - pos["left_heel"][:, up])
-            treadmill = not np.ptp(along) >= 0.5 * leg
-            if treadmill:  # the feet swing along the belt: their path relative to the sacrum gives it
-                rel = np.concatenate([pos[h] - pos["sacrum"] for h in ("left_heel", "right_heel")])
-                fwd = progression_direction(rel, markers.up_axis)
-                warn.append(f"{name}: the sacrum travels {np.ptp(along) * to_metres(markers.unit):.2f} m, less than "
-                            "half the leg: a treadmill trial, no stride length, step length or walking speed")
-            geo = dict(times=markers.times, root_span=(float(markers.times[root][0]), float(markers.times[root][-1])), forward=fwd, lateral=np.cross(vert, fwd),
-                       scale=to_metres(markers.unit), treadmill=treadmill, heel={"L": pos["left_heel"], "R": pos["right_heel"]})
-        except ParameterError as exc:
-            warn.append(f"{name}: no spatial parameters: {str(exc).splitlines()[0][:200]}")
-    elif markers is None:
-        warn.append(f"{name}: no markers: no spatial parameters")
-
+    geo = _geometry(markers, name, warn)
     mass = body_mass if body_mass is not None else _body_mass(path, rec)
     curves = _curves(rec, mot, mass, name, warn)
     strides = [d for s in "LR" for d in np.diff(times(s, "strike"))]
@@ -306,8 +311,9 @@ def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list,
                 pars.update(stride_length=np.nan, walking_speed=np.nan, step_length=np.nan)
             st_rows += [dict(trial=name, side=side, cycle=k, parameter=p, value=v, unit=UNITS[p])
                         for p, v in pars.items()]
-    if not cyc_rows and not st_rows:
-        warn.append(f"{name}: no complete gait cycle on either side")
+    if not st_rows:
+        warn.append(f"{name}: left out: no complete gait cycle on either side")
+        ex_rows.append(dict(trial=name, side=None, cycle=np.nan, reason="no complete gait cycle on either side"))
     return dict(events=ev, cycles=cyc_rows, spatiotemporal=st_rows, excluded=ex_rows, mass=mass)
 
 
