@@ -52,10 +52,17 @@ def _title(variable: str) -> str:
     return TITLES.get(variable, variable)
 
 
-def _figure(size: tuple[float, float]):
+def _figure(size: tuple[float, float], constrained: bool = True):
+    """A figure; the panels lay themselves out (constrained layout costs a second per panel)."""
     from matplotlib.figure import Figure
 
-    return Figure(figsize=size, layout="constrained")
+    return Figure(figsize=size, layout="constrained" if constrained else None)
+
+
+def _margins(fig, left: float, right: float, top: float, bottom: float) -> dict:
+    """Subplot margins (inches) as figure fractions of ``fig`` (a figure or a subfigure)."""
+    w, h = fig.bbox.width / fig.dpi, fig.bbox.height / fig.dpi
+    return {"left": left / w, "right": 1 - right / w, "top": 1 - top / h, "bottom": bottom / h}
 
 
 def _foot_off(session) -> dict[str, float]:
@@ -98,7 +105,8 @@ def _has_panel(curves: dict, panel) -> bool:
 def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | None, foot_off: dict) -> None:
     """One axis per variable of ``panel`` (rows x 3 columns); empty cells stay blank."""
     columns = max(len(row) for _, row in panel)
-    axes = fig.subplots(len(panel), columns, sharex=True, squeeze=False)
+    axes = fig.subplots(len(panel), columns, sharex=True, squeeze=False, gridspec_kw={
+        **_margins(fig, 0.75, 0.12, 0.25, 0.75), "wspace": 0.5 if columns > 3 else 0.3, "hspace": 0.3})
     x = np.arange(101)
     for r, (row_title, row) in enumerate(panel):
         for c in range(columns):
@@ -145,7 +153,8 @@ def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | No
                Line2D([], [], color="#555555", lw=0.8, ls="--", label="Foot off (mean)")]
     if reference is not None:
         handles.append(Patch(color=REFERENCE_COLOUR, alpha=0.6, label="Reference (mean \u00b1 SD)"))
-    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8, frameon=False)
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False,
+               bbox_to_anchor=(0.5, 0.0))
 
 
 def _draw_scores(fig, scores: GaitScores) -> None:
@@ -354,7 +363,7 @@ def _img(fig, alt: str) -> str:
 
 
 def _fig_html(content: _Content, panel, size) -> str:
-    fig = _figure(size)
+    fig = _figure(size, constrained=False)
     content.panel(fig, panel)
     return _img(fig, "panel")
 
@@ -409,21 +418,23 @@ def _pdf_table(ax, header, rows, widths=None) -> None:
 
 
 def _header(fig, subtitle: str) -> None:
-    fig.suptitle(f"Gait analysis report \u2014 {subtitle}", fontsize=12, weight="bold", x=0.02, ha="left")
+    fig.suptitle(f"Gait analysis report \u2014 {subtitle}", fontsize=12, weight="bold", x=0.02, ha="left", y=0.97,
+                 va="top")
 
 
 def _pdf_pages(content: _Content):
     """The PDF's pages, as figures: kinematics, kinetics, tables and scores, events, excluded and warnings."""
-    fig = _figure(A4)
+    fig = _figure(A4, constrained=False)
     head, body = fig.subfigures(2, 1, height_ratios=[1.25, 10])
-    head.suptitle("Gait analysis report \u2014 kinematics", fontsize=12, weight="bold", x=0.02, ha="left")
+    _header(head, "kinematics")
     head.text(0.02, 0.6, "\n".join(f"{k}: {v}" for k, v in content.facts[:-1]), fontsize=7, va="top")
     content.panel(body, KINEMATIC_PANEL)
     yield fig
     if content.kinetics:
-        fig = _figure(A4)
-        _header(fig, "kinetics")
-        content.panel(fig, _compact(KINETIC_PANEL))
+        fig = _figure(A4, constrained=False)
+        head, body = fig.subfigures(2, 1, height_ratios=[0.45, 10])
+        _header(head, "kinetics")
+        content.panel(body, _compact(KINETIC_PANEL))
         yield fig
     fig = _figure(A4)
     _header(fig, "spatiotemporal parameters" + (" and Gait Profile Score" if content.scores else ""))
