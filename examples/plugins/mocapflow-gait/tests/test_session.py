@@ -186,3 +186,23 @@ def test_a_glob_of_trials_and_the_masses_they_state(shared_data):
     assert any("body masses differ (60, 74 kg)" in w for w in s.warnings)
     with pytest.raises(ParameterError, match="events must be one of"):
         analyse(str(shared_data / "c3d" / "vicon_*.c3d"), events="plates")
+
+
+@pytest.mark.parametrize("name", ["vicon_PiG_Motion3_FF", "vicon_FunctionalWalk", "qualisys_gait"])
+def test_walking_speed_from_the_heels_matches_the_sacrum(shared_data, name):
+    """An independent check: the sacrum's mean speed from the first strike to the last (1.236, 1.200,
+    1.461 m/s) against the mean of the cycles' heel-based speeds (1.241, 1.204, 1.470 m/s)."""
+    from mocapflow_gait.detect import progression_direction
+    from mocapflow_gait.markersets import resolve_roles, role_positions
+
+    path = shared_data / "c3d" / f"{name}.c3d"
+    s = analyse([path])
+    m = io.read(path).markers
+    sacrum = role_positions(m, resolve_roles(m)["sacrum"])
+    ok = np.isfinite(sacrum).all(axis=1)
+    along = sacrum[ok] @ progression_direction(sacrum, m.up_axis, m.times)
+    strikes = s.events[s.events.event == "strike"].time_s
+    a, b = np.interp([strikes.min(), strikes.max()], m.times[ok], along)
+    sacrum_speed = (b - a) / (strikes.max() - strikes.min()) / 1000.0
+    speeds = s.spatiotemporal[s.spatiotemporal.parameter == "walking_speed"].value
+    assert speeds.mean() == pytest.approx(sacrum_speed, abs=0.012)
