@@ -29,7 +29,7 @@ from mocapflow_gait.detect import (FOOT_OFF, FOOT_STRIKE, detect_from_forces, de
                                   progression_direction)
 from mocapflow_gait.evaluation import foot_events
 from mocapflow_gait.markersets import resolve_roles, role_positions
-from mocapflow_gait.spatiotemporal import UNITS, cycle_parameters, to_metres
+from mocapflow_gait.spatiotemporal import PARAMETERS, UNITS, cycle_parameters, to_metres
 from mocapflow_gait.variables import opensim_variable, pig_variable
 
 __all__ = ["GaitSession", "analyse", "EVENT_SOURCES"]
@@ -76,7 +76,7 @@ class GaitSession:
             r = g.iloc[0]
             rows.append((par, side, f"{r['mean']:.3g} ± {r['sd']:.2g}", int(r["n"]), r["unit"]))
         body = "".join(f"<tr><td>{html.escape(p)}</td><td>{s}</td><td>{v}</td><td>{n}</td><td>{html.escape(u)}"
-                       "</td></tr>" for p, s, v, n, u in sorted(rows))
+                       "</td></tr>" for p, s, v, n, u in sorted(rows, key=lambda r: (PARAMETERS.index(r[0]), r[1])))
         warn = "".join(f"<li>{html.escape(w)}</li>" for w in self.warnings)
         return (f"<div><b>{html.escape(repr(self))}</b>: {html.escape(', '.join(self.trials))}"
                 "<table><tr><th>parameter</th><th>side</th><th>mean ± SD</th><th>n</th><th>unit</th></tr>"
