@@ -325,7 +325,8 @@ def analyse(trials, *, events: str = "auto", body_mass: float | None = None, reg
     trials : str, Path or list
         A folder (its ``.c3d`` and ``.trc`` files), a glob, or a list of paths.
     events : {"auto", "stored", "detected", "both"}
-        ``"auto"``: the file's stored foot events, detected ones when it has none;
+        ``"auto"``: the file's stored foot events, detected ones (kept beside them) when the
+        stored ones hold no cycle; ``"stored"`` or ``"detected"`` only those;
         ``"both"`` keeps both in ``events`` and cuts cycles from the stored ones.
     body_mass : float, optional
         kg, for the kinetics of files without ``PROCESSING:Bodymass``.
