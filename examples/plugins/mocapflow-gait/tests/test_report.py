@@ -219,6 +219,8 @@ def test_pdf_is_a_pdf_with_the_panel_first(synthetic_report):
     assert data.startswith(b"%PDF-") and data.rstrip().endswith(b"%%EOF")
     pages = re.findall(rb"/Type\s*/Page[^s]", data)
     assert len(pages) == 5  # kinematics, kinetics, table + GPS, events, excluded and warnings
+    boxes = re.findall(rb"/MediaBox\s*\[\s*0\s+0\s+([\d.]+)\s+([\d.]+)\s*\]", data)
+    assert (float(boxes[0][0]), float(boxes[0][1])) == pytest.approx((595.44, 841.68))  # A4 in points
     assert b"Gait analysis report" in data
 
 

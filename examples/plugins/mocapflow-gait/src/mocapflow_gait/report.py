@@ -280,7 +280,8 @@ class _Content:
                        f"{self.counts['R']}; excluded {len(session.excluded)}"),
             *([("No curves in", ", ".join(no_curves))] if no_curves else []),
             ("Body mass", f"{body_mass:.1f} kg" if body_mass else "not given (kinetics not normalised)"),
-            ("Reference", f"{len(reference.trials)} trials, {max(reference.n_cycles.values())} cycles, both sides "
+            ("Reference", f"{_count(len(reference.trials), 'trial')}, "
+                          f"{_count(max(reference.n_cycles.values()), 'cycle')}, both sides "
                           f"({', '.join(reference.trials[:6])}{'...' if len(reference.trials) > 6 else ''})"
              if reference is not None else "none"),
             ("Created", datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC") + f" by mocapflow-gait {_version()}"),
@@ -288,6 +289,10 @@ class _Content:
 
     def panel(self, fig, panel) -> None:
         _draw_panel(fig, panel, self.curves, self.units, self.reference, self.foot_off)
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 def _version() -> str:
