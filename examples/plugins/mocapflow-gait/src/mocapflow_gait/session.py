@@ -222,8 +222,7 @@ def _curves(rec, mot, mass: float | None, name: str, warn: list) -> list[tuple[s
                     f"channels left out ({', '.join(no_mass[:3])}...)")
     if mot is not None:
         for ch_name, ch in mot.channels.items():
-            sides, var, sign = opensim_variable(ch_name)
-            for side in sides:
+            for side, var, sign in opensim_variable(ch_name):
                 out.append((side, var, ch.times, sign * np.asarray(ch.values, float), ch.unit or "", ch.rate))
     return out
 

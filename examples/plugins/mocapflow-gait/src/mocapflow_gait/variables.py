@@ -17,10 +17,10 @@ in the sagittal column, as Vicon Polygon does. The foot progression angle is the
 Z component of ``FootProgressAngles`` (``FootProgressAngles.transverse``).
 
 OpenSim inverse kinematics coordinates (``knee_angle_r``...) map onto the same
-names by :data:`OPENSIM_COORDINATES`, with a sign so that they read as Plug-in
-Gait's do where the conventions are known to differ (OpenSim's knee angle is
-negative in flexion). Pelvis coordinates belong to both sides. Other channels
-keep their own name as variable.
+names by :data:`OPENSIM_COORDINATES`, with a sign per side so that they read as
+Plug-in Gait's do (OpenSim's knee angle is negative in flexion; its pelvis angles
+are in the lab's frame, PiG's per side). Pelvis coordinates belong to both sides.
+Other channels keep their own name as variable.
 """
 
 from __future__ import annotations
@@ -111,30 +111,35 @@ def pig_variable(channel: str) -> tuple[str, str, list[tuple[int, str]]] | None:
     return side, joint + quantity, PIG_COMPONENTS[quantity]
 
 
-#: OpenSim coordinate (without its ``_r``/``_l`` suffix) -> (variable, sign).
-OPENSIM_COORDINATES: dict[str, tuple[str, float]] = {
-    "pelvis_tilt": ("PelvisAngles.sagittal", 1.0),
-    "pelvis_list": ("PelvisAngles.frontal", 1.0),
-    "pelvis_rotation": ("PelvisAngles.transverse", 1.0),
-    "hip_flexion": ("HipAngles.sagittal", 1.0),
-    "hip_adduction": ("HipAngles.frontal", 1.0),
-    "hip_rotation": ("HipAngles.transverse", 1.0),
-    "knee_angle": ("KneeAngles.sagittal", -1.0),
-    "ankle_angle": ("AnkleAngles.sagittal", 1.0),
+#: OpenSim coordinate (without its ``_r``/``_l`` suffix) -> (variable, sign on the left, sign on the right).
+#: OpenSim's ground frame has X forward, Y up, Z to the right, and the pelvis turns about Z (tilt), X
+#: (list), Y (rotation) in that order: a positive tilt lifts the front (posterior tilt), a positive
+#: list lifts the left side, a positive rotation brings the right side forward. Plug-in Gait counts
+#: anterior tilt, the side's own rise and the side's own forward rotation as positive. The legs'
+#: coordinates are mirrored by the model already; only the knee counts flexion as negative.
+OPENSIM_COORDINATES: dict[str, tuple[str, float, float]] = {
+    "pelvis_tilt": ("PelvisAngles.sagittal", -1.0, -1.0),
+    "pelvis_list": ("PelvisAngles.frontal", 1.0, -1.0),
+    "pelvis_rotation": ("PelvisAngles.transverse", -1.0, 1.0),
+    "hip_flexion": ("HipAngles.sagittal", 1.0, 1.0),
+    "hip_adduction": ("HipAngles.frontal", 1.0, 1.0),
+    "hip_rotation": ("HipAngles.transverse", 1.0, 1.0),
+    "knee_angle": ("KneeAngles.sagittal", -1.0, -1.0),
+    "ankle_angle": ("AnkleAngles.sagittal", 1.0, 1.0),
 }
 
 
-def opensim_variable(coordinate: str) -> tuple[tuple[str, ...], str, float]:
-    """Sides, variable and sign of an OpenSim coordinate.
+def opensim_variable(coordinate: str) -> list[tuple[str, str, float]]:
+    """``(side, variable, sign)`` for each side an OpenSim coordinate belongs to.
 
-    ``knee_angle_r`` -> ``(("R",), "KneeAngles.sagittal", -1.0)``; a pelvis coordinate belongs
-    to both sides; any other coordinate keeps its name (``subtalar_angle_l`` -> ``(("L",),
-    "subtalar_angle", 1.0)``, ``lumbar_extension`` -> both sides).
+    ``knee_angle_r`` -> ``[("R", "KneeAngles.sagittal", -1.0)]``; a pelvis coordinate belongs
+    to both sides, with the sign of each; any other coordinate keeps its name
+    (``subtalar_angle_l`` -> ``[("L", "subtalar_angle", 1.0)]``, ``lumbar_extension`` -> both sides).
 
-    >>> opensim_variable("knee_angle_r"), opensim_variable("pelvis_tilt")[0]
-    ((('R',), 'KneeAngles.sagittal', -1.0), ('L', 'R'))
+    >>> opensim_variable("knee_angle_r"), opensim_variable("pelvis_list")
+    ([('R', 'KneeAngles.sagittal', -1.0)], [('L', 'PelvisAngles.frontal', 1.0), ('R', 'PelvisAngles.frontal', -1.0)])
     """
     m = re.match(r"^(.*)_([rl])$", coordinate)
     base, sides = (m.group(1), (m.group(2).upper(),)) if m else (coordinate, SIDES)
-    name, sign = OPENSIM_COORDINATES.get(base, (base, 1.0))
-    return sides, name, sign
+    name, left, right = OPENSIM_COORDINATES.get(base, (base, 1.0, 1.0))
+    return [(side, name, left if side == "L" else right) for side in sides]
