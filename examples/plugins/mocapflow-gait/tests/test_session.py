@@ -206,3 +206,21 @@ def test_walking_speed_from_the_heels_matches_the_sacrum(shared_data, name):
     sacrum_speed = (b - a) / (strikes.max() - strikes.min()) / 1000.0
     speeds = s.spatiotemporal[s.spatiotemporal.parameter == "walking_speed"].value
     assert speeds.mean() == pytest.approx(sacrum_speed, abs=0.012)
+
+
+def test_opensim_pelvis_signs_read_as_plug_in_gait_against_the_markers(shared_data):
+    """Right pelvic rotation follows the right ASIS ahead of the left (r = 0.98), the tilt the
+    anterior spines' drop against the sacrum (r = 0.76): positive anterior, as in Plug-in Gait."""
+    from mocapflow_gait.variables import opensim_variable
+
+    m = io.read(shared_data / "opensim" / "gait2354_subject01_walk1.trc").markers
+    ik = io.read(shared_data / "opensim" / "gait2354_subject01_walk1_ik.mot").channels
+    pos = {k: m.positions[:, m.labels.index(k)] for k in ("R.ASIS", "L.ASIS", "V.Sacral")}
+    at = lambda x: np.interp(ik["pelvis_tilt"].times, m.times, x)  # noqa: E731
+    ahead = at(pos["R.ASIS"][:, 0] - pos["L.ASIS"][:, 0])
+    front = (pos["R.ASIS"] + pos["L.ASIS"]) / 2 - pos["V.Sacral"]
+    anterior = at(np.degrees(np.arctan2(-front[:, 1], front[:, 0])))
+    (_, _, sign_rot), = [r for r in opensim_variable("pelvis_rotation") if r[0] == "R"]
+    (_, _, sign_tilt), = [r for r in opensim_variable("pelvis_tilt") if r[0] == "R"]
+    assert np.corrcoef(sign_rot * ik["pelvis_rotation"].values, ahead)[0, 1] > 0.95
+    assert np.corrcoef(sign_tilt * ik["pelvis_tilt"].values, anterior)[0, 1] > 0.7
