@@ -39,6 +39,8 @@ SIDE_COLOURS = {"L": "#d62728", "R": "#2ca02c"}
 SIDE_NAMES = {"L": "Left", "R": "Right"}
 REFERENCE_COLOUR = "#b0b0b0"
 A4 = (8.27, 11.69)
+EVENTS_PER_PAGE = 7
+"""Trial timelines per PDF page."""
 
 PARAMETERS = [
     ("cadence", "Cadence"), ("walking_speed", "Walking speed"), ("stride_length", "Stride length"),
@@ -193,10 +195,11 @@ def _draw_scores(fig, scores: GaitScores) -> None:
 _EVENT_ROWS = [("L", "strike"), ("L", "off"), ("R", "strike"), ("R", "off")]
 
 
-def _draw_events(fig, session) -> None:
-    """One timeline per trial: a row per side and event, stored events filled, detected hollow."""
-    trials = list(session.trials)
-    axes = fig.subplots(max(len(trials), 1), 1, squeeze=False)[:, 0]
+def _draw_events(fig, session, trials: list[str], top: float = 0.3) -> None:
+    """One timeline per trial: a row per side and event, stored events filled, detected hollow; ``top`` the
+    margin above (inches)."""
+    axes = fig.subplots(max(len(trials), 1), 1, squeeze=False, gridspec_kw={
+        **_margins(fig, 0.95, 0.15, top, 0.7), "hspace": 0.6})[:, 0]
     events = session.events
     for ax, trial in zip(axes, trials):
         rows = events[events["trial"] == trial]
@@ -227,7 +230,7 @@ def _draw_events(fig, session) -> None:
                Line2D([], [], ls="", marker="^", color="#444444", label="foot off"),
                Line2D([], [], ls="", marker="o", color="#444444", label="stored (file)"),
                Line2D([], [], ls="", marker="o", markerfacecolor="none", color="#444444", label="detected")]
-    fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=7.5, frameon=False)
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=7.5, frameon=False, bbox_to_anchor=(0.5, 0.0))
 
 
 def _spatiotemporal_rows(session) -> list[tuple[str, str, str, str]]:
@@ -303,7 +306,7 @@ def _version() -> str:
 
 def _png(fig) -> str:
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=130)
+    fig.savefig(buf, format="png", dpi=110)
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
@@ -385,8 +388,8 @@ def _scores_html(scores: GaitScores) -> str:
 
 
 def _events_html(content: _Content) -> str:
-    fig = _figure((10, 0.2 + 1.25 * max(len(content.session.trials), 1)))
-    _draw_events(fig, content.session)
+    fig = _figure((10, 0.8 + 1.25 * max(len(content.session.trials), 1)), constrained=False)
+    _draw_events(fig, content.session, list(content.session.trials))
     counts = content.session.events.groupby(["trial", "origin"]).size().unstack(fill_value=0)
     rows = [[t, *(str(int(counts.loc[t, o])) if t in counts.index and o in counts else "0"
                   for o in ("stored", "detected"))] for t in content.session.trials]
@@ -449,10 +452,13 @@ def _pdf_pages(content: _Content):
     if content.scores is not None:
         _draw_scores(bottom, content.scores)
     yield fig
-    fig = _figure((A4[0], min(A4[1], 0.9 + 1.3 * max(len(content.session.trials), 1))))
-    _header(fig, "events")
-    _draw_events(fig, content.session)
-    yield fig
+    trials = list(content.session.trials)
+    for start in range(0, max(len(trials), 1), EVENTS_PER_PAGE):
+        chunk = trials[start:start + EVENTS_PER_PAGE]
+        fig = _figure((A4[0], 1.5 + 1.3 * max(len(chunk), 1)), constrained=False)
+        _header(fig, "events" + (" (continued)" if start else ""))
+        _draw_events(fig, content.session, chunk, top=0.8)
+        yield fig
     lines = ["Excluded cycles:"] + ([f"  {t} \u00b7 {s} \u00b7 cycle {c}: {r}" for t, s, c, r in
                                      _excluded_rows(content.excluded)] or ["  none"])
     lines += ["", "Warnings:"] + ([f"  {w}" for w in content.warnings] or ["  none"])
