@@ -42,18 +42,29 @@ def test_pig_walk_cycles_have_101_samples_and_a_knee_flexion_peak_in_swing(pig):
             assert cyc.unit.iloc[0] == "deg"
 
 
-def test_pig_kinetics_are_per_kilogram_from_the_file_body_mass(pig, shared_data):
+def test_pig_kinetics_are_per_kilogram_as_nexus_writes_them(pig, shared_data):
+    """Nexus writes PiG moments and powers per kg under POINT units "Nmm" and "W": they are kept as they are
+    (an ankle moment of 1.6 N.m/kg, a power of 3.6 W/kg), not divided by the 74 kg again."""
     assert pig.body_mass == pytest.approx(74.0)
     c = pig.cycles
     assert set(c[c.variable == "KneeMoment.sagittal"].unit) == {"N.mm/kg"}
     assert set(c[c.variable == "AnklePower.sagittal"].unit) == {"W/kg"}
-    # the power is PiG's Z component divided by 74 kg, at the strike (0 %) of the first left cycle
     rec = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
     ch = rec.channels["LAnklePower"]
     first = pig.events[(pig.events.side == "L") & (pig.events.event == "strike")].time_s.min()
-    expected = np.interp(first, ch.times, ch.values[:, 2]) / 74.0
+    expected = np.interp(first, ch.times, ch.values[:, 2])
     row = c[(c.side == "L") & (c.variable == "AnklePower.sagittal") & (c.percent == 0)].iloc[0]
     assert row.value == pytest.approx(expected, abs=1e-9)
+    ankle = c[c.variable == "AnkleMoment.sagittal"].value.abs().max()
+    assert 1000 < ankle < 2500  # N.mm/kg: 1-2.5 N.m/kg, a walking ankle's
+
+
+def test_a_body_scale_moment_is_divided_by_the_body_mass():
+    from mocapflow_gait.session import _per_kg_already
+
+    assert _per_kg_already(np.array([1650.0, -200.0]), "Nmm")          # PiG as Nexus writes it
+    assert not _per_kg_already(np.array([120_000.0, np.nan]), "Nmm")   # 120 N.m: a body's own
+    assert not _per_kg_already(np.array([150.0]), "W") and _per_kg_already(np.array([3.6]), "W")
 
 
 def test_pig_walk_spatiotemporal_parameters(pig):
@@ -84,7 +95,7 @@ def test_stored_stance_against_vicon_analysis_group():
     s = analyse([REPO_CORPUS / "btk_Analysis.c3d"])
     assert _value(s, "btk_Analysis", "L", "stance")[0] == pytest.approx(72.26255798339844, abs=1e-3)
     assert _value(s, "btk_Analysis", "R", "stance")[0] == pytest.approx(58.37328338623047, abs=1e-3)
-    assert any("no body mass" in w for w in s.warnings)
+    assert not any("no body mass" in w for w in s.warnings)  # its kinetics are per kg already
 
 
 def test_synthetic_walk_known_parameters(tmp_path):

@@ -199,6 +199,20 @@ def _trial_events(rec, markers, source: str, name: str, warn: list, grf=None) ->
     return rows, use
 
 
+_PER_KG_BELOW = {"Nmm": 6000.0, "N.mm": 6000.0, "Nm": 6.0, "N.m": 6.0, "W": 10.0}
+"""Largest value (in the channel's unit) of a walking trial's kinetics already divided by body mass.
+Vicon Nexus writes Plug-in Gait moments and powers per kg (about 1.5 N.m/kg and 4 W/kg at the ankle)
+although POINT:MOMENT_UNITS says "Nmm" and POWER_UNITS "W"; a body's own (a 20 kg child at 0.5 N.m/kg:
+10 N.m, 20 W) are well above these."""
+
+
+def _per_kg_already(values: np.ndarray, unit: str) -> bool:
+    """Whether a kinetic channel in ``unit`` holds values already per kg of body mass."""
+    limit = _PER_KG_BELOW.get(unit.strip())
+    finite = values[np.isfinite(values)]
+    return limit is not None and finite.size > 0 and float(np.abs(finite).max()) < limit
+
+
 def _curves(rec, mot, mass: float | None, name: str, warn: list) -> list[tuple[str, str, np.ndarray, np.ndarray,
                                                                              str, float]]:
     """``(side, variable, times, values, unit, rate)`` of every curve the trial has."""
@@ -211,10 +225,13 @@ def _curves(rec, mot, mass: float | None, name: str, warn: list) -> list[tuple[s
         v = np.asarray(ch.values, dtype=float)
         unit = ch.unit or ""
         if not base.endswith("Angles"):
-            if mass is None:
+            if _per_kg_already(v, unit):  # Nexus writes PiG kinetics per kg under the plain unit
+                unit = _KINETIC_UNITS.get(unit, f"{unit}/kg")
+            elif mass is None:
                 no_mass.append(ch_name)
                 continue
-            v, unit = v / mass, _KINETIC_UNITS.get(unit, f"{unit}/kg")
+            else:
+                v, unit = v / mass, _KINETIC_UNITS.get(unit, f"{unit}/kg")
         for k, plane in comps:
             out.append((side, f"{base}.{plane}", ch.times, v[:, k], unit, ch.rate))
     if no_mass:
