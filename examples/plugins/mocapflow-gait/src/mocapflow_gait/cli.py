@@ -41,9 +41,10 @@ def run(args: argparse.Namespace) -> int:
               f"{max(made.n_cycles.values())} cycles of {len(made.trials)} trials)")
         reference = reference if reference is not None else made
     paths = write_report(session, args.out, reference=reference)
-    cycles = session.cycles[["trial", "side", "cycle"]].drop_duplicates()
-    print(f"{len(session.trials)} trials, cycles left {int((cycles['side'] == 'L').sum())} right "
-          f"{int((cycles['side'] == 'R').sum())}, {len(session.excluded)} excluded, {len(session.warnings)} warnings")
+    found, curves = (t[["trial", "side", "cycle"]].drop_duplicates() for t in (session.spatiotemporal, session.cycles))
+    print(f"{len(session.trials)} trials, cycles left {int((found['side'] == 'L').sum())} right "
+          f"{int((found['side'] == 'R').sum())} (with curves {int((curves['side'] == 'L').sum())} and "
+          f"{int((curves['side'] == 'R').sum())}), {len(session.excluded)} excluded, {len(session.warnings)} warnings")
     if reference is not None:
         from mocapflow_gait.reference import gait_scores
 
