@@ -175,6 +175,25 @@ def test_atomic_writers_keep_old_file_on_failure(tmp_path):
     assert p.read_text() == "old" and [x.name for x in tmp_path.iterdir()] == ["x.bvh"]
 
 
+def test_written_files_get_the_permissions_of_a_plain_open_or_keep_the_replaced_ones(tmp_path):
+    """mkstemp's temporary file is owner-only; what is written must not be (a lab shares its results)."""
+    from mocapflow.atomic import atomic_write
+
+    old = os.umask(0o022)
+    try:
+        mio.write(mio.read(samples.path("bvh/cmu_12_01_walk.bvh")), tmp_path / "walk.bvh")
+        with atomic_write(tmp_path / "notes.txt") as fh:
+            fh.write("x")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "walk.bvh").stat().st_mode & 0o777 == 0o644
+    assert (tmp_path / "notes.txt").stat().st_mode & 0o777 == 0o644
+    os.chmod(tmp_path / "notes.txt", 0o600)
+    with atomic_write(tmp_path / "notes.txt") as fh:
+        fh.write("y")
+    assert (tmp_path / "notes.txt").stat().st_mode & 0o777 == 0o600
+
+
 def test_a_lazy_recording_loads_in_a_fresh_process():
     # what a Dask worker does: unpickle a lazy recording in a process whose format table is empty
     import subprocess
