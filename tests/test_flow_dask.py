@@ -182,7 +182,7 @@ def test_the_cli_runs_a_plugin_node_and_an_imported_module_on_a_separate_cluster
     assert proc.returncode == 0, proc.stderr
     outputs = json.loads((tmp_path / "o.json").read_text())["outputs"]
     assert outputs["c.result"] == [524.5]
-    assert len(outputs["ce.result"]) == 1 and outputs["ce.result"][0].startswith("GaitEvents(")  # the plug-in type, made on the worker
+    assert len(outputs["ce.result"]) == 1 and outputs["ce.result"][0].startswith("GaitEvents(")
 
 
 def test_the_dataset_graph_gives_the_same_rows_on_a_separately_started_cluster(real_cluster, tmp_path):
