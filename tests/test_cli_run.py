@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import contextlib
 import os
 import signal
 import subprocess
@@ -210,12 +211,16 @@ def test_ctrl_c_cancels_and_the_table_keeps_the_finished_trials(tmp_path, execut
     proc = subprocess.Popen([sys.executable, "-m", "mocapflow.cli", "run", "g.json", "--executor", executor,
                              "--workers", "1", "--import", batch_nodes], cwd=tmp_path, env=env, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-    deadline = time.monotonic() + 120
-    while not flag.exists() and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
-    assert flag.exists(), proc.communicate()
-    os.killpg(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    try:
+        deadline = time.monotonic() + 120
+        while not flag.exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert flag.exists(), proc.communicate()
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:  # a failed wait leaves no run behind (its workers are in its process group)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 1, err
     assert "cancelled: 3 items (2 done, 0 failed, 0 skipped, 1 cancelled)" in out, out + err
     assert "  tab collected 2 of 3 items" in out.splitlines()
