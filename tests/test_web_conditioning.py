@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from serving import served
-from test_web_e2e import ARGS, CHROMIUM, STATIC_INDEX, sync_api
-from test_web_workbench import node_, open_graph, run_and_wait, wire
+from test_web_e2e import ARGS, CHROMIUM, sync_api
+from test_web_workbench import node_, open_graph, run_and_wait, server, wire  # noqa: F401 (server: a fixture)
 
 from mocapflow import io
 from mocapflow.data.markers import Markers
@@ -22,16 +21,6 @@ W, H = 1280, 720
 MARKER = "LHEE"
 FILLED = (60, 100)  # frames cut and filled: 0.4 s
 GAP = (160, 280)    # frames cut and left: 1.2 s, longer than max_gap_s
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    """A server on a new workspace (filled with the examples as a first start does): ``(base, token, folder)``."""
-    if not STATIC_INDEX.is_file():
-        pytest.fail(f"the editor is not built ({STATIC_INDEX} missing): run 'make web'")
-    workspace = tmp_path_factory.mktemp("workspace")
-    with served(workspace) as (_, base, token):
-        yield base, token, workspace
 
 
 @pytest.fixture(scope="module")
