@@ -2,7 +2,9 @@
 
 ``register`` is the plug-in's entry point (group ``mocapflow.plugins``); it adds
 the :class:`GaitEvents` type, the nodes, the ``.gaitevents`` format and the
-events visualiser.
+events visualiser. :func:`analyse` (a session of walks, :mod:`mocapflow_gait.session`)
+is imported on first use: it brings pandas, which neither ``register`` (run in every
+process that builds a registry) nor the ``mocapflow gait`` sub-command's parser needs.
 """
 
 from __future__ import annotations
@@ -10,10 +12,17 @@ from __future__ import annotations
 from pathlib import Path
 
 from mocapflow_gait.detect import GaitEvents, detect_from_markers, detect_from_motion, gait_parameters
-from mocapflow_gait.session import GaitSession, analyse
 
 __all__ = ["GaitEvents", "GaitSession", "analyse", "detect_from_motion", "detect_from_markers", "gait_parameters", "register"]
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    if name in ("analyse", "GaitSession"):
+        from mocapflow_gait import session
+
+        return getattr(session, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def register(registry) -> None:
