@@ -130,7 +130,9 @@ async def _load(base: str, token: str, seconds: float, runs: int, ws_clients: in
     stats = Stats()
     stats.rss_start_mb, _ = rss_mb(pid)
     headers = {"Authorization": f"Bearer {token}"}
-    limits = httpx.Limits(max_connections=runs + browsers + 4)
+    # A pooled connection idle past uvicorn's keep-alive (5 s) is closed by the server; reusing one as it
+    # closes fails the request (httpx ReadError), so the client lets them go first, as browsers do.
+    limits = httpx.Limits(max_connections=runs + browsers + 4, keepalive_expiry=2.0)
     async with httpx.AsyncClient(base_url=base, headers=headers, timeout=60, limits=limits) as client:
         t0 = time.monotonic()
         stop_at = t0 + seconds

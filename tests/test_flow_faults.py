@@ -293,7 +293,7 @@ def test_dask_faults(dask_client, tmp_path):
     alone = {i for i, d in _events(result, "log", "save") if d["message"].endswith("in a task of its own")}
     assert 6 in alone and len(alone) > 1, alone
 
-    dask_client.wait_for_workers(2, timeout=30)
+    dask_client.wait_for_workers(2, timeout=180)  # restarts after the kills above: slow on a loaded machine
     t0 = time.monotonic()
     result = run(hang_graph(), dask, cache=False)
     _check_timed_out(result, time.monotonic() - t0)

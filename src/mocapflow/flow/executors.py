@@ -29,7 +29,9 @@ Faults
   hung Python thread cannot be killed: the pool abandons it (its result and
   events are dropped, it is never joined) and starts a replacement thread.
   The process executor kills the worker process running it (``SIGKILL``) and
-  starts a new one. Dask counts the time from when the scheduler shows the task
+  starts a new one; its clock starts once the worker has said it is ready (set
+  up and importing nothing more), so a worker's start-up on a loaded machine
+  is not counted against the job. Dask counts the time from when the scheduler shows the task
   on a worker (polled every 50 ms), cancels the future and, as Dask cannot
   interrupt a running task, ends the worker process running it (its nanny
   starts a new one; tasks the scheduler had just given that worker are
@@ -534,11 +536,12 @@ class _Kept:
 
 
 class _Worker:
-    """One worker process of :class:`ProcessExecutor`, the job it runs, and a mirror of what it keeps:
-    ``kept`` (job id -> its values, the worker's last :data:`KEPT` finished jobs, oldest first) and
-    ``where`` (``id(value)`` -> ``(job id, position)`` of each of those values)."""
+    """One worker process of :class:`ProcessExecutor`, the job it runs, whether it has said it is
+    ``ready`` (set up; an empty message, the first it sends), and a mirror of what it keeps: ``kept``
+    (job id -> its values, the worker's last :data:`KEPT` finished jobs, oldest first) and ``where``
+    (``id(value)`` -> ``(job id, position)`` of each of those values)."""
 
-    __slots__ = ("process", "conn", "job", "deadline", "dead", "kept", "where")
+    __slots__ = ("process", "conn", "job", "deadline", "dead", "ready", "kept", "where")
 
     def __init__(self, context: Any, event: Any, recipe: Recipe | None) -> None:
         self.conn, child = context.Pipe()
@@ -548,7 +551,7 @@ class _Worker:
         child.close()
         self.job: _Attempt | None = None
         self.deadline: float | None = None
-        self.dead = False
+        self.dead = self.ready = False
         self.kept: collections.OrderedDict[int, tuple] = collections.OrderedDict()
         self.where: dict[int, tuple[int, int]] = {}
 
@@ -571,11 +574,17 @@ class _Worker:
         return dataclasses.replace(call, kwargs=kwargs)
 
 
+def _deadline(call: JobCall) -> float | None:
+    """When ``call``, starting now, times out (``None``: never)."""
+    return None if call.timeout is None else time.monotonic() + call.timeout
+
+
 def _worker_main(conn: Any, event: Any, recipe: Recipe | None) -> None:
     """A worker process: run the calls received on ``conn`` until ``None`` or the pipe closes."""
     _init_worker(event, recipe)
     kept: collections.OrderedDict[int, tuple] = collections.OrderedDict()  # as _Worker.keep mirrors it
     try:
+        conn.send_bytes(b"")  # ready
         while (call := pickle.loads(conn.recv_bytes())) is not None:
             call.kwargs = {pin: kept[v.job_id][v.pos] if type(v) is _Kept else v for pin, v in call.kwargs.items()}
             outcome = _remote(call)
@@ -664,6 +673,10 @@ class ProcessExecutor(Executor):
                         except (EOFError, OSError):
                             self._lost(w)
                             continue
+                        if not data:  # the worker is ready: its job's clock starts now
+                            w.ready = True
+                            w.deadline = _deadline(w.job.call)
+                            continue
                         self.traffic["received"] += len(data)
                         outcome = pickle.loads(data)
                         if outcome.kind is OutcomeKind.DONE:
@@ -728,7 +741,7 @@ class ProcessExecutor(Executor):
             if job.attempt == 0:
                 self._emit("started", call.node, call.item)
             w.job = job
-            w.deadline = None if call.timeout is None else time.monotonic() + call.timeout
+            w.deadline = _deadline(call) if w.ready else None
 
     def _replace(self, w: _Worker) -> None:
         w.dead = True
