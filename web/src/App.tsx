@@ -90,7 +90,8 @@ function Editor() {
     const l = getLevel(docRef.current, levelPath);
     const sel = nodesRef.current.filter((n) => selectedRef.current.has(n.id));
     return {
-      nodes: sel.filter((n) => n.type === "mf" && l?.nodes[n.id]).map((n) => n.id),
+      // nodes from the selection itself, not the canvas: nodes just pasted reach the canvas a render later
+      nodes: [...selectedRef.current].filter((id) => l?.nodes[id]),
       notes: sel.flatMap((n) => (n.type === "note" ? [n.data.index] : [])),
       wires: edgesRef.current.filter((e) => e.selected && e.data).map((e) => e.data as FlowEdgeData),
     };
