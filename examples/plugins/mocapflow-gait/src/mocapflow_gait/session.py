@@ -14,9 +14,7 @@ with a one-line warning, and the others go on.
 from __future__ import annotations
 
 import glob
-import html
 import warnings
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -29,59 +27,18 @@ from mocapflow_gait.detect import (FOOT_OFF, FOOT_STRIKE, detect_from_forces, de
                                   progression_direction)
 from mocapflow_gait.evaluation import foot_events
 from mocapflow_gait.markersets import resolve_roles, role_positions
-from mocapflow_gait.spatiotemporal import PARAMETERS, UNITS, cycle_parameters, to_metres
+from mocapflow_gait.model import COLUMNS as _COLUMNS
+from mocapflow_gait.model import GaitSession, GaitTrial
+from mocapflow_gait.spatiotemporal import UNITS, cycle_parameters, to_metres
 from mocapflow_gait.variables import opensim_variable, pig_variable
 
-__all__ = ["GaitSession", "analyse", "EVENT_SOURCES"]
+__all__ = ["GaitSession", "GaitTrial", "analyse", "trial_events", "trial_cycles", "trial_curves", "assemble",
+           "EVENT_SOURCES"]
 
 EVENT_SOURCES = ("auto", "stored", "detected", "both")
 _SIDE = {"Left": "L", "Right": "R"}
 _KIND = {FOOT_STRIKE: "strike", FOOT_OFF: "off"}
 _KINETIC_UNITS = {"Nmm": "N.mm/kg", "N.mm": "N.mm/kg", "Nm": "N.m/kg", "N.m": "N.m/kg", "W": "W/kg"}
-
-_COLUMNS = {
-    "events": ["trial", "side", "event", "time_s", "origin"],
-    "cycles": ["trial", "side", "cycle", "variable", "percent", "value", "unit"],
-    "spatiotemporal": ["trial", "side", "cycle", "parameter", "value", "unit"],
-    "summary": ["side", "parameter", "mean", "sd", "n", "unit"],
-    "excluded": ["trial", "side", "cycle", "reason"],
-}
-
-
-@dataclass
-class GaitSession:
-    """The tables of an analysed session (pandas DataFrames, columns as in the gait contract)."""
-
-    trials: list[str]
-    events: pd.DataFrame
-    cycles: pd.DataFrame
-    spatiotemporal: pd.DataFrame
-    summary: pd.DataFrame
-    excluded: pd.DataFrame
-    warnings: list[str] = field(default_factory=list)
-    body_mass: float | None = None
-
-    def to_pandas(self) -> dict[str, pd.DataFrame]:
-        """The tables by name: events, cycles, spatiotemporal, summary, excluded."""
-        return {k: getattr(self, k) for k in _COLUMNS}
-
-    def __repr__(self) -> str:
-        n = self.spatiotemporal.groupby(["trial", "side", "cycle"]).ngroups if len(self.spatiotemporal) else 0
-        return (f"GaitSession({len(self.trials)} trials, {n} cycles, {len(self.excluded)} excluded, "
-                f"{len(self.warnings)} warnings)")
-
-    def _repr_html_(self) -> str:
-        rows = []
-        for (side, par), g in self.summary.groupby(["side", "parameter"], sort=False):
-            r = g.iloc[0]
-            rows.append((par, side, f"{r['mean']:.3g} ± {r['sd']:.2g}", int(r["n"]), r["unit"]))
-        body = "".join(f"<tr><td>{html.escape(p)}</td><td>{s}</td><td>{v}</td><td>{n}</td><td>{html.escape(u)}"
-                       "</td></tr>" for p, s, v, n, u in sorted(rows, key=lambda r: (PARAMETERS.index(r[0]), r[1])))
-        warn = "".join(f"<li>{html.escape(w)}</li>" for w in self.warnings)
-        return (f"<div><b>{html.escape(repr(self))}</b>: {html.escape(', '.join(self.trials))}"
-                "<table><tr><th>parameter</th><th>side</th><th>mean ± SD</th><th>n</th><th>unit</th></tr>"
-                f"{body}</table>" + (f"<ul>{warn}</ul>" if warn else "") + "</div>")
-
 
 def _paths(trials) -> list[Path]:
     if isinstance(trials, (str, Path)):
@@ -179,7 +136,8 @@ def _rows(events, name: str, origin: str) -> list[dict]:
 def _trial_events(rec, markers, source: str, name: str, warn: list, grf=None) -> tuple[list[dict], str | None]:
     """Event rows of one trial and the origin to cut cycles from (None: no usable events).
 
-    ``"auto"`` takes the stored events when they hold a cycle, else detects (and keeps both).
+    ``"auto"`` takes the stored events when they hold a cycle, else detects (and keeps both);
+    ``"both"`` detects always and cuts from the stored events when they hold a cycle.
     Detected events come from the force plates of ``grf`` (an OpenSim GRF MOT) when given,
     else from the markers.
     """
@@ -193,7 +151,10 @@ def _trial_events(rec, markers, source: str, name: str, warn: list, grf=None) ->
             raise ParameterError(f"{name}: no markers to detect events from")
         found = _force_events(grf, markers, name) if grf is not None else detect_from_markers(markers)
         rows += _rows(found, name, "detected")
-    use = "stored" if source in ("stored", "both") or (source == "auto" and not detect) else "detected"
+    use = "stored" if source == "stored" or (source in ("auto", "both") and _has_cycle(stored)) else "detected"
+    if source == "both" and use == "detected":
+        held = f"the stored events ({len(stored)}) hold no complete cycle" if len(stored) else "no stored foot events"
+        warn.append(f"{name}: {held}; cycles cut from the detected ones")
     if not any(r["origin"] == use and r["event"] == "strike" for r in rows):
         return rows, None
     return rows, use
@@ -273,64 +234,175 @@ def _geometry(markers, name: str, warn: list) -> dict | None:
                 heel={"L": pos["left_heel"], "R": pos["right_heel"]})
 
 
-def _analyse_trial(path: Path, source: str, body_mass: float | None, warn: list, registry) -> dict:
-    name = path.stem
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        rec = io.read(path, registry=registry)
-        mot = grf = None
-        if path.suffix.lower() == ".trc":
-            mp = _mot_beside(path)
-            mot = io.read(mp, registry=registry) if mp is not None else None
-            gp = path.parent / f"{path.stem}_grf.mot"
-            grf = io.read(gp, registry=registry) if gp.exists() else None
-            if mp is None:
-                warn.append(f"{name}: no OpenSim MOT ({path.stem}.mot or {path.stem}_ik.mot) beside the TRC: "
-                            "no curves")
-    markers = rec.markers
-    ev_rows, use = _trial_events(rec, markers, source, name, warn, grf)
-    if use is None:
-        raise ParameterError(f"{name}: no foot strikes ({'stored or detected' if source != 'stored' else 'stored'})")
-    ev = pd.DataFrame(ev_rows, columns=_COLUMNS["events"])
-    used = ev[ev.origin == use]
-    times = lambda side, kind: np.sort(used[(used.side == side) & (used.event == kind)].time_s.to_numpy())  # noqa: E731
+def _left_out(trial: GaitTrial, reason: str) -> GaitTrial:
+    """``trial`` marked as left out for ``reason`` (one line, without the trial's name)."""
+    reason = str(reason).splitlines()[0].removeprefix(f"{trial.name}: ")[:300]
+    trial.failed = reason
+    trial.warnings.append(f"{trial.name}: left out: {reason}")
+    trial.excluded.append(dict(trial=trial.name, side=None, cycle=np.nan, reason=reason))
+    trial.recording, trial.extra = None, {}
+    return trial
 
-    geo = _geometry(markers, name, warn)
-    mass = body_mass if body_mass is not None else _body_mass(path, rec)
-    curves = _curves(rec, mot, mass, name, warn)
-    strides = [d for s in "LR" for d in np.diff(times(s, "strike"))]
-    stride = float(np.median(strides)) if strides else float("nan")
+
+def trial_events(rec, events: str = "auto", registry=None) -> GaitTrial:
+    """The foot events of one trial (a recording read from a C3D, or a TRC with its OpenSim MOT beside it).
+
+    Parameters
+    ----------
+    rec : mocapflow.data.recording.Recording
+        The trial; its ``metadata["path"]`` names the file (and the trial: the file's stem).
+    events : {"auto", "stored", "detected", "both"}
+        Which events to keep and cut cycles from (as :func:`analyse`'s ``events``).
+    registry : mocapflow.registry.Registry, optional
+        The registry that reads a TRC's MOT and GRF files.
+
+    Returns
+    -------
+    GaitTrial
+        With ``events`` and ``use``; left out (``failed``) when it has no usable foot strikes.
+    """
+    if events not in EVENT_SOURCES:
+        raise ParameterError(f"events must be one of {list(EVENT_SOURCES)}; got {events!r}")
+    path = Path(str(rec.metadata.get("path", "") or rec.metadata.get("name", "trial")))
+    trial = GaitTrial(path.stem, str(path), recording=rec)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if path.suffix.lower() == ".trc":
+                mp = _mot_beside(path)
+                gp = path.parent / f"{path.stem}_grf.mot"
+                trial.extra = {"mot": io.read(mp, registry=registry) if mp is not None else None,
+                               "grf": io.read(gp, registry=registry) if gp.exists() else None}
+                if mp is None:
+                    trial.warnings.append(f"{trial.name}: no OpenSim MOT ({path.stem}.mot or {path.stem}_ik.mot) "
+                                          "beside the TRC: no curves")
+            markers = rec.markers
+            trial.events, trial.use = _trial_events(rec, markers, events, trial.name, trial.warnings,
+                                                    trial.extra.get("grf"))
+    except (MocapflowError, OSError) as exc:
+        return _left_out(trial, str(exc))
+    if trial.use is None:
+        return _left_out(trial, f"no foot strikes ({'stored or detected' if events != 'stored' else 'stored'})")
+    return trial
+
+
+def _times(trial: GaitTrial, side: str, kind: str) -> np.ndarray:
+    return np.sort([r["time_s"] for r in trial.events
+                    if r["origin"] == trial.use and r["side"] == side and r["event"] == kind])
+
+
+def _stride(trial: GaitTrial) -> float:
+    strides = [d for s in "LR" for d in np.diff(_times(trial, s, "strike"))]
+    return float(np.median(strides)) if strides else float("nan")
+
+
+def trial_cycles(trial: GaitTrial) -> GaitTrial:
+    """Cut a trial's gait cycles (strike to strike per side, with a foot off inside:
+    :func:`mocapflow_gait.cycles.find_cycles`), listing the excluded ones and warning where the
+    cadence predicts a strike the events lack. A trial already left out passes unchanged."""
+    if trial.failed or trial.stage != "events":
+        return trial
+    try:
+        geo = _geometry(trial.recording.markers, trial.name, [])
+    except (MocapflowError, OSError) as exc:
+        return _left_out(trial, str(exc))
+    stride = _stride(trial)
+    used = [r["time_s"] for r in trial.events if r["origin"] == trial.use]
     # where strikes are due: between the stored events; where the sacrum is seen for detected ones
-    span = (float(used.time_s.min()), float(used.time_s.max()))
-    if use == "detected" and geo is not None:
+    span = (min(used), max(used))
+    if trial.use == "detected" and geo is not None:
         span = (geo["root_span"][0] + 0.1 * stride, geo["root_span"][1] - 0.1 * stride)
-    cyc_rows, st_rows, ex_rows = [], [], []
-    for side, other in (("L", "R"), ("R", "L")):
-        strikes = times(side, "strike")
+    for side in ("L", "R"):
+        strikes = _times(trial, side, "strike")
         for t in missing_strikes(strikes, stride, *span):
-            warn.append(f"{name}: side {side}: no strike near {t:.2f} s where the cadence "
-                        f"({120 / stride:.0f} steps/min) predicts one")
-        kept, excluded = find_cycles(strikes, times(side, "off"))
-        ex_rows += [dict(trial=name, side=side, cycle=k, reason=r) for k, _, r in excluded]
-        for k, cyc in kept:
+            trial.warnings.append(f"{trial.name}: side {side}: no strike near {t:.2f} s where the cadence "
+                                  f"({120 / stride:.0f} steps/min) predicts one")
+        kept, excluded = find_cycles(strikes, _times(trial, side, "off"))
+        trial.excluded += [dict(trial=trial.name, side=side, cycle=k, reason=r) for k, _, r in excluded]
+        trial.cycles[side] = kept
+    trial.stage = "cycles"
+    return trial
+
+
+def trial_curves(trial: GaitTrial, body_mass: float | None = None) -> GaitTrial:
+    """Normalise every curve of a trial's cycles to 101 samples (kinetics per kg of ``body_mass``, else
+    of the C3D's ``PROCESSING:Bodymass``) and compute each cycle's spatiotemporal parameters; the
+    recording is let go. A trial without cycles yet gets them cut first; one left out passes unchanged."""
+    if trial.stage == "events":
+        trial = trial_cycles(trial)
+    if trial.failed or trial.stage != "cycles":
+        return trial
+    rec, name = trial.recording, trial.name
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            geo = _geometry(rec.markers, name, trial.warnings)
+            mass = body_mass if body_mass is not None else _body_mass(Path(trial.path), rec)
+            curves = _curves(rec, trial.extra.get("mot"), mass, name, trial.warnings)
+    except (MocapflowError, OSError) as exc:
+        return _left_out(trial, str(exc))
+    for side, other in (("L", "R"), ("R", "L")):
+        for k, cyc in trial.cycles.get(side, []):
             for s2, var, t, v, unit, rate in curves:
                 if s2 == side:
-                    cyc_rows.append(pd.DataFrame({"trial": name, "side": side, "cycle": k, "variable": var,
-                                                  "percent": PERCENT, "value": normalise(t, v, cyc, rate),
-                                                  "unit": unit}))
+                    trial.curves.append(pd.DataFrame({"trial": name, "side": side, "cycle": k, "variable": var,
+                                                      "percent": PERCENT, "value": normalise(t, v, cyc, rate),
+                                                      "unit": unit}))
             g = {} if geo is None else dict(times=geo["times"], heel=geo["heel"][side],
                                             other_heel=geo["heel"][other], forward=geo["forward"],
                                             lateral=geo["lateral"], scale=geo["scale"])
-            pars = cycle_parameters(cyc.start, cyc.end, cyc.foot_off, times(other, "strike"),
-                                    times(other, "off"), **g)
+            pars = cycle_parameters(cyc.start, cyc.end, cyc.foot_off, _times(trial, other, "strike"),
+                                    _times(trial, other, "off"), **g)
             if geo is not None and geo["treadmill"]:
                 pars.update(stride_length=np.nan, walking_speed=np.nan, step_length=np.nan)
-            st_rows += [dict(trial=name, side=side, cycle=k, parameter=p, value=v, unit=UNITS[p])
-                        for p, v in pars.items()]
-    if not st_rows:
-        warn.append(f"{name}: left out: no complete gait cycle on either side")
-        ex_rows.append(dict(trial=name, side=None, cycle=np.nan, reason="no complete gait cycle on either side"))
-    return dict(events=ev, cycles=cyc_rows, spatiotemporal=st_rows, excluded=ex_rows, mass=mass)
+            trial.spatiotemporal += [dict(trial=name, side=side, cycle=k, parameter=p, value=v, unit=UNITS[p])
+                                     for p, v in pars.items()]
+    if not trial.spatiotemporal:
+        trial.warnings.append(f"{name}: left out: no complete gait cycle on either side")
+        trial.excluded.append(dict(trial=name, side=None, cycle=np.nan, reason="no complete gait cycle on either side"))
+    trial.body_mass, trial.recording, trial.extra, trial.stage = mass, None, {}, "curves"
+    return trial
+
+
+def assemble(trials: list[GaitTrial], body_mass: float | None = None, reference=None) -> GaitSession:
+    """A session's tables from its trials (each through :func:`trial_curves`): the per side mean, SD and
+    count of every spatiotemporal parameter in ``summary``.
+
+    Parameters
+    ----------
+    trials : list of GaitTrial
+        In the session's order; those left out are listed in ``excluded``.
+    body_mass : float, optional
+        kg, reported when no trial has its own.
+    reference : mocapflow_gait.reference.Reference, optional
+        Kept as the session's ``reference``.
+
+    Raises
+    ------
+    ParameterError
+        When no trial has a complete cycle (the message gives every trial's warnings).
+    """
+    trials = [t if t.failed else trial_curves(t, body_mass) for t in trials]
+    warn = [w for t in trials for w in t.warnings]
+    masses = [t.body_mass for t in trials if not t.failed and t.body_mass is not None]
+    if len(set(masses)) > 1:
+        warn.append(f"gait session: the trials' body masses differ ({', '.join(f'{m:g}' for m in masses)} kg): "
+                    "each trial's kinetics use its own; body_mass is the first")
+    if not any(t.spatiotemporal for t in trials):
+        raise ParameterError("gait session: no usable trial: " + "; ".join(warn))
+    parts = [t for t in trials if not t.failed]
+    ev = pd.DataFrame([r for t in parts for r in t.events], columns=_COLUMNS["events"])
+    cyc = [df for t in parts for df in t.curves]
+    cycles = pd.concat(cyc, ignore_index=True) if cyc else pd.DataFrame(columns=_COLUMNS["cycles"])
+    st = pd.DataFrame([r for t in parts for r in t.spatiotemporal], columns=_COLUMNS["spatiotemporal"])
+    summary = (st.groupby(["side", "parameter"], sort=False)
+               .agg(mean=("value", "mean"), sd=("value", "std"), n=("value", "count"), unit=("unit", "first"))
+               .reset_index()[_COLUMNS["summary"]])
+    return GaitSession(trials=[t.name for t in trials],
+                       events=ev.sort_values(["trial", "time_s"], kind="stable", ignore_index=True),
+                       cycles=cycles, spatiotemporal=st, summary=summary,
+                       excluded=pd.DataFrame([r for t in trials for r in t.excluded], columns=_COLUMNS["excluded"]),
+                       warnings=warn, body_mass=masses[0] if masses else body_mass, reference=reference)
 
 
 def analyse(trials, *, events: str = "auto", body_mass: float | None = None, registry=None) -> GaitSession:
@@ -343,7 +415,8 @@ def analyse(trials, *, events: str = "auto", body_mass: float | None = None, reg
     events : {"auto", "stored", "detected", "both"}
         ``"auto"``: the file's stored foot events, detected ones (kept beside them) when the
         stored ones hold no cycle; ``"stored"`` or ``"detected"`` only those;
-        ``"both"`` keeps both in ``events`` and cuts cycles from the stored ones.
+        ``"both"`` keeps both in ``events`` and cuts cycles from the stored ones (from the detected
+        ones, with a warning, where the stored ones hold no cycle).
     body_mass : float, optional
         kg, for the kinetics of files without ``PROCESSING:Bodymass``.
     registry : mocapflow.registry.Registry, optional
@@ -361,35 +434,15 @@ def analyse(trials, *, events: str = "auto", body_mass: float | None = None, reg
     paths = _paths(trials)
     if not paths:
         raise ParameterError(f"gait session: no trial (C3D or TRC) in {trials!r}")
-    warn: list[str] = []
-    parts, names, masses = [], [], []
-    ex_rows: list[dict] = []
+    done = []
     for path in paths:
-        names.append(path.stem)
         try:
-            part = _analyse_trial(path, events, body_mass, warn, registry)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                rec = io.read(path, registry=registry)
         except (MocapflowError, OSError) as exc:
-            reason = str(exc).splitlines()[0].removeprefix(f"{path.stem}: ")[:300]
-            warn.append(f"{path.stem}: left out: {reason}")
-            ex_rows.append(dict(trial=path.stem, side=None, cycle=np.nan, reason=reason))
+            done.append(_left_out(GaitTrial(path.stem, str(path)), str(exc)))
             continue
-        parts.append(part)
-        ex_rows += part["excluded"]
-        if part["mass"] is not None:
-            masses.append(part["mass"])
-    if len(set(masses)) > 1:
-        warn.append(f"gait session: the trials' body masses differ ({', '.join(f'{m:g}' for m in masses)} kg): "
-                    "each trial's kinetics use its own; body_mass is the first")
-    if not any(p["spatiotemporal"] for p in parts):
-        raise ParameterError("gait session: no usable trial: " + "; ".join(warn))
-    ev = pd.concat([p["events"] for p in parts], ignore_index=True)
-    cyc = [df for p in parts for df in p["cycles"]]
-    cycles = pd.concat(cyc, ignore_index=True) if cyc else pd.DataFrame(columns=_COLUMNS["cycles"])
-    st = pd.DataFrame([r for p in parts for r in p["spatiotemporal"]], columns=_COLUMNS["spatiotemporal"])
-    summary = (st.groupby(["side", "parameter"], sort=False)
-               .agg(mean=("value", "mean"), sd=("value", "std"), n=("value", "count"), unit=("unit", "first"))
-               .reset_index()[_COLUMNS["summary"]])
-    return GaitSession(trials=names, events=ev.sort_values(["trial", "time_s"], kind="stable", ignore_index=True),
-                       cycles=cycles, spatiotemporal=st, summary=summary,
-                       excluded=pd.DataFrame(ex_rows, columns=_COLUMNS["excluded"]), warnings=warn,
-                       body_mass=masses[0] if masses else body_mass)
+        rec.metadata.setdefault("path", str(path))
+        done.append(trial_curves(trial_events(rec, events, registry), body_mass))
+    return assemble(done, body_mass)

@@ -1,0 +1,114 @@
+"""The session analysis as nodes: events -> cycles -> normalise -> session (statistics) -> report.
+
+A *Dataset folder* of walks feeds *Trial events* one recording per item; *Gait cycles* and
+*Normalise cycles* carry each item's :class:`~mocapflow_gait.model.GaitTrial` on; the *Gait session*
+sink gathers every item's trial into one :class:`~mocapflow_gait.model.GaitSession` (the workbench's
+cycles view draws it) and the *Gait report* sink writes its report. The nodes are thin wrappers over
+:mod:`mocapflow_gait.session` (imported when they run: it brings pandas), so a graph gives what
+:func:`mocapflow_gait.analyse` gives on the same files.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+from mocapflow.data.recording import Recording
+from mocapflow.errors import ParameterError
+from mocapflow.flow import Doc, JobContext, Range, node
+from mocapflow_gait.model import GaitSession, GaitTrial
+
+__all__ = ["trial_events", "trial_cycles", "normalise_cycles", "Session", "Report", "NODES"]
+
+_EVENTS = ("auto: the file's stored foot events, detected ones when those hold no cycle; stored or detected: "
+           "only those; both: both kept (cycles from the stored ones)")
+
+
+@node("gait.trial_events", category="gait", title="Trial events", register=False)
+def trial_events(recording: Recording, ctx: JobContext,
+                 events: Annotated[Literal["auto", "stored", "detected", "both"], Doc(_EVENTS)] = "auto") -> GaitTrial:
+    """The foot events of one walking trial (a C3D, or a TRC with its OpenSim MOT beside it): stored in
+    the file, detected from the markers (or a TRC's force plates), or both. A trial without usable
+    strikes goes on marked as left out, so the session lists it and why."""
+    from mocapflow_gait import session
+
+    if not recording.metadata.get("path") and ctx.source:
+        recording.metadata["path"] = ctx.source
+    return session.trial_events(recording, events)
+
+
+@node("gait.cycles", category="gait", title="Gait cycles", register=False)
+def trial_cycles(trial: GaitTrial) -> GaitTrial:
+    """Gait cycles per side: strike to next strike with a foot off inside; cycles without a foot off or
+    more than 30 % off the side's median duration are excluded with the reason, and a strike the
+    cadence predicts but the events lack is a warning naming trial, side and time (s)."""
+    from mocapflow_gait import session
+
+    return session.trial_cycles(trial)
+
+
+@node("gait.normalise", category="gait", title="Normalise cycles", register=False)
+def normalise_cycles(trial: GaitTrial,
+                     body_mass: Annotated[float, Range(0, 500),
+                                          Doc("kg for the kinetics; 0: the file's PROCESSING:Bodymass")] = 0.0
+                     ) -> GaitTrial:
+    """Every curve of each cycle (Plug-in Gait angles, moments, powers; OpenSim coordinates) at 101
+    samples, 0-100 % of the cycle (gaps longer than 3 frames stay gaps; kinetics per kg), and the
+    cycle's spatiotemporal parameters in SI units."""
+    from mocapflow_gait import session
+
+    return session.trial_curves(trial, body_mass or None)
+
+
+@node("gait.session", category="gait", title="Gait session", register=False)
+class Session:
+    """Gather every trial of the run into one session: the cycles' curves, the spatiotemporal
+    parameters with their mean, SD and count per side, the excluded cycles and trials, the warnings.
+    With a reference the cycles view draws its band and the report scores against it (GPS, GVS)."""
+
+    def __init__(self, reference: Annotated[str, Doc("a reference JSON (mocapflow gait report --make-reference); "
+                                                     "'session': this session's own mean ± SD; empty: none")] = "",
+                 body_mass: Annotated[float, Range(0, 500), Doc("kg reported when no trial has its own; 0: none")]
+                 = 0.0) -> None:
+        self.reference, self.body_mass = reference.strip(), body_mass or None
+        self.trials: list[GaitTrial] = []
+
+    def collect(self, trial: GaitTrial) -> None:
+        self.trials.append(trial)
+
+    def result(self) -> GaitSession:
+        from mocapflow_gait.reference import Reference
+        from mocapflow_gait.session import assemble
+
+        if not self.trials:
+            raise ParameterError("Gait session: no trial reached the session")
+        ref = Reference.load(self.reference) if self.reference not in ("", "session") else None
+        session = assemble(self.trials, self.body_mass, ref)
+        if self.reference == "session":
+            session.reference = Reference.from_session(session)
+        return session
+
+
+@node("gait.report", category="gait", title="Gait report", register=False)
+class Report:
+    """Write the session's report into a folder, each file atomically: report.html (self-contained),
+    report.pdf, cycles.csv and spatiotemporal.csv; against the session's reference when it has one.
+    The result lists the files written."""
+
+    def __init__(self, folder: Annotated[str, Doc("the folder to write into")] = "gait_report") -> None:
+        if not folder.strip():
+            raise ParameterError("Gait report: set 'folder'")
+        self.folder = Path(folder)
+        self.written: list[str] = []
+
+    def collect(self, session: GaitSession) -> None:
+        from mocapflow_gait.report import write_report
+
+        paths = write_report(session, self.folder, reference=session.reference)
+        self.written = [str(p) for p in paths.values()]
+
+    def result(self) -> list:
+        return self.written
+
+
+NODES = (trial_events, trial_cycles, normalise_cycles, Session, Report)
