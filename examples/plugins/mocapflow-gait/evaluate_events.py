@@ -19,6 +19,14 @@ Run from the repository (this regenerates ``docs/gait-events.png``)::
 
     .venv/bin/python examples/plugins/mocapflow-gait/evaluate_events.py --data ../shared/data \
         --out /tmp/gait-events --figure docs/gait-events.png
+
+Any list of C3D files (or folders of them) can be measured the same way (refined
+method): ``evaluate_events.py FILES... --out DIR`` writes ``public-walks.md`` (one
+row per file: rate, stored events, mean absolute error in frames and ms, share
+within 2 frames, misses, extras; and the total) and ``public-walks.csv`` (one row
+per stored or extra event). ``--manifest public_walks.csv --root DIR`` takes the
+public files of ``docs/gait-events.md`` ("Public walks") from ``DIR/<repo>/<path>``,
+with their source and manufacturer in the table.
 """
 
 from __future__ import annotations
@@ -35,11 +43,13 @@ from mocapflow.atomic import atomic_path, atomic_write
 from mocapflow.errors import MocapflowError
 from mocapflow_gait import detect_from_markers
 from mocapflow_gait.detect import METHODS
-from mocapflow_gait.evaluation import Comparison, compare, foot_events, recordings_with_foot_events
+from mocapflow_gait.evaluation import Comparison, compare, compare_file, foot_events, recordings_with_foot_events
 from mocapflow_gait.markersets import resolve_roles
 
 TOLERANCE_FRAMES = 3.0
 MEAN_MS = 20.0
+#: The "within" column of the public walks (issue 26: at least 95 % of events within 2 frames).
+WITHIN_FRAMES = 2.0
 #: Vertical force (in the channel's unit, N for the files here) above which a plate is loaded.
 PLATE_THRESHOLD = 20.0
 #: A stored event is "on a plate" when a plate is loaded or unloaded this close to it (s).
@@ -231,25 +241,110 @@ def figure(entries: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def public_entries(files: list[Path], manifest: Path | None = None, root: Path | None = None) -> list[dict]:
+    """One entry per file (a :class:`Comparison` of the refined method, or the error that stopped
+    it), from ``files`` (C3D files or folders searched for them) and the rows of ``manifest``
+    (name, manufacturer, repo, commit, path, note) found under ``root/<repo>/<path>``."""
+    todo: list[tuple[Path, dict]] = []
+    for f in files:
+        found = sorted(p for p in f.rglob("*") if p.suffix.lower() == ".c3d") if f.is_dir() else [f]
+        todo += [(p, {"name": p.name}) for p in found]
+    if manifest is not None:
+        with open(manifest, newline="", encoding="utf-8") as fh:
+            todo += [((root or Path(".")) / row["repo"] / row["path"], row) for row in csv.DictReader(fh)]
+    out = []
+    for path, row in todo:
+        entry = dict(row, file=path)
+        try:
+            entry["result"] = compare_file(path)
+        except MocapflowError as exc:
+            entry["error"] = str(exc).split(". Its markers")[0]
+        out.append(entry)
+    return out
+
+
+def public_markdown(entries: list[dict]) -> str:
+    """The "Public walks" table: one row per file, then all files together."""
+    lines = ["| file | source | manufacturer | rate (Hz) | events | mean abs error (frames / ms) | "
+             f"within {WITHIN_FRAMES:g} frames | missed | extra |", "|---|---|---|---|---|---|---|---|---|"]
+    frames, ms, stored, within, missed, extra = [], [], 0, 0, 0, 0
+    for e in entries:
+        source = (f"[{e['repo']}](https://github.com/{e['repo']}/blob/{e['commit']}/"
+                  f"{e['path'].replace(' ', '%20')}) @ `{e['commit'][:7]}`") if e.get("repo") else str(e["file"])
+        head = f"| `{e['name']}` | {source} | {e.get('manufacturer', '')} |"
+        if "error" in e:
+            lines.append(f"{head} — | — | — | — | — | — |  ({e['error'][:100]})")
+            continue
+        c = e["result"]
+        s = c.summary(WITHIN_FRAMES)
+        err = c.errors_frames()
+        frames += list(np.abs(err))
+        ms += list(np.abs(err) * 1000 / c.rate)
+        stored, within, missed, extra = stored + s["stored"], within + s["found"], missed + s["missed"], \
+            extra + s["extra"]
+        lines.append(f"{head} {c.rate:g} | {s['stored']} | {s['mean_abs_frames']:.2f} / {s['mean_abs_ms']:.1f} | "
+                     f"{100 * s['found'] / s['stored']:.0f} % | {s['missed']} | {s['extra']} |")
+    if stored:
+        lines.append(f"| **all {sum('result' in e for e in entries)} files** | | | | **{stored}** | "
+                     f"**{np.mean(frames):.2f} / {np.mean(ms):.1f}** | **{100 * within / stored:.0f} %** | "
+                     f"**{missed}** | **{extra}** |")
+    return "\n".join(lines) + "\n"
+
+
+def public_rows(entries: list[dict]) -> list[dict]:
+    """Flat rows (one per stored or extra event) of the public walks, for the CSV file."""
+    out = []
+    for e in entries:
+        c = e.get("result")
+        for m in c.matches if c else []:
+            out.append({"file": e["name"], "rate_hz": c.rate, "event": m.label, "side": m.side,
+                        "stored_s": f"{m.stored:.4f}", "detected_s": "" if m.detected is None else f"{m.detected:.4f}",
+                        "error_frames": "" if m.error_s is None else f"{m.error_s * c.rate:.2f}"})
+        for x in c.extra if c else []:
+            out.append({"file": e["name"], "rate_hz": c.rate, "event": "extra " + x.label, "side": x.context,
+                        "stored_s": "", "detected_s": f"{x.time:.4f}", "error_frames": ""})
+    return out
+
+
+def _write_csv(path: Path, rows_: list[dict], fields: list[str]) -> None:
+    buf = _io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows_)
+    with atomic_write(path) as fh:
+        fh.write(buf.getvalue())
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--data", type=Path, required=True, help="folder searched for *.c3d files")
+    parser.add_argument("files", nargs="*", type=Path, help="C3D files or folders: the public-walks table")
+    parser.add_argument("--data", type=Path, help="folder searched for *.c3d files: the tables of issue 13")
+    parser.add_argument("--manifest", type=Path, help="CSV of public files (name, manufacturer, repo, commit, "
+                                                      "path, note), read from ROOT/<repo>/<path>")
+    parser.add_argument("--root", type=Path, help="folder holding the manifest's files")
     parser.add_argument("--out", type=Path, required=True, help="folder for the CSV, the tables and the figure")
     parser.add_argument("--figure", type=Path, help="where the figure goes (default: OUT/gait-events.png)")
     args = parser.parse_args(argv)
+    if not (args.data or args.files or args.manifest):
+        parser.error("give --data, --manifest or FILES")
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.files or args.manifest:
+        public = public_entries(args.files, args.manifest, args.root)
+        table = public_markdown(public)
+        with atomic_write(args.out / "public-walks.md") as fh:
+            fh.write(table)
+        _write_csv(args.out / "public-walks.csv", public_rows(public),
+                   ["file", "rate_hz", "event", "side", "stored_s", "detected_s", "error_frames"])
+        print(table)
+    if not args.data:
+        return 0
     entries = evaluate(args.data)
     table = markdown(entries)
     with atomic_write(args.out / "gait-events-results.md") as fh:
         fh.write(table)
-    buf = _io.StringIO()
-    fields = ["file", "rate_hz", "method", "event", "side", "stored_s", "plate_s", "detected_s", "error_frames",
-              "error_ms"]
-    writer = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows(entries))
-    with atomic_write(args.out / "gait-events.csv") as fh:
-        fh.write(buf.getvalue())
+    _write_csv(args.out / "gait-events.csv", rows(entries),
+               ["file", "rate_hz", "method", "event", "side", "stored_s", "plate_s", "detected_s", "error_frames",
+                "error_ms"])
     figure(entries, args.figure or args.out / "gait-events.png")
     print(table)
     return 0

@@ -2,14 +2,16 @@
 
 :func:`foot_events` reads the foot strikes and foot offs out of a recording's
 events whatever the lab called them (Vicon: ``"Foot Strike"``/``"Foot Off"`` with
-context ``"Left"``/``"Right"``; Qualisys: ``"LHS"``, ``"RTO"``... with no context;
-also ``"Heel Strike"``, ``"Toe Off"``, ``"Left Foot Strike"``, ``"IC"``...).
+context ``"Left"``/``"Right"``; Qualisys: ``"LHS"``, ``"RTO"``... with no context; Motion
+Analysis Cortex: no label and ``"LHS"``, ``"RTO"``... as the context; also ``"Heel Strike"``,
+``"Toe Off"``, ``"Left Foot Strike"``, ``"IC"``...).
 :func:`compare` pairs each stored event with the nearest detected event of the
 same kind and foot (one to one, nearest pairs first, within ``window_s``) and
 reports the errors in seconds and frames, the stored events with no partner
 (missed) and the detected events with no partner between the first and last
 stored event (extra). :func:`recordings_with_foot_events` finds the files to
-compare against.
+compare against; :func:`compare_file` runs the marker detector on one file and
+compares.
 """
 
 from __future__ import annotations
@@ -24,10 +26,10 @@ import numpy as np
 from mocapflow import io
 from mocapflow.data.events import Event, Events
 from mocapflow.data.recording import Recording
-from mocapflow.errors import FormatError
-from mocapflow_gait.detect import FOOT_OFF, FOOT_STRIKE, GaitEvents
+from mocapflow.errors import FormatError, ParameterError
+from mocapflow_gait.detect import FOOT_OFF, FOOT_STRIKE, GaitEvents, detect_from_markers
 
-__all__ = ["foot_events", "compare", "Comparison", "Match"]
+__all__ = ["foot_events", "compare", "compare_file", "recordings_with_foot_events", "Comparison", "Match"]
 
 _KINDS = {FOOT_STRIKE: ("foot strike", "heel strike", "initial contact", "foot contact", "hs", "fs", "ic", "fc",
                         "strike", "contact"),
@@ -36,6 +38,8 @@ _SIDES = {"Left": ("left", "l"), "Right": ("right", "r")}
 
 
 def _kind_side(label: str, context: str) -> tuple[str, str] | None:
+    if not label.strip():  # Cortex: EVENT:LABELS empty, the whole name in EVENT:CONTEXTS
+        label, context = context, ""
     words = re.sub(r"[_\-.]", " ", label.strip().lower())
     words = re.sub(r"\s+", " ", words).strip()
     side = next((s for s, names in _SIDES.items() if context.strip().lower() in names), None)
@@ -55,8 +59,8 @@ def foot_events(events: Events) -> GaitEvents:
 
     >>> from mocapflow.data.events import Event
     >>> [(e.label, e.context) for e in foot_events(Events([Event(1.0, "LHS"), Event(1.2, "Foot Off", "Right"),
-    ...                                                    Event(1.5, "Event")]))]
-    [('Foot Strike', 'Left'), ('Foot Off', 'Right')]
+    ...                                                    Event(1.4, "", "RTO"), Event(1.5, "Event")]))]
+    [('Foot Strike', 'Left'), ('Foot Off', 'Right'), ('Foot Off', 'Right')]
     """
     out = []
     for e in events:
@@ -171,3 +175,35 @@ def compare(detected: Events, stored: Events, rate: float, window_s: float = 0.2
         lo, hi = ref.times.min(), ref.times.max()
         extra = [e for k, e in enumerate(det) if k not in used and lo <= e.time <= hi]
     return Comparison(float(rate), matches, extra)
+
+
+def compare_file(path: str | Path | Recording, method: str = "refined", window_s: float = 0.25) -> Comparison:
+    """Events detected from the markers of one C3D file (roles and up axis chosen from the file)
+    against the foot events it stores.
+
+    Parameters
+    ----------
+    path : str, Path or Recording
+        The file, or a recording already read.
+    method : {"refined", "zeni"}
+        The detector's method (:func:`mocapflow_gait.detect_from_markers`).
+    window_s : float
+        Largest distance (s) between paired events (:func:`compare`).
+
+    Raises
+    ------
+    ParameterError
+        When the file stores no foot event or has no markers, or when detection fails
+        (no marker for a role, unknown up axis, no travel).
+    """
+    if isinstance(path, Recording):
+        rec = path
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rec = io.read(path)
+    stored = foot_events(rec.events)
+    if not len(stored) or rec.markers is None:
+        raise ParameterError(f"{path}: {'no markers' if rec.markers is None else 'no stored foot event'} "
+                             "to compare with")
+    return compare(detect_from_markers(rec.markers, method=method), stored, rec.markers.rate, window_s)

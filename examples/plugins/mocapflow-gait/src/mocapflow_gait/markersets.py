@@ -64,7 +64,7 @@ MARKER_SETS: dict[str, dict[str, list[str]]] = {
     "Helen Hayes (Motion Analysis)": {
         "sacrum": ["VSAC", "V.Sacral"],
         "heel": ["{s}HEE", "{s}HEEL"],
-        "toe": ["{s}TOE"],
+        "toe": ["{s}TOE", "{s}.TO"],  # Cortex's Helen Hayes template: R.TO
     },
     "OpenSim gait2354 / CODA": {
         "sacrum": ["V.Sacral"] + _pelvis("L.ASIS", "R.ASIS", "L.PSIS", "R.PSIS") + ["L.Sac.Wand+R.Sac.Wand"],
@@ -91,7 +91,7 @@ MARKER_SETS: dict[str, dict[str, list[str]]] = {
         "toe": [],
     },
     "c3d.org sample01 (Eb015: RFT1 distal lateral foot, RFT3 proximal lateral foot)": {
-        "sacrum": ["PV1+PV2+PV3+PV4"],
+        "sacrum": ["PV1+PV2+PV3+PV4", "RPV1+RPV2+RPV3"],  # sample02: a cluster of three on the right pelvis
         "heel": ["{s}FT3"],
         "toe": ["{s}FT1"],
     },
