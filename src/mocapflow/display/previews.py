@@ -14,7 +14,8 @@ with the recording's up axis, and its named channels (an OpenSim MOT/STO's coord
 a C3D's model outputs) as a ``channels`` preview (alone, or under ``channels`` of its
 markers' preview); ``Events`` give a table of ``time_s, side, event``; figure files a
 sink wrote (a path, or a list of paths, of PNG/SVG/JPEG files inside the current
-folder: the server's workspace) give an ``image``; anything else is text. Long signals are downsampled to at
+folder: the server's workspace) give an ``image``; a value whose class has a ``_mocapflow_preview_(max_points)``
+method (a plug-in's type) gives what that returns (a dict with its own ``kind``); anything else is text. Long signals are downsampled to at
 most ``max_points`` samples (evenly spaced, first and last kept); a channel's or a marker's gap stays a gap
 (a kept sample is missing if any sample it stands for is, see :func:`gapped`).
 NaN and infinities become ``null``.
@@ -247,6 +248,9 @@ def preview(value: Any, max_points: int = 2000) -> dict:
     if isinstance(value, Events):
         return _table(["time_s", "side", "event"],
                       [{"time_s": e.time, "side": e.context, "event": e.label} for e in value])
+    own = getattr(type(value), "_mocapflow_preview_", None)
+    if callable(own):
+        return jsonable(own(value, max_points))
     image = _image(value)
     if image is not None:
         return image
