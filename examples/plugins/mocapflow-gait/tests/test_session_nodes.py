@@ -1,0 +1,125 @@
+"""The session analysis as nodes: examples/graphs/gait_report.json run by ``mocapflow run`` on the shared walks,
+against :func:`mocapflow_gait.analyse` on the same files; the *Gait session* node's reference; the cycles
+view's compact preview."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from mocapflow.display.previews import preview
+from mocapflow.flow import Graph, load, run
+from mocapflow_gait import analyse
+from mocapflow_gait.reference import Reference
+
+REPO = Path(__file__).resolve().parents[4]
+GRAPH = REPO / "examples" / "graphs" / "gait_report.json"
+pytestmark = pytest.mark.shared_data
+
+
+@pytest.fixture(scope="module")
+def expected(shared_data):
+    """``analyse`` on the walks the graph reads, with its node's events setting."""
+    return analyse(sorted((shared_data / "c3d").glob("*.c3d")), events="both")
+
+
+@pytest.fixture(scope="module")
+def ran(shared_data, tmp_path_factory):
+    """The example graph run by the CLI from an empty folder: ``(folder written, stdout)``."""
+    cwd = tmp_path_factory.mktemp("run")
+    out = cwd / "report"
+    proc = subprocess.run([sys.executable, "-m", "mocapflow", "run", str(GRAPH),
+                           "--set", f"walks.pattern={shared_data / 'c3d' / '*.c3d'}", "--set", f"report.folder={out}"],
+                          cwd=cwd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return out, proc.stdout
+
+
+def test_the_example_graph_reads_the_shared_walks_and_writes_the_report(ran):
+    doc = json.loads(GRAPH.read_text())
+    assert doc["nodes"]["walks"]["settings"]["pattern"] == "../shared/data/c3d/*.c3d"
+    assert doc["plugins"] == {"mocapflow-gait": "0.1.0"}
+    out, stdout = ran
+    assert sorted(p.name for p in out.iterdir()) == ["cycles.csv", "report.html", "report.pdf", "spatiotemporal.csv"]
+    assert "finished: 6 items (6 done, 0 failed" in stdout and "session collected 6 of 6 items" in stdout
+    assert (out / "report.pdf").read_bytes()[:5] == b"%PDF-"
+    page = (out / "report.html").read_text()
+    assert "<td>Cycles</td><td>left 10, right 8; with curves left 4, right 4; excluded 0" in page
+    assert "<h2>Gait Profile Score" in page  # against the node's reference: the session's own
+
+
+def test_the_graph_gives_what_analyse_gives_on_the_same_files(ran, expected):
+    out, _ = ran
+    st = pd.read_csv(out / "spatiotemporal.csv")
+    cycles = st[["trial", "side", "cycle"]].drop_duplicates()
+    assert cycles.side.value_counts().to_dict() == {"L": 10, "R": 8}
+    cadence = st[st.parameter == "cadence"].groupby("side").value.mean()
+    assert 110 < cadence["L"] < 125 and 110 < cadence["R"] < 125, cadence  # steps/min, a walk's
+    summary = expected.summary.set_index(["side", "parameter"])
+    for side in "LR":
+        assert cadence[side] == pytest.approx(summary.loc[(side, "cadence"), "mean"], rel=1e-12)
+    pd.testing.assert_frame_equal(st, expected.spatiotemporal.reset_index(drop=True), check_dtype=False)
+    cyc = pd.read_csv(out / "cycles.csv")
+    assert len(cyc) == len(expected.cycles) and set(cyc.variable) == set(expected.cycles.variable)
+    knee = cyc[(cyc.variable == "KneeAngles.sagittal") & (cyc.trial == "vicon_PiG_Motion3_FF")].value.to_numpy()
+    want = expected.cycles[(expected.cycles.variable == "KneeAngles.sagittal")
+                           & (expected.cycles.trial == "vicon_PiG_Motion3_FF")].value.to_numpy()
+    np.testing.assert_allclose(knee, want, rtol=1e-12)
+
+
+def _session_graph(shared_data, **settings) -> Graph:
+    g = load(GRAPH)
+    g.set("walks", pattern=str(shared_data / "c3d" / "vicon_*.c3d"))
+    g.set("session", **settings)
+    g.remove("report")
+    return g
+
+
+def test_the_session_node_takes_a_reference_file_and_names_it_in_the_preview(shared_data, expected, tmp_path):
+    ref = Reference.from_session(expected)
+    ref.save(tmp_path / "ref.json")
+    res = run(_session_graph(shared_data, reference=str(tmp_path / "ref.json")), executor="inline")
+    session = res.outputs["session.result"]
+    assert session.trials == ["vicon_FunctionalWalk", "vicon_PiG_Motion3_FF"]
+    assert session.reference.path == str(tmp_path / "ref.json")
+    pv = preview(session)
+    assert pv["kind"] == "gait.cycles" and pv["reference"] == str(tmp_path / "ref.json")
+    knee = next(v for v in pv["variables"] if v["name"] == "KneeAngles.sagittal")
+    np.testing.assert_allclose(np.array(knee["reference"]["mean"], float), ref.mean["KneeAngles.sagittal"], atol=1e-3)
+    (tmp_path / "bad.json").write_text("{}")
+    failed = run(_session_graph(shared_data, reference=str(tmp_path / "bad.json")), executor="inline")
+    assert failed.status == "failed" and [f.node for f in failed.failures] == ["session"]
+    assert "bad.json" in str(failed.failures[0]) and "not a gait reference" in str(failed.failures[0])
+
+
+def test_the_cycles_preview_is_per_variable_and_side_not_the_long_table(expected):
+    expected.reference = None
+    pv = preview(expected)
+    assert pv["default"] == "KneeAngles.sagittal" and pv["reference"] is None
+    assert pv["trials"] == expected.trials and pv["foot_off"] == {"L": pytest.approx(61.27, abs=0.01),
+                                                                 "R": pytest.approx(60.78, abs=0.01)}
+    names = [v["name"] for v in pv["variables"]]
+    assert names[:3] == ["PelvisAngles.sagittal", "PelvisAngles.frontal", "PelvisAngles.transverse"]
+    assert set(names) == set(expected.cycles.variable)
+    knee = pv["variables"][names.index("KneeAngles.sagittal")]
+    assert knee["unit"] == "deg" and knee["reference"] is None
+    c = expected.cycles
+    for side in "LR":
+        rows = c[(c.variable == "KneeAngles.sagittal") & (c.side == side)]
+        wide = rows.pivot_table(index=["trial", "cycle"], columns="percent", values="value")
+        got = knee["sides"][side]
+        assert got["n"] == len(wide) == 4 and len(got["mean"]) == 101
+        np.testing.assert_allclose(got["mean"], wide.mean().to_numpy(), atol=1e-3)
+        np.testing.assert_allclose(got["sd"], wide.std().to_numpy(), atol=1e-3)
+        assert sorted(got["trials"]) == ["vicon_FunctionalWalk", "vicon_PiG_Motion3_FF"]
+        peak = int(np.nanargmax(got["mean"]))
+        assert 65 <= peak <= 80 and 55 < got["mean"][peak] < 70  # knee flexion peaks in swing
+    assert {(e["origin"]) for e in pv["events"]} == {"stored", "detected"}
+    assert len(pv["events"]) == len(expected.events)
+    assert len(json.dumps(pv)) < 0.1 * len(expected.cycles.to_json(orient="records"))
