@@ -35,10 +35,12 @@ import argparse
 import csv
 import io as _io
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
 
+from mocapflow import io
 from mocapflow.atomic import atomic_path, atomic_write
 from mocapflow.errors import MocapflowError
 from mocapflow_gait import detect_from_markers
@@ -50,6 +52,8 @@ TOLERANCE_FRAMES = 3.0
 MEAN_MS = 20.0
 #: The "within" column of the public walks (issue 26: at least 95 % of events within 2 frames).
 WITHIN_FRAMES = 2.0
+#: The detector variants measured on the public walks: (method, timed by the force plates).
+VARIANTS = {"refined + plates": ("refined", True), "refined": ("refined", False), "zeni": ("zeni", False)}
 #: Vertical force (in the channel's unit, N for the files here) above which a plate is loaded.
 PLATE_THRESHOLD = 20.0
 #: A stored event is "on a plate" when a plate is loaded or unloaded this close to it (s).
@@ -242,9 +246,9 @@ def figure(entries: list[dict], path: Path) -> None:
 
 
 def public_entries(files: list[Path], manifest: Path | None = None, root: Path | None = None) -> list[dict]:
-    """One entry per file (a :class:`Comparison` of the refined method, or the error that stopped
-    it), from ``files`` (C3D files or folders searched for them) and the rows of ``manifest``
-    (name, manufacturer, repo, commit, path, note) found under ``root/<repo>/<path>``."""
+    """One entry per file, from ``files`` (C3D files or folders searched for them) and the rows of
+    ``manifest`` (name, manufacturer, repo, commit, path, note) found under ``root/<repo>/<path>``:
+    a :class:`Comparison` per variant of :data:`VARIANTS` (or the error that stopped detection)."""
     todo: list[tuple[Path, dict]] = []
     for f in files:
         found = sorted(p for p in f.rglob("*") if p.suffix.lower() == ".c3d") if f.is_dir() else [f]
@@ -256,7 +260,11 @@ def public_entries(files: list[Path], manifest: Path | None = None, root: Path |
     for path, row in todo:
         entry = dict(row, file=path)
         try:
-            entry["result"] = compare_file(path)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                rec = io.read(path)
+            entry["variants"] = {v: compare_file(rec, method, plates) for v, (method, plates) in VARIANTS.items()}
+            entry["result"] = entry["variants"]["refined + plates"]
         except MocapflowError as exc:
             entry["error"] = str(exc).split(". Its markers")[0]
         out.append(entry)
@@ -288,6 +296,26 @@ def public_markdown(entries: list[dict]) -> str:
         lines.append(f"| **all {sum('result' in e for e in entries)} files** | | | | **{stored}** | "
                      f"**{np.mean(frames):.2f} / {np.mean(ms):.1f}** | **{100 * within / stored:.0f} %** | "
                      f"**{missed}** | **{extra}** |")
+    lines += ["", "All files together, per variant of the detector (mean over the events found; within: share of "
+              "the stored events):", "",
+              f"| variant | events | mean abs error (frames / ms) | within {WITHIN_FRAMES:g} frames | missed | extra "
+              "| mean signed error, strikes / offs (frames) |", "|---|---|---|---|---|---|---|"]
+    for v in VARIANTS:
+        cs = [e["variants"][v] for e in entries if "variants" in e]
+        if not cs:
+            continue
+        err = np.concatenate([c.errors_frames() for c in cs])
+        ms_ = np.concatenate([1000 * c.errors_frames() / c.rate for c in cs])
+        sums = [c.summary(WITHIN_FRAMES) for c in cs]
+        n = sum(s["stored"] for s in sums)
+
+        def signed(kind: str) -> float:
+            return float(np.mean([m.error_s * c.rate for c in cs for m in c.matches
+                                  if m.label == kind and m.detected is not None]))
+
+        lines.append(f"| {v} | {n} | {np.mean(np.abs(err)):.2f} / {np.mean(np.abs(ms_)):.1f} | "
+                     f"{100 * sum(s['found'] for s in sums) / n:.0f} % | {sum(s['missed'] for s in sums)} | "
+                     f"{sum(s['extra'] for s in sums)} | {signed('Foot Strike'):+.2f} / {signed('Foot Off'):+.2f} |")
     return "\n".join(lines) + "\n"
 
 

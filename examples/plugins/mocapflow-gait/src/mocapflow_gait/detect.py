@@ -51,8 +51,11 @@ Conventions
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
+from mocapflow.data.analogs import Analogs
 from mocapflow.data.axes import check_up_axis
 from mocapflow.data.events import Event, Events
 from mocapflow.data.markers import Markers
@@ -61,8 +64,8 @@ from mocapflow.data.table import Table
 from mocapflow.errors import ParameterError
 from mocapflow_gait.markersets import resolve_roles, role_positions
 
-__all__ = ["GaitEvents", "detect_from_motion", "detect_from_markers", "detect_from_forces", "gait_parameters",
-           "progression_direction", "FOOT_STRIKE", "FOOT_OFF", "METHODS"]
+__all__ = ["GaitEvents", "detect_from_motion", "detect_from_markers", "detect_from_forces", "plate_vertical_forces",
+           "snap_to_plates", "gait_parameters", "progression_direction", "FOOT_STRIKE", "FOOT_OFF", "METHODS"]
 
 FOOT_STRIKE, FOOT_OFF = "Foot Strike", "Foot Off"
 METHODS = ("refined", "zeni")
@@ -78,6 +81,15 @@ STRIKE_WINDOW_S = 0.2
 EDGE_FRAMES = 2
 #: Spans shorter than this (s) are not searched.
 MIN_SPAN_S = 0.2
+#: A marker event takes the time a plate is loaded (strike) or unloaded (off) this close to it (s):
+#: less than half the time between one foot's strike and the other's, so a plate's contact is one foot's.
+PLATE_WINDOW_S = 0.1
+#: A plate is loaded above this share of its largest load (unit-free: plates in N or in volts).
+PLATE_THRESHOLD_SHARE = 0.03
+#: A plate counts when its largest load is this many times the noise of its unloaded signal.
+PLATE_MIN_SNR = 20.0
+#: Analog labels of a plate's vertical force, upper case without separators: Fz1, Force.Fz1, PF1Fz, FP1_FZ, F1Z.
+_FZ = re.compile(r"(FORCE)?FZ\d*|PF\d+FZ|FP\d+FZ|F\d+Z")
 
 
 class GaitEvents(Events):
@@ -368,6 +380,73 @@ def detect_from_forces(times, vertical: dict, threshold: float = 20.0, min_conta
             elif not rising and time - prev >= min_contact_s:
                 events.append(Event(time, FOOT_OFF, side, 2))
     return GaitEvents(sorted(events, key=lambda e: e.time))
+
+
+def plate_vertical_forces(analogs: Analogs | None) -> dict[str, np.ndarray]:
+    """The vertical force of each force plate among ``analogs``, offset and sign set so that a
+    loaded plate is positive.
+
+    Parameters
+    ----------
+    analogs : Analogs or None
+        A recording's analog channels; plates are the channels labelled ``Fz1``, ``Force.Fz1``,
+        ``PF1Fz``, ``FP1_FZ``, ``F1Z``... (any unit: N, or volts before calibration).
+
+    Returns
+    -------
+    dict
+        Label -> force, shape (N,), at ``analogs.rate``: the channel minus its median (a walkway
+        plate is unloaded most of a trial), negated when its largest excursion is negative (plates
+        whose z axis points down). Plates whose largest load is below :data:`PLATE_MIN_SNR` times
+        the noise of the signal (its median absolute deviation) are left out: no one stepped on them.
+    """
+    out = {}
+    for k, label in enumerate(analogs.labels if analogs is not None else []):
+        if not _FZ.fullmatch(re.sub(r"[^A-Z0-9]", "", label.upper())):
+            continue
+        f = np.asarray(analogs.values[:, k], dtype=np.float64)
+        f = f - np.nanmedian(f)
+        if np.nanmax(f) < -np.nanmin(f):
+            f = -f
+        noise = 1.4826 * np.nanmedian(np.abs(f))
+        if np.nanmax(f) > PLATE_MIN_SNR * max(noise, 1e-12):
+            out[label] = f
+    return out
+
+
+def snap_to_plates(events: Events, analogs: Analogs | None, window_s: float = PLATE_WINDOW_S) -> GaitEvents:
+    """Marker events timed by the force plates where a foot loads or unloads one.
+
+    Each plate's contacts come from :func:`detect_from_forces` at :data:`PLATE_THRESHOLD_SHARE`
+    of its largest load. A strike (an off) takes the time of the nearest loading (unloading) of
+    any plate within ``window_s`` s, each plate's event given to one marker event at most; the
+    others keep their time. No plate needs to be assigned to a foot: one foot's strike and the
+    other's are half a stride apart.
+
+    Parameters
+    ----------
+    events : Events
+        Foot strikes and offs (from the markers).
+    analogs : Analogs or None
+        The recording's analog channels (:func:`plate_vertical_forces`); None: ``events`` unchanged.
+    window_s : float
+        Largest distance (s) between a marker event and the plate's.
+    """
+    plates = plate_vertical_forces(analogs)
+    if not plates:
+        return GaitEvents(list(events))
+    t = analogs.start + np.arange(len(analogs.values)) / analogs.rate
+    found = [e for label, f in plates.items()
+             for e in detect_from_forces(t, {label: f}, PLATE_THRESHOLD_SHARE * float(np.nanmax(f)))]
+    pairs = sorted((abs(p.time - e.time), i, j) for i, e in enumerate(events) for j, p in enumerate(found)
+                   if p.label == e.label and abs(p.time - e.time) <= window_s)
+    taken: dict[int, float] = {}
+    used: set[int] = set()
+    for _, i, j in pairs:
+        if i not in taken and j not in used:
+            taken[i] = found[j].time
+            used.add(j)
+    return GaitEvents([Event(taken.get(i, e.time), e.label, e.context, e.icon) for i, e in enumerate(events)])
 
 
 def gait_parameters(events: Events) -> Table:

@@ -27,7 +27,7 @@ from mocapflow import io
 from mocapflow.data.events import Event, Events
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
-from mocapflow_gait.detect import FOOT_OFF, FOOT_STRIKE, GaitEvents, detect_from_markers
+from mocapflow_gait.detect import FOOT_OFF, FOOT_STRIKE, GaitEvents, detect_from_markers, snap_to_plates
 
 __all__ = ["foot_events", "compare", "compare_file", "recordings_with_foot_events", "Comparison", "Match"]
 
@@ -177,9 +177,10 @@ def compare(detected: Events, stored: Events, rate: float, window_s: float = 0.2
     return Comparison(float(rate), matches, extra)
 
 
-def compare_file(path: str | Path | Recording, method: str = "refined", window_s: float = 0.25) -> Comparison:
-    """Events detected from the markers of one C3D file (roles and up axis chosen from the file)
-    against the foot events it stores.
+def compare_file(path: str | Path | Recording, method: str = "refined", plates: bool = True,
+                 window_s: float = 0.25) -> Comparison:
+    """Events detected from the markers of one C3D file (roles and up axis chosen from the file),
+    timed by its force plates where a foot loads or unloads one, against the foot events it stores.
 
     Parameters
     ----------
@@ -187,6 +188,9 @@ def compare_file(path: str | Path | Recording, method: str = "refined", window_s
         The file, or a recording already read.
     method : {"refined", "zeni"}
         The detector's method (:func:`mocapflow_gait.detect_from_markers`).
+    plates : bool
+        Whether events near a plate's loading or unloading take its time
+        (:func:`mocapflow_gait.detect.snap_to_plates`).
     window_s : float
         Largest distance (s) between paired events (:func:`compare`).
 
@@ -206,4 +210,5 @@ def compare_file(path: str | Path | Recording, method: str = "refined", window_s
     if not len(stored) or rec.markers is None:
         raise ParameterError(f"{path}: {'no markers' if rec.markers is None else 'no stored foot event'} "
                              "to compare with")
-    return compare(detect_from_markers(rec.markers, method=method), stored, rec.markers.rate, window_s)
+    found = detect_from_markers(rec.markers, method=method)
+    return compare(snap_to_plates(found, rec.analogs) if plates else found, stored, rec.markers.rate, window_s)
