@@ -1,0 +1,90 @@
+"""Detected gait events on public walks: a regression guard on the figures of docs/gait-events.md.
+
+The "Public walks" table of ``docs/gait-events.md`` measures the detector (refined method, events
+timed by the force plates where a foot loads or unloads one) on 17 public C3D files. The ones
+at hand here are guarded: the three shared walks (``../shared/data``) and the three small walks
+of ``tests/corpus`` (c3d.org sample02, Vicon 370; sample03 ``gait-pig``, Vicon 370 with ankle
+markers for heels; sample00 ``Walk1``, Motion Analysis Cortex). Each file's mean absolute error
+may not grow by more than 0.05 frame over the measured one, and its misses may not grow.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mocapflow import io
+from mocapflow_gait.detect import plate_vertical_forces, snap_to_plates
+from mocapflow_gait.evaluation import compare_file, foot_events
+
+HERE = Path(__file__).resolve().parent
+CORPUS = HERE.parents[3] / "tests" / "corpus"
+
+#: file -> (stored events, mean abs error in frames measured with the plates, missed), as in docs/gait-events.md.
+MEASURED = {
+    "corpus:c3d_public/c3dorg_sample02_pc_real.c3d": (4, 0.69, 0),
+    "corpus:gait_walks/c3dorg_sample03_gait-pig.c3d": (9, 0.90, 2),
+    "corpus:gait_walks/c3dorg_sample00_MAC_Walk1.c3d": (8, 0.77, 0),
+    "shared:c3d/vicon_PiG_Motion3_FF.c3d": (12, 0.83, 0),
+    "shared:c3d/vicon_FunctionalWalk.c3d": (11, 0.96, 0),
+    "shared:c3d/qualisys_gait.c3d": (7, 2.13, 0),
+}
+
+
+def _path(key: str, request) -> Path:
+    where, name = key.split(":", 1)
+    return (CORPUS if where == "corpus" else request.getfixturevalue("shared_data")) / name
+
+
+@pytest.mark.parametrize("key", sorted(MEASURED))
+def test_detected_events_stay_as_measured(key, request):
+    stored, mean, missed = MEASURED[key]
+    s = compare_file(_path(key, request)).summary(2.0)
+    assert s["stored"] == stored
+    assert s["mean_abs_frames"] <= mean + 0.05, s
+    assert s["missed"] <= missed, s
+
+
+def test_cortex_events_are_read_from_their_contexts():
+    # Cortex leaves EVENT:LABELS empty and writes LHS, RTO... in EVENT:CONTEXTS
+    rec = io.read(CORPUS / "gait_walks" / "c3dorg_sample00_MAC_Walk1.c3d")
+    events = foot_events(rec.events)
+    assert len(events) == 8
+    first = events[0]
+    assert (first.label, first.context) == ("Foot Strike", "Left") and first.time == pytest.approx(0.5667, abs=1e-3)
+
+
+def test_plates_time_the_events_they_see(shared_data):
+    # vicon_PiG_Motion3_FF: three plates, each loaded once; Nexus stored the plates' own times
+    rec = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
+    assert sorted(plate_vertical_forces(rec.analogs)) == ["Fz1", "Fz2", "Fz3"]
+    with_plates, without = compare_file(rec), compare_file(rec, plates=False)
+    moved = [(a, b) for a, b in zip(with_plates.matches, without.matches) if a.detected != b.detected]
+    assert len(moved) == 6                      # three strikes and three offs on the plates
+    err = np.sort([abs(a.error_s) for a, _ in moved]) * rec.markers.rate
+    assert err[:5].max() < 0.35, err            # the plate times Nexus stored, within the threshold's share
+    assert err[5] == pytest.approx(2.2, abs=0.1)   # Nexus stored this right foot off 25 ms before the plate's
+
+
+def test_no_plates_no_change(shared_data):
+    rec = io.read(shared_data / "c3d" / "qualisys_gait.c3d")   # its plates hold no load in this file
+    found = compare_file(rec, plates=False)
+    assert plate_vertical_forces(rec.analogs) == {}
+    assert [m.detected for m in compare_file(rec).matches] == [m.detected for m in found.matches]
+    assert len(snap_to_plates(foot_events(rec.events), None)) == len(foot_events(rec.events))
+
+
+def test_the_script_measures_a_list_of_files(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(HERE.parent))
+    import evaluate_events
+
+    files = [CORPUS / "gait_walks", CORPUS / "c3d_public" / "c3dorg_sample02_pc_real.c3d"]
+    assert evaluate_events.main([*map(str, files), "--out", str(tmp_path)]) == 0
+    table = (tmp_path / "public-walks.md").read_text()
+    assert "**all 3 files**" in table and "**21**" in table       # 8 + 9 + 4 stored events
+    rows = (tmp_path / "public-walks.csv").read_text().splitlines()
+    assert rows[0].startswith("file,rate_hz,event") and len(rows) == 1 + 21 + 3   # and 3 extra events
+    sys.modules.pop("evaluate_events", None)
