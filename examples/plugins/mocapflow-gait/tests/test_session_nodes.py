@@ -41,7 +41,11 @@ def ran(shared_data, tmp_path_factory):
     return out, proc.stdout
 
 
-def test_the_example_graph_reads_the_shared_walks_and_writes_the_report(ran):
+def _cycles_per_side(spatiotemporal: pd.DataFrame) -> dict[str, int]:
+    return spatiotemporal[["trial", "side", "cycle"]].drop_duplicates().side.value_counts().to_dict()
+
+
+def test_the_example_graph_reads_the_shared_walks_and_writes_the_report(ran, expected):
     doc = json.loads(GRAPH.read_text())
     assert doc["nodes"]["walks"]["settings"]["pattern"] == "../shared/data/c3d/*.c3d"
     assert doc["plugins"] == {"mocapflow-gait": "0.1.0"}
@@ -50,17 +54,18 @@ def test_the_example_graph_reads_the_shared_walks_and_writes_the_report(ran):
     assert "finished: 6 items (6 done, 0 failed" in stdout and "session collected 6 of 6 items" in stdout
     assert (out / "report.pdf").read_bytes()[:5] == b"%PDF-"
     page = (out / "report.html").read_text()
-    assert "<td>Cycles</td><td>left 10, right 8; with curves left 4, right 4; excluded 0" in page
+    n = _cycles_per_side(expected.spatiotemporal)
+    assert n["L"] >= 8 and n["R"] >= 8  # 5 stored in 3 files a side, the others' detected
+    assert f"<td>Cycles</td><td>left {n['L']}, right {n['R']}; with curves left 4, right 4; excluded 0" in page
     assert "<h2>Gait Profile Score" in page  # against the node's reference: the session's own
 
 
 def test_the_graph_gives_what_analyse_gives_on_the_same_files(ran, expected):
     out, _ = ran
     st = pd.read_csv(out / "spatiotemporal.csv")
-    cycles = st[["trial", "side", "cycle"]].drop_duplicates()
-    assert cycles.side.value_counts().to_dict() == {"L": 10, "R": 8}
+    assert _cycles_per_side(st) == _cycles_per_side(expected.spatiotemporal)
     cadence = st[st.parameter == "cadence"].groupby("side").value.mean()
-    assert 110 < cadence["L"] < 125 and 110 < cadence["R"] < 125, cadence  # steps/min, a walk's
+    assert 110 < cadence["L"] < 125 and 110 < cadence["R"] < 125, cadence  # steps/min (118.9 and 118.4 measured)
     summary = expected.summary.set_index(["side", "parameter"])
     for side in "LR":
         assert cadence[side] == pytest.approx(summary.loc[(side, "cadence"), "mean"], rel=1e-12)
