@@ -24,7 +24,8 @@ Any list of C3D files (or folders of them) can be measured the same way (refined
 method): ``evaluate_events.py FILES... --out DIR`` writes ``public-walks.md`` (one
 row per file: rate, stored events, mean absolute error in frames and ms, share
 within 2 frames, misses, extras; and the total) and ``public-walks.csv`` (one row
-per stored or extra event). ``--manifest public_walks.csv --root DIR`` takes the
+per stored or extra event) and ``public-walks.png`` (or ``--public-figure``: the errors
+per file). ``--manifest public_walks.csv --root DIR`` takes the
 public files of ``docs/gait-events.md`` ("Public walks") from ``DIR/<repo>/<path>``,
 with their source and manufacturer in the table.
 """
@@ -334,6 +335,40 @@ def public_rows(entries: list[dict]) -> list[dict]:
     return out
 
 
+def public_figure(entries: list[dict], path: Path) -> None:
+    """Detected minus stored (frames) per stored event of each public walk: refined with the plates
+    (dots: strikes, rings: offs), without them (grey x); the grey band is ±:data:`WITHIN_FRAMES`."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    good = [e for e in entries if "variants" in e]
+    fig, ax = plt.subplots(figsize=(9, 4.2))
+    ax.axhspan(-WITHIN_FRAMES, WITHIN_FRAMES, color="0.9", lw=0)
+    for y, e in enumerate(good):
+        for variant, style in (("refined", dict(marker="x", color="0.55", ms=4)),
+                               ("refined + plates", dict(marker="o", ms=4))):
+            c = e["variants"][variant]
+            for kind, fill in (("Foot Strike", "tab:blue"), ("Foot Off", "none")):
+                err = [m.error_s * c.rate for m in c.matches if m.label == kind and m.detected is not None]
+                extra = {} if variant == "refined" else dict(color="tab:blue", mfc=fill)
+                ax.plot([y] * len(err), err, ls="none", **{**style, **extra})
+            if variant == "refined + plates" and c.missed:
+                ax.annotate(f"{len(c.missed)} missed", (y, -5.6), ha="center", fontsize=6, color="tab:red")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xticks(range(len(good)), [f"{e['name']} ({e['result'].rate:g} Hz)" for e in good], rotation=60,
+                  ha="right", fontsize=6.5)
+    ax.set_ylim(-6, 9)
+    ax.set_ylabel("detected − stored (frames)")
+    ax.set_title(f"public walks: refined with force plates (dots: strikes, rings: offs), without (grey x); "
+                 f"band ±{WITHIN_FRAMES:g} frames", fontsize=8.5)
+    fig.tight_layout()
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=90)
+    plt.close(fig)
+
+
 def _write_csv(path: Path, rows_: list[dict], fields: list[str]) -> None:
     buf = _io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n")
@@ -352,6 +387,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--root", type=Path, help="folder holding the manifest's files")
     parser.add_argument("--out", type=Path, required=True, help="folder for the CSV, the tables and the figure")
     parser.add_argument("--figure", type=Path, help="where the figure goes (default: OUT/gait-events.png)")
+    parser.add_argument("--public-figure", type=Path,
+                        help="where the public walks' figure goes (default: OUT/public-walks.png)")
     args = parser.parse_args(argv)
     if not (args.data or args.files or args.manifest):
         parser.error("give --data, --manifest or FILES")
@@ -363,6 +400,7 @@ def main(argv: list[str] | None = None) -> int:
             fh.write(table)
         _write_csv(args.out / "public-walks.csv", public_rows(public),
                    ["file", "rate_hz", "event", "side", "stored_s", "detected_s", "error_frames"])
+        public_figure(public, args.public_figure or args.out / "public-walks.png")
         print(table)
     if not args.data:
         return 0
