@@ -166,7 +166,7 @@ export function render(element, preview) {
   const canvas = document.createElement("canvas");
   canvas.dataset.testid = "gait-cycles-canvas";
   canvas.width = Math.max(element.clientWidth || 640, 360);
-  canvas.height = 300;
+  canvas.height = Math.round(Math.max(180, Math.min(320, (element.clientHeight || 360) - 60)));
   const events = document.createElement("div");
   events.style.marginTop = "6px";
   element.append(head, legend, canvas, events);
