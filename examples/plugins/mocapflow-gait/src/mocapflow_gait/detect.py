@@ -81,9 +81,13 @@ STRIKE_WINDOW_S = 0.2
 EDGE_FRAMES = 2
 #: Spans shorter than this (s) are not searched.
 MIN_SPAN_S = 0.2
-#: A marker event takes the time a plate is loaded (strike) or unloaded (off) this close to it (s):
+#: A marker event takes the time a plate is loaded (strike) or unloaded (off) up to this long before it (s):
 #: less than half the time between one foot's strike and the other's, so a plate's contact is one foot's.
 PLATE_WINDOW_S = 0.1
+#: ... or up to this long after it (s). A plate loaded later than that is a foot landing off the plate and
+#: rolling onto it (on the public walks: the plates come 73 ms before to 34 ms after the marker events,
+#: and one 93 ms after, a foot whose plate loads slowly after its heel is down).
+PLATE_LATE_S = 0.05
 #: A plate is loaded above this share of its largest load (unit-free: plates in N or in volts).
 PLATE_THRESHOLD_SHARE = 0.03
 #: A plate counts when its largest load is this many times the noise of its unloaded signal.
@@ -414,13 +418,14 @@ def plate_vertical_forces(analogs: Analogs | None) -> dict[str, np.ndarray]:
     return out
 
 
-def snap_to_plates(events: Events, analogs: Analogs | None, window_s: float = PLATE_WINDOW_S) -> GaitEvents:
+def snap_to_plates(events: Events, analogs: Analogs | None, window_s: float = PLATE_WINDOW_S,
+                   late_s: float = PLATE_LATE_S) -> GaitEvents:
     """Marker events timed by the force plates where a foot loads or unloads one.
 
     Each plate's contacts come from :func:`detect_from_forces` at :data:`PLATE_THRESHOLD_SHARE`
     of its largest load. A strike (an off) takes the time of the nearest loading (unloading) of
-    any plate within ``window_s`` s, each plate's event given to one marker event at most; the
-    others keep their time. No plate needs to be assigned to a foot: one foot's strike and the
+    any plate from ``window_s`` s before it to ``late_s`` s after it, each plate's event given to
+    one marker event at most; the others keep their time. No plate needs to be assigned to a foot: one foot's strike and the
     other's are half a stride apart.
 
     Parameters
@@ -429,8 +434,8 @@ def snap_to_plates(events: Events, analogs: Analogs | None, window_s: float = PL
         Foot strikes and offs (from the markers).
     analogs : Analogs or None
         The recording's analog channels (:func:`plate_vertical_forces`); None: ``events`` unchanged.
-    window_s : float
-        Largest distance (s) between a marker event and the plate's.
+    window_s, late_s : float
+        How long (s) before and after a marker event the plate's may come.
     """
     plates = plate_vertical_forces(analogs)
     if not plates:
@@ -439,7 +444,7 @@ def snap_to_plates(events: Events, analogs: Analogs | None, window_s: float = PL
     found = [e for label, f in plates.items()
              for e in detect_from_forces(t, {label: f}, PLATE_THRESHOLD_SHARE * float(np.nanmax(f)))]
     pairs = sorted((abs(p.time - e.time), i, j) for i, e in enumerate(events) for j, p in enumerate(found)
-                   if p.label == e.label and abs(p.time - e.time) <= window_s)
+                   if p.label == e.label and -window_s <= p.time - e.time <= late_s)
     taken: dict[int, float] = {}
     used: set[int] = set()
     for _, i, j in pairs:
