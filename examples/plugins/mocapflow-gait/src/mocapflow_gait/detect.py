@@ -22,6 +22,9 @@ swinging forward of the body when ``h`` peaks: on the force-plate strikes of the
 real Vicon trials Zeni's strike comes 50-70 ms early, the deceleration peak within
 a frame of the plate (``docs/gait-events.md``).
 
+Where the trial has force plates, :func:`snap_to_plates` gives a marker event the time a
+plate is loaded (strike) or unloaded (off) close to it: the plate's time is the contact itself.
+
 Conventions
 -----------
 - ``d`` is the principal horizontal direction of the sacrum's path (the first
