@@ -61,33 +61,35 @@ def test_measuring_nodes_name_the_node_behind_each_label():
         G.measuring_nodes(g)
 
 
-def test_renaming_display_labels_leaves_the_report_computable(tmp_path, monkeypatch):
-    """The report joins rows on node ids: with every measuring node's label renamed, it is still
-    written, and shows the new labels only."""
-    old = set(G.measuring_nodes(G.denoising_graph(G.PAPER_KNEE), G.all_joints_graph("sample:bvh/*.bvh")))
-
-    def relabelled(build):
-        def build_relabelled(*args, **kwargs):
-            g = build(*args, **kwargs)
-            for label, nid in G.measuring_nodes(g).items():
-                g.set(nid, label=label.replace(" ", "_"))
-            return g
-        return build_relabelled
-
-    for name in ("denoising_graph", "compression_graph", "rate_distortion_graph", "threshold_sweep_graph",
-                 "all_joints_graph"):
-        monkeypatch.setattr(G, name, relabelled(getattr(G, name)))
-    text = run_paper(tmp_path, seeds=2, log=lambda s: None).read_text()
-    assert "lifting_hard_(eq._8,_paper)" in text and "tangent-space_low-pass_6_Hz" in text
-    assert [label for label in old if label in text] == []
-    t1 = Table.read(tmp_path / "table1_cmu12_120hz.csv")
-    assert "noisy_(no_denoising)" in t1.column("method")
+def _relabelled(build):
+    """``build``, with every measuring node's label given underscores for spaces."""
+    def build_relabelled(*args, **kwargs):
+        g = build(*args, **kwargs)
+        for label, nid in G.measuring_nodes(g).items():
+            g.set(nid, label=label.replace(" ", "_"))
+        return g
+    return build_relabelled
 
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
+    """The paper report (3 seeds) of graphs whose measuring nodes were all renamed: the report joins
+    rows on node ids, so it is still written, with the new labels only (one run for every test below)."""
     out = tmp_path_factory.mktemp("paper")
-    return run_paper(out, seeds=3, log=lambda s: None)
+    with pytest.MonkeyPatch.context() as mp:
+        for name in ("denoising_graph", "compression_graph", "rate_distortion_graph", "threshold_sweep_graph",
+                     "all_joints_graph"):
+            mp.setattr(G, name, _relabelled(getattr(G, name)))
+        return run_paper(out, seeds=3, log=lambda s: None)
+
+
+def test_renaming_display_labels_leaves_the_report_computable(report):
+    old = set(G.measuring_nodes(G.denoising_graph(G.PAPER_KNEE), G.all_joints_graph("sample:bvh/*.bvh")))
+    text = report.read_text()
+    assert "lifting_hard_(eq._8,_paper)" in text and "tangent-space_low-pass_6_Hz" in text
+    assert [label for label in old if label in text] == []
+    t1 = Table.read(report.parent / "table1_cmu12_120hz.csv")
+    assert "noisy_(no_denoising)" in t1.column("method")
 
 
 def test_report_has_the_tables_and_figures(report):

@@ -110,6 +110,9 @@ EZC3D_MISREADS = {
     "edge/c3d/sample20_phasespace_no_parameters.c3d": "no POINT parameters: ezc3d reads 0 points, BTK the header's 40",
 }
 
+#: Public C3D files ezc3d 1.7 refuses only after a long search (19 s for this one's 583 kB): not asked again.
+EZC3D_SLOW_REFUSALS = {"c3d_public/c3dorg_sample22_BKINtechnologies.c3d"}
+
 PUBLIC_C3D = [(n, p) for n, p in FILES if p.suffix.lower() == ".c3d" and
               (n.startswith("data/") or n.startswith("corpus/c3d_public/")) and _key(n) not in REFUSED]
 
@@ -159,7 +162,7 @@ def _large_step(xyz: np.ndarray) -> float:
 
 @pytest.mark.parametrize("name,path", PUBLIC_C3D, ids=[n for n, _ in PUBLIC_C3D])
 def test_public_c3d_gives_ezc3d_values(name, path):
-    ez = _ezc3d_read(path)
+    ez = None if _key(name) in EZC3D_SLOW_REFUSALS else _ezc3d_read(path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", mio.FormatWarning)
         rec = mio.read(path)
