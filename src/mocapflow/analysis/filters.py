@@ -36,9 +36,6 @@ from __future__ import annotations
 from typing import Any, Callable
 
 import numpy as np
-from scipy import signal
-from scipy.interpolate import make_smoothing_spline
-from scipy.ndimage import uniform_filter1d
 
 from mocapflow.errors import ParameterError
 
@@ -147,6 +144,8 @@ def lowpass(x, *, cutoff_hz: float, order: int = 4, correct: bool = True, rate: 
     if design >= rate / 2:
         raise ParameterError(f"cutoff_hz ({cutoff_hz:g} Hz) corrected for two passes ({design:.3g} Hz) must "
                              f"be below the Nyquist frequency ({rate / 2:g} Hz); lower it or pass correct=False")
+    from scipy import signal  # scipy's modules on first use: 1.5 s to import, which every `mocapflow run` paid
+
     sos = signal.butter(passes, design, btype="low", fs=rate, output="sos")
     default_pad = 3 * (2 * len(sos) + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum()))
 
@@ -179,6 +178,8 @@ def smooth_spline(x, *, lam: float | None = None, rate: float | None = None):
     if lam is not None and (not np.isfinite(lam) or lam < 0):
         raise ParameterError(f"lam must be a non-negative number or None (GCV); got {lam}")
 
+    from scipy.interpolate import make_smoothing_spline
+
     def run(block: np.ndarray) -> np.ndarray:
         if block.shape[0] < 5:
             return block
@@ -202,6 +203,7 @@ def moving_average(x, *, window_s: float, rate: float | None = None):
     if not np.isfinite(window_s) or window_s <= 0:
         raise ParameterError(f"window_s must be a positive number of seconds; got {window_s}")
     size = max(1, int(round(window_s * rate)) // 2 * 2 + 1)
+    from scipy.ndimage import uniform_filter1d
 
     def run(block: np.ndarray) -> np.ndarray:
         if size == 1:

@@ -50,7 +50,6 @@ from __future__ import annotations
 from typing import NamedTuple, Sequence
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from mocapflow.errors import ParameterError
 
@@ -124,6 +123,8 @@ def _spline(pos: np.ndarray, valid: np.ndarray, m: int, a: int, b: int) -> np.nd
     idx = np.concatenate([before, after])
     if idx.size < 4:
         return _linear(pos, m, a, b)
+    from scipy.interpolate import CubicSpline  # on first use: 0.7 s to import, which every `mocapflow run` paid
+
     return CubicSpline(idx, pos[idx, m], axis=0)(np.arange(a, b))
 
 
