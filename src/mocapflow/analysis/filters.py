@@ -15,8 +15,8 @@ in one call. The filtering itself is scipy's; what is written here is the run bo
 that scipy's filters lack (they spread a NaN over the whole signal).
 
 Functions: :func:`lowpass` (Butterworth, forward and backward), :func:`smooth_spline`
-(Woltring's generalised cross-validation cubic smoothing spline through
-:func:`scipy.interpolate.make_smoothing_spline`), :func:`moving_average`,
+(Woltring's generalised cross-validation cubic smoothing spline, the exact GCV minimum
+for many columns at once, :mod:`mocapflow.analysis.spline`), :func:`moving_average`,
 :func:`remove_offset` (force-plate zeroing) and :func:`resample` (anti-aliased, e.g.
 analogs to the marker rate).
 
@@ -37,6 +37,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from mocapflow.analysis import spline
 from mocapflow.errors import ParameterError
 
 __all__ = ["lowpass", "smooth_spline", "moving_average", "remove_offset", "resample", "valid_runs"]
@@ -162,8 +163,10 @@ def smooth_spline(x, *, lam: float | None = None, rate: float | None = None):
     ----------
     x : array_like, shape (N, ...), or markers, a channel or analogs
     lam : float, optional
-        The penalty weight (units of time³); ``None`` chooses it per column and run by GCV
-        (:func:`scipy.interpolate.make_smoothing_spline`).
+        The penalty weight (s³) of ``sum((y - f)**2) + lam * integral(f''**2 dt)``, as
+        :func:`scipy.interpolate.make_smoothing_spline` takes it; ``None`` chooses it per column
+        and run by GCV (:func:`mocapflow.analysis.spline.smooth`: the exact minimum, 0 for data
+        already smooth).
     rate : float, optional
         Hz, for a plain array.
 
@@ -178,15 +181,10 @@ def smooth_spline(x, *, lam: float | None = None, rate: float | None = None):
     if lam is not None and (not np.isfinite(lam) or lam < 0):
         raise ParameterError(f"lam must be a non-negative number or None (GCV); got {lam}")
 
-    from scipy.interpolate import make_smoothing_spline
-
     def run(block: np.ndarray) -> np.ndarray:
         if block.shape[0] < 5:
             return block
-        t = np.arange(block.shape[0]) / rate
-        if lam is not None:
-            return make_smoothing_spline(t, block, lam=lam, axis=0)(t)
-        return np.column_stack([make_smoothing_spline(t, block[:, c])(t) for c in range(block.shape[1])])
+        return spline.smooth(block, spacing=1.0 / rate, lam=lam)[0]
 
     return rebuild(_by_runs(samples, run))
 
