@@ -90,7 +90,8 @@ def view(page, server, shared_data, reference):
 
 PIXELS = """([sel, targets, tol]) => {
     const c = document.querySelector(sel);
-    const [x0, y0, w, h] = ['plotLeft', 'plotTop', 'plotWidth', 'plotHeight'].map((k) => Math.round(Number(c.dataset[k])));
+    const [x0, y0, w, h] = ['plotLeft', 'plotTop', 'plotWidth', 'plotHeight']
+        .map((k) => Math.round(Number(c.dataset[k])));
     const d = c.getContext('2d').getImageData(x0 + 2, y0 + 2, w - 4, h - 4).data;
     const counts = targets.map(() => 0);
     for (let o = 0; o < d.length; o += 4) targets.forEach((t, k) => {
@@ -112,7 +113,8 @@ def test_the_cycles_view_draws_left_red_right_green_their_bands_the_reference_ba
     # 2.5 px mean lines across the plot (the right one over the left where they meet); the bands where they
     # stand alone: the sides' a few pixels wide, the reference's 10 deg above them
     assert left > width / 2 and right > width, (left, right, width)
-    assert left_band > width / 4 and right_band > width / 4 and grey_band > 5 * width, (left_band, right_band, grey_band)
+    assert left_band > width / 4 and right_band > width / 4, (left_band, right_band, width)
+    assert grey_band > 5 * width, (grey_band, width)
     legend = view.get_by_test_id("gait-cycles-legend").inner_text()
     for text in ("Left mean ± SD (4 cycles)", "Right mean ± SD (4 cycles)", "Reference mean ± SD", "foot off"):
         assert text in legend, legend
@@ -134,7 +136,8 @@ def test_one_line_per_trial_on_request(page, view, expected):
     assert left > before[0] + 100 and right > before[1] + 100, (before, left, right)
     assert "(4 cycles, 2 trials)" in view.get_by_test_id("gait-cycles-legend").inner_text()
     view.get_by_test_id("gait-cycles-trials").uncheck()
-    page.wait_for_function("() => document.querySelector('[data-testid=gait-cycles-canvas]').dataset.trialLines === '0'")
+    page.wait_for_function("() => document.querySelector('[data-testid=gait-cycles-canvas]').dataset.trialLines"
+                           " === '0'")
 
 
 def test_another_variable_redraws_with_its_own_bands(page, view):
@@ -154,7 +157,8 @@ INK = """(sel) => {
     const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
     const near = (o, t) => Math.abs(d[o] - t[0]) + Math.abs(d[o + 1] - t[1]) + Math.abs(d[o + 2] - t[2]) <= 40;
     let left = 0, right = 0;
-    for (let o = 0; o < d.length; o += 4) { if (near(o, [214, 39, 40])) left++; else if (near(o, [44, 160, 44])) right++; }
+    for (let o = 0; o < d.length; o += 4) {
+        if (near(o, [214, 39, 40])) left++; else if (near(o, [44, 160, 44])) right++; }
     return {left, right, height: c.height};
 }"""
 

@@ -108,7 +108,8 @@ def test_the_cycles_preview_is_per_variable_and_side_not_the_long_table(expected
     pv = preview(expected)
     assert pv["default"] == "KneeAngles.sagittal" and pv["reference"] is None
     foot_off = expected.summary[expected.summary.parameter == "foot_off"].set_index("side")["mean"]
-    assert pv["trials"] == expected.trials and pv["foot_off"] == {s: pytest.approx(foot_off[s], abs=0.005) for s in "LR"}
+    assert pv["trials"] == expected.trials
+    assert pv["foot_off"] == {s: pytest.approx(foot_off[s], abs=0.005) for s in "LR"}
     assert 58 < foot_off["L"] < 64 and 58 < foot_off["R"] < 64  # % cycle (61.3 and 60.8 measured)
     names = [v["name"] for v in pv["variables"]]
     assert names[:3] == ["PelvisAngles.sagittal", "PelvisAngles.frontal", "PelvisAngles.transverse"]

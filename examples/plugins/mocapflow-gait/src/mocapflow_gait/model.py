@@ -1,4 +1,4 @@
-"""The values the gait nodes pass: one trial on its way (:class:`GaitTrial`) and a session's tables (:class:`GaitSession`).
+"""The values the gait nodes pass: a trial on its way (:class:`GaitTrial`), a session's tables (:class:`GaitSession`).
 
 Both are plain dataclasses, picklable (process and Dask workers ship them). This module imports
 neither pandas nor the analysis, so the plug-in's ``register`` can name them as data types cheaply;
