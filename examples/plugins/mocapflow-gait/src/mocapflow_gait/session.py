@@ -266,19 +266,16 @@ def trial_events(rec, events: str = "auto", registry=None) -> GaitTrial:
     path = Path(str(rec.metadata.get("path", "") or rec.metadata.get("name", "trial")))
     trial = GaitTrial(path.stem, str(path), recording=rec)
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            if path.suffix.lower() == ".trc":
-                mp = _mot_beside(path)
-                gp = path.parent / f"{path.stem}_grf.mot"
-                trial.extra = {"mot": io.read(mp, registry=registry) if mp is not None else None,
-                               "grf": io.read(gp, registry=registry) if gp.exists() else None}
-                if mp is None:
-                    trial.warnings.append(f"{trial.name}: no OpenSim MOT ({path.stem}.mot or {path.stem}_ik.mot) "
-                                          "beside the TRC: no curves")
-            markers = rec.markers
-            trial.events, trial.use = _trial_events(rec, markers, events, trial.name, trial.warnings,
-                                                    trial.extra.get("grf"))
+        if path.suffix.lower() == ".trc":
+            mp = _mot_beside(path)
+            gp = path.parent / f"{path.stem}_grf.mot"
+            trial.extra = {"mot": io.read(mp, registry=registry) if mp is not None else None,
+                           "grf": io.read(gp, registry=registry) if gp.exists() else None}
+            if mp is None:
+                trial.warnings.append(f"{trial.name}: no OpenSim MOT ({path.stem}.mot or {path.stem}_ik.mot) "
+                                      "beside the TRC: no curves")
+        trial.events, trial.use = _trial_events(rec, rec.markers, events, trial.name, trial.warnings,
+                                                trial.extra.get("grf"))
     except (MocapflowError, OSError) as exc:
         return _left_out(trial, str(exc))
     if trial.use is None:
@@ -334,11 +331,9 @@ def trial_curves(trial: GaitTrial, body_mass: float | None = None) -> GaitTrial:
         return trial
     rec, name = trial.recording, trial.name
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            geo = _geometry(rec.markers, name, trial.warnings)
-            mass = body_mass if body_mass is not None else _body_mass(Path(trial.path), rec)
-            curves = _curves(rec, trial.extra.get("mot"), mass, name, trial.warnings)
+        geo = _geometry(rec.markers, name, trial.warnings)
+        mass = body_mass if body_mass is not None else _body_mass(Path(trial.path), rec)
+        curves = _curves(rec, trial.extra.get("mot"), mass, name, trial.warnings)
     except (MocapflowError, OSError) as exc:
         return _left_out(trial, str(exc))
     for side, other in (("L", "R"), ("R", "L")):
@@ -435,14 +430,14 @@ def analyse(trials, *, events: str = "auto", body_mass: float | None = None, reg
     if not paths:
         raise ParameterError(f"gait session: no trial (C3D or TRC) in {trials!r}")
     done = []
-    for path in paths:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
+    with warnings.catch_warnings():  # the readers' quirks: what matters for the session is in its warnings
+        warnings.simplefilter("ignore")
+        for path in paths:
+            try:
                 rec = io.read(path, registry=registry)
-        except (MocapflowError, OSError) as exc:
-            done.append(_left_out(GaitTrial(path.stem, str(path)), str(exc)))
-            continue
-        rec.metadata.setdefault("path", str(path))
-        done.append(trial_curves(trial_events(rec, events, registry), body_mass))
-    return assemble(done, body_mass)
+            except (MocapflowError, OSError) as exc:
+                done.append(_left_out(GaitTrial(path.stem, str(path)), str(exc)))
+                continue
+            rec.metadata.setdefault("path", str(path))
+            done.append(trial_curves(trial_events(rec, events, registry), body_mass))
+        return assemble(done, body_mass)

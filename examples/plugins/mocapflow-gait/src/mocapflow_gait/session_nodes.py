@@ -10,6 +10,7 @@ cycles view draws it) and the *Gait report* sink writes its report. The nodes ar
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -18,7 +19,11 @@ from mocapflow.errors import ParameterError
 from mocapflow.flow import Doc, JobContext, Range, node
 from mocapflow_gait.model import GaitSession, GaitTrial
 
-__all__ = ["trial_events", "trial_cycles", "normalise_cycles", "Session", "Report", "NODES"]
+__all__ = ["trial_events", "trial_cycles", "normalise_cycles", "Session", "Report", "GaitWarning", "NODES"]
+
+class GaitWarning(UserWarning):
+    """A session's warning (a missing strike, a trial left out, ...), shown in the run's log."""
+
 
 _EVENTS = ("auto: the file's stored foot events, detected ones when those hold no cycle; stored or detected: "
            "only those; both: both kept (cycles from the stored ones)")
@@ -63,7 +68,8 @@ def normalise_cycles(trial: GaitTrial,
 @node("gait.session", category="gait", title="Gait session", register=False)
 class Session:
     """Gather every trial of the run into one session: the cycles' curves, the spatiotemporal
-    parameters with their mean, SD and count per side, the excluded cycles and trials, the warnings.
+    parameters with their mean, SD and count per side, the excluded cycles and trials, the warnings
+    (a trial's also in the run's log, on its item).
     With a reference the cycles view draws its band and the report scores against it (GPS, GVS)."""
 
     def __init__(self, reference: Annotated[str, Doc("a reference JSON (mocapflow gait report --make-reference); "
@@ -74,6 +80,8 @@ class Session:
         self.trials: list[GaitTrial] = []
 
     def collect(self, trial: GaitTrial) -> None:
+        for line in trial.warnings:  # in the run's log, on the trial's item
+            warnings.warn(GaitWarning(line), stacklevel=1)
         self.trials.append(trial)
 
     def result(self) -> GaitSession:
