@@ -172,3 +172,14 @@ def test_the_timeline_shows_stored_beside_detected_events_with_a_time_axis_and_a
     ink = page.evaluate(INK, "[data-view] [data-testid=gait-events-timeline]")
     assert ink["height"] == 6 + 2 * 22 * len(expected.trials) + 28  # a lane per trial and side, and the time axis
     assert ink["left"] > 200 and ink["right"] > 200, ink
+
+
+def test_a_trial_shows_its_stored_and_detected_events_in_the_events_view(page, view):
+    page.get_by_test_id("handle-events-out-out").click()
+    trial = page.locator("[data-testid=view-plugin\\:gait\\.events]").last
+    trial.get_by_test_id("gait-events-canvas").wait_for()
+    assert "hollow: detected" in trial.get_by_test_id("gait-events-legend").inner_text()  # item 0: CODA, none stored
+    trial.get_by_test_id("item-input").fill("3")  # qualisys_gait: its stored events and the detected ones
+    page.wait_for_function("(el) => el.querySelector('[data-testid=gait-events-legend]')?.innerText"
+                           ".includes('filled: stored')", arg=trial.element_handle())
+    assert "hollow: detected" in trial.get_by_test_id("gait-events-legend").inner_text()

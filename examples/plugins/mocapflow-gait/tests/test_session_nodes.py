@@ -132,3 +132,35 @@ def test_the_cycles_preview_is_per_variable_and_side_not_the_long_table(expected
     assert {(e["origin"]) for e in pv["events"]} == {"stored", "detected"}
     assert len(pv["events"]) == len(expected.events)
     assert len(json.dumps(pv)) < 0.1 * len(expected.cycles.to_json(orient="records"))
+
+
+def test_trials_without_stored_events_are_left_out_and_listed_not_lost(shared_data):
+    g = load(GRAPH)
+    g.set("walks", pattern=str(shared_data / "c3d" / "*.c3d"))
+    g.set("events", events="stored")
+    g.remove("report")
+    res = run(g, executor="threads", workers=2)
+    assert res.status == "finished" and not res.failures
+    session = res.outputs["session.result"]
+    assert len(session.trials) == 6
+    whole = session.excluded[session.excluded.cycle.isna()]
+    assert sorted(whole.trial) == ["coda_ADemo1_pc_float", "coda_ADemo1_pc_integer", "motion_analysis_Gait"]
+    assert set(whole.reason) == {"no foot strikes (stored)"}
+    assert set(session.events.origin) == {"stored"} and set(session.spatiotemporal.trial) == {
+        "qualisys_gait", "vicon_FunctionalWalk", "vicon_PiG_Motion3_FF"}
+    logged = [e.data["message"] for e in res.events if e.kind == "log" and e.node == "session"]
+    assert "motion_analysis_Gait: left out: no foot strikes (stored)" in logged
+
+
+def test_a_trial_previews_its_stored_and_detected_events(shared_data):
+    from mocapflow import io
+    from mocapflow_gait.session import trial_curves, trial_events
+
+    trial = trial_curves(trial_events(io.read(shared_data / "c3d" / "qualisys_gait.c3d"), "both"))
+    pv = preview(trial)
+    assert pv["kind"] == "gait.trial" and pv["trial"] == "qualisys_gait" and pv["stage"] == "curves"
+    assert pv["cycles"] == {"L": 1, "R": 1} and trial.recording is None  # the recording let go
+    origins = [e["origin"] for e in pv["events"]]
+    assert origins.count("stored") == 7 and origins.count("detected") >= 6
+    left_out = trial_events(io.read(shared_data / "c3d" / "motion_analysis_Gait.c3d"), "stored")
+    assert preview(left_out)["failed"] == "no foot strikes (stored)"

@@ -40,6 +40,6 @@ def register(registry) -> None:
         registry.add_node(node)
     registry.add_format(eventfile.FORMAT)
     web = Path(__file__).parent / "web"
-    registry.add_visualiser("gait.events", ["gait.GaitEvents", "mocapflow.Events"], web / "events.js",
-                            title="Gait events")
+    registry.add_visualiser("gait.events", ["gait.GaitEvents", "mocapflow.Events", "gait.GaitTrial"],
+                            web / "events.js", title="Gait events")
     registry.add_visualiser("gait.cycles", ["gait.GaitSession"], web / "cycles.js", title="Gait cycles")

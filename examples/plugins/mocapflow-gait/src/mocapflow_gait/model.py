@@ -73,6 +73,12 @@ class GaitTrial:
     recording: Any = None
     extra: dict = field(default_factory=dict)
 
+    def _mocapflow_preview_(self, max_points: int = 2000) -> dict:
+        """The workbench's view of one trial: its events (stored and detected, s) for the events timeline."""
+        return {"kind": "gait.trial", "trial": self.name, "stage": self.stage, "failed": self.failed,
+                "events": [{k: r[k] for k in COLUMNS["events"]} for r in self.events],
+                "cycles": {side: len(kept) for side, kept in self.cycles.items()}, "warnings": list(self.warnings)}
+
     def __repr__(self) -> str:
         n = sum(len(v) for v in self.cycles.values())
         state = f"left out: {self.failed}" if self.failed else f"{len(self.events)} events, {n} cycles"
