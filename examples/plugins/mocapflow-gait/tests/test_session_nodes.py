@@ -53,7 +53,8 @@ def test_the_example_graph_reads_the_shared_walks_and_writes_the_report(ran, exp
     assert sorted(p.name for p in out.iterdir()) == ["cycles.csv", "report.html", "report.pdf", "spatiotemporal.csv"]
     assert "finished: 6 items (6 done, 0 failed" in stdout and "session collected 6 of 6 items" in stdout
     # a trial's warnings are the run's, on its item
-    assert "warning: session item 2: motion_analysis_Gait: no stored foot events; cycles cut from the detected" in stdout
+    assert ("warning: session item 2: motion_analysis_Gait: no stored foot events; cycles cut from the "
+            "detected ones") in stdout
     assert (out / "report.pdf").read_bytes()[:5] == b"%PDF-"
     page = (out / "report.html").read_text()
     n = _cycles_per_side(expected.spatiotemporal)

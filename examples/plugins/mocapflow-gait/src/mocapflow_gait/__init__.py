@@ -3,8 +3,9 @@
 ``register`` is the plug-in's entry point (group ``mocapflow.plugins``); it adds
 the types (:class:`GaitEvents`; a trial and a session on their way through the session
 nodes), the nodes, the ``.gaitevents`` format and the events and cycles visualisers.
-:func:`analyse` (a session of walks, :mod:`mocapflow_gait.session`) is imported on first use: it brings pandas, which neither ``register`` (run in every
-process that builds a registry) nor the ``mocapflow gait`` sub-command's parser needs.
+:func:`analyse` (a session of walks, :mod:`mocapflow_gait.session`) is imported on first use:
+it brings pandas, which neither ``register`` (run in every process that builds a registry)
+nor the ``mocapflow gait`` sub-command's parser needs.
 """
 
 from __future__ import annotations
