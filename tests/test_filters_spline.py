@@ -186,6 +186,7 @@ def test_each_run_between_gaps_is_smoothed_on_its_own():
     (lambda: S.smooth(np.r_[np.zeros(9), np.nan], spacing=0.01), "finite"),
     (lambda: S.smooth(np.zeros(10), spacing=0.0), "spacing"),
     (lambda: S.smooth(np.zeros(10), spacing=0.01, lam=-1.0), "lam"),
+    (lambda: S.smooth(np.zeros((10, 2)), spacing=0.01, lam=[1.0, 2.0, 3.0]), "one per column"),
     (lambda: S.gcv(np.zeros(10), spacing=0.01, lam=[np.inf]), "lam"),
     (lambda: F.smooth_spline(np.zeros(10), rate=100.0, lam=-1.0), "lam"),
 ])

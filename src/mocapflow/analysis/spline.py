@@ -39,14 +39,18 @@ __all__ = ["smooth", "gcv", "ALPHA_RANGE", "GRID_STEP"]
 
 ALPHA_RANGE = (1e-4, 1e10)
 """The search range of ``alpha = lam / h**3`` (dimensionless): from nearly interpolating (a cut-off
-above Nyquist) to a window of about 300 samples (``alpha ** 0.25``); the upper end is where the
-pentadiagonal system still solves to about 1e-6."""
+above Nyquist) to a window of about 300 samples (``alpha ** 0.25``); beyond it the system's
+condition number (about ``48 * alpha``) leaves too few digits."""
 
 GRID_STEP = 0.25
 """Decades between the grid values of ``alpha`` before refinement."""
 
 _TOL = 1e-3
 """Refinement stops when each column's bracket in ``log10(alpha)`` is narrower (0.2 %)."""
+
+_SETTLE = 0.1
+"""A column whose parabola (over a bracket narrower than this, in decades) has its lowest point
+within ``_TOL / 4`` of its best point is done."""
 
 _GOLD = 0.3819660112501051
 
@@ -76,13 +80,15 @@ def smooth(y, *, spacing: float, lam=None) -> tuple[np.ndarray, np.ndarray]:
     if lam is None:
         alpha = _choose(y)
     else:
-        alpha = np.broadcast_to(np.asarray(lam, dtype=np.float64), (k,)) / h ** 3
-        if not (np.isfinite(alpha).all() and (alpha >= 0).all()):
-            raise ParameterError(f"lam must be finite and >= 0; got {lam}")
+        lam_in = np.asarray(lam, dtype=np.float64)
+        if lam_in.shape not in ((), (k,)) or not (np.isfinite(lam_in).all() and (lam_in >= 0).all()):
+            raise ParameterError(f"lam must be finite and >= 0, one value or one per column ({k}); got {lam}")
+        alpha = np.broadcast_to(lam_in, (k,)) / h ** 3
     g = np.empty((y.shape[0] - 2, k))
     dy = _second_differences(y)
-    for c in range(k):
-        g[:, c] = _solve(_factor(alpha[c:c + 1], y.shape[0] - 2)[0], dy[:, c:c + 1])[:, 0]
+    for a in np.unique(alpha):                       # columns with the same penalty solved together
+        cols = alpha == a
+        g[:, cols] = _solve(_factor(np.array([a]), y.shape[0] - 2)[0], dy[:, cols])
     f = y - alpha * _second_differences_t(g)
     lam_out = alpha * h ** 3
     return (f[:, 0], lam_out[0]) if one else (f, lam_out)
@@ -147,7 +153,7 @@ def _factor(alpha: np.ndarray, m: int) -> np.ndarray:
         ab[1] = 1.0 / 6.0 - 4.0 * a
         ab[2] = a
         c, info = lapack.dpbtrf(ab, lower=1, overwrite_ab=1)
-        if info != 0:  # not reached in ALPHA_RANGE; M is positive definite for every alpha >= 0
+        if info != 0:  # M is positive definite, but a huge given lam makes it singular in double precision
             raise ParameterError(f"the spline system is not positive definite at lam/h^3 = {a:g}")
         out[j] = c
     return out
@@ -164,24 +170,22 @@ def _trace(chol: np.ndarray) -> np.ndarray:
     ``B[i, i+2] = -l1 B[i+1, i+2] - l2 B[i+2, i+2]``,
     ``B[i, i+1] = -l1 B[i+1, i+1] - l2 B[i+1, i+2]``,
     ``B[i, i] = 1/d - l1 B[i, i+1] - l2 B[i, i+2]``, from the last row up."""
-    diag = chol[:, 0, :].T                       # (m, p)
-    l1 = (chol[:, 1, :] / chol[:, 0, :]).T       # L[i+1, i]; the last row's is padding
-    l2 = (chol[:, 2, :] / chol[:, 0, :]).T       # L[i+2, i]
-    inv_d = 1.0 / (diag * diag)
-    m = diag.shape[0]
-    l1[m - 1] = 0.0
-    l2[m - 2:] = 0.0
-    zero = np.zeros(diag.shape[1])
-    b00, b01, b11 = zero, zero, zero             # B[i+1, i+1], B[i+1, i+2], B[i+2, i+2]
-    total = zero
+    na = -(chol[:, 1, :] / chol[:, 0, :]).T      # -L[i+1, i], (m, p); the last row's is padding
+    nb = -(chol[:, 2, :] / chol[:, 0, :]).T      # -L[i+2, i]
+    inv_d = chol[:, 0, :].T ** -2.0
+    m = inv_d.shape[0]
+    na[m - 1] = 0.0
+    nb[m - 2:] = 0.0
+    bands = np.zeros((3, m + 2, inv_d.shape[1]))   # B[i, i], B[i, i+1], B[i, i+2]; two rows of zeros below
+    b0, b1, b2 = bands
     for i in range(m - 1, -1, -1):
-        a, b = l1[i], l2[i]
-        x02 = -a * b01 - b * b11
-        x01 = -a * b00 - b * b01
-        x00 = inv_d[i] - a * x01 - b * x02
-        total = total + (6.0 * x00 - 8.0 * x01 + 2.0 * x02)
-        b00, b01, b11 = x00, x01, b00
-    return total
+        c1, c2 = na[i], nb[i]
+        np.multiply(c1, b1[i + 1], out=b2[i])
+        b2[i] += c2 * b0[i + 2]
+        np.multiply(c1, b0[i + 1], out=b1[i])
+        b1[i] += c2 * b1[i + 1]
+        b0[i] = inv_d[i] + c1 * b1[i] + c2 * b2[i]
+    return (6.0 * b0 - 8.0 * b1 + 2.0 * b2).sum(axis=0)
 
 
 def _gcv_grid(dy: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -226,9 +230,16 @@ def _choose(y: np.ndarray) -> np.ndarray:
         den = (b - a) * (fb - fe) - (b - e) * (fb - fa)
         with np.errstate(divide="ignore", invalid="ignore"):
             u = b - 0.5 * num / den
-        gold = np.where(e - b > b - a, b + _GOLD * (e - b), b - _GOLD * (b - a))
         near = 0.25 * _TOL
-        u = np.where(~np.isfinite(u) | (u <= a + near) | (u >= e - near) | (np.abs(u - b) < near), gold, u)
+        useless = ~np.isfinite(u) | (u <= a + near) | (u >= e - near)
+        settled = ~useless & (np.abs(u - b) < near) & (e - a < _SETTLE)
+        if settled.any():                    # the parabola's lowest point is the best point: done
+            inner, a, b, e, fa, fb, fe, u, useless = (
+                v[~settled] for v in (inner, a, b, e, fa, fb, fe, u, useless))
+            if not inner.size:
+                break
+        gold = np.where(e - b > b - a, b + _GOLD * (e - b), b - _GOLD * (b - a))
+        u = np.where(useless | (np.abs(u - b) < near), gold, u)
         fu = _gcv_each(dy[:, inner], 10.0 ** u)
         better, left = fu < fb, u < b
         # the new bracket keeps the lowest point found in the middle
