@@ -108,7 +108,8 @@ def gcv(y, *, spacing: float, lam) -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape (p, k) (units of ``y``²)
+    ndarray, shape (p, k)
+        In the units of ``y``, squared.
     """
     y, h, _ = _check(y, spacing)
     alpha = np.atleast_1d(np.asarray(lam, dtype=np.float64)) / h ** 3
