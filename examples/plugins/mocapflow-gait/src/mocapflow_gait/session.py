@@ -94,17 +94,20 @@ def _force_events(grf, markers, name: str):
 
 
 def _body_mass(path: Path, rec) -> float | None:
-    """``PROCESSING:Bodymass`` (kg) of a C3D (mocapflow's own parameter reader), None when absent or
-    not positive."""
+    """``PROCESSING:Bodymass`` (kg) of a C3D (mocapflow's own parameter reader), None when absent, not
+    positive or the file is not local."""
     if rec.format != "c3d":
         return None
     from mocapflow.io.c3d_parameters import MAX_SECTION_BYTES, PROCESSORS, find, read_section
 
-    with open(path, "rb") as fh:
-        head = fh.read(1)
-        base = (head[0] - 1) * 512 if head else 0
-        fh.seek(base)
-        sec = fh.read(MAX_SECTION_BYTES) if head and head[0] >= 1 else b""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(1)
+            base = (head[0] - 1) * 512 if head else 0
+            fh.seek(base)
+            sec = fh.read(MAX_SECTION_BYTES) if head and head[0] >= 1 else b""
+    except OSError:  # not a local file (a dataset's URL): no body mass from it
+        return None
     if len(sec) < 4 or sec[3] not in PROCESSORS:
         return None
     try:
