@@ -159,6 +159,17 @@ def test_the_output_is_finite_and_keeps_its_shape(n, rate, seed, trailing):
     assert out.shape == x.shape and np.isfinite(out).all()
 
 
+@given(st.integers(8, 150), rates, st.integers(0, 2 ** 32 - 1), st.floats(0.01, 10.0))
+def test_no_lam_of_the_range_scores_below_the_choice(n, rate, seed, noise):
+    rng = np.random.default_rng(seed)
+    y = rng.normal(0, 1.0, (n, 2)).cumsum(axis=0) + rng.normal(0, noise, (n, 2))
+    h = 1 / rate
+    _, lam = S.smooth(y, spacing=h)
+    grid = np.concatenate(([0.0], 10.0 ** np.arange(-4.0, 10.0 + 1e-9, 0.1))) * h ** 3
+    chosen = np.diag(S.gcv(y, spacing=h, lam=lam))
+    assert (chosen <= S.gcv(y, spacing=h, lam=grid).min(axis=0) * (1 + 1e-7)).all()
+
+
 @given(lengths, rates, st.integers(0, 2 ** 32 - 1))
 def test_lam_zero_interpolates(n, rate, seed):
     y = np.random.default_rng(seed).normal(0, 1.0, (n, 2))
