@@ -5,7 +5,7 @@ Written by hand because :func:`scipy.interpolate.make_smoothing_spline` has the 
 usable search for it: its GCV evaluates the influence matrix's trace with Python loops at every
 step of a scalar search, one column at a time (about 170 ms for 300 samples), and that search
 (bounded Brent over ``(0, n)`` with an absolute tolerance of 1e-5) stops far from the minimum
-when the penalty is small, as it is for marker data (about 1e-6 s³ at 100 Hz). The objective and
+when the penalty is small, as it is for marker data (1e-8 to 1e-6 s³ at 100 Hz). The objective and
 the meaning of ``lam`` are scipy's: the natural cubic spline ``f`` minimising
 ``sum((y - f)**2) + lam * integral(f''**2 dt)``.
 
