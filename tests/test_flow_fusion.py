@@ -171,13 +171,14 @@ class BatchingDask(DaskExecutor):
 
 def test_dask_sends_the_short_items_of_a_dataset_several_to_a_task(client):
     pool = CountingDask(client)
+    pool.task_s = 1000.0  # tasks as full as batch allows, however long a job takes on a loaded machine
     with distributed.get_task_stream(client) as stream:
         result = run(fn.chain_graph(40), pool, cache=False)
     here = run(fn.chain_graph(40), "inline", cache=False)
     assert result.status == "finished" and pool.calls == ["r"] * 40
     assert result["st.mean"] == here["st.mean"] and result["st.peak"] == here["st.peak"]
     sizes = [int(t["key"].rsplit("-", 1)[1]) if "-batch-" in t["key"] else 1 for t in stream.data]
-    # after the first, tasks of up to 8 (as many as make 0.4 s at the time a job took: a loaded machine makes fewer)
+    # after the first, tasks of up to 8 (no more than the waiting jobs spread over the free worker threads)
     assert sum(sizes) == 40 and len(sizes) <= 20 and 1 < max(sizes) <= DaskExecutor.batch, sizes
     for node in ("r", "s", "o", "st"):
         for item in range(40):

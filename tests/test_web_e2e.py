@@ -60,6 +60,8 @@ def page(server):
         pg.on("dialog", lambda d: d.accept() if d.type == "beforeunload" else d.dismiss())
         pg.set_default_timeout(LOADED_MS)
         pg.goto(f"{base}/?token={token}")
+        # the workspace's default graph opens once the catalog is in: a graph a test opens before that is replaced
+        pg.wait_for_selector(".react-flow__node", timeout=FIRST_LOAD_MS)
         pg.errors = errors  # type: ignore[attr-defined]
         yield pg
         context.close()

@@ -77,7 +77,7 @@ def view(page, server, shared_data, reference):
     for name, pos in POSITIONS.items():
         doc["nodes"][name]["ui"] = {"pos": list(pos)}
     open_graph(page, doc)
-    run_and_wait(page)
+    run_and_wait(page, timeout_ms=240000)  # six walks analysed and a PDF drawn: 20 s here, minutes on a loaded machine
     assert page.get_by_test_id("run-status").get_attribute("data-status") == "finished"
     assert (server[2] / "out" / "gait_report" / "report.html").is_file()  # the report sink wrote in the workspace
     page.get_by_test_id("handle-session-out-result").click()

@@ -77,10 +77,10 @@ def set_viewport(page, x: float, y: float, zoom: float) -> None:
         return Math.abs(m.a - zoom) < 1e-6 && Math.abs(m.e - x) < 1e-6 && Math.abs(m.f - y) < 1e-6; }""", arg=[x, y, zoom])
 
 
-def run_and_wait(page, button: str = "btn-run") -> None:
+def run_and_wait(page, button: str = "btn-run", timeout_ms: float = 90000) -> None:
     page.get_by_test_id(button).click()
     page.wait_for_function("() => ['finished', 'failed', 'cancelled'].includes(document.querySelector('[data-testid=run-status]')?.dataset.status)",
-                           timeout=90000)
+                           timeout=timeout_ms)
 
 
 def edges_of(d: dict) -> set[tuple[str, str, str, str]]:
