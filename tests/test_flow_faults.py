@@ -284,6 +284,7 @@ def test_dask_faults(dask_client, tmp_path):
 
     batched = tmp_path / "batched"  # item 6 in a task of several: only it fails, the others go again alone
     batched.mkdir()
+    dask_client.wait_for_workers(2, timeout=180)  # restarts after the kills above: slow on a loaded machine
     result = run(kill_graph(batched, die_on=6, always=True, n=12), dask, cache=False)
     (failure,) = result.failures
     assert (failure.node, failure.item) == ("save", 6)
