@@ -241,7 +241,9 @@ def dask_client():
     distributed = pytest.importorskip("distributed")
     import dask
 
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+    from mocapflow.flow.executors import LOCAL_CLUSTER_CONFIG
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1, **LOCAL_CLUSTER_CONFIG}):
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                       dashboard_address=":0") as local, distributed.Client(local) as client:
             yield client
@@ -282,10 +284,27 @@ def test_dask_faults(dask_client, tmp_path):
     assert result["tot.result"] == [_mean(k) for k in (0, 1, 3)]
     _check_files(always, (0, 1, 3))
 
-    batched = tmp_path / "batched"  # item 6 in a task of several: only it fails, the others go again alone
-    batched.mkdir()
     dask_client.wait_for_workers(2, timeout=180)  # restarts after the kills above: slow on a loaded machine
-    result = run(kill_graph(batched, die_on=6, always=True, n=12), dask, cache=False)
+    t0 = time.monotonic()
+    result = run(hang_graph(), dask, cache=False)
+    _check_timed_out(result, time.monotonic() - t0)
+
+
+def test_dask_a_task_of_several_jobs_that_kills_its_worker_fails_only_the_guilty_job(tmp_path):
+    """Item 6 in a task of several: only it fails, the others go again alone (on a cluster of its own: a
+    nanny whose worker was killed many times in a row, on a loaded machine, may not bring it back)."""
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    from mocapflow.flow import DaskExecutor
+    from mocapflow.flow.executors import LOCAL_CLUSTER_CONFIG
+
+    batched = tmp_path / "batched"
+    batched.mkdir()
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1, **LOCAL_CLUSTER_CONFIG}):
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                      dashboard_address=":0") as local, distributed.Client(local) as client:
+            result = run(kill_graph(batched, die_on=6, always=True, n=12), DaskExecutor(client), cache=False)
     (failure,) = result.failures
     assert (failure.node, failure.item) == ("save", 6)
     assert failure.error.startswith("worker process died (KilledWorker")
@@ -293,8 +312,3 @@ def test_dask_faults(dask_client, tmp_path):
     _check_files(batched, [k for k in range(12) if k != 6])
     alone = {i for i, d in _events(result, "log", "save") if d["message"].endswith("in a task of its own")}
     assert 6 in alone and len(alone) > 1, alone
-
-    dask_client.wait_for_workers(2, timeout=180)  # restarts after the kills above: slow on a loaded machine
-    t0 = time.monotonic()
-    result = run(hang_graph(), dask, cache=False)
-    _check_timed_out(result, time.monotonic() - t0)

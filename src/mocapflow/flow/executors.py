@@ -821,12 +821,20 @@ async def _exit_worker() -> None:
     os._exit(1)
 
 
-LOCAL_CLUSTER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
-"""Dask settings of the ``LocalCluster`` a :class:`DaskExecutor` starts: the nanny does not set glibc's
-``MALLOC_TRIM_THRESHOLD_`` in its workers. Set, it turns off glibc's dynamic mmap threshold, so that every
-array over 128 kB is a fresh ``mmap`` and its pages fault in again: the nodes' numpy work ran twice as slow
-(measured: 2.0 s against 1.05 s for the same 20 clips). For a cluster started by hand, the same setting
-in a Dask configuration file does it (``docs/cluster.md``)."""
+LOCAL_CLUSTER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                        "distributed.scheduler.worker-saturation": 1.0,
+                        "distributed.scheduler.no-workers-timeout": "120s"}
+"""Dask settings of the ``LocalCluster`` a :class:`DaskExecutor` starts (for a cluster started by hand,
+the same settings in a Dask configuration file, ``docs/cluster.md``):
+
+* the nanny does not set glibc's ``MALLOC_TRIM_THRESHOLD_`` in its workers. Set, it turns off glibc's
+  dynamic mmap threshold, so that every array over 128 kB is a fresh ``mmap`` and its pages fault in
+  again: the nodes' numpy work ran twice as slow (measured: 2.0 s against 1.05 s for the same 20 clips);
+* a worker holds no more tasks than it has threads (Dask's default saturation, 1.1, gives a one-thread
+  worker two): a task queued behind one that kills its worker is not counted as a suspect of that death
+  (on a loaded machine, an innocent job failed with ``KilledWorker`` beside the guilty one);
+* a task that has had no worker to run on for 2 minutes fails (the run ends with the reason) instead of
+  waiting for ever: seen when the nannies of a loaded machine did not bring killed workers back."""
 
 
 class _Slot:

@@ -21,6 +21,7 @@ from mocapflow_gait.model import GaitSession, GaitTrial
 
 __all__ = ["trial_events", "trial_cycles", "normalise_cycles", "Session", "Report", "GaitWarning", "NODES"]
 
+
 class GaitWarning(UserWarning):
     """A session's warning (a missing strike, a trial left out, ...), shown in the run's log."""
 
