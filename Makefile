@@ -20,9 +20,10 @@ run: $(STAMP) web widget
 	$(VENV)/bin/mocapflow experiment paper --out out/paper
 	$(VENV)/bin/mocapflow serve
 
-# The suite on TEST_WORKERS pytest-xdist workers (default: one per CPU); --dist loadgroup keeps the tests of
-# a module with a module-wide fixture (a server and browser, a Dask cluster, a wheel) on one worker, in order.
-TEST_WORKERS ?= auto
+# The suite on TEST_WORKERS pytest-xdist workers (default: one more than the CPUs, as the browser, server,
+# cluster and subprocess tests spend part of their time waiting); --dist loadgroup keeps the tests of a
+# module with a module-wide fixture (a server and browser, a Dask cluster, a wheel) on one worker, in order.
+TEST_WORKERS ?= $(shell $(PYTHON) -c "import os; print((os.cpu_count() or 1) + 1)")
 test: $(STAMP) web widget
 	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup
 
