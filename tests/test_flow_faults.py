@@ -21,6 +21,7 @@ import pytest
 import flow_nodes as fn
 from mocapflow.errors import GraphError
 from mocapflow.flow import Graph, ProcessExecutor, ThreadExecutor, dumps, loads, run
+from mocapflow.flow.executors import LOCAL_CLUSTER_CONFIG
 
 NODES = str(Path(fn.__file__).resolve())
 EXECUTORS = ["inline", "threads", "processes"]
@@ -236,14 +237,19 @@ def test_retries_zero_fails_at_the_first_death(tmp_path):
 
 
 # ---- Dask: a LocalCluster of two worker processes --------------------------------------------
+#: The clusters of these tests: the executor's settings, one retry, and a nanny given 5 minutes to bring a
+#: killed worker back (Dask's LocalCluster closes a nanny whose worker is gone for 15 s: on a loaded machine
+#: a restart takes longer, and the cluster was left with one worker, or none).
+FAULT_CLUSTER_CONFIG = {**LOCAL_CLUSTER_CONFIG, "distributed.scheduler.allowed-failures": 1,
+                        "distributed.deploy.lost-worker-timeout": "300s"}
+
+
 @pytest.fixture(scope="module")
 def dask_client():
     distributed = pytest.importorskip("distributed")
     import dask
 
-    from mocapflow.flow.executors import LOCAL_CLUSTER_CONFIG
-
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1, **LOCAL_CLUSTER_CONFIG}):
+    with dask.config.set(FAULT_CLUSTER_CONFIG):
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                       dashboard_address=":0") as local, distributed.Client(local) as client:
             yield client
@@ -297,11 +303,10 @@ def test_dask_a_task_of_several_jobs_that_kills_its_worker_fails_only_the_guilty
     import dask
 
     from mocapflow.flow import DaskExecutor
-    from mocapflow.flow.executors import LOCAL_CLUSTER_CONFIG
 
     batched = tmp_path / "batched"
     batched.mkdir()
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1, **LOCAL_CLUSTER_CONFIG}):
+    with dask.config.set(FAULT_CLUSTER_CONFIG):
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                       dashboard_address=":0") as local, distributed.Client(local) as client:
             result = run(kill_graph(batched, die_on=6, always=True, n=12), DaskExecutor(client), cache=False)

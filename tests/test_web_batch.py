@@ -329,8 +329,9 @@ def test_a_long_run_reaches_the_page_coalesced_and_cancels_at_once(page, server)
     shown = page.evaluate("() => window.__shown")
     messages = page.evaluate("() => window.__mocapflow.wsStats.messages")
     cancelled_at = min(t for t, _, s in shown if s == "cancelled")
-    # coalesced: at most one message per 100 ms of the run (and a few more), not one per event
-    assert run["event_count"] > 5000 and messages <= (run["ended"] - run["started"]) / 0.1 + 5, (messages, run["event_count"])
+    # coalesced: at most one message per 100 ms of the run (and a few more), not one per event (600 items or
+    # more went through before the cancel, 8 events each)
+    assert run["event_count"] > 4500 and messages <= (run["ended"] - run["started"]) / 0.1 + 5, (messages, run["event_count"])
     # the progress shown followed the server's within 0.5 s (19 times in 20: the machine is shared)
     lags = sorted(min(ts for ts, n, _ in shown if n >= through) - t for t, through in samples if through > 0)
     assert lags and lags[int(0.95 * (len(lags) - 1))] <= 0.5, lags
