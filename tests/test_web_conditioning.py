@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_web_e2e import ARGS, CHROMIUM, sync_api
-from test_web_workbench import node_, open_graph, run_and_wait, server, wire  # noqa: F401 (server: a fixture)
+from test_web_workbench import module_page, node_, open_graph, run_and_wait, server, wire  # noqa: F401 (server: a fixture)
 
 from mocapflow import io
 from mocapflow.data.markers import Markers
@@ -42,21 +41,8 @@ def walk(server, shared_data):
 
 @pytest.fixture(scope="module")
 def page(server):
-    base, token, _ = server
-    with sync_api.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        context = browser.new_context(viewport={"width": W, "height": H})
-        pg = context.new_page()
-        errors: list[str] = []
-        pg.on("pageerror", lambda e: errors.append(str(e)))
-        pg.on("dialog", lambda d: d.accept() if d.type == "beforeunload" else d.dismiss())
-        pg.set_default_timeout(15000)
-        pg.goto(f"{base}/?token={token}")
-        pg.wait_for_selector(".react-flow__node")
+    with module_page(server, (W, H), 15000) as pg:
         yield pg
-        assert not errors, errors
-        context.close()
-        browser.close()
 
 
 @pytest.fixture(scope="module")

@@ -13,8 +13,7 @@ import json
 from pathlib import Path
 
 import pytest
-from test_web_e2e import ARGS, CHROMIUM, sync_api
-from test_web_workbench import open_graph, run_and_wait, server  # noqa: F401 (server: a fixture)
+from test_web_workbench import module_page, open_graph, run_and_wait, server  # noqa: F401 (server: a fixture)
 
 from mocapflow_gait import analyse
 from mocapflow_gait.reference import Reference
@@ -34,21 +33,8 @@ def over_white(colour, alpha):
 
 @pytest.fixture(scope="module")
 def page(server):
-    base, token, _ = server
-    with sync_api.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        context = browser.new_context(viewport={"width": W, "height": H})
-        pg = context.new_page()
-        errors: list[str] = []
-        pg.on("pageerror", lambda e: errors.append(str(e)))
-        pg.on("dialog", lambda d: d.accept() if d.type == "beforeunload" else d.dismiss())
-        pg.set_default_timeout(30000)
-        pg.goto(f"{base}/?token={token}")
-        pg.wait_for_selector(".react-flow__node")
+    with module_page(server, (W, H), 30000) as pg:
         yield pg
-        assert not errors, errors
-        context.close()
-        browser.close()
 
 
 @pytest.fixture(scope="module")

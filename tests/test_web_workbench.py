@@ -8,6 +8,7 @@ Each test starts from a fresh page of one module-wide server and browser; the gr
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 import shutil
@@ -59,6 +60,27 @@ def page(server, browser):
     yield pg
     assert not errors, errors
     context.close()
+
+
+@contextlib.contextmanager
+def module_page(server, size: tuple[int, int], timeout_ms: float):
+    """A page of its own browser on the workbench of ``server``, at ``size`` (px), once its first graph is
+    drawn (a module's page: a graph its tests open is not replaced by it); no page error by its end."""
+    base, token, _ = server
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        context = browser.new_context(viewport={"width": size[0], "height": size[1]})
+        pg = context.new_page()
+        errors: list[str] = []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.on("dialog", lambda d: d.accept() if d.type == "beforeunload" else d.dismiss())
+        pg.set_default_timeout(timeout_ms)
+        pg.goto(f"{base}/?token={token}")
+        pg.wait_for_selector(".react-flow__node", timeout=FIRST_LOAD_MS)
+        yield pg
+        assert not errors, errors
+        context.close()
+        browser.close()
 
 
 def open_graph(page, graph: dict) -> None:
