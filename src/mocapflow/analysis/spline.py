@@ -31,7 +31,6 @@ parabolic steps in ``log alpha``, all columns together.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import lapack
 
 from mocapflow.errors import ParameterError
 
@@ -147,6 +146,8 @@ def _second_differences_t(g: np.ndarray) -> np.ndarray:
 
 def _factor(alpha: np.ndarray, m: int) -> np.ndarray:
     """The lower banded Cholesky factors of ``M = T + alpha D D^T``, shape ``(p, 3, m)``."""
+    from scipy.linalg import lapack  # on first use: importing scipy.linalg (0.3 s) would slow every `mocapflow run`
+
     out = np.empty((alpha.size, 3, m))
     for j, a in enumerate(alpha):
         ab = np.empty((3, m))
@@ -161,6 +162,8 @@ def _factor(alpha: np.ndarray, m: int) -> np.ndarray:
 
 
 def _solve(chol: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    from scipy.linalg import lapack
+
     x, _ = lapack.dpbtrs(chol, rhs, lower=1)
     return x
 
