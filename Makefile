@@ -9,11 +9,11 @@ STAMP  := $(VENV)/.installed-stamp
 
 .PHONY: run test bench clean fuzz web widget wheel docs
 
-$(STAMP): pyproject.toml examples/plugins/mocapflow-gait/pyproject.toml $(wildcard native/Cargo.toml native/Cargo.lock native/src/*.rs)
+$(STAMP): pyproject.toml plugins/mocapflow-gait/pyproject.toml $(wildcard native/Cargo.toml native/Cargo.lock native/src/*.rs)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e ".[test,docs]"
-	$(PY) -m pip install -q -e examples/plugins/mocapflow-gait
+	$(PY) -m pip install -q -e plugins/mocapflow-gait
 	touch $(STAMP)
 
 run: $(STAMP) web widget

@@ -26,7 +26,7 @@ def loaded():
     try:
         importlib.metadata.distribution("mocapflow-gait")
     except importlib.metadata.PackageNotFoundError:
-        pytest.fail("the example plug-in is not installed: pip install -e examples/plugins/mocapflow-gait "
+        pytest.fail("the example plug-in is not installed: pip install -e plugins/mocapflow-gait "
                     "(make test does it)")
 
 

@@ -21,7 +21,7 @@ from mocapflow_gait.detect import plate_vertical_forces, snap_to_plates
 from mocapflow_gait.evaluation import compare_file, foot_events
 
 HERE = Path(__file__).resolve().parent
-CORPUS = HERE.parents[3] / "tests" / "corpus"
+CORPUS = HERE.parents[2] / "tests" / "corpus"
 
 #: file -> (stored events, mean abs error in frames measured with the plates, missed), as in docs/gait-events.md.
 MEASURED = {

@@ -18,7 +18,7 @@ from mocapflow.flow import Graph, load, run
 from mocapflow_gait import analyse
 from mocapflow_gait.reference import Reference
 
-REPO = Path(__file__).resolve().parents[4]
+REPO = Path(__file__).resolve().parents[3]
 GRAPH = REPO / "examples" / "graphs" / "gait_report.json"
 pytestmark = pytest.mark.shared_data
 

@@ -13,7 +13,7 @@ from mocapflow_gait import analyse
 from mocapflow_gait.cycles import Cycle, find_cycles, normalise
 from mocapflow_gait.variables import GPS_VARIABLES, KINEMATIC_PANEL, pig_variable
 
-REPO_CORPUS = __import__("pathlib").Path(__file__).resolve().parents[4] / "tests" / "corpus" / "c3d_public"
+REPO_CORPUS = __import__("pathlib").Path(__file__).resolve().parents[3] / "tests" / "corpus" / "c3d_public"
 
 
 def _value(session, trial, side, parameter):

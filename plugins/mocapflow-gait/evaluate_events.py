@@ -17,7 +17,7 @@ pairs each stored event with the nearest detected event of the same kind and foo
 
 Run from the repository (this regenerates ``docs/gait-events.png``)::
 
-    .venv/bin/python examples/plugins/mocapflow-gait/evaluate_events.py --data ../shared/data \
+    .venv/bin/python plugins/mocapflow-gait/evaluate_events.py --data ../shared/data \
         --out /tmp/gait-events --figure docs/gait-events.png
 
 Any list of C3D files (or folders of them) can be measured the same way (refined
