@@ -15,6 +15,9 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 REPO = Path(__file__).resolve().parents[1]
+# Tests never write into the repository: hypothesis keeps its example database and constants cache in the
+# user's cache folder (as pytest's cache_dir in pyproject.toml), not in ./.hypothesis.
+os.environ.setdefault("HYPOTHESIS_STORAGE_DIRECTORY", str(Path.home() / ".cache" / "mocapflow-hypothesis"))
 SHARED_DATA = Path(os.environ.get("MOCAPFLOW_SHARED_DATA", REPO.parent / "shared" / "data"))
 
 # The same examples on every run (CI cannot flake on a new one); HYPOTHESIS_PROFILE=explore draws new
