@@ -139,13 +139,17 @@ def dwt_euler_compress(q: ArrayLike, sequence: str, drop_levels: Iterable[int] |
     return EulerCompression(make_continuous(from_euler(rec, sequence, degrees=True)), kept, total)
 
 
-def _lowpass(x: NDArray, cutoff_hz: float, rate_hz: float, order: int) -> NDArray:
+def _check_lowpass(cutoff_hz: float, rate_hz: float, order: int) -> None:
     if not (np.isfinite(rate_hz) and rate_hz > 0):
         raise ParameterError(f"rate_hz must be > 0, got {rate_hz!r}")
     if not (np.isfinite(cutoff_hz) and 0 < cutoff_hz < rate_hz / 2):
         raise ParameterError(f"cutoff_hz must be in (0, {rate_hz / 2}) (below Nyquist), got {cutoff_hz!r}")
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= 8:
         raise ParameterError(f"order must be an integer from 1 to 8, got {order!r}")
+
+
+def _lowpass(x: NDArray, cutoff_hz: float, rate_hz: float, order: int) -> NDArray:
+    _check_lowpass(cutoff_hz, rate_hz, order)
     from scipy.signal import butter, sosfiltfilt
 
     sos = butter(order, cutoff_hz, btype="low", fs=rate_hz, output="sos")
@@ -157,9 +161,30 @@ def _lowpass(x: NDArray, cutoff_hz: float, rate_hz: float, order: int) -> NDArra
 
 def butterworth_euler(q: ArrayLike, cutoff_hz: float, rate_hz: float, sequence: str,
                       order: int = 2) -> NDArray[np.float64]:
-    """Zero-phase Butterworth low-pass of each unwrapped Euler angle."""
-    angles = unwrapped_euler_deg(q, sequence)
-    return make_continuous(from_euler(_lowpass(angles, cutoff_hz, rate_hz, order), sequence, degrees=True))
+    """Zero-phase Butterworth low-pass of each unwrapped Euler angle.
+
+    Rows with a NaN (missing samples) stay NaN: each run of valid rows between them is unwrapped
+    and filtered on its own, padded as ``sosfiltfilt`` pads (at most the run's length), as
+    :func:`mocapflow.analysis.filters.lowpass` does; a signal without NaN must be long enough for
+    the full padding.
+    """
+    arr = np.asarray(q, dtype=np.float64)
+    missing = np.isnan(arr).any(axis=-1) if arr.ndim >= 2 and arr.shape[-1] == 4 else None
+    if missing is None or not missing.any():
+        angles = unwrapped_euler_deg(q, sequence)
+        return make_continuous(from_euler(_lowpass(angles, cutoff_hz, rate_hz, order), sequence, degrees=True))
+    _check_lowpass(cutoff_hz, rate_hz, order)
+    from mocapflow.analysis.filters import lowpass, valid_runs
+
+    angles = np.full(arr.shape[:-1] + (3,), np.nan)
+    for lead in np.ndindex(arr.shape[:-2]):
+        for a, b in valid_runs(np.where(missing[lead], np.nan, 0.0)):
+            angles[lead + (slice(a, b),)] = unwrapped_euler_deg(arr[lead + (slice(a, b),)], sequence)
+    smooth = np.moveaxis(lowpass(np.moveaxis(angles, -2, 0), cutoff_hz=cutoff_hz, order=2 * order,
+                                 correct=False, rate=rate_hz), 0, -2)
+    out = np.full(arr.shape, np.nan)
+    out[~missing] = from_euler(smooth[~missing], sequence, degrees=True)
+    return make_continuous(out)
 
 
 def tangent_lowpass(q: ArrayLike, cutoff_hz: float, rate_hz: float, order: int = 2) -> NDArray[np.float64]:
