@@ -14,7 +14,7 @@ from mocapflow.analysis.gapfill import fill_positions, gaps_of
 from mocapflow.data.analogs import Analogs
 from mocapflow.data.channel import QuaternionChannel, ScalarChannel
 from mocapflow.data.markers import Markers
-from mocapflow.errors import ParameterError
+from mocapflow.errors import GraphError, ParameterError
 from mocapflow.flow import Graph, run
 
 pytestmark = pytest.mark.shared_data
@@ -257,6 +257,28 @@ def test_read_fill_lowpass_and_write_back_as_one_graph(shared_data, tmp_path):
     original = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
     assert back.markers.nan_fraction <= original.markers.nan_fraction
     assert (tmp_path / "gaps.csv").read_text().splitlines()[0].startswith("marker,first_frame,last_frame")
+
+
+def test_the_spline_node_smooths_by_gcv_or_by_the_lam_given(shared_data):
+    path = shared_data / "c3d" / "qualisys_gait.c3d"  # raw markers at 200 Hz: GCV smooths them
+    raw = io.read(path).markers
+
+    def node_markers(settings):
+        g = Graph()
+        g.add("mocapflow.io.read", "read", {"path": str(path)})
+        g.add("mocapflow.condition.spline", "spline", settings)
+        g.connect("read", "spline.signal")
+        result = run(g, executor="inline", cache=False)
+        assert result.status == "finished", result.failures
+        return result.outputs["spline.out"].markers.positions
+
+    gcv, given = node_markers({}), node_markers({"lam": 1e-4})
+    np.testing.assert_allclose(gcv, F.smooth_spline(raw).positions, atol=1e-9)
+    np.testing.assert_allclose(given, F.smooth_spline(raw, lam=1e-4).positions, atol=1e-9)
+    assert np.nanmean(np.abs(given - raw.positions)) > 2 * np.nanmean(np.abs(gcv - raw.positions))
+    for bad in (-1.0, 2e6):
+        with pytest.raises(GraphError, match="setting 'lam'"):
+            Graph().add("mocapflow.condition.spline", "spline", {"lam": bad})
 
 
 def test_markers_wire_into_the_filters_and_rotations_do_not():

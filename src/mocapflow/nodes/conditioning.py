@@ -51,10 +51,16 @@ def lowpass(signal: Signal,
 
 
 @node("mocapflow.condition.spline", category="condition", title="Smoothing spline (GCV)")
-def smooth_spline(signal: Signal, part: Annotated[Part, Doc("for a recording: what to smooth")] = "markers") -> Signal:
+def smooth_spline(signal: Signal,
+                  lam: Annotated[float, Range(0.0, 1e6),
+                                 Doc("roughness penalty (s³) of sum((y - f)²) + lam ∫ f''² dt; "
+                                     "0: chosen by GCV")] = 0.0,
+                  part: Annotated[Part, Doc("for a recording: what to smooth")] = "markers") -> Signal:
     """Woltring's cross-validated cubic smoothing spline: the smoothing chosen from the data by
-    generalised cross-validation, per coordinate and stretch between gaps."""
-    return _apply(signal, part, F.smooth_spline, "Smoothing spline")
+    generalised cross-validation, per coordinate and stretch between gaps, or the penalty ``lam``
+    given (s³, as ``scipy.interpolate.make_smoothing_spline`` takes it; 0 would interpolate, so it
+    means GCV here)."""
+    return _apply(signal, part, lambda x: F.smooth_spline(x, lam=lam if lam > 0 else None), "Smoothing spline")
 
 
 @node("mocapflow.condition.moving_average", category="condition", title="Moving average")
