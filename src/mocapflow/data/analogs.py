@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mocapflow.data.checks import float_array, rate_hz
 from mocapflow.data.channel import ScalarChannel
 from mocapflow.data.registry import register_type
 from mocapflow.errors import ParameterError, UnknownNameError
@@ -30,12 +31,10 @@ class Analogs:
     def __init__(self, labels, values, rate: float, start: float = 0.0, units=None,
                  descriptions=None) -> None:
         labels = [str(x) for x in labels]
-        values = np.asarray(values, dtype=np.float64)
+        values = float_array(values, name="analog values")
         if values.ndim != 2 or values.shape[1] != len(labels):
             raise ParameterError(f"analog values must have shape (N, {len(labels)}); got {values.shape}")
-        rate = float(rate)
-        if not np.isfinite(rate) or rate <= 0:
-            raise ParameterError(f"rate must be a positive number of Hz; got {rate}")
+        rate = rate_hz(rate)
         self.labels = labels
         self.values = values
         self.rate = rate

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mocapflow.data.checks import flag, float_array, rate_hz
 from mocapflow.data.registry import register_type
 from mocapflow.errors import ParameterError
 
@@ -65,7 +66,7 @@ class Channel:
 
     def __init__(self, values, rate: float | None = None, start: float = 0.0, times=None,
                  name: str = "", unit: str = "") -> None:
-        values = np.asarray(values, dtype=np.float64)
+        values = float_array(values, name="channel values")
         if values.ndim == 0:
             raise ParameterError("channel values must have a time axis (shape (N, ...)); got a scalar")
         if self.component_shape is not None and values.shape[1:] != self.component_shape:
@@ -77,14 +78,12 @@ class Channel:
         if (rate is None) == (times is None):
             raise ParameterError("give exactly one of rate (uniform sampling, Hz) or times (seconds)")
         if rate is not None:
-            rate = float(rate)
-            if not np.isfinite(rate) or rate <= 0:
-                raise ParameterError(f"rate must be a positive number of Hz; got {rate}")
+            rate = rate_hz(rate)
             self._rate: float | None = rate
             self._start = float(start)
             self._times = None
         else:
-            times = np.asarray(times, dtype=np.float64)
+            times = float_array(times, name="times")
             if times.shape != (values.shape[0],):
                 raise ParameterError(f"times must have shape ({values.shape[0]},) to match the values; "
                                      f"got {times.shape}")
@@ -541,12 +540,13 @@ class QuaternionChannel(Channel):
 
     def euler(self, seq: str = "ZXY", degrees: bool = False) -> np.ndarray:
         """Euler angles ``(N, 3)`` in ``seq`` (scipy names: upper case intrinsic)."""
-        return _euler_nan(self.values, seq, degrees)
+        return _euler_nan(self.values, seq, flag(degrees, name="degrees"))
 
     @classmethod
     def from_euler(cls, angles, seq: str, degrees: bool = False, **kwargs) -> "QuaternionChannel":
         """Build from Euler angles ``(N, 3)`` in ``seq``; NaN rows stay NaN."""
-        angles = np.asarray(angles, dtype=np.float64)
+        angles = float_array(angles, name="angles")
+        degrees = flag(degrees, name="degrees")
         q = np.full(angles.shape[:-1] + (4,), np.nan)
         good = ~np.isnan(angles).any(axis=-1)
         if good.any():

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from mocapflow.data.axes import check_up_axis, reorientation
+from mocapflow.data.checks import float_array, rate_hz, unique_names
 from mocapflow.data.channel import VectorChannel
 from mocapflow.data.frames import Frames
 from mocapflow.data.registry import register_type
@@ -42,13 +43,11 @@ class Markers(Frames):
     def __init__(self, labels, positions, rate: float, start: float = 0.0, unit: str = "",
                  residuals=None, descriptions=None, up_axis: str | None = None, filled=None,
                  fills=None) -> None:
-        positions = np.asarray(positions, dtype=np.float64)
+        positions = float_array(positions, name="positions")
         labels = [str(x) for x in labels]
         if positions.ndim != 3 or positions.shape[2] != 3 or positions.shape[1] != len(labels):
             raise ParameterError(f"positions must have shape (N, {len(labels)}, 3); got {positions.shape}")
-        rate = float(rate)
-        if not np.isfinite(rate) or rate <= 0:
-            raise ParameterError(f"rate must be a positive number of Hz; got {rate}")
+        rate = rate_hz(rate)
         self.labels = labels
         self.positions = positions
         self.rate = rate
@@ -216,12 +215,12 @@ class Markers(Frames):
         start, unit, up_axis
             As in :class:`Markers`.
         """
-        positions = np.asarray(positions, dtype=np.float64)
+        positions = float_array(positions, name="positions")
         if positions.ndim != 3 or positions.shape[2] != 3:
             raise ParameterError(f"positions must have shape (frames, markers, 3); got {positions.shape}")
         if labels is None:
             labels = [f"M{i}" for i in range(positions.shape[1])]
-        labels = [str(x) for x in labels]
+        labels = unique_names(labels, what="marker labels")
         if len(labels) != positions.shape[1]:
             raise ParameterError(f"labels must name the {positions.shape[1]} markers; got {len(labels)} labels")
         if np.isinf(positions).any():

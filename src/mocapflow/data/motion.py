@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from mocapflow.data.axes import check_up_axis, reorientation, reorientation_quaternion
+from mocapflow.data.checks import flag, float_array, rate_hz
 from mocapflow.data.channel import QuaternionChannel, VectorChannel, _q, _rotate
 from mocapflow.data.frames import Frames
 from mocapflow.data.registry import register_type
@@ -54,13 +55,11 @@ class Motion(Frames):
                  translations: dict | None = None, name: str = "", up_axis: str | None = None) -> None:
         if not isinstance(skeleton, Skeleton):
             raise ParameterError(f"skeleton must be a Skeleton; got {type(skeleton).__name__}")
-        rotations = np.asarray(rotations, dtype=np.float64)
+        rotations = float_array(rotations, name="rotations")
         j = len(skeleton)
         if rotations.ndim != 3 or rotations.shape[0] != j or rotations.shape[2] != 4:
             raise ParameterError(f"rotations must have shape ({j}, N, 4); got {rotations.shape}")
-        rate = float(rate)
-        if not np.isfinite(rate) or rate <= 0:
-            raise ParameterError(f"rate must be a positive number of Hz; got {rate}")
+        rate = rate_hz(rate)
         n = rotations.shape[1]
         self.skeleton = skeleton
         self.rotations = rotations
@@ -133,6 +132,7 @@ class Motion(Frames):
         ``unwrap`` the first and third angles are unwrapped over time (no 2 pi jumps).
         """
         i = self.skeleton.index(joint)
+        degrees, unwrap = flag(degrees, name="degrees"), flag(unwrap, name="unwrap")
         seq = self.skeleton.orders[i]
         q = self.rotations[i]
         out = np.full((self.n_frames, 3), np.nan)
@@ -148,7 +148,8 @@ class Motion(Frames):
     def set_euler(self, joint: str | int, angles, degrees: bool = False) -> None:
         """Set ``joint``'s rotations from Euler angles (N, 3) in its own order."""
         i = self.skeleton.index(joint)
-        angles = np.asarray(angles, dtype=np.float64)
+        angles = float_array(angles, name="angles")
+        degrees = flag(degrees, name="degrees")
         if angles.shape != (self.n_frames, 3):
             raise ParameterError(f"angles must have shape ({self.n_frames}, 3); got {angles.shape}")
         q = np.full((self.n_frames, 4), np.nan)
@@ -161,7 +162,8 @@ class Motion(Frames):
     def from_euler(cls, skeleton: Skeleton, angles, rate: float, degrees: bool = False,
                    **kwargs) -> "Motion":
         """Build from Euler angles (J, N, 3), each joint in its own order."""
-        angles = np.asarray(angles, dtype=np.float64)
+        angles = float_array(angles, name="angles")
+        degrees = flag(degrees, name="degrees")
         j = len(skeleton)
         if angles.ndim != 3 or angles.shape[0] != j or angles.shape[2] != 3:
             raise ParameterError(f"angles must have shape ({j}, N, 3); got {angles.shape}")
@@ -270,7 +272,10 @@ class Motion(Frames):
         unit : str, optional
             Length unit of a skeleton built here.
         """
-        rot = np.asarray(rotations, dtype=np.float64)
+        rot = float_array(rotations, name="rotations")
+        degrees = flag(degrees, name="degrees")
+        scalar_first = flag(scalar_first, name="scalar_first")
+        rate = rate_hz(rate)
         width = 3 if sequence is not None else 4
         if rot.ndim != 3 or rot.shape[2] != width:
             what = "Euler angles (frames, joints, 3)" if width == 3 else "quaternions (frames, joints, 4)"
@@ -343,9 +348,7 @@ class Motion(Frames):
     def resample(self, rate: float, interpolation: str = "slerp") -> "Motion":
         """The motion at ``rate`` Hz over the same span: rotations by ``interpolation``
         (``slerp``, ``squad``, ``nearest``...), translations linearly."""
-        rate = float(rate)
-        if not np.isfinite(rate) or rate <= 0:
-            raise ParameterError(f"rate must be a positive number of Hz; got {rate}")
+        rate = rate_hz(rate)
         if self.n_frames < 2:
             raise ParameterError("cannot resample a motion of fewer than 2 frames")
         rots = np.stack([self.channel(i).resample(rate, interpolation).values for i in range(self.n_joints)])

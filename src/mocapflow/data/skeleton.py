@@ -68,8 +68,9 @@ class Skeleton:
             raise ParameterError(f"joint names must be unique; repeated: {dup}")
         for i, p in enumerate(self.parents):
             if not (p == -1 or 0 <= p < i):
-                raise ParameterError(f"joint {self.names[i]!r}: parent index {p} must be -1 or an "
-                                     f"earlier joint (0..{i - 1})")
+                allowed = "-1: the first joint is a root" if i == 0 else f"-1 or an earlier joint (0..{i - 1})"
+                raise ParameterError(f"joint {self.names[i]!r}: parent index {p} must be {allowed}; "
+                                     f"parents precede their children")
         if not self.orders:
             self.orders = ["ZXY"] * j
         self.orders = [str(o) for o in self.orders]
