@@ -15,6 +15,7 @@ from mocapflow.data.analogs import Analogs
 from mocapflow.data.channel import QuaternionChannel, ScalarChannel
 from mocapflow.data.markers import Markers
 from mocapflow.errors import GraphError, ParameterError
+from mocapflow.io import FormatWarning
 from mocapflow.flow import Graph, run
 
 pytestmark = pytest.mark.shared_data
@@ -307,6 +308,27 @@ def test_the_fill_flags_survive_a_c3d_round_trip(pig, tmp_path):
     assert back.filled is not None
     np.testing.assert_array_equal(back.filled[:, idx], filled.filled)
     assert io.read(rec.metadata["path"]).markers.filled is None  # a file never filled has no flags
+
+
+def test_the_fill_flags_survive_a_trc_round_trip_in_the_list_beside_it(shared_data, tmp_path):
+    m = io.read(shared_data / "opensim" / "gait2354_subject01_walk1.trc").markers  # OpenSim's walk, 60 Hz
+    cut = m.positions.copy()
+    cut[40:70, m.index("R.Thigh.Front")] = np.nan
+    cut[100:103, m.index("V.Sacral")] = np.nan
+    filled = Markers(m.labels, cut, m.rate, m.start, m.unit, up_axis=m.up_axis).fill_gaps("auto")
+    path = tmp_path / "walk.trc"
+    io.write(filled, path)
+    listed = (tmp_path / "walk.trc.filled.csv").read_text().splitlines()
+    assert listed[1:] == ["marker,first_frame,last_frame", "V.Sacral,101,103", "R.Thigh.Front,41,70"]
+    back = io.read(path).markers
+    np.testing.assert_array_equal(back.filled, filled.filled)
+    np.testing.assert_allclose(back.positions, filled.positions, rtol=1e-9, equal_nan=True)
+    # the TRC changed by another tool: its list no longer applies, and says so
+    path.write_text(path.read_text().replace("\t1\t", "\t1\t", 1) + "\n")
+    with pytest.warns(FormatWarning, match="another version"):
+        assert io.read(path).markers.filled is None
+    io.write(m, path)  # written again unfilled: the old list goes
+    assert not (tmp_path / "walk.trc.filled.csv").exists() and io.read(path).markers.filled is None
 
 
 def test_the_example_conditioning_graph_runs_from_the_cli(tmp_path):

@@ -28,6 +28,12 @@ TRC
     OpenSim uses, with a warning. The writer writes NaN as blank fields and
     ends each row with a tab, as OpenSim's writer does: OpenSim's tokeniser
     drops the field after the last tab, so a row ending in blank fields needs it.
+    TRC has no per-sample flag: filled samples (``Markers.filled``, from gap filling)
+    are written as values and listed in ``<file>.filled.csv`` beside it (a ``#``
+    line with the TRC's SHA-256, then ``marker,first_frame,last_frame`` runs in
+    ``Frame#`` numbers), which the reader reads back into ``Markers.filled``; a list
+    whose SHA-256 is not the file's (the TRC rewritten by another tool) is ignored
+    with a warning. Other tools ignore the list.
 MOT / STO header
     Lines up to ``endheader`` (any case, maybe padded by tabs or commas).
     ``key=value`` lines go to ``metadata["header"]``, and so do the ``Storage``
@@ -90,6 +96,8 @@ MOT / STO writing
 
 from __future__ import annotations
 
+import csv
+import hashlib
 import re
 import warnings
 from pathlib import Path
@@ -210,10 +218,35 @@ def read_trc(path, **opts) -> Recording:
     start = float(t[0]) if np.isfinite(t[0]) else 0.0
     rate = meta["rate"] = _time_column_rate(t, meta["rate"], meta["header"]["DataRate"], path)
     pos = data[:, 2:].reshape(-1, len(names), 3)
-    markers = Markers(names, pos, rate, start=start, unit=meta["unit"], up_axis="y")
+    markers = Markers(names, pos, rate, start=start, unit=meta["unit"], up_axis="y",
+                      filled=_read_filled(path, names, pos.shape[0]))
     meta.update(n_frames=markers.n_frames, duration=markers.duration, nan_fraction=markers.nan_fraction,
                 first_frame=int(data[0, 0]) if np.isfinite(data[0, 0]) else 1, start=start)
     return Recording(markers=markers, metadata=meta)
+
+
+def _read_filled(path: str, names: list[str], n: int) -> np.ndarray | None:
+    """The filled-sample flags :func:`write_trc` listed beside ``path`` (None without a list); a list
+    written for other bytes than the file's, or unreadable, is ignored with a warning."""
+    sidecar = Path(path + FILLED_SUFFIX)
+    if not sidecar.is_file():
+        return None
+    lines = sidecar.read_text(encoding="utf-8").splitlines()
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    if not lines or not lines[0].endswith(f"sha256 {digest}"):
+        warnings.warn(FormatWarning(f"{sidecar}: lists the filled samples of another version of {path}; "
+                                    "ignored"), stacklevel=3)
+        return None
+    mask = np.zeros((n, len(names)), dtype=bool)
+    for k, row in enumerate(csv.reader(lines[2:]), start=3):
+        try:
+            j, a, b = names.index(row[0]), int(row[1]), int(row[2])
+        except (ValueError, IndexError):
+            warnings.warn(FormatWarning(f"{sidecar}: line {k} is no 'marker,first_frame,last_frame' of "
+                                        f"{path}; the filled-sample list is ignored"), stacklevel=3)
+            return None
+        mask[max(a - 1, 0):b, j] = True
+    return mask
 
 
 def _time_column_rate(t: np.ndarray, rate: float, declared: str, path: str) -> float:
@@ -246,7 +279,12 @@ def _num(x: float) -> str:
 
 
 def write_trc(recording, path, **opts) -> None:
-    """Write the recording's markers as a tab-delimited TRC file, atomically (gaps as blank fields)."""
+    """Write the recording's markers as a tab-delimited TRC file, atomically (gaps as blank fields).
+
+    TRC has no per-sample flag, so filled samples (``Markers.filled``) are written as values and
+    listed beside the file in ``<path>.filled.csv`` (with the TRC's SHA-256), which :func:`read_trc`
+    reads back; a stale list from an earlier write is removed.
+    """
     markers = recording if isinstance(recording, Markers) else getattr(recording, "markers", None)
     if markers is None:
         raise ParameterError("write_trc needs a Recording with markers (or Markers)")
@@ -262,8 +300,35 @@ def write_trc(recording, path, **opts) -> None:
     flat = markers.positions.reshape(n, 3 * m)
     for k in range(n):
         out.append(f"{k + 1}\t{times[k]:.10g}\t" + "".join(_num(x) + "\t" for x in flat[k]))
-    with atomic_write(path, "w", newline="\n") as fh:
-        fh.write("\n".join(out) + "\n")
+    data = ("\n".join(out) + "\n").encode("utf-8")
+    sidecar = Path(str(path) + FILLED_SUFFIX)
+    if markers.filled is not None and markers.filled.any():
+        with atomic_write(sidecar, "w", newline="\n") as fh:  # first: a TRC never goes without its list
+            fh.write(_filled_list(markers.labels, markers.filled, Path(path).name, data))
+    with atomic_write(path, "wb") as fh:
+        fh.write(data)
+    if not (markers.filled is not None and markers.filled.any()):
+        sidecar.unlink(missing_ok=True)
+
+
+FILLED_SUFFIX = ".filled.csv"
+"""What :func:`write_trc` appends to a TRC's path for the list of its filled samples."""
+
+
+def _filled_list(labels, filled: np.ndarray, name: str, data: bytes) -> str:
+    """The list of a TRC's filled samples: a ``#`` line naming the file and the SHA-256 of its bytes
+    ``data``, then ``marker,first_frame,last_frame`` rows, one per run of filled frames of a marker
+    (frames as in the TRC's ``Frame#`` column, from 1, inclusive)."""
+    rows = [f"# mocapflow: samples of {name} filled, not measured; sha256 {hashlib.sha256(data).hexdigest()}",
+            "marker,first_frame,last_frame"]
+    for j, label in enumerate(labels):
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], filled[:, j].astype(np.int8), [0]))))
+        rows += [f"{_csv_field(label)},{a + 1},{b}" for a, b in zip(edges[0::2], edges[1::2])]
+    return "\n".join(rows) + "\n"
+
+
+def _csv_field(text: str) -> str:
+    return '"' + text.replace('"', '""') + '"' if any(c in text for c in ',"\n') else text
 
 
 # ------------------------------------------------------------------ MOT / STO header
