@@ -73,7 +73,7 @@ def text_bytes(path: Path) -> bytes:
 
 def world_errors(a, b) -> np.ndarray:
     """Distances (frames x points) between the joints and end sites of two motions."""
-    from mocapflow.analysis.codec import _points
+    from mocapflow.io.codec import _points
 
     pa, ea = _points(a)
     pb, eb = _points(b)
@@ -105,8 +105,8 @@ def drop_levels_baseline(motion) -> tuple[int, float]:
 
 def measure(path: Path) -> dict:
     from mocapflow import io as mio
-    from mocapflow.analysis.codec import decode_motion, encode_motion, read_header, skeleton_height
-    from mocapflow.analysis.codec_format import PREFIX
+    from mocapflow.io.codec import decode_motion, encode_motion, read_header, skeleton_height
+    from mocapflow.io.codec_format import PREFIX
 
     m = mio.read(str(path)).motion
     j, n = m.n_joints, m.n_frames

@@ -7,7 +7,7 @@ import shutil
 import pytest
 
 from mocapflow import io as mio, samples
-from mocapflow.analysis.codec import max_world_error, read_header, skeleton_height
+from mocapflow.io.codec import max_world_error, read_header, skeleton_height
 from mocapflow.cli import main
 from mocapflow.cli.compress import parse_length
 from mocapflow.errors import ParameterError
@@ -26,7 +26,7 @@ def clip(tmp_path_factory):
 @pytest.fixture(scope="module")
 def corrupt(clip, tmp_path_factory):
     """A compressed clip with one byte of its payload flipped."""
-    from mocapflow.analysis import encode_motion
+    from mocapflow.io.codec import encode_motion
 
     path = tmp_path_factory.mktemp("corrupt") / "bad.mfc"
     data = bytearray(encode_motion(clip[1], tolerance=0.5))

@@ -10,9 +10,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from mocapflow import io as mio, samples
-from mocapflow.analysis import decode_motion, encode_motion
-from mocapflow.analysis import codec_format as cf
-from mocapflow.analysis.codec import (MAX_ANGLE_STEP, _strides, error_bound_report, max_world_error, read_header,
+from mocapflow.io.codec import decode_motion, encode_motion
+from mocapflow.io import codec_format as cf
+from mocapflow.io.codec import (MAX_ANGLE_STEP, _strides, error_bound_report, max_world_error, read_header,
                                       skeleton_height)
 from mocapflow.data.motion import Motion
 from mocapflow.data.skeleton import EndSite, Skeleton

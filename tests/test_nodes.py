@@ -253,7 +253,7 @@ def _inputs(walk, knee, tmp_path):
     from mocapflow.data.markers import Markers
     from mocapflow.data.recording import Recording
     from mocapflow.data.wavelets import CompressedMotion, LiftedMotion
-    from mocapflow.analysis import encode_motion
+    from mocapflow.io.codec import encode_motion
 
     ch = knee.channel(0)
     return {Motion: knee, Recording: walk, QuaternionChannel: ch,

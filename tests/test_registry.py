@@ -131,6 +131,24 @@ def test_the_lower_layers_import_nothing_above_them():
     assert bad == []
 
 
+# The library layers in order (design.md): each may import those before it, never one after it. `native`
+# (the Rust kernel's loader) serves the maths; `display` is left out: data types hook their notebook views
+# in with imports inside `_repr_html_`, the one sanctioned upward call.
+ORDERED = ("native", "quaternion", "lifting", "analysis", "data", "io", "flow")
+
+
+def test_each_library_layer_imports_only_the_layers_before_it():
+    bad = []
+    for i, layer in enumerate(ORDERED):
+        files = sorted((SRC / layer).rglob("*.py")) if (SRC / layer).is_dir() else [SRC / f"{layer}.py"]
+        later = ORDERED[i + 1:]
+        for f in files:
+            for line, target in _imports(f):
+                if any(target == f"mocapflow.{u}" or target.startswith(f"mocapflow.{u}.") for u in later):
+                    bad.append(f"{f.relative_to(SRC.parent)}:{line} imports {target}")
+    assert bad == []
+
+
 def test_the_import_walk_sees_imports_inside_functions_and_through_importlib(tmp_path):
     f = tmp_path / "m.py"
     f.write_text("def f():\n    from mocapflow.plugins import load\n    importlib.import_module(f'mocapflow.nodes')\n")

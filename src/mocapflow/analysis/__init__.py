@@ -1,7 +1,6 @@
 """Applications of the lifting scheme: distances, compression, denoising (fixed and automatic), noise,
-baselines (classical and automatic), and a whole-motion codec with a world-space error bound; and the
-conditioning of marker data: NaN-aware filters for every signal (:mod:`~mocapflow.analysis.filters`) and
-gap filling (:mod:`~mocapflow.analysis.gapfill`).
+baselines (classical and automatic); and the conditioning of marker data: NaN-aware filters for every
+signal (:mod:`~mocapflow.analysis.filters`) and gap filling (:mod:`~mocapflow.analysis.gapfill`).
 
 Each module is a plain library, usable from a notebook without any graph: the lifting-scheme ones on
 ``(..., N, 4)`` quaternion arrays (time on axis -2), the conditioning ones on arrays with a rate or on
@@ -13,7 +12,6 @@ from mocapflow.analysis.auto_baselines import (butterworth_oracle, butterworth_w
 from mocapflow.analysis.auto_denoising import AutoChoice, auto_denoise, noise_gains
 from mocapflow.analysis.baselines import (butterworth_euler, dwt_euler_compress, dwt_euler_denoise,
                                           tangent_lowpass)
-from mocapflow.analysis.codec import decode_motion, encode_motion
 from mocapflow.analysis.compression import Compressed, compress, decode, decompress, encode
 from mocapflow.analysis.denoising import denoise, threshold_details, universal_threshold_deg
 from mocapflow.analysis.distance import distance, signal_distance, sum_distance
@@ -25,7 +23,6 @@ from mocapflow.analysis.noise import add_euler_noise
 __all__ = [
     "distance", "signal_distance", "sum_distance",
     "Compressed", "compress", "decompress", "encode", "decode",
-    "encode_motion", "decode_motion",
     "denoise", "threshold_details", "universal_threshold_deg",
     "add_euler_noise", "plot_euler", "plot_curves",
     "dwt_euler_denoise", "dwt_euler_compress", "butterworth_euler", "tangent_lowpass",

@@ -118,7 +118,7 @@ def _write_bytes(path: Path, data: bytes) -> None:
 
 def run_compress(args: argparse.Namespace) -> int:
     from mocapflow import io as mio
-    from mocapflow.analysis.codec import encode_motion, read_header, reference_length
+    from mocapflow.io.codec import encode_motion, read_header, reference_length
 
     if args.tolerance is not None and args.tolerance_share is not None:
         raise ParameterError("give --tolerance or --tolerance-share, not both")

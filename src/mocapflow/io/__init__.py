@@ -16,6 +16,10 @@ Every recording read says which way is up (``Recording.up_axis``, and where that
 came from in ``metadata["up_axis_source"]``); ``read(path, up_axis="z")`` overrides
 it for a file written in another lab frame than its format's convention.
 
+A whole motion compresses to a ``.mfc`` stream within a world-space tolerance
+(:func:`encode_motion`, :mod:`mocapflow.io.codec` with its byte layout in :mod:`mocapflow.io.codec_format`)
+and reads back as any other format (:mod:`mocapflow.io.mfc`).
+
 Readers never modify the file they read; writers write to a temporary file
 beside the target and rename it (:mod:`mocapflow.atomic`).
 """
@@ -36,7 +40,7 @@ from mocapflow.io._common import FormatWarning
 from mocapflow.registry import Registry, default_registry
 
 __all__ = ["Format", "register_format", "register_builtins", "formats", "find_format", "read", "open",
-           "open_header", "reference", "write", "FormatWarning", "Dataset"]
+           "open_header", "reference", "write", "FormatWarning", "Dataset", "encode_motion", "decode_motion"]
 
 
 def __getattr__(name):
@@ -44,6 +48,10 @@ def __getattr__(name):
         from mocapflow.io.dataset import Dataset
 
         return Dataset
+    if name in ("encode_motion", "decode_motion"):  # the .mfc codec (mocapflow.io.codec), imported on first use
+        from mocapflow.io import codec
+
+        return getattr(codec, name)
     raise AttributeError(name)
 
 

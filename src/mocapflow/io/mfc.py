@@ -1,10 +1,10 @@
-"""Compressed motions (``.mfc``, :mod:`mocapflow.analysis.codec`) as a read-only format.
+"""Compressed motions (``.mfc``, :mod:`mocapflow.io.codec`) as a read-only format.
 
 Reading decodes the stream into a :class:`~mocapflow.data.Recording` holding the motion
 (within the stream's tolerance of the original); the header alone (skeleton, rate,
 frames, tolerance, measured error) is read without decoding the samples, for lazy
 reads, :class:`~mocapflow.io.Dataset` and ``mocapflow info``. Writing goes through
-``mocapflow compress`` or :func:`mocapflow.analysis.encode_motion`, which need a
+``mocapflow compress`` or :func:`mocapflow.io.encode_motion`, which need a
 tolerance that a format table's writer cannot ask for.
 """
 
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mocapflow.analysis import codec_format
+from mocapflow.io import codec_format
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
 
@@ -48,7 +48,7 @@ def _meta(h: dict, path: str, size: int) -> dict:
 
 def read_mfc_header(path) -> dict:
     """The metadata of a compressed motion file (checksum and header fields verified, samples not decoded)."""
-    from mocapflow.analysis.codec import read_header
+    from mocapflow.io.codec import read_header
 
     data = _bytes(path)
     try:
@@ -59,7 +59,7 @@ def read_mfc_header(path) -> dict:
 
 def read_mfc(path, **opts) -> Recording:
     """Decode a compressed motion file into a :class:`Recording` with its motion."""
-    from mocapflow.analysis.codec import decode_motion
+    from mocapflow.io.codec import decode_motion
 
     if opts:
         raise ParameterError(f"read_mfc takes no options; got {sorted(opts)}")

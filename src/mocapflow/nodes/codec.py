@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, NamedTuple
 
-from mocapflow.analysis.codec import decode_motion, encode_motion, read_header, reference_length
+from mocapflow.io.codec import decode_motion, encode_motion, read_header, reference_length
 from mocapflow.data.motion import Motion
 from mocapflow.errors import ParameterError
 from mocapflow.flow import Doc, Range, node

@@ -38,7 +38,7 @@ Method (``docs/codec.md`` has the details and the measurements)
    leaves up, a track keeps its prediction alone (its residual is coded as zero) at every
    frame where all points still stay within the tolerance without it, and the joint's
    rotation within :data:`MAX_ANGLE_STEP` (5-20 % smaller streams at 120 Hz).
-5. **Entropy coding**: :mod:`mocapflow.analysis.codec_format` (a significance map, zig-zag
+5. **Entropy coding**: :mod:`mocapflow.io.codec_format` (a significance map, zig-zag
    varints of the non-zero samples, LZMA2, CRC-32, a JSON header with the skeleton).
 
 Steps are powers ``2^(-k/16)`` so the header stores small integers ``k``. Missing samples
@@ -53,7 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mocapflow.analysis import codec_format as fmt
+from mocapflow.io import codec_format as fmt
 from mocapflow.data.motion import Motion
 from mocapflow.data.skeleton import EndSite, Skeleton
 from mocapflow.errors import ParameterError
@@ -496,7 +496,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     Returns
     -------
     bytes
-        A stream in the layout of :mod:`mocapflow.analysis.codec_format`; its header records
+        A stream in the layout of :mod:`mocapflow.io.codec_format`; its header records
         the tolerance and the largest error measured on the decoded stream.
 
     Raises

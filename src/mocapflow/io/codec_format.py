@@ -13,7 +13,7 @@ A stream is, in order (all integers little-endian)::
                   (end of stream: nothing may follow)
 
 The integer stream holds ``tracks x 3 x n`` quantised values (which tracks, in which
-order, is fixed by :mod:`mocapflow.analysis.codec`; the counts follow from the header)
+order, is fixed by :mod:`mocapflow.io.codec`; the counts follow from the header)
 in two parts: a significance map, one bit per (track, sample) in that order saying
 whether any of the sample's three values is non-zero (``numpy.packbits``, most
 significant bit first, zero padding), then the values of the significant samples only,
