@@ -1,4 +1,5 @@
-"""Graph and file routes: list, open, save and validate graph files; browse workspace folders.
+"""Graph and file routes: list, open, save and validate graph files; browse workspace folders and the
+bundled samples.
 
 Graph files are ``mocapflow-graph`` JSON documents anywhere in the workspace;
 saving writes the canonical text (:func:`mocapflow.flow.dumps`) atomically, also
@@ -20,12 +21,14 @@ from fastapi import APIRouter, Request
 from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
+from mocapflow import samples
 from mocapflow.atomic import atomic_write
 from mocapflow.errors import GraphError
 from mocapflow.flow import Graph, dumps
 from mocapflow.flow.fileformat import FORMAT, from_dict
 from mocapflow.server.errors import ApiError, problem_dicts
 from mocapflow.server.security import MAX_BODY, confine, load_json, request_json
+from mocapflow.server.uploads import UPLOADS
 
 __all__ = ["router", "parse_graph", "list_graphs"]
 
@@ -169,6 +172,14 @@ def get_files(request: Request, path: str = "") -> dict:
             size = None if is_dir else child.stat().st_size
         except (OSError, RuntimeError):  # a broken link or a loop
             continue
-        entries.append({"name": child.name, "path": _relative(root, folder / child.name), "dir": is_dir,
-                        "size": size})
+        rel = _relative(root, folder / child.name)
+        entries.append({"name": child.name, "path": rel, "dir": is_dir, "size": size,
+                        "origin": "uploaded" if (rel + "/").startswith(UPLOADS + "/") else "workspace"})
     return {"path": _relative(root, folder), "entries": entries}
+
+
+@router.get("/api/samples")
+def get_samples() -> dict:
+    """The recordings bundled with mocapflow, as graphs name them (``sample:c3d/...``), with their sizes."""
+    return {"samples": [{"name": n, "path": f"sample:{n}", "size": samples.path(n).stat().st_size}
+                        for n in samples.names()]}

@@ -13,7 +13,7 @@ from starlette.exceptions import HTTPException
 from mocapflow import __version__
 from mocapflow.errors import GraphError, MocapflowError
 from mocapflow.registry import Registry, default_registry
-from mocapflow.server import api_catalog, api_graphs, api_runs, plugins, static
+from mocapflow.server import api_catalog, api_graphs, api_runs, plugins, static, uploads
 from mocapflow.server.errors import ApiError, error_response
 from mocapflow.server.plugins import Services
 from mocapflow.server.runs import RunRegistry
@@ -49,13 +49,15 @@ def _add_error_handlers(app: FastAPI) -> None:
 
 
 def create_app(workspace: Path, token: str, host: str = "127.0.0.1", port: int = 8765, *,
-               max_runs: int = 4, keep_runs: int = 8, registry: Registry | None = None) -> Guard:
+               max_runs: int = 4, keep_runs: int = 8, registry: Registry | None = None,
+               max_upload: int = uploads.MAX_UPLOAD) -> Guard:
     """The workbench ASGI app serving ``workspace`` to clients holding ``token`` at ``http://host:port``.
 
     The returned app is the FastAPI application wrapped in the :class:`Guard`
     (token, Host, Origin, body size); the FastAPI app is its ``.app``. ``registry`` holds the
     node types, data types, formats, visualisers and services it offers (default: the process's
-    default registry, with every installed plug-in).
+    default registry, with every installed plug-in). ``max_upload`` is the largest file (bytes) an
+    upload may have (:mod:`mocapflow.server.uploads`).
     """
     registry = (registry if registry is not None else default_registry()).ensure_loaded()
     runs = RunRegistry(max_active=max_runs, keep=keep_runs)
@@ -76,7 +78,8 @@ def create_app(workspace: Path, token: str, host: str = "127.0.0.1", port: int =
     api.state.registry = registry
     api.state.assignable = None
     api.state.runs = runs
+    api.state.max_upload = max_upload
     _add_error_handlers(api)
-    for module in (api_catalog, api_graphs, api_runs, plugins, static):
+    for module in (api_catalog, api_graphs, api_runs, uploads, plugins, static):
         api.include_router(module.router)
-    return Guard(api, token, allowed_hosts(host, port))
+    return Guard(api, token, allowed_hosts(host, port), streamed=uploads.PREFIX, max_streamed=max_upload)

@@ -48,15 +48,23 @@ class Guard:
       ``http://`` + one of them → 403 (both also for WebSockets);
     * a path under ``/api`` without ``token`` (``Authorization: Bearer`` or
       ``?token=``) → 401;
-    * a body above ``max_body`` bytes → 413 (by ``Content-Length`` or while reading).
+    * a body above ``max_body`` bytes → 413 (by ``Content-Length`` or while reading), read whole before
+      the app runs; under ``streamed`` (a path prefix: the uploads) the body goes to the app as it
+      arrives, and a ``Content-Length`` above ``max_streamed`` is a 413 (the route counts the rest).
     """
 
-    def __init__(self, app: ASGIApp, token: str, hosts: set[str], max_body: int = MAX_BODY) -> None:
+    def __init__(self, app: ASGIApp, token: str, hosts: set[str], max_body: int = MAX_BODY,
+                 streamed: str | None = None, max_streamed: int = 0) -> None:
         self.app = app
         self.token = token.encode()
         self.hosts = hosts
         self.origins = {f"http://{h}" for h in hosts}
         self.max_body = max_body
+        self.streamed = streamed
+        self.max_streamed = max_streamed
+
+    def _streams(self, scope: Scope) -> bool:
+        return self.streamed is not None and scope["type"] == "http" and scope["path"].startswith(self.streamed)
 
     def refusal(self, scope: Scope) -> tuple[int, str] | None:
         """``(status, message)`` if the request must be refused, else ``None``."""
@@ -75,8 +83,9 @@ class Guard:
             length = headers.get("content-length", "0")
             if not length.isdigit():
                 return 400, "bad Content-Length"
-            if int(length) > self.max_body:
-                return 413, f"request body above {self.max_body} bytes"
+            limit = self.max_streamed if self._streams(scope) else self.max_body
+            if int(length) > limit:
+                return 413, f"request body above {limit} bytes"
         return None
 
     async def __call__(self, scope: Scope, receive: Callable, send: Callable) -> None:
@@ -90,7 +99,7 @@ class Guard:
             else:
                 await error_response(*refused)(scope, receive, send)
             return
-        if scope["type"] == "websocket":
+        if scope["type"] == "websocket" or self._streams(scope):
             await self.app(scope, receive, send)
             return
         await self._bounded(scope, receive, send)
