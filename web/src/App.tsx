@@ -30,6 +30,7 @@ import { BottomPanel } from "./components/BottomPanel";
 import { ErrorDialog, HelpDialog, ContextMenu, type MenuItem } from "./components/Dialogs";
 import { Splitter, useLayout } from "./components/Layout";
 import { canvasMenu, edgeMenu, nodeMenu } from "./components/menus";
+import { UploadButtons, UploadProgress, isFileDrag, pickedFromDrop, useUploads, type Picked } from "./Upload";
 
 const nodeTypes = { mf: NodeView, note: NoteView };
 
@@ -210,6 +211,24 @@ function Editor() {
     const p = rf.screenToFlowPosition({ x: e.clientX, y: e.clientY });
     edit.addNode(type, p.x - 60, p.y - 15);
   }, [rf, specs, edit]);
+  // files dropped on the page go to data/uploads/; dropped on a node with a path setting (Read file), they set it
+  const uploads = useUploads(setStatus);
+  const [fileDrag, setFileDrag] = useState(false);
+  const uploadInto = useCallback(async (picked: Picked[], id: string | null, setting: string | undefined) => {
+    const paths = await uploads.upload(picked);
+    if (!id || !setting || !paths.length) return;
+    hist.editLevel(levelPath, (l) => (l.nodes[id] ? { ...l, nodes: { ...l.nodes, [id]: { ...l.nodes[id],
+      settings: { ...(l.nodes[id].settings ?? {}), [setting]: paths[0] } } } } : l), `set:${prefix}${id}:${setting}`);
+  }, [uploads, hist, levelPath, prefix]);
+  const onFileDrop = useCallback((e: React.DragEvent) => {
+    if (!isFileDrag(e.dataTransfer)) return;
+    e.preventDefault();
+    setFileDrag(false);
+    const id = (e.target as Element).closest?.(".react-flow__node")?.getAttribute("data-id") ?? null;
+    const entry = id ? level.nodes[id] : undefined;
+    const setting = entry && !entry.group ? specs.get(entry.type ?? "")?.settings.find((s) => s.kind === "path")?.name : undefined;
+    void pickedFromDrop(e.dataTransfer).then((p) => uploadInto(p, id, setting));
+  }, [level, specs, uploadInto]);
   const onDoubleClick = useCallback((e: React.MouseEvent) => {
     if (!(e.target as Element).classList.contains("react-flow__pane")) return;
     setQuick({ ...canvasPoint(e.clientX, e.clientY), wire: null });
@@ -262,7 +281,9 @@ function Editor() {
   const cols = `${L.paletteOpen ? `${L.palette}px 5px` : "0px 0px"} minmax(0, 1fr) ${L.sideOpen ? `5px ${L.side}px` : "0px 0px"}`;
   return (
     <EditorContext.Provider value={ctx}>
-      <div className="app">
+      <div className={"app" + (fileDrag ? " file-drag" : "")} onDrop={onFileDrop}
+        onDragOver={(e) => { if (isFileDrag(e.dataTransfer)) { e.preventDefault(); e.dataTransfer.dropEffect = "copy"; setFileDrag(true); } }}
+        onDragLeave={(e) => { if (e.relatedTarget === null) setFileDrag(false); }}>
         <Toolbar name={doc.name} filePath={io.filePath} dirty={io.dirty} canUndo={hist.canUndo} canRedo={hist.canRedo}
           running={runs.running} runStatus={run?.status ?? null} hasSelection={selectedIds.length > 0} invalidSettings={invalidSettings} status={status}
           onNew={() => { if (io.discardOk()) io.newDoc(); }} onOpen={() => { if (io.discardOk()) setDialog("open"); }} onSave={save}
@@ -282,6 +303,7 @@ function Editor() {
           <div className="canvas-col">
             <div className="canvas-head">
               <button className="small" data-testid="toggle-palette" onClick={() => toggle("paletteOpen")} title="show or hide the palette">{L.paletteOpen ? "◀" : "▶"} nodes</button>
+              <UploadButtons onPicked={(p) => void uploads.upload(p)} />
               <Breadcrumb doc={doc} levelPath={levelPath} onGo={setLevelPath} />
               <button className="small" data-testid="toggle-minimap" onClick={() => toggle("minimap")}>{L.minimap ? "hide" : "show"} map</button>
               <button className="small" data-testid="toggle-bottom" onClick={() => toggle("bottomOpen")}>{L.bottomOpen ? "▼" : "▲"} views</button>
@@ -353,6 +375,7 @@ function Editor() {
         {errorPath && <ErrorDialog path={errorPath} error={errState?.error} traceback={errState?.traceback}
           items={runs.logs.filter((l) => l.kind === "failed" && l.node === errorPath && l.item !== null)} onClose={() => setErrorPath(null)} />}
         {menu && <ContextMenu x={menu.x} y={menu.y} items={menu.items} onClose={() => setMenu(null)} />}
+        <UploadProgress state={uploads.state} onClose={uploads.dismiss} />
       </div>
     </EditorContext.Provider>
   );

@@ -1,5 +1,5 @@
 import { useEffect, useMemo, useRef, useState } from "react";
-import { api, type FileEntry, type GraphEntry, type NodeSpec, type SettingSpec } from "./api";
+import { api, type FileEntry, type GraphEntry, type NodeSpec, type SampleEntry, type SettingSpec } from "./api";
 import type { NodeEntry, Pin } from "./doc";
 import { settingError } from "./doc";
 import { shortType, typeColor } from "./colors";
@@ -250,27 +250,49 @@ function parentDir(p: string): string {
   return i <= 0 ? "" : p.slice(0, i);
 }
 
+const UPLOADED = "data/uploads";
+type Source = "workspace" | "uploaded" | "samples";
+const SOURCES: [Source, string, string][] = [["workspace", "Workspace", "the workspace's folders"],
+  ["uploaded", "Uploaded", `files uploaded from this browser (${UPLOADED}/)`], ["samples", "Bundled samples", "recordings bundled with mocapflow (sample:...)"]];
+
+/** Pick a path from the workspace, its uploaded files or the bundled samples; each file says where it comes from. */
 export function FileBrowser({ initial, onPick, onClose }: { initial: string; onPick: (p: string) => void; onClose: () => void }) {
   const [dir, setDir] = useState(() => (initial && !initial.startsWith("sample:") && initial !== "." ? parentDir(initial) : ""));
+  const [source, setSource] = useState<Source>(initial.startsWith("sample:") ? "samples" : "workspace");
   const [entries, setEntries] = useState<FileEntry[]>([]);
+  const [samples, setSamples] = useState<SampleEntry[] | null>(null);
   const [err, setErr] = useState("");
   useEffect(() => {
-    api.files(dir).then((r) => { setEntries(r.entries); setErr(""); }).catch((e) => { setErr(String(e.message)); setEntries([]); });
-  }, [dir]);
+    if (source === "samples") api.samples().then((r) => { setSamples(r.samples); setErr(""); }).catch((e) => setErr(String(e.message)));
+    else api.files(dir).then((r) => { setEntries(r.entries); setErr(""); }).catch((e) => { setErr(e.status === 404 && dir === UPLOADED ? "nothing uploaded yet: use ⇪ files or ⇪ folder, or drop files on the page" : String(e.message)); setEntries([]); });
+  }, [dir, source]);
+  const go = (s: Source) => { setSource(s); if (s === "uploaded") setDir(UPLOADED); else if (s === "workspace" && dir.startsWith(UPLOADED)) setDir(""); };
+  const shown = source === "samples" ? "sample:" : `/${dir}`;
   return (
-    <Modal testid="file-browser" title={`Workspace: /${dir}`} onClose={onClose}>
-        {err && <div className="field-error">{err}</div>}
-        <div className="file-list">
-          {dir && <div className="file-row dir" onClick={() => setDir(parentDir(dir))}>..</div>}
-          {entries.map((f) => (
-            <div key={f.path} className={"file-row" + (f.dir ? " dir" : "")} data-testid={`file-${f.path}`}
-              onClick={() => (f.dir ? setDir(f.path) : onPick(f.path))}>
-              {f.dir ? "📁 " : "📄 "}{f.name}{!f.dir && <span className="muted"> {f.size} B</span>}
-            </div>
+    <Modal testid="file-browser" title={`${SOURCES.find((x) => x[0] === source)![1]}: ${shown}`} onClose={onClose}>
+        <div className="row file-sources">
+          {SOURCES.map(([s, label, tip]) => (
+            <button key={s} className={"small" + (source === s ? " primary" : "")} data-testid={`files-source-${s}`} title={tip} onClick={() => go(s)}>{label}</button>
           ))}
         </div>
+        {err && <div className="field-error" data-testid="file-browser-error">{err}</div>}
+        <div className="file-list">
+          {source === "samples" ? samples?.map((f) => (
+            <div key={f.path} className="file-row" data-testid={`file-${f.path}`} onClick={() => onPick(f.path)}>
+              📄 {f.name}<span className="muted"> {f.size} B · bundled sample</span>
+            </div>
+          )) : <>
+            {dir && <div className="file-row dir" onClick={() => setDir(parentDir(dir))}>..</div>}
+            {entries.map((f) => (
+              <div key={f.path} className={"file-row" + (f.dir ? " dir" : "")} data-testid={`file-${f.path}`} data-origin={f.origin}
+                onClick={() => (f.dir ? setDir(f.path) : onPick(f.path))}>
+                {f.dir ? "📁 " : "📄 "}{f.name}<span className="muted">{!f.dir && ` ${f.size} B`}{f.origin === "uploaded" && " · uploaded"}</span>
+              </div>
+            ))}
+          </>}
+        </div>
         <div className="row">
-          <button onClick={() => onPick(dir || ".")}>Choose this folder</button>
+          {source !== "samples" && <button onClick={() => onPick(dir || ".")}>Choose this folder</button>}
           <button onClick={onClose}>Cancel</button>
         </div>
     </Modal>

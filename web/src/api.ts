@@ -57,7 +57,10 @@ export interface RunState {
 export interface RunPlan { per_item: string[]; once: string[]; results: string[] }
 export interface OutputSummary { type: string; summary: string; items: number | null }
 export interface GraphEntry { path: string; name: string; modified: number }
-export interface FileEntry { name: string; path: string; dir: boolean; size: number }
+/** A workspace file or folder; ``origin``: uploaded (under data/uploads/) or workspace. */
+export interface FileEntry { name: string; path: string; dir: boolean; size: number | null; origin?: "workspace" | "uploaded" }
+/** A recording bundled with mocapflow, named in graphs as ``path`` ("sample:c3d/..."). */
+export interface SampleEntry { name: string; path: string; size: number }
 
 const TOKEN_KEY = "mocapflow.token";
 
@@ -121,6 +124,7 @@ export const api = {
   preview: (id: string, output: string, item = 0, maxPoints = 2000) =>
     request<Preview>("GET", `/api/runs/${id}/preview?output=${encodeURIComponent(output)}&item=${item}&max_points=${maxPoints}`),
   files: (dir: string) => request<{ path: string; entries: FileEntry[] }>("GET", `/api/files?path=${encodeURIComponent(dir)}`),
+  samples: () => request<{ samples: SampleEntry[] }>("GET", "/api/samples"),
 };
 
 /** One message of a run's batched event stream: the state that changed and the new notes (failed, log, items, run events). */
