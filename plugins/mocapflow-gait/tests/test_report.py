@@ -309,9 +309,10 @@ def test_plugin_commands_are_added_and_a_broken_one_is_skipped(monkeypatch, caps
 
 
 def test_events_of_many_trials_take_several_pdf_pages(tmp_path):
-    trials = [f"walk{k}" for k in range(9)]
+    trials = [f"walk{k}" for k in range(12)]
     paths = write_report(make_session(variables=["KneeAngles.sagittal"], trials=trials, n_cycles=1), tmp_path)
-    # kinematics, table, events 7 + 2 trials, excluded and warnings
+    # kinematics, table, events 10 + 2 trials, excluded and warnings
     assert len(re.findall(rb"/Type\s*/Page[^s]", paths["pdf"].read_bytes())) == 5
     events = paths["html"].read_text().split(">Events</h2>")[1]
     assert all(f"<td>{t}</td>" in events for t in trials)
+    assert events.split("<table")[0].count("<img ") == 2  # the same two pages in the HTML

@@ -1,8 +1,9 @@
 """The gait report of a session: ``report.html``, ``report.pdf``, ``cycles.csv``, ``spatiotemporal.csv``.
 
-:func:`write_report` draws the same figures (matplotlib) into a self-contained HTML
-page (figures inlined as base64 PNG, CSS inline, no network) and an A4 PDF
-(``PdfPages``, no browser):
+:func:`write_report` draws each figure once (matplotlib, no pyplot: the Agg renderer for
+PNG, the PDF one for the pages) as an A4 page of the PDF (``PdfPages``, no browser) and
+puts the same figure, cropped to below the page's header, as a base64 PNG into a
+self-contained HTML page (CSS inline, no network):
 
 - the kinematic panel (Pelvis, Hip, Knee, Ankle x sagittal, frontal, transverse): mean
   +/- SD per side, left red and right green, the reference as a grey band, the mean
@@ -23,8 +24,10 @@ import base64
 import html
 import io
 import warnings
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -39,8 +42,10 @@ SIDE_COLOURS = {"L": "#d62728", "R": "#2ca02c"}
 SIDE_NAMES = {"L": "Left", "R": "Right"}
 REFERENCE_COLOUR = "#b0b0b0"
 A4 = (8.27, 11.69)
-EVENTS_PER_PAGE = 7
+EVENTS_PER_PAGE = 10
 """Trial timelines per PDF page."""
+HTML_DPI = 120
+"""Pixels per inch of the HTML's figures (an A4-wide figure: 992 pixels)."""
 
 PARAMETERS = [
     ("cadence", "Cadence"), ("walking_speed", "Walking speed"), ("stride_length", "Stride length"),
@@ -54,11 +59,12 @@ def _title(variable: str) -> str:
     return TITLES.get(variable, variable)
 
 
-def _figure(size: tuple[float, float], constrained: bool = True):
-    """A figure; the panels lay themselves out (constrained layout costs a second per panel)."""
+def _figure(size: tuple[float, float]):
+    """A figure (inches) laid out by fixed margins: a layout engine (constrained, tight) draws each page
+    once more to measure it."""
     from matplotlib.figure import Figure
 
-    return Figure(figsize=size, layout="constrained" if constrained else None)
+    return Figure(figsize=size)
 
 
 def _margins(fig, left: float, right: float, top: float, bottom: float) -> dict:
@@ -107,8 +113,11 @@ def _has_panel(curves: dict, panel) -> bool:
 def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | None, foot_off: dict) -> None:
     """One axis per variable of ``panel`` (rows x 3 columns); empty cells stay blank."""
     columns = max(len(row) for _, row in panel)
+    from matplotlib.ticker import MaxNLocator
+
     axes = fig.subplots(len(panel), columns, sharex=True, squeeze=False, gridspec_kw={
         **_margins(fig, 0.75, 0.12, 0.25, 0.75), "wspace": 0.5 if columns > 3 else 0.3, "hspace": 0.3})
+    axes[0, 0].set_xticks(range(0, 101, 20))  # shared by the panel; few ticks, few labels to draw
     x = np.arange(101)
     for r, (row_title, row) in enumerate(panel):
         for c in range(columns):
@@ -117,7 +126,7 @@ def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | No
             if not variable:
                 ax.set_axis_off()
                 continue
-            ax.set_title(_title(variable), fontsize=8.5, pad=3)
+            ax.set_title(_title(variable), fontsize=8.5, pad=3, y=1.0)  # a fixed y: no search for a free place
             ax.axhline(0, color="#777777", lw=0.5, zorder=0)
             if reference is not None and variable in reference.mean:
                 m, s = reference.mean[variable], reference.sd[variable]
@@ -138,11 +147,12 @@ def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | No
                 ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center",
                         fontsize=8, color="#888888")
             ax.set_xlim(0, 100)
+            ax.yaxis.set_major_locator(MaxNLocator(4))
             ax.tick_params(labelsize=7, length=2)
             ax.grid(True, color="#eeeeee", lw=0.5)
             if c == 0:
                 ax.set_ylabel(f"{row_title}\n{units.get(variable, '')}", fontsize=8)
-            elif units.get(variable):
+            elif units.get(variable) and units[variable] != units.get(row[0]):
                 ax.set_ylabel(units[variable], fontsize=7, color="#555555")
             if r == len(panel) - 1 or not any(row2[c] for _, row2 in panel[r + 1:] if c < len(row2)):
                 ax.set_xlabel("% gait cycle", fontsize=7.5)
@@ -161,7 +171,7 @@ def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | No
 
 def _draw_scores(fig, scores: GaitScores) -> None:
     """The Movement Analysis Profile: GVS per GPS variable, left and right, then the GPS bars."""
-    ax = fig.subplots()
+    ax = fig.subplots(gridspec_kw=_margins(fig, 0.75, 0.3, 0.45, 1.15))
     profile = scores.map
     labels = [_title(v) for v in GPS_VARIABLES] + ["GPS"]
     x = np.arange(len(labels), dtype=float)
@@ -192,30 +202,31 @@ def _draw_scores(fig, scores: GaitScores) -> None:
     ax.legend(fontsize=7.5, frameon=False, loc="upper left")
 
 
-_EVENT_ROWS = [("L", "strike"), ("L", "off"), ("R", "strike"), ("R", "off")]
-
-
 def _draw_events(fig, session, trials: list[str], top: float = 0.3) -> None:
-    """One timeline per trial: a row per side and event, stored events filled, detected hollow; ``top`` the
-    margin above (inches)."""
+    """One timeline per trial: a row per side (strikes down, foot offs up; stored events filled above the
+    line, detected hollow below it); ``top`` the margin above (inches)."""
+    from matplotlib.ticker import MaxNLocator
+
     axes = fig.subplots(max(len(trials), 1), 1, squeeze=False, gridspec_kw={
-        **_margins(fig, 0.95, 0.15, top, 0.7), "hspace": 0.6})[:, 0]
+        **_margins(fig, 0.75, 0.15, top, 0.7), "hspace": 0.75})[:, 0]
     events = session.events
     for ax, trial in zip(axes, trials):
         rows = events[events["trial"] == trial]
-        for y, (side, kind) in enumerate(_EVENT_ROWS):
-            for origin, filled in (("stored", True), ("detected", False)):
-                t = rows.loc[(rows["side"] == side) & (rows["event"] == kind) & (rows["origin"] == origin),
-                             "time_s"].to_numpy(float)
-                colour = SIDE_COLOURS[side]
-                ax.scatter(t, np.full(t.shape, -y + (0.12 if filled else -0.12)), s=22,
-                           marker="v" if kind == "strike" else "^",
-                           facecolors=colour if filled else "none", edgecolors=colour, linewidths=0.9, zorder=3)
-        ax.set_yticks([-y for y in range(4)], [f"{SIDE_NAMES[s]} {k}" for s, k in _EVENT_ROWS], fontsize=6.5)
-        ax.set_ylim(-3.6, 0.6)
+        for y, side in enumerate(("L", "R")):
+            colour = SIDE_COLOURS[side]
+            for kind in ("strike", "off"):
+                for origin, filled in (("stored", True), ("detected", False)):
+                    t = rows.loc[(rows["side"] == side) & (rows["event"] == kind) & (rows["origin"] == origin),
+                                 "time_s"].to_numpy(float)
+                    ax.plot(t, np.full(t.shape, -y + (0.17 if filled else -0.17)), ls="", ms=5,
+                            marker="v" if kind == "strike" else "^", mfc=colour if filled else "none", mec=colour,
+                            mew=0.9, zorder=3)
+        ax.set_yticks([0, -1], [SIDE_NAMES["L"], SIDE_NAMES["R"]], fontsize=7)
+        ax.set_ylim(-1.5, 0.5)
+        ax.xaxis.set_major_locator(MaxNLocator(6))
         ax.tick_params(axis="x", labelsize=6.5, length=2)
         ax.grid(True, axis="x", color="#eeeeee", lw=0.5)
-        ax.set_title(trial, fontsize=8, loc="left", pad=2)
+        ax.set_title(trial, fontsize=8, loc="left", pad=2, y=1.0)
         if len(rows):
             lo, hi = float(rows["time_s"].min()), float(rows["time_s"].max())
             pad = max(0.1, 0.05 * (hi - lo))
@@ -228,8 +239,8 @@ def _draw_events(fig, session, trials: list[str], top: float = 0.3) -> None:
 
     handles = [Line2D([], [], ls="", marker="v", color="#444444", label="strike"),
                Line2D([], [], ls="", marker="^", color="#444444", label="foot off"),
-               Line2D([], [], ls="", marker="o", color="#444444", label="stored (file)"),
-               Line2D([], [], ls="", marker="o", markerfacecolor="none", color="#444444", label="detected")]
+               Line2D([], [], ls="", marker="o", color="#444444", label="stored (file), above"),
+               Line2D([], [], ls="", marker="o", markerfacecolor="none", color="#444444", label="detected, below")]
     fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=7.5, frameon=False, bbox_to_anchor=(0.5, 0.0))
 
 
@@ -269,7 +280,8 @@ class _Content:
         self.units = {str(k): str(v) for k, v in cycles.groupby("variable", sort=False)["unit"].first().items()}
         self.counts = _cycle_counts(cycles)
         found = _cycle_counts(session.spatiotemporal)
-        no_curves = [t for t in session.trials if t not in set(cycles["trial"])]
+        with_curves = set(cycles["trial"].unique())
+        no_curves = [t for t in session.trials if t not in with_curves]
         self.foot_off = _foot_off(session)
         self.kinetics = _has_panel(self.curves, KINETIC_PANEL)
         self.scores = gait_scores(session, reference) if reference is not None else None
@@ -304,9 +316,10 @@ def _version() -> str:
     return __version__
 
 
-def _png(fig) -> str:
+def _png(page: "_Page") -> str:
+    """The part of ``page`` the HTML shows, as base64 PNG."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
+    page.fig.savefig(buf, format="png", dpi=HTML_DPI, bbox_inches=page.crop)
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
@@ -338,21 +351,28 @@ def _excluded_rows(excluded: pd.DataFrame) -> list[list[str]]:
              "whole trial" if pd.isna(r.cycle) else str(int(r.cycle)), str(r.reason)] for r in excluded.itertuples()]
 
 
-def _html(content: _Content) -> str:
+def _html(content: _Content, images: dict[str, list[str]]) -> str:
+    """The HTML page; ``images`` maps a section (kinematics, kinetics, scores, events) to its base64 PNGs."""
     parts = [f"<h1>Gait analysis report</h1><p class=\"muted\">Left <span class=\"L\">red</span>, right "
              f"<span class=\"R\">green</span>; bands mean \u00b1 SD over cycles"
              f"{'; grey: the reference' if content.reference is not None else ''}.</p>",
              _table(["", ""], [list(f) for f in content.facts], numeric_from=9, cls="facts").replace(
                  "<thead><tr><th></th><th></th></tr></thead>", "")]
-    sections = [("Kinematics", lambda: _fig_html(content, KINEMATIC_PANEL, (10, 10.5)))]
+
+    def img(part: str, alt: str) -> str:
+        return "".join(f"<img alt=\"{html.escape(alt)}\" src=\"data:image/png;base64,{b64}\">"
+                       for b64 in images.get(part, []))
+
+    sections = [("Kinematics", lambda: img("kinematics", "kinematic panel"))]
     if content.kinetics:
-        sections.append(("Kinetics", lambda: _fig_html(content, _compact(KINETIC_PANEL), (10, 8))))
+        sections.append(("Kinetics", lambda: img("kinetics", "kinetic panel")))
     sections.append(("Spatiotemporal parameters", lambda: _table(
         ["Parameter", "Unit", "Left mean \u00b1 SD (n)", "Right mean \u00b1 SD (n)"],
         [list(r) for r in content.spatiotemporal], numeric_from=2)))
     if content.scores is not None:
-        sections.append(("Gait Profile Score", lambda: _scores_html(content.scores)))
-    sections.append(("Events", lambda: _events_html(content)))
+        sections.append(("Gait Profile Score", lambda: img("scores", "Movement Analysis Profile")
+                         + _scores_table(content.scores)))
+    sections.append(("Events", lambda: img("events", "events") + _events_table(content)))
     sections.append(("Excluded cycles", lambda: _table(["Trial", "Side", "Cycle", "Reason"],
                                                        _excluded_rows(content.excluded), numeric_from=9)
                      if len(content.excluded) else "<p class=\"muted\">None: every cycle found is in the report.</p>"))
@@ -366,34 +386,19 @@ def _html(content: _Content) -> str:
             f"<style>{_CSS}</style></head><body>{''.join(parts)}</body></html>\n")
 
 
-def _img(fig, alt: str) -> str:
-    return f"<img alt=\"{html.escape(alt)}\" src=\"data:image/png;base64,{_png(fig)}\">"
-
-
-def _fig_html(content: _Content, panel, size) -> str:
-    fig = _figure(size, constrained=False)
-    content.panel(fig, panel)
-    return _img(fig, "panel")
-
-
-def _scores_html(scores: GaitScores) -> str:
-    fig = _figure((10, 4.2))
-    _draw_scores(fig, scores)
+def _scores_table(scores: GaitScores) -> str:
     rows = [[_title(v) if v != "GPS" else "GPS", *(f"{x:.2f}" if np.isfinite(x) else "\u2013" for x in row)]
             for v, row in zip(scores.map.index, scores.map.to_numpy(float))]
     note = (f"<p class=\"muted\">No reference for: {html.escape(', '.join(scores.left_out))} (no score).</p>"
             if scores.left_out else "")
-    return _img(fig, "Movement Analysis Profile") + _table(["Variable", "Left (deg)", "Right (deg)", "Overall (deg)"],
-                                                          rows) + note
+    return _table(["Variable", "Left (deg)", "Right (deg)", "Overall (deg)"], rows) + note
 
 
-def _events_html(content: _Content) -> str:
-    fig = _figure((10, 0.8 + 1.25 * max(len(content.session.trials), 1)), constrained=False)
-    _draw_events(fig, content.session, list(content.session.trials))
+def _events_table(content: _Content) -> str:
     counts = content.session.events.groupby(["trial", "origin"]).size().unstack(fill_value=0)
     rows = [[t, *(str(int(counts.loc[t, o])) if t in counts.index and o in counts else "0"
                   for o in ("stored", "detected"))] for t in content.session.trials]
-    return _img(fig, "events") + _table(["Trial", "Stored events", "Detected events"], rows)
+    return _table(["Trial", "Stored events", "Detected events"], rows)
 
 
 def _text_pages(title: str, lines: list[str]):
@@ -426,54 +431,77 @@ def _pdf_table(ax, header, rows, widths=None) -> None:
 
 
 def _header(fig, subtitle: str) -> None:
-    fig.suptitle(f"Gait analysis report \u2014 {subtitle}", fontsize=12, weight="bold", x=0.02, ha="left", y=0.97,
-                 va="top")
+    fig.text(0.02, 1 - 0.12 / (fig.bbox.height / fig.dpi), f"Gait analysis report \u2014 {subtitle}", fontsize=12,
+             weight="bold", ha="left", va="top")
 
 
-def _pdf_pages(content: _Content):
-    """The PDF's pages, as figures: kinematics, kinetics, tables and scores, events, excluded and warnings."""
-    fig = _figure(A4, constrained=False)
-    head, body = fig.subfigures(2, 1, height_ratios=[1.25, 10])
+@dataclass
+class _Page:
+    """One page of the PDF. ``part`` names the HTML section that shows it too (None: the PDF only) and
+    ``crop`` the part it shows there (a Bbox in inches: the page below its header)."""
+
+    fig: Any
+    part: str | None = None
+    crop: Any = None
+
+
+def _page(height: float, head: float):
+    """An A4-wide page ``height`` inches high: a header band ``head`` inches high and the body below it.
+    Returns ``(figure, header, body, crop)``, ``crop`` the body in inches."""
+    from matplotlib.transforms import Bbox
+
+    fig = _figure((A4[0], height))
+    top, body = fig.subfigures(2, 1, height_ratios=[head, height - head])
+    return fig, top, body, Bbox([[0, 0], [A4[0], height - head]])
+
+
+def _pages(content: _Content):
+    """The report's pages, each figure drawn once: kinematics, kinetics, the spatiotemporal table with
+    the scores, the events, the excluded cycles and warnings."""
+    fig, head, body, crop = _page(A4[1], 1.15)
     _header(head, "kinematics")
-    head.text(0.02, 0.6, "\n".join(f"{k}: {v}" for k, v in content.facts[:-1]), fontsize=7, va="top")
+    head.text(0.02, 0.62, "\n".join(f"{k}: {v}" for k, v in content.facts[:-1]), fontsize=7, va="top")
     content.panel(body, KINEMATIC_PANEL)
-    yield fig
+    yield _Page(fig, "kinematics", crop)
     if content.kinetics:
-        fig = _figure(A4, constrained=False)
-        head, body = fig.subfigures(2, 1, height_ratios=[0.45, 10])
+        fig, head, body, crop = _page(A4[1], 0.45)
         _header(head, "kinetics")
         content.panel(body, _compact(KINETIC_PANEL))
-        yield fig
-    fig = _figure(A4)
-    _header(fig, "spatiotemporal parameters" + (" and Gait Profile Score" if content.scores else ""))
-    top, bottom = fig.subfigures(2, 1, height_ratios=[1, 1.1])
+        yield _Page(fig, "kinetics", crop)
+    fig, head, body, _ = _page(A4[1], 0.45)
+    _header(head, "spatiotemporal parameters" + (" and Gait Profile Score" if content.scores else ""))
+    top, bottom = body.subfigures(2, 1, height_ratios=[1, 0.8])
     _pdf_table(top.subplots(), ["Parameter", "Unit", "Left mean \u00b1 SD (n)", "Right mean \u00b1 SD (n)"],
                [list(r) for r in content.spatiotemporal], widths=[0.25, 0.15, 0.3, 0.3])
     if content.scores is not None:
+        from matplotlib.transforms import Bbox
+
         _draw_scores(bottom, content.scores)
-    yield fig
+        yield _Page(fig, "scores", Bbox([[0, 0], [A4[0], (A4[1] - 0.45) * 0.8 / 1.8]]))
+    else:
+        yield _Page(fig)
     trials = list(content.session.trials)
     for start in range(0, max(len(trials), 1), EVENTS_PER_PAGE):
         chunk = trials[start:start + EVENTS_PER_PAGE]
-        fig = _figure((A4[0], 1.5 + 1.3 * max(len(chunk), 1)), constrained=False)
-        _header(fig, "events" + (" (continued)" if start else ""))
-        _draw_events(fig, content.session, chunk, top=0.8)
-        yield fig
+        fig, head, body, crop = _page(1.45 + 0.85 * max(len(chunk), 1), 0.45)
+        _header(head, "events" + (" (continued)" if start else ""))
+        _draw_events(body, content.session, chunk)
+        yield _Page(fig, "events", crop)
     lines = ["Excluded cycles:"] + ([f"  {t} \u00b7 {s} \u00b7 cycle {c}: {r}" for t, s, c, r in
                                      _excluded_rows(content.excluded)] or ["  none"])
     lines += ["", "Warnings:"] + ([f"  {w}" for w in content.warnings] or ["  none"])
     if content.scores is not None and content.scores.left_out:
         lines += ["", f"No reference for (no score): {', '.join(content.scores.left_out)}"]
-    yield from _text_pages("Excluded cycles and warnings", lines)
+    yield from (_Page(fig) for fig in _text_pages("Excluded cycles and warnings", lines))
 
 
-def _pdf(content: _Content, path: Path) -> None:
+def _pdf(pages: list[_Page], path: Path) -> None:
     from matplotlib.backends.backend_pdf import PdfPages
 
     with atomic_path(path) as tmp, PdfPages(tmp, metadata={"Title": "Gait analysis report",
                                                            "Creator": f"mocapflow-gait {_version()}"}) as pdf:
-        for fig in _pdf_pages(content):
-            pdf.savefig(fig)
+        for page in pages:
+            pdf.savefig(page.fig)
 
 
 def _csv(frame: pd.DataFrame, path: Path) -> None:
@@ -488,7 +516,8 @@ def write_report(session, out_dir: str | Path, reference: Reference | None = Non
     ----------
     session : GaitSession
         From :func:`mocapflow_gait.session.analyse`.
-    out_dir : path
+    out_dir : str or Path
+        The folder to write into.
     reference : Reference, optional
         The normal band drawn grey and scored against (GPS, GVS, MAP).
 
@@ -498,13 +527,18 @@ def write_report(session, out_dir: str | Path, reference: Reference | None = Non
         ``{"html", "pdf", "cycles", "spatiotemporal"}`` -> the paths written.
     """
     content = _Content(session, reference)
+    pages = list(_pages(content))
+    images: dict[str, list[str]] = {}
+    for page in pages:
+        if page.part:
+            images.setdefault(page.part, []).append(_png(page))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {"html": out / "report.html", "pdf": out / "report.pdf", "cycles": out / "cycles.csv",
              "spatiotemporal": out / "spatiotemporal.csv"}
     with atomic_write(paths["html"]) as fh:
-        fh.write(_html(content))
-    _pdf(content, paths["pdf"])
+        fh.write(_html(content, images))
+    _pdf(pages, paths["pdf"])
     _csv(session.cycles, paths["cycles"])
     _csv(session.spatiotemporal, paths["spatiotemporal"])
     return paths
