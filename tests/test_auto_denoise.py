@@ -246,12 +246,65 @@ def test_report_section_measures_and_appends(tmp_path, monkeypatch):
     assert 0.8 < auto["median"] < 1.2 and auto["worst"] >= auto["p90"] >= auto["median"]
     winter = next(r for r in summary if r["method"] == "Winter Butterworth" and r["sigma_deg"] == "all")
     assert winter["no_worse_than_winter"] == 1.0
-    monkeypatch.setattr(E, "measure", lambda files, seeds, log: rows)
+    assert list(E.measure([one], sigmas=(2.0,), seeds=1, executor="processes", log=lambda s: None)) == list(rows)
+    monkeypatch.setattr(E, "measure", lambda files, seeds, log, **kw: rows)
     report = tmp_path / "report.md"
     report.write_text("# Report\n\n## Table 1: noise reduction\n", encoding="utf-8")
     E.append_section(report, seeds=1, log=lambda s: None)
     text = report.read_text(encoding="utf-8")
     assert text.startswith("# Report\n\n## Table 1: noise reduction\n")
     assert "## Automatic denoising" in text and "Targets for `auto_denoise`" in text
+    assert "| GCV spline (tangent) | all |" in text and "no worse than GCV (tangent)" in text
     assert (tmp_path / "auto_denoising.png").stat().st_size > 10_000
     assert len(list(Table.read(tmp_path / "auto_denoising_runs.csv"))) == len(rows)
+
+
+# ------------------------------------------------------------------ Woltring's GCV spline baseline
+def _walk_joint(seed=3, sigma=2.0):
+    t = np.arange(600) / 120.0
+    clean = Q.from_euler(np.c_[0.7 * np.sin(2 * np.pi * t), 0.25 * np.sin(4 * np.pi * t + 1), 0.1 * np.cos(np.pi * t)],
+                         "ZXY")
+    return clean, A.add_euler_noise(clean, sigma, "ZXY", seed=seed)
+
+
+@pytest.mark.parametrize("space", ["tangent", "euler", "quaternion"])
+def test_gcv_spline_is_close_to_the_oracle_butterworth_on_a_smooth_joint(space):
+    clean, noisy = _walk_joint()
+    out = A.gcv_spline(noisy, rate_hz=120.0, space=space, sequence="ZXY")
+    oracle, _ = A.butterworth_oracle(noisy, clean, rate_hz=120.0, sequence="ZXY")
+    ratio = A.sum_distance(clean, out) / A.sum_distance(clean, oracle)
+    assert 0.6 < ratio < 1.15
+    assert np.allclose(np.linalg.norm(out, axis=-1), 1.0)
+
+
+def test_gcv_spline_leaves_gaps_as_gaps_and_smooths_each_run_on_its_own():
+    clean, noisy = _walk_joint()
+    noisy[200:210] = np.nan
+    noisy[400:403] = np.nan
+    out, lam = A.gcv_spline(noisy, rate_hz=120.0, return_lam=True)
+    gaps = np.isnan(out).any(axis=-1)
+    assert np.array_equal(gaps, np.isnan(noisy).any(axis=-1))
+    alone = A.gcv_spline(noisy[210:400], rate_hz=120.0)
+    assert np.allclose(out[210:400], alone)
+    assert lam.shape == (3,) and np.all(lam > 0)
+
+
+def test_gcv_spline_refuses_what_it_cannot_do():
+    _, noisy = _walk_joint()
+    with pytest.raises(ParameterError, match="space must be one of"):
+        A.gcv_spline(noisy, rate_hz=120.0, space="wavelet")
+    with pytest.raises(ParameterError, match="needs the Euler sequence"):
+        A.gcv_spline(noisy, rate_hz=120.0, space="euler")
+    with pytest.raises(ParameterError, match="rate_hz"):
+        A.gcv_spline(noisy, rate_hz=0)
+    with pytest.raises(ParameterError, match="at least 5 samples"):
+        A.gcv_spline(noisy[:4], rate_hz=120.0)
+
+
+def test_gcv_spline_node_smooths_a_real_walk():
+    motion = io.read(resolve("sample:bvh/cmu_12_01_walk.bvh")).motion
+    for space in ("tangent", "euler"):
+        out = smoothing.gcv_spline(motion, space=space)
+        assert out.rotations.shape == motion.rotations.shape
+        moved = np.nanmax(A.distance(out.rotations, motion.rotations))
+        assert 0 < moved < np.deg2rad(5)

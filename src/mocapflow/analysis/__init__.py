@@ -7,8 +7,8 @@ Each module is a plain library, usable from a notebook without any graph: the li
 markers, channels and analogs.
 """
 
-from mocapflow.analysis.auto_baselines import (butterworth_oracle, butterworth_winter, residual_cutoff,
-                                               savgol_so3, savgol_so3_auto)
+from mocapflow.analysis.auto_baselines import (butterworth_oracle, butterworth_winter, gcv_spline,
+                                               residual_cutoff, savgol_so3, savgol_so3_auto)
 from mocapflow.analysis.auto_denoising import AutoChoice, auto_denoise, noise_gains
 from mocapflow.analysis.baselines import (butterworth_euler, dwt_euler_compress, dwt_euler_denoise,
                                           tangent_lowpass)
@@ -27,6 +27,6 @@ __all__ = [
     "add_euler_noise", "plot_euler", "plot_curves",
     "dwt_euler_denoise", "dwt_euler_compress", "butterworth_euler", "tangent_lowpass",
     "auto_denoise", "AutoChoice", "noise_gains",
-    "butterworth_winter", "residual_cutoff", "savgol_so3", "savgol_so3_auto", "butterworth_oracle",
+    "butterworth_winter", "residual_cutoff", "savgol_so3", "savgol_so3_auto", "butterworth_oracle", "gcv_spline",
     "lowpass", "smooth_spline", "moving_average", "remove_offset", "resample", "fill_gaps", "fill_positions",
 ]

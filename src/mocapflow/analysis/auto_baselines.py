@@ -28,6 +28,13 @@
   ``f_c / f_Nyquist ≈ (p + 1) / (3.2 M − 4.6)`` (R. W. Schafer, "What is a
   Savitzky–Golay filter?", *IEEE Signal Processing Magazine* 28, 2011), with
   degree ``p = 2``.
+- :func:`gcv_spline` is Woltring's automatic smoother (GCVSPL; the "Woltring filter" of Vicon
+  Nexus): a cubic smoothing spline per coordinate whose penalty minimises the generalised
+  cross-validation score (Craven & Wahba 1979; Woltring 1986), computed exactly for every column
+  by :mod:`mocapflow.analysis.spline`. On rotations it runs on unwrapped Euler angles
+  (``space="euler"``), on the rotation vector around the signal's mean rotation
+  (``space="tangent"``, no Euler axes) or on the quaternion's four components, renormalised
+  (``space="quaternion"``).
 - :func:`butterworth_oracle` is **not** an automatic method: it is the
   single-cut-off Euler-angle Butterworth whose cut-off (2–20 Hz, 0.5 Hz steps)
   brings each signal closest (Σ d_q) to the *clean* signal, an upper bound on
@@ -48,7 +55,10 @@ from mocapflow.quaternion import (_conj, _exp, _log, _mul, _normalize, _positive
                                   make_continuous)
 
 __all__ = ["residual_cutoff", "butterworth_winter", "savgol_so3", "savgol_so3_auto", "savgol_half_width",
-           "butterworth_oracle"]
+           "gcv_spline", "butterworth_oracle"]
+
+GCV_SPACES = ("euler", "tangent", "quaternion")
+"""The coordinates :func:`gcv_spline` smooths rotations in."""
 
 _ORDER = 2
 _FIT_BAND = (0.4, 0.8)  # fraction of the Nyquist frequency where residuals are fitted
@@ -272,6 +282,97 @@ def savgol_so3_auto(q: ArrayLike, *, rate_hz: float, order: int = 2) -> NDArray[
         sel = wflat == w
         out[sel] = savgol_so3(flat[sel], window=int(w), order=min(order, int(w) - 1))
     return out.reshape(arr.shape)
+
+
+def gcv_spline(q: ArrayLike, *, rate_hz: float, space: str = "tangent", sequence: str | None = None,
+               return_lam: bool = False):
+    """Woltring's GCV cubic smoothing spline on rotations, told only the sample rate.
+
+    See the module docstring; each coordinate of each signal gets its own penalty.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., N, 4)
+        Unit quaternions, time on axis -2. NaN rows are gaps: each run of valid rows (5 or more)
+        is smoothed on its own, shorter runs are kept as they are, gaps stay gaps.
+    rate_hz : float, keyword-only
+        Sample rate, Hz.
+    space : {"tangent", "euler", "quaternion"}, keyword-only
+        The coordinates smoothed: the rotation vector around each signal's mean rotation (rad),
+        unwrapped Euler angles in ``sequence`` (rad), or the four quaternion components
+        (hemisphere-continuous, renormalised after smoothing).
+    sequence : str, keyword-only
+        Euler sequence (scipy names), required for ``space="euler"``.
+    return_lam : bool, keyword-only
+        Also return the penalties chosen, shape ``(..., C)`` with C = 3 (4 for quaternions), in s³.
+
+    Returns
+    -------
+    ndarray, shape (..., N, 4)
+        The smoothed rotations (and the penalties when ``return_lam``).
+
+    Examples
+    --------
+    >>> from mocapflow import quaternion as Q, analysis as A
+    >>> t = np.arange(480) / 120.0
+    >>> clean = Q.from_euler(np.c_[0.6 * np.sin(2 * np.pi * t), 0.2 * np.cos(np.pi * t), 0 * t], "ZXY")
+    >>> noisy = A.add_euler_noise(clean, 2.0, "ZXY", seed=1)
+    >>> bool(A.sum_distance(clean, gcv_spline(noisy, rate_hz=120.0)) < 0.5 * A.sum_distance(clean, noisy))
+    True
+    """
+    from mocapflow.analysis.spline import smooth
+
+    rate = _check_rate(rate_hz)
+    if space not in GCV_SPACES:
+        raise ParameterError(f"space must be one of {', '.join(GCV_SPACES)}; got {space!r}")
+    if space == "euler" and sequence is None:
+        raise ParameterError("space='euler' needs the Euler sequence of the angles (sequence='ZXY', ...)")
+    raw = np.asarray(q, dtype=np.float64)
+    if raw.ndim >= 2 and raw.shape[-1] == 4 and np.isnan(raw).any():
+        return _gcv_runs(raw, rate, space, sequence, return_lam)
+    arr = make_continuous(check_signal(q))
+    n = arr.shape[-2]
+    if n < 5:
+        raise ParameterError(f"q needs at least 5 samples on axis -2, got {n}")
+    if space == "euler":
+        coords = np.deg2rad(unwrapped_euler_deg(arr, sequence))
+    elif space == "tangent":
+        mean = _mean_rotation(arr)
+        coords = _log(_positive_w(_mul(_conj(mean), arr)))
+    else:
+        coords = arr
+    c = coords.shape[-1]
+    cols = np.moveaxis(coords, -2, 0).reshape(n, -1)          # (N, batch * C): every coordinate a column
+    fitted, lam = smooth(cols, spacing=1.0 / rate)
+    fitted = np.moveaxis(fitted.reshape((n,) + coords.shape[:-2] + (c,)), 0, -2)
+    if space == "euler":
+        out = from_euler(fitted, sequence)
+    elif space == "tangent":
+        out = _mul(mean, _exp(fitted))
+    else:
+        out = _normalize(fitted)
+    return (out, lam.reshape(coords.shape[:-2] + (c,))) if return_lam else out
+
+
+def _gcv_runs(arr: NDArray, rate: float, space: str, sequence: str | None, return_lam: bool):
+    """:func:`gcv_spline` of a signal with NaN rows: each signal's runs of valid rows on their own
+    (the penalty returned is the longest run's)."""
+    from mocapflow.analysis.filters import valid_runs
+
+    n = arr.shape[-2]
+    flat = arr.reshape((-1, n, 4))
+    out = flat.copy()
+    lam = np.full((flat.shape[0], 4 if space == "quaternion" else 3), np.nan)
+    for k, signal in enumerate(flat):
+        longest = 0
+        for a, b in valid_runs(signal.sum(axis=-1)):
+            if b - a >= 5:
+                out[k, a:b], run_lam = gcv_spline(signal[a:b], rate_hz=rate, space=space, sequence=sequence,
+                                                  return_lam=True)
+                if b - a > longest:
+                    longest, lam[k] = b - a, run_lam
+    out = out.reshape(arr.shape)
+    return (out, lam.reshape(arr.shape[:-2] + lam.shape[-1:])) if return_lam else out
 
 
 def butterworth_oracle(q: ArrayLike, clean: ArrayLike, *, rate_hz: float, sequence: str,

@@ -11,6 +11,9 @@ Butterworth (one cut-off per joint, 2–20 Hz, chosen with the clean signal;
 - ``auto_denoise``: :func:`mocapflow.analysis.auto_denoising` (told nothing);
 - ``Winter Butterworth``: :func:`mocapflow.analysis.butterworth_winter` (told the rate);
 - ``Savitzky-Golay SO(3)``: :func:`mocapflow.analysis.savgol_so3_auto` (told the rate);
+- ``GCV spline (Euler)``, ``GCV spline (tangent)``: Woltring's GCV cubic smoothing spline,
+  :func:`mocapflow.analysis.gcv_spline`, per unwrapped Euler angle or per rotation-vector coordinate
+  around the joint's mean rotation (told the rate);
 - ``lifting, fixed rule``: :func:`mocapflow.analysis.denoise` on the four finest
   levels, per-level thresholds, soft, symmetric update, 16 shifts (the rule the
   issue started from).
@@ -21,6 +24,9 @@ Butterworth (one cut-off per joint, 2–20 Hz, chosen with the clean signal;
 
 from __future__ import annotations
 
+import functools
+import os
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterable
 
@@ -29,6 +35,7 @@ import numpy as np
 from mocapflow import analysis as A
 from mocapflow.atomic import atomic_write
 from mocapflow.data.table import Table
+from mocapflow.errors import ParameterError
 from mocapflow.lifting import top_level
 from mocapflow.quaternion import _normalize
 
@@ -38,7 +45,8 @@ SIGMAS = (0.5, 2.0, 5.0)
 MIN_MOTION_DEG = 2.0
 FRAMES = 512
 ORACLE = "oracle Butterworth"
-METHODS = ("auto_denoise", "Winter Butterworth", "Savitzky-Golay SO(3)", "lifting, fixed rule")
+GCV_EULER, GCV_TANGENT = "GCV spline (Euler)", "GCV spline (tangent)"
+METHODS = ("auto_denoise", "Winter Butterworth", GCV_EULER, GCV_TANGENT, "Savitzky-Golay SO(3)", "lifting, fixed rule")
 _WALKS = ("cmu_12_01", "cmu_131_01", "cmu_131_02", "cmu_02_01", "cmu_02_02", "cmu_07_01", "Meredith")
 
 
@@ -78,48 +86,84 @@ def _per_order(q: np.ndarray, orders: list[str], fn: Callable) -> np.ndarray:
     return out
 
 
-def measure(files: Iterable[Path], *, sigmas=SIGMAS, seeds: int = 4,
+def measure(files: Iterable[Path], *, sigmas=SIGMAS, seeds: int = 4, executor: str = "inline",
             log: Callable[[str], None] = print) -> Table:
-    """One row per recording, joint, σ, seed and method: ``sum_dq`` and its ratio to the oracle."""
-    rows = Table()
+    """One row per recording, joint, σ, seed and method: ``sum_dq`` and its ratio to the oracle.
+
+    The cases (a recording at one σ and seed) are independent: ``executor`` runs them ``"inline"``,
+    on ``"threads"`` or on ``"processes"`` (a pool sized to the machine); the rows come back in the
+    same order whichever runs them."""
+    files = [Path(f) for f in files]
     for path in files:
-        motion, clean, names, orders, dropped = _load(Path(path))
-        rate, n = motion.rate, clean.shape[-2]
-        log(f"  auto denoising: {path.name}: {len(names)} moving joints ({dropped} still), {n} frames")
-        for sigma in sigmas:
-            for seed in range(seeds):
-                noisy = np.empty_like(clean)
-                for j, seq in enumerate(orders):
-                    noisy[j] = A.add_euler_noise(clean[j], sigma, seq, seed=seed * 1000 + j)
-                oracle = np.empty_like(clean)
-                cut = np.zeros(len(names))
-                for seq in sorted(set(orders)):
-                    idx = [i for i, o in enumerate(orders) if o == seq]
-                    oracle[idx], cut[idx] = A.butterworth_oracle(noisy[idx], clean[idx], rate_hz=rate, sequence=seq)
-                top = top_level(n)
-                results = {
-                    ORACLE: oracle,
-                    "auto_denoise": A.auto_denoise(noisy),
-                    "Winter Butterworth": _per_order(noisy, orders, lambda q, s: A.butterworth_winter(
-                        q, rate_hz=rate, sequence=s)),
-                    "Savitzky-Golay SO(3)": A.savgol_so3_auto(noisy, rate_hz=rate),
-                    "lifting, fixed rule": A.denoise(noisy, "level", range(top - 4, top), mode="soft",
-                                                     update="symmetric", shifts=16),
-                    "noisy": noisy,
-                }
-                dist = {m: A.sum_distance(clean, r) for m, r in results.items()}
-                for j, name in enumerate(names):
-                    for m, d in dist.items():
-                        rows.extend([dict(recording=Path(path).stem, joint=name, sigma_deg=sigma, seed=seed,
-                                         method=m, sum_dq=float(d[j]), ratio=float(d[j] / dist[ORACLE][j]),
-                                         oracle_cutoff_hz=float(cut[j]))])
+        _, clean, names, _, dropped = _load(path)
+        log(f"  auto denoising: {path.name}: {len(names)} moving joints ({dropped} still), "
+            f"{clean.shape[-2]} frames")
+    cases = [(path, sigma, seed) for path in files for sigma in sigmas for seed in range(seeds)]
+    rows = Table()
+    with _pool(executor) as run:
+        for part in run(_case, cases):
+            rows.extend(part)
     return rows
+
+
+@contextmanager
+def _pool(executor: str):
+    """A ``map(fn, items)`` that runs inline, on threads or on processes (each kernel call on its own thread:
+    the processes are the parallelism)."""
+    if executor == "inline":
+        yield map
+        return
+    if executor not in ("threads", "processes"):
+        raise ParameterError(f"executor must be inline, threads or processes; got {executor!r}")
+    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+
+    pool = ThreadPoolExecutor() if executor == "threads" else ProcessPoolExecutor(
+        max_workers=os.cpu_count(), initializer=os.environ.__setitem__, initargs=("MOCAPFLOW_THREADS", "1"))
+    with pool:
+        yield pool.map
+
+
+@functools.lru_cache(maxsize=16)
+def _load_cached(path: Path):
+    return _load(path)
+
+
+def _case(case: tuple[Path, float, int]) -> list[dict]:
+    """The rows of one recording at one noise level and seed: every method's Σd_q per joint."""
+    path, sigma, seed = case
+    motion, clean, names, orders, _ = _load_cached(path)
+    rate, n = motion.rate, clean.shape[-2]
+    noisy = np.empty_like(clean)
+    for j, seq in enumerate(orders):
+        noisy[j] = A.add_euler_noise(clean[j], sigma, seq, seed=seed * 1000 + j)
+    oracle = np.empty_like(clean)
+    cut = np.zeros(len(names))
+    for seq in sorted(set(orders)):
+        idx = [i for i, o in enumerate(orders) if o == seq]
+        oracle[idx], cut[idx] = A.butterworth_oracle(noisy[idx], clean[idx], rate_hz=rate, sequence=seq)
+    top = top_level(n)
+    results = {
+        ORACLE: oracle,
+        "auto_denoise": A.auto_denoise(noisy),
+        "Winter Butterworth": _per_order(noisy, orders, lambda q, s: A.butterworth_winter(
+            q, rate_hz=rate, sequence=s)),
+        GCV_EULER: _per_order(noisy, orders, lambda q, s: A.gcv_spline(q, rate_hz=rate, space="euler", sequence=s)),
+        GCV_TANGENT: A.gcv_spline(noisy, rate_hz=rate, space="tangent"),
+        "Savitzky-Golay SO(3)": A.savgol_so3_auto(noisy, rate_hz=rate),
+        "lifting, fixed rule": A.denoise(noisy, "level", range(top - 4, top), mode="soft",
+                                         update="symmetric", shifts=16),
+        "noisy": noisy,
+    }
+    dist = {m: A.sum_distance(clean, r) for m, r in results.items()}
+    return [dict(recording=path.stem, joint=name, sigma_deg=sigma, seed=seed, method=m, sum_dq=float(d[j]),
+                 ratio=float(d[j] / dist[ORACLE][j]), oracle_cutoff_hz=float(cut[j]))
+            for j, name in enumerate(names) for m, d in dist.items()]
 
 
 def summarise(rows: Table) -> Table:
     """Per method and σ (and over all σ): median, 90th percentile and worst of the per-case
     ratio to the oracle (a case: recording × joint × σ, averaged over seeds), and the share of
-    cases no worse than Winter's Butterworth."""
+    cases no worse than Winter's Butterworth and than the GCV spline (tangent)."""
     cases: dict = {}
     for r in rows:
         cases.setdefault((r["method"], r["sigma_deg"], r["recording"], r["joint"]), []).append(r["sum_dq"])
@@ -132,9 +176,10 @@ def summarise(rows: Table) -> Table:
                 continue
             ratio = np.array([mean[k] / mean[(ORACLE, *k[1:])] for k in keys])
             winter = np.array([mean[k] <= mean[("Winter Butterworth", *k[1:])] * (1 + 1e-9) for k in keys])
+            gcv = np.array([mean[k] <= mean[(GCV_TANGENT, *k[1:])] * (1 + 1e-9) for k in keys])
             out.extend([dict(method=m, sigma_deg=sigma, cases=len(keys), median=float(np.median(ratio)),
                             p90=float(np.percentile(ratio, 90)), worst=float(np.max(ratio)),
-                            no_worse_than_winter=float(np.mean(winter)))])
+                            no_worse_than_winter=float(np.mean(winter)), no_worse_than_gcv=float(np.mean(gcv)))])
     return out
 
 
@@ -165,21 +210,22 @@ def _figure(rows: Table, path: Path) -> None:
     plt.close(fig)
 
 
-def section(out: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4,
+def section(out: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4, executor: str = "inline",
             log: Callable[[str], None] = print) -> str:
-    """Run :func:`measure` on :func:`walking_recordings`, write CSV and figure into ``out``,
-    return the section's Markdown (without its heading)."""
+    """Run :func:`measure` on :func:`walking_recordings` (on ``executor``), write CSV and figure into
+    ``out``, return the section's Markdown (without its heading)."""
     out = Path(out)
     files = walking_recordings(data)
-    rows = measure(files, seeds=seeds, log=log)
+    rows = measure(files, seeds=seeds, executor=executor, log=log)
     rows.write(out / "auto_denoising_runs.csv")
     summary = summarise(rows)
     summary.write(out / "auto_denoising.csv")
     _figure(rows, out / "auto_denoising.png")
     table = [[r["method"], f"{r['sigma_deg']:g}" if r["sigma_deg"] != "all" else "all", r["cases"],
               f"{r['median']:.3f}", f"{r['p90']:.3f}", f"{r['worst']:.3f}",
-              f"{100 * r['no_worse_than_winter']:.0f}%"] for r in summary]
-    header = ["method", "σ [°]", "cases", "median ratio", "90th pct", "worst", "no worse than Winter"]
+              f"{100 * r['no_worse_than_winter']:.0f}%", f"{100 * r['no_worse_than_gcv']:.0f}%"] for r in summary]
+    header = ["method", "σ [°]", "cases", "median ratio", "90th pct", "worst", "no worse than Winter",
+              "no worse than GCV (tangent)"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in table]
     recs = sorted(set(rows.column("recording")))
@@ -189,8 +235,10 @@ def section(out: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4,
         f"{seeds} seeds. A *case* is a recording × joint × σ (Σd_q averaged over seeds); *ratio* is a method's "
         "Σd_q over that of the **oracle** Butterworth (one cut-off per joint, 2–20 Hz, chosen with the clean "
         "signal: not available in practice). `auto_denoise` is told nothing; Winter's Butterworth (cut-off per "
-        "Euler angle by residual analysis) and Savitzky–Golay on SO(3) (window from residual analysis) are told "
-        "the sample rate; the fixed rule is the lifting denoiser on the four finest levels with per-level "
+        "Euler angle by residual analysis), Woltring's GCV cubic smoothing spline (per unwrapped Euler angle, or "
+        "per rotation-vector coordinate around the joint's mean rotation, each with the penalty that minimises "
+        "its generalised cross-validation score, computed exactly) and Savitzky–Golay on SO(3) (window from "
+        "residual analysis) are told the sample rate; the fixed rule is the lifting denoiser on the four finest levels with per-level "
         "thresholds. Figure: per-case ratios (boxes: quartiles and median; whiskers: the whole range). "
         "![automatic denoising](auto_denoising.png)", "",
         "\n".join(lines), "", _verdict(summary)])
@@ -199,20 +247,22 @@ def section(out: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4,
 def _verdict(summary: Table) -> str:
     """The issue's targets against what was measured, over all σ."""
     row = next(r for r in summary if r["method"] == "auto_denoise" and r["sigma_deg"] == "all")
-    checks = [(f"median {row['median']:.3f}", "≤ 1.0", row["median"] <= 1.0),
-              (f"worst {row['worst']:.3f}", "≤ 1.15", row["worst"] <= 1.15),
-              (f"no worse than Winter in {100 * row['no_worse_than_winter']:.0f}% of cases", "≥ 90%",
-               row["no_worse_than_winter"] >= 0.9)]
+    checks = [(f"median {row['median']:.3f}", "≤ 0.90", row["median"] <= 0.90),
+              (f"worst {row['worst']:.3f}", "≤ 1.10", row["worst"] <= 1.10),
+              (f"no worse than the GCV spline (tangent) in {100 * row['no_worse_than_gcv']:.0f}% of cases", "≥ 80%",
+               row["no_worse_than_gcv"] >= 0.8),
+              (f"no worse than Winter in {100 * row['no_worse_than_winter']:.0f}% of cases", "≥ 95%",
+               row["no_worse_than_winter"] >= 0.95)]
     parts = [f"{got} (target {target}: {'met' if ok else '**missed**'})" for got, target, ok in checks]
     return "Targets for `auto_denoise`, all σ together: " + "; ".join(parts) + "."
 
 
 def append_section(report: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4,
-                   log: Callable[[str], None] = print) -> Path:
+                   executor: str = "inline", log: Callable[[str], None] = print) -> Path:
     """Append the section "Automatic denoising" to the report ``report`` (Markdown), writing its
-    CSV files and figure beside it; at most 4 seeds (the section's cost grows with them)."""
+    CSV files and figure beside it."""
     report = Path(report)
-    text = section(report.parent, data, seeds=max(1, min(seeds, 4)), log=log)
+    text = section(report.parent, data, seeds=seeds, executor=executor, log=log)
     before = report.read_text(encoding="utf-8") if report.exists() else ""
     with atomic_write(report) as fh:
         fh.write(before + "\n## Automatic denoising\n\n" + text + "\n")

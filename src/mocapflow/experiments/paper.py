@@ -31,12 +31,16 @@ from typing import Callable, Iterable
 import numpy as np
 
 from mocapflow import analysis as A
+from mocapflow.atomic import atomic_write
 from mocapflow.data.table import Table
 from mocapflow.errors import MocapflowError
 from mocapflow.experiments import graphs as G
-from mocapflow.experiments.auto_denoising import append_section as append_auto_denoising
+from mocapflow.experiments.auto_denoising import section as auto_denoising_section
 from mocapflow.flow import Graph, run, save
 from mocapflow.nodes.sources import resolve
+
+AUTO_DENOISING_SEEDS = 4
+"""Seeds of the "Automatic denoising" section at most (its cost grows with them; Table 1 takes ``seeds``)."""
 
 __all__ = ["PAPER_TABLE1", "PAPER_TABLE2", "KNEE_100HZ", "Experiment", "run_paper"]
 
@@ -339,16 +343,18 @@ def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = Non
     ts_text = _threshold_sweep(exp, primary)
     aj_text, aj_rows, aj_nodes = _all_joints(exp)
     gimbal_text = _gimbal_case(exp, aj_rows, aj_nodes, _dataset_patterns(exp))
+    auto_text = auto_denoising_section(exp.out, exp.data, seeds=min(seeds, AUTO_DENOISING_SEEDS),
+                                       executor=exp.executor, log=log)
     elapsed = time.perf_counter() - t0
     report = exp.out / "report.md"
-    report.write_text(_report(dict(
-        primary=primary, variant=variant, seeds=seeds, elapsed=elapsed, t1_text=t1_text, t1_stats=t1_stats,
-        t1b_text=t1b_text, t1b_stats=t1b_stats, t1_nodes=t1_nodes, t1b_nodes=t1b_nodes, t2_text=t2_text,
-        t2b_text=t2b_text, rd_text=rd_text, ts_text=ts_text, aj_text=aj_text, gimbal_text=gimbal_text,
-        why_text=_why_text(t1_stats, t1_nodes, t2_rows, t2_nodes))),
-        encoding="utf-8")
-    append_auto_denoising(report, exp.data, seeds=seeds, log=log)
-    log(f"Done in {elapsed:.0f} s. Report: {report}")
+    with atomic_write(report) as fh:
+        fh.write(_report(dict(
+            primary=primary, variant=variant, seeds=seeds, elapsed=elapsed, t1_text=t1_text, t1_stats=t1_stats,
+            t1b_text=t1b_text, t1b_stats=t1b_stats, t1_nodes=t1_nodes, t1b_nodes=t1b_nodes, t2_text=t2_text,
+            t2b_text=t2b_text, rd_text=rd_text, ts_text=ts_text, aj_text=aj_text, gimbal_text=gimbal_text,
+            why_text=_why_text(t1_stats, t1_nodes, t2_rows, t2_nodes)))
+            + "\n## Automatic denoising\n\n" + auto_text + "\n")
+    log(f"Done in {time.perf_counter() - t0:.0f} s. Report: {report}")
     return report
 
 

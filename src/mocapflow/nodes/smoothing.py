@@ -1,5 +1,5 @@
 """Denoising nodes: the lifting-scheme threshold (eq. 8), the automatic denoiser, and the classical
-and automatic baselines (Winter's Butterworth, Savitzky-Golay on SO(3))."""
+and automatic baselines (Winter's Butterworth, Woltring's GCV spline, Savitzky-Golay on SO(3))."""
 
 from __future__ import annotations
 
@@ -124,6 +124,21 @@ def butterworth_winter(motion: Motion) -> Motion:
     angle, each angle's cut-off from Winter's residual analysis."""
     out = per_order(motion, lambda q, seq: A.butterworth_winter(q, rate_hz=motion.rate, sequence=seq))
     return with_rotations(motion, out, " butterworth (Winter)")
+
+
+@node("mocapflow.denoise.gcv_spline", category="denoise", title="GCV spline (Woltring)")
+def gcv_spline(motion: Motion,
+               space: Annotated[Literal["tangent", "euler", "quaternion"],
+                                Doc("coordinates smoothed: rotation vector around the mean rotation, "
+                                    "unwrapped Euler angles, or quaternion components")] = "tangent") -> Motion:
+    """Automatic baseline: Woltring's generalised cross-validation cubic smoothing spline, each
+    coordinate of each joint with its own penalty, told only the sample rate (the "Woltring
+    filter" of Vicon Nexus). NaN rows are gaps: each run of valid frames is smoothed on its own."""
+    if space == "euler":
+        out = per_order(motion, lambda q, seq: A.gcv_spline(q, rate_hz=motion.rate, space="euler", sequence=seq))
+    else:
+        out = A.gcv_spline(motion.rotations, rate_hz=motion.rate, space=space)
+    return with_rotations(motion, out, " GCV spline")
 
 
 @node("mocapflow.denoise.savgol_so3", category="denoise", title="Savitzky-Golay on SO(3)")
