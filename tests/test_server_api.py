@@ -304,7 +304,7 @@ def test_file_browser(client, workspace):
     assert {e["name"]: e["dir"] for e in root["entries"]} == {"data": True, "graphs": True}
     data = client.get("/api/files", params={"path": "data"}, headers=AUTH).json()
     assert data["entries"] == [{"name": "README.md", "path": "data/README.md", "dir": False,
-                                "size": (workspace / "data/README.md").stat().st_size}]
+                                "size": (workspace / "data/README.md").stat().st_size, "origin": "workspace"}]
     refused(client.get("/api/files", params={"path": "nowhere"}, headers=AUTH), 404)
 
 

@@ -116,7 +116,8 @@ class Registry:
 
     def ensure_loaded(self) -> "Registry":
         """Run the pending loaders (once, in order); returns the registry. Other threads wait for them;
-        a loader that looks something up meanwhile sees what is registered so far."""
+        a loader that looks something up meanwhile sees what is registered so far. A loader leaves the
+        list only once it has run, so that no other thread takes the registry for loaded before then."""
         if not self.loaders:
             return self
         with self._lock:
@@ -125,7 +126,10 @@ class Registry:
             self._loading = True
             try:
                 while self.loaders:
-                    self.loaders.pop(0)(self)
+                    try:
+                        self.loaders[0](self)
+                    finally:
+                        self.loaders.pop(0)
             finally:
                 self._loading = False
         return self

@@ -79,6 +79,7 @@ def create_app(workspace: Path, token: str, host: str = "127.0.0.1", port: int =
     api.state.assignable = None
     api.state.runs = runs
     api.state.max_upload = max_upload
+    api.state.plugin_assets = plugins.Assets(registry)
     _add_error_handlers(api)
     for module in (api_catalog, api_graphs, api_runs, uploads, plugins, static):
         api.include_router(module.router)
