@@ -4,9 +4,10 @@ A synthetic 31-joint motion of 4096 frames (120 Hz) with Euler noise of 2°. Tim
 the same run, as peers: scipy's zero-phase Butterworth (``butter`` + ``sosfiltfilt``,
 2nd order, 6 Hz) on the 93 unwrapped Euler angles (with the quaternion ↔ Euler
 conversions it needs), Winter's residual analysis with that filter
-(``butterworth_winter``), Savitzky-Golay on SO(3) (``savgol_so3_auto``), and the
+(``butterworth_winter``), Woltring's GCV cubic smoothing spline (``gcv_spline``, on the
+rotation vector and on Euler angles), Savitzky-Golay on SO(3) (``savgol_so3_auto``), and the
 lifting transform itself (one forward and inverse, the Rust kernel). Best of
-``--repeat`` runs; the target is ``auto_denoise`` under 1 s.
+``--repeat`` runs; the target (issue 28) is ``auto_denoise`` under 0.5 s.
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ def main() -> None:
         "auto_denoise (16 shifts)": lambda: A.auto_denoise(q),
         "Butterworth 6 Hz on Euler (scipy sosfiltfilt)": lambda: A.butterworth_euler(q, 6.0, 120.0, "ZXY"),
         "Butterworth, Winter's cut-off": lambda: A.butterworth_winter(q, rate_hz=120.0, sequence="ZXY"),
+        "GCV spline (tangent)": lambda: A.gcv_spline(q, rate_hz=120.0),
+        "GCV spline (Euler)": lambda: A.gcv_spline(q, rate_hz=120.0, space="euler", sequence="ZXY"),
         "Savitzky-Golay SO(3), automatic window": lambda: A.savgol_so3_auto(q, rate_hz=120.0),
         "lifting forward + inverse (symmetric)": lambda: L.inverse(L.forward(q, update="symmetric")),
     }
@@ -58,8 +61,8 @@ def main() -> None:
     ref = times["Butterworth 6 Hz on Euler (scipy sosfiltfilt)"]
     for name, t in times.items():
         print(f"  {name:48s} {t * 1e3:8.1f} ms   {t / ref:6.2f}x the Butterworth")
-    verdict = "meets" if times["auto_denoise (16 shifts)"] < 1.0 else "MISSES"
-    print(f"auto_denoise {verdict} the 1 s target")
+    verdict = "meets" if times["auto_denoise (16 shifts)"] < 0.5 else "MISSES"
+    print(f"auto_denoise {verdict} the 0.5 s target")
 
 
 if __name__ == "__main__":
