@@ -228,13 +228,44 @@ def test_value_streams_round_trip(tracks, n, seed, zeros):
 
 
 def test_prefix_layout(walk):
-    data = walk[2]
-    magic, version, hlen, plen, crc = struct.unpack_from("<4sBIII", data)
-    assert (magic, version) == (b"MFMC", 1) and 17 + hlen + plen == len(data)
-    assert crc == zlib.crc32(data[17:])
+    m, _, data = walk
+    magic, version, crc = struct.unpack_from("<4sBI", data)
+    assert (magic, version) == (b"MFMC", 2) and crc == zlib.crc32(data[9:])
     header = read_header(data)
-    assert header["codec"] == "mocapflow-motion" and header["n_frames"] == 524
-    assert header["skeleton"]["names"][0] == "Hips"
+    assert header["codec"] == "mocapflow-motion" and header["n_frames"] == 524 and header["version"] == 2
+    assert header["skeleton"]["names"][0] == "Hips" and header["height"] == skeleton_height(m.skeleton)
+
+
+def test_binary_header_is_compact(walk):
+    """The binary header (names, offsets, channels, steps) costs well under version 1's DEFLATE JSON."""
+    import json
+    import lzma
+
+    m, tol, data = walk
+    header, values = cf.unpack(data, lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
+                                                h["n_frames"]))
+    binary = len(lzma.compress(cf.header_bytes(header), format=lzma.FORMAT_RAW, filters=cf._FILTERS_V2))
+    text = len(zlib.compress(json.dumps(header).encode(), 9))
+    assert binary < 0.65 * text
+
+
+@pytest.mark.parametrize("name,acl", [("edge/bvh/pybvh_full_precision_frame_time.bvh", 242),
+                                      ("edge/bvh/pybvh_rotation_first_root.bvh", 259)])
+def test_short_clips_are_no_larger_than_acl(shared_data, name, acl):
+    """The 3- and 4-frame fixtures take fewer bytes than ACL's measured buffers (../shared/docs/measurements.md:
+    967.0 B/joint·s x 2 joints x 3/24 s, 517.2 x 4 x 4/25 s) at the same 0.05 % bound."""
+    clip = mio.read(str(shared_data / name)).motion
+    tol = 0.0005 * skeleton_height(clip.skeleton)
+    data = encode_motion(clip, tolerance=tol)
+    assert len(data) <= acl and max_world_error(clip, decode_motion(data)) <= tol
+
+
+@pytest.mark.parametrize("value", [0.0, 2.40183, -1.59283, 120.00048000192001, 1e-300, 5e-324, 1.7976931348623157e308,
+                                   0.1 + 0.2, -0.0, 1e22, 123456789012345678.0])
+def test_header_reals_are_exact(value):
+    r = cf._Reader(cf._real_bytes(value))
+    back = r.real()
+    assert back == value and str(back) == str(value) and r.pos == len(r.data)
 
 
 @pytest.fixture(scope="module")
@@ -289,29 +320,81 @@ def _repack(stream: bytes, edit) -> bytes:
 
 @pytest.mark.parametrize("edit", [
     lambda h: h.update(n_frames=h["n_frames"] + 1),
-    lambda h: h.update(n_frames=-3),
     lambda h: h.update(n_frames=10 ** 12),
     lambda h: h.update(translations=[0, 0]),
     lambda h: h.update(translations=[]),
     lambda h: h["steps"].update(rotation=h["steps"]["rotation"][:-1]),
-    lambda h: h["skeleton"].update(parents=[5] + h["skeleton"]["parents"][1:]),
-    lambda h: h["skeleton"].update(orders=["ABC"] * len(h["skeleton"]["orders"])),
+    lambda h: h["skeleton"]["parents"].__setitem__(3, 3),
+    lambda h: h["skeleton"]["parents"].__setitem__(3, -2),
+    lambda h: h["skeleton"]["end_sites"][0].__setitem__(0, 40),
     lambda h: h.update(gaps={"rotation": [[0, 30, 99]]}),
     lambda h: h.update(rate=-1),
-    lambda h: h.update(codec="other"),
-    lambda h: h.pop("skeleton"),
+    lambda h: h.update(rate=float("inf")),
 ])
 def test_forged_headers_are_format_errors(small, edit):
     with pytest.raises(FormatError):
         decode_motion(_repack(small[1], edit))
 
 
+def _forge2(header: bytes, raw: bytes) -> bytes:
+    """A version-2 stream of the given binary header and integer stream bytes, checksummed as the encoder does."""
+    import lzma
+
+    body = lzma.compress(header + raw, format=lzma.FORMAT_RAW, filters=cf._FILTERS_V2)
+    return struct.pack("<4sBI", b"MFMC", 2, zlib.crc32(body)) + body
+
+
+def test_forged_binary_headers_are_format_errors(small):
+    """Bytes the binary header cannot hold: an order or up-axis code out of range, a channel code, a name that
+    is not UTF-8, a cut real, a header that ends early, counts beyond the header, a body that does not end."""
+    import lzma
+
+    header, values = cf.unpack(small[1], lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
+                                                    h["n_frames"]))
+    hb, raw = cf.header_bytes(header), cf.encode_values(values)
+    assert decode_motion(_forge2(hb, raw)).n_frames == 40
+    name = len(cf._text(header["name"]))
+    at = name + len(cf._real_bytes(header["rate"])) + len(cf._real_bytes(header["start"]))
+    cases = {"up axis code": hb[:at] + b"\x07" + hb[at + 1:],
+             "ends early": hb[:-3],
+             "not UTF-8": cf._uvarint(2) + b"\xff\xfe" + hb[name:],
+             "real number": hb[:name] + b"\x3f" + hb[name + 1:],
+             "longer than 64 bits": b"\xff" * 11 + hb}
+    for why, bad in cases.items():
+        with pytest.raises(FormatError, match=why) as info:
+            decode_motion(_forge2(bad, b"" if why == "ends early" else raw))
+        assert info.value.offset == cf.PREFIX.size
+    with pytest.raises(FormatError):
+        decode_motion(_forge2(hb, raw[:-2]))
+    body = lzma.compress(hb + raw, format=lzma.FORMAT_RAW, filters=cf._FILTERS_V2)[:-4]
+    with pytest.raises(FormatError, match="does not end|corrupt"):
+        decode_motion(struct.pack("<4sBI", b"MFMC", 2, zlib.crc32(body)) + body)
+
+
+def test_version_1_streams_still_decode(small):
+    """A stream of format version 1 (DEFLATE JSON header, separate payload) reads as before."""
+    import json
+
+    m, stream = small
+    header, values = cf.unpack(stream, lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
+                                                  h["n_frames"]))
+    header.pop("version")
+    header["height"] = skeleton_height(m.skeleton)
+    old = _forge(json.dumps(header).encode(), cf.encode_values(values))
+    h = read_header(old)
+    assert h["version"] == 1 and h["height"] == header["height"]
+    back, new = decode_motion(old), decode_motion(stream)
+    assert np.array_equal(back.rotations, new.rotations) and max_world_error(m, back) <= 0.05
+
+
 def _forged_text(stream: bytes, edit) -> bytes:
-    """A stream whose header JSON was edited (NaN allowed, as a forger would write it), CRC recomputed."""
+    """A version-1 stream whose header JSON was edited (NaN allowed, as a forger would write it), CRC recomputed."""
     import json
 
     header, values = cf.unpack(stream, lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
                                                   h["n_frames"]))
+    header.pop("version")
+    header["height"] = 25.0
     edit(header)
     return _forge(json.dumps(header).encode(), cf.encode_values(values))
 
@@ -333,8 +416,8 @@ def _forged_text(stream: bytes, edit) -> bytes:
     (lambda h: h["skeleton"]["orders"].__setitem__(1, [0]), r"skeleton.orders\[1\]"),  # found by a header fuzz
 ])
 def test_forged_header_fields_are_located_format_errors(walk, tmp_path, capsys, edit, field):
-    """Every field the decoder trusts is checked in one place (codec_format.check_header), named, at byte 17,
-    for the header alone, for the decoder and for ``mocapflow info`` (one line, exit 2)."""
+    """Every field the decoder trusts is checked in one place (codec_format.check_header), named, at byte 17
+    of a version-1 stream, for the header alone, for the decoder and for ``mocapflow info`` (one line, exit 2)."""
     from mocapflow.cli import main
     from mocapflow.io.mfc import read_mfc_header
 
@@ -342,7 +425,7 @@ def test_forged_header_fields_are_located_format_errors(walk, tmp_path, capsys, 
     for call in (read_header, decode_motion):
         with pytest.raises(FormatError, match=field) as info:
             call(bad)
-        assert info.value.offset == cf.PREFIX.size
+        assert info.value.offset == cf.PREFIX_V1.size
     path = tmp_path / "forged.mfc"
     path.write_bytes(bad)
     with pytest.raises(FormatError, match="forged.mfc"):
@@ -368,8 +451,8 @@ def test_not_a_stream():
 
 def test_other_version_is_refused(small):
     bad = bytearray(small[1])
-    bad[4] = 2
-    with pytest.raises(FormatError, match="version 2"):
+    bad[4] = 3
+    with pytest.raises(FormatError, match="version 3"):
         decode_motion(bytes(bad))
 
 
@@ -461,4 +544,27 @@ def test_forged_bodies_with_a_valid_checksum_never_crash(small, data):
     except FormatError:
         return
     h = read_header(_forge(bytes(text), bytes(raw)))
+    assert d.n_frames == h["n_frames"] and d.n_joints == len(h["skeleton"]["names"])
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.data())
+def test_forged_binary_bodies_never_crash(small, data):
+    """The same for version 2: any binary header and integer stream behind a valid checksum."""
+    header, values = cf.unpack(small[1], lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
+                                                    h["n_frames"]))
+    hb, raw = bytearray(cf.header_bytes(header)), bytearray(cf.encode_values(values))
+    target = data.draw(st.sampled_from(["header", "raw", "both"]))
+    for buf in ([hb] if target == "header" else [raw] if target == "raw" else [hb, raw]):
+        for _ in range(data.draw(st.integers(1, 3))):
+            i = data.draw(st.integers(0, len(buf) - 1))
+            buf[i] = data.draw(st.integers(0, 255))
+        if data.draw(st.booleans()):
+            del buf[data.draw(st.integers(0, len(buf) - 1)):]
+    stream = _forge2(bytes(hb), bytes(raw))
+    try:
+        d = decode_motion(stream)
+    except FormatError:
+        return
+    h = read_header(stream)
     assert d.n_frames == h["n_frames"] and d.n_joints == len(h["skeleton"]["names"])

@@ -666,7 +666,7 @@ def _pack(motion: Motion, coded: tuple[_Plan, tuple[list, list]], gaps: dict, to
     header = {
         "codec": CODEC_NAME, "name": motion.name, "rate": motion.rate, "start": motion.start,
         "up_axis": motion.up_axis, "n_frames": n, "tolerance": tol, "max_error": err,
-        "height": skeleton_height(motion.skeleton), "skeleton": _skeleton_dict(motion.skeleton),
+        "skeleton": _skeleton_dict(motion.skeleton),
         "translations": sorted(plan.trans), "grid": _GRID,
         "steps": {"rotation": plan.krot.tolist(), "translation": plan.ktr.tolist()},
         "gaps": gaps,
@@ -677,9 +677,13 @@ def _pack(motion: Motion, coded: tuple[_Plan, tuple[list, list]], gaps: dict, to
 def read_header(data) -> dict:
     """The header of a compressed motion (skeleton, rate, frames, tolerance, measured error), checked.
 
+    ``version`` is the stream's format version; ``height`` its skeleton's :func:`skeleton_height`.
     Raises :class:`FormatError` for anything that is not an intact stream.
     """
-    return fmt.read_header(data)
+    h = fmt.read_header(data)
+    if "height" not in h:
+        h["height"] = skeleton_height(_skeleton_from(h["skeleton"]))
+    return h
 
 
 def decode_motion(data) -> Motion:

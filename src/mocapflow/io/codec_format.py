@@ -1,16 +1,20 @@
 """The byte layout of a compressed motion (``.mfc``): framing, checksum, header and integer stream.
 
-A stream is, in order (all integers little-endian)::
+A stream of version 2 (:data:`VERSION`, written) is, in order (integers little-endian)::
 
     offset  size  field
     0       4     magic  b"MFMC"
-    4       1     format version (VERSION)
-    5       4     h: length of the compressed header (bytes)
-    9       4     p: length of the compressed payload (bytes)
-    13      4     CRC-32 (zlib.crc32) of the h + p bytes that follow
-    17      h     header: UTF-8 JSON, raw DEFLATE (zlib, wbits -15)
-    17+h    p     payload: raw LZMA2 (no container; preset 9e, 1 MiB window) of the integer stream
-                  (end of stream: nothing may follow)
+    4       1     format version, 2
+    5       4     CRC-32 (zlib.crc32) of the body, every byte that follows
+    9       ...   body: raw LZMA2 (no container; preset 9e, 1 MiB window, lc 1, lp 0, pb 0) of
+                  the binary header (:func:`header_bytes`) followed by the integer stream
+
+The header is a sequence of LEB128 varints (signed ones zig-zag mapped), UTF-8 names behind
+their length, and reals written exactly as their shortest decimal (``zigzag(m)·32 + e + 16``
+for ``m·10^e``; 31 and the 8 IEEE bytes when there is none): one LZMA2 stream for header and
+payload costs less than two, and the names and the skeleton compress with the samples.
+Version 1 streams (a 17-byte prefix with both lengths, a DEFLATE JSON header, a separate LZMA2
+payload) are still read.
 
 The integer stream holds ``tracks x 3 x n`` quantised values (which tracks, in which
 order, is fixed by :mod:`mocapflow.io.codec`; the counts follow from the header)
@@ -22,19 +26,16 @@ every x, then every y, then every z, each zig-zag mapped (``0, -1, 1, -2 … →
 bytes but a value's last). Most residuals of a smooth clip are zero on the finest levels;
 the map keeps them out of the values (measured 4-6 % smaller than varints of every value).
 
-Every corruption is caught before any value is used: a wrong magic, version or length
-and any flipped bit (the CRC covers header and payload) raise :class:`FormatError`
-with the byte offset; so do a header that is not the JSON the decoder expects (every field is
-checked in one place, :func:`check_header`) and a
-payload that holds more or fewer values than the header announces, set padding bits, or
-a significant sample whose values are all zero. The payload is inflated with a size
-limit derived from the header, so a
-forged stream cannot make the decoder allocate without bound.
+Every corruption is caught before any value is used: a wrong magic or version and any
+flipped, missing or added byte (the CRC covers the whole body) raise :class:`FormatError`
+with the byte offset; so do a header that is not what the decoder expects (cut, a code out
+of range, then every field checked in one place, :func:`check_header`), a body whose LZMA2
+stream does not end or has bytes after its end, and a payload that holds more or fewer values
+than the header announces, set padding bits, or a significant sample whose values are all
+zero. The body is inflated with size limits (:data:`HEADER_LIMIT`, then one derived from the
+header), so a forged stream cannot make the decoder allocate without bound.
 
-Standard-library codecs only (zlib, lzma): every Python has them, and LZMA2 over this
-layout was measured within a few percent of the values' zeroth-order entropy per
-track (see ``docs/codec.md``); a hand-written arithmetic coder in Python would decode
-orders of magnitude slower than the numpy varint reader here.
+Standard-library codecs only (lzma, zlib for the CRC and version 1): every Python has them.
 """
 
 from __future__ import annotations
@@ -50,14 +51,23 @@ from numpy.typing import NDArray
 
 from mocapflow.errors import FormatError, ParameterError
 
-__all__ = ["MAGIC", "VERSION", "PREFIX", "CODEC_NAME", "GRID", "STEP_EXPONENTS", "MAX_TRACK_SAMPLES", "pack",
+__all__ = ["MAGIC", "VERSION", "VERSIONS", "PREFIX", "PREFIX_V1", "CODEC_NAME", "GRID", "STEP_EXPONENTS", "MAX_TRACK_SAMPLES", "pack",
            "unpack", "read_header", "check_header", "zigzag_varint", "varint_zigzag", "encode_values",
            "decode_values", "sniff"]
 
 MAGIC = b"MFMC"
-VERSION = 1
-PREFIX = struct.Struct("<4sBIII")
-"""magic, version, header length, payload length, CRC-32."""
+VERSION = 2
+VERSIONS = (1, 2)
+"""The versions this module reads (it writes :data:`VERSION`)."""
+PREFIX = struct.Struct("<4sBI")
+"""Version 2: magic, version, CRC-32 of the body (everything after the prefix)."""
+PREFIX_V1 = struct.Struct("<4sBIII")
+"""Version 1: magic, version, header length, payload length, CRC-32."""
+HEADER_LIMIT = 1 << 24
+"""Largest binary header (bytes inflated) a version-2 stream may have: names of 16 MiB are not a motion."""
+CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
+"""Channel names a version-2 header stores as one byte (others as text)."""
+ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 CODEC_NAME = "mocapflow-motion"
 GRID = 16
 """Quantisation steps are ``2^(-k/GRID)``; the header stores the integers ``k``."""
@@ -70,6 +80,9 @@ _ORDERS = {a + b + c for a in "XYZ" for b in "XYZ" for c in "XYZ" if len({a, b, 
 _FILTERS = [{"id": lzma.FILTER_LZMA2, "preset": 9 | lzma.PRESET_EXTREME, "dict_size": 1 << 20}]
 """LZMA2 at its strongest preset but a 1 MiB window (part of the format: the decoder uses the same
 filter chain); encoding then needs tens of MB of memory, not preset 9's 674 MiB."""
+_FILTERS_V2 = [{"id": lzma.FILTER_LZMA2, "preset": 9 | lzma.PRESET_EXTREME, "dict_size": 1 << 20,
+                "lc": 1, "lp": 0, "pb": 0}]
+"""Version 2: one literal context bit and no position bits (measured 0.5-4 % smaller on the bench clips)."""
 
 
 def sniff(head: bytes) -> bool:
@@ -152,13 +165,186 @@ def decode_values(raw: bytes, tracks: int, n: int, offset: int = 0) -> NDArray[n
 
 
 def pack(header: dict, values: NDArray) -> bytes:
-    """The stream of ``header`` (JSON-able dict) and the integer ``values`` (tracks, 3, n)."""
-    text = json.dumps(header, separators=(",", ":"), allow_nan=False).encode()
-    comp = zlib.compressobj(9, zlib.DEFLATED, -15)
-    hbytes = comp.compress(text) + comp.flush()
-    payload = lzma.compress(encode_values(values), format=lzma.FORMAT_RAW, filters=_FILTERS)
-    crc = zlib.crc32(payload, zlib.crc32(hbytes))
-    return PREFIX.pack(MAGIC, VERSION, len(hbytes), len(payload), crc) + hbytes + payload
+    """The version-2 stream of ``header`` (the fields of :func:`check_header`) and the integer
+    ``values`` (tracks, 3, n): the binary header and the integer stream through one LZMA2 stream."""
+    body = lzma.compress(header_bytes(header) + encode_values(values), format=lzma.FORMAT_RAW,
+                         filters=_FILTERS_V2)
+    return PREFIX.pack(MAGIC, VERSION, zlib.crc32(body)) + body
+
+
+# ---------------------------------------------------------------- the binary header (version 2)
+def _uvarint(v: int) -> bytes:
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        raise ParameterError(f"a header field must be a non-negative integer here; got {v!r}")
+    out = bytearray()
+    while True:
+        b, v = v & 0x7F, v >> 7
+        out.append(b | (0x80 if v else 0))
+        if not v:
+            return bytes(out)
+
+
+def _svarint(v: int) -> bytes:
+    return _uvarint(2 * v if isinstance(v, int) and v >= 0 else -2 * v - 1)
+
+
+def _text(v: str) -> bytes:
+    b = v.encode("utf-8")
+    return _uvarint(len(b)) + b
+
+
+def _decimal(x: float) -> tuple[int, int] | None:
+    """``(m, e)`` with ``float(f"{m}e{e}") == x`` from the shortest repr, or None (-0.0, no short form)."""
+    if not math.isfinite(x):
+        return None
+    if x == 0.0:
+        return (0, 0) if math.copysign(1.0, x) > 0 else None
+    digits = repr(float(x)).lower()
+    mant, _, exp = digits.partition("e")
+    whole, _, frac = mant.partition(".")
+    m, e = int(whole + frac), int(exp or 0) - len(frac)
+    while m and m % 10 == 0:
+        m, e = m // 10, e + 1
+    return (m, e) if -16 <= e < 15 and abs(m) < 1 << 53 and float(f"{m}e{e}") == x else None
+
+
+def _real_bytes(x: float) -> bytes:
+    """A float64, exactly: its shortest decimal as ``zigzag(m)·32 + e + 16`` (2.40183: 4 bytes, 0: 1),
+    or 31 and the 8 IEEE bytes."""
+    d = _decimal(x)
+    if d is None:
+        return _uvarint(31) + struct.pack("<d", x)
+    m, e = d
+    return _uvarint((2 * m if m >= 0 else -2 * m - 1) * 32 + e + 16)
+
+
+def header_bytes(h: dict) -> bytes:
+    """The binary header of version 2: varints, exact decimal reals, names as UTF-8 (``docs/codec.md``)."""
+    sk = h["skeleton"]
+    j = len(sk["names"])
+    out = [_text(h.get("name", "")), _real_bytes(h["rate"]), _real_bytes(h["start"]),
+           bytes([(None, "x", "y", "z").index(h.get("up_axis"))]), _uvarint(h["n_frames"]),
+           _real_bytes(h["tolerance"]), _real_bytes(h["max_error"]), _text(sk["unit"]), _uvarint(j)]
+    for i in range(j):
+        out.append(_text(sk["names"][i]) + _uvarint(i - sk["parents"][i]) + bytes([ORDERS.index(sk["orders"][i])]))
+        out += [_real_bytes(v) for v in sk["offsets"][i]]
+    chans = sk["channels"]
+    out.append(_uvarint(1 if chans else 0))
+    for c in chans:
+        out.append(_uvarint(len(c)))
+        out += [bytes([CHANNELS.index(x)]) if x in CHANNELS else bytes([255]) + _text(x) for x in c]
+    out.append(_uvarint(len(sk["end_sites"])))
+    for parent, offset, name in sk["end_sites"]:
+        out.append(_uvarint(parent) + _text(name))
+        out += [_real_bytes(v) for v in offset]
+    tj = h["translations"]
+    out.append(_uvarint(len(tj)) + b"".join(_uvarint(t) for t in tj))
+    out += [_svarint(k) for k in h["steps"]["rotation"]] + [_svarint(k) for k in h["steps"]["translation"]]
+    for key in ("rotation", "translation"):
+        runs = h["gaps"].get(key, [])
+        out.append(_uvarint(len(runs)) + b"".join(_uvarint(a) + _uvarint(b) + _uvarint(c) for a, b, c in runs))
+    return b"".join(out)
+
+
+class _Reader:
+    """Reads the fields of a binary header; running off its end is a :class:`_Bad`."""
+
+    def __init__(self, data: bytes):
+        self.data, self.pos = data, 0
+
+    def byte(self) -> int:
+        if self.pos >= len(self.data):
+            raise _Bad("the header ends early")
+        self.pos += 1
+        return self.data[self.pos - 1]
+
+    def uvarint(self) -> int:
+        v = shift = 0
+        while True:
+            b = self.byte()
+            v |= (b & 0x7F) << shift
+            if not b & 0x80:
+                return v
+            shift += 7
+            if shift > 63:
+                raise _Bad("a header number longer than 64 bits")
+
+    def svarint(self) -> int:
+        u = self.uvarint()
+        return u >> 1 if not u & 1 else -(u >> 1) - 1
+
+    def count(self, what: str, limit: int = HEADER_LIMIT) -> int:
+        v = self.uvarint()
+        if v > limit:
+            raise _Bad(f"{what} ({v}) is more than the header holds")
+        return v
+
+    def text(self) -> str:
+        size = self.count("a name's length", len(self.data) - self.pos)
+        self.pos += size
+        try:
+            return self.data[self.pos - size:self.pos].decode("utf-8")
+        except UnicodeDecodeError:
+            raise _Bad("a name is not UTF-8") from None
+
+    def real(self) -> float:
+        t = self.uvarint()
+        if t % 32 == 31:
+            if t != 31 or self.pos + 8 > len(self.data):
+                raise _Bad("a real number is cut or malformed")
+            self.pos += 8
+            return struct.unpack_from("<d", self.data, self.pos - 8)[0]
+        u = t // 32
+        m = u >> 1 if not u & 1 else -(u >> 1) - 1
+        return float(f"{m}e{t % 32 - 16}")
+
+
+def parse_header(data: bytes) -> tuple[dict, int]:
+    """The header dict of a version-2 body (the same fields as version 1) and its length in bytes.
+
+    Raises :class:`_Bad` for a header that ends early or holds a value out of range.
+    """
+    r = _Reader(data)
+    h = {"codec": CODEC_NAME, "grid": GRID, "name": r.text(), "rate": r.real(), "start": r.real()}
+    axis = r.byte()
+    if axis > 3:
+        raise _Bad(f"up axis code {axis} is not 0-3")
+    h.update(up_axis=(None, "x", "y", "z")[axis], n_frames=r.uvarint(), tolerance=r.real(), max_error=r.real())
+    sk = {"unit": r.text()}
+    j = r.count("the joint count", len(data))
+    names, parents, orders, offsets = [], [], [], []
+    for i in range(j):
+        names.append(r.text())
+        parents.append(i - r.uvarint())
+        o = r.byte()
+        if o >= len(ORDERS):
+            raise _Bad(f"Euler order code {o} of joint {i} is not 0-5")
+        orders.append(ORDERS[o])
+        offsets.append([r.real(), r.real(), r.real()])
+    channels = []
+    if r.uvarint():
+        for _ in range(j):
+            row = []
+            for _ in range(r.count("a channel count", 64)):
+                c = r.byte()
+                row.append(CHANNELS[c] if c < len(CHANNELS) else r.text() if c == 255 else _bad(f"channel code {c}"))
+            channels.append(row)
+    ends = []
+    for _ in range(r.count("the end-site count", len(data))):
+        parent, name = r.uvarint(), r.text()
+        ends.append([parent, [r.real(), r.real(), r.real()], name])
+    sk.update(names=names, parents=parents, offsets=offsets, orders=orders, channels=channels, end_sites=ends)
+    h["skeleton"] = sk
+    tj = [r.uvarint() for _ in range(r.count("the translation track count", len(data)))]
+    h["translations"] = tj
+    h["steps"] = {"rotation": [r.svarint() for _ in range(j)], "translation": [r.svarint() for _ in tj]}
+    h["gaps"] = {key: [[r.uvarint(), r.uvarint(), r.uvarint()] for _ in range(r.count("the gap count", len(data)))]
+                 for key in ("rotation", "translation")}
+    return h, r.pos
+
+
+def _bad(why: str):
+    raise _Bad(why)
 
 
 class _Bad(Exception):
@@ -234,7 +420,7 @@ def _skeleton(sk) -> int:
     return j
 
 
-def check_header(h) -> None:
+def check_header(h, offset: int = PREFIX.size) -> None:
     """Check every field of a header that the decoder and :mod:`mocapflow.io.mfc` use (``docs/codec.md``).
 
     Raises
@@ -260,7 +446,8 @@ def check_header(h) -> None:
         _real(_field(h, "start"), "start (s)")
         _real(_field(h, "tolerance"), "tolerance", positive=True)
         _real(_field(h, "max_error"), "max_error", nonnegative=True)
-        _real(_field(h, "height"), "height", nonnegative=True)
+        if "height" in h:  # version 1 only (version 2 readers compute it from the skeleton)
+            _real(h["height"], "height", nonnegative=True)
         n = _int(_field(h, "n_frames"), "n_frames", 0)
         j = _skeleton(_field(h, "skeleton"))
         tj = _list(_field(h, "translations"), "translations")
@@ -287,29 +474,57 @@ def check_header(h) -> None:
                 if jnt not in tracks or start + length > n:
                     raise _Bad(f"gap {run} is outside the {key} tracks ({n} frames)")
     except _Bad as exc:
-        raise FormatError(f"corrupt compressed motion header: {exc}", offset=PREFIX.size) from None
+        raise FormatError(f"corrupt compressed motion header: {exc}", offset=offset) from None
 
 
-def _frame(data) -> tuple[dict, bytes, int]:
-    """Check the framing and CRC; return the header, the compressed payload and its offset."""
+def _frame(data) -> tuple[dict, bytes, int, object]:
+    """Check the framing and CRC; return the header, what follows it and its offset, and how to
+    inflate that (version 1: the raw LZMA2 payload; version 2: the rest of the body already
+    inflated, with the decompressor to go on)."""
     if not isinstance(data, (bytes, bytearray, memoryview)):
         raise FormatError(f"a compressed motion is bytes, got {type(data).__name__}")
     data = bytes(data)
     if len(data) < PREFIX.size:
         raise FormatError(f"truncated compressed motion: {len(data)} bytes, the fixed prefix alone has "
                           f"{PREFIX.size}", offset=len(data))
-    magic, version, hlen, plen, crc = PREFIX.unpack_from(data)
+    magic, version = data[:4], data[4]
     if magic != MAGIC:
         raise FormatError(f"not a mocapflow compressed motion (magic {magic!r}, expected {MAGIC!r})", offset=0)
-    if version != VERSION:
-        raise FormatError(f"unsupported compressed motion version {version} (this mocapflow reads {VERSION})",
-                          offset=4)
-    end = PREFIX.size + hlen + plen
+    if version not in VERSIONS:
+        raise FormatError(f"unsupported compressed motion version {version} (this mocapflow reads "
+                          f"{', '.join(map(str, VERSIONS))})", offset=4)
+    if version == 1:
+        return _frame_v1(data)
+    body = data[PREFIX.size:]
+    if zlib.crc32(body) != PREFIX.unpack_from(data)[2]:
+        raise FormatError("corrupt compressed motion: checksum mismatch (a changed, missing or trailing byte; "
+                          "CRC-32 of the body)", offset=5)
+    dec = lzma.LZMADecompressor(format=lzma.FORMAT_RAW, filters=_FILTERS_V2)
+    try:
+        raw = dec.decompress(body, max_length=HEADER_LIMIT)
+    except lzma.LZMAError as exc:
+        raise FormatError(f"corrupt compressed motion: {exc}", offset=PREFIX.size) from None
+    try:
+        header, size = parse_header(raw)
+    except _Bad as exc:
+        raise FormatError(f"corrupt compressed motion header: {exc}", offset=PREFIX.size) from None
+    check_header(header)
+    header["version"] = 2
+    return header, raw[size:], PREFIX.size, dec
+
+
+def _frame_v1(data: bytes) -> tuple[dict, bytes, int, None]:
+    """Version 1: lengths in the prefix, a DEFLATE JSON header, then the LZMA2 payload."""
+    if len(data) < PREFIX_V1.size:
+        raise FormatError(f"truncated compressed motion: {len(data)} bytes, the fixed prefix alone has "
+                          f"{PREFIX_V1.size}", offset=len(data))
+    _, _, hlen, plen, crc = PREFIX_V1.unpack_from(data)
+    end = PREFIX_V1.size + hlen + plen
     if len(data) != end:
         what = "truncated" if len(data) < end else f"{len(data) - end} bytes of trailing garbage in"
         raise FormatError(f"{what} compressed motion: the prefix announces {end} bytes, found {len(data)}",
                           offset=min(len(data), end))
-    body = data[PREFIX.size:]
+    body = data[PREFIX_V1.size:]
     if zlib.crc32(body) != crc:
         raise FormatError("corrupt compressed motion: checksum mismatch (CRC-32 of header and payload)",
                           offset=13)
@@ -317,19 +532,20 @@ def _frame(data) -> tuple[dict, bytes, int]:
         text = zlib.decompress(body[:hlen], -15)
         header = json.loads(text)
     except (zlib.error, ValueError, UnicodeDecodeError) as exc:
-        raise FormatError(f"corrupt compressed motion header: {exc}", offset=PREFIX.size) from None
-    check_header(header)
-    return header, body[hlen:], PREFIX.size + hlen
+        raise FormatError(f"corrupt compressed motion header: {exc}", offset=PREFIX_V1.size) from None
+    check_header(header, PREFIX_V1.size)
+    header["version"] = 1
+    return header, body[hlen:], PREFIX_V1.size + hlen, None
 
 
 def read_header(data) -> dict:
-    """The header of a stream (framing, checksum and every field verified, payload not decoded)."""
+    """The header of a stream (framing, checksum and every field verified, samples not decoded)."""
     return _frame(data)[0]
 
 
 def unpack(data, shape_of) -> tuple[dict, NDArray[np.int64]]:
     """Header and integer values (tracks, 3, n) of a stream; ``shape_of(header)`` gives ``(tracks, n)``."""
-    header, payload, offset = _frame(data)
+    header, rest, offset, dec = _frame(data)
     try:
         tracks, n = (int(v) for v in shape_of(header))
         if tracks < 0 or n < 0:
@@ -337,14 +553,22 @@ def unpack(data, shape_of) -> tuple[dict, NDArray[np.int64]]:
     except FormatError:
         raise
     except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError, ParameterError) as exc:
-        raise FormatError(f"corrupt compressed motion header: {exc}", offset=PREFIX.size) from None
+        raise FormatError(f"corrupt compressed motion header: {exc}", offset=offset) from None
     limit = (tracks * n + 7) // 8 + 30 * tracks * n + 1
     try:
-        dec = lzma.LZMADecompressor(format=lzma.FORMAT_RAW, filters=_FILTERS)
-        raw = dec.decompress(payload, max_length=limit)
+        if dec is None:
+            dec = lzma.LZMADecompressor(format=lzma.FORMAT_RAW, filters=_FILTERS)
+            raw = dec.decompress(rest, max_length=limit)
+        else:
+            raw = rest if len(rest) >= limit or dec.eof else rest + dec.decompress(b"", max_length=limit - len(rest))
         if not dec.eof and len(raw) >= limit:
             raise FormatError(f"corrupt payload: more than {limit - 1} bytes for {tracks} x {n} samples",
                               offset=offset)
+        if not dec.eof:
+            raise FormatError("truncated compressed motion: the LZMA2 stream does not end", offset=len(data))
+        if dec.unused_data:
+            raise FormatError(f"{len(dec.unused_data)} bytes of trailing garbage after the LZMA2 stream",
+                              offset=len(data) - len(dec.unused_data))
     except lzma.LZMAError as exc:
         raise FormatError(f"corrupt payload: {exc}", offset=offset) from None
     return header, decode_values(raw, tracks, n, offset)

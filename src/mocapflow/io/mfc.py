@@ -36,7 +36,7 @@ def _meta(h: dict, path: str, size: int) -> dict:
     n, rate = int(h["n_frames"]), float(h["rate"])
     meta = {"format": "mfc", "path": path, "n_frames": n, "rate": rate, "n_joints": len(sk["names"]),
             "joints": list(sk["names"]), "duration": (n - 1) / rate if n else 0.0, "start": float(h["start"]),
-            "codec": h["codec"], "codec_version": codec_format.VERSION, "tolerance": float(h["tolerance"]),
+            "codec": h["codec"], "codec_version": h["version"], "tolerance": float(h["tolerance"]),
             "max_error": float(h["max_error"]), "skeleton_height": float(h["height"]), "nbytes": size,
             "name": h.get("name", "")}
     if sk.get("unit"):
