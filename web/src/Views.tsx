@@ -6,9 +6,11 @@ import type { ViewKind, ViewSpec } from "./hooks/useViews";
 import { type Preview, type ViewSource, fetchPreview } from "./preview";
 import { TimePlot } from "./views/TimePlot";
 import { Player3D } from "./views/Player3D";
+import { EventsView, hasEvents } from "./views/Events";
 import { ImageView, PluginView, TableView, ViewBoundary } from "./views/misc";
 
 export { align, makePlot, plotOf } from "./views/TimePlot";
+export { playerOf } from "./views/Player3D";
 export { fetchPreview, timesOf } from "./preview";
 
 function usePreviews(runId: string | null, sources: ViewSource[], runStatus: string) {
@@ -56,6 +58,8 @@ export function ViewPanel(props: ViewPanelProps) {
   if (kind === "auto" && first) kind = autoKind(first);
   const plugin = kind.startsWith("plugin:") ? props.visualisers.find((v) => `plugin:${v.name}` === kind) : undefined;
   const spatial = data.some((p) => p?.kind === "motion" || p?.kind === "markers");
+  const timed = spatial || data.some((p) => p?.kind === "channels");
+  const events = data.some(hasEvents);
   const nItems = Math.max(...view.sources.map((s) => props.items[s.output] ?? 1), first?.items ?? 1, 1);
   const item = view.sources[0]?.item ?? 0;
   const go = (i: number) => props.onItem(Math.max(0, Math.min(nItems - 1, i)));
@@ -75,7 +79,8 @@ export function ViewPanel(props: ViewPanelProps) {
         {offered.map((v) => kind !== `plugin:${v.name}` && <button key={v.name} className="small" data-testid={`vis-${v.name}`} onClick={() => props.onKind(`plugin:${v.name}`)}>{v.title || v.name}</button>)}
         {offered.length > 0 && first?.kind === "table" && kind !== "table" && <button className="small" data-testid="as-table" onClick={() => props.onKind("table")}>table</button>}
         {spatial && kind !== "player" && <button className="small" data-testid="open-player" onClick={() => props.onOpenAs("player")}>3D</button>}
-        {spatial && kind !== "plot" && <button className="small" data-testid="open-plot" onClick={() => props.onOpenAs("plot")}>plot</button>}
+        {timed && kind !== "plot" && <button className="small" data-testid="open-plot" onClick={() => props.onOpenAs("plot")}>plot</button>}
+        {events && kind !== "events" && <button className="small" data-testid="open-events" title="the events on a timeline (stored, detected)" onClick={() => props.onOpenAs("events")}>events</button>}
         <button className="small" data-testid="close-view" onClick={props.onClose}>×</button>
       </div>
       <div className="view-body"><ViewBoundary>
@@ -83,6 +88,7 @@ export function ViewPanel(props: ViewPanelProps) {
         {!err && !first && <div className="muted">loading…</div>}
         {first && kind === "plot" && <TimePlot viewId={view.id} previews={data} sources={view.sources} />}
         {first && kind === "player" && <Player3D viewId={view.id} previews={data} sources={view.sources} />}
+        {first && kind === "events" && <EventsView viewId={view.id} previews={data} sources={view.sources} />}
         {first?.kind === "table" && kind === "table" && <TableView pv={first} />}
         {first?.kind === "image" && kind === "image" && <ImageView pv={first} />}
         {first && plugin && <PluginView vis={plugin} preview={first} viewId={view.id} />}

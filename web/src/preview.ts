@@ -13,7 +13,10 @@ export interface MotionPreview extends Timed {
   euler_deg: Record<string, Vec3[]>;
   quat: Record<string, ([Num, Num, Num, Num] | null)[]>;
   positions: (Vec3 | null)[][]; // [frame][joint]
+  channels?: ChannelsPreview; analogs?: ChannelsPreview; events?: EventRow[]; // a recording's, beside its motion
 }
+/** A stored event of a recording (a C3D's EVENT group): time (s), side (its context), label. */
+export interface EventRow { time_s: number; side: string; event: string }
 export interface ChannelsPreview extends Timed {
   kind: "channels"; series: Record<string, Num[]>; unit: string; samples: number;
   units?: Record<string, string>; // per series, when they differ (a recording's channels)
@@ -26,6 +29,8 @@ export interface MarkersPreview extends Timed {
   // inclusive); null when never filled (absent from older servers)
   filled?: [number, number][][] | null;
   channels?: ChannelsPreview; // the recording's model outputs (angles, forces, ...), when it has some
+  analogs?: ChannelsPreview; // the recording's analog channels (force plates, EMG), on their own time axis
+  events?: EventRow[]; // the recording's stored events
 }
 export type Cell = number | string | boolean | null;
 export interface TablePreview { kind: "table"; columns: string[]; rows: Record<string, Cell>[] }

@@ -12,7 +12,9 @@ channel; a ``Table`` gives columns and rows (objects keyed by column, every colu
 present); a ``Recording`` previews its motion, else its markers, else its analogs,
 with the recording's up axis, and its named channels (an OpenSim MOT/STO's coordinates,
 a C3D's model outputs) as a ``channels`` preview (alone, or under ``channels`` of its
-markers' preview); ``Events`` give a table of ``time_s, side, event``; figure files a
+motion's or markers' preview), its analogs (force plates, EMG) under ``analogs`` and its stored
+events (a C3D's EVENT group) under ``events`` as rows ``time_s, side, event``; ``Events`` give a
+table of ``time_s, side, event``; figure files a
 sink wrote (a path, or a list of paths, of PNG/SVG/JPEG files inside the current
 folder: the server's workspace) give an ``image``; a value whose class has a ``_mocapflow_preview_(max_points)``
 method (a plug-in's type) gives what that returns (a dict with its own ``kind``); anything else is text. Long signals are downsampled to at
@@ -156,7 +158,33 @@ def _analogs(a: Analogs, max_points: int) -> dict:
     t = a.start + idx / a.rate
     return {"kind": "channels", "t": jsonable(t), "series": {label: jsonable(a.values[idx, k])
                                                             for k, label in enumerate(a.labels)},
-            "unit": a.units[0] if len(set(a.units)) == 1 else "", "samples": a.n_samples}
+            "unit": a.units[0] if len(set(a.units)) == 1 else "", "units": dict(zip(a.labels, a.units)),
+            "samples": a.n_samples}
+
+
+def _event_rows(events: Events) -> list[dict]:
+    """Rows ``time_s`` (s), ``side`` (the event's context), ``event`` (its label), in time order."""
+    return [{"time_s": e.time, "side": e.context, "event": e.label} for e in events]
+
+
+def _recording(rec: Recording, max_points: int) -> dict | None:
+    """A recording's motion or markers preview with its channels, analogs and stored events beside;
+    ``None`` when it has neither motion nor markers."""
+    part = rec.motion if rec.motion is not None else rec.markers
+    if part is None:
+        return None
+    if part.up_axis is None and rec.up_axis is not None:
+        part = copy.copy(part)
+        part.up_axis = rec.up_axis
+    out = _motion(part, max_points) if isinstance(part, Motion) else _markers(part, max_points)
+    channels = _recording_channels(rec.channels, max_points) if rec.channels else None
+    if channels is not None:
+        out["channels"] = channels
+    if rec.analogs is not None and rec.analogs.n_samples:
+        out["analogs"] = _analogs(rec.analogs, max_points)
+    if rec.events is not None and len(rec.events):
+        out["events"] = _event_rows(rec.events)
+    return out
 
 
 def _recording_channels(channels: dict, max_points: int) -> dict | None:
@@ -225,16 +253,14 @@ def _table(columns: list[str], rows: list[dict]) -> dict:
 def preview(value: Any, max_points: int = 2000) -> dict:
     """The visualiser data of one result value."""
     if isinstance(value, Recording):
-        rec = value
-        value = next((part for part in (rec.motion, rec.markers, rec.analogs) if part is not None), rec)
-        if isinstance(value, (Motion, Markers)) and value.up_axis is None and rec.up_axis is not None:
-            value = copy.copy(value)
-            value.up_axis = rec.up_axis
-        channels = _recording_channels(rec.channels, max_points) if rec.channels else None
-        if value is rec and channels is not None:
+        whole = _recording(value, max_points)
+        if whole is not None:
+            return whole
+        channels = _recording_channels(value.channels, max_points) if value.channels else None
+        if channels is not None:
             return channels
-        if isinstance(value, Markers) and channels is not None:
-            return {**_markers(value, max_points), "channels": channels}
+        if value.analogs is not None:
+            value = value.analogs
     if isinstance(value, Motion):
         return _motion(value, max_points)
     if isinstance(value, Channel):
@@ -246,8 +272,7 @@ def preview(value: Any, max_points: int = 2000) -> dict:
     if isinstance(value, Table):
         return _table(list(value.columns), value.rows)
     if isinstance(value, Events):
-        return _table(["time_s", "side", "event"],
-                      [{"time_s": e.time, "side": e.context, "event": e.label} for e in value])
+        return _table(["time_s", "side", "event"], _event_rows(value))
     own = getattr(type(value), "_mocapflow_preview_", None)
     if callable(own):
         return jsonable(own(value, max_points))

@@ -4,7 +4,7 @@ import { type GraphDoc, type SpecMap, getLevel, pinsOf } from "../doc";
 import type { ViewSource } from "../preview";
 import type { OutputSummary } from "../api";
 
-export type ViewKind = "plot" | "player" | "table" | "text" | "image" | "auto" | `plugin:${string}`;
+export type ViewKind = "plot" | "player" | "events" | "table" | "text" | "image" | "auto" | `plugin:${string}`;
 export interface ViewSpec { id: string; kind: ViewKind; sources: ViewSource[] }
 
 const MAX_VIEWS = 4;

@@ -1,6 +1,8 @@
 // The 3D player (three.js; a 2D front view where WebGL is missing): skeletons and marker sets, each
 // turned so that its own up axis points up, on the shared time cursor. Missing markers are not drawn; a
-// gap-filled one (the preview's `filled` runs) is drawn as a hollow white ring instead of a dot.
+// gap-filled one (the preview's `filled` runs) is drawn as a hollow white ring instead of a dot. A marker (or joint)
+// is labelled while the mouse is over it and while it is selected (a click toggles it); the camera follows the
+// subject (the centre of its points, across the floor) unless "follow" is unchecked.
 import { useEffect, useMemo, useRef, useState } from "react";
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
@@ -12,6 +14,7 @@ type P3 = [number, number, number];
 /** A skeleton or marker set in the player: positions already turned into the scene's Y-up frame. */
 interface Track {
   times: number[]; frames: (P3 | null)[][]; bones: [number, number][]; color: string; label: string; up: string;
+  names: string[]; // of the points: marker labels or joint names
   filled: Uint8Array | null; // [frame * points + point]: 1 where the sample was gap-filled; null if none was
 }
 
@@ -66,10 +69,11 @@ function tracksOf(previews: (Preview | null)[], sources: ViewSource[]): Track[] 
     if (p.kind === "motion" && Array.isArray(p.positions)) {
       const bones: [number, number][] = [];
       (p.parents ?? []).forEach((par, j) => { if (par !== null && par !== undefined && par >= 0) bones.push([par, j]); });
-      out.push({ times: timesOf(p, p.positions.length), frames: sceneFrames(p.positions, up), bones, color: seriesColor(i), label: sources[i]?.label ?? "", up, filled: null });
+      out.push({ times: timesOf(p, p.positions.length), frames: sceneFrames(p.positions, up), bones, color: seriesColor(i), label: sources[i]?.label ?? "", up, filled: null,
+        names: p.joints });
     } else if (p.kind === "markers" && Array.isArray(p.positions)) {
       out.push({ times: timesOf(p, p.positions.length), frames: sceneFrames(p.positions, up), bones: [], color: seriesColor(i), label: sources[i]?.label ?? "", up,
-        filled: filledFlags(p.filled, p.positions.length) });
+        filled: filledFlags(p.filled, p.positions.length), names: p.labels });
     }
   });
   return out;
@@ -81,6 +85,99 @@ function frameAt(times: number[], t: number): number {
   if (t >= times[hi]) return hi;
   while (hi - lo > 1) { const m = (lo + hi) >> 1; if (times[m] <= t) lo = m; else hi = m; }
   return lo;
+}
+
+/** The centre of the points of ``tracks`` present at ``time`` (scene frame), null when none is. */
+function centreAt(tracks: Track[], time: number): P3 | null {
+  const c: P3 = [0, 0, 0];
+  let n = 0;
+  for (const tr of tracks) for (const p of tr.frames[frameAt(tr.times, time)] ?? []) {
+    if (!p) continue;
+    c[0] += p[0]; c[1] += p[1]; c[2] += p[2]; n++;
+  }
+  return n ? [c[0] / n, c[1] / n, c[2] / n] : null;
+}
+
+/** On-screen pixels (CSS, from the canvas's top left) of a scene point; null when behind the camera. */
+type Project = (p: P3) => [number, number] | null;
+
+/** What the browser tests ask a player on screen: where a point or the subject is drawn, what is labelled. */
+export interface PlayerProbe { screenOf: (name: string) => [number, number] | null; centre: () => [number, number] | null; time: () => number }
+const players = new Map<string, PlayerProbe>();
+export function playerOf(viewId: string): PlayerProbe | undefined { return players.get(viewId); }
+
+/** The labels over the canvas: the point under the mouse, and the selected points (``track:index`` keys). */
+function labeller(host: HTMLElement, tracks: Track[]) {
+  const layer = document.createElement("div");
+  layer.className = "player-labels";
+  host.appendChild(layer);
+  const divs = new Map<string, HTMLDivElement>();
+  const selected = new Set<string>();
+  let hovered: string | null = null;
+  const point = (key: string, time: number): P3 | null => {
+    const [ti, j] = key.split(":").map(Number);
+    const tr = tracks[ti];
+    return tr?.frames[frameAt(tr.times, time)]?.[j] ?? null;
+  };
+  const nameOf = (key: string) => { const [ti, j] = key.split(":").map(Number); return tracks[ti]?.names[j] ?? `#${j}`; };
+  /** The point nearest to (x, y) on screen within ``radius`` pixels. */
+  const nearest = (x: number, y: number, time: number, project: Project, radius = 10): string | null => {
+    let best: string | null = null, bestD = radius * radius;
+    tracks.forEach((tr, ti) => (tr.frames[frameAt(tr.times, time)] ?? []).forEach((p, j) => {
+      const s = p && project(p);
+      if (!s) return;
+      const d = (s[0] - x) ** 2 + (s[1] - y) ** 2;
+      if (d <= bestD) { bestD = d; best = `${ti}:${j}`; }
+    }));
+    return best;
+  };
+  const update = (time: number, project: Project) => {
+    const keys = new Set(selected);
+    if (hovered) keys.add(hovered);
+    for (const [k, d] of divs) if (!keys.has(k)) { d.remove(); divs.delete(k); }
+    for (const k of keys) {
+      let d = divs.get(k);
+      if (!d) {
+        d = layer.appendChild(document.createElement("div"));
+        d.textContent = nameOf(k);
+        d.dataset.testid = "player-label";
+        d.dataset.name = nameOf(k);
+        divs.set(k, d);
+      }
+      d.className = "player-label" + (selected.has(k) ? " selected" : "") + (k === hovered ? " hovered" : "");
+      const p = point(k, time), s = p && project(p);
+      d.style.display = s ? "" : "none";
+      if (s) { d.style.left = `${s[0]}px`; d.style.top = `${s[1]}px`; }
+    }
+    host.dataset.selected = [...selected].map(nameOf).join(",");
+  };
+  return {
+    nearest, update, nameOf,
+    hover: (key: string | null) => { hovered = key; },
+    toggle: (key: string) => { if (selected.has(key)) selected.delete(key); else selected.add(key); },
+    keyOf: (name: string): string | null => {
+      for (let ti = 0; ti < tracks.length; ti++) { const j = tracks[ti].names.indexOf(name); if (j >= 0) return `${ti}:${j}`; }
+      return null;
+    },
+    point,
+  };
+}
+
+/** Mouse over ``canvas``: the point under it labelled; a click (not a drag) selects or unselects it. */
+function pointing(canvas: HTMLElement, labels: ReturnType<typeof labeller>, now: () => number, project: () => Project, redraw: () => void) {
+  let down: [number, number] | null = null;
+  const at = (e: MouseEvent) => { const r = canvas.getBoundingClientRect(); return [e.clientX - r.left, e.clientY - r.top] as [number, number]; };
+  canvas.addEventListener("mousemove", (e) => { const [x, y] = at(e); labels.hover(labels.nearest(x, y, now(), project())); redraw(); });
+  canvas.addEventListener("mouseleave", () => { labels.hover(null); redraw(); });
+  canvas.addEventListener("mousedown", (e) => { down = at(e); });
+  canvas.addEventListener("mouseup", (e) => {
+    const [x, y] = at(e);
+    if (down && Math.hypot(x - down[0], y - down[1]) < 4) {
+      const k = labels.nearest(x, y, now(), project());
+      if (k) { labels.toggle(k); redraw(); }
+    }
+    down = null;
+  });
 }
 
 function bounds(tracks: Track[]) {
@@ -103,6 +200,9 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
   const [speed, setSpeed] = useState(1);
   const [t, setT] = useState(timeCursor.get());
   const [mode, setMode] = useState("");
+  const [follow, setFollow] = useState(true);
+  const followRef = useRef(follow);
+  followRef.current = follow;
   const t0 = tracks.length ? Math.min(...tracks.map((x) => x.times[0] ?? 0)) : 0;
   const t1 = tracks.length ? Math.max(...tracks.map((x) => x.times[x.times.length - 1] ?? 0)) : 1;
   const drawRef = useRef<(t: number) => void>(() => {});
@@ -162,8 +262,27 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
         return { tr, pts, rings, lines };
       });
       let lastT = timeCursor.get();
+      const v = new THREE.Vector3();
+      const project: Project = (p) => {
+        v.set(p[0], p[1], p[2]).project(camera);
+        if (v.z > 1) return null;
+        const c = renderer!.domElement;
+        return [((v.x + 1) / 2) * c.clientWidth, ((1 - v.y) / 2) * c.clientHeight];
+      };
+      const labels = labeller(el, tracks);
+      // following: the target keeps the subject's centre across the floor (its height as at the start), the
+      // camera keeps its offset from the target (what the user's orbit and zoom made it)
+      const height0 = centreAt(tracks, t0)?.[1] ?? center.y;
+      const followTo = (time: number) => {
+        const c = centreAt(tracks, time);
+        if (!followRef.current || !c) return;
+        const off = camera.position.clone().sub(controls.target);
+        controls.target.set(c[0], height0, c[2]);
+        camera.position.copy(controls.target).add(off);
+      };
       const draw = (time: number) => {
         lastT = time;
+        followTo(time);
         for (const { tr, pts, rings, lines } of objs) {
           const f = frameAt(tr.times, time);
           const fr = tr.frames[f] ?? [];
@@ -190,8 +309,11 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
           lines.setDrawRange(0, nb); la.needsUpdate = true;
         }
         renderer!.render(scene, camera);
+        labels.update(time, project);
       };
       drawRef.current = draw;
+      pointing(renderer.domElement, labels, () => lastT, () => project, () => draw(lastT));
+      players.set(viewId, probe(labels, () => lastT, project, tracks));
       controls.addEventListener("change", () => draw(lastT));
       draw(timeCursor.get() < t0 || timeCursor.get() > t1 ? t0 : timeCursor.get());
       const ro = new ResizeObserver(() => {
@@ -199,7 +321,7 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
         renderer!.setSize(W, H); camera.aspect = W / H; camera.updateProjectionMatrix(); draw(lastT);
       });
       ro.observe(el);
-      return () => { ro.disconnect(); controls.dispose(); ring?.dispose(); renderer!.dispose(); renderer!.forceContextLoss?.(); el.innerHTML = ""; };
+      return () => { players.delete(viewId); ro.disconnect(); controls.dispose(); ring?.dispose(); renderer!.dispose(); renderer!.forceContextLoss?.(); el.innerHTML = ""; };
     }
     // no WebGL here: a 2D front view on a canvas
     setMode("2d");
@@ -210,8 +332,14 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
     const ctx = canvas.getContext("2d")!;
     const ax = 0, ay = 1;
     const sc = Math.min(w, h) * 0.8 / size;
-    const px = (p: number[]) => [w / 2 + (p[ax] - center.getComponent(ax)) * sc, h / 2 - (p[ay] - center.getComponent(ay)) * sc];
+    const mid = [center.x, center.y];
+    const px = (p: number[]) => [w / 2 + (p[ax] - mid[0]) * sc, h / 2 - (p[ay] - mid[1]) * sc];
+    const labels = labeller(el, tracks);
+    let lastT = t0;
     const draw = (time: number) => {
+      lastT = time;
+      const c = followRef.current ? centreAt(tracks, time) : null;
+      if (c) mid[0] = c[ax]; // following across the floor
       ctx.fillStyle = "#15181d"; ctx.fillRect(0, 0, w, h);
       for (const tr of tracks) {
         const fr = tr.frames[frameAt(tr.times, time)] ?? [];
@@ -230,11 +358,17 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
           else ctx.fillRect(x - 2, y - 2, 4, 4);
         }
       }
+      labels.update(time, project2d);
     };
+    const project2d: Project = (p) => px(p) as [number, number];
     drawRef.current = draw;
+    pointing(canvas, labels, () => lastT, () => project2d, () => draw(lastT));
+    players.set(viewId, probe(labels, () => lastT, project2d, tracks));
     draw(t0);
-    return () => { el.innerHTML = ""; };
-  }, [tracks, t0, t1]);
+    return () => { players.delete(viewId); el.innerHTML = ""; };
+  }, [tracks, t0, t1, viewId]);
+
+  useEffect(() => { drawRef.current(timeCursor.get()); }, [follow]);
 
   useEffect(() => timeCursor.subscribe((time, src) => { setT(time); if (src !== viewId) drawRef.current(time); }), [viewId]);
 
@@ -268,6 +402,8 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
         <select className="small" data-testid="player-speed" value={speed} onChange={(e) => setSpeed(Number(e.target.value))}>
           {[0.1, 0.25, 0.5, 1, 2, 4].map((s) => <option key={s} value={s}>{s}×</option>)}
         </select>
+        <label className="small-text" title="the camera follows the subject across the floor"><input type="checkbox" data-testid="player-follow" checked={follow}
+          onChange={(e) => setFollow(e.target.checked)} />follow</label>
         {tracks.map((tr) => <span key={tr.label} className="legend-chip" style={{ borderColor: tr.color }}>{tr.label}</span>)}
         {tracks.some((tr) => tr.filled) && <span className="legend-chip filled-key" data-testid="player-filled-key"
           title="a gap-filled marker sample (Fill gaps) is drawn as a hollow ring; a missing one is not drawn"><i className="ring" />filled</span>}
@@ -275,6 +411,15 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
       </div>
     </div>
   );
+}
+
+/** The test probe of a player: points on screen by name, the subject's centre on screen, the time drawn. */
+function probe(labels: ReturnType<typeof labeller>, now: () => number, project: Project, tracks: Track[]): PlayerProbe {
+  return {
+    screenOf: (name) => { const k = labels.keyOf(name); const p = k && labels.point(k, now()); return p ? project(p) : null; },
+    centre: () => { const c = centreAt(tracks, now()); return c ? project(c) : null; },
+    time: now,
+  };
 }
 
 /** Why the player has nothing to draw, in words. */

@@ -12,38 +12,72 @@ import { type ChannelsPreview, type MotionPreview, type Num, type Preview, type 
 /** A signal to plot; ``filled``: its gap-filled samples (the rest null), drawn apart in the filled style. */
 export interface Series { label: string; t: number[]; v: (Num | undefined)[]; unit: string; filled?: Num[] }
 
-/** The channel previews in ``p`` (a channels preview, or a marker set's model outputs). */
+/** The channel previews in ``p`` (a channels preview, or a motion's or marker set's model outputs). */
 function channelsIn(p: Preview): ChannelsPreview | null {
-  return p.kind === "channels" ? p : p.kind === "markers" ? p.channels ?? null : null;
+  return p.kind === "channels" ? p : p.kind === "markers" || p.kind === "motion" ? p.channels ?? null : null;
 }
 
-/** What can be picked in ``previews``: channel names, then marker labels (once each). */
-export function pickable(previews: (Preview | null)[]): { channels: string[]; markers: string[] } {
-  const ch = new Set<string>(), mk = new Set<string>();
+/** What a picker entry is: a recording's channel (model outputs, coordinates), an analog channel (force
+ * plates, EMG) or a marker. */
+export type Group = "channels" | "analogs" | "markers";
+/** One name in the picker: a channel's components (``LKneeAngles`` for ``LKneeAngles.x/y/z``), an analog, a marker. */
+export interface Pickable { name: string; group: Group; unit: string }
+
+const COMPONENT = /^(.*)\.(x|y|z|w|\d+)$/;
+
+/** The base name of series ``key`` of ``keys`` (``LKneeAngles`` for ``LKneeAngles.x`` when it has siblings). */
+function baseOf(key: string, keys: Set<string>): string {
+  const m = key.match(COMPONENT);
+  if (!m) return key;
+  const siblings = ["x", "y", "z", "w", "0", "1", "2"].filter((c) => keys.has(`${m[1]}.${c}`)).length;
+  return siblings > 1 ? m[1] : key;
+}
+
+function unitOf(c: ChannelsPreview, key: string): string { return c.units?.[key] ?? c.unit ?? ""; }
+
+/** What can be picked in ``previews``: channels (by base name), then analogs, then markers, each once. */
+export function pickable(previews: (Preview | null)[]): Pickable[] {
+  const out: Pickable[] = [];
+  const seen = new Set<string>();
+  const add = (name: string, group: Group, unit: string) => {
+    if (seen.has(name)) return;
+    seen.add(name);
+    out.push({ name, group, unit });
+  };
   for (const p of previews) {
-    if (!p) continue;
-    const c = channelsIn(p);
-    if (c) for (const k of Object.keys(c.series)) ch.add(k);
-    if (p.kind === "markers") for (const l of p.labels) mk.add(l);
+    const c = p && channelsIn(p);
+    if (!c) continue;
+    const keys = new Set(Object.keys(c.series));
+    for (const k of keys) add(baseOf(k, keys), "channels", unitOf(c, k));
   }
-  return { channels: [...ch], markers: [...mk] };
+  for (const p of previews) {
+    const a = p && p.kind !== "channels" && "analogs" in p ? p.analogs : undefined;
+    if (a) for (const k of Object.keys(a.series)) add(k, "analogs", unitOf(a, k));
+  }
+  for (const p of previews) if (p?.kind === "markers") for (const l of p.labels) add(l, "markers", p.unit);
+  return out;
+}
+
+/** The series of channels preview ``c`` whose name or base name is picked. */
+function pickedSeries(c: ChannelsPreview, label: string, quat: boolean, picked: Set<string>): Series[] {
+  const src = quat && c.quat_series ? c.quat_series : c.series;
+  const keys = new Set(Object.keys(c.series));
+  const out: Series[] = [];
+  for (const [name, v] of Object.entries(src)) {
+    const base = quat && c.quat_series ? name.replace(/\.[wxyz]$/, "") : baseOf(name, keys);
+    if (!picked.has(name) && !picked.has(base)) continue;
+    out.push({ label: `${label} ${name}`, t: c.t, v, unit: quat && c.quat_series ? "quaternion" : unitOf(c, name) });
+  }
+  return out;
 }
 
 /** The signals of a preview: Euler angles (or the stored quaternion components) of one joint, the picked
- * channels (a quaternion channel's components in quaternion mode) and the picked markers' coordinates. */
+ * channels (a quaternion channel's components in quaternion mode) and analogs, and the picked markers' coordinates. */
 function seriesOf(pv: Preview, label: string, joint: string, quat: boolean, picked: Set<string>): Series[] {
-  if (pv.kind === "motion") return motionSeries(pv, label, joint, quat);
-  const out: Series[] = [];
+  const out: Series[] = pv.kind === "motion" ? motionSeries(pv, label, joint, quat) : [];
   const c = channelsIn(pv);
-  if (c) {
-    const src = quat && c.quat_series ? c.quat_series : c.series;
-    for (const [name, v] of Object.entries(src)) {
-      const base = quat && c.quat_series ? name.replace(/\.[wxyz]$/, "") : name;
-      const baseSeries = Object.keys(c.series).find((k) => k === base || k.startsWith(base + "."));
-      if (!picked.has(name) && !(baseSeries && picked.has(baseSeries)) && !picked.has(base)) continue;
-      out.push({ label: `${label} ${name}`, t: c.t, v, unit: quat ? "quaternion" : c.units?.[name] ?? c.unit });
-    }
-  }
+  if (c) out.push(...pickedSeries(c, label, quat, picked));
+  if ((pv.kind === "markers" || pv.kind === "motion") && pv.analogs) out.push(...pickedSeries(pv.analogs, label, false, picked));
   if (pv.kind === "markers") {
     const t = timesOf(pv, pv.positions.length);
     pv.labels.forEach((m, j) => {
@@ -149,30 +183,59 @@ function wheelZoomPlugin(): uPlot.Plugin {
   };
 }
 
-/** Build a uPlot time plot; exported for the benchmark. ``filledOf[i]`` (when given) makes series ``i`` draw the
- * filled samples of series ``filledOf[i]``: dashed, lighter, shown and hidden with it, one "filled" legend entry. */
-export function makePlot(el: HTMLElement, labels: string[], data: uPlot.AlignedData, width: number, height: number, viewId: string, unit = "deg",
-  filledOf: (number | undefined)[] = []): uPlot {
+/** The y axes of ``units`` (one per distinct unit, in order of first use): the first on the left with the grid,
+ * the next on the right, then alternating. */
+function unitAxes(units: string[]): uPlot.Axis[] {
+  return units.map((u, k) => ({
+    scale: u || "value", label: u || "value", stroke: "#aaa", side: k % 2 ? 1 : 3,
+    grid: { show: k === 0, stroke: "#333" },
+  }));
+}
+
+/** Build a uPlot time plot; exported for the benchmark. ``unit``: one unit for every series, or each series'
+ * own; a y axis (and scale) per distinct unit, so signals of different units are never on one axis.
+ * ``filledOf[i]`` (when given) makes series ``i`` draw the filled samples of series ``filledOf[i]``: dashed,
+ * lighter, shown and hidden with it, one "filled" legend entry. The shared time cursor is a line over the plot
+ * (``data-testid=plot-cursor``, its time in ``data-t``), moved without redrawing the plot. */
+export function makePlot(el: HTMLElement, labels: string[], data: uPlot.AlignedData, width: number, height: number, viewId: string,
+  unit: string | string[] = "deg", filledOf: (number | undefined)[] = []): uPlot {
   let cursorT = timeCursor.get();
+  const unitOfSeries = labels.map((_, i) => (Array.isArray(unit) ? unit[i] ?? "" : unit));
+  const units = [...new Set(unitOfSeries)];
   const line = (l: string, i: number): uPlot.Series => {
     const base = filledOf[i];
-    if (base === undefined) return { label: l, stroke: seriesColor(i), width: 1, spanGaps: false };
-    return { label: l, stroke: lighter(seriesColor(base)), width: 1.5, dash: [5, 3], spanGaps: false, class: "mf-filled" };
+    const scale = unitOfSeries[i] || "value";
+    if (base === undefined) return { label: l, scale, stroke: seriesColor(i), width: 1, spanGaps: false };
+    return { label: l, scale, stroke: lighter(seriesColor(base)), width: 1.5, dash: [5, 3], spanGaps: false, class: "mf-filled" };
   };
   const companions = filledOf.some((b) => b !== undefined);
+  let mark: HTMLDivElement | null = null;
+  const place = (u: uPlot) => {
+    if (!mark) return;
+    const x = u.valToPos(cursorT, "x");
+    mark.dataset.t = String(cursorT);
+    mark.style.display = Number.isFinite(x) && x >= 0 && x <= u.over.clientWidth ? "" : "none";
+    mark.style.left = `${x}px`;
+  };
   const opts: uPlot.Options = {
     width, height,
     pxAlign: false,
     scales: { x: { time: false } },
-    axes: [
-      { stroke: "#aaa", grid: { stroke: "#333" }, label: "time (s)" },
-      { stroke: "#aaa", grid: { stroke: "#333" }, label: unit },
-    ],
+    axes: [{ stroke: "#aaa", grid: { stroke: "#333" }, label: "time (s)" }, ...unitAxes(units)],
     series: [{ label: "t" }, ...labels.map(line)],
     cursor: { drag: { x: true, y: false } },
     legend: { show: true, live: false },
     plugins: [wheelZoomPlugin()],
     hooks: {
+      ready: [(u) => {
+        mark = document.createElement("div");
+        mark.className = "plot-cursor";
+        mark.dataset.testid = "plot-cursor";
+        u.over.appendChild(mark);
+        place(u);
+      }],
+      setScale: [(u, key) => { if (key === "x") place(u); }],
+      setSize: [(u) => place(u)],
       // a companion is shown exactly when its series is (legend clicks, isolating with ctrl)
       setSeries: companions ? [(u, i, o) => {
         if (i === null || o.show === undefined) return;
@@ -183,25 +246,16 @@ export function makePlot(el: HTMLElement, labels: string[], data: uPlot.AlignedD
       setCursor: [(u) => {
         const i = u.cursor.idx;
         if (i !== null && i !== undefined && u.cursor.left !== undefined && u.cursor.left >= 0) {
-          const t = u.posToVal(u.cursor.left, "x");
-          cursorT = t;
-          timeCursor.set(t, viewId);
+          cursorT = u.posToVal(u.cursor.left, "x");
+          place(u);
+          timeCursor.set(cursorT, viewId);
         }
-      }],
-      draw: [(u) => {
-        const x = u.valToPos(cursorT, "x", true);
-        if (x < u.bbox.left || x > u.bbox.left + u.bbox.width) return;
-        const ctx = u.ctx;
-        ctx.save();
-        ctx.strokeStyle = "#ffcc00"; ctx.lineWidth = 1.5 * devicePixelRatio;
-        ctx.beginPath(); ctx.moveTo(x, u.bbox.top); ctx.lineTo(x, u.bbox.top + u.bbox.height); ctx.stroke();
-        ctx.restore();
       }],
     },
   };
   const u = new uPlot(opts, data, el);
   if (companions) u.root.querySelector(".u-legend tbody")?.appendChild(filledKey());
-  const unsub = timeCursor.subscribe((t, src) => { if (src !== viewId) { cursorT = t; u.redraw(false, false); } });
+  const unsub = timeCursor.subscribe((t, src) => { if (src !== viewId) { cursorT = t; place(u); } });
   const destroy = u.destroy.bind(u);
   u.destroy = () => { unsub(); destroy(); };
   return u;
@@ -224,37 +278,108 @@ function filledKey(): HTMLElement {
 const plots = new Map<string, uPlot>();
 export function plotOf(viewId: string): uPlot | undefined { return plots.get(viewId); }
 
-const DEFAULT_CHANNELS = 6;
+/** About this many series are plotted before anything is picked. */
+const DEFAULT_SERIES = 6;
 
-/** A searchable list of names with a check box each. */
-function Picker({ names, picked, onChange, what }: { names: string[]; picked: Set<string>; onChange: (s: Set<string>) => void; what: string }) {
+const GROUP_TITLES: Record<Group, string> = { channels: "channels (model outputs)", analogs: "analogs (force plates, EMG)", markers: "markers" };
+
+/** Where the picker's list goes: below its button, or above it when there is more room there; in the window's
+ * coordinates (the list is fixed, so that no view's overflow clips it). */
+function popPlace(button: HTMLElement): { left: number; top?: number; bottom?: number; maxHeight: number } {
+  const r = button.getBoundingClientRect();
+  const below = window.innerHeight - r.bottom - 8, above = r.top - 8;
+  const left = Math.max(4, Math.min(r.left, window.innerWidth - 284));
+  return below >= 220 || below >= above ? { left, top: r.bottom + 2, maxHeight: below } : { left, bottom: window.innerHeight - r.top + 2, maxHeight: above };
+}
+
+/** The channel/marker picker: a button that opens a list over everything; typing filters it, the arrows move
+ * through it, Enter (or a click) checks or unchecks the highlighted name, Esc or a click outside closes it.
+ * The search keeps the focus while the list is open (a click on a name or a button does not take it); opened
+ * again, it shows the last filter selected, so that typing replaces it. */
+export function Picker({ names, picked, onChange }: { names: Pickable[]; picked: Set<string>; onChange: (s: Set<string>) => void }) {
   const [open, setOpen] = useState(false);
   const [q, setQ] = useState("");
-  const shown = names.filter((n) => n.toLowerCase().includes(q.toLowerCase()));
+  const [active, setActive] = useState(0);
+  const [place, setPlace] = useState<ReturnType<typeof popPlace> | null>(null);
+  const button = useRef<HTMLButtonElement>(null);
+  const pop = useRef<HTMLDivElement>(null);
+  const shown = useMemo(() => names.filter((n) => n.name.toLowerCase().includes(q.toLowerCase())), [names, q]);
+  const what = [...new Set(names.map((n) => n.group))].join(", ");
+  const close = () => { setOpen(false); button.current?.focus(); };
+  const toggle = (name: string) => { const s = new Set(picked); if (s.has(name)) s.delete(name); else s.add(name); onChange(s); };
+  useEffect(() => { setActive(0); }, [q]);
+  useEffect(() => {
+    if (!open) return;
+    const reposition = () => button.current && setPlace(popPlace(button.current));
+    reposition();
+    const outside = (e: MouseEvent) => {
+      const t = e.target as Node;
+      if (!pop.current?.contains(t) && !button.current?.contains(t)) setOpen(false);
+    };
+    document.addEventListener("mousedown", outside, true);
+    window.addEventListener("resize", reposition);
+    window.addEventListener("scroll", reposition, true);
+    return () => { document.removeEventListener("mousedown", outside, true); window.removeEventListener("resize", reposition); window.removeEventListener("scroll", reposition, true); };
+  }, [open]);
+  useEffect(() => {
+    pop.current?.querySelector(`[data-index="${active}"]`)?.scrollIntoView({ block: "nearest" });
+  }, [active, open]);
+  const onKey = (e: React.KeyboardEvent) => {
+    e.stopPropagation(); // the editor's shortcuts do not see typing here
+    if (e.key === "Escape") { e.preventDefault(); close(); }
+    else if (e.key === "ArrowDown") { e.preventDefault(); setActive((a) => Math.min(shown.length - 1, a + 1)); }
+    else if (e.key === "ArrowUp") { e.preventDefault(); setActive((a) => Math.max(0, a - 1)); }
+    else if (e.key === "Enter") { e.preventDefault(); if (shown[active]) toggle(shown[active].name); }
+  };
+  let group: Group | null = null;
   return (
     <span className="picker">
-      <button className="small" data-testid="plot-pick" onClick={() => setOpen((o) => !o)} title={`choose the ${what} to plot`}>
-        {what}: {picked.size}/{names.length} ▾
+      <button ref={button} className="small" data-testid="plot-pick" aria-expanded={open} onClick={() => setOpen((o) => !o)} title={`choose the ${what} to plot`}>
+        {names.some((n) => n.group !== "markers") ? "signals" : "markers"}: {picked.size}/{names.length} ▾
       </button>
-      {open && (
-        <div className="picker-pop" data-testid="plot-pick-pop">
-          <input autoFocus data-testid="plot-pick-search" placeholder={`search ${what}…`} value={q} onChange={(e) => setQ(e.target.value)}
-            onKeyDown={(e) => { if (e.key === "Escape") setOpen(false); e.stopPropagation(); }} />
+      {open && place && (
+        <div ref={pop} className="picker-pop" data-testid="plot-pick-pop" role="dialog" onKeyDown={onKey}
+          onMouseDown={(e) => { if (!(e.target as HTMLElement).matches("input:not([type=checkbox])")) e.preventDefault(); }}
+          style={{ left: place.left, top: place.top, bottom: place.bottom, maxHeight: place.maxHeight }}>
+          <input autoFocus onFocus={(e) => e.target.select()} data-testid="plot-pick-search" placeholder={`type to filter ${what}…`} value={q} onChange={(e) => setQ(e.target.value)}
+            role="combobox" aria-controls="plot-pick-list" aria-activedescendant={shown[active] ? `pick-${shown[active].name}` : undefined} />
           <div className="row">
-            <button className="small" onClick={() => onChange(new Set([...picked, ...shown]))}>all shown</button>
-            <button className="small" onClick={() => onChange(new Set([...picked].filter((n) => !shown.includes(n))))}>none</button>
+            <button className="small" onClick={() => onChange(new Set([...picked, ...shown.map((n) => n.name)]))}>all shown</button>
+            <button className="small" onClick={() => onChange(new Set([...picked].filter((n) => !shown.some((x) => x.name === n))))}>none</button>
+            <span className="muted small-text">{shown.length} of {names.length} · ↑↓ Enter · Esc</span>
           </div>
-          <div className="picker-list">
-            {shown.map((n) => (
-              <label key={n} className="picker-item" data-testid={`plot-pick-item-${n}`}>
-                <input type="checkbox" checked={picked.has(n)} onChange={(e) => { const s = new Set(picked); if (e.target.checked) s.add(n); else s.delete(n); onChange(s); }} /> {n}
-              </label>
-            ))}
+          <div className="picker-list" role="listbox" id="plot-pick-list" data-testid="plot-pick-list">
+            {shown.map((n, i) => {
+              const head = n.group !== group ? <div key={`h-${n.group}`} className="picker-group muted small-text">{GROUP_TITLES[n.group]}</div> : null;
+              group = n.group;
+              return [head,
+                <label key={n.name} id={`pick-${n.name}`} data-index={i} role="option" aria-selected={i === active}
+                  className={"picker-item" + (i === active ? " active" : "")} data-testid={`plot-pick-item-${n.name}`} onMouseEnter={() => setActive(i)}>
+                  <input type="checkbox" checked={picked.has(n.name)} onChange={() => toggle(n.name)} /> {n.name}
+                  {n.unit && <span className="muted picker-unit">{n.unit}</span>}
+                </label>];
+            })}
+            {!shown.length && <div className="muted small-text">nothing matches “{q}”</div>}
           </div>
         </div>
       )}
     </span>
   );
+}
+
+/** The names picked first: a few channels (whole base names, about DEFAULT_SERIES series), else the first marker. */
+function defaults(names: Pickable[], previews: (Preview | null)[]): Set<string> {
+  const channels = names.filter((n) => n.group === "channels");
+  if (!channels.length) return new Set(names.filter((n) => n.group === "markers").slice(0, 1).map((n) => n.name));
+  const keys = previews.flatMap((p) => { const c = p && channelsIn(p); return c ? Object.keys(c.series) : []; });
+  const out = new Set<string>();
+  let count = 0;
+  for (const n of channels) {
+    if (count >= DEFAULT_SERIES) break;
+    out.add(n.name);
+    count += keys.filter((k) => k === n.name || k.startsWith(n.name + ".")).length || 1;
+  }
+  return out;
 }
 
 export function TimePlot({ viewId, previews, sources }: { viewId: string; previews: (Preview | null)[]; sources: ViewSource[] }) {
@@ -264,7 +389,6 @@ export function TimePlot({ viewId, previews, sources }: { viewId: string; previe
     return [...s];
   }, [previews]);
   const names = useMemo(() => pickable(previews), [previews]);
-  const allNames = useMemo(() => [...names.channels, ...names.markers], [names]);
   // Euler angles or quaternions: motions, and channels of quaternions
   const modes = joints.length > 0 || previews.some((p) => p?.kind === "channels" && p.quat_series);
   const [joint, setJoint] = useState<string>("");
@@ -272,13 +396,11 @@ export function TimePlot({ viewId, previews, sources }: { viewId: string; previe
   const [picked, setPicked] = useState<Set<string>>(new Set());
   useEffect(() => { if (!joints.includes(joint) && joints.length) setJoint(pickJoint(previews, joints)); }, [joints, joint, previews]);
   useEffect(() => {
-    // first the channels (a few), else the first marker
     setPicked((old) => {
-      const kept = [...old].filter((n) => allNames.includes(n));
-      if (kept.length) return new Set(kept);
-      return new Set(names.channels.length ? names.channels.slice(0, DEFAULT_CHANNELS) : names.markers.slice(0, 1));
+      const kept = [...old].filter((n) => names.some((x) => x.name === n));
+      return kept.length ? new Set(kept) : defaults(names, previews);
     });
-  }, [allNames, names]);
+  }, [names, previews]);
   const el = useRef<HTMLDivElement>(null);
   const series = useMemo(() => previews.flatMap((p, i) => (p ? seriesOf(p, sources[i]?.label ?? `s${i}`, joint, quat, picked) : [])), [previews, sources, joint, quat, picked]);
   useEffect(() => {
@@ -291,8 +413,7 @@ export function TimePlot({ viewId, previews, sources }: { viewId: string; previe
       const head = wrap?.querySelector(".plot-head") as HTMLElement | null;
       return Math.max(120, (wrap?.clientHeight || 260) - (head?.offsetHeight ?? 20) - legend - 8);
     };
-    const units = [...new Set(series.map((s) => s.unit).filter(Boolean))];
-    const u = makePlot(el.current, all.map((s) => s.label), align(all), Math.max(300, el.current.clientWidth || 500), height(), viewId, units.join(", "), filledOf);
+    const u = makePlot(el.current, all.map((s) => s.label), align(all), Math.max(300, el.current.clientWidth || 500), height(), viewId, all.map((s) => s.unit), filledOf);
     plots.set(viewId, u);
     const fit = () => {
       if (!el.current) return;
@@ -318,11 +439,11 @@ export function TimePlot({ viewId, previews, sources }: { viewId: string; previe
             <option value="quat">quaternion</option>
           </select>
         )}
-        {allNames.length > 1 && <Picker names={allNames} picked={picked} onChange={setPicked} what={names.channels.length ? "channels" : "markers"} />}
+        {names.length > 1 && <Picker names={names} picked={picked} onChange={setPicked} />}
         <span className="muted small-text" title="drag: zoom · wheel: zoom · shift+drag: pan · double-click: reset"> zoom: drag or wheel · pan: shift+drag</span>
       </div>
       <div ref={el} className="plot" data-testid="plot" />
-      {!series.length && <div className="muted" data-testid="plot-empty">nothing to plot{allNames.length ? ": pick a channel or marker above" : ""}</div>}
+      {!series.length && <div className="muted" data-testid="plot-empty">nothing to plot{names.length ? ": pick a channel or marker above" : ""}</div>}
     </div>
   );
 }
