@@ -53,8 +53,11 @@ TOLERANCE_FRAMES = 3.0
 MEAN_MS = 20.0
 #: The "within" column of the public walks (issue 26: at least 95 % of events within 2 frames).
 WITHIN_FRAMES = 2.0
-#: The detector variants measured on the public walks: (method, timed by the force plates).
-VARIANTS = {"refined + plates": ("refined", True), "refined": ("refined", False), "zeni": ("zeni", False)}
+#: The detector variants measured on the public walks: (method, timed by the force plates, autocorrelated);
+#: the first is the detector as offered.
+VARIANTS = {"refined + plates + autocorrelation": ("refined", True, True), "refined + plates": ("refined", True, False),
+            "refined": ("refined", False, False), "zeni": ("zeni", False, False)}
+OFFERED = next(iter(VARIANTS))
 #: Vertical force (in the channel's unit, N for the files here) above which a plate is loaded.
 PLATE_THRESHOLD = 20.0
 #: A stored event is "on a plate" when a plate is loaded or unloaded this close to it (s).
@@ -264,8 +267,9 @@ def public_entries(files: list[Path], manifest: Path | None = None, root: Path |
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 rec = io.read(path)
-            entry["variants"] = {v: compare_file(rec, method, plates) for v, (method, plates) in VARIANTS.items()}
-            entry["result"] = entry["variants"]["refined + plates"]
+            entry["variants"] = {v: compare_file(rec, method, plates, autocorrelate=auto)
+                                 for v, (method, plates, auto) in VARIANTS.items()}
+            entry["result"] = entry["variants"][OFFERED]
         except MocapflowError as exc:
             entry["error"] = str(exc).split(". Its markers")[0]
         out.append(entry)
@@ -348,13 +352,13 @@ def public_figure(entries: list[dict], path: Path) -> None:
     ax.axhspan(-WITHIN_FRAMES, WITHIN_FRAMES, color="0.9", lw=0)
     for y, e in enumerate(good):
         for variant, style in (("refined", dict(marker="x", color="0.55", ms=4)),
-                               ("refined + plates", dict(marker="o", ms=4))):
+                               (OFFERED, dict(marker="o", ms=4))):
             c = e["variants"][variant]
             for kind, fill in (("Foot Strike", "tab:blue"), ("Foot Off", "none")):
                 err = [m.error_s * c.rate for m in c.matches if m.label == kind and m.detected is not None]
                 extra = {} if variant == "refined" else dict(color="tab:blue", mfc=fill)
                 ax.plot([y] * len(err), err, ls="none", **{**style, **extra})
-            if variant == "refined + plates" and c.missed:
+            if variant == OFFERED and c.missed:
                 ax.annotate(f"{len(c.missed)} missed", (y, -5.6), ha="center", fontsize=6, color="tab:red")
     ax.axhline(0, color="k", lw=0.6)
     ax.set_xticks(range(len(good)), [f"{e['name']} ({e['result'].rate:g} Hz)" for e in good], rotation=60,

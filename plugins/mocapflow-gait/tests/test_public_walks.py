@@ -1,11 +1,12 @@
 """Detected gait events on public walks: a regression guard on the figures of docs/gait-events.md.
 
 The "Public walks" table of ``docs/gait-events.md`` measures the detector (refined method, events
-timed by the force plates where a foot loads or unloads one) on 17 public C3D files. The ones
-at hand here are guarded: the three shared walks (``../shared/data``) and the three small walks
-of ``tests/corpus`` (c3d.org sample02, Vicon 370; sample03 ``gait-pig``, Vicon 370 with ankle
-markers for heels; sample00 ``Walk1``, Motion Analysis Cortex). Each file's mean absolute error
-may not grow by more than 0.05 frame over the measured one, and its misses may not grow.
+timed by the force plates where a foot loads or unloads one, the others by the trial's plate
+events: autocorrelation) on 33 public C3D files. The ones at hand here are guarded: the three
+shared walks (``../shared/data``) and the three small walks of ``tests/corpus`` (c3d.org sample02,
+Vicon 370; sample03 ``gait-pig``, Vicon 370 with ankle markers for heels; sample00 ``Walk1``,
+Motion Analysis Cortex). Each file's mean absolute error may not grow by more than 0.05 frame over
+the measured one, and its misses may not grow.
 """
 
 from __future__ import annotations
@@ -26,10 +27,10 @@ CORPUS = HERE.parents[2] / "tests" / "corpus"
 #: file -> (stored events, mean abs error in frames measured with the plates, missed), as in docs/gait-events.md.
 MEASURED = {
     "corpus:c3d_public/c3dorg_sample02_pc_real.c3d": (4, 0.69, 0),
-    "corpus:gait_walks/c3dorg_sample03_gait-pig.c3d": (9, 0.90, 2),
-    "corpus:gait_walks/c3dorg_sample00_MAC_Walk1.c3d": (8, 0.77, 0),
-    "shared:c3d/vicon_PiG_Motion3_FF.c3d": (12, 0.83, 0),
-    "shared:c3d/vicon_FunctionalWalk.c3d": (11, 0.96, 0),
+    "corpus:gait_walks/c3dorg_sample03_gait-pig.c3d": (9, 0.15, 2),
+    "corpus:gait_walks/c3dorg_sample00_MAC_Walk1.c3d": (8, 1.01, 0),
+    "shared:c3d/vicon_PiG_Motion3_FF.c3d": (12, 0.84, 0),
+    "shared:c3d/vicon_FunctionalWalk.c3d": (11, 0.68, 0),
     "shared:c3d/qualisys_gait.c3d": (7, 2.13, 0),
 }
 
@@ -61,12 +62,39 @@ def test_plates_time_the_events_they_see(shared_data):
     # vicon_PiG_Motion3_FF: three plates, each loaded once; Nexus stored the plates' own times
     rec = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
     assert sorted(plate_vertical_forces(rec.analogs)) == ["Fz1", "Fz2", "Fz3"]
-    with_plates, without = compare_file(rec), compare_file(rec, plates=False)
+    with_plates, without = compare_file(rec, autocorrelate=False), compare_file(rec, plates=False)
     moved = [(a, b) for a, b in zip(with_plates.matches, without.matches) if a.detected != b.detected]
     assert len(moved) == 6                      # three strikes and three offs on the plates
     err = np.sort([abs(a.error_s) for a, _ in moved]) * rec.markers.rate
     assert err[:5].max() < 0.35, err            # the plate times Nexus stored, within the threshold's share
     assert err[5] == pytest.approx(2.2, abs=0.1)   # Nexus stored this right foot off 25 ms before the plate's
+
+
+def test_the_plate_events_time_the_others(request):
+    # gait-pig (Vicon 370, ankle markers for heels): the lab's strikes are its plates' (1.036 s right,
+    # 0.570 s left); the ankle decelerates 3 frames after the strikes off the plates, and the ankle's
+    # velocities at the plate strikes find them within half a frame
+    rec = io.read(CORPUS / "gait_walks" / "c3dorg_sample03_gait-pig.c3d")
+    auto, plates = compare_file(rec), compare_file(rec, autocorrelate=False)
+    moved = {(a.label, a.side, round(a.stored, 2)): (a.error_s * 50, b.error_s * 50)
+             for a, b in zip(auto.matches, plates.matches) if a.detected != b.detected}
+    assert set(moved) == {("Foot Strike", "Left", 1.52), ("Foot Strike", "Right", 2.0), ("Foot Off", "Left", 2.12)}
+    for key in [("Foot Strike", "Left", 1.52), ("Foot Strike", "Right", 2.0)]:
+        assert moved[key][1] == pytest.approx(3.0, abs=0.1) and abs(moved[key][0]) < 0.5, moved
+    assert auto.summary(2.0)["found"] == 7 and plates.summary(2.0)["found"] == 5
+
+
+def test_kistler_sensor_channels_make_one_plate():
+    # a Kistler plate stored as its eight channels (AnyBody's GaitUniMiami.c3d names them so): the
+    # four vertical sensors add up to the plate's vertical force
+    from mocapflow.data.analogs import Analogs
+
+    n, load = 400, np.r_[np.zeros(150), np.full(100, 200.0), np.zeros(150)]
+    labels = ["FPBFx1_2", "FPBFx3_4", "FPBFy1_4", "FPBFy2_3", "FPBFz1", "FPBFz2", "FPBFz3", "FPBFz4", "EMG1"]
+    values = np.zeros((n, len(labels)))
+    values[:, 4:8] = load[:, None]
+    plates = plate_vertical_forces(Analogs(labels, values, 1000.0))
+    assert list(plates) == ["FPB (Z1+Z2+Z3+Z4)"] and plates["FPB (Z1+Z2+Z3+Z4)"].max() == pytest.approx(800.0)
 
 
 def test_no_plates_no_change(shared_data):

@@ -24,6 +24,14 @@ a frame of the plate (``docs/gait-events.md``).
 
 Where the trial has force plates, :func:`snap_to_plates` gives a marker event the time a
 plate is loaded (strike) or unloaded (off) close to it: the plate's time is the contact itself.
+``detect_from_markers(markers, analogs=...)`` does that and, by default, also times the events
+off the plates by the trial's own plates (*autocorrelation*, as Vicon Nexus's "Autocorrelate
+events" does): the foot marker's forward and vertical velocity over :data:`TEMPLATE_HALF_S`
+either side of each plate's event is the pattern of that contact, and every other strike (off)
+of that foot takes the time, within :data:`PLATE_WINDOW_S` of its marker time, where its
+heel's (toe's) velocities match the foot's patterns best (least squares). A foot with no plate
+strike (off) keeps its marker times. Nothing is tuned across trials: the offset between the
+kinematic cue and the contact is the trial's own.
 
 Conventions
 -----------
@@ -55,6 +63,7 @@ Conventions
 from __future__ import annotations
 
 import re
+import warnings
 
 import numpy as np
 
@@ -91,12 +100,20 @@ PLATE_WINDOW_S = 0.1
 #: rolling onto it (on the public walks: the plates come 73 ms before to 34 ms after the marker events,
 #: and one 93 ms after, a foot whose plate loads slowly after its heel is down).
 PLATE_LATE_S = 0.05
+#: Half-width (s) of the stretch of a foot marker's velocities that stands for a plate's contact (autocorrelation).
+TEMPLATE_HALF_S = 0.1
+#: Step (frames) of the autocorrelation's search for the best-matching time.
+TEMPLATE_STEP_FRAMES = 0.1
 #: A plate is loaded above this share of its largest load (unit-free: plates in N or in volts).
 PLATE_THRESHOLD_SHARE = 0.03
 #: A plate counts when its largest load is this many times the noise of its unloaded signal.
 PLATE_MIN_SNR = 20.0
 #: Analog labels of a plate's vertical force, upper case without separators: Fz1, Force.Fz1, PF1Fz, FP1_FZ, F1Z.
 _FZ = re.compile(r"(FORCE)?FZ\d*|PF\d+FZ|FP\d+FZ|F\d+Z")
+#: A Kistler plate's four vertical sensor channels (``FPBFz1``... ``FPAZ4``): prefix, then (F)Z1-4, the prefix
+#: also naming the plate's horizontal pairs (``FPBFx1_2``, ``FPAFX12``); their sum is the vertical force.
+_KISTLER_Z = re.compile(r"(.+?)F?Z([1-4])")
+_KISTLER_X = re.compile(r"(.+?)F?X12")
 
 
 class GaitEvents(Events):
@@ -309,8 +326,9 @@ def detect_from_motion(motion: Motion, left_heel: str = "LeftFoot", left_toe: st
 def detect_from_markers(markers: Markers, sacrum: str | None = None, left_heel: str | None = None,
                         left_toe: str | None = None, right_heel: str | None = None,
                         right_toe: str | None = None, up: str = "auto", min_interval_s: float = 0.5,
-                        method: str = "refined") -> GaitEvents:
-    """Events from heel, toe and sacrum markers.
+                        method: str = "refined", analogs: Analogs | None = None,
+                        autocorrelate: bool = True) -> GaitEvents:
+    """Events from heel, toe and sacrum markers, timed by the force plates where ``analogs`` has them.
 
     Parameters
     ----------
@@ -327,6 +345,12 @@ def detect_from_markers(markers: Markers, sacrum: str | None = None, left_heel: 
         Shortest time (s) between two strikes (or two offs) of one foot.
     method : {"refined", "zeni"}
         See the module docstring.
+    analogs : Analogs, optional
+        The recording's analog channels: events near a plate's loading (unloading) take its
+        time (:func:`snap_to_plates`).
+    autocorrelate : bool
+        With ``analogs``: whether the events off the plates are timed by the patterns of the
+        trial's plate events (module docstring). No plate event, no change.
 
     Returns
     -------
@@ -346,9 +370,65 @@ def detect_from_markers(markers: Markers, sacrum: str | None = None, left_heel: 
     filled = Markers(list(pos), np.stack(list(pos.values()), axis=1), markers.rate,
                      start=markers.start).fill_gaps("cubic", max_gap=MAX_GAP_S)
     p = {role: filled.positions[:, k] for k, role in enumerate(pos)}
-    return _detect(p["sacrum"], {"Left": p["left_heel"], "Right": p["right_heel"]},
-                   {"Left": p["left_toe"], "Right": p["right_toe"]}, filled.times, filled.rate, axis,
-                   min_interval_s, method)
+    heels, toes = {"Left": p["left_heel"], "Right": p["right_heel"]}, {"Left": p["left_toe"], "Right": p["right_toe"]}
+    events = _detect(p["sacrum"], heels, toes, filled.times, filled.rate, axis, min_interval_s, method)
+    if analogs is None:
+        return events
+    taken = _plate_times(events, analogs, PLATE_WINDOW_S, PLATE_LATE_S)
+    if autocorrelate and taken:
+        d = progression_direction(p["sacrum"], "xyz"[axis], filled.times)
+        feet = {FOOT_STRIKE: heels, FOOT_OFF: toes}
+        velocities = {(kind, side): _velocities(x, d, axis, filled.rate)
+                      for kind, sides in feet.items() for side, x in sides.items()}
+        return _autocorrelate(events, taken, velocities, filled.times, filled.rate)
+    return GaitEvents([Event(taken.get(i, e.time), e.label, e.context, e.icon) for i, e in enumerate(events)])
+
+
+def _velocities(x: np.ndarray, direction: np.ndarray, up: int, rate: float) -> np.ndarray:
+    """A marker's forward (along ``direction``) and vertical velocity, shape (N, 2), each divided by its
+    standard deviation over the trial (the two weigh alike in :func:`_autocorrelate`)."""
+    v = np.stack([np.gradient(x @ direction), np.gradient(x[:, up])], axis=1) * rate
+    sd = np.nanstd(v, axis=0)
+    return v / np.where(sd > 0, sd, 1.0)
+
+
+def _sample(v: np.ndarray, t0: float, rate: float, at: np.ndarray) -> np.ndarray:
+    """``v`` (shape (N, C), sampled from ``t0`` at ``rate``) at the times ``at`` (any shape), linearly
+    interpolated; NaN outside the samples. Returns shape ``at.shape + (C,)``."""
+    x = (np.asarray(at) - t0) * rate
+    i = np.floor(x).astype(np.int64)
+    f = (x - i)[..., None]
+    ok = (i >= 0) & (i + 1 < len(v))
+    j = np.clip(i, 0, len(v) - 2)
+    out = v[j] * (1 - f) + v[j + 1] * f
+    out[~ok] = np.nan
+    return out
+
+
+def _autocorrelate(events: Events, taken: dict[int, float], velocities: dict, times: np.ndarray,
+                   rate: float) -> GaitEvents:
+    """Events off the plates timed by the trial's plate events (module docstring): ``taken`` maps an
+    event's index to its plate time, ``velocities`` (kind, side) to :func:`_velocities` of the foot marker."""
+    t0 = float(times[0])
+    u = np.arange(-TEMPLATE_HALF_S, TEMPLATE_HALF_S + 0.5 / rate, 1.0 / rate)
+    patterns: dict[tuple[str, str], list[np.ndarray]] = {}
+    for i, t in taken.items():
+        e = events[i]
+        patterns.setdefault((e.label, e.context), []).append(_sample(velocities[e.label, e.context], t0, rate, t + u))
+    shifts = np.arange(-PLATE_WINDOW_S, PLATE_WINDOW_S + 1e-9, TEMPLATE_STEP_FRAMES / rate)
+    out = []
+    for i, e in enumerate(events):
+        found = patterns.get((e.label, e.context))
+        time = taken.get(i, e.time)
+        if i not in taken and found:
+            x = _sample(velocities[e.label, e.context], t0, rate, e.time + shifts[:, None] + u[None, :])
+            with np.errstate(invalid="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN stretches: no match there
+                cost = np.nanmean([np.nanmean((x - p) ** 2, axis=(1, 2)) for p in found], axis=0)
+            if np.isfinite(cost).any():
+                time = e.time + float(shifts[int(np.nanargmin(cost))])
+        out.append(Event(time, e.label, e.context, e.icon))
+    return GaitEvents(out)
 
 
 def detect_from_forces(times, vertical: dict, threshold: float = 20.0, min_contact_s: float = 0.1) -> GaitEvents:
@@ -397,7 +477,9 @@ def plate_vertical_forces(analogs: Analogs | None) -> dict[str, np.ndarray]:
     ----------
     analogs : Analogs or None
         A recording's analog channels; plates are the channels labelled ``Fz1``, ``Force.Fz1``,
-        ``PF1Fz``, ``FP1_FZ``, ``F1Z``... (any unit: N, or volts before calibration).
+        ``PF1Fz``, ``FP1_FZ``, ``F1Z``... (any unit: N, or volts before calibration), and Kistler
+        plates stored as their eight sensor channels (``FPBFx1_2``... ``FPBFz1``-``FPBFz4``), whose
+        four vertical channels are summed (label ``"FPB (Z1+Z2+Z3+Z4)"``).
 
     Returns
     -------
@@ -408,10 +490,17 @@ def plate_vertical_forces(analogs: Analogs | None) -> dict[str, np.ndarray]:
         the noise of the signal (its median absolute deviation) are left out: no one stepped on them.
     """
     out = {}
-    for k, label in enumerate(analogs.labels if analogs is not None else []):
-        if not _FZ.fullmatch(re.sub(r"[^A-Z0-9]", "", label.upper())):
-            continue
-        f = np.asarray(analogs.values[:, k], dtype=np.float64)
+    names = [re.sub(r"[^A-Z0-9]", "", label.upper()) for label in (analogs.labels if analogs is not None else [])]
+    kistler = {m.group(1) for m in map(_KISTLER_X.fullmatch, names) if m}
+    sensors: dict[str, list[int]] = {}
+    for k, name in enumerate(names):
+        m = _KISTLER_Z.fullmatch(name)
+        if m and m.group(1) in kistler:
+            sensors.setdefault(m.group(1), []).append(k)
+    channels = [(analogs.labels[k], [k]) for k, name in enumerate(names) if _FZ.fullmatch(name)] + \
+        [(f"{prefix} (Z1+Z2+Z3+Z4)", ks) for prefix, ks in sensors.items() if len(ks) == 4]
+    for label, ks in channels:
+        f = np.asarray(analogs.values[:, ks], dtype=np.float64).sum(axis=1)
         f = f - np.nanmedian(f)
         if np.nanmax(f) < -np.nanmin(f):
             f = -f
@@ -440,9 +529,15 @@ def snap_to_plates(events: Events, analogs: Analogs | None, window_s: float = PL
     window_s, late_s : float
         How long (s) before and after a marker event the plate's may come.
     """
+    taken = _plate_times(events, analogs, window_s, late_s)
+    return GaitEvents([Event(taken.get(i, e.time), e.label, e.context, e.icon) for i, e in enumerate(events)])
+
+
+def _plate_times(events: Events, analogs: Analogs | None, window_s: float, late_s: float) -> dict[int, float]:
+    """Index of each event of ``events`` that a plate times -> the plate's time (:func:`snap_to_plates`)."""
     plates = plate_vertical_forces(analogs)
     if not plates:
-        return GaitEvents(list(events))
+        return {}
     t = analogs.start + np.arange(len(analogs.values)) / analogs.rate
     found = [e for label, f in plates.items()
              for e in detect_from_forces(t, {label: f}, PLATE_THRESHOLD_SHARE * float(np.nanmax(f)))]
@@ -454,7 +549,7 @@ def snap_to_plates(events: Events, analogs: Analogs | None, window_s: float = PL
         if i not in taken and j not in used:
             taken[i] = found[j].time
             used.add(j)
-    return GaitEvents([Event(taken.get(i, e.time), e.label, e.context, e.icon) for i, e in enumerate(events)])
+    return taken
 
 
 def gait_parameters(events: Events) -> Table:

@@ -27,7 +27,7 @@ from mocapflow import io
 from mocapflow.data.events import Event, Events
 from mocapflow.data.recording import Recording
 from mocapflow.errors import FormatError, ParameterError
-from mocapflow_gait.detect import FOOT_OFF, FOOT_STRIKE, GaitEvents, detect_from_markers, snap_to_plates
+from mocapflow_gait.detect import FOOT_OFF, FOOT_STRIKE, GaitEvents, detect_from_markers
 
 __all__ = ["foot_events", "compare", "compare_file", "recordings_with_foot_events", "Comparison", "Match"]
 
@@ -92,6 +92,8 @@ class Comparison:
     rate: float
     matches: list[Match] = field(default_factory=list)
     extra: list[Event] = field(default_factory=list)
+    #: Stored events outside the frames the markers were recorded in (not compared: nothing to detect from).
+    outside: list[Event] = field(default_factory=list)
 
     @property
     def missed(self) -> list[Match]:
@@ -178,9 +180,11 @@ def compare(detected: Events, stored: Events, rate: float, window_s: float = 0.2
 
 
 def compare_file(path: str | Path | Recording, method: str = "refined", plates: bool = True,
-                 window_s: float = 0.25) -> Comparison:
+                 window_s: float = 0.25, autocorrelate: bool = True) -> Comparison:
     """Events detected from the markers of one C3D file (roles and up axis chosen from the file),
     timed by its force plates where a foot loads or unloads one, against the foot events it stores.
+    Stored events before the first or after the last frame of the markers are set aside
+    (``Comparison.outside``): a file cut after its events were set holds nothing to detect them from.
 
     Parameters
     ----------
@@ -193,6 +197,9 @@ def compare_file(path: str | Path | Recording, method: str = "refined", plates: 
         (:func:`mocapflow_gait.detect.snap_to_plates`).
     window_s : float
         Largest distance (s) between paired events (:func:`compare`).
+    autocorrelate : bool
+        With ``plates``: whether the events off the plates are timed by the trial's plate events
+        (:func:`mocapflow_gait.detect_from_markers`).
 
     Raises
     ------
@@ -210,5 +217,10 @@ def compare_file(path: str | Path | Recording, method: str = "refined", plates: 
     if not len(stored) or rec.markers is None:
         raise ParameterError(f"{path}: {'no markers' if rec.markers is None else 'no stored foot event'} "
                              "to compare with")
-    found = detect_from_markers(rec.markers, method=method)
-    return compare(snap_to_plates(found, rec.analogs) if plates else found, stored, rec.markers.rate, window_s)
+    times = rec.markers.times
+    inside = GaitEvents([e for e in stored if times[0] <= e.time <= times[-1]])
+    found = detect_from_markers(rec.markers, method=method, analogs=rec.analogs if plates else None,
+                                autocorrelate=autocorrelate)
+    c = compare(found, inside, rec.markers.rate, window_s)
+    c.outside = [e for e in stored if not times[0] <= e.time <= times[-1]]
+    return c
