@@ -273,7 +273,8 @@ def test_cli_report_on_the_shared_walks(shared_data, tmp_path):
     assert made.returncode == 0, made.stderr
     reference = json.loads(ref.read_text())
     assert "KneeAngles.sagittal" in reference["variables"]
-    done = _cli("report", *walks, "--reference", ref, "--out", tmp_path / "report")
+    done = _cli("report", *walks, "--reference", ref, "--executor", "processes", "--workers", "2",
+                "--out", tmp_path / "report")
     assert done.returncode == 0, done.stderr
     assert "GPS" in done.stdout
     text = (tmp_path / "report" / "report.html").read_text()

@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 from mocapflow.display.previews import preview
+from mocapflow.errors import ParameterError
 from mocapflow.flow import Graph, load, run
 from mocapflow_gait import analyse
 from mocapflow_gait.reference import Reference
@@ -165,3 +166,28 @@ def test_a_trial_previews_its_stored_and_detected_events(shared_data):
     assert origins.count("stored") == 7 and origins.count("detected") >= 6
     left_out = trial_events(io.read(shared_data / "c3d" / "motion_analysis_Gait.c3d"), "stored")
     assert preview(left_out)["failed"] == "no foot strikes (stored)"
+
+
+def test_analyse_on_the_processes_executor_gives_the_same_session_and_lists_an_unreadable_file(shared_data,
+                                                                                              expected):
+    walks = [*sorted((shared_data / "c3d").glob("*.c3d")), shared_data / "edge" / "c3d" / "Empty.c3d"]
+    session = analyse(walks, events="both", executor="processes", workers=2)
+    assert session.trials == expected.trials + ["Empty"]
+    for table in ("events", "cycles", "spatiotemporal", "summary"):
+        pd.testing.assert_frame_equal(getattr(session, table), getattr(expected, table))
+    whole = session.excluded[session.excluded.cycle.isna()]
+    assert list(whole.trial) == ["Empty"]
+    assert whole.reason.iloc[0] == f"{walks[-1]}, byte 0: file is empty (0 bytes)"  # the reader's, no class name
+    assert session.warnings == expected.warnings[:-1] + [f"Empty: left out: {whole.reason.iloc[0]}",
+                                                         expected.warnings[-1]]
+
+
+def test_the_gait_trials_node_takes_a_session_s_trial_files_only(shared_data):
+    from mocapflow_gait.session_nodes import trials
+
+    opensim = shared_data / "opensim"
+    found = [r.metadata["path"] for r in trials(f"{opensim};{shared_data / 'c3d' / 'vicon_*.c3d'}")]
+    assert [Path(p).name for p in found] == ["gait2354_subject01_static.trc", "gait2354_subject01_walk1.trc",
+                                             "vicon_FunctionalWalk.c3d", "vicon_PiG_Motion3_FF.c3d"]
+    with pytest.raises(ParameterError, match="Gait trials: no trial"):
+        trials(str(shared_data / "bvh"))

@@ -2,6 +2,8 @@
 
 SESSION is a folder, a glob or a list of trial files (C3D; TRC with its OpenSim MOT).
 Writes ``report.html``, ``report.pdf``, ``cycles.csv`` and ``spatiotemporal.csv`` into DIR.
+``--executor processes`` analyses the trials on worker processes (the session's nodes on
+mocapflow's executor), side by side; the report is drawn here once they are done.
 ``--reference REF.json`` draws a normal band and scores the session against it (GPS,
 GVS, MAP); ``--make-reference OUT.json`` saves the session's own mean +/- SD as a
 reference (and, without ``--reference``, the report is drawn against it).
@@ -33,7 +35,8 @@ def run(args: argparse.Namespace) -> int:
 
     trials = _trials(args.session)
     reference = Reference.load(args.reference) if args.reference else None
-    session = analyse(trials, events=args.events, body_mass=args.body_mass)
+    executor = None if args.executor == "inline" else args.executor
+    session = analyse(trials, events=args.events, body_mass=args.body_mass, executor=executor, workers=args.workers)
     if args.make_reference:
         made = Reference.from_session(session)
         made.save(args.make_reference)
@@ -69,4 +72,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="which events to cut cycles at (default auto: stored, then detected)")
     r.add_argument("--body-mass", type=float, default=None, metavar="KG",
                    help="body mass for the kinetics (default: the file's PROCESSING:Bodymass)")
+    r.add_argument("--executor", default="inline", choices=["inline", "threads", "processes", "dask"],
+                   help="where the trials are analysed (default inline: one after the other in this process; "
+                        "processes: the session's nodes on worker processes)")
+    r.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="threads or processes of the executor (default: one per CPU)")
     r.set_defaults(func=run)

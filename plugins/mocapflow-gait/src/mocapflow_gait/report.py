@@ -149,7 +149,6 @@ def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | No
             ax.set_xlim(0, 100)
             ax.yaxis.set_major_locator(MaxNLocator(4))
             ax.tick_params(labelsize=7, length=2)
-            ax.grid(True, color="#eeeeee", lw=0.5)
             if c == 0:
                 ax.set_ylabel(f"{row_title}\n{units.get(variable, '')}", fontsize=8)
             elif units.get(variable) and units[variable] != units.get(row[0]):

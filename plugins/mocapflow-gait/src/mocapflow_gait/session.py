@@ -32,15 +32,16 @@ from mocapflow_gait.model import GaitSession, GaitTrial
 from mocapflow_gait.spatiotemporal import UNITS, cycle_parameters, to_metres
 from mocapflow_gait.variables import opensim_variable, pig_variable
 
-__all__ = ["GaitSession", "GaitTrial", "analyse", "trial_events", "trial_cycles", "trial_curves", "assemble",
-           "EVENT_SOURCES"]
+__all__ = ["GaitSession", "GaitTrial", "analyse", "trial_paths", "trial_events", "trial_cycles", "trial_curves",
+           "assemble", "left_out", "EVENT_SOURCES"]
 
 EVENT_SOURCES = ("auto", "stored", "detected", "both")
 _SIDE = {"Left": "L", "Right": "R"}
 _KIND = {FOOT_STRIKE: "strike", FOOT_OFF: "off"}
 _KINETIC_UNITS = {"Nmm": "N.mm/kg", "N.mm": "N.mm/kg", "Nm": "N.m/kg", "N.m": "N.m/kg", "W": "W/kg"}
 
-def _paths(trials) -> list[Path]:
+def trial_paths(trials) -> list[Path]:
+    """The trial files of a folder (its ``.c3d`` and ``.trc`` files, sorted), a glob, a file or a list of paths."""
     if isinstance(trials, (str, Path)):
         p = Path(trials)
         if p.is_dir():
@@ -239,7 +240,7 @@ def _geometry(markers, name: str, warn: list) -> dict | None:
                 heel={"L": pos["left_heel"], "R": pos["right_heel"]})
 
 
-def _left_out(trial: GaitTrial, reason: str) -> GaitTrial:
+def left_out(trial: GaitTrial, reason: str) -> GaitTrial:
     """``trial`` marked as left out for ``reason`` (one line, without the trial's name)."""
     reason = str(reason).splitlines()[0].removeprefix(f"{trial.name}: ")[:300]
     trial.failed = reason
@@ -282,9 +283,9 @@ def trial_events(rec, events: str = "auto", registry=None) -> GaitTrial:
         trial.events, trial.use = _trial_events(rec, rec.markers, events, trial.name, trial.warnings,
                                                 trial.extra.get("grf"))
     except (MocapflowError, OSError) as exc:
-        return _left_out(trial, str(exc))
+        return left_out(trial, str(exc))
     if trial.use is None:
-        return _left_out(trial, f"no foot strikes ({'stored or detected' if events != 'stored' else 'stored'})")
+        return left_out(trial, f"no foot strikes ({'stored or detected' if events != 'stored' else 'stored'})")
     return trial
 
 
@@ -307,7 +308,7 @@ def trial_cycles(trial: GaitTrial) -> GaitTrial:
     try:
         geo = _geometry(trial.recording.markers, trial.name, [])
     except (MocapflowError, OSError) as exc:
-        return _left_out(trial, str(exc))
+        return left_out(trial, str(exc))
     stride = _stride(trial)
     used = [r["time_s"] for r in trial.events if r["origin"] == trial.use]
     # where strikes are due: between the stored events; where the sacrum is seen for detected ones
@@ -340,7 +341,7 @@ def trial_curves(trial: GaitTrial, body_mass: float | None = None) -> GaitTrial:
         mass = body_mass if body_mass is not None else _body_mass(Path(trial.path), rec)
         curves = _curves(rec, trial.extra.get("mot"), mass, name, trial.warnings)
     except (MocapflowError, OSError) as exc:
-        return _left_out(trial, str(exc))
+        return left_out(trial, str(exc))
     for side, other in (("L", "R"), ("R", "L")):
         for k, cyc in trial.cycles.get(side, []):
             for s2, var, t, v, unit, rate in curves:
@@ -405,7 +406,8 @@ def assemble(trials: list[GaitTrial], body_mass: float | None = None, reference=
                        warnings=warn, body_mass=masses[0] if masses else body_mass, reference=reference)
 
 
-def analyse(trials, *, events: str = "auto", body_mass: float | None = None, registry=None) -> GaitSession:
+def analyse(trials, *, events: str = "auto", body_mass: float | None = None, registry=None,
+            executor: str | None = None, workers: int | None = None) -> GaitSession:
     """Analyse a session of walking trials.
 
     Parameters
@@ -421,6 +423,16 @@ def analyse(trials, *, events: str = "auto", body_mass: float | None = None, reg
         kg, for the kinetics of files without ``PROCESSING:Bodymass``.
     registry : mocapflow.registry.Registry, optional
         The registry whose formats read the files (the default one when None).
+    executor : {"threads", "processes", "dask"}, optional
+        Analyse the trials as the session's nodes on this executor of mocapflow's
+        (:func:`mocapflow_gait.session_nodes.run_trials`); None: one after the other here.
+    workers : int, optional
+        The executor's threads or processes (default: one per CPU).
+
+    Returns
+    -------
+    GaitSession
+        Its tables as pandas DataFrames.
 
     Raises
     ------
@@ -431,9 +443,13 @@ def analyse(trials, *, events: str = "auto", body_mass: float | None = None, reg
         raise ParameterError(f"events must be one of {list(EVENT_SOURCES)}; got {events!r}")
     if body_mass is not None and not body_mass > 0:
         raise ParameterError(f"body_mass must be positive (kg); got {body_mass!r}")
-    paths = _paths(trials)
+    paths = trial_paths(trials)
     if not paths:
         raise ParameterError(f"gait session: no trial (C3D or TRC) in {trials!r}")
+    if executor is not None:
+        from mocapflow_gait.session_nodes import run_trials
+
+        return assemble(run_trials(paths, events, body_mass, executor, workers, registry), body_mass)
     done = []
     with warnings.catch_warnings():  # the readers' quirks: what matters for the session is in its warnings
         warnings.simplefilter("ignore")
@@ -441,7 +457,7 @@ def analyse(trials, *, events: str = "auto", body_mass: float | None = None, reg
             try:
                 rec = io.read(path, registry=registry)
             except (MocapflowError, OSError) as exc:
-                done.append(_left_out(GaitTrial(path.stem, str(path)), str(exc)))
+                done.append(left_out(GaitTrial(path.stem, str(path)), str(exc)))
                 continue
             rec.metadata.setdefault("path", str(path))
             done.append(trial_curves(trial_events(rec, events, registry), body_mass))

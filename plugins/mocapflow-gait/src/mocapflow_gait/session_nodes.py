@@ -1,25 +1,32 @@
 """The session analysis as nodes: events -> cycles -> normalise -> session (statistics) -> report.
 
-A *Dataset folder* of walks feeds *Trial events* one recording per item; *Gait cycles* and
-*Normalise cycles* carry each item's :class:`~mocapflow_gait.model.GaitTrial` on; the *Gait session*
-sink gathers every item's trial into one :class:`~mocapflow_gait.model.GaitSession` (the workbench's
-cycles view draws it) and the *Gait report* sink writes its report. The nodes are thin wrappers over
-:mod:`mocapflow_gait.session` (imported when they run: it brings pandas), so a graph gives what
-:func:`mocapflow_gait.analyse` gives on the same files.
+A *Dataset folder* (or *Gait trials*: a session's C3D and TRC files only) of walks feeds *Trial events*
+one recording per item; *Gait cycles* and *Normalise cycles* carry each item's
+:class:`~mocapflow_gait.model.GaitTrial` on; the *Gait session* sink gathers every item's trial into
+one :class:`~mocapflow_gait.model.GaitSession` (the workbench's cycles view draws it) and the *Gait
+report* sink writes its report. The nodes are thin wrappers over :mod:`mocapflow_gait.session`
+(imported when they run: it brings pandas), so a graph gives what :func:`mocapflow_gait.analyse` gives
+on the same files. :func:`run_trials` runs the per-trial nodes on an executor of mocapflow's
+(``analyse(..., executor="processes")`` and ``mocapflow gait report --executor`` use it).
 """
 
 from __future__ import annotations
 
+import re
 import warnings
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Iterator, Literal
 
 from mocapflow.data.recording import Recording
 from mocapflow.errors import ParameterError
 from mocapflow.flow import Doc, JobContext, Range, node
 from mocapflow_gait.model import GaitSession, GaitTrial
 
-__all__ = ["trial_events", "trial_cycles", "normalise_cycles", "Session", "Report", "GaitWarning", "NODES"]
+__all__ = ["trials", "trial_events", "trial_cycles", "normalise_cycles", "Session", "Report", "GaitWarning",
+           "run_trials", "NODES", "SEPARATOR"]
+
+SEPARATOR = ";"
+"""Separates the folders, globs or files of the *Gait trials* node's ``pattern``."""
 
 
 class GaitWarning(UserWarning):
@@ -28,6 +35,43 @@ class GaitWarning(UserWarning):
 
 _EVENTS = ("auto: the file's stored foot events, detected ones when those hold no cycle; stored or detected: "
            "only those; both: both kept (cycles from the stored ones)")
+
+
+class _Trials:
+    """The recordings of ``paths`` opened one at a time (header now, samples where they are first used);
+    a file that cannot be opened fails its own item and the next one is opened."""
+
+    def __init__(self, paths: list[Path]) -> None:
+        self._paths, self._next = paths, 0
+
+    def __iter__(self) -> "_Trials":
+        return self
+
+    def __next__(self) -> Recording:
+        from mocapflow import io
+
+        if self._next >= len(self._paths):
+            raise StopIteration
+        path = self._paths[self._next]
+        self._next += 1
+        return io.open(path)
+
+    def __length_hint__(self) -> int:
+        return len(self._paths) - self._next
+
+
+@node("gait.trials", category="gait", title="Gait trials", register=False)
+def trials(pattern: Annotated[str, Doc("a folder (its C3D and TRC files), a glob or a file; several separated "
+                                       "by ';'")] = "") -> Iterator[Recording]:
+    """The trials of a session, one item per file, in the order :func:`mocapflow_gait.analyse` takes them:
+    a folder's C3D and TRC files (not the OpenSim MOT files a TRC reads beside it). A file that cannot
+    be read fails its own item."""
+    from mocapflow_gait import session
+
+    found = [p for part in pattern.split(SEPARATOR) if part.strip() for p in session.trial_paths(part.strip())]
+    if not found:
+        raise ParameterError(f"Gait trials: no trial (C3D or TRC) in {pattern!r}")
+    return _Trials(found)
 
 
 @node("gait.trial_events", category="gait", title="Trial events", register=False)
@@ -120,4 +164,53 @@ class Report:
         return self.written
 
 
-NODES = (trial_events, trial_cycles, normalise_cycles, Session, Report)
+def run_trials(paths: list[Path], events: str = "auto", body_mass: float | None = None, executor: str = "processes",
+               workers: int | None = None, registry=None) -> list[GaitTrial]:
+    """Each trial through *Trial events* -> *Gait cycles* -> *Normalise cycles* on one of mocapflow's executors.
+
+    Parameters
+    ----------
+    paths : list of Path
+        The trial files, in the session's order.
+    events : {"auto", "stored", "detected", "both"}
+        As :func:`mocapflow_gait.analyse`'s.
+    body_mass : float, optional
+        kg, for files without ``PROCESSING:Bodymass``.
+    executor : {"inline", "threads", "processes", "dask"}
+        Where the jobs run (:func:`mocapflow.flow.run`).
+    workers : int, optional
+        Threads or processes (default: one per CPU).
+    registry : mocapflow.registry.Registry, optional
+        The registry with this plug-in (the default one when None).
+
+    Returns
+    -------
+    list of GaitTrial
+        One per path, in order; a file that cannot be read is a trial left out with the reason.
+    """
+    from mocapflow.flow import Graph, run
+    from mocapflow_gait.session import left_out
+
+    if any(SEPARATOR in str(p) for p in paths):
+        raise ParameterError(f"a trial's path holds {SEPARATOR!r}: analyse it without an executor")
+    g = Graph(registry=registry)
+    g.add("gait.trials", "trials", {"pattern": SEPARATOR.join(map(str, paths))})
+    g.add("gait.trial_events", "events", {"events": events})
+    g.add("gait.cycles", "cycles")
+    g.add("gait.normalise", "normalise", {"body_mass": float(body_mass or 0.0)})
+    g.connect("trials", "events.recording")
+    g.connect("events", "cycles.trial")
+    g.connect("cycles", "normalise.trial")
+    with warnings.catch_warnings():  # the readers' quirks: what matters for the session is in its warnings
+        warnings.simplefilter("ignore")
+        done = run(g, executor, workers=workers, cache=False, keep_events=False)["normalise.out"]
+    return [t if isinstance(t, GaitTrial) else left_out(GaitTrial(p.stem, str(p)), _message(t.error))
+            for p, t in zip(paths, done)]
+
+
+def _message(error: str) -> str:
+    """A failure's error without its exception's class name (``FormatError: x.c3d, byte 0: ...``)."""
+    return re.sub(r"^[A-Za-z_]\w*(Error|Exception): ", "", error)
+
+
+NODES = (trials, trial_events, trial_cycles, normalise_cycles, Session, Report)
