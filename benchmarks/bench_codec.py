@@ -17,8 +17,12 @@ rest pose's bounding box):
 * baselines: ``gzip -9`` and ``xz -9`` of the file's text (lossless), and the paper's scheme
   (:mod:`mocapflow.analysis.compression`: the finest lifting level of every joint dropped,
   0.01° quantisation, lzma; root translation as float32 through lzma), with its world error;
-* the same clip resampled to 24 FPS (slerp) and coded at the same tolerance, since ACL's
-  published figure is for clips at 24 FPS.
+* the same clip at 30 Hz (clips above 30 Hz resampled with ``Motion.resample(30)``, the others
+  at their rate), ACL's home ground, coded at the same tolerance;
+* beside ACL, measured elsewhere on these clips at the same bound (``../shared/docs/measurements.md``:
+  ACL's whole buffer, every end site an ACL bone, its precision searched until its world error was
+  within 0.05 % of the height): ``ACL/ours``, the ratio of its bytes to ours per clip, at the clip's
+  own rate and at 30 Hz, and the median of those ratios (target: >= 2.0 at both rates).
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "MOCA
 import gzip  # noqa: E402
 import hashlib  # noqa: E402
 import lzma  # noqa: E402
-import struct  # noqa: E402
+import re  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -41,8 +45,22 @@ import numpy as np  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 DATA = Path(os.environ.get("MOCAPFLOW_SHARED_DATA", REPO.parent / "shared" / "data"))
 SHARE = 0.0005
+MEASUREMENTS = DATA.parent / "docs" / "measurements.md"
 ACL = ("ACL (published; CMU, 2534 clips at 24 FPS): 19.8:1 against 40 bytes per bone and sample, max error "
        "0.07 cm in object space = about 48 bytes per bone per second")
+
+
+def acl_figures() -> dict[str, tuple[float, float]]:
+    """ACL's measured bytes per joint per second per clip: (own rate, 30 Hz), from measurements.md's table."""
+    if not MEASUREMENTS.exists():
+        return {}
+    row = re.compile(r"^\| (\S+) \| \d+ \| \d+ \| ([\d.]+) \| [\d.]+ \| \d+ \| ([\d.]+) \|", re.M)
+    return {m[1]: (float(m[2]), float(m[3])) for m in row.finditer(MEASUREMENTS.read_text())}
+
+
+def at_30hz(motion):
+    """The clip at 30 Hz as ACL was measured: resampled when faster, as it is otherwise."""
+    return motion.resample(30.0) if motion.rate > 31.0 else motion
 
 
 def clips() -> list[Path]:
@@ -103,10 +121,18 @@ def drop_levels_baseline(motion) -> tuple[int, float]:
     return nbytes, float(world_errors(motion, back).max())
 
 
-def measure(path: Path) -> dict:
+def payload_bytes(data: bytes) -> int:
+    """The stream without its header: prefix and the integer stream alone through the same LZMA2."""
+    from mocapflow.io import codec_format as fmt
+
+    _, values = fmt.unpack(data, lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]), h["n_frames"]))
+    return fmt.PREFIX.size + len(lzma.compress(fmt.encode_values(values), format=lzma.FORMAT_RAW,
+                                               filters=fmt._FILTERS_V2))
+
+
+def measure(path: Path, acl: dict) -> dict:
     from mocapflow import io as mio
     from mocapflow.io.codec import decode_motion, encode_motion, read_header, skeleton_height
-    from mocapflow.io.codec_format import PREFIX
 
     m = mio.read(str(path)).motion
     j, n = m.n_joints, m.n_frames
@@ -117,12 +143,11 @@ def measure(path: Path) -> dict:
     t_enc = time.process_time() - t0
     t_dec = min(_timed(decode_motion, data) for _ in range(5))
     d = world_errors(m, decode_motion(data))
-    hlen = struct.unpack_from("<I", data, 5)[0]
-    payload = len(data) - PREFIX.size - hlen
+    payload = payload_bytes(data)
     text = text_bytes(path)
     drop_bytes, drop_err = drop_levels_baseline(m)
     row = {"name": path.name, "joints": j, "frames": n, "rate": m.rate, "seconds": seconds, "tol": tol,
-           "bytes": len(data), "header": PREFIX.size + hlen, "bjs": len(data) / j / seconds,
+           "bytes": len(data), "header": len(data) - payload, "bjs": len(data) / j / seconds,
            "pay_bjs": payload / j / seconds, "ratio": n * (16 * j + 12) / len(data),
            "max": float(d.max()) / tol, "p99": float(np.percentile(d, 99)) / tol,
            "claimed": read_header(data)["max_error"],
@@ -130,11 +155,12 @@ def measure(path: Path) -> dict:
            "gzip_bjs": len(gzip.compress(text, 9)) / j / seconds,
            "xz_bjs": len(lzma.compress(text, preset=9 | lzma.PRESET_EXTREME)) / j / seconds,
            "drop_bjs": drop_bytes / j / seconds, "drop_err": drop_err / tol, "real": seconds >= 1.0}
-    if m.rate > 24.5 and n >= 48:
-        m24 = m.resample(24.0)
-        d24 = encode_motion(m24, tolerance=tol)
-        row["bjs24"] = len(d24) / j / (m24.n_frames / 24.0)
-        row["max24"] = float(world_errors(m24, decode_motion(d24)).max()) / tol
+    m30 = at_30hz(m)
+    d30 = encode_motion(m30, tolerance=tol) if m30 is not m else data
+    row["bjs30"] = len(d30) / j / (m30.n_frames / m30.rate)
+    row["max30"] = float(world_errors(m30, decode_motion(d30)).max()) / tol
+    if path.name in acl:
+        row["acl"], row["acl30"] = acl[path.name][0] / row["bjs"], acl[path.name][1] / row["bjs30"]
     return row
 
 
@@ -151,15 +177,17 @@ def main() -> int:
           f"(B/j/s); errors as a share of the tolerance")
     head = (f"{'clip':42s} {'J':>3s} {'frames':>6s} {'Hz':>5s} {'B/j/s':>7s} {'pay':>6s} {'ratio':>6s} "
             f"{'max':>5s} {'p99':>5s} {'enc f/s':>8s} {'dec f/s':>8s} {'dec jf/s':>9s} {'gzip':>7s} {'xz':>7s} "
-            f"{'drop':>6s} {'dropErr':>8s} {'@24Hz':>6s}")
+            f"{'drop':>6s} {'dropErr':>8s} {'@30Hz':>6s} {'max30':>5s} {'ACL/ours':>8s} {'@30Hz':>6s}")
     print(head)
+    acl = acl_figures()
     for path in clips():
-        r = measure(path)
+        r = measure(path, acl)
         rows.append(r)
         print(f"{r['name'][:42]:42s} {r['joints']:3d} {r['frames']:6d} {r['rate']:5.0f} {r['bjs']:7.1f} "
               f"{r['pay_bjs']:6.1f} {r['ratio']:6.1f} {r['max']:5.3f} {r['p99']:5.3f} {r['enc_fps']:8.0f} "
               f"{r['dec_fps']:8.0f} {r['dec_jfps']:9.0f} {r['gzip_bjs']:7.1f} {r['xz_bjs']:7.1f} "
-              f"{r['drop_bjs']:6.1f} {r['drop_err']:8.1f} {r.get('bjs24', float('nan')):6.1f}", flush=True)
+              f"{r['drop_bjs']:6.1f} {r['drop_err']:8.1f} {r['bjs30']:6.1f} {r['max30']:5.3f} "
+              f"{r.get('acl', float('nan')):8.2f} {r.get('acl30', float('nan')):6.2f}", flush=True)
     real = [r for r in rows if r["real"]]
 
     def med(key, rs=rows):
@@ -170,12 +198,12 @@ def main() -> int:
     print(f"clips: {len(rows)} ({len(real)} of at least 1 s; the others are parser fixtures of 3-75 frames)")
     print(f"median B/j/s, all clips: {med('bjs'):.1f}  (clips >= 1 s: {med('bjs', real):.1f}; payload only, "
           f"without the skeleton: {med('pay_bjs', real):.1f}); target <= 24")
-    print(f"median at 24 FPS (resampled, same tolerance), clips >= 1 s: {med('bjs24', real):.1f} B/j/s")
+    print(f"median at 30 Hz (resampled when faster, same tolerance), clips >= 1 s: {med('bjs30', real):.1f} B/j/s")
     print(f"median ratio against float32 quaternions + root translation: {med('ratio', real):.1f}:1 (clips >= 1 s)")
     worst = max(r["max"] for r in rows)
-    worst24 = max([r["max24"] for r in rows if "max24" in r] or [0.0])
-    over = sum(r["max"] > 1.0 for r in rows) + sum(r.get("max24", 0.0) > 1.0 for r in rows)
-    print(f"over tolerance: {over} clips; worst max error {worst:.6f} of the tolerance (24 FPS: {worst24:.6f}); "
+    worst30 = max(r["max30"] for r in rows)
+    over = sum(r["max"] > 1.0 for r in rows) + sum(r["max30"] > 1.0 for r in rows)
+    print(f"over tolerance: {over} clips; worst max error {worst:.6f} of the tolerance (30 Hz: {worst30:.6f}); "
           f"median p99 {med('p99'):.3f}")
     print(f"decode joint-frames/s on one core: median {med('dec_jfps', real):.0f}, slowest "
           f"{min(r['dec_jfps'] for r in real):.0f} (clips >= 1 s); target >= 100000")
@@ -183,10 +211,14 @@ def main() -> int:
     print(f"baselines, median B/j/s (clips >= 1 s): gzip -9 of the text {med('gzip_bjs', real):.1f}, xz -9 "
           f"{med('xz_bjs', real):.1f} (both lossless); paper's drop-levels (finest level, 0.01 deg, lzma) "
           f"{med('drop_bjs', real):.1f} with max world error {med('drop_err', real):.1f}x the tolerance")
-    print(ACL)
-    print("Error measures differ: ACL measures each bone's error on virtual vertices at a fixed distance from it, "
-          "in object space (the bone's error with its parents'), at 24 FPS; this codec bounds the distance of every "
-          "joint and end site in world space (root motion included) on every frame of the clip's own rate.")
+    with_acl = [r for r in rows if "acl" in r]
+    if with_acl:
+        print(f"ACL measured on {len(with_acl)} of these clips at the same bound ({MEASUREMENTS.name}): median ACL/ours "
+              f"{med('acl', with_acl):.2f} at the clips' own rates, {med('acl30', with_acl):.2f} at 30 Hz (target >= 2.0 "
+              f"at both); clips smaller with ACL: {sum(r['acl'] < 1 for r in with_acl)} at own rates, "
+              f"{sum(r['acl30'] < 1 for r in with_acl)} at 30 Hz")
+    else:
+        print(f"ACL figures not found ({MEASUREMENTS}); {ACL}")
     return 0 if over == 0 else 1
 
 
