@@ -11,8 +11,9 @@ Missing samples are NaN. Each column (a marker's x, an analog channel) is cut in
 contiguous runs of finite samples and each run is filtered on its own, padded as
 :func:`scipy.signal.sosfiltfilt` pads (odd extension, at most the run's length), so a gap
 stays a gap and never smears into its neighbours. Columns with the same runs are filtered
-in one call. The filtering itself is scipy's; what is written here is the run bookkeeping
-that scipy's filters lack (they spread a NaN over the whole signal).
+in one call (the low-pass stacks all runs of similar length into one call). The filtering
+itself is scipy's; what is written here is the run bookkeeping that scipy's filters lack
+(they spread a NaN over the whole signal).
 
 Functions: :func:`lowpass` (Butterworth, forward and backward), :func:`smooth_spline`
 (Woltring's generalised cross-validation cubic smoothing spline, the exact GCV minimum
@@ -148,12 +149,64 @@ def lowpass(x, *, cutoff_hz: float, order: int = 4, correct: bool = True, rate: 
     from scipy import signal  # scipy's modules on first use: 1.5 s to import, which every `mocapflow run` paid
 
     sos = signal.butter(passes, design, btype="low", fs=rate, output="sos")
-    default_pad = 3 * (2 * len(sos) + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum()))
+    return rebuild(_sosfiltfilt_runs(sos, samples))
 
-    def run(block: np.ndarray) -> np.ndarray:
-        return signal.sosfiltfilt(sos, block, axis=0, padlen=min(default_pad, block.shape[0] - 1))
 
-    return rebuild(_by_runs(samples, run))
+def _sosfiltfilt_runs(sos: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """``scipy.signal.sosfiltfilt`` of each run of finite samples of each column on its own, padded as
+    it pads (odd extension by ``3 * taps`` samples, at most the run's length - 1); NaN elsewhere.
+
+    Not one call per run: runs of similar padded length (within a factor 2) are laid side by side,
+    one per row from column 0, each with its own initial state, and filtered forward in one
+    ``sosfilt`` call (a causal filter: what lies past a row's end cannot change it); then each row's
+    tail is held at its last value, which keeps the filter in its steady state, so that the rows
+    flipped whole are filtered backward in one call too.
+    """
+    from scipy import signal
+
+    n = samples.shape[0]
+    cols = np.ascontiguousarray(samples.reshape(n, -1).T)  # (C, N): a run is contiguous
+    out = np.full(cols.shape, np.nan)
+    flat_in, flat_out = cols.ravel(), out.ravel()  # views
+    ok = np.zeros((cols.shape[0], n + 2), np.int8)
+    ok[:, 1:-1] = np.isfinite(cols)
+    col, start = np.nonzero(np.diff(ok, axis=1) == 1)  # runs ordered by column, then time
+    stop = np.nonzero(np.diff(ok, axis=1) == -1)[1]
+    if start.size == 0:
+        return out.T.reshape(samples.shape)
+    length = stop - start
+    taps = 2 * len(sos) + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum())
+    pad = np.minimum(3 * taps, length - 1)
+    total = length + 2 * pad
+    zi0 = signal.sosfilt_zi(sos)[:, None, :]  # (sections, 1, 2)
+    bucket = np.floor(np.log2(total)).astype(int)
+    for k in np.unique(bucket):
+        sel = np.flatnonzero(bucket == k)
+        c, a, ln, p, tot = col[sel], start[sel], length[sel], pad[sel], total[sel]
+        width = int(tot.max())
+        rows = np.arange(sel.size)
+        # the runs' samples, row i from column p[i] (flat indices of a ragged copy)
+        first = np.cumsum(ln) - ln
+        step = np.arange(int(ln.sum())) - np.repeat(first, ln)
+        src = np.repeat(c * n + a, ln) + step
+        dst = np.repeat(rows * width + p, ln) + step
+        x = np.zeros((sel.size, width))
+        x.ravel()[dst] = flat_in[src]
+        # the odd extension at both ends (at most 3 * taps samples each)
+        q = np.arange(int(p.max()) + 1)[None, :]
+        has = q < p[:, None]
+        lo_edge, hi_edge = cols[c, a], cols[c, a + ln - 1]
+        left = 2 * lo_edge[:, None] - cols[c[:, None], a[:, None] + np.minimum(p[:, None] - q, ln[:, None] - 1)]
+        right = 2 * hi_edge[:, None] - cols[c[:, None], a[:, None] + np.maximum(ln[:, None] - 2 - q, 0)]
+        x[np.nonzero(has)[0], np.nonzero(has)[1]] = left[has]
+        rr, qq = np.nonzero(has)
+        x[rr, (p + ln)[rr] + qq] = right[has]
+        y, _ = signal.sosfilt(sos, x, axis=1, zi=zi0 * x[:, :1])
+        tail = np.arange(width)[None, :] >= tot[:, None]
+        y = np.where(tail, y[rows, tot - 1][:, None], y)[:, ::-1]
+        z, _ = signal.sosfilt(sos, y, axis=1, zi=zi0 * y[:, :1])  # flipped: row i's sample j at width-1-j
+        flat_out[src] = z.ravel()[np.repeat(rows * width + width - 1 - p, ln) - step]
+    return out.T.reshape(samples.shape)
 
 
 def smooth_spline(x, *, lam: float | None = None, rate: float | None = None):
