@@ -24,11 +24,13 @@ trailing gaps are never filled (nothing on one side to anchor them). Methods, pe
   weighted by their closeness to ``m``), the gap's coordinates from a least-squares fit of the
   first components to the predictors seen there; then, as for the pattern fill, the fit's
   residual at ``a-1`` and ``b`` is blended out across the gap so the fill joins the data.
-- ``auto``: per gap, each applicable method is tried on gaps of the same length cut into the
-  same marker's own valid frames nearest the gap (``AUTO_TRIALS`` of them); of the methods whose
-  root-mean-square error there is within ``1 + AUTO_MARGIN`` times the lowest, the first in
-  ``PREFERENCE`` fills the gap (``spline`` first on gaps up to ``SHORT_GAP_S``), and its test
-  error is the fill's estimate.
+- ``auto``: per gap, each applicable method is tried on test gaps: of the same length in the
+  marker's own valid frames nearest the gap (up to ``AUTO_TRIALS``), and over the gap's own frames
+  on the nearest markers seen there (up to ``AUTO_NEIGHBOURS``), a first round deciding when its
+  best method is clear. A method's score is its mean log error ratio to each test's best; of the
+  methods within ``AUTO_MARGIN`` of the lowest score, the first in ``PREFERENCE`` fills the gap
+  (``spline`` first on gaps up to ``SHORT_GAP_S``), and its error on the marker's own test gaps is
+  the fill's estimate.
 
 Every filled sample is flagged in the returned mask and every gap gets a :class:`Fill` record.
 No library offers these fills on a NaN-gapped marker array (scipy interpolates one signal;
@@ -47,6 +49,7 @@ algebra is numpy's (SVD, least squares).
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple, Sequence
 
 import numpy as np
@@ -62,13 +65,24 @@ RIGID_SPREAD = 0.05
 """Largest relative spread (standard deviation / mean) of a marker's distance to the missing
 one for it to count as moving rigidly with it."""
 
-AUTO_TRIALS = 3
-"""How many same-length test gaps ``auto`` cuts into the marker's own data per gap (shorter ones,
-down by thirds, when the marker is not seen long enough for two of the gap's length)."""
+AUTO_TRIALS = 8
+"""At most this many same-length test gaps ``auto`` cuts into the marker's own data per gap, the
+nearest first (shorter ones, down by thirds, when the marker is not seen long enough for two)."""
 
-AUTO_MARGIN = 1.0
-"""``auto`` passes over a preferred method only when its test error is more than ``1 + AUTO_MARGIN``
-times the lowest: the test gaps are few and the motion changes along a trial (docs/gapfill.md)."""
+AUTO_NEIGHBOURS = 4
+"""At most this many of the nearest markers seen across a gap are cut over the gap's own frames as
+``auto``'s test gaps there (the same phase of the movement)."""
+
+AUTO_FIRST = (3, 1)
+"""``auto``'s first round of tests: own test gaps, neighbours; the rest only when it is unclear."""
+
+AUTO_CLEAR = 1.0
+"""The first round decides when the second-best method's score is this much above the best's (a
+mean log error ratio: e ≈ 2.7 times the error)."""
+
+AUTO_MARGIN = 0.1
+"""``auto`` takes the preferred method among those whose score is within this of the best (a mean
+log error ratio: about 10 %), the test gaps being few (docs/gapfill.md)."""
 
 SHORT_GAP_S = 0.15
 """Gaps up to this long (s) prefer the spline, longer ones the low-rank fill (``PREFERENCE``)."""
@@ -123,9 +137,18 @@ def _spline(pos: np.ndarray, valid: np.ndarray, m: int, a: int, b: int) -> np.nd
     idx = np.concatenate([before, after])
     if idx.size < 4:
         return _linear(pos, m, a, b)
+    return _spline_weights(tuple((idx - a).tolist()), b - a) @ pos[idx, m]
+
+
+@functools.lru_cache(maxsize=512)
+def _spline_weights(knots: tuple[int, ...], length: int) -> np.ndarray:
+    """``(length, len(knots))``: the cubic spline (scipy's ``CubicSpline``, not-a-knot) through samples
+    at frames ``knots`` (relative to the gap's first frame) evaluated on the gap, as weights of those
+    samples: the spline is linear in them, and test gaps share their pattern of knots."""
     from scipy.interpolate import CubicSpline  # on first use: 0.7 s to import, which every `mocapflow run` paid
 
-    return CubicSpline(idx, pos[idx, m], axis=0)(np.arange(a, b))
+    x = np.asarray(knots, dtype=np.float64)
+    return CubicSpline(x, np.eye(x.size), axis=0)(np.arange(length))
 
 
 def _blend_out(fit: np.ndarray, left: np.ndarray, right: np.ndarray, a: int, b: int) -> np.ndarray:
@@ -171,11 +194,12 @@ class _LowRank:
     centroid, so that the model without any window of frames (a test gap, the gap's anchors) is a
     downdate of those sums and one small eigendecomposition, not a new pass over the trial."""
 
-    def __init__(self, pos: np.ndarray, valid: np.ndarray, m: int, predictors: Sequence[int]) -> None:
+    def __init__(self, pos: np.ndarray, stat: "_Stat", m: int, predictors: Sequence[int]) -> None:
         self.pos, self.m, self.cols = pos, m, list(predictors) + [m]
-        train = valid[::_stride(pos.shape[0]), m] & valid[::_stride(pos.shape[0])][:, list(predictors)].all(axis=1)
-        self.frames = np.flatnonzero(train) * _stride(pos.shape[0])  # the training frames, increasing
-        x = self.rows = self.relative(self.frames)  # (T, 3(K+1)), kept as learnt
+        rows = np.flatnonzero(stat.valid[:, m] & stat.valid[:, list(predictors)].all(axis=1))
+        self.frames = rows * stat.step  # the training frames, increasing
+        x = stat.pos[rows][:, self.cols]  # (T, K+1, 3)
+        x = self.rows = (x - x[:, :-1].mean(axis=1, keepdims=True)).reshape(rows.size, -1)  # (T, 3(K+1))
         self.count, self.s1, self.s2 = x.shape[0], x.sum(axis=0), x.T @ x
         k = len(predictors)
         rel = x.reshape(x.shape[0], k + 1, 3)
@@ -184,17 +208,13 @@ class _LowRank:
         w = np.repeat(np.exp(-(dist / max(float(dist.mean()), 1e-12)) ** 2 / 2), 3)
         self.weight = np.concatenate([w / max(float(w.max()), 1e-300), np.ones(3)])
 
-    def relative(self, frames: np.ndarray) -> np.ndarray:
-        x = self.pos[frames[:, None], self.cols]  # (T, K+1, 3)
-        return (x - x[:, :-1].mean(axis=1, keepdims=True)).reshape(x.shape[0], -1)
-
     def fill(self, a: int, b: int, lo: int, hi: int) -> np.ndarray | None:
         """The gap ``[a, b)`` filled by the model trained without frames ``[lo, hi)``."""
         i, j = np.searchsorted(self.frames, [lo, hi])
         count = self.count - (j - i)
         if count < max(10, 2 * len(self.cols)):
             return None
-        x_out = self.rows[i:j]  # (as learnt: a test gap may be cut in pos now)
+        x_out = self.rows[i:j]
         mean = (self.s1 - x_out.sum(axis=0)) / count
         cov = (self.s2 - x_out.T @ x_out) / count - np.outer(mean, mean)
         std = np.sqrt(np.clip(np.diag(cov), 0, None))
@@ -227,17 +247,26 @@ STAT_FRAMES = 2000
 many frames, evenly spaced: enough for a trial's covariances, and a long trial costs no more."""
 
 
-def _stride(n: int) -> int:
-    return max(1, -(-n // STAT_FRAMES))
+class _Stat(NamedTuple):
+    """Every ``step``-th frame of the positions and their validity as given (before any test gap is
+    cut): what marker statistics and the low-rank models are learnt from."""
+
+    pos: np.ndarray
+    valid: np.ndarray
+    step: int
 
 
-def _spread(pos: np.ndarray, valid: np.ndarray, m: int, others: np.ndarray):
+def _stat(pos: np.ndarray, valid: np.ndarray) -> _Stat:
+    step = max(1, -(-pos.shape[0] // STAT_FRAMES))
+    return _Stat(pos[::step].copy(), valid[::step].copy(), step)
+
+
+def _spread(stat: _Stat, m: int, others: np.ndarray):
     """Per marker of ``others`` over the frames where it and ``m`` are both seen (every
-    :func:`_stride`-th): the relative spread of its distance to ``m``, the spread of its offset to
+    ``stat.step``-th): the relative spread of its distance to ``m``, the spread of its offset to
     ``m`` and the mean distance (position units); ``inf`` where they are seen together on fewer
     than 3 frames."""
-    step = _stride(pos.shape[0])
-    pos, valid = pos[::step], valid[::step]
+    pos, valid = stat.pos, stat.valid
     both = (valid[:, [m]] & valid[:, others]).astype(np.float64)  # (N, K)
     diff = np.nan_to_num(pos[:, others] - pos[:, [m]]) * both[..., None]
     count = both.sum(axis=0)
@@ -255,8 +284,8 @@ class _Context:
     """What the methods of one marker's gaps share: the donors ranked for each method, and the
     low-rank models by predictor set."""
 
-    def __init__(self, pos, valid, m, donor, cluster):
-        self.pos, self.valid, self.m = pos, valid, m
+    def __init__(self, pos, valid, stat, m, donor, cluster):
+        self.pos, self.valid, self.stat, self.m = pos, valid, stat, m
         self.donor, self.cluster = donor, cluster
         self.models: dict[tuple[int, ...], _LowRank] = {}
         self._orders: tuple[list[int], list[int], list[int]] | None = None
@@ -266,7 +295,7 @@ class _Context:
         distance first, only those within RIGID_SPREAD) and ``pca`` (nearest first); computed once."""
         if self._orders is None:
             others = np.array([o for o in range(self.pos.shape[1]) if o != self.m], dtype=int)
-            rel, off, near = _spread(self.pos, self.valid, self.m, others) if others.size else (np.zeros(0),) * 3
+            rel, off, near = _spread(self.stat, self.m, others) if others.size else (np.zeros(0),) * 3
             keep = np.isfinite(near)
             others, rel, off, near = others[keep], rel[keep], off[keep], near[keep]
             by_rel = np.argsort(rel, kind="stable")
@@ -308,10 +337,10 @@ class _Context:
         return self.model(donors).fill(a, b, lo, hi)
 
     def model(self, predictors: tuple[int, ...]) -> _LowRank:
-        """The low-rank model of ``m`` from ``predictors``, learnt on first use (before any test
-        gap is cut: a test leaves it out by a downdate)."""
+        """The low-rank model of ``m`` from ``predictors``, learnt on first use from the data as given
+        (a test gap is left out by a downdate)."""
         if predictors not in self.models:
-            self.models[predictors] = _LowRank(self.pos, self.valid, self.m, predictors)
+            self.models[predictors] = _LowRank(self.pos, self.stat, self.m, predictors)
         return self.models[predictors]
 
 
@@ -339,45 +368,97 @@ def _trial_gaps(valid: np.ndarray, m: int, length: int, around: int, count: int)
     return [(s, s + length) for s in picked]
 
 
-def _auto(ctx: _Context, a: int, b: int, short: bool) -> tuple[str, np.ndarray, float, tuple[int, ...]] | None:
-    preference = ("spline",) + tuple(k for k in PREFERENCE if k != "spline") if short else PREFERENCE
-    candidates = {}
-    for method in preference:
+def _test_errors(ctx: _Context, candidates: dict, trials) -> list[dict[str, float]]:
+    """Per test gap ``(s, e)`` of ``trials``: each candidate method's mean squared error there on
+    marker ``ctx.m``, the gap cut in place and put back (a method missing where it cannot fill)."""
+    pos, valid, m = ctx.pos, ctx.valid, ctx.m
+    out = []
+    for s, e in trials:
+        truth = pos[s:e, m].copy()
+        pos[s:e, m], valid[s:e, m] = np.nan, False  # cut the test gap, in place ...
+        errs = {}
+        try:
+            for method, donors in candidates.items():
+                if donors and not valid[s - 1:e + 1, list(donors)].all():
+                    continue
+                got = ctx.fill(method, s, e, donors, exclude=(s - 1, e + 1))
+                if got is not None:
+                    errs[method] = float(np.mean(np.sum((got - truth) ** 2, axis=1)))
+        finally:
+            pos[s:e, m], valid[s:e, m] = truth, True  # ... and put back
+        out.append(errs)
+    return out
+
+
+def _candidates(ctx: _Context, a: int, b: int) -> dict[str, tuple[int, ...]]:
+    """The methods ``auto`` may use on gap ``[a, b)``, with their donors (``linear`` only where the
+    spline is no choice: it never fitted a walk's gap better, docs/gapfill.md)."""
+    out = {}
+    for method in PREFERENCE:
         donors = ctx.donors_for(method, a, b)
         if donors is not None:
-            candidates[method] = donors
+            out[method] = donors
+    return out
+
+
+def _scores(tests: list[dict[str, float]], methods) -> dict[str, float]:
+    """Each method's mean over ``tests`` of ``log(its error / the test's lowest error)`` (0 for a
+    method best on every test), over the tests where it could fill."""
+    logs: dict[str, list[float]] = {k: [] for k in methods}
+    for errs in tests:
+        here = {k: v for k, v in errs.items() if k in logs}
+        if not here:
+            continue
+        low = min(here.values())
+        for k, v in here.items():
+            logs[k].append(float(np.log((v + 1e-300) / (low + 1e-300))))
+    return {k: float(np.mean(v)) for k, v in logs.items() if v}
+
+
+def _auto(ctx: _Context, a: int, b: int, short: bool, context) -> tuple[str, np.ndarray, float, tuple[int, ...]] | None:
+    """``(method, values, estimated error, donors)`` for gap ``[a, b)`` of ``ctx.m``, or None.
+
+    The methods are tried on two kinds of test gaps: of the same length in the marker's own data
+    nearest the gap (``AUTO_TRIALS``), and on the nearest markers seen across the gap, cut over the
+    gap's own frames (``AUTO_NEIGHBOURS``; ``context(k)`` gives marker ``k``'s context). A first
+    round of ``AUTO_FIRST`` decides when its best method is clear by ``AUTO_CLEAR``; otherwise all
+    tests are made. Of the methods within ``AUTO_MARGIN`` of the best score (:func:`_scores`) the
+    first in the preference fills the gap; its error on the marker's own test gaps is the estimate."""
+    preference = ("spline",) + tuple(k for k in PREFERENCE if k != "spline") if short else PREFERENCE
+    candidates = _candidates(ctx, a, b)
+    if "spline" in candidates:
+        candidates.pop("linear", None)
     length = b - a
-    trials = _trial_gaps(ctx.valid, ctx.m, length, (a + b) // 2, AUTO_TRIALS)
-    while len(trials) < 2 and length > 1:  # a short marker: test on shorter gaps than the real one
+    own = _trial_gaps(ctx.valid, ctx.m, length, (a + b) // 2, AUTO_TRIALS)
+    while len(own) < 2 and length > 1:  # a short marker: test on shorter gaps than the real one
         length = max(1, 2 * length // 3)
-        trials = _trial_gaps(ctx.valid, ctx.m, length, (a + b) // 2, AUTO_TRIALS)
-    scores = {}
-    pos, valid, m = ctx.pos, ctx.valid, ctx.m
-    if "pca" in candidates:
-        ctx.model(candidates["pca"])  # learnt on the data as it is, before the test gaps are cut
-    for method, donors in candidates.items():
-        errs = []
-        for s, e in trials:
-            if donors and not valid[s - 1:e + 1, list(donors)].all():
-                continue
-            truth = pos[s:e, m].copy()
-            pos[s:e, m], valid[s:e, m] = np.nan, False  # cut the test gap, in place ...
-            try:
-                got = ctx.fill(method, s, e, donors, exclude=(s - 1, e + 1))
-            finally:
-                pos[s:e, m], valid[s:e, m] = truth, True  # ... and put it back
-            if got is not None:
-                errs.append(np.mean(np.sum((got - truth) ** 2, axis=1)))
-        if errs:
-            scores[method] = float(np.sqrt(np.mean(errs)))
-    # the most preferred method within AUTO_MARGIN of the lowest test error, then the others
+        own = _trial_gaps(ctx.valid, ctx.m, length, (a + b) // 2, AUTO_TRIALS)
+    near = [k for k in ctx.orders()[2] if ctx.valid[a - 1:b + 1, k].all()][:AUTO_NEIGHBOURS]
+    own_tests: list[dict[str, float]] = []
+    near_tests: list[dict[str, float]] = []
+
+    def more(n_own: int, n_near: int) -> dict[str, float]:
+        own_tests.extend(_test_errors(ctx, candidates, own[len(own_tests):n_own]))
+        for k in near[len(near_tests):n_near]:
+            other = context(k)
+            methods = {method: other.donors_for(method, a, b) for method in candidates}
+            methods = {method: d for method, d in methods.items() if d is not None}
+            near_tests.extend(_test_errors(other, methods, [(a, b)]))
+        return _scores(own_tests + near_tests, candidates)
+
+    scores = more(*AUTO_FIRST)
+    ranked = sorted(scores.values())
+    if len(ranked) < 2 or ranked[1] - ranked[0] < AUTO_CLEAR:
+        scores = more(AUTO_TRIALS, AUTO_NEIGHBOURS)
     low = min(scores.values(), default=np.inf)
-    ranked = sorted(scores, key=lambda k: (scores[k] > low * (1 + AUTO_MARGIN), preference.index(k)))
-    ranked += [k for k in candidates if k not in scores]  # untested, in preference order
-    for method in ranked:
+    order = sorted(scores, key=lambda k: (scores[k] > low + AUTO_MARGIN, preference.index(k)))
+    order += [k for k in preference if k in candidates and k not in scores]  # untested
+    for method in order:
         got = ctx.fill(method, a, b, candidates[method])
         if got is not None:
-            return method, got, scores.get(method, np.nan), candidates[method]
+            own_errs = [t[method] for t in own_tests if method in t]
+            error = float(np.sqrt(np.mean(own_errs))) if own_errs else np.nan
+            return method, got, error, candidates[method]
     return None
 
 
@@ -470,6 +551,14 @@ def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: flo
     out = pos.copy()
     mask = np.zeros((n, n_markers), dtype=bool)
     fills: list[Fill] = []
+    stat = _stat(pos, valid)
+    contexts: dict[int, _Context] = {}  # a marker's donors and models, shared when it is a neighbour's test
+
+    def context(k: int) -> _Context:
+        if k not in contexts:
+            contexts[k] = _Context(pos, valid, stat, k, None, None)
+        return contexts[k]
+
     for m in todo:
         if not valid[:, m].any():
             if markers is not None:
@@ -482,19 +571,20 @@ def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: flo
         if cluster is not None:
             if m in cluster:
                 raise ParameterError(f"marker {m} is in its own rigid cluster {list(cluster)}")
-            rel, _, _ = _spread(pos, valid, m, np.asarray(cluster, dtype=int))
+            rel, _, _ = _spread(stat, m, np.asarray(cluster, dtype=int))
             if np.any(rel > RIGID_SPREAD):
                 worst = int(np.asarray(cluster)[np.argmax(rel)])
                 raise ParameterError(f"cluster {list(cluster)} is not rigid with marker {m}: the distance to "
                                      f"marker {worst} varies by {100 * float(rel.max()):.1f} % "
                                      f"(at most {100 * RIGID_SPREAD:.0f} %)")
-        ctx = _Context(pos, valid, m, donor, None if cluster is None else [int(c) for c in cluster])
+        ctx = context(m) if donor is None and cluster is None else \
+            _Context(pos, valid, stat, m, donor, [int(c) for c in cluster] if cluster is not None else None)
         for a, b in gaps:
             if max_gap is not None and (b - a + 1) / rate > max_gap + 1e-12:
                 fills.append(Fill(m, a, b, "", np.nan, (), f"longer than max_gap ({max_gap:g} s)"))
                 continue
             if method == "auto":
-                chosen = _auto(ctx, a, b, (b - a) / rate <= SHORT_GAP_S + 1e-12)
+                chosen = _auto(ctx, a, b, (b - a) / rate <= SHORT_GAP_S + 1e-12, context)
                 if chosen is None:
                     fills.append(Fill(m, a, b, "", np.nan, (), "no method applies"))
                     continue
