@@ -58,6 +58,9 @@ WITHIN_FRAMES = 2.0
 VARIANTS = {"refined + plates + autocorrelation": ("refined", True, True), "refined + plates": ("refined", True, False),
             "refined": ("refined", False, False), "zeni": ("zeni", False, False)}
 OFFERED = next(iter(VARIANTS))
+#: What the cross-validation chooses among: the autocorrelation's half-width (s,
+#: :data:`mocapflow_gait.detect.TEMPLATE_HALF_S`), or None for no autocorrelation.
+CV_CHOICES = (None, 0.05, 0.1, 0.15)
 #: Vertical force (in the channel's unit, N for the files here) above which a plate is loaded.
 PLATE_THRESHOLD = 20.0
 #: A stored event is "on a plate" when a plate is loaded or unloaded this close to it (s).
@@ -270,6 +273,8 @@ def public_entries(files: list[Path], manifest: Path | None = None, root: Path |
             entry["variants"] = {v: compare_file(rec, method, plates, autocorrelate=auto)
                                  for v, (method, plates, auto) in VARIANTS.items()}
             entry["result"] = entry["variants"][OFFERED]
+            entry["recording"] = rec
+            entry.setdefault("manufacturer", rec.metadata.get("manufacturer", ""))
         except MocapflowError as exc:
             entry["error"] = str(exc).split(". Its markers")[0]
         out.append(entry)
@@ -321,6 +326,51 @@ def public_markdown(entries: list[dict]) -> str:
         lines.append(f"| {v} | {n} | {np.mean(np.abs(err)):.2f} / {np.mean(np.abs(ms_)):.1f} | "
                      f"{100 * sum(s['found'] for s in sums) / n:.0f} % | {sum(s['missed'] for s in sums)} | "
                      f"{sum(s['extra'] for s in sums)} | {signed('Foot Strike'):+.2f} / {signed('Foot Off'):+.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def _pooled(comparisons: list[Comparison]) -> tuple[float, float]:
+    """Mean absolute error (frames, over the events found) and share of stored events within
+    :data:`WITHIN_FRAMES`, all comparisons together."""
+    err = np.abs(np.concatenate([c.errors_frames() for c in comparisons] or [np.zeros(0)]))
+    if not err.size:
+        return float("inf"), 0.0
+    return float(np.mean(err)), float((err <= WITHIN_FRAMES + 1e-9).sum() / sum(len(c.matches) for c in comparisons))
+
+
+def cross_validated(entries: list[dict]) -> str:
+    """The public walks' figures with the detector's constant chosen without the file (or the
+    manufacturer) it is measured on: for each held-out file (manufacturer), the choice of
+    :data:`CV_CHOICES` with the smallest mean error on the others times the held-out events."""
+    from mocapflow_gait import detect
+
+    good = [e for e in entries if "recording" in e]
+    results = {}
+    kept = detect.TEMPLATE_HALF_S
+    try:
+        for choice in CV_CHOICES:
+            detect.TEMPLATE_HALF_S = choice or kept
+            results[choice] = [compare_file(e["recording"], autocorrelate=choice is not None) for e in good]
+    finally:
+        detect.TEMPLATE_HALF_S = kept
+    lines = ["| evaluation | mean abs error (frames) | within 2 frames | choices made |", "|---|---|---|---|"]
+    m, w = _pooled(results[kept])
+    lines.append(f"| in-sample (half-width {kept:g} s, as offered) | {m:.2f} | {100 * w:.0f} % | — |")
+    for name, key in (("leave one file out", lambda e: str(e["file"])),
+                      ("leave one manufacturer out", lambda e: e.get("manufacturer", "").split(" ")[0].rstrip("?"))):
+        groups = sorted({key(e) for e in good})
+        if len(groups) < 2:
+            lines.append(f"| {name} | — | — | one group only |")
+            continue
+        held, chosen = [], []
+        for g in groups:
+            train = [i for i, e in enumerate(good) if key(e) != g]
+            best = min(CV_CHOICES, key=lambda c: _pooled([results[c][i] for i in train])[0])
+            chosen.append("none" if best is None else f"{best:g} s")
+            held += [results[best][i] for i, e in enumerate(good) if key(e) == g]
+        m, w = _pooled(held)
+        counts = ", ".join(f"{c} ×{chosen.count(c)}" for c in sorted(set(chosen)))
+        lines.append(f"| {name} ({len(groups)} folds) | {m:.2f} | {100 * w:.0f} % | {counts} |")
     return "\n".join(lines) + "\n"
 
 
@@ -393,6 +443,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--figure", type=Path, help="where the figure goes (default: OUT/gait-events.png)")
     parser.add_argument("--public-figure", type=Path,
                         help="where the public walks' figure goes (default: OUT/public-walks.png)")
+    parser.add_argument("--cross-validate", action="store_true",
+                        help="also the public walks' figures with the autocorrelation's half-width chosen by "
+                             "leave-one-file-out and leave-one-manufacturer-out (OUT/public-walks-cv.md)")
     args = parser.parse_args(argv)
     if not (args.data or args.files or args.manifest):
         parser.error("give --data, --manifest or FILES")
@@ -406,6 +459,11 @@ def main(argv: list[str] | None = None) -> int:
                    ["file", "rate_hz", "event", "side", "stored_s", "detected_s", "error_frames"])
         public_figure(public, args.public_figure or args.out / "public-walks.png")
         print(table)
+        if args.cross_validate:
+            cv = cross_validated(public)
+            with atomic_write(args.out / "public-walks-cv.md") as fh:
+                fh.write(cv)
+            print(cv)
     if not args.data:
         return 0
     entries = evaluate(args.data)

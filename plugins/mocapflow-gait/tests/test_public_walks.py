@@ -27,10 +27,10 @@ CORPUS = HERE.parents[2] / "tests" / "corpus"
 #: file -> (stored events, mean abs error in frames measured with the plates, missed), as in docs/gait-events.md.
 MEASURED = {
     "corpus:c3d_public/c3dorg_sample02_pc_real.c3d": (4, 0.69, 0),
-    "corpus:gait_walks/c3dorg_sample03_gait-pig.c3d": (9, 0.15, 2),
-    "corpus:gait_walks/c3dorg_sample00_MAC_Walk1.c3d": (8, 1.01, 0),
-    "shared:c3d/vicon_PiG_Motion3_FF.c3d": (12, 0.84, 0),
-    "shared:c3d/vicon_FunctionalWalk.c3d": (11, 0.68, 0),
+    "corpus:gait_walks/c3dorg_sample03_gait-pig.c3d": (9, 0.17, 2),
+    "corpus:gait_walks/c3dorg_sample00_MAC_Walk1.c3d": (8, 0.99, 0),
+    "shared:c3d/vicon_PiG_Motion3_FF.c3d": (12, 0.79, 0),
+    "shared:c3d/vicon_FunctionalWalk.c3d": (11, 0.65, 0),
     "shared:c3d/qualisys_gait.c3d": (7, 2.13, 0),
 }
 
@@ -103,6 +103,19 @@ def test_no_plates_no_change(shared_data):
     assert plate_vertical_forces(rec.analogs) == {}
     assert [m.detected for m in compare_file(rec).matches] == [m.detected for m in found.matches]
     assert len(snap_to_plates(foot_events(rec.events), None)) == len(foot_events(rec.events))
+
+
+def test_the_script_cross_validates_its_constant(tmp_path, monkeypatch):
+    # three walks at hand, one per fold: the half-width each fold's other files choose, and the figures it gives
+    monkeypatch.syspath_prepend(str(HERE.parent))
+    import evaluate_events
+
+    files = [CORPUS / "gait_walks", CORPUS / "c3d_public" / "c3dorg_sample02_pc_real.c3d"]
+    assert evaluate_events.main([*map(str, files), "--out", str(tmp_path), "--cross-validate"]) == 0
+    rows = (tmp_path / "public-walks-cv.md").read_text().splitlines()
+    assert rows[2].startswith("| in-sample (half-width 0.15 s, as offered) |")
+    assert rows[3].startswith("| leave one file out (3 folds) |") and rows[4].startswith("| leave one manufacturer")
+    sys.modules.pop("evaluate_events", None)
 
 
 def test_the_script_measures_a_list_of_files(tmp_path, monkeypatch):

@@ -101,7 +101,7 @@ PLATE_WINDOW_S = 0.1
 #: and one 93 ms after, a foot whose plate loads slowly after its heel is down).
 PLATE_LATE_S = 0.05
 #: Half-width (s) of the stretch of a foot marker's velocities that stands for a plate's contact (autocorrelation).
-TEMPLATE_HALF_S = 0.1
+TEMPLATE_HALF_S = 0.15
 #: Step (frames) of the autocorrelation's search for the best-matching time.
 TEMPLATE_STEP_FRAMES = 0.1
 #: A plate is loaded above this share of its largest load (unit-free: plates in N or in volts).
