@@ -92,20 +92,36 @@ def test_a_folder_of_walks_uploads_through_the_folder_button_with_its_progress(p
     close_upload(page)
 
 
+def drag_folder(page, folder, x: float, y: float) -> None:
+    """A real drag of ``folder`` from the desktop to ``(x, y)`` (Chromium's ``Input.dispatchDragEvent``)."""
+    cdp = page.context.new_cdp_session(page)
+    data = {"items": [], "files": [str(folder)], "dragOperationsMask": 1}
+    for kind in ("dragEnter", "dragOver", "drop"):
+        cdp.send("Input.dispatchDragEvent", {"type": kind, "x": x, "y": y, "data": data})
+    cdp.detach()
+
+
 def test_a_folder_dropped_on_the_page_keeps_its_sub_folder(page, server, walks):
-    """A real drag of the folder from the desktop (Chromium's ``Input.dispatchDragEvent`` with a path)."""
     workspace = server[2]
     target = workspace / "data" / "uploads" / "walks"
     shutil.rmtree(target, ignore_errors=True)
     box = page.get_by_test_id("canvas").bounding_box()
     x, y = box["x"] + box["width"] - 60, box["y"] + box["height"] - 60
     assert page.evaluate("([x, y]) => !!document.elementFromPoint(x, y).closest('[data-testid=canvas]')", [x, y])
-    cdp = page.context.new_cdp_session(page)
-    data = {"items": [], "files": [str(walks)], "dragOperationsMask": 1}
-    for kind in ("dragEnter", "dragOver", "drop"):
-        cdp.send("Input.dispatchDragEvent", {"type": kind, "x": x, "y": y, "data": data})
+    drag_folder(page, walks, x, y)
     assert "2 of 2 files uploaded" in finished_upload(page)
     assert sorted(p.name for p in target.iterdir()) == sorted(WALKS)
+    close_upload(page)
+
+
+def test_a_folder_dropped_on_a_dataset_folder_node_becomes_its_folder(page, server, walks):
+    open_graph(page, {**READ, "nodes": {"walks": node_("mocapflow.io.folder", 0, 0, pattern="")}})
+    node = page.get_by_test_id("node-walks")
+    x, y = center(node)
+    assert node.evaluate("(el, [x, y]) => el.contains(document.elementFromPoint(x, y))", [x, y])
+    drag_folder(page, walks, x, y)
+    assert "2 of 2 files uploaded" in finished_upload(page)
+    page.wait_for_function("() => window.__mocapflow.getDoc().nodes.walks.settings.pattern === 'data/uploads/walks'")
     close_upload(page)
 
 

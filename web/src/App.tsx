@@ -30,7 +30,7 @@ import { BottomPanel } from "./components/BottomPanel";
 import { ErrorDialog, HelpDialog, ContextMenu, type MenuItem } from "./components/Dialogs";
 import { Splitter, useLayout } from "./components/Layout";
 import { canvasMenu, edgeMenu, nodeMenu } from "./components/menus";
-import { UploadButtons, UploadProgress, isFileDrag, pickedFromDrop, useUploads, type Picked } from "./Upload";
+import { UploadButtons, UploadProgress, commonFolder, dropTarget, isFileDrag, pickedFromDrop, useUploads, type DropTarget, type Picked } from "./Upload";
 
 const nodeTypes = { mf: NodeView, note: NoteView };
 
@@ -211,14 +211,16 @@ function Editor() {
     const p = rf.screenToFlowPosition({ x: e.clientX, y: e.clientY });
     edit.addNode(type, p.x - 60, p.y - 15);
   }, [rf, specs, edit]);
-  // files dropped on the page go to data/uploads/; dropped on a node with a path setting (Read file), they set it
+  // files dropped on the page go to data/uploads/; dropped on a node they set its path (Read file: the first
+  // file) or its folder pattern (Dataset folder, Gait trials: the folder they went to)
   const uploads = useUploads(setStatus);
   const [fileDrag, setFileDrag] = useState(false);
-  const uploadInto = useCallback(async (picked: Picked[], id: string | null, setting: string | undefined) => {
+  const uploadInto = useCallback(async (picked: Picked[], target: DropTarget | null) => {
     const paths = await uploads.upload(picked);
-    if (!id || !setting || !paths.length) return;
+    if (!target || !paths.length) return;
+    const { id, setting } = target, value = target.folder ? commonFolder(paths) : paths[0];
     hist.editLevel(levelPath, (l) => (l.nodes[id] ? { ...l, nodes: { ...l.nodes, [id]: { ...l.nodes[id],
-      settings: { ...(l.nodes[id].settings ?? {}), [setting]: paths[0] } } } } : l), `set:${prefix}${id}:${setting}`);
+      settings: { ...(l.nodes[id].settings ?? {}), [setting]: value } } } } : l), `set:${prefix}${id}:${setting}`);
   }, [uploads, hist, levelPath, prefix]);
   const onFileDrop = useCallback((e: React.DragEvent) => {
     if (!isFileDrag(e.dataTransfer)) return;
@@ -226,8 +228,8 @@ function Editor() {
     setFileDrag(false);
     const id = (e.target as Element).closest?.(".react-flow__node")?.getAttribute("data-id") ?? null;
     const entry = id ? level.nodes[id] : undefined;
-    const setting = entry && !entry.group ? specs.get(entry.type ?? "")?.settings.find((s) => s.kind === "path")?.name : undefined;
-    void pickedFromDrop(e.dataTransfer).then((p) => uploadInto(p, id, setting));
+    const spec = entry && !entry.group ? specs.get(entry.type ?? "") : undefined;
+    void pickedFromDrop(e.dataTransfer).then((p) => uploadInto(p, id && spec ? dropTarget(id, spec) : null));
   }, [level, specs, uploadInto]);
   const onDoubleClick = useCallback((e: React.MouseEvent) => {
     if (!(e.target as Element).classList.contains("react-flow__pane")) return;

@@ -1,7 +1,7 @@
 // Uploading one's own files into the workspace's data/uploads/ (PUT /api/uploads/<path>, docs/web-api.md):
 // the buttons, files and folders dropped on the page or on a node, and the progress panel.
 import { useCallback, useRef, useState } from "react";
-import { token } from "./api";
+import { token, type NodeSpec } from "./api";
 import "./upload.css";
 
 export const UPLOADS = "data/uploads";
@@ -59,6 +59,23 @@ async function walk(entry: FileSystemEntry, out: Picked[]): Promise<void> {
     const file = await new Promise<File>((res, rej) => (entry as FileSystemFileEntry).file(res, rej));
     out.push({ file, rel: entry.fullPath.replace(/^\/+/, "") });
   }
+}
+
+/** The setting of node ``id`` that files dropped on it set: a path setting (Read file) takes the first file,
+ * a source's ``pattern`` (Dataset folder, Gait trials) the folder they went to; ``null`` for other nodes. */
+export interface DropTarget { id: string; setting: string; folder: boolean }
+export function dropTarget(id: string, spec: NodeSpec): DropTarget | null {
+  const path = spec.settings.find((s) => s.kind === "path");
+  if (path) return { id, setting: path.name, folder: false };
+  return spec.kind === "source" && spec.settings.some((s) => s.name === "pattern") ? { id, setting: "pattern", folder: true } : null;
+}
+
+/** The deepest folder holding every one of ``paths`` (workspace-relative). */
+export function commonFolder(paths: string[]): string {
+  const split = paths.map((p) => p.split("/").slice(0, -1));
+  const out: string[] = [];
+  for (let i = 0; split.every((s) => i < s.length && s[i] === split[0][i]); i++) out.push(split[0][i]);
+  return out.join("/");
 }
 
 /** Whether a drag carries files from outside the page (not a node from the palette). */
