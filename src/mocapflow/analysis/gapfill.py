@@ -177,13 +177,11 @@ def _kabsch(ref: np.ndarray, cur: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
 
 
 def _rigid(pos: np.ndarray, m: int, cluster: Sequence[int], a: int, b: int) -> np.ndarray:
-    c = list(cluster)
-    span = pos[a - 1:b + 1][:, c]  # (n+2, K, 3)
-    out = []
-    for anchor in (0, span.shape[0] - 1):
-        rot, ref_c, cur_c = _kabsch(np.broadcast_to(span[anchor], span.shape), span)
-        p = pos[a - 1 + anchor, m][None, None, :]
-        out.append(((p - ref_c) @ np.swapaxes(rot, -1, -2) + cur_c)[:, 0])
+    span = pos[a - 1:b + 1][:, list(cluster)]  # (n+2, K, 3)
+    ends = span[[0, -1]][:, None]  # (2, 1, K, 3): the cluster at the two anchors
+    rot, ref_c, cur_c = _kabsch(np.broadcast_to(ends, (2,) + span.shape), np.broadcast_to(span, (2,) + span.shape))
+    p = pos[[a - 1, b], m][:, None, None, :]  # (2, 1, 1, 3)
+    out = ((p - ref_c) @ np.swapaxes(rot, -1, -2) + cur_c)[:, :, 0]  # (2, n+2, 3): carried from each end
     w = (np.arange(span.shape[0]) / (span.shape[0] - 1))[:, None]
     return (out[0] * (1 - w) + out[1] * w)[1:-1]
 
@@ -242,7 +240,7 @@ def _seen_over(valid: np.ndarray, a: int, b: int, exclude: int) -> np.ndarray:
     return np.flatnonzero(seen)
 
 
-STAT_FRAMES = 2000
+STAT_FRAMES = 1000
 """Marker statistics (distance spreads, the low-rank models' sums) are taken over at most about this
 many frames, evenly spaced: enough for a trial's covariances, and a long trial costs no more."""
 
@@ -347,12 +345,18 @@ class _Context:
 def _trial_gaps(valid: np.ndarray, m: int, length: int, around: int, count: int) -> list[tuple[int, int]]:
     """Up to ``count`` test gaps ``[s, s+length)`` in marker ``m``'s valid frames (with a valid
     frame on each side), the nearest to frame ``around`` first, not overlapping each other."""
+    window = length + 2
+    reach = 4 * count * window  # look near the gap first: the whole trial only if that is too few
+    lo = max(0, around - reach)
+    near = _trial_gaps(valid[lo:around + reach], m, length, around - lo, count) if lo or around + reach < len(valid) \
+        else []
+    if len(near) == count and max(abs(s + lo - around) for s, _ in near) < reach - window - 1:
+        return [(s + lo, e + lo) for s, e in near]  # what the whole trial gives: all nearer starts were seen
     col = valid[:, m]
     n = col.size
     if n < length + 2:
         return []
     # s is a start when col[s-1 : s+length+1] is all valid
-    window = length + 2
     csum = np.concatenate(([0], np.cumsum(col)))
     full = (csum[window:] - csum[:-window]) == window  # full[i]: frames i..i+window-1 valid
     starts = np.flatnonzero(full) + 1
