@@ -3,9 +3,9 @@
 The "Public walks" table of ``docs/gait-events.md`` measures the detector (refined method, events
 timed by the force plates where a foot loads or unloads one, the others by the trial's plate
 events: autocorrelation) on 33 public C3D files. The ones at hand here are guarded: the three
-shared walks (``../shared/data``) and the three small walks of ``tests/corpus`` (c3d.org sample02,
+shared walks (``../shared/data``) and the four walks of ``tests/corpus`` (c3d.org sample02,
 Vicon 370; sample03 ``gait-pig``, Vicon 370 with ankle markers for heels; sample00 ``Walk1``,
-Motion Analysis Cortex). Each file's mean absolute error may not grow by more than 0.05 frame over
+Motion Analysis Cortex; biomechZoo's ``HC039A17``, Vicon). Each file's mean absolute error may not grow by more than 0.05 frame over
 the measured one, and its misses may not grow.
 """
 
@@ -29,6 +29,7 @@ MEASURED = {
     "corpus:c3d_public/c3dorg_sample02_pc_real.c3d": (4, 0.69, 0),
     "corpus:gait_walks/c3dorg_sample03_gait-pig.c3d": (9, 0.17, 2),
     "corpus:gait_walks/c3dorg_sample00_MAC_Walk1.c3d": (8, 0.99, 0),
+    "corpus:gait_walks/biomechzoo_HC039A17.c3d": (8, 0.47, 0),
     "shared:c3d/vicon_PiG_Motion3_FF.c3d": (12, 0.79, 0),
     "shared:c3d/vicon_FunctionalWalk.c3d": (11, 0.65, 0),
     "shared:c3d/qualisys_gait.c3d": (7, 2.13, 0),
@@ -106,7 +107,7 @@ def test_no_plates_no_change(shared_data):
 
 
 def test_the_script_cross_validates_its_constant(tmp_path, monkeypatch):
-    # three walks at hand, one per fold: the half-width each fold's other files choose, and the figures it gives
+    # the four walks of the corpus, one per fold: the half-width each fold's other files choose, and the figures it gives
     monkeypatch.syspath_prepend(str(HERE.parent))
     import evaluate_events
 
@@ -114,7 +115,7 @@ def test_the_script_cross_validates_its_constant(tmp_path, monkeypatch):
     assert evaluate_events.main([*map(str, files), "--out", str(tmp_path), "--cross-validate"]) == 0
     rows = (tmp_path / "public-walks-cv.md").read_text().splitlines()
     assert rows[2].startswith("| in-sample (half-width 0.15 s, as offered) |")
-    assert rows[3].startswith("| leave one file out (3 folds) |") and rows[4].startswith("| leave one manufacturer")
+    assert rows[3].startswith("| leave one file out (4 folds) |") and rows[4].startswith("| leave one manufacturer")
     sys.modules.pop("evaluate_events", None)
 
 
@@ -125,7 +126,7 @@ def test_the_script_measures_a_list_of_files(tmp_path, monkeypatch):
     files = [CORPUS / "gait_walks", CORPUS / "c3d_public" / "c3dorg_sample02_pc_real.c3d"]
     assert evaluate_events.main([*map(str, files), "--out", str(tmp_path)]) == 0
     table = (tmp_path / "public-walks.md").read_text()
-    assert "**all 3 files**" in table and "**21**" in table       # 8 + 9 + 4 stored events
+    assert "**all 4 files**" in table and "**29**" in table       # 8 + 9 + 8 + 4 stored events
     rows = (tmp_path / "public-walks.csv").read_text().splitlines()
-    assert rows[0].startswith("file,rate_hz,event") and len(rows) == 1 + 21 + 3   # and 3 extra events
+    assert rows[0].startswith("file,rate_hz,event") and len(rows) == 1 + 29 + 3   # and 3 extra events
     sys.modules.pop("evaluate_events", None)
