@@ -133,7 +133,8 @@ def test_requests_arriving_while_a_real_server_starts_get_the_gait_view(tmp_path
                 for name, body in expected.items():
                     try:
                         r = client.get(url + name)
-                    except httpx.TransportError:  # not listening yet
+                    except httpx.TransportError:  # not listening yet: ask again soon
+                        stop.wait(0.01)
                         continue
                     answers.append((name, r.status_code, r.content == body))
 
