@@ -104,6 +104,17 @@ def test_the_uploads_folder_itself_may_not_lead_out(tmp_path, registry):
     assert list(outside.iterdir()) == []
 
 
+def test_a_name_taken_by_a_folder_or_a_file_in_the_way_is_a_conflict(tmp_path, registry):
+    with client(tmp_path, registry) as c:
+        assert c.put("/api/uploads/walks/a.c3d", content=b"one", headers=AUTH).status_code == 200
+        folder = c.put("/api/uploads/walks", content=b"two", headers=AUTH)
+        assert folder.status_code == 409 and folder.json() == {"error": "'data/uploads/walks' is a folder"}
+        below = c.put("/api/uploads/walks/a.c3d/b.c3d", content=b"three", headers=AUTH)
+        assert below.status_code == 409 and below.json()["error"].startswith("cannot write 'b.c3d'")
+    assert leftovers(tmp_path) == ["data", "data/uploads", "data/uploads/walks", "data/uploads/walks/a.c3d"]
+    assert (tmp_path / "data" / "uploads" / "walks" / "a.c3d").read_bytes() == b"one"
+
+
 def test_the_token_is_required(tmp_path, registry):
     with client(tmp_path, registry) as c:
         assert c.put("/api/uploads/x.c3d", content=b"payload").status_code == 401

@@ -22,6 +22,8 @@ DATA_README = """\
 
 Put your recordings (BVH, C3D, ASF/AMC, TRC, MOT/STO, CSV) in this folder and
 refer to them in graphs by workspace-relative paths, e.g. `data/trial01.c3d`.
+Files and folders uploaded from the workbench (the upload buttons, or dropped on
+the page) go to `uploads/` here, e.g. `data/uploads/walks/trial01.c3d`.
 
 The recordings bundled with mocapflow need no copy: graphs name them with the
 `sample:` prefix, e.g. `sample:bvh/cmu_12_01_walk.bvh` (see the example graphs in
