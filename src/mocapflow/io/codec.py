@@ -153,22 +153,44 @@ def _chains(sk: Skeleton, moving_t: list[int]):
     return out
 
 
-def _levers(motion: Motion, pos: NDArray, ends: NDArray) -> NDArray:
-    """Largest distance over the clip from each joint to any of its descendant points (J,)."""
+def _compensation(motion: Motion, rot: NDArray, trans: dict[int, NDArray], tol: float
+                  ) -> tuple[NDArray, NDArray, NDArray]:
+    """Which joints are coded towards their world rotation, their lever arms and local error limits.
+
+    A moving joint with a parent and points below it is *compensated* (``_reconstruct``): its world
+    rotation error is its own. A rotation error ``e`` of joint ``k`` then moves a point ``P`` below it by
+    at most ``e`` times the bones from ``k`` down to the first compensated joint on the way to ``P``
+    (or to ``P``): ``lever_k`` is the largest such sum over the clip (
+    a translation track's longest sample for its bone). Returns (compensated (J,), lever (J,), limit (J,)): a joint's
+    local rotation error is its own plus its parent's world error when compensated, so the joints
+    with a compensated child and the compensated ones keep within half of :data:`MAX_ANGLE_STEP`.
+    """
     sk = motion.skeleton
     j = len(sk)
-    lever = np.zeros(j)
-    pts = np.concatenate([pos, ends], axis=1)            # (N, J+E, 3)
-    owners = list(range(j)) + [s.parent for s in sk.end_sites]
-    for k, owner in enumerate(owners):
-        a = owner if k >= j else int(sk.parents[owner])  # a joint's own rotation does not move it
+    parents = np.asarray(sk.parents, dtype=np.intp)
+    bone = np.linalg.norm(np.asarray(sk.offsets, float), axis=-1)
+    for t, v in trans.items():
+        bone[t] = float(np.linalg.norm(v, axis=-1).max(initial=0.0))
+    points = [(int(parents[i]), bone[i]) for i in range(j)]
+    points += [(s.parent, float(np.linalg.norm(s.offset))) for s in sk.end_sites]
+    reach = np.zeros(j)
+    for a, run in points:
         while a >= 0:
-            d = np.linalg.norm(pts[:, k] - pos[:, a], axis=-1)
-            d = d[np.isfinite(d)]
-            if d.size:
-                lever[a] = max(lever[a], float(d.max()))
-            a = int(sk.parents[a])
-    return lever
+            reach[a] = max(reach[a], run)
+            run += bone[a]
+            a = int(parents[a])
+    comp = (parents >= 0) & (reach * MAX_ANGLE_STEP / 2.0 > tol) \
+        & np.array([not _static(rot[i], True) for i in range(j)])
+    lever = np.zeros(j)
+    for a, run in points:
+        while a >= 0:
+            lever[a] = max(lever[a], run)
+            run = bone[a] if comp[a] else run + bone[a]
+            a = int(parents[a])
+    half = lever > 0
+    half[parents[comp]] = True
+    limit = np.where(half | comp, MAX_ANGLE_STEP / 2.0, MAX_ANGLE_STEP)
+    return comp, lever, limit
 
 
 def _static(track: NDArray, rotation: bool) -> bool:
@@ -181,7 +203,8 @@ def _static(track: NDArray, rotation: bool) -> bool:
 
 
 def _budgets(motion: Motion, rot: NDArray, trans: dict[int, NDArray], tol: float, lever: NDArray,
-             weights: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, dict[int, float]]:
+             weights: tuple[NDArray, NDArray] | None = None, limit: NDArray | float = MAX_ANGLE_STEP
+             ) -> tuple[NDArray, dict[int, float]]:
     """Worst-case step sizes: rotation steps (J,) in radians and translation steps per joint (length).
 
     ``weights`` (rotation (J,), translation (T,)) replace the default ones (1 for a moving
@@ -207,7 +230,7 @@ def _budgets(motion: Motion, rot: NDArray, trans: dict[int, NDArray], tol: float
     with np.errstate(divide="ignore", invalid="ignore"):
         b = np.where(share_r > 0, tol * w_rot / np.where(share_r > 0, share_r, 1.0), 0.0)
         angle = np.where(lever > 0, b / np.where(lever > 0, lever, 1.0), MAX_ANGLE_STEP)
-    angle = np.minimum(angle, MAX_ANGLE_STEP)
+    angle = np.minimum(angle, limit)
     rsteps = 2.0 * angle / math.sqrt(3.0)
     tsteps = {t: 2.0 * tol * w_tr[t] / max(share_t[t], w_tr[t]) / math.sqrt(3.0) for t in tj}
     return rsteps, tsteps
@@ -250,27 +273,6 @@ def _cubic(e: NDArray, count: int) -> NDArray:
             - x[..., 0:count, :] - x[..., 3:count + 3, :]) / 16.0
 
 
-def _code_rotations(q: NDArray, steps: NDArray) -> tuple[list[NDArray], NDArray]:
-    """Quantised residuals per level (first the (J, 1, 3) first samples) and the reconstruction (J, N, 4)."""
-    j, n, _ = q.shape
-    rec = np.empty_like(q)
-    out = []
-    if n == 0:
-        return out, rec
-    st = steps[:, None, None]
-    k = np.rint(2.0 * _log(_positive_w(q[:, :1])) / st)
-    out.append(k)
-    rec[:, :1] = _exp(k * st / 2.0)
-    for s in _strides(n):
-        h = s // 2
-        p = predict(rec[:, 0::s], len(range(h, n, s)))
-        d = _positive_w(_mul(q[:, h::s], _conj(p)))
-        k = np.rint(2.0 * _log(d) / st)
-        out.append(k)
-        rec[:, h::s] = _mul(_exp(k * st / 2.0), p)
-    return out, rec
-
-
 def _decode_rotations(levels: list[NDArray], steps: NDArray, n: int, j: int) -> NDArray:
     rec = np.empty((j, n, 4))
     if n == 0:
@@ -282,26 +284,6 @@ def _decode_rotations(levels: list[NDArray], steps: NDArray, n: int, j: int) -> 
         p = predict(rec[:, 0::s], k.shape[1])
         rec[:, h::s] = _mul(_exp(k * st / 2.0), p)
     return rec
-
-
-def _code_vectors(t: NDArray, steps: NDArray) -> tuple[list[NDArray], NDArray]:
-    """As :func:`_code_rotations` for translation tracks (T, N, 3) with steps (T,)."""
-    n = t.shape[1]
-    rec = np.empty_like(t)
-    out = []
-    if n == 0:
-        return out, rec
-    st = steps[:, None, None]
-    k = np.rint(t[:, :1] / st)
-    out.append(k)
-    rec[:, :1] = k * st
-    for s in _strides(n):
-        h = s // 2
-        p = _cubic(rec[:, 0::s], len(range(h, n, s)))
-        k = np.rint((t[:, h::s] - p) / st)
-        out.append(k)
-        rec[:, h::s] = p + k * st
-    return out, rec
 
 
 def _decode_vectors(levels: list[NDArray], steps: NDArray, n: int, count: int) -> NDArray:
@@ -378,17 +360,25 @@ def _stream_shape(h: dict) -> tuple[int, int]:
 
 @dataclass(frozen=True)
 class _Plan:
-    """What an encoding attempt needs: the filled tracks, the steps as grid exponents."""
+    """What an encoding attempt needs: the filled tracks, the steps as grid exponents, the original
+    world rotations (J, N, 4) and the joints by depth (indices, their parents, which are compensated)."""
 
     rot: NDArray
     trans: dict[int, NDArray]
     krot: NDArray
     ktr: NDArray
+    world: NDArray
+    groups: list[tuple[NDArray, NDArray, NDArray]]
 
 
 def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
                  ) -> tuple[list[NDArray], list[NDArray], NDArray, dict[int, NDArray]]:
     """Code every track level by level: the quantised values (rotation, translation) and the reconstruction.
+
+    Within a level the joints are coded parents first, and a joint of ``plan.comp`` is coded
+    towards the local rotation that gives back its *world* rotation under its parent's
+    reconstruction, ``R̂_parent⁻¹ R_j``: the parent's error is compensated, so errors do not
+    accumulate down the chains and a joint's error moves its points by its own bones only.
 
     ``zero(frames, predicted rotations (J, k, 4), predicted translations (T, k, 3), coded
     rotations, coded translations, rotation values (J, k, 3)) -> (mask (J, k), mask (T, k))``,
@@ -397,33 +387,50 @@ def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
     ``p`` exactly, so nothing changes for it).
     """
     tj = sorted(plan.trans)
-    rot = plan.rot
+    j = plan.rot.shape[0]
     tr = np.stack([plan.trans[t] for t in tj]) if tj else np.empty((0, n, 3))
-    if zero is None:
-        lv_r, rec_r = _code_rotations(rot, _step(plan.krot))
-        lv_t, rec_t = _code_vectors(tr, _step(plan.ktr)) if tj else ([], tr)
-        return lv_r, lv_t, rec_r, {t: rec_t[i] for i, t in enumerate(tj)}
     sr = _step(plan.krot)[:, None, None]
     stt = _step(plan.ktr)[:, None, None]
-    rec_r, rec_t = np.empty_like(rot), np.empty_like(tr)
+    rec_r, rec_t = np.empty_like(plan.rot), np.empty_like(tr)
     lv_r, lv_t = [], []
+
+    def code(frames, p):
+        """Rotation values at ``frames`` (prediction ``p``, or None for the first sample), parents first."""
+        count = len(range(n)[frames])
+        k = np.empty((j, count, 3))
+        world = np.empty((j, count, 4))
+        for grp, par, comp in plan.groups:
+            target = plan.rot[grp, frames].copy()
+            if comp.any():
+                target[comp] = _mul(_conj(world[par[comp]]), plan.world[grp[comp], frames])
+            if p is None:
+                k[grp] = np.rint(2.0 * _log(_positive_w(target)) / sr[grp])
+                coded = _exp(k[grp] * sr[grp] / 2.0)
+            else:
+                k[grp] = np.rint(2.0 * _log(_positive_w(_mul(target, _conj(p[grp])))) / sr[grp])
+                coded = _mul(_exp(k[grp] * sr[grp] / 2.0), p[grp])
+            root = par < 0
+            world[grp[root]] = coded[root]
+            world[grp[~root]] = _mul(world[par[~root]], coded[~root])
+        # the reconstruction in one batch, as the decoder computes it
+        return k, _exp(k * sr / 2.0) if p is None else _mul(_exp(k * sr / 2.0), p)
+
     if n:
-        k = np.rint(2.0 * _log(_positive_w(rot[:, :1])) / sr)
+        k, rec_r[:, :1] = code(slice(0, 1), None)
         kt = np.rint(tr[:, :1] / stt)
         lv_r.append(k)
         lv_t.append(kt)
-        rec_r[:, :1] = _exp(k * sr / 2.0)
         rec_t[:, :1] = kt * stt
     strides = _strides(n)
     for li, s in enumerate(strides):
         h = s // 2
         count = len(range(h, n, s))
         p = predict(rec_r[:, 0::s], count)
-        k = np.rint(2.0 * _log(_positive_w(_mul(rot[:, h::s], _conj(p)))) / sr)
+        k, coded_r = code(slice(h, None, s), p)
         pt = _cubic(rec_t[:, 0::s], count) if tj else np.empty((0, count, 3))
         kt = np.rint((tr[:, h::s] - pt) / stt)
-        coded_r, coded_t = _mul(_exp(k * sr / 2.0), p), pt + kt * stt
-        if li >= len(strides) - zero_levels:
+        coded_t = pt + kt * stt
+        if zero is not None and li >= len(strides) - zero_levels:
             mask_r, mask_t = zero(np.arange(h, n, s), p, pt, coded_r, coded_t, k)
             k[mask_r] = 0.0
             kt[mask_t] = 0.0
@@ -538,15 +545,21 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
             v = _fill(v, np.asarray(sk.offsets[t], float))
         trans[t] = v
     pos, ends = _points(motion)
-    lever = _levers(motion, pos, ends)
-    rsteps, tsteps = _budgets(motion, rot, trans, tol, lever)
+    comp, lever, limit = _compensation(motion, rot, trans, tol)
+    rsteps, tsteps = _budgets(motion, rot, trans, tol, lever, limit=limit)
     tj = sorted(trans)
     base_r = rsteps
     base_t = np.array([tsteps[t] for t in tj], dtype=np.float64)
     target = tol * _SAFETY
 
-    cap = 2.0 * MAX_ANGLE_STEP / math.sqrt(3.0)
+    cap = 2.0 * limit / math.sqrt(3.0)
     affected_r, affected_t = _affected(sk, tj)
+    world = Motion(sk, rot, motion.rate, translations=trans).world_transforms()[0].transpose(1, 0, 2)
+    parents = np.asarray(sk.parents, dtype=np.intp)
+    depth = np.zeros(j, dtype=np.intp)
+    for i in range(j):
+        depth[i] = depth[parents[i]] + 1 if parents[i] >= 0 else 0
+    groups = [(g, parents[g], comp[g]) for g in (np.flatnonzero(depth == d) for d in range(int(depth.max(initial=0)) + 1))]
 
     gap_frames = np.zeros(n, dtype=bool)
     for key in ("rotation", "translation"):
@@ -568,7 +581,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
             return np.linalg.norm(x - y[sub], axis=-1).max(axis=1, initial=0.0) <= target
 
         # the rotation error of keeping the prediction is |2 log d| <= (|k| + sqrt(3)/2) step
-        small = (np.linalg.norm(k, axis=-1) + 0.87) * rstep_now[0][:, None] <= MAX_ANGLE_STEP
+        small = (np.linalg.norm(k, axis=-1) + 0.87) * rstep_now[0][:, None] <= limit[:, None]
         for jnt in range(len(sk) - 1, -1, -1):
             if not affected_r[jnt].size:
                 continue
@@ -592,7 +605,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     rstep_now = [None]
 
     def attempt(r_steps: NDArray, t_steps: NDArray, zero: bool = False):
-        plan = _Plan(rot, trans, _grid(np.minimum(r_steps, cap)), _grid(t_steps))
+        plan = _Plan(rot, trans, _grid(np.minimum(r_steps, cap)), _grid(t_steps), world, groups)
         rstep_now[0] = _step(plan.krot)
         levels = _reconstruct(plan, n, zero_where_within if zero else None, _ZERO_LEVELS)
         rec_r, rec_t = levels[2], levels[3]
