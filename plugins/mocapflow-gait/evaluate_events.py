@@ -390,15 +390,16 @@ def public_rows(entries: list[dict]) -> list[dict]:
 
 
 def public_figure(entries: list[dict], path: Path) -> None:
-    """Detected minus stored (frames) per stored event of each public walk: refined with the plates
-    (dots: strikes, rings: offs), without them (grey x); the grey band is ±:data:`WITHIN_FRAMES`."""
+    """Detected minus stored (frames) per stored event of each public walk: as offered (the plates and
+    autocorrelation; dots: strikes, rings: offs), from the markers alone (grey x); the grey band is
+    ±:data:`WITHIN_FRAMES`."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     good = [e for e in entries if "variants" in e]
-    fig, ax = plt.subplots(figsize=(9, 4.2))
+    fig, ax = plt.subplots(figsize=(11, 4.4))
     ax.axhspan(-WITHIN_FRAMES, WITHIN_FRAMES, color="0.9", lw=0)
     for y, e in enumerate(good):
         for variant, style in (("refined", dict(marker="x", color="0.55", ms=4)),
@@ -415,8 +416,8 @@ def public_figure(entries: list[dict], path: Path) -> None:
                   ha="right", fontsize=6.5)
     ax.set_ylim(-6, 9)
     ax.set_ylabel("detected − stored (frames)")
-    ax.set_title(f"public walks: refined with force plates (dots: strikes, rings: offs), without (grey x); "
-                 f"band ±{WITHIN_FRAMES:g} frames", fontsize=8.5)
+    ax.set_title(f"public walks: with the force plates and autocorrelation (dots: strikes, rings: offs), "
+                 f"markers alone (grey x); band ±{WITHIN_FRAMES:g} frames", fontsize=8.5)
     fig.tight_layout()
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=90)
