@@ -39,6 +39,9 @@ clean:
 # (MOCAPFLOW_WHEEL=dist/...whl) or builds its own the same way.
 # make wheel ZIG=1: a manylinux2014 (glibc 2.17) wheel for older Linux, linked by zig (the ziglang
 # package from PyPI); a full kernel build, a few minutes.
+# The gait plug-in's wheel (pure Python, its web/*.js visualisers inside) goes beside it:
+# dist/mocapflow_gait-*.whl (MOCAPFLOW_GAIT_WHEEL for tests/test_wheel.py); setuptools' build/ folder
+# is removed before and after, so a module deleted from the sources never comes back from it.
 wheel: $(STAMP) web widget
 ifeq ($(ZIG),1)
 	$(PY) -m pip install -q ziglang
@@ -47,6 +50,9 @@ ifeq ($(ZIG),1)
 else
 	$(VENV)/bin/maturin build --release --compatibility pypi -i $(PY) --out dist
 endif
+	rm -rf plugins/mocapflow-gait/build
+	$(PY) -m pip wheel -q --no-deps -w dist plugins/mocapflow-gait
+	rm -rf plugins/mocapflow-gait/build
 
 # make docs: the API reference and the docs/*.md pages with the example notebooks (executed) as HTML in
 # build/docs (git-ignored), Sphinx warnings as errors; tests/test_docs.py builds it the same way.

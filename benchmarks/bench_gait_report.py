@@ -85,6 +85,7 @@ def main(argv=None) -> int:
         session = Path(tmp) / "session"
         session.mkdir()
         links = session_folder(args.data, args.trials, session)
+        distinct = len({p.resolve() for p in links})
         read_all(links)  # the files in the page cache, ezc3d imported: every round reads them warm
         for r in range(args.rounds):
             for name, executor in (("report", "processes"), ("inline", "inline")):
@@ -95,7 +96,7 @@ def main(argv=None) -> int:
             times["read"].append(read_all(links))
         size = sum(p.stat().st_size for p in (Path(tmp) / "report0").iterdir())
     median = {k: statistics.median(v) for k, v in times.items()}
-    print(f"gait report of a session of {args.trials} trials ({len({p.resolve() for p in links})} distinct walks "
+    print(f"gait report of a session of {args.trials} trials ({distinct} distinct walks "
           f"of {args.data}), {args.rounds} rounds, {os.cpu_count()} CPUs")
     for name, label in (("report", f"mocapflow gait report, processes executor, {args.workers} workers"),
                         ("inline", "mocapflow gait report, inline (one trial after the other)"),

@@ -11,7 +11,10 @@ What is honest and what is fast here:
 - every command runs with a ``PATH`` from which each folder holding ``cargo`` or ``rustc`` is removed
   (checked), from an empty working folder, so ``import mocapflow`` can only find the installed copy;
 - the fallback installs a copy of the sources (the repository is never built in) with the same
-  ``PATH``: the build backend must pick setuptools and the package must warn and run on numpy.
+  ``PATH``: the build backend must pick setuptools and the package must warn and run on numpy;
+- the gait plug-in's wheel is the one ``make wheel`` builds (``$MOCAPFLOW_GAIT_WHEEL``), else built by
+  ``pip wheel`` from a copy of ``plugins/mocapflow-gait`` (setuptools writes a build folder beside the
+  sources); installed beside mocapflow's, it must be found as a plug-in and write a report.
 """
 
 from __future__ import annotations
@@ -20,11 +23,13 @@ import os
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+GAIT = REPO / "plugins" / "mocapflow-gait"
 SAMPLE = "c3d/c3dorg_Eb015pi.c3d"
 
 
@@ -112,6 +117,52 @@ def test_installed_wheel_runs_without_cargo(venv, wheel):
                          "except mocapflow.errors.MocapflowError as e:\n    print(e)\n").stdout.splitlines()
     assert widget[0] == str((REPO / "src/mocapflow/display/static/widget.js").is_file())
     assert widget[1] == 'mocapflow.show needs anywidget: pip install "mocapflow[notebook]"'
+
+
+@pytest.fixture(scope="module")
+def gait_wheel(tmp_path_factory) -> Path:
+    given = os.environ.get("MOCAPFLOW_GAIT_WHEEL")
+    if given:
+        return Path(given)
+    src = tmp_path_factory.mktemp("gait_src")
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy2(GAIT / name, src / name)
+    shutil.copytree(GAIT / "src", src / "src", ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info"))
+    out = tmp_path_factory.mktemp("gait_wheel")
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(out), str(src)], check=True,
+                   capture_output=True, timeout=600)
+    (found,) = out.glob("mocapflow_gait-*.whl")
+    return found
+
+
+def test_the_gait_wheel_is_pure_python_with_its_visualisers(gait_wheel):
+    assert gait_wheel.name == "mocapflow_gait-0.1.0-py3-none-any.whl"
+    with zipfile.ZipFile(gait_wheel) as whl:
+        names = set(whl.namelist())
+        entry_points = whl.read("mocapflow_gait-0.1.0.dist-info/entry_points.txt").decode()
+    package = GAIT / "src" / "mocapflow_gait"
+    sources = {p.relative_to(package.parent).as_posix() for p in package.rglob("*") if p.suffix in (".py", ".js")}
+    assert {"mocapflow_gait/web/cycles.js", "mocapflow_gait/web/events.js"} <= sources <= names
+    assert "[mocapflow.plugins]\ngait = mocapflow_gait:register" in entry_points
+    assert "[mocapflow.commands]\ngait = mocapflow_gait.cli" in entry_points
+
+
+def test_installed_gait_wheel_is_a_plugin_that_writes_a_report(venv, gait_wheel):
+    venv.run(str(venv.bin / "python"), "-m", "pip", "install", "-q", "--no-compile", "--only-binary", ":all:",
+             str(gait_wheel))
+    listed = venv.run(str(venv.bin / "mocapflow"), "plugins").stdout
+    assert "gait  mocapflow-gait 0.1.0  [ok]  (mocapflow_gait:register)" in listed
+    nodes = next(line for line in listed.splitlines() if line.strip().startswith("nodes:"))
+    assert all(f"gait.{n}" in nodes for n in ("trials", "trial_events", "cycles", "normalise", "session", "report"))
+    assert "visualisers: gait.events, gait.cycles" in listed
+    web = venv.python("import mocapflow_gait, pathlib; print(pathlib.Path(mocapflow_gait.__file__).parent / 'web')")
+    assert web.stdout.strip().startswith(str(venv.root / "venv")) and (Path(web.stdout.strip()) / "cycles.js").is_file()
+    sample = venv.python(f"from mocapflow import samples; print(samples.path({SAMPLE!r}))").stdout.strip()
+    done = venv.run(str(venv.bin / "mocapflow"), "gait", "report", sample, "--out", "report").stdout
+    assert "1 trials, cycles left 1 right 2" in done
+    page = (venv.cwd / "report" / "report.html").read_text(encoding="utf-8")
+    assert ">Spatiotemporal parameters</h2>" in page and "c3dorg_Eb015pi" in page and "<td>Cadence</td>" in page
+    assert (venv.cwd / "report" / "report.pdf").read_bytes()[:5] == b"%PDF-"
 
 
 def _source_copy(dest: Path) -> Path:

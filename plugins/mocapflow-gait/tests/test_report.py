@@ -317,3 +317,41 @@ def test_events_of_many_trials_take_several_pdf_pages(tmp_path):
     events = paths["html"].read_text().split(">Events</h2>")[1]
     assert all(f"<td>{t}</td>" in events for t in trials)
     assert events.split("<table")[0].count("<img ") == 2  # the same two pages in the HTML
+
+
+def test_bad_trials_are_one_line_each_and_the_report_lists_them(shared_data, tmp_path):
+    import html
+    from pathlib import Path
+
+    from mocapflow_gait import analyse
+
+    corpus = Path(__file__).resolve().parents[3] / "tests" / "corpus" / "c3d_public"
+    walks = [corpus / "btk_MyCube.c3d", shared_data / "edge" / "c3d" / "read_NOTworking2.c3d",
+             shared_data / "edge" / "c3d" / "Empty.c3d", shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d"]
+    session = analyse(walks)
+    whole = session.excluded[session.excluded.cycle.isna()]
+    reasons = dict(zip(whole.trial, whole.reason))
+    assert reasons == {
+        "btk_MyCube": "gait events: the file has no marker for sacrum; left heel; left toe; right heel; right toe",
+        "read_NOTworking2": "gait events: the file has no marker for left heel; left toe; right heel; right toe",
+        "Empty": f"{walks[2]}, byte 0: file is empty (0 bytes)"}
+    assert all("\n" not in w for w in session.warnings)
+    # a reference with other variables: the PiG walk's angles only, so its kinetics have no band and no score
+    full = Reference.from_session(session)
+    angles = [v for v in full.variables if "Angles" in v]
+    reference = Reference({v: full.mean[v] for v in angles}, {v: full.sd[v] for v in angles},
+                          {v: full.n_cycles[v] for v in angles}, {v: full.units[v] for v in angles}, full.trials)
+    paths = write_report(session, tmp_path, reference=reference)
+    page = paths["html"].read_text(encoding="utf-8")
+    for trial, reason in reasons.items():
+        assert f"<td>{trial}</td><td>both</td><td>whole trial</td><td>{html.escape(reason)}</td>" in page
+        assert f"<li>{html.escape(f'{trial}: left out: {reason}')}</li>" in page
+    left_out = page.split("No reference for: ")[1].split(" (no score)")[0].split(", ")
+    assert "KneeMoment.sagittal" in left_out and not any("Angles" in v for v in left_out)
+    assert set(pd.read_csv(paths["spatiotemporal"]).trial) == {"vicon_PiG_Motion3_FF"}
+    # a trial without usable events (no stored ones, and stored asked for): left out, the other analysed
+    stored = analyse([shared_data / "c3d" / "motion_analysis_Gait.c3d", walks[-1]], events="stored")
+    assert list(stored.excluded.trial) == ["motion_analysis_Gait"] and stored.excluded.cycle.isna().all()
+    assert list(stored.excluded.reason) == ["no foot strikes (stored)"]
+    assert "motion_analysis_Gait: left out: no foot strikes (stored)" in stored.warnings
+    assert set(stored.spatiotemporal.trial) == {"vicon_PiG_Motion3_FF"}

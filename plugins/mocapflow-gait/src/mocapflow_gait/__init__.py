@@ -3,9 +3,11 @@
 ``register`` is the plug-in's entry point (group ``mocapflow.plugins``); it adds
 the types (:class:`GaitEvents`; a trial and a session on their way through the session
 nodes), the nodes, the ``.gaitevents`` format and the events and cycles visualisers.
-:func:`analyse` (a session of walks, :mod:`mocapflow_gait.session`) is imported on first use:
-it brings pandas, which neither ``register`` (run in every process that builds a registry)
-nor the ``mocapflow gait`` sub-command's parser needs.
+:func:`analyse` (a session of walks, :mod:`mocapflow_gait.session`), :func:`write_report`
+(:mod:`mocapflow_gait.report`), :class:`Reference` and :func:`gait_scores`
+(:mod:`mocapflow_gait.reference`) are imported on first use: they bring pandas, which neither
+``register`` (run in every process that builds a registry) nor the ``mocapflow gait``
+sub-command's parser needs.
 """
 
 from __future__ import annotations
@@ -15,15 +17,18 @@ from pathlib import Path
 from mocapflow_gait.detect import GaitEvents, detect_from_markers, detect_from_motion, gait_parameters
 from mocapflow_gait.model import GaitSession
 
-__all__ = ["GaitEvents", "GaitSession", "analyse", "detect_from_motion", "detect_from_markers", "gait_parameters", "register"]
+__all__ = ["GaitEvents", "GaitSession", "analyse", "write_report", "Reference", "gait_scores", "detect_from_motion",
+           "detect_from_markers", "gait_parameters", "register"]
 __version__ = "0.1.0"
+
+_LAZY = {"analyse": "session", "write_report": "report", "Reference": "reference", "gait_scores": "reference"}
 
 
 def __getattr__(name: str):
-    if name == "analyse":
-        from mocapflow_gait.session import analyse
+    if name in _LAZY:
+        import importlib
 
-        return analyse
+        return getattr(importlib.import_module(f"mocapflow_gait.{_LAZY[name]}"), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

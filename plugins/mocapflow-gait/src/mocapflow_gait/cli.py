@@ -20,6 +20,8 @@ from pathlib import Path
 
 from mocapflow.errors import ParameterError
 
+__all__ = ["run", "add_parser"]
+
 
 def _trials(items: list[str]):
     for item in items:
@@ -29,6 +31,7 @@ def _trials(items: list[str]):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mocapflow gait report`` with the parsed ``args``; prints what was written and returns 0."""
     from mocapflow_gait.reference import Reference
     from mocapflow_gait.report import write_report
     from mocapflow_gait.session import analyse
@@ -59,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``gait`` command (and its ``report`` sub-command) to mocapflow's ``sub`` parsers."""
     p = sub.add_parser("gait", help="gait analysis of a session of walks (plug-in mocapflow-gait)",
                        description="Gait analysis of a session of walks.")
     commands = p.add_subparsers(dest="gait_command", metavar="COMMAND", required=True)

@@ -38,6 +38,7 @@ class Cycle:
 
     @property
     def duration(self) -> float:
+        """Strike to next strike (s)."""
         return self.end - self.start
 
 

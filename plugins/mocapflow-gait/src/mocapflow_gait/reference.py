@@ -98,6 +98,7 @@ class Reference:
 
     @property
     def variables(self) -> list[str]:
+        """The variables it has a band for, in its order."""
         return list(self.mean)
 
     @classmethod
@@ -121,6 +122,8 @@ class Reference:
         return cls(mean, sd, n, {k: str(v) for k, v in units.items()}, trials)
 
     def to_dict(self) -> dict:
+        """The JSON document :meth:`save` writes (values rounded to 1e-6, NaN as null)."""
+
         def listed(a: np.ndarray) -> list:
             return [None if not np.isfinite(x) else round(float(x), 6) for x in a]
 

@@ -14,6 +14,7 @@ with a one-line warning, and the others go on.
 from __future__ import annotations
 
 import glob
+import re
 import warnings
 from pathlib import Path
 
@@ -32,8 +33,8 @@ from mocapflow_gait.model import GaitSession, GaitTrial
 from mocapflow_gait.spatiotemporal import UNITS, cycle_parameters, to_metres
 from mocapflow_gait.variables import opensim_variable, pig_variable
 
-__all__ = ["GaitSession", "GaitTrial", "analyse", "trial_paths", "trial_events", "trial_cycles", "trial_curves",
-           "assemble", "left_out", "EVENT_SOURCES"]
+__all__ = ["analyse", "trial_paths", "trial_events", "trial_cycles", "trial_curves", "assemble", "left_out",
+           "EVENT_SOURCES"]
 
 EVENT_SOURCES = ("auto", "stored", "detected", "both")
 _SIDE = {"Left": "L", "Right": "R"}
@@ -240,9 +241,18 @@ def _geometry(markers, name: str, warn: list) -> dict | None:
                 heel={"L": pos["left_heel"], "R": pos["right_heel"]})
 
 
+def _one_line(reason: str, name: str, limit: int = 300) -> str:
+    """``reason``'s first line without ``name``; a longer one than ``limit`` keeps what is missing and drops the
+    lists of marker labels tried and present (:func:`mocapflow_gait.markersets.resolve_roles`)."""
+    line = str(reason).splitlines()[0].removeprefix(f"{name}: ")
+    if len(line) > limit:
+        line = re.sub(r" \(tried .*?\)(?=; |\. Its markers|$)", "", line).split(". Its markers:")[0]
+    return line if len(line) <= limit else line[:limit - 3] + "..."
+
+
 def left_out(trial: GaitTrial, reason: str) -> GaitTrial:
     """``trial`` marked as left out for ``reason`` (one line, without the trial's name)."""
-    reason = str(reason).splitlines()[0].removeprefix(f"{trial.name}: ")[:300]
+    reason = _one_line(reason, trial.name)
     trial.failed = reason
     trial.warnings.append(f"{trial.name}: left out: {reason}")
     trial.excluded.append(dict(trial=trial.name, side=None, cycle=np.nan, reason=reason))

@@ -125,11 +125,13 @@ class Session:
         self.trials: list[GaitTrial] = []
 
     def collect(self, trial: GaitTrial) -> None:
+        """Keep one item's trial; its warnings go to the run's log, on its item."""
         for line in trial.warnings:  # in the run's log, on the trial's item
             warnings.warn(GaitWarning(line), stacklevel=1)
         self.trials.append(trial)
 
     def result(self) -> GaitSession:
+        """The session of every trial collected, with its reference (:func:`mocapflow_gait.session.assemble`)."""
         from mocapflow_gait.reference import Reference
         from mocapflow_gait.session import assemble
 
@@ -155,12 +157,14 @@ class Report:
         self.written: list[str] = []
 
     def collect(self, session: GaitSession) -> None:
+        """Write the report of ``session`` (:func:`mocapflow_gait.report.write_report`)."""
         from mocapflow_gait.report import write_report
 
         paths = write_report(session, self.folder, reference=session.reference)
         self.written = [str(p) for p in paths.values()]
 
     def result(self) -> list:
+        """The paths written (str): report.html, report.pdf, cycles.csv, spatiotemporal.csv."""
         return self.written
 
 
