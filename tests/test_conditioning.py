@@ -346,4 +346,5 @@ def test_the_example_conditioning_graph_runs_from_the_cli(tmp_path):
     assert out.analogs.rate == out.markers.rate == 50.0
     assert out.markers.filled is not None and out.markers.filled.any()
     rows = (tmp_path / "out" / "gaps.csv").read_text().splitlines()
-    assert len(rows) >= 2 and rows[1].split(",")[5] in ("pca", "rigid", "pattern", "spline", "linear")
+    methods = [r.split(",")[5] for r in rows[1:]]
+    assert methods and set(methods) <= {"pca", "rigid", "pattern", "spline", "linear", ""} and any(methods)

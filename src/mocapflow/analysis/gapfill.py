@@ -4,9 +4,11 @@
 sample flagged (``Markers.filled``) and every gap listed (``Markers.fills``, ``fills_table()``);
 :func:`fill_positions` does the same on a plain ``(N, M, 3)`` array (frames, markers, xyz; NaN
 where missing) at ``rate`` Hz. A gap is
-an interior run of missing frames of one marker, with a valid sample on each side; leading and
-trailing gaps are never filled (nothing on one side to anchor them). Methods, per gap
-``[a, b)`` of marker ``m``:
+a run of missing frames ``[a, b)`` of one marker, anchored by the valid samples ``a-1`` and ``b``;
+a gap at the start or end of the trial has one anchor, and only the methods that fill from other
+markers fill it (``pattern``, ``rigid``, ``pca``, and so ``auto``), as Vicon Nexus fills edge gaps
+with rigid and pattern fills: with one anchor, the correction that joins a fill to the data is
+a constant instead of linear across the gap. Methods, per gap ``[a, b)`` of marker ``m``:
 
 - ``linear``: the straight line between ``p(a-1)`` and ``p(b)``.
 - ``spline``: a cubic spline through the valid samples of ``m`` around the gap (as many on
@@ -111,17 +113,31 @@ class Fill(NamedTuple):
     reason: str = ""
 
 
-def gaps_of(valid: np.ndarray) -> list[tuple[int, int]]:
-    """The interior gaps ``[start, stop)`` of a boolean validity column (leading and trailing
-    runs of False excluded).
+def gaps_of(valid: np.ndarray, edges: bool = False) -> list[tuple[int, int]]:
+    """The gaps ``[start, stop)`` of a boolean validity column: the interior ones, and with
+    ``edges`` the leading and trailing runs of False too (none in a column never valid).
 
     >>> gaps_of(np.array([False, True, False, False, True, False]))
     [(2, 4)]
+    >>> gaps_of(np.array([False, True, False, False, True, False]), edges=True)
+    [(0, 1), (2, 4), (5, 6)]
     """
     v = np.asarray(valid, dtype=np.int8)
-    edges = np.flatnonzero(np.diff(np.concatenate(([1], v, [1]))))
-    runs = list(zip(edges[0::2].tolist(), edges[1::2].tolist()))
-    return [(a, b) for a, b in runs if a > 0 and b < v.size]
+    if not v.any():
+        return []
+    change = np.flatnonzero(np.diff(np.concatenate(([1], v, [1]))))
+    runs = list(zip(change[0::2].tolist(), change[1::2].tolist()))
+    return [(a, b) for a, b in runs if edges or (a > 0 and b < v.size)]
+
+
+def _ends(a: int, b: int, n: int) -> tuple[int, ...]:
+    """The anchors of gap ``[a, b)`` in ``n`` frames: the valid frames ``a-1`` and ``b`` that exist."""
+    return tuple(f for f in (a - 1, b) if 0 <= f < n)
+
+
+def _window(a: int, b: int, ends: tuple[int, ...]) -> tuple[int, int]:
+    """The frames ``[lo, hi)`` a fill is computed over: the gap and its anchors."""
+    return min(a, *ends), max(b - 1, *ends) + 1
 
 
 # ------------------------------------------------------------------------------------- the methods
@@ -151,16 +167,23 @@ def _spline_weights(knots: tuple[int, ...], length: int) -> np.ndarray:
     return CubicSpline(x, np.eye(x.size), axis=0)(np.arange(length))
 
 
-def _blend_out(fit: np.ndarray, left: np.ndarray, right: np.ndarray, a: int, b: int) -> np.ndarray:
-    """``fit`` over ``[a-1, b]`` (gap plus its two anchors) corrected so that it meets the data
-    ``left`` at ``a-1`` and ``right`` at ``b``, the correction linear across the gap."""
-    w = (np.arange(a - 1, b + 1) - (a - 1))[:, None] / (b - (a - 1))
-    correction = (left - fit[0]) * (1 - w) + (right - fit[-1]) * w
-    return (fit + correction)[1:-1]
+def _blend_out(fit: np.ndarray, pos: np.ndarray, m: int, a: int, b: int, ends: tuple[int, ...]) -> np.ndarray:
+    """``fit`` over the gap's window (:func:`_window`) corrected so that it meets marker ``m`` at the
+    anchors ``ends``: linearly across the gap between two, by a constant from one; the gap's part."""
+    lo, _ = _window(a, b, ends)
+    at = [e - lo for e in ends]
+    miss = pos[list(ends), m] - fit[at]  # (len(ends), 3)
+    if len(ends) == 2:
+        w = (np.arange(fit.shape[0]) - at[0])[:, None] / (at[1] - at[0])
+        fit = fit + miss[0] * (1 - w) + miss[1] * w
+    else:
+        fit = fit + miss[0]
+    return fit[a - lo:b - lo]
 
 
-def _pattern(pos: np.ndarray, m: int, d: int, a: int, b: int) -> np.ndarray:
-    return _blend_out(pos[a - 1:b + 1, d], pos[a - 1, m], pos[b, m], a, b)
+def _pattern(pos: np.ndarray, m: int, d: int, a: int, b: int, ends: tuple[int, ...]) -> np.ndarray:
+    lo, hi = _window(a, b, ends)
+    return _blend_out(pos[lo:hi, d], pos, m, a, b, ends)
 
 
 def _kabsch(ref: np.ndarray, cur: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -176,14 +199,18 @@ def _kabsch(ref: np.ndarray, cur: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     return rot, ref_c, cur_c
 
 
-def _rigid(pos: np.ndarray, m: int, cluster: Sequence[int], a: int, b: int) -> np.ndarray:
-    span = pos[a - 1:b + 1][:, list(cluster)]  # (n+2, K, 3)
-    ends = span[[0, -1]][:, None]  # (2, 1, K, 3): the cluster at the two anchors
-    rot, ref_c, cur_c = _kabsch(np.broadcast_to(ends, (2,) + span.shape), np.broadcast_to(span, (2,) + span.shape))
-    p = pos[[a - 1, b], m][:, None, None, :]  # (2, 1, 1, 3)
-    out = ((p - ref_c) @ np.swapaxes(rot, -1, -2) + cur_c)[:, :, 0]  # (2, n+2, 3): carried from each end
-    w = (np.arange(span.shape[0]) / (span.shape[0] - 1))[:, None]
-    return (out[0] * (1 - w) + out[1] * w)[1:-1]
+def _rigid(pos: np.ndarray, m: int, cluster: Sequence[int], a: int, b: int, ends: tuple[int, ...]) -> np.ndarray:
+    lo, hi = _window(a, b, ends)
+    span = pos[lo:hi][:, list(cluster)]  # (n+anchors, K, 3)
+    k = len(ends)
+    refs = pos[list(ends)][:, list(cluster)][:, None]  # (k, 1, K, 3): the cluster at the anchors
+    rot, ref_c, cur_c = _kabsch(np.broadcast_to(refs, (k,) + span.shape), np.broadcast_to(span, (k,) + span.shape))
+    p = pos[list(ends), m][:, None, None, :]  # (k, 1, 1, 3)
+    out = ((p - ref_c) @ np.swapaxes(rot, -1, -2) + cur_c)[:, :, 0]  # (k, n+anchors, 3): carried from each
+    if k == 2:
+        w = (np.arange(span.shape[0]) / (span.shape[0] - 1))[:, None]
+        return (out[0] * (1 - w) + out[1] * w)[a - lo:b - lo]
+    return out[0, a - lo:b - lo]
 
 
 class _LowRank:
@@ -206,8 +233,8 @@ class _LowRank:
         w = np.repeat(np.exp(-(dist / max(float(dist.mean()), 1e-12)) ** 2 / 2), 3)
         self.weight = np.concatenate([w / max(float(w.max()), 1e-300), np.ones(3)])
 
-    def fill(self, a: int, b: int, lo: int, hi: int) -> np.ndarray | None:
-        """The gap ``[a, b)`` filled by the model trained without frames ``[lo, hi)``."""
+    def fill(self, a: int, b: int, ends: tuple[int, ...], lo: int, hi: int) -> np.ndarray | None:
+        """The gap ``[a, b)`` (anchors ``ends``) filled by the model trained without frames ``[lo, hi)``."""
         i, j = np.searchsorted(self.frames, [lo, hi])
         count = self.count - (j - i)
         if count < max(10, 2 * len(self.cols)):
@@ -223,23 +250,16 @@ class _LowRank:
         share = np.cumsum(vals) / max(float(vals.sum()), 1e-300)
         k = int(min(np.searchsorted(share, PCA_VARIANCE) + 1, len(self.cols) * 3 - 4))
         basis = vecs[:, :k]  # (D, k)
-        span = np.arange(a - 1, b + 1)
+        span = np.arange(*_window(a, b, ends))
         x_gap = self.pos[span[:, None], self.cols]
         centroid = x_gap[:, :-1].mean(axis=1)
         z_known = (((x_gap - centroid[:, None]).reshape(span.size, -1) - mean) * scale)[:, :-3]
         coef, *_ = np.linalg.lstsq(basis[:-3], z_known.T, rcond=None)  # (k, n)
         fit = (basis[-3:] @ coef).T / scale[-3:] + mean[-3:] + centroid
-        return _blend_out(fit, self.pos[a - 1, self.m], self.pos[b, self.m], a, b)
+        return _blend_out(fit, self.pos, self.m, a, b, ends)
 
 
 # ------------------------------------------------------------------------------------- choosing
-def _seen_over(valid: np.ndarray, a: int, b: int, exclude: int) -> np.ndarray:
-    """Markers seen on every frame of ``[a-1, b]``, ``exclude`` left out."""
-    seen = valid[a - 1:b + 1].all(axis=0)
-    seen[exclude] = False
-    return np.flatnonzero(seen)
-
-
 STAT_FRAMES = 1000
 """Marker statistics (distance spreads, the low-rank models' sums) are taken over at most about this
 many frames, evenly spaced: enough for a trial's covariances, and a long trial costs no more."""
@@ -302,8 +322,12 @@ class _Context:
                             others[np.argsort(near, kind="stable")].tolist())
         return self._orders
 
-    def donors_for(self, method: str, a: int, b: int) -> tuple[int, ...] | None:
-        seen = self.valid[a - 1:b + 1].all(axis=0)
+    def donors_for(self, method: str, a: int, b: int, ends: tuple[int, ...]) -> tuple[int, ...] | None:
+        """The markers ``method`` fills gap ``[a, b)`` from (``()``: none needed), or None if it cannot:
+        ``linear`` and ``spline`` need both anchors, the others markers seen over the whole window."""
+        if method in ("linear", "spline"):
+            return () if len(ends) == 2 else None
+        seen = self.valid[slice(*_window(a, b, ends))].all(axis=0)
         if method == "pattern":
             if self.donor is not None:
                 return (self.donor,) if seen[self.donor] else None
@@ -317,22 +341,23 @@ class _Context:
         if method == "pca":
             pick = [o for o in self.orders()[2] if seen[o]][:PCA_PREDICTORS]
             return tuple(pick) if len(pick) >= 2 else None
-        return ()
+        raise ParameterError(f"unknown gap-filling method {method!r}")
 
-    def fill(self, method: str, a: int, b: int, donors: tuple[int, ...], exclude: tuple[int, int] | None = None):
-        """Marker ``m`` over ``[a, b)`` by ``method`` (``None`` if it cannot); ``exclude``: frames the
-        low-rank model must not learn from (default the gap and its anchors)."""
+    def fill(self, method: str, a: int, b: int, ends: tuple[int, ...], donors: tuple[int, ...],
+             exclude: tuple[int, int] | None = None):
+        """Marker ``m`` over ``[a, b)`` from the anchors ``ends`` by ``method`` (``None`` if it cannot);
+        ``exclude``: frames the low-rank model must not learn from (default the gap and its anchors)."""
         pos, m = self.pos, self.m
         if method == "linear":
             return _linear(pos, m, a, b)
         if method == "spline":
             return _spline(pos, self.valid, m, a, b)
         if method == "pattern":
-            return _pattern(pos, m, donors[0], a, b)
+            return _pattern(pos, m, donors[0], a, b, ends)
         if method == "rigid":
-            return _rigid(pos, m, donors, a, b)
+            return _rigid(pos, m, donors, a, b, ends)
         lo, hi = exclude or (a - 1, b + 1)
-        return self.model(donors).fill(a, b, lo, hi)
+        return self.model(donors).fill(a, b, ends, lo, hi)
 
     def model(self, predictors: tuple[int, ...]) -> _LowRank:
         """The low-rank model of ``m`` from ``predictors``, learnt on first use from the data as given
@@ -372,20 +397,25 @@ def _trial_gaps(valid: np.ndarray, m: int, length: int, around: int, count: int)
     return [(s, s + length) for s in picked]
 
 
-def _test_errors(ctx: _Context, candidates: dict, trials) -> list[dict[str, float]]:
+def _test_errors(ctx: _Context, candidates: dict, trials, ends: tuple[int, ...], a: int, b: int
+                 ) -> list[dict[str, float]]:
     """Per test gap ``(s, e)`` of ``trials``: each candidate method's mean squared error there on
-    marker ``ctx.m``, the gap cut in place and put back (a method missing where it cannot fill)."""
+    marker ``ctx.m``, filled from the anchors that gap ``[a, b)`` has (``ends``: both sides, or
+    the one an edge gap has), the test gap cut in place and put back (a method missing where it
+    cannot fill)."""
     pos, valid, m = ctx.pos, ctx.valid, ctx.m
     out = []
     for s, e in trials:
+        like = tuple(s - 1 if f < a else e for f in ends)
+        window = slice(*_window(s, e, like))
         truth = pos[s:e, m].copy()
         pos[s:e, m], valid[s:e, m] = np.nan, False  # cut the test gap, in place ...
         errs = {}
         try:
             for method, donors in candidates.items():
-                if donors and not valid[s - 1:e + 1, list(donors)].all():
+                if donors and not valid[window, list(donors)].all():
                     continue
-                got = ctx.fill(method, s, e, donors, exclude=(s - 1, e + 1))
+                got = ctx.fill(method, s, e, like, donors, exclude=(s - 1, e + 1))
                 if got is not None:
                     errs[method] = float(np.mean(np.sum((got - truth) ** 2, axis=1)))
         finally:
@@ -394,14 +424,16 @@ def _test_errors(ctx: _Context, candidates: dict, trials) -> list[dict[str, floa
     return out
 
 
-def _candidates(ctx: _Context, a: int, b: int) -> dict[str, tuple[int, ...]]:
+def _candidates(ctx: _Context, a: int, b: int, ends: tuple[int, ...]) -> dict[str, tuple[int, ...]]:
     """The methods ``auto`` may use on gap ``[a, b)``, with their donors (``linear`` only where the
-    spline is no choice: it never fitted a walk's gap better, docs/gapfill.md)."""
+    spline is no choice: it never fitted a walk's gap better, docs/gapfill.md; neither on an edge)."""
     out = {}
     for method in PREFERENCE:
-        donors = ctx.donors_for(method, a, b)
+        donors = ctx.donors_for(method, a, b, ends)
         if donors is not None:
             out[method] = donors
+    if "spline" in out:
+        out.pop("linear", None)
     return out
 
 
@@ -419,8 +451,11 @@ def _scores(tests: list[dict[str, float]], methods) -> dict[str, float]:
     return {k: float(np.mean(v)) for k, v in logs.items() if v}
 
 
-def _auto(ctx: _Context, a: int, b: int, short: bool, context) -> tuple[str, np.ndarray, float, tuple[int, ...]] | None:
-    """``(method, values, estimated error, donors)`` for gap ``[a, b)`` of ``ctx.m``, or None.
+def _auto(ctx: _Context, a: int, b: int, ends: tuple[int, ...], short: bool, context
+          ) -> tuple[str, np.ndarray, float, tuple[int, ...]] | None:
+    """``(method, values, estimated error, donors)`` for gap ``[a, b)`` of ``ctx.m`` with anchors
+    ``ends`` (one for a gap at the start or end of the trial: then its test gaps are filled from
+    the same side), or None.
 
     The methods are tried on two kinds of test gaps: of the same length in the marker's own data
     nearest the gap (``AUTO_TRIALS``), and on the nearest markers seen across the gap, cut over the
@@ -429,25 +464,24 @@ def _auto(ctx: _Context, a: int, b: int, short: bool, context) -> tuple[str, np.
     tests are made. Of the methods within ``AUTO_MARGIN`` of the best score (:func:`_scores`) the
     first in the preference fills the gap; its error on the marker's own test gaps is the estimate."""
     preference = ("spline",) + tuple(k for k in PREFERENCE if k != "spline") if short else PREFERENCE
-    candidates = _candidates(ctx, a, b)
-    if "spline" in candidates:
-        candidates.pop("linear", None)
+    candidates = _candidates(ctx, a, b, ends)
     length = b - a
     own = _trial_gaps(ctx.valid, ctx.m, length, (a + b) // 2, AUTO_TRIALS)
     while len(own) < 2 and length > 1:  # a short marker: test on shorter gaps than the real one
         length = max(1, 2 * length // 3)
         own = _trial_gaps(ctx.valid, ctx.m, length, (a + b) // 2, AUTO_TRIALS)
-    near = [k for k in ctx.orders()[2] if ctx.valid[a - 1:b + 1, k].all()][:AUTO_NEIGHBOURS]
+    window = slice(*_window(a, b, ends))
+    near = [k for k in ctx.orders()[2] if ctx.valid[window, k].all()][:AUTO_NEIGHBOURS]
     own_tests: list[dict[str, float]] = []
     near_tests: list[dict[str, float]] = []
 
     def more(n_own: int, n_near: int) -> dict[str, float]:
-        own_tests.extend(_test_errors(ctx, candidates, own[len(own_tests):n_own]))
+        own_tests.extend(_test_errors(ctx, candidates, own[len(own_tests):n_own], ends, a, b))
         for k in near[len(near_tests):n_near]:
             other = context(k)
-            methods = {method: other.donors_for(method, a, b) for method in candidates}
+            methods = {method: other.donors_for(method, a, b, ends) for method in candidates}
             methods = {method: d for method, d in methods.items() if d is not None}
-            near_tests.extend(_test_errors(other, methods, [(a, b)]))
+            near_tests.extend(_test_errors(other, methods, [(a, b)], ends, a, b))
         return _scores(own_tests + near_tests, candidates)
 
     scores = more(*AUTO_FIRST)
@@ -458,7 +492,7 @@ def _auto(ctx: _Context, a: int, b: int, short: bool, context) -> tuple[str, np.
     order = sorted(scores, key=lambda k: (scores[k] > low + AUTO_MARGIN, preference.index(k)))
     order += [k for k in preference if k in candidates and k not in scores]  # untested
     for method in order:
-        got = ctx.fill(method, a, b, candidates[method])
+        got = ctx.fill(method, a, b, ends, candidates[method])
         if got is not None:
             own_errs = [t[method] for t in own_tests if method in t]
             error = float(np.sqrt(np.mean(own_errs))) if own_errs else np.nan
@@ -468,13 +502,13 @@ def _auto(ctx: _Context, a: int, b: int, short: bool, context) -> tuple[str, np.
 
 # ------------------------------------------------------------------------------------- the function
 def fill_gaps(markers, *, method: str = "auto", max_gap: float | None = None, only=None, donor=None,
-              cluster=None):
-    """Markers with their interior gaps filled, each filled sample flagged.
+              cluster=None, edges: bool = True):
+    """Markers with their gaps filled, each filled sample flagged.
 
     Parameters
     ----------
     markers : Markers
-    method, max_gap
+    method, max_gap, edges
         As in :func:`fill_positions`.
     only : sequence of str or int, optional
         Fill only these markers (labels or indices; default all).
@@ -493,14 +527,16 @@ def fill_gaps(markers, *, method: str = "auto", max_gap: float | None = None, on
     pick = None if only is None else [markers.index(x) for x in only]
     out, mask, fills = fill_positions(markers.positions, rate=markers.rate, method=method, max_gap=max_gap,
                                       markers=pick, donor=None if donor is None else markers.index(donor),
-                                      cluster=None if cluster is None else [markers.index(c) for c in cluster])
+                                      cluster=None if cluster is None else [markers.index(c) for c in cluster],
+                                      edges=edges)
     return markers.with_filled(out, mask, fills)
 
 
 def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: float | None = None,
                    markers: Sequence[int] | None = None, donor: int | None = None,
-                   cluster: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray, list[Fill]]:
-    """Fill the interior gaps of marker trajectories given as an array.
+                   cluster: Sequence[int] | None = None, edges: bool = True
+                   ) -> tuple[np.ndarray, np.ndarray, list[Fill]]:
+    """Fill the gaps of marker trajectories given as an array.
 
     Parameters
     ----------
@@ -518,6 +554,10 @@ def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: flo
     cluster : sequence of int, optional
         The rigid cluster of ``rigid`` (at least 3 markers; default: found per gap). A cluster
         whose distances to the marker vary by more than ``RIGID_SPREAD`` is a ParameterError.
+    edges : bool, default True
+        Fill the gaps at the start and end of the trial too, from their one side: ``pattern``,
+        ``rigid`` and ``pca`` can (``auto`` chooses among them, tested from the same side);
+        ``linear`` and ``spline`` leave them, with the reason.
 
     Returns
     -------
@@ -525,7 +565,7 @@ def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: flo
     mask : ndarray of bool, shape (N, M)
         True where a sample was filled.
     fills : list of Fill
-        One per interior gap of the markers asked for, filled or not.
+        One per gap of the markers asked for (interior, and at the edges with ``edges``), filled or not.
     """
     pos = np.array(positions, dtype=np.float64)
     if pos.ndim != 3 or pos.shape[2] != 3:
@@ -569,7 +609,7 @@ def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: flo
                 raise ParameterError(f"marker {m} has no valid sample to fill from")
             fills.append(Fill(m, 0, n, "", np.nan, (), "no valid sample"))
             continue
-        gaps = gaps_of(valid[:, m])
+        gaps = gaps_of(valid[:, m], edges=edges)
         if not gaps:
             continue
         if cluster is not None:
@@ -584,20 +624,21 @@ def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: flo
         ctx = context(m) if donor is None and cluster is None else \
             _Context(pos, valid, stat, m, donor, [int(c) for c in cluster] if cluster is not None else None)
         for a, b in gaps:
-            if max_gap is not None and (b - a + 1) / rate > max_gap + 1e-12:
+            ends = _ends(a, b, n)
+            if max_gap is not None and (b - a) / rate > max_gap + 1e-12:  # as long as the table says
                 fills.append(Fill(m, a, b, "", np.nan, (), f"longer than max_gap ({max_gap:g} s)"))
                 continue
             if method == "auto":
-                chosen = _auto(ctx, a, b, (b - a) / rate <= SHORT_GAP_S + 1e-12, context)
+                chosen = _auto(ctx, a, b, ends, (b - a) / rate <= SHORT_GAP_S + 1e-12, context)
                 if chosen is None:
                     fills.append(Fill(m, a, b, "", np.nan, (), "no method applies"))
                     continue
                 used, values, error, donors = chosen
             else:
-                donors = ctx.donors_for(method, a, b)
-                values = None if donors is None else ctx.fill(method, a, b, donors)
+                donors = ctx.donors_for(method, a, b, ends)
+                values = None if donors is None else ctx.fill(method, a, b, ends, donors)
                 if values is None:
-                    fills.append(Fill(m, a, b, "", np.nan, (), _why_not(method)))
+                    fills.append(Fill(m, a, b, "", np.nan, (), _why_not(method, len(ends) < 2)))
                     continue
                 used, error = method, np.nan
             out[a:b, m] = values
@@ -606,7 +647,9 @@ def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: flo
     return out, mask, fills
 
 
-def _why_not(method: str) -> str:
+def _why_not(method: str, edge: bool) -> str:
+    if edge and method in ("linear", "spline"):
+        return f"at the start or end of the trial: {method} needs a sample on both sides"
     return {"pattern": "no donor marker seen across the gap",
             "rigid": f"no 3 markers seen across the gap and rigid with it (spread ≤ {100 * RIGID_SPREAD:.0f} %)",
             "pca": "too few predictor markers or frames seen with it"}.get(method, "cannot fill")

@@ -116,12 +116,13 @@ class Markers(Frames):
 
     def fill_gaps(self, method: str = "auto", max_gap: float | None = None, *, only=None, donor=None,
                   cluster=None) -> "Markers":
-        """The markers with their interior gaps filled and flagged (:func:`mocapflow.analysis.gapfill.fill_gaps`).
+        """The markers with their gaps filled and flagged (:func:`mocapflow.analysis.gapfill.fill_gaps`).
 
         ``method`` is one of ``"auto"``, ``"linear"``, ``"spline"``, ``"pattern"``, ``"rigid"``,
         ``"pca"`` (see that module), or ``"cubic"``/``"nearest"``: each marker interpolated
-        alone over all its valid samples (:meth:`Channel.fill_gaps`). Leading and trailing
-        gaps, and gaps longer than ``max_gap`` seconds, stay NaN.
+        alone over all its valid samples (:meth:`Channel.fill_gaps`). Gaps longer than ``max_gap``
+        seconds stay NaN; leading and trailing gaps are filled only by ``"pattern"``, ``"rigid"``,
+        ``"pca"`` and ``"auto"`` (from their one side).
         """
         from mocapflow.analysis.gapfill import METHODS, fill_gaps
 

@@ -112,8 +112,9 @@ def fill_gaps(markers: Markers | Recording,
               cluster: Annotated[str, Doc("rigid: comma-separated labels of 3+ markers (empty: found)")] = ""
               ) -> Filled:
     """Fill marker gaps as Nexus does (spline, pattern, rigid body) or from all markers (low-rank,
-    Gløersen & Federolf 2016), each filled sample flagged (written to C3D with residual 0); ``gaps``
-    lists every gap with its frames, method and estimated error, and why one was left."""
+    Gløersen & Federolf 2016), each filled sample flagged (written to C3D with residual 0, listed
+    beside a TRC); gaps at the start or end of the trial from their one side (pattern, rigid, pca);
+    ``gaps`` lists every gap with its frames, method and estimated error, and why one was left."""
     target = markers.markers if isinstance(markers, Recording) else markers
     if target is None:
         raise ParameterError(f"Fill gaps: {markers.metadata.get('path', 'the recording')} holds no markers")
