@@ -5,8 +5,8 @@ timed by the force plates where a foot loads or unloads one, the others by the t
 events: autocorrelation) on 33 public C3D files. The ones at hand here are guarded: the three
 shared walks (``../shared/data``) and the four walks of ``tests/corpus`` (c3d.org sample02,
 Vicon 370; sample03 ``gait-pig``, Vicon 370 with ankle markers for heels; sample00 ``Walk1``,
-Motion Analysis Cortex; biomechZoo's ``HC039A17``, Vicon). Each file's mean absolute error may not grow by more than 0.05 frame over
-the measured one, and its misses may not grow.
+Motion Analysis Cortex; biomechZoo's ``HC039A17``, Vicon). Each file's mean absolute error may
+not grow by more than 0.05 frame over the measured one, and its misses may not grow.
 """
 
 from __future__ import annotations
@@ -107,7 +107,8 @@ def test_no_plates_no_change(shared_data):
 
 
 def test_the_script_cross_validates_its_constant(tmp_path, monkeypatch):
-    # the four walks of the corpus, one per fold: the half-width each fold's other files choose, and the figures it gives
+    # the four walks of the corpus, one per fold: the half-width each fold's other files choose,
+    # and the figures it gives
     monkeypatch.syspath_prepend(str(HERE.parent))
     import evaluate_events
 
