@@ -25,8 +25,8 @@ a frame of the plate (``docs/gait-events.md``).
 Where the trial has force plates, :func:`snap_to_plates` gives a marker event the time a
 plate is loaded (strike) or unloaded (off) close to it: the plate's time is the contact itself.
 ``detect_from_markers(markers, analogs=...)`` does that and, by default, also times the events
-off the plates by the trial's own plates (*autocorrelation*, as Vicon Nexus's "Autocorrelate
-events" does): the foot marker's forward and vertical velocity over :data:`TEMPLATE_HALF_S`
+off the plates by the trial's own plates (*autocorrelation*, after the idea of Vicon Nexus's
+"Autocorrelate Events"): the foot marker's forward and vertical velocity over :data:`TEMPLATE_HALF_S`
 either side of each plate's event is the pattern of that contact, and every other strike (off)
 of that foot takes the time, within :data:`PLATE_WINDOW_S` of its marker time, where its
 heel's (toe's) velocities match the foot's patterns best (least squares). A foot with no plate
