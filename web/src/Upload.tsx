@@ -124,7 +124,7 @@ export function useUploads(setStatus: (s: string) => void) {
     setState(st);
     busy.current = false;
     setStatus(st.errors.length ? `upload: ${st.errors.length} of ${st.files} files refused: ${st.errors[0]}`
-      : `uploaded ${st.files} file${st.files === 1 ? "" : "s"} to ${UPLOADS}/`);
+      : `uploaded ${st.files} file${st.files === 1 ? "" : "s"} to ${commonFolder(st.paths)}/`);
     return st.paths;
   }, [setStatus]);
   const dismiss = useCallback(() => { if (!busy.current) setState(IDLE); }, []);
@@ -158,7 +158,7 @@ export function UploadProgress({ state, onClose }: { state: UploadState; onClose
     <div className="upload-panel" data-testid="upload-progress" data-phase={state.phase} role="status">
       <div className="upload-head">
         <span>{state.phase === "sending" ? `uploading ${state.done + 1} of ${state.files}: ${state.current}`
-          : `${state.paths.length} of ${state.files} file${state.files === 1 ? "" : "s"} uploaded to ${UPLOADS}/`}</span>
+          : `${state.paths.length} of ${state.files} file${state.files === 1 ? "" : "s"} uploaded to ${(state.paths.length && commonFolder(state.paths)) || UPLOADS}/`}</span>
         {state.phase !== "sending" && <button className="small" data-testid="upload-close" onClick={onClose}>✕</button>}
       </div>
       <progress data-testid="upload-bar" max={100} value={pct} />
