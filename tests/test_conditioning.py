@@ -110,8 +110,9 @@ def test_smoothing_spline_removes_noise_by_itself():
     (lambda: F.resample(np.zeros(10), rate=10.0, to_rate=-1), "to_rate"),
 ])
 def test_impossible_filter_parameters_are_parameter_errors(call, message):
-    with pytest.raises(ParameterError, match=message):
+    with pytest.raises(ParameterError, match=message) as err:
         call()
+    assert "\n" not in str(err.value)  # one line
 
 
 @settings(max_examples=40, deadline=None)
@@ -205,8 +206,9 @@ def test_impossible_gap_fill_parameters_are_parameter_errors(pig, kwargs, messag
     _, m = pig
     cut = m.positions.copy()
     cut[50:60, 1] = np.nan
-    with pytest.raises(ParameterError, match=message):
+    with pytest.raises(ParameterError, match=message) as err:
         fill_positions(cut, rate=m.rate, **kwargs)
+    assert "\n" not in str(err.value)  # one line
 
 
 def test_a_marker_never_seen_is_an_error_when_asked_for_and_listed_otherwise():
@@ -254,10 +256,28 @@ def test_read_fill_lowpass_and_write_back_as_one_graph(shared_data, tmp_path):
     g.connect("fill.gaps", "gaps.rows")
     result = run(g, executor="inline")
     assert result.status == "finished", result.failures
-    back = io.read(tmp_path / "conditioned.c3d")
     original = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
-    assert back.markers.nan_fraction <= original.markers.nan_fraction
+    assert_filled_and_flagged_in_the_file(original.markers, io.read(tmp_path / "conditioned.c3d").markers)
     assert (tmp_path / "gaps.csv").read_text().splitlines()[0].startswith("marker,first_frame,last_frame")
+
+
+def assert_filled_and_flagged_in_the_file(original: Markers, back: Markers) -> None:
+    """``back`` (read from the file written) holds every sample of ``original`` it had, more, and flags
+    exactly those it did not have (residual 0, C3D's mark of a computed sample)."""
+    was, now = np.isfinite(original.positions).all(axis=2), np.isfinite(back.positions).all(axis=2)
+    assert (now | ~was).all() and (now & ~was).sum() >= 20  # the walk's gaps up to 0.5 s: 24 samples
+    assert back.filled is not None and np.array_equal(back.filled, now & ~was)
+    assert (back.residuals[back.filled] == 0).all() and (back.residuals[~now] == -1).all()
+
+
+def test_read_fill_lowpass_and_write_back_in_three_lines_of_python(shared_data, tmp_path):
+    """The README's and docs/gapfill.md's three lines."""
+    from mocapflow.analysis import fill_gaps, lowpass
+
+    rec = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
+    markers = fill_gaps(rec.markers, max_gap=0.5)
+    io.write(rec.replaced(markers=lowpass(markers, cutoff_hz=6)), tmp_path / "walk_conditioned.c3d")
+    assert_filled_and_flagged_in_the_file(rec.markers, io.read(tmp_path / "walk_conditioned.c3d").markers)
 
 
 def test_the_spline_node_smooths_by_gcv_or_by_the_lam_given(shared_data):
