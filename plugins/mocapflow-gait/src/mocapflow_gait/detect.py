@@ -97,7 +97,7 @@ MIN_SPAN_S = 0.2
 #: less than half the time between one foot's strike and the other's, so a plate's contact is one foot's.
 PLATE_WINDOW_S = 0.1
 #: ... or up to this long after it (s). A plate loaded later than that is a foot landing off the plate and
-#: rolling onto it (on the public walks: the plates come 73 ms before to 34 ms after the marker events,
+#: rolling onto it (on the public walks: the plates come 73 ms before to 39 ms after the marker events,
 #: and one 93 ms after, a foot whose plate loads slowly after its heel is down).
 PLATE_LATE_S = 0.05
 #: Half-width (s) of the stretch of a foot marker's velocities that stands for a plate's contact (autocorrelation).
