@@ -95,11 +95,12 @@ export function pickedFromDrop(dt: DataTransfer): Promise<Picked[]> {
   })();
 }
 
-/** Send files one after the other; ``state`` says how far it got, what went and what was refused. */
+/** Send files one after the other, by path; ``state`` says how far it got, what went and what was refused. */
 export function useUploads(setStatus: (s: string) => void) {
   const [state, setState] = useState<UploadState>(IDLE);
   const busy = useRef(false);
-  const upload = useCallback(async (picked: Picked[]): Promise<string[]> => {
+  const upload = useCallback(async (chosen: Picked[]): Promise<string[]> => {
+    const picked = [...chosen].sort((a, b) => (a.rel < b.rel ? -1 : a.rel > b.rel ? 1 : 0)); // a folder's entries come in any order
     if (!picked.length) { setStatus("nothing to upload (hidden files are left out)"); return []; }
     if (busy.current) { setStatus("an upload is under way: wait for it to end"); return []; }
     busy.current = true;
