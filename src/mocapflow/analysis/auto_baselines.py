@@ -34,7 +34,16 @@
   by :mod:`mocapflow.analysis.spline`. On rotations it runs on unwrapped Euler angles
   (``space="euler"``), on the rotation vector around the signal's mean rotation
   (``space="tangent"``, no Euler axes) or on the quaternion's four components, renormalised
-  (``space="quaternion"``).
+  (``space="quaternion"``). *Where GCV under-smooths*: GCV picks the penalty that best predicts
+  each left-out sample, so a signal that a smooth curve cannot follow gets almost none
+  (``lam`` ≈ 1e-8 s³, the spline nearly interpolates). On the report's walks that is a joint
+  whose *clean* rotation jumps: `cmu_131_01`'s right thumb turns 179° between two frames (its
+  Euler angles sweep 520°, the middle one reaches 83°), and every smoother, the oracle
+  Butterworth too, ends farther from the clean signal than the noisy data there. In Euler
+  coordinates the same happens near gimbal lock, where the first and third angles swing fast while
+  the rotation barely moves; the tangent space has no such swings, hence its default. Scipy's
+  :func:`~scipy.interpolate.make_smoothing_spline` adds its own failure: its search for the
+  penalty stops far from GCV's minimum when the penalty is small (see :mod:`~mocapflow.analysis.spline`).
 - :func:`butterworth_oracle` is **not** an automatic method: it is the
   single-cut-off Euler-angle Butterworth whose cut-off (2–20 Hz, 0.5 Hz steps)
   brings each signal closest (Σ d_q) to the *clean* signal, an upper bound on

@@ -54,6 +54,22 @@ For a signal ``q`` ``(..., N, 4)`` (every leading signal handled on its own):
    whitened by per-component noise scales; SureShrink's hybrid rule, the
    universal threshold on sparse levels, which helps the median and hurts the
    worst case.)
+5. **With the spline's accuracy.** The result is the geodesic midpoint
+   (``spline_share = 0.5``) of that estimate and Woltring's GCV cubic smoothing
+   spline of the noisy signal on the rotation vector around its mean rotation
+   (:func:`mocapflow.analysis.gcv_spline`; in samples, as GCV's choice does not
+   depend on the time unit, so still no sample rate). The two err differently: the
+   spline is the more accurate on smooth joints and goes wrong where its one
+   penalty cannot fit both slow and fast parts of a joint; the shrinkage adapts
+   per level. Measured with the report's protocol at one seed: on the 3 bundled walks (216 cases) the median ratio to the
+   oracle Butterworth went from 0.977 to 0.909 and the worst from 1.167 to
+   1.035; on 5 walks of ``shared/data`` not used to choose the step (339 cases),
+   from 0.975 to 0.913 and 1.225 to 1.077, where the spline alone has 0.919 and
+   1.302. The share is the plain average, not tuned (0.65 was 0.6 % better on
+   the bundled walks and was not taken). Tried and not taken: the spline's
+   penalty scaled by 0.5–4 (1, GCV's own, was best), Whittaker smoothers with
+   second to fourth differences and their GCV (no better than the cubic
+   spline), and the spline run on the lifting estimate (0.962).
 
 No parameter depends on a recording: ``shifts``, ``min_details``, the
 shrinkage and the update rule are rules of the method, the same for every
@@ -102,9 +118,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from mocapflow.errors import ParameterError
 from mocapflow.lifting import UPDATES, check_signal, forward, inverse, top_level
-from mocapflow.quaternion import _exp, _log, _normalize, make_continuous
+from mocapflow.quaternion import _conj, _exp, _log, _mul, _normalize, _positive_w, make_continuous
 
-__all__ = ["SHRINKAGES", "AutoChoice", "auto_denoise", "noise_gains", "sure_block_threshold"]
+__all__ = ["SHRINKAGES", "SPLINE_SHARE", "AutoChoice", "auto_denoise", "noise_gains", "sure_block_threshold"]
+
+SPLINE_SHARE = 0.5
+"""Step 5's share of the GCV spline: the geodesic midpoint, an equal-weight average of two estimates
+(chosen as such, not tuned; see the module docstring)."""
 
 _CHI3_MEDIAN = 1.5381722544550522  # median of the chi distribution, 3 degrees of freedom
 _GAIN_LENGTH = 4096
@@ -296,8 +316,19 @@ def _depth(n: int, min_details: int) -> int:
     return depth
 
 
+def _blend_spline(lifted: NDArray, noisy: NDArray, share: float) -> NDArray:
+    """Step 5: ``lifted`` moved ``share`` of the way (geodesically) to the GCV spline of ``noisy``."""
+    if share == 0.0:
+        return lifted
+    from mocapflow.analysis.auto_baselines import gcv_spline
+
+    spline = gcv_spline(noisy, rate_hz=1.0)   # the GCV choice does not depend on the time unit
+    return _mul(lifted, _exp(share * _log(_positive_w(_mul(_conj(lifted), spline)))))
+
+
 def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", min_details: int = 8,
-                 shrinkage: str = "garrote", return_choice: bool = False) -> NDArray[np.float64] | tuple[NDArray[np.float64], AutoChoice]:
+                 shrinkage: str = "garrote", spline_share: float = SPLINE_SHARE,
+                 return_choice: bool = False) -> NDArray[np.float64] | tuple[NDArray[np.float64], AutoChoice]:
     """Denoise orientation signals with levels and thresholds chosen from the data alone.
 
     The method (block shrinkage of the lifting details with per-level thresholds by
@@ -321,6 +352,9 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
     shrinkage : {"soft", "garrote", "auto"}, keyword-only
         Block shrinkage rule (:data:`SHRINKAGES`); ``"auto"`` takes, per level and
         signal, the rule whose Stein estimate is lower.
+    spline_share : float, keyword-only
+        Step 5: the share, ``0 … 1``, of Woltring's GCV spline in the result (``0``: the
+        lifting estimate alone; ``1``: the spline alone).
     return_choice : bool, keyword-only
         Also return the :class:`AutoChoice` made.
 
@@ -354,6 +388,9 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
         raise ParameterError(f"shrinkage must be one of {(*SHRINKAGES, 'auto')}, got {shrinkage!r}")
     if not isinstance(return_choice, (bool, np.bool_)):
         raise ParameterError(f"return_choice must be True or False, got {return_choice!r}")
+    if isinstance(spline_share, bool) or not isinstance(spline_share, (int, float, np.integer, np.floating)) \
+            or not 0.0 <= spline_share <= 1.0:
+        raise ParameterError(f"spline_share must be a number from 0 to 1, got {spline_share!r}")
     n, batch = arr.shape[-2], arr.shape[:-2]
     top = top_level(n)
     if n < 2 * min_details:
@@ -403,7 +440,7 @@ def auto_denoise(q: ArrayLike, *, shifts: int = 16, update: str = "symmetric", m
         if np.any(flip):
             part[flip] *= -1.0
         total[..., s:, :] += part
-    out = _normalize(total)
+    out = _blend_spline(_normalize(total), arr, float(spline_share))
     out = np.where((np.einsum("...i,...i->...", out, given) < 0)[..., None], -out, out)
     if not return_choice:
         return out

@@ -105,13 +105,18 @@ class AutoDenoiseOutputs(NamedTuple):
 @node("mocapflow.denoise.auto", category="denoise", title="Automatic denoise (lifting)")
 def auto(motion: Motion,
          shifts: Annotated[int, Range(1, 64), Doc("cycle spinning: average over this many shifts")] = 16,
-         update: Literal["symmetric", "paper"] = "symmetric") -> AutoDenoiseOutputs:
+         update: Literal["symmetric", "paper"] = "symmetric",
+         spline_share: Annotated[float, Range(0.0, 1.0), Doc("share of Woltring's GCV spline in the result "
+                                                             "(0: the lifting estimate alone)")] = 0.5
+         ) -> AutoDenoiseOutputs:
     """Denoise every joint with levels and thresholds chosen from the data alone: lifting
     details shrunk as blocks with per-level thresholds by Stein's unbiased risk estimate, the
     noise scale from the finest level carried to the others by the transform's own gains,
-    cycle spinning. Needs no noise level, no clean signal and no sample rate. ``choice`` has
-    one row per joint and level: the threshold chosen (degrees) and the noise estimated."""
-    out, choice = A.auto_denoise(motion.rotations, shifts=shifts, update=update, return_choice=True)
+    cycle spinning, then averaged with Woltring's GCV spline. Needs no noise level, no clean
+    signal and no sample rate. ``choice`` has one row per joint and level: the threshold
+    chosen (degrees) and the noise estimated."""
+    out, choice = A.auto_denoise(motion.rotations, shifts=shifts, update=update, spline_share=spline_share,
+                                 return_choice=True)
     rows = Table([dict(joint=name, level=int(level), threshold_deg=float(choice.thresholds_deg[j, i]),
                        noise_deg=float(choice.noise_deg[j]), update=choice.update, shifts=choice.shifts)
                   for j, name in enumerate(motion.skeleton.names) for i, level in enumerate(choice.levels)])
