@@ -141,6 +141,28 @@ def test_files_above_the_limit_are_refused_whole_by_length_or_while_streaming(tm
     assert leftovers(tmp_path) == ["data", "data/uploads", "data/uploads/exact.bin"]
 
 
+def test_a_disk_that_takes_no_more_is_a_conflict_that_leaves_nothing(tmp_path, registry):
+    """Files limited to 100 kB for this process (``RLIMIT_FSIZE``: writes beyond fail with ``EFBIG``, as on a
+    full disk): a 3 MB upload is refused with the system's reason, its temporary file removed."""
+    resource = pytest.importorskip("resource")
+    import signal
+
+    (tmp_path / "data" / "uploads").mkdir(parents=True)
+    before = resource.getrlimit(resource.RLIMIT_FSIZE)
+    old_handler = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    try:
+        with client(tmp_path, registry) as c:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, before[1]))
+            try:
+                r = c.put("/api/uploads/big.c3d", content=b"x" * 3_000_000, headers=AUTH)
+            finally:
+                resource.setrlimit(resource.RLIMIT_FSIZE, before)
+    finally:
+        signal.signal(signal.SIGXFSZ, old_handler)
+    assert r.status_code == 409 and r.json() == {"error": "cannot write 'big.c3d': File too large"}
+    assert leftovers(tmp_path) == ["data", "data/uploads"]
+
+
 def test_uploads_of_one_name_at_once_end_as_one_of_them_whole(tmp_path, registry):
     """Two uploads of ``same.c3d`` in flight together (both temporary files exist), the second finishing
     first: the file is the one renamed last, byte for byte, and no temporary file stays."""

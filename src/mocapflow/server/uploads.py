@@ -12,6 +12,7 @@ is a target whose real path (symlinks followed) leaves ``data/uploads/``.
 
 from __future__ import annotations
 
+import contextlib
 import re
 import unicodedata
 from pathlib import Path, PurePosixPath
@@ -96,11 +97,17 @@ async def _receive_into(request: Request, target: Path, limit: int) -> int:
         if declared is not None and size != int(declared):
             raise ApiError(400, f"upload truncated: {size} of {declared} bytes")
     except BaseException as exc:  # the temporary file goes, on the spot (a cancelled task cannot await)
-        writer.__exit__(type(exc), exc, exc.__traceback__)
+        with contextlib.suppress(OSError):  # closing it may fail again (a full disk): it is removed all the same
+            writer.__exit__(type(exc), exc, exc.__traceback__)
         if isinstance(exc, ClientDisconnect):
             raise ApiError(400, f"upload truncated: the client left after {size} bytes") from None
+        if isinstance(exc, OSError):  # a full disk
+            raise ApiError(409, f"cannot write {target.name!r}: {exc.strerror or exc}") from None
         raise
-    await run_in_threadpool(writer.__exit__, None, None, None)
+    try:
+        await run_in_threadpool(writer.__exit__, None, None, None)  # flush, fsync, rename
+    except OSError as exc:
+        raise ApiError(409, f"cannot write {target.name!r}: {exc.strerror or exc}") from None
     return size
 
 
