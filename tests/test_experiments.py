@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -80,7 +82,22 @@ def report(tmp_path_factory):
         for name in ("denoising_graph", "compression_graph", "rate_distortion_graph", "threshold_sweep_graph",
                      "all_joints_graph"):
             mp.setattr(G, name, _relabelled(getattr(G, name)))
-        return run_paper(out, seeds=3, log=lambda s: None)
+        lines: list[str] = []
+        started = time.monotonic()
+        path = run_paper(out, seeds=3, auto_seeds=1, log=lines.append)
+        (out / "run.log").write_text("\n".join(lines + [f"wall {time.monotonic() - started:.3f}"]))
+        return path
+
+
+def test_the_closing_line_says_the_whole_run_and_the_report_holds_every_section(report):
+    *lines, wall = (report.parent / "run.log").read_text().splitlines()
+    done = re.fullmatch(r"Done in (\d+) s\. Report: .*report\.md", lines[-1])
+    assert done, lines[-1]
+    assert abs(int(done.group(1)) - float(wall.split()[1])) <= 1.0
+    text = report.read_text()
+    assert text.index("## Why our numbers differ") < text.index("## Automatic denoising")
+    assert "| GCV spline (tangent) | all |" in text and "| GCV spline (Euler) | all |" in text
+    assert f"Produced by `mocapflow experiment paper` in {done.group(1)} s." in text
 
 
 def test_renaming_display_labels_leaves_the_report_computable(report):

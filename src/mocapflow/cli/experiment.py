@@ -8,6 +8,8 @@ from pathlib import Path
 from mocapflow.errors import ParameterError
 
 DEFAULT_SHARED = Path("../shared/data")
+AUTO_SEEDS_QUICK, AUTO_SEEDS_FULL = 1, 4
+"""Noise seeds of the report's automatic-denoising section: the quick run (``make run``) and ``--full``."""
 
 
 def run(args: argparse.Namespace) -> int:
@@ -21,7 +23,8 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError(f"--data {d}: not a folder")
     if args.seeds < 2:
         raise ParameterError(f"--seeds must be at least 2 (for a standard deviation), got {args.seeds}")
-    report = run_paper(args.out, data=data, seeds=args.seeds, executor=args.executor)
+    report = run_paper(args.out, data=data, seeds=args.seeds, executor=args.executor,
+                       auto_seeds=AUTO_SEEDS_FULL if args.full else AUTO_SEEDS_QUICK)
     print(f"Report written to {report}")
     return 0
 
@@ -36,5 +39,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("out/paper"), help="output folder (default out/paper)")
     p.add_argument("--seeds", type=int, default=20, help="noise seeds per Table 1 row (default 20)")
     p.add_argument("--executor", choices=["inline", "threads", "processes"], default="threads",
-                   help="how the graphs run (default threads)")
+                   help="how the graphs run (default threads; the automatic-denoising cases run on "
+                        "processes unless inline)")
+    p.add_argument("--full", action="store_true",
+                   help=f"the full run: {AUTO_SEEDS_FULL} noise seeds in the automatic-denoising section "
+                        f"(default {AUTO_SEEDS_QUICK}, a few times faster)")
     p.set_defaults(func=run)

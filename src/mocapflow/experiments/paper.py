@@ -39,8 +39,6 @@ from mocapflow.experiments.auto_denoising import section as auto_denoising_secti
 from mocapflow.flow import Graph, run, save
 from mocapflow.nodes.sources import resolve
 
-AUTO_DENOISING_SEEDS = 4
-"""Seeds of the "Automatic denoising" section at most (its cost grows with them; Table 1 takes ``seeds``)."""
 
 __all__ = ["PAPER_TABLE1", "PAPER_TABLE2", "KNEE_100HZ", "Experiment", "run_paper"]
 
@@ -322,8 +320,11 @@ def _figure3(exp: Experiment, data: G.KneeData) -> None:
 
 
 def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = None, seeds: int = 20,
-              executor: str = "threads", log: Callable[[str], None] = print) -> Path:
-    """Run every experiment and write the report; returns the path of ``report.md``."""
+              executor: str = "threads", auto_seeds: int = 4, log: Callable[[str], None] = print) -> Path:
+    """Run every experiment and write the report; returns the path of ``report.md``.
+
+    ``seeds``: noise seeds per Table 1 row; ``auto_seeds``: per case of the automatic-denoising
+    section, whose cases run on processes unless ``executor`` is ``"inline"``."""
     exp = Experiment(Path(out), seeds, executor, [Path(d) for d in data or []], log)
     exp.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -343,8 +344,8 @@ def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = Non
     ts_text = _threshold_sweep(exp, primary)
     aj_text, aj_rows, aj_nodes = _all_joints(exp)
     gimbal_text = _gimbal_case(exp, aj_rows, aj_nodes, _dataset_patterns(exp))
-    auto_text = auto_denoising_section(exp.out, exp.data, seeds=min(seeds, AUTO_DENOISING_SEEDS),
-                                       executor=exp.executor, log=log)
+    auto_text = auto_denoising_section(exp.out, exp.data, seeds=auto_seeds, log=log,
+                                       executor="inline" if exp.executor == "inline" else "processes")
     elapsed = time.perf_counter() - t0
     report = exp.out / "report.md"
     with atomic_write(report) as fh:
@@ -354,7 +355,7 @@ def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = Non
             t2b_text=t2b_text, rd_text=rd_text, ts_text=ts_text, aj_text=aj_text, gimbal_text=gimbal_text,
             why_text=_why_text(t1_stats, t1_nodes, t2_rows, t2_nodes)))
             + "\n## Automatic denoising\n\n" + auto_text + "\n")
-    log(f"Done in {time.perf_counter() - t0:.0f} s. Report: {report}")
+    log(f"Done in {elapsed:.0f} s. Report: {report}")
     return report
 
 
