@@ -30,13 +30,18 @@ def test_docs_build_without_warnings(tmp_path):
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
     html = tmp_path / "html"
     index = (html / "index.html").read_text(encoding="utf-8")
-    for page in ("architecture", "plugins", "security", "web-api", "notebooks/01_read_look_filter",
-                 "notebooks/03_graph_from_python", "api/data", "api/display"):
+    for page in ("architecture", "plugins", "security", "web-api", "gait", "notebooks/01_read_look_filter",
+                 "notebooks/03_graph_from_python", "api/data", "api/display", "api/gait"):
         assert f'href="{page}.html"' in index, page
     data = (html / "api" / "data.html").read_text(encoding="utf-8")
     assert 'id="mocapflow.data.motion.Motion.to_dataframe"' in data
     assert 'id="mocapflow.data.markers.Markers.to_xarray"' in data
     assert "Parameters" in data                                         # numpydoc sections rendered
+    gait = (html / "api" / "gait.html").read_text(encoding="utf-8")  # the plug-in's reference, autodoc
+    for name in ("register", "session.analyse", "report.write_report", "reference.Reference", "reference.gait_scores",
+                 "model.GaitSession", "session_nodes.run_trials", "detect.detect_from_markers"):
+        assert f'id="mocapflow_gait.{name}"' in gait, name
+    assert 'href="../gait.html"' in gait and "Gait Profile Score" in (html / "gait.html").read_text(encoding="utf-8")
     notebook = (html / "notebooks" / "02_compression_denoising.html").read_text(encoding="utf-8")
     assert "ten cells" in notebook and "drop_levels" in notebook and "highlight-python" in notebook
 

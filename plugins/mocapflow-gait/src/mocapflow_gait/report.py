@@ -23,6 +23,7 @@ from __future__ import annotations
 import base64
 import html
 import io
+import textwrap
 import warnings
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -110,6 +111,15 @@ def _has_panel(curves: dict, panel) -> bool:
     return any(v in curves for _, row in panel for v in row if v)
 
 
+def _place_labels(fig, ax, left: float) -> None:
+    """Axis labels at fixed distances from the axes (``left`` inches, 0.22 below): matplotlib would
+    otherwise measure every tick label of the figure to place them, at each drawing."""
+    from matplotlib.transforms import ScaledTranslation
+
+    ax.yaxis.set_label_coords(0, 0.5, ax.transAxes + ScaledTranslation(-left, 0, fig.dpi_scale_trans))
+    ax.xaxis.set_label_coords(0.5, 0, ax.transAxes + ScaledTranslation(0, -0.22, fig.dpi_scale_trans))
+
+
 def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | None, foot_off: dict) -> None:
     """One axis per variable of ``panel`` (rows x 3 columns); empty cells stay blank."""
     columns = max(len(row) for _, row in panel)
@@ -153,6 +163,7 @@ def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | No
                 ax.set_ylabel(f"{row_title}\n{units.get(variable, '')}", fontsize=8)
             elif units.get(variable) and units[variable] != units.get(row[0]):
                 ax.set_ylabel(units[variable], fontsize=7, color="#555555")
+            _place_labels(fig, ax, 0.42)
             if r == len(panel) - 1 or not any(row2[c] for _, row2 in panel[r + 1:] if c < len(row2)):
                 ax.set_xlabel("% gait cycle", fontsize=7.5)
                 ax.tick_params(labelbottom=True)
@@ -234,6 +245,8 @@ def _draw_events(fig, session, trials: list[str], top: float = 0.3) -> None:
             ax.text(0.5, 0.5, "no events", transform=ax.transAxes, ha="center", va="center", fontsize=7,
                     color="#888888")
     axes[-1].set_xlabel("time (s)", fontsize=7.5)
+    for ax in axes:
+        _place_labels(fig, ax, 0.5)
     from matplotlib.lines import Line2D
 
     handles = [Line2D([], [], ls="", marker="v", color="#444444", label="strike"),
@@ -402,8 +415,6 @@ def _events_table(content: _Content) -> str:
 
 def _text_pages(title: str, lines: list[str]):
     """Pages of wrapped text lines (excluded cycles, warnings), as many as they need."""
-    import textwrap
-
     wrapped = [w for line in lines for w in (textwrap.wrap(line, 110, subsequent_indent="    ") or [""])]
     per_page = 62
     for start in range(0, max(len(wrapped), 1), per_page):
@@ -459,7 +470,8 @@ def _pages(content: _Content):
     the scores, the events, the excluded cycles and warnings."""
     fig, head, body, crop = _page(A4[1], 1.15)
     _header(head, "kinematics")
-    head.text(0.02, 0.62, "\n".join(f"{k}: {v}" for k, v in content.facts[:-1]), fontsize=7, va="top")
+    head.text(0.02, 0.62, "\n".join(textwrap.shorten(f"{k}: {v}", 150, placeholder=" ...")
+                                    for k, v in content.facts[:-1]), fontsize=7, va="top")
     content.panel(body, KINEMATIC_PANEL)
     yield _Page(fig, "kinematics", crop)
     if content.kinetics:
