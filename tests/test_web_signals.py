@@ -300,3 +300,12 @@ def test_the_timeline_fits_a_narrow_view(run):
     assert body["width"] < 400 and box["x"] >= body["x"] - 0.5 and box["x"] + box["width"] <= body["x"] + body["width"] + 0.5, (box, body)
     # the axis's title and the last tick are inside the canvas
     assert float(timeline.get_attribute("data-plot-left")) + float(timeline.get_attribute("data-plot-width")) <= box["width"]
+
+
+def test_the_gait_detector_says_which_markers_auto_chose(run):
+    log = run.get_by_test_id("log-panel")
+    line = log.locator("[data-testid=log-line]", has_text="markers auto chose")
+    assert line.count() == 1, log.inner_text()
+    assert line.inner_text().split("markers auto chose: ")[1] == \
+        "sacrum LPSI+RPSI, left_heel LHEE, left_toe LTOE, right_heel RHEE, right_toe RTOE"
+    assert line.inner_text().startswith("detect")

@@ -2,7 +2,8 @@
 // turned so that its own up axis points up, on the shared time cursor. Missing markers are not drawn; a
 // gap-filled one (the preview's `filled` runs) is drawn as a hollow white ring instead of a dot. A marker (or joint)
 // is labelled while the mouse is over it and while it is selected (a click toggles it); the camera follows the
-// subject (the centre of its points, across the floor) unless "follow" is unchecked.
+// subject (the centre of its points, across the floor) unless "follow" is unchecked (it is unchecked at first
+// for several tracks, which stay as first framed).
 import { useEffect, useMemo, useRef, useState } from "react";
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
@@ -87,15 +88,15 @@ function frameAt(times: number[], t: number): number {
   return lo;
 }
 
-/** The centre of the points of ``tracks`` present at ``time`` (scene frame), null when none is. */
+/** The centre of the box around the points of ``tracks`` present at ``time`` (scene frame; several tracks stay in
+ * view together, as the first frame framed them), null when none is. */
 function centreAt(tracks: Track[], time: number): P3 | null {
-  const c: P3 = [0, 0, 0];
-  let n = 0;
+  const lo: P3 = [Infinity, Infinity, Infinity], hi: P3 = [-Infinity, -Infinity, -Infinity];
   for (const tr of tracks) for (const p of tr.frames[frameAt(tr.times, time)] ?? []) {
     if (!p) continue;
-    c[0] += p[0]; c[1] += p[1]; c[2] += p[2]; n++;
+    for (let k = 0; k < 3; k++) { if (p[k] < lo[k]) lo[k] = p[k]; if (p[k] > hi[k]) hi[k] = p[k]; }
   }
-  return n ? [c[0] / n, c[1] / n, c[2] / n] : null;
+  return Number.isFinite(lo[0]) ? [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2] : null;
 }
 
 /** On-screen pixels (CSS, from the canvas's top left) of a scene point; null when behind the camera. */
@@ -200,7 +201,9 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
   const [speed, setSpeed] = useState(1);
   const [t, setT] = useState(timeCursor.get());
   const [mode, setMode] = useState("");
-  const [follow, setFollow] = useState(true);
+  // following is on by itself for one subject; several tracks (recordings compared) are shown as first framed
+  const [chosen, setFollow] = useState<boolean | null>(null);
+  const follow = chosen ?? tracks.length === 1;
   const followRef = useRef(follow);
   followRef.current = follow;
   const t0 = tracks.length ? Math.min(...tracks.map((x) => x.times[0] ?? 0)) : 0;
@@ -310,6 +313,7 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
         }
         renderer!.render(scene, camera);
         labels.update(time, project);
+        showCentre(el, tracks, time, project);
       };
       drawRef.current = draw;
       pointing(renderer.domElement, labels, () => lastT, () => project, () => draw(lastT));
@@ -359,6 +363,7 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
         }
       }
       labels.update(time, project2d);
+      showCentre(el, tracks, time, project2d);
     };
     const project2d: Project = (p) => px(p) as [number, number];
     drawRef.current = draw;
@@ -411,6 +416,13 @@ export function Player3D({ viewId, previews, sources }: { viewId: string; previe
       </div>
     </div>
   );
+}
+
+/** Where the subject's centre is drawn (CSS px from the canvas's top left, "x,y"; empty when out of sight), in the
+ * host's ``data-centre``: what a test reads where no probe is (the notebook widget). */
+function showCentre(host: HTMLElement, tracks: Track[], time: number, project: Project) {
+  const c = centreAt(tracks, time), s = c && project(c);
+  host.dataset.centre = s ? `${s[0].toFixed(1)},${s[1].toFixed(1)}` : "";
 }
 
 /** The test probe of a player: points on screen by name, the subject's centre on screen, the time drawn. */

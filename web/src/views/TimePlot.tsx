@@ -442,7 +442,7 @@ export function TimePlot({ viewId, previews, sources }: { viewId: string; previe
         {names.length > 1 && <Picker names={names} picked={picked} onChange={setPicked} />}
         <span className="muted small-text" title="drag: zoom · wheel: zoom · shift+drag: pan · double-click: reset"> zoom: drag or wheel · pan: shift+drag</span>
       </div>
-      <div ref={el} className="plot" data-testid="plot" />
+      <div ref={el} className="plot" data-testid="plot" data-units={[...new Set(series.map((x) => x.unit))].join("|")} />
       {!series.length && <div className="muted" data-testid="plot-empty">nothing to plot{names.length ? ": pick a channel or marker above" : ""}</div>}
     </div>
   );

@@ -12,8 +12,9 @@ from mocapflow.data.events import Events
 from mocapflow.data.markers import Markers
 from mocapflow.data.motion import Motion
 from mocapflow.data.table import Table
-from mocapflow.flow import Doc, Range, node
+from mocapflow.flow import Doc, JobContext, Range, node
 from mocapflow_gait.detect import GaitEvents, detect_from_markers, detect_from_motion, gait_parameters
+from mocapflow_gait.markersets import ROLES, resolve_roles
 
 _METHOD = "refined: strikes at the heel's deceleration peak after Zeni's; zeni: Zeni's coordinate method"
 
@@ -33,7 +34,7 @@ def detect_events(motion: Motion, left_heel: str = "LeftFoot", left_toe: str = "
 
 
 @node("gait.detect_events_markers", category="gait", title="Gait events (markers)", register=False)
-def detect_events_markers(markers: Markers,
+def detect_events_markers(markers: Markers, ctx: JobContext = None,  # type: ignore[assignment] (the engine's)
                           sacrum: Annotated[str, Doc("a marker, A+B for the midpoint of two, or auto: SACR, "
                                                      "else LPSI+RPSI, else the pelvis markers")] = "auto",
                           left_heel: Annotated[str, Doc("auto: LHEE, L.Heel, L_FCC...")] = "auto",
@@ -45,10 +46,15 @@ def detect_events_markers(markers: Markers,
                           method: Annotated[Literal["refined", "zeni"], Doc(_METHOD)] = "refined") -> GaitEvents:
     """Heel strikes and toe offs from heel, toe and sacrum markers (Zeni et al. 2008, strikes timed by
     the heel's deceleration). Markers default to what the file has (Plug-in Gait, Helen Hayes, CODA,
-    Qualisys, BTS names); gaps at the ends of the trial are trimmed."""
-    return detect_from_markers(markers, sacrum=sacrum, left_heel=left_heel, left_toe=left_toe,
-                               right_heel=right_heel, right_toe=right_toe, up=up, min_interval_s=min_interval_s,
-                               method=method)
+    Qualisys, BTS names); gaps at the ends of the trial are trimmed. The markers "auto" chose are said in
+    the run's log (``markers auto chose: sacrum LPSI+RPSI, left_heel LHEE, ...``)."""
+    given = {"sacrum": sacrum, "left_heel": left_heel, "left_toe": left_toe, "right_heel": right_heel,
+             "right_toe": right_toe}
+    roles = resolve_roles(markers, **given)
+    chosen = [f"{role} {roles[role]}" for role in ROLES if given[role] in (None, "", "auto")]
+    if ctx is not None and chosen:
+        ctx.log.info("markers auto chose: " + ", ".join(chosen))
+    return detect_from_markers(markers, up=up, min_interval_s=min_interval_s, method=method, **roles)
 
 
 @node("gait.parameters", category="gait", title="Gait parameters", register=False)

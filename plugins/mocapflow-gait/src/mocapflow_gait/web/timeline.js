@@ -2,7 +2,8 @@
 // drawTimeline(element, rows) appends a legend and a canvas to `element`; rows are
 // {trial, side: "L" | "R", event: "strike" | "off", time_s, origin: "stored" | "detected"}.
 // Each trial has a lane per side; stored events sit in the upper half of a lane (filled),
-// detected ones in the lower half (hollow); a strike is a circle, a foot off a triangle.
+// detected ones in the lower half (hollow); a strike is a circle, a foot off a triangle. The canvas is as wide as
+// `element` and drawn again when that changes; a mark's title names the event and its time.
 
 export const SIDE_COLOURS = { L: "#d62728", R: "#2ca02c" };
 const SIDE_NAMES = { L: "Left", R: "Right" };
@@ -46,19 +47,49 @@ function legend(rows) {
   return div;
 }
 
+const EVENT_NAMES = { strike: "foot strike", off: "foot off" };
+
+/** Appends the legend and the timeline's canvas to `element` and draws it at the element's width, again whenever
+ * that changes (a narrow view keeps its lanes and time axis); hovering a mark names it and its time. */
 export function drawTimeline(element, rows, opts = {}) {
   const trials = [...new Set(rows.map((r) => r.trial))];
-  const lane = 22, top = 6, axis = 28, left = opts.left ?? 150, right = 12;
   const canvas = document.createElement("canvas");
-  canvas.width = Math.max(element.clientWidth || 600, 320);
-  canvas.height = top + Math.max(trials.length, 1) * 2 * lane + axis;
   canvas.dataset.testid = "gait-events-timeline";
+  canvas.style.display = "block";
   element.append(legend(rows), canvas);
+  const marks = [];
+  const paint = () => {
+    canvas.width = Math.max(element.clientWidth || 600, 160);
+    marks.length = 0;
+    paintTimeline(canvas, trials, rows, opts, marks);
+  };
+  paint();
+  if (typeof ResizeObserver === "function") {
+    let width = canvas.width;
+    const ro = new ResizeObserver(() => {
+      if (!canvas.isConnected) { ro.disconnect(); return; }
+      if (Math.max(element.clientWidth || 600, 160) !== width) { paint(); width = canvas.width; }
+    });
+    ro.observe(element);
+  }
+  canvas.addEventListener("mousemove", (e) => {
+    const r = canvas.getBoundingClientRect();
+    const x = e.clientX - r.left, y = e.clientY - r.top;
+    const hit = marks.find((m) => Math.abs(m.x - x) <= 6 && Math.abs(m.y - y) <= 6);
+    canvas.title = hit ? `${hit.row.trial}: ${SIDE_NAMES[hit.row.side]} ${EVENT_NAMES[hit.row.event]} at ${hit.row.time_s.toFixed(3)} s (${hit.row.origin || "stored"})` : "";
+  });
+  return canvas;
+}
+
+function paintTimeline(canvas, trials, rows, opts, marks) {
+  const lane = 22, top = 6, axis = 28, right = 12;
+  const left = Math.min(opts.left ?? 150, Math.round(canvas.width * 0.35));
+  canvas.height = top + Math.max(trials.length, 1) * 2 * lane + axis;
   const g = canvas.getContext("2d");
   g.fillStyle = "#ffffff";
   g.fillRect(0, 0, canvas.width, canvas.height);
   g.font = "11px sans-serif";
-  if (!rows.length) { g.fillStyle = "#666"; g.fillText("no events", 10, 20); return canvas; }
+  if (!rows.length) { g.fillStyle = "#666"; g.fillText("no events", 10, 20); return; }
   const times = rows.map((r) => r.time_s);
   const t0 = opts.start ?? Math.min(...times), t1 = opts.end ?? Math.max(...times);
   const pad = 0.02 * Math.max(t1 - t0, 1e-3);
@@ -78,19 +109,21 @@ export function drawTimeline(element, rows, opts = {}) {
   }
   g.fillText("time (s)", left + w / 2, bottom + 26);
   g.textAlign = "left";
+  const room = Math.max(4, Math.floor((left - 40) / 6)); // characters of a trial's name that fit its lane's label
   trials.forEach((trial, i) => {
     ["L", "R"].forEach((side, k) => {
       const y0 = top + (2 * i + k) * lane;
       g.fillStyle = k ? "#ffffff" : "#fafafa";
       g.fillRect(left, y0, w, lane);
       g.fillStyle = SIDE_COLOURS[side];
-      g.fillText(`${k ? "" : trial.length > 20 ? trial.slice(0, 19) + "…" : trial} ${SIDE_NAMES[side]}`.trim(), 4, y0 + 15);
+      g.fillText(`${k ? "" : trial.length > room ? trial.slice(0, room - 1) + "…" : trial} ${SIDE_NAMES[side]}`.trim(), 4, y0 + 15, left - 6);
       for (const r of rows) {
         if (r.trial !== trial || r.side !== side) continue;
         const stored = r.origin !== "detected";
-        mark(g, r.event, x(r.time_s), y0 + (stored ? 0.3 : 0.72) * lane, SIDE_COLOURS[side], stored);
+        const at = { x: x(r.time_s), y: y0 + (stored ? 0.3 : 0.72) * lane, row: r };
+        mark(g, r.event, at.x, at.y, SIDE_COLOURS[side], stored);
+        marks.push(at);
       }
     });
   });
-  return canvas;
 }

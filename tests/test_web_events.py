@@ -1,0 +1,99 @@
+"""The gait plug-in's events timeline (``plugins/mocapflow-gait/.../web/timeline.js``, issue 30 item 4) in Debian's
+chromium, as the workbench loads it (an ES module, ``render(element, preview, context)`` of ``events.js``), on
+a trial of the Vicon walk: its stored events and the ones the plug-in detects from its markers. The timeline is
+as wide as its view, a narrow one too, and is drawn again at the new width when the view is resized; hovering
+a mark names the event and its time.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from urllib.parse import urlparse
+
+import pytest
+from test_web_e2e import ARGS, CHROMIUM, sync_api
+
+import mocapflow_gait
+from mocapflow import io
+from mocapflow_gait.detect import detect_from_markers
+
+pytestmark = [pytest.mark.timeout(120), pytest.mark.shared_data]
+WEB = Path(mocapflow_gait.__file__).parent / "web"
+ORIGIN = "http://gait.test"
+PAGE = """<!doctype html><html><body style="margin: 0"><div id="view" style="width: 260px"></div>
+<script type="module">
+import { render } from "/events.js";
+const preview = await (await fetch("/trial.json")).json();
+render(document.getElementById("view"), preview, {});
+window.ready = true;
+</script></body></html>"""
+SIDES = {"Left": "L", "Right": "R"}
+EVENTS = {"Foot Strike": "strike", "Foot Off": "off"}
+
+
+@pytest.fixture(scope="module")
+def trial(shared_data):
+    """The gait.trial preview of the walk: its stored events and those detected from its markers."""
+    rec = io.read(shared_data / "c3d" / "vicon_FunctionalWalk.c3d")
+    rows = [{"trial": "walk", "side": SIDES[e.context], "event": EVENTS[e.label], "time_s": e.time, "origin": origin}
+            for origin, events in (("stored", rec.events), ("detected", detect_from_markers(rec.markers)))
+            for e in events]
+    return {"kind": "gait.trial", "trial": "walk", "stage": "events", "failed": "", "events": rows}
+
+
+@pytest.fixture(scope="module")
+def page(trial):
+    files = {"/": (PAGE.encode(), "text/html"), "/trial.json": (json.dumps(trial).encode(), "application/json")}
+    files.update({f"/{f.name}": (f.read_bytes(), "text/javascript") for f in WEB.glob("*.js")})
+
+    def serve(route):
+        body, kind = files[urlparse(route.request.url).path]
+        route.fulfill(body=body, content_type=kind)
+
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        pg = browser.new_page(viewport={"width": 1280, "height": 720})
+        errors: list[str] = []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.set_default_timeout(30000)
+        pg.route(f"{ORIGIN}/**", serve)
+        pg.goto(f"{ORIGIN}/")
+        pg.wait_for_function("() => window.ready === true")
+        yield pg
+        assert not errors, errors
+        browser.close()
+
+
+def test_a_narrow_view_has_the_whole_timeline_and_a_wider_one_redraws_it(page):
+    canvas = page.get_by_test_id("gait-events-canvas")
+    assert canvas.evaluate("(c) => c.width") == 260  # as wide as its view, not wider (it was at least 320)
+    box = canvas.bounding_box()
+    assert box["x"] + box["width"] <= 260
+    # the axis's title is drawn inside: dark pixels at the bottom centre
+    ink = canvas.evaluate("""(c) => { const d = c.getContext('2d').getImageData(0, c.height - 12, c.width, 10).data;
+        let n = 0; for (let o = 0; o < d.length; o += 4) n += d[o] < 120; return n; }""")
+    assert ink > 20, ink
+    page.evaluate("() => { document.getElementById('view').style.width = '700px'; }")
+    page.wait_for_function("() => document.querySelector('[data-testid=gait-events-canvas]').width === 700")
+    assert canvas.evaluate("(c) => c.height") == 6 + 2 * 22 + 28  # one trial: a lane per side, the time axis
+
+
+def test_hovering_a_mark_names_the_event_and_its_time(page, trial):
+    canvas = page.get_by_test_id("gait-events-canvas")
+    first = min((r for r in trial["events"] if r["origin"] == "stored"), key=lambda r: r["time_s"])
+    times = [r["time_s"] for r in trial["events"]]
+    lo, hi = min(times), max(times)
+    pad = 0.02 * (hi - lo)
+    width = canvas.evaluate("(c) => c.width")
+    left = min(90, round(width * 0.35))
+    x = left + (first["time_s"] - lo + pad) / (hi - lo + 2 * pad) * (width - left - 12)
+    y = 6 + (1 if first["side"] == "R" else 0) * 22 + 0.3 * 22
+    box = canvas.bounding_box()
+    assert page.evaluate("([x, y]) => document.elementFromPoint(x, y)?.dataset.testid",
+                         [box["x"] + x, box["y"] + y]) == "gait-events-canvas"
+    page.mouse.move(box["x"] + x, box["y"] + y)
+    side = "Right" if first["side"] == "R" else "Left"
+    name = "foot strike" if first["event"] == "strike" else "foot off"
+    page.wait_for_function("(want) => document.querySelector('[data-testid=gait-events-canvas]').title === want",
+                           arg=f"walk: {side} {name} at {first['time_s']:.3f} s (stored)")
