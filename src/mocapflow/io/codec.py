@@ -19,14 +19,18 @@ Method (``docs/codec.md`` has the details and the measurements)
    sample's error is its own quantisation error alone, ``≤ √3 Δ / 2`` radians, at every
    level: no error accumulates through the levels. Translation tracks are coded the same
    way with the 4-point cubic predictor ``(-1, 9, 9, -1)/16``.
-2. **Budgets from the hierarchy.** A rotation error ``e`` at joint ``j`` moves a
-   descendant point ``P`` by at most ``2 sin(e/2)·|P − p_j| ≤ e·lever_j`` (``lever_j``: the
-   largest distance from ``j`` to any descendant joint or end site over the clip); a
-   translation error moves the subtree by itself. Every point gets the sum of the bounds
-   of the joints above it. The tolerance is split so that the sum along every chain stays
-   within it: joint ``j`` gets ``tol · w_j / max_P Σ w``, the maximum over the points below
-   it of the weights along their chains (weight 1, or 1/100 for a track that never moves,
-   whose residuals are zero at any step).
+2. **Compensation down the hierarchy, budgets from the bones.** Within a level the joints
+   are coded parents first, and a moving joint is coded towards the local rotation that
+   gives back its *world* rotation under its parent's reconstruction (``R̂_parent⁻¹ R_j``),
+   so a parent's error is not carried down the chain: a rotation error ``e`` at joint ``j``
+   moves a point below it by at most ``e`` times the bones from ``j`` to the first
+   compensated joint on the way (``lever_j``, the largest such sum over the clip); a
+   translation error moves the subtree by itself. The decoder is unchanged (it decodes local
+   rotations). The tolerance is split so that the sum along every chain stays within it:
+   joint ``j`` gets ``tol · w_j / max_P Σ w``, the maximum over the points below it of the
+   weights along their chains (weight 1, or 1/100 for a track that never moves, whose
+   residuals are zero at any step). A compensated joint's local rotation error holds its
+   parent's world error, so both keep within half of :data:`MAX_ANGLE_STEP`.
 3. **Use the slack, then prove it.** That split is a worst case (all errors aligned);
    the encoder then scales every step up by a common factor as long as forward kinematics
    of the reconstruction stays within the tolerance on every frame (a bisection on the
@@ -38,8 +42,9 @@ Method (``docs/codec.md`` has the details and the measurements)
    leaves up, a track keeps its prediction alone (its residual is coded as zero) at every
    frame where all points still stay within the tolerance without it, and the joint's
    rotation within :data:`MAX_ANGLE_STEP` (5-20 % smaller streams at 120 Hz).
-5. **Entropy coding**: :mod:`mocapflow.io.codec_format` (a significance map, zig-zag
-   varints of the non-zero samples, LZMA2, CRC-32, a JSON header with the skeleton).
+5. **Entropy coding**: :mod:`mocapflow.io.codec_format` (a binary header with the skeleton,
+   a significance map, zig-zag varints of the non-zero samples, all through one LZMA2
+   stream, CRC-32).
 
 Steps are powers ``2^(-k/16)`` so the header stores small integers ``k``. Missing samples
 (NaN rotations or translations) are listed in the header as runs and come back as NaN.
@@ -615,6 +620,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
         return (plan, levels[:2]), per_point, float(per_point.max(initial=0.0))
 
     scale = 1.0
+    packed = None
     plan, per_point, err = attempt(base_r, base_t)
     tries = 0
     while err > target:  # the worst-case split failed (rounding near float precision): tighten
@@ -657,12 +663,15 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
         # 3. on the finest levels, tracks whose residual the points do not need are coded as zero
         # (kept when the stream is smaller; measured: smaller steps first do not pay)
         z_plan, z_pp, z_err = attempt(best[3], best[4], zero=True)
-        if z_err <= target and len(_pack(motion, z_plan, gaps, tol, z_err)) < len(_pack(motion, best[0], gaps, tol,
-                                                                                      best[2])):
-            best = (z_plan, z_pp, z_err)
+        packed = _pack(motion, best[0], gaps, tol, best[2])
+        if z_err <= target:
+            z_packed = _pack(motion, z_plan, gaps, tol, z_err)
+            if len(z_packed) < len(packed):
+                best, packed = (z_plan, z_pp, z_err), z_packed
         plan, err = best[0], best[2]
     while True:
-        data = _pack(motion, plan, gaps, tol, err)
+        data = packed if packed is not None else _pack(motion, plan, gaps, tol, err)
+        packed = None
         real = max_world_error(decode_motion(data), (pos, ends))
         if real <= target:
             return data if real == err else _pack(motion, plan, gaps, tol, real)
