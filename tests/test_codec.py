@@ -60,6 +60,36 @@ def test_walk_round_trip_within_tolerance(walk):
     assert max_world_error(m, d) > 0.5 * tol
 
 
+def test_walk_beside_acl(walk):
+    """CMU 12_01 against ACL's buffers measured at the same bound (../shared/docs/measurements.md: 263.7
+    B/joint·s at 120 Hz, 82.4 at 30 Hz over 131 frames): more than 2.2 x smaller at 120 Hz, 1.6 x at 30 Hz."""
+    m, tol, data = walk
+    assert 263.7 * 31 * m.n_frames / m.rate / len(data) > 2.2
+    m30 = m.resample(30.0)
+    d30 = encode_motion(m30, tolerance=tol)
+    assert m30.n_frames == 131 and max_world_error(m30, decode_motion(d30)) <= tol
+    assert 82.4 * 31 * 131 / 30.0 / len(d30) > 1.6
+
+
+def test_compensation_levers_are_bones(walk):
+    """Compensated joints are coded towards their world rotation: the hips' lever is its longest bone
+    (to the lower back), not the distance to the head, and the local rotations stay within 0.5°."""
+    from mocapflow.analysis.distance import distance
+    from mocapflow.io.codec import _compensation
+
+    m, tol, data = walk
+    comp, lever, limit = _compensation(m, np.asarray(m.rotations), dict(m.translations), tol)
+    names = m.skeleton.names
+    hips, upleg, toe = names.index("Hips"), names.index("LeftUpLeg"), names.index("LeftToeBase")
+    assert not comp[hips] and comp[upleg] and comp[names.index("LowerBack")]
+    head = m.end_site_positions()[:, [s.parent for s in m.skeleton.end_sites].index(names.index("Head"))]
+    reach = np.linalg.norm(head - m.world_positions()[:, hips], axis=-1).max()
+    assert lever[hips] < 0.15 * skeleton_height(m.skeleton) < 0.5 * reach
+    assert np.all(limit <= MAX_ANGLE_STEP) and limit[upleg] == MAX_ANGLE_STEP / 2 and lever[toe] > 0
+    back = decode_motion(data)
+    assert np.nanmax(2 * distance(m.rotations, back.rotations)) <= MAX_ANGLE_STEP
+
+
 def test_report(walk):
     m, tol, data = walk
     r = error_bound_report(m, data)
