@@ -105,6 +105,24 @@ def wait_series(page, view_id: str, test: str) -> dict:
     return plot_state(page, view_id)
 
 
+# ---- what the views are sent ---------------------------------------------------------------------------------
+
+def test_a_recording_previews_its_analogs_and_stored_events_beside_its_markers(walk):
+    from mocapflow.display.previews import preview
+
+    pv = preview(walk, 2000)
+    assert pv["kind"] == "markers" and pv["labels"] == list(walk.markers.labels)
+    a, analogs = pv["analogs"], walk.analogs
+    assert a["kind"] == "channels" and list(a["series"]) == list(analogs.labels) and a["samples"] == analogs.n_samples == 3942
+    assert a["units"] == dict(zip(analogs.labels, analogs.units)) and len(a["t"]) == 2000
+    assert a["t"][0] == analogs.start and a["t"][-1] == pytest.approx(analogs.start + (analogs.n_samples - 1) / analogs.rate)
+    fz = np.array(a["series"]["PF1Fz"], dtype=float)
+    idx = np.rint((np.array(a["t"]) - analogs.start) * analogs.rate).astype(int)
+    np.testing.assert_array_equal(fz, analogs.values[idx, analogs.labels.index("PF1Fz")])
+    assert pv["events"] == [{"time_s": e.time, "side": e.context, "event": e.label} for e in walk.events]
+    assert len(pv["events"]) == 11 and pv["channels"]["units"]["LKneeAngles.x"] == "deg"
+
+
 # ---- item 1: the picker -----------------------------------------------------------------------------------
 
 def test_the_picker_lists_over_everything_filters_as_typed_and_picks_with_the_keys(run, walk):
