@@ -4,6 +4,7 @@ import type { NodeEntry, Pin } from "./doc";
 import { settingError } from "./doc";
 import { shortType, typeColor } from "./colors";
 import { Modal } from "./components/Dialogs";
+import { UPLOADS } from "./Upload";
 
 export const DND_TYPE = "application/x-mocapflow-node";
 
@@ -250,10 +251,9 @@ function parentDir(p: string): string {
   return i <= 0 ? "" : p.slice(0, i);
 }
 
-const UPLOADED = "data/uploads";
 type Source = "workspace" | "uploaded" | "samples";
 const SOURCES: [Source, string, string][] = [["workspace", "Workspace", "the workspace's folders"],
-  ["uploaded", "Uploaded", `files uploaded from this browser (${UPLOADED}/)`], ["samples", "Bundled samples", "recordings bundled with mocapflow (sample:...)"]];
+  ["uploaded", "Uploaded", `files uploaded from this browser (${UPLOADS}/)`], ["samples", "Bundled samples", "recordings bundled with mocapflow (sample:...)"]];
 
 /** Pick a path from the workspace, its uploaded files or the bundled samples; each file says where it comes from. */
 export function FileBrowser({ initial, onPick, onClose }: { initial: string; onPick: (p: string) => void; onClose: () => void }) {
@@ -264,9 +264,9 @@ export function FileBrowser({ initial, onPick, onClose }: { initial: string; onP
   const [err, setErr] = useState("");
   useEffect(() => {
     if (source === "samples") api.samples().then((r) => { setSamples(r.samples); setErr(""); }).catch((e) => setErr(String(e.message)));
-    else api.files(dir).then((r) => { setEntries(r.entries); setErr(""); }).catch((e) => { setErr(e.status === 404 && dir === UPLOADED ? "nothing uploaded yet: use ⇪ files or ⇪ folder, or drop files on the page" : String(e.message)); setEntries([]); });
+    else api.files(dir).then((r) => { setEntries(r.entries); setErr(""); }).catch((e) => { setErr(e.status === 404 && dir === UPLOADS ? "nothing uploaded yet: use ⇪ files or ⇪ folder, or drop files on the page" : String(e.message)); setEntries([]); });
   }, [dir, source]);
-  const go = (s: Source) => { setSource(s); if (s === "uploaded") setDir(UPLOADED); else if (s === "workspace" && dir.startsWith(UPLOADED)) setDir(""); };
+  const go = (s: Source) => { setSource(s); if (s === "uploaded") setDir(UPLOADS); else if (s === "workspace" && dir.startsWith(UPLOADS)) setDir(""); };
   const shown = source === "samples" ? "sample:" : `/${dir}`;
   return (
     <Modal testid="file-browser" title={`${SOURCES.find((x) => x[0] === source)![1]}: ${shown}`} onClose={onClose}>
