@@ -253,7 +253,7 @@ function parentDir(p: string): string {
 
 type Source = "workspace" | "uploaded" | "samples";
 const SOURCES: [Source, string, string][] = [["workspace", "Workspace", "the workspace's folders"],
-  ["uploaded", "Uploaded", `files uploaded from this browser (${UPLOADS}/)`], ["samples", "Bundled samples", "recordings bundled with mocapflow (sample:...)"]];
+  ["uploaded", "Uploaded", `files uploaded through the workbench (${UPLOADS}/)`], ["samples", "Bundled samples", "recordings bundled with mocapflow (sample:...)"]];
 
 /** Pick a path from the workspace, its uploaded files or the bundled samples; each file says where it comes from. */
 export function FileBrowser({ initial, onPick, onClose }: { initial: string; onPick: (p: string) => void; onClose: () => void }) {
