@@ -121,7 +121,19 @@ def free_port() -> int:
 def test_requests_arriving_while_a_real_server_starts_get_the_gait_view(tmp_path):
     """Four clients ask for the gait plug-in's events view (and the module it imports) from the moment
     ``mocapflow serve`` is launched: every answer they get is the file on disk, none a 404."""
-    port = free_port()
+    (tmp_path / "ws").mkdir()
+    for _ in range(5):  # a port found free may be taken by another process before the server binds it
+        answers = _ask_while_starting(tmp_path / "ws", free_port())
+        if answers is not None:
+            break
+    assert answers is not None, "no free port could be bound in 5 tries"
+    assert {(status, same) for _, status, same in answers} == {(200, True)}, [a for a in answers if a[1:] != (200, True)]
+    assert {name for name, _, _ in answers} == {"events.js", "timeline.js"}
+
+
+def _ask_while_starting(workspace: Path, port: int) -> list[tuple[str, int, bool]] | None:
+    """The answers to four clients asking from the moment the server is launched; ``None`` when the
+    server could not bind ``port``."""
     url = f"http://127.0.0.1:{port}/plugins/mocapflow-gait/"
     expected = {name: (GAIT / name).read_bytes() for name in ("events.js", "timeline.js")}
     answers: list[tuple[str, int, bool]] = []
@@ -138,9 +150,8 @@ def test_requests_arriving_while_a_real_server_starts_get_the_gait_view(tmp_path
                         continue
                     answers.append((name, r.status_code, r.content == body))
 
-    (tmp_path / "ws").mkdir()
     proc = subprocess.Popen([sys.executable, "-m", "mocapflow", "serve", "--no-browser", "--port", str(port),
-                             "--workspace", str(tmp_path / "ws")], cwd=tmp_path, stdout=subprocess.PIPE,
+                             "--workspace", str(workspace)], cwd=workspace, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     askers = [threading.Thread(target=ask) for _ in range(4)]
     for t in askers:
@@ -148,7 +159,12 @@ def test_requests_arriving_while_a_real_server_starts_get_the_gait_view(tmp_path
     try:
         deadline = time.monotonic() + 120
         while len(answers) < 40:  # the first answers are those of requests sent while it started
-            assert proc.poll() is None and time.monotonic() < deadline, proc.stdout.read() if proc.poll() is not None else answers
+            if proc.poll() is not None:
+                output = proc.stdout.read()
+                if "address already in use" in output.lower():
+                    return None
+                raise AssertionError(output)
+            assert time.monotonic() < deadline, answers
             time.sleep(0.01)
     finally:
         stop.set()
@@ -156,5 +172,4 @@ def test_requests_arriving_while_a_real_server_starts_get_the_gait_view(tmp_path
             t.join()
         proc.terminate()
         proc.wait(30)
-    assert {(status, same) for _, status, same in answers} == {(200, True)}, [a for a in answers if a[1:] != (200, True)]
-    assert {name for name, _, _ in answers} == set(expected)
+    return answers
