@@ -46,6 +46,10 @@ A4 = (8.27, 11.69)
 EVENTS_PER_PAGE = 10
 """Trial timelines per PDF page."""
 HTML_DPI = 120
+STYLE = {"axes.titlesize": 8.5, "axes.titlepad": 3, "axes.titley": 1.0, "xtick.labelsize": 7, "ytick.labelsize": 7,
+         "xtick.major.size": 2, "ytick.major.size": 2}
+"""matplotlib settings while the report is drawn: the sizes of every axes' text and ticks set once (setting
+them per axes walks its ticks), titles at a fixed height (else placed by measuring the tick labels)."""
 """Pixels per inch of the HTML's figures (an A4-wide figure: 992 pixels)."""
 
 PARAMETERS = [
@@ -136,7 +140,7 @@ def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | No
             if not variable:
                 ax.set_axis_off()
                 continue
-            ax.set_title(_title(variable), fontsize=8.5, pad=3, y=1.0)  # a fixed y: no search for a free place
+            ax.set_title(_title(variable))
             ax.axhline(0, color="#777777", lw=0.5, zorder=0)
             if reference is not None and variable in reference.mean:
                 m, s = reference.mean[variable], reference.sd[variable]
@@ -158,7 +162,6 @@ def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | No
                         fontsize=8, color="#888888")
             ax.set_xlim(0, 100)
             ax.yaxis.set_major_locator(MaxNLocator(4))
-            ax.tick_params(labelsize=7, length=2)
             if c == 0:
                 ax.set_ylabel(f"{row_title}\n{units.get(variable, '')}", fontsize=8)
             elif units.get(variable) and units[variable] != units.get(row[0]):
@@ -205,7 +208,6 @@ def _draw_scores(fig, scores: GaitScores) -> None:
         labels.append("Overall")
     ax.set_xticks(x, labels, rotation=35, ha="right", fontsize=7.5)
     ax.set_ylabel("deg", fontsize=8)
-    ax.tick_params(axis="y", labelsize=7)
     ax.grid(True, axis="y", color="#eeeeee", lw=0.5)
     ax.set_axisbelow(True)
     ax.set_title("Movement Analysis Profile: Gait Variable Scores and Gait Profile Score", fontsize=9)
@@ -234,9 +236,8 @@ def _draw_events(fig, session, trials: list[str], top: float = 0.3) -> None:
         ax.set_yticks([0, -1], [SIDE_NAMES["L"], SIDE_NAMES["R"]], fontsize=7)
         ax.set_ylim(-1.5, 0.5)
         ax.xaxis.set_major_locator(MaxNLocator(6))
-        ax.tick_params(axis="x", labelsize=6.5, length=2)
         ax.grid(True, axis="x", color="#eeeeee", lw=0.5)
-        ax.set_title(trial, fontsize=8, loc="left", pad=2, y=1.0)
+        ax.set_title(trial, fontsize=8, loc="left", pad=2)
         if len(rows):
             lo, hi = float(rows["time_s"].min()), float(rows["time_s"].max())
             pad = max(0.1, 0.05 * (hi - lo))
@@ -537,19 +538,23 @@ def write_report(session, out_dir: str | Path, reference: Reference | None = Non
     dict
         ``{"html", "pdf", "cycles", "spatiotemporal"}`` -> the paths written.
     """
+    import matplotlib
+
     content = _Content(session, reference)
-    pages = list(_pages(content))
-    images: dict[str, list[str]] = {}
-    for page in pages:
-        if page.part:
-            images.setdefault(page.part, []).append(_png(page))
+    with matplotlib.rc_context(STYLE):
+        pages = list(_pages(content))
+        images: dict[str, list[str]] = {}
+        for page in pages:
+            if page.part:
+                images.setdefault(page.part, []).append(_png(page))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {"html": out / "report.html", "pdf": out / "report.pdf", "cycles": out / "cycles.csv",
              "spatiotemporal": out / "spatiotemporal.csv"}
     with atomic_write(paths["html"]) as fh:
         fh.write(_html(content, images))
-    _pdf(pages, paths["pdf"])
+    with matplotlib.rc_context(STYLE):
+        _pdf(pages, paths["pdf"])
     _csv(session.cycles, paths["cycles"])
     _csv(session.spatiotemporal, paths["spatiotemporal"])
     return paths
