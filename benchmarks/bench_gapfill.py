@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import re
 import sys
 import time
@@ -193,18 +194,18 @@ def speed(data: Path, repeat: int = 3) -> int:
             "fill peer (CubicSpline per marker)": spline_peer,
             "low-pass (NaN-aware)": lambda: lowpass(pos, rate=rate, cutoff_hz=6.0),
             "low-pass peer (sosfiltfilt, no gaps)": lambda: signal.sosfiltfilt(sos, complete, axis=0)}
-    best = {}
-    for name, fn in runs.items():
-        times = []
-        for _ in range(repeat):
-            t0 = time.perf_counter()
+    best, cpu = {}, {}
+    load = os.getloadavg()[0]
+    for _ in range(repeat):  # interleaved, so that a change of load hits the peers as well
+        for name, fn in runs.items():
+            t0, c0 = time.perf_counter(), time.process_time()
             fn()
-            times.append(time.perf_counter() - t0)
-        best[name] = min(times)
+            best[name] = min(best.get(name, np.inf), time.perf_counter() - t0)
+            cpu[name] = min(cpu.get(name, np.inf), time.process_time() - c0)
     print(f"{pos.shape[1]} markers x {pos.shape[0]} frames, {int(np.isnan(pos).any(axis=2).sum())} missing samples; "
-          f"fastest of {repeat}")
+          f"fastest of {repeat}; load average {load:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     for name, t in best.items():
-        print(f"  {name:38s} {t:7.3f} s")
+        print(f"  {name:38s} {t:7.3f} s  (CPU time {cpu[name]:.3f} s)")
     print(f"  fill auto / peer: {best['fill auto'] / best['fill peer (CubicSpline per marker)']:.1f} x (goal: <= 1 s)")
     print(f"  low-pass / peer: {best['low-pass (NaN-aware)'] / best['low-pass peer (sosfiltfilt, no gaps)']:.1f} x "
           "(goal: <= 0.1 s)")

@@ -98,6 +98,10 @@ PCA_VARIANCE = 0.995
 PCA_PREDICTORS = 12
 """At most this many predictor markers (the closest seen) for a ``pca`` fill."""
 
+PCA_KEEP = 0.01
+"""A window of frames (a test gap, a gap's anchors) holding at most this share of a low-rank model's
+training frames is not left out of it: the model would not change (a long trial's short gaps)."""
+
 
 class Fill(NamedTuple):
     """One filled (or left) gap: marker index, frames ``[start, stop)``, the method used (``""`` if
@@ -232,14 +236,12 @@ class _LowRank:
             else np.ones(k)
         w = np.repeat(np.exp(-(dist / max(float(dist.mean()), 1e-12)) ** 2 / 2), 3)
         self.weight = np.concatenate([w / max(float(w.max()), 1e-300), np.ones(3)])
+        self.fits: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # by rows left out
 
-    def fill(self, a: int, b: int, ends: tuple[int, ...], lo: int, hi: int) -> np.ndarray | None:
-        """The gap ``[a, b)`` (anchors ``ends``) filled by the model trained without frames ``[lo, hi)``."""
-        i, j = np.searchsorted(self.frames, [lo, hi])
-        count = self.count - (j - i)
-        if count < max(10, 2 * len(self.cols)):
-            return None
-        x_out = self.rows[i:j]
+    def components(self, x_out: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The mean, the standardising weights and the principal components that keep
+        ``PCA_VARIANCE`` of the variance, of the training rows without ``x_out``."""
+        count = self.count - x_out.shape[0]
         mean = (self.s1 - x_out.sum(axis=0)) / count
         cov = (self.s2 - x_out.T @ x_out) / count - np.outer(mean, mean)
         std = np.sqrt(np.clip(np.diag(cov), 0, None))
@@ -249,7 +251,19 @@ class _LowRank:
         vals, vecs = np.clip(vals[::-1], 0, None), vecs[:, ::-1]
         share = np.cumsum(vals) / max(float(vals.sum()), 1e-300)
         k = int(min(np.searchsorted(share, PCA_VARIANCE) + 1, len(self.cols) * 3 - 4))
-        basis = vecs[:, :k]  # (D, k)
+        return mean, scale, vecs[:, :k]
+
+    def fill(self, a: int, b: int, ends: tuple[int, ...], lo: int, hi: int) -> np.ndarray | None:
+        """The gap ``[a, b)`` (anchors ``ends``) filled by the model trained without frames ``[lo, hi)``."""
+        i, j = np.searchsorted(self.frames, [lo, hi])
+        if self.count - (j - i) < max(10, 2 * len(self.cols)):
+            return None
+        if j - i <= PCA_KEEP * self.count:  # too few frames to leave out to change the model
+            i = j = 0
+        if (i, j) not in self.fits:
+            self.fits = {(0, 0): self.fits[(0, 0)]} if (0, 0) in self.fits else {}
+            self.fits[(i, j)] = self.components(self.rows[i:j])
+        mean, scale, basis = self.fits[(i, j)]
         span = np.arange(*_window(a, b, ends))
         x_gap = self.pos[span[:, None], self.cols]
         centroid = x_gap[:, :-1].mean(axis=1)
