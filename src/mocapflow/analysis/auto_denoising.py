@@ -78,9 +78,12 @@ signal. Measured on walking joints (``mocapflow experiment paper``, section
 one-sided update, the garrote a little better than soft thresholding, and
 going deeper (``min_details`` 8 rather than 16) matters for joints that move
 slowly. Over 624 joint × σ cases (8 walking recordings, σ = 0.5 / 2 / 5°, 4
-seeds), Σd_q relative to the oracle Butterworth (cut-off chosen with the clean
-signal) is 0.99 median, 1.06 at the 90th percentile and 1.16 at worst, and no
-worse than Winter's Butterworth in 87% of the cases (Winter's: 1.13 median).
+seeds; ``mocapflow experiment paper --full``), Σd_q relative to the oracle
+Butterworth (cut-off chosen with the clean signal) is 0.917 median, 0.983 at the
+90th percentile and 1.033 at worst, no worse than Winter's Butterworth in every
+case (Winter's: 1.134 median) and than the GCV spline alone in 49% (the spline:
+0.927 median, 1.267 worst). Without step 5 it was 0.99, 1.06 and 1.16, and no worse
+than Winter's in 87% of the cases.
 
 Why not simpler: a fixed rule (always the four finest levels, one threshold per
 level from the level's own details) shrinks the signal where a level holds
