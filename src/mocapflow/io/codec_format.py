@@ -51,9 +51,9 @@ from numpy.typing import NDArray
 
 from mocapflow.errors import FormatError, ParameterError
 
-__all__ = ["MAGIC", "VERSION", "VERSIONS", "PREFIX", "PREFIX_V1", "CODEC_NAME", "GRID", "STEP_EXPONENTS", "MAX_TRACK_SAMPLES", "pack",
-           "unpack", "read_header", "check_header", "zigzag_varint", "varint_zigzag", "encode_values",
-           "decode_values", "sniff"]
+__all__ = ["MAGIC", "VERSION", "VERSIONS", "PREFIX", "PREFIX_V1", "HEADER_LIMIT", "CHANNELS", "ORDERS", "CODEC_NAME",
+           "GRID", "STEP_EXPONENTS", "MAX_TRACK_SAMPLES", "pack", "unpack", "read_header", "check_header",
+           "header_bytes", "parse_header", "zigzag_varint", "varint_zigzag", "encode_values", "decode_values", "sniff"]
 
 MAGIC = b"MFMC"
 VERSION = 2
@@ -68,6 +68,7 @@ HEADER_LIMIT = 1 << 24
 CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 """Channel names a version-2 header stores as one byte (others as text)."""
 ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+"""Intrinsic Euler orders, by their one-byte code in a version-2 header."""
 CODEC_NAME = "mocapflow-motion"
 GRID = 16
 """Quantisation steps are ``2^(-k/GRID)``; the header stores the integers ``k``."""
@@ -76,7 +77,6 @@ STEP_EXPONENTS = (-1024, 4096)
 MAX_TRACK_SAMPLES = 2 * 10 ** 8
 """The decoder refuses a header announcing more (tracks x frames; an hour of 100 joints at 120 Hz is
 4.3e7): a forged stream of a few kB that inflates to zeros cannot make it allocate without bound."""
-_ORDERS = {a + b + c for a in "XYZ" for b in "XYZ" for c in "XYZ" if len({a, b, c}) == 3}
 _FILTERS = [{"id": lzma.FILTER_LZMA2, "preset": 9 | lzma.PRESET_EXTREME, "dict_size": 1 << 20}]
 """LZMA2 at its strongest preset but a 1 MiB window (part of the format: the decoder uses the same
 filter chain); encoding then needs tens of MB of memory, not preset 9's 674 MiB."""
@@ -404,7 +404,7 @@ def _skeleton(sk) -> int:
     for i, off in enumerate(_list(_field(sk, "offsets", "skeleton."), "skeleton.offsets", j)):
         _vector(off, f"skeleton.offsets[{i}]")
     for i, o in enumerate(_list(_field(sk, "orders", "skeleton."), "skeleton.orders", j)):
-        if not isinstance(o, str) or o not in _ORDERS:
+        if not isinstance(o, str) or o not in ORDERS:
             raise _Bad(f"skeleton.orders[{i}] must be an Euler order such as 'ZXY'; got {o!r}")
     channels = _list(_field(sk, "channels", "skeleton."), "skeleton.channels")
     if channels:
