@@ -187,7 +187,7 @@ function wheelZoomPlugin(): uPlot.Plugin {
  * the next on the right, then alternating. */
 function unitAxes(units: string[]): uPlot.Axis[] {
   return units.map((u, k) => ({
-    scale: u || "value", label: u || "value", stroke: "#aaa", side: k % 2 ? 1 : 3,
+    scale: u || "value", label: u || "value", stroke: "#aaa", side: k % 2 ? 1 : 3, size: 46, labelSize: 20,
     grid: { show: k === 0, stroke: "#333" },
   }));
 }
@@ -221,7 +221,7 @@ export function makePlot(el: HTMLElement, labels: string[], data: uPlot.AlignedD
     width, height,
     pxAlign: false,
     scales: { x: { time: false } },
-    axes: [{ stroke: "#aaa", grid: { stroke: "#333" }, label: "time (s)" }, ...unitAxes(units)],
+    axes: [{ stroke: "#aaa", grid: { stroke: "#333" }, label: "time (s)", size: 28, labelSize: 16, labelGap: 0 }, ...unitAxes(units)],
     series: [{ label: "t" }, ...labels.map(line)],
     cursor: { drag: { x: true, y: false } },
     legend: { show: true, live: false },
