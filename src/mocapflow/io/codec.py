@@ -162,13 +162,23 @@ def _compensation(motion: Motion, rot: NDArray, trans: dict[int, NDArray], tol: 
                   ) -> tuple[NDArray, NDArray, NDArray]:
     """Which joints are coded towards their world rotation, their lever arms and local error limits.
 
-    A moving joint with a parent and points below it is *compensated* (``_reconstruct``): its world
-    rotation error is its own. A rotation error ``e`` of joint ``k`` then moves a point ``P`` below it by
-    at most ``e`` times the bones from ``k`` down to the first compensated joint on the way to ``P``
-    (or to ``P``): ``lever_k`` is the largest such sum over the clip (
-    a translation track's longest sample for its bone). Returns (compensated (J,), lever (J,), limit (J,)): a joint's
-    local rotation error is its own plus its parent's world error when compensated, so the joints
-    with a compensated child and the compensated ones keep within half of :data:`MAX_ANGLE_STEP`.
+    A joint is *compensated* (``_reconstruct``; its world rotation error is then its own) when it has
+    a parent, its track moves, and a quarter degree of it could move a point below it (its bones
+    down to the farthest) beyond ``tol``: for the others (fingers, a leaf) the parent's error costs
+    less than coding it. A rotation error ``e`` of joint ``k`` moves a point below it by at most ``e``
+    times the bones from ``k`` down to the first compensated joint on the way to the point (or to the
+    point): ``lever_k`` is the largest such sum (a translation track's longest sample for its bone).
+    A compensated joint's local rotation error is its own plus its parent's world error, so the
+    compensated joints and the joints that move points keep theirs within half of
+    :data:`MAX_ANGLE_STEP`.
+
+    Returns
+    -------
+    compensated : (J,) bool
+    lever : (J,) float
+        Length unit.
+    limit : (J,) float
+        Largest rotation error of each joint's own coding (rad).
     """
     sk = motion.skeleton
     j = len(sk)
@@ -366,7 +376,8 @@ def _stream_shape(h: dict) -> tuple[int, int]:
 @dataclass(frozen=True)
 class _Plan:
     """What an encoding attempt needs: the filled tracks, the steps as grid exponents, the original
-    world rotations (J, N, 4) and the joints by depth (indices, their parents, which are compensated)."""
+    world rotations (J, N, 4) of the filled tracks and the joints by depth (for each depth: the
+    joints, their parents, which of them are compensated)."""
 
     rot: NDArray
     trans: dict[int, NDArray]
@@ -380,7 +391,7 @@ def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
                  ) -> tuple[list[NDArray], list[NDArray], NDArray, dict[int, NDArray]]:
     """Code every track level by level: the quantised values (rotation, translation) and the reconstruction.
 
-    Within a level the joints are coded parents first, and a joint of ``plan.comp`` is coded
+    Within a level the joints are coded parents first, and a compensated joint is coded
     towards the local rotation that gives back its *world* rotation under its parent's
     reconstruction, ``R̂_parent⁻¹ R_j``: the parent's error is compensated, so errors do not
     accumulate down the chains and a joint's error moves its points by its own bones only.
