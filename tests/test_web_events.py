@@ -1,8 +1,8 @@
 """The gait plug-in's events timeline (``plugins/mocapflow-gait/.../web/timeline.js``, issue 30 item 4) in Debian's
 chromium, as the workbench loads it (an ES module, ``render(element, preview, context)`` of ``events.js``), on
-a trial of the Vicon walk: its stored events and the ones the plug-in detects from its markers. The timeline is
-as wide as its view, a narrow one too, and is drawn again at the new width when the view is resized; hovering
-a mark names the event and its time.
+a trial of the Vicon walk (the *Trial events* node's preview): its stored events and the ones the plug-in detects
+from its markers, and which markers it took. The timeline is as wide as its view, a narrow one too, and is drawn
+again at the new width when the view is resized; hovering a mark names the event and its time.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from test_web_e2e import ARGS, CHROMIUM, sync_api
 
 import mocapflow_gait
 from mocapflow import io
-from mocapflow_gait.detect import detect_from_markers
+from mocapflow_gait import session
 
 pytestmark = [pytest.mark.timeout(120), pytest.mark.shared_data]
 WEB = Path(mocapflow_gait.__file__).parent / "web"
@@ -28,18 +28,17 @@ const preview = await (await fetch("/trial.json")).json();
 render(document.getElementById("view"), preview, {});
 window.ready = true;
 </script></body></html>"""
-SIDES = {"Left": "L", "Right": "R"}
-EVENTS = {"Foot Strike": "strike", "Foot Off": "off"}
 
 
 @pytest.fixture(scope="module")
 def trial(shared_data):
-    """The gait.trial preview of the walk: its stored events and those detected from its markers."""
+    """The *Trial events* node's preview of the walk (events "both"): its stored events, those detected from its
+    markers, and which markers detection took."""
     rec = io.read(shared_data / "c3d" / "vicon_FunctionalWalk.c3d")
-    rows = [{"trial": "walk", "side": SIDES[e.context], "event": EVENTS[e.label], "time_s": e.time, "origin": origin}
-            for origin, events in (("stored", rec.events), ("detected", detect_from_markers(rec.markers)))
-            for e in events]
-    return {"kind": "gait.trial", "trial": "walk", "stage": "events", "failed": "", "events": rows}
+    pv = session.trial_events(rec, "both")._mocapflow_preview_()
+    assert {r["origin"] for r in pv["events"]} == {"stored", "detected"}
+    assert sum(r["origin"] == "stored" for r in pv["events"]) == len(rec.events) == 11
+    return pv
 
 
 @pytest.fixture(scope="module")
@@ -96,4 +95,11 @@ def test_hovering_a_mark_names_the_event_and_its_time(page, trial):
     side = "Right" if first["side"] == "R" else "Left"
     name = "foot strike" if first["event"] == "strike" else "foot off"
     page.wait_for_function("(want) => document.querySelector('[data-testid=gait-events-canvas]').title === want",
-                           arg=f"walk: {side} {name} at {first['time_s']:.3f} s (stored)")
+                           arg=f"{trial['trial']}: {side} {name} at {first['time_s']:.3f} s (stored)")
+
+
+def test_the_trial_says_which_markers_detection_took(page, trial):
+    assert trial["markers"] == {"sacrum": "LPSI+RPSI", "left_heel": "LHEE", "left_toe": "LTOE", "right_heel": "RHEE",
+                                "right_toe": "RTOE"}
+    assert page.get_by_test_id("gait-events-markers").inner_text() == \
+        "detected from the markers sacrum LPSI+RPSI, left heel LHEE, left toe LTOE, right heel RHEE, right toe RTOE"

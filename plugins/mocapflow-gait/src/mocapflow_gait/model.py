@@ -50,6 +50,9 @@ class GaitTrial:
         One line each, naming the trial.
     body_mass : float or None
         kg, of the trial's kinetics.
+    markers : dict
+        Role (``sacrum``, ``left_heel``...) -> the marker label expression the detector took (``"LPSI+RPSI"``),
+        when events were detected from the markers; empty otherwise.
     failed : str
         Why the trial cannot go on ("" when it can); it is listed in the session's ``excluded``.
     stage : str
@@ -68,15 +71,17 @@ class GaitTrial:
     spatiotemporal: list[dict] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     body_mass: float | None = None
+    markers: dict = field(default_factory=dict)
     failed: str = ""
     stage: str = "events"
     recording: Any = None
     extra: dict = field(default_factory=dict)
 
     def _mocapflow_preview_(self, max_points: int = 2000) -> dict:
-        """The workbench's view of one trial: its events (stored and detected, s) for the events timeline."""
+        """The workbench's view of one trial: its events (stored and detected, s) for the events timeline, and
+        the markers detection took."""
         return {"kind": "gait.trial", "trial": self.name, "stage": self.stage, "failed": self.failed,
-                "events": [{k: r[k] for k in COLUMNS["events"]} for r in self.events],
+                "events": [{k: r[k] for k in COLUMNS["events"]} for r in self.events], "markers": dict(self.markers),
                 "cycles": {side: len(kept) for side, kept in self.cycles.items()}, "warnings": list(self.warnings)}
 
     def __repr__(self) -> str:

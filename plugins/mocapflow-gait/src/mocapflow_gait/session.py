@@ -292,6 +292,8 @@ def trial_events(rec, events: str = "auto", registry=None) -> GaitTrial:
                                       "beside the TRC: no curves")
         trial.events, trial.use = _trial_events(rec, rec.markers, events, trial.name, trial.warnings,
                                                 trial.extra.get("grf"))
+        if trial.extra.get("grf") is None and any(r["origin"] == "detected" for r in trial.events):
+            trial.markers = resolve_roles(rec.markers)  # what detect_from_markers took
     except (MocapflowError, OSError) as exc:
         return left_out(trial, str(exc))
     if trial.use is None:
