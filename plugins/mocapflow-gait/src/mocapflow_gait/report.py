@@ -45,12 +45,13 @@ REFERENCE_COLOUR = "#b0b0b0"
 A4 = (8.27, 11.69)
 EVENTS_PER_PAGE = 10
 """Trial timelines per PDF page."""
-HTML_DPI = 120
+HTML_DPI = 100
+"""Pixels per inch of the HTML's figures (an A4-wide figure: 827 pixels, shown at that size; 120 would take
+30 % longer to draw)."""
 STYLE = {"axes.titlesize": 8.5, "axes.titlepad": 3, "axes.titley": 1.0, "xtick.labelsize": 7, "ytick.labelsize": 7,
          "xtick.major.size": 2, "ytick.major.size": 2}
 """matplotlib settings while the report is drawn: the sizes of every axes' text and ticks set once (setting
 them per axes walks its ticks), titles at a fixed height (else placed by measuring the tick labels)."""
-"""Pixels per inch of the HTML's figures (an A4-wide figure: 992 pixels)."""
 
 PARAMETERS = [
     ("cadence", "Cadence"), ("walking_speed", "Walking speed"), ("stride_length", "Stride length"),
@@ -343,7 +344,7 @@ table{border-collapse:collapse;font-size:13px;margin:8px 0}
 th,td{border:1px solid #ccc;padding:4px 9px;text-align:left}th{background:#f0f0f0}
 td.num{text-align:right;font-variant-numeric:tabular-nums}
 table.facts td:first-child{font-weight:bold;background:#f7f7f7;width:120px}
-img{width:100%;height:auto;display:block}
+img{max-width:100%;height:auto;display:block}
 .L{color:#d62728;font-weight:bold}.R{color:#2ca02c;font-weight:bold}
 ul.warnings li{margin:2px 0;font-size:13px}.muted{color:#777;font-size:13px}
 @media print{h2{page-break-before:always}h2.first{page-break-before:avoid}}
