@@ -87,9 +87,13 @@ def venv(tmp_path_factory, wheel) -> Env:
     return env
 
 
-def test_the_wheel_is_a_binary_wheel_for_manylinux(wheel):
+def test_the_wheel_is_one_abi3_binary_wheel_for_manylinux(wheel):
+    """One wheel serves CPython 3.11 and later (PyO3's abi3-py311), its kernel a stable-ABI module."""
     name = wheel.name
-    assert name.startswith("mocapflow-0.1.0-cp3") and "manylinux_2_" in name and name.endswith("_x86_64.whl")
+    assert name.startswith("mocapflow-0.1.0-cp311-abi3-manylinux_2_") and name.endswith("_x86_64.whl"), name
+    with zipfile.ZipFile(wheel) as whl:
+        kernels = [n for n in whl.namelist() if n.startswith("mocapflow/_native")]
+    assert kernels == ["mocapflow/_native.abi3.so"], kernels
 
 
 def test_installed_wheel_runs_without_cargo(venv, wheel):
