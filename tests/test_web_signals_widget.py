@@ -1,7 +1,8 @@
 """The notebook widget's views on a gait lab's C3D walk (issue 30, items 1 and 3), in Debian's chromium: the
 built front end (``src/mocapflow/display/static/widget.js``, what anywidget loads) rendered into a page with a
 model that holds what ``mocapflow.show(recording)`` syncs (``timed_payload``), at 1280x720, no notebook server.
-The plot's picker lists over the widget (its element clips what overflows) and picks with the keys; a force
+The plot's picker lists over the widget (its element clips what overflows, a notebook's cell may clip what is
+fixed inside it: the list is in a layer of its own on the page) and picks with the keys; a force
 plate's vertical force is plotted on an axis of its own; the plot's cursor and the player's time agree after
 hovering the plot, and the model's ``time`` (what Python reads) is the same; the camera follows the walk.
 
@@ -77,10 +78,13 @@ def page(walk):
 def test_the_picker_lists_over_the_widget_and_picks_a_force_plate(page, walk):
     plot = page.get_by_test_id("mfw-plot")
     click_seen(page, plot.get_by_test_id("plot-pick"))
-    pop = plot.get_by_test_id("plot-pick-pop")
+    pop = page.get_by_test_id("plot-pick-pop")
     pop.wait_for()
+    # in a layer on the page's body (a notebook's cell may clip what is fixed inside it), styled as the widget
+    assert pop.evaluate("(el) => el.parentElement.matches('body > .mocapflow-widget.mfw-layer')")
+    assert pop.evaluate("(el) => getComputedStyle(el).position") == "fixed"
     # the list reaches below the widget's bottom edge (the widget clips what overflows it) and is seen there
-    widget = page.locator(".mocapflow-widget").bounding_box()
+    widget = page.locator("#cell").bounding_box()
     box = pop.bounding_box()
     assert box["y"] + box["height"] > widget["y"] + widget["height"], (box, widget)
     seen_centre(pop.locator(".picker-item").last)

@@ -3,6 +3,7 @@
 // A missing sample is a gap in the line; a gap-filled marker sample (the preview's `filled` runs) is drawn
 // dashed in a lighter shade of its line's colour, by a companion series; the plot shares the time cursor.
 import { useEffect, useMemo, useRef, useState } from "react";
+import { createPortal } from "react-dom";
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
 import { seriesColor } from "../colors";
@@ -292,6 +293,20 @@ function popPlace(button: HTMLElement): { left: number; top?: number; bottom?: n
   return below >= 220 || below >= above ? { left, top: r.bottom + 2, maxHeight: below } : { left, bottom: window.innerHeight - r.top + 2, maxHeight: above };
 }
 
+/** Where the picker's list is put: in the view itself in the workbench (fixed, above everything); for the notebook
+ * widget, in a layer of the widget's own class on the page's body, since a notebook's cell may contain what is
+ * fixed inside it (JupyterLab's windowed cells are ``contain: layout paint``) and would clip the list. */
+function layerFor(button: HTMLElement | null): HTMLElement | null {
+  if (!button?.closest(".mocapflow-widget")) return null;
+  let layer = document.body.querySelector<HTMLElement>(":scope > .mocapflow-widget.mfw-layer");
+  if (!layer) {
+    layer = document.body.appendChild(document.createElement("div"));
+    layer.className = "mocapflow-widget mfw-layer";
+    layer.addEventListener("keydown", (e) => e.stopPropagation()); // typing in the search is not a notebook shortcut
+  }
+  return layer;
+}
+
 /** The channel/marker picker: a button that opens a list over everything; typing filters it, the arrows move
  * through it, Enter (or a click) checks or unchecks the highlighted name, Esc or a click outside closes it.
  * The search keeps the focus while the list is open (a click on a name or a button does not take it); opened
@@ -332,12 +347,13 @@ export function Picker({ names, picked, onChange }: { names: Pickable[]; picked:
     else if (e.key === "Enter") { e.preventDefault(); if (shown[active]) toggle(shown[active].name); }
   };
   let group: Group | null = null;
+  const portal = (el: React.ReactElement, layer: HTMLElement | null) => (layer ? createPortal(el, layer) : el);
   return (
     <span className="picker">
       <button ref={button} className="small" data-testid="plot-pick" aria-expanded={open} onClick={() => setOpen((o) => !o)} title={`choose the ${what} to plot`}>
         {names.some((n) => n.group !== "markers") ? "signals" : "markers"}: {picked.size}/{names.length} ▾
       </button>
-      {open && place && (
+      {open && place && portal(
         <div ref={pop} className="picker-pop" data-testid="plot-pick-pop" role="dialog" onKeyDown={onKey}
           onMouseDown={(e) => { if (!(e.target as HTMLElement).matches("input:not([type=checkbox])")) e.preventDefault(); }}
           style={{ left: place.left, top: place.top, bottom: place.bottom, maxHeight: place.maxHeight }}>
@@ -361,8 +377,7 @@ export function Picker({ names, picked, onChange }: { names: Pickable[]; picked:
             })}
             {!shown.length && <div className="muted small-text">nothing matches “{q}”</div>}
           </div>
-        </div>
-      )}
+        </div>, layerFor(button.current))}
     </span>
   );
 }
