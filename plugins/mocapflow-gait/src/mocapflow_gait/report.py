@@ -215,13 +215,13 @@ def _draw_scores(fig, scores: GaitScores) -> None:
     ax.legend(fontsize=7.5, frameon=False, loc="upper left")
 
 
-def _draw_events(fig, session, trials: list[str], top: float = 0.3) -> None:
+def _draw_events(fig, session, trials: list[str]) -> None:
     """One timeline per trial: a row per side (strikes down, foot offs up; stored events filled above the
-    line, detected hollow below it); ``top`` the margin above (inches)."""
+    line, detected hollow below it)."""
     from matplotlib.ticker import MaxNLocator
 
     axes = fig.subplots(max(len(trials), 1), 1, squeeze=False, gridspec_kw={
-        **_margins(fig, 0.75, 0.15, top, 0.7), "hspace": 0.75})[:, 0]
+        **_margins(fig, 0.75, 0.15, 0.3, 0.7), "hspace": 0.75})[:, 0]
     events = session.events
     for ax, trial in zip(axes, trials):
         rows = events[events["trial"] == trial]
