@@ -302,6 +302,10 @@ def test_stored_and_detected_events_on_one_timeline_with_an_axis_a_legend_and_th
         if (Math.abs(d[o] - 255) + Math.abs(d[o + 1] - 107) + Math.abs(d[o + 2] - 107) < 30) l++;
         if (Math.abs(d[o] - 46) + Math.abs(d[o + 1] - 204) + Math.abs(d[o + 2] - 113) < 30) r++; } return [l, r]; }""")
     assert ink[0] > 100 and ink[1] > 100, ink
+    # a click on a listed event moves the shared time cursor there (the player and plots follow)
+    row = events.get_by_test_id("events-table").locator("tbody tr", has_text=f"{stored[2].time:.3f}")
+    click_seen(page, row)
+    page.wait_for_function("(t) => Math.abs(window.__mocapflow.timeCursor.get() - t) < 1e-9", arg=stored[2].time)
 
 
 def test_the_timeline_fits_a_narrow_view(run):
