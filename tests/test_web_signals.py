@@ -224,7 +224,7 @@ def test_markers_are_labelled_on_hover_and_when_selected(run):
     page.mouse.move(box["x"] + x, box["y"] + y)
     label = player.locator("[data-testid=player-label].hovered")
     label.wait_for()
-    assert label.inner_text() in ("LHEE", "LTOE", "LANK")  # the marker under the mouse (the foot's are close)
+    assert label.inner_text() == "LHEE"  # the marker under the mouse (the first one drawn there)
     name = label.inner_text()
     page.mouse.click(box["x"] + x, box["y"] + y)  # selected: labelled after the mouse left
     page.mouse.move(box["x"] + 2, box["y"] + 2)

@@ -123,12 +123,12 @@ function labeller(host: HTMLElement, tracks: Track[]) {
   const nameOf = (key: string) => { const [ti, j] = key.split(":").map(Number); return tracks[ti]?.names[j] ?? `#${j}`; };
   /** The point nearest to (x, y) on screen within ``radius`` pixels. */
   const nearest = (x: number, y: number, time: number, project: Project, radius = 10): string | null => {
-    let best: string | null = null, bestD = radius * radius;
+    let best: string | null = null, bestD = radius * radius + 1e-9;
     tracks.forEach((tr, ti) => (tr.frames[frameAt(tr.times, time)] ?? []).forEach((p, j) => {
       const s = p && project(p);
       if (!s) return;
       const d = (s[0] - x) ** 2 + (s[1] - y) ** 2;
-      if (d <= bestD) { bestD = d; best = `${ti}:${j}`; }
+      if (d < bestD) { bestD = d; best = `${ti}:${j}`; } // the first of points drawn at one place
     }));
     return best;
   };
