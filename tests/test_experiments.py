@@ -13,11 +13,14 @@ import pytest
 
 from mocapflow.data.table import Table
 from mocapflow.errors import MocapflowError
+from mocapflow.experiments import codec_curve as K
 from mocapflow.experiments import graphs as G
 from mocapflow.experiments.paper import PAPER_TABLE1, run_paper
 from mocapflow.flow import dumps, load, run
 
 REPO = Path(__file__).resolve().parents[1]
+MEASUREMENTS = REPO.parent / "shared" / "docs" / "measurements.md"
+"""ACL's figures, measured outside the project (the codec's rate–distortion section reads them)."""
 
 
 @pytest.mark.parametrize("name", sorted(G.EXAMPLES()))
@@ -84,7 +87,7 @@ def report(tmp_path_factory):
             mp.setattr(G, name, _relabelled(getattr(G, name)))
         lines: list[str] = []
         started = time.monotonic()
-        path = run_paper(out, seeds=3, auto_seeds=1, log=lines.append)
+        path = run_paper(out, seeds=3, auto_seeds=1, log=lines.append, measurements=MEASUREMENTS)
         (out / "run.log").write_text("\n".join(lines + [f"wall {time.monotonic() - started:.3f}"]))
         return path
 
@@ -140,3 +143,46 @@ def test_report_tables_have_the_expected_rows_and_finite_values(report):
     joints = Table.read(out / "all_joints.csv")
     assert {"cmu_12_01_walk", "cmu_131_02_start_walk_stop"} <= set(joints.column("recording"))
     assert all(math.isfinite(v) for v in joints.column("sum_dq"))
+
+
+def test_the_whole_motion_rate_distortion_has_the_codec_the_drop_levels_scheme_and_acl(report):
+    out, text = report.parent, report.read_text()
+    assert (out / "codec_rate_distortion.png").stat().st_size > 30_000
+    assert "](codec_rate_distortion.png)" in text and "### Rate–distortion of the whole motion" in text
+    rows = Table.read(out / "codec_rate_distortion.csv")
+    seconds = 524 / 120.00048  # cmu_12_01_walk.bvh, the whole file, 31 joints
+    codec = rows.where(scheme=K.CODEC, rate_hz=120.0).rows
+    assert [r["tolerance_pct"] for r in codec] == pytest.approx([100 * s for s in K.SHARES])
+    for r in codec:
+        assert 0.9 * r["tolerance_pct"] < r["max_error_pct"] <= r["tolerance_pct"] or r["tolerance_pct"] == 1
+        assert r["max_error_pct"] <= r["tolerance_pct"]
+        assert r["bytes_per_joint_s"] == pytest.approx(r["bytes"] / 31 / seconds)
+    assert [r["bytes"] for r in codec] == sorted((r["bytes"] for r in codec), reverse=True)
+    assert 5_000 < codec[0]["bytes"] < 40_000 and codec[-1]["bytes"] < 0.6 * codec[0]["bytes"]
+    drops = rows.where(scheme=K.DROP).rows
+    assert [str(r["levels_dropped"]) for r in drops] == list(G.DROPS) and {r["frames"] for r in drops} == {512}
+    assert drops[0]["bytes"] > drops[1]["bytes"] > drops[2]["bytes"]
+    assert 0.1 < drops[0]["max_error_pct"] < drops[1]["max_error_pct"] < drops[2]["max_error_pct"] < 10
+    acl = rows.where(scheme=K.ACL).rows
+    assert [(r["rate_hz"], r["frames"], r["bytes_per_joint_s"], r["tolerance_pct"]) for r in acl] == \
+        [(120.0, 524, 263.7, 0.05), (30.0, 131, 82.4, 0.05)]
+    assert K.acl_figures(MEASUREMENTS)["cmu_12_01_walk.bvh"] == (263.7, 82.4)
+    ours = {r["rate_hz"]: r for r in rows.where(scheme=K.CODEC, tolerance_pct=0.05)}
+    assert ours[30.0]["frames"] == 131 and ours[30.0]["max_error_pct"] <= 0.05
+    for r in acl:  # the codec is smaller than ACL at both rates, by the factors the text states
+        assert ours[r["rate_hz"]]["bytes_per_joint_s"] < r["bytes_per_joint_s"]
+        ratio = r["bytes_per_joint_s"] / ours[r["rate_hz"]]["bytes_per_joint_s"]
+        assert f"at {r['rate_hz']:g} Hz ACL takes {r['bytes_per_joint_s']:.1f} B/(joint·s)" in text
+        assert f"({ratio:.2f}× smaller)" in text
+    assert text.count("| ACL (measured elsewhere, measurements.md) | whole file |") == 2
+
+
+def test_without_the_measurements_file_the_section_says_so_and_draws_the_codec_alone(report, tmp_path):
+    missing = tmp_path / "docs" / "measurements.md"
+    assert K.acl_figures(missing) is None
+    rows = Table([r for r in Table.read(report.parent / "codec_rate_distortion.csv") if r["scheme"] != K.ACL])
+    text = K.write(tmp_path, rows, "cmu_12_01_walk.bvh", missing, found=False)
+    assert f"looked for at `{missing}`) are not on this machine: the codec is drawn without them." in text
+    assert "ACL takes" not in text and "| ACL" not in text
+    assert (tmp_path / "codec_rate_distortion.png").stat().st_size > 20_000
+    assert len(Table.read(tmp_path / "codec_rate_distortion.csv")) == len(rows)

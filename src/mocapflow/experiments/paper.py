@@ -4,7 +4,9 @@ Runs the graphs of :mod:`mocapflow.experiments.graphs` through the flow engine,
 collects their result tables and writes, into one folder:
 
 - ``report.md``: Tables 1 and 2 in the paper's layout with the paper's numbers
-  beside ours, every method compared, rate–distortion, the best threshold per
+  beside ours, every method compared, rate–distortion (of one joint's lifting details, and of
+  the whole motion: the ``.mfc`` codec beside the paper's drop-levels scheme and ACL's measured
+  figures, :mod:`~mocapflow.experiments.codec_curve`), the best threshold per
   noise level, the protocol over every joint of every recording, and where
   Euler-angle filtering breaks;
 - ``*.csv``: every row measured (one per seed, method and joint) and the
@@ -34,6 +36,7 @@ from mocapflow import analysis as A
 from mocapflow.atomic import atomic_write
 from mocapflow.data.table import Table
 from mocapflow.errors import MocapflowError
+from mocapflow.experiments import codec_curve
 from mocapflow.experiments import graphs as G
 from mocapflow.experiments.auto_denoising import section as auto_denoising_section
 from mocapflow.flow import Graph, run, save
@@ -319,17 +322,29 @@ def _figure3(exp: Experiment, data: G.KneeData) -> None:
                  start_s=data.first / motion.rate)
 
 
+def _measurements(data: list[Path]) -> Path | None:
+    """Where ACL's figures are: ``docs/measurements.md`` beside the first ``--data`` folder that has one
+    (the shared layout: ``shared/data`` and ``shared/docs``), else where the first would be."""
+    found = [d.parent / "docs" / "measurements.md" for d in data]
+    return next((p for p in found if p.is_file()), found[0] if found else None)
+
+
 def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = None, seeds: int = 20,
-              executor: str = "threads", auto_seeds: int = 4, log: Callable[[str], None] = print) -> Path:
+              executor: str = "threads", auto_seeds: int = 4, log: Callable[[str], None] = print,
+              measurements: str | Path | None = None) -> Path:
     """Run every experiment and write the report; returns the path of ``report.md``.
 
     ``seeds``: noise seeds per Table 1 row; ``auto_seeds``: per case of the automatic-denoising
-    section, whose cases run on processes unless ``executor`` is ``"inline"``."""
+    section, whose cases run on processes unless ``executor`` is ``"inline"``; ``measurements``:
+    the ``measurements.md`` with ACL's figures (default: ``../docs/measurements.md`` of a ``data``
+    folder; the section says so when there is none)."""
     exp = Experiment(Path(out), seeds, executor, [Path(d) for d in data or []], log)
     exp.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     primary, variant = G.PAPER_KNEE, KNEE_100HZ
     log(f"Experiments of the paper, results in {exp.out}/")
+    acl = _measurements(exp.data) if measurements is None else Path(measurements)
+    codec_finish = codec_curve.start(resolve(primary.path), acl, "inline" if exp.executor == "inline" else "processes")
     _figure3(exp, primary)
     t1_rows, t1_nodes = _table1(exp, primary, "cmu12_120hz", figure=True)
     t1_text, t1_stats = _table1_report(t1_rows, t1_nodes, primary, seeds)
@@ -344,6 +359,7 @@ def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = Non
     ts_text = _threshold_sweep(exp, primary)
     aj_text, aj_rows, aj_nodes = _all_joints(exp)
     gimbal_text = _gimbal_case(exp, aj_rows, aj_nodes, _dataset_patterns(exp))
+    codec_text = codec_finish(exp.out, log)
     auto_text = auto_denoising_section(exp.out, exp.data, seeds=auto_seeds, log=log,
                                        executor="inline" if exp.executor == "inline" else "processes")
     elapsed = time.perf_counter() - t0
@@ -352,7 +368,8 @@ def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = Non
         fh.write(_report(dict(
             primary=primary, variant=variant, seeds=seeds, elapsed=elapsed, t1_text=t1_text, t1_stats=t1_stats,
             t1b_text=t1b_text, t1b_stats=t1b_stats, t1_nodes=t1_nodes, t1b_nodes=t1b_nodes, t2_text=t2_text,
-            t2b_text=t2b_text, rd_text=rd_text, ts_text=ts_text, aj_text=aj_text, gimbal_text=gimbal_text,
+            t2b_text=t2b_text, rd_text=rd_text, codec_text=codec_text, ts_text=ts_text, aj_text=aj_text,
+            gimbal_text=gimbal_text,
             why_text=_why_text(t1_stats, t1_nodes, t2_rows, t2_nodes)))
             + "\n## Automatic denoising\n\n" + auto_text + "\n")
     log(f"Done in {elapsed:.0f} s. Report: {report}")
@@ -430,6 +447,8 @@ def _report(v: dict) -> str:
         "## Why our numbers differ from the paper's", "", v["why_text"], "",
         "## Beyond the paper", "",
         "### Rate–distortion", "", v["rd_text"], "",
+        "### Rate–distortion of the whole motion: the codec, the paper's drop-levels scheme and ACL", "",
+        v["codec_text"], "",
         "### The best threshold per noise level", "", v["ts_text"], "",
         "### Every joint of every recording", "", v["aj_text"], "",
         "### Where Euler-angle filtering breaks", "", v["gimbal_text"], "",
