@@ -311,7 +311,7 @@ function layerFor(button: HTMLElement | null): HTMLElement | null {
  * through it, Enter (or a click) checks or unchecks the highlighted name, Esc or a click outside closes it.
  * The search keeps the focus while the list is open (a click on a name or a button does not take it); opened
  * again, it shows the last filter selected, so that typing replaces it. */
-export function Picker({ names, picked, onChange }: { names: Pickable[]; picked: Set<string>; onChange: (s: Set<string>) => void }) {
+function Picker({ names, picked, onChange }: { names: Pickable[]; picked: Set<string>; onChange: (s: Set<string>) => void }) {
   const [open, setOpen] = useState(false);
   const [q, setQ] = useState("");
   const [active, setActive] = useState(0);
