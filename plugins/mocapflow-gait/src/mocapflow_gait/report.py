@@ -215,40 +215,51 @@ def _draw_scores(fig, scores: GaitScores) -> None:
     ax.legend(fontsize=7.5, frameon=False, loc="upper left")
 
 
-def _draw_events(fig, session, trials: list[str]) -> None:
-    """One timeline per trial: a row per side (strikes down, foot offs up; stored events filled above the
-    line, detected hollow below it)."""
-    from matplotlib.ticker import MaxNLocator
+_TRIAL_ROWS = 2.6
+"""Rows of the events figure per trial: left, right and the gap above them with the trial's name."""
 
-    axes = fig.subplots(max(len(trials), 1), 1, squeeze=False, gridspec_kw={
-        **_margins(fig, 0.75, 0.15, 0.3, 0.7), "hspace": 0.75})[:, 0]
+
+def _draw_events(fig, session, trials: list[str]) -> None:
+    """The events of ``trials`` on one axis: a row per trial and side (strikes down, foot offs up; stored
+    events filled above the row's line, detected hollow below it), each trial's times counted from its
+    first event, whose time is given beside its name. One axis for all (not one per trial): a tenth of
+    the artists to draw."""
+    from matplotlib.ticker import MaxNLocator
+    from matplotlib.transforms import blended_transform_factory
+
+    ax = fig.subplots(gridspec_kw=_margins(fig, 0.75, 0.15, 0.15, 0.7))
     events = session.events
-    for ax, trial in zip(axes, trials):
+    marks: dict[tuple, tuple[list, list]] = {}
+    span = 0.0
+    for k, trial in enumerate(trials):
         rows = events[events["trial"] == trial]
+        start = float(rows["time_s"].min()) if len(rows) else 0.0
+        span = max(span, float(rows["time_s"].max()) - start if len(rows) else 0.0)
+        top = -_TRIAL_ROWS * k
+        ax.text(0.0, top + 0.55, f"{trial}" + (f"  (from {start:.2f} s)" if len(rows) else "  (no events)"),
+                transform=blended_transform_factory(ax.transAxes, ax.transData), fontsize=7.5, va="center")
         for y, side in enumerate(("L", "R")):
-            colour = SIDE_COLOURS[side]
             for kind in ("strike", "off"):
                 for origin, filled in (("stored", True), ("detected", False)):
                     t = rows.loc[(rows["side"] == side) & (rows["event"] == kind) & (rows["origin"] == origin),
-                                 "time_s"].to_numpy(float)
-                    ax.plot(t, np.full(t.shape, -y + (0.17 if filled else -0.17)), ls="", ms=5,
-                            marker="v" if kind == "strike" else "^", mfc=colour if filled else "none", mec=colour,
-                            mew=0.9, zorder=3)
-        ax.set_yticks([0, -1], [SIDE_NAMES["L"], SIDE_NAMES["R"]], fontsize=7)
-        ax.set_ylim(-1.5, 0.5)
-        ax.xaxis.set_major_locator(MaxNLocator(6))
-        ax.grid(True, axis="x", color="#eeeeee", lw=0.5)
-        ax.set_title(trial, fontsize=8, loc="left", pad=2)
-        if len(rows):
-            lo, hi = float(rows["time_s"].min()), float(rows["time_s"].max())
-            pad = max(0.1, 0.05 * (hi - lo))
-            ax.set_xlim(lo - pad, hi + pad)
-        else:
-            ax.text(0.5, 0.5, "no events", transform=ax.transAxes, ha="center", va="center", fontsize=7,
-                    color="#888888")
-    axes[-1].set_xlabel("time (s)", fontsize=7.5)
-    for ax in axes:
-        _place_labels(fig, ax, 0.5)
+                                 "time_s"].to_numpy(float) - start
+                    xs, ys = marks.setdefault((side, kind, filled), ([], []))
+                    xs.extend(t)
+                    ys.extend([top - y + (0.17 if filled else -0.17)] * len(t))
+    for (side, kind, filled), (xs, ys) in marks.items():
+        colour = SIDE_COLOURS[side]
+        ax.plot(xs, ys, ls="", ms=5, marker="v" if kind == "strike" else "^", mfc=colour if filled else "none",
+                mec=colour, mew=0.9, zorder=3)
+    for k in range(1, len(trials)):
+        ax.axhline(-_TRIAL_ROWS * k + 0.95, color="#dddddd", lw=0.6)
+    ax.set_yticks([-_TRIAL_ROWS * k - y for k in range(len(trials)) for y in (0, 1)],
+                  [SIDE_NAMES[s] for _ in trials for s in ("L", "R")], fontsize=7)
+    ax.set_ylim(-_TRIAL_ROWS * max(len(trials), 1) + 1.1, 0.95)
+    ax.set_xlim(-0.1, span + 0.1)
+    ax.xaxis.set_major_locator(MaxNLocator(10))
+    ax.grid(True, axis="x", color="#eeeeee", lw=0.5)
+    ax.set_xlabel("time from the trial's first event (s)", fontsize=7.5)
+    _place_labels(fig, ax, 0.5)
     from matplotlib.lines import Line2D
 
     handles = [Line2D([], [], ls="", marker="v", color="#444444", label="strike"),
