@@ -227,7 +227,7 @@ class _LowRank:
         self.pos, self.m, self.cols = pos, m, list(predictors) + [m]
         rows = np.flatnonzero(stat.valid[:, m] & stat.valid[:, list(predictors)].all(axis=1))
         self.frames = rows * stat.step  # the training frames, increasing
-        x = stat.pos[rows][:, self.cols]  # (T, K+1, 3)
+        x = stat.pos[rows[:, None], self.cols]  # (T, K+1, 3)
         x = self.rows = (x - x[:, :-1].mean(axis=1, keepdims=True)).reshape(rows.size, -1)  # (T, 3(K+1))
         self.count, self.s1, self.s2 = x.shape[0], x.sum(axis=0), x.T @ x
         k = len(predictors)
