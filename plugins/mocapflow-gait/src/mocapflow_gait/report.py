@@ -127,12 +127,11 @@ def _place_labels(fig, ax, left: float) -> None:
 
 def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | None, foot_off: dict) -> None:
     """One axis per variable of ``panel`` (rows x 3 columns); empty cells stay blank."""
-    columns = max(len(row) for _, row in panel)
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.ticker import MaxNLocator, NullLocator
 
-    axes = fig.subplots(len(panel), columns, sharex=True, squeeze=False, gridspec_kw={
+    columns = max(len(row) for _, row in panel)
+    axes = fig.subplots(len(panel), columns, squeeze=False, gridspec_kw={
         **_margins(fig, 0.75, 0.12, 0.25, 0.75), "wspace": 0.5 if columns > 3 else 0.3, "hspace": 0.3})
-    axes[0, 0].set_xticks(range(0, 101, 20))  # shared by the panel; few ticks, few labels to draw
     x = np.arange(101)
     for r, (row_title, row) in enumerate(panel):
         for c in range(columns):
@@ -169,8 +168,10 @@ def _draw_panel(fig, panel, curves: dict, units: dict, reference: Reference | No
                 ax.set_ylabel(units[variable], fontsize=7, color="#555555")
             _place_labels(fig, ax, 0.42)
             if r == len(panel) - 1 or not any(row2[c] for _, row2 in panel[r + 1:] if c < len(row2)):
+                ax.set_xticks(range(0, 101, 20))
                 ax.set_xlabel("% gait cycle", fontsize=7.5)
-                ax.tick_params(labelbottom=True)
+            else:  # % cycle ticks on the lowest axis of a column only: fewer ticks to make and draw
+                ax.xaxis.set_major_locator(NullLocator())
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
