@@ -1,0 +1,174 @@
+"""Every public name of mocapflow and of the gait plug-in has a docstring.
+
+A module's public names are its ``__all__`` where it has one, else every name not starting with ``_``
+that the module itself defines (functions, classes, and module-level constants, whose doc is a ``#:``
+comment before the assignment or a string right after it, as Sphinx's autodoc reads them). A public
+class's own public methods and properties count too (a method may inherit its docstring from the
+method it overrides, as autodoc shows it). Private modules (a dotted part starting with ``_``) and
+``__main__`` modules are not walked.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import enum
+import importlib
+import inspect
+import pkgutil
+import types
+from functools import lru_cache
+from pathlib import Path
+
+import mocapflow
+import mocapflow_gait
+
+PACKAGES = (mocapflow, mocapflow_gait)
+
+# Names still without a docstring, allowed while they are written (empty: none allowed).
+ALLOWED: frozenset[str] = frozenset()
+
+
+def _modules() -> list[types.ModuleType]:
+    found = []
+    for package in PACKAGES:
+        found.append(package)
+        for info in pkgutil.walk_packages(package.__path__, package.__name__ + "."):
+            parts = info.name.split(".")
+            if any(p.startswith("_") for p in parts[1:]):
+                continue
+            found.append(importlib.import_module(info.name))
+    return found
+
+
+@lru_cache(maxsize=None)
+def _documented_data(module_name: str) -> frozenset[str]:
+    """Module-level names assigned with a ``#:`` comment before them or a string literal after them."""
+    module = importlib.import_module(module_name)
+    path = getattr(module, "__file__", None)
+    if not path or not path.endswith(".py"):
+        return frozenset()
+    source = Path(path).read_text(encoding="utf-8")
+    lines = source.splitlines()
+    tree = ast.parse(source)
+    names = set()
+    body = tree.body
+    for i, stmt in enumerate(body):
+        if isinstance(stmt, ast.Assign):
+            targets = [t.id for t in stmt.targets if isinstance(t, ast.Name)]
+        elif isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name):
+            targets = [stmt.target.id]
+        else:
+            continue
+        before = lines[stmt.lineno - 2].strip() if stmt.lineno >= 2 else ""
+        after = body[i + 1] if i + 1 < len(body) else None
+        string_after = (isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
+                        and isinstance(after.value.value, str) and after.value.value.strip())
+        inline = "#:" in lines[stmt.end_lineno - 1]
+        if before.startswith("#:") or string_after or inline:
+            names.update(targets)
+    return frozenset(names)
+
+
+@lru_cache(maxsize=None)
+def _module_data(module_name: str) -> frozenset[str]:
+    """The names a module assigns at its top level (constants, aliases)."""
+    module = importlib.import_module(module_name)
+    path = getattr(module, "__file__", None)
+    if not path or not path.endswith(".py"):
+        return frozenset()
+    names = set()
+    for stmt in ast.parse(Path(path).read_text(encoding="utf-8")).body:
+        if isinstance(stmt, ast.Assign):
+            names.update(t.id for t in stmt.targets if isinstance(t, ast.Name))
+        elif isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name):
+            names.add(stmt.target.id)
+    return frozenset(names)
+
+
+def _own_doc(obj) -> str:
+    """The docstring an object was given itself (not a base class's, not a dataclass's generated one)."""
+    if inspect.isclass(obj):
+        doc = obj.__dict__.get("__doc__") or ""
+        generated = doc.startswith(obj.__name__ + "(") and (dataclasses.is_dataclass(obj) or hasattr(obj, "_fields"))
+        return "" if generated or (issubclass(obj, enum.Enum) and doc == "An enumeration.") else doc.strip()
+    return (inspect.getdoc(obj) or "").strip()
+
+
+def _members(cls) -> list[tuple[str, object]]:
+    """A class's own public methods and properties, as ``(name, function)``."""
+    found = []
+    for name, attr in vars(cls).items():
+        if name.startswith("_"):
+            continue
+        if isinstance(attr, (staticmethod, classmethod)):
+            attr = attr.__func__
+        if isinstance(attr, property):
+            found.append((name, attr))
+        elif inspect.isfunction(attr):
+            # inherited docs count: inspect.getdoc looks the name up along the MRO
+            found.append((name, getattr(cls, name)))
+    return found
+
+
+def _public(module: types.ModuleType) -> list[tuple[str, object]]:
+    if hasattr(module, "__all__"):
+        return [(name, getattr(module, name)) for name in module.__all__]
+    found = []
+    for name, obj in vars(module).items():
+        if name.startswith("_"):
+            continue
+        if inspect.isfunction(obj) or inspect.isclass(obj):
+            if getattr(obj, "__module__", None) == module.__name__:
+                found.append((name, obj))
+        elif name in _module_data(module.__name__) and not inspect.ismodule(obj):
+            found.append((name, obj))
+    return found
+
+
+def undocumented() -> list[str]:
+    """Every public name without a docstring, as ``module.name`` (``module.Class.member`` for members)."""
+    missing, seen = [], set()
+    for module in _modules():
+        if not (module.__doc__ or "").strip():
+            missing.append(module.__name__)
+        for name, obj in _public(module):
+            if inspect.isfunction(obj) or inspect.isclass(obj) or isinstance(obj, property):
+                home = getattr(obj, "__module__", module.__name__) or module.__name__
+                key = (home, getattr(obj, "__qualname__", name))
+                if key in seen:
+                    continue
+                seen.add(key)
+                where = f"{home}.{key[1]}" if home.startswith(("mocapflow", "mocapflow_gait")) else \
+                    f"{module.__name__}.{name}"
+                if not _own_doc(obj):
+                    missing.append(where)
+                if inspect.isclass(obj) and home.split(".")[0] in ("mocapflow", "mocapflow_gait"):
+                    for member, fn in _members(obj):
+                        if not _own_doc(fn):
+                            missing.append(f"{where}.{member}")
+            elif callable(obj) and not inspect.ismodule(obj):
+                continue                                     # a partial or an instance: documented by its type
+            elif name not in _documented_data(module.__name__) and (module.__name__, name) not in seen:
+                seen.add((module.__name__, name))
+                if name in _module_data(module.__name__):
+                    missing.append(f"{module.__name__}.{name}")
+    return sorted(set(missing))
+
+
+def test_every_public_name_has_a_docstring():
+    missing = undocumented()
+    unexpected = [name for name in missing if name not in ALLOWED]
+    assert not unexpected, f"{len(unexpected)} public names without a docstring:\n" + "\n".join(unexpected)
+
+
+def test_the_walk_finds_the_known_names():
+    # the walk reaches the package, the plug-in, the nodes and class members
+    modules = {m.__name__ for m in _modules()}
+    assert {"mocapflow", "mocapflow.io", "mocapflow.nodes.smoothing", "mocapflow.flow.spec",
+            "mocapflow_gait.detect", "mocapflow_gait.nodes"} <= modules
+    assert not any(part.startswith("_") for name in modules for part in name.split(".")[1:])
+    names = dict(_public(mocapflow))
+    assert names["show"] is mocapflow.show and names["read"] is mocapflow.io.read
+    members = dict(_members(mocapflow.flow.spec.NodeSpec))
+    assert {"input", "output", "setting", "to_dict"} <= set(members)
