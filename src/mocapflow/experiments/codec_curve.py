@@ -61,8 +61,7 @@ def _row(scheme: str, clip: str, motion: Motion, nbytes: int, error: float | Non
          share: float | None = None, seconds: float | None = None, dropped: str | None = None) -> dict:
     duration = motion.n_frames / motion.rate
     return {"scheme": scheme, "clip": clip, "levels_dropped": dropped, "rate_hz": round(motion.rate, 3),
-            "frames": motion.n_frames,
-            "joints": motion.n_joints, "tolerance_pct": None if share is None else 100 * share,
+            "frames": motion.n_frames, "joints": motion.n_joints, "tolerance_pct": None if share is None else 100 * share,
             "bytes": nbytes, "bytes_per_joint_s": nbytes / motion.n_joints / duration,
             "max_error_pct": None if error is None else 100 * error / height, "encode_s": seconds}
 
@@ -209,7 +208,12 @@ def write(out: Path, rows: Table, name: str, source: str | Path | None, found: b
     whole = next(r for r in rows if r["clip"] == WHOLE)
     return "\n".join([
         f"Data: every joint ({whole['joints']}) of `{name}` ({whole['frames']} frames at {whole['rate_hz']:g} Hz). "
-        f"![whole-motion rate-distortion](codec_rate_distortion.png)", "",
+        "The codec (`mocapflow.io.encode_motion`) codes the whole file, as ACL was measured, and the same resampled "
+        "to 30 Hz (`Motion.resample`); the paper's scheme codes frames 1–512, Table 2's samples (frame 0 is a "
+        "T-pose, whose jump to frame 1 no dropped level could hold), its rotation vectors quantised to 0.01° "
+        "through lzma and the root translation as float32 through lzma. The error is the largest distance of "
+        "any joint or end site, after decoding and forward kinematics, on any frame. "
+        "![whole-motion rate-distortion](codec_rate_distortion.png)", "",
         _md(["scheme", "clip", "Hz", "tolerance [% of height]", "bytes", "B/(joint·s)",
              "max world error [% of height]", "encode [s CPU]"], table), "",
         _findings(rows, source, found)])
@@ -223,7 +227,8 @@ def _md(header: list[str], rows: list[list[str]]) -> str:
 def _findings(rows: Table, source: str | Path | None, found: bool) -> str:
     """What the rows show, in words computed from them."""
     rate = rows.rows[0]["rate_hz"]
-    codec = sorted((r for r in rows if r["scheme"] == CODEC and r["rate_hz"] == rate), key=lambda r: r["max_error_pct"])
+    codec = sorted((r for r in rows if r["scheme"] == CODEC and r["rate_hz"] == rate),
+                   key=lambda r: r["max_error_pct"])
     drops = [r for r in rows if r["scheme"] == DROP]
     within = all(r["max_error_pct"] <= r["tolerance_pct"] for r in rows if r["scheme"] == CODEC)
     coarse = codec[-1]
@@ -235,28 +240,37 @@ def _findings(rows: Table, source: str | Path | None, found: bool) -> str:
                     "the 0.5° bound on every local rotation (`MAX_ANGLE_STEP`), not the world tolerance, sets the "
                     "steps, and the curve flattens.")
     for d in drops:
-        within = [c for c in codec if c["max_error_pct"] <= d["max_error_pct"]]
-        best = min(within, key=lambda c: c["bytes_per_joint_s"]) if within else None
-        text.append(f"The paper's scheme with levels {d['levels_dropped']} dropped reaches a max error of "
-                    f"{d['max_error_pct']:.2f} % in {d['bytes_per_joint_s']:.0f} B/(joint·s)"
+        finer = [c for c in codec if c["max_error_pct"] <= d["max_error_pct"]]
+        best = min(finer, key=lambda c: c["bytes_per_joint_s"]) if finer else None
+        levels = str(d["levels_dropped"])
+        text.append(f"The paper's scheme with level{'s' if ',' in levels else ''} {levels} dropped reaches a max error "
+                    f"of {d['max_error_pct']:.2f} % in {d['bytes_per_joint_s']:.0f} B/(joint·s)"
                     + (f"; the codec stays within {best['max_error_pct']:.2f} % in {best['bytes_per_joint_s']:.0f} "
-                       f"({d['bytes_per_joint_s'] / best['bytes_per_joint_s']:.1f}× fewer bytes)." if best else
+                       f"B/(joint·s), {d['bytes_per_joint_s'] / best['bytes_per_joint_s']:.1f}× fewer." if best else
                        "; no codec point here is as coarse."))
     text.append("The paper's scheme bounds nothing (its error is whatever the dropped details held), and its bytes "
                 "leave out the skeleton that the codec's stream carries.")
     own = {r["rate_hz"]: r for r in rows if r["scheme"] == CODEC and r["tolerance_pct"] == 100 * ACL_SHARE}
     acl = {r["rate_hz"]: r for r in rows if r["scheme"] == ACL}
     if acl:
+        ratios = {hz: a["bytes_per_joint_s"] / own[hz]["bytes_per_joint_s"] for hz, a in acl.items()}
+        met = [f"{hz:g} Hz" for hz, x in ratios.items() if x >= 2.0]
+        missed = [f"{hz:g} Hz" for hz, x in ratios.items() if x < 2.0]
         text.append("ACL was built and measured elsewhere on the whole file at the same bound (every end site an "
-                    "ACL bone, its precision searched until its error was within 0.05 % of the height; its buffer "
-                    f"without names, `{source}`), drawn at the bound since its exact error is not recorded: "
-                    + "; ".join(f"at {hz:g} Hz ACL takes {a['bytes_per_joint_s']:.1f} B/(joint·s), the codec "
-                                f"{own[hz]['bytes_per_joint_s']:.1f} ({a['bytes_per_joint_s'] / own[hz]['bytes_per_joint_s']:.2f}× "
-                                "smaller)" for hz, a in acl.items()) + ".")
+                    "ACL bone, its precision searched until its error was within 0.05 % of the height; its whole "
+                    f"buffer without names, read from `{source}`; its bytes here are derived from its B/(joint·s)), "
+                    "drawn at the bound since its exact error is not recorded: "
+                    + "; ".join(f"at {hz:g} Hz ACL takes {acl[hz]['bytes_per_joint_s']:.1f} B/(joint·s), the codec "
+                                f"{own[hz]['bytes_per_joint_s']:.1f} ({x:.2f}× smaller)" for hz, x in ratios.items())
+                    + ". The target of issue 28 (2× smaller than ACL) is "
+                    + (f"met on this clip at {' and '.join(met)}" if met else "not met on this clip")
+                    + (f" and missed at {' and '.join(missed)}" if met and missed else "") + "; `benchmarks/"
+                    "bench_codec.py` gives the ratio on every bench clip.")
     elif found:
         text.append(f"`{source}` has no ACL figures for this clip: the codec is drawn alone.")
     else:
-        where = f"looked for at `{source}`" if source is not None else "looked for beside the `--data` folders, of which none was given"
+        where = (f"looked for at `{source}`" if source is not None
+                 else "looked for beside the `--data` folders, of which none was given")
         text.append(f"ACL's measurements (`measurements.md`, {where}) are not on this machine: the codec is "
                     "drawn without them.")
     return " ".join(text)
