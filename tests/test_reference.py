@@ -169,6 +169,7 @@ def test_the_walk_finds_the_known_names():
             "mocapflow_gait.detect", "mocapflow_gait.nodes"} <= modules
     assert not any(part.startswith("_") for name in modules for part in name.split(".")[1:])
     names = dict(_public(mocapflow))
-    assert names["show"] is mocapflow.show and names["read"] is mocapflow.io.read
+    assert names["show"] is mocapflow.show and names["open_registry"] is mocapflow.open_registry
+    assert dict(_public(mocapflow.io))["read"] is mocapflow.io.read
     members = dict(_members(mocapflow.flow.spec.NodeSpec))
     assert {"input", "output", "setting", "to_dict"} <= set(members)
