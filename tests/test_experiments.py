@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import re
 import subprocess
 import sys
@@ -19,7 +20,8 @@ from mocapflow.experiments.paper import PAPER_TABLE1, run_paper
 from mocapflow.flow import dumps, load, run
 
 REPO = Path(__file__).resolve().parents[1]
-MEASUREMENTS = REPO.parent / "shared" / "docs" / "measurements.md"
+SHARED = Path(os.environ.get("MOCAPFLOW_SHARED_DATA", REPO.parent / "shared" / "data"))
+MEASUREMENTS = SHARED.parent / "docs" / "measurements.md"
 """ACL's figures, measured outside the project (the codec's rate–distortion section reads them)."""
 
 
@@ -145,7 +147,7 @@ def test_report_tables_have_the_expected_rows_and_finite_values(report):
     assert all(math.isfinite(v) for v in joints.column("sum_dq"))
 
 
-def test_the_whole_motion_rate_distortion_has_the_codec_the_drop_levels_scheme_and_acl(report):
+def test_the_whole_motion_rate_distortion_has_the_codec_and_the_drop_levels_scheme(report):
     out, text = report.parent, report.read_text()
     assert (out / "codec_rate_distortion.png").stat().st_size > 30_000
     assert "](codec_rate_distortion.png)" in text and "### Rate–distortion of the whole motion" in text
@@ -154,21 +156,29 @@ def test_the_whole_motion_rate_distortion_has_the_codec_the_drop_levels_scheme_a
     codec = rows.where(scheme=K.CODEC, rate_hz=120.0).rows
     assert [r["tolerance_pct"] for r in codec] == pytest.approx([100 * s for s in K.SHARES])
     for r in codec:
-        assert 0.9 * r["tolerance_pct"] < r["max_error_pct"] <= r["tolerance_pct"] or r["tolerance_pct"] == 1
         assert r["max_error_pct"] <= r["tolerance_pct"]
         assert r["bytes_per_joint_s"] == pytest.approx(r["bytes"] / 31 / seconds)
+    # the encoder spends its slack, except at 1 %, where the 0.5° bound on local rotations binds first
+    assert all(r["max_error_pct"] > 0.9 * r["tolerance_pct"] for r in codec[:-1])
     assert [r["bytes"] for r in codec] == sorted((r["bytes"] for r in codec), reverse=True)
     assert 5_000 < codec[0]["bytes"] < 40_000 and codec[-1]["bytes"] < 0.6 * codec[0]["bytes"]
     drops = rows.where(scheme=K.DROP).rows
     assert [str(r["levels_dropped"]) for r in drops] == list(G.DROPS) and {r["frames"] for r in drops} == {512}
     assert drops[0]["bytes"] > drops[1]["bytes"] > drops[2]["bytes"]
     assert 0.1 < drops[0]["max_error_pct"] < drops[1]["max_error_pct"] < drops[2]["max_error_pct"] < 10
+    ours = {r["rate_hz"]: r for r in rows.where(scheme=K.CODEC, tolerance_pct=0.05)}
+    assert ours[30.0]["frames"] == 131 and ours[30.0]["max_error_pct"] <= 0.05
+
+
+@pytest.mark.skipif(not MEASUREMENTS.is_file(), reason=f"ACL's figures are not here ({MEASUREMENTS})")
+def test_the_whole_motion_rate_distortion_has_acl_beside_the_codec(report):
+    text = report.read_text()
+    rows = Table.read(report.parent / "codec_rate_distortion.csv")
     acl = rows.where(scheme=K.ACL).rows
     assert [(r["rate_hz"], r["frames"], r["bytes_per_joint_s"], r["tolerance_pct"]) for r in acl] == \
         [(120.0, 524, 263.7, 0.05), (30.0, 131, 82.4, 0.05)]
     assert K.acl_figures(MEASUREMENTS)["cmu_12_01_walk.bvh"] == (263.7, 82.4)
     ours = {r["rate_hz"]: r for r in rows.where(scheme=K.CODEC, tolerance_pct=0.05)}
-    assert ours[30.0]["frames"] == 131 and ours[30.0]["max_error_pct"] <= 0.05
     for r in acl:  # the codec is smaller than ACL at both rates, by the factors the text states
         assert ours[r["rate_hz"]]["bytes_per_joint_s"] < r["bytes_per_joint_s"]
         ratio = r["bytes_per_joint_s"] / ours[r["rate_hz"]]["bytes_per_joint_s"]
