@@ -41,9 +41,12 @@ ACL_SHARE = 0.0005
 """The bound ACL was measured at (0.05 % of the height)."""
 SHARES = (0.0001, ACL_SHARE, 0.002, 0.01)
 """The codec's tolerances as shares of the skeleton height (0.01 % to 1 %)."""
-CODEC, DROP = "codec (.mfc v2)", "lifting, levels dropped (paper)"
+CODEC = "codec (.mfc v2)"
+"""The ``scheme`` of the codec's rows."""
+DROP = "lifting, levels dropped (paper)"
+"""The ``scheme`` of the rows of the paper's drop-levels scheme."""
 ACL = "ACL (measured elsewhere, measurements.md)"
-"""The ``scheme`` labels of the rows."""
+"""The ``scheme`` of ACL's rows (figures read, not measured here)."""
 FIRST, FRAMES = 1, 512
 WHOLE = "whole file"
 _ACL_ROW = re.compile(r"^\| (\S+) \| \d+ \| \d+ \| ([\d.]+) \| [\d.]+ \| \d+ \| ([\d.]+) \|", re.M)
