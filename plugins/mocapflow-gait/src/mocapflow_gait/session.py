@@ -33,7 +33,7 @@ from mocapflow_gait.model import GaitSession, GaitTrial
 from mocapflow_gait.spatiotemporal import UNITS, cycle_parameters, to_metres
 from mocapflow_gait.variables import opensim_variable, pig_variable
 
-__all__ = ["analyse", "trial_paths", "trial_events", "trial_cycles", "trial_curves", "assemble", "left_out",
+__all__ = ["analyse", "analyse_trial", "trial_paths", "trial_events", "trial_cycles", "trial_curves", "assemble", "left_out",
            "EVENT_SOURCES"]
 
 EVENT_SOURCES = ("auto", "stored", "detected", "both")
@@ -462,15 +462,33 @@ def analyse(trials, *, events: str = "auto", body_mass: float | None = None, reg
         from mocapflow_gait.session_nodes import run_trials
 
         return assemble(run_trials(paths, events, body_mass, executor, workers, registry), body_mass)
-    done = []
+    return assemble([analyse_trial(path, events, body_mass, registry) for path in paths], body_mass)
+
+
+def analyse_trial(path: Path, events: str = "auto", body_mass: float | None = None, registry=None) -> GaitTrial:
+    """One trial read and analysed here: :func:`trial_events` then :func:`trial_curves`.
+
+    Parameters
+    ----------
+    path : Path
+        The trial's file (C3D; TRC with its OpenSim MOT beside it).
+    events : {"auto", "stored", "detected", "both"}
+        As :func:`analyse`'s.
+    body_mass : float, optional
+        kg, for a file without ``PROCESSING:Bodymass``.
+    registry : mocapflow.registry.Registry, optional
+        The registry whose formats read the files.
+
+    Returns
+    -------
+    GaitTrial
+        With its curves; left out (with the reason) when the file cannot be read or analysed.
+    """
     with warnings.catch_warnings():  # the readers' quirks: what matters for the session is in its warnings
         warnings.simplefilter("ignore")
-        for path in paths:
-            try:
-                rec = io.read(path, registry=registry)
-            except (MocapflowError, OSError) as exc:
-                done.append(left_out(GaitTrial(path.stem, str(path)), str(exc)))
-                continue
-            rec.metadata.setdefault("path", str(path))
-            done.append(trial_curves(trial_events(rec, events, registry), body_mass))
-        return assemble(done, body_mass)
+        try:
+            rec = io.read(path, registry=registry)
+        except (MocapflowError, OSError) as exc:
+            return left_out(GaitTrial(path.stem, str(path)), str(exc))
+        rec.metadata.setdefault("path", str(path))
+        return trial_curves(trial_events(rec, events, registry), body_mass)

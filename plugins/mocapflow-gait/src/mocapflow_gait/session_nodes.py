@@ -193,12 +193,18 @@ def run_trials(paths: list[Path], events: str = "auto", body_mass: float | None 
         One per path, in order; a file that cannot be read is a trial left out with the reason.
     """
     from mocapflow.flow import Graph, run
-    from mocapflow_gait.session import left_out
+    from mocapflow_gait.session import analyse_trial, left_out
 
     if any(SEPARATOR in str(p) for p in paths):
         raise ParameterError(f"a trial's path holds {SEPARATOR!r}: analyse it without an executor")
+    # the first trial here: what it imports on first use (scipy's filters, the C3D reader: 2.5 s, 20 times a
+    # trial's analysis) is then in every process the executor forks, instead of imported by each
+    first = [analyse_trial(paths[0], events, body_mass, registry)] if executor == "processes" and paths else []
+    rest = paths[len(first):]
+    if not rest:
+        return first
     g = Graph(registry=registry)
-    g.add("gait.trials", "trials", {"pattern": SEPARATOR.join(map(str, paths))})
+    g.add("gait.trials", "trials", {"pattern": SEPARATOR.join(map(str, rest))})
     g.add("gait.trial_events", "events", {"events": events})
     g.add("gait.cycles", "cycles")
     g.add("gait.normalise", "normalise", {"body_mass": float(body_mass or 0.0)})
@@ -208,8 +214,8 @@ def run_trials(paths: list[Path], events: str = "auto", body_mass: float | None 
     with warnings.catch_warnings():  # the readers' quirks: what matters for the session is in its warnings
         warnings.simplefilter("ignore")
         done = run(g, executor, workers=workers, cache=False, keep_events=False)["normalise.out"]
-    return [t if isinstance(t, GaitTrial) else left_out(GaitTrial(p.stem, str(p)), _message(t.error))
-            for p, t in zip(paths, done)]
+    return first + [t if isinstance(t, GaitTrial) else left_out(GaitTrial(p.stem, str(p)), _message(t.error))
+                    for p, t in zip(rest, done)]
 
 
 def _message(error: str) -> str:
