@@ -94,3 +94,17 @@ def test_the_bts_walk_gets_its_lost_markers_back_at_the_ends(shared_data):
     for j in range(m.n_markers):  # every gap listed once; a marker never seen (C7, shoulders) as one
         want = gaps_of(seen[:, j], edges=True) if seen[:, j].any() else [(0, m.n_frames)]
         assert [(f.start, f.stop) for f in fills if f.marker == j] == want
+
+
+def test_the_fill_gaps_node_fills_the_ends_unless_told_not_to(pig):
+    from mocapflow.data import Markers
+    from mocapflow.nodes import conditioning
+
+    pos, rate = pig
+    markers = Markers(LOWER, cut_edges(pos), rate)
+    both = conditioning.fill_gaps(markers, method="auto", max_gap_s=1.0).filled
+    inner = conditioning.fill_gaps(markers, method="auto", max_gap_s=1.0, fill_ends=False).filled
+    knee, psis = LOWER.index("LKNE"), LOWER.index("RPSI")
+    assert both.filled[:30, knee].all() and both.filled[-30:, psis].all()
+    assert np.isfinite(both.positions).all()
+    assert not inner.filled.any() and np.isnan(inner.positions[:30, knee]).all()

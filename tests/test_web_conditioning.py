@@ -51,7 +51,8 @@ def views(page, walk):
     ``(player view id, plot view id)``."""
     open_graph(page, {"format": "mocapflow-graph", "version": 1, "name": "fill", "annotations": [],
                       "nodes": {"read": node_("mocapflow.io.read", 0, 0, path="data/walk_gaps.c3d"),
-                                "fill": node_("mocapflow.condition.fill_gaps", 320, 0, method="auto", max_gap_s=1.0)},
+                                "fill": node_("mocapflow.condition.fill_gaps", 320, 0, method="auto", max_gap_s=1.0,
+                                              fill_ends=False)},  # only interior gaps: 0.3 s in, nothing filled
                       "edges": [wire("read", "out", "fill", "markers")]})
     run_and_wait(page)
     assert page.get_by_test_id("run-status").get_attribute("data-status") == "finished"

@@ -115,19 +115,20 @@ class Markers(Frames):
         return self._with(rotated, up_axis=up)
 
     def fill_gaps(self, method: str = "auto", max_gap: float | None = None, *, only=None, donor=None,
-                  cluster=None) -> "Markers":
+                  cluster=None, edges: bool = True) -> "Markers":
         """The markers with their gaps filled and flagged (:func:`mocapflow.analysis.gapfill.fill_gaps`).
 
         ``method`` is one of ``"auto"``, ``"linear"``, ``"spline"``, ``"pattern"``, ``"rigid"``,
         ``"pca"`` (see that module), or ``"cubic"``/``"nearest"``: each marker interpolated
         alone over all its valid samples (:meth:`Channel.fill_gaps`). Gaps longer than ``max_gap``
         seconds stay NaN; leading and trailing gaps are filled only by ``"pattern"``, ``"rigid"``,
-        ``"pca"`` and ``"auto"`` (from their one side).
+        ``"pca"`` and ``"auto"`` (from their one side), unless ``edges`` is False.
         """
         from mocapflow.analysis.gapfill import METHODS, fill_gaps
 
         if method in METHODS:
-            return fill_gaps(self, method=method, max_gap=max_gap, only=only, donor=donor, cluster=cluster)
+            return fill_gaps(self, method=method, max_gap=max_gap, only=only, donor=donor, cluster=cluster,
+                             edges=edges)
         out = np.stack([self[i].fill_gaps(method, max_gap).values for i in range(self.n_markers)], axis=1) \
             if self.n_markers else self.positions.copy()
         mask = np.isnan(self.positions).any(axis=2) & ~np.isnan(out).any(axis=2)

@@ -109,7 +109,8 @@ def fill_gaps(markers: Markers | Recording,
                                 Doc("auto: per gap, the method that did best on test gaps cut near it")] = "auto",
               max_gap_s: Annotated[float, Range(0.001, None), Doc("longer gaps stay gaps (s)")] = 1.0,
               donor: Annotated[str, Doc("pattern: the donor marker's label (empty: chosen per gap)")] = "",
-              cluster: Annotated[str, Doc("rigid: comma-separated labels of 3+ markers (empty: found)")] = ""
+              cluster: Annotated[str, Doc("rigid: comma-separated labels of 3+ markers (empty: found)")] = "",
+              fill_ends: Annotated[bool, Doc("fill the gaps at the trial's start and end from their one side")] = True
               ) -> Filled:
     """Fill marker gaps as Nexus does (spline, pattern, rigid body) or from all markers (low-rank,
     Gløersen & Federolf 2016), each filled sample flagged (written to C3D with residual 0, listed
@@ -119,6 +120,6 @@ def fill_gaps(markers: Markers | Recording,
     if target is None:
         raise ParameterError(f"Fill gaps: {markers.metadata.get('path', 'the recording')} holds no markers")
     names = [t.strip() for t in cluster.split(",") if t.strip()]
-    out = target.fill_gaps(method, max_gap_s, donor=donor.strip() or None, cluster=names or None)
+    out = target.fill_gaps(method, max_gap_s, donor=donor.strip() or None, cluster=names or None, edges=fill_ends)
     table = Table(out.fills_table().rows[len(target.fills):])  # this node's gaps only
     return Filled(markers.replaced(markers=out) if isinstance(markers, Recording) else out, table)
