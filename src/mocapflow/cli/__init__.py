@@ -44,6 +44,13 @@ def _add_plugin_commands(sub: argparse._SubParsersAction) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``mocapflow`` argument parser: every built-in command and those the plug-ins add.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        With one sub-parser per command; each sets ``func``, the function that runs it.
+    """
     parser = argparse.ArgumentParser(
         prog="mocapflow", description="Process motion-capture data: transforms, parsers, data-flow graphs.")
     parser.add_argument("--version", action="version", version=f"mocapflow {__version__}")

@@ -117,6 +117,24 @@ def _write_bytes(path: Path, data: bytes) -> None:
 
 
 def run_compress(args: argparse.Namespace) -> int:
+    """Run ``mocapflow compress``: encode each motion file as a ``.mfc`` within its tolerance.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``input``, ``output``, ``tolerance`` (a length), ``tolerance_share`` (of the skeleton's height)
+        and ``unit`` as parsed by :func:`add_parser`.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 when a file could not be converted.
+
+    Raises
+    ------
+    ParameterError
+        Both tolerances given, a share outside (0, 1) or a length that cannot be read.
+    """
     from mocapflow import io as mio
     from mocapflow.io.codec import encode_motion, read_header, reference_length
 
@@ -145,6 +163,18 @@ def run_compress(args: argparse.Namespace) -> int:
 
 
 def run_decompress(args: argparse.Namespace) -> int:
+    """Run ``mocapflow decompress``: write each ``.mfc`` back as a motion file (BVH by default).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``input``, ``output`` and ``to`` (the format of files written into a folder).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 when a file could not be converted.
+    """
     from mocapflow import io as mio
     from mocapflow.data.recording import Recording
     from mocapflow.io.mfc import read_mfc
@@ -164,6 +194,13 @@ def run_decompress(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``compress`` and ``decompress`` sub-parsers to ``sub`` (the ``mocapflow`` command's sub-parsers).
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        What :func:`mocapflow.cli.build_parser` adds the commands to.
+    """
     p = sub.add_parser("compress", help="compress motion files with a guaranteed world-space error bound (.mfc)",
                        description=__doc__)
     p.add_argument("input", help="a motion file (BVH, AMC...) or a folder of them")

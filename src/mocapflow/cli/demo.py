@@ -22,6 +22,18 @@ def synthetic_knee(n: int = 512, rate_hz: float = 100.0) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mocapflow demo``: transform, denoise and compress a synthetic knee signal and print the figures.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``length`` (samples, at least 16), ``threshold`` (degrees) and ``seed``.
+
+    Returns
+    -------
+    int
+        0.
+    """
     from mocapflow import analysis as A
     from mocapflow import lifting as L
 
@@ -55,6 +67,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``demo`` sub-parser to ``sub`` (the ``mocapflow`` command's sub-parsers).
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        What :func:`mocapflow.cli.build_parser` adds the commands to.
+    """
     p = sub.add_parser("demo", help="run the lifting scheme on a synthetic signal and print what it did",
                        description=__doc__)
     p.add_argument("--length", type=int, default=512, help="number of samples (default 512)")

@@ -7,12 +7,25 @@ from pathlib import Path
 
 from mocapflow.errors import ParameterError
 
+#: The folder of further recordings used when ``--data`` is not given (if it exists).
 DEFAULT_SHARED = Path("../shared/data")
 AUTO_SEEDS_QUICK, AUTO_SEEDS_FULL = 1, 4
 """Noise seeds of the report's automatic-denoising section: the quick run (``make run``) and ``--full``."""
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mocapflow experiment paper``: reproduce the paper's experiments and write the report.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``data`` (folders), ``out``, ``seeds`` (at least 2), ``executor`` and ``full``.
+
+    Returns
+    -------
+    int
+        0 once the report is written.
+    """
     from mocapflow.experiments.paper import run_paper
 
     data = list(args.data or [])
@@ -30,6 +43,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``experiment`` sub-parser to ``sub`` (the ``mocapflow`` command's sub-parsers).
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        What :func:`mocapflow.cli.build_parser` adds the commands to.
+    """
     p = sub.add_parser("experiment", help="reproduce the paper's experiments and write a report",
                        description=__doc__)
     p.add_argument("name", choices=["paper"], help="which experiment (paper: section 2.5 and beyond)")

@@ -108,6 +108,18 @@ def _read_mfc(path):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mocapflow info FILE``: print the summary of a file and the format warnings met reading it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``file`` (a path or fsspec URL) and ``format`` (``None``: chosen from the file).
+
+    Returns
+    -------
+    int
+        0.
+    """
     from mocapflow import io as mio
 
     with warnings.catch_warnings(record=True) as caught:
@@ -127,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(subparsers) -> None:
+    """Add the ``info`` sub-parser to ``subparsers`` (the ``mocapflow`` command's sub-parsers)."""
     p = subparsers.add_parser("info", help="summarise a motion file (BVH, C3D, TRC, MOT, CSV, ASF/AMC)",
                               description=__doc__.splitlines()[0])
     p.add_argument("file", help="path or fsspec URL of the file")

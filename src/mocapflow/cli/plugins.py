@@ -7,6 +7,18 @@ import json
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mocapflow plugins``: list the installed plug-ins, their state and what they registered.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``json`` (print JSON) and ``verbose`` (the traceback of a plug-in that failed).
+
+    Returns
+    -------
+    int
+        0 when every plug-in loaded, else 1.
+    """
     from mocapflow.plugins import plugins
 
     found = plugins()
@@ -29,6 +41,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``plugins`` sub-parser to ``sub`` (the ``mocapflow`` command's sub-parsers).
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        What :func:`mocapflow.cli.build_parser` adds the commands to.
+    """
     p = sub.add_parser("plugins", help="list installed plug-ins and what they registered", description=__doc__)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("-v", "--verbose", action="store_true", help="show the traceback of failed plug-ins")

@@ -135,6 +135,7 @@ class Progress:
             self.bar.start()
 
     def summary(self) -> str:
+        """One line: the jobs finished, cached, failed, skipped and cancelled so far."""
         c = self.counts
         return (f"{c['finished']} jobs done, {c['cached']} cached, {c['failed']} failed, "
                 f"{c['skipped']} skipped, {c['cancelled']} cancelled")
@@ -181,12 +182,14 @@ class Progress:
 
     @property
     def warnings(self) -> int:
+        """The number of distinct warnings printed (one per item and message)."""
         return len(self.warned)
 
     def _print(self, text: str) -> None:
         (self.bar.console.print if self.bar is not None else print)(text)
 
     def close(self) -> None:
+        """Stop the terminal's progress bar (nothing without one)."""
         if self.bar is not None:
             self.bar.stop()
 
@@ -211,6 +214,19 @@ def summary(result: Any, progress: Progress) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mocapflow run GRAPH.json``: run a saved graph, print its outputs and optionally save them as JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``graph``, ``set``, ``timeout``, ``executor``, ``scheduler``, ``workers``, ``retries``,
+        ``stop_on_error``, ``imports``, ``sinks_only`` and ``output`` as parsed by :func:`add_parser`.
+
+    Returns
+    -------
+    int
+        0 when the run finished, 1 when it failed or was cancelled (Ctrl-C cancels it).
+    """
     catalog = Catalog(default_registry())
     for module in args.imports:
         catalog.load_module(module)
@@ -252,6 +268,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``run`` sub-parser to ``sub`` (the ``mocapflow`` command's sub-parsers).
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        What :func:`mocapflow.cli.build_parser` adds the commands to.
+    """
     p = sub.add_parser("run", help="run a saved data-flow graph",
                        description="Run a saved data-flow graph file; print or save its results.")
     p.add_argument("graph", metavar="GRAPH.json", help="the graph file (only read)")

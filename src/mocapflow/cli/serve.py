@@ -28,10 +28,23 @@ from pathlib import Path
 
 from mocapflow.errors import ParameterError
 
+#: The port ``mocapflow serve`` listens on by default.
 DEFAULT_PORT = 8765
 
 
 def is_loopback(host: str) -> bool:
+    """Whether ``host`` (a name or an IP address) is this machine only.
+
+    Parameters
+    ----------
+    host : str
+        ``localhost``, ``127.0.0.1``, ``::1``... or any address.
+
+    Returns
+    -------
+    bool
+        ``True`` for the loopback names and any loopback IP address.
+    """
     from mocapflow.server.security import LOOPBACK
 
     if host in LOOPBACK:
@@ -57,6 +70,25 @@ def bind(host: str, port: int) -> socket.socket:
 
 
 def serve(args: argparse.Namespace) -> int:
+    """Run ``mocapflow serve``: start the web workbench on a port and open the browser.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``workspace``, ``host``, ``port`` (0: a free one), ``no_browser``, ``token``, ``allow_remote``
+        and ``max_runs``.
+
+    Returns
+    -------
+    int
+        0 when the server stops.
+
+    Raises
+    ------
+    ParameterError
+        A host that is not loopback without ``--allow-remote``, a token under 8 characters or
+        ``--max-runs`` below 1.
+    """
     import uvicorn
 
     from mocapflow.server import create_app
@@ -91,6 +123,13 @@ def serve(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``serve`` sub-parser to ``sub`` (the ``mocapflow`` command's sub-parsers).
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        What :func:`mocapflow.cli.build_parser` adds the commands to.
+    """
     p = sub.add_parser("serve", help="start the web workbench (graph editor and visualisers)",
                        description=__doc__.split("\n\n")[0])
     p.add_argument("--workspace", metavar="DIR", help="the folder of graphs and data (default: the default workspace)")
