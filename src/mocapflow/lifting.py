@@ -198,6 +198,7 @@ class Decomposition:
 
     @property
     def batch_shape(self) -> tuple[int, ...]:
+        """The leading batch axes of the decomposed signals (the coarse signal's shape without ``(M, 4)``)."""
         return self.coarse.shape[:-2]
 
     @property

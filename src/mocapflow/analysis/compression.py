@@ -33,6 +33,7 @@ from mocapflow.quaternion import _exp, _log, _positive_w, identity
 
 __all__ = ["Compressed", "compress", "decompress", "encode", "decode", "CODECS"]
 
+#: The byte-stream compressors :func:`encode` takes (``codec=``).
 CODECS = ("zlib", "lzma")
 _MAGIC = b"MFQW"
 _VERSION = 1

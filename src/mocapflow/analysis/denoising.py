@@ -34,6 +34,7 @@ from mocapflow.quaternion import _normalize, _pow, _positive_w, identity
 
 __all__ = ["MODES", "threshold_details", "universal_threshold_deg", "denoise", "detail_angles"]
 
+#: The thresholding modes: ``"hard"`` keeps or zeroes a detail, ``"soft"`` also shrinks the kept ones.
 MODES = ("hard", "soft")
 _CHI3_MEDIAN = 1.5381722544550522  # median of the chi distribution, 3 degrees of freedom
 

@@ -23,6 +23,7 @@ from mocapflow.quaternion import to_euler
 
 __all__ = ["plot_euler", "plot_curves", "FIGURE_FORMATS"]
 
+#: The file suffixes a figure can be saved as.
 FIGURE_FORMATS = (".png", ".svg")
 
 

@@ -46,6 +46,7 @@ class Analogs:
 
     @property
     def n_samples(self) -> int:
+        """The number of samples ``N``."""
         return int(self.values.shape[0])
 
     def __len__(self) -> int:
@@ -53,10 +54,12 @@ class Analogs:
 
     @property
     def n_channels(self) -> int:
+        """The number of analog channels ``C``."""
         return len(self.labels)
 
     @property
     def times(self) -> np.ndarray:
+        """The time of each sample in seconds, shape ``(N,)``: ``start + i / rate``."""
         return self.start + np.arange(self.n_samples) / self.rate
 
     def index(self, label: str | int) -> int:

@@ -41,6 +41,7 @@ from mocapflow.errors import ParameterError
 __all__ = ["UP_AXES", "UP_AXIS_SOURCES", "check_up_axis", "detect_up_axis", "contradicted", "reorientation",
            "reorientation_quaternion"]
 
+#: The names of a lab frame's vertical axis.
 UP_AXES = ("x", "y", "z")
 #: Where a recording's ``metadata["up_axis"]`` came from: the file says it, the format's
 #: convention, detection from the samples, a default for data with nothing to detect from, or

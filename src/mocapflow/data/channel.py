@@ -31,7 +31,9 @@ from mocapflow.errors import ParameterError
 __all__ = ["Channel", "ScalarChannel", "VectorChannel", "QuaternionChannel",
            "INTERPOLATIONS", "EXTRAPOLATIONS"]
 
+#: The ``method`` values :meth:`Channel.at` takes (quaternion channels add ``slerp`` and ``squad``).
 INTERPOLATIONS = ("nearest", "linear", "cubic")
+#: The ``extrapolate`` values :meth:`Channel.at` takes outside the sampled times.
 EXTRAPOLATIONS = ("hold", "linear", "periodic", "nan", "error")
 
 
@@ -135,6 +137,7 @@ class Channel:
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """The shape of :attr:`values`: ``(N, ...)``, samples first."""
         return self.values.shape
 
     def __repr__(self) -> str:
@@ -215,6 +218,7 @@ class Channel:
                             coords=coords, attrs=attrs, name=self.name or None)
 
     def copy(self) -> "Channel":
+        """A channel of the same kind with copies of the values (and the times of an explicit-time channel)."""
         if self.uniform:
             return self._like(self.values.copy(), rate=self._rate, start=self._start)
         return self._like(self.values.copy(), times=self._times.copy())

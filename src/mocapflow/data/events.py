@@ -47,9 +47,23 @@ class Events:
 
     @property
     def times(self) -> np.ndarray:
+        """The events' times in seconds, shape ``(E,)``, in time order."""
         return np.array([e.time for e in self.events], dtype=np.float64)
 
     def select(self, label: str | None = None, context: str | None = None) -> "Events":
+        """The events with a given label and/or context, in time order.
+
+        Parameters
+        ----------
+        label : str, optional
+            ``"Foot Strike"``, ``"Foot Off"``...; ``None``: any.
+        context : str, optional
+            ``"Left"``, ``"Right"``...; ``None``: any.
+
+        Returns
+        -------
+        Events
+        """
         return Events(e for e in self.events if (label is None or e.label == label)
                       and (context is None or e.context == context))
 

@@ -79,10 +79,12 @@ class Motion(Frames):
     # ------------------------------------------------------------------ basics
     @property
     def n_frames(self) -> int:
+        """The number of frames ``N``."""
         return int(self.rotations.shape[1])
 
     @property
     def n_joints(self) -> int:
+        """The number of joints ``J``."""
         return len(self.skeleton)
 
     def __repr__(self) -> str:
@@ -108,6 +110,7 @@ class Motion(Frames):
                                  name=self.skeleton.names[i], unit="quaternion")
 
     def channels(self) -> dict[str, QuaternionChannel]:
+        """Every joint's local rotation as a :class:`QuaternionChannel`, by joint name (views, no copy)."""
         return {n: self.channel(i) for i, n in enumerate(self.skeleton.names)}
 
     def translation(self, joint: str | int) -> VectorChannel:

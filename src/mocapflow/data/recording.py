@@ -154,18 +154,22 @@ class Recording:
 
     @property
     def format(self) -> str:
+        """The format's name the file was read as (``"c3d"``, ``"bvh"``...), ``""`` if unknown."""
         return str(self.metadata.get("format", ""))
 
     @property
     def path(self) -> str:
+        """The file's path or URL, ``""`` for a recording made in memory."""
         return str(self.metadata.get("path", ""))
 
     @property
     def rate(self) -> float | None:
+        """The frame rate the header announces (Hz), ``None`` if it does not say."""
         return self.metadata.get("rate")
 
     @property
     def n_frames(self) -> int | None:
+        """The number of frames the header announces, ``None`` if it does not say."""
         return self.metadata.get("n_frames")
 
     def _repr_html_(self) -> str:

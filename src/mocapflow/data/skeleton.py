@@ -125,10 +125,12 @@ class Skeleton:
             raise ParameterError(f"unknown joint {joint!r}; joints: {self.names}") from None
 
     def children(self, joint: str | int) -> list[int]:
+        """The indices of the joints whose parent is ``joint`` (a name or an index), in order."""
         i = self.index(joint)
         return np.flatnonzero(self.parents == i).tolist()
 
     def parent(self, joint: str | int) -> int:
+        """The index of the parent of ``joint`` (a name or an index), ``-1`` for a root."""
         return int(self.parents[self.index(joint)])
 
     def chain(self, joint: str | int) -> list[int]:

@@ -22,6 +22,7 @@ from mocapflow.errors import FormatError, ParameterError
 
 __all__ = ["Table", "TABLE_FORMATS"]
 
+#: The file suffixes :meth:`Table.write` writes.
 TABLE_FORMATS = (".csv", ".jsonl", ".parquet")
 
 
@@ -50,6 +51,13 @@ class Table:
         self.extend(rows)
 
     def extend(self, rows: Iterable[Mapping[str, Any]]) -> "Table":
+        """Append rows (mappings of column to scalar); new columns are added in order met. Returns ``self``.
+
+        Raises
+        ------
+        ParameterError
+            A row that is not a mapping or a cell that is not a scalar (number, text, bool or ``None``).
+        """
         for row in rows:
             if not isinstance(row, Mapping):
                 raise ParameterError(f"a table row must be a mapping of column -> value, got {type(row).__name__}")
@@ -115,6 +123,13 @@ class Table:
         return cls(dict(zip(columns, row)) for row in cells)
 
     def column(self, name: str) -> list[Any]:
+        """The values of column ``name``, one per row (``None`` where a row lacks it).
+
+        Raises
+        ------
+        ParameterError
+            No such column (the columns are named).
+        """
         if name not in self.columns:
             raise ParameterError(f"no column {name!r}; columns are {self.columns}")
         return [row.get(name) for row in self.rows]
@@ -143,6 +158,7 @@ class Table:
 
     # ------------------------------------------------------------------ files
     def to_csv_text(self) -> str:
+        """The table as CSV text: a header of the columns, empty cells for ``None``."""
         buf = io.StringIO()
         writer = csv.DictWriter(buf, fieldnames=self.columns, lineterminator="\n")
         writer.writeheader()
