@@ -31,9 +31,9 @@ from mocapflow.errors import ParameterError
 __all__ = ["Channel", "ScalarChannel", "VectorChannel", "QuaternionChannel",
            "INTERPOLATIONS", "EXTRAPOLATIONS"]
 
-#: The ``method`` values :meth:`Channel.at` takes (quaternion channels add ``slerp`` and ``squad``).
+#: The ``interpolation`` values :meth:`Channel.at` takes (quaternion channels add ``slerp`` and ``squad``).
 INTERPOLATIONS = ("nearest", "linear", "cubic")
-#: The ``extrapolate`` values :meth:`Channel.at` takes outside the sampled times.
+#: The ``extrapolation`` values :meth:`Channel.at` takes outside the sampled times.
 EXTRAPOLATIONS = ("hold", "linear", "periodic", "nan", "error")
 
 
