@@ -1,4 +1,4 @@
-"""Every public name of mocapflow and of the gait plug-in has a docstring.
+"""Every public name of mocapflow and of the gait plug-in has a docstring; the docs have a page per node.
 
 A module's public names are its ``__all__`` where it has one, else every name not starting with ``_``
 that the module itself defines (functions, classes, and module-level constants, whose doc is a ``#:``
@@ -14,6 +14,7 @@ import ast
 import dataclasses
 import enum
 import importlib
+import importlib.util
 import inspect
 import pkgutil
 import types
@@ -22,7 +23,9 @@ from pathlib import Path
 
 import mocapflow
 import mocapflow_gait
+from mocapflow.flow.catalog import Catalog
 
+REPO = Path(__file__).resolve().parents[1]
 PACKAGES = (mocapflow, mocapflow_gait)
 
 # Names still without a docstring, allowed while they are written (empty: none allowed).
@@ -173,3 +176,33 @@ def test_the_walk_finds_the_known_names():
     assert dict(_public(mocapflow.io))["read"] is mocapflow.io.read
     members = dict(_members(mocapflow.flow.spec.NodeSpec))
     assert {"input", "output", "setting", "to_dict"} <= set(members)
+
+
+def _docs_build():
+    spec = importlib.util.spec_from_file_location("mocapflow_docs_build", REPO / "docs" / "api" / "build.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_docs_have_a_page_per_node(tmp_path):
+    registry = mocapflow.open_registry()
+    ids = [spec.id for spec in Catalog(registry)]
+    src = _docs_build().assemble(tmp_path / "src")
+    assert "api/nodes" in (src / "index.md").read_text(encoding="utf-8")
+    index = (src / "api" / "nodes.md").read_text(encoding="utf-8")
+    assert len(ids) >= 57 and {"gait.detect_events_markers", "mocapflow.condition.lowpass"} <= set(ids)
+    for node_id in ids:                                        # every node listed, linked and on its own page
+        assert f"[`{node_id}`](nodes/{node_id}.md)" in index, node_id
+        assert f"- id: `{node_id}`" in (src / "api" / "nodes" / f"{node_id}.md").read_text(encoding="utf-8")
+    lowpass = (src / "api" / "nodes" / "mocapflow.condition.lowpass.md").read_text(encoding="utf-8")
+    assert "| `order` | int | `4` | 2 … 8 | of the combined zero-lag filter (even) |" in lowpass
+    assert "| `cutoff_hz` | float | `6.0` | ≥ 0.001 | -3 dB frequency of the two passes (Hz) |" in lowpass
+    assert ("| `part` | enum | `\"markers\"` | one of `\"markers\"`, `\"analogs\"`, `\"markers and analogs\"` | "
+            in lowpass)
+    assert "`mocapflow.Markers \\| mocapflow.VectorChannel" in lowpass          # union types kept in one cell
+    folder = (src / "api" / "nodes" / "mocapflow.io.folder.md").read_text(encoding="utf-8")
+    assert "rows in a results table say which file they came from" in folder  # the whole docstring
+    assert "data/\\*\\*/\\*.bvh" in folder and "None: the node makes its items" in folder
+    gait = (src / "api" / "nodes" / "gait.detect_events_markers.md").read_text(encoding="utf-8")
+    assert "provided by: `mocapflow-gait`" in gait and "`mocapflow.Markers`" in gait
