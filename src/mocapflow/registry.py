@@ -172,6 +172,7 @@ class Registry:
         return None if entry is None else entry.origin
 
     def has(self, kind: str, ident: str) -> bool:
+        """Whether an object of ``kind`` is registered under ``ident`` (loads the registry first)."""
         self.ensure_loaded()
         return ident in self._tables[kind]
 
@@ -182,6 +183,7 @@ class Registry:
         return list(self._tables[kind].values())
 
     def objects(self, kind: str) -> Iterator[Any]:
+        """The objects registered under ``kind``, in registration order."""
         return (e.obj for e in self.entries(kind))
 
     def derived(self, key: Any, make: Callable[["Registry"], Any]) -> Any:

@@ -61,9 +61,11 @@ class NoCache:
     enabled = False
 
     def get(self, key: str) -> Any:
+        """Always :data:`MISS`: nothing is stored."""
         return MISS
 
     def put(self, key: str, value: Any) -> None:
+        """Drop ``value``: nothing is stored."""
         pass
 
 
@@ -88,6 +90,7 @@ class MemoryCache:
         self._lock = threading.Lock()
 
     def get(self, key: str) -> Any:
+        """The value stored under ``key`` (now the most recently used), or :data:`MISS`."""
         with self._lock:
             entry = self._data.get(key)
             if entry is None:
@@ -96,6 +99,10 @@ class MemoryCache:
             return entry[0]
 
     def put(self, key: str, value: Any) -> None:
+        """Store ``value`` under ``key``, evicting the least recently used entries beyond the bounds.
+
+        A value larger than ``max_bytes`` on its own is not stored.
+        """
         size = size_of(value)
         if self.max_bytes is not None and size > self.max_bytes:
             return
@@ -111,6 +118,7 @@ class MemoryCache:
                 self.bytes -= freed
 
     def clear(self) -> None:
+        """Remove every entry."""
         with self._lock:
             self._data.clear()
             self.bytes = 0

@@ -51,6 +51,7 @@ class Catalog:
         return self.registry.register("node", spec.id, spec, origin=spec.origin)
 
     def get(self, node_id: str) -> NodeSpec | None:
+        """The spec of node type ``node_id``, or ``None`` if no such node is registered."""
         return self.registry.get("node", node_id)
 
     def __getitem__(self, node_id: str) -> NodeSpec:

@@ -27,6 +27,7 @@ from typing import Any, Callable, Iterator, NamedTuple
 
 __all__ = ["RunEvent", "EventStream", "KINDS"]
 
+#: The kinds of :class:`RunEvent` a run emits, from ``run-started`` to ``run-finished``.
 KINDS = ("run-started", "items", "queued", "started", "progress", "log", "finished", "cached", "failed",
          "skipped", "cancelled", "run-finished")
 
@@ -62,10 +63,24 @@ class EventStream:
         self._lock = threading.Lock()
 
     def subscribe(self, callback: Callable[[RunEvent], Any]) -> None:
+        """Call ``callback(event)`` for every event emitted from now on, on the emitting thread."""
         self._subscribers.append(callback)
 
     def emit(self, kind: str, node: str | None = None, item: int | None = None,
              data: dict | None = None) -> None:
+        """Send an event to the subscribers (and keep it, if the stream keeps events).
+
+        Parameters
+        ----------
+        kind : str
+            One of :data:`KINDS`.
+        node : str, optional
+            The node (``group/node`` inside groups) the event is about.
+        item : int, optional
+            The stream item it is about.
+        data : dict, optional
+            The kind's payload (``progress``'s fraction, ``log``'s message...).
+        """
         if not self.keep and not self._subscribers:  # nobody would see it: build nothing
             return
         event = _new_event(RunEvent, (kind, self.run_id, node, item, time.time(), data))

@@ -223,6 +223,7 @@ class RunResult:
 
     @property
     def ok(self) -> bool:
+        """Whether the run finished (not failed, not cancelled)."""
         return self.status == "finished"
 
     def ran(self) -> set[str]:

@@ -38,7 +38,9 @@ from mocapflow.registry import Registry, default_registry
 
 __all__ = ["FORMAT", "VERSION", "to_dict", "from_dict", "dumps", "loads", "save", "load"]
 
+#: The ``format`` field of a graph file.
 FORMAT = "mocapflow-graph"
+#: The version of the graph file format written; older files are migrated on load, newer ones refused.
 VERSION = 1
 MIGRATIONS: dict[int, Callable[[dict], dict]] = {}
 """``MIGRATIONS[n]`` turns a version-``n`` document into version ``n + 1``."""

@@ -101,6 +101,7 @@ class Node:
         return None if p is None else p.type
 
     def output_type(self, pin: str) -> Any | None:
+        """The type of output ``pin``, ``None`` if there is no such pin (``Any`` for a node without a spec)."""
         if self.spec is None:
             return Any
         p = self.spec.output(pin)
@@ -124,6 +125,7 @@ class Group:
     extra: dict = field(default_factory=dict)
 
     def input_type(self, pin: str) -> Any | None:
+        """The type of exposed input ``pin``: that of the first inner pin it feeds, ``None`` if there is no such pin."""
         targets = self.inputs.get(pin)
         if not targets:
             return None
@@ -131,6 +133,7 @@ class Group:
         return next((t for t in found if t is not None), Any)
 
     def output_type(self, pin: str) -> Any | None:
+        """The type of exposed output ``pin`` (its inner node's output), ``None`` if there is no such pin."""
         if pin not in self.outputs:
             return None
         return self.graph.pin_type(*self.outputs[pin], "out")
@@ -301,6 +304,13 @@ class Graph:
         return edge
 
     def disconnect(self, src: str, dst: str) -> None:
+        """Remove the edge from ``src`` to ``dst`` (``"node.pin"``, or ``"node"`` for a node with one pin on that side).
+
+        Raises
+        ------
+        GraphError
+            No such edge.
+        """
         edge = Edge(*self._parse_ref(src, "out"), *self._parse_ref(dst, "in"))
         if edge not in self.edges:
             raise GraphError(f"no edge {edge} to disconnect")

@@ -74,6 +74,7 @@ class Run:
         return result
 
     def cancel(self) -> None:
+        """Ask the run to stop: no job is started any more and running jobs see ``ctx.cancelled``."""
         self.token.cancel()
 
     def wait(self, timeout: float | None = None) -> RunResult | None:
@@ -170,5 +171,6 @@ def cancel(run_id: str) -> bool:
 
 
 def active_runs() -> list[str]:
+    """The ids of the runs of this process that have not finished yet."""
     with _lock:
         return list(_active)

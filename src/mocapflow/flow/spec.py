@@ -84,6 +84,7 @@ class PinSpec:
     doc: str = ""
 
     def to_dict(self, registry: Registry | None = None) -> dict:
+        """The pin as a JSON-able dict, its type named by :func:`~mocapflow.flow.types.type_name` in ``registry``."""
         return {"name": self.name, "type": type_name(self.type, registry), "optional": self.optional,
                 "doc": self.doc}
 
@@ -146,6 +147,7 @@ class SettingSpec:
         return value
 
     def to_dict(self) -> dict:
+        """The setting as a JSON-able dict (kind, default, bounds, choices, doc)."""
         return {"name": self.name, "kind": self.kind, "default": self.default, "min": self.min,
                 "max": self.max, "choices": None if self.choices is None else list(self.choices),
                 "doc": self.doc}
@@ -176,15 +178,19 @@ class NodeSpec:
             | {("set", s.name): s for s in self.settings}
 
     def input(self, name: str) -> PinSpec | None:
+        """The input pin ``name``, or ``None``."""
         return self._index.get(("in", name))
 
     def output(self, name: str) -> PinSpec | None:
+        """The output pin ``name``, or ``None``."""
         return self._index.get(("out", name))
 
     def setting(self, name: str) -> SettingSpec | None:
+        """The setting ``name``, or ``None``."""
         return self._index.get(("set", name))
 
     def default_settings(self) -> dict:
+        """Every setting's default, by name."""
         return {s.name: s.default for s in self.settings}
 
     def migrate(self, settings: dict, from_version: int) -> dict:

@@ -37,6 +37,7 @@ from mocapflow.registry import Registry, default_registry
 __all__ = ["GROUP", "Plugin", "PluginRegistry", "Visualiser", "Service", "load", "plugins", "visualisers",
            "services", "PluginError"]
 
+#: The entry-point group plug-ins declare themselves in.
 GROUP = "mocapflow.plugins"
 
 
@@ -86,9 +87,11 @@ class Plugin:
 
     @property
     def ok(self) -> bool:
+        """Whether the plug-in loaded without an error."""
         return not self.error
 
     def to_dict(self) -> dict:
+        """The plug-in as a JSON-able dict (``mocapflow plugins --json``)."""
         return {"name": self.name, "entry_point": self.value, "distribution": self.distribution,
                 "version": self.version, "registered": self.registered, "error": self.error}
 
@@ -169,10 +172,12 @@ def plugins(registry: Registry | None = None) -> list[Plugin]:
 
 
 def visualisers(registry: Registry | None = None) -> list[Visualiser]:
+    """The visualisers registered in ``registry`` (default: the process's), sorted by name."""
     reg = registry if registry is not None else default_registry()
     return sorted(reg.objects("visualiser"), key=lambda v: v.name)
 
 
 def services(registry: Registry | None = None) -> list[Service]:
+    """The services registered in ``registry`` (default: the process's), sorted by name."""
     reg = registry if registry is not None else default_registry()
     return sorted(reg.objects("service"), key=lambda s: s.name)
