@@ -62,6 +62,7 @@ class ASFSkeleton:
 
     @property
     def degrees(self) -> bool:
+        """Whether the file's angles are in degrees (its ``:units angle``, degrees when absent)."""
         return self.units.get("angle", "deg").lower().startswith("deg")
 
 

@@ -50,8 +50,10 @@ from mocapflow.errors import FormatError
 __all__ = ["PROCESSORS", "Group", "Parameter", "Section", "read_section", "write_section", "decode_numbers",
            "encode_numbers", "find", "MAX_SECTION_BYTES"]
 
+#: The C3D processor types by their code in the parameter section's header (byte 4).
 PROCESSORS = {84: "Intel", 85: "DEC", 86: "MIPS"}
 _CODES = {name: code for code, name in PROCESSORS.items()}
+#: The largest parameter section read (bytes): 255 blocks of 512 and the values overflowing them.
 MAX_SECTION_BYTES = 512 * 255 + 65536  # as c3d._walk_parameters: 255 blocks, and values overflowing them
 _NUMPY = {1: "i1", 2: "i2", 4: "f4"}
 

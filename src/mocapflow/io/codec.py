@@ -68,10 +68,12 @@ from mocapflow.quaternion import _conj, _exp, _log, _mul, _positive_w
 __all__ = ["encode_motion", "decode_motion", "read_header", "skeleton_height", "reference_length",
            "error_bound_report", "max_world_error", "CODEC_NAME", "MAX_ANGLE_STEP", "MAX_TRACK_SAMPLES"]
 
+#: The ``codec`` field of a decoded motion's metadata (see :mod:`mocapflow.io.codec_format`).
 CODEC_NAME = fmt.CODEC_NAME
 MAX_ANGLE_STEP = math.radians(0.5)
 """Largest local rotation error of any joint (rad): the only bound for a joint whose rotation moves no
 point (a leaf without end site), and a cap on every other's."""
+#: Tracks x frames one stream may hold (:data:`mocapflow.io.codec_format.MAX_TRACK_SAMPLES`).
 MAX_TRACK_SAMPLES = fmt.MAX_TRACK_SAMPLES
 _GRID = fmt.GRID          # steps are 2^(-k/_GRID)
 _STATIC_WEIGHT = 0.01

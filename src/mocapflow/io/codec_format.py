@@ -55,7 +55,9 @@ __all__ = ["MAGIC", "VERSION", "VERSIONS", "PREFIX", "PREFIX_V1", "HEADER_LIMIT"
            "GRID", "STEP_EXPONENTS", "MAX_TRACK_SAMPLES", "pack", "unpack", "read_header", "check_header",
            "header_bytes", "parse_header", "zigzag_varint", "varint_zigzag", "encode_values", "decode_values", "sniff"]
 
+#: The four bytes a ``.mfc`` stream starts with.
 MAGIC = b"MFMC"
+#: The version of the stream written (see :data:`VERSIONS` for those read).
 VERSION = 2
 VERSIONS = (1, 2)
 """The versions this module reads (it writes :data:`VERSION`)."""
@@ -69,6 +71,7 @@ CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zr
 """Channel names a version-2 header stores as one byte (others as text)."""
 ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 """Intrinsic Euler orders, by their one-byte code in a version-2 header."""
+#: The codec's name, written in the stream's header.
 CODEC_NAME = "mocapflow-motion"
 GRID = 16
 """Quantisation steps are ``2^(-k/GRID)``; the header stores the integers ``k``."""

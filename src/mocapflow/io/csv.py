@@ -120,6 +120,23 @@ def _plain(lines: list[str], path: str, header_only: bool = False, cut: bool = F
 
 
 def read_csv_header(path) -> dict:
+    """The metadata of a CSV file (plain columns or a Vicon Nexus export) from its first lines only.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local file.
+
+    Returns
+    -------
+    dict
+        What :func:`read_csv` puts in ``Recording.metadata`` that the header says (rate, columns...).
+
+    Raises
+    ------
+    FormatError
+        An empty file or a header that cannot be read, with the line.
+    """
     path = str(path)
     with open(path, "rb") as fh:
         lines = [fh.readline().decode("utf-8", "replace").rstrip("\r\n") for _ in range(5)]

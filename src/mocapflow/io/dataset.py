@@ -111,6 +111,7 @@ class Dataset:
 
     @property
     def paths(self) -> list[str]:
+        """The path of each recording, in the dataset's order."""
         return [r.path for r in self._items]
 
     def headers(self) -> list[dict]:

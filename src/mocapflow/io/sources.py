@@ -26,6 +26,7 @@ def is_url(path) -> bool:
 
 
 def default_cache_dir() -> Path:
+    """Where remote files are cached: ``$MOCAPFLOW_CACHE``, else ``~/.cache/mocapflow``."""
     return Path(os.environ.get("MOCAPFLOW_CACHE", Path.home() / ".cache" / "mocapflow"))
 
 

@@ -11,6 +11,9 @@ from mocapflow.flow import Doc, Range, node
 
 
 class EncodeOutputs(NamedTuple):
+    """Encode motion's outputs: the stream (``data``), its size in bytes (``nbytes``) and the
+    largest world-space error of the decoded stream (``max_error``, skeleton length unit).
+    """
     data: bytes
     nbytes: int
     max_error: float

@@ -13,6 +13,7 @@ from mocapflow.flow import Doc, Range, node
 from mocapflow.nodes._common import with_rotations
 from mocapflow.quaternion import make_continuous
 
+#: The Euler sequences a setting may name: upper case intrinsic, lower case extrinsic.
 SEQUENCES = ("ZXY", "ZYX", "XYZ", "XZY", "YXZ", "YZX", "zxy", "zyx", "xyz", "xzy", "yxz", "yzx")
 
 

@@ -29,6 +29,9 @@ def inverse(lifted: LiftedMotion) -> Motion:
 
 
 class CompressOutputs(NamedTuple):
+    """Compress's outputs: the ``compressed`` motion, the encoded stream's size (``nbytes``)
+    and the scalars kept per joint (``budget``).
+    """
     compressed: CompressedMotion
     nbytes: int
     budget: int

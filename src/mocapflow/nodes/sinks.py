@@ -40,6 +40,7 @@ class WriteRecording:
 
     def collect(self, data: Recording | Motion | Markers | Analogs | VectorChannel | ScalarChannel,
                 ctx: JobContext) -> None:
+        """Write one item's ``data`` to the file the path pattern names for it."""
         if isinstance(data, Recording):
             recording = data
         elif isinstance(data, Motion):
@@ -56,6 +57,7 @@ class WriteRecording:
         self.written.append(str(path))
 
     def result(self) -> list:
+        """The paths written, in item order."""
         return self.written
 
 
@@ -73,12 +75,14 @@ class ResultsTable:
         self.table = Table()
 
     def collect(self, rows: Table, ctx: JobContext, params: Params | None = None) -> None:
+        """Append one item's rows, with the sweep's parameters and the item's ``source`` as columns."""
         columns = dict(params or {})
         if ctx.source is not None and "source" not in rows.columns and "source" not in columns:
             columns = {"source": ctx.source, **columns}
         self.table.extend(rows.with_columns(**columns).rows if columns else rows.rows)
 
     def result(self) -> Table:
+        """The table of every item's rows, written to ``path`` first if one is set."""
         if self.path:
             self.table.write(self.path)
         return self.table
@@ -113,6 +117,7 @@ class EulerFigure:
                                  f"{self.items!r}") from None
 
     def collect(self, a: Motion, ctx: JobContext, b: Motion | None = None, c: Motion | None = None) -> None:
+        """Draw the figure of one item if ``items`` asks for it: the joint of ``a`` in ``a``, ``b`` and ``c``."""
         if not self._wanted(ctx.item):
             return
         j = a.skeleton.index(self.joint or 0)
@@ -127,6 +132,7 @@ class EulerFigure:
         self.written.append(str(path))
 
     def result(self) -> list:
+        """The paths of the figures written."""
         return self.written
 
 
@@ -138,7 +144,9 @@ class Collect:
         self.values: list = []
 
     def collect(self, value: Any) -> None:
+        """Keep one item's value."""
         self.values.append(value)
 
     def result(self) -> list:
+        """Every item's value, in the order they came."""
         return self.values

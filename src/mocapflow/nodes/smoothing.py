@@ -62,6 +62,7 @@ def butterworth(motion: Motion, params: Params | None = None,
 
 
 class BestCutoff(NamedTuple):
+    """Butterworth, best cut-off's outputs: the filtered ``motion`` and the chosen ``cutoff_hz`` (Hz)."""
     motion: Motion
     cutoff_hz: float
 
@@ -98,6 +99,9 @@ def tangent(motion: Motion, params: Params | None = None,
 
 
 class AutoDenoiseOutputs(NamedTuple):
+    """Automatic denoise's outputs: the denoised ``motion`` and the ``choice`` table (one row
+    per joint and level).
+    """
     motion: Motion
     choice: Table
 
@@ -162,6 +166,9 @@ def savgol_so3(motion: Motion,
 
 
 class DwtCompressOutputs(NamedTuple):
+    """DWT compress's outputs: the reconstructed ``motion``, the scalars ``kept`` per joint and
+    their share of all coefficients (``kept_share``).
+    """
     motion: Motion
     kept: int
     kept_share: float

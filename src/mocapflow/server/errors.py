@@ -37,6 +37,23 @@ def problem_dicts(problems: list) -> list[dict]:
 
 def error_response(status: int, message: str, problems: list | None = None,
                    headers: dict[str, str] | None = None) -> JSONResponse:
+    """The JSON error reply of the API: ``{"error": first line of message, "problems": [...]}``.
+
+    Parameters
+    ----------
+    status : int
+        The HTTP status.
+    message : str
+        What went wrong; only its first line is sent.
+    problems : list, optional
+        A graph's problems (``Problem`` objects or dicts), sent as ``{"node", "pin", "message"}``.
+    headers : dict, optional
+        Further response headers.
+
+    Returns
+    -------
+    JSONResponse
+    """
     body: dict[str, Any] = {"error": (message.splitlines() or [""])[0]}
     if problems is not None:
         body["problems"] = problem_dicts(problems)

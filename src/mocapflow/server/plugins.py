@@ -113,6 +113,7 @@ class Services:
         self.running: list[tuple[str, Any]] = []
 
     def start(self) -> None:
+        """Start every registered service; one that fails is logged and skipped."""
         for service in plugins.services(self.registry):
             try:
                 obj = service.factory(workspace=self.workspace)
@@ -123,6 +124,7 @@ class Services:
             self.running.append((service.name, obj))
 
     def stop(self) -> None:
+        """Stop the started services, last started first; a failure is logged."""
         while self.running:
             name, obj = self.running.pop()
             try:

@@ -100,6 +100,7 @@ class RunRecord:
 
     @property
     def id(self) -> str:
+        """The run's id (once it has started)."""
         assert self.run is not None
         return self.run.id
 
@@ -228,10 +229,12 @@ class RunRecord:
             return self._extra[output]
 
     def listen(self, flag: asyncio.Event) -> None:
+        """Set ``flag`` (on the calling event loop) when the next events arrive."""
         with self._lock:
             self._listeners.add((asyncio.get_running_loop(), flag))
 
     def unlisten(self, flag: asyncio.Event) -> None:
+        """Stop setting ``flag`` on new events."""
         with self._lock:
             self._listeners = {(loop, f) for loop, f in self._listeners if f is not flag}
 
@@ -289,6 +292,7 @@ class RunRegistry:
         return [r.summary() for r in reversed(records)]
 
     def cancel_all(self) -> None:
+        """Cancel every run that has not finished (the server is stopping)."""
         with self._lock:
             records = list(self._runs.values())
         for r in records:

@@ -29,6 +29,7 @@ MAX_DEPTH = 100
 nested in groups is about 90 deep); deeper is a 400. Python's parser and encoder recurse, so a body
 nested 10^5 deep would otherwise end in a ``RecursionError``."""
 
+#: The host names and addresses that are this machine only.
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 Scope = dict[str, Any]

@@ -12,8 +12,10 @@ from mocapflow.server.security import confine
 
 __all__ = ["router", "STATIC", "NOT_BUILT"]
 
+#: The folder of the built editor (``make web`` writes it).
 STATIC = Path(__file__).parent / "static"
 
+#: The page served instead of the editor when it is not built, saying how to build it.
 NOT_BUILT = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>mocapflow workbench: editor not built</title></head>
 <body style="font-family: sans-serif; max-width: 40em; margin: 3em auto">

@@ -37,9 +37,11 @@ class NodeTally:
         self.version = 0
 
     def code(self, item: int) -> int:
+        """The state code of ``item``'s job (0: none yet, else 1 + its index in :data:`STATES`)."""
         return self.codes[item] if item < len(self.codes) else 0
 
     def set(self, item: int, kind: str) -> None:
+        """Record that ``item``'s job is now in state ``kind`` (one of :data:`STATES`), moving the counts."""
         if item >= len(self.codes):
             self.codes.extend(bytes(item + 1 - len(self.codes)))
         old = self.codes[item]
@@ -67,6 +69,7 @@ class RunTally:
         self.version = 0
 
     def node(self, path: str) -> NodeTally:
+        """The tally of the node at ``path`` (``group/node`` inside groups), made on first use."""
         tally = self.nodes.get(path)
         if tally is None:
             tally = self.nodes[path] = NodeTally()
