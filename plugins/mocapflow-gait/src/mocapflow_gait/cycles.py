@@ -22,6 +22,7 @@ __all__ = ["Cycle", "find_cycles", "missing_strikes", "normalise", "N_SAMPLES", 
 #: Samples per normalised cycle (0, 1, ..., 100 %).
 N_SAMPLES = 101
 PERCENT = np.linspace(0.0, 100.0, N_SAMPLES)
+"""The % of the cycle of each normalised sample: 0, 1, ... 100."""
 #: Gaps up to this many frames are bridged by the linear interpolation; longer ones stay NaN.
 MAX_GAP_FRAMES = 3
 #: A cycle whose duration differs from the side's median by more than this share is excluded.

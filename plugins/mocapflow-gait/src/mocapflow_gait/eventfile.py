@@ -16,14 +16,17 @@ from mocapflow.io import Format
 from mocapflow_gait.detect import GaitEvents
 
 HEADER = "time_s,side,event"
+"""The first line of a ``.gaitevents`` file."""
 _ICONS = {"Foot Strike": 1, "Foot Off": 2}
 
 
 def sniff(head: bytes) -> bool:
+    """Whether the first bytes of a file are a ``.gaitevents`` header."""
     return head.lstrip(b"\xef\xbb\xbf").split(b"\n", 1)[0].strip() == HEADER.encode()
 
 
 def read(path: str, **_: object) -> Recording:
+    """A recording whose ``events`` are the file's :class:`GaitEvents` (s); a bad line is a ``FormatError``."""
     text = Path(path).read_text(encoding="utf-8-sig")
     lines = text.splitlines()
     if not lines or lines[0].strip() != HEADER:
@@ -47,6 +50,7 @@ def read(path: str, **_: object) -> Recording:
 
 
 def write(recording: Recording | Events, path: str, **_: object) -> None:
+    """Write the events of ``recording`` (or ``events``) as a ``.gaitevents`` file, atomically."""
     events = recording if isinstance(recording, Events) else recording.events
     with atomic_write(path, "w") as fh:
         fh.write(HEADER + "\n")
@@ -56,3 +60,4 @@ def write(recording: Recording | Events, path: str, **_: object) -> None:
 
 FORMAT = Format("gaitevents", (".gaitevents",), read, write, None, sniff,
                 "Gait events: time_s,side,event lines (mocapflow-gait)")
+"""The format as the plug-in registers it (``.gaitevents``)."""

@@ -20,7 +20,9 @@ from mocapflow_gait.variables import KINEMATIC_PANEL, KINETIC_PANEL, TITLES
 __all__ = ["cycles_preview", "DECIMALS", "KIND"]
 
 KIND = "gait.cycles"
+"""The preview's ``kind``: what the workbench's cycles view draws."""
 DECIMALS = 3
+"""Decimals the preview's values are rounded to (deg, N.mm/kg, W/kg, %)."""
 _DEFAULT = "KneeAngles.sagittal"
 
 

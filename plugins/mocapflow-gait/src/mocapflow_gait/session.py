@@ -33,10 +33,11 @@ from mocapflow_gait.model import GaitSession, GaitTrial
 from mocapflow_gait.spatiotemporal import UNITS, cycle_parameters, to_metres
 from mocapflow_gait.variables import opensim_variable, pig_variable
 
-__all__ = ["analyse", "analyse_trial", "trial_paths", "trial_events", "trial_cycles", "trial_curves", "assemble", "left_out",
-           "EVENT_SOURCES"]
+__all__ = ["analyse", "analyse_trial", "trial_paths", "trial_events", "trial_cycles", "trial_curves", "assemble",
+           "left_out", "EVENT_SOURCES"]
 
 EVENT_SOURCES = ("auto", "stored", "detected", "both")
+"""The choices of ``events``: which foot events cycles are cut at (:func:`analyse`)."""
 _SIDE = {"Left": "L", "Right": "R"}
 _KIND = {FOOT_STRIKE: "strike", FOOT_OFF: "off"}
 _KINETIC_UNITS = {"Nmm": "N.mm/kg", "N.mm": "N.mm/kg", "Nm": "N.m/kg", "N.m": "N.m/kg", "W": "W/kg"}

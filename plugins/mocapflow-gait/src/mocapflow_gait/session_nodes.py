@@ -224,3 +224,4 @@ def _message(error: str) -> str:
 
 
 NODES = (trials, trial_events, trial_cycles, normalise_cycles, Session, Report)
+"""The session's nodes, as the plug-in's ``register`` adds them."""

@@ -26,7 +26,9 @@ __all__ = ["PARAMETERS", "UNITS", "cycle_parameters", "to_metres"]
 UNITS = {"cadence": "steps/min", "walking_speed": "m/s", "stride_length": "m", "step_length": "m",
          "step_width": "m", "stride_time": "s", "step_time": "s", "stance": "%", "swing": "%",
          "single_support": "%", "double_support": "%", "foot_off": "% cycle"}
+"""The unit of each spatiotemporal parameter (SI; phases in % of the cycle)."""
 PARAMETERS = tuple(UNITS)
+"""The spatiotemporal parameters of a cycle, in the report's order."""
 _TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
 

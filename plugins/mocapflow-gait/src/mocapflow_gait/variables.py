@@ -32,8 +32,11 @@ __all__ = ["SIDES", "JOINTS", "QUANTITIES", "PLANES", "variable", "KINEMATIC_PAN
            "opensim_variable"]
 
 SIDES = ("L", "R")
+"""Left and right, as the tables' ``side`` column holds them."""
 JOINTS = ("Pelvis", "Hip", "Knee", "Ankle", "FootProgress")
+"""The joints (and segments) a variable name starts with."""
 QUANTITIES = ("Angles", "Moment", "Power")
+"""What a variable measures: angles (deg), moments (N.mm/kg), powers (W/kg)."""
 #: Planes in the order of Plug-in Gait's X, Y, Z components.
 PLANES = ("sagittal", "frontal", "transverse")
 
