@@ -65,10 +65,12 @@ class Markers(Frames):
 
     @property
     def n_frames(self) -> int:
+        """The number of frames ``N``."""
         return int(self.positions.shape[0])
 
     @property
     def n_markers(self) -> int:
+        """The number of markers ``M``."""
         return len(self.labels)
 
     @property

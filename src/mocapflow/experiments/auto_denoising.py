@@ -42,10 +42,12 @@ from mocapflow.quaternion import _normalize
 __all__ = ["METHODS", "MIN_MOTION_DEG", "walking_recordings", "measure", "summarise", "section", "append_section"]
 
 SIGMAS = (0.5, 2.0, 5.0)
+#: A joint is measured only if its clean rotation strays more than this (degrees) from its mean.
 MIN_MOTION_DEG = 2.0
 FRAMES = 512
 ORACLE = "oracle Butterworth"
 GCV_EULER, GCV_TANGENT = "GCV spline (Euler)", "GCV spline (tangent)"
+#: The automatic methods compared with the oracle Butterworth, as the section's rows name them.
 METHODS = ("auto_denoise", "Winter Butterworth", GCV_EULER, GCV_TANGENT, "Savitzky-Golay SO(3)", "lifting, fixed rule")
 _WALKS = ("cmu_12_01", "cmu_131_01", "cmu_131_02", "cmu_02_01", "cmu_02_02", "cmu_07_01", "Meredith")
 

@@ -46,6 +46,7 @@ class KneeData:
     label: str = ""
 
     def describe(self) -> str:
+        """One Markdown line for the report: the file, the joint, the resampling and the samples used."""
         rate = f"resampled to {self.resample_hz:g} Hz (squad), " if self.resample_hz else ""
         return (f"`{Path(self.path).name}`, joint `{self.joint}`, {rate}samples {self.first}–"
                 f"{self.first + self.frames - 1} ({self.frames} samples)")

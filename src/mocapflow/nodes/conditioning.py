@@ -99,6 +99,7 @@ def resample(signal: Signal,
 
 
 class Filled(NamedTuple):
+    """Fill gaps's outputs: the ``filled`` markers (or recording) and the ``gaps`` table, one row per gap."""
     filled: Markers | Recording
     gaps: Table
 

@@ -79,7 +79,10 @@ from mocapflow_gait.markersets import resolve_roles, role_positions
 __all__ = ["GaitEvents", "detect_from_motion", "detect_from_markers", "detect_from_forces", "plate_vertical_forces",
            "snap_to_plates", "gait_parameters", "progression_direction", "FOOT_STRIKE", "FOOT_OFF", "METHODS"]
 
+#: The labels of the events, as C3D files store them (``EVENT:LABELS``).
 FOOT_STRIKE, FOOT_OFF = "Foot Strike", "Foot Off"
+#: The marker-based detectors (``method=``): ``"refined"`` (the default) and ``"zeni"``, Zeni et al.'s
+#: coordinate method; see the module docstring.
 METHODS = ("refined", "zeni")
 _AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -121,6 +124,7 @@ class GaitEvents(Events):
     ``"Left"``/``"Right"``, times in seconds."""
 
     def to_table(self) -> Table:
+        """The events as a table: ``time_s`` (s), ``side`` (``Left``/``Right``) and ``event``, in time order."""
         return Table({"time_s": e.time, "side": e.context, "event": e.label} for e in self)
 
 

@@ -97,6 +97,7 @@ class Comparison:
 
     @property
     def missed(self) -> list[Match]:
+        """The stored events no detected event matched."""
         return [m for m in self.matches if m.detected is None]
 
     def errors_frames(self) -> np.ndarray:
