@@ -44,6 +44,22 @@ def _modules() -> list[types.ModuleType]:
     return found
 
 
+def _assigned(stmt: ast.stmt) -> list[str]:
+    """The names a top-level statement assigns (``A = ...``, ``A: T = ...``, ``A, B = ...``)."""
+    if isinstance(stmt, ast.Assign):
+        targets = stmt.targets
+    elif isinstance(stmt, ast.AnnAssign):
+        targets = [stmt.target]
+    else:
+        return []
+    names = []
+    for target in targets:
+        for t in (target.elts if isinstance(target, ast.Tuple) else [target]):
+            if isinstance(t, ast.Name):
+                names.append(t.id)
+    return names
+
+
 @lru_cache(maxsize=None)
 def _documented_data(module_name: str) -> frozenset[str]:
     """Module-level names assigned with a ``#:`` comment before them or a string literal after them."""
@@ -57,11 +73,8 @@ def _documented_data(module_name: str) -> frozenset[str]:
     names = set()
     body = tree.body
     for i, stmt in enumerate(body):
-        if isinstance(stmt, ast.Assign):
-            targets = [t.id for t in stmt.targets if isinstance(t, ast.Name)]
-        elif isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name):
-            targets = [stmt.target.id]
-        else:
+        targets = _assigned(stmt)
+        if not targets:
             continue
         before = lines[stmt.lineno - 2].strip() if stmt.lineno >= 2 else ""
         after = body[i + 1] if i + 1 < len(body) else None
@@ -80,13 +93,8 @@ def _module_data(module_name: str) -> frozenset[str]:
     path = getattr(module, "__file__", None)
     if not path or not path.endswith(".py"):
         return frozenset()
-    names = set()
-    for stmt in ast.parse(Path(path).read_text(encoding="utf-8")).body:
-        if isinstance(stmt, ast.Assign):
-            names.update(t.id for t in stmt.targets if isinstance(t, ast.Name))
-        elif isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name):
-            names.add(stmt.target.id)
-    return frozenset(names)
+    return frozenset(name for stmt in ast.parse(Path(path).read_text(encoding="utf-8")).body
+                     for name in _assigned(stmt))
 
 
 def _own_doc(obj) -> str:
