@@ -28,9 +28,6 @@ from mocapflow.flow.catalog import Catalog
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = (mocapflow, mocapflow_gait)
 
-# Names still without a docstring, allowed while they are written (empty: none allowed).
-ALLOWED: frozenset[str] = frozenset()
-
 
 def _modules() -> list[types.ModuleType]:
     found = []
@@ -169,8 +166,7 @@ def undocumented() -> list[str]:
 
 def test_every_public_name_has_a_docstring():
     missing = undocumented()
-    unexpected = [name for name in missing if name not in ALLOWED]
-    assert not unexpected, f"{len(unexpected)} public names without a docstring:\n" + "\n".join(unexpected)
+    assert not missing, f"{len(missing)} public names without a docstring:\n" + "\n".join(missing)
 
 
 def test_the_walk_finds_the_known_names():
