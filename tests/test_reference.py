@@ -12,17 +12,21 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import doctest
 import enum
 import importlib
 import importlib.util
 import inspect
 import pkgutil
+import re
 import types
+import warnings
 from functools import lru_cache
 from pathlib import Path
 
 import mocapflow
 import mocapflow_gait
+from mocapflow.io import FormatWarning
 from mocapflow.flow.catalog import Catalog
 
 REPO = Path(__file__).resolve().parents[1]
@@ -210,3 +214,18 @@ def test_the_docs_have_a_page_per_node(tmp_path):
     assert "data/\\*\\*/\\*.bvh" in folder and "None: the node makes its items" in folder
     gait = (src / "api" / "nodes" / "gait.detect_events_markers.md").read_text(encoding="utf-8")
     assert "provided by: `mocapflow-gait`" in gait and "`mocapflow.Markers`" in gait
+
+
+def test_the_ktk_pyomeca_page_examples_run_as_written():
+    page = (REPO / "docs" / "from-ktk-pyomeca.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", page, flags=re.S)
+    assert len(blocks) == 4
+    parser, runner = doctest.DocTestParser(), doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
+    test = parser.get_doctest("\n".join(blocks), {}, "from-ktk-pyomeca.md", str(REPO / "docs"), 0)
+    assert len(test.examples) >= 20
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FormatWarning)
+        runner.run(test)
+    assert runner.failures == 0, f"{runner.failures} of {runner.tries} examples differ from the page"
+    index = (REPO / "docs" / "api" / "index.md").read_text(encoding="utf-8")
+    assert ":glob:" in index and "\n*\n" in index              # the guides' toctree lists the page
