@@ -19,6 +19,7 @@ import importlib.util
 import inspect
 import pkgutil
 import re
+import textwrap
 import types
 import warnings
 from functools import lru_cache
@@ -138,10 +139,10 @@ def _public(module: types.ModuleType) -> list[tuple[str, object]]:
     return found
 
 
-def undocumented() -> list[str]:
-    """Every public name without a docstring, as ``module.name`` (``module.Class.member`` for members)."""
+def undocumented(modules: list[types.ModuleType]) -> list[str]:
+    """Every public name of ``modules`` without a docstring, as ``module.name`` (``module.Class.member``)."""
     missing, seen = [], set()
-    for module in _modules():
+    for module in modules:
         if not (module.__doc__ or "").strip():
             missing.append(module.__name__)
         for name, obj in _public(module):
@@ -151,11 +152,11 @@ def undocumented() -> list[str]:
                 if key in seen:
                     continue
                 seen.add(key)
-                where = f"{home}.{key[1]}" if home.startswith(("mocapflow", "mocapflow_gait")) else \
-                    f"{module.__name__}.{name}"
+                ours = home.split(".")[0] == module.__name__.split(".")[0]   # not a re-exported numpy name
+                where = f"{home}.{key[1]}" if ours else f"{module.__name__}.{name}"
                 if not _own_doc(obj):
                     missing.append(where)
-                if inspect.isclass(obj) and home.split(".")[0] in ("mocapflow", "mocapflow_gait"):
+                if inspect.isclass(obj) and ours:
                     for member, fn in _members(obj):
                         if not _own_doc(fn):
                             missing.append(f"{where}.{member}")
@@ -169,8 +170,52 @@ def undocumented() -> list[str]:
 
 
 def test_every_public_name_has_a_docstring():
-    missing = undocumented()
+    missing = undocumented(_modules())
     assert not missing, f"{len(missing)} public names without a docstring:\n" + "\n".join(missing)
+
+
+def test_the_walk_flags_what_has_no_docstring_of_its_own(tmp_path, monkeypatch):
+    (tmp_path / "refcheck_sample.py").write_text(textwrap.dedent('''
+        """A module."""
+        import dataclasses
+        LIMIT = 3
+        #: Documented.
+        KNOWN = 4
+        PAIR_A, PAIR_B = 1, 2
+
+        class Failure(Exception):
+            pass
+
+        @dataclasses.dataclass
+        class Point:
+            x: float
+
+            @property
+            def norm(self):
+                return abs(self.x)
+
+        class Base:
+            """A base."""
+
+            def run(self):
+                """Run."""
+
+        class Child(Base):
+            """A child."""
+
+            def run(self):
+                return 1
+
+            def _hidden(self):
+                return 2
+
+        def helper():
+            return 0
+    '''), encoding="utf-8")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = importlib.import_module("refcheck_sample")
+    assert undocumented([module]) == sorted(f"refcheck_sample.{name}" for name in (
+        "LIMIT", "PAIR_A", "PAIR_B", "Failure", "Point", "Point.norm", "helper"))
 
 
 def test_the_walk_finds_the_known_names():
