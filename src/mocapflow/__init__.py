@@ -37,9 +37,29 @@ def default_registry():
 
 
 def show(obj, *, result=None, max_points: int = 1000, height: int = 360):
-    """An interactive notebook view of ``obj``: a motion, markers or recording in the workbench's 3D player
-    and time plot, a graph read-only with the states of a run (``result=``); see
-    :func:`mocapflow.display.widget.show`."""
+    """An interactive notebook view of ``obj`` (displayed when it is a cell's value).
+
+    Parameters
+    ----------
+    obj : Motion, Markers, Recording, Channel, Analogs, Events or Graph
+        A motion, markers or a recording holding them: the workbench's 3D player beside a time plot;
+        a channel or analogs: a time plot; a graph: drawn read-only; events: their table.
+    result : RunResult, optional
+        For a graph: a run of it, whose per-node states the nodes show.
+    max_points : int
+        At most this many frames are sent (evenly spaced), default 1000.
+    height : int
+        Height of the view in pixels, 120 to 2000.
+
+    Returns
+    -------
+    MocapflowWidget or IPython.display.HTML
+        The widget (``widget.time``: the time cursor in seconds, synced both ways), or the events' table.
+
+    See Also
+    --------
+    mocapflow.display.widget.show : what this calls, with the errors it raises.
+    """
     from mocapflow.display.widget import show as _show
 
     return _show(obj, result=result, max_points=max_points, height=height)

@@ -193,6 +193,20 @@ def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_di
         Where to look formats up (default: the process's default registry, with every plug-in).
     **opts
         Passed to the format's reader.
+
+    Returns
+    -------
+    Recording
+        ``markers``, ``analogs``, ``motion``, ``channels`` and ``events`` as the file holds them (the
+        others ``None`` or empty), in the file's units; ``metadata`` holds the header (``rate`` in Hz,
+        ``path``, ``format``...).
+
+    Raises
+    ------
+    FormatError
+        A file that cannot be read, with the line or byte offset.
+    ParameterError
+        An unknown format or ``up_axis``.
     """
     from mocapflow.io.sources import fetch
 
@@ -259,7 +273,26 @@ def open_header(path_or_url, format: str | None = None, *, registry: Registry | 
 
 
 def write(recording, path, format: str | None = None, *, registry: Registry | None = None, **opts) -> None:
-    """Write ``recording`` to ``path`` (format from the extension or ``format``), atomically."""
+    """Write ``recording`` to ``path`` (format from the extension or ``format``), atomically.
+
+    Parameters
+    ----------
+    recording : Recording
+        What to write.
+    path : str or os.PathLike
+        The file; its extension chooses the format (``.c3d``, ``.trc``, ``.mot``, ``.csv``, ``.bvh``...).
+    format : str, optional
+        A format name, instead of the extension's.
+    registry : Registry, optional
+        Where formats are looked up (default: the process's).
+    **opts
+        Passed to the format's writer.
+
+    Raises
+    ------
+    ParameterError
+        An unknown format, or one that has no writer.
+    """
     fmt = find_format(path, format, for_writing=True, registry=registry)
     if fmt.writer is None:
         raise ParameterError(f"format {fmt.name!r} has no writer")
