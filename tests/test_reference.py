@@ -1,4 +1,5 @@
-"""Every public name of mocapflow and of the gait plug-in has a docstring; the docs have a page per node.
+"""The reference is complete: every public name of mocapflow and of the gait plug-in has a docstring,
+the docs have a page per registered node, and the Kinetics Toolkit / pyomeca page's examples run.
 
 A module's public names are its ``__all__`` where it has one, else every name not starting with ``_``
 that the module itself defines (functions, classes, and module-level constants, whose doc is a ``#:``
