@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import os
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterable
@@ -39,7 +40,8 @@ from mocapflow.errors import ParameterError
 from mocapflow.lifting import top_level
 from mocapflow.quaternion import _normalize
 
-__all__ = ["METHODS", "MIN_MOTION_DEG", "walking_recordings", "measure", "summarise", "section", "append_section"]
+__all__ = ["METHODS", "MIN_MOTION_DEG", "walking_recordings", "measure", "summarise", "section", "start",
+           "append_section"]
 
 SIGMAS = (0.5, 2.0, 5.0)
 #: A joint is measured only if its clean rotation strays more than this (degrees) from its mean.
@@ -117,8 +119,6 @@ def _pool(executor: str):
         return
     if executor not in ("threads", "processes"):
         raise ParameterError(f"executor must be inline, threads or processes; got {executor!r}")
-    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
-
     pool = ThreadPoolExecutor() if executor == "threads" else ProcessPoolExecutor(
         max_workers=os.cpu_count(), initializer=os.environ.__setitem__, initargs=("MOCAPFLOW_THREADS", "1"))
     with pool:
@@ -216,9 +216,32 @@ def section(out: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4,
             log: Callable[[str], None] = print) -> str:
     """Run :func:`measure` on :func:`walking_recordings` (on ``executor``), write CSV and figure into
     ``out``, return the section's Markdown (without its heading)."""
-    out = Path(out)
+    return start(data, seeds=seeds, executor=executor, log=log)(out)
+
+
+def start(data: Iterable[str | Path] = (), *, seeds: int = 4, executor: str = "processes",
+          log: Callable[[str], None] = print) -> Callable[[str | Path], str]:
+    """Start :func:`measure` on :func:`walking_recordings` beside the caller's other work (its cases on
+    ``executor``, driven from a thread of its own; ``"inline"``: here and now).
+
+    Returns ``finish(out)``, which waits for the rows, writes the CSV files and the figure into ``out``
+    and returns the section's Markdown (without its heading)."""
     files = walking_recordings(data)
-    rows = measure(files, seeds=seeds, executor=executor, log=log)
+    if executor == "inline":
+        job: Future = Future()
+        job.set_result(measure(files, seeds=seeds, executor=executor, log=log))
+    else:
+        driver = ThreadPoolExecutor(max_workers=1)
+        job = driver.submit(measure, files, seeds=seeds, executor=executor, log=log)
+        driver.shutdown(wait=False)
+
+    def finish(out: str | Path) -> str:
+        return _write(Path(out), job.result(), seeds)
+
+    return finish
+
+
+def _write(out: Path, rows: Table, seeds: int) -> str:
     rows.write(out / "auto_denoising_runs.csv")
     summary = summarise(rows)
     summary.write(out / "auto_denoising.csv")

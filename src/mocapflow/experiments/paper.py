@@ -36,9 +36,8 @@ from mocapflow import analysis as A
 from mocapflow.atomic import atomic_write
 from mocapflow.data.table import Table
 from mocapflow.errors import MocapflowError
-from mocapflow.experiments import codec_curve
+from mocapflow.experiments import auto_denoising, codec_curve
 from mocapflow.experiments import graphs as G
-from mocapflow.experiments.auto_denoising import section as auto_denoising_section
 from mocapflow.flow import Graph, run, save
 from mocapflow.nodes.sources import resolve
 
@@ -344,7 +343,9 @@ def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = Non
     primary, variant = G.PAPER_KNEE, KNEE_100HZ
     log(f"Experiments of the paper, results in {exp.out}/")
     acl = _measurements(exp.data) if measurements is None else Path(measurements)
-    codec_finish = codec_curve.start(resolve(primary.path), acl, "inline" if exp.executor == "inline" else "processes")
+    beside = "inline" if exp.executor == "inline" else "processes"   # the two sections run beside the graphs
+    codec_finish = codec_curve.start(resolve(primary.path), acl, beside)
+    auto_finish = auto_denoising.start(exp.data, seeds=auto_seeds, executor=beside, log=log)
     _figure3(exp, primary)
     t1_rows, t1_nodes = _table1(exp, primary, "cmu12_120hz", figure=True)
     t1_text, t1_stats = _table1_report(t1_rows, t1_nodes, primary, seeds)
@@ -360,8 +361,7 @@ def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = Non
     aj_text, aj_rows, aj_nodes = _all_joints(exp)
     gimbal_text = _gimbal_case(exp, aj_rows, aj_nodes, _dataset_patterns(exp))
     codec_text = codec_finish(exp.out, log)
-    auto_text = auto_denoising_section(exp.out, exp.data, seeds=auto_seeds, log=log,
-                                       executor="inline" if exp.executor == "inline" else "processes")
+    auto_text = auto_finish(exp.out)
     elapsed = time.perf_counter() - t0
     report = exp.out / "report.md"
     with atomic_write(report) as fh:
