@@ -25,7 +25,7 @@ from mocapflow import io
 from mocapflow.errors import MocapflowError, ParameterError
 from mocapflow_gait.cycles import PERCENT, find_cycles, missing_strikes, normalise
 from mocapflow_gait.detect import (FOOT_OFF, FOOT_STRIKE, detect_from_forces, detect_from_markers,
-                                  progression_direction, snap_to_plates)
+                                  progression_direction)
 from mocapflow_gait.evaluation import foot_events
 from mocapflow_gait.markersets import resolve_roles, role_positions
 from mocapflow_gait.model import COLUMNS as _COLUMNS
@@ -145,8 +145,9 @@ def _trial_events(rec, markers, source: str, name: str, warn: list, grf=None) ->
     ``"auto"`` takes the stored events when they hold a cycle, else detects (and keeps both);
     ``"both"`` detects always and cuts from the stored events when they hold a cycle.
     Detected events come from the force plates of ``grf`` (an OpenSim GRF MOT) when given,
-    else from the markers, timed by the trial's own force plates where a foot loads or unloads one
-    (:func:`~mocapflow_gait.detect.snap_to_plates`).
+    else from the markers, timed by the trial's own force plates where a foot loads or unloads one and
+    the other events of that foot by its pattern there (:func:`~mocapflow_gait.detect_from_markers` with
+    ``analogs``).
     """
     stored = foot_events(rec.events) if rec.events is not None else foot_events([])
     rows = _rows(stored, name, "stored") if source != "detected" else []
@@ -157,7 +158,7 @@ def _trial_events(rec, markers, source: str, name: str, warn: list, grf=None) ->
         if markers is None:
             raise ParameterError(f"{name}: no markers to detect events from")
         found = (_force_events(grf, markers, name) if grf is not None
-                 else snap_to_plates(detect_from_markers(markers), getattr(rec, "analogs", None)))
+                 else detect_from_markers(markers, analogs=getattr(rec, "analogs", None)))
         rows += _rows(found, name, "detected")
     use = "stored" if source == "stored" or (source in ("auto", "both") and _has_cycle(stored)) else "detected"
     if source == "both" and use == "detected":
