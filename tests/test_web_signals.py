@@ -16,6 +16,7 @@ import shutil
 
 import numpy as np
 import pytest
+from seen import click_seen, seen_centre
 from test_web_workbench import module_page, node_, open_graph, run_and_wait, server, wire  # noqa: F401 (server: a fixture)
 
 from mocapflow import io
@@ -24,29 +25,6 @@ pytestmark = [pytest.mark.timeout(300), pytest.mark.shared_data]
 W, H = 1280, 720
 WALK = "vicon_FunctionalWalk.c3d"
 VIEWS = "window.__mocapflow.views()"
-
-HIT = """(el) => {
-    const r = el.getBoundingClientRect();
-    const x = r.left + r.width / 2, y = r.top + r.height / 2;
-    const hit = document.elementFromPoint(x, y);
-    return {x, y, w: r.width, h: r.height, ok: !!hit && (hit === el || el.contains(hit)),
-            hit: hit ? hit.outerHTML.slice(0, 160) : null};
-}"""
-
-
-def seen_centre(locator) -> tuple[float, float]:
-    """The visible centre of ``locator``'s element, asserting that the element is what is drawn there."""
-    locator.scroll_into_view_if_needed()
-    got = locator.evaluate(HIT)
-    assert got["w"] > 0 and got["h"] > 0 and got["ok"], got
-    return got["x"], got["y"]
-
-
-def click_seen(page, locator) -> None:
-    """Click ``locator`` as a person does: at its visible centre, once it is the element drawn there."""
-    x, y = seen_centre(locator)
-    page.mouse.click(x, y)
-
 
 @pytest.fixture(scope="module")
 def walk(server, shared_data):

@@ -16,7 +16,7 @@ from urllib.parse import urlparse
 
 import pytest
 from test_web_e2e import ARGS, CHROMIUM, sync_api
-from test_web_signals import click_seen, seen_centre
+from seen import click_seen, seen_centre
 
 from mocapflow import io
 from mocapflow.display import widget as W

@@ -11,6 +11,7 @@ import shutil
 
 import httpx
 import pytest
+from seen import click_seen
 from test_web_e2e import center, doc
 from test_web_workbench import module_page, node_, open_graph, run_and_wait, server  # noqa: F401 (server: a fixture)
 
@@ -38,12 +39,8 @@ def walks(tmp_path_factory, shared_data):
 
 
 def click(page, locator) -> None:
-    """Click ``locator`` at its visible centre, after checking that it is what a person would hit there."""
-    x, y = center(locator)
-    hit = locator.evaluate("(el, [x, y]) => { const h = document.elementFromPoint(x, y); return !!h && (h === el || el.contains(h)); }",
-                           [x, y])
-    assert hit, f"{locator} is covered at its centre ({x:.0f}, {y:.0f})"
-    page.mouse.click(x, y)
+    """Click ``locator`` at its visible centre, once it is what a person would hit there."""
+    click_seen(page, locator)
 
 
 def watch_bar(page) -> None:
