@@ -37,6 +37,7 @@ from mocapflow import analysis as A
 from mocapflow.atomic import atomic_write
 from mocapflow.data.table import Table
 from mocapflow.errors import ParameterError
+from mocapflow.experiments.markdown import table as md_table
 from mocapflow.lifting import top_level
 from mocapflow.quaternion import _normalize
 
@@ -251,8 +252,6 @@ def _write(out: Path, rows: Table, seeds: int) -> str:
               f"{100 * r['no_worse_than_winter']:.0f}%", f"{100 * r['no_worse_than_gcv']:.0f}%"] for r in summary]
     header = ["method", "σ [°]", "cases", "median ratio", "90th pct", "worst", "no worse than Winter",
               "no worse than GCV (tangent)"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in table]
     recs = sorted(set(rows.column("recording")))
     return "\n".join([
         f"Recordings ({len(recs)}): {', '.join(f'`{r}`' for r in recs)}; every joint whose clean rotation strays "
@@ -266,7 +265,7 @@ def _write(out: Path, rows: Table, seeds: int) -> str:
         "residual analysis) are told the sample rate; the fixed rule is the lifting denoiser on the four finest levels with per-level "
         "thresholds. Figure: per-case ratios (boxes: quartiles and median; whiskers: the whole range). "
         "![automatic denoising](auto_denoising.png)", "",
-        "\n".join(lines), "", _verdict(summary)])
+        md_table(header, table), "", _verdict(summary)])
 
 
 def _verdict(summary: Table) -> str:

@@ -34,6 +34,7 @@ from mocapflow.atomic import atomic_write
 from mocapflow.data.motion import Motion
 from mocapflow.data.table import Table
 from mocapflow.experiments.graphs import DROPS
+from mocapflow.experiments.markdown import table as md_table
 
 __all__ = ["SHARES", "ACL_SHARE", "CODEC", "DROP", "ACL", "acl_figures", "measure", "start", "write"]
 
@@ -217,14 +218,9 @@ def write(out: Path, rows: Table, name: str, source: str | Path | None, found: b
         "through lzma and the root translation as float32 through lzma. The error is the largest distance of "
         "any joint or end site, after decoding and forward kinematics, on any frame. "
         "![whole-motion rate-distortion](codec_rate_distortion.png)", "",
-        _md(["scheme", "clip", "Hz", "tolerance [% of height]", "bytes", "B/(joint·s)",
+        md_table(["scheme", "clip", "Hz", "tolerance [% of height]", "bytes", "B/(joint·s)",
              "max world error [% of height]", "encode [s CPU]"], table), "",
         _findings(rows, source, found)])
-
-
-def _md(header: list[str], rows: list[list[str]]) -> str:
-    return "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-                     + ["| " + " | ".join(row) + " |" for row in rows])
 
 
 def _findings(rows: Table, source: str | Path | None, found: bool) -> str:

@@ -38,6 +38,7 @@ from mocapflow.data.table import Table
 from mocapflow.errors import MocapflowError
 from mocapflow.experiments import auto_denoising, codec_curve
 from mocapflow.experiments import graphs as G
+from mocapflow.experiments.markdown import table as md_table
 from mocapflow.flow import Graph, run, save
 from mocapflow.nodes.sources import resolve
 
@@ -91,12 +92,6 @@ def _num(x: float, digits: int = 3) -> str:
     return f"{x:.{digits}f}" if 0.01 <= abs(x) < 1000 else f"{x:.{digits}g}"
 
 
-def _md_table(header: list[str], rows: list[list]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
-    return "\n".join(lines)
-
-
 def _by_node(rows: Iterable[dict], nodes: dict[str, str]) -> dict[str, dict]:
     """``rows`` by the id of the node that measured them (``nodes``: label -> id, from
     :func:`~mocapflow.experiments.graphs.measuring_nodes`), one row per node."""
@@ -145,11 +140,11 @@ def _table1_report(rows: Table, nodes: dict[str, str], data: G.KneeData, seeds: 
                            f"{r['sum_dq_mean'] / noisy['sum_dq_mean']:.2f}"])
     text = [f"Data: {data.describe()}; noise seeds 0–{seeds - 1} ({seeds} runs per row); mean ± sd over seeds.",
             "",
-            _md_table(["Noise σ [°]", "Threshold [°]", "Denoised levels", "Paper: distance [rad]",
+            md_table(["Noise σ [°]", "Threshold [°]", "Denoised levels", "Paper: distance [rad]",
                        "Ours: sum_dq noisy [rad]", "Ours: sum_dq lifting hard [rad]",
                        "Ours: D_eq10 lifting hard [rad²]", "Best method here (sum_dq)"], paper_rows),
             "", "All methods (sorted by sum_dq; *ratio* = sum_dq / sum_dq of the noisy signal):", "",
-            _md_table(["σ [°]", "method", "sum_dq [rad]", "D_eq10 [rad²]", "ratio"], detail)]
+            md_table(["σ [°]", "method", "sum_dq [rad]", "D_eq10 [rad²]", "ratio"], detail)]
     return "\n".join(text), stats
 
 
@@ -173,7 +168,7 @@ def _table2_report(rows: Table, nodes: dict[str, str], data: G.KneeData) -> str:
     return "\n".join([
         f"Data: {data.describe()}. Bytes: the encoded stream (rotation vectors quantised to 0.01°, a bit mask "
         "of kept details, zlib); *coded* distances are from that stream, *exact* ones before quantisation.", "",
-        _md_table(["Removed levels", "Paper: distance [rad]", "Ours: sum_dq exact [rad]", "Ours: D_eq10 exact [rad²]",
+        md_table(["Removed levels", "Paper: distance [rad]", "Ours: sum_dq exact [rad]", "Ours: D_eq10 exact [rad²]",
                    "Ours: sum_dq coded [rad]", "share kept", "scalars kept", "bytes",
                    "DWT Euler, same count: sum_dq (scalars)", "DWT Euler, same levels: sum_dq (scalars)"],
                   paper_rows)])
@@ -204,7 +199,7 @@ def _rate_distortion(exp: Experiment, data: G.KneeData) -> str:
     return "\n".join([
         f"Data: {data.describe()}. ![rate-distortion](rate_distortion.png) "
         "![coefficients](coefficients_distortion.png)", "",
-        _md_table(["k details kept", "scalars kept", "bytes", "bytes/s", "D_eq10 lifting (paper update)",
+        md_table(["k details kept", "scalars kept", "bytes", "bytes/s", "D_eq10 lifting (paper update)",
                    "D_eq10 lifting (symmetric)", "D_eq10 DWT Euler (same scalars)"], table)])
 
 
@@ -225,7 +220,7 @@ def _threshold_sweep(exp: Experiment, data: G.KneeData) -> str:
                   "Denoising levels 6, 7, 8 against the threshold", logy=True)
     return "\n".join([f"Data: {data.describe()}; levels 6, 7, 8; mean over {max(2, exp.seeds // 2)} seeds. "
                       "![threshold sweep](threshold_sweep.png)", "",
-                      _md_table(["σ [°]", "method", "best threshold [°]", "sum_dq at best [rad]"], best)])
+                      md_table(["σ [°]", "method", "best threshold [°]", "sum_dq at best [rad]"], best)])
 
 
 def _dataset_patterns(exp: Experiment) -> list[str]:
@@ -269,7 +264,7 @@ def _all_joints(exp: Experiment) -> tuple[str, Table, dict[str, str]]:
     text = "\n".join([f"Recordings ({len(recs)}): {', '.join(f'`{r}`' for r in recs)}; every joint; up to 512 frames "
                       "from frame 1; one noise seed per σ; thresholds 2° on levels 6, 7, 8 (top levels of "
                       "shorter clips shift accordingly).", "",
-                      _md_table(["σ [°]", "method", "median sum_dq / noisy", "90th percentile", "joints won"],
+                      md_table(["σ [°]", "method", "median sum_dq / noisy", "90th percentile", "joints won"],
                                 summary)])
     return text, rows, nodes
 
