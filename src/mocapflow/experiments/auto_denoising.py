@@ -209,7 +209,8 @@ def _figure(rows: Table, path: Path) -> None:
         ax.set_title(f"σ = {sigma:g}°")
     np.atleast_1d(axes)[0].set_ylabel("Σd_q / oracle Butterworth")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=110)
     plt.close(fig)
 
 
