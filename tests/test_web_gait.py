@@ -119,7 +119,9 @@ def test_one_line_per_trial_on_request(page, view, expected):
     page.wait_for_function("(n) => document.querySelector('[data-testid=gait-cycles-canvas]').dataset.trialLines === n",
                            arg=str(n))
     left, right = pixels(page, trial_colours, tol=12)
-    assert left > before[0] + 100 and right > before[1] + 100, (before, left, right)
+    # each side's trial lines show where they leave the mean and its band: a tenth of a line's length at least
+    width = int(view.get_by_test_id("gait-cycles-canvas").get_attribute("data-plot-width"))
+    assert left >= before[0] + width // 10 and right >= before[1] + width // 10, (before, left, right, width)
     assert "(4 cycles, 2 trials)" in view.get_by_test_id("gait-cycles-legend").inner_text()
     view.get_by_test_id("gait-cycles-trials").uncheck()
     page.wait_for_function("() => document.querySelector('[data-testid=gait-cycles-canvas]').dataset.trialLines"
