@@ -259,7 +259,7 @@ def test_the_docs_have_a_page_per_node(tmp_path):
     assert "rows in a results table say which file they came from" in folder  # the whole docstring
     assert "data/\\*\\*/\\*.bvh" in folder and "None: the node makes its items" in folder
     gait = (src / "api" / "nodes" / "gait.detect_events_markers.md").read_text(encoding="utf-8")
-    assert "provided by: `mocapflow-gait`" in gait and "`mocapflow.Markers`" in gait
+    assert "provided by: `mocapflow-gait`" in gait and "`mocapflow.Markers \\| mocapflow.Recording`" in gait
 
 
 def test_the_ktk_pyomeca_page_examples_run_as_written():

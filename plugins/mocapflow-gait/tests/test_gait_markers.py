@@ -242,3 +242,18 @@ def test_stored_events_under_other_names_and_the_comparison():
     assert c.missed[0].stored == 1.50 and c.extra[0].time == 1.55
     np.testing.assert_allclose(sorted(c.errors_frames()), [-1.0, 2.0, 2.0])
     assert not c.meets()
+
+
+def test_the_marker_node_given_a_recording_times_events_by_its_plates(shared_data):
+    """Wired straight from Read file, the node takes the recording's plates (and the foot's pattern there),
+    as ``detect_from_markers(markers, analogs=...)`` does; given the markers alone, it cannot."""
+    from mocapflow import io
+
+    rec = io.read(shared_data / "c3d" / "vicon_PiG_Motion3_FF.c3d")
+    with_plates = nodes.detect_events_markers(rec)
+    assert [(e.time, e.label, e.context) for e in with_plates] == \
+        [(e.time, e.label, e.context) for e in detect_from_markers(rec.markers, analogs=rec.analogs)]
+    alone = nodes.detect_events_markers(rec.markers)
+    assert len(alone) == len(with_plates)
+    moved = [abs(a.time - b.time) for a, b in zip(alone, with_plates)]
+    assert 1e-6 < max(moved) < 2.0 / rec.rate  # the plates move events, by less than two frames on this walk

@@ -11,7 +11,9 @@ from typing import Annotated, Literal
 from mocapflow.data.events import Events
 from mocapflow.data.markers import Markers
 from mocapflow.data.motion import Motion
+from mocapflow.data.recording import Recording
 from mocapflow.data.table import Table
+from mocapflow.errors import ParameterError
 from mocapflow.flow import Doc, JobContext, Range, node
 from mocapflow_gait.detect import GaitEvents, detect_from_markers, detect_from_motion, gait_parameters
 from mocapflow_gait.markersets import ROLES, resolve_roles
@@ -34,7 +36,7 @@ def detect_events(motion: Motion, left_heel: str = "LeftFoot", left_toe: str = "
 
 
 @node("gait.detect_events_markers", category="gait", title="Gait events (markers)", register=False)
-def detect_events_markers(markers: Markers, ctx: JobContext = None,  # type: ignore[assignment] (the engine's)
+def detect_events_markers(markers: Markers | Recording, ctx: JobContext = None,  # type: ignore[assignment]
                           sacrum: Annotated[str, Doc("a marker, A+B for the midpoint of two, or auto: SACR, "
                                                      "else LPSI+RPSI, else the pelvis markers")] = "auto",
                           left_heel: Annotated[str, Doc("auto: LHEE, L.Heel, L_FCC...")] = "auto",
@@ -46,15 +48,24 @@ def detect_events_markers(markers: Markers, ctx: JobContext = None,  # type: ign
                           method: Annotated[Literal["refined", "zeni"], Doc(_METHOD)] = "refined") -> GaitEvents:
     """Heel strikes and toe offs from heel, toe and sacrum markers (Zeni et al. 2008, strikes timed by
     the heel's deceleration). Markers default to what the file has (Plug-in Gait, Helen Hayes, CODA,
-    Qualisys, BTS names); gaps at the ends of the trial are trimmed. The markers "auto" chose are said in
-    the run's log (``markers auto chose: sacrum LPSI+RPSI, left_heel LHEE, ...``)."""
+    Qualisys, BTS names); gaps at the ends of the trial are trimmed. Given a whole recording, its force
+    plates time the events where a foot loads or unloads one, and the foot's other events by its pattern
+    there. The markers "auto" chose are said in the run's log (``markers auto chose: sacrum LPSI+RPSI,
+    left_heel LHEE, ...``)."""
+    analogs = None
+    if isinstance(markers, Recording):
+        analogs = markers.analogs
+        if markers.markers is None:
+            raise ParameterError(f"Gait events: {markers.metadata.get('path', 'the recording')} holds no markers")
+        markers = markers.markers
     given = {"sacrum": sacrum, "left_heel": left_heel, "left_toe": left_toe, "right_heel": right_heel,
              "right_toe": right_toe}
     roles = resolve_roles(markers, **given)
     chosen = [f"{role} {roles[role]}" for role in ROLES if given[role] in (None, "", "auto")]
     if ctx is not None and chosen:
         ctx.log.info("markers auto chose: " + ", ".join(chosen))
-    return detect_from_markers(markers, up=up, min_interval_s=min_interval_s, method=method, **roles)
+    return detect_from_markers(markers, up=up, min_interval_s=min_interval_s, method=method, analogs=analogs,
+                               **roles)
 
 
 @node("gait.parameters", category="gait", title="Gait parameters", register=False)
