@@ -232,3 +232,19 @@ def test_a_source_s_warnings_are_on_the_source_node():
     result = run(g, "threads", cache=False)
     assert [(e.node, e.item, e.data["message"], e.data["category"]) for e in result.events.of("log")] == [
         ("src", None, "opened", "UserWarning"), ("src", 1, "reading item 1", "FormatWarning")]
+
+
+def test_a_capture_wins_over_an_error_filter_set_since_the_last_one():
+    """The capture's filter goes first again at every capture: an ``error`` filter put in front of it since
+    (a test's ``simplefilter("error")`` after an earlier run installed it) does not turn a job's warning into
+    its failure."""
+    from mocapflow.flow.context import warnings_as_events
+
+    got = []
+    with warnings.catch_warnings():
+        with warnings_as_events(lambda *a: got.append(a), "first", None):
+            warnings.warn("installs the capture", FormatWarning)
+        warnings.simplefilter("error")
+        with warnings_as_events(lambda *a: got.append(a), "read", None):
+            warnings.warn("a truncated file", FormatWarning)
+    assert [(a[1], a[3]["message"]) for a in got] == [("first", "installs the capture"), ("read", "a truncated file")]

@@ -160,12 +160,14 @@ class _Unused(Warning):
 
 
 def _install() -> None:
-    """Put the filter and :func:`_show` in place, unless they are (``catch_warnings`` blocks, e.g. pytest's
-    per test, restore the state they found: this runs again at every capture)."""
-    if warnings.showwarning is _show and _FILTER in warnings.filters:
+    """Put the filter first and :func:`_show` in place, unless they are (``catch_warnings`` blocks, e.g.
+    pytest's per test, restore the state they found, and a ``simplefilter`` since the last capture may have
+    gone in front of it: this runs again at every capture)."""
+    if warnings.showwarning is _show and warnings.filters and warnings.filters[0] == _FILTER:
         return
     with _lock:
-        if _FILTER not in warnings.filters:
+        if not (warnings.filters and warnings.filters[0] == _FILTER):
+            warnings.filters[:] = [f for f in warnings.filters if f != _FILTER]
             warnings.filters.insert(0, _FILTER)
             # the filters changed behind warnings' back: one public call makes it read them again (the
             # private _filters_mutated, which filterwarnings calls, is gone in Python 3.14)
