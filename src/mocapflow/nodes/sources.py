@@ -48,15 +48,16 @@ def read_file(path: Annotated[Path, Doc("a motion file: BVH, C3D, ASF/AMC, TRC, 
     return io.read(resolve(path), up_axis=None if up_axis == "auto" else up_axis)
 
 
-class _Files:
+class FileItems:
     """The items of ``paths``, each made by ``make(path)`` only when asked, in order. One that cannot be
     made raises for its item only: the next call goes on with the next path, and ``operator.length_hint``
-    (the paths left) tells the run so, as it tells the item count up front."""
+    (the paths left) tells the run so, as it tells the item count up front. A source node of many files
+    returns one (the folder and pattern nodes here, the gait plug-in's trials)."""
 
-    def __init__(self, paths: list[str], make: Callable[[str], Recording]) -> None:
+    def __init__(self, paths: list[str | Path], make: Callable[[str | Path], Recording]) -> None:
         self._paths, self._make, self._next = paths, make, 0
 
-    def __iter__(self) -> "_Files":
+    def __iter__(self) -> "FileItems":
         return self
 
     def __next__(self) -> Recording:
@@ -99,8 +100,8 @@ def dataset(pattern: Annotated[str, Doc("a folder or a glob such as data/**/*.bv
     if not files:
         raise ParameterError(f"Dataset folder: no motion files match {pattern!r}")
     if not lazy:
-        return _Files(files, io.read)
-    return _Files(files, lambda p: io.reference(p) if is_url(p) else io.open(p))
+        return FileItems(files, io.read)
+    return FileItems(files, lambda p: io.reference(p) if is_url(p) else io.open(p))
 
 
 @node("mocapflow.sweep", category="sources", title="Parameter sweep")

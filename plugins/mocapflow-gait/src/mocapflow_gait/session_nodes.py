@@ -20,6 +20,7 @@ from typing import Annotated, Iterator, Literal
 from mocapflow.data.recording import Recording
 from mocapflow.errors import ParameterError
 from mocapflow.flow import Doc, JobContext, Range, node
+from mocapflow.nodes.sources import FileItems
 from mocapflow_gait.model import GaitSession, GaitTrial
 
 __all__ = ["trials", "trial_events", "trial_cycles", "normalise_cycles", "Session", "Report", "GaitWarning",
@@ -37,41 +38,19 @@ _EVENTS = ("auto: the file's stored foot events, detected ones when those hold n
            "only those; both: both kept (cycles from the stored ones)")
 
 
-class _Trials:
-    """The recordings of ``paths`` opened one at a time (header now, samples where they are first used);
-    a file that cannot be opened fails its own item and the next one is opened."""
-
-    def __init__(self, paths: list[Path]) -> None:
-        self._paths, self._next = paths, 0
-
-    def __iter__(self) -> "_Trials":
-        return self
-
-    def __next__(self) -> Recording:
-        from mocapflow import io
-
-        if self._next >= len(self._paths):
-            raise StopIteration
-        path = self._paths[self._next]
-        self._next += 1
-        return io.open(path)
-
-    def __length_hint__(self) -> int:
-        return len(self._paths) - self._next
-
-
 @node("gait.trials", category="gait", title="Gait trials", register=False)
 def trials(pattern: Annotated[str, Doc("a folder (its C3D and TRC files), a glob or a file; several separated "
                                        "by ';'")] = "") -> Iterator[Recording]:
     """The trials of a session, one item per file, in the order :func:`mocapflow_gait.analyse` takes them:
     a folder's C3D and TRC files (not the OpenSim MOT files a TRC reads beside it). A file that cannot
     be read fails its own item."""
+    from mocapflow import io
     from mocapflow_gait import session
 
     found = [p for part in pattern.split(SEPARATOR) if part.strip() for p in session.trial_paths(part.strip())]
     if not found:
         raise ParameterError(f"Gait trials: no trial (C3D or TRC) in {pattern!r}")
-    return _Trials(found)
+    return FileItems(found, io.open)
 
 
 @node("gait.trial_events", category="gait", title="Trial events", register=False)
