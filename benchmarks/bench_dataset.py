@@ -29,6 +29,14 @@ of percent from one minute to the next. The speed-up is of the fastest runs, aga
 size in the same invocation; ``same`` says whether the table is identical to inline's. The goal on 2
 cores: processes and Dask at least 1.8 x inline, and the driver's memory, less the table, the same for
 72 and 720 items.
+
+``--sleep MS`` measures the control plane instead (``docs/cluster.md``): each item's work is the node
+:func:`sleep_rows` sleeping ``MS`` milliseconds (no CPU), ``Dataset folder -> sleep -> Results table``, so
+that ``--workers N`` workers (default 32: one-thread Dask workers, or processes) can be simulated on 2
+cores. It prints the items/s the driver sustained once the workers had started, the driver's CPU per item
+(``ru_utime + ru_stime`` of the driver's process during the run, its executor's start included, over
+the items) and the events the run delivered per item
+(the progress the workbench shows: every item must be counted). ``halves`` has no meaning there.
 """
 
 from __future__ import annotations
@@ -44,8 +52,22 @@ import tempfile
 import time
 from pathlib import Path
 
+from mocapflow.data.recording import Recording
+from mocapflow.data.table import Table
+from mocapflow.flow import JobContext, node
+
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data"
+
+
+@node("bench.sleep", category="test", register=False)
+def sleep_rows(recording: Recording, ctx: JobContext, ms: float = 10.0) -> Table:
+    """Sleep ``ms`` milliseconds without reading ``recording``; one row naming the item (the sleep mode's work).
+
+    Imported by its module's name (``bench_dataset``) so that workers find it: the benchmark's folder is on
+    their ``sys.path`` (``PYTHONPATH`` for a separate cluster's)."""
+    time.sleep(ms / 1000)
+    return Table([{"item": ctx.item, "name": recording.metadata.get("name", "")}])
 
 
 def clips() -> list[Path]:
@@ -95,15 +117,20 @@ def at_once(folders: list[Path]) -> dict:
             "table_mib": sum(p["table_mib"] for p in parts), "rate": sum(p["rate"] for p in parts)}
 
 
-def one(folder: str, executor: str, scheduler: str | None) -> dict:
-    """Run the graph once in this process; its wall time, rows, traffic and peak memory."""
-    import resource
+def graph(folder: str, executor: str, sleep_ms: float | None):
+    """The scale issue's graph over ``folder``, or with ``sleep_ms`` the sleep mode's (module docstring)."""
+    from mocapflow.flow import Graph
 
-    from mocapflow.flow import Graph, make_executor, run
-
-    t0 = time.perf_counter()
     g = Graph("dataset")
     g.add("mocapflow.io.folder", "ds", {"pattern": folder})
+    if sleep_ms is not None:
+        import bench_dataset  # this module by its name, as the workers import it (not __main__)
+
+        g.add(bench_dataset.sleep_rows, "s", {"ms": sleep_ms})
+        g.add("mocapflow.sink.table", "t", {"path": ""})
+        g.connect("ds", "s.recording")
+        g.connect("s", "t.rows")
+        return g
     g.add("mocapflow.select.motion", "m")
     g.add("mocapflow.denoise.tangent", "lp", {"cutoff_hz": 6.0})
     g.add("mocapflow.denoise.lifting", "ld", {"threshold_deg": 1.0, "levels": "-3,-2,-1"})
@@ -112,13 +139,31 @@ def one(folder: str, executor: str, scheduler: str | None) -> dict:
     for a, b in [("ds", "m.recording"), ("m", "lp.motion"), ("lp", "ld.motion"), ("m", "d.reference"),
                  ("ld", "d.estimate"), ("d", "t.rows")]:
         g.connect(a, b)
-    pool = make_executor("dask" if executor == "cluster" else executor, scheduler=scheduler)
+    return g
+
+
+def one(folder: str, executor: str, scheduler: str | None, sleep_ms: float | None = None,
+        workers: int | None = None) -> dict:
+    """Run the graph once in this process; its wall time, rows, traffic, peak memory and driver CPU."""
+    import resource
+
+    from mocapflow.flow import make_executor, run
+
+    t0 = time.perf_counter()
+    g = graph(folder, executor, sleep_ms)
+    pool = make_executor("dask" if executor == "cluster" else executor, scheduler=scheduler,
+                         workers=None if executor in ("inline", "cluster") else workers)
     collected: list[float] = []  # when the table collected each item (the events' clock)
+    counted = {"events": 0, "items": set()}
 
     def on_event(event) -> None:
+        counted["events"] += 1
+        if event.item is not None and event.kind in ("finished", "failed", "skipped", "cancelled"):
+            counted["items"].add((event.node, event.item))
         if event.node == "t" and event.kind == "finished" and event.item is not None:
             collected.append(event.time)
 
+    before = resource.getrusage(resource.RUSAGE_SELF)
     result = run(g, pool, cache=False, keep_items=False, keep_events=False, on_event=on_event)
     wall = time.perf_counter() - t0
     usage = resource.getrusage(resource.RUSAGE_SELF)
@@ -128,11 +173,13 @@ def one(folder: str, executor: str, scheduler: str | None) -> dict:
     table = sum(sys.getsizeof(r) + sum(sys.getsizeof(k) + sys.getsizeof(v) for k, v in r.items())
                 for r in result["t.result"].rows)
     return {"wall_s": wall, "rows": len(result["t.result"]), "failures": len(result.failures),
-            "table_mib": table / 2**20, "rate": rate,
+            "table_mib": table / 2**20, "rate": rate, "items": result.items,
             "digest": hashlib.sha256(rows.encode()).hexdigest()[:12], "sent": pool.traffic["sent"],
-            "received": pool.traffic["received"],
+            "received": pool.traffic["received"], "events": counted["events"],
+            "ended": len(counted["items"]),  # (node, item) pairs that ended: every item on every node
             "first_failure": str(result.failures[0]) if result.failures else "",
-            "rss_mib": usage.ru_maxrss / 1024, "cpu_s": usage.ru_utime + usage.ru_stime}
+            "rss_mib": usage.ru_maxrss / 1024, "cpu_s": usage.ru_utime + usage.ru_stime,
+            "run_cpu_s": usage.ru_utime + usage.ru_stime - before.ru_utime - before.ru_stime}
 
 
 @contextlib.contextmanager
@@ -144,7 +191,8 @@ def separate_cluster(where: Path, workers: int):
     (config / "mocapflow.yaml").write_text("distributed:\n  nanny:\n    pre-spawn-environ:\n"
                                            "      MALLOC_TRIM_THRESHOLD_: null\n")
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "cwd": where,
-             "env": dict(os.environ, DASK_CONFIG=str(config))}
+             "env": dict(os.environ, DASK_CONFIG=str(config),  # the workers import bench_dataset (sleep mode)
+                         PYTHONPATH=os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")]))}
     scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
                                   "--port", "0", "--no-dashboard", "--scheduler-file", str(address_file)], **quiet)
     worker = None
@@ -166,25 +214,84 @@ def separate_cluster(where: Path, workers: int):
                 proc.wait(30)
 
 
+def run_one(folder: Path, executor: str, address: str, sleep_ms: float | None, workers: int | None) -> dict | str:
+    """One run of ``executor`` in a fresh process: its figures, or the last line of its error."""
+    out = subprocess.run([sys.executable, __file__, "--one", str(folder), executor,
+                          address if executor == "cluster" else "-", "-" if sleep_ms is None else str(sleep_ms),
+                          "-" if workers is None else str(workers)], capture_output=True, text=True)
+    if out.returncode:
+        return out.stderr.strip().splitlines()[-1]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def sleep_mode(args, tmp: str, address: str, workers: int) -> None:
+    """The control plane's figures (module docstring): items/s and driver CPU per item, fastest of the repeats."""
+    print(f"sleep mode: {args.sleep:g} ms an item, {workers} workers (one thread each); load average "
+          f"{os.getloadavg()[0]:.1f} at the start; each run in its own process")
+    print(f"{'items':>6s} {'executor':10s} {'run s':>7s} {'items/s':>8s} {'ceiling':>8s} {'driver CPU ms/item':>18s} "
+          f"{'events/item':>11s} {'all counted':>11s} {'rows':>6s} {'fail':>4s}")
+    for n in args.items:
+        folder = Path(tmp) / f"clips{n}"
+        dataset(folder, n)
+        runs: dict[str, list] = {e: [] for e in args.executors if e != "halves"}
+        for _ in range(args.repeat):
+            for executor in runs:
+                r = run_one(folder, executor, address, args.sleep, workers)
+                if isinstance(r, str):
+                    print(f"{n:6d} {executor:10s} failed: {r}")
+                    continue
+                runs[executor].append(r)
+        for executor, done in runs.items():
+            if not done:
+                continue
+            r = max(done, key=lambda r: r["rate"])
+            lanes = 1 if executor == "inline" else workers
+            counted = "yes" if all(d["ended"] == 3 * d["items"] for d in done) else "NO"
+            print(f"{n:6d} {executor:10s} {r['wall_s']:7.2f} {r['rate']:8.0f} {lanes * 1000 / args.sleep:8.0f} "
+                  f"{1000 * min(d['run_cpu_s'] for d in done) / n:18.2f} {r['events'] / n:11.1f} {counted:>11s} "
+                  f"{r['rows']:6d} {r['failures']:4d}")
+            if r["first_failure"]:
+                print(f"      first failure: {r['first_failure'][:150]}")
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--items", type=int, nargs="+", default=[72, 720])
-    parser.add_argument("--executors", nargs="+",
-                        default=["inline", "threads", "processes", "dask", "cluster", "halves"])
+    parser.add_argument("--items", type=int, nargs="+", default=None,
+                        help="items per dataset (default 72 720; 4000 in sleep mode)")
+    parser.add_argument("--executors", nargs="+", default=None,
+                        help="default inline threads processes dask cluster halves; processes cluster in sleep mode")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each executor, interleaved (default 1)")
-    parser.add_argument("--one", nargs=3, metavar=("FOLDER", "EXECUTOR", "SCHEDULER"), help=argparse.SUPPRESS)
+    parser.add_argument("--sleep", type=float, metavar="MS", default=None,
+                        help="sleep mode: each item's work is a sleep of MS milliseconds (the control plane's cost)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="workers of processes, dask and the cluster (default: one per CPU; 32 in sleep mode)")
+    parser.add_argument("--one", nargs=5, metavar=("FOLDER", "EXECUTOR", "SCHEDULER", "SLEEP", "WORKERS"),
+                        help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one:
-        folder, executor, scheduler = args.one
-        print(json.dumps(one(folder, executor, None if scheduler == "-" else scheduler)))
+        folder, executor, scheduler, sleep_ms, workers = args.one
+        print(json.dumps(one(folder, executor, None if scheduler == "-" else scheduler,
+                             None if sleep_ms == "-" else float(sleep_ms), None if workers == "-" else int(workers))))
         return
     cpus = os.cpu_count() or 1
+    sleeping = args.sleep is not None
+    args.items = args.items or ([4000] if sleeping else [72, 720])
+    args.executors = args.executors or (["processes", "cluster"] if sleeping else
+                                        ["inline", "threads", "processes", "dask", "cluster", "halves"])
+    workers = args.workers or (32 if sleeping else cpus)
     with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
-        address = stack.enter_context(separate_cluster(Path(tmp), cpus)) if "cluster" in args.executors else "-"
-        print(f"BVH clips ({len(clips())} distinct), {cpus} CPUs; each run in its own process, start-up included "
-              f"in 'total'; 'through driver' = pickled jobs sent + results received")
+        address = stack.enter_context(separate_cluster(Path(tmp), workers)) if "cluster" in args.executors else "-"
+        if sleeping:
+            sleep_mode(args, tmp, address, workers)
+            return
+        print(f"BVH clips ({len(clips())} distinct), {cpus} CPUs, {workers} workers; load average "
+              f"{os.getloadavg()[0]:.1f} at the start; each run in its own process, start-up included "
+              f"in 'total'; 'through driver' = pickled jobs sent + results received; 'x halves' = speed-up / "
+              f"halves' speed-up")
         print(f"{'items':>5s} {'executor':10s} {'run s':>7s} {'spread':>6s} {'total s':>7s} {'speed-up':>8s} "
-              f"{'items/s':>7s} {'x':>5s} {'rows':>5s} {'same':>4s} {'fail':>4s} {'driver MiB':>10s} {'table MiB':>9s} {'through driver':>14s} {'driver CPU s':>12s}")
+              f"{'x halves':>8s} {'items/s':>7s} {'x':>5s} {'rows':>5s} {'same':>4s} {'fail':>4s} {'driver MiB':>10s} "
+              f"{'table MiB':>9s} {'through driver':>14s} {'driver CPU s':>12s}")
         for n in args.items:
             folder = Path(tmp) / f"clips{n}"
             dataset(folder, n)
@@ -192,18 +299,15 @@ def main() -> None:
             for _ in range(args.repeat):
                 for executor in args.executors:
                     t0 = time.perf_counter()
-                    if executor == "halves":
-                        r = at_once(halves(folder, cpus))
-                    else:
-                        out = subprocess.run([sys.executable, __file__, "--one", str(folder), executor,
-                                              address if executor == "cluster" else "-"], capture_output=True,
-                                             text=True)
-                        if out.returncode:
-                            print(f"{n:5d} {executor:10s} failed: {out.stderr.strip().splitlines()[-1]}")
-                            continue
-                        r = json.loads(out.stdout.strip().splitlines()[-1])
+                    r = at_once(halves(folder, cpus)) if executor == "halves" else \
+                        run_one(folder, executor, address, None, args.workers)
+                    if isinstance(r, str):
+                        print(f"{n:5d} {executor:10s} failed: {r}")
+                        continue
                     runs[executor].append(r | {"total_s": time.perf_counter() - t0})
             base = digest = rate = None
+            fastest = {e: min(done, key=lambda r: r["wall_s"]) for e, done in runs.items() if done}
+            ceiling = fastest["halves"]["wall_s"] if "halves" in fastest else None
 
             def same(done: list, digest: str) -> str:
                 if done[0]["digest"] == "-":
@@ -213,19 +317,21 @@ def main() -> None:
             for executor, done in runs.items():
                 if not done:
                     continue
-                r = min(done, key=lambda r: r["wall_s"])
+                r = fastest[executor]
                 base, digest = base or r["wall_s"], digest or r["digest"]
                 best_rate = max(d["rate"] for d in done)
                 rate = rate or best_rate
                 spread = max(d["wall_s"] for d in done) / r["wall_s"]
                 moved = r["sent"] + r["received"]
+                of_halves = f"{ceiling / r['wall_s']:7.2f}x" if ceiling else f"{'-':>8s}"
                 print(f"{n:5d} {executor:10s} {r['wall_s']:7.2f} {spread:6.2f} {r['total_s']:7.2f} "
-                      f"{base / r['wall_s']:7.2f}x {best_rate:7.1f} {best_rate / rate:4.2f}x {r['rows']:5d} "
+                      f"{base / r['wall_s']:7.2f}x {of_halves} {best_rate:7.1f} {best_rate / rate:4.2f}x {r['rows']:5d} "
                       f"{same(done, digest):>4s} {r['failures']:4d} "
                       f"{max(d['rss_mib'] for d in done):10.0f} {r['table_mib']:9.1f} {moved / 1e6:11.1f} MB "
                       f"{r['cpu_s']:12.1f}")
                 if r["first_failure"]:
                     print(f"      first failure: {r['first_failure'][:150]}")
+        print(f"load average {os.getloadavg()[0]:.1f} at the end")
 
 
 if __name__ == "__main__":

@@ -75,17 +75,19 @@ class FileItems:
 def dataset(pattern: Annotated[str, Doc("a folder or a glob such as data/**/*.bvh, local or a URL "
                                         "(s3://bucket/walks/, https://host/data/*.c3d)")] = "",
             lazy: Annotated[bool, Doc("read each file on the worker that first needs it (local files: their "
-                                      "headers now)")] = True
+                                      "first bytes checked here)")] = True
             ) -> Iterator[Recording]:
     """Emit the recordings under a folder or glob, one item per file, in sorted order
     (``sample:bvh/*.bvh``: the bundled BVH files).
 
-    Files of unknown formats are skipped. With ``lazy`` (default) each item is light: a local
-    file's header is read here and its samples by the first node that touches them, on
-    the worker that runs it; a remote file (any fsspec URL) is only named here
-    (:func:`mocapflow.io.reference`) and the worker fetches and reads it itself. A file that
-    cannot be read fails its own item (with the file's path) and the next file is read; each item's
-    rows in a results table say which file they came from (``source``).
+    Files of unknown formats are skipped. With ``lazy`` (default) each item is light: only named
+    (:func:`mocapflow.io.reference`: its path, name and format), its header and samples read by the
+    first node that touches them, on the worker that runs it; a local file's first bytes are checked
+    here (its format confirmed by content, 0.1 ms where its header took 3), a remote file (any fsspec
+    URL) is not opened here at all, the worker fetches it. A file that is not what its extension says
+    fails its own item on this node (with the file's path) and the next file is read; one whose
+    header or samples turn out unreadable fails the node that first reads it. Each item's rows in a
+    results table say which file they came from (``source``).
     """
     from mocapflow.io.dataset import find
     from mocapflow.io.sources import is_url
@@ -101,7 +103,7 @@ def dataset(pattern: Annotated[str, Doc("a folder or a glob such as data/**/*.bv
         raise ParameterError(f"Dataset folder: no motion files match {pattern!r}")
     if not lazy:
         return FileItems(files, io.read)
-    return FileItems(files, lambda p: io.reference(p) if is_url(p) else io.open(p))
+    return FileItems(files, lambda p: io.reference(p) if is_url(p) else io.reference(p, io.find_format(p).name))
 
 
 @node("mocapflow.sweep", category="sources", title="Parameter sweep")
