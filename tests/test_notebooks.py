@@ -1,5 +1,6 @@
 """The example notebooks (examples/notebooks) run top to bottom without an error, show rich output, and
-are stored without outputs."""
+are stored without outputs; executed and saved as nbclient saves them (with the widgets' state), each is
+under 1 MB, and every widget output carries its still image for pages without a kernel."""
 
 from __future__ import annotations
 
@@ -53,8 +54,27 @@ def test_read_look_filter(executed):
     assert any("Recording · c3d · c3dorg_Eb015pi.c3d" in h for h in html)
     assert any("Motion · cmu_12_01_walk · 31 joints × 524 frames" in h for h in html)
     assert sum("data:image/png;base64," in h for h in html) >= 5          # the inline plots
-    assert len(_outputs(nb, "image/png")) == 1                             # the comparison figure
+    assert len(_outputs(nb, "image/png")) == 1 + 2          # the comparison figure, the widgets' still images
     assert any("lifting, automatic" in h for h in html)
+
+
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+
+
+@pytest.mark.parametrize("name", ["01_read_look_filter", "03_graph_from_python"])
+def test_saved_executed_notebook_is_small_and_its_widgets_have_still_images(executed, name, tmp_path):
+    nb = executed[name]
+    saved = tmp_path / f"{name}.ipynb"
+    nbformat.write(nb, saved)
+    assert saved.stat().st_size < 1_000_000, f"{saved.stat().st_size} bytes"
+    views = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if WIDGET_VIEW in o.get("data", {})]
+    assert len(views) == {"01_read_look_filter": 2, "03_graph_from_python": 1}[name]
+    assert all(o["data"]["image/png"].startswith("iVBORw0KGgo") for o in views)     # a PNG, base64
+    # nbclient saved the widgets' state (the notebook reopens with them); it holds the loader, not the bundle
+    state = nb.metadata["widgets"]["application/vnd.jupyter.widget-state+json"]["state"]
+    models = [m["state"] for m in state.values() if m["model_name"] == "AnyModel"]
+    assert len(models) == len(views)
+    assert all(len(m["_esm"]) < 4000 and "previews" not in m and "graph" not in m for m in models)
 
 
 def test_compression_denoising(executed):

@@ -8,7 +8,17 @@ read-only (React Flow), with the per-node states of a run (``result=``). The fro
 ``web/src/widget/index.tsx`` imports the editor's own ``views/Player3D``, ``views/TimePlot``,
 ``NodeView``, ``hooks/useFlowProjection`` and ``runStore`` and is built by Vite (``web/vite.widget.config.ts``,
 ``make widget``) into ``static/widget.js`` and ``static/widget.css`` beside this module (package data, built,
-not committed, like the editor in ``mocapflow/server/static``).
+not committed, like the editor in ``mocapflow/server/static``; in the wheel and the sdist).
+
+What a saved notebook keeps: anywidget syncs a widget's ``_esm`` (its front-end code) as a trait, and a
+notebook saved with its widgets' state (nbclient's and ``jupyter nbconvert --execute``'s default) stores
+every trait of every widget, so the 1.5 MB bundle and a recording's samples were stored once per output
+(notebook 01 grew from 6 KB to 9 MB). So the synced ``_esm`` is ``loader.js`` (under 2 KB), which asks the
+kernel for the bundle by an anywidget command (``_code``, once per page and bundle version, keyed by
+``_bundle``, its SHA-256) and the bundle asks for its data (``_payload``: ``previews`` or ``graph``, plain
+Python traits, asked again when ``_revision`` changes). A saved notebook keeps the small traits and,
+beside each widget view, a PNG of it (:mod:`mocapflow.display.still`) that pages without a kernel (the
+docs, nbviewer, GitHub) show; the live view needs its kernel, which is where its data is anyway.
 
 Why anywidget: it is the front-end standard for Jupyter widgets today (the "AnyWidget Front-End Module"
 spec): a widget is one ES module with a ``render({model, el})`` function, shipped as a file in the Python
@@ -26,23 +36,28 @@ which halves the JSON for no visible difference. A graph sends its file-format d
 lists them), its problems and, after a run, for every node how many jobs ended in each state (one entry
 per node and state, so the payload does not grow with the items of a long run).
 
-Synced traits: ``view`` (``"timed"`` or ``"graph"``), ``previews`` and ``labels`` (one preview per track),
+Traits: ``view`` (``"timed"`` or ``"graph"``), ``previews`` and ``labels`` (one preview per track),
 ``graph``, ``height`` (pixels) and ``time``, the shared time cursor in seconds, both ways: moving the
 cursor in the browser sets ``widget.time``; setting ``widget.time`` from Python moves the views.
+``previews`` and ``graph`` go to the browser by the ``_payload`` command, the others are synced.
 """
 
 from __future__ import annotations
 
+import base64
+import hashlib
 import math
 from pathlib import Path
 from typing import Any
 
 from mocapflow.errors import MocapflowError, ParameterError
 
-__all__ = ["show", "timed_payload", "graph_payload", "STATIC", "MAX_POINTS"]
+__all__ = ["show", "timed_payload", "graph_payload", "STATIC", "LOADER", "MAX_POINTS"]
 
 STATIC = Path(__file__).resolve().parent / "static"
 """The built front end: ``widget.js`` (the ES module) and ``widget.css``."""
+LOADER = Path(__file__).resolve().parent / "loader.js"
+"""The widget's ``_esm``: the small module that fetches the built front end from the kernel."""
 
 MAX_POINTS = 1000
 """Frames kept of a long recording by default (the workbench asks for 2000; a notebook stores its widgets'
@@ -190,25 +205,55 @@ def widget_class():
         return _widget_class
     try:
         import anywidget
+        import anywidget.experimental
         import traitlets
     except ImportError:
         raise MocapflowError('mocapflow.show needs anywidget: pip install "mocapflow[notebook]"') from None
     esm, css = STATIC / "widget.js", STATIC / "widget.css"
     if not esm.is_file():
         raise MocapflowError(f"the notebook widget is not built ({esm} is missing): run 'make widget'")
+    code = [esm.read_bytes(), css.read_bytes() if css.is_file() else b""]
+    version = hashlib.sha256(b"\0".join(code)).hexdigest()[:16]
 
     class MocapflowWidget(anywidget.AnyWidget):
         """The workbench's player and time plot, or its graph drawing, in a notebook (see :func:`show`)."""
 
-        _esm = esm
-        _css = css if css.is_file() else ""
+        _esm = LOADER
+        _bundle = traitlets.Unicode(version).tag(sync=True)
+        _revision = traitlets.Int(0).tag(sync=True)
         view = traitlets.Unicode("timed").tag(sync=True)
-        previews = traitlets.List([]).tag(sync=True)
+        previews = traitlets.List([])
         labels = traitlets.List([]).tag(sync=True)
         views = traitlets.List([]).tag(sync=True)
-        graph = traitlets.Dict({}).tag(sync=True)
+        graph = traitlets.Dict({})
         height = traitlets.Int(360).tag(sync=True)
         time = traitlets.Float(0.0).tag(sync=True)
+
+        @traitlets.observe("previews", "graph")
+        def _changed(self, change) -> None:
+            self._revision += 1
+
+        @anywidget.experimental.command
+        def _code(self, msg, buffers):
+            """The built front end, asked for by ``loader.js``: its version, and the module and CSS as bytes."""
+            return {"version": version}, code
+
+        @anywidget.experimental.command
+        def _payload(self, msg, buffers):
+            """What the views draw: ``{"previews", "graph"}``."""
+            return {"previews": self.previews, "graph": self.graph}, []
+
+        def _repr_mimebundle_(self, **kwargs):
+            """anywidget's widget view, with the PNG of :mod:`mocapflow.display.still` beside it (``image/png``)."""
+            bundle = super()._repr_mimebundle_(**kwargs)
+            if bundle is None:
+                return None
+            data, metadata = bundle
+            from mocapflow.display import still
+
+            image = still.graph_png(self.graph) if self.view == "graph" else still.timed_png(self.previews, self.labels)
+            data["image/png"] = base64.b64encode(image).decode("ascii")
+            return data, metadata
 
         def __repr__(self) -> str:
             if self.view == "graph":

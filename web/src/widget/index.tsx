@@ -4,8 +4,10 @@
 // one time cursor (runStore's timeCursor, linked to the model's `time` both ways); a graph is drawn
 // read-only by the editor's React Flow projection and node view (hooks/useFlowProjection, NodeView),
 // with the per-node states of a run replayed into the editor's runStore. The payloads are the server's
-// previews (preview.ts), built by Python without a server. anywidget loads this module once per widget
-// (from a blob URL), so each widget has its own time cursor and run store.
+// previews (preview.ts), built by Python without a server and asked for by the `_payload` command (not
+// synced traits: a saved notebook keeps only the small traits and the output's still image; asked again
+// when `_revision` changes). The kernel sends this module to src/mocapflow/display/loader.js, which
+// imports it once per widget (from a blob URL), so each widget has its own time cursor and run store.
 import { createRoot } from "react-dom/client";
 import { useEffect, useMemo, useRef, useState } from "react";
 import "../styles.css";
@@ -24,6 +26,24 @@ export interface Model {
   save_changes(): void;
   on(event: string, cb: () => void): void;
   off(event: string, cb: () => void): void;
+}
+
+/** anywidget's command call (`experimental.invoke`): resolves to the command's response and buffers. */
+export type Invoke = (name: string, msg: unknown, options?: { signal?: AbortSignal }) => Promise<[any, DataView[]]>; // eslint-disable-line @typescript-eslint/no-explicit-any
+
+/** What the `_payload` command answers: the timed views' previews or the graph's payload. */
+interface Payload { previews: Preview[]; graph: GraphPayload }
+
+/** The payload of the model, asked for again when Python changes it (its `_revision`); null until it came. */
+function usePayload(model: Model, invoke: Invoke, signal: AbortSignal): Payload | null {
+  const revision = useTrait<number>(model, "_revision");
+  const [payload, setPayload] = useState<Payload | null>(null);
+  useEffect(() => {
+    let current = true;
+    invoke("_payload", {}, { signal }).then(([got]) => { if (current) setPayload(got as Payload); }, () => {});
+    return () => { current = false; };
+  }, [model, invoke, signal, revision]);
+  return payload;
 }
 
 /** A model trait as React state. */
@@ -72,8 +92,7 @@ function useTimeLink(model: Model, el: React.RefObject<HTMLElement>) {
   }, [model, el]);
 }
 
-function TimedView({ model }: { model: Model }) {
-  const previews = useTrait<Preview[]>(model, "previews");
+function TimedView({ model, previews }: { model: Model; previews: Preview[] }) {
   const labels = useTrait<string[]>(model, "labels");
   const views = useTrait<string[]>(model, "views");
   const height = useTrait<number>(model, "height");
@@ -97,18 +116,20 @@ function TimedView({ model }: { model: Model }) {
   );
 }
 
-function GraphWidget({ model }: { model: Model }) {
-  const payload = useTrait<GraphPayload>(model, "graph");
+function GraphWidget({ model, payload }: { model: Model; payload: GraphPayload }) {
   const height = useTrait<number>(model, "height");
   return <ViewBoundary><GraphView payload={payload} height={height} /></ViewBoundary>;
 }
 
-function WidgetApp({ model }: { model: Model }) {
+function WidgetApp({ model, invoke, signal }: { model: Model; invoke: Invoke; signal: AbortSignal }) {
   const view = useTrait<string>(model, "view");
-  return view === "graph" ? <GraphWidget model={model} /> : <TimedView model={model} />;
+  const payload = usePayload(model, invoke, signal);
+  if (payload === null) return <div className="mfw-wait">mocapflow: loading the data from the kernel…</div>;
+  return view === "graph" ? <GraphWidget model={model} payload={payload.graph} />
+    : <TimedView model={model} previews={payload.previews} />;
 }
 
-function render({ model, el }: { model: Model; el: HTMLElement }) {
+function render({ model, el, experimental, signal }: { model: Model; el: HTMLElement; experimental: { invoke: Invoke }; signal: AbortSignal }) {
   el.classList.add("mocapflow-widget");
   // typing in a view's inputs (the plot's search) is not a notebook shortcut
   const keys = (e: KeyboardEvent) => { if ((e.target as HTMLElement)?.closest?.("input, select, textarea")) e.stopPropagation(); };
@@ -116,7 +137,7 @@ function render({ model, el }: { model: Model; el: HTMLElement }) {
   const t = Number(model.get("time"));
   if (Number.isFinite(t)) timeCursor.set(t, FROM_PYTHON);
   const root = createRoot(el);
-  root.render(<WidgetApp model={model} />);
+  root.render(<WidgetApp model={model} invoke={experimental.invoke} signal={signal} />);
   return () => { el.removeEventListener("keydown", keys); root.unmount(); };
 }
 
