@@ -1,6 +1,7 @@
 """The notebook widget's views on a gait lab's C3D walk (issue 30, items 1 and 3), in Debian's chromium: the
 built front end (``src/mocapflow/display/static/widget.js``, what anywidget loads) rendered into a page with a
-model that holds what ``mocapflow.show(recording)`` syncs (``timed_payload``), at 1280x720, no notebook server.
+model that holds what ``mocapflow.show(recording)`` holds (``timed_payload``; the data answered as its ``_payload``
+command answers it), at 1280x720, no notebook server.
 The plot's picker lists over the widget (its element clips what overflows, a notebook's cell may clip what is
 fixed inside it: the list is in a layer of its own on the page) and picks with the keys; a force
 plate's vertical force is plotted on an axis of its own; the plot's cursor and the player's time agree after
@@ -40,7 +41,9 @@ window.model = {
   on: (name, cb) => (handlers[name] ||= []).push(cb),
   off: (name, cb) => { handlers[name] = (handlers[name] || []).filter((x) => x !== cb); },
 };
-widget.render({model: window.model, el: document.getElementById("cell")});
+// the kernel's side of anywidget's command call: `_payload` answers the data, as MocapflowWidget does
+const experimental = {invoke: async (name) => [name === "_payload" ? {previews: state.previews, graph: {}} : {}, []]};
+widget.render({model: window.model, el: document.getElementById("cell"), experimental});
 </script></body></html>"""
 
 
