@@ -192,23 +192,28 @@ def _pattern(pos: np.ndarray, m: int, d: int, a: int, b: int, ends: tuple[int, .
 
 def _kabsch(ref: np.ndarray, cur: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rotation ``R`` and centroids with ``cur ≈ (ref - ref_c) @ R.T + cur_c``; ``ref``, ``cur``
-    ``(..., K, 3)``."""
+    ``(..., K, 3)``, broadcast against each other."""
     ref_c, cur_c = ref.mean(axis=-2, keepdims=True), cur.mean(axis=-2, keepdims=True)
     h = np.swapaxes(ref - ref_c, -1, -2) @ (cur - cur_c)
     u, _, vt = np.linalg.svd(h)
-    d = np.sign(np.linalg.det(np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2)))
-    fix = np.ones(h.shape[:-2] + (3,))
-    fix[..., 2] = d
-    rot = np.swapaxes(vt, -1, -2) @ (fix[..., :, None] * np.swapaxes(u, -1, -2))
-    return rot, ref_c, cur_c
+    v_ut = np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2)  # the rotation when it is one (det +1)
+    vt[..., 2, :] *= np.sign(_det3(v_ut))[..., None]  # a reflection: flip the least singular direction
+    return np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2), ref_c, cur_c
+
+
+def _det3(a: np.ndarray) -> np.ndarray:
+    """The determinants of ``(..., 3, 3)`` matrices, elementwise (no LAPACK call per matrix)."""
+    return (a[..., 0, 0] * (a[..., 1, 1] * a[..., 2, 2] - a[..., 1, 2] * a[..., 2, 1])
+            - a[..., 0, 1] * (a[..., 1, 0] * a[..., 2, 2] - a[..., 1, 2] * a[..., 2, 0])
+            + a[..., 0, 2] * (a[..., 1, 0] * a[..., 2, 1] - a[..., 1, 1] * a[..., 2, 0]))
 
 
 def _rigid(pos: np.ndarray, m: int, cluster: Sequence[int], a: int, b: int, ends: tuple[int, ...]) -> np.ndarray:
     lo, hi = _window(a, b, ends)
-    span = pos[lo:hi][:, list(cluster)]  # (n+anchors, K, 3)
+    span = pos[lo:hi].take(cluster, axis=1)  # (n+anchors, K, 3)
     k = len(ends)
-    refs = pos[list(ends)][:, list(cluster)][:, None]  # (k, 1, K, 3): the cluster at the anchors
-    rot, ref_c, cur_c = _kabsch(np.broadcast_to(refs, (k,) + span.shape), np.broadcast_to(span, (k,) + span.shape))
+    refs = pos.take(ends, axis=0).take(cluster, axis=1)[:, None]  # (k, 1, K, 3): the cluster at the anchors
+    rot, ref_c, cur_c = _kabsch(refs, span[None])  # broadcast: (k, n+anchors, 3, 3)
     p = pos[list(ends), m][:, None, None, :]  # (k, 1, 1, 3)
     out = ((p - ref_c) @ np.swapaxes(rot, -1, -2) + cur_c)[:, :, 0]  # (k, n+anchors, 3): carried from each
     if k == 2:
@@ -225,9 +230,9 @@ class _LowRank:
 
     def __init__(self, pos: np.ndarray, stat: "_Stat", m: int, predictors: Sequence[int]) -> None:
         self.pos, self.m, self.cols = pos, m, list(predictors) + [m]
-        rows = np.flatnonzero(stat.valid[:, m] & stat.valid[:, list(predictors)].all(axis=1))
+        rows = np.flatnonzero(stat.valid[:, m] & stat.valid.take(predictors, axis=1).all(axis=1))
         self.frames = rows * stat.step  # the training frames, increasing
-        x = stat.pos[rows[:, None], self.cols]  # (T, K+1, 3)
+        x = stat.pos.take(self.cols, axis=1).take(rows, axis=0)  # (T, K+1, 3); take: 10 x faster than [rows, cols]
         x = self.rows = (x - x[:, :-1].mean(axis=1, keepdims=True)).reshape(rows.size, -1)  # (T, 3(K+1))
         self.count, self.s1, self.s2 = x.shape[0], x.sum(axis=0), x.T @ x
         k = len(predictors)
@@ -239,8 +244,10 @@ class _LowRank:
         self.fits: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # by rows left out
 
     def components(self, x_out: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The mean, the standardising weights and the principal components that keep
-        ``PCA_VARIANCE`` of the variance, of the training rows without ``x_out``."""
+        """The mean and the standardising weights of the training rows without ``x_out``, and the
+        ``(3K, 3)`` matrix that maps a frame's standardised predictors to its standardised target: the
+        least-squares fit of the principal components that keep ``PCA_VARIANCE`` of the variance to the
+        predictors (their pseudo-inverse, as ``lstsq`` cuts it off), then the components' target rows."""
         count = self.count - x_out.shape[0]
         mean = (self.s1 - x_out.sum(axis=0)) / count
         cov = (self.s2 - x_out.T @ x_out) / count - np.outer(mean, mean)
@@ -251,7 +258,8 @@ class _LowRank:
         vals, vecs = np.clip(vals[::-1], 0, None), vecs[:, ::-1]
         share = np.cumsum(vals) / max(float(vals.sum()), 1e-300)
         k = int(min(np.searchsorted(share, PCA_VARIANCE) + 1, len(self.cols) * 3 - 4))
-        return mean, scale, vecs[:, :k]
+        basis = vecs[:, :k]
+        return mean, scale, np.linalg.pinv(basis[:-3], rtol=None).T @ basis[-3:].T
 
     def fill(self, a: int, b: int, ends: tuple[int, ...], lo: int, hi: int) -> np.ndarray | None:
         """The gap ``[a, b)`` (anchors ``ends``) filled by the model trained without frames ``[lo, hi)``."""
@@ -263,13 +271,12 @@ class _LowRank:
         if (i, j) not in self.fits:
             self.fits = {(0, 0): self.fits[(0, 0)]} if (0, 0) in self.fits else {}
             self.fits[(i, j)] = self.components(self.rows[i:j])
-        mean, scale, basis = self.fits[(i, j)]
-        span = np.arange(*_window(a, b, ends))
-        x_gap = self.pos[span[:, None], self.cols]
+        mean, scale, predict = self.fits[(i, j)]
+        first, last = _window(a, b, ends)
+        x_gap = self.pos[first:last].take(self.cols, axis=1)
         centroid = x_gap[:, :-1].mean(axis=1)
-        z_known = (((x_gap - centroid[:, None]).reshape(span.size, -1) - mean) * scale)[:, :-3]
-        coef, *_ = np.linalg.lstsq(basis[:-3], z_known.T, rcond=None)  # (k, n)
-        fit = (basis[-3:] @ coef).T / scale[-3:] + mean[-3:] + centroid
+        z_known = (((x_gap - centroid[:, None]).reshape(last - first, -1) - mean) * scale)[:, :-3]
+        fit = (z_known @ predict) / scale[-3:] + mean[-3:] + centroid
         return _blend_out(fit, self.pos, self.m, a, b, ends)
 
 
@@ -402,12 +409,12 @@ def _trial_gaps(valid: np.ndarray, m: int, length: int, around: int, count: int)
     if starts.size == 0:
         return []
     starts = starts[np.argsort(np.abs(starts - around), kind="stable")]
+    free = np.ones(starts.size, bool)  # not overlapping a test gap picked
     picked: list[int] = []
-    for s in starts.tolist():
-        if all(abs(s - q) >= window for q in picked):
-            picked.append(s)
-            if len(picked) == count:
-                break
+    while len(picked) < count and free.any():
+        s = int(starts[np.argmax(free)])  # the nearest start left
+        picked.append(s)
+        free &= np.abs(starts - s) >= window
     return [(s, s + length) for s in picked]
 
 
@@ -581,7 +588,7 @@ def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: flo
     fills : list of Fill
         One per gap of the markers asked for (interior, and at the edges with ``edges``), filled or not.
     """
-    pos = np.array(positions, dtype=np.float64)
+    pos = np.array(positions, dtype=np.float64, order="C")  # frames outermost: a gap's window is one block
     if pos.ndim != 3 or pos.shape[2] != 3:
         raise ParameterError(f"positions must have shape (frames, markers, 3); got {pos.shape}")
     if method not in METHODS:
