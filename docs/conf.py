@@ -40,6 +40,10 @@ nb_execution_mode = "force" if os.environ.get("MOCAPFLOW_DOCS_EXECUTE", "1") != 
 nb_execution_raise_on_error = True
 nb_execution_timeout = 180
 nb_merge_streams = True
+# a page has no kernel to run a mocapflow.show widget: its output shows the still image it carries beside
+# the widget view (image/png, mocapflow.display.still), and no widget manager is loaded from a CDN
+nb_mime_priority_overrides = [("html", "application/vnd.jupyter.widget-view+json", None)]
+nb_ipywidgets_js: dict[str, dict[str, str]] = {}
 
 html_theme = "alabaster"
 html_title = "mocapflow"

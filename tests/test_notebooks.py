@@ -95,3 +95,33 @@ def test_graph_from_python(executed):
     assert any("lifting soft" in h and "butterworth 6 Hz" in h for h in html)
     stdout = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
     assert "knee_denoising.json 10 nodes, 12 edges" in stdout and "mocapflow serve --workspace" in stdout
+
+
+def test_the_docs_show_widget_outputs_as_their_still_images(executed, tmp_path):
+    """An executed notebook through the docs' Sphinx configuration (docs/conf.py, as `make docs` builds it):
+    each widget output is its PNG on the page, no widget view nor a widget manager from a CDN (myst-nb still
+    copies the notebook's small widget state into the page, which nothing reads)."""
+    import importlib.util
+    import os
+    import subprocess
+
+    build = Path(__file__).resolve().parents[1] / "docs" / "api" / "build.py"
+    spec = importlib.util.spec_from_file_location("mocapflow_docs_build", build)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    src = tmp_path / "src"
+    src.mkdir()
+    nbformat.write(executed["01_read_look_filter"], src / "index.ipynb")
+    env = dict(os.environ, MOCAPFLOW_DOCS_EXECUTE="0")      # as executed above, with its outputs
+    done = subprocess.run(module.sphinx_command(src, tmp_path / "out"), env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    html = tmp_path / "out" / "html"
+    page = (html / "index.html").read_text(encoding="utf-8")
+    assert "widget-view" not in page and "embed-amd" not in page and "require.min.js" not in page
+    stills = {p.name: p for p in (html / "_images").glob("*.png")}
+    shown = [name for name in stills if f'src="_images/{name}"' in page]
+    assert len(shown) == 3                                   # the comparison figure and the two widgets' stills
+    sizes = sorted(stills[name].stat().st_size for name in shown)
+    assert all(size > 10_000 for size in sizes)
+    assert (html / "index.html").stat().st_size < 1_000_000
