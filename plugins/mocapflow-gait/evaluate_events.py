@@ -58,9 +58,12 @@ WITHIN_FRAMES = 2.0
 VARIANTS = {"refined + plates + autocorrelation": ("refined", True, True), "refined + plates": ("refined", True, False),
             "refined": ("refined", False, False), "zeni": ("zeni", False, False)}
 OFFERED = next(iter(VARIANTS))
-#: What the cross-validation chooses among: the autocorrelation's half-width (s,
-#: :data:`mocapflow_gait.detect.TEMPLATE_HALF_S`), or None for no autocorrelation.
-CV_CHOICES = (None, 0.05, 0.1, 0.15)
+#: What the cross-validation chooses among: the plates' threshold (N, :data:`mocapflow_gait.detect.PLATE_THRESHOLD_N`;
+#: None: a share of each plate's largest load), the autocorrelation's half-width (s,
+#: :data:`mocapflow_gait.detect.TEMPLATE_HALF_S`; None: no autocorrelation) and whether a foot without plate
+#: events of its own takes the other foot's delay (:data:`mocapflow_gait.detect.OTHER_FOOT_DELAY`).
+CV_CHOICES = tuple((threshold, half, other) for threshold in (None, 10.0, 15.0, 20.0, 25.0)
+                   for half, other in ((None, False), *((h, o) for h in (0.05, 0.1, 0.15) for o in (False, True))))
 #: Vertical force (in the channel's unit, N for the files here) above which a plate is loaded.
 PLATE_THRESHOLD = 20.0
 #: A stored event is "on a plate" when a plate is loaded or unloaded this close to it (s).
@@ -338,24 +341,42 @@ def _pooled(comparisons: list[Comparison]) -> tuple[float, float]:
     return float(np.mean(err)), float((err <= WITHIN_FRAMES + 1e-9).sum() / sum(len(c.matches) for c in comparisons))
 
 
+def _choice(choice: tuple) -> str:
+    """A choice of :data:`CV_CHOICES` in words."""
+    threshold, half, other = choice
+    words = [f"{threshold:g} N" if threshold is not None else "a share of the load",
+             f"half-width {half:g} s" if half is not None else "no autocorrelation"]
+    return ", ".join(words + (["other foot's delay"] if half is not None and other else []))
+
+
+def _with_choice(choice: tuple, recording) -> Comparison:
+    """:func:`compare_file` of ``recording`` with the detector's constants set to ``choice``."""
+    from mocapflow_gait import detect
+
+    names = ("PLATE_THRESHOLD_N", "TEMPLATE_HALF_S", "OTHER_FOOT_DELAY")
+    kept = [getattr(detect, n) for n in names]
+    threshold, half, other = choice
+    try:
+        for n, v in zip(names, (threshold, half if half is not None else kept[1], other)):
+            setattr(detect, n, v)
+        return compare_file(recording, autocorrelate=half is not None)
+    finally:
+        for n, v in zip(names, kept):
+            setattr(detect, n, v)
+
+
 def cross_validated(entries: list[dict]) -> str:
-    """The public walks' figures with the detector's constant chosen without the file (or the
+    """The public walks' figures with the detector's constants chosen without the file (or the
     manufacturer) it is measured on: for each held-out file (manufacturer), the choice of
     :data:`CV_CHOICES` with the smallest mean error on the others times the held-out events."""
     from mocapflow_gait import detect
 
     good = [e for e in entries if "recording" in e]
-    results = {}
-    kept = detect.TEMPLATE_HALF_S
-    try:
-        for choice in CV_CHOICES:
-            detect.TEMPLATE_HALF_S = choice or kept
-            results[choice] = [compare_file(e["recording"], autocorrelate=choice is not None) for e in good]
-    finally:
-        detect.TEMPLATE_HALF_S = kept
+    results = {choice: [_with_choice(choice, e["recording"]) for e in good] for choice in CV_CHOICES}
+    offered = (detect.PLATE_THRESHOLD_N, detect.TEMPLATE_HALF_S, detect.OTHER_FOOT_DELAY)
     lines = ["| evaluation | mean abs error (frames) | within 2 frames | choices made |", "|---|---|---|---|"]
-    m, w = _pooled(results[kept])
-    lines.append(f"| in-sample (half-width {kept:g} s, as offered) | {m:.2f} | {100 * w:.0f} % | — |")
+    m, w = _pooled(results[offered])
+    lines.append(f"| in-sample ({_choice(offered)}, as offered) | {m:.2f} | {100 * w:.0f} % | — |")
     for name, key in (("leave one file out", lambda e: str(e["file"])),
                       ("leave one manufacturer out", lambda e: e.get("manufacturer", "").split(" ")[0].rstrip("?"))):
         groups = sorted({key(e) for e in good})
@@ -366,10 +387,10 @@ def cross_validated(entries: list[dict]) -> str:
         for g in groups:
             train = [i for i, e in enumerate(good) if key(e) != g]
             best = min(CV_CHOICES, key=lambda c: _pooled([results[c][i] for i in train])[0])
-            chosen.append("none" if best is None else f"{best:g} s")
+            chosen.append(_choice(best))
             held += [results[best][i] for i, e in enumerate(good) if key(e) == g]
         m, w = _pooled(held)
-        counts = ", ".join(f"{c} ×{chosen.count(c)}" for c in sorted(set(chosen)))
+        counts = "; ".join(f"{c} ×{chosen.count(c)}" for c in sorted(set(chosen)))
         lines.append(f"| {name} ({len(groups)} folds) | {m:.2f} | {100 * w:.0f} % | {counts} |")
     return "\n".join(lines) + "\n"
 
@@ -445,8 +466,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--public-figure", type=Path,
                         help="where the public walks' figure goes (default: OUT/public-walks.png)")
     parser.add_argument("--cross-validate", action="store_true",
-                        help="also the public walks' figures with the autocorrelation's half-width chosen by "
-                             "leave-one-file-out and leave-one-manufacturer-out (OUT/public-walks-cv.md)")
+                        help="also the public walks' figures with the detector's constants (CV_CHOICES) chosen "
+                             "by leave-one-file-out and leave-one-manufacturer-out (OUT/public-walks-cv.md)")
     args = parser.parse_args(argv)
     if not (args.data or args.files or args.manifest):
         parser.error("give --data, --manifest or FILES")

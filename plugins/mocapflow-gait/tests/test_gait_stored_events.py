@@ -78,7 +78,7 @@ def test_the_vicon_sacrum_marker_seen_in_no_frame_gives_way_to_the_spines(record
 
 
 @pytest.mark.parametrize("name, mean_frames, within_2", [("c3d/vicon_FunctionalWalk.c3d", 0.65, 11),
-                                                         ("c3d/vicon_PiG_Motion3_FF.c3d", 0.79, 10)])
+                                                         ("c3d/vicon_PiG_Motion3_FF.c3d", 0.68, 11)])
 def test_the_plates_and_their_patterns_bring_the_vicon_walks_closer(recordings, name, mean_frames, within_2):
     # as offered with the file's plates (timing, then autocorrelation): issue 13's target, and closer than
     # the markers alone (FunctionalWalk: 1.05 frames, 10 of 11 within 2; PiG_Motion3_FF: 0.89, 10 of 12)

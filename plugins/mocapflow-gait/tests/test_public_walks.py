@@ -26,11 +26,11 @@ CORPUS = HERE.parents[2] / "tests" / "corpus"
 
 #: file -> (stored events, mean abs error in frames measured with the plates, missed), as in docs/gait-events.md.
 MEASURED = {
-    "corpus:c3d_public/c3dorg_sample02_pc_real.c3d": (4, 0.69, 0),
-    "corpus:gait_walks/c3dorg_sample03_gait-pig.c3d": (9, 0.17, 2),
-    "corpus:gait_walks/c3dorg_sample00_MAC_Walk1.c3d": (8, 0.99, 0),
-    "corpus:gait_walks/biomechzoo_HC039A17.c3d": (8, 0.47, 0),
-    "shared:c3d/vicon_PiG_Motion3_FF.c3d": (12, 0.79, 0),
+    "corpus:c3d_public/c3dorg_sample02_pc_real.c3d": (4, 0.84, 0),
+    "corpus:gait_walks/c3dorg_sample03_gait-pig.c3d": (9, 0.23, 2),
+    "corpus:gait_walks/c3dorg_sample00_MAC_Walk1.c3d": (8, 1.30, 0),
+    "corpus:gait_walks/biomechzoo_HC039A17.c3d": (8, 0.46, 0),
+    "shared:c3d/vicon_PiG_Motion3_FF.c3d": (12, 0.68, 0),
     "shared:c3d/vicon_FunctionalWalk.c3d": (11, 0.65, 0),
     "shared:c3d/qualisys_gait.c3d": (7, 2.13, 0),
 }
@@ -66,22 +66,26 @@ def test_plates_time_the_events_they_see(shared_data):
     with_plates, without = compare_file(rec, autocorrelate=False), compare_file(rec, plates=False)
     moved = [(a, b) for a, b in zip(with_plates.matches, without.matches) if a.detected != b.detected]
     assert len(moved) == 6                      # three strikes and three offs on the plates
-    err = np.sort([abs(a.error_s) for a, _ in moved]) * rec.markers.rate
-    assert err[:5].max() < 0.35, err            # the plate times Nexus stored, within the threshold's share
-    assert err[5] == pytest.approx(2.2, abs=0.1)   # Nexus stored this right foot off 25 ms before the plate's
+    err = {(a.label, round(a.stored, 2)): a.error_s * rec.markers.rate for a, _ in moved}
+    strikes = [abs(e) for (label, _), e in err.items() if label == "Foot Strike"]
+    assert max(strikes) < 0.2, err              # the plate times Nexus stored, at 15 N
+    # the plates unload at 15 N 0.4-0.8 frames after Nexus's foot offs (stored at a higher force), and
+    # Nexus stored the right foot off at 9.02 s 27 ms before the plate's
+    assert [err["Foot Off", 8.51], err["Foot Off", 9.59]] == pytest.approx([0.44, 0.84], abs=0.05), err
+    assert err["Foot Off", 9.02] == pytest.approx(2.7, abs=0.1)
 
 
 def test_the_plate_events_time_the_others(request):
     # gait-pig (Vicon 370, ankle markers for heels): the lab's strikes are its plates' (1.036 s right,
     # 0.570 s left); the ankle decelerates 3 frames after the strikes off the plates, and the ankle's
-    # velocities at the plate strikes find them within half a frame
+    # velocities at the plate strikes find them within 0.6 frame
     rec = io.read(CORPUS / "gait_walks" / "c3dorg_sample03_gait-pig.c3d")
     auto, plates = compare_file(rec), compare_file(rec, autocorrelate=False)
     moved = {(a.label, a.side, round(a.stored, 2)): (a.error_s * 50, b.error_s * 50)
              for a, b in zip(auto.matches, plates.matches) if a.detected != b.detected}
     assert set(moved) == {("Foot Strike", "Left", 1.52), ("Foot Strike", "Right", 2.0), ("Foot Off", "Left", 2.12)}
     for key in [("Foot Strike", "Left", 1.52), ("Foot Strike", "Right", 2.0)]:
-        assert moved[key][1] == pytest.approx(3.0, abs=0.1) and abs(moved[key][0]) < 0.5, moved
+        assert moved[key][1] == pytest.approx(3.0, abs=0.1) and abs(moved[key][0]) < 0.6, moved
     assert auto.summary(2.0)["found"] == 7 and plates.summary(2.0)["found"] == 5
 
 
@@ -107,15 +111,15 @@ def test_no_plates_no_change(shared_data):
 
 
 def test_the_script_cross_validates_its_constant(tmp_path, monkeypatch):
-    # the four walks of the corpus, one per fold: the half-width each fold's other files choose,
-    # and the figures it gives
+    # the four walks of the corpus, one per fold: the constants each fold's other files choose,
+    # and the figures they give
     monkeypatch.syspath_prepend(str(HERE.parent))
     import evaluate_events
 
     files = [CORPUS / "gait_walks", CORPUS / "c3d_public" / "c3dorg_sample02_pc_real.c3d"]
     assert evaluate_events.main([*map(str, files), "--out", str(tmp_path), "--cross-validate"]) == 0
     rows = (tmp_path / "public-walks-cv.md").read_text().splitlines()
-    assert rows[2].startswith("| in-sample (half-width 0.15 s, as offered) |")
+    assert rows[2].startswith("| in-sample (15 N, half-width 0.15 s, other foot's delay, as offered) |")
     assert rows[3].startswith("| leave one file out (4 folds) |") and rows[4].startswith("| leave one manufacturer")
     sys.modules.pop("evaluate_events", None)
 

@@ -23,15 +23,20 @@ real Vicon trials Zeni's strike comes 50-70 ms early, the deceleration peak with
 a frame of the plate (``docs/gait-events.md``).
 
 Where the trial has force plates, :func:`snap_to_plates` gives a marker event the time a
-plate is loaded (strike) or unloaded (off) close to it: the plate's time is the contact itself.
+plate is loaded (strike) or unloaded (off) close to it: the plate's time is the contact itself,
+the vertical force crossing :data:`PLATE_THRESHOLD_N` (plates in newtons) or
+:data:`PLATE_THRESHOLD_SHARE` of its largest load (plates in other units).
 ``detect_from_markers(markers, analogs=...)`` does that and, by default, also times the events
 off the plates by the trial's own plates (*autocorrelation*, after the idea of Vicon Nexus's
 "Autocorrelate Events"): the foot marker's forward and vertical velocity over :data:`TEMPLATE_HALF_S`
 either side of each plate's event is the pattern of that contact, and every other strike (off)
 of that foot takes the time, within :data:`PLATE_WINDOW_S` of its marker time, where its
 heel's (toe's) velocities match the foot's patterns best (least squares). A foot with no plate
-strike (off) keeps its marker times. Nothing is tuned across trials: the offset between the
-kinematic cue and the contact is the trial's own.
+strike (off) of its own moves its marker strikes (offs) by the other foot's median delay from
+marker to plate time (:data:`OTHER_FOOT_DELAY`); with none on either foot it keeps its marker
+times. The offset between the kinematic cue and the contact is the trial's own; the constants
+chosen on the public walks (the threshold, the half-width, the other foot's delay) are
+cross-validated there (``docs/gait-events.md``).
 
 Conventions
 -----------
@@ -107,8 +112,18 @@ PLATE_LATE_S = 0.05
 TEMPLATE_HALF_S = 0.15
 #: Step (frames) of the autocorrelation's search for the best-matching time.
 TEMPLATE_STEP_FRAMES = 0.1
-#: A plate is loaded above this share of its largest load (unit-free: plates in N or in volts).
+#: Whether a foot with no plate strike (off) of its own moves its marker strikes (offs) by the other foot's
+#: median delay from marker to plate time (autocorrelation): the two feet's cues lag their contacts alike,
+#: while their velocities differ too much for one foot's patterns to time the other's.
+OTHER_FOOT_DELAY = True
+#: A plate whose channel is in newtons is loaded above this force (N), the fixed threshold of the labs'
+#: software, whoever walks; None: every plate by :data:`PLATE_THRESHOLD_SHARE`.
+PLATE_THRESHOLD_N: float | None = 15.0
+#: A plate in other units (volts before calibration, or none stated) is loaded above this share of its
+#: largest load (about 20 N for a 70 kg walker).
 PLATE_THRESHOLD_SHARE = 0.03
+#: Units (lower case) of a plate channel in newtons.
+_NEWTONS = ("n", "nt", "newton", "newtons")
 #: A plate counts when its largest load is this many times the noise of its unloaded signal.
 PLATE_MIN_SNR = 20.0
 #: Analog labels of a plate's vertical force, upper case without separators: Fz1, Force.Fz1, PF1Fz, FP1_FZ, F1Z.
@@ -416,14 +431,19 @@ def _autocorrelate(events: Events, taken: dict[int, float], velocities: dict, ti
     t0 = float(times[0])
     u = np.arange(-TEMPLATE_HALF_S, TEMPLATE_HALF_S + 0.5 / rate, 1.0 / rate)
     patterns: dict[tuple[str, str], list[np.ndarray]] = {}
+    delays: dict[tuple[str, str], list[float]] = {}
     for i, t in taken.items():
         e = events[i]
         patterns.setdefault((e.label, e.context), []).append(_sample(velocities[e.label, e.context], t0, rate, t + u))
+        delays.setdefault((e.label, e.context), []).append(t - e.time)
     shifts = np.arange(-PLATE_WINDOW_S, PLATE_WINDOW_S + 1e-9, TEMPLATE_STEP_FRAMES / rate)
     out = []
     for i, e in enumerate(events):
         found = patterns.get((e.label, e.context))
+        other = delays.get((e.label, "Left" if e.context == "Right" else "Right"))
         time = taken.get(i, e.time)
+        if i not in taken and not found and other and OTHER_FOOT_DELAY:
+            time = e.time + float(np.median(other))
         if i not in taken and found:
             x = _sample(velocities[e.label, e.context], t0, rate, e.time + shifts[:, None] + u[None, :])
             with np.errstate(invalid="ignore"), warnings.catch_warnings():
@@ -493,6 +513,11 @@ def plate_vertical_forces(analogs: Analogs | None) -> dict[str, np.ndarray]:
         whose z axis points down). Plates whose largest load is below :data:`PLATE_MIN_SNR` times
         the noise of the signal (its median absolute deviation) are left out: no one stepped on them.
     """
+    return {label: f for label, (f, _) in _plates(analogs).items()}
+
+
+def _plates(analogs: Analogs | None) -> dict[str, tuple[np.ndarray, str]]:
+    """:func:`plate_vertical_forces`, each with its channel's unit (``""`` for a sum of sensors)."""
     out = {}
     names = [re.sub(r"[^A-Z0-9]", "", label.upper()) for label in (analogs.labels if analogs is not None else [])]
     kistler = {m.group(1) for m in map(_KISTLER_X.fullmatch, names) if m}
@@ -504,22 +529,31 @@ def plate_vertical_forces(analogs: Analogs | None) -> dict[str, np.ndarray]:
     channels = [(analogs.labels[k], [k]) for k, name in enumerate(names) if _FZ.fullmatch(name)] + \
         [(f"{prefix} (Z1+Z2+Z3+Z4)", ks) for prefix, ks in sensors.items() if len(ks) == 4]
     for label, ks in channels:
+        unit = analogs.units[ks[0]] if len(ks) == 1 else ""
         f = np.asarray(analogs.values[:, ks], dtype=np.float64).sum(axis=1)
         f = f - np.nanmedian(f)
         if np.nanmax(f) < -np.nanmin(f):
             f = -f
         noise = 1.4826 * np.nanmedian(np.abs(f))
         if np.nanmax(f) > PLATE_MIN_SNR * max(noise, 1e-12):
-            out[label] = f
+            out[label] = f, unit
     return out
+
+
+def _plate_threshold(force: np.ndarray, unit: str) -> float:
+    """The vertical force above which a plate is loaded: :data:`PLATE_THRESHOLD_N` for a plate in
+    newtons (``unit`` ``"N"``), else :data:`PLATE_THRESHOLD_SHARE` of the largest of ``force``."""
+    if PLATE_THRESHOLD_N is not None and unit.strip().lower() in _NEWTONS:
+        return float(PLATE_THRESHOLD_N)
+    return PLATE_THRESHOLD_SHARE * float(np.nanmax(force))
 
 
 def snap_to_plates(events: Events, analogs: Analogs | None, window_s: float = PLATE_WINDOW_S,
                    late_s: float = PLATE_LATE_S) -> GaitEvents:
     """Marker events timed by the force plates where a foot loads or unloads one.
 
-    Each plate's contacts come from :func:`detect_from_forces` at :data:`PLATE_THRESHOLD_SHARE`
-    of its largest load. A strike (an off) takes the time of the nearest loading (unloading) of
+    Each plate's contacts come from :func:`detect_from_forces` at :data:`PLATE_THRESHOLD_N` for a
+    plate in newtons, else at :data:`PLATE_THRESHOLD_SHARE` of its largest load. A strike (an off) takes the time of the nearest loading (unloading) of
     any plate from ``window_s`` s before it to ``late_s`` s after it, each plate's event given to
     one marker event at most; the others keep their time. No plate needs to be assigned to a foot: one foot's strike and the
     other's are half a stride apart.
@@ -539,12 +573,12 @@ def snap_to_plates(events: Events, analogs: Analogs | None, window_s: float = PL
 
 def _plate_times(events: Events, analogs: Analogs | None, window_s: float, late_s: float) -> dict[int, float]:
     """Index of each event of ``events`` that a plate times -> the plate's time (:func:`snap_to_plates`)."""
-    plates = plate_vertical_forces(analogs)
+    plates = _plates(analogs)
     if not plates:
         return {}
     t = analogs.start + np.arange(len(analogs.values)) / analogs.rate
-    found = [e for label, f in plates.items()
-             for e in detect_from_forces(t, {label: f}, PLATE_THRESHOLD_SHARE * float(np.nanmax(f)))]
+    found = [e for label, (f, unit) in plates.items()
+             for e in detect_from_forces(t, {label: f}, _plate_threshold(f, unit))]
     pairs = sorted((abs(p.time - e.time), i, j) for i, e in enumerate(events) for j, p in enumerate(found)
                    if p.label == e.label and -window_s <= p.time - e.time <= late_s)
     taken: dict[int, float] = {}
