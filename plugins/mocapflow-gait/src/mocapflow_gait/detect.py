@@ -45,6 +45,9 @@ Conventions
   line), signed so that the sacrum moves along ``+d`` on average (the slope of a
   least-squares fit of its position along ``d`` against time). First and last
   samples play no special part, so gaps at the ends of a trial do not matter.
+- Frames where the sacrum chosen from the file's labels is missing take another pelvis point of
+  the file, moved by its median offset from the sacrum (a point fixed to the pelvis shifts the foot
+  signals, not their extrema).
 - Interior gaps up to :data:`MAX_GAP_S` are filled (cubic, per marker); frames
   where a marker is still missing split the trial into spans, and each span is
   searched on its own: nothing is extrapolated, and leading and trailing gaps
@@ -79,7 +82,7 @@ from mocapflow.data.markers import Markers
 from mocapflow.data.motion import Motion
 from mocapflow.data.table import Table
 from mocapflow.errors import ParameterError
-from mocapflow_gait.markersets import resolve_roles, role_positions
+from mocapflow_gait.markersets import candidates, normalise_label, resolve_roles, role_positions
 
 __all__ = ["GaitEvents", "detect_from_motion", "detect_from_markers", "detect_from_forces", "plate_vertical_forces",
            "snap_to_plates", "gait_parameters", "progression_direction", "FOOT_STRIKE", "FOOT_OFF", "METHODS"]
@@ -386,6 +389,8 @@ def detect_from_markers(markers: Markers, sacrum: str | None = None, left_heel: 
     roles = resolve_roles(markers, sacrum=sacrum, left_heel=left_heel, left_toe=left_toe,
                           right_heel=right_heel, right_toe=right_toe)
     pos = {role: role_positions(markers, expr) for role, expr in roles.items()}
+    if sacrum in (None, "", "auto"):
+        pos["sacrum"] = _pelvis_filled(markers, pos["sacrum"], max(3, int(round(MIN_SPAN_S * markers.rate))))
     filled = Markers(list(pos), np.stack(list(pos.values()), axis=1), markers.rate,
                      start=markers.start).fill_gaps("cubic", max_gap=MAX_GAP_S)
     p = {role: filled.positions[:, k] for k, role in enumerate(pos)}
@@ -401,6 +406,27 @@ def detect_from_markers(markers: Markers, sacrum: str | None = None, left_heel: 
                       for kind, sides in feet.items() for side, x in sides.items()}
         return _autocorrelate(events, taken, velocities, filled.times, filled.rate)
     return GaitEvents([Event(taken.get(i, e.time), e.label, e.context, e.icon) for i, e in enumerate(events)])
+
+
+def _pelvis_filled(markers: Markers, sacrum: np.ndarray, min_common: int) -> np.ndarray:
+    """The sacrum's positions (shape (N, 3)) with the frames it misses taken from the file's other
+    pelvis points (:func:`mocapflow_gait.markersets.candidates`, in order), each moved by its median
+    offset from the sacrum over the frames both are seen (at least ``min_common``). Any point fixed to
+    the pelvis serves Zeni's method, and a constant offset moves the foot signals, not their extrema:
+    so a sacral marker lost before the feet are does not cut their last steps off."""
+    x = sacrum.copy()
+    labels = {normalise_label(label) for label in markers.labels}
+    for expr in candidates("sacrum"):
+        if np.isfinite(x).all():
+            break
+        if not all(normalise_label(part) in labels for part in expr.split("+")):
+            continue
+        y = role_positions(markers, expr)
+        seen, other = np.isfinite(x).all(axis=1), np.isfinite(y).all(axis=1)
+        hole = other & ~seen
+        if hole.any() and (seen & other).sum() >= min_common:
+            x[hole] = y[hole] + np.median(x[seen & other] - y[seen & other], axis=0)
+    return x
 
 
 def _velocities(x: np.ndarray, direction: np.ndarray, up: int, rate: float) -> np.ndarray:
