@@ -156,57 +156,56 @@ def _sosfiltfilt_runs(sos: np.ndarray, samples: np.ndarray) -> np.ndarray:
     """``scipy.signal.sosfiltfilt`` of each run of finite samples of each column on its own, padded as
     it pads (odd extension by ``3 * taps`` samples, at most the run's length - 1); NaN elsewhere.
 
-    Not one call per run: runs of similar padded length (within a factor 2) are laid side by side,
-    one per row from column 0, each with its own initial state, and filtered forward in one
-    ``sosfilt`` call (a causal filter: what lies past a row's end cannot change it); then each row's
-    tail is held at its last value, which keeps the filter in its steady state, so that the rows
-    flipped whole are filtered backward in one call too.
+    Not one call per run: runs of about the same padded length (within a factor ``2 ** (1 / 8)``) are
+    laid side by side, one per row from column 0, each with its own initial state, and filtered
+    forward in one ``sosfilt`` call (a causal filter: what lies past a row's end cannot change it);
+    each row's output, reversed into the start of a row, is filtered backward in one call too. Each
+    run gets exactly ``sosfiltfilt``'s arithmetic; the runs are copied in and out by one slice each.
     """
     from scipy import signal
 
     n = samples.shape[0]
-    cols = np.ascontiguousarray(samples.reshape(n, -1).T)  # (C, N): a run is contiguous
-    out = np.full(cols.shape, np.nan)
-    flat_in, flat_out = cols.ravel(), out.ravel()  # views
-    ok = np.zeros((cols.shape[0], n + 2), np.int8)
-    ok[:, 1:-1] = np.isfinite(cols)
-    col, start = np.nonzero(np.diff(ok, axis=1) == 1)  # runs ordered by column, then time
-    stop = np.nonzero(np.diff(ok, axis=1) == -1)[1]
+    # column c is samples[:, key[c]]: indexed in place, not reshaped (which copies samples laid out
+    # markers first, as ezc3d gives them: 15 ms for 60 markers x 10 000 frames)
+    key = list(np.ndindex(samples.shape[1:]))  # [()] for one column
+    out = np.full((n, len(key)), np.nan)
+    ok = np.zeros((len(key), n + 2), np.int8)
+    ok[:, 1:-1] = np.moveaxis(np.isfinite(samples), 0, -1).reshape(len(key), n)
+    edge = np.diff(ok, axis=1)
+    col, start = np.nonzero(edge == 1)  # runs ordered by column, then time
+    stop = np.nonzero(edge == -1)[1]
     if start.size == 0:
-        return out.T.reshape(samples.shape)
+        return out.reshape(samples.shape)
     length = stop - start
     taps = 2 * len(sos) + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum())
     pad = np.minimum(3 * taps, length - 1)
     total = length + 2 * pad
     zi0 = signal.sosfilt_zi(sos)[:, None, :]  # (sections, 1, 2)
-    bucket = np.floor(np.log2(total)).astype(int)
+    bucket = np.floor(8 * np.log2(total)).astype(int)
     for k in np.unique(bucket):
         sel = np.flatnonzero(bucket == k)
         c, a, ln, p, tot = col[sel], start[sel], length[sel], pad[sel], total[sel]
-        width = int(tot.max())
         rows = np.arange(sel.size)
-        # the runs' samples, row i from column p[i] (flat indices of a ragged copy)
-        first = np.cumsum(ln) - ln
-        step = np.arange(int(ln.sum())) - np.repeat(first, ln)
-        src = np.repeat(c * n + a, ln) + step
-        dst = np.repeat(rows * width + p, ln) + step
-        x = np.zeros((sel.size, width))
-        x.ravel()[dst] = flat_in[src]
-        # the odd extension at both ends (at most 3 * taps samples each)
+        x = np.zeros((sel.size, int(tot.max())))
+        for i, (ci, ai, li, pi) in enumerate(zip(c.tolist(), a.tolist(), ln.tolist(), p.tolist())):
+            x[i, pi:pi + li] = samples[(slice(ai, ai + li),) + key[ci]]
+        # the odd extension at both ends (at most 3 * taps samples each), as scipy's odd_ext
         q = np.arange(int(p.max()) + 1)[None, :]
         has = q < p[:, None]
-        lo_edge, hi_edge = cols[c, a], cols[c, a + ln - 1]
-        left = 2 * lo_edge[:, None] - cols[c[:, None], a[:, None] + np.minimum(p[:, None] - q, ln[:, None] - 1)]
-        right = 2 * hi_edge[:, None] - cols[c[:, None], a[:, None] + np.maximum(ln[:, None] - 2 - q, 0)]
-        x[np.nonzero(has)[0], np.nonzero(has)[1]] = left[has]
         rr, qq = np.nonzero(has)
+        last = (p + ln - 1)[:, None]  # the run's last sample in its row
+        left = 2 * x[rows, p][:, None] - x[rows[:, None], np.minimum(2 * p[:, None] - q, last)]
+        right = 2 * x[rows, last[:, 0]][:, None] - x[rows[:, None], np.maximum(last - 1 - q, p[:, None])]
+        x[rr, qq] = left[has]
         x[rr, (p + ln)[rr] + qq] = right[has]
         y, _ = signal.sosfilt(sos, x, axis=1, zi=zi0 * x[:, :1])
-        tail = np.arange(width)[None, :] >= tot[:, None]
-        y = np.where(tail, y[rows, tot - 1][:, None], y)[:, ::-1]
-        z, _ = signal.sosfilt(sos, y, axis=1, zi=zi0 * y[:, :1])  # flipped: row i's sample j at width-1-j
-        flat_out[src] = z.ravel()[np.repeat(rows * width + width - 1 - p, ln) - step]
-    return out.T.reshape(samples.shape)
+        back = np.zeros_like(y)
+        for i, t in enumerate(tot.tolist()):
+            back[i, :t] = y[i, t - 1::-1]
+        z, _ = signal.sosfilt(sos, back, axis=1, zi=zi0 * back[:, :1])  # row i's sample j at tot - 1 - j
+        for i, (ci, ai, li, pi) in enumerate(zip(c.tolist(), a.tolist(), ln.tolist(), p.tolist())):
+            out[ai:ai + li, ci] = z[i, pi:pi + li][::-1]
+    return out.reshape(samples.shape)
 
 
 def smooth_spline(x, *, lam: float | None = None, rate: float | None = None):
