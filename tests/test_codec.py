@@ -133,7 +133,7 @@ def test_amc_decoded_writes_bvh(tmp_path):
 def test_looser_tolerance_gives_fewer_bytes(walk):
     m, tol = walk[0].slice_frames(100, 250), walk[1]
     tight, loose = encode_motion(m, tolerance=tol), encode_motion(m, tolerance=10 * tol)
-    assert len(loose) < 0.75 * len(tight)
+    assert len(loose) < 0.85 * len(tight)  # 0.81: at 10 x the tolerance the 0.5° local bound sets most steps
     assert max_world_error(m, decode_motion(loose)) <= 10 * tol
 
 
@@ -148,6 +148,42 @@ def test_strides_cover_every_sample_once():
     for n in range(1, 70):
         idx = [0] + [i for s in _strides(n) for i in range(s // 2, n, s)]
         assert sorted(idx) == list(range(n))
+
+
+@given(st.integers(0, 2 ** 32 - 1), st.floats(1e-4, 1e-2), st.floats(0.0, 2.0))
+@settings(max_examples=40, deadline=None)
+def test_error_feedback_never_moves_a_point_farther(seed, step, aim_share):
+    """The error feedback keeps the nearest grid point where it leaves the points within the aim, else
+    takes a neighbour (each component rounded down or up, own error within the joint's limit) that
+    brings them nearer; never one that leaves them farther."""
+    from mocapflow.data.channel import _rotate
+    from mocapflow.io.codec import _exp, _feedback, _kids, _log, _mul, _conj, _positive_w
+    from mocapflow.quaternion import from_rotvec
+
+    rng = np.random.default_rng(seed)
+    f, offset = 50, np.array([0.0, 10.0, 2.0])
+    sk = Skeleton(["a"], [-1], np.zeros((1, 3)), end_sites=[EndSite(0, tuple(offset), "tip")])
+    q = from_rotvec(rng.normal(0, 1, (1, f, 3)))                    # the rotation to code
+    p = _mul(from_rotvec(rng.normal(0, 3 * step, (1, f, 3))), q)   # its prediction, a few steps off
+    points = np.concatenate([np.zeros((1, f, 3)), _rotate(q, offset)[:, :, :]])
+    groups = [(np.array([0]), np.array([-1]), np.array([False]))]
+    kids = _kids(sk, groups, [], points)[0]
+    r = 2.0 * _log(_positive_w(_mul(q, _conj(p)))) / step
+    tol = step * 10.0
+    aim, limit = np.array([aim_share * tol]), np.array([step * 1.2])
+    k = _feedback(r, np.full((1, 1, 1), step), limit, p, np.broadcast_to([1.0, 0, 0, 0], (1, f, 4)),
+                  np.zeros((1, f, 3)), kids, np.zeros((0, f, 3)), slice(None), aim)
+
+    def err(v):
+        return np.linalg.norm(_rotate(_mul(_exp(v * step / 2.0), p), offset) - points[1:], axis=-1)[0]
+
+    near = np.rint(r)
+    changed = np.any(k != near, axis=-1)[0]
+    assert np.all(np.abs(k - r) < 1.0)                              # a corner of the residual's cell
+    assert np.all(err(k) <= err(near) + 1e-12)
+    assert not changed[err(near)[None, :][0] <= aim[0]].any()
+    own = np.linalg.norm(k - r, axis=-1)[0] * step
+    assert np.all(own[changed] * 1.05 <= limit[0])
 
 
 # ---------------------------------------------------------------- random motions

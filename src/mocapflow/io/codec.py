@@ -31,6 +31,12 @@ Method (``docs/codec.md`` has the details and the measurements)
    weights along their chains (weight 1, or 1/100 for a track that never moves, whose
    residuals are zero at any step). A compensated joint's local rotation error holds its
    parent's world error, so both keep within half of :data:`MAX_ANGLE_STEP`.
+   **Error feedback** (:func:`_feedback`): where the nearest grid point would leave a point the
+   joint places (a child joint or end site) beyond 0.6 of the tolerance, the joint takes the
+   cheapest neighbouring grid point (each component rounded down or up, its own error within its
+   limit) that brings the point back within it, so part of the error its ancestors made is undone
+   (measured 5-8 % smaller streams at 0.05 % of the height; at 10 times that, where the 0.5° bound
+   sets most steps, 2-6 % larger).
 3. **Use the slack, then prove it.** That split is a worst case (all errors aligned);
    the encoder then scales every step up by a common factor as long as forward kinematics
    of the reconstruction stays within the tolerance on every frame (a bisection on the
@@ -78,6 +84,7 @@ MAX_TRACK_SAMPLES = fmt.MAX_TRACK_SAMPLES
 _GRID = fmt.GRID          # steps are 2^(-k/_GRID)
 _STATIC_WEIGHT = 0.01
 _SAFETY = 1.0 - 1e-9
+_AIM = 0.6  # share of the tolerance the feedback aims at (measured at 30 Hz: 0.5 and 0.8 give 1 % larger streams)
 _ZERO_LEVELS = 2  # measured: 1 level gains 7-9 %, 2 levels 1-10 % more, 3 levels nothing more
 
 
@@ -379,7 +386,9 @@ def _stream_shape(h: dict) -> tuple[int, int]:
 class _Plan:
     """What an encoding attempt needs: the filled tracks, the steps as grid exponents, the original
     world rotations (J, N, 4) of the filled tracks and the joints by depth (for each depth: the
-    joints, their parents, which of them are compensated)."""
+    joints, their parents, which of them are compensated), and for the error feedback
+    (:func:`_feedback`) the points each depth's rotations place (:class:`_Kids`) and each
+    joint's limit on its own rotation error (rad)."""
 
     rot: NDArray
     trans: dict[int, NDArray]
@@ -387,16 +396,132 @@ class _Plan:
     ktr: NDArray
     world: NDArray
     groups: list[tuple[NDArray, NDArray, NDArray]]
+    kids: list["_Kids"]
+    limit: NDArray
+    offsets: NDArray
+    aim: NDArray
+
+
+@dataclass(frozen=True)
+class _Kids:
+    """The points (child joints and end sites) that the rotations of one depth's joints place.
+
+    ``joint``: the index within the depth's joints of each point's parent (sorted, ``starts`` the
+    first point of each joint that has one, ``owners`` those joints); ``offset`` (P, 3) the fixed
+    offset; ``track``: the translation track (row of the stacked tracks) that replaces it, or -1;
+    ``target`` (P, N, 3): the original world position of each point (length unit).
+    """
+
+    joint: NDArray
+    starts: NDArray
+    owners: NDArray
+    offset: NDArray
+    track: NDArray
+    target: NDArray
+
+
+def _kids(sk: Skeleton, groups, tj: list[int], points: NDArray) -> list[_Kids]:
+    """The :class:`_Kids` of every depth; ``points`` (J + E, N, 3) are the original world positions."""
+    parents = np.asarray(sk.parents, dtype=np.intp)
+    offsets = np.asarray(sk.offsets, dtype=np.float64)
+    row = {t: i for i, t in enumerate(tj)}
+    out = []
+    for grp, _, _ in groups:
+        where = {int(g): a for a, g in enumerate(grp)}
+        pairs = [(where[int(parents[c])], c, offsets[c], row.get(c, -1)) for c in range(len(sk))
+                 if int(parents[c]) in where]
+        pairs += [(where[s.parent], len(sk) + e, np.asarray(s.offset, float), -1)
+                  for e, s in enumerate(sk.end_sites) if s.parent in where]
+        pairs.sort(key=lambda x: x[0])
+        joint = np.array([x[0] for x in pairs], dtype=np.intp)
+        first = np.flatnonzero(np.r_[True, joint[1:] != joint[:-1]]) if joint.size else joint
+        out.append(_Kids(joint, first, joint[first], np.array([x[2] for x in pairs]).reshape(-1, 3),
+                         np.array([x[3] for x in pairs], dtype=np.intp),
+                         points[[x[1] for x in pairs]] if pairs else np.zeros((0,) + points.shape[1:])))
+    return out
+
+
+_CORNERS = np.array([[(c >> 2) & 1, (c >> 1) & 1, c & 1] for c in range(8)], dtype=np.float64)
+
+
+def _feedback(r: NDArray, step: NDArray, limit: NDArray, p: NDArray, parent_world: NDArray,
+              parent_pos: NDArray, kids: _Kids, tr_hat: NDArray, frames, aim: NDArray) -> NDArray:
+    """Quantised values (G, F, 3) of one depth's rotations, chosen against the errors of the points
+    they place (error feedback).
+
+    Where the nearest grid point leaves a point placed by the joint (``kids``) farther than the
+    joint's ``aim`` from its original position, the 8 grid points around the residual (each
+    component rounded down or up) whose own rotation error stays within the joint's ``limit``
+    with a 5 % margin, and the nearest one, are tried: the cheapest (smallest values) that brings
+    every such point within ``aim`` is kept, else the one that brings them nearest, so no point
+    ends farther than with the nearest grid point. The error the joint's ancestors already made is
+    then partly undone instead of added to. Joints that place no point keep the nearest grid point.
+
+    Parameters
+    ----------
+    r : (G, F, 3) residual rotation vectors in steps; ``step`` (G, 1, 1) rad; ``limit`` (G,) rad
+    p : (G, F, 4) predictions; ``parent_world`` (G, F, 4) the parents' reconstructed world rotations
+        (identity for a root), ``parent_pos`` (G, F, 3) the joints' reconstructed world positions
+    kids : the points of this depth; ``tr_hat`` (T, F, 3) the coded translations at ``frames``
+    aim : (G,) length unit
+    """
+    from mocapflow.data.channel import _rotate
+
+    k = np.rint(r)
+    if kids.joint.size == 0:
+        return k
+    g = kids.joint
+    nf = r.shape[1]
+    off = np.broadcast_to(kids.offset[:, None, :], (g.size, nf, 3)).copy()
+    moved = kids.track >= 0
+    if moved.any():
+        off[moved] = tr_hat[kids.track[moved]]
+    target = kids.target[:, frames]
+
+    def errors(kk, sel_g, sel_f, sel_p):
+        """Distances of the points ``sel_p`` at frames ``sel_f`` for values ``kk`` (..., E, 3) of ``sel_g``."""
+        coded = _mul(_exp(kk * step[sel_g, 0][..., :] / 2.0), p[sel_g, sel_f])
+        world = _mul(parent_world[sel_g, sel_f], coded)
+        pos = parent_pos[sel_g, sel_f] + _rotate(world, off[sel_p, sel_f])
+        return np.linalg.norm(pos - target[sel_p, sel_f], axis=-1)
+
+    pf = np.broadcast_to(np.arange(nf), (g.size, nf))
+    pg = np.broadcast_to(g[:, None], (g.size, nf))
+    pp = np.broadcast_to(np.arange(g.size)[:, None], (g.size, nf))
+    err = errors(k[pg, pf], pg, pf, pp)                                           # (P, F)
+    score = np.maximum.reduceat(err, kids.starts, axis=0)                         # (owners, F)
+    oi, fi = np.nonzero(score > aim[kids.owners][:, None])
+    if oi.size == 0:
+        return k
+    counts = np.diff(np.r_[kids.starts, g.size])[oi]
+    entry = np.repeat(np.arange(oi.size), counts)
+    first = np.repeat(np.cumsum(counts) - counts, counts)
+    q = kids.starts[oi][entry] + np.arange(entry.size) - first                   # the pairs of each entry
+    jg, jf = kids.owners[oi], fi
+    rr = r[jg, jf]                                                                # (E, 3)
+    cand = np.floor(rr)[None] + _CORNERS[:, None, :]                              # (8, E, 3)
+    own = np.linalg.norm(cand - rr[None], axis=-1) * step[jg, 0, 0][None]
+    e8 = errors(cand[:, entry], g[q], jf[entry], q)                               # (8, Q)
+    sc = np.maximum.reduceat(e8, np.cumsum(counts) - counts, axis=1)              # (8, E)
+    nearest = np.all(cand == np.rint(rr)[None], axis=-1)                         # (8, E): the first choice
+    sc = np.where((own * 1.05 <= limit[jg][None]) | nearest, sc, np.inf)
+    cost = np.abs(cand).sum(axis=-1) + own / step[jg, 0, 0][None]                 # smaller values, then nearer
+    choice = np.where(sc <= aim[jg][None], cost, np.inf)
+    best = np.where(np.isfinite(choice.min(axis=0)), np.argmin(choice, axis=0), np.argmin(sc, axis=0))
+    k[jg, jf] = cand[best, np.arange(oi.size)]
+    return k
 
 
 def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
                  ) -> tuple[list[NDArray], list[NDArray], NDArray, dict[int, NDArray]]:
     """Code every track level by level: the quantised values (rotation, translation) and the reconstruction.
 
-    Within a level the joints are coded parents first, and a compensated joint is coded
-    towards the local rotation that gives back its *world* rotation under its parent's
-    reconstruction, ``R̂_parent⁻¹ R_j``: the parent's error is compensated, so errors do not
-    accumulate down the chains and a joint's error moves its points by its own bones only.
+    Within a level the translations are coded first, then the joints parents first, and a
+    compensated joint is coded towards the local rotation that gives back its *world* rotation
+    under its parent's reconstruction, ``R̂_parent⁻¹ R_j``: the parent's error is compensated, so
+    errors do not accumulate down the chains and a joint's error moves its points by its own bones
+    only. Each joint's values are chosen by :func:`_feedback` against the errors of the points it
+    places (the joints and translations coded before it are what the decoder will have).
 
     ``zero(frames, predicted rotations (J, k, 4), predicted translations (T, k, 3), coded
     rotations, coded translations, rotation values (J, k, 3)) -> (mask (J, k), mask (T, k))``,
@@ -404,6 +529,8 @@ def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
     alone at which frames: their residuals are coded as zero (the decoder's ``exp(0) p`` is
     ``p`` exactly, so nothing changes for it).
     """
+    from mocapflow.data.channel import _rotate
+
     tj = sorted(plan.trans)
     j = plan.rot.shape[0]
     tr = np.stack([plan.trans[t] for t in tj]) if tj else np.empty((0, n, 3))
@@ -411,43 +538,51 @@ def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
     stt = _step(plan.ktr)[:, None, None]
     rec_r, rec_t = np.empty_like(plan.rot), np.empty_like(tr)
     lv_r, lv_t = [], []
+    track = np.full(j, -1, dtype=np.intp)
+    track[tj] = np.arange(len(tj))
+    ident = np.array([1.0, 0.0, 0.0, 0.0])
 
-    def code(frames, p):
+    def code(frames, p, coded_t):
         """Rotation values at ``frames`` (prediction ``p``, or None for the first sample), parents first."""
         count = len(range(n)[frames])
         k = np.empty((j, count, 3))
-        world = np.empty((j, count, 4))
-        for grp, par, comp in plan.groups:
+        world = np.zeros((j, count, 4))
+        pos = np.zeros((j, count, 3))
+        pp = np.broadcast_to(ident, (j, count, 4)) if p is None else p
+        for d, (grp, par, comp) in enumerate(plan.groups):
             target = plan.rot[grp, frames].copy()
             if comp.any():
                 target[comp] = _mul(_conj(world[par[comp]]), plan.world[grp[comp], frames])
-            if p is None:
-                k[grp] = np.rint(2.0 * _log(_positive_w(target)) / sr[grp])
-                coded = _exp(k[grp] * sr[grp] / 2.0)
-            else:
-                k[grp] = np.rint(2.0 * _log(_positive_w(_mul(target, _conj(p[grp])))) / sr[grp])
-                coded = _mul(_exp(k[grp] * sr[grp] / 2.0), p[grp])
+            r = 2.0 * _log(_positive_w(_mul(target, _conj(pp[grp])))) / sr[grp]
             root = par < 0
+            off = np.repeat(plan.offsets[grp][:, None], count, axis=1)
+            moved = track[grp] >= 0
+            off[moved] = coded_t[track[grp][moved]]
+            pw = np.where(root[:, None, None], ident, world[par])
+            pos[grp] = np.where(root[:, None, None], off, pos[par] + _rotate(pw, off))
+            k[grp] = _feedback(r, sr[grp], plan.limit[grp], pp[grp], pw, pos[grp], plan.kids[d], coded_t,
+                               frames, plan.aim[grp])
+            coded = _mul(_exp(k[grp] * sr[grp] / 2.0), pp[grp])
             world[grp[root]] = coded[root]
             world[grp[~root]] = _mul(world[par[~root]], coded[~root])
         # the reconstruction in one batch, as the decoder computes it
         return k, _exp(k * sr / 2.0) if p is None else _mul(_exp(k * sr / 2.0), p)
 
     if n:
-        k, rec_r[:, :1] = code(slice(0, 1), None)
         kt = np.rint(tr[:, :1] / stt)
-        lv_r.append(k)
         lv_t.append(kt)
         rec_t[:, :1] = kt * stt
+        k, rec_r[:, :1] = code(slice(0, 1), None, rec_t[:, :1])
+        lv_r.append(k)
     strides = _strides(n)
     for li, s in enumerate(strides):
         h = s // 2
         count = len(range(h, n, s))
-        p = predict(rec_r[:, 0::s], count)
-        k, coded_r = code(slice(h, None, s), p)
         pt = _cubic(rec_t[:, 0::s], count) if tj else np.empty((0, count, 3))
         kt = np.rint((tr[:, h::s] - pt) / stt)
         coded_t = pt + kt * stt
+        p = predict(rec_r[:, 0::s], count)
+        k, coded_r = code(slice(h, None, s), p, coded_t)
         if zero is not None and li >= len(strides) - zero_levels:
             mask_r, mask_t = zero(np.arange(h, n, s), p, pt, coded_r, coded_t, k)
             k[mask_r] = 0.0
@@ -571,13 +706,17 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     target = tol * _SAFETY
 
     cap = 2.0 * limit / math.sqrt(3.0)
+    aim = np.full(j, _AIM * tol)
     affected_r, affected_t = _affected(sk, tj)
-    world = Motion(sk, rot, motion.rate, translations=trans).world_transforms()[0].transpose(1, 0, 2)
+    filled = Motion(sk, rot, motion.rate, translations=trans)
+    world = filled.world_transforms()[0].transpose(1, 0, 2)
     parents = np.asarray(sk.parents, dtype=np.intp)
     depth = np.zeros(j, dtype=np.intp)
     for i in range(j):
         depth[i] = depth[parents[i]] + 1 if parents[i] >= 0 else 0
     groups = [(g, parents[g], comp[g]) for g in (np.flatnonzero(depth == d) for d in range(int(depth.max(initial=0)) + 1))]
+    kids = _kids(sk, groups, tj, np.concatenate(_points(filled), axis=1).transpose(1, 0, 2))
+    offsets = np.asarray(sk.offsets, dtype=np.float64)
 
     gap_frames = np.zeros(n, dtype=bool)
     for key in ("rotation", "translation"):
@@ -623,7 +762,8 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     rstep_now = [None]
 
     def attempt(r_steps: NDArray, t_steps: NDArray, zero: bool = False):
-        plan = _Plan(rot, trans, _grid(np.minimum(r_steps, cap)), _grid(t_steps), world, groups)
+        plan = _Plan(rot, trans, _grid(np.minimum(r_steps, cap)), _grid(t_steps), world, groups, kids, limit,
+                     offsets, aim)
         rstep_now[0] = _step(plan.krot)
         levels = _reconstruct(plan, n, zero_where_within if zero else None, _ZERO_LEVELS)
         rec_r, rec_t = levels[2], levels[3]
