@@ -95,7 +95,19 @@ def _channel(c) -> Series | None:
 
 
 def series(obj) -> Series | None:
-    """What to plot for ``obj``, or ``None`` (not a time series, fewer than 2 samples, not loaded)."""
+    """What to plot for ``obj``.
+
+    Parameters
+    ----------
+    obj : Motion, Markers, Analogs, Channel or Recording
+        A time series (a recording: its motion, else its markers, its analogs or its first channel).
+
+    Returns
+    -------
+    Series or None
+        Times, the curves that move most and their labels; ``None`` when ``obj`` is not a time series, has
+        fewer than 2 samples, or is not loaded.
+    """
     from mocapflow.data import Analogs, Channel, Markers, Motion, Recording
 
     if isinstance(obj, Recording):
@@ -116,7 +128,22 @@ def series(obj) -> Series | None:
 
 
 def plot_png(s: Series, *, width: float = 5.4, height: float = 1.9, dpi: int = 80) -> bytes:
-    """``s`` drawn as a PNG image (bytes), ``width`` × ``height`` inches at ``dpi``."""
+    """``s`` drawn as a PNG image, on a private Agg canvas.
+
+    Parameters
+    ----------
+    s : Series
+        What :func:`series` chose.
+    width, height : float, keyword-only
+        Size of the image in inches.
+    dpi : int, keyword-only
+        Pixels per inch.
+
+    Returns
+    -------
+    bytes
+        The PNG.
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

@@ -42,7 +42,18 @@ def _type_of(node) -> str:
 
 def layers(graph) -> dict[str, int]:
     """Column of each top-level node: 0 for nodes without inputs, else 1 + the deepest upstream
-    node's column (edges that would close a cycle are ignored)."""
+    node's column (edges that would close a cycle are ignored).
+
+    Parameters
+    ----------
+    graph : Graph
+        Anything with ``nodes`` (ids) and ``edges`` (with ``src`` and ``dst`` node ids).
+
+    Returns
+    -------
+    dict of str to int
+        Node id -> column.
+    """
     ins: dict[str, set[str]] = defaultdict(set)
     for e in graph.edges:
         if e.src in graph.nodes and e.dst in graph.nodes:
@@ -67,7 +78,17 @@ def layers(graph) -> dict[str, int]:
 
 
 def graph_summary(graph) -> Summary:
-    """Facts about ``graph``: counts, sources, sinks, problems."""
+    """Facts about ``graph``: counts, sources, sinks, problems.
+
+    Parameters
+    ----------
+    graph : Graph
+        The graph (not run).
+
+    Returns
+    -------
+    Summary
+    """
     problems = graph.validate()
     s = Summary(f"Graph{' · ' + graph.name if graph.name else ''} · {len(graph.nodes)} nodes, "
                 f"{len(graph.edges)} edges")
@@ -82,7 +103,20 @@ def graph_summary(graph) -> Summary:
 
 def graph_svg(graph, *, states: dict[str, str] | None = None) -> str:
     """A read-only drawing of ``graph`` as an SVG element: one column per :func:`layers` depth, boxes
-    labelled with the node id and type, a line per edge; ``states`` (node id -> state) colours boxes."""
+    labelled with the node id and type, a line per edge.
+
+    Parameters
+    ----------
+    graph : Graph
+        The graph.
+    states : dict of str to str, optional, keyword-only
+        Node id -> how it ended (``finished``, ``failed``, ...), which colours its box.
+
+    Returns
+    -------
+    str
+        An ``<svg>`` element.
+    """
     depth = layers(graph)
     columns: dict[int, list[str]] = defaultdict(list)
     for n in graph.nodes:
@@ -122,7 +156,17 @@ def _clip(text: str, n: int) -> str:
 
 
 def graph_html(graph) -> str:
-    """The notebook HTML of a graph: summary, drawing, and a table of its nodes."""
+    """The notebook HTML of a graph: summary, drawing, and a table of its nodes.
+
+    Parameters
+    ----------
+    graph : Graph
+        The graph.
+
+    Returns
+    -------
+    str
+    """
     rows = [{"node": n, "type": _type_of(node), "label": getattr(node, "label", ""),
              "settings": _settings_text(getattr(node, "settings", {}) or {})} for n, node in graph.nodes.items()]
     return summary_html(graph_summary(graph), extra=graph_svg(graph)
@@ -131,7 +175,18 @@ def graph_html(graph) -> str:
 
 def node_states(result) -> dict[str, Counter]:
     """For each node of a run, how many of its jobs ended in each state (``finished``, ``cached``,
-    ``failed``, ``skipped``, ``cancelled``), from the run's events."""
+    ``failed``, ``skipped``, ``cancelled``), from the run's events.
+
+    Parameters
+    ----------
+    result : RunResult
+        What :func:`mocapflow.flow.run` returned.
+
+    Returns
+    -------
+    dict of str to Counter
+        Node path -> state -> jobs.
+    """
     out: dict[str, Counter] = defaultdict(Counter)
     for e in result.events:
         if e.kind in _STATES and e.node is not None:
@@ -152,7 +207,17 @@ def _value_text(value) -> str:
 
 
 def run_summary(result) -> Summary:
-    """Facts about a run result: status, items, failures, outputs."""
+    """Facts about a run result: status, items, failures, outputs.
+
+    Parameters
+    ----------
+    result : RunResult
+        What :func:`mocapflow.flow.run` returned.
+
+    Returns
+    -------
+    Summary
+    """
     s = Summary(f"Run {result.run_id} · {result.status}")
     s.rows.append(("items", str(result.items)))
     s.rows.append(("failures", str(len(result.failures))))
@@ -162,7 +227,17 @@ def run_summary(result) -> Summary:
 
 
 def run_html(result) -> str:
-    """The notebook HTML of a run result: summary, per-node states and the failures."""
+    """The notebook HTML of a run result: summary, per-node states and the failures.
+
+    Parameters
+    ----------
+    result : RunResult
+        What :func:`mocapflow.flow.run` returned.
+
+    Returns
+    -------
+    str
+    """
     states = node_states(result)
     rows = [{"node": n, **{k: c.get(k, 0) for k in _STATES}} for n, c in sorted(states.items())]
     extra = table_rows_html(["node", *_STATES], rows)

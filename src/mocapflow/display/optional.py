@@ -17,8 +17,27 @@ __all__ = ["require"]
 
 
 def require(module: str, what: str) -> ModuleType:
-    """Import ``module`` (``"pandas"``, ``"pyarrow"``, ``"xarray"``) for ``what`` (the method asking).
+    """Import an optional dependency, or say which extra installs it.
 
+    Parameters
+    ----------
+    module : str
+        ``"pandas"``, ``"pyarrow"`` or ``"xarray"``.
+    what : str
+        The method asking, named in the message.
+
+    Returns
+    -------
+    module
+        The imported module.
+
+    Raises
+    ------
+    ParameterError
+        If it is not installed.
+
+    Examples
+    --------
     >>> require("no_such_package_xyz", "Table.to_x")
     Traceback (most recent call last):
     ...

@@ -53,7 +53,18 @@ TEXT_LIMIT = 10_000
 
 
 def jsonable(value: Any) -> Any:
-    """Arrays and numpy scalars as lists and numbers; NaN/inf as ``None``; dict keys as text."""
+    """Arrays and numpy scalars as lists and numbers; NaN/inf as ``None``; dict keys as text.
+
+    Parameters
+    ----------
+    value : object
+        Nested dicts, lists, tuples, arrays and numbers.
+
+    Returns
+    -------
+    object
+        The same structure, as JSON can hold it.
+    """
     if isinstance(value, np.ndarray):
         if value.dtype.kind == "f":
             return np.where(np.isfinite(value), value, None).tolist()
@@ -251,7 +262,20 @@ def _table(columns: list[str], rows: list[dict]) -> dict:
 
 
 def preview(value: Any, max_points: int = 2000) -> dict:
-    """The visualiser data of one result value."""
+    """The visualiser data of one result value (what the workbench's views and the widget draw).
+
+    Parameters
+    ----------
+    value : object
+        A result value: motion, markers, analogs, channel, recording, table, figure, events, ...
+    max_points : int
+        At most this many frames (samples) are kept, evenly spaced, first and last included.
+
+    Returns
+    -------
+    dict
+        JSON-able, with a ``kind`` saying which view draws it.
+    """
     if isinstance(value, Recording):
         whole = _recording(value, max_points)
         if whole is not None:
@@ -284,7 +308,20 @@ def preview(value: Any, max_points: int = 2000) -> dict:
 
 
 def summary(value: Any, stream: bool) -> dict:
-    """``{"type", "summary", "items"}`` of an output: its type name, a one-line repr and the item count."""
+    """``{"type", "summary", "items"}`` of an output: its type name, a one-line repr and the item count.
+
+    Parameters
+    ----------
+    value : object
+        The output's value (a per-item output: its list of values).
+    stream : bool
+        Whether the output is per item: then the type and repr are its first item's and ``items`` is the
+        length of ``value``; else ``items`` is ``None``.
+
+    Returns
+    -------
+    dict
+    """
     first = (value[0] if value else None) if stream else value
     try:
         name = type_name(type(first)) if first is not None else "None"

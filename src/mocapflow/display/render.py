@@ -62,8 +62,21 @@ def _cell(value: object) -> str:
 
 
 def table_rows_html(columns: list[str], rows: list[dict]) -> str:
-    """An HTML table of ``rows`` (dicts) under ``columns``: all rows up to :data:`MAX_ROWS`, else the
-    first 15, a row saying how many are left out, and the last 5. Numbers right-aligned, 6 digits."""
+    """An HTML table of ``rows`` under ``columns``: all rows up to :data:`MAX_ROWS`, else the first 15, a
+    row saying how many are left out, and the last 5. Numbers right-aligned, 6 digits.
+
+    Parameters
+    ----------
+    columns : list of str
+        The column names, in order (the keys read from each row).
+    rows : list of dict
+        The rows; a missing key is an empty cell.
+
+    Returns
+    -------
+    str
+        A ``<table>`` element (``""`` without columns).
+    """
     if not columns:
         return ""
     if len(rows) > MAX_ROWS:
@@ -90,8 +103,19 @@ def table_rows_html(columns: list[str], rows: list[dict]) -> str:
 
 
 def png(obj) -> bytes | None:
-    """The small time plot of ``obj`` as PNG bytes; ``None`` when ``obj`` is not a time series (a
-    table, events, a lazy recording not loaded yet, fewer than 2 samples)."""
+    """The small time plot of ``obj`` as PNG bytes.
+
+    Parameters
+    ----------
+    obj : object
+        Any of the types :func:`html` takes.
+
+    Returns
+    -------
+    bytes or None
+        The PNG; ``None`` when ``obj`` is not a time series (a table, events, a lazy recording not loaded
+        yet, fewer than 2 samples).
+    """
     s = series(obj)
     return None if s is None else plot_png(s)
 
@@ -109,8 +133,23 @@ def _flow_kind(obj) -> str | None:
 
 def html(obj) -> str:
     """The notebook HTML of a recording, motion, markers, analogs, channel, events, table, graph or run
-    result (the ``_repr_html_`` of those types). :class:`~mocapflow.errors.ParameterError` for anything
-    else."""
+    result (the ``_repr_html_`` of those types).
+
+    Parameters
+    ----------
+    obj : Recording, Motion, Markers, Analogs, Channel, Events, Table, Graph or RunResult
+        What to show.
+
+    Returns
+    -------
+    str
+        Self-contained HTML: the summary table and, for a time series, its plot inlined as a PNG.
+
+    Raises
+    ------
+    ParameterError
+        For anything else.
+    """
     from mocapflow.data.events import Events
     from mocapflow.data.table import Table
 
@@ -131,7 +170,18 @@ def html(obj) -> str:
 
 
 def summary_text(obj) -> str:
-    """The facts of :func:`html` as plain text, one per line (for a terminal or a log)."""
+    """The facts of :func:`html` as plain text, one per line (for a terminal or a log).
+
+    Parameters
+    ----------
+    obj : object
+        Any of the types :func:`html` takes.
+
+    Returns
+    -------
+    str
+        The title line, then ``key: value`` lines.
+    """
     kind = _flow_kind(obj)
     if kind is not None:
         from mocapflow.display import flow

@@ -112,8 +112,21 @@ def _side_view(ax, pv: dict) -> None:
 
 
 def timed_png(previews: list[dict], labels: list[str]) -> bytes:
-    """The still of a timed widget (its ``previews`` and ``labels`` traits): the first preview's first
-    frame from the side beside its time plot, or the time plot alone for signals. PNG bytes."""
+    """The still of a timed widget: the first preview's first frame from the side beside its time plot,
+    or the time plot alone for signals.
+
+    Parameters
+    ----------
+    previews : list of dict
+        The widget's ``previews`` (:func:`mocapflow.display.widget.timed_payload`); the first is drawn.
+    labels : list of str
+        The widget's ``labels``; the first titles the plot.
+
+    Returns
+    -------
+    bytes
+        The PNG, 720 × 240 pixels (528 × 240 for signals).
+    """
     pv, label = previews[0], labels[0] if labels else ""
     player = pv["kind"] in ("motion", "markers")
     fig = _figure(9.0 if player else 6.6, 3.0)
@@ -148,8 +161,19 @@ def _state(states: dict, node: str) -> str:
 
 
 def graph_png(payload: dict) -> bytes:
-    """The still of a graph widget (its ``graph`` trait: document, specs, run): boxes in columns by depth
-    titled by label or node title, with their node id, coloured by the run's states. PNG bytes."""
+    """The still of a graph widget: boxes in columns by depth titled by label or node title, with their
+    node id, coloured by the run's states.
+
+    Parameters
+    ----------
+    payload : dict
+        The widget's ``graph`` (:func:`mocapflow.display.widget.graph_payload`: document, specs, run).
+
+    Returns
+    -------
+    bytes
+        The PNG.
+    """
     from matplotlib.patches import FancyBboxPatch
 
     from mocapflow.display.flow import layers

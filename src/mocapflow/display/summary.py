@@ -49,7 +49,17 @@ def _seconds(t: float) -> str:
 
 
 def gap_runs(missing: np.ndarray) -> list[tuple[int, int]]:
-    """Half-open frame ranges ``[a, b)`` where ``missing`` (bool, shape (N,)) is true, in order."""
+    """Half-open frame ranges ``[a, b)`` where ``missing`` is true, in order.
+
+    Parameters
+    ----------
+    missing : numpy.ndarray of bool, shape (N,)
+        Per frame, whether the sample is missing.
+
+    Returns
+    -------
+    list of (int, int)
+    """
     missing = np.asarray(missing, dtype=bool).reshape(-1)
     if not missing.any():
         return []
@@ -191,7 +201,22 @@ def _table(t) -> Summary:
 
 
 def summarize(obj) -> Summary:
-    """The :class:`Summary` of a mocapflow data object; :class:`ParameterError` for another type."""
+    """The facts shown of a mocapflow data object.
+
+    Parameters
+    ----------
+    obj : Recording, Motion, Markers, Analogs, Channel, Events or Table
+        The object.
+
+    Returns
+    -------
+    Summary
+
+    Raises
+    ------
+    ParameterError
+        For another type.
+    """
     from mocapflow.data import Analogs, Channel, Events, Markers, Motion, Recording
     from mocapflow.data.table import Table
 

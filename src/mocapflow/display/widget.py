@@ -170,6 +170,17 @@ def graph_payload(graph, *, result=None) -> dict:
     :class:`~mocapflow.flow.execute.RunResult`, ``{"run_id", "status", "items", "states"}`` with
     :func:`run_states`.
 
+    Parameters
+    ----------
+    graph : Graph
+        The graph to draw.
+    result : RunResult, optional, keyword-only
+        A run of it, whose per-node states the drawing shows.
+
+    Returns
+    -------
+    dict
+
     Raises
     ------
     ParameterError

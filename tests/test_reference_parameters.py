@@ -1,0 +1,131 @@
+"""numpydoc Parameters sections: in the modules held to it, every public function or method that takes
+parameters names each of them under ``Parameters`` (issue 31, item 6).
+
+The public names are those of tests/test_reference.py (``__all__``, else what a module defines without a
+leading ``_``; a public class's own public methods). ``self``, ``cls``, ``*args`` and ``**kwargs`` are not
+asked for; ``a, b : float`` documents both. The docstring is parsed by numpydoc itself
+(``numpydoc.docscrape.NumpyDocString``), as the docs build renders it.
+
+Not every module is held yet (most of the package was written before this rule): :data:`HELD` lists the
+ones that are, and a module joins it when its functions are documented, so the list only grows. The
+walk's own behaviour is tested on a module made for it.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import inspect
+import types
+
+import pytest
+
+from test_reference import _members, _modules, _public
+
+numpydoc = pytest.importorskip("numpydoc.docscrape")
+
+HELD = frozenset({
+    "mocapflow.analysis", "mocapflow.analysis.auto_denoising", "mocapflow.analysis.noise", "mocapflow.analysis.spline",
+    "mocapflow.cli.experiment", "mocapflow.cli.plugins", "mocapflow.data", "mocapflow.data.events",
+    "mocapflow.data.frames", "mocapflow.display", "mocapflow.display.figures", "mocapflow.display.flow",
+    "mocapflow.display.optional", "mocapflow.display.previews", "mocapflow.display.render", "mocapflow.display.still",
+    "mocapflow.display.summary", "mocapflow.display.widget", "mocapflow.errors", "mocapflow.experiments",
+    "mocapflow.flow", "mocapflow.io.dataset", "mocapflow.server", "mocapflow.server.api_runs",
+    "mocapflow.server.static", "mocapflow_gait.model", "mocapflow_gait.report",
+})
+"""The modules whose public functions and methods document every parameter."""
+
+
+def _parameters(fn) -> list[str]:
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):
+        return []
+    return [p.name for p in sig.parameters.values()
+            if p.name not in ("self", "cls") and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
+
+
+def _callables(module: types.ModuleType):
+    """``(qualified name, function)`` of a module's public functions and its public classes' methods."""
+    for name, obj in _public(module):
+        if inspect.isfunction(obj) and obj.__module__ == module.__name__:
+            yield f"{module.__name__}.{name}", obj
+        elif inspect.isclass(obj) and obj.__module__ == module.__name__:
+            for member, fn in _members(obj):
+                if inspect.isfunction(fn) or inspect.ismethod(fn):
+                    yield f"{module.__name__}.{name}.{member}", fn
+
+
+def undocumented_parameters(modules) -> list[str]:
+    """``module.function: a, b`` for each public function of ``modules`` whose docstring's Parameters
+    section does not name all of its parameters."""
+    missing = []
+    for module in modules:
+        for where, fn in _callables(module):
+            wanted = _parameters(fn)
+            if not wanted:
+                continue
+            doc = numpydoc.NumpyDocString(inspect.getdoc(fn) or "")
+            named = {n.strip().lstrip("*") for p in doc["Parameters"] for n in p.name.split(",")}
+            absent = [p for p in wanted if p not in named]
+            if absent:
+                missing.append(f"{where}: {', '.join(absent)}")
+    return sorted(missing)
+
+
+def test_the_held_modules_document_every_parameter():
+    modules = {m.__name__: m for m in _modules()}
+    assert HELD <= set(modules), sorted(HELD - set(modules))
+    missing = undocumented_parameters([modules[name] for name in sorted(HELD)])
+    assert not missing, f"{len(missing)} public functions with undocumented parameters:\n" + "\n".join(missing)
+
+
+def test_the_walk_names_what_is_missing(tmp_path):
+    source = '''"""A module for the walk."""
+
+
+def documented(a, b, *args, c=1, **kwargs):
+    """Both.
+
+    Parameters
+    ----------
+    a, b : float
+        Two numbers.
+    c : int, keyword-only
+        A count.
+    """
+
+
+def partly(a, b):
+    """One.
+
+    Parameters
+    ----------
+    a : float
+        A number.
+    """
+
+
+def none(x):
+    """No section."""
+
+
+def nothing():
+    """No parameters to name."""
+
+
+class Thing:
+    """A class."""
+
+    def method(self, y):
+        """No section."""
+
+    def _private(self, z):
+        pass
+'''
+    path = tmp_path / "walk_params_module.py"
+    path.write_text(source, encoding="utf-8")
+    spec = importlib.util.spec_from_file_location("walk_params_module", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert undocumented_parameters([module]) == ["walk_params_module.Thing.method: y", "walk_params_module.none: x",
+                                                 "walk_params_module.partly: b"]
