@@ -210,16 +210,25 @@ def _det3(a: np.ndarray) -> np.ndarray:
 
 def _rigid(pos: np.ndarray, m: int, cluster: Sequence[int], a: int, b: int, ends: tuple[int, ...]) -> np.ndarray:
     lo, hi = _window(a, b, ends)
-    span = pos[lo:hi].take(cluster, axis=1)  # (n+anchors, K, 3)
+    span = pos[a:b].take(cluster, axis=1)  # (n, K, 3): the gap's frames (the anchors need no fit)
     k = len(ends)
     refs = pos.take(ends, axis=0).take(cluster, axis=1)[:, None]  # (k, 1, K, 3): the cluster at the anchors
-    rot, ref_c, cur_c = _kabsch(refs, span[None])  # broadcast: (k, n+anchors, 3, 3)
+    rot, ref_c, cur_c = _kabsch(refs, span[None])  # broadcast: (k, n, 3, 3)
     p = pos[list(ends), m][:, None, None, :]  # (k, 1, 1, 3)
-    out = ((p - ref_c) @ np.swapaxes(rot, -1, -2) + cur_c)[:, :, 0]  # (k, n+anchors, 3): carried from each
+    out = ((p - ref_c) @ np.swapaxes(rot, -1, -2) + cur_c)[:, :, 0]  # (k, n, 3): carried from each
     if k == 2:
-        w = (np.arange(span.shape[0]) / (span.shape[0] - 1))[:, None]
-        return (out[0] * (1 - w) + out[1] * w)[a - lo:b - lo]
-    return out[0, a - lo:b - lo]
+        w = (np.arange(a - lo, b - lo) / (hi - lo - 1))[:, None]
+        return out[0] * (1 - w) + out[1] * w
+    return out[0]
+
+
+def _centroid(x: np.ndarray) -> np.ndarray:
+    """``x.mean(axis=1)`` of ``(N, K, 3)`` positions, summed marker by marker as numpy sums that axis
+    (the same value), 2 x faster than numpy's reduction there."""
+    total = x[:, 0].copy()
+    for k in range(1, x.shape[1]):
+        total += x[:, k]
+    return total / x.shape[1]
 
 
 class _LowRank:
@@ -232,13 +241,19 @@ class _LowRank:
         self.pos, self.m, self.cols = pos, m, list(predictors) + [m]
         rows = np.flatnonzero(stat.valid[:, m] & stat.valid.take(predictors, axis=1).all(axis=1))
         self.frames = rows * stat.step  # the training frames, increasing
-        x = stat.pos.take(self.cols, axis=1).take(rows, axis=0)  # (T, K+1, 3); take: 10 x faster than [rows, cols]
-        x = self.rows = (x - x[:, :-1].mean(axis=1, keepdims=True)).reshape(rows.size, -1)  # (T, 3(K+1))
+        x = stat.pos.take(self.cols, axis=1)  # (T, K+1, 3); take: 10 x faster than [rows, cols]
+        if rows.size < x.shape[0]:
+            x = x.take(rows, axis=0)
+        x = self.rows = (x - _centroid(x[:, :-1])[:, None]).reshape(rows.size, -1)  # (T, 3(K+1))
         self.count, self.s1, self.s2 = x.shape[0], x.sum(axis=0), x.T @ x
         k = len(predictors)
-        rel = x.reshape(x.shape[0], k + 1, 3)
-        dist = np.sqrt(np.mean(np.sum((rel[:, :-1] - rel[:, -1:]) ** 2, axis=2), axis=0)) if self.count \
-            else np.ones(k)
+        if self.count:
+            d = x.reshape(x.shape[0], k + 1, 3)
+            d = d[:, :-1] - d[:, -1:]
+            d *= d
+            dist = np.sqrt(np.mean(d[..., 0] + d[..., 1] + d[..., 2], axis=0))  # as np.sum(axis=2), 3 x faster
+        else:
+            dist = np.ones(k)
         w = np.repeat(np.exp(-(dist / max(float(dist.mean()), 1e-12)) ** 2 / 2), 3)
         self.weight = np.concatenate([w / max(float(w.max()), 1e-300), np.ones(3)])
         self.fits: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # by rows left out
@@ -274,7 +289,7 @@ class _LowRank:
         mean, scale, predict = self.fits[(i, j)]
         first, last = _window(a, b, ends)
         x_gap = self.pos[first:last].take(self.cols, axis=1)
-        centroid = x_gap[:, :-1].mean(axis=1)
+        centroid = _centroid(x_gap[:, :-1])
         z_known = (((x_gap - centroid[:, None]).reshape(last - first, -1) - mean) * scale)[:, :-3]
         fit = (z_known @ predict) / scale[-3:] + mean[-3:] + centroid
         return _blend_out(fit, self.pos, self.m, a, b, ends)
@@ -286,21 +301,29 @@ STAT_FRAMES = 1000
 many frames, evenly spaced: enough for a trial's covariances, and a long trial costs no more."""
 
 
-class _Stat(NamedTuple):
+class _Stat:
     """Every ``step``-th frame of the positions and their validity as given (before any test gap is
-    cut): what marker statistics and the low-rank models are learnt from."""
+    cut): what marker statistics and the low-rank models are learnt from; and the distance
+    statistics of the pairs of markers (:func:`_spread`), each pair's computed once (they are the
+    same from either end)."""
 
-    pos: np.ndarray
-    valid: np.ndarray
-    step: int
+    def __init__(self, pos: np.ndarray, valid: np.ndarray) -> None:
+        self.step = max(1, -(-pos.shape[0] // STAT_FRAMES))
+        self.pos, self.valid = pos[::self.step].copy(), valid[::self.step].copy()
+        n_markers = pos.shape[1]
+        self._pairs = np.full((3, n_markers, n_markers), np.nan)  # relative spread, offset spread, mean distance
+        self._done = np.eye(n_markers, dtype=bool)
+
+    def spread(self, m: int, others: np.ndarray) -> np.ndarray:
+        """:func:`_spread` of marker ``m`` to ``others`` (``(3, K)``), from the pairs known so far."""
+        need = others[~self._done[m, others]]
+        if need.size:
+            self._pairs[:, m, need] = self._pairs[:, need, m] = _spread(self, m, need)
+            self._done[m, need] = self._done[need, m] = True
+        return self._pairs[:, m, others]
 
 
-def _stat(pos: np.ndarray, valid: np.ndarray) -> _Stat:
-    step = max(1, -(-pos.shape[0] // STAT_FRAMES))
-    return _Stat(pos[::step].copy(), valid[::step].copy(), step)
-
-
-def _spread(stat: _Stat, m: int, others: np.ndarray):
+def _spread(stat: _Stat, m: int, others: np.ndarray) -> np.ndarray:
     """Per marker of ``others`` over the frames where it and ``m`` are both seen (every
     ``stat.step``-th): the relative spread of its distance to ``m``, the spread of its offset to
     ``m`` and the mean distance (position units); ``inf`` where they are seen together on fewer
@@ -315,8 +338,7 @@ def _spread(stat: _Stat, m: int, others: np.ndarray):
     rel = np.sqrt(np.maximum((dist ** 2).sum(axis=0) / c - mean ** 2, 0.0)) / np.maximum(mean, 1e-12)
     m1 = diff.sum(axis=0) / c[:, None]
     off = np.sqrt(np.maximum(np.einsum("nkc,nkc->k", diff, diff) / c - np.sum(m1 ** 2, axis=1), 0.0))
-    few = count < 3
-    return (np.where(few, np.inf, rel), np.where(few, np.inf, off), np.where(few, np.inf, mean))
+    return np.where(count < 3, np.inf, np.stack([rel, off, mean]))
 
 
 class _Context:
@@ -334,7 +356,7 @@ class _Context:
         distance first, only those within RIGID_SPREAD) and ``pca`` (nearest first); computed once."""
         if self._orders is None:
             others = np.array([o for o in range(self.pos.shape[1]) if o != self.m], dtype=int)
-            rel, off, near = _spread(self.stat, self.m, others) if others.size else (np.zeros(0),) * 3
+            rel, off, near = self.stat.spread(self.m, others)
             keep = np.isfinite(near)
             others, rel, off, near = others[keep], rel[keep], off[keep], near[keep]
             by_rel = np.argsort(rel, kind="stable")
@@ -616,7 +638,7 @@ def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: flo
     out = pos.copy()
     mask = np.zeros((n, n_markers), dtype=bool)
     fills: list[Fill] = []
-    stat = _stat(pos, valid)
+    stat = _Stat(pos, valid)
     contexts: dict[int, _Context] = {}  # a marker's donors and models, shared when it is a neighbour's test
 
     def context(k: int) -> _Context:
@@ -636,7 +658,7 @@ def fill_positions(positions, *, rate: float, method: str = "auto", max_gap: flo
         if cluster is not None:
             if m in cluster:
                 raise ParameterError(f"marker {m} is in its own rigid cluster {list(cluster)}")
-            rel, _, _ = _spread(stat, m, np.asarray(cluster, dtype=int))
+            rel = stat.spread(m, np.asarray(cluster, dtype=int))[0]
             if np.any(rel > RIGID_SPREAD):
                 worst = int(np.asarray(cluster)[np.argmax(rel)])
                 raise ParameterError(f"cluster {list(cluster)} is not rigid with marker {m}: the distance to "
