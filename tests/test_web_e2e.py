@@ -192,9 +192,12 @@ def test_connect_compatible_pins_and_refuse_incompatible(page):
     d = doc(page)
     assert edges_of(d) == {("read1", "out", "motion1", "recording"), ("motion1", "out", "euler1", "motion"),
                            ("euler1", "out", "butterworth1", "motion")}
-    # one edge per input: a second edge into the same input is refused
+    # one edge per input: a second edge into the same input replaces the first (undone in one step)
     drag_connection(page, page.get_by_test_id("handle-motion1-out-out"), page.get_by_test_id("handle-butterworth1-in-motion"))
-    sync_api.expect(page.get_by_test_id("status")).to_contain_text("is already connected")
+    page.wait_for_function("() => window.__mocapflow.getDoc().edges.some(e => e.from.node === 'motion1' && e.to.node === 'butterworth1')")
+    assert len(doc(page)["edges"]) == 3 and ("euler1", "out", "butterworth1", "motion") not in edges_of(doc(page))
+    page.keyboard.press("Control+z")
+    page.wait_for_function("() => window.__mocapflow.getDoc().edges.some(e => e.from.node === 'euler1' && e.to.node === 'butterworth1')")
     assert len(doc(page)["edges"]) == 3
     # the table sink is not needed: delete it
     page.get_by_test_id("node-table1").click()

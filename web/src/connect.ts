@@ -15,7 +15,7 @@ export type FlowEdgeData =
   | { kind: "expose-in"; name: string; target: Ref } // group input `name` feeds `target`
   | { kind: "expose-out"; name: string; source: Ref }; // group output `name` is `source`
 
-export type Refusal = "self" | "direction" | "occupied" | "exposed" | "types" | "cycle" | "missing";
+export type Refusal = "self" | "direction" | "exposed" | "types" | "cycle" | "missing";
 export type Verdict = { ok: true } | { ok: false; reason: Refusal; message: string };
 
 const refuse = (reason: Refusal, message: string): Verdict => ({ ok: false, reason, message });
@@ -28,7 +28,8 @@ export function feederOf(level: Level, node: string, pin: string): "edge" | "gro
   return null;
 }
 
-/** Whether wiring output ``src`` into input ``dst`` is allowed at ``level``, and why not. */
+/** Whether wiring output ``src`` into input ``dst`` is allowed at ``level``, and why not. An input that is
+ * already fed is no reason: the new wire replaces what fed it (see :func:`connect`). */
 export function checkConnection(level: Level, src: PinEnd, dst: PinEnd, table: Assignable): Verdict {
   const a = src.end, b = dst.end;
   if (a.kind === "boundary" && a.side === "outputs") return refuse("direction", "wires leave a node from its outputs");
@@ -39,8 +40,6 @@ export function checkConnection(level: Level, src: PinEnd, dst: PinEnd, table: A
     // each exposed output has one source: only the "expose +" handle takes a new one
     return dst.isNew ? { ok: true } : refuse("exposed", `group output ${dst.pin} already has its source; drop on "expose +" for a new one`);
   }
-  const fed = feederOf(level, b.id, dst.pin);
-  if (fed) return refuse("occupied", `input ${b.id}.${dst.pin} is already connected${fed === "group-input" ? " (to the group's input)" : ""}; delete that wire first`);
   if (!src.type || !dst.type) return refuse("missing", "no such pin");
   if (!isAssignable(table, src.type, dst.type)) return refuse("types", `the types do not match: ${short(src.type)} into ${short(dst.type)}`);
   if (a.kind === "node" && reaches(level, b.id, a.id)) return refuse("cycle", "that wire would make a cycle");
@@ -69,9 +68,24 @@ export function uniqueName(base: string, taken: Record<string, unknown>): string
   for (let i = 2; ; i++) if (!(`${base}${i}` in taken)) return `${base}${i}`;
 }
 
-/** The level with the (already checked) wire from ``src`` to ``dst``: an edge, or an exposed group pin. */
+/** ``level`` with nothing feeding input ``pin`` of node ``node``: neither an edge nor an exposed group input. */
+export function unfed(level: Level, node: string, pin: string): Level {
+  const fed = feederOf(level, node, pin);
+  if (!fed) return level;
+  if (fed === "edge") return { ...level, edges: level.edges.filter((e) => !(e.to.node === node && e.to.pin === pin)) };
+  const inputs: Record<string, Ref[]> = {};
+  for (const [k, ts] of Object.entries((level as GroupBody).inputs ?? {})) {
+    const left = ts.filter((t) => !(t.node === node && t.pin === pin));
+    if (left.length) inputs[k] = left;
+  }
+  return { ...level, inputs } as Level;
+}
+
+/** The level with the (already checked) wire from ``src`` to ``dst``: an edge, or an exposed group pin. A
+ * node's input takes one wire: the one that fed it before is replaced. */
 export function connect(level: Level, src: PinEnd, dst: PinEnd): Level {
   const a = src.end, b = dst.end;
+  if (b.kind === "node") level = unfed(level, b.id, dst.pin);
   if (a.kind === "node" && b.kind === "node")
     return { ...level, edges: [...level.edges, { from: { node: a.id, pin: src.pin }, to: { node: b.id, pin: dst.pin } }] };
   const g = level as GroupBody;
