@@ -182,6 +182,11 @@ function SettingField({ spec, value, onChange, onBrowse, names }: { spec: Settin
   );
 }
 
+/** The first paragraph of a docstring (up to its first blank line), its wrapped lines joined into one. */
+export function firstParagraph(doc: string): string {
+  return doc.trim().split(/\n\s*\n/)[0].replace(/\s*\n\s*/g, " ");
+}
+
 export function SettingsPanel(props: {
   id: string; entry: NodeEntry; spec: NodeSpec | undefined; inputs: Pin[]; outputs: Pin[];
   hasRun: boolean;
@@ -207,7 +212,7 @@ export function SettingsPanel(props: {
           <button data-testid="ungroup-btn" onClick={props.onUngroup}>Ungroup</button>
         </div>
       )}
-      {spec?.doc && <div className="doc">{spec.doc.split("\n")[0]}</div>}
+      {spec?.doc && <div className="doc" data-testid="node-doc">{firstParagraph(spec.doc)}</div>}
       {!entry.group && !spec && <div className="field-error">unknown node type {entry.type}: kept as a placeholder</div>}
       {spec?.settings.map((s) => (
         <SettingField
