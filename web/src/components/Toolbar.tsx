@@ -1,5 +1,7 @@
-// The toolbar: file, edit and run commands, the run's overall progress and the status line. It wraps
-// onto a second row on a narrow window instead of pushing controls off screen.
+// The toolbar: file, edit and run commands, the run's overall progress and the status line. One row on a
+// laptop's screen, during a run too (the graph's title, the status line and then the progress words give up
+// room, each cut with an ellipsis, the whole text in its tooltip); it wraps onto a second row on a narrower
+// window instead of pushing controls off screen.
 import { useEffect, useState } from "react";
 import { useRunProgress } from "../runStore";
 
@@ -49,7 +51,7 @@ export function RunProgressBar() {
   return (
     <span className="run-progress" data-testid="run-progress" data-fraction={p.fraction ?? ""} data-total={p.itemsTotal ?? ""} title={title}>
       <span className={"bar" + (p.fraction === null ? " unknown" : "")}><span style={{ width: `${Math.round((p.fraction ?? 0) * 100)}%` }} /></span>
-      <span className="small-text" data-testid="run-progress-text">{counts} · {fmtSeconds(elapsed)}{tail}</span>
+      <span className="small-text progress-text" data-testid="run-progress-text" title={`${counts} · ${fmtSeconds(elapsed)}${tail}`}>{counts} · {fmtSeconds(elapsed)}{tail}</span>
       {failed > 0 && <span className="small-text field-error" data-testid="run-failures" title="the log lists each failure with its item and error"> · {failed} failed</span>}
     </span>
   );
@@ -76,7 +78,7 @@ export function Toolbar(p: ToolbarProps) {
         <button data-testid="btn-ungroup" onClick={p.onUngroup} title="Ctrl+Shift+G">Ungroup</button>
         <button data-testid="btn-delete" onClick={p.onDelete} title="Delete">Delete</button>
       </span>
-      <span className="tb-group">
+      <span className="tb-group tb-run">
         <button data-testid="btn-run" className="primary" onClick={p.onRun} disabled={p.running} title="Ctrl+Enter">▶ Run</button>
         <button data-testid="btn-run-selected" onClick={p.onRunSelected} disabled={p.running || !p.hasSelection} title="run only what the selected nodes need (Ctrl+Shift+Enter)">▶ to selected</button>
         <button data-testid="btn-cancel" onClick={p.onCancel} disabled={!p.running}>■ Cancel</button>
