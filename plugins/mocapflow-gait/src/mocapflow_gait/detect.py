@@ -119,8 +119,9 @@ TEMPLATE_STEP_FRAMES = 0.1
 #: median delay from marker to plate time (autocorrelation): the two feet's cues lag their contacts alike,
 #: while their velocities differ too much for one foot's patterns to time the other's.
 OTHER_FOOT_DELAY = True
-#: A plate whose channel is in newtons is loaded above this force (N), the fixed threshold of the labs'
-#: software, whoever walks; None: every plate by :data:`PLATE_THRESHOLD_SHARE`.
+#: A plate whose channel is in newtons is loaded above this force (N) whoever walks, a fixed force as the
+#: labs' software takes (chosen on the public walks and cross-validated, ``docs/gait-events.md``);
+#: None: every plate by :data:`PLATE_THRESHOLD_SHARE`.
 PLATE_THRESHOLD_N: float | None = 15.0
 #: A plate in other units (volts before calibration, or none stated) is loaded above this share of its
 #: largest load (about 20 N for a 70 kg walker).
@@ -579,10 +580,11 @@ def snap_to_plates(events: Events, analogs: Analogs | None, window_s: float = PL
     """Marker events timed by the force plates where a foot loads or unloads one.
 
     Each plate's contacts come from :func:`detect_from_forces` at :data:`PLATE_THRESHOLD_N` for a
-    plate in newtons, else at :data:`PLATE_THRESHOLD_SHARE` of its largest load. A strike (an off) takes the time of the nearest loading (unloading) of
-    any plate from ``window_s`` s before it to ``late_s`` s after it, each plate's event given to
-    one marker event at most; the others keep their time. No plate needs to be assigned to a foot: one foot's strike and the
-    other's are half a stride apart.
+    plate in newtons, else at :data:`PLATE_THRESHOLD_SHARE` of its largest load. A strike (an off)
+    takes the time of the nearest loading (unloading) of any plate from ``window_s`` s before it to
+    ``late_s`` s after it, each plate's event given to one marker event at most; the others keep
+    their time. No plate needs to be assigned to a foot: one foot's strike and the other's are half
+    a stride apart.
 
     Parameters
     ----------
