@@ -5,7 +5,8 @@ export type Action =
   | "undo" | "redo" | "copy" | "paste" | "cut" | "save" | "selectAll" | "group" | "ungroup" | "delete"
   | "escape" | "help" | "run" | "runSelected" | "comment" | "fit" | "search" | "bypass" | "mute";
 
-export interface Shortcut { keys: string; action: Action; what: string; match: (e: KeyboardEvent) => boolean }
+/** A key and its action; ``typing``: it acts in a text field too (a field has no use for it). */
+export interface Shortcut { keys: string; action: Action; what: string; match: (e: KeyboardEvent) => boolean; typing?: boolean }
 
 const mod = (e: KeyboardEvent) => e.ctrlKey || e.metaKey;
 const key = (e: KeyboardEvent) => e.key.toLowerCase();
@@ -16,7 +17,7 @@ export const SHORTCUTS: Shortcut[] = [
   { keys: "Ctrl+C", action: "copy", what: "copy the selected nodes", match: (e) => mod(e) && key(e) === "c" },
   { keys: "Ctrl+V", action: "paste", what: "paste", match: (e) => mod(e) && key(e) === "v" },
   { keys: "Ctrl+X", action: "cut", what: "cut the selected nodes", match: (e) => mod(e) && key(e) === "x" },
-  { keys: "Ctrl+S", action: "save", what: "save the graph", match: (e) => mod(e) && key(e) === "s" },
+  { keys: "Ctrl+S", action: "save", what: "save the graph (in a settings field too, with what was typed)", match: (e) => mod(e) && key(e) === "s", typing: true },
   { keys: "Ctrl+A", action: "selectAll", what: "select every node of this level", match: (e) => mod(e) && key(e) === "a" },
   { keys: "Ctrl+G", action: "group", what: "group the selected nodes", match: (e) => mod(e) && key(e) === "g" && !e.shiftKey },
   { keys: "Ctrl+Shift+G", action: "ungroup", what: "ungroup the selected groups", match: (e) => mod(e) && key(e) === "g" && e.shiftKey },
@@ -25,11 +26,11 @@ export const SHORTCUTS: Shortcut[] = [
   { keys: "Ctrl+M", action: "mute", what: "mute the selected nodes (they and what needs them do not run), or no longer", match: (e) => mod(e) && key(e) === "m" },
   { keys: "Ctrl+Enter", action: "run", what: "run the graph", match: (e) => mod(e) && key(e) === "enter" && !e.shiftKey },
   { keys: "Ctrl+Shift+Enter", action: "runSelected", what: "run up to the selected nodes", match: (e) => mod(e) && key(e) === "enter" && e.shiftKey },
-  { keys: "C", action: "comment", what: "add a comment at the middle of the canvas", match: (e) => !mod(e) && !e.altKey && e.key === "c" },
+  { keys: "C", action: "comment", what: "add a comment beside the selected nodes, or at a free place in the middle of the canvas", match: (e) => !mod(e) && !e.altKey && e.key === "c" },
   { keys: "F", action: "fit", what: "fit the graph on screen", match: (e) => !mod(e) && !e.altKey && e.key === "f" },
   { keys: "Shift+A", action: "search", what: "search for a node to add", match: (e) => !mod(e) && e.shiftKey && key(e) === "a" },
   { keys: "?", action: "help", what: "show this list", match: (e) => e.key === "?" },
-  { keys: "Esc", action: "escape", what: "close the open dialog, menu or search", match: (e) => key(e) === "escape" },
+  { keys: "Esc", action: "escape", what: "close the open dialog, menu or search", match: (e) => key(e) === "escape", typing: true },
 ];
 
 /** Pointer habits that are not keys, listed in the help as well. */
@@ -42,22 +43,31 @@ export const GESTURES: [string, string][] = [
   ["Shift+drag", "select with a box; Ctrl+click adds to the selection"],
 ];
 
-/** Call ``handlers[action]`` on its shortcut (not while typing in a field, except Esc). */
+/** Call ``handlers[action]`` on its shortcut (while typing in a field, only those marked ``typing``).
+ *
+ * Ctrl (or Cmd) shortcuts are the editor's before any element's: they are taken as the key goes down (the
+ * capture phase), so that a focused node does not also take Ctrl+Enter as a click that unselects it. Keys
+ * without Ctrl are handled last (as the key comes back up the page), so that a focused list or menu that
+ * handles them itself keeps them. */
 export function useShortcuts(handlers: Partial<Record<Action, () => void>>) {
   const ref = useRef(handlers);
   ref.current = handlers;
   useEffect(() => {
-    const onKey = (e: KeyboardEvent) => {
+    const handler = (withMod: boolean) => (e: KeyboardEvent) => {
+      if (mod(e) !== withMod) return;
+      const s = SHORTCUTS.find((x) => x.match(e));
       const t = e.target as HTMLElement | null;
       const typing = !!t && (t.tagName === "INPUT" || t.tagName === "TEXTAREA" || t.tagName === "SELECT" || t.isContentEditable);
-      const s = SHORTCUTS.find((x) => x.match(e));
-      if (!s || (typing && s.action !== "escape")) return;
+      if (!s || (typing && !s.typing)) return;
       const h = ref.current[s.action];
       if (!h) return;
       if (s.action !== "escape") e.preventDefault();
+      if (withMod) e.stopPropagation();
       h();
     };
-    window.addEventListener("keydown", onKey);
-    return () => window.removeEventListener("keydown", onKey);
+    const early = handler(true), late = handler(false);
+    window.addEventListener("keydown", early, true);
+    window.addEventListener("keydown", late);
+    return () => { window.removeEventListener("keydown", early, true); window.removeEventListener("keydown", late); };
   }, []);
 }
