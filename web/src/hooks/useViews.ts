@@ -31,14 +31,14 @@ export function useViews(docRef: React.MutableRefObject<GraphDoc>, levelPath: st
 
   const open = useCallback((sources: ViewSource[], overlay: boolean, kind: ViewKind = "auto") => {
     if (!hasRun) { setStatus("run the graph first, then click an output to view it"); return; }
-    if (overlay && activeView) {
+    if (overlay && activeView && views.some((v) => v.id === activeView)) {
       setViews((vs) => vs.map((v) => (v.id === activeView ? { ...v, sources: [...v.sources, ...sources.filter((s) => !v.sources.some((x) => x.output === s.output))] } : v)));
       return;
     }
     const id = newViewId();
     setViews((vs) => [...vs.slice(1 - MAX_VIEWS), { id, kind, sources }]);
     setActiveView(id);
-  }, [hasRun, activeView, setStatus]);
+  }, [hasRun, activeView, views, setStatus]);
 
   /** The view source of output ``pin`` of ``node`` at the level on screen. */
   const sourceOf = useCallback((node: string, pin: string): ViewSource => {
@@ -69,8 +69,13 @@ export function useViews(docRef: React.MutableRefObject<GraphDoc>, levelPath: st
     if (srcs.length) open(srcs, false);
   }, [docRef, levelPath, specs, open, sourceOf, sourceFeeding, results]);
 
-  const close = useCallback((id: string) => setViews((vs) => vs.filter((x) => x.id !== id)), []);
-  const closeAll = useCallback(() => setViews([]), []);
+  /** Close view ``id``; the last one left becomes the active one (what "+plot" adds to). */
+  const close = useCallback((id: string) => {
+    const left = views.filter((x) => x.id !== id);
+    setViews(left);
+    if (activeView === id || !left.some((v) => v.id === activeView)) setActiveView(left.length ? left[left.length - 1].id : null);
+  }, [views, activeView]);
+  const closeAll = useCallback(() => { setViews([]); setActiveView(null); }, []);
   const setKind = useCallback((id: string, kind: ViewKind) => setViews((vs) => vs.map((x) => (x.id === id ? { ...x, kind } : x))), []);
   const openAs = useCallback((from: ViewSpec, kind: ViewKind) => {
     const id = newViewId();
