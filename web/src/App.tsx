@@ -17,7 +17,7 @@ import { useHistory } from "./hooks/useHistory";
 import { useDocumentIO } from "./hooks/useDocumentIO";
 import { useValidation } from "./hooks/useValidation";
 import { type FlowEdge, useFlowProjection } from "./hooks/useFlowProjection";
-import { useEditing } from "./hooks/useEditing";
+import { type Box, NOTE_SIZE, noteSpot, useEditing } from "./hooks/useEditing";
 import { leavesOf, useRun } from "./hooks/useRun";
 import { useViews } from "./hooks/useViews";
 import { useShortcuts } from "./hooks/useShortcuts";
@@ -51,9 +51,12 @@ function Editor() {
   const select = useCallback((ids: string[]) => { selectedRef.current = new Set(ids); setSelectedIds(ids); }, []);
   const hist = useHistory();
   const { doc, docRef } = hist;
+  // another graph on screen: the previous one's views, log and run state go (set once the hooks below exist)
+  const forgetRun = useRef<() => void>(() => {});
   const onOpened = useCallback((d: GraphDoc) => {
     setLevelPath([]);
     select([]);
+    forgetRun.current();
     setTimeout(() => (Object.keys(d.nodes).length ? rf.fitView({ padding: 0.15, maxZoom: 1.2 }) : rf.setViewport({ x: 0, y: 0, zoom: 1 })), 60);
   }, [rf, select]);
   const io = useDocumentIO(hist, setStatus, onOpened);
@@ -65,6 +68,8 @@ function Editor() {
   const runs = useRun(setStatus, setProblems);
   const { run } = runs;
   const views = useViews(docRef, levelPath, specs, !!run, setStatus, runs.results.outputs);
+  const { clear: clearRun } = runs, { closeAll: closeViews } = views;
+  forgetRun.current = () => { clearRun(); closeViews(); setProblems([]); setErrorPath(null); };
 
   // a level that no longer exists (after an undo) -> go up; entering or leaving a group shows all of it
   useEffect(() => {
@@ -235,8 +240,18 @@ function Editor() {
     if (!(e.target as Element).classList.contains("react-flow__pane")) return;
     setQuick({ ...canvasPoint(e.clientX, e.clientY), wire: null });
   }, [canvasPoint]);
+  /** A new comment at (fx, fy) (its top-left, flow units), or beside the selected nodes: where it covers no node. */
+  const addComment = useCallback((fx: number, fy: number, beside = false) => {
+    const boxes = (ns: CanvasNode[]): Box[] => ns.filter((n) => n.type === "mf" || !n.data.frame)
+      .map((n) => ({ x: n.position.x, y: n.position.y, w: n.measured?.width ?? 180, h: n.measured?.height ?? 80 }));
+    const ns = nodesRef.current, box = wrapper.current?.getBoundingClientRect();
+    const tl = box && rf.screenToFlowPosition({ x: box.left, y: box.top }), br = box && rf.screenToFlowPosition({ x: box.right, y: box.bottom });
+    const view = tl && br ? { x: tl.x, y: tl.y, w: br.x - tl.x, h: br.y - tl.y } : null;
+    const p = noteSpot(boxes(ns), beside ? boxes(ns.filter((n) => n.type === "mf" && selectedRef.current.has(n.id))) : [], { x: fx, y: fy }, view);
+    edit.addNote(p.x, p.y);
+  }, [edit, rf]);
   const menuCtx = {
-    level, specs, selection, hasRun: !!run, running: runs.running, setQuick, canvasPoint, edit, views, select,
+    level, specs, selection, hasRun: !!run, running: runs.running, setQuick, addComment, canvasPoint, edit, views, select,
     setLevelPath, runTo, bypass, mute, fit: () => rf.fitView({ padding: 0.15, maxZoom: 1.2 }),
     toggleMinimap: () => toggle("minimap"), minimap: layout.minimap, deleteSelected,
   };
@@ -264,7 +279,7 @@ function Editor() {
     selectAll, group: () => edit.group(selection().nodes), ungroup: () => edit.ungroupIds(selection().nodes), delete: deleteSelected,
     escape: closeAll, help: () => setDialog("help"), run: () => { if (!runs.running) startRun(); }, runSelected: () => { if (!runs.running) runSelected(); },
     bypass: () => bypass(selection().nodes), mute: () => mute(selection().nodes),
-    comment: () => { const m = middle(); edit.addNote(m.fx, m.fy); }, fit: menuCtx.fit, search: () => setQuick({ ...middle(), wire: null }),
+    comment: () => { const m = middle(); addComment(m.fx - NOTE_SIZE.w / 2, m.fy - NOTE_SIZE.h / 2, true); }, fit: menuCtx.fit, search: () => setQuick({ ...middle(), wire: null }),
   });
 
   // test and benchmark hooks

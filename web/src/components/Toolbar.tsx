@@ -61,7 +61,7 @@ export function Toolbar(p: ToolbarProps) {
   return (
     <div className="toolbar" data-testid="toolbar">
       <span className="brand">mocapflow</span>
-      <span className="graph-title" data-testid="graph-title" title={p.filePath ?? "not saved yet"} onDoubleClick={p.onRename}>
+      <span className="graph-title" data-testid="graph-title" title={`${p.name || "untitled"}: ${p.filePath ?? "not saved yet"}`} onDoubleClick={p.onRename}>
         {p.dirty && <span className="dirty" data-testid="dirty-marker">●</span>}
         {p.name || "untitled"} <span className="muted">{p.filePath ?? "(unsaved)"}</span>
       </span>

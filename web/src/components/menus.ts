@@ -10,6 +10,8 @@ export interface MenuCtx {
   level: Level; specs: SpecMap; hasRun: boolean; running: boolean; minimap: boolean;
   selection: () => Selection;
   setQuick: (q: Point & { wire: null }) => void;
+  /** Add a comment at (fx, fy) of the canvas, or the free place nearest it. */
+  addComment: (fx: number, fy: number) => void;
   canvasPoint: (clientX: number, clientY: number) => Point;
   edit: {
     addNote: (x: number, y: number, text?: string, frame?: boolean) => void;
@@ -31,7 +33,7 @@ export function canvasMenu(c: MenuCtx, clientX: number, clientY: number): MenuIt
   const p = c.canvasPoint(clientX, clientY);
   return [
     { label: "Add node…", testid: "add-node", hint: "Shift+A", onClick: () => c.setQuick({ ...p, wire: null }) },
-    { label: "Add comment", testid: "add-comment", hint: "C", onClick: () => c.edit.addNote(p.fx, p.fy) },
+    { label: "Add comment", testid: "add-comment", hint: "C", onClick: () => c.addComment(p.fx, p.fy) },
     { label: "Add frame", testid: "add-frame", onClick: () => c.edit.addNote(p.fx, p.fy, "", true) },
     { label: "Paste", testid: "paste", hint: "Ctrl+V", onClick: c.edit.pasteClip },
     { label: "Fit to screen", testid: "fit", hint: "F", onClick: c.fit },

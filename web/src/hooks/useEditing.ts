@@ -16,6 +16,39 @@ export function newEntry(spec: NodeSpec, x: number, y: number) {
   return { type: spec.id, type_version: spec.version, origin: spec.origin, settings, ui: { pos: [Math.round(x), Math.round(y)] as [number, number] } };
 }
 
+/** A box on the canvas, in flow units: top-left ``x``, ``y``, size ``w`` × ``h``. */
+export interface Box { x: number; y: number; w: number; h: number }
+/** A new comment's box before it is written in (its text field: 260 × 60 px, padding and border) and the
+ * margin kept around it (flow units). */
+export const NOTE_SIZE = { w: 280, h: 80 }, NOTE_GAP = 16;
+
+const hits = (a: Box, b: Box, gap: number) =>
+  a.x < b.x + b.w + gap && b.x < a.x + a.w + gap && a.y < b.y + b.h + gap && b.y < a.y + a.h + gap;
+
+/** Where a new comment goes (its top-left, flow units) so that it covers no box of ``boxes`` (the nodes) and
+ * lies inside ``view`` (the canvas on screen) when it can: beside the boxes ``around`` (the selection: right,
+ * left, above, below) if one such side is free, else the free place nearest ``at`` (on a grid of 20 units, up
+ * to 1 200 away; ``at`` itself if nothing is free). */
+export function noteSpot(boxes: Box[], around: Box[], at: { x: number; y: number }, view: Box | null = null,
+  size = NOTE_SIZE, gap = NOTE_GAP): { x: number; y: number } {
+  const free = (p: { x: number; y: number }) => !boxes.some((b) => hits({ ...p, ...size }, b, gap));
+  const seen = (p: { x: number; y: number }) => !view
+    || (p.x >= view.x && p.y >= view.y && p.x + size.w <= view.x + view.w && p.y + size.h <= view.y + view.h);
+  if (around.length) {
+    const l = Math.min(...around.map((b) => b.x)), t = Math.min(...around.map((b) => b.y));
+    const r = Math.max(...around.map((b) => b.x + b.w)), btm = Math.max(...around.map((b) => b.y + b.h));
+    const sides = [{ x: r + gap * 2, y: t }, { x: l - size.w - gap * 2, y: t }, { x: l, y: t - size.h - gap * 2 }, { x: l, y: btm + gap * 2 }];
+    const side = sides.find((p) => free(p) && seen(p));
+    if (side) return side;
+    at = sides[0];
+  }
+  const step = 20, reach = 60;
+  const spots: { x: number; y: number; d: number }[] = [];
+  for (let i = -reach; i <= reach; i++) for (let j = -reach; j <= reach; j++) spots.push({ x: at.x + i * step, y: at.y + j * step, d: i * i + j * j });
+  spots.sort((a, b) => a.d - b.d);
+  return spots.find((p) => free(p) && seen(p)) ?? spots.find(free) ?? at;
+}
+
 export function useEditing(hist: DocHistory, levelPath: string[], specs: SpecMap, setStatus: (s: string) => void, select: (ids: string[]) => void) {
   const { commit, editLevel, docRef } = hist;
   const pasteCount = useRef(0);

@@ -156,7 +156,18 @@ export function useRun(setStatus: (s: string) => void, setProblems: (p: Problem[
       .catch((e) => setStatus(`run ${r.run_id}: ${e.message}`));
   }, [applyBatches, setStatus]);
 
+  /** Forget the run on screen (another graph is opened): its state, log and results. A run still going goes
+   * on on the server (the Runs tab lists it); the editor no longer follows it. */
+  const clear = useCallback(() => {
+    closeWs.current?.();
+    closeWs.current = null;
+    runStore.reset();
+    setRun(null);
+    setLogs([]);
+    setResults(NO_RESULTS);
+  }, []);
+
   useEffect(() => () => closeWs.current?.(), []);
 
-  return { run, logs, results, history, refreshHistory, start, cancel, select, running: run?.status === "running" };
+  return { run, logs, results, history, refreshHistory, start, cancel, select, clear, running: run?.status === "running" };
 }
