@@ -32,8 +32,7 @@ from __future__ import annotations
 import logging
 import threading
 import warnings
-from contextlib import contextmanager
-from typing import Any, Callable, Iterator
+from typing import Any, Callable
 
 __all__ = ["CancelToken", "JobContext", "NodeLogger", "warnings_as_events"]
 
@@ -177,20 +176,34 @@ def _install() -> None:
             warnings.showwarning = _show
 
 
-@contextmanager
-def warnings_as_events(emit: Callable[..., None], node: str, item: int | None) -> Iterator[None]:
-    """Within, every warning raised in this thread becomes ``emit("log", node, item, {"level": "warning",
-    "message", "category"})`` (the warning's class name), and is not printed.
+def warnings_as_events(emit: Callable[..., None], node: str, item: int | None) -> "_Capture":
+    """Within (``with warnings_as_events(...):``), every warning raised in this thread becomes
+    ``emit("log", node, item, {"level": "warning", "message", "category"})`` (the warning's class name), and
+    is not printed.
 
     Code inside may still silence warnings with its own ``warnings.catch_warnings`` and
     ``simplefilter("ignore")``; other threads' warnings are shown as before.
     """
-    _install()
-    emits = getattr(_capture, "emits", None)
-    if emits is None:
-        emits = _capture.emits = []
-    emits.append((emit, node, item))
-    try:
-        yield
-    finally:
-        emits.pop()
+    return _Capture((emit, node, item))
+
+
+class _Capture:
+    """The context manager :func:`warnings_as_events` gives: a class, not a ``contextlib.contextmanager``
+    generator, as every job enters one: the generator costs twice as much, about a short job's time (1.6 against
+    0.8 µs)."""
+
+    __slots__ = ("_entry", "_emits")
+
+    def __init__(self, entry: tuple) -> None:
+        self._entry = entry
+
+    def __enter__(self) -> None:
+        _install()
+        emits = getattr(_capture, "emits", None)
+        if emits is None:
+            emits = _capture.emits = []
+        emits.append(self._entry)
+        self._emits = emits
+
+    def __exit__(self, *exc: Any) -> None:
+        self._emits.pop()

@@ -15,6 +15,7 @@ must guarantee) is stated once, in :mod:`mocapflow.flow.executors`. Here are its
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import traceback
 from dataclasses import dataclass, field
@@ -130,31 +131,57 @@ def execute_call(call: JobCall, emit: Callable | None = None, token: CancelToken
     if type(call.impl) is Fused:
         return _execute_fused(call, emit, token)
     buffered: list = []
-
-    def sink(kind, node, item, data):
-        buffered.append((kind, data))
-
+    if emit is None:
+        emit = _Buffer(buffered)
     kwargs, ctx = call.kwargs, None
     if call.context_param is not None:
         kwargs = dict(kwargs)
-        kwargs[call.context_param] = ctx = JobContext(call.node, call.item, emit or sink, token, call.source)
+        kwargs[call.context_param] = ctx = JobContext(call.node, call.item, emit, token, call.source)
     try:
-        with warnings_as_events(emit or sink, call.node, call.item):
-            values = _as_outputs(call.impl(**kwargs), call.n_outputs, call.node)
+        with warnings_as_events(emit, call.node, call.item):
+            result = call.impl(**kwargs)
+        values = (result,) if call.n_outputs == 1 else _as_outputs(result, call.n_outputs, call.node)
     except Exception as exc:  # noqa: BLE001 - a node's failure is data for the run
         return Outcome.failed(call.job_id, f"{type(exc).__name__}: {exc}", traceback.format_exc(), buffered)
     return Outcome(call.job_id, OutcomeKind.DONE, values, events=buffered, noticed=ctx is not None and ctx.noticed)
 
 
+class _Buffer:
+    """An ``emit(kind, node, item, data=None)`` that keeps ``(kind, data)`` in ``events`` (a remote job's)."""
+
+    __slots__ = ("events",)
+
+    def __init__(self, events: list) -> None:
+        self.events = events
+
+    def __call__(self, kind: str, node: str, item: int | None, data: dict | None = None) -> None:
+        self.events.append((kind, data))
+
+
+_FITS: dict[tuple, bool] = {}
+"""Whether a value of a class fits a declared type, by ``(class, type)``: asking
+:func:`~mocapflow.flow.types.value_fits` costs more than a short job."""
+
+
 def checked(call: JobCall, outcome: Outcome) -> Outcome:
     """``outcome``, failed if one of its values does not fit the type ``call.checks`` declares for it."""
     if outcome.kind is OutcomeKind.DONE and call.checks:
-        from mocapflow.flow.types import output_mismatch, value_fits
-
         for pos, pin, tp in call.checks:
-            if not value_fits(type(outcome.values[pos]), tp):
-                return Outcome.failed(call.job_id, output_mismatch(type(outcome.values[pos]), tp, pin),
-                                      events=outcome.events)
+            cls = type(outcome.values[pos])
+            try:
+                fits = _FITS.get((cls, tp))
+            except TypeError:  # an unhashable declared type: asked each time
+                fits = None
+            if fits is None:
+                from mocapflow.flow.types import value_fits
+
+                fits = value_fits(cls, tp)
+                with contextlib.suppress(TypeError):
+                    _FITS[cls, tp] = fits
+            if not fits:
+                from mocapflow.flow.types import output_mismatch
+
+                return Outcome.failed(call.job_id, output_mismatch(cls, tp, pin), events=outcome.events)
     return outcome
 
 
