@@ -1,9 +1,11 @@
-import { createContext, memo, useContext, useEffect, useState } from "react";
-import { Handle, NodeResizer, Position, type NodeProps, type Node } from "@xyflow/react";
+import { createContext, memo, useContext, useEffect, useMemo, useState } from "react";
+import { Handle, NodeResizer, Position, useStore, type NodeProps, type Node } from "@xyflow/react";
 import type { NodeEntry, Pin, Assignable } from "./doc";
 import { isAssignable } from "./doc";
 import { shortType, typeColor } from "./colors";
 import { badgeText, useNodeRunState } from "./runStore";
+import { lodStep, lodTitle } from "./lod";
+import "./lod.css";
 
 export interface Connecting { dir: "out" | "in"; type: string; node: string; pin: string }
 
@@ -55,16 +57,26 @@ export function shorten(text: string, n: number): string { return text.length > 
 function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
   const ctx = useContext(EditorContext);
   const run = useNodeRunState(ctx.prefix + id);
+  // level of detail (lod.ts): the zoom in steps and the node's measured box; both change rarely
+  const step = useStore((s) => lodStep(s.transform[2]));
+  const boxW = useStore((s) => s.nodeLookup.get(id)?.measured.width ?? 0);
+  const boxH = useStore((s) => s.nodeLookup.get(id)?.measured.height ?? 0);
+  const lod = useMemo(() => (step > 0 && boxH > 0 ? lodTitle(data.title, boxW, boxH, step) : null), [step, data.title, boxW, boxH]);
   const isGroup = !!data.entry.group;
   const boundary = data.boundary;
   const rows = Math.max(data.inputs.length, data.outputs.length);
   return (
     <div
-      className={`mf-node kind-${data.kind}${isGroup ? " is-group" : ""}${boundary ? " boundary" : ""}${selected ? " selected" : ""}${run ? " st-" + run.state : ""}${data.problems.length ? " has-problems" : ""}${data.entry.ui?.bypass === true ? " bypassed" : ""}${data.entry.ui?.mute === true ? " muted" : ""}`}
+      className={`mf-node kind-${data.kind}${step > 0 ? " lod" : ""}${isGroup ? " is-group" : ""}${boundary ? " boundary" : ""}${selected ? " selected" : ""}${run ? " st-" + run.state : ""}${data.problems.length ? " has-problems" : ""}${data.entry.ui?.bypass === true ? " bypassed" : ""}${data.entry.ui?.mute === true ? " muted" : ""}`}
       data-testid={`node-${id}`}
       data-type={data.typeId}
       onDoubleClick={isGroup ? (e) => { e.stopPropagation(); ctx.onOpenGroup(id); } : undefined}
     >
+      {step > 0 && (
+        <div className="mf-lod-title" data-testid={`lod-title-${id}`} title={data.title} style={lod ? { fontSize: lod.font } : undefined}>
+          {lod?.lines.map((l, i) => <div key={i}>{l}</div>)}
+        </div>
+      )}
       <div className="mf-node-title">
         <span className="mf-node-name" data-testid={`node-title-${id}`} title={data.title.length > 28 ? data.title : undefined}>{shorten(data.title, 28)}</span>
         {data.entry.ui?.mute === true && <span className="mf-badge st-muted" data-testid={`muted-${id}`} title="muted: it and what needs it do not run (Ctrl+M)">muted</span>}

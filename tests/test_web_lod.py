@@ -1,0 +1,205 @@
+"""Node level of detail (issue 30): below a zoom of 0.5 a node is drawn simplified, its title alone, large and
+legible on screen, in Debian's chromium at a laptop's 1280x720 against a real ``mocapflow serve``.
+
+Checked where a person sees it: at the "fit" zoom of the paper's Table 1 graph (32 nodes) and of a 100-node
+graph, and over a sweep of zooms: every node simplified, pin names and summaries not drawn, pins still drawn,
+each title's font on screen >= 9 px, its lines inside the node's box and drawn on top there (hit-tested),
+light text pixels on the box in a screenshot; boxes too small for a legible line show no text; zooming in
+gives the full node back.
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+from serving import served
+from test_web_e2e import ARGS, CHROMIUM, FIRST_LOAD_MS, LOADED_MS, STATIC_INDEX, frames, sync_api
+
+pytestmark = pytest.mark.timeout(300)
+W, H = 1280, 720
+LOD_ZOOM, LEGIBLE_PX = 0.5, 9  # web/src/lod.ts
+
+
+def chains(n_chains: int, chain: int) -> dict:
+    """``n_chains`` rows of ``chain`` nodes: a synthetic knee, then noise, filter, frames and denoising stages."""
+    stages = ["mocapflow.noise.euler", "mocapflow.denoise.butterworth", "mocapflow.select.frames",
+              "mocapflow.denoise.lifting", "mocapflow.convert.continuity"]
+    nodes, edges = {}, []
+    for c in range(n_chains):
+        nodes[f"s{c}"] = {"type": "mocapflow.synthetic.knee", "settings": {}, "ui": {"pos": [0, c * 120]}}
+        for k in range(1, chain):
+            nodes[f"n{c}_{k}"] = {"type": stages[(k - 1) % len(stages)], "settings": {}, "ui": {"pos": [k * 260, c * 120]}}
+            edges.append({"from": {"node": f"s{c}" if k == 1 else f"n{c}_{k - 1}", "pin": "out"},
+                          "to": {"node": f"n{c}_{k}", "pin": "motion"}})
+    return {"format": "mocapflow-graph", "version": 1, "name": f"chains-{n_chains}x{chain}", "nodes": nodes,
+            "edges": edges, "annotations": []}
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    if not STATIC_INDEX.is_file():
+        pytest.fail(f"the editor is not built ({STATIC_INDEX} missing): run 'make web'")
+    with served(tmp_path_factory.mktemp("workspace")) as (_, base, token):
+        yield base, token
+
+
+@pytest.fixture(scope="module")
+def browser(server):
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(server, browser):
+    base, token = server
+    context = browser.new_context(viewport={"width": W, "height": H})
+    pg = context.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.on("dialog", lambda d: d.accept() if d.type == "beforeunload" else d.dismiss())
+    pg.set_default_timeout(LOADED_MS)
+    pg.goto(f"{base}/?token={token}&graph=graphs/table1_denoising.json")
+    pg.wait_for_selector(".react-flow__node", timeout=FIRST_LOAD_MS)
+    yield pg
+    assert not errors, errors
+    context.close()
+
+
+SEEN = """() => {
+  const zoom = window.__mocapflow.rf.getViewport().zoom;
+  return {zoom, nodes: [...document.querySelectorAll('.react-flow__node .mf-node')].map((node) => {
+    const box = node.getBoundingClientRect(), t = node.querySelector('.mf-lod-title');
+    const pinText = [...node.querySelectorAll('.mf-pin span, .mf-node-summary, .mf-node-name')]
+      .filter((e) => getComputedStyle(e).visibility !== 'hidden').length;
+    const handles = [...node.querySelectorAll('.mf-handle')].filter((e) => getComputedStyle(e).visibility !== 'hidden').length;
+    const out = {id: node.dataset.testid, lod: node.classList.contains('lod'), pinText, handles,
+                 box: [box.left, box.top, box.right, box.bottom]};
+    if (!t) return out;
+    const lines = [...t.children].map((l) => {
+      const range = document.createRange(); range.selectNodeContents(l);
+      const r = range.getBoundingClientRect();
+      const hit = document.elementFromPoint((r.left + r.right) / 2, (r.top + r.bottom) / 2);
+      return {text: l.textContent, rect: [r.left, r.top, r.right, r.bottom], hit: !!hit && t.contains(hit)};
+    });
+    // the font's size on screen: its CSS size times the scale the canvas draws the node at
+    return {...out, tooltip: t.title, lines, screenPx: parseFloat(getComputedStyle(t).fontSize) * box.width / node.offsetWidth};
+  })};
+}"""
+
+
+def seen(page) -> dict:
+    return page.evaluate(SEEN)
+
+
+def wait_lod(page, on: bool) -> None:
+    """Wait until every node is drawn simplified (``on``: with its lines once measured, unless its box is lower
+    on screen than a legible line) or in full, at the zoom it is at."""
+    page.wait_for_function("""([on, px]) => { const n = [...document.querySelectorAll('.react-flow__node .mf-node')];
+        return n.length > 0 && n.every((e) => { const t = e.querySelector('.mf-lod-title');
+          return e.classList.contains('lod') === on && (!on || (!!t && (t.children.length > 0
+            || e.getBoundingClientRect().height < px))); }); }""", arg=[on, LEGIBLE_PX * 2 ** 0.25])
+    frames(page)
+
+
+def open_graph(page, graph: dict) -> None:
+    """Open ``graph`` and wait until its own nodes (not the previous graph's) are drawn and measured."""
+    page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", graph)
+    page.wait_for_function("""(ids) => ids.every((id) => { const e = document.querySelector(`.react-flow__node-mf[data-id="${id}"]`);
+        return e && getComputedStyle(e).visibility !== 'hidden'; })
+        && document.querySelectorAll('.react-flow__node-mf').length === ids.length""", arg=list(graph["nodes"]))
+
+
+def set_zoom(page, zoom: float) -> None:
+    page.evaluate("(z) => window.__mocapflow.rf.setViewport({x: 20, y: 20, zoom: z})", zoom)
+    page.wait_for_function("(z) => Math.abs(window.__mocapflow.rf.getViewport().zoom - z) < 1e-9", arg=zoom)
+
+
+def light_share(page, box: list[float]) -> float:
+    """The share of a screenshot's pixels inside ``box`` (CSS px) that are the title's light text."""
+    from PIL import Image
+    x0, y0, x1, y1 = box
+    png = page.screenshot(clip={"x": x0, "y": y0, "width": x1 - x0, "height": y1 - y0})
+    return float(np.mean(np.asarray(Image.open(io.BytesIO(png)).convert("L")) > 170))
+
+
+def check_titles(nodes: list[dict], titles: dict[str, str]) -> int:
+    """Assert what every simplified node shows; the number of nodes that show their whole title."""
+    whole = 0
+    for n in nodes:
+        nid = n["id"].removeprefix("node-")
+        assert n["lod"] and n["pinText"] == 0, n  # simplified: no pin names, summary or normal title drawn
+        assert n["handles"] >= 1, n  # the pins themselves stay (wires end there, they stay grabbable)
+        assert n["tooltip"] == titles[nid], n
+        if not n["lines"]:  # only a box lower than a legible line at the coarsest zoom of its step shows none
+            assert n["box"][3] - n["box"][1] < LEGIBLE_PX * 2 ** 0.25, n
+            continue
+        assert n["screenPx"] >= LEGIBLE_PX, n
+        x0, y0, x1, y1 = n["box"]
+        for line in n["lines"]:
+            lx0, ly0, lx1, ly1 = line["rect"]
+            assert x0 <= lx0 and lx1 <= x1 and y0 - 1 <= ly0 and ly1 <= y1 + 1, (n["id"], line, n["box"])
+            assert line["hit"], (n["id"], line)  # drawn on top, not under a pin or a neighbour
+            assert line["text"].removesuffix("…") in titles[nid], (line, titles[nid])
+        shown = " ".join(line["text"] for line in n["lines"])
+        whole += shown == " ".join(titles[nid].split())
+        assert shown == " ".join(titles[nid].split()) or "…" in shown, (shown, titles[nid])
+    return whole
+
+
+def titles_of(page) -> dict[str, str]:
+    """Each node's whole title, from its normal title (drawn or not; a long one is whole in its tooltip)."""
+    return page.evaluate("""() => Object.fromEntries([...document.querySelectorAll('.react-flow__node')]
+        .map((e) => { const n = e.querySelector('.mf-node-name'); return [e.dataset.id, n.title || n.textContent]; }))""")
+
+
+def test_the_paper_graph_at_fit_zoom_shows_legible_titles(page):
+    page.get_by_test_id("canvas").wait_for()
+    page.evaluate("() => window.__mocapflow.rf.fitView({padding: 0.15, maxZoom: 1.2})")
+    wait_lod(page, True)
+    got = seen(page)
+    assert got["zoom"] < LOD_ZOOM and len(got["nodes"]) == 32, got["zoom"]
+    whole = check_titles(got["nodes"], titles_of(page))
+    assert whole >= 3, whole  # short titles ("Merge tables") whole, the others cut
+    first = got["nodes"][0]
+    assert light_share(page, first["box"]) > 0.04  # the title's light letters are on screen
+    # the full node back when zoomed in, and simplified again when zoomed out
+    set_zoom(page, 1.0)
+    wait_lod(page, False)
+    full = seen(page)["nodes"]
+    assert all(not n["lod"] and n["pinText"] >= 2 for n in full)
+    assert page.locator(".mf-lod-title").count() == 0
+    set_zoom(page, 0.3)
+    wait_lod(page, True)
+
+
+@pytest.mark.parametrize("zoom", [0.49, 0.4, 0.32, 0.272, 0.2, 0.15])
+def test_a_100_node_graph_is_legible_at_every_far_zoom(page, zoom):
+    graph = chains(10, 10)
+    open_graph(page, graph)
+    set_zoom(page, zoom)
+    wait_lod(page, True)
+    got = seen(page)
+    c = page.get_by_test_id("canvas").bounding_box()
+    on_screen = [n for n in got["nodes"] if n["box"][0] >= c["x"] and n["box"][1] >= c["y"]
+                 and n["box"][2] <= c["x"] + c["width"] and n["box"][3] <= c["y"] + c["height"]]
+    assert on_screen
+    titles = titles_of(page)
+    whole = check_titles(on_screen, titles)
+    assert max(n["screenPx"] for n in on_screen) <= 4.2 * LEGIBLE_PX  # large, not a poster
+    assert sum(bool(n["lines"]) for n in on_screen) >= 0.6 * len(on_screen)
+    if zoom >= 0.45:
+        assert whole == len(on_screen), zoom  # there, every title of this graph fits whole
+
+
+def test_boxes_too_small_on_screen_show_no_text(page):
+    graph = chains(10, 10)
+    open_graph(page, graph)
+    set_zoom(page, 0.08)  # a 97 px node is 8 px high: no legible line fits
+    wait_lod(page, True)
+    nodes = seen(page)["nodes"]
+    assert nodes and all(not n.get("lines") and n["pinText"] == 0 for n in nodes)
+    assert page.locator(".mf-lod-title div").count() == 0
