@@ -84,10 +84,14 @@ def module_page(server, size: tuple[int, int], timeout_ms: float):
 
 
 def open_graph(page, graph: dict) -> None:
-    """Open ``graph`` and wait until its nodes are drawn and fitted on screen (as the editor fits an opened one)."""
+    """Open ``graph`` and wait until its nodes are drawn and fitted on screen (as the editor fits an opened one).
+
+    Its own nodes, measured: the previous graph's, still drawn for a moment, would let the fit run before
+    they are measured, where it does nothing (the view then stays where the previous graph was fitted)."""
     page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", graph)
-    page.wait_for_function("""(n) => [...document.querySelectorAll('.react-flow__node')]
-        .filter(e => getComputedStyle(e).visibility !== 'hidden').length >= n""", arg=len(graph["nodes"]))
+    page.wait_for_function("""(ids) => ids.every((id) => { const e = document.querySelector(`.react-flow__node-mf[data-id="${id}"]`);
+        return e && getComputedStyle(e).visibility !== 'hidden'; })
+        && document.querySelectorAll('.react-flow__node-mf').length === ids.length""", arg=list(graph["nodes"]))
     fit_view(page, padding=0.15)
 
 
