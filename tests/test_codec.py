@@ -31,17 +31,27 @@ def walk():
     return m, tol, encode_motion(m, tolerance=tol)
 
 
+def _check_skeleton(a: Skeleton, b: Skeleton, tol: float) -> None:
+    """``b`` is ``a`` stored: the same joints, orders, channels and end sites, every offset on the decimal
+    grid of at most tol / 1000 (within half of it of the original, exactly the original when it is on it)."""
+    assert b.names == a.names and np.array_equal(b.parents, a.parents) and b.unit == a.unit
+    assert b.orders == a.orders and b.channels == a.channels
+    assert [(s.parent, s.name) for s in b.end_sites] == [(s.parent, s.name) for s in a.end_sites]
+    e = int(np.floor(np.log10(tol / 1000)))
+    for x, y in ((a.offsets, b.offsets), ([s.offset for s in a.end_sites], [s.offset for s in b.end_sites])):
+        for u, v in zip(np.asarray(x, float).reshape(-1), np.asarray(y, float).reshape(-1)):
+            assert abs(u - v) <= 0.5 * 10.0 ** e * (1 + 1e-6)
+            if float(f"{round(u * 10.0 ** -e)}e{e}") == u:   # on the grid: kept exactly
+                assert v == u
+
+
 def _check_round_trip(m: Motion, tol: float, data: bytes) -> Motion:
     d = decode_motion(data)
     err = max_world_error(m, d)
     assert err <= tol
     h = read_header(data)
     assert h["tolerance"] == tol and h["max_error"] == pytest.approx(err, rel=1e-9, abs=1e-300)
-    assert d.skeleton == m.skeleton and d.skeleton.names == m.skeleton.names
-    assert d.skeleton.orders == m.skeleton.orders and d.skeleton.channels == m.skeleton.channels
-    assert [(s.parent, s.offset, s.name) for s in d.skeleton.end_sites] == \
-        [(s.parent, s.offset, s.name) for s in m.skeleton.end_sites]
-    assert np.array_equal(d.skeleton.offsets, m.skeleton.offsets)
+    _check_skeleton(m.skeleton, d.skeleton, tol)
     assert (d.rate, d.start, d.n_frames, d.up_axis, d.name) == (m.rate, m.start, m.n_frames, m.up_axis, m.name)
     assert sorted(d.translations) == sorted(m.translations)
     return d
@@ -120,6 +130,20 @@ def test_decoded_motion_writes_a_bvh_that_reads_back(walk, tmp_path):
     assert back.skeleton.names == m.skeleton.names and back.n_frames == m.n_frames
     assert back.rate == pytest.approx(m.rate)
     assert max_world_error(m, back) <= tol * (1 + 1e-6)
+
+
+def test_offsets_are_kept_on_a_decimal_grid(walk):
+    """A BVH's offsets (a few decimals) come back exactly; an ASF's (direction times length, 12-17 digits)
+    on the decimal grid of tol / 1000 (1e-5 here), which the header writes in at most 4 bytes, not 9."""
+    m, tol, data = walk
+    assert np.array_equal(decode_motion(data).skeleton.offsets, m.skeleton.offsets)
+    amc = _motion("amc/cmu_02_01.amc")
+    tol = 0.0005 * skeleton_height(amc.skeleton)
+    stored = decode_motion(encode_motion(amc.slice_frames(0, 20), tolerance=tol)).skeleton
+    assert not np.array_equal(stored.offsets, amc.skeleton.offsets)
+    assert np.abs(stored.offsets - amc.skeleton.offsets).max() <= 0.5e-5 * (1 + 1e-6) < tol / 2000
+    assert max(len(cf._real_bytes(float(v))) for v in stored.offsets.reshape(-1)) <= 4
+    assert max(len(cf._real_bytes(float(v))) for v in amc.skeleton.offsets.reshape(-1)) == 9
 
 
 def test_amc_decoded_writes_bvh(tmp_path):
@@ -230,7 +254,8 @@ def test_random_motions_round_trip_within_tolerance(m, share):
     data = encode_motion(m, tolerance=tol)
     d = decode_motion(data)
     assert max_world_error(m, d) <= tol
-    assert d.n_frames == m.n_frames and d.skeleton == m.skeleton
+    assert d.n_frames == m.n_frames
+    _check_skeleton(m.skeleton, d.skeleton, tol)
     # a joint whose rotation moves no point still stays within the angle cap
     if m.n_frames:
         from mocapflow.analysis.distance import distance

@@ -48,7 +48,10 @@ Method (``docs/codec.md`` has the details and the measurements)
    leaves up, a track keeps its prediction alone (its residual is coded as zero) at every
    frame where all points still stay within the tolerance without it, and the joint's
    rotation within :data:`MAX_ANGLE_STEP` (5-20 % smaller streams at 120 Hz).
-5. **Entropy coding**: :mod:`mocapflow.io.codec_format` (a binary header with the skeleton,
+5. **The skeleton** is stored with every offset on the decimal grid of ``tol / 1000`` (a BVH's
+   offsets exactly, an ASF's rounded: 3-4 bytes each instead of 9); the errors are measured against
+   the original skeleton.
+6. **Entropy coding**: :mod:`mocapflow.io.codec_format` (a binary header with the skeleton,
    a significance map, zig-zag varints of the non-zero samples, all through one LZMA2
    stream, CRC-32).
 
@@ -215,6 +218,33 @@ def _compensation(motion: Motion, rot: NDArray, trans: dict[int, NDArray], tol: 
     half[parents[comp]] = True
     limit = np.where(half | comp, MAX_ANGLE_STEP / 2.0, MAX_ANGLE_STEP)
     return comp, lever, limit
+
+
+def _stored_skeleton(sk: Skeleton, tol: float) -> Skeleton:
+    """The skeleton a stream stores: every offset (joints and end sites) on the decimal grid ``10^e``,
+    the largest power of ten not above ``tol / 1000``.
+
+    An offset already on the grid (a BVH's, written with a few decimals, usually is) is kept exactly;
+    one that is not (an ASF's direction times length, 17 digits) is rounded, by at most ``tol / 2000``
+    per coordinate, and then takes 3-4 bytes instead of 9. The encoder codes against the rounded
+    skeleton and measures the world error of every point against the original.
+    """
+    e = math.floor(math.log10(tol / 1000.0))
+    if abs(e) > 300:                              # no such grid in float64: the offsets as they are
+        return sk
+
+    def snap(x: float) -> float:
+        m = round(x / 10.0 ** e) if e >= 0 else round(x * 10.0 ** -e)
+        y = float(f"{m}e{e}")
+        return y if abs(m) < 2 ** 53 and abs(y - x) <= 10.0 ** e else x
+
+    def snapped(v) -> list[float]:
+        return [snap(float(x)) for x in v]
+
+    offsets = np.array([snapped(o) for o in np.asarray(sk.offsets, float)]).reshape(-1, 3)
+    sites = [EndSite(s.parent, tuple(snapped(s.offset)), s.name) for s in sk.end_sites]
+    return Skeleton(list(sk.names), sk.parents, offsets, orders=list(sk.orders), channels=list(sk.channels),
+                    end_sites=sites, unit=sk.unit)
 
 
 def _static(track: NDArray, rotation: bool) -> bool:
@@ -452,7 +482,8 @@ def _feedback(r: NDArray, step: NDArray, limit: NDArray, p: NDArray, parent_worl
     Where the nearest grid point leaves a point placed by the joint (``kids``) farther than the
     joint's ``aim`` from its original position, the 8 grid points around the residual (each
     component rounded down or up) whose own rotation error stays within the joint's ``limit``
-    with a 5 % margin, and the nearest one, are tried: the cheapest (smallest values) that brings
+    with a 5 % margin, and the nearest one, are tried: the cheapest (``Σ log2(1 + 2|v|)``, about the
+    bits of its zig-zag values; measured 0.6 % smaller streams than ``Σ |v|``) that brings
     every such point within ``aim`` is kept, else the one that brings them nearest, so no point
     ends farther than with the nearest grid point. The error the joint's ancestors already made is
     then partly undone instead of added to. Joints that place no point keep the nearest grid point.
@@ -505,7 +536,7 @@ def _feedback(r: NDArray, step: NDArray, limit: NDArray, p: NDArray, parent_worl
     sc = np.maximum.reduceat(e8, np.cumsum(counts) - counts, axis=1)              # (8, E)
     nearest = np.all(cand == np.rint(rr)[None], axis=-1)                         # (8, E): the first choice
     sc = np.where((own * 1.05 <= limit[jg][None]) | nearest, sc, np.inf)
-    cost = np.abs(cand).sum(axis=-1) + own / step[jg, 0, 0][None]                 # smaller values, then nearer
+    cost = np.log2(1.0 + 2.0 * np.abs(cand)).sum(axis=-1) + own / step[jg, 0, 0][None]  # fewer bits, then nearer
     choice = np.where(sc <= aim[jg][None], cost, np.inf)
     best = np.where(np.isfinite(choice.min(axis=0)), np.argmin(choice, axis=0), np.argmin(sc, axis=0))
     k[jg, jf] = cand[best, np.arange(oi.size)]
@@ -667,7 +698,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     if not isinstance(motion, Motion):
         raise ParameterError(f"encode_motion expects a Motion; got {type(motion).__name__}")
     tol = _check_tolerance(tolerance)
-    sk = motion.skeleton
+    sk = _stored_skeleton(motion.skeleton, tol)    # what the decoder will have; the targets keep the original
     n, j = motion.n_frames, motion.n_joints
     if (j + len(motion.translations)) * n > MAX_TRACK_SAMPLES:
         raise ParameterError(f"{j} joints x {n} frames is more than one stream holds ({MAX_TRACK_SAMPLES} track "
@@ -708,7 +739,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     cap = 2.0 * limit / math.sqrt(3.0)
     aim = np.full(j, _AIM * tol)
     affected_r, affected_t = _affected(sk, tj)
-    filled = Motion(sk, rot, motion.rate, translations=trans)
+    filled = Motion(motion.skeleton, rot, motion.rate, translations=trans)
     world = filled.world_transforms()[0].transpose(1, 0, 2)
     parents = np.asarray(sk.parents, dtype=np.intp)
     depth = np.zeros(j, dtype=np.intp)
@@ -816,32 +847,33 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
         # 3. on the finest levels, tracks whose residual the points do not need are coded as zero
         # (kept when the stream is smaller; measured: smaller steps first do not pay)
         z_plan, z_pp, z_err = attempt(best[3], best[4], zero=True)
-        packed = _pack(motion, best[0], gaps, tol, best[2])
+        packed = _pack(motion, sk, best[0], gaps, tol, best[2])
         if z_err <= target:
-            z_packed = _pack(motion, z_plan, gaps, tol, z_err)
+            z_packed = _pack(motion, sk, z_plan, gaps, tol, z_err)
             if len(z_packed) < len(packed):
                 best, packed = (z_plan, z_pp, z_err), z_packed
         plan, err = best[0], best[2]
     while True:
-        data = packed if packed is not None else _pack(motion, plan, gaps, tol, err)
+        data = packed if packed is not None else _pack(motion, sk, plan, gaps, tol, err)
         packed = None
         real = max_world_error(decode_motion(data), (pos, ends))
         if real <= target:
-            return data if real == err else _pack(motion, plan, gaps, tol, real)
+            return data if real == err else _pack(motion, sk, plan, gaps, tol, real)
         tries += 1
         if tries > 40:  # pragma: no cover - the decoder repeats the encoder's arithmetic exactly
             raise ParameterError(f"cannot meet tolerance {tol:g} after {tries} attempts")
         plan, _, err = attempt(_step(plan[0].krot + _GRID // 4), _step(plan[0].ktr + _GRID // 4))
 
 
-def _pack(motion: Motion, coded: tuple[_Plan, tuple[list, list]], gaps: dict, tol: float, err: float) -> bytes:
+def _pack(motion: Motion, sk: Skeleton, coded: tuple[_Plan, tuple[list, list]], gaps: dict, tol: float,
+          err: float) -> bytes:
     n = motion.n_frames
     plan, (lv_r, lv_t) = coded
-    values = np.concatenate([_flatten(lv_r, len(motion.skeleton), n), _flatten(lv_t, len(plan.trans), n)])
+    values = np.concatenate([_flatten(lv_r, len(sk), n), _flatten(lv_t, len(plan.trans), n)])
     header = {
         "codec": CODEC_NAME, "name": motion.name, "rate": motion.rate, "start": motion.start,
         "up_axis": motion.up_axis, "n_frames": n, "tolerance": tol, "max_error": err,
-        "skeleton": _skeleton_dict(motion.skeleton),
+        "skeleton": _skeleton_dict(sk),
         "translations": sorted(plan.trans), "grid": _GRID,
         "steps": {"rotation": plan.krot.tolist(), "translation": plan.ktr.tolist()},
         "gaps": gaps,
