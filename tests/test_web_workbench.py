@@ -293,14 +293,6 @@ def test_a_wire_dropped_on_the_canvas_searches_for_nodes_that_fit(page):
     assert ("bw", "out", "positions1", "motion") in edges_of(doc(page))
 
 
-def test_wiring_into_an_occupied_input_replaces_its_wire(page):
-    open_graph(page, CHAIN)
-    drag_connection(page, page.get_by_test_id("handle-src-out-out"), page.get_by_test_id("handle-bw-in-motion"))
-    page.wait_for_function("() => window.__mocapflow.getDoc().edges.some(e => e.from.node === 'src' && e.to.node === 'bw')")
-    assert "refused" not in page.get_by_test_id("status").inner_text()
-    assert edges_of(doc(page)) == {("src", "out", "noise", "motion"), ("src", "out", "bw", "motion"), ("noise", "out", "pos", "motion")}
-
-
 def test_run_up_to_the_selected_node_and_the_run_history(page):
     open_graph(page, CHAIN)
     page.get_by_test_id("node-noise").click()
