@@ -3,7 +3,7 @@
 a settings field has the focus, with what was just typed; Esc closes the plot's channel picker; New and Open
 clear the previous graph's views, log and run status; "+plot" opens a plot after the last one was closed; a
 wire dropped on an occupied input replaces its link (one undo step); a new comment covers no node's title;
-a node's description is its docstring's whole first paragraph; the toolbar stays one row during a run.
+a node's description is its docstring's whole first paragraph (its literals set as code); the toolbar stays one row during a run.
 
 Every click is at the element's visible centre, after :func:`seen.click_seen` checked that
 ``document.elementFromPoint`` there is that element; keys are pressed as a person presses them.
@@ -12,6 +12,7 @@ Every click is at the element's visible centre, after :func:`seen.click_seen` ch
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 from seen import click_seen, seen_centre
@@ -304,7 +305,9 @@ def test_a_nodes_description_is_its_docstrings_whole_first_paragraph(page):
         assert first.count("\n") >= 1, first
         select_node(page, node)
         text = page.get_by_test_id("node-doc")
-        sync_api.expect(text).to_have_text(" ".join(line.strip() for line in first.splitlines()))
+        shown = " ".join(line.strip() for line in first.splitlines())
+        sync_api.expect(text).to_have_text(shown.replace("``", ""))  # reST literals set as code
+        assert text.locator("code").all_inner_texts() == re.findall(r"``(.+?)``", shown)
         # all of it on screen: not clipped by the panel
         assert text.evaluate("(el) => el.scrollHeight <= el.clientHeight + 1 && el.scrollWidth <= el.clientWidth + 1")
         box, side = text.bounding_box(), page.locator(".side-col").bounding_box()

@@ -187,6 +187,11 @@ export function firstParagraph(doc: string): string {
   return doc.trim().split(/\n\s*\n/)[0].replace(/\s*\n\s*/g, " ");
 }
 
+/** Docstring text with its reST literals (````name````) set as code. */
+function DocText({ text }: { text: string }) {
+  return <>{text.split(/``(.+?)``/).map((part, i) => (i % 2 ? <code key={i}>{part}</code> : part))}</>;
+}
+
 export function SettingsPanel(props: {
   id: string; entry: NodeEntry; spec: NodeSpec | undefined; inputs: Pin[]; outputs: Pin[];
   hasRun: boolean;
@@ -212,7 +217,7 @@ export function SettingsPanel(props: {
           <button data-testid="ungroup-btn" onClick={props.onUngroup}>Ungroup</button>
         </div>
       )}
-      {spec?.doc && <div className="doc" data-testid="node-doc">{firstParagraph(spec.doc)}</div>}
+      {spec?.doc && <div className="doc" data-testid="node-doc"><DocText text={firstParagraph(spec.doc)} /></div>}
       {!entry.group && !spec && <div className="field-error">unknown node type {entry.type}: kept as a placeholder</div>}
       {spec?.settings.map((s) => (
         <SettingField
