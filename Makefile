@@ -7,7 +7,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test bench clean fuzz web widget wheel docs
+.PHONY: run test bench clean fuzz web widget wheel sdist docs
 
 $(STAMP): pyproject.toml plugins/mocapflow-gait/pyproject.toml $(wildcard native/Cargo.toml native/Cargo.lock native/src/*.rs)
 	$(PYTHON) -m venv $(VENV)
@@ -53,6 +53,12 @@ endif
 	rm -rf plugins/mocapflow-gait/build
 	$(PY) -m pip wheel -q --no-deps -w dist plugins/mocapflow-gait
 	rm -rf plugins/mocapflow-gait/build
+
+# make sdist: the source distribution in dist/ (maturin sdist) with the built web editor and notebook widget
+# inside, so that installing it needs no Node.js: with cargo on PATH it compiles the kernel, without it
+# the build backend makes the pure-Python package (the numpy reference); tests/test_wheel.py installs one.
+sdist: $(STAMP) web widget
+	$(VENV)/bin/maturin sdist --out dist
 
 # make docs: the API reference and the docs/*.md pages with the example notebooks (executed) as HTML in
 # build/docs (git-ignored), Sphinx warnings as errors; tests/test_docs.py builds it the same way.

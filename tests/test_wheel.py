@@ -1,17 +1,26 @@
-"""The wheel installs and runs without a Rust toolchain, and a source install without one falls back.
+"""The one abi3 wheel installs and runs on every CPython ≥ 3.11 the machine has, without a Rust toolchain
+(``mocapflow demo``, the notebook widget, the example notebooks); the sdist carries the built editor and
+widget, and installed without a Rust toolchain it falls back to the numpy reference.
 
 What is honest and what is fast here:
 
 - the wheel is the one ``make wheel`` builds (``$MOCAPFLOW_WHEEL``), else built once for this module
   by maturin into a temporary folder (cargo reuses ``native/target``, the git-ignored build cache
   that ``pip install -e .`` fills anyway, so a rebuild compiles only the kernel crate);
-- the virtual environment is new (``python -m venv``, no system site packages) on the interpreter the
-  test venv was made from, which has no mocapflow; the wheel's dependencies come from the package
-  index through pip's cache (binary wheels only, no compiler needed), once for the module;
+- the interpreters are every CPython from 3.11 on found here (:data:`PYTHONS`: the one the test venv was
+  made from, then ``/usr/bin`` (Debian's), ``PATH`` and pyenv's versions, never a pyenv shim); a minor
+  version not found is skipped with that reason. Each gets a new virtual environment (``python -m
+  venv``, no system site packages) without mocapflow; the wheel's dependencies come from the package
+  index through pip's cache (binary wheels only, no compiler needed). There the wheel runs without
+  anywidget (``mocapflow.show`` says what to install), then with ``mocapflow[notebook,interop]``,
+  ipykernel and nbclient: a widget's output and its commands, and the three example notebooks executed
+  on that interpreter's kernel;
+- the gait plug-in and the sdist are tried in one more fresh environment, on the test venv's interpreter;
 - every command runs with a ``PATH`` from which each folder holding ``cargo`` or ``rustc`` is removed
   (checked), from an empty working folder, so ``import mocapflow`` can only find the installed copy;
-- the fallback installs a copy of the sources (the repository is never built in) with the same
-  ``PATH``: the build backend must pick setuptools and the package must warn and run on numpy;
+- the sdist is the one ``maturin sdist`` builds (as ``make sdist``) into a temporary folder; installed with
+  the same ``PATH``, the build backend must pick setuptools, the package must warn and run on numpy, and
+  the editor and the widget's front end must be installed with it;
 - the gait plug-in's wheel is the one ``make wheel`` builds (``$MOCAPFLOW_GAIT_WHEEL``), else built by
   ``pip wheel`` from a copy of ``plugins/mocapflow-gait`` (setuptools writes a build folder beside the
   sources); installed beside mocapflow's, it must be found as a plug-in and write a report.
@@ -19,10 +28,12 @@ What is honest and what is fast here:
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
 import sys
+import tarfile
 import zipfile
 from pathlib import Path
 
@@ -31,6 +42,37 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 GAIT = REPO / "plugins" / "mocapflow-gait"
 SAMPLE = "c3d/c3dorg_Eb015pi.c3d"
+WIDGET_JS = "mocapflow/display/static/widget.js"
+MINORS = ("3.11", "3.12", "3.13", "3.14")
+"""The CPython versions the abi3-py311 wheel is for that are tried (a later one only if it is found)."""
+
+
+def _version(python: str) -> str | None:
+    try:
+        out = subprocess.run([python, "-c", "import sys, venv; print('%d.%d' % sys.version_info[:2])"],
+                             capture_output=True, text=True, timeout=60)
+    except OSError:
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def _find_pythons() -> dict[str, str]:
+    """``{"3.12": "/path/to/python3.12", ...}``: the first working interpreter found for each of :data:`MINORS`."""
+    found: dict[str, str] = {}
+    base = getattr(sys, "_base_executable", sys.executable)
+    pyenv = Path(os.environ.get("PYENV_ROOT", Path.home() / ".pyenv")) / "versions"
+    for minor in MINORS:
+        candidates = [base, f"/usr/bin/python{minor}", shutil.which(f"python{minor}"),
+                      *sorted(str(p) for p in pyenv.glob(f"{minor}.*/bin/python{minor}"))]
+        for python in candidates:
+            if python and "/shims/" not in python and Path(python).is_file() and _version(python) == minor:
+                found[minor] = python
+                break
+    return found
+
+
+PYTHONS = _find_pythons()
+"""The interpreters the wheel is tried on, by minor version."""
 
 
 def _no_rust_path(extra: Path) -> str:
@@ -77,14 +119,18 @@ def wheel(tmp_path_factory) -> Path:
     return found
 
 
-@pytest.fixture(scope="module")
-def venv(tmp_path_factory, wheel) -> Env:
-    env = Env(tmp_path_factory.mktemp("fresh"))
-    base = getattr(sys, "_base_executable", sys.executable)
-    subprocess.run([base, "-m", "venv", str(env.root / "venv")], check=True, timeout=300)
+def _fresh(root: Path, python: str, wheel: Path) -> Env:
+    """A new virtual environment of ``python`` under ``root`` with ``wheel`` (and its dependencies) installed."""
+    env = Env(root)
+    subprocess.run([python, "-m", "venv", str(env.root / "venv")], check=True, timeout=300)
     env.run(str(env.bin / "python"), "-m", "pip", "install", "-q", "--no-compile", "--only-binary", ":all:",
             str(wheel))
     return env
+
+
+@pytest.fixture(scope="module")
+def venv(tmp_path_factory, wheel) -> Env:
+    return _fresh(tmp_path_factory.mktemp("fresh"), getattr(sys, "_base_executable", sys.executable), wheel)
 
 
 def test_the_wheel_is_one_abi3_binary_wheel_for_manylinux(wheel):
@@ -96,11 +142,14 @@ def test_the_wheel_is_one_abi3_binary_wheel_for_manylinux(wheel):
     assert kernels == ["mocapflow/_native.abi3.so"], kernels
 
 
-def test_installed_wheel_runs_without_cargo(venv, wheel):
-    venv.run(str(venv.bin / "python"), "-m", "pip", "install", "-q", "--force-reinstall", "--no-deps", str(wheel))
-    where = venv.python("import mocapflow, mocapflow.native as n; assert n.kernel is not None, 'no kernel'; "
-                        "print(mocapflow.__file__)").stdout.strip()
-    assert where.startswith(str(venv.root / "venv")), where
+@pytest.mark.parametrize("minor", MINORS)
+def test_installed_wheel_runs_without_cargo(minor, wheel, tmp_path):
+    if minor not in PYTHONS:
+        pytest.skip(f"no CPython {minor} here (looked at /usr/bin, PATH and pyenv's versions)")
+    venv = _fresh(tmp_path, PYTHONS[minor], wheel)
+    where = venv.python("import sys, mocapflow, mocapflow.native as n; assert n.kernel is not None, 'no kernel'; "
+                        "print('%d.%d' % sys.version_info[:2], mocapflow.__file__)").stdout.split()
+    assert where[0] == minor and where[1].startswith(str(venv.root / "venv")), where
     demo = venv.run(str(venv.bin / "mocapflow"), "demo").stdout
     assert "Compression" in demo
     sample = venv.python(f"from mocapflow import samples; print(samples.path({SAMPLE!r}))").stdout.strip()
@@ -119,8 +168,39 @@ def test_installed_wheel_runs_without_cargo(venv, wheel):
                          "print((w.STATIC / 'widget.js').is_file())\n"
                          "try:\n    mocapflow.show(io.read(samples.path('bvh/cmu_12_01_walk.bvh')).motion)\n"
                          "except mocapflow.errors.MocapflowError as e:\n    print(e)\n").stdout.splitlines()
-    assert widget[0] == str((REPO / "src/mocapflow/display/static/widget.js").is_file())
+    with zipfile.ZipFile(wheel) as whl:
+        names = set(whl.namelist())
+        packed = whl.getinfo("mocapflow/display/static/widget.js").file_size if WIDGET_JS in names else 0
+    built = WIDGET_JS in names
+    assert widget[0] == str(built)
     assert widget[1] == 'mocapflow.show needs anywidget: pip install "mocapflow[notebook]"'
+    if not built:
+        return
+    # with the notebook extras: the widget's output and commands, then the example notebooks on this Python
+    venv.run(str(venv.bin / "python"), "-m", "pip", "install", "-q", "--no-compile", "--only-binary", ":all:",
+             f"{wheel}[notebook,interop]", "ipykernel", "nbclient", "nbformat")
+    out = venv.python("import json, mocapflow\nfrom mocapflow import io, samples\n"
+                      "w = mocapflow.show(io.read(samples.path('bvh/cmu_12_01_walk.bvh')).motion)\n"
+                      "data, _ = w._repr_mimebundle_()\n"
+                      "print(json.dumps({'mimes': sorted(data), 'png': data['image/png'][:11], "
+                      "'bundle': len(w._code({}, [])[1][0]), 'esm': len(w.get_state()['_esm'])}))")
+    shown = json.loads(out.stdout)
+    assert shown["mimes"] == ["application/vnd.jupyter.widget-view+json", "image/png", "text/plain"]
+    assert shown["png"] == "iVBORw0KGgo"                                   # base64 of a PNG's signature
+    assert shown["bundle"] == packed and shown["esm"] < 4000              # the wheel's bundle, by the command
+    books = sorted((REPO / "examples" / "notebooks").glob("*.ipynb"))
+    ran = venv.python("import sys, nbformat, nbclient\n"
+                      f"for path in {[str(b) for b in books]!r}:\n"
+                      "    nb = nbformat.read(path, as_version=4)\n"
+                      "    nb.cells.append(nbformat.v4.new_code_cell('import sys; print(sys.executable)'))\n"
+                      "    nbclient.NotebookClient(nb, timeout=300, startup_timeout=180, kernel_name='python3').execute()\n"
+                      "    kernel = nb.cells[-1].outputs[0]['text'].strip()\n"
+                      "    print(kernel, len(nbformat.writes(nb)))\n")
+    lines = [line.split() for line in ran.stdout.splitlines()]
+    assert len(lines) == len(books), lines
+    for kernel, size in lines:                               # each ran on this venv's Python; each saved < 1 MB
+        assert kernel == str(venv.bin / "python") and int(size) < 1_000_000, (kernel, size)
+    assert not list(venv.cwd.iterdir()), "a notebook wrote into its working folder"
 
 
 @pytest.fixture(scope="module")
@@ -169,24 +249,35 @@ def test_installed_gait_wheel_is_a_plugin_that_writes_a_report(venv, gait_wheel)
     assert (venv.cwd / "report" / "report.pdf").read_bytes()[:5] == b"%PDF-"
 
 
-def _source_copy(dest: Path) -> Path:
-    """The files a source install reads, copied (no build output, no kernel built in place)."""
-    skip = shutil.ignore_patterns("_native*.so", "__pycache__", "*.pyc", "target", "*.egg-info")
-    for name in ("pyproject.toml", "README.md", "LICENSE"):
-        shutil.copy2(REPO / name, dest / name)
-    for name in ("build_backend", "src", "native"):
-        shutil.copytree(REPO / name, dest / name, ignore=skip)
-    return dest
+@pytest.fixture(scope="module")
+def sdist(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("sdist")
+    subprocess.run([sys.executable, "-m", "maturin", "sdist", "--out", str(out)], cwd=REPO, check=True,
+                   capture_output=True, timeout=600)
+    (found,) = out.glob("mocapflow-*.tar.gz")
+    return found
 
 
-def test_source_install_without_rust_falls_back_to_numpy(venv, tmp_path):
-    src = _source_copy(tmp_path)
-    out = venv.run(str(venv.bin / "python"), "-m", "pip", "install", "-v", "--force-reinstall", "--no-deps", str(src))
+def test_the_sdist_carries_the_built_editor_and_widget(sdist):
+    with tarfile.open(sdist) as tar:
+        names = {n.split("/", 1)[1] for n in tar.getnames() if "/" in n}
+    assert {"pyproject.toml", "README.md", "build_backend/mocapflow_build.py", "native/Cargo.toml",
+            "src/mocapflow/display/loader.js", "src/mocapflow/display/still.py"} <= names
+    for built in ("src/mocapflow/display/static/widget.js", "src/mocapflow/display/static/widget.css",
+                  "src/mocapflow/server/static/index.html"):
+        assert (built in names) == (REPO / built).is_file(), built
+    assert not any(n.endswith(".so") or "/target/" in n or "__pycache__" in n for n in names)
+
+
+def test_sdist_install_without_rust_falls_back_to_numpy(venv, sdist):
+    out = venv.run(str(venv.bin / "python"), "-m", "pip", "install", "-v", "--force-reinstall", "--no-deps", str(sdist))
     assert "no Rust toolchain (cargo) on PATH" in out.stdout + out.stderr
     check = venv.python("import warnings; warnings.simplefilter('always')\n"
                         "import mocapflow.native as n, mocapflow.lifting as L, numpy as np\n"
+                        "import mocapflow.display.widget as w\n"
                         "assert n.kernel is None\n"
                         "q = np.tile([1.0, 0, 0, 0], (64, 1)); assert np.allclose(L.inverse(L.forward(q)), q)\n"
-                        "print(L.forward.__module__)")
+                        "print(w.LOADER.is_file(), (w.STATIC / 'widget.js').is_file())")
     assert "mocapflow._native (the Rust kernel) is not built: the numpy reference is used" in check.stderr
+    assert check.stdout.split() == ["True", str((REPO / "src/mocapflow/display/static/widget.js").is_file())]
     assert "Compression" in venv.run(str(venv.bin / "mocapflow"), "demo").stdout

@@ -28,7 +28,9 @@ function code(version, invoke, signal) {
 
 async function render({ model, el, experimental, signal }) {
   const alive = signal ?? new AbortController().signal;   // the view's life: no time limit on a busy kernel
-  el.textContent = "mocapflow: waiting for the kernel (this view's code and data come from it)…";
+  // a reopened notebook's saved view has no kernel object to answer it: running its cell again draws it
+  el.textContent = "mocapflow: waiting for the kernel, which sends this view's code and data " +
+    "(in a reopened notebook, run the cell again)…";
   let js;
   try {
     js = await code(model.get("_bundle"), experimental.invoke, alive);
