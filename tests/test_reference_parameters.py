@@ -30,7 +30,8 @@ HELD = frozenset({
     "mocapflow.display.optional", "mocapflow.display.previews", "mocapflow.display.render", "mocapflow.display.still",
     "mocapflow.display.summary", "mocapflow.display.widget", "mocapflow.errors", "mocapflow.experiments",
     "mocapflow.flow", "mocapflow.io.dataset", "mocapflow.server", "mocapflow.server.api_runs",
-    "mocapflow.server.static", "mocapflow_gait.model", "mocapflow_gait.report",
+    "mocapflow.server.static", "mocapflow_gait.model", "mocapflow_gait.report", "mocapflow.quaternion",
+    "mocapflow.lifting",
 })
 """The modules whose public functions and methods document every parameter."""
 

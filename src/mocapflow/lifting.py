@@ -54,12 +54,32 @@ _NPZ_VERSION = 1
 
 
 def top_level(n: int) -> int:
-    """Resolution level ``J = ⌈log2 n⌉`` of a signal of ``n`` samples (0 for ``n = 1``)."""
+    """Resolution level ``J = ⌈log2 n⌉`` of a signal of ``n`` samples (0 for ``n = 1``).
+
+    Parameters
+    ----------
+    n : int
+        Number of samples, ``n ≥ 1``.
+
+    Returns
+    -------
+    int
+    """
     return 0 if n <= 1 else math.ceil(math.log2(n))
 
 
 def max_levels(n: int) -> int:
-    """How many forward steps a signal of ``n`` samples allows (until one sample is left)."""
+    """How many forward steps a signal of ``n`` samples allows (until one sample is left).
+
+    Parameters
+    ----------
+    n : int
+        Number of samples, ``n ≥ 1``.
+
+    Returns
+    -------
+    int
+    """
     steps = 0
     while n > 1:
         n = (n + 1) // 2
@@ -87,6 +107,18 @@ def predict(evens: NDArray, count: int) -> NDArray:
     """Squad predictions ``p_0 … p_{count-1}`` of the odds lying between the evens.
 
     ``p_k = squad(e_k, e_{k+1}, s_k, s_{k+1}, ½)``; ``count`` is ``m`` or ``m - 1``.
+
+    Parameters
+    ----------
+    evens : numpy.ndarray, shape (..., m, 4)
+        The even samples (unit quaternions, hemisphere-continuous).
+    count : int
+        How many odds to predict: ``m`` (the last one past the last even, by the signal's geodesic
+        extension) or ``m - 1``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., count, 4)
     """
     ext = _extend(evens)
     m = evens.shape[-2]
@@ -119,6 +151,18 @@ def forward_step(x: ArrayLike, update: str = "paper") -> tuple[NDArray, NDArray]
 
     ``coarse`` has ``⌈n/2⌉`` samples, ``detail`` ``⌊n/2⌋`` (``w ≥ 0``). ``x`` should be
     hemisphere-continuous (:func:`forward` makes it so).
+
+    Parameters
+    ----------
+    x : array_like, shape (..., n, 4)
+        Unit quaternions, time on axis -2.
+    update : {"paper", "symmetric"}
+        The update rule (as in :func:`forward`).
+
+    Returns
+    -------
+    coarse : numpy.ndarray, shape (..., ⌈n/2⌉, 4)
+    detail : numpy.ndarray, shape (..., ⌊n/2⌋, 4)
     """
     arr = check_unit(x)
     _check_update(update)
@@ -136,7 +180,21 @@ def _forward_step(x: NDArray, update: str) -> tuple[NDArray, NDArray]:
 
 
 def inverse_step(coarse: ArrayLike, detail: ArrayLike, update: str = "paper") -> NDArray:
-    """Undo one lifting step: ``(..., m, 4)`` coarse and ``(..., m or m-1, 4)`` details → ``x``."""
+    """Undo one lifting step: ``(..., m, 4)`` coarse and ``(..., m or m-1, 4)`` details → ``x``.
+
+    Parameters
+    ----------
+    coarse : array_like, shape (..., m, 4)
+        The coarse samples of a step.
+    detail : array_like, shape (..., m or m-1, 4)
+        Its details.
+    update : {"paper", "symmetric"}
+        The update rule the step was made with.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 2m or 2m-1, 4)
+    """
     c = check_unit(coarse, "coarse")
     d = check_unit(detail, "detail")
     _check_update(update)
@@ -207,7 +265,22 @@ class Decomposition:
         return sum(d.shape[-2] for d in self.details.values())
 
     def with_details(self, details: dict[int, NDArray]) -> "Decomposition":
-        """A copy with some levels' details replaced (shapes must match)."""
+        """A copy with some levels' details replaced (shapes must match).
+
+        Parameters
+        ----------
+        details : dict of int to array_like
+            Level -> its new details, each of the shape of the level's details.
+
+        Returns
+        -------
+        Decomposition
+
+        Raises
+        ------
+        ParameterError
+            If a level is not in the decomposition or a shape differs.
+        """
         new = dict(self.details)
         for level, arr in details.items():
             if level not in new or np.shape(arr) != new[level].shape:
@@ -217,14 +290,35 @@ class Decomposition:
         return replace(self, details=new)
 
     def zeroed(self, levels: "list[int] | tuple[int, ...]") -> "Decomposition":
-        """A copy with the details of ``levels`` set to the identity ``[1, 0, 0, 0]``."""
+        """A copy with the details of ``levels`` set to the identity ``[1, 0, 0, 0]``.
+
+        Parameters
+        ----------
+        levels : list of int
+            Levels of the decomposition (:attr:`levels`).
+
+        Returns
+        -------
+        Decomposition
+
+        Raises
+        ------
+        ParameterError
+            If a level is not in the decomposition.
+        """
         unknown = sorted(set(levels) - set(self.details))
         if unknown:
             raise ParameterError(f"levels {unknown} are not in this decomposition; it has {self.levels}")
         return self.with_details({lv: identity(self.details[lv].shape[:-1]) for lv in levels})
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write to ``.npz`` losslessly (float64 arrays plus a JSON header), atomically."""
+        """Write to ``.npz`` losslessly (float64 arrays plus a JSON header), atomically.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write (``.npz``).
+        """
         meta = {"format": _NPZ_FORMAT, "version": _NPZ_VERSION, "length": self.length,
                 "update": self.update, "levels": self.levels}
         arrays = {f"detail_{lv}": d for lv, d in self.details.items()}
@@ -233,7 +327,22 @@ class Decomposition:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Decomposition":
-        """Read a decomposition written by :meth:`save`; :class:`FormatError` if it is not one."""
+        """Read a decomposition written by :meth:`save`; :class:`FormatError` if it is not one.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            A file written by :meth:`save`.
+
+        Returns
+        -------
+        Decomposition
+
+        Raises
+        ------
+        FormatError
+            If the file is not one, or cannot be read.
+        """
         try:
             with np.load(path, allow_pickle=False) as z:
                 meta = json.loads(str(z["meta"]))
@@ -266,7 +375,17 @@ def _check_shape(q: ArrayLike) -> NDArray:
 
 def check_signal(q: ArrayLike) -> NDArray:
     """``q`` as a float64 ``(..., N, 4)`` array of unit quaternions, ``N ≥ 1``, or
-    :class:`ParameterError` naming what is wrong."""
+    :class:`ParameterError` naming what is wrong.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., N, 4)
+        The signal.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., N, 4)
+    """
     return check_unit(_check_shape(q))
 
 
@@ -327,6 +446,17 @@ def inverse(decomposition: Decomposition, backend: str = "auto") -> NDArray[np.f
 
     Exact up to the sign of each quaternion (≤ 1e-12 rad in float64). ``backend`` as
     in :func:`forward`.
+
+    Parameters
+    ----------
+    decomposition : Decomposition
+        What :func:`forward` returned (or a modified copy).
+    backend : {"auto", "native", "numpy"}
+        Implementation (see :mod:`mocapflow.native`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., N, 4)
     """
     if not isinstance(decomposition, Decomposition):
         raise ParameterError(f"expected a Decomposition, got {type(decomposition).__name__}")

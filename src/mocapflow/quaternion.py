@@ -78,6 +78,17 @@ def _sample(index: tuple[int, ...]) -> str:
 def check_unit(q: ArrayLike, name: str = "q") -> Quat:
     """Return ``q`` as a float64 ``(..., 4)`` array; raise if any sample is NaN or not unit.
 
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions ``[w, x, y, z]``.
+    name : str
+        The argument's name in the message.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+
     Raises
     ------
     ParameterError
@@ -176,7 +187,18 @@ def _geodesic_extrapolate(edge: Quat, inner: Quat) -> Quat:
 
 # ---------------------------------------------------------------- public algebra
 def identity(shape: int | tuple[int, ...] = ()) -> Quat:
-    """Identity quaternions ``[1, 0, 0, 0]`` of shape ``shape + (4,)``."""
+    """Identity quaternions ``[1, 0, 0, 0]`` of shape ``shape + (4,)``.
+
+    Parameters
+    ----------
+    shape : int or tuple of int
+        The leading shape; ``()`` for one quaternion.
+
+    Returns
+    -------
+    numpy.ndarray
+        Of shape ``shape + (4,)``.
+    """
     shape = (shape,) if isinstance(shape, int) else tuple(shape)
     out = np.zeros(shape + (4,))
     out[..., 0] = 1.0
@@ -184,17 +206,46 @@ def identity(shape: int | tuple[int, ...] = ()) -> Quat:
 
 
 def multiply(a: ArrayLike, b: ArrayLike) -> Quat:
-    """Hamilton product ``a b`` (broadcasting); any quaternions, unit or not."""
+    """Hamilton product ``a b`` (broadcasting); any quaternions, unit or not.
+
+    Parameters
+    ----------
+    a, b : array_like, shape (..., 4)
+        Quaternions ``[w, x, y, z]``; their leading shapes broadcast.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+    """
     return _mul(_as_array(a, "a"), _as_array(b, "b"))
 
 
 def conjugate(q: ArrayLike) -> Quat:
-    """``q* = [w, -x, -y, -z]``."""
+    """``q* = [w, -x, -y, -z]``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions ``[w, x, y, z]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+    """
     return _conj(_as_array(q, "q"))
 
 
 def inverse(q: ArrayLike) -> Quat:
     """``q⁻¹ = q* / |q|²``; equals the conjugate for unit quaternions.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions ``[w, x, y, z]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
 
     Raises
     ------
@@ -213,6 +264,15 @@ def inverse(q: ArrayLike) -> Quat:
 def normalize(q: ArrayLike) -> Quat:
     """``q / |q|``: the unit quaternion of each sample.
 
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions ``[w, x, y, z]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+
     Raises
     ------
     ParameterError
@@ -228,12 +288,32 @@ def normalize(q: ArrayLike) -> Quat:
 
 
 def canonicalize(q: ArrayLike) -> Quat:
-    """The same rotations with ``w ≥ 0`` (``q`` and ``-q`` are one rotation)."""
+    """The same rotations with ``w ≥ 0`` (``q`` and ``-q`` are one rotation).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions ``[w, x, y, z]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+    """
     return _positive_w(_as_array(q, "q"))
 
 
 def dot(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
-    """Four-dimensional dot product ``a·b``, shape ``(...)``."""
+    """Four-dimensional dot product ``a·b``, shape ``(...)``.
+
+    Parameters
+    ----------
+    a, b : array_like, shape (..., 4)
+        Quaternions; their leading shapes broadcast.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+    """
     return _dot(_as_array(a, "a"), _as_array(b, "b"))
 
 
@@ -241,6 +321,16 @@ def exp(v: ArrayLike) -> Quat:
     """``exp(v) = [cos |v|, sin(|v|) v/|v|]`` for 3-vectors ``v`` of shape ``(..., 3)``.
 
     Accurate to rounding near ``v = 0`` (uses ``sin θ / θ`` directly).
+
+    Parameters
+    ----------
+    v : array_like, shape (..., 3)
+        Pure-quaternion parts (half a rotation vector for a rotation).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+        Unit quaternions.
     """
     arr = _as_array(v, "v", last=3)
     if not np.all(np.isfinite(arr)):
@@ -255,17 +345,49 @@ def log(q: ArrayLike) -> NDArray[np.float64]:
     ``θ = atan2(|v|, w)`` keeps full precision near the identity and near 180°
     rotations. ``log(-1)`` has no axis and returns ``[π, 0, 0]``; take ``w ≥ 0``
     first when only the rotation matters.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternions ``[w, x, y, z]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
     """
     return _log(check_unit(q))
 
 
 def power(q: ArrayLike, t: ArrayLike) -> Quat:
-    """``q^t = exp(t log q)`` for unit ``q``; ``t`` broadcasts against ``q[..., 0]``."""
+    """``q^t = exp(t log q)`` for unit ``q``; ``t`` broadcasts against ``q[..., 0]``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternions ``[w, x, y, z]``.
+    t : array_like
+        Exponents, broadcast against ``q[..., 0]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+    """
     return _pow(check_unit(q), t)
 
 
 def angle(q: ArrayLike) -> NDArray[np.float64]:
-    """Rotation angle of unit ``q`` in radians, in ``[0, π]``: ``2 atan2(|v|, |w|)``."""
+    """Rotation angle of unit ``q`` in radians, in ``[0, π]``: ``2 atan2(|v|, |w|)``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternions ``[w, x, y, z]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+        Radians.
+    """
     arr = check_unit(q)
     return 2.0 * np.arctan2(np.sqrt(np.einsum("...i,...i->...", arr[..., 1:], arr[..., 1:])),
                             np.abs(arr[..., 0]))
@@ -276,13 +398,38 @@ def slerp(a: ArrayLike, b: ArrayLike, t: ArrayLike) -> Quat:
 
     ``t`` broadcasts against ``a[..., 0]``; ``t`` outside ``[0, 1]`` extrapolates
     along the same great circle.
+
+    Parameters
+    ----------
+    a, b : array_like, shape (..., 4)
+        Unit quaternions: the start (``t = 0``) and the end (``t = 1``).
+    t : array_like
+        Interpolation parameters, broadcast against ``a[..., 0]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
     """
     return _slerp(check_unit(a, "a"), check_unit(b, "b"), t)
 
 
 def squad(q0: ArrayLike, q1: ArrayLike, s0: ArrayLike, s1: ArrayLike, t: ArrayLike) -> Quat:
     """Spherical quadrangle interpolation between key frames ``q0``, ``q1`` with control
-    points ``s0``, ``s1`` (eq. 5): ``slerp(slerp(q0, q1, t), slerp(s0, s1, t), 2t(1-t))``."""
+    points ``s0``, ``s1`` (eq. 5): ``slerp(slerp(q0, q1, t), slerp(s0, s1, t), 2t(1-t))``.
+
+    Parameters
+    ----------
+    q0, q1 : array_like, shape (..., 4)
+        Unit key frames at ``t = 0`` and ``t = 1``.
+    s0, s1 : array_like, shape (..., 4)
+        Their control points (:func:`control_points`).
+    t : array_like
+        Interpolation parameters in ``[0, 1]``, broadcast against ``q0[..., 0]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+    """
     return _squad(check_unit(q0, "q0"), check_unit(q1, "q1"), check_unit(s0, "s0"),
                   check_unit(s1, "s1"), t)
 
@@ -294,6 +441,17 @@ def control_points(q: ArrayLike, backend: str = "auto") -> Quat:
     extended by geodesic extrapolation (``q_{-1} = q_0 q_1⁻¹ q_0``), which makes
     the control point of an end sample the sample itself. ``N = 1`` returns ``q``.
     ``backend`` as in :mod:`mocapflow.native`.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., N, 4)
+        Unit quaternion signals, time along axis ``-2``.
+    backend : {"auto", "native", "numpy"}
+        Which implementation runs (:mod:`mocapflow.native`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., N, 4)
     """
     arr = _as_array(q, "q")
     if arr.ndim < 2:
@@ -320,6 +478,23 @@ def interpolate(values: ArrayLike, index: ArrayLike, t: ArrayLike, controls: Arr
 
     ``values`` is ``(N, 4)``, every ``index`` in ``0 … N-2``; returns ``(M, 4)``.
     ``backend`` as in :mod:`mocapflow.native`.
+
+    Parameters
+    ----------
+    values : array_like, shape (N, 4)
+        The signal's unit quaternions.
+    index : array_like of int, shape (M,)
+        For each output, the sample it starts from, in ``0 … N-2``.
+    t : array_like, shape (M,)
+        For each output, the parameter between ``values[index]`` and ``values[index + 1]``.
+    controls : array_like, shape (N, 4), optional
+        The signal's squad control points; ``None`` interpolates by slerp.
+    backend : {"auto", "native", "numpy"}
+        Which implementation runs (:mod:`mocapflow.native`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (M, 4)
     """
     v = _as_array(values, "values")
     c = None if controls is None else _as_array(controls, "controls")
@@ -355,6 +530,15 @@ def make_continuous(q: ArrayLike) -> Quat:
     Each sample is negated where its dot product with the previous, already fixed,
     sample is negative; the first sample is kept. The rotations are unchanged.
     A NaN sample is kept and does not flip the samples after it.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., N, 4)
+        Quaternion signals, time along axis ``-2``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., N, 4)
     """
     arr = _as_array(q, "q")
     if arr.ndim < 2 or arr.shape[-2] < 2:
@@ -366,7 +550,19 @@ def make_continuous(q: ArrayLike) -> Quat:
 
 
 def rotate(q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
-    """Rotate 3-vectors ``v`` (``(..., 3)``) by unit quaternions ``q``: ``q v q*``."""
+    """Rotate 3-vectors ``v`` (``(..., 3)``) by unit quaternions ``q``: ``q v q*``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternions ``[w, x, y, z]``.
+    v : array_like, shape (..., 3)
+        Vectors; the leading shapes broadcast.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+    """
     qa = check_unit(q)
     va = _as_array(v, "v", last=3)
     u = qa[..., 1:]
@@ -407,6 +603,19 @@ def from_euler(angles: ArrayLike, seq: str, degrees: bool = False) -> Quat:
     as the product of the three elementary rotations (intrinsic ``q_1 q_2 q_3``,
     extrinsic ``q_3 q_2 q_1``), which equals scipy's ``Rotation.from_euler`` and is
     several times faster on long arrays.
+
+    Parameters
+    ----------
+    angles : array_like, shape (..., 3)
+        Angles about ``seq[0]``, ``seq[1]``, ``seq[2]``.
+    seq : str
+        Three axes, upper case for intrinsic (``"ZXY"``), lower case for extrinsic (``"zxy"``).
+    degrees : bool
+        Whether ``angles`` are in degrees (else radians).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
     """
     seq = _check_sequence(seq)
     arr = _as_array(angles, "angles", last=3)
@@ -431,6 +640,19 @@ def to_euler(q: ArrayLike, seq: str, degrees: bool = False) -> NDArray[np.float6
     Angles are in ``(-π, π]`` (the middle one in ``[-π/2, π/2]`` for Tait-Bryan
     sequences, ``[0, π]`` for proper Euler ones). At gimbal lock the third angle is
     set to 0, as scipy does; its warning is silenced here.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternions ``[w, x, y, z]``.
+    seq : str
+        Three axes, upper case for intrinsic (``"ZXY"``), lower case for extrinsic (``"zxy"``).
+    degrees : bool
+        Whether to return degrees (else radians).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
     """
     seq = _check_sequence(seq)
     arr = check_unit(q)
@@ -441,7 +663,17 @@ def to_euler(q: ArrayLike, seq: str, degrees: bool = False) -> NDArray[np.float6
 
 
 def from_matrix(m: ArrayLike) -> Quat:
-    """Quaternions (``w ≥ 0``) from rotation matrices ``(..., 3, 3)``."""
+    """Quaternions (``w ≥ 0``) from rotation matrices ``(..., 3, 3)``.
+
+    Parameters
+    ----------
+    m : array_like, shape (..., 3, 3)
+        Rotation matrices.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+    """
     arr = np.asarray(m, dtype=np.float64)
     if arr.ndim < 2 or arr.shape[-2:] != (3, 3):
         raise ParameterError(f"m must have shape (..., 3, 3), got shape {arr.shape}")
@@ -452,18 +684,52 @@ def from_matrix(m: ArrayLike) -> Quat:
 
 
 def to_matrix(q: ArrayLike) -> NDArray[np.float64]:
-    """Rotation matrices ``(..., 3, 3)`` of unit quaternions."""
+    """Rotation matrices ``(..., 3, 3)`` of unit quaternions.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternions ``[w, x, y, z]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+    """
     arr = check_unit(q)
     return _to_rotation(arr).as_matrix().reshape(arr.shape[:-1] + (3, 3))
 
 
 def from_rotvec(v: ArrayLike, degrees: bool = False) -> Quat:
-    """Quaternions from rotation vectors ``(..., 3)`` (axis × angle): ``exp(v / 2)``."""
+    """Quaternions from rotation vectors ``(..., 3)`` (axis × angle): ``exp(v / 2)``.
+
+    Parameters
+    ----------
+    v : array_like, shape (..., 3)
+        Rotation vectors: the axis scaled by the angle.
+    degrees : bool
+        Whether the angles are in degrees (else radians).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+    """
     arr = _as_array(v, "v", last=3)
     return exp(np.deg2rad(arr) / 2.0 if degrees else arr / 2.0)
 
 
 def to_rotvec(q: ArrayLike, degrees: bool = False) -> NDArray[np.float64]:
-    """Rotation vectors ``(..., 3)`` of unit quaternions, angle in ``[0, π]``: ``2 log(q)`` with ``w ≥ 0``."""
+    """Rotation vectors ``(..., 3)`` of unit quaternions, angle in ``[0, π]``: ``2 log(q)`` with ``w ≥ 0``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternions ``[w, x, y, z]``.
+    degrees : bool
+        Whether to return the angles in degrees (else radians).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+    """
     out = 2.0 * _log(_positive_w(check_unit(q)))
     return np.rad2deg(out) if degrees else out
