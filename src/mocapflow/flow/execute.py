@@ -337,7 +337,7 @@ class Scheduler:
         self.keyed = bool(cache.enabled)  # keys are only for the cache: not computed without one
         self.checks = [tuple((pos, pin, tp, {}) for pos, pin, tp in s.checks) for s in plan.steps]
         self.stream, self.emit, self.token, self.cache = stream, stream.emit, token, cache
-        self.window = window  # None: sized to the executor's workers once it has started
+        self.window = window  # None: the executor's (Executor.window), asked at each admission
         self.stop_on_error, self.grace, self.keep_items = stop_on_error, grace, keep_items
         self.sources: list[tuple[Step, Any]] = []
         self.sinks: dict[int, Any] = {}
@@ -374,9 +374,8 @@ class Scheduler:
     def run(self) -> RunResult:
         """Run to the end; the result's status is ``finished``, ``failed`` or ``cancelled``."""
         self.executor.start(self.done.put, self.emit, self.token, recipe=self.recipe)
-        self.window = self.window or max(4, 2 * self.executor.workers * self.executor.batch)
         log.debug("run %s: %d steps on %s, window %d", self.stream.run_id, len(self.steps), self.executor.name,
-                  self.window)
+                  self.window or self.executor.window)
         cancelled_at = None
         try:
             total = self._open_sources_and_sinks()
@@ -520,8 +519,9 @@ class Scheduler:
         return values
 
     def _admit(self) -> None:
-        while (not self.exhausted and not self.stopping and self.in_work < self.window
-               and len(self.open) < HELD * self.window):
+        window = self.window or self.executor.window
+        while (not self.exhausted and not self.stopping and self.in_work < window
+               and len(self.open) < HELD * window):
             item = self.items
             values = self._next_values(item)
             if values is None:

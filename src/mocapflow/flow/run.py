@@ -121,8 +121,9 @@ def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | No
     targets : node paths, optional
         Run only what these nodes need.
     window : int, optional
-        Items in flight at once (default ``max(4, 2 * workers * batch)``, where ``batch`` is how many
-        jobs the executor may send as one task: 8 on Dask, 1 elsewhere).
+        Items in flight at once (default: the executor's ``window``, ``max(4, 2 * workers * batch)``, where
+        ``batch`` is how many jobs it may send as one task; on threads 2 to 16 per thread, as short as
+        its jobs have been: :attr:`~mocapflow.flow.executors.ThreadExecutor.window`).
     stop_on_error : bool
         Cancel the rest of the run at the first failure.
     on_event : callable, optional

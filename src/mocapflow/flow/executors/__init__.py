@@ -8,7 +8,8 @@ The scheduler (:mod:`mocapflow.flow.execute`) decides *what* runs and *when*; an
 * :mod:`~mocapflow.flow.executors.inline` — :class:`InlineExecutor`, in the scheduler's thread, one job
   at a time (tests, debugging);
 * :mod:`~mocapflow.flow.executors.threads` — :class:`ThreadExecutor`, a pool of threads sized to
-  ``os.cpu_count()`` (the default: numpy and native code release the GIL); jobs see the live context;
+  ``os.cpu_count()`` (the default: numpy and native code release the GIL); jobs see the live context, and
+  the window widens for short jobs;
 * :mod:`~mocapflow.flow.executors.processes` — :class:`ProcessExecutor`, a pool of worker processes; node
   functions must be importable, context events are buffered per job;
 * :mod:`~mocapflow.flow.executors.dask` — :class:`DaskExecutor`, ``dask.distributed``: the values stay on
@@ -31,8 +32,9 @@ The contract
 * its own bookkeeping of the jobs it has taken and not delivered yet (a queue, a pool, futures), as
   small records;
 
-and the class attributes the scheduler reads: ``name``, ``workers`` and ``batch`` (which size the
-scheduler's window of items, read after ``start``), ``fuses`` (give it each item's chain as one call),
+and the attributes the scheduler reads: ``name``, ``workers``, ``window`` (the items it keeps in work when
+the run does not say, asked at each admission: two tasks of ``batch`` jobs per worker, but on threads),
+``fuses`` (give it each item's chain as one call),
 ``eager`` (it takes jobs whose inputs are still running on it), ``needs_poll`` and ``retries`` (which the
 scheduler sets from the run's option before ``start``).
 

@@ -227,6 +227,12 @@ class Executor:
     batch = 1
     """Calls it may send to a worker as one task; the scheduler's default window holds enough items for two
     such tasks per worker."""
+    @property
+    def window(self) -> int:
+        """Items the scheduler keeps in work when the run does not say (asked at each admission, after
+        :meth:`start`): enough for two of its tasks per worker, at least 4."""
+        return max(4, 2 * self.workers * self.batch)
+
     fuses = False
     """Whether the scheduler gives it each item's chain as one call (:mod:`mocapflow.flow.fusion`): a job costs
     a round trip to a worker there, and values passed between jobs cross it."""

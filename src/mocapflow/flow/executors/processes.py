@@ -5,8 +5,8 @@ with its result, ``started`` means "sent to a worker", and ``ctx.cancelled`` wor
 ``multiprocessing.Event``. Each worker rebuilds the run's registry from its recipe and runs the kernel on
 its own thread (``MOCAPFLOW_THREADS=1``).
 
-Faults
-------
+Faults on processes
+-------------------
 * **A node hangs**: a job past its ``timeout`` has the worker process running it killed (``SIGKILL``) and
   is delivered as failed, ``"timed out after N s"``; a new worker takes its place. The clock starts once
   the worker has said it is ready (set up and importing nothing more), so a worker's start-up on a loaded

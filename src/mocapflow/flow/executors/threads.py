@@ -1,6 +1,13 @@
 """The thread executor: a pool of threads sized to ``os.cpu_count()``, fed by one queue (the default:
 numpy and native code release the GIL).
 
+A hand-over between threads (a thread woken, the GIL passed: about 10 µs) costs more than a short job. With
+the 2 items per thread of the scheduler's default window, a pool running jobs of a few µs runs dry at each
+round of items and each job pays a hand-over; so :attr:`ThreadExecutor.window` keeps :data:`FED_S` of work
+per thread in the window, from the mean time its jobs have taken so far: 2 items per thread for jobs of
+100 µs or more (the memory in use stays that of a few items per thread), up to 16 for short ones (as on
+Dask).
+
 Jobs see the live context: their events are emitted from the pool's threads as they happen, and
 ``ctx.cancelled`` is the run's token. A job past its ``timeout`` (enforced from :meth:`ThreadExecutor.poll`,
 which the scheduler calls about every 50 ms while a run has timed jobs) is delivered as failed, ``"timed
@@ -18,7 +25,13 @@ from dataclasses import dataclass
 
 from mocapflow.flow.executors.base import Executor, JobCall, Outcome, execute_call, muted, timed_out
 
-__all__ = ["ThreadExecutor"]
+__all__ = ["ThreadExecutor", "FED_S"]
+
+FED_S = 2e-4
+"""Seconds of jobs per thread the default window holds: at 10 µs a hand-over, a job of 0.1 ms or more (2
+items a thread) loses under a tenth of its time to it. Jobs of a few µs get 16 items a thread
+(``benchmarks/bench_flow.py``, 2 cores: a firing on threads 0.23 x ``dask.threaded.get``'s task with 2
+items a thread, 0.12 x with 16, inline 0.10 x)."""
 
 
 @dataclass(slots=True)
@@ -46,9 +59,18 @@ class ThreadExecutor(Executor):
         self._abandoned: set[int] = set()
         self._lock = threading.Lock()
         self._spawned = 0
+        self._job_s = FED_S / 2
+        """The mean time of a job in this run so far (an exponential mean, over the last 16 or so)."""
+
+    @property
+    def window(self) -> int:
+        """Items the scheduler keeps in work (asked at each admission): per thread, :data:`FED_S` over the
+        mean time of a job, at least 2 and at most 16."""
+        return self.workers * min(16, max(2, int(FED_S / self._job_s)))
 
     def start(self, deliver, emit, token, *, recipe=None) -> None:
         super().start(deliver, emit, token, recipe=recipe)
+        self._job_s = FED_S / 2
         self._threads = [self._spawn() for _ in range(self.workers)]
 
     def _spawn(self) -> threading.Thread:
@@ -58,14 +80,17 @@ class ThreadExecutor(Executor):
         return thread
 
     def _work(self) -> None:
-        get, deliver, emit, token = self._queue.get, self._deliver, self._emit, self._token
+        get, deliver, emit, token, clock = self._queue.get, self._deliver, self._emit, self._token, time.perf_counter
         while (call := get()) is not None:
             if token.cancelled:
                 deliver(Outcome.cancelled(call.job_id))
                 continue
             emit("started", call.node, call.item)
             if call.timeout is None:
-                deliver(execute_call(call, emit, token))
+                began = clock()
+                outcome = execute_call(call, emit, token)
+                self._job_s += (clock() - began - self._job_s) / 16  # by any thread: an update lost is harmless
+                deliver(outcome)
                 continue
             with self._lock:
                 self._timed[call.job_id] = _Running(call, time.monotonic() + call.timeout,
