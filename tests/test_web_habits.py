@@ -1,6 +1,6 @@
 """The editor's small habits (issue 30, item 5) at a laptop's 1280x720, in Debian's chromium against a real
 ``mocapflow serve``: Ctrl+Shift+Enter runs up to the selected node and keeps it selected; Ctrl+S saves while
-a settings field has the focus, with what was just typed; Esc closes the plot's channel picker; New and Open
+a settings field or a comment being written has the focus, with what was just typed; Esc closes the plot's channel picker; New and Open
 clear the previous graph's views, log and run status; "+plot" opens a plot after the last one was closed; a
 wire dropped on an occupied input replaces its link (one undo step); a new comment covers no node's title;
 a node's description is its docstring's whole first paragraph (its literals set as code); the toolbar stays one row during a run.
@@ -91,6 +91,28 @@ def test_ctrl_s_while_typing_in_a_setting_saves_what_was_typed(page, server):
     page.keyboard.press("Control+s")
     page.wait_for_function("() => !document.querySelector('[data-testid=dirty-marker]')")
     assert json.loads((workspace / "graphs" / "typed.json").read_text())["nodes"]["bw"]["settings"]["cutoff_hz"] == 4.55
+
+
+def test_ctrl_s_while_writing_a_comment_saves_its_text(page, server):
+    workspace = server[2]
+    open_graph(page, {**CHAIN, "name": "noted"})
+    click_seen(page, page.get_by_test_id("btn-saveas"))
+    click_seen(page, page.get_by_test_id("prompt-input"))
+    page.keyboard.press("Control+a")
+    page.keyboard.type("graphs/noted.json")
+    page.keyboard.press("Enter")
+    sync_api.expect(page.get_by_test_id("status")).to_have_text("saved graphs/noted.json")
+    click_seen(page, page.locator(".react-flow__pane"))
+    page.keyboard.press("c")
+    area = page.get_by_test_id("note-text-0")
+    area.wait_for()
+    page.wait_for_function("(el) => el === document.activeElement", arg=area.element_handle(), timeout=5000)
+    page.keyboard.type("cut-off lowered for the slow walk")
+    page.keyboard.press("Control+s")
+    page.wait_for_function("() => window.__mocapflow.getDoc().annotations[0]?.text === 'cut-off lowered for the slow walk'"
+                           " && !document.querySelector('[data-testid=dirty-marker]')")
+    saved = json.loads((workspace / "graphs" / "noted.json").read_text())
+    assert [a["text"] for a in saved["annotations"]] == ["cut-off lowered for the slow walk"]
 
 
 # ---- 4. New and Open start clean --------------------------------------------------------------------------

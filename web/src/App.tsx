@@ -16,7 +16,7 @@ import { wsStats } from "./api";
 import { useHistory } from "./hooks/useHistory";
 import { useDocumentIO } from "./hooks/useDocumentIO";
 import { useValidation } from "./hooks/useValidation";
-import { type FlowEdge, useFlowProjection } from "./hooks/useFlowProjection";
+import { type FlowEdge, annotationsOf, useFlowProjection } from "./hooks/useFlowProjection";
 import { type Box, NOTE_SIZE, noteSpot, useEditing } from "./hooks/useEditing";
 import { leavesOf, useRun } from "./hooks/useRun";
 import { useViews } from "./hooks/useViews";
@@ -248,8 +248,17 @@ function Editor() {
     const tl = box && rf.screenToFlowPosition({ x: box.left, y: box.top }), br = box && rf.screenToFlowPosition({ x: box.right, y: box.bottom });
     const view = tl && br ? { x: tl.x, y: tl.y, w: br.x - tl.x, h: br.y - tl.y } : null;
     const p = noteSpot(boxes(ns), beside ? boxes(ns.filter((n) => n.type === "mf" && selectedRef.current.has(n.id))) : [], { x: fx, y: fy }, view);
+    const index = annotationsOf(docRef.current).length;
     edit.addNote(p.x, p.y);
-  }, [edit, rf]);
+    // ready to be written in: its text field takes the focus once it is drawn (the canvas shows a node once measured)
+    let frames = 0;
+    const focus = () => {
+      const area = document.querySelector<HTMLTextAreaElement>(`[data-testid="note-text-${index}"]`);
+      if (area && area.closest<HTMLElement>(".react-flow__node")?.style.visibility !== "hidden") area.focus();
+      else if (++frames < 120) requestAnimationFrame(focus);
+    };
+    requestAnimationFrame(focus);
+  }, [edit, rf, docRef]);
   const menuCtx = {
     level, specs, selection, hasRun: !!run, running: runs.running, setQuick, addComment, canvasPoint, edit, views, select,
     setLevelPath, runTo, bypass, mute, fit: () => rf.fitView({ padding: 0.15, maxZoom: 1.2 }),
@@ -272,10 +281,17 @@ function Editor() {
   }, []);
 
   // ---- keyboard -----------------------------------------------------------------------------------
+  /** Save the graph to its file (or ask for one). A comment being written takes its text when it loses the
+   * focus: it is let go first, and the graph saved once that text is in it (the next frame). */
+  const save = () => {
+    const write = () => (io.filePath ? void io.saveTo(io.filePath).then((p) => p && setProblems(p)) : setDialog("saveas"));
+    const a = document.activeElement;
+    if (a instanceof HTMLTextAreaElement && a.closest(".mf-note")) { a.blur(); requestAnimationFrame(write); } else write();
+  };
   const closeAll = useCallback(() => { setQuick(null); setMenu(null); setDialog(null); setErrorPath(null); }, []);
   useShortcuts({
     undo: hist.undo, redo: hist.redo, copy: () => edit.copy(selection().nodes), paste: edit.pasteClip,
-    cut: () => { edit.copy(selection().nodes); deleteSelected(); }, save: () => (io.filePath ? void io.saveTo(io.filePath).then((p) => p && setProblems(p)) : setDialog("saveas")),
+    cut: () => { edit.copy(selection().nodes); deleteSelected(); }, save: () => save(),
     selectAll, group: () => edit.group(selection().nodes), ungroup: () => edit.ungroupIds(selection().nodes), delete: deleteSelected,
     escape: closeAll, help: () => setDialog("help"), run: () => { if (!runs.running) startRun(); }, runSelected: () => { if (!runs.running) runSelected(); },
     bypass: () => bypass(selection().nodes), mute: () => mute(selection().nodes),
@@ -292,7 +308,6 @@ function Editor() {
     onShowError: (p: string) => setErrorPath(p), onOpenGroup: (id: string) => setLevelPath((lp) => [...lp, id]), onNoteText, onNoteResize,
   }), [connecting, assignable, prefix, level.edges, onPinClick, onNoteText, onNoteResize]);
 
-  const save = () => (io.filePath ? void io.saveTo(io.filePath).then((p) => p && setProblems(p)) : setDialog("saveas"));
   const errState = errorPath ? runStore.get(errorPath) : undefined;
   const L = layout;
   const cols = `${L.paletteOpen ? `${L.palette}px 5px` : "0px 0px"} minmax(0, 1fr) ${L.sideOpen ? `5px ${L.side}px` : "0px 0px"}`;
