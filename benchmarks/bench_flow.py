@@ -3,7 +3,8 @@
 (a) Overhead per node firing: a source and a 10-node chain of trivial nodes
     over N items (default 10,000, so 100,000 firings), inline and on the thread
     executor, beside ``dask.threaded.get`` on the equivalent task graph
-    (10 x N tasks) in the same run.
+    (10 x N tasks) in the same run; wall time and this process's CPU time (on a
+    shared, loaded machine the CPU time is the steadier figure).
 (b) Pipeline overlap: 4 stages of GIL-releasing numpy work (matrix products,
     BLAS restricted to one thread so the engine provides the parallelism) over
     40 items, thread executor vs inline, on this machine's cores.
@@ -53,12 +54,18 @@ def chain_graph(n_items: int, length: int = 10) -> Graph:
 
 
 def best_of(fn, repeat: int) -> float:
-    times = []
+    return best_of_with_cpu(fn, repeat)[0]
+
+
+def best_of_with_cpu(fn, repeat: int) -> tuple[float, float]:
+    """The least wall time and the least CPU time (of this process, all its threads) of ``repeat`` calls."""
+    walls, cpus = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return min(walls), min(cpus)
 
 
 def bench_overhead(n_items: int, repeat: int) -> None:
@@ -69,7 +76,7 @@ def bench_overhead(n_items: int, repeat: int) -> None:
     rows = []
     for executor in ("inline", "threads"):
         for keep in (True, False):
-            t = best_of(lambda: run(g, executor, cache=False, keep_events=keep), repeat)
+            t = best_of_with_cpu(lambda: run(g, executor, cache=False, keep_events=keep), repeat)
             rows.append((f"mocapflow {executor}, events {'kept' if keep else 'streamed only'}", t))
     dsk = {}
     for i in range(n_items):
@@ -78,13 +85,14 @@ def bench_overhead(n_items: int, repeat: int) -> None:
             dsk[(f"n{k}", i)] = (inc_plain, (f"n{k - 1}", i))
     keys = [("n9", i) for i in range(n_items)]
     assert dask.threaded.get(dsk, keys[:3]) == (10, 11, 12)
-    t_dask = best_of(lambda: dask.threaded.get(dsk, keys, num_workers=os.cpu_count()), repeat)
+    t_dask, c_dask = best_of_with_cpu(lambda: dask.threaded.get(dsk, keys, num_workers=os.cpu_count()), repeat)
     print(f"(a) overhead per node firing: 10-node chain x {n_items} items = {firings} firings, "
           f"best of {repeat}, {os.cpu_count()} CPUs")
-    for name, t in rows:
-        print(f"    {name:<40} {t:7.2f} s  {1e6 * t / firings:6.1f} us/firing  "
-              f"{t / t_dask:5.2f} x dask")
-    print(f"    {'dask.threaded.get (same task graph)':<40} {t_dask:7.2f} s  {1e6 * t_dask / firings:6.1f} us/task")
+    for name, (t, c) in rows:
+        print(f"    {name:<40} {t:7.2f} s  {1e6 * t / firings:6.1f} us/firing  {t / t_dask:5.2f} x dask"
+              f"   CPU {1e6 * c / firings:6.1f} us/firing  {c / c_dask:5.2f} x dask")
+    print(f"    {'dask.threaded.get (same task graph)':<40} {t_dask:7.2f} s  {1e6 * t_dask / firings:6.1f} us/task"
+          f"                   CPU {1e6 * c_dask / firings:6.1f} us/task")
 
 
 def bench_pipeline(n_items: int, size: int, repeat: int) -> None:
