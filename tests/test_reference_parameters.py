@@ -31,7 +31,8 @@ HELD = frozenset({
     "mocapflow.display.summary", "mocapflow.display.widget", "mocapflow.errors", "mocapflow.experiments",
     "mocapflow.flow", "mocapflow.io.dataset", "mocapflow.server", "mocapflow.server.api_runs",
     "mocapflow.server.static", "mocapflow_gait.model", "mocapflow_gait.report", "mocapflow.quaternion",
-    "mocapflow.lifting",
+    "mocapflow.lifting", "mocapflow.data.channel", "mocapflow.data.motion", "mocapflow.data.markers",
+    "mocapflow.data.table",
 })
 """The modules whose public functions and methods document every parameter."""
 

@@ -172,7 +172,25 @@ class Channel:
         return self.values
 
     def with_samples(self, samples, rate: float | None = None) -> "Channel":
-        """The same channel (name, unit, start) with new samples, at ``rate`` Hz if given (uniform only)."""
+        """The same channel (name, unit, start) with new samples, at ``rate`` Hz if given (uniform only).
+
+        Parameters
+        ----------
+        samples : array_like
+            The new values, ``(N, ...)`` with this channel's sample shape.
+        rate : float, optional
+            Their rate in Hz; ``None`` keeps this channel's rate.
+
+        Returns
+        -------
+        Channel
+            Of this channel's type.
+
+        Raises
+        ------
+        ParameterError
+            If this channel has explicit times (not a rate).
+        """
         if not self.uniform:
             raise ParameterError(f"channel {self.name!r} has explicit times; resample it to a rate first "
                                  "(channel.resample(rate))")
@@ -382,7 +400,27 @@ class Channel:
     # ------------------------------------------------------------------ new channels
     def resample(self, rate: float, interpolation: str | None = None, start: float | None = None,
                  end: float | None = None) -> "Channel":
-        """A uniform channel at ``rate`` Hz over ``[start, end]`` (defaults: this channel's span)."""
+        """A uniform channel at ``rate`` Hz over ``[start, end]`` (defaults: this channel's span).
+
+        Parameters
+        ----------
+        rate : float
+            The new rate in Hz, positive.
+        interpolation : str, optional
+            One of the type's :attr:`interpolations` (``"nearest"``, ``"linear"``, ``"cubic"``; quaternions
+            ``"slerp"``, ``"squad"`` too); ``None`` for its :attr:`default_interpolation`.
+        start, end : float, optional
+            The span in seconds; times outside the samples are NaN.
+
+        Returns
+        -------
+        Channel
+
+        Raises
+        ------
+        ParameterError
+            If ``rate`` is not positive or ``end`` precedes ``start``.
+        """
         rate = float(rate)
         if not np.isfinite(rate) or rate <= 0:
             raise ParameterError(f"rate must be a positive number of Hz; got {rate}")
@@ -398,7 +436,22 @@ class Channel:
         return self._like(values, rate=rate, start=t0)
 
     def slice(self, t0: float | None = None, t1: float | None = None) -> "Channel":
-        """The samples with ``t0 <= time <= t1`` (seconds), as a new channel."""
+        """The samples with ``t0 <= time <= t1`` (seconds), as a new channel.
+
+        Parameters
+        ----------
+        t0, t1 : float, optional
+            The first and last times kept, in seconds; ``None`` for this channel's start or end.
+
+        Returns
+        -------
+        Channel
+
+        Raises
+        ------
+        ParameterError
+            If ``t1`` precedes ``t0``.
+        """
         times = self.times
         lo = 0 if t0 is None else int(np.searchsorted(times, t0 - 1e-9 / (self._rate or 1.0), side="left"))
         hi = len(self) if t1 is None else int(np.searchsorted(times, t1 + 1e-9 / (self._rate or 1.0),
@@ -424,6 +477,22 @@ class Channel:
 
         Leading and trailing NaN stay NaN (no extrapolation). ``max_gap`` (s) leaves
         longer gaps untouched.
+
+        Parameters
+        ----------
+        method : str, optional
+            One of the type's :attr:`interpolations`; ``None`` for its :attr:`default_interpolation`.
+        max_gap : float, optional
+            Longest gap filled, in seconds; ``None`` fills every interior gap.
+
+        Returns
+        -------
+        Channel
+
+        Raises
+        ------
+        ParameterError
+            If ``method`` is not one of them.
         """
         method = method or self.default_interpolation
         if method not in self.interpolations:
@@ -543,12 +612,40 @@ class QuaternionChannel(Channel):
         return Q.multiply(np.broadcast_to(a, (f.size, 4)), Q.power(np.broadcast_to(rel, (f.size, 4)), f.reshape(-1)))
 
     def euler(self, seq: str = "ZXY", degrees: bool = False) -> np.ndarray:
-        """Euler angles ``(N, 3)`` in ``seq`` (scipy names: upper case intrinsic)."""
+        """Euler angles ``(N, 3)`` in ``seq`` (scipy names: upper case intrinsic).
+
+        Parameters
+        ----------
+        seq : str
+            Three axes, upper case for intrinsic (``"ZXY"``), lower case for extrinsic.
+        degrees : bool
+            Whether to return degrees (else radians).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 3)
+        """
         return _euler_nan(self.values, seq, flag(degrees, name="degrees"))
 
     @classmethod
     def from_euler(cls, angles, seq: str, degrees: bool = False, **kwargs) -> "QuaternionChannel":
-        """Build from Euler angles ``(N, 3)`` in ``seq``; NaN rows stay NaN."""
+        """Build from Euler angles ``(N, 3)`` in ``seq``; NaN rows stay NaN.
+
+        Parameters
+        ----------
+        angles : array_like, shape (N, 3)
+            Angles about ``seq[0]``, ``seq[1]``, ``seq[2]``.
+        seq : str
+            Three axes, upper case for intrinsic (``"ZXY"``), lower case for extrinsic.
+        degrees : bool
+            Whether ``angles`` are in degrees (else radians).
+        **kwargs
+            The channel's other arguments (``rate`` or ``times``, ``start``, ``name``, ...).
+
+        Returns
+        -------
+        QuaternionChannel
+        """
         angles = float_array(angles, name="angles")
         degrees = flag(degrees, name="degrees")
         q = np.full(angles.shape[:-1] + (4,), np.nan)

@@ -82,7 +82,24 @@ class Markers(Frames):
 
     def index(self, label: str | int) -> int:
         """The column of marker ``label`` (or a checked integer index); an unknown label raises
-        :class:`~mocapflow.errors.UnknownNameError` naming the close labels."""
+        :class:`~mocapflow.errors.UnknownNameError` naming the close labels.
+
+        Parameters
+        ----------
+        label : str or int
+            A marker's label, or its column.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        UnknownNameError
+            If there is no such label.
+        ParameterError
+            If an integer index is out of range.
+        """
         if isinstance(label, (int, np.integer)):
             if not 0 <= int(label) < self.n_markers:
                 raise ParameterError(f"marker index {label} out of range 0..{self.n_markers - 1}")
@@ -108,7 +125,17 @@ class Markers(Frames):
 
     def reoriented(self, up: str = "z") -> "Markers":
         """The markers in a lab frame whose vertical axis is ``up`` (a 90-degree rotation,
-        :func:`mocapflow.data.axes.reorientation`; a copy when already so). Residuals are dropped."""
+        :func:`mocapflow.data.axes.reorientation`; a copy when already so). Residuals are dropped.
+
+        Parameters
+        ----------
+        up : {"x", "y", "z"}
+            The vertical axis of the new frame.
+
+        Returns
+        -------
+        Markers
+        """
         up = check_up_axis(up)
         if self.up_axis is None:
             raise ParameterError("the markers' up axis is unknown; set markers.up_axis first "
@@ -125,6 +152,25 @@ class Markers(Frames):
         alone over all its valid samples (:meth:`Channel.fill_gaps`). Gaps longer than ``max_gap``
         seconds stay NaN; leading and trailing gaps are filled only by ``"pattern"``, ``"rigid"``,
         ``"pca"`` and ``"auto"`` (from their one side), unless ``edges`` is False.
+
+        Parameters
+        ----------
+        method : str
+            See above.
+        max_gap : float, optional
+            Longest gap filled, in seconds; ``None`` fills every gap.
+        only : sequence of str or int, optional, keyword-only
+            Fill only these markers (default all).
+        donor : str or int, optional, keyword-only
+            The donor marker of ``"pattern"``.
+        cluster : sequence of str or int, optional, keyword-only
+            The rigid cluster of ``"rigid"``.
+        edges : bool, keyword-only
+            Whether leading and trailing gaps are filled by the methods that can.
+
+        Returns
+        -------
+        Markers
         """
         from mocapflow.analysis.gapfill import METHODS, fill_gaps
 
@@ -138,7 +184,21 @@ class Markers(Frames):
 
     def with_filled(self, positions, mask, fills) -> "Markers":
         """These markers with ``positions`` where ``mask`` (N, M) says they were filled: the flags added
-        to :attr:`filled`, ``fills`` to :attr:`fills`, residuals 0 at the filled samples."""
+        to :attr:`filled`, ``fills`` to :attr:`fills`, residuals 0 at the filled samples.
+
+        Parameters
+        ----------
+        positions : array_like, shape (N, M, 3)
+            The positions with the filled samples.
+        mask : array_like of bool, shape (N, M)
+            True where a sample was filled.
+        fills : sequence of Fill
+            The records of the fills.
+
+        Returns
+        -------
+        Markers
+        """
         mask = np.asarray(mask, dtype=bool)
         filled = mask if self.filled is None else (self.filled | mask)
         residuals = None
@@ -170,7 +230,19 @@ class Markers(Frames):
 
     def with_samples(self, samples, rate: float | None = None) -> "Markers":
         """These markers with new positions: at the same rate they keep residuals and fill flags; at
-        another ``rate`` (a resampling) those are dropped."""
+        another ``rate`` (a resampling) those are dropped.
+
+        Parameters
+        ----------
+        samples : array_like, shape (N, M, 3)
+            The new positions.
+        rate : float, optional
+            Their rate in Hz; ``None`` keeps this rate.
+
+        Returns
+        -------
+        Markers
+        """
         if rate is None or float(rate) == self.rate:
             return Markers(self.labels, samples, self.rate, self.start, self.unit, residuals=self.residuals,
                            descriptions=self.descriptions, up_axis=self.up_axis, filled=self.filled,
@@ -179,7 +251,19 @@ class Markers(Frames):
                        up_axis=self.up_axis)
 
     def resample(self, rate: float, method: str = "linear") -> "Markers":
-        """Every marker at ``rate`` Hz over the same span (NaN gaps stay NaN)."""
+        """Every marker at ``rate`` Hz over the same span (NaN gaps stay NaN).
+
+        Parameters
+        ----------
+        rate : float
+            The new rate in Hz.
+        method : str
+            Interpolation between samples: ``"linear"``, ``"cubic"`` or ``"nearest"``.
+
+        Returns
+        -------
+        Markers
+        """
         if self.n_frames < 2:
             raise ParameterError("cannot resample fewer than 2 frames")
         cols = [self[i].resample(rate, method).values for i in range(self.n_markers)]
@@ -194,7 +278,19 @@ class Markers(Frames):
         return html(self)
 
     def show(self, *, max_points: int = 1000, height: int = 360):
-        """An interactive notebook view: the 3D player and a time plot on one time cursor (:func:`mocapflow.show`)."""
+        """An interactive notebook view: the 3D player and a time plot on one time cursor (:func:`mocapflow.show`).
+
+        Parameters
+        ----------
+        max_points : int, keyword-only
+            At most this many frames are sent (evenly spaced, first and last kept).
+        height : int, keyword-only
+            Height of the view in pixels (120 to 2000).
+
+        Returns
+        -------
+        MocapflowWidget
+        """
         from mocapflow.display.widget import show
 
         return show(self, max_points=max_points, height=height)

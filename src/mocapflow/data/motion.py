@@ -98,13 +98,35 @@ class Motion(Frames):
         return html(self)
 
     def show(self, *, max_points: int = 1000, height: int = 360):
-        """An interactive notebook view: the 3D player and a time plot on one time cursor (:func:`mocapflow.show`)."""
+        """An interactive notebook view: the 3D player and a time plot on one time cursor (:func:`mocapflow.show`).
+
+        Parameters
+        ----------
+        max_points : int, keyword-only
+            At most this many frames are sent (evenly spaced, first and last kept).
+        height : int, keyword-only
+            Height of the view in pixels (120 to 2000).
+
+        Returns
+        -------
+        MocapflowWidget
+        """
         from mocapflow.display.widget import show
 
         return show(self, max_points=max_points, height=height)
 
     def channel(self, joint: str | int) -> QuaternionChannel:
-        """The local rotation of ``joint`` as a :class:`QuaternionChannel` (a view, no copy)."""
+        """The local rotation of ``joint`` as a :class:`QuaternionChannel` (a view, no copy).
+
+        Parameters
+        ----------
+        joint : str or int
+            Joint name or index.
+
+        Returns
+        -------
+        QuaternionChannel
+        """
         i = self.skeleton.index(joint)
         return QuaternionChannel(self.rotations[i], rate=self.rate, start=self.start,
                                  name=self.skeleton.names[i], unit="quaternion")
@@ -114,7 +136,18 @@ class Motion(Frames):
         return {n: self.channel(i) for i, n in enumerate(self.skeleton.names)}
 
     def translation(self, joint: str | int) -> VectorChannel:
-        """Local translation of ``joint`` (its offset repeated if it has no translation channels)."""
+        """Local translation of ``joint`` (its offset repeated if it has no translation channels).
+
+        Parameters
+        ----------
+        joint : str or int
+            Joint name or index.
+
+        Returns
+        -------
+        VectorChannel
+            ``(N, 3)``, in the skeleton's length unit.
+        """
         i = self.skeleton.index(joint)
         v = self.translations.get(i)
         if v is None:
@@ -133,6 +166,19 @@ class Motion(Frames):
 
         Angles are in that order's axis sequence (for ``"ZXY"``: z, x, y). With
         ``unwrap`` the first and third angles are unwrapped over time (no 2 pi jumps).
+
+        Parameters
+        ----------
+        joint : str or int
+            Joint name or index.
+        degrees : bool
+            Whether to return degrees (else radians).
+        unwrap : bool
+            Whether to unwrap the first and third angles over time.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 3)
         """
         i = self.skeleton.index(joint)
         degrees, unwrap = flag(degrees, name="degrees"), flag(unwrap, name="unwrap")
@@ -149,7 +195,22 @@ class Motion(Frames):
         return np.degrees(out) if degrees else out
 
     def set_euler(self, joint: str | int, angles, degrees: bool = False) -> None:
-        """Set ``joint``'s rotations from Euler angles (N, 3) in its own order."""
+        """Set ``joint``'s rotations from Euler angles (N, 3) in its own order.
+
+        Parameters
+        ----------
+        joint : str or int
+            Joint name or index.
+        angles : array_like, shape (N, 3)
+            Angles in the joint's order (``skeleton.orders``).
+        degrees : bool
+            Whether ``angles`` are in degrees (else radians).
+
+        Raises
+        ------
+        ParameterError
+            If ``angles`` is not ``(N, 3)``.
+        """
         i = self.skeleton.index(joint)
         angles = float_array(angles, name="angles")
         degrees = flag(degrees, name="degrees")
@@ -164,7 +225,30 @@ class Motion(Frames):
     @classmethod
     def from_euler(cls, skeleton: Skeleton, angles, rate: float, degrees: bool = False,
                    **kwargs) -> "Motion":
-        """Build from Euler angles (J, N, 3), each joint in its own order."""
+        """Build from Euler angles (J, N, 3), each joint in its own order.
+
+        Parameters
+        ----------
+        skeleton : Skeleton
+            The joints, with their orders.
+        angles : array_like, shape (J, N, 3)
+            Per joint and frame, angles in the joint's order.
+        rate : float
+            Frames per second.
+        degrees : bool
+            Whether ``angles`` are in degrees (else radians).
+        **kwargs
+            Further arguments of :class:`Motion` (``translations``, ``start``, ``name``, ...).
+
+        Returns
+        -------
+        Motion
+
+        Raises
+        ------
+        ParameterError
+            If ``angles`` is not ``(J, N, 3)``.
+        """
         angles = float_array(angles, name="angles")
         degrees = flag(degrees, name="degrees")
         j = len(skeleton)
@@ -350,7 +434,19 @@ class Motion(Frames):
 
     def resample(self, rate: float, interpolation: str = "slerp") -> "Motion":
         """The motion at ``rate`` Hz over the same span: rotations by ``interpolation``
-        (``slerp``, ``squad``, ``nearest``...), translations linearly."""
+        (``slerp``, ``squad``, ``nearest``...), translations linearly.
+
+        Parameters
+        ----------
+        rate : float
+            The new frame rate in Hz.
+        interpolation : str
+            How rotations are interpolated: ``"slerp"``, ``"squad"``, ``"nearest"``, ...
+
+        Returns
+        -------
+        Motion
+        """
         rate = rate_hz(rate)
         if self.n_frames < 2:
             raise ParameterError("cannot resample a motion of fewer than 2 frames")
@@ -362,7 +458,19 @@ class Motion(Frames):
 
     # ------------------------------------------------------------------ editing
     def slice_frames(self, first: int, stop: int | None = None) -> "Motion":
-        """Frames ``first:stop`` as a new motion (start time shifted accordingly)."""
+        """Frames ``first:stop`` as a new motion (start time shifted accordingly).
+
+        Parameters
+        ----------
+        first : int
+            The first frame kept.
+        stop : int, optional
+            The frame after the last one kept; ``None`` for the end.
+
+        Returns
+        -------
+        Motion
+        """
         sl = slice(first, stop)
         return Motion(self.skeleton, self.rotations[:, sl].copy(), self.rate,
                       start=self.start + (range(self.n_frames)[sl].start if self.n_frames else 0) / self.rate,
@@ -376,6 +484,15 @@ class Motion(Frames):
         :func:`mocapflow.data.axes.reorientation_quaternion` and its translation (or
         offset) rotated with it, so every world position ``p`` becomes ``R @ p``; the
         local rotations of the other joints, and the skeleton, are unchanged.
+
+        Parameters
+        ----------
+        up : {"x", "y", "z"}
+            The vertical axis of the new frame.
+
+        Returns
+        -------
+        Motion
         """
         up = check_up_axis(up)
         if self.up_axis is None:

@@ -53,6 +53,16 @@ class Table:
     def extend(self, rows: Iterable[Mapping[str, Any]]) -> "Table":
         """Append rows (mappings of column to scalar); new columns are added in order met. Returns ``self``.
 
+        Parameters
+        ----------
+        rows : iterable of mapping of str to scalar
+            The rows.
+
+        Returns
+        -------
+        Table
+            ``self``.
+
         Raises
         ------
         ParameterError
@@ -109,7 +119,19 @@ class Table:
     def from_pandas(cls, frame) -> "Table":
         """A table from a :class:`pandas.DataFrame` (its index is dropped; NaN cells become ``None``).
 
-        Raises :class:`ParameterError` when ``frame`` is not a DataFrame or a cell is not a scalar.
+        Parameters
+        ----------
+        frame : pandas.DataFrame
+            The frame; its columns become the table's.
+
+        Returns
+        -------
+        Table
+
+        Raises
+        ------
+        ParameterError
+            If ``frame`` is not a DataFrame, its column names are not unique or a cell is not a scalar.
         """
         from mocapflow.display.optional import require
 
@@ -124,6 +146,15 @@ class Table:
 
     def column(self, name: str) -> list[Any]:
         """The values of column ``name``, one per row (``None`` where a row lacks it).
+
+        Parameters
+        ----------
+        name : str
+            The column.
+
+        Returns
+        -------
+        list
 
         Raises
         ------
@@ -140,7 +171,19 @@ class Table:
 
     def group_stats(self, by: Sequence[str], values: Sequence[str]) -> "Table":
         """One row per distinct ``by`` combination (first-seen order) with
-        ``<v>_mean``, ``<v>_sd`` (sample sd, ``n - 1``) and ``n`` for each value column."""
+        ``<v>_mean``, ``<v>_sd`` (sample sd, ``n - 1``) and ``n`` for each value column.
+
+        Parameters
+        ----------
+        by : sequence of str
+            The columns whose distinct combinations make the groups.
+        values : sequence of str
+            The numeric columns summarised.
+
+        Returns
+        -------
+        Table
+        """
         groups: dict[tuple, list[dict]] = {}
         for row in self.rows:
             groups.setdefault(tuple(row.get(k) for k in by), []).append(row)
@@ -167,7 +210,18 @@ class Table:
         return buf.getvalue()
 
     def write(self, path: str | os.PathLike) -> Path:
-        """Write to ``.csv``, ``.jsonl`` or ``.parquet`` (by suffix), atomically."""
+        """Write to ``.csv``, ``.jsonl`` or ``.parquet`` (by suffix), atomically.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file; its suffix picks the format.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written.
+        """
         p = Path(path)
         suffix = p.suffix.lower()
         if suffix not in TABLE_FORMATS:
@@ -192,7 +246,17 @@ class Table:
 
     @classmethod
     def read(cls, path: str | os.PathLike) -> "Table":
-        """Read a table written by :meth:`write` (CSV numbers come back as floats or ints)."""
+        """Read a table written by :meth:`write` (CSV numbers come back as floats or ints).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            A ``.csv``, ``.jsonl`` or ``.parquet`` file.
+
+        Returns
+        -------
+        Table
+        """
         p = Path(path)
         suffix = p.suffix.lower()
         try:
