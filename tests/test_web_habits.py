@@ -203,8 +203,9 @@ def test_esc_closes_the_plots_picker_after_a_name_was_clicked_too(page):
 
 # ---- 6. a wire dropped on an occupied input replaces its link ---------------------------------------------
 
-def drag_wire(page, src, dst) -> None:
-    """Drag a wire from pin ``src`` to pin ``dst`` as a person does: from and to their visible centres."""
+def drag_wire(page, src, dst, check=None) -> None:
+    """Drag a wire from pin ``src`` to pin ``dst`` as a person does: from and to their visible centres;
+    ``check()`` runs with the pointer over ``dst``, before the button is let go."""
     x0, y0 = seen_centre(src)
     x1, y1 = seen_centre(dst)
     page.mouse.move(x0, y0)
@@ -214,6 +215,8 @@ def drag_wire(page, src, dst) -> None:
     page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
     page.mouse.move(x1 + 1, y1, steps=1)
     page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+    if check:
+        check()
     page.mouse.up()
 
 
@@ -221,7 +224,12 @@ def test_a_wire_dropped_on_an_occupied_input_replaces_its_link_in_one_undo_step(
     open_graph(page, CHAIN)
     before = edges_of(doc(page))
     assert ("noise", "out", "bw", "motion") in before
-    drag_wire(page, page.get_by_test_id("handle-src-out-out"), page.get_by_test_id("handle-bw-in-motion"))
+
+    def marked():
+        # the fed input says it takes the wire in place of its own; a free one that fits just glows; a Params one is dimmed
+        assert {"compatible", "replaces"} <= set(page.get_by_test_id("handle-bw-in-motion").get_attribute("class").split())
+        assert "incompatible" in page.get_by_test_id("handle-bw-in-params").get_attribute("class").split()
+    drag_wire(page, page.get_by_test_id("handle-src-out-out"), page.get_by_test_id("handle-bw-in-motion"), marked)
     page.wait_for_function("() => window.__mocapflow.getDoc().edges.some(e => e.from.node === 'src' && e.to.node === 'bw')")
     assert edges_of(doc(page)) == before - {("noise", "out", "bw", "motion")} | {("src", "out", "bw", "motion")}
     assert "refused" not in status(page)

@@ -39,15 +39,15 @@ export interface NoteData extends Record<string, unknown> { index: number; text:
 export type NoteNode = Node<NoteData, "note">;
 export type CanvasNode = FlowNode | NoteNode;
 
-function compat(ctx: EditorCtx, nodeId: string, pin: Pin, dir: "in" | "out"): "" | " compatible" | " incompatible" {
+/** How pin ``pin`` takes the wire being drawn: it fits, it fits and replaces the wire into an input already fed, or not. */
+function compat(ctx: EditorCtx, nodeId: string, pin: Pin, dir: "in" | "out"): "" | " compatible" | " compatible replaces" | " incompatible" {
   const c = ctx.connecting;
   if (!c) return "";
   if (c.dir === dir) return c.node === nodeId && c.pin === pin.name ? "" : " incompatible";
   if (c.node === nodeId) return " incompatible";
-  const ok = dir === "in"
-    ? isAssignable(ctx.assignable, c.type, pin.type) && !ctx.connected.has(`${nodeId}.${pin.name}`)
-    : isAssignable(ctx.assignable, pin.type, c.type) && !ctx.connected.has(`${c.node}.${c.pin}`);
-  return ok ? " compatible" : " incompatible";
+  const ok = dir === "in" ? isAssignable(ctx.assignable, c.type, pin.type) : isAssignable(ctx.assignable, pin.type, c.type);
+  const fed = ctx.connected.has(dir === "in" ? `${nodeId}.${pin.name}` : `${c.node}.${c.pin}`);
+  return ok ? (fed ? " compatible replaces" : " compatible") : " incompatible";
 }
 
 
