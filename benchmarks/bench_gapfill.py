@@ -11,7 +11,9 @@ and its maximum error. Prints the per-method medians by gap length, the issue's 
 ``--speed``: 60 markers x 10 000 frames (a real walk's complete markers, mirrored to length, 200 gaps
 of 5-80 frames cut at random) filled by ``auto`` and low-passed, on one thread, each timed beside a
 peer in the same run: scipy's ``CubicSpline`` over each marker's valid samples (the plain interpolating
-fill) and scipy's ``sosfiltfilt`` over the whole array (no gaps kept).
+fill) and scipy's ``sosfiltfilt`` over the whole array (no gaps kept). The goals (fill <= 1 s, low-pass
+<= 0.1 s on one core) are judged by the process's CPU time: on a shared machine the wall time also
+counts the other processes' turns.
 
     .venv/bin/python benchmarks/bench_gapfill.py [--data ../shared/data] [--positions 2] [--out gapfill.csv]
     .venv/bin/python benchmarks/bench_gapfill.py tests/corpus/c3d_public/*.c3d     # held-out recordings
@@ -206,9 +208,11 @@ def speed(data: Path, repeat: int = 3) -> int:
           f"fastest of {repeat}; load average {load:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     for name, t in best.items():
         print(f"  {name:38s} {t:7.3f} s  (CPU time {cpu[name]:.3f} s)")
-    print(f"  fill auto / peer: {best['fill auto'] / best['fill peer (CubicSpline per marker)']:.1f} x (goal: <= 1 s)")
-    print(f"  low-pass / peer: {best['low-pass (NaN-aware)'] / best['low-pass peer (sosfiltfilt, no gaps)']:.1f} x "
-          "(goal: <= 0.1 s)")
+    for name, peer, goal in (("fill auto", "fill peer (CubicSpline per marker)", 1.0),
+                             ("low-pass (NaN-aware)", "low-pass peer (sosfiltfilt, no gaps)", 0.1)):
+        verdict = "met" if cpu[name] <= goal else "missed"
+        print(f"  {name} / peer: {best[name] / best[peer]:.1f} x wall, {cpu[name] / cpu[peer]:.1f} x CPU; "
+              f"goal <= {goal:g} s on one core: {verdict} by CPU time ({cpu[name]:.3f} s)")
     return 0
 
 
