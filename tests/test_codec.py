@@ -50,7 +50,7 @@ def _check_round_trip(m: Motion, tol: float, data: bytes) -> Motion:
     err = max_world_error(m, d)
     assert err <= tol
     h = read_header(data)
-    assert h["tolerance"] == tol and h["max_error"] == pytest.approx(err, rel=1e-9, abs=1e-300)
+    assert h["tolerance"] == tol and err <= h["max_error"] <= min(err * 1.01, tol)  # 3 digits, rounded up
     _check_skeleton(m.skeleton, d.skeleton, tol)
     assert (d.rate, d.start, d.n_frames, d.up_axis, d.name) == (m.rate, m.start, m.n_frames, m.up_axis, m.name)
     assert sorted(d.translations) == sorted(m.translations)
@@ -321,9 +321,9 @@ def test_value_streams_round_trip(tracks, n, seed, zeros):
 def test_prefix_layout(walk):
     m, _, data = walk
     magic, version, crc = struct.unpack_from("<4sBI", data)
-    assert (magic, version) == (b"MFMC", 2) and crc == zlib.crc32(data[9:])
+    assert (magic, version) == (b"MFMC", 3) and crc == zlib.crc32(data[9:])
     header = read_header(data)
-    assert header["codec"] == "mocapflow-motion" and header["n_frames"] == 524 and header["version"] == 2
+    assert header["codec"] == "mocapflow-motion" and header["n_frames"] == 524 and header["version"] == 3
     assert header["skeleton"]["names"][0] == "Hips" and header["height"] == skeleton_height(m.skeleton)
 
 
@@ -427,12 +427,13 @@ def test_forged_headers_are_format_errors(small, edit):
         decode_motion(_repack(small[1], edit))
 
 
-def _forge2(header: bytes, raw: bytes) -> bytes:
-    """A version-2 stream of the given binary header and integer stream bytes, checksummed as the encoder does."""
+def _forge2(header: bytes, raw: bytes, version: int = cf.VERSION) -> bytes:
+    """A version-2 or -3 stream of the given binary header and integer stream bytes, checksummed as the
+    encoder does."""
     import lzma
 
     body = lzma.compress(header + raw, format=lzma.FORMAT_RAW, filters=cf._FILTERS_V2)
-    return struct.pack("<4sBI", b"MFMC", 2, zlib.crc32(body)) + body
+    return struct.pack("<4sBI", b"MFMC", version, zlib.crc32(body)) + body
 
 
 def test_forged_binary_headers_are_format_errors(small):
@@ -459,7 +460,7 @@ def test_forged_binary_headers_are_format_errors(small):
         decode_motion(_forge2(hb, raw[:-2]))
     body = lzma.compress(hb + raw, format=lzma.FORMAT_RAW, filters=cf._FILTERS_V2)[:-4]
     with pytest.raises(FormatError, match="does not end|corrupt"):
-        decode_motion(struct.pack("<4sBI", b"MFMC", 2, zlib.crc32(body)) + body)
+        decode_motion(struct.pack("<4sBI", b"MFMC", cf.VERSION, zlib.crc32(body)) + body)
 
 
 def test_version_1_streams_still_decode(small):
@@ -476,6 +477,72 @@ def test_version_1_streams_still_decode(small):
     assert h["version"] == 1 and h["height"] == header["height"]
     back, new = decode_motion(old), decode_motion(stream)
     assert np.array_equal(back.rotations, new.rotations) and max_world_error(m, back) <= 0.05
+
+
+def test_version_2_streams_still_decode(small):
+    """A stream of format version 2 (every name and channel as text) reads as the version-3 one does."""
+    m, stream = small
+    header, values = cf.unpack(stream, lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
+                                                  h["n_frames"]))
+    header.pop("version")
+    v2, v3 = cf.header_bytes(header, 2), cf.header_bytes(header, 3)
+    assert len(v3) < len(v2) - 150  # 31 well-known names, standard channels
+    old = _forge2(v2, cf.encode_values(values), 2)
+    assert read_header(old)["version"] == 2 and read_header(old)["skeleton"] == header["skeleton"]
+    back, new = decode_motion(old), decode_motion(stream)
+    assert np.array_equal(back.rotations, new.rotations) and back.skeleton.channels == new.skeleton.channels
+
+
+def test_the_name_table_is_fixed():
+    """The well-known names are part of the format: appended to, never changed (a digest of the table)."""
+    import hashlib
+
+    from mocapflow.io.codec_names import INDEX, NAMES
+
+    assert len(NAMES) == len(set(NAMES)) == len(INDEX) and NAMES[0] == "Hips"
+    assert hashlib.sha256("\n".join(NAMES).encode()).hexdigest()[:16] == "2c9b3fd8033cc93f"
+
+
+@given(st.lists(st.text(alphabet="ab:Hips\u00e9", max_size=12), min_size=1, max_size=8, unique=True),
+       st.booleans())
+@settings(max_examples=60, deadline=None)
+def test_names_round_trip_in_a_version_3_header(names, standard):
+    """Any joint and end-site names (namespaces, table names, empty, non-ASCII) come back from a version-3
+    header; a namespace is written once for a run of names that share it."""
+    j = len(names)
+    sk = {"names": names, "parents": [-1] + list(range(j - 1)), "offsets": [[0.0, 1.0, 0.0]] * j,
+          "orders": ["ZXY"] * j, "channels": [["Zrotation", "Xrotation", "Yrotation"] if standard else ["Xrotation"]] * j,
+          "end_sites": [[j - 1, [0.0, 0.5, 0.0], names[0]]], "unit": ""}
+    h = {"codec": cf.CODEC_NAME, "grid": cf.GRID, "name": "x", "rate": 30.0, "start": 0.0, "up_axis": None,
+         "n_frames": 0, "tolerance": 0.1, "max_error": 0.0, "skeleton": sk, "translations": [],
+         "steps": {"rotation": [0] * j, "translation": []}, "gaps": {"rotation": [], "translation": []}}
+    back, size = cf.parse_header(cf.header_bytes(h))
+    assert back["skeleton"] == sk and size == len(cf.header_bytes(h))
+
+
+def test_mixamo_names_cost_two_bytes_each():
+    """``mixamorig:LeftHandIndex1`` is the namespace (once) and a table index: 2 bytes, not 25."""
+    names = ["mixamorig:Hips", "mixamorig:Spine", "mixamorig:LeftHandIndex1", "Other:Hips", "plain"]
+    coder = cf._Names()
+    sizes = [len(coder.write(n)) for n in names]
+    assert sizes == [1 + 10 + 1, 2, 2, 1 + 6 + 1, 1 + 1 + 5]
+    writer = cf._Names()
+    r = cf._Reader(b"".join(writer.write(n) for n in names))
+    reader = cf._Names()
+    assert [reader.read(r) for _ in names] == names and r.pos == len(r.data)
+
+
+def test_a_name_code_outside_the_table_is_a_format_error(small):
+    header, values = cf.unpack(small[1], lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
+                                                    h["n_frames"]))
+    hb = cf.header_bytes(header)
+    at = len(cf._text(header["name"])) + sum(len(cf._real_bytes(header[k])) for k in ("rate", "start")) + 1 \
+        + len(cf._uvarint(header["n_frames"])) + sum(len(cf._real_bytes(header[k])) for k in ("tolerance", "max_error")) \
+        + len(cf._text(header["skeleton"]["unit"])) + len(cf._uvarint(31))
+    assert hb[at:at + 2] == cf._Names().write("Hips") == b"\x00\x01"   # the first joint: namespace kept, index 0
+    bad = hb[:at + 1] + cf._uvarint(2 * 5000 + 1) + hb[at + 2:]
+    with pytest.raises(FormatError, match="not in the table"):
+        decode_motion(_forge2(bad, cf.encode_values(values)))
 
 
 def _forged_text(stream: bytes, edit) -> bytes:
@@ -542,8 +609,8 @@ def test_not_a_stream():
 
 def test_other_version_is_refused(small):
     bad = bytearray(small[1])
-    bad[4] = 3
-    with pytest.raises(FormatError, match="version 3"):
+    bad[4] = 4
+    with pytest.raises(FormatError, match="version 4"):
         decode_motion(bytes(bad))
 
 
@@ -641,10 +708,11 @@ def test_forged_bodies_with_a_valid_checksum_never_crash(small, data):
 @settings(max_examples=150, deadline=None)
 @given(st.data())
 def test_forged_binary_bodies_never_crash(small, data):
-    """The same for version 2: any binary header and integer stream behind a valid checksum."""
+    """The same for versions 2 and 3: any binary header and integer stream behind a valid checksum."""
     header, values = cf.unpack(small[1], lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
                                                     h["n_frames"]))
-    hb, raw = bytearray(cf.header_bytes(header)), bytearray(cf.encode_values(values))
+    version = data.draw(st.sampled_from([2, 3]))
+    hb, raw = bytearray(cf.header_bytes(header, version)), bytearray(cf.encode_values(values))
     target = data.draw(st.sampled_from(["header", "raw", "both"]))
     for buf in ([hb] if target == "header" else [raw] if target == "raw" else [hb, raw]):
         for _ in range(data.draw(st.integers(1, 3))):
@@ -652,7 +720,7 @@ def test_forged_binary_bodies_never_crash(small, data):
             buf[i] = data.draw(st.integers(0, 255))
         if data.draw(st.booleans()):
             del buf[data.draw(st.integers(0, len(buf) - 1)):]
-    stream = _forge2(bytes(hb), bytes(raw))
+    stream = _forge2(bytes(hb), bytes(raw), version)
     try:
         d = decode_motion(stream)
     except FormatError:

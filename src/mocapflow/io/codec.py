@@ -872,13 +872,26 @@ def _pack(motion: Motion, sk: Skeleton, coded: tuple[_Plan, tuple[list, list]], 
     values = np.concatenate([_flatten(lv_r, len(sk), n), _flatten(lv_t, len(plan.trans), n)])
     header = {
         "codec": CODEC_NAME, "name": motion.name, "rate": motion.rate, "start": motion.start,
-        "up_axis": motion.up_axis, "n_frames": n, "tolerance": tol, "max_error": err,
+        "up_axis": motion.up_axis, "n_frames": n, "tolerance": tol, "max_error": _rounded_up(err, tol),
         "skeleton": _skeleton_dict(sk),
         "translations": sorted(plan.trans), "grid": _GRID,
         "steps": {"rotation": plan.krot.tolist(), "translation": plan.ktr.tolist()},
         "gaps": gaps,
     }
     return fmt.pack(header, values)
+
+
+def _rounded_up(err: float, tol: float) -> float:
+    """``err`` rounded up to 3 significant digits (3 bytes in the header, not 9), but not above ``tol``."""
+    if err <= 0.0 or not math.isfinite(err):
+        return err
+    e = math.floor(math.log10(err)) - 2
+    if e < -300:
+        return err
+    up = float(f"{math.ceil(err / 10.0 ** e)}e{e}")
+    while up < err:
+        up = float(f"{round(up / 10.0 ** e) + 1}e{e}")
+    return min(up, tol)
 
 
 def read_header(data) -> dict:

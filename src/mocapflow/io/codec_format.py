@@ -1,10 +1,10 @@
 """The byte layout of a compressed motion (``.mfc``): framing, checksum, header and integer stream.
 
-A stream of version 2 (:data:`VERSION`, written) is, in order (integers little-endian)::
+A stream of version 3 (:data:`VERSION`, written) or 2 is, in order (integers little-endian)::
 
     offset  size  field
     0       4     magic  b"MFMC"
-    4       1     format version, 2
+    4       1     format version, 3 (or 2)
     5       4     CRC-32 (zlib.crc32) of the body, every byte that follows
     9       ...   body: raw LZMA2 (no container; preset 9e, 1 MiB window, lc 1, lp 0, pb 0) of
                   the binary header (:func:`header_bytes`) followed by the integer stream
@@ -12,7 +12,11 @@ A stream of version 2 (:data:`VERSION`, written) is, in order (integers little-e
 The header is a sequence of LEB128 varints (signed ones zig-zag mapped), UTF-8 names behind
 their length, and reals written exactly as their shortest decimal (``zigzag(m)·32 + e + 16``
 for ``m·10^e``; 31 and the 8 IEEE bytes when there is none): one LZMA2 stream for header and
-payload costs less than two, and the names and the skeleton compress with the samples.
+payload costs less than two, and the names and the skeleton compress with the samples. Version 3
+differs from version 2 in two fields only: a name is its namespace when it changes, then its index
+in the table of well-known joint names (:mod:`mocapflow.io.codec_names`) or its text; a joint whose
+channels are the usual BVH layout (its rotations in its Euler order, after the three positions or
+not) has one code for them.
 Version 1 streams (a 17-byte prefix with both lengths, a DEFLATE JSON header, a separate LZMA2
 payload) are still read.
 
@@ -50,6 +54,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mocapflow.errors import FormatError, ParameterError
+from mocapflow.io import codec_names as _names
 
 __all__ = ["MAGIC", "VERSION", "VERSIONS", "PREFIX", "PREFIX_V1", "HEADER_LIMIT", "CHANNELS", "ORDERS", "CODEC_NAME",
            "GRID", "STEP_EXPONENTS", "MAX_TRACK_SAMPLES", "pack", "unpack", "read_header", "check_header",
@@ -58,19 +63,19 @@ __all__ = ["MAGIC", "VERSION", "VERSIONS", "PREFIX", "PREFIX_V1", "HEADER_LIMIT"
 #: The four bytes a ``.mfc`` stream starts with.
 MAGIC = b"MFMC"
 #: The version of the stream written (see :data:`VERSIONS` for those read).
-VERSION = 2
-VERSIONS = (1, 2)
+VERSION = 3
+VERSIONS = (1, 2, 3)
 """The versions this module reads (it writes :data:`VERSION`)."""
 PREFIX = struct.Struct("<4sBI")
-"""Version 2: magic, version, CRC-32 of the body (everything after the prefix)."""
+"""Versions 2 and 3: magic, version, CRC-32 of the body (everything after the prefix)."""
 PREFIX_V1 = struct.Struct("<4sBIII")
 """Version 1: magic, version, header length, payload length, CRC-32."""
 HEADER_LIMIT = 1 << 24
-"""Largest binary header (bytes inflated) a version-2 stream may have: names of 16 MiB are not a motion."""
+"""Largest binary header (bytes inflated) a version-2 or -3 stream may have: names of 16 MiB are not a motion."""
 CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
-"""Channel names a version-2 header stores as one byte (others as text)."""
+"""Channel names a binary header stores as one byte (others as text)."""
 ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
-"""Intrinsic Euler orders, by their one-byte code in a version-2 header."""
+"""Intrinsic Euler orders, by their one-byte code in a binary header."""
 #: The codec's name, written in the stream's header.
 CODEC_NAME = "mocapflow-motion"
 GRID = 16
@@ -85,7 +90,7 @@ _FILTERS = [{"id": lzma.FILTER_LZMA2, "preset": 9 | lzma.PRESET_EXTREME, "dict_s
 filter chain); encoding then needs tens of MB of memory, not preset 9's 674 MiB."""
 _FILTERS_V2 = [{"id": lzma.FILTER_LZMA2, "preset": 9 | lzma.PRESET_EXTREME, "dict_size": 1 << 20,
                 "lc": 1, "lp": 0, "pb": 0}]
-"""Version 2: one literal context bit and no position bits (measured 0.5-4 % smaller on the bench clips)."""
+"""Versions 2 and 3: one literal context bit and no position bits (measured 0.5-4 % smaller on the bench clips)."""
 
 
 def sniff(head: bytes) -> bool:
@@ -168,14 +173,14 @@ def decode_values(raw: bytes, tracks: int, n: int, offset: int = 0) -> NDArray[n
 
 
 def pack(header: dict, values: NDArray) -> bytes:
-    """The version-2 stream of ``header`` (the fields of :func:`check_header`) and the integer
+    """The stream (version :data:`VERSION`) of ``header`` (the fields of :func:`check_header`) and the integer
     ``values`` (tracks, 3, n): the binary header and the integer stream through one LZMA2 stream."""
     body = lzma.compress(header_bytes(header) + encode_values(values), format=lzma.FORMAT_RAW,
                          filters=_FILTERS_V2)
     return PREFIX.pack(MAGIC, VERSION, zlib.crc32(body)) + body
 
 
-# ---------------------------------------------------------------- the binary header (version 2)
+# ---------------------------------------------------------------- the binary header (versions 2 and 3)
 def _uvarint(v: int) -> bytes:
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
         raise ParameterError(f"a header field must be a non-negative integer here; got {v!r}")
@@ -221,24 +226,69 @@ def _real_bytes(x: float) -> bytes:
     return _uvarint((2 * m if m >= 0 else -2 * m - 1) * 32 + e + 16)
 
 
-def header_bytes(h: dict) -> bytes:
-    """The binary header of version 2: varints, exact decimal reals, names as UTF-8 (``docs/codec.md``)."""
+def _default_channels(order: str, position: bool) -> list[str]:
+    """The channels of a joint in the usual BVH layout: its rotations in its Euler order, after the
+    three positions when it has them."""
+    return (list(CHANNELS[:3]) if position else []) + [f"{axis}rotation" for axis in order]
+
+
+class _Names:
+    """Joint and end-site names of a version-3 header: the namespace (up to the last colon) written
+    when it changes, then the rest as its index in :data:`~mocapflow.io.codec_names.NAMES` or as text."""
+
+    def __init__(self):
+        self.space = ""
+
+    def write(self, name: str) -> bytes:
+        cut = name.rfind(":") + 1
+        space, rest = name[:cut], name[cut:]
+        out = b"\x00" if space == self.space else _uvarint(1 + len(space.encode("utf-8"))) + space.encode("utf-8")
+        self.space = space
+        i = _names.INDEX.get(rest)
+        return out + (_uvarint(2 * i + 1) if i is not None else _uvarint(2 * len(rest.encode("utf-8"))) +
+                      rest.encode("utf-8"))
+
+    def read(self, r: "_Reader") -> str:
+        size = r.count("a namespace's length", len(r.data) - r.pos + 1)
+        if size:
+            self.space = r.utf8(size - 1)
+        t = r.uvarint()
+        if t & 1:
+            if t >> 1 >= len(_names.NAMES):
+                raise _Bad(f"name code {t >> 1} is not in the table of {len(_names.NAMES)} names")
+            return self.space + _names.NAMES[t >> 1]
+        if t >> 1 > len(r.data) - r.pos:
+            raise _Bad("a name runs past the header")
+        return self.space + r.utf8(t >> 1)
+
+
+def header_bytes(h: dict, version: int = VERSION) -> bytes:
+    """The binary header of version 2 or 3: varints, exact decimal reals, names (``docs/codec.md``).
+
+    Version 3 writes well-known names and repeated namespaces as numbers and the usual channel layouts
+    as one code per joint; version 2 writes every name and channel in full.
+    """
     sk = h["skeleton"]
     j = len(sk["names"])
+    name = _Names().write if version >= 3 else _text
     out = [_text(h.get("name", "")), _real_bytes(h["rate"]), _real_bytes(h["start"]),
            bytes([(None, "x", "y", "z").index(h.get("up_axis"))]), _uvarint(h["n_frames"]),
            _real_bytes(h["tolerance"]), _real_bytes(h["max_error"]), _text(sk["unit"]), _uvarint(j)]
     for i in range(j):
-        out.append(_text(sk["names"][i]) + _uvarint(i - sk["parents"][i]) + bytes([ORDERS.index(sk["orders"][i])]))
+        out.append(name(sk["names"][i]) + _uvarint(i - sk["parents"][i]) + bytes([ORDERS.index(sk["orders"][i])]))
         out += [_real_bytes(v) for v in sk["offsets"][i]]
     chans = sk["channels"]
     out.append(_uvarint(1 if chans else 0))
-    for c in chans:
-        out.append(_uvarint(len(c)))
+    for i, c in enumerate(chans):
+        layout = [_default_channels(sk["orders"][i], p) for p in (False, True)] if version >= 3 else []
+        if list(c) in layout:
+            out.append(_uvarint(layout.index(list(c))))
+            continue
+        out.append(_uvarint(len(c) + (2 if version >= 3 else 0)))
         out += [bytes([CHANNELS.index(x)]) if x in CHANNELS else bytes([255]) + _text(x) for x in c]
     out.append(_uvarint(len(sk["end_sites"])))
-    for parent, offset, name in sk["end_sites"]:
-        out.append(_uvarint(parent) + _text(name))
+    for parent, offset, site in sk["end_sites"]:
+        out.append(_uvarint(parent) + name(site))
         out += [_real_bytes(v) for v in offset]
     tj = h["translations"]
     out.append(_uvarint(len(tj)) + b"".join(_uvarint(t) for t in tj))
@@ -283,7 +333,11 @@ class _Reader:
         return v
 
     def text(self) -> str:
-        size = self.count("a name's length", len(self.data) - self.pos)
+        return self.utf8(self.count("a name's length", len(self.data) - self.pos))
+
+    def utf8(self, size: int) -> str:
+        if size > len(self.data) - self.pos:
+            raise _Bad("a name runs past the header")
         self.pos += size
         try:
             return self.data[self.pos - size:self.pos].decode("utf-8")
@@ -302,12 +356,14 @@ class _Reader:
         return float(f"{m}e{t % 32 - 16}")
 
 
-def parse_header(data: bytes) -> tuple[dict, int]:
-    """The header dict of a version-2 body (the same fields as version 1) and its length in bytes.
+def parse_header(data: bytes, version: int = VERSION) -> tuple[dict, int]:
+    """The header dict of a version-2 or -3 body (the same fields as version 1) and its length in bytes.
 
     Raises :class:`_Bad` for a header that ends early or holds a value out of range.
     """
     r = _Reader(data)
+    coder = _Names()
+    name = (lambda: coder.read(r)) if version >= 3 else r.text
     h = {"codec": CODEC_NAME, "grid": GRID, "name": r.text(), "rate": r.real(), "start": r.real()}
     axis = r.byte()
     if axis > 3:
@@ -317,7 +373,7 @@ def parse_header(data: bytes) -> tuple[dict, int]:
     j = r.count("the joint count", len(data))
     names, parents, orders, offsets = [], [], [], []
     for i in range(j):
-        names.append(r.text())
+        names.append(name())
         parents.append(i - r.uvarint())
         o = r.byte()
         if o >= len(ORDERS):
@@ -326,16 +382,21 @@ def parse_header(data: bytes) -> tuple[dict, int]:
         offsets.append([r.real(), r.real(), r.real()])
     channels = []
     if r.uvarint():
-        for _ in range(j):
+        for i in range(j):
+            count = r.count("a channel count", 66 if version >= 3 else 64)
+            if version >= 3 and count < 2:
+                channels.append(_default_channels(orders[i], count == 1))
+                continue
             row = []
-            for _ in range(r.count("a channel count", 64)):
+            for _ in range(count - (2 if version >= 3 else 0)):
                 c = r.byte()
                 row.append(CHANNELS[c] if c < len(CHANNELS) else r.text() if c == 255 else _bad(f"channel code {c}"))
             channels.append(row)
     ends = []
     for _ in range(r.count("the end-site count", len(data))):
-        parent, name = r.uvarint(), r.text()
-        ends.append([parent, [r.real(), r.real(), r.real()], name])
+        parent = r.uvarint()
+        site = name()
+        ends.append([parent, [r.real(), r.real(), r.real()], site])
     sk.update(names=names, parents=parents, offsets=offsets, orders=orders, channels=channels, end_sites=ends)
     h["skeleton"] = sk
     tj = [r.uvarint() for _ in range(r.count("the translation track count", len(data)))]
@@ -449,7 +510,7 @@ def check_header(h, offset: int = PREFIX.size) -> None:
         _real(_field(h, "start"), "start (s)")
         _real(_field(h, "tolerance"), "tolerance", positive=True)
         _real(_field(h, "max_error"), "max_error", nonnegative=True)
-        if "height" in h:  # version 1 only (version 2 readers compute it from the skeleton)
+        if "height" in h:  # version 1 only (later readers compute it from the skeleton)
             _real(h["height"], "height", nonnegative=True)
         n = _int(_field(h, "n_frames"), "n_frames", 0)
         j = _skeleton(_field(h, "skeleton"))
@@ -482,7 +543,7 @@ def check_header(h, offset: int = PREFIX.size) -> None:
 
 def _frame(data) -> tuple[dict, bytes, int, object]:
     """Check the framing and CRC; return the header, what follows it and its offset, and how to
-    inflate that (version 1: the raw LZMA2 payload; version 2: the rest of the body already
+    inflate that (version 1: the raw LZMA2 payload; versions 2 and 3: the rest of the body already
     inflated, with the decompressor to go on)."""
     if not isinstance(data, (bytes, bytearray, memoryview)):
         raise FormatError(f"a compressed motion is bytes, got {type(data).__name__}")
@@ -508,11 +569,11 @@ def _frame(data) -> tuple[dict, bytes, int, object]:
     except lzma.LZMAError as exc:
         raise FormatError(f"corrupt compressed motion: {exc}", offset=PREFIX.size) from None
     try:
-        header, size = parse_header(raw)
+        header, size = parse_header(raw, version)
     except _Bad as exc:
         raise FormatError(f"corrupt compressed motion header: {exc}", offset=PREFIX.size) from None
     check_header(header)
-    header["version"] = 2
+    header["version"] = version
     return header, raw[size:], PREFIX.size, dec
 
 
