@@ -48,7 +48,7 @@ def test_compress_then_decompress_a_file(clip, tmp_path, capsys):
     assert max_world_error(m, mio.read(str(back)).motion) <= tol * (1 + 1e-6)
     assert main(["info", str(out)]) == 0
     info = capsys.readouterr().out
-    assert "Format:    MFC" in info and "Frames:    60" in info and "stream version 2" in info
+    assert "Format:    MFC" in info and "Frames:    60" in info and "stream version 3" in info
     assert "Tolerance: " in info and "0.1% of the skeleton height" in info
 
 
