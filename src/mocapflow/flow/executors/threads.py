@@ -66,7 +66,7 @@ class ThreadExecutor(Executor):
     def window(self) -> int:
         """Items the scheduler keeps in work (asked at each admission): per thread, :data:`FED_S` over the
         mean time of a job, at least 2 and at most 16."""
-        return self.workers * min(16, max(2, int(FED_S / self._job_s)))
+        return self.workers * min(16, max(2, int(FED_S / max(self._job_s, 1e-9))))  # a clock may tell 0
 
     def start(self, deliver, emit, token, *, recipe=None) -> None:
         super().start(deliver, emit, token, recipe=recipe)
