@@ -238,6 +238,9 @@ def test_a_wire_dropped_on_an_occupied_input_replaces_its_link_in_one_undo_step(
     page.keyboard.press("Control+z")
     page.wait_for_function("() => !window.__mocapflow.getDoc().edges.some(e => e.from.node === 'src' && e.to.node === 'bw')")
     assert edges_of(doc(page)) == before
+    # the help says so
+    click_seen(page, page.get_by_test_id("btn-help"))
+    assert "the new wire replaces it" in page.get_by_test_id("help-dialog").inner_text()
 
 
 # ---- 7. a new comment covers no node's title --------------------------------------------------------------

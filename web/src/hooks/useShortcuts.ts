@@ -37,6 +37,7 @@ export const SHORTCUTS: Shortcut[] = [
 export const GESTURES: [string, string][] = [
   ["double-click the canvas", "search for a node to add there"],
   ["drop a wire on empty canvas", "search for a node that fits the wire, connected"],
+  ["drop a wire on an input that has one", "the new wire replaces it (the input glows yellow)"],
   ["right-click", "the menu of the canvas, a node or a wire"],
   ["click an output pin (after a run)", "view it; Shift+click adds it to the last plot"],
   ["double-click a group / a sink", "open the group / view the sink"],
