@@ -256,7 +256,7 @@ def test_the_docs_have_a_page_per_node(tmp_path):
             in lowpass)
     assert "`mocapflow.Markers \\| mocapflow.VectorChannel" in lowpass          # union types kept in one cell
     folder = (src / "api" / "nodes" / "mocapflow.io.folder.md").read_text(encoding="utf-8")
-    assert "rows in a results table say which file they came from" in folder  # the whole docstring
+    assert "say which file they came from (``source``)" in folder  # the whole docstring, to its end
     assert "data/\\*\\*/\\*.bvh" in folder and "None: the node makes its items" in folder
     gait = (src / "api" / "nodes" / "gait.detect_events_markers.md").read_text(encoding="utf-8")
     assert "provided by: `mocapflow-gait`" in gait and "`mocapflow.Markers \\| mocapflow.Recording`" in gait
