@@ -3,9 +3,9 @@
 state of a real ``mocapflow.show(motion)`` and a command call answered the way MocapflowWidget answers it,
 held back until the test lets the kernel answer.
 
-Until then each view shows the widget's still image and says what it waits for (a reopened notebook's
-views stay so); once answered, the front end is asked for once for the page and both views draw the live
-player, each having asked for its data.
+Until then each view says what it waits for; the front end is asked for once for the page, and once it
+is answered both views draw the live player, each having asked for its data. (A reopened notebook, whose
+views no kernel answers, shows each output's image instead: tests/test_notebook_reopen.py.)
 """
 
 from __future__ import annotations
@@ -57,7 +57,6 @@ for (const id of ["a", "b"]) loader.render({model: model(), el: document.getElem
 @pytest.fixture(scope="module")
 def page():
     w = mocapflow.show(io.read(samples.path("bvh/cmu_12_01_walk.bvh")).motion)
-    w._repr_mimebundle_()                                          # as a notebook displays it: _still is drawn
     given = {"state": w.get_state(), "previews": w.previews}
     files = {"/": (PAGE.encode(), "text/html"), "/state.json": (json.dumps(given).encode(), "application/json"),
              "/loader.js": (W.LOADER.read_bytes(), "text/javascript"),
@@ -81,19 +80,15 @@ def page():
         browser.close()
 
 
-def test_the_still_until_the_kernel_answers_then_the_live_views(page):
-    page.wait_for_function("() => document.querySelectorAll('img[data-mocapflow-still]').length === 2 && "
-                           "[...document.querySelectorAll('img[data-mocapflow-still]')].every((i) => i.complete)")
-    sizes = page.evaluate("() => [...document.querySelectorAll('img[data-mocapflow-still]')]"
-                          ".map((i) => [i.naturalWidth, i.naturalHeight])")
-    assert sizes == [[720, 240], [720, 240]]                        # the PNG drawn by display.still
+def test_one_code_request_then_the_live_views(page):
+    page.wait_for_function("() => window.asked?.length === 1")
     for view in ("#a", "#b"):
-        assert "waiting for the kernel" in page.inner_text(view)
+        assert page.inner_text(view) == "mocapflow: waiting for the kernel, which sends this view's code and data…"
     assert page.evaluate("() => window.asked") == ["_code"]       # one request for the page's two views
     page.evaluate("() => window.answer()")
     for view in ("#a", "#b"):
         page.wait_for_selector(f"{view}.mocapflow-widget [data-testid=player-canvas]")
         page.wait_for_selector(f"{view}.mocapflow-widget [data-testid=mfw-plot] .u-over")
-    assert page.evaluate("() => document.querySelectorAll('img[data-mocapflow-still]').length") == 0
+        assert "waiting for the kernel" not in page.inner_text(view)
     assert page.evaluate("() => window.asked") == ["_code", "_payload", "_payload"]
     assert page.evaluate("() => document.querySelectorAll('style[data-mocapflow-widget]').length") == 1

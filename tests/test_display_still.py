@@ -2,8 +2,8 @@
 and the still image beside its widget view (src/mocapflow/display/still.py).
 
 The synced state (what nbclient and JupyterLab store in a notebook's metadata) is small: the loader as
-``_esm``, not the 1.5 MB bundle, no samples, and the still image; the bundle and the data come by anywidget
-commands (the commands answer what the built files and the payloads hold). Each output's mime bundle carries a PNG
+``_esm``, not the 1.5 MB bundle, and no samples; the bundle and the data come by anywidget commands (the
+commands answer what the built files and the payloads hold). Each output's mime bundle carries a PNG
 drawn from the payloads: decoded, its size and its pixels are checked (the curves' colours are there,
 a run's failed node is drawn in the failed colour).
 """
@@ -53,15 +53,14 @@ def motion():
 
 def test_the_saved_state_holds_the_loader_not_the_bundle_nor_the_samples(motion):
     w = mocapflow.show(motion)
-    data, _ = w._repr_mimebundle_()
+    w._repr_mimebundle_()                                            # displayed, as in a notebook
     state = w.get_state()
     assert state["_esm"] == W.LOADER.read_text(encoding="utf-8") and len(state["_esm"]) < 4000
     assert "previews" not in state and "graph" not in state
-    assert state["_still"] == data["image/png"] and len(state["_still"]) < 100_000   # shown until the kernel answers
-    assert len(json.dumps({**state, "_still": ""})) < 7000          # the rest of the synced state
+    assert len(json.dumps(state)) < 6000                            # the whole synced state, samples excluded
     assert state["labels"] == ["cmu_12_01_walk"] and state["views"] == ["player", "plot"]
     g = mocapflow.show(_graph())
-    assert "graph" not in g.get_state() and len(json.dumps(g.get_state())) < 7000
+    assert "graph" not in g.get_state() and len(json.dumps(g.get_state())) < 6000
 
 
 def test_the_code_command_answers_the_built_bundle_keyed_by_its_hash(motion):

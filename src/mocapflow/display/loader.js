@@ -1,11 +1,11 @@
-// The front-end module anywidget stores in every mocapflow.show widget (its `_esm`): 3 KB that ask
+// The front-end module anywidget stores in every mocapflow.show widget (its `_esm`): 2 KB that ask
 // the running kernel for the real one (static/widget.js, 1.5 MB, and widget.css) by an
 // anywidget command, so that a saved notebook does not hold a copy of the bundle per output
 // (src/mocapflow/display/widget.py says why). The code is fetched once per page and bundle version;
 // each widget imports it from its own blob URL, so each has its own module state (time cursor, run
-// store) as before. Until the kernel answers the view shows the widget's still image (`_still`) and says
-// what it waits for: without a kernel (a reopened notebook's saved view) it is never answered; static
-// viewers show the output's image/png instead.
+// store) as before. Until the kernel answers, the view says what it waits for; without a kernel object
+// behind the view the request is never answered, and the pages that have none (static viewers, and
+// JupyterLab for a reopened notebook) show the output's image/png instead of this view.
 const CACHE = Symbol.for("mocapflow.widget.code");
 
 function code(version, invoke, signal) {
@@ -27,35 +27,14 @@ function code(version, invoke, signal) {
   return cache.get(version);
 }
 
-/** What the view shows until the kernel has answered: the widget's still image (its `_still`, a PNG in
- * base64, when Python has drawn it) above a line saying what it waits for. */
-function waiting(el, still) {
-  el.textContent = "";
-  if (still) {
-    const img = document.createElement("img");
-    img.src = `data:image/png;base64,${still}`;
-    img.alt = "mocapflow: a still image of this view";
-    img.style.maxWidth = "100%";
-    img.dataset.mocapflowStill = "";
-    el.appendChild(img);
-  }
-  const note = document.createElement("div");
-  note.style.cssText = "padding: 4px 8px; font-size: 12px; color: #666";
-  // a reopened notebook's saved view has no kernel object to answer it: running its cell again draws it
-  note.textContent = "mocapflow: waiting for the kernel, which sends this view's code and data " +
-    "(in a reopened notebook, run the cell again)…";
-  el.appendChild(note);
-  return note;
-}
-
 async function render({ model, el, experimental, signal }) {
   const alive = signal ?? new AbortController().signal;   // the view's life: no time limit on a busy kernel
-  const note = waiting(el, model.get("_still"));
+  el.textContent = "mocapflow: waiting for the kernel, which sends this view's code and data…";
   let js;
   try {
     js = await code(model.get("_bundle"), experimental.invoke, alive);
   } catch (err) {
-    if (!alive.aborted) note.textContent = `mocapflow: no answer from the kernel (${err}); run the cell again.`;
+    if (!alive.aborted) el.textContent = `mocapflow: no answer from the kernel (${err}); run the cell again.`;
     return;
   }
   const url = URL.createObjectURL(new Blob([js], { type: "text/javascript" }));

@@ -18,10 +18,8 @@ kernel for the bundle by an anywidget command (``_code``, once per page and bund
 ``_bundle``, its SHA-256) and the bundle asks for its data (``_payload``: ``previews`` or ``graph``, plain
 Python traits, asked again when ``_revision`` changes). A saved notebook keeps the small traits and,
 beside each widget view, a PNG of it (:mod:`mocapflow.display.still`) that pages without a kernel (the
-docs, nbviewer, GitHub) show; the live view needs its kernel, which is where its data is anyway. The same
-PNG is the ``_still`` trait (tens of kB): the view shows it until the kernel answers, so a notebook reopened
-in JupyterLab, whose saved views have no kernel object behind them, shows each widget's image (running the
-cell again makes it live).
+docs, nbviewer, GitHub) show, and so does JupyterLab for a reopened notebook (its widgets are not in the new
+kernel); the live view needs its kernel, which is where its data is anyway (running the cell again).
 
 Why anywidget: it is the front-end standard for Jupyter widgets today (the "AnyWidget Front-End Module"
 spec): a widget is one ES module with a ``render({model, el})`` function, shipped as a file in the Python
@@ -235,7 +233,6 @@ def widget_class():
         _esm = LOADER
         _bundle = traitlets.Unicode(version).tag(sync=True)
         _revision = traitlets.Int(0).tag(sync=True)
-        _still = traitlets.Unicode("").tag(sync=True)
         view = traitlets.Unicode("timed").tag(sync=True)
         previews = traitlets.List([])
         labels = traitlets.List([]).tag(sync=True)
@@ -259,8 +256,7 @@ def widget_class():
             return {"previews": self.previews, "graph": self.graph}, []
 
         def _repr_mimebundle_(self, **kwargs):
-            """anywidget's widget view, with the PNG of :mod:`mocapflow.display.still` beside it (``image/png``)
-            and in ``_still``, which the view shows until the kernel has answered."""
+            """anywidget's widget view, with the PNG of :mod:`mocapflow.display.still` beside it (``image/png``)."""
             bundle = super()._repr_mimebundle_(**kwargs)
             if bundle is None:
                 return None
@@ -268,7 +264,7 @@ def widget_class():
             from mocapflow.display import still
 
             image = still.graph_png(self.graph) if self.view == "graph" else still.timed_png(self.previews, self.labels)
-            self._still = data["image/png"] = base64.b64encode(image).decode("ascii")
+            data["image/png"] = base64.b64encode(image).decode("ascii")
             return data, metadata
 
         def __repr__(self) -> str:
