@@ -190,12 +190,21 @@ def _pattern(pos: np.ndarray, m: int, d: int, a: int, b: int, ends: tuple[int, .
     return _blend_out(pos[lo:hi, d], pos, m, a, b, ends)
 
 
+def _centroid(x: np.ndarray) -> np.ndarray:
+    """``x.mean(axis=-2)`` of ``(..., K, 3)`` positions, summed marker by marker as numpy sums that
+    axis (the same value), 2 x faster than numpy's reduction there."""
+    total = x[..., 0, :].copy()
+    for k in range(1, x.shape[-2]):
+        total += x[..., k, :]
+    return total / x.shape[-2]
+
+
 def _kabsch(ref: np.ndarray, cur: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rotation ``R`` and centroids with ``cur ≈ (ref - ref_c) @ R.T + cur_c``; ``ref``, ``cur``
     ``(..., K, 3)``, broadcast against each other."""
-    ref_c, cur_c = ref.mean(axis=-2, keepdims=True), cur.mean(axis=-2, keepdims=True)
+    ref_c, cur_c = _centroid(ref)[..., None, :], _centroid(cur)[..., None, :]
     h = np.swapaxes(ref - ref_c, -1, -2) @ (cur - cur_c)
-    u, _, vt = np.linalg.svd(h)
+    u, _, vt = np.linalg.svd(h, full_matrices=False)  # square: the same factors, less work
     v_ut = np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2)  # the rotation when it is one (det +1)
     vt[..., 2, :] *= np.sign(_det3(v_ut))[..., None]  # a reflection: flip the least singular direction
     return np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2), ref_c, cur_c
@@ -220,15 +229,6 @@ def _rigid(pos: np.ndarray, m: int, cluster: Sequence[int], a: int, b: int, ends
         w = (np.arange(a - lo, b - lo) / (hi - lo - 1))[:, None]
         return out[0] * (1 - w) + out[1] * w
     return out[0]
-
-
-def _centroid(x: np.ndarray) -> np.ndarray:
-    """``x.mean(axis=1)`` of ``(N, K, 3)`` positions, summed marker by marker as numpy sums that axis
-    (the same value), 2 x faster than numpy's reduction there."""
-    total = x[:, 0].copy()
-    for k in range(1, x.shape[1]):
-        total += x[:, k]
-    return total / x.shape[1]
 
 
 class _LowRank:
@@ -460,7 +460,9 @@ def _test_errors(ctx: _Context, candidates: dict, trials, ends: tuple[int, ...],
                     continue
                 got = ctx.fill(method, s, e, like, donors, exclude=(s - 1, e + 1))
                 if got is not None:
-                    errs[method] = float(np.mean(np.sum((got - truth) ** 2, axis=1)))
+                    d = got - truth
+                    d *= d
+                    errs[method] = float(np.mean(d[:, 0] + d[:, 1] + d[:, 2]))  # as np.sum(axis=1), faster
         finally:
             pos[s:e, m], valid[s:e, m] = truth, True  # ... and put back
         out.append(errs)
