@@ -32,7 +32,7 @@ HELD = frozenset({
     "mocapflow.flow", "mocapflow.io.dataset", "mocapflow.server", "mocapflow.server.api_runs",
     "mocapflow.server.static", "mocapflow_gait.model", "mocapflow_gait.report", "mocapflow.quaternion",
     "mocapflow.lifting", "mocapflow.data.channel", "mocapflow.data.motion", "mocapflow.data.markers",
-    "mocapflow.data.table",
+    "mocapflow.data.table", "mocapflow.registry", "mocapflow.flow.graph", "mocapflow.flow.spec",
 })
 """The modules whose public functions and methods document every parameter."""
 

@@ -139,6 +139,31 @@ class Registry:
 
         The same object again is a no-op; the same origin with the same code (or with
         ``replace=True``) replaces the entry; anything else raises :class:`RegistryConflict`.
+
+        Parameters
+        ----------
+        kind : str
+            One of :data:`KINDS` (``"node"``, ``"format"``, ``"type"``, ...).
+        ident : str
+            Its id within the kind.
+        obj : object
+            What to register.
+        origin : str, keyword-only
+            Who registers it: ``"mocapflow"``, a plug-in's distribution, a module.
+        replace : bool, keyword-only
+            Whether to replace an entry of another origin or code.
+
+        Returns
+        -------
+        object
+            ``obj``.
+
+        Raises
+        ------
+        RegistryConflict
+            If another origin, or other code, holds ``(kind, ident)`` and ``replace`` is false.
+        ParameterError
+            If ``kind`` is not one of :data:`KINDS`.
         """
         if kind not in self._tables:
             raise ParameterError(f"unknown registry kind {kind!r}; known: {', '.join(KINDS)}")
@@ -159,35 +184,109 @@ class Registry:
 
     def get(self, kind: str, ident: str, default: Any = None, *, load: bool = True) -> Any:
         """The object registered under ``(kind, ident)``, or ``default`` (``load=False``: without
-        running the loaders first, for code that registers while they run)."""
+        running the loaders first, for code that registers while they run).
+
+        Parameters
+        ----------
+        kind : str
+            One of :data:`KINDS` (``"node"``, ``"format"``, ``"type"``, ...).
+        ident : str
+            Its id within the kind.
+        default : object
+            What to return when nothing is registered there.
+        load : bool, keyword-only
+            Whether to run the pending loaders (plug-ins) first.
+
+        Returns
+        -------
+        object
+        """
         if load:
             self.ensure_loaded()
         entry = self._tables[kind].get(ident)
         return default if entry is None else entry.obj
 
     def origin(self, kind: str, ident: str) -> str | None:
-        """Who registered ``(kind, ident)``, or ``None``."""
+        """Who registered ``(kind, ident)``, or ``None``.
+
+        Parameters
+        ----------
+        kind : str
+            One of :data:`KINDS` (``"node"``, ``"format"``, ``"type"``, ...).
+        ident : str
+            Its id within the kind.
+
+        Returns
+        -------
+        str or None
+        """
         self.ensure_loaded()
         entry = self._tables[kind].get(ident)
         return None if entry is None else entry.origin
 
     def has(self, kind: str, ident: str) -> bool:
-        """Whether an object of ``kind`` is registered under ``ident`` (loads the registry first)."""
+        """Whether an object of ``kind`` is registered under ``ident`` (loads the registry first).
+
+        Parameters
+        ----------
+        kind : str
+            One of :data:`KINDS` (``"node"``, ``"format"``, ``"type"``, ...).
+        ident : str
+            Its id within the kind.
+
+        Returns
+        -------
+        bool
+        """
         self.ensure_loaded()
         return ident in self._tables[kind]
 
     def entries(self, kind: str, *, load: bool = True) -> list[Entry]:
-        """The entries of one kind, in registration order (``load``: as in :meth:`get`)."""
+        """The entries of one kind, in registration order (``load``: as in :meth:`get`).
+
+        Parameters
+        ----------
+        kind : str
+            One of :data:`KINDS`.
+        load : bool, keyword-only
+            Whether to run the pending loaders first.
+
+        Returns
+        -------
+        list of Entry
+        """
         if load:
             self.ensure_loaded()
         return list(self._tables[kind].values())
 
     def objects(self, kind: str) -> Iterator[Any]:
-        """The objects registered under ``kind``, in registration order."""
+        """The objects registered under ``kind``, in registration order.
+
+        Parameters
+        ----------
+        kind : str
+            One of :data:`KINDS`.
+
+        Returns
+        -------
+        iterator
+        """
         return (e.obj for e in self.entries(kind))
 
     def derived(self, key: Any, make: Callable[["Registry"], Any]) -> Any:
-        """``make(self)``, computed again only after the registry changed (for views' indexes)."""
+        """``make(self)``, computed again only after the registry changed (for views' indexes).
+
+        Parameters
+        ----------
+        key : hashable
+            Names what ``make`` computes (one cached value per key).
+        make : callable
+            ``make(registry)`` computes the value.
+
+        Returns
+        -------
+        object
+        """
         self.ensure_loaded()
         hit = self._derived.get(key)
         if hit is None or hit[0] != self.version:
@@ -195,7 +294,13 @@ class Registry:
         return hit[1]
 
     def remember_module(self, module: str) -> None:
-        """Note a node module imported into this registry, so that workers import it too."""
+        """Note a node module imported into this registry, so that workers import it too.
+
+        Parameters
+        ----------
+        module : str
+            The module's dotted name.
+        """
         if self.recipe is not None and module not in self.recipe.modules:
             self.recipe = Recipe(self.recipe.plugins, self.recipe.modules + (module,))
 
@@ -222,7 +327,13 @@ _state_lock = threading.Lock()
 
 def install_builder(builder: Callable[[Recipe], Registry]) -> None:
     """Set the function that makes a registry from a recipe (``mocapflow/__init__.py`` installs
-    ``mocapflow.session.registry_for``)."""
+    ``mocapflow.session.registry_for``).
+
+    Parameters
+    ----------
+    builder : callable
+        ``builder(recipe)`` returns a loaded :class:`Registry`.
+    """
     global _builder
     _builder = builder
 
@@ -250,6 +361,16 @@ def adopt(recipe: Recipe | None) -> Registry:
     that the plug-ins and node modules it names are imported before any job of the run is unpickled.
 
     ``None`` keeps the default registry as it is.
+
+    Parameters
+    ----------
+    recipe : Recipe or None
+        The plug-ins and modules of the driver's registry.
+
+    Returns
+    -------
+    Registry
+        The default registry.
     """
     global _default
     if recipe is None:

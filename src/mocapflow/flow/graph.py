@@ -94,14 +94,34 @@ class Node:
     """Seconds a job of this node may run before it is reported failed; ``None``: no limit."""
 
     def input_type(self, pin: str) -> Any | None:
-        """The type of input ``pin``, ``None`` if there is no such pin."""
+        """The type of input ``pin``, ``None`` if there is no such pin.
+
+        Parameters
+        ----------
+        pin : str
+            The input's name.
+
+        Returns
+        -------
+        type or None
+        """
         if self.spec is None:
             return Any
         p = self.spec.input(pin)
         return None if p is None else p.type
 
     def output_type(self, pin: str) -> Any | None:
-        """The type of output ``pin``, ``None`` if there is no such pin (``Any`` for a node without a spec)."""
+        """The type of output ``pin``, ``None`` if there is no such pin (``Any`` for a node without a spec).
+
+        Parameters
+        ----------
+        pin : str
+            The output's name.
+
+        Returns
+        -------
+        type or None
+        """
         if self.spec is None:
             return Any
         p = self.spec.output(pin)
@@ -125,7 +145,17 @@ class Group:
     extra: dict = field(default_factory=dict)
 
     def input_type(self, pin: str) -> Any | None:
-        """The type of exposed input ``pin``: that of the first inner pin it feeds, ``None`` if there is no such pin."""
+        """The type of exposed input ``pin``: that of the first inner pin it feeds, ``None`` if there is no such pin.
+
+        Parameters
+        ----------
+        pin : str
+            The exposed input's name.
+
+        Returns
+        -------
+        type or None
+        """
         targets = self.inputs.get(pin)
         if not targets:
             return None
@@ -133,7 +163,17 @@ class Group:
         return next((t for t in found if t is not None), Any)
 
     def output_type(self, pin: str) -> Any | None:
-        """The type of exposed output ``pin`` (its inner node's output), ``None`` if there is no such pin."""
+        """The type of exposed output ``pin`` (its inner node's output), ``None`` if there is no such pin.
+
+        Parameters
+        ----------
+        pin : str
+            The exposed output's name.
+
+        Returns
+        -------
+        type or None
+        """
         if pin not in self.outputs:
             return None
         return self.graph.pin_type(*self.outputs[pin], "out")
@@ -175,7 +215,35 @@ class Graph:
             label: str = "", ui: dict | None = None, timeout_s: float | None = None) -> Node:
         """Add a node of ``type`` (an id, a spec or a decorated function/class); returns it.
 
-        ``timeout_s``: seconds a job of this node may run (default: no limit)."""
+        ``timeout_s``: seconds a job of this node may run (default: no limit).
+
+        Parameters
+        ----------
+        type : str, NodeSpec or callable
+            A node type id of the graph's registry (``"mocapflow.io.read"``), a spec, or a function or class
+            decorated with :func:`~mocapflow.flow.spec.node`.
+        id : str, optional
+            The node's id (letters, digits, ``_`` and ``-``); ``None`` makes one from the type's name.
+        settings : dict, optional
+            Settings that differ from the type's defaults.
+        label : str, keyword-only
+            A title shown instead of the type's.
+        ui : dict, optional, keyword-only
+            The editor's layout data (position, ...), kept as given.
+        timeout_s : float, optional, keyword-only
+            Seconds a job of this node may run (default: no limit).
+
+        Returns
+        -------
+        Node
+
+        Raises
+        ------
+        GraphError
+            If the id is invalid or used, the timeout or a setting is wrong.
+        ParameterError
+            If ``type`` is an unknown id.
+        """
         spec = self.catalog[type] if isinstance(type, str) else spec_of(type)
         node_id = id or self._new_id(spec.id.rsplit(".", 1)[-1])
         self._check_id(node_id)
@@ -209,11 +277,32 @@ class Graph:
 
     def set(self, node_id: str, **settings: Any) -> None:
         """Change settings of node ``node_id`` (a path into groups: ``"group/node"``); :class:`GraphError`
-        if the node, a name or a value is wrong."""
+        if the node, a name or a value is wrong.
+
+        Parameters
+        ----------
+        node_id : str
+            The node's id or path.
+        **settings
+            Setting name -> new value.
+        """
         self._apply_settings(self._settable(node_id), settings, node_id)
 
     def set_from_text(self, node_id: str, settings: dict[str, str]) -> None:
-        """:meth:`set` with values given as text (``mocapflow run --set``), parsed by each setting's kind."""
+        """:meth:`set` with values given as text (``mocapflow run --set``), parsed by each setting's kind.
+
+        Parameters
+        ----------
+        node_id : str
+            The node's id or path.
+        settings : dict of str to str
+            Setting name -> its value as text.
+
+        Raises
+        ------
+        GraphError
+            If the node, a name or a value is wrong.
+        """
         self._apply_settings(self._settable(node_id), settings, node_id, text=True)
 
     def _settable(self, node_id: str) -> Node:
@@ -225,7 +314,17 @@ class Graph:
         return node
 
     def node_at(self, path: str) -> Node | Group:
-        """The node or group at ``path`` (``"group/inner/node"``); :class:`GraphError` if none."""
+        """The node or group at ``path`` (``"group/inner/node"``); :class:`GraphError` if none.
+
+        Parameters
+        ----------
+        path : str
+            Node ids joined by ``/``.
+
+        Returns
+        -------
+        Node or Group
+        """
         graph, item = self, None
         for part in path.split("/"):
             item = graph.nodes.get(part) if graph is not None else None
@@ -237,7 +336,17 @@ class Graph:
     def source_of(self, output: str) -> str:
         """The flat address (``"group/inner.pin"``) of the pin that computes ``output`` (``"path.pin"``
         at any level): an exposed output of a group is the inner pin behind it, at every depth.
-        Addresses that name no group output are returned as they are."""
+        Addresses that name no group output are returned as they are.
+
+        Parameters
+        ----------
+        output : str
+            ``"path.pin"``.
+
+        Returns
+        -------
+        str
+        """
         path, _, pin = output.rpartition(".")
         parent, _, node_id = path.rpartition("/")
         try:
@@ -249,7 +358,18 @@ class Graph:
         return f"{found[0][0]}.{found[0][1]}" if found else output
 
     def remove(self, node_id: str) -> None:
-        """Remove a node or group and its edges."""
+        """Remove a node or group and its edges.
+
+        Parameters
+        ----------
+        node_id : str
+            A top-level node's or group's id.
+
+        Raises
+        ------
+        GraphError
+            If there is no such node.
+        """
         if node_id not in self.nodes:
             raise GraphError(f"no node {node_id!r} to remove")
         del self.nodes[node_id]
@@ -257,7 +377,21 @@ class Graph:
 
     # ---- edges -------------------------------------------------------------------------------
     def pin_type(self, node_id: str, pin: str, side: str) -> Any | None:
-        """The type of ``node_id``'s input (``side="in"``) or output pin; ``None`` if absent."""
+        """The type of ``node_id``'s input (``side="in"``) or output pin; ``None`` if absent.
+
+        Parameters
+        ----------
+        node_id : str
+            A top-level node's or group's id.
+        pin : str
+            The pin's name.
+        side : {"in", "out"}
+            Input or output.
+
+        Returns
+        -------
+        type or None
+        """
         node = self.nodes.get(node_id)
         if node is None:
             return None
@@ -274,7 +408,17 @@ class Graph:
         return ref, pins[0]
 
     def connection_problem(self, edge: Edge) -> str | None:
-        """Why ``edge`` cannot be added, or ``None`` if it can."""
+        """Why ``edge`` cannot be added, or ``None`` if it can.
+
+        Parameters
+        ----------
+        edge : Edge
+            The connection that would be added.
+
+        Returns
+        -------
+        str or None
+        """
         for node_id in (edge.src, edge.dst):
             if node_id not in self.nodes:
                 return f"no node {node_id!r}"
@@ -295,7 +439,19 @@ class Graph:
 
     def connect(self, src: str, dst: str) -> Edge:
         """Connect output ``"node.pin"`` to input ``"node.pin"`` (the pin may be left out when
-        the node has only one); :class:`GraphError` with the reason if refused."""
+        the node has only one); :class:`GraphError` with the reason if refused.
+
+        Parameters
+        ----------
+        src : str
+            The output, ``"node.pin"`` or ``"node"``.
+        dst : str
+            The input, ``"node.pin"`` or ``"node"``.
+
+        Returns
+        -------
+        Edge
+        """
         edge = Edge(*self._parse_ref(src, "out"), *self._parse_ref(dst, "in"))
         reason = self.connection_problem(edge)
         if reason:
@@ -305,6 +461,11 @@ class Graph:
 
     def disconnect(self, src: str, dst: str) -> None:
         """Remove the edge from ``src`` to ``dst`` (``"node.pin"``, or ``"node"`` for a node with one pin on that side).
+
+        Parameters
+        ----------
+        src, dst : str
+            The edge's output and input.
 
         Raises
         ------
@@ -318,7 +479,26 @@ class Graph:
 
     # ---- groups ------------------------------------------------------------------------------
     def group(self, node_ids: Iterable[str], id: str | None = None, label: str = "") -> Group:
-        """Move ``node_ids`` into a new group; edges crossing its border become exposed pins."""
+        """Move ``node_ids`` into a new group; edges crossing its border become exposed pins.
+
+        Parameters
+        ----------
+        node_ids : iterable of str
+            Top-level nodes of this graph.
+        id : str, optional
+            The group's id; ``None`` makes one.
+        label : str
+            Its title.
+
+        Returns
+        -------
+        Group
+
+        Raises
+        ------
+        GraphError
+            If a node is missing, none is given or the id is invalid or used.
+        """
         members = list(dict.fromkeys(node_ids))
         missing = [n for n in members if n not in self.nodes]
         if missing or not members:
@@ -350,7 +530,22 @@ class Graph:
         return group
 
     def ungroup(self, group_id: str) -> dict[str, str]:
-        """Replace group ``group_id`` by its inner nodes; returns their old → new ids."""
+        """Replace group ``group_id`` by its inner nodes; returns their old → new ids.
+
+        Parameters
+        ----------
+        group_id : str
+            A top-level group's id.
+
+        Returns
+        -------
+        dict of str to str
+
+        Raises
+        ------
+        GraphError
+            If ``group_id`` is not a group.
+        """
         group = self.nodes.get(group_id)
         if not isinstance(group, Group):
             raise GraphError(f"{group_id!r} is not a group")

@@ -84,7 +84,18 @@ class PinSpec:
     doc: str = ""
 
     def to_dict(self, registry: Registry | None = None) -> dict:
-        """The pin as a JSON-able dict, its type named by :func:`~mocapflow.flow.types.type_name` in ``registry``."""
+        """The pin as a JSON-able dict, its type named by :func:`~mocapflow.flow.types.type_name` in ``registry``.
+
+        Parameters
+        ----------
+        registry : Registry, optional
+            Whose names the types get (:func:`~mocapflow.flow.types.type_name`); ``None`` for the
+            process's default registry.
+
+        Returns
+        -------
+        dict
+        """
         return {"name": self.name, "type": type_name(self.type, registry), "optional": self.optional,
                 "doc": self.doc}
 
@@ -107,7 +118,17 @@ class SettingSpec:
     enum_cls: type | None = None
 
     def problems(self, value: Any) -> list[str]:
-        """Every reason ``value`` is not acceptable (empty when it is)."""
+        """Every reason ``value`` is not acceptable (empty when it is).
+
+        Parameters
+        ----------
+        value : object
+            A stored value (JSON-able: a number, text, bool, list, ...).
+
+        Returns
+        -------
+        list of str
+        """
         expected = {"float": (int, float), "int": int, "bool": bool, "str": str, "path": str}.get(self.kind)
         if expected is not None and (not isinstance(value, expected)
                                      or (self.kind in ("int", "float") and isinstance(value, bool))):
@@ -121,7 +142,18 @@ class SettingSpec:
         return []
 
     def parse(self, text: str) -> Any:
-        """Convert command-line text to a stored value; :class:`ParameterError` if impossible."""
+        """Convert command-line text to a stored value; :class:`ParameterError` if impossible.
+
+        Parameters
+        ----------
+        text : str
+            The value as typed.
+
+        Returns
+        -------
+        object
+            The stored value.
+        """
         try:
             if self.kind == "float":
                 return float(text)
@@ -137,7 +169,17 @@ class SettingSpec:
         return text
 
     def to_call(self, value: Any) -> Any:
-        """The value as the node's function receives it (``Path``, enum member, float)."""
+        """The value as the node's function receives it (``Path``, enum member, float).
+
+        Parameters
+        ----------
+        value : object
+            A stored value that has no :meth:`problems`.
+
+        Returns
+        -------
+        object
+        """
         if self.kind == "path":
             return pathlib.Path(value)
         if self.enum_cls is not None:
@@ -178,15 +220,45 @@ class NodeSpec:
             | {("set", s.name): s for s in self.settings}
 
     def input(self, name: str) -> PinSpec | None:
-        """The input pin ``name``, or ``None``."""
+        """The input pin ``name``, or ``None``.
+
+        Parameters
+        ----------
+        name : str
+            The pin's name.
+
+        Returns
+        -------
+        PinSpec or None
+        """
         return self._index.get(("in", name))
 
     def output(self, name: str) -> PinSpec | None:
-        """The output pin ``name``, or ``None``."""
+        """The output pin ``name``, or ``None``.
+
+        Parameters
+        ----------
+        name : str
+            The pin's name.
+
+        Returns
+        -------
+        PinSpec or None
+        """
         return self._index.get(("out", name))
 
     def setting(self, name: str) -> SettingSpec | None:
-        """The setting ``name``, or ``None``."""
+        """The setting ``name``, or ``None``.
+
+        Parameters
+        ----------
+        name : str
+            The setting's name.
+
+        Returns
+        -------
+        SettingSpec or None
+        """
         return self._index.get(("set", name))
 
     def default_settings(self) -> dict:
@@ -194,13 +266,36 @@ class NodeSpec:
         return {s.name: s.default for s in self.settings}
 
     def migrate(self, settings: dict, from_version: int) -> dict:
-        """Settings saved by version ``from_version`` of this node type, brought to :attr:`version`."""
+        """Settings saved by version ``from_version`` of this node type, brought to :attr:`version`.
+
+        Parameters
+        ----------
+        settings : dict
+            The settings as saved.
+        from_version : int
+            The node type's version they were saved by.
+
+        Returns
+        -------
+        dict
+        """
         if from_version == self.version or self.migrate_fn is None:
             return dict(settings)
         return dict(self.migrate_fn(dict(settings), from_version))
 
     def to_dict(self, registry: Registry | None = None) -> dict:
-        """The catalog entry the web editor shows (JSON-able; type names from ``registry``)."""
+        """The catalog entry the web editor shows (JSON-able; type names from ``registry``).
+
+        Parameters
+        ----------
+        registry : Registry, optional
+            Whose names the types get (:func:`~mocapflow.flow.types.type_name`); ``None`` for the
+            process's default registry.
+
+        Returns
+        -------
+        dict
+        """
         return {"id": self.id, "version": self.version, "category": self.category, "title": self.title,
                 "doc": self.doc, "kind": self.kind, "origin": self.origin,
                 "inputs": [p.to_dict(registry) for p in self.inputs],
@@ -209,7 +304,22 @@ class NodeSpec:
 
 
 def spec_of(obj: Any) -> NodeSpec:
-    """The spec of a decorated function or class, or the spec itself."""
+    """The spec of a decorated function or class, or the spec itself.
+
+    Parameters
+    ----------
+    obj : NodeSpec or callable
+        A spec, or a function or class decorated with :func:`node`.
+
+    Returns
+    -------
+    NodeSpec
+
+    Raises
+    ------
+    ParameterError
+        If ``obj`` is neither.
+    """
     if isinstance(obj, NodeSpec):
         return obj
     spec = getattr(obj, "spec", None)
@@ -346,6 +456,9 @@ def node(id: str | None = None, *, version: int = 1, category: str = "", title: 
         Palette category (``"sources"``, ``"filters"``...).
     title : str, optional
         Display name; defaults to the function name.
+    migrate : callable, optional
+        ``migrate(settings, from_version)``: the settings saved by an older version, brought to
+        ``version``; ``None`` keeps them as they are.
     origin : str, optional
         The distribution or plug-in that provides the node (default: top-level package).
     register : bool
