@@ -127,9 +127,8 @@ def test_the_layout_of_the_positions_does_not_change_the_fill(walk):
     contiguous = fill_positions(np.ascontiguousarray(cut), rate=rate)
     assert np.array_equal(strided[0], contiguous[0], equal_nan=True)
     assert np.array_equal(strided[1], contiguous[1])
-    assert strided[2] == contiguous[2] or all(
-        f[:4] == g[:4] and (f.error == g.error or np.isnan(f.error) and np.isnan(g.error))
-        for f, g in zip(strided[2], contiguous[2]))
+    assert [f._replace(error=0.0) for f in strided[2]] == [f._replace(error=0.0) for f in contiguous[2]]
+    assert np.array_equal([f.error for f in strided[2]], [f.error for f in contiguous[2]], equal_nan=True)
 
 
 def _kabsch_plain(ref, cur):
