@@ -33,6 +33,8 @@ HELD = frozenset({
     "mocapflow.server.static", "mocapflow_gait.model", "mocapflow_gait.report", "mocapflow.quaternion",
     "mocapflow.lifting", "mocapflow.data.channel", "mocapflow.data.motion", "mocapflow.data.markers",
     "mocapflow.data.table", "mocapflow.registry", "mocapflow.flow.graph", "mocapflow.flow.spec",
+    "mocapflow.data.analogs", "mocapflow.data.axes", "mocapflow.data.checks", "mocapflow.data.params",
+    "mocapflow.data.recording", "mocapflow.data.registry", "mocapflow.data.skeleton", "mocapflow.data.wavelets",
 })
 """The modules whose public functions and methods document every parameter."""
 

@@ -64,7 +64,22 @@ class Analogs:
 
     def index(self, label: str | int) -> int:
         """The column of channel ``label`` (or an integer index); an unknown label raises
-        :class:`~mocapflow.errors.UnknownNameError` naming the close labels."""
+        :class:`~mocapflow.errors.UnknownNameError` naming the close labels.
+
+        Parameters
+        ----------
+        label : str or int
+            A channel's label, or its column.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        UnknownNameError
+            If there is no such label.
+        """
         if isinstance(label, (int, np.integer)):
             return int(label)
         try:
@@ -83,7 +98,19 @@ class Analogs:
         return self.values
 
     def with_samples(self, samples, rate: float | None = None) -> "Analogs":
-        """The same channels (labels, units, start) with new samples, at ``rate`` Hz if given."""
+        """The same channels (labels, units, start) with new samples, at ``rate`` Hz if given.
+
+        Parameters
+        ----------
+        samples : array_like, shape (N, C)
+            The new values, a column per channel.
+        rate : float, optional
+            Their rate in Hz; ``None`` keeps this rate.
+
+        Returns
+        -------
+        Analogs
+        """
         return Analogs(self.labels, samples, self.rate if rate is None else rate, start=self.start,
                        units=self.units, descriptions=self.descriptions)
 

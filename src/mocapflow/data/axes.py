@@ -52,6 +52,22 @@ UP_AXIS_SOURCES = ("file", "convention", "data", "default", "user")
 def check_up_axis(up) -> str:
     """``up`` as a lower-case axis name; :class:`ParameterError` unless it is x, y or z.
 
+    Parameters
+    ----------
+    up : str
+        ``"x"``, ``"y"`` or ``"z"``, either case.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ParameterError
+        For anything else.
+
+    Examples
+    --------
     >>> check_up_axis("Z")
     'z'
     """
@@ -97,6 +113,29 @@ def contradicted(points, up: str, labels=None, *, min_points: int = 6, ratio: fl
     detected axis of at least ``ratio`` times that along ``up`` (a few markers, or a
     crouching subject, decide nothing). For a file whose format's convention names an
     axis that its data deny (a TRC written in a Z-up lab).
+
+    Parameters
+    ----------
+    points : array_like, shape (N, K, 3) or (K, 3)
+        Marker positions per frame; NaN for a missing one.
+    up : {"x", "y", "z"}
+        The axis the file says is up.
+    labels : sequence of str, optional
+        The markers' labels: with them, only the markers of the most common ``Subject:`` prefix count.
+    min_points : int, keyword-only
+        Fewest moving markers that decide.
+    ratio : float, keyword-only
+        How many times the spread along ``up`` the spread along the other axis must be.
+
+    Returns
+    -------
+    str or None
+        ``"x"``, ``"y"`` or ``"z"``, or ``None`` when the data do not contradict ``up``.
+
+    Raises
+    ------
+    ParameterError
+        If ``points`` is not of those shapes.
     """
     up = check_up_axis(up)
     extent, travel, n = _spread(points, labels)
@@ -165,7 +204,17 @@ def _largest_subject(labels, k: int) -> np.ndarray:
 
 
 def reorientation(src: str, dst: str) -> np.ndarray:
-    """The (3, 3) rotation matrix ``R`` taking lab frame ``src``-up to ``dst``-up (``p' = R @ p``)."""
+    """The (3, 3) rotation matrix ``R`` taking lab frame ``src``-up to ``dst``-up (``p' = R @ p``).
+
+    Parameters
+    ----------
+    src, dst : {"x", "y", "z"}
+        The vertical axis before and after.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+    """
     a, b = UP_AXES.index(check_up_axis(src)), UP_AXES.index(check_up_axis(dst))
     if a == b:
         return np.eye(3)
@@ -176,7 +225,17 @@ def reorientation(src: str, dst: str) -> np.ndarray:
 
 
 def reorientation_quaternion(src: str, dst: str) -> np.ndarray:
-    """:func:`reorientation` as a unit quaternion ``[w, x, y, z]``, shape (4,)."""
+    """:func:`reorientation` as a unit quaternion ``[w, x, y, z]``, shape (4,).
+
+    Parameters
+    ----------
+    src, dst : {"x", "y", "z"}
+        The vertical axis before and after.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4,)
+    """
     a, b = UP_AXES.index(check_up_axis(src)), UP_AXES.index(check_up_axis(dst))
     if a == b:
         return np.array([1.0, 0.0, 0.0, 0.0])

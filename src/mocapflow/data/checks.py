@@ -37,7 +37,24 @@ __all__ = ["rate_hz", "float_array", "flag", "unique_names"]
 
 
 def rate_hz(value, *, name: str = "rate") -> float:
-    """``value`` as a sampling rate in Hz: a finite real number above 0 (not a bool or a string)."""
+    """``value`` as a sampling rate in Hz: a finite real number above 0 (not a bool or a string).
+
+    Parameters
+    ----------
+    value : object
+        What was given.
+    name : str, keyword-only
+        The argument's name in the message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        If ``value`` is not such a rate (the message names ``name``).
+    """
     if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
         value = value.item()
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (Real, np.integer, np.floating)):
@@ -49,7 +66,24 @@ def rate_hz(value, *, name: str = "rate") -> float:
 
 
 def float_array(values, *, name: str) -> np.ndarray:
-    """``values`` as a float64 array; text, objects or ragged lists are refused by name."""
+    """``values`` as a float64 array; text, objects or ragged lists are refused by name.
+
+    Parameters
+    ----------
+    values : array_like
+        What was given.
+    name : str, keyword-only
+        The argument's name in the message.
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Raises
+    ------
+    ParameterError
+        If ``values`` are not numbers (the message names ``name``).
+    """
     try:
         arr = np.asarray(values)
     except ValueError as exc:  # ragged nested lists
@@ -64,14 +98,48 @@ def float_array(values, *, name: str) -> np.ndarray:
 
 
 def flag(value, *, name: str) -> bool:
-    """``value`` as a bool; only ``True`` / ``False`` (and numpy's) are accepted, never ``"yes"`` or ``1``."""
+    """``value`` as a bool; only ``True`` / ``False`` (and numpy's) are accepted, never ``"yes"`` or ``1``.
+
+    Parameters
+    ----------
+    value : object
+        What was given.
+    name : str, keyword-only
+        The argument's name in the message.
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    ParameterError
+        If ``value`` is not a bool (the message names ``name``).
+    """
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     raise ParameterError(f"{name} must be True or False; got {value!r}")
 
 
 def unique_names(names, *, what: str) -> list[str]:
-    """``names`` as strings, each once; repeats are named in the error."""
+    """``names`` as strings, each once; repeats are named in the error.
+
+    Parameters
+    ----------
+    names : iterable
+        What was given (each taken as ``str(name)``).
+    what : str, keyword-only
+        What the names name (``"marker labels"``), in the message.
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    ParameterError
+        If a name is repeated.
+    """
     names = [str(n) for n in names]
     if len(set(names)) != len(names):
         seen: set[str] = set()

@@ -60,6 +60,21 @@ def parse_sweep(spec: str) -> list[Params]:
     Each clause is ``name=v1,v2,...`` (numbers or words) or ``name=start:stop[:step]``
     (stop exclusive, as Python's ``range``). Clauses are separated by ``;``; the
     first clause varies slowest.
+
+    Parameters
+    ----------
+    spec : str
+        The clauses.
+
+    Returns
+    -------
+    list of Params
+        One per combination.
+
+    Raises
+    ------
+    ParameterError
+        If a clause cannot be read.
     """
     if not isinstance(spec, str) or not spec.strip():
         raise ParameterError("a sweep needs at least one clause such as 'sigma_deg=0.5,2,5'")
@@ -79,5 +94,17 @@ def parse_sweep(spec: str) -> list[Params]:
 
 
 def merged(params: Mapping[str, Any] | None, **settings: Any) -> dict[str, Any]:
-    """``settings`` overridden by ``params`` where names match (``params`` may be ``None``)."""
+    """``settings`` overridden by ``params`` where names match (``params`` may be ``None``).
+
+    Parameters
+    ----------
+    params : mapping of str to object, optional
+        The values that win (a sweep's entry).
+    **settings
+        The node's own settings.
+
+    Returns
+    -------
+    dict
+    """
     return settings if params is None else {k: params.get(k, v) for k, v in settings.items()}

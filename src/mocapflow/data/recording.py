@@ -122,7 +122,17 @@ class Recording:
         """The recording in a lab frame whose vertical axis is ``up``: motion and markers turned
         (:meth:`Motion.reoriented`, :meth:`Markers.reoriented`); analogs, events and channels (model
         outputs are in segment or joint frames) as they are. ``metadata["up_axis_source"]`` keeps
-        where the original axis came from and ``metadata["reoriented_from"]`` names it."""
+        where the original axis came from and ``metadata["reoriented_from"]`` names it.
+
+        Parameters
+        ----------
+        up : {"x", "y", "z"}
+            The vertical axis of the new frame.
+
+        Returns
+        -------
+        Recording
+        """
         from mocapflow.data.axes import check_up_axis
 
         up = check_up_axis(up)
@@ -180,7 +190,19 @@ class Recording:
 
     def show(self, *, max_points: int = 1000, height: int = 360):
         """An interactive notebook view: its motion or markers in the 3D player beside a time plot
-        (:func:`mocapflow.show`)."""
+        (:func:`mocapflow.show`).
+
+        Parameters
+        ----------
+        max_points : int, keyword-only
+            At most this many frames are sent (evenly spaced, first and last kept).
+        height : int, keyword-only
+            Height of the view in pixels (120 to 2000).
+
+        Returns
+        -------
+        MocapflowWidget
+        """
         from mocapflow.display.widget import show
 
         return show(self, max_points=max_points, height=height)

@@ -55,6 +55,21 @@ class TypeRegistry:
                  origin: str = "mocapflow") -> DataType:
         """Register ``cls`` under ``name``; its parent is the nearest registered base class.
 
+        Parameters
+        ----------
+        cls : type
+            The class.
+        name : str
+            Its data type name (``"Motion"``, ``"gait.GaitTrial"``).
+        description : str
+            One line on what it holds.
+        origin : str, keyword-only
+            Who registers it.
+
+        Returns
+        -------
+        DataType
+
         Raises
         ------
         ParameterError
@@ -77,7 +92,22 @@ class TypeRegistry:
         return self.registry.derived("types by class", lambda reg: {e.obj.cls: e.obj for e in reg.entries("type")})
 
     def by_name(self, name: str) -> DataType:
-        """The entry registered under ``name``; :class:`ParameterError` if unknown."""
+        """The entry registered under ``name``; :class:`ParameterError` if unknown.
+
+        Parameters
+        ----------
+        name : str
+            A registered data type name.
+
+        Returns
+        -------
+        DataType
+
+        Raises
+        ------
+        ParameterError
+            If no type has that name.
+        """
         entry = self.registry.get("type", name)
         if entry is None:
             known = sorted(e.ident for e in self.registry.entries("type"))
@@ -111,6 +141,18 @@ def register_type(name: str, description: str | None = None) -> Callable[[T], T]
 
     The description defaults to the first line of the class docstring; the origin is the
     class's top-level package.
+
+    Parameters
+    ----------
+    name : str
+        The data type name.
+    description : str, optional
+        One line on what it holds.
+
+    Returns
+    -------
+    callable
+        The decorator; it returns the class unchanged.
     """
 
     def decorate(cls: T) -> T:
@@ -123,7 +165,13 @@ def register_type(name: str, description: str | None = None) -> Callable[[T], T]
 
 
 def register_builtins(registry: Registry) -> None:
-    """Register mocapflow's own data types (every ``mocapflow.data`` module's) into ``registry``."""
+    """Register mocapflow's own data types (every ``mocapflow.data`` module's) into ``registry``.
+
+    Parameters
+    ----------
+    registry : Registry
+        Where to register them.
+    """
     import mocapflow.data  # noqa: F401  (its modules declare the types)
 
     view = TypeRegistry(registry)

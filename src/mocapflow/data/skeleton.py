@@ -114,7 +114,22 @@ class Skeleton:
         return np.flatnonzero(self.parents == -1).tolist()
 
     def index(self, joint: str | int) -> int:
-        """The index of a joint given by name or index."""
+        """The index of a joint given by name or index.
+
+        Parameters
+        ----------
+        joint : str or int
+            A joint's name, or its index.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        ParameterError
+            If there is no such joint.
+        """
         if isinstance(joint, (int, np.integer)):
             if not 0 <= int(joint) < len(self):
                 raise ParameterError(f"joint index {joint} out of range 0..{len(self) - 1}")
@@ -125,16 +140,47 @@ class Skeleton:
             raise ParameterError(f"unknown joint {joint!r}; joints: {self.names}") from None
 
     def children(self, joint: str | int) -> list[int]:
-        """The indices of the joints whose parent is ``joint`` (a name or an index), in order."""
+        """The indices of the joints whose parent is ``joint`` (a name or an index), in order.
+
+        Parameters
+        ----------
+        joint : str or int
+            A joint's name, or its index.
+
+        Returns
+        -------
+        list of int
+        """
         i = self.index(joint)
         return np.flatnonzero(self.parents == i).tolist()
 
     def parent(self, joint: str | int) -> int:
-        """The index of the parent of ``joint`` (a name or an index), ``-1`` for a root."""
+        """The index of the parent of ``joint`` (a name or an index), ``-1`` for a root.
+
+        Parameters
+        ----------
+        joint : str or int
+            A joint's name, or its index.
+
+        Returns
+        -------
+        int
+        """
         return int(self.parents[self.index(joint)])
 
     def chain(self, joint: str | int) -> list[int]:
-        """Indices from a root down to ``joint``."""
+        """Indices from a root down to ``joint``.
+
+        Parameters
+        ----------
+        joint : str or int
+            A joint's name, or its index.
+
+        Returns
+        -------
+        list of int
+            The root's index first, ``joint``'s last.
+        """
         i = self.index(joint)
         out = []
         while i != -1:

@@ -58,6 +58,16 @@ class CompressedMotion:
         return len(encode(self.compressed, self.precision_deg, self.codec))
 
     def to_motion(self, quantised: bool = False) -> Motion:
-        """Reconstruct; with ``quantised`` from the encoded bytes, as a receiver would."""
+        """Reconstruct; with ``quantised`` from the encoded bytes, as a receiver would.
+
+        Parameters
+        ----------
+        quantised : bool
+            Whether to decode the encoded bytes (what a receiver gets) rather than the kept coefficients.
+
+        Returns
+        -------
+        Motion
+        """
         source = encode(self.compressed, self.precision_deg, self.codec) if quantised else self.compressed
         return _with_rotations(self.template, decompress(source), "")
