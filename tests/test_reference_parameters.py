@@ -35,6 +35,7 @@ HELD = frozenset({
     "mocapflow.data.table", "mocapflow.registry", "mocapflow.flow.graph", "mocapflow.flow.spec",
     "mocapflow.data.analogs", "mocapflow.data.axes", "mocapflow.data.checks", "mocapflow.data.params",
     "mocapflow.data.recording", "mocapflow.data.registry", "mocapflow.data.skeleton", "mocapflow.data.wavelets",
+    "mocapflow.io", "mocapflow.plugins", "mocapflow.flow.cache", "mocapflow.flow.fileformat",
 })
 """The modules whose public functions and methods document every parameter."""
 

@@ -30,24 +30,75 @@ def _digest(text: str) -> str:
 
 
 def static_key(node_type: str, version: int, settings: dict) -> str:
-    """The part of a node's key known before running: type, version and settings."""
+    """The part of a node's key known before running: type, version and settings.
+
+    Parameters
+    ----------
+    node_type : str
+        The node type's id.
+    version : int
+        Its version.
+    settings : dict
+        The node's settings (JSON-able).
+
+    Returns
+    -------
+    str
+        A hex digest.
+    """
     return _digest(json.dumps([node_type, version, settings], sort_keys=True, default=str))
 
 
 def job_key(static: str, input_keys: tuple) -> str:
-    """The key of one firing: the node's static key and its inputs' keys (by pin, in order)."""
+    """The key of one firing: the node's static key and its inputs' keys (by pin, in order).
+
+    Parameters
+    ----------
+    static : str
+        The node's :func:`static_key`.
+    input_keys : tuple of str
+        The keys of the values on its inputs.
+
+    Returns
+    -------
+    str
+    """
     return _digest(static + "|" + "|".join(map(str, input_keys)))
 
 
 def item_key(source: str, index: int, value: Any) -> str:
-    """The key of item ``index`` of a source; small scalar items (paths, numbers) add their value."""
+    """The key of item ``index`` of a source; small scalar items (paths, numbers) add their value.
+
+    Parameters
+    ----------
+    source : str
+        The source node's path.
+    index : int
+        The item's position in the stream.
+    value : object
+        The item.
+
+    Returns
+    -------
+    str
+    """
     fingerprint = repr(value) if isinstance(value, (str, int, float, bool)) or hasattr(value, "__fspath__") \
         else type(value).__qualname__
     return _digest(f"{source}|{index}|{fingerprint}")
 
 
 def size_of(value: Any) -> int:
-    """Approximate bytes held by a value (``nbytes`` of arrays, recursing into tuples and lists)."""
+    """Approximate bytes held by a value (``nbytes`` of arrays, recursing into tuples and lists).
+
+    Parameters
+    ----------
+    value : object
+        Any value.
+
+    Returns
+    -------
+    int
+    """
     if hasattr(value, "nbytes"):
         return int(value.nbytes)
     if isinstance(value, (tuple, list)):
@@ -61,11 +112,29 @@ class NoCache:
     enabled = False
 
     def get(self, key: str) -> Any:
-        """Always :data:`MISS`: nothing is stored."""
+        """Always :data:`MISS`: nothing is stored.
+
+        Parameters
+        ----------
+        key : str
+            A :func:`job_key`.
+
+        Returns
+        -------
+        object
+        """
         return MISS
 
     def put(self, key: str, value: Any) -> None:
-        """Drop ``value``: nothing is stored."""
+        """Drop ``value``: nothing is stored.
+
+        Parameters
+        ----------
+        key : str
+            A :func:`job_key`.
+        value : object
+            The value.
+        """
         pass
 
 
@@ -90,7 +159,17 @@ class MemoryCache:
         self._lock = threading.Lock()
 
     def get(self, key: str) -> Any:
-        """The value stored under ``key`` (now the most recently used), or :data:`MISS`."""
+        """The value stored under ``key`` (now the most recently used), or :data:`MISS`.
+
+        Parameters
+        ----------
+        key : str
+            A :func:`job_key`.
+
+        Returns
+        -------
+        object
+        """
         with self._lock:
             entry = self._data.get(key)
             if entry is None:
@@ -102,6 +181,13 @@ class MemoryCache:
         """Store ``value`` under ``key``, evicting the least recently used entries beyond the bounds.
 
         A value larger than ``max_bytes`` on its own is not stored.
+
+        Parameters
+        ----------
+        key : str
+            A :func:`job_key`.
+        value : object
+            The value.
         """
         size = size_of(value)
         if self.max_bytes is not None and size > self.max_bytes:

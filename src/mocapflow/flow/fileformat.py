@@ -87,7 +87,17 @@ def _plugins(graph: Graph) -> dict:
 
 
 def to_dict(graph: Graph) -> dict:
-    """The JSON document of ``graph``; ``plugins`` records the plug-ins its nodes come from."""
+    """The JSON document of ``graph``; ``plugins`` records the plug-ins its nodes come from.
+
+    Parameters
+    ----------
+    graph : Graph
+        The graph.
+
+    Returns
+    -------
+    dict
+    """
     doc = {**graph.extra, "format": FORMAT, "version": VERSION, "name": graph.name,
            "generator": {"app": "mocapflow", "version": __version__},
            **_graph_body(graph), "annotations": list(graph.annotations)}
@@ -97,12 +107,30 @@ def to_dict(graph: Graph) -> dict:
 
 
 def dumps(graph: Graph) -> str:
-    """Canonical pretty JSON text of ``graph`` (sorted keys, indent 2, trailing newline)."""
+    """Canonical pretty JSON text of ``graph`` (sorted keys, indent 2, trailing newline).
+
+    Parameters
+    ----------
+    graph : Graph
+        The graph.
+
+    Returns
+    -------
+    str
+    """
     return json.dumps(to_dict(graph), sort_keys=True, indent=2, ensure_ascii=False) + "\n"
 
 
 def save(graph: Graph, path: str | os.PathLike) -> None:
-    """Write ``graph`` to ``path`` atomically."""
+    """Write ``graph`` to ``path`` atomically.
+
+    Parameters
+    ----------
+    graph : Graph
+        The graph.
+    path : str or os.PathLike
+        The file to write.
+    """
     text = dumps(graph)
     with atomic_write(path, "w") as fh:
         fh.write(text)
@@ -212,6 +240,25 @@ def from_dict(doc: Any, registry: Registry | None = None, *, validate: bool = Tr
 
     With ``validate`` (the default) every problem except unknown node types
     (placeholders) raises one :class:`GraphError` listing them all.
+
+    Parameters
+    ----------
+    doc : dict
+        The document (as :func:`to_dict` writes it).
+    registry : Registry, optional
+        Where node types are looked up (default: the process's default registry).
+    validate : bool, keyword-only
+        Whether what :meth:`~mocapflow.flow.graph.Graph.validate` finds raises too (problems reading
+        the document always do).
+
+    Returns
+    -------
+    Graph
+
+    Raises
+    ------
+    GraphError
+        Not a graph document, or its problems, every one listed.
     """
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
@@ -230,7 +277,21 @@ def from_dict(doc: Any, registry: Registry | None = None, *, validate: bool = Tr
 
 
 def loads(text: str, registry: Registry | None = None, *, validate: bool = True) -> Graph:
-    """A graph from JSON text; :class:`GraphError` for malformed JSON or an invalid graph."""
+    """A graph from JSON text; :class:`GraphError` for malformed JSON or an invalid graph.
+
+    Parameters
+    ----------
+    text : str
+        The JSON text.
+    registry : Registry, optional
+        Where node types are looked up (default: the process's default registry).
+    validate : bool, keyword-only
+        As in :func:`from_dict`.
+
+    Returns
+    -------
+    Graph
+    """
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -241,7 +302,21 @@ def loads(text: str, registry: Registry | None = None, *, validate: bool = True)
 
 
 def load(path: str | os.PathLike, registry: Registry | None = None, *, validate: bool = True) -> Graph:
-    """Read a graph file (see :func:`loads`); the file is only read."""
+    """Read a graph file (see :func:`loads`); the file is only read.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The graph file (``.json``).
+    registry : Registry, optional
+        Where node types are looked up (default: the process's default registry).
+    validate : bool, keyword-only
+        As in :func:`from_dict`.
+
+    Returns
+    -------
+    Graph
+    """
     try:
         text = Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:

@@ -90,6 +90,20 @@ def register_format(fmt: Format, *, replace: bool = False, registry: Registry | 
     A name taken by another origin, or by other code of the same origin unless ``replace``,
     raises :class:`~mocapflow.registry.RegistryConflict`. For an extension claimed by several
     formats, the first registered whose ``sniff`` accepts the file's content is used.
+
+    Parameters
+    ----------
+    fmt : Format
+        The reader and writer, with its name, extensions and ``sniff``.
+    replace : bool, keyword-only
+        Whether to replace the same origin's entry of other code.
+    registry : Registry, optional, keyword-only
+        Where to register it (default: the process's default registry).
+
+    Returns
+    -------
+    Format
+        ``fmt``.
     """
     if not isinstance(fmt, Format):
         raise ParameterError(f"register_format expects a Format; got {type(fmt).__name__}")
@@ -98,7 +112,17 @@ def register_format(fmt: Format, *, replace: bool = False, registry: Registry | 
 
 
 def formats(registry: Registry | None = None) -> list[Format]:
-    """The formats of ``registry`` (default: the process's default registry), in registration order."""
+    """The formats of ``registry`` (default: the process's default registry), in registration order.
+
+    Parameters
+    ----------
+    registry : Registry, optional
+        Whose formats.
+
+    Returns
+    -------
+    list of Format
+    """
     return list((registry if registry is not None else default_registry()).objects("format"))
 
 
@@ -112,7 +136,30 @@ def _head(path: Path, size: int = 4096) -> bytes:
 
 def find_format(path, format: str | None = None, *, for_writing: bool = False,
                 registry: Registry | None = None) -> Format:
-    """The format of ``path``: by name, else by extension confirmed by content, else by content."""
+    """The format of ``path``: by name, else by extension confirmed by content, else by content.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (for reading, its first bytes are read to confirm or find the format).
+    format : str, optional
+        A format's name, which wins.
+    for_writing : bool, keyword-only
+        Pick a format that writes, by name or extension only.
+    registry : Registry, optional
+        Where to look formats up (default: the process's default registry, with every plug-in).
+
+    Returns
+    -------
+    Format
+
+    Raises
+    ------
+    ParameterError
+        An unknown format name, or no writer for the extension.
+    FormatError
+        An empty file, or content that is no known format (or not the one its extension says).
+    """
     path = Path(path)
     known = formats(registry)
     if format is not None:
@@ -231,7 +278,21 @@ def read(path_or_url, format: str | None = None, *, lazy: bool = False, cache_di
 
 
 def open(path_or_url, format: str | None = None, **opts) -> Recording:  # noqa: A001
-    """Lazy :func:`read`: the header now, the samples on first access."""
+    """Lazy :func:`read`: the header now, the samples on first access.
+
+    Parameters
+    ----------
+    path_or_url : str or os.PathLike
+        A local path or an fsspec URL.
+    format : str, optional
+        Force a format by name instead of detecting it.
+    **opts
+        As for :func:`read`.
+
+    Returns
+    -------
+    Recording
+    """
     return read(path_or_url, format, lazy=True, **opts)
 
 
@@ -242,6 +303,22 @@ def reference(path_or_url, format: str | None = None, *, up_axis: str | None = N
     What a dataset source emits, so that the reading happens on the worker that runs the first job
     of the item. ``metadata`` has ``path`` or ``url``, ``name`` and, when the extension says it, ``format``.
 
+    Parameters
+    ----------
+    path_or_url : str or os.PathLike
+        A local path or an fsspec URL.
+    format : str, optional
+        Force a format by name instead of detecting it.
+    up_axis : {"x", "y", "z"}, optional, keyword-only
+        As for :func:`read`.
+
+    Returns
+    -------
+    Recording
+        Not loaded (``loaded`` is false).
+
+    Examples
+    --------
     >>> rec = reference("s3://lab/walks/trial01.c3d")
     >>> rec.loaded, rec.metadata["format"], rec.metadata["name"]
     (False, 'c3d', 'trial01')
@@ -268,7 +345,22 @@ def _read_parts(path_or_url: str, format: str | None, up_axis: str | None) -> di
 
 
 def open_header(path_or_url, format: str | None = None, *, registry: Registry | None = None) -> dict:
-    """The metadata of a file without its samples."""
+    """The metadata of a file without its samples.
+
+    Parameters
+    ----------
+    path_or_url : str or os.PathLike
+        A local path or an fsspec URL.
+    format : str, optional
+        Force a format by name instead of detecting it.
+    registry : Registry, optional
+        Where to look formats up (default: the process's default registry, with every plug-in).
+
+    Returns
+    -------
+    dict
+        The recording's ``metadata``.
+    """
     return read(path_or_url, format, lazy=True, registry=registry).metadata
 
 
@@ -304,7 +396,13 @@ BUILTIN_MODULES = ("bvh", "c3d", "opensim", "amc", "csv", "mfc")
 
 
 def register_builtins(registry: Registry) -> None:
-    """Register the built-in formats into ``registry`` (their modules imported on the way)."""
+    """Register the built-in formats into ``registry`` (their modules imported on the way).
+
+    Parameters
+    ----------
+    registry : Registry
+        Where to register them.
+    """
     for modname in BUILTIN_MODULES:
         for fmt in importlib.import_module(f"mocapflow.io.{modname}").FORMATS:
             registry.register("format", fmt.name, fmt, origin="mocapflow")

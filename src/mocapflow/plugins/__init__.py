@@ -109,31 +109,75 @@ class PluginRegistry:
         self.plugin.registered.setdefault(kind, []).append(ident)
 
     def add_type(self, cls: type, name: str, description: str = "") -> None:
-        """Register a data type (its parent is its nearest registered base class)."""
+        """Register a data type (its parent is its nearest registered base class).
+
+        Parameters
+        ----------
+        cls : type
+            The class.
+        name : str
+            Its data type name, by convention prefixed with the plug-in's (``"gait.GaitTrial"``).
+        description : str
+            One line on what it holds.
+        """
         TypeRegistry(self.registry).register(cls, name, description or (cls.__doc__ or "").strip(),
                                              origin=self.origin)
         self.plugin.registered.setdefault("type", []).append(name)
 
     def add_node(self, obj: Any) -> None:
-        """Register a node (a ``@node(..., register=False)`` function or class, or its spec)."""
+        """Register a node (a ``@node(..., register=False)`` function or class, or its spec).
+
+        Parameters
+        ----------
+        obj : NodeSpec or callable
+            The node.
+        """
         spec = replace(spec_of(obj), origin=self.origin)
         self._add("node", spec.id, spec)
 
     def add_format(self, fmt: Any) -> None:
-        """Register a reader/writer (a :class:`mocapflow.io.Format`)."""
+        """Register a reader/writer (a :class:`mocapflow.io.Format`).
+
+        Parameters
+        ----------
+        fmt : Format
+            The format.
+        """
         self._add("format", fmt.name, replace(fmt, origin=self.origin))
 
     def add_visualiser(self, name: str, types: list[str] | tuple[str, ...], module: str | Path,
                        title: str = "") -> None:
         """Register a browser visualiser: ``module`` is a ``.js`` file path (or one relative to the
-        plug-in's package folder)."""
+        plug-in's package folder).
+
+        Parameters
+        ----------
+        name : str
+            Its id.
+        types : sequence of str
+            The data type names it draws.
+        module : str or pathlib.Path
+            The ES module.
+        title : str
+            Its title in the editor (default: ``name``).
+        """
         path = Path(module)
         if not path.is_file():
             raise PluginError(f"visualiser {name!r}: module file {path} not found")
         self._add("visualiser", name, Visualiser(name, tuple(types), path.resolve(), title or name, self.origin))
 
     def add_service(self, name: str, factory: Callable[..., Any], description: str = "") -> None:
-        """Register a service that the server starts and stops with itself."""
+        """Register a service that the server starts and stops with itself.
+
+        Parameters
+        ----------
+        name : str
+            Its id.
+        factory : callable
+            Makes the service when the server starts.
+        description : str
+            One line on what it does.
+        """
         if not callable(factory):
             raise ParameterError(f"service {name!r}: factory must be callable, got {factory!r}")
         self._add("service", name, Service(name, factory, description, self.origin))
@@ -155,7 +199,20 @@ def _load_one(ep: metadata.EntryPoint, registry: Registry) -> Plugin:
 
 def load(registry: Registry, names: Iterable[str] | None = None) -> list[Plugin]:
     """Load the installed plug-ins (all, or those whose entry-point names are in ``names``) into ``registry``,
-    in name order; each is recorded in ``registry.plugins``, failed ones with their error."""
+    in name order; each is recorded in ``registry.plugins``, failed ones with their error.
+
+    Parameters
+    ----------
+    registry : Registry
+        Where the plug-ins register what they add.
+    names : iterable of str, optional
+        Entry-point names to load; ``None`` loads every installed plug-in.
+
+    Returns
+    -------
+    list of Plugin
+        The plug-ins tried, each with what it added or its error.
+    """
     wanted = None if names is None else set(names)
     done = {p.name for p in registry.plugins}
     for ep in sorted(metadata.entry_points(group=GROUP), key=lambda e: e.name):
@@ -166,18 +223,48 @@ def load(registry: Registry, names: Iterable[str] | None = None) -> list[Plugin]
 
 
 def plugins(registry: Registry | None = None) -> list[Plugin]:
-    """The plug-ins loaded into ``registry`` (default: the process's default registry)."""
+    """The plug-ins loaded into ``registry`` (default: the process's default registry).
+
+    Parameters
+    ----------
+    registry : Registry, optional
+        Which registry (default: the process's default registry).
+
+    Returns
+    -------
+    list of Plugin
+    """
     reg = registry if registry is not None else default_registry()
     return list(reg.ensure_loaded().plugins)
 
 
 def visualisers(registry: Registry | None = None) -> list[Visualiser]:
-    """The visualisers registered in ``registry`` (default: the process's), sorted by name."""
+    """The visualisers registered in ``registry`` (default: the process's), sorted by name.
+
+    Parameters
+    ----------
+    registry : Registry, optional
+        Which registry (default: the process's default registry).
+
+    Returns
+    -------
+    list of Visualiser
+    """
     reg = registry if registry is not None else default_registry()
     return sorted(reg.objects("visualiser"), key=lambda v: v.name)
 
 
 def services(registry: Registry | None = None) -> list[Service]:
-    """The services registered in ``registry`` (default: the process's), sorted by name."""
+    """The services registered in ``registry`` (default: the process's), sorted by name.
+
+    Parameters
+    ----------
+    registry : Registry, optional
+        Which registry (default: the process's default registry).
+
+    Returns
+    -------
+    list of Service
+    """
     reg = registry if registry is not None else default_registry()
     return sorted(reg.objects("service"), key=lambda s: s.name)
