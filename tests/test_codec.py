@@ -50,7 +50,8 @@ def _check_round_trip(m: Motion, tol: float, data: bytes) -> Motion:
     err = max_world_error(m, d)
     assert err <= tol
     h = read_header(data)
-    assert h["tolerance"] == tol and err <= h["max_error"] <= min(err * 1.01, tol)  # 3 digits, rounded up
+    # the tolerance to 7 digits, rounded down (the bound the stream was coded for); the error to 3, rounded up
+    assert tol * (1 - 1e-6) <= h["tolerance"] <= tol and err <= h["max_error"] <= min(err * 1.01, h["tolerance"])
     _check_skeleton(m.skeleton, d.skeleton, tol)
     assert (d.rate, d.start, d.n_frames, d.up_axis, d.name) == (m.rate, m.start, m.n_frames, m.up_axis, m.name)
     assert sorted(d.translations) == sorted(m.translations)
@@ -103,7 +104,7 @@ def test_compensation_levers_are_bones(walk):
 def test_report(walk):
     m, tol, data = walk
     r = error_bound_report(m, data)
-    assert r["tolerance"] == tol and 0 < r["p99"] <= r["max"] <= tol
+    assert r["tolerance"] == pytest.approx(tol, rel=1e-6) and 0 < r["p99"] <= r["max"] <= r["tolerance"] <= tol
 
 
 @pytest.mark.parametrize("name,share", [("amc/cmu_02_01.amc", 0.0005), ("bvh/cmu_131_02_start_walk_stop.bvh", 0.002)])
@@ -419,7 +420,7 @@ def _repack(stream: bytes, edit) -> bytes:
     lambda h: h["skeleton"]["parents"].__setitem__(3, -2),
     lambda h: h["skeleton"]["end_sites"][0].__setitem__(0, 40),
     lambda h: h.update(gaps={"rotation": [[0, 30, 99]]}),
-    lambda h: h.update(rate=-1),
+    lambda h: h.update(rate=0.0),     # (a negative rate is a frame time in version 3)
     lambda h: h.update(rate=float("inf")),
 ])
 def test_forged_headers_are_format_errors(small, edit):
@@ -446,7 +447,7 @@ def test_forged_binary_headers_are_format_errors(small):
     hb, raw = cf.header_bytes(header), cf.encode_values(values)
     assert decode_motion(_forge2(hb, raw)).n_frames == 40
     name = len(cf._text(header["name"]))
-    at = name + len(cf._real_bytes(header["rate"])) + len(cf._real_bytes(header["start"]))
+    at = name + len(cf._rate_bytes(header["rate"])) + len(cf._real_bytes(header["start"]))
     cases = {"up axis code": hb[:at] + b"\x07" + hb[at + 1:],
              "ends early": hb[:-3],
              "not UTF-8": cf._uvarint(2) + b"\xff\xfe" + hb[name:],
@@ -520,6 +521,32 @@ def test_names_round_trip_in_a_version_3_header(names, standard):
     assert back["skeleton"] == sk and size == len(cf.header_bytes(h))
 
 
+@given(st.floats(min_value=1e-300, max_value=1e300, allow_nan=False, allow_infinity=False))
+@settings(max_examples=200, deadline=None)
+def test_a_version_3_rate_is_exact(rate):
+    """The rate comes back bit for bit, whether written as itself or as its (shorter) frame time."""
+    r = cf._Reader(cf._rate_bytes(rate))
+    v = r.real()
+    assert (1.0 / -v if v < 0 else v) == rate and r.pos == len(r.data)
+    assert len(cf._rate_bytes(rate)) <= len(cf._real_bytes(rate))
+
+
+def test_a_frame_time_is_shorter_than_its_rate():
+    assert len(cf._rate_bytes(1 / 0.0083333)) == 4 < len(cf._real_bytes(1 / 0.0083333)) == 9
+    assert len(cf._rate_bytes(120.0)) == 2
+
+
+@given(st.floats(min_value=1e-290, max_value=1e300, allow_nan=False, allow_infinity=False))
+@settings(max_examples=200, deadline=None)
+def test_the_recorded_tolerance_is_at_most_a_millionth_tighter(tol):
+    """The tolerance a stream is coded for: the one asked for, or it rounded down to 7 significant digits."""
+    from mocapflow.io.codec import _recorded_tolerance
+
+    t = _recorded_tolerance(tol)
+    assert tol * (1 - 1e-6) <= t <= tol and float(f"{t:.7g}") == t
+    assert t == tol or len(cf._real_bytes(t)) <= 5 or not 1e-9 < tol < 1e9   # short decimals: exponents -16..14
+
+
 def test_mixamo_names_cost_two_bytes_each():
     """``mixamorig:LeftHandIndex1`` is the namespace (once) and a table index: 2 bytes, not 25."""
     names = ["mixamorig:Hips", "mixamorig:Spine", "mixamorig:LeftHandIndex1", "Other:Hips", "plain"]
@@ -536,7 +563,7 @@ def test_a_name_code_outside_the_table_is_a_format_error(small):
     header, values = cf.unpack(small[1], lambda h: (len(h["skeleton"]["names"]) + len(h["translations"]),
                                                     h["n_frames"]))
     hb = cf.header_bytes(header)
-    at = len(cf._text(header["name"])) + sum(len(cf._real_bytes(header[k])) for k in ("rate", "start")) + 1 \
+    at = len(cf._text(header["name"])) + len(cf._rate_bytes(header["rate"])) + len(cf._real_bytes(header["start"])) + 1 \
         + len(cf._uvarint(header["n_frames"])) + sum(len(cf._real_bytes(header[k])) for k in ("tolerance", "max_error")) \
         + len(cf._text(header["skeleton"]["unit"])) + len(cf._uvarint(31))
     assert hb[at:at + 2] == cf._Names().write("Hips") == b"\x00\x01"   # the first joint: namespace kept, index 0
@@ -622,7 +649,7 @@ def test_mfc_file_reads_as_a_recording(walk, tmp_path):
     path = tmp_path / "walk.mfc"
     path.write_bytes(data)
     meta = mfc.read_mfc_header(path)
-    assert meta["format"] == "mfc" and meta["n_frames"] == 524 and meta["tolerance"] == tol
+    assert meta["format"] == "mfc" and meta["n_frames"] == 524 and meta["tolerance"] == pytest.approx(tol, rel=1e-6)
     assert meta["nbytes"] == len(data) and meta["joints"][0] == "Hips"
     rec = mfc.read_mfc(path)
     assert max_world_error(m, rec.motion) <= tol

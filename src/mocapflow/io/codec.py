@@ -88,7 +88,7 @@ _GRID = fmt.GRID          # steps are 2^(-k/_GRID)
 _STATIC_WEIGHT = 0.01
 _SAFETY = 1.0 - 1e-9
 _AIM = 0.6  # share of the tolerance the feedback aims at (measured at 30 Hz: 0.5 and 0.8 give 1 % larger streams)
-_ZERO_LEVELS = 2  # measured: 1 level gains 7-9 %, 2 levels 1-10 % more, 3 levels nothing more
+_ZERO_LEVELS = 3  # measured: 1 level gains 7-9 %, 2 levels 1-10 % more, 3 levels 0.3-1 % more
 
 
 # ---------------------------------------------------------------- geometry of the budget
@@ -577,6 +577,7 @@ def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
         """Rotation values at ``frames`` (prediction ``p``, or None for the first sample), parents first."""
         count = len(range(n)[frames])
         k = np.empty((j, count, 3))
+        res = np.empty((j, count, 3))
         world = np.zeros((j, count, 4))
         pos = np.zeros((j, count, 3))
         pp = np.broadcast_to(ident, (j, count, 4)) if p is None else p
@@ -584,7 +585,7 @@ def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
             target = plan.rot[grp, frames].copy()
             if comp.any():
                 target[comp] = _mul(_conj(world[par[comp]]), plan.world[grp[comp], frames])
-            r = 2.0 * _log(_positive_w(_mul(target, _conj(pp[grp])))) / sr[grp]
+            r = res[grp] = 2.0 * _log(_positive_w(_mul(target, _conj(pp[grp])))) / sr[grp]
             root = par < 0
             off = np.repeat(plan.offsets[grp][:, None], count, axis=1)
             moved = track[grp] >= 0
@@ -597,13 +598,13 @@ def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
             world[grp[root]] = coded[root]
             world[grp[~root]] = _mul(world[par[~root]], coded[~root])
         # the reconstruction in one batch, as the decoder computes it
-        return k, _exp(k * sr / 2.0) if p is None else _mul(_exp(k * sr / 2.0), p)
+        return k, _exp(k * sr / 2.0) if p is None else _mul(_exp(k * sr / 2.0), p), res
 
     if n:
         kt = np.rint(tr[:, :1] / stt)
         lv_t.append(kt)
         rec_t[:, :1] = kt * stt
-        k, rec_r[:, :1] = code(slice(0, 1), None, rec_t[:, :1])
+        k, rec_r[:, :1], _ = code(slice(0, 1), None, rec_t[:, :1])
         lv_r.append(k)
     strides = _strides(n)
     for li, s in enumerate(strides):
@@ -613,12 +614,11 @@ def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
         kt = np.rint((tr[:, h::s] - pt) / stt)
         coded_t = pt + kt * stt
         p = predict(rec_r[:, 0::s], count)
-        k, coded_r = code(slice(h, None, s), p, coded_t)
+        k, coded_r, res = code(slice(h, None, s), p, coded_t)
         if zero is not None and li >= len(strides) - zero_levels:
-            mask_r, mask_t = zero(np.arange(h, n, s), p, pt, coded_r, coded_t, k)
-            k[mask_r] = 0.0
+            k, mask_t = zero(np.arange(h, n, s), p, pt, coded_r, coded_t, k, res)
+            coded_r = _mul(_exp(k * sr / 2.0), p)
             kt[mask_t] = 0.0
-            coded_r[mask_r] = p[mask_r]
             coded_t[mask_t] = pt[mask_t]
         lv_r.append(k)
         lv_t.append(kt)
@@ -697,7 +697,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     """
     if not isinstance(motion, Motion):
         raise ParameterError(f"encode_motion expects a Motion; got {type(motion).__name__}")
-    tol = _check_tolerance(tolerance)
+    tol = _recorded_tolerance(_check_tolerance(tolerance))
     sk = _stored_skeleton(motion.skeleton, tol)    # what the decoder will have; the targets keep the original
     n, j = motion.n_frames, motion.n_joints
     if (j + len(motion.translations)) * n > MAX_TRACK_SAMPLES:
@@ -754,12 +754,12 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
         for _, start, length in gaps[key]:
             gap_frames[start:start + length] = True
 
-    def zero_where_within(frames, p, pt, coded_r, coded_t, k):
+    def zero_where_within(frames, p, pt, coded_r, coded_t, k, res):
         """Greedy, leaves first: a track keeps its prediction alone at the frames where every point
         stays within the tolerance (and the joint's rotation within MAX_ANGLE_STEP) without its residual."""
         y = np.concatenate([pos[frames], ends[frames]], axis=1)
         cur_r, cur_t = coded_r.copy(), coded_t.copy()
-        mask_r = np.zeros(k.shape[:2], dtype=bool)
+        k = k.copy()
         mask_t = np.zeros(coded_t.shape[:2], dtype=bool)
         ok_frames = ~gap_frames[frames]
 
@@ -768,18 +768,19 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
             x = np.concatenate(_points(pose), axis=1)
             return np.linalg.norm(x - y[sub], axis=-1).max(axis=1, initial=0.0) <= target
 
-        # the rotation error of keeping the prediction is |2 log d| <= (|k| + sqrt(3)/2) step
-        small = (np.linalg.norm(k, axis=-1) + 0.87) * rstep_now[0][:, None] <= limit[:, None]
+        step = rstep_now[0]
         for jnt in range(len(sk) - 1, -1, -1):
             if not affected_r[jnt].size:
                 continue
-            sub = np.flatnonzero(ok_frames & small[jnt] & np.any(k[jnt] != 0, axis=-1))
+            # keeping the prediction, the joint's own rotation error is |r| step (exp does not stretch)
+            sub = np.flatnonzero(ok_frames & np.any(k[jnt] != 0, axis=-1)
+                                 & (np.linalg.norm(res[jnt], axis=-1) * step[jnt] <= limit[jnt]))
             if sub.size:
                 trial = cur_r[:, sub].copy()
                 trial[jnt] = p[jnt, sub]
                 good = sub[within(sub, trial, cur_t[:, sub])]
                 cur_r[jnt, good] = p[jnt, good]
-                mask_r[jnt, good] = True
+                k[jnt, good] = 0.0
         for i in range(len(tj)):
             sub = np.flatnonzero(ok_frames & np.any(cur_t[i] != pt[i], axis=-1))
             if sub.size:
@@ -788,7 +789,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
                 good = sub[within(sub, cur_r[:, sub], trial)]
                 cur_t[i, good] = pt[i, good]
                 mask_t[i, good] = True
-        return mask_r, mask_t
+        return k, mask_t
 
     rstep_now = [None]
 
@@ -879,6 +880,22 @@ def _pack(motion: Motion, sk: Skeleton, coded: tuple[_Plan, tuple[list, list]], 
         "gaps": gaps,
     }
     return fmt.pack(header, values)
+
+
+def _recorded_tolerance(tol: float) -> float:
+    """The tolerance a stream is coded for and records: ``tol``, or when its shortest decimal has more
+    than 7 significant digits (0.0005 times a height: 0.012630515000000002), ``tol`` rounded down to 7
+    (0.01263051; 4 bytes in the header, not 9). At most 1e-6 of it tighter."""
+    digits = f"{tol:.7g}"
+    if float(digits) == tol:
+        return tol
+    e = math.floor(math.log10(tol)) - 6
+    if e < -300:
+        return tol
+    down = float(f"{math.floor(tol / 10.0 ** e)}e{e}")
+    while down > tol:
+        down = float(f"{round(down / 10.0 ** e) - 1}e{e}")
+    return down if down > 0 else tol
 
 
 def _rounded_up(err: float, tol: float) -> float:

@@ -82,6 +82,8 @@ GRID = 16
 """Quantisation steps are ``2^(-k/GRID)``; the header stores the integers ``k``."""
 STEP_EXPONENTS = (-1024, 4096)
 """The range of ``k`` (steps from 2^64 down to 2^-256): the encoder clips to it, the decoder refuses the rest."""
+STEP_BASE = 128
+"""Version 3 writes each step exponent ``k`` as ``k - STEP_BASE`` (steps near 2^-8: one byte, not two)."""
 MAX_TRACK_SAMPLES = 2 * 10 ** 8
 """The decoder refuses a header announcing more (tracks x frames; an hour of 100 joints at 120 Hz is
 4.3e7): a forged stream of a few kB that inflates to zeros cannot make it allocate without bound."""
@@ -226,6 +228,18 @@ def _real_bytes(x: float) -> bytes:
     return _uvarint((2 * m if m >= 0 else -2 * m - 1) * 32 + e + 16)
 
 
+def _rate_bytes(rate: float) -> bytes:
+    """Version 3's rate: the rate (Hz) as a real, or when shorter its frame time (s) negated, a short
+    decimal whose inverse is the rate exactly (a BVH's ``Frame Time: 0.0417083``: 4 bytes, not 9)."""
+    best = _real_bytes(rate)
+    if rate > 0 and math.isfinite(rate):
+        for digits in range(1, 17):
+            period = float(f"{1.0 / rate:.{digits}g}")
+            if period > 0 and 1.0 / period == rate:
+                return min(best, _real_bytes(-period), key=len)
+    return best
+
+
 def _default_channels(order: str, position: bool) -> list[str]:
     """The channels of a joint in the usual BVH layout: its rotations in its Euler order, after the
     three positions when it has them."""
@@ -271,7 +285,8 @@ def header_bytes(h: dict, version: int = VERSION) -> bytes:
     sk = h["skeleton"]
     j = len(sk["names"])
     name = _Names().write if version >= 3 else _text
-    out = [_text(h.get("name", "")), _real_bytes(h["rate"]), _real_bytes(h["start"]),
+    out = [_text(h.get("name", "")), _rate_bytes(h["rate"]) if version >= 3 else _real_bytes(h["rate"]),
+           _real_bytes(h["start"]),
            bytes([(None, "x", "y", "z").index(h.get("up_axis"))]), _uvarint(h["n_frames"]),
            _real_bytes(h["tolerance"]), _real_bytes(h["max_error"]), _text(sk["unit"]), _uvarint(j)]
     for i in range(j):
@@ -292,7 +307,8 @@ def header_bytes(h: dict, version: int = VERSION) -> bytes:
         out += [_real_bytes(v) for v in offset]
     tj = h["translations"]
     out.append(_uvarint(len(tj)) + b"".join(_uvarint(t) for t in tj))
-    out += [_svarint(k) for k in h["steps"]["rotation"]] + [_svarint(k) for k in h["steps"]["translation"]]
+    base = STEP_BASE if version >= 3 else 0
+    out += [_svarint(k - base) for k in h["steps"]["rotation"]] + [_svarint(k - base) for k in h["steps"]["translation"]]
     for key in ("rotation", "translation"):
         runs = h["gaps"].get(key, [])
         out.append(_uvarint(len(runs)) + b"".join(_uvarint(a) + _uvarint(b) + _uvarint(c) for a, b, c in runs))
@@ -364,7 +380,10 @@ def parse_header(data: bytes, version: int = VERSION) -> tuple[dict, int]:
     r = _Reader(data)
     coder = _Names()
     name = (lambda: coder.read(r)) if version >= 3 else r.text
-    h = {"codec": CODEC_NAME, "grid": GRID, "name": r.text(), "rate": r.real(), "start": r.real()}
+    h = {"codec": CODEC_NAME, "grid": GRID, "name": r.text(), "rate": r.real()}
+    if version >= 3 and h["rate"] < 0:     # the frame time, negated
+        h["rate"] = 1.0 / -h["rate"]
+    h["start"] = r.real()
     axis = r.byte()
     if axis > 3:
         raise _Bad(f"up axis code {axis} is not 0-3")
@@ -401,7 +420,8 @@ def parse_header(data: bytes, version: int = VERSION) -> tuple[dict, int]:
     h["skeleton"] = sk
     tj = [r.uvarint() for _ in range(r.count("the translation track count", len(data)))]
     h["translations"] = tj
-    h["steps"] = {"rotation": [r.svarint() for _ in range(j)], "translation": [r.svarint() for _ in tj]}
+    base = STEP_BASE if version >= 3 else 0
+    h["steps"] = {"rotation": [base + r.svarint() for _ in range(j)], "translation": [base + r.svarint() for _ in tj]}
     h["gaps"] = {key: [[r.uvarint(), r.uvarint(), r.uvarint()] for _ in range(r.count("the gap count", len(data)))]
                  for key in ("rotation", "translation")}
     return h, r.pos
