@@ -36,6 +36,8 @@ HELD = frozenset({
     "mocapflow.data.analogs", "mocapflow.data.axes", "mocapflow.data.checks", "mocapflow.data.params",
     "mocapflow.data.recording", "mocapflow.data.registry", "mocapflow.data.skeleton", "mocapflow.data.wavelets",
     "mocapflow.io", "mocapflow.plugins", "mocapflow.flow.cache", "mocapflow.flow.fileformat",
+    "mocapflow.analysis.distance", "mocapflow.analysis.compression", "mocapflow.analysis.denoising",
+    "mocapflow.analysis.baselines", "mocapflow.analysis.figures", "mocapflow.analysis.auto_baselines",
 })
 """The modules whose public functions and methods document every parameter."""
 

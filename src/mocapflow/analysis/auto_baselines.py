@@ -183,6 +183,20 @@ def savgol_half_width(cutoff_hz: ArrayLike, *, rate_hz: float, order: int = 2) -
 
     ``M = round(((p + 1) f_Nyquist / f_c + 4.6) / 3.2)``, at least ``⌈(p + 1)/2⌉``.
 
+    Parameters
+    ----------
+    cutoff_hz : array_like
+        Cut-off frequencies in Hz.
+    rate_hz : float, keyword-only
+        Sampling rate in Hz.
+    order : int, keyword-only
+        The polynomial order ``p``.
+
+    Returns
+    -------
+    numpy.ndarray of int
+        ``M`` for each cut-off.
+
     Examples
     --------
     >>> int(savgol_half_width(6.0, rate_hz=120.0))

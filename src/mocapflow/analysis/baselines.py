@@ -46,7 +46,19 @@ class EulerCompression(NamedTuple):
 
 
 def unwrapped_euler_deg(q: ArrayLike, sequence: str) -> NDArray[np.float64]:
-    """Euler angles ``(..., N, 3)`` in degrees, each unwrapped along time."""
+    """Euler angles ``(..., N, 3)`` in degrees, each unwrapped along time.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., N, 4)
+        Unit quaternion signals, time on axis -2.
+    sequence : str
+        The Euler sequence (scipy names: upper case intrinsic).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., N, 3)
+    """
     return np.rad2deg(np.unwrap(to_euler(check_signal(q), sequence), axis=-2))
 
 
@@ -81,6 +93,25 @@ def dwt_euler_denoise(q: ArrayLike, sequence: str, threshold_deg: float = 2.0,
 
     The same ``threshold_deg`` applies to coefficients of angles in degrees; with an
     orthogonal wavelet, white noise of σ degrees has coefficients of σ degrees.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., N, 4)
+        Unit quaternion signals, time on axis -2.
+    sequence : str
+        The Euler sequence (scipy names: upper case intrinsic).
+    threshold_deg : float
+        The threshold, degrees.
+    levels : iterable of int
+        The DWT levels thresholded (numbered as the lifting's: the finest is the highest).
+    wavelet : str
+        A PyWavelets wavelet name.
+    mode : {"hard", "soft"}
+        PyWavelets' thresholding mode.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., N, 4)
     """
     import pywt
 
@@ -107,6 +138,27 @@ def dwt_euler_compress(q: ArrayLike, sequence: str, drop_levels: Iterable[int] |
     all, the approximation's included (for a comparison at equal size). ``depth`` is
     the number of DWT levels (default: as many as pywt allows for the wavelet, at
     least the dropped levels).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., N, 4)
+        Unit quaternion signals, time on axis -2.
+    sequence : str
+        The Euler sequence (scipy names: upper case intrinsic).
+    drop_levels : iterable of int, optional
+        The DWT levels whose details are all dropped.
+    keep : int, optional
+        Detail coefficients kept per signal, the largest.
+    wavelet : str
+        A PyWavelets wavelet name.
+    depth : int, optional
+        Number of DWT levels.
+    budget : int, optional
+        Scalar coefficients kept in all, instead of ``keep``.
+
+    Returns
+    -------
+    EulerCompression
     """
     import pywt
 
@@ -167,6 +219,28 @@ def butterworth_euler(q: ArrayLike, cutoff_hz: float, rate_hz: float, sequence: 
     and filtered on its own, padded as ``sosfiltfilt`` pads (at most the run's length), as
     :func:`mocapflow.analysis.filters.lowpass` does; a signal without NaN must be long enough for
     the full padding.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., N, 4)
+        Unit quaternion signals, time on axis -2.
+    cutoff_hz : float
+        Cut-off frequency in Hz, below Nyquist.
+    rate_hz : float
+        Sampling rate in Hz.
+    sequence : str
+        The Euler sequence (scipy names: upper case intrinsic).
+    order : int
+        Order of the Butterworth filter of each pass (1 to 8).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., N, 4)
+
+    Raises
+    ------
+    ParameterError
+        A rate, cut-off or order out of range, or a signal too short for the filter.
     """
     arr = np.asarray(q, dtype=np.float64)
     missing = np.isnan(arr).any(axis=-1) if arr.ndim >= 2 and arr.shape[-1] == 4 else None
@@ -188,7 +262,28 @@ def butterworth_euler(q: ArrayLike, cutoff_hz: float, rate_hz: float, sequence: 
 
 
 def tangent_lowpass(q: ArrayLike, cutoff_hz: float, rate_hz: float, order: int = 2) -> NDArray[np.float64]:
-    """Rotation-correct zero-phase low-pass in the tangent space around a running mean."""
+    """Rotation-correct zero-phase low-pass in the tangent space around a running mean.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., N, 4)
+        Unit quaternion signals, time on axis -2.
+    cutoff_hz : float
+        Cut-off frequency in Hz, below Nyquist.
+    rate_hz : float
+        Sampling rate in Hz.
+    order : int
+        Order of the Butterworth filter of each pass (1 to 8).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., N, 4)
+
+    Raises
+    ------
+    ParameterError
+        A rate, cut-off or order out of range, or a signal too short for the filter.
+    """
     arr = make_continuous(check_signal(q))
     from scipy.ndimage import uniform_filter1d
 

@@ -124,7 +124,17 @@ def compress(q: ArrayLike, drop_levels: Iterable[int] | None = (8,), keep: int |
 
 
 def decompress(compressed: Compressed | bytes) -> NDArray[np.float64]:
-    """Reconstruct the signal ``(..., N, 4)`` from :func:`compress`'s result or :func:`encode`'s bytes."""
+    """Reconstruct the signal ``(..., N, 4)`` from :func:`compress`'s result or :func:`encode`'s bytes.
+
+    Parameters
+    ----------
+    compressed : Compressed or bytes
+        What :func:`compress` returned, or :func:`encode`'s bytes.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., N, 4)
+    """
     if isinstance(compressed, (bytes, bytearray, memoryview)):
         compressed = decode(bytes(compressed))
     if not isinstance(compressed, Compressed):
@@ -147,6 +157,24 @@ def encode(compressed: Compressed, precision_deg: float = 0.01, codec: str = "zl
 
     The reconstruction error added by quantisation is at most ``√3 · precision_deg / 2``
     degrees of rotation per coefficient.
+
+    Parameters
+    ----------
+    compressed : Compressed
+        What :func:`compress` returned.
+    precision_deg : float
+        Quantisation step of the kept coefficients, degrees.
+    codec : {"zlib", "lzma"}
+        The entropy coder (:data:`CODECS`).
+
+    Returns
+    -------
+    bytes
+
+    Raises
+    ------
+    ParameterError
+        If ``codec`` is not one of :data:`CODECS`.
     """
     if not np.isfinite(precision_deg) or not 0 < precision_deg <= 10:
         raise ParameterError(f"precision_deg must be in (0, 10] degrees, got {precision_deg!r}")
@@ -172,7 +200,17 @@ def encode(compressed: Compressed, precision_deg: float = 0.01, codec: str = "zl
 
 
 def decode(data: bytes) -> Compressed:
-    """Read bytes written by :func:`encode` back into a :class:`Compressed` (quantised values)."""
+    """Read bytes written by :func:`encode` back into a :class:`Compressed` (quantised values).
+
+    Parameters
+    ----------
+    data : bytes
+        What :func:`encode` wrote.
+
+    Returns
+    -------
+    Compressed
+    """
     if not isinstance(data, (bytes, bytearray)) or data[:4] != _MAGIC or len(data) < 9:
         raise FormatError("not a mocapflow compressed quaternion stream (bad magic)", offset=0)
     version, hlen = struct.unpack("<BI", data[4:9])

@@ -40,7 +40,17 @@ _CHI3_MEDIAN = 1.5381722544550522  # median of the chi distribution, 3 degrees o
 
 
 def detail_angles(details: NDArray) -> NDArray[np.float64]:
-    """Rotation angle ``φ = 2 atan2(|v|, w)`` of each detail quaternion, radians."""
+    """Rotation angle ``φ = 2 atan2(|v|, w)`` of each detail quaternion, radians.
+
+    Parameters
+    ----------
+    details : numpy.ndarray, shape (..., 4)
+        Detail quaternions.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+    """
     return 2.0 * np.arctan2(np.linalg.norm(details[..., 1:], axis=-1), details[..., 0])
 
 
@@ -48,6 +58,17 @@ def universal_threshold_deg(decomposition: Decomposition, level: int | None = No
     """Universal threshold angle (degrees) estimated from one level's details (default: the finest).
 
     See the module docstring for the formula. All batch signals pool their details.
+
+    Parameters
+    ----------
+    decomposition : Decomposition
+        What :func:`mocapflow.lifting.forward` returned.
+    level : int, optional
+        The level whose details estimate the noise; ``None`` for the finest.
+
+    Returns
+    -------
+    float
     """
     dec = decomposition
     if not dec.details:
@@ -72,6 +93,27 @@ def threshold_details(decomposition: Decomposition, threshold_deg: float | Mappi
     """Apply eq. 8 (``mode="hard"``) or its soft variant to the details of ``levels``.
 
     ``threshold_deg`` is one angle for all levels or a mapping level → angle.
+
+    Parameters
+    ----------
+    decomposition : Decomposition
+        What :func:`mocapflow.lifting.forward` returned.
+    threshold_deg : float or mapping of int to float
+        The threshold angle in degrees, for every level or per level.
+    levels : iterable of int
+        The levels thresholded.
+    mode : {"hard", "soft"}
+        Hard: a detail whose angle is below the threshold becomes the identity; soft: the kept ones'
+        angles also shrink by it.
+
+    Returns
+    -------
+    Decomposition
+
+    Raises
+    ------
+    ParameterError
+        An unknown mode, a level not in the decomposition, or a level without a threshold.
     """
     if mode not in MODES:
         raise ParameterError(f"mode must be one of {MODES}, got {mode!r}")

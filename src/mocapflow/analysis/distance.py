@@ -24,6 +24,15 @@ __all__ = ["distance", "signal_distance", "sum_distance"]
 def distance(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
     """Sign-invariant distance ``d_q`` (eq. 9) between unit quaternions, radians, shape ``(...)``.
 
+    Parameters
+    ----------
+    a, b : array_like, shape (..., 4)
+        Unit quaternions; their leading shapes broadcast.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+
     Examples
     --------
     >>> import numpy as np
@@ -49,12 +58,32 @@ def _check_signals(a: ArrayLike, b: ArrayLike) -> tuple[NDArray, NDArray]:
 
 
 def signal_distance(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
-    """``D_eq10 = (1/N) Σ d_q(a_i, b_i)²`` over time (axis -2), radians², shape ``(...)``."""
+    """``D_eq10 = (1/N) Σ d_q(a_i, b_i)²`` over time (axis -2), radians², shape ``(...)``.
+
+    Parameters
+    ----------
+    a, b : array_like, shape (..., N, 4)
+        Unit quaternion signals, time on axis -2; their leading shapes broadcast.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+    """
     qa, qb = _check_signals(a, b)
     return np.mean(distance(qa, qb) ** 2, axis=-1)
 
 
 def sum_distance(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
-    """``sum_dq = Σ d_q(a_i, b_i)`` over time (axis -2), radians, shape ``(...)``."""
+    """``sum_dq = Σ d_q(a_i, b_i)`` over time (axis -2), radians, shape ``(...)``.
+
+    Parameters
+    ----------
+    a, b : array_like, shape (..., N, 4)
+        Unit quaternion signals, time on axis -2; their leading shapes broadcast.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+    """
     qa, qb = _check_signals(a, b)
     return np.sum(distance(qa, qb), axis=-1)

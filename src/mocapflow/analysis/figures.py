@@ -65,6 +65,8 @@ def plot_euler(signals: Mapping[str, ArrayLike], rate_hz: float, sequence: str,
     sequence : str
         Euler sequence of the panels (scipy names; one panel per angle).
     path : path ending in .png or .svg
+    title : str
+        The figure's title.
     """
     out = _figure_path(path)
     if not signals:
@@ -94,7 +96,28 @@ def plot_euler(signals: Mapping[str, ArrayLike], rate_hz: float, sequence: str,
 def plot_curves(x: Mapping[str, Sequence[float]] | Sequence[float], curves: Mapping[str, Sequence[float]],
                 path: str | os.PathLike, xlabel: str, ylabel: str, title: str = "",
                 logx: bool = False, logy: bool = False) -> Path:
-    """Plot several y-curves against x; ``x`` is shared or given per curve (same keys)."""
+    """Plot several y-curves against x; ``x`` is shared or given per curve (same keys).
+
+    Parameters
+    ----------
+    x : sequence of float, or mapping of str to sequence of float
+        The x values of every curve, or of each curve by its label.
+    curves : mapping of str to sequence of float
+        Label -> y values.
+    path : str or os.PathLike
+        The file to write, ending in ``.png`` or ``.svg``.
+    xlabel, ylabel : str
+        The axes' labels.
+    title : str
+        The figure's title.
+    logx, logy : bool
+        Logarithmic axes.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     out = _figure_path(path)
     if not curves:
         raise ParameterError("plot_curves needs at least one curve")
