@@ -38,6 +38,8 @@ HELD = frozenset({
     "mocapflow.io", "mocapflow.plugins", "mocapflow.flow.cache", "mocapflow.flow.fileformat",
     "mocapflow.analysis.distance", "mocapflow.analysis.compression", "mocapflow.analysis.denoising",
     "mocapflow.analysis.baselines", "mocapflow.analysis.figures", "mocapflow.analysis.auto_baselines",
+    "mocapflow", "mocapflow.session", "mocapflow.atomic", "mocapflow.samples", "mocapflow.native",
+    "mocapflow.experiments.markdown", "mocapflow.experiments.paper",
 })
 """The modules whose public functions and methods document every parameter."""
 

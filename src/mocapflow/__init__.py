@@ -25,7 +25,19 @@ _registry.install_builder(_registry_for)
 
 def open_registry(*, plugins=None, modules=()):
     """A new, independent registry: built-ins, the named plug-ins (``None``: all) and node modules
-    (see :func:`mocapflow.session.open_registry`)."""
+    (see :func:`mocapflow.session.open_registry`).
+
+    Parameters
+    ----------
+    plugins : iterable of str, optional, keyword-only
+        Entry-point names of the installed plug-ins to load; ``None`` loads all.
+    modules : iterable of str, keyword-only
+        Dotted names of modules whose ``@node`` functions are added (as ``mocapflow run --import``).
+
+    Returns
+    -------
+    Registry
+    """
     from mocapflow.session import open_registry as _open
 
     return _open(plugins=plugins, modules=modules)

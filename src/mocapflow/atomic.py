@@ -46,6 +46,18 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     The temporary file keeps the target's suffix (``suffix`` overrides it), as some
     writers choose the format from it. On an exception the temporary file is removed
     and ``path`` is untouched.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write.
+    suffix : str, optional
+        The temporary file's suffix, instead of the target's.
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary path, to write to.
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -69,6 +81,22 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", encoding: str | None 
     """Open a temporary file for writing (``"w"`` text or ``"wb"`` bytes); rename onto ``path`` on success.
 
     The data are flushed and fsync'ed before the rename.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write.
+    mode : {"w", "wb"}
+        Text or bytes.
+    encoding : str, optional
+        The text encoding (text mode only).
+    newline : str, optional
+        As for :func:`open` (text mode only).
+
+    Yields
+    ------
+    file object
+        The temporary file, open for writing.
     """
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_write mode must be 'w' or 'wb', got {mode!r}")

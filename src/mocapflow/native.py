@@ -31,7 +31,22 @@ BACKENDS = ("auto", "native", "numpy")
 
 def use_native(backend: str) -> bool:
     """Whether ``backend`` selects the kernel; raise :class:`ParameterError` for an unknown
-    name, or for ``"native"`` when the kernel is not built."""
+    name, or for ``"native"`` when the kernel is not built.
+
+    Parameters
+    ----------
+    backend : {"auto", "native", "numpy"}
+        The backend asked for (:data:`BACKENDS`).
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    ParameterError
+        An unknown backend, or ``"native"`` without the kernel.
+    """
     if backend not in BACKENDS:
         raise ParameterError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if backend == "native" and kernel is None:

@@ -39,7 +39,17 @@ def _builtins(registry: Registry) -> None:
 
 
 def registry_for(recipe: Recipe) -> Registry:
-    """A registry that loads what ``recipe`` names, on its first lookup."""
+    """A registry that loads what ``recipe`` names, on its first lookup.
+
+    Parameters
+    ----------
+    recipe : Recipe
+        The plug-ins and node modules to load.
+
+    Returns
+    -------
+    Registry
+    """
 
     def plugins(registry: Registry) -> None:
         from mocapflow.plugins import load
@@ -57,5 +67,17 @@ def registry_for(recipe: Recipe) -> Registry:
 
 def open_registry(*, plugins: Iterable[str] | None = None, modules: Iterable[str] = ()) -> Registry:
     """A new registry with the built-ins, the installed plug-ins named in ``plugins`` (entry-point
-    names; ``None``: all) and the node ``modules``, independent of every other registry."""
+    names; ``None``: all) and the node ``modules``, independent of every other registry.
+
+    Parameters
+    ----------
+    plugins : iterable of str, optional, keyword-only
+        Entry-point names of the installed plug-ins to load; ``None`` loads all.
+    modules : iterable of str, keyword-only
+        Dotted names of modules whose ``@node`` functions are added (as ``mocapflow run --import``).
+
+    Returns
+    -------
+    Registry
+    """
     return registry_for(Recipe(None if plugins is None else tuple(plugins), tuple(modules)))

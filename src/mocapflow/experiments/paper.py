@@ -69,7 +69,19 @@ class Experiment:
     log: Callable[[str], None] = print
 
     def run(self, graph: Graph, name: str) -> Table:
-        """Run ``graph`` (saved first as ``graphs/<name>.json``) and return its table's rows."""
+        """Run ``graph`` (saved first as ``graphs/<name>.json``) and return its table's rows.
+
+        Parameters
+        ----------
+        graph : Graph
+            The experiment's graph.
+        name : str
+            Its file name, without ``.json``.
+
+        Returns
+        -------
+        Table
+        """
         save(graph, self.out / "graphs" / f"{name}.json")
         t0 = time.perf_counter()
         result = run(graph, executor=self.executor)
@@ -331,7 +343,31 @@ def run_paper(out: str | Path = "out/paper", data: list[str | Path] | None = Non
     ``seeds``: noise seeds per Table 1 row; ``auto_seeds``: per case of the automatic-denoising
     section, whose cases run on processes unless ``executor`` is ``"inline"``; ``measurements``:
     the ``measurements.md`` with ACL's figures (default: ``../docs/measurements.md`` of a ``data``
-    folder; the section says so when there is none)."""
+    folder; the section says so when there is none).
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The report's folder (made if needed): ``report.md``, its CSV tables, figures and graphs.
+    data : list of str or pathlib.Path, optional
+        Folders of more recordings (``--data``, e.g. ``../shared/data``) that the report's sections use
+        beside the bundled samples; ``None``: the bundled samples only.
+    seeds : int
+        Noise seeds per Table 1 row.
+    executor : str
+        The executor the graphs run on (``"inline"``, ``"threads"``, ``"processes"``).
+    auto_seeds : int
+        Noise seeds per case of the automatic-denoising section.
+    log : callable
+        Called with each progress line.
+    measurements : str or pathlib.Path, optional
+        The ``measurements.md`` with ACL's figures.
+
+    Returns
+    -------
+    pathlib.Path
+        ``report.md``.
+    """
     exp = Experiment(Path(out), seeds, executor, [Path(d) for d in data or []], log)
     exp.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

@@ -30,6 +30,20 @@ def path(name: str) -> Path:
     """The installed path of a bundled recording, e.g. ``path("bvh/cmu_12_01_walk.bvh")``.
 
     A bare file name is accepted when it is unique.
+
+    Parameters
+    ----------
+    name : str
+        The sample's name under the samples folder (:func:`names`), or its bare file name.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    ParameterError
+        If no sample (or more than one, for a bare name) has that name.
     """
     known = names()
     if name not in known:
