@@ -39,7 +39,8 @@ HELD = frozenset({
     "mocapflow.analysis.distance", "mocapflow.analysis.compression", "mocapflow.analysis.denoising",
     "mocapflow.analysis.baselines", "mocapflow.analysis.figures", "mocapflow.analysis.auto_baselines",
     "mocapflow", "mocapflow.session", "mocapflow.atomic", "mocapflow.samples", "mocapflow.native",
-    "mocapflow.experiments.markdown", "mocapflow.experiments.paper",
+    "mocapflow.experiments.markdown", "mocapflow.experiments.paper", "mocapflow.experiments.graphs",
+    "mocapflow.experiments.auto_denoising",
 })
 """The modules whose public functions and methods document every parameter."""
 

@@ -60,6 +60,15 @@ def walking_recordings(data: Iterable[str | Path] = ()) -> list[Path]:
 
     A recording counts as walking when its file name names one of the walks listed in
     ``_WALKS``; ``edge`` folders (format edge cases) are skipped.
+
+    Parameters
+    ----------
+    data : iterable of str or pathlib.Path
+        Folders searched (recursively) beside the bundled samples.
+
+    Returns
+    -------
+    list of pathlib.Path
     """
     from mocapflow.nodes.sources import resolve
     roots = [Path(resolve("sample:bvh")).parent] + [Path(d) for d in data]
@@ -97,7 +106,25 @@ def measure(files: Iterable[Path], *, sigmas=SIGMAS, seeds: int = 4, executor: s
 
     The cases (a recording at one σ and seed) are independent: ``executor`` runs them ``"inline"``,
     on ``"threads"`` or on ``"processes"`` (a pool sized to the machine); the rows come back in the
-    same order whichever runs them."""
+    same order whichever runs them.
+
+    Parameters
+    ----------
+    files : iterable of pathlib.Path
+        The recordings.
+    sigmas : sequence of float, keyword-only
+        The noise levels, degrees.
+    seeds : int, keyword-only
+        Noise seeds per case.
+    executor : {"inline", "threads", "processes"}, keyword-only
+        Where the cases run.
+    log : callable, keyword-only
+        Called with each progress line.
+
+    Returns
+    -------
+    Table
+    """
     files = [Path(f) for f in files]
     for path in files:
         _, clean, names, _, dropped = _load(path)
@@ -166,7 +193,17 @@ def _case(case: tuple[Path, float, int]) -> list[dict]:
 def summarise(rows: Table) -> Table:
     """Per method and σ (and over all σ): median, 90th percentile and worst of the per-case
     ratio to the oracle (a case: recording × joint × σ, averaged over seeds), and the share of
-    cases no worse than Winter's Butterworth and than the GCV spline (tangent)."""
+    cases no worse than Winter's Butterworth and than the GCV spline (tangent).
+
+    Parameters
+    ----------
+    rows : Table
+        What :func:`measure` returned.
+
+    Returns
+    -------
+    Table
+    """
     cases: dict = {}
     for r in rows:
         cases.setdefault((r["method"], r["sigma_deg"], r["recording"], r["joint"]), []).append(r["sum_dq"])
@@ -217,7 +254,25 @@ def _figure(rows: Table, path: Path) -> None:
 def section(out: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4, executor: str = "inline",
             log: Callable[[str], None] = print) -> str:
     """Run :func:`measure` on :func:`walking_recordings` (on ``executor``), write CSV and figure into
-    ``out``, return the section's Markdown (without its heading)."""
+    ``out``, return the section's Markdown (without its heading).
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The report's folder.
+    data : iterable of str or pathlib.Path
+        Folders of more recordings.
+    seeds : int, keyword-only
+        Noise seeds per case.
+    executor : {"inline", "threads", "processes"}, keyword-only
+        Where the cases run.
+    log : callable, keyword-only
+        Called with each progress line.
+
+    Returns
+    -------
+    str
+    """
     return start(data, seeds=seeds, executor=executor, log=log)(out)
 
 
@@ -227,7 +282,24 @@ def start(data: Iterable[str | Path] = (), *, seeds: int = 4, executor: str = "p
     ``executor``, driven from a thread of its own; ``"inline"``: here and now).
 
     Returns ``finish(out)``, which waits for the rows, writes the CSV files and the figure into ``out``
-    and returns the section's Markdown (without its heading)."""
+    and returns the section's Markdown (without its heading).
+
+    Parameters
+    ----------
+    data : iterable of str or pathlib.Path
+        Folders of more recordings.
+    seeds : int, keyword-only
+        Noise seeds per case.
+    executor : {"inline", "threads", "processes"}, keyword-only
+        Where the cases run.
+    log : callable, keyword-only
+        Called with each progress line.
+
+    Returns
+    -------
+    callable
+        ``finish(out)``.
+    """
     files = walking_recordings(data)
     if executor == "inline":
         job: Future = Future()
@@ -285,7 +357,26 @@ def _verdict(summary: Table) -> str:
 def append_section(report: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4,
                    executor: str = "inline", log: Callable[[str], None] = print) -> Path:
     """Append the section "Automatic denoising" to the report ``report`` (Markdown), writing its
-    CSV files and figure beside it."""
+    CSV files and figure beside it.
+
+    Parameters
+    ----------
+    report : str or pathlib.Path
+        The report (``report.md``).
+    data : iterable of str or pathlib.Path
+        Folders of more recordings.
+    seeds : int, keyword-only
+        Noise seeds per case.
+    executor : {"inline", "threads", "processes"}, keyword-only
+        Where the cases run.
+    log : callable, keyword-only
+        Called with each progress line.
+
+    Returns
+    -------
+    pathlib.Path
+        ``report``.
+    """
     report = Path(report)
     text = section(report.parent, data, seeds=seeds, executor=executor, log=log)
     before = report.read_text(encoding="utf-8") if report.exists() else ""

@@ -62,12 +62,32 @@ MEASURES = ("mocapflow.measure.distance", "mocapflow.measure.compression")
 
 
 def distance_id(node: str) -> str:
-    """The id of the Distance node that measures the output of node ``node`` against the clean signal."""
+    """The id of the Distance node that measures the output of node ``node`` against the clean signal.
+
+    Parameters
+    ----------
+    node : str
+        The id of a node whose output is measured.
+
+    Returns
+    -------
+    str
+    """
     return f"d_{node}"
 
 
 def quality_id(compression: str) -> str:
-    """The id of the Compression quality node that measures the compression ``compression``."""
+    """The id of the Compression quality node that measures the compression ``compression``.
+
+    Parameters
+    ----------
+    compression : str
+        The id of a compression node.
+
+    Returns
+    -------
+    str
+    """
     return f"q_{compression}"
 
 
@@ -84,7 +104,20 @@ def _compression_nodes(k: int) -> tuple[str, str, str]:
 def compression_measures(drop: str, drops: tuple[str, ...] | None = None) -> tuple[str, str, str]:
     """The ids of the nodes that measure, in a :func:`compression_graph` over ``drops`` (default
     :data:`DROPS`), the lifting compression that drops levels ``drop``, DWT on Euler with the same
-    levels dropped and DWT on Euler with as many coefficients kept."""
+    levels dropped and DWT on Euler with as many coefficients kept.
+
+    Parameters
+    ----------
+    drop : str
+        One of ``drops``.
+    drops : tuple of str, optional
+        The graph's sets of dropped levels.
+
+    Returns
+    -------
+    tuple of str
+        The three nodes' ids, in that order.
+    """
     drops = DROPS if drops is None else drops
     c, dl, db = _compression_nodes(drops.index(drop) + 1)
     return quality_id(c), distance_id(dl), distance_id(db)
@@ -113,7 +146,19 @@ def _connect(g: Graph, *pairs: tuple[str, str]) -> None:
 
 
 def knee_chain(g: Graph, data: KneeData) -> str:
-    """Add read → motion → joint → (resample) → frames; return the id of the clean motion node."""
+    """Add read → motion → joint → (resample) → frames; return the id of the clean motion node.
+
+    Parameters
+    ----------
+    g : Graph
+        The graph to add to.
+    data : KneeData
+        The recording, joint and samples.
+
+    Returns
+    -------
+    str
+    """
     g.add("mocapflow.io.read", "read", {"path": data.path})
     g.add("mocapflow.select.motion", "motion")
     g.add("mocapflow.select.joints", "joint", {"joints": data.joint})
@@ -176,6 +221,27 @@ def denoising_graph(data: KneeData, sweep: str = "sigma_deg=2; seed=0:20", thres
     Rows: one per item of the sweep, method and joint. ``oracle`` adds the Butterworth whose
     cut-off (4–12 Hz) is best on the clean signal; ``figure`` (a .png path) draws the first
     item: clean vs. noisy vs. the paper's method.
+
+    Parameters
+    ----------
+    data : KneeData
+        The recording, joint and samples.
+    sweep : str
+        The noise's parameter sweep (:func:`mocapflow.data.params.parse_sweep`).
+    threshold_deg : float
+        The lifting's threshold angle, degrees.
+    levels : str
+        The thresholded levels, comma-separated.
+    results : str
+        The CSV file the results table writes (relative to the run's folder).
+    oracle : bool
+        Whether to add the oracle Butterworth.
+    figure : str
+        A ``.png`` path for the figure; ``""`` for none.
+
+    Returns
+    -------
+    Graph
     """
     g = Graph("paper-table1-denoising")
     clean = knee_chain(g, data)
@@ -221,7 +287,25 @@ def compression_graph(data: KneeData, drops: tuple[str, ...] = DROPS, precision_
                       results: str = "table2.csv", figure: str = "") -> Graph:
     """Table 2: for each set of dropped levels, the lifting compression (distance, bytes, share
     kept) beside DWT on Euler angles with the same levels dropped and with the same number of
-    coefficients kept (the largest)."""
+    coefficients kept (the largest).
+
+    Parameters
+    ----------
+    data : KneeData
+        The recording, joint and samples.
+    drops : tuple of str
+        The sets of dropped levels, each comma-separated.
+    precision_deg : float
+        Quantisation step of the encoded coefficients, degrees.
+    results : str
+        The CSV file the results table writes (relative to the run's folder).
+    figure : str
+        A ``.png`` path for the figure; ``""`` for none.
+
+    Returns
+    -------
+    Graph
+    """
     g = Graph("paper-table2-compression")
     clean = knee_chain(g, data)
     tables = []
@@ -260,7 +344,23 @@ KEEPS = "keep=4,8,16,24,32,48,64,96,128,192,256,320,384,448,511"
 def rate_distortion_graph(data: KneeData, keeps: str = KEEPS, precision_deg: float = 0.01,
                           results: str = "rate_distortion.csv") -> Graph:
     """Rate–distortion: keep the k largest details (k from the sweep), both update rules, bytes of
-    the encoded stream against distance; DWT on Euler with as many coefficients beside it."""
+    the encoded stream against distance; DWT on Euler with as many coefficients beside it.
+
+    Parameters
+    ----------
+    data : KneeData
+        The recording, joint and samples.
+    keeps : str
+        The sweep of ``keep``, the details kept.
+    precision_deg : float
+        Quantisation step of the encoded coefficients, degrees.
+    results : str
+        The CSV file the results table writes (relative to the run's folder).
+
+    Returns
+    -------
+    Graph
+    """
     g = Graph("rate-distortion")
     clean = knee_chain(g, data)
     g.add("mocapflow.sweep", "sweep", {"values": keeps})
@@ -291,7 +391,23 @@ THRESHOLDS = "sigma_deg=0.5,2,5; threshold_deg=0.25,0.5,1,1.5,2,3,4,5,6,8,10; se
 
 def threshold_sweep_graph(data: KneeData, sweep: str = THRESHOLDS, levels: str = "6,7,8",
                           results: str = "threshold_sweep.csv") -> Graph:
-    """The best threshold angle per noise level: hard and soft lifting, and DWT on Euler."""
+    """The best threshold angle per noise level: hard and soft lifting, and DWT on Euler.
+
+    Parameters
+    ----------
+    data : KneeData
+        The recording, joint and samples.
+    sweep : str
+        The sweep of noise, threshold and seed.
+    levels : str
+        The thresholded levels, comma-separated.
+    results : str
+        The CSV file the results table writes (relative to the run's folder).
+
+    Returns
+    -------
+    Graph
+    """
     g = Graph("threshold-sweep")
     clean = knee_chain(g, data)
     g.add("mocapflow.sweep", "sweep", {"values": sweep})
@@ -319,7 +435,29 @@ def all_joints_graph(pattern: str, sigma_deg: float = 2.0, seed: int = 0, thresh
                      first: int = 1, frames: int = 512, results: str = "all_joints.csv") -> Graph:
     """The Table 1 protocol on every joint of every recording matching ``pattern`` (up to
     ``frames`` frames from ``first``), one noise level and seed per run; the three finest
-    levels are thresholded whatever the length (levels 6, 7, 8 of 512 samples)."""
+    levels are thresholded whatever the length (levels 6, 7, 8 of 512 samples).
+
+    Parameters
+    ----------
+    pattern : str
+        A glob of BVH files.
+    sigma_deg : float
+        The Euler noise's standard deviation, degrees.
+    seed : int
+        The noise's seed.
+    threshold_deg : float
+        The lifting's threshold angle, degrees.
+    first : int
+        The first frame used (0-based).
+    frames : int
+        How many frames are used.
+    results : str
+        The CSV file the results table writes (relative to the run's folder).
+
+    Returns
+    -------
+    Graph
+    """
     g = Graph("all-joints-denoising")
     g.add("mocapflow.io.folder", "dataset", {"pattern": pattern})
     g.add("mocapflow.select.motion", "motion")
