@@ -29,10 +29,10 @@ a constant instead of linear across the gap. Methods, per gap ``[a, b)`` of mark
 - ``auto``: per gap, each applicable method is tried on test gaps: of the same length in the
   marker's own valid frames nearest the gap (up to ``AUTO_TRIALS``), and over the gap's own frames
   on the nearest markers seen there (up to ``AUTO_NEIGHBOURS``), a first round deciding when its
-  best method is clear. A method's score is its mean log error ratio to each test's best; of the
-  methods within ``AUTO_MARGIN`` of the lowest score, the first in ``PREFERENCE`` fills the gap
-  (``spline`` first on gaps up to ``SHORT_GAP_S``), and its error on the marker's own test gaps is
-  the fill's estimate.
+  best method is clear. A method's score is its mean log error ratio to each test's best (each at
+  most ``AUTO_CAP``); of the methods within ``AUTO_MARGIN`` of the lowest score, the first in
+  ``PREFERENCE`` fills the gap (``spline`` first on gaps up to ``SHORT_GAP_S``), and its error on
+  the marker's own test gaps is the fill's estimate.
 
 Every filled sample is flagged in the returned mask and every gap gets a :class:`Fill` record.
 No library offers these fills on a NaN-gapped marker array (scipy interpolates one signal;
@@ -81,6 +81,11 @@ AUTO_FIRST = (3, 1)
 AUTO_CLEAR = 1.0
 """The first round decides when the second-best method's score is this much above the best's (a
 mean log error ratio: e ≈ 2.7 times the error)."""
+
+AUTO_CAP = 3.0
+"""A test's log error ratio counts at most this much in a method's score (e³ ≈ 20 times the test's
+best error): one test gap where a method fails, or where another is nearly exact, does not outweigh
+the method's other tests (docs/gapfill.md)."""
 
 AUTO_MARGIN = 0.1
 """``auto`` takes the preferred method among those whose score is within this of the best (a mean
@@ -483,8 +488,8 @@ def _candidates(ctx: _Context, a: int, b: int, ends: tuple[int, ...]) -> dict[st
 
 
 def _scores(tests: list[dict[str, float]], methods) -> dict[str, float]:
-    """Each method's mean over ``tests`` of ``log(its error / the test's lowest error)`` (0 for a
-    method best on every test), over the tests where it could fill."""
+    """Each method's mean over ``tests`` of ``log(its error / the test's lowest error)``, each at most
+    ``AUTO_CAP`` (0 for a method best on every test), over the tests where it could fill."""
     logs: dict[str, list[float]] = {k: [] for k in methods}
     for errs in tests:
         here = {k: v for k, v in errs.items() if k in logs}
@@ -492,7 +497,7 @@ def _scores(tests: list[dict[str, float]], methods) -> dict[str, float]:
             continue
         low = min(here.values())
         for k, v in here.items():
-            logs[k].append(float(np.log((v + 1e-300) / (low + 1e-300))))
+            logs[k].append(min(float(np.log((v + 1e-300) / (low + 1e-300))), AUTO_CAP))
     return {k: float(np.mean(v)) for k, v in logs.items() if v}
 
 
