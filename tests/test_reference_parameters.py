@@ -40,7 +40,8 @@ HELD = frozenset({
     "mocapflow.analysis.baselines", "mocapflow.analysis.figures", "mocapflow.analysis.auto_baselines",
     "mocapflow", "mocapflow.session", "mocapflow.atomic", "mocapflow.samples", "mocapflow.native",
     "mocapflow.experiments.markdown", "mocapflow.experiments.paper", "mocapflow.experiments.graphs",
-    "mocapflow.experiments.auto_denoising",
+    "mocapflow.experiments.auto_denoising", "mocapflow.flow.catalog", "mocapflow.flow.context",
+    "mocapflow.flow.events", "mocapflow.flow.types",
 })
 """The modules whose public functions and methods document every parameter."""
 

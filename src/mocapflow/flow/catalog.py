@@ -23,7 +23,17 @@ __all__ = ["Catalog", "specs_in"]
 
 
 def specs_in(module: Any) -> list[NodeSpec]:
-    """The node specs a module defines (decorated functions and classes whose code is its own)."""
+    """The node specs a module defines (decorated functions and classes whose code is its own).
+
+    Parameters
+    ----------
+    module : module
+        An imported module.
+
+    Returns
+    -------
+    list of NodeSpec
+    """
     found = []
     for obj in vars(module).values():
         spec = getattr(obj, "spec", None)
@@ -46,12 +56,36 @@ class Catalog:
 
         Re-registering the same implementation (a module imported twice) replaces it;
         anything else under a taken id is a :class:`~mocapflow.registry.RegistryConflict` naming both.
+
+        Parameters
+        ----------
+        obj : NodeSpec or callable
+            A spec, or a function or class decorated with :func:`~mocapflow.flow.spec.node`.
+
+        Returns
+        -------
+        NodeSpec
+
+        Raises
+        ------
+        RegistryConflict
+            If another node holds the id.
         """
         spec = spec_of(obj)
         return self.registry.register("node", spec.id, spec, origin=spec.origin)
 
     def get(self, node_id: str) -> NodeSpec | None:
-        """The spec of node type ``node_id``, or ``None`` if no such node is registered."""
+        """The spec of node type ``node_id``, or ``None`` if no such node is registered.
+
+        Parameters
+        ----------
+        node_id : str
+            A node type's id.
+
+        Returns
+        -------
+        NodeSpec or None
+        """
         return self.registry.get("node", node_id)
 
     def __getitem__(self, node_id: str) -> NodeSpec:
@@ -74,7 +108,18 @@ class Catalog:
         return [s.to_dict(self.registry) for s in self]
 
     def load_module(self, name: str) -> list[NodeSpec]:
-        """Import a module of nodes by dotted name, or a ``.py`` file by path, and register its nodes."""
+        """Import a module of nodes by dotted name, or a ``.py`` file by path, and register its nodes.
+
+        Parameters
+        ----------
+        name : str
+            A dotted module name, or the path of a ``.py`` file.
+
+        Returns
+        -------
+        list of NodeSpec
+            The specs it defines.
+        """
         path, given = Path(name), name
         if name.endswith(".py"):
             if not path.is_file():

@@ -62,9 +62,34 @@ class NodeLogger(logging.LoggerAdapter):
         self._emit = emit
 
     def process(self, msg: Any, kwargs: Any) -> tuple[Any, Any]:
+        """The message prefixed with ``[node item i]``.
+
+        Parameters
+        ----------
+        msg : object
+            The message.
+        kwargs : dict
+            The logging call's keyword arguments, passed on as they are.
+
+        Returns
+        -------
+        tuple
+            ``(message, kwargs)``.
+        """
         return f"[{self.extra['node']} item {self.extra['item']}] {msg}", kwargs
 
     def log(self, level: int, msg: Any, *args: Any, **kwargs: Any) -> None:
+        """Emit a ``log`` run event (level name and message), then log as a :class:`logging.LoggerAdapter`.
+
+        Parameters
+        ----------
+        level : int
+            A :mod:`logging` level.
+        msg : object
+            The message, ``%``-formatted with ``args``.
+        *args, **kwargs
+            As for :meth:`logging.Logger.log`.
+        """
         self._emit("log", self.extra["node"], self.extra["item"],
                    {"level": logging.getLevelName(level).lower(), "message": str(msg) % args if args else str(msg)})
         super().log(level, msg, *args, **kwargs)
@@ -98,7 +123,15 @@ class JobContext:
         return self.noticed
 
     def progress(self, value: float, maximum: float | None = None) -> None:
-        """Report progress ``value`` of ``maximum`` (``None``: unknown total)."""
+        """Report progress ``value`` of ``maximum`` (``None``: unknown total).
+
+        Parameters
+        ----------
+        value : float
+            How far the job is.
+        maximum : float, optional
+            The value at the end; ``None`` when unknown.
+        """
         self._emit("progress", self.node, self.item, {"value": value, "max": maximum})
 
 
@@ -183,6 +216,19 @@ def warnings_as_events(emit: Callable[..., None], node: str, item: int | None) -
 
     Code inside may still silence warnings with its own ``warnings.catch_warnings`` and
     ``simplefilter("ignore")``; other threads' warnings are shown as before.
+
+    Parameters
+    ----------
+    emit : callable
+        ``emit(kind, node, item, data)`` delivers a run event.
+    node : str
+        The node path the events name.
+    item : int, optional
+        The item they name; ``None`` for a once-only job.
+
+    Returns
+    -------
+    context manager
     """
     return _Capture((emit, node, item))
 

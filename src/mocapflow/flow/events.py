@@ -63,7 +63,13 @@ class EventStream:
         self._lock = threading.Lock()
 
     def subscribe(self, callback: Callable[[RunEvent], Any]) -> None:
-        """Call ``callback(event)`` for every event emitted from now on, on the emitting thread."""
+        """Call ``callback(event)`` for every event emitted from now on, on the emitting thread.
+
+        Parameters
+        ----------
+        callback : callable
+            ``callback(event)`` with each :class:`RunEvent`.
+        """
         self._subscribers.append(callback)
 
     def emit(self, kind: str, node: str | None = None, item: int | None = None,
@@ -96,9 +102,29 @@ class EventStream:
         return len(self._events)
 
     def of(self, kind: str) -> list[RunEvent]:
-        """The kept events of one kind."""
+        """The kept events of one kind.
+
+        Parameters
+        ----------
+        kind : str
+            An event kind (``"finished"``, ``"failed"``, ``"log"``, ...).
+
+        Returns
+        -------
+        list of RunEvent
+        """
         return [e for e in self._events if e.kind == kind]
 
     def nodes(self, kind: str) -> set[str]:
-        """The nodes that had at least one event of ``kind`` (``"finished"`` = the nodes that ran)."""
+        """The nodes that had at least one event of ``kind`` (``"finished"`` = the nodes that ran).
+
+        Parameters
+        ----------
+        kind : str
+            An event kind.
+
+        Returns
+        -------
+        set of str
+        """
         return {e.node for e in self._events if e.kind == kind and e.node is not None}

@@ -39,7 +39,17 @@ _CONTAINERS = {list: "list", tuple: "tuple", dict: "dict", set: "set", frozenset
 
 
 def union_members(tp: Any) -> tuple | None:
-    """The members of a union type (``A | B`` or ``typing.Union``), else ``None``."""
+    """The members of a union type (``A | B`` or ``typing.Union``), else ``None``.
+
+    Parameters
+    ----------
+    tp : type
+        Any type.
+
+    Returns
+    -------
+    tuple of type or None
+    """
     origin = typing.get_origin(tp)
     if origin is typing.Union or origin is _pytypes.UnionType:
         return typing.get_args(tp)
@@ -55,6 +65,17 @@ def _strip(tp: Any) -> Any:
 
 def is_assignable(src: Any, dst: Any) -> bool:
     """Whether a value of type ``src`` may be connected to a pin of type ``dst``.
+
+    Parameters
+    ----------
+    src : type
+        The output pin's type.
+    dst : type
+        The input pin's type.
+
+    Returns
+    -------
+    bool
 
     Examples
     --------
@@ -93,6 +114,17 @@ _NUMBER_ABCS = {int: numbers.Integral, float: numbers.Real, complex: numbers.Com
 
 def value_fits(cls: type, tp: Any) -> bool:
     """Whether a value of class ``cls`` may leave through an output pin of type ``tp`` (run-time check).
+
+    Parameters
+    ----------
+    cls : type
+        The class of the value.
+    tp : type
+        The output pin's type.
+
+    Returns
+    -------
+    bool
 
     Examples
     --------
@@ -134,7 +166,19 @@ def _short_name(tp: Any) -> str:
 
 def type_name(tp: Any, registry: Registry | None = None) -> str:
     """The stable name of a pin type, for JSON files and the editor's catalog (names of data types
-    from ``registry``, default: the process's default registry)."""
+    from ``registry``, default: the process's default registry).
+
+    Parameters
+    ----------
+    tp : type
+        A pin type: a class, a union, a generic such as ``list[float]``, or ``Any``.
+    registry : Registry, optional
+        Whose data type names (default: the process's default registry).
+
+    Returns
+    -------
+    str
+    """
     tp = _strip(tp)
     if tp is Any:
         return "Any"
@@ -174,6 +218,22 @@ def type_from_name(name: str, registry: Registry | None = None) -> Any:
 
     Only registered types, built-ins and classes of already imported modules
     resolve; nothing is imported. :class:`ParameterError` if unknown.
+
+    Parameters
+    ----------
+    name : str
+        A name :func:`type_name` gave.
+    registry : Registry, optional
+        Whose data type names (default: the process's default registry).
+
+    Returns
+    -------
+    type
+
+    Raises
+    ------
+    ParameterError
+        If the name is unknown.
     """
     name = name.strip()
     parts = _split_top(name, "|")
