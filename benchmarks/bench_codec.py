@@ -1,8 +1,9 @@
 """The error-bounded motion codec on every BVH and ASF/AMC clip available, beside its baselines.
 
 Run: ``.venv/bin/python benchmarks/bench_codec.py`` (bundled samples plus ../shared/data, or
-``$MOCAPFLOW_SHARED_DATA``; ``--quick`` for the bundled clips only). One core: numpy's
-thread pools are limited to one thread before numpy loads.
+``$MOCAPFLOW_SHARED_DATA``; ``--quick`` for the bundled clips only, ``--only TEXT`` for the clips
+whose file name holds it, ``--help``). One core: numpy's thread pools are limited to one thread
+before numpy loads. Exit status 1 when a clip is over the tolerance.
 
 For each clip, at a tolerance of 0.05 % of the skeleton's height (the largest side of the
 rest pose's bounding box):
@@ -32,6 +33,7 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "MOCAPFLOW_THREADS"):
     os.environ.setdefault(_var, "1")
 
+import argparse  # noqa: E402
 import gzip  # noqa: E402
 import hashlib  # noqa: E402
 import lzma  # noqa: E402
@@ -63,17 +65,18 @@ def at_30hz(motion):
     return motion.resample(30.0) if motion.rate > 31.0 else motion
 
 
-def clips() -> list[Path]:
-    """Every BVH and AMC file, bundled and shared, once each (by content)."""
+def clips(quick: bool = False, only: str = "") -> list[Path]:
+    """Every BVH and AMC file, bundled and shared (``quick``: bundled only), once each (by content);
+    ``only``: those whose file name holds it."""
     from mocapflow import samples
 
     found = [samples.path(n) for n in samples.names() if n.endswith((".bvh", ".amc"))]
-    if "--quick" not in sys.argv and DATA.exists():
+    if not quick and DATA.exists():
         found += sorted(p for p in DATA.rglob("*") if p.suffix.lower() in (".bvh", ".amc"))
     seen, out = set(), []
     for p in found:
         digest = hashlib.md5(p.read_bytes()).hexdigest()
-        if digest not in seen:
+        if digest not in seen and only in p.name:
             seen.add(digest)
             out.append(p)
     return out
@@ -164,6 +167,19 @@ def measure(path: Path, acl: dict) -> dict:
     return row
 
 
+def ten_seconds() -> str:
+    """CPU time to encode 10 s of a 120 Hz, 31-joint clip (the first 1200 frames of CMU 01_01), as text."""
+    from mocapflow import io as mio
+    from mocapflow.io.codec import encode_motion, skeleton_height
+
+    path = DATA / "bvh" / "cmu_01_01_playground_jumps.bvh"
+    if not path.exists():
+        return "CMU 01_01 not found: no 10 s encode"
+    m = mio.read(str(path)).motion.slice_frames(0, 1200)
+    seconds = _timed(lambda: encode_motion(m, tolerance=SHARE * skeleton_height(m.skeleton)))
+    return f"10 s of 120 Hz, 31 joints (CMU 01_01) in {seconds:.2f} s of CPU (target <= 2 s)"
+
+
 def _timed(fn, *args) -> float:
     """CPU seconds of one call (this process, one thread: the machine may be shared)."""
     t = time.process_time()
@@ -171,7 +187,12 @@ def _timed(fn, *args) -> float:
     return time.process_time() - t
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="The .mfc codec on every BVH and ASF/AMC clip, beside gzip, "
+                                     "xz, the paper's drop-levels scheme and ACL's measured sizes.")
+    parser.add_argument("--quick", action="store_true", help="the bundled clips only")
+    parser.add_argument("--only", default="", metavar="TEXT", help="only the clips whose file name holds TEXT")
+    args = parser.parse_args(argv)
     rows = []
     print(f"Codec at tolerance {SHARE * 100:g}% of the skeleton height; sizes in bytes per joint per second "
           f"(B/j/s); errors as a share of the tolerance")
@@ -180,7 +201,7 @@ def main() -> int:
             f"{'drop':>6s} {'dropErr':>8s} {'@30Hz':>6s} {'max30':>5s} {'ACL/ours':>8s} {'@30Hz':>6s}")
     print(head)
     acl = acl_figures()
-    for path in clips():
+    for path in clips(args.quick, args.only):
         r = measure(path, acl)
         rows.append(r)
         print(f"{r['name'][:42]:42s} {r['joints']:3d} {r['frames']:6d} {r['rate']:5.0f} {r['bjs']:7.1f} "
@@ -206,8 +227,8 @@ def main() -> int:
     print(f"over tolerance: {over} clips; worst max error {worst:.6f} of the tolerance (30 Hz: {worst30:.6f}); "
           f"median p99 {med('p99'):.3f}")
     print(f"decode joint-frames/s on one core: median {med('dec_jfps', real):.0f}, slowest "
-          f"{min(r['dec_jfps'] for r in real):.0f} (clips >= 1 s); target >= 100000")
-    print(f"encode frames/s: median {med('enc_fps', real):.0f}")
+          f"{min(r['dec_jfps'] for r in real):.0f} (clips >= 1 s); target >= 1000000")
+    print(f"encode frames/s: median {med('enc_fps', real):.0f}; {ten_seconds()}")
     print(f"baselines, median B/j/s (clips >= 1 s): gzip -9 of the text {med('gzip_bjs', real):.1f}, xz -9 "
           f"{med('xz_bjs', real):.1f} (both lossless); paper's drop-levels (finest level, 0.01 deg, lzma) "
           f"{med('drop_bjs', real):.1f} with max world error {med('drop_err', real):.1f}x the tolerance")

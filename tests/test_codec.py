@@ -73,13 +73,13 @@ def test_walk_round_trip_within_tolerance(walk):
 
 def test_walk_beside_acl(walk):
     """CMU 12_01 against ACL's buffers measured at the same bound (../shared/docs/measurements.md: 263.7
-    B/joint·s at 120 Hz, 82.4 at 30 Hz over 131 frames): more than 2.2 x smaller at 120 Hz, 1.6 x at 30 Hz."""
+    B/joint·s at 120 Hz, 82.4 at 30 Hz over 131 frames): more than 2.7 x smaller at 120 Hz, 2 x at 30 Hz."""
     m, tol, data = walk
-    assert 263.7 * 31 * m.n_frames / m.rate / len(data) > 2.2
+    assert 263.7 * 31 * m.n_frames / m.rate / len(data) > 2.7
     m30 = m.resample(30.0)
     d30 = encode_motion(m30, tolerance=tol)
     assert m30.n_frames == 131 and max_world_error(m30, decode_motion(d30)) <= tol
-    assert 82.4 * 31 * 131 / 30.0 / len(d30) > 1.6
+    assert 82.4 * 31 * 131 / 30.0 / len(d30) > 2.0
 
 
 def test_compensation_levers_are_bones(walk):

@@ -120,8 +120,6 @@ def reference_length(motion: Motion) -> float:
 def _points(motion: Motion) -> tuple[NDArray, NDArray]:
     """World positions of joints (N, J, 3) and end sites (N, E, 3): one forward kinematics
     (:meth:`Motion.world_transforms`) for both."""
-    from mocapflow.data.channel import _rotate
-
     rot, pos = motion.world_transforms()
     sites = motion.skeleton.end_sites
     ends = np.empty((motion.n_frames, len(sites), 3))
@@ -471,6 +469,17 @@ def _kids(sk: Skeleton, groups, tj: list[int], points: NDArray) -> list[_Kids]:
     return out
 
 
+def _rotate(q: NDArray, v: NDArray) -> NDArray:
+    """Vectors ``v`` (..., 3) rotated by unit quaternions ``q`` (..., 4), broadcast; the same arithmetic as
+    :func:`mocapflow.data.channel._rotate` with the cross products written out (``numpy.cross`` moves
+    axes on every call: a third of the encoder's time on small batches)."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return np.stack([vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz),
+                     vz + w * tz + (x * ty - y * tx)], axis=-1)
+
+
 _CORNERS = np.array([[(c >> 2) & 1, (c >> 1) & 1, c & 1] for c in range(8)], dtype=np.float64)
 
 
@@ -496,8 +505,6 @@ def _feedback(r: NDArray, step: NDArray, limit: NDArray, p: NDArray, parent_worl
     kids : the points of this depth; ``tr_hat`` (T, F, 3) the coded translations at ``frames``
     aim : (G,) length unit
     """
-    from mocapflow.data.channel import _rotate
-
     k = np.rint(r)
     if kids.joint.size == 0:
         return k
@@ -560,8 +567,6 @@ def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
     alone at which frames: their residuals are coded as zero (the decoder's ``exp(0) p`` is
     ``p`` exactly, so nothing changes for it).
     """
-    from mocapflow.data.channel import _rotate
-
     tj = sorted(plan.trans)
     j = plan.rot.shape[0]
     tr = np.stack([plan.trans[t] for t in tj]) if tj else np.empty((0, n, 3))
