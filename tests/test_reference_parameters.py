@@ -41,7 +41,8 @@ HELD = frozenset({
     "mocapflow", "mocapflow.session", "mocapflow.atomic", "mocapflow.samples", "mocapflow.native",
     "mocapflow.experiments.markdown", "mocapflow.experiments.paper", "mocapflow.experiments.graphs",
     "mocapflow.experiments.auto_denoising", "mocapflow.flow.catalog", "mocapflow.flow.context",
-    "mocapflow.flow.events", "mocapflow.flow.types",
+    "mocapflow.flow.events", "mocapflow.flow.types", "mocapflow.io.bvh", "mocapflow.io.c3d", "mocapflow.io.opensim",
+    "mocapflow.io.amc", "mocapflow.io.csv", "mocapflow.io.c3d_parameters", "mocapflow.io.sources",
 })
 """The modules whose public functions and methods document every parameter."""
 

@@ -89,7 +89,24 @@ def _order(tok: str, path, line) -> str:
 
 
 def parse_asf(lines: list[str], path: str) -> ASFSkeleton:
-    """Parse ASF lines."""
+    """Parse ASF lines.
+
+    Parameters
+    ----------
+    lines : list of str
+        The file's lines.
+    path : str
+        The file's name, in error messages.
+
+    Returns
+    -------
+    ASFSkeleton
+
+    Raises
+    ------
+    FormatError
+        Naming the line that cannot be read.
+    """
     asf = ASFSkeleton()
     section = None
     bone: dict | None = None
@@ -210,7 +227,26 @@ def _skeleton(asf: ASFSkeleton):
 
 
 def read_asf(path, **opts) -> Recording:
-    """Read an ASF skeleton: a :class:`Recording` whose motion has the skeleton and no frames."""
+    """Read an ASF skeleton: a :class:`Recording` whose motion has the skeleton and no frames.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local ASF file.
+    **opts
+        Only ``rate`` (Hz, default 120) is taken.
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    FormatError
+        If it is not a readable ASF file.
+    ParameterError
+        If another option is given.
+    """
     rate = float(opts.pop("rate", 120.0))
     if opts:
         raise ParameterError(f"read_asf takes only rate=; got {sorted(opts)}")
@@ -244,7 +280,26 @@ def _find_asf(amc: Path) -> Path:
 
 
 def read_amc(path, asf=None, rate: float = 120.0) -> Recording:
-    """Read an AMC motion with its ASF skeleton into a :class:`Recording` with a :class:`Motion`."""
+    """Read an AMC motion with its ASF skeleton into a :class:`Recording` with a :class:`Motion`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local AMC file.
+    asf : str or os.PathLike, optional
+        Its ASF skeleton; ``None`` looks beside it (``07_01.amc`` → ``07.asf``).
+    rate : float
+        Frames per second (AMC does not say; CMU's are 120 Hz).
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    FormatError
+        If a file is not readable, or no ASF is found.
+    """
     path = str(path)
     asf_path = Path(asf) if asf is not None else _find_asf(Path(path))
     skel = parse_asf(read_lines(asf_path), str(asf_path))

@@ -61,7 +61,17 @@ _CHANNEL_NAMES = {"xposition", "yposition", "zposition", "xrotation", "yrotation
 
 
 def sniff_bvh(head: bytes) -> bool:
-    """True when the first bytes look like a BVH file (``HIERARCHY``)."""
+    """True when the first bytes look like a BVH file (``HIERARCHY``).
+
+    Parameters
+    ----------
+    head : bytes
+        The file's first bytes.
+
+    Returns
+    -------
+    bool
+    """
     return head.lstrip(b"\xef\xbb\xbf \t\r\n").upper().startswith(b"HIERARCHY")
 
 
@@ -396,7 +406,27 @@ def _layout(channels: list[tuple[str, ...]]):
 
 
 def parse_bvh(text: str, path: str = "<string>", *, header_only: bool = False):
-    """Parse BVH ``text``; returns ``(skeleton, motion or None, metadata)``."""
+    """Parse BVH ``text``; returns ``(skeleton, motion or None, metadata)``.
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    path : str
+        The file's name, in error messages.
+    header_only : bool, keyword-only
+        Whether to stop after the header (then there is no motion).
+
+    Returns
+    -------
+    tuple
+        ``(skeleton, motion or None, metadata)``.
+
+    Raises
+    ------
+    FormatError
+        Naming the line that cannot be read.
+    """
     text = _normalise_newlines(text)
     h = _parse_header(text, path)
     orders, rot_cols, pos_cols, nch = _layout(h.channels)
@@ -454,7 +484,24 @@ def _read_text(path) -> str:
 
 
 def read_bvh(path, **opts) -> Recording:
-    """Read a BVH file into a :class:`Recording` holding a :class:`Motion`."""
+    """Read a BVH file into a :class:`Recording` holding a :class:`Motion`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local BVH file.
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    FormatError
+        If it is not a readable BVH file (the message says where).
+    ParameterError
+        If an option is given (none is taken).
+    """
     if opts:
         raise ParameterError(f"read_bvh takes no options; got {sorted(opts)}")
     text = _read_text(path)
@@ -464,7 +511,22 @@ def read_bvh(path, **opts) -> Recording:
 
 
 def read_bvh_header(path) -> dict:
-    """The header of a BVH file (joints, rate, declared frames) without parsing the samples."""
+    """The header of a BVH file (joints, rate, declared frames) without parsing the samples.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local BVH file.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    FormatError
+        If its header cannot be read.
+    """
     chunks = []
     with open(path, "rb") as fh:
         while True:
@@ -578,7 +640,22 @@ def format_bvh(motion: Motion, precision: int = 15) -> str:
 
 
 def write_bvh(recording, path, precision: int = 15) -> None:
-    """Write the recording's motion (or a :class:`Motion`) to ``path`` as BVH, atomically."""
+    """Write the recording's motion (or a :class:`Motion`) to ``path`` as BVH, atomically.
+
+    Parameters
+    ----------
+    recording : Recording or Motion
+        What to write.
+    path : str or os.PathLike
+        The file to write.
+    precision : int
+        Significant digits of the written numbers.
+
+    Raises
+    ------
+    ParameterError
+        If there is no motion to write.
+    """
     motion = recording if isinstance(recording, Motion) else getattr(recording, "motion", None)
     if motion is None:
         raise ParameterError("write_bvh needs a Recording with a motion (or a Motion)")

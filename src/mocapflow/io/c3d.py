@@ -88,7 +88,17 @@ _PROCESSORS = {84: "Intel", 85: "DEC", 86: "MIPS"}
 
 
 def sniff_c3d(head: bytes) -> bool:
-    """C3D: byte 1 of the header is 0x50."""
+    """C3D: byte 1 of the header is 0x50.
+
+    Parameters
+    ----------
+    head : bytes
+        The file's first bytes.
+
+    Returns
+    -------
+    bool
+    """
     return len(head) >= 2 and head[1] == 0x50
 
 
@@ -684,6 +694,15 @@ def read_c3d_header(path) -> dict:
     (a file without points: ``"z"``, the C3D convention). When the parameter section is
     broken (the full read will say how) or the file does not name its up axis, those keys
     are left out and ``n_markers`` counts every point.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local C3D file.
+
+    Returns
+    -------
+    dict
     """
     path = str(path)
     raw = _raw_header(path)
@@ -739,7 +758,24 @@ def _scaled_analogs(an: np.ndarray, params, path: str) -> np.ndarray | None:
 
 
 def read_c3d(path, **opts) -> Recording:
-    """Read a C3D file: markers, analogs, events and metadata."""
+    """Read a C3D file: markers, analogs, events and metadata.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local C3D file.
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    FormatError
+        If it is not a readable C3D file (the message says where).
+    ParameterError
+        If an option is given (none is taken).
+    """
     if opts:
         raise ParameterError(f"read_c3d takes no options; got {sorted(opts)}")
     path = str(path)
@@ -1005,6 +1041,18 @@ def write_c3d(recording, path, **opts) -> None:
     their units in ANGLE_UNITS, FORCE_UNITS... and the pairs in TYPE_GROUPS, as Vicon
     Nexus and BTK write them. The up axis (``markers.up_axis``, else
     ``metadata["up_axis"]``) becomes POINT:Y_SCREEN and X_SCREEN.
+
+    Parameters
+    ----------
+    recording : Recording or Markers
+        What to write.
+    path : str or os.PathLike
+        The file to write.
+
+    Raises
+    ------
+    ParameterError
+        If there are neither markers nor analogs, or an option is given.
     """
     import ezc3d
 

@@ -84,7 +84,21 @@ def decode_numbers(b: bytes, type_: int, processor: str) -> np.ndarray:
 
 
 def encode_numbers(values, type_: int, processor: str) -> bytes:
-    """Inverse of :func:`decode_numbers`: ``values`` (any shape, cast to the type) as bytes."""
+    """Inverse of :func:`decode_numbers`: ``values`` (any shape, cast to the type) as bytes.
+
+    Parameters
+    ----------
+    values : array_like
+        The values.
+    type_ : int
+        The C3D parameter type: 1 (bytes), 2 (int16) or 4 (float32).
+    processor : {"INTEL", "DEC", "MIPS"}
+        The file's processor type (byte order, DEC floats).
+
+    Returns
+    -------
+    bytes
+    """
     arr = np.asarray(values).reshape(-1).astype(_NUMPY[type_])
     if processor == "DEC" and type_ == 4:
         ieee = (arr * np.float32(4.0)).astype("<f4")
@@ -141,7 +155,19 @@ class Section:
 
 
 def find(section: Section, group: str, name: str):
-    """The parameter ``group:name`` (names in their exact case, as ezc3d looks them up), or None."""
+    """The parameter ``group:name`` (names in their exact case, as ezc3d looks them up), or None.
+
+    Parameters
+    ----------
+    section : Section
+        The parsed parameter section.
+    group, name : str
+        The group's and the parameter's names.
+
+    Returns
+    -------
+    Parameter or None
+    """
     ids = [g.id for g in section.entries if isinstance(g, Group) and g.name == group]
     for e in section.entries:
         if isinstance(e, Parameter) and e.group_id in ids and e.name == name:

@@ -146,7 +146,24 @@ def read_csv_header(path) -> dict:
 
 
 def read_csv(path, **opts) -> Recording:
-    """Read a CSV table (channels) or a Vicon Nexus trajectories export (markers)."""
+    """Read a CSV table (channels) or a Vicon Nexus trajectories export (markers).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local CSV file.
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    FormatError
+        If it is not a readable CSV file (the message says where).
+    ParameterError
+        If an option is given (none is taken).
+    """
     if opts:
         raise ParameterError(f"read_csv takes no options; got {sorted(opts)}")
     path = str(path)
@@ -163,7 +180,20 @@ def _cell(x: float) -> str:
 
 
 def write_csv(recording, path, **opts) -> None:
-    """Write channels (or markers) with a leading ``time`` column, atomically."""
+    """Write channels (or markers) with a leading ``time`` column, atomically.
+
+    Parameters
+    ----------
+    recording : Recording
+        What to write: its channels, else its markers.
+    path : str or os.PathLike
+        The file to write.
+
+    Raises
+    ------
+    ParameterError
+        If there is nothing to write, the channels are not on one time axis, or an option is given.
+    """
     if opts:
         raise ParameterError(f"write_csv takes no options; got {sorted(opts)}")
     if isinstance(recording, Markers):

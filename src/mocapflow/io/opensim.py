@@ -173,7 +173,22 @@ def _trc_header(lines: list[str], path: str) -> dict:
 
 
 def read_trc_header(path) -> dict:
-    """The header of a TRC file (rate, declared frames, marker names, unit), without its rows."""
+    """The header of a TRC file (rate, declared frames, marker names, unit), without its rows.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local TRC file.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    FormatError
+        If its header cannot be read.
+    """
     path = str(path)
     with open(path, "rb") as fh:
         head = [fh.readline().decode("utf-8", "replace") for _ in range(5)]
@@ -181,7 +196,24 @@ def read_trc_header(path) -> dict:
 
 
 def read_trc(path, **opts) -> Recording:
-    """Read a TRC file into a :class:`Recording` with Y-up :class:`Markers` (positions (N, M, 3))."""
+    """Read a TRC file into a :class:`Recording` with Y-up :class:`Markers` (positions (N, M, 3)).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local TRC file.
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    FormatError
+        If it is not a readable TRC file (the message says where).
+    ParameterError
+        If an option is given (none is taken).
+    """
     if opts:
         raise ParameterError(f"read_trc takes no options; got {sorted(opts)}")
     path = str(path)
@@ -284,6 +316,18 @@ def write_trc(recording, path, **opts) -> None:
     TRC has no per-sample flag, so filled samples (``Markers.filled``) are written as values and
     listed beside the file in ``<path>.filled.csv`` (with the TRC's SHA-256), which :func:`read_trc`
     reads back; a stale list from an earlier write is removed.
+
+    Parameters
+    ----------
+    recording : Recording or Markers
+        What to write.
+    path : str or os.PathLike
+        The file to write.
+
+    Raises
+    ------
+    ParameterError
+        If there are no markers.
     """
     markers = recording if isinstance(recording, Markers) else getattr(recording, "markers", None)
     if markers is None:
@@ -439,7 +483,22 @@ def _mot_header(lines: list[str], path: str) -> tuple[dict, int]:
 
 
 def read_mot_header(path) -> dict:
-    """The header and column labels of a MOT/STO file, without its rows."""
+    """The header and column labels of a MOT/STO file, without its rows.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local MOT or STO file.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    FormatError
+        If its header cannot be read.
+    """
     path = str(path)
     lines: list[str] = []
     after_end = labels = False
@@ -586,6 +645,22 @@ def read_mot(path, **opts) -> Recording:
     :class:`QuaternionChannel`\\ s (N, 4), scalar first; ``Vec3`` columns are
     :class:`VectorChannel`\\ s (N, 3). Times in seconds. See the module docstring
     for the layouts and quirks handled.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A local MOT or STO file.
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    FormatError
+        If it is not a readable MOT or STO file (the message says where).
+    ParameterError
+        If an option is given (none is taken).
     """
     if opts:
         raise ParameterError(f"read_mot takes no options; got {sorted(opts)}")

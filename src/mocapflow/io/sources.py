@@ -20,7 +20,17 @@ __all__ = ["fetch", "is_url", "default_cache_dir"]
 
 
 def is_url(path) -> bool:
-    """True for ``protocol://...`` strings (Windows drive letters are not URLs)."""
+    """True for ``protocol://...`` strings (Windows drive letters are not URLs).
+
+    Parameters
+    ----------
+    path : object
+        A path or URL.
+
+    Returns
+    -------
+    bool
+    """
     s = str(path)
     return "://" in s and len(s.split("://", 1)[0]) > 1
 
@@ -32,6 +42,17 @@ def default_cache_dir() -> Path:
 
 def fetch(path_or_url, cache_dir=None) -> Path:
     """A local path holding the content of ``path_or_url``.
+
+    Parameters
+    ----------
+    path_or_url : str or os.PathLike
+        A local path, or an fsspec URL (``s3://``, ``https://``, ...).
+    cache_dir : str or os.PathLike, optional
+        Where a URL's content is kept; ``None`` for :func:`default_cache_dir`.
+
+    Returns
+    -------
+    pathlib.Path
 
     Raises
     ------
