@@ -5,7 +5,7 @@ Checked where a person sees it: at the "fit" zoom of the paper's Table 1 graph (
 graph, and over a sweep of zooms: every node simplified, pin names and summaries not drawn, pins still drawn,
 each title's font on screen >= 9 px, its lines inside the node's box and drawn on top there (hit-tested),
 light text pixels on the box in a screenshot; boxes too small for a legible line show no text; zooming in
-gives the full node back.
+gives the full node back; at the 1000-node graph's fit zoom, boxes without scraps of titles.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from test_web_e2e import ARGS, CHROMIUM, FIRST_LOAD_MS, LOADED_MS, STATIC_INDEX,
 
 pytestmark = pytest.mark.timeout(300)
 W, H = 1280, 720
-LOD_ZOOM, LEGIBLE_PX = 0.5, 9  # web/src/lod.ts
+LOD_ZOOM, LEGIBLE_PX, PAD_X, MIN_CHARS = 0.5, 9, 17, 4  # web/src/lod.ts
 
 
 def chains(n_chains: int, chain: int) -> dict:
@@ -96,12 +96,11 @@ def seen(page) -> dict:
 
 
 def wait_lod(page, on: bool) -> None:
-    """Wait until every node is drawn simplified (``on``: with its lines once measured, unless its box is lower
-    on screen than a legible line) or in full, at the zoom it is at."""
-    page.wait_for_function("""([on, px]) => { const n = [...document.querySelectorAll('.react-flow__node .mf-node')];
-        return n.length > 0 && n.every((e) => { const t = e.querySelector('.mf-lod-title');
-          return e.classList.contains('lod') === on && (!on || (!!t && (t.children.length > 0
-            || e.getBoundingClientRect().height < px))); }); }""", arg=[on, LEGIBLE_PX * 2 ** 0.25])
+    """Wait until every node is drawn simplified (``on``: its title laid out, once its box is measured) or in
+    full, at the zoom it is at."""
+    page.wait_for_function("""(on) => { const n = [...document.querySelectorAll('.react-flow__node .mf-node')];
+        return n.length > 0 && n.every((e) => e.classList.contains('lod') === on
+          && (!on || !!e.querySelector('.mf-lod-title'))); }""", arg=on)
     frames(page)
 
 
@@ -134,8 +133,10 @@ def check_titles(nodes: list[dict], titles: dict[str, str]) -> int:
         assert n["lod"] and n["pinText"] == 0, n  # simplified: no pin names, summary or normal title drawn
         assert n["handles"] >= 1, n  # the pins themselves stay (wires end there, they stay grabbable)
         assert n["tooltip"] == titles[nid], n
-        if not n["lines"]:  # only a box lower than a legible line at the coarsest zoom of its step shows none
-            assert n["box"][3] - n["box"][1] < LEGIBLE_PX * 2 ** 0.25, n
+        if not n["lines"]:  # only a box lower than a legible line, or too narrow for 4 characters, shows none
+            top = LEGIBLE_PX * 2 ** 0.25  # the largest floor on screen (the coarsest zoom of a step)
+            inner = (n["box"][2] - n["box"][0]) * (1 - 2 * PAD_X / 220)
+            assert n["box"][3] - n["box"][1] < top or inner < MIN_CHARS * 0.75 * top, n
             continue
         assert n["screenPx"] >= LEGIBLE_PX, n
         x0, y0, x1, y1 = n["box"]
@@ -190,7 +191,8 @@ def test_a_100_node_graph_is_legible_at_every_far_zoom(page, zoom):
     titles = titles_of(page)
     whole = check_titles(on_screen, titles)
     assert max(n["screenPx"] for n in on_screen) <= 4.2 * LEGIBLE_PX  # large, not a poster
-    assert sum(bool(n["lines"]) for n in on_screen) >= 0.6 * len(on_screen)
+    if zoom >= 0.2:
+        assert sum(bool(n["lines"]) for n in on_screen) >= 0.6 * len(on_screen)
     if zoom >= 0.45:
         assert whole == len(on_screen), zoom  # there, every title of this graph fits whole
 
@@ -203,3 +205,12 @@ def test_boxes_too_small_on_screen_show_no_text(page):
     nodes = seen(page)["nodes"]
     assert nodes and all(not n.get("lines") and n["pinText"] == 0 for n in nodes)
     assert page.locator(".mf-lod-title div").count() == 0
+
+
+def test_a_1000_node_graph_at_fit_zoom_is_boxes_without_cut_scraps(page):
+    open_graph(page, chains(40, 25))  # benchmarks/bench_web.py's graph
+    page.evaluate("() => window.__mocapflow.rf.fitView({padding: 0.02})")
+    wait_lod(page, True)
+    got = seen(page)
+    assert got["zoom"] < 0.2 and len(got["nodes"]) == 1000, got["zoom"]
+    check_titles(got["nodes"], titles_of(page))  # a 27 px wide box holds 3 letters: no "Bu…" drawn

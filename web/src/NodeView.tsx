@@ -54,14 +54,12 @@ function compat(ctx: EditorCtx, nodeId: string, pin: Pin, dir: "in" | "out"): ""
 /** ``text`` cut to ``n`` characters with an ellipsis: a node clips nothing (see styles.css), so long words are cut here. */
 export function shorten(text: string, n: number): string { return text.length > n ? text.slice(0, n - 1) + "…" : text; }
 
-function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
+function NodeViewImpl({ id, data, selected, width, height }: NodeProps<FlowNode>) {
   const ctx = useContext(EditorContext);
   const run = useNodeRunState(ctx.prefix + id);
-  // level of detail (lod.ts): the zoom in steps and the node's measured box; both change rarely
+  // level of detail (lod.ts): the zoom in steps (one selector, run on every frame of a pan), the measured box
   const step = useStore((s) => lodStep(s.transform[2]));
-  const boxW = useStore((s) => s.nodeLookup.get(id)?.measured.width ?? 0);
-  const boxH = useStore((s) => s.nodeLookup.get(id)?.measured.height ?? 0);
-  const lod = useMemo(() => (step > 0 && boxH > 0 ? lodTitle(data.title, boxW, boxH, step) : null), [step, data.title, boxW, boxH]);
+  const lod = useMemo(() => (step > 0 && width && height ? lodTitle(data.title, width, height, step) : null), [step, data.title, width, height]);
   const isGroup = !!data.entry.group;
   const boundary = data.boundary;
   const rows = Math.max(data.inputs.length, data.outputs.length);
@@ -72,7 +70,7 @@ function NodeViewImpl({ id, data, selected }: NodeProps<FlowNode>) {
       data-type={data.typeId}
       onDoubleClick={isGroup ? (e) => { e.stopPropagation(); ctx.onOpenGroup(id); } : undefined}
     >
-      {step > 0 && (
+      {step > 0 && !!width && !!height && (
         <div className="mf-lod-title" data-testid={`lod-title-${id}`} title={data.title} style={lod ? { fontSize: lod.font } : undefined}>
           {lod?.lines.map((l, i) => <div key={i}>{l}</div>)}
         </div>

@@ -1,6 +1,7 @@
 // Node level of detail. Below LOD_ZOOM a node is drawn simplified (NodeView, lod.css): its title alone,
 // as large as the node's box holds it, and never smaller on screen than LEGIBLE_PX; a title that does not
-// fit at that size is cut with an ellipsis, and a box too small on screen for one legible line shows no text.
+// fit at that size is cut with an ellipsis, and a box too small on screen for one legible line of a few
+// characters shows no text.
 // The zoom is read in steps (lodStep), so nodes re-render a few times over the whole zoom range, not on
 // every frame of a zoom. Text is measured with a canvas's measureText (the browser's own font metrics):
 // no layout pass per node, and the lines are broken here, so that nothing in a node needs an overflow clip.
@@ -16,6 +17,8 @@ export const LINE_HEIGHT = 1.15;
 export const PAD_X = 17;
 /** Room (flow px) kept free above and below the simplified title. */
 export const PAD_Y = 3;
+/** Fewest characters a cut title shows: "Bu…" says nothing, and a thousand of them cost a pan its frames. */
+export const MIN_CHARS = 4;
 const STEP = 2 ** 0.25; // zoom ratio of one step: a title at the legible floor is 9 to 10.7 px on screen
 const FONT = "700 100px system-ui, sans-serif"; // lod.css .mf-lod-title, at 100 px
 
@@ -69,7 +72,8 @@ export interface LodTitle { font: number; lines: string[] }
  *
  * The largest font at which the whole title fits the box (less PAD_X and PAD_Y each side), or, when that is under
  * LEGIBLE_PX on screen at the step's smallest zoom, that legible size with the lines that fit (at least one),
- * the last cut with an ellipsis; null when the box itself is lower than one legible line.
+ * the last cut with an ellipsis; null when the box itself is lower than one legible line, or when fewer than
+ * MIN_CHARS characters of the title would show.
  */
 export function lodTitle(title: string, width: number, height: number, k: number): LodTitle | null {
   const w = width - 2 * PAD_X, h = height - 2 * PAD_Y;
@@ -91,5 +95,5 @@ export function lodTitle(title: string, width: number, height: number, k: number
   const lines = wrap(words, max);
   const shown = lines.slice(0, room).map((l) => (width100(l) > max ? cut(l, max) : l));
   if (lines.length > room && !shown[room - 1].endsWith("…")) shown[room - 1] = cut(shown[room - 1] + " " + lines[room], max);
-  return { font: floor, lines: shown };
+  return shown.join("").replace(/…/g, "").length < MIN_CHARS ? null : { font: floor, lines: shown };
 }
