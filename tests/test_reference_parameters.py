@@ -43,6 +43,8 @@ HELD = frozenset({
     "mocapflow.experiments.auto_denoising", "mocapflow.flow.catalog", "mocapflow.flow.context",
     "mocapflow.flow.events", "mocapflow.flow.types", "mocapflow.io.bvh", "mocapflow.io.c3d", "mocapflow.io.opensim",
     "mocapflow.io.amc", "mocapflow.io.csv", "mocapflow.io.c3d_parameters", "mocapflow.io.sources",
+    "mocapflow_gait.reference", "mocapflow_gait.cycles", "mocapflow_gait.eventfile", "mocapflow_gait.markersets",
+    "mocapflow_gait.preview", "mocapflow_gait.spatiotemporal", "mocapflow_gait.variables",
 })
 """The modules whose public functions and methods document every parameter."""
 

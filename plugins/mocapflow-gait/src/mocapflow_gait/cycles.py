@@ -46,6 +46,11 @@ class Cycle:
 def find_cycles(strikes, offs) -> tuple[list[Cycle], list[tuple[int, float, str]]]:
     """Cycles of one side from its strike and foot-off times (s).
 
+    Parameters
+    ----------
+    strikes, offs : sequence of float
+        The side's foot strike and foot off times, seconds.
+
     Returns
     -------
     cycles : list of Cycle
@@ -80,6 +85,19 @@ def missing_strikes(strikes, stride_s: float, first_s: float, last_s: float) -> 
     Due are the strikes one stride after another (or before the first) that fall
     inside ``[first_s, last_s]``, the span of the trial's foot events of both sides,
     and any strike inside a gap longer than 1.5 strides.
+
+    Parameters
+    ----------
+    strikes : sequence of float
+        The side's strike times, seconds.
+    stride_s : float
+        The expected stride time, seconds.
+    first_s, last_s : float
+        The span of the trial's foot events, seconds.
+
+    Returns
+    -------
+    list of float
     """
     s = np.sort(np.asarray(strikes, dtype=float))
     if not s.size or not stride_s > 0:
@@ -106,6 +124,21 @@ def normalise(times, values, cycle: Cycle, rate: float) -> np.ndarray:
     Linear interpolation in time between finite samples; where the instant falls in a
     run of more than :data:`MAX_GAP_FRAMES` missing samples (at ``rate`` Hz), or
     outside the signal, the result is NaN.
+
+    Parameters
+    ----------
+    times : array_like, shape (N,)
+        Sample times, seconds.
+    values : array_like, shape (N,)
+        The curve; NaN where missing.
+    cycle : Cycle
+        The cycle (its strike and next strike times).
+    rate : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N_SAMPLES,)
     """
     t = np.asarray(times, dtype=float)
     v = np.asarray(values, dtype=float)

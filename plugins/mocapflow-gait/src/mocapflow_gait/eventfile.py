@@ -21,12 +21,37 @@ _ICONS = {"Foot Strike": 1, "Foot Off": 2}
 
 
 def sniff(head: bytes) -> bool:
-    """Whether the first bytes of a file are a ``.gaitevents`` header."""
+    """Whether the first bytes of a file are a ``.gaitevents`` header.
+
+    Parameters
+    ----------
+    head : bytes
+        The file's first bytes.
+
+    Returns
+    -------
+    bool
+    """
     return head.lstrip(b"\xef\xbb\xbf").split(b"\n", 1)[0].strip() == HEADER.encode()
 
 
 def read(path: str, **_: object) -> Recording:
-    """A recording whose ``events`` are the file's :class:`GaitEvents` (s); a bad line is a ``FormatError``."""
+    """A recording whose ``events`` are the file's :class:`GaitEvents` (s); a bad line is a ``FormatError``.
+
+    Parameters
+    ----------
+    path : str
+        A ``.gaitevents`` file.
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    FormatError
+        Naming a line that cannot be read.
+    """
     text = Path(path).read_text(encoding="utf-8-sig")
     lines = text.splitlines()
     if not lines or lines[0].strip() != HEADER:
@@ -50,7 +75,15 @@ def read(path: str, **_: object) -> Recording:
 
 
 def write(recording: Recording | Events, path: str, **_: object) -> None:
-    """Write the events of ``recording`` (or ``events``) as a ``.gaitevents`` file, atomically."""
+    """Write the events of ``recording`` (or ``events``) as a ``.gaitevents`` file, atomically.
+
+    Parameters
+    ----------
+    recording : Recording or Events
+        Whose events to write.
+    path : str
+        The file to write.
+    """
     events = recording if isinstance(recording, Events) else recording.events
     with atomic_write(path, "w") as fh:
         fh.write(HEADER + "\n")

@@ -101,6 +101,17 @@ MARKER_SETS: dict[str, dict[str, list[str]]] = {
 def normalise_label(label: str) -> str:
     """The matching key of a label: no ``Subject:`` prefix, lower case, no ``. _ -`` or spaces.
 
+    Parameters
+    ----------
+    label : str
+        A marker label.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
     >>> normalise_label("Helen:L.Heel"), normalise_label("l heel"), normalise_label("LHEE")
     ('lheel', 'lheel', 'lhee')
     """
@@ -108,7 +119,22 @@ def normalise_label(label: str) -> str:
 
 
 def candidates(role: str) -> list[str]:
-    """The candidate labels for ``role`` over all marker sets, best first, each key once."""
+    """The candidate labels for ``role`` over all marker sets, best first, each key once.
+
+    Parameters
+    ----------
+    role : str
+        One of :data:`ROLES`.
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    ParameterError
+        If ``role`` is not one of :data:`ROLES`.
+    """
     if role not in ROLES:
         raise ParameterError(f"role must be one of {list(ROLES)}; got {role!r}")
     if role == "sacrum":
@@ -167,6 +193,17 @@ def _columns(markers: Markers, expr: str, keys: dict, present: np.ndarray) -> li
 
 def role_positions(markers: Markers, expr: str) -> np.ndarray:
     """Positions of a label expression (``"A"`` or ``"A+B"``...), shape (N, 3), NaN where a part is missing.
+
+    Parameters
+    ----------
+    markers : Markers
+        The file's markers.
+    expr : str
+        Labels joined by ``+`` (their mean).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, 3)
 
     Raises
     ------

@@ -39,6 +39,11 @@ def _order(variables: list[str]) -> list[str]:
 def cycles_preview(session) -> dict:
     """The cycles view's data of ``session`` (a :class:`~mocapflow_gait.model.GaitSession`).
 
+    Parameters
+    ----------
+    session : GaitSession
+        An analysed session.
+
     Returns
     -------
     dict

@@ -47,7 +47,17 @@ FORMAT_VERSION = 1
 
 
 def kept_cycles(session) -> pd.DataFrame:
-    """The session's ``cycles`` rows without those its ``excluded`` table lists (a cycle, or a whole trial)."""
+    """The session's ``cycles`` rows without those its ``excluded`` table lists (a cycle, or a whole trial).
+
+    Parameters
+    ----------
+    session : GaitSession
+        An analysed session (:func:`mocapflow_gait.session.analyse`).
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
     cycles = session.cycles
     excluded = getattr(session, "excluded", None)
     if excluded is None or excluded.empty:
@@ -63,7 +73,17 @@ def kept_cycles(session) -> pd.DataFrame:
 
 
 def cycle_curves(cycles: pd.DataFrame) -> dict[str, pd.DataFrame]:
-    """Per variable, a frame of curves: one row per (trial, side, cycle), 101 columns (percent)."""
+    """Per variable, a frame of curves: one row per (trial, side, cycle), 101 columns (percent).
+
+    Parameters
+    ----------
+    cycles : pandas.DataFrame
+        Cycle rows (:func:`kept_cycles`).
+
+    Returns
+    -------
+    dict of str to pandas.DataFrame
+    """
     if cycles.empty:
         return {}
     values = cycles.set_index(["variable", "trial", "side", "cycle", "percent"])["value"]
@@ -103,7 +123,17 @@ class Reference:
 
     @classmethod
     def from_session(cls, session) -> "Reference":
-        """Mean and SD (ddof 1) over all kept cycles of both sides, per variable and percent."""
+        """Mean and SD (ddof 1) over all kept cycles of both sides, per variable and percent.
+
+        Parameters
+        ----------
+        session : GaitSession
+            An analysed session (:func:`mocapflow_gait.session.analyse`).
+
+        Returns
+        -------
+        Reference
+        """
         cycles = kept_cycles(session)
         if cycles.empty:
             raise ParameterError("the session has no gait cycles to build a reference from")
@@ -132,7 +162,17 @@ class Reference:
                                   "mean": listed(self.mean[v]), "sd": listed(self.sd[v])} for v in self.mean}}
 
     def save(self, path: str | Path) -> Path:
-        """Write the reference as JSON (atomically); returns the path."""
+        """Write the reference as JSON (atomically); returns the path.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file to write (``.json``).
+
+        Returns
+        -------
+        pathlib.Path
+        """
         with atomic_write(path) as fh:
             json.dump(self.to_dict(), fh, indent=1)
             fh.write("\n")
@@ -140,7 +180,22 @@ class Reference:
 
     @classmethod
     def load(cls, path: str | Path) -> "Reference":
-        """Read a reference written by :meth:`save`; a :class:`FormatError` names what is wrong."""
+        """Read a reference written by :meth:`save`; a :class:`FormatError` names what is wrong.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            A file written by :meth:`save`.
+
+        Returns
+        -------
+        Reference
+
+        Raises
+        ------
+        FormatError
+            If it is not one.
+        """
         path = Path(path)
         try:
             text = path.read_text(encoding="utf-8")
@@ -206,7 +261,19 @@ def _rms(values) -> float:
 
 
 def gait_scores(session, reference: Reference) -> GaitScores:
-    """Gait Variable Scores, Gait Profile Score and Movement Analysis Profile of ``session`` against ``reference``."""
+    """Gait Variable Scores, Gait Profile Score and Movement Analysis Profile of ``session`` against ``reference``.
+
+    Parameters
+    ----------
+    session : GaitSession
+        An analysed session (:func:`mocapflow_gait.session.analyse`).
+    reference : Reference
+        The normal band.
+
+    Returns
+    -------
+    GaitScores
+    """
     cycles = kept_cycles(session)
     if cycles.empty:
         raise ParameterError("the session has no gait cycles to score")

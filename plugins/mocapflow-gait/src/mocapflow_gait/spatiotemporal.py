@@ -33,7 +33,17 @@ _TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
 
 def to_metres(unit: str | None) -> float:
-    """The factor from a marker unit (``"mm"``, ``"cm"``, ``"m"``; None: mm) to metres."""
+    """The factor from a marker unit (``"mm"``, ``"cm"``, ``"m"``; None: mm) to metres.
+
+    Parameters
+    ----------
+    unit : str, optional
+        The markers' unit; an unknown one counts as mm.
+
+    Returns
+    -------
+    float
+    """
     return _TO_M.get((unit or "mm").strip().lower(), 0.001)
 
 

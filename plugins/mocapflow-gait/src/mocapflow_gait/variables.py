@@ -42,7 +42,21 @@ PLANES = ("sagittal", "frontal", "transverse")
 
 
 def variable(joint: str, quantity: str, plane: str) -> str:
-    """The variable name of one curve: ``variable("Knee", "Angles", "sagittal") == "KneeAngles.sagittal"``."""
+    """The variable name of one curve: ``variable("Knee", "Angles", "sagittal") == "KneeAngles.sagittal"``.
+
+    Parameters
+    ----------
+    joint : str
+        The joint (``"Knee"``, ``"Hip"``, ...).
+    quantity : str
+        ``"Angles"``, ``"Moment"`` or ``"Power"``.
+    plane : {"sagittal", "frontal", "transverse"}
+        The plane.
+
+    Returns
+    -------
+    str
+    """
     return f"{joint}{quantity}.{plane}"
 
 
@@ -104,6 +118,18 @@ _PIG = re.compile(r"^(?:.*:)?([LR])(" + "|".join(JOINTS) + r")(Angles|Moment|Pow
 def pig_variable(channel: str) -> tuple[str, str, list[tuple[int, str]]] | None:
     """Side, ``{Joint}{Quantity}`` and components of a Plug-in Gait channel name, or None.
 
+    Parameters
+    ----------
+    channel : str
+        A channel name (a ``Subject:`` prefix is dropped).
+
+    Returns
+    -------
+    tuple or None
+        ``(side, variable, [(component index, plane), ...])``.
+
+    Examples
+    --------
     >>> pig_variable("Helen:LKneeAnglesV")[:2], pig_variable("RAnklePower")[2], pig_variable("LAbsAnkleAngleV")
     (('L', 'KneeAngles'), [(2, 'sagittal')], None)
     """
@@ -139,6 +165,17 @@ def opensim_variable(coordinate: str) -> list[tuple[str, str, float]]:
     to both sides, with the sign of each; any other coordinate keeps its name
     (``subtalar_angle_l`` -> ``[("L", "subtalar_angle", 1.0)]``, ``lumbar_extension`` -> both sides).
 
+    Parameters
+    ----------
+    coordinate : str
+        An OpenSim coordinate name.
+
+    Returns
+    -------
+    list of (str, str, float)
+
+    Examples
+    --------
     >>> opensim_variable("knee_angle_r"), opensim_variable("pelvis_list")
     ([('R', 'KneeAngles.sagittal', -1.0)], [('L', 'PelvisAngles.frontal', 1.0), ('R', 'PelvisAngles.frontal', -1.0)])
     """
