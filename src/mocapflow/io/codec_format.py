@@ -13,12 +13,13 @@ The header is a sequence of LEB128 varints (signed ones zig-zag mapped), UTF-8 n
 their length, and reals written exactly as their shortest decimal (``zigzag(m)·32 + e + 16``
 for ``m·10^e``; 31 and the 8 IEEE bytes when there is none): one LZMA2 stream for header and
 payload costs less than two, and the names and the skeleton compress with the samples. Version 3
-differs from version 2 in two fields only: a name is its namespace when it changes, then its index
+differs from version 2 in four fields only: a name is its namespace when it changes, then its index
 in the table of well-known joint names (:mod:`mocapflow.io.codec_names`) or its text; a joint whose
 channels are the usual BVH layout (its rotations in its Euler order, after the three positions or
-not) has one code for them.
-Version 1 streams (a 17-byte prefix with both lengths, a DEFLATE JSON header, a separate LZMA2
-payload) are still read.
+not) has one code for them; the rate may be written as its frame time, negated (``_rate_bytes``);
+step exponents are written less :data:`STEP_BASE`. Version 2 streams are still read, and
+version 1 streams (a 17-byte prefix with both lengths, a DEFLATE JSON header, a separate LZMA2
+payload).
 
 The integer stream holds ``tracks x 3 x n`` quantised values (which tracks, in which
 order, is fixed by :mod:`mocapflow.io.codec`; the counts follow from the header)
@@ -57,7 +58,7 @@ from mocapflow.errors import FormatError, ParameterError
 from mocapflow.io import codec_names as _names
 
 __all__ = ["MAGIC", "VERSION", "VERSIONS", "PREFIX", "PREFIX_V1", "HEADER_LIMIT", "CHANNELS", "ORDERS", "CODEC_NAME",
-           "GRID", "STEP_EXPONENTS", "MAX_TRACK_SAMPLES", "pack", "unpack", "read_header", "check_header",
+           "GRID", "STEP_EXPONENTS", "STEP_BASE", "MAX_TRACK_SAMPLES", "pack", "unpack", "read_header", "check_header",
            "header_bytes", "parse_header", "zigzag_varint", "varint_zigzag", "encode_values", "decode_values", "sniff"]
 
 #: The four bytes a ``.mfc`` stream starts with.
