@@ -44,7 +44,8 @@ HELD = frozenset({
     "mocapflow.flow.events", "mocapflow.flow.types", "mocapflow.io.bvh", "mocapflow.io.c3d", "mocapflow.io.opensim",
     "mocapflow.io.amc", "mocapflow.io.csv", "mocapflow.io.c3d_parameters", "mocapflow.io.sources",
     "mocapflow_gait.reference", "mocapflow_gait.cycles", "mocapflow_gait.eventfile", "mocapflow_gait.markersets",
-    "mocapflow_gait.preview", "mocapflow_gait.spatiotemporal", "mocapflow_gait.variables",
+    "mocapflow_gait.preview", "mocapflow_gait.spatiotemporal", "mocapflow_gait.variables", "mocapflow_gait.session",
+    "mocapflow_gait", "mocapflow_gait.cli", "mocapflow.nodes",
 })
 """The modules whose public functions and methods document every parameter."""
 

@@ -19,7 +19,13 @@ from mocapflow.nodes import (codec, conditioning, convert, lifting, measures, no
 
 def register_builtins(registry) -> None:
     """Register the nodes of every module of this package imported above into ``registry``
-    (a :class:`mocapflow.registry.Registry`), as origin ``"mocapflow"``."""
+    (a :class:`mocapflow.registry.Registry`), as origin ``"mocapflow"``.
+
+    Parameters
+    ----------
+    registry : Registry
+        Where to register them.
+    """
     from types import ModuleType
 
     from mocapflow.flow.catalog import Catalog, specs_in

@@ -33,7 +33,13 @@ def __getattr__(name: str):
 
 
 def register(registry) -> None:
-    """Add this plug-in's types, nodes, file format and visualisers to mocapflow."""
+    """Add this plug-in's types, nodes, file format and visualisers to mocapflow.
+
+    Parameters
+    ----------
+    registry : PluginRegistry
+        mocapflow's registry for this plug-in (:class:`mocapflow.plugins.PluginRegistry`).
+    """
     from mocapflow_gait import eventfile, model, nodes, session_nodes
 
     registry.add_type(GaitEvents, "gait.GaitEvents", "Foot strikes and foot offs per side, in seconds")

@@ -31,7 +31,18 @@ def _trials(items: list[str]):
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``mocapflow gait report`` with the parsed ``args``; prints what was written and returns 0."""
+    """Run ``mocapflow gait report`` with the parsed ``args``; prints what was written and returns 0.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     from mocapflow_gait.reference import Reference
     from mocapflow_gait.report import write_report
     from mocapflow_gait.session import analyse
@@ -62,7 +73,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Add the ``gait`` command (and its ``report`` sub-command) to mocapflow's ``sub`` parsers."""
+    """Add the ``gait`` command (and its ``report`` sub-command) to mocapflow's ``sub`` parsers.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        mocapflow's sub-command parsers.
+    """
     p = sub.add_parser("gait", help="gait analysis of a session of walks (plug-in mocapflow-gait)",
                        description="Gait analysis of a session of walks.")
     commands = p.add_subparsers(dest="gait_command", metavar="COMMAND", required=True)

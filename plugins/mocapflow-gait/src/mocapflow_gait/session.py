@@ -43,7 +43,17 @@ _KIND = {FOOT_STRIKE: "strike", FOOT_OFF: "off"}
 _KINETIC_UNITS = {"Nmm": "N.mm/kg", "N.mm": "N.mm/kg", "Nm": "N.m/kg", "N.m": "N.m/kg", "W": "W/kg"}
 
 def trial_paths(trials) -> list[Path]:
-    """The trial files of a folder (its ``.c3d`` and ``.trc`` files, sorted), a glob, a file or a list of paths."""
+    """The trial files of a folder (its ``.c3d`` and ``.trc`` files, sorted), a glob, a file or a list of paths.
+
+    Parameters
+    ----------
+    trials : str, os.PathLike or sequence of them
+        A folder, a glob, a file, or a list of files.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
     if isinstance(trials, (str, Path)):
         p = Path(trials)
         if p.is_dir():
@@ -253,7 +263,19 @@ def _one_line(reason: str, name: str, limit: int = 300) -> str:
 
 
 def left_out(trial: GaitTrial, reason: str) -> GaitTrial:
-    """``trial`` marked as left out for ``reason`` (one line, without the trial's name)."""
+    """``trial`` marked as left out for ``reason`` (one line, without the trial's name).
+
+    Parameters
+    ----------
+    trial : GaitTrial
+        The trial.
+    reason : str
+        Why.
+
+    Returns
+    -------
+    GaitTrial
+    """
     reason = _one_line(reason, trial.name)
     trial.failed = reason
     trial.warnings.append(f"{trial.name}: left out: {reason}")
@@ -316,7 +338,17 @@ def _stride(trial: GaitTrial) -> float:
 def trial_cycles(trial: GaitTrial) -> GaitTrial:
     """Cut a trial's gait cycles (strike to strike per side, with a foot off inside:
     :func:`mocapflow_gait.cycles.find_cycles`), listing the excluded ones and warning where the
-    cadence predicts a strike the events lack. A trial already left out passes unchanged."""
+    cadence predicts a strike the events lack. A trial already left out passes unchanged.
+
+    Parameters
+    ----------
+    trial : GaitTrial
+        The trial.
+
+    Returns
+    -------
+    GaitTrial
+    """
     if trial.failed or trial.stage != "events":
         return trial
     try:
@@ -344,7 +376,19 @@ def trial_cycles(trial: GaitTrial) -> GaitTrial:
 def trial_curves(trial: GaitTrial, body_mass: float | None = None) -> GaitTrial:
     """Normalise every curve of a trial's cycles to 101 samples (kinetics per kg of ``body_mass``, else
     of the C3D's ``PROCESSING:Bodymass``) and compute each cycle's spatiotemporal parameters; the
-    recording is let go. A trial without cycles yet gets them cut first; one left out passes unchanged."""
+    recording is let go. A trial without cycles yet gets them cut first; one left out passes unchanged.
+
+    Parameters
+    ----------
+    trial : GaitTrial
+        The trial.
+    body_mass : float, optional
+        The subject's mass in kg; ``None`` for the file's.
+
+    Returns
+    -------
+    GaitTrial
+    """
     if trial.stage == "events":
         trial = trial_cycles(trial)
     if trial.failed or trial.stage != "cycles":
