@@ -4,7 +4,7 @@ import type { NodeEntry, Pin, Assignable } from "./doc";
 import { isAssignable } from "./doc";
 import { shortType, typeColor } from "./colors";
 import { badgeText, useNodeRunState } from "./runStore";
-import { lodStep, lodTitle } from "./lod";
+import { LOD_ZOOM, lodStep, lodTitle } from "./lod";
 import "./lod.css";
 
 export interface Connecting { dir: "out" | "in"; type: string; node: string; pin: string }
@@ -54,27 +54,33 @@ function compat(ctx: EditorCtx, nodeId: string, pin: Pin, dir: "in" | "out"): ""
 /** ``text`` cut to ``n`` characters with an ellipsis: a node clips nothing (see styles.css), so long words are cut here. */
 export function shorten(text: string, n: number): string { return text.length > n ? text.slice(0, n - 1) + "…" : text; }
 
+/** A simplified node's title over its ``width`` x ``height`` box (flow px), laid out anew at each zoom step only. */
+const LodTitleView = memo(function LodTitleView({ id, title, width, height }: { id: string; title: string; width: number; height: number }) {
+  const step = useStore((s) => lodStep(s.transform[2]));
+  const lod = useMemo(() => (step > 0 ? lodTitle(title, width, height, step) : null), [step, title, width, height]);
+  return (
+    <div className="mf-lod-title" data-testid={`lod-title-${id}`} title={title} style={lod ? { fontSize: lod.font } : undefined}>
+      {lod?.lines.map((l, i) => <div key={i}>{l}</div>)}
+    </div>
+  );
+});
+
 function NodeViewImpl({ id, data, selected, width, height }: NodeProps<FlowNode>) {
   const ctx = useContext(EditorContext);
   const run = useNodeRunState(ctx.prefix + id);
-  // level of detail (lod.ts): the zoom in steps (one selector, run on every frame of a pan), the measured box
-  const step = useStore((s) => lodStep(s.transform[2]));
-  const lod = useMemo(() => (step > 0 && width && height ? lodTitle(data.title, width, height, step) : null), [step, data.title, width, height]);
+  // level of detail (lod.ts): simplified below LOD_ZOOM (a selector run on every frame of a pan: keep it cheap)
+  const far = useStore((s) => s.transform[2] < LOD_ZOOM);
   const isGroup = !!data.entry.group;
   const boundary = data.boundary;
   const rows = Math.max(data.inputs.length, data.outputs.length);
   return (
     <div
-      className={`mf-node kind-${data.kind}${step > 0 ? " lod" : ""}${isGroup ? " is-group" : ""}${boundary ? " boundary" : ""}${selected ? " selected" : ""}${run ? " st-" + run.state : ""}${data.problems.length ? " has-problems" : ""}${data.entry.ui?.bypass === true ? " bypassed" : ""}${data.entry.ui?.mute === true ? " muted" : ""}`}
+      className={`mf-node kind-${data.kind}${far ? " lod" : ""}${isGroup ? " is-group" : ""}${boundary ? " boundary" : ""}${selected ? " selected" : ""}${run ? " st-" + run.state : ""}${data.problems.length ? " has-problems" : ""}${data.entry.ui?.bypass === true ? " bypassed" : ""}${data.entry.ui?.mute === true ? " muted" : ""}`}
       data-testid={`node-${id}`}
       data-type={data.typeId}
       onDoubleClick={isGroup ? (e) => { e.stopPropagation(); ctx.onOpenGroup(id); } : undefined}
     >
-      {step > 0 && !!width && !!height && (
-        <div className="mf-lod-title" data-testid={`lod-title-${id}`} title={data.title} style={lod ? { fontSize: lod.font } : undefined}>
-          {lod?.lines.map((l, i) => <div key={i}>{l}</div>)}
-        </div>
-      )}
+      {far && !!width && !!height && <LodTitleView id={id} title={data.title} width={width} height={height} />}
       <div className="mf-node-title">
         <span className="mf-node-name" data-testid={`node-title-${id}`} title={data.title.length > 28 ? data.title : undefined}>{shorten(data.title, 28)}</span>
         {data.entry.ui?.mute === true && <span className="mf-badge st-muted" data-testid={`muted-${id}`} title="muted: it and what needs it do not run (Ctrl+M)">muted</span>}

@@ -2,8 +2,8 @@
 // as large as the node's box holds it, and never smaller on screen than LEGIBLE_PX; a title that does not
 // fit at that size is cut with an ellipsis, and a box too small on screen for one legible line of a few
 // characters shows no text.
-// The zoom is read in steps (lodStep), so nodes re-render a few times over the whole zoom range, not on
-// every frame of a zoom. Text is measured with a canvas's measureText (the browser's own font metrics):
+// The zoom is read in steps (lodStep), so titles re-render a few times over the whole zoom range, not on
+// every frame of a zoom, and the rest of a node only when it crosses LOD_ZOOM. Text is measured with a canvas's measureText (the browser's own font metrics):
 // no layout pass per node, and the lines are broken here, so that nothing in a node needs an overflow clip.
 
 /** Zoom below which nodes are simplified: a 12 px title is under 6 px on screen there. */
@@ -22,9 +22,16 @@ export const MIN_CHARS = 4;
 const STEP = 2 ** 0.25; // zoom ratio of one step: a title at the legible floor is 9 to 10.7 px on screen
 const FONT = "700 100px system-ui, sans-serif"; // lod.css .mf-lod-title, at 100 px
 
-/** 0 at ``zoom`` >= LOD_ZOOM (the full node), else k >= 1 with ``zoom`` in [LOD_ZOOM / STEP^k, LOD_ZOOM / STEP^(k-1)). */
+/** Zoom below which a simplified node is a box without text: a 220 px node is 27 px wide on screen there, and
+ * fewer than MIN_CHARS legible characters fit beside its pins. One step, so that zooming there re-renders nothing. */
+export const BOXES_ZOOM = LOD_ZOOM / 4;
+const BOXES_STEP = 9; // the first step below BOXES_ZOOM: LOD_ZOOM / STEP^8 = BOXES_ZOOM
+
+/** 0 at ``zoom`` >= LOD_ZOOM (the full node), else k >= 1 with ``zoom`` in [LOD_ZOOM / STEP^k, LOD_ZOOM / STEP^(k-1)),
+ * all zooms below BOXES_ZOOM one step. */
 export function lodStep(zoom: number): number {
-  return zoom >= LOD_ZOOM ? 0 : 1 + Math.floor(Math.log(LOD_ZOOM / zoom) / Math.log(STEP) + 1e-9);
+  if (zoom >= LOD_ZOOM) return 0;
+  return Math.min(BOXES_STEP, 1 + Math.floor(Math.log(LOD_ZOOM / zoom) / Math.log(STEP) + 1e-9));
 }
 
 /** The smallest zoom of step ``k`` >= 1. */
@@ -72,13 +79,13 @@ export interface LodTitle { font: number; lines: string[] }
  *
  * The largest font at which the whole title fits the box (less PAD_X and PAD_Y each side), or, when that is under
  * LEGIBLE_PX on screen at the step's smallest zoom, that legible size with the lines that fit (at least one),
- * the last cut with an ellipsis; null when the box itself is lower than one legible line, or when fewer than
- * MIN_CHARS characters of the title would show.
+ * the last cut with an ellipsis; null when the box itself is lower than one legible line, when fewer than
+ * MIN_CHARS characters of the title would show, and below BOXES_ZOOM.
  */
 export function lodTitle(title: string, width: number, height: number, k: number): LodTitle | null {
   const w = width - 2 * PAD_X, h = height - 2 * PAD_Y;
   const floor = LEGIBLE_PX / stepZoom(k);
-  if (w <= 0 || floor > height) return null;
+  if (w <= 0 || floor > height || k >= BOXES_STEP) return null;
   const words = title.split(/\s+/).filter(Boolean);
   if (!words.length) return null;
   const fits = (f: number) => {
