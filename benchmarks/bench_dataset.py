@@ -34,9 +34,15 @@ cores: processes and Dask at least 1.8 x inline, and the driver's memory, less t
 :func:`sleep_rows` sleeping ``MS`` milliseconds (no CPU), ``Dataset folder -> sleep -> Results table``, so
 that ``--workers N`` workers (default 32: one-thread Dask workers, or processes) can be simulated on 2
 cores. It prints the items/s the driver sustained once the workers had started, the driver's CPU per item
-(``ru_utime + ru_stime`` of the driver's process during the run, its executor's start included, over
-the items) and the events the run delivered per item
+(``ru_utime + ru_stime`` of the driver's process during the run, its executor's start and its connection
+to the cluster included, ``import distributed`` not: a process pays it once, not per item or run, over the
+items) and the events the run delivered per item
 (the progress the workbench shows: every item must be counted). ``halves`` has no meaning there.
+
+``--output`` sends the table's rows to a partitioned Parquet dataset (``run(..., output=...)``): on Dask each
+task's worker writes its part, so the rows do not pass through the driver (``through driver`` shows it);
+``same`` compares the rows read back. ``--scheduler ADDRESS`` runs ``cluster`` on a scheduler already
+running (its workers started with ``PYTHONPATH=benchmarks`` for sleep mode) instead of starting one here.
 """
 
 from __future__ import annotations
@@ -102,7 +108,8 @@ def halves(folder: Path, parts: int) -> list[Path]:
 def at_once(folders: list[Path]) -> dict:
     """The dataset graph inline on each of ``folders`` at the same time, in separate processes."""
     env = dict(os.environ, MOCAPFLOW_THREADS="1")
-    procs = [subprocess.Popen([sys.executable, __file__, "--one", str(f), "inline", "-"], stdout=subprocess.PIPE,
+    procs = [subprocess.Popen([sys.executable, __file__, "--one", str(f), "inline", "-", "-", "-", "-"],
+                              stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True, env=env) for f in folders]
     parts = []
     for proc in procs:
@@ -143,8 +150,9 @@ def graph(folder: str, executor: str, sleep_ms: float | None):
 
 
 def one(folder: str, executor: str, scheduler: str | None, sleep_ms: float | None = None,
-        workers: int | None = None) -> dict:
-    """Run the graph once in this process; its wall time, rows, traffic, peak memory and driver CPU."""
+        workers: int | None = None, output: str | None = None) -> dict:
+    """Run the graph once in this process; its wall time, rows, traffic, peak memory and driver CPU. With
+    ``output`` the table's rows go to that partitioned Parquet dataset (its rows read back for the digest)."""
     import resource
 
     from mocapflow.flow import make_executor, run
@@ -163,10 +171,16 @@ def one(folder: str, executor: str, scheduler: str | None, sleep_ms: float | Non
         if event.node == "t" and event.kind == "finished" and event.item is not None:
             collected.append(event.time)
 
+    if executor in ("dask", "cluster"):
+        import distributed  # noqa: F401 - imported once per process, before the run's clock (module docstring)
     before = resource.getrusage(resource.RUSAGE_SELF)
-    result = run(g, pool, cache=False, keep_items=False, keep_events=False, on_event=on_event)
+    result = run(g, pool, cache=False, keep_items=False, keep_events=False, on_event=on_event, output=output)
     wall = time.perf_counter() - t0
     usage = resource.getrusage(resource.RUSAGE_SELF)
+    if output is not None:  # (after the clock: reading the rows back is not the run's)
+        from mocapflow.io import partitioned
+
+        result.outputs["t.result"] = partitioned.read(output, "t")
     half = len(collected) // 2
     rate = (len(collected) - 1 - half) / (collected[-1] - collected[half]) if len(collected) > 3 else 0.0
     rows = json.dumps([dict(r) for r in result["t.result"]], sort_keys=True, default=str)
@@ -214,11 +228,16 @@ def separate_cluster(where: Path, workers: int):
                 proc.wait(30)
 
 
-def run_one(folder: Path, executor: str, address: str, sleep_ms: float | None, workers: int | None) -> dict | str:
-    """One run of ``executor`` in a fresh process: its figures, or the last line of its error."""
+def run_one(folder: Path, executor: str, address: str, sleep_ms: float | None, workers: int | None,
+            output: bool = False) -> dict | str:
+    """One run of ``executor`` in a fresh process: its figures, or the last line of its error. With ``output``
+    the rows go to a fresh Parquet dataset beside ``folder``."""
+    where = "-"
+    if output:
+        where = str(folder.with_name(f"{folder.name}.{executor}.{time.monotonic_ns()}.parquet"))
     out = subprocess.run([sys.executable, __file__, "--one", str(folder), executor,
                           address if executor == "cluster" else "-", "-" if sleep_ms is None else str(sleep_ms),
-                          "-" if workers is None else str(workers)], capture_output=True, text=True)
+                          "-" if workers is None else str(workers), where], capture_output=True, text=True)
     if out.returncode:
         return out.stderr.strip().splitlines()[-1]
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -236,7 +255,7 @@ def sleep_mode(args, tmp: str, address: str, workers: int) -> None:
         runs: dict[str, list] = {e: [] for e in args.executors if e != "halves"}
         for _ in range(args.repeat):
             for executor in runs:
-                r = run_one(folder, executor, address, args.sleep, workers)
+                r = run_one(folder, executor, address, args.sleep, workers, args.output)
                 if isinstance(r, str):
                     print(f"{n:6d} {executor:10s} failed: {r}")
                     continue
@@ -266,13 +285,20 @@ def main() -> None:
                         help="sleep mode: each item's work is a sleep of MS milliseconds (the control plane's cost)")
     parser.add_argument("--workers", type=int, default=None,
                         help="workers of processes, dask and the cluster (default: one per CPU; 32 in sleep mode)")
-    parser.add_argument("--one", nargs=5, metavar=("FOLDER", "EXECUTOR", "SCHEDULER", "SLEEP", "WORKERS"),
+    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                        help="run 'cluster' on this running Dask scheduler instead of starting one here (its workers "
+                             "must import bench_dataset in sleep mode: PYTHONPATH=benchmarks)")
+    parser.add_argument("--output", action="store_true",
+                        help="the table's rows to a partitioned Parquet dataset (run(..., output=...)): on Dask "
+                             "written by the workers, not through the driver")
+    parser.add_argument("--one", nargs=6, metavar=("FOLDER", "EXECUTOR", "SCHEDULER", "SLEEP", "WORKERS", "OUTPUT"),
                         help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one:
-        folder, executor, scheduler, sleep_ms, workers = args.one
+        folder, executor, scheduler, sleep_ms, workers, output = args.one
         print(json.dumps(one(folder, executor, None if scheduler == "-" else scheduler,
-                             None if sleep_ms == "-" else float(sleep_ms), None if workers == "-" else int(workers))))
+                             None if sleep_ms == "-" else float(sleep_ms), None if workers == "-" else int(workers),
+                             None if output == "-" else output)))
         return
     cpus = os.cpu_count() or 1
     sleeping = args.sleep is not None
@@ -281,7 +307,13 @@ def main() -> None:
                                         ["inline", "threads", "processes", "dask", "cluster", "halves"])
     workers = args.workers or (32 if sleeping else cpus)
     with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
-        address = stack.enter_context(separate_cluster(Path(tmp), workers)) if "cluster" in args.executors else "-"
+        address = args.scheduler or (stack.enter_context(separate_cluster(Path(tmp), workers))
+                                     if "cluster" in args.executors else "-")
+        if args.scheduler:
+            from distributed import Client
+
+            with Client(args.scheduler, timeout=60) as client:
+                workers = args.workers or sum(client.nthreads().values())
         if sleeping:
             sleep_mode(args, tmp, address, workers)
             return
@@ -300,7 +332,7 @@ def main() -> None:
                 for executor in args.executors:
                     t0 = time.perf_counter()
                     r = at_once(halves(folder, cpus)) if executor == "halves" else \
-                        run_one(folder, executor, address, None, args.workers)
+                        run_one(folder, executor, address, None, args.workers, args.output)
                     if isinstance(r, str):
                         print(f"{n:5d} {executor:10s} failed: {r}")
                         continue

@@ -188,7 +188,7 @@ def test_dask_sends_the_short_items_of_a_dataset_several_to_a_task(client):
 
 def test_cancelling_items_sent_several_to_a_task_ends_each_once(client):
     pool = BatchingDask(client)
-    handle = start(slow_chain(200, 0.03), pool, cache=False)
+    handle = start(slow_chain(600, 0.03), pool, cache=False)  # more than the window: 2 workers x 2 x batch
     deadline = time.monotonic() + 60
     while not pool.batches and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -203,7 +203,7 @@ def test_cancelling_items_sent_several_to_a_task_ends_each_once(client):
             ends = [e.kind for e in result.events if e.node == node and e.item == item and e.kind in _ENDS]
             assert ends in (["finished"], ["cancelled"]), (node, item, ends)
             ended.setdefault(ends[0], set()).add(item)
-    assert ended.get("finished") and ended.get("cancelled") and len(admitted) < 200
+    assert ended.get("finished") and ended.get("cancelled") and len(admitted) < 600
 
 
 def test_what_a_member_logs_is_its_own_event():

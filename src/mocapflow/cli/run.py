@@ -5,7 +5,7 @@
     mocapflow run GRAPH.json [--set NODE.SETTING=VALUE ...] [--executor threads|inline|processes|dask]
                   [--scheduler ADDRESS] [--workers N] [--stop-on-error]
                   [--timeout NODE=SECONDS ...] [--retries N]
-                  [--import MODULE_OR_FILE.py ...] [--sinks-only] [--output results.json]
+                  [--import MODULE_OR_FILE.py ...] [--sinks-only] [--output results.json|results.parquet]
 
 The built-in nodes (``mocapflow.nodes``) are loaded; ``--import`` adds a module
 of your own nodes, by dotted name or as a ``.py`` file. ``--set`` changes a
@@ -22,7 +22,10 @@ and message) is printed as it happens. A run goes on past a failed item (a file 
 cannot be read), and at the end the summary lists every failed item with its file and error, then how
 the items ended (done, failed, skipped, cancelled: they add up to the items the sources emitted), the
 jobs, the warnings, and how many items each sink's result covers; the sinks' results are written also
-when some items failed or the run was cancelled (Ctrl-C). Exit codes: 0 success, 1 a node failed or
+when some items failed or the run was cancelled (Ctrl-C). ``--output results.json`` writes the results as
+JSON; ``--output results.parquet`` writes the rows of the graph's results tables into that folder as a
+partitioned Parquet dataset, each Dask task's rows written by its worker, never passing through this
+process (:mod:`mocapflow.flow.parts`; a folder per sink, one file per task). Exit codes: 0 success, 1 a node failed or
 the run was cancelled, 2 invalid graph or arguments.
 """
 
@@ -31,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 import threading
 import time
 from typing import Any
@@ -220,7 +224,8 @@ def run(args: argparse.Namespace) -> int:
     ----------
     args : argparse.Namespace
         ``graph``, ``set``, ``timeout``, ``executor``, ``scheduler``, ``workers``, ``retries``,
-        ``stop_on_error``, ``imports``, ``sinks_only`` and ``output`` as parsed by :func:`add_parser`.
+        ``stop_on_error``, ``imports``, ``sinks_only`` and ``output`` (``.json``: the results; ``.parquet``: the
+        folder of the results tables' rows) as parsed by :func:`add_parser`.
 
     Returns
     -------
@@ -237,10 +242,14 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--workers must be at least 1, got {args.workers}")
     if args.retries is not None and args.retries < 0:
         raise ParameterError(f"--retries must be at least 0, got {args.retries}")
+    parquet = bool(args.output) and args.output.rstrip("/").lower().endswith(".parquet")
+    if parquet and Path(args.output).exists() and not Path(args.output).is_dir():
+        raise ParameterError(f"--output {args.output!r}: a file is there, not a results folder")
     progress = Progress.of(graph, sys.stdout.isatty())
     handle = start(graph, args.executor, workers=args.workers, scheduler=args.scheduler,
                    cache=False, stop_on_error=args.stop_on_error,
-                   on_event=progress, keep_events=False, retries=args.retries, keep_items=not args.sinks_only)
+                   on_event=progress, keep_events=False, retries=args.retries, keep_items=not args.sinks_only,
+                   output=args.output if parquet else None)
     try:
         while handle.wait(0.2) is None:
             pass
@@ -256,7 +265,10 @@ def run(args: argparse.Namespace) -> int:
         shown = to_json(value)
         text = json.dumps(shown)
         print(f"  {name} = {text if len(text) <= 200 else text[:197] + '...'}")
-    if args.output:
+    if parquet:
+        print(f"rows written to {args.output} (a partitioned Parquet dataset: "
+              f"mocapflow.io.partitioned.read or pyarrow.dataset)")
+    elif args.output:
         with atomic_write(args.output, "w") as fh:
             json.dump({"status": result.status, "items": result.items, "item_counts": result.item_counts,
                        "collected": result.collected, "warnings": progress.warnings,
@@ -294,5 +306,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="import a module of your own nodes (dotted name or .py file; repeatable)")
     p.add_argument("--sinks-only", action="store_true",
                    help="keep only the sinks' results, not every item's values (flat memory over a dataset)")
-    p.add_argument("--output", metavar="RESULTS.json", help="write the results as JSON")
+    p.add_argument("--output", metavar="RESULTS.json|RESULTS.parquet",
+                   help="write the results as JSON, or (.parquet) the results tables' rows as a partitioned Parquet "
+                        "dataset written by the workers")
     p.set_defaults(func=run)

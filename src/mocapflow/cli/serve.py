@@ -3,7 +3,7 @@
 ::
 
     mocapflow serve [--workspace DIR] [--host 127.0.0.1] [--port N] [--no-browser] [--token T]
-                    [--allow-remote]
+                    [--allow-remote] [--scheduler ADDRESS]
 
 Prints ``mocapflow workbench: http://127.0.0.1:PORT/?token=TOKEN`` and opens
 it in the browser unless ``--no-browser``. ``--port 0`` (the default is
@@ -11,7 +11,9 @@ it in the browser unless ``--no-browser``. ``--port 0`` (the default is
 (``$MOCAPFLOW_WORKSPACE`` or ``~/.local/share/mocapflow/workspace``, created
 with the example graphs). The server runs in the workspace folder, so relative
 paths in node settings (results files, figures) land there. A host that is not
-loopback is refused unless ``--allow-remote`` (see ``docs/security.md``).
+loopback is refused unless ``--allow-remote`` (see ``docs/security.md``). Runs the editor starts on ``dask``
+share one cluster while the server runs: the scheduler at ``--scheduler``, or a ``LocalCluster`` that the first
+of them starts (its start-up paid once) and the server ends when it stops.
 """
 
 from __future__ import annotations
@@ -109,7 +111,7 @@ def serve(args: argparse.Namespace) -> int:
     if args.max_runs < 1:
         raise ParameterError(f"--max-runs must be at least 1, got {args.max_runs}")
     app = create_app(workspace, token, args.host, port, max_runs=args.max_runs,
-                     keep_runs=max(8, 2 * args.max_runs))
+                     keep_runs=max(8, 2 * args.max_runs), scheduler=args.scheduler)
     os.chdir(workspace)
     shown = f"[{args.host}]" if ":" in args.host else args.host
     url = f"http://{shown}:{port}/?token={token}"
@@ -140,4 +142,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--allow-remote", action="store_true", help="allow a --host that is not loopback")
     p.add_argument("--max-runs", type=int, default=4,
                    help="runs executing at once (default 4; a further start is refused with 429)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="the Dask scheduler the editor's dask runs use (default: a local cluster, started once)")
     p.set_defaults(func=serve)

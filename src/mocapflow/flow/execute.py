@@ -115,11 +115,13 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
 
+from mocapflow.errors import ParameterError
 from mocapflow.flow.cache import MISS, item_key, job_key
 from mocapflow.flow.context import CancelToken, JobContext, warnings_as_events
 from mocapflow.flow.events import EventStream
 from mocapflow.flow.executors import Executor, JobCall, Outcome, OutcomeKind, Remote, value_class
 from mocapflow.flow.fusion import Fused, Group, groups
+from mocapflow.flow.parts import DriverParts, Part, Parts
 from mocapflow.flow.plan import Plan, Step
 from mocapflow.flow.types import output_mismatch, value_fits
 
@@ -288,6 +290,7 @@ class _FusedPlan:
     inputs: tuple[tuple[str, int, int], ...]
     slots: tuple[tuple[int, ...], ...]
     here: bool
+    parts: Parts | None = None
 
 
 @dataclass(slots=True, eq=False)
@@ -302,14 +305,16 @@ class _FusedJob:
 @dataclass(slots=True, eq=False)
 class _Item:
     """An item in flight: its ``jobs`` by step index, how many per-item ones are ``left`` to end and how many
-    of those are ``busy`` ones (not a sink's collect), its ``source`` and its ``state`` so far (a position
-    in :data:`ITEM_ENDS`)."""
+    of those are ``busy`` ones (not a sink's collect), its ``source``, its ``state`` so far (a position
+    in :data:`ITEM_ENDS`) and how written sinks took it on a worker (:mod:`mocapflow.flow.parts`)."""
 
     jobs: list
     left: int
     busy: int
     source: str | None = None
     state: int = 0
+    written: dict | None = None
+    """``{sink: (error, traceback)}`` of the written sinks that collected it where its job ran."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -329,7 +334,8 @@ class Scheduler:
 
     def __init__(self, plan: Plan, executor: Executor, stream: EventStream, token: CancelToken,
                  cache: Any, *, window: int | None = None, stop_on_error: bool = False,
-                 grace: float = 0.5, retries: int | None = None, keep_items: bool = True) -> None:
+                 grace: float = 0.5, retries: int | None = None, keep_items: bool = True,
+                 output: str | None = None) -> None:
         self.steps, self.executor, self.recipe = plan.steps, executor, plan.recipe
         if retries is not None:
             executor.retries = retries
@@ -360,15 +366,58 @@ class Scheduler:
         # the steps that may be submitted while their inputs still run (on an eager executor)
         self.eager = [executor.eager and s.kind == "function" and s.timeout is None for s in plan.steps]
         self.settings = [s.call_settings() for s in self.steps]
+        # per-item functions whose values only sinks take: an executor that keeps values on its workers brings
+        # them back with the outcome (``JobCall.here``), and may send several such jobs as one task
+        self.here = [s.kind == "function" and s.per_item and bool(s.consumers)
+                     and all(self.steps[c].kind == "sink" for c in s.consumers) for s in self.steps]
         self.feeds = [tuple((pin, src, pos, self.steps[src].stream_out) for pin, src, pos in s.inputs)
                       for s in self.steps]
         self.named = [tuple((pos, f"{s.path}.{s.spec.outputs[pos].name}") for pos in s.results) for s in self.steps]
+        self.output = None if output is None else os.fspath(output)
+        self.written = self._written_sinks()  # sinks whose rows go to output's parts
+        self.parts = [self._parts_of((s.index,), {(s.index, pos): pos for pos in range(len(s.spec.outputs))})
+                      if self.here[s.index] else None for s in self.steps]
         self.items = 0
         self.pending_once = 0
         self.stopping = False
         self.exhausted = False
         self.ended = False
         self.next_id = 0
+
+    # ---- written sinks (mocapflow.flow.parts) ------------------------------------------------
+    def _written_sinks(self) -> set[int]:
+        """The sinks whose rows go to the run's ``output`` (per-item ones with ``part()`` and a context, fed by
+        per-item functions); :class:`ParameterError` if the run has an output and no such sink."""
+        if self.output is None:
+            return set()
+        written = {s.index for s in self.steps if s.kind == "sink" and s.per_item and hasattr(s.spec.impl, "part")
+                   and s.spec.context_param is not None
+                   and all(self.steps[src].kind == "function" and self.steps[src].per_item for _, src, _ in s.inputs)}
+        if not written:
+            raise ParameterError(f"output {self.output!r}: the graph has no results sink fed per item by a function "
+                                 f"node (a Results table) whose rows could go there")
+        return written
+
+    def _parts_of(self, members: tuple, slots: dict) -> Parts | None:
+        """The written sinks that take all their inputs from the steps ``members`` (one job of each item), with
+        ``slots`` giving each ``(step, output position)``'s position among that job's values."""
+        sinks = [self.steps[c] for c in sorted(self.written) if all(src in members for _, src, _ in self.steps[c].inputs)]
+        if not sinks:
+            return None
+        taken = {c.index for c in sinks}
+        used_elsewhere = {slots[(src, pos)] for m in members for c in self.steps[m].consumers if c not in taken
+                          and c not in members for _, src, pos in self.steps[c].inputs if (src, pos) in slots}
+        if self.keep_items:
+            used_elsewhere |= {slots[(m, pos)] for m in members for pos, _ in self.named[m] if (m, pos) in slots}
+        feeds = {slots[(src, pos)] for c in sinks for _, src, pos in c.inputs}
+        return Parts(tuple(Part(c.path, c.spec.impl, self.settings[c.index], c.spec.context_param,
+                                tuple((pin, slots[(src, pos)]) for pin, src, pos in c.inputs)) for c in sinks),
+                     self.output, tuple(sorted(feeds - used_elsewhere)))
+
+    def _note_written(self, item: int | None, outcome: Outcome) -> None:
+        """Keep, on ``item``, how its written sinks took ``outcome``'s values on the worker."""
+        if outcome.written and item is not None:
+            self.open[item].written = {sink: (error, tb) for sink, error, tb in outcome.written}
 
     # ---- the loop ----------------------------------------------------------------------------
     def run(self) -> RunResult:
@@ -468,6 +517,10 @@ class Scheduler:
                     items = iter(self._call_impl(s, {}, None, s.spec.impl))
                     totals.append(operator.length_hint(items, -1))
                     self.sources.append((s, items))
+                elif s.kind == "sink" and s.index in self.written:
+                    self.sinks[s.index] = DriverParts(s.spec.impl, self.settings[s.index], self.output, s.path)
+                    self.sink_buffer[s.index], self.sink_next[s.index] = {}, 0
+                    self.collected[s.path] = 0
                 elif s.kind == "sink":
                     self.sinks[s.index] = s.spec.impl(**self.settings[s.index])
                     self.sink_buffer[s.index], self.sink_next[s.index] = {}, 0
@@ -589,6 +642,11 @@ class Scheduler:
             return
         if self.keyed:
             job.key = job_key(step.key, tuple([f"{dep.key}:{pos}" for _, dep, pos in job.inputs]))
+        if step.kind == "sink" and job.item is not None and step.index in self.written:
+            written = (self.open[job.item].written or {}).get(step.path)
+            if written is not None:  # collected on the worker that ran the item's job
+                self._written(job, *written)
+                return
         if step.kind == "sink":  # its settings went to the sink object; its inputs are brought here
             try:
                 values = self.executor.fetch(tuple([dep.values[pos] for _, dep, pos in job.inputs]))
@@ -611,8 +669,9 @@ class Scheduler:
         self.emit("queued", step.path, job.item)
         promised = self.executor.submit(JobCall(job_id, step.path, job.item, step.spec.impl, kwargs,
                                                 len(step.spec.outputs), step.spec.context_param, step.timeout,
-                                                step.checks if self.executor.eager else (),
-                                                source=None if job.item is None else self.open[job.item].source))
+                                                step.checks if self.executor.eager else (), self.here[step.index],
+                                                source=None if job.item is None else self.open[job.item].source,
+                                                parts=self.parts[step.index]))
         if promised:  # the jobs that wait only for it may go to the executor now
             job.promised = promised
             for target in self._targets(job):
@@ -651,7 +710,8 @@ class Scheduler:
         if outcome.kind is OutcomeKind.FAILED:
             self._fail(job, outcome.error, outcome.traceback)
             return
-        if self.checks[step.index]:
+        self._note_written(job.item, outcome)
+        if self.checks[step.index] and not outcome.written:  # (else checked on the worker, some values gone)
             wrong = self._wrong_type(step, outcome.values)
             if wrong:
                 self._fail(job, wrong)
@@ -686,8 +746,11 @@ class Scheduler:
             slots.append(tuple(len(wanted) + sorted(used).index(pos) if pos in used else -1
                                for pos in range(len(step.spec.outputs))))
             wanted += [(at[index], pos) for pos in sorted(used)]
+        at_slot = {(index, pos): slot for index, member in zip(group.members, slots)
+                   for pos, slot in enumerate(member) if slot >= 0}
         return _FusedPlan(group, Fused(tuple(calls), tuple(feeds), tuple(wanted)),
-                          tuple((name, src, pos) for (src, pos), name in inputs.items()), tuple(slots), here)
+                          tuple((name, src, pos) for (src, pos), name in inputs.items()), tuple(slots), here,
+                          self._parts_of(group.members, at_slot) if here else None)
 
     def _fire_fused(self, plan: _FusedPlan, item: int, jobs: list) -> None:
         """Submit the members of ``plan`` for ``item`` (in ``jobs``, its jobs) as one call; those skipped
@@ -711,7 +774,7 @@ class Scheduler:
                 self.emit("queued", job.step.path, item)
         kwargs = {name: jobs[src].values[pos] for name, src, pos in plan.inputs if jobs[src].failure is None}
         self.executor.submit(JobCall(job_id, members[0].step.path, item, plan.fused, kwargs, len(plan.fused.wanted),
-                                     here=plan.here, source=self.open[item].source))
+                                     here=plan.here, source=self.open[item].source, parts=plan.parts))
 
     def _handle_fused(self, fused: _FusedJob, outcome: Outcome) -> None:
         """Each member of ``fused`` ended as its part of ``outcome`` says (in order, so one that failed has
@@ -729,6 +792,7 @@ class Scheduler:
                 if job.end is None:
                     self._fail(job, outcome.error, outcome.traceback)
             return
+        self._note_written(item, outcome)
         # a member's values are not results if it, or a member it takes values from, saw the run cancelled
         noticed = [False] * len(members)
         for k, (job, end) in enumerate(zip(members, outcome.members)):
@@ -880,6 +944,17 @@ class Scheduler:
             return
         self.sink_buffer[step.index][job.item] = (job, kwargs)
         self._drain_sink(step)
+
+    def _written(self, job: Job, error: str, tb: str) -> None:
+        """A written sink's collect of ``job``'s item ran on the worker: it failed with ``error``, or it counts."""
+        if error:
+            self._fail(job, error, tb)
+            return
+        step = job.step
+        self.sink_buffer[step.index][job.item] = None  # nothing to collect here: the items after it may go
+        self._drain_sink(step)
+        self.collected[step.path] += 1
+        self._resolve(job, End.FINISHED, ())
 
     def _drain_sink(self, step: Step) -> None:
         sink, buffer = self.sinks.get(step.index), self.sink_buffer[step.index]

@@ -40,14 +40,15 @@ class Run:
 
     def __init__(self, plan: Plan, executor: Executor, cache: Any, *, window: int | None,
                  stop_on_error: bool, on_event: Callable[[RunEvent], Any] | None, keep_events: bool,
-                 retries: int | None = None, keep_items: bool = True) -> None:
+                 retries: int | None = None, keep_items: bool = True, output: Any = None) -> None:
         self.id = uuid.uuid4().hex[:12]
         self.token = CancelToken()
         self.events = EventStream(self.id, keep=keep_events)
         if on_event is not None:
             self.events.subscribe(on_event)
         self._scheduler = Scheduler(plan, executor, self.events, self.token, cache, window=window,
-                                    stop_on_error=stop_on_error, retries=retries, keep_items=keep_items)
+                                    stop_on_error=stop_on_error, retries=retries, keep_items=keep_items,
+                                    output=output)
         self._thread: threading.Thread | None = None
         self.result: RunResult | None = None
         self.error: BaseException | None = None
@@ -91,21 +92,21 @@ class Run:
 def _prepare(graph: Graph, executor: str | Executor, *, workers: int | None = None, scheduler: Any = None,
              cache: Any = None, targets: Iterable[str] | None = None, window: int | None = None,
              stop_on_error: bool = False, on_event: Callable | None = None, keep_events: bool = True,
-             retries: int | None = None, keep_items: bool = True) -> Run:
+             retries: int | None = None, keep_items: bool = True, output: Any = None) -> Run:
     if retries is not None and (isinstance(retries, bool) or not isinstance(retries, int) or retries < 0):
         raise ParameterError(f"retries must be a whole number of at least 0, got {retries!r}")
     plan = make_plan(graph, targets)
     store = NoCache() if cache is False else default_cache if cache is None or cache is True else cache
     return Run(plan, make_executor(executor, workers=workers, scheduler=scheduler), store, window=window,
                stop_on_error=stop_on_error, on_event=on_event, keep_events=keep_events, retries=retries,
-               keep_items=keep_items)
+               keep_items=keep_items, output=output)
 
 
 def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | None = None,
         scheduler: Any = None, cache: Any = None, targets: Iterable[str] | None = None,
         window: int | None = None, stop_on_error: bool = False,
         on_event: Callable[[RunEvent], Any] | None = None, keep_events: bool = True,
-        retries: int | None = None, keep_items: bool = True) -> RunResult:
+        retries: int | None = None, keep_items: bool = True, output: Any = None) -> RunResult:
     """Run ``graph`` and wait for it.
 
     Parameters
@@ -137,21 +138,28 @@ def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | No
         Keep the per-item values of the outputs nothing consumes as the run's results (default).
         ``False`` keeps only sinks' results and once-only values, so that the memory of this
         process does not grow with the number of items (a whole dataset through a results table).
+    output : str or path, optional
+        A folder for a partitioned Parquet dataset (``"results.parquet"``): the rows of the run's *Results
+        table* sinks go there, written by the Dask workers that computed them (one file per task) or, on
+        the other executors, by this process a part at a time (:mod:`mocapflow.flow.parts`); such a sink's
+        result is then the list of its parts. Read it back with :func:`mocapflow.io.partitioned.read`.
 
     Raises
     ------
     GraphError
         If the graph is invalid (nothing runs).
+    ParameterError
+        If ``output`` is given and no sink of the graph can write there.
     """
     return _prepare(graph, executor, workers=workers, scheduler=scheduler, cache=cache, targets=targets,
                     window=window, stop_on_error=stop_on_error, on_event=on_event, keep_events=keep_events,
-                    retries=retries, keep_items=keep_items).execute()
+                    retries=retries, keep_items=keep_items, output=output).execute()
 
 
 def start(graph: Graph, executor: str | Executor = "threads", **options: Any) -> Run:
     """Like :func:`run` but returns a :class:`Run` at once, running in a background thread."""
     known = {"workers", "scheduler", "cache", "targets", "window", "stop_on_error", "on_event", "keep_events",
-             "retries", "keep_items"}
+             "retries", "keep_items", "output"}
     if set(options) - known:
         raise TypeError(f"unknown run options {sorted(set(options) - known)}")
     handle = _prepare(graph, executor, **options)

@@ -87,6 +87,11 @@ class ResultsTable:
             self.table.write(self.path)
         return self.table
 
+    def part(self) -> Table:
+        """The rows collected so far, nothing written: one part of a run's partitioned output, which the
+        worker that computed them writes (``run(..., output=...)``, :mod:`mocapflow.flow.parts`)."""
+        return self.table
+
 
 @node("mocapflow.sink.figure", category="sinks", title="Euler-angle figure")
 class EulerFigure:

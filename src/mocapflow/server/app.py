@@ -12,6 +12,7 @@ from starlette.exceptions import HTTPException
 
 from mocapflow import __version__
 from mocapflow.errors import GraphError, MocapflowError
+from mocapflow.flow.executors.dask import KeptCluster
 from mocapflow.registry import Registry, default_registry
 from mocapflow.server import api_catalog, api_graphs, api_runs, plugins, static, uploads
 from mocapflow.server.errors import ApiError, error_response
@@ -50,17 +51,18 @@ def _add_error_handlers(app: FastAPI) -> None:
 
 def create_app(workspace: Path, token: str, host: str = "127.0.0.1", port: int = 8765, *,
                max_runs: int = 4, keep_runs: int = 8, registry: Registry | None = None,
-               max_upload: int = uploads.MAX_UPLOAD) -> Guard:
+               max_upload: int = uploads.MAX_UPLOAD, scheduler: str | None = None) -> Guard:
     """The workbench ASGI app serving ``workspace`` to clients holding ``token`` at ``http://host:port``.
 
     The returned app is the FastAPI application wrapped in the :class:`Guard`
     (token, Host, Origin, body size); the FastAPI app is its ``.app``. ``registry`` holds the
     node types, data types, formats, visualisers and services it offers (default: the process's
     default registry, with every installed plug-in). ``max_upload`` is the largest file (bytes) an
-    upload may have (:mod:`mocapflow.server.uploads`).
+    upload may have (:mod:`mocapflow.server.uploads`). Runs on the ``dask`` executor share one cluster for
+    the app's life: the Dask scheduler at ``scheduler``, or a ``LocalCluster`` started by the first of them.
     """
     registry = (registry if registry is not None else default_registry()).ensure_loaded()
-    runs = RunRegistry(max_active=max_runs, keep=keep_runs)
+    runs = RunRegistry(max_active=max_runs, keep=keep_runs, cluster=KeptCluster(scheduler))
     services = Services(Path(workspace).resolve(), registry)
 
     @contextlib.asynccontextmanager
@@ -69,7 +71,7 @@ def create_app(workspace: Path, token: str, host: str = "127.0.0.1", port: int =
         try:
             yield
         finally:
-            runs.cancel_all()
+            runs.close()
             services.stop()
 
     api = FastAPI(title="mocapflow workbench", version=__version__, docs_url=None, redoc_url=None,

@@ -24,7 +24,8 @@ import time
 from collections import OrderedDict
 from typing import Any
 
-from mocapflow.flow import Graph, Run, RunEvent, RunResult, start
+from mocapflow.flow import DaskExecutor, Graph, Run, RunEvent, RunResult, start
+from mocapflow.flow.executors.dask import KeptCluster
 from mocapflow.flow.plan import make_plan
 from mocapflow.server.errors import ApiError
 from mocapflow.server.tally import RunTally
@@ -38,8 +39,8 @@ PREVIEW_TIMEOUT = 60.0
 ENDS = ("finished", "cached", "failed", "skipped", "cancelled")
 """The event kinds that end a job, counted per run."""
 
-EXECUTORS = ("threads", "inline", "processes")
-"""Executors the editor may ask for (Dask needs a cluster address; use the CLI for it)."""
+EXECUTORS = ("threads", "inline", "processes", "dask")
+"""Executors the editor may ask for; ``dask`` runs on the server's one cluster (:class:`RunRegistry`)."""
 
 NOTES = ("run-started", "items", "failed", "log", "run-finished")
 """The event kinds kept for the whole run (the others are in the run's aggregated state)."""
@@ -240,9 +241,13 @@ class RunRecord:
 
 
 class RunRegistry:
-    """Starts runs and finds them by id; bounded in concurrency and in memory."""
+    """Starts runs and finds them by id; bounded in concurrency and in memory. Runs on ``dask`` share
+    ``cluster`` (default: a ``LocalCluster`` of one worker process per CPU), started by the first of them
+    and kept until :meth:`close`, so its start-up is paid once per server, not per run."""
 
-    def __init__(self, max_active: int = 4, keep: int = 8, grace: float = 30.0, cap: int = 2000) -> None:
+    def __init__(self, max_active: int = 4, keep: int = 8, grace: float = 30.0, cap: int = 2000,
+                 cluster: KeptCluster | None = None) -> None:
+        self.cluster = cluster or KeptCluster()
         self.max_active = max_active
         self.keep = keep
         self.grace = grace
@@ -262,7 +267,8 @@ class RunRegistry:
                                     "wait for one to finish or cancel one")
             record = RunRecord(graph)
             record.set_plan(plan_of(graph, list(targets) if targets else None))
-            record.run = start(graph, executor, on_event=record.on_event, keep_events=False,
+            record.run = start(graph, DaskExecutor(self.cluster) if executor == "dask" else executor,
+                               on_event=record.on_event, keep_events=False,
                                **({"targets": list(targets)} if targets else {}))
             self._runs[record.id] = record
             self._forget_old()
@@ -298,4 +304,9 @@ class RunRegistry:
         for r in records:
             if r.run is not None and not r.finished:
                 r.run.cancel()
+
+    def close(self) -> None:
+        """Cancel every run and end the Dask cluster the runs shared, if one was started (the server stops)."""
+        self.cancel_all()
+        self.cluster.close()
 

@@ -50,6 +50,10 @@ class JobCall:
     on its workers brings them with the outcome instead."""
     source: str | None = None
     """The trial its item came from (a file's path or name), for its context (:attr:`JobContext.source`)."""
+    parts: Any = None
+    """The sinks its values feed that write their rows where it runs (a :class:`~mocapflow.flow.parts.Parts`;
+    ``None``: none): an executor that runs several calls as one task may run them there
+    (:func:`~mocapflow.flow.parts.write_parts`), else it ignores them."""
 
 
 class OutcomeKind(Enum):
@@ -82,6 +86,9 @@ class Outcome:
     members: tuple = ()
     noticed: bool = False
     """Its job saw the run cancelled (its context's ``cancelled`` was true): its values may be cut short."""
+    written: tuple = ()
+    """``(sink, error, traceback)`` per sink of ``JobCall.parts`` that collected this job's values where it ran
+    (``error`` empty: it did), whose values it then lacks (:mod:`mocapflow.flow.parts`)."""
 
     @classmethod
     def failed(cls, job_id: int, error: str, traceback: str = "", events: list | None = None) -> "Outcome":

@@ -40,9 +40,10 @@ from typing import Any
 from mocapflow.flow.context import CancelToken
 from mocapflow.flow.executors.base import (Executor, JobCall, Outcome, OutcomeKind, Remote, checked, execute_call,
                                            timed_out)
+from mocapflow.flow.parts import write_parts
 from mocapflow.registry import Recipe, adopt
 
-__all__ = ["DaskExecutor", "LOCAL_CLUSTER_CONFIG"]
+__all__ = ["DaskExecutor", "KeptCluster", "local_cluster", "LOCAL_CLUSTER_CONFIG"]
 
 
 class _DaskEventToken(CancelToken):
@@ -101,16 +102,22 @@ def _on_dask_worker(call: bytes, inputs: dict, recipe: Recipe | None, cancel_eve
     return checked(job, execute_call(job, token=_DaskEventToken(cancel_event)))
 
 
-def _on_dask_worker_batch(calls: list[bytes], recipe: Recipe | None, cancel_event: str) -> list[Outcome]:
-    """Several jobs, each with all its inputs in its call, as one task on a Dask worker (see
-    :attr:`DaskExecutor.batch`): their outcomes in order; once the run is cancelled the rest are."""
+def _on_dask_worker_batch(calls: bytes, recipe: Recipe | None, cancel_event: str) -> bytes:
+    """Several jobs, each with all its inputs in its call (``calls``: their list, pickled once), as one task on
+    a Dask worker (see :attr:`DaskExecutor.batch`): their outcomes in order, pickled once, which is the one
+    message the driver unpickles for all of them (and counts as received); once the run is cancelled the
+    rest are cancelled. The sinks that write their rows where the jobs run (``JobCall.parts``) write one part of
+    the task's rows here (:func:`~mocapflow.flow.parts.write_parts`). The worker's seconds on them come first (what sizes the next tasks: the round trip
+    around a task is not work)."""
     adopt(recipe)
-    token, outcomes = _DaskEventToken(cancel_event), []
-    for call in calls:
-        job = pickle.loads(call)
+    token, outcomes, t0 = _DaskEventToken(cancel_event), [], time.perf_counter()
+    jobs = pickle.loads(calls)
+    for job in jobs:
         outcomes.append(Outcome.cancelled(job.job_id) if token.cancelled
                         else checked(job, execute_call(job, token=token)))
-    return outcomes
+    if any(job.parts is not None for job in jobs):
+        write_parts(jobs, outcomes)
+    return pickle.dumps((time.perf_counter() - t0, outcomes), protocol=pickle.HIGHEST_PROTOCOL)
 
 
 def _status_of(outcome: Outcome) -> Outcome:
@@ -146,6 +153,62 @@ the same settings in a Dask configuration file, ``docs/cluster.md``):
   (on a loaded machine, an innocent job failed with ``KilledWorker`` beside the guilty one);
 * a task that has had no worker to run on for 2 minutes fails (the run ends with the reason) instead of
   waiting for ever: seen when the nannies of a loaded machine did not bring killed workers back."""
+
+
+def local_cluster(workers: int, retries: int = 1) -> Any:
+    """A ``LocalCluster`` of ``workers`` single-threaded worker processes with :data:`LOCAL_CLUSTER_CONFIG`,
+    a worker's death rerunning its task ``retries`` times."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": retries, **LOCAL_CLUSTER_CONFIG}):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+
+
+class KeptCluster:
+    """A Dask cluster that outlives runs, for a process that runs many (the workbench, ``mocapflow serve``):
+    give it as a :class:`DaskExecutor`'s ``scheduler``.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        A scheduler's address; without one a :func:`local_cluster` of ``workers`` processes (default
+        ``os.cpu_count()``), its workers ignoring Ctrl-C as the executor's own do.
+
+    The cluster (or the connection) is made by the first run that asks for it, in that run's thread, so
+    its start-up (seconds: each worker imports mocapflow) is paid once, not per run; :meth:`close` ends it.
+    """
+
+    def __init__(self, scheduler: str | None = None, workers: int | None = None) -> None:
+        self.scheduler, self.workers = scheduler, workers or os.cpu_count() or 1
+        self.local = scheduler is None
+        self._lock = threading.Lock()
+        self._cluster = self._client = None
+
+    def client(self) -> Any:
+        """The connected ``distributed.Client``, the cluster started first if it is not yet."""
+        from distributed import Client
+
+        with self._lock:
+            if self._client is None:
+                if self.local:
+                    self._cluster = local_cluster(self.workers)
+                self._client = Client(self._cluster or self.scheduler)
+            return self._client
+
+    @property
+    def started(self) -> bool:
+        """Whether a run has started (or connected to) the cluster."""
+        return self._client is not None
+
+    def close(self) -> None:
+        """Close the connection, and the cluster if this started it (a later run starts it again)."""
+        with self._lock:
+            client, cluster, self._client, self._cluster = self._client, self._cluster, None, None
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 class _Slot:
@@ -187,8 +250,9 @@ class DaskExecutor(Executor):
 
     Parameters
     ----------
-    scheduler : str or distributed.Client, optional
-        A scheduler address (``"tcp://host:8786"``) or a connected client. Without
+    scheduler : str, distributed.Client or KeptCluster, optional
+        A scheduler address (``"tcp://host:8786"``), a connected client, or a
+        :class:`KeptCluster` (started by its first run, kept after it). Without
         one a ``LocalCluster`` of ``workers`` single-threaded processes is started
         for the run and closed after it.
     workers : int, optional
@@ -216,10 +280,12 @@ class DaskExecutor(Executor):
     Between two tasks on a worker the result goes to the scheduler and this process, and
     the next task comes back: about 20 ms on a 2-core machine, against 50 ms of work for an
     item of the scale benchmark. So first jobs that bring all their values here
-    (``JobCall.here``, no time limit: a dataset item's fused chain ending in sinks) go up
-    to :attr:`batch` in one task, as many as take about :attr:`task_s` seconds by the
-    time the earlier ones took (one alone until one has returned; fewer when few wait, so
-    that the last items spread over the workers). A task of several whose worker died
+    (``JobCall.here``, no time limit: a dataset item's chain ending in sinks) go up to
+    :attr:`batch` in one task, as many as take about :attr:`task_s` seconds by the time
+    the earlier ones took (one alone until one has returned; fewer, spread over the free
+    workers, when no more have come for :attr:`linger` seconds): the partitions are sized
+    to the cluster and the work, a task is one message each way (its calls pickled
+    together, its outcomes with their events likewise) and no status task. A task of several whose worker died
     on each attempt is not failed as a whole: its jobs go again one per task, so that
     only the one that kills its worker fails.
 
@@ -239,9 +305,11 @@ class DaskExecutor(Executor):
     needs_poll = True
     eager = True
     capacity = 1
-    batch = 8
+    batch = 64
     task_s = 0.4
     """Seconds of work a task of several jobs is made to hold (see :attr:`batch`)."""
+    linger = 0.02
+    """Seconds first jobs wait for others to make a full task (see :meth:`_take`)."""
     grace = 1.0
     """Seconds a cancelled task may go on running before its worker is ended."""
 
@@ -260,29 +328,30 @@ class DaskExecutor(Executor):
         self._outstanding = 0
         self._alone: set[int] = set()
         self._per_call: float | None = None
+        self._moved = 0.0
 
     def start(self, deliver, emit, token, *, recipe=None) -> None:
-        import dask
-        from distributed import Client, LocalCluster
+        from distributed import Client
 
         super().start(deliver, emit, token, recipe=recipe)
         self._timed, self._placed, self._cancelled_at, self._placed_keys = {}, {}, None, set()
         self._pending, self._held, self._outstanding = collections.deque(), [], 0
-        self._alone, self._per_call = set(), None
+        self._alone, self._per_call, self._moved = set(), None, 0.0
         self._run_tag = f"mocapflow-{os.getpid()}-{id(self):x}-{time.monotonic_ns():x}"
-        if isinstance(self.scheduler, Client):
+        local = self.scheduler is None
+        if isinstance(self.scheduler, KeptCluster):
+            self._client, self._own, local = self.scheduler.client(), False, self.scheduler.local
+        elif isinstance(self.scheduler, Client):
             self._client, self._own = self.scheduler, False
         else:
             if self.scheduler is None:
-                with dask.config.set({"distributed.scheduler.allowed-failures": self.retries, **LOCAL_CLUSTER_CONFIG}):
-                    self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                                 dashboard_address=":0")
+                self._cluster = local_cluster(self.workers, self.retries)
             self._client, self._own = Client(self._cluster or self.scheduler), True
         self.workers = self.capacity = max(1, sum(self._client.nthreads().values()))
         from distributed.diagnostics.plugin import WorkerPlugin
 
         # a WorkerPlugin subclass made here, so that importing this module does not import distributed
-        plugin = type("MocapflowWorkerSetup", (_WorkerSetup, WorkerPlugin), {})(recipe, self._cluster is not None)
+        plugin = type("MocapflowWorkerSetup", (_WorkerSetup, WorkerPlugin), {})(recipe, local)
         self._client.register_plugin(plugin, name=f"mocapflow-setup-{hash(recipe) & 0xFFFFFFFF:08x}")
 
     def submit(self, call: JobCall) -> tuple:
@@ -302,9 +371,11 @@ class DaskExecutor(Executor):
             with self._lock:
                 if not self._pending or self._outstanding >= self.capacity:
                     break
-                taken = self._take()
+                taken = self._take(time.monotonic())
+                if not taken:
+                    break
                 self._outstanding += 1
-            if len(taken) == 1:
+            if len(taken) == 1 and not self._batchable(taken[0][0]):
                 self._send(*taken[0], first=True)
             else:
                 self._send_batch(taken)
@@ -323,19 +394,26 @@ class DaskExecutor(Executor):
     def _batchable(self, call: JobCall) -> bool:
         return call.here and call.timeout is None and call.job_id not in self._alone
 
-    def _take(self) -> list:
-        """The waiting first jobs the next task runs (under the lock): the first, and after it as many
-        :meth:`_batchable` ones as make :attr:`task_s` seconds at the time a job has taken so far (at most
-        :attr:`batch`, and no more than the waiting ones spread over the free worker threads)."""
-        taken = [self._pending.popleft()]
-        if self._per_call is None or not self._batchable(taken[0][0]):
-            return taken
-        free = self.capacity - self._outstanding
-        size = min(self.batch, max(1, round(self.task_s / max(self._per_call, 1e-3))),
-                   max(1, (len(self._pending) + 1) // free))
-        while len(taken) < size and self._pending and self._batchable(self._pending[0][0]):
-            taken.append(self._pending.popleft())
-        return taken
+    def _take(self, now: float) -> list:
+        """The waiting first jobs the next task runs (under the lock), maybe none yet: one alone until a task
+        has returned, else the :meth:`_batchable` ones at the head of the queue, as many as make
+        :attr:`task_s` seconds at the time a job has taken so far (at most :attr:`batch`). Fewer wait only
+        for :attr:`linger` seconds since the queue last moved (the scheduler admits items as others end, so
+        they come a few at a time), then go spread over the free worker threads."""
+        pending = self._pending
+        if self._per_call is None or not self._batchable(pending[0][0]):
+            self._moved = now
+            return [pending.popleft()]
+        size = min(self.batch, max(1, round(self.task_s / max(self._per_call, 1e-4))))
+        ready = 0
+        while ready < size and ready < len(pending) and self._batchable(pending[ready][0]):
+            ready += 1
+        if ready < size:
+            if now - self._moved < self.linger:
+                return []
+            size = -(-ready // (self.capacity - self._outstanding))  # spread over the free worker threads
+        self._moved = now
+        return [pending.popleft() for _ in range(size)]
 
     def _send(self, call: JobCall, slot: _Slot, *, first: bool) -> None:
         self._emit("started", call.node, call.item)
@@ -357,8 +435,8 @@ class DaskExecutor(Executor):
             self._placed[call.job_id] = (future, status)
             if call.timeout is not None:
                 self._timed[call.job_id] = _Placed(call, future)
-        upstream, sent = tuple(f for f, _ in inputs.values()), time.monotonic()
-        status.add_done_callback(lambda f, call=call, job=future: self._done(call, job, f, upstream, first, sent))
+        upstream = tuple(f for f, _ in inputs.values())
+        status.add_done_callback(lambda f, call=call, job=future: self._done(call, job, f, upstream, first))
 
     def _send_batch(self, taken: list) -> None:
         """Send the jobs of ``taken`` (``(call, slot)`` pairs, each with all its inputs here and its values
@@ -366,28 +444,27 @@ class DaskExecutor(Executor):
         calls = [call for call, _ in taken]
         for call in calls:
             self._emit("started", call.node, call.item)
-        data = [pickle.dumps(call, protocol=pickle.HIGHEST_PROTOCOL) for call in calls]
-        self.traffic["sent"] += sum(map(len, data))
+        data = pickle.dumps(calls, protocol=pickle.HIGHEST_PROTOCOL)
+        self.traffic["sent"] += len(data)
         key = f"{self._run_tag}-batch-{calls[0].job_id}-{len(calls)}"
         future = self._client.submit(_on_dask_worker_batch, data, self._recipe, self._run_tag, pure=False, key=key)
         with self._lock:
             for call in calls:
                 self._placed[call.job_id] = (future, future)
-        sent = time.monotonic()
-        future.add_done_callback(lambda f: self._batch_done(taken, f, sent))
+        future.add_done_callback(lambda f: self._batch_done(taken, f))
 
-    def _batch_done(self, taken: list, future: Any, sent: float) -> None:
+    def _batch_done(self, taken: list, future: Any) -> None:
         """Deliver the outcomes of a task of several jobs; if its worker died on each attempt, put its jobs
-        back to go one per task."""
+        back to go one per task (a task of one fails)."""
         with self._lock:
             self._outstanding -= 1
             live = [(call, slot) for call, slot in taken if self._placed.pop(call.job_id, None) is not None]
         if not live:
             return  # cancelled: already delivered
         try:
-            outcomes = future.result()
+            data = future.result()
         except BaseException as exc:  # the worker died on each attempt, or the task could not be sent
-            if type(exc).__name__ == "KilledWorker":
+            if type(exc).__name__ == "KilledWorker" and len(taken) > 1:
                 for call, _ in live:
                     self._emit("log", call.node, call.item,
                                {"level": "warning", "message": f"worker process died running a task of {len(taken)} "
@@ -397,27 +474,28 @@ class DaskExecutor(Executor):
                     self._pending.extendleft(reversed(live))
                 return  # sent again from the scheduler's next poll
             error = f"{type(exc).__name__}: {exc}"
+            if type(exc).__name__ == "KilledWorker":
+                error = f"worker process died ({error})"
             for call, _ in live:
                 self._deliver(Outcome.failed(call.job_id, error, "".join(traceback.format_exception(exc))))
             return
-        self._timed_call(time.monotonic() - sent, len(taken))
-        size = len(pickle.dumps(outcomes, protocol=pickle.HIGHEST_PROTOCOL))
+        seconds, outcomes = pickle.loads(data)
+        self._timed_call(seconds, len(taken))
         with self._lock:
-            self.traffic["received"] += size
+            self.traffic["received"] += len(data)
         wanted = {call.job_id for call, _ in live}
         for outcome in outcomes:
             if outcome.job_id in wanted:
                 self._deliver(outcome)
 
     def _timed_call(self, seconds: float, calls: int) -> None:
-        """Note that a task of ``calls`` first jobs took ``seconds`` from its sending to its result (the
-        running mean of a job's time, which sizes the next tasks)."""
+        """Note that a task of ``calls`` first jobs took ``seconds`` of its worker's time (the running mean of a
+        job's time, which sizes the next tasks)."""
         per_call = seconds / calls
         with self._lock:
             self._per_call = per_call if self._per_call is None else 0.7 * self._per_call + 0.3 * per_call
 
-    def _done(self, call: JobCall, job: Any, status: Any, upstream: tuple, first: bool,
-              sent: float) -> None:
+    def _done(self, call: JobCall, job: Any, status: Any, upstream: tuple, first: bool) -> None:
         with self._lock:
             self._outstanding -= first
             if self._placed.pop(call.job_id, None) is None:
@@ -425,8 +503,6 @@ class DaskExecutor(Executor):
             if call.timeout is not None and self._timed.pop(call.job_id, None) is None:
                 return  # timed out and cancelled: already delivered
         outcome = self._outcome(call, job, status, upstream)
-        if first and call.here and call.timeout is None and outcome.kind is OutcomeKind.DONE:
-            self._timed_call(time.monotonic() - sent, 1)
         if call.here and outcome.values:
             size = len(pickle.dumps(outcome.values, protocol=pickle.HIGHEST_PROTOCOL))
             with self._lock:
