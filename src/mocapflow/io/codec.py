@@ -798,11 +798,11 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
 
     rstep_now = [None]
 
-    def attempt(r_steps: NDArray, t_steps: NDArray, zero: bool = False):
+    def attempt(r_steps: NDArray, t_steps: NDArray, zero: int = 0):
         plan = _Plan(rot, trans, _grid(np.minimum(r_steps, cap)), _grid(t_steps), world, groups, kids, limit,
                      offsets, aim)
         rstep_now[0] = _step(plan.krot)
-        levels = _reconstruct(plan, n, zero_where_within if zero else None, _ZERO_LEVELS)
+        levels = _reconstruct(plan, n, zero_where_within if zero else None, zero)
         rec_r, rec_t = levels[2], levels[3]
         _restore_gaps(rec_r, rec_t, gaps)
         decoded = Motion(sk, rec_r, motion.rate, start=motion.start, translations=rec_t)
@@ -851,8 +851,13 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
                 if alpha < 0.06:
                     break
         # 3. on the finest levels, tracks whose residual the points do not need are coded as zero
-        # (kept when the stream is smaller; measured: smaller steps first do not pay)
-        z_plan, z_pp, z_err = attempt(best[3], best[4], zero=True)
+        # (kept when the stream is smaller; measured: smaller steps first do not pay); the finer levels
+        # are then predicted from other samples, and where that puts a point beyond the tolerance, one
+        # level fewer is zeroed
+        for levels in range(_ZERO_LEVELS, 0, -1):
+            z_plan, z_pp, z_err = attempt(best[3], best[4], zero=levels)
+            if z_err <= target:
+                break
         packed = _pack(motion, sk, best[0], gaps, tol, best[2])
         if z_err <= target:
             z_packed = _pack(motion, sk, z_plan, gaps, tol, z_err)
