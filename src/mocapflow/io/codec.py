@@ -44,10 +44,12 @@ Method (``docs/codec.md`` has the details and the measurements)
    points are well within the tolerance while another's are at it), so the bound is met
    by measurement, not by the worst case. The stream written is decoded again and
    checked; if it failed (it does not in practice), the steps are tightened and it retries.
-4. **Residuals the points do not need.** On the two finest levels, greedily from the
+4. **Residuals the points do not need.** On the four finest levels, greedily from the
    leaves up, a track keeps its prediction alone (its residual is coded as zero) at every
-   frame where all points still stay within the tolerance without it, and the joint's
-   rotation within :data:`MAX_ANGLE_STEP` (5-20 % smaller streams at 120 Hz).
+   frame where all points still stay within the tolerance without it, and the joint's own
+   rotation error within its limit (5-20 % smaller streams at 120 Hz, 2-3 % at 30 Hz). The finer
+   levels are then predicted from other samples; where that puts a point beyond the tolerance,
+   one level fewer is zeroed.
 5. **The skeleton** is stored with every offset on the decimal grid of ``tol / 1000`` (a BVH's
    offsets exactly, an ASF's rounded: 3-4 bytes each instead of 9); the errors are measured against
    the original skeleton.
@@ -88,7 +90,7 @@ _GRID = fmt.GRID          # steps are 2^(-k/_GRID)
 _STATIC_WEIGHT = 0.01
 _SAFETY = 1.0 - 1e-9
 _AIM = 0.6  # share of the tolerance the feedback aims at (measured at 30 Hz: 0.5 and 0.8 give 1 % larger streams)
-_ZERO_LEVELS = 3  # measured: 1 level gains 7-9 %, 2 levels 1-10 % more, 3 levels 0.3-1 % more
+_ZERO_LEVELS = 4  # measured: 1 level gains 7-9 %, 2 levels 1-10 % more, 3 and 4 levels 0.5-1.5 % more, 5 nothing more
 
 
 # ---------------------------------------------------------------- geometry of the budget
