@@ -8,8 +8,8 @@ What is honest and what is fast here:
   by maturin into a temporary folder (cargo reuses ``native/target``, the git-ignored build cache
   that ``pip install -e .`` fills anyway, so a rebuild compiles only the kernel crate);
 - the interpreters are every CPython from 3.11 on found here (:data:`PYTHONS`: the one the test venv was
-  made from, then ``/usr/bin`` (Debian's), ``PATH`` and pyenv's versions, never a pyenv shim); a minor
-  version not found is skipped with that reason. Each gets a new virtual environment (``python -m
+  made from, ``/usr/bin`` (Debian's), ``PATH`` and pyenv's versions, never a pyenv shim), each distinct
+  version once; a minor version with none is skipped with that reason. Each gets a new virtual environment (``python -m
   venv``, no system site packages) without mocapflow; the wheel's dependencies come from the package
   index through pip's cache (binary wheels only, no compiler needed). There the wheel runs without
   anywidget (``mocapflow.show`` says what to install), then with ``mocapflow[notebook,interop]``,
@@ -44,35 +44,45 @@ GAIT = REPO / "plugins" / "mocapflow-gait"
 SAMPLE = "c3d/c3dorg_Eb015pi.c3d"
 WIDGET_JS = "mocapflow/display/static/widget.js"
 MINORS = ("3.11", "3.12", "3.13", "3.14")
-"""The CPython versions the abi3-py311 wheel is for that are tried (a later one only if it is found)."""
+"""The CPython versions the abi3-py311 wheel is for that are looked for (a later one only if it is found)."""
 
 
 def _version(python: str) -> str | None:
+    """``"3.12.1"``: the CPython version of the interpreter ``python``, or None if it does not run (or has no venv)."""
     try:
-        out = subprocess.run([python, "-c", "import sys, venv; print('%d.%d' % sys.version_info[:2])"],
+        out = subprocess.run([python, "-c", "import sys, venv; print('%d.%d.%d' % sys.version_info[:3])"],
                              capture_output=True, text=True, timeout=60)
     except OSError:
         return None
     return out.stdout.strip() if out.returncode == 0 else None
 
 
-def _find_pythons() -> dict[str, str]:
-    """``{"3.12": "/path/to/python3.12", ...}``: the first working interpreter found for each of :data:`MINORS`."""
-    found: dict[str, str] = {}
+def _find_pythons() -> dict[str, str | None]:
+    """Every CPython interpreter of :data:`MINORS` found here, by its full version (``"3.11.2"``: path): the
+    test venv's own, Debian's in ``/usr/bin``, those on ``PATH`` and pyenv's versions (never a pyenv shim);
+    a minor version with none maps to None (skipped, with the reason)."""
     base = getattr(sys, "_base_executable", sys.executable)
     pyenv = Path(os.environ.get("PYENV_ROOT", Path.home() / ".pyenv")) / "versions"
+    found: dict[str, str | None] = {}
+    seen: set[str] = set()
     for minor in MINORS:
         candidates = [base, f"/usr/bin/python{minor}", shutil.which(f"python{minor}"),
                       *sorted(str(p) for p in pyenv.glob(f"{minor}.*/bin/python{minor}"))]
         for python in candidates:
-            if python and "/shims/" not in python and Path(python).is_file() and _version(python) == minor:
-                found[minor] = python
-                break
+            if not python or "/shims/" in python or not Path(python).is_file():
+                continue
+            real = os.path.realpath(python)
+            version = _version(python) if real not in seen else None
+            seen.add(real)
+            if version and version.rsplit(".", 1)[0] == minor and version not in found:
+                found[version] = python
+        if not any(v.rsplit(".", 1)[0] == minor for v in found):
+            found[minor] = None
     return found
 
 
 PYTHONS = _find_pythons()
-"""The interpreters the wheel is tried on, by minor version."""
+"""The interpreters the wheel is tried on, by version (here 3.11.2, Debian's; 3.11.7, 3.12.1, 3.13.0, pyenv's)."""
 
 
 def _no_rust_path(extra: Path) -> str:
@@ -142,14 +152,14 @@ def test_the_wheel_is_one_abi3_binary_wheel_for_manylinux(wheel):
     assert kernels == ["mocapflow/_native.abi3.so"], kernels
 
 
-@pytest.mark.parametrize("minor", MINORS)
-def test_installed_wheel_runs_without_cargo(minor, wheel, tmp_path):
-    if minor not in PYTHONS:
-        pytest.skip(f"no CPython {minor} here (looked at /usr/bin, PATH and pyenv's versions)")
-    venv = _fresh(tmp_path, PYTHONS[minor], wheel)
+@pytest.mark.parametrize("version", sorted(PYTHONS))
+def test_installed_wheel_runs_without_cargo(version, wheel, tmp_path):
+    if PYTHONS[version] is None:
+        pytest.skip(f"no CPython {version} here (looked at /usr/bin, PATH and pyenv's versions)")
+    venv = _fresh(tmp_path, PYTHONS[version], wheel)
     where = venv.python("import sys, mocapflow, mocapflow.native as n; assert n.kernel is not None, 'no kernel'; "
-                        "print('%d.%d' % sys.version_info[:2], mocapflow.__file__)").stdout.split()
-    assert where[0] == minor and where[1].startswith(str(venv.root / "venv")), where
+                        "print('%d.%d.%d' % sys.version_info[:3], mocapflow.__file__)").stdout.split()
+    assert where[0] == version and where[1].startswith(str(venv.root / "venv")), where
     demo = venv.run(str(venv.bin / "mocapflow"), "demo").stdout
     assert "Compression" in demo
     sample = venv.python(f"from mocapflow import samples; print(samples.path({SAMPLE!r}))").stdout.strip()
