@@ -195,7 +195,7 @@ def test_error_feedback_never_moves_a_point_farther(seed, step, aim_share):
     kids = _kids(sk, groups, [], points)[0]
     r = 2.0 * _log(_positive_w(_mul(q, _conj(p)))) / step
     tol = step * 10.0
-    aim, limit = np.array([aim_share * tol]), np.array([step * 1.2])
+    aim, limit = aim_share * tol, np.array([step * 1.2])
     k = _feedback(r, np.full((1, 1, 1), step), limit, p, np.broadcast_to([1.0, 0, 0, 0], (1, f, 4)),
                   np.zeros((1, f, 3)), kids, np.zeros((0, f, 3)), slice(None), aim)
 
@@ -206,7 +206,7 @@ def test_error_feedback_never_moves_a_point_farther(seed, step, aim_share):
     changed = np.any(k != near, axis=-1)[0]
     assert np.all(np.abs(k - r) < 1.0)                              # a corner of the residual's cell
     assert np.all(err(k) <= err(near) + 1e-12)
-    assert not changed[err(near)[None, :][0] <= aim[0]].any()
+    assert not changed[err(near) <= aim].any()
     own = np.linalg.norm(k - r, axis=-1)[0] * step
     assert np.all(own[changed] * 1.05 <= limit[0])
 

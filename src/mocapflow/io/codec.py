@@ -429,7 +429,7 @@ class _Plan:
     kids: list["_Kids"]
     limit: NDArray
     offsets: NDArray
-    aim: NDArray
+    aim: float
 
 
 @dataclass(frozen=True)
@@ -486,12 +486,12 @@ _CORNERS = np.array([[(c >> 2) & 1, (c >> 1) & 1, c & 1] for c in range(8)], dty
 
 
 def _feedback(r: NDArray, step: NDArray, limit: NDArray, p: NDArray, parent_world: NDArray,
-              parent_pos: NDArray, kids: _Kids, tr_hat: NDArray, frames, aim: NDArray) -> NDArray:
+              parent_pos: NDArray, kids: _Kids, tr_hat: NDArray, frames, aim: float) -> NDArray:
     """Quantised values (G, F, 3) of one depth's rotations, chosen against the errors of the points
     they place (error feedback).
 
-    Where the nearest grid point leaves a point placed by the joint (``kids``) farther than the
-    joint's ``aim`` from its original position, the 8 grid points around the residual (each
+    Where the nearest grid point leaves a point placed by the joint (``kids``) farther than
+    ``aim`` from its original position, the 8 grid points around the residual (each
     component rounded down or up) whose own rotation error stays within the joint's ``limit``
     with a 5 % margin, and the nearest one, are tried: the cheapest (``Σ log2(1 + 2|v|)``, about the
     bits of its zig-zag values; measured 0.6 % smaller streams than ``Σ |v|``) that brings
@@ -505,7 +505,7 @@ def _feedback(r: NDArray, step: NDArray, limit: NDArray, p: NDArray, parent_worl
     p : (G, F, 4) predictions; ``parent_world`` (G, F, 4) the parents' reconstructed world rotations
         (identity for a root), ``parent_pos`` (G, F, 3) the joints' reconstructed world positions
     kids : the points of this depth; ``tr_hat`` (T, F, 3) the coded translations at ``frames``
-    aim : (G,) length unit
+    aim : float, length unit
     """
     k = np.rint(r)
     if kids.joint.size == 0:
@@ -530,7 +530,7 @@ def _feedback(r: NDArray, step: NDArray, limit: NDArray, p: NDArray, parent_worl
     pp = np.broadcast_to(np.arange(g.size)[:, None], (g.size, nf))
     err = errors(k[pg, pf], pg, pf, pp)                                           # (P, F)
     score = np.maximum.reduceat(err, kids.starts, axis=0)                         # (owners, F)
-    oi, fi = np.nonzero(score > aim[kids.owners][:, None])
+    oi, fi = np.nonzero(score > aim)
     if oi.size == 0:
         return k
     counts = np.diff(np.r_[kids.starts, g.size])[oi]
@@ -546,7 +546,7 @@ def _feedback(r: NDArray, step: NDArray, limit: NDArray, p: NDArray, parent_worl
     nearest = np.all(cand == np.rint(rr)[None], axis=-1)                         # (8, E): the first choice
     sc = np.where((own * 1.05 <= limit[jg][None]) | nearest, sc, np.inf)
     cost = np.log2(1.0 + 2.0 * np.abs(cand)).sum(axis=-1) + own / step[jg, 0, 0][None]  # fewer bits, then nearer
-    choice = np.where(sc <= aim[jg][None], cost, np.inf)
+    choice = np.where(sc <= aim, cost, np.inf)
     best = np.where(np.isfinite(choice.min(axis=0)), np.argmin(choice, axis=0), np.argmin(sc, axis=0))
     k[jg, jf] = cand[best, np.arange(oi.size)]
     return k
@@ -600,7 +600,7 @@ def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
             pw = np.where(root[:, None, None], ident, world[par])
             pos[grp] = np.where(root[:, None, None], off, pos[par] + _rotate(pw, off))
             k[grp] = _feedback(r, sr[grp], plan.limit[grp], pp[grp], pw, pos[grp], plan.kids[d], coded_t,
-                               frames, plan.aim[grp])
+                               frames, plan.aim)
             coded = _mul(_exp(k[grp] * sr[grp] / 2.0), pp[grp])
             world[grp[root]] = coded[root]
             world[grp[~root]] = _mul(world[par[~root]], coded[~root])
@@ -744,7 +744,7 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
     target = tol * _SAFETY
 
     cap = 2.0 * limit / math.sqrt(3.0)
-    aim = np.full(j, _AIM * tol)
+    aim = _AIM * tol
     affected_r, affected_t = _affected(sk, tj)
     filled = Motion(motion.skeleton, rot, motion.rate, translations=trans)
     world = filled.world_transforms()[0].transpose(1, 0, 2)
