@@ -564,10 +564,11 @@ def _reconstruct(plan: _Plan, n: int, zero=None, zero_levels: int = 1
     places (the joints and translations coded before it are what the decoder will have).
 
     ``zero(frames, predicted rotations (J, k, 4), predicted translations (T, k, 3), coded
-    rotations, coded translations, rotation values (J, k, 3)) -> (mask (J, k), mask (T, k))``,
-    called on the ``zero_levels`` finest levels, says which tracks may keep their prediction
-    alone at which frames: their residuals are coded as zero (the decoder's ``exp(0) p`` is
-    ``p`` exactly, so nothing changes for it).
+    rotations, coded translations, rotation values (J, k, 3), residuals in steps (J, k, 3))
+    -> (rotation values (J, k, 3), mask (T, k))``, called on the ``zero_levels`` finest levels,
+    gives the rotation values with those of the tracks that may keep their prediction alone set
+    to zero, and the translation samples that may: their residuals are coded as zero (the
+    decoder's ``exp(0) p`` is ``p`` exactly, so nothing changes for it).
     """
     tj = sorted(plan.trans)
     j = plan.rot.shape[0]
@@ -763,7 +764,8 @@ def encode_motion(motion: Motion, *, tolerance: float, search: bool = True) -> b
 
     def zero_where_within(frames, p, pt, coded_r, coded_t, k, res):
         """Greedy, leaves first: a track keeps its prediction alone at the frames where every point
-        stays within the tolerance (and the joint's rotation within MAX_ANGLE_STEP) without its residual."""
+        stays within the tolerance (and the joint's own rotation error within its limit) without its
+        residual (the protocol of ``_reconstruct``'s ``zero``)."""
         y = np.concatenate([pos[frames], ends[frames]], axis=1)
         cur_r, cur_t = coded_r.copy(), coded_t.copy()
         k = k.copy()
