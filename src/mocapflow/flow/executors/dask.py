@@ -282,8 +282,8 @@ class DaskExecutor(Executor):
     item of the scale benchmark. So first jobs that bring all their values here
     (``JobCall.here``, no time limit: a dataset item's chain ending in sinks) go up to
     :attr:`batch` in one task, as many as take about :attr:`task_s` seconds by the time
-    the earlier ones took (one alone until one has returned; fewer, spread over the free
-    workers, when no more have come for :attr:`linger` seconds): the partitions are sized
+    the earlier ones took (one alone until one has returned; fewer when the queue spread
+    over all the workers holds fewer, or no more have come for :attr:`linger` seconds): the partitions are sized
     to the cluster and the work, a task is one message each way (its calls pickled
     together, its outcomes with their events likewise) and no status task. A task of several whose worker died
     on each attempt is not failed as a whole: its jobs go again one per task, so that
@@ -306,7 +306,7 @@ class DaskExecutor(Executor):
     eager = True
     capacity = 1
     batch = 64
-    task_s = 0.4
+    task_s = 1.0
     """Seconds of work a task of several jobs is made to hold (see :attr:`batch`)."""
     linger = 0.02
     """Seconds first jobs wait for others to make a full task (see :meth:`_take`)."""
@@ -397,23 +397,23 @@ class DaskExecutor(Executor):
     def _take(self, now: float) -> list:
         """The waiting first jobs the next task runs (under the lock), maybe none yet: one alone until a task
         has returned, else the :meth:`_batchable` ones at the head of the queue, as many as make
-        :attr:`task_s` seconds at the time a job has taken so far (at most :attr:`batch`). Fewer wait only
-        for :attr:`linger` seconds since the queue last moved (the scheduler admits items as others end, so
-        they come a few at a time), then go spread over the free worker threads."""
+        :attr:`task_s` seconds at the time a job has taken so far (at most :attr:`batch`), and no more than
+        the queue spread over all the worker threads (so that the last items of a run end together). Fewer
+        wait for :attr:`linger` seconds since the queue last moved (the scheduler admits items as others
+        end, so they come a few at a time)."""
         pending = self._pending
         if self._per_call is None or not self._batchable(pending[0][0]):
             self._moved = now
             return [pending.popleft()]
-        size = min(self.batch, max(1, round(self.task_s / max(self._per_call, 1e-4))))
+        full = min(self.batch, max(1, round(self.task_s / max(self._per_call, 1e-4))))
+        size = min(full, -(-len(pending) // self.capacity))  # the last items spread over all the workers
         ready = 0
-        while ready < size and ready < len(pending) and self._batchable(pending[ready][0]):
+        while ready < size and self._batchable(pending[ready][0]):
             ready += 1
-        if ready < size:
-            if now - self._moved < self.linger:
-                return []
-            size = -(-ready // (self.capacity - self._outstanding))  # spread over the free worker threads
+        if ready < full and now - self._moved < self.linger:
+            return []
         self._moved = now
-        return [pending.popleft() for _ in range(size)]
+        return [pending.popleft() for _ in range(ready)]
 
     def _send(self, call: JobCall, slot: _Slot, *, first: bool) -> None:
         self._emit("started", call.node, call.item)
