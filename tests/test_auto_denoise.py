@@ -259,6 +259,22 @@ def test_report_section_measures_and_appends(tmp_path, monkeypatch):
     assert len(list(Table.read(tmp_path / "auto_denoising_runs.csv"))) == len(rows)
 
 
+def test_report_says_why_a_missed_target_is_missed():
+    from mocapflow.experiments import auto_denoising as E
+
+    def summary(median, gcv_share):
+        return [{"method": "auto_denoise", "sigma_deg": "all", "median": median, "worst": 1.03,
+                 "no_worse_than_gcv": gcv_share, "no_worse_than_winter": 1.0},
+                {"method": E.GCV_TANGENT, "sigma_deg": "all", "median": 0.927, "worst": 1.267,
+                 "no_worse_than_gcv": 1.0, "no_worse_than_winter": 0.9}]
+
+    missed = E._why(summary(0.917, 0.49))
+    assert missed.startswith("**Why the median and the GCV targets are missed.**")
+    assert "median 0.927, worst 1.267" in missed and "not tuned to these cases" in missed
+    assert "**missed**" in E._verdict(summary(0.917, 0.49))
+    assert E._why(summary(0.89, 0.85)) == ""                   # nothing to explain when both are met
+
+
 # ------------------------------------------------------------------ Woltring's GCV spline baseline
 def _walk_joint(seed=3, sigma=2.0):
     t = np.arange(600) / 120.0

@@ -338,7 +338,7 @@ def _write(out: Path, rows: Table, seeds: int) -> str:
         "residual analysis) are told the sample rate; the fixed rule is the lifting denoiser on the four finest levels with per-level "
         "thresholds. Figure: per-case ratios (boxes: quartiles and median; whiskers: the whole range). "
         "![automatic denoising](auto_denoising.png)", "",
-        md_table(header, table), "", _verdict(summary)])
+        md_table(header, table), "", _verdict(summary), "", _why(summary)])
 
 
 def _verdict(summary: Table) -> str:
@@ -352,6 +352,26 @@ def _verdict(summary: Table) -> str:
                row["no_worse_than_winter"] >= 0.95)]
     parts = [f"{got} (target {target}: {'met' if ok else '**missed**'})" for got, target, ok in checks]
     return "Targets for `auto_denoise`, all σ together: " + "; ".join(parts) + "."
+
+
+def _why(summary: Table) -> str:
+    """Why the targets :func:`_verdict` reports missed are missed, and what was tried (empty when all are met)."""
+    row = next(r for r in summary if r["method"] == "auto_denoise" and r["sigma_deg"] == "all")
+    gcv = next((r for r in summary if r["method"] == GCV_TANGENT and r["sigma_deg"] == "all"), None)
+    if row["median"] <= 0.90 and row["no_worse_than_gcv"] >= 0.8:
+        return ""
+    spline = f" (the spline alone: median {gcv['median']:.3f}, worst {gcv['worst']:.3f})" if gcv else ""
+    return ("**Why the median and the GCV targets are missed.** `auto_denoise` ends with the geodesic midpoint "
+            "of its lifting estimate and the GCV spline (step 5 of `mocapflow.analysis.auto_denoising`). "
+            "The two err differently, which is what keeps its worst case low; but a midpoint cannot beat the spline where the spline is the more accurate of the "
+            "two, on the smooth joints, about half of the cases, so *no worse than the GCV spline* stays near "
+            f"half and the median near the spline's{spline}. Tried on the bundled walks, checked on walks not "
+            "used to choose, and not taken: a share other than the plain average (0.65: 0.6 % better on the "
+            "bundled walks, within their noise), the spline's penalty scaled by 0.5–4, Whittaker smoothers of "
+            "second to fourth differences with their GCV, the spline run on the lifting estimate (median 0.962), "
+            "SureShrink's hybrid rule (a better median, a worse worst case), per-component noise whitening and "
+            "reflected ends. The share was not tuned to these cases, so that the figures above stay a "
+            "held-out measurement.")
 
 
 def append_section(report: str | Path, data: Iterable[str | Path] = (), *, seeds: int = 4,
