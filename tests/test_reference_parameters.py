@@ -6,6 +6,12 @@ leading ``_``; a public class's own public methods). ``self``, ``cls``, ``*args`
 asked for; ``a, b : float`` documents both. The docstring is parsed by numpydoc itself
 (``numpydoc.docscrape.NumpyDocString``), as the docs build renders it.
 
+A node's function (``@node``) and a sink node's ``collect`` are documented by their node spec instead:
+an input pin or setting with help text (``Annotated[..., Doc("...")]``) counts as named, and the job
+context parameter is supplied by the engine. Their reference is the node page (docs/api/build.py), which
+renders the whole docstring above the pin and setting tables: a Parameters section there would say the
+same twice, and the help text is also what the editor shows.
+
 Not every module is held yet (most of the package was written before this rule): :data:`HELD` lists the
 ones that are, and a module joins it when its functions are documented, so the list only grows. The
 walk's own behaviour is tested on a module made for it.
@@ -19,6 +25,7 @@ import types
 
 import pytest
 
+from mocapflow.flow.spec import NodeSpec
 from test_reference import _members, _modules, _public
 
 numpydoc = pytest.importorskip("numpydoc.docscrape")
@@ -46,7 +53,11 @@ HELD = frozenset({
     "mocapflow_gait.reference", "mocapflow_gait.cycles", "mocapflow_gait.eventfile", "mocapflow_gait.markersets",
     "mocapflow_gait.preview", "mocapflow_gait.spatiotemporal", "mocapflow_gait.variables", "mocapflow_gait.session",
     "mocapflow_gait", "mocapflow_gait.cli", "mocapflow.nodes",
+    "mocapflow.nodes.codec", "mocapflow.nodes.conditioning", "mocapflow.nodes.convert", "mocapflow.nodes.lifting",
+    "mocapflow.nodes.measures", "mocapflow.nodes.noise", "mocapflow.nodes.select", "mocapflow.nodes.sinks",
+    "mocapflow.nodes.smoothing", "mocapflow.nodes.sources", "mocapflow_gait.nodes", "mocapflow_gait.session_nodes",
 })
+
 """The modules whose public functions and methods document every parameter."""
 
 
@@ -59,28 +70,41 @@ def _parameters(fn) -> list[str]:
             if p.name not in ("self", "cls") and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
 
 
+def _by_spec(owner, member: str | None) -> set[str]:
+    """The parameters a node spec documents: of a ``@node`` function (``owner``, ``member`` ``None``) or
+    of a sink node class's ``collect``, its pins and settings with help text and its context parameter."""
+    spec = getattr(owner, "spec", None)
+    if not isinstance(spec, NodeSpec) or spec.impl is not owner:
+        return set()
+    if member != ("collect" if spec.kind == "sink" and inspect.isclass(owner) else None):
+        return set()
+    named = {p.name for p in (*spec.inputs, *spec.settings) if p.doc.strip()}
+    return named | ({spec.context_param} if spec.context_param else set())
+
+
 def _callables(module: types.ModuleType):
-    """``(qualified name, function)`` of a module's public functions and its public classes' methods."""
+    """``(qualified name, function, names its node spec documents)`` of a module's public functions and its
+    public classes' methods."""
     for name, obj in _public(module):
         if inspect.isfunction(obj) and obj.__module__ == module.__name__:
-            yield f"{module.__name__}.{name}", obj
+            yield f"{module.__name__}.{name}", obj, _by_spec(obj, None)
         elif inspect.isclass(obj) and obj.__module__ == module.__name__:
             for member, fn in _members(obj):
                 if inspect.isfunction(fn) or inspect.ismethod(fn):
-                    yield f"{module.__name__}.{name}.{member}", fn
+                    yield f"{module.__name__}.{name}.{member}", fn, _by_spec(obj, member)
 
 
 def undocumented_parameters(modules) -> list[str]:
     """``module.function: a, b`` for each public function of ``modules`` whose docstring's Parameters
-    section does not name all of its parameters."""
+    section (or, for a node, its node spec) does not name all of its parameters."""
     missing = []
     for module in modules:
-        for where, fn in _callables(module):
+        for where, fn, by_spec in _callables(module):
             wanted = _parameters(fn)
             if not wanted:
                 continue
             doc = numpydoc.NumpyDocString(inspect.getdoc(fn) or "")
-            named = {n.strip().lstrip("*") for p in doc["Parameters"] for n in p.name.split(",")}
+            named = by_spec | {n.strip().lstrip("*") for p in doc["Parameters"] for n in p.name.split(",")}
             absent = [p for p in wanted if p not in named]
             if absent:
                 missing.append(f"{where}: {', '.join(absent)}")
@@ -144,3 +168,48 @@ class Thing:
     spec.loader.exec_module(module)
     assert undocumented_parameters([module]) == ["walk_params_module.Thing.method: y", "walk_params_module.none: x",
                                                  "walk_params_module.partly: b"]
+
+
+def test_a_node_is_documented_by_its_spec(tmp_path):
+    source = '''"""A module of nodes for the walk."""
+
+from typing import Annotated
+
+from mocapflow.flow import Doc, node
+from mocapflow.flow.context import JobContext
+
+
+@node("walk.scale", register=False)
+def scale(x: Annotated[float, Doc("the value")], y: float, ctx: JobContext,
+          factor: Annotated[float, Doc("times")] = 2.0, offset: float = 0.0) -> float:
+    """Scaled."""
+
+
+@node("walk.keep", register=False)
+class Keep:
+    """A sink."""
+
+    def __init__(self, limit: int = 1):
+        self.limit = limit
+
+    def collect(self, value: Annotated[float, Doc("an item")], other: float) -> None:
+        """One item."""
+
+    def result(self) -> list:
+        """The items."""
+
+    def clear(self, value: Annotated[float, Doc("not collect: no spec pin")]):
+        """Not a pin."""
+
+
+def plain(x: Annotated[float, Doc("not a node: the annotation does not count")]):
+    """No section."""
+'''
+    path = tmp_path / "walk_nodes_module.py"
+    path.write_text(source, encoding="utf-8")
+    spec = importlib.util.spec_from_file_location("walk_nodes_module", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert undocumented_parameters([module]) == ["walk_nodes_module.Keep.clear: value",
+                                                 "walk_nodes_module.Keep.collect: other",
+                                                 "walk_nodes_module.plain: x", "walk_nodes_module.scale: y, offset"]

@@ -20,7 +20,7 @@ class EncodeOutputs(NamedTuple):
 
 
 @node("mocapflow.codec.encode", category="codec", title="Encode motion")
-def encode(motion: Motion,
+def encode(motion: Annotated[Motion, Doc("the motion to compress, whole")],
            tolerance: Annotated[float, Range(0, None), Doc("largest world-space error of any joint or end site, "
                                                            "skeleton length unit; 0 = use tolerance_share")] = 0.0,
            tolerance_share: Annotated[float, Range(0, 1), Doc("tolerance as a share of the skeleton height "
@@ -39,6 +39,7 @@ def encode(motion: Motion,
 
 
 @node("mocapflow.codec.decode", category="codec", title="Decode motion")
-def decode(data: bytes) -> Motion:
+def decode(data: Annotated[bytes, Doc("a stream from Encode motion or mocapflow compress")]) -> Motion:
+
     """The motion stored in a stream written by *Encode motion* (or ``mocapflow compress``)."""
     return decode_motion(data)

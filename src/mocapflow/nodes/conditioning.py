@@ -41,7 +41,7 @@ def _apply(signal, part: str, fn, what: str):
 
 
 @node("mocapflow.condition.lowpass", category="condition", title="Low-pass (Butterworth)")
-def lowpass(signal: Signal,
+def lowpass(signal: Annotated[Signal, Doc("markers, a channel, analogs or a recording")],
             cutoff_hz: Annotated[float, Range(0.001, None), Doc("-3 dB frequency of the two passes (Hz)")] = 6.0,
             order: Annotated[int, Range(2, 8), Doc("of the combined zero-lag filter (even)")] = 4,
             part: Annotated[Part, Doc("for a recording: what to filter")] = "markers") -> Signal:
@@ -51,7 +51,7 @@ def lowpass(signal: Signal,
 
 
 @node("mocapflow.condition.spline", category="condition", title="Smoothing spline (GCV)")
-def smooth_spline(signal: Signal,
+def smooth_spline(signal: Annotated[Signal, Doc("markers, a channel, analogs or a recording")],
                   lam: Annotated[float, Range(0.0, 1e6),
                                  Doc("roughness penalty (s³) of sum((y - f)²) + lam ∫ f''² dt; "
                                      "0: chosen by GCV")] = 0.0,
@@ -64,7 +64,7 @@ def smooth_spline(signal: Signal,
 
 
 @node("mocapflow.condition.moving_average", category="condition", title="Moving average")
-def moving_average(signal: Signal,
+def moving_average(signal: Annotated[Signal, Doc("markers, a channel, analogs or a recording")],
                    window_s: Annotated[float, Range(0.0001, None), Doc("window length (s)")] = 0.05,
                    part: Annotated[Part, Doc("for a recording: what to average")] = "markers") -> Signal:
     """Centred moving average over a window, gaps left as gaps."""
@@ -72,7 +72,7 @@ def moving_average(signal: Signal,
 
 
 @node("mocapflow.condition.remove_offset", category="condition", title="Remove offset")
-def remove_offset(signal: Signal,
+def remove_offset(signal: Annotated[Signal, Doc("markers, a channel, analogs or a recording")],
                   baseline_s: Annotated[float, Range(0.0, None),
                                         Doc("offset = mean of the first seconds (unloaded plate); 0: median")] = 0.0,
                   part: Annotated[Part, Doc("for a recording: what to zero")] = "analogs") -> Signal:
@@ -83,7 +83,7 @@ def remove_offset(signal: Signal,
 
 
 @node("mocapflow.condition.resample", category="condition", title="Resample")
-def resample(signal: Signal,
+def resample(signal: Annotated[Signal, Doc("markers, a channel, analogs or a recording")],
              rate_hz: Annotated[float, Range(0.0, None),
                                 Doc("new rate (Hz); 0: a recording's marker rate")] = 0.0,
              part: Annotated[Part, Doc("for a recording: what to resample")] = "analogs") -> Signal:
@@ -105,7 +105,8 @@ class Filled(NamedTuple):
 
 
 @node("mocapflow.condition.fill_gaps", category="condition", title="Fill gaps")
-def fill_gaps(markers: Markers | Recording,
+def fill_gaps(markers: Annotated[Markers | Recording, Doc("markers, or a recording whose markers to fill")],
+
               method: Annotated[Literal["auto", "linear", "spline", "pattern", "rigid", "pca"],
                                 Doc("auto: per gap, the method that did best on test gaps cut near it")] = "auto",
               max_gap_s: Annotated[float, Range(0.001, None), Doc("longer gaps stay gaps (s)")] = 1.0,

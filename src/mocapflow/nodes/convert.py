@@ -23,14 +23,15 @@ def _timing(channel) -> dict:
 
 
 @node("mocapflow.convert.joint_channel", category="convert", title="Joint rotation channel")
-def joint_channel(motion: Motion, joint: Annotated[str, Doc("joint name; empty = the first joint")] = ""
-                  ) -> QuaternionChannel:
+def joint_channel(motion: Annotated[Motion, Doc("the motion to take the joint from")],
+                  joint: Annotated[str, Doc("joint name; empty = the first joint")] = "") -> QuaternionChannel:
+
     """The local rotation of one joint as a quaternion channel (time-indexed, interpolating)."""
     return motion.channel(joint or 0)
 
 
 @node("mocapflow.convert.to_euler", category="convert", title="Quaternions to Euler angles")
-def to_euler(channel: QuaternionChannel,
+def to_euler(channel: Annotated[QuaternionChannel, Doc("unit quaternions (w, x, y, z)")],
              sequence: Annotated[str, Doc("scipy names: upper case intrinsic, lower case extrinsic")] = "ZXY"
              ) -> VectorChannel:
     """Euler angles in degrees (a 3-vector channel, one column per axis of ``sequence``)."""
@@ -39,14 +40,15 @@ def to_euler(channel: QuaternionChannel,
 
 
 @node("mocapflow.convert.from_euler", category="convert", title="Euler angles to quaternions")
-def from_euler(channel: VectorChannel, sequence: Annotated[str, Doc("scipy names")] = "ZXY") -> QuaternionChannel:
+def from_euler(channel: Annotated[VectorChannel, Doc("Euler angles (deg), one column per axis of sequence")],
+               sequence: Annotated[str, Doc("scipy names")] = "ZXY") -> QuaternionChannel:
     """Quaternions from Euler angles in degrees (columns in the axis order of ``sequence``)."""
     return QuaternionChannel.from_euler(channel.values, sequence, degrees=True, name=channel.name,
                                         **_timing(channel))
 
 
 @node("mocapflow.convert.continuity", category="convert", title="Hemisphere continuity")
-def continuity(motion: Motion) -> Motion:
+def continuity(motion: Annotated[Motion, Doc("the motion whose quaternions to make continuous")]) -> Motion:
     """Negate quaternions so that each is on the hemisphere of the one before (same rotations).
 
     The lifting nodes do this themselves; it matters for plotting components or for
@@ -56,8 +58,10 @@ def continuity(motion: Motion) -> Motion:
 
 
 @node("mocapflow.convert.resample", category="convert", title="Resample motion")
-def resample(motion: Motion, rate_hz: Annotated[float, Range(0.1, 100_000)] = 100.0,
-             interpolation: Literal["slerp", "squad", "nearest"] = "squad") -> Motion:
+def resample(motion: Annotated[Motion, Doc("the motion to resample")],
+             rate_hz: Annotated[float, Range(0.1, 100_000), Doc("new frame rate (Hz)")] = 100.0,
+             interpolation: Annotated[Literal["slerp", "squad", "nearest"],
+                                      Doc("between rotation samples (translations: linear)")] = "squad") -> Motion:
     """Resample every joint's rotation channel (and translations, linearly) to ``rate_hz``.
 
     Goes through :meth:`QuaternionChannel.resample`, so samples between the originals
@@ -72,7 +76,8 @@ def resample(motion: Motion, rate_hz: Annotated[float, Range(0.1, 100_000)] = 10
 
 
 @node("mocapflow.convert.reorient", category="convert", title="Reorient lab frame")
-def reorient(recording: Recording,
+def reorient(recording: Annotated[Recording, Doc("the recording to turn (motion and markers)")],
+
              up: Annotated[Literal["x", "y", "z"], Doc("the vertical axis of the new lab frame")] = "z"
              ) -> Recording:
     """The recording's motion and markers in a lab frame whose vertical axis is ``up`` (a 90° turn

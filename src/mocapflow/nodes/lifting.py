@@ -16,14 +16,17 @@ from mocapflow.nodes._common import parse_levels
 
 
 @node("mocapflow.lifting.forward", category="lifting", title="Lifting forward")
-def forward(motion: Motion, levels: Annotated[int, Range(0, 64), Doc("steps; 0 = as deep as possible")] = 0,
-            update: Literal["paper", "symmetric"] = "paper") -> LiftedMotion:
+def forward(motion: Annotated[Motion, Doc("the motion whose joint rotations to transform")],
+            levels: Annotated[int, Range(0, 64), Doc("steps; 0 = as deep as possible")] = 0,
+            update: Annotated[Literal["paper", "symmetric"],
+                              Doc("the update step: the paper's, or symmetric in both neighbours")] = "paper"
+            ) -> LiftedMotion:
     """SQUAD lifting transform of every joint (coarse signal + details per level)."""
     return LiftedMotion(L.forward(motion.rotations, levels=levels or None, update=update), motion)
 
 
 @node("mocapflow.lifting.inverse", category="lifting", title="Lifting inverse")
-def inverse(lifted: LiftedMotion) -> Motion:
+def inverse(lifted: Annotated[LiftedMotion, Doc("a decomposition from Lifting forward")]) -> Motion:
     """Reconstruct the motion from its lifting decomposition."""
     return lifted.to_motion()
 
@@ -38,13 +41,16 @@ class CompressOutputs(NamedTuple):
 
 
 @node("mocapflow.lifting.compress", category="lifting", title="Compress")
-def compress(motion: Motion, params: Params | None = None,
+def compress(motion: Annotated[Motion, Doc("the motion to compress")],
+             params: Annotated[Params | None, Doc("a sweep's entry; its keep overrides the setting")] = None,
              drop_levels: Annotated[str, Doc("levels whose details are all discarded, e.g. 7,8")] = "8",
              keep: Annotated[int, Range(0, None), Doc("keep at most this many details per joint; 0 = no limit")]
              = 0,
              precision_deg: Annotated[float, Range(1e-6, 10), Doc("quantisation step of the stored angles")]
              = 0.01,
-             update: Literal["paper", "symmetric"] = "paper") -> CompressOutputs:
+             update: Annotated[Literal["paper", "symmetric"],
+                               Doc("the update step: the paper's, or symmetric in both neighbours")] = "paper"
+             ) -> CompressOutputs:
     """Discard lifting details (whole levels and/or all but the largest), and measure the bytes.
 
     ``nbytes`` is the size of the encoded stream of all joints (quantised rotation vectors,
@@ -60,7 +66,8 @@ def compress(motion: Motion, params: Params | None = None,
 
 
 @node("mocapflow.lifting.decompress", category="lifting", title="Decompress")
-def decompress(compressed: CompressedMotion,
+def decompress(compressed: Annotated[CompressedMotion, Doc("the output of Compress")],
+
                quantised: Annotated[bool, Doc("reconstruct from the encoded bytes, as a receiver would")] = True
                ) -> Motion:
     """Reconstruct a motion from what Compress kept."""

@@ -17,7 +17,10 @@ from mocapflow.flow import Doc, node
 
 
 @node("mocapflow.measure.distance", category="measure", title="Distance")
-def distance(reference: Motion, estimate: Motion, params: Params | None = None, kept: int | None = None,
+def distance(reference: Annotated[Motion, Doc("the motion measured against")],
+             estimate: Annotated[Motion, Doc("a motion of the same joints and frames")],
+             params: Annotated[Params | None, Doc("a sweep's entry, written as columns")] = None,
+             kept: Annotated[int | None, Doc("coefficients kept per joint, written as the column kept")] = None,
              label: Annotated[str, Doc("written in the 'method' column, e.g. lifting-hard")] = "") -> Table:
     """Per joint: ``D_eq10`` = mean of d_q² (eq. 10, rad²), ``sum_dq`` = Σ d_q (rad) and the largest
     d_q in degrees, with d_q(a, b) = arccos|Re(a b⁻¹)| (eq. 9, half the rotation angle between them).
@@ -41,7 +44,9 @@ def _measures(d: np.ndarray) -> dict:
 
 
 @node("mocapflow.measure.compression", category="measure", title="Compression quality")
-def compression(reference: Motion, compressed: CompressedMotion, params: Params | None = None,
+def compression(reference: Annotated[Motion, Doc("the original motion")],
+                compressed: Annotated[CompressedMotion, Doc("the output of Compress")],
+                params: Annotated[Params | None, Doc("a sweep's entry, written as columns")] = None,
                 label: Annotated[str, Doc("written in the 'method' column")] = "lifting") -> Table:
     """Per joint: the distances (eqs. 9, 10) of the reconstruction from the encoded bytes to the
     reference (``D_eq10``, ``sum_dq``) and of the exact reconstruction (``*_exact``, before
@@ -66,9 +71,11 @@ def compression(reference: Motion, compressed: CompressedMotion, params: Params 
 
 
 @node("mocapflow.measure.merge", category="measure", title="Merge tables")
-def merge(a: Table, b: Table | None = None, c: Table | None = None, d: Table | None = None,
-          e: Table | None = None, f: Table | None = None, g: Table | None = None,
-          h: Table | None = None) -> Table:
+def merge(a: Annotated[Table, Doc("the first rows")], b: Annotated[Table | None, Doc("then these")] = None,
+          c: Annotated[Table | None, Doc("then these")] = None, d: Annotated[Table | None, Doc("then these")] = None,
+          e: Annotated[Table | None, Doc("then these")] = None, f: Annotated[Table | None, Doc("then these")] = None,
+          g: Annotated[Table | None, Doc("then these")] = None, h: Annotated[Table | None, Doc("the last rows")] = None
+          ) -> Table:
     """Concatenate up to eight tables (rows of ``a`` first); unconnected inputs are skipped."""
     out = Table()
     for t in (a, b, c, d, e, f, g, h):
@@ -78,7 +85,8 @@ def merge(a: Table, b: Table | None = None, c: Table | None = None, d: Table | N
 
 
 @node("mocapflow.measure.add_columns", category="measure", title="Add columns")
-def add_columns(table: Table, params: Params | None = None,
+def add_columns(table: Annotated[Table, Doc("the rows to extend")],
+                params: Annotated[Params | None, Doc("a sweep's entry, added as columns")] = None,
                 columns: Annotated[str, Doc("name=value pairs separated by ';'")] = "") -> Table:
     """Add constant columns (and a sweep's parameters) in front of every row."""
     values: dict = dict(params or {})
@@ -91,7 +99,8 @@ def add_columns(table: Table, params: Params | None = None,
 
 
 @node("mocapflow.kinematics.positions", category="measure", title="Joint positions (FK)")
-def joint_positions(motion: Motion) -> Markers:
+def joint_positions(motion: Annotated[Motion, Doc("skeleton and rotations to pose")]) -> Markers:
+
     """Forward kinematics: the world position of every joint over time, as labelled markers
     (in the skeleton's length unit)."""
     return Markers(motion.skeleton.names, motion.world_positions(), motion.rate, start=motion.start,

@@ -14,9 +14,13 @@ from mocapflow.nodes._common import with_rotations
 
 
 @node("mocapflow.noise.euler", category="noise", title="Euler-angle noise")
-def euler_noise(motion: Motion, params: Params | None = None,
+def euler_noise(motion: Annotated[Motion, Doc("the motion to perturb")],
+                params: Annotated[Params | None, Doc("a sweep's entry; its sigma_deg and seed override the settings")]
+                = None,
                 sigma_deg: Annotated[float, Range(0, 90), Doc("standard deviation, degrees")] = 2.0,
-                seed: Annotated[int, Range(0, None)] = 0) -> Motion:
+                seed: Annotated[int, Range(0, None), Doc("of the random generator: the same seed, the same noise")]
+                = 0) -> Motion:
+
     """Add white Gaussian noise of σ degrees to each Euler angle of every joint, independently,
     in each joint's own rotation order (section 2.5 of the paper). Seeded: the same seed gives
     the same noise. A sweep's ``sigma_deg`` and ``seed`` replace the settings."""

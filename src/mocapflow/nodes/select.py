@@ -19,7 +19,7 @@ def _names(text: str) -> list[str]:
 
 
 @node("mocapflow.select.motion", category="select", title="Motion of recording")
-def motion_of(recording: Recording) -> Motion:
+def motion_of(recording: Annotated[Recording, Doc("a recording with a skeleton motion")]) -> Motion:
     """The skeleton motion of a recording (BVH, ASF/AMC); an error if it has none."""
     if recording.motion is None:
         raise ParameterError(f"{recording.metadata.get('path', 'the recording')} holds no skeleton motion")
@@ -27,7 +27,7 @@ def motion_of(recording: Recording) -> Motion:
 
 
 @node("mocapflow.select.markers", category="select", title="Markers of recording")
-def markers_of(recording: Recording,
+def markers_of(recording: Annotated[Recording, Doc("a recording with markers")],
                labels: Annotated[str, Doc("comma-separated labels; empty keeps all")] = "") -> Markers:
     """The labelled 3-D markers of a recording (C3D, TRC), optionally only some labels."""
     markers = recording.markers
@@ -44,7 +44,7 @@ def markers_of(recording: Recording,
 
 
 @node("mocapflow.select.joints", category="select", title="Select joints")
-def select_joints(motion: Motion,
+def select_joints(motion: Annotated[Motion, Doc("the motion to take joints from")],
                   joints: Annotated[str, Doc("comma-separated joint names, e.g. LeftLeg; empty keeps all")]
                   = "") -> Motion:
     """Keep some joints' local rotations; each joint's parent becomes its nearest kept ancestor.
@@ -76,7 +76,8 @@ def select_joints(motion: Motion,
 
 
 @node("mocapflow.select.frames", category="select", title="Select frames")
-def select_frames(motion: Motion, first: Annotated[int, Range(0, None), Doc("first frame (0-based)")] = 0,
+def select_frames(motion: Annotated[Motion, Doc("the motion to cut")],
+                  first: Annotated[int, Range(0, None), Doc("first frame (0-based)")] = 0,
                   count: Annotated[int, Range(0, None), Doc("number of frames; 0 = to the end")] = 0,
                   shorter: Annotated[bool, Doc("accept a motion that ends before first+count")] = False
                   ) -> Motion:
@@ -91,7 +92,8 @@ def select_frames(motion: Motion, first: Annotated[int, Range(0, None), Doc("fir
 
 
 @node("mocapflow.select.time", category="select", title="Select time range")
-def select_time(motion: Motion, start_s: Annotated[float, Doc("seconds")] = 0.0,
+def select_time(motion: Annotated[Motion, Doc("the motion to cut")], start_s:
+ Annotated[float, Doc("seconds")] = 0.0,
                 end_s: Annotated[float, Doc("seconds; 0 = to the end")] = 0.0) -> Motion:
     """The frames whose times lie in ``[start_s, end_s]`` (seconds)."""
     t = motion.times

@@ -38,7 +38,8 @@ class WriteRecording:
         self.pattern = path
         self.written: list[str] = []
 
-    def collect(self, data: Recording | Motion | Markers | Analogs | VectorChannel | ScalarChannel,
+    def collect(self, data: Annotated[Recording | Motion | Markers | Analogs | VectorChannel | ScalarChannel,
+                                      Doc("one item: a recording, a motion, markers, analogs or a channel")],
                 ctx: JobContext) -> None:
         """Write one item's ``data`` to the file the path pattern names for it."""
         if isinstance(data, Recording):
@@ -74,7 +75,8 @@ class ResultsTable:
         self.path = path
         self.table = Table()
 
-    def collect(self, rows: Table, ctx: JobContext, params: Params | None = None) -> None:
+    def collect(self, rows: Annotated[Table, Doc("one item's rows")], ctx: JobContext,
+                params: Annotated[Params | None, Doc("a sweep's entry, written as columns")] = None) -> None:
         """Append one item's rows, with the sweep's parameters and the item's ``source`` as columns."""
         columns = dict(params or {})
         if ctx.source is not None and "source" not in rows.columns and "source" not in columns:
@@ -102,7 +104,7 @@ class EulerFigure:
     def __init__(self, path: Annotated[str, Doc("a .png or .svg file; may contain {item}")] = "figure.png",
                  joint: Annotated[str, Doc("joint name; empty = the first")] = "",
                  labels: Annotated[str, Doc("comma-separated legend labels for a, b, c")] = "a,b,c",
-                 title: str = "",
+                 title: Annotated[str, Doc("the figure's title; empty = the joint and its order")] = "",
                  items: Annotated[str, Doc("which items to draw: 'first', 'all', or numbers '0,3'")] = "first"):
         self.path, self.joint, self.title = path, joint, title
         self.labels = [t.strip() for t in labels.split(",")]
@@ -121,7 +123,9 @@ class EulerFigure:
             raise ParameterError(f"Euler-angle figure: items must be 'first', 'all' or numbers, got "
                                  f"{self.items!r}") from None
 
-    def collect(self, a: Motion, ctx: JobContext, b: Motion | None = None, c: Motion | None = None) -> None:
+    def collect(self, a: Annotated[Motion, Doc("the first motion; its joint is drawn")], ctx: JobContext,
+                b: Annotated[Motion | None, Doc("a second motion, overlaid")] = None,
+                c: Annotated[Motion | None, Doc("a third motion, overlaid")] = None) -> None:
         """Draw the figure of one item if ``items`` asks for it: the joint of ``a`` in ``a``, ``b`` and ``c``."""
         if not self._wanted(ctx.item):
             return
@@ -148,7 +152,8 @@ class Collect:
     def __init__(self) -> None:
         self.values: list = []
 
-    def collect(self, value: Any) -> None:
+    def collect(self, value: Annotated[Any, Doc("one item's value, of any type")]) -> None:
+
         """Keep one item's value."""
         self.values.append(value)
 

@@ -17,13 +17,18 @@ from mocapflow.nodes._common import parse_levels, per_order, with_rotations
 
 
 @node("mocapflow.denoise.lifting", category="denoise", title="Lifting denoise")
-def denoise(motion: Motion, params: Params | None = None,
-            threshold: Literal["fixed", "universal", "level"] = "fixed",
+def denoise(motion: Annotated[Motion, Doc("the motion to denoise")],
+            params: Annotated[Params | None, Doc("a sweep's entry; its threshold_deg overrides the setting")] = None,
+            threshold: Annotated[Literal["fixed", "universal", "level"],
+                                 Doc("fixed: threshold_deg; universal: from the finest level; level: per level")]
+            = "fixed",
             threshold_deg: Annotated[float, Range(0, 179), Doc("φ_t in degrees (α = φ_t/360), for 'fixed'")] = 2.0,
             levels: Annotated[str, Doc("levels to threshold, e.g. 6,7,8 (8 = finest of 512 samples), "
                                        "or -3,-2,-1 (the three finest of any length)")] = "6,7,8",
-            mode: Literal["hard", "soft"] = "hard",
-            update: Literal["paper", "symmetric"] = "paper",
+            mode: Annotated[Literal["hard", "soft"], Doc("hard: keep or drop a detail; soft: also shrink it")]
+            = "hard",
+            update: Annotated[Literal["paper", "symmetric"],
+                              Doc("the update step: the paper's, or symmetric in both neighbours")] = "paper",
             shifts: Annotated[int, Range(1, 64), Doc("cycle spinning: average over this many shifts")] = 1
             ) -> Motion:
     """Threshold the lifting details of every joint (eq. 8: a detail survives if its rotation angle
@@ -38,11 +43,15 @@ def denoise(motion: Motion, params: Params | None = None,
 
 
 @node("mocapflow.denoise.dwt_euler", category="denoise", title="DWT denoise (Euler)")
-def dwt_euler(motion: Motion, params: Params | None = None,
-              threshold_deg: Annotated[float, Range(0, 179)] = 2.0,
+def dwt_euler(motion: Annotated[Motion, Doc("the motion to denoise")],
+              params: Annotated[Params | None, Doc("a sweep's entry; its threshold_deg overrides the setting")]
+              = None,
+              threshold_deg: Annotated[float, Range(0, 179), Doc("details below it are thresholded (degrees)")]
+              = 2.0,
               levels: Annotated[str, Doc("levels to threshold, numbered as for lifting (-1 = finest)")] = "6,7,8",
               wavelet: Annotated[str, Doc("a PyWavelets name: db4, sym8, haar...")] = "db4",
-              mode: Literal["hard", "soft"] = "hard") -> Motion:
+              mode: Annotated[Literal["hard", "soft"], Doc("hard: keep or drop a detail; soft: also shrink it")]
+              = "hard") -> Motion:
     """Baseline: PyWavelets DWT of each unwrapped Euler angle (degrees), details thresholded."""
     s = merged(params, threshold_deg=threshold_deg)
     out = per_order(motion, lambda q, seq: A.dwt_euler_denoise(q, seq, float(s["threshold_deg"]),
@@ -52,8 +61,9 @@ def dwt_euler(motion: Motion, params: Params | None = None,
 
 
 @node("mocapflow.denoise.butterworth", category="denoise", title="Butterworth (Euler)")
-def butterworth(motion: Motion, params: Params | None = None,
-                cutoff_hz: Annotated[float, Range(0.01, None)] = 6.0,
+def butterworth(motion: Annotated[Motion, Doc("the motion to denoise")],
+                params: Annotated[Params | None, Doc("a sweep's entry; its cutoff_hz overrides the setting")] = None,
+                cutoff_hz: Annotated[float, Range(0.01, None), Doc("cut-off frequency (Hz)")] = 6.0,
                 order: Annotated[int, Range(1, 8), Doc("per pass; zero-phase doubles it")] = 2) -> Motion:
     """Baseline: zero-phase Butterworth low-pass of each unwrapped Euler angle, as biomechanists do."""
     s = merged(params, cutoff_hz=cutoff_hz)
@@ -68,11 +78,12 @@ class BestCutoff(NamedTuple):
 
 
 @node("mocapflow.denoise.butterworth_best", category="denoise", title="Butterworth, best cut-off (Euler)")
-def butterworth_best(motion: Motion, reference: Motion,
-                     lo_hz: Annotated[float, Range(0.01, None)] = 4.0,
-                     hi_hz: Annotated[float, Range(0.01, None)] = 12.0,
-                     step_hz: Annotated[float, Range(0.01, None)] = 1.0,
-                     order: Annotated[int, Range(1, 8)] = 2) -> BestCutoff:
+def butterworth_best(motion: Annotated[Motion, Doc("the motion to denoise")],
+                     reference: Annotated[Motion, Doc("the clean motion the cut-off is chosen against")],
+                     lo_hz: Annotated[float, Range(0.01, None), Doc("lowest cut-off tried (Hz)")] = 4.0,
+                     hi_hz: Annotated[float, Range(0.01, None), Doc("highest cut-off tried (Hz)")] = 12.0,
+                     step_hz: Annotated[float, Range(0.01, None), Doc("between the cut-offs tried (Hz)")] = 1.0,
+                     order: Annotated[int, Range(1, 8), Doc("per pass; zero-phase doubles it")] = 2) -> BestCutoff:
     """Baseline with an oracle: the Euler-angle Butterworth whose cut-off in ``lo_hz … hi_hz`` brings
     the signal closest (eq. 10, all joints) to the clean ``reference``; an upper bound on what a
     tuned filter can do. ``cutoff_hz`` is the chosen frequency."""
@@ -88,9 +99,10 @@ def butterworth_best(motion: Motion, reference: Motion,
 
 
 @node("mocapflow.denoise.tangent", category="denoise", title="Tangent-space low-pass")
-def tangent(motion: Motion, params: Params | None = None,
-            cutoff_hz: Annotated[float, Range(0.01, None)] = 6.0,
-            order: Annotated[int, Range(1, 8)] = 2) -> Motion:
+def tangent(motion: Annotated[Motion, Doc("the motion to denoise")],
+            params: Annotated[Params | None, Doc("a sweep's entry; its cutoff_hz overrides the setting")] = None,
+            cutoff_hz: Annotated[float, Range(0.01, None), Doc("cut-off frequency (Hz)")] = 6.0,
+            order: Annotated[int, Range(1, 8), Doc("per pass; zero-phase doubles it")] = 2) -> Motion:
     """Rotation-correct baseline (after Lee & Shin 2002): Butterworth low-pass in the tangent
     space around a running mean; no Euler axes, no gimbal lock."""
     s = merged(params, cutoff_hz=cutoff_hz)
@@ -107,9 +119,10 @@ class AutoDenoiseOutputs(NamedTuple):
 
 
 @node("mocapflow.denoise.auto", category="denoise", title="Automatic denoise (lifting)")
-def auto(motion: Motion,
+def auto(motion: Annotated[Motion, Doc("the motion to denoise")],
          shifts: Annotated[int, Range(1, 64), Doc("cycle spinning: average over this many shifts")] = 16,
-         update: Literal["symmetric", "paper"] = "symmetric",
+         update: Annotated[Literal["symmetric", "paper"],
+                           Doc("the update step: symmetric in both neighbours, or the paper's")] = "symmetric",
          spline_share: Annotated[float, Range(0.0, 1.0), Doc("share of Woltring's GCV spline in the result "
                                                              "(0: the lifting estimate alone)")] = 0.5
          ) -> AutoDenoiseOutputs:
@@ -128,7 +141,7 @@ def auto(motion: Motion,
 
 
 @node("mocapflow.denoise.butterworth_winter", category="denoise", title="Butterworth, Winter's cut-off (Euler)")
-def butterworth_winter(motion: Motion) -> Motion:
+def butterworth_winter(motion: Annotated[Motion, Doc("the motion to denoise")]) -> Motion:
     """Automatic baseline: zero-phase Butterworth (2nd order per pass) of each unwrapped Euler
     angle, each angle's cut-off from Winter's residual analysis."""
     out = per_order(motion, lambda q, seq: A.butterworth_winter(q, rate_hz=motion.rate, sequence=seq))
@@ -136,7 +149,7 @@ def butterworth_winter(motion: Motion) -> Motion:
 
 
 @node("mocapflow.denoise.gcv_spline", category="denoise", title="GCV spline (Woltring)")
-def gcv_spline(motion: Motion,
+def gcv_spline(motion: Annotated[Motion, Doc("the motion to denoise")],
                space: Annotated[Literal["tangent", "euler", "quaternion"],
                                 Doc("coordinates smoothed: rotation vector around the mean rotation, "
                                     "unwrapped Euler angles, or quaternion components")] = "tangent") -> Motion:
@@ -151,7 +164,7 @@ def gcv_spline(motion: Motion,
 
 
 @node("mocapflow.denoise.savgol_so3", category="denoise", title="Savitzky-Golay on SO(3)")
-def savgol_so3(motion: Motion,
+def savgol_so3(motion: Annotated[Motion, Doc("the motion to denoise")],
                order: Annotated[int, Range(0, 6), Doc("degree of the local polynomial")] = 2,
                window: Annotated[int, Range(0, None), Doc("odd window length in samples; 0 = chosen per "
                                                           "joint by residual analysis")] = 0) -> Motion:
@@ -175,11 +188,14 @@ class DwtCompressOutputs(NamedTuple):
 
 
 @node("mocapflow.compress.dwt_euler", category="lifting", title="DWT compress (Euler)")
-def dwt_compress(motion: Motion, budget: int | None = None,
+def dwt_compress(motion: Annotated[Motion, Doc("the motion to compress")],
+                 budget: Annotated[int | None, Doc("scalars kept per joint in all (e.g. Compress's budget); "
+                                                   "overrides drop_levels and keep")] = None,
                  drop_levels: Annotated[str, Doc("levels whose details are all discarded")] = "8",
                  keep: Annotated[int, Range(0, None), Doc("scalar detail coefficients kept per joint; 0 = all")]
                  = 0,
-                 wavelet: str = "db4") -> DwtCompressOutputs:
+                 wavelet: Annotated[str, Doc("a PyWavelets name: db4, sym8, haar...")] = "db4") -> DwtCompressOutputs:
+
     """Baseline: discard DWT details of the unwrapped Euler angles (3 real signals per joint).
 
     ``budget`` (e.g. from Compress) is the number of scalar coefficients to keep per joint in

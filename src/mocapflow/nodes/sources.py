@@ -24,7 +24,18 @@ so that graphs run wherever mocapflow is installed."""
 
 
 def resolve(path: str | Path) -> str:
-    """``path`` with a leading ``sample:`` replaced by the folder of the bundled samples."""
+    """``path`` with a leading ``sample:`` replaced by the folder of the bundled samples.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A path, URL or ``sample:<path inside mocapflow/samples>``.
+
+    Returns
+    -------
+    str
+        The path as given, or the bundled sample's file path.
+    """
     text = str(path)
     if text.startswith(SAMPLE_PREFIX):
         return str(Path(str(resources.files("mocapflow.samples"))) / text[len(SAMPLE_PREFIX):])
@@ -118,9 +129,10 @@ def sweep(values: Annotated[str, Doc("clauses name=v1,v2 or name=start:stop[:ste
 
 
 @node("mocapflow.synthetic.knee", category="sources", title="Synthetic knee")
-def synthetic_knee(frames: Annotated[int, Range(16, 1_000_000)] = 512,
-                   rate_hz: Annotated[float, Range(1, 10_000)] = 100.0,
-                   stride_hz: Annotated[float, Range(0.1, 10)] = 1.0) -> Motion:
+def synthetic_knee(frames: Annotated[int, Range(16, 1_000_000), Doc("number of frames")] = 512,
+                   rate_hz: Annotated[float, Range(1, 10_000), Doc("frame rate (Hz)")] = 100.0,
+                   stride_hz: Annotated[float, Range(0.1, 10), Doc("strides per second (Hz)")] = 1.0) -> Motion:
+
     """A one-joint motion ("knee", Euler order ZXY) that looks like gait: flexion between about 1°
     and 63° at the stride frequency (with a second harmonic), plus small ab/adduction and rotation."""
     t = np.arange(frames) / rate_hz

@@ -22,8 +22,11 @@ _METHOD = "refined: strikes at the heel's deceleration peak after Zeni's; zeni: 
 
 
 @node("gait.detect_events", category="gait", title="Gait events (skeleton)", register=False)
-def detect_events(motion: Motion, left_heel: str = "LeftFoot", left_toe: str = "LeftToeBase",
-                  right_heel: str = "RightFoot", right_toe: str = "RightToeBase",
+def detect_events(motion: Annotated[Motion, Doc("a skeleton motion of an overground walk")],
+                  left_heel: Annotated[str, Doc("the left heel's joint")] = "LeftFoot",
+                  left_toe: Annotated[str, Doc("the left toe's joint")] = "LeftToeBase",
+                  right_heel: Annotated[str, Doc("the right heel's joint")] = "RightFoot",
+                  right_toe: Annotated[str, Doc("the right toe's joint")] = "RightToeBase",
                   up: Annotated[Literal["auto", "x", "y", "z"], Doc("vertical axis; auto: the motion's own, "
                                                                     "else y")] = "auto",
                   min_interval_s: Annotated[float, Range(0.05, 5), Doc("shortest time between two strikes")] = 0.5,
@@ -36,15 +39,19 @@ def detect_events(motion: Motion, left_heel: str = "LeftFoot", left_toe: str = "
 
 
 @node("gait.detect_events_markers", category="gait", title="Gait events (markers)", register=False)
-def detect_events_markers(markers: Markers | Recording, ctx: JobContext = None,  # type: ignore[assignment]
+def detect_events_markers(markers: Annotated[Markers | Recording,
+                                             Doc("markers, or a recording (then its force plates time the events)")],
+                          ctx: JobContext = None,  # type: ignore[assignment]
                           sacrum: Annotated[str, Doc("a marker, A+B for the midpoint of two, or auto: SACR, "
                                                      "else LPSI+RPSI, else the pelvis markers")] = "auto",
                           left_heel: Annotated[str, Doc("auto: LHEE, L.Heel, L_FCC...")] = "auto",
                           left_toe: Annotated[str, Doc("auto: LTOE, L.Toe, L_FM2...")] = "auto",
-                          right_heel: str = "auto", right_toe: str = "auto",
+                          right_heel: Annotated[str, Doc("auto: RHEE, R.Heel, R_FCC...")] = "auto",
+                          right_toe: Annotated[str, Doc("auto: RTOE, R.Toe, R_FM2...")] = "auto",
                           up: Annotated[Literal["auto", "x", "y", "z"],
                                         Doc("vertical axis; auto: the recording's own")] = "auto",
-                          min_interval_s: Annotated[float, Range(0.05, 5)] = 0.5,
+                          min_interval_s: Annotated[float, Range(0.05, 5), Doc("shortest time between two strikes")]
+                          = 0.5,
                           method: Annotated[Literal["refined", "zeni"], Doc(_METHOD)] = "refined") -> GaitEvents:
     """Heel strikes and toe offs from heel, toe and sacrum markers (Zeni et al. 2008, strikes timed by
     the heel's deceleration). Markers default to what the file has (Plug-in Gait, Helen Hayes, CODA,
@@ -69,12 +76,13 @@ def detect_events_markers(markers: Markers | Recording, ctx: JobContext = None, 
 
 
 @node("gait.parameters", category="gait", title="Gait parameters", register=False)
-def parameters(events: Events) -> Table:
+def parameters(events: Annotated[Events, Doc("foot events of a walk")]) -> Table:
     """Stride time, cadence and stance share per side, from foot strikes and foot offs."""
     return gait_parameters(events)
 
 
 @node("gait.events_table", category="gait", title="Events as table", register=False)
-def events_table(events: GaitEvents) -> Table:
+def events_table(events: Annotated[GaitEvents, Doc("the events of Gait events")]) -> Table:
+
     """One row per event (time in seconds, side, event), for the results table sink."""
     return events.to_table()

@@ -54,7 +54,8 @@ def trials(pattern: Annotated[str, Doc("a folder (its C3D and TRC files), a glob
 
 
 @node("gait.trial_events", category="gait", title="Trial events", register=False)
-def trial_events(recording: Recording, ctx: JobContext,
+def trial_events(recording: Annotated[Recording, Doc("a walking trial: a C3D, or a TRC with its MOT beside it")],
+                 ctx: JobContext,
                  events: Annotated[Literal["auto", "stored", "detected", "both"], Doc(_EVENTS)] = "auto") -> GaitTrial:
     """The foot events of one walking trial (a C3D, or a TRC with its OpenSim MOT beside it): stored in
     the file, detected from the markers (or a TRC's force plates), or both. A trial without usable
@@ -67,7 +68,7 @@ def trial_events(recording: Recording, ctx: JobContext,
 
 
 @node("gait.cycles", category="gait", title="Gait cycles", register=False)
-def trial_cycles(trial: GaitTrial) -> GaitTrial:
+def trial_cycles(trial: Annotated[GaitTrial, Doc("a trial with its foot events")]) -> GaitTrial:
     """Gait cycles per side: strike to next strike with a foot off inside; cycles without a foot off or
     more than 30 % off the side's median duration are excluded with the reason, and a strike the
     cadence predicts but the events lack is a warning naming trial, side and time (s)."""
@@ -77,7 +78,7 @@ def trial_cycles(trial: GaitTrial) -> GaitTrial:
 
 
 @node("gait.normalise", category="gait", title="Normalise cycles", register=False)
-def normalise_cycles(trial: GaitTrial,
+def normalise_cycles(trial: Annotated[GaitTrial, Doc("a trial with its gait cycles")],
                      body_mass: Annotated[float, Range(0, 500),
                                           Doc("kg for the kinetics; 0: the file's PROCESSING:Bodymass")] = 0.0
                      ) -> GaitTrial:
@@ -103,7 +104,7 @@ class Session:
         self.reference, self.body_mass = reference.strip(), body_mass or None
         self.trials: list[GaitTrial] = []
 
-    def collect(self, trial: GaitTrial) -> None:
+    def collect(self, trial: Annotated[GaitTrial, Doc("one item's trial, its cycles normalised")]) -> None:
         """Keep one item's trial; its warnings go to the run's log, on its item."""
         for line in trial.warnings:  # in the run's log, on the trial's item
             warnings.warn(GaitWarning(line), stacklevel=1)
@@ -135,7 +136,10 @@ class Report:
         self.folder = Path(folder)
         self.written: list[str] = []
 
-    def collect(self, session: GaitSession) -> None:
+    def collect(self, session: Annotated[GaitSession,
+                                         Doc("a session's trials and cycles (Gait session's result)")]) -> None:
+
+
         """Write the report of ``session`` (:func:`mocapflow_gait.report.write_report`)."""
         from mocapflow_gait.report import write_report
 
