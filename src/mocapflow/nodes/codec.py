@@ -40,6 +40,5 @@ def encode(motion: Annotated[Motion, Doc("the motion to compress, whole")],
 
 @node("mocapflow.codec.decode", category="codec", title="Decode motion")
 def decode(data: Annotated[bytes, Doc("a stream from Encode motion or mocapflow compress")]) -> Motion:
-
     """The motion stored in a stream written by *Encode motion* (or ``mocapflow compress``)."""
     return decode_motion(data)

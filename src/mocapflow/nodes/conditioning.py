@@ -106,7 +106,6 @@ class Filled(NamedTuple):
 
 @node("mocapflow.condition.fill_gaps", category="condition", title="Fill gaps")
 def fill_gaps(markers: Annotated[Markers | Recording, Doc("markers, or a recording whose markers to fill")],
-
               method: Annotated[Literal["auto", "linear", "spline", "pattern", "rigid", "pca"],
                                 Doc("auto: per gap, the method that did best on test gaps cut near it")] = "auto",
               max_gap_s: Annotated[float, Range(0.001, None), Doc("longer gaps stay gaps (s)")] = 1.0,

@@ -25,7 +25,6 @@ def _timing(channel) -> dict:
 @node("mocapflow.convert.joint_channel", category="convert", title="Joint rotation channel")
 def joint_channel(motion: Annotated[Motion, Doc("the motion to take the joint from")],
                   joint: Annotated[str, Doc("joint name; empty = the first joint")] = "") -> QuaternionChannel:
-
     """The local rotation of one joint as a quaternion channel (time-indexed, interpolating)."""
     return motion.channel(joint or 0)
 
@@ -77,7 +76,6 @@ def resample(motion: Annotated[Motion, Doc("the motion to resample")],
 
 @node("mocapflow.convert.reorient", category="convert", title="Reorient lab frame")
 def reorient(recording: Annotated[Recording, Doc("the recording to turn (motion and markers)")],
-
              up: Annotated[Literal["x", "y", "z"], Doc("the vertical axis of the new lab frame")] = "z"
              ) -> Recording:
     """The recording's motion and markers in a lab frame whose vertical axis is ``up`` (a 90° turn

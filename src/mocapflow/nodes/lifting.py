@@ -67,7 +67,6 @@ def compress(motion: Annotated[Motion, Doc("the motion to compress")],
 
 @node("mocapflow.lifting.decompress", category="lifting", title="Decompress")
 def decompress(compressed: Annotated[CompressedMotion, Doc("the output of Compress")],
-
                quantised: Annotated[bool, Doc("reconstruct from the encoded bytes, as a receiver would")] = True
                ) -> Motion:
     """Reconstruct a motion from what Compress kept."""

@@ -100,7 +100,6 @@ def add_columns(table: Annotated[Table, Doc("the rows to extend")],
 
 @node("mocapflow.kinematics.positions", category="measure", title="Joint positions (FK)")
 def joint_positions(motion: Annotated[Motion, Doc("skeleton and rotations to pose")]) -> Markers:
-
     """Forward kinematics: the world position of every joint over time, as labelled markers
     (in the skeleton's length unit)."""
     return Markers(motion.skeleton.names, motion.world_positions(), motion.rate, start=motion.start,

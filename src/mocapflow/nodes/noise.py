@@ -20,7 +20,6 @@ def euler_noise(motion: Annotated[Motion, Doc("the motion to perturb")],
                 sigma_deg: Annotated[float, Range(0, 90), Doc("standard deviation, degrees")] = 2.0,
                 seed: Annotated[int, Range(0, None), Doc("of the random generator: the same seed, the same noise")]
                 = 0) -> Motion:
-
     """Add white Gaussian noise of σ degrees to each Euler angle of every joint, independently,
     in each joint's own rotation order (section 2.5 of the paper). Seeded: the same seed gives
     the same noise. A sweep's ``sigma_deg`` and ``seed`` replace the settings."""

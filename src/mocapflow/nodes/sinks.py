@@ -153,7 +153,6 @@ class Collect:
         self.values: list = []
 
     def collect(self, value: Annotated[Any, Doc("one item's value, of any type")]) -> None:
-
         """Keep one item's value."""
         self.values.append(value)
 

@@ -195,7 +195,6 @@ def dwt_compress(motion: Annotated[Motion, Doc("the motion to compress")],
                  keep: Annotated[int, Range(0, None), Doc("scalar detail coefficients kept per joint; 0 = all")]
                  = 0,
                  wavelet: Annotated[str, Doc("a PyWavelets name: db4, sym8, haar...")] = "db4") -> DwtCompressOutputs:
-
     """Baseline: discard DWT details of the unwrapped Euler angles (3 real signals per joint).
 
     ``budget`` (e.g. from Compress) is the number of scalar coefficients to keep per joint in

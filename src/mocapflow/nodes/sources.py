@@ -132,7 +132,6 @@ def sweep(values: Annotated[str, Doc("clauses name=v1,v2 or name=start:stop[:ste
 def synthetic_knee(frames: Annotated[int, Range(16, 1_000_000), Doc("number of frames")] = 512,
                    rate_hz: Annotated[float, Range(1, 10_000), Doc("frame rate (Hz)")] = 100.0,
                    stride_hz: Annotated[float, Range(0.1, 10), Doc("strides per second (Hz)")] = 1.0) -> Motion:
-
     """A one-joint motion ("knee", Euler order ZXY) that looks like gait: flexion between about 1°
     and 63° at the stride frequency (with a second harmonic), plus small ab/adduction and rotation."""
     t = np.arange(frames) / rate_hz

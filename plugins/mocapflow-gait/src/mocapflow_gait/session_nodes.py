@@ -138,8 +138,6 @@ class Report:
 
     def collect(self, session: Annotated[GaitSession,
                                          Doc("a session's trials and cycles (Gait session's result)")]) -> None:
-
-
         """Write the report of ``session`` (:func:`mocapflow_gait.report.write_report`)."""
         from mocapflow_gait.report import write_report
 
