@@ -56,8 +56,10 @@ HELD = frozenset({
     "mocapflow.nodes.codec", "mocapflow.nodes.conditioning", "mocapflow.nodes.convert", "mocapflow.nodes.lifting",
     "mocapflow.nodes.measures", "mocapflow.nodes.noise", "mocapflow.nodes.select", "mocapflow.nodes.sinks",
     "mocapflow.nodes.smoothing", "mocapflow.nodes.sources", "mocapflow_gait.nodes", "mocapflow_gait.session_nodes",
+    "mocapflow.flow.executors", "mocapflow.flow.executors.base", "mocapflow.flow.executors.inline",
+    "mocapflow.flow.executors.processes", "mocapflow.flow.executors.threads", "mocapflow.flow.fusion",
+    "mocapflow.flow.parts", "mocapflow.flow.plan", "mocapflow.flow.run",
 })
-
 """The modules whose public functions and methods document every parameter."""
 
 

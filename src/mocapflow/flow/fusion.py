@@ -58,6 +58,18 @@ class Fused:
 def groups(steps: list) -> list[Group]:
     """The groups of ``steps`` (a plan's, in topological order) that fuse.
 
+    Parameters
+    ----------
+    steps : list of Step
+        A plan's steps (:attr:`mocapflow.flow.plan.Plan.steps`), in topological order.
+
+    Returns
+    -------
+    list of Group
+        Each of two or more steps, in the order of their first member.
+
+    Examples
+    --------
     >>> from mocapflow.flow import Graph
     >>> from mocapflow.flow.plan import make_plan
     >>> g = Graph("chain")

@@ -68,7 +68,16 @@ def _collect(sink: Any, part: Part, item: int, source: str | None, values: tuple
 def write_parts(calls: list, outcomes: list) -> None:
     """Run the written sinks of ``calls`` (a task's, in item order) on their ``outcomes`` and write one part
     per sink; each outcome gets ``written`` and loses its values in ``drop``. Never raises: a sink whose
-    part cannot be written fails each item it took."""
+    part cannot be written fails each item it took.
+
+    Parameters
+    ----------
+    calls : list of JobCall
+        The task's calls, in item order; those with :attr:`~mocapflow.flow.executors.JobCall.parts` feed
+        written sinks.
+    outcomes : list of Outcome
+        Their outcomes, one per call, changed in place (``written`` set, the dropped values ``None``).
+    """
     from mocapflow.flow.executors.base import OutcomeKind
     from mocapflow.io.partitioned import write_part
 

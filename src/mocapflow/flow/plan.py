@@ -82,7 +82,22 @@ def _needed(targets: Iterable[str], edges) -> set[str]:
 def make_plan(graph: Graph, targets: Iterable[str] | None = None) -> Plan:
     """The plan of ``graph``, culled to ``targets`` (node paths) and what they need.
 
-    :class:`GraphError` listing every problem if the graph cannot run.
+    Parameters
+    ----------
+    graph : Graph
+        The graph to plan (its groups flattened).
+    targets : iterable of str, optional
+        Node paths to run with what they need (``None``: every node).
+
+    Returns
+    -------
+    Plan
+        The steps in topological order.
+
+    Raises
+    ------
+    GraphError
+        Listing every problem, if the graph cannot run or a target is no node of it.
     """
     graph.check()
     flat = graph.flatten()

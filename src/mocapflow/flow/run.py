@@ -81,7 +81,20 @@ class Run:
     def wait(self, timeout: float | None = None) -> RunResult | None:
         """Wait for a started run; its result, or ``None`` if ``timeout`` passed first.
 
-        :class:`~mocapflow.errors.MocapflowError` if the scheduler itself stopped on an error."""
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds to wait at most (``None``: until the run ends).
+
+        Returns
+        -------
+        RunResult or None
+
+        Raises
+        ------
+        MocapflowError
+            If the scheduler itself stopped on an error.
+        """
         if self._thread is not None:
             self._thread.join(timeout)
         if self.error is not None:
@@ -111,10 +124,14 @@ def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | No
 
     Parameters
     ----------
+    graph : Graph
+        The graph to run (validated first).
     executor : {"threads", "inline", "processes", "dask"} or Executor
         Where jobs run (default: a thread pool sized to the CPUs).
     workers : int, optional
-        Pool size; ``scheduler`` a Dask scheduler address or ``Client``.
+        Pool size (default: the CPU count).
+    scheduler : str or distributed.Client, optional
+        For ``"dask"``: a scheduler's address or a ``Client`` (default: a local cluster).
     cache : MemoryCache, False or None
         The store (default :data:`default_cache`; ``False``: no caching). With a cache, a run on
         the processes executor does not fuse each item's chain into one call
@@ -129,6 +146,9 @@ def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | No
         Cancel the rest of the run at the first failure.
     on_event : callable, optional
         Called with each :class:`RunEvent` as it happens.
+    keep_events : bool
+        Keep every event in the result's ``events`` (default); ``False`` only forwards them to ``on_event``,
+        for very long runs.
     retries : int, optional
         How many times a job whose worker process died (process and Dask
         executors) runs again before it is reported failed (default 1 there).
@@ -150,6 +170,11 @@ def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | No
         If the graph is invalid (nothing runs).
     ParameterError
         If ``output`` is given and no sink of the graph can write there.
+
+    Returns
+    -------
+    RunResult
+        The status, the outputs by ``"node.pin"``, the events and the items' counts.
     """
     return _prepare(graph, executor, workers=workers, scheduler=scheduler, cache=cache, targets=targets,
                     window=window, stop_on_error=stop_on_error, on_event=on_event, keep_events=keep_events,
@@ -157,7 +182,29 @@ def run(graph: Graph, executor: str | Executor = "threads", *, workers: int | No
 
 
 def start(graph: Graph, executor: str | Executor = "threads", **options: Any) -> Run:
-    """Like :func:`run` but returns a :class:`Run` at once, running in a background thread."""
+    """Like :func:`run` but returns a :class:`Run` at once, running in a background thread.
+
+    Parameters
+    ----------
+    graph : Graph
+        The graph to run.
+    executor : {"threads", "inline", "processes", "dask"} or Executor
+        Where jobs run.
+    **options
+        The keyword options of :func:`run` (``workers``, ``cache``, ``on_event``, ``output``...).
+
+    Returns
+    -------
+    Run
+        Its handle: :meth:`Run.wait` for the result, :meth:`Run.cancel` to stop it.
+
+    Raises
+    ------
+    TypeError
+        An option :func:`run` does not know.
+    GraphError
+        If the graph is invalid (nothing runs).
+    """
     known = {"workers", "scheduler", "cache", "targets", "window", "stop_on_error", "on_event", "keep_events",
              "retries", "keep_items", "output"}
     if set(options) - known:
@@ -171,7 +218,18 @@ def start(graph: Graph, executor: str | Executor = "threads", **options: Any) ->
 
 
 def cancel(run_id: str) -> bool:
-    """Ask run ``run_id`` to stop; whether such a run was active."""
+    """Ask run ``run_id`` to stop; whether such a run was active.
+
+    Parameters
+    ----------
+    run_id : str
+        The run's id (:attr:`Run.id`).
+
+    Returns
+    -------
+    bool
+        Whether a run of that id was active in this process.
+    """
     with _lock:
         handle = _active.get(run_id)
     if handle is not None:

@@ -90,7 +90,26 @@ __all__ = ["JobCall", "OutcomeKind", "Outcome", "Remote", "Executor", "InlineExe
 
 def make_executor(name: str | Executor = "threads", *, workers: int | None = None,
                   scheduler: Any = None) -> Executor:
-    """An executor by name: ``"inline"``, ``"threads"``, ``"processes"`` or ``"dask"``."""
+    """An executor by name: ``"inline"``, ``"threads"``, ``"processes"`` or ``"dask"``.
+
+    Parameters
+    ----------
+    name : str or Executor
+        The executor's name; an :class:`Executor` is returned as it is.
+    workers : int, optional
+        Worker threads or processes (Dask: of the local cluster); default: the machine's CPU count.
+    scheduler : str, optional
+        The address of a Dask scheduler (``"tcp://host:8786"``), for ``"dask"`` only; ``None``: a local cluster.
+
+    Returns
+    -------
+    Executor
+
+    Raises
+    ------
+    ParameterError
+        An unknown name, or a scheduler given to another executor than ``"dask"``.
+    """
     if isinstance(name, Executor):
         return name
     if scheduler is not None and name != "dask":

@@ -92,12 +92,40 @@ class Outcome:
 
     @classmethod
     def failed(cls, job_id: int, error: str, traceback: str = "", events: list | None = None) -> "Outcome":
-        """A failed job's outcome, ``error`` saying why."""
+        """A failed job's outcome, ``error`` saying why.
+
+        Parameters
+        ----------
+        job_id : int
+            The job's id (:attr:`JobCall.job_id`).
+        error : str
+            Why it failed, one line (``"ValueError: ..."``).
+        traceback : str
+            The formatted traceback, if there is one.
+        events : list of tuple, optional
+            ``(kind, data)`` events its context buffered.
+
+        Returns
+        -------
+        Outcome
+            Of kind :attr:`OutcomeKind.FAILED`.
+        """
         return cls(job_id, OutcomeKind.FAILED, error=error, traceback=traceback, events=events or [])
 
     @classmethod
     def cancelled(cls, job_id: int) -> "Outcome":
-        """The outcome of a job that was not started because the run was cancelled."""
+        """The outcome of a job that was not started because the run was cancelled.
+
+        Parameters
+        ----------
+        job_id : int
+            The job's id (:attr:`JobCall.job_id`).
+
+        Returns
+        -------
+        Outcome
+            Of kind :attr:`OutcomeKind.CANCELLED`.
+        """
         return cls(job_id, OutcomeKind.CANCELLED)
 
 
@@ -113,12 +141,33 @@ class Remote:
 
 
 def value_class(value: Any) -> type:
-    """The class of ``value``, or of the value a :class:`Remote` stands for."""
+    """The class of ``value``, or of the value a :class:`Remote` stands for.
+
+    Parameters
+    ----------
+    value : object
+        An output value, or a :class:`Remote` one.
+
+    Returns
+    -------
+    type
+    """
     return value.cls if type(value) is Remote else type(value)
 
 
 def timed_out(call: JobCall) -> Outcome:
-    """The outcome of a job that ran longer than its timeout."""
+    """The outcome of a job that ran longer than its timeout.
+
+    Parameters
+    ----------
+    call : JobCall
+        The job, its :attr:`~JobCall.timeout` set (s).
+
+    Returns
+    -------
+    Outcome
+        A failed one, ``"timed out after <timeout> s"``.
+    """
     return Outcome.failed(call.job_id, f"timed out after {call.timeout:g} s")
 
 
@@ -134,7 +183,24 @@ def _as_outputs(result: Any, n: int, node: str) -> tuple:
 
 def execute_call(call: JobCall, emit: Callable | None = None, token: CancelToken | None = None) -> Outcome:
     """Run ``call``; never raises. Without ``emit`` the context's events, and the ``log`` events of the
-    warnings it raises (:func:`~mocapflow.flow.context.warnings_as_events`), are buffered in the outcome."""
+    warnings it raises (:func:`~mocapflow.flow.context.warnings_as_events`), are buffered in the outcome.
+
+    Parameters
+    ----------
+    call : JobCall
+        The job to run (a :class:`~mocapflow.flow.fusion.Fused` one runs its members in order).
+    emit : callable, optional
+        ``emit(kind, node, item, data=None)``, which sends the context's events as they happen; ``None``
+        buffers them in the outcome's ``events``.
+    token : CancelToken, optional
+        The run's cancellation, which the job's context reads.
+
+    Returns
+    -------
+    Outcome
+        Done with one value per output pin, or failed with the node's exception as ``error`` and
+        ``traceback``.
+    """
     if type(call.impl) is Fused:
         return _execute_fused(call, emit, token)
     buffered: list = []
@@ -171,7 +237,20 @@ _FITS: dict[tuple, bool] = {}
 
 
 def checked(call: JobCall, outcome: Outcome) -> Outcome:
-    """``outcome``, failed if one of its values does not fit the type ``call.checks`` declares for it."""
+    """``outcome``, failed if one of its values does not fit the type ``call.checks`` declares for it.
+
+    Parameters
+    ----------
+    call : JobCall
+        The job, whose :attr:`~JobCall.checks` name the outputs to check.
+    outcome : Outcome
+        What the job produced.
+
+    Returns
+    -------
+    Outcome
+        ``outcome`` itself, or a failed one naming the pin and the types.
+    """
     if outcome.kind is OutcomeKind.DONE and call.checks:
         for pos, pin, tp in call.checks:
             cls = type(outcome.values[pos])
@@ -250,16 +329,50 @@ class Executor:
     def start(self, deliver: Callable[[Outcome], None], emit: Callable, token: CancelToken, *,
               recipe: Recipe | None = None) -> None:
         """Get ready for a run: ``deliver`` takes each :class:`Outcome`, ``emit`` the events, and worker
-        processes rebuild the run's registry from ``recipe``."""
+        processes rebuild the run's registry from ``recipe``.
+
+        Parameters
+        ----------
+        deliver : callable
+            ``deliver(outcome)``, called once per submitted job (from any thread).
+        emit : callable
+            ``emit(kind, node, item, data=None)``: the run's event sink.
+        token : CancelToken
+            The run's cancellation.
+        recipe : Recipe, optional
+            How a worker process rebuilds the run's registry (``None``: the default registry).
+        """
         self._deliver, self._emit, self._token, self._recipe = deliver, emit, token, recipe
         self.traffic = {"sent": 0, "received": 0}
 
     def submit(self, call: JobCall) -> tuple | None:
-        """Run ``call``; an :attr:`eager` executor returns its output values as promised :class:`Remote` ones."""
+        """Run ``call``; an :attr:`eager` executor returns its output values as promised :class:`Remote` ones.
+
+        Parameters
+        ----------
+        call : JobCall
+            The job; its outcome goes to ``deliver``.
+
+        Returns
+        -------
+        tuple of Remote or None
+            The promised output values (an :attr:`eager` executor), else ``None``.
+        """
         raise NotImplementedError
 
     def fetch(self, values: tuple) -> tuple:
-        """``values`` with each :class:`Remote` replaced by its value, brought here (the others as they are)."""
+        """``values`` with each :class:`Remote` replaced by its value, brought here (the others as they are).
+
+        Parameters
+        ----------
+        values : tuple
+            Output values, some of them :class:`Remote`.
+
+        Returns
+        -------
+        tuple
+            The same values, each here.
+        """
         return values
 
     def poll(self) -> None:
@@ -269,11 +382,32 @@ class Executor:
         """The run was cancelled: tell running jobs where the token cannot reach them."""
 
     def shutdown(self, cancel: bool = False) -> None:
-        """Stop the workers; with ``cancel`` do not wait for running jobs."""
+        """Stop the workers; with ``cancel`` do not wait for running jobs.
+
+        Parameters
+        ----------
+        cancel : bool
+            Do not wait for running jobs (a cancelled run).
+        """
 
 
 def muted(emit: Callable, dropped: set, job_id: int) -> Callable:
-    """``emit`` that stops forwarding once ``job_id`` is in ``dropped`` (an abandoned job)."""
+    """``emit`` that stops forwarding once ``job_id`` is in ``dropped`` (an abandoned job).
+
+    Parameters
+    ----------
+    emit : callable
+        ``emit(kind, node, item, data=None)``, the run's event sink.
+    dropped : set of int
+        The ids of the jobs abandoned (timed out), read at each event.
+    job_id : int
+        The job whose events it forwards.
+
+    Returns
+    -------
+    callable
+        An ``emit`` of the same signature.
+    """
     def guarded(*args: Any) -> None:
         if job_id not in dropped:
             emit(*args)
