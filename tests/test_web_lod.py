@@ -112,9 +112,23 @@ def open_graph(page, graph: dict) -> None:
         && document.querySelectorAll('.react-flow__node-mf').length === ids.length""", arg=list(graph["nodes"]))
 
 
+SET_ZOOM = """async (z) => {
+  const rf = window.__mocapflow.rf;
+  let still = 0;
+  for (let i = 0; i < 1200 && still < 10; i++) {
+    const v = rf.getViewport();
+    if (Math.abs(v.zoom - z) > 1e-9 || v.x !== 20 || v.y !== 20) { rf.setViewport({x: 20, y: 20, zoom: z}); still = 0; }
+    else still++;
+    await new Promise((r) => requestAnimationFrame(r));
+  }
+  return still >= 10;
+}"""
+
+
 def set_zoom(page, zoom: float) -> None:
-    page.evaluate("(z) => window.__mocapflow.rf.setViewport({x: 20, y: 20, zoom: z})", zoom)
-    page.wait_for_function("(z) => Math.abs(window.__mocapflow.rf.getViewport().zoom - z) < 1e-9", arg=zoom)
+    """Set the view to ``zoom`` and wait until it stays there for 10 frames (the editor's own fit of a graph
+    just opened may come after the first set, and is undone)."""
+    assert page.evaluate(SET_ZOOM, zoom), zoom
 
 
 def light_share(page, box: list[float]) -> float:
