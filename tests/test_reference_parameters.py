@@ -59,6 +59,9 @@ HELD = frozenset({
     "mocapflow.flow.executors", "mocapflow.flow.executors.base", "mocapflow.flow.executors.inline",
     "mocapflow.flow.executors.processes", "mocapflow.flow.executors.threads", "mocapflow.flow.fusion",
     "mocapflow.flow.parts", "mocapflow.flow.plan", "mocapflow.flow.run",
+    "mocapflow.server.api_catalog", "mocapflow.server.api_graphs", "mocapflow.server.errors",
+    "mocapflow.server.plugins", "mocapflow.server.security", "mocapflow.server.tally", "mocapflow.server.uploads",
+    "mocapflow.server.workspace",
 })
 """The modules whose public functions and methods document every parameter."""
 

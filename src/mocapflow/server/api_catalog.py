@@ -20,7 +20,18 @@ router = APIRouter()
 
 def catalog_dict(registry: Registry) -> dict:
     """``{"nodes", "types", "categories", "visualisers", "plugins"}`` of ``GET /api/catalog``
-    (``plugins``: each installed plug-in, what it registered and its error if it failed)."""
+    (``plugins``: each installed plug-in, what it registered and its error if it failed).
+
+    Parameters
+    ----------
+    registry : Registry
+        The server's registry (its plug-ins loaded).
+
+    Returns
+    -------
+    dict
+        JSON-able: node specs, data types, categories, visualisers and plug-ins.
+    """
     nodes = Catalog(registry).describe()
     return {"nodes": nodes,
             "types": [{"name": t.name, "parent": t.parent, "description": t.description, "origin": t.origin}
@@ -31,7 +42,18 @@ def catalog_dict(registry: Registry) -> dict:
 
 def assignable_pairs(registry: Registry) -> dict[str, list[str]]:
     """For every pin type of the registry's nodes, the pin types it may be connected to (by ``is_assignable``):
-    the one connection rule, as a table the editor looks up while dragging."""
+    the one connection rule, as a table the editor looks up while dragging.
+
+    Parameters
+    ----------
+    registry : Registry
+        The server's registry.
+
+    Returns
+    -------
+    dict of str to list of str
+        Output pin type name → the input pin type names it may feed, sorted.
+    """
     pins: dict[str, Any] = {}
     for spec in Catalog(registry):
         for pin in (*spec.inputs, *spec.outputs):

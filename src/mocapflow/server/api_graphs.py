@@ -42,6 +42,22 @@ def parse_graph(doc: Any) -> tuple[Graph, list]:
     """The graph of a document and its problems; :class:`GraphError` (400) if it is not a readable graph.
 
     Unknown node types stay as placeholders (listed among the problems).
+
+    Parameters
+    ----------
+    doc : object
+        A graph document as parsed from JSON (:mod:`mocapflow.flow.fileformat`).
+
+    Returns
+    -------
+    graph : Graph
+    problems : list of Problem
+        What :meth:`Graph.validate` found (empty: it can run).
+
+    Raises
+    ------
+    GraphError
+        If the document is not a readable graph.
     """
     try:
         graph = from_dict(doc, validate=False)
@@ -78,7 +94,20 @@ def _graph_name(path: Path) -> tuple[str | None, str | None]:
 
 def list_graphs(root: Path) -> tuple[list[dict], list[dict]]:
     """Every graph file under ``root`` (hidden folders and links leaving the workspace skipped), and the
-    ``.json`` files that could not be read, each with the reason."""
+    ``.json`` files that could not be read, each with the reason.
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        The workspace folder (resolved); at most :data:`MAX_LISTED` ``.json`` files are looked at.
+
+    Returns
+    -------
+    graphs : list of dict
+        ``{"path", "name", "modified"}``: workspace-relative POSIX path, graph name, mtime (s since the epoch).
+    skipped : list of dict
+        ``{"path", "reason"}`` of the ``.json`` files that are not readable graphs.
+    """
     found, skipped, seen = [], [], 0
     for folder, dirs, files in os.walk(root):
         dirs[:] = sorted(d for d in dirs if not d.startswith("."))

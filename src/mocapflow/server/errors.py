@@ -24,7 +24,17 @@ class ApiError(Exception):
 
 
 def problem_dicts(problems: list) -> list[dict]:
-    """Problems (``Problem`` objects or dicts) as ``{"node", "pin", "message"}`` dicts."""
+    """Problems (``Problem`` objects or dicts) as ``{"node", "pin", "message"}`` dicts.
+
+    Parameters
+    ----------
+    problems : list of Problem or dict
+        A graph's problems.
+
+    Returns
+    -------
+    list of dict
+    """
     out = []
     for p in problems:
         if isinstance(p, dict):

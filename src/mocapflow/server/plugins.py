@@ -37,7 +37,17 @@ MAX_ASSETS = 32 * 2 ** 20
 
 
 def visualiser_dicts(registry: Registry) -> list[dict]:
-    """``{"name", "title", "types", "module", "origin"}`` of every plug-in visualiser; ``module`` is its URL."""
+    """``{"name", "title", "types", "module", "origin"}`` of every plug-in visualiser; ``module`` is its URL.
+
+    Parameters
+    ----------
+    registry : Registry
+        The server's registry (its plug-ins loaded).
+
+    Returns
+    -------
+    list of dict
+    """
     return [{"name": v.name, "title": v.title, "types": list(v.types), "origin": v.origin,
              "module": f"/plugins/{v.origin}/{v.module.name}"} for v in plugins.visualisers(registry)]
 
@@ -86,7 +96,27 @@ class Assets:
 
     def response(self, origin: str, path: str, if_none_match: str | None = None) -> Response:
         """The file ``path`` of plug-in ``origin``'s folder (304 if ``if_none_match`` is its ETag); 404 if
-        the folder held no such file at start."""
+        the folder held no such file at start.
+
+        Parameters
+        ----------
+        origin : str
+            The plug-in (distribution) name.
+        path : str
+            The file's POSIX path inside the plug-in's visualiser folder.
+        if_none_match : str, optional
+            The request's ``If-None-Match`` header.
+
+        Returns
+        -------
+        fastapi.responses.Response
+            The file, with its ETag and ``Cache-Control: no-cache``, or an empty 304.
+
+        Raises
+        ------
+        ApiError
+            404: no such plug-in with a visualiser, or no such file in its folder.
+        """
         hit = self.files.get((origin, path))
         if hit is None:
             if not any(o == origin for o, _ in self.files):

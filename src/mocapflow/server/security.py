@@ -37,7 +37,20 @@ ASGIApp = Callable[[Scope, Callable, Callable], Awaitable[None]]
 
 
 def allowed_hosts(host: str, port: int) -> set[str]:
-    """The ``Host`` header values of the served address: the bind host and, for loopback, its other names."""
+    """The ``Host`` header values of the served address: the bind host and, for loopback, its other names.
+
+    Parameters
+    ----------
+    host : str
+        The address the server binds (``"127.0.0.1"``, ``"::1"``, a host name).
+    port : int
+        Its TCP port.
+
+    Returns
+    -------
+    set of str
+        ``"host:port"`` values (``"[::1]:port"`` for IPv6).
+    """
     names = {host} | (set(LOOPBACK) if host in LOOPBACK else set())
     return {f"[{n}]:{port}" if ":" in n else f"{n}:{port}" for n in names}
 
@@ -68,7 +81,18 @@ class Guard:
         return self.streamed is not None and scope["type"] == "http" and scope["path"].startswith(self.streamed)
 
     def refusal(self, scope: Scope) -> tuple[int, str] | None:
-        """``(status, message)`` if the request must be refused, else ``None``."""
+        """``(status, message)`` if the request must be refused, else ``None``.
+
+        Parameters
+        ----------
+        scope : dict
+            The ASGI scope of an HTTP request or a WebSocket.
+
+        Returns
+        -------
+        tuple of (int, str) or None
+            The HTTP status (400, 401, 403 or 413) and a one-line message.
+        """
         headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope.get("headers", [])}
         if headers.get("host") not in self.hosts:
             return 403, f"Host {headers.get('host')!r} is not the served address"
@@ -135,6 +159,23 @@ def confine(root: Path, rel: str) -> Path:
 
     Refuses (403) absolute paths, ``..`` parts, backslashes, NUL, and paths
     whose resolution (symlinks followed) leaves ``root``. The result may not exist.
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        The workspace folder.
+    rel : str
+        A POSIX path relative to it.
+
+    Returns
+    -------
+    pathlib.Path
+        Resolved, inside ``root``.
+
+    Raises
+    ------
+    ApiError
+        403 for a path that is not relative, has ``..``, cannot be resolved or leaves ``root``.
     """
     if not isinstance(rel, str) or "\x00" in rel or "\\" in rel:
         raise ApiError(403, f"bad path {rel!r}")
@@ -167,7 +208,23 @@ def _too_deep(doc: Any, limit: int) -> bool:
 
 def load_json(data: bytes) -> Any:
     """The JSON document in ``data``; :class:`ValueError` saying why if it is not UTF-8 JSON nested at
-    most :data:`MAX_DEPTH` deep."""
+    most :data:`MAX_DEPTH` deep.
+
+    Parameters
+    ----------
+    data : bytes
+        UTF-8 JSON.
+
+    Returns
+    -------
+    object
+        The parsed document.
+
+    Raises
+    ------
+    ValueError
+        Not UTF-8, malformed JSON, or nested deeper than :data:`MAX_DEPTH`.
+    """
     try:
         doc = json.loads(data.decode("utf-8"))
     except RecursionError:
@@ -182,7 +239,23 @@ def load_json(data: bytes) -> Any:
 
 
 def read_json(body: bytes) -> Any:
-    """The JSON document of a request body; 400 if it is not UTF-8 JSON or nests deeper than :data:`MAX_DEPTH`."""
+    """The JSON document of a request body; 400 if it is not UTF-8 JSON or nests deeper than :data:`MAX_DEPTH`.
+
+    Parameters
+    ----------
+    body : bytes
+        The request's body.
+
+    Returns
+    -------
+    object
+        The parsed document.
+
+    Raises
+    ------
+    ApiError
+        400, saying why the body is not such JSON.
+    """
     try:
         return load_json(body)
     except ValueError as exc:
@@ -194,5 +267,20 @@ async def request_json(request) -> Any:
 
     Parsing a body of up to :data:`MAX_BODY` bytes takes up to a second; on the event loop it would stop
     every other request (``/api/catalog`` took 5.8 s beside such uploads).
+
+    Parameters
+    ----------
+    request : fastapi.Request
+        The request whose body to read.
+
+    Returns
+    -------
+    object
+        The parsed document.
+
+    Raises
+    ------
+    ApiError
+        400, as :func:`read_json`.
     """
     return await run_in_threadpool(read_json, await request.body())

@@ -37,11 +37,29 @@ class NodeTally:
         self.version = 0
 
     def code(self, item: int) -> int:
-        """The state code of ``item``'s job (0: none yet, else 1 + its index in :data:`STATES`)."""
+        """The state code of ``item``'s job (0: none yet, else 1 + its index in :data:`STATES`).
+
+        Parameters
+        ----------
+        item : int
+            The item's index (0-based).
+
+        Returns
+        -------
+        int
+        """
         return self.codes[item] if item < len(self.codes) else 0
 
     def set(self, item: int, kind: str) -> None:
-        """Record that ``item``'s job is now in state ``kind`` (one of :data:`STATES`), moving the counts."""
+        """Record that ``item``'s job is now in state ``kind`` (one of :data:`STATES`), moving the counts.
+
+        Parameters
+        ----------
+        item : int
+            The item's index (0-based).
+        kind : str
+            One of :data:`STATES`.
+        """
         if item >= len(self.codes):
             self.codes.extend(bytes(item + 1 - len(self.codes)))
         old = self.codes[item]
@@ -69,14 +87,37 @@ class RunTally:
         self.version = 0
 
     def node(self, path: str) -> NodeTally:
-        """The tally of the node at ``path`` (``group/node`` inside groups), made on first use."""
+        """The tally of the node at ``path`` (``group/node`` inside groups), made on first use.
+
+        Parameters
+        ----------
+        path : str
+            The node's path in the flattened graph.
+
+        Returns
+        -------
+        NodeTally
+        """
         tally = self.nodes.get(path)
         if tally is None:
             tally = self.nodes[path] = NodeTally()
         return tally
 
     def add(self, kind: str, node: str | None, item: int | None, data: dict | None) -> None:
-        """Count one event (of :data:`mocapflow.flow.events.KINDS`)."""
+        """Count one event (of :data:`mocapflow.flow.events.KINDS`).
+
+        Parameters
+        ----------
+        kind : str
+            The event's kind: a job state of :data:`STATES`, ``"progress"`` or ``"log"`` (its warnings
+            counted); other kinds are ignored.
+        node : str or None
+            The node's path (``None``: a run event, ignored).
+        item : int or None
+            The item (``None``: the node's once-only job).
+        data : dict or None
+            The event's data (``value`` and ``max`` of a progress, ``level`` of a log).
+        """
         if node is None:
             return
         if kind == "progress":
@@ -116,6 +157,17 @@ class RunTally:
 
     def state(self, since: int = 0) -> dict[str, Any]:
         """``{"version", "through", "nodes": {path: NodeTally.to_dict()}}``, only the nodes changed after
-        version ``since`` (all of them for 0)."""
+        version ``since`` (all of them for 0).
+
+        Parameters
+        ----------
+        since : int
+            A version a client has (0: none).
+
+        Returns
+        -------
+        dict
+            JSON-able; ``through`` is the number of items through.
+        """
         return {"version": self.version, "through": self.through,
                 "nodes": {p: t.to_dict() for p, t in self.nodes.items() if t.version > since}}

@@ -46,7 +46,22 @@ router = APIRouter()
 
 
 def clean_part(part: str) -> str:
-    """One path part as a file name: NFC, unsafe characters as ``_``; 403 for ``.``/``..``/hidden/too long."""
+    """One path part as a file name: NFC, unsafe characters as ``_``; 403 for ``.``/``..``/hidden/too long.
+
+    Parameters
+    ----------
+    part : str
+        One part of an upload's relative path.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ApiError
+        403: empty, ``.``, ``..``, hidden (leading ``.``) or longer than 255 bytes in UTF-8.
+    """
     name = _UNSAFE.sub("_", unicodedata.normalize("NFC", part)).strip()
     if name in ("", ".", ".."):
         raise ApiError(403, f"bad file name {part!r}")
@@ -61,6 +76,25 @@ def upload_target(root: Path, rel: str) -> tuple[Path, str]:
     """The real path and workspace-relative name an upload named ``rel`` goes to, under ``data/uploads/``.
 
     403 for traversal (``..``, absolute, backslash, NUL, a symlink leading out of the folder) and bad names.
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        The workspace folder.
+    rel : str
+        The upload's path inside ``data/uploads/``, ``/`` between folders.
+
+    Returns
+    -------
+    target : pathlib.Path
+        The file to write (resolved).
+    name : str
+        Its workspace-relative POSIX path, ``data/uploads/...``.
+
+    Raises
+    ------
+    ApiError
+        403 for a path that is not relative, leaves the folder or has a bad part.
     """
     if not rel or "\\" in rel or "\x00" in rel or rel.startswith("/"):
         raise ApiError(403, f"upload path {rel!r} must be relative, with '/' between folders")

@@ -38,7 +38,18 @@ def default_root() -> Path:
 
 
 def populate(root: Path) -> list[Path]:
-    """Write the example graphs and the data README into ``root`` where missing; the files written."""
+    """Write the example graphs and the data README into ``root`` where missing; the files written.
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        The workspace folder.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written (atomically), none that existed.
+    """
     from mocapflow.experiments.graphs import EXAMPLES
 
     written = []
@@ -56,7 +67,18 @@ def populate(root: Path) -> list[Path]:
 
 
 def prepare(root: Path | None) -> Path:
-    """The workspace folder to serve: ``root`` or the default, created, and populated if new or empty."""
+    """The workspace folder to serve: ``root`` or the default, created, and populated if new or empty.
+
+    Parameters
+    ----------
+    root : pathlib.Path, optional
+        The folder; ``None``: :func:`default_root`.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder, resolved.
+    """
     root = (root if root is not None else default_root()).expanduser()
     root.mkdir(parents=True, exist_ok=True)
     if not any(root.iterdir()):
