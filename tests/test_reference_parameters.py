@@ -61,7 +61,8 @@ HELD = frozenset({
     "mocapflow.flow.parts", "mocapflow.flow.plan", "mocapflow.flow.run",
     "mocapflow.server.api_catalog", "mocapflow.server.api_graphs", "mocapflow.server.errors",
     "mocapflow.server.plugins", "mocapflow.server.security", "mocapflow.server.tally", "mocapflow.server.uploads",
-    "mocapflow.server.workspace",
+    "mocapflow.server.workspace", "mocapflow.analysis.filters", "mocapflow.analysis.gapfill", "mocapflow_gait.detect",
+    "mocapflow_gait.evaluation",
 })
 """The modules whose public functions and methods document every parameter."""
 

@@ -75,6 +75,18 @@ def _identity(a: np.ndarray) -> np.ndarray:
 def valid_runs(column: np.ndarray) -> list[tuple[int, int]]:
     """The ``[start, stop)`` index ranges of the contiguous finite samples of a 1-D array.
 
+    Parameters
+    ----------
+    column : numpy.ndarray, shape (N,)
+        Samples, NaN (or infinite) where missing.
+
+    Returns
+    -------
+    list of tuple of (int, int)
+        In order; empty if no sample is finite.
+
+    Examples
+    --------
     >>> valid_runs(np.array([np.nan, 1, 2, np.nan, 3]))
     [(1, 3), (4, 5)]
     """
@@ -245,6 +257,26 @@ def moving_average(x, *, window_s: float, rate: float | None = None):
     """Centred moving average over ``window_s`` seconds (an odd number of samples, at least 1),
     each run on its own, its ends averaged over the samples there are (edges held).
 
+    Parameters
+    ----------
+    x : array_like, shape (N, ...), or markers, a channel or analogs
+        Time on axis 0; NaN where missing.
+    window_s : float
+        Window length in seconds (rounded to an odd number of samples).
+    rate : float, optional
+        Hz, for a plain array.
+
+    Returns
+    -------
+    Same kind as ``x``: averaged samples, NaN where ``x`` is NaN.
+
+    Raises
+    ------
+    ParameterError
+        A window that is not a positive number of seconds, or a missing or bad rate.
+
+    Examples
+    --------
     >>> moving_average(np.array([0.0, 0, 3, 0, 0]), rate=1.0, window_s=3.0)
     array([0., 1., 1., 1., 0.])
     """
@@ -267,6 +299,27 @@ def remove_offset(x, *, baseline_s: float | None = None, rate: float | None = No
     """Each column minus its offset: the mean of its first ``baseline_s`` seconds (a force plate
     unloaded at the start) or, when ``None``, its median over the whole signal.
 
+    Parameters
+    ----------
+    x : array_like, shape (N, ...), or markers, a channel or analogs
+        Time on axis 0; NaN where missing.
+    baseline_s : float, optional
+        Seconds at the start whose mean is the offset; ``None``: the median of the whole signal.
+    rate : float, optional
+        Hz, for a plain array.
+
+    Returns
+    -------
+    Same kind as ``x``: the samples minus each column's offset.
+
+    Raises
+    ------
+    ParameterError
+        A baseline that is not a positive number of seconds, a column without a valid sample in it, or a
+        missing or bad rate.
+
+    Examples
+    --------
     >>> remove_offset(np.array([[2.0], [2.0], [5.0]]), rate=1.0, baseline_s=1.0).ravel()
     array([0., 0., 3.])
     """
@@ -294,9 +347,28 @@ def resample(x, *, to_rate: float, rate: float | None = None):
     first when the rate goes down (no aliasing), then linearly interpolated at the new sample
     times; gaps stay gaps (a new sample between two valid ones is valid).
 
-    Returns samples of shape ``(floor(duration * to_rate) + 1, ...)`` (for a sampled object,
-    ``x.with_samples(..., rate=to_rate)``).
+    Parameters
+    ----------
+    x : array_like, shape (N, ...), or markers, a channel or analogs
+        Time on axis 0; NaN where missing.
+    to_rate : float
+        The new rate in Hz.
+    rate : float, optional
+        Hz, for a plain array.
 
+    Returns
+    -------
+    Same kind as ``x``
+        Samples of shape ``(floor(duration * to_rate) + 1, ...)`` (for a sampled object,
+        ``x.with_samples(..., rate=to_rate)``).
+
+    Raises
+    ------
+    ParameterError
+        A new rate that is not a positive number of Hz, or a missing or bad rate.
+
+    Examples
+    --------
     >>> resample(np.array([0.0, 1.0, np.nan, 3.0]), rate=1.0, to_rate=2.0)
     array([0. , 0.5, 1. , nan, nan, nan, 3. ])
     """

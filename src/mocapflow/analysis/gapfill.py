@@ -126,6 +126,20 @@ def gaps_of(valid: np.ndarray, edges: bool = False) -> list[tuple[int, int]]:
     """The gaps ``[start, stop)`` of a boolean validity column: the interior ones, and with
     ``edges`` the leading and trailing runs of False too (none in a column never valid).
 
+    Parameters
+    ----------
+    valid : numpy.ndarray of bool, shape (N,)
+        True where a frame holds a sample.
+    edges : bool
+        Also the gaps at the start and the end.
+
+    Returns
+    -------
+    list of tuple of (int, int)
+        Frame ranges, in order.
+
+    Examples
+    --------
     >>> gaps_of(np.array([False, True, False, False, True, False]))
     [(2, 4)]
     >>> gaps_of(np.array([False, True, False, False, True, False]), edges=True)

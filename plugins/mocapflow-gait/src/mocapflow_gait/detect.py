@@ -333,9 +333,30 @@ def detect_from_motion(motion: Motion, left_heel: str = "LeftFoot", left_toe: st
     """Events from a skeleton motion: joint world positions by forward kinematics.
 
     The ankle joint stands for the heel marker, the toe joint for the toe marker,
-    the root for the sacrum. ``up`` is the vertical axis; ``"auto"`` takes the
-    motion's own (``motion.up_axis``), or ``"y"`` (BVH's convention) when it is unknown.
-    ``method`` is ``"refined"`` or ``"zeni"`` (module docstring).
+    the root for the sacrum.
+
+    Parameters
+    ----------
+    motion : Motion
+        A skeleton motion of an overground walk.
+    left_heel, left_toe, right_heel, right_toe : str
+        Joint names (defaults: the CMU skeleton's ankle and toe joints).
+    up : {"auto", "x", "y", "z"}
+        The vertical axis; ``"auto"`` takes the motion's own (``motion.up_axis``), or ``"y"``
+        (BVH's convention) when it is unknown.
+    min_interval_s : float
+        Shortest time (s) between two strikes (or two offs) of one foot.
+    method : {"refined", "zeni"}
+        See the module docstring.
+
+    Returns
+    -------
+    GaitEvents
+
+    Raises
+    ------
+    ParameterError
+        An unknown joint, up axis or method, or a root that does not travel.
     """
     axis = _up(up, motion.up_axis or "y", "motion")
     pos = motion.world_positions()                       # (N, J, 3)
@@ -620,7 +641,19 @@ def _plate_times(events: Events, analogs: Analogs | None, window_s: float, late_
 
 def gait_parameters(events: Events) -> Table:
     """Per side: strides (strike to strike), mean stride time (s), cadence (steps/min,
-    both feet, i.e. 120 / stride time) and stance share (strike to the next off, % of stride)."""
+    both feet, i.e. 120 / stride time) and stance share (strike to the next off, % of stride).
+
+    Parameters
+    ----------
+    events : Events
+        Foot strikes and foot offs of both sides.
+
+    Returns
+    -------
+    Table
+        Two rows, ``side`` ``"Left"`` and ``"Right"``: ``strides``, ``stride_time_s``,
+        ``cadence_steps_per_min`` and ``stance_percent`` (NaN without a stride).
+    """
     rows = []
     for side in ("Left", "Right"):
         strikes = events.select(FOOT_STRIKE, side).times

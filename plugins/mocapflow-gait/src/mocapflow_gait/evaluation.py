@@ -57,6 +57,17 @@ def foot_events(events: Events) -> GaitEvents:
     """The foot strikes and foot offs among ``events``, relabelled ``"Foot Strike"``/``"Foot Off"``
     with context ``"Left"``/``"Right"``; other events (``"General"``, unknown labels) are left out.
 
+    Parameters
+    ----------
+    events : Events
+        Events as a file stores them (``"LHS"``, ``"Foot Off"`` with a side, ``"RTO"`` as context...).
+
+    Returns
+    -------
+    GaitEvents
+
+    Examples
+    --------
     >>> from mocapflow.data.events import Event
     >>> [(e.label, e.context) for e in foot_events(Events([Event(1.0, "LHS"), Event(1.2, "Foot Off", "Right"),
     ...                                                    Event(1.4, "", "RTO"), Event(1.5, "Event")]))]
@@ -106,7 +117,19 @@ class Comparison:
 
     def summary(self, tolerance_frames: float = 3.0) -> dict:
         """Counts and errors: stored, found (within ``tolerance_frames``), missed, extra,
-        mean and largest absolute error (frames and ms), mean signed error (ms)."""
+        mean and largest absolute error (frames and ms), mean signed error (ms).
+
+        Parameters
+        ----------
+        tolerance_frames : float
+            The largest error (frames) of an event counted as found.
+
+        Returns
+        -------
+        dict
+            ``stored``, ``found``, ``missed``, ``extra`` (counts), ``mean_abs_frames``, ``max_abs_frames``,
+            ``mean_abs_ms`` and ``mean_signed_ms`` (NaN without a match).
+        """
         err = self.errors_frames()
         ms = 1000.0 * err / self.rate
         return {"stored": len(self.matches),
@@ -119,7 +142,19 @@ class Comparison:
 
     def meets(self, tolerance_frames: float = 3.0, mean_ms: float = 20.0) -> bool:
         """Every stored event found within ``tolerance_frames``, mean absolute error at most
-        ``mean_ms``, and no extra event inside the stored span."""
+        ``mean_ms``, and no extra event inside the stored span.
+
+        Parameters
+        ----------
+        tolerance_frames : float
+            The largest error (frames) of an event counted as found.
+        mean_ms : float
+            The largest mean absolute error (ms).
+
+        Returns
+        -------
+        bool
+        """
         s = self.summary(tolerance_frames)
         return s["found"] == s["stored"] and s["mean_abs_ms"] <= mean_ms and not s["extra"]
 
@@ -127,7 +162,17 @@ class Comparison:
 def recordings_with_foot_events(root: str | Path) -> dict[str, Recording]:
     """The C3D files under ``root`` that mocapflow reads and that store foot events beside markers,
     keyed by their path relative to ``root`` (``"c3d/vicon_PiG_Motion3_FF.c3d"``), in sorted order.
-    Files that do not read are left out: they are the C3D reader's business, not an evaluation's."""
+    Files that do not read are left out: they are the C3D reader's business, not an evaluation's.
+
+    Parameters
+    ----------
+    root : str or pathlib.Path
+        A folder, searched recursively (``../shared/data``).
+
+    Returns
+    -------
+    dict of str to Recording
+    """
     root = Path(root)
     out = {}
     for path in sorted(root.rglob("*")):
