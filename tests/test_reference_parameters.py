@@ -62,7 +62,8 @@ HELD = frozenset({
     "mocapflow.server.api_catalog", "mocapflow.server.api_graphs", "mocapflow.server.errors",
     "mocapflow.server.plugins", "mocapflow.server.security", "mocapflow.server.tally", "mocapflow.server.uploads",
     "mocapflow.server.workspace", "mocapflow.analysis.filters", "mocapflow.analysis.gapfill", "mocapflow_gait.detect",
-    "mocapflow_gait.evaluation",
+    "mocapflow_gait.evaluation", "mocapflow.cli", "mocapflow.cli.compress", "mocapflow.cli.demo", "mocapflow.cli.info",
+    "mocapflow.cli.run", "mocapflow.cli.serve",
 })
 """The modules whose public functions and methods document every parameter."""
 

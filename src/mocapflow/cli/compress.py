@@ -26,7 +26,25 @@ _MOTION_SUFFIXES = (".bvh", ".amc")
 
 def parse_length(text: str, unit: str | None) -> float:
     """A tolerance in skeleton units from ``"0.5"`` (skeleton units) or ``"0.85mm"`` with ``unit`` the
-    length of one skeleton unit (``"cm"``, ``"mm"``, ``"m"``, ``"in"``)."""
+    length of one skeleton unit (``"cm"``, ``"mm"``, ``"m"``, ``"in"``).
+
+    Parameters
+    ----------
+    text : str
+        ``--tolerance``: a positive number, optionally with a unit suffix (``mm``, ``cm``, ``m``, ``in``).
+    unit : str or None
+        ``--unit``: what one skeleton unit is; needed only when ``text`` has a suffix.
+
+    Returns
+    -------
+    float
+        The tolerance in skeleton units.
+
+    Raises
+    ------
+    ParameterError
+        Not a positive length, an unknown unit, or a suffix without ``unit``.
+    """
     m = re.fullmatch(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-z]*)\s*", str(text))
     if not m:
         raise ParameterError(f"--tolerance must be a length such as 0.05 or 0.85mm; got {text!r}")

@@ -15,7 +15,20 @@ from mocapflow.errors import ParameterError
 
 
 def synthetic_knee(n: int = 512, rate_hz: float = 100.0) -> np.ndarray:
-    """The *Synthetic knee* source node's signal, ``(n, 4)``."""
+    """The *Synthetic knee* source node's signal, ``(n, 4)``.
+
+    Parameters
+    ----------
+    n : int
+        Number of frames.
+    rate_hz : float
+        Frame rate (Hz).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 4)
+        Unit quaternions ``(w, x, y, z)`` of the knee.
+    """
     from mocapflow.nodes.sources import synthetic_knee as node
 
     return node(frames=n, rate_hz=rate_hz).rotations[0]

@@ -25,7 +25,18 @@ def _names(names, limit=8) -> str:
 
 
 def summarize(rec) -> list[str]:
-    """The summary lines of a :class:`~mocapflow.data.Recording`."""
+    """The summary lines of a :class:`~mocapflow.data.Recording`.
+
+    Parameters
+    ----------
+    rec : Recording
+        A recording as read (its motion, markers, analogs, channels, events and metadata).
+
+    Returns
+    -------
+    list of str
+        The lines ``mocapflow info`` prints, without line ends.
+    """
     md = rec.metadata
     out = [f"File:      {md.get('path', '')}", f"Format:    {rec.format.upper()}"]
     m, mk, an, ch = rec.motion, rec.markers, rec.analogs, rec.channels
@@ -139,7 +150,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(subparsers) -> None:
-    """Add the ``info`` sub-parser to ``subparsers`` (the ``mocapflow`` command's sub-parsers)."""
+    """Add the ``info`` sub-parser to ``subparsers`` (the ``mocapflow`` command's sub-parsers).
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``ArgumentParser.add_subparsers()`` returned.
+    """
     p = subparsers.add_parser("info", help="summarise a motion file (BVH, C3D, TRC, MOT, CSV, ASF/AMC)",
                               description=__doc__.splitlines()[0])
     p.add_argument("file", help="path or fsspec URL of the file")

@@ -51,7 +51,20 @@ _DONE = ("finished", "cached", "failed", "skipped", "cancelled")
 
 def apply_settings(graph: Graph, assignments: list[str]) -> None:
     """Apply ``NODE.SETTING=VALUE`` assignments (checked by :meth:`Graph.set`); :class:`GraphError`
-    listing every bad one."""
+    listing every bad one.
+
+    Parameters
+    ----------
+    graph : Graph
+        The graph to change, in place.
+    assignments : list of str
+        The ``--set`` values, ``NODE.SETTING=VALUE`` (node path, setting name, value as text).
+
+    Raises
+    ------
+    GraphError
+        Listing every malformed assignment, unknown node or setting, or bad value.
+    """
     problems = []
     for text in assignments:
         target, eq, value = text.partition("=")
@@ -69,7 +82,20 @@ def apply_settings(graph: Graph, assignments: list[str]) -> None:
 
 
 def apply_timeouts(graph: Graph, assignments: list[str]) -> None:
-    """Apply ``NODE=SECONDS`` time limits; :class:`GraphError` listing every bad one."""
+    """Apply ``NODE=SECONDS`` time limits; :class:`GraphError` listing every bad one.
+
+    Parameters
+    ----------
+    graph : Graph
+        The graph to change, in place.
+    assignments : list of str
+        The ``--timeout`` values, ``NODE=SECONDS`` (node path, a time limit in s).
+
+    Raises
+    ------
+    GraphError
+        Listing every malformed assignment, unknown node or bad time limit.
+    """
     from mocapflow.flow.graph import timeout_problem
 
     problems = []
@@ -98,7 +124,19 @@ def apply_timeouts(graph: Graph, assignments: list[str]) -> None:
 
 
 def to_json(value: Any) -> Any:
-    """A JSON-able form of a result value (arrays as lists, failures as objects)."""
+    """A JSON-able form of a result value (arrays as lists, failures as objects).
+
+    Parameters
+    ----------
+    value : object
+        A run's output value.
+
+    Returns
+    -------
+    object
+        Lists, dicts with string keys, scalars; a :class:`~mocapflow.flow.Failure` as ``{"failed", "node",
+        "item", "source"}``; anything else as its ``repr``.
+    """
     if isinstance(value, Failure):
         return {"failed": value.error, "node": value.node, "item": value.item, "source": value.source}
     if hasattr(value, "tolist"):
@@ -147,7 +185,24 @@ class Progress:
     @classmethod
     def of(cls, graph: Graph, tty: bool) -> "Progress":
         """The progress of a run of ``graph``: its plan's jobs per item (sources and per-item steps, sinks'
-        collects included) and once (once-only functions and sinks' results)."""
+        collects included) and once (once-only functions and sinks' results).
+
+        Parameters
+        ----------
+        graph : Graph
+            The graph about to run (planned here).
+        tty : bool
+            Draw a bar (stderr is a terminal); else print plain lines.
+
+        Returns
+        -------
+        Progress
+
+        Raises
+        ------
+        GraphError
+            If the graph cannot run.
+        """
         steps = make_plan(graph).steps
         return cls(tty, per_item=sum(s.per_item or s.kind == "source" for s in steps),
                    once=sum(s.kind == "sink" or (s.kind == "function" and not s.per_item) for s in steps))
@@ -205,7 +260,19 @@ def _where(node: str, item: int | None, source: str | None = None) -> str:
 
 def summary(result: Any, progress: Progress) -> list[str]:
     """The lines said at the end of a run: each failure (one line), then how the items ended, the jobs
-    and the warnings, then how many items each sink's result covers."""
+    and the warnings, then how many items each sink's result covers.
+
+    Parameters
+    ----------
+    result : RunResult
+        The run's result.
+    progress : Progress
+        The run's progress, which counted its jobs and warnings.
+
+    Returns
+    -------
+    list of str
+    """
     lines = [f"{len(result.failures)} failed:"] if result.failures else []
     lines += [f"  {_where(f.node, f.item, f.source)}: {f.error.splitlines()[0] if f.error else ''}"
               for f in result.failures]

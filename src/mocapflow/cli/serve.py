@@ -58,7 +58,25 @@ def is_loopback(host: str) -> bool:
 
 
 def bind(host: str, port: int) -> socket.socket:
-    """A listening socket on ``host:port`` (``port`` 0: a free one); :class:`ParameterError` if impossible."""
+    """A listening socket on ``host:port`` (``port`` 0: a free one); :class:`ParameterError` if impossible.
+
+    Parameters
+    ----------
+    host : str
+        The address to bind (IPv6 if it has a ``:``).
+    port : int
+        The TCP port; 0 for a free one.
+
+    Returns
+    -------
+    socket.socket
+        Bound and listening.
+
+    Raises
+    ------
+    ParameterError
+        The address cannot be bound (in use, not this machine's).
+    """
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
