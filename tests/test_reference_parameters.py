@@ -63,7 +63,7 @@ HELD = frozenset({
     "mocapflow.server.plugins", "mocapflow.server.security", "mocapflow.server.tally", "mocapflow.server.uploads",
     "mocapflow.server.workspace", "mocapflow.analysis.filters", "mocapflow.analysis.gapfill", "mocapflow_gait.detect",
     "mocapflow_gait.evaluation", "mocapflow.cli", "mocapflow.cli.compress", "mocapflow.cli.demo", "mocapflow.cli.info",
-    "mocapflow.cli.run", "mocapflow.cli.serve",
+    "mocapflow.cli.run", "mocapflow.cli.serve", "mocapflow.io.c3d_transcode", "mocapflow.experiments.codec_curve",
 })
 """The modules whose public functions and methods document every parameter."""
 

@@ -55,7 +55,17 @@ _ACL_ROW = re.compile(r"^\| (\S+) \| \d+ \| \d+ \| ([\d.]+) \| [\d.]+ \| \d+ \| 
 
 def acl_figures(path: str | Path | None) -> dict[str, tuple[float, float]] | None:
     """ACL's bytes per joint per second per clip, ``{file name: (own rate, 30 Hz)}``, from the table
-    of ``measurements.md`` at ``path``; ``None`` when there is no such file."""
+    of ``measurements.md`` at ``path``; ``None`` when there is no such file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        ``measurements.md`` (``../shared/docs/measurements.md``); ``None``: none.
+
+    Returns
+    -------
+    dict of str to tuple of (float, float), or None
+    """
     if path is None or not Path(path).is_file():
         return None
     return {m[1]: (float(m[2]), float(m[3])) for m in _ACL_ROW.finditer(Path(path).read_text(encoding="utf-8"))}
@@ -96,7 +106,21 @@ def _drop_levels(motion: Motion, levels: str, height: float, clip: str) -> dict:
 
 def measure(path: str | Path, acl: dict[str, tuple[float, float]] | None) -> Table:
     """Rows of every scheme on the clip at ``path`` (see the module's docstring), ACL's from ``acl``
-    (:func:`acl_figures`) when it has the clip."""
+    (:func:`acl_figures`) when it has the clip.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A motion file (BVH, ASF/AMC).
+    acl : dict or None
+        ACL's figures, from :func:`acl_figures`.
+
+    Returns
+    -------
+    Table
+        One row per scheme and setting: ``scheme``, ``clip``, ``rate_hz``, ``tolerance_pct``, ``bytes``,
+        ``bytes_per_joint_s``, ``max_error_pct`` (of the skeleton height), ``encode_s``...
+    """
     from mocapflow import io
     from mocapflow.io.codec import skeleton_height
 
@@ -167,8 +191,21 @@ def start(path: str | Path, measurements: str | Path | None,
     """Start measuring the clip at ``path`` (ACL's figures from ``measurements``, when there) on a
     process of its own, so that it runs beside the report's other sections (``"inline"``: here and now).
 
-    Returns ``finish(out, log=print)``, which waits for the rows, writes them into ``out``
-    (:func:`write`) and returns the Markdown."""
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The clip, a motion file.
+    measurements : str or pathlib.Path, optional
+        ``measurements.md``, for ACL's figures.
+    executor : {"processes", "inline"}
+        ``"processes"``: a process of its own; ``"inline"``: measured here, now.
+
+    Returns
+    -------
+    callable
+        ``finish(out, log=print)``, which waits for the rows, writes them into ``out``
+        (:func:`write`) and returns the Markdown.
+    """
     acl = acl_figures(measurements)
     if executor == "inline":
         job: Future = Future()
@@ -200,8 +237,24 @@ def _measured(path: str | Path, acl: dict[str, tuple[float, float]] | None) -> t
 def write(out: Path, rows: Table, name: str, source: str | Path | None, found: bool) -> str:
     """Write ``codec_rate_distortion.csv`` and ``.png`` into ``out``; return the Markdown.
 
-    ``name``: the clip's file name, for the text; ``source``: where ACL's figures were looked for;
-    ``found``: whether that file was there."""
+    Parameters
+    ----------
+    out : pathlib.Path
+        The report's folder.
+    rows : Table
+        The rows of :func:`measure`.
+    name : str
+        The clip's file name, for the text.
+    source : str or pathlib.Path, optional
+        Where ACL's figures were looked for.
+    found : bool
+        Whether that file was there.
+
+    Returns
+    -------
+    str
+        The report section's Markdown.
+    """
     rows.write(out / "codec_rate_distortion.csv")
     _figure(rows, out / "codec_rate_distortion.png")
     table = [[r["scheme"] + (f", drop {r['levels_dropped']}" if r["levels_dropped"] else ""), r["clip"],

@@ -142,7 +142,18 @@ class Plan:
     parameter_offset: int  # in the source
 
     def source_offset(self, offset: int | None) -> int | None:
-        """The byte of the source that ``offset`` of the copy comes from (a parameter: the section start)."""
+        """The byte of the source that ``offset`` of the copy comes from (a parameter: the section start).
+
+        Parameters
+        ----------
+        offset : int or None
+            A byte offset in the transcoded copy (as a :class:`~mocapflow.errors.FormatError` gives it).
+
+        Returns
+        -------
+        int or None
+            The offset in the source file; ``None`` for ``None``.
+        """
         if offset is None or offset < 512:
             return offset
         if offset < (self.data_block - 1) * 512:
@@ -243,6 +254,15 @@ def ezc3d_loops(dims: tuple) -> int:
     It reads a parameter recursively, one loop per dimension, before it finds a zero
     among them: ``d0 + d0*d1 + ... + d0*...*dk`` up to the first ``dk`` of 0. Seven
     dimensions of about 50 and a 0, with no value to read, take it hours.
+
+    Parameters
+    ----------
+    dims : tuple of int
+        The parameter's dimensions, as stored.
+
+    Returns
+    -------
+    int
     """
     total, run = 0, 1
     for d in dims:
@@ -382,7 +402,17 @@ class Frame(NamedTuple):
         return self.channels == 0 or self.subframes == 0
 
     def agrees(self, other: "Frame") -> bool:
-        """Whether ``other`` puts the same values in the same places."""
+        """Whether ``other`` puts the same values in the same places.
+
+        Parameters
+        ----------
+        other : Frame
+            The layout another reader takes.
+
+        Returns
+        -------
+        bool
+        """
         if (self.points, self.floats) != (other.points, other.floats):
             return False
         return (self.empty and other.empty) or (self.channels, self.subframes) == (other.channels, other.subframes)
@@ -419,6 +449,20 @@ def ezc3d_frame(point_used, point_rate, point_scale, analog_used, analog_rate, h
     POINT:SCALE (absent: -1, floats) and the samples a frame from
     ``int(ANALOG:RATE / point rate)`` (point rate: POINT:RATE, or the header's when it is
     0 and there are points); below 1 Hz it keeps header word 10.
+
+    Parameters
+    ----------
+    point_used, point_rate, point_scale, analog_used, analog_rate : float or None
+        The first values of POINT:USED, POINT:RATE, POINT:SCALE, ANALOG:USED and ANALOG:RATE.
+    header_rate : float
+        The header's point rate (Hz, words 11-12).
+    header_subframes : int
+        Header word 10: the samples of each channel a frame.
+
+    Returns
+    -------
+    Frame
+        Its samples a frame -1 where ezc3d's count is undefined (a NaN or negative rate).
     """
     def count(v) -> int:  # (a count stored as a float that is no number matches no header word: -1)
         return 0 if v is None else int(v) if np.isfinite(v) else -1
@@ -755,6 +799,21 @@ def transcoded(path) -> Iterator[str]:
     For a copy, warns (:class:`~mocapflow.io._common.FormatWarning`) with the repairs
     made, if any, and turns a :class:`~mocapflow.errors.FormatError` raised about the
     copy inside the ``with`` block into one about ``path`` (at the source's byte).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A local C3D file.
+
+    Yields
+    ------
+    str
+        The path to give ezc3d.
+
+    Raises
+    ------
+    FormatError
+        For a file that is not C3D or cannot be transcoded (at the byte of the source).
 
     Examples
     --------
