@@ -190,7 +190,7 @@ class DwtCompressOutputs(NamedTuple):
 @node("mocapflow.compress.dwt_euler", category="lifting", title="DWT compress (Euler)")
 def dwt_compress(motion: Annotated[Motion, Doc("the motion to compress")],
                  budget: Annotated[int | None, Doc("scalars kept per joint in all (e.g. Compress's budget); "
-                                                   "overrides drop_levels and keep")] = None,
+                                                   "instead of keep")] = None,
                  drop_levels: Annotated[str, Doc("levels whose details are all discarded")] = "8",
                  keep: Annotated[int, Range(0, None), Doc("scalar detail coefficients kept per joint; 0 = all")]
                  = 0,

@@ -82,6 +82,6 @@ def parameters(events: Annotated[Events, Doc("foot events of a walk")]) -> Table
 
 
 @node("gait.events_table", category="gait", title="Events as table", register=False)
-def events_table(events: Annotated[GaitEvents, Doc("the events of Gait events")]) -> Table:
+def events_table(events: Annotated[GaitEvents, Doc("foot events (the output of Gait events)")]) -> Table:
     """One row per event (time in seconds, side, event), for the results table sink."""
     return events.to_table()

@@ -104,7 +104,7 @@ class Session:
         self.reference, self.body_mass = reference.strip(), body_mass or None
         self.trials: list[GaitTrial] = []
 
-    def collect(self, trial: Annotated[GaitTrial, Doc("one item's trial, its cycles normalised")]) -> None:
+    def collect(self, trial: Annotated[GaitTrial, Doc("one item's trial (from Normalise cycles)")]) -> None:
         """Keep one item's trial; its warnings go to the run's log, on its item."""
         for line in trial.warnings:  # in the run's log, on the trial's item
             warnings.warn(GaitWarning(line), stacklevel=1)
