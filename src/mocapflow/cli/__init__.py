@@ -72,8 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success; 2 for bad input or no command (a one-line error on stderr), 1 for another
-        mocapflow error, 130 when interrupted.
+        The command's own (0: success); 2 for bad input or no command (a one-line error on stderr), 1 for
+        another mocapflow error, 130 when interrupted.
     """
     parser = build_parser()
     args = parser.parse_args(argv)
