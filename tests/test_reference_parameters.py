@@ -64,6 +64,7 @@ HELD = frozenset({
     "mocapflow.server.workspace", "mocapflow.analysis.filters", "mocapflow.analysis.gapfill", "mocapflow_gait.detect",
     "mocapflow_gait.evaluation", "mocapflow.cli", "mocapflow.cli.compress", "mocapflow.cli.demo", "mocapflow.cli.info",
     "mocapflow.cli.run", "mocapflow.cli.serve", "mocapflow.io.c3d_transcode", "mocapflow.experiments.codec_curve",
+    "mocapflow.io.codec", "mocapflow.io.codec_format", "mocapflow.io.codec_names", "mocapflow.io.mfc",
 })
 """The modules whose public functions and methods document every parameter."""
 

@@ -98,7 +98,16 @@ def skeleton_height(skeleton: Skeleton) -> float:
     """The size of a skeleton: the largest side of its rest pose's bounding box, joints and end sites.
 
     For a person standing or in a T-pose this is the height (or the arm span, about the same).
-    In the skeleton's length unit.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+        Its rest pose (the offsets, end sites included).
+
+    Returns
+    -------
+    float
+        In the skeleton's length unit; 0 for a single joint without end sites.
     """
     rest = skeleton.rest_positions()
     pts = [rest] + [rest[[s.parent]] + np.asarray(s.offset, float)[None] for s in skeleton.end_sites]
@@ -109,7 +118,18 @@ def skeleton_height(skeleton: Skeleton) -> float:
 def reference_length(motion: Motion) -> float:
     """The length a ``tolerance_share`` is a share of: :func:`skeleton_height`, or for a skeleton
     without extent (one joint, no end site) the largest side of the box its joints sweep over the
-    clip, or 1 when nothing moves at all. In the skeleton's length unit."""
+    clip, or 1 when nothing moves at all.
+
+    Parameters
+    ----------
+    motion : Motion
+        The clip (its skeleton, and its world positions when the skeleton has no extent).
+
+    Returns
+    -------
+    float
+        Positive, in the skeleton's length unit.
+    """
     height = skeleton_height(motion.skeleton)
     if height > 0:
         return height
@@ -134,7 +154,19 @@ def max_world_error(a: Motion, b: Motion | tuple[NDArray, NDArray]) -> float:
     """Largest distance over frames between the joints and end sites of ``a`` and ``b`` (length unit).
 
     Samples missing (NaN) in both are skipped; NaN in one only counts as infinite error.
-    ``b`` may be the result of a previous ``_points`` call (positions, end sites).
+
+    Parameters
+    ----------
+    a : Motion
+        The reference, e.g. the original clip.
+    b : Motion or tuple of (ndarray, ndarray)
+        A motion on the same skeleton and frames as ``a`` (e.g. decoded), or its world points as a
+        previous ``_points`` call gives them: joint positions (N, J, 3) and end sites (N, E, 3).
+
+    Returns
+    -------
+    float
+        The largest distance, in the skeleton's length unit; ``math.inf`` where one has a gap the other has not.
     """
     pa, ea = _points(a)
     pb, eb = b if isinstance(b, tuple) else _points(b)
@@ -928,8 +960,22 @@ def _rounded_up(err: float, tol: float) -> float:
 def read_header(data) -> dict:
     """The header of a compressed motion (skeleton, rate, frames, tolerance, measured error), checked.
 
-    ``version`` is the stream's format version; ``height`` its skeleton's :func:`skeleton_height`.
-    Raises :class:`FormatError` for anything that is not an intact stream.
+    Parameters
+    ----------
+    data : bytes, bytearray or memoryview
+        A whole stream, as :func:`encode_motion` returns it (the checksum covers every byte).
+
+    Returns
+    -------
+    dict
+        The fields of :func:`mocapflow.io.codec_format.check_header`, plus ``version`` (the stream's
+        format version) and ``height`` (its skeleton's :func:`skeleton_height`, length unit).
+
+    Raises
+    ------
+    FormatError
+        For anything that is not an intact stream (bad magic or version, truncated, checksum mismatch,
+        a header field out of range), at its byte offset.
     """
     h = fmt.read_header(data)
     if "height" not in h:
@@ -939,6 +985,16 @@ def read_header(data) -> dict:
 
 def decode_motion(data) -> Motion:
     """The motion stored by :func:`encode_motion` (within its tolerance of the original).
+
+    Parameters
+    ----------
+    data : bytes, bytearray or memoryview
+        A whole stream, as :func:`encode_motion` returns it.
+
+    Returns
+    -------
+    Motion
+        The skeleton, rate, start, name, up axis and tracks of the stream; its gaps back as NaN.
 
     Raises
     ------
@@ -961,6 +1017,24 @@ def error_bound_report(original: Motion, data: bytes) -> dict:
     """Measured quality of a stream against its original: ``max``, ``p99`` world error, ``tolerance``.
 
     The errors are per (frame, point) distances over joints and end sites (length unit).
+
+    Parameters
+    ----------
+    original : Motion
+        The motion that was encoded.
+    data : bytes
+        Its stream, from :func:`encode_motion`.
+
+    Returns
+    -------
+    dict of str to float
+        ``max`` and ``p99`` (99th percentile) of the distances over the frames and points where both
+        have a sample, and the ``tolerance`` the stream records, all in the skeleton's length unit.
+
+    Raises
+    ------
+    FormatError
+        For ``data`` that is not an intact stream (:func:`decode_motion`).
     """
     dec = decode_motion(data)
     pa, ea = _points(original)

@@ -97,12 +97,38 @@ _FILTERS_V2 = [{"id": lzma.FILTER_LZMA2, "preset": 9 | lzma.PRESET_EXTREME, "dic
 
 
 def sniff(head: bytes) -> bool:
-    """True when ``head`` starts like a compressed motion stream."""
+    """True when ``head`` starts like a compressed motion stream.
+
+    Parameters
+    ----------
+    head : bytes
+        A file's or stream's first bytes (4 or more to match :data:`MAGIC`).
+
+    Returns
+    -------
+    bool
+    """
     return bytes(head[:4]) == MAGIC
 
 
 def zigzag_varint(values: NDArray) -> bytes:
-    """Zig-zag + LEB128 bytes of an integer array (any shape, flattened), vectorised."""
+    """Zig-zag + LEB128 bytes of an integer array (any shape, flattened), vectorised.
+
+    Parameters
+    ----------
+    values : array_like of int
+        Any shape, read in C order; each within ``(-2**62, 2**62)``.
+
+    Returns
+    -------
+    bytes
+        One varint of 1-9 bytes per value.
+
+    Raises
+    ------
+    ParameterError
+        For a value that does not fit 63 bits (a tolerance too small for the data).
+    """
     v = np.asarray(values, dtype=np.int64).reshape(-1)
     if v.size and (int(v.max()) >= 2 ** 62 or int(v.min()) <= -2 ** 62):
         raise ParameterError("a quantised value does not fit 63 bits: the tolerance is too small for these data")
@@ -129,7 +155,26 @@ def zigzag_varint(values: NDArray) -> bytes:
 
 
 def varint_zigzag(data: bytes, count: int, offset: int = 0) -> NDArray[np.int64]:
-    """Read exactly ``count`` values written by :func:`zigzag_varint`; any other length is a FormatError."""
+    """Read exactly ``count`` values written by :func:`zigzag_varint`.
+
+    Parameters
+    ----------
+    data : bytes
+        The varints, nothing before or after them.
+    count : int
+        The number of values the header announces.
+    offset : int, default 0
+        The byte offset a :class:`FormatError` names.
+
+    Returns
+    -------
+    ndarray of int64, shape (count,)
+
+    Raises
+    ------
+    FormatError
+        For more or fewer values than ``count``, a last value cut short, or a value longer than 63 bits.
+    """
     b = np.frombuffer(data, dtype=np.uint8)
     last = (b & 0x80) == 0
     n = int(np.count_nonzero(last))
@@ -149,7 +194,23 @@ def varint_zigzag(data: bytes, count: int, offset: int = 0) -> NDArray[np.int64]
 
 
 def encode_values(values: NDArray) -> bytes:
-    """The integer stream of ``values`` (tracks, 3, n): significance bits, then the non-zero samples' values."""
+    """The integer stream of ``values``: significance bits, then the non-zero samples' values.
+
+    Parameters
+    ----------
+    values : array_like of int, shape (tracks, 3, n)
+        The quantised residuals, three components for each track and sample.
+
+    Returns
+    -------
+    bytes
+        The significance map (``ceil(tracks * n / 8)`` bytes), then the varints of :func:`zigzag_varint`.
+
+    Raises
+    ------
+    ParameterError
+        For a value that does not fit 63 bits.
+    """
     a = np.asarray(values, dtype=np.int64)
     nz = np.any(a != 0, axis=1)                       # (tracks, n): a sample with any non-zero component
     rest = a.transpose(1, 0, 2)[:, nz]               # (3, K): x of every such sample, then y, then z
@@ -157,7 +218,27 @@ def encode_values(values: NDArray) -> bytes:
 
 
 def decode_values(raw: bytes, tracks: int, n: int, offset: int = 0) -> NDArray[np.int64]:
-    """Invert :func:`encode_values` for ``tracks`` tracks of ``n`` samples; a malformed stream is a FormatError."""
+    """Invert :func:`encode_values` for ``tracks`` tracks of ``n`` samples.
+
+    Parameters
+    ----------
+    raw : bytes
+        The integer stream, inflated.
+    tracks, n : int
+        The tracks and the samples of each, from the header.
+    offset : int, default 0
+        The byte offset a :class:`FormatError` names.
+
+    Returns
+    -------
+    ndarray of int64, shape (tracks, 3, n)
+
+    Raises
+    ------
+    FormatError
+        For a map shorter than ``tracks * n`` bits, set padding bits, a significant sample of zeros, or
+        more or fewer values than the map marks.
+    """
     nbits = tracks * n
     nb = (nbits + 7) // 8
     if len(raw) < nb:
@@ -176,8 +257,25 @@ def decode_values(raw: bytes, tracks: int, n: int, offset: int = 0) -> NDArray[n
 
 
 def pack(header: dict, values: NDArray) -> bytes:
-    """The stream (version :data:`VERSION`) of ``header`` (the fields of :func:`check_header`) and the integer
-    ``values`` (tracks, 3, n): the binary header and the integer stream through one LZMA2 stream."""
+    """The stream (version :data:`VERSION`) of a header and integer values: the binary header and the
+    integer stream through one LZMA2 stream, behind the prefix.
+
+    Parameters
+    ----------
+    header : dict
+        The fields of :func:`check_header`.
+    values : array_like of int, shape (tracks, 3, n)
+        The quantised residuals (:func:`encode_values`).
+
+    Returns
+    -------
+    bytes
+
+    Raises
+    ------
+    ParameterError
+        For a negative count in ``header`` or a value that does not fit 63 bits.
+    """
     body = lzma.compress(header_bytes(header) + encode_values(values), format=lzma.FORMAT_RAW,
                          filters=_FILTERS_V2)
     return PREFIX.pack(MAGIC, VERSION, zlib.crc32(body)) + body
@@ -282,6 +380,23 @@ def header_bytes(h: dict, version: int = VERSION) -> bytes:
 
     Version 3 writes well-known names and repeated namespaces as numbers and the usual channel layouts
     as one code per joint; version 2 writes every name and channel in full.
+
+    Parameters
+    ----------
+    h : dict
+        The fields of :func:`check_header`.
+    version : {3, 2}
+        The stream version to write the header for.
+
+    Returns
+    -------
+    bytes
+        Uncompressed; :func:`parse_header` reads it back.
+
+    Raises
+    ------
+    ParameterError
+        For a count or index in ``h`` that is negative.
     """
     sk = h["skeleton"]
     j = len(sk["names"])
@@ -376,7 +491,25 @@ class _Reader:
 def parse_header(data: bytes, version: int = VERSION) -> tuple[dict, int]:
     """The header dict of a version-2 or -3 body (the same fields as version 1) and its length in bytes.
 
-    Raises :class:`_Bad` for a header that ends early or holds a value out of range.
+    Parameters
+    ----------
+    data : bytes
+        The inflated body: the binary header, then anything (the integer stream).
+    version : {3, 2}
+        The stream's version, from its prefix.
+
+    Returns
+    -------
+    header : dict
+        The fields of :func:`check_header` (not yet checked).
+    size : int
+        The header's length in ``data`` (bytes).
+
+    Raises
+    ------
+    _Bad
+        For a header that ends early or holds a code out of range (:func:`read_header` turns it into a
+        :class:`FormatError`).
     """
     r = _Reader(data)
     coder = _Names()
@@ -508,6 +641,13 @@ def _skeleton(sk) -> int:
 def check_header(h, offset: int = PREFIX.size) -> None:
     """Check every field of a header that the decoder and :mod:`mocapflow.io.mfc` use (``docs/codec.md``).
 
+    Parameters
+    ----------
+    h : dict
+        A parsed header (any object: one that is not a dict is refused).
+    offset : int, default PREFIX.size
+        The header's byte offset in the stream, which the error names (version 1: ``PREFIX_V1.size``).
+
     Raises
     ------
     FormatError
@@ -624,12 +764,50 @@ def _frame_v1(data: bytes) -> tuple[dict, bytes, int, None]:
 
 
 def read_header(data) -> dict:
-    """The header of a stream (framing, checksum and every field verified, samples not decoded)."""
+    """The header of a stream (framing, checksum and every field verified, samples not decoded).
+
+    Parameters
+    ----------
+    data : bytes, bytearray or memoryview
+        A whole stream, any version of :data:`VERSIONS`.
+
+    Returns
+    -------
+    dict
+        The fields of :func:`check_header`, plus ``version``.
+
+    Raises
+    ------
+    FormatError
+        For anything that is not an intact stream: not bytes, bad magic or version, truncated, checksum
+        mismatch, a header field out of range; at its byte offset.
+    """
     return _frame(data)[0]
 
 
 def unpack(data, shape_of) -> tuple[dict, NDArray[np.int64]]:
-    """Header and integer values (tracks, 3, n) of a stream; ``shape_of(header)`` gives ``(tracks, n)``."""
+    """Header and integer values of a stream, every byte checked.
+
+    Parameters
+    ----------
+    data : bytes, bytearray or memoryview
+        A whole stream, any version of :data:`VERSIONS`.
+    shape_of : callable
+        ``shape_of(header) -> (tracks, n)``: the tracks and samples the header announces (which tracks
+        there are is the codec's, :mod:`mocapflow.io.codec`).
+
+    Returns
+    -------
+    header : dict
+        As :func:`read_header` gives it.
+    values : ndarray of int64, shape (tracks, 3, n)
+
+    Raises
+    ------
+    FormatError
+        For anything that is not an intact stream (:func:`read_header`), a header ``shape_of`` cannot
+        read, or a payload that does not hold the values it announces.
+    """
     header, rest, offset, dec = _frame(data)
     try:
         tracks, n = (int(v) for v in shape_of(header))

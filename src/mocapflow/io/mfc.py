@@ -20,7 +20,17 @@ __all__ = ["read_mfc", "read_mfc_header", "sniff_mfc", "header_lines"]
 
 
 def sniff_mfc(head: bytes) -> bool:
-    """True when the first bytes are a compressed motion's magic number."""
+    """True when the first bytes are a compressed motion's magic number.
+
+    Parameters
+    ----------
+    head : bytes
+        The file's first bytes (4 or more to match).
+
+    Returns
+    -------
+    bool
+    """
     return codec_format.sniff(head)
 
 
@@ -47,7 +57,25 @@ def _meta(h: dict, path: str, size: int) -> dict:
 
 
 def read_mfc_header(path) -> dict:
-    """The metadata of a compressed motion file (checksum and header fields verified, samples not decoded)."""
+    """The metadata of a compressed motion file (checksum and header fields verified, samples not decoded).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A ``.mfc`` file.
+
+    Returns
+    -------
+    dict
+        ``format`` (``"mfc"``), ``path``, ``n_frames``, ``rate`` (Hz), ``n_joints``, ``joints``, ``duration``
+        and ``start`` (s), ``codec``, ``codec_version``, ``tolerance``, ``max_error`` and ``skeleton_height``
+        (length unit), ``nbytes`` (the file's size), ``name``; ``unit`` and ``up_axis`` when the stream has them.
+
+    Raises
+    ------
+    FormatError
+        For a file that cannot be read or is not an intact stream, naming ``path`` and the byte offset.
+    """
     from mocapflow.io.codec import read_header
 
     data = _bytes(path)
@@ -58,7 +86,27 @@ def read_mfc_header(path) -> dict:
 
 
 def read_mfc(path, **opts) -> Recording:
-    """Decode a compressed motion file into a :class:`Recording` with its motion."""
+    """Decode a compressed motion file into a :class:`Recording` with its motion.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A ``.mfc`` file.
+    **opts
+        None are taken (:func:`mocapflow.io.read` passes its options through).
+
+    Returns
+    -------
+    Recording
+        The decoded motion, and the metadata of :func:`read_mfc_header`.
+
+    Raises
+    ------
+    ParameterError
+        For any option.
+    FormatError
+        For a file that cannot be read or is not an intact stream, naming ``path`` and the byte offset.
+    """
     from mocapflow.io.codec import decode_motion
 
     if opts:
@@ -72,7 +120,19 @@ def read_mfc(path, **opts) -> Recording:
 
 
 def header_lines(meta: dict) -> list[str]:
-    """The compressed-stream lines ``mocapflow info`` prints for a ``.mfc`` file's metadata."""
+    """The compressed-stream lines ``mocapflow info`` prints for a ``.mfc`` file's metadata.
+
+    Parameters
+    ----------
+    meta : dict
+        The metadata of :func:`read_mfc_header`.
+
+    Returns
+    -------
+    list of str
+        Two lines: the codec, its version and the bytes per joint per second; the tolerance and the
+        measured error (and their share of the skeleton height when it has one).
+    """
     unit = f" {meta['unit']}" if meta.get("unit") else ""
     per = meta["nbytes"] / max(meta["n_joints"], 1) / max(meta["n_frames"] / meta["rate"], 1e-12)
     tol = (f"Tolerance: {meta['tolerance']:.6g}{unit} (world space, joints and end sites); "
