@@ -398,17 +398,20 @@ class DaskExecutor(Executor):
         """The waiting first jobs the next task runs (under the lock), maybe none yet: one alone until a task
         has returned, else the :meth:`_batchable` ones at the head of the queue, as many as make
         :attr:`task_s` seconds at the time a job has taken so far (at most :attr:`batch`), and no more than
-        the queue spread over all the worker threads (so that the last items of a run end together). Fewer
+        the queue spread over all the worker threads, down to half of :attr:`task_s` (so that the last
+        items of a run end together, without a tail of tasks too short to be worth their round trip). Fewer
         wait for :attr:`linger` seconds since the queue last moved (the scheduler admits items as others
         end, so they come a few at a time)."""
         pending = self._pending
         if self._per_call is None or not self._batchable(pending[0][0]):
             self._moved = now
             return [pending.popleft()]
-        full = min(self.batch, max(1, round(self.task_s / max(self._per_call, 1e-4))))
-        size = min(full, -(-len(pending) // self.capacity))  # the last items spread over all the workers
+        per_call = max(self._per_call, 1e-4)
+        full = min(self.batch, max(1, round(self.task_s / per_call)))
+        # the last items spread over all the workers, in tasks of half the full time at least
+        size = min(full, max(round(self.task_s / 2 / per_call), -(-len(pending) // self.capacity)))
         ready = 0
-        while ready < size and self._batchable(pending[ready][0]):
+        while ready < size and ready < len(pending) and self._batchable(pending[ready][0]):
             ready += 1
         if ready < full and now - self._moved < self.linger:
             return []
@@ -490,10 +493,11 @@ class DaskExecutor(Executor):
 
     def _timed_call(self, seconds: float, calls: int) -> None:
         """Note that a task of ``calls`` first jobs took ``seconds`` of its worker's time (the running mean of a
-        job's time, which sizes the next tasks)."""
-        per_call = seconds / calls
+        job's time, which sizes the next tasks; a task of four or more replaces it, as the first item of a
+        worker may have paid its imports)."""
+        per_call, weight = seconds / calls, min(1.0, 0.3 * calls)  # a task of several says more than one of one
         with self._lock:
-            self._per_call = per_call if self._per_call is None else 0.7 * self._per_call + 0.3 * per_call
+            self._per_call = per_call if self._per_call is None else (1 - weight) * self._per_call + weight * per_call
 
     def _done(self, call: JobCall, job: Any, status: Any, upstream: tuple, first: bool) -> None:
         with self._lock:
