@@ -8,7 +8,8 @@
    every frame moving (pan) or scaling (zoom, 0.7x to 1.3x) the viewport, timed by
    ``requestAnimationFrame``; frames per second from the mean frame time (target >= 50),
    with the 95th percentile frame time. At that zoom nodes are drawn simplified (``web/src/lod.ts``:
-   their titles alone, re-laid out as the zoom crosses its steps). The peers, measured in the same
+   their titles alone, re-laid out as the zoom crosses its steps; ``NodeView.LodSteps``: one store selector for all
+   nodes), and the wires one SVG layer (``web/src/edges.tsx``, below a zoom of 0.25). The peers, measured in the same
    page and run: the same pan and zoom of a 100-node graph (10 chains of 10) and of an empty canvas
    (what the editor costs without nodes), and a blank page's animation frames (what the browser
    and machine can do at that moment).

@@ -5,7 +5,8 @@ Checked where a person sees it: at the "fit" zoom of the paper's Table 1 graph (
 graph, and over a sweep of zooms: every node simplified, pin names and summaries not drawn, pins still drawn,
 each title's font on screen >= 9 px, its lines inside the node's box and drawn on top there (hit-tested),
 light text pixels on the box in a screenshot; boxes too small for a legible line show no text; zooming in
-gives the full node back; at the 1000-node graph's fit zoom, boxes without scraps of titles.
+gives the full node back; at the 1000-node graph's fit zoom, boxes without scraps of titles. Far out (below
+edges.tsx's EDGES_ZOOM) the wires are one layer on React Flow's own curves, following a moved node.
 """
 
 from __future__ import annotations
@@ -228,3 +229,40 @@ def test_a_1000_node_graph_at_fit_zoom_is_boxes_without_cut_scraps(page):
     got = seen(page)
     assert got["zoom"] < 0.2 and len(got["nodes"]) == 1000, got["zoom"]
     check_titles(got["nodes"], titles_of(page))  # a 27 px wide box holds 3 letters: no "Bu…" drawn
+
+
+RF_WIRES = "() => [...document.querySelectorAll('.react-flow__edge-path')].map((p) => p.getAttribute('d')).sort()"
+FAR_WIRES = """() => [...document.querySelectorAll('.react-flow__viewport [data-testid=far-edges] path')]
+  .flatMap((p) => p.getAttribute('d').split(/ (?=M)/)).sort()"""
+
+
+def far_wires(page, before: list[str] | None = None) -> list[str]:
+    """The far-zoom layer's wires (one SVG path per colour, split into one ``d`` per wire), once drawn (and not
+    ``before``)."""
+    page.wait_for_function(f"(before) => {{ const w = ({FAR_WIRES})(); return w.length > 0 "
+                           "&& JSON.stringify(w) !== JSON.stringify(before); }", arg=before)
+    return page.evaluate(FAR_WIRES)
+
+
+def test_far_out_the_wires_are_one_layer_drawn_where_react_flow_draws_them(page):
+    graph = chains(10, 10)
+    open_graph(page, graph)
+    set_zoom(page, 0.3)  # above edges.tsx's EDGES_ZOOM: React Flow's own edges
+    wait_lod(page, True)
+    page.wait_for_function("() => document.querySelectorAll('.react-flow__edge-path').length === 90")
+    near = page.evaluate(RF_WIRES)
+    assert page.get_by_test_id("far-edges").count() == 0
+    set_zoom(page, 0.2)  # below it: React Flow's edges hidden, every wire in the layer, on the same curve
+    far = far_wires(page)
+    assert page.locator(".react-flow__edge").count() == 0
+    assert far == near and len(set(far)) == 90
+    assert page.locator("[data-testid=far-edges] path").count() == 1  # all 90 wires have one type: one path
+    # a node moved while far out takes its wires along (the layer follows the document)
+    graph["nodes"]["n3_4"]["ui"]["pos"] = [4 * 260, 3 * 120 + 50]
+    page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", graph)
+    set_zoom(page, 0.2)
+    moved = far_wires(page, far)
+    assert len(set(moved) - set(far)) == 2  # the wire into n3_4 and the one out of it
+    set_zoom(page, 0.3)
+    page.wait_for_function("() => document.querySelectorAll('.react-flow__edge-path').length === 90")
+    assert page.evaluate(RF_WIRES) == moved

@@ -9,7 +9,7 @@ import "@xyflow/react/dist/style.css";
 import { type GraphDoc, getLevel, posOf, setLevel, withPositions } from "./doc";
 import { toggleBypass, toggleMute, unmutedTargets, withoutBypassed } from "./bypass";
 import type { FlowEdgeData } from "./connect";
-import { NodeView, NoteView, EditorContext, type CanvasNode, type EditorCtx } from "./NodeView";
+import { LodSteps, NodeView, NoteView, EditorContext, type CanvasNode, type EditorCtx } from "./NodeView";
 import { Palette, QuickAdd, OpenDialog, PromptDialog, DND_TYPE } from "./Panels";
 import { runStore, timeCursor } from "./runStore";
 import { wsStats } from "./api";
@@ -24,6 +24,7 @@ import { useShortcuts } from "./hooks/useShortcuts";
 import { useWiring } from "./hooks/useWiring";
 import { Toolbar } from "./components/Toolbar";
 import { Grid } from "./components/Grid";
+import { FarEdges, useFarEdges } from "./edges";
 import { Breadcrumb } from "./components/Breadcrumb";
 import { SidePanel } from "./components/SidePanel";
 import { BottomPanel } from "./components/BottomPanel";
@@ -64,6 +65,7 @@ function Editor() {
   const { problems, setProblems, invalidSettings } = useValidation(doc, specs, !!catalog);
   const proj = useFlowProjection(doc, levelPath, specs, problems, selectedRef);
   const { rfNodes, setRfNodes, rfEdges, setRfEdges, level, prefix, endpointOf } = proj;
+  const [flowEdges, farEdges] = useFarEdges(rfEdges); // far out, the wires are drawn by FarEdges
   const edit = useEditing(hist, levelPath, specs, setStatus, select);
   const runs = useRun(setStatus, setProblems);
   const { run } = runs;
@@ -342,28 +344,31 @@ function Editor() {
               <button className="small" data-testid="toggle-side" onClick={() => toggle("sideOpen")} title="show or hide the settings">settings {L.sideOpen ? "▶" : "◀"}</button>
             </div>
             <div className="canvas" ref={wrapper} data-testid="canvas" onDragOver={(e) => { e.preventDefault(); e.dataTransfer.dropEffect = "copy"; }} onDrop={onDrop} onDoubleClick={onDoubleClick}>
-              <ReactFlow<CanvasNode, FlowEdge>
-                nodes={rfNodes} edges={rfEdges} nodeTypes={nodeTypes}
-                onNodesChange={onNodesChange} onEdgesChange={onEdgesChange} onNodeDragStop={onNodeDragStop}
-                onConnect={onConnect} onConnectStart={onConnectStart} onConnectEnd={onConnectEnd} isValidConnection={isValidConnection}
-                onNodeDoubleClick={onNodeDoubleClick} onPaneContextMenu={onPaneContextMenu} onNodeContextMenu={onNodeContextMenu} onEdgeContextMenu={onEdgeContextMenu}
-                onMove={(_, vp) => {
-                  // far out, pin names and summaries are unreadable: drop them (cheaper panning), and pins grow to stay grabbable
-                  const el = wrapper.current;
-                  if (!el) return;
-                  const far = vp.zoom < 0.45, vfar = vp.zoom < 0.25; // at 0.25, 12 px text is 3 px: not drawn either
-                  if (el.classList.contains("far") !== far) el.classList.toggle("far", far);
-                  if (el.classList.contains("vfar") !== vfar) el.classList.toggle("vfar", vfar);
-                  const hs = Math.min(3, Math.max(1, 0.8 / vp.zoom)).toFixed(1);
-                  if (el.style.getPropertyValue("--hs") !== hs) el.style.setProperty("--hs", hs); // restyles every pin: only on a change
-                }}
-                deleteKeyCode={null} selectionKeyCode="Shift" multiSelectionKeyCode={["Meta", "Control"]} zoomOnDoubleClick={false}
-                connectOnClick={false} minZoom={0.05} maxZoom={3} proOptions={{ hideAttribution: true }} colorMode="dark"
-              >
-                <Grid />
-                <Controls />
-                {L.minimap && <MiniMap pannable zoomable />}
-              </ReactFlow>
+              <LodSteps>
+                <ReactFlow<CanvasNode, FlowEdge>
+                  nodes={rfNodes} edges={flowEdges} nodeTypes={nodeTypes}
+                  onNodesChange={onNodesChange} onEdgesChange={onEdgesChange} onNodeDragStop={onNodeDragStop}
+                  onConnect={onConnect} onConnectStart={onConnectStart} onConnectEnd={onConnectEnd} isValidConnection={isValidConnection}
+                  onNodeDoubleClick={onNodeDoubleClick} onPaneContextMenu={onPaneContextMenu} onNodeContextMenu={onNodeContextMenu} onEdgeContextMenu={onEdgeContextMenu}
+                  onMove={(_, vp) => {
+                    // far out, pin names and summaries are unreadable: drop them (cheaper panning), and pins grow to stay grabbable
+                    const el = wrapper.current;
+                    if (!el) return;
+                    const far = vp.zoom < 0.45, vfar = vp.zoom < 0.25; // at 0.25, 12 px text is 3 px: not drawn either
+                    if (el.classList.contains("far") !== far) el.classList.toggle("far", far);
+                    if (el.classList.contains("vfar") !== vfar) el.classList.toggle("vfar", vfar);
+                    const hs = Math.min(3, Math.max(1, 0.8 / vp.zoom)).toFixed(1);
+                    if (el.style.getPropertyValue("--hs") !== hs) el.style.setProperty("--hs", hs); // restyles every pin: only on a change
+                  }}
+                  deleteKeyCode={null} selectionKeyCode="Shift" multiSelectionKeyCode={["Meta", "Control"]} zoomOnDoubleClick={false}
+                  connectOnClick={false} minZoom={0.05} maxZoom={3} proOptions={{ hideAttribution: true }} colorMode="dark"
+                >
+                  <Grid />
+                  {farEdges && <FarEdges edges={rfEdges} />}
+                  <Controls />
+                  {L.minimap && <MiniMap pannable zoomable />}
+                </ReactFlow>
+              </LodSteps>
               {quick && catalog && (
                 <QuickAdd specs={quickSpecs} x={Math.min(quick.x, (wrapper.current?.clientWidth ?? 600) - 290)} y={Math.min(quick.y, Math.max(0, (wrapper.current?.clientHeight ?? 400) - 300))}
                   title={quick.wire ? `nodes that take ${quick.wire.type.replace(/mocapflow\./g, "")}` : undefined}

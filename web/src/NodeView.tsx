@@ -1,10 +1,10 @@
-import { createContext, memo, useContext, useEffect, useMemo, useState } from "react";
+import { createContext, memo, useContext, useEffect, useMemo, useState, type ReactNode } from "react";
 import { Handle, NodeResizer, Position, useStore, type NodeProps, type Node } from "@xyflow/react";
 import type { NodeEntry, Pin, Assignable } from "./doc";
 import { isAssignable } from "./doc";
 import { shortType, typeColor } from "./colors";
 import { badgeText, useNodeRunState } from "./runStore";
-import { LOD_ZOOM, lodStep, lodTitle } from "./lod";
+import { lodStep, lodTitle } from "./lod";
 import "./lod.css";
 
 export interface Connecting { dir: "out" | "in"; type: string; node: string; pin: string }
@@ -54,9 +54,21 @@ function compat(ctx: EditorCtx, nodeId: string, pin: Pin, dir: "in" | "out"): ""
 /** ``text`` cut to ``n`` characters with an ellipsis: a node clips nothing (see styles.css), so long words are cut here. */
 export function shorten(text: string, n: number): string { return text.length > n ? text.slice(0, n - 1) + "…" : text; }
 
+const LodStepContext = createContext(0);
+const FarContext = createContext(false);
+
+/**
+ * The canvas's zoom step (lod.ts lodStep) for the nodes in ``children``, read from React Flow's store by one selector
+ * (a selector per node would run a thousand times on each frame of a pan); nodes re-render as it changes only.
+ */
+export function LodSteps({ children }: { children: ReactNode }) {
+  const step = useStore((s) => lodStep(s.transform[2]));
+  return <FarContext.Provider value={step > 0}><LodStepContext.Provider value={step}>{children}</LodStepContext.Provider></FarContext.Provider>;
+}
+
 /** A simplified node's title over its ``width`` x ``height`` box (flow px), laid out anew at each zoom step only. */
 const LodTitleView = memo(function LodTitleView({ id, title, width, height }: { id: string; title: string; width: number; height: number }) {
-  const step = useStore((s) => lodStep(s.transform[2]));
+  const step = useContext(LodStepContext);
   const lod = useMemo(() => (step > 0 ? lodTitle(title, width, height, step) : null), [step, title, width, height]);
   return (
     <div className="mf-lod-title" data-testid={`lod-title-${id}`} title={title} style={lod ? { fontSize: lod.font } : undefined}>
@@ -68,8 +80,7 @@ const LodTitleView = memo(function LodTitleView({ id, title, width, height }: { 
 function NodeViewImpl({ id, data, selected, width, height }: NodeProps<FlowNode>) {
   const ctx = useContext(EditorContext);
   const run = useNodeRunState(ctx.prefix + id);
-  // level of detail (lod.ts): simplified below LOD_ZOOM (a selector run on every frame of a pan: keep it cheap)
-  const far = useStore((s) => s.transform[2] < LOD_ZOOM);
+  const far = useContext(FarContext); // level of detail (lod.ts): simplified below LOD_ZOOM
   const isGroup = !!data.entry.group;
   const boundary = data.boundary;
   const rows = Math.max(data.inputs.length, data.outputs.length);

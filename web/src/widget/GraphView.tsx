@@ -7,7 +7,7 @@ import { ReactFlow, ReactFlowProvider, Controls, applyNodeChanges, useReactFlow,
 import "@xyflow/react/dist/style.css";
 import type { NodeSpec, Problem, RunEvent } from "../api";
 import { type GraphDoc, type SpecMap, layoutAll } from "../doc";
-import { NodeView, NoteView, EditorContext, type CanvasNode, type EditorCtx } from "../NodeView";
+import { LodSteps, NodeView, NoteView, EditorContext, type CanvasNode, type EditorCtx } from "../NodeView";
 import { type FlowEdge, useFlowProjection } from "../hooks/useFlowProjection";
 import { Breadcrumb } from "../components/Breadcrumb";
 import { Grid } from "../components/Grid";
@@ -83,17 +83,19 @@ function Canvas({ payload, height }: { payload: GraphPayload; height: number }) 
       </div>
       <div className="canvas">
         <EditorContext.Provider value={ctx}>
-          <ReactFlow<CanvasNode, FlowEdge>
-            nodes={rfNodes} edges={rfEdges} nodeTypes={nodeTypes}
-            onNodesChange={(ch: NodeChange<CanvasNode>[]) => setRfNodes((ns) => applyNodeChanges(ch.filter((c) => c.type === "dimensions"), ns))}
-            nodesDraggable={false} nodesConnectable={false} elementsSelectable={false} edgesFocusable={false}
-            zoomOnScroll={false} preventScrolling={false} zoomOnDoubleClick={false} deleteKeyCode={null}
-            // a handler keeps the nodes under the pointer (badges click, groups open), though nothing is editable
-            onNodeClick={() => {}}
-            minZoom={0.05} maxZoom={3} proOptions={{ hideAttribution: true }} colorMode="dark">
-            <Grid />
-            <Controls showInteractive={false} />
-          </ReactFlow>
+          <LodSteps>
+            <ReactFlow<CanvasNode, FlowEdge>
+              nodes={rfNodes} edges={rfEdges} nodeTypes={nodeTypes}
+              onNodesChange={(ch: NodeChange<CanvasNode>[]) => setRfNodes((ns) => applyNodeChanges(ch.filter((c) => c.type === "dimensions"), ns))}
+              nodesDraggable={false} nodesConnectable={false} elementsSelectable={false} edgesFocusable={false}
+              zoomOnScroll={false} preventScrolling={false} zoomOnDoubleClick={false} deleteKeyCode={null}
+              // a handler keeps the nodes under the pointer (badges click, groups open), though nothing is editable
+              onNodeClick={() => {}}
+              minZoom={0.05} maxZoom={3} proOptions={{ hideAttribution: true }} colorMode="dark">
+              <Grid />
+              <Controls showInteractive={false} />
+            </ReactFlow>
+          </LodSteps>
         </EditorContext.Provider>
       </div>
       {error && (
