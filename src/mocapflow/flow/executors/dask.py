@@ -482,7 +482,13 @@ class DaskExecutor(Executor):
             for call, _ in live:
                 self._deliver(Outcome.failed(call.job_id, error, "".join(traceback.format_exception(exc))))
             return
-        seconds, outcomes = pickle.loads(data)
+        try:
+            seconds, outcomes = pickle.loads(data)
+        except Exception as exc:  # noqa: BLE001 - a value of a class this process cannot import: fail, not hang
+            for call, _ in live:
+                self._deliver(Outcome.failed(call.job_id, f"its outcome could not be read here: {type(exc).__name__}: "
+                                                          f"{exc}", "".join(traceback.format_exception(exc))))
+            return
         self._timed_call(seconds, len(taken))
         with self._lock:
             self.traffic["received"] += len(data)
