@@ -6,7 +6,8 @@ graph, and over a sweep of zooms: every node simplified, pin names and summaries
 each title's font on screen >= 9 px, its lines inside the node's box and drawn on top there (hit-tested),
 light text pixels on the box in a screenshot; boxes too small for a legible line show no text; zooming in
 gives the full node back; at the 1000-node graph's fit zoom, boxes without scraps of titles. Far out (below
-edges.tsx's EDGES_ZOOM) the wires are one layer on React Flow's own curves, following a moved node.
+edges.tsx's EDGES_ZOOM) the wires are one layer on React Flow's own curves, following a moved node, with the
+pins as squares on their handles, which come back, hit-tested, under the pointer.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from test_web_e2e import ARGS, CHROMIUM, FIRST_LOAD_MS, LOADED_MS, STATIC_INDEX,
 pytestmark = pytest.mark.timeout(300)
 W, H = 1280, 720
 LOD_ZOOM, LEGIBLE_PX, PAD_X, MIN_CHARS = 0.5, 9, 17, 4  # web/src/lod.ts
+EDGES_ZOOM = 0.25  # web/src/edges.tsx
 
 
 def chains(n_chains: int, chain: int) -> dict:
@@ -140,13 +142,14 @@ def light_share(page, box: list[float]) -> float:
     return float(np.mean(np.asarray(Image.open(io.BytesIO(png)).convert("L")) > 170))
 
 
-def check_titles(nodes: list[dict], titles: dict[str, str]) -> int:
-    """Assert what every simplified node shows; the number of nodes that show their whole title."""
+def check_titles(nodes: list[dict], titles: dict[str, str], zoom: float) -> int:
+    """Assert what every simplified node shows at ``zoom``; the number of nodes that show their whole title."""
     whole = 0
     for n in nodes:
         nid = n["id"].removeprefix("node-")
         assert n["lod"] and n["pinText"] == 0, n  # simplified: no pin names, summary or normal title drawn
-        assert n["handles"] >= 1, n  # the pins themselves stay (wires end there, they stay grabbable)
+        # the pins themselves stay (wires end there, they stay grabbable); below EDGES_ZOOM drawn by the wires' layer
+        assert n["handles"] >= 1 if zoom >= EDGES_ZOOM else n["handles"] == 0, n
         assert n["tooltip"] == titles[nid], n
         if not n["lines"]:  # only a box lower than a legible line, or too narrow for 4 characters, shows none
             top = LEGIBLE_PX * 2 ** 0.25  # the largest floor on screen (the coarsest zoom of a step)
@@ -178,7 +181,7 @@ def test_the_paper_graph_at_fit_zoom_shows_legible_titles(page):
     wait_lod(page, True)
     got = seen(page)
     assert got["zoom"] < LOD_ZOOM and len(got["nodes"]) == 32, got["zoom"]
-    whole = check_titles(got["nodes"], titles_of(page))
+    whole = check_titles(got["nodes"], titles_of(page), got["zoom"])
     assert whole >= 3, whole  # short titles ("Merge tables") whole, the others cut
     first = got["nodes"][0]
     assert light_share(page, first["box"]) > 0.04  # the title's light letters are on screen
@@ -204,7 +207,7 @@ def test_a_100_node_graph_is_legible_at_every_far_zoom(page, zoom):
                  and n["box"][2] <= c["x"] + c["width"] and n["box"][3] <= c["y"] + c["height"]]
     assert on_screen
     titles = titles_of(page)
-    whole = check_titles(on_screen, titles)
+    whole = check_titles(on_screen, titles, zoom)
     assert max(n["screenPx"] for n in on_screen) <= 4.2 * LEGIBLE_PX  # large, not a poster
     if zoom >= 0.2:
         assert sum(bool(n["lines"]) for n in on_screen) >= 0.6 * len(on_screen)
@@ -228,11 +231,11 @@ def test_a_1000_node_graph_at_fit_zoom_is_boxes_without_cut_scraps(page):
     wait_lod(page, True)
     got = seen(page)
     assert got["zoom"] < 0.2 and len(got["nodes"]) == 1000, got["zoom"]
-    check_titles(got["nodes"], titles_of(page))  # a 27 px wide box holds 3 letters: no "Bu…" drawn
+    check_titles(got["nodes"], titles_of(page), got["zoom"])  # a 27 px wide box holds 3 letters: no "Bu…" drawn
 
 
 RF_WIRES = "() => [...document.querySelectorAll('.react-flow__edge-path')].map((p) => p.getAttribute('d')).sort()"
-FAR_WIRES = """() => [...document.querySelectorAll('.react-flow__viewport [data-testid=far-edges] path')]
+FAR_WIRES = """() => [...document.querySelectorAll('.react-flow__viewport [data-testid=far-edges] > path')]
   .flatMap((p) => p.getAttribute('d').split(/ (?=M)/)).sort()"""
 
 
@@ -256,7 +259,26 @@ def test_far_out_the_wires_are_one_layer_drawn_where_react_flow_draws_them(page)
     far = far_wires(page)
     assert page.locator(".react-flow__edge").count() == 0
     assert far == near and len(set(far)) == 90
-    assert page.locator("[data-testid=far-edges] path").count() == 1  # all 90 wires have one type: one path
+    assert page.locator("[data-testid=far-edges] > path").count() == 1  # all 90 wires have one type: one path
+    # the pins too, one square each where its node's own (hidden) handle is, which comes back under the pointer
+    squares = page.evaluate("""() => [...document.querySelectorAll('.mf-far-pins path')].flatMap((p) => p.getAttribute('d').split('z')
+      .filter(Boolean).map((d) => { const [x, y] = d.slice(1).split(/[ h]/).map(Number); return [x + 17.5, y + 17.5]; }))""")
+    handles = page.locator(".mf-handle")
+    assert len(squares) == handles.count() >= 190  # every pin of the 100 nodes (some take two)
+    h = page.get_by_test_id("handle-n4_2-out-out")
+    assert h.evaluate("(e) => getComputedStyle(e).visibility") == "hidden"
+    vp = page.evaluate("() => window.__mocapflow.rf.getViewport()")
+    box = h.bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    canvas = page.locator(".react-flow").bounding_box()
+    assert min(abs((canvas["x"] + vp["x"] + sx * vp["zoom"]) - cx) + abs((canvas["y"] + vp["y"] + sy * vp["zoom"]) - cy)
+               for sx, sy in squares) < 1.5  # a square drawn on the hidden handle's centre
+    node = page.get_by_test_id("node-n4_2").bounding_box()
+    page.mouse.move(node["x"] + node["width"] / 2, node["y"] + node["height"] / 2)
+    page.mouse.move(cx, cy)
+    page.wait_for_function("(e) => getComputedStyle(e).visibility === 'visible'", arg=h.element_handle())
+    assert page.evaluate("([x, y]) => document.elementFromPoint(x, y).dataset.testid", [cx, cy]) == "handle-n4_2-out-out"
+    page.mouse.move(5, 5)
     # a node moved while far out takes its wires along (the layer follows the document)
     graph["nodes"]["n3_4"]["ui"]["pos"] = [4 * 260, 3 * 120 + 50]
     page.evaluate("(d) => window.__mocapflow.openDoc(d, null)", graph)

@@ -24,7 +24,7 @@ import { useShortcuts } from "./hooks/useShortcuts";
 import { useWiring } from "./hooks/useWiring";
 import { Toolbar } from "./components/Toolbar";
 import { Grid } from "./components/Grid";
-import { FarEdges, useFarEdges } from "./edges";
+import { EDGES_ZOOM, FarEdges, useFarEdges } from "./edges";
 import { Breadcrumb } from "./components/Breadcrumb";
 import { SidePanel } from "./components/SidePanel";
 import { BottomPanel } from "./components/BottomPanel";
@@ -354,7 +354,7 @@ function Editor() {
                     // far out, pin names and summaries are unreadable: drop them (cheaper panning), and pins grow to stay grabbable
                     const el = wrapper.current;
                     if (!el) return;
-                    const far = vp.zoom < 0.45, vfar = vp.zoom < 0.25; // at 0.25, 12 px text is 3 px: not drawn either
+                    const far = vp.zoom < 0.45, vfar = vp.zoom < EDGES_ZOOM; // at 0.25, 12 px text is 3 px: not drawn either (and pins and wires by edges.tsx)
                     if (el.classList.contains("far") !== far) el.classList.toggle("far", far);
                     if (el.classList.contains("vfar") !== vfar) el.classList.toggle("vfar", vfar);
                     const hs = Math.min(3, Math.max(1, 0.8 / vp.zoom)).toFixed(1);
