@@ -7,7 +7,7 @@ each title's font on screen >= 9 px, its lines inside the node's box and drawn o
 light text pixels on the box in a screenshot; boxes too small for a legible line show no text; zooming in
 gives the full node back; at the 1000-node graph's fit zoom, boxes without scraps of titles. Far out (below
 edges.tsx's EDGES_ZOOM) the wires are one layer on React Flow's own curves, following a moved node, with the
-pins as squares on their handles, which come back, hit-tested, under the pointer.
+pins as squares on their handles, which come back, hit-tested, under the pointer and while a wire is drawn.
 """
 
 from __future__ import annotations
@@ -288,3 +288,27 @@ def test_far_out_the_wires_are_one_layer_drawn_where_react_flow_draws_them(page)
     set_zoom(page, 0.3)
     page.wait_for_function("() => document.querySelectorAll('.react-flow__edge-path').length === 90")
     assert page.evaluate(RF_WIRES) == moved
+
+
+def test_far_out_a_wire_is_drawn_from_a_hidden_pin_to_another(page):
+    graph = chains(10, 10)
+    open_graph(page, graph)
+    set_zoom(page, 0.2)
+    far_wires(page)
+    src, dst = page.get_by_test_id("handle-n4_2-out-out"), page.get_by_test_id("handle-n6_3-in-motion")
+    node = page.get_by_test_id("node-n4_2").bounding_box()
+    page.mouse.move(node["x"] + node["width"] / 2, node["y"] + node["height"] / 2)  # over the node: its pins come back
+    page.wait_for_function("(e) => getComputedStyle(e).visibility === 'visible'", arg=src.element_handle())
+    a, b = src.bounding_box(), dst.bounding_box()
+    page.mouse.move(a["x"] + a["width"] / 2, a["y"] + a["height"] / 2)
+    page.mouse.down()
+    page.mouse.move(b["x"] + b["width"] / 2, b["y"] + b["height"] / 2 + 3, steps=8)
+    # while the wire is drawn, every pin is drawn by its node again, saying whether it takes the wire
+    assert dst.evaluate("(e) => getComputedStyle(e).visibility") == "visible"
+    assert "compatible" in (dst.get_attribute("class") or "")
+    page.mouse.move(b["x"] + b["width"] / 2, b["y"] + b["height"] / 2, steps=2)
+    page.mouse.up()
+    page.wait_for_function("""() => window.__mocapflow.getDoc().edges.some((e) => e.from.node === 'n4_2' && e.to.node === 'n6_3')""")
+    page.mouse.move(5, 5)  # off the node: hidden again, drawn by the layer (with the new wire)
+    page.wait_for_function("(e) => getComputedStyle(e).visibility === 'hidden'", arg=dst.element_handle())
+    assert page.locator(".react-flow__edge").count() == 0
