@@ -14,7 +14,8 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 from mocapflow.atomic import atomic_path, atomic_write
 from mocapflow.data.registry import register_type
@@ -26,8 +27,14 @@ __all__ = ["Table", "TABLE_FORMATS"]
 TABLE_FORMATS = (".csv", ".jsonl", ".parquet")
 
 
+_PLAIN = frozenset({bool, int, float, str, type(None)})
+"""The cell types kept as they are (checked by exact type first: most cells are one of them)."""
+
+
 def _scalar(value: Any) -> Any:
     """A JSON/CSV-friendly scalar: numpy scalars become Python ones."""
+    if type(value) in _PLAIN:
+        return value
     if hasattr(value, "item") and getattr(value, "shape", None) == ():
         value = value.item()
     if value is None or isinstance(value, (bool, int, float, str)):
@@ -68,13 +75,16 @@ class Table:
         ParameterError
             A row that is not a mapping or a cell that is not a scalar (number, text, bool or ``None``).
         """
+        known = set(self.columns)
         for row in rows:
             if not isinstance(row, Mapping):
                 raise ParameterError(f"a table row must be a mapping of column -> value, got {type(row).__name__}")
             clean = {str(k): _scalar(v) for k, v in row.items()}
-            for k in clean:
-                if k not in self.columns:
-                    self.columns.append(k)
+            if not known.issuperset(clean):
+                for k in clean:
+                    if k not in known:
+                        known.add(k)
+                        self.columns.append(k)
             self.rows.append(clean)
         return self
 
