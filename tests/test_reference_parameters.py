@@ -1,5 +1,5 @@
-"""numpydoc Parameters sections: in the modules held to it, every public function or method that takes
-parameters names each of them under ``Parameters`` (issue 31, item 6).
+"""numpydoc Parameters sections: in every module of mocapflow and of the gait plug-in, every public function
+or method that takes parameters names each of them under ``Parameters`` (issue 31, item 6).
 
 The public names are those of tests/test_reference.py (``__all__``, else what a module defines without a
 leading ``_``; a public class's own public methods). ``self``, ``cls``, ``*args`` and ``**kwargs`` are not
@@ -12,9 +12,8 @@ context parameter is supplied by the engine. Their reference is the node page (d
 renders the whole docstring above the pin and setting tables: a Parameters section there would say the
 same twice, and the help text is also what the editor shows.
 
-Not every module is held yet (most of the package was written before this rule): :data:`HELD` lists the
-ones that are, and a module joins it when its functions are documented, so the list only grows. The
-walk's own behaviour is tested on a module made for it.
+The modules are tests/test_reference.py's walk (a new module is held the day it is written). The walk's
+own behaviour is tested on a module made for it.
 """
 
 from __future__ import annotations
@@ -29,44 +28,6 @@ from mocapflow.flow.spec import NodeSpec
 from test_reference import _members, _modules, _public
 
 numpydoc = pytest.importorskip("numpydoc.docscrape")
-
-HELD = frozenset({
-    "mocapflow.analysis", "mocapflow.analysis.auto_denoising", "mocapflow.analysis.noise", "mocapflow.analysis.spline",
-    "mocapflow.cli.experiment", "mocapflow.cli.plugins", "mocapflow.data", "mocapflow.data.events",
-    "mocapflow.data.frames", "mocapflow.display", "mocapflow.display.figures", "mocapflow.display.flow",
-    "mocapflow.display.optional", "mocapflow.display.previews", "mocapflow.display.render", "mocapflow.display.still",
-    "mocapflow.display.summary", "mocapflow.display.widget", "mocapflow.errors", "mocapflow.experiments",
-    "mocapflow.flow", "mocapflow.io.dataset", "mocapflow.server", "mocapflow.server.api_runs",
-    "mocapflow.server.static", "mocapflow_gait.model", "mocapflow_gait.report", "mocapflow.quaternion",
-    "mocapflow.lifting", "mocapflow.data.channel", "mocapflow.data.motion", "mocapflow.data.markers",
-    "mocapflow.data.table", "mocapflow.registry", "mocapflow.flow.graph", "mocapflow.flow.spec",
-    "mocapflow.data.analogs", "mocapflow.data.axes", "mocapflow.data.checks", "mocapflow.data.params",
-    "mocapflow.data.recording", "mocapflow.data.registry", "mocapflow.data.skeleton", "mocapflow.data.wavelets",
-    "mocapflow.io", "mocapflow.plugins", "mocapflow.flow.cache", "mocapflow.flow.fileformat",
-    "mocapflow.analysis.distance", "mocapflow.analysis.compression", "mocapflow.analysis.denoising",
-    "mocapflow.analysis.baselines", "mocapflow.analysis.figures", "mocapflow.analysis.auto_baselines",
-    "mocapflow", "mocapflow.session", "mocapflow.atomic", "mocapflow.samples", "mocapflow.native",
-    "mocapflow.experiments.markdown", "mocapflow.experiments.paper", "mocapflow.experiments.graphs",
-    "mocapflow.experiments.auto_denoising", "mocapflow.flow.catalog", "mocapflow.flow.context",
-    "mocapflow.flow.events", "mocapflow.flow.types", "mocapflow.io.bvh", "mocapflow.io.c3d", "mocapflow.io.opensim",
-    "mocapflow.io.amc", "mocapflow.io.csv", "mocapflow.io.c3d_parameters", "mocapflow.io.sources",
-    "mocapflow_gait.reference", "mocapflow_gait.cycles", "mocapflow_gait.eventfile", "mocapflow_gait.markersets",
-    "mocapflow_gait.preview", "mocapflow_gait.spatiotemporal", "mocapflow_gait.variables", "mocapflow_gait.session",
-    "mocapflow_gait", "mocapflow_gait.cli", "mocapflow.nodes",
-    "mocapflow.nodes.codec", "mocapflow.nodes.conditioning", "mocapflow.nodes.convert", "mocapflow.nodes.lifting",
-    "mocapflow.nodes.measures", "mocapflow.nodes.noise", "mocapflow.nodes.select", "mocapflow.nodes.sinks",
-    "mocapflow.nodes.smoothing", "mocapflow.nodes.sources", "mocapflow_gait.nodes", "mocapflow_gait.session_nodes",
-    "mocapflow.flow.executors", "mocapflow.flow.executors.base", "mocapflow.flow.executors.inline",
-    "mocapflow.flow.executors.processes", "mocapflow.flow.executors.threads", "mocapflow.flow.fusion",
-    "mocapflow.flow.parts", "mocapflow.flow.plan", "mocapflow.flow.run",
-    "mocapflow.server.api_catalog", "mocapflow.server.api_graphs", "mocapflow.server.errors",
-    "mocapflow.server.plugins", "mocapflow.server.security", "mocapflow.server.tally", "mocapflow.server.uploads",
-    "mocapflow.server.workspace", "mocapflow.analysis.filters", "mocapflow.analysis.gapfill", "mocapflow_gait.detect",
-    "mocapflow_gait.evaluation", "mocapflow.cli", "mocapflow.cli.compress", "mocapflow.cli.demo", "mocapflow.cli.info",
-    "mocapflow.cli.run", "mocapflow.cli.serve", "mocapflow.io.c3d_transcode", "mocapflow.experiments.codec_curve",
-    "mocapflow.io.codec", "mocapflow.io.codec_format", "mocapflow.io.codec_names", "mocapflow.io.mfc",
-})
-"""The modules whose public functions and methods document every parameter."""
 
 
 def _parameters(fn) -> list[str]:
@@ -119,10 +80,10 @@ def undocumented_parameters(modules) -> list[str]:
     return sorted(missing)
 
 
-def test_the_held_modules_document_every_parameter():
-    modules = {m.__name__: m for m in _modules()}
-    assert HELD <= set(modules), sorted(HELD - set(modules))
-    missing = undocumented_parameters([modules[name] for name in sorted(HELD)])
+def test_every_module_documents_every_parameter():
+    modules = _modules()
+    assert {"mocapflow", "mocapflow.flow.executors.dask", "mocapflow_gait.detect"} <= {m.__name__ for m in modules}
+    missing = undocumented_parameters(modules)
     assert not missing, f"{len(missing)} public functions with undocumented parameters:\n" + "\n".join(missing)
 
 

@@ -138,7 +138,18 @@ log = logging.getLogger("mocapflow.flow.execute")
 
 
 def item_source(value: Any) -> str | None:
-    """The trial an item came from: a recording's ``metadata`` path, URL or name, or a path itself."""
+    """The trial an item came from: a recording's ``metadata`` path, URL or name, or a path itself.
+
+    Parameters
+    ----------
+    value : object
+        An item's first value (a :class:`~mocapflow.Recording`, a file reference, a path, ...).
+
+    Returns
+    -------
+    str or None
+        The path, URL or name; ``None`` when ``value`` names no trial.
+    """
     meta = getattr(value, "metadata", None)
     if isinstance(meta, dict):
         for key in ("path", "url", "name"):

@@ -29,18 +29,63 @@ __all__ = ["sink_folder", "part_name", "write_part", "parts", "read", "listing"]
 
 
 def sink_folder(root: str | os.PathLike, sink: str) -> Path:
-    """The folder of ``sink``'s parts (its node path) in the dataset at ``root``."""
+    """The folder of ``sink``'s parts (its node path) in the dataset at ``root``.
+
+    Parameters
+    ----------
+    root : str or os.PathLike
+        The dataset's folder (``results.parquet``).
+    sink : str
+        The sink's node path (URL-quoted as the folder name).
+
+    Returns
+    -------
+    pathlib.Path
+    """
     return Path(root) / quote(sink, safe="")
 
 
 def part_name(first: int, last: int) -> str:
-    """The file name of the part of items ``first`` to ``last`` (both included)."""
+    """The file name of the part of items ``first`` to ``last`` (both included).
+
+    Parameters
+    ----------
+    first, last : int
+        The first and the last item of the part.
+
+    Returns
+    -------
+    str
+        ``part-<first>-<last>.parquet``, 8 digits each, so that the names sort in item order.
+    """
     return f"part-{first:08d}-{last:08d}.parquet"
 
 
 def write_part(table: Table, root: str | os.PathLike, sink: str, first: int, last: int) -> Path:
     """Write ``table`` (the rows of items ``first`` to ``last``) as one part of ``sink``, atomically
-    (a temporary file beside it, then a rename); its path."""
+    (a temporary file beside it, then a rename); its path.
+
+    Parameters
+    ----------
+    table : Table
+        The rows the sink collected of those items.
+    root : str or os.PathLike
+        The dataset's folder.
+    sink : str
+        The sink's node path.
+    first, last : int
+        The first and the last item of the part.
+
+    Returns
+    -------
+    pathlib.Path
+        The part written.
+
+    Raises
+    ------
+    ParameterError
+        Without pyarrow.
+    """
     try:
         import pyarrow.parquet as pq
     except ImportError:  # pragma: no cover - pyarrow is a dependency of the dataset output
@@ -53,6 +98,17 @@ def write_part(table: Table, root: str | os.PathLike, sink: str, first: int, las
 
 def parts(root: str | os.PathLike, sink: str | None = None) -> list[Path]:
     """The part files of ``sink`` (default: the dataset's only sink), in item order.
+
+    Parameters
+    ----------
+    root : str or os.PathLike
+        The dataset's folder.
+    sink : str, optional
+        The sink's node path; ``None``: the dataset's only sink.
+
+    Returns
+    -------
+    list of pathlib.Path
 
     Raises
     ------
@@ -76,8 +132,21 @@ def parts(root: str | os.PathLike, sink: str | None = None) -> list[Path]:
 def read(root: str | os.PathLike, sink: str | None = None) -> Table:
     """The rows of ``sink``'s parts as one table, in item order (columns a part lacks are ``None``).
 
+    Parameters
+    ----------
+    root : str or os.PathLike
+        The dataset's folder.
+    sink : str, optional
+        The sink's node path; ``None``: the dataset's only sink.
+
+    Returns
+    -------
+    Table
+
     Raises
     ------
+    ParameterError
+        As :func:`parts`.
     FormatError
         If a part is not a Parquet file.
     """
@@ -96,7 +165,19 @@ def read(root: str | os.PathLike, sink: str | None = None) -> Table:
 
 
 def listing(root: str | os.PathLike, sink: str) -> Table:
-    """One row per part of ``sink``: its ``file`` (path) and ``rows`` (from the Parquet footer, no rows read)."""
+    """One row per part of ``sink``: its ``file`` (path) and ``rows`` (from the Parquet footer, no rows read).
+
+    Parameters
+    ----------
+    root : str or os.PathLike
+        The dataset's folder.
+    sink : str
+        The sink's node path.
+
+    Returns
+    -------
+    Table
+    """
     import pyarrow.parquet as pq
 
     return Table({"file": str(path), "rows": pq.read_metadata(path).num_rows} for path in parts(root, sink))

@@ -55,11 +55,35 @@ def create_app(workspace: Path, token: str, host: str = "127.0.0.1", port: int =
     """The workbench ASGI app serving ``workspace`` to clients holding ``token`` at ``http://host:port``.
 
     The returned app is the FastAPI application wrapped in the :class:`Guard`
-    (token, Host, Origin, body size); the FastAPI app is its ``.app``. ``registry`` holds the
-    node types, data types, formats, visualisers and services it offers (default: the process's
-    default registry, with every installed plug-in). ``max_upload`` is the largest file (bytes) an
-    upload may have (:mod:`mocapflow.server.uploads`). Runs on the ``dask`` executor share one cluster for
-    the app's life: the Dask scheduler at ``scheduler``, or a ``LocalCluster`` started by the first of them.
+    (token, Host, Origin, body size); the FastAPI app is its ``.app``.
+
+    Parameters
+    ----------
+    workspace : pathlib.Path
+        The folder served (graphs, data, uploads).
+    token : str
+        The access token every ``/api`` request must carry.
+    host : str
+        The served address, for the ``Host`` and ``Origin`` checks.
+    port : int
+        The served port, for the same checks.
+    max_runs : int
+        Runs executing at once (more: 429).
+    keep_runs : int
+        Finished runs kept for their results.
+    registry : Registry, optional
+        The node types, data types, formats, visualisers and services it offers (default: the process's
+        default registry, with every installed plug-in).
+    max_upload : int
+        The largest file (bytes) an upload may have (:mod:`mocapflow.server.uploads`).
+    scheduler : str, optional
+        Runs on the ``dask`` executor share one cluster for the app's life: the Dask scheduler at this
+        address, or (``None``) a ``LocalCluster`` started by the first of them.
+
+    Returns
+    -------
+    Guard
+        The ASGI app.
     """
     registry = (registry if registry is not None else default_registry()).ensure_loaded()
     runs = RunRegistry(max_active=max_runs, keep=keep_runs, cluster=KeptCluster(scheduler))

@@ -53,7 +53,18 @@ MAX_NOTES = 2_000
 
 
 def event_dict(event: RunEvent) -> dict:
-    """A run event as the JSON object the WebSocket sends."""
+    """A run event as the JSON object the WebSocket sends.
+
+    Parameters
+    ----------
+    event : RunEvent
+        An event of a run's stream.
+
+    Returns
+    -------
+    dict
+        ``{"kind", "run_id", "node", "item", "time", "data"}``, JSON-able.
+    """
     return {"kind": event.kind, "run_id": event.run_id, "node": event.node, "item": event.item,
             "time": event.time, "data": jsonable(event.data)}
 
@@ -111,12 +122,24 @@ class RunRecord:
         return self.final_status
 
     def set_plan(self, plan: dict[str, list[str]]) -> None:
-        """The run's plan (:func:`plan_of`), before its first event."""
+        """The run's plan (:func:`plan_of`), before its first event.
+
+        Parameters
+        ----------
+        plan : dict of str to list of str
+            ``{"per_item", "once", "results"}`` node paths, as :func:`plan_of` gives them.
+        """
         self.plan = plan
         self.tally = RunTally(plan["per_item"])
 
     def on_event(self, event: RunEvent) -> None:
-        """Subscriber of the run's event stream (called in the engine's threads)."""
+        """Subscriber of the run's event stream (called in the engine's threads).
+
+        Parameters
+        ----------
+        event : RunEvent
+            The event, counted in the tally and kept while there is room.
+        """
         kind, note = event.kind, event.kind in NOTES
         with self._lock:
             self.count += 1
@@ -152,13 +175,39 @@ class RunRecord:
                 loop.call_soon_threadsafe(flag.set)
 
     def since(self, index: int) -> tuple[list[dict], bool]:
-        """The events kept from ``index`` on, and whether the run has ended."""
+        """The events kept from ``index`` on, and whether the run has ended.
+
+        Parameters
+        ----------
+        index : int
+            The number of kept events a client has seen.
+
+        Returns
+        -------
+        events : list of dict
+            As :func:`event_dict` gives them.
+        finished : bool
+        """
         with self._lock:
             return self.events[index:], self.finished
 
     def changes(self, version: int, note: int) -> tuple[dict[str, Any], list[dict], bool]:
         """The run's state changed after tally version ``version`` (:meth:`state`, only the nodes that
-        changed), the notes from ``note`` on, and whether the run has ended."""
+        changed), the notes from ``note`` on, and whether the run has ended.
+
+        Parameters
+        ----------
+        version : int
+            The tally version a client has (0: none).
+        note : int
+            The number of notes it has seen.
+
+        Returns
+        -------
+        state : dict
+        notes : list of dict
+        finished : bool
+        """
         with self._lock:
             return self._state(version), self.notes[note:], self.finished
 
@@ -188,7 +237,18 @@ class RunRecord:
 
     def to_dict(self, events: bool = True) -> dict[str, Any]:
         """The summary with the run's ``plan``, its aggregated ``state`` (:meth:`changes`), its ``notes``
-        and, with ``events``, the events kept."""
+        and, with ``events``, the events kept.
+
+        Parameters
+        ----------
+        events : bool
+            Include the kept events.
+
+        Returns
+        -------
+        dict
+            JSON-able.
+        """
         with self._lock:
             state, notes, kept = self._state(), list(self.notes), list(self.events) if events else None
         return {**self.summary(), "plan": self.plan, "state": state, "notes": notes,
@@ -212,6 +272,21 @@ class RunRecord:
 
         Results come from the run; another output of the run's graph from a run
         culled to its node (results from the cache), done once; 404 for no such output.
+
+        Parameters
+        ----------
+        output : str
+            ``"node.pin"``, node path and output pin.
+
+        Returns
+        -------
+        value : object
+        per_item : bool
+
+        Raises
+        ------
+        ApiError
+            404 for no such output.
         """
         result = self.result()
         output = self.graph.source_of(output)
@@ -230,12 +305,24 @@ class RunRecord:
             return self._extra[output]
 
     def listen(self, flag: asyncio.Event) -> None:
-        """Set ``flag`` (on the calling event loop) when the next events arrive."""
+        """Set ``flag`` (on the calling event loop) when the next events arrive.
+
+        Parameters
+        ----------
+        flag : asyncio.Event
+            Set from the engine's threads through the calling loop.
+        """
         with self._lock:
             self._listeners.add((asyncio.get_running_loop(), flag))
 
     def unlisten(self, flag: asyncio.Event) -> None:
-        """Stop setting ``flag`` on new events."""
+        """Stop setting ``flag`` on new events.
+
+        Parameters
+        ----------
+        flag : asyncio.Event
+            A flag given to :meth:`listen`.
+        """
         with self._lock:
             self._listeners = {(loop, f) for loop, f in self._listeners if f is not flag}
 
@@ -257,7 +344,26 @@ class RunRegistry:
 
     def start(self, graph: Graph, executor: str = "threads", targets: list[str] | None = None) -> RunRecord:
         """Start ``graph`` (already validated), only what the node paths ``targets`` need if given;
-        429 when ``max_active`` runs are executing."""
+        429 when ``max_active`` runs are executing.
+
+        Parameters
+        ----------
+        graph : Graph
+            The graph to run.
+        executor : {"inline", "threads", "processes", "dask"}
+            Where its jobs run (``"dask"``: on the registry's kept cluster).
+        targets : list of str, optional
+            Node paths; ``None``: every node.
+
+        Returns
+        -------
+        RunRecord
+
+        Raises
+        ------
+        ApiError
+            400 for an unknown executor, 429 when ``max_active`` runs are executing.
+        """
         if executor not in EXECUTORS:
             raise ApiError(400, f"executor must be one of {list(EXECUTORS)}, got {executor!r}")
         with self._lock:
@@ -284,7 +390,22 @@ class RunRegistry:
                 del self._runs[rid]
 
     def get(self, run_id: str) -> RunRecord:
-        """The record of ``run_id``; 404 if unknown or forgotten."""
+        """The record of ``run_id``; 404 if unknown or forgotten.
+
+        Parameters
+        ----------
+        run_id : str
+            The run's id.
+
+        Returns
+        -------
+        RunRecord
+
+        Raises
+        ------
+        ApiError
+            404 if unknown or forgotten.
+        """
         with self._lock:
             record = self._runs.get(run_id)
         if record is None:

@@ -157,7 +157,20 @@ the same settings in a Dask configuration file, ``docs/cluster.md``):
 
 def local_cluster(workers: int, retries: int = 1) -> Any:
     """A ``LocalCluster`` of ``workers`` single-threaded worker processes with :data:`LOCAL_CLUSTER_CONFIG`,
-    a worker's death rerunning its task ``retries`` times."""
+    a worker's death rerunning its task ``retries`` times.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes (one thread each).
+    retries : int, default 1
+        Times a task whose worker died is run again (Dask's ``allowed-failures``).
+
+    Returns
+    -------
+    distributed.LocalCluster
+        The started cluster; the caller closes it.
+    """
     import dask
     from distributed import LocalCluster
 
@@ -355,7 +368,18 @@ class DaskExecutor(Executor):
         self._client.register_plugin(plugin, name=f"mocapflow-setup-{hash(recipe) & 0xFFFFFFFF:08x}")
 
     def submit(self, call: JobCall) -> tuple:
-        """Take ``call``; its output values as promised :class:`Remote` ones."""
+        """Take ``call``; its output values as promised :class:`Remote` ones.
+
+        Parameters
+        ----------
+        call : JobCall
+            The job to run on the cluster.
+
+        Returns
+        -------
+        tuple of Remote
+            One promised value per output of the job, which later jobs may take as inputs.
+        """
         slot = _Slot()
         chained = any(type(v) is Remote for v in call.kwargs.values())
         with self._lock:
@@ -520,7 +544,18 @@ class DaskExecutor(Executor):
         self._deliver(outcome)
 
     def fetch(self, values: tuple) -> tuple:
-        """Bring the :class:`Remote` ones among ``values`` here from the cluster, in one gather."""
+        """Bring the :class:`Remote` ones among ``values`` here from the cluster, in one gather.
+
+        Parameters
+        ----------
+        values : tuple
+            Values, some of them :class:`Remote`.
+
+        Returns
+        -------
+        tuple
+            ``values`` with each :class:`Remote` replaced by the value it promised.
+        """
         remote = [v for v in values if type(v) is Remote]
         if not remote:
             return values
