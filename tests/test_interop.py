@@ -59,6 +59,26 @@ def test_table_round_trips_through_pandas_and_arrow(rows):
         assert got == want                       # ints with missing cells come back as equal floats
 
 
+_RAGGED = st.lists(st.dictionaries(st.sampled_from(["a", "b", "source", "x"]),
+                                   st.none() | st.booleans() | st.integers(-9, 9) | st.text(alphabet=',"\n ab', max_size=4),
+                                   min_size=1), max_size=6)
+
+
+@given(_RAGGED, _RAGGED, st.sampled_from([{}, {"source": "walk.c3d"}, {"source": "s", "p": 3}]))
+def test_table_extend_table_is_extend_of_with_columns(first, rows, columns):
+    import csv
+    import io as stdio
+
+    t = Table(rows)
+    fast = Table(first).extend_table(t, **columns)
+    plain = Table(first).extend(t.with_columns(**columns).rows if columns else t.rows)
+    assert fast.rows == plain.rows and fast.columns == plain.columns
+    assert all(a is not b for a, b in zip(fast.rows[len(first):], t.rows))          # copied, not shared
+    back = list(csv.reader(stdio.StringIO(fast.to_csv_text())))                       # one line per row, None empty
+    assert back[0] == fast.columns and len(back) == len(fast) + 1
+    assert back[1:] == [["" if r.get(k) is None else str(r[k]) for k in fast.columns] for r in fast.rows]
+
+
 def test_table_from_pandas_refuses_bad_input():
     with pytest.raises(ParameterError, match="needs a pandas DataFrame, got list"):
         Table.from_pandas([1, 2])

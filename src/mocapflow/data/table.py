@@ -88,6 +88,45 @@ class Table:
             self.rows.append(clean)
         return self
 
+    def extend_table(self, table: "Table", **values: Any) -> "Table":
+        """Append another table's rows, with constant columns ``values`` in front (a row's own cell wins),
+        as ``self.extend(table.with_columns(**values))`` does but without checking its cells again (a
+        table's cells are clean). Returns ``self``.
+
+        Parameters
+        ----------
+        table : Table
+            The rows to append (copied).
+        **values : scalar
+            Constant columns put in front of each row, e.g. a sweep's parameters.
+
+        Returns
+        -------
+        Table
+            ``self``.
+
+        Raises
+        ------
+        ParameterError
+            A value of ``values`` that is not a scalar.
+
+        Examples
+        --------
+        >>> t = Table([{"a": 1}]).extend_table(Table([{"b": 2}]), source="walk.c3d")
+        >>> t.rows, t.columns
+        ([{'a': 1}, {'source': 'walk.c3d', 'b': 2}], ['a', 'source', 'b'])
+        """
+        front = {str(k): _scalar(v) for k, v in values.items()}
+        if not table.rows:
+            return self
+        known = set(self.columns)
+        for k in [*front, *table.columns]:
+            if k not in known:
+                known.add(k)
+                self.columns.append(k)
+        self.rows.extend([{**front, **row} for row in table.rows] if front else [dict(row) for row in table.rows])
+        return self
+
     def with_columns(self, **values: Any) -> "Table":
         """A copy with constant columns added in front (e.g. the sweep's parameters)."""
         return Table({**{k: _scalar(v) for k, v in values.items()}, **row} for row in self.rows)
@@ -213,10 +252,10 @@ class Table:
     def to_csv_text(self) -> str:
         """The table as CSV text: a header of the columns, empty cells for ``None``."""
         buf = io.StringIO()
-        writer = csv.DictWriter(buf, fieldnames=self.columns, lineterminator="\n")
-        writer.writeheader()
-        for row in self.rows:
-            writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in self.columns})
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(self.columns)
+        columns = self.columns
+        writer.writerows([row.get(k) for k in columns] for row in self.rows)   # csv writes None as ""
         return buf.getvalue()
 
     def write(self, path: str | os.PathLike) -> Path:

@@ -81,7 +81,7 @@ class ResultsTable:
         columns = dict(params or {})
         if ctx.source is not None and "source" not in rows.columns and "source" not in columns:
             columns = {"source": ctx.source, **columns}
-        self.table.extend(rows.with_columns(**columns).rows if columns else rows.rows)
+        self.table.extend_table(rows, **columns)
 
     def result(self) -> Table:
         """The table of every item's rows, written to ``path`` first if one is set."""
