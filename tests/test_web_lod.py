@@ -16,8 +16,8 @@ import io
 
 import numpy as np
 import pytest
-from serving import served
-from test_web_e2e import ARGS, CHROMIUM, FIRST_LOAD_MS, LOADED_MS, STATIC_INDEX, frames, sync_api
+from test_web_e2e import FIRST_LOAD_MS, LOADED_MS, frames
+from test_web_workbench import browser, server  # noqa: F401 (fixtures: the workbench's server and chromium)
 
 pytestmark = pytest.mark.timeout(300)
 W, H = 1280, 720
@@ -40,25 +40,9 @@ def chains(n_chains: int, chain: int) -> dict:
             "edges": edges, "annotations": []}
 
 
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    if not STATIC_INDEX.is_file():
-        pytest.fail(f"the editor is not built ({STATIC_INDEX} missing): run 'make web'")
-    with served(tmp_path_factory.mktemp("workspace")) as (_, base, token):
-        yield base, token
-
-
-@pytest.fixture(scope="module")
-def browser(server):
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        yield b
-        b.close()
-
-
 @pytest.fixture
 def page(server, browser):
-    base, token = server
+    base, token, _ = server
     context = browser.new_context(viewport={"width": W, "height": H})
     pg = context.new_page()
     errors: list[str] = []

@@ -341,9 +341,14 @@ def _write(out: Path, rows: Table, seeds: int) -> str:
         md_table(header, table), "", _verdict(summary), "", _why(summary)])
 
 
+def _all_sigmas(summary, method: str):
+    """``method``'s summary row over all σ (``None`` if ``summary`` has none)."""
+    return next((r for r in summary if r["method"] == method and r["sigma_deg"] == "all"), None)
+
+
 def _verdict(summary: Table) -> str:
     """The issue's targets against what was measured, over all σ."""
-    row = next(r for r in summary if r["method"] == "auto_denoise" and r["sigma_deg"] == "all")
+    row = _all_sigmas(summary, "auto_denoise")
     checks = [(f"median {row['median']:.3f}", "≤ 0.90", row["median"] <= 0.90),
               (f"worst {row['worst']:.3f}", "≤ 1.10", row["worst"] <= 1.10),
               (f"no worse than the GCV spline (tangent) in {100 * row['no_worse_than_gcv']:.0f}% of cases", "≥ 80%",
@@ -356,8 +361,7 @@ def _verdict(summary: Table) -> str:
 
 def _why(summary: Table) -> str:
     """Why the targets :func:`_verdict` reports missed are missed, and what was tried (empty when all are met)."""
-    row = next(r for r in summary if r["method"] == "auto_denoise" and r["sigma_deg"] == "all")
-    gcv = next((r for r in summary if r["method"] == GCV_TANGENT and r["sigma_deg"] == "all"), None)
+    row, gcv = _all_sigmas(summary, "auto_denoise"), _all_sigmas(summary, GCV_TANGENT)
     if row["median"] <= 0.90 and row["no_worse_than_gcv"] >= 0.8:
         return ""
     spline = f" (the spline alone: median {gcv['median']:.3f}, worst {gcv['worst']:.3f})" if gcv else ""
