@@ -15,7 +15,8 @@ bundled and in ``../shared/data``, linked again under new names until there are 
   scheduling, no pickling and no driver, only the machine's cores running side by side.
 
 Each run is a fresh process, which keeps what ``mocapflow run --sinks-only`` keeps (the results table;
-``run(..., keep_items=False, keep_events=False)``), so each line's wall time, the driver's peak memory
+``run(..., keep_items=False, keep_events=False)``) and tunes its heap as that command does
+(:mod:`mocapflow.flow.executors.heap`; ``MOCAPFLOW_HEAP=system`` measures without), so each line's wall time, the driver's peak memory
 (``ru_maxrss``), its CPU time (``driver CPU s``: the scheduler, pickling, and on a LocalCluster Dask's
 own scheduler too; for ``halves`` both processes') and the bytes that went through the driver (pickled
 jobs sent, results received: ``Executor.traffic``) are its own; ``items/s`` is the rate at which the
@@ -156,7 +157,9 @@ def one(folder: str, executor: str, scheduler: str | None, sleep_ms: float | Non
     import resource
 
     from mocapflow.flow import make_executor, run
+    from mocapflow.flow.executors.heap import reuse_freed_memory
 
+    reuse_freed_memory()  # as `mocapflow run` does (its process worker, LocalCluster and --preload workers too)
     t0 = time.perf_counter()
     g = graph(folder, executor, sleep_ms)
     pool = make_executor("dask" if executor == "cluster" else executor, scheduler=scheduler,
@@ -215,7 +218,8 @@ def separate_cluster(where: Path, workers: int):
             time.sleep(0.1)
         address = json.loads(address_file.read_text())["address"]
         worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers",
-                                   str(workers), "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"], **quiet)
+                                   str(workers), "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1",
+                                   "--preload", "mocapflow.flow.executors.heap"], **quiet)
         from distributed import Client
 
         with Client(address, timeout=60) as client:

@@ -100,6 +100,8 @@ def test_a_run_window_still_bounds_the_items_in_work_on_threads():
     assert seen.most <= 3
 
 
-@pytest.mark.parametrize("executor, window", [(InlineExecutor(), 4), (ProcessExecutor(2), 4), (ProcessExecutor(3), 6)])
-def test_the_other_executors_keep_two_tasks_a_worker(executor, window):
+@pytest.mark.parametrize("executor, window", [(InlineExecutor(), 4), (ProcessExecutor(1), 4), (ProcessExecutor(2), 6),
+                                             (ProcessExecutor(3), 9)])
+def test_the_other_executors_windows(executor, window):
+    """Inline: two tasks; processes: the two a worker holds (DEPTH) and one waiting for each."""
     assert executor.window == window

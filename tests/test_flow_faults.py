@@ -317,3 +317,43 @@ def test_dask_a_task_of_several_jobs_that_kills_its_worker_fails_only_the_guilty
     _check_files(batched, [k for k in range(12) if k != 6])
     alone = {i for i, d in _events(result, "log", "save") if d["message"].endswith("in a task of its own")}
     assert 6 in alone and len(alone) > 1, alone
+
+
+# ---- a process worker's queue: the job sent ahead behind a fault -------------------------------
+def test_the_job_queued_behind_a_hung_one_is_sent_again_and_says_started_once():
+    pool = ProcessExecutor(1)  # one worker: each job after the first is sent while another runs there
+    t0 = time.monotonic()
+    result = run(hang_graph(), pool, cache=False)
+    _check_timed_out(result, time.monotonic() - t0)
+    assert pool.replaced == 1
+    assert sorted(i for i, _ in _events(result, "started", "h")) == [0, 1, 2, 3]
+
+
+def test_the_job_queued_behind_a_killed_one_costs_no_attempt(tmp_path):
+    pool = ProcessExecutor(1)
+    result = run(kill_graph(tmp_path), pool, cache=False, retries=0)
+    assert [str(f) for f in result.failures] == ["node 'save' item 2: worker process died (signal 9)"]
+    assert result["tot.result"] == [_mean(k) for k in (0, 1, 3, 4)]   # item 3, queued there, was run again
+    assert sorted(i for i, _ in _events(result, "started", "save")) == [0, 1, 2, 3, 4]
+    _check_files(tmp_path, (0, 1, 3, 4))
+
+
+def test_a_job_queued_on_a_worker_when_the_run_is_cancelled_does_not_run():
+    from mocapflow.flow.context import CancelToken
+    from mocapflow.flow.executors import JobCall, OutcomeKind
+
+    pool, token, outcomes = ProcessExecutor(1), CancelToken(), []
+    pool.start(outcomes.append, lambda *a: None, token)
+    try:
+        pool.submit(JobCall(0, "h", 0, fn.hang, {"k": 0, "bad": 0, "seconds": 3.0}, 1))
+        pool.submit(JobCall(1, "h", 1, fn.hang, {"k": 1, "bad": 0, "seconds": 3.0}, 1))
+        while not pool._pool[0].ready:  # both sent at once; the first runs once the worker is ready
+            pool.wait(0.05)
+        assert len(pool._pool[0].jobs) == 2
+        token.cancel()
+        pool.cancel()
+    finally:
+        pool.shutdown()
+    ends = {o.job_id: o.kind for o in outcomes}
+    assert len(outcomes) == 2 and ends[1] is OutcomeKind.CANCELLED       # it would have returned at once
+    assert ends[0] in (OutcomeKind.DONE, OutcomeKind.CANCELLED)          # (cancelled if it had not begun)

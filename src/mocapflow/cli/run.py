@@ -25,7 +25,8 @@ jobs, the warnings, and how many items each sink's result covers; the sinks' res
 when some items failed or the run was cancelled (Ctrl-C). ``--output results.json`` writes the results as
 JSON; ``--output results.parquet`` writes the rows of the graph's results tables into that folder as a
 partitioned Parquet dataset, each Dask task's rows written by its worker, never passing through this
-process (:mod:`mocapflow.flow.parts`; a folder per sink, one file per task). Exit codes: 0 success, 1 a node failed or
+process (:mod:`mocapflow.flow.parts`; a folder per sink, one file per task). The process's heap keeps the memory
+a job frees for the next (:mod:`mocapflow.flow.executors.heap`). Exit codes: 0 success, 1 a node failed or
 the run was cancelled, 2 invalid graph or arguments.
 """
 
@@ -42,6 +43,7 @@ from typing import Any
 from mocapflow.atomic import atomic_write
 from mocapflow.errors import GraphError, ParameterError
 from mocapflow.flow import Catalog, Failure, Graph, Node, RunEvent, load, start
+from mocapflow.flow.executors.heap import reuse_freed_memory
 from mocapflow.registry import default_registry
 from mocapflow.flow.graph import Problem
 from mocapflow.flow.plan import make_plan
@@ -313,6 +315,7 @@ def run(args: argparse.Namespace) -> int:
     if parquet and Path(args.output).exists() and not Path(args.output).is_dir():
         raise ParameterError(f"--output {args.output!r}: a file is there, not a results folder")
     progress = Progress.of(graph, sys.stdout.isatty())
+    reuse_freed_memory()
     handle = start(graph, args.executor, workers=args.workers, scheduler=args.scheduler,
                    cache=False, stop_on_error=args.stop_on_error,
                    on_event=progress, keep_events=False, retries=args.retries, keep_items=not args.sinks_only,

@@ -29,6 +29,7 @@ import webbrowser
 from pathlib import Path
 
 from mocapflow.errors import ParameterError
+from mocapflow.flow.executors.heap import reuse_freed_memory
 
 #: The port ``mocapflow serve`` listens on by default.
 DEFAULT_PORT = 8765
@@ -131,6 +132,7 @@ def serve(args: argparse.Namespace) -> int:
     app = create_app(workspace, token, args.host, port, max_runs=args.max_runs,
                      keep_runs=max(8, 2 * args.max_runs), scheduler=args.scheduler)
     os.chdir(workspace)
+    reuse_freed_memory()  # its runs' jobs, on threads here (mocapflow.flow.executors.heap)
     shown = f"[{args.host}]" if ":" in args.host else args.host
     url = f"http://{shown}:{port}/?token={token}"
     print(f"mocapflow workbench: {url}", flush=True)

@@ -453,7 +453,11 @@ class Scheduler:
                 if self.timed:
                     self.executor.poll()
                 try:
-                    outcome = self.done.get(timeout=0.05)
+                    if self.executor.drives:  # it works on this thread, while the scheduler would wait
+                        self.executor.wait(0.05)
+                        outcome = self.done.get_nowait()
+                    else:
+                        outcome = self.done.get(timeout=0.05)
                 except queue.Empty:
                     if cancelled_at is not None and time.monotonic() - cancelled_at > self.grace:
                         self._abandon_running()

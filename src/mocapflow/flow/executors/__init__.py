@@ -34,7 +34,8 @@ The contract
 
 and the attributes the scheduler reads: ``name``, ``workers``, ``window`` (the items it keeps in work when
 the run does not say, asked at each admission: two tasks of ``batch`` jobs per worker, but on threads),
-``fuses`` (give it each item's chain as one call),
+``fuses`` (give it each item's chain as one call), ``drives`` (it has no thread of its own: the scheduler calls
+``wait(timeout)`` where it would wait for an outcome),
 ``eager`` (it takes jobs whose inputs are still running on it), ``needs_poll`` and ``retries`` (which the
 scheduler sets from the run's option before ``start``).
 
@@ -42,8 +43,9 @@ scheduler sets from the run's option before ``start``).
 
 1. ``start(deliver, emit, token, recipe=...)`` — once per run, before any other;
 2. ``submit(call)`` — once per job, any number, interleaved with ``poll()`` (after each handled outcome
-   and about every 50 ms while the run has timed jobs, always with ``needs_poll``) and ``fetch(values)``
-   (a sink's inputs, on an eager executor);
+   and about every 50 ms while the run has timed jobs, always with ``needs_poll``), ``wait(timeout)`` (a
+   ``drives`` executor: whenever the scheduler has nothing else to do, for 50 ms at most) and
+   ``fetch(values)`` (a sink's inputs, on an eager executor);
 3. ``cancel()`` — at most once, when the run's token is set; ``submit`` and ``poll`` may follow;
 4. ``fetch(values)`` of the run's results, then ``shutdown(cancel=...)`` — once, in a ``finally``, so
    after an error too; ``cancel=True`` means do not wait for running jobs.

@@ -90,6 +90,12 @@ class Outcome:
     """``(sink, error, traceback)`` per sink of ``JobCall.parts`` that collected this job's values where it ran
     (``error`` empty: it did), whose values it then lacks (:mod:`mocapflow.flow.parts`)."""
 
+    def __reduce__(self) -> tuple:
+        # pickled as its fields and its kind's value: an outcome crosses a pipe for each job of a worker
+        # process, and dataclass slots' state and the enum's own reduction cost several times more to load
+        return _outcome, (self.job_id, self.kind.value, self.values, self.error, self.traceback, self.events,
+                          self.members, self.noticed, self.written)
+
     @classmethod
     def failed(cls, job_id: int, error: str, traceback: str = "", events: list | None = None) -> "Outcome":
         """A failed job's outcome, ``error`` saying why.
@@ -127,6 +133,14 @@ class Outcome:
             Of kind :attr:`OutcomeKind.CANCELLED`.
         """
         return cls(job_id, OutcomeKind.CANCELLED)
+
+
+_KINDS = {kind.value: kind for kind in OutcomeKind}
+
+
+def _outcome(job_id: int, kind: str, *rest: Any) -> Outcome:
+    """An :class:`Outcome` unpickled (:meth:`Outcome.__reduce__`)."""
+    return Outcome(job_id, _KINDS[kind], *rest)
 
 
 @dataclass(frozen=True, slots=True)
@@ -319,6 +333,9 @@ class Executor:
         :meth:`start`): enough for two of its tasks per worker, at least 4."""
         return max(4, 2 * self.workers * self.batch)
 
+    drives = False
+    """Whether it has no thread of its own: the scheduler's thread drives it, calling :meth:`wait` where it
+    would wait for outcomes."""
     fuses = False
     """Whether the scheduler gives it each item's chain as one call (:mod:`mocapflow.flow.fusion`): a job costs
     a round trip to a worker there, and values passed between jobs cross it."""
@@ -377,6 +394,15 @@ class Executor:
 
     def poll(self) -> None:
         """Called by the scheduler about every 50 ms while jobs with a timeout run: enforce them."""
+
+    def wait(self, timeout: float) -> None:
+        """A :attr:`drives` executor's work: wait up to ``timeout`` s for its jobs, delivering what ends.
+
+        Parameters
+        ----------
+        timeout : float
+            Seconds at most.
+        """
 
     def cancel(self) -> None:
         """The run was cancelled: tell running jobs where the token cannot reach them."""

@@ -40,6 +40,7 @@ from typing import Any
 from mocapflow.flow.context import CancelToken
 from mocapflow.flow.executors.base import (Executor, JobCall, Outcome, OutcomeKind, Remote, checked, execute_call,
                                            timed_out)
+from mocapflow.flow.executors import heap
 from mocapflow.flow.parts import write_parts
 from mocapflow.registry import Recipe, adopt
 
@@ -157,7 +158,8 @@ the same settings in a Dask configuration file, ``docs/cluster.md``):
 
 def local_cluster(workers: int, retries: int = 1) -> Any:
     """A ``LocalCluster`` of ``workers`` single-threaded worker processes with :data:`LOCAL_CLUSTER_CONFIG`,
-    a worker's death rerunning its task ``retries`` times.
+    a worker's death rerunning its task ``retries`` times, each worker's heap keeping what a task frees
+    for the next (preloaded :mod:`mocapflow.flow.executors.heap`).
 
     Parameters
     ----------
@@ -175,7 +177,8 @@ def local_cluster(workers: int, retries: int = 1) -> Any:
     from distributed import LocalCluster
 
     with dask.config.set({"distributed.scheduler.allowed-failures": retries, **LOCAL_CLUSTER_CONFIG}):
-        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                            preload=[heap.__name__])
 
 
 class KeptCluster:

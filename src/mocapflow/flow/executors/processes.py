@@ -1,4 +1,4 @@
-"""The process executor: a pool of worker processes, one pipe each, run by a dispatcher thread.
+"""The process executor: a pool of worker processes, one pipe each, run from the scheduler's thread.
 
 Node functions must be importable (the calls are pickled); a job's context events are buffered and arrive
 with its result, ``started`` means "sent to a worker", and ``ctx.cancelled`` works through a shared
@@ -8,13 +8,17 @@ its own thread (``MOCAPFLOW_THREADS=1``).
 Faults on processes
 -------------------
 * **A node hangs**: a job past its ``timeout`` has the worker process running it killed (``SIGKILL``) and
-  is delivered as failed, ``"timed out after N s"``; a new worker takes its place. The clock starts once
-  the worker has said it is ready (set up and importing nothing more), so a worker's start-up on a loaded
-  machine is not counted against the job. A timed-out job is not retried.
+  is delivered as failed, ``"timed out after N s"``; a new worker takes its place, and the job queued
+  behind it there is sent again (it had not started). The clock starts once the worker has said it is
+  ready (set up and importing nothing more), so a worker's start-up on a loaded machine is not counted
+  against the job, and for a queued job once the job before it has come back. A timed-out job is not
+  retried.
 * **A worker process dies** (killed, crashed): the job it was running is resubmitted up to ``retries``
   times (default 1; a ``log`` event at level ``warning`` says so), then delivered as failed, ``"worker
   process died (signal 9)"``. The executor runs its own pool (no ``concurrent.futures``), so it knows which
-  job each worker runs: a death costs that job an attempt and no other job is lost or re-run.
+  job each worker runs (a worker runs its jobs in the order sent, so the first not come back): a death
+  costs that job an attempt, the job queued behind it is sent again as it was, and no other job is lost
+  or re-run.
 * **Ctrl-C** (``SIGINT``, which a terminal sends to the workers too): the workers ignore it, and the driver
   cancels the run (``mocapflow run``); a worker that dies once the run is cancelled ends its job
   ``cancelled``.
@@ -25,11 +29,10 @@ from __future__ import annotations
 import collections
 import dataclasses
 import multiprocessing
-import multiprocessing.connection
 import os
 import pickle
+import selectors
 import signal
-import threading
 import time
 import traceback
 from dataclasses import dataclass
@@ -37,6 +40,8 @@ from typing import Any
 
 from mocapflow.flow.context import CancelToken
 from mocapflow.flow.executors.base import Executor, JobCall, Outcome, OutcomeKind, execute_call, timed_out
+from mocapflow.flow.executors.heap import reuse_freed_memory
+from mocapflow.flow.fusion import Fused
 from mocapflow.registry import Recipe, adopt
 
 __all__ = ["ProcessExecutor", "KEPT"]
@@ -64,30 +69,52 @@ def _init_worker(event: Any, recipe: Recipe | None) -> None:
     process's own thread (``MOCAPFLOW_THREADS=1``): the pool's processes are the parallelism, and the
     kernel's rayon threads, if the parent had started them, do not survive a fork (a call would hang).
     A Ctrl-C (``SIGINT`` to the terminal's process group) is left to the parent, which cancels the run
-    through that flag: a worker does not die of it in the middle of a job."""
+    through that flag: a worker does not die of it in the middle of a job. Its heap keeps what a job
+    frees for the next (:func:`~mocapflow.flow.executors.heap.reuse_freed_memory`)."""
     global _worker_token
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    reuse_freed_memory()
     os.environ["MOCAPFLOW_THREADS"] = "1"
     _worker_token = _SharedToken(event)
     adopt(recipe)
 
 
 def _remote(call: JobCall) -> Outcome:
+    if _worker_token is not None and _worker_token.cancelled:  # queued here, and the run was cancelled first
+        return Outcome.cancelled(call.job_id)
     return execute_call(call, token=_worker_token)
 
 
 @dataclass(slots=True)
 class _Attempt:
     """A job of :class:`ProcessExecutor`, waiting or on a worker: ``attempt`` 0 is the first run,
-    1 the first rerun after its worker process died."""
+    1 the first rerun after its worker process died; ``sent`` once it has been sent to a worker (and said
+    ``started``: a job sent again, queued on a worker that died, does not say it twice)."""
 
     call: JobCall
     attempt: int = 0
+    sent: bool = False
 
 
 KEPT = 8
 """Outcomes a process worker keeps the values of (its last ones that finished), so that the jobs after them
 that it runs are sent references to those values instead of the values."""
+
+DEPTH = 2
+"""Jobs a process worker holds at most: the one it runs and those queued behind it, sent ahead so that it
+never waits for the driver between two jobs (on a machine whose every core runs a worker, the driver is
+there only once one of them yields it a core). A worker keeps ``KEPT + DEPTH`` outcomes, so that the
+:data:`KEPT` ones the driver refers to when it sends a job are still there once the jobs ahead of it have
+finished."""
+
+
+@dataclass(frozen=True, slots=True)
+class _Template:
+    """In a call sent to a process worker, for its ``impl``: the :class:`~mocapflow.flow.fusion.Fused` chain
+    numbered ``key``, sent to that worker once, with the first call that runs it (an item's call then
+    carries only what is its own: its id, item and source values)."""
+
+    key: int
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,12 +126,14 @@ class _Kept:
 
 
 class _Worker:
-    """One worker process of :class:`ProcessExecutor`, the job it runs, whether it has said it is
-    ``ready`` (set up; an empty message, the first it sends), and a mirror of what it keeps: ``kept``
-    (job id -> its values, the worker's last :data:`KEPT` finished jobs, oldest first) and ``where``
-    (``id(value)`` -> ``(job id, position)`` of each of those values)."""
+    """One worker process of :class:`ProcessExecutor`: the ``jobs`` sent to it and not come back, in order
+    (the first runs, at most :data:`DEPTH`), when the first times out (``deadline``), whether it has said it
+    is ``ready`` (set up; an empty message, the first it sends), and a mirror of what it keeps: ``kept``
+    (job id -> its values, the worker's last :data:`KEPT` finished jobs, oldest first), ``where``
+    (``id(value)`` -> ``(job id, position)`` of each of those values) and ``known`` (the keys of the
+    :class:`_Template` chains it has been sent)."""
 
-    __slots__ = ("process", "conn", "job", "deadline", "dead", "ready", "kept", "where")
+    __slots__ = ("process", "conn", "jobs", "deadline", "dead", "ready", "kept", "where", "known")
 
     def __init__(self, context: Any, event: Any, recipe: Recipe | None) -> None:
         self.conn, child = context.Pipe()
@@ -112,11 +141,12 @@ class _Worker:
                                        name="mocapflow-process-worker")
         self.process.start()
         child.close()
-        self.job: _Attempt | None = None
+        self.jobs: collections.deque[_Attempt] = collections.deque()
         self.deadline: float | None = None
         self.dead = self.ready = False
         self.kept: collections.OrderedDict[int, tuple] = collections.OrderedDict()
         self.where: dict[int, tuple[int, int]] = {}
+        self.known: set[int] = set()
 
     def keep(self, outcome: Outcome) -> None:
         """Mirror what the worker does with a finished job's values: keep them, forget the oldest beyond
@@ -143,12 +173,18 @@ def _deadline(call: JobCall) -> float | None:
 
 
 def _worker_main(conn: Any, event: Any, recipe: Recipe | None) -> None:
-    """A worker process: run the calls received on ``conn`` until ``None`` or the pipe closes."""
+    """A worker process: run the calls received on ``conn`` (each ``(call, new chains)``) until ``None`` or
+    the pipe closes."""
     _init_worker(event, recipe)
-    kept: collections.OrderedDict[int, tuple] = collections.OrderedDict()  # as _Worker.keep mirrors it
+    kept: collections.OrderedDict[int, tuple] = collections.OrderedDict()  # what _Worker.keep mirrors, and more
+    chains: dict[int, Fused] = {}  # by _Template key
     try:
         conn.send_bytes(b"")  # ready
-        while (call := pickle.loads(conn.recv_bytes())) is not None:
+        while (message := pickle.loads(conn.recv_bytes())) is not None:
+            call, new = message
+            chains.update(new)
+            if type(call.impl) is _Template:
+                call.impl = chains[call.impl.key]
             call.kwargs = {pin: kept[v.job_id][v.pos] if type(v) is _Kept else v for pin, v in call.kwargs.items()}
             outcome = _remote(call)
             try:
@@ -159,7 +195,7 @@ def _worker_main(conn: Any, event: Any, recipe: Recipe | None) -> None:
                 data = pickle.dumps(outcome)
             if outcome.kind is OutcomeKind.DONE:
                 kept[call.job_id] = outcome.values
-                if len(kept) > KEPT:
+                if len(kept) > KEPT + DEPTH:
                     kept.popitem(last=False)
             conn.send_bytes(data)
     except (EOFError, OSError):
@@ -167,108 +203,146 @@ def _worker_main(conn: Any, event: Any, recipe: Recipe | None) -> None:
 
 
 class ProcessExecutor(Executor):
-    """A pool of ``workers`` processes (default ``os.cpu_count()``), one pipe each.
+    """A pool of ``workers`` processes (default ``os.cpu_count()``), one pipe each, run from the scheduler's
+    thread (:attr:`~mocapflow.flow.executors.Executor.drives`: no thread of its own).
 
     A worker keeps the values of its last :data:`KEPT` finished jobs (as it sends them back); a job that
-    takes some of them goes to that worker when it is idle, and is sent references instead of those
+    takes some of them goes to that worker when it has room, and is sent references instead of those
     values, so an item's chain mostly stays on one worker and its data crosses the pipes once. A worker
     that dies loses nothing the driver needs: the values came back with each outcome.
 
-    A dispatcher thread sends each job to an idle worker and waits for results,
-    worker deaths and timeouts at once: a job whose worker died is resubmitted
-    (``retries``, default 1) or failed with the reason; a job past its timeout
-    gets its worker killed; a dead or killed worker is replaced at once (``replaced`` counts them)."""
+    Each worker holds up to :data:`DEPTH` jobs (the one it runs and the next): :meth:`submit` sends a job
+    at once to a worker with room, and :meth:`wait` waits, on one selector over every worker's pipe and
+    process, for results, worker deaths and timeouts at once, and sends the waiting jobs to the workers
+    that have room again: a job whose worker died is resubmitted (``retries``, default 1) or failed with
+    the reason; a job past its timeout gets its worker killed; a dead or killed worker is replaced at once
+    (``replaced`` counts them), and the job it held queued is sent again. Doing this on the scheduler's
+    thread, not on one of its own, spares a thread switch and a hand-over of the GIL for each job: on a
+    machine whose every core runs a worker, each costs the driver its caches."""
 
     name = "processes"
     fuses = True
+    drives = True
     retries = 1
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or os.cpu_count() or 1
-        self._thread: threading.Thread | None = None
+        self._pool: list[_Worker] = []
+
+    @property
+    def window(self) -> int:
+        """Items the scheduler keeps in work: :data:`DEPTH` on each worker and one more each waiting here,
+        so that a worker whose job comes back is sent the next at once, at least 4."""
+        return max(4, (DEPTH + 1) * self.workers)
 
     def start(self, deliver, emit, token, *, recipe=None) -> None:
         super().start(deliver, emit, token, recipe=recipe)
         self._context = multiprocessing.get_context()
         self._cancelled = self._context.Event()
         self._pending: collections.deque[_Attempt] = collections.deque()
-        self._lock = threading.Lock()
-        self._wake_r, self._wake_w = os.pipe()
-        self._stopping = self._abort = False
-        self._pool = [_Worker(self._context, self._cancelled, self._recipe) for _ in range(self.workers)]
+        self._stopping = False
+        self._selector = selectors.DefaultSelector()
+        self._chains: dict[int, tuple[int, Fused]] = {}  # id(chain) -> (its _Template key, the chain, kept alive)
+        self._pool = []
+        for _ in range(self.workers):
+            self._add(_Worker(self._context, self._cancelled, self._recipe))
         self.replaced = 0
-        self._thread = threading.Thread(target=self._dispatch, name="mocapflow-process-dispatcher", daemon=True)
-        self._thread.start()
-
-    def _wake(self) -> None:
-        try:
-            os.write(self._wake_w, b"x")
-        except OSError:
-            pass
 
     def submit(self, call: JobCall) -> None:
-        with self._lock:
-            self._pending.append(_Attempt(call))
-        self._wake()
+        self._pending.append(_Attempt(call))
+        self._guarded(self._assign)
 
     def cancel(self) -> None:
         self._cancelled.set()
 
-    # ---- the dispatcher thread: owns the pool ------------------------------------------------
-    def _dispatch(self) -> None:
+    def wait(self, timeout: float) -> None:
+        """Wait up to ``timeout`` s (less if a job's timeout comes first) for the workers: deliver what came
+        back, replace the workers that died or hung, send the waiting jobs to those with room.
+
+        Parameters
+        ----------
+        timeout : float
+            Seconds at most.
+        """
+        self._guarded(lambda: self._step(timeout))
+
+    # ---- the pool and its selector ----------------------------------------------------------
+    def _guarded(self, work) -> None:
+        """Run ``work``; if the executor's own machinery breaks, fail every job it holds (never leave the
+        scheduler waiting)."""
         try:
-            while True:
-                self._assign()
-                busy = [w for w in self._pool if w.job is not None]
-                with self._lock:
-                    if self._abort or (self._stopping and not busy and not self._pending):
-                        return
-                deadlines = [w.deadline for w in busy if w.deadline is not None]
-                wait_for = None if not deadlines else max(0.0, min(deadlines) - time.monotonic())
-                ready = multiprocessing.connection.wait(
-                    [self._wake_r] + [w.conn for w in busy] + [w.process.sentinel for w in busy], wait_for)
-                if self._wake_r in ready:
-                    os.read(self._wake_r, 4096)
-                for w in busy:
-                    if w.conn in ready:
-                        try:
-                            data = w.conn.recv_bytes()
-                        except (EOFError, OSError):
-                            self._lost(w)
-                            continue
-                        if not data:  # the worker is ready: its job's clock starts now
-                            w.ready = True
-                            w.deadline = _deadline(w.job.call)
-                            continue
-                        self.traffic["received"] += len(data)
-                        outcome = pickle.loads(data)
-                        if outcome.kind is OutcomeKind.DONE:
-                            w.keep(outcome)
-                        w.job, w.deadline = None, None
-                        self._deliver(outcome)
-                for w in busy:
-                    if not w.dead and w.job is not None and w.process.sentinel in ready:
-                        self._lost(w)
-                now = time.monotonic()
-                for w in busy:
-                    if not w.dead and w.job is not None and w.deadline is not None and w.deadline <= now:
-                        call = w.job.call
-                        w.job = None
-                        self._kill(w)
-                        self._deliver(timed_out(call))
-        except BaseException as exc:  # noqa: BLE001 - never leave the scheduler waiting
+            work()
+        except Exception as exc:  # noqa: BLE001
             error = f"process executor failed: {type(exc).__name__}: {exc}"
+            held = [job for w in self._pool for job in w.jobs] + list(self._pending)
             for w in self._pool:
-                if w.job is not None:
-                    self._deliver(Outcome.failed(w.job.call.job_id, error))
-            with self._lock:
-                pending, self._pending = list(self._pending), collections.deque()
-            for job in pending:
+                w.jobs.clear()
+                w.deadline = None
+            self._pending.clear()
+            for job in held:
                 self._deliver(Outcome.failed(job.call.job_id, error))
 
-    def _take(self, w: _Worker) -> _Attempt | None:
-        """The next job for idle worker ``w``: the first waiting one that takes values ``w`` keeps, else the
-        first waiting one (caller holds the lock)."""
+    def _add(self, w: _Worker, at: int | None = None) -> None:
+        """Put ``w`` in the pool (at index ``at``, else at the end) and its pipe and process in the selector."""
+        if at is None:
+            self._pool.append(w)
+        else:
+            self._pool[at] = w
+        self._selector.register(w.conn, selectors.EVENT_READ, (w, False))
+        self._selector.register(w.process.sentinel, selectors.EVENT_READ, (w, True))
+
+    def _step(self, timeout: float | None) -> None:
+        deadlines = [w.deadline for w in self._pool if w.deadline is not None]
+        if deadlines:
+            soonest = max(0.0, min(deadlines) - time.monotonic())
+            timeout = soonest if timeout is None else min(timeout, soonest)
+        for key, _ in self._selector.select(timeout):
+            w, ended = key.data
+            if w.dead:  # replaced earlier in this step
+                continue
+            if not ended:
+                self._receive(w)
+                continue
+            while not w.dead and w.conn.poll():  # what it sent before it died counts
+                self._receive(w)
+            if not w.dead:
+                self._lost(w)
+        now = time.monotonic()
+        for w in list(self._pool):
+            if not w.dead and w.deadline is not None and w.deadline <= now:
+                job = w.jobs.popleft()
+                self._requeue(w)
+                self._kill(w)
+                self._deliver(timed_out(job.call))
+        self._assign()
+
+    def _receive(self, w: _Worker) -> None:
+        """Take one message from ``w``: that it is ready, or the outcome of its first job (the next starts)."""
+        try:
+            data = w.conn.recv_bytes()
+        except (EOFError, OSError):
+            self._lost(w)
+            return
+        if not data:  # the worker is ready: its first job's clock starts now
+            w.ready = True
+        else:
+            self.traffic["received"] += len(data)
+            outcome = pickle.loads(data)
+            w.jobs.popleft()
+            if outcome.kind is OutcomeKind.DONE:
+                w.keep(outcome)
+            self._deliver(outcome)
+        w.deadline = _deadline(w.jobs[0].call) if w.jobs else None
+
+    def _requeue(self, w: _Worker) -> None:
+        """Put the jobs queued on ``w`` (none of them started) back at the head of the waiting ones."""
+        self._pending.extendleft(reversed(w.jobs))
+        w.jobs.clear()
+        w.deadline = None
+
+    def _take(self, w: _Worker) -> _Attempt:
+        """The next job for worker ``w``: the first waiting one that takes values ``w`` keeps, else the
+        first waiting one."""
         for i, job in enumerate(self._pending):
             if any(id(v) in w.where for v in job.call.kwargs.values()):
                 del self._pending[i]
@@ -276,41 +350,57 @@ class ProcessExecutor(Executor):
         return self._pending.popleft()
 
     def _assign(self) -> None:
-        for w in self._pool:
-            if w.job is not None:
-                continue
-            with self._lock:
-                if not self._pending or self._abort:
+        """Fill the workers' queues, a job to each with room in turn, until :data:`DEPTH` or none waits."""
+        for slot in range(DEPTH):
+            for w in list(self._pool):
+                if not self._pending:
                     return
-                job = self._take(w)
-            call = job.call
-            if self._cancelled.is_set():
-                self._deliver(Outcome.cancelled(call.job_id))
-                continue
-            try:
-                data = pickle.dumps(w.refer(call), protocol=pickle.HIGHEST_PROTOCOL)
-            except Exception as exc:  # noqa: BLE001 - the call cannot be pickled
-                self._deliver(Outcome.failed(call.job_id, f"cannot send the job to a worker process: "
-                                                          f"{type(exc).__name__}: {exc}", traceback.format_exc()))
-                continue
-            try:
-                w.conn.send_bytes(data)
-            except (BrokenPipeError, EOFError, ConnectionError):  # died while idle: replace, try again
-                with self._lock:
-                    self._pending.appendleft(job)
-                self._kill(w)
-                continue
-            self.traffic["sent"] += len(data)
-            if job.attempt == 0:
-                self._emit("started", call.node, call.item)
-            w.job = job
-            w.deadline = _deadline(call) if w.ready else None
+                if not w.dead and len(w.jobs) <= slot:
+                    self._send(w, self._take(w))
+
+    def _send(self, w: _Worker, job: _Attempt) -> None:
+        call = job.call
+        if self._cancelled.is_set():
+            self._deliver(Outcome.cancelled(call.job_id))
+            return
+        try:
+            sent, new = self._shortened(w, w.refer(call))
+            data = pickle.dumps((sent, new), protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as exc:  # noqa: BLE001 - the call cannot be pickled
+            self._deliver(Outcome.failed(call.job_id, f"cannot send the job to a worker process: "
+                                                      f"{type(exc).__name__}: {exc}", traceback.format_exc()))
+            return
+        try:
+            w.conn.send_bytes(data)
+        except (BrokenPipeError, EOFError, ConnectionError):  # it died: this job waits again, not counted
+            self._pending.appendleft(job)
+            self._lost(w)
+            return
+        self.traffic["sent"] += len(data)
+        w.known.update(key for key, _ in new)
+        if not job.sent:
+            job.sent = True
+            self._emit("started", call.node, call.item)
+        w.jobs.append(job)
+        if len(w.jobs) == 1 and w.ready:
+            w.deadline = _deadline(call)
+
+    def _shortened(self, w: _Worker, call: JobCall) -> tuple[JobCall, tuple]:
+        """``call`` as sent to ``w``: a fused chain as its :class:`_Template`, and the chains ``w`` lacks,
+        ``((key, chain),)``, to send with it."""
+        if type(call.impl) is not Fused:
+            return call, ()
+        key, _ = self._chains.setdefault(id(call.impl), (len(self._chains), call.impl))
+        new = () if key in w.known else ((key, call.impl),)
+        return dataclasses.replace(call, impl=_Template(key)), new
 
     def _replace(self, w: _Worker) -> None:
         w.dead = True
+        self._selector.unregister(w.conn)
+        self._selector.unregister(w.process.sentinel)
         w.conn.close()
         if not self._stopping or self._pending:
-            self._pool[self._pool.index(w)] = _Worker(self._context, self._cancelled, self._recipe)
+            self._add(_Worker(self._context, self._cancelled, self._recipe), at=self._pool.index(w))
             self.replaced += 1
         else:
             self._pool.remove(w)
@@ -322,11 +412,12 @@ class ProcessExecutor(Executor):
         self._replace(w)
 
     def _lost(self, w: _Worker) -> None:
-        """Worker ``w`` died: retry its job or fail it with the reason (its job is cancelled if the run is)."""
+        """Worker ``w`` died: retry the job it ran or fail it with the reason (cancelled if the run is), and
+        send the jobs queued behind it again."""
         w.process.join(5)
         reason = _died(w.process.exitcode)
-        job = w.job
-        w.job = w.deadline = None
+        job = w.jobs.popleft() if w.jobs else None
+        self._requeue(w)
         self._replace(w)
         if job is None:
             return
@@ -338,35 +429,32 @@ class ProcessExecutor(Executor):
             self._emit("log", call.node, call.item,
                        {"level": "warning", "message": f"{reason}; running the job again "
                                                        f"(attempt {attempt + 2} of {self.retries + 1})"})
-            with self._lock:
-                self._pending.appendleft(job)
+            self._pending.appendleft(job)
         else:
             self._deliver(Outcome.failed(call.job_id, reason if attempt == 0 else
                                          f"{reason} on each of {attempt + 1} attempts"))
 
     def shutdown(self, cancel: bool = False) -> None:
-        if self._thread is None:
+        if not self._pool:
             return
-        with self._lock:
-            self._stopping = True
-            self._abort = cancel
-        self._wake()
-        self._thread.join(None if not cancel else 5)
-        for w in list(self._pool):
-            if not w.dead:
+        self._stopping = True
+        if cancel:
+            for w in self._pool:
+                if not w.dead and w.process.is_alive():
+                    w.process.kill()
+        else:
+            while self._pending or any(w.jobs for w in self._pool):  # (nothing, after a run that ended)
+                self.wait(None)
+            for w in self._pool:
                 try:
-                    if cancel:
-                        w.process.kill()
-                    else:
-                        w.conn.send_bytes(pickle.dumps(None))
+                    w.conn.send_bytes(pickle.dumps(None))
                 except OSError:
                     pass
-        for w in list(self._pool):
+        for w in self._pool:
             w.process.join(None if not cancel else 1)
             if w.process.is_alive():
                 w.process.kill()
                 w.process.join(1)
             w.conn.close()
-        os.close(self._wake_r)
-        os.close(self._wake_w)
-        self._thread = None
+        self._selector.close()
+        self._pool = []
