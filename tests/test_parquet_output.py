@@ -132,3 +132,32 @@ def test_the_cli_writes_a_parquet_dataset(folder, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "mocapflow", "run", "g.json", "--import", __file__, "--output",
                            "file.parquet"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2 and "a file is there" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_a_run_does_not_start_on_an_earlier_runs_parts(folder, tmp_path):
+    out = tmp_path / "out.parquet"
+    run(rows_graph(folder), "inline", cache=False, output=out)
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "t").iterdir()}
+    with pytest.raises(ParameterError, match=r"already holds 1 part of sink 't' \(an earlier run's\): remove it"):
+        run(rows_graph(folder), "inline", cache=False, output=out)
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "t").iterdir()} == before  # untouched
+    assert len(partitioned.read(out)) == 24 * ROWS
+
+
+def test_a_part_of_no_outcome_taken_is_removed_at_the_end(tmp_path):
+    """A worker that died after writing its task's part: the task ran again split, its two parts came back
+    with their outcomes, and the first one's part (items 0-39, rows twice over) must not stay."""
+    from mocapflow.flow.parts import DriverParts
+    from mocapflow.nodes.sinks import ResultsTable
+
+    def rows(first, last):
+        return Table({"item": i} for i in range(first, last + 1))
+
+    for first, last in [(0, 39), (0, 19), (20, 39)]:
+        partitioned.write_part(rows(first, last), tmp_path, "t", first, last)
+    sink = DriverParts(ResultsTable, {"path": ""}, str(tmp_path), "t")
+    sink.accept(partitioned.part_name(0, 19))
+    sink.accept(partitioned.part_name(20, 39))
+    listed = sink.result()
+    assert [Path(f).name for f in listed.column("file")] == [partitioned.part_name(0, 19), partitioned.part_name(20, 39)]
+    assert [r["item"] for r in partitioned.read(tmp_path, "t")] == list(range(40))  # each item once

@@ -76,6 +76,7 @@ not yet resolved, and how it ended with what it left)::
 
     sources         -> (step, iterator of its items) per source, pulled in step order
     sinks[s]        -> the object of sink s that collects its items and gives its result
+    by_path[path]   -> the step of that node path
     once[step]      -> Job of the step for the run (a once-only node, or a sink's result),
                        None for a per-item function or a source
     open[i]         -> _Item: the jobs of item i by step (None until counted in), how many
@@ -121,7 +122,7 @@ from mocapflow.flow.context import CancelToken, JobContext, warnings_as_events
 from mocapflow.flow.events import EventStream
 from mocapflow.flow.executors import Executor, JobCall, Outcome, OutcomeKind, Remote, value_class
 from mocapflow.flow.fusion import Fused, Group, groups
-from mocapflow.flow.parts import DriverParts, Part, Parts
+from mocapflow.flow.parts import DriverParts, Part, Parts, check_empty
 from mocapflow.flow.plan import Plan, Step
 from mocapflow.flow.types import output_mismatch, value_fits
 
@@ -386,6 +387,7 @@ class Scheduler:
         self.named = [tuple((pos, f"{s.path}.{s.spec.outputs[pos].name}") for pos in s.results) for s in self.steps]
         self.output = None if output is None else os.fspath(output)
         self.written = self._written_sinks()  # sinks whose rows go to output's parts
+        self.by_path = {s.path: s.index for s in self.steps}
         self.parts = [self._parts_of((s.index,), {(s.index, pos): pos for pos in range(len(s.spec.outputs))})
                       if self.here[s.index] else None for s in self.steps]
         self.items = 0
@@ -407,6 +409,7 @@ class Scheduler:
         if not written:
             raise ParameterError(f"output {self.output!r}: the graph has no results sink fed per item by a function "
                                  f"node (a Results table) whose rows could go there")
+        check_empty(self.output, [self.steps[i].path for i in sorted(written)])
         return written
 
     def _parts_of(self, members: tuple, slots: dict) -> Parts | None:
@@ -426,9 +429,13 @@ class Scheduler:
                      self.output, tuple(sorted(feeds - used_elsewhere)))
 
     def _note_written(self, item: int | None, outcome: Outcome) -> None:
-        """Keep, on ``item``, how its written sinks took ``outcome``'s values on the worker."""
+        """Keep, on ``item``, how its written sinks took ``outcome``'s values on the worker, and tell each sink
+        the part they went to."""
         if outcome.written and item is not None:
-            self.open[item].written = {sink: (error, tb) for sink, error, tb in outcome.written}
+            self.open[item].written = {sink: (error, tb) for sink, error, tb, _ in outcome.written}
+            for sink, _, _, part in outcome.written:
+                if part:
+                    self.sinks[self.by_path[sink]].accept(part)
 
     # ---- the loop ----------------------------------------------------------------------------
     def run(self) -> RunResult:

@@ -7,13 +7,16 @@ from one job of each item (a function node, or one chain of fused ones) is *writ
 
 * On Dask (a task of several first jobs) the worker runs the sink's ``collect`` for each item of its task on
   a fresh sink object, then writes its ``part()`` as one file (:func:`write_parts`); the outcome of each job
-  comes back without the values only those sinks took, and says per sink how its collect went
-  (``Outcome.written``), which the scheduler counts as that sink's collect of the item.
+  comes back without the values only those sinks took, and says per sink how its collect went and in which
+  part (``Outcome.written``), which the scheduler counts as that sink's collect of the item.
 * Elsewhere (inline, threads, processes, or a Dask job sent alone) the values come to the driver as
   usual, and :class:`DriverParts` collects them, writing a part every :data:`PART_ITEMS` items.
 
 The sink's result is then the list of its parts (:func:`mocapflow.io.partitioned.listing`), not the rows;
-its own ``path`` setting is not written.
+its own ``path`` setting is not written. The dataset ends holding the parts of the outcomes the run took and
+no other: a part whose task's outcome never came (its worker died after writing it, and the task ran again
+split in smaller ones) is removed at the end, and a run does not start on an output that already holds parts
+of its sinks (:func:`check_empty`), so no item's rows are there twice.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from typing import Any
 
 from mocapflow.flow.context import JobContext
 
-__all__ = ["Part", "Parts", "DriverParts", "write_parts", "PART_ITEMS"]
+__all__ = ["Part", "Parts", "DriverParts", "write_parts", "check_empty", "PART_ITEMS"]
 
 PART_ITEMS = 1000
 """Items per part that the driver writes itself (:class:`DriverParts`)."""
@@ -52,23 +55,23 @@ class Parts:
     drop: tuple[int, ...]
 
 
-def _collect(sink: Any, part: Part, item: int, source: str | None, values: tuple) -> tuple[str, str, str]:
-    """Call ``sink.collect`` with ``values`` for ``item``: ``(sink path, error, traceback)``, error empty
-    when it went through."""
+def _collect(sink: Any, part: Part, item: int, source: str | None, values: tuple) -> tuple[str, str, str, str]:
+    """Call ``sink.collect`` with ``values`` for ``item``: ``(sink path, error, traceback, "")``, error empty
+    when it went through (the part's name comes once it is written)."""
     kwargs = {pin: values[pos] for pin, pos in part.pins}
     if part.context_param is not None:
         kwargs[part.context_param] = JobContext(part.sink, item, lambda *event: None, None, source)
     try:
         sink.collect(**kwargs)
     except Exception as exc:  # noqa: BLE001 - the sink's failure on this item, as the driver would record it
-        return part.sink, f"{type(exc).__name__}: {exc}", traceback.format_exc()
-    return part.sink, "", ""
+        return part.sink, f"{type(exc).__name__}: {exc}", traceback.format_exc(), ""
+    return part.sink, "", "", ""
 
 
 def write_parts(calls: list, outcomes: list) -> None:
     """Run the written sinks of ``calls`` (a task's, in item order) on their ``outcomes`` and write one part
-    per sink; each outcome gets ``written`` and loses its values in ``drop``. Never raises: a sink whose
-    part cannot be written fails each item it took.
+    per sink; each outcome gets ``written`` (``(sink, error, traceback, part file name)`` per sink) and loses
+    its values in ``drop``. Never raises: a sink whose part cannot be written fails each item it took.
 
     Parameters
     ----------
@@ -102,13 +105,43 @@ def write_parts(calls: list, outcomes: list) -> None:
             outcome.values = tuple(None if pos in parts.drop else v for pos, v in enumerate(outcome.values))
     for path, (sink, root, first, last, taken) in sinks.items():
         try:
-            write_part(sink.part(), root, path, first, last)
+            name = write_part(sink.part(), root, path, first, last).name
         except Exception as exc:  # noqa: BLE001 - a disk full, a folder not writable: each item's collect fails
-            error, tb = f"{type(exc).__name__}: {exc}", traceback.format_exc()
-            for outcome, k in taken:
-                written = list(outcome.written)
-                written[k] = (path, error, tb)
-                outcome.written = tuple(written)
+            error, tb, name = f"{type(exc).__name__}: {exc}", traceback.format_exc(), ""
+        for outcome, k in taken:
+            written = list(outcome.written)
+            if name:
+                written[k] = written[k][:3] + (name,) if not written[k][1] else written[k]
+            else:
+                written[k] = (path, error, tb, "")
+            outcome.written = tuple(written)
+
+
+def check_empty(root: str, sinks: list[str]) -> None:
+    """Refuse an output that already holds parts of one of ``sinks`` (an earlier run's: its rows would mix
+    with this run's).
+
+    Parameters
+    ----------
+    root : str
+        The run's output dataset.
+    sinks : list of str
+        The paths of the sinks the run writes there.
+
+    Raises
+    ------
+    ParameterError
+        Naming the sink and how many parts it holds.
+    """
+    from mocapflow.errors import ParameterError
+    from mocapflow.io.partitioned import sink_folder
+
+    for sink in sinks:
+        folder = sink_folder(root, sink)
+        found = sorted(folder.glob("part-*.parquet")) if folder.is_dir() else []
+        if found:
+            raise ParameterError(f"output {root!r} already holds {len(found)} part{'s' * (len(found) != 1)} of sink "
+                                 f"{sink!r} (an earlier run's): remove it or give another output")
 
 
 class DriverParts:
@@ -121,6 +154,11 @@ class DriverParts:
         self._open: Any = None
         self._first = self._last = 0
         self._items = 0
+        self._taken: set[str] = set()  # the names of the parts of this run's outcomes, and of its own
+
+    def accept(self, part: str) -> None:
+        """A part a worker wrote, of an outcome the run took (its name)."""
+        self._taken.add(part)
 
     def collect(self, **kwargs: Any) -> None:
         """Collect one item's inputs (the sink's own ``collect`` arguments, its context among them)."""
@@ -140,11 +178,15 @@ class DriverParts:
 
         if self._open is not None:
             sink, self._open = self._open, None
-            write_part(sink.part(), self.root, self.sink, self._first, self._last)
+            self._taken.add(write_part(sink.part(), self.root, self.sink, self._first, self._last).name)
 
     def result(self) -> Any:
-        """The list of the sink's parts (``file``, ``rows``), once the last one is written."""
-        from mocapflow.io.partitioned import listing
+        """The list of the sink's parts (``file``, ``rows``), once the last one is written and those of no
+        outcome the run took are removed."""
+        from mocapflow.io.partitioned import listing, parts
 
         self._flush()
+        for path in parts(self.root, self.sink):
+            if path.name not in self._taken:  # a task's whose worker died after writing it
+                path.unlink(missing_ok=True)
         return listing(self.root, self.sink)

@@ -87,8 +87,9 @@ class Outcome:
     noticed: bool = False
     """Its job saw the run cancelled (its context's ``cancelled`` was true): its values may be cut short."""
     written: tuple = ()
-    """``(sink, error, traceback)`` per sink of ``JobCall.parts`` that collected this job's values where it ran
-    (``error`` empty: it did), whose values it then lacks (:mod:`mocapflow.flow.parts`)."""
+    """``(sink, error, traceback, part)`` per sink of ``JobCall.parts`` that collected this job's values where it
+    ran (``error`` empty: it did, into the part file named ``part``), whose values it then lacks
+    (:mod:`mocapflow.flow.parts`)."""
 
     def __reduce__(self) -> tuple:
         # pickled as its fields and its kind's value: an outcome crosses a pipe for each job of a worker
