@@ -157,7 +157,13 @@ class DriverParts:
         self._taken: set[str] = set()  # the names of the parts of this run's outcomes, and of its own
 
     def accept(self, part: str) -> None:
-        """A part a worker wrote, of an outcome the run took (its name)."""
+        """Keep a part a worker wrote, of an outcome the run took.
+
+        Parameters
+        ----------
+        part : str
+            Its file name (:func:`mocapflow.io.partitioned.part_name`).
+        """
         self._taken.add(part)
 
     def collect(self, **kwargs: Any) -> None:
