@@ -204,3 +204,56 @@ def test_each_run_between_gaps_is_smoothed_on_its_own():
 def test_impossible_arguments_are_parameter_errors(call, message):
     with pytest.raises(ParameterError, match=message):
         call()
+
+
+# ---- the kernel's solves and traces against the numpy reference --------------------------------
+needs_kernel = pytest.mark.skipif(__import__("mocapflow.native", fromlist=["kernel"]).kernel is None,
+                                  reason="the Rust kernel is not built")
+
+
+def _numpy_residuals(chol, dy):
+    return np.array([np.einsum("ij,ij->j", r, r) for r in
+                     (S._second_differences_t(S._solve(c, dy)) for c in chol)])
+
+
+@needs_kernel
+@given(m=st.integers(3, 300), k=st.integers(1, 12), seed=st.integers(0, 2**31 - 1),
+       decades=st.lists(st.floats(-4, 10), min_size=1, max_size=6), zero=st.booleans())
+def test_the_kernels_solves_and_traces_are_the_numpy_references(m, k, seed, decades, zero):
+    from mocapflow.native import kernel
+
+    rng = np.random.default_rng(seed)
+    dy = S._second_differences(np.cumsum(rng.normal(size=(m + 2, k)), axis=0))
+    alpha = np.concatenate(([0.0] if zero else [], 10.0 ** np.asarray(decades)))
+    chol = S._factor(alpha, m)
+    np.testing.assert_allclose(kernel.spline_traces(chol, threads=1), S._trace_numpy(chol), rtol=1e-9)
+    want = _numpy_residuals(chol, dy)
+    np.testing.assert_allclose(kernel.spline_residuals(chol, dy, threads=2), want, rtol=1e-9, atol=1e-300)
+    each = S._factor(alpha[np.arange(k) % alpha.size], m)
+    got = kernel.spline_residuals_each(each, dy, threads=0)
+    np.testing.assert_allclose(got, [_numpy_residuals(each[c:c + 1], dy[:, c:c + 1])[0, 0] for c in range(k)],
+                               rtol=1e-9, atol=1e-300)
+
+
+@needs_kernel
+def test_the_kernel_refuses_shapes_that_do_not_fit():
+    from mocapflow.native import kernel
+
+    chol = S._factor(np.array([1.0, 2.0]), 10)
+    with pytest.raises(ValueError, match=r"dy must have 10 rows"):
+        kernel.spline_residuals(chol, np.zeros((9, 3)))
+    with pytest.raises(ValueError, match=r"one factor a column: 2 factors for 3 columns"):
+        kernel.spline_residuals_each(chol, np.zeros((10, 3)))
+    with pytest.raises(ValueError, match=r"chol must have shape \(P, 3, m >= 3\)"):
+        kernel.spline_traces(np.zeros((2, 2, 10)))
+
+
+def test_the_choice_is_the_same_with_and_without_the_kernel(monkeypatch):
+    rng = np.random.default_rng(3)
+    t = np.arange(1200) / 100.0
+    y = np.sin(2 * np.pi * 0.7 * t)[:, None] * rng.uniform(5, 50, 6) + rng.normal(0, 0.4, (t.size, 6))
+    f, lam = S.smooth(y, spacing=0.01)
+    monkeypatch.setattr(S.native, "kernel", None)
+    f0, lam0 = S.smooth(y, spacing=0.01)
+    np.testing.assert_allclose(lam, lam0, rtol=1e-6)
+    np.testing.assert_allclose(f, f0, rtol=0, atol=1e-9 * np.abs(y).max())

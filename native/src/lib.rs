@@ -21,8 +21,9 @@
 //! fly), [`analysis`] and [`synthesis`] (the forward and inverse transform of one
 //! signal, all steps at once, in cache), [`prefetch`] (hints for the long arrays),
 //! [`interpolation`] (`slerp`/`squad` at any `t` and control points, for channels),
-//! [`text`] (the numbers of a text file's data block, for the BVH reader);
-//! this file holds the batch driver and the Python functions.
+//! [`text`] (the numbers of a text file's data block, for the BVH reader), [`spline`] (the banded
+//! solves and traces of the GCV smoothing spline); this file holds the batch driver and the Python
+//! functions.
 //!
 //! Cost (the "note on cost" of lifting.md). At `t = ½` every slerp is a normalised
 //! sum and `d^{½} = (1 + d)/|1 + d|`: no trigonometry. Only control points need
@@ -46,6 +47,7 @@ mod block;
 mod continuity;
 mod interpolation;
 mod prefetch;
+mod spline;
 mod synthesis;
 mod text;
 mod window;
@@ -285,6 +287,39 @@ where
     Ok(unit.load(Ordering::Relaxed))
 }
 
+/// Run `f(index, chunk)` for each `chunk`-long piece of `out` on `threads` threads, as [`run_batch`]
+/// shares its signals.
+fn run_chunks<F>(out: &mut [f64], chunk: usize, threads: usize, f: F) -> Result<(), String>
+where
+    F: Fn(usize, &mut [f64]) + Sync + Send,
+{
+    let count = out.len() / chunk.max(1);
+    if count == 0 {
+        return Ok(());
+    }
+    let workers = if threads == 0 { rayon::current_num_threads() } else { threads }.min(count).max(1);
+    let jobs = Mutex::new(out.chunks_mut(chunk).enumerate());
+    let work = || loop {
+        let Some((i, o)) = jobs.lock().unwrap_or_else(|e| e.into_inner()).next() else { break };
+        f(i, o);
+    };
+    let work = &work;
+    if workers == 1 {
+        work();
+    } else if threads == 0 {
+        rayon::in_place_scope(|scope| {
+            (1..workers).for_each(|_| scope.spawn(move |_| work()));
+            work();
+        });
+    } else {
+        pool(workers - 1)?.in_place_scope(|scope| {
+            (1..workers).for_each(|_| scope.spawn(move |_| work()));
+            work();
+        });
+    }
+    Ok(())
+}
+
 /// A pool of `size` rayon workers, built once per size.
 fn pool(size: usize) -> Result<Arc<rayon::ThreadPool>, String> {
     type Pools = Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>>;
@@ -440,6 +475,88 @@ fn parse_numbers<'py>(py: Python<'py>, text: &str) -> Option<Bound<'py, PyArray1
     whole.then(|| out.into_pyarray(py))
 }
 
+/// The banded factors `(P, 3, m)` and second differences `(m, K)` of a GCV spline, checked.
+fn spline_args<'a>(chol: &'a PyReadonlyArray3<'_, f64>, dy: Option<&'a PyReadonlyArray2<'_, f64>>)
+    -> PyResult<(usize, usize, &'a [f64], Option<(usize, &'a [f64])>)> {
+    let shape = chol.shape();
+    if shape.len() != 3 || shape[1] != 3 || shape[2] < 3 {
+        return Err(PyValueError::new_err(format!("chol must have shape (P, 3, m >= 3), got {shape:?}")));
+    }
+    let contiguous = |_| PyValueError::new_err("arrays must be C-contiguous");
+    let c = chol.as_slice().map_err(contiguous)?;
+    let d = match dy {
+        None => None,
+        Some(dy) => {
+            if dy.shape()[0] != shape[2] {
+                return Err(PyValueError::new_err(format!("dy must have {} rows, got {:?}", shape[2], dy.shape())));
+            }
+            Some((dy.shape()[1], dy.as_slice().map_err(contiguous)?))
+        }
+    };
+    Ok((shape[0], shape[2], c, d))
+}
+
+/// `‖Dᵀ g‖²` of every column of `dy` (`(m, K)`, the second differences of the samples) for each
+/// factor of `chol` (`(P, 3, m)`, LAPACK's lower band storage of `M = T + α D Dᵀ`), `M g = D y`:
+/// a `(P, K)` array (`mocapflow.analysis.spline`). `threads` as in [`forward`].
+#[pyfunction]
+#[pyo3(signature = (chol, dy, threads = 0))]
+fn spline_residuals<'py>(
+    py: Python<'py>,
+    chol: PyReadonlyArray3<'py, f64>,
+    dy: PyReadonlyArray2<'py, f64>,
+    threads: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (p, m, c, d) = spline_args(&chol, Some(&dy))?;
+    let (k, d) = d.expect("dy given");
+    let mut out = vec![0.0; p * k];
+    let cols: Vec<usize> = (0..k).collect();
+    py.detach(|| {
+        run_chunks(&mut out, k, threads, |j, o| {
+            let mut g = vec![0.0; m * k];
+            spline::residual(&c[j * 3 * m..(j + 1) * 3 * m], d, k, &cols, &mut g, o);
+        })
+    })
+    .map_err(PyValueError::new_err)?;
+    Ok(numpy::ndarray::Array2::from_shape_vec((p, k), out).expect("shape").into_pyarray(py))
+}
+
+/// `‖Dᵀ g‖²` of column `j` of `dy` (`(m, K)`) with factor `j` of `chol` (`(K, 3, m)`): a `(K,)` array.
+#[pyfunction]
+#[pyo3(signature = (chol, dy, threads = 0))]
+fn spline_residuals_each<'py>(
+    py: Python<'py>,
+    chol: PyReadonlyArray3<'py, f64>,
+    dy: PyReadonlyArray2<'py, f64>,
+    threads: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (p, m, c, d) = spline_args(&chol, Some(&dy))?;
+    let (k, d) = d.expect("dy given");
+    if p != k {
+        return Err(PyValueError::new_err(format!("one factor a column: {p} factors for {k} columns")));
+    }
+    let mut out = vec![0.0; k];
+    py.detach(|| {
+        run_chunks(&mut out, 1, threads, |j, o| {
+            let mut g = vec![0.0; m];
+            spline::residual(&c[j * 3 * m..(j + 1) * 3 * m], d, k, &[j], &mut g, o);
+        })
+    })
+    .map_err(PyValueError::new_err)?;
+    Ok(out.into_pyarray(py))
+}
+
+/// `tr(M⁻¹ D Dᵀ)` for each factor of `chol` (`(P, 3, m)`): a `(P,)` array.
+#[pyfunction]
+#[pyo3(signature = (chol, threads = 0))]
+fn spline_traces<'py>(py: Python<'py>, chol: PyReadonlyArray3<'py, f64>, threads: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (p, m, c, _) = spline_args(&chol, None)?;
+    let mut out = vec![0.0; p];
+    py.detach(|| run_chunks(&mut out, 1, threads, |j, o| o[0] = spline::trace(&c[j * 3 * m..(j + 1) * 3 * m])))
+        .map_err(PyValueError::new_err)?;
+    Ok(out.into_pyarray(py))
+}
+
 /// Number of workers in rayon's global pool (what `threads=0` uses).
 #[pyfunction]
 fn max_threads() -> usize {
@@ -465,6 +582,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(parse_numbers, m)?)?;
     m.add_function(wrap_pyfunction!(max_threads, m)?)?;
     m.add_function(wrap_pyfunction!(simd_level, m)?)?;
+    m.add_function(wrap_pyfunction!(spline_residuals, m)?)?;
+    m.add_function(wrap_pyfunction!(spline_residuals_each, m)?)?;
+    m.add_function(wrap_pyfunction!(spline_traces, m)?)?;
     Ok(())
 }
 

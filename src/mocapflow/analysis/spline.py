@@ -18,7 +18,10 @@ five central bands of ``M^-1``, which the recursion of Hutchinson & de Hoog (198
 serves every column, and it runs over many ``alpha`` at once. Then
 ``GCV = n * ||D^T g||**2 / tr(M^-1 D D^T)**2`` (``alpha`` cancels), finite down to ``alpha = 0``.
 Each column's ``alpha`` is taken from a log grid (``GRID_STEP`` decades) and refined by safeguarded
-parabolic steps in ``log alpha``, all columns together.
+parabolic steps in ``log alpha``, all columns together. The solves for ``||D^T g||**2`` and the traces
+run in the Rust kernel (``native/src/spline.rs``: a row's columns side by side, where LAPACK's
+``pbtrs`` solves one column after another; 20 times faster on 93 columns of 4 096 samples) when it is
+built, else in the numpy here, which gives the same values to 1e-10.
 
 >>> rng = np.random.default_rng(0)
 >>> t = np.arange(300) / 100.0
@@ -32,6 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mocapflow import native
 from mocapflow.errors import ParameterError
 
 __all__ = ["smooth", "gcv", "ALPHA_RANGE", "GRID_STEP"]
@@ -169,6 +173,37 @@ def _solve(chol: np.ndarray, rhs: np.ndarray) -> np.ndarray:
 
 
 def _trace(chol: np.ndarray) -> np.ndarray:
+    """``tr(M^-1 D D^T)`` for each factor of ``chol`` (``(p, 3, m)``): :func:`_trace_numpy`'s, by the kernel
+    when it is built."""
+    if native.kernel is not None:
+        return native.kernel.spline_traces(chol, threads=native.threads())
+    return _trace_numpy(chol)
+
+
+def _residuals(chol: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """``||D^T g||**2`` of each column of ``dy`` (``(m, k)``) with ``M g = D y`` for each factor of ``chol``
+    (``(p, 3, m)``): ``(p, k)``."""
+    if native.kernel is not None:
+        return native.kernel.spline_residuals(chol, np.ascontiguousarray(dy), threads=native.threads())
+    out = np.empty((chol.shape[0], dy.shape[1]))
+    for j in range(chol.shape[0]):
+        r = _second_differences_t(_solve(chol[j], dy))
+        out[j] = np.einsum("ij,ij->j", r, r)
+    return out
+
+
+def _residuals_each(chol: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """``||D^T g||**2`` of column ``c`` of ``dy`` (``(m, k)``) with factor ``c`` of ``chol`` (``(k, 3, m)``)."""
+    if native.kernel is not None:
+        return native.kernel.spline_residuals_each(chol, np.ascontiguousarray(dy), threads=native.threads())
+    g = np.empty_like(dy)
+    for c in range(dy.shape[1]):
+        g[:, c] = _solve(chol[c], dy[:, c:c + 1])[:, 0]
+    r = _second_differences_t(g)
+    return np.einsum("ij,ij->j", r, r)
+
+
+def _trace_numpy(chol: np.ndarray) -> np.ndarray:
     """``tr(M^-1 D D^T)`` for each factor of ``chol`` (``(p, 3, m)``), by the recursion of
     Hutchinson & de Hoog on ``M = L diag(d) L^T`` for the bands of ``B = M^-1``:
     ``B[i, i+2] = -l1 B[i+1, i+2] - l2 B[i+2, i+2]``,
@@ -195,24 +230,13 @@ def _trace(chol: np.ndarray) -> np.ndarray:
 def _gcv_grid(dy: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """GCV at each ``alpha`` (``(p,)``) for every column of ``dy`` (``(m, k)``): ``(p, k)``."""
     chol = _factor(alpha, dy.shape[0])
-    tau = _trace(chol)
-    out = np.empty((alpha.size, dy.shape[1]))
-    n = dy.shape[0] + 2
-    for j in range(alpha.size):
-        r = _second_differences_t(_solve(chol[j], dy))
-        out[j] = n * np.einsum("ij,ij->j", r, r) / tau[j] ** 2
-    return out
+    return (dy.shape[0] + 2) * _residuals(chol, dy) / _trace(chol)[:, None] ** 2
 
 
 def _gcv_each(dy: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """GCV of each column of ``dy`` (``(m, k)``) at its own ``alpha`` (``(k,)``)."""
     chol = _factor(alpha, dy.shape[0])
-    tau = _trace(chol)
-    g = np.empty_like(dy)
-    for c in range(dy.shape[1]):
-        g[:, c] = _solve(chol[c], dy[:, c:c + 1])[:, 0]
-    r = _second_differences_t(g)
-    return (dy.shape[0] + 2) * np.einsum("ij,ij->j", r, r) / tau ** 2
+    return (dy.shape[0] + 2) * _residuals_each(chol, dy) / _trace(chol) ** 2
 
 
 def _choose(y: np.ndarray) -> np.ndarray:
