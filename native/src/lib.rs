@@ -55,7 +55,8 @@ mod window;
 use algebra::*;
 use block::{Work, BLOCK};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -475,9 +476,14 @@ fn parse_numbers<'py>(py: Python<'py>, text: &str) -> Option<Bound<'py, PyArray1
     whole.then(|| out.into_pyarray(py))
 }
 
+/// What [`spline_args`] gives: factors `P`, unknowns `m`, the factors, and the columns `K` and values of `dy`.
+type SplineArgs<'a> = (usize, usize, &'a [f64], Option<(usize, &'a [f64])>);
+
 /// The banded factors `(P, 3, m)` and second differences `(m, K)` of a GCV spline, checked.
-fn spline_args<'a>(chol: &'a PyReadonlyArray3<'_, f64>, dy: Option<&'a PyReadonlyArray2<'_, f64>>)
-    -> PyResult<(usize, usize, &'a [f64], Option<(usize, &'a [f64])>)> {
+fn spline_args<'a>(
+    chol: &'a PyReadonlyArray3<'_, f64>,
+    dy: Option<&'a PyReadonlyArray2<'_, f64>>,
+) -> PyResult<SplineArgs<'a>> {
     let shape = chol.shape();
     if shape.len() != 3 || shape[1] != 3 || shape[2] < 3 {
         return Err(PyValueError::new_err(format!("chol must have shape (P, 3, m >= 3), got {shape:?}")));
@@ -549,7 +555,11 @@ fn spline_residuals_each<'py>(
 /// `tr(M⁻¹ D Dᵀ)` for each factor of `chol` (`(P, 3, m)`): a `(P,)` array.
 #[pyfunction]
 #[pyo3(signature = (chol, threads = 0))]
-fn spline_traces<'py>(py: Python<'py>, chol: PyReadonlyArray3<'py, f64>, threads: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+fn spline_traces<'py>(
+    py: Python<'py>,
+    chol: PyReadonlyArray3<'py, f64>,
+    threads: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let (p, m, c, _) = spline_args(&chol, None)?;
     let mut out = vec![0.0; p];
     py.detach(|| run_chunks(&mut out, 1, threads, |j, o| o[0] = spline::trace(&c[j * 3 * m..(j + 1) * 3 * m])))
