@@ -33,7 +33,8 @@ The contract
   small records;
 
 and the attributes the scheduler reads: ``name``, ``workers``, ``window`` (the items it keeps in work when
-the run does not say, asked at each admission: two tasks of ``batch`` jobs per worker, but on threads),
+the run does not say, asked at each admission: two tasks of ``batch`` jobs per worker, but on threads and
+processes),
 ``fuses`` (give it each item's chain as one call), ``drives`` (it has no thread of its own: the scheduler calls
 ``wait(timeout)`` where it would wait for an outcome),
 ``eager`` (it takes jobs whose inputs are still running on it), ``needs_poll`` and ``retries`` (which the

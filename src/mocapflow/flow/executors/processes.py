@@ -272,7 +272,7 @@ class ProcessExecutor(Executor):
         scheduler waiting)."""
         try:
             work()
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - its own fault: the jobs it holds fail, the run goes on
             error = f"process executor failed: {type(exc).__name__}: {exc}"
             held = [job for w in self._pool for job in w.jobs] + list(self._pending)
             for w in self._pool:
