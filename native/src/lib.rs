@@ -271,20 +271,7 @@ where
             }
         })
     };
-    let work = &work;
-    if workers == 1 {
-        work();
-    } else if threads == 0 {
-        rayon::in_place_scope(|scope| {
-            (1..workers).for_each(|_| scope.spawn(move |_| work()));
-            work();
-        });
-    } else {
-        pool(workers - 1)?.in_place_scope(|scope| {
-            (1..workers).for_each(|_| scope.spawn(move |_| work()));
-            work();
-        });
-    }
+    on_workers(workers, threads, &work)?;
     Ok(unit.load(Ordering::Relaxed))
 }
 
@@ -304,7 +291,12 @@ where
         let Some((i, o)) = jobs.lock().unwrap_or_else(|e| e.into_inner()).next() else { break };
         f(i, o);
     };
-    let work = &work;
+    on_workers(workers, threads, &work)
+}
+
+/// Run `work` on the calling thread and `workers - 1` more: rayon's global pool's for `threads = 0`,
+/// else a pool of that size; `work` takes its jobs from a shared queue until it is empty.
+fn on_workers(workers: usize, threads: usize, work: &(dyn Fn() + Sync)) -> Result<(), String> {
     if workers == 1 {
         work();
     } else if threads == 0 {
