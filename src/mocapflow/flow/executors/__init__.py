@@ -10,13 +10,15 @@ The scheduler (:mod:`mocapflow.flow.execute`) decides *what* runs and *when*; an
 * :mod:`~mocapflow.flow.executors.threads` — :class:`ThreadExecutor`, a pool of threads sized to
   ``os.cpu_count()`` (the default: numpy and native code release the GIL); jobs see the live context, and
   the window widens for short jobs;
-* :mod:`~mocapflow.flow.executors.processes` — :class:`ProcessExecutor`, a pool of worker processes; node
-  functions must be importable, context events are buffered per job;
+* :mod:`~mocapflow.flow.executors.processes` — :class:`ProcessExecutor`, a pool of worker processes driven
+  from the scheduler's thread, two jobs on each; node functions must be importable, context events are
+  buffered per job;
 * :mod:`~mocapflow.flow.executors.dask` — :class:`DaskExecutor`, ``dask.distributed``: the values stay on
   the workers (:class:`Remote`), the driver fetches only what it needs.
 
 :mod:`~mocapflow.flow.executors.base` holds what they share: :class:`Executor`, the records that cross
-the contract below, and :func:`execute_call`, which runs a call wherever an executor puts it. Each
+the contract below, and :func:`execute_call`, which runs a call wherever an executor puts it;
+:mod:`~mocapflow.flow.executors.heap`, the malloc thresholds of the processes that run jobs. Each
 module's docstring says how its executor meets the contract's faults.
 
 The contract
