@@ -21,7 +21,7 @@ Each column's ``alpha`` is taken from a log grid (``GRID_STEP`` decades) and ref
 parabolic steps in ``log alpha``, all columns together. The solves for ``||D^T g||**2`` and the traces
 run in the Rust kernel (``native/src/spline.rs``: a row's columns side by side, where LAPACK's
 ``pbtrs`` solves one column after another; 20 times faster on 93 columns of 4 096 samples) when it is
-built, else in the numpy here, which gives the same values to 1e-10.
+built, else in the numpy here, which gives the same values to 1e-9 (relative).
 
 >>> rng = np.random.default_rng(0)
 >>> t = np.arange(300) / 100.0

@@ -25,6 +25,7 @@ import traceback
 from dataclasses import dataclass
 from typing import Any
 
+from mocapflow.errors import ParameterError
 from mocapflow.flow.context import JobContext
 
 __all__ = ["Part", "Parts", "DriverParts", "write_parts", "check_empty", "PART_ITEMS"]
@@ -133,7 +134,6 @@ def check_empty(root: str, sinks: list[str]) -> None:
     ParameterError
         Naming the sink and how many parts it holds.
     """
-    from mocapflow.errors import ParameterError
     from mocapflow.io.partitioned import sink_folder
 
     for sink in sinks:
