@@ -27,8 +27,9 @@ worker and bounds the speed-up of a short run); ``table MiB`` is what the result
 executor R times, interleaved (inline, threads, ..., inline, threads, ...), and prints each one's
 fastest run and the spread of its runs (slowest / fastest), as a shared machine's timings vary by tens
 of percent from one minute to the next. The speed-up is of the fastest runs, against inline at the same
-size in the same invocation; ``same`` says whether the table is identical to inline's. The goal on 2
-cores: processes and Dask at least 1.8 x inline, and the driver's memory, less the table, the same for
+size in the same invocation; ``same`` says whether the table is identical to inline's; ``x halves`` is the
+speed-up as a multiple of the peer's. The goals on 2 cores (issue 32, ``--items 288 720``): processes at
+least 0.95 x halves and the separate cluster 0.90 x, and the driver's memory, less the table, the same for
 72 and 720 items.
 
 ``--sleep MS`` measures the control plane instead (``docs/cluster.md``): each item's work is the node
