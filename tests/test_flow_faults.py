@@ -357,3 +357,22 @@ def test_a_job_queued_on_a_worker_when_the_run_is_cancelled_does_not_run():
     ends = {o.job_id: o.kind for o in outcomes}
     assert len(outcomes) == 2 and ends[1] is OutcomeKind.CANCELLED       # it would have returned at once
     assert ends[0] in (OutcomeKind.DONE, OutcomeKind.CANCELLED)          # (cancelled if it had not begun)
+
+
+def test_a_pool_stopping_with_a_job_out_still_runs_it_again_when_its_worker_dies(tmp_path):
+    """``shutdown`` waits for the jobs still out (a run that ended on an error); a worker dying then still
+    gets its job run again, on a new worker, and the pool ends."""
+    import threading
+
+    from mocapflow.flow.context import CancelToken
+    from mocapflow.flow.executors import JobCall, OutcomeKind
+
+    pool, outcomes = ProcessExecutor(1), []
+    pool.start(outcomes.append, lambda *a: None, CancelToken())
+    pool.submit(JobCall(0, "save", 2, fn.save_item, {"k": 2, "folder": tmp_path, "die_on": 2}, 1))
+    stopping = threading.Thread(target=pool.shutdown, daemon=True)
+    stopping.start()
+    stopping.join(120)
+    assert not stopping.is_alive(), "the pool did not end"
+    assert [o.kind for o in outcomes] == [OutcomeKind.DONE] and pool.replaced == 1
+    _check_files(tmp_path, [2])

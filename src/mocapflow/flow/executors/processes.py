@@ -418,21 +418,21 @@ class ProcessExecutor(Executor):
         reason = _died(w.process.exitcode)
         job = w.jobs.popleft() if w.jobs else None
         self._requeue(w)
-        self._replace(w)
-        if job is None:
-            return
-        call, attempt = job.call, job.attempt
-        if self._cancelled.is_set():  # ended with the run
-            self._deliver(Outcome.cancelled(call.job_id))
-        elif attempt < self.retries:
+        again = job is not None and not self._cancelled.is_set() and job.attempt < self.retries
+        if again:  # (waiting before the worker is replaced: a pool that is stopping keeps one for it)
             job.attempt += 1
-            self._emit("log", call.node, call.item,
+            self._emit("log", job.call.node, job.call.item,
                        {"level": "warning", "message": f"{reason}; running the job again "
-                                                       f"(attempt {attempt + 2} of {self.retries + 1})"})
+                                                       f"(attempt {job.attempt + 1} of {self.retries + 1})"})
             self._pending.appendleft(job)
+        self._replace(w)
+        if job is None or again:
+            return
+        if self._cancelled.is_set():  # ended with the run
+            self._deliver(Outcome.cancelled(job.call.job_id))
         else:
-            self._deliver(Outcome.failed(call.job_id, reason if attempt == 0 else
-                                         f"{reason} on each of {attempt + 1} attempts"))
+            self._deliver(Outcome.failed(job.call.job_id, reason if job.attempt == 0 else
+                                         f"{reason} on each of {job.attempt + 1} attempts"))
 
     def shutdown(self, cancel: bool = False) -> None:
         if not self._pool:
