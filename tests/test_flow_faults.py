@@ -12,6 +12,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -21,7 +22,8 @@ import pytest
 import flow_nodes as fn
 from mocapflow.errors import GraphError
 from mocapflow.flow import Graph, ProcessExecutor, ThreadExecutor, dumps, loads, run
-from mocapflow.flow.executors import LOCAL_CLUSTER_CONFIG
+from mocapflow.flow.context import CancelToken
+from mocapflow.flow.executors import LOCAL_CLUSTER_CONFIG, JobCall, OutcomeKind
 
 NODES = str(Path(fn.__file__).resolve())
 EXECUTORS = ["inline", "threads", "processes"]
@@ -339,9 +341,6 @@ def test_the_job_queued_behind_a_killed_one_costs_no_attempt(tmp_path):
 
 
 def test_a_job_queued_on_a_worker_when_the_run_is_cancelled_does_not_run():
-    from mocapflow.flow.context import CancelToken
-    from mocapflow.flow.executors import JobCall, OutcomeKind
-
     pool, token, outcomes = ProcessExecutor(1), CancelToken(), []
     pool.start(outcomes.append, lambda *a: None, token)
     try:
@@ -362,11 +361,6 @@ def test_a_job_queued_on_a_worker_when_the_run_is_cancelled_does_not_run():
 def test_a_pool_stopping_with_a_job_out_still_runs_it_again_when_its_worker_dies(tmp_path):
     """``shutdown`` waits for the jobs still out (a run that ended on an error); a worker dying then still
     gets its job run again, on a new worker, and the pool ends."""
-    import threading
-
-    from mocapflow.flow.context import CancelToken
-    from mocapflow.flow.executors import JobCall, OutcomeKind
-
     pool, outcomes = ProcessExecutor(1), []
     pool.start(outcomes.append, lambda *a: None, CancelToken())
     pool.submit(JobCall(0, "save", 2, fn.save_item, {"k": 2, "folder": tmp_path, "die_on": 2}, 1))
