@@ -332,9 +332,11 @@ def test_a_long_run_reaches_the_page_coalesced_and_cancels_at_once(page, server)
     # coalesced: at most one message per 100 ms of the run (and a few more), not one per event (600 items or
     # more went through before the cancel, 8 events each)
     assert run["event_count"] > 4500 and messages <= (run["ended"] - run["started"]) / 0.1 + 5, (messages, run["event_count"])
-    # the progress shown followed the server's within 0.5 s (19 times in 20: the machine is shared)
+    # the progress shown followed the server's: within 0.5 s half the time, within 2 s 19 times in 20 (the
+    # machine is shared with the other tests; a page that fell behind, or showed the counts only at the end,
+    # would lag by seconds, growing with the run)
     lags = sorted(min(ts for ts, n, _ in shown if n >= through) - t for t, through in samples if through > 0)
-    assert lags and lags[int(0.95 * (len(lags) - 1))] <= 0.5, lags
+    assert lags and lags[len(lags) // 2] <= 0.5 and lags[int(0.95 * (len(lags) - 1))] <= 2.0, lags
     # 'cancelled' shown within 1 s of the click, and within 0.5 s of the server's end of the run
     assert cancelled_at - clicked <= 1.0 and cancelled_at - run["ended"] <= 0.5, (cancelled_at - clicked, cancelled_at - run["ended"])
     # and the counts agree with the server's
