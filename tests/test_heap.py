@@ -7,6 +7,7 @@ import os
 import resource
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -36,21 +37,19 @@ def churn(rounds: int = 30) -> int:
 
 
 _FRESH = """
-import resource, numpy as np
 from mocapflow.flow.executors import heap
 heap.dask_setup(None)  # as `dask worker --preload mocapflow.flow.executors.heap` calls it
 tuned = heap.reuse_freed_memory()  # (again: idempotent)
-before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-for _ in range(30):
-    arrays = [np.ones(2**17) for _ in range(20)]
-    del arrays
-print(tuned, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+from test_heap import churn
+print(tuned, churn())
 """
 
 
 def _fresh(**env: str) -> tuple[bool, int]:
+    here = os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")])
     out = subprocess.run([sys.executable, "-c", _FRESH], capture_output=True, text=True, check=True,
-                         env={k: v for k, v in os.environ.items() if k != "MOCAPFLOW_HEAP"} | env, timeout=120)
+                         env={k: v for k, v in os.environ.items() if k != "MOCAPFLOW_HEAP"} | {"PYTHONPATH": here} | env,
+                         timeout=120)
     tuned, faults = out.stdout.split()
     return tuned == "True", int(faults)
 

@@ -134,11 +134,14 @@ def check_empty(root: str, sinks: list[str]) -> None:
     ParameterError
         Naming the sink and how many parts it holds.
     """
-    from mocapflow.io.partitioned import sink_folder
+    from pathlib import Path
 
+    from mocapflow.io.partitioned import parts
+
+    if not Path(root).is_dir():  # (a new output: nothing there yet)
+        return
     for sink in sinks:
-        folder = sink_folder(root, sink)
-        found = sorted(folder.glob("part-*.parquet")) if folder.is_dir() else []
+        found = parts(root, sink)
         if found:
             raise ParameterError(f"output {root!r} already holds {len(found)} part{'s' * (len(found) != 1)} of sink "
                                  f"{sink!r} (an earlier run's): remove it or give another output")
