@@ -16,6 +16,7 @@ import re
 
 import pytest
 from seen import click_seen, seen_centre
+from test_web_batch import WATCH_STATUS
 from test_web_e2e import doc, fit_view, selected_on_canvas, sync_api
 from test_web_workbench import CHAIN, browser, edges_of, open_graph, page, server  # noqa: F401 (fixtures)
 
@@ -28,10 +29,11 @@ def status(page) -> str:
 
 
 def run_all(page) -> None:
-    """Run the whole graph with the toolbar's button and wait until it has ended well."""
+    """Run the whole graph with the toolbar's button and wait until it has ended well (this run, not one before)."""
+    page.evaluate(WATCH_STATUS)
     click_seen(page, page.get_by_test_id("btn-run"))
-    page.wait_for_function(ENDED, timeout=90000)
-    assert page.get_by_test_id("run-status").get_attribute("data-status") == "finished"
+    page.wait_for_function("() => window.__ended", timeout=90000)
+    assert page.evaluate("() => window.__ended") == "finished"
 
 
 def select_node(page, node_id: str) -> None:
@@ -46,20 +48,20 @@ def select_node(page, node_id: str) -> None:
 def test_ctrl_shift_enter_runs_up_to_the_selected_node_and_keeps_it_selected(page):
     open_graph(page, CHAIN)
     select_node(page, "noise")
+    page.evaluate(WATCH_STATUS)  # the status this run ends with, once it was shown running (not the last run's)
     page.keyboard.press("Control+Shift+Enter")
-    page.wait_for_function(ENDED, timeout=90000)
-    assert page.get_by_test_id("run-status").get_attribute("data-status") == "finished", status(page)
+    page.wait_for_function("() => window.__ended", timeout=90000)
+    assert page.evaluate("() => window.__ended") == "finished", status(page)
     for n in ("src", "noise"):
         assert page.get_by_test_id(f"state-{n}").get_attribute("data-state") in ("done", "cached"), n
     assert page.get_by_test_id("state-bw").count() == 0 and page.get_by_test_id("state-pos").count() == 0
     # the node is still the selection: the key did not toggle it off, and pressing it again runs again
     assert page.locator(".react-flow__node.selected").evaluate_all("(ns) => ns.map((n) => n.dataset.id)") == ["noise"]
     assert page.get_by_test_id("settings-panel").is_visible()
+    page.evaluate(WATCH_STATUS)  # (waiting for 'run finished' passed at once on the first run's text)
     page.keyboard.press("Control+Shift+Enter")
-    page.wait_for_function("() => document.querySelector('[data-testid=status]').textContent.startsWith('running up to noise')"
-                           " || document.querySelector('[data-testid=status]').textContent === 'run finished'")
-    page.wait_for_function(ENDED, timeout=90000)
-    assert page.get_by_test_id("run-status").get_attribute("data-status") == "finished", status(page)
+    page.wait_for_function("() => window.__ended", timeout=90000)
+    assert page.evaluate("() => window.__ended") == "finished", status(page)
     assert page.locator(".react-flow__node.selected").evaluate_all("(ns) => ns.map((n) => n.dataset.id)") == ["noise"]
 
 
